@@ -1,0 +1,19 @@
+# The two commands of the README.  Both create .venv on first use.
+VENV := .venv
+PY := $(VENV)/bin/python
+export PYOPENGL_PLATFORM ?= egl
+
+.PHONY: demo test lint
+
+$(VENV)/.installed: pyproject.toml constraints.txt tools/setup.sh
+	./tools/setup.sh
+
+demo: $(VENV)/.installed
+	$(VENV)/bin/hpts run stories/behaviours/director.hpts --machine Director --duration 30 \
+		--event dialogue_start@5 --event dialogue_end@15 --trace runs/director/trace.jsonl
+
+lint: $(VENV)/.installed
+	$(VENV)/bin/ruff check .
+
+test: $(VENV)/.installed lint
+	$(PY) -m pytest -q -n 2 -p no:cacheprovider

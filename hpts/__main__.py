@@ -1,0 +1,5 @@
+import sys
+
+from hpts.cli import main
+
+sys.exit(main())
