@@ -1,8 +1,333 @@
-"""``hpts`` command line (placeholder until the runtime lands)."""
+"""``hpts`` command line: check, draw and run behaviour files.
+
+    hpts check FILE...                       # every error, file:line:col + caret
+    hpts graph FILE [--machine M] --format dot|mermaid [-o OUT]
+    hpts run FILE... --machine M [--arg k=v]... --duration S [--dt D]
+             [--event NAME@T]... [--seed N] [--trace out.jsonl] [--explain] [--watch]
+
+``hpts run`` runs without the 3D engine: host primitives are answered by the
+**stub host** (:mod:`hpts.stubhost`): every primitive call returns a task that
+is done after ``--task-time`` seconds (default 2), or as ``--task NAME=RULE``
+says, or early on the events ``task_done`` / ``task_impossible``.
+
+Exit status: 0 ok, 1 the behaviour is wrong (compile or runtime error), 2 the
+command line is wrong (unknown machine, bad ``--event``, missing file...).
+"""
 
 from __future__ import annotations
 
+import argparse
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+from hpts.diagnostics import CompileError
+from hpts.expr import HptsRuntimeError
+
+EXAMPLES = """\
+examples:
+  hpts check stories/behaviours/*.hpts
+  hpts graph stories/behaviours/director.hpts --format mermaid -o director.mmd
+  hpts run stories/behaviours/director.hpts --machine Director --duration 30 \\
+      --event dialogue_start@5 --event dialogue_end@15 --trace trace.jsonl
+"""
+
+RUN_HELP = """\
+Host primitives are answered by the STUB HOST (no 3D engine): any primitive
+call returns a task handle that becomes 'done' after --task-time seconds
+(default 2 s), or follows --task NAME=RULE (NAME=3s, NAME=impossible,
+NAME=impossible@1.5s, NAME=never), or finishes early on the events task_done /
+task_impossible (--event task_done@4; with arguments naming primitives,
+e.g. --event 'task_done("look_at")@4', only those).
+"""
+
+
+class UsageError(Exception):
+    """A mistake on the command line (exit status 2)."""
+
+
+def parse_value(text: str) -> object:
+    """An ``--arg`` value: JSON (numbers, true/false, null, lists, "strings"),
+    else the text itself as a string."""
+    t = text.strip()
+    low = t.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    if low in ("none", "null"):
+        return None
+    try:
+        v = json.loads(t)
+    except (ValueError, RecursionError):
+        return text
+    if isinstance(v, float) and not math.isfinite(v):
+        raise UsageError(f"not a finite number: {text!r}")
+    if isinstance(v, dict):
+        raise UsageError(f"objects are not behaviour values: {text!r}")
+    return v
+
+
+def parse_arg(text: str) -> tuple[str, object]:
+    if "=" not in text:
+        raise UsageError(f"bad --arg {text!r}: expected NAME=VALUE")
+    k, v = text.split("=", 1)
+    k = k.strip()
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", k):
+        raise UsageError(f"bad --arg {text!r}: {k!r} is not a parameter name")
+    return k, parse_value(v)
+
+
+_EVENT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\((.*)\))?\s*@\s*([^@]+?)\s*$")
+
+
+def _split_args(text: str) -> list[str]:
+    out, depth, cur, quote = [], 0, "", False
+    for ch in text:
+        if ch == '"' and not cur.endswith("\\"):
+            quote = not quote
+        if not quote:
+            if ch in "[(":
+                depth += 1
+            elif ch in "])":
+                depth -= 1
+            elif ch == "," and depth == 0:
+                out.append(cur)
+                cur = ""
+                continue
+        cur += ch
+    if cur.strip():
+        out.append(cur)
+    return out
+
+
+def parse_event(text: str) -> tuple[str, list, float]:
+    """``NAME@T`` or ``NAME(arg, ...)@T`` -> (name, args, seconds)."""
+    mt = _EVENT.match(text)
+    if not mt:
+        raise UsageError(f"bad --event {text!r}: expected NAME@SECONDS, e.g. dialogue_start@5")
+    name, args, when = mt.groups()
+    try:
+        t = float(when.rstrip("s"))
+    except ValueError:
+        raise UsageError(f"bad --event {text!r}: {when!r} is not a time in seconds") from None
+    if not math.isfinite(t) or t < 0:
+        raise UsageError(f"bad --event {text!r}: the time must be >= 0")
+    values = [parse_value(a) for a in _split_args(args)] if args else []
+    return name, values, t
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number: {text!r}")
+    return v
+
+
+def _non_negative(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0: {text!r}")
+    return v
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # exit 2 with a one-line message, no traceback
+        self.print_usage(sys.stderr)
+        raise UsageError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="hpts", description="Behaviour files: hierarchical parallel state "
+                "machines with time and resources (HPTS).", epilog=EXAMPLES,
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", metavar="{check,graph,run}", parser_class=_Parser)
+    c = sub.add_parser("check", help="compile files and report every error")
+    c.add_argument("files", nargs="+", metavar="FILE")
+    g = sub.add_parser("graph", help="draw machines as Graphviz dot or Mermaid")
+    g.add_argument("file", metavar="FILE")
+    g.add_argument("--machine", "-m", metavar="M")
+    g.add_argument("--format", "-f", choices=("dot", "mermaid"), default="dot")
+    g.add_argument("-o", "--output", metavar="OUT")
+    r = sub.add_parser("run", help="run a machine with the stub host", epilog=RUN_HELP,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    r.add_argument("files", nargs="+", metavar="FILE")
+    r.add_argument("--machine", "-m", required=True, metavar="M")
+    r.add_argument("--arg", "-a", action="append", default=[], metavar="K=V",
+                   help="machine parameter (JSON numbers/bools/lists, else a string)")
+    r.add_argument("--duration", "-d", type=_non_negative, required=True, metavar="S")
+    r.add_argument("--dt", type=_positive, default=0.04, metavar="D", help="tick (s)")
+    r.add_argument("--event", "-e", action="append", default=[], metavar="NAME@T")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--trace", metavar="OUT.jsonl", help="write the JSON-lines trace")
+    r.add_argument("--explain", action="store_true",
+                   help="print the scheduler's decisions of every tick with a bid")
+    r.add_argument("--watch", action="store_true",
+                   help="hot reload: recompile and swap when a source file changes")
+    r.add_argument("--task-time", type=_non_negative, default=2.0, metavar="S",
+                   help="stub host: seconds before a task is done (default 2)")
+    r.add_argument("--task", action="append", default=[], metavar="NAME=RULE",
+                   help="stub host: per-primitive rule (3s, impossible[@T], never)")
+    r.add_argument("--min-hold", type=_non_negative, default=0.0, metavar="S",
+                   help="hysteresis: a resource held less than S seconds is not taken away")
+    r.add_argument("--margin", type=_non_negative, default=0.0, metavar="P",
+                   help="hysteresis: a request must beat the holder's priority by P")
+    r.add_argument("--quiet", "-q", action="store_true", help="no timeline on stdout")
+    r.add_argument("--realtime", action="store_true",
+                   help="pace the ticks on the wall clock (useful with --watch)")
+    return p
+
+
+def _load(files: list[str]):
+    from hpts.compiler import compile_files
+
+    for f in files:
+        if not Path(f).is_file():
+            raise UsageError(f"no such file: {f}")
+    return compile_files(files)
+
+
+def cmd_check(ns) -> int:
+    from hpts.compiler import check_files
+
+    missing = [f for f in ns.files if not Path(f).is_file()]
+    if missing:
+        raise UsageError(f"no such file: {', '.join(missing)}")
+    return check_files(ns.files)
+
+
+def cmd_graph(ns) -> int:
+    from hpts.graph import GraphError, to_dot, to_mermaid
+
+    program = _load([ns.file])
+    try:
+        text = (to_dot if ns.format == "dot" else to_mermaid)(program, ns.machine)
+    except GraphError as e:
+        raise UsageError(str(e)) from None
+    if ns.output:
+        out = Path(ns.output)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text, encoding="utf-8")
+        print(f"wrote {out}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def cmd_run(ns) -> int:
+    from hpts.reload import Watcher
+    from hpts.runtime import Hysteresis, Runtime
+    from hpts.stubhost import StubHost, parse_task_rule
+    from hpts.trace import TraceWriter, timeline_line
+
+    args = dict(parse_arg(a) for a in ns.arg)
+    events = [parse_event(e) for e in ns.event]
+    rules = {}
+    for text in ns.task:
+        try:
+            name, rule = parse_task_rule(text)
+        except ValueError as e:
+            raise UsageError(str(e)) from None
+        rules[name] = rule
+    program = _load(ns.files)
+    if ns.machine not in program.machines:
+        known = ", ".join(sorted(program.machines)) or "none"
+        raise UsageError(f"no machine {ns.machine!r} in {', '.join(ns.files)} (machines: {known})")
+    mach = program.machines[ns.machine]
+    names = {v.name for v in mach.params} | {v.name for v in mach.inputs}
+    for k in args:
+        if k not in names:
+            raise UsageError(f"{ns.machine} has no parameter {k!r} (parameters: "
+                             f"{', '.join(v.name for v in mach.params) or 'none'})")
+    for v in mach.params:
+        if v.default is None and v.name not in args:
+            raise UsageError(f"{ns.machine} needs --arg {v.name}=VALUE")
+    listeners = []
+    writer = None
+    if ns.trace:
+        try:
+            writer = TraceWriter(ns.trace)
+        except OSError as e:
+            raise UsageError(f"cannot write the trace {ns.trace}: {e.strerror or e}") from None
+        listeners.append(writer)
+    if not ns.quiet:
+        listeners.append(lambda r: print(timeline_line(r)))
+    host = StubHost(task_time=ns.task_time, rules=rules)
+    try:
+        rt = Runtime(program, host, dt=ns.dt, seed=ns.seed, listeners=listeners,
+                     hysteresis=Hysteresis(ns.min_hold, ns.margin))
+        for name, eargs, t in events:
+            rt.post(name, eargs, at=t)
+        rt.launch(ns.machine, args)
+        watcher = Watcher(ns.files, program) if ns.watch else None
+        n = max(0, round(ns.duration / ns.dt))
+        t0 = None
+        last_explain = ""
+        for _ in range(n):
+            if watcher is not None:
+                res = watcher.poll(rt)
+                if res is not None:
+                    _report_reload(res)
+            if ns.realtime:
+                import time as _time
+
+                t0 = t0 if t0 is not None else _time.monotonic()
+                delay = t0 + rt.tick * ns.dt - _time.monotonic()
+                if delay > 0:
+                    _time.sleep(delay)
+            rt.step()
+            if ns.explain:
+                text = rt.explain() if rt.explanation() else ""
+                body = text.split("\n", 1)[1] if "\n" in text else ""
+                if body and body != last_explain:  # repeated decisions are printed once
+                    print(text)
+                last_explain = body
+    except HptsRuntimeError as e:
+        print(f"hpts: runtime error at t={rt.time if 'rt' in locals() else 0:.2f}s: {e}",
+              file=sys.stderr)
+        return 1
+    finally:
+        if writer is not None:
+            writer.close()
+    if not ns.quiet:
+        print(f"{rt.time:8.2f}s  end ({rt.tick} ticks of {ns.dt:g} s)")
+    return 0
+
+
+def _report_reload(res) -> None:
+    if res.ok:
+        print(f"reload: {', '.join(res.changed)} swapped in")
+        for n in res.notes:
+            print(f"reload:   {n}")
+    else:
+        print(f"reload: {', '.join(res.changed)} has errors; still running the old version",
+              file=sys.stderr)
+        print(res.report, file=sys.stderr)
+
 
 def main(argv: list[str] | None = None) -> int:
-    print("hpts: not built yet")
-    return 2
+    parser = build_parser()
+    try:
+        ns = parser.parse_args(argv)
+        if ns.command is None:
+            parser.print_help()
+            return 2
+        return {"check": cmd_check, "graph": cmd_graph, "run": cmd_run}[ns.command](ns)
+    except UsageError as e:
+        print(f"hpts: error: {e}", file=sys.stderr)
+        return 2
+    except CompileError as e:
+        print(str(e), file=sys.stderr)
+        n = len(e.errors)
+        print(f"{n} error{'s' if n != 1 else ''}", file=sys.stderr)
+        return 1
+    except SystemExit as e:  # --help
+        return int(e.code or 0) if isinstance(e.code, int) else 0
+    except BrokenPipeError:
+        return 0

@@ -254,3 +254,6 @@ class Program:
     machines: dict[str, Machine]
     files: list[str]  # every source file read, the root first
     sources: dict[str, str] = field(default_factory=dict)  # file -> text
+    # added by the front end: the compiler's warnings (hpts.diagnostics.Diagnostic),
+    # e.g. unreachable states; errors never reach a Program (CompileError instead)
+    warnings: list = field(default_factory=list)

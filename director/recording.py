@@ -1,0 +1,379 @@
+"""The run recording: everything that happened, tick by tick, readable back bit for bit.
+
+Format ``director-recording``, version 1 -- a folder::
+
+    recording/
+      header.json          {"format": "director-recording", "version": 1,
+                            "dt": 0.04, "chunk_ticks": 250, "meta": {...}}
+      chunk_000000.npz     ticks [0, 250)
+      chunk_000001.npz     ticks [250, 500)
+      ...
+      footer.json          {"ticks": N, "chunks": K, "complete": true}  (on a clean close)
+
+Each chunk is a NumPy ``.npz`` archive holding, for its n ticks:
+
+- ``tick`` (n,) int64 and ``time`` (n,) float64 (seconds);
+- ``poses`` (n, P, 4, 4) float64 -- the 4x4 poses ``wMo`` (world frame, z up;
+  cameras x right, y down, z forward -- :mod:`director.world`) of cameras,
+  objects and lights, P names in the layout;
+- ``joints_<i>`` (n, nq_i) float64 -- actor i's Pinocchio configuration q;
+- ``eyelids_<i>`` (n, k_i) float64 -- actor i's lids (opening, and any angles);
+- ``signals_<i>`` (n, m_i) float64 -- named numeric series (e.g. a camera's
+  twist or a task's image error) for plots;
+- ``meta`` (n,) str -- one JSON object per tick: ``live_camera``, ``machines``
+  (instance -> active state path), ``resources`` (resource -> holder or null),
+  ``tasks`` (task -> {status, error, ...}), ``events`` (list of {name, args, ...});
+- ``layout`` () str -- JSON: {"poses": [names], "joints": [[actor, nq]],
+  "eyelids": [[actor, k]], "signals": [[name, m]]}; the same in every chunk.
+
+Chunks are written whole to ``*.partial`` then renamed (atomic on POSIX) after
+an fsync, every ``chunk_ticks`` ticks (default 250 = 10 s at 25 Hz): a run
+killed midway leaves a recording readable up to its last complete chunk
+(``footer.json`` missing -> :attr:`Recording.complete` is False).  Floats are
+stored as float64 in the arrays and as ``repr`` in JSON, so a recording reads
+back **bit-exact**; NaN and infinities are refused when writing.
+JSON values come back as JSON types (lists, not tuples or arrays).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import zipfile
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FORMAT = "director-recording"
+VERSION = 1
+
+
+class RecordingError(ValueError):
+    """A recording that cannot be written or read (bad folder, newer format...)."""
+
+
+@dataclass
+class Tick:
+    """The state of a run after one tick (see the module docstring for units)."""
+
+    tick: int
+    time: float
+    poses: dict[str, np.ndarray] = field(default_factory=dict)
+    joints: dict[str, np.ndarray] = field(default_factory=dict)
+    eyelids: dict[str, np.ndarray] = field(default_factory=dict)
+    signals: dict[str, np.ndarray] = field(default_factory=dict)
+    live_camera: str | None = None
+    machines: dict[str, Any] = field(default_factory=dict)
+    resources: dict[str, str | None] = field(default_factory=dict)
+    tasks: dict[str, Any] = field(default_factory=dict)
+    events: list[Any] = field(default_factory=list)
+
+    def meta(self) -> dict[str, Any]:
+        return {"live_camera": self.live_camera, "machines": self.machines,
+                "resources": self.resources, "tasks": self.tasks, "events": self.events}
+
+
+def world_poses(world) -> dict[str, np.ndarray]:
+    """Copies of the poses of every camera, object and light of a
+    :class:`director.world.World` (names are unique across the three)."""
+    out = {}
+    for table in (world.cameras, world.objects, world.lights):
+        for name, thing in table.items():
+            out[name] = np.array(thing.pose, dtype=np.float64)
+    return out
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"cannot record a {type(o).__name__}")
+
+
+def _dumps(obj) -> str:
+    try:
+        return json.dumps(obj, default=_json_default, allow_nan=False, sort_keys=True,
+                          separators=(",", ":"))
+    except ValueError as exc:
+        raise RecordingError(f"cannot record NaN or infinity: {exc}") from None
+
+
+def _write_atomic(path: Path, write) -> None:
+    tmp = path.with_name(path.name + ".partial")
+    with open(tmp, "wb") as f:
+        write(f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _vec(x, what: str) -> np.ndarray:
+    a = np.array(x, dtype=np.float64).reshape(-1)
+    if not np.all(np.isfinite(a)):
+        raise RecordingError(f"{what}: NaN or infinity in a recorded value")
+    return a
+
+
+class RecordingWriter:
+    """Writes ticks to a recording folder in chunks (see the module docstring).
+
+    ``meta`` (JSON-able) goes to the header: story title, seed, run settings.
+    """
+
+    def __init__(self, folder: str | Path, dt: float, meta: Mapping[str, Any] | None = None,
+                 chunk_ticks: int = 250):
+        if not (math.isfinite(dt) and dt > 0):
+            raise RecordingError(f"dt must be a positive number of seconds, got {dt}")
+        if chunk_ticks < 1:
+            raise RecordingError("chunk_ticks must be >= 1")
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        if any(self.folder.glob("chunk_*.npz")) or (self.folder / "header.json").exists():
+            raise RecordingError(f"{self.folder} already holds a recording")
+        self.dt = float(dt)
+        self.chunk_ticks = int(chunk_ticks)
+        self.header = {"format": FORMAT, "version": VERSION, "dt": self.dt,
+                       "chunk_ticks": self.chunk_ticks, "meta": dict(meta or {})}
+        text = _dumps(self.header)
+        _write_atomic(self.folder / "header.json", lambda f: f.write(text.encode()))
+        self._layout: dict[str, Any] | None = None
+        self._buf: list[Tick] = []
+        self._chunks = 0
+        self._ticks = 0
+        self._last_tick: int | None = None
+        self.closed = False
+
+    def _layout_of(self, t: Tick) -> dict[str, Any]:
+        return {"poses": list(t.poses),
+                "joints": [[k, int(np.size(v))] for k, v in t.joints.items()],
+                "eyelids": [[k, int(np.size(v))] for k, v in t.eyelids.items()],
+                "signals": [[k, int(np.size(v))] for k, v in t.signals.items()]}
+
+    def append(self, t: Tick) -> None:
+        """Record one tick; ticks must be increasing; the channels (pose names,
+        actors and their sizes, signals) must be those of the first tick."""
+        if self.closed:
+            raise RecordingError("the recording is closed")
+        if self._last_tick is not None and t.tick <= self._last_tick:
+            raise RecordingError(f"tick {t.tick} recorded after tick {self._last_tick}")
+        if not math.isfinite(t.time):
+            raise RecordingError(f"tick {t.tick}: time is not finite")
+        lay = self._layout_of(t)
+        if self._layout is None:
+            self._layout = lay
+        elif lay != self._layout:
+            raise RecordingError(f"tick {t.tick}: channels changed during the run "
+                                 f"({lay} instead of {self._layout})")
+        for name, m in t.poses.items():
+            if np.shape(m) != (4, 4):
+                raise RecordingError(f"tick {t.tick}: pose of {name!r} is not 4x4")
+            _vec(m, f"pose of {name!r}")
+        _dumps(t.meta())  # refuse unrecordable meta now, not at flush time
+        self._buf.append(t)
+        self._last_tick = t.tick
+        if len(self._buf) >= self.chunk_ticks:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the buffered ticks as the next chunk (nothing if empty)."""
+        if not self._buf:
+            return
+        buf, lay = self._buf, self._layout
+        arrays: dict[str, np.ndarray] = {
+            "tick": np.array([t.tick for t in buf], dtype=np.int64),
+            "time": np.array([t.time for t in buf], dtype=np.float64),
+            "poses": np.array([[t.poses[n] for n in lay["poses"]] for t in buf],
+                              dtype=np.float64).reshape(len(buf), len(lay["poses"]), 4, 4),
+            "meta": np.array([_dumps(t.meta()) for t in buf]),
+            "layout": np.array(_dumps(lay)),
+        }
+        for key in ("joints", "eyelids", "signals"):
+            for i, (name, size) in enumerate(lay[key]):
+                arrays[f"{key}_{i}"] = np.array(
+                    [_vec(getattr(t, key)[name], f"{key} of {name!r}") for t in buf],
+                    dtype=np.float64).reshape(len(buf), size)
+        path = self.folder / f"chunk_{self._chunks:06d}.npz"
+        _write_atomic(path, lambda f: np.savez(f, **arrays))
+        self._chunks += 1
+        self._ticks += len(buf)
+        self._buf = []
+
+    def close(self) -> None:
+        """Flush and write the footer (the mark of a complete recording)."""
+        if self.closed:
+            return
+        self.flush()
+        text = _dumps({"ticks": self._ticks, "chunks": self._chunks, "complete": True})
+        _write_atomic(self.folder / "footer.json", lambda f: f.write(text.encode()))
+        self.closed = True
+
+    def __enter__(self) -> RecordingWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if exc[0] is None:
+            self.close()
+        else:  # keep what was recorded; no footer: the run did not finish
+            self.flush()
+
+
+class Recording:
+    """A recording read back (all chunks up to the first missing or damaged one)."""
+
+    def __init__(self, folder: Path, header: dict, layout: dict | None, arrays: dict,
+                 meta: list[str], complete: bool, warnings: list[str]):
+        self.folder = folder
+        self.header = header
+        self.dt: float = header["dt"]
+        self.meta: dict = header.get("meta", {})
+        self.layout = layout or {"poses": [], "joints": [], "eyelids": [], "signals": []}
+        self._a = arrays
+        self._meta_text = meta
+        self._meta_cache: dict[int, dict] = {}
+        self.complete = complete
+        self.warnings = warnings
+
+    # -- opening ------------------------------------------------------------
+    @classmethod
+    def open(cls, folder: str | Path) -> Recording:
+        folder = Path(folder)
+        try:
+            header = json.loads((folder / "header.json").read_text())
+        except FileNotFoundError:
+            raise RecordingError(f"{folder}: no recording here (header.json missing)") from None
+        except (OSError, ValueError) as exc:
+            raise RecordingError(f"{folder}/header.json: unreadable ({exc})") from None
+        if header.get("format") != FORMAT:
+            raise RecordingError(f"{folder}: not a {FORMAT} folder")
+        if not isinstance(header.get("version"), int) or header["version"] > VERSION:
+            raise RecordingError(f"{folder}: recording format version {header.get('version')} "
+                                 f"is newer than this reader ({VERSION})")
+        warnings: list[str] = []
+        parts: dict[str, list[np.ndarray]] = {}
+        meta: list[str] = []
+        layout = None
+        k = 0
+        while True:
+            path = folder / f"chunk_{k:06d}.npz"
+            if not path.exists():
+                break
+            try:
+                with np.load(path, allow_pickle=False) as z:
+                    data = {n: z[n] for n in z.files}
+                lay = json.loads(str(data.pop("layout")))
+            except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as exc:
+                warnings.append(f"{path.name}: damaged ({exc}); read up to the chunk before")
+                break
+            if layout is None:
+                layout = lay
+            elif lay != layout:
+                warnings.append(f"{path.name}: channels differ from the first chunk; "
+                                f"read up to the chunk before")
+                break
+            meta.extend(str(s) for s in data.pop("meta"))
+            for n, a in data.items():
+                parts.setdefault(n, []).append(a)
+            k += 1
+        later = sorted(p.name for p in folder.glob("chunk_*.npz")
+                       if int(p.stem.split("_")[1]) > k)
+        if later:
+            warnings.append(f"chunk {k:06d} missing: {len(later)} later chunk(s) ignored")
+        arrays = {n: np.concatenate(v) for n, v in parts.items()}
+        footer = folder / "footer.json"
+        complete = False
+        if footer.exists():
+            try:
+                f = json.loads(footer.read_text())
+                complete = bool(f.get("complete")) and f.get("ticks") == len(meta)
+            except (OSError, ValueError):
+                pass
+        if not complete:
+            warnings.append("the run did not finish: recording read up to its last chunk")
+        return cls(folder, header, layout, arrays, meta, complete, warnings)
+
+    # -- access -------------------------------------------------------------
+    def __len__(self) -> int:
+        return len(self._meta_text)
+
+    @property
+    def ticks(self) -> np.ndarray:
+        return self._a.get("tick", np.zeros(0, dtype=np.int64))
+
+    @property
+    def times(self) -> np.ndarray:
+        return self._a.get("time", np.zeros(0))
+
+    @property
+    def pose_names(self) -> list[str]:
+        return list(self.layout["poses"])
+
+    @property
+    def actors(self) -> list[str]:
+        return [n for n, _ in self.layout["joints"]]
+
+    @property
+    def signal_names(self) -> list[str]:
+        return [n for n, _ in self.layout["signals"]]
+
+    def pose(self, name: str) -> np.ndarray:
+        """(n, 4, 4) poses of a camera, object or light over the run."""
+        try:
+            i = self.layout["poses"].index(name)
+        except ValueError:
+            raise RecordingError(f"nothing named {name!r} was recorded"
+                                 f"; recorded: {', '.join(self.pose_names)}") from None
+        return self._a["poses"][:, i]
+
+    def _channel(self, key: str, name: str) -> np.ndarray:
+        names = [n for n, _ in self.layout[key]]
+        if name not in names:
+            raise RecordingError(f"no {key} recorded for {name!r}; recorded: {', '.join(names)}")
+        return self._a[f"{key}_{names.index(name)}"]
+
+    def joints(self, actor: str) -> np.ndarray:
+        """(n, nq) joint configurations of an actor."""
+        return self._channel("joints", actor)
+
+    def eyelids(self, actor: str) -> np.ndarray:
+        return self._channel("eyelids", actor)
+
+    def signal(self, name: str) -> np.ndarray:
+        return self._channel("signals", name)
+
+    def meta_at(self, i: int) -> dict[str, Any]:
+        if i not in self._meta_cache:
+            self._meta_cache[i] = json.loads(self._meta_text[i])
+        return self._meta_cache[i]
+
+    def live_cameras(self) -> list[str | None]:
+        return [self.meta_at(i)["live_camera"] for i in range(len(self))]
+
+    def __getitem__(self, i: int) -> Tick:
+        n = len(self)
+        if i < 0:
+            i += n
+        if not 0 <= i < n:
+            raise IndexError(i)
+        m = self.meta_at(i)
+        lay = self.layout
+        t = Tick(int(self.ticks[i]), float(self.times[i]),
+                 poses={name: self._a["poses"][i, k] for k, name in enumerate(lay["poses"])},
+                 live_camera=m["live_camera"], machines=m["machines"],
+                 resources=m["resources"], tasks=m["tasks"], events=m["events"])
+        for key in ("joints", "eyelids", "signals"):
+            setattr(t, key, {name: self._a[f"{key}_{k}"][i]
+                             for k, (name, _) in enumerate(lay[key])})
+        return t
+
+    def __iter__(self) -> Iterator[Tick]:
+        for i in range(len(self)):
+            yield self[i]
+
+    def index_at(self, time: float) -> int:
+        """Index of the last tick at or before ``time`` (0 before the first)."""
+        return max(0, int(np.searchsorted(self.times, time, side="right")) - 1)

@@ -1,0 +1,142 @@
+"""Writing frames: MP4 (H.264 through imageio-ffmpeg), animated GIF, or PNG frames.
+
+:func:`open_video` picks the writer from the output name -- ``film.mp4``,
+``film.gif``, or a folder name without suffix (``frames/`` -> ``frame_00000.png``,
+...) -- and streams frames (H x W x 3 uint8, all the same size) without holding
+the film in memory.  MP4 needs even sizes (yuv420p): odd frames are padded by
+one black row/column.  ``fps`` is frames per second of the output.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+
+VIDEO_SUFFIXES = (".mp4", ".gif")
+
+
+class VideoError(ValueError):
+    """Bad output name, bad frame, or the encoder failed."""
+
+
+def _check_frame(frame, size: tuple[int, int] | None) -> np.ndarray:
+    a = np.asarray(frame)
+    if a.ndim != 3 or a.shape[2] not in (3, 4) or a.dtype != np.uint8:
+        raise VideoError(f"a frame must be an H x W x 3 uint8 image, got {a.dtype} {a.shape}")
+    a = np.ascontiguousarray(a[:, :, :3])
+    if size is not None and a.shape[:2] != size:
+        raise VideoError(f"frame size {a.shape[1]}x{a.shape[0]} differs from the first "
+                         f"frame's {size[1]}x{size[0]}")
+    return a
+
+
+class FrameWriter:
+    """Streams frames to ``path`` (see the module docstring); a context manager."""
+
+    def __init__(self, path: str | Path, fps: float = 25.0, quality: int = 7):
+        self.path = Path(path)
+        if not fps > 0:
+            raise VideoError(f"fps must be positive, got {fps}")
+        self.fps = float(fps)
+        self.quality = quality
+        self.kind = self.path.suffix.lower() if self.path.suffix else "png"
+        if self.kind not in (*VIDEO_SUFFIXES, "png"):
+            raise VideoError(f"{self.path}: write .mp4, .gif, or a folder for PNG frames")
+        self.count = 0
+        self._size: tuple[int, int] | None = None
+        self._mp4 = None
+        self._gif: list = []
+        if self.kind == "png":
+            self.path.mkdir(parents=True, exist_ok=True)
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+
+    def append(self, frame) -> None:
+        a = _check_frame(frame, self._size)
+        self._size = a.shape[:2]
+        if self.kind == ".mp4":
+            self._append_mp4(a)
+        elif self.kind == ".gif":
+            from PIL import Image
+
+            self._gif.append(Image.fromarray(a).quantize(colors=255, method=Image.MEDIANCUT,
+                                                         dither=Image.Dither.NONE))
+        else:
+            from PIL import Image
+
+            Image.fromarray(a).save(self.path / f"frame_{self.count:05d}.png")
+        self.count += 1
+
+    def _append_mp4(self, a: np.ndarray) -> None:
+        h, w = a.shape[:2]
+        ph, pw = h + h % 2, w + w % 2
+        if (ph, pw) != (h, w):
+            a = np.pad(a, ((0, ph - h), (0, pw - w), (0, 0)))
+        if self._mp4 is None:
+            import imageio_ffmpeg
+
+            self._mp4 = imageio_ffmpeg.write_frames(
+                str(self.path), (pw, ph), fps=self.fps, codec="libx264", pix_fmt_in="rgb24",
+                pix_fmt_out="yuv420p", quality=self.quality, macro_block_size=1,
+                ffmpeg_log_level="error")
+            self._mp4.send(None)
+        self._mp4.send(np.ascontiguousarray(a))
+
+    def close(self) -> None:
+        if self._mp4 is not None:
+            self._mp4.close()
+            self._mp4 = None
+        if self._gif:
+            first, rest = self._gif[0], self._gif[1:]
+            first.save(self.path, save_all=True, append_images=rest, loop=0,
+                       duration=int(round(1000 / self.fps)), optimize=False, disposal=1)
+            self._gif = []
+
+    def __enter__(self) -> FrameWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def open_video(path: str | Path, fps: float = 25.0) -> FrameWriter:
+    return FrameWriter(path, fps)
+
+
+def write_video(path: str | Path, frames: Iterable, fps: float = 25.0) -> int:
+    """Write all ``frames`` to ``path``; returns the number of frames written."""
+    with FrameWriter(path, fps) as w:
+        for f in frames:
+            w.append(f)
+    if w.count == 0:
+        raise VideoError(f"{path}: no frames to write")
+    return w.count
+
+
+def read_video(path: str | Path) -> list[np.ndarray]:
+    """Frames of an MP4/GIF file or a PNG folder (for checks and tests)."""
+    path = Path(path)
+    if path.is_dir():
+        from PIL import Image
+
+        return [np.asarray(Image.open(p).convert("RGB"))
+                for p in sorted(path.glob("frame_*.png"))]
+    if path.suffix.lower() == ".gif":
+        from PIL import Image, ImageSequence
+
+        with Image.open(path) as im:  # Pillow merges identical frames: expand them back
+            frames = [(np.asarray(f.convert("RGB")), f.info.get("duration", 0) or 0)
+                      for f in ImageSequence.Iterator(im)]
+        base = min((d for _, d in frames if d > 0), default=0)
+        out = []
+        for a, d in frames:
+            out.extend([a] * (max(1, int(round(d / base))) if base else 1))
+        return out
+    import imageio_ffmpeg
+
+    gen = imageio_ffmpeg.read_frames(str(path))
+    meta = next(gen)
+    w, h = meta["size"]
+    return [np.frombuffer(b, dtype=np.uint8).reshape(h, w, 3).copy() for b in gen]

@@ -1,0 +1,90 @@
+"""Diagnostics: what the front end says about a behaviour file.
+
+A :class:`Diagnostic` is one finding (an error or a warning) at a :class:`Loc`.
+Its text form is the one compilers have taught every programmer to read::
+
+    room.hpts:12:9: expected a state name or 'resume' after '->'
+            ->
+              ^
+
+that is ``file:line:col: message``, then the source line, then a caret under
+the column (tabs in the line are kept in the caret's padding so the caret
+lines up in any terminal).  Warnings read ``file:line:col: warning: message``.
+
+:class:`CompileError` carries every diagnostic of a compilation (the compiler
+collects them all before raising) and prints them, sorted by place.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+from hpts.model import Loc
+
+ERROR = "error"
+WARNING = "warning"
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One finding of the front end: where, what, how bad."""
+
+    loc: Loc
+    message: str
+    severity: str = ERROR  # ERROR | WARNING
+
+    @property
+    def is_error(self) -> bool:
+        return self.severity == ERROR
+
+    def headline(self) -> str:
+        """``file:line:col: message`` (``warning:`` before the message of a warning)."""
+        tag = "" if self.is_error else "warning: "
+        return f"{self.loc}: {tag}{self.message}"
+
+    def format(self, sources: Mapping[str, str] | None = None) -> str:
+        """The headline, then the source line and a caret when the text is known."""
+        text = (sources or {}).get(self.loc.file)
+        if text is None:
+            return self.headline()
+        lines = text.splitlines()
+        if not 1 <= self.loc.line <= len(lines):
+            return self.headline()
+        line = lines[self.loc.line - 1]
+        col = max(1, min(self.loc.col, len(line) + 1))
+        pad = "".join("\t" if ch == "\t" else " " for ch in line[: col - 1])
+        return f"{self.headline()}\n    {line}\n    {pad}^"
+
+
+def sort_key(d: Diagnostic) -> tuple:
+    return (d.loc.file, d.loc.line, d.loc.col, d.severity != ERROR, d.message)
+
+
+def format_all(diagnostics: Iterable[Diagnostic], sources: Mapping[str, str] | None = None) -> str:
+    """Every diagnostic, sorted by file and position, one block each."""
+    return "\n".join(d.format(sources) for d in sorted(diagnostics, key=sort_key))
+
+
+class CompileError(Exception):
+    """A behaviour program that cannot be compiled: ``.diagnostics`` lists every
+    error (and the warnings found on the way); ``str()`` is the full report."""
+
+    def __init__(
+        self, diagnostics: list[Diagnostic], sources: Mapping[str, str] | None = None
+    ) -> None:
+        self.diagnostics = sorted(diagnostics, key=sort_key)
+        self.sources = dict(sources or {})
+        super().__init__(format_all(self.diagnostics, self.sources))
+
+    @property
+    def errors(self) -> list[Diagnostic]:
+        return [d for d in self.diagnostics if d.is_error]
+
+    @property
+    def warnings(self) -> list[Diagnostic]:
+        return [d for d in self.diagnostics if not d.is_error]
+
+    def messages(self) -> list[str]:
+        """The headlines (``file:line:col: message``), sorted."""
+        return [d.headline() for d in self.diagnostics]

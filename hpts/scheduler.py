@@ -1,0 +1,207 @@
+"""The resource scheduler, after Lamarche & Donikian (2002).
+
+Exclusive resources are semaphores attached to states: a machine holds the
+union of the ``uses`` of its active states.  Every tick each machine taking part
+in a resource decision (a *participant*) offers **options**:
+
+* ``go``: fire some of its fireable transitions (at most one per region);
+  weight ``priority x preference`` (summed over the transitions fired), holding
+  afterwards the resources of its new configuration;
+* ``stay``: weight 0, keep what it holds;
+* ``preempt``: a forced transition to its adaptation state that releases the
+  contested resources; weight ``-(priority + margin)``.  Only offered when the
+  machine is interruptible, has an adaptation state for them and has held them
+  for at least the hysteresis ``min_hold``.
+
+So a stronger request ``Q`` takes a resource from a holder ``H`` exactly when
+``priority(Q) x preference > priority(H) + margin`` (the margin is the
+hysteresis that keeps close competitors from flickering).
+
+The scheduler picks one option per participant maximising the total weight
+under two constraints: (1) no resource is held by two participants after the
+tick; (2) **admission** (deadlock avoidance): a ``go`` option's whole
+*inherited* set -- the resources of the target and of every resource-using
+successor -- must be obtainable: each such resource is either free or held by a
+weaker participant that could be made to yield it.
+
+Search: participants are split into connected components (linked by the
+resources their options hold or inherit).  A component whose option product is
+at most :data:`EXACT_LIMIT` is searched exactly (depth-first, branch and bound);
+a bigger one greedily, strongest option first.  Ties are broken
+deterministically: participants in launch order, each one's options in the
+order given (transitions by weight, then source order; then stay; then
+preempt) -- the first best combination found wins.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+EXACT_LIMIT = 4096
+
+
+@dataclass(slots=True)
+class Option:
+    kind: str  # "go" | "stay" | "preempt"
+    weight: float
+    holds: frozenset
+    admit: frozenset = frozenset()  # inherited resources that must be obtainable
+    moves: list = field(default_factory=list)  # runtime payload
+    label: str = ""
+
+
+@dataclass(slots=True)
+class Participant:
+    key: object  # runtime payload (the machine instance)
+    name: str
+    order: int  # launch order (tie-break)
+    priority: float
+    options: list[Option]
+    yieldable: frozenset = frozenset()  # resources its preempt option releases
+
+
+def components(parts: list[Participant]) -> list[list[int]]:
+    """Indices of participants grouped by shared resources (union-find)."""
+    parent = list(range(len(parts)))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    owner: dict[str, int] = {}
+    for i, p in enumerate(parts):
+        for o in p.options:
+            for r in o.holds | o.admit:
+                j = owner.setdefault(r, i)
+                if j != i:
+                    a, b = find(i), find(j)
+                    if a != b:
+                        parent[max(a, b)] = min(a, b)
+    groups: dict[int, list[int]] = {}
+    for i in range(len(parts)):
+        groups.setdefault(find(i), []).append(i)
+    return [sorted(g) for g in sorted(groups.values(), key=min)]
+
+
+def _admissible(parts: list[Participant], idx: list[int], choice: dict[int, int],
+                margin: float) -> bool:
+    holder: dict[str, int] = {}
+    for i in idx:
+        for r in parts[i].options[choice[i]].holds:
+            holder[r] = i
+    for i in idx:
+        o = parts[i].options[choice[i]]
+        if o.kind != "go":
+            continue
+        for r in o.admit:
+            j = holder.get(r)
+            if j is None or j == i:
+                continue
+            pj = parts[j]
+            if r not in pj.yieldable or not pj.priority + margin < parts[i].priority:
+                return False
+    return True
+
+
+def solve_component(parts: list[Participant], idx: list[int], margin: float) -> tuple[
+        dict[int, int], bool]:
+    """Best option per participant of one component; ``(choice, exact)``."""
+    size = 1
+    for i in idx:
+        size *= max(1, len(parts[i].options))
+        if size > EXACT_LIMIT:
+            return _greedy(parts, idx, margin), False
+    return _exact(parts, idx, margin), True
+
+
+def _exact(parts: list[Participant], idx: list[int], margin: float) -> dict[int, int]:
+    n = len(idx)
+    best_w = [max(o.weight for o in parts[i].options) for i in idx]
+    suffix = [0.0] * (n + 1)
+    for k in range(n - 1, -1, -1):
+        suffix[k] = suffix[k + 1] + best_w[k]
+    best: list = [None, -float("inf")]
+    choice: dict[int, int] = {}
+    used: dict[str, int] = {}
+
+    def dfs(k: int, total: float) -> None:
+        if total + suffix[k] <= best[1]:
+            return
+        if k == n:
+            if _admissible(parts, idx, choice, margin):
+                best[0], best[1] = dict(choice), total
+            return
+        i = idx[k]
+        for oi, o in enumerate(parts[i].options):
+            if any(r in used for r in o.holds):
+                continue
+            for r in o.holds:
+                used[r] = i
+            choice[i] = oi
+            dfs(k + 1, total + o.weight)
+            for r in o.holds:
+                del used[r]
+        choice.pop(i, None)
+
+    dfs(0, 0.0)
+    if best[0] is None:  # cannot happen (stay options are compatible); be safe
+        return _greedy(parts, idx, margin)
+    return best[0]
+
+
+def _greedy(parts: list[Participant], idx: list[int], margin: float) -> dict[int, int]:
+    order = sorted(idx, key=lambda i: (-max(o.weight for o in parts[i].options), parts[i].order))
+    current: dict[str, int] = {}  # resources held now (their stay option)
+    for i in idx:
+        for o in parts[i].options:
+            if o.kind == "stay":
+                for r in o.holds:
+                    current[r] = i
+    used: dict[str, int] = {}
+    forbid: dict[int, set] = {i: set() for i in idx}
+    choice: dict[int, int] = {}
+    for i in order:
+        p = parts[i]
+        for oi, o in enumerate(p.options):
+            if any(r in used or r in forbid[i] for r in o.holds):
+                continue
+            ok = True
+            takes: list[tuple[int, str]] = []
+            for r in o.holds | (o.admit if o.kind == "go" else frozenset()):
+                j = current.get(r)
+                if j is None or j == i:
+                    continue
+                pj = parts[j]
+                if j in choice:
+                    if r in pj.options[choice[j]].holds:
+                        ok = False
+                        break
+                    continue
+                if r in o.holds:
+                    if not (r in pj.yieldable and o.weight > pj.priority + margin):
+                        ok = False
+                        break
+                    takes.append((j, r))
+                elif not (r in pj.yieldable and pj.priority + margin < p.priority):
+                    ok = False
+                    break
+            if not ok:
+                continue
+            for j, r in takes:
+                forbid[j].add(r)
+            for r in o.holds:
+                used[r] = i
+            choice[i] = oi
+            break
+        else:  # nothing fits: stay if possible, else preempt
+            for oi, o in enumerate(p.options):
+                if o.kind in ("stay", "preempt") and not any(r in used for r in o.holds):
+                    choice[i] = oi
+                    for r in o.holds:
+                        used[r] = i
+                    break
+            else:
+                choice[i] = len(p.options) - 1
+    return choice

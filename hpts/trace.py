@@ -1,0 +1,121 @@
+"""Run traces: one JSON object per line, byte-identical for the same seed.
+
+Record kinds (every record has ``"t"``, seconds, rounded to :data:`DIGITS`):
+
+* state change ``{"t": 1.24, "machine": "Room#2", "from": "Observe",
+  "to": "Pause", "why": "preempted: viewpoint taken by Dialogue#3 (2.0 > 1.0)"}``
+  -- plus ``"path"`` (``"Room#2/Shoot.Left"``: machine, composite state and
+  region) when the change happens inside a region of a composite state;
+* resource change ``{"t": ..., "resource": "viewpoint", "holder": "Dialogue#3"}``
+  (``null`` when released);
+* event ``{"t": ..., "event": "dialogue_start", "args": [...]}``;
+* launch ``{"t": ..., "launch": "Dialogue#3", "machine_type": "Dialogue",
+  "parent": "Director#1" | null}``, stop ``{"t": ..., "stop": "Dialogue#3"}``.
+
+Machine names are ``Name#k`` with ``k`` the launch counter of the run (unique
+and stable).  Floats are rounded to 6 decimals everywhere in a record, keys
+keep their insertion order, so two runs with the same inputs and seed write the
+same bytes.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO
+
+DIGITS = 6
+
+
+def clean(value: object) -> object:
+    """Round floats (recursively) and turn runtime values into JSON-able text."""
+    if isinstance(value, float):
+        r = round(value, DIGITS)
+        return 0.0 if r == 0 else r
+    if isinstance(value, (bool, int, str)) or value is None:
+        return value
+    if isinstance(value, (list, tuple)):
+        return [clean(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): clean(v) for k, v in value.items()}
+    try:
+        return {str(k): clean(v) for k, v in dict(value).items()}  # Record
+    except (TypeError, ValueError):
+        return repr(value)
+
+
+def dumps(record: dict) -> str:
+    return json.dumps(clean(record), separators=(", ", ": "), ensure_ascii=False)
+
+
+class TraceWriter:
+    """A record listener writing JSON lines to a file (parent folder created)."""
+
+    def __init__(self, target: str | Path | IO[str]):
+        if isinstance(target, (str, Path)):
+            p = Path(target)
+            p.parent.mkdir(parents=True, exist_ok=True)
+            self._fh: IO[str] = p.open("w", encoding="utf-8", newline="\n")
+            self._own = True
+        else:
+            self._fh, self._own = target, False
+
+    def __call__(self, record: dict) -> None:
+        self._fh.write(dumps(record) + "\n")
+
+    def close(self) -> None:
+        if self._own:
+            self._fh.close()
+        else:
+            self._fh.flush()
+
+
+class TraceMemory:
+    """A record listener keeping the (cleaned) records in a list."""
+
+    def __init__(self) -> None:
+        self.records: list[dict] = []
+
+    def __call__(self, record: dict) -> None:
+        self.records.append(clean(record))
+
+    def states(self, machine: str | None = None) -> list[dict]:
+        return [r for r in self.records if "to" in r and (machine is None or
+                                                           r["machine"] == machine)]
+
+    def holders(self, resource: str) -> list[tuple[float, str | None]]:
+        return [(r["t"], r["holder"]) for r in self.records if r.get("resource") == resource]
+
+
+def read_trace(path: str | Path) -> list[dict]:
+    with open(path, encoding="utf-8") as fh:
+        return [json.loads(line) for line in fh if line.strip()]
+
+
+def timeline_line(r: dict) -> str:
+    """One human-readable line of the timeline printed by ``hpts run``."""
+    t = f"{r['t']:8.2f}s"
+    if "to" in r:
+        where = r.get("path", r["machine"])
+        why = f"  ({r['why']})" if r.get("why") else ""
+        if r["from"] is None:
+            return f"{t}  {where}: enter {r['to']}{why}"
+        return f"{t}  {where}: {r['from']} -> {r['to']}{why}"
+    if "resource" in r:
+        h = r["holder"]
+        return f"{t}  [{r['resource']}] " + (f"held by {h}" if h else "released")
+    if "event" in r:
+        args = f"({', '.join(json.dumps(a) for a in r['args'])})" if r.get("args") else ""
+        return f"{t}  event {r['event']}{args}"
+    if "launch" in r:
+        par = f" by {r['parent']}" if r.get("parent") else ""
+        return f"{t}  launch {r['launch']}{par}"
+    if "stop" in r:
+        return f"{t}  stop {r['stop']}"
+    if "reload" in r:
+        return f"{t}  reload: {r['reload']}"
+    return f"{t}  {dumps(r)}"
+
+
+Listener = Callable[[dict], None]

@@ -1,0 +1,644 @@
+"""Visual features: exact values and interaction matrices from 3D geometry (thesis §2.2, Annex B).
+
+One class per feature, as ViSP's ``vpFeature*``: each is built from a 3D primitive
+given in an object (world) frame and evaluated for a camera pose ``cMo`` (the
+object frame in the camera frame, 4×4).  It gives
+
+* ``value(cMo)`` — the feature vector ``s`` (k,), in normalised image coordinates;
+* ``interaction(cMo)`` — the interaction matrix ``L`` (k, 6) with ``ṡ = L T_c``,
+  ``T_c = (v, ω)`` the camera twist expressed in the camera frame (the
+  convention of :mod:`servo.se3`: the camera moves by ``exp_se3(T_c, dt)``, so
+  ``value(exp_se3(−T_c, dt) @ cMo) ≈ value(cMo) + L T_c dt``, checked in the tests);
+* ``dsdt_object(cMo, v_obj)`` — ``(∂s/∂t)`` due to the known motion of the target
+  (thesis §2.2.4.2): ``−L v_obj`` with ``v_obj`` the object's twist expressed in
+  the camera frame at the camera's origin (see :func:`object_twist_in_camera`);
+* ``in_front(cMo)``, ``depth(cMo)``, ``degeneracy(cMo)`` (a reason string when
+  the feature is undefined at this pose, else ``None``) and ``image_points(cMo)``
+  (the image points used to test the field of view).
+
+Camera frame x right, y down, z forward; image point ``x = X/Z, y = Y/Z``.
+Values never contain NaN: at a degenerate pose (depth ≤ 0, line through the
+optical centre, coincident segment ends…) they stay finite and ``degeneracy``
+says why, so that the task reports IMPOSSIBLE.
+
+Conventions (ViSP's):
+
+* line ``(ρ, θ)`` with ``x cos θ + y sin θ − ρ = 0``, θ = atan2 ∈ (−π, π], ρ signed;
+* sphere and circle project to ellipses ``s = (xc, yc, n20, n11, n02)`` with
+  ``n_ij = μ_ij / area`` (centred second-order moments over the area, so a disc of
+  radius r has n20 = n02 = r²/4);
+* segment ``s = (xc, yc, l, α)``: midpoint of the two image points, image length,
+  orientation ``α = atan2(y1 − y2, x1 − x2)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .se3 import skew
+
+__all__ = [
+    "Feature",
+    "Point",
+    "Points",
+    "Line",
+    "Sphere",
+    "Circle",
+    "Segment",
+    "Stack",
+    "object_twist_in_camera",
+    "point_interaction",
+    "wrap_angle",
+]
+
+MIN_DEPTH = 1e-6  # m: below this a point is "on or behind the image plane"
+_TINY = 1e-12
+
+
+def wrap_angle(a):
+    """Wrap angles to (−π, π]."""
+    return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi)
+
+
+def _safe_depth(Z):
+    """Depth with |Z| ≥ MIN_DEPTH (sign kept, 0 → +): divisions stay finite."""
+    Z = np.asarray(Z, dtype=float)
+    return np.where(Z >= 0.0, np.maximum(Z, MIN_DEPTH), np.minimum(Z, -MIN_DEPTH))
+
+
+def _as_pose(cMo) -> np.ndarray:
+    M = np.asarray(cMo, dtype=float)
+    if M.shape != (4, 4):
+        raise ValueError(f"cMo must be a 4x4 homogeneous matrix, got shape {M.shape}")
+    return M
+
+
+def _vec3(x, what: str) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} must be 3 finite numbers, got {x!r}")
+    return a
+
+
+def object_twist_in_camera(cMw, velocity, angular=(0.0, 0.0, 0.0), point=(0.0, 0.0, 0.0)):
+    """Twist of a moving target, expressed in the camera frame at the camera's origin.
+
+    ``velocity`` (m/s) is the world-frame velocity of the target's material point
+    ``point`` (world coordinates), ``angular`` (rad/s) its world-frame angular
+    velocity.  The result ``(v, ω)`` is what :meth:`Feature.dsdt_object` expects:
+    a point P of the target (camera coordinates) moves as ``Ṗ = v + ω × P``.
+    """
+    cMw = _as_pose(cMw)
+    R = cMw[:3, :3]
+    w_c = R @ np.asarray(angular, dtype=float)
+    p_c = R @ np.asarray(point, dtype=float) + cMw[:3, 3]
+    v_c = R @ np.asarray(velocity, dtype=float) - np.cross(w_c, p_c)
+    return np.concatenate([v_c, w_c])
+
+
+class Feature:
+    """A visual feature: ``value`` s (k,) and interaction matrix L (k, 6), ṡ = L T_c."""
+
+    size: int = 0
+    #: indices of the components that are angles (their errors are wrapped to (−π, π])
+    angular: tuple[int, ...] = ()
+
+    def value(self, cMo) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def interaction(self, cMo) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def value_and_interaction(self, cMo) -> tuple[np.ndarray, np.ndarray]:
+        return self.value(cMo), self.interaction(cMo)
+
+    def evaluate(self, cMo):
+        """Everything a control step needs, at once: ``(s, L, degeneracy, image_points)``.
+
+        Subclasses override it to share the work (the servo calls it once per step)."""
+        s, L = self.value_and_interaction(cMo)
+        return s, L, self.degeneracy(cMo), self.image_points(cMo)
+
+    def error(self, s, s_star) -> np.ndarray:
+        """e = s − s*, angular components wrapped to (−π, π]."""
+        e = np.asarray(s, dtype=float) - s_star
+        if self.angular:
+            idx = list(self.angular)
+            e[idx] = wrap_angle(e[idx])
+        return e
+
+    def dsdt_object(self, cMo, v_obj) -> np.ndarray:
+        """(∂s/∂t) due to the target's own twist ``v_obj`` (camera frame, at the camera
+        origin): relative motion is camera twist minus object twist, so ṡ = L (T_c − v_obj)
+        and the object part is ``−L v_obj`` (thesis §2.2.4.2)."""
+        v = np.asarray(v_obj, dtype=float).reshape(6)
+        return -self.interaction(cMo) @ v
+
+    def in_front(self, cMo) -> bool:
+        return True
+
+    def depth(self, cMo) -> float | None:
+        return None
+
+    def degeneracy(self, cMo) -> str | None:
+        """Why the feature is undefined at this pose (None when it is fine)."""
+        return None
+
+    def image_points(self, cMo) -> np.ndarray:
+        """Image points (m, 2) that must stay in the field of view (may be empty)."""
+        return np.zeros((0, 2))
+
+
+# --------------------------------------------------------------------------- points
+def point_interaction(x, y, Z) -> np.ndarray:
+    """Interaction matrix of image points, thesis eq 2.6 (ViSP ``vpFeaturePoint``).
+
+    ``L = [[−1/Z, 0, x/Z, xy, −(1+x²), y], [0, −1/Z, y/Z, 1+y², −xy, −x]]`` per point,
+    stacked (2n, 6) in the order x1, y1, x2, y2, …
+    """
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    y = np.atleast_1d(np.asarray(y, dtype=float))
+    iz = 1.0 / _safe_depth(np.atleast_1d(Z))
+    n = x.shape[0]
+    L = np.zeros((n, 2, 6))
+    L[:, 0, 0] = -iz
+    L[:, 0, 2] = x * iz
+    L[:, 0, 3] = x * y
+    L[:, 0, 4] = -(1.0 + x * x)
+    L[:, 0, 5] = y
+    L[:, 1, 1] = -iz
+    L[:, 1, 2] = y * iz
+    L[:, 1, 3] = 1.0 + y * y
+    L[:, 1, 4] = -L[:, 0, 3]
+    L[:, 1, 5] = -x
+    return L.reshape(2 * n, 6)
+
+
+def _point_monomials_to_rows() -> np.ndarray:
+    """Constant (12, 12) matrix C with [L_x | L_y] = q C for the 12 monomials
+    q = (x, y, 1) ⊗ (x, y, 1, 1/Z) of one point: eq 2.6 as a single matrix product."""
+    C = np.zeros((12, 12))
+    X, Y, O, IZ = 0, 1, 2, 3
+
+    def m(i, j):
+        return 4 * i + j
+
+    # row x: [−1/Z, 0, x/Z, xy, −(1 + x²), y]
+    C[m(O, IZ), 0] = -1
+    C[m(X, IZ), 2] = 1
+    C[m(X, Y), 3] = 1
+    C[m(O, O), 4] = -1
+    C[m(X, X), 4] = -1
+    C[m(Y, O), 5] = 1
+    # row y: [0, −1/Z, y/Z, 1 + y², −xy, −x]
+    C[m(O, IZ), 7] = -1
+    C[m(Y, IZ), 8] = 1
+    C[m(O, O), 9] = 1
+    C[m(Y, Y), 9] = 1
+    C[m(X, Y), 10] = -1
+    C[m(X, O), 11] = -1
+    return C
+
+
+_POINT_ROWS = _point_monomials_to_rows()
+
+
+class Points(Feature):
+    """n image points ``(x1, y1, …, xn, yn)`` of 3D points (n, 3) in the object frame.
+
+    Vectorised form of a stack of :class:`Point` (eq 2.6, see :func:`point_interaction`);
+    a rectangle is 4 points (8×6, rank 6).  The interaction matrix is computed in
+    closed form as one product of the points' monomials with a constant matrix.
+    """
+
+    def __init__(self, xyz):
+        pts = np.asarray(xyz, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] == 0:
+            raise ValueError(f"Points needs an (n, 3) array of 3D points, got shape {pts.shape}")
+        if not np.all(np.isfinite(pts)):
+            raise ValueError("Points: coordinates must be finite")
+        self.points = pts
+        self._homogeneous_T = np.hstack([pts, np.ones((pts.shape[0], 1))]).T.copy()
+        self.size = 2 * pts.shape[0]
+
+    def camera_points(self, cMo) -> np.ndarray:
+        M = _as_pose(cMo)
+        return self.points @ M[:3, :3].T + M[:3, 3]
+
+    def value(self, cMo) -> np.ndarray:
+        P = self.camera_points(cMo)
+        Z = _safe_depth(P[:, 2])
+        return (P[:, :2] / Z[:, None]).reshape(-1)
+
+    def interaction(self, cMo) -> np.ndarray:
+        return self.evaluate(cMo)[1]
+
+    def value_and_interaction(self, cMo):
+        return self.evaluate(cMo)[:2]
+
+    def evaluate(self, cMo):
+        Ph = (_as_pose(cMo) @ self._homogeneous_T).T  # (n, 4): X, Y, Z, 1
+        Z = Ph[:, 2:3]
+        reason = None
+        if min(Z.ravel().tolist()) <= MIN_DEPTH:
+            reason = "target behind the image plane (point depth <= 0)"
+            Ph = Ph.copy()
+            Ph[:, 2:3] = Z = _safe_depth(Z)
+        w = Ph / Z  # (x, y, 1, 1/Z)
+        xy = w[:, :2]
+        mono = (w[:, :3, None] * w[:, None, :]).reshape(-1, 12)
+        L = (mono @ _POINT_ROWS).reshape(-1, 6)
+        return xy.reshape(-1), L, reason, xy
+
+    def in_front(self, cMo) -> bool:
+        return bool(np.all(self.camera_points(cMo)[:, 2] > MIN_DEPTH))
+
+    def depth(self, cMo) -> float:
+        return float(np.mean(self.camera_points(cMo)[:, 2]))
+
+    def degeneracy(self, cMo) -> str | None:
+        return self.evaluate(cMo)[2]
+
+    def image_points(self, cMo) -> np.ndarray:
+        return self.value(cMo).reshape(-1, 2)
+
+
+class Point(Points):
+    """One image point (x, y) = (X/Z, Y/Z) of a 3D point, interaction thesis eq 2.6."""
+
+    def __init__(self, xyz):
+        super().__init__(_vec3(xyz, "Point")[None, :])
+
+
+# --------------------------------------------------------------------------- line
+class Line(Feature):
+    """Image line (ρ, θ) of the 3D line through ``point`` along ``direction`` (Annex B).
+
+    The line and the optical centre span the plane of normal ``n = P × u`` (camera
+    frame); the image line is ``n1 x + n2 y + n3 = 0``, hence ``θ = atan2(n2, n1)``
+    and ``ρ = −n3 / ‖(n1, n2)‖`` (ViSP: ``x cos θ + y sin θ − ρ = 0``).  Under the
+    camera twist, ``Ṗ = −v − ω × P`` and ``u̇ = −ω × u`` give ``ṅ = [u]× v + [n]× ω``;
+    L is the chain rule of (ρ, θ)(n) with that (equivalent to Espiau et al. 1992's
+    λρ, λθ form).
+    """
+
+    size = 2
+    angular = (1,)
+
+    def __init__(self, point, direction):
+        self.point = _vec3(point, "Line point")
+        d = _vec3(direction, "Line direction")
+        nd = np.linalg.norm(d)
+        if nd < _TINY:
+            raise ValueError("Line direction must be non-zero")
+        self.direction = d / nd
+
+    def _plane(self, cMo):
+        M = _as_pose(cMo)
+        P = M[:3, :3] @ self.point + M[:3, 3]
+        u = M[:3, :3] @ self.direction
+        return P, u, np.cross(P, u)
+
+    def value(self, cMo) -> np.ndarray:
+        _, _, n = self._plane(cMo)
+        r = max(np.hypot(n[0], n[1]), _TINY)
+        return np.array([-n[2] / r, np.arctan2(n[1], n[0])])
+
+    def interaction(self, cMo) -> np.ndarray:
+        _, u, n = self._plane(cMo)
+        r2 = n[0] * n[0] + n[1] * n[1]
+        if r2 < _TINY**2:
+            return np.zeros((2, 6))
+        r = np.sqrt(r2)
+        J = np.array(
+            [
+                [n[2] * n[0] / (r2 * r), n[2] * n[1] / (r2 * r), -1.0 / r],
+                [-n[1] / r2, n[0] / r2, 0.0],
+            ]
+        )
+        return np.hstack([J @ skew(u), J @ skew(n)])
+
+    def depth(self, cMo) -> float:
+        """Distance (m) from the optical centre to the 3D line."""
+        return float(np.linalg.norm(self._plane(cMo)[2]))
+
+    def in_front(self, cMo) -> bool:
+        P, u, _ = self._plane(cMo)
+        return bool(P[2] > MIN_DEPTH or abs(u[2]) > 1e-9)
+
+    def degeneracy(self, cMo) -> str | None:
+        P, u, n = self._plane(cMo)
+        if not self.in_front(cMo):
+            return "line behind the image plane"
+        if np.linalg.norm(n) < 1e-9:
+            return "line through the optical centre (projects to a point)"
+        if np.hypot(n[0], n[1]) < 1e-9 * max(1.0, abs(n[2])):
+            return "line parallel to the image plane at the optical centre (at infinity)"
+        return None
+
+
+# --------------------------------------------------------------------------- ellipses
+def _ellipse_from_conic(M: np.ndarray):
+    """Ellipse (xc, yc, n20, n11, n02) of the image conic ``pᵀ M p = 0``, p = (x, y, 1).
+
+    Centre ``c = −M2⁻¹ m``; with ``γ = cᵀ M2 c − m33`` the ellipse is
+    ``(x − c)ᵀ (M2/γ) (x − c) = 1`` and its normalised moments are
+    ``N = [[n20, n11], [n11, n02]] = (M2/γ)⁻¹ / 4 = γ M2⁻¹ / 4``.
+    Returns (s, M2inv, c, γ, ok).
+    """
+    M2 = M[:2, :2]
+    det = M2[0, 0] * M2[1, 1] - M2[0, 1] * M2[1, 0]
+    scale = max(abs(M2[0, 0]), abs(M2[1, 1]), _TINY) ** 2
+    if abs(det) < 1e-14 * scale:
+        return np.zeros(5), np.zeros((2, 2)), np.zeros(2), 0.0, False
+    M2inv = np.array([[M2[1, 1], -M2[0, 1]], [-M2[1, 0], M2[0, 0]]]) / det
+    c = -M2inv @ M[:2, 2]
+    gamma = -M[:2, 2] @ c - M[2, 2]
+    N = gamma * M2inv / 4.0
+    tol = 1e-12 * (1.0 + c @ c)  # a zero-radius circle gives N = 0 up to rounding
+    ok = det > 0 and N[0, 0] >= -tol and N[1, 1] >= -tol
+    s = np.array([c[0], c[1], N[0, 0], N[0, 1], N[1, 1]])
+    return s, M2inv, c, gamma, ok
+
+
+def _ellipse_jacobian(M, dM, M2inv, c, gamma):
+    """Rows of L for the ellipse from ``dM`` (6, 3, 3), the conic's derivative per twist
+    component: ``dc = −M2⁻¹(dM2 c + dm)``, ``dγ = −dmᵀ c − mᵀ dc − dm33``,
+    ``dN = (dγ M2⁻¹ − γ M2⁻¹ dM2 M2⁻¹) / 4``."""
+    dM2 = dM[:, :2, :2]
+    dm = dM[:, :2, 2]
+    dc = -(dM2 @ c + dm) @ M2inv.T  # (6, 2)
+    dgamma = -dm @ c - dc @ M[:2, 2] - dM[:, 2, 2]
+    dN = (dgamma[:, None, None] * M2inv - gamma * (M2inv @ dM2 @ M2inv)) / 4.0
+    L = np.empty((5, 6))
+    L[0] = dc[:, 0]
+    L[1] = dc[:, 1]
+    L[2] = dN[:, 0, 0]
+    L[3] = dN[:, 0, 1]
+    L[4] = dN[:, 1, 1]
+    return L
+
+
+class Sphere(Feature):
+    """Ellipse (xc, yc, n20, n11, n02) of a sphere's image (Annex B, ViSP ``vpSphere``).
+
+    With the centre (X, Y, Z) in the camera frame, radius R and d = Z² − R², the
+    limb projects to ``xc = XZ/d, yc = YZ/d`` and ``N = R²/(4d) (I + c cᵀ/d)``,
+    c = (X, Y): ``n20 = R²(d + X²)/(4d²)``, ``n11 = R²XY/(4d²)``, ``n02 = R²(d + Y²)/(4d²)``.
+    L = (∂s/∂C) [−I, [C]×] since ``Ċ = −v − ω × C``.  Rank 3 (centre and size).
+    """
+
+    size = 5
+
+    def __init__(self, center, radius):
+        self.center = _vec3(center, "Sphere center")
+        r = float(radius)
+        if not np.isfinite(r) or r < 0:
+            raise ValueError(f"Sphere radius must be a finite number >= 0, got {radius!r}")
+        self.radius = r
+
+    def camera_center(self, cMo) -> np.ndarray:
+        M = _as_pose(cMo)
+        return M[:3, :3] @ self.center + M[:3, 3]
+
+    def _d(self, C):
+        d = C[2] * C[2] - self.radius**2
+        return max(d, MIN_DEPTH**2)
+
+    def value(self, cMo) -> np.ndarray:
+        X, Y, Z = self.camera_center(cMo)
+        d = self._d((X, Y, Z))
+        R2 = self.radius**2
+        k = R2 / (4.0 * d * d)
+        return np.array([X * Z / d, Y * Z / d, k * (d + X * X), k * X * Y, k * (d + Y * Y)])
+
+    def interaction(self, cMo) -> np.ndarray:
+        C = self.camera_center(cMo)
+        X, Y, Z = C
+        d = self._d(C)
+        R2 = self.radius**2
+        d2, d3 = d * d, d * d * d
+        J = np.array(
+            [
+                [Z / d, 0.0, -X * (Z * Z + R2) / d2],
+                [0.0, Z / d, -Y * (Z * Z + R2) / d2],
+                [R2 * X / (2 * d2), 0.0, -R2 * Z / (2 * d2) - R2 * X * X * Z / d3],
+                [R2 * Y / (4 * d2), R2 * X / (4 * d2), -R2 * X * Y * Z / d3],
+                [0.0, R2 * Y / (2 * d2), -R2 * Z / (2 * d2) - R2 * Y * Y * Z / d3],
+            ]
+        )
+        return np.hstack([-J, J @ skew(C)])
+
+    def depth(self, cMo) -> float:
+        return float(self.camera_center(cMo)[2])
+
+    def in_front(self, cMo) -> bool:
+        return bool(self.camera_center(cMo)[2] - self.radius > MIN_DEPTH)
+
+    def degeneracy(self, cMo) -> str | None:
+        C = self.camera_center(cMo)
+        if C[2] <= MIN_DEPTH:
+            return "sphere behind the image plane"
+        if C[2] - self.radius <= MIN_DEPTH:
+            return "sphere crosses the image plane (camera inside or touching it)"
+        return None
+
+    def image_points(self, cMo) -> np.ndarray:
+        return self.value(cMo)[None, :2]
+
+
+class Circle(Feature):
+    """Ellipse (xc, yc, n20, n11, n02) of a 3D circle (centre, unit normal, radius), Annex B.
+
+    A ray p = (x, y, 1) meets the circle's plane ``n·P = δ`` (δ = n·C) at
+    ``P = δ p / (n·p)``; it lies on the circle iff ``‖δ p − (n·p) C‖² = R² (n·p)²``,
+    i.e. the image conic ``M = δ² I − δ (n Cᵀ + C nᵀ) + (‖C‖² − R²) n nᵀ``.  Under the
+    camera twist ``Ċ = −v − ω × C``, ``ṅ = −ω × n``, ``δ̇ = −n·v``; L follows from the
+    conic's derivative (see ``_ellipse_from_conic``).
+    """
+
+    size = 5
+
+    def __init__(self, center, normal, radius):
+        self.center = _vec3(center, "Circle center")
+        nrm = _vec3(normal, "Circle normal")
+        if np.linalg.norm(nrm) < _TINY:
+            raise ValueError("Circle normal must be non-zero")
+        self.normal = nrm / np.linalg.norm(nrm)
+        r = float(radius)
+        if not np.isfinite(r) or r < 0:
+            raise ValueError(f"Circle radius must be a finite number >= 0, got {radius!r}")
+        self.radius = r
+
+    def _geometry(self, cMo):
+        M = _as_pose(cMo)
+        C = M[:3, :3] @ self.center + M[:3, 3]
+        n = M[:3, :3] @ self.normal
+        return C, n
+
+    def _conic(self, C, n):
+        delta = n @ C
+        k = C @ C - self.radius**2
+        return delta, k, delta * delta * np.eye(3) - delta * (
+            np.outer(n, C) + np.outer(C, n)
+        ) + k * np.outer(n, n)
+
+    def value(self, cMo) -> np.ndarray:
+        C, n = self._geometry(cMo)
+        _, _, M = self._conic(C, n)
+        s, _, _, _, ok = _ellipse_from_conic(M)
+        if not ok:
+            Z = _safe_depth(C[2])
+            return np.array([C[0] / Z, C[1] / Z, 0.0, 0.0, 0.0])
+        return s
+
+    def interaction(self, cMo) -> np.ndarray:
+        C, n = self._geometry(cMo)
+        delta, k, M = self._conic(C, n)
+        _, M2inv, c, gamma, ok = _ellipse_from_conic(M)
+        if not ok:
+            return np.zeros((5, 6))
+        I3 = np.eye(3)
+        dC = np.hstack([-I3, skew(C)]).T  # (6, 3): Ċ per twist component
+        dn = np.hstack([np.zeros((3, 3)), skew(n)]).T  # ṅ = n × ω
+        ddelta = np.concatenate([-n, np.zeros(3)])
+        dk = 2.0 * dC @ C
+        nC = np.outer(n, C) + np.outer(C, n)
+        sym = lambda a, b: a[:, :, None] * b[:, None, :] + b[:, :, None] * a[:, None, :]  # noqa: E731
+        dM = (
+            (2 * delta * ddelta)[:, None, None] * I3
+            - ddelta[:, None, None] * nC
+            - delta * (sym(dn, np.broadcast_to(C, (6, 3))) + sym(np.broadcast_to(n, (6, 3)), dC))
+            + dk[:, None, None] * np.outer(n, n)
+            + k * sym(dn, np.broadcast_to(n, (6, 3)))
+        )
+        return _ellipse_jacobian(M, dM, M2inv, c, gamma)
+
+    def depth(self, cMo) -> float:
+        return float(self._geometry(cMo)[0][2])
+
+    def in_front(self, cMo) -> bool:
+        C, n = self._geometry(cMo)
+        zmin = C[2] - self.radius * np.sqrt(max(0.0, 1.0 - n[2] * n[2]))
+        return bool(zmin > MIN_DEPTH)
+
+    def degeneracy(self, cMo) -> str | None:
+        C, n = self._geometry(cMo)
+        if not self.in_front(cMo):
+            return "circle behind or across the image plane"
+        if abs(n @ C) < 1e-9:
+            return "circle seen edge-on (its plane contains the optical centre)"
+        if not _ellipse_from_conic(self._conic(C, n)[2])[4]:
+            return "circle does not project to an ellipse"
+        return None
+
+    def image_points(self, cMo) -> np.ndarray:
+        return self.value(cMo)[None, :2]
+
+
+# --------------------------------------------------------------------------- segment
+class Segment(Feature):
+    """Segment (xc, yc, l, α) of two 3D points (ViSP ``vpFeatureSegment``, not normalised).
+
+    From the image points (x1, y1), (x2, y2): ``xc = (x1 + x2)/2``, ``yc = (y1 + y2)/2``,
+    ``l = ‖p2 − p1‖``, ``α = atan2(y1 − y2, x1 − x2)`` (ViSP's orientation); L by the
+    chain rule through the two points' matrices (eq 2.6; α's row is the same for the
+    two orientations, which differ by the constant π).  Coincident image points leave
+    α undefined: its row is zero and ``degeneracy`` reports it.
+    """
+
+    size = 4
+    angular = (3,)
+
+    def __init__(self, p1, p2):
+        self.points = Points(np.vstack([_vec3(p1, "Segment p1"), _vec3(p2, "Segment p2")]))
+
+    def value(self, cMo) -> np.ndarray:
+        x1, y1, x2, y2 = self.points.value(cMo)
+        dx, dy = x2 - x1, y2 - y1
+        return np.array([(x1 + x2) / 2, (y1 + y2) / 2, np.hypot(dx, dy), np.arctan2(-dy, -dx)])
+
+    def interaction(self, cMo) -> np.ndarray:
+        p, Lp = self.points.value_and_interaction(cMo)
+        x1, y1, x2, y2 = p
+        dx, dy = x2 - x1, y2 - y1
+        l2 = dx * dx + dy * dy
+        L = np.zeros((4, 6))
+        L[0] = (Lp[0] + Lp[2]) / 2
+        L[1] = (Lp[1] + Lp[3]) / 2
+        if l2 > 1e-24:
+            Ldx, Ldy = Lp[2] - Lp[0], Lp[3] - Lp[1]
+            L[2] = (dx * Ldx + dy * Ldy) / np.sqrt(l2)
+            L[3] = (dx * Ldy - dy * Ldx) / l2
+        return L
+
+    def depth(self, cMo) -> float:
+        return self.points.depth(cMo)
+
+    def in_front(self, cMo) -> bool:
+        return self.points.in_front(cMo)
+
+    def degeneracy(self, cMo) -> str | None:
+        r = self.points.degeneracy(cMo)
+        if r:
+            return r
+        if self.value(cMo)[2] < 1e-12:
+            return "segment ends coincide in the image (orientation undefined)"
+        return None
+
+    def image_points(self, cMo) -> np.ndarray:
+        return self.points.image_points(cMo)
+
+
+# --------------------------------------------------------------------------- stack
+class Stack(Feature):
+    """Features stacked: s = (s_1, …, s_m), L = [L_1; …; L_m] (thesis §2.2)."""
+
+    def __init__(self, features):
+        feats = list(features)
+        if not feats or not all(isinstance(f, Feature) for f in feats):
+            raise ValueError("Stack needs a non-empty list of Feature objects")
+        self.features = feats
+        self.size = sum(f.size for f in feats)
+        ang, off = [], 0
+        for f in feats:
+            ang.extend(off + i for i in f.angular)
+            off += f.size
+        self.angular = tuple(ang)
+
+    def value(self, cMo) -> np.ndarray:
+        return np.concatenate([f.value(cMo) for f in self.features])
+
+    def interaction(self, cMo) -> np.ndarray:
+        return np.vstack([f.interaction(cMo) for f in self.features])
+
+    def value_and_interaction(self, cMo):
+        parts = [f.value_and_interaction(cMo) for f in self.features]
+        return np.concatenate([p[0] for p in parts]), np.vstack([p[1] for p in parts])
+
+    def evaluate(self, cMo):
+        parts = [f.evaluate(cMo) for f in self.features]
+        reason = next((p[2] for p in parts if p[2]), None)
+        return (
+            np.concatenate([p[0] for p in parts]),
+            np.vstack([p[1] for p in parts]),
+            reason,
+            np.vstack([p[3] for p in parts]),
+        )
+
+    def in_front(self, cMo) -> bool:
+        return all(f.in_front(cMo) for f in self.features)
+
+    def depth(self, cMo) -> float | None:
+        ds = [d for d in (f.depth(cMo) for f in self.features) if d is not None]
+        return float(np.mean(ds)) if ds else None
+
+    def degeneracy(self, cMo) -> str | None:
+        for f in self.features:
+            r = f.degeneracy(cMo)
+            if r:
+                return r
+        return None
+
+    def image_points(self, cMo) -> np.ndarray:
+        return np.vstack([f.image_points(cMo) for f in self.features])

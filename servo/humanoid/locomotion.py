@@ -1,0 +1,614 @@
+"""Locomotion driven by the gaze task (thesis §3.5, eq 3.25–3.28).
+
+Two parts, as in the thesis:
+
+1. **Root translation velocities from a secondary task** (§3.5.1, eq 3.25–3.26):
+   :class:`DistanceKeeping` is the cost ``h = ½ (‖V(t) − H‖ − d)²`` (or, with a
+   vector ``d``, ``h = ½ ‖d − (V(t) − H)‖²``) of the horizontal offset between the
+   target V and the humanoid H; its gradient lives on the root translation joints
+   only (``e2 = (∂h/∂x, ∂h/∂y, ∂h/∂z, 0, …)``), so the gaze servo's null-space
+   projection makes it move the body without disturbing the image task.
+
+2. **A locomotion module** (§3.5.2) turning the requested root velocity into leg
+   motion: :class:`Locomotion`. Four directional walk cycles (forward, backward,
+   side-step left, side-step right — :data:`CYCLES`, made here procedurally) are
+   blended toward the requested direction (eq 3.27), the blend's mean speed
+   (eq 3.28) is time-warped to the requested speed, and small requests are
+   filtered out (dead zone + low-pass). Walking is a *disturbance* for the gaze
+   servo, which re-synchronises from the body every tick (thesis Fig 3.3).
+
+How a cycle becomes joint angles (our construction; the thesis used motion
+capture blended by quaternions): a cycle is a footstep pattern — duration Δt_i,
+displacement Δp_i of the body per cycle, swing height, stance width, duty factor
+β (fraction of the cycle a foot is on the ground; right foot swings in
+[β, 1), left foot half a cycle later; both on the ground in the two double-support
+windows). A foot on the ground is **anchored in the world** where it landed; a
+swinging foot travels from its lift-off point to the landing point predicted from
+the current velocity (under its hip, half a stance ahead) along a minimum-jerk
+path with a sine lift. The URDF's leg joints (hip Z/X/Y, knee Z, ankle Z/X) are
+solved every tick by damped Gauss–Newton IK on the foot frames (Pinocchio), feet
+kept flat. Because stance feet are world-anchored, feet do not slide: the skate
+(horizontal world speed of a stance foot, :func:`foot_skate`) is only the IK
+residual, and is measured, not assumed.
+
+Conventions: human.urdf axes (X forward, Y up, Z right, see
+:mod:`servo.humanoid.model`); the locomotion owns ``root_x``, ``root_y``, ``root_z``
+(world translation; ``root_y`` carries the pelvis height: lowered just enough for
+the feet to stay within reach — a pelvis bob — and a 1 cm crouch at mid-stance) and
+the twelve leg joints; directions of walking are local to the body (forward, left),
+rotated by ``root_yaw``. Velocities in m/s, times in s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+__all__ = [
+    "WalkCycle",
+    "CYCLES",
+    "blend_cycles",
+    "Locomotion",
+    "LocomotionInfo",
+    "DistanceKeeping",
+    "foot_skate",
+    "root_velocity_request",
+]
+
+LEG_JOINTS = ("hip_Z", "hip_X", "hip_Y", "knee_Z", "ankle_Z", "ankle_X")
+SIDES = ("right", "left")
+#: phase offset of each foot in the cycle (right swings first in [β, 1))
+PHASE_OFFSET = {"right": 0.0, "left": 0.5}
+
+
+@dataclass(frozen=True)
+class WalkCycle:
+    """One directional walk cycle (one step of each foot).
+
+    ``direction`` is (forward, left) in the body's ground plane (unit);
+    ``stride_m`` the body displacement per cycle Δp_i; ``period_s`` its duration
+    Δt_i; ``lift_m`` the swing foot's peak height; ``width_m`` extra half-width of
+    the stance (side-steps walk wider so the feet never meet)."""
+
+    name: str
+    direction: tuple[float, float]
+    stride_m: float
+    period_s: float
+    lift_m: float
+    width_m: float = 0.0
+
+    @property
+    def displacement(self) -> np.ndarray:
+        """Δp_i: body displacement over one cycle, (forward, left) metres."""
+        return self.stride_m * np.asarray(self.direction, dtype=float)
+
+    @property
+    def speed(self) -> float:
+        return self.stride_m / self.period_s
+
+
+#: The four cardinal cycles, in angular order (forward, left, backward, right).
+CYCLES: tuple[WalkCycle, ...] = (
+    WalkCycle("forward", (1.0, 0.0), stride_m=0.80, period_s=0.90, lift_m=0.06),
+    WalkCycle("side_left", (0.0, 1.0), stride_m=0.30, period_s=1.00, lift_m=0.04, width_m=0.06),
+    WalkCycle("backward", (-1.0, 0.0), stride_m=0.50, period_s=0.90, lift_m=0.04),
+    WalkCycle("side_right", (0.0, -1.0), stride_m=0.30, period_s=1.00, lift_m=0.04, width_m=0.06),
+)
+
+
+@dataclass(frozen=True)
+class Blend:
+    """Result of eq 3.27–3.28 for one requested velocity."""
+
+    i: int
+    j: int
+    k: float  # weight of cycle i (1 − k for cycle j)
+    K: float  # time-warp ratio: requested speed / blended mean speed (eq 3.28)
+    speed: float  # blended mean speed v (eq 3.28)
+    period_s: float  # warped cycle duration actually used
+    lift_m: float
+    width_m: float
+
+
+def blend_cycles(
+    v_local, cycles: tuple[WalkCycle, ...] = CYCLES, period_range=(0.55, 1.6)
+) -> Blend:
+    """Blend the two cycles adjacent to the requested direction (thesis eq 3.27–3.28).
+
+    ``v_local`` = (forward, left) requested velocity (m/s, non-zero). The cycles i, j
+    bracketing its direction get weights k, 1 − k chosen so that the blended
+    displacement ``k Δp_i + (1 − k) Δp_j`` points along the request (eq 3.27, with the
+    weights taken in displacement space so the walk goes exactly where asked). The
+    blended motion's mean speed is eq 3.28:
+    ``v = ‖k Δp_i + (1 − k) Δp_j‖ / (k Δt_i + (1 − k) Δt_j)``, and ``K = ‖v_d‖ / v``
+    is the time-warp. We split K between cadence and stride (``period = Δt / √K``,
+    clamped to ``period_range``) so a slow walk takes shorter, not only slower, steps.
+    """
+    v = np.asarray(v_local, dtype=float).reshape(2)
+    speed_d = float(np.hypot(*v))
+    if not np.isfinite(speed_d) or speed_d <= 0.0:
+        raise ValueError("blend_cycles needs a non-zero, finite requested velocity")
+    ang = np.arctan2(v[1], v[0])
+    angles = [np.arctan2(c.direction[1], c.direction[0]) for c in cycles]
+    n = len(cycles)
+    for i in range(n):
+        j = (i + 1) % n
+        a0 = angles[i]
+        span = (angles[j] - a0) % (2 * np.pi)
+        rel = (ang - a0) % (2 * np.pi)
+        if rel <= span + 1e-12:
+            break
+    else:  # pragma: no cover - cycles cover the circle
+        raise ValueError("cycles do not cover all directions")
+    ci, cj = cycles[i], cycles[j]
+    di, dj = ci.displacement, cj.displacement
+    # k di + (1-k) dj parallel to v: cross((k di + (1-k) dj), v) = 0
+    ci_x = di[0] * v[1] - di[1] * v[0]
+    cj_x = dj[0] * v[1] - dj[1] * v[0]
+    denom = ci_x - cj_x
+    k = 1.0 if abs(denom) < 1e-15 else float(np.clip(-cj_x / denom, 0.0, 1.0))
+    dp = k * di + (1 - k) * dj
+    dt = k * ci.period_s + (1 - k) * cj.period_s
+    speed = float(np.hypot(*dp) / dt)  # eq 3.28
+    K = speed_d / speed
+    period = float(np.clip(dt / np.sqrt(K), *period_range))
+    return Blend(
+        i=i,
+        j=j,
+        k=k,
+        K=K,
+        speed=speed,
+        period_s=period,
+        lift_m=k * ci.lift_m + (1 - k) * cj.lift_m,
+        width_m=k * ci.width_m + (1 - k) * cj.width_m,
+    )
+
+
+def _min_jerk(w: float) -> float:
+    w = min(max(w, 0.0), 1.0)
+    return w * w * w * (10.0 - 15.0 * w + 6.0 * w * w)
+
+
+@dataclass
+class _Foot:
+    side: str
+    world: np.ndarray  # current target of the foot frame origin (world)
+    stance: bool = True
+    liftoff: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    landing: bool = False
+
+
+@dataclass(frozen=True)
+class LocomotionInfo:
+    walking: bool
+    phase: float
+    stance: dict[str, bool]
+    root_velocity: np.ndarray  # world, m/s (what the body actually does)
+    blend: Blend | None
+    ik_residual_m: float
+
+
+class Locomotion:
+    """Turns a requested root velocity into walking legs (thesis §3.5.2).
+
+    ``step(q_full, v_request, dt)`` takes the full configuration and the root
+    velocity the gaze servo asks for (world, 3-vector; the vertical part is
+    ignored), and returns ``(q_new, info)`` with the root translation and both legs
+    written. Requests below ``v_min`` (m/s) after the low-pass of time constant
+    ``smoothing_s`` are filtered out: the body stands still (after finishing the
+    steps that bring its feet back under the hips). The pelvis is lowered
+    (``root_y``) so every foot stays within ``reach`` × leg length of its hip, with
+    at least ``crouch_m``; it moves at most ``crouch_rate`` m/s. A swinging foot
+    lands at least ``min_foot_gap`` (m, ankle to ankle, across the body) on its own
+    side of the planted one.
+    """
+
+    def __init__(
+        self,
+        humanoid,
+        cycles: tuple[WalkCycle, ...] = CYCLES,
+        duty: float = 0.62,
+        v_min: float = 0.06,
+        smoothing_s: float = 0.3,
+        crouch_m: float = 0.01,
+        max_speed: float = 1.2,
+        reach: float = 0.985,
+        crouch_rate: float = 0.5,
+        min_foot_gap: float = 0.12,
+    ) -> None:
+        if not (0.5 < duty < 0.9):
+            raise ValueError(f"duty factor must be in (0.5, 0.9) (double support), got {duty}")
+        for name, val in (("v_min", v_min), ("smoothing_s", smoothing_s), ("crouch_m", crouch_m)):
+            if not (np.isfinite(val) and val >= 0.0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {val!r}")
+        self.h = humanoid
+        self.model = humanoid.model
+        self.data = self.model.createData()
+        self.cycles = cycles
+        self.duty = float(duty)
+        self.v_min = float(v_min)
+        self.smoothing_s = float(smoothing_s)
+        self.crouch_m = float(crouch_m)
+        self.max_speed = float(max_speed)
+        if not (0.5 < reach < 1.0):
+            raise ValueError(f"reach must be in (0.5, 1) (fraction of the leg length), got {reach}")
+        self.reach = float(reach)
+        if not (np.isfinite(min_foot_gap) and min_foot_gap >= 0.0):
+            raise ValueError(f"min_foot_gap must be a distance >= 0 (m), got {min_foot_gap!r}")
+        self.min_foot_gap = float(min_foot_gap)
+        self.crouch_rate = float(crouch_rate)
+        try:
+            self.root_q = np.array([humanoid.q_index(n) for n in ("root_x", "root_y", "root_z")])
+            self.yaw_q = humanoid.q_index("root_yaw")
+            self.legs = {
+                s: np.array([humanoid.q_index(f"{s}_{j}") for j in LEG_JOINTS]) for s in SIDES
+            }
+            self.legs_v = {
+                s: np.array([humanoid.v_index(f"{s}_{j}") for j in LEG_JOINTS]) for s in SIDES
+            }
+        except ValueError as exc:
+            raise ValueError(
+                f"Locomotion needs root_x/y/z, root_yaw and the legs' {LEG_JOINTS} joints: {exc}"
+            ) from exc
+        self.foot_fid = {s: self.model.getFrameId(f"{s}_foot") for s in SIDES}
+        self.lower = self.model.lowerPositionLimit
+        self.upper = self.model.upperPositionLimit
+        self.up = np.asarray(humanoid.up, dtype=float)
+        self.forward = np.asarray(humanoid.forward, dtype=float)
+        # feet relative to the pelvis at standing (root at 0, legs straight)
+        q0 = humanoid.q_neutral.copy()
+        pin.framesForwardKinematics(self.model, self.data, q0)
+        self.rest = {s: self.data.oMf[self.foot_fid[s]].translation.copy() for s in SIDES}
+        self.foot_rot0 = {s: self.data.oMf[self.foot_fid[s]].rotation.copy() for s in SIDES}
+        self.ground = float(self.rest["right"] @ self.up)  # foot frame height when standing
+        hips = {s: self.model.getJointId(f"{s}_hip_Z") for s in SIDES}
+        self.hip_offset = {s: self.data.oMi[hips[s]].translation.copy() for s in SIDES}
+        self.leg_length = float(np.linalg.norm(self.hip_offset["right"] - self.rest["right"]))
+        self.hip_height0 = float((self.hip_offset["right"] - self.rest["right"]) @ self.up)
+        self.reset()
+
+    # -- state ----------------------------------------------------------------------
+    def reset(self) -> None:
+        self.phase = 0.0
+        self.walking = False
+        self.v_filtered = np.zeros(2)
+        self.crouch = 0.0
+        self.feet: dict[str, _Foot] | None = None
+        self._blend: Blend | None = None
+
+    def _axes(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World forward, left and the yaw rotation of the body."""
+        R = pin.AngleAxis(float(q[self.yaw_q]), self.up).matrix()
+        fwd = R @ self.forward
+        return fwd, np.cross(self.up, fwd), R
+
+    def _rest_world(self, q: np.ndarray, side: str, width: float, R: np.ndarray) -> np.ndarray:
+        """Where the foot stands when under its hip (world, on the ground)."""
+        p = R @ self.rest[side]
+        lateral = np.cross(self.forward, self.up)  # right, body frame
+        sign = 1.0 if side == "right" else -1.0
+        p = p + sign * width * (R @ lateral)
+        p = p + q[self.root_q]
+        return p - (p @ self.up - self.ground) * self.up
+
+    def _local_u(self, side: str, phase: float) -> float:
+        return (phase + PHASE_OFFSET[side]) % 1.0
+
+    # -- the tick -------------------------------------------------------------------
+    def step(self, q_full, v_request, dt: float) -> tuple[np.ndarray, LocomotionInfo]:
+        """Advance the walk by ``dt`` for the requested root velocity (world m/s)."""
+        q = np.array(q_full, dtype=float, copy=True)
+        if q.shape != (self.model.nq,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q_full must be a finite ({self.model.nq},) configuration")
+        v_req = np.asarray(v_request, dtype=float).reshape(-1)
+        if v_req.shape != (3,) or not np.all(np.isfinite(v_req)):
+            raise ValueError("v_request must be a finite 3-vector (world m/s)")
+        if not (np.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be a finite time > 0, got {dt!r}")
+        fwd, left, R = self._axes(q)
+        if self.feet is None:
+            pin.framesForwardKinematics(self.model, self.data, q)
+            self.feet = {
+                s: _Foot(s, self._ground(self.data.oMf[self.foot_fid[s]].translation.copy()))
+                for s in SIDES
+            }
+        # 1. filter the request: horizontal, dead zone, low-pass, speed cap
+        v_loc = np.array([v_req @ fwd, v_req @ left])
+        sp = float(np.hypot(*v_loc))
+        if sp > self.max_speed:
+            v_loc *= self.max_speed / sp
+        if sp < self.v_min:
+            v_loc = np.zeros(2)
+        a = dt / (self.smoothing_s + dt)
+        self.v_filtered = self.v_filtered + a * (v_loc - self.v_filtered)
+        vf = self.v_filtered
+        speed = float(np.hypot(*vf))
+        # 2. start / stop
+        if not self.walking and speed >= self.v_min:
+            self.walking = True
+            # the leading foot (toward a side-step, else the right) lifts first,
+            # the other one stays planted through the first half cycle
+            lead = "left" if vf[1] > 0.3 * abs(vf[0]) else "right"
+            self.phase = (self.duty - PHASE_OFFSET[lead]) % 1.0 - 1e-9
+            for f in self.feet.values():
+                f.stance = True
+        blend = self._blend
+        if speed > 1e-6:
+            blend = blend_cycles(vf, self.cycles)
+            self._blend = blend
+        if self.walking and speed < self.v_min and self._settled(q, R):
+            self.walking = False
+        width = blend.width_m if blend is not None else 0.0
+        # 3. phase, lift-off and landing events
+        if self.walking:
+            period = blend.period_s if blend is not None else self.cycles[0].period_s
+            old = self.phase
+            self.phase = (self.phase + dt / period) % 1.0
+            for f in self.feet.values():
+                u0, u1 = self._local_u(f.side, old), self._local_u(f.side, self.phase)
+                if f.stance and u0 < self.duty <= u1:
+                    f.stance, f.liftoff = False, f.world.copy()
+                elif not f.stance and u1 < u0:  # wrapped: landing (swing completes below)
+                    f.stance, f.landing = True, True
+        v_world = (vf[0] * fwd + vf[1] * left) if self.walking else np.zeros(3)
+        # 4. root: translation follows the (filtered) request; the pelvis height
+        #    (crouch) is set after the feet, below
+        q[self.root_q] = q[self.root_q] + v_world * dt
+        # 5. swing feet: lift-off → predicted landing, min-jerk with a sine lift
+        if self.walking:
+            period = blend.period_s if blend is not None else self.cycles[0].period_s
+            swing_T = (1.0 - self.duty) * period
+            for f in self.feet.values():
+                if f.stance and not f.landing:
+                    continue
+                if f.landing:  # touch-down tick: end the swing exactly on its target
+                    w, f.landing = 1.0, False
+                else:
+                    w = (self._local_u(f.side, self.phase) - self.duty) / (1.0 - self.duty)
+                remaining = (1.0 - w) * swing_T
+                land = self._rest_world(q, f.side, width, R) + v_world * (
+                    remaining + 0.5 * self.duty * period
+                )
+                land = self._keep_apart(land, f.side, R)
+                lift = blend.lift_m if blend is not None else 0.0
+                step_len = float(np.linalg.norm(land - f.liftoff))
+                lift *= min(1.0, step_len / 0.15)
+                f.world = f.liftoff + _min_jerk(w) * (land - f.liftoff)
+                f.world = self._ground(f.world) + lift * np.sin(np.pi * w) * self.up
+        # 6. pelvis height: as high as the feet allow (knees nearly straight at
+        #    mid-stance, lower in double support — the pelvis "bob" of a human walk)
+        target_crouch = self._needed_crouch(q, R) if self.walking else 0.0
+        rate = self.crouch_rate * dt
+        self.crouch += float(np.clip(target_crouch - self.crouch, -rate, rate))
+        q[self.root_q] = q[self.root_q] - (q[self.root_q] @ self.up + self.crouch) * self.up
+        # 7. legs by IK on the foot targets
+        resid = 0.0
+        for f in self.feet.values():
+            target = pin.SE3(R @ self.foot_rot0[f.side], f.world)
+            resid = max(resid, self._solve_leg(q, f.side, target))
+        info = LocomotionInfo(
+            walking=self.walking,
+            phase=self.phase,
+            stance={s: f.stance for s, f in self.feet.items()},
+            root_velocity=v_world,
+            blend=blend,
+            ik_residual_m=resid,
+        )
+        return q, info
+
+    def _needed_crouch(self, q: np.ndarray, R: np.ndarray) -> float:
+        """Pelvis lowering (m) that keeps every foot target within ``reach`` × leg
+        length of its hip, and at least the nominal walking crouch."""
+        root_h = q[self.root_q] - (q[self.root_q] @ self.up) * self.up
+        need = self.crouch_m
+        for f in self.feet.values():
+            hip = root_h + R @ self.hip_offset[f.side]
+            d = f.world - hip
+            lift = float(f.world @ self.up) - self.ground
+            dh = d - (d @ self.up) * self.up
+            reach = self.reach * self.leg_length
+            dh2 = min(float(dh @ dh), 0.99 * reach * reach)
+            hip_height = np.sqrt(reach * reach - dh2) + lift  # above the ground level
+            need = max(need, self.hip_height0 - hip_height)
+        return float(need)
+
+    def _keep_apart(self, land: np.ndarray, side: str, R: np.ndarray) -> np.ndarray:
+        """Keep a landing point on its own side of the other (planted) foot, at least
+        ``min_foot_gap`` across: feet never cross nor collide, even when the request
+        turns round mid-step. The swing path (lift-off → landing) then stays on that
+        side too (both ends do, and the planted foot does not move)."""
+        other = self.feet["left" if side == "right" else "right"].world
+        right = R @ np.cross(self.forward, self.up)
+        sign = 1.0 if side == "right" else -1.0
+        gap = float((land - other) @ right) * sign
+        if gap < self.min_foot_gap:
+            land = land + (self.min_foot_gap - gap) * sign * right
+        return land
+
+    def _ground(self, p: np.ndarray) -> np.ndarray:
+        return p - (p @ self.up - self.ground) * self.up
+
+    def _settled(self, q: np.ndarray, R: np.ndarray) -> bool:
+        """Both feet down and back under their hips (within 2 cm)."""
+        if not all(f.stance for f in self.feet.values()):
+            return False
+        return all(
+            np.linalg.norm(f.world - self._rest_world(q, f.side, 0.0, R)) < 0.02
+            for f in self.feet.values()
+        )
+
+    def _solve_leg(self, q: np.ndarray, side: str, target: pin.SE3, iters: int = 12) -> float:
+        """Damped Gauss–Newton IK of one leg's foot frame onto ``target`` (in place).
+
+        Returns the remaining position error (m)."""
+        fid = self.foot_fid[side]
+        iq, iv = self.legs[side], self.legs_v[side]
+        knee = iq[3]
+        err = np.zeros(6)
+        for it in range(iters):
+            pin.computeJointJacobians(self.model, self.data, q)  # also the kinematics
+            oMf = pin.updateFramePlacement(self.model, self.data, fid)
+            J = pin.getFrameJacobian(self.model, self.data, fid, pin.ReferenceFrame.LOCAL)
+            err = pin.log6(target.actInv(oMf)).vector
+            if np.linalg.norm(err) < 1e-9:
+                break
+            if it == 0 and q[knee] < 0.05:  # a straight knee is singular: bent guess
+                q[knee] = 0.1
+                continue
+            Jl = J[:, iv]
+            dq = -Jl.T @ np.linalg.solve(Jl @ Jl.T + 1e-8 * np.eye(6), err)
+            q[iq] = np.clip(q[iq] + dq, self.lower[iq], self.upper[iq])
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return float(np.linalg.norm(self.data.oMf[fid].translation - target.translation))
+
+
+def foot_skate(humanoid, q_prev, q_new, dt: float, stance: dict[str, bool], data=None) -> float:
+    """Horizontal world speed (m/s) of the feet in stance between two configurations,
+    by Pinocchio forward kinematics of the ``{side}_foot`` frames (max over the
+    stance feet; 0 if none is in stance). Feet "visibly slide" above ~1 cm/s.
+    ``stance``: the feet on the ground over the whole interval (in stance at both
+    ends — the touch-down tick still belongs to the swing).
+    ``data``: a ``model.createData()`` to reuse (optional)."""
+    model = humanoid.model
+    data = model.createData() if data is None else data
+    up = np.asarray(humanoid.up, dtype=float)
+    worst = 0.0
+    pos = []
+    for q in (q_prev, q_new):
+        pin.framesForwardKinematics(model, data, np.asarray(q, dtype=float))
+        pos.append({s: data.oMf[model.getFrameId(f"{s}_foot")].translation.copy() for s in SIDES})
+    for s in SIDES:
+        if stance.get(s, False):
+            d = pos[1][s] - pos[0][s]
+            d = d - (d @ up) * up
+            worst = max(worst, float(np.linalg.norm(d)) / dt)
+    return worst
+
+
+class DistanceKeeping:
+    """Secondary task keeping the body at a distance from a target (thesis eq 3.25–3.26).
+
+    ``h = ½ (‖V − H‖ − d)²`` on the ground plane (V the target, H the root position;
+    a scalar ``d``), or ``h = ½ ‖d − (V − H)‖²`` for a vector ``d`` (the thesis's
+    literal form: keep a given offset). ``e2(q)`` is ∂h/∂q over a chain's joints:
+    non-zero only on ``root_x``, ``root_y``, ``root_z`` (eq 3.26), with ``weight``
+    scaling it. Since ∂H/∂root = I, ∂h/∂H = −(‖V−H‖ − d)(V−H)/‖V−H‖ (scalar d).
+    ``saturation_m`` optionally clips the distance error (see :meth:`_sat`).
+    """
+
+    ROOT = ("root_x", "root_y", "root_z")
+
+    name = "distance_keeping"
+
+    def __init__(self, humanoid, chain, target, distance, weight: float = 1.0, saturation_m=None):
+        self.h = humanoid
+        if saturation_m is not None and not (np.isfinite(saturation_m) and saturation_m > 0):
+            raise ValueError(f"saturation_m must be > 0 (m) or None, got {saturation_m!r}")
+        self.saturation_m = None if saturation_m is None else float(saturation_m)
+        self.chain = chain
+        names = list(chain.joint_names)
+        missing = [n for n in self.ROOT if n not in names]
+        if missing:
+            raise ValueError(
+                f"distance keeping needs the root translation joints in the chain "
+                f"(use the '13dof' chain); {chain.name!r} lacks {missing}"
+            )
+        self.cols = np.array([names.index(n) for n in self.ROOT])
+        self.root_q = np.array([humanoid.q_index(n) for n in self.ROOT])
+        self.up = np.asarray(humanoid.up, dtype=float)
+        self.set_target(target)
+        d = np.asarray(distance, dtype=float)
+        if d.shape not in ((), (3,)) or not np.all(np.isfinite(d)):
+            raise ValueError("distance must be a finite scalar (m) or a 3-vector offset")
+        if d.shape == () and float(d) < 0:
+            raise ValueError("distance must be >= 0")
+        self.distance = d
+        self.weight = float(weight)
+
+    def set_target(self, target) -> None:
+        """A fixed 3D point (world) or a function of time t → point (a moving ball)."""
+        if callable(target):
+            self._target_fn = target
+            self.target = self._point(target(0.0))
+        else:
+            self._target_fn = None
+            self.target = self._point(target)
+
+    @staticmethod
+    def _point(p) -> np.ndarray:
+        t = np.asarray(p, dtype=float).reshape(-1)
+        if t.shape != (3,) or not np.all(np.isfinite(t)):
+            raise ValueError("target must be a finite 3D point (world)")
+        return t
+
+    def at(self, t: float) -> None:
+        """Move a time-varying target to time t."""
+        if self._target_fn is not None:
+            self.target = self._point(self._target_fn(t))
+
+    def _offset(self, q_full) -> np.ndarray:
+        return self._offset_root(np.asarray(q_full, dtype=float)[self.root_q])
+
+    def _offset_root(self, root) -> np.ndarray:
+        off = self.target - root
+        return off - (off @ self.up) * self.up  # ground plane
+
+    def cost(self, q_full) -> float:
+        off = self._offset(q_full)
+        if self.distance.shape == ():
+            return 0.5 * (float(np.linalg.norm(off)) - float(self.distance)) ** 2
+        return 0.5 * float(np.sum((self.distance - off) ** 2))
+
+    def gradient_root(self, q_full) -> np.ndarray:
+        """∂h/∂H (3,), world axes (eq 3.26)."""
+        return self._gradient_offset(self._offset(q_full))
+
+    def _gradient_offset(self, off) -> np.ndarray:
+        if self.distance.shape == ():
+            r = float(np.linalg.norm(off))
+            if r < 1e-9:
+                return np.zeros(3)
+            return -self._sat(r - float(self.distance)) * off / r
+        g = self.distance - off  # ∂/∂H of ½‖d − (V − H)‖² = (d − (V − H))
+        g = g - (g @ self.up) * self.up
+        n = float(np.linalg.norm(g))
+        return g if n < 1e-12 else g * (self._sat(n) / n)
+
+    def _sat(self, x: float) -> float:
+        """The distance error, clipped to ±saturation_m when set: far targets are
+        approached at a bounded requested speed (λ·weight·saturation_m) while the
+        gain near the goal stays stiff (small lag behind a moving target)."""
+        if self.saturation_m is None:
+            return x
+        return float(np.clip(x, -self.saturation_m, self.saturation_m))
+
+    def e2(self, q_full) -> np.ndarray:
+        """e2 over the chain's joints (n,): the weighted gradient on the root columns."""
+        out = np.zeros(self.chain.n)
+        out[self.cols] = self.weight * self.gradient_root(q_full)
+        return out
+
+    __call__ = e2
+
+    def gradient(self, q, chain, t: float) -> np.ndarray:
+        """The :class:`~servo.humanoid.gaze.JointTask` form: ``q`` are the chain's joint
+        values (the root translations among them), the target taken at time t."""
+        if chain is not self.chain and list(chain.joint_names) != list(self.chain.joint_names):
+            raise ValueError("distance keeping was built for another chain")
+        self.at(t)
+        root = np.asarray(q, dtype=float)[self.cols]
+        out = np.zeros(self.chain.n)
+        out[self.cols] = self.weight * self._gradient_offset(self._offset_root(root))
+        return out
+
+
+def root_velocity_request(chain, qdot_chain) -> np.ndarray:
+    """The root translation velocity (world, m/s) inside a chain's joint velocities."""
+    names = list(chain.joint_names)
+    out = np.zeros(3)
+    for k, n in enumerate(("root_x", "root_y", "root_z")):
+        if n in names:
+            out[k] = float(np.asarray(qdot_chain)[names.index(n)])
+    return out

@@ -1,0 +1,511 @@
+"""A humanoid's gaze chain under Pinocchio (thesis §3.2, Fig 3.2, Annex D).
+
+This module owns the humanoid conventions; they are written here once and checked
+numerically in ``tests/test_humanoid_model.py``.
+
+World and body axes
+    ``human.urdf`` (example-robot-data's ``human_description``) has X forward, Y up,
+    Z right; the pelvis is the URDF root (fixed), the head link is ``middle_head`` on
+    ``middle_cervical_Y``.  Other URDFs follow REP 103 (X forward, Y left, Z up); pass
+    ``up_axis`` / ``forward_axis`` for anything else.
+
+Root joints (added here, the URDF root is fixed)
+    Every loaded model is prefixed with four joints, in this order:
+    ``root_x``, ``root_y``, ``root_z`` (prismatic along the *world* X, Y, Z axes, metres,
+    limits ±100 m, velocity ≤ 2 m/s) then ``root_yaw`` (revolute about the up axis,
+    unbounded in practice: ±4π, ≤ 3 rad/s).  We chose three prismatic joints plus a yaw
+    rather than a free-flyer so that every joint has ``nq == nv == 1``: configuration
+    and velocity indices coincide, the root translation is plain numbers the
+    locomotion layer can integrate, and the 13-DoF chain is "10-DoF + root x, y, z"
+    exactly as in the thesis (12 DoF there: 9 + 3).
+
+Eyes (added here with ``pin.Model.addJoint`` / ``addFrame`` + ``pin.appendModel``)
+    Two revolute joints at the cyclopean eye centre (``eye_offset`` in the head link's
+    frame): ``eye_yaw`` about the head's up axis (positive = look left), then
+    ``eye_pitch`` about the head's right axis (= +x of the optical frame; positive =
+    look up).  Limits ``eye_limits_deg``
+    (default ±28° yaw, ±28° pitch, the thesis's limit experiment, §3.3), velocity
+    ≤ 10 rad/s (≈ 570°/s, a saccade's peak speed).  The ``eyes`` optical frame sits on
+    ``eye_pitch``: z forward, x right, y down — the camera convention of ``servo``.
+
+Jacobians
+    ``eyes_jacobian(q)`` is the 6×nv Jacobian of the ``eyes`` frame in its LOCAL frame,
+    rows ordered (v, ω): the twist of the eyes seen as a camera, exactly the twist the
+    interaction matrices of ``servo.features`` expect (thesis eq 3.4: ṡ = L·J·q̇).
+
+Chains (thesis §3.2; Fig 3.2)
+    ``"5dof"`` neck 3 + eyes 2; ``"10dof"`` lumbar 2, thoracic 3, neck 3, eyes 2;
+    ``"13dof"`` root x, y, z + the 10.  A :class:`Chain` is a *view* into the full body:
+    it holds indices, never a copy of q, so every call is re-synchronised from the full
+    configuration it is given (other motions such as walking move shared joints).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.metadata
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+__all__ = [
+    "ROOT_JOINTS",
+    "EYE_JOINTS",
+    "EYES_FRAME",
+    "HUMAN_CHAINS",
+    "Chain",
+    "Humanoid",
+    "HumanoidError",
+    "robots_dir",
+    "load_humanoid",
+]
+
+ROOT_JOINTS = ("root_x", "root_y", "root_z", "root_yaw")
+EYE_JOINTS = ("eye_yaw", "eye_pitch")
+EYES_FRAME = "eyes"
+ROOT_TRANSLATION_LIMIT_M = 100.0
+ROOT_SPEED_LIMIT = 2.0  # m/s
+ROOT_YAW_SPEED_LIMIT = 3.0  # rad/s
+EYE_SPEED_LIMIT = 10.0  # rad/s
+
+# Joint tables of example-robot-data's human.urdf (thesis Fig 3.2 mapped onto it).
+HUMAN_CHAINS: dict[str, tuple[str, ...]] = {
+    "5dof": ("middle_cervical_Z", "middle_cervical_X", "middle_cervical_Y") + EYE_JOINTS,
+    "10dof": (
+        "middle_lumbar_Z",
+        "middle_lumbar_X",
+        "middle_thoracic_Z",
+        "middle_thoracic_X",
+        "middle_thoracic_Y",
+        "middle_cervical_Z",
+        "middle_cervical_X",
+        "middle_cervical_Y",
+    )
+    + EYE_JOINTS,
+}
+HUMAN_CHAINS["13dof"] = ROOT_JOINTS[:3] + HUMAN_CHAINS["10dof"]
+HUMAN_EYE_OFFSET = (0.075, 0.125, 0.0)  # in middle_head, measured on head_mesh.STL
+
+_LOCAL = pin.ReferenceFrame.LOCAL
+_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+
+
+class HumanoidError(ValueError):
+    """A user mistake in loading or addressing a humanoid (bad path, name, shape)."""
+
+
+def robots_dir() -> Path:
+    """example-robot-data's ``robots`` directory, resolved from the installed distribution.
+
+    example-robot-data 6.0 installs its URDFs under
+    ``site-packages/cmeel.prefix/share/example-robot-data/robots`` and has no Python
+    loader; we ask ``importlib.metadata`` where the distribution's files are.
+    """
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError as exc:  # pragma: no cover - env issue
+        raise HumanoidError(
+            "example-robot-data is not installed (pip install example-robot-data)"
+        ) from exc
+    path = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
+    if not path.is_dir():
+        for f in dist.files or ():
+            parts = Path(str(f)).parts
+            if "robots" in parts and "example-robot-data" in parts:
+                i = parts.index("robots")
+                path = Path(str(dist.locate_file(Path(*parts[: i + 1]))))
+                break
+    if not path.is_dir():  # pragma: no cover - broken install
+        raise HumanoidError(f"example-robot-data robots directory not found (looked at {path})")
+    return path
+
+
+def _share_dir() -> Path:
+    """The directory holding ``example-robot-data/`` (root of the URDFs' ``package://``)."""
+    return robots_dir().parents[1]
+
+
+@dataclass(frozen=True)
+class Chain:
+    """A kinematic chain of the body: which joints serve the gaze (thesis §3.2).
+
+    A view into the full configuration (indices only): :meth:`jacobian` and :meth:`get`
+    read the full body's ``q`` each call, so the chain is re-synchronised every tick.
+    """
+
+    name: str
+    humanoid: Humanoid = field(repr=False, compare=False)
+    joint_names: tuple[str, ...]
+    q_index: np.ndarray
+    v_index: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity_limit: np.ndarray
+
+    def __post_init__(self) -> None:
+        for a in (self.q_index, self.v_index, self.lower, self.upper, self.velocity_limit):
+            if a.flags.writeable:
+                a.setflags(write=False)
+        inv = 1.0 / np.maximum(self.velocity_limit, 1e-12)
+        inv.setflags(write=False)
+        object.__setattr__(self, "_inv_velocity_limit", inv)
+
+    @property
+    def n(self) -> int:
+        return len(self.joint_names)
+
+    def with_limits(self, lower=None, upper=None) -> Chain:
+        """The same chain with other position limits (e.g. the thesis's ±28° / ±45°),
+        clipped to the model's own; the model is unchanged."""
+        lo = self.lower if lower is None else np.maximum(np.asarray(lower, dtype=float), self.lower)
+        hi = self.upper if upper is None else np.minimum(np.asarray(upper, dtype=float), self.upper)
+        if lo.shape != (self.n,) or hi.shape != (self.n,) or np.any(lo >= hi):
+            raise HumanoidError(
+                f"limits for chain {self.name!r} need {self.n} values, lower < upper"
+            )
+        return dataclasses.replace(self, lower=lo.copy(), upper=hi.copy())
+
+    def get(self, q_full: np.ndarray) -> np.ndarray:
+        """The chain's joint values read from the full configuration."""
+        return np.asarray(q_full, dtype=float)[self.q_index]
+
+    def set(self, q_full: np.ndarray, q_chain: np.ndarray) -> np.ndarray:
+        """A copy of ``q_full`` with the chain's joints replaced by ``q_chain``."""
+        out = np.array(q_full, dtype=float, copy=True)
+        out[self.q_index] = q_chain
+        return out
+
+    def jacobian(self, q_full: np.ndarray) -> np.ndarray:
+        """(6, n) Jacobian of the eyes frame (LOCAL, (v, ω)) w.r.t. the chain's joints."""
+        return self.humanoid.eyes_jacobian(q_full)[:, self.v_index]
+
+    def pose_and_jacobian(self, q_full: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(oMeyes, J)`` in one kinematic pass (the servo's inner loop)."""
+        return self.humanoid.eyes_pose_and_jacobian(q_full, self.v_index)
+
+
+class Humanoid:
+    """A Pinocchio humanoid with root joints, two eye joints and an ``eyes`` frame.
+
+    Build it with :func:`load_humanoid`.  ``model`` / ``data`` are Pinocchio's;
+    ``data`` is reused by every query (not thread-safe: one Humanoid per thread).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        urdf_path: Path,
+        head_link: str,
+        chain_table: dict[str, tuple[str, ...]],
+        up: np.ndarray,
+        forward: np.ndarray,
+    ) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.urdf_path = urdf_path
+        self.head_link = head_link
+        self.up = up
+        self.forward = forward
+        self.right = np.cross(forward, up)
+        self.q_neutral = pin.neutral(model)
+        self.eyes_frame_id = model.getFrameId(EYES_FRAME)
+        self.head_frame_id = model.getFrameId(head_link)
+        self._eyes_frame = model.frames[self.eyes_frame_id]
+        self._eyes_joint = self._eyes_frame.parentJoint
+        self._J = np.zeros((6, model.nv))
+        self._chain_table = dict(chain_table)
+        self._chains: dict[str, Chain] = {}
+        self._visual_model = None
+
+    # -- names -----------------------------------------------------------------------
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Every joint of the model in configuration order (universe excluded)."""
+        return tuple(self.model.names[1:])
+
+    def joint_id(self, name: str) -> int:
+        if not self.model.existJointName(name):
+            raise HumanoidError(
+                f"no joint named {name!r} in {self.urdf_path.name}; known: "
+                f"{', '.join(self.joint_names)}"
+            )
+        return int(self.model.getJointId(name))
+
+    def q_index(self, name: str) -> int:
+        """Index of a 1-DoF joint in the configuration vector."""
+        j = self.model.joints[self.joint_id(name)]
+        if j.nq != 1:  # pragma: no cover - all our joints are 1-DoF
+            raise HumanoidError(f"joint {name!r} has {j.nq} configuration entries")
+        return int(j.idx_q)
+
+    def v_index(self, name: str) -> int:
+        return int(self.model.joints[self.joint_id(name)].idx_v)
+
+    # -- kinematics --------------------------------------------------------------------
+    def _check_q(self, q: np.ndarray) -> np.ndarray:
+        if type(q) is not np.ndarray or q.dtype != np.float64:
+            q = np.asarray(q, dtype=float)
+        if q.shape != (self.model.nq,):
+            raise HumanoidError(f"q must have shape ({self.model.nq},), got {q.shape}")
+        if not np.isfinite(q).all():
+            raise HumanoidError("q contains NaN or infinity")
+        return q
+
+    def eyes_pose(self, q: np.ndarray) -> np.ndarray:
+        """oMeyes: 4×4 pose of the eyes frame in the world (world ← eyes)."""
+        return self.frame_pose(q, EYES_FRAME)
+
+    def frame_pose(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """4×4 world pose of any frame (link, joint or the ``eyes``) at configuration q."""
+        q = self._check_q(q)
+        if not self.model.existFrame(frame):
+            raise HumanoidError(f"no frame named {frame!r}")
+        fid = self.model.getFrameId(frame)
+        pin.forwardKinematics(self.model, self.data, q)
+        return np.array(pin.updateFramePlacement(self.model, self.data, fid).homogeneous)
+
+    def eyes_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """(6, nv) Jacobian of the eyes frame in its LOCAL frame, rows (v, ω).
+
+        The camera twist of the eyes is ``T = J(q) q̇`` (thesis eq 3.4, H = L·J).
+        """
+        return self.eyes_pose_and_jacobian(q)[1]
+
+    def eyes_pose_and_jacobian(
+        self, q: np.ndarray, columns: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(oMeyes 4×4, J 6×nv LOCAL)`` from one pass over the eyes' supporting joints.
+
+        ``columns`` (velocity indices) selects the Jacobian's columns (a chain's joints).
+        """
+        q = self._check_q(q)
+        # LOCAL: Pinocchio walks the supporting joints backward, composing the eyes'
+        # placement in each of them; the last one, iMf[0], is oMeyes (checked against
+        # forward kinematics in tests/test_humanoid_model.py).
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.eyes_frame_id, _LOCAL)
+        J = J[:, columns] if columns is not None else np.array(J)
+        return np.array(self.data.iMf[0].homogeneous), J
+
+    # -- chains ------------------------------------------------------------------------
+    @property
+    def chain_names(self) -> tuple[str, ...]:
+        return tuple(self._chain_table)
+
+    def chain(self, name: str | Sequence[str]) -> Chain:
+        """A named chain (``"5dof"``, ``"10dof"``, ``"13dof"``) or an explicit joint list."""
+        if isinstance(name, str):
+            if name not in self._chain_table:
+                raise HumanoidError(
+                    f"unknown chain {name!r}; choose one of {', '.join(self._chain_table)} "
+                    "or pass a list of joint names"
+                )
+            if name not in self._chains:
+                self._chains[name] = self._make_chain(name, self._chain_table[name])
+            return self._chains[name]
+        names = tuple(name)
+        return self._make_chain("custom", names)
+
+    def _make_chain(self, label: str, names: tuple[str, ...]) -> Chain:
+        if not names:
+            raise HumanoidError("a chain needs at least one joint")
+        if len(set(names)) != len(names):
+            raise HumanoidError(f"chain {label!r} lists a joint twice: {names}")
+        qi = np.array([self.q_index(n) for n in names], dtype=int)
+        vi = np.array([self.v_index(n) for n in names], dtype=int)
+        return Chain(
+            name=label,
+            humanoid=self,
+            joint_names=names,
+            q_index=qi,
+            v_index=vi,
+            lower=self.model.lowerPositionLimit[qi].copy(),
+            upper=self.model.upperPositionLimit[qi].copy(),
+            velocity_limit=self.model.velocityLimit[vi].copy(),
+        )
+
+    # -- geometry (for renderers) ----------------------------------------------------------
+    @property
+    def visual_model(self) -> pin.GeometryModel:
+        """Visual geometry of the URDF bound to this model (loaded on first use)."""
+        if self._visual_model is None:
+            self._visual_model = pin.buildGeomFromUrdf(
+                self.model,
+                str(self.urdf_path),
+                pin.GeometryType.VISUAL,
+                package_dirs=[str(_share_dir())],
+            )
+        return self._visual_model
+
+
+def _axis(spec: str | Sequence[float]) -> np.ndarray:
+    if isinstance(spec, str):
+        key = spec.lower().lstrip("+-")
+        if key not in _AXES:
+            raise HumanoidError(f"axis must be one of x, y, z, -x, -y, -z; got {spec!r}")
+        v = np.array(_AXES[key])
+        return -v if spec.startswith("-") else v
+    v = np.asarray(spec, dtype=float)
+    if v.shape != (3,) or not np.isfinite(v).all() or np.linalg.norm(v) < 1e-9:
+        raise HumanoidError(f"axis must be a non-zero 3-vector, got {spec!r}")
+    return v / np.linalg.norm(v)
+
+
+def _default_chains(model: pin.Model, head_joint: int) -> dict[str, tuple[str, ...]]:
+    """Chains for any URDF: the head's supporting revolute joints, the last ones named
+    neck/head/cervical (else the last three) being the neck."""
+    support = [
+        model.names[j]
+        for j in model.supports[head_joint][1:]
+        if model.names[j] not in ROOT_JOINTS and model.joints[j].nv == 1
+    ]
+    neck = [n for n in support if any(k in n.lower() for k in ("neck", "head", "cervical"))]
+    if not neck:
+        neck = support[-3:]
+    return {
+        "5dof": tuple(neck) + EYE_JOINTS,
+        "10dof": tuple(support) + EYE_JOINTS,
+        "13dof": ROOT_JOINTS[:3] + tuple(support) + EYE_JOINTS,
+    }
+
+
+def load_humanoid(
+    urdf_path: str | Path | None = None,
+    head_link: str = "middle_head",
+    eye_limits_deg: tuple[float, float] = (28.0, 28.0),
+    *,
+    eye_offset: Sequence[float] | None = None,
+    up_axis: str | Sequence[float] | None = None,
+    forward_axis: str | Sequence[float] = "x",
+    chains: dict[str, Sequence[str]] | None = None,
+) -> Humanoid:
+    """Load a URDF humanoid and give it root joints, eyes and gaze chains.
+
+    ``urdf_path`` defaults to example-robot-data's ``human_description/robots/human.urdf``
+    (a relative path is resolved against :func:`robots_dir`).  ``head_link`` names the
+    link carrying the eyes; ``eye_offset`` is the cyclopean eye centre in that link's
+    frame (default: measured for human.urdf, the link origin otherwise).  ``up_axis``
+    defaults to ``"y"`` for human.urdf and ``"z"`` (REP 103) for others.  ``chains``
+    overrides the joint lists of the named chains.
+    """
+    path = (
+        robots_dir() / "human_description/robots/human.urdf"
+        if urdf_path is None
+        else Path(urdf_path)
+    )
+    if not path.is_absolute() and not path.exists():
+        path = robots_dir() / path
+    if not path.is_file():
+        raise HumanoidError(f"URDF not found: {path}")
+    is_human = path.name == "human.urdf" and "human_description" in path.parts
+    yaw_lim, pitch_lim = (float(a) for a in eye_limits_deg)
+    if not (0.0 < yaw_lim <= 90.0 and 0.0 < pitch_lim <= 90.0):
+        raise HumanoidError(f"eye limits must be in (0, 90] degrees, got {eye_limits_deg}")
+    up = _axis(up_axis if up_axis is not None else ("y" if is_human else "z"))
+    forward = _axis(forward_axis)
+    if abs(float(up @ forward)) > 1e-6:
+        raise HumanoidError("up and forward axes must be orthogonal")
+    right = np.cross(forward, up)
+
+    try:
+        body = pin.buildModelFromUrdf(str(path))
+    except (RuntimeError, ValueError) as exc:
+        raise HumanoidError(f"cannot parse URDF {path}: {exc}") from exc
+    if not body.existBodyName(head_link):
+        links = [f.name for f in body.frames if f.type == pin.FrameType.BODY]
+        raise HumanoidError(
+            f"no link named {head_link!r} in {path.name}; links: {', '.join(links)}"
+        )
+
+    # 1. root: three world-axis prismatic joints and a yaw about the up axis.
+    a = np.array
+    root = pin.Model()
+    parent = 0
+    big = ROOT_TRANSLATION_LIMIT_M
+    for name, jm in zip(
+        ROOT_JOINTS[:3], (pin.JointModelPX(), pin.JointModelPY(), pin.JointModelPZ())
+    ):
+        parent = root.addJoint(
+            parent,
+            jm,
+            pin.SE3.Identity(),
+            name,
+            a([1e3]),
+            a([ROOT_SPEED_LIMIT]),
+            a([-big]),
+            a([big]),
+        )
+        root.addJointFrame(parent)
+    parent = root.addJoint(
+        parent,
+        pin.JointModelRevoluteUnaligned(*up),
+        pin.SE3.Identity(),
+        "root_yaw",
+        a([1e3]),
+        a([ROOT_YAW_SPEED_LIMIT]),
+        a([-4 * np.pi]),
+        a([4 * np.pi]),
+    )
+    root_frame = root.addJointFrame(parent)
+    model = pin.appendModel(root, body, root_frame, pin.SE3.Identity())
+
+    # 2. eyes: yaw about the head's up axis, pitch about its right axis, optical frame.
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    head_fid = model.getFrameId(head_link)
+    wRh = data.oMf[head_fid].rotation  # head link orientation at neutral
+    up_h, right_h, fwd_h = wRh.T @ up, wRh.T @ right, wRh.T @ forward
+    offset = a(
+        HUMAN_EYE_OFFSET if (eye_offset is None and is_human) else (eye_offset or (0, 0, 0)),
+        dtype=float,
+    )
+    if offset.shape != (3,) or not np.isfinite(offset).all():
+        raise HumanoidError(f"eye_offset must be a finite 3-vector, got {eye_offset!r}")
+    eyes = pin.Model()
+    y = np.deg2rad(yaw_lim)
+    p = np.deg2rad(pitch_lim)
+    j_yaw = eyes.addJoint(
+        0,
+        pin.JointModelRevoluteUnaligned(*up_h),
+        pin.SE3(np.eye(3), offset),
+        "eye_yaw",
+        a([1.0]),
+        a([EYE_SPEED_LIMIT]),
+        a([-y]),
+        a([y]),
+    )
+    eyes.addJointFrame(j_yaw)
+    # pitch about +x of the optical frame (right): positive looks up
+    j_pitch = eyes.addJoint(
+        j_yaw,
+        pin.JointModelRevoluteUnaligned(*right_h),
+        pin.SE3.Identity(),
+        "eye_pitch",
+        a([1.0]),
+        a([EYE_SPEED_LIMIT]),
+        a([-p]),
+        a([p]),
+    )
+    pitch_frame = eyes.addJointFrame(j_pitch)
+    hRe = np.column_stack([right_h, -up_h, fwd_h])  # optical: x right, y down, z forward
+    eyes.addFrame(
+        pin.Frame(
+            EYES_FRAME, j_pitch, pitch_frame, pin.SE3(hRe, np.zeros(3)), pin.FrameType.OP_FRAME
+        )
+    )
+    model = pin.appendModel(model, eyes, head_fid, pin.SE3.Identity())
+
+    head_joint = model.frames[model.getFrameId(head_link)].parentJoint
+    table = (
+        {k: tuple(v) for k, v in HUMAN_CHAINS.items()}
+        if is_human
+        else _default_chains(model, head_joint)
+    )
+    if chains:
+        table.update({k: tuple(v) for k, v in chains.items()})
+    humanoid = Humanoid(model, path, head_link, table, up, forward)
+    for name in table:  # validate names now: a clear error at load time
+        humanoid.chain(name)
+    return humanoid

@@ -1,0 +1,320 @@
+"""Control laws: visual tasks and the servo law (thesis §2.2–2.3).
+
+Gains live in :mod:`servo.gains`, the priority cascade in :mod:`servo.redundancy`,
+statuses in :mod:`servo.status`; this module re-exports them.
+
+A :class:`VisualTask` is features + desired values + the choice of interaction
+matrix (current ``L``, desired ``L*`` or mean ``½(L + L*)``, as ViSP's ``vpServo``)
++ a gain + a precision.  A :class:`Servo` turns it into a camera twist
+``T = (v, ω)`` (camera frame, see :mod:`servo.se3`):
+
+    T = −λ (W⁺ e1 + Σ_i P_i e2_i) − Σ_i P_i ∂e2_i/∂t − α W⁺ (∂s/∂t)_object      (thesis eq 2.13)
+
+* ``e1 = s − s*`` (angles wrapped), ``W`` the chosen interaction matrix, ``W⁺`` its
+  SVD pseudo-inverse (singular values below ``rcond·σ_max`` dropped);
+* ``λ`` constant or adaptive, evaluated on ``‖W⁺ e1‖∞`` (ViSP's ``vpAdaptiveGain``);
+* secondary tasks ``e2_i = w_i ∂h_i/∂r`` **cascaded by priority**: ``P_0 = I − W⁺W``
+  and ``P_i = P_{i−1} − (P_{i−1} g_i)(P_{i−1} g_i)ᵀ / (g_iᵀ P_{i−1} g_i)``, so task i
+  moves only in the null space of the primary task and of the tasks above it
+  (first order: ``W P_i = 0`` and ``g_jᵀ P_i = 0`` for j < i);
+* tracking: the target's own feature motion ``(∂s/∂t)_object`` is compensated with
+  weight α ∈ [0, 1] (thesis §2.2.4.2; α = 1 exact, α < 1 leaves a lag on purpose);
+* saturation: the whole twist is scaled by one factor when any |v_i| > v_max or
+  |ω_i| > ω_max (ViSP's ``vpRobot::saturateVelocities``).
+
+Statuses (:class:`TaskStatus`): CONVERGED when ``‖e1‖ < precision``; IMPOSSIBLE
+when a feature is undefined (target behind the image plane, line through the
+optical centre…; the twist is then zero), when image points leave the image by
+more than ``margin``, or when the interaction matrix has lost rank and the error
+lies in the lost directions; RUNNING otherwise.  Outputs never contain NaN.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.linalg.lapack import dpotrf as _dpotrf
+from scipy.linalg.lapack import dpotrs as _dpotrs
+
+from .features import Feature, Stack
+from .gains import AdaptiveGain, ConstantGain, as_gain
+from .redundancy import SecondaryTask, Weighted, as_weighted, secondary_twist
+from .status import ServoResult, TaskStatus
+
+__all__ = [
+    "TaskStatus",
+    "ConstantGain",
+    "AdaptiveGain",
+    "VisualTask",
+    "SecondaryTask",
+    "Weighted",
+    "Servo",
+    "ServoResult",
+    "pinv",
+    "pinv_small",
+    "saturate",
+]
+
+
+# --------------------------------------------------------------------------- linear algebra
+def pinv(A: np.ndarray, rcond: float = 1e-6) -> tuple[np.ndarray, int]:
+    """Moore–Penrose pseudo-inverse by SVD and the numerical rank.
+
+    Singular values ``σ_i ≤ rcond · σ_max`` are treated as zero (ViSP's
+    ``vpMatrix::pseudoInverse`` threshold, 1e-6 by default).  Never NaN: a zero or
+    non-finite matrix gives a zero pseudo-inverse and rank 0.
+    """
+    A = np.asarray(A, dtype=float)
+    if A.size == 0 or not np.all(np.isfinite(A)):
+        return np.zeros(A.shape[::-1]), 0
+    U, S, Vt = np.linalg.svd(A, full_matrices=False)
+    if S.size == 0 or S[0] <= 0.0:
+        return np.zeros(A.shape[::-1]), 0
+    keep = S > rcond * S[0]
+    r = int(np.count_nonzero(keep))
+    return (Vt[:r].T / S[:r]) @ U[:, :r].T, r
+
+
+def pinv_small(A: np.ndarray, rcond: float = 1e-6) -> tuple[np.ndarray, int]:
+    """Pseudo-inverse of a small, well-conditioned matrix by Cholesky, else :func:`pinv`.
+
+    Full column rank (k ≥ 6): ``A⁺ = (AᵀA)⁻¹ Aᵀ``; full row rank (k < 6):
+    ``A⁺ = Aᵀ (A Aᵀ)⁻¹`` — the Moore–Penrose inverse in both cases.  The Cholesky
+    pivots r_ii of the Gram matrix bound its smallest eigenvalue (λ_min ≤ min r_ii²);
+    when ``min r_ii < 1e-3 · max r_ii`` (σ_min/σ_max possibly below ~1e-3, far above
+    ``rcond``) or the factorisation fails, the exact SVD route decides the rank.  A
+    few LAPACK calls instead of an SVD: ~4× faster on an 8×6 matrix.
+    """
+    k, n = A.shape
+    tall = k >= n
+    G = A.T @ A if tall else A @ A.T
+    c, info = _dpotrf(G)
+    if info == 0:
+        d = c.diagonal().tolist()
+        if min(d) > 1e-3 * max(d):  # False for NaN; inf fails the test too
+            if tall:
+                return _dpotrs(c, A.T)[0], n
+            return _dpotrs(c, A)[0].T, k
+    return pinv(A, rcond)
+
+
+def saturate(twist: np.ndarray, v_max: float | None, w_max: float | None) -> np.ndarray:
+    """Scale the whole twist by one factor so that |v_i| ≤ v_max and |ω_i| ≤ ω_max."""
+    scale = 1.0
+    if v_max is not None:
+        m = float(np.max(np.abs(twist[:3])))
+        if m > v_max:
+            scale = max(scale, m / v_max)
+    if w_max is not None:
+        m = float(np.max(np.abs(twist[3:])))
+        if m > w_max:
+            scale = max(scale, m / w_max)
+    return twist / scale if scale > 1.0 else twist
+
+
+# --------------------------------------------------------------------------- task
+_MODES = ("current", "desired", "mean")
+_TAN30 = math.tan(math.radians(30.0))
+
+
+class VisualTask:
+    """Features + desired values + interaction-matrix choice + gain + precision.
+
+    ``desired`` is either the desired pose ``cdMo`` (4×4: s* and L* are computed
+    there, as ViSP does with the desired depths) or the vector s* (then
+    ``desired_interaction`` must be given for the "desired"/"mean" modes).
+    ``precision`` is on ‖e‖ (converged when ``e·e < precision²``).  ``image`` is the
+    image half-extent (x_max, y_max) in normalised coordinates (default: a 60°
+    horizontal field of view at 4:3) and ``margin`` how far (normalised units)
+    image points may go beyond it before the task is IMPOSSIBLE (``None``: no check).
+    """
+
+    def __init__(
+        self,
+        features: Feature | Sequence[Feature],
+        desired,
+        interaction: str = "current",
+        gain=0.5,
+        precision: float = 1e-2,
+        margin: float | None = 0.5,
+        image: tuple[float, float] = (_TAN30, 0.75 * _TAN30),
+        desired_interaction: np.ndarray | None = None,
+        rcond: float = 1e-6,
+    ):
+        if isinstance(features, Feature):
+            self.features = features
+        else:
+            self.features = Stack(list(features))
+        if interaction not in _MODES:
+            raise ValueError(f"interaction must be one of {_MODES}, got {interaction!r}")
+        self.mode = interaction
+        self.gain = as_gain(gain)
+        if not (math.isfinite(precision) and precision > 0):
+            raise ValueError(f"precision must be a finite number > 0, got {precision!r}")
+        self.precision = float(precision)
+        if margin is not None and not (math.isfinite(margin) and margin >= 0):
+            raise ValueError(f"margin must be a number >= 0 or None, got {margin!r}")
+        if not (len(image) == 2 and all(math.isfinite(v) and v > 0 for v in image)):
+            raise ValueError(f"image must be the half-extent (x_max, y_max) > 0, got {image!r}")
+        self.margin = None if margin is None else float(margin)
+        self.image = (float(image[0]), float(image[1]))
+        self._bounds = np.array(self.image) + (0.0 if margin is None else self.margin)
+        self.rcond = float(rcond)
+        self.L_star: np.ndarray | None = None
+        self.expected_rank: int | None = None
+        self.set_desired(desired, desired_interaction)
+
+    def set_desired(self, desired, desired_interaction=None) -> None:
+        """Change s* (and L*): a desired pose cdMo (4×4) or a vector s*."""
+        d = np.asarray(desired, dtype=float)
+        k = self.features.size
+        if d.shape == (4, 4):
+            self.s_star, self.L_star = self.features.value_and_interaction(d)
+            self.s_star = np.array(self.s_star)
+        elif d.shape == (k,):
+            self.s_star = d.copy()
+            if desired_interaction is not None:
+                L = np.asarray(desired_interaction, dtype=float)
+                if L.shape != (k, 6):
+                    raise ValueError(f"desired_interaction must be ({k}, 6), got {L.shape}")
+                self.L_star = L
+        else:
+            raise ValueError(
+                f"desired must be a 4x4 pose cdMo or a vector of {k} feature values, "
+                f"got shape {d.shape}"
+            )
+        if not np.all(np.isfinite(self.s_star)):
+            raise ValueError("desired feature values must be finite")
+        if self.mode != "current" and self.L_star is None:
+            raise ValueError(
+                f"interaction={self.mode!r} needs L*: give the desired pose cdMo "
+                "or desired_interaction"
+            )
+        self.expected_rank = None if self.L_star is None else pinv(self.L_star, self.rcond)[1]
+        self._Wpinv_const = None
+        if self.mode == "desired":
+            self._Wpinv_const = pinv_small(self.L_star, self.rcond)
+
+    def error(self, s) -> np.ndarray:
+        """e1 = s − s* (angles wrapped)."""
+        return self.features.error(s, self.s_star)
+
+    def matrix(self, L_current: np.ndarray) -> np.ndarray:
+        """W: L (current), L* (desired) or ½(L + L*) (mean)."""
+        if self.mode == "current":
+            return L_current
+        if self.mode == "desired":
+            return self.L_star
+        return 0.5 * (L_current + self.L_star)
+
+    def out_of_image(self, pts: np.ndarray) -> str | None:
+        """Reason string when image points (m, 2) leave the image by more than the margin."""
+        if self.margin is None:
+            return None
+        if pts.size == 0:
+            return None
+        xm, ym = self._bounds.tolist()
+        if any(abs(x) > xm or abs(y) > ym for x, y in pts.tolist()):
+            return f"features outside the image beyond the margin ({self.margin})"
+        return None
+
+
+# --------------------------------------------------------------------------- servo
+class Servo:
+    """Visual servoing law, thesis eq 2.13 with a priority cascade (see module docstring).
+
+    ``secondary`` lists secondary tasks in priority order (highest first), each a
+    :class:`SecondaryTask` or ``Weighted(task, weight)`` / ``(task, weight)``.
+    ``cascade=False`` sums them all in the primary task's null space (the thesis).
+    """
+
+    def __init__(
+        self,
+        task: VisualTask,
+        secondary: Sequence = (),
+        alpha: float = 1.0,
+        v_max: float | None = None,
+        w_max: float | None = None,
+        cascade: bool = True,
+    ):
+        if not isinstance(task, VisualTask):
+            raise ValueError("Servo needs a VisualTask")
+        if not (0.0 <= alpha <= 1.0):
+            raise ValueError(f"alpha must be in [0, 1], got {alpha!r}")
+        for name, v in (("v_max", v_max), ("w_max", w_max)):
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a number > 0 or None, got {v!r}")
+        self.task = task
+        self.secondary = [as_weighted(s) for s in secondary]
+        self.alpha = float(alpha)
+        self.v_max, self.w_max = v_max, w_max
+        self.cascade = bool(cascade)
+
+    def compute(
+        self,
+        cMo: np.ndarray,
+        t: float = 0.0,
+        cMw: np.ndarray | None = None,
+        v_obj: np.ndarray | None = None,
+        dsdt: np.ndarray | None = None,
+    ) -> ServoResult:
+        """Twist for the camera at pose ``cMo`` (object/target in camera frame).
+
+        ``cMw`` (world in camera frame) is passed to the secondary tasks (default
+        ``cMo``); ``v_obj`` is the target's twist in the camera frame (tracking,
+        see :func:`servo.features.object_twist_in_camera`) or ``dsdt`` directly the
+        feature motion it causes.
+        """
+        task = self.task
+        feats = task.features
+        cMo = np.asarray(cMo, dtype=float)
+        if cMo.shape != (4, 4) or not math.isfinite(cMo.sum()):
+            raise ValueError("cMo must be a finite 4x4 homogeneous matrix")
+        s, Lc, bad, img = feats.evaluate(cMo)
+        e = feats.error(s, task.s_star) if feats.angular else s - task.s_star
+        if bad:
+            return ServoResult(np.zeros(6), e, s, TaskStatus.IMPOSSIBLE, bad)
+
+        W = task.matrix(Lc)
+        if task.mode == "desired":
+            Wp, rank = task._Wpinv_const
+        else:
+            Wp, rank = pinv_small(W, task.rcond)
+        if task.expected_rank is None:
+            task.expected_rank = rank
+        x = Wp @ e
+        lam = float(task.gain(max(map(abs, x.tolist()))))
+        T = -lam * x
+        if dsdt is None and v_obj is not None:  # (∂s/∂t)_object = −L v_obj
+            dsdt = -(Lc @ np.asarray(v_obj, dtype=float).reshape(6))
+        if dsdt is not None and self.alpha > 0.0:
+            T = T - self.alpha * (Wp @ np.asarray(dsdt, dtype=float).reshape(-1))
+
+        contrib = {}
+        if self.secondary:
+            P0 = np.eye(6) - Wp @ W
+            cMw_ = cMo if cMw is None else np.asarray(cMw, dtype=float)
+            T2, contrib = secondary_twist(P0, self.secondary, cMw_, t, lam, self.cascade)
+            T = T + T2
+        T = saturate(T, self.v_max, self.w_max)
+        if not math.isfinite(T @ T):
+            return ServoResult(
+                np.zeros(6), e, s, TaskStatus.IMPOSSIBLE, "non-finite twist", lam, rank
+            )
+
+        if e @ e < task.precision**2:
+            return ServoResult(T, e, s, TaskStatus.CONVERGED, "", lam, rank, contrib)
+        off = task.out_of_image(img)
+        if off:
+            return ServoResult(T, e, s, TaskStatus.IMPOSSIBLE, off, lam, rank, contrib)
+        if task.expected_rank is not None and rank < task.expected_rank:
+            residual = e - W @ x
+            if residual @ residual > task.precision**2:
+                reason = (
+                    f"rank loss: interaction matrix rank {rank} < {task.expected_rank} "
+                    "and the error lies in the lost directions"
+                )
+                return ServoResult(T, e, s, TaskStatus.IMPOSSIBLE, reason, lam, rank, contrib)
+        return ServoResult(T, e, s, TaskStatus.RUNNING, "", lam, rank, contrib)

@@ -1,0 +1,212 @@
+"""Rigid motions: the SE(3) exponential and logarithm, θu rotations, look-at.
+
+Conventions (owned here, checked numerically in ``tests/test_servo_features.py``):
+
+* A pose ``aMb`` is the 4×4 homogeneous matrix of frame *b* expressed in frame
+  *a*: a point with coordinates ``p_b`` in *b* has ``p_a = aMb @ [p_b, 1]``.
+* A twist is the 6-vector ``(v, ω)``: linear velocity (m/s) then angular
+  velocity (rad/s), both expressed in the moving frame (the camera frame for a
+  camera twist, ViSP's ``vpRobot::CAMERA_FRAME``).
+* ``exp_se3(T, dt)`` is the displacement ``c(t) M c(t+dt)`` produced by holding the
+  twist ``T`` constant during ``dt`` (ViSP's ``vpExponentialMap::direct``).  A
+  camera driven by ``T`` therefore updates ``wMc ← wMc · exp_se3(T, dt)``, i.e.
+  ``cMo ← inv(exp_se3(T, dt)) · cMo = exp_se3(−T, dt) · cMo``.
+* Camera frame: x right, y down, z forward (optical axis).  ``look_at`` uses a
+  world "up" axis, +z by default.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = [
+    "skew",
+    "exp_so3",
+    "log_so3",
+    "exp_se3",
+    "log_se3",
+    "from_translation_thetau",
+    "thetau",
+    "inv",
+    "adjoint",
+    "look_at",
+    "transform_points",
+]
+
+_SMALL = 1e-8
+
+
+def skew(w: np.ndarray) -> np.ndarray:
+    """The 3×3 matrix ``[w]×`` with ``[w]× u = w × u``."""
+    x, y, z = np.asarray(w, dtype=float).reshape(3)
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def _rot_coeffs(theta: float) -> tuple[float, float, float]:
+    """sin θ / θ, (1 − cos θ) / θ², (1 − sin θ/θ) / θ², with their Taylor series near 0."""
+    if theta < 1e-4:
+        t2 = theta * theta
+        return 1.0 - t2 / 6.0, 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
+    s, c = math.sin(theta), math.cos(theta)
+    t2 = theta * theta
+    return s / theta, (1.0 - c) / t2, (1.0 - s / theta) / t2
+
+
+def exp_so3(w: np.ndarray) -> np.ndarray:
+    """Rodrigues' formula: R = I + sinc θ [w]× + (1 − cos θ)/θ² [w]×², θ = ‖w‖ (rad)."""
+    w = np.asarray(w, dtype=float).reshape(3)
+    theta = float(np.sqrt(w @ w))
+    a, b, _ = _rot_coeffs(theta)
+    W = skew(w)
+    return np.eye(3) + a * W + b * (W @ W)
+
+
+def log_so3(R: np.ndarray) -> np.ndarray:
+    """θu vector of a rotation matrix (inverse of :func:`exp_so3`, θ ∈ [0, π])."""
+    R = np.asarray(R, dtype=float)
+    c = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
+    theta = float(np.arccos(c))
+    axis_s = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if theta < 1e-4:
+        return 0.5 * axis_s * (1.0 + theta * theta / 6.0)
+    if np.pi - theta > 1e-4:
+        return theta / (2.0 * np.sin(theta)) * axis_s
+    # θ ≈ π: axis from the symmetric part R = 2uuᵀ − I (sign fixed by axis_s).
+    B = (R + np.eye(3)) / 2.0
+    i = int(np.argmax(np.diag(B)))
+    u = B[:, i] / np.sqrt(max(B[i, i], _SMALL))
+    if u @ axis_s < 0:
+        u = -u
+    return theta * u / np.linalg.norm(u)
+
+
+def thetau(R: np.ndarray) -> np.ndarray:
+    """Alias of :func:`log_so3` under ViSP's name (``vpThetaUVector``)."""
+    return log_so3(R)
+
+
+def exp_se3(twist: np.ndarray, dt: float = 1.0) -> np.ndarray:
+    """SE(3) exponential of the twist ``(v, ω)`` held during ``dt`` seconds.
+
+    Returns ``M = [[R, V v dt], [0, 1]]`` with ``R = exp_so3(ω dt)`` and
+    ``V = I + (1 − cos θ)/θ² [u]× + (θ − sin θ)/θ³ [u]×²`` (u = ω dt, θ = ‖u‖), exactly
+    ViSP's ``vpExponentialMap::direct(v, dt)``.  It is the motion of the moving
+    frame expressed in itself (see the module docstring).  Written in scalars
+    (``[u]×² = u uᵀ − θ² I``) because it runs once per servo step.
+    """
+    tw = twist.tolist() if isinstance(twist, np.ndarray) else list(twist)
+    if len(tw) != 6:
+        raise ValueError(f"a twist has 6 components (v, ω), got {len(tw)}")
+    d = float(dt)
+    vx, vy, vz, ux, uy, uz = tw
+    vx, vy, vz, ux, uy, uz = vx * d, vy * d, vz * d, ux * d, uy * d, uz * d
+    t2 = ux * ux + uy * uy + uz * uz
+    a, b, c = _rot_coeffs(math.sqrt(t2))
+    # R = (1 − b θ²) I + a [u]× + b u uᵀ ;  V = (1 − c θ²) I + b [u]× + c u uᵀ
+    r0 = 1.0 - b * t2
+    bxy, bxz, byz = b * ux * uy, b * ux * uz, b * uy * uz
+    v0 = 1.0 - c * t2
+    uv = c * (ux * vx + uy * vy + uz * vz)
+    return np.array(
+        [
+            r0 + b * ux * ux, bxy - a * uz, bxz + a * uy,
+            v0 * vx + b * (uy * vz - uz * vy) + uv * ux,
+            bxy + a * uz, r0 + b * uy * uy, byz - a * ux,
+            v0 * vy + b * (uz * vx - ux * vz) + uv * uy,
+            bxz - a * uy, byz + a * ux, r0 + b * uz * uz,
+            v0 * vz + b * (ux * vy - uy * vx) + uv * uz,
+            0.0, 0.0, 0.0, 1.0,
+        ]
+    ).reshape(4, 4)
+
+
+def log_se3(M: np.ndarray) -> np.ndarray:
+    """Twist ``(v, ω)`` with ``exp_se3((v, ω), 1) == M`` (inverse of :func:`exp_se3`)."""
+    M = np.asarray(M, dtype=float)
+    u = log_so3(M[:3, :3])
+    theta = float(np.sqrt(u @ u))
+    a, b, c = _rot_coeffs(theta)
+    V = np.eye(3) + b * skew(u) + c * (skew(u) @ skew(u))
+    v = np.linalg.solve(V, M[:3, 3])
+    return np.concatenate([v, u])
+
+
+def from_translation_thetau(t, tu) -> np.ndarray:
+    """Homogeneous matrix from a translation (m) and a θu rotation vector (rad).
+
+    Same as ViSP's ``vpHomogeneousMatrix(tx, ty, tz, tux, tuy, tuz)``.
+    """
+    M = np.eye(4)
+    M[:3, :3] = exp_so3(np.asarray(tu, dtype=float))
+    M[:3, 3] = np.asarray(t, dtype=float).reshape(3)
+    return M
+
+
+def inv(M: np.ndarray) -> np.ndarray:
+    """Inverse of a homogeneous matrix: ``[[Rᵀ, −Rᵀ t], [0, 1]]``."""
+    M = np.asarray(M, dtype=float)
+    R, t = M[:3, :3], M[:3, 3]
+    out = np.eye(4)
+    out[:3, :3] = R.T
+    out[:3, 3] = -R.T @ t
+    return out
+
+
+def adjoint(aMb: np.ndarray) -> np.ndarray:
+    """6×6 twist transform ``aVb = [[R, [t]× R], [0, R]]``: a twist ``(v, ω)`` of a
+    body expressed in frame *b* (reference point at b's origin) becomes ``aVb @ T_b``
+    in frame *a* (reference point at a's origin)."""
+    aMb = np.asarray(aMb, dtype=float)
+    R, t = aMb[:3, :3], aMb[:3, 3]
+    out = np.zeros((6, 6))
+    out[:3, :3] = R
+    out[:3, 3:] = skew(t) @ R
+    out[3:, 3:] = R
+    return out
+
+
+def transform_points(aMb: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Coordinates in frame *a* of points given in frame *b*, shape (n, 3) or (3,)."""
+    pts = np.asarray(pts, dtype=float)
+    return pts @ aMb[:3, :3].T + aMb[:3, 3]
+
+
+def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """Pose ``cMw`` of the world in a camera at ``eye`` looking at ``target`` (Annex A).
+
+    The camera axes, expressed in the world frame:
+
+    * ``z`` (front) = normalised(target − eye), the optical axis;
+    * ``x`` (right, the "side" vector) = normalised(front × up): kept parallel to the
+      ground, i.e. orthogonal to ``up`` (no roll);
+    * ``y`` (down) = front × side, so (x, y, z) is direct and y·up ≤ 0.
+
+    ``up`` is the world's up axis (+z by default).  If the camera looks straight
+    along ``up`` the side vector is undefined: the world x axis (or y if ``up`` is
+    x) is used as the side vector's reference so the result stays finite.
+    Raises ``ValueError`` when ``eye == target``.
+    """
+    eye = np.asarray(eye, dtype=float).reshape(3)
+    target = np.asarray(target, dtype=float).reshape(3)
+    up = np.asarray(up, dtype=float).reshape(3)
+    front = target - eye
+    n = np.linalg.norm(front)
+    if n < 1e-12:
+        raise ValueError("look_at: eye and target coincide, the viewing direction is undefined")
+    front = front / n
+    side = np.cross(front, up)
+    ns = np.linalg.norm(side)
+    if ns < 1e-9:
+        ref = np.array([1.0, 0.0, 0.0]) if abs(up[0]) < 0.9 * np.linalg.norm(up) else np.array(
+            [0.0, 1.0, 0.0]
+        )
+        side = ref - (ref @ front) * front
+        ns = np.linalg.norm(side)
+    side = side / ns
+    down = np.cross(front, side)
+    cMw = np.eye(4)
+    cMw[:3, :3] = np.vstack([side, down, front])
+    cMw[:3, 3] = -cMw[:3, :3] @ eye
+    return cMw

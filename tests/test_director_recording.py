@@ -1,0 +1,208 @@
+"""The run recording: bit-exact round trip, and a killed run readable up to its last chunk."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from director.recording import Recording, RecordingError, RecordingWriter, Tick, world_poses
+from director.story import load_story
+from director.world import World
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def make_tick(k: int, rng: np.random.Generator, dt: float = 0.04) -> Tick:
+    """A tick with every kind of content; floats that do not survive text printing
+    with few digits (0.1 + 0.2, tiny and huge magnitudes)."""
+    poses = {name: rng.normal(size=(4, 4)) for name in ("cam_a", "cam_b", "ball", "sun")}
+    poses["ball"][0, 0] = 0.1 + 0.2
+    poses["sun"][1, 1] = 1e-300
+    return Tick(
+        tick=k,
+        time=k * dt,
+        poses=poses,
+        joints={"visitor": rng.normal(size=38), "sara": rng.normal(size=7)},
+        eyelids={"visitor": rng.uniform(size=3), "sara": rng.uniform(size=3)},
+        signals={"cam_a.twist": rng.normal(size=6), "cam_a.error": rng.normal(size=1)},
+        live_camera="cam_a" if k % 17 < 9 else "cam_b",
+        machines={"observe": f"Observe/{k % 3}", "director": "Main"},
+        resources={"viewpoint": "observe" if k % 5 else None, "visitor.vision": "gaze"},
+        tasks={
+            "shot": {
+                "status": "running",
+                "error": float(rng.normal()) * 1e7,
+                "features": rng.normal(size=8).tolist(),
+            }
+        },
+        events=[{"name": "phone_ring", "args": [k, "é", 2.5]}] if k % 11 == 0 else [],
+    )
+
+
+def same(a: Tick, b: Tick) -> bool:
+    """Equal bit for bit: same shapes, same float64 bytes, same JSON values."""
+
+    def arrays_equal(x, y):
+        return x.keys() == y.keys() and all(
+            np.shape(x[n]) == np.shape(y[n])
+            and np.asarray(y[n]).dtype == np.float64
+            and np.asarray(x[n], dtype=np.float64).tobytes() == np.asarray(y[n]).tobytes()
+            for n in x
+        )
+
+    return (
+        a.tick == b.tick
+        and a.time == b.time
+        and arrays_equal(a.poses, b.poses)
+        and arrays_equal(a.joints, b.joints)
+        and arrays_equal(a.eyelids, b.eyelids)
+        and arrays_equal(a.signals, b.signals)
+        and a.meta() == b.meta()
+    )
+
+
+def test_round_trip_is_bit_exact(tmp_path):
+    rng = np.random.default_rng(7)
+    ticks = [make_tick(k, rng) for k in range(30)]
+    with RecordingWriter(
+        tmp_path / "rec", dt=0.04, meta={"story": "sample", "seed": 3}, chunk_ticks=7
+    ) as w:
+        for t in ticks:
+            w.append(t)
+    files = sorted(p.name for p in (tmp_path / "rec").iterdir())
+    assert files == [
+        "chunk_000000.npz",
+        "chunk_000001.npz",
+        "chunk_000002.npz",
+        "chunk_000003.npz",
+        "chunk_000004.npz",
+        "footer.json",
+        "header.json",
+    ]
+    rec = Recording.open(tmp_path / "rec")
+    assert rec.complete and rec.warnings == [] and len(rec) == 30
+    assert rec.dt == 0.04 and rec.meta == {"story": "sample", "seed": 3}
+    assert all(same(a, b) for a, b in zip(ticks, rec))
+    # whole-run series, as the replay and the plots read them
+    assert np.array_equal(rec.pose("ball"), np.stack([t.poses["ball"] for t in ticks]))
+    assert np.array_equal(rec.joints("visitor"), np.stack([t.joints["visitor"] for t in ticks]))
+    assert rec.live_cameras() == [t.live_camera for t in ticks]
+    assert rec.index_at(0.405) == 10 and rec.index_at(-1) == 0
+    with pytest.raises(RecordingError, match="nothing named 'ghost'"):
+        rec.pose("ghost")
+
+
+KILLED_WRITER = """
+import sys, time
+import numpy as np
+sys.path.insert(0, {tests!r}); sys.path.insert(0, {root!r})
+from director.recording import RecordingWriter
+from test_director_recording import make_tick
+rng = np.random.default_rng(11)
+w = RecordingWriter({folder!r}, dt=0.04, chunk_ticks=5)
+for k in range(10_000):
+    w.append(make_tick(k, rng))
+    time.sleep(0.005)
+"""
+
+
+def test_a_killed_run_is_readable_up_to_its_last_chunk(tmp_path):
+    folder = tmp_path / "rec"
+    script = KILLED_WRITER.format(tests=str(ROOT / "tests"), root=str(ROOT), folder=str(folder))
+    proc = subprocess.Popen([sys.executable, "-c", textwrap.dedent(script)])
+    try:
+        deadline = time.monotonic() + 60
+        while not (folder / "chunk_000003.npz").exists():
+            assert proc.poll() is None, "the writer died on its own"
+            assert time.monotonic() < deadline, "the writer is too slow"
+            time.sleep(0.02)
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    rec = Recording.open(folder)
+    assert not rec.complete and any("did not finish" in w for w in rec.warnings)
+    assert len(rec) >= 20 and len(rec) % 5 == 0
+    rng = np.random.default_rng(11)
+    expected = [make_tick(k, rng) for k in range(len(rec))]
+    assert all(same(a, b) for a, b in zip(expected, rec))
+
+
+def test_a_damaged_chunk_ends_the_readable_part(tmp_path):
+    rng = np.random.default_rng(1)
+    w = RecordingWriter(tmp_path / "rec", dt=0.04, chunk_ticks=4)
+    for k in range(12):
+        w.append(make_tick(k, rng))
+    w.close()
+    last = tmp_path / "rec" / "chunk_000002.npz"
+    last.write_bytes(last.read_bytes()[:200])  # a copy cut short
+    (tmp_path / "rec" / "chunk_000003.npz.partial").write_bytes(b"half")  # a killed flush
+    rec = Recording.open(tmp_path / "rec")
+    assert len(rec) == 8 and not rec.complete
+    assert any("chunk_000002.npz: damaged" in m for m in rec.warnings)
+
+
+def test_what_cannot_be_recorded_is_refused(tmp_path):
+    rng = np.random.default_rng(2)
+    w = RecordingWriter(tmp_path / "rec", dt=0.04)
+    t = make_tick(0, rng)
+    t.poses["ball"][2, 3] = np.nan
+    with pytest.raises(RecordingError, match="NaN"):
+        w.append(t)
+    t = make_tick(0, rng)
+    t.tasks["shot"]["error"] = float("inf")
+    with pytest.raises(RecordingError, match="NaN or infinity"):
+        w.append(t)
+    w.append(make_tick(0, rng))
+    t = make_tick(1, rng)
+    del t.poses["sun"]
+    with pytest.raises(RecordingError, match="channels changed"):
+        w.append(t)
+    with pytest.raises(RecordingError, match="after tick 0"):
+        w.append(make_tick(0, rng))
+    with pytest.raises(RecordingError, match="already holds"):
+        RecordingWriter(tmp_path / "rec", dt=0.04)
+
+
+def test_reading_what_is_not_a_recording(tmp_path):
+    with pytest.raises(RecordingError, match="no recording here"):
+        Recording.open(tmp_path)
+    (tmp_path / "header.json").write_text(
+        json.dumps({"format": "director-recording", "version": 99, "dt": 0.04})
+    )
+    with pytest.raises(RecordingError, match="newer than this reader"):
+        Recording.open(tmp_path)
+
+
+def test_a_story_world_is_recorded_tick_by_tick(tmp_path):
+    story = load_story(ROOT / "tests" / "data" / "stories" / "sample" / "story.yaml")
+    world = World.from_story(story)
+    with RecordingWriter(tmp_path / "rec", dt=story.dt, meta={"title": story.title}) as w:
+        for k in range(story.ticks):
+            world.set_time(k * story.dt)
+            w.append(Tick(k, k * story.dt, poses=world_poses(world), live_camera="cam_front"))
+    rec = Recording.open(tmp_path / "rec")
+    assert len(rec) == 150 and rec.meta == {"title": "Sample gallery"}
+    assert set(rec.pose_names) == {
+        "cam_front",
+        "cam_side",
+        "floor",
+        "red_painting",
+        "blue_painting",
+        "pillar",
+        "ball",
+        "credits",
+        "sun",
+        "lamp",
+    }
+    ball = rec.pose("ball")[:, :3, 3]
+    assert np.allclose(ball[rec.index_at(2.0)], [0, 1.5, 0.2])  # the timeline move
+    assert np.allclose(ball[0], [-1, 1, 0.2]) and np.allclose(ball[-1], [1, 1, 0.2])

@@ -1,0 +1,201 @@
+"""Real pyrender renders (EGL, offscreen) of the sample story, checked for content."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from director.story import load_story
+from director.video import VideoError, read_video, write_video
+from director.world import (
+    Box,
+    Camera,
+    Quad,
+    SceneObject,
+    World,
+    facing_rotation,
+    homogeneous,
+    inverse_pose,
+    look_at,
+)
+
+SAMPLE = Path(__file__).parent / "data" / "stories" / "sample" / "story.yaml"
+
+
+@pytest.fixture(scope="module")
+def world():
+    w = World.from_story(load_story(SAMPLE))
+    yield w
+    w.close()
+
+
+def red_mask(rgb):
+    r, g, b = (rgb[..., i].astype(int) for i in range(3))
+    return (r > 150) & (g < 90) & (b < 90)
+
+
+def expected_rect(fov_deg, w, h, half_w, half_h, dist):
+    """Pixel box of a fronto-parallel rectangle centred on the optical axis (pinhole)."""
+    f = (h / 2) / math.tan(math.radians(fov_deg) / 2)
+    return (
+        w / 2 - f * half_w / dist,
+        w / 2 + f * half_w / dist,
+        h / 2 - f * half_h / dist,
+        h / 2 + f * half_h / dist,
+    )
+
+
+def test_the_red_painting_fills_the_expected_region(world):
+    # cam_front at (0, 0, 1.5) looks at the red painting 3 m away: 1.2 m wide,
+    # 0.9 m high (its image is 4:3), fov 60 degrees
+    rgb, depth = world.render("cam_front", 320, 180)
+    assert rgb.shape == (180, 320, 3) and rgb.dtype == np.uint8
+    u0, u1, v0, v1 = expected_rect(60, 320, 180, 0.6, 0.45, 3.0)
+    red = red_mask(rgb)
+    inside = red[int(v0) + 2 : int(v1) - 1, int(u0) + 2 : int(u1) - 1]
+    assert inside.all()
+    ring = np.ones_like(red)
+    ring[int(v0) - 2 : int(v1) + 3, int(u0) - 2 : int(u1) + 3] = False
+    assert not (red & ring).any()  # no red anywhere else
+    assert abs(red.sum() - (u1 - u0) * (v1 - v0)) < 2 * ((u1 - u0) + (v1 - v0))
+    assert math.isclose(depth[90, 160], 3.0, rel_tol=1e-3)  # Z along the optical axis
+
+
+def test_resizing_keeps_one_renderer(world):
+    r = world.renderer
+    small, _ = world.render("cam_front", 160, 90)
+    big, _ = world.render("cam_front", 640, 360)
+    assert world.renderer is r and small.shape == (90, 160, 3) and big.shape == (360, 640, 3)
+    # the same painting, four times wider and higher
+    assert 15.0 < red_mask(big).sum() / red_mask(small).sum() < 17.0
+
+
+def test_a_picture_is_upright_and_not_mirrored():
+    img = np.zeros((40, 40, 3), np.uint8)
+    img[:20, :20] = (255, 0, 0)  # top-left quarter red, the rest blue
+    img[img[..., 0] == 0] = (0, 0, 255)
+    w = World(ambient=(1.0, 1.0, 1.0))
+    w.add(
+        SceneObject(
+            "pic", Quad(1.0, 1.0, img), homogeneous(facing_rotation([0, -1, 0]), (0, 2, 1.5))
+        )
+    )
+    w.add_camera(Camera("cam", look_at([0, 0, 1.5], [0, 2, 1.5])[0], fov=60, width=200, height=200))
+    rgb, _ = w.render("cam")
+    red = red_mask(rgb)
+    ys, xs = np.nonzero(red)
+    assert red.sum() > 500
+    assert xs.max() <= 100 and ys.max() <= 100  # the red quarter is at the image's top-left
+    w.close()
+
+
+def test_item_buffer_ids_match_ray_cast_visibility(world):
+    for cam_name in ("cam_front", "cam_side"):
+        cam = world.cameras[cam_name]
+        w, h = 160, 90
+        ids = world.item_buffer(cam_name, w, h)
+        # exact ids: no blended edge colours decoding to objects that are not there
+        assert set(np.unique(ids)) <= {0} | {o.id for o in world.objects.values()}
+        probe = Camera("probe", cam.pose, fov=cam.fov, width=w, height=h)
+        agree = total = 0
+        seen = set()
+        for v in range(2, h, 4):
+            for u in range(2, w, 4):
+                o, d = probe.pixel_ray(u + 0.5, v + 0.5)
+                hit = world.ray_cast(o, d)
+                want = world.objects[hit.name].id if hit else 0
+                agree += int(ids[v, u] == want)
+                total += 1
+                seen.add(hit.name if hit else None)
+        assert agree / total > 0.98, (cam_name, agree, total)
+        assert len(seen) >= 3  # background, floor and at least a painting or the pillar
+    counts = world.item_visibility("cam_side")
+    assert {"blue_painting", "pillar", "floor"} <= set(counts)
+    assert "red_painting" not in counts  # behind cam_side
+
+
+def test_item_buffer_visibility_agrees_with_rays():
+    w = World()
+    w.add(
+        SceneObject(
+            "picture", Quad(1.0, 1.0), homogeneous(facing_rotation([0, -1, 0]), (0, 4, 1.5))
+        )
+    )
+    w.add_camera(Camera("cam", look_at([0, 0, 1.5], [0, 4, 1.5])[0], fov=60, width=160, height=90))
+    try:
+        assert w.item_visibility_of("cam", "picture").status == "visible"
+        # a wall at y = 2 spanning x in [-3, 0] hides the left half of the picture
+        w.add(SceneObject("wall", Box((3.0, 0.2, 3.0)), homogeneous(None, (-1.5, 2, 1.5))))
+        by_ids = w.item_visibility_of("cam", "picture")
+        by_rays = w.visibility("cam", "picture", samples=400)
+        assert by_ids.status == by_rays.status == "partly_occluded"
+        assert abs(by_ids.fraction - 0.5) < 0.05 and abs(by_rays.fraction - 0.5) < 0.1
+        assert w.objects["wall"].visible  # restored after the second render
+        # servo's render callback takes cMw, the world in the camera frame
+        # (the picture spans u in [70, 90], its right half unhidden)
+        rgb, depth = w.render_from(
+            inverse_pose(w.cameras["cam"].pose), fov=60, width=160, height=90
+        )
+        assert rgb.shape == (90, 160, 3) and math.isclose(depth[45, 85], 4.0, rel_tol=1e-3)
+    finally:
+        w.close()
+
+
+def test_poses_are_updated_per_frame(world):
+    ball = world.objects["ball"]
+    # a camera looking at where the timeline move puts the ball at t = 2 s
+    probe = Camera("probe", look_at([0, -1.5, 2.0], [0, 1.5, 0.2])[0], fov=60, width=160, height=90)
+    world.set_time(0.0)  # the ball rests at (-1, 1, 0.2): left of the image centre
+    before = world.item_buffer(probe) == ball.id
+    world.set_time(2.0)
+    after = world.item_buffer(probe) == ball.id
+    assert before.sum() > 20 and after.sum() > 20
+    rows, cols = np.nonzero(after)
+    assert abs(cols.mean() - 80) < 2 and abs(rows.mean() - 45) < 2
+    assert np.nonzero(before)[1].mean() < 60
+    ball.visible = False
+    assert not (world.item_buffer(probe) == ball.id).any()
+    ball.visible = True
+    world.set_time(0.0)
+
+
+def test_the_top_view_maps_world_to_pixels(world):
+    world.set_time(2.0)
+    top = world.renderer.top_view(200, 200)
+    u, v = top.world_to_pixel(world.objects["ball"].position)[0]
+    patch = top.image[int(v) - 1 : int(v) + 2, int(u) - 1 : int(u) + 2].astype(int)
+    assert (patch[..., 1] > patch[..., 0] + 60).all()  # the green ball seen from above
+    world.set_time(0.0)
+
+
+def test_rendering_is_deterministic(world):
+    a, _ = world.render("cam_side", 160, 90)
+    world.render("cam_front", 320, 180)
+    b, _ = world.render("cam_side", 160, 90)
+    assert np.array_equal(a, b)
+
+
+# ----------------------------------------------------------------- video
+
+
+def test_films_are_written_and_read_back(world, tmp_path):
+    frames = []  # a cut every frame: cam_front on even frames, cam_side on odd ones
+    for k in range(8):
+        world.set_time(1.0 + 0.25 * k)
+        frames.append(world.render("cam_front" if k % 2 == 0 else "cam_side", 160, 90)[0])
+    world.set_time(0.0)
+    for name in ("film.mp4", "film.gif", "frames"):
+        n = write_video(tmp_path / name, frames, fps=25)
+        back = read_video(tmp_path / name)
+        assert n == len(back) == 8
+        # the red painting is still red in the encoded film
+        assert red_mask(back[4][:90, :160]).sum() > 0.8 * red_mask(frames[4]).sum()
+    png = read_video(tmp_path / "frames")
+    assert all(np.array_equal(a, b) for a, b in zip(png, frames))  # PNG is lossless
+    with pytest.raises(VideoError, match="size"):
+        write_video(tmp_path / "bad.mp4", [frames[0], frames[0][:50]])
+    with pytest.raises(VideoError, match="mp4"):
+        write_video(tmp_path / "film.avi", frames)

@@ -1,0 +1,342 @@
+"""Story scripts: the sample loads into the expected model and world; every kind of
+mistake is reported as ``story.yaml:LINE: message``, all at once, never a traceback."""
+
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from director.story import StoryError, check_story, load_story
+from director.world import World
+
+SAMPLE_DIR = Path(__file__).parent / "data" / "stories" / "sample"
+SAMPLE = SAMPLE_DIR / "story.yaml"
+
+
+def test_the_sample_story_loads():
+    s = load_story(SAMPLE)
+    assert s.title == "Sample gallery" and s.duration == 6.0 and s.dt == 0.04 and s.seed == 3
+    assert s.ticks == 150
+    assert [o.name for o in s.objects] == [
+        "floor",
+        "red_painting",
+        "blue_painting",
+        "pillar",
+        "ball",
+        "credits",
+    ]
+    red = s.objects[1]
+    assert red.type == "painting" and red.image == SAMPLE_DIR.resolve() / "paintings/red.png"
+    assert red.facing == (0, -1, 0) and red.info == {"title": "Red square"}
+    assert [c.name for c in s.cameras] == ["cam_front", "cam_side"]
+    assert s.actors[0].params == {"shyness": 0.3, "confidence": 0.8}
+    assert s.actors[0].position == (-1, -1, 0.0) and s.actors[0].eyelids == "relaxed"
+    b = s.behaviours[0]
+    assert (b.name, b.machine, b.agent, b.priority) == (
+        "observe",
+        "ObservePaintings",
+        "cam_front",
+        1.0,
+    )
+    assert b.args == {"paintings": ["red_painting", "blue_painting"], "distance": 2.0}
+    assert s.resource_names() == ["viewpoint", "visitor.vision"]
+    assert [(e.at, e.event, e.move) for e in s.timeline] == [
+        (1.0, None, "ball"),
+        (2.5, "phone_ring", None),
+    ]
+    assert s.timeline[0].path.times == [1.0, 2.0, 3.0]  # relative to 'at', 2 s over 2 segments
+    assert [(i.event, i.help) for i in s.interactive] == [("phone_ring", "the phone rings")]
+    assert (s.render.width, s.render.height, s.render.fps) == (320, 180, 25.0)
+    assert load_story(SAMPLE) == s  # same file, same model
+
+
+def test_the_sample_world():
+    w = World.from_story(load_story(SAMPLE))
+    try:
+        red = w.objects["red_painting"]
+        assert math.isclose(red.shape.height, 0.9)  # 1.2 m wide, 4:3 image
+        tl, tr, br, bl = red.corners()
+        assert np.allclose(tl, [-0.6, 3, 1.95]) and np.allclose(br, [0.6, 3, 1.05])
+        cam = w.cameras["cam_front"]
+        uv, _ = cam.project(np.array([[0, 3, 1.5]]))  # it looks at the painting's centre
+        assert np.allclose(uv[0], [cam.width / 2, cam.height / 2])
+        assert (cam.width, cam.height, cam.fov) == (320, 180, 60.0)
+        assert np.allclose(w.lights["lamp"].pose, cam.pose)  # bound to cam_front
+        ball = w.objects["ball"]
+        for t, p in ((0.5, [-1, 1, 0.2]), (2.0, [0, 1.5, 0.2]), (5.0, [1, 1, 0.2])):
+            w.set_time(t)
+            assert np.allclose(ball.position, p)
+        w.set_time(2.0)
+        assert w.twist("ball")[0][0] > 0
+        credits = w.objects["credits"]
+        assert credits.kind == "text" and credits.shape.image.shape[1] > 100
+    finally:
+        w.close()
+
+
+# ----------------------------------------------------------------- mistakes
+
+
+def story_copy(tmp_path: Path, text: str) -> Path:
+    """The sample's folder (paintings, behaviours) with another story.yaml."""
+    folder = tmp_path / "story"
+    shutil.copytree(SAMPLE_DIR, folder)
+    path = folder / "story.yaml"
+    path.write_text(text)
+    return path
+
+
+def line_of(text: str, fragment: str) -> int:
+    lines = text.splitlines()
+    hits = [i + 1 for i, line in enumerate(lines) if fragment in line]
+    assert len(hits) == 1, fragment
+    return hits[0]
+
+
+BAD = """\
+version: 1
+duration: 5
+titel: typo
+dt: fast
+seed: 1.5
+scene:
+  objects:
+    - {name: floor, type: plane, size: [4, 4]}
+    - {name: ball, type: spehre, radius: 0.2}
+    - {name: box, type: box, size: [1, 1], positon: [0, 0, 0]}
+    - {name: pic, type: painting, image: paintings/green.png, width: 1}
+    - {name: leak, type: painting, image: ../../../../etc/hostname, width: 1}
+    - {name: abs, type: painting, image: /etc/hostname, width: 1}
+    - {name: floor, type: sphere, radius: 1}
+  lights:
+    - {name: lamp, type: spot, bound_to: cam_fron}
+cameras:
+  - {name: cam_front, position: [0, 0, 1], look_at: [0, 1, 1], fov: yes}
+behaviours:
+  - {file: behaviours/observe.hpts, machine: ObservePaintings, agent: cam_fron}
+  - {file: behaviours/missing.hpts, machine: M}
+timeline:
+  - {at: 1, move: bal, path: {points: [[0, 0, 0], [1, 0, 0]], duration: 1}}
+  - {at: 99, event: late}
+  - {at: 2}
+"""
+
+
+def test_every_mistake_is_reported_with_its_line(tmp_path):
+    path = story_copy(tmp_path, BAD)
+    story, problems = check_story(path)
+    assert story is None
+    got = [(p.line, p.message) for p in problems]
+    assert all(str(p).startswith(f"{path}:{p.line}: ") for p in problems)
+
+    def expect(fragment, *words):
+        line = line_of(BAD, fragment)
+        msgs = [m for n, m in got if n == line]
+        assert any(all(w in m for w in words) for m in msgs), (fragment, words, got)
+
+    expect("titel", "unknown key 'titel'", "did you mean 'title'")
+    expect("dt: fast", "dt", "expected a number", "'fast'")
+    expect("seed: 1.5", "seed", "whole number")
+    expect("spehre", "unknown object type 'spehre'", "did you mean 'sphere'")
+    expect("positon", "unknown key 'positon'", "did you mean 'position'")
+    expect("size: [1, 1]", "size", "3 numbers")
+    expect("green.png", "not found", "did you mean 'red.png'")
+    expect("../../../../etc/hostname", "outside the story's folder")
+    expect("image: /etc/hostname", "relative to the story's folder")
+    expect(
+        "{name: floor, type: sphere",
+        "'floor'",
+        "already used",
+        f"line {line_of(BAD, 'floor, type: plane')}",
+    )
+    expect(
+        "bound_to: cam_fron",
+        "light 'lamp'.bound_to",
+        "unknown camera 'cam_fron'",
+        "did you mean 'cam_front'",
+    )
+    expect("fov: yes", "fov", "expected a number", "boolean")
+    expect("agent: cam_fron", "unknown camera or actor 'cam_fron'", "did you mean 'cam_front'")
+    expect("missing.hpts", "not found")
+    expect("move: bal", "unknown object 'bal'", "did you mean 'ball'")
+    expect("at: 99", "after the end of the story")
+    expect("{at: 2}", "exactly one of 'event' or 'move'")
+    assert [n for n, _ in got] == sorted(n for n, _ in got)  # in line order
+    with pytest.raises(StoryError) as exc:
+        load_story(path)
+    assert str(exc.value).count("\n") == len(problems) - 1
+
+
+def test_yaml_syntax_errors_give_a_line(tmp_path):
+    text = "duration: 5\nscene:\n  objects: [\n    {name: a, type: box\n"
+    _, problems = check_story(story_copy(tmp_path, text))
+    assert len(problems) == 1 and "not valid YAML" in problems[0].message
+    assert problems[0].line >= 3
+
+
+def test_python_tags_are_refused_not_run(tmp_path):
+    marker = tmp_path / "pwned"
+    text = f"duration: 5\ntitle: !!python/object/apply:os.system ['touch {marker}']\n"
+    _, problems = check_story(story_copy(tmp_path, text))
+    assert not marker.exists()
+    assert problems and problems[0].line == 2
+
+
+def test_a_symlink_out_of_the_folder_is_refused(tmp_path):
+    secret = tmp_path / "secret.png"
+    shutil.copy(SAMPLE_DIR / "paintings" / "red.png", secret)
+    text = (
+        "duration: 5\nscene:\n  objects:\n    - {name: p, type: painting, "
+        "image: paintings/link.png, width: 1}\n"
+    )
+    path = story_copy(tmp_path, text)
+    (path.parent / "paintings" / "link.png").symlink_to(secret)
+    _, problems = check_story(path)
+    assert [p.line for p in problems] == [4] and "outside" in problems[0].message
+
+
+def test_a_file_that_is_not_an_image_is_reported(tmp_path):
+    text = (
+        "duration: 5\nscene:\n  objects:\n    - {name: p, type: painting, "
+        "image: paintings/fake.png, width: 1}\n"
+    )
+    path = story_copy(tmp_path, text)
+    (path.parent / "paintings" / "fake.png").write_text("hello")
+    _, problems = check_story(path)
+    assert [p.line for p in problems] == [4] and "not a readable image" in problems[0].message
+
+
+def test_the_behaviour_library_prefix(tmp_path):
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    (lib / "shared.hpts").write_text("machine M()\n    initial final state S\n")
+    text = (
+        "duration: 5\nbehaviours:\n  - {file: '@behaviours/shared.hpts', machine: M}\n"
+        "  - {file: '@behaviours/../outside.hpts', machine: M}\n"
+    )
+    (tmp_path / "outside.hpts").write_text("")
+    _, problems = check_story(story_copy(tmp_path, text), library=lib)
+    assert [p.line for p in problems] == [4] and "outside the behaviour library" in problems[
+        0
+    ].message
+    text = "duration: 5\nbehaviours:\n  - {file: '@behaviours/shared.hpts', machine: M}\n"
+    s = load_story(story_copy(tmp_path / "b", text), library=lib)
+    assert s.behaviours[0].file == (lib / "shared.hpts").resolve()
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("", "empty"),
+        ("- a\n- b\n", "expected a mapping"),
+        ("title: no duration\n", "missing key 'duration'"),
+        ("duration: 5\nduration: 6\n", "duplicate key 'duration'"),
+        ("duration: 5\nversion: 2\n", "format 1"),
+        ("duration: .nan\n", "finite"),
+        ("duration: 5\ndt: 0\n", "> 0"),
+        (
+            "duration: 5\ncameras:\n  - {name: c, position: [0, 0, 1], look_at: [0, 0, 1]}\n",
+            "own position",
+        ),
+        (
+            "duration: 5\nscene:\n  objects:\n    - {name: 'a b', type: sphere, radius: 1}\n",
+            "not a valid name",
+        ),
+        ("duration: 5\nscene:\n  objects:\n    - {name: s, type: sphere}\n", "needs 'radius'"),
+        (
+            "duration: 5\nscene:\n  objects:\n    - {name: s, type: sphere, radius: 1, "
+            "color: [2, 0, 0]}\n",
+            "must be in [0.0, 1.0]",
+        ),
+        ("duration: 5\nactors:\n  - {name: a, model: robot}\n", "unknown model 'robot'"),
+        ("duration: 5\nactors:\n  - {name: a, eyelids: grumpy}\n", "unknown preset"),
+        ("duration: 5\nresources:\n  - {name: vision, per: everybody}\n", "'actor' or 'camera'"),
+        (
+            "duration: 5\nresources:\n  - {name: viewpoint, initial: cam9}\n",
+            "unknown camera or actor 'cam9'",
+        ),
+        ("duration: 5\ninteractive: [ring, ring]\n", "already declared"),
+        ("duration: 5\na: &x [*x]\n", "unknown key 'a'"),
+    ],
+)
+def test_small_mistakes(tmp_path, text, fragment):
+    _, problems = check_story(story_copy(tmp_path, text))
+    assert problems and any(fragment in p.message for p in problems), problems
+
+
+def test_behaviour_files_are_compiled_and_their_machines_checked(tmp_path):
+    text = (
+        "duration: 5\nbehaviours:\n"
+        "  - {file: behaviours/observe.hpts, machine: ObservePainting}\n"
+        "  - {name: b2, file: behaviours/observe.hpts, machine: ObservePaintings,\n"
+        "     args: {paintigns: [a]}}\n"
+        "  - {name: b3, file: behaviours/broken.hpts, machine: M}\n"
+    )
+    path = story_copy(tmp_path, text)
+    (path.parent / "behaviours" / "broken.hpts").write_text("machine M(\n")
+    _, problems = check_story(path)
+    got = {p.line: p.message for p in problems}
+    assert set(got) == {3, 4, 6}, problems
+    assert "no machine 'ObservePainting'" in got[3] and "did you mean 'ObservePaintings'" in got[3]
+    assert "no parameter 'paintigns'" in got[4] and "did you mean 'paintings'" in got[4]
+    assert "broken.hpts does not compile" in got[6]
+
+
+def test_a_missing_story_file_is_a_problem_not_a_traceback(tmp_path):
+    _, problems = check_story(tmp_path / "nope.yaml")
+    assert len(problems) == 1 and "cannot read" in problems[0].message
+
+
+def test_the_readme_example_is_a_valid_story(tmp_path):
+    """stories/README.md's complete example loads once its assets exist."""
+    import re
+
+    import trimesh
+    from PIL import Image
+
+    readme = (Path(__file__).resolve().parents[1] / "stories" / "README.md").read_text()
+    text = re.search(r"```yaml\n(.*?)```", readme, re.S).group(1)
+    folder = tmp_path / "gallery"
+    for sub in ("paintings", "meshes", "behaviours"):
+        (folder / sub).mkdir(parents=True)
+    Image.new("RGB", (40, 30), (200, 120, 40)).save(folder / "paintings" / "monet.png")
+    trimesh.creation.box((50, 50, 180)).export(folder / "meshes" / "statue.glb")
+    (folder / "behaviours" / "gaze.hpts").write_text(
+        "machine LookAround()\n    initial final state Idle\n"
+    )
+    (folder / "story.yaml").write_text(text)
+    story = load_story(folder / "story.yaml")
+    assert [o.type for o in story.objects] == [
+        "plane",
+        "painting",
+        "cylinder",
+        "mesh",
+        "sphere",
+        "text",
+    ]
+    assert story.resource_names() == ["viewpoint", "visitor.vision"]
+    w = World.from_story(story)
+    try:
+        statue = w.objects["statue"]
+        assert np.allclose(statue.aabb().hi - statue.aabb().lo, [0.5, 0.5, 1.8])
+        w.set_time(15.0 + 3.0)  # the timeline move took the statue to its last point
+        assert np.allclose(statue.position, [-2, 0, 0])
+        assert "\n" in story.objects[5].text
+    finally:
+        w.close()
+
+
+def test_a_mesh_that_does_not_load_is_reported_at_its_line(tmp_path):
+    text = ("duration: 5\nscene:\n  objects:\n"
+            "    - {name: statue, type: mesh, file: statue.stl}\n")
+    path = story_copy(tmp_path, text)
+    (path.parent / "statue.stl").write_text("solid nothing\nendsolid\n")
+    story = load_story(path)  # the file exists: loading it is the world's job
+    with pytest.raises(StoryError) as exc:
+        World.from_story(story)
+    (problem,) = exc.value.problems
+    assert problem.line == 4 and "statue" in problem.message

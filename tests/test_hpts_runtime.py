@@ -1,0 +1,525 @@
+"""The runtime's tick, phase by phase, on real .hpts sources."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from hpts.compiler import compile_files, compile_source
+from hpts.expr import HptsRuntimeError, Record
+from hpts.host import Host
+from hpts.runtime import Runtime
+from hpts.stubhost import StubHost, TaskRule
+from hpts.trace import TraceMemory, TraceWriter
+
+DATA = Path(__file__).parent / "data" / "runtime"
+
+
+def program(src: str, name: str = "t.hpts"):
+    return compile_source(textwrap.dedent(src), name)
+
+
+class LogHost(Host):
+    """A host whose primitive ``log(x)`` records its calls in order."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.log: list = []
+        self.register("log", lambda ctx, *a: self.log.append(a[0] if len(a) == 1 else a))
+        self.register("info", lambda ctx, **kw: Record(kw))
+
+
+def make(src: str, machine: str, args: dict | None = None, host=None, dt=0.04, seed=0,
+         **kw):
+    mem = TraceMemory()
+    host = host if host is not None else LogHost()
+    rt = Runtime(program(src), host, dt=dt, seed=seed, listeners=[mem], **kw)
+    h = rt.launch(machine, args or {})
+    return rt, h, host, mem
+
+
+# -------------------------------------------------------------------- clock
+
+
+def test_time_is_tick_times_dt_without_drift() -> None:
+    rt, h, _, _ = make("""
+        machine Idle
+            initial state S
+        """, "Idle", dt=0.1)
+    rt.run(1000.0)
+    assert rt.tick == 10000
+    assert rt.time == 10000 * 0.1  # computed, not accumulated (sum would drift)
+    acc = 0.0
+    for _ in range(10000):
+        acc += 0.1
+    assert acc != rt.time  # what accumulation would have given
+
+
+def test_after_fires_on_the_tick_the_delay_elapses() -> None:
+    rt, h, _, mem = make("""
+        machine M
+            initial state A
+                -> B after 2s
+            state B
+        """, "M")
+    rt.run(3)
+    (rec,) = [r for r in mem.states() if r["to"] == "B"]
+    assert rec["t"] == 2.0 and rec["why"] == "after 2s"
+
+
+def test_min_duration_blocks_and_timeout_fires_at_max() -> None:
+    rt, h, _, mem = make("""
+        machine M
+            var go = true
+            initial state A for 1s..3s
+                -> B when go
+                -> C on timeout
+            state B
+                -> A on again
+            state C
+        """, "M")
+    rt.run(1.5)
+    (rec,) = [r for r in mem.states() if r["to"] == "B"]
+    assert rec["t"] == 1.0  # guard true from the start, but not before min duration
+    rt.post("again")
+    rt.run(5)
+    times = [(r["t"], r["to"]) for r in mem.states() if r["from"] is not None]
+    assert times[1][1] == "A"
+    t_back = times[1][0]
+    assert times[2] == (pytest.approx(t_back + 1.0), "B")  # guard still true: after 1 s again
+
+
+def test_timeout_transition_fires_at_max_duration() -> None:
+    rt, h, _, mem = make("""
+        machine M
+            var x = 0
+            initial state A for ..1.2s
+                -> B when x > 0
+                -> C on timeout
+            state B
+            state C
+        """, "M")
+    rt.run(2)
+    (rec,) = [r for r in mem.states() if r["to"] == "C"]
+    assert rec["t"] == pytest.approx(1.2) and rec["why"] == "timeout"
+
+
+def test_one_transition_per_region_per_tick() -> None:
+    rt, h, _, mem = make("""
+        machine M
+            initial state A
+                -> B
+            state B
+                -> C
+            state C
+        """, "M")
+    rt.step()
+    assert h.state == "B"
+    rt.step()
+    assert h.state == "C"
+    assert [r["t"] for r in mem.states() if r["from"]] == [0.0, 0.04]
+
+
+# ------------------------------------------------------------------- phases
+
+PHASES = """
+machine P
+    var n = 0
+    initial state Outer
+        on enter: log("enter Outer")
+        on exit: log("exit Outer")
+        region left
+            initial state L1
+                on enter: log("enter L1")
+                on exit: log("exit L1")
+        region right
+            initial state R1
+                on enter: log("enter R1")
+                on exit: log("exit R1")
+                during: log("during R1")
+        -> Next on go do log("transition")
+    state Next
+        on enter: log("enter Next")
+        during: log("during Next")
+"""
+
+
+def test_phase_order_exit_inner_first_then_transition_then_entry_then_during() -> None:
+    rt, h, host, _ = make(PHASES, "P")
+    assert host.log == ["enter Outer", "enter L1", "enter R1"]  # outermost first
+    rt.step()
+    assert host.log[-1] == "during R1"
+    host.log.clear()
+    rt.post("go")
+    rt.step()
+    assert host.log == ["exit L1", "exit R1", "exit Outer", "transition", "enter Next",
+                        "during Next"]
+
+
+def test_every_period_of_during_actions() -> None:
+    rt, h, host, _ = make("""
+        machine M
+            var k = 0
+            initial state A every 0.5s
+                during: log(k); k = k + 1
+        """, "M", dt=0.05)
+    rt.run(2.0)  # ticks at 0, 0.05, ..., 1.95
+    assert host.log == [0, 1, 2, 3]
+
+
+def test_guards_read_one_snapshot_and_region_order_does_not_matter() -> None:
+    # each region's guard reads the other's variable: with buffered writes both fire
+    src = """
+    machine Swap
+        var x = 0
+        var y = 0
+        initial state Both
+            region a
+                initial state A1
+                    -> A2 when y == 0 do x = 1
+                state A2
+            region b
+                initial state B1
+                    -> B2 when x == 0 do y = 1
+                state B2
+    """
+    rt, h, _, _ = make(src, "Swap")
+    rt.step()
+    assert h.configuration() == {"": "Both", "Both.a": "A2", "Both.b": "B2"}
+    assert (h.vars["x"], h.vars["y"]) == (1, 1)
+    # the same machine with the regions written in the other order gives the same result
+    src2 = src.replace("region a", "region tmp").replace("region b", "region a").replace(
+        "region tmp", "region b")
+    rt2, h2, _, _ = make(src2, "Swap")
+    rt2.step()
+    assert (h2.vars["x"], h2.vars["y"]) == (1, 1)
+
+
+def test_two_different_writes_in_one_phase_name_both_places() -> None:
+    src = """
+    machine Clash
+        var x = 0
+        initial state Both
+            region a
+                initial state A1
+                    -> A2 do x = 1
+                state A2
+            region b
+                initial state B1
+                    -> B2 do x = 2
+                state B2
+    """
+    rt, h, _, _ = make(src, "Clash")
+    with pytest.raises(HptsRuntimeError) as e:
+        rt.step()
+    msg = str(e.value)
+    assert "two different values written to Clash#1.x" in msg
+    assert "t.hpts:7:" in msg and "t.hpts:11:" in msg
+
+
+def test_equal_writes_in_one_phase_are_fine_and_a_sequence_sees_its_own_writes() -> None:
+    rt, h, host, _ = make("""
+        machine Same
+            var x = 0
+            var y = 0
+            initial state Both
+                region a
+                    initial state A1
+                        -> A2 do x = 5
+                    state A2
+                region b
+                    initial state B1
+                        -> B2 do x = 5; y = x + 1
+                    state B2
+        """, "Same")
+    rt.step()
+    assert h.vars == {"x": 5, "y": 6}
+
+
+def test_outer_transition_wins_over_inner() -> None:
+    rt, h, host, _ = make("""
+        machine M
+            initial state Outer
+                region r
+                    initial state In1
+                        -> In2 on go do log("inner")
+                    state In2
+                -> Away on go do log("outer")
+            state Away
+        """, "M")
+    rt.post("go")
+    rt.step()
+    assert h.state == "Away" and host.log == ["outer"]
+
+
+# ------------------------------------------------------------------- events
+
+
+def test_emitted_events_arrive_next_tick_with_their_arguments() -> None:
+    rt, h, host, mem = make("""
+        machine M
+            var got = none
+            initial state A
+                -> B do emit ping(7, "x")
+            state B
+                -> C on ping do got = event
+            state C
+        """, "M")
+    rt.step()
+    assert h.state == "B"
+    rt.step()
+    assert h.state == "C" and h.vars["got"] == [7, "x"]
+    ev = [r for r in mem.records if "event" in r]
+    assert ev == [{"t": 0.04, "event": "ping", "args": [7, "x"]}]
+
+
+def test_external_event_is_delivered_at_its_time() -> None:
+    rt, h, _, mem = make("""
+        machine M
+            initial state A
+                -> B on go
+            state B
+        """, "M")
+    rt.post("go", at=1.0)
+    rt.run(2)
+    (rec,) = [r for r in mem.states() if r["to"] == "B"]
+    assert rec["t"] == 1.0
+
+
+# ----------------------------------------------------------------- children
+
+CHILDREN = """
+machine Child(speed: number = 1)
+    input boost: number = 0
+    output seen: number = 0
+    initial state Work
+        during: seen = seen + speed + boost
+        -> Done when seen >= 10
+    final state Done
+
+machine Parent
+    var c = none
+    var total = 0
+    initial state Go
+        on enter: c = start Child(2) priority 3
+        -> Boost when c.seen >= 4 do c.boost = 10; c.priority = 5
+    state Boost
+        -> End when c.done do total = c.seen
+    final state End
+"""
+
+
+def test_child_outputs_inputs_priority_and_done() -> None:
+    rt, h, _, mem = make(CHILDREN, "Parent")
+    rt.run(1)
+    assert h.state == "End" and h.done
+    child = rt.handle("Child#2")
+    assert child.done and h.vars["total"] == child.vars["seen"]
+    # seen: +2 per tick until >= 4 (ticks 1,2), then +12: 2, 4, 16 -> done
+    assert child.vars["seen"] == 2 + 2 + 12
+    assert rt.by_name["Child#2"].prio_override == 5.0
+    launches = [r for r in mem.records if "launch" in r]
+    assert launches[1] == {"t": 0.0, "launch": "Child#2", "machine_type": "Child",
+                           "parent": "Parent#1"}
+
+
+def test_stopping_a_machine_stops_its_children_and_runs_exit_actions() -> None:
+    src = """
+    machine Leaf
+        initial state L
+            on exit: log("exit leaf")
+
+    machine Mid
+        var l = none
+        initial state M
+            on enter: l = start Leaf()
+            on exit: log("exit mid")
+
+    machine Top
+        var m = none
+        initial state T
+            on enter: m = start Mid()
+            -> Halt on halt do stop m
+        state Halt
+    """
+    rt, h, host, mem = make(src, "Top")
+    rt.run(0.2)
+    rt.post("halt")
+    rt.step()
+    assert host.log == ["exit leaf", "exit mid"]
+    assert [r["stop"] for r in mem.records if "stop" in r] == ["Leaf#3", "Mid#2"]
+    assert not rt.handle("Mid#2").running
+
+
+def test_suspended_child_does_not_move() -> None:
+    rt, h, _, _ = make("""
+        machine Counter
+            output n: number = 0
+            initial state C
+                during: n = n + 1
+
+        machine Boss
+            var c = none
+            initial state B
+                on enter: c = start Counter()
+                -> Pause on hold do suspend c
+            state Pause
+                -> B2 on go do resume c
+            state B2
+        """, "Boss")
+    rt.run(0.4)
+    rt.post("hold")
+    rt.run(0.4)
+    n = rt.handle("Counter#2").vars["n"]
+    rt.run(0.4)
+    assert rt.handle("Counter#2").vars["n"] == n
+    rt.post("go")
+    rt.run(0.4)
+    assert rt.handle("Counter#2").vars["n"] > n
+
+
+# --------------------------------------------------------------- host tasks
+
+
+def test_stub_host_task_done_after_its_time_and_on_events() -> None:
+    src = """
+    machine M
+        var t1 = none
+        initial state A
+            on enter: t1 = look_at("p")
+            -> B when t1.done
+            -> X when t1.impossible
+        state B
+            on enter: t1 = pan("q")
+            -> C when t1.done
+        state C
+        state X
+    """
+    host = StubHost(task_time=1.0, rules={"pan": TaskRule("never", float("inf"))})
+    rt, h, _, mem = make(src, "M", host=host)
+    rt.run(1.5)
+    assert [(r["t"], r["to"]) for r in mem.states() if r["from"]] == [(1.0, "B")]
+    rt.run(3)
+    assert h.state == "B"  # pan never finishes by itself
+    rt.post("task_done", ["pan"])
+    rt.run(0.2)
+    assert h.state == "C"
+    assert [c[2] for c in host.calls] == ["look_at", "pan"]
+
+
+def test_stub_host_impossible_rule_and_stop_cancels() -> None:
+    src = """
+    machine M
+        var t1 = none
+        initial state A
+            on enter: t1 = look_at("p")
+            on exit: stop t1
+            -> B when t1.impossible
+            -> C when t1.done
+        state B
+        state C
+    """
+    host = StubHost(rules={"look_at": TaskRule("impossible", 0.5)})
+    rt, h, _, _ = make(src, "M", host=host)
+    rt.run(1)
+    assert h.state == "B"
+    task = host.calls and rt.handle("M#1").vars["t1"]
+    assert task.status == "impossible"
+
+
+def test_records_returned_by_primitives_are_readable_by_field() -> None:
+    rt, h, _, _ = make("""
+        machine M
+            var r = none
+            var a = 0
+            var b = 0
+            initial state A
+                on enter: r = info(x=3, name="cam")
+                -> B do a = r.x; b = r.name
+            state B
+        """, "M")
+    rt.step()
+    assert h.vars["a"] == 3 and h.vars["b"] == "cam"
+
+
+def test_runtime_error_in_a_guard_points_at_the_source() -> None:
+    rt, h, _, _ = make("""
+        machine M(d: number = 0)
+            var xs = [1, 2]
+            initial state A
+                -> B when 1 / d > 2
+            state B
+        """, "M")
+    with pytest.raises(HptsRuntimeError) as e:
+        rt.step()
+    assert str(e.value).startswith("t.hpts:5:") and "division by zero" in str(e.value)
+
+
+def test_launch_errors_are_clean() -> None:
+    p = program("""
+        machine M(a: number)
+            initial state S
+        """)
+    rt = Runtime(p, Host())
+    with pytest.raises(HptsRuntimeError, match="missing parameter 'a'"):
+        rt.launch("M", {})
+    with pytest.raises(HptsRuntimeError, match="a is a number, got a string"):
+        rt.launch("M", {"a": "x"})
+    with pytest.raises(HptsRuntimeError, match="unknown machine 'Nope'"):
+        rt.launch("Nope", {})
+
+
+def test_host_without_a_primitive_is_refused_at_start() -> None:
+    p = program("""
+        machine M
+            initial state S
+                on enter: fly(1)
+        """)
+    with pytest.raises(HptsRuntimeError, match="the host has no primitive fly"):
+        Runtime(p, Host())
+
+
+# ------------------------------------------------------------------- traces
+
+
+def test_same_seed_gives_byte_identical_trace_files(tmp_path: Path) -> None:
+    src = """
+    machine R
+        var x = 0
+        initial state A
+            -> B when random() < 0.2 do x = uniform(0, 10)
+        state B
+            -> A when random() < 0.3
+    """
+    outs = []
+    for k, seed in enumerate((7, 7, 8)):
+        out = tmp_path / f"sub{k}" / "trace.jsonl"
+        w = TraceWriter(out)
+        rt = Runtime(program(src), Host(), seed=seed, listeners=[w])
+        rt.launch("R", {})
+        rt.run(10)
+        w.close()
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1]
+    assert outs[0] != outs[2]
+    assert outs[0].count(b"\n") > 20
+
+
+def test_compete_fixture_trace_shows_preemption_and_resume() -> None:
+    p = compile_files([str(DATA / "compete.hpts")])
+    mem = TraceMemory()
+    rt = Runtime(p, StubHost(task_time=3.0), listeners=[mem])
+    rt.launch("Director", {})
+    rt.post("dialogue_start", at=5)
+    rt.post("dialogue_end", at=15)
+    rt.run(20)
+    vp = mem.holders("viewpoint")
+    assert vp == [(0.04, "Room#2"), (5.0, "Dialogue#3"), (15.0, None), (15.04, "Room#2")]
+    room = [(r["t"], r["from"], r["to"], r["why"]) for r in mem.states("Room#2") if r["from"]]
+    pre = [x for x in room if x[2] == "Pause"]
+    assert pre == [(5.0, "Shoot", "Pause",
+                    "preempted: viewpoint taken by Dialogue#3 (2.0 > 1.0)")]
+    back = [x for x in room if x[1] == "Pause"]
+    assert back[0][:3] == (15.04, "Pause", "Shoot")

@@ -1,0 +1,386 @@
+"""The resource scheduler (Lamarche & Donikian): preemption, adaptation and
+resume, uninterruptible states, preferences, tie-breaks, deadlock avoidance,
+hysteresis, explanations."""
+
+from __future__ import annotations
+
+import textwrap
+
+import pytest
+
+from hpts import scheduler as sched
+from hpts.compiler import compile_source
+from hpts.host import Host
+from hpts.runtime import Hysteresis, Runtime
+from hpts.trace import TraceMemory
+
+WORKERS = """
+machine Worker(level: number = 1, pref: number = 1)
+    resources R
+    priority level
+    initial state Idle
+        -> Work on go prefer pref
+    state Work uses R
+        -> Idle on done
+    adaptation state Pause
+        -> resume when free(R)
+"""
+
+
+def setup(src: str, *launches, hysteresis=None, dt=0.04):
+    mem = TraceMemory()
+    rt = Runtime(compile_source(textwrap.dedent(src), "s.hpts"), Host(), dt=dt,
+                 listeners=[mem], hysteresis=hysteresis)
+    hs = [rt.launch(name, args) for name, args in launches]
+    return rt, hs, mem
+
+
+def holders_of(rt: Runtime) -> dict:
+    """Resource -> machines whose active states use it, from the configurations."""
+    out: dict = {}
+    for inst in rt.instances:
+        if inst.top is None or inst.stopped:
+            continue
+        for s in inst.top.walk():
+            for r in s.state.uses:
+                out.setdefault(r, set()).add(inst.name)
+    return out
+
+
+def test_the_stronger_bid_takes_a_free_resource_the_weaker_waits() -> None:
+    rt, (a, b), mem = setup(WORKERS, ("Worker", {"level": 1}), ("Worker", {"level": 2}))
+    rt.post("go")
+    rt.step()
+    assert (a.state, b.state) == ("Idle", "Work")
+    assert holders_of(rt) == {"R": {"Worker#2"}}
+
+
+def test_equal_weights_break_ties_by_launch_order() -> None:
+    rt, (a, b), _ = setup(WORKERS, ("Worker", {"level": 1}), ("Worker", {"level": 1}))
+    rt.post("go")
+    rt.step()
+    assert (a.state, b.state) == ("Work", "Idle")
+
+
+def test_preference_degrees_weigh_the_bids() -> None:
+    rt, (a, b), _ = setup(WORKERS, ("Worker", {"level": 1, "pref": 0.3}),
+                          ("Worker", {"level": 1, "pref": 0.9}))
+    rt.post("go")
+    rt.step()
+    assert (a.state, b.state) == ("Idle", "Work")
+
+
+def test_preemption_sends_the_holder_to_pause_and_it_resumes_the_state_it_left() -> None:
+    src = """
+    machine Film
+        resources R
+        priority 1
+        initial state Start
+            -> Shot1
+        state Shot1 uses R
+            -> Shot2 after 1s
+        state Shot2 uses R
+            -> Shot1 after 1s
+        adaptation state Pause
+            -> resume when free(R)
+
+    machine Intruder
+        resources R
+        priority 3
+        initial state Wait
+            -> Take on take
+        state Take uses R
+            -> Wait on leave
+    """
+    rt, (f, i), mem = setup(src, ("Film", {}), ("Intruder", {}))
+    rt.run(1.5)  # Film: Start -> Shot1 (t=0) -> Shot2 (t=1.0)
+    assert f.state == "Shot2"
+    rt.post("take")
+    rt.step()
+    assert (f.state, i.state) == ("Pause", "Take")
+    rt.run(2)
+    assert f.state == "Pause"  # free(R) is false while the intruder holds it
+    rt.post("leave")
+    rt.run(0.12)
+    assert f.state == "Shot2"  # the very state it left, not the initial one
+    moves = [(r["from"], r["to"], r["why"]) for r in mem.states("Film#1") if r["from"]]
+    assert moves[-2] == ("Shot2", "Pause", "preempted: R taken by Intruder#2 (3.0 > 1.0)")
+    assert moves[-1][:2] == ("Pause", "Shot2") and moves[-1][2].startswith("resume")
+
+
+def test_resume_restores_the_whole_configuration_of_a_composite() -> None:
+    src = """
+    machine Dual
+        resources R
+        var entries = 0
+        initial state Start
+            -> Busy
+        state Busy uses R
+            on enter: entries = entries + 1
+            region a
+                initial state A1
+                    -> A2 after 0.2s
+                state A2
+            region b
+                initial state B1
+                    -> B2 after 0.4s
+                state B2
+                    -> B3 after 0.2s
+                state B3
+        adaptation state Hold
+            -> resume when free(R)
+
+    machine Boss
+        resources R
+        priority 5
+        initial state Off
+            -> On on take
+        state On uses R
+            -> Off on leave
+    """
+    rt, (d, b), _ = setup(src, ("Dual", {}), ("Boss", {}))
+    rt.run(0.52)  # Busy entered at 0.04: A2 at 0.24, B2 at 0.44
+    before = d.configuration()
+    assert before == {"": "Busy", "Busy.a": "A2", "Busy.b": "B2"}
+    rt.post("take")
+    rt.step()
+    assert d.configuration() == {"": "Hold"}
+    rt.post("leave")
+    rt.run(0.08)
+    assert d.configuration() == before  # not A1/B1: the regions' initial states are skipped
+    assert d.vars["entries"] == 2  # entry actions re-run on resume (HPTS re-enters)
+
+
+def test_uninterruptible_holder_keeps_the_resource_until_it_leaves() -> None:
+    src = """
+    machine Slow
+        resources R
+        priority 1
+        initial state Start
+            -> Travel
+        uninterruptible state Travel uses R
+            -> Done after 1s
+        final state Done
+        adaptation state Pause
+            -> resume when free(R)
+
+    machine Strong
+        resources R
+        priority 9
+        initial state Wait
+            -> Take on take
+        state Take uses R
+    """
+    rt, (s, g), mem = setup(src, ("Slow", {}), ("Strong", {}))
+    rt.step()
+    rt.post("take")  # the event is lost while blocked; use a guard instead below
+    rt.step()
+    assert (s.state, g.state) == ("Travel", "Wait")
+    assert rt.explanation()[0]["component"][1]["chosen"] == "stay"
+
+
+def test_blocked_stronger_request_waits_then_gets_the_resource_on_release() -> None:
+    src = """
+    machine Slow
+        resources R
+        priority 1
+        var yielded = false
+        initial state Start
+            -> Travel
+        uninterruptible state Travel uses R
+            -> Done after 1s
+            -> Done when wanted(R) do yielded = true
+        final state Done
+
+    machine Strong
+        resources R
+        priority 9
+        var ready = false
+        initial state Wait
+            -> Take when ready
+        state Take uses R
+    """
+    rt, (s, g), mem = setup(src, ("Slow", {}), ("Strong", {}))
+    rt.run(0.2)
+    assert s.state == "Travel"
+    rt.by_name["Strong#2"].vars["ready"] = True
+    rt.step()  # Strong bids, is refused: Slow is uninterruptible
+    assert (s.state, g.state) == ("Travel", "Wait")
+    rt.step()  # Slow sees wanted(R) and leaves; Strong takes R in the same tick
+    assert (s.state, g.state) == ("Done", "Take")
+    assert s.vars["yielded"] is True
+    assert holders_of(rt) == {"R": {"Strong#2"}}
+
+
+def test_a_machine_without_adaptation_state_is_not_preempted() -> None:
+    src = """
+    machine Plain
+        resources R
+        initial state Start
+            -> Use
+        state Use uses R
+
+    machine Strong
+        resources R
+        priority 9
+        initial state Wait
+            -> Take on take
+        state Take uses R
+    """
+    rt, (p, g), _ = setup(src, ("Plain", {}), ("Strong", {}))
+    rt.step()
+    rt.post("take")
+    rt.step()
+    assert (p.state, g.state) == ("Use", "Wait")
+
+
+def test_deadlock_is_avoided_by_inherited_resources() -> None:
+    # A takes r1 then needs r1+r2; B takes r2 then needs r1+r2.  Without the
+    # inherited-set admission each grabs one resource and both wait forever.
+    src = """
+    machine A
+        resources r1, r2
+        initial state Idle
+            -> One
+        state One uses r1
+            -> Both after 0.2s
+        state Both uses r1, r2
+            -> End after 0.2s
+        final state End
+
+    machine B
+        resources r1, r2
+        initial state Idle
+            -> Two
+        state Two uses r2
+            -> Both after 0.2s
+        state Both uses r1, r2
+            -> End after 0.2s
+        final state End
+    """
+    rt, (a, b), _ = setup(src, ("A", {}), ("B", {}))
+    prog = rt.machines["A"]
+    assert prog.top.states["One"].inherited == {"r1", "r2"}
+    rt.run(3)
+    assert a.done and b.done
+
+
+def test_hysteresis_margin_keeps_close_competitors_from_flickering() -> None:
+    src = """
+    machine Holder
+        resources R
+        priority 1.0
+        initial state Start
+            -> Use
+        state Use uses R
+        adaptation state Pause
+            -> resume when free(R)
+
+    machine Challenger(p: number)
+        resources R
+        priority p
+        initial state Wait
+            -> Take after 0.1s
+        state Take uses R
+    """
+    for margin, expected in ((0.0, "Pause"), (0.2, "Use")):
+        rt, (h, c), _ = setup(src, ("Holder", {}), ("Challenger", {"p": 1.1}),
+                              hysteresis=Hysteresis(margin=margin))
+        rt.run(0.2)
+        assert h.state == expected, margin
+
+
+def test_hysteresis_min_hold_protects_a_fresh_holder() -> None:
+    src = """
+    machine Holder
+        resources R
+        initial state Start
+            -> Use
+        state Use uses R
+        adaptation state Pause
+            -> resume when free(R)
+
+    machine Challenger
+        resources R
+        priority 5
+        initial state Wait
+            -> Take after 0.1s
+        state Take uses R
+    """
+    rt, (h, c), mem = setup(src, ("Holder", {}), ("Challenger", {}),
+                            hysteresis=Hysteresis(min_hold=0.5), dt=0.05)
+    rt.run(1)
+    (pre,) = [r for r in mem.states("Holder#1") if r["to"] == "Pause"]
+    assert pre["t"] == pytest.approx(0.5)  # held from t=0 (initial tick), protected 0.5 s
+
+
+def test_free_predicate_semantics() -> None:
+    src = """
+    machine Weak
+        resources R
+        priority 1
+        initial state Start
+            -> Use
+        state Use uses R
+        adaptation state Pause
+            -> resume when free(R)
+
+    machine Probe(p: number)
+        resources R
+        priority p
+        var saw = none
+        initial state Look
+            during: saw = free(R)
+    """
+    rt, (w, lo, hi), _ = setup(src, ("Weak", {}), ("Probe", {"p": 0.5}), ("Probe", {"p": 2}))
+    rt.run(0.2)
+    assert lo.vars["saw"] is False  # held by a stronger machine
+    assert hi.vars["saw"] is True  # held by a weaker interruptible machine
+
+
+def test_explain_lists_bids_weights_and_winners() -> None:
+    rt, (a, b), _ = setup(WORKERS, ("Worker", {"level": 1}), ("Worker", {"level": 2}))
+    rt.post("go")
+    rt.step()
+    text = rt.explain()
+    assert "Worker#1 (priority 1) -> stay" in text
+    assert "Worker#2 (priority 2) -> Idle -> Work" in text
+    assert "* Idle -> Work: weight 2 holds {R}" in text
+
+
+# --------------------------------------------------------------- the solver
+
+
+def _p(i, prio, *opts, yieldable=()):
+    return sched.Participant(i, f"M{i}", i, prio, [sched.Option(*o) for o in opts],
+                             frozenset(yieldable))
+
+
+def test_exact_search_maximises_total_weight() -> None:
+    # M0 can take R (3) or S (2); M1 can only take R (2.5): best is M0->S, M1->R
+    parts = [
+        _p(0, 3, ("go", 3.0, frozenset("R")), ("go", 2.0, frozenset("S")),
+           ("stay", 0.0, frozenset())),
+        _p(1, 2.5, ("go", 2.5, frozenset("R")), ("stay", 0.0, frozenset())),
+    ]
+    (comp,) = sched.components(parts)
+    choice, exact = sched.solve_component(parts, comp, 0.0)
+    assert exact and choice == {0: 1, 1: 0}
+
+
+def test_greedy_for_big_components_never_double_books(monkeypatch) -> None:
+    monkeypatch.setattr(sched, "EXACT_LIMIT", 4)
+    parts = [_p(i, 1 + i, ("go", 1.0 + i, frozenset("R")), ("stay", 0.0, frozenset()))
+             for i in range(6)]
+    (comp,) = sched.components(parts)
+    choice, exact = sched.solve_component(parts, comp, 0.0)
+    assert not exact
+    takers = [i for i in comp if parts[i].options[choice[i]].kind == "go"]
+    assert takers == [5]  # the strongest
+
+
+def test_components_split_by_resource() -> None:
+    parts = [_p(0, 1, ("go", 1.0, frozenset("A")), ("stay", 0.0, frozenset())),
+             _p(1, 1, ("go", 1.0, frozenset("B")), ("stay", 0.0, frozenset())),
+             _p(2, 1, ("go", 1.0, frozenset("A")), ("stay", 0.0, frozenset()))]
+    assert sched.components(parts) == [[0, 2], [1]]

@@ -1,0 +1,170 @@
+"""The two joint-limit methods of the thesis (§3.3, eq 3.9–3.15)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from servo.humanoid.gaze import GazeServo, look_at_point
+from servo.humanoid.limits import GradientLimits, PerAxisLimits, thresholds, violation
+from servo.humanoid.model import load_humanoid
+from servo.law import TaskStatus
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load_tool(rel):
+    spec = importlib.util.spec_from_file_location(Path(rel).stem, ROOT / rel)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def human():
+    return load_humanoid()
+
+
+def test_thresholds_eq_3_9():
+    lo, hi = thresholds([-1.0, 0.0], [1.0, 3.0], rho=0.1)
+    np.testing.assert_allclose(lo, [-0.8, 0.3])
+    np.testing.assert_allclose(hi, [0.8, 2.7])
+    with pytest.raises(ValueError, match="rho"):
+        GradientLimits(rho=0.6)
+    with pytest.raises(ValueError, match="lower < upper"):
+        thresholds([1.0], [1.0])
+
+
+def test_gradient_cost_and_its_gradient():
+    g = GradientLimits(rho=0.1, beta=10.0)
+    lo, hi = np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 1.0])
+    assert g.cost([0.5, -0.7, 0.0], lo, hi) == 0.0  # between thresholds: no cost
+    q = np.array([0.9, -0.95, 0.1])
+    # h = β Σ s²/Δq with s = (0.1, −0.15, 0), Δq = 2
+    assert g.cost(q, lo, hi) == pytest.approx(10.0 * (0.01 + 0.0225) / 2.0)
+    e2 = g.gradient(q, lo, hi)
+    eps = 1e-7
+    fd = [
+        (g.cost(q + eps * d, lo, hi) - g.cost(q - eps * d, lo, hi)) / (2 * eps) for d in np.eye(3)
+    ]
+    np.testing.assert_allclose(e2, fd, rtol=1e-6)
+    assert e2[0] > 0 and e2[1] < 0  # −e2 pushes back toward the middle
+
+
+def random_task(rng, k=2, n=6):
+    W = rng.normal(size=(k, n))
+    U, S, Vt = np.linalg.svd(W)
+    E = Vt[k:].T
+    Wp = np.linalg.pinv(W)
+    return W, Wp, E
+
+
+def test_per_axis_cuts_the_axis_exactly_without_touching_the_task():
+    rng = np.random.default_rng(1)
+    W, Wp, E = random_task(rng)
+    lo, hi = -np.ones(6), np.ones(6)
+    qdot = Wp @ rng.normal(size=2)
+    q = np.zeros(6)
+    k = int(np.argmax(np.abs(qdot)))
+    q[k] = 0.95 * np.sign(qdot[k])  # in the critical zone, moving toward the limit
+    m = PerAxisLimits(rho=0.1)
+    res = m.apply(q, qdot, E, lo, hi)
+    assert not res.impossible and list(res.in_difficulty) == [k]
+    assert res.qdot[k] == 0.0
+    np.testing.assert_allclose(W @ res.qdot, W @ qdot, atol=1e-12)  # eq 3.13: task kept
+    # same motion from the null projector P = E Eᵀ (no basis)
+    res2 = m.apply(q, qdot, None, lo, hi, null_projector=E @ E.T, n_r=E.shape[1])
+    np.testing.assert_allclose(res2.qdot, res.qdot, atol=1e-12)
+
+
+def test_per_axis_several_axes_and_impossible_when_p_exceeds_n_r():
+    rng = np.random.default_rng(2)
+    W, Wp, E = random_task(rng, k=2, n=5)  # n_r = 3
+    lo, hi = -np.ones(5), np.ones(5)
+    qdot = Wp @ rng.normal(size=2)
+    q = 0.95 * np.sign(qdot)
+    m = PerAxisLimits()
+    q3 = q.copy()
+    q3[3:] = 0.0  # three axes in difficulty = n_r: solvable, all three cut
+    res = m.apply(q3, qdot, E, lo, hi)
+    assert not res.impossible and sorted(res.in_difficulty) == [0, 1, 2]
+    np.testing.assert_allclose(res.qdot[:3], 0.0, atol=1e-12)
+    np.testing.assert_allclose(W @ res.qdot, W @ qdot, atol=1e-10)
+    res = m.apply(q, qdot, E, lo, hi)  # five axes in difficulty > n_r = 3
+    assert res.impossible and "impossible" in res.reason
+    assert np.all(res.qdot == 0.0)
+
+
+def test_axes_moving_away_from_their_limit_are_left_alone():
+    rng = np.random.default_rng(3)
+    W, Wp, E = random_task(rng)
+    qdot = Wp @ rng.normal(size=2)
+    q = -0.95 * np.sign(qdot)  # all in the zone but leaving it
+    res = PerAxisLimits().apply(q, qdot, E, -np.ones(6), np.ones(6))
+    assert res.in_difficulty.size == 0 and np.array_equal(res.qdot, qdot)
+
+
+def reference_case(h):
+    """The benchmark's case: neck yaw at 1.40 rad, target 2 m away at 110° yaw, 10° up."""
+    q0 = h.q_neutral.copy()
+    q0[h.q_index("middle_cervical_Y")] = 1.40
+    p = h.eyes_pose(h.q_neutral)[:3, 3]
+    y, e = np.deg2rad(110), np.deg2rad(10)
+    return q0, p + 2.0 * np.array([np.cos(e) * np.cos(y), np.sin(e), -np.cos(e) * np.sin(y)])
+
+
+def test_plain_pinv_overshoots_and_both_methods_do_not(human):
+    q0, target = reference_case(human)
+    chain = list(human.chain("10dof").joint_names[:8])  # eyes locked: the neck must turn
+    worst = {}
+    for name, limits in [
+        ("none", None),
+        ("gradient", GradientLimits(beta=10.0)),
+        ("per_axis", PerAxisLimits()),
+    ]:
+        servo = GazeServo(
+            human, chain, look_at_point(target), gain=5.0, limits=limits, hard_limits=False
+        )
+        c, q, w = servo.chain, q0, 0.0
+        for k in range(300):
+            q, st, _ = servo.step(q, 0.01, k * 0.01)
+            w = max(w, violation(c.get(q), c.lower, c.upper).max())
+            if st is not TaskStatus.RUNNING:
+                break
+        worst[name] = w
+        assert st is TaskStatus.CONVERGED, name
+    assert worst["none"] > 0.02  # the neck turns past its ±90°
+    assert worst["gradient"] == 0.0 and worst["per_axis"] == 0.0
+
+
+def test_joint_limits_gains_experiment_small_run(tmp_path):
+    mod = load_tool("tools/experiments/joint_limits_gains.py")
+    out = mod.run(out=tmp_path, duration=3.0)
+    m = out["max_normalised_excursion"]
+    assert set(m) == {"beta_0.1", "beta_1", "beta_10", "per_axis"}
+    # β too weak lets the axes go further into the critical zone than β = 10 (Fig 3.9)
+    assert m["beta_0.1"] > m["beta_10"]
+    assert m["per_axis"] <= 1.0 and m["beta_10"] <= 1.0
+    assert (tmp_path / "joint_limits_gains.png").stat().st_size > 10_000
+
+
+def test_joint_limits_body_experiment_small_run(tmp_path):
+    mod = load_tool("tools/experiments/joint_limits_body.py")
+    out = mod.run(out=tmp_path, duration=4.0)
+    v = out["max_violation_rad"]
+    assert v["none"] > 0.05  # without limits the eyes and neck turn past their range
+    assert v["gradient"] == 0.0 and v["per_axis"] == 0.0
+    assert out["max_violation_rad_method_alone"]["per_axis"] == 0.0  # no guard needed
+    entry = out["zone_entry_s"]["per_axis"]
+    assert entry["eyes"] < entry["neck"] and entry["eyes"] < entry["pelvis"]  # eyes first
+    for m in ("gradient", "per_axis"):  # everything stopped: impossible, reported
+        assert (
+            out["stopped_at_s"][m] is not None
+            and "impossible" in out["stop_reason"][m]
+            or ("limit" in out["stop_reason"][m])
+        )
+        assert out["final_deg"][m]["pelvis"][0] < -30  # the body leans back
+    assert (tmp_path / "joint_limits_body.png").stat().st_size > 10_000

@@ -1,0 +1,216 @@
+"""Locomotion driven by the gaze (thesis §3.5) on the real human.urdf (Pinocchio FK)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from servo.humanoid.locomotion import (
+    CYCLES,
+    DistanceKeeping,
+    Locomotion,
+    blend_cycles,
+    foot_skate,
+)
+from servo.humanoid.model import load_humanoid
+
+ROOT = Path(__file__).resolve().parents[1]
+DT = 0.02
+
+
+@pytest.fixture(scope="module")
+def human():
+    return load_humanoid()
+
+
+def walk(h, v_world, seconds, then_stop=0.0, q=None):
+    """Run the locomotion module; returns per-tick arrays measured by Pinocchio FK."""
+    loco = Locomotion(h)
+    q = h.q_neutral.copy() if q is None else q
+    data = h.model.createData()
+    fid = {s: h.model.getFrameId(f"{s}_foot") for s in ("right", "left")}
+    prev = {"right": True, "left": True}
+    out = {"skate": [], "root": [], "feet": [], "walking": [], "stance": [], "q": []}
+    n_walk, n_stop = int(round(seconds / DT)), int(round(then_stop / DT))
+    for k in range(n_walk + n_stop):
+        v = np.asarray(v_world, dtype=float) if k < n_walk else np.zeros(3)
+        q_new, info = loco.step(q, v, DT)
+        both = {s: info.stance[s] and prev[s] for s in prev}
+        out["skate"].append(foot_skate(h, q, q_new, DT, both, data))
+        prev = dict(info.stance)
+        q = q_new
+        pin.framesForwardKinematics(h.model, data, q)
+        out["feet"].append([data.oMf[fid[s]].translation.copy() for s in ("right", "left")])
+        out["root"].append(q[:3].copy())
+        out["walking"].append(info.walking)
+        out["stance"].append((info.stance["right"], info.stance["left"]))
+        out["q"].append(q.copy())
+    return {k: np.array(v) for k, v in out.items()}, loco
+
+
+# ----------------------------------------------------------------- eq 3.27–3.28
+def test_blend_picks_adjacent_cycles_and_points_exactly_where_asked():
+    b = blend_cycles((0.8, 0.0))
+    assert CYCLES[b.i].name == "forward" and b.k == pytest.approx(1.0)
+    b = blend_cycles((0.3, 0.3))  # diagonal forward-left
+    names = {CYCLES[b.i].name, CYCLES[b.j].name}
+    assert names == {"forward", "side_left"}
+    dp = b.k * CYCLES[b.i].displacement + (1 - b.k) * CYCLES[b.j].displacement
+    assert np.arctan2(dp[1], dp[0]) == pytest.approx(np.pi / 4)
+    # eq 3.28 by hand: k Δp_i + (1-k) Δp_j over k Δt_i + (1-k) Δt_j
+    dt = b.k * CYCLES[b.i].period_s + (1 - b.k) * CYCLES[b.j].period_s
+    assert b.speed == pytest.approx(np.linalg.norm(dp) / dt)
+    assert b.K == pytest.approx(np.hypot(0.3, 0.3) / b.speed)
+    b = blend_cycles((0.0, -0.2))
+    assert CYCLES[b.i].name == "side_right" or CYCLES[b.j].name == "side_right"
+
+
+def test_time_warp_faster_request_quicker_cadence():
+    slow, fast = blend_cycles((0.3, 0.0)), blend_cycles((1.1, 0.0))
+    assert fast.period_s < slow.period_s
+    assert slow.K < 1.0 < fast.K
+
+
+# ----------------------------------------------------------------- the walk
+@pytest.mark.parametrize(
+    "v, name",
+    [
+        ((0.8, 0.0, 0.0), "forward"),
+        ((0.0, 0.0, 0.3), "side-step right"),
+        ((-0.4, 0.0, -0.2), "backward-left"),
+    ],
+)
+def test_walk_goes_at_the_requested_velocity_without_foot_skate(human, v, name):
+    r, _ = walk(human, v, 3.0)
+    # after the low-pass settles, the pelvis moves at the requested velocity
+    vel = (r["root"][-1] - r["root"][-51]) / (50 * DT)
+    vel[1] = 0.0
+    assert vel == pytest.approx(np.array(v), abs=0.01), name
+    # stance feet do not slide: below 1 mm/s (visible sliding starts ~1 cm/s)
+    assert np.max(r["skate"]) < 1e-3, name
+    # both feet really step: each spends time in the air and lifts off the ground
+    st = r["stance"]
+    assert (~st[:, 0]).any() and (~st[:, 1]).any()
+    heights = r["feet"][:, :, 1]
+    assert np.max(heights - heights[0]) > 0.02
+    # never both feet in the air (a walk, not a run)
+    assert np.all(st[:, 0] | st[:, 1])
+    # leg joints inside the URDF limits
+    lo, hi = human.model.lowerPositionLimit, human.model.upperPositionLimit
+    assert np.all(r["q"] >= lo - 1e-9) and np.all(r["q"] <= hi + 1e-9)
+
+
+def test_side_steps_never_cross_the_feet(human):
+    for v in ((0.0, 0.0, 0.35), (0.0, 0.0, -0.35)):
+        r, _ = walk(human, v, 3.0)
+        right_z, left_z = r["feet"][:, 0, 2], r["feet"][:, 1, 2]  # Z is right
+        assert np.min(right_z - left_z) > 0.1
+
+
+def test_small_requests_are_filtered_out(human):
+    r, _ = walk(human, (0.03, 0.0, 0.02), 2.0)
+    assert not r["walking"].any()
+    assert np.allclose(r["root"][-1], 0.0)
+    assert np.allclose(r["q"][-1], human.q_neutral)
+
+
+def test_stopping_brings_the_feet_back_under_the_hips(human):
+    r, loco = walk(human, (0.6, 0.0, 0.0), 2.0, then_stop=3.0)
+    assert r["walking"][int(1.0 / DT)] and not r["walking"][-1]
+    assert np.linalg.norm(r["root"][-1] - r["root"][-10]) < 1e-6  # stood still
+    feet = r["feet"][-1]
+    hip_gap = feet[0] - feet[1]
+    assert abs(hip_gap[0]) < 0.03  # side by side, not one ahead
+    assert np.max(r["skate"]) < 1e-3
+
+
+def test_walk_is_deterministic(human):
+    a, _ = walk(human, (0.5, 0.0, 0.2), 1.0)
+    b, _ = walk(human, (0.5, 0.0, 0.2), 1.0)
+    assert np.array_equal(a["q"], b["q"])
+
+
+# ----------------------------------------------------------------- eq 3.25–3.26
+def test_distance_keeping_gradient_is_the_cost_derivative(human):
+    c13 = human.chain("13dof")
+    task = DistanceKeeping(human, c13, target=(3.0, 0.5, 1.0), distance=1.5)
+    q = human.q_neutral.copy()
+    q[:3] = (0.2, 0.0, -0.3)
+    g = task.e2(q)
+    eps = 1e-6
+    for k in range(3):
+        dq = np.zeros_like(q)
+        dq[k] = eps
+        fd = (task.cost(q + dq) - task.cost(q - dq)) / (2 * eps)
+        assert g[k] == pytest.approx(fd, abs=1e-7)
+    assert np.all(g[3:] == 0.0)  # only the root translations (eq 3.26)
+    assert g[1] == 0.0  # no vertical component: the ground plane
+    # at the right distance the task is satisfied
+    q[:3] = (3.0 - 1.5, 0.0, 1.0)
+    assert task.cost(q) == pytest.approx(0.0) and np.allclose(task.e2(q), 0.0)
+    # the JointTask form reads the chain's values
+    assert task.gradient(c13.get(q), c13, 0.0) == pytest.approx(task.e2(q))
+
+
+def test_distance_keeping_needs_the_root_joints(human):
+    with pytest.raises(ValueError, match="13dof"):
+        DistanceKeeping(human, human.chain("10dof"), (1, 0, 0), 1.0)
+    with pytest.raises(ValueError, match="distance"):
+        DistanceKeeping(human, human.chain("13dof"), (1, 0, 0), -1.0)
+
+
+def test_gaze_drives_the_walk_forward_then_side_steps():
+    spec = importlib.util.spec_from_file_location(
+        "locomotion_exp", ROOT / "tools/experiments/locomotion.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    res = mod.run(seconds=9.0, dt=0.03)
+    assert res["start_distance_m"] > 3.5
+    assert abs(res["final_distance_m"] - res["keep_distance_m"]) < 0.3
+    assert res["forward_weight_early"] > 0.6  # walks toward the ball first
+    assert res["side_weight_late"] > 0.7  # then side-steps along with it
+    assert res["max_foot_skate_m_s"] < 1e-3
+    assert res["max_image_error"] < 0.05  # the gaze holds the ball while walking
+
+
+def test_bad_inputs_are_clear_errors(human):
+    loco = Locomotion(human)
+    q = human.q_neutral.copy()
+    with pytest.raises(ValueError, match="v_request"):
+        loco.step(q, (np.nan, 0, 0), DT)
+    with pytest.raises(ValueError, match="dt"):
+        loco.step(q, (0, 0, 0), 0.0)
+    with pytest.raises(ValueError, match="q_full"):
+        loco.step(q[:5], (0, 0, 0), DT)
+    with pytest.raises(ValueError, match="duty"):
+        Locomotion(human, duty=0.4)
+    with pytest.raises(ValueError, match="non-zero"):
+        blend_cycles((0.0, 0.0))
+
+
+def test_erratic_requests_never_cross_the_feet_nor_slide_them(human):
+    """The gaze may ask for any direction at any time: the walk stays clean."""
+    loco = Locomotion(human)
+    rng = np.random.default_rng(0)
+    data = human.model.createData()
+    rf, lf = (human.model.getFrameId(f"{s}_foot") for s in ("right", "left"))
+    q = human.q_neutral.copy()
+    prev = {"right": True, "left": True}
+    worst_skate, min_gap, v = 0.0, np.inf, np.zeros(3)
+    for k in range(500):
+        if k % 25 == 0:  # a new direction and speed every half second
+            a, s = rng.uniform(-np.pi, np.pi), rng.uniform(0.0, 1.3)
+            v = np.array([s * np.cos(a), 0.0, s * np.sin(a)])
+        q_new, info = loco.step(q, v, DT)
+        both = {s: info.stance[s] and prev[s] for s in prev}
+        worst_skate = max(worst_skate, foot_skate(human, q, q_new, DT, both, data))
+        prev, q = dict(info.stance), q_new
+        pin.framesForwardKinematics(human.model, data, q)
+        min_gap = min(min_gap, data.oMf[rf].translation[2] - data.oMf[lf].translation[2])
+    assert worst_skate < 1e-3
+    assert min_gap > 0.1  # right foot stays to the right of the left one (Z is right)
