@@ -1,14 +1,201 @@
-"""``director`` command line (the engine lands with its own issue)."""
+"""``director`` command line: play a story, replay a run.
+
+::
+
+    director run STORY [--out DIR] [--no-render] [--size WxH] [--fps N] [--live]
+                       [--duration S] [--events FILE]
+    director replay DIR [--view cut|camera:NAME|top|eyes:ACTOR] [--out FILE] [--overlay]
+                        [--size WxH] [--fps N] [--contact-sheet] [--plots]
+
+``run`` simulates the story into a run folder (default ``runs/<story folder>``), then
+renders the director's cut to ``DIR/film.mp4``.  ``--live`` paces the simulation at
+real time and reads event names typed on stdin (one per line, then Enter): each is
+stamped at the current simulation time, delivered to the behaviours and recorded in
+``DIR/events.json``; ``--events DIR/events.json`` replays those events exactly.
+
+``replay`` re-renders any view of a run to MP4 / GIF / a folder of PNG frames
+(``--out``; default ``DIR/<view>.mp4``), a contact sheet (``DIR/contact_sheet.png``)
+and thesis-style plots (``DIR/plots/*.png``).
+
+Mistakes (a bad story, a missing run folder, an unknown view...) print a clean
+message and exit with status 2 -- never a traceback.
+"""
 
 from __future__ import annotations
 
+import argparse
+import queue
 import sys
+import threading
+import time
+from pathlib import Path
+
+
+class UserError(Exception):
+    pass
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="director", description="Play and replay stories.")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="simulate a story, then render the director's cut")
+    r.add_argument("story", help="story file (YAML)")
+    r.add_argument("--out", help="run folder (default runs/<story folder>)")
+    r.add_argument("--no-render", action="store_true", help="simulate only")
+    r.add_argument("--size", help="film size WxH (default: the story's render size)")
+    r.add_argument("--fps", type=float, help="film frames per second (default: the story's)")
+    r.add_argument("--live", action="store_true",
+                   help="real-time pace; type event names + Enter to trigger them")
+    r.add_argument("--duration", type=float, help="play only the first S seconds")
+    r.add_argument("--events", help="user events to replay (a run's events.json)")
+    p = sub.add_parser("replay", help="re-render a view of a run folder")
+    p.add_argument("folder", help="run folder (made by director run)")
+    p.add_argument("--view", default="cut", help="cut | camera:NAME | top | eyes:ACTOR")
+    p.add_argument("--out", help="output .mp4, .gif or folder of PNG frames")
+    p.add_argument("--overlay", action="store_true", help="draw current and desired features")
+    p.add_argument("--size", help="WxH (default: the story's render size)")
+    p.add_argument("--fps", type=float, help="frames per second (default: the story's)")
+    p.add_argument("--contact-sheet", action="store_true", help="one PNG of key frames")
+    p.add_argument("--plots", action="store_true", help="thesis-style plots (PNG)")
+    return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    print(
-        "director: the engine (story runs, replay) is not built yet; "
-        "use `hpts run` for behaviour files",
-        file=sys.stderr,
-    )
-    return 2
+    ap = _parser()
+    args = ap.parse_args(argv)
+    try:
+        if args.cmd == "run":
+            return cmd_run(args)
+        return cmd_replay(args)
+    except UserError as exc:
+        print(f"director: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("director: interrupted", file=sys.stderr)
+        return 130
+
+
+def _known_errors():
+    from director.engine import EngineError
+    from director.recording import RecordingError
+    from director.replay import ReplayError
+    from director.story import StoryError
+    from director.video import VideoError
+
+    return (EngineError, ReplayError, StoryError, RecordingError, VideoError)
+
+
+def _fps(v):
+    if v is not None and not (0 < v <= 240):
+        raise UserError(f"--fps must be in (0, 240], got {v:g}")
+    return v
+
+
+def cmd_run(args) -> int:
+    from director.engine import Engine, read_user_events
+    from director.replay import parse_size, render_cut
+    from director.story import load_story
+
+    errors = _known_errors()
+    try:
+        story = load_story(args.story)
+        size = parse_size(args.size) if args.size else None
+        fps = _fps(args.fps)
+        if args.duration is not None and not (0 < args.duration <= story.duration):
+            raise UserError(f"--duration must be in (0, {story.duration:g}] s")
+        events = read_user_events(args.events) if args.events else []
+        out = Path(args.out) if args.out else Path("runs") / story.folder.name
+        source = None
+        pace = None
+        if args.live:
+            source, pace = _live(story)
+        engine = Engine(story, duration=args.duration, user_events=events,
+                        event_source=source)
+        print(f"director: playing {story.file.name} ({engine.duration:g} s, "
+              f"{engine.n_ticks} ticks) into {out}/", file=sys.stderr)
+        res = engine.run(out, progress=not args.live, pace=pace)
+        print(f"director: simulated {res.duration:g} s in {res.wall:.1f} s "
+              f"({res.duration / max(res.wall, 1e-9):.1f}x real time)", file=sys.stderr)
+        if not args.no_render:
+            t0 = time.perf_counter()
+            film = render_cut(out, size, fps, progress=True)
+            print(f"director: film {film} rendered in {time.perf_counter() - t0:.1f} s",
+                  file=sys.stderr)
+    except errors as exc:
+        raise UserError(str(exc)) from None
+    return 0
+
+
+def _live(story):
+    """stdin reader thread + real-time pacing for ``--live``."""
+    known = {e.event for e in story.interactive}
+    q: queue.Queue[str] = queue.Queue()
+
+    def reader():
+        for line in sys.stdin:
+            name = line.strip()
+            if name:
+                q.put(name)
+
+    threading.Thread(target=reader, daemon=True).start()
+    if known:
+        print("director: live -- type an event and Enter: " + ", ".join(sorted(known)),
+              file=sys.stderr)
+    t_start = time.perf_counter()
+
+    def source():
+        out = []
+        while True:
+            try:
+                name = q.get_nowait()
+            except queue.Empty:
+                return out
+            if known and name not in known:
+                print(f"director: unknown event {name!r}; known: {', '.join(sorted(known))}",
+                      file=sys.stderr)
+                continue
+            out.append(name)
+
+    def pace(sim_t: float):
+        lag = sim_t - (time.perf_counter() - t_start)
+        if lag > 0:
+            time.sleep(lag)
+
+    return source, pace
+
+
+def cmd_replay(args) -> int:
+    from director.replay import Replay, parse_size
+
+    errors = _known_errors()
+    try:
+        folder = Path(args.folder)
+        rp = Replay(folder)
+        size = parse_size(args.size) if args.size else (rp.story.render.width,
+                                                         rp.story.render.height)
+        fps = _fps(args.fps) or rp.story.render.fps
+        rp.check_view(args.view)
+        did = False
+        if args.contact_sheet:
+            out = rp.contact_sheet(folder / "contact_sheet.png", args.view)
+            print(f"director: contact sheet {out}", file=sys.stderr)
+            did = True
+        if args.plots:
+            from director.plots import write_plots
+
+            outs = write_plots(rp.rec, folder / "plots")
+            print(f"director: plots {', '.join(str(p) for p in outs)}", file=sys.stderr)
+            did = True
+        if args.out or not did:
+            name = args.view.replace(":", "_")
+            out = Path(args.out) if args.out else folder / f"{name}.mp4"
+            n = rp.render(args.view, out, size, fps, args.overlay, progress=True)
+            print(f"director: {n} frames of view {args.view} -> {out}", file=sys.stderr)
+        rp.world.close()
+    except errors as exc:
+        raise UserError(str(exc)) from None
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -163,7 +163,7 @@ class Renderer:
             self._offscreen.viewport_height = int(height)
 
     def _aim(self, camera: str | Camera, width, height) -> tuple[int, int]:
-        cam = self.world.cameras[camera] if isinstance(camera, str) else camera
+        cam = self.world.camera(camera)
         w, h = int(width or cam.width), int(height or cam.height)
         self._cam.yfov = math.radians(cam.fov)
         self._cam.aspectRatio = w / h

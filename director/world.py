@@ -728,6 +728,18 @@ class World:
         self.cameras[cam.name] = cam
         return cam
 
+    def camera(self, camera: str | Camera) -> Camera:
+        """The camera named ``camera`` (a :class:`Camera` passes through)."""
+        if isinstance(camera, Camera):
+            return camera
+        if camera not in self.cameras:
+            from difflib import get_close_matches
+
+            near = get_close_matches(str(camera), list(self.cameras), n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise WorldError(f"no camera named {camera!r}{hint}")
+        return self.cameras[camera]
+
     def object_by_id(self, oid: int) -> SceneObject | None:
         for o in self.objects.values():
             if o.id == oid:
@@ -852,7 +864,7 @@ class World:
         any other part of ``name`` (its own front faces hide its back) count as
         *in view*; an in-view sample is *visible* when no other object cuts the
         segment from the optical centre to it."""
-        cam = self.cameras[camera] if isinstance(camera, str) else camera
+        cam = self.camera(camera)
         if name not in self.objects:
             raise WorldError(f"no object named {name!r}")
         obj = self.objects[name]

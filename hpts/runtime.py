@@ -1,4 +1,5 @@
-"""The hpts runtime: a fixed-step, deterministic, synchronous tick.
+"""The hpts runtime: a fixed-step, deterministic, synchronous tick (HPTS, thesis
+§4.2, digest §2.1; the tick's phases are those of the HPTS++ runtime).
 
 ``Runtime(program, host, dt=0.04, seed=0)`` runs machine instances
 (``rt.launch("Room", {...})``).  Time is ``tick * dt`` computed from the integer
@@ -79,6 +80,8 @@ from hpts.expr import (
 from hpts.host import CallContext, Host, TaskHandle
 
 _INF = math.inf
+_FOREVER = 1 << 62  # prio_tick of a priority that cannot change until overridden
+_NO_WRITES: dict = {}  # the (always empty) overlay while evaluating a priority
 
 __all__ = ["Runtime", "MachineHandle", "HptsRuntimeError", "Hysteresis"]
 
@@ -110,6 +113,7 @@ class Hysteresis:
 
 class CTrans:
     __slots__ = ("source", "target", "loc", "event", "guard", "after_c", "after_f", "timeout",
+                 "index",
                  "pref_c", "pref_f", "actions", "order", "why", "neutral", "model")
 
 
@@ -117,7 +121,8 @@ class CState:
     __slots__ = ("name", "loc", "region", "depth", "final", "uninterruptible", "adaptation",
                  "adaptation_for", "uses", "inherited", "min_c", "min_f", "max_c", "max_f",
                  "every_c", "every_f", "entry", "during", "exit", "regions", "transitions",
-                 "by_event", "polled", "sub_uses", "init_cfg", "enter_res", "model")
+                 "by_event", "polled", "sub_uses", "init_cfg", "enter_res", "init_uses",
+                 "init_inh", "static", "model")
 
     def __repr__(self) -> str:
         return f"<state {self.name}>"
@@ -153,6 +158,10 @@ class CMachine:
             1.0 if mach.priority is None else None)
         self.prio_f = None if self.prio_c is not None else compile_expr(mach.priority,
                                                                         self.scope)
+        # a priority reading only never-assigned names and calling nothing keeps its value:
+        # evaluated once per instance (precompiled), not every tick
+        self.prio_static = self.prio_f is not None and _static_expr(
+            mach.priority, _assigned_names(mach), set(self.inputs))
         if mach.body is None:
             raise HptsRuntimeError(f"machine {mach.name} has no states", mach.loc)
         self.regions: list[CRegion] = []
@@ -163,6 +172,14 @@ class CMachine:
         for s in self.states:
             s.sub_uses = self._sub_uses(s)
             s.enter_res = _cfg_uses(s.init_cfg) | _cfg_inherited(s.init_cfg)
+            s.init_uses = tuple(r for st in _cfg_states(s.init_cfg) for r in st.uses)
+            s.init_inh = _cfg_inherited(s.init_cfg)
+            if s.min_f is None and s.max_f is None and s.every_f is None and not any(
+                    tr.after_f is not None for tr in s.transitions):
+                mn, mx = s.min_c or 0, s.max_c
+                s.static = (mn, mx, s.every_c or 0, _due(s, mn, mx, None))
+            else:
+                s.static = None
         for s in self.states:
             for tr in s.transitions:
                 tr.neutral = (tr.target is not None and not s.sub_uses and not
@@ -235,6 +252,7 @@ class CMachine:
                 tr.model, tr.source, tr.loc, tr.event, tr.timeout = t, cs, t.loc, t.event, \
                     t.timeout
                 tr.order = order * 10000 + k
+                tr.index = k
                 if t.target == m.RESUME:
                     tr.target = None
                 elif t.target in cr.states:
@@ -308,9 +326,38 @@ class CMachine:
                     s.inherited = frozenset(acc)
                     changed = True
 
-    def state_path(self, names: Iterable[str]) -> CState | None:
-        """Find a state by its names from the top region (for hot reload)."""
-        return None
+
+def _model_nodes(x: object):
+    if isinstance(x, (m.Expr, m.Action, m.Machine, m.Region, m.State, m.Transition, m.Var)):
+        yield x
+        for v in vars(x).values():
+            yield from _model_nodes(v)
+    elif isinstance(x, list):
+        for v in x:
+            yield from _model_nodes(v)
+    elif isinstance(x, dict):
+        for v in x.values():
+            yield from _model_nodes(v)
+
+
+def _assigned_names(mach: m.Machine) -> set[str]:
+    out = set()
+    for n in _model_nodes(mach):
+        if isinstance(n, m.Assign) and isinstance(n.target, m.Name):
+            out.add(n.target.name)
+        elif isinstance(n, m.Start) and n.var:
+            out.add(n.var)
+    return out
+
+
+def _static_expr(e: m.Expr, assigned: set[str], inputs: set[str]) -> bool:
+    for n in _model_nodes(e):
+        if isinstance(n, m.Call):
+            return False
+        if isinstance(n, m.Name) and (n.name in assigned or n.name in inputs or
+                                      n.name == "event"):
+            return False
+    return True
 
 
 def _why(t: m.Transition) -> str:
@@ -326,6 +373,24 @@ def _why(t: m.Transition) -> str:
     if t.guard is not None:
         parts.append(f"when {expr_text(t.guard)}")
     return " ".join(parts) or "immediately"
+
+
+def _due(st: CState, min_t: int, max_t: int | None, after: list | None) -> int | None:
+    """Ticks after entry when the first non-event transition may fire (None: never;
+    until then the state's region is not evaluated unless an event arrives)."""
+    due = None
+    for i, tr in enumerate(st.transitions):
+        if tr.event is not None:
+            continue
+        if tr.timeout:
+            d = max_t
+        else:
+            a = tr.after_c if tr.after_c is not None else (after[i] if after is not None
+                                                            else 0)
+            d = max(a or 0, min_t)
+        if d is not None and (due is None or d < due):
+            due = d
+    return due
 
 
 def _cfg_states(cfg) -> list[CState]:
@@ -508,7 +573,13 @@ class Instance:
         return self.rt._call(self, name, args, kwargs, loc)
 
     def free(self, r: str) -> bool:
-        return self.rt._free(self, r)
+        """``free(r)``: r could be taken now by this machine -- nobody holds it, or
+        this machine does, or a weaker machine that can be sent to adaptation."""
+        rt = self.rt
+        h = rt.holders.get(r)
+        if h is None or h is self:
+            return True
+        return rt._free(self, r, h)
 
     def wanted(self, r: str) -> bool:
         return self.rt._wanted_pred(self, r)
@@ -697,8 +768,8 @@ class Runtime:
                     inst.targeted = None
                 self._targeted = []
             props = self._propose(t)
-            self._wanted_next = {}
-            moves = self._schedule(t, props) if props else []
+            self._wanted_next = _NO_WRITES  # _resolve puts a new dict here
+            moves = self._schedule(t, props) if props else None
             self._wanted = self._wanted_next
             if moves:
                 self._execute(t, now, moves)
@@ -706,10 +777,12 @@ class Runtime:
                 self._run_during(t)
             if self._controls or self._starts:
                 self._end_of_tick()
-            self._emit_resources()
+            if self._res_before:
+                self._emit_resources()
         finally:
             self._in_step = self._ticking = False
-            self._buf.clear()
+            if self._buf:
+                self._buf.clear()
             if gc_was:
                 gc.enable()
         if self.keep_explain:
@@ -784,10 +857,8 @@ class Runtime:
         if inst.suspended or inst.stopped:
             return
         age = t - slot.entered
-        events = self._events
-        targeted = inst.targeted
         found = None
-        for i, tr in enumerate(slot.state.transitions):
+        for tr in slot.state.transitions:
             args = ()
             if tr.timeout:
                 if slot.max_t is None or age < slot.max_t:
@@ -797,22 +868,26 @@ class Runtime:
                     continue
                 e = tr.event
                 if e is not None:
+                    events = self._events
                     if e in events:
                         args = events[e]
-                    elif targeted and e in targeted:
-                        args = targeted[e]
                     else:
+                        targeted = inst.targeted
+                        if targeted and e in targeted:
+                            args = targeted[e]
+                        else:
+                            continue
+                a = tr.after_c
+                if a is not None:
+                    if age < a:
                         continue
-                if tr.after_c is not None:
-                    if age < tr.after_c:
-                        continue
-                elif tr.after_f is not None and age < slot.after[i]:
+                elif tr.after_f is not None and age < slot.after[tr.index]:
                     continue
-            if tr.guard is not None and not tr.guard(inst):
+            g = tr.guard
+            if g is not None and not g(inst):
                 continue
-            if tr.pref_c is not None:
-                pref = tr.pref_c
-            else:
+            pref = tr.pref_c
+            if pref is None:
                 pref = CMachine._pref(tr.pref_f(inst), tr.loc)
             if found is None:
                 found = props.get(inst)
@@ -823,20 +898,25 @@ class Runtime:
     # -- phase 3 ----------------------------------------------------------
     def _priority(self, inst: Instance) -> float:
         t = self.tick
-        if inst.prio_tick == t:
+        if inst.prio_tick >= t:
             return inst.prio_val
         if inst.prio_override is not None:
             v = inst.prio_override
         elif inst.cm.prio_c is not None:
             v = inst.cm.prio_c
         else:
-            inst.local.clear()
-            v = inst.cm.prio_f(inst)
+            local, inst.local = inst.local, _NO_WRITES  # may run inside an action sequence
+            try:
+                v = inst.cm.prio_f(inst)
+            finally:
+                inst.local = local
             cls = v.__class__
             if (cls is not float and cls is not int) or v != v or v == _INF or v == -_INF:
                 raise HptsRuntimeError(f"priority of {inst.name} must be a number, got a "
                                        f"{describe(v)}", inst.cm.model.priority.loc)
-        inst.prio_val, inst.prio_tick = float(v), t
+        inst.prio_val = float(v)
+        inst.prio_tick = _FOREVER if (inst.cm.prio_static or inst.prio_override is not None or
+                                      inst.cm.prio_c is not None) else t
         return inst.prio_val
 
     def _best_moves(self, plist: list) -> list:
@@ -865,8 +945,9 @@ class Runtime:
             if not inst.cm.uses_any or all(p[1].neutral for p in best):
                 for p in best:
                     moves.append((inst, p[0], p[1], p[3], None))
-                if self.record_explain:
-                    self._explain.append((inst, best, self._priority(inst)))  # formatted later
+                if self.record_explain:  # formatted later, by explanation()
+                    self._explain.append((inst, best, inst.prio_val if inst.prio_tick >= t
+                                          else self._priority(inst)))
                 continue
             bidders.append((inst, plist))
         if bidders:
@@ -918,6 +999,12 @@ class Runtime:
 
     def _go_options(self, inst: Instance, plist: list) -> list[sched.Option]:
         p = self._priority(inst)
+        if len(plist) == 1:  # the common case: one fireable transition
+            holds, admit = self._after(inst, plist)
+            o = sched.Option("go", p * plist[0][2], holds, admit - holds, plist)
+            if plist[0][1].target is None and self.record_explain:
+                o.label = self._resume_label(inst, plist[0])
+            return [o]
         by_slot: dict[Slot, list] = {}
         for q in plist:
             by_slot.setdefault(q[0], []).append(q)
@@ -946,13 +1033,27 @@ class Runtime:
         opts.sort(key=lambda o: -o.weight)  # stable: source order among equal weights
         return opts
 
+    def _resume_label(self, inst: Instance, q) -> str:
+        cfg = self._target_cfg(inst, q[0], q[1])
+        return f"{q[1].source.name} -> resume ({cfg[0].name})"
+
     def _after(self, inst: Instance, moves: list) -> tuple[frozenset, frozenset]:
         cnt = dict(inst.res_count)
         admit: set = set()
         for slot, tr, _pref, _args in moves:
-            for s in slot.walk():
-                for r in s.state.uses:
+            if slot.subs:
+                for s in slot.walk():
+                    for r in s.state.uses:
+                        cnt[r] -= 1
+            else:
+                for r in slot.state.uses:
                     cnt[r] -= 1
+            tgt = tr.target
+            if tgt is not None:
+                for r in tgt.init_uses:
+                    cnt[r] = cnt.get(r, 0) + 1
+                admit |= tgt.init_inh
+                continue
             cfg = self._target_cfg(inst, slot, tr)
             for st in _cfg_states(cfg):
                 for r in st.uses:
@@ -960,9 +1061,8 @@ class Runtime:
             admit |= _cfg_inherited(cfg)
         return frozenset(r for r, c in cnt.items() if c > 0), frozenset(admit)
 
-    def _target_cfg(self, inst: Instance, slot: Slot, tr: CTrans | None, adapt=None):
-        if adapt is not None:
-            return adapt.init_cfg
+    def _target_cfg(self, inst: Instance, slot: Slot, tr: CTrans):
+        """The configuration a transition enters (``resume``: the remembered one)."""
         if tr.target is not None:
             return tr.target.init_cfg
         h = inst.history.get(slot.region.path)
@@ -1114,13 +1214,10 @@ class Runtime:
         return f"preempted: {res} taken by {name} ({w:.1f} > {hold})"
 
     # -- predicates ---------------------------------------------------------
-    def _free(self, inst: Instance, r: str) -> bool:
-        h = self.holders.get(r)
-        if h is None or h is inst:
-            return True
+    def _free(self, inst: Instance, r: str, h: Instance) -> bool:
         t = self.tick
-        ph = h.prio_val if h.prio_tick == t else self._priority(h)
-        pi = inst.prio_val if inst.prio_tick == t else self._priority(inst)
+        ph = h.prio_val if h.prio_tick >= t else self._priority(h)
+        pi = inst.prio_val if inst.prio_tick >= t else self._priority(inst)
         if ph + self.hysteresis.margin >= pi:
             return False
         res = frozenset((r,))
@@ -1234,6 +1331,20 @@ class Runtime:
         slot.state = st
         slot.entered = t
         slot.ev_tick = -1
+        if st.static is not None:  # every duration a constant: precompiled
+            slot.min_t, slot.max_t, slot.every_t, due = st.static
+            slot.after = None
+            slot.next_during = t
+            for r in st.uses:
+                self._acquire(inst, r, t)
+            self._register(slot, t, due)
+            if st.entry is not None:
+                self._run(inst, st.entry)
+            if st.regions:
+                self._enter_regions(inst, slot, st, subs, t)
+            else:
+                slot.subs = []
+            return
         slot.min_t = st.min_c if st.min_c is not None else (
             self._dyn_ticks(inst, st.min_f, st.loc, "minimum duration") if st.min_f else 0)
         slot.max_t = st.max_c if st.max_c is not None else (
@@ -1251,6 +1362,9 @@ class Runtime:
         self._register(slot, t)
         if st.entry is not None:
             self._run(inst, st.entry)
+        self._enter_regions(inst, slot, st, subs, t)
+
+    def _enter_regions(self, inst: Instance, slot: Slot, st: CState, subs, t: int) -> None:
         slot.subs = []
         for reg, sub in zip(st.regions, subs):
             child = Slot(inst, reg, slot)
@@ -1258,10 +1372,13 @@ class Runtime:
             self._enter(inst, child, sub, t)
 
     def _dyn_ticks(self, inst: Instance, f, loc, what) -> int:
-        inst.local.clear()
-        return inst.cm._ticks(f(inst), loc, what)
+        local, inst.local = inst.local, _NO_WRITES
+        try:
+            return inst.cm._ticks(f(inst), loc, what)
+        finally:
+            inst.local = local
 
-    def _register(self, slot: Slot, t: int) -> None:
+    def _register(self, slot: Slot, t: int, due: int | None | bool = False) -> None:
         st = slot.state
         for e in st.by_event:
             d = self._listen.get(e)
@@ -1273,18 +1390,8 @@ class Runtime:
         # polling starts when the earliest non-event transition can fire (its
         # ``after`` and the minimum duration elapsed): until then, nothing to evaluate
         slot.polled = False
-        due = None
-        for i, tr in enumerate(st.transitions):
-            if tr.event is not None:
-                continue
-            if tr.timeout:
-                d = slot.max_t
-            else:
-                a = tr.after_c if tr.after_c is not None else (
-                    slot.after[i] if slot.after is not None else 0)
-                d = max(a or 0, slot.min_t)
-            if d is not None and (due is None or d < due):
-                due = d
+        if due is False:
+            due = _due(st, slot.min_t, slot.max_t, slot.after)
         if due is not None:
             wt = t + due
             if self._ticking and wt <= self.tick:  # entered during this tick: next one
@@ -1539,6 +1646,7 @@ class Runtime:
                     self._release(inst, r)
                 s.alive = False
             inst.cm = cm
+            inst.prio_tick = -1
             for spec, f in cm.defaults:
                 if spec.name not in inst.vars:
                     inst.local.clear()
@@ -1611,6 +1719,8 @@ def _inside(a: Slot, b: Slot) -> bool:
 
 
 def _option_label(o: sched.Option) -> str:
+    if o.label:
+        return o.label
     if o.kind == "stay":
         return "stay"
     if o.kind == "preempt":

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections import deque
 from dataclasses import dataclass
 
 from hpts.host import RUNNING, CallContext, Host, TaskHandle
@@ -78,7 +79,8 @@ class StubHost(Host):
         self.task_time = task_time
         self.rules = dict(rules or {})
         self.tasks: list[tuple[TaskHandle, TaskRule, int]] = []  # handle, rule, due tick
-        self.calls: list[tuple[float, str, str, tuple]] = []  # time, machine, name, args
+        # the last calls (time, machine, primitive, args), for tests and debugging
+        self.calls: deque[tuple[float, str, str, tuple]] = deque(maxlen=10_000)
         self._tick = 0
         self._dt = 0.04
 

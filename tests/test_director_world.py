@@ -227,6 +227,8 @@ def test_a_light_bound_to_a_camera_follows_it():
         w.add_light(Light("l2", "spot", bound_to="nobody"))
     with pytest.raises(WorldError, match="already used"):
         w.add_camera(Camera("lamp"))
+    with pytest.raises(WorldError, match="did you mean 'cam'"):
+        w.visibility("cma", "lamp")
 
 
 # ----------------------------------------------------------------- visibility

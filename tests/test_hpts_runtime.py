@@ -523,3 +523,60 @@ def test_compete_fixture_trace_shows_preemption_and_resume() -> None:
                     "preempted: viewpoint taken by Dialogue#3 (2.0 > 1.0)")]
     back = [x for x in room if x[1] == "Pause"]
     assert back[0][:3] == (15.04, "Pause", "Shoot")
+
+
+def test_targeted_events_reach_only_their_machine_and_regions_have_paths() -> None:
+    rt, h, _, mem = make("""
+        machine Ear
+            output heard: number = 0
+            initial state Listen
+                region r
+                    initial state Quiet
+                        -> Loud on ping do heard = 1
+                    state Loud
+
+        machine Boss
+            var a = none
+            var b = none
+            initial state Start
+                on enter: a = start Ear(); b = start Ear()
+                -> Told after 0.1s do emit ping to b
+            state Told
+        """, "Boss")
+    rt.run(0.4)
+    assert rt.handle("Ear#2").vars["heard"] == 0
+    assert rt.handle("Ear#3").vars["heard"] == 1
+    (rec,) = [r for r in mem.states() if r["to"] == "Loud"]
+    assert rec["machine"] == "Ear#3" and rec["path"] == "Ear#3/Listen.r"
+    (ev,) = [r for r in mem.records if "event" in r]
+    assert ev["to"] == "Ear#3"
+
+
+def test_benchmark_runs_the_same_chart_in_the_three_engines() -> None:
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "tools" / "bench" / "hpts_bench.py"
+    spec = importlib.util.spec_from_file_location("hpts_bench", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    res = bench.run(counts=(8,), ticks=5, steps=200)
+    assert set(res) >= {"ms_per_tick", "sismic_ratio", "py_trees_ratio"}
+    assert res["ms_per_tick"]["8"] > 0
+    # the same number of event steps leaves the three engines in the same state
+    assert len(set(res["final_states"].values())) == 1
+
+
+def test_host_event_sources_are_polled_each_tick() -> None:
+    host = LogHost()
+    host.add_event_source(lambda t: [("bell", [round(t, 2)])] if abs(t - 1.0) < 1e-9 else [])
+    rt, h, _, mem = make("""
+        machine M
+            var when = none
+            initial state A
+                -> B on bell do when = event[0]
+            state B
+        """, "M", host=host)
+    rt.run(2)
+    assert h.state == "B" and h.vars["when"] == 1.0
+    (rec,) = [r for r in mem.states() if r["to"] == "B"]
+    assert rec["t"] == 1.0

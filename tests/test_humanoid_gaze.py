@@ -99,18 +99,23 @@ def test_look_at_point_converges_exponentially(human, chain):
     np.testing.assert_array_equal(q[other], q0[other])  # only the chain moved
 
 
-def test_second_humanoid_talos_converges():
-    talos = load_humanoid(
-        "talos_data/robots/talos_reduced.urdf", head_link="head_2_link", eye_offset=(0.08, 0, 0.1)
-    )
-    q0 = talos.q_neutral
-    p = talos.eyes_pose(q0)[:3, 3]
+@pytest.mark.parametrize(
+    "urdf, head",
+    [
+        ("talos_data/robots/talos_reduced.urdf", "head_2_link"),
+        ("romeo_description/urdf/romeo.urdf", "HeadRollLink"),
+    ],
+)
+def test_other_humanoids_with_a_named_head_link_converge(urdf, head):
+    robot = load_humanoid(urdf, head_link=head, eye_offset=(0.08, 0, 0.1))
+    q0 = robot.q_neutral
+    p = robot.eyes_pose(q0)[:3, 3]
     target = p + np.array([1.5, 0.6, -0.3])  # REP 103: forward, left, down
     for chain in ("5dof", "10dof"):
-        servo = GazeServo(talos, chain, look_at_point(target), gain=5.0)
+        servo = GazeServo(robot, chain, look_at_point(target), gain=5.0)
         q, st, _ = run(servo, q0, 400)
         assert st is TaskStatus.CONVERGED, chain
-        assert angle_to_target(talos, q, target) < 2e-3
+        assert angle_to_target(robot, q, target) < 2e-3
 
 
 def test_target_behind_is_impossible_and_nothing_moves(human):

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from servo.features import Point
 from servo.humanoid.gaze import GazeServo, look_at_point
 from servo.humanoid.limits import GradientLimits, PerAxisLimits, thresholds, violation
 from servo.humanoid.model import load_humanoid
@@ -54,17 +55,28 @@ def test_gradient_cost_and_its_gradient():
     assert e2[0] > 0 and e2[1] < 0  # −e2 pushes back toward the middle
 
 
-def random_task(rng, k=2, n=6):
-    W = rng.normal(size=(k, n))
+SIX = ["middle_thoracic_Y", "middle_cervical_Z", "middle_cervical_X", "middle_cervical_Y"]
+SIX += ["eye_yaw", "eye_pitch"]
+
+
+def random_task(h, rng, k=2, n=6):
+    """W = H = L·J of an image point for a real chain of the humanoid (n = 6: thorax yaw,
+    neck 3, eyes 2; n = 5: the 5-DoF chain) at a random posture; E a basis of Ker W."""
+    chain = h.chain(SIX if n == 6 else "5dof")
+    q = h.q_neutral.copy()
+    q[chain.q_index] = rng.uniform(0.3 * chain.lower, 0.3 * chain.upper)
+    M = h.eyes_pose(q)
+    target = M[:3, 3] + 1.5 * M[:3, 2] + rng.normal(scale=0.3, size=3)
+    W = Point(target).interaction(np.linalg.inv(M)) @ chain.jacobian(q)
     U, S, Vt = np.linalg.svd(W)
     E = Vt[k:].T
     Wp = np.linalg.pinv(W)
     return W, Wp, E
 
 
-def test_per_axis_cuts_the_axis_exactly_without_touching_the_task():
+def test_per_axis_cuts_the_axis_exactly_without_touching_the_task(human):
     rng = np.random.default_rng(1)
-    W, Wp, E = random_task(rng)
+    W, Wp, E = random_task(human, rng)
     lo, hi = -np.ones(6), np.ones(6)
     qdot = Wp @ rng.normal(size=2)
     q = np.zeros(6)
@@ -80,9 +92,9 @@ def test_per_axis_cuts_the_axis_exactly_without_touching_the_task():
     np.testing.assert_allclose(res2.qdot, res.qdot, atol=1e-12)
 
 
-def test_per_axis_several_axes_and_impossible_when_p_exceeds_n_r():
+def test_per_axis_several_axes_and_impossible_when_p_exceeds_n_r(human):
     rng = np.random.default_rng(2)
-    W, Wp, E = random_task(rng, k=2, n=5)  # n_r = 3
+    W, Wp, E = random_task(human, rng, k=2, n=5)  # n_r = 3
     lo, hi = -np.ones(5), np.ones(5)
     qdot = Wp @ rng.normal(size=2)
     q = 0.95 * np.sign(qdot)
@@ -98,9 +110,9 @@ def test_per_axis_several_axes_and_impossible_when_p_exceeds_n_r():
     assert np.all(res.qdot == 0.0)
 
 
-def test_axes_moving_away_from_their_limit_are_left_alone():
+def test_axes_moving_away_from_their_limit_are_left_alone(human):
     rng = np.random.default_rng(3)
-    W, Wp, E = random_task(rng)
+    W, Wp, E = random_task(human, rng)
     qdot = Wp @ rng.normal(size=2)
     q = -0.95 * np.sign(qdot)  # all in the zone but leaving it
     res = PerAxisLimits().apply(q, qdot, E, -np.ones(6), np.ones(6))

@@ -195,4 +195,7 @@ def test_corridor_distance_drops_below_2_5_m_at_the_bend_and_returns(tmp_path):
     assert res["distance_min_at_bend"] < 2.5
     assert res["distance_end"] == pytest.approx(3.5, abs=0.15)
     assert res["visible_fraction"] == 1.0 and res["collisions"] == 0
-    assert all(p.stat().st_size > 10_000 for p in exp.plot(r, tmp_path))
+    # the distance task alone keeps 3.5 m: the corner hides the target, the camera hits it
+    assert res["distance_only"]["visible_fraction"] < 0.9
+    assert res["distance_only"]["collisions"] > 0
+    assert all(p.stat().st_size > 10_000 for p in exp.plot(r, tmp_path, res["_baseline"]))

@@ -14,7 +14,8 @@ visual task and of the terms above it (``P_i = P_{i−1} − p pᵀ/‖p‖²`` 
 ``p = P_{i−1} e2_{i−1}``: a gradient term is a one-dimensional task).  Joint limits:
 :class:`~servo.humanoid.limits.GradientLimits` is the first secondary term;
 :class:`~servo.humanoid.limits.PerAxisLimits` cuts the axes in difficulty last, through
-the kernel basis E of W (eq 3.13–3.15).
+the kernel of W (eq 3.13–3.15; the columns ``P[:, K]`` of the null projector stand for
+``E F⁺``, so no basis is built).
 
 The servo keeps no copy of the body: every :meth:`GazeServo.step` reads the full body's
 configuration (the internal model is re-synchronised every tick, thesis Fig 3.3), so
@@ -294,12 +295,12 @@ class GazeServo:
 
         feature = self.task.feature_at(t)
         if type(feature) is Point:  # lean path for the commonest task (eq 2.6)
-            P = (feature.points[0] - oMe[:3, 3]) @ R  # Rᵀ (p − o): the point in the eyes
-            Z = P[2]
+            # Rᵀ (p − o): the point in the eyes, as Python floats (scalar maths is cheaper)
+            X, Y, Z = ((feature.points[0] - oMe[:3, 3]) @ R).tolist()
             if Z <= MIN_DEPTH:
                 return self._stop(q_full, "target behind the image plane (point depth <= 0)")
             iz = 1.0 / Z
-            x, y = P[0] * iz, P[1] * iz
+            x, y = X * iz, Y * iz
             s = np.array((x, y))
             L = np.array(
                 (
@@ -320,7 +321,8 @@ class GazeServo:
             s, L = feature.value_and_interaction(cMw)
             e1 = feature.error(s, desired)
         err = math.sqrt(float(e1 @ e1))
-        if err < 0.99 * self._best_err or err < self.task.precision or self.task.moving:
+        precision = self.task.precision
+        if err < 0.99 * self._best_err or err < precision or self.task.moving:
             self._best_err, self._since_best = err, 0.0
         else:
             self._since_best += dt
@@ -392,7 +394,7 @@ class GazeServo:
         clamped = _NONE
         q_new = q + qdot * dt
         if self.hard_limits:
-            if (q_new > chain.upper).any() or (q_new < chain.lower).any():
+            if np.count_nonzero(q_new > chain.upper) or np.count_nonzero(q_new < chain.lower):
                 # The thesis's stop rule at the hard limits: an axis about to cross lands
                 # on its limit, the rest of its motion is redone in the null space (as the
                 # per-axis method, eq 3.14, but at the limit itself); when that is not
@@ -402,7 +404,7 @@ class GazeServo:
                 qdot, clamped, ok = _hard_limit_guard(
                     q, qdot, Pn, n - r, chain.lower, chain.upper, dt
                 )
-                if not ok and err >= self.task.precision:
+                if not ok and err >= precision:
                     names = ", ".join(chain.joint_names[k] for k in clamped)
                     reason = "every axis able to serve the task is at its limit: " + names
                     return self._stop(q_full, reason, e1, r, cut)
@@ -414,7 +416,7 @@ class GazeServo:
             blocked = ((q >= chain.upper - 1e-9) & (qdot > 0)) | (
                 (q <= chain.lower + 1e-9) & (qdot < 0)
             )
-            if blocked.any() and err >= self.task.precision:
+            if blocked.any() and err >= precision:
                 serving = np.abs(H).max(axis=0) > 1e-9 * max(1.0, float(np.abs(H).max()))
                 free = serving & ~blocked
                 if not free.any() or _rank(H[:, free], self.rank_tol) < r:
@@ -424,7 +426,7 @@ class GazeServo:
 
         out = q_full.copy()
         out[chain.q_index] = q_new
-        status = TaskStatus.CONVERGED if err < self.task.precision else TaskStatus.RUNNING
+        status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
         info = StepInfo(e1, err, r, qdot, "", cut, clamped, chain.name)
         return out, status, info
 
@@ -456,7 +458,7 @@ class GazeServo:
 
 def _velocity_scaled(qdot: np.ndarray, inv_vmax: np.ndarray) -> np.ndarray:
     """Scale q̇ uniformly (direction kept) so every |q̇_i| ≤ its velocity limit."""
-    m = float((np.abs(qdot) * inv_vmax).max()) if qdot.size else 0.0
+    m = float(np.maximum.reduce(np.abs(qdot) * inv_vmax)) if qdot.size else 0.0
     return qdot / m if m > 1.0 else qdot
 
 

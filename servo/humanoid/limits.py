@@ -212,7 +212,8 @@ class PerAxisLimits:
                     True,
                     "the redundancy cannot stop the axes at their limits: task impossible",
                 )
-            out[K] = 0.0
+            for k in K:
+                out[k] = 0.0
             more = [k for k in troubled(out) if k not in K]
             if not more:
                 return LimitResult(out, np.array(K))

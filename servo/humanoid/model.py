@@ -35,9 +35,13 @@ Jacobians
 
 Chains (thesis §3.2; Fig 3.2)
     ``"5dof"`` neck 3 + eyes 2; ``"10dof"`` lumbar 2, thoracic 3, neck 3, eyes 2;
-    ``"13dof"`` root x, y, z + the 10.  A :class:`Chain` is a *view* into the full body:
-    it holds indices, never a copy of q, so every call is re-synchronised from the full
-    configuration it is given (other motions such as walking move shared joints).
+    ``"13dof"`` root x, y, z + the 10 (human.urdf).  Other URDFs get the same three
+    names built from the head's supporting joints: neck = those named neck/head/cervical
+    (else the last three), "10dof" = all of them, so the sizes follow the robot
+    (talos: 2 + 2 and 4 + 2 joints; romeo: 4 + 2 and 5 + 2); pass ``chains=`` to choose.
+    A :class:`Chain` is a *view* into the full body: it holds indices, never a copy
+    of q, so every call is re-synchronised from the full configuration it is given
+    (other motions such as walking move shared joints).
 """
 
 from __future__ import annotations

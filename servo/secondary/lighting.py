@@ -13,11 +13,18 @@ target's image size, which the primary task holds anyway.) Intensities are in
 
 Gradients e2 = ∂h_s/∂r (camera twist (v, ω), see :mod:`servo.secondary`):
 
-* ``gradient="image"`` — the thesis's image-gradient form, a "locally correct
-  approximation" that treats the intensity pattern as moving with the image points:
-  eq 2.24: e2 = −(1/N) Σ (I_X L_X + I_Y L_Y); eq 2.27–2.28 (contrast):
-  e2 = −(2/N) Σ [(I_XX I_X + I_XY I_Y) L_X + (I_XY I_X + I_YY I_Y) L_Y],
-  L_X, L_Y the rows of the point interaction matrix (eq 2.6) at each pixel's depth;
+* ``gradient="image"`` — the thesis's image-gradient form (eq 2.24, 2.26–2.28), a
+  "locally correct approximation": the intensity pattern is taken to move with the
+  image points (ṗ = L T, brightness constancy) over target pixels that stay put (the
+  primary task holds the target), so I(p, t + dt) = I(p − L T dt, t) and
+
+      luminance: e2 = +(1/N) Σ (I_X L_X + I_Y L_Y)
+      contrast:  e2 = +(2/N) Σ [(I_XX I_X + I_XY I_Y) L_X + (I_XY I_X + I_YY I_Y) L_Y]
+
+  with L_X, L_Y the rows of the point interaction matrix (eq 2.6) at each pixel's
+  depth. The OCR'd thesis loses the sign; this one is derived above, and it is the one
+  that brings the camera to the light's side on the rendered sphere (the opposite
+  sign sends it away: 94.7° → 104.7° in 60 iterations). One render per call;
 * ``gradient="finite"`` (default) — central differences of the rendered cost along
   the six twist directions through the SE(3) exponential (12 renders): exact up to
   the step, it sees what really changes the shading.
@@ -29,8 +36,12 @@ Two modes (Fig 2.22):
   coupled to a virtual camera whose primary task focuses on the target (§2.6.2,
   eq 2.29). The pose handed to the task is the light's ``lMw``; its gradient is taken
   along the light's own twist. With ``gradient="image"`` the camera-frame gradient is
-  carried to the light frame by the twist transform of eq 2.29,
-  e2_l = ᶜV_lᵀ e2_c (``servo.se3.adjoint``).
+  carried to the light frame by the twist transform of eq 2.29 (``servo.se3.adjoint``),
+  with a minus sign: e2_l = −ᶜV_lᵀ e2_c. Moving the light drags the shading pattern
+  over the object *with* the light, whereas the same motion of the camera makes the
+  image content move the other way (ṗ = L T). Without the sign the luminance criterion
+  sends the light behind the statue (68° → 153° from the camera); with it the light
+  comes to the camera's side (→ 15°) and the contrast criterion keeps it grazing (77°).
 
 The renderer is a callback, so servo stays engine-free::
 
@@ -104,7 +115,7 @@ def _gradients(view: View):
 
 
 def image_gradient(view: View, criterion: str) -> np.ndarray:
-    """e2 by the thesis's image-gradient formulas (eq 2.24, eq 2.27–2.28)."""
+    """e2 by the image-gradient formulas (eq 2.24, eq 2.27–2.28; sign: module docstring)."""
     m = view.mask if criterion == "luminance" else _interior(view.mask)
     n = int(m.sum())
     if n == 0:
@@ -118,13 +129,13 @@ def image_gradient(view: View, criterion: str) -> np.ndarray:
     Ix, Iy = gx[m], gy[m]
     if criterion == "luminance":
         w = np.stack([Ix, Iy], axis=1)
-        return -np.einsum("nk,nkj->j", w, L) / n
+        return np.einsum("nk,nkj->j", w, L) / n
     gxy, gxx = np.gradient(gx)
     gyy, gyx = np.gradient(gy)
     Ixx, Ixy, Iyy = (gxx * view.fx)[m], (0.5 * (gxy * view.fy + gyx * view.fx))[m], (
         gyy * view.fy)[m]
     w = np.stack([Ixx * Ix + Ixy * Iy, Ixy * Ix + Iyy * Iy], axis=1)
-    return -2.0 * np.einsum("nk,nkj->j", w, L) / n
+    return 2.0 * np.einsum("nk,nkj->j", w, L) / n
 
 
 def _check(criterion: str, gradient: str) -> None:
@@ -138,11 +149,14 @@ class CameraLighting:
     """The camera moves to light the target well; the light is fixed (thesis §2.6.1).
 
     ``light``: the light's pose ``lMw`` (4×4) or a callable ``t -> lMw``.
-    ``weight``: scale of the cost (and gradient); ``eps``: finite-difference step (m, rad).
+    ``weight``: scale of the cost (and gradient); ``eps``: finite-difference step (m, rad)
+    — rendered costs are noisy at the pixel scale (rasterisation, 8-bit colour), so the
+    step is large: 0.08 held the sphere within ~6° of the optimum where 0.02 let it
+    drift by 20° (tools/experiments/lighting.py).
     """
 
     def __init__(self, render: Renderer, light, criterion: str = "luminance",
-                 gradient: str = "finite", weight: float = 1.0, eps: float = 0.02,
+                 gradient: str = "finite", weight: float = 1.0, eps: float = 0.08,
                  name: str | None = None) -> None:
         _check(criterion, gradient)
         self.render, self.light = render, light
@@ -176,7 +190,7 @@ class LightLighting:
     """
 
     def __init__(self, render: Renderer, camera, criterion: str = "luminance",
-                 gradient: str = "finite", weight: float = 1.0, eps: float = 0.02,
+                 gradient: str = "finite", weight: float = 1.0, eps: float = 0.08,
                  name: str | None = None) -> None:
         _check(criterion, gradient)
         self.render, self.camera = render, camera
@@ -193,10 +207,11 @@ class LightLighting:
     def gradient(self, lMw, t) -> np.ndarray:
         cMw = self._cMw(t)
         if self.mode == "image":
-            # eq 2.29: the camera-frame gradient carried to the light frame
+            # eq 2.29: the camera-frame gradient carried to the light frame; minus: the
+            # light drags the shading with it, the camera makes the image move against it
             g_c = image_gradient(self.render(cMw, lMw), self.criterion)
             cMl = cMw @ inv(lMw)
-            return self.weight * adjoint(cMl).T @ g_c
+            return -self.weight * adjoint(cMl).T @ g_c
         return self.weight * numeric_gradient(
             lambda M: criterion_cost(self.render(cMw, M), self.criterion), lMw, self.eps)
 

@@ -377,9 +377,19 @@ class ImageOcclusion:
     (it minimises the image distance, so its sliding has no first-order effect).
 
     Only occluders nearer than the target (some part of the box at a smaller depth)
-    count; with ``reach`` (m), only those meeting the view volume grown by ``reach``. An occluder already covering p contributes its maximum ½α and no gradient:
-    the policy is preventive, α should be raised by the predictor before that.
-    ``alpha`` may be a callable ``(cMw, t)`` (risk → gain).
+    count; with ``reach`` (m), only those meeting the view volume grown by ``reach``.
+
+    Extension (not in the thesis, whose cost is flat once the target is hidden): when
+    p lies inside the image of an occluder that really cuts the line of sight, the term
+    becomes ½ α (2 − exp(−β ‖p − p_i‖²)) with p_i the nearest point of the occluder's
+    outline — continuous with the outside term, maximal deep inside, so its gradient
+    leads the target's image out through the nearest edge. Inside the image of a box
+    that does not cut the line of sight (the target is in front of it) the term is 0.
+
+    ``sweep``: name → velocity callable v(t) of moving occluders; their box is swept
+    over the next ``sweep_time`` s (union of the box now and extrapolated), so the cost
+    keeps the target's image away from where they are going (prediction (a) in the
+    image). ``alpha`` may be a callable ``(cMw, t)`` (risk → gain).
     """
 
     def __init__(self, target, scene: SceneQuery, alpha: Gain = 1.0, beta: float = 50.0,

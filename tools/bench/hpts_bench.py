@@ -138,6 +138,24 @@ def bench_contention(n: int, ticks: int = 50, warmup_s: float = 1.0,
             "holders": holders, "resources": groups}
 
 
+def contention_stats(n: int = 400, seconds: float = 6.0) -> dict:
+    """Evidence that the benchmark contends: preemptions and resumes per second."""
+    from hpts.trace import TraceMemory
+
+    groups = max(1, n // 4)
+    mem = TraceMemory()
+    rt = Runtime(contention_program(groups), None, dt=0.04, seed=0, listeners=[mem])
+    for k in range(n):
+        rt.launch(f"Worker{k % groups}", {"level": 1.0 + (k // groups) % 4})
+    rt.run(seconds)
+    changes = [r for r in mem.records if "to" in r and r["from"] is not None]
+    pre = sum(r["why"].startswith("preempted") for r in changes)
+    res = sum(r["why"].startswith("resume") for r in changes)
+    return {"machines": n, "preemptions_per_s": round(pre / seconds, 2),
+            "resumes_per_s": round(res / seconds, 2),
+            "transitions_per_s": round(len(changes) / seconds, 2)}
+
+
 def _best_of(fn, steps: int, repeats: int = 5) -> float:
     best = float("inf")
     for _ in range(repeats):
@@ -227,6 +245,7 @@ def run(counts=(10, 100, 1000, 10000), ticks: int = 50, steps: int = 5000) -> di
         ms[str(n)] = round(r["ms_per_tick"], 4)
         per[str(n)] = round(r["us_per_machine_tick"], 3)
         ms_gc[str(n)] = round(bench_contention(n, ticks, pause_gc=False)["ms_per_tick"], 4)
+    stats = contention_stats()
     h_us, h_state = bench_hpts_cycle(steps)
     s_us, s_state = bench_sismic_cycle(steps)
     p_us, p_state = bench_py_trees_cycle(steps)
@@ -239,6 +258,7 @@ def run(counts=(10, 100, 1000, 10000), ticks: int = 50, steps: int = 5000) -> di
         "sismic_ratio": round(s_us / h_us, 2),
         "py_trees_ratio": round(p_us / h_us, 2),
         "final_states": {"hpts": h_state, "sismic": s_state, "py_trees": p_state},
+        "contention": stats,
     }
 
 
@@ -255,6 +275,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {int(n):6d} machines: {res['ms_per_tick'][n]:9.3f} ms/tick "
               f"{res['us_per_machine_tick'][n]:7.2f} us/machine/tick   "
               f"(cyclic GC left running: {res['ms_per_tick_gc_running'][n]:9.3f} ms/tick)")
+    c = res["contention"]
+    print(f"  (contention check, {c['machines']} machines: {c['preemptions_per_s']} "
+          f"preemptions/s, {c['resumes_per_s']} resumes/s, {c['transitions_per_s']} "
+          "transitions/s)")
     u = res["us_per_step"]
     print("3-state statechart, one event step:")
     print(f"  hpts     {u['hpts']:8.2f} us/step")

@@ -14,6 +14,7 @@ Secondary tasks, fused in one weighted sum (servo.secondary.WeightedSum):
 
 Expected (thesis): the distance, 3.5 m at first, drops below 2.5 m at the bend, then
 returns to its nominal value; the target stays visible and the camera touches no wall.
+For comparison ``distance_only`` is the same walk with the distance task alone.
 
     .venv/bin/python tools/experiments/corridor.py --out DIR [--json]
 """
@@ -105,12 +106,17 @@ def run(dt: float = 0.04, keep: bool = False, fusion: bool = True) -> dict:
         "visible_fraction": round(res.visible_fraction, 4),
         "collisions": res.collisions,
     }
+    if fusion:  # the same walk with the distance task alone, for comparison
+        base = run(dt, keep=keep, fusion=False)
+        out["distance_only"] = {k: base[k] for k in ("visible_fraction", "collisions")}
+        if keep:
+            out["_baseline"] = base["_run"]
     if keep:
         out["_run"] = res
     return out
 
 
-def plot(res, out: Path) -> list[Path]:
+def plot(res, out: Path, baseline=None) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -124,7 +130,10 @@ def plot(res, out: Path) -> list[Path]:
             continue
         ax.add_patch(Rectangle(b.lo[:2], *(b.hi - b.lo)[:2], color="gold"))
     ax.plot(res.target[:, 0], res.target[:, 1], "r--", lw=1, label="target")
-    ax.plot(res.camera[:, 0], res.camera[:, 1], "g", lw=1.5, label="camera")
+    ax.plot(res.camera[:, 0], res.camera[:, 1], "g", lw=1.5, label="camera (fusion)")
+    if baseline is not None:
+        ax.plot(baseline.camera[:, 0], baseline.camera[:, 1], color="tab:red", lw=1,
+                label="camera (distance task only)")
     for k in range(0, len(res.times), 75):
         ax.plot([res.camera[k, 0], res.target[k, 0]], [res.camera[k, 1], res.target[k, 1]],
                 color="grey", lw=0.4)
@@ -133,7 +142,10 @@ def plot(res, out: Path) -> list[Path]:
     ax.legend(fontsize=8)
     ax.grid(True, alpha=0.3)
     ax = axes[1]
-    ax.plot(res.times, res.distance, lw=1.5)
+    ax.plot(res.times, res.distance, lw=1.5, color="g", label="fusion")
+    if baseline is not None:
+        ax.plot(baseline.times, baseline.distance, lw=1, color="tab:red",
+                label="distance task only")
     ax.axhline(NOMINAL, color="grey", ls="--", lw=0.8, label="nominal 3.5 m")
     ax.axhline(2.5, color="red", ls=":", lw=0.8, label="2.5 m")
     ax.set_xlabel("time (s)")
@@ -156,11 +168,14 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     res = run(keep=True)
     r = res.pop("_run")
+    base = res.pop("_baseline")
     args.out.mkdir(parents=True, exist_ok=True)
-    figs = plot(r, args.out)
+    figs = plot(r, args.out, base)
     print(f"distance {res['distance_start']:.2f} m → {res['distance_min_at_bend']:.2f} m at the "
           f"bend → {res['distance_end']:.2f} m; visible {100 * res['visible_fraction']:.1f} %, "
-          f"collisions {res['collisions']}")
+          f"collisions {res['collisions']}; distance task only: visible "
+          f"{100 * res['distance_only']['visible_fraction']:.1f} %, "
+          f"collisions {res['distance_only']['collisions']}")
     print("figures: " + ", ".join(str(p) for p in figs))
     if args.json:
         print(json.dumps(res))

@@ -13,7 +13,10 @@ rendered with pyrender (offscreen, EGL; tools/experiments/_render.py).
    the light follows, keeping the statue lit.
 
 The secondary-task gradients are central differences of the rendered cost along the
-twist directions (``gradient="finite"`` of servo.secondary.lighting).
+twist directions (``gradient="finite"`` of servo.secondary.lighting, 12 renders per
+iteration); ``image_gradient`` repeats the sphere and the statue with the thesis's
+image-gradient forms (eq 2.24, 2.27–2.28, carried to the light by eq 2.29), one render
+per iteration.
 
     .venv/bin/python tools/experiments/lighting.py --out DIR [--json]
 """
@@ -59,11 +62,12 @@ def _servo(radius: float, distance: float, secondary, lam: float = 1.0) -> Servo
     return Servo(task, secondary, v_max=1.0, w_max=1.0)
 
 
-def sphere_case(n_ticks: int = 120, dt: float = 0.1, size=(48, 48), weight: float = 40.0):
+def sphere_case(n_ticks: int = 120, dt: float = 0.1, size=(48, 48), weight: float = 40.0,
+                gradient: str = "finite"):
     """Camera moves around a lit sphere; returns metrics and histories."""
     rend = TargetRenderer(trimesh.creation.icosphere(3, 0.5), size=size)
     lMw = look_at(LIGHT_POS, [0.0, 0.0, 0.0])
-    task = CameraLighting(rend, lMw, "luminance", weight=weight)
+    task = CameraLighting(rend, lMw, "luminance", gradient=gradient, weight=weight)
     servo = _servo(0.5, 3.0, [task])
     cMw = look_at([3.0, -0.5, 0.3], [0.0, 0.0, 0.0])
     lum, ang, cams = [], [], []
@@ -84,7 +88,8 @@ def sphere_case(n_ticks: int = 120, dt: float = 0.1, size=(48, 48), weight: floa
 
 
 def statue_case(criterion: str, n_ticks: int = 80, dt: float = 0.1, size=(48, 48),
-                weight: float | None = None, follow_ticks: int = 0, turn_deg: float = 60.0):
+                weight: float | None = None, follow_ticks: int = 0, turn_deg: float = 60.0,
+                gradient: str = "finite"):
     """The light moves (virtual camera focused on the statue) for a still, then moving,
     camera. Returns metrics and histories."""
     rend = TargetRenderer(bumpy_bust(), size=size, yfov=0.7)
@@ -98,7 +103,7 @@ def statue_case(criterion: str, n_ticks: int = 80, dt: float = 0.1, size=(48, 48
         return look_at([cam_dist * np.cos(a), cam_dist * np.sin(a), cam_h], [0, 0, 0.1])
 
     w = weight if weight is not None else (40.0 if criterion == "luminance" else 0.5)
-    task = LightLighting(rend, cam_pose, criterion, weight=w)
+    task = LightLighting(rend, cam_pose, criterion, gradient=gradient, weight=w)
     servo = _servo(0.6, 3.0, [task])
     lMw = look_at([2.6, -1.0, 1.2], [0.0, 0.0, 0.0])  # light from the side at first
     lum, con, ang, lights = [], [], [], []
@@ -134,6 +139,11 @@ def run(n_sphere: int = 120, n_statue: int = 80, n_follow: int = 60, size=(48, 4
                      "luminance_end": round(float(lum[-1]), 4),
                      "light_camera_angle_end_deg": round(float(h["ang"][-1]), 2)}
     hist["follow"] = h
+    # the thesis's image-gradient forms (eq 2.24, 2.27–2.29): one render per iteration
+    out["image_gradient"] = {"sphere": sphere_case(n_sphere, size=size, gradient="image")[0]}
+    for crit in ("luminance", "contrast"):
+        out["image_gradient"][f"statue_{crit}"] = statue_case(crit, n_statue, size=size,
+                                                              gradient="image")[0]
     if keep:
         out["_hist"] = hist
     return out
@@ -215,6 +225,11 @@ def main(argv=None) -> int:
     print(f"follow: luminance {f['luminance_before_move']:.3f} before, ≥ "
           f"{f['luminance_min_during_move']:.3f} while the camera turns, {f['luminance_end']:.3f}"
           f" at the end (light/camera angle {f['light_camera_angle_end_deg']:.1f}°)")
+    ig = res["image_gradient"]
+    lum_a = ig["statue_luminance"]["light_camera_angle_deg"]
+    con_a = ig["statue_contrast"]["light_camera_angle_deg"]
+    print(f"image-gradient forms: sphere → {ig['sphere']['angle_to_light_deg']:.1f}° from the "
+          f"light; statue light/camera angle {lum_a:.1f}° (luminance), {con_a:.1f}° (contrast)")
     print("figures: " + ", ".join(str(p) for p in figs))
     if args.json:
         print(json.dumps(res))

@@ -322,7 +322,7 @@ def plot(runs: dict, out: Path) -> list[Path]:
                 continue
             ax.add_patch(Rectangle(b.lo[:2], *(b.hi - b.lo)[:2], color="gold", alpha=0.8))
         for name, res in runs.items():
-            sel = (res.target[:, 1] < 8.0) if zlo < 3.0 else (res.target[:, 1] >= 8.0)
+            sel = (res.camera[:, 1] < 8.0) if zlo < 3.0 else (res.camera[:, 1] >= 8.0)
             ax.plot(res.camera[sel, 0], res.camera[sel, 1], color=colors[name], lw=1.5,
                     label=f"camera — {labels[name]}")
         res0 = next(iter(runs.values()))
