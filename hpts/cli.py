@@ -245,9 +245,14 @@ def cmd_run(ns) -> int:
         if k not in names:
             raise UsageError(f"{ns.machine} has no parameter {k!r} (parameters: "
                              f"{', '.join(v.name for v in mach.params) or 'none'})")
-    for v in mach.params:
-        if v.default is None and v.name not in args:
+    from hpts.runtime import TYPES
+
+    for v in list(mach.params) + list(mach.inputs):
+        if v in mach.params and v.default is None and v.name not in args:
             raise UsageError(f"{ns.machine} needs --arg {v.name}=VALUE")
+        if v.name in args and v.type in TYPES and not TYPES[v.type](args[v.name]):
+            raise UsageError(f"--arg {v.name}: {ns.machine}'s {v.name} is a {v.type}, "
+                             f"got {json.dumps(args[v.name])}")
     listeners = []
     writer = None
     if ns.trace:

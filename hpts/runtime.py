@@ -45,8 +45,10 @@ Further conventions, written once here:
   end of the tick (a started child enters its initial states then); stopping a
   machine runs its exit actions and stops its children; a suspended machine
   keeps its state and resources but neither proposes nor runs during actions;
-* a machine may not be launched into an initial configuration whose resources
-  another machine holds (give it a resource-free initial state);
+* a machine launched into an initial configuration whose resources another
+  machine holds waits, not yet entered (``h.state`` is none; trace record
+  ``{"waiting": name, "for": [...]}``), and enters at the end of the first tick
+  they are free;
 * the cyclic garbage collector is paused during a tick (``pause_gc=True``): the
   objects a tick throws away are acyclic and freed by reference counting, and a
   full collection over 10 000 machines in the middle of a tick would cost more
@@ -68,6 +70,7 @@ from hpts import model as m
 from hpts import scheduler as sched
 from hpts.expr import (
     HptsRuntimeError,
+    Record,
     RuntimeValue,
     Scope,
     compile_actions,
@@ -665,6 +668,7 @@ class Runtime:
         self._explain: list[dict] = []
         self._in_step = False
         self._targeted: list[Instance] = []
+        self._waiting: list[Instance] = []
         self._ticking = False
         self._adapt_cache: dict = {}
         self._adapt_tick = -1
@@ -775,7 +779,7 @@ class Runtime:
                 self._execute(t, now, moves)
             if self._during:
                 self._run_during(t)
-            if self._controls or self._starts:
+            if self._controls or self._starts or self._waiting:
                 self._end_of_tick()
             if self._res_before:
                 self._emit_resources()
@@ -1210,8 +1214,8 @@ class Runtime:
             return f"preempted: {res} released"
         name, w = taker
         margin = self.hysteresis.margin
-        hold = f"{prio:.1f}" + (f" + {margin:g}" if margin else "")
-        return f"preempted: {res} taken by {name} ({w:.1f} > {hold})"
+        hold = _num(prio) + (f" + {_num(margin)}" if margin else "")
+        return f"preempted: {res} taken by {name} ({_num(w)} > {hold})"
 
     # -- predicates ---------------------------------------------------------
     def _free(self, inst: Instance, r: str, h: Instance) -> bool:
@@ -1492,12 +1496,13 @@ class Runtime:
         if fn is None:
             raise HptsRuntimeError(f"the host has no primitive {name!r}", loc)
         try:
-            return fn(CallContext(self.tick * self.dt, inst.name, self.rng), *args, **kwargs)
+            out = fn(CallContext(self.tick * self.dt, inst.name, self.rng), *args, **kwargs)
         except HptsRuntimeError:
             raise
         except Exception as exc:  # the host's failure, reported at the call site
             raise HptsRuntimeError(f"primitive {name}() failed: {type(exc).__name__}: {exc}",
                                    loc) from None
+        return _behaviour_value(out, name, loc)
 
     # -- lifecycle ----------------------------------------------------------
     def _create(self, machine: str, args: list, kwargs: dict, priority, loc, parent):
@@ -1548,14 +1553,19 @@ class Runtime:
                           "machine_type": cm.name, "parent": parent.name if parent else None})
         return inst
 
-    def _enter_initial(self, inst: Instance) -> None:
+    def _enter_initial(self, inst: Instance) -> bool:
+        """Enter the initial configuration; False (and the launch waits) when one of its
+        resources is held by another machine."""
         cfg = inst.cm.top.initial.init_cfg
-        for r in sorted(_cfg_uses(cfg)):
-            h = self.holders.get(r)
-            if h is not None and h is not inst:
-                raise HptsRuntimeError(
-                    f"cannot launch {inst.name}: its initial state uses {r}, held by {h.name} "
-                    "(give the machine an initial state without resources)", inst.cm.model.loc)
+        busy = sorted(r for r in _cfg_uses(cfg) if self.holders.get(r) not in (None, inst))
+        if busy:
+            if inst not in self._waiting:
+                self._waiting.append(inst)
+                if self.listeners:
+                    self._record({"t": self.tick * self.dt, "waiting": inst.name, "for": busy})
+            return False
+        if inst in self._waiting:
+            self._waiting.remove(inst)
         inst.top = Slot(inst, inst.cm.top, None)
         if self.listeners:
             self._record({"t": self.tick * self.dt, "machine": inst.name, "from": None,
@@ -1570,6 +1580,7 @@ class Runtime:
                                   "path": s.label()})
         if inst.top.state.final:
             inst.finished = True
+        return True
 
     def _start_child(self, parent: Instance, machine: str, args: list, kwargs: dict,
                      priority, loc) -> MachineHandle:
@@ -1578,6 +1589,12 @@ class Runtime:
         return inst.handle
 
     def _end_of_tick(self) -> None:
+        for inst in list(self._waiting):  # launches waiting for their initial resources
+            if inst.stopped:
+                self._waiting.remove(inst)
+            else:
+                self._enter_initial(inst)
+        self._flush()
         while self._controls or self._starts:
             controls, self._controls = self._controls, []
             for verb, inst in controls:
@@ -1640,6 +1657,7 @@ class Runtime:
                 inst.cm = cm
                 continue
             old_cfg = _names_cfg(inst.top.config())
+            old_history = {path: _names_cfg(cfg) for path, cfg in inst.history.items()}
             for s in list(inst.top.walk()):
                 self._unregister(s)
                 for r in s.state.uses:
@@ -1658,6 +1676,10 @@ class Runtime:
             inst.top = Slot(inst, cm.top, None)
             self._rebuild(inst, inst.top, cfg, t, entered)
             inst.history = {}
+            regions = {r.path: r for r in cm.regions}
+            for path, named in old_history.items():  # remembered states, by name too
+                if path in regions and named[0] in regions[path].states:
+                    inst.history[path] = _resolve_cfg(regions[path], named, [], inst.name)
             inst.finished = inst.top.state.final
         self.machines.update(new)
         self.program = program
@@ -1733,6 +1755,32 @@ def _move_label(p) -> str:
     tr = p[1]
     to = tr.target.name if tr.target is not None else "resume"
     return f"{tr.source.name} -> {to}"
+
+
+def _behaviour_value(v: object, name: str, loc: m.Loc) -> object:
+    """A primitive's result as a behaviour value: numpy scalars and arrays become
+    numbers and lists, tuples lists, dicts records; NaN is refused (degenerate cases
+    are statuses, not numbers)."""
+    if v is None or isinstance(v, (bool, str, RuntimeValue)):
+        return v
+    if isinstance(v, (int, float)):
+        if isinstance(v, float) and not math.isfinite(v):
+            raise HptsRuntimeError(f"primitive {name}() returned {v}", loc)
+        return v
+    if isinstance(v, np.generic):
+        return _behaviour_value(v.item(), name, loc)
+    if isinstance(v, (np.ndarray, tuple, list)):
+        return [_behaviour_value(x, name, loc) for x in (v.tolist() if isinstance(
+            v, np.ndarray) else v)]
+    if isinstance(v, dict):
+        return Record({str(k): _behaviour_value(x, name, loc) for k, x in v.items()})
+    return v  # an opaque host value: behaviours may pass it around, never read into it
+
+
+def _num(x: float) -> str:
+    """A weight for people: one decimal (``2.0``) unless that would hide a difference."""
+    text = f"{x:.1f}"
+    return text if abs(float(text) - x) < 1e-9 else f"{x:.4g}"
 
 
 def _same(a: object, b: object) -> bool:

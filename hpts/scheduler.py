@@ -25,9 +25,12 @@ successor -- must be obtainable: each such resource is either free or held by a
 weaker participant that could be made to yield it.
 
 Search: participants are split into connected components (linked by the
-resources their options hold or inherit).  A component whose option product is
-at most :data:`EXACT_LIMIT` is searched exactly (depth-first, branch and bound);
-a bigger one greedily, strongest option first.  Ties are broken
+resources their options hold or inherit).  Each component is searched exactly
+(depth-first, branch and bound, resource clashes pruned at once) within a
+budget of :data:`NODE_BUDGET` search nodes -- always enough for a handful of
+machines, and for dozens contending for one resource; a component that
+exhausts the budget (the search is exponential in general) is solved greedily,
+strongest option first, and the explanation says so.  Ties are broken
 deterministically: participants in launch order, each one's options in the
 order given (transitions by weight, then source order; then stay; then
 preempt) -- the first best combination found wins.
@@ -37,7 +40,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-EXACT_LIMIT = 4096
+NODE_BUDGET = 5_000  # search nodes per component before falling back to greedy
 
 
 @dataclass(slots=True)
@@ -108,15 +111,19 @@ def _admissible(parts: list[Participant], idx: list[int], choice: dict[int, int]
 def solve_component(parts: list[Participant], idx: list[int], margin: float) -> tuple[
         dict[int, int], bool]:
     """Best option per participant of one component; ``(choice, exact)``."""
-    size = 1
-    for i in idx:
-        size *= max(1, len(parts[i].options))
-        if size > EXACT_LIMIT:
-            return _greedy(parts, idx, margin), False
-    return _exact(parts, idx, margin), True
+    choice = _exact(parts, idx, margin, NODE_BUDGET)
+    if choice is None:
+        return _greedy(parts, idx, margin), False
+    return choice, True
 
 
-def _exact(parts: list[Participant], idx: list[int], margin: float) -> dict[int, int]:
+class _Budget(Exception):
+    pass
+
+
+def _exact(parts: list[Participant], idx: list[int], margin: float,
+           budget: int) -> dict[int, int] | None:
+    """Exact branch and bound; None when more than ``budget`` nodes are needed."""
     n = len(idx)
     best_w = [max(o.weight for o in parts[i].options) for i in idx]
     suffix = [0.0] * (n + 1)
@@ -126,7 +133,12 @@ def _exact(parts: list[Participant], idx: list[int], margin: float) -> dict[int,
     choice: dict[int, int] = {}
     used: dict[str, int] = {}
 
+    nodes = [0]
+
     def dfs(k: int, total: float) -> None:
+        nodes[0] += 1
+        if nodes[0] > budget:
+            raise _Budget
         if total + suffix[k] <= best[1]:
             return
         if k == n:
@@ -145,10 +157,11 @@ def _exact(parts: list[Participant], idx: list[int], margin: float) -> dict[int,
                 del used[r]
         choice.pop(i, None)
 
-    dfs(0, 0.0)
-    if best[0] is None:  # cannot happen (stay options are compatible); be safe
-        return _greedy(parts, idx, margin)
-    return best[0]
+    try:
+        dfs(0, 0.0)
+    except _Budget:
+        return None
+    return best[0]  # None only if nothing is admissible: the caller goes greedy
 
 
 def _greedy(parts: list[Participant], idx: list[int], margin: float) -> dict[int, int]:

@@ -10,7 +10,9 @@ Record kinds (every record has ``"t"``, seconds, rounded to :data:`DIGITS`):
   (``null`` when released);
 * event ``{"t": ..., "event": "dialogue_start", "args": [...]}``;
 * launch ``{"t": ..., "launch": "Dialogue#3", "machine_type": "Dialogue",
-  "parent": "Director#1" | null}``, stop ``{"t": ..., "stop": "Dialogue#3"}``.
+  "parent": "Director#1" | null}``, stop ``{"t": ..., "stop": "Dialogue#3"}``,
+  a launch waiting for its initial resources ``{"t": ..., "waiting": "Room#4",
+  "for": ["viewpoint"]}``, hot reloads ``{"t": ..., "reload": "ok" | "error", ...}``.
 
 Machine names are ``Name#k`` with ``k`` the launch counter of the run (unique
 and stable).  Floats are rounded to 6 decimals everywhere in a record, keys
@@ -113,6 +115,8 @@ def timeline_line(r: dict) -> str:
         return f"{t}  launch {r['launch']}{par}"
     if "stop" in r:
         return f"{t}  stop {r['stop']}"
+    if "waiting" in r:
+        return f"{t}  launch of {r['waiting']} waits for {', '.join(r['for'])}"
     if "reload" in r:
         return f"{t}  reload: {r['reload']}"
     return f"{t}  {dumps(r)}"

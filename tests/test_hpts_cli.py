@@ -105,6 +105,8 @@ def test_run_args_and_task_rules(tmp_path: Path, capsys) -> None:
      "not a duration"),
     (["run", COMPETE, "--machine", "Room", "--duration", "-1"], "must be a number >= 0"),
     (["graph", COMPETE, "--machine", "Nope"], "no machine 'Nope'"),
+    (["run", COMPETE, "--machine", "Dialogue", "--duration", "1", "--arg", "level=loud"],
+     "level is a number, got \"loud\""),
     (["check", "missing.hpts"], "no such file"),
     (["frobnicate"], "invalid choice"),
 ])

@@ -148,3 +148,21 @@ def test_record_is_read_only() -> None:
     with pytest.raises(AttributeError):
         r.a = 2  # type: ignore[attr-defined]
     assert r.hpts_field("a") == 1 and dict(r) == {"a": 1}
+
+
+def test_primitive_results_become_behaviour_values() -> None:
+    import numpy as np
+
+    h = host()
+    h.register("vec", lambda ctx: np.array([1.5, 2.5]))
+    h.register("count", lambda ctx: np.int64(3))
+    h.register("bad", lambda ctx: float("nan"))
+    h.register("pair", lambda ctx: {"a": (1, 2)})
+    src = ("machine E\n    var o = none\n    initial state S\n"
+           "        on enter: o = [vec()[1] + count(), pair().a]\n"
+           "        -> T when bad() > 0\n    state T\n")
+    rt = Runtime(compile_source(src, "e.hpts"), h)
+    hd = rt.launch("E", {})
+    assert hd.vars["o"] == [5.5, [1, 2]]
+    with pytest.raises(HptsRuntimeError, match=r"e\.hpts:5:\d+: primitive bad\(\) returned nan"):
+        rt.step()

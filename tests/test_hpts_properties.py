@@ -88,6 +88,8 @@ def machines(draw, name: str):
     states: dict[str, m.State] = {}
     for k in range(n):
         s = m.State(f"S{k}", L, initial=(k == 0))
+        if k == 0 and draw(st.integers(0, 5)) == 0:  # a launch may have to wait
+            s.uses = [RES[0]]
         if k > 0:
             s.uses = draw(st.lists(st.sampled_from(RES[:2]), min_size=1, max_size=2,
                                    unique=True))

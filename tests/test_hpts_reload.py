@@ -129,3 +129,96 @@ def test_cli_run_watch_flag_runs(tmp_path: Path, capsys) -> None:
     assert main(["run", str(f), "--machine", "Loop", "--duration", "0.4", "--watch",
                  "--event", "flip@0.2"]) == 0
     assert "Loop#1: A -> B  (on flip)" in capsys.readouterr().out
+
+
+COMP1 = """\
+machine Walk
+    initial state Go
+        region legs
+            initial state L1
+                -> L2 on step
+            state L2
+        region eyes
+            initial state E1
+                -> E2 on look
+            state E2
+"""
+
+COMP2 = """\
+machine Walk
+    initial state Go
+        region legs
+            initial state L1
+                -> L2 on step
+            state L2
+                -> L3 on step
+            state L3
+        region eyes
+            initial state E0
+            state E9
+"""
+
+
+def test_regions_of_a_composite_keep_their_states_by_name(tmp_path: Path) -> None:
+    f = tmp_path / "walk.hpts"
+    write(f, COMP1)
+    program = compile_files([str(f)])
+    rt = Runtime(program, Host())
+    h = rt.launch("Walk", {})
+    w = Watcher([str(f)], program)
+    rt.post("step")
+    rt.post("look")
+    rt.step()
+    assert h.configuration() == {"": "Go", "Go.legs": "L2", "Go.eyes": "E2"}
+    write(f, COMP2)
+    res = w.poll(rt)
+    assert res.ok
+    # legs keeps L2 (still exists); eyes lost E2 and restarts at its initial state
+    assert h.configuration() == {"": "Go", "Go.legs": "L2", "Go.eyes": "E0"}
+    assert any("state E2 is gone; entered E0" in n for n in res.notes)
+    rt.post("step")
+    rt.step()
+    assert h.configuration()["Go.legs"] == "L3"
+
+
+PAUSE1 = """\
+machine Film
+    resources R
+    initial state Start
+        -> Shot1
+    state Shot1 uses R
+        -> Shot2 on next
+    state Shot2 uses R
+    adaptation state Pause
+        -> resume when free(R)
+
+machine Boss
+    resources R
+    priority 5
+    initial state Off
+        -> On on take
+    state On uses R
+        -> Off on leave
+"""
+
+
+def test_a_machine_paused_during_a_reload_still_resumes_the_state_it_left(
+        tmp_path: Path) -> None:
+    f = tmp_path / "film.hpts"
+    write(f, PAUSE1)
+    program = compile_files([str(f)])
+    rt = Runtime(program, Host())
+    film = rt.launch("Film", {})
+    rt.launch("Boss", {})
+    w = Watcher([str(f)], program)
+    rt.step()
+    rt.post("next")
+    rt.step()
+    rt.post("take")
+    rt.step()
+    assert film.state == "Pause"
+    write(f, PAUSE1.replace("-> Shot2 on next", "-> Shot2 on next2"))
+    assert w.poll(rt).ok
+    rt.post("leave")
+    rt.run(0.12)
+    assert film.state == "Shot2"

@@ -580,3 +580,26 @@ def test_host_event_sources_are_polled_each_tick() -> None:
     assert h.state == "B" and h.vars["when"] == 1.0
     (rec,) = [r for r in mem.states() if r["to"] == "B"]
     assert rec["t"] == 1.0
+
+
+def test_a_launch_waits_for_the_resources_of_its_initial_state() -> None:
+    rt, h, _, mem = make("""
+        machine Hog
+            resources R
+            initial state Hold uses R
+                -> Free on release
+            state Free
+
+        machine Later
+            resources R
+            initial state Use uses R
+        """, "Hog")
+    later = rt.launch("Later", {})
+    assert later.state is None  # not entered: R is held
+    rt.run(0.2)
+    assert later.state is None
+    rt.post("release")
+    rt.step()
+    assert later.state == "Use" and rt.holders["R"].name == "Later#2"
+    (w,) = [r for r in mem.records if "waiting" in r]
+    assert w == {"t": 0.0, "waiting": "Later#2", "for": ["R"]}

@@ -369,7 +369,7 @@ def test_exact_search_maximises_total_weight() -> None:
 
 
 def test_greedy_for_big_components_never_double_books(monkeypatch) -> None:
-    monkeypatch.setattr(sched, "EXACT_LIMIT", 4)
+    monkeypatch.setattr(sched, "NODE_BUDGET", 4)
     parts = [_p(i, 1 + i, ("go", 1.0 + i, frozenset("R")), ("stay", 0.0, frozenset()))
              for i in range(6)]
     (comp,) = sched.components(parts)
@@ -384,3 +384,37 @@ def test_components_split_by_resource() -> None:
              _p(1, 1, ("go", 1.0, frozenset("B")), ("stay", 0.0, frozenset())),
              _p(2, 1, ("go", 1.0, frozenset("A")), ("stay", 0.0, frozenset()))]
     assert sched.components(parts) == [[0, 2], [1]]
+
+
+def test_preemption_reason_shows_close_weights_without_rounding_them_away() -> None:
+    src = """
+    machine Holder
+        resources R
+        initial state Start
+            -> Use
+        state Use uses R
+        adaptation state Pause
+            -> resume when free(R)
+
+    machine Challenger
+        resources R
+        priority 1.05
+        initial state Wait
+            -> Take after 0.1s
+        state Take uses R
+    """
+    rt, (h, c), mem = setup(src, ("Holder", {}), ("Challenger", {}))
+    rt.run(0.2)
+    (pre,) = [r for r in mem.states("Holder#1") if r["to"] == "Pause"]
+    assert pre["why"] == "preempted: R taken by Challenger#2 (1.05 > 1.0)"
+
+
+def test_many_machines_on_one_resource_are_still_solved_exactly() -> None:
+    parts = [_p(i, 1 + (i * 7) % 11, ("go", 1.0 + (i * 7) % 11, frozenset("R")),
+                ("stay", 0.0, frozenset())) for i in range(40)]
+    (comp,) = sched.components(parts)
+    choice, exact = sched.solve_component(parts, comp, 0.0)
+    assert exact
+    takers = [i for i in comp if parts[i].options[choice[i]].kind == "go"]
+    assert len(takers) == 1 and parts[takers[0]].priority == 11  # the strongest (first one)
+    assert takers[0] == min(i for i in range(40) if (i * 7) % 11 == 10)
