@@ -27,8 +27,6 @@ are interleaved; the median over all steps of all runs is reported.
 
 from __future__ import annotations
 
-import argparse
-import json
 import logging
 import sys
 import time
@@ -36,9 +34,10 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import pinocchio as pin  # noqa: E402
+from _bench_common import parse, parser, report  # noqa: E402
 
 from servo.features import Point  # noqa: E402
 from servo.humanoid.gaze import GazeServo, look_at_point  # noqa: E402
@@ -210,13 +209,7 @@ def run(runs: int = 5, steps: int = 300) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--steps", type=int, default=300)
-    ap.add_argument("--json", action="store_true")
-    args = ap.parse_args(argv)
-    if args.runs < 1 or args.steps < 1:
-        ap.error("--runs and --steps must be >= 1")
+    args = parse(parser(__doc__, runs=5, steps=300), argv, positive=("runs", "steps"))
     res = run(args.runs, args.steps)
     for label, r in res["chains"].items():
         print(f"{label} ({r['dof']} DoF)")
@@ -233,8 +226,7 @@ def main(argv=None) -> int:
             f"worst violation {r['plain_pinv_violation_rad']:.4f} rad"
         )
         print(f"  ratio                 : {r['pink_ratio']:.1f}x faster than pink")
-    if args.json:
-        print(json.dumps(res))
+    report(res, args.json)
     return 0
 
 

@@ -25,14 +25,14 @@ machine count), ``us_per_machine_tick``, ``us_per_step`` (per engine),
 
 from __future__ import annotations
 
-import argparse
 import copy
-import json
 import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _bench_common import parse, parser, report  # noqa: E402
 
 from hpts import model as m  # noqa: E402
 from hpts.compiler import compile_source  # noqa: E402
@@ -263,12 +263,7 @@ def run(counts=(10, 100, 1000, 10000), ticks: int = 50, steps: int = 5000) -> di
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--counts", type=int, nargs="+", default=[10, 100, 1000, 10000])
-    ap.add_argument("--ticks", type=int, default=50)
-    ap.add_argument("--steps", type=int, default=5000)
-    ap.add_argument("--json", action="store_true")
-    ns = ap.parse_args(argv)
+    ns = parse(parser(__doc__, counts=[10, 100, 1000, 10000], ticks=50, steps=5000), argv)
     res = run(tuple(ns.counts), ns.ticks, ns.steps)
     print("contention (groups of 4 machines per resource, trace off):")
     for n in res["ms_per_tick"]:
@@ -284,8 +279,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  hpts     {u['hpts']:8.2f} us/step")
     print(f"  sismic   {u['sismic']:8.2f} us/step   hpts is {res['sismic_ratio']:.1f}x faster")
     print(f"  py_trees {u['py_trees']:8.2f} us/step   hpts is {res['py_trees_ratio']:.1f}x faster")
-    if ns.json:
-        print(json.dumps(res))
+    report(res, ns.json)
     return 0
 
 

@@ -18,17 +18,17 @@ Both run in the same process, interleaved run by run, on the same machine load.
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import io
-import json
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _bench_common import parse, parser, report  # noqa: E402
 
 from servo.features import Points  # noqa: E402
 from servo.law import Servo, VisualTask  # noqa: E402
@@ -115,13 +115,7 @@ def run(runs: int = 10, steps: int = 200) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=10)
-    ap.add_argument("--steps", type=int, default=200)
-    ap.add_argument("--json", action="store_true")
-    args = ap.parse_args(argv)
-    if args.runs < 1 or args.steps < 1:
-        ap.error("--runs and --steps must be >= 1")
+    args = parse(parser(__doc__, runs=10, steps=200), argv, positive=("runs", "steps"))
     res = run(args.runs, args.steps)
     print(f"servo            : {res['us_per_step']:8.2f} µs/step")
     print(f"machinevision IBVS: {res['corke_us_per_step']:8.2f} µs/step")
@@ -131,8 +125,7 @@ def main(argv=None) -> int:
         f"same trajectory  : steps to 0.5 px {res['ours_steps_to_0.5px']} vs "
         f"{res['corke_steps_to_0.5px']}, final camera gap {gap:.1e} m"
     )
-    if args.json:
-        print(json.dumps(res))
+    report(res, args.json)
     return 0
 
 

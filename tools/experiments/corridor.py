@@ -21,27 +21,16 @@ For comparison ``distance_only`` is the same walk with the distance task alone.
 
 from __future__ import annotations
 
-import argparse
-import importlib.util
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-_HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(_HERE.parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _common import parser, pyplot, report, save_figure, sibling  # noqa: E402
 
-def _sibling(name: str):
-    spec = importlib.util.spec_from_file_location(f"_exp_{name}", _HERE / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-museum = _sibling("museum")
+museum = sibling("museum")
 
 from servo.scene import AABB, StaticScene  # noqa: E402
 from servo.secondary.occlusion import OcclusionPredictor, corridor_fusion  # noqa: E402
@@ -117,10 +106,7 @@ def run(dt: float = 0.04, keep: bool = False, fusion: bool = True) -> dict:
 
 
 def plot(res, out: Path, baseline=None) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     from matplotlib.patches import Rectangle
 
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.5), gridspec_kw={"width_ratios": [1.2, 1]})
@@ -154,18 +140,11 @@ def plot(res, out: Path, baseline=None) -> list[Path]:
     ax.legend(fontsize=8)
     ax.grid(True, alpha=0.3)
     fig.suptitle("Corridor with a right turn (cf. thesis Fig 2.19)")
-    fig.tight_layout()
-    p = out / "corridor.png"
-    fig.savefig(p, dpi=100)
-    plt.close(fig)
-    return [p]
+    return [save_figure(fig, out / "corridor.png")]
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/corridor"))
-    ap.add_argument("--json", action="store_true", help="print the metrics as JSON (last line)")
-    args = ap.parse_args(argv)
+    args = parser(__doc__, __file__).parse_args(argv)
     res = run(keep=True)
     r = res.pop("_run")
     base = res.pop("_baseline")
@@ -176,9 +155,7 @@ def main(argv=None) -> int:
           f"collisions {res['collisions']}; distance task only: visible "
           f"{100 * res['distance_only']['visible_fraction']:.1f} %, "
           f"collisions {res['distance_only']['collisions']}")
-    print("figures: " + ", ".join(str(p) for p in figs))
-    if args.json:
-        print(json.dumps(res))
+    report(res, args.json, figs)
     return 0
 
 

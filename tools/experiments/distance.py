@@ -16,14 +16,14 @@ normalised image units). Figures: (a) distance to the object, (b) image errors.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import parser, pyplot, report, save_figure  # noqa: E402
 
 from servo.features import Point, object_twist_in_camera  # noqa: E402
 from servo.law import Servo, VisualTask  # noqa: E402
@@ -74,11 +74,7 @@ def run(dt: float = 0.04, duration: float = 40.0, lam: float = 1.0, keep: bool =
 
 
 def plot(h: dict, out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
     axes[0].plot(h["t"], h["d"], lw=1.5)
     axes[0].axhline(Z_DESIRED, color="grey", ls="--", lw=0.8, label="desired 15 m")
@@ -98,27 +94,18 @@ def plot(h: dict, out: Path) -> list[Path]:
     for a in axes:
         a.grid(True, alpha=0.3)
     fig.suptitle("Pursuit at a given distance: point centring + distance task (cf. Fig 2.6)")
-    fig.tight_layout()
-    p = out / "distance.png"
-    fig.savefig(p, dpi=100)
-    plt.close(fig)
-    return [p]
+    return [save_figure(fig, out / "distance.png")]
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/distance"))
-    ap.add_argument("--json", action="store_true", help="print the metrics as JSON (last line)")
-    args = ap.parse_args(argv)
+    args = parser(__doc__, __file__).parse_args(argv)
     res = run(keep=True)
     h = res.pop("_hist")
     args.out.mkdir(parents=True, exist_ok=True)
     figs = plot(h, args.out)
     print(f"distance {res['distance_start']:.2f} m → {res['distance_final']:.3f} m "
           f"(settled in {res['settling_time']:.2f} s), image error ≤ {res['image_error_max']:.2e}")
-    print("figures: " + ", ".join(str(p) for p in figs))
-    if args.json:
-        print(json.dumps(res))
+    report(res, args.json, figs)
     return 0
 
 

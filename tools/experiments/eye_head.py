@@ -13,16 +13,14 @@ each shift.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import parser, public, pyplot, report, save_figure  # noqa: E402
 
 from servo.humanoid.model import load_humanoid  # noqa: E402
 from servo.humanoid.realism import (  # noqa: E402
@@ -108,11 +106,7 @@ def run(
 
 
 def plot(res: dict, out_dir: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     out_dir.mkdir(parents=True, exist_ok=True)
     f = res["_fixed"]
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.2))
@@ -136,21 +130,14 @@ def plot(res: dict, out_dir: Path) -> list[str]:
     ax[1].fill_between(A, lo, hi, color="0.85", label="human range")
     ax[1].set(xlabel="amplitude (deg)", ylabel="duration (ms)", title="Main sequence")
     ax[1].legend()
-    fig.tight_layout()
-    path = out_dir / "eye_head.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [str(path)]
+    return [str(save_figure(fig, out_dir / "eye_head.png", dpi=110))]
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/eye_head"))
-    ap.add_argument("--json", action="store_true")
-    a = ap.parse_args(argv)
+    a = parser(__doc__, __file__).parse_args(argv)
     res = run()
     figs = plot(res, a.out)
-    m = {k: v for k, v in res.items() if not k.startswith("_")}
+    m = public(res)
     m["figures"] = figs
     print(
         f"eye peak {m['eye_peak_deg']:.1f}° at {1000 * m['eye_peak_time_s']:.0f} ms, "
@@ -158,8 +145,7 @@ def main(argv=None) -> int:
         f"main sequence {m['main_sequence_intercept_ms']:.1f} ms + "
         f"{m['main_sequence_slope_ms_per_deg']:.2f} ms/deg"
     )
-    if a.json:
-        print(json.dumps(m))
+    report(m, a.json)
     return 0
 
 

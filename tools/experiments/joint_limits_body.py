@@ -27,18 +27,15 @@ each group of axes enters its critical zone, the final angles and the stop time.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import pinocchio as pin  # noqa: E402
+from _common import parser, pyplot, report, save_figure  # noqa: E402
 
 from servo.humanoid.gaze import GazeServo, look_at_point  # noqa: E402
 from servo.humanoid.limits import GradientLimits, PerAxisLimits, thresholds, violation  # noqa: E402
@@ -177,11 +174,7 @@ def _stick(ax, h, q, title, target=None):
 
 
 def plot(h, chain, idx, hist, path: Path, hist_targets=None) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     labels = {"none": "without limits", "gradient": "gradient, β = 10", "per_axis": "per-axis"}
     fig, axes = plt.subplots(2, 3, figsize=(13, 8), gridspec_kw={"height_ratios": [1.2, 1]})
     for col, (name, (t, traj, q, stop)) in enumerate(hist.items()):
@@ -209,17 +202,12 @@ def plot(h, chain, idx, hist, path: Path, hist_targets=None) -> Path:
     axes[1, 0].set_ylabel("joint angle (deg); limits ±28° eyes, ±45° neck, pelvis")
     axes[1, 0].legend(fontsize=7)
     fig.suptitle("Joint limits: a point passing over the head (Fig 3.10)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/joint_limits_body"))
+    ap = parser(__doc__, __file__)
     ap.add_argument("--duration", type=float, default=8.0)
-    ap.add_argument("--json", action="store_true", help="print the metrics as JSON (last line)")
     args = ap.parse_args(argv)
     res = run(out=args.out, duration=args.duration)
     for name, v in res["max_violation_rad"].items():
@@ -227,9 +215,7 @@ def main(argv=None) -> int:
             f"{name:9s} worst violation {v:.4f} rad  zone entry {res['zone_entry_s'][name]}"
             f"  final {res['final_deg'][name]}"
         )
-    print("figure: " + res["figure"])
-    if args.json:
-        print(json.dumps(res))
+    report(res, args.json, res["figure"])
     return 0
 
 

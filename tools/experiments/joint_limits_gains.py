@@ -15,16 +15,14 @@ Reports, for each run, the maximum normalised excursion over the three axes.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import parser, pyplot, report, save_figure  # noqa: E402
 
 from servo.humanoid.gaze import GazeServo, look_at_point  # noqa: E402
 from servo.humanoid.limits import GradientLimits, PerAxisLimits  # noqa: E402
@@ -92,11 +90,7 @@ def run(
 
 
 def plot(hist: dict, path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     titles = {
         "beta_0.1": "(a) β = 0.1",
         "beta_1": "(b) β = 1",
@@ -120,17 +114,12 @@ def plot(hist: dict, path: Path) -> Path:
         ax.set_ylabel("normalised q (limit ±1, threshold ±0.8)")
     axes[0, 0].legend(fontsize=7, loc="lower left")
     fig.suptitle("Joint-limit avoidance: gradient task vs per-axis gains (Fig 3.9)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/joint_limits_gains"))
+    ap = parser(__doc__, __file__)
     ap.add_argument("--duration", type=float, default=8.0, help="sweep duration (s)")
-    ap.add_argument("--json", action="store_true", help="print the metrics as JSON (last line)")
     args = ap.parse_args(argv)
     res = run(out=args.out, duration=args.duration)
     for name, v in res["max_normalised_excursion"].items():
@@ -139,9 +128,7 @@ def main(argv=None) -> int:
             f"{name:9s} max normalised excursion {v:.3f}"
             + (f"  (impossible, stopped at {stop:.2f} s)" if stop is not None else "")
         )
-    print("figure: " + res["figure"])
-    if args.json:
-        print(json.dumps(res))
+    report(res, args.json, res["figure"])
     return 0
 
 

@@ -23,18 +23,15 @@ per iteration.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-_HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(_HERE.parents[1]))
-sys.path.insert(0, str(_HERE))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import trimesh  # noqa: E402
+from _common import parser, pyplot, report, save_figure  # noqa: E402
 from _render import TargetRenderer, bumpy_bust  # noqa: E402
 
 from servo.features import Sphere  # noqa: E402
@@ -150,10 +147,7 @@ def run(n_sphere: int = 120, n_statue: int = 80, n_follow: int = 60, size=(48, 4
 
 
 def plot(hist: dict, out: Path, n_statue: int) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     h = hist["sphere"]
     fig, axes = plt.subplots(1, 4, figsize=(16, 4))
@@ -172,10 +166,7 @@ def plot(hist: dict, out: Path, n_statue: int) -> list[Path]:
     for a in axes[2:]:
         a.grid(True, alpha=0.3)
     fig.suptitle("Lighting a sphere: the camera moves to the light's side (cf. Fig 2.23)")
-    fig.tight_layout()
-    p1 = out / "lighting_sphere.png"
-    fig.savefig(p1, dpi=100)
-    plt.close(fig)
+    p1 = save_figure(fig, out / "lighting_sphere.png")
 
     fig, axes = plt.subplots(1, 4, figsize=(16, 4))
     axes[0].imshow(hist["luminance"]["image"], cmap="gray", vmin=0, vmax=1)
@@ -198,18 +189,12 @@ def plot(hist: dict, out: Path, n_statue: int) -> list[Path]:
         a.set_xlabel("iteration")
         a.grid(True, alpha=0.3)
     fig.suptitle("Lighting a statue by moving the light (cf. Fig 2.24, 2.25)")
-    fig.tight_layout()
-    p2 = out / "lighting_statue.png"
-    fig.savefig(p2, dpi=100)
-    plt.close(fig)
+    p2 = save_figure(fig, out / "lighting_statue.png")
     return [p1, p2]
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/lighting"))
-    ap.add_argument("--json", action="store_true", help="print the metrics as JSON (last line)")
-    args = ap.parse_args(argv)
+    args = parser(__doc__, __file__).parse_args(argv)
     res = run(keep=True)
     hist = res.pop("_hist")
     args.out.mkdir(parents=True, exist_ok=True)
@@ -230,9 +215,7 @@ def main(argv=None) -> int:
     con_a = ig["statue_contrast"]["light_camera_angle_deg"]
     print(f"image-gradient forms: sphere → {ig['sphere']['angle_to_light_deg']:.1f}° from the "
           f"light; statue light/camera angle {lum_a:.1f}° (luminance), {con_a:.1f}° (contrast)")
-    print("figures: " + ", ".join(str(p) for p in figs))
-    if args.json:
-        print(json.dumps(res))
+    report(res, args.json, figs)
     return 0
 
 

@@ -14,17 +14,15 @@ the distance kept, the image error, which cycles were blended, and the **foot sk
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-ROOT = Path(__file__).resolve().parents[2]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import parser, public, pyplot, report, save_figure  # noqa: E402
 
 from servo.humanoid.gaze import GazeServo, look_at_point  # noqa: E402
 from servo.humanoid.locomotion import (  # noqa: E402
@@ -153,11 +151,7 @@ def run(
 
 
 def plot(res: dict, out_dir: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     out_dir.mkdir(parents=True, exist_ok=True)
     t = res["_t"]
     fig, ax = plt.subplots(1, 4, figsize=(19, 4.2))
@@ -185,21 +179,14 @@ def plot(res: dict, out_dir: Path) -> list[str]:
         ax[3].plot(t, res["_legs"][:, k], c + "-", lw=1, label=lab)
     ax[3].set(xlabel="time (s)", ylabel="deg", title="Right leg joints (procedural cycles)")
     ax[3].legend(fontsize=8)
-    fig.tight_layout()
-    path = out_dir / "locomotion.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [str(path)]
+    return [str(save_figure(fig, out_dir / "locomotion.png", dpi=110))]
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/locomotion"))
-    ap.add_argument("--json", action="store_true")
-    a = ap.parse_args(argv)
+    a = parser(__doc__, __file__).parse_args(argv)
     res = run()
     figs = plot(res, a.out)
-    m = {k: v for k, v in res.items() if not k.startswith("_")}
+    m = public(res)
     m["figures"] = figs
     print(
         f"distance {m['start_distance_m']:.2f} → {m['final_distance_m']:.2f} m "
@@ -207,8 +194,7 @@ def main(argv=None) -> int:
         f"side weight late {m['side_weight_late']:.2f}, max foot skate "
         f"{m['max_foot_skate_m_s']:.2e} m/s, max image error {m['max_image_error']:.2e}"
     )
-    if a.json:
-        print(json.dumps(m))
+    report(m, a.json)
     return 0
 
 

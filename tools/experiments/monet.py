@@ -14,14 +14,14 @@ and rolled; all six degrees of freedom are constrained.  Figures as the thesis:
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import parser, pyplot, report, save_figure  # noqa: E402
 
 from servo.features import Points  # noqa: E402
 from servo.law import ConstantGain, Servo, TaskStatus, VisualTask  # noqa: E402
@@ -79,11 +79,7 @@ def run(max_steps: int = 600, gain: float = 0.6, precision: float = 1e-3) -> dic
 
 
 def plot(hist: dict, out: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     s, e, T, eye = hist["s"], hist["e"], hist["T"], hist["eye"]
     t = np.arange(len(T)) * DT
     te = np.arange(len(e)) * DT
@@ -129,18 +125,11 @@ def plot(hist: dict, out: Path) -> Path:
     a.set_xlabel("time (s)")
     a.grid(alpha=0.3)
     fig.suptitle("Positioning task relative to a rectangle (thesis Fig 2.3)")
-    fig.tight_layout()
-    path = out / "monet.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, out / "monet.png")
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/monet"))
-    ap.add_argument("--json", action="store_true")
-    args = ap.parse_args(argv)
+    args = parser(__doc__, __file__).parse_args(argv)
     res = run()
     args.out.mkdir(parents=True, exist_ok=True)
     path = plot(res["history"], args.out)
@@ -148,9 +137,7 @@ def main(argv=None) -> int:
     print(f"{m['status']} after {m['steps']} steps ({m['seconds']} s): error "
           f"{m['initial_error']:.3f} -> {m['final_error']:.2e}, distance "
           f"{m['final_distance_m']:.3f} m, axis angle {m['final_axis_angle_deg']:.2f} deg")
-    print(f"figure: {path}")
-    if args.json:
-        print(json.dumps(m))
+    report(m, args.json, path)
     return 0
 
 

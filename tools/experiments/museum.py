@@ -23,15 +23,15 @@ the 0.1 m shell of a wall, floor, ceiling or the moving object).
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import parser, pyplot, report, save_figure  # noqa: E402
 
 from servo.features import Point, Sphere, object_twist_in_camera  # noqa: E402
 from servo.law import Servo, VisualTask, Weighted  # noqa: E402
@@ -302,10 +302,7 @@ def run(dt: float = 0.04, duration: float | None = None, strategies=STRATEGIES,
 
 
 def plot(runs: dict, out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     from matplotlib.patches import Rectangle
 
     scene = museum_scene()
@@ -340,10 +337,7 @@ def plot(runs: dict, out: Path) -> list[Path]:
         ax.set_ylabel("y (m)")
     axes[0].legend(fontsize=7, loc="upper left")
     fig.suptitle("Museum: camera trajectories for the three strategies (cf. thesis Fig 2.18)")
-    fig.tight_layout()
-    p1 = out / "museum_trajectories.png"
-    fig.savefig(p1, dpi=100)
-    plt.close(fig)
+    p1 = save_figure(fig, out / "museum_trajectories.png")
 
     fig, axes = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
     for name, res in runs.items():
@@ -356,18 +350,12 @@ def plot(runs: dict, out: Path) -> list[Path]:
     axes[1].set_xlabel("time (s)")
     for a in axes:
         a.grid(True, alpha=0.3)
-    fig.tight_layout()
-    p2 = out / "museum_visibility.png"
-    fig.savefig(p2, dpi=100)
-    plt.close(fig)
+    p2 = save_figure(fig, out / "museum_visibility.png")
     return [p1, p2]
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/museum"))
-    ap.add_argument("--json", action="store_true", help="print the metrics as JSON (last line)")
-    args = ap.parse_args(argv)
+    args = parser(__doc__, __file__).parse_args(argv)
     res = run(keep=True)
     runs = res.pop("_runs")
     args.out.mkdir(parents=True, exist_ok=True)
@@ -375,9 +363,7 @@ def main(argv=None) -> int:
     for k, v in res.items():
         print(f"{k:14s} visible {100 * v['visible_fraction']:6.2f} %   "
               f"collisions {v['collisions']} (moving object: {v['moving_collisions']})")
-    print("figures: " + ", ".join(str(p) for p in figs))
-    if args.json:
-        print(json.dumps(res))
+    report(res, args.json, figs)
     return 0
 
 

@@ -18,27 +18,16 @@ visible fraction for ``none``.
 
 from __future__ import annotations
 
-import argparse
-import importlib.util
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-_HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(_HERE.parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _common import parser, pyplot, report, save_figure, sibling  # noqa: E402
 
-def _sibling(name: str):
-    spec = importlib.util.spec_from_file_location(f"_exp_{name}", _HERE / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-museum = _sibling("museum")
+museum = sibling("museum")
 
 from servo.law import Weighted  # noqa: E402
 from servo.scene import AABB, StaticScene  # noqa: E402
@@ -120,10 +109,7 @@ def run(dt: float = 0.04, duration: float | None = None, keep: bool = False) -> 
 
 
 def plot(runs: dict, out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     res = runs["avoid"]
     fig = plt.figure(figsize=(13, 8))
@@ -157,10 +143,7 @@ def plot(runs: dict, out: Path) -> list[Path]:
     ax.legend(fontsize=7)
     fig.suptitle(f"Pillar: target visible {100 * res.visible_fraction:.1f} % "
                  f"(none: {100 * runs['none'].visible_fraction:.1f} %) — cf. thesis Fig 2.17")
-    fig.tight_layout()
-    p1 = out / "pillar.png"
-    fig.savefig(p1, dpi=100)
-    plt.close(fig)
+    p1 = save_figure(fig, out / "pillar.png")
     fig, ax = plt.subplots(figsize=(6, 6))
     ax.add_patch(plt.Rectangle((-0.5, -0.5), 1, 1, color="gold"))
     ax.plot(res.target[:, 0], res.target[:, 1], "r--", lw=1, label="target")
@@ -171,17 +154,12 @@ def plot(runs: dict, out: Path) -> list[Path]:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
     ax.set_title("Pillar, top view")
-    p2 = out / "pillar_top.png"
-    fig.savefig(p2, dpi=100)
-    plt.close(fig)
+    p2 = save_figure(fig, out / "pillar_top.png", tight=False)
     return [p1, p2]
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/pillar"))
-    ap.add_argument("--json", action="store_true", help="print the metrics as JSON (last line)")
-    args = ap.parse_args(argv)
+    args = parser(__doc__, __file__).parse_args(argv)
     res = run(keep=True)
     runs = res.pop("_runs")
     args.out.mkdir(parents=True, exist_ok=True)
@@ -189,9 +167,7 @@ def main(argv=None) -> int:
     print(f"visible {100 * res['visible_fraction']:.2f} % (none: "
           f"{100 * res['none_visible_fraction']:.2f} %), distance {res['distance_mean']:.3f} m "
           f"± {res['distance_max_dev']:.3f}, collisions {res['collisions']}")
-    print("figures: " + ", ".join(str(p) for p in figs))
-    if args.json:
-        print(json.dumps(res))
+    report(res, args.json, figs)
     return 0
 
 

@@ -13,16 +13,14 @@ rest (rad) of both runs and the image error (the visual task is kept in both).
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import parser, public, pyplot, report, save_figure  # noqa: E402
 
 from servo.humanoid.gaze import GazeServo, look_at_point  # noqa: E402
 from servo.humanoid.model import load_humanoid  # noqa: E402
@@ -96,11 +94,7 @@ def run(
 
 
 def plot(res: dict, out_dir: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     out_dir.mkdir(parents=True, exist_ok=True)
     tr = res["_traces"]
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
@@ -120,24 +114,18 @@ def plot(res: dict, out_dir: Path) -> list[str]:
     axes[2].set_xticks(x, names, rotation=30, ha="right", fontsize=7)
     axes[2].set(ylabel="deg", title=f"Posture at iteration {res['ticks']}")
     axes[2].legend()
-    fig.tight_layout()
-    path = out_dir / "rest_posture.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [str(path)]
+    return [str(save_figure(fig, out_dir / "rest_posture.png", dpi=110))]
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/rest_posture"))
-    ap.add_argument("--json", action="store_true")
+    ap = parser(__doc__, __file__)
     ap.add_argument("--ticks", type=int, default=3000)
     a = ap.parse_args(argv)
     if a.ticks < 10:
         ap.error("--ticks must be >= 10")
     res = run(ticks=a.ticks)
     figs = plot(res, a.out)
-    metrics = {k: v for k, v in res.items() if not k.startswith("_")}
+    metrics = public(res)
     metrics["figures"] = figs
     for key in ("without", "with"):
         print(
@@ -145,8 +133,7 @@ def main(argv=None) -> int:
             f"{metrics[key]['final_distance_to_rest_rad']:.3f} rad, "
             f"mean image error {metrics[key]['mean_image_error']:.2e}"
         )
-    if a.json:
-        print(json.dumps(metrics))
+    report(metrics, a.json)
     return 0
 
 

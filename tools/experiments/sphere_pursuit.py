@@ -17,14 +17,14 @@ ellipse, image error and camera–sphere distance against time.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import parser, pyplot, report, save_figure  # noqa: E402
 
 from servo.features import Sphere, object_twist_in_camera  # noqa: E402
 from servo.law import Servo, VisualTask  # noqa: E402
@@ -108,11 +108,7 @@ def _ellipse(s, k=60):
 
 
 def plot(hist: dict, out: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(2, 2, figsize=(12, 8))
     a = ax[0, 0]
     h0 = hist[ALPHAS[0]]
@@ -156,18 +152,11 @@ def plot(hist: dict, out: Path) -> Path:
     a.grid(alpha=0.3)
     a.legend(fontsize=8)
     fig.suptitle("Pursuit of a sphere at constant image size (thesis Fig 2.5)")
-    fig.tight_layout()
-    path = out / "sphere_pursuit.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, out / "sphere_pursuit.png")
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/sphere_pursuit"))
-    ap.add_argument("--json", action="store_true")
-    args = ap.parse_args(argv)
+    args = parser(__doc__, __file__).parse_args(argv)
     res = run()
     args.out.mkdir(parents=True, exist_ok=True)
     path = plot(res["history"], args.out)
@@ -175,9 +164,7 @@ def main(argv=None) -> int:
         print(f"{k:8s} peak centre error {m['peak_centre_error']:.2e}, distance within "
               f"{m['max_distance_deviation_m']:.3f} m, size within "
               f"{100 * m['max_relative_size_change']:.2f} %")
-    print(f"figure: {path}")
-    if args.json:
-        print(json.dumps(res["metrics"]))
+    report(res["metrics"], args.json, path)
     return 0
 
 

@@ -19,14 +19,14 @@ Figures: (b) primary error, (c) distance to the chased point, (d) 3-D trajectory
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import parser, pyplot, report, save_figure  # noqa: E402
 
 from servo.features import Line  # noqa: E402
 from servo.law import AdaptiveGain, Servo, VisualTask  # noqa: E402
@@ -84,11 +84,7 @@ def run(dt: float = 0.04, duration: float = 44.0, change_at: float = 15.0,
 
 
 def plot(h: dict, out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig = plt.figure(figsize=(15, 4.8))
     ax = fig.add_subplot(1, 3, 1)
     ax.plot(h["t"], h["e"][:, 0], lw=1, label="ρ − ρ*")
@@ -113,18 +109,11 @@ def plot(h: dict, out: Path) -> list[Path]:
     ax.set_title("(d) camera trajectory along the spline")
     ax.legend(fontsize=8)
     fig.suptitle("Tower kept vertical and centred while riding a Kochanek spline (cf. Fig 2.8)")
-    fig.tight_layout()
-    p = out / "tower_spline.png"
-    fig.savefig(p, dpi=100)
-    plt.close(fig)
-    return [p]
+    return [save_figure(fig, out / "tower_spline.png")]
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/tower_spline"))
-    ap.add_argument("--json", action="store_true", help="print the metrics as JSON (last line)")
-    args = ap.parse_args(argv)
+    args = parser(__doc__, __file__).parse_args(argv)
     res = run(keep=True)
     h = res.pop("_hist")
     args.out.mkdir(parents=True, exist_ok=True)
@@ -132,9 +121,7 @@ def main(argv=None) -> int:
     print(f"primary error ≤ {res['primary_error_max']:.2e}, distance to the chased point "
           f"≤ {res['distance_to_point_max']:.3f} m (mean {res['distance_to_point_mean']:.3f}), "
           f"end {res['end_error']:.3f} m, jump at the time change {res['point_jump']:.2e} m")
-    print("figures: " + ", ".join(str(p) for p in figs))
-    if args.json:
-        print(json.dumps(res))
+    report(res, args.json, figs)
     return 0
 
 

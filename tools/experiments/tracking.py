@@ -13,14 +13,14 @@ for α ∈ {0, 0.9, 1}.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import parser, pyplot, report, save_figure  # noqa: E402
 
 from servo.features import Point, object_twist_in_camera  # noqa: E402
 from servo.law import Servo, VisualTask  # noqa: E402
@@ -62,11 +62,7 @@ def run(steps: int = 200) -> dict:
 
 
 def plot(hist: dict, out: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), sharey=True)
     titles = {0.0: "(a) no correction", 0.9: "(b) α = 0.9", 1.0: "(c) total correction"}
     for ax, a in zip(axes, ALPHAS):
@@ -80,26 +76,17 @@ def plot(hist: dict, out: Path) -> Path:
     axes[0].set_ylabel("image error (normalised)")
     axes[0].legend(fontsize=8)
     fig.suptitle("Errors in three tracking experiments (thesis Fig 2.4)")
-    fig.tight_layout()
-    path = out / "tracking.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, out / "tracking.png")
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/tracking"))
-    ap.add_argument("--json", action="store_true")
-    args = ap.parse_args(argv)
+    args = parser(__doc__, __file__).parse_args(argv)
     res = run()
     args.out.mkdir(parents=True, exist_ok=True)
     path = plot(res["history"], args.out)
     for k, m in res["metrics"].items():
         print(f"{k:10s} peak {m['peak_error']:.2e}  final {m['final_error']:.2e}")
-    print(f"figure: {path}")
-    if args.json:
-        print(json.dumps(res["metrics"]))
+    report(res["metrics"], args.json, path)
     return 0
 
 

@@ -18,16 +18,14 @@ could not be looked at. A straight-line interpolation is run for comparison
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import parser, public, pyplot, report, save_figure  # noqa: E402
 
 from servo.features import Point, Sphere  # noqa: E402
 from servo.humanoid.gaze import GazeServo, look_at_point  # noqa: E402
@@ -200,11 +198,7 @@ def run(seconds: float = 12.0, dt: float = 0.02) -> dict:
 
 
 def plot(res: dict, out_dir: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     out_dir.mkdir(parents=True, exist_ok=True)
     P, Lr = res["_polar"], res["_linear"]
     fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
@@ -229,21 +223,14 @@ def plot(res: dict, out_dir: Path) -> list[str]:
     ax[2].axvspan(M["t_start"], M["t_start"] + M["tau"], color="0.9")
     ax[2].set(xlabel="time (s)", ylabel="max |q̇| (rad/s)", title="Point → sphere (Fig 3.17)")
     ax[2].legend(fontsize=8)
-    fig.tight_layout()
-    path = out_dir / "transitions.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [str(path)]
+    return [str(save_figure(fig, out_dir / "transitions.png", dpi=110))]
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/transitions"))
-    ap.add_argument("--json", action="store_true")
-    a = ap.parse_args(argv)
+    a = parser(__doc__, __file__).parse_args(argv)
     res = run()
     figs = plot(res, a.out)
-    m = {k: v for k, v in res.items() if not k.startswith("_")}
+    m = public(res)
     m["figures"] = figs
     p = m["polar"]
     print(
@@ -254,8 +241,7 @@ def main(argv=None) -> int:
         f"{m['point_to_sphere']['max_velocity_jump_rad_s']:.3f} rad/s vs hard "
         f"{m['point_to_sphere']['hard_switch_max_velocity_jump_rad_s']:.3f}"
     )
-    if a.json:
-        print(json.dumps(m))
+    report(m, a.json)
     return 0
 
 

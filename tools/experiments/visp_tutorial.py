@@ -16,14 +16,14 @@ number of twists applied before it.  Expected: constant λ = 0.5 → 191 / 211 /
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import parser, pyplot, report, save_figure  # noqa: E402
 
 from servo.features import Points  # noqa: E402
 from servo.law import AdaptiveGain, ConstantGain, Servo, VisualTask  # noqa: E402
@@ -69,11 +69,7 @@ def run(max_iter: int = 2000, histories: bool = False) -> dict:
 
 
 def plot(hist: dict, out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     paths = []
     for gname in GAINS:
         fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex="col")
@@ -96,28 +92,19 @@ def plot(hist: dict, out: Path) -> list[Path]:
         axes[0, 0].legend(fontsize=7, ncol=2)
         axes[1, 0].legend(fontsize=7, ncol=2)
         fig.suptitle(f"ViSP IBVS tutorial, 4 points, {gname} gain")
-        fig.tight_layout()
-        p = out / f"visp_tutorial_{gname}.png"
-        fig.savefig(p, dpi=100)
-        plt.close(fig)
-        paths.append(p)
+        paths.append(save_figure(fig, out / f"visp_tutorial_{gname}.png"))
     return paths
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments/visp_tutorial"))
-    ap.add_argument("--json", action="store_true", help="print the metrics as JSON (last line)")
-    args = ap.parse_args(argv)
+    args = parser(__doc__, __file__).parse_args(argv)
     res = run(histories=True)
     hist = res.pop("_histories")
     args.out.mkdir(parents=True, exist_ok=True)
     figs = plot(hist, args.out)
     for g in GAINS:
         print(f"{g:9s} " + "  ".join(f"{m}={res[g][m]}" for m in MODES))
-    print("figures: " + ", ".join(str(p) for p in figs))
-    if args.json:
-        print(json.dumps(res))
+    report(res, args.json, figs)
     return 0
 
 

@@ -1,0 +1,612 @@
+"""Agents: every camera and every humanoid of a story, with its active servo tasks.
+
+An agent runs one *motion* task at a time (a camera shot; a humanoid has two slots,
+``gaze`` and ``walk``, which run together).  Every task reports, after each
+:meth:`step`, a status (``running`` / ``done`` / ``impossible``), an error (the norm of
+its image error e1 = s - s*) and a reason; the bridge (:mod:`director.bridge`) copies
+them into the behaviour's task handles.  A task that is done keeps servoing (a
+converged shot stays converged while its target moves); a camera that is not live
+keeps servoing too, so a cut shows a settled shot (seed §5.2.2.2).
+
+Conventions, written once here (the world's are in :mod:`director.world`):
+
+* camera twists T = (v, omega) are in the camera frame (x right, y down, z forward),
+  m/s and rad/s; the camera moves by ``wMc <- wMc @ exp_se3(T, dt)``
+  (:mod:`servo.se3`, :mod:`servo.features`);
+* **level cameras** (thesis Annex A): after every step of a task that does not
+  constrain the roll (point features: pursuit, pan, look-at), the camera is
+  re-levelled: its side axis x is kept parallel to the ground, x = z x up;
+* humanoids (Pinocchio, :mod:`servo.humanoid.model`) live in the human.urdf frame
+  (X forward, Y up, Z right); the world is z up.  ``H2W`` maps one to the other:
+  (x, y, z)_humanoid -> (x, -z, y + ground offset)_world.  A story ``heading`` (deg,
+  counter-clockwise about world z from +x) is ``root_yaw`` (rad).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from director.world import Camera, Quad, World, inverse_pose, look_at
+from servo.features import Point, Points, object_twist_in_camera
+from servo.humanoid.eyelids import Eyelids
+from servo.humanoid.gaze import GazeServo, look_at_point
+from servo.humanoid.locomotion import Locomotion
+from servo.humanoid.model import Humanoid
+from servo.humanoid.realism import RestPosture
+from servo.law import Servo, TaskStatus, VisualTask
+from servo.se3 import exp_se3
+from servo.secondary import Trajectory
+from servo.secondary.distance import DistanceTask
+from servo.secondary.occlusion import ImageOcclusion
+from servo.spline import EaseInOut, SplineTravel, TCBSpline
+
+RUNNING, DONE, IMPOSSIBLE = "running", "done", "impossible"
+UP = np.array([0.0, 0.0, 1.0])
+
+#: height of human.urdf's foot frame above the sole of foot_mesh.STL (m), measured at
+#: the neutral pose; checked in tests/test_director_engine.py (soles on z = 0)
+SOLE_BELOW_FOOT_FRAME = 0.0765
+
+# humanoid (X fwd, Y up, Z right) -> world (x, y, z up)
+H2W_R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+class AgentError(ValueError):
+    """A behaviour asked an agent for something that cannot be (bad name, bad point)."""
+
+
+def level(wMc: np.ndarray) -> np.ndarray:
+    """Re-level a camera (thesis Annex A): keep its optical axis z, make its side axis
+    x = z x up parallel to the ground, y = z x x (no roll).  A vertical optical axis
+    keeps its current side axis."""
+    z = wMc[:3, 2]
+    x = np.cross(z, UP)
+    n = np.linalg.norm(x)
+    if n < 1e-6:
+        return wMc
+    x = x / n
+    out = wMc.copy()
+    out[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    return out
+
+
+def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,
+                  gain: float = 2.0) -> tuple[np.ndarray, float]:
+    """Turn a level camera toward ``target`` (pan and tilt only, no translation):
+    angular speed ``gain * angle`` capped at ``w_max``.  Returns (pose, remaining angle)."""
+    eye = wMc[:3, 3]
+    d = np.asarray(target, dtype=float) - eye
+    n = np.linalg.norm(d)
+    if n < 1e-9:
+        return wMc, 0.0
+    d = d / n
+    z = wMc[:3, 2]
+    angle = math.acos(float(np.clip(z @ d, -1.0, 1.0)))
+    if angle < 1e-9:
+        return level(wMc), 0.0
+    step = min(angle, gain * angle * dt, w_max * dt)
+    axis = np.cross(z, d)
+    if np.linalg.norm(axis) < 1e-9:
+        axis = wMc[:3, 1]
+    axis = axis / np.linalg.norm(axis)
+    z_new = pin.AngleAxis(step, axis).matrix() @ z
+    pose, _ = look_at(eye, eye + z_new, previous_right=wMc[:3, 0])
+    return pose, angle - step
+
+
+# --------------------------------------------------------------------------- camera tasks
+
+
+@dataclass
+class Report:
+    """What a task says after a step (copied into the behaviour's task handle)."""
+
+    status: str = RUNNING
+    error: float = 0.0
+    reason: str = ""
+    features: list = field(default_factory=list)  # current image points (pixels)
+    desired: list = field(default_factory=list)  # desired image points (pixels)
+
+
+class CameraTask:
+    """Base of the camera tasks: ``step(cam, world, t, dt) -> new pose``."""
+
+    kind = "task"
+    level = True
+
+    def __init__(self) -> None:
+        self.report = Report()
+        self.twist = np.zeros(6)
+        self._done = False
+
+    def begin(self, cam: Camera, world: World, t: float) -> None:
+        """Called once when the task becomes the camera's active task."""
+
+    def step(self, cam: Camera, world: World, t: float, dt: float) -> np.ndarray:
+        raise NotImplementedError
+
+    def finish(self, error: float = 0.0) -> None:
+        self._done = True
+        self.report.status = DONE
+        self.report.error = error
+
+    def fail(self, reason: str, error: float = 0.0) -> None:
+        self.report.status = IMPOSSIBLE
+        self.report.reason = reason
+        self.report.error = error
+
+
+def _pixels(cam: Camera, s: np.ndarray) -> list:
+    """Normalised image coordinates (x, y, x, y, ...) -> pixel [[u, v], ...]."""
+    f = cam.focal_px
+    pts = np.asarray(s, dtype=float).reshape(-1, 2)
+    return [[float(cam.width / 2 + f * x), float(cam.height / 2 + f * y)] for x, y in pts]
+
+
+class Placement(CameraTask):
+    """look-at / look-from placement (thesis Annex A): the camera jumps to ``eye``
+    looking at ``target`` (a function of time), then keeps looking at it from there."""
+
+    kind = "placement"
+
+    def __init__(self, eye_fn, target_fn):
+        super().__init__()
+        self.eye_fn, self.target_fn = eye_fn, target_fn
+        self.eye = None
+
+    def begin(self, cam, world, t):
+        self.eye = np.asarray(self.eye_fn(t), dtype=float)
+
+    def step(self, cam, world, t, dt):
+        pose, ok = look_at(self.eye, self.target_fn(t), previous_right=cam.pose[:3, 0])
+        if not ok:
+            self.fail("degenerate placement: the eye is on the target or straight above it")
+        elif not self._done:
+            self.finish()
+        return pose
+
+
+class FeatureServo(CameraTask):
+    """A visual servo of the camera on features of the world (thesis eq 2.13).
+
+    ``make(world, t)`` returns (feature, cdMw or s*, v_obj world velocity or None);
+    the feature is given in the world frame, so ``cMo`` is ``cMw``.  Optional
+    secondary tasks (distance, occlusion) act in the null space.  Before servoing, an
+    *aim* phase pans the camera toward ``aim_fn(t)`` when it is outside the view cone.
+    ``converge_done`` marks the task done at convergence; ``timeout`` (s) without
+    convergence makes it impossible ("no convergence").
+    """
+
+    kind = "servo"
+
+    def __init__(self, make, aim_fn=None, gain=1.2, secondary=(), interaction="current",
+                 precision=0.01, v_max=1.2, w_max=0.9, converge_done=True, timeout=20.0,
+                 level_roll=True, duration: float | None = None, margin=None,
+                 hold: float = 0.0):
+        super().__init__()
+        self.make = make
+        self.aim_fn = aim_fn
+        self.gain, self.secondary, self.interaction = gain, list(secondary), interaction
+        self.precision, self.v_max, self.w_max = precision, v_max, w_max
+        self.converge_done, self.timeout, self.level = converge_done, timeout, level_roll
+        self.duration = duration
+        self.margin = margin
+        self.hold = float(hold)
+        self._converged_at = None
+        self.t0 = None
+        self.aiming = aim_fn is not None
+        self.servo: Servo | None = None
+
+    def begin(self, cam, world, t):
+        self.t0 = t
+
+    def _aim(self, cam, t, dt):
+        target = self.aim_fn(t)
+        half = math.radians(cam.fov) / 2 * 0.7
+        d = target - cam.pose[:3, 3]
+        ang = math.acos(float(np.clip(cam.pose[:3, 2] @ d / max(np.linalg.norm(d), 1e-9),
+                                      -1, 1)))
+        if ang < half:
+            self.aiming = False
+            return None
+        pose, _ = rotate_toward(cam.pose, target, self.w_max, dt)
+        return pose
+
+    def step(self, cam, world, t, dt):
+        if self.report.status == IMPOSSIBLE:
+            self.twist = np.zeros(6)
+            return cam.pose
+        feature, desired, v_obj = self.make(world, t)
+        if self.servo is None or self.servo.task.features is not feature:
+            ratio = cam.width / cam.height
+            ty = math.tan(math.radians(cam.fov) / 2)
+            task = VisualTask(feature, desired, interaction=self.interaction, gain=self.gain,
+                              precision=self.precision, margin=self.margin,
+                              image=(ty * ratio, ty))
+            self.servo = Servo(task, self.secondary, alpha=1.0, v_max=self.v_max,
+                               w_max=self.w_max)
+        elif np.shape(desired) != (4, 4):
+            self.servo.task.set_desired(desired)
+        if self.aiming:
+            pose = self._aim(cam, t, dt)
+            if pose is not None:  # panning toward the target: the error is only read
+                self.twist = np.zeros(6)
+                e = self.servo.task.error(feature.value(inverse_pose(cam.pose)))
+                self.report.error = float(np.sqrt(e @ e))
+                return pose
+        cMw = inverse_pose(cam.pose)
+        v = None
+        if v_obj is not None:
+            v = object_twist_in_camera(cMw, v_obj)
+        res = self.servo.compute(cMw, t, cMw=cMw, v_obj=v)
+        self.report.error = res.error_norm
+        self.report.features = _pixels(cam, res.value)
+        self.report.desired = _pixels(cam, self.servo.task.s_star)
+        if res.status is TaskStatus.IMPOSSIBLE:
+            self.fail(res.reason, res.error_norm)
+            self.twist = np.zeros(6)
+            return cam.pose
+        self.twist = res.twist
+        pose = cam.pose @ exp_se3(res.twist, dt)
+        if self.level:
+            pose = level(pose)
+        if not self._done:
+            elapsed = t - self.t0
+            if self.duration is not None:
+                if elapsed + dt >= self.duration - 1e-9:
+                    self.finish(res.error_norm)
+            elif res.status is TaskStatus.CONVERGED and self.converge_done:
+                if self._converged_at is None:
+                    self._converged_at = t
+                if t + dt - self._converged_at >= self.hold - 1e-9:
+                    self.finish(res.error_norm)
+            elif self.timeout is not None and elapsed > self.timeout:
+                self.fail(f"no convergence in {self.timeout:g} s", res.error_norm)
+        return pose
+
+
+class Pan(CameraTask):
+    """Pan over a list of points (rotation only, level): each one is centred, held
+    ``hold`` seconds, then the next; done after the last."""
+
+    kind = "pan"
+
+    def __init__(self, target_fns, hold=1.5, w_max=0.8):
+        super().__init__()
+        self.targets, self.hold, self.w_max = list(target_fns), hold, w_max
+        self.k, self.since = 0, None
+
+    def step(self, cam, world, t, dt):
+        target = self.targets[self.k](t)
+        pose, rest = rotate_toward(cam.pose, target, self.w_max, dt, gain=4.0)
+        self.report.error = rest
+        if rest < math.radians(0.5):
+            self.since = t if self.since is None else self.since
+            if t - self.since >= self.hold:
+                if self.k < len(self.targets) - 1:
+                    self.k, self.since = self.k + 1, None
+                elif not self._done:
+                    self.finish(rest)
+        return pose
+
+
+class Rails(CameraTask):
+    """A camera on rails: its position follows a Kochanek--Bartels spline through
+    ``points`` in ``duration`` seconds (ease in / out), looking at ``target_fn`` (or
+    along the rails); done at the end of the rails."""
+
+    kind = "rails"
+
+    def __init__(self, points, duration, target_fn=None):
+        super().__init__()
+        self.spline = TCBSpline(np.asarray(points, dtype=float))
+        self.duration = duration
+        self.target_fn = target_fn
+        self.travel = None
+
+    def begin(self, cam, world, t):
+        self.travel = SplineTravel(self.spline, self.duration, EaseInOut(), start_time=t)
+
+    def step(self, cam, world, t, dt):
+        p = self.travel.position(t + dt)
+        if self.target_fn is not None:
+            target = self.target_fn(t + dt)
+        else:
+            v = self.travel.velocity(t + dt)
+            target = p + (v if np.linalg.norm(v) > 1e-9 else cam.pose[:3, 2])
+        pose, _ = look_at(p, target, previous_right=cam.pose[:3, 0])
+        if t + dt >= self.travel.end_time - 1e-9 and not self._done:
+            self.finish()
+        return pose
+
+
+# --------------------------------------------------------------------------- camera agent
+
+
+class CameraAgent:
+    """A camera and its active task (one at a time: a new shot replaces the old)."""
+
+    kind = "camera"
+
+    def __init__(self, camera: Camera, world: World):
+        self.name = camera.name
+        self.camera = camera
+        self.world = world
+        self.task: CameraTask | None = None
+        self.handle = None
+        self.twist = np.zeros(6)
+        self.suspended = False
+
+    def assign(self, task: CameraTask, handle, t: float) -> None:
+        if self.handle is not None and self.handle is not handle:
+            self.handle.cancel()
+        self.task, self.handle = task, handle
+        task.begin(self.camera, self.world, t)
+
+    def drop(self, handle) -> None:
+        if self.handle is handle:
+            self.task, self.handle = None, None
+            self.twist = np.zeros(6)
+
+    def step(self, t: float, dt: float) -> None:
+        if self.task is None or (self.handle is not None and self.handle.suspended):
+            self.twist = np.zeros(6)
+            return
+        pose = self.task.step(self.camera, self.world, t, dt)
+        if not np.all(np.isfinite(pose)):  # never NaN: a degenerate step is a status
+            self.task.fail("non-finite camera pose")
+            pose = self.camera.pose
+        self.camera.pose = pose
+        self.twist = self.task.twist
+
+
+# --------------------------------------------------------------------------- humanoid
+
+
+class HumanoidAgent:
+    """A humanoid actor: Pinocchio configuration q, a gaze servo (10-DoF chain, thesis
+    §3.2), a locomotion module (§3.5) and eyelids (§6.2.1).  Two task slots: ``gaze``
+    and ``walk``."""
+
+    kind = "actor"
+    STAND_HEIGHT = 0.0  # filled from the model: pelvis height above the soles
+
+    def __init__(self, name: str, humanoid: Humanoid, position, heading_deg: float,
+                 rng: np.random.Generator, eyelids="open", blink_rate: float = 17.0,
+                 params: dict | None = None, walk_speed: float = 0.9):
+        self.name = name
+        self.h = humanoid
+        self.params = dict(params or {})
+        self.loco = Locomotion(humanoid)
+        self.ground = -self.loco.ground + SOLE_BELOW_FOOT_FRAME  # soles on z = 0
+        self.q = humanoid.q_neutral.copy()
+        x, y = float(position[0]), float(position[1])
+        self.q[humanoid.q_index("root_x")] = x
+        self.q[humanoid.q_index("root_z")] = -y
+        self.q[humanoid.q_index("root_yaw")] = math.radians(heading_deg)
+        self.yaw_i = humanoid.q_index("root_yaw")
+        self.root_i = np.array([humanoid.q_index(n) for n in ("root_x", "root_y", "root_z")])
+        self.gaze: GazeServo | None = None
+        self.gaze_task = None
+        self.gaze_handle = None
+        self.gaze_target = None
+        self.gaze_report = Report()
+        self.walk_goal = None  # callable t -> world point
+        self.walk_stop = 0.25
+        self.walk_follow = False
+        self.walk_handle = None
+        self.walk_report = Report()
+        self.walk_speed = float(self.params.get("speed", walk_speed))
+        self.eyelids = Eyelids(rng, rate_per_min=blink_rate)
+        if eyelids != "open":
+            self.eyelids.guide(eyelids)
+        self.opening = 1.0
+        self.speed = 0.0
+        self.velocity = np.zeros(3)
+        self._pose_cache: tuple[int, np.ndarray] | None = None
+
+    # -- frames -----------------------------------------------------------------
+    def to_world(self, p_h: np.ndarray) -> np.ndarray:
+        return H2W_R @ p_h + np.array([0.0, 0.0, self.ground])
+
+    def to_humanoid(self, p_w) -> np.ndarray:
+        return H2W_R.T @ (np.asarray(p_w, dtype=float) - np.array([0.0, 0.0, self.ground]))
+
+    @property
+    def root(self) -> np.ndarray:
+        """World position of the pelvis."""
+        return self.to_world(self.q[self.root_i])
+
+    @property
+    def feet(self) -> np.ndarray:
+        r = self.root
+        return np.array([r[0], r[1], 0.0])
+
+    def centre(self) -> np.ndarray:
+        """The body's centre for cameras (chest height)."""
+        return self.feet + np.array([0.0, 0.0, 1.25])
+
+    def head(self) -> np.ndarray:
+        return self.eyes_pose()[:3, 3]
+
+    def eyes_pose(self) -> np.ndarray:
+        """World pose of the eyes (camera convention: x right, y down, z forward)."""
+        oMe = self.h.eyes_pose(self.q)
+        out = np.eye(4)
+        out[:3, :3] = H2W_R @ oMe[:3, :3]
+        out[:3, 3] = self.to_world(oMe[:3, 3])
+        return out
+
+    def heading(self) -> float:
+        return float(self.q[self.yaw_i])
+
+    # -- tasks ------------------------------------------------------------------
+    def set_gaze(self, target_fn, precision: float, handle) -> None:
+        """Look at a world point (a function of time): thesis eq 2.6 on the eyes."""
+        if self.gaze_handle is not None and self.gaze_handle is not handle:
+            self.gaze_handle.cancel()
+        def fn(t):
+            return self.to_humanoid(target_fn(t))
+
+        task = look_at_point(fn, precision)
+        if self.gaze is None:
+            # least effort (thesis eq 3.29-3.30): upright body in the null space
+            self.gaze = GazeServo(self.h, "10dof", task, gain=2.5,
+                                  secondary=[RestPosture(alpha=1.0, rest="zero")])
+        else:
+            self.gaze.set_task(task)
+        self.gaze_target = target_fn
+        self.gaze_handle = handle
+        self.gaze_report = Report()
+
+    def drop_gaze(self, handle) -> None:
+        if self.gaze_handle is handle:
+            self.gaze_handle = None
+            self.gaze_target = None
+
+    def set_walk(self, goal_fn, stop: float, follow: bool, handle) -> None:
+        if self.walk_handle is not None and self.walk_handle is not handle:
+            self.walk_handle.cancel()
+        self.walk_goal, self.walk_stop, self.walk_follow = goal_fn, stop, follow
+        self.walk_handle = handle
+        self.walk_report = Report()
+
+    def drop_walk(self, handle) -> None:
+        if self.walk_handle is handle:
+            self.walk_handle = None
+            self.walk_goal = None
+
+    # -- one tick ---------------------------------------------------------------
+    def _turn(self, direction_w: np.ndarray, dt: float, rate: float = 1.6) -> None:
+        want = math.atan2(direction_w[1], direction_w[0])
+        cur = self.q[self.yaw_i]
+        d = (want - cur + math.pi) % (2 * math.pi) - math.pi
+        self.q[self.yaw_i] = cur + float(np.clip(d, -rate * dt, rate * dt))
+
+    def step(self, t: float, dt: float) -> None:
+        v_w = np.zeros(3)
+        walking = self.walk_goal is not None and not (
+            self.walk_handle is not None and self.walk_handle.suspended)
+        if walking:
+            goal = np.asarray(self.walk_goal(t), dtype=float)
+            d = goal[:2] - self.feet[:2]
+            dist = float(np.linalg.norm(d))
+            self.walk_report.error = dist
+            if dist > self.walk_stop:
+                u = d / dist
+                fwd = np.array([math.cos(self.heading()), math.sin(self.heading())])
+                align = max(0.0, float(u @ fwd))
+                speed = min(self.walk_speed, 0.8 * (dist - self.walk_stop) + 0.15) * align ** 2
+                v_w = np.array([u[0], u[1], 0.0]) * speed
+                self._turn(np.array([u[0], u[1]]), dt)
+            elif self.walk_report.status == RUNNING and not self.walk_follow:
+                self.walk_report.status = DONE
+        elif self.gaze_target is not None and self.gaze is not None:
+            # standing: turn the body toward a gaze target far to the side
+            g = np.asarray(self.gaze_target(t), dtype=float)[:2] - self.feet[:2]
+            if np.linalg.norm(g) > 0.3:
+                fwd = np.array([math.cos(self.heading()), math.sin(self.heading())])
+                u = g / np.linalg.norm(g)
+                if math.acos(float(np.clip(u @ fwd, -1, 1))) > math.radians(35):
+                    self._turn(u, dt, rate=1.0)
+        v_h = H2W_R.T @ v_w
+        q, info = self.loco.step(self.q, v_h, dt)
+        self.velocity = H2W_R @ np.asarray(info.root_velocity, dtype=float)
+        self.speed = float(np.linalg.norm(self.velocity[:2]))
+        q[self.yaw_i] = self.q[self.yaw_i]
+        self.q = q
+        if self.gaze_target is not None and not (
+                self.gaze_handle is not None and self.gaze_handle.suspended):
+            q, status, ginfo = self.gaze.step(self.q, dt, t + dt)
+            self.q = np.asarray(q, dtype=float)
+            self.gaze_report.error = float(ginfo.error_norm)
+            if status is TaskStatus.IMPOSSIBLE:
+                if self.gaze_report.status == RUNNING:
+                    self.gaze_report.status = IMPOSSIBLE
+                    self.gaze_report.reason = ginfo.reason
+            elif status is TaskStatus.CONVERGED and self.gaze_report.status == RUNNING:
+                self.gaze_report.status = DONE
+        self.opening = self.eyelids.step(dt)
+
+    def lids(self) -> np.ndarray:
+        """(opening, upper lid angle, lower lid angle) -- :mod:`servo.humanoid.eyelids`."""
+        pitch = float(self.q[self.h.q_index("eye_pitch")])
+        p = self.eyelids.pose_for(self.opening, pitch)
+        return np.array([self.opening, p.upper, p.lower])
+
+
+# --------------------------------------------------------------------------- task factories
+
+
+def painting_shot(world: World, name: str, distance: float, hold: float = 1.5) -> FeatureServo:
+    """Shoot a painting from its front at ``distance`` metres: 4 corner points (thesis
+    §2.2, 8x6 interaction matrix, rank 6); s* is the image of the corners seen from
+    the desired pose (centre + distance x normal, looking at the centre, level).
+    The shot is done ``hold`` seconds after convergence (a shot lasts on screen).
+    Impossible at once when that viewpoint is blocked (a wall, another object)."""
+    obj = world.objects[name]
+    corners = obj.corners()
+    centre = corners.mean(axis=0)
+    normal = obj.pose[:3, 2]
+    eye = centre + distance * normal
+    wMcd, ok = look_at(eye, centre)
+    feature = Points(corners)
+    cdMw = inverse_pose(wMcd)
+    task = FeatureServo(lambda w, t: (feature, cdMw, None), aim_fn=lambda t: centre,
+                        gain=1.5, interaction="mean", precision=0.01, level_roll=False,
+                        hold=hold, v_max=1.6, w_max=1.0)
+    if not ok:
+        task.fail("the painting faces straight up or down")
+    elif not world.line_of_sight(eye, centre, ignore=(name,)):
+        hit = world.ray_cast(centre + 1e-3 * normal, normal, distance, ignore=(name,))
+        task.fail(f"the shot of {name} from {distance:g} m is blocked"
+                  + (f" by {hit.name}" if hit else ""))
+    return task
+
+
+def pursuit(target_fn, velocity_fn, distance: float | None, scene=None,
+            avoid_occlusion: bool = False, ignore=()) -> FeatureServo:
+    """Pursuit: keep a moving target centred (point feature, thesis eq 2.6) with the
+    target's motion compensated (§2.2.4.2), at ``distance`` metres (eq 2.14 as a
+    secondary task) and, optionally, avoiding occlusions (eq 2.21-2.23)."""
+    sec = []
+    if distance is not None:
+        sec.append((DistanceTask(Trajectory(target_fn, velocity_fn), distance), 1.0))
+    if avoid_occlusion and scene is not None:
+        sec.append((ImageOcclusion(Trajectory(target_fn, velocity_fn), scene, alpha=5.0,
+                                   beta=20.0, ignore=ignore), 2.0))
+
+    def make(world, t):
+        return Point(target_fn(t)), np.zeros(2), velocity_fn(t)
+
+    return FeatureServo(make, aim_fn=target_fn, gain=1.5, secondary=sec, precision=0.02,
+                        converge_done=False, timeout=None, v_max=1.5, w_max=1.2)
+
+
+def travelling(target_fn, velocity_fn, duration: float, cam: Camera) -> FeatureServo:
+    """Travelling: the camera rigidly linked to the target by 4 points (a 0.6 m
+    square around the target, facing the camera): s* is their image from the current
+    camera position, re-aimed at the target, so the camera translates with it."""
+    state = {}
+
+    def make(world, t):
+        c = target_fn(t)
+        if "offsets" not in state:
+            wMcd, _ = look_at(cam.pose[:3, 3], c)
+            r, u = wMcd[:3, 0], -wMcd[:3, 1]
+            state["offsets"] = np.array([-r + u, r + u, r - u, -r - u]) * 0.3
+            state["cdMw"] = inverse_pose(wMcd)
+            state["s0"] = Points(c + state["offsets"]).value(state["cdMw"])
+        return Points(c + state["offsets"]), state["s0"], velocity_fn(t)
+
+    return FeatureServo(make, aim_fn=target_fn, gain=1.5, precision=0.02, duration=duration,
+                        timeout=None, v_max=2.0, w_max=1.2, level_roll=True)
+
+
+def is_painting(world: World, name: str) -> bool:
+    o = world.objects.get(name)
+    return o is not None and isinstance(o.shape, Quad)

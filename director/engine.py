@@ -1,0 +1,426 @@
+"""The engine loop: a story played tick by tick, deterministically, into a run folder.
+
+One tick k (time t = k dt, dt fixed, t computed from the integer tick):
+
+1. objects on paths are moved to t (``World.set_time``); behaviours whose ``start``
+   has come are launched; user events typed during a ``--live`` run are stamped at t;
+2. the hpts runtime steps (events, transitions, resources; actions call the bridge's
+   primitives, which start servo tasks on agents);
+3. the **live camera** is read from the ``viewpoint`` holder: the camera that machine
+   ``show``\\s, else the camera it last commanded, else the story's agent of it;
+4. the tick is **recorded** (the state at time t): poses of cameras, objects and
+   lights, every actor's joint configuration and eyelids, signals (camera twists and
+   image errors, gaze errors, walking speeds), the live camera, machine states,
+   resource holders, task statuses and errors (with current / desired image points),
+   the events delivered;
+5. every agent steps its servo tasks from t to t + dt (cameras in story order, then
+   actors), the bridge copies the tasks' statuses into the behaviours' task handles
+   (read by the next tick's guards) and checks the zones (scene triggers).
+
+Determinism: one seed (the story's) feeds the hpts runtime and, through
+``numpy.random.SeedSequence(seed).spawn``, every actor's eyelids; nothing reads the
+wall clock; the same story, seed and user events give the same recording bit for bit.
+
+A run folder holds ``recording/`` (:mod:`director.recording`), ``story.yaml`` (a
+copy), ``trace.jsonl`` (the hpts trace, :mod:`hpts.trace`), ``events.json`` (the
+user events with their times: ``director run STORY --events events.json`` replays a
+live run exactly) and, once rendered, ``film.mp4``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from director import agents as A
+from director.bridge import Bridge
+from director.recording import Recording, RecordingWriter, Tick
+from director.story import Story, StoryError, build_world
+from director.world import MeshShape, SceneObject, Sphere, World, homogeneous
+
+ACTOR_FACES = 350  # per body part: decimated at load (render speed, issue §7)
+
+
+class EngineError(Exception):
+    """A story that cannot be played (bad behaviour, unknown name at run time...)."""
+
+
+class EngineWorld(World):
+    """The world of a run: actors' body parts are rendered but are not objects of the
+    geometry queries (ray casts, closest points, visibility); :meth:`boxes` (used by
+    the occlusion tasks) adds one box per actor around its body, named after it."""
+
+    ACTOR_HALF_WIDTH = 0.3  # m, half the side of an actor's box (height 1.8 m)
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.actors: dict = {}
+
+    def _candidates(self, ignore):
+        ex = set(ignore)
+        return [o for o in self.objects.values()
+                if o.visible and o.name not in ex and o.kind != "actor"]
+
+    def boxes(self, ignore=()):
+        from servo.scene import AABB
+
+        out = super().boxes(ignore)
+        ex = set(ignore)
+        r = self.ACTOR_HALF_WIDTH
+        for name, a in self.actors.items():
+            if name not in ex:
+                f = a.feet
+                out.append(AABB(f + np.array([-r, -r, 0.0]), f + np.array([r, r, 1.8]), name))
+        return out
+
+
+# --------------------------------------------------------------------------- actor bodies
+
+_MESHES: dict[tuple[str, tuple], object] = {}
+
+SKIN = (0.86, 0.68, 0.55, 1.0)
+SHIRT = (0.25, 0.4, 0.7, 1.0)
+TROUSERS = (0.2, 0.2, 0.25, 1.0)
+SHOES = (0.08, 0.08, 0.08, 1.0)
+
+
+def _part_color(name: str, shirt) -> tuple:
+    n = name.lower()
+    if "head" in n or "hand" in n or "neck" in n:
+        return SKIN
+    if "foot" in n:
+        return SHOES
+    if "leg" in n or "pelvis" in n:
+        return TROUSERS
+    return tuple(shirt)
+
+
+class ActorBody:
+    """An actor's visual meshes as world objects, posed from a configuration q
+    (Pinocchio geometry placements, then ``H2W``); two eye balls whose height follows
+    the eyelids' opening (the lids seen from a camera)."""
+
+    def __init__(self, world: World, name: str, humanoid, ground: float, shirt=SHIRT):
+        import pinocchio as pin
+        import trimesh
+
+        self.h = humanoid
+        self.ground = ground
+        self.gm = humanoid.visual_model
+        self.gd = pin.GeometryData(self.gm)
+        self.data = humanoid.model.createData()
+        self.parts: list[SceneObject] = []
+        self.H2W = homogeneous(A.H2W_R, (0.0, 0.0, ground))
+        for g in self.gm.geometryObjects:
+            key = (g.meshPath, tuple(np.round(g.meshScale, 6)))
+            if key not in _MESHES:
+                m = trimesh.load(g.meshPath, force="mesh")
+                m.apply_scale(np.asarray(g.meshScale, dtype=float))
+                if len(m.faces) > ACTOR_FACES:
+                    m = m.simplify_quadric_decimation(face_count=ACTOR_FACES)
+                _MESHES[key] = m
+            obj = SceneObject(f"{name}/{g.name}", MeshShape(_MESHES[key]),
+                              color=_part_color(g.name, shirt), kind="actor",
+                              info={"actor": name})
+            self.parts.append(world.add(obj))
+        self.eyes = [world.add(SceneObject(f"{name}/eye_{s}", Sphere(0.013),
+                                           color=(0.05, 0.05, 0.07, 1.0), kind="actor",
+                                           info={"actor": name})) for s in ("l", "r")]
+
+    def pose(self, q: np.ndarray, opening: float = 1.0) -> None:
+        import pinocchio as pin
+
+        pin.forwardKinematics(self.h.model, self.data, q)
+        pin.updateGeometryPlacements(self.h.model, self.data, self.gm, self.gd)
+        for obj, M in zip(self.parts, self.gd.oMg):
+            obj.pose = self.H2W @ M.homogeneous
+        pin.updateFramePlacement(self.h.model, self.data, self.h.eyes_frame_id)
+        e = self.H2W @ self.data.oMf[self.h.eyes_frame_id].homogeneous
+        squash = np.diag([1.0, max(0.08, float(opening)), 1.0, 1.0])
+        for obj, side in zip(self.eyes, (-1.0, 1.0)):
+            m = e.copy()
+            m[:3, 3] = e[:3, 3] + e[:3, :3] @ np.array([0.032 * side, 0.0, 0.035])
+            obj.pose = m @ squash
+
+
+# --------------------------------------------------------------------------- the engine
+
+
+@dataclass
+class RunResult:
+    folder: Path | None
+    ticks: int
+    duration: float
+    wall: float
+
+
+class Engine:
+    """Plays a story (see the module docstring).  ``duration`` overrides the story's;
+    ``user_events`` are ``(time, name)`` pairs posted at their time (a replayed live
+    run); ``event_source`` (live runs) is called before every tick and returns the
+    event names typed since the last call."""
+
+    def __init__(self, story: Story, *, duration: float | None = None,
+                 user_events: Iterable[tuple[float, str]] = (),
+                 event_source: Callable[[], list[str]] | None = None,
+                 bodies: bool = True):
+        from hpts.compiler import compile_files
+        from hpts.diagnostics import CompileError
+        from hpts.runtime import Runtime
+        from servo.humanoid.model import load_humanoid
+
+        self.story = story
+        self.dt = float(story.dt)
+        self.duration = float(duration if duration is not None else story.duration)
+        self.n_ticks = int(round(self.duration / self.dt))
+        try:
+            self.world = build_world(story, EngineWorld)
+        except StoryError as exc:
+            raise EngineError(str(exc)) from None
+        seeds = np.random.SeedSequence(story.seed).spawn(max(1, len(story.actors)))
+        self.cameras = {c: A.CameraAgent(cam, self.world) for c, cam in self.world.cameras.items()}
+        self.actors: dict[str, A.HumanoidAgent] = {}
+        self.bodies: dict[str, ActorBody] = {}
+        for spec, ss in zip(story.actors, seeds):
+            h = load_humanoid()
+            a = A.HumanoidAgent(spec.name, h, spec.position, spec.heading,
+                                np.random.Generator(np.random.PCG64(ss)), spec.eyelids,
+                                spec.blink_rate, spec.params)
+            self.actors[spec.name] = a
+            if bodies:
+                shirt = spec.params.get("shirt") if isinstance(spec.params.get("shirt"),
+                                                               list) else SHIRT
+                self.bodies[spec.name] = ActorBody(self.world, spec.name, h, a.ground,
+                                                   tuple(shirt) + (1.0,) * (4 - len(shirt)))
+        self.world.actors = self.actors
+        self.bridge = Bridge(self.world, self.cameras, self.actors)
+        files = sorted({b.file for b in story.behaviours})
+        try:
+            self.program = compile_files(files, primitives=set(self.bridge.primitives))
+        except CompileError as exc:
+            raise EngineError(str(exc)) from None
+        self.listeners: list[Callable[[dict], None]] = [self._on_record]
+        self.rt = Runtime(self.program, self.bridge, self.dt, seed=story.seed,
+                          listeners=[self._dispatch])
+        for e in story.timeline:
+            if e.event is not None:
+                self.rt.post(e.event, list(e.args.values()), at=e.at)
+        self.user_events: list[tuple[float, str]] = []
+        for t, name in sorted(user_events, key=lambda x: x[0]):
+            self.rt.post(str(name), [], at=float(t))
+            self.user_events.append((float(t), str(name)))
+        self.event_source = event_source
+        self.launches = sorted(story.behaviours, key=lambda b: b.start)
+        self.agent_of: dict[str, str] = {}
+        self.live: str | None = None
+        for r in story.resources:
+            if r.name == "viewpoint" and r.initial in self.cameras:
+                self.live = r.initial
+        if self.live is None and self.cameras:
+            self.live = next(iter(self.cameras))
+        self.tick = 0
+        self._events_now: list[dict] = []
+
+    # -- trace -------------------------------------------------------------------
+    def _dispatch(self, rec: dict) -> None:
+        for f in self.listeners:
+            f(rec)
+
+    def _on_record(self, rec: dict) -> None:
+        if "event" in rec:
+            from hpts.trace import clean
+
+            self._events_now.append(clean({"name": rec["event"], "args": rec["args"]}))
+
+    # -- helpers ------------------------------------------------------------------
+    def _launch_due(self, t: float) -> None:
+        from hpts.expr import HptsRuntimeError
+
+        while self.launches and self.launches[0].start <= t + 1e-9:
+            b = self.launches.pop(0)
+            args = dict(b.args)
+            params = [p.name for p in self.program.machines[b.machine].params]
+            if b.agent is not None and params and params[0] not in args:
+                args[params[0]] = b.agent
+            try:
+                # 1.0 is the story's default: the machine's own priority then applies
+                prio = None if b.priority == 1.0 else b.priority
+                h = self.rt.launch(b.machine, args, priority=prio)
+            except HptsRuntimeError as exc:
+                raise EngineError(f"{self.story.file}:{b.line}: behaviour '{b.name}': "
+                                  f"{exc}") from None
+            if b.agent is not None:
+                self.agent_of[h.name] = b.agent
+
+    def _live_camera(self) -> str | None:
+        holder = self.rt.holders.get("viewpoint")
+        if holder is not None:
+            inst = holder
+            while inst is not None:
+                n = inst.name
+                cam = (self.bridge.shown.get(n) or self.bridge.drives.get(n)
+                       or (self.agent_of.get(n) if self.agent_of.get(n) in self.cameras
+                           else None))
+                if cam is not None:
+                    self.live = cam
+                    break
+                inst = inst.parent
+        return self.live
+
+    def machines(self) -> dict[str, str]:
+        out = {}
+        for inst in self.rt.instances:
+            if inst.stopped:
+                continue
+            cfg = inst.handle.configuration()
+            out[inst.name] = "/".join(cfg[k] for k in sorted(cfg))
+        return out
+
+    def snapshot(self, k: int, t: float) -> Tick:
+        poses = {}
+        for name, c in self.world.cameras.items():
+            poses[name] = c.pose.copy()
+        for name, o in self.world.objects.items():
+            if o.kind != "actor":
+                poses[name] = o.pose.copy()
+        for name, li in self.world.lights.items():
+            poses[name] = li.pose.copy()
+        signals = {}
+        for name, c in self.cameras.items():
+            signals[f"{name}.twist"] = c.twist.copy()
+            rep = c.task.report if c.task is not None else None
+            signals[f"{name}.error"] = np.array([rep.error if rep else 0.0])
+        joints, lids = {}, {}
+        for name, a in self.actors.items():
+            joints[name] = a.q.copy()
+            lids[name] = a.lids()
+            signals[f"{name}.gaze_error"] = np.array([a.gaze_report.error])
+            signals[f"{name}.speed"] = np.array([a.speed])
+        return Tick(tick=k, time=t, poses=poses, joints=joints, eyelids=lids, signals=signals,
+                    live_camera=self._live_camera(), machines=self.machines(),
+                    resources={r: (h.name if h else None) for r, h in
+                               sorted(self.rt.holders.items())},
+                    tasks=self.bridge.task_table(), events=list(self._events_now))
+
+    # -- the loop -------------------------------------------------------------------
+    def step(self) -> Tick:
+        """One tick (module docstring); returns what was recorded for it."""
+        from hpts.expr import HptsRuntimeError
+
+        k = self.tick
+        t = k * self.dt
+        self.world.set_time(t)
+        self._launch_due(t)
+        if self.event_source is not None:
+            for name in self.event_source():
+                self.rt.post(name, [], at=t)
+                self.user_events.append((t, name))
+        self._events_now = []
+        try:
+            self.rt.step()
+        except HptsRuntimeError as exc:
+            raise EngineError(f"at t={t:.2f} s: {exc}") from None
+        rec = self.snapshot(k, t)
+        for c in self.cameras.values():
+            c.step(t, self.dt)
+        for a in self.actors.values():
+            a.step(t, self.dt)
+        self.bridge.sync()
+        self.world.set_time(t + self.dt)
+        self.bridge.check_zones()
+        self.tick = k + 1
+        return rec
+
+    def run(self, folder: str | Path | None = None, progress: bool = False,
+            pace: Callable[[float], None] | None = None) -> RunResult:
+        """Play the whole story; with ``folder``, write the run folder."""
+        import time
+
+        from hpts.trace import TraceWriter
+
+        writer = trace = None
+        if folder is not None:
+            folder = Path(folder)
+            prepare_run_folder(folder)
+            meta = {"story": str(self.story.file), "title": self.story.title,
+                    "seed": self.story.seed, "duration": self.duration,
+                    "cameras": list(self.world.cameras), "actors": list(self.actors),
+                    "fps": self.story.render.fps,
+                    "size": [self.story.render.width, self.story.render.height]}
+            writer = RecordingWriter(folder / "recording", self.dt, meta)
+            trace = TraceWriter(folder / "trace.jsonl")
+            self.listeners.append(trace)
+            (folder / "story.yaml").write_text(self.story.source, encoding="utf-8")
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=self.n_ticks, desc="simulate", unit="tick", leave=False)
+        t0 = time.perf_counter()
+        finished = False
+        try:
+            for _ in range(self.n_ticks):
+                rec = self.step()
+                if writer is not None:
+                    writer.append(rec)
+                if bar is not None:
+                    bar.update(1)
+                if pace is not None:
+                    pace(rec.time + self.dt)
+            finished = True
+        finally:
+            if bar is not None:
+                bar.close()
+            if writer is not None:
+                # a run stopped by an error or ^C keeps what it recorded, unmarked
+                # as complete (no footer): readable up to its last tick
+                writer.close() if finished else writer.flush()
+            if trace is not None:
+                trace.close()
+            if folder is not None:
+                (folder / "events.json").write_text(json.dumps(
+                    [{"t": t, "event": n} for t, n in self.user_events], indent=1) + "\n")
+        return RunResult(folder, self.n_ticks, self.duration, time.perf_counter() - t0)
+
+
+def prepare_run_folder(folder: Path) -> None:
+    """Make ``folder`` ready for a run: a previous run's products (recording, trace,
+    story copy, events, film) are replaced; anything else there is left alone."""
+    folder.mkdir(parents=True, exist_ok=True)
+    rec = folder / "recording"
+    if rec.exists():
+        if not (rec / "header.json").exists() and any(rec.iterdir()):
+            raise EngineError(f"{rec} exists and is not a recording: not overwriting it")
+        shutil.rmtree(rec)
+    for name in ("trace.jsonl", "story.yaml", "events.json", "film.mp4"):
+        p = folder / name
+        if p.is_file():
+            p.unlink()
+
+
+def read_user_events(path: str | Path) -> list[tuple[float, str]]:
+    """The user events of a run (``events.json``: ``[{"t": 3.2, "event": "x"}, ...]``)."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+        out = [(float(d["t"]), str(d["event"])) for d in data]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise EngineError(f"{path}: not an events file ({exc})") from None
+    if any(not math.isfinite(t) or t < 0 for t, _ in out):
+        raise EngineError(f"{path}: event times must be finite and >= 0")
+    return out
+
+
+def run_story(story: Story, folder: str | Path | None = None, **kw) -> RunResult:
+    return Engine(story, **{k: v for k, v in kw.items() if k != "progress"}).run(
+        folder, progress=kw.get("progress", False))
+
+
+__all__ = ["Engine", "EngineError", "EngineWorld", "ActorBody", "RunResult", "Recording",
+           "run_story", "read_user_events", "prepare_run_folder"]

@@ -1,0 +1,137 @@
+"""Thesis-style plots of a run (matplotlib, PNG), from its recording alone.
+
+- ``image_errors.png`` -- ‖e1‖ = ‖s − s*‖ of every camera's task and of every
+  actor's gaze task over time (log scale, as the thesis's convergence plots);
+- ``velocities.png`` -- each camera's twist: translation (m/s) and rotation (rad/s);
+- ``joints.png`` -- each actor's gaze-chain joint angles (degrees, thesis §3.3);
+- ``timeline.png`` -- the live camera, the holder of every resource and the state of
+  every machine along time (one coloured band per value, labelled).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from director.recording import Recording
+
+GAZE_JOINTS = ("middle_lumbar_Z", "middle_thoracic_Z", "middle_cervical_Z",
+               "middle_cervical_X", "eye_yaw", "eye_pitch")
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": 9, "axes.grid": True, "grid.alpha": 0.3})
+    return plt
+
+
+def _segments(values: list) -> list[tuple[int, int, object]]:
+    """Runs of equal values: (start index, end index exclusive, value)."""
+    out = []
+    start = 0
+    for i in range(1, len(values) + 1):
+        if i == len(values) or values[i] != values[start]:
+            out.append((start, i, values[start]))
+            start = i
+    return out
+
+
+def write_plots(rec: Recording, out: str | Path) -> list[Path]:
+    """Write the four figures into ``out``; returns their paths."""
+    plt = _plt()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t = rec.times
+    paths = []
+    cams = [n[: -len(".error")] for n in rec.signal_names if n.endswith(".error")]
+    actors = rec.actors
+
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for c in cams:
+        ax.semilogy(t, np.maximum(rec.signal(f"{c}.error")[:, 0], 1e-5), label=f"{c}")
+    for a in actors:
+        ax.semilogy(t, np.maximum(rec.signal(f"{a}.gaze_error")[:, 0], 1e-5),
+                    ls="--", label=f"{a} (gaze)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("‖s − s*‖ (normalised)")
+    ax.set_title("Image errors of the tasks")
+    ax.legend(loc="upper right", fontsize=8)
+    paths.append(_save(fig, out / "image_errors.png"))
+
+    n = max(1, len(cams))
+    fig, axes = plt.subplots(n, 2, figsize=(9, 2.2 * n), squeeze=False, sharex=True)
+    for k, c in enumerate(cams):
+        tw = rec.signal(f"{c}.twist")
+        for j, lab in enumerate(("vx", "vy", "vz")):
+            axes[k, 0].plot(t, tw[:, j], label=lab)
+        for j, lab in enumerate(("ωx", "ωy", "ωz")):
+            axes[k, 1].plot(t, tw[:, 3 + j], label=lab)
+        axes[k, 0].set_ylabel(f"{c}\nv (m/s)")
+        axes[k, 1].set_ylabel("ω (rad/s)")
+        axes[k, 0].legend(fontsize=7, loc="upper right")
+        axes[k, 1].legend(fontsize=7, loc="upper right")
+    axes[-1, 0].set_xlabel("time (s)")
+    axes[-1, 1].set_xlabel("time (s)")
+    fig.suptitle("Camera velocities (camera frame)")
+    paths.append(_save(fig, out / "velocities.png"))
+
+    fig, axes = plt.subplots(max(1, len(actors)), 1, figsize=(8, 3 * max(1, len(actors))),
+                             squeeze=False)
+    if actors:
+        from servo.humanoid.model import load_humanoid
+
+        h = load_humanoid()
+        for k, a in enumerate(actors):
+            q = rec.joints(a)
+            for j in GAZE_JOINTS:
+                axes[k, 0].plot(t, np.degrees(q[:, h.q_index(j)]), label=j)
+            axes[k, 0].set_ylabel(f"{a}: angle (°)")
+            axes[k, 0].legend(fontsize=7, ncol=3, loc="upper right")
+        axes[-1, 0].set_xlabel("time (s)")
+    axes[0, 0].set_title("Joint angles of the gaze chains")
+    paths.append(_save(fig, out / "joints.png"))
+
+    metas = [rec.meta_at(i) for i in range(len(rec))]
+    rows: list[tuple[str, list]] = [("live camera", [m["live_camera"] for m in metas])]
+    res_names = sorted({r for m in metas for r in m["resources"]})
+    for r in res_names:
+        rows.append((f"{r} holder", [m["resources"].get(r) for m in metas]))
+    mach = []
+    for m in metas:
+        for k in m["machines"]:
+            if k not in mach:
+                mach.append(k)
+    for k in mach:
+        rows.append((k, [m["machines"].get(k) for m in metas]))
+    fig, ax = plt.subplots(figsize=(10, 0.45 * len(rows) + 1.2))
+    cmap = plt.get_cmap("tab20")
+    colours: dict = {}
+    dt = rec.dt
+    for y, (_label, vals) in enumerate(reversed(rows)):
+        for a, b, v in _segments(vals):
+            if v is None:
+                continue
+            col = colours.setdefault(v, cmap(len(colours) % 20))
+            ax.barh(y, (b - a) * dt, left=t[a], height=0.8, color=col, edgecolor="white")
+            if (b - a) * dt > 0.06 * (t[-1] + dt):
+                ax.text(t[a] + 0.1, y, str(v).split("#")[0], va="center", fontsize=7)
+    ax.set_yticks(range(len(rows)), [r[0] for r in reversed(rows)])
+    ax.set_xlabel("time (s)")
+    ax.set_title("Timeline: live camera, resource holders, machine states")
+    ax.grid(axis="y", visible=False)
+    paths.append(_save(fig, out / "timeline.png"))
+    return paths
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return path

@@ -1,0 +1,336 @@
+"""Replay: re-render any view of a run from its recording.
+
+Views (``director replay DIR --view ...``):
+
+- ``cut`` -- the director's cut: at every frame the camera that was live (hard cuts);
+- ``camera:NAME`` -- one camera all along (live or not: cameras keep servoing);
+- ``eyes:ACTOR`` -- what an actor's eyes see (the ``eyes`` frame, 70° vertical fov);
+- ``top`` -- an orthographic view from above with every camera's and actor's
+  trajectory so far and the cameras' view volumes (the live one in yellow).
+
+``overlay`` draws, on camera views, the current image features of the camera's task
+(green discs) and their desired positions (red crosses) as recorded.
+
+The world is rebuilt from the story the run played (its path is in the recording's
+header); poses of cameras, objects and lights come from the recording, actors are
+posed from their recorded joint configurations (Pinocchio forward kinematics).
+Frames are taken at the output fps: frame i shows the last tick at or before i / fps.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from director.engine import ActorBody, EngineError, EngineWorld
+from director.recording import Recording, RecordingError
+from director.story import StoryError, build_world, load_story
+from director.world import Camera
+
+EYES_FOV = 70.0
+LIVE = (255, 220, 40)
+OTHER = (90, 200, 255)
+ACTOR = (255, 120, 90)
+
+
+class ReplayError(Exception):
+    """A run folder or a view that cannot be replayed (clean message for the CLI)."""
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise ReplayError(f"--size must be WIDTHxHEIGHT (e.g. 640x360), got {text!r}") from None
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise ReplayError(f"--size {text}: width and height must be in [16, 4096]")
+    return w, h
+
+
+class Replay:
+    """A run folder opened for rendering (see the module docstring)."""
+
+    def __init__(self, folder: str | Path):
+        self.folder = Path(folder)
+        rec_dir = self.folder / "recording"
+        if not rec_dir.is_dir():
+            raise ReplayError(f"{self.folder}: not a run folder (no recording/ inside); "
+                              "make one with `director run STORY --out DIR`")
+        try:
+            self.rec = Recording.open(rec_dir)
+        except RecordingError as exc:
+            raise ReplayError(str(exc)) from None
+        if len(self.rec) == 0:
+            raise ReplayError(f"{rec_dir}: the recording holds no tick")
+        meta = self.rec.meta
+        path = Path(meta.get("story", ""))
+        try:
+            self.story = load_story(path)
+        except StoryError as exc:
+            raise ReplayError(f"cannot rebuild the world of this run from {path}: "
+                              f"{str(exc).splitlines()[0]}") from None
+        try:
+            self.world = build_world(self.story, EngineWorld)
+        except StoryError as exc:
+            raise ReplayError(str(exc)) from None
+        from servo.humanoid.model import load_humanoid
+
+        self.bodies: dict[str, ActorBody] = {}
+        self.humanoids = {}
+        from director.agents import HumanoidAgent
+
+        for spec in self.story.actors:
+            if spec.name not in self.rec.actors:
+                continue
+            h = load_humanoid()
+            ground = HumanoidAgent(spec.name, h, spec.position, spec.heading,
+                                   np.random.default_rng(0)).ground
+            shirt = spec.params.get("shirt") if isinstance(spec.params.get("shirt"),
+                                                           list) else None
+            kw = {} if shirt is None else {"shirt": tuple(shirt) + (1.0,) * (4 - len(shirt))}
+            self.bodies[spec.name] = ActorBody(self.world, spec.name, h, ground, **kw)
+            self.humanoids[spec.name] = h
+        self.dt = self.rec.dt
+        self.duration = float(self.rec.times[-1] + self.dt)
+        self._top_bounds = None
+        self._names = set(self.rec.pose_names)
+
+    # -- state --------------------------------------------------------------------
+    def index_at(self, t: float) -> int:
+        return self.rec.index_at(t + 1e-9)
+
+    def set_tick(self, i: int) -> None:
+        """Put the world in the recorded state of tick index i."""
+        poses = self.rec._a["poses"][i]
+        for k, name in enumerate(self.rec.pose_names):
+            if name in self.world.cameras:
+                self.world.cameras[name].pose = poses[k].copy()
+            elif name in self.world.objects:
+                self.world.objects[name].pose = poses[k].copy()
+            elif name in self.world.lights:
+                self.world.lights[name].pose = poses[k].copy()
+        for name, body in self.bodies.items():
+            q = self.rec.joints(name)[i]
+            lids = self.rec.eyelids(name)[i]
+            body.pose(q, float(lids[0]))
+
+    def eyes_camera(self, actor: str, i: int, w: int, h: int) -> Camera:
+        if actor not in self.bodies:
+            raise ReplayError(f"no actor {actor!r} in this run; actors: "
+                              f"{', '.join(self.bodies) or 'none'}")
+        body = self.bodies[actor]
+        q = self.rec.joints(actor)[i]
+        pose = body.H2W @ self.humanoids[actor].eyes_pose(q)
+        return Camera(f"eyes:{actor}", pose, fov=EYES_FOV, width=w, height=h)
+
+    def check_view(self, view: str) -> None:
+        if view in ("cut", "top"):
+            return
+        kind, _, name = view.partition(":")
+        if kind == "camera":
+            if name not in self.world.cameras:
+                raise ReplayError(f"no camera {name!r} in this run; cameras: "
+                                  f"{', '.join(self.world.cameras)}")
+            return
+        if kind == "eyes":
+            if name not in self.bodies:
+                raise ReplayError(f"no actor {name!r} in this run; actors: "
+                                  f"{', '.join(self.bodies) or 'none'}")
+            return
+        raise ReplayError(f"unknown view {view!r}: use cut, camera:NAME, top or eyes:ACTOR")
+
+    def camera_at(self, view: str, i: int) -> str | None:
+        if view == "cut":
+            return self.rec.meta_at(i)["live_camera"]
+        if view.startswith("camera:"):
+            return view.split(":", 1)[1]
+        return None
+
+    # -- frames --------------------------------------------------------------------
+    def frame(self, view: str, i: int, size: tuple[int, int], overlay: bool = False
+              ) -> np.ndarray:
+        """The image of view ``view`` at tick index i (H x W x 3 uint8)."""
+        w, h = size
+        self.set_tick(i)
+        if view == "top":
+            return self.top(i, w, h)
+        if view.startswith("eyes:"):
+            cam = self.eyes_camera(view.split(":", 1)[1], i, w, h)
+            rgb, _ = self.world.render(cam, w, h)
+            return rgb
+        name = self.camera_at(view, i)
+        if name is None or name not in self.world.cameras:
+            return np.zeros((h, w, 3), dtype=np.uint8)
+        rgb, _ = self.world.render(name, w, h)
+        if overlay:
+            rgb = self.draw_overlay(rgb, name, i)
+        return rgb
+
+    def draw_overlay(self, rgb: np.ndarray, camera: str, i: int) -> np.ndarray:
+        """Current (green discs) and desired (red crosses) image features of the
+        camera's task at tick i, plus the task's status and error."""
+        from PIL import Image, ImageDraw
+
+        cam = self.world.cameras[camera]
+        h, w = rgb.shape[:2]
+        sx, sy = w / cam.width, h / cam.height
+        img = Image.fromarray(rgb)
+        d = ImageDraw.Draw(img)
+        tasks = self.rec.meta_at(i)["tasks"]
+        y = 4
+        for rec in tasks.values():
+            if rec.get("agent") != camera:
+                continue
+            cur, des = rec.get("features") or [], rec.get("desired") or []
+            for (u, v), (ud, vd) in zip(cur, des):
+                d.line([(u * sx, v * sy), (ud * sx, vd * sy)], fill=(255, 255, 255), width=1)
+            for u, v in des:
+                u, v = u * sx, v * sy
+                d.line([(u - 6, v - 6), (u + 6, v + 6)], fill=(230, 40, 40), width=2)
+                d.line([(u - 6, v + 6), (u + 6, v - 6)], fill=(230, 40, 40), width=2)
+            for u, v in cur:
+                u, v = u * sx, v * sy
+                d.ellipse([u - 4, v - 4, u + 4, v + 4], fill=(40, 220, 60))
+            d.text((6, y), f"{rec['primitive']} {rec['status']} |e|={rec['error']:.3f}",
+                   fill=(255, 255, 255))
+            y += 12
+        d.text((6, h - 14), f"{camera}  t={self.rec.times[i]:.2f}s", fill=(255, 255, 255))
+        return np.asarray(img)
+
+    def top(self, i: int, w: int, h: int) -> np.ndarray:
+        """Top view at tick i: trajectories so far, view volumes of the cameras."""
+        from PIL import Image, ImageDraw
+
+        r = self.world.renderer
+        if self._top_bounds is None:
+            boxes = self.world.boxes()
+            pts = [b.lo for b in boxes] + [b.hi for b in boxes]
+            for name in self.world.cameras:
+                pts.extend(self.rec.pose(name)[:, :3, 3])
+            pts = np.array(pts)
+            self._top_bounds = (pts.min(axis=0), pts.max(axis=0))
+        tv = r.top_view(w, h, bounds=self._top_bounds)
+        img = Image.fromarray(tv.image)
+        d = ImageDraw.Draw(img)
+        live = self.rec.meta_at(i)["live_camera"]
+        for name, cam in self.world.cameras.items():
+            traj = self.rec.pose(name)[: i + 1, :3, 3]
+            px = tv.world_to_pixel(traj[:: max(1, len(traj) // 400)])
+            col = LIVE if name == live else OTHER
+            if len(px) > 1:
+                d.line([tuple(p) for p in px], fill=col, width=2)
+            self._frustum(d, tv, cam, col)
+            p = tv.world_to_pixel(cam.pose[:3, 3])[0]
+            d.text((p[0] + 6, p[1] - 6), name, fill=col)
+        for name in self.bodies:
+            q = self.rec.joints(name)[: i + 1]
+            xy = np.column_stack([q[:, 0], -q[:, 2]])  # root_x, -root_z (H2W)
+            px = tv.world_to_pixel(xy[:: max(1, len(xy) // 400)])
+            if len(px) > 1:
+                d.line([tuple(p) for p in px], fill=ACTOR, width=2)
+            p = tv.world_to_pixel(xy[-1])[0]
+            d.ellipse([p[0] - 5, p[1] - 5, p[0] + 5, p[1] + 5], fill=ACTOR)
+            d.text((p[0] + 6, p[1] + 2), name, fill=ACTOR)
+        d.text((6, h - 14), f"top  t={self.rec.times[i]:.2f}s  live: {live}",
+               fill=(255, 255, 255))
+        return np.asarray(img)
+
+    @staticmethod
+    def _frustum(d, tv, cam: Camera, col, depth: float = 2.5) -> None:
+        """The camera's view volume cut by the horizontal plane of its centre."""
+        hf = math.atan(math.tan(math.radians(cam.fov) / 2) * cam.width / cam.height)
+        c = cam.pose[:3, 3]
+        z = cam.pose[:3, 2].copy()
+        z[2] = 0.0
+        if np.linalg.norm(z) < 1e-6:
+            return
+        z /= np.linalg.norm(z)
+        side = np.array([-z[1], z[0], 0.0])
+        a = c + depth * (z + math.tan(hf) * side)
+        b = c + depth * (z - math.tan(hf) * side)
+        px = tv.world_to_pixel(np.array([c, a, b]))
+        d.polygon([tuple(p) for p in px], outline=col)
+
+    # -- whole films -----------------------------------------------------------------
+    def frame_indices(self, fps: float, end: float | None = None) -> list[int]:
+        span = self.duration if end is None else min(end, self.duration)
+        n = max(1, int(math.floor(span * fps + 1e-9)))
+        return [self.index_at(k / fps) for k in range(n)]
+
+    def render(self, view: str, out: str | Path, size: tuple[int, int], fps: float,
+               overlay: bool = False, progress: bool = False, end: float | None = None) -> int:
+        """Write the view (up to ``end`` seconds) to ``out`` (.mp4, .gif or a folder
+        of PNG frames); returns the number of frames."""
+        from director.video import FrameWriter, VideoError
+
+        self.check_view(view)
+        idx = self.frame_indices(fps, end)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(idx), desc=f"render {view}", unit="frame", leave=False)
+        try:
+            with FrameWriter(out, fps) as fw:
+                for i in idx:
+                    fw.append(self.frame(view, i, size, overlay))
+                    if bar is not None:
+                        bar.update(1)
+        except VideoError as exc:
+            raise ReplayError(str(exc)) from None
+        finally:
+            if bar is not None:
+                bar.close()
+        return len(idx)
+
+    def key_frames(self, n: int = 12) -> list[int]:
+        """Tick indices of key frames: every cut of the director's cut, then evenly
+        spread ticks, n in all (in time order)."""
+        lives = self.rec.live_cameras()
+        cuts = [i for i in range(1, len(lives)) if lives[i] != lives[i - 1]]
+        even = [int(round(x)) for x in np.linspace(0, len(lives) - 1, n)]
+        keys = sorted(set([min(c + 12, len(lives) - 1) for c in cuts] + even))
+        while len(keys) > n:  # drop the even frame closest to its neighbours
+            gaps = [keys[j + 1] - keys[j - 1] for j in range(1, len(keys) - 1)]
+            keys.pop(1 + int(np.argmin(gaps)))
+        return keys
+
+    def contact_sheet(self, out: str | Path, view: str = "cut", n: int = 12,
+                      thumb: tuple[int, int] = (320, 180), columns: int = 4) -> Path:
+        """One PNG of ``n`` key frames of a view, labelled with time and camera."""
+        from PIL import Image, ImageDraw
+
+        self.check_view(view)
+        keys = self.key_frames(n)
+        rows = math.ceil(len(keys) / columns)
+        tw, th = thumb
+        sheet = Image.new("RGB", (columns * tw, rows * (th + 16)), (20, 20, 20))
+        d = ImageDraw.Draw(sheet)
+        for j, i in enumerate(keys):
+            img = Image.fromarray(self.frame(view, i, thumb))
+            x, y = (j % columns) * tw, (j // columns) * (th + 16)
+            sheet.paste(img, (x, y))
+            cam = self.camera_at(view, i) or view
+            d.text((x + 4, y + th + 2), f"t={self.rec.times[i]:.2f}s  {cam}",
+                   fill=(230, 230, 230))
+        out = Path(out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        sheet.save(out)
+        return out
+
+
+def render_cut(folder: str | Path, size: tuple[int, int] | None = None,
+               fps: float | None = None, progress: bool = False) -> Path:
+    """Render the director's cut of a run folder to ``DIR/film.mp4``."""
+    rp = Replay(folder)
+    size = size or (rp.story.render.width, rp.story.render.height)
+    fps = fps or rp.story.render.fps
+    out = Path(folder) / "film.mp4"
+    rp.render("cut", out, size, fps, progress=progress)
+    rp.world.close()
+    return out
+
+
+__all__ = ["Replay", "ReplayError", "render_cut", "parse_size", "EngineError"]

@@ -1,0 +1,97 @@
+"""``director run`` / ``director replay`` as a user types them: films on disk, clean
+errors with exit status 2, live events that replay exactly."""
+
+from __future__ import annotations
+
+import io
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from director.cli import main
+from director.recording import Recording
+from director.video import read_video
+
+ROOT = Path(__file__).resolve().parents[1]
+MUSEUM = ROOT / "stories" / "museum" / "story.yaml"
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "museum"
+    assert main(["run", str(MUSEUM), "--out", str(out), "--duration", "1.2",
+                 "--size", "160x90", "--fps", "10"]) == 0
+    return out
+
+
+def test_run_writes_the_run_folder_and_the_directors_cut(run_dir):
+    for name in ("recording", "story.yaml", "trace.jsonl", "events.json", "film.mp4"):
+        assert (run_dir / name).exists(), name
+    frames = read_video(run_dir / "film.mp4")
+    assert len(frames) == 12 and frames[0].shape == (90, 160, 3)
+    # the painting camera's view: the warm floor / white wall room, not a black frame
+    assert frames[-1].mean() > 60
+
+
+def test_replay_views_contact_sheet_and_plots(run_dir, tmp_path, capsys):
+    assert main(["replay", str(run_dir), "--view", "top", "--out", str(tmp_path / "t.gif"),
+                 "--size", "96x96", "--fps", "5"]) == 0
+    assert len(read_video(tmp_path / "t.gif")) == 6
+    assert main(["replay", str(run_dir), "--view", "camera:cam_follow", "--overlay",
+                 "--out", str(tmp_path / "f"), "--size", "160x90", "--fps", "5"]) == 0
+    frames = read_video(tmp_path / "f")
+    assert len(frames) == 6
+    # overlay: green feature discs drawn on the pursued visitor
+    g = frames[-1]
+    assert ((g[..., 1] > 200) & (g[..., 0] < 80) & (g[..., 2] < 110)).sum() > 3
+    assert main(["replay", str(run_dir), "--contact-sheet", "--plots"]) == 0
+    assert (run_dir / "contact_sheet.png").stat().st_size > 5000
+    assert len(list((run_dir / "plots").glob("*.png"))) == 4
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["replay", "/nonexistent/run"], "not a run folder"),
+    (["replay", "RUN", "--view", "camera:nope"], "no camera 'nope'"),
+    (["replay", "RUN", "--view", "side"], "unknown view 'side'"),
+    (["replay", "RUN", "--view", "eyes:ghost"], "no actor 'ghost'"),
+    (["replay", "RUN", "--size", "big"], "--size must be WIDTHxHEIGHT"),
+    (["replay", "RUN", "--out", "RUN/film.avi"], ".mp4, .gif, or a folder"),
+    (["run", "/nonexistent/story.yaml"], "cannot read the story"),
+    (["run", "STORY", "--duration", "999"], "--duration must be in"),
+    (["run", "STORY", "--fps", "0"], "--fps must be in"),
+])
+def test_user_mistakes_are_clean_messages_and_exit_2(run_dir, argv, needle, capsys):
+    argv = [a.replace("RUN", str(run_dir)).replace("STORY", str(MUSEUM)) for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
+
+
+def test_a_bad_story_reports_its_line(tmp_path, capsys):
+    bad = tmp_path / "museum"
+    shutil.copytree(MUSEUM.parent, bad)
+    text = (bad / "story.yaml").read_text().replace("fov: 55}", "fov: 55, zoom: 2}")
+    (bad / "story.yaml").write_text(text)
+    assert main(["run", str(bad / "story.yaml"), "--no-render"]) == 2
+    err = capsys.readouterr().err
+    line = next(i + 1 for i, s in enumerate(text.splitlines()) if "zoom" in s)
+    assert f"story.yaml:{line}:" in err and "zoom" in err and "Traceback" not in err
+
+
+def test_live_events_typed_on_stdin_are_recorded_and_replay_exactly(tmp_path, monkeypatch):
+    monkeypatch.setattr("sys.stdin", io.StringIO("nonsense\nvisitor_in_zone\n"))
+    live = tmp_path / "live"
+    assert main(["run", str(MUSEUM), "--out", str(live), "--duration", "1.0", "--live",
+                 "--no-render"]) == 0
+    ev = (live / "events.json").read_text()
+    assert "visitor_in_zone" in ev and "nonsense" not in ev  # unknown names refused
+    rec = Recording.open(live / "recording")
+    assert "cam_follow" in rec.live_cameras()
+    again = tmp_path / "again"
+    assert main(["run", str(MUSEUM), "--out", str(again), "--duration", "1.0", "--events",
+                 str(live / "events.json"), "--no-render"]) == 0
+    rec2 = Recording.open(again / "recording")
+    assert rec._meta_text == rec2._meta_text
+    assert np.array_equal(rec._a["poses"], rec2._a["poses"])

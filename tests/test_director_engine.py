@@ -1,0 +1,135 @@
+"""The engine loop: fixed dt, deterministic bit for bit, run folders, user events."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from director.engine import Engine, EngineError, read_user_events
+from director.recording import Recording
+from director.story import load_story
+
+ROOT = Path(__file__).resolve().parents[1]
+MUSEUM = ROOT / "stories" / "museum" / "story.yaml"
+
+
+def _same(a: Path, b: Path) -> None:
+    ra, rb = Recording.open(a / "recording"), Recording.open(b / "recording")
+    assert len(ra) == len(rb) > 0 and ra.layout == rb.layout
+    for k in ra._a:
+        assert ra._a[k].dtype == rb._a[k].dtype
+        assert ra._a[k].tobytes() == rb._a[k].tobytes(), k  # bit for bit
+    assert ra._meta_text == rb._meta_text
+    assert (a / "trace.jsonl").read_bytes() == (b / "trace.jsonl").read_bytes()
+
+
+def test_same_story_and_seed_give_the_same_recording_bit_for_bit(tmp_path):
+    story = load_story(MUSEUM)
+    for name in ("a", "b"):
+        Engine(story, duration=3.0, bodies=False).run(tmp_path / name)
+    _same(tmp_path / "a", tmp_path / "b")
+    rec = Recording.open(tmp_path / "a" / "recording")
+    assert rec.complete and len(rec) == 75
+    assert np.allclose(np.diff(rec.times), 0.04, atol=1e-12)  # fixed dt
+
+
+def test_another_seed_changes_the_blinks_only_where_randomness_acts(tmp_path):
+    story = load_story(MUSEUM)
+    Engine(story, duration=15.0, bodies=False).run(tmp_path / "a")
+    story.seed = 12
+    Engine(story, duration=15.0, bodies=False).run(tmp_path / "b")
+    ra, rb = Recording.open(tmp_path / "a" / "recording"), Recording.open(
+        tmp_path / "b" / "recording")
+    la, lb = ra.eyelids("visitor")[:, 0], rb.eyelids("visitor")[:, 0]
+    assert la.min() < 0.3 and lb.min() < 0.3  # both blinked ...
+    assert not np.array_equal(la, lb)  # ... at other times
+    assert np.array_equal(ra.pose("cam_room"), rb.pose("cam_room"))  # servo: no dice
+
+
+def test_the_recording_holds_every_channel_of_a_tick(tmp_path):
+    Engine(load_story(MUSEUM), duration=2.0, bodies=False).run(tmp_path)
+    rec = Recording.open(tmp_path / "recording")
+    names = set(rec.pose_names)
+    assert {"cam_room", "cam_follow", "lilies", "floor", "ceiling", "lamp_north"} <= names
+    assert not any("/" in n for n in names)  # body parts are derived from the joints
+    assert rec.joints("visitor").shape == (50, 42)
+    lids = rec.eyelids("visitor")
+    assert lids.shape == (50, 3) and np.all((lids[:, 0] >= 0) & (lids[:, 0] <= 1))
+    assert rec.signal("cam_room.twist").shape == (50, 6)
+    m = rec.meta_at(30)
+    assert m["live_camera"] == "cam_room"
+    assert m["resources"] == {"viewpoint": "ObservePaintings#1"}
+    assert m["machines"] == {"ObservePaintings#1": "Observe", "Visit#2": "Walk",
+                             "FollowVisitor#3": "Track"}
+    shot = next(t for t in m["tasks"].values() if t["primitive"] == "look_at_painting")
+    assert shot["status"] == "running" and shot["args"] == ["lilies", 2.6]
+    assert len(shot["features"]) == len(shot["desired"]) == 4
+    # the servo moved the camera: the recorded twist integrates to the recorded poses
+    p = rec.pose("cam_room")[:, :3, 3]
+    assert np.linalg.norm(p[-1] - p[0]) > 0.5
+    assert json.loads((tmp_path / "events.json").read_text()) == []
+    assert (tmp_path / "story.yaml").read_text() == MUSEUM.read_text()
+    trace = [json.loads(line) for line in (tmp_path / "trace.jsonl").read_text().splitlines()]
+    assert any(r.get("resource") == "viewpoint" for r in trace)
+
+
+def test_user_events_are_delivered_recorded_and_replay_exactly(tmp_path):
+    story = load_story(MUSEUM)
+    eng = Engine(story, duration=3.0, bodies=False)
+    calls = iter([[]] * 25 + [["visitor_in_zone"]])  # typed during tick 25 (t = 1.0 s)
+    eng.event_source = lambda: next(calls, [])
+    eng.run(tmp_path / "live")
+    events = read_user_events(tmp_path / "live" / "events.json")
+    assert events == [(1.0, "visitor_in_zone")]
+    rec = Recording.open(tmp_path / "live" / "recording")
+    i = rec.index_at(1.0)
+    assert [e["name"] for e in rec.meta_at(i)["events"]] == ["visitor_in_zone"]
+    assert rec.live_cameras()[i + 2] == "cam_follow"  # the follow camera took over
+    Engine(story, duration=3.0, bodies=False, user_events=events).run(tmp_path / "again")
+    _same(tmp_path / "live", tmp_path / "again")
+
+
+def test_a_run_folder_is_reused_but_never_something_else(tmp_path):
+    story = load_story(MUSEUM)
+    Engine(story, duration=0.4, bodies=False).run(tmp_path)
+    Engine(story, duration=0.8, bodies=False).run(tmp_path)  # a second run replaces it
+    assert len(Recording.open(tmp_path / "recording")) == 20
+    other = tmp_path / "x"
+    (other / "recording").mkdir(parents=True)
+    (other / "recording" / "notes.txt").write_text("mine")
+    with pytest.raises(EngineError, match="not a recording"):
+        Engine(story, duration=0.4, bodies=False).run(other)
+    with pytest.raises(EngineError, match="not an events file"):
+        bad = tmp_path / "ev.json"
+        bad.write_text("{nope")
+        read_user_events(bad)
+
+
+def test_actor_frames_feet_on_the_floor_facing_its_heading(tmp_path):
+    """H2W (director.agents): a story's actor at (x, y) with heading h stands there,
+    soles on z = 0, eyes looking along (cos h, sin h), eyes 1.5-1.8 m high."""
+    import math
+
+    from director.agents import HumanoidAgent
+    from director.engine import ActorBody, EngineWorld
+    from servo.humanoid.model import load_humanoid
+
+    h = load_humanoid()
+    for x, y, hd in ((0.0, 0.0, 0.0), (2.0, -1.0, 90.0), (-3.0, 4.0, 225.0)):
+        a = HumanoidAgent("a", h, (x, y), hd, np.random.default_rng(0))
+        assert np.allclose(a.feet, [x, y, 0.0])
+        e = a.eyes_pose()
+        assert 1.5 < e[2, 3] < 1.8
+        fwd = e[:3, 2]
+        assert np.allclose(fwd, [math.cos(math.radians(hd)), math.sin(math.radians(hd)), 0],
+                           atol=1e-6)
+        w = EngineWorld()
+        body = ActorBody(w, "a", h, a.ground)
+        body.pose(a.q)
+        lows = [np.min((o.pose[:3, :3] @ o.shape.mesh.vertices.T).T[:, 2] + o.pose[2, 3])
+                for o in body.parts]
+        assert abs(min(lows)) < 0.02  # the soles touch the floor
+        assert w.boxes() == []  # body parts are not obstacles of the geometry queries

@@ -1,0 +1,79 @@
+"""What every experiment of this folder shares: its command line, its output, its figures.
+
+An experiment stays a script run alone (``python tools/experiments/x.py``) and a module
+the tests load by file path; it puts this folder on ``sys.path`` and imports from here
+(importing this module puts the repository root on ``sys.path``, for ``servo``):
+
+* :func:`parser` — ``--out DIR`` (default ``runs/experiments/<name>``) and ``--json``;
+* :func:`report` — the figure line(s), then with ``--json`` the metrics as the last line;
+* :func:`public` — a result without its private ``_…`` entries (the histories to plot);
+* :func:`pyplot` and :func:`save_figure` — matplotlib on the Agg backend, and the end of
+  every figure (tight layout, saved, closed);
+* :func:`sibling` — another experiment of this folder, loaded by file path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+
+def parser(doc: str, file: str) -> argparse.ArgumentParser:
+    """The experiment's parser: described by the first line of ``doc``, ``--out`` defaulting
+    to ``runs/experiments/<stem of file>``, ``--json``; add the experiment's own options."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("runs/experiments") / Path(file).stem)
+    ap.add_argument("--json", action="store_true", help="print the metrics as JSON (last line)")
+    return ap
+
+
+def report(metrics: dict, as_json: bool, figures=None) -> None:
+    """Print ``figure: PATH`` (one path) or ``figures: A, B`` (a list), then, with
+    ``as_json``, the metrics as one JSON object: always the last line printed."""
+    if isinstance(figures, list | tuple):
+        print("figures: " + ", ".join(str(p) for p in figures))
+    elif figures is not None:
+        print(f"figure: {figures}")
+    if as_json:
+        print(json.dumps(metrics))
+
+
+def public(res: dict) -> dict:
+    """``res`` without the entries whose key starts with ``_`` (kept for the figures)."""
+    return {k: v for k, v in res.items() if not k.startswith("_")}
+
+
+def pyplot():
+    """``matplotlib.pyplot`` on the Agg backend (no display; imported when plotting)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, path: Path, dpi: int = 100, tight: bool = True) -> Path:
+    """Lay ``fig`` out tightly (unless ``tight`` is false), save it to ``path``, close it."""
+    if tight:
+        fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    pyplot().close(fig)
+    return path
+
+
+def sibling(name: str):
+    """The experiment ``<name>.py`` of this folder, loaded (and registered) as ``_exp_<name>``."""
+    spec = importlib.util.spec_from_file_location(f"_exp_{name}", HERE / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
