@@ -3,12 +3,15 @@ VENV := .venv
 PY := $(VENV)/bin/python
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: demo test lint
+.PHONY: demo hpts-demo test lint
 
 $(VENV)/.installed: pyproject.toml constraints.txt tools/setup.sh
 	./tools/setup.sh
 
 demo: $(VENV)/.installed
+	$(VENV)/bin/director run stories/museum/story.yaml --out runs/museum
+
+hpts-demo: $(VENV)/.installed
 	$(VENV)/bin/hpts run stories/behaviours/director.hpts --machine Director --duration 30 \
 		--event dialogue_start@5 --event dialogue_end@15 --trace runs/director/trace.jsonl
 
