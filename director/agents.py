@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from director.world import Camera, Quad, World, inverse_pose, look_at
-from servo.features import Point, Points, object_twist_in_camera
+from servo.features import Line, Point, Points, Stack, object_twist_in_camera
 from servo.humanoid.eyelids import Eyelids
 from servo.humanoid.gaze import GazeServo, look_at_point
 from servo.humanoid.locomotion import Locomotion
@@ -186,9 +186,10 @@ class FeatureServo(CameraTask):
     def __init__(self, make, aim_fn=None, gain=1.2, secondary=(), interaction="current",
                  precision=0.01, v_max=1.2, w_max=0.9, converge_done=True, timeout=20.0,
                  level_roll=True, duration: float | None = None, margin=None,
-                 hold: float = 0.0):
+                 hold: float = 0.0, dsdt_fn=None):
         super().__init__()
         self.make = make
+        self.dsdt_fn = dsdt_fn  # (cMw, t) -> the features' motion due to the targets'
         self.aim_fn = aim_fn
         self.gain, self.secondary, self.interaction = gain, list(secondary), interaction
         self.precision, self.v_max, self.w_max = precision, v_max, w_max
@@ -242,7 +243,8 @@ class FeatureServo(CameraTask):
         v = None
         if v_obj is not None:
             v = object_twist_in_camera(cMw, v_obj)
-        res = self.servo.compute(cMw, t, cMw=cMw, v_obj=v)
+        dsdt = self.dsdt_fn(cMw, t) if self.dsdt_fn is not None else None
+        res = self.servo.compute(cMw, t, cMw=cMw, v_obj=v, dsdt=dsdt)
         self.report.error = res.error_norm
         self.report.features = _pixels(cam, res.value)
         self.report.desired = _pixels(cam, self.servo.task.s_star)
@@ -339,6 +341,7 @@ class CameraAgent:
         self.task: CameraTask | None = None
         self.handle = None
         self.twist = np.zeros(6)
+        self.velocity = np.zeros(3)  # world velocity of the camera's origin (m/s)
         self.suspended = False
 
     def assign(self, task: CameraTask, handle, t: float) -> None:
@@ -355,11 +358,16 @@ class CameraAgent:
     def step(self, t: float, dt: float) -> None:
         if self.task is None or (self.handle is not None and self.handle.suspended):
             self.twist = np.zeros(6)
+            self.velocity = np.zeros(3)
             return
         pose = self.task.step(self.camera, self.world, t, dt)
         if not np.all(np.isfinite(pose)):  # never NaN: a degenerate step is a status
             self.task.fail("non-finite camera pose")
             pose = self.camera.pose
+        # the origin's real motion over the step, whatever the task (servo twists,
+        # placements and rails set the pose directly): a camera used as a target
+        # moves at this velocity (tracking compensation, thesis eq 2.10-2.11)
+        self.velocity = (pose[:3, 3] - self.camera.pose[:3, 3]) / dt
         self.camera.pose = pose
         self.twist = self.task.twist
 
@@ -398,6 +406,7 @@ class HumanoidAgent:
         self.walk_goal = None  # callable t -> world point
         self.walk_stop = 0.25
         self.walk_follow = False
+        self.walk_goal_vel = None  # callable t -> world velocity of a followed target
         self.walk_handle = None
         self.walk_report = Report()
         self.walk_speed = float(self.params.get("speed", walk_speed))
@@ -468,10 +477,14 @@ class HumanoidAgent:
             self.gaze_handle = None
             self.gaze_target = None
 
-    def set_walk(self, goal_fn, stop: float, follow: bool, handle) -> None:
+    def set_walk(self, goal_fn, stop: float, follow: bool, handle, goal_vel=None) -> None:
+        """Walk to ``goal_fn(t)`` and stop ``stop`` m from it (``follow``: never done;
+        ``goal_vel``, the followed target's velocity, is fed forward so the follower
+        keeps pace at about ``stop`` m instead of lagging behind)."""
         if self.walk_handle is not None and self.walk_handle is not handle:
             self.walk_handle.cancel()
         self.walk_goal, self.walk_stop, self.walk_follow = goal_fn, stop, follow
+        self.walk_goal_vel = goal_vel if follow else None
         self.walk_handle = handle
         self.walk_report = Report()
 
@@ -500,7 +513,11 @@ class HumanoidAgent:
                 u = d / dist
                 fwd = np.array([math.cos(self.heading()), math.sin(self.heading())])
                 align = max(0.0, float(u @ fwd))
-                speed = min(self.walk_speed, 0.8 * (dist - self.walk_stop) + 0.15) * align ** 2
+                ff, cap = 0.0, self.walk_speed
+                if self.walk_goal_vel is not None:  # keep pace with a moving target
+                    ff = max(0.0, float(np.asarray(self.walk_goal_vel(t))[:2] @ u))
+                    cap = max(self.walk_speed, min(1.3 * self.walk_speed, ff + 0.2))
+                speed = min(cap, 0.8 * (dist - self.walk_stop) + 0.15 + ff) * align ** 2
                 v_w = np.array([u[0], u[1], 0.0]) * speed
                 self._turn(np.array([u[0], u[1]]), dt)
             elif self.walk_report.status == RUNNING and not self.walk_follow:
@@ -607,6 +624,110 @@ def travelling(target_fn, velocity_fn, duration: float, cam: Camera) -> FeatureS
                         timeout=None, v_max=2.0, w_max=1.2, level_roll=True)
 
 
+def over_shoulder_pose(axis_a, head_b, width: int, focal_px: float, side: float = 1.0,
+                       shoulder: float = 0.45) -> np.ndarray | None:
+    """The external reverse-angle pose of a dialogue (thesis §5.2.2.2, Fig 5.9;
+    Arijon's one-third / two-thirds split): the camera stands behind actor A, beside
+    A's shoulder, at the height of B's head with a level, horizontal optical axis, so
+    that B's head (the speaker) and A's body axis (a vertical line through
+    ``axis_a``) are on the two thirds verticals of the image and A's axis is vertical.
+
+    Horizontal plane: the camera is ``c = a + s u + shoulder side`` (u from B to A,
+    ``side = ±(up x u)``); seen from c, A and B subtend the angle
+    ``theta(s) = atan(shoulder / s) - atan(shoulder / (s + D))`` (D = |AB|), which
+    decreases from ``pi/2 - atan(shoulder/D)`` at s = 0 to 0; the thirds ask for
+    ``alpha = 2 atan(width / (6 focal_px))``, so s is found by bisection, and the
+    optical axis bisects the directions to A and B (each at alpha / 2 from it, at
+    ``x = ±width / (6 f)`` in normalised image coordinates).  None when the actors are
+    at the same place or the field of view is too wide for such a shot."""
+    a = np.asarray(axis_a, dtype=float)[:2]
+    hb = np.asarray(head_b, dtype=float)
+    b = hb[:2]
+    D = float(np.linalg.norm(a - b))
+    if D < 0.2:
+        return None
+    u = (a - b) / D
+    n = side * np.array([-u[1], u[0]])  # up x u, on the chosen side
+    alpha = 2.0 * math.atan(width / (6.0 * focal_px))
+
+    def theta(s):
+        return math.atan2(shoulder, s) - math.atan2(shoulder, s + D)
+
+    if alpha >= theta(0.0) - 1e-9:
+        return None
+    lo, hi = 0.0, 1.0
+    while theta(hi) > alpha:
+        hi *= 2.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if theta(mid) > alpha else (lo, mid)
+    c = a + 0.5 * (lo + hi) * u + shoulder * n
+    ea, eb = (a - c) / np.linalg.norm(a - c), (b - c) / np.linalg.norm(b - c)
+    d = ea + eb
+    d = d / np.linalg.norm(d)
+    eye = np.array([c[0], c[1], hb[2]])
+    pose, _ = look_at(eye, eye + np.array([d[0], d[1], 0.0]))
+    return pose
+
+
+class OverShoulder(FeatureServo):
+    """The dialogue shot of thesis Fig 5.9 (§5.2.2.2): placed at
+    :func:`over_shoulder_pose` (the coarse look-at / look-from placement of the
+    thesis, here exact), then a servo on a point at the speaker's head and a line
+    along the other actor's body axis (the line forbids the roll); s* is their image
+    from that pose (the thirds).  Done at convergence; it keeps servoing (the actors
+    may move) whether the camera is live or not.  ``axis_fn(t)`` is a point of the
+    other actor's body axis, ``head_fn(t)`` the speaker's head."""
+
+    kind = "over_shoulder"
+
+    def __init__(self, axis_fn, head_fn, side: float = 1.0, axis_vel=None, head_vel=None):
+        super().__init__(self._make, gain=2.0, precision=0.01, converge_done=True,
+                         timeout=None, v_max=1.5, w_max=1.2, level_roll=True,
+                         dsdt_fn=self._dsdt if axis_vel is not None else None)
+        self.axis_fn, self.head_fn, self.side = axis_fn, head_fn, side
+        self.axis_vel, self.head_vel = axis_vel, head_vel
+        self.placement: np.ndarray | None = None
+        self.s_star: np.ndarray | None = None
+
+    def features(self, t: float) -> Stack:
+        return Stack([Point(self.head_fn(t)), Line(self.axis_fn(t), UP)])
+
+    def _dsdt(self, cMw, t):
+        """Tracking (thesis eq 2.10-2.11, alpha = 1): each feature moves with its own
+        actor -- the head point with the speaker, the axis line with the other."""
+        ph = object_twist_in_camera(cMw, self.head_vel(t))
+        pa = object_twist_in_camera(cMw, self.axis_vel(t))
+        return np.concatenate([Point(self.head_fn(t)).dsdt_object(cMw, ph),
+                               Line(self.axis_fn(t), UP).dsdt_object(cMw, pa)])
+
+    def _make(self, world, t):
+        if self.s_star is None:
+            self.s_star = self.features(t).value(inverse_pose(self.placement))
+        return self.features(t), self.s_star, None
+
+    def begin(self, cam, world, t):
+        super().begin(cam, world, t)
+        self.placement = over_shoulder_pose(self.axis_fn(t), self.head_fn(t), cam.width,
+                                            cam.focal_px, self.side)
+        self.s_star = None
+        if self.placement is None:
+            self.placement = cam.pose.copy()
+            self.fail("no over-the-shoulder shot: the actors are at the same place or the "
+                      "field of view is too wide")
+        self._placed = False
+
+    def step(self, cam, world, t, dt):
+        if not self._placed and self.report.status != IMPOSSIBLE:
+            self._placed = True
+            cam.pose = self.placement.copy()  # the placement, then the servo from there
+        return super().step(cam, world, t, dt)
+
+
 def is_painting(world: World, name: str) -> bool:
+    """A painting: a textured quad declared ``type: painting`` (a plane -- the floor --
+    or a text panel is a quad too, but not a painting)."""
     o = world.objects.get(name)
-    return o is not None and isinstance(o.shape, Quad)
+    if o is None or not isinstance(o.shape, Quad) or o.kind in ("plane", "text", "actor"):
+        return False
+    return o.kind == "painting" or o.shape.image is not None

@@ -18,7 +18,8 @@ camera
 ``look_at(camera, target[, eye])``        placement looking at target (Annex A), done at once
 ``look_from(agent, target, distance)``    camera: placed at distance (level, 1.6 m high);
                                           actor: walks to distance and looks at target
-``over_shoulder(camera, a, b)``           placed behind a's shoulder looking at b's head
+``over_shoulder(camera, a, b)``           behind a's shoulder: b's head and a's body axis
+                                          on the thirds (Fig 5.9), done when settled
 ``look_at_painting(agent, p, d[, hold])`` camera: 4-corner servo (Fig 4.4), done ``hold`` s
                                           after convergence; actor: gaze on its centre
 ``frame(camera, target, distance)``       point servo + distance task, done at convergence
@@ -37,6 +38,10 @@ actor
 ``eyelids(actor, level)``                 guide the lids (0..1 or a preset), done at once
 ``saliency_map(actor, fov)``              the objects the actor sees, most salient first
 ``look_at_fixation(actor, job, k)``       gaze on the k-th fixation of a saliency job
+object
+``move_object(obj, to, duration)``        a Kochanek path from where the object is now
+                                          to a point or through a list of waypoints,
+                                          exact velocities; done on arrival
 ========================================  ==================================================
 
 Events: story timeline events are posted at their time; zones (objects whose
@@ -52,8 +57,9 @@ import math
 import numpy as np
 
 from director import agents as A
+from director import world as W
 from director.world import World
-from hpts.host import RUNNING, Host, TaskHandle
+from hpts.host import RUNNING, STOPPED, Host, TaskHandle
 
 
 class BridgeError(ValueError):
@@ -82,6 +88,89 @@ class SaliencyJob(TaskHandle):
         return super().hpts_field(name)
 
 
+class _Hold:
+    """An object at rest from ``start`` on (a stopped ``move_object``)."""
+
+    def __init__(self, start: float, point):
+        self.start = float(start)
+        self.point = np.asarray(point, dtype=float).copy()
+
+    def position(self, t):
+        return self.point.copy()
+
+    def velocity(self, t):
+        return np.zeros(3)
+
+
+class _Travel:
+    """A timed Kochanek--Bartels travel (thesis Annex C): ``servo.spline.SplineTravel``
+    through ``keys`` from ``start`` for ``duration`` s, at constant speed along the
+    curve with ease-in / ease-out (it starts and ends at rest, its velocity is
+    continuous and is the exact time derivative of its position); before the start
+    it rests at the first key, after the end at the last."""
+
+    def __init__(self, keys, start: float, duration: float):
+        from servo.spline import EaseInOut, SplineTravel, TCBSpline
+
+        self.keys = np.asarray(keys, dtype=float)
+        self.start, self.end = float(start), float(start) + float(duration)
+        self.travel = SplineTravel(TCBSpline(self.keys), duration, EaseInOut(),
+                                   start_time=start)
+
+    def position(self, t):
+        if t >= self.end:
+            return self.keys[-1].copy()
+        return np.asarray(self.travel.position(t), dtype=float)
+
+    def velocity(self, t):
+        if t <= self.start or t >= self.end:
+            return np.zeros(3)
+        return np.asarray(self.travel.velocity(t), dtype=float)
+
+
+class ObjectMotion:
+    """A behaviour-driven motion of a scene object (``move_object``): a
+    :class:`_Travel` (Kochanek--Bartels, thesis Annex C) from the object's position
+    at the call through the waypoints, appended to the object's
+    :class:`director.world.MotionSequence` so that the world's exact velocities
+    (``World.twist``, used by pursuit's tracking compensation, eq 2.10-2.11) hold.
+    Done when the path's last key is reached; a newer move of the same object
+    replaces it (this handle reads ``stopped``); ``stop h`` holds the object where it
+    is."""
+
+    def __init__(self, world: World, name: str, path):
+        self.world, self.name, self.path = world, name, path
+        self.end = path.end
+        self.report = A.Report()
+        o = world.objects[name]
+        old = o.path
+        if old is None:
+            seq = W.MotionSequence([], o.pose[:3, 3].copy())
+        elif isinstance(old, W.MotionSequence):
+            seq = W.MotionSequence(list(old.paths), old.rest)
+        else:
+            seq = W.MotionSequence([old], o.pose[:3, 3].copy())
+        seq.paths.append(path)  # starts last: active from now on
+        o.path = seq
+
+    def current(self) -> bool:
+        o = self.world.objects[self.name]
+        return isinstance(o.path, W.MotionSequence) and bool(o.path.paths) and \
+            o.path.paths[-1] is self.path
+
+    def update(self, t: float, dt: float) -> None:
+        p = self.world.objects[self.name].pose[:3, 3]
+        self.report.error = float(np.linalg.norm(self.path.keys[-1] - p))
+        if t + dt >= self.end - 1e-9 and self.report.status == RUNNING:
+            self.report.status = A.DONE
+            self.report.error = 0.0
+
+    def stop(self, t: float) -> None:
+        if self.current():
+            o = self.world.objects[self.name]
+            o.path.paths.append(_Hold(t, o.path.position(t)))
+
+
 class Bridge(Host):
     """Host primitives of the engine (see the module docstring)."""
 
@@ -91,7 +180,7 @@ class Bridge(Host):
         self.world = world
         self.cameras = cameras
         self.actors = actors
-        self.time = 0.0
+        self.time, self.dt = 0.0, 0.0
         self.tasks: list[tuple[TaskHandle, object, str, str, str]] = []  # handle, report src
         self.shown: dict[str, str] = {}  # machine -> camera it shows
         self.drives: dict[str, str] = {}  # machine -> camera it last commanded
@@ -105,7 +194,8 @@ class Bridge(Host):
         for name in ("look_at", "look_from", "over_shoulder", "look_at_painting", "frame",
                      "pursuit", "pursuit_avoid", "pan", "travelling", "rails", "show",
                      "look_at_point", "look_at_object", "look_at_horizon", "walk_to",
-                     "follow", "eyelids", "saliency_map", "look_at_fixation"):
+                     "follow", "eyelids", "saliency_map", "look_at_fixation",
+                     "move_object"):
             self.register(name, getattr(self, "p_" + name))
 
     # -- names ------------------------------------------------------------------
@@ -147,13 +237,13 @@ class Bridge(Host):
                 def vel(t, name=ref):
                     return w.twist(name)[0]
 
-                if o.path is None:  # a still object: its centre once
-                    c = o.aabb().center.copy()
-                    return (lambda t: c), (lambda t: np.zeros(3))
+                # read at every call: a still object may be moved later (move_object)
                 return (lambda t: o.aabb().center.copy()), vel
             if ref in self.cameras:
-                c = self.cameras[ref].camera
-                return (lambda t: c.pose[:3, 3].copy()), (lambda t: np.zeros(3))
+                ag = self.cameras[ref]
+                c = ag.camera
+                # its agent's real velocity (the origin's motion over the last step)
+                return (lambda t: c.pose[:3, 3].copy()), (lambda t: ag.velocity.copy())
             raise BridgeError(f"unknown {what} {ref!r}{_mean(ref, self._names())}")
         p = self.point(ref, what)
         return (lambda t: p), (lambda t: np.zeros(3))
@@ -206,6 +296,8 @@ class Bridge(Host):
         for h, src, _prim, agent, _m in self.tasks:
             if h.status != RUNNING:
                 continue
+            if isinstance(src, ObjectMotion):
+                src.update(self.world.time, self.dt)
             rep = self._report(src, agent)
             h.error = float(rep.error)
             if rep.status == A.DONE:
@@ -217,13 +309,15 @@ class Bridge(Host):
         self.args = {k: v for k, v in self.args.items() if k in live}
 
     def _report(self, src, agent):
-        if isinstance(src, A.CameraTask):
+        if isinstance(src, (A.CameraTask, ObjectMotion)):
             return src.report
         a = self.actors[agent]
         return a.gaze_report if src == "gaze" else a.walk_report
 
     def _current(self, item) -> bool:
         h, src, _p, agent, _m = item
+        if isinstance(src, ObjectMotion):
+            return src.current()
         if isinstance(src, A.CameraTask):
             return self.cameras[agent].handle is h
         a = self.actors[agent]
@@ -268,7 +362,7 @@ class Bridge(Host):
         return out
 
     def begin_tick(self, time: float, dt: float) -> None:
-        self.time = time
+        self.time, self.dt = time, dt
 
     # -- camera primitives ---------------------------------------------------------
     def p_show(self, ctx, camera):
@@ -316,18 +410,14 @@ class Bridge(Host):
 
     def p_over_shoulder(self, ctx, camera, actor_a, actor_b):
         cam = self._camera(camera)
-        fa, _ = self.target(actor_a, "actor", head=True)
-        fb, _ = self.target(actor_b, "actor", head=True)
-
-        def eye(t):
-            a, b = fa(t), fb(t)
-            u = a - b
-            u[2] = 0.0
-            u = u / max(np.linalg.norm(u), 1e-6)
-            side = np.cross(UP_, u)
-            return a + 0.9 * u + 0.35 * side + np.array([0.0, 0.0, 0.1])
-
-        return self._camera_task(ctx, "over_shoulder", cam, A.Placement(eye, fb))
+        fa, va = self.target(actor_a, "actor")
+        fb, vb = self.target(actor_b, "actor", head=True)
+        # one side of the line of interest for a pair, whoever is in front: the two
+        # reverse angles of a dialogue never cross the line (the 180-degree rule)
+        side = 1.0 if str(actor_a) <= str(actor_b) else -1.0
+        return self._camera_task(ctx, "over_shoulder", cam,
+                                 A.OverShoulder(fa, fb, side, axis_vel=va, head_vel=vb),
+                                 args=(actor_a, actor_b))
 
     def p_look_at_painting(self, ctx, agent, painting, distance=2.0, hold=1.5):
         d = self.number(distance, "look_at_painting distance")
@@ -438,9 +528,9 @@ class Bridge(Host):
 
     def p_follow(self, ctx, actor, target, distance=1.5):
         a = self._actor(actor)
-        tf, _ = self.target(target)
+        tf, vf = self.target(target)
         h = self._handle(ctx, "follow", a, "walk")
-        a.set_walk(tf, self.number(distance, "follow distance"), True, h)
+        a.set_walk(tf, self.number(distance, "follow distance"), True, h, goal_vel=vf)
         return h
 
     def p_eyelids(self, ctx, actor, level):
@@ -480,6 +570,43 @@ class Bridge(Host):
             h.fail(1.0)
         return h
 
+    # -- object primitives ---------------------------------------------------------
+    def p_move_object(self, ctx, obj, to, duration=2.0):
+        """Move a scene object from where it is now to ``to`` (a point) or through a
+        list of waypoints in ``duration`` s: a Kochanek--Bartels path (Annex C) at
+        constant speed along the curve with ease-in / ease-out, so its velocity is
+        exact and continuous (the object starts and ends at rest)."""
+        if not isinstance(obj, str) or obj not in self.world.objects or \
+                self.world.objects[obj].kind == "actor":
+            pool = [n for n, o in self.world.objects.items() if o.kind != "actor"]
+            raise BridgeError(f"unknown object {obj!r}{_mean(obj, pool)}; move_object moves "
+                              f"the scene's objects (an actor walks: walk_to)")
+        d = self.number(duration, "move_object duration")
+        if isinstance(to, list) and to and all(isinstance(p, (list, tuple)) for p in to):
+            pts = [self.point(p, "move_object waypoint") for p in to]
+        else:
+            pts = [self.point(to, "move_object destination")]
+        o = self.world.objects[obj]
+        start = o.path.position(self.world.time) if o.path is not None else o.pose[:3, 3]
+        keys = [np.asarray(start, dtype=float)]
+        for q in pts:  # a waypoint where the object already is adds nothing
+            if np.linalg.norm(q - keys[-1]) > 1e-9:
+                keys.append(q)
+        h = TaskHandle("move_object", ctx.time)
+        if len(keys) < 2:  # already there
+            h.finish(0.0)
+            return h
+        # a newer move of this object replaces the older one (its handle: stopped)
+        for it in self.tasks:
+            if isinstance(it[1], ObjectMotion) and it[1].name == obj and \
+                    it[0].status == RUNNING:
+                it[0].status = STOPPED
+        motion = ObjectMotion(self.world, obj, _Travel(keys, ctx.time, d))
+        h.on_cancel = lambda _h: motion.stop(self.world.time)
+        self.tasks.append((h, motion, "move_object", obj, ctx.machine))
+        self.args[id(h)] = [obj]
+        return h
+
     def p_look_at_fixation(self, ctx, actor, job, k=0):
         if not isinstance(job, SaliencyJob):
             raise BridgeError("look_at_fixation needs the handle returned by saliency_map")
@@ -489,7 +616,5 @@ class Bridge(Host):
         p = job.points[i]
         return self._gaze(ctx, "look_at_fixation", actor, lambda t: p, 0.02)
 
-
-UP_ = np.array([0.0, 0.0, 1.0])
 
 __all__ = ["Bridge", "BridgeError", "SaliencyJob"]

@@ -111,6 +111,8 @@ def cmd_run(args) -> int:
             source, pace = _live(story)
         engine = Engine(story, duration=args.duration, user_events=events,
                         event_source=source)
+        if args.live:
+            engine.listeners.append(_live_printer)
         print(f"director: playing {story.file.name} ({engine.duration:g} s, "
               f"{engine.n_ticks} ticks) into {out}/", file=sys.stderr)
         res = engine.run(out, progress=not args.live, pace=pace)
@@ -127,7 +129,13 @@ def cmd_run(args) -> int:
 
 
 def _live(story):
-    """stdin reader thread + real-time pacing for ``--live``."""
+    """stdin reader thread + real-time pacing for ``--live``.
+
+    The real-time clock starts at the first tick (the first call of ``source``, made
+    by the engine before it steps tick 0), not when the story is loaded: loading the
+    humanoid and compiling the behaviours take no simulated time.  ``pace(t)``, called
+    after each tick with the simulated time reached, sleeps until the wall clock has
+    caught up, and prints the simulation time every simulated second."""
     known = {e.event for e in story.interactive}
     q: queue.Queue[str] = queue.Queue()
 
@@ -141,9 +149,11 @@ def _live(story):
     if known:
         print("director: live -- type an event and Enter: " + ", ".join(sorted(known)),
               file=sys.stderr)
-    t_start = time.perf_counter()
+    clock = {"start": None, "shown": -1}
 
     def source():
+        if clock["start"] is None:
+            clock["start"] = time.perf_counter()
         out = []
         while True:
             try:
@@ -157,11 +167,27 @@ def _live(story):
             out.append(name)
 
     def pace(sim_t: float):
-        lag = sim_t - (time.perf_counter() - t_start)
+        if clock["start"] is None:
+            clock["start"] = time.perf_counter()
+        lag = sim_t - (time.perf_counter() - clock["start"])
         if lag > 0:
             time.sleep(lag)
+        if int(sim_t + 1e-9) > clock["shown"]:
+            clock["shown"] = int(sim_t + 1e-9)
+            print(f"director: t = {sim_t:5.1f} s", file=sys.stderr, flush=True)
 
     return source, pace
+
+
+def _live_printer(rec: dict) -> None:
+    """Print the hpts trace's state changes and events as they happen (live runs)."""
+    t = rec.get("t", 0.0)
+    if "machine" in rec and "to" in rec:
+        why = f" ({rec['why']})" if rec.get("why") else ""
+        print(f"director: {t:5.1f} s  {rec.get('path', rec['machine'])}: {rec.get('from')} -> "
+              f"{rec['to']}{why}", file=sys.stderr, flush=True)
+    elif "event" in rec:
+        print(f"director: {t:5.1f} s  event {rec['event']}", file=sys.stderr, flush=True)
 
 
 def cmd_replay(args) -> int:

@@ -24,13 +24,19 @@ wall clock; the same story, seed and user events give the same recording bit for
 A run folder holds ``recording/`` (:mod:`director.recording`), ``story.yaml`` (a
 copy), ``trace.jsonl`` (the hpts trace, :mod:`hpts.trace`), ``events.json`` (the
 user events with their times: ``director run STORY --events events.json`` replays a
-live run exactly) and, once rendered, ``film.mp4``.
+live run exactly; rewritten atomically as each typed event arrives) and, once
+rendered, ``film.mp4``.  The trace is flushed whenever a recording chunk is written,
+so a killed run keeps its trace and its events up to its last chunk.
+
+Actor parameters (story ``actors[].params``) fill the parameters of the same name of
+the machines the actor drives, unless the behaviour's ``args`` give them.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -217,6 +223,7 @@ class Engine:
             self.user_events.append((float(t), str(name)))
         self.event_source = event_source
         self.launches = sorted(story.behaviours, key=lambda b: b.start)
+        self.actor_params = {a.name: dict(a.params) for a in story.actors}
         self.agent_of: dict[str, str] = {}
         self.live: str | None = None
         for r in story.resources:
@@ -226,6 +233,17 @@ class Engine:
             self.live = next(iter(self.cameras))
         self.tick = 0
         self._events_now: list[dict] = []
+        self._events_path: Path | None = None  # the run folder's events.json, while running
+
+    def _write_events(self) -> None:
+        """(Re)write ``events.json`` atomically with the user events so far: written at
+        the start of a run and as each typed event arrives, so a killed run keeps them."""
+        if self._events_path is None:
+            return
+        text = json.dumps([{"t": t, "event": n} for t, n in self.user_events], indent=1)
+        tmp = self._events_path.with_name("events.json.partial")
+        tmp.write_text(text + "\n", encoding="utf-8")
+        os.replace(tmp, self._events_path)
 
     # -- trace -------------------------------------------------------------------
     def _dispatch(self, rec: dict) -> None:
@@ -248,15 +266,32 @@ class Engine:
             params = [p.name for p in self.program.machines[b.machine].params]
             if b.agent is not None and params and params[0] not in args:
                 args[params[0]] = b.agent
+            # actor parameters (story ``actors[].params``) fill the machine's parameters
+            # of the same name that the behaviour's ``args`` do not give
+            for k, v in self.actor_params.get(b.agent, {}).items():
+                if k in params and k not in args:
+                    args[k] = v
             try:
-                # 1.0 is the story's default: the machine's own priority then applies
-                prio = None if b.priority == 1.0 else b.priority
-                h = self.rt.launch(b.machine, args, priority=prio)
+                # priority None (not given in the story): the machine's own priority
+                h = self.rt.launch(b.machine, args, priority=b.priority,
+                                   resources=self.bindings(b.agent))
             except HptsRuntimeError as exc:
                 raise EngineError(f"{self.story.file}:{b.line}: behaviour '{b.name}': "
                                   f"{exc}") from None
             if b.agent is not None:
                 self.agent_of[h.name] = b.agent
+
+    def bindings(self, agent: str | None) -> dict[str, str]:
+        """The hpts resource bindings of a machine driving ``agent``: every per-actor
+        (per-camera) resource of the story, e.g. ``vision``, is that agent's own,
+        ``AGENT.vision`` (:meth:`Story.resource_names`).  So a behaviour written with
+        ``uses vision`` competes with the other behaviours of its actor, never with
+        another actor's; the machines it starts inherit the bindings.  Shared
+        resources (``viewpoint``) are not bound."""
+        kind = ("actor" if agent in self.actors else "camera" if agent in self.cameras
+                else None)
+        return {r.name: f"{agent}.{r.name}" for r in self.story.resources
+                if kind is not None and r.per == kind}
 
     def _live_camera(self) -> str | None:
         holder = self.rt.holders.get("viewpoint")
@@ -318,9 +353,12 @@ class Engine:
         self.world.set_time(t)
         self._launch_due(t)
         if self.event_source is not None:
-            for name in self.event_source():
+            typed = self.event_source()
+            for name in typed:
                 self.rt.post(name, [], at=t)
                 self.user_events.append((t, name))
+            if typed:
+                self._write_events()
         self._events_now = []
         try:
             self.rt.step()
@@ -357,6 +395,8 @@ class Engine:
             trace = TraceWriter(folder / "trace.jsonl")
             self.listeners.append(trace)
             (folder / "story.yaml").write_text(self.story.source, encoding="utf-8")
+            self._events_path = folder / "events.json"
+            self._write_events()
         bar = None
         if progress:
             from tqdm import tqdm
@@ -368,7 +408,10 @@ class Engine:
             for _ in range(self.n_ticks):
                 rec = self.step()
                 if writer is not None:
+                    chunks = writer._chunks
                     writer.append(rec)
+                    if writer._chunks != chunks:  # a chunk is on disk: the trace too
+                        trace.flush()
                 if bar is not None:
                     bar.update(1)
                 if pace is not None:
@@ -384,8 +427,8 @@ class Engine:
             if trace is not None:
                 trace.close()
             if folder is not None:
-                (folder / "events.json").write_text(json.dumps(
-                    [{"t": t, "event": n} for t, n in self.user_events], indent=1) + "\n")
+                self._write_events()
+            self._events_path = None
         return RunResult(folder, self.n_ticks, self.duration, time.perf_counter() - t0)
 
 

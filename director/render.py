@@ -16,10 +16,51 @@ scene fails), resized as needed.  Views:
 
 Without a display, ``PYOPENGL_PLATFORM`` is set to ``egl`` before pyrender is
 imported (headless llvmpipe on this machine).
+
+Speed (issue 5 §7: the 640x360 director's cut at >= 25 fps on 2 CPU cores, where
+Mesa llvmpipe rasterises): the pyrender renderer inside the
+``OffscreenRenderer`` is replaced by :class:`LeanPyrenderer`, a subclass that
+
+- draws into a **single-sample** framebuffer (``msaa=0``, the default; pyrender
+  0.1.45 hard-codes 4x multisampling, i.e. four depth tests and a resolve blit per
+  pixel on the CPU) -- ``msaa=2`` or ``4`` brings multisampling back;
+- reads back **colour only** when the depth is not asked for (film frames:
+  ``render(..., depth=False)``), into a preallocated buffer, one copy out;
+- compiles pyrender's ``mesh.frag`` with its three light loops bounded by the
+  scene's light counts (constants, so llvmpipe unrolls them) instead of uniforms:
+  the biggest saving -- CPU per museum frame 36 -> 17 ms (single-sample), same
+  pixels (:class:`_LightCountProgram`; a scene whose light counts change gets a
+  program per set of counts);
+- binds the camera and the lights **once per shader program per frame** instead of
+  once per primitive, and caches uniform locations (pyrender looks every uniform
+  up by name at every draw) -- the same shaders, the same uniform values.
+
+Measured on the museum cut, 640x360, side by side in one process
+(``tools/bench/engine_bench.py``): pyrender as shipped ~57 ms of CPU per frame,
+lean 4x MSAA ~23 ms, lean single-sample ~14.5 ms (of which ~6 ms Python and vertex
+work in the calling thread).  Without MSAA, edges are aliased (visible when zoomed,
+hardly at 640x360); ``Renderer(world, msaa=4)`` trades ~9 ms of CPU per frame
+for smooth edges.
+
+It depends on pyrender 0.1.45 internals (pinned in ``constraints.txt``):
+``Renderer._configure_main_framebuffer`` / ``_delete_main_framebuffer`` /
+``_read_main_framebuffer`` / ``_forward_pass`` and the attributes they use
+(``_main_fb``, ``_main_fb_ms``, ``_main_fb_dims``, ``_program_cache``),
+``_get_primitive_program``, ``_bind_texture``, ``_reset_active_textures``,
+``_sorted_mesh_nodes``, ``_get_camera_matrices``, ``_compute_max_n_lights``,
+``ShaderProgram._program_id`` / ``_bind`` / ``_load``, ``ShaderProgramCache.
+_program_cache`` / ``shader_dir``, the loop text ``i < n_point_lights;`` (and
+directional, spot) of ``shaders/mesh.frag`` (if absent, the loops stay dynamic),
+``Primitive._bind`` / ``_unbind``, and ``OffscreenRenderer._renderer`` /
+``_platform``.  Shadows, SEG, depth-only and
+normals passes go through pyrender's own ``_forward_pass`` (only the framebuffer
+is ours).  ``tests/test_director_render.py`` checks the lean pass against
+pyrender's own pass pixel for pixel.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 import os
 import sys
@@ -30,7 +71,14 @@ import numpy as np
 if not os.environ.get("DISPLAY") and "PYOPENGL_PLATFORM" not in os.environ:
     os.environ["PYOPENGL_PLATFORM"] = "egl"
 
+import OpenGL.contextdata  # noqa: E402
 import pyrender  # noqa: E402
+from OpenGL import GL as gl  # noqa: E402
+from pyrender.constants import GLTF, ProgramFlags, RenderFlags, TexFlags  # noqa: E402
+from pyrender.light import DirectionalLight, PointLight, SpotLight  # noqa: E402
+from pyrender.material import MetallicRoughnessMaterial  # noqa: E402
+from pyrender.renderer import Renderer as _PyRenderer  # noqa: E402
+from pyrender.shader_program import ShaderProgram, ShaderProgramCache  # noqa: E402
 
 from director.world import Box, Camera, Cylinder, MeshShape, Quad, World  # noqa: E402
 
@@ -90,13 +138,346 @@ def _quad_mesh(shape: Quad, color, emissive: bool = False) -> pyrender.Mesh:
     return pyrender.Mesh([prim])
 
 
+_LEAN_FLAGS = RenderFlags.OFFSCREEN | RenderFlags.RGBA  # the only flags of the lean pass
+_LIGHT_LOOPS = ("n_directional_lights", "n_spot_lights", "n_point_lights")
+
+
+class _LightCountProgram(ShaderProgram):
+    """pyrender's ``mesh.frag`` with its three light loops bounded by constants
+    (``for (int i = 0; i < n_point_lights; i++)`` -> ``i < 2``): llvmpipe unrolls
+    them instead of running a dynamic loop over SIMD lanes -- the same arithmetic,
+    the same pixels, half the fragment cost on the museum story."""
+
+    def __init__(self, *a, light_counts: tuple[int, int, int], **kw):
+        super().__init__(*a, **kw)
+        self.light_counts = light_counts
+
+    def _load(self, shader_filename):
+        text = super()._load(shader_filename)
+        if os.path.basename(shader_filename) == "mesh.frag":
+            for name, n in zip(_LIGHT_LOOPS, self.light_counts):
+                loop = f"i < {name};"
+                if loop not in text:  # not the shader of pyrender 0.1.45: keep it dynamic
+                    return super()._load(shader_filename)
+                text = text.replace(loop, f"i < {int(n)};")
+        return text
+
+
+class _LeanProgramCache(ShaderProgramCache):
+    """pyrender's program cache; while ``light_counts`` is set (the lean pass),
+    ``mesh.frag`` programs are specialised to those light counts."""
+
+    light_counts: tuple[int, int, int] | None = None
+
+    def get_program(self, vertex_shader, fragment_shader, geometry_shader=None,
+                    defines=None):
+        if self.light_counts is None or fragment_shader != "mesh.frag":
+            return super().get_program(vertex_shader, fragment_shader, geometry_shader,
+                                       defines)
+        defines = dict(defines or {})
+        key = ("lean", OpenGL.contextdata.getContext(), vertex_shader, geometry_shader,
+               self.light_counts, tuple(sorted(defines.items())))
+        prog = self._program_cache.get(key)
+        if prog is None:
+            path = os.path.join
+            prog = self._program_cache[key] = _LightCountProgram(
+                vertex_shader=path(self.shader_dir, vertex_shader),
+                fragment_shader=path(self.shader_dir, fragment_shader),
+                geometry_shader=(None if geometry_shader is None
+                                 else path(self.shader_dir, geometry_shader)),
+                defines=defines, light_counts=self.light_counts)
+        return prog
+_UNIFORM_V = {1: gl.glUniform1fv, 2: gl.glUniform2fv, 3: gl.glUniform3fv, 4: gl.glUniform4fv}
+
+
+class LeanPyrenderer(_PyRenderer):
+    """pyrender 0.1.45's renderer with a single-sample (or ``samples``-sample)
+    framebuffer, colour-only readback and a lean colour pass (module docstring)."""
+
+    def __init__(self, width: int, height: int, samples: int = 0):
+        super().__init__(width, height)
+        self.samples = int(samples)
+        self.read_depth = True  # set per render by director's Renderer
+        self.lean = True  # False: pyrender's own _forward_pass (checked equal in tests)
+        self._locs: dict[int, dict[str, int]] = {}
+        self._pixels: np.ndarray | None = None
+        self._program_cache = _LeanProgramCache()
+
+    def delete(self):
+        super().delete()
+        self._locs.clear()  # program ids may be reused by a later context
+
+    # -- framebuffers (pyrender: 4x multisampled + a resolve target, always) ----------
+    def _configure_main_framebuffer(self):
+        dims = (self.viewport_width, self.viewport_height)
+        if self._main_fb is not None and self._main_fb_dims != dims:
+            self._delete_main_framebuffer()
+        if self._main_fb is not None:
+            return
+        w, h = dims
+
+        def storage(fmt, samples):
+            rb = gl.glGenRenderbuffers(1)
+            gl.glBindRenderbuffer(gl.GL_RENDERBUFFER, rb)
+            if samples:
+                gl.glRenderbufferStorageMultisample(gl.GL_RENDERBUFFER, samples, fmt, w, h)
+            else:
+                gl.glRenderbufferStorage(gl.GL_RENDERBUFFER, fmt, w, h)
+            return rb
+
+        def framebuffer(cb, db):
+            fb = gl.glGenFramebuffers(1)
+            gl.glBindFramebuffer(gl.GL_DRAW_FRAMEBUFFER, fb)
+            gl.glFramebufferRenderbuffer(gl.GL_DRAW_FRAMEBUFFER, gl.GL_COLOR_ATTACHMENT0,
+                                         gl.GL_RENDERBUFFER, cb)
+            gl.glFramebufferRenderbuffer(gl.GL_DRAW_FRAMEBUFFER, gl.GL_DEPTH_ATTACHMENT,
+                                         gl.GL_RENDERBUFFER, db)
+            return fb
+
+        self._main_cb = storage(gl.GL_RGBA8, 0)
+        self._main_db = storage(gl.GL_DEPTH_COMPONENT24, 0)
+        self._main_fb = framebuffer(self._main_cb, self._main_db)
+        if self.samples:  # draw multisampled, resolve into _main_fb when reading
+            self._main_cb_ms = storage(gl.GL_RGBA8, self.samples)
+            self._main_db_ms = storage(gl.GL_DEPTH_COMPONENT24, self.samples)
+            self._main_fb_ms = framebuffer(self._main_cb_ms, self._main_db_ms)
+        else:  # pyrender draws into _main_fb_ms: the same single-sample framebuffer
+            self._main_fb_ms, self._main_cb_ms, self._main_db_ms = self._main_fb, None, None
+        self._main_fb_dims = dims
+        self._pixels = None
+
+    def _delete_main_framebuffer(self):
+        fbs = sorted({f for f in (self._main_fb, self._main_fb_ms) if f is not None})
+        rbs = [b for b in (self._main_cb, self._main_db, self._main_cb_ms, self._main_db_ms)
+               if b is not None]
+        if fbs:
+            gl.glDeleteFramebuffers(len(fbs), fbs)
+        if rbs:
+            gl.glDeleteRenderbuffers(len(rbs), rbs)
+        self._main_fb = self._main_cb = self._main_db = None
+        self._main_fb_ms = self._main_cb_ms = self._main_db_ms = None
+        self._main_fb_dims = (None, None)
+        self._pixels = None
+
+    def _read_main_framebuffer(self, scene, flags):
+        """(colour, depth or None), or the depth alone with DEPTH_ONLY; depth is Z in
+        metres (pyrender's linearisation), 0 where nothing was drawn."""
+        w, h = self._main_fb_dims
+        want_depth = self.read_depth or bool(flags & RenderFlags.DEPTH_ONLY)
+        if self._main_fb_ms != self._main_fb:  # resolve the multisampled buffers
+            gl.glBindFramebuffer(gl.GL_READ_FRAMEBUFFER, self._main_fb_ms)
+            gl.glBindFramebuffer(gl.GL_DRAW_FRAMEBUFFER, self._main_fb)
+            gl.glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, gl.GL_COLOR_BUFFER_BIT, gl.GL_LINEAR)
+            if want_depth:
+                gl.glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, gl.GL_DEPTH_BUFFER_BIT,
+                                     gl.GL_NEAREST)
+        gl.glBindFramebuffer(gl.GL_READ_FRAMEBUFFER, self._main_fb)
+        gl.glPixelStorei(gl.GL_PACK_ALIGNMENT, 1)
+        depth = None
+        if want_depth:
+            z = np.empty((h, w), np.float32)
+            gl.glReadPixels(0, 0, w, h, gl.GL_DEPTH_COMPONENT, gl.GL_FLOAT, z.ctypes.data)
+            z = z[::-1]
+            cam = scene.main_camera_node.camera
+            n, f = cam.znear, cam.zfar
+            seen = z != 1.0
+            ndc = 2.0 * z[seen] - 1.0
+            depth = np.zeros((h, w), np.float32)
+            if f is None:
+                depth[seen] = 2.0 * n / (1.0 - ndc)
+            else:
+                depth[seen] = 2.0 * n * f / (f + n - ndc * (f - n))
+            if flags & RenderFlags.DEPTH_ONLY:
+                return depth
+        ch = 4 if flags & RenderFlags.RGBA else 3
+        if self._pixels is None or self._pixels.shape != (h, w, ch):
+            self._pixels = np.empty((h, w, ch), np.uint8)
+        gl.glReadPixels(0, 0, w, h, gl.GL_RGBA if ch == 4 else gl.GL_RGB, gl.GL_UNSIGNED_BYTE,
+                        self._pixels.ctypes.data)
+        return self._pixels[::-1].copy(), depth
+
+    # -- the lean colour pass ----------------------------------------------------------
+    def _set(self, program, name: str, value) -> None:
+        """``ShaderProgram.set_uniform`` with the location cached (same conversions;
+        unknown uniforms and None are skipped, as pyrender does)."""
+        locs = self._locs.setdefault(program._program_id, {})
+        loc = locs.get(name)
+        if loc is None:
+            loc = locs[name] = int(gl.glGetUniformLocation(program._program_id, name))
+        if loc < 0 or value is None:
+            return
+        if isinstance(value, np.ndarray):
+            if value.ndim == 2:
+                gl.glUniformMatrix4fv(loc, 1, gl.GL_TRUE, value.astype(np.float32))
+            else:
+                _UNIFORM_V[value.shape[0]](loc, 1, value.astype(np.float32))
+        elif isinstance(value, float):
+            gl.glUniform1f(loc, value)
+        elif isinstance(value, int):
+            gl.glUniform1i(loc, int(value))
+
+    def _light_uniforms(self, scene) -> list[tuple[str, object]] | None:
+        """The lighting uniforms of ``_bind_lighting`` (no shadows), or None when a
+        light type has more lights than the shader takes (pyrender then picks the
+        nearest per object: left to pyrender)."""
+        mx = self._compute_max_n_lights(RenderFlags.NONE)
+        n_d, n_s, n_p = (len(scene.directional_light_nodes), len(scene.spot_light_nodes),
+                         len(scene.point_light_nodes))
+        if n_d > mx[0] or n_s > mx[1] or n_p > mx[2]:
+            return None
+        out: list[tuple[str, object]] = [
+            ("ambient_light", scene.ambient_light), ("n_directional_lights", n_d),
+            ("n_spot_lights", n_s), ("n_point_lights", n_p)]
+        count = {"p": 0, "s": 0, "d": 0}
+        for node in scene.light_nodes:
+            light, pose = node.light, scene.get_pose(node)
+            position, direction = pose[:3, 3], -pose[:3, 2]
+            if isinstance(light, PointLight):
+                b = f"point_lights[{count['p']}]."
+                count["p"] += 1
+                out.append((b + "position", position))
+            elif isinstance(light, SpotLight):
+                b = f"spot_lights[{count['s']}]."
+                count["s"] += 1
+                las = 1.0 / max(0.001, np.cos(light.innerConeAngle)
+                                - np.cos(light.outerConeAngle))
+                out += [(b + "direction", direction), (b + "position", position),
+                        (b + "light_angle_scale", float(las)),
+                        (b + "light_angle_offset", float(-np.cos(light.outerConeAngle) * las))]
+            else:
+                assert isinstance(light, DirectionalLight)
+                b = f"directional_lights[{count['d']}]."
+                count["d"] += 1
+                out.append((b + "direction", direction))
+            out += [(b + "color", light.color), (b + "intensity", float(light.intensity))]
+        return out
+
+    def _forward_pass(self, scene, flags, seg_node_map=None):
+        lights = (self._light_uniforms(scene)
+                  if self.lean and not flags & ~_LEAN_FLAGS else None)
+        if lights is None:
+            return super()._forward_pass(scene, flags, seg_node_map)
+        self._configure_forward_pass_viewport(flags)
+        gl.glClearColor(*scene.bg_color)
+        gl.glClear(gl.GL_COLOR_BUFFER_BIT | gl.GL_DEPTH_BUFFER_BIT)
+        gl.glEnable(gl.GL_MULTISAMPLE)
+        gl.glEnable(gl.GL_BLEND)
+        gl.glDisable(gl.GL_PROGRAM_POINT_SIZE)
+        gl.glPolygonMode(gl.GL_FRONT_AND_BACK, gl.GL_FILL)
+        V, P = self._get_camera_matrices(scene)
+        cam_pos = scene.get_pose(scene.main_camera_node)[:3, 3]
+        counts = {name: value for name, value in lights[1:4]}
+        self._program_cache.light_counts = tuple(counts[n] for n in _LIGHT_LOOPS)
+        try:
+            return self._lean_pass(scene, flags, V, P, cam_pos, lights)
+        finally:
+            self._program_cache.light_counts = None
+
+    def _lean_pass(self, scene, flags, V, P, cam_pos, lights):
+        ready: set[int] = set()  # programs whose camera and light uniforms are set
+        program = None
+        state: dict[str, object] = {}
+        for node in self._sorted_mesh_nodes(scene):
+            mesh = node.mesh
+            if not mesh.is_visible:
+                continue
+            pose = scene.get_pose(node)
+            for prim in mesh.primitives:
+                prog = self._get_primitive_program(prim, flags, ProgramFlags.USE_MATERIAL)
+                if prog is not program:
+                    prog._bind()
+                    program = prog
+                if prog._program_id not in ready:
+                    ready.add(prog._program_id)
+                    self._set(prog, "V", V)
+                    self._set(prog, "P", P)
+                    self._set(prog, "cam_pos", cam_pos)
+                    for name, value in lights:
+                        self._set(prog, name, value)
+                self._draw(prim, pose, prog, state)
+                self._reset_active_textures()
+        if program is not None:
+            program._unbind()
+        gl.glFlush()
+        return self._read_main_framebuffer(scene, flags)
+
+    def _draw(self, prim, pose, program, state) -> None:
+        """``_bind_and_draw_primitive`` for the colour pass, GL state set on change."""
+        self._set(program, "M", pose)
+        prim._bind()
+        mat = prim.material
+        tf = mat.tex_flags
+        for flag, attr, uniform in (
+                (TexFlags.NORMAL, "normalTexture", "normal_texture"),
+                (TexFlags.OCCLUSION, "occlusionTexture", "occlusion_texture"),
+                (TexFlags.EMISSIVE, "emissiveTexture", "emissive_texture"),
+                (TexFlags.BASE_COLOR, "baseColorTexture", "base_color_texture"),
+                (TexFlags.METALLIC_ROUGHNESS, "metallicRoughnessTexture",
+                 "metallic_roughness_texture"),
+                (TexFlags.DIFFUSE, "diffuseTexture", "diffuse_texture"),
+                (TexFlags.SPECULAR_GLOSSINESS, "specularGlossinessTexture",
+                 "specular_glossiness_texture")):
+            if tf & flag:
+                self._bind_texture(getattr(mat, attr), "material." + uniform, program)
+        self._set(program, "material.emissive_factor", mat.emissiveFactor)
+        if isinstance(mat, MetallicRoughnessMaterial):
+            self._set(program, "material.base_color_factor", mat.baseColorFactor)
+            self._set(program, "material.metallic_factor", mat.metallicFactor)
+            self._set(program, "material.roughness_factor", mat.roughnessFactor)
+        else:
+            self._set(program, "material.diffuse_factor", mat.diffuseFactor)
+            self._set(program, "material.specular_factor", mat.specularFactor)
+            self._set(program, "material.glossiness_factor", mat.glossinessFactor)
+        blend = mat.alphaMode == "BLEND"
+        if state.get("blend") is not blend:
+            state["blend"] = blend
+            if blend:
+                gl.glBlendFunc(gl.GL_SRC_ALPHA, gl.GL_ONE_MINUS_SRC_ALPHA)
+            else:
+                gl.glBlendFunc(gl.GL_ONE, gl.GL_ZERO)
+        wire = bool(mat.wireframe)
+        if state.get("wire", False) is not wire:
+            state["wire"] = wire
+            gl.glPolygonMode(gl.GL_FRONT_AND_BACK, gl.GL_LINE if wire else gl.GL_FILL)
+        cull = not mat.doubleSided
+        if state.get("cull") is not cull:
+            state["cull"] = cull
+            if cull:
+                gl.glEnable(gl.GL_CULL_FACE)
+                gl.glCullFace(gl.GL_BACK)
+            else:
+                gl.glDisable(gl.GL_CULL_FACE)
+        points = prim.mode == GLTF.POINTS
+        if state.get("points", False) is not points:
+            state["points"] = points
+            if points:
+                gl.glEnable(gl.GL_PROGRAM_POINT_SIZE)
+                gl.glPointSize(self.point_size)
+            else:
+                gl.glDisable(gl.GL_PROGRAM_POINT_SIZE)
+        n = 1 if prim.poses is None else len(prim.poses)
+        if prim.indices is not None:
+            gl.glDrawElementsInstanced(prim.mode, prim.indices.size, gl.GL_UNSIGNED_INT,
+                                       ctypes.c_void_p(0), n)
+        else:
+            gl.glDrawArraysInstanced(prim.mode, 0, len(prim.positions), n)
+        prim._unbind()
+
+
 class Renderer:
     """The offscreen renderer of one world (see the module docstring)."""
 
     def __init__(self, world: World, width: int = 640, height: int = 360,
-                 shadows: bool = False):
+                 shadows: bool = False, msaa: int = 0, lean: bool = True):
+        """``msaa``: samples per pixel of the lean renderer (0 = none); ``lean=False``
+        keeps pyrender's own renderer (4x MSAA, depth always read back): the peer of
+        ``tools/bench/engine_bench.py``."""
+        if msaa not in (0, 2, 4, 8):
+            raise ValueError(f"msaa must be 0, 2, 4 or 8 samples, got {msaa!r}")
         self.world = world
         self.shadows = bool(shadows)
+        self.msaa = int(msaa)
+        self.lean = bool(lean)
         self.scene = pyrender.Scene(bg_color=(*world.background[:3], 1.0),
                                     ambient_light=world.ambient[:3])
         self.object_nodes: dict[str, pyrender.Node] = {}
@@ -108,6 +489,12 @@ class Renderer:
         self._top_node = self.scene.add(self._top, name="__top__")
         self.sync()
         self._offscreen = pyrender.OffscreenRenderer(width, height)
+        if self.lean:  # swap pyrender's renderer for ours (nothing is in its context yet)
+            off = self._offscreen
+            off._platform.make_current()
+            off._renderer.delete()
+            off._renderer = LeanPyrenderer(width, height, samples=self.msaa)
+            off._platform.make_uncurrent()
 
     def _add_object(self, obj) -> None:
         if isinstance(obj.shape, Quad):
@@ -174,19 +561,24 @@ class Renderer:
         return w, h
 
     def render(self, camera: str | Camera, width: int | None = None,
-               height: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+               height: int | None = None, depth: bool = True
+               ) -> tuple[np.ndarray, np.ndarray | None]:
         """RGB (H, W, 3) uint8 and depth (H, W) float32 (Z along the optical axis,
-        0 where nothing is seen) from a camera; size defaults to the camera's."""
+        0 where nothing is seen) from a camera; size defaults to the camera's.
+        ``depth=False`` (film frames) skips reading the depth back: (rgb, None)."""
         self._aim(camera, width, height)
-        color, depth = self._offscreen.render(self.scene, flags=self._flags())
-        return color, depth
+        return self._render(self._flags(), depth)
+
+    def _render(self, flags: int, depth: bool = False, seg_node_map=None):
+        self._offscreen._renderer.read_depth = bool(depth)  # pyrender's own ignores it
+        color, z = self._offscreen.render(self.scene, flags=flags, seg_node_map=seg_node_map)
+        return color, (z if depth else None)
 
     def item_buffer(self, camera: str | Camera, width: int | None = None,
                     height: int | None = None) -> np.ndarray:
         """(H, W) int32 ids of the objects seen by a camera (0 = background)."""
         self._aim(camera, width, height)
-        color, _ = self._offscreen.render(self.scene, flags=pyrender.RenderFlags.SEG,
-                                          seg_node_map=self._seg_map)
+        color, _ = self._render(pyrender.RenderFlags.SEG, seg_node_map=self._seg_map)
         return rgb_to_id(color)
 
     def top_view(self, width: int = 640, height: int = 640, bounds=None,
@@ -213,7 +605,7 @@ class Renderer:
         self.scene.main_camera_node = self._top_node
         self._size(width, height)
         self.sync()
-        color, _ = self._offscreen.render(self.scene, flags=self._flags())
+        color, _ = self._render(self._flags())
         return TopView(color, (float(cx), float(cy)), float(s))
 
     def close(self) -> None:
@@ -248,8 +640,9 @@ class Renderer:
 
 def benchmark(world: World, camera: str, width: int = 640, height: int = 360,
               frames: int = 100, dt: float = 0.04) -> dict:
-    """Frames per second of :meth:`Renderer.render` (poses updated each frame by
-    ``world.set_time``); the best of 5 blocks, since the machine is shared."""
+    """Frames per second of :meth:`Renderer.render` of film frames (colour only;
+    poses updated each frame by ``world.set_time``), the best of 5 blocks since the
+    machine is shared; ``render_depth_ms``: the same with the depth read back."""
     import time
 
     r = world.renderer
@@ -261,14 +654,19 @@ def benchmark(world: World, camera: str, width: int = 640, height: int = 360,
         t0 = time.perf_counter()
         for _ in range(block):
             world.set_time(k * dt)
-            r.render(camera, width, height)
+            r.render(camera, width, height, depth=False)
             k += 1
         best = min(best, (time.perf_counter() - t0) / block)
     t0 = time.perf_counter()
     for _ in range(block):
+        r.render(camera, width, height)
+    with_depth = (time.perf_counter() - t0) / block
+    t0 = time.perf_counter()
+    for _ in range(block):
         r.item_buffer(camera, width, height)
     item = (time.perf_counter() - t0) / block
-    return {"render_fps": 1.0 / best, "render_ms": 1000 * best, "item_buffer_ms": 1000 * item,
+    return {"render_fps": 1.0 / best, "render_ms": 1000 * best,
+            "render_depth_ms": 1000 * with_depth, "item_buffer_ms": 1000 * item,
             "width": width, "height": height, "objects": len(world.objects),
             "lights": len(world.lights)}
 

@@ -158,12 +158,12 @@ class Replay:
             return self.top(i, w, h)
         if view.startswith("eyes:"):
             cam = self.eyes_camera(view.split(":", 1)[1], i, w, h)
-            rgb, _ = self.world.render(cam, w, h)
+            rgb, _ = self.world.renderer.render(cam, w, h, depth=False)
             return rgb
         name = self.camera_at(view, i)
         if name is None or name not in self.world.cameras:
             return np.zeros((h, w, 3), dtype=np.uint8)
-        rgb, _ = self.world.render(name, w, h)
+        rgb, _ = self.world.renderer.render(name, w, h, depth=False)  # colour only
         if overlay:
             rgb = self.draw_overlay(rgb, name, i)
         return rgb

@@ -153,7 +153,7 @@ class BehaviourSpec:
     machine: str
     agent: str | None = None
     args: dict[str, Any] = field(default_factory=dict)
-    priority: float = 1.0
+    priority: float | None = None  # None: the machine's own priority
     start: float = 0.0
 
 
@@ -846,10 +846,11 @@ def _behaviour(ck: _Checker, node: Node, i: int) -> BehaviourSpec | None:
             ok = False
         else:
             spec.args = m["args"].plain()
+            spec.arg_nodes = dict(m["args"].value)  # type: ignore[attr-defined]
     if "priority" in m:
         v = ck.number(m["priority"], f"{what}.priority")
         ok = ok and v is not None
-        spec.priority = v if v is not None else 1.0
+        spec.priority = v
     if "start" in m:
         v = ck.number(m["start"], f"{what}.start", lo=0.0)
         ok = ok and v is not None
@@ -1095,7 +1096,7 @@ def _cross_check(ck: _Checker, story: Story) -> None:
                 "camera or actor", cams + actors)
         if b.start > story.duration:
             ck.err(b.line, f"behaviour '{b.name}': starts after the end of the story")
-    _check_behaviour_files(ck, story.behaviours)
+    _check_behaviour_files(ck, story.behaviours, story.resources, cams, actors, story)
     seen_r: dict[str, int] = {}
     for r in story.resources:
         if r.name in seen_r:
@@ -1119,9 +1120,15 @@ def _cross_check(ck: _Checker, story: Story) -> None:
         seen_i.setdefault(ev.event, ev.line)
 
 
-def _check_behaviour_files(ck: _Checker, behaviours: list[BehaviourSpec]) -> None:
+def _check_behaviour_files(ck: _Checker, behaviours: list[BehaviourSpec],
+                           resources: list[ResourceSpec] = (), cams=(), actors=(),
+                           story: Story | None = None) -> None:
     """Compile each behaviour file with hpts (any host primitive accepted here: the
-    engine checks its own); the machine must exist and take the arguments given."""
+    engine checks its own); the machine must exist and take the arguments given; a
+    machine using a per-actor (per-camera) resource, itself or through the machines
+    it starts, must drive an actor (a camera): the engine binds ``vision`` to
+    ``AGENT.vision`` for it (``director.engine``)."""
+    per = {r.name: r.per for r in resources if r.per is not None}
     try:
         from hpts.compiler import compile_files
         from hpts.diagnostics import CompileError
@@ -1151,6 +1158,191 @@ def _check_behaviour_files(ck: _Checker, behaviours: list[BehaviourSpec]) -> Non
             if k not in params:
                 ck.err(b.line, f"behaviour '{b.name}'.args: machine {b.machine} has no "
                                f"parameter '{k}'{_did_you_mean(k, params)}")
+        if story is not None:
+            _check_arg_names(ck, b, prog, story, cams, actors)
+        kind = "actor" if b.agent in actors else "camera" if b.agent in cams else None
+        for r, owner in sorted(machine_resources(prog, b.machine).items()):
+            want = per.get(r)
+            if want is None or want == kind or (b.agent is not None and kind is None):
+                continue  # shared, right kind, or an unknown agent (reported already)
+            via = "" if owner == b.machine else f" (through the machine {owner} it starts)"
+            if b.agent is None:
+                ck.err(b.line, f"behaviour '{b.name}': machine {b.machine} uses '{r}'{via}, "
+                               f"one per {want}: give it the {want} it drives "
+                               f"(agent: {want.upper()})")
+            else:
+                ck.err(b.line, f"behaviour '{b.name}': machine {b.machine} uses '{r}'{via}, "
+                               f"one per {want}, but its agent '{b.agent}' is a {kind}")
+
+
+#: what a name given to a bridge primitive's parameter must be (director.bridge): the
+#: parameter names the primitives receive, mapped to the kinds of scene things
+NAME_KINDS = {
+    "camera": "camera", "agent": "camera or actor", "actor": "actor",
+    "actor_a": "actor", "actor_b": "actor", "painting": "painting", "obj": "object",
+    "target": "target", "eye": "target", "place": "target", "targets": "target",
+}
+
+
+def primitive_name_params() -> dict[str, tuple[list[str | None], list[str]]]:
+    """For every primitive of the engine's bridge: the kind (:data:`NAME_KINDS`) of
+    each parameter that names a scene thing (None for the others), and the
+    parameters' names (after ``ctx``)."""
+    import inspect
+
+    from director.bridge import Bridge
+
+    out = {}
+    for attr in dir(Bridge):
+        if attr.startswith("p_"):
+            params = list(inspect.signature(getattr(Bridge, attr)).parameters)[2:]
+            out[attr[2:]] = ([NAME_KINDS.get(n) for n in params], params)
+    return out
+
+
+def machine_name_params(program, machine: str, prims=None,
+                        _seen=None) -> dict[str, set[str]]:
+    """The parameters of ``machine`` that name scene things, with their kind: those
+    the machine passes (itself, or an element of it: ``paintings[i]``) to a
+    primitive's parameter that names a camera, an actor, an object, a painting or a
+    target, directly or through the machines it starts (a parameter passed to
+    several such places must name a thing fitting them all)."""
+    from hpts import model as hm
+
+    prims = primitive_name_params() if prims is None else prims
+    seen = set() if _seen is None else _seen
+    if machine in seen or machine not in program.machines:
+        return {}
+    seen.add(machine)
+    mach = program.machines[machine]
+    own = {p.name for p in mach.params}
+    out: dict[str, set[str]] = {}
+
+    def param_of(e):
+        if isinstance(e, hm.Name) and e.name in own:
+            return e.name
+        if isinstance(e, hm.Index) and isinstance(e.target, hm.Name) and e.target.name in own:
+            return e.target.name
+        return None
+
+    def bind(kinds: list, args, kwargs, names: list):
+        for i, a in enumerate(args):
+            p = param_of(a)
+            if p is not None and i < len(kinds) and kinds[i]:
+                out.setdefault(p, set()).update(_kinds(kinds[i]))
+        for k, a in kwargs.items():
+            p = param_of(a)
+            if p is not None and k in names and kinds[names.index(k)]:
+                out.setdefault(p, set()).update(_kinds(kinds[names.index(k)]))
+
+    stack = [mach.body, [p.default for p in mach.params if p.default is not None]]
+    stack += [getattr(mach, f) for f in mach.__dataclass_fields__ if f not in ("body",
+                                                                                "params")]
+    while stack:
+        n = stack.pop()
+        if isinstance(n, hm.Call) and n.func in prims:
+            bind(prims[n.func][0], n.args, n.kwargs, prims[n.func][1])
+        elif isinstance(n, hm.Start) and n.machine in program.machines:
+            child = program.machines[n.machine]
+            cnames = [p.name for p in child.params]
+            sub = machine_name_params(program, n.machine, prims, seen)
+            bind([sub.get(c) for c in cnames], n.args, n.kwargs, cnames)
+        if isinstance(n, (list, tuple)):
+            stack.extend(n)
+        elif isinstance(n, dict):
+            stack.extend(n.values())
+        elif hasattr(n, "__dataclass_fields__") and not isinstance(n, hm.Loc):
+            stack.extend(getattr(n, f) for f in n.__dataclass_fields__)
+    return out
+
+
+def _kinds(k) -> set[str]:
+    return set(k) if isinstance(k, (set, frozenset)) else {k}
+
+
+def _check_arg_names(ck: _Checker, b: BehaviourSpec, prog, story: Story, cams, actors):
+    """At load time, the string arguments (and lists of strings) of a behaviour that
+    name scene things must be declared names of the right kind (a run would fail
+    at the call, seconds later, pointing at the behaviour file)."""
+    try:
+        kinds = machine_name_params(prog, b.machine)
+    except Exception:  # pragma: no cover - an unexpected model shape: checked at run time
+        return
+    objects = [o.name for o in story.objects]
+    pools = {
+        "camera": list(cams), "actor": list(actors),
+        "camera or actor": list(cams) + list(actors),
+        "painting": [o.name for o in story.objects if o.type == "painting"],
+        "object": objects, "target": objects + list(actors) + list(cams),
+    }
+    nodes = getattr(b, "arg_nodes", {})
+    for k, v in b.args.items():
+        if k not in kinds:
+            continue
+        # the narrowest of the kinds this parameter is used as decides first
+        order = sorted(kinds[k], key=lambda kd: (len(pools[kd]), kd))
+        node = nodes.get(k)
+        items = [(v, node)] if isinstance(v, str) else (
+            list(zip(v, node.value if node is not None and node.kind == "seq" else
+                     [node] * len(v))) if isinstance(v, list) else [])
+        for x, n in items:
+            kind = next((kd for kd in order if x not in pools[kd]), None)
+            if isinstance(x, str) and kind is not None:
+                pool = pools[kind]
+                listing = (f"; {kind}s: {', '.join(pool)}" if kind == "painting" and pool
+                           else "")
+                typ = next((o.type for o in story.objects if o.name == x), None)
+                if typ is not None:  # a declared object of another kind (the floor)
+                    listing = f" ('{x}' is a {typ}){listing}"
+                ck.err(n if n is not None else b.line,
+                       f"behaviour '{b.name}'.args.{k}: unknown {kind} '{x}'"
+                       f"{_did_you_mean(x, pool)}{listing}")
+
+
+def machine_resources(program, machine: str) -> dict[str, str]:
+    """Every resource a machine may hold -- its own and those of the machines it may
+    start, transitively -- mapped to the first machine using it."""
+    out: dict[str, str] = {}
+    todo, seen = [machine], set()
+    while todo:
+        name = todo.pop(0)
+        if name in seen or name not in program.machines:
+            continue
+        seen.add(name)
+        mach = program.machines[name]
+        for r in list(mach.resources) + _uses(mach.body):
+            out.setdefault(r, name)
+        todo.extend(_started(mach))
+    return out
+
+
+def _uses(region) -> list[str]:
+    out: list[str] = []
+    if region is not None:
+        for st in region.states.values():
+            out.extend(st.uses)
+            for sub in st.regions:
+                out.extend(_uses(sub))
+    return out
+
+
+def _started(node) -> list[str]:
+    """Names of the machines a model node starts (``start M()``), in source order."""
+    from hpts import model as hm
+
+    out: list[str] = []
+    stack = [node]
+    while stack:
+        n = stack.pop()
+        if isinstance(n, hm.Start):
+            out.append(n.machine)
+        if isinstance(n, (list, tuple)):
+            stack.extend(reversed(n))
+        elif isinstance(n, dict):
+            stack.extend(reversed(list(n.values())))
+        elif hasattr(n, "__dataclass_fields__"):
+            stack.extend(reversed([getattr(n, f) for f in n.__dataclass_fields__]))
+    return out
 
 
 # --------------------------------------------------------------------------- world

@@ -5,10 +5,19 @@
 ...) -- and streams frames (H x W x 3 uint8, all the same size) without holding
 the film in memory.  MP4 needs even sizes (yuv420p): odd frames are padded by
 one black row/column.  ``fps`` is frames per second of the output.
+
+MP4 frames are handed to ffmpeg (libx264, its own process) by a background thread
+through a short queue (``threaded=True``, the default): writing a 640x360 frame
+into ffmpeg's pipe blocks until ffmpeg has read it, and that wait now overlaps the
+rendering of the next frame (2 cores: Python + llvmpipe on one side, x264 on the
+other).  The frames reach ffmpeg in order, so the file is the same byte for byte;
+an encoder failure is raised by the next ``append`` or by ``close``.
 """
 
 from __future__ import annotations
 
+import queue
+import threading
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -35,8 +44,13 @@ def _check_frame(frame, size: tuple[int, int] | None) -> np.ndarray:
 class FrameWriter:
     """Streams frames to ``path`` (see the module docstring); a context manager."""
 
-    def __init__(self, path: str | Path, fps: float = 25.0, quality: int = 7):
+    def __init__(self, path: str | Path, fps: float = 25.0, quality: int = 7,
+                 threaded: bool = True):
         self.path = Path(path)
+        self.threaded = bool(threaded)
+        self._queue: queue.Queue | None = None
+        self._thread: threading.Thread | None = None
+        self._error: BaseException | None = None
         if not fps > 0:
             raise VideoError(f"fps must be positive, got {fps}")
         self.fps = float(fps)
@@ -82,12 +96,46 @@ class FrameWriter:
                 pix_fmt_out="yuv420p", quality=self.quality, macro_block_size=1,
                 ffmpeg_log_level="error")
             self._mp4.send(None)
-        self._mp4.send(np.ascontiguousarray(a))
+            if self.threaded:
+                self._queue = queue.Queue(maxsize=2)
+                self._thread = threading.Thread(target=self._pump, name="mp4-writer",
+                                                daemon=True)
+                self._thread.start()
+        a = np.ascontiguousarray(a)
+        if self._queue is None:
+            self._mp4.send(a)
+            return
+        self._raise_encoder_error()
+        self._queue.put(a)
+
+    def _pump(self) -> None:
+        """The writer thread: frames from the queue to ffmpeg, in order; None ends."""
+        while True:
+            a = self._queue.get()
+            if a is None:
+                return
+            if self._error is not None:
+                continue  # drain: append() raises the error
+            try:
+                self._mp4.send(a)
+            except BaseException as exc:  # noqa: BLE001 - re-raised in the caller's thread
+                self._error = exc
+
+    def _raise_encoder_error(self) -> None:
+        if self._error is not None:
+            exc, self._error = self._error, None
+            raise VideoError(f"{self.path}: the MP4 encoder failed: {exc}") from exc
 
     def close(self) -> None:
+        if self._thread is not None:
+            self._queue.put(None)
+            self._thread.join()
+            self._thread = None
+            self._queue = None
         if self._mp4 is not None:
-            self._mp4.close()
-            self._mp4 = None
+            mp4, self._mp4 = self._mp4, None
+            mp4.close()
+        self._raise_encoder_error()
         if self._gif:
             first, rest = self._gif[0], self._gif[1:]
             first.save(self.path, save_all=True, append_images=rest, loop=0,

@@ -48,6 +48,30 @@ class UsageError(Exception):
     """A mistake on the command line (exit status 2)."""
 
 
+class _TraceFailed(Exception):
+    """Writing the trace file failed (disk full, device gone...): the OSError inside."""
+
+
+def _guarded(writer):
+    """The trace writer as a listener whose write errors become :class:`_TraceFailed`
+    (so they are told apart from any other error raised during a tick)."""
+
+    def listen(record: dict) -> None:
+        try:
+            writer(record)
+        except OSError as e:
+            raise _TraceFailed(e) from None
+
+    return listen
+
+
+def ticks_for(duration: float, dt: float) -> int:
+    """How many ticks ``hpts run --duration S`` runs: every tick up to the first at or
+    after ``S`` -- ``S`` inclusive, so an event stamped ``@S`` (delivered at the tick
+    ``ceil(S / dt)``, see ``Runtime.post``) is delivered: ``ceil(S / dt) + 1`` ticks."""
+    return math.ceil(duration / dt - 1e-9) + 1
+
+
 def parse_value(text: str) -> object:
     """An ``--arg`` value: JSON (numbers, true/false, null, lists, "strings"),
     else the text itself as a string."""
@@ -255,12 +279,14 @@ def cmd_run(ns) -> int:
                              f"got {json.dumps(args[v.name])}")
     listeners = []
     writer = None
+    trace_error: OSError | None = None
+    status = 0
     if ns.trace:
         try:
             writer = TraceWriter(ns.trace)
         except OSError as e:
             raise UsageError(f"cannot write the trace {ns.trace}: {e.strerror or e}") from None
-        listeners.append(writer)
+        listeners.append(_guarded(writer))
     if not ns.quiet:
         listeners.append(lambda r: print(timeline_line(r)))
     host = StubHost(task_time=ns.task_time, rules=rules)
@@ -271,7 +297,7 @@ def cmd_run(ns) -> int:
             rt.post(name, eargs, at=t)
         rt.launch(ns.machine, args)
         watcher = Watcher(ns.files, program) if ns.watch else None
-        n = max(0, round(ns.duration / ns.dt))
+        n = ticks_for(ns.duration, ns.dt)
         t0 = None
         last_explain = ""
         for _ in range(n):
@@ -293,16 +319,25 @@ def cmd_run(ns) -> int:
                 if body and body != last_explain:  # repeated decisions are printed once
                     print(text)
                 last_explain = body
+    except _TraceFailed as e:
+        trace_error = e.args[0]
     except HptsRuntimeError as e:
         print(f"hpts: runtime error at t={rt.time if 'rt' in locals() else 0:.2f}s: {e}",
               file=sys.stderr)
-        return 1
+        status = 1
     finally:
         if writer is not None:
-            writer.close()
-    if not ns.quiet:
-        print(f"{rt.time:8.2f}s  end ({rt.tick} ticks of {ns.dt:g} s)")
-    return 0
+            try:
+                writer.close()
+            except OSError as e:
+                trace_error = trace_error or e
+    if trace_error is not None:
+        raise UsageError(f"cannot write the trace {ns.trace}: "
+                         f"{trace_error.strerror or trace_error}")
+    if status == 0 and not ns.quiet:
+        last = (rt.tick - 1) * ns.dt
+        print(f"{last:8.2f}s  end ({rt.tick} ticks of {ns.dt:g} s)")
+    return status
 
 
 def _report_reload(res) -> None:

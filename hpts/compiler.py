@@ -23,7 +23,10 @@ What is checked (each message names the thing and points at it):
   for`` naming declared resources, a maximum duration with its ``on timeout``
   transition (and no ``on timeout`` without one), ``-> resume`` only from
   adaptation states, positive ``after`` / ``every`` / maximum durations,
-  preferences in [0, 1]; states no transition enters are warned about.
+  preferences in [0, 1]; an adaptation state does not ``use`` a resource it is
+  entered to give up; ``emit e to X`` needs a child handle; composite states
+  nest at most :data:`MAX_STATE_DEPTH` levels deep; states no transition enters
+  are warned about.
 
 It also fills :attr:`State.inherited` (see :func:`compute_inherited`).
 """
@@ -92,6 +95,10 @@ CHILD_FIELDS = ("done", "state", "priority", "name", "running")
 _NUMERIC_ARGS = {"abs", "round", "floor", "ceil", "sqrt", "clamp", "uniform"}
 _ARITH = ("-", "*", "/", "%")
 _ORDER = ("<", "<=", ">", ">=")
+# regions nested inside regions deeper than this are refused (like the parser's 64
+# levels of brackets): every later pass -- checks, runtime compilation, entry of a
+# configuration -- may then recurse once per level without nearing Python's limit
+MAX_STATE_DEPTH = 64
 
 
 def _type_of_value(value: object) -> str:
@@ -299,6 +306,7 @@ class _Checker:
             )
         for s in region.states.values():
             self.check_state(s, region)
+        self.check_adaptations(region)
         # reachability: from the initial state, and from adaptation states (the
         # scheduler enters those when it takes a resource away)
         roots = [s.name for s in region.states.values() if s.initial or s.adaptation]
@@ -313,6 +321,39 @@ class _Checker:
             for s in region.states.values():
                 if s.name not in reached:
                     self.warn(s.loc, f"state '{s.name}' is unreachable: no transition leads to it")
+
+    def check_adaptations(self, region: Region) -> None:
+        """An adaptation state is entered to give resources up: one that uses them
+        itself could never be entered for them (its machine would never be preempted).
+        ``adaptation for r``: it gives up r; a generic one: the resources the other
+        states of its region use, except those an ``adaptation for`` of the region
+        takes care of."""
+        states = list(region.states.values())
+        covered: set[str] = set()
+        for s in states:
+            if s.adaptation:
+                covered |= set(s.adaptation_for)
+        others: set[str] = set()
+        for s in states:
+            if not s.adaptation:
+                others |= own_resources(s)
+        for s in states:
+            if not s.adaptation:
+                continue
+            keeps = _initial_uses(s)
+            if s.adaptation_for:
+                bad = keeps & set(s.adaptation_for)
+            else:
+                bad = (keeps & others) - covered
+            if bad:
+                names = ", ".join(sorted(bad))
+                self.error(
+                    s.loc,
+                    f"adaptation state '{s.name}' uses {names}, the resource"
+                    f"{'s' if len(bad) > 1 else ''} it is entered to give up: a machine "
+                    f"holding {names} could never be preempted (remove '{names}' from its "
+                    "'uses', or write 'adaptation for OTHER')",
+                )
 
     def check_state(self, s: State, region: Region) -> None:
         for names, locs, what in (
@@ -435,7 +476,11 @@ class _Checker:
             for e in a.args:
                 self.expr(e, event_ok)
             if a.to is not None:
-                self.expr(a.to, event_ok)
+                t = self.expr(a.to, event_ok)
+                if t not in (None, "any"):
+                    self.error(
+                        a.to.loc, f"'emit {a.event} to' needs a child machine handle, not {_a(t)}"
+                    )
         elif isinstance(a, Control):
             t = self.expr(a.target, event_ok)
             if t not in (None, "any"):
@@ -769,6 +814,36 @@ def _all_actions(m: Machine) -> Iterable[Action]:
 # --------------------------------------------------------------------------
 
 
+def _initial_uses(s: State) -> frozenset[str]:
+    """The resources held right after entering ``s``: its ``uses`` and those of the
+    initial states of its regions, recursively."""
+    out = set(s.uses)
+    todo = [s]
+    while todo:
+        for r in todo.pop().regions:
+            for sub in r.states.values():
+                if sub.initial:
+                    out |= set(sub.uses)
+                    todo.append(sub)
+    return frozenset(out)
+
+
+def too_deep(m: Machine) -> Loc | None:
+    """Where ``m``'s composite states first nest more than :data:`MAX_STATE_DEPTH`
+    regions deep (the region's location), or None.  A loop, not a recursion."""
+    if m.body is None:
+        return None
+    todo = [(m.body, 0)]
+    while todo:
+        region, depth = todo.pop()
+        for s in region.states.values():
+            for r in s.regions:
+                if depth + 1 > MAX_STATE_DEPTH:
+                    return r.loc
+                todo.append((r, depth + 1))
+    return None
+
+
 def own_resources(s: State) -> frozenset[str]:
     """The resources a state holds while active: its ``uses`` and, for a
     composite, those of every sub-state of every region."""
@@ -838,6 +913,14 @@ def _build(loader: _Loader, primitives: set[str] | None) -> Program:
     if syntax_ok:
         checker = _Checker(machines, primitives)
         for m in machines.values():
+            deep = too_deep(m)
+            if deep is not None:
+                checker.error(
+                    deep,
+                    f"machine '{m.name}': states nested too deeply (more than "
+                    f"{MAX_STATE_DEPTH} levels of regions)",
+                )
+                continue
             try:
                 checker.check_machine(m)
             except RecursionError:

@@ -575,24 +575,22 @@ def _compile_call(e: m.Call, scope: Scope) -> Callable:
 
 
 def primitive_names(e: object) -> set[str]:
-    """Names of the host primitives called anywhere inside an expression/action."""
+    """Names of the host primitives called anywhere inside an expression/action (or a
+    whole machine).  A loop with an explicit stack: no nesting depth can exhaust
+    Python's recursion limit."""
     found: set[str] = set()
-
-    def walk(x: object) -> None:
+    todo = [e]
+    model_types = (m.Expr, m.Action, m.Machine, m.Region, m.State, m.Transition, m.Var)
+    while todo:
+        x = todo.pop()
         if isinstance(x, m.Call) and x.func not in BUILTINS and x.func not in PREDICATES:
             found.add(x.func)
-        if isinstance(x, (m.Expr, m.Action, m.Machine, m.Region, m.State, m.Transition,
-                          m.Var)):
-            for v in vars(x).values():  # model dataclasses only
-                walk(v)
+        if isinstance(x, model_types):
+            todo.extend(vars(x).values())  # model dataclasses only
         elif isinstance(x, list):
-            for v in x:
-                walk(v)
+            todo.extend(x)
         elif isinstance(x, dict):
-            for v in x.values():
-                walk(v)
-
-    walk(e)
+            todo.extend(x.values())
     return found
 
 

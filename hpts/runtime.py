@@ -54,7 +54,12 @@ Further conventions, written once here:
   full collection over 10 000 machines in the middle of a tick would cost more
   than the tick itself;
 * an event reaches every machine (``emit e to h``: only ``h``) at the next tick;
-  ``event`` in a transition's ``do`` is the list of its arguments.
+  ``event`` in a transition's ``do`` is the list of its arguments;
+* **resource bindings** (``launch(..., resources={"vision": "sara.vision"})``): the
+  instance's states hold the bound names, ``free``/``wanted`` ask about them, the
+  machines it starts inherit them; a resource name read as a value stays as
+  written.  A host running one machine per agent thus gives each agent its own
+  resource without renaming anything in the behaviour files.
 """
 
 from __future__ import annotations
@@ -138,8 +143,13 @@ class CRegion:
 class CMachine:
     """One machine definition compiled for the runtime."""
 
-    def __init__(self, mach: m.Machine, program: m.Program, dt: float):
+    def __init__(self, mach: m.Machine, program: m.Program, dt: float,
+                 bind: dict[str, str] | None = None):
         self.name = mach.name
+        # resource bindings of the instances running this compilation (Runtime.launch
+        # ``resources=``): a resource written ``r`` in the machine is ``bind[r]`` in the
+        # scheduler; expressions keep the written names (free(r) maps them)
+        self.bind: dict[str, str] = dict(bind) if bind else {}
         self.model = mach
         self.dt = dt
         self.params = list(mach.params)
@@ -226,9 +236,9 @@ class CMachine:
             cs.model, cs.name, cs.loc, cs.region, cs.depth = st, st.name, st.loc, cr, depth
             cs.final, cs.uninterruptible, cs.adaptation = st.final, st.uninterruptible, \
                 st.adaptation
-            cs.adaptation_for = frozenset(st.adaptation_for)
-            cs.uses = frozenset(st.uses)
-            cs.inherited = frozenset(st.inherited) | cs.uses
+            cs.adaptation_for = frozenset(self._bound(st.adaptation_for))
+            cs.uses = frozenset(self._bound(st.uses))
+            cs.inherited = frozenset(self._bound(st.inherited)) | cs.uses
             cs.min_c, cs.min_f = self._duration(st.min_duration, "minimum duration")
             cs.max_c, cs.max_f = self._duration(st.max_duration, "maximum duration")
             cs.every_c, cs.every_f = self._duration(st.every, "period")
@@ -284,6 +294,11 @@ class CMachine:
         for cs in cr.states.values():
             cs.init_cfg = None
         return cr
+
+    def _bound(self, names):
+        """Resource names as the scheduler sees them (``bind`` applied)."""
+        b = self.bind
+        return [b.get(r, r) for r in names] if b else names
 
     @staticmethod
     def _pref(val: object, loc: m.Loc) -> float:
@@ -579,12 +594,16 @@ class Instance:
         """``free(r)``: r could be taken now by this machine -- nobody holds it, or
         this machine does, or a weaker machine that can be sent to adaptation."""
         rt = self.rt
+        if self.cm.bind:
+            r = self.cm.bind.get(r, r)
         h = rt.holders.get(r)
         if h is None or h is self:
             return True
         return rt._free(self, r, h)
 
     def wanted(self, r: str) -> bool:
+        if self.cm.bind:
+            r = self.cm.bind.get(r, r)
         return self.rt._wanted_pred(self, r)
 
     def emit(self, event: str, args: list, to: object, loc: m.Loc, targeted: bool = False
@@ -661,6 +680,11 @@ class Runtime:
         self._events: dict[str, list] = {}
         self._buf: dict[tuple[Instance, str], tuple[object, m.Loc, int]] = {}
         self._seq = 0
+        # who wrote each variable this tick: (instance, name) -> (writing instance, its
+        # region, location); one region (with its ancestors) of one machine per tick
+        self._tick_writes: dict[tuple[Instance, str], tuple[Instance, CRegion, m.Loc]] = {}
+        self._writer: tuple[Instance, CRegion] | None = None
+        self._released_since: dict[tuple[Instance, str], int] = {}  # see _release
         self._controls: list[tuple[str, Instance]] = []
         self._starts: list[Instance] = []
         self._wanted: dict[str, float] = {}
@@ -672,6 +696,7 @@ class Runtime:
         self._ticking = False
         self._adapt_cache: dict = {}
         self._adapt_tick = -1
+        self._bound_cms: dict[tuple, CMachine] = {}  # (machine, bindings) -> compiled
         self.record_explain = True
         h = type(self.host)
         self._host_hooks = bool(self.host.sources) or any(
@@ -684,19 +709,32 @@ class Runtime:
         return self.tick * self.dt
 
     def launch(self, machine: str, args: dict | None = None, priority: float | None = None,
-               parent: Instance | None = None) -> MachineHandle:
-        """Create an instance of ``machine`` and enter its initial configuration."""
-        inst = self._create(machine, list(), dict(args or {}), priority, None, parent)
+               parent: Instance | None = None,
+               resources: dict[str, str] | None = None) -> MachineHandle:
+        """Create an instance of ``machine`` and enter its initial configuration.
+
+        ``resources`` binds the resource names written in the machine to the names
+        the scheduler uses for this instance: ``{"vision": "sara.vision"}`` makes its
+        states ``uses vision`` hold ``sara.vision`` (and ``free(vision)`` ask about
+        it), so two instances bound to different names never compete while two
+        bound to the same name do.  The machines it starts inherit its bindings.
+        Unbound names are used as written; a binding names any resource (one the
+        machine does not use is harmless: its children may)."""
+        bind = _check_bindings(resources)
+        inst = self._create(machine, list(), dict(args or {}), priority, None, parent,
+                            bind=bind)
         if self._in_step:
             self._starts.append(inst)
         else:
             self._in_step = True  # entry actions are a phase: buffered writes
+            self._tick_writes.clear()
             try:
                 self._enter_initial(inst)
                 self._flush()
             finally:
                 self._in_step = False
                 self._buf.clear()
+                self._tick_writes.clear()
             self._emit_resources()
         return inst.handle
 
@@ -757,6 +795,10 @@ class Runtime:
         now = t * self.dt
         self._in_step = self._ticking = True
         self._explain = []
+        if self._tick_writes:
+            self._tick_writes.clear()
+        if self._released_since:
+            self._released_since.clear()
         gc_was = self.pause_gc and gc.isenabled()
         if gc_was:
             gc.disable()
@@ -1167,6 +1209,7 @@ class Runtime:
             if mv is None:
                 continue
             slot, target, released = mv
+            released = released - _cfg_uses(target.init_cfg)  # the adaptation state keeps
             p.yieldable = released
             p.options.append(sched.Option(
                 "preempt", -(p.priority + margin), frozenset(inst.held - released), frozenset(),
@@ -1187,8 +1230,8 @@ class Runtime:
                         moves.append((inst, q[0], q[1], q[3], None))
                 elif o.kind == "preempt":
                     slot, target = o.moves[0][0], o.moves[0][4]
-                    taker = self._taker(parts, comp, choice, i, inst.held - o.holds)
-                    why = self._preempt_why(inst, inst.held - o.holds, taker, p.priority)
+                    takers = self._takers(parts, comp, choice, i, inst.held - o.holds)
+                    why = self._preempt_why(inst.held - o.holds, takers, p.priority)
                     moves.append((inst, slot, None, (), (target, why)))
                 # a go option refused for resources: the holders learn they are wanted
                 first = p.options[0]
@@ -1199,23 +1242,27 @@ class Runtime:
                 self._explain.append((parts, comp, choice, exact))
         self._wanted_next = new_wanted
 
-    def _taker(self, parts, comp, choice, i, released) -> tuple[str, float] | None:
+    def _takers(self, parts, comp, choice, i, released) -> list[tuple[str, float, frozenset]]:
+        """Who takes what of ``released``: (machine, its weight, the resources it takes)."""
+        out = []
         for j in comp:
             if j == i:
                 continue
             o = parts[j].options[choice[j]]
             if o.kind == "go" and o.holds & released:
-                return parts[j].name, o.weight
-        return None
+                out.append((parts[j].name, o.weight, o.holds & released))
+        return out
 
-    def _preempt_why(self, inst, released, taker, prio) -> str:
-        res = ", ".join(sorted(released))
-        if taker is None:
-            return f"preempted: {res} released"
-        name, w = taker
+    def _preempt_why(self, released, takers, prio) -> str:
+        """``preempted: b taken by High#3 (2.0 > 1.0)`` -- only the resources taken (a
+        resource released with them but wanted by nobody is not named)."""
+        if not takers:
+            return f"preempted: {', '.join(sorted(released))} released"
         margin = self.hysteresis.margin
         hold = _num(prio) + (f" + {_num(margin)}" if margin else "")
-        return f"preempted: {res} taken by {name} ({_num(w)} > {hold})"
+        return "preempted: " + "; ".join(
+            f"{', '.join(sorted(res))} taken by {name} ({_num(w)} > {hold})"
+            for name, w, res in takers)
 
     # -- predicates ---------------------------------------------------------
     def _free(self, inst: Instance, r: str, h: Instance) -> bool:
@@ -1271,7 +1318,7 @@ class Runtime:
             if tr is not None and tr.actions is not None:
                 inst = mv[0]
                 inst.event_args = mv[3]
-                self._run(inst, tr.actions)
+                self._run(inst, tr.actions, mv[1].region)
         if self._buf:
             self._flush()
         # entry phase
@@ -1301,18 +1348,24 @@ class Runtime:
         if self._buf:
             self._flush()
 
-    def _run(self, inst: Instance, fn) -> None:
+    def _run(self, inst: Instance, fn, region: CRegion) -> None:
+        """Run one action sequence of ``inst`` written in ``region`` (the writer of the
+        variables it assigns: see :meth:`_write`)."""
         self._seq += 1
         inst.seq = self._seq
+        self._writer = (inst, region)
         inst.local.clear()
-        fn(inst)
-        inst.local.clear()
+        try:
+            fn(inst)
+        finally:
+            inst.local.clear()
+            self._writer = None
 
     def _exit_subtree(self, inst: Instance, slot: Slot, t: int) -> None:
         if not slot.subs:  # atomic state: the common case
             st = slot.state
             if st.exit is not None:
-                self._run(inst, st.exit)
+                self._run(inst, st.exit, slot.region)
             self._unregister(slot)
             for r in st.uses:
                 self._release(inst, r)
@@ -1320,7 +1373,7 @@ class Runtime:
         for s in slot.post_order():  # innermost first, regions in source order
             st = s.state
             if st.exit is not None:
-                self._run(inst, st.exit)
+                self._run(inst, st.exit, s.region)
             self._unregister(s)
             for r in st.uses:
                 self._release(inst, r)
@@ -1343,7 +1396,7 @@ class Runtime:
                 self._acquire(inst, r, t)
             self._register(slot, t, due)
             if st.entry is not None:
-                self._run(inst, st.entry)
+                self._run(inst, st.entry, slot.region)
             if st.regions:
                 self._enter_regions(inst, slot, st, subs, t)
             else:
@@ -1365,7 +1418,7 @@ class Runtime:
             self._acquire(inst, r, t)
         self._register(slot, t)
         if st.entry is not None:
-            self._run(inst, st.entry)
+            self._run(inst, st.entry, slot.region)
         self._enter_regions(inst, slot, st, subs, t)
 
     def _enter_regions(self, inst: Instance, slot: Slot, st: CState, subs, t: int) -> None:
@@ -1422,7 +1475,10 @@ class Runtime:
             if h is not None and h is not inst:
                 raise HptsRuntimeError(f"internal: {r} would be held by {h.name} and {inst.name}")
             inst.held.add(r)
-            inst.hold_since[r] = t
+            # released and taken again by the same machine in this tick (Travelling ->
+            # Follow, both using r): it never let go, the hold time keeps counting
+            since = self._released_since.pop((inst, r), None) if self._ticking else None
+            inst.hold_since[r] = t if since is None else since
             if r not in self._res_before:
                 self._res_before[r] = self.holders.get(r)
             self.holders[r] = inst
@@ -1433,7 +1489,9 @@ class Runtime:
         if c <= 0:
             inst.res_count.pop(r, None)
             inst.held.discard(r)
-            inst.hold_since.pop(r, None)
+            since = inst.hold_since.pop(r, None)
+            if since is not None and self._ticking:
+                self._released_since[(inst, r)] = since
             if self.holders.get(r) is inst:
                 if r not in self._res_before:
                     self._res_before[r] = inst
@@ -1458,7 +1516,7 @@ class Runtime:
             if not slot.alive or inst.suspended or inst.stopped or t < slot.next_during:
                 continue
             slot.next_during = t + max(1, slot.every_t)
-            self._run(inst, slot.state.during)
+            self._run(inst, slot.state.during, slot.region)
         self._flush()
 
     # -- writes -----------------------------------------------------------
@@ -1470,6 +1528,14 @@ class Runtime:
                 inst.vars[name] = value
             return
         key = (inst, name)
+        w = self._writer
+        if w is not None:
+            prev = self._tick_writes.get(key)
+            if prev is None:
+                self._tick_writes[key] = (w[0], w[1], loc)
+            elif (prev[0] is not w[0] or (prev[1] is not w[1] and
+                                          not _nested(prev[1], w[1]))):
+                self._two_writers(inst, name, prev, w, loc)
         old = self._buf.get(key)
         if old is not None and old[2] != self._seq and not _same(old[0], value):
             shown = name if name != "@priority" else "priority"
@@ -1477,6 +1543,19 @@ class Runtime:
                 f"two different values written to {inst.name}.{shown} in one phase "
                 f"({_show(old[0])} and {_show(value)})", loc, other=old[1])
         self._buf[key] = (value, loc, self._seq)
+
+    def _two_writers(self, inst: Instance, name: str, prev: tuple, w: tuple,
+                     loc: m.Loc) -> None:
+        shown = name if name != "@priority" else "priority"
+        if prev[0] is not w[0]:
+            who = f"two machines, {prev[0].name} and {w[0].name}"
+        else:
+            who = (f"two parallel regions, {_region_label(inst, prev[1])} and "
+                   f"{_region_label(inst, w[1])}")
+        raise HptsRuntimeError(
+            f"{inst.name}.{shown} written by {who}, in one tick (one region of one machine "
+            "may write a variable per tick: otherwise their order would decide)", loc,
+            other=prev[2])
 
     def _flush(self) -> None:
         buf = self._buf
@@ -1505,11 +1584,16 @@ class Runtime:
         return _behaviour_value(out, name, loc)
 
     # -- lifecycle ----------------------------------------------------------
-    def _create(self, machine: str, args: list, kwargs: dict, priority, loc, parent):
+    def _create(self, machine: str, args: list, kwargs: dict, priority, loc, parent,
+                bind: dict[str, str] | None = None):
         cm = self.machines.get(machine)
         if cm is None:
             known = ", ".join(sorted(self.machines)) or "none"
             raise HptsRuntimeError(f"unknown machine {machine!r} (known: {known})", loc)
+        if parent is not None and parent.cm.bind:  # a child inherits its parent's bindings
+            bind = {**parent.cm.bind, **(bind or {})}
+        if bind:
+            cm = self._bound_machine(cm.model, self.program, bind, self._bound_cms, loc)
         self._count += 1
         inst = Instance(self, cm, self._count, parent)
         params = cm.params
@@ -1549,9 +1633,31 @@ class Runtime:
         if parent is not None:
             parent.children.append(inst)
         if self.listeners:
-            self._record({"t": self.tick * self.dt, "launch": inst.name,
-                          "machine_type": cm.name, "parent": parent.name if parent else None})
+            rec = {"t": self.tick * self.dt, "launch": inst.name,
+                   "machine_type": cm.name, "parent": parent.name if parent else None}
+            if cm.bind:
+                rec["resources"] = dict(sorted(cm.bind.items()))
+            self._record(rec)
         return inst
+
+    def _bound_machine(self, mach: m.Machine, program: m.Program, bind: dict[str, str],
+                       cache: dict, loc=None) -> CMachine:
+        """``mach`` compiled with resource bindings (cached per machine and bindings);
+        two of its resources bound to one name are an error."""
+        key = (mach.name, tuple(sorted(bind.items())))
+        cm = cache.get(key)
+        if cm is None:
+            cm = CMachine(mach, program, self.dt, bind)
+            seen: dict[str, str] = {}
+            for r in sorted(cm.resources):
+                g = bind.get(r, r)
+                if g in seen:
+                    raise HptsRuntimeError(
+                        f"{mach.name}: resources {seen[g]} and {r} are both bound to {g!r}; "
+                        "a machine's resources must stay distinct", loc or mach.loc)
+                seen[g] = r
+            cache[key] = cm
+        return cm
 
     def _enter_initial(self, inst: Instance) -> bool:
         """Enter the initial configuration; False (and the launch waits) when one of its
@@ -1648,11 +1754,17 @@ class Runtime:
             raise HptsRuntimeError(f"the host has no primitive {', '.join(missing)}")
         notes: list[str] = []
         t = self.tick
+        bound: dict[tuple, CMachine] = {}
+        for inst in self.instances:  # bound compilations first: a clash changes nothing
+            if inst.cm.bind and inst.cm.name in new:
+                self._bound_machine(new[inst.cm.name].model, program, inst.cm.bind, bound)
         for inst in self.instances:
             cm = new.get(inst.cm.name)
             if cm is None:
                 notes.append(f"{inst.name}: machine {inst.cm.name} is gone; kept the old one")
                 continue
+            if inst.cm.bind:  # a bound instance keeps its bindings
+                cm = self._bound_machine(cm.model, program, inst.cm.bind, bound)
             if inst.stopped or inst.top is None:
                 inst.cm = cm
                 continue
@@ -1682,6 +1794,7 @@ class Runtime:
                     inst.history[path] = _resolve_cfg(regions[path], named, [], inst.name)
             inst.finished = inst.top.state.final
         self.machines.update(new)
+        self._bound_cms = bound
         self.program = program
         self._buf.clear()
         self._emit_resources()
@@ -1710,6 +1823,18 @@ class Runtime:
             self._rebuild(inst, child, sub, t, entered)
 
 
+def _check_bindings(resources) -> dict[str, str]:
+    """``Runtime.launch(resources=...)``: a mapping of resource name -> name."""
+    if resources is None:
+        return {}
+    if not isinstance(resources, dict) or not all(
+            isinstance(k, str) and k and isinstance(v, str) and v
+            for k, v in resources.items()):
+        raise HptsRuntimeError("resources must map resource names to resource names "
+                               f"(non-empty strings), got {resources!r}")
+    return dict(resources)
+
+
 def _names_cfg(cfg):
     st, subs = cfg
     return (st.name, {s[0].region.name: _names_cfg(s) for s in subs})
@@ -1728,6 +1853,19 @@ def _resolve_cfg(region: CRegion, named, notes: list, who: str):
         else:
             out.append(reg.initial.init_cfg)
     return (st, tuple(out))
+
+
+def _nested(a: CRegion, b: CRegion) -> bool:
+    """One region is inside the other (or they are the same)."""
+    if a.depth > b.depth:
+        a, b = b, a
+    while b is not None and b.depth > a.depth:
+        b = b.parent.region if b.parent is not None else None
+    return b is a
+
+
+def _region_label(inst: Instance, r: CRegion) -> str:
+    return inst.name + ("/" + r.path if r.path else "")
 
 
 def _inside(a: Slot, b: Slot) -> bool:

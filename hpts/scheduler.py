@@ -29,8 +29,11 @@ resources their options hold or inherit).  Each component is searched exactly
 (depth-first, branch and bound, resource clashes pruned at once) within a
 budget of :data:`NODE_BUDGET` search nodes -- always enough for a handful of
 machines, and for dozens contending for one resource; a component that
-exhausts the budget (the search is exponential in general) is solved greedily,
-strongest option first, and the explanation says so.  Ties are broken
+exhausts the budget (the search is exponential in general), or that has more
+than :data:`EXACT_MAX` participants (say 1 500 machines waiting for one
+resource), is solved greedily, strongest option first, and the explanation
+says so.  The search is a loop with an explicit stack, never a recursion, so
+no component size can raise ``RecursionError`` out of ``Runtime.step()``.  Ties are broken
 deterministically: participants in launch order, each one's options in the
 order given (transitions by weight, then source order; then stay; then
 preempt) -- the first best combination found wins.
@@ -41,6 +44,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 NODE_BUDGET = 5_000  # search nodes per component before falling back to greedy
+EXACT_MAX = 100  # participants in a component above which it is solved greedily at once
 
 
 @dataclass(slots=True)
@@ -110,58 +114,76 @@ def _admissible(parts: list[Participant], idx: list[int], choice: dict[int, int]
 
 def solve_component(parts: list[Participant], idx: list[int], margin: float) -> tuple[
         dict[int, int], bool]:
-    """Best option per participant of one component; ``(choice, exact)``."""
+    """Best option per participant of one component; ``(choice, exact)``.
+
+    Components of more than :data:`EXACT_MAX` participants go straight to the
+    greedy solver: with a budget of :data:`NODE_BUDGET` nodes an exact search
+    that deep could not even backtrack much, so it would be spent for nothing."""
+    if len(idx) > EXACT_MAX:
+        return _greedy(parts, idx, margin), False
     choice = _exact(parts, idx, margin, NODE_BUDGET)
     if choice is None:
         return _greedy(parts, idx, margin), False
     return choice, True
 
 
-class _Budget(Exception):
-    pass
-
-
 def _exact(parts: list[Participant], idx: list[int], margin: float,
            budget: int) -> dict[int, int] | None:
-    """Exact branch and bound; None when more than ``budget`` nodes are needed."""
+    """Exact branch and bound; None when more than ``budget`` nodes are needed.
+
+    Depth-first over the participants in ``idx`` order, options in the order
+    given; written as a loop with an explicit stack (one level per participant),
+    so a component of any size never exhausts Python's recursion limit.  A node
+    is counted each time an option is tried; a branch is cut when its total plus
+    the best still possible cannot beat the best found (ties keep the first)."""
     n = len(idx)
-    best_w = [max(o.weight for o in parts[i].options) for i in idx]
+    opts = [parts[i].options for i in idx]
     suffix = [0.0] * (n + 1)
     for k in range(n - 1, -1, -1):
-        suffix[k] = suffix[k + 1] + best_w[k]
-    best: list = [None, -float("inf")]
-    choice: dict[int, int] = {}
-    used: dict[str, int] = {}
-
-    nodes = [0]
-
-    def dfs(k: int, total: float) -> None:
-        nodes[0] += 1
-        if nodes[0] > budget:
-            raise _Budget
-        if total + suffix[k] <= best[1]:
-            return
-        if k == n:
-            if _admissible(parts, idx, choice, margin):
-                best[0], best[1] = dict(choice), total
-            return
-        i = idx[k]
-        for oi, o in enumerate(parts[i].options):
-            if any(r in used for r in o.holds):
+        suffix[k] = suffix[k + 1] + max(o.weight for o in opts[k])
+    best: dict[int, int] | None = None
+    best_w = -float("inf")
+    chosen = [0] * n  # option index chosen at each level
+    nxt = [0] * (n + 1)  # next option to try at each level
+    totals = [0.0] * (n + 1)  # total weight of the levels above
+    used: set[str] = set()
+    nodes = 1  # the root
+    k = 0
+    while True:
+        if k == n:  # a complete combination
+            if totals[n] > best_w:
+                choice = {idx[j]: chosen[j] for j in range(n)}
+                if _admissible(parts, idx, choice, margin):
+                    best, best_w = choice, totals[n]
+        else:
+            op = opts[k]
+            oi = nxt[k]
+            descended = False
+            while oi < len(op):
+                o = op[oi]
+                oi += 1
+                if o.holds and not used.isdisjoint(o.holds):
+                    continue
+                nodes += 1
+                if nodes > budget:
+                    return None
+                t = totals[k] + o.weight
+                if t + suffix[k + 1] <= best_w:
+                    continue
+                nxt[k], chosen[k], totals[k + 1] = oi, oi - 1, t
+                used.update(o.holds)
+                k += 1
+                nxt[k] = 0
+                descended = True
+                break
+            if descended:
                 continue
-            for r in o.holds:
-                used[r] = i
-            choice[i] = oi
-            dfs(k + 1, total + o.weight)
-            for r in o.holds:
-                del used[r]
-        choice.pop(i, None)
-
-    try:
-        dfs(0, 0.0)
-    except _Budget:
-        return None
-    return best[0]  # None only if nothing is admissible: the caller goes greedy
+        # level k is done: back to the previous level, releasing its choice
+        if k == 0:
+            break
+        k -= 1
+        used.difference_update(opts[k][chosen[k]].holds)
+    return best  # None only if nothing is admissible: the caller goes greedy
 
 
 def _greedy(parts: list[Participant], idx: list[int], margin: float) -> dict[int, int]:

@@ -66,6 +66,10 @@ class TraceWriter:
     def __call__(self, record: dict) -> None:
         self._fh.write(dumps(record) + "\n")
 
+    def flush(self) -> None:
+        """Push the lines written so far to the file (a killed run keeps them)."""
+        self._fh.flush()
+
     def close(self) -> None:
         if self._own:
             self._fh.close()

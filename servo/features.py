@@ -28,7 +28,13 @@ Conventions (ViSP's):
   ``n_ij = μ_ij / area`` (centred second-order moments over the area, so a disc of
   radius r has n20 = n02 = r²/4);
 * segment ``s = (xc, yc, l, α)``: midpoint of the two image points, image length,
-  orientation ``α = atan2(y1 − y2, x1 − x2)``.
+  orientation ``α = atan2(y1 − y2, x1 − x2)``;
+* cylinder ``s = (ρ1, θ1, ρ2, θ2)``: its two limbs, each a line as above.
+
+``rank_hint()`` is the rank L has at a generic pose (2 per point …, capped at 6), used
+by the servo's rank-loss status; ``image_lines(cMo)`` the (ρ, θ) lines that must cross
+the image (a line's status "outside the image").  The "X onto Y" tasks built on these
+features live in :mod:`servo.tasks`.
 """
 
 from __future__ import annotations
@@ -45,6 +51,7 @@ __all__ = [
     "Sphere",
     "Circle",
     "Segment",
+    "Cylinder",
     "Stack",
     "object_twist_in_camera",
     "point_interaction",
@@ -147,6 +154,20 @@ class Feature:
     def image_points(self, cMo) -> np.ndarray:
         """Image points (m, 2) that must stay in the field of view (may be empty)."""
         return np.zeros((0, 2))
+
+    def image_lines(self, cMo) -> np.ndarray:
+        """Image lines (m, 2) as (ρ, θ) that must cross the field of view (may be empty)."""
+        return _NO_LINES
+
+    def rank_hint(self) -> int:
+        """Rank the interaction matrix has at a generic pose, from the feature's kind
+        alone (2 per point, 2 per line, 3 for a sphere, …, capped at 6).  The servo
+        expects it when s* is given as a vector (no L* to measure it on), so a task
+        whose matrix is rank-deficient from the first step is still caught."""
+        return min(self.size, 6)
+
+
+_NO_LINES = np.zeros((0, 2))
 
 
 # --------------------------------------------------------------------------- points
@@ -262,6 +283,11 @@ class Points(Feature):
     def image_points(self, cMo) -> np.ndarray:
         return self.value(cMo).reshape(-1, 2)
 
+    def rank_hint(self) -> int:
+        """2 per point, capped at 6 (coincident 3D points included: asking them to appear
+        apart is then a rank loss that blocks the task)."""
+        return min(2 * self.points.shape[0], 6)
+
 
 class Point(Points):
     """One image point (x, y) = (X/Z, Y/Z) of a 3D point, interaction thesis eq 2.6."""
@@ -335,6 +361,12 @@ class Line(Feature):
         if np.hypot(n[0], n[1]) < 1e-9 * max(1.0, abs(n[2])):
             return "line parallel to the image plane at the optical centre (at infinity)"
         return None
+
+    def image_lines(self, cMo) -> np.ndarray:
+        return self.value(cMo)[None, :]
+
+    def rank_hint(self) -> int:
+        return 2
 
 
 # --------------------------------------------------------------------------- ellipses
@@ -446,6 +478,10 @@ class Sphere(Feature):
     def image_points(self, cMo) -> np.ndarray:
         return self.value(cMo)[None, :2]
 
+    def rank_hint(self) -> int:
+        """Centre and size: 3 (a zero-radius sphere is a point: 2)."""
+        return 3 if self.radius > 0 else 2
+
 
 class Circle(Feature):
     """Ellipse (xc, yc, n20, n11, n02) of a 3D circle (centre, unit normal, radius), Annex B.
@@ -535,6 +571,9 @@ class Circle(Feature):
     def image_points(self, cMo) -> np.ndarray:
         return self.value(cMo)[None, :2]
 
+    def rank_hint(self) -> int:
+        return 5 if self.radius > 0 else 2
+
 
 # --------------------------------------------------------------------------- segment
 class Segment(Feature):
@@ -590,6 +629,93 @@ class Segment(Feature):
         return self.points.image_points(cMo)
 
 
+# --------------------------------------------------------------------------- cylinder
+class Cylinder(Feature):
+    """The two limbs (ρ1, θ1, ρ2, θ2) of a cylinder's image (Annex B, ViSP ``vpCylinder``).
+
+    Axis through ``point`` along ``direction``, radius R.  In the camera frame let
+    ``P0`` be the axis point closest to the optical centre (d = ‖P0‖ > R), ``e1 = P0/d``,
+    ``e2 = u × e1``.  The two planes through the optical centre tangent to the cylinder
+    have unit normals ``n± = (R/d) e1 ± √(1 − R²/d²) e2`` (n ⊥ u, distance R to the
+    axis) and touch it along the generators ``G± = P0 − R n±`` (direction u).  Each
+    limb is the image line of its generator, (ρ, θ) as :class:`Line`.  L: each limb's
+    rows are those of the line through the *fixed* generator — exact to first order,
+    since the tangent plane through the optical centre is stationary with respect to
+    the sliding of the contact generator (envelope), checked by finite differences.
+    """
+
+    size = 4
+    angular = (1, 3)
+
+    def __init__(self, point, direction, radius):
+        self.point = _vec3(point, "Cylinder point")
+        d = _vec3(direction, "Cylinder direction")
+        nd = np.linalg.norm(d)
+        if nd < _TINY:
+            raise ValueError("Cylinder direction must be non-zero")
+        self.direction = d / nd
+        r = float(radius)
+        if not np.isfinite(r) or r <= 0:
+            raise ValueError(f"Cylinder radius must be a finite number > 0, got {radius!r}")
+        self.radius = r
+
+    def axis(self) -> Line:
+        """The axis as a :class:`Line` feature (its image is the limbs' bisector plane)."""
+        return Line(self.point, self.direction)
+
+    def _limbs(self, cMo):
+        """The two limbs as Line features in the camera frame, and whether they exist."""
+        M = _as_pose(cMo)
+        u = M[:3, :3] @ self.direction
+        P = M[:3, :3] @ self.point + M[:3, 3]
+        P0 = P - (P @ u) * u
+        d = float(np.linalg.norm(P0))
+        if d <= self.radius * (1.0 + 1e-9):
+            return None
+        e1 = P0 / d
+        e2 = np.cross(u, e1)
+        c = self.radius / d
+        s = np.sqrt(max(0.0, 1.0 - c * c))
+        return [Line(P0 - self.radius * (c * e1 + k * s * e2), u) for k in (1.0, -1.0)]
+
+    def value(self, cMo) -> np.ndarray:
+        limbs = self._limbs(cMo)
+        if limbs is None:
+            return np.zeros(4)
+        eye = np.eye(4)
+        return np.concatenate([ln.value(eye) for ln in limbs])
+
+    def interaction(self, cMo) -> np.ndarray:
+        limbs = self._limbs(cMo)
+        if limbs is None:
+            return np.zeros((4, 6))
+        eye = np.eye(4)
+        return np.vstack([ln.interaction(eye) for ln in limbs])
+
+    def depth(self, cMo) -> float:
+        return self.axis().depth(cMo)
+
+    def in_front(self, cMo) -> bool:
+        return self.axis().in_front(cMo)
+
+    def degeneracy(self, cMo) -> str | None:
+        limbs = self._limbs(cMo)
+        if limbs is None:
+            return "camera inside the cylinder (no limbs)"
+        eye = np.eye(4)
+        for ln in limbs:
+            r = ln.degeneracy(eye)
+            if r:
+                return "cylinder limb: " + r
+        return None
+
+    def image_lines(self, cMo) -> np.ndarray:
+        return self.value(cMo).reshape(2, 2)
+
+    def rank_hint(self) -> int:
+        return 4
+
+
 # --------------------------------------------------------------------------- stack
 class Stack(Feature):
     """Features stacked: s = (s_1, …, s_m), L = [L_1; …; L_m] (thesis §2.2)."""
@@ -642,3 +768,12 @@ class Stack(Feature):
 
     def image_points(self, cMo) -> np.ndarray:
         return np.vstack([f.image_points(cMo) for f in self.features])
+
+    def image_lines(self, cMo) -> np.ndarray:
+        parts = [f.image_lines(cMo) for f in self.features]
+        parts = [p for p in parts if p.size]
+        return np.vstack(parts) if parts else _NO_LINES
+
+    def rank_hint(self) -> int:
+        """Sum of the stacked features' hints, capped at 6."""
+        return min(sum(f.rank_hint() for f in self.features), 6)

@@ -44,6 +44,13 @@ class AdaptiveGain:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"AdaptiveGain.{name} must be a finite number >= 0, got {v!r}")
+        if self.lam0 < self.lam_inf:
+            # λ0 − λ∞ < 0 turns exp(−λ'0 x/(λ0 − λ∞)) into a growing exponential: a
+            # negative, then overflowing gain
+            raise ValueError(
+                f"AdaptiveGain needs lam0 >= lam_inf (the gain at convergence is the "
+                f"largest), got lam0={self.lam0!r} < lam_inf={self.lam_inf!r}"
+            )
 
     def __call__(self, x: float) -> float:
         a = self.lam0 - self.lam_inf

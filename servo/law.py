@@ -25,8 +25,19 @@ matrix (current ``L``, desired ``L*`` or mean ``½(L + L*)``, as ViSP's ``vpServ
 Statuses (:class:`TaskStatus`): CONVERGED when ``‖e1‖ < precision``; IMPOSSIBLE
 when a feature is undefined (target behind the image plane, line through the
 optical centre…; the twist is then zero), when image points leave the image by
-more than ``margin``, or when the interaction matrix has lost rank and the error
-lies in the lost directions; RUNNING otherwise.  Outputs never contain NaN.
+more than ``margin`` or image lines miss it by more than ``margin``, when the
+interaction matrix has lost rank and the error lies in the lost directions, or
+(``Servo(stall_time=…)``, off by default) when ‖e1‖ made no 1 % progress for
+``stall_time`` seconds; RUNNING otherwise.  Outputs never contain NaN.
+
+Rank loss: the rank the task needs is that of L* when there is one (desired pose
+cdMo or ``desired_interaction``), else the features' own generic rank
+(:meth:`Feature.rank_hint <servo.features.Feature.rank_hint>`: 2 per point, 2 per
+line, 3 for a sphere…, capped at 6) — never the first measured rank, which hides
+a matrix rank-deficient from the start (two coincident points asked apart).  A
+measured rank below it blocks the task when the part of e1 outside range(W),
+``e1 − W W⁺ e1``, is above the precision and at least half of ‖e1‖: the law first
+reduces what it can, then reports.
 """
 
 from __future__ import annotations
@@ -192,7 +203,13 @@ class VisualTask:
                 f"interaction={self.mode!r} needs L*: give the desired pose cdMo "
                 "or desired_interaction"
             )
-        self.expected_rank = None if self.L_star is None else pinv(self.L_star, self.rcond)[1]
+        # Rank the task needs: measured on L* when there is one, else derived from the
+        # features (2 per point, … capped at 6) -- not from the first measured rank,
+        # which hides a matrix that is rank-deficient from the start.
+        if self.L_star is not None:
+            self.expected_rank = pinv(self.L_star, self.rcond)[1]
+        else:
+            self.expected_rank = int(self.features.rank_hint())
         self._Wpinv_const = None
         if self.mode == "desired":
             self._Wpinv_const = pinv_small(self.L_star, self.rcond)
@@ -209,15 +226,22 @@ class VisualTask:
             return self.L_star
         return 0.5 * (L_current + self.L_star)
 
-    def out_of_image(self, pts: np.ndarray) -> str | None:
-        """Reason string when image points (m, 2) leave the image by more than the margin."""
+    def out_of_image(self, pts: np.ndarray, lines: np.ndarray | None = None) -> str | None:
+        """Reason string when image points (m, 2) leave the image by more than the margin,
+        or image lines (m, 2) as (ρ, θ) miss it by more than the margin.
+
+        A line ``x cos θ + y sin θ = ρ`` meets the rectangle [−a, a]×[−b, b] (the image
+        grown by the margin) iff ``|ρ| ≤ a |cos θ| + b |sin θ|`` (the rectangle's support
+        function in the direction θ; at most the half-diagonal ``√(a² + b²)``)."""
         if self.margin is None:
             return None
-        if pts.size == 0:
-            return None
         xm, ym = self._bounds.tolist()
-        if any(abs(x) > xm or abs(y) > ym for x, y in pts.tolist()):
+        if pts.size and any(abs(x) > xm or abs(y) > ym for x, y in pts.tolist()):
             return f"features outside the image beyond the margin ({self.margin})"
+        if lines is not None and lines.size:
+            for rho, th in lines.tolist():
+                if abs(rho) > xm * abs(math.cos(th)) + ym * abs(math.sin(th)):
+                    return f"line outside the image beyond the margin ({self.margin})"
         return None
 
 
@@ -228,6 +252,14 @@ class Servo:
     ``secondary`` lists secondary tasks in priority order (highest first), each a
     :class:`SecondaryTask` or ``Weighted(task, weight)`` / ``(task, weight)``.
     ``cascade=False`` sums them all in the primary task's null space (the thesis).
+
+    ``stall_time`` (s, default None = off): the task becomes IMPOSSIBLE ("no progress")
+    when ‖e1‖ has not decreased by ``stall_progress`` (1 %) of its value at the last
+    progress for ``stall_time`` seconds of the ``t`` given to :meth:`compute` -- the
+    last-resort rule for tasks stuck at a non-zero error (a local minimum, a rank loss
+    the rank test cannot see).  The clock restarts on :meth:`reset`, when s* changes
+    or when ``t`` goes back.  Leave it off for tracking with α < 1, whose error
+    settles on a lag on purpose.
     """
 
     def __init__(
@@ -238,9 +270,18 @@ class Servo:
         v_max: float | None = None,
         w_max: float | None = None,
         cascade: bool = True,
+        stall_time: float | None = None,
+        stall_progress: float = 0.01,
     ):
         if not isinstance(task, VisualTask):
             raise ValueError("Servo needs a VisualTask")
+        if stall_time is not None and not (math.isfinite(stall_time) and stall_time > 0):
+            raise ValueError(f"stall_time must be a number > 0 or None, got {stall_time!r}")
+        if not (math.isfinite(stall_progress) and 0 < stall_progress < 1):
+            raise ValueError(f"stall_progress must be in (0, 1), got {stall_progress!r}")
+        self.stall_time = None if stall_time is None else float(stall_time)
+        self.stall_progress = float(stall_progress)
+        self.reset()
         if not (0.0 <= alpha <= 1.0):
             raise ValueError(f"alpha must be in [0, 1], got {alpha!r}")
         for name, v in (("v_max", v_max), ("w_max", w_max)):
@@ -251,6 +292,25 @@ class Servo:
         self.alpha = float(alpha)
         self.v_max, self.w_max = v_max, w_max
         self.cascade = bool(cascade)
+
+    def reset(self) -> None:
+        """Forget the progress history of the stall rule."""
+        self._stall_ref: float | None = None  # ‖e‖ at the last 1 % progress
+        self._stall_t = 0.0  # when it was
+        self._stall_s_star = None  # s* it was measured for
+
+    def _stalled(self, norm: float, t: float) -> bool:
+        """Stall rule (see the class docstring): True when no progress for stall_time."""
+        s_star = self.task.s_star
+        if (
+            self._stall_ref is None
+            or s_star is not self._stall_s_star
+            or t < self._stall_t
+            or norm < (1.0 - self.stall_progress) * self._stall_ref
+        ):
+            self._stall_ref, self._stall_t, self._stall_s_star = norm, t, s_star
+            return False
+        return t - self._stall_t >= self.stall_time
 
     def compute(
         self,
@@ -282,7 +342,7 @@ class Servo:
             Wp, rank = task._Wpinv_const
         else:
             Wp, rank = pinv_small(W, task.rcond)
-        if task.expected_rank is None:
+        if task.expected_rank is None:  # a VisualTask subclass that did not set it
             task.expected_rank = rank
         x = Wp @ e
         lam = float(task.gain(max(map(abs, x.tolist()))))
@@ -306,15 +366,25 @@ class Servo:
 
         if e @ e < task.precision**2:
             return ServoResult(T, e, s, TaskStatus.CONVERGED, "", lam, rank, contrib)
-        off = task.out_of_image(img)
+        lines = feats.image_lines(cMo)
+        off = task.out_of_image(img, lines if lines.size else None)
         if off:
             return ServoResult(T, e, s, TaskStatus.IMPOSSIBLE, off, lam, rank, contrib)
         if task.expected_rank is not None and rank < task.expected_rank:
+            # blocking when the error's part outside range(W) is above the precision and
+            # at least half of the error (a part the law cannot reduce, dominant)
             residual = e - W @ x
-            if residual @ residual > task.precision**2:
+            r2 = residual @ residual
+            if r2 > task.precision**2 and r2 >= 0.25 * (e @ e):
                 reason = (
                     f"rank loss: interaction matrix rank {rank} < {task.expected_rank} "
                     "and the error lies in the lost directions"
                 )
                 return ServoResult(T, e, s, TaskStatus.IMPOSSIBLE, reason, lam, rank, contrib)
+        if self.stall_time is not None and self._stalled(math.sqrt(e @ e), float(t)):
+            reason = (
+                f"no progress: ‖e‖ did not decrease by {100 * self.stall_progress:g} % "
+                f"in {self.stall_time:g} s"
+            )
+            return ServoResult(T, e, s, TaskStatus.IMPOSSIBLE, reason, lam, rank, contrib)
         return ServoResult(T, e, s, TaskStatus.RUNNING, "", lam, rank, contrib)

@@ -130,11 +130,19 @@ def plan(scene: SceneQuery, start, goal, bounds: AABB, *, method: str = "potenti
          max_steps: int = 5000, seed: int = 0, tension: float = 0.0) -> PlannedPath:
     """Plan a collision-free path from ``start`` to ``goal`` and smooth it into a spline.
 
-    Raises :class:`PlanningError` when the start or the goal is not free or when no path
-    is found within ``max_steps`` cell moves.
+    Raises ValueError when the start or the goal is not 3 finite numbers inside
+    ``bounds``, :class:`PlanningError` when one of them is not free or when no path is
+    found within ``max_steps`` cell moves.
     """
     if method not in ("potential", "wavefront"):
         raise ValueError(f"method must be 'potential' or 'wavefront', got {method!r}")
+    for label, p in (("start", start), ("goal", goal)):
+        a = np.asarray(p, dtype=float)
+        if a.shape != (3,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"the {label} must be 3 finite numbers, got {p!r}")
+        if np.any(a < bounds.lo) or np.any(a > bounds.hi):
+            raise ValueError(f"the {label} {a.tolist()} is outside the planning bounds "
+                             f"{bounds.lo.tolist()}–{bounds.hi.tolist()}")
     grid = GridMap(scene, bounds, resolution, clearance)
     s_cell, g_cell = grid.cell(start), grid.cell(goal)
     for label, c in (("start", s_cell), ("goal", g_cell)):

@@ -4,8 +4,10 @@
 * CONVERGED — ``‖e1‖ < precision``;
 * IMPOSSIBLE — with a ``reason``: a feature is undefined (target behind the image
   plane, line through the optical centre, coincident segment ends…; the twist is
-  then zero), image points are outside the image beyond the margin, or the
-  interaction matrix lost rank and the error lies in the lost directions.
+  then zero), image points are outside the image beyond the margin (image lines:
+  missing it by more than the margin), the interaction matrix lost rank and the
+  error lies in the lost directions, or (opt-in stall rule) "no progress": ‖e‖ did
+  not decrease by 1 % for ``stall_time`` seconds.
 
 Every array in a :class:`ServoResult` is finite.
 """

@@ -129,8 +129,11 @@ def test_a_blocked_shot_is_impossible_at_once_and_fig_4_4_skips_it(tmp_path):
 
 
 def test_an_unknown_name_in_a_behaviour_is_a_clean_error_at_its_location(tmp_path):
-    path = gallery(tmp_path, OBSERVE, """\
-  - {name: o, file: b.hpts, machine: Observe, agent: cam, args: {paintings: [redd]}}
+    """A name written in the behaviour file itself (the story's args are checked at
+    load time: tests/test_director_story.py) fails at its call, listing the real
+    paintings -- not the floor, a plane."""
+    path = gallery(tmp_path, OBSERVE.replace("paintings[i]", '"redd"'), """\
+  - {name: o, file: b.hpts, machine: Observe, agent: cam, args: {paintings: [red]}}
 """)
     engine = Engine(load_story(path), bodies=False)
     with pytest.raises(EngineError) as err:
@@ -139,6 +142,18 @@ def test_an_unknown_name_in_a_behaviour_is_a_clean_error_at_its_location(tmp_pat
     msg = str(err.value)
     assert "b.hpts:11:" in msg  # the call site in the behaviour file
     assert "unknown painting 'redd'" in msg and "did you mean 'red'" in msg
+    assert "paintings: red, blue" in msg and "floor" not in msg
+
+
+def test_an_unknown_name_in_the_story_args_is_found_when_the_story_loads(tmp_path):
+    from director.story import StoryError
+
+    path = gallery(tmp_path, OBSERVE, """\
+  - {name: o, file: b.hpts, machine: Observe, agent: cam, args: {paintings: [redd]}}
+""")
+    with pytest.raises(StoryError, match=r"story.yaml:\d+: .*unknown painting 'redd' "
+                                         r"\(did you mean 'red'\?\)"):
+        load_story(path)
 
 
 def test_an_unknown_primitive_is_a_compile_error_with_a_suggestion(tmp_path):
@@ -270,12 +285,13 @@ def test_fig_5_11_director_in_the_engine_travelling_pursuit_dialogue_and_resume(
     assert lives[-1] == "cam_room"
     seen = set().union(*prims)
     assert {"travelling", "pursuit", "look_from"} <= seen
-    # the over-the-shoulder camera looks at sara past jean: sara centred-ish, level
+    # the over-the-shoulder camera looks at sara past jean: her head on a third, level
     pose = engine.world.cameras["cam_a"].pose
     assert abs(pose[2, 0]) < 1e-6
     head = engine.actors["sara"].head()
     uv, z = engine.world.cameras["cam_a"].project(head[None])
-    assert z[0] > 0 and abs(uv[0, 0] - 80) < 25 and abs(uv[0, 1] - 45) < 25
+    assert z[0] > 0 and min(abs(uv[0, 0] - 160 / 3), abs(uv[0, 0] - 320 / 3)) < 2.0
+    assert abs(uv[0, 1] - 45) < 3
     assert t[-1] > 19
 
 
@@ -375,7 +391,7 @@ scene:
 actors:
   - {name: sara, position: [0, 0], heading: 0}
 behaviours:
-  - {name: attention, file: "@behaviours/saliency.hpts", machine: Attention}
+  - {name: attention, file: "@behaviours/saliency.hpts", machine: Attention, agent: sara}
 timeline:
   - {at: 4.0, event: phone_ring}
 """
@@ -384,9 +400,10 @@ timeline:
 def test_fig_6_13_saliency_fixations_then_the_phone_takes_the_eyes(tmp_path):
     (tmp_path / "story.yaml").write_text(ATTENTION)
     engine = Engine(load_story(tmp_path / "story.yaml"), bodies=False)
-    fixated, phone_at = set(), None
+    fixated, phone_at, holders = set(), None, set()
     for _ in range(engine.n_ticks):
         rec = engine.step()
+        holders.add(str(rec.resources.get("sara.vision")).split("#")[0])
         for t in rec.tasks.values():
             if t["primitive"] == "look_at_fixation" and t["status"] == "done":
                 fixated.add(rec.time)
@@ -395,10 +412,401 @@ def test_fig_6_13_saliency_fixations_then_the_phone_takes_the_eyes(tmp_path):
     assert fixated and min(fixated) < 4.0  # the saliency fixations ran first
     assert phone_at is not None and 4.0 <= phone_at <= 4.2
     sara = engine.actors["sara"]
-    holder = rec.resources.get("vision")
-    assert holder is None or holder.startswith(("LookAtPhone", "SaliencyGaze"))
+    # the children started by Attention inherit its binding: sara's own eyes
+    assert "vision" not in rec.resources
+    assert {"SaliencyGaze", "LookAtPhone"} <= holders
     # by the end the eyes went to the phone during the Look state (1 s .. 3 s)
     e = sara.eyes_pose()
     d = engine.world.objects["phone"].position - e[:3, 3]
     ang = math.degrees(math.acos(float(e[:3, 2] @ d / np.linalg.norm(d))))
     assert ang < 5.0
+
+
+# ----------------------------------------------------------- two actors on one stage
+
+STAGE = """\
+version: 1
+duration: {duration}
+dt: 0.04
+seed: 3
+render: {{width: 320, height: 180, fps: 25}}
+scene:
+  objects:
+    - {{name: floor, type: plane, size: [16, 16]}}
+cameras:
+  - {{name: cam_a, position: [-3, -3, 1.6], look_at: [0, 0, 1.5], fov: 40}}
+  - {{name: cam_b, position: [3, -3, 1.6], look_at: [0, 0, 1.5], fov: 40}}
+actors:
+{actors}
+behaviours:
+{behaviours}
+"""
+
+
+def stage(tmp_path: Path, hpts: str, actors: str, behaviours: str, duration: float) -> Engine:
+    (tmp_path / "b.hpts").write_text(hpts)
+    (tmp_path / "story.yaml").write_text(STAGE.format(duration=duration, actors=actors,
+                                                      behaviours=behaviours))
+    return Engine(load_story(tmp_path / "story.yaml"), bodies=False)
+
+
+def gaze_angle(actor, point) -> float:
+    """Degrees between the actor's optical axis (eyes) and the direction to a point."""
+    e = actor.eyes_pose()
+    d = np.asarray(point, dtype=float) - e[:3, 3]
+    return math.degrees(math.acos(float(np.clip(e[:3, 2] @ d / np.linalg.norm(d), -1, 1))))
+
+
+GAZE = """\
+machine Gaze(actor, point: list)
+    resources vision
+    var look = none
+    initial state Idle
+        -> Look
+    state Look uses vision
+        on enter: look = look_at_point(actor, point, 0.02)
+        on exit: stop look
+    adaptation state Pause
+        -> resume when free(vision)
+"""
+
+
+def test_each_actor_gazes_with_its_own_vision_and_its_own_behaviours_compete(tmp_path):
+    """Story resource ``{name: vision, per: actor}``: a behaviour driving sara that
+    ``uses vision`` holds ``sara.vision``.  Sara and jean both look at once; a
+    stronger behaviour of sara's takes her eyes (the weaker one waits in Pause) and
+    leaves jean's alone."""
+    a, b, c = [2.0, 1.0, 1.5], [-4.0, -1.0, 1.6], [2.0, -1.2, 1.0]
+    engine = stage(tmp_path, GAZE, """\
+  - {name: sara, position: [0, 0], heading: 0}
+  - {name: jean, position: [-1, -2], heading: 180}
+""", f"""\
+  - {{name: sara_look, file: b.hpts, machine: Gaze, agent: sara, args: {{point: {a}}}}}
+  - {{name: jean_look, file: b.hpts, machine: Gaze, agent: jean, args: {{point: {b}}}}}
+  - {{name: sara_alarm, file: b.hpts, machine: Gaze, agent: sara, args: {{point: {c}}},
+      priority: 2.0, start: 2.0}}
+""", duration=4.0)
+    sara, jean = engine.actors["sara"], engine.actors["jean"]
+    before = None
+    for _ in range(engine.n_ticks):
+        rec = engine.step()
+        if before is None and rec.time >= 1.96:
+            before = dict(rec.resources), gaze_angle(sara, a), gaze_angle(jean, b)
+    holders, sara_on_a, jean_on_b = before
+    # both actors hold their own eyes at the same time, and both look where told
+    assert holders["sara.vision"].startswith("Gaze") and holders["jean.vision"].startswith(
+        "Gaze") and holders["sara.vision"] != holders["jean.vision"]
+    assert "vision" not in holders
+    assert sara_on_a < 3.0 and jean_on_b < 3.0
+    # sara's stronger behaviour took her eyes; jean kept his
+    look, jlook, alarm = (engine.rt.instances[i].handle for i in range(3))
+    assert rec.resources["sara.vision"] == alarm.name
+    assert rec.resources["jean.vision"] == holders["jean.vision"] == jlook.name
+    assert (look.state, jlook.state, alarm.state) == ("Pause", "Look", "Look")
+    assert gaze_angle(sara, c) < 3.0 and gaze_angle(jean, b) < 3.0
+
+
+PRIORITY = """\
+machine Low(camera)
+    resources viewpoint
+    priority 0.5
+    initial state Idle
+        -> Live
+    state Live uses viewpoint
+        on enter: show(camera)
+
+machine Mid(camera)
+    resources viewpoint
+    priority 0.8
+    initial state Idle
+        -> Live
+    state Live uses viewpoint
+        on enter: show(camera)
+"""
+
+
+@pytest.mark.parametrize("given, winner, live", [("", "Mid", "cam"),
+                                                 (", priority: 1.0", "Low", "cam2")])
+def test_a_story_priority_overrides_the_machines_own_even_when_it_is_1(tmp_path, given,
+                                                                       winner, live):
+    """Low's own priority is 0.5, Mid's 0.8: Mid wins the viewpoint -- unless the story
+    gives Low ``priority: 1.0`` (which used to be mistaken for "not given")."""
+    path = gallery(tmp_path, PRIORITY, f"""\
+  - {{name: low, file: b.hpts, machine: Low, agent: cam2{given}}}
+  - {{name: mid, file: b.hpts, machine: Mid, agent: cam}}
+""", duration=1.0)
+    engine = Engine(load_story(path), bodies=False)
+    for _ in range(engine.n_ticks):
+        rec = engine.step()
+    assert rec.resources["viewpoint"].startswith(winner)
+    assert rec.live_camera == live
+
+
+FOLLOW = """\
+machine Lead(actor)
+    var w = none
+    initial state Go
+        on enter: w = walk_to(actor, [2.5, 0.0])
+        -> Stop when w.done
+    state Stop
+
+machine Follow(actor, leader, distance: number)
+    var f = none
+    initial state Go
+        on enter: f = follow(actor, leader, distance)
+"""
+
+
+def test_a_follower_walks_after_its_leader_and_stops_at_the_distance(tmp_path):
+    engine = stage(tmp_path, FOLLOW, """\
+  - {name: lea, position: [-3, 0], heading: 0}
+  - {name: fred, position: [-5, 1], heading: 0}
+""", """\
+  - {name: lead, file: b.hpts, machine: Lead, agent: lea}
+  - {name: follow, file: b.hpts, machine: Follow, agent: fred,
+     args: {leader: lea, distance: 1.5}}
+""", duration=12.0)
+    lea, fred = engine.actors["lea"], engine.actors["fred"]
+    gaps, statuses, stopped_at = [], set(), None
+    for _ in range(engine.n_ticks):
+        rec = engine.step()
+        gaps.append(float(np.linalg.norm(fred.feet[:2] - lea.feet[:2])))
+        statuses |= {t["status"] for t in rec.tasks.values() if t["primitive"] == "follow"}
+        if stopped_at is None and engine.rt.instances[0].handle.state == "Stop":
+            stopped_at = len(gaps)
+    assert stopped_at is not None and np.linalg.norm(lea.feet[:2] - [2.5, 0]) < 0.3
+    gaps = np.array(gaps)
+    # he walked 5.5 m after her: he closed the 2.2 m gap he started with to the
+    # 1.5 m asked while she was still walking (her pace fed forward), never nearer
+    assert fred.feet[0] > 0.0 and gaps[0] > 2.2
+    assert gaps.min() > 1.4 and gaps.max() <= gaps[0] + 0.05
+    t5 = int(5.0 / 0.04)
+    assert t5 < stopped_at and np.all(np.abs(gaps[t5:] - 1.5) < 0.1)
+    # once she stands, so does he, 1.5 m from her
+    assert abs(gaps[-1] - 1.5) < 0.05 and np.ptp(gaps[-25:]) < 0.01
+    assert statuses == {"running"}  # a follow is never done
+
+
+DIALOGUE = """\
+machine Shots
+    var a = none
+    var b = none
+    var w = none
+    initial state Settle
+        on enter:
+            a = over_shoulder("cam_a", "jean", "sara")
+            b = over_shoulder("cam_b", "sara", "jean")
+        -> Move after 2s
+    state Move
+        on enter: w = walk_to("sara", [1.1, 0.7])
+"""
+
+
+def _thirds(cam, head, axis_foot):
+    """(u of the head, u of the body axis at 0.6 m and 1.4 m) in pixels."""
+    uv, z = cam.project(np.array([head, axis_foot + [0, 0, 0.6], axis_foot + [0, 0, 1.4]]))
+    assert np.all(z > 0)
+    return uv[0], uv[1, 0], uv[2, 0]
+
+
+def test_over_the_shoulder_puts_the_speaker_and_the_other_axis_on_the_thirds(tmp_path):
+    """Fig 5.9 (Arijon's external reverse angles): cam_a, behind jean's shoulder, shows
+    sara's head on one third and jean's body axis, vertical, on the other; cam_b the
+    reverse, from the same side of the line of interest; both keep servoing (with the
+    actors' motion compensated) while sara walks, so the framing holds."""
+    engine = stage(tmp_path, DIALOGUE, """\
+  - {name: jean, position: [-0.6, 0], heading: 0}
+  - {name: sara, position: [0.6, 0.1], heading: 180}
+""", "  - {name: shots, file: b.hpts, machine: Shots}\n", duration=7.0)
+    jean, sara = engine.actors["jean"], engine.actors["sara"]
+    cams = engine.world.cameras
+    w = cams["cam_a"].width
+    seen, worst = {}, 0.0
+    for _ in range(engine.n_ticks):
+        rec = engine.step()
+        a = _thirds(cams["cam_a"], sara.head(), jean.feet)
+        b = _thirds(cams["cam_b"], jean.head(), sara.feet)
+        # cam_a: sara's head on the right third, jean's axis on the left;
+        # cam_b: jean's head on the left third, sara's axis on the right
+        off = [a[0][0] - 2 * w / 3, a[1] - w / 3, a[2] - w / 3,
+               b[0][0] - w / 3, b[1] - 2 * w / 3, b[2] - 2 * w / 3]
+        worst = max(worst, max(abs(x) for x in off))
+        if abs(rec.time - 1.0) < 1e-9:
+            seen["off"] = off
+            seen["status"] = {t["status"] for t in rec.tasks.values()
+                              if t["primitive"] == "over_shoulder"}
+    assert seen["status"] == {"done"}
+    # settled: on the thirds to the pixel, the body axes vertical (0.6 m and 1.4 m
+    # above the feet at one u); jean on the left of sara in both shots: the two
+    # cameras did not cross the line of interest
+    assert max(abs(x) for x in seen["off"]) < 1.0
+    for name in ("cam_a", "cam_b"):
+        assert abs(cams[name].pose[2, 0]) < 1e-9  # level: no roll
+    # sara walked 0.9 m: the framing held within a few pixels all along
+    assert np.linalg.norm(sara.feet[:2] - [1.1, 0.7]) < 0.35
+    assert worst < 5.0
+
+
+def test_every_bridge_primitive_is_documented_in_the_story_readme(tmp_path):
+    """stories/README.md's "Behaviour primitives" section names every primitive the
+    engine registers (so the documentation cannot drift from the code)."""
+    import re
+
+    readme = (ROOT / "stories" / "README.md").read_text()
+    m = re.search(r"^## Behaviour primitives\n(.*?)(?=^## )", readme, re.S | re.M)
+    assert m, "stories/README.md has no '## Behaviour primitives' section"
+    section = m.group(1)
+    story = load_story(gallery(tmp_path, OBSERVE, "  []"))
+    prims = sorted(Engine(story, bodies=False).bridge.primitives)
+    assert len(prims) >= 19
+    missing = [p for p in prims if not re.search(rf"`{p}\(", section)]
+    assert not missing, f"primitives not documented in stories/README.md: {missing}"
+    assert re.search(r"^## Zones and triggers\n", readme, re.M)
+
+
+def test_an_over_the_shoulder_shot_that_cannot_be_is_none_not_nan():
+    from director.agents import over_shoulder_pose
+
+    head = np.array([1.0, 0.0, 1.6])
+    assert over_shoulder_pose([1.05, 0.0], head, 320, 250.0) is None  # same place
+    assert over_shoulder_pose([-1.0, 0.0], head, 320, 20.0) is None  # fov ~166 degrees
+    pose = over_shoulder_pose([-1.0, 0.0], head, 320, 250.0)
+    assert pose is not None and np.all(np.isfinite(pose))
+    assert abs(pose[2, 3] - 1.6) < 1e-12 and abs(pose[2, 2]) < 1e-12  # level, horizontal
+
+
+MOVER = """\
+machine Mover(camera, obj = "screen")
+    var m = none
+    var shot = none
+
+    initial state Wait
+        on enter: shot = pursuit(camera, obj, 3.0)
+        -> Move after 3s
+
+    state Move
+        on enter: m = move_object(obj, [[2.0, 1.5, 1.25], [0.5, 2.5, 1.25]], 3.0)
+        -> Arrived when m.done
+
+    final state Arrived
+"""
+
+
+def test_a_behaviour_moves_an_object_with_exact_velocities_and_is_told_when_it_arrives(
+        tmp_path):
+    """move_object: a Kochanek path from where the object is, through a waypoint, to
+    its goal in 3 s (from t = 3 s, once the pursuit has settled); the handle is done
+    on arrival; the world's velocity of the object is the derivative of its motion
+    (central differences of the recorded positions), so the pursuing camera,
+    compensating it, keeps it centred (0.011 here; 0.28 without the compensation)."""
+    path = gallery(tmp_path, MOVER, """\
+  - {name: m, file: b.hpts, machine: Mover, agent: cam}
+""", duration=7.0)
+    engine = Engine(load_story(path), bodies=False)
+    pos, vel, states, errors = [], [], [], []
+    for _ in range(engine.n_ticks):
+        pos.append(engine.world.objects["screen"].pose[:3, 3].copy())
+        vel.append(engine.world.twist("screen")[0])
+        rec = engine.step()
+        states.append(rec.machines["Mover#1"])
+        errors.append(float(rec.signals["cam.error"][0]))
+    pos, vel, dt = np.array(pos), np.array(vel), engine.dt
+    t = np.arange(len(pos)) * dt
+    assert np.allclose(pos[t < 3.0], [2.0, 0.0, 1.25])  # still before the move
+    assert np.min(np.linalg.norm(pos - [2.0, 1.5, 1.25], axis=1)) < 0.02  # via the waypoint
+    assert np.allclose(pos[t >= 6.0], [0.5, 2.5, 1.25], atol=1e-9)  # at the goal, at rest
+    arrived = t[states.index("Arrived")]
+    assert abs(arrived - 6.0) <= 2 * dt + 1e-9  # done on arrival (read the next tick)
+    fd = (pos[2:] - pos[:-2]) / (2 * dt)
+    peak = np.abs(vel).max()
+    assert peak > 0.5 and np.abs(fd - vel[1:-1]).max() < 0.03 * peak  # exact velocity
+    moving = (t > 3.0) & (t < 6.0)
+    assert max(np.array(errors)[moving]) < 0.03  # compensated pursuit keeps it centred
+
+
+def test_move_object_refuses_an_actor_or_an_unknown_object(tmp_path):
+    for who, needle in (("walker", "unknown object 'walker'.*an actor walks"),
+                        ("scren", "unknown object 'scren' .did you mean 'screen'")):
+        hpts = f"""\
+machine Mover(camera)
+    var m = none
+    initial state Move
+        on enter: m = move_object("{who}", [1, 1, 1], 1.0)
+"""
+        path = gallery(tmp_path, hpts, """\
+  - {name: m, file: b.hpts, machine: Mover, agent: cam}
+""", duration=1.0)
+        with pytest.raises(EngineError, match=needle):
+            Engine(load_story(path), bodies=False).run()
+
+
+RAILS_AND_PURSUIT = """\
+machine Travel(camera)
+    var r = none
+    initial state Go
+        on enter: r = rails(camera, [[0.5, -1, 1.6], [2.5, -1, 1.6]], 3.0, [0, 3, 1.5])
+
+machine Watch(camera, other)
+    var p = none
+    initial state Go
+        on enter: p = pursuit(camera, other)
+"""
+
+
+def test_a_camera_used_as_a_target_moves_with_its_agents_real_velocity(tmp_path):
+    """A camera on rails, pursued by another: the target velocity the bridge gives
+    for the camera is its origin's real motion (not zero)."""
+    path = gallery(tmp_path, RAILS_AND_PURSUIT, """\
+  - {name: t, file: b.hpts, machine: Travel, agent: cam}
+  - {name: w, file: b.hpts, machine: Watch, agent: cam2, args: {other: cam}}
+""", duration=3.0)
+    engine = Engine(load_story(path), bodies=False)
+    _, vf = engine.bridge.target("cam")
+    worst, peak = 0.0, 0.0
+    for _ in range(60):
+        before = engine.world.cameras["cam"].pose[:3, 3].copy()
+        engine.step()
+        after = engine.world.cameras["cam"].pose[:3, 3]
+        real = (after - before) / engine.dt
+        worst = max(worst, float(np.linalg.norm(vf(0.0) - real)))
+        peak = max(peak, float(np.linalg.norm(real)))
+    assert peak > 0.5 and worst < 1e-9
+
+
+REPLACE_THEN_STOP = """\
+machine Shots(camera)
+    var a = none
+    var b = none
+
+    initial state First
+        on enter: a = look_at_painting(camera, "red", 2.0)
+        -> Second after 1s
+
+    state Second
+        on enter: b = look_at_painting(camera, "blue", 0.8)
+        -> Hold after 1s
+
+    state Hold
+        on enter: stop b
+"""
+
+
+def test_a_new_shot_replaces_the_old_and_stop_holds_the_camera_still(tmp_path):
+    """The library behaviours no longer stop their shot on exit: a new task on the
+    same camera replaces the old one (its handle reads stopped, the camera serves
+    the new one); ``stop h`` is still there and leaves the camera where it is."""
+    path = gallery(tmp_path, REPLACE_THEN_STOP, """\
+  - {name: s, file: b.hpts, machine: Shots, agent: cam}
+""", duration=3.0)
+    engine = Engine(load_story(path), bodies=False)
+    poses = []
+    for _ in range(engine.n_ticks):
+        engine.step()
+        poses.append(engine.world.cameras["cam"].pose.copy())
+    v = engine.rt.instances[0].vars
+    assert v["a"].status == "stopped" and v["b"].status == "stopped"
+    cam = engine.cameras["cam"]
+    assert cam.task is None and np.abs(cam.twist).max() == 0.0
+    k = int(round(2.1 / engine.dt))
+    assert np.array_equal(poses[k], poses[-1])  # held still after the stop
+    assert not np.allclose(poses[int(round(1.0 / engine.dt))], poses[k])  # it moved

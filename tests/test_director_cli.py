@@ -95,3 +95,56 @@ def test_live_events_typed_on_stdin_are_recorded_and_replay_exactly(tmp_path, mo
     rec2 = Recording.open(again / "recording")
     assert rec._meta_text == rec2._meta_text
     assert np.array_equal(rec._a["poses"], rec2._a["poses"])
+
+
+def test_live_runs_at_real_time_from_the_first_tick_and_stamps_a_typed_event(
+        tmp_path, monkeypatch, capsys):
+    """A 2 s ``--live`` run lasts at least 2 s of wall time counted from its first
+    tick (loading the story is not simulated time); an event typed 1 s after the
+    first tick is stamped about 1 s, printed with the state changes it causes, and
+    ``--events`` replays the run exactly."""
+    import os
+    import threading
+    import time
+
+    from director.engine import Engine, read_user_events
+
+    first = []
+    step = Engine.step
+
+    def timed_step(self):
+        if not first:
+            first.append(time.perf_counter())
+        return step(self)
+
+    monkeypatch.setattr(Engine, "step", timed_step)
+    r, w = os.pipe()
+    stdin = os.fdopen(r, "r")
+    monkeypatch.setattr("sys.stdin", stdin)
+
+    def typist():  # a user typing the event 1 s into the run
+        while not first:
+            time.sleep(0.005)
+        time.sleep(1.0)
+        os.write(w, b"visitor_in_zone\n")
+
+    threading.Thread(target=typist, daemon=True).start()
+    live = tmp_path / "live"
+    assert main(["run", str(MUSEUM), "--out", str(live), "--duration", "2.0", "--live",
+                 "--no-render"]) == 0
+    wall = time.perf_counter() - first[0]
+    os.close(w)  # end of input: the reader thread ends
+    time.sleep(0.05)
+    stdin.close()
+    assert wall >= 2.0 - 0.02
+    [(t, name)] = read_user_events(live / "events.json")
+    assert name == "visitor_in_zone" and 0.9 <= t <= 1.3
+    err = capsys.readouterr().err
+    assert "t =   1.0 s" in err and "t =   2.0 s" in err
+    assert "event visitor_in_zone" in err and "Observe -> Pause" in err
+    again = tmp_path / "again"
+    assert main(["run", str(MUSEUM), "--out", str(again), "--duration", "2.0", "--events",
+                 str(live / "events.json"), "--no-render"]) == 0
+    a, b = Recording.open(live / "recording"), Recording.open(again / "recording")
+    assert a._meta_text == b._meta_text
+    assert np.array_equal(a._a["poses"], b._a["poses"])

@@ -133,3 +133,100 @@ def test_actor_frames_feet_on_the_floor_facing_its_heading(tmp_path):
                 for o in body.parts]
         assert abs(min(lows)) < 0.02  # the soles touch the floor
         assert w.boxes() == []  # body parts are not obstacles of the geometry queries
+
+
+WALKER = """\
+version: 1
+duration: {duration}
+dt: 0.04
+seed: 5
+scene:
+  objects:
+    - {{name: floor, type: plane, size: [20, 20]}}
+cameras:
+  - {{name: cam, position: [0, -4, 1.7], look_at: [0, 0, 1.0]}}
+actors:
+  - {{name: walker, position: [0, 0], heading: 0, params: {params}}}
+behaviours:
+  - {{file: "@behaviours/surveillance.hpts", machine: Surveillance, agent: walker{args}}}
+"""
+
+
+def _surveillance(tmp_path, name, params, args="", duration=6.0):
+    """Temporisation lengths (s) of Surveillance(actor, confidence) and its confidence."""
+    f = tmp_path / name / "story.yaml"
+    f.parent.mkdir()
+    f.write_text(WALKER.format(duration=duration, params=params, args=args))
+    eng = Engine(load_story(f), bodies=False)
+    eng.run(f.parent)
+    inst = next(i for i in eng.rt.instances if i.name.startswith("Surveillance"))
+    recs = [json.loads(x) for x in (f.parent / "trace.jsonl").read_text().splitlines()]
+    ins = [r["t"] for r in recs if r.get("to") == "Temporisation"]
+    outs = [r["t"] for r in recs if r.get("from") == "Temporisation"]
+    return inst.handle.vars["confidence"], [b - a for a, b in zip(ins, outs)]
+
+
+def test_an_actors_params_reach_the_behaviours_it_drives(tmp_path):
+    """Story: actors[].params {confidence: 0.8} is Surveillance's `confidence` (thesis
+    Fig 6.5: the pause after each glance is 0.2 + 4 confidence seconds, 3.4 s), unless
+    the behaviour's args give it; a param the machine does not declare is ignored."""
+    conf, pauses = _surveillance(tmp_path, "a", "{confidence: 0.8, shyness: 0.3}")
+    assert conf == 0.8
+    assert pauses and all(abs(p - 3.4) < 0.05 for p in pauses)
+    conf, pauses = _surveillance(tmp_path, "b", "{}")
+    assert conf == 0.5 and pauses and all(abs(p - 2.2) < 0.05 for p in pauses)  # default
+    conf, _ = _surveillance(tmp_path, "c", "{confidence: 0.8}",
+                            ", args: {confidence: 0.2}", duration=0.4)
+    assert conf == 0.2  # args win
+
+
+KILLED_RUN = """
+import sys, time
+sys.path.insert(0, {root!r})
+from director.engine import Engine
+from director.story import load_story
+
+ticks = [0]
+
+def typed():  # a user types visitor_in_zone at tick 30 (t = 1.2 s)
+    ticks[0] += 1
+    return ["visitor_in_zone"] if ticks[0] == 31 else []
+
+def pace(t):  # after the first chunk (250 ticks, 10 s), crawl: the test kills us
+    if t > 10.2:
+        time.sleep(0.05)
+
+Engine(load_story({story!r}), bodies=False, event_source=typed).run({folder!r}, pace=pace)
+"""
+
+
+def test_a_killed_run_keeps_its_trace_and_its_typed_events(tmp_path):
+    """SIGKILL after the first recording chunk: the hpts trace holds the lines up to
+    that chunk (state changes, the event) and events.json the typed event, stamped."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    folder = tmp_path / "run"
+    script = KILLED_RUN.format(root=str(ROOT), story=str(MUSEUM), folder=str(folder))
+    proc = subprocess.Popen([sys.executable, "-c", script])
+    try:
+        deadline = time.monotonic() + 120
+        while not (folder / "recording" / "chunk_000000.npz").exists():
+            assert proc.poll() is None, "the run died on its own"
+            assert time.monotonic() < deadline, "the run is too slow"
+            time.sleep(0.05)
+        time.sleep(0.3)
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    rec = Recording.open(folder / "recording")
+    assert not rec.complete and len(rec) == 250
+    lines = [json.loads(x) for x in (folder / "trace.jsonl").read_text().splitlines()]
+    assert any(r.get("event") == "visitor_in_zone" and r["t"] == 1.2 for r in lines)
+    assert any(r.get("to") == "Pause" for r in lines)  # the follow camera took over
+    assert max(r["t"] for r in lines) >= 9.0  # up to the chunk, not just the start
+    assert read_user_events(folder / "events.json") == [(1.2, "visitor_in_zone")]

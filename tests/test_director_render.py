@@ -199,3 +199,113 @@ def test_films_are_written_and_read_back(world, tmp_path):
         write_video(tmp_path / "bad.mp4", [frames[0], frames[0][:50]])
     with pytest.raises(VideoError, match="mp4"):
         write_video(tmp_path / "film.avi", frames)
+
+
+# ------------------------------------------------- the lean renderer (issue 5 §7)
+
+
+def lean_and_pyrender(world, camera, w, h):
+    """(colour, depth) of the lean pass, then of pyrender's own pass, same frame."""
+    gl_renderer = world.renderer._offscreen._renderer  # director.render.LeanPyrenderer
+    assert gl_renderer.lean
+    try:
+        lean = world.renderer.render(camera, w, h)
+        gl_renderer.lean = False
+        ref = world.renderer.render(camera, w, h)
+    finally:
+        gl_renderer.lean = True
+    return lean, ref
+
+
+def assert_same_image(a, b):
+    d = np.abs(a.astype(int) - b.astype(int)).max(axis=-1)
+    assert d.max() <= 2 and (d > 0).mean() < 1e-3, (d.max(), (d > 0).mean())
+
+
+def test_the_lean_pass_draws_what_pyrender_draws(world):
+    # the sample story: a directional light, a spot bound to cam_front, textures
+    for cam in ("cam_front", "cam_side"):
+        (rgb, z), (rgb_ref, z_ref) = lean_and_pyrender(world, cam, 320, 180)
+        assert_same_image(rgb, rgb_ref)
+        assert np.array_equal(z, z_ref)
+        assert rgb.std() > 10  # a real picture, not a blank frame
+    # the lean pass ran pyrender's mesh.frag with constant light-loop bounds
+    cache = world.renderer._offscreen._renderer._program_cache._program_cache
+    assert any(key[0] == "lean" and key[4] == (1, 1, 0) for key in cache)
+
+
+def test_light_counts_changing_between_frames_keep_the_lean_pass_exact():
+    from director.world import Light
+
+    w = World(ambient=(0.2, 0.2, 0.2))
+    w.add(SceneObject("wall", Box((6.0, 0.2, 3.0)), homogeneous(None, (0, 3, 1.5)),
+                      color=(0.8, 0.8, 0.8, 1.0)))
+    w.add(SceneObject("block", Box((0.5, 0.5, 0.5)), homogeneous(None, (0.5, 2, 1.2)),
+                      color=(0.2, 0.4, 0.9, 1.0)))
+    w.add_camera(Camera("cam", look_at([0, -1, 1.5], [0, 3, 1.5])[0], fov=60))
+    w.add_light(Light("sun", "directional", look_at([0, -2, 4], [0, 2, 0])[0]))
+    try:
+        frames = []
+        for extra in (0, 2, 5):  # 5 point lights: more than pyrender's shader takes (4)
+            while sum(li.kind == "point" for li in w.lights.values()) < extra:
+                n = sum(li.kind == "point" for li in w.lights.values())
+                w.add_light(Light(f"lamp{n}", "point", homogeneous(None, (n - 2.0, 1.0, 2.8)),
+                                  intensity=2.0))
+            (rgb, _), (rgb_ref, _) = lean_and_pyrender(w, "cam", 160, 90)
+            assert_same_image(rgb, rgb_ref)
+            frames.append(rgb.astype(int).sum())
+        assert frames[0] < frames[1] < frames[2]  # every lamp added lights the wall more
+    finally:
+        w.close()
+
+
+def test_film_frames_skip_the_depth_and_match_full_renders(world):
+    rgb, z = world.renderer.render("cam_side", 160, 90)
+    only, none = world.renderer.render("cam_side", 160, 90, depth=False)
+    assert none is None and z.shape == (90, 160) and np.array_equal(rgb, only)
+    only[0, 0] = 7  # frames are fresh arrays: a later frame does not overwrite them
+    assert not np.array_equal(world.renderer.render("cam_side", 160, 90, depth=False)[0],
+                              only)
+
+
+def test_multisampling_only_changes_the_edges():
+    from director.render import Renderer
+
+    story = load_story(SAMPLE)
+    sharp, soft = World.from_story(story), World.from_story(story)
+    try:
+        with pytest.raises(ValueError, match="msaa"):
+            Renderer(soft, msaa=3)
+        soft._renderer = Renderer(soft, msaa=4)
+        a, za = sharp.render("cam_front", 320, 180)
+        b, zb = soft.render("cam_front", 320, 180)
+        u0, u1, v0, v1 = expected_rect(60, 320, 180, 0.6, 0.45, 3.0)
+        d = np.abs(a.astype(int) - b).max(axis=-1) > 8
+        edge = np.zeros_like(d)
+        for v in (v0, v1):
+            edge[int(v) - 1 : int(v) + 2, int(u0) - 1 : int(u1) + 2] = True
+        for u in (u0, u1):
+            edge[int(v0) - 1 : int(v1) + 2, int(u) - 1 : int(u) + 2] = True
+        assert d[edge].sum() > 10  # the painting's border is blended with 4 samples...
+        assert d[~edge].mean() < 0.01  # ... and the rest of the frame is the same
+        # the blended border lies between the painting's red and the wall's colour
+        assert 0.9 < red_mask(b).sum() / red_mask(a).sum() < 1.1
+    finally:
+        sharp.close()
+        soft.close()
+
+
+def test_the_threaded_mp4_writer_writes_the_same_file(world, tmp_path):
+    from director.video import FrameWriter
+
+    frames = []
+    for k in range(6):
+        world.set_time(0.4 * k)
+        frames.append(world.render("cam_front", 160, 90)[0])
+    world.set_time(0.0)
+    for threaded in (True, False):
+        with FrameWriter(tmp_path / f"t{threaded}.mp4", 25, threaded=threaded) as fw:
+            for f in frames:
+                fw.append(f)
+    assert (tmp_path / "tTrue.mp4").read_bytes() == (tmp_path / "tFalse.mp4").read_bytes()
+    assert len(read_video(tmp_path / "tTrue.mp4")) == 6

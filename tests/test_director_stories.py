@@ -61,13 +61,13 @@ def test_museum_fig_4_4_is_interrupted_by_the_follow_camera_and_resumes_the_same
     assert abs(len(held) * rec.dt - 8.0) < 0.05
     assert lives[follow[-1] + 1] == "cam_room"
     shots = _shots(rp)
-    left = [s for s in shots if "stopped" in s[2]]
-    assert len(left) == 1
+    left = [s for s in shots if s[0] <= rec.times[follow[0]]][-1]  # the interrupted shot
     after = [s for s in shots if s[0] > rec.times[follow[-1]]]
-    assert after[0][1] == left[0][1]  # resumes the very painting it had left
-    # every painting observed, in order, each shot done
+    assert after[0][1] == left[1]  # resumes the very painting it had left
+    # every painting observed, in order, each shot done (the interrupted painting is
+    # shot again on resume)
     done = [s[1] for s in shots if s[2][-1] == "done"]
-    assert done == PAINTINGS
+    assert [p for k, p in enumerate(done) if k == 0 or done[k - 1] != p] == PAINTINGS
     assert rec.meta_at(len(rec) - 1)["machines"]["ObservePaintings#1"] == "End"
 
 
@@ -116,6 +116,33 @@ def test_museum_cut_shows_the_live_painting_where_the_servo_put_it(museum):
         img = rp.world.objects[name].shape.image.reshape(-1, 3).mean(axis=0)
         seen = rgb[mask].reshape(-1, 3).mean(axis=0)
         assert np.argmax(seen) == np.argmax(img)  # its dominant colour is the painting's
+
+
+def test_museum_cut_back_shows_a_settled_shot_of_the_painting_left(museum):
+    """The painting camera is not live while the follow camera holds the viewpoint,
+    but it keeps servoing the shot it was interrupted in (seed 5.2.2.2): the first
+    frame after the cut back already shows that painting where its shot wants it
+    (the item buffer's painting region on the desired corners, within 2 px at
+    320x180), not a camera swinging past an empty wall."""
+    _, rp = museum
+    rec = rp.rec
+    lives = rec.live_cameras()
+    i = next(k for k in range(1, len(rec)) if lives[k - 1] == "cam_follow"
+             and lives[k] == "cam_room")
+    shot = next(t for t in rec.meta_at(i - 1)["tasks"].values()
+                if t["agent"] == "cam_room" and t["primitive"] == "look_at_painting")
+    name = shot["args"][0]
+    w, h = 320, 180
+    rp.frame("cut", i, (w, h))
+    ids = rp.world.item_buffer("cam_room", w, h)
+    ys, xs = np.nonzero(ids == rp.world.objects[name].id)
+    assert xs.size > 0.05 * w * h  # the painting fills a good part of the frame
+    des = np.array(shot["desired"]) * (w / 640)
+    assert abs(xs.min() - des[:, 0].min()) <= 2 and abs(xs.max() + 1 - des[:, 0].max()) <= 2
+    assert abs(ys.min() - des[:, 1].min()) <= 2 and abs(ys.max() + 1 - des[:, 1].max()) <= 2
+    # and the camera is still: no swing after the cut
+    tw = rec.signal("cam_room.twist")[i:i + 5]
+    assert np.abs(tw).max() < 0.05
 
 
 def test_replay_renders_every_view(museum, tmp_path):

@@ -319,6 +319,8 @@ def test_the_readme_example_is_a_valid_story(tmp_path):
         "text",
     ]
     assert story.resource_names() == ["viewpoint", "visitor.vision"]
+    assert [(b.agent, b.priority) for b in story.behaviours] == [("cam_room", 1.0),
+                                                                 ("visitor", None)]
     w = World.from_story(story)
     try:
         statue = w.objects["statue"]
@@ -340,3 +342,117 @@ def test_a_mesh_that_does_not_load_is_reported_at_its_line(tmp_path):
         World.from_story(story)
     (problem,) = exc.value.problems
     assert problem.line == 4 and "statue" in problem.message
+
+
+PRIORITIES = """\
+duration: 5
+cameras:
+  - {name: cam, position: [0, 0, 1.6], look_at: [0, 3, 1.5]}
+behaviours:
+  - {name: own, file: behaviours/observe.hpts, machine: ObservePaintings, agent: cam}
+  - {name: one, file: behaviours/observe.hpts, machine: ObservePaintings, agent: cam,
+     priority: 1.0}
+  - {name: two, file: behaviours/observe.hpts, machine: ObservePaintings, agent: cam,
+     priority: 2}
+"""
+
+
+def test_a_priority_not_given_is_none_so_the_machine_keeps_its_own(tmp_path):
+    s = load_story(story_copy(tmp_path, PRIORITIES))
+    assert [(b.name, b.priority) for b in s.behaviours] == [("own", None), ("one", 1.0),
+                                                            ("two", 2.0)]
+
+
+PER_AGENT = """\
+duration: 5
+cameras:
+  - {name: cam, position: [0, 0, 1.6], look_at: [0, 3, 1.5]}
+actors:
+  - {name: sara}
+behaviours:
+  - {name: nobody, file: behaviours/gaze.hpts, machine: Gaze}
+  - {name: camera, file: behaviours/gaze.hpts, machine: Gaze, agent: cam}
+  - {name: wrapper, file: "@behaviours/saliency.hpts", machine: Attention}
+  - {name: fine, file: behaviours/gaze.hpts, machine: Gaze, agent: sara}
+  - {name: shared, file: behaviours/gaze.hpts, machine: Shot}
+resources:
+  - viewpoint
+  - {name: vision, per: actor}
+"""
+
+GAZE_FILE = """\
+machine Gaze(actor)
+    resources vision
+    initial state Look uses vision
+
+machine Shot
+    resources viewpoint
+    initial state Live uses viewpoint
+"""
+
+
+def test_a_behaviour_using_a_per_actor_resource_must_drive_an_actor(tmp_path):
+    """The engine binds ``vision`` to the behaviour's actor (``sara.vision``): without
+    an actor there is nobody's eyes to hold -- a mistake at the behaviour's line."""
+    path = story_copy(tmp_path, PER_AGENT)
+    (path.parent / "behaviours" / "gaze.hpts").write_text(GAZE_FILE)
+    _, problems = check_story(path)
+    got = {p.line: p.message for p in problems}
+    assert sorted(got) == [line_of(PER_AGENT, "nobody"), line_of(PER_AGENT, "camera,"),
+                           line_of(PER_AGENT, "wrapper")], problems
+    assert ("behaviour 'nobody': machine Gaze uses 'vision', one per actor: give it the "
+            "actor it drives (agent: ACTOR)") in got[line_of(PER_AGENT, "nobody")]
+    assert "its agent 'cam' is a camera" in got[line_of(PER_AGENT, "camera,")]
+    assert "through the machine SaliencyGaze it starts" in got[line_of(PER_AGENT, "wrapper")]
+
+
+@pytest.mark.parametrize("name", ["museum", "pillar"])
+def test_the_shipped_stories_load_with_their_behaviours_and_resources(name):
+    """stories/museum and stories/pillar load without a single problem, with what
+    their comments promise."""
+    root = Path(__file__).resolve().parents[1] / "stories" / name
+    story, problems = check_story(root / "story.yaml")
+    assert problems == [] and story is not None
+    agents = {b.name: b.agent for b in story.behaviours}
+    if name == "museum":
+        assert agents == {"observe": "cam_room", "visit": "visitor", "follow": "cam_follow"}
+        assert story.resource_names() == ["viewpoint", "visitor.vision"]
+        zone = next(o for o in story.objects if o.name == "east_zone")
+        assert zone.hidden and zone.info == {"on_enter": "visitor_in_zone",
+                                             "on_exit": "visitor_left_zone"}
+        paintings = [o.name for o in story.objects if o.type == "painting"]
+        assert paintings == ["lilies", "sunflowers", "dancers", "pearl"]
+        assert all(o.image.is_file() for o in story.objects if o.type == "painting")
+    else:
+        assert agents == {"pursue": "cam_main", "witness": "cam_witness"}
+        assert story.resource_names() == ["viewpoint"]
+        ball = next(o for o in story.objects if o.name == "ball")
+        assert ball.path is not None and ball.path.loop
+    assert all(b.priority is None for b in story.behaviours)  # the machines' own
+
+
+def test_unknown_names_in_behaviour_args_are_found_at_load_time(tmp_path):
+    """A painting list naming 'red_paintng' (a typo) and 'floor' (a plane) fails when
+    the story loads, at the args' line, with a "did you mean" and the list of the
+    real paintings (not the floor) -- not seconds into the run at the behaviour
+    file.  The kinds come from what the machine does with its parameters:
+    ``look_at_painting(camera, paintings[i], ...)`` wants paintings."""
+    text = SAMPLE.read_text().replace("[red_painting, blue_painting]", "[red_paintng, floor]")
+    path = story_copy(tmp_path, text)
+    _, problems = check_story(path)
+    line = line_of(text, "red_paintng")
+    msgs = [str(p) for p in problems]
+    assert any(f"story.yaml:{line}: " in m and "unknown painting 'red_paintng'" in m
+               and "did you mean 'red_painting'" in m for m in msgs), msgs
+    floor = next(m for m in msgs if "'floor'" in m)
+    assert "is a plane" in floor and "paintings: red_painting, blue_painting" in floor
+    assert len(problems) == 2
+    # a camera name given where the machine wants a camera
+    text = SAMPLE.read_text().replace(
+        "agent: cam_front\n", "agent: cam_front\n    args: {camera: cam_frnt, "
+        "paintings: [red_painting], distance: 2.0}\n", 1).replace(
+        "    args: {paintings: [red_painting, blue_painting], distance: 2.0}\n", "", 1)
+    _, problems = check_story(story_copy(tmp_path / "b", text))
+    assert any("unknown camera or actor 'cam_frnt'" in str(p)
+               and "did you mean 'cam_front'" in str(p) for p in problems), problems
+    assert load_story(SAMPLE)  # the sample's right names still load

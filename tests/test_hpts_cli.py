@@ -150,3 +150,39 @@ def test_trace_does_not_depend_on_python_hash_seed(tmp_path: Path) -> None:
                        check=True, timeout=120)
         outs.append(t.read_bytes())
     assert outs[0] == outs[1]
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+@pytest.mark.parametrize("duration, task_time", [("1", "2"), ("60", "0.1")],
+                         ids=["fails-at-close", "fails-during-the-run"])
+def test_a_trace_that_cannot_be_written_is_a_clean_error(duration, task_time, capsys) -> None:
+    # /dev/full refuses every write: a short run fails when the file is closed, a long
+    # one (the room alone cycles its shots every 0.1 s: ~60 kB of trace) when the write
+    # buffer is first flushed, in the middle of a tick
+    code = main(["run", COMPETE, "--machine", "Director", "--duration", duration,
+                 "--task-time", task_time, "-q", "--trace", "/dev/full"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "hpts: error: cannot write the trace /dev/full: No space left on device" in err
+    assert "Traceback" not in err
+
+
+PING = "machine P\n    initial state A\n        -> B on ping\n    state B\n"
+
+
+@pytest.mark.parametrize("dt, ticks, at", [("0.04", 14, 0.52), ("0.05", 11, 0.5),
+                                           ("0.1", 6, 0.5)])
+def test_duration_is_inclusive_and_an_event_at_the_end_is_delivered(
+        dt, ticks, at, tmp_path: Path, capsys) -> None:
+    # --duration 0.5 runs every tick up to the first one at or after 0.5 s: an event
+    # stamped @0.5 (delivered at the first tick at or after 0.5 s) is seen
+    src = tmp_path / "p.hpts"
+    src.write_text(PING)
+    trace = tmp_path / "t.jsonl"
+    assert main(["run", str(src), "--machine", "P", "--duration", "0.5", "--dt", dt,
+                 "--event", "ping@0.5", "--trace", str(trace)]) == 0
+    out = capsys.readouterr().out
+    recs = [json.loads(line) for line in trace.read_text().splitlines()]
+    (moved,) = [r for r in recs if r.get("to") == "B"]
+    assert moved["t"] == pytest.approx(at)
+    assert out.rstrip().endswith(f"{at:.2f}s  end ({ticks} ticks of {float(dt):g} s)")

@@ -249,6 +249,33 @@ CHECKS = [
     ),
     (machine("var len = 1\ninitial state A"), "len", "'len' is a built-in name"),
     (
+        machine("initial state A\n    on enter: emit e to 3"),
+        "3",
+        "'emit e to' needs a child machine handle, not a number",
+    ),
+    (
+        machine('initial state A\n    -> A on go do emit e to "x"'),
+        '"x"',
+        "'emit e to' needs a child machine handle, not a string",
+    ),
+    (
+        machine(
+            "resources r\ninitial state W uses r\nadaptation state Ad uses r\n"
+            "    -> resume when free(r)"
+        ),
+        "Ad",
+        "adaptation state 'Ad' uses r, the resource it is entered to give up: a machine "
+        "holding r could never be preempted",
+    ),
+    (
+        machine(
+            "resources r, s\ninitial state W uses r, s\nadaptation for s state Ps\n"
+            "    region q\n        initial state Hold uses s\n    -> resume when free(s)"
+        ),
+        "Ps",
+        "adaptation state 'Ps' uses s, the resource it is entered to give up",
+    ),
+    (
         machine("resources v\nvar v = 1\ninitial state A"),
         "v = 1",
         "'v' is both a resource and a variable",
@@ -511,3 +538,70 @@ def test_check_files_checks_each_file_as_its_own_program(tmp_path: Path) -> None
     out = io.StringIO()
     assert check_files([ok, write(tmp_path, "d.hpts", LEAF.format(name="Main"))], out) == 0
     assert out.getvalue().strip() == "ok: 2 machines in 2 files"
+
+
+def test_an_adaptation_state_may_keep_the_resources_it_is_not_entered_for() -> None:
+    # `adaptation for b` keeps a; a generic adaptation may use r when an `adaptation
+    # for r` of the region handles the loss of r
+    compile_source(machine(
+        "resources a, b\ninitial state W uses a, b\n"
+        "adaptation for a state PA\n    -> resume when free(a)\n"
+        "adaptation for b state PB uses a\n    -> resume when free(b)"), "c.hpts")
+    compile_source(machine(
+        "resources r, s\ninitial state W uses r, s\n"
+        "adaptation for r state PR\n    -> resume when free(r)\n"
+        "adaptation state Any uses r\n    -> resume when free(s)"), "c.hpts")
+
+
+def _nested(depth: int) -> str:
+    """A machine whose innermost state is ``depth`` regions deep and calls ``look``."""
+    lines = ["machine Deep", "    var x = none", "    initial state S"]
+    ind = " " * 8
+    for i in range(depth):
+        lines += [f"{ind}region R{i}", f"{ind}    initial state S{i}"]
+        ind += " " * 8
+    lines += [f"{ind}on enter: x = look(1)", f"{ind}-> T after 0.1s", f"{ind[:-4]}state T"]
+    return "\n".join(lines) + "\n"
+
+
+def test_states_nest_at_most_64_regions_deep_and_such_a_machine_runs() -> None:
+    from hpts.compiler import MAX_STATE_DEPTH
+    from hpts.runtime import Runtime
+    from hpts.stubhost import StubHost
+
+    assert MAX_STATE_DEPTH == 64
+    rt = Runtime(compile_source(_nested(64), "deep.hpts"), StubHost())
+    h = rt.launch("Deep")
+    rt.run(0.2)
+    conf = h.configuration()
+    assert len(conf) == 65 and list(conf.values())[-1] == "T"  # innermost moved on
+    text = _nested(65)
+    with pytest.raises(CompileError) as info:
+        compile_source(text, "deep.hpts")
+    (msg,) = info.value.messages()
+    line = text.splitlines().index(" " * (8 + 8 * 64) + "region R64") + 1
+    assert msg.startswith(f"deep.hpts:{line}:")
+    assert "states nested too deeply (more than 64 levels of regions)" in msg
+
+
+def test_hundreds_of_nested_regions_are_a_clean_error_everywhere(tmp_path: Path) -> None:
+    # `check` used to accept 250 levels and `run` then died of RecursionError
+    from hpts.cli import main
+
+    src = tmp_path / "deep.hpts"
+    src.write_text(_nested(250))
+    out = io.StringIO()
+    assert check_files([src], out) == 1
+    assert "states nested too deeply" in out.getvalue()
+    assert main(["run", str(src), "--machine", "Deep", "--duration", "0.1", "-q"]) == 1
+
+
+def test_primitive_names_walks_any_depth_without_recursion() -> None:
+    # the runtime collects the primitives a machine calls; 300 levels of regions (the
+    # parser accepts them; the compiler refuses them later) must not hit the stack limit
+    from hpts.expr import primitive_names
+    from hpts.parser import parse_source
+
+    pf = parse_source(_nested(300), "deep.hpts")
+    (mach,) = pf.machines
+    assert primitive_names(mach) == {"look"}

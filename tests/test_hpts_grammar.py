@@ -519,9 +519,9 @@ def test_a_two_hundred_line_file_compiles_fast() -> None:
     text = "".join(parts)
     compile_source(text, "big.hpts")  # warm: the grammar is analysed once per process
     best = float("inf")
-    for _ in range(5):
-        t0 = time.perf_counter()
+    for _ in range(5):  # CPU time of this process: other load on the machine does not count
+        t0 = time.process_time()
         program = compile_source(text, "big.hpts")
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     assert len(program.machines) == n
     assert best < 0.100, f"{best * 1000:.1f} ms for {text.count(chr(10))} lines"

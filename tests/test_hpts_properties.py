@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+from helpers import holders
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -124,17 +125,6 @@ def scenarios(draw):
     return defs, launches, events, seed
 
 
-def configured_holders(rt: Runtime) -> dict[str, set]:
-    out: dict[str, set] = {}
-    for inst in rt.instances:
-        if inst.top is None or inst.stopped:
-            continue
-        for s in inst.top.walk():
-            for r in s.state.uses:
-                out.setdefault(r, set()).add(inst.name)
-    return out
-
-
 def run_scenario(defs, launches, events, seed, ticks=75):
     program = m.Program(machines={d.name: d for d in defs}, files=["gen.hpts"])
     mem = TraceMemory()
@@ -161,7 +151,7 @@ def run_scenario(defs, launches, events, seed, ticks=75):
         for _ in range(ticks):
             before = {i.name: i.handle.configuration() for i in rt.instances}
             rt.step()
-            for r, who in configured_holders(rt).items():
+            for r, who in holders(rt).items():
                 assert len(who) <= 1, (rt.tick, r, who)
                 assert {rt.holders[r].name} == who  # bookkeeping agrees with the states
     except HptsRuntimeError as e:  # the only exception allowed to escape

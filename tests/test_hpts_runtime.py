@@ -6,6 +6,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from helpers import load_tool
 
 from hpts.compiler import compile_files, compile_source
 from hpts.expr import HptsRuntimeError, Record
@@ -197,7 +198,7 @@ def test_guards_read_one_snapshot_and_region_order_does_not_matter() -> None:
     assert (h2.vars["x"], h2.vars["y"]) == (1, 1)
 
 
-def test_two_different_writes_in_one_phase_name_both_places() -> None:
+def test_two_regions_writing_one_variable_in_one_tick_is_an_error_naming_both() -> None:
     src = """
     machine Clash
         var x = 0
@@ -215,11 +216,15 @@ def test_two_different_writes_in_one_phase_name_both_places() -> None:
     with pytest.raises(HptsRuntimeError) as e:
         rt.step()
     msg = str(e.value)
-    assert "two different values written to Clash#1.x" in msg
+    assert "Clash#1.x written by two parallel regions" in msg
+    assert "Clash#1/Both.a and Clash#1/Both.b" in msg
     assert "t.hpts:7:" in msg and "t.hpts:11:" in msg
 
 
-def test_equal_writes_in_one_phase_are_fine_and_a_sequence_sees_its_own_writes() -> None:
+def test_equal_writes_of_two_regions_are_an_error_too() -> None:
+    # The rule changed (issue 2, Part 3: "two writes to one variable in one tick are an
+    # error"): it used to accept two regions writing the SAME value; now any two
+    # regions writing one variable in a tick is an error, whatever the values.
     rt, h, host, _ = make("""
         machine Same
             var x = 0
@@ -234,8 +239,142 @@ def test_equal_writes_in_one_phase_are_fine_and_a_sequence_sees_its_own_writes()
                         -> B2 do x = 5; y = x + 1
                     state B2
         """, "Same")
+    with pytest.raises(HptsRuntimeError, match="Same#1.x written by two parallel regions"):
+        rt.step()
+
+
+def test_a_sequence_sees_its_own_writes() -> None:
+    rt, h, host, _ = make("""
+        machine Seq
+            var x = 0
+            var y = 0
+            initial state A
+                -> B do x = 5; y = x + 1; x = y * 2
+            state B
+        """, "Seq")
     rt.step()
-    assert h.vars == {"x": 5, "y": 6}
+    assert h.vars == {"x": 12, "y": 6}
+
+
+def test_lost_update_of_two_regions_incrementing_one_counter_is_an_error() -> None:
+    # both regions run x = x + 1 from the same snapshot: x would end at 1, not 2
+    rt, h, host, _ = make("""
+        machine Count
+            var x = 0
+            initial state Idle
+                -> Both on go
+            state Both
+                region r1
+                    initial state A
+                        on enter: x = x + 1
+                region r2
+                    initial state B
+                        on enter: x = x + 1
+        """, "Count")
+    rt.post("go")
+    with pytest.raises(HptsRuntimeError) as e:
+        rt.step()
+    assert "Count#1.x written by two parallel regions" in str(e.value)
+    assert "t.hpts:9:" in str(e.value) and "t.hpts:12:" in str(e.value)
+
+
+def test_one_region_exit_and_another_region_entry_in_one_tick_is_an_error() -> None:
+    # region r1's exit writes x = 1 and region r2's entry writes x = 2 in the same tick:
+    # different phases, still two writers
+    src = """
+    machine Phases
+        var x = 0
+        initial state P
+            region r1
+                initial state A1
+                    on exit: x = 1
+                    -> A2 after 0.2s
+                state A2
+            region r2
+                initial state B1
+                    -> B2 after 0.2s
+                state B2
+                    on enter: x = 2
+    """
+    rt, h, _, _ = make(src, "Phases")
+    with pytest.raises(HptsRuntimeError) as e:
+        rt.run(0.4)
+    assert "Phases#1.x written by two parallel regions" in str(e.value)
+    assert rt.time == pytest.approx(0.2)  # the tick of the two transitions
+    assert "t.hpts:7:" in str(e.value) and "t.hpts:14:" in str(e.value)
+
+
+def test_one_region_may_write_in_exit_transition_entry_and_during_of_one_tick() -> None:
+    rt, h, host, _ = make("""
+        machine Own
+            var x = 0
+            var seen = []
+            initial state A
+                on exit: x = x + 1
+                -> B after 0.1s do x = x + 10; seen = seen + [x]
+            state B
+                on enter: x = x + 100; seen = seen + [x]
+                during: x = x + 1000; seen = seen + [x]
+        """, "Own")
+    rt.run(0.12)  # ticks 0, 0.04, 0.08
+    assert h.state == "A"
+    rt.step()  # 0.12: after 0.1s is due (rounded up to 3 ticks)
+    # each phase reads the writes of the previous phases of the same tick
+    assert h.state == "B" and h.vars["seen"] == [11, 111, 1111]
+    assert h.vars["x"] == 1111
+
+
+def test_a_composite_and_its_own_sub_state_may_both_write() -> None:
+    # nested, not parallel: the composite's entry runs before its sub-state's
+    rt, h, host, _ = make("""
+        machine Nest
+            var x = 0
+            initial state Idle
+                -> Outer on go
+            state Outer
+                on enter: x = 1
+                region r
+                    initial state Inner
+                        during: x = x + 1
+        """, "Nest")
+    rt.post("go")
+    rt.step()
+    assert h.vars["x"] == 2
+
+
+def test_two_machines_writing_one_input_in_one_tick_is_an_error() -> None:
+    # Two (the parent) and Other both write Child's input speed in one tick
+    rt2, h2, _, _ = make("""
+        machine Child
+            input speed: number = 0
+            initial state Run
+
+        machine Two
+            var c = none
+            var d = none
+            initial state Start
+                on enter: c = start Child(); d = start Other()
+                -> Go on go do c.speed = 1; d.target = c
+            state Go
+                -> Again on go do c.speed = 3
+            state Again
+
+        machine Other
+            input target = none
+            initial state Wait
+                -> Ready when target != none
+            state Ready
+                -> Set on go do target.speed = 3  # the same value: still two writers
+            state Set
+        """, "Two")
+    rt2.step()
+    rt2.post("go")
+    rt2.step()
+    rt2.step()
+    rt2.post("go")
+    with pytest.raises(HptsRuntimeError) as e:
+        rt2.step()
+    assert "Child#2.speed written by two machines, Two#1 and Other#3" in str(e.value)
 
 
 def test_outer_transition_wins_over_inner() -> None:
@@ -553,15 +692,14 @@ def test_targeted_events_reach_only_their_machine_and_regions_have_paths() -> No
 
 
 def test_benchmark_runs_the_same_chart_in_the_three_engines() -> None:
-    import importlib.util
-
-    path = Path(__file__).resolve().parents[1] / "tools" / "bench" / "hpts_bench.py"
-    spec = importlib.util.spec_from_file_location("hpts_bench", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
-    res = bench.run(counts=(8,), ticks=5, steps=200)
-    assert set(res) >= {"ms_per_tick", "sismic_ratio", "py_trees_ratio"}
-    assert res["ms_per_tick"]["8"] > 0
+    bench = load_tool("tools/bench/hpts_bench.py")
+    res = bench.run(counts=(8,), ticks=5, steps=200, one=(30,))
+    assert set(res) >= {"ms_per_tick", "sismic_ratio", "py_trees_ratio",
+                        "ms_per_tick_explain_off", "cpu_ms_per_tick", "one_resource"}
+    assert res["ms_per_tick"]["8"] > 0 and res["cpu_ms_per_tick"]["8"] > 0
+    # 30 machines on one resource: one of them holds it
+    assert res["one_resource"]["holder"]["30"].startswith("Worker#")
+    assert res["one_resource"]["ms_per_tick_explain_off"]["30"] > 0
     # the same number of event steps leaves the three engines in the same state
     assert len(set(res["final_states"].values())) == 1
 

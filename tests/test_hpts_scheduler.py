@@ -7,6 +7,7 @@ from __future__ import annotations
 import textwrap
 
 import pytest
+from helpers import holders
 
 from hpts import scheduler as sched
 from hpts.compiler import compile_source
@@ -26,6 +27,25 @@ machine Worker(level: number = 1, pref: number = 1)
         -> resume when free(R)
 """
 
+# Holder (priority 1.0, the default) takes R at once; Challenger (priority p) wants it
+# from 0.1 s.
+HOLDER_CHALLENGER = """
+machine Holder
+    resources R
+    initial state Start
+        -> Use
+    state Use uses R
+    adaptation state Pause
+        -> resume when free(R)
+
+machine Challenger(p: number)
+    resources R
+    priority p
+    initial state Wait
+        -> Take after 0.1s
+    state Take uses R
+"""
+
 
 def setup(src: str, *launches, hysteresis=None, dt=0.04):
     mem = TraceMemory()
@@ -35,24 +55,12 @@ def setup(src: str, *launches, hysteresis=None, dt=0.04):
     return rt, hs, mem
 
 
-def holders_of(rt: Runtime) -> dict:
-    """Resource -> machines whose active states use it, from the configurations."""
-    out: dict = {}
-    for inst in rt.instances:
-        if inst.top is None or inst.stopped:
-            continue
-        for s in inst.top.walk():
-            for r in s.state.uses:
-                out.setdefault(r, set()).add(inst.name)
-    return out
-
-
 def test_the_stronger_bid_takes_a_free_resource_the_weaker_waits() -> None:
     rt, (a, b), mem = setup(WORKERS, ("Worker", {"level": 1}), ("Worker", {"level": 2}))
     rt.post("go")
     rt.step()
     assert (a.state, b.state) == ("Idle", "Work")
-    assert holders_of(rt) == {"R": {"Worker#2"}}
+    assert holders(rt) == {"R": {"Worker#2"}}
 
 
 def test_equal_weights_break_ties_by_launch_order() -> None:
@@ -209,7 +217,7 @@ def test_blocked_stronger_request_waits_then_gets_the_resource_on_release() -> N
     rt.step()  # Slow sees wanted(R) and leaves; Strong takes R in the same tick
     assert (s.state, g.state) == ("Done", "Take")
     assert s.vars["yielded"] is True
-    assert holders_of(rt) == {"R": {"Strong#2"}}
+    assert holders(rt) == {"R": {"Strong#2"}}
 
 
 def test_a_machine_without_adaptation_state_is_not_preempted() -> None:
@@ -266,48 +274,15 @@ def test_deadlock_is_avoided_by_inherited_resources() -> None:
 
 
 def test_hysteresis_margin_keeps_close_competitors_from_flickering() -> None:
-    src = """
-    machine Holder
-        resources R
-        priority 1.0
-        initial state Start
-            -> Use
-        state Use uses R
-        adaptation state Pause
-            -> resume when free(R)
-
-    machine Challenger(p: number)
-        resources R
-        priority p
-        initial state Wait
-            -> Take after 0.1s
-        state Take uses R
-    """
     for margin, expected in ((0.0, "Pause"), (0.2, "Use")):
-        rt, (h, c), _ = setup(src, ("Holder", {}), ("Challenger", {"p": 1.1}),
+        rt, (h, c), _ = setup(HOLDER_CHALLENGER, ("Holder", {}), ("Challenger", {"p": 1.1}),
                               hysteresis=Hysteresis(margin=margin))
         rt.run(0.2)
         assert h.state == expected, margin
 
 
 def test_hysteresis_min_hold_protects_a_fresh_holder() -> None:
-    src = """
-    machine Holder
-        resources R
-        initial state Start
-            -> Use
-        state Use uses R
-        adaptation state Pause
-            -> resume when free(R)
-
-    machine Challenger
-        resources R
-        priority 5
-        initial state Wait
-            -> Take after 0.1s
-        state Take uses R
-    """
-    rt, (h, c), mem = setup(src, ("Holder", {}), ("Challenger", {}),
+    rt, (h, c), mem = setup(HOLDER_CHALLENGER, ("Holder", {}), ("Challenger", {"p": 5}),
                             hysteresis=Hysteresis(min_hold=0.5), dt=0.05)
     rt.run(1)
     (pre,) = [r for r in mem.states("Holder#1") if r["to"] == "Pause"]
@@ -387,23 +362,7 @@ def test_components_split_by_resource() -> None:
 
 
 def test_preemption_reason_shows_close_weights_without_rounding_them_away() -> None:
-    src = """
-    machine Holder
-        resources R
-        initial state Start
-            -> Use
-        state Use uses R
-        adaptation state Pause
-            -> resume when free(R)
-
-    machine Challenger
-        resources R
-        priority 1.05
-        initial state Wait
-            -> Take after 0.1s
-        state Take uses R
-    """
-    rt, (h, c), mem = setup(src, ("Holder", {}), ("Challenger", {}))
+    rt, (h, c), mem = setup(HOLDER_CHALLENGER, ("Holder", {}), ("Challenger", {"p": 1.05}))
     rt.run(0.2)
     (pre,) = [r for r in mem.states("Holder#1") if r["to"] == "Pause"]
     assert pre["why"] == "preempted: R taken by Challenger#2 (1.05 > 1.0)"
@@ -418,3 +377,48 @@ def test_many_machines_on_one_resource_are_still_solved_exactly() -> None:
     takers = [i for i in comp if parts[i].options[choice[i]].kind == "go"]
     assert len(takers) == 1 and parts[takers[0]].priority == 11  # the strongest (first one)
     assert takers[0] == min(i for i in range(40) if (i * 7) % 11 == 10)
+
+
+def test_fifteen_hundred_machines_bidding_for_one_resource_in_one_tick() -> None:
+    # every machine bids for R in the same tick: one component of 1 500 participants.
+    # The exact search used to recurse one Python frame per participant and raised
+    # RecursionError out of step(); now big components are solved greedily (and the
+    # search is a loop), the strongest machine (first launched among level 7) wins.
+    import time
+
+    t0 = time.process_time()
+    rt = Runtime(compile_source(textwrap.dedent(WORKERS), "w.hpts"), Host())
+    hs = [rt.launch("Worker", {"level": 1 + (k * 5) % 7}) for k in range(1500)]
+    rt.post("go")
+    rt.step()
+    rt.post("go")
+    rt.step()  # the same again, now against a holder
+    cpu = time.process_time() - t0
+    workers = [h for h in hs if h.state == "Work"]
+    assert len(workers) == 1 and holders(rt) == {"R": {workers[0].name}}
+    first_strongest = min(k for k in range(1500) if 1 + (k * 5) % 7 == 7)
+    assert workers[0] is hs[first_strongest]
+    assert "greedy" in rt.explain()
+    assert cpu < 5.0, cpu
+
+
+def test_the_exact_search_does_not_recurse_per_participant() -> None:
+    # 80 machines in one component, solved exactly under a recursion limit below 80
+    # frames: the search is a loop, its depth costs no Python stack
+    import sys
+
+    parts = [_p(i, 1 + (i * 7) % 11, ("go", 1.0 + (i * 7) % 11, frozenset("R")),
+                ("stay", 0.0, frozenset())) for i in range(80)]
+    (comp,) = sched.components(parts)
+    depth, f = 0, sys._getframe()
+    while f is not None:
+        depth, f = depth + 1, f.f_back
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(depth + 40)  # 40 frames to spare: half the participants
+    try:
+        choice, exact = sched.solve_component(parts, comp, 0.0)
+    finally:
+        sys.setrecursionlimit(old)
+    assert exact
+    takers = [i for i in comp if parts[i].options[choice[i]].kind == "go"]
+    assert takers == [min(i for i in range(80) if (i * 7) % 11 == 10)]

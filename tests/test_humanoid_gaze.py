@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
+from helpers import load_tool
 
 from servo.features import Point, Stack
 from servo.humanoid.gaze import (
@@ -350,10 +348,7 @@ def test_gaze_bench_compares_the_same_task_with_pink():
     """The benchmark's pink task is the same image-point task: both converge in about
     the same number of steps to the same image error; ours never crosses a limit, the
     plain pseudo-inverse does on the 8-DoF chain (eyes locked)."""
-    path = Path(__file__).resolve().parents[1] / "tools/bench/gaze_bench.py"
-    spec = importlib.util.spec_from_file_location("gaze_bench", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = load_tool("tools/bench/gaze_bench.py")
     res = bench.run(runs=1, steps=140)
     for label, r in res["chains"].items():
         assert r["steps"] is not None and r["pink_steps"] is not None, label
@@ -363,4 +358,9 @@ def test_gaze_bench_compares_the_same_task_with_pink():
     assert res["chains"]["8dof"]["plain_pinv_violation_rad"] > 0.02
     for key in ("us_per_step", "pink_ratio", "steps", "max_violation_rad"):
         assert key in res
-    assert "plain_pinv_violation_rad" in res
+    # the headline is the 10-DoF case, where the eyes share the turn: no overshoot there;
+    # the overshoot the avoidance prevents is the 8-DoF case, reported beside it
+    assert res["plain_pinv_violation_rad"] == res["chains"]["10dof"]["plain_pinv_violation_rad"]
+    assert res["plain_pinv_violation_rad"] < 1e-3
+    assert res["plain_pinv_violation_rad_8dof"] > 0.02
+    assert res["overshoot_case"] == "8dof" and res["max_violation_rad_8dof"] == 0.0

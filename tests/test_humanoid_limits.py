@@ -2,26 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
+from helpers import load_tool
 
 from servo.features import Point
 from servo.humanoid.gaze import GazeServo, look_at_point
 from servo.humanoid.limits import GradientLimits, PerAxisLimits, thresholds, violation
 from servo.humanoid.model import load_humanoid
 from servo.law import TaskStatus
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def load_tool(rel):
-    spec = importlib.util.spec_from_file_location(Path(rel).stem, ROOT / rel)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 @pytest.fixture(scope="module")
@@ -160,6 +149,9 @@ def test_joint_limits_gains_experiment_small_run(tmp_path):
     # β too weak lets the axes go further into the critical zone than β = 10 (Fig 3.9)
     assert m["beta_0.1"] > m["beta_10"]
     assert m["per_axis"] <= 1.0 and m["beta_10"] <= 1.0
+    # every run tracks the whole sweep: the four are compared over the same duration
+    assert out["stopped_at_s"] == dict.fromkeys(m) and out["all_tracked_whole_way"]
+    assert out["max_image_error"]["per_axis"] < 1e-3
     assert (tmp_path / "joint_limits_gains.png").stat().st_size > 10_000
 
 
@@ -169,7 +161,15 @@ def test_joint_limits_body_experiment_small_run(tmp_path):
     v = out["max_violation_rad"]
     assert v["none"] > 0.05  # without limits the eyes and neck turn past their range
     assert v["gradient"] == 0.0 and v["per_axis"] == 0.0
-    assert out["max_violation_rad_method_alone"]["per_axis"] == 0.0  # no guard needed
+    # each method keeps the limits by itself: no guard needed (the gradient by the
+    # thesis's stop rule; the bare secondary task crosses)
+    assert out["max_violation_rad_method_alone"] == {
+        "none": v["none"],
+        "gradient": 0.0,
+        "per_axis": 0.0,
+    }
+    assert out["guard_ticks"]["gradient"] == 0 and out["guard_ticks"]["per_axis"] == 0
+    assert out["max_violation_rad_bare_gradient"] > 0.05
     entry = out["zone_entry_s"]["per_axis"]
     assert entry["eyes"] < entry["neck"] and entry["eyes"] < entry["pelvis"]  # eyes first
     for m in ("gradient", "per_axis"):  # everything stopped: impossible, reported

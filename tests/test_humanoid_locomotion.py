@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import load_experiment
 
 from servo.humanoid.locomotion import (
     CYCLES,
@@ -18,7 +16,6 @@ from servo.humanoid.locomotion import (
 )
 from servo.humanoid.model import load_humanoid
 
-ROOT = Path(__file__).resolve().parents[1]
 DT = 0.02
 
 
@@ -164,11 +161,7 @@ def test_distance_keeping_needs_the_root_joints(human):
 
 
 def test_gaze_drives_the_walk_forward_then_side_steps():
-    spec = importlib.util.spec_from_file_location(
-        "locomotion_exp", ROOT / "tools/experiments/locomotion.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_experiment("locomotion")
     res = mod.run(seconds=9.0, dt=0.03)
     assert res["start_distance_m"] > 3.5
     assert abs(res["final_distance_m"] - res["keep_distance_m"]) < 0.3

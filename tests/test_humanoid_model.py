@@ -169,6 +169,40 @@ def test_chain_jacobian_is_the_full_columns_and_resynchronised(human):
     np.testing.assert_array_equal(q3[other], q[other])
 
 
+@pytest.mark.parametrize("which,chain", [("human", "5dof"), ("human", "10dof"), ("talos", "10dof")])
+def test_reduced_model_jacobian_equals_the_column_selection(which, chain, request):
+    """A chain as a Pinocchio reduced model (others locked) has the same eyes pose and
+    Jacobian as the full model's columns the servo selects, at several configurations
+    — including ones where the locked joints (root, legs, arms) are moved."""
+    h = request.getfixturevalue(which)
+    c = h.chain(chain)
+    rng = np.random.default_rng(11)
+    for k in range(4):
+        q = random_q(h, rng)
+        if k % 2:  # move every joint of the body, not only the gaze chain's
+            lo = np.maximum(h.model.lowerPositionLimit, -0.5)
+            hi = np.minimum(h.model.upperPositionLimit, 0.5)
+            q = rng.uniform(lo, hi)
+        red = c.reduced_model(q)
+        assert red.model.nq == c.n and red.model.nv == c.n
+        assert sorted(red.model.names[1:]) == sorted(c.joint_names)
+        oMe_red, J_red = red.eyes_pose_and_jacobian(c.get(q))
+        oMe, J = c.pose_and_jacobian(q)
+        assert J_red.shape == (6, c.n)
+        np.testing.assert_allclose(J_red, J, atol=1e-12)
+        np.testing.assert_allclose(oMe_red, oMe, atol=1e-12)
+        # and away from the build configuration, moving only the chain's joints
+        q2 = c.set(q, c.get(q) + rng.uniform(-0.05, 0.05, c.n))
+        np.testing.assert_allclose(
+            red.eyes_pose_and_jacobian(c.get(q2))[1], c.jacobian(q2), atol=1e-12
+        )
+    # locked joints are baked in: once they move, the reduced model is stale (why the
+    # servo selects columns of the full model, re-synchronised every tick)
+    q3 = q.copy()
+    q3[h.q_index(h.chain("13dof").joint_names[0])] += 0.5  # root x: pose changes
+    assert not np.allclose(red.eyes_pose_and_jacobian(c.get(q3))[0], c.pose_and_jacobian(q3)[0])
+
+
 def test_second_humanoid_talos_with_named_head_link(talos):
     assert talos.chain("5dof").joint_names == (
         "head_1_joint",

@@ -3,11 +3,9 @@ saccade statistics and speed caps — on the real human.urdf under Pinocchio."""
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
+from helpers import load_experiment
 
 from servo.humanoid.gaze import GazeServo, look_at_point
 from servo.humanoid.model import load_humanoid
@@ -25,7 +23,6 @@ from servo.humanoid.realism import (
 )
 from servo.law import TaskStatus
 
-ROOT = Path(__file__).resolve().parents[1]
 DT = 0.001  # saccades last tens of ms: 1 ms ticks
 
 
@@ -82,11 +79,7 @@ def test_rest_is_mid_range_of_the_urdf_limits(human):
 
 
 def test_long_tracking_drifts_without_rest_posture_and_not_with_it(human):
-    spec = importlib.util.spec_from_file_location(
-        "rest_posture_exp", ROOT / "tools/experiments/rest_posture.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_experiment("rest_posture")
     res = mod.run(ticks=900)  # three periods of the figure-of-eight
     without = res["without"]["distance_at_period_ends_rad"]
     with_ = res["with"]["distance_at_period_ends_rad"]

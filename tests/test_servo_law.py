@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import load_experiment, run_tool_json
 
 from servo.features import Point, Points, Sphere, object_twist_in_camera
 from servo.law import (
@@ -263,19 +264,8 @@ def test_bad_configuration_gives_clear_errors():
 
 
 # --------------------------------------------------------------------------- experiments
-def _experiment(name):
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "tools" / "experiments" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(f"exp_{name}", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_monet_centres_the_painting_fronto_parallel(tmp_path):
-    mod = _experiment("monet")
+    mod = load_experiment("monet")
     res = mod.run()
     m = res["metrics"]
     assert m["status"] == "converged"
@@ -288,7 +278,7 @@ def test_monet_centres_the_painting_fronto_parallel(tmp_path):
 
 
 def test_tracking_experiment_orders_the_three_alphas():
-    m = _experiment("tracking").run(steps=120)["metrics"]
+    m = load_experiment("tracking").run(steps=120)["metrics"]
     e0, e9, e1 = m["alpha_0"], m["alpha_0.9"], m["alpha_1"]
     assert e0["peak_error"] > 0.1 and e0["final_error"] > 0.05  # drag, never vanishes
     assert 0.05 < e9["peak_error"] / e0["peak_error"] < 0.15
@@ -296,7 +286,7 @@ def test_tracking_experiment_orders_the_three_alphas():
 
 
 def test_sphere_pursuit_keeps_distance_and_size_when_compensated():
-    m = _experiment("sphere_pursuit").run()["metrics"]
+    m = load_experiment("sphere_pursuit").run()["metrics"]
     full, none = m["alpha_1"], m["alpha_0"]
     assert full["max_distance_deviation_m"] < 0.02
     assert full["max_relative_size_change"] < 0.01
@@ -307,19 +297,6 @@ def test_sphere_pursuit_keeps_distance_and_size_when_compensated():
 
 @pytest.mark.parametrize("name", ["monet", "tracking", "sphere_pursuit"])
 def test_experiment_scripts_print_json_and_write_figures(name, tmp_path):
-    import json
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    script = Path(__file__).resolve().parents[1] / "tools" / "experiments" / f"{name}.py"
-    out = subprocess.run(
-        [sys.executable, str(script), "--out", str(tmp_path), "--json"],
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=120,
-    )
-    metrics = json.loads(out.stdout.strip().splitlines()[-1])
+    metrics = run_tool_json(f"tools/experiments/{name}.py", "--out", str(tmp_path))
     assert metrics
     assert (tmp_path / f"{name}.png").stat().st_size > 20_000

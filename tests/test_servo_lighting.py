@@ -1,12 +1,12 @@
 """Lighting criteria (thesis §2.6, eq 2.24–2.29) on real pyrender renders (EGL)."""
 
-import importlib.util
 import os
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import load_experiment
 
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
@@ -24,15 +24,6 @@ from servo.secondary.lighting import (  # noqa: E402
     criterion_cost,
     image_gradient,
 )
-
-
-def load_experiment(name):
-    spec = importlib.util.spec_from_file_location(f"exp_{name}",
-                                                  ROOT / "tools" / "experiments" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
 
 
 @pytest.fixture

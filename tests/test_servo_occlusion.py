@@ -1,12 +1,9 @@
 """Scene queries, occlusion prediction (thesis §2.5.2.3, Algorithm 1), image-based
 avoidance (eq 2.21–2.23) and the experiments pillar, museum and corridor."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
+from helpers import load_experiment
 
 from servo.scene import AABB, Ball, SceneQuery, StaticScene
 from servo.se3 import look_at
@@ -19,17 +16,6 @@ from servo.secondary.occlusion import (
     time_to_occlusion,
     view_volume,
 )
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def load_experiment(name):
-    spec = importlib.util.spec_from_file_location(f"exp_{name}",
-                                                  ROOT / "tools" / "experiments" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
 
 
 # ------------------------------------------------------------------ scene

@@ -2,12 +2,9 @@
 differences through the SE(3) exponential, feed-forward terms, and their effect
 through the redundancy law."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
+from helpers import load_experiment
 
 from servo.features import Point
 from servo.law import Servo, VisualTask
@@ -19,17 +16,6 @@ from servo.secondary.obstacles import ObstacleAvoidance
 from servo.secondary.occlusion import Corridor, ImageOcclusion, StayInLine
 from servo.secondary.path import PathFollowing
 from servo.spline import SplineTravel, TCBSpline
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def load_experiment(name):
-    spec = importlib.util.spec_from_file_location(f"exp_{name}",
-                                                  ROOT / "tools" / "experiments" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def poses(n=5, seed=3, target=(0.0, 0.0, 1.0)):

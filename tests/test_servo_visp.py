@@ -2,21 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
-import json
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
+from helpers import load_tool, run_tool_json
 
 from servo.features import Points
 from servo.law import AdaptiveGain, ConstantGain, Servo, VisualTask
 from servo.se3 import exp_se3, from_translation_thetau
 
-ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "tools" / "experiments" / "visp_tutorial.py"
+SCRIPT = "tools/experiments/visp_tutorial.py"
 
 # Published by the issue (ViSP tutorial-ibvs-4pts conventions): iterations applied before
 # the first measured ‖e‖² < 1e-4.
@@ -48,18 +42,8 @@ def test_visp_tutorial_counts(gname, gain, mode):
 
 
 def test_experiment_run_and_json(tmp_path):
-    spec = importlib.util.spec_from_file_location("visp_tutorial", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    assert mod.run() == EXPECTED
-    out = subprocess.run(
-        [sys.executable, str(SCRIPT), "--out", str(tmp_path), "--json"],
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=120,
-    )
-    assert json.loads(out.stdout.strip().splitlines()[-1]) == EXPECTED
+    assert load_tool(SCRIPT).run() == EXPECTED
+    assert run_tool_json(SCRIPT, "--out", str(tmp_path)) == EXPECTED
     pngs = sorted(tmp_path.glob("*.png"))
     assert [p.name for p in pngs] == ["visp_tutorial_adaptive.png", "visp_tutorial_constant.png"]
     import imageio.v3 as iio

@@ -20,7 +20,11 @@ the kernel of W (eq 3.13–3.15; the columns ``P[:, K]`` of the null projector s
 The servo keeps no copy of the body: every :meth:`GazeServo.step` reads the full body's
 configuration (the internal model is re-synchronised every tick, thesis Fig 3.3), so
 other motions (walking, gestures) that move shared joints act as disturbances the
-servo corrects.  Chains and tasks are switchable at run time.
+servo corrects.  Chains and tasks are switchable at run time: at once
+(:meth:`GazeServo.set_chain`, :meth:`GazeServo.set_task`) or smoothly over a period τ
+(:meth:`GazeServo.transition_to`, thesis §3.4 eq 3.16–3.24: chain blend, feature morph
+with embeddings, 3D virtual target in body-polar coordinates), run inside
+:meth:`GazeServo.step` with the same limits, secondary terms and statuses.
 
 Statuses (``servo.law.TaskStatus``): RUNNING; CONVERGED when ``‖e1‖ < precision``
 (the servo keeps correcting: a tracking task stays converged); IMPOSSIBLE when the
@@ -44,6 +48,7 @@ import numpy as np
 from servo.features import MIN_DEPTH, Feature, Line, Point, Points, Sphere, Stack
 from servo.humanoid.limits import GradientLimits, PerAxisLimits
 from servo.humanoid.model import Chain, Humanoid, HumanoidError
+from servo.humanoid.transitions import BodyFrame, ChainSwitch, blend_weight, polar_interpolate
 from servo.law import TaskStatus
 
 __all__ = [
@@ -201,6 +206,170 @@ class StepInfo:
     cut: np.ndarray
     clamped: np.ndarray
     chain: str
+    alpha: float | None = None  # the transition's blend weight α(v), None out of one
+
+
+@dataclass(slots=True)
+class _Solution:
+    q_new: np.ndarray
+    qdot: np.ndarray
+    rank: int
+    cut: np.ndarray
+    clamped: np.ndarray
+
+
+@dataclass(slots=True)
+class _Stop:
+    reason: str
+    rank: int = 0
+    cut: np.ndarray | None = None
+
+
+@dataclass
+class _Transition:
+    """A running :meth:`GazeServo.transition_to` (old task / chain, None if unchanged)."""
+
+    old_task: GazeTask | None
+    old_chain: Chain | None
+    tau: float
+    steepness: float
+    path: str | None
+    body: BodyFrame | None
+    t_start: float | None
+    switch: ChainSwitch | None = None
+
+
+def _as_task(task) -> GazeTask:
+    if not isinstance(task, GazeTask):
+        raise TypeError("task must be a GazeTask (see look_at_point & co)")
+    return task
+
+
+def _evaluate(task: GazeTask, oMe: np.ndarray, t: float, dt: float, want_ds: bool):
+    """``(e1, L, ds)`` of ``task`` seen by the eyes at ``oMe`` — e1 = s − s* (eq 2.6 &
+    Annex B), L its interaction matrix, ``ds`` the rate of s due to the target's own motion
+    (``(s(t + dt) − s(t)) / dt``, eq 2.10–2.11) when ``want_ds`` — or the reason the
+    feature is undefined (a string)."""
+    R = oMe[:3, :3]
+    desired = task.desired
+    feature = task.feature_at(t)
+    if type(feature) is Point:  # lean path for the commonest task (eq 2.6)
+        # Rᵀ (p − o): the point in the eyes, as Python floats (scalar maths is cheaper)
+        X, Y, Z = ((feature.points[0] - oMe[:3, 3]) @ R).tolist()
+        if Z <= MIN_DEPTH:
+            return "target behind the image plane (point depth <= 0)"
+        iz = 1.0 / Z
+        x, y = X * iz, Y * iz
+        s = np.array((x, y))
+        L = np.array(
+            (
+                (-iz, 0.0, x * iz, x * y, -(1.0 + x * x), y),
+                (0.0, -iz, y * iz, 1.0 + y * y, -x * y, -x),
+            )
+        )
+        e1 = s - desired
+        cMw = None
+    else:
+        cMw = _inverse_pose(oMe)
+        why = feature.degeneracy(cMw)
+        if why:
+            return why
+        s, L = feature.value_and_interaction(cMw)
+        e1 = feature.error(s, desired)
+    ds = None
+    if want_ds:
+        if cMw is None:
+            cMw = _inverse_pose(oMe)
+        ds = feature.error(task.feature_at(t + dt).value(cMw), s) / dt
+    return e1, L, ds
+
+
+def _inverse_pose(oMe: np.ndarray) -> np.ndarray:
+    R = oMe[:3, :3]
+    cMw = np.empty((4, 4))
+    cMw[:3, :3] = R.T
+    cMw[:3, 3] = -R.T @ oMe[:3, 3]
+    cMw[3] = (0.0, 0.0, 0.0, 1.0)
+    return cMw
+
+
+def _embedding(k1: int, k2: int) -> tuple[np.ndarray, np.ndarray]:
+    """Linear maps ``(E1, E2)`` taking features of sizes k1 and k2 into a common one
+    (thesis §3.4.2.2): the identity for the same size; a point (2) into 4 coincident
+    points (8: ``s`` tiled, the 2×6 L stacked 4 times — eq 3.21–3.22, what
+    :func:`~servo.humanoid.transitions.point_as_points` builds) or into a sphere of
+    radius 0 (5: centre = the point, moments and their rows 0 — eq 3.24,
+    :func:`~servo.humanoid.transitions.point_as_sphere`).  The same map applies to s,
+    s*, e = s − s*, ∂s/∂t and the rows of L."""
+    if k1 == k2:
+        eye = np.eye(k1)
+        return eye, eye
+    if k1 == 2 or k2 == 2:
+        k = max(k1, k2)
+        E = np.tile(np.eye(2), (k // 2, 1)) if k == 8 else np.zeros((k, 2))
+        if k != 8:
+            E[:2, :2] = np.eye(2)
+        return (E, np.eye(k)) if k1 == 2 else (np.eye(k), E)
+    raise ValueError(f"cannot embed a feature of size {k1} into one of size {k2}")
+
+
+def _kind(task: GazeTask, t: float = 0.0) -> tuple[str, int]:
+    f = task.feature_at(t)
+    if type(f) is Point:
+        return "point", 2
+    if isinstance(f, Sphere):
+        return "sphere", 5
+    if type(f) is Points and f.points.shape[0] == 4:
+        return "points4", 8
+    return type(f).__name__, int(np.asarray(task.desired).size)
+
+
+def _check_morphable(old: GazeTask, new: GazeTask, embed: str, path: str | None) -> None:
+    """Refuse, with a clear message, the transitions the thesis has no morph for."""
+    k1, n1 = _kind(old)
+    k2, n2 = _kind(new)
+    if path is not None:
+        if {k1, k2} - {"point", "sphere"}:
+            raise ValueError(
+                f"path={path!r} moves a 3D target: both tasks must look at a point or a "
+                f"sphere, got {k1} -> {k2}"
+            )
+        return
+    if k1 == k2 and n1 == n2:
+        return
+    ok = {frozenset(("point", "points4")), frozenset(("point", "sphere"))}
+    if embed == "none" or frozenset((k1, k2)) not in ok:
+        raise ValueError(
+            f"cannot morph a {k1} task into a {k2} task: same-type features morph "
+            "(eq 3.17–3.20); a point embeds in 4 points or a sphere (embed='auto')"
+        )
+
+
+def _centre_radius(feature) -> tuple[np.ndarray, float]:
+    if isinstance(feature, Sphere):
+        return feature.center, feature.radius
+    return feature.points[0], 0.0
+
+
+def _virtual_target(old: GazeTask, new: GazeTask, t: float, alpha: float, path: str, body):
+    """The transition's 3D virtual target at weight α (thesis §3.4.2.3): centres
+    interpolated in body-polar coordinates (``path="polar"``, Fig 3.14b) or on a straight
+    line (``"linear"``), radius ``α r1 + (1 − α) r2`` (a point is a sphere of radius 0,
+    eq 3.24); desired features morphed (eq 3.18, embedded)."""
+    f1, f2 = old.feature_at(t), new.feature_at(t)
+    c1, r1 = _centre_radius(f1)
+    c2, r2 = _centre_radius(f2)
+    if path == "polar":
+        c = polar_interpolate(c1, c2, alpha, body)
+    else:
+        c = alpha * c1 + (1.0 - alpha) * c2
+    d1, d2 = np.asarray(old.desired, float), np.asarray(new.desired, float)
+    if d1.size == 2 and d2.size == 2:
+        return Point(c), alpha * d1 + (1.0 - alpha) * d2
+    E1, E2 = _embedding(d1.size, d2.size)
+    return Sphere(c, alpha * r1 + (1.0 - alpha) * r2), alpha * (E1 @ d1) + (1.0 - alpha) * (
+        E2 @ d2
+    )
 
 
 def _gain_fn(gain) -> Callable[[float], float]:
@@ -220,7 +389,9 @@ class GazeServo:
     in priority order (below the limit term); ``compensation`` α ∈ [0, 1] of the target's
     own motion (§2.2.4.2); ``respect_velocity_limits`` scales q̇ uniformly into the
     URDF's velocity limits; ``hard_limits`` clamps any joint that would cross its
-    position limit (a last guard — turn it off to measure a method alone).
+    position limit (a last guard — turn it off to measure a method alone);
+    ``transition_damping`` μ0 of the damped pseudo-inverse of a task morph
+    (:meth:`transition_to`, see :func:`_pinv_morph`).
     """
 
     def __init__(
@@ -237,8 +408,10 @@ class GazeServo:
         hard_limits: bool = True,
         rank_tol: float = 1e-6,
         stall_time: float | None = 1.0,
+        transition_damping: float = 0.1,
     ) -> None:
         self.humanoid = humanoid
+        self._transition: _Transition | None = None
         self.set_chain(chain)
         self.set_task(task)
         self.gain = _gain_fn(gain)
@@ -253,26 +426,129 @@ class GazeServo:
         self.respect_velocity_limits = respect_velocity_limits
         self.hard_limits = hard_limits
         self.rank_tol = float(rank_tol)
+        if not (math.isfinite(transition_damping) and 0.0 <= transition_damping < 1.0):
+            raise ValueError(f"transition_damping must be in [0, 1), got {transition_damping}")
+        self.transition_damping = float(transition_damping)
         if stall_time is not None and not stall_time > 0:
             raise ValueError(f"stall_time must be > 0 or None, got {stall_time}")
         self.stall_time = stall_time
 
     # -- run-time switches --------------------------------------------------------------
     def set_chain(self, chain: Chain | str) -> None:
-        """Switch the chain (a name or a :class:`Chain`) — takes effect next tick."""
+        """Switch the chain (a name or a :class:`Chain`) — takes effect next tick.  An
+        instant switch (the joint velocities may jump); :meth:`transition_to` blends."""
+        self.chain = self._as_chain(chain)
+        self._transition = None
+        self._reset_progress()
+
+    def set_task(self, task: GazeTask) -> None:
+        """Switch the task at once (the joint velocities may jump); :meth:`transition_to`
+        morphs the features instead."""
+        self.task = _as_task(task)
+        self._transition = None
+        self._reset_progress()
+
+    def _as_chain(self, chain: Chain | str) -> Chain:
         c = chain if isinstance(chain, Chain) else self.humanoid.chain(chain)
         if not isinstance(c, Chain) or c.humanoid is not self.humanoid:
             raise HumanoidError(
                 "chain must be a name, a list of joint names or a Chain of this humanoid"
             )
-        self.chain = c
-        self._reset_progress()
+        return c
 
-    def set_task(self, task: GazeTask) -> None:
-        if not isinstance(task, GazeTask):
-            raise TypeError("task must be a GazeTask (see look_at_point & co)")
-        self.task = task
+    def transition_to(
+        self,
+        task: GazeTask | None = None,
+        chain: Chain | str | None = None,
+        tau: float = 1.0,
+        embed: str = "auto",
+        *,
+        path: str | None = None,
+        body: BodyFrame | None = None,
+        steepness: float = 10.0,
+        t_start: float | None = None,
+    ) -> None:
+        """Go smoothly to another task and/or chain over ``tau`` seconds (thesis §3.4).
+
+        The blend weight α(v) (:func:`~servo.humanoid.transitions.blend_weight`, a sigmoid
+        from 1 at ``t_start`` — default: the next :meth:`step`'s time — to 0 at
+        ``t_start + tau``) is applied inside :meth:`step`, where joint limits, secondary
+        terms and statuses act as on any tick:
+
+        * **chain switch** (eq 3.16): each chain solves the task (its own limits,
+          secondary terms, guard) and ``q̇ = α q̇1 ⊕ (1 − α) q̇2`` blends them on the
+          joints they share (:class:`~servo.humanoid.transitions.ChainSwitch`); the old
+          chain's joints fade out.  Each solution keeps its chain within its limits, so
+          the blend (a convex combination) does too when the chains share limits;
+        * **task morph** (``path=None``, eq 3.17–3.20): features, desired features and
+          interaction matrices are interpolated, ``q̇ = −λ H3⁺ (P3 − P3*)``, H3 = L3·J.
+          Different feature types are first embedded (``embed="auto"``; ``"none"``
+          refuses them): a point in 4 coincident points (eq 3.21–3.22) or in a sphere of
+          radius 0 (eq 3.24), either way round;
+        * **3D virtual target** (``path="polar"``, §3.4.2.3, Fig 3.14; ``"linear"`` for
+          comparison): both tasks look at a point or a sphere; the target itself moves
+          from the old one to the new one in body-polar coordinates about ``body``
+          (default: the chain's base joint, the body's up and forward axes), radius
+          interpolated; ``steepness`` ≈ 2 makes α almost a ramp (a near-constant lag).
+
+        Statuses: RUNNING during the transition (IMPOSSIBLE when the destination cannot
+        be served: e.g. the virtual target behind the image plane, every axis of the
+        new chain at its limits); the old chain being stuck does not stop a switch (that
+        is often why one switches).  ``info.alpha`` reports α, ``info.error`` the error
+        the servo regulates (the morphed one).  A transition started while another runs
+        starts from the running one's destination.  ``tau = 0`` is an instant switch.
+        """
+        if task is None and chain is None:
+            raise ValueError("transition_to needs a task, a chain or both")
+        if embed not in ("auto", "none"):
+            raise ValueError(f"embed must be 'auto' or 'none', got {embed!r}")
+        if path not in (None, "polar", "linear"):
+            raise ValueError(f"path must be None, 'polar' or 'linear', got {path!r}")
+        tau = float(tau)
+        if not (math.isfinite(tau) and tau >= 0.0):
+            raise ValueError(f"transition period tau must be a finite number >= 0, got {tau}")
+        blend_weight(0.0, 0.0, 1.0, steepness)  # validates steepness
+        if t_start is not None and not math.isfinite(t_start):
+            raise ValueError(f"t_start must be finite, got {t_start}")
+        if body is not None and not isinstance(body, BodyFrame):
+            raise TypeError("body must be a servo.humanoid.transitions.BodyFrame")
+        new_task = self.task if task is None else _as_task(task)
+        new_chain = self.chain if chain is None else self._as_chain(chain)
+        m = self.humanoid.model
+        if new_chain is not self.chain and m.nq != m.nv:  # pragma: no cover - our models
+            raise HumanoidError("a chain switch blends velocities: needs nq == nv")
+        if task is not None:
+            _check_morphable(self.task, new_task, embed, path)
+        old_task, old_chain = self.task, self.chain
+        self.task, self.chain = new_task, new_chain
         self._reset_progress()
+        if tau == 0.0:
+            self._transition = None
+            return
+        self._transition = _Transition(
+            old_task=old_task if task is not None else None,
+            old_chain=old_chain if new_chain is not old_chain else None,
+            tau=tau,
+            steepness=float(steepness),
+            path=path,
+            body=body,
+            t_start=None if t_start is None else float(t_start),
+        )
+
+    def virtual_target(self, t: float) -> tuple[np.ndarray, float] | None:
+        """``(centre, radius)`` of the 3D virtual target a ``path=`` transition looks at,
+        at time t (§3.4.2.3; radius 0: a point), or None out of such a transition."""
+        tr = self._transition
+        if tr is None or tr.path is None or tr.t_start is None or tr.body is None:
+            return None
+        alpha = blend_weight(t, tr.t_start, tr.tau, tr.steepness)
+        f, _ = _virtual_target(tr.old_task, self.task, t, alpha, tr.path, tr.body)
+        return _centre_radius(f)
+
+    @property
+    def in_transition(self) -> bool:
+        """Whether a transition started by :meth:`transition_to` is still running."""
+        return self._transition is not None
 
     def _reset_progress(self) -> None:
         self._best_err = math.inf
@@ -285,41 +561,26 @@ class GazeServo:
         """One control tick: read the body's q, return (new q, status, info)."""
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be > 0, got {dt}")
+        tr = self._transition
+        if tr is not None:
+            if tr.t_start is None:
+                tr.t_start = float(t)
+            alpha = blend_weight(t, tr.t_start, tr.tau, tr.steepness)
+            if alpha == 0.0:
+                self._transition = tr = None
+                self._reset_progress()
+        if tr is None:
+            return self._step_plain(q_full, dt, t)
+        return self._step_transition(q_full, dt, t, tr, alpha)
+
+    def _step_plain(self, q_full, dt, t):
         chain = self.chain
-        n = chain.n
         q_full = np.asarray(q_full, dtype=float)
         oMe, J = chain.pose_and_jacobian(q_full)  # validates q_full (shape, finite)
-        q = q_full[chain.q_index]
-        R = oMe[:3, :3]
-        desired = self.task.desired
-
-        feature = self.task.feature_at(t)
-        if type(feature) is Point:  # lean path for the commonest task (eq 2.6)
-            # Rᵀ (p − o): the point in the eyes, as Python floats (scalar maths is cheaper)
-            X, Y, Z = ((feature.points[0] - oMe[:3, 3]) @ R).tolist()
-            if Z <= MIN_DEPTH:
-                return self._stop(q_full, "target behind the image plane (point depth <= 0)")
-            iz = 1.0 / Z
-            x, y = X * iz, Y * iz
-            s = np.array((x, y))
-            L = np.array(
-                (
-                    (-iz, 0.0, x * iz, x * y, -(1.0 + x * x), y),
-                    (0.0, -iz, y * iz, 1.0 + y * y, -x * y, -x),
-                )
-            )
-            e1 = s - desired
-            cMw = None
-        else:
-            cMw = np.empty((4, 4))
-            cMw[:3, :3] = R.T
-            cMw[:3, 3] = -R.T @ oMe[:3, 3]
-            cMw[3] = (0.0, 0.0, 0.0, 1.0)
-            why = feature.degeneracy(cMw)
-            if why:
-                return self._stop(q_full, why)
-            s, L = feature.value_and_interaction(cMw)
-            e1 = feature.error(s, desired)
+        ev = _evaluate(self.task, oMe, t, dt, self.compensation > 0.0 and self.task.moving)
+        if isinstance(ev, str):
+            return self._stop(q_full, ev)
+        e1, L, ds = ev
         err = math.sqrt(float(e1 @ e1))
         precision = self.task.precision
         if err < 0.99 * self._best_err or err < precision or self.task.moving:
@@ -329,18 +590,111 @@ class GazeServo:
             if self.stall_time is not None and self._since_best > self.stall_time:
                 why = f"no progress for {self.stall_time:g} s: the chain cannot reach the target"
                 return self._stop(q_full, why, e1)
+        sol = self._solve(chain, q_full, J, e1, L, ds, err, precision, t, dt)
+        if isinstance(sol, _Stop):
+            return self._stop(q_full, sol.reason, e1, sol.rank, sol.cut)
+        out = q_full.copy()
+        out[chain.q_index] = sol.q_new
+        status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
+        info = StepInfo(e1, err, sol.rank, sol.qdot, "", sol.cut, sol.clamped, chain.name)
+        return out, status, info
+
+    def _step_transition(self, q_full, dt, t, tr: _Transition, alpha: float):
+        """A tick of a transition (thesis eq 3.16–3.24): the morphed (or virtual) task,
+        solved on the chain(s), blended."""
+        chain = self.chain
+        h = self.humanoid
+        q_full = np.asarray(q_full, dtype=float)
+        oMe, J_full = h.eyes_pose_and_jacobian(q_full)  # validates q_full
+        task, old = self.task, tr.old_task
+        want_ds = self.compensation > 0.0
+        if old is None:  # chain switch only
+            ev = _evaluate(task, oMe, t, dt, want_ds and task.moving)
+            if isinstance(ev, str):
+                return self._stop(q_full, ev)
+            e3, L3, ds3 = ev
+        elif tr.path is not None:  # 3D virtual target (§3.4.2.3)
+            if tr.body is None:
+                tr.body = self._default_body(q_full)
+            feature, desired = _virtual_target(old, task, t, alpha, tr.path, tr.body)
+            vt = GazeTask("transition", lambda _t: feature, desired, task.precision, True)
+            ev = _evaluate(vt, oMe, t, dt, False)
+            if isinstance(ev, str):
+                return self._stop(q_full, f"transition: {ev}")
+            e3, L3, ds3 = ev
+        else:  # feature morph, embedding the smaller feature (eq 3.17–3.24)
+            ev1 = _evaluate(old, oMe, t, dt, want_ds and old.moving)
+            ev2 = _evaluate(task, oMe, t, dt, want_ds and task.moving)
+            if isinstance(ev2, str):
+                return self._stop(q_full, f"transition: {ev2}")
+            e2, L2, ds2 = ev2
+            if isinstance(ev1, str):  # the old target became invalid: go on the new one
+                e3, L3, ds3 = e2, L2, ds2
+            else:
+                e1, L1, ds1 = ev1
+                E1, E2 = _embedding(e1.size, e2.size)
+                e3 = alpha * (E1 @ e1) + (1.0 - alpha) * (E2 @ e2)  # P3 − P3* (eq 3.17–3.18)
+                L3 = alpha * (E1 @ L1) + (1.0 - alpha) * (E2 @ L2)  # eq 3.19
+                ds3 = None
+                if ds1 is not None or ds2 is not None:
+                    z1 = np.zeros(e1.size) if ds1 is None else ds1
+                    z2 = np.zeros(e2.size) if ds2 is None else ds2
+                    ds3 = alpha * (E1 @ z1) + (1.0 - alpha) * (E2 @ z2)
+        err = math.sqrt(float(e3 @ e3))
+        precision = task.precision
+        # a morph grows new directions of H3 from 0 (the embedded rows, scaled by 1 − α)
+        # and fades old ones: damped pseudo-inverse, μ = μ0 σ_max √(α(1 − α))
+        mu = 0.0 if old is None else self.transition_damping * math.sqrt(alpha * (1.0 - alpha))
+        sol = self._solve(
+            chain, q_full, J_full[:, chain.v_index], e3, L3, ds3, err, precision, t, dt, mu
+        )
+        if isinstance(sol, _Stop):
+            return self._stop(q_full, sol.reason, e3, sol.rank, sol.cut, alpha)
+        out = q_full.copy()
+        if tr.old_chain is None:
+            out[chain.q_index] = sol.q_new
+            qdot = sol.qdot
+        else:  # eq 3.16: q̇ = α q̇1 ⊕ (1 − α) q̇2 on the full body
+            c1 = tr.old_chain
+            old_sol = self._solve(
+                c1, q_full, J_full[:, c1.v_index], e3, L3, ds3, err, precision, t, dt, mu
+            )
+            qdot1 = np.zeros(c1.n) if isinstance(old_sol, _Stop) else old_sol.qdot
+            if tr.switch is None:
+                tr.switch = ChainSwitch(c1, chain, tr.t_start, tr.tau)
+            v = tr.switch.blend(qdot1, sol.qdot, t, h.model.nv, alpha=alpha)
+            out += v * dt  # nq == nv: every joint is 1-DoF (model.py)
+            qdot = v[chain.v_index]
+        info = StepInfo(
+            e3, err, sol.rank, qdot, "", sol.cut, sol.clamped, chain.name, alpha
+        )
+        return out, TaskStatus.RUNNING, info
+
+    def _default_body(self, q_full) -> BodyFrame:
+        """Body-polar centre: the origin of the chain's first joint (its base)."""
+        h = self.humanoid
+        jid = h.joint_id(self.chain.joint_names[0])
+        name = h.model.frames[h.model.getFrameId(h.model.names[jid])].name
+        centre = h.frame_pose(q_full, name)[:3, 3]
+        return BodyFrame.make(centre, h.up, h.forward)
+
+    def _solve(self, chain, q_full, J, e1, L, ds, err, precision, t, dt, mu=0.0):
+        """The chain's joint velocities for the task (e1, L): eq 3.5–3.8 with the
+        secondary terms, the joint-limit method and the hard-limit guard.  ``_Stop`` when
+        the task is impossible on this chain."""
+        n = chain.n
+        q = q_full[chain.q_index]
         H = L @ J  # eq 3.5
 
-        Wp, r = _pinv(H, self.rank_tol)  # W⁺ (eq 3.6); P = I − W⁺W built when needed
+        tol = self.rank_tol
+        # W⁺ (eq 3.6; damped during a morph); P = I − W⁺W built when needed
+        Wp, r = _pinv(H, tol) if mu == 0.0 else _pinv_morph(H, tol, mu)
         Pn = None
 
         lam = float(self.gain(err))
         qdot = -lam * (Wp @ e1)
-        if self.compensation > 0.0 and self.task.moving and r:
-            if cMw is None:
-                cMw = np.linalg.inv(oMe)
-            s_next = self.task.feature_at(t + dt).value(cMw)
-            qdot -= self.compensation * (Wp @ (feature.error(s_next, s) / dt))
+        if ds is not None and r:
+            qdot -= self.compensation * (Wp @ ds)
 
         # secondary terms, cascaded by priority in the null space (eq 3.6–3.7):
         # term i moves in P_i; P_{i+1} = P_i − p pᵀ/‖p‖², p = P_i e2_i (a gradient term
@@ -360,20 +714,34 @@ class GazeServo:
                     if npe > 1e-24:
                         P = P - np.outer(pe, pe) / npe
 
+        def null_columns(K):  # P[:, K] = (I − W⁺W)[:, K], only the columns needed
+            if len(K) == 1:
+                col = Wp @ H[:, K[0]]
+                col *= -1.0
+                col[K[0]] += 1.0
+                return col[:, None]
+            PK = -(Wp @ H[:, K])
+            PK[K, range(len(K))] += 1.0
+            return PK
+
         cut = _NONE
+        if self._limit_term is not None:
+            # the gradient method's stop rule (thesis §3.3.3): axes in their critical zone
+            # still driven toward their limit that the redundancy cannot stop
+            res = self.limits.stop_rule(
+                q,
+                qdot,
+                chain.lower,
+                chain.upper,
+                null_projector=null_columns if Pn is None else Pn,
+                n_r=n - r,
+            )
+            if res.impossible:
+                names = ", ".join(chain.joint_names[k] for k in res.in_difficulty)
+                why = f"gradient method's stop rule: {res.reason} ({names})"
+                return _Stop(why, r, res.in_difficulty)
         per_axis = self._per_axis
         if per_axis is not None:
-
-            def null_columns(K):  # P[:, K] = (I − W⁺W)[:, K], only the columns needed
-                if len(K) == 1:
-                    col = Wp @ H[:, K[0]]
-                    col *= -1.0
-                    col[K[0]] += 1.0
-                    return col[:, None]
-                PK = -(Wp @ H[:, K])
-                PK[K, range(len(K))] += 1.0
-                return PK
-
             res = per_axis.apply(
                 q,
                 qdot,
@@ -385,7 +753,7 @@ class GazeServo:
             )
             if res.impossible:
                 names = ", ".join(chain.joint_names[k] for k in res.in_difficulty)
-                return self._stop(q_full, f"{res.reason} ({names})", e1, r, res.in_difficulty)
+                return _Stop(f"{res.reason} ({names})", r, res.in_difficulty)
             qdot, cut = res.qdot, res.in_difficulty
 
         if self.respect_velocity_limits:
@@ -407,7 +775,7 @@ class GazeServo:
                 if not ok and err >= precision:
                     names = ", ".join(chain.joint_names[k] for k in clamped)
                     reason = "every axis able to serve the task is at its limit: " + names
-                    return self._stop(q_full, reason, e1, r, cut)
+                    return _Stop(reason, r, cut)
                 if self.respect_velocity_limits:
                     qdot = _velocity_scaled(qdot, chain._inv_velocity_limit)
                 q_new = np.clip(q + qdot * dt, chain.lower, chain.upper)  # rounding only
@@ -419,16 +787,11 @@ class GazeServo:
             if blocked.any() and err >= precision:
                 serving = np.abs(H).max(axis=0) > 1e-9 * max(1.0, float(np.abs(H).max()))
                 free = serving & ~blocked
-                if not free.any() or _rank(H[:, free], self.rank_tol) < r:
+                if not free.any() or _rank(H[:, free], tol) < r:
                     names = ", ".join(chain.joint_names[k] for k in np.flatnonzero(blocked))
                     reason = "every axis able to serve the task is at its limit: " + names
-                    return self._stop(q_full, reason, e1, r, cut)
-
-        out = q_full.copy()
-        out[chain.q_index] = q_new
-        status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
-        info = StepInfo(e1, err, r, qdot, "", cut, clamped, chain.name)
-        return out, status, info
+                    return _Stop(reason, r, cut)
+        return _Solution(q_new, qdot, r, cut, clamped)
 
     @property
     def _terms(self) -> list:
@@ -440,7 +803,7 @@ class GazeServo:
     def _per_axis(self) -> PerAxisLimits | None:
         return self.limits if isinstance(self.limits, PerAxisLimits) else None
 
-    def _stop(self, q_full, reason, e1=None, rank=0, cut=None):
+    def _stop(self, q_full, reason, e1=None, rank=0, cut=None, alpha=None):
         """An IMPOSSIBLE tick: nothing moves, the reason is reported."""
         e1 = np.zeros(self.task.desired.shape) if e1 is None else e1
         info = StepInfo(
@@ -452,6 +815,7 @@ class GazeServo:
             _NONE if cut is None else cut,
             _NONE,
             self.chain.name,
+            alpha,
         )
         return np.array(q_full, dtype=float, copy=True), TaskStatus.IMPOSSIBLE, info
 
@@ -519,6 +883,30 @@ def _pinv(H: np.ndarray, tol: float) -> tuple[np.ndarray, int]:
         return np.zeros((n, k)), 0
     r = int(np.count_nonzero(S > tol * S[0]))
     return (Vt[:r].T / S[:r]) @ U[:, :r].T, r
+
+
+def _pinv_morph(H: np.ndarray, tol: float, mu_rel: float) -> tuple[np.ndarray, int]:
+    """Damped ``(W⁺, rank)`` for a task morph (thesis eq 3.20's H3⁺, made continuous).
+
+    A morph's H3 = L3·J gains directions whose singular value grows from 0 (the embedded
+    rows weigh 1 − α: the 4 coincident points spreading, a sphere's size) or loses them
+    (α → 0).  An exact pseudo-inverse commands the full velocity along such a direction
+    the tick it crosses the rank threshold — a velocity jump.  Damping,
+    ``σ / (σ² + μ²)`` with ``μ = mu_rel · σ_max`` (``mu_rel = μ0 √(α(1 − α))``, 0 at both
+    ends: the first and last ticks are the exact pseudo-inverse), makes that velocity
+    grow smoothly, since σ/μ → 0 as α → 1 or 0.  ``rank`` counts σ > tol·σ_max.
+    """
+    k, n = H.shape
+    if not np.isfinite(H).all():
+        return np.zeros((n, k)), 0
+    U, S, Vt = np.linalg.svd(H, full_matrices=False)
+    if S.size == 0 or S[0] <= 0.0:
+        return np.zeros((n, k)), 0
+    keep = S > tol * S[0]
+    r = int(np.count_nonzero(keep))
+    mu = mu_rel * S[0]
+    g = np.where(keep, S / (S * S + mu * mu), 0.0)
+    return (Vt.T * g) @ U.T, r
 
 
 def _rank(A: np.ndarray, tol: float) -> int:

@@ -84,16 +84,26 @@ class GradientLimits:
     ``s_i = q_i − q̄_max,i`` above the upper threshold, ``q_i − q̄_min,i`` below the
     lower one, 0 between (eq 3.11); cost ``h = β Σ s_i² / Δq_i`` (eq 3.10); the
     secondary task is its gradient ``e2_i = 2 β s_i / Δq_i`` (eq 3.12).
+
+    The thesis's stop rule (§3.3.3: "once every axis able to do the task has entered its
+    limit zone the method is no longer valid, and the motion must be stopped") is
+    :meth:`stop_rule`: the axes in their critical zone still pushed toward their limit
+    after the gradient term, which the redundancy cannot stop (``p > n_r`` or the
+    null space cannot cut them, the test of eq 3.14–3.15) — the gradient can then only
+    lose against the visual task, so the task is impossible *before* an axis crosses.
+    ``stop_rule=False`` gives the bare secondary task (axes may cross their limits).
     """
 
     kind = "gradient"
 
-    def __init__(self, rho: float = 0.1, beta: float = 10.0) -> None:
+    def __init__(self, rho: float = 0.1, beta: float = 10.0, stop_rule: bool = True) -> None:
         self.rho = _check_rho(rho)
         self._cache: dict = {}
         self.beta = float(beta)
         if not (self.beta >= 0.0 and np.isfinite(self.beta)):
             raise ValueError(f"beta must be a finite number ≥ 0, got {beta}")
+        self.use_stop_rule = bool(stop_rule)
+        self._cut = PerAxisLimits(rho=self.rho)
 
     def _s(self, q, lower, upper):
         qmin, qmax, d = _prepared(self, lower, upper)
@@ -110,6 +120,21 @@ class GradientLimits:
         """e2 = ∂h_s/∂q = 2 β s / Δq (thesis eq 3.12)."""
         s, d = self._s(q, lower, upper)
         return 2.0 * self.beta * s / d
+
+    def stop_rule(self, q, qdot, lower, upper, *, null_projector, n_r: int) -> LimitResult:
+        """The thesis's stop rule for this method (§3.3.3): ``impossible`` when the axes
+        in their critical zone that ``qdot`` (gradient term included) still drives toward
+        their limit cannot be stopped by the redundancy — ``p > n_r``, or ``F b = S`` has
+        no solution (eq 3.14–3.15's test, ``null_projector`` as in
+        :meth:`PerAxisLimits.apply`).  ``qdot`` is returned unchanged: the gradient method
+        does not cut axes, it only stops when it has lost."""
+        qdot = np.asarray(qdot, dtype=float)
+        if not self.use_stop_rule or not self._cut.any_in_zone(q, lower, upper):
+            return LimitResult(qdot, _EMPTY)
+        res = self._cut.apply(q, qdot, None, lower, upper, null_projector=null_projector, n_r=n_r)
+        if res.impossible:
+            return LimitResult(qdot, res.in_difficulty, True, res.reason)
+        return LimitResult(qdot, _EMPTY)
 
 
 class PerAxisLimits:

@@ -42,6 +42,19 @@ Chains (thesis §3.2; Fig 3.2)
     A :class:`Chain` is a *view* into the full body: it holds indices, never a copy
     of q, so every call is re-synchronised from the full configuration it is given
     (other motions such as walking move shared joints).
+
+Chains as reduced models (issue 4: "chains as reduced models")
+    :meth:`Chain.reduced_model` builds the Pinocchio reduced model of a chain
+    (``pin.buildReducedModel``: every other joint locked at the given full configuration)
+    — a model of its own whose ``eyes`` Jacobian is (6, n).  The servo's hot loop does not
+    use it: it takes the full model's eyes Jacobian and *selects the chain's columns*
+    (:meth:`Chain.jacobian`, :meth:`Chain.pose_and_jacobian`).  The two are the same
+    matrix — the columns of the joints a chain keeps do not depend on whether the others
+    are locked or merely not moved — and ``tests/test_humanoid_model.py`` checks them
+    equal at several configurations.  Column selection is preferred because the reduced
+    model bakes the locked joints in: when walking or a gesture moves them it would have
+    to be rebuilt every tick (≈ 100–150 µs per build on human.urdf, more than a whole
+    servo step, ≈ 30 µs), while the column selection re-synchronises for free.
 """
 
 from __future__ import annotations
@@ -61,6 +74,7 @@ __all__ = [
     "EYES_FRAME",
     "HUMAN_CHAINS",
     "Chain",
+    "ReducedChain",
     "Humanoid",
     "HumanoidError",
     "robots_dir",
@@ -189,6 +203,50 @@ class Chain:
     def pose_and_jacobian(self, q_full: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(oMeyes, J)`` in one kinematic pass (the servo's inner loop)."""
         return self.humanoid.eyes_pose_and_jacobian(q_full, self.v_index)
+
+    def reduced_model(self, q_full: np.ndarray) -> ReducedChain:
+        """The chain as a Pinocchio reduced model: every joint not in the chain locked at
+        ``q_full`` (``pin.buildReducedModel``).  Equivalent to the column selection the
+        servo uses (see the module docstring, "Chains as reduced models"); rebuild it
+        when the locked joints move."""
+        h = self.humanoid
+        q_full = h._check_q(q_full)
+        keep = set(self.joint_names)
+        lock = [h.joint_id(n) for n in h.joint_names if n not in keep]
+        model = pin.buildReducedModel(h.model, lock, q_full)
+        names = tuple(model.names[1:])
+        order = np.array([names.index(n) for n in self.joint_names], dtype=int)
+        return ReducedChain(self, model, model.createData(), q_full.copy(), order)
+
+
+@dataclass(frozen=True)
+class ReducedChain:
+    """A :class:`Chain` as a reduced Pinocchio model (:meth:`Chain.reduced_model`).
+
+    ``model`` has exactly the chain's joints, in the full model's joint order; ``order``
+    maps the chain's joint order onto it (``q_red[order] = q_chain``); ``q_locked`` is the
+    full configuration the other joints are locked at.
+    """
+
+    chain: Chain
+    model: pin.Model = field(repr=False)
+    data: pin.Data = field(repr=False)
+    q_locked: np.ndarray = field(repr=False)
+    order: np.ndarray
+
+    def q(self, q_chain: np.ndarray) -> np.ndarray:
+        """The reduced model's configuration from the chain's joint values."""
+        out = np.empty(self.model.nq)
+        out[self.order] = np.asarray(q_chain, dtype=float)
+        return out
+
+    def eyes_pose_and_jacobian(self, q_chain: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(oMeyes, J)`` of the reduced model, J (6, n) LOCAL in the chain's joint order."""
+        fid = self.model.getFrameId(EYES_FRAME)
+        q = self.q(q_chain)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        J = pin.computeFrameJacobian(self.model, self.data, q, fid, _LOCAL)
+        return np.array(self.data.oMf[fid].homogeneous), np.array(J)[:, self.order]
 
 
 class Humanoid:

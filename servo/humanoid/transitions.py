@@ -19,6 +19,12 @@ target itself in polar coordinates around the body** (§3.4.2.3, Fig 3.14):
 :func:`polar_interpolate`, :class:`PolarTargetTransition`, with the validity test
 "the target is in front of the image plane" (:func:`in_front_of_image_plane`).
 
+The gaze servo runs all of them inside its tick: :meth:`GazeServo.transition_to
+<servo.humanoid.gaze.GazeServo.transition_to>` (joint limits, secondary terms and
+statuses kept; the morph's pseudo-inverse damped so that directions appearing or
+fading do not make the velocity jump).  The functions here are the building blocks and
+stay usable alone (:func:`morph_velocity` is eq 3.20 without limits).
+
 Conventions: α = 1 at the start of the transition, 0 at its end (the thesis's
 ``α(v) P1 + (1 − α(v)) P2`` with P1 the current task). Body-polar coordinates are
 (r, azimuth, elevation) about a body centre: azimuth about the body's up axis,
@@ -121,15 +127,20 @@ class ChainSwitch:
     def done(self, t: float) -> bool:
         return self.alpha(t) == 0.0
 
-    def blend(self, qdot1: np.ndarray, qdot2: np.ndarray, t: float, nv: int) -> np.ndarray:
-        """Full-body velocity (nv,) from the two chains' solutions at time t."""
+    def blend(
+        self, qdot1: np.ndarray, qdot2: np.ndarray, t: float, nv: int, alpha: float | None = None
+    ) -> np.ndarray:
+        """Full-body velocity (nv,) from the two chains' solutions at time t (or at the
+        weight ``alpha`` when given: the gaze servo's own sigmoid)."""
         qdot1 = _finite(qdot1, "qdot1").reshape(-1)
         qdot2 = _finite(qdot2, "qdot2").reshape(-1)
         if qdot1.shape != (len(self.chain1.v_index),):
             raise ValueError(f"qdot1 must have {len(self.chain1.v_index)} entries (chain 1)")
         if qdot2.shape != (len(self.chain2.v_index),):
             raise ValueError(f"qdot2 must have {len(self.chain2.v_index)} entries (chain 2)")
-        a = self.alpha(t)
+        a = self.alpha(t) if alpha is None else float(alpha)
+        if not 0.0 <= a <= 1.0:
+            raise ValueError(f"alpha must be in [0, 1], got {alpha}")
         full1 = np.zeros(nv)
         full2 = np.zeros(nv)
         full1[self.chain1.v_index] = qdot1
@@ -193,6 +204,15 @@ def _point_L(X: float, Y: float, z: float) -> np.ndarray:
     )
 
 
+def _image_point(point_xy, z) -> tuple[float, float, float]:
+    """``(X, Y, z)`` of an image point and its depth, checked: finite, in front of the eyes."""
+    X, Y = (float(v) for v in _finite(point_xy, "point_xy").reshape(2))
+    z = float(z)
+    if not (np.isfinite(z) and z > 0.0):
+        raise ValueError(f"the point must be in front of the eyes (depth z > 0), got z={z}")
+    return X, Y, z
+
+
 def point_as_points(point_xy, z: float, n: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Embed one image point in ``n`` coincident points (thesis eq 3.21–3.22).
 
@@ -201,10 +221,7 @@ def point_as_points(point_xy, z: float, n: int = 4) -> tuple[np.ndarray, np.ndar
     — and the n depths. Morphing ``s``, the depths and ``L`` toward the n
     destination points (:func:`morph`) makes the points spread and the stacked
     matrix reach rank 6."""
-    X, Y = (float(v) for v in _finite(point_xy, "point_xy").reshape(2))
-    z = float(z)
-    if not (np.isfinite(z) and z > 0.0):
-        raise ValueError(f"the point must be in front of the eyes (depth z > 0), got z={z}")
+    X, Y, z = _image_point(point_xy, z)
     if int(n) < 1:
         raise ValueError("n must be >= 1")
     s = np.tile([X, Y], int(n))
@@ -229,10 +246,7 @@ def point_as_sphere(point_xy, z: float, sphere_dim: int) -> tuple[np.ndarray, np
     (ellipse moments or radius terms) are 0 for a zero radius, and so are their
     interaction rows: the ``sphere_dim``×6 matrix has the point's two rows then zeros
     (rank 2, equivalent to the point's). Returns ``(s, L)``."""
-    X, Y = (float(v) for v in _finite(point_xy, "point_xy").reshape(2))
-    z = float(z)
-    if not (np.isfinite(z) and z > 0.0):
-        raise ValueError(f"the point must be in front of the eyes (depth z > 0), got z={z}")
+    X, Y, z = _image_point(point_xy, z)
     if int(sphere_dim) < 2:
         raise ValueError("a sphere feature has at least its centre (2 entries)")
     s = np.zeros(int(sphere_dim))

@@ -145,7 +145,29 @@ def _check(criterion: str, gradient: str) -> None:
         raise ValueError(f"gradient must be one of {GRADIENTS}, got {gradient!r}")
 
 
-class CameraLighting:
+class _LightingTask:
+    """What both lighting tasks hold: the renderer, the criterion, how its gradient is
+    taken (``gradient``: the ``mode``), the cost's scale ``weight`` and the
+    finite-difference step ``eps``; the other pose (the light's, or the camera's) is a
+    4×4 matrix or a callable ``t -> pose``, read by :meth:`_at`."""
+
+    def __init__(self, render: Renderer, criterion: str, gradient: str, weight: float,
+                 eps: float, name: str) -> None:
+        _check(criterion, gradient)
+        self.render = render
+        self.criterion, self.mode = criterion, gradient
+        self.weight, self.eps = float(weight), float(eps)
+        self.name = name
+
+    @staticmethod
+    def _at(pose, t) -> np.ndarray:
+        return pose(t) if callable(pose) else np.asarray(pose, dtype=float)
+
+    def time_derivative(self, pose, t) -> np.ndarray:
+        return np.zeros(6)
+
+
+class CameraLighting(_LightingTask):
     """The camera moves to light the target well; the light is fixed (thesis §2.6.1).
 
     ``light``: the light's pose ``lMw`` (4×4) or a callable ``t -> lMw``.
@@ -158,14 +180,12 @@ class CameraLighting:
     def __init__(self, render: Renderer, light, criterion: str = "luminance",
                  gradient: str = "finite", weight: float = 1.0, eps: float = 0.08,
                  name: str | None = None) -> None:
-        _check(criterion, gradient)
-        self.render, self.light = render, light
-        self.criterion, self.mode = criterion, gradient
-        self.weight, self.eps = float(weight), float(eps)
-        self.name = name or f"lighting_{criterion}"
+        super().__init__(render, criterion, gradient, weight, eps,
+                         name or f"lighting_{criterion}")
+        self.light = light
 
     def _lMw(self, t):
-        return self.light(t) if callable(self.light) else np.asarray(self.light, dtype=float)
+        return self._at(self.light, t)
 
     def cost(self, cMw, t) -> float:
         return self.weight * criterion_cost(self.render(cMw, self._lMw(t)), self.criterion)
@@ -177,11 +197,8 @@ class CameraLighting:
         return self.weight * numeric_gradient(
             lambda M: criterion_cost(self.render(M, lMw), self.criterion), cMw, self.eps)
 
-    def time_derivative(self, cMw, t) -> np.ndarray:
-        return np.zeros(6)
 
-
-class LightLighting:
+class LightLighting(_LightingTask):
     """The light moves, as a virtual camera, to light the target for the real camera
     (thesis §2.6.2, eq 2.29). The pose given to cost/gradient is the light's ``lMw``.
 
@@ -192,14 +209,11 @@ class LightLighting:
     def __init__(self, render: Renderer, camera, criterion: str = "luminance",
                  gradient: str = "finite", weight: float = 1.0, eps: float = 0.08,
                  name: str | None = None) -> None:
-        _check(criterion, gradient)
-        self.render, self.camera = render, camera
-        self.criterion, self.mode = criterion, gradient
-        self.weight, self.eps = float(weight), float(eps)
-        self.name = name or f"light_{criterion}"
+        super().__init__(render, criterion, gradient, weight, eps, name or f"light_{criterion}")
+        self.camera = camera
 
     def _cMw(self, t):
-        return self.camera(t) if callable(self.camera) else np.asarray(self.camera, dtype=float)
+        return self._at(self.camera, t)
 
     def cost(self, lMw, t) -> float:
         return self.weight * criterion_cost(self.render(self._cMw(t), lMw), self.criterion)
@@ -214,6 +228,3 @@ class LightLighting:
             return -self.weight * adjoint(cMl).T @ g_c
         return self.weight * numeric_gradient(
             lambda M: criterion_cost(self.render(cMw, M), self.criterion), lMw, self.eps)
-
-    def time_derivative(self, lMw, t) -> np.ndarray:
-        return np.zeros(6)

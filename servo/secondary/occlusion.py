@@ -9,12 +9,16 @@ Geometry (§2.5.2.2, Fig 2.10): every object has an axis-aligned bounding box; t
     every tick — :meth:`OcclusionPredictor.moving_occluder_time`;
 (b) the target's motion: the box holding the camera, the target now and the target
     extrapolated n ticks ahead, intersected with the scene boxes;
-(c) the camera's motion: the same with the camera's desired position.
+(c) the camera's motion: the same with the camera's desired position extrapolated n
+    ticks ahead (``camera_goal``: a fixed point or a moving desired position, e.g. the
+    point a path-following task pulls toward; or ``camera_velocity``) —
+    :meth:`OcclusionPredictor.camera_motion_ticks`.
 
 The time before the occlusion is searched by dichotomy on n (Algorithm 1,
 :func:`time_to_occlusion`) or by ray casting along the predicted line of sight
-(:meth:`OcclusionPredictor.ticks_to_occlusion_raycast`). The predicted time sets the
-gain of the avoidance motion (:func:`risk_from_ticks`).
+(:meth:`OcclusionPredictor.ticks_to_occlusion_raycast`); :meth:`OcclusionPredictor.risk`
+takes either (``method="dichotomy" | "raycast"``) for (b) and (c). The predicted time
+sets the gain of the avoidance motion (:func:`risk_from_ticks`).
 
 Avoidance policies (§2.5.2.4), as secondary tasks:
 
@@ -104,13 +108,15 @@ class OcclusionPredictor:
     ``target``: the target's centre (:class:`Trajectory`); ``target_radius``: half-size of
     its box (m). ``dt``: tick length (s); ``horizon``: prediction horizon in ticks (a
     power of two). ``moving``: name → velocity callable ``v(t)`` (m/s) of the scene
-    objects known to move (prediction (a)).
+    objects known to move (prediction (a)). ``camera_goal``: the camera's desired
+    position (a point, a callable ``p(t)`` or a :class:`Trajectory`), used by
+    prediction (c) when no other is given.
     """
 
     def __init__(self, scene: SceneQuery, target, target_radius: float = 0.0,
                  dt: float = 0.04, horizon: int = 64,
                  moving: Mapping[str, Callable[[float], np.ndarray]] | None = None,
-                 ignore: Iterable[str] = ()) -> None:
+                 ignore: Iterable[str] = (), camera_goal=None) -> None:
         if not dt > 0:
             raise ValueError(f"dt must be positive, got {dt}")
         if horizon < 1 or horizon & (horizon - 1):
@@ -122,6 +128,7 @@ class OcclusionPredictor:
         self.horizon = int(horizon)
         self.moving = dict(moving or {})
         self.ignore = set(ignore)
+        self.camera_goal = None if camera_goal is None else Trajectory.of(camera_goal)
 
     def _boxes(self, static_only: bool = False) -> list[AABB]:
         return [b for b in self.scene.boxes() if b.name not in self.ignore
@@ -144,6 +151,49 @@ class OcclusionPredictor:
         boxes = self._boxes(static_only=True)
         return time_to_occlusion(lambda n: self._volume_hits(self.volume(cam, t, n), boxes),
                                  self.horizon)
+
+    def _camera_path(self, cMw, t, camera_goal=None, camera_velocity=None):
+        """Predicted camera position k ticks ahead, ``k -> (3,)`` (prediction (c)).
+
+        With a desired position (``camera_goal``, else the predictor's): that position
+        extrapolated, ``g(t) + k·dt·ġ(t)`` (a fixed goal stays put: the camera heads for
+        it); with ``camera_velocity``: ``c + k·dt·v``; with neither: the camera stays."""
+        cam = camera_position(cMw)
+        goal = self.camera_goal if camera_goal is None else Trajectory.of(camera_goal)
+        if goal is not None:
+            g, vg = goal.position(t), goal.velocity(t)
+            if not (np.all(np.isfinite(g)) and np.all(np.isfinite(vg))):
+                raise ValueError("the camera's desired position must be finite")
+            return lambda k: g + k * self.dt * vg
+        if camera_velocity is not None:
+            vc = np.asarray(camera_velocity, dtype=float).reshape(3)
+            if not np.all(np.isfinite(vc)):
+                raise ValueError(f"camera_velocity must be finite, got {camera_velocity!r}")
+            return lambda k: cam + k * self.dt * vc
+        return lambda k: cam
+
+    def camera_motion_ticks(self, cMw, t, camera_goal=None, camera_velocity=None,
+                            method: str = "dichotomy") -> int | None:
+        """(c): ticks before an occlusion caused by the camera's own motion, or None.
+
+        ``"dichotomy"`` (Algorithm 1): the smallest n for which the volume holding the
+        camera now, its desired position n ticks ahead (:meth:`_camera_path`) and the
+        target now meets a static box. ``"raycast"``: the first tick k whose line of
+        sight, from the predicted camera to the target now, crosses a static box."""
+        path = self._camera_path(cMw, t, camera_goal, camera_velocity)
+        cam = camera_position(cMw)
+        if method == "raycast":
+            return self._raycast(lambda k: path(k), lambda k: self.target.position(t), t,
+                                 include_moving=False)
+        _check_method(method)
+        boxes = self._boxes(static_only=True)
+        p = self.target.position(t)
+
+        def hits(n):
+            vol = view_volume(cam, [p, path(n)], self.target_radius)
+            return self._volume_hits(vol, boxes)
+
+        return time_to_occlusion(hits, self.horizon)
 
     def camera_motion_occludes(self, cMw, t, camera_goal) -> bool:
         """(c): does the volume (camera, its desired position, target) meet a box?"""
@@ -170,20 +220,33 @@ class OcclusionPredictor:
         return None if d is None else d / speed
 
     def ticks_to_occlusion_raycast(self, cMw, t, camera_velocity=None,
-                                   step: int = 1) -> int | None:
+                                   step: int = 1, include_moving: bool = True,
+                                   camera_goal=None) -> int | None:
         """Ticks before the predicted line of sight camera → target meets a box.
 
-        Camera, target and moving objects are extrapolated linearly (k·dt·velocity);
-        each k ∈ {0, step, 2·step, …, horizon} casts one segment against every box.
+        Camera (``camera_velocity`` or ``camera_goal``, see :meth:`_camera_path`), target
+        and moving objects are extrapolated linearly (k·dt·velocity); each
+        k ∈ {0, step, 2·step, …, horizon} casts one segment against every box
+        (``include_moving=False``: the static boxes only).
         """
         cam = camera_position(cMw)
-        vc = np.zeros(3) if camera_velocity is None else np.asarray(camera_velocity, float)
+        if camera_goal is not None or camera_velocity is not None:
+            cam_at = self._camera_path(cMw, t, camera_goal, camera_velocity)
+        else:
+            def cam_at(k):
+                return cam
         p, vt = self.target.position(t), self.target.velocity(t)
-        boxes = self._boxes()
+        return self._raycast(cam_at, lambda k: p + k * self.dt * vt, t, include_moving,
+                             step)
+
+    def _raycast(self, cam_at, target_at, t, include_moving: bool = True,
+                 step: int = 1) -> int | None:
+        """First k (every ``step``) whose segment cam_at(k) → target_at(k) meets a box."""
+        boxes = self._boxes(static_only=not include_moving)
         vel = {name: np.asarray(f(t), dtype=float) for name, f in self.moving.items()}
         for k in range(0, self.horizon + 1, max(1, int(step))):
-            a = cam + k * self.dt * vc
-            b = p + k * self.dt * vt
+            a = cam_at(k)
+            b = target_at(k)
             d = b - a
             n = float(np.linalg.norm(d))
             if n < 1e-9:
@@ -196,17 +259,42 @@ class OcclusionPredictor:
                     return k
         return None
 
-    def risk(self, cMw, t, include_moving: bool = True, include_static: bool = True) -> float:
-        """Risk in [0, 1]: the most imminent of the predictions (1 = occluded now)."""
+    def risk(self, cMw, t, include_moving: bool = True, include_static: bool = True,
+             include_camera: bool = False, method: str = "dichotomy", camera_goal=None,
+             camera_velocity=None) -> float:
+        """Risk in [0, 1]: the most imminent of the predictions (1 = occluded now).
+
+        ``include_static``: (b), the target's motion; ``include_camera``: (c), the
+        camera's desired position (``camera_goal`` / ``camera_velocity``, else the
+        predictor's ``camera_goal``); both timed by ``method`` — ``"dichotomy"``
+        (Algorithm 1 on the view volume) or ``"raycast"`` (the predicted line of sight
+        against the static boxes). ``include_moving``: (a), moving occluders' rays.
+        """
+        _check_method(method)
         r = 0.0
         if include_static:
-            r = max(r, risk_from_ticks(self.target_motion_ticks(cMw, t), self.horizon))
+            if method == "raycast":
+                n = self.ticks_to_occlusion_raycast(cMw, t, include_moving=False)
+            else:
+                n = self.target_motion_ticks(cMw, t)
+            r = max(r, risk_from_ticks(n, self.horizon))
+        if include_camera:
+            if camera_goal is None and camera_velocity is None and self.camera_goal is None:
+                raise ValueError("include_camera needs the camera's desired position: "
+                                 "camera_goal= (here or in the predictor) or camera_velocity=")
+            n = self.camera_motion_ticks(cMw, t, camera_goal, camera_velocity, method)
+            r = max(r, risk_from_ticks(n, self.horizon))
         if include_moving:
             for name in self.moving:
                 s = self.moving_occluder_time(cMw, t, name)
                 if s is not None:
                     r = max(r, risk_from_ticks(int(s / self.dt), self.horizon))
         return r
+
+
+def _check_method(method: str) -> None:
+    if method not in ("dichotomy", "raycast"):
+        raise ValueError(f"method must be 'dichotomy' or 'raycast', got {method!r}")
 
 
 # ------------------------------------------------------------------ policies

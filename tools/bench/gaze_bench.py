@@ -14,13 +14,18 @@ yaw) starting at 1.40 rad, a target 2 m from the eyes at 110° yaw (to the left)
   default configuration and velocity limits, on a Pinocchio model reduced to the
   chain's joints (every other joint locked).
 
-Two chains: the 10-DoF one (lumbar 2, thorax 3, neck 3, eyes 2: the headline) and the
-8-DoF one with the eyes locked (the reference's probe: there the neck must turn further
-and the plain pseudo-inverse crosses its limit).  Time per step includes the
-kinematics of the step (ours: one pass over the eyes' supporting joints; pink:
-``Configuration.update``).  It is the process CPU time (``time.process_time_ns``) of
-each step: on a shared machine wall-clock time mostly measures the neighbours.  Runs
-are interleaved; the median over all steps of all runs is reported.
+Two chains: the 10-DoF one (lumbar 2, thorax 3, neck 3, eyes 2: the headline keys
+``us_per_step``, ``pink_ratio``, ``steps``, ``max_violation_rad``,
+``plain_pinv_violation_rad``) and the 8-DoF one with the eyes locked (the reference's
+probe: there the neck must turn further and the plain pseudo-inverse crosses its limit
+— ``plain_pinv_violation_rad_8dof``, 0.034 rad measured here, the issue says ≈ 0.05; on
+10 DoF the eyes take part of the turn and the plain pseudo-inverse stays inside, 0.0).
+``overshoot_case`` names the chain where the plain pseudo-inverse overshoots most; the
+last lines printed say so.  Time per step includes the kinematics of the step (ours:
+one pass over the eyes' supporting joints; pink: ``Configuration.update``).  It is the
+process CPU time (``time.process_time_ns``) of each step: on a shared machine
+wall-clock time mostly measures the neighbours.  Runs are interleaved; the median over
+all steps of all runs is reported.
 
     .venv/bin/python tools/bench/gaze_bench.py [--runs 5] [--steps 300] [--json]
 """
@@ -202,8 +207,13 @@ def run(runs: int = 5, steps: int = 300) -> dict:
             "final_image_error": float(f"{ours['error']:.3g}"),
             "pink_final_image_error": float(f"{pk['error']:.3g}"),
         }
+    # Headline = the 10-DoF case (the issue's task).  Its plain pseudo-inverse does not
+    # cross a limit (the eyes take part of the turn); the issue's reference overshoot
+    # (≈ 0.05 rad) is the 8-DoF case, eyes locked: reported next to it, never hidden.
     head = dict(out["10dof"])
     head["plain_pinv_violation_rad_8dof"] = out["8dof"]["plain_pinv_violation_rad"]
+    head["max_violation_rad_8dof"] = out["8dof"]["max_violation_rad"]
+    head["overshoot_case"] = max(out, key=lambda k: out[k]["plain_pinv_violation_rad"])
     head["chains"] = out
     return head
 
@@ -226,6 +236,18 @@ def main(argv=None) -> int:
             f"worst violation {r['plain_pinv_violation_rad']:.4f} rad"
         )
         print(f"  ratio                 : {r['pink_ratio']:.1f}x faster than pink")
+    case = res["overshoot_case"]
+    o = res["chains"][case]
+    print(
+        f"headline (10dof): plain_pinv_violation_rad {res['plain_pinv_violation_rad']:.4f} "
+        "(the eyes take part of the turn, no joint crosses its limit there)"
+    )
+    print(
+        f"the overshoot the avoidance prevents shows on {case} ({o['dof']} DoF"
+        + (", eyes locked" if case == "8dof" else "")
+        + f"): plain pseudo-inverse {o['plain_pinv_violation_rad']:.4f} rad past the limit, "
+        f"ours {o['max_violation_rad']:.4f} rad"
+    )
     report(res, args.json)
     return 0
 

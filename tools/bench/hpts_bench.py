@@ -2,7 +2,15 @@
 small statechart run by hpts, sismic and py_trees side by side.
 
     .venv/bin/python tools/bench/hpts_bench.py [--counts 10 100 1000 10000]
-                                               [--ticks 50] [--steps 5000] [--json]
+                                               [--one 100 1500] [--ticks 50]
+                                               [--steps 5000] [--json]
+
+Every cost is measured twice: on the wall clock (``time.perf_counter``) and in
+CPU time of this process (``time.process_time``; on a shared machine the wall
+clock also counts the other processes' turns, the CPU time does not).  Each
+runtime case runs with the scheduler's explanation recording ON (the default,
+``Runtime.record_explain = True``: every decision kept for ``rt.explain()``) and
+OFF.
 
 1. **Contention**: ``N`` machines in groups of four share one exclusive
    resource per group (priorities 1, 2, 3, 4 in a group).  Each machine idles
@@ -11,16 +19,24 @@ small statechart run by hpts, sismic and py_trees side by side.
    adaptation state, which resumes when R is free again).  Reported: ms per tick
    and µs per machine per tick, after a warm-up of 1 s of simulated time, with
    the trace off (no listener) -- the runtime's own cost.
-2. **Statechart**: the 3-state cycle ``A -next-> B -next-> C -next-> A``; one
+2. **One resource**: ``N`` machines (priorities 1..7) all competing for ONE
+   resource -- one scheduler component of up to ``N`` participants (solved
+   greedily above ``hpts.scheduler.EXACT_MAX``).  Same measure.
+3. **Statechart**: the 3-state cycle ``A -next-> B -next-> C -next-> A``; one
    *event step* = queue ``next`` and run one step.  hpts: ``rt.post("next");
    rt.step()`` (a whole tick, every phase); sismic: ``queue("next");
    execute_once()``; py_trees: a selector of three guarded sequences ticked once
    with the event on the blackboard.  The best of five repeats is kept for each,
    in the same process, and printed as ratios (how many times faster hpts is).
+   The ratios use hpts with explanation recording off (the other engines record
+   nothing); hpts with it on is printed too.
 
 With ``--json`` the last line is one JSON object: ``ms_per_tick`` (keyed by
-machine count), ``us_per_machine_tick``, ``us_per_step`` (per engine),
-``sismic_ratio``, ``py_trees_ratio``.
+machine count; explanation on, wall clock), ``us_per_machine_tick``,
+``ms_per_tick_explain_off``, ``cpu_ms_per_tick`` and ``cpu_ms_per_tick_explain_off``
+(CPU time), ``ms_per_tick_gc_running``, ``one_resource`` (the same keys, keyed by
+machine count), ``us_per_step`` (per engine; ``hpts_explain_on`` too),
+``cpu_us_per_step``, ``sismic_ratio``, ``py_trees_ratio``.
 """
 
 from __future__ import annotations
@@ -119,23 +135,45 @@ def contention_program(groups: int) -> m.Program:
     return m.Program(machines=machines, files=["worker.hpts"])
 
 
+def _time_ticks(rt: Runtime, ticks: int, repeats: int = 3) -> tuple[float, float]:
+    """Best seconds per tick over ``repeats`` runs of ``ticks`` ticks: (wall, CPU)."""
+    best_w = best_c = float("inf")
+    for _ in range(repeats):
+        w0, c0 = time.perf_counter(), time.process_time()
+        for _ in range(ticks):
+            rt.step()
+        best_w = min(best_w, (time.perf_counter() - w0) / ticks)
+        best_c = min(best_c, (time.process_time() - c0) / ticks)
+    return best_w, best_c
+
+
 def bench_contention(n: int, ticks: int = 50, warmup_s: float = 1.0,
-                     pause_gc: bool = True) -> dict:
+                     pause_gc: bool = True, explain: bool = True) -> dict:
     groups = max(1, n // 4)
     program = contention_program(groups)
     rt = Runtime(program, None, dt=0.04, seed=0, pause_gc=pause_gc)
+    rt.record_explain = explain
     for k in range(n):
         rt.launch(f"Worker{k % groups}", {"level": 1.0 + (k // groups) % 4})
     rt.run(warmup_s)
-    best = float("inf")
-    for _ in range(3):
-        t0 = time.perf_counter()
-        for _ in range(ticks):
-            rt.step()
-        best = min(best, (time.perf_counter() - t0) / ticks)
+    wall, cpu = _time_ticks(rt, ticks)
     holders = len(rt.holders)
-    return {"ms_per_tick": best * 1e3, "us_per_machine_tick": best * 1e6 / n,
-            "holders": holders, "resources": groups}
+    return {"ms_per_tick": wall * 1e3, "cpu_ms_per_tick": cpu * 1e3,
+            "us_per_machine_tick": wall * 1e6 / n, "holders": holders, "resources": groups}
+
+
+def bench_one_resource(n: int, ticks: int = 50, warmup_s: float = 1.0,
+                       explain: bool = True) -> dict:
+    """``n`` machines competing for ONE resource (priorities 1..7)."""
+    rt = Runtime(compile_source(WORKER, "worker.hpts"), None, dt=0.04, seed=0)
+    rt.record_explain = explain
+    for k in range(n):
+        rt.launch("Worker", {"level": 1.0 + k % 7})
+    rt.run(warmup_s)
+    wall, cpu = _time_ticks(rt, ticks)
+    holder = rt.holders.get("R")
+    return {"ms_per_tick": wall * 1e3, "cpu_ms_per_tick": cpu * 1e3,
+            "us_per_machine_tick": wall * 1e6 / n, "holder": holder.name if holder else None}
 
 
 def contention_stats(n: int = 400, seconds: float = 6.0) -> dict:
@@ -156,18 +194,24 @@ def contention_stats(n: int = 400, seconds: float = 6.0) -> dict:
             "transitions_per_s": round(len(changes) / seconds, 2)}
 
 
-def _best_of(fn, steps: int, repeats: int = 5) -> float:
-    best = float("inf")
+_CPU: dict[str, float] = {}  # µs of CPU per step of the last _best_of, by engine
+
+
+def _best_of(fn, steps: int, repeats: int = 5, engine: str = "") -> float:
+    """Best µs per step (wall clock); the best CPU µs goes to ``_CPU[engine]``."""
+    best = best_c = float("inf")
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn(steps)
         best = min(best, (time.perf_counter() - t0) / steps)
+        best_c = min(best_c, (time.process_time() - c0) / steps)
+    _CPU[engine] = best_c * 1e6
     return best * 1e6
 
 
-def bench_hpts_cycle(steps: int) -> tuple[float, str]:
+def bench_hpts_cycle(steps: int, explain: bool = False) -> tuple[float, str]:
     rt = Runtime(compile_source(CYCLE, "cycle.hpts"), None)
-    rt.record_explain = False
+    rt.record_explain = explain
     h = rt.launch("Cycle")
 
     def run(k: int) -> None:
@@ -176,7 +220,7 @@ def bench_hpts_cycle(steps: int) -> tuple[float, str]:
             post("next")
             step()
 
-    us = _best_of(run, steps)
+    us = _best_of(run, steps, engine="hpts_explain_on" if explain else "hpts")
     return us, h.state
 
 
@@ -192,7 +236,7 @@ def bench_sismic_cycle(steps: int) -> tuple[float, str]:
             it.queue("next")
             it.execute_once()
 
-    us = _best_of(run, max(200, steps // 10))
+    us = _best_of(run, max(200, steps // 10), engine="sismic")
     return us, it.configuration[-1]
 
 
@@ -234,27 +278,55 @@ def bench_py_trees_cycle(steps: int) -> tuple[float, str]:
             state["event"] = "next"
             tree.tick()
 
-    us = _best_of(run, max(200, steps // 10))
+    us = _best_of(run, max(200, steps // 10), engine="py_trees")
     return us, state["s"]
 
 
-def run(counts=(10, 100, 1000, 10000), ticks: int = 50, steps: int = 5000) -> dict:
-    ms, per, ms_gc = {}, {}, {}
+def _r(x: float, nd: int = 4) -> float:
+    return round(x, nd)
+
+
+def run(counts=(10, 100, 1000, 10000), ticks: int = 50, steps: int = 5000,
+        one=(100, 1500)) -> dict:
+    ms, per, ms_gc, ms_off, cpu, cpu_off = {}, {}, {}, {}, {}, {}
     for n in counts:
+        k = str(n)
         r = bench_contention(n, ticks)
-        ms[str(n)] = round(r["ms_per_tick"], 4)
-        per[str(n)] = round(r["us_per_machine_tick"], 3)
-        ms_gc[str(n)] = round(bench_contention(n, ticks, pause_gc=False)["ms_per_tick"], 4)
+        off = bench_contention(n, ticks, explain=False)
+        ms[k], per[k] = _r(r["ms_per_tick"]), _r(r["us_per_machine_tick"], 3)
+        cpu[k] = _r(r["cpu_ms_per_tick"])
+        ms_off[k], cpu_off[k] = _r(off["ms_per_tick"]), _r(off["cpu_ms_per_tick"])
+        ms_gc[k] = _r(bench_contention(n, ticks, pause_gc=False)["ms_per_tick"])
+    one_res: dict[str, dict] = {"ms_per_tick": {}, "us_per_machine_tick": {},
+                                "ms_per_tick_explain_off": {}, "cpu_ms_per_tick": {},
+                                "cpu_ms_per_tick_explain_off": {}, "holder": {}}
+    for n in one:
+        k = str(n)
+        r = bench_one_resource(n, ticks)
+        off = bench_one_resource(n, ticks, explain=False)
+        one_res["ms_per_tick"][k] = _r(r["ms_per_tick"])
+        one_res["us_per_machine_tick"][k] = _r(r["us_per_machine_tick"], 3)
+        one_res["cpu_ms_per_tick"][k] = _r(r["cpu_ms_per_tick"])
+        one_res["ms_per_tick_explain_off"][k] = _r(off["ms_per_tick"])
+        one_res["cpu_ms_per_tick_explain_off"][k] = _r(off["cpu_ms_per_tick"])
+        one_res["holder"][k] = r["holder"]
     stats = contention_stats()
     h_us, h_state = bench_hpts_cycle(steps)
+    he_us, _ = bench_hpts_cycle(steps, explain=True)
     s_us, s_state = bench_sismic_cycle(steps)
     p_us, p_state = bench_py_trees_cycle(steps)
     return {
         "ms_per_tick": ms,
         "us_per_machine_tick": per,
+        "ms_per_tick_explain_off": ms_off,
+        "cpu_ms_per_tick": cpu,
+        "cpu_ms_per_tick_explain_off": cpu_off,
         "ms_per_tick_gc_running": ms_gc,
-        "us_per_step": {"hpts": round(h_us, 3), "sismic": round(s_us, 3),
-                        "py_trees": round(p_us, 3)},
+        "one_resource": one_res,
+        "us_per_step": {"hpts": _r(h_us, 3), "hpts_explain_on": _r(he_us, 3),
+                        "sismic": _r(s_us, 3), "py_trees": _r(p_us, 3)},
+        "cpu_us_per_step": {e: _r(_CPU[e], 3) for e in
+                            ("hpts", "hpts_explain_on", "sismic", "py_trees")},
         "sismic_ratio": round(s_us / h_us, 2),
         "py_trees_ratio": round(p_us / h_us, 2),
         "final_states": {"hpts": h_state, "sismic": s_state, "py_trees": p_state},
@@ -263,22 +335,36 @@ def run(counts=(10, 100, 1000, 10000), ticks: int = 50, steps: int = 5000) -> di
 
 
 def main(argv: list[str] | None = None) -> int:
-    ns = parse(parser(__doc__, counts=[10, 100, 1000, 10000], ticks=50, steps=5000), argv)
-    res = run(tuple(ns.counts), ns.ticks, ns.steps)
-    print("contention (groups of 4 machines per resource, trace off):")
+    ns = parse(parser(__doc__, counts=[10, 100, 1000, 10000], one=[100, 1500], ticks=50,
+                      steps=5000), argv)
+    res = run(tuple(ns.counts), ns.ticks, ns.steps, tuple(ns.one))
+    print("contention (groups of 4 machines per resource, trace off), ms per tick:")
+    print("                    explanation ON (default)       explanation OFF")
+    print("      machines        wall      CPU  us/mach/tick    wall      CPU   "
+          "(ON, cyclic GC running)")
     for n in res["ms_per_tick"]:
-        print(f"  {int(n):6d} machines: {res['ms_per_tick'][n]:9.3f} ms/tick "
-              f"{res['us_per_machine_tick'][n]:7.2f} us/machine/tick   "
-              f"(cyclic GC left running: {res['ms_per_tick_gc_running'][n]:9.3f} ms/tick)")
+        print(f"  {int(n):12d} {res['ms_per_tick'][n]:9.3f} {res['cpu_ms_per_tick'][n]:8.3f} "
+              f"{res['us_per_machine_tick'][n]:10.2f} {res['ms_per_tick_explain_off'][n]:9.3f} "
+              f"{res['cpu_ms_per_tick_explain_off'][n]:8.3f}   "
+              f"({res['ms_per_tick_gc_running'][n]:.3f})")
     c = res["contention"]
     print(f"  (contention check, {c['machines']} machines: {c['preemptions_per_s']} "
           f"preemptions/s, {c['resumes_per_s']} resumes/s, {c['transitions_per_s']} "
           "transitions/s)")
-    u = res["us_per_step"]
-    print("3-state statechart, one event step:")
-    print(f"  hpts     {u['hpts']:8.2f} us/step")
-    print(f"  sismic   {u['sismic']:8.2f} us/step   hpts is {res['sismic_ratio']:.1f}x faster")
-    print(f"  py_trees {u['py_trees']:8.2f} us/step   hpts is {res['py_trees_ratio']:.1f}x faster")
+    o = res["one_resource"]
+    print("N machines on ONE resource (priorities 1..7), ms per tick, same columns:")
+    for n in o["ms_per_tick"]:
+        print(f"  {int(n):12d} {o['ms_per_tick'][n]:9.3f} {o['cpu_ms_per_tick'][n]:8.3f} "
+              f"{o['us_per_machine_tick'][n]:10.2f} {o['ms_per_tick_explain_off'][n]:9.3f} "
+              f"{o['cpu_ms_per_tick_explain_off'][n]:8.3f}   holder {o['holder'][n]}")
+    u, cu = res["us_per_step"], res["cpu_us_per_step"]
+    print("3-state statechart, one event step (wall / CPU us per step):")
+    print(f"  hpts               {u['hpts']:8.2f} / {cu['hpts']:8.2f}   (explanation off)")
+    print(f"  hpts (explain on)  {u['hpts_explain_on']:8.2f} / {cu['hpts_explain_on']:8.2f}")
+    print(f"  sismic             {u['sismic']:8.2f} / {cu['sismic']:8.2f}   "
+          f"hpts is {res['sismic_ratio']:.1f}x faster")
+    print(f"  py_trees           {u['py_trees']:8.2f} / {cu['py_trees']:8.2f}   "
+          f"hpts is {res['py_trees_ratio']:.1f}x faster")
     report(res, ns.json)
     return 0
 

@@ -5,6 +5,7 @@ the tests load by file path; it puts this folder on ``sys.path`` and imports fro
 (importing this module puts the repository root on ``sys.path``, for ``servo``):
 
 * :func:`parser` — ``--out DIR`` (default ``runs/experiments/<name>``) and ``--json``;
+  :func:`parse` — that command line read, the ``--out`` folder created;
 * :func:`report` — the figure line(s), then with ``--json`` the metrics as the last line;
 * :func:`public` — a result without its private ``_…`` entries (the histories to plot);
 * :func:`pyplot` and :func:`save_figure` — matplotlib on the Agg backend, and the end of
@@ -26,13 +27,34 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 
+def out_dir(text: str) -> Path:
+    """``--out``'s type: a folder path; an existing file there is refused (argparse then
+    exits 2 with the message, no traceback)."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} exists and is not a folder")
+    return path
+
+
 def parser(doc: str, file: str) -> argparse.ArgumentParser:
     """The experiment's parser: described by the first line of ``doc``, ``--out`` defaulting
     to ``runs/experiments/<stem of file>``, ``--json``; add the experiment's own options."""
     ap = argparse.ArgumentParser(description=doc.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("runs/experiments") / Path(file).stem)
+    ap.add_argument("--out", type=out_dir, default=Path("runs/experiments") / Path(file).stem)
     ap.add_argument("--json", action="store_true", help="print the metrics as JSON (last line)")
     return ap
+
+
+def parse(doc: str, file: str, argv=None) -> argparse.Namespace:
+    """``argv`` read by :func:`parser` (no options of the experiment's own), the ``--out``
+    folder created."""
+    ap = parser(doc, file)
+    args = ap.parse_args(argv)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file on the way, no permission: a user mistake, exit 2
+        ap.error(f"--out {args.out}: cannot create the folder ({exc.strerror})")
+    return args
 
 
 def report(metrics: dict, as_json: bool, figures=None) -> None:
@@ -46,9 +68,10 @@ def report(metrics: dict, as_json: bool, figures=None) -> None:
         print(json.dumps(metrics))
 
 
-def public(res: dict) -> dict:
-    """``res`` without the entries whose key starts with ``_`` (kept for the figures)."""
-    return {k: v for k, v in res.items() if not k.startswith("_")}
+def public(res: dict, **extra) -> dict:
+    """``res`` without the entries whose key starts with ``_`` (kept for the figures),
+    plus ``extra``."""
+    return {k: v for k, v in res.items() if not k.startswith("_")} | extra
 
 
 def pyplot():

@@ -143,12 +143,26 @@ def plot(res, out: Path, baseline=None) -> list[Path]:
     return [save_figure(fig, out / "corridor.png")]
 
 
+def _parse(argv):
+    """``--out``, ``--json`` (:func:`_common.parser`) and ``--quick``: a short run with the
+    same metrics keys and figures, for the command-line contract tests (not the thesis's
+    numbers)."""
+    ap = parser(__doc__, __file__)
+    ap.add_argument("--quick", action="store_true",
+                    help="a short run (same metrics and figures; for tests)")
+    args = ap.parse_args(argv)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file on the way, no permission: a user mistake, exit 2
+        ap.error(f"--out {args.out}: cannot create the folder ({exc.strerror})")
+    return args
+
+
 def main(argv=None) -> int:
-    args = parser(__doc__, __file__).parse_args(argv)
-    res = run(keep=True)
+    args = _parse(argv)
+    res = run(dt=0.08, keep=True) if args.quick else run(keep=True)
     r = res.pop("_run")
     base = res.pop("_baseline")
-    args.out.mkdir(parents=True, exist_ok=True)
     figs = plot(r, args.out, base)
     print(f"distance {res['distance_start']:.2f} m → {res['distance_min_at_bend']:.2f} m at the "
           f"bend → {res['distance_end']:.2f} m; visible {100 * res['visible_fraction']:.1f} %, "

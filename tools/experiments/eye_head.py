@@ -20,7 +20,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import parser, public, pyplot, report, save_figure  # noqa: E402
+from _common import parse, public, pyplot, report, save_figure  # noqa: E402
 
 from servo.humanoid.model import load_humanoid  # noqa: E402
 from servo.humanoid.realism import (  # noqa: E402
@@ -134,11 +134,9 @@ def plot(res: dict, out_dir: Path) -> list[str]:
 
 
 def main(argv=None) -> int:
-    a = parser(__doc__, __file__).parse_args(argv)
+    a = parse(__doc__, __file__, argv)
     res = run()
-    figs = plot(res, a.out)
-    m = public(res)
-    m["figures"] = figs
+    m = public(res, figures=plot(res, a.out))
     print(
         f"eye peak {m['eye_peak_deg']:.1f}° at {1000 * m['eye_peak_time_s']:.0f} ms, "
         f"final eye {m['eye_final_deg']:.1f}°, neck {m['neck_final_deg']:.1f}°; "

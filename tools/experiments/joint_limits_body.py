@@ -13,13 +13,21 @@ Three runs:
 
 * ``none`` — plain pseudo-inverse: the eyes roll up past their range and the neck
   turns past its own (Fig 3.10 a, c);
-* ``gradient`` — the gradient secondary task (eq 3.9–3.12, β = 10);
+* ``gradient`` — the gradient secondary task (eq 3.9–3.12, β = 10) with the thesis's
+  stop rule (§3.3.3, :meth:`GradientLimits.stop_rule`): once the pitch axes in their
+  critical zone can no longer be relieved by the redundancy the task is impossible and
+  stops — before any axis crosses; so the method keeps the limits by itself here
+  (``max_violation_rad_method_alone.gradient`` 0, hard-limit guard never acting:
+  ``guard_ticks`` 0).  Without the stop rule, the bare secondary task loses against the
+  tracking task and crosses (``max_violation_rad_bare_gradient`` ≈ 0.32 rad): a bigger
+  β does not help, the null space has nothing left to give on the pitch axes;
 * ``per_axis`` — the per-axis gains (eq 3.13–3.15).
 
 With limits the eyes (smallest range) stop first, then the neck and the pelvis, and the
 body leans back; when every pitch axis is stopped the task is impossible and the
 motion stops (Fig 3.10 b, d).  Reports the worst limit violation (rad) of each run —
-as the servo ships (its hard-limit stop rule on) and for the method alone — the time
+as the servo ships (its hard-limit guard on) and for the method alone (guard off) — the
+number of ticks where the guard acted, the time
 each group of axes enters its critical zone, the final angles and the stop time.
 
     .venv/bin/python tools/experiments/joint_limits_body.py --out DIR [--json]
@@ -27,6 +35,7 @@ each group of axes enters its critical zone, the final angles and the stop time.
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -85,7 +94,9 @@ def run(out: Path | None = None, duration: float = 8.0, dt: float = 0.01, gain: 
         "gradient": GradientLimits(rho=0.1, beta=10.0),
         "per_axis": PerAxisLimits(rho=0.1),
     }
-    ticks = int(round(duration / dt))
+    if not (math.isfinite(duration) and duration > 0 and math.isfinite(dt) and dt > 0):
+        raise ValueError(f"duration and dt must be finite and > 0, got {duration}, {dt}")
+    ticks = max(1, int(round(duration / dt)))
     res: dict = {
         "max_violation_rad": {},
         "max_violation_rad_method_alone": {},
@@ -143,6 +154,24 @@ def run(out: Path | None = None, duration: float = 8.0, dt: float = 0.01, gain: 
             res["stop_reason"][name] = why
             res["max_image_error"][name] = float(f"{emax:.4g}")
     res["max_violation_rad_method_alone"]["none"] = res["max_violation_rad"]["none"]
+    # the bare gradient secondary task (no stop rule, no guard), for comparison
+    bare = GazeServo(
+        h,
+        chain,
+        look_at_point(target),
+        gain=gain,
+        limits=GradientLimits(rho=0.1, beta=10.0, stop_rule=False),
+        compensation=1.0,
+        hard_limits=False,
+        stall_time=None,
+    )
+    q, worst = q0, 0.0
+    for k in range(ticks):
+        q, st, _ = bare.step(q, dt, k * dt)
+        worst = max(worst, float(violation(chain.get(q), chain.lower, chain.upper).max()))
+        if st is TaskStatus.IMPOSSIBLE:
+            break
+    res["max_violation_rad_bare_gradient"] = round(worst, 6)
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
@@ -175,7 +204,11 @@ def _stick(ax, h, q, title, target=None):
 
 def plot(h, chain, idx, hist, path: Path, hist_targets=None) -> Path:
     plt = pyplot()
-    labels = {"none": "without limits", "gradient": "gradient, β = 10", "per_axis": "per-axis"}
+    labels = {
+        "none": "without limits",
+        "gradient": "gradient, β = 10 + stop rule",
+        "per_axis": "per-axis",
+    }
     fig, axes = plt.subplots(2, 3, figsize=(13, 8), gridspec_kw={"height_ratios": [1.2, 1]})
     for col, (name, (t, traj, q, stop)) in enumerate(hist.items()):
         tgt = hist_targets[name] if hist_targets else None
@@ -201,7 +234,10 @@ def plot(h, chain, idx, hist, path: Path, hist_targets=None) -> Path:
         ax.grid(True, alpha=0.3)
     axes[1, 0].set_ylabel("joint angle (deg); limits ±28° eyes, ±45° neck, pelvis")
     axes[1, 0].legend(fontsize=7)
-    fig.suptitle("Joint limits: a point passing over the head (Fig 3.10)")
+    fig.suptitle(
+        "Joint limits: a point passing over the head (Fig 3.10); both methods alone keep the "
+        "limits (gradient: with the thesis's stop rule)"
+    )
     return save_figure(fig, path)
 
 
@@ -209,6 +245,12 @@ def main(argv=None) -> int:
     ap = parser(__doc__, __file__)
     ap.add_argument("--duration", type=float, default=8.0)
     args = ap.parse_args(argv)
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        ap.error(f"--duration must be a finite number of seconds > 0, got {args.duration}")
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        ap.error(f"--out {args.out}: cannot create the folder ({exc.strerror})")
     res = run(out=args.out, duration=args.duration)
     for name, v in res["max_violation_rad"].items():
         print(

@@ -1,20 +1,26 @@
 """Fig 3.9 — joint-limit avoidance: the gradient method's β against the per-axis gains.
 
-A point circles the humanoid at eye height, 1.5 m away, from straight ahead to 150°
+A point circles the humanoid at eye height, 1.5 m away, from straight ahead to 140°
 on its left, at constant angular speed; the eyes track it (point task, tracking
 compensation α = 1, thesis §2.2.4.2).  Three redundant axes serve the lateral motion —
 thorax yaw (±60°), neck yaw (±90°) and eye yaw (±28°) — plus the eye pitch, and they
-reach their limits in turn.  Four runs (thesis §3.3.3): the gradient secondary task
+reach their activation thresholds in turn.  The sweep (140°) stays within the sum of
+the three yaw axes' thresholds (0.8 × (60 + 90 + 28) = 142.4°), so every run tracks the
+whole way and the four runs are compared over the same duration (at 150° the per-axis
+method, which stops every axis at its threshold, declares the task impossible at
+7.64 s of 8: p > n_r).  Four runs (thesis §3.3.3): the gradient secondary task
 (eq 3.9–3.12) with β = 0.1, 1, 10, then the per-axis method (eq 3.13–3.15).  Joint
 values are normalised as in the thesis: the limit is ±1, the activation threshold
 (ρ = 0.1) ±0.8.  The hard-limit guard is off: what you see is the method alone.
-Reports, for each run, the maximum normalised excursion over the three axes.
+Reports, for each run, the maximum normalised excursion over the three axes, when it
+stopped (``None``: tracked the whole way) and ``all_tracked_whole_way``.
 
     .venv/bin/python tools/experiments/joint_limits_gains.py --out DIR [--json]
 """
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -37,7 +43,7 @@ METHODS = {
     "beta_10": GradientLimits(rho=0.1, beta=10.0),
     "per_axis": PerAxisLimits(rho=0.1),
 }
-SWEEP_DEG = 150.0
+SWEEP_DEG = 140.0  # < 142.4°, the sum of the yaw axes' activation thresholds
 
 
 def run(
@@ -52,7 +58,9 @@ def run(
         a = np.deg2rad(SWEEP_DEG) * min(t, duration) / duration
         return centre + 1.5 * np.array([np.cos(a), 0.0, -np.sin(a)])
 
-    ticks = int(round(duration / dt))
+    if not (math.isfinite(duration) and duration > 0 and math.isfinite(dt) and dt > 0):
+        raise ValueError(f"duration and dt must be finite and > 0, got {duration}, {dt}")
+    ticks = max(1, int(round(duration / dt)))
     res: dict = {"max_normalised_excursion": {}, "stopped_at_s": {}, "max_image_error": {}}
     hist = {}
     for name, method in METHODS.items():
@@ -82,6 +90,8 @@ def run(
         res["max_normalised_excursion"][name] = round(float(np.abs(traj).max()), 4)
         res["stopped_at_s"][name] = stop
         res["max_image_error"][name] = float(f"{max(errs):.3g}")
+    res["sweep_deg"] = SWEEP_DEG
+    res["all_tracked_whole_way"] = all(v is None for v in res["stopped_at_s"].values())
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
@@ -113,7 +123,11 @@ def plot(hist: dict, path: Path) -> Path:
     for ax in axes[:, 0]:
         ax.set_ylabel("normalised q (limit ±1, threshold ±0.8)")
     axes[0, 0].legend(fontsize=7, loc="lower left")
-    fig.suptitle("Joint-limit avoidance: gradient task vs per-axis gains (Fig 3.9)")
+    fig.suptitle(
+        "Joint-limit avoidance: gradient task vs per-axis gains (Fig 3.9)\n"
+        f"{SWEEP_DEG:g}° sweep, within the yaw axes' thresholds (142.4°): every run tracks "
+        "the whole way"
+    )
     return save_figure(fig, path)
 
 
@@ -121,6 +135,12 @@ def main(argv=None) -> int:
     ap = parser(__doc__, __file__)
     ap.add_argument("--duration", type=float, default=8.0, help="sweep duration (s)")
     args = ap.parse_args(argv)
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        ap.error(f"--duration must be a finite number of seconds > 0, got {args.duration}")
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        ap.error(f"--out {args.out}: cannot create the folder ({exc.strerror})")
     res = run(out=args.out, duration=args.duration)
     for name, v in res["max_normalised_excursion"].items():
         stop = res["stopped_at_s"][name]

@@ -193,12 +193,27 @@ def plot(hist: dict, out: Path, n_statue: int) -> list[Path]:
     return [p1, p2]
 
 
+def _parse(argv):
+    """``--out``, ``--json`` (:func:`_common.parser`) and ``--quick``: a short run with the
+    same metrics keys and figures, for the command-line contract tests (not the thesis's
+    numbers)."""
+    ap = parser(__doc__, __file__)
+    ap.add_argument("--quick", action="store_true",
+                    help="a short run (same metrics and figures; for tests)")
+    args = ap.parse_args(argv)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file on the way, no permission: a user mistake, exit 2
+        ap.error(f"--out {args.out}: cannot create the folder ({exc.strerror})")
+    return args
+
+
 def main(argv=None) -> int:
-    args = parser(__doc__, __file__).parse_args(argv)
-    res = run(keep=True)
+    args = _parse(argv)
+    res = (run(n_sphere=6, n_statue=4, n_follow=4, size=(32, 32), keep=True) if args.quick
+           else run(keep=True))
     hist = res.pop("_hist")
-    args.out.mkdir(parents=True, exist_ok=True)
-    figs = plot(hist, args.out, 80)
+    figs = plot(hist, args.out, 4 if args.quick else 80)
     s = res["sphere"]
     print(f"sphere: angle camera/light {s['angle_to_light_start_deg']:.1f}° → "
           f"{s['angle_to_light_deg']:.1f}°, intensity {s['intensity_start']:.3f} → "

@@ -22,7 +22,7 @@ import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import parser, public, pyplot, report, save_figure  # noqa: E402
+from _common import parse, public, pyplot, report, save_figure  # noqa: E402
 
 from servo.humanoid.gaze import GazeServo, look_at_point  # noqa: E402
 from servo.humanoid.locomotion import (  # noqa: E402
@@ -183,11 +183,9 @@ def plot(res: dict, out_dir: Path) -> list[str]:
 
 
 def main(argv=None) -> int:
-    a = parser(__doc__, __file__).parse_args(argv)
+    a = parse(__doc__, __file__, argv)
     res = run()
-    figs = plot(res, a.out)
-    m = public(res)
-    m["figures"] = figs
+    m = public(res, figures=plot(res, a.out))
     print(
         f"distance {m['start_distance_m']:.2f} → {m['final_distance_m']:.2f} m "
         f"(keep {m['keep_distance_m']}), forward weight early {m['forward_weight_early']:.2f}, "

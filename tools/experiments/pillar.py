@@ -158,11 +158,25 @@ def plot(runs: dict, out: Path) -> list[Path]:
     return [p1, p2]
 
 
+def _parse(argv):
+    """``--out``, ``--json`` (:func:`_common.parser`) and ``--quick``: a short run with the
+    same metrics keys and figures, for the command-line contract tests (not the thesis's
+    numbers)."""
+    ap = parser(__doc__, __file__)
+    ap.add_argument("--quick", action="store_true",
+                    help="a short run (same metrics and figures; for tests)")
+    args = ap.parse_args(argv)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file on the way, no permission: a user mistake, exit 2
+        ap.error(f"--out {args.out}: cannot create the folder ({exc.strerror})")
+    return args
+
+
 def main(argv=None) -> int:
-    args = parser(__doc__, __file__).parse_args(argv)
-    res = run(keep=True)
+    args = _parse(argv)
+    res = run(duration=4.0, keep=True) if args.quick else run(keep=True)
     runs = res.pop("_runs")
-    args.out.mkdir(parents=True, exist_ok=True)
     figs = plot(runs, args.out)
     print(f"visible {100 * res['visible_fraction']:.2f} % (none: "
           f"{100 * res['none_visible_fraction']:.2f} %), distance {res['distance_mean']:.3f} m "

@@ -124,9 +124,7 @@ def main(argv=None) -> int:
     if a.ticks < 10:
         ap.error("--ticks must be >= 10")
     res = run(ticks=a.ticks)
-    figs = plot(res, a.out)
-    metrics = public(res)
-    metrics["figures"] = figs
+    metrics = public(res, figures=plot(res, a.out))
     for key in ("without", "with"):
         print(
             f"{key:8s} rest posture: distance to rest at the end "

@@ -112,11 +112,25 @@ def plot(h: dict, out: Path) -> list[Path]:
     return [save_figure(fig, out / "tower_spline.png")]
 
 
+def _parse(argv):
+    """``--out``, ``--json`` (:func:`_common.parser`) and ``--quick``: a short run with the
+    same metrics keys and figures, for the command-line contract tests (not the thesis's
+    numbers)."""
+    ap = parser(__doc__, __file__)
+    ap.add_argument("--quick", action="store_true",
+                    help="a short run (same metrics and figures; for tests)")
+    args = ap.parse_args(argv)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file on the way, no permission: a user mistake, exit 2
+        ap.error(f"--out {args.out}: cannot create the folder ({exc.strerror})")
+    return args
+
+
 def main(argv=None) -> int:
-    args = parser(__doc__, __file__).parse_args(argv)
-    res = run(keep=True)
+    args = _parse(argv)
+    res = run(duration=6.0, change_at=2.0, keep=True) if args.quick else run(keep=True)
     h = res.pop("_hist")
-    args.out.mkdir(parents=True, exist_ok=True)
     figs = plot(h, args.out)
     print(f"primary error ≤ {res['primary_error_max']:.2e}, distance to the chased point "
           f"≤ {res['distance_to_point_max']:.3f} m (mean {res['distance_to_point_mean']:.3f}), "

@@ -79,10 +79,24 @@ def plot(hist: dict, out: Path) -> Path:
     return save_figure(fig, out / "tracking.png")
 
 
+def _parse(argv):
+    """``--out``, ``--json`` (:func:`_common.parser`) and ``--quick``: a short run with the
+    same metrics keys and figures, for the command-line contract tests (not the thesis's
+    numbers)."""
+    ap = parser(__doc__, __file__)
+    ap.add_argument("--quick", action="store_true",
+                    help="a short run (same metrics and figures; for tests)")
+    args = ap.parse_args(argv)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file on the way, no permission: a user mistake, exit 2
+        ap.error(f"--out {args.out}: cannot create the folder ({exc.strerror})")
+    return args
+
+
 def main(argv=None) -> int:
-    args = parser(__doc__, __file__).parse_args(argv)
-    res = run()
-    args.out.mkdir(parents=True, exist_ok=True)
+    args = _parse(argv)
+    res = run(steps=60) if args.quick else run()
     path = plot(res["history"], args.out)
     for k, m in res["metrics"].items():
         print(f"{k:10s} peak {m['peak_error']:.2e}  final {m['final_error']:.2e}")

@@ -96,11 +96,25 @@ def plot(hist: dict, out: Path) -> list[Path]:
     return paths
 
 
+def _parse(argv):
+    """``--out``, ``--json`` (:func:`_common.parser`) and ``--quick``: a short run with the
+    same metrics keys and figures, for the command-line contract tests (not the thesis's
+    numbers)."""
+    ap = parser(__doc__, __file__)
+    ap.add_argument("--quick", action="store_true",
+                    help="a short run (same metrics and figures; for tests)")
+    args = ap.parse_args(argv)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file on the way, no permission: a user mistake, exit 2
+        ap.error(f"--out {args.out}: cannot create the folder ({exc.strerror})")
+    return args
+
+
 def main(argv=None) -> int:
-    args = parser(__doc__, __file__).parse_args(argv)
+    args = _parse(argv)
     res = run(histories=True)
     hist = res.pop("_histories")
-    args.out.mkdir(parents=True, exist_ok=True)
     figs = plot(hist, args.out)
     for g in GAINS:
         print(f"{g:9s} " + "  ".join(f"{m}={res[g][m]}" for m in MODES))

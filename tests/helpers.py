@@ -1,0 +1,56 @@
+"""Helpers shared by the test modules (``from helpers import …``: pytest puts ``tests/``
+on ``sys.path``): the scripts of ``tools/`` loaded or run by file path, and what the
+hpts runtime tests read off a runtime."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load_tool(rel: str, name: str | None = None):
+    """The script ``ROOT/rel`` (``"tools/experiments/museum.py"``) loaded as a fresh module,
+    registered in ``sys.modules`` as ``name`` (default ``tool_<stem>``): dataclasses need
+    their module registered."""
+    path = ROOT / rel
+    spec = importlib.util.spec_from_file_location(name or f"tool_{path.stem}", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def run_tool_json(rel: str, *args: str, timeout: float = 120) -> dict:
+    """Run the script ``ROOT/rel`` with ``args`` and ``--json`` in a new interpreter; the
+    JSON object its last line prints (the run must succeed)."""
+    out = subprocess.run(
+        [sys.executable, str(ROOT / rel), *args, "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=timeout,
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def holders(rt) -> dict[str, set]:
+    """Resource -> names of the machines whose active states use it, read from the
+    configurations of an hpts ``Runtime``."""
+    out: dict[str, set] = {}
+    for inst in rt.instances:
+        if inst.top is None or inst.stopped:
+            continue
+        for s in inst.top.walk():
+            for r in s.state.uses:
+                out.setdefault(r, set()).add(inst.name)
+    return out
+
+
+def load_experiment(name: str):
+    """``tools/experiments/<name>.py`` loaded by :func:`load_tool` as ``exp_<name>``."""
+    return load_tool(f"tools/experiments/{name}.py", f"exp_{name}")
