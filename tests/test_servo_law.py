@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import load_experiment, run_tool_json
+from helpers import load_experiment
 
 from servo.features import Point, Points, Sphere, object_twist_in_camera
 from servo.law import (
@@ -294,9 +294,3 @@ def test_sphere_pursuit_keeps_distance_and_size_when_compensated():
     assert none["max_distance_deviation_m"] > 0.1  # the lag also lets the distance drift
     assert full["impossible_ticks"] == none["impossible_ticks"] == 0
 
-
-@pytest.mark.parametrize("name", ["monet", "tracking", "sphere_pursuit"])
-def test_experiment_scripts_print_json_and_write_figures(name, tmp_path):
-    metrics = run_tool_json(f"tools/experiments/{name}.py", "--out", str(tmp_path))
-    assert metrics
-    assert (tmp_path / f"{name}.png").stat().st_size > 20_000

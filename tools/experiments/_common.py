@@ -45,10 +45,14 @@ def parser(doc: str, file: str) -> argparse.ArgumentParser:
     return ap
 
 
-def parse(doc: str, file: str, argv=None) -> argparse.Namespace:
+def parse(doc: str, file: str, argv=None, quick: bool = False) -> argparse.Namespace:
     """``argv`` read by :func:`parser` (no options of the experiment's own), the ``--out``
-    folder created."""
+    folder created.  With ``quick``, also ``--quick``: a short run with the same metrics keys
+    and figures, for the command-line contract tests (not the thesis's numbers)."""
     ap = parser(doc, file)
+    if quick:
+        ap.add_argument("--quick", action="store_true",
+                        help="a short run (same metrics and figures; for tests)")
     args = ap.parse_args(argv)
     try:
         args.out.mkdir(parents=True, exist_ok=True)

@@ -31,7 +31,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import trimesh  # noqa: E402
-from _common import parser, pyplot, report, save_figure  # noqa: E402
+from _common import parse, pyplot, report, save_figure  # noqa: E402
 from _render import TargetRenderer, bumpy_bust  # noqa: E402
 
 from servo.features import Sphere  # noqa: E402
@@ -193,23 +193,8 @@ def plot(hist: dict, out: Path, n_statue: int) -> list[Path]:
     return [p1, p2]
 
 
-def _parse(argv):
-    """``--out``, ``--json`` (:func:`_common.parser`) and ``--quick``: a short run with the
-    same metrics keys and figures, for the command-line contract tests (not the thesis's
-    numbers)."""
-    ap = parser(__doc__, __file__)
-    ap.add_argument("--quick", action="store_true",
-                    help="a short run (same metrics and figures; for tests)")
-    args = ap.parse_args(argv)
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:  # a file on the way, no permission: a user mistake, exit 2
-        ap.error(f"--out {args.out}: cannot create the folder ({exc.strerror})")
-    return args
-
-
 def main(argv=None) -> int:
-    args = _parse(argv)
+    args = parse(__doc__, __file__, argv, quick=True)
     res = (run(n_sphere=6, n_statue=4, n_follow=4, size=(32, 32), keep=True) if args.quick
            else run(keep=True))
     hist = res.pop("_hist")

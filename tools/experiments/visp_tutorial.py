@@ -23,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import parser, pyplot, report, save_figure  # noqa: E402
+from _common import parse, pyplot, report, save_figure  # noqa: E402
 
 from servo.features import Points  # noqa: E402
 from servo.law import AdaptiveGain, ConstantGain, Servo, VisualTask  # noqa: E402
@@ -96,23 +96,8 @@ def plot(hist: dict, out: Path) -> list[Path]:
     return paths
 
 
-def _parse(argv):
-    """``--out``, ``--json`` (:func:`_common.parser`) and ``--quick``: a short run with the
-    same metrics keys and figures, for the command-line contract tests (not the thesis's
-    numbers)."""
-    ap = parser(__doc__, __file__)
-    ap.add_argument("--quick", action="store_true",
-                    help="a short run (same metrics and figures; for tests)")
-    args = ap.parse_args(argv)
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:  # a file on the way, no permission: a user mistake, exit 2
-        ap.error(f"--out {args.out}: cannot create the folder ({exc.strerror})")
-    return args
-
-
 def main(argv=None) -> int:
-    args = _parse(argv)
+    args = parse(__doc__, __file__, argv, quick=True)
     res = run(histories=True)
     hist = res.pop("_histories")
     figs = plot(hist, args.out)
