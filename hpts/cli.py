@@ -10,8 +10,12 @@
 is done after ``--task-time`` seconds (default 2), or as ``--task NAME=RULE``
 says, or early on the events ``task_done`` / ``task_impossible``.
 
+``--duration S`` is inclusive: the run ticks up to the first tick at or after
+``S`` (``ceil(S / dt) + 1`` ticks), so an event ``@S`` is delivered.
+
 Exit status: 0 ok, 1 the behaviour is wrong (compile or runtime error), 2 the
-command line is wrong (unknown machine, bad ``--event``, missing file...).
+command line is wrong (unknown machine, bad ``--event``, missing file, a trace
+file that cannot be written...).
 """
 
 from __future__ import annotations
@@ -185,7 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--machine", "-m", required=True, metavar="M")
     r.add_argument("--arg", "-a", action="append", default=[], metavar="K=V",
                    help="machine parameter (JSON numbers/bools/lists, else a string)")
-    r.add_argument("--duration", "-d", type=_non_negative, required=True, metavar="S")
+    r.add_argument("--duration", "-d", type=_non_negative, required=True, metavar="S",
+                   help="seconds to run, inclusive (an event @S is delivered)")
     r.add_argument("--dt", type=_positive, default=0.04, metavar="D", help="tick (s)")
     r.add_argument("--event", "-e", action="append", default=[], metavar="NAME@T")
     r.add_argument("--seed", type=int, default=0)

@@ -25,10 +25,19 @@ one tick, in the phases of the HPTS++ runtime:
    **during** actions of the active states whose ``every`` period is due.
 
 Writes are buffered and applied at the end of each phase, so the order of
-regions and machines never changes the result; two different values written to
-one variable in one phase raise :class:`HptsRuntimeError` naming both places.
-Inside one action sequence, later actions read the earlier writes of the same
-sequence (``h = start M(); h.priority = 2`` works).
+regions and machines never changes the result.  A variable (a child's input, a
+child's priority) is written in a tick by **one writer**: one region of one
+machine, with the regions nested in it -- two parallel regions or two machines
+writing it in one tick (any values, any phases) raise :class:`HptsRuntimeError`
+naming both places (:meth:`Runtime._write`); the one writer may write it in its
+exit, transition, entry and during phases, but two different values from two of
+its sequences in one phase are an error too.  Inside one action sequence, later
+actions read the earlier writes of the same sequence (``h = start M();
+h.priority = 2`` works).
+
+The hysteresis ``min_hold`` counts from when the machine took the resource: a
+transition between two states using it (released and taken again in one tick)
+does not restart it.
 
 Further conventions, written once here:
 

@@ -138,9 +138,7 @@ def _exact(parts: list[Participant], idx: list[int], margin: float,
     the best still possible cannot beat the best found (ties keep the first)."""
     n = len(idx)
     opts = [parts[i].options for i in idx]
-    suffix = [0.0] * (n + 1)
-    for k in range(n - 1, -1, -1):
-        suffix[k] = suffix[k + 1] + max(o.weight for o in opts[k])
+    suffix = _bounds(opts)
     best: dict[int, int] | None = None
     best_w = -float("inf")
     chosen = [0] * n  # option index chosen at each level
@@ -184,6 +182,35 @@ def _exact(parts: list[Participant], idx: list[int], margin: float,
         k -= 1
         used.difference_update(opts[k][chosen[k]].holds)
     return best  # None only if nothing is admissible: the caller goes greedy
+
+
+def _bounds(opts: list[list[Option]]) -> list[float]:
+    """``bound[k]``: an upper bound of the weight levels ``k..n-1`` can still add.
+
+    The smaller of two bounds: the sum of each participant's best option, and --
+    since the options chosen hold disjoint resources -- the sum over resources of
+    the best option holding each, plus each participant's best option holding
+    none (negative weights counted as 0).  The second one makes a crowd on one
+    resource cheap to search: at most one of them can take it."""
+    n = len(opts)
+    bound = [0.0] * (n + 1)
+    plain = 0.0  # sum of the best participant options
+    free = 0.0  # sum of the best options holding nothing (>= 0)
+    per_res: dict[str, float] = {}
+    res_sum = 0.0
+    for k in range(n - 1, -1, -1):
+        op = opts[k]
+        plain += max(o.weight for o in op)
+        free += max([0.0] + [o.weight for o in op if not o.holds])
+        for o in op:
+            if o.weight > 0:
+                for r in o.holds:
+                    old = per_res.get(r, 0.0)
+                    if o.weight > old:
+                        per_res[r] = o.weight
+                        res_sum += o.weight - old
+        bound[k] = min(plain, res_sum + free)
+    return bound
 
 
 def _greedy(parts: list[Participant], idx: list[int], margin: float) -> dict[int, int]:

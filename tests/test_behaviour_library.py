@@ -99,6 +99,45 @@ def test_observe_paintings_fig_4_4_visits_each_painting_then_ends(tmp_path: Path
     assert changes[-1]["to"] == "End"
 
 
+def test_observe_paintings_fig_4_4_pauses_and_resumes_the_very_painting_left() -> None:
+    # Fig 4.4's adaptation state: a stronger machine (tests/data/runtime/paintings_rival.hpts)
+    # takes the viewpoint at 3 s, while the second painting is observed, and gives it
+    # back at 6 s; ObservePaintings waits in Pause, then resumes Observe on that painting
+    from hpts.compiler import compile_files
+    from hpts.runtime import Runtime
+    from hpts.stubhost import StubHost
+    from hpts.trace import TraceMemory
+
+    rival = Path(__file__).parent / "data" / "runtime" / "paintings_rival.hpts"
+    host, mem = StubHost(task_time=2.0), TraceMemory()
+    rt = Runtime(compile_files([LIB / "observe_paintings.hpts", rival]), host, dt=0.04,
+                 listeners=[mem])
+    rt.post("intrude", at=3.0)
+    rt.post("leave", at=6.0)
+    rt.launch("Gallery")
+    obs = rt.handle("ObservePaintings#2")
+    rt.run(3.0)  # up to 2.96 s: observing the second painting
+    assert obs.state == "Observe" and obs.vars["i"] == 1
+    rt.run(1.0)
+    assert obs.state == "Pause" and obs.vars["i"] == 1  # the index is kept while paused
+    rt.run(12.0)
+    changes = [r for r in mem.states("ObservePaintings#2") if r["from"] is not None]
+    (pause,) = [r for r in changes if r["to"] == "Pause"]
+    assert pause["from"] == "Observe" and pause["t"] == pytest.approx(3.0)
+    assert pause["why"] == "preempted: viewpoint taken by Intruder#3 (5.0 > 1.0)"
+    (back,) = [r for r in changes if r["from"] == "Pause"]
+    assert back["to"] == "Observe" and back["why"].startswith("resume")
+    assert 6.0 <= back["t"] <= 6.1  # the tick after the intruder let go
+    assert holder_at(mem.holders("viewpoint"), 4.5) == "Intruder#3"
+    assert holder_at(mem.holders("viewpoint"), 7.0) == "ObservePaintings#2"
+    # the camera's shots: a, b (interrupted), b again (resumed: entry re-run), c, d
+    shots = [(round(t, 2), args[1]) for t, who, name, args in host.calls
+             if name == "look_at_painting"]
+    assert [p for _, p in shots] == ["a", "b", "b", "c", "d"]
+    assert shots[2][0] == pytest.approx(back["t"])  # re-shot at the resumption
+    assert obs.state == "End"
+
+
 def test_dialogue_fig_5_9a_alternates_on_speaker_events(tmp_path: Path) -> None:
     trace = run(
         tmp_path,

@@ -150,8 +150,16 @@ def test_pathological_inputs_fail_cleanly() -> None:
             compile_source(text, "p.hpts")
         assert_clean(info.value, {"p.hpts"})
         assert "nested too deeply" in info.value.messages()[0]
-    # 300 levels of sub-states are fine (no recursion limit in the way)
-    assert len(compile_source(nested, "p.hpts").machines["M"].body.states) == 1
+    # 300 levels of sub-states parse (no recursion limit in the way) and are refused by
+    # the compiler's nesting limit (64 levels of regions) with a clean error
+    with pytest.raises(CompileError) as info:
+        compile_source(nested, "p.hpts")
+    assert_clean(info.value, {"p.hpts"})
+    assert "states nested too deeply (more than 64 levels" in info.value.messages()[0]
+    ok = "machine M\n" + "".join(
+        " " * (4 * (i + 1)) + f"initial state S{i}\n" for i in range(65)
+    )
+    assert len(compile_source(ok, "p.hpts").machines["M"].body.states) == 1
     for text in ("", "\n\n", "#", "machine", "\x00", "\ufeffmachine M\n    initial state A\n"):
         try:
             outcome: object = compile_source(text, "p.hpts")

@@ -697,8 +697,9 @@ def test_benchmark_runs_the_same_chart_in_the_three_engines() -> None:
     assert set(res) >= {"ms_per_tick", "sismic_ratio", "py_trees_ratio",
                         "ms_per_tick_explain_off", "cpu_ms_per_tick", "one_resource"}
     assert res["ms_per_tick"]["8"] > 0 and res["cpu_ms_per_tick"]["8"] > 0
-    # 30 machines on one resource: one of them holds it
-    assert res["one_resource"]["holder"]["30"].startswith("Worker#")
+    # 30 machines bidding for one resource: one of the strongest (level 7) holds it
+    holder = res["one_resource"]["holder"]["30"]
+    assert holder.startswith("Bidder#") and 1 + (int(holder[7:]) - 1) % 7 == 7
     assert res["one_resource"]["ms_per_tick_explain_off"]["30"] > 0
     # the same number of event steps leaves the three engines in the same state
     assert len(set(res["final_states"].values())) == 1

@@ -422,3 +422,65 @@ def test_the_exact_search_does_not_recurse_per_participant() -> None:
     assert exact
     takers = [i for i in comp if parts[i].options[choice[i]].kind == "go"]
     assert takers == [min(i for i in range(80) if (i * 7) % 11 == 10)]
+
+
+def test_min_hold_counts_from_when_the_resource_was_taken_not_from_each_state() -> None:
+    # Travelling -> Follow at 0.3 s, both using viewpoint: the camera never lets the
+    # viewpoint go, so its 0.5 s of protection end at 0.5 s (they used to restart at 0.3 s)
+    src = """
+    machine Camera
+        resources viewpoint
+        initial state Travelling uses viewpoint
+            -> Follow after 0.3s
+        state Follow uses viewpoint
+        adaptation state Pause
+            -> resume when free(viewpoint)
+
+    machine Rival
+        resources viewpoint
+        priority 5
+        initial state Wait
+            -> Take after 0.35s
+        state Take uses viewpoint
+    """
+    rt, (cam, rival), mem = setup(src, ("Camera", {}), ("Rival", {}),
+                                  hysteresis=Hysteresis(min_hold=0.5), dt=0.05)
+    rt.run(1.0)
+    assert [r["to"] for r in mem.states("Camera#1")] == ["Travelling", "Follow", "Pause"]
+    (follow,) = [r for r in mem.states("Camera#1") if r["to"] == "Follow"]
+    assert follow["t"] == pytest.approx(0.3)
+    (pre,) = [r for r in mem.states("Camera#1") if r["to"] == "Pause"]
+    assert pre["t"] == pytest.approx(0.5)
+    # the viewpoint went from the camera to the rival once, never released in between
+    assert mem.holders("viewpoint") == [(0.0, "Camera#1"), (0.5, "Rival#2")]
+
+
+PAIR = """
+machine Low
+    resources a, b
+    priority 1
+    initial state W uses a, b
+    {adaptation}
+
+machine High
+    resources b
+    priority 2
+    initial state I
+        -> U after 1s
+    state U uses b
+"""
+
+
+@pytest.mark.parametrize("adaptation", [
+    "adaptation state Pause\n        -> resume when free(a) and free(b)",
+    "adaptation for b state Pause uses a\n        -> resume when free(b)",
+], ids=["generic", "for-b-keeping-a"])
+def test_the_preemption_reason_names_only_the_resources_taken(adaptation) -> None:
+    rt, (low, high), mem = setup(PAIR.format(adaptation=adaptation), ("Low", {}), ("High", {}))
+    rt.run(1.2)
+    (pre,) = [r for r in mem.states("Low#1") if r["to"] == "Pause"]
+    assert pre["t"] == pytest.approx(1.0)
+    assert pre["why"] == "preempted: b taken by High#2 (2.0 > 1.0)"  # not "a, b taken"
+    keeps_a = "uses a" in adaptation
+    assert holders(rt) == ({"a": {"Low#1"}, "b": {"High#2"}} if keeps_a else
+                           {"b": {"High#2"}})

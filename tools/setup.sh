@@ -1,26 +1,61 @@
 #!/usr/bin/env bash
-# Creates .venv and installs everything the project needs, on a fresh Debian
-# machine: the Mesa EGL libraries pyrender needs for headless rendering, then
-# the Python distribution (editable) with the pinned versions of constraints.txt.
+# Creates .venv and installs everything the project needs, on a fresh Debian or
+# Ubuntu machine: the Mesa EGL libraries pyrender needs for headless rendering,
+# python3-venv when the interpreter cannot make a virtual environment (stock
+# Debian ships python3 without ensurepip), then the Python distribution
+# (editable) with the pinned versions of constraints.txt.
+#
+# Idempotent: run again with everything in place, it changes nothing and prints
+# one line (the install is skipped while .venv/.installed is newer than
+# pyproject.toml, constraints.txt and this script).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+PYTHON="${PYTHON:-python3}"
+SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
 
 need_debs=()
 for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri libglu1-mesa; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need_debs+=("$pkg")
 done
+# `python -m venv` needs ensurepip, which Debian splits off into python3-venv
+# (python3.X-venv for a non-default interpreter version)
+venv_ok() { "$PYTHON" -c 'import ensurepip, venv' >/dev/null 2>&1; }
+if [ ! -x .venv/bin/python ] && ! venv_ok; then
+  pyver="$("$PYTHON" -c 'import sys; print("%d.%d" % sys.version_info[:2])')"
+  need_debs+=(python3-venv)
+  if apt-cache show "python${pyver}-venv" >/dev/null 2>&1; then
+    need_debs+=("python${pyver}-venv")
+  fi
+fi
 if [ ${#need_debs[@]} -gt 0 ]; then
-  echo "setup: installing Debian packages for headless rendering: ${need_debs[*]}"
-  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  echo "setup: installing Debian packages: ${need_debs[*]}"
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need_debs[@]}"
 fi
 
-PYTHON="${PYTHON:-python3}"
+# a .venv left without pip (a `python -m venv` that failed for want of ensurepip)
+# is made again
+if [ -x .venv/bin/python ] && ! .venv/bin/python -m pip --version >/dev/null 2>&1; then
+  echo "setup: .venv has no pip (made without ensurepip?): making it again"
+  rm -rf .venv
+fi
 if [ ! -x .venv/bin/python ]; then
+  if ! venv_ok; then
+    echo "setup: $PYTHON cannot create a virtual environment (no ensurepip);" \
+         "install python3-venv for it" >&2
+    exit 1
+  fi
   "$PYTHON" -m venv .venv
+fi
+
+stamp=.venv/.installed
+if [ -f "$stamp" ] && [ "$stamp" -nt pyproject.toml ] && [ "$stamp" -nt constraints.txt ] \
+    && [ "$stamp" -nt tools/setup.sh ]; then
+  echo "setup: ready (.venv, up to date)"
+  exit 0
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -c constraints.txt -e '.[dev]'
-touch .venv/.installed
+touch "$stamp"
 echo "setup: ready (.venv)"

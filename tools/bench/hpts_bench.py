@@ -20,8 +20,11 @@ OFF.
    and µs per machine per tick, after a warm-up of 1 s of simulated time, with
    the trace off (no listener) -- the runtime's own cost.
 2. **One resource**: ``N`` machines (priorities 1..7) all competing for ONE
-   resource -- one scheduler component of up to ``N`` participants (solved
-   greedily above ``hpts.scheduler.EXACT_MAX``).  Same measure.
+   resource, the worst case of the scheduler: the event ``go`` is posted every
+   tick and every idle machine bids on it, so each tick is one scheduler
+   component of about ``N`` participants (solved greedily above
+   ``hpts.scheduler.EXACT_MAX``); the holder works 0.2 s, then bids again.
+   Same measure.
 3. **Statechart**: the 3-state cycle ``A -next-> B -next-> C -next-> A``; one
    *event step* = queue ``next`` and run one step.  hpts: ``rt.post("next");
    rt.step()`` (a whole tick, every phase); sismic: ``queue("next");
@@ -64,6 +67,21 @@ machine Worker(level: number)
 
     state Work uses R
         -> Idle after 0.4s
+
+    adaptation state Pause
+        -> resume when free(R)
+"""
+
+BIDDER = """
+machine Bidder(level: number)
+    resources R
+    priority level
+
+    initial state Idle
+        -> Work on go
+
+    state Work uses R
+        -> Idle after 0.2s
 
     adaptation state Pause
         -> resume when free(R)
@@ -135,12 +153,16 @@ def contention_program(groups: int) -> m.Program:
     return m.Program(machines=machines, files=["worker.hpts"])
 
 
-def _time_ticks(rt: Runtime, ticks: int, repeats: int = 3) -> tuple[float, float]:
-    """Best seconds per tick over ``repeats`` runs of ``ticks`` ticks: (wall, CPU)."""
+def _time_ticks(rt: Runtime, ticks: int, repeats: int = 3,
+                post: str | None = None) -> tuple[float, float]:
+    """Best seconds per tick over ``repeats`` runs of ``ticks`` ticks: (wall, CPU);
+    ``post``: an event posted before every tick."""
     best_w = best_c = float("inf")
     for _ in range(repeats):
         w0, c0 = time.perf_counter(), time.process_time()
         for _ in range(ticks):
+            if post is not None:
+                rt.post(post)
             rt.step()
         best_w = min(best_w, (time.perf_counter() - w0) / ticks)
         best_c = min(best_c, (time.process_time() - c0) / ticks)
@@ -164,13 +186,13 @@ def bench_contention(n: int, ticks: int = 50, warmup_s: float = 1.0,
 
 def bench_one_resource(n: int, ticks: int = 50, warmup_s: float = 1.0,
                        explain: bool = True) -> dict:
-    """``n`` machines competing for ONE resource (priorities 1..7)."""
-    rt = Runtime(compile_source(WORKER, "worker.hpts"), None, dt=0.04, seed=0)
+    """``n`` machines bidding every tick for ONE resource (priorities 1..7)."""
+    rt = Runtime(compile_source(BIDDER, "bidder.hpts"), None, dt=0.04, seed=0)
     rt.record_explain = explain
     for k in range(n):
-        rt.launch("Worker", {"level": 1.0 + k % 7})
-    rt.run(warmup_s)
-    wall, cpu = _time_ticks(rt, ticks)
+        rt.launch("Bidder", {"level": 1.0 + k % 7})
+    rt.run(warmup_s, on_tick=lambda r: r.post("go"))
+    wall, cpu = _time_ticks(rt, ticks, post="go")
     holder = rt.holders.get("R")
     return {"ms_per_tick": wall * 1e3, "cpu_ms_per_tick": cpu * 1e3,
             "us_per_machine_tick": wall * 1e6 / n, "holder": holder.name if holder else None}
@@ -352,7 +374,8 @@ def main(argv: list[str] | None = None) -> int:
           f"preemptions/s, {c['resumes_per_s']} resumes/s, {c['transitions_per_s']} "
           "transitions/s)")
     o = res["one_resource"]
-    print("N machines on ONE resource (priorities 1..7), ms per tick, same columns:")
+    print("N machines bidding every tick for ONE resource (priorities 1..7), ms per tick, "
+          "same columns:")
     for n in o["ms_per_tick"]:
         print(f"  {int(n):12d} {o['ms_per_tick'][n]:9.3f} {o['cpu_ms_per_tick'][n]:8.3f} "
               f"{o['us_per_machine_tick'][n]:10.2f} {o['ms_per_tick_explain_off'][n]:9.3f} "
