@@ -36,7 +36,13 @@ from servo.humanoid.eyelids import Eyelids
 from servo.humanoid.gaze import GazeServo, look_at_point
 from servo.humanoid.locomotion import Locomotion
 from servo.humanoid.model import Humanoid
-from servo.humanoid.realism import RestPosture
+from servo.humanoid.realism import (
+    HumanSpeedLimits,
+    RestPosture,
+    SaccadeParams,
+    human_paced_step,
+)
+from servo.humanoid.transitions import BodyFrame
 from servo.law import Servo, TaskStatus, VisualTask
 from servo.se3 import exp_se3
 from servo.secondary import Trajectory
@@ -375,17 +381,75 @@ class CameraAgent:
 # --------------------------------------------------------------------------- humanoid
 
 
+class EyeLead:
+    """The joint-space secondary term of a realistic gaze shift (thesis §3.6.1-3.6.3),
+    one :class:`~servo.humanoid.gaze.JointTask` in the gaze servo's null space:
+
+    * during the shift (``tau`` s from its start) it holds the neck and trunk where
+      they were, ``e2 = alpha_hold (q - q_hold)`` on those joints: the gaze task is
+      then served by the eyes -- **the eyes lead** (a saccade; at their limits the
+      hard-limit guard hands the rest to the neck);
+    * then, over ``fade`` s (a cosine), the hold gives way to the vestibulo-ocular
+      reflex, ``e2 = alpha_vor q_eye`` (a rest posture of the eyes only, §3.6.3): in
+      the null space of the gaze task the eyes return to centre while **the head
+      follows** and carries the gaze, the image error staying ~0.
+
+    The weights change smoothly in time, so the joint velocities never jump."""
+
+    name = "eye_lead"
+
+    def __init__(self, chain, alpha_hold: float = 1.0, alpha_vor: float = 0.5,
+                 fade: float = 0.3):
+        names = list(chain.joint_names)
+        self.is_eye = np.array([n in ("eye_yaw", "eye_pitch") for n in names])
+        self.is_body = np.array([n not in ("eye_yaw", "eye_pitch", "root_x", "root_y",
+                                           "root_z") for n in names]) & ~self.is_eye
+        self.alpha_hold, self.alpha_vor, self.fade = alpha_hold, alpha_vor, fade
+        self.q_hold = np.zeros(len(names))
+        self.t0, self.tau = -math.inf, 0.0
+        self.chain = chain
+
+    def shift(self, q_full, t: float, tau: float) -> None:
+        """A gaze shift starts at ``t`` and lasts ``tau`` s: hold the body as it is."""
+        self.q_hold = self.chain.get(q_full).copy()
+        self.t0, self.tau = float(t), float(tau)
+
+    def weight(self, t: float) -> float:
+        """1 while the eyes lead, then a cosine down to 0 (the VOR's share is 1 - w)."""
+        x = (t - self.t0 - self.tau) / self.fade
+        if x <= 0.0:
+            return 1.0 if t >= self.t0 else 0.0
+        if x >= 1.0:
+            return 0.0
+        return 0.5 + 0.5 * math.cos(math.pi * x)
+
+    def gradient(self, q, chain, t: float) -> np.ndarray:
+        w = self.weight(t)
+        q = np.asarray(q, dtype=float)
+        hold = np.where(self.is_body, self.alpha_hold * (q - self.q_hold), 0.0)
+        vor = np.where(self.is_eye, self.alpha_vor * q, 0.0)
+        return w * hold + (1.0 - w) * vor
+
+
 class HumanoidAgent:
     """A humanoid actor: Pinocchio configuration q, a gaze servo (10-DoF chain, thesis
     §3.2), a locomotion module (§3.5) and eyelids (§6.2.1).  Two task slots: ``gaze``
-    and ``walk``."""
+    and ``walk``.
+
+    ``realistic_gaze`` (default True): every new gaze target is a gaze shift --
+    a polar transition of the target (§3.4.2.3), the eyes leading, the head following
+    and the eyes re-centring (:class:`EyeLead`, §3.6), joint speeds capped at human
+    limits (:func:`~servo.humanoid.realism.human_paced_step`); see :meth:`set_gaze`.
+    False: the plain servo of thesis §3.2 with an instant switch of target (kept as
+    the reference the tests compare against)."""
 
     kind = "actor"
     STAND_HEIGHT = 0.0  # filled from the model: pelvis height above the soles
 
     def __init__(self, name: str, humanoid: Humanoid, position, heading_deg: float,
                  rng: np.random.Generator, eyelids="open", blink_rate: float = 17.0,
-                 params: dict | None = None, walk_speed: float = 0.9):
+                 params: dict | None = None, walk_speed: float = 0.9,
+                 realistic_gaze: bool = True):
         self.name = name
         self.h = humanoid
         self.params = dict(params or {})
@@ -417,6 +481,10 @@ class HumanoidAgent:
         self.speed = 0.0
         self.velocity = np.zeros(3)
         self._pose_cache: tuple[int, np.ndarray] | None = None
+        self.realistic_gaze = bool(realistic_gaze)
+        self.speeds = HumanSpeedLimits()
+        self.lead: EyeLead | None = None
+        self._time = 0.0  # the time of the next step (a gaze shift set now starts then)
 
     # -- frames -----------------------------------------------------------------
     def to_world(self, p_h: np.ndarray) -> np.ndarray:
@@ -454,23 +522,74 @@ class HumanoidAgent:
         return float(self.q[self.yaw_i])
 
     # -- tasks ------------------------------------------------------------------
-    def set_gaze(self, target_fn, precision: float, handle) -> None:
-        """Look at a world point (a function of time): thesis eq 2.6 on the eyes."""
+    def set_gaze(self, target_fn, precision: float, handle, t: float | None = None) -> None:
+        """Look at a world point (a function of time): thesis eq 2.6 on the eyes.
+
+        With realistic gaze (the default, thesis §3.4 and §3.6) a new target is a
+        *gaze shift*, never a jump: :meth:`GazeServo.transition_to` with
+        ``path="polar"`` moves a virtual target from the old target to the new one
+        round the eyes (eq 3.16-3.24, Fig 3.14b) over :meth:`shift_duration`; during
+        the shift the eyes lead (:class:`EyeLead` holds the neck and trunk in the null
+        space), then the head follows while the vestibulo-ocular reflex re-centres
+        the eyes (§3.6.3); joint speeds are capped at human limits
+        (:func:`~servo.humanoid.realism.human_paced_step`).  The first gaze of an actor
+        shifts from where its eyes look (3 m along the optical axis)."""
         if self.gaze_handle is not None and self.gaze_handle is not handle:
             self.gaze_handle.cancel()
-        def fn(t):
-            return self.to_humanoid(target_fn(t))
+        now = self._time if t is None else float(t)
+
+        def fn(tt):
+            return self.to_humanoid(target_fn(tt))
 
         task = look_at_point(fn, precision)
         if self.gaze is None:
-            # least effort (thesis eq 3.29-3.30): upright body in the null space
-            self.gaze = GazeServo(self.h, "10dof", task, gain=2.5,
-                                  secondary=[RestPosture(alpha=1.0, rest="zero")])
-        else:
+            if self.realistic_gaze:
+                oMe = self.h.eyes_pose(self.q)
+                here = oMe[:3, 3] + 3.0 * oMe[:3, 2]
+                start = look_at_point(here, precision)
+                self.lead = EyeLead(self.h.chain("10dof"))
+                sec = [self.lead, RestPosture(alpha=1.0, rest="zero")]
+                self.gaze = GazeServo(self.h, "10dof", start, gain=self.GAZE_GAIN,
+                                      secondary=sec)
+            else:
+                # least effort (thesis eq 3.29-3.30): upright body in the null space
+                self.gaze = GazeServo(self.h, "10dof", task, gain=2.5,
+                                      secondary=[RestPosture(alpha=1.0, rest="zero")])
+        elif not self.realistic_gaze:
             self.gaze.set_task(task)
+        if self.realistic_gaze:
+            self._shift(task, fn, now)
         self.gaze_target = target_fn
         self.gaze_handle = handle
         self.gaze_report = Report()
+
+    #: gain of the realistic gaze servo (1/s): lambda dt = 0.24 at 25 Hz is smooth;
+    #: 10 (0.4) already overshoots in a 30 deg shift (tests/test_director_actors.py)
+    GAZE_GAIN = 6.0
+
+    @staticmethod
+    def shift_duration(amplitude_deg: float) -> float:
+        """The gaze shift's period tau (s): 2.5 x the saccade main sequence
+        (:class:`~servo.humanoid.realism.SaccadeParams`: 30 ms + 2.6 ms/deg), at least
+        0.2 s -- the sigmoid blend of :meth:`GazeServo.transition_to` then moves the
+        virtual target at most ~2.5 A / tau ~ 330 deg/s (steepness 10), within the
+        eyes' 700 deg/s."""
+        return max(0.2, 2.5 * SaccadeParams().duration(amplitude_deg))
+
+    def _shift(self, task, fn, t: float) -> None:
+        """Start a gaze shift to ``task`` at time ``t`` (see :meth:`set_gaze`)."""
+        oMe = self.h.eyes_pose(self.q)
+        e = oMe[:3, 3]
+        old = self.gaze.task.feature_at(t).points[0]
+        new = np.asarray(fn(t), dtype=float)
+        u0, u1 = old - e, new - e
+        cos = float(u0 @ u1 / max(np.linalg.norm(u0) * np.linalg.norm(u1), 1e-12))
+        amp = math.degrees(math.acos(float(np.clip(cos, -1.0, 1.0))))
+        tau = self.shift_duration(amp)
+        body = BodyFrame.make(e, self.h.up, oMe[:3, 2] - (oMe[:3, 2] @ self.h.up) * self.h.up
+                              if abs(float(oMe[:3, 2] @ self.h.up)) < 0.99 else self.h.forward)
+        self.gaze.transition_to(task, tau=tau, path="polar", body=body, t_start=t)
+        self.lead.shift(self.q, t, tau)
 
     def drop_gaze(self, handle) -> None:
         if self.gaze_handle is handle:
@@ -501,6 +620,7 @@ class HumanoidAgent:
         self.q[self.yaw_i] = cur + float(np.clip(d, -rate * dt, rate * dt))
 
     def step(self, t: float, dt: float) -> None:
+        self._time = t
         v_w = np.zeros(3)
         walking = self.walk_goal is not None and not (
             self.walk_handle is not None and self.walk_handle.suspended)
@@ -538,7 +658,10 @@ class HumanoidAgent:
         self.q = q
         if self.gaze_target is not None and not (
                 self.gaze_handle is not None and self.gaze_handle.suspended):
-            q, status, ginfo = self.gaze.step(self.q, dt, t + dt)
+            if self.realistic_gaze:
+                q, status, ginfo = human_paced_step(self.gaze, self.q, dt, t, self.speeds)
+            else:
+                q, status, ginfo = self.gaze.step(self.q, dt, t + dt)
             self.q = np.asarray(q, dtype=float)
             self.gaze_report.error = float(ginfo.error_norm)
             if status is TaskStatus.IMPOSSIBLE:
@@ -548,6 +671,7 @@ class HumanoidAgent:
             elif status is TaskStatus.CONVERGED and self.gaze_report.status == RUNNING:
                 self.gaze_report.status = DONE
         self.opening = self.eyelids.step(dt)
+        self._time = t + dt
 
     def lids(self) -> np.ndarray:
         """(opening, upper lid angle, lower lid angle) -- :mod:`servo.humanoid.eyelids`."""
@@ -722,6 +846,118 @@ class OverShoulder(FeatureServo):
             self._placed = True
             cam.pose = self.placement.copy()  # the placement, then the servo from there
         return super().step(cam, world, t, dt)
+
+
+class LightTask:
+    """A light moved by a behaviour to light a target for a camera (thesis §2.6.2,
+    eq 2.29, Fig 2.22b): the light is a *virtual camera* whose primary task focuses on
+    the target -- a sphere feature around the target's box (Annex B) held centred at
+    the distance it had at the start, 3 constraints -- while
+    :class:`~servo.secondary.lighting.LightLighting` runs in the null space (the 3
+    rotations about the target): the light circles the target so that the image of
+    the target seen by ``camera_fn()`` (the live camera) gets brighter
+    (``criterion="luminance"``, eq 2.24) or more contrasted (``"contrast"``, eq
+    2.25-2.28).
+
+    Each step renders the target alone (the other objects hidden: without shadows
+    they do not change its shading) from the camera, ``size`` pixels, with the light
+    at its current pose: one render per tick with ``gradient="image"`` (the default,
+    the camera-frame image gradient carried to the light frame by eq 2.29), 12 with
+    ``"finite"``.  ``value`` is the criterion's value seen by the camera (mean
+    intensity in [0, 1], or mean squared gradient).  Never done (the light keeps
+    lighting while the camera or the target move); impossible when the target leaves
+    the light's view (behind it).  The light's pose is world ``wMl`` (z = the
+    direction it shines along, :mod:`director.world`); it moves by
+    ``wMl <- wMl exp_se3(T, dt)`` like a camera."""
+
+    kind = "light"
+
+    def __init__(self, world: World, light: str, target: str, camera_fn, criterion: str,
+                 size: tuple[int, int] = (64, 36), gradient: str = "image",
+                 weight: float | None = None, gain: float = 1.0, v_max: float = 1.0,
+                 w_max: float = 1.0):
+        from servo.features import Sphere
+        from servo.secondary.lighting import LightLighting, View
+
+        self.world, self.light, self.target = world, light, target
+        self.camera_fn = camera_fn
+        self.criterion = criterion
+        self.size = size
+        self.report = Report()
+        self.twist = np.zeros(6)
+        self.value = 0.0
+        self._View = View
+        box = world.objects[target].aabb()
+        self.centre = box.center.copy()
+        self.radius = float(np.linalg.norm(box.hi - box.lo) / 2)
+        li = world.lights[light]
+        d = float(np.linalg.norm(self.centre - li.pose[:3, 3]))
+        if d <= self.radius * 1.05:
+            raise AgentError(f"light {light} is inside {target}'s bounding sphere: "
+                             "it cannot be a virtual camera looking at it")
+        s_star = Sphere([0.0, 0.0, d], self.radius).value(np.eye(4))
+        task = VisualTask(Sphere(self.centre, self.radius), s_star, gain=gain,
+                          precision=1e-3, margin=None, image=(2.0, 2.0))
+        w = weight if weight is not None else (40.0 if criterion == "luminance" else 0.5)
+        self.lighting = LightLighting(self.render, self._cMw, criterion, gradient=gradient,
+                                      weight=w)
+        self.servo = Servo(task, [(self.lighting, 1.0)], alpha=1.0, v_max=v_max, w_max=w_max)
+
+    def _camera(self) -> Camera:
+        cam = self.world.camera(self.camera_fn())
+        w, h = self.size
+        # same vertical field of view, reduced size (square pixels, same aspect if given)
+        return Camera("__light_view__", cam.pose.copy(), fov=cam.fov, width=w, height=h)
+
+    def _cMw(self, t):
+        return inverse_pose(self.world.camera(self.camera_fn()).pose)
+
+    def render(self, cMw: np.ndarray, lMw: np.ndarray):
+        """The renderer of :mod:`servo.secondary.lighting`: intensity and depth of the
+        target alone seen from ``cMw`` with the light at ``lMw``."""
+        world = self.world
+        li = world.lights[self.light]
+        cam = self._camera()
+        cam.pose = inverse_pose(cMw)
+        saved_pose = li.pose
+        hidden = [o for o in world.objects.values() if o.visible and o.name != self.target]
+        for o in hidden:
+            o.visible = False
+        li.pose = inverse_pose(lMw)
+        try:
+            rgb, depth = world.renderer.render(cam, cam.width, cam.height)
+        finally:
+            li.pose = saved_pose
+            for o in hidden:
+                o.visible = True
+        f = cam.focal_px
+        return self._View(rgb.astype(float).mean(axis=2) / 255.0, np.asarray(depth),
+                          f, f, cam.width / 2, cam.height / 2)
+
+    def measure(self) -> float:
+        """The criterion seen by the camera now (mean intensity of the target, or its
+        mean squared image gradient)."""
+        from servo.secondary.lighting import criterion_cost
+
+        li = self.world.lights[self.light]
+        return -criterion_cost(self.render(self._cMw(0.0), inverse_pose(li.pose)),
+                               self.criterion)
+
+    def step(self, t: float, dt: float) -> None:
+        if self.report.status == IMPOSSIBLE:
+            self.twist = np.zeros(6)
+            return
+        li = self.world.lights[self.light]
+        lMw = inverse_pose(li.pose)
+        res = self.servo.compute(lMw, t, cMw=lMw)
+        self.report.error = res.error_norm
+        if res.status is TaskStatus.IMPOSSIBLE or not np.all(np.isfinite(res.twist)):
+            self.report.status = IMPOSSIBLE
+            self.report.reason = res.reason or "non-finite light twist"
+            self.twist = np.zeros(6)
+            return
+        self.twist = res.twist
+        li.pose = li.pose @ exp_se3(res.twist, dt)
 
 
 def is_painting(world: World, name: str) -> bool:

@@ -42,6 +42,9 @@ object
 ``move_object(obj, to, duration)``        a Kochanek path from where the object is now
                                           to a point or through a list of waypoints,
                                           exact velocities; done on arrival
+light
+``light_target(light, obj[, criterion])`` the light, a virtual camera focused on obj,
+                                          lights it for the live camera (eq 2.29)
 ========================================  ==================================================
 
 Events: story timeline events are posted at their time; zones (objects whose
@@ -191,11 +194,14 @@ class Bridge(Host):
         self.inside: dict[tuple[str, str], bool] = {}
         self._count = 0
         self.args: dict[int, list] = {}
+        self.lights: dict[str, A.LightTask] = {}  # light -> its running task
+        #: the live camera's name (the engine sets it: the ``viewpoint`` holder's)
+        self.live_camera = lambda: next(iter(self.cameras), None)
         for name in ("look_at", "look_from", "over_shoulder", "look_at_painting", "frame",
                      "pursuit", "pursuit_avoid", "pan", "travelling", "rails", "show",
                      "look_at_point", "look_at_object", "look_at_horizon", "walk_to",
                      "follow", "eyelids", "saliency_map", "look_at_fixation",
-                     "move_object"):
+                     "move_object", "light_target"):
             self.register(name, getattr(self, "p_" + name))
 
     # -- names ------------------------------------------------------------------
@@ -292,7 +298,12 @@ class Bridge(Host):
 
     def sync(self) -> None:
         """Copy every running task's report into its handle (after the agents' step);
-        forget the handles whose agent has moved on to another task."""
+        forget the handles whose agent has moved on to another task.  Light tasks
+        (``light_target``) step here, after the cameras and actors (they light what
+        the live camera sees now)."""
+        for h, _src, _p, _a, _m in self.tasks:
+            if isinstance(_src, A.LightTask) and h.status == RUNNING and not h.suspended:
+                _src.step(self.time, self.dt)
         for h, src, _prim, agent, _m in self.tasks:
             if h.status != RUNNING:
                 continue
@@ -309,7 +320,7 @@ class Bridge(Host):
         self.args = {k: v for k, v in self.args.items() if k in live}
 
     def _report(self, src, agent):
-        if isinstance(src, (A.CameraTask, ObjectMotion)):
+        if isinstance(src, (A.CameraTask, ObjectMotion, A.LightTask)):
             return src.report
         a = self.actors[agent]
         return a.gaze_report if src == "gaze" else a.walk_report
@@ -318,6 +329,8 @@ class Bridge(Host):
         h, src, _p, agent, _m = item
         if isinstance(src, ObjectMotion):
             return src.current()
+        if isinstance(src, A.LightTask):
+            return self.lights.get(src.light) is src
         if isinstance(src, A.CameraTask):
             return self.cameras[agent].handle is h
         a = self.actors[agent]
@@ -605,6 +618,61 @@ class Bridge(Host):
         h.on_cancel = lambda _h: motion.stop(self.world.time)
         self.tasks.append((h, motion, "move_object", obj, ctx.machine))
         self.args[id(h)] = [obj]
+        return h
+
+    # -- light primitives ----------------------------------------------------------
+    CRITERIA = {"intensity": "luminance", "luminance": "luminance", "contrast": "contrast"}
+
+    def p_light_target(self, ctx, light, target, criterion="intensity", camera=None):
+        """Move ``light`` as a virtual camera focused on ``target`` so that the camera
+        (default: the live one) sees the target better lit (thesis §2.6.2, eq 2.29):
+        :class:`director.agents.LightTask`.  Never done; a newer ``light_target`` of
+        the same light replaces it (the old handle reads ``stopped``); ``stop h``
+        leaves the light where it is."""
+        if not isinstance(light, str) or light not in self.world.lights:
+            raise BridgeError(f"unknown light {light!r}{_mean(light, self.world.lights)}; "
+                              f"lights: {', '.join(self.world.lights) or 'none'}")
+        li = self.world.lights[light]
+        if li.bound_to is not None:
+            raise BridgeError(f"light {light} is bound to camera {li.bound_to}: it moves with "
+                              "it; light_target moves a free light")
+        if not isinstance(target, str) or target not in self.world.objects or \
+                self.world.objects[target].kind in ("actor", "plane"):
+            pool = [n for n, o in self.world.objects.items() if o.kind not in ("actor", "plane")]
+            raise BridgeError(f"unknown object {target!r}{_mean(target, pool)}; light_target "
+                              "lights a scene object")
+        if criterion not in self.CRITERIA:
+            raise BridgeError(f"light_target criterion must be 'intensity' or 'contrast', "
+                              f"got {criterion!r}")
+        if camera is not None:
+            self._camera(camera)
+
+            def cam():
+                return camera
+        else:
+            def cam():
+                return self.live_camera()
+        if cam() is None:
+            raise BridgeError("light_target needs a camera: the story has none")
+        try:
+            task = A.LightTask(self.world, light, target, cam, self.CRITERIA[criterion])
+        except A.AgentError as exc:
+            raise BridgeError(str(exc)) from None
+        self._count += 1
+        old = self.lights.get(light)
+        for it in self.tasks:
+            if it[1] is old and it[0].status == RUNNING:
+                it[0].status = STOPPED
+        h = TaskHandle("light_target", ctx.time)
+
+        def cancel(_h, task=task):
+            if self.lights.get(light) is task:
+                del self.lights[light]
+
+        h.on_cancel = cancel
+        self.lights[light] = task
+        self.tasks.append((h, task, "light_target", light, ctx.machine))
+        self.args[id(h)] = [light, target, criterion]
         return h
 
     def p_look_at_fixation(self, ctx, actor, job, k=0):

@@ -48,7 +48,7 @@ from director import agents as A
 from director.bridge import Bridge
 from director.recording import Recording, RecordingWriter, Tick
 from director.story import Story, StoryError, build_world
-from director.world import MeshShape, SceneObject, Sphere, World, homogeneous
+from director.world import Box, MeshShape, SceneObject, Sphere, World, homogeneous
 
 ACTOR_FACES = 350  # per body part: decimated at load (render speed, issue §7)
 
@@ -109,8 +109,24 @@ def _part_color(name: str, shirt) -> tuple:
 
 class ActorBody:
     """An actor's visual meshes as world objects, posed from a configuration q
-    (Pinocchio geometry placements, then ``H2W``); two eye balls whose height follows
-    the eyelids' opening (the lids seen from a camera)."""
+    (Pinocchio geometry placements, then ``H2W``), with two dark eyeballs and their
+    **eyelids**: per eye an upper and a lower lid, thin skin-coloured plates tangent
+    to the eyeball (:data:`LID_GAP` m off its surface) whose margins are at the
+    elevations of :meth:`servo.humanoid.eyelids.Eyelids.pose_for` for the opening
+    (0 shut .. 1 open): open, the upper lid rests above the pupil (35 deg) and the
+    lower one below (-30 deg); shut, both margins meet at -8 deg and the plates
+    cover the whole eyeball seen from the front.
+
+    Eyeballs and lids sit in the *eye sockets*: the eyes frame of
+    :mod:`servo.humanoid.model` with the eye joints at 0 (fixed in the head, camera
+    convention x right, y down, z forward), so the lids stay on the eyes whatever
+    the gaze; the eyeball turns with the eye joints inside them."""
+
+    EYE_RADIUS = 0.013  # m
+    EYE_OFFSET = (0.032, 0.0, 0.035)  # m, eye centre in the socket frame (x: +-)
+    LID_GAP = 0.0015  # m, between the eyeball and its lids
+    LID_SIZE = {"upper": (0.034, 0.032, 0.002), "lower": (0.034, 0.022, 0.002)}
+    EYE_COLOR = (0.05, 0.05, 0.07, 1.0)
 
     def __init__(self, world: World, name: str, humanoid, ground: float, shirt=SHIRT):
         import pinocchio as pin
@@ -135,12 +151,55 @@ class ActorBody:
                               color=_part_color(g.name, shirt), kind="actor",
                               info={"actor": name})
             self.parts.append(world.add(obj))
-        self.eyes = [world.add(SceneObject(f"{name}/eye_{s}", Sphere(0.013),
-                                           color=(0.05, 0.05, 0.07, 1.0), kind="actor",
-                                           info={"actor": name})) for s in ("l", "r")]
+        info = {"actor": name}
+        self.eyes = [world.add(SceneObject(f"{name}/eye_{s}", Sphere(self.EYE_RADIUS),
+                                           color=self.EYE_COLOR, kind="actor", info=info))
+                     for s in ("l", "r")]
+        self.lids = [[world.add(SceneObject(f"{name}/lid_{w}_{s}", Box(self.LID_SIZE[w]),
+                                            color=SKIN, kind="actor", info=info))
+                      for w in ("upper", "lower")] for s in ("l", "r")]
+        # the socket: the frame of the eye_yaw joint before it turns, times the constant
+        # offset that makes it the eyes frame at zero eye angles
+        model = humanoid.model
+        self._yaw_j = model.getJointId("eye_yaw")
+        self._yaw_parent = model.parents[self._yaw_j]
+        q0 = humanoid.q_neutral.copy()
+        for j in ("eye_yaw", "eye_pitch"):
+            q0[humanoid.q_index(j)] = 0.0
+        self._socket_offset = np.linalg.inv(self._socket_joint(q0)) @ humanoid.eyes_pose(q0)
+
+    def _socket_joint(self, q) -> np.ndarray:
+        import pinocchio as pin
+
+        pin.forwardKinematics(self.h.model, self.data, q)
+        return self._socket_of_data()
+
+    def _socket_of_data(self) -> np.ndarray:
+        M = self.data.oMi[self._yaw_parent] * self.h.model.jointPlacements[self._yaw_j]
+        return M.homogeneous
+
+    @classmethod
+    def lid_pose(cls, socket_eye: np.ndarray, elevation: float, which: str) -> np.ndarray:
+        """World pose of a lid plate whose margin is at ``elevation`` (rad, + up) on the
+        eyeball centred at ``socket_eye`` (an eye-centred socket pose, y down, z
+        forward): the plate is tangent to the sphere of radius EYE_RADIUS + LID_GAP at
+        the margin and extends up (upper lid) or down (lower lid) from it."""
+        r = cls.EYE_RADIUS + cls.LID_GAP + cls.LID_SIZE[which][2] / 2
+        c, s = math.cos(elevation), math.sin(elevation)
+        m = np.array([0.0, -s, c])  # margin direction (y down)
+        up = np.array([0.0, -c, -s])  # tangent toward higher elevations
+        d = up if which == "upper" else -up
+        half = cls.LID_SIZE[which][1] / 2
+        R = np.column_stack([[1.0, 0.0, 0.0], np.cross(m, [1.0, 0.0, 0.0]), m])
+        M = np.eye(4)
+        M[:3, :3] = R
+        M[:3, 3] = r * m + half * d
+        return socket_eye @ M
 
     def pose(self, q: np.ndarray, opening: float = 1.0) -> None:
         import pinocchio as pin
+
+        from servo.humanoid.eyelids import Eyelids
 
         pin.forwardKinematics(self.h.model, self.data, q)
         pin.updateGeometryPlacements(self.h.model, self.data, self.gm, self.gd)
@@ -148,11 +207,16 @@ class ActorBody:
             obj.pose = self.H2W @ M.homogeneous
         pin.updateFramePlacement(self.h.model, self.data, self.h.eyes_frame_id)
         e = self.H2W @ self.data.oMf[self.h.eyes_frame_id].homogeneous
-        squash = np.diag([1.0, max(0.08, float(opening)), 1.0, 1.0])
-        for obj, side in zip(self.eyes, (-1.0, 1.0)):
-            m = e.copy()
-            m[:3, 3] = e[:3, 3] + e[:3, :3] @ np.array([0.032 * side, 0.0, 0.035])
-            obj.pose = m @ squash
+        socket = self.H2W @ self._socket_of_data() @ self._socket_offset
+        lp = Eyelids.pose_for(float(np.clip(opening, 0.0, 1.0)))
+        for eye, lids, side in zip(self.eyes, self.lids, (-1.0, 1.0)):
+            m = socket.copy()
+            m[:3, 3] = socket[:3, :3] @ (np.array(self.EYE_OFFSET) * (side, 1, 1)) \
+                + socket[:3, 3]
+            eye.pose = m.copy()
+            eye.pose[:3, :3] = e[:3, :3]  # the eyeball turns with the eye joints
+            lids[0].pose = self.lid_pose(m, lp.upper, "upper")
+            lids[1].pose = self.lid_pose(m, lp.lower, "lower")
 
 
 # --------------------------------------------------------------------------- the engine
@@ -206,6 +270,7 @@ class Engine:
                                                    tuple(shirt) + (1.0,) * (4 - len(shirt)))
         self.world.actors = self.actors
         self.bridge = Bridge(self.world, self.cameras, self.actors)
+        self.bridge.live_camera = lambda: self.live  # light_target lights for it
         files = sorted({b.file for b in story.behaviours})
         try:
             self.program = compile_files(files, primitives=set(self.bridge.primitives))
@@ -225,6 +290,7 @@ class Engine:
         self.launches = sorted(story.behaviours, key=lambda b: b.start)
         self.actor_params = {a.name: dict(a.params) for a in story.actors}
         self.agent_of: dict[str, str] = {}
+        self.behaviour_of: dict[str, str] = {}  # top-level instance -> behaviour
         self.live: str | None = None
         for r in story.resources:
             if r.name == "viewpoint" and r.initial in self.cameras:
@@ -278,6 +344,7 @@ class Engine:
             except HptsRuntimeError as exc:
                 raise EngineError(f"{self.story.file}:{b.line}: behaviour '{b.name}': "
                                   f"{exc}") from None
+            self.behaviour_of[h.name] = b.name  # recorded: the story's name of it
             if b.agent is not None:
                 self.agent_of[h.name] = b.agent
 
@@ -341,7 +408,8 @@ class Engine:
                     live_camera=self._live_camera(), machines=self.machines(),
                     resources={r: (h.name if h else None) for r, h in
                                sorted(self.rt.holders.items())},
-                    tasks=self.bridge.task_table(), events=list(self._events_now))
+                    tasks=self.bridge.task_table(), events=list(self._events_now),
+                    behaviours=dict(self.behaviour_of))
 
     # -- the loop -------------------------------------------------------------------
     def step(self) -> Tick:

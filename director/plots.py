@@ -106,8 +106,12 @@ def write_plots(rec: Recording, out: str | Path) -> list[Path]:
         for k in m["machines"]:
             if k not in mach:
                 mach.append(k)
+    names = {}  # instance -> the story's behaviour name (recording format 1.1)
+    for m in metas:
+        names.update(m.get("behaviours") or {})
     for k in mach:
-        rows.append((k, [m["machines"].get(k) for m in metas]))
+        label = f"{names[k]} ({k})" if k in names else k
+        rows.append((label, [m["machines"].get(k) for m in metas]))
     fig, ax = plt.subplots(figsize=(10, 0.45 * len(rows) + 1.2))
     cmap = plt.get_cmap("tab20")
     colours: dict = {}

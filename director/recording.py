@@ -1,9 +1,9 @@
 """The run recording: everything that happened, tick by tick, readable back bit for bit.
 
-Format ``director-recording``, version 1 -- a folder::
+Format ``director-recording``, version 1.1 -- a folder::
 
     recording/
-      header.json          {"format": "director-recording", "version": 1,
+      header.json          {"format": "director-recording", "version": 1, "minor": 1,
                             "dt": 0.04, "chunk_ticks": 250, "meta": {...}}
       chunk_000000.npz     ticks [0, 250)
       chunk_000001.npz     ticks [250, 500)
@@ -21,8 +21,12 @@ Each chunk is a NumPy ``.npz`` archive holding, for its n ticks:
 - ``signals_<i>`` (n, m_i) float64 -- named numeric series (e.g. a camera's
   twist or a task's image error) for plots;
 - ``meta`` (n,) str -- one JSON object per tick: ``live_camera``, ``machines``
-  (instance -> active state path), ``resources`` (resource -> holder or null),
-  ``tasks`` (task -> {status, error, ...}), ``events`` (list of {name, args, ...});
+  (instance -> active state path; instances are hpts names, ``ObservePaintings#1``),
+  ``behaviours`` (since 1.1: every top-level instance launched so far -> the story's
+  behaviour name, ``{"ObservePaintings#1": "observe"}``; :meth:`Recording.behaviours`
+  and :meth:`Recording.instance_of` read it), ``resources`` (resource -> holder or
+  null), ``tasks`` (task -> {status, error, ...}), ``events`` (list of {name, args,
+  ...});
 - ``layout`` () str -- JSON: {"poses": [names], "joints": [[actor, nq]],
   "eyelids": [[actor, k]], "signals": [[name, m]]}; the same in every chunk.
 
@@ -33,6 +37,11 @@ killed midway leaves a recording readable up to its last complete chunk
 stored as float64 in the arrays and as ``repr`` in JSON, so a recording reads
 back **bit-exact**; NaN and infinities are refused when writing.
 JSON values come back as JSON types (lists, not tuples or arrays).
+
+Versions: ``version`` changes when a reader of the previous one could misread a
+recording (it refuses newer ones); ``minor`` counts additions an older reader
+ignores safely.  1.0: the above without ``behaviours``; 1.1 adds ``behaviours``
+(a 1.0 recording reads back with ``behaviours`` empty).
 """
 
 from __future__ import annotations
@@ -50,6 +59,13 @@ import numpy as np
 
 FORMAT = "director-recording"
 VERSION = 1
+MINOR = 1  # 1.1: per-tick ``behaviours`` (instance -> story behaviour name)
+
+
+def _instance_order(name: str):
+    """``Machine#12`` after ``Machine#2``: by machine, then instance number."""
+    base, _, num = name.rpartition("#")
+    return (base, int(num)) if num.isdigit() else (name, 0)
 
 
 class RecordingError(ValueError):
@@ -71,10 +87,12 @@ class Tick:
     resources: dict[str, str | None] = field(default_factory=dict)
     tasks: dict[str, Any] = field(default_factory=dict)
     events: list[Any] = field(default_factory=list)
+    behaviours: dict[str, str] = field(default_factory=dict)  # instance -> behaviour
 
     def meta(self) -> dict[str, Any]:
         return {"live_camera": self.live_camera, "machines": self.machines,
-                "resources": self.resources, "tasks": self.tasks, "events": self.events}
+                "behaviours": self.behaviours, "resources": self.resources,
+                "tasks": self.tasks, "events": self.events}
 
 
 def world_poses(world) -> dict[str, np.ndarray]:
@@ -137,7 +155,7 @@ class RecordingWriter:
             raise RecordingError(f"{self.folder} already holds a recording")
         self.dt = float(dt)
         self.chunk_ticks = int(chunk_ticks)
-        self.header = {"format": FORMAT, "version": VERSION, "dt": self.dt,
+        self.header = {"format": FORMAT, "version": VERSION, "minor": MINOR, "dt": self.dt,
                        "chunk_ticks": self.chunk_ticks, "meta": dict(meta or {})}
         text = _dumps(self.header)
         _write_atomic(self.folder / "header.json", lambda f: f.write(text.encode()))
@@ -364,7 +382,8 @@ class Recording:
         t = Tick(int(self.ticks[i]), float(self.times[i]),
                  poses={name: self._a["poses"][i, k] for k, name in enumerate(lay["poses"])},
                  live_camera=m["live_camera"], machines=m["machines"],
-                 resources=m["resources"], tasks=m["tasks"], events=m["events"])
+                 resources=m["resources"], tasks=m["tasks"], events=m["events"],
+                 behaviours=m.get("behaviours", {}))
         for key in ("joints", "eyelids", "signals"):
             setattr(t, key, {name: self._a[f"{key}_{k}"][i]
                              for k, (name, _) in enumerate(lay[key])})
@@ -373,6 +392,33 @@ class Recording:
     def __iter__(self) -> Iterator[Tick]:
         for i in range(len(self)):
             yield self[i]
+
+    def behaviours(self) -> dict[str, list[str]]:
+        """The story's behaviour names -> the hpts instances launched for them, in
+        launch order (``{"observe": ["ObservePaintings#1"]}``), read from the last tick
+        (every launched instance is listed from its launch on).  Empty for a 1.0
+        recording."""
+        out: dict[str, list[str]] = {}
+        if len(self):
+            for inst, name in self.meta_at(len(self) - 1).get("behaviours", {}).items():
+                out.setdefault(name, []).append(inst)
+        return {k: sorted(v, key=_instance_order) for k, v in sorted(out.items())}
+
+    def instance_of(self, behaviour: str) -> str:
+        """The hpts instance name of a story behaviour (its first launch), e.g.
+        ``rec.machine_states(rec.instance_of("observe"))``; a clear error otherwise."""
+        names = self.behaviours()
+        if behaviour not in names:
+            raise RecordingError(f"no behaviour {behaviour!r} was launched in this run; "
+                                 f"behaviours: {', '.join(names) or 'none recorded'}")
+        return names[behaviour][0]
+
+    def machine_states(self, instance: str) -> list[str | None]:
+        """The active state path of a machine instance at every tick (None when it was
+        not running); ``instance`` may also be a story behaviour name."""
+        if instance in self.behaviours():
+            instance = self.instance_of(instance)
+        return [self.meta_at(i)["machines"].get(instance) for i in range(len(self))]
 
     def index_at(self, time: float) -> int:
         """Index of the last tick at or before ``time`` (0 before the first)."""

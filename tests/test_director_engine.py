@@ -64,6 +64,12 @@ def test_the_recording_holds_every_channel_of_a_tick(tmp_path):
     assert m["resources"] == {"viewpoint": "ObservePaintings#1"}
     assert m["machines"] == {"ObservePaintings#1": "Observe", "Visit#2": "Walk",
                              "FollowVisitor#3": "Track"}
+    # the story's behaviour names beside the hpts instance names (format 1.1)
+    assert m["behaviours"] == {"ObservePaintings#1": "observe", "Visit#2": "visit",
+                               "FollowVisitor#3": "follow"}
+    assert rec.behaviours() == {"follow": ["FollowVisitor#3"],
+                                "observe": ["ObservePaintings#1"], "visit": ["Visit#2"]}
+    assert rec.machine_states("observe")[30] == "Observe"
     shot = next(t for t in m["tasks"].values() if t["primitive"] == "look_at_painting")
     assert shot["status"] == "running" and shot["args"] == ["lilies", 2.6]
     assert len(shot["features"]) == len(shot["desired"]) == 4
