@@ -39,12 +39,12 @@ MUSEUM = ROOT / "stories" / "museum" / "story.yaml"
 
 
 def sim_speed(story, folder: Path, repeat: int) -> tuple[float, float]:
-    """(sim_speed, wall seconds) of the best run, recording included."""
+    """(sim_speed, wall seconds) of the best run, recording and actor bodies included."""
     from director.engine import Engine
 
     best = None
     for k in range(repeat):
-        eng = Engine(story, bodies=False)
+        eng = Engine(story)  # as `director run` does: actor bodies posed every tick
         t0 = time.perf_counter()
         eng.run(folder / f"run{k}")
         wall = time.perf_counter() - t0

@@ -1,0 +1,20 @@
+"""``tools/bench/engine_bench.py`` (issue 5 §7): one short run prints both measures as
+the JSON last line, measured on the real museum story and the real renderer."""
+
+from __future__ import annotations
+
+import math
+
+from helpers import run_tool_json
+
+
+def test_engine_bench_prints_sim_speed_and_render_fps() -> None:
+    m = run_tool_json(
+        "tools/bench/engine_bench.py", "--frames", "10", "--repeat", "1", "--film-seconds", "1",
+        timeout=300,
+    )
+    for key in ("sim_speed", "render_fps"):
+        assert math.isfinite(m[key]) and m[key] > 0, (key, m)
+    # well beyond real time even on a loaded machine (the target, 20x, is checked by hand)
+    assert m["sim_speed"] > 2.0
+    assert m["size"] == [640, 360]
