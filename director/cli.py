@@ -101,8 +101,9 @@ def cmd_run(args) -> int:
         story = load_story(args.story)
         size = parse_size(args.size) if args.size else None
         fps = _fps(args.fps)
-        if args.duration is not None and not (0 < args.duration <= story.duration):
-            raise UserError(f"--duration must be in (0, {story.duration:g}] s")
+        if args.duration is not None and not (story.dt <= args.duration <= story.duration):
+            raise UserError(f"--duration must be in [{story.dt:g}, {story.duration:g}] s "
+                            "(at least one tick, at most the story)")
         events = read_user_events(args.events) if args.events else []
         out = Path(args.out) if args.out else Path("runs") / story.folder.name
         source = None
@@ -125,6 +126,9 @@ def cmd_run(args) -> int:
                   file=sys.stderr)
     except errors as exc:
         raise UserError(str(exc)) from None
+    except OSError as exc:  # an --out that is a file, no permission, disk full...
+        where = f" {exc.filename}" if exc.filename else ""
+        raise UserError(f"cannot write{where}: {exc.strerror or exc}") from None
     return 0
 
 
@@ -220,6 +224,9 @@ def cmd_replay(args) -> int:
         rp.world.close()
     except errors as exc:
         raise UserError(str(exc)) from None
+    except OSError as exc:  # an --out that is a file, no permission, disk full...
+        where = f" {exc.filename}" if exc.filename else ""
+        raise UserError(f"cannot write{where}: {exc.strerror or exc}") from None
     return 0
 
 

@@ -523,8 +523,8 @@ def read_user_events(path: str | Path) -> list[tuple[float, str]]:
         out = [(float(d["t"]), str(d["event"])) for d in data]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise EngineError(f"{path}: not an events file ({exc})") from None
-    if any(not math.isfinite(t) or t < 0 for t, _ in out):
-        raise EngineError(f"{path}: event times must be finite and >= 0")
+    if any(not math.isfinite(t) or not 0 <= t <= 1e9 for t, _ in out):
+        raise EngineError(f"{path}: event times must be finite, >= 0 and <= 1e9 s")
     return out
 
 

@@ -49,6 +49,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import zipfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -266,11 +267,15 @@ class Recording:
             raise RecordingError(f"{folder}: no recording here (header.json missing)") from None
         except (OSError, ValueError) as exc:
             raise RecordingError(f"{folder}/header.json: unreadable ({exc})") from None
-        if header.get("format") != FORMAT:
+        if not isinstance(header, dict) or header.get("format") != FORMAT:
             raise RecordingError(f"{folder}: not a {FORMAT} folder")
         if not isinstance(header.get("version"), int) or header["version"] > VERSION:
             raise RecordingError(f"{folder}: recording format version {header.get('version')} "
                                  f"is newer than this reader ({VERSION})")
+        dt = header.get("dt")
+        if isinstance(dt, bool) or not isinstance(dt, int | float) or not (
+                math.isfinite(dt) and dt > 0):
+            raise RecordingError(f"{folder}/header.json: dt must be a number > 0, got {dt!r}")
         warnings: list[str] = []
         parts: dict[str, list[np.ndarray]] = {}
         meta: list[str] = []
@@ -298,7 +303,7 @@ class Recording:
                 parts.setdefault(n, []).append(a)
             k += 1
         later = sorted(p.name for p in folder.glob("chunk_*.npz")
-                       if int(p.stem.split("_")[1]) > k)
+                       if re.fullmatch(r"chunk_\d+\.npz", p.name) and int(p.stem[6:]) > k)
         if later:
             warnings.append(f"chunk {k:06d} missing: {len(later)} later chunk(s) ignored")
         arrays = {n: np.concatenate(v) for n, v in parts.items()}

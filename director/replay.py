@@ -63,14 +63,23 @@ class Replay:
         except RecordingError as exc:
             raise ReplayError(str(exc)) from None
         if len(self.rec) == 0:
-            raise ReplayError(f"{rec_dir}: the recording holds no tick")
+            why = "; ".join(self.rec.warnings)
+            raise ReplayError(f"{rec_dir}: the recording holds no tick"
+                              + (f" ({why})" if why else ""))
         meta = self.rec.meta
-        path = Path(meta.get("story", ""))
+        story_name = meta.get("story") if isinstance(meta, dict) else None
+        if not isinstance(story_name, str) or not story_name:
+            raise ReplayError(f"{rec_dir}: the recording does not name its story")
+        path = Path(story_name)
         try:
             self.story = load_story(path)
         except StoryError as exc:
             raise ReplayError(f"cannot rebuild the world of this run from {path}: "
                               f"{str(exc).splitlines()[0]}") from None
+        copy = self.folder / "story.yaml"
+        if copy.is_file() and copy.read_text(encoding="utf-8") != self.story.source:
+            raise ReplayError(f"{path} changed since this run (its copy is {copy}): "
+                              "replay would rebuild a different world; run the story again")
         try:
             self.world = build_world(self.story, EngineWorld)
         except StoryError as exc:

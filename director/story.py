@@ -255,8 +255,9 @@ class Node:
 
 def compose(text: str, problems: list[Problem], file: str) -> Node | None:
     """Parse YAML text into a :class:`Node` tree with SafeLoader (safe tags only)."""
-    loader = yaml.SafeLoader(text)
+    loader = None
     try:
+        loader = yaml.SafeLoader(text)  # its reader already refuses control characters
         root = loader.get_single_node()
         if root is None:
             problems.append(Problem(1, "the file is empty", file))
@@ -270,7 +271,8 @@ def compose(text: str, problems: list[Problem], file: str) -> Node | None:
     except yaml.YAMLError as exc:
         problems.append(Problem(1, f"not valid YAML: {exc}", file))
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     return None
 
 

@@ -241,8 +241,11 @@ def cmd_graph(ns) -> int:
         raise UsageError(str(e)) from None
     if ns.output:
         out = Path(ns.output)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(text, encoding="utf-8")
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(text, encoding="utf-8")
+        except OSError as e:
+            raise UsageError(f"cannot write {out}: {e.strerror or e}") from None
         print(f"wrote {out}")
     else:
         sys.stdout.write(text)

@@ -28,6 +28,8 @@ def test_check_ok_and_errors_with_caret(capsys) -> None:
     lines = out.splitlines()
     i = next(k for k, line in enumerate(lines) if "broken.hpts:7:12:" in line)
     assert lines[i + 2].strip() == "^"
+    source, caret = lines[i + 1], lines[i + 2]
+    assert source[caret.index("^"):].startswith("Nowhere")  # the caret under the unknown state
 
 
 def test_graph_dot_and_mermaid_to_files(tmp_path: Path) -> None:
@@ -105,6 +107,8 @@ def test_run_args_and_task_rules(tmp_path: Path, capsys) -> None:
      "not a duration"),
     (["run", COMPETE, "--machine", "Room", "--duration", "-1"], "must be a number >= 0"),
     (["graph", COMPETE, "--machine", "Nope"], "no machine 'Nope'"),
+    (["graph", COMPETE, "--format", "dot", "-o", "/proc/no/such/g.dot"], "cannot write"),
+    (["graph", COMPETE, "--format", "dot", "-o", "/"], "cannot write"),
     (["run", COMPETE, "--machine", "Dialogue", "--duration", "1", "--arg", "level=loud"],
      "level is a number, got \"loud\""),
     (["check", "missing.hpts"], "no such file"),

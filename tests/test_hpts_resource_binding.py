@@ -123,7 +123,8 @@ def test_bad_bindings_are_clear_errors():
 
 
 def test_a_hot_reload_keeps_each_instances_bindings():
-    rt = Runtime(program())
+    mem = TraceMemory()
+    rt = Runtime(program(), listeners=[mem])
     sara = rt.launch("Gaze", resources={"vision": "sara.vision"})
     jean = rt.launch("Gaze", resources={"vision": "jean.vision"})
     rt.run(0.2)
@@ -135,5 +136,8 @@ def test_a_hot_reload_keeps_each_instances_bindings():
         "sara.vision": sara.name, "jean.vision": jean.name}
     rt.post("reset")
     rt.run(0.2)  # the new transition runs, each on its own resource
+    for h in (sara, jean):
+        assert any(r["from"] == "Look" and r["to"] == "Idle" and "reset" in r["why"]
+                   for r in mem.states(h.name)), mem.states(h.name)
     assert (state(sara), state(jean)) == ("Look", "Look")
     assert set(rt.holders) == {"sara.vision", "jean.vision"}

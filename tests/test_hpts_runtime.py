@@ -190,9 +190,13 @@ def test_guards_read_one_snapshot_and_region_order_does_not_matter() -> None:
     rt.step()
     assert h.configuration() == {"": "Both", "Both.a": "A2", "Both.b": "B2"}
     assert (h.vars["x"], h.vars["y"]) == (1, 1)
-    # the same machine with the regions written in the other order gives the same result
-    src2 = src.replace("region a", "region tmp").replace("region b", "region a").replace(
-        "region tmp", "region b")
+    # the same machine with the region blocks written in the other order (the runtime
+    # visits regions in source order) gives the same result
+    head, rest = src.split("            region a\n")
+    block_a, block_b = rest.split("            region b\n")
+    src2 = (head + "            region b\n" + block_b.rstrip(" ")
+            + "            region a\n" + block_a)
+    assert src2.index("region b") < src2.index("region a")
     rt2, h2, _, _ = make(src2, "Swap")
     rt2.step()
     assert (h2.vars["x"], h2.vars["y"]) == (1, 1)

@@ -173,10 +173,7 @@ def test_joint_limits_body_experiment_small_run(tmp_path):
     entry = out["zone_entry_s"]["per_axis"]
     assert entry["eyes"] < entry["neck"] and entry["eyes"] < entry["pelvis"]  # eyes first
     for m in ("gradient", "per_axis"):  # everything stopped: impossible, reported
-        assert (
-            out["stopped_at_s"][m] is not None
-            and "impossible" in out["stop_reason"][m]
-            or ("limit" in out["stop_reason"][m])
-        )
+        assert out["stopped_at_s"][m] is not None
+        assert "impossible" in out["stop_reason"][m]
         assert out["final_deg"][m]["pelvis"][0] < -30  # the body leans back
     assert (tmp_path / "joint_limits_body.png").stat().st_size > 10_000

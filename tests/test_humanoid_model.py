@@ -140,13 +140,14 @@ def test_eyes_jacobian_matches_finite_differences(which, request):
 def test_fast_pose_and_jacobian_agree_with_forward_kinematics(which, request):
     h = request.getfixturevalue(which)
     rng = np.random.default_rng(8)
+    c = h.chain("13dof")
     for _ in range(5):
         q = random_q(h, rng)
         q[h.q_index("root_yaw")] = rng.uniform(-3, 3)
         oMe, J = h.eyes_pose_and_jacobian(q)
         np.testing.assert_allclose(oMe, h.eyes_pose(q), atol=1e-12)
-        c = h.chain("13dof")
         oMe2, Jc = c.pose_and_jacobian(q)
+        np.testing.assert_allclose(oMe2, oMe, atol=1e-12)
         np.testing.assert_array_equal(Jc, J[:, c.v_index])
 
 

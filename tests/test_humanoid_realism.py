@@ -250,3 +250,10 @@ def test_human_paced_step_caps_the_servo_speeds(human):
     # same direction of motion: only the gain was reduced
     cos = fast.qdot @ slow.qdot / np.linalg.norm(fast.qdot) / np.linalg.norm(slow.qdot)
     assert cos == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), 0.0, -5.0, float("inf")])
+def test_speed_limits_must_be_finite_and_positive(bad):
+    # a NaN or zero cap would silently switch the cap off (0/0, NaN comparisons)
+    with pytest.raises(ValueError, match="finite number > 0"):
+        HumanSpeedLimits(neck_deg_s=bad)

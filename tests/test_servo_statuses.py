@@ -102,7 +102,7 @@ def test_stall_clock_restarts_when_the_goal_changes():
     vel = np.array([0.05, 0.0, 0.0])
     hist, _ = run(servo, START, 400, moving=vel)
     assert "no progress" in hist[-1].reason
-    task.set_desired(np.array([0.05, 0.0]))
+    task.set_desired(np.array([-0.3, 0.0]))  # a larger error than the stalled one
     r = servo.compute(START, t=len(hist) * DT)
     assert r.status is TaskStatus.RUNNING
 

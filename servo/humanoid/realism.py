@@ -192,6 +192,12 @@ class HumanSpeedLimits:
     trunk_deg_s: float = 60.0
     translation_m_s: float = 1.5
 
+    def __post_init__(self) -> None:
+        for name in ("eye_deg_s", "neck_deg_s", "trunk_deg_s", "translation_m_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and np.isfinite(v) and v > 0):
+                raise ValueError(f"HumanSpeedLimits.{name} must be a finite number > 0, got {v!r}")
+
     def for_chain(self, chain) -> np.ndarray:
         """Per-joint caps (rad/s or m/s) over a chain's joints, also ≤ the URDF's."""
         caps = []

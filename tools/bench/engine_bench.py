@@ -39,12 +39,13 @@ MUSEUM = ROOT / "stories" / "museum" / "story.yaml"
 
 
 def sim_speed(story, folder: Path, repeat: int) -> tuple[float, float]:
-    """(sim_speed, wall seconds) of the best run, recording and actor bodies included."""
+    """(sim_speed, wall seconds) of the best run, recording included (actor bodies are
+    posed only by the render pass, so the simulation does not build them)."""
     from director.engine import Engine
 
     best = None
     for k in range(repeat):
-        eng = Engine(story)  # as `director run` does: actor bodies posed every tick
+        eng = Engine(story, bodies=False)  # bodies are posed only when rendering the film
         t0 = time.perf_counter()
         eng.run(folder / f"run{k}")
         wall = time.perf_counter() - t0
