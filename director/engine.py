@@ -289,6 +289,7 @@ class Engine:
         self.event_source = event_source
         self.launches = sorted(story.behaviours, key=lambda b: b.start)
         self.actor_params = {a.name: dict(a.params) for a in story.actors}
+        self._check_launches()
         self.agent_of: dict[str, str] = {}
         self.behaviour_of: dict[str, str] = {}  # top-level instance -> behaviour
         self.live: str | None = None
@@ -323,20 +324,36 @@ class Engine:
             self._events_now.append(clean({"name": rec["event"], "args": rec["args"]}))
 
     # -- helpers ------------------------------------------------------------------
+    def _launch_args(self, b) -> dict:
+        """The arguments behaviour ``b`` is launched with: its ``args``, its agent as the
+        machine's first parameter, and its actor's ``params`` filling the machine's
+        parameters of the same name that ``args`` do not give."""
+        args = dict(b.args)
+        params = [p.name for p in self.program.machines[b.machine].params]
+        if b.agent is not None and params and params[0] not in args:
+            args[params[0]] = b.agent
+        for k, v in self.actor_params.get(b.agent, {}).items():
+            if k in params and k not in args:
+                args[k] = v
+        return args
+
+    def _check_launches(self) -> None:
+        """Every behaviour gets every parameter without a default -- checked before the run
+        folder is touched, so a mistake never costs the previous run."""
+        for b in self.launches:
+            args = self._launch_args(b)
+            missing = [p.name for p in self.program.machines[b.machine].params
+                       if p.default is None and p.name not in args]
+            if missing:
+                raise EngineError(f"{self.story.file}:{b.line}: behaviour '{b.name}': machine "
+                                  f"{b.machine} needs {', '.join(missing)} (give it in args)")
+
     def _launch_due(self, t: float) -> None:
         from hpts.expr import HptsRuntimeError
 
         while self.launches and self.launches[0].start <= t + 1e-9:
             b = self.launches.pop(0)
-            args = dict(b.args)
-            params = [p.name for p in self.program.machines[b.machine].params]
-            if b.agent is not None and params and params[0] not in args:
-                args[params[0]] = b.agent
-            # actor parameters (story ``actors[].params``) fill the machine's parameters
-            # of the same name that the behaviour's ``args`` do not give
-            for k, v in self.actor_params.get(b.agent, {}).items():
-                if k in params and k not in args:
-                    args[k] = v
+            args = self._launch_args(b)
             try:
                 # priority None (not given in the story): the machine's own priority
                 h = self.rt.launch(b.machine, args, priority=b.priority,

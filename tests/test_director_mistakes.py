@@ -84,3 +84,30 @@ def test_replay_refuses_a_story_changed_since_the_run(run_folder, capsys) -> Non
     (story / "story.yaml").write_text((story / "story.yaml").read_text() + "\n# edited\n")
     assert main(["replay", str(out), "--view", "top", "--out", str(out / "top2.gif")]) == 2
     assert "changed since this run" in capsys.readouterr().err
+
+
+def test_a_missing_machine_parameter_is_reported_before_the_previous_run_is_touched(
+        run_folder, tmp_path: Path, capsys) -> None:
+    story, out = run_folder
+    bad = tmp_path / "bad"
+    shutil.copytree(story, bad)
+    beh = bad / "behaviours" / "needs.hpts"
+    beh.write_text("machine Needs(camera, kind)\n    initial state S\n")
+    text = (bad / "story.yaml").read_text()
+    assert "behaviours:" in text
+    text = text.replace("behaviours:\n", "behaviours:\n  - name: needy\n"
+                        "    file: behaviours/needs.hpts\n    machine: Needs\n"
+                        "    agent: " + _first_camera(text) + "\n", 1)
+    (bad / "story.yaml").write_text(text)
+    before = sorted(p.name for p in out.iterdir())
+    assert main(["run", str(bad / "story.yaml"), "--out", str(out), "--no-render"]) == 2
+    err = capsys.readouterr().err
+    assert "needs kind" in err and "Traceback" not in err
+    assert sorted(p.name for p in out.iterdir()) == before  # the previous run is intact
+    assert len(Recording.open(out / "recording")) > 0
+
+
+def _first_camera(story_text: str) -> str:
+    import yaml
+
+    return yaml.safe_load(story_text)["cameras"][0]["name"]
