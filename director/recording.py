@@ -162,6 +162,7 @@ class RecordingWriter:
         _write_atomic(self.folder / "header.json", lambda f: f.write(text.encode()))
         self._layout: dict[str, Any] | None = None
         self._buf: list[Tick] = []
+        self._meta_json: list[str] = []  # the buffered ticks' meta, serialised once
         self._chunks = 0
         self._ticks = 0
         self._last_tick: int | None = None
@@ -192,7 +193,7 @@ class RecordingWriter:
             if np.shape(m) != (4, 4):
                 raise RecordingError(f"tick {t.tick}: pose of {name!r} is not 4x4")
             _vec(m, f"pose of {name!r}")
-        _dumps(t.meta())  # refuse unrecordable meta now, not at flush time
+        self._meta_json.append(_dumps(t.meta()))  # refuse unrecordable meta now, not at flush
         self._buf.append(t)
         self._last_tick = t.tick
         if len(self._buf) >= self.chunk_ticks:
@@ -208,7 +209,7 @@ class RecordingWriter:
             "time": np.array([t.time for t in buf], dtype=np.float64),
             "poses": np.array([[t.poses[n] for n in lay["poses"]] for t in buf],
                               dtype=np.float64).reshape(len(buf), len(lay["poses"]), 4, 4),
-            "meta": np.array([_dumps(t.meta()) for t in buf]),
+            "meta": np.array(self._meta_json),
             "layout": np.array(_dumps(lay)),
         }
         for key in ("joints", "eyelids", "signals"):
@@ -220,7 +221,7 @@ class RecordingWriter:
         _write_atomic(path, lambda f: np.savez(f, **arrays))
         self._chunks += 1
         self._ticks += len(buf)
-        self._buf = []
+        self._buf, self._meta_json = [], []
 
     def close(self) -> None:
         """Flush and write the footer (the mark of a complete recording)."""

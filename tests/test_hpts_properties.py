@@ -161,7 +161,7 @@ def run_scenario(defs, launches, events, seed, ticks=75):
     return mem.records, error
 
 
-SETTINGS = settings(max_examples=150, deadline=None,
+SETTINGS = settings(max_examples=150, deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
