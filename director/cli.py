@@ -110,8 +110,9 @@ def cmd_run(args) -> int:
         pace = None
         if args.live:
             source, pace = _live(story)
+        # actor bodies are only posed by the render pass: not built for --no-render
         engine = Engine(story, duration=args.duration, user_events=events,
-                        event_source=source)
+                        event_source=source, bodies=not args.no_render)
         if args.live:
             engine.listeners.append(_live_printer)
         print(f"director: playing {story.file.name} ({engine.duration:g} s, "
