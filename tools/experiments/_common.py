@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -45,15 +46,21 @@ def parser(doc: str, file: str) -> argparse.ArgumentParser:
     return ap
 
 
-def parse(doc: str, file: str, argv=None, quick: bool = False) -> argparse.Namespace:
-    """``argv`` read by :func:`parser` (no options of the experiment's own), the ``--out``
-    folder created.  With ``quick``, also ``--quick``: a short run with the same metrics keys
-    and figures, for the command-line contract tests (not the thesis's numbers)."""
+def parse(doc: str, file: str, argv=None, quick: bool = False,
+          duration: float | None = None) -> argparse.Namespace:
+    """``argv`` read by :func:`parser`, the ``--out`` folder created.  With ``quick``, also
+    ``--quick``: a short run with the same metrics keys and figures, for the command-line
+    contract tests (not the thesis's numbers).  With ``duration`` (its default, s), also
+    ``--duration``, refused (exit 2) unless finite and > 0."""
     ap = parser(doc, file)
     if quick:
         ap.add_argument("--quick", action="store_true",
                         help="a short run (same metrics and figures; for tests)")
+    if duration is not None:
+        ap.add_argument("--duration", type=float, default=duration, help="duration (s)")
     args = ap.parse_args(argv)
+    if duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        ap.error(f"--duration must be a finite number of seconds > 0, got {args.duration}")
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:  # a file on the way, no permission: a user mistake, exit 2

@@ -44,7 +44,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import pinocchio as pin  # noqa: E402
-from _common import parser, pyplot, report, save_figure  # noqa: E402
+from _common import parse, pyplot, report, save_figure  # noqa: E402
 
 from servo.humanoid.gaze import GazeServo, look_at_point  # noqa: E402
 from servo.humanoid.limits import GradientLimits, PerAxisLimits, thresholds, violation  # noqa: E402
@@ -242,15 +242,7 @@ def plot(h, chain, idx, hist, path: Path, hist_targets=None) -> Path:
 
 
 def main(argv=None) -> int:
-    ap = parser(__doc__, __file__)
-    ap.add_argument("--duration", type=float, default=8.0)
-    args = ap.parse_args(argv)
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        ap.error(f"--duration must be a finite number of seconds > 0, got {args.duration}")
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        ap.error(f"--out {args.out}: cannot create the folder ({exc.strerror})")
+    args = parse(__doc__, __file__, argv, duration=8.0)
     res = run(out=args.out, duration=args.duration)
     for name, v in res["max_violation_rad"].items():
         print(
