@@ -57,6 +57,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, help="frames per second (default: the story's)")
     p.add_argument("--contact-sheet", action="store_true", help="one PNG of key frames")
     p.add_argument("--plots", action="store_true", help="thesis-style plots (PNG)")
+    p.add_argument("--rerun", metavar="FILE.rrd",
+                   help="write the run for the Rerun viewer (world, cameras and their images, "
+                        "skeletons, gaze, features, task errors, holders, events)")
+    p.add_argument("--rerun-spawn", action="store_true",
+                   help="also open the Rerun viewer on it (when one is installed)")
+    p.add_argument("--rerun-size", default="192x108",
+                   help="size of the camera images in the Rerun file (default 192x108)")
+    p.add_argument("--rerun-fps", type=float, default=5.0,
+                   help="camera images per simulated second in the Rerun file (default 5)")
     return ap
 
 
@@ -83,6 +92,31 @@ def _known_errors():
     from director.video import VideoError
 
     return (EngineError, ReplayError, StoryError, RecordingError, VideoError)
+
+
+def _rerun(rp, folder: Path, args) -> bool:
+    import shutil
+    import subprocess
+
+    from director.replay import parse_size
+    from director.rerun_export import RerunExportError, export
+
+    out = Path(args.rerun) if args.rerun else folder / "run.rrd"
+    try:
+        s = export(rp, out, parse_size(args.rerun_size), args.rerun_fps)
+    except RerunExportError as exc:
+        raise UserError(str(exc)) from None
+    print(f"director: rerun {out} ({s['ticks']} ticks, {len(s['entities'])} entities, "
+          f"t = {s['time_range'][0]:g}..{s['time_range'][1]:g} s)", file=sys.stderr)
+    if args.rerun_spawn:
+        viewer = shutil.which("rerun")
+        if viewer is None:
+            print("director: --rerun-spawn: no Rerun viewer on PATH (pip's rerun-sdk ships "
+                  "`rerun`; on a machine without a screen open the file elsewhere)",
+                  file=sys.stderr)
+        else:
+            subprocess.Popen([viewer, str(out)])
+    return True
 
 
 def _fps(v):
@@ -217,6 +251,8 @@ def cmd_replay(args) -> int:
             outs = write_plots(rp.rec, folder / "plots")
             print(f"director: plots {', '.join(str(p) for p in outs)}", file=sys.stderr)
             did = True
+        if args.rerun or args.rerun_spawn:
+            did = _rerun(rp, folder, args) or did
         if args.out or not did:
             name = args.view.replace(":", "_")
             out = Path(args.out) if args.out else folder / f"{name}.mp4"
