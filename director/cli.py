@@ -66,7 +66,51 @@ def _parser() -> argparse.ArgumentParser:
                    help="size of the camera images in the Rerun file (default 192x108)")
     p.add_argument("--rerun-fps", type=float, default=5.0,
                    help="camera images per simulated second in the Rerun file (default 5)")
+    s = sub.add_parser("sweep", help="run a story for every parameter set and event time "
+                                     "(Dask distributed)")
+    s.add_argument("story", help="story file (YAML) or its folder")
+    s.add_argument("--param", action="append", default=[], metavar="NAME=V1,V2,...",
+                   help="values of a story parameter (repeatable)")
+    s.add_argument("--event", action="append", default=[],
+                   metavar="NAME@T|NAME@T1,T2|NAME@uniform(A,B)",
+                   help="a user event and its time(s) (repeatable)")
+    s.add_argument("--runs", type=int, help="N random draws instead of the full grid")
+    s.add_argument("--render", action="store_true", help="also render each run's film")
+    s.add_argument("--duration", type=float, help="play only the first S seconds of each run")
+    s.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a Dask scheduler (tcp://HOST:8786); default: a LocalCluster here")
+    s.add_argument("--workers", type=int, default=2, help="LocalCluster workers (default 2)")
+    s.add_argument("--retries", type=int, default=1, help="retries of a failed run (default 1)")
+    s.add_argument("--seed", type=int, default=0, help="seed of the random draws (default 0)")
+    s.add_argument("--out", required=True, help="sweep folder (results.csv, results.parquet)")
     return ap
+
+
+def cmd_sweep(args) -> int:
+    from director.sweep import SweepError, parse_event, parse_param, sweep
+
+    try:
+        story = Path(args.story)
+        if story.is_dir():
+            story = story / "story.yaml"
+        if not story.is_file():
+            raise UserError(f"{args.story}: no such story file")
+        if not 1 <= args.workers <= 64:
+            raise UserError(f"--workers must be in [1, 64], got {args.workers}")
+        if not 0 <= args.retries <= 10:
+            raise UserError(f"--retries must be in [0, 10], got {args.retries}")
+        params = [parse_param(p) for p in args.param]
+        events = [parse_event(e) for e in args.event]
+        rows = sweep(story, args.out, params, events, runs=args.runs, render=args.render,
+                     scheduler=args.scheduler, workers=args.workers, retries=args.retries,
+                     seed=args.seed, duration=args.duration,
+                     log=lambda m: print(m, file=sys.stderr))
+    except SweepError as exc:
+        raise UserError(str(exc)) from None
+    except OSError as exc:
+        where = f" {exc.filename}" if exc.filename else ""
+        raise UserError(f"cannot write{where}: {exc.strerror or exc}") from None
+    return 0 if all(r["status"] == "ok" for r in rows) else 1
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -75,6 +119,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.cmd == "run":
             return cmd_run(args)
+        if args.cmd == "sweep":
+            return cmd_sweep(args)
         return cmd_replay(args)
     except UserError as exc:
         print(f"director: {exc}", file=sys.stderr)
