@@ -2,8 +2,11 @@
 
 - ``image_errors.png`` -- ‖e1‖ = ‖s − s*‖ of every camera's task and of every
   actor's gaze task over time (log scale, as the thesis's convergence plots);
-- ``velocities.png`` -- each camera's twist: translation (m/s) and rotation (rad/s);
-- ``joints.png`` -- each actor's gaze-chain joint angles (degrees, thesis §3.3);
+- ``velocities.png`` -- each camera's speed from its recorded poses: linear speed
+  (m/s) and angular speed (°/s, so a turn on the spot shows), with the commanded
+  twist's norms dashed;
+- ``joints.png`` -- every joint of each actor that moved (range > 0.5°), grouped by
+  chain (eyes, neck, torso, root yaw, arms, legs), in degrees (thesis §3.3);
 - ``timeline.png`` -- the live camera, the holder of every resource and the state of
   every machine along time (one coloured band per value, labelled).
 """
@@ -18,6 +21,42 @@ from director.recording import Recording
 
 GAZE_JOINTS = ("middle_lumbar_Z", "middle_thoracic_Z", "middle_cervical_Z",
                "middle_cervical_X", "eye_yaw", "eye_pitch")
+# joint groups of the joints plot, by name: the first group whose key a name holds
+JOINT_GROUPS = (("eyes", ("eye_",)), ("neck", ("cervical",)),
+                ("torso", ("lumbar", "thoracic")), ("root yaw", ("root_yaw",)),
+                ("arms", ("clavicle", "shoulder", "elbow", "wrist")),
+                ("legs", ("hip", "knee", "ankle")))
+MOVED_DEG = 0.5
+
+
+def pose_speeds(poses: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Linear speed (m/s) and angular speed (rad/s) along a (n, 4, 4) pose series,
+    by backward differences (the angle of R_{k-1}^T R_k over dt; 0 at k = 0)."""
+    n = len(poses)
+    lin = np.zeros(n)
+    ang = np.zeros(n)
+    if n < 2:
+        return lin, ang
+    lin[1:] = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1) / dt
+    rel = np.einsum("kji,kjl->kil", poses[:-1, :3, :3], poses[1:, :3, :3])
+    cos = np.clip((np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    ang[1:] = np.arccos(cos) / dt
+    return lin, ang
+
+
+def moved_joint_groups(names, q: np.ndarray) -> list[tuple[str, list[tuple[str, int]]]]:
+    """[(group, [(joint, q column), ...]), ...] of the revolute joints whose range
+    over the run exceeds :data:`MOVED_DEG` (root translations excluded)."""
+    out = []
+    for group, keys in JOINT_GROUPS:
+        js = []
+        for col, name in names:
+            if any(k in name for k in keys):
+                if np.degrees(np.ptp(q[:, col])) > MOVED_DEG:
+                    js.append((name, col))
+        if js:
+            out.append((group, js))
+    return out
 
 
 def _plt():
@@ -65,35 +104,50 @@ def write_plots(rec: Recording, out: str | Path) -> list[Path]:
 
     n = max(1, len(cams))
     fig, axes = plt.subplots(n, 2, figsize=(9, 2.2 * n), squeeze=False, sharex=True)
+    pose_names = set(rec.pose_names)
     for k, c in enumerate(cams):
-        tw = rec.signal(f"{c}.twist")
-        for j, lab in enumerate(("vx", "vy", "vz")):
-            axes[k, 0].plot(t, tw[:, j], label=lab)
-        for j, lab in enumerate(("ωx", "ωy", "ωz")):
-            axes[k, 1].plot(t, tw[:, 3 + j], label=lab)
-        axes[k, 0].set_ylabel(f"{c}\nv (m/s)")
-        axes[k, 1].set_ylabel("ω (rad/s)")
+        if c in pose_names:
+            lin, ang = pose_speeds(rec.pose(c), rec.dt)
+            axes[k, 0].plot(t, lin, label="|v| from poses")
+            axes[k, 1].plot(t, np.degrees(ang), label="|ω| from poses")
+        if f"{c}.twist" in rec.signal_names:
+            tw = rec.signal(f"{c}.twist")
+            axes[k, 0].plot(t, np.linalg.norm(tw[:, :3], axis=1), ls="--", lw=0.8,
+                            label="|v| commanded")
+            axes[k, 1].plot(t, np.degrees(np.linalg.norm(tw[:, 3:6], axis=1)), ls="--",
+                            lw=0.8, label="|ω| commanded")
+        axes[k, 0].set_ylabel(f"{c}\nspeed (m/s)")
+        axes[k, 1].set_ylabel("angular speed (°/s)")
         axes[k, 0].legend(fontsize=7, loc="upper right")
         axes[k, 1].legend(fontsize=7, loc="upper right")
     axes[-1, 0].set_xlabel("time (s)")
     axes[-1, 1].set_xlabel("time (s)")
-    fig.suptitle("Camera velocities (camera frame)")
+    fig.suptitle("Camera speeds (world frame)")
     paths.append(_save(fig, out / "velocities.png"))
 
-    fig, axes = plt.subplots(max(1, len(actors)), 1, figsize=(8, 3 * max(1, len(actors))),
-                             squeeze=False)
     if actors:
         from servo.humanoid.model import load_humanoid
 
         h = load_humanoid()
-        for k, a in enumerate(actors):
-            q = rec.joints(a)
-            for j in GAZE_JOINTS:
-                axes[k, 0].plot(t, np.degrees(q[:, h.q_index(j)]), label=j)
-            axes[k, 0].set_ylabel(f"{a}: angle (°)")
-            axes[k, 0].legend(fontsize=7, ncol=3, loc="upper right")
-        axes[-1, 0].set_xlabel("time (s)")
-    axes[0, 0].set_title("Joint angles of the gaze chains")
+        cols = [(h.q_index(j), j) for j in h.joint_names]
+        groups = {a: moved_joint_groups([(c, j) for c, j in cols], rec.joints(a))
+                  for a in actors}
+        nrows = max(1, sum(len(g) for g in groups.values()))
+    else:
+        groups, nrows = {}, 1
+    fig, axes = plt.subplots(nrows, 1, figsize=(8, 2.0 * nrows + 0.6), squeeze=False,
+                             sharex=True)
+    r = 0
+    for a, gs in groups.items():
+        q = rec.joints(a)
+        for group, js in gs:
+            for name, col in js:
+                axes[r, 0].plot(t, np.degrees(q[:, col]), label=name)
+            axes[r, 0].set_ylabel(f"{a}: {group} (°)")
+            axes[r, 0].legend(fontsize=7, ncol=3, loc="upper right")
+            r += 1
+    axes[-1, 0].set_xlabel("time (s)")
+    axes[0, 0].set_title("Joint angles of every joint that moved, by chain")
     paths.append(_save(fig, out / "joints.png"))
 
     metas = [rec.meta_at(i) for i in range(len(rec))]
