@@ -50,7 +50,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--events", help="user events to replay (a run's events.json)")
     p = sub.add_parser("replay", help="re-render a view of a run folder")
     p.add_argument("folder", help="run folder (made by director run)")
-    p.add_argument("--view", default="cut", help="cut | camera:NAME | top | eyes:ACTOR")
+    p.add_argument("--view", default="cut", help="cut | camera:NAME | grid | top | eyes:ACTOR")
     p.add_argument("--out", help="output .mp4, .gif or folder of PNG frames")
     p.add_argument("--overlay", action="store_true", help="draw current and desired features")
     p.add_argument("--size", help="WxH (default: the story's render size)")

@@ -5,6 +5,8 @@ Views (``director replay DIR --view ...``):
 - ``cut`` -- the director's cut: at every frame the camera that was live (hard cuts);
 - ``camera:NAME`` -- one camera all along (live or not: cameras keep servoing);
 - ``eyes:ACTOR`` -- what an actor's eyes see (the ``eyes`` frame, 70° vertical fov);
+- ``grid`` -- every camera tiled in one frame (live or not), the live one framed in
+  yellow and labelled, for checking coverage;
 - ``top`` -- an orthographic view from above with every camera's and actor's
   trajectory so far and the cameras' view volumes (the live one in yellow).
 
@@ -135,7 +137,7 @@ class Replay:
         return Camera(f"eyes:{actor}", pose, fov=EYES_FOV, width=w, height=h)
 
     def check_view(self, view: str) -> None:
-        if view in ("cut", "top"):
+        if view in ("cut", "top", "grid"):
             return
         kind, _, name = view.partition(":")
         if kind == "camera":
@@ -148,10 +150,11 @@ class Replay:
                 raise ReplayError(f"no actor {name!r} in this run; actors: "
                                   f"{', '.join(self.bodies) or 'none'}")
             return
-        raise ReplayError(f"unknown view {view!r}: use cut, camera:NAME, top or eyes:ACTOR")
+        raise ReplayError(f"unknown view {view!r}: use cut, camera:NAME, grid, top or "
+                          "eyes:ACTOR")
 
     def camera_at(self, view: str, i: int) -> str | None:
-        if view == "cut":
+        if view in ("cut", "grid"):
             return self.rec.meta_at(i)["live_camera"]
         if view.startswith("camera:"):
             return view.split(":", 1)[1]
@@ -165,6 +168,8 @@ class Replay:
         self.set_tick(i)
         if view == "top":
             return self.top(i, w, h)
+        if view == "grid":
+            return self.grid(i, w, h, overlay)
         if view.startswith("eyes:"):
             cam = self.eyes_camera(view.split(":", 1)[1], i, w, h)
             rgb, _ = self.world.renderer.render(cam, w, h, depth=False)
@@ -176,6 +181,36 @@ class Replay:
         if overlay:
             rgb = self.draw_overlay(rgb, name, i)
         return rgb
+
+    def grid(self, i: int, w: int, h: int, overlay: bool = False) -> np.ndarray:
+        """Every camera at tick i tiled in a w x h frame (columns = ceil(sqrt(n))),
+        each tile keeping its camera's aspect; the live camera framed in yellow."""
+        from PIL import Image, ImageDraw
+
+        names = list(self.world.cameras)
+        live = self.rec.meta_at(i)["live_camera"]
+        cols = max(1, math.ceil(math.sqrt(len(names))))
+        rows = max(1, math.ceil(len(names) / cols))
+        tw, th = max(16, w // cols), max(16, h // rows)
+        img = Image.new("RGB", (w, h), (12, 12, 12))
+        d = ImageDraw.Draw(img)
+        for k, name in enumerate(names):
+            cam = self.world.cameras[name]
+            sw = min(tw - 4, round((th - 4) * cam.width / cam.height))
+            sh = min(th - 4, round(sw * cam.height / cam.width))
+            sw, sh = max(sw, 8), max(sh, 8)
+            rgb, _ = self.world.renderer.render(name, sw, sh, depth=False)
+            if overlay:
+                rgb = self.draw_overlay(rgb, name, i)
+            x = (k % cols) * tw + (tw - sw) // 2
+            y = (k // cols) * th + (th - sh) // 2
+            img.paste(Image.fromarray(rgb), (x, y))
+            is_live = name == live
+            if is_live:
+                d.rectangle([x - 2, y - 2, x + sw + 1, y + sh + 1], outline=LIVE, width=3)
+            d.text((x + 4, y + 3), name + ("  LIVE" if is_live else ""),
+                   fill=LIVE if is_live else (230, 230, 230))
+        return np.asarray(img)
 
     def draw_overlay(self, rgb: np.ndarray, camera: str, i: int) -> np.ndarray:
         """Current (green discs) and desired (red crosses) image features of the
