@@ -39,7 +39,7 @@ def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="director", description="Play and replay stories.")
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="simulate a story, then render the director's cut")
-    r.add_argument("story", help="story file (YAML)")
+    r.add_argument("story", help="story folder or its story.yaml")
     r.add_argument("--out", help="run folder (default runs/<story folder>)")
     r.add_argument("--no-render", action="store_true", help="simulate only")
     r.add_argument("--size", help="film size WxH (default: the story's render size)")
@@ -90,9 +90,7 @@ def cmd_sweep(args) -> int:
     from director.sweep import SweepError, parse_event, parse_param, sweep
 
     try:
-        story = Path(args.story)
-        if story.is_dir():
-            story = story / "story.yaml"
+        story = story_file(args.story)
         if not story.is_file():
             raise UserError(f"{args.story}: no such story file")
         if not 1 <= args.workers <= 64:
@@ -140,6 +138,12 @@ def _known_errors():
     return (EngineError, ReplayError, StoryError, RecordingError, VideoError)
 
 
+def story_file(arg: str) -> Path:
+    """A story given as its folder or its YAML file: the folder's ``story.yaml``."""
+    p = Path(arg)
+    return p / "story.yaml" if p.is_dir() else p
+
+
 def _rerun(rp, folder: Path, args) -> bool:
     import shutil
     import subprocess
@@ -178,7 +182,7 @@ def cmd_run(args) -> int:
 
     errors = _known_errors()
     try:
-        story = load_story(args.story)
+        story = load_story(story_file(args.story))
         size = parse_size(args.size) if args.size else None
         fps = _fps(args.fps)
         if args.duration is not None and not (story.dt <= args.duration <= story.duration):

@@ -1,4 +1,5 @@
-"""`director replay RUN --view grid`: every camera tiled, the live one framed in yellow."""
+"""`director replay RUN --view grid`: every camera tiled, the live one framed in yellow;
+`director run` takes a story folder as well as its story.yaml."""
 
 from __future__ import annotations
 
@@ -21,11 +22,6 @@ def run(tmp_path_factory):
                         str(ROOT / "stories/museum"), "--no-render", "--duration", "1",
                         "--out", str(tmp / "run")], env=ENV, capture_output=True, text=True,
                        timeout=600, cwd=tmp)
-    if r.returncode != 0 and "story.yaml" in r.stderr:  # a folder not yet accepted
-        r = subprocess.run([sys.executable, "-m", "director.cli", "run",
-                            str(ROOT / "stories/museum/story.yaml"), "--no-render",
-                            "--duration", "1", "--out", str(tmp / "run")], env=ENV,
-                           capture_output=True, text=True, timeout=600, cwd=tmp)
     assert r.returncode == 0, r.stderr
     return tmp / "run"
 
