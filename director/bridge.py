@@ -59,14 +59,16 @@ import math
 
 import numpy as np
 
-from director import agents as A
+from director import shots as S
 from director import world as W
+from director.agents import CameraAgent
+from director.errors import AgentError, BridgeError
+from director.humanoid_agent import HumanoidAgent
+from director.lights import LightTask
+from director.shots import DONE, IMPOSSIBLE, CameraTask, Report
 from director.world import World
 from hpts.host import RUNNING, STOPPED, Host, TaskHandle
-
-
-class BridgeError(ValueError):
-    """A behaviour named something the story does not have, or gave a bad argument."""
+from servo.spline import EaseInOut, SplineTravel, TCBSpline
 
 
 def _mean(word, choices) -> str:
@@ -113,8 +115,6 @@ class _Travel:
     it rests at the first key, after the end at the last."""
 
     def __init__(self, keys, start: float, duration: float):
-        from servo.spline import EaseInOut, SplineTravel, TCBSpline
-
         self.keys = np.asarray(keys, dtype=float)
         self.start, self.end = float(start), float(start) + float(duration)
         self.travel = SplineTravel(TCBSpline(self.keys), duration, EaseInOut(),
@@ -144,7 +144,7 @@ class ObjectMotion:
     def __init__(self, world: World, name: str, path):
         self.world, self.name, self.path = world, name, path
         self.end = path.end
-        self.report = A.Report()
+        self.report = Report()
         o = world.objects[name]
         old = o.path
         if old is None:
@@ -165,7 +165,7 @@ class ObjectMotion:
         p = self.world.objects[self.name].pose[:3, 3]
         self.report.error = float(np.linalg.norm(self.path.keys[-1] - p))
         if t + dt >= self.end - 1e-9 and self.report.status == RUNNING:
-            self.report.status = A.DONE
+            self.report.status = DONE
             self.report.error = 0.0
 
     def stop(self, t: float) -> None:
@@ -177,8 +177,8 @@ class ObjectMotion:
 class Bridge(Host):
     """Host primitives of the engine (see the module docstring)."""
 
-    def __init__(self, world: World, cameras: dict[str, A.CameraAgent],
-                 actors: dict[str, A.HumanoidAgent]):
+    def __init__(self, world: World, cameras: dict[str, CameraAgent],
+                 actors: dict[str, HumanoidAgent]):
         super().__init__()
         self.world = world
         self.cameras = cameras
@@ -194,7 +194,7 @@ class Bridge(Host):
         self.inside: dict[tuple[str, str], bool] = {}
         self._count = 0
         self.args: dict[int, list] = {}
-        self.lights: dict[str, A.LightTask] = {}  # light -> its running task
+        self.lights: dict[str, LightTask] = {}  # light -> its running task
         #: the live camera's name (the engine sets it: the ``viewpoint`` holder's)
         self.live_camera = lambda: next(iter(self.cameras), None)
         for name in ("look_at", "look_from", "over_shoulder", "look_at_painting", "frame",
@@ -205,13 +205,13 @@ class Bridge(Host):
             self.register(name, getattr(self, "p_" + name))
 
     # -- names ------------------------------------------------------------------
-    def _camera(self, name) -> A.CameraAgent:
+    def _camera(self, name) -> CameraAgent:
         if not isinstance(name, str) or name not in self.cameras:
             raise BridgeError(f"unknown camera {name!r}{_mean(name, self.cameras)}; "
                               f"cameras: {', '.join(self.cameras) or 'none'}")
         return self.cameras[name]
 
-    def _actor(self, name) -> A.HumanoidAgent:
+    def _actor(self, name) -> HumanoidAgent:
         if not isinstance(name, str) or name not in self.actors:
             raise BridgeError(f"unknown actor {name!r}{_mean(name, self.actors)}; "
                               f"actors: {', '.join(self.actors) or 'none'}")
@@ -276,7 +276,7 @@ class Bridge(Host):
         self._count += 1
 
         def cancel(h):
-            if isinstance(agent, A.CameraAgent):
+            if isinstance(agent, CameraAgent):
                 agent.drop(h)
             elif source == "gaze":
                 agent.drop_gaze(h)
@@ -289,7 +289,7 @@ class Bridge(Host):
         self.args[id(h)] = [a for a in args if isinstance(a, (str, int, float))]
         return h
 
-    def _camera_task(self, ctx, prim, cam: A.CameraAgent, task: A.CameraTask,
+    def _camera_task(self, ctx, prim, cam: CameraAgent, task: CameraTask,
                      args=()) -> TaskHandle:
         h = self._handle(ctx, prim, cam, task, args=args)
         cam.assign(task, h, ctx.time)
@@ -302,7 +302,7 @@ class Bridge(Host):
         (``light_target``) step here, after the cameras and actors (they light what
         the live camera sees now)."""
         for h, _src, _p, _a, _m in self.tasks:
-            if isinstance(_src, A.LightTask) and h.status == RUNNING and not h.suspended:
+            if isinstance(_src, LightTask) and h.status == RUNNING and not h.suspended:
                 _src.step(self.time, self.dt)
         for h, src, _prim, agent, _m in self.tasks:
             if h.status != RUNNING:
@@ -311,16 +311,16 @@ class Bridge(Host):
                 src.update(self.world.time, self.dt)
             rep = self._report(src, agent)
             h.error = float(rep.error)
-            if rep.status == A.DONE:
+            if rep.status == DONE:
                 h.finish(float(rep.error))
-            elif rep.status == A.IMPOSSIBLE:
+            elif rep.status == IMPOSSIBLE:
                 h.fail(float(rep.error))
         self.tasks = [it for it in self.tasks if self._current(it)]
         live = {id(it[0]) for it in self.tasks}
         self.args = {k: v for k, v in self.args.items() if k in live}
 
     def _report(self, src, agent):
-        if isinstance(src, (A.CameraTask, ObjectMotion, A.LightTask)):
+        if isinstance(src, (CameraTask, ObjectMotion, LightTask)):
             return src.report
         a = self.actors[agent]
         return a.gaze_report if src == "gaze" else a.walk_report
@@ -329,9 +329,9 @@ class Bridge(Host):
         h, src, _p, agent, _m = item
         if isinstance(src, ObjectMotion):
             return src.current()
-        if isinstance(src, A.LightTask):
+        if isinstance(src, LightTask):
             return self.lights.get(src.light) is src
-        if isinstance(src, A.CameraTask):
+        if isinstance(src, CameraTask):
             return self.cameras[agent].handle is h
         a = self.actors[agent]
         return (a.gaze_handle if src == "gaze" else a.walk_handle) is h
@@ -393,13 +393,13 @@ class Bridge(Host):
                 return e
         else:
             ef, _ = self.target(eye, "eye")
-        return self._camera_task(ctx, "look_at", cam, A.Placement(ef, tf))
+        return self._camera_task(ctx, "look_at", cam, S.Placement(ef, tf))
 
     def p_look_from(self, ctx, agent, target, distance=3.0, height=1.6):
         d = self.number(distance, "look_from distance")
         ag = self._agent(agent)
         tf, vf = self.target(target)
-        if isinstance(ag, A.HumanoidAgent):
+        if isinstance(ag, HumanoidAgent):
             h = self._handle(ctx, "look_from", ag, "walk")
             ag.set_walk(tf, d, False, h)
             g = self._handle(ctx, "look_from", ag, "gaze")
@@ -419,7 +419,7 @@ class Bridge(Host):
             u = u / np.linalg.norm(u)
             return np.array([c[0], c[1], hgt]) + d * u
 
-        return self._camera_task(ctx, "look_from", ag, A.Placement(eye, tf))
+        return self._camera_task(ctx, "look_from", ag, S.Placement(eye, tf))
 
     def p_over_shoulder(self, ctx, camera, actor_a, actor_b):
         cam = self._camera(camera)
@@ -429,31 +429,31 @@ class Bridge(Host):
         # reverse angles of a dialogue never cross the line (the 180-degree rule)
         side = 1.0 if str(actor_a) <= str(actor_b) else -1.0
         return self._camera_task(ctx, "over_shoulder", cam,
-                                 A.OverShoulder(fa, fb, side, axis_vel=va, head_vel=vb),
+                                 S.OverShoulder(fa, fb, side, axis_vel=va, head_vel=vb),
                                  args=(actor_a, actor_b))
 
     def p_look_at_painting(self, ctx, agent, painting, distance=2.0, hold=1.5):
         d = self.number(distance, "look_at_painting distance")
         hold = self.number(hold, "look_at_painting hold", positive=False)
         ag = self._agent(agent)
-        if not A.is_painting(self.world, painting):
-            pool = [n for n in self.world.objects if A.is_painting(self.world, n)]
+        if not S.is_painting(self.world, painting):
+            pool = [n for n in self.world.objects if S.is_painting(self.world, n)]
             raise BridgeError(f"unknown painting {painting!r}{_mean(painting, pool)}; "
                               f"paintings: {', '.join(pool) or 'none'}")
-        if isinstance(ag, A.HumanoidAgent):
+        if isinstance(ag, HumanoidAgent):
             tf, _ = self.target(painting)
             g = self._handle(ctx, "look_at_painting", ag, "gaze", args=(painting,))
             ag.set_gaze(tf, 0.01, g)
             return g
         return self._camera_task(ctx, "look_at_painting", ag,
-                                 A.painting_shot(self.world, painting, d, hold),
+                                 S.painting_shot(self.world, painting, d, hold),
                                  args=(painting, d))
 
     def p_frame(self, ctx, camera, target, distance=3.0):
         cam = self._camera(camera)
         d = self.number(distance, "frame distance")
         tf, vf = self.target(target)
-        task = A.pursuit(tf, vf, d)
+        task = S.pursuit(tf, vf, d)
         task.converge_done, task.timeout = True, 20.0
         task.precision = 0.02
         return self._camera_task(ctx, "frame", cam, task)
@@ -462,7 +462,7 @@ class Bridge(Host):
         cam = self._camera(camera)
         d = None if distance is None else self.number(distance, "pursuit distance")
         tf, vf = self.target(target)
-        return self._camera_task(ctx, "pursuit", cam, A.pursuit(tf, vf, d),
+        return self._camera_task(ctx, "pursuit", cam, S.pursuit(tf, vf, d),
                                  args=(target,) if isinstance(target, str) else ())
 
     def p_pursuit_avoid(self, ctx, camera, target, distance=4.0):
@@ -472,7 +472,7 @@ class Bridge(Host):
         ignore = [target] if isinstance(target, str) else []
         ignore += [o.name for o in self.world.objects.values()
                    if o.kind == "plane" or o.info.get("on_enter") or o.info.get("on_exit")]
-        task = A.pursuit(tf, vf, d, scene=self.world, avoid_occlusion=True, ignore=ignore)
+        task = S.pursuit(tf, vf, d, scene=self.world, avoid_occlusion=True, ignore=ignore)
         return self._camera_task(ctx, "pursuit_avoid", cam, task)
 
     def p_pan(self, ctx, camera, targets, hold=1.5):
@@ -481,12 +481,12 @@ class Bridge(Host):
             raise BridgeError(f"pan needs a non-empty list of targets, got {targets!r}")
         fns = [self.target(x)[0] for x in targets]
         return self._camera_task(ctx, "pan", cam,
-                                 A.Pan(fns, self.number(hold, "pan hold", positive=False)))
+                                 S.Pan(fns, self.number(hold, "pan hold", positive=False)))
 
     def p_travelling(self, ctx, camera, target, duration=4.0):
         cam = self._camera(camera)
         tf, vf = self.target(target)
-        return self._camera_task(ctx, "travelling", cam, A.travelling(
+        return self._camera_task(ctx, "travelling", cam, S.travelling(
             tf, vf, self.number(duration, "travelling duration"), cam.camera))
 
     def p_rails(self, ctx, camera, points, duration=5.0, target=None):
@@ -495,7 +495,7 @@ class Bridge(Host):
             raise BridgeError(f"rails need a list of at least 2 points, got {points!r}")
         pts = [self.point(p, "rails point") for p in points]
         tf = None if target is None else self.target(target)[0]
-        return self._camera_task(ctx, "rails", cam, A.Rails(
+        return self._camera_task(ctx, "rails", cam, S.Rails(
             pts, self.number(duration, "rails duration"), tf))
 
     # -- humanoid primitives -------------------------------------------------------
@@ -655,8 +655,8 @@ class Bridge(Host):
         if cam() is None:
             raise BridgeError("light_target needs a camera: the story has none")
         try:
-            task = A.LightTask(self.world, light, target, cam, self.CRITERIA[criterion])
-        except A.AgentError as exc:
+            task = LightTask(self.world, light, target, cam, self.CRITERIA[criterion])
+        except AgentError as exc:
             raise BridgeError(str(exc)) from None
         self._count += 1
         old = self.lights.get(light)

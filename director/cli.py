@@ -30,6 +30,8 @@ import threading
 import time
 from pathlib import Path
 
+from director.errors import DirectorError
+
 
 class UserError(Exception):
     pass
@@ -75,16 +77,6 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
-def _known_errors():
-    from director.engine import EngineError
-    from director.recording import RecordingError
-    from director.replay import ReplayError
-    from director.story import StoryError
-    from director.video import VideoError
-
-    return (EngineError, ReplayError, StoryError, RecordingError, VideoError)
-
-
 def _fps(v):
     if v is not None and not (0 < v <= 240):
         raise UserError(f"--fps must be in (0, 240], got {v:g}")
@@ -96,7 +88,6 @@ def cmd_run(args) -> int:
     from director.replay import parse_size, render_cut
     from director.story import load_story
 
-    errors = _known_errors()
     try:
         story = load_story(args.story)
         size = parse_size(args.size) if args.size else None
@@ -125,7 +116,7 @@ def cmd_run(args) -> int:
             film = render_cut(out, size, fps, progress=True)
             print(f"director: film {film} rendered in {time.perf_counter() - t0:.1f} s",
                   file=sys.stderr)
-    except errors as exc:
+    except DirectorError as exc:
         raise UserError(str(exc)) from None
     except OSError as exc:  # an --out that is a file, no permission, disk full...
         where = f" {exc.filename}" if exc.filename else ""
@@ -198,7 +189,6 @@ def _live_printer(rec: dict) -> None:
 def cmd_replay(args) -> int:
     from director.replay import Replay, parse_size
 
-    errors = _known_errors()
     try:
         folder = Path(args.folder)
         rp = Replay(folder)
@@ -223,7 +213,7 @@ def cmd_replay(args) -> int:
             n = rp.render(args.view, out, size, fps, args.overlay, progress=True)
             print(f"director: {n} frames of view {args.view} -> {out}", file=sys.stderr)
         rp.world.close()
-    except errors as exc:
+    except DirectorError as exc:
         raise UserError(str(exc)) from None
     except OSError as exc:  # an --out that is a file, no permission, disk full...
         where = f" {exc.filename}" if exc.filename else ""

@@ -38,22 +38,32 @@ import json
 import math
 import os
 import shutil
+import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from director import agents as A
+from director.actor_body import SHIRT, ActorBody
+from director.agents import CameraAgent
 from director.bridge import Bridge
+from director.errors import DirectorError
+from director.humanoid_agent import HumanoidAgent
 from director.recording import Recording, RecordingWriter, Tick
-from director.story import Story, StoryError, build_world
-from director.world import Box, MeshShape, SceneObject, Sphere, World, homogeneous
+from director.scene_build import build_world
+from director.story import Story, StoryError
+from director.world import World
+from hpts.compiler import compile_files
+from hpts.diagnostics import CompileError
+from hpts.expr import HptsRuntimeError
+from hpts.runtime import Runtime
+from hpts.trace import TraceWriter, clean
+from servo.humanoid.model import load_humanoid
+from servo.scene import AABB
 
-ACTOR_FACES = 350  # per body part: decimated at load (render speed, issue §7)
 
-
-class EngineError(Exception):
+class EngineError(DirectorError):
     """A story that cannot be played (bad behaviour, unknown name at run time...)."""
 
 
@@ -74,8 +84,6 @@ class EngineWorld(World):
                 if o.visible and o.name not in ex and o.kind != "actor"]
 
     def boxes(self, ignore=()):
-        from servo.scene import AABB
-
         out = super().boxes(ignore)
         ex = set(ignore)
         r = self.ACTOR_HALF_WIDTH
@@ -84,139 +92,6 @@ class EngineWorld(World):
                 f = a.feet
                 out.append(AABB(f + np.array([-r, -r, 0.0]), f + np.array([r, r, 1.8]), name))
         return out
-
-
-# --------------------------------------------------------------------------- actor bodies
-
-_MESHES: dict[tuple[str, tuple], object] = {}
-
-SKIN = (0.86, 0.68, 0.55, 1.0)
-SHIRT = (0.25, 0.4, 0.7, 1.0)
-TROUSERS = (0.2, 0.2, 0.25, 1.0)
-SHOES = (0.08, 0.08, 0.08, 1.0)
-
-
-def _part_color(name: str, shirt) -> tuple:
-    n = name.lower()
-    if "head" in n or "hand" in n or "neck" in n:
-        return SKIN
-    if "foot" in n:
-        return SHOES
-    if "leg" in n or "pelvis" in n:
-        return TROUSERS
-    return tuple(shirt)
-
-
-class ActorBody:
-    """An actor's visual meshes as world objects, posed from a configuration q
-    (Pinocchio geometry placements, then ``H2W``), with two dark eyeballs and their
-    **eyelids**: per eye an upper and a lower lid, thin skin-coloured plates tangent
-    to the eyeball (:data:`LID_GAP` m off its surface) whose margins are at the
-    elevations of :meth:`servo.humanoid.eyelids.Eyelids.pose_for` for the opening
-    (0 shut .. 1 open): open, the upper lid rests above the pupil (35 deg) and the
-    lower one below (-30 deg); shut, both margins meet at -8 deg and the plates
-    cover the whole eyeball seen from the front.
-
-    Eyeballs and lids sit in the *eye sockets*: the eyes frame of
-    :mod:`servo.humanoid.model` with the eye joints at 0 (fixed in the head, camera
-    convention x right, y down, z forward), so the lids stay on the eyes whatever
-    the gaze; the eyeball turns with the eye joints inside them."""
-
-    EYE_RADIUS = 0.013  # m
-    EYE_OFFSET = (0.032, 0.0, 0.035)  # m, eye centre in the socket frame (x: +-)
-    LID_GAP = 0.0015  # m, between the eyeball and its lids
-    LID_SIZE = {"upper": (0.034, 0.032, 0.002), "lower": (0.034, 0.022, 0.002)}
-    EYE_COLOR = (0.05, 0.05, 0.07, 1.0)
-
-    def __init__(self, world: World, name: str, humanoid, ground: float, shirt=SHIRT):
-        import pinocchio as pin
-        import trimesh
-
-        self.h = humanoid
-        self.ground = ground
-        self.gm = humanoid.visual_model
-        self.gd = pin.GeometryData(self.gm)
-        self.data = humanoid.model.createData()
-        self.parts: list[SceneObject] = []
-        self.H2W = homogeneous(A.H2W_R, (0.0, 0.0, ground))
-        for g in self.gm.geometryObjects:
-            key = (g.meshPath, tuple(np.round(g.meshScale, 6)))
-            if key not in _MESHES:
-                m = trimesh.load(g.meshPath, force="mesh")
-                m.apply_scale(np.asarray(g.meshScale, dtype=float))
-                if len(m.faces) > ACTOR_FACES:
-                    m = m.simplify_quadric_decimation(face_count=ACTOR_FACES)
-                _MESHES[key] = m
-            obj = SceneObject(f"{name}/{g.name}", MeshShape(_MESHES[key]),
-                              color=_part_color(g.name, shirt), kind="actor",
-                              info={"actor": name})
-            self.parts.append(world.add(obj))
-        info = {"actor": name}
-        self.eyes = [world.add(SceneObject(f"{name}/eye_{s}", Sphere(self.EYE_RADIUS),
-                                           color=self.EYE_COLOR, kind="actor", info=info))
-                     for s in ("l", "r")]
-        self.lids = [[world.add(SceneObject(f"{name}/lid_{w}_{s}", Box(self.LID_SIZE[w]),
-                                            color=SKIN, kind="actor", info=info))
-                      for w in ("upper", "lower")] for s in ("l", "r")]
-        # the socket: the frame of the eye_yaw joint before it turns, times the constant
-        # offset that makes it the eyes frame at zero eye angles
-        model = humanoid.model
-        self._yaw_j = model.getJointId("eye_yaw")
-        self._yaw_parent = model.parents[self._yaw_j]
-        q0 = humanoid.q_neutral.copy()
-        for j in ("eye_yaw", "eye_pitch"):
-            q0[humanoid.q_index(j)] = 0.0
-        self._socket_offset = np.linalg.inv(self._socket_joint(q0)) @ humanoid.eyes_pose(q0)
-
-    def _socket_joint(self, q) -> np.ndarray:
-        import pinocchio as pin
-
-        pin.forwardKinematics(self.h.model, self.data, q)
-        return self._socket_of_data()
-
-    def _socket_of_data(self) -> np.ndarray:
-        M = self.data.oMi[self._yaw_parent] * self.h.model.jointPlacements[self._yaw_j]
-        return M.homogeneous
-
-    @classmethod
-    def lid_pose(cls, socket_eye: np.ndarray, elevation: float, which: str) -> np.ndarray:
-        """World pose of a lid plate whose margin is at ``elevation`` (rad, + up) on the
-        eyeball centred at ``socket_eye`` (an eye-centred socket pose, y down, z
-        forward): the plate is tangent to the sphere of radius EYE_RADIUS + LID_GAP at
-        the margin and extends up (upper lid) or down (lower lid) from it."""
-        r = cls.EYE_RADIUS + cls.LID_GAP + cls.LID_SIZE[which][2] / 2
-        c, s = math.cos(elevation), math.sin(elevation)
-        m = np.array([0.0, -s, c])  # margin direction (y down)
-        up = np.array([0.0, -c, -s])  # tangent toward higher elevations
-        d = up if which == "upper" else -up
-        half = cls.LID_SIZE[which][1] / 2
-        R = np.column_stack([[1.0, 0.0, 0.0], np.cross(m, [1.0, 0.0, 0.0]), m])
-        M = np.eye(4)
-        M[:3, :3] = R
-        M[:3, 3] = r * m + half * d
-        return socket_eye @ M
-
-    def pose(self, q: np.ndarray, opening: float = 1.0) -> None:
-        import pinocchio as pin
-
-        from servo.humanoid.eyelids import Eyelids
-
-        pin.forwardKinematics(self.h.model, self.data, q)
-        pin.updateGeometryPlacements(self.h.model, self.data, self.gm, self.gd)
-        for obj, M in zip(self.parts, self.gd.oMg):
-            obj.pose = self.H2W @ M.homogeneous
-        pin.updateFramePlacement(self.h.model, self.data, self.h.eyes_frame_id)
-        e = self.H2W @ self.data.oMf[self.h.eyes_frame_id].homogeneous
-        socket = self.H2W @ self._socket_of_data() @ self._socket_offset
-        lp = Eyelids.pose_for(float(np.clip(opening, 0.0, 1.0)))
-        for eye, lids, side in zip(self.eyes, self.lids, (-1.0, 1.0)):
-            m = socket.copy()
-            m[:3, 3] = socket[:3, :3] @ (np.array(self.EYE_OFFSET) * (side, 1, 1)) \
-                + socket[:3, 3]
-            eye.pose = m.copy()
-            eye.pose[:3, :3] = e[:3, :3]  # the eyeball turns with the eye joints
-            lids[0].pose = self.lid_pose(m, lp.upper, "upper")
-            lids[1].pose = self.lid_pose(m, lp.lower, "lower")
 
 
 # --------------------------------------------------------------------------- the engine
@@ -240,11 +115,6 @@ class Engine:
                  user_events: Iterable[tuple[float, str]] = (),
                  event_source: Callable[[], list[str]] | None = None,
                  bodies: bool = True):
-        from hpts.compiler import compile_files
-        from hpts.diagnostics import CompileError
-        from hpts.runtime import Runtime
-        from servo.humanoid.model import load_humanoid
-
         self.story = story
         self.dt = float(story.dt)
         self.duration = float(duration if duration is not None else story.duration)
@@ -254,12 +124,12 @@ class Engine:
         except StoryError as exc:
             raise EngineError(str(exc)) from None
         seeds = np.random.SeedSequence(story.seed).spawn(max(1, len(story.actors)))
-        self.cameras = {c: A.CameraAgent(cam, self.world) for c, cam in self.world.cameras.items()}
-        self.actors: dict[str, A.HumanoidAgent] = {}
+        self.cameras = {c: CameraAgent(cam, self.world) for c, cam in self.world.cameras.items()}
+        self.actors: dict[str, HumanoidAgent] = {}
         self.bodies: dict[str, ActorBody] = {}
         for spec, ss in zip(story.actors, seeds):
             h = load_humanoid()
-            a = A.HumanoidAgent(spec.name, h, spec.position, spec.heading,
+            a = HumanoidAgent(spec.name, h, spec.position, spec.heading,
                                 np.random.Generator(np.random.PCG64(ss)), spec.eyelids,
                                 spec.blink_rate, spec.params)
             self.actors[spec.name] = a
@@ -319,8 +189,6 @@ class Engine:
 
     def _on_record(self, rec: dict) -> None:
         if "event" in rec:
-            from hpts.trace import clean
-
             self._events_now.append(clean({"name": rec["event"], "args": rec["args"]}))
 
     # -- helpers ------------------------------------------------------------------
@@ -349,8 +217,6 @@ class Engine:
                                   f"{b.machine} needs {', '.join(missing)} (give it in args)")
 
     def _launch_due(self, t: float) -> None:
-        from hpts.expr import HptsRuntimeError
-
         while self.launches and self.launches[0].start <= t + 1e-9:
             b = self.launches.pop(0)
             args = self._launch_args(b)
@@ -431,8 +297,6 @@ class Engine:
     # -- the loop -------------------------------------------------------------------
     def step(self) -> Tick:
         """One tick (module docstring); returns what was recorded for it."""
-        from hpts.expr import HptsRuntimeError
-
         k = self.tick
         t = k * self.dt
         self.world.set_time(t)
@@ -463,10 +327,6 @@ class Engine:
     def run(self, folder: str | Path | None = None, progress: bool = False,
             pace: Callable[[float], None] | None = None) -> RunResult:
         """Play the whole story; with ``folder``, write the run folder."""
-        import time
-
-        from hpts.trace import TraceWriter
-
         writer = trace = None
         if folder is not None:
             folder = Path(folder)

@@ -58,6 +58,8 @@ from typing import Any
 
 import numpy as np
 
+from director.errors import DirectorError
+
 FORMAT = "director-recording"
 VERSION = 1
 MINOR = 1  # 1.1: per-tick ``behaviours`` (instance -> story behaviour name)
@@ -69,7 +71,7 @@ def _instance_order(name: str):
     return (base, int(num)) if num.isdigit() else (name, 0)
 
 
-class RecordingError(ValueError):
+class RecordingError(DirectorError, ValueError):
     """A recording that cannot be written or read (bad folder, newer format...)."""
 
 

@@ -63,7 +63,6 @@ from __future__ import annotations
 import ctypes
 import math
 import os
-import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,7 +79,17 @@ from pyrender.material import MetallicRoughnessMaterial  # noqa: E402
 from pyrender.renderer import Renderer as _PyRenderer  # noqa: E402
 from pyrender.shader_program import ShaderProgram, ShaderProgramCache  # noqa: E402
 
-from director.world import Box, Camera, Cylinder, MeshShape, Quad, World  # noqa: E402
+from director.world import (  # noqa: E402
+    Box,
+    Camera,
+    Cylinder,
+    MeshShape,
+    Quad,
+    Visibility,
+    World,
+    WorldError,
+    inverse_pose,
+)
 
 # camera/light frame (x right, y down, z forward) -> OpenGL (x right, y up, -z forward)
 CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
@@ -638,78 +647,79 @@ class Renderer:
             pass
 
 
-def benchmark(world: World, camera: str, width: int = 640, height: int = 360,
-              frames: int = 100, dt: float = 0.04) -> dict:
-    """Frames per second of :meth:`Renderer.render` of film frames (colour only;
-    poses updated each frame by ``world.set_time``), the best of 5 blocks since the
-    machine is shared; ``render_depth_ms``: the same with the depth read back."""
-    import time
-
-    r = world.renderer
-    r.render(camera, width, height)
-    block = max(1, frames // 5)
-    best = math.inf
-    k = 0
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for _ in range(block):
-            world.set_time(k * dt)
-            r.render(camera, width, height, depth=False)
-            k += 1
-        best = min(best, (time.perf_counter() - t0) / block)
-    t0 = time.perf_counter()
-    for _ in range(block):
-        r.render(camera, width, height)
-    with_depth = (time.perf_counter() - t0) / block
-    t0 = time.perf_counter()
-    for _ in range(block):
-        r.item_buffer(camera, width, height)
-    item = (time.perf_counter() - t0) / block
-    return {"render_fps": 1.0 / best, "render_ms": 1000 * best,
-            "render_depth_ms": 1000 * with_depth, "item_buffer_ms": 1000 * item,
-            "width": width, "height": height, "objects": len(world.objects),
-            "lights": len(world.lights)}
+# --------------------------------------------------------------------------- a world's views
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``python -m director.render STORY [--camera NAME] [--size WxH] [--frames N]``:
-    render speed of a story's scene (best of 5 blocks); last line is JSON."""
-    import argparse
-    import json
+def renderer_of(world: World) -> Renderer:
+    """The one offscreen renderer of ``world`` (created on first use, attached to the
+    world: ``world.close()`` frees it)."""
+    r = world.attached.get("renderer")
+    if r is None:
+        r = world.attach("renderer", Renderer(world))
+    return r
 
-    from director.story import StoryError, load_story
 
-    ap = argparse.ArgumentParser(prog="python -m director.render", description=main.__doc__)
-    ap.add_argument("story")
-    ap.add_argument("--camera")
-    ap.add_argument("--size", default="640x360")
-    ap.add_argument("--frames", type=int, default=100)
-    ap.add_argument("--png", help="save the first frame there")
-    a = ap.parse_args(argv)
+def set_renderer(world: World, renderer: Renderer) -> Renderer:
+    """Make ``renderer`` (e.g. ``Renderer(world, msaa=4)``) the one of ``world``; the
+    previous one is closed."""
+    old = world.attached.get("renderer")
+    if old is not None and old is not renderer:
+        old.close()
+    return world.attach("renderer", renderer)
+
+
+def render(world: World, camera: str | Camera, width: int | None = None,
+           height: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """RGB (H, W, 3) uint8 and depth (H, W) float32 (0 = nothing) seen by a camera."""
+    return renderer_of(world).render(camera, width, height)
+
+
+def item_buffer(world: World, camera: str | Camera, width: int | None = None,
+                height: int | None = None) -> np.ndarray:
+    """(H, W) int32 object ids seen by a camera (0 = background)."""
+    return renderer_of(world).item_buffer(camera, width, height)
+
+
+def item_visibility(world: World, camera: str | Camera, width: int | None = None,
+                    height: int | None = None) -> dict[str, int]:
+    """Pixel count of every object visible in the camera's item buffer."""
+    ids = item_buffer(world, camera, width, height)
+    counts = np.bincount(ids.ravel())
+    return {o.name: int(counts[o.id]) for o in world.objects.values()
+            if o.id < len(counts) and counts[o.id] > 0}
+
+
+def item_visibility_of(world: World, camera: str | Camera, name: str,
+                       width: int | None = None, height: int | None = None) -> Visibility:
+    """Visibility of ``name`` by item buffer: its pixels in the camera's item buffer
+    over its pixels when every other object is hidden (two renders).  Counts are
+    pixels; status as :meth:`director.world.World.visibility`."""
+    if name not in world.objects:
+        raise WorldError(f"no object named {name!r}")
+    oid = world.objects[name].id
+    seen = int((item_buffer(world, camera, width, height) == oid).sum())
+    hidden = [o for o in world.objects.values() if o.name != name and o.visible]
+    for o in hidden:
+        o.visible = False
     try:
-        w, h = (int(x) for x in a.size.lower().split("x"))
-        story = load_story(a.story)
-    except ValueError:
-        ap.error("--size must be WIDTHxHEIGHT")
-    except StoryError as exc:
-        print(exc, file=sys.stderr)
-        return 1
-    world = World.from_story(story)
-    cam = a.camera or next(iter(world.cameras), None)
-    if cam not in world.cameras:
-        print(f"no camera {cam!r} in the story", file=sys.stderr)
-        return 1
-    if a.png:
-        from PIL import Image
-
-        Image.fromarray(world.render(cam, w, h)[0]).save(a.png)
-    res = benchmark(world, cam, w, h, a.frames, story.dt)
-    print(f"{res['render_ms']:.1f} ms/frame = {res['render_fps']:.1f} fps at {w}x{h}; "
-          f"item buffer {res['item_buffer_ms']:.1f} ms")
-    print(json.dumps(res))
-    world.close()
-    return 0
+        alone = int((item_buffer(world, camera, width, height) == oid).sum())
+    finally:
+        for o in hidden:
+            o.visible = True
+    if alone == 0:
+        status = "out_of_view"
+    elif seen == alone:
+        status = "visible"
+    elif seen == 0:
+        status = "occluded"
+    else:
+        status = "partly_occluded"
+    return Visibility(seen / alone if alone else 0.0, alone, seen, alone, status)
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def render_from(world: World, cMw: np.ndarray, fov: float = 60.0, width: int = 160,
+                height: int = 120) -> tuple[np.ndarray, np.ndarray]:
+    """servo's render callback: RGB and depth seen from the pose ``cMw`` (the world
+    frame in the camera frame, servo's convention)."""
+    return render(world, Camera("__render_from__", inverse_pose(np.asarray(cMw, float)),
+                                fov=fov, width=width, height=height))

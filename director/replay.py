@@ -24,10 +24,16 @@ from pathlib import Path
 
 import numpy as np
 
-from director.engine import ActorBody, EngineError, EngineWorld
+from director.actor_body import ActorBody
+from director.engine import EngineError, EngineWorld
+from director.errors import DirectorError
+from director.humanoid_agent import HumanoidAgent
 from director.recording import Recording, RecordingError
-from director.story import StoryError, build_world, load_story
+from director.render import renderer_of
+from director.scene_build import build_world
+from director.story import StoryError, load_story
 from director.world import Camera
+from servo.humanoid.model import load_humanoid
 
 EYES_FOV = 70.0
 LIVE = (255, 220, 40)
@@ -35,7 +41,7 @@ OTHER = (90, 200, 255)
 ACTOR = (255, 120, 90)
 
 
-class ReplayError(Exception):
+class ReplayError(DirectorError):
     """A run folder or a view that cannot be replayed (clean message for the CLI)."""
 
 
@@ -84,12 +90,8 @@ class Replay:
             self.world = build_world(self.story, EngineWorld)
         except StoryError as exc:
             raise ReplayError(str(exc)) from None
-        from servo.humanoid.model import load_humanoid
-
         self.bodies: dict[str, ActorBody] = {}
         self.humanoids = {}
-        from director.agents import HumanoidAgent
-
         for spec in self.story.actors:
             if spec.name not in self.rec.actors:
                 continue
@@ -167,12 +169,12 @@ class Replay:
             return self.top(i, w, h)
         if view.startswith("eyes:"):
             cam = self.eyes_camera(view.split(":", 1)[1], i, w, h)
-            rgb, _ = self.world.renderer.render(cam, w, h, depth=False)
+            rgb, _ = renderer_of(self.world).render(cam, w, h, depth=False)
             return rgb
         name = self.camera_at(view, i)
         if name is None or name not in self.world.cameras:
             return np.zeros((h, w, 3), dtype=np.uint8)
-        rgb, _ = self.world.renderer.render(name, w, h, depth=False)  # colour only
+        rgb, _ = renderer_of(self.world).render(name, w, h, depth=False)  # colour only
         if overlay:
             rgb = self.draw_overlay(rgb, name, i)
         return rgb
@@ -212,7 +214,7 @@ class Replay:
         """Top view at tick i: trajectories so far, view volumes of the cameras."""
         from PIL import Image, ImageDraw
 
-        r = self.world.renderer
+        r = renderer_of(self.world)
         if self._top_bounds is None:
             boxes = self.world.boxes()
             pts = [b.lo for b in boxes] + [b.hi for b in boxes]

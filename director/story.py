@@ -23,13 +23,21 @@ Units: metres, seconds, degrees for angles (``fov``, ``rotation``,
 from __future__ import annotations
 
 import difflib
+import inspect
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
+from PIL import Image, UnidentifiedImageError
+
+from director.bridge import Bridge
+from director.errors import DirectorError
+from hpts.analysis import machine_name_params, machine_resources
+from hpts.compiler import compile_files
+from hpts.diagnostics import CompileError
+from servo.humanoid.eyelids import PRESETS
 
 FORMAT_VERSION = 1
 MAX_BYTES = 2_000_000
@@ -58,7 +66,7 @@ class Problem:
         return f"{self.file}:{self.line}: {self.message}"
 
 
-class StoryError(Exception):
+class StoryError(DirectorError):
     """A story with mistakes; ``problems`` lists all of them, in line order."""
 
     def __init__(self, problems: list[Problem]):
@@ -658,8 +666,6 @@ def _object(ck: _Checker, node: Node, i: int) -> ObjectSpec | None:
 
 
 def _check_image(ck: _Checker, node: Node, path: Path, what: str) -> None:
-    from PIL import Image, UnidentifiedImageError
-
     try:
         with Image.open(path) as im:
             im.verify()
@@ -762,8 +768,6 @@ def _camera(ck: _Checker, node: Node, i: int) -> CameraSpec | None:
 
 
 def _actor(ck: _Checker, node: Node, i: int) -> ActorSpec | None:
-    from servo.humanoid.eyelids import PRESETS
-
     what = f"actors[{i}]"
     m = ck.mapping(node, what, ACTOR_KEYS, required=("name",))
     if m is None or "name" not in m:
@@ -1131,11 +1135,6 @@ def _check_behaviour_files(ck: _Checker, behaviours: list[BehaviourSpec],
     it starts, must drive an actor (a camera): the engine binds ``vision`` to
     ``AGENT.vision`` for it (``director.engine``)."""
     per = {r.name: r.per for r in resources if r.per is not None}
-    try:
-        from hpts.compiler import compile_files
-        from hpts.diagnostics import CompileError
-    except ImportError:  # pragma: no cover - hpts is part of this project
-        return
     programs: dict[Path, Any] = {}
     for b in behaviours:
         if b.file not in programs:
@@ -1186,80 +1185,15 @@ NAME_KINDS = {
 }
 
 
-def primitive_name_params() -> dict[str, tuple[list[str | None], list[str]]]:
-    """For every primitive of the engine's bridge: the kind (:data:`NAME_KINDS`) of
-    each parameter that names a scene thing (None for the others), and the
-    parameters' names (after ``ctx``)."""
-    import inspect
-
-    from director.bridge import Bridge
-
+def primitive_name_params() -> dict[str, list[tuple[str, str | None]]]:
+    """For every primitive of the engine's bridge: its parameters (after ``ctx``),
+    each with the kind (:data:`NAME_KINDS`) of scene thing it names, or None."""
     out = {}
     for attr in dir(Bridge):
         if attr.startswith("p_"):
             params = list(inspect.signature(getattr(Bridge, attr)).parameters)[2:]
-            out[attr[2:]] = ([NAME_KINDS.get(n) for n in params], params)
+            out[attr[2:]] = [(n, NAME_KINDS.get(n)) for n in params]
     return out
-
-
-def machine_name_params(program, machine: str, prims=None,
-                        _seen=None) -> dict[str, set[str]]:
-    """The parameters of ``machine`` that name scene things, with their kind: those
-    the machine passes (itself, or an element of it: ``paintings[i]``) to a
-    primitive's parameter that names a camera, an actor, an object, a painting or a
-    target, directly or through the machines it starts (a parameter passed to
-    several such places must name a thing fitting them all)."""
-    from hpts import model as hm
-
-    prims = primitive_name_params() if prims is None else prims
-    seen = set() if _seen is None else _seen
-    if machine in seen or machine not in program.machines:
-        return {}
-    seen.add(machine)
-    mach = program.machines[machine]
-    own = {p.name for p in mach.params}
-    out: dict[str, set[str]] = {}
-
-    def param_of(e):
-        if isinstance(e, hm.Name) and e.name in own:
-            return e.name
-        if isinstance(e, hm.Index) and isinstance(e.target, hm.Name) and e.target.name in own:
-            return e.target.name
-        return None
-
-    def bind(kinds: list, args, kwargs, names: list):
-        for i, a in enumerate(args):
-            p = param_of(a)
-            if p is not None and i < len(kinds) and kinds[i]:
-                out.setdefault(p, set()).update(_kinds(kinds[i]))
-        for k, a in kwargs.items():
-            p = param_of(a)
-            if p is not None and k in names and kinds[names.index(k)]:
-                out.setdefault(p, set()).update(_kinds(kinds[names.index(k)]))
-
-    stack = [mach.body, [p.default for p in mach.params if p.default is not None]]
-    stack += [getattr(mach, f) for f in mach.__dataclass_fields__ if f not in ("body",
-                                                                                "params")]
-    while stack:
-        n = stack.pop()
-        if isinstance(n, hm.Call) and n.func in prims:
-            bind(prims[n.func][0], n.args, n.kwargs, prims[n.func][1])
-        elif isinstance(n, hm.Start) and n.machine in program.machines:
-            child = program.machines[n.machine]
-            cnames = [p.name for p in child.params]
-            sub = machine_name_params(program, n.machine, prims, seen)
-            bind([sub.get(c) for c in cnames], n.args, n.kwargs, cnames)
-        if isinstance(n, (list, tuple)):
-            stack.extend(n)
-        elif isinstance(n, dict):
-            stack.extend(n.values())
-        elif hasattr(n, "__dataclass_fields__") and not isinstance(n, hm.Loc):
-            stack.extend(getattr(n, f) for f in n.__dataclass_fields__)
-    return out
-
-
-def _kinds(k) -> set[str]:
-    return set(k) if isinstance(k, (set, frozenset)) else {k}
 
 
 def _check_arg_names(ck: _Checker, b: BehaviourSpec, prog, story: Story, cams, actors):
@@ -1267,7 +1201,7 @@ def _check_arg_names(ck: _Checker, b: BehaviourSpec, prog, story: Story, cams, a
     name scene things must be declared names of the right kind (a run would fail
     at the call, seconds later, pointing at the behaviour file)."""
     try:
-        kinds = machine_name_params(prog, b.machine)
+        kinds = machine_name_params(prog, b.machine, primitive_name_params())
     except Exception:  # pragma: no cover - an unexpected model shape: checked at run time
         return
     objects = [o.name for o in story.objects]
@@ -1299,147 +1233,3 @@ def _check_arg_names(ck: _Checker, b: BehaviourSpec, prog, story: Story, cams, a
                 ck.err(n if n is not None else b.line,
                        f"behaviour '{b.name}'.args.{k}: unknown {kind} '{x}'"
                        f"{_did_you_mean(x, pool)}{listing}")
-
-
-def machine_resources(program, machine: str) -> dict[str, str]:
-    """Every resource a machine may hold -- its own and those of the machines it may
-    start, transitively -- mapped to the first machine using it."""
-    out: dict[str, str] = {}
-    todo, seen = [machine], set()
-    while todo:
-        name = todo.pop(0)
-        if name in seen or name not in program.machines:
-            continue
-        seen.add(name)
-        mach = program.machines[name]
-        for r in list(mach.resources) + _uses(mach.body):
-            out.setdefault(r, name)
-        todo.extend(_started(mach))
-    return out
-
-
-def _uses(region) -> list[str]:
-    out: list[str] = []
-    if region is not None:
-        for st in region.states.values():
-            out.extend(st.uses)
-            for sub in st.regions:
-                out.extend(_uses(sub))
-    return out
-
-
-def _started(node) -> list[str]:
-    """Names of the machines a model node starts (``start M()``), in source order."""
-    from hpts import model as hm
-
-    out: list[str] = []
-    stack = [node]
-    while stack:
-        n = stack.pop()
-        if isinstance(n, hm.Start):
-            out.append(n.machine)
-        if isinstance(n, (list, tuple)):
-            stack.extend(reversed(n))
-        elif isinstance(n, dict):
-            stack.extend(reversed(list(n.values())))
-        elif hasattr(n, "__dataclass_fields__"):
-            stack.extend(reversed([getattr(n, f) for f in n.__dataclass_fields__]))
-    return out
-
-
-# --------------------------------------------------------------------------- world
-
-
-def build_world(story: Story, world_cls=None):
-    """The :class:`director.world.World` of a story at time 0: objects (images and
-    meshes loaded, meshes decimated), lights, cameras and object motions (paths
-    declared on objects and timeline moves).  Actors are posed by the engine."""
-    from director import world as W
-
-    world_cls = world_cls or W.World
-    world = world_cls(background=story.background, ambient=story.ambient)
-    problems: list[Problem] = []
-    label = str(story.file)
-    moves: dict[str, list[PathSpec]] = {}
-    for e in story.timeline:
-        if e.move is not None and e.path is not None:
-            moves.setdefault(e.move, []).append(e.path)
-    for o in story.objects:
-        try:
-            world.add(_build_object(W, o, moves.get(o.name, [])))
-        except W.WorldError as exc:
-            problems.append(Problem(o.line, f"object '{o.name}': {exc}", label))
-    w0, h0 = story.render.width, story.render.height
-    for c in story.cameras:
-        if c.look_at is not None:
-            pose, _ = W.look_at(c.position, c.look_at)
-        else:
-            rot = W.rotation_rpy(*c.rotation) if c.rotation else W.look_at(
-                (0, 0, 0), (1, 0, 0))[0][:3, :3]
-            pose = W.homogeneous(rot, c.position)
-        w, h = c.size or (w0, h0)
-        world.add_camera(W.Camera(c.name, pose, fov=c.fov, width=w, height=h))
-    for li in story.lights:
-        if li.bound_to is not None:  # position: offset in the camera frame; shines along z
-            offset = W.homogeneous(None, li.position or (0.0, 0.0, 0.0))
-            pose = np.eye(4)
-        else:
-            position = li.position or (0.0, 0.0, 3.0)
-            target = li.look_at
-            if target is None:
-                d = li.direction or (0.0, 0.0, -1.0)
-                target = tuple(np.add(position, d))
-            pose, _ = W.look_at(position, target)
-            offset = np.eye(4)
-        try:
-            world.add_light(W.Light(li.name, li.type, pose, color=li.color,
-                                    intensity=li.intensity, inner_cone_deg=li.inner_cone,
-                                    outer_cone_deg=li.outer_cone, bound_to=li.bound_to,
-                                    offset=offset))
-        except W.WorldError as exc:
-            problems.append(Problem(li.line, f"light '{li.name}': {exc}", label))
-    if problems:
-        world.close()
-        raise StoryError(problems)
-    return world
-
-
-def _build_object(W, o: ObjectSpec, moves: list[PathSpec]):
-    if o.facing is not None:
-        rot = W.facing_rotation(o.facing)
-    elif o.rotation is not None:
-        rot = W.rotation_rpy(*o.rotation)
-    else:
-        rot = np.eye(3)
-    if o.type == "box":
-        shape = W.Box(tuple(o.size))
-    elif o.type == "sphere":
-        shape = W.Sphere(o.radius)
-    elif o.type == "cylinder":
-        shape = W.Cylinder(o.radius, o.height)
-    elif o.type == "plane":
-        shape = W.Quad(o.size[0], o.size[1])
-    elif o.type in ("painting", "text"):
-        if o.type == "painting":
-            img = W.load_image(o.image)
-        else:
-            img = W.text_image(o.text, o.font_size, o.text_color[:3], (o.color or (0, 0, 0))[:3])
-        h = o.height or o.width * img.shape[0] / img.shape[1]
-        shape = W.Quad(o.width, h, img)
-    else:
-        shape = W.MeshShape(W.load_mesh(o.file, o.faces, o.scale))
-    paths = []
-    if o.path is not None:
-        paths.append(o.path)
-    paths.extend(moves)
-    motion = None
-    if paths:
-        motion = W.MotionSequence([W.KochanekPath(p.points, p.times, p.tension, p.continuity,
-                                                  p.bias, p.loop) for p in paths],
-                                  rest=o.position)
-    color = (1.0, 1.0, 1.0, 1.0) if o.type in ("painting", "text") else (
-        o.color or (0.8, 0.8, 0.8, 1.0))
-    return W.SceneObject(o.name, shape, W.homogeneous(rot, o.position), color=color,
-                         kind=o.type, info=dict(o.info), path=motion, visible=not o.hidden,
-                         emissive=o.type == "text")
-

@@ -23,10 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
+from director.errors import DirectorError
+
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
 
-class VideoError(ValueError):
+class VideoError(DirectorError, ValueError):
     """Bad output name, bad frame, or the encoder failed."""
 
 

@@ -5,8 +5,8 @@ lights and cameras, moves objects along Kochanek--Bartels paths with exact
 velocities, and answers the geometry questions of the servoing and perception
 layers: axis-aligned boxes, closest points, ray casts (which object does a ray
 hit first) and the visibility of an object from a camera -- geometrically, by
-rays, or through an item buffer rendered with object ids
-(:mod:`director.render`).  It implements ``servo.scene.SceneQuery``.
+rays (the item buffer rendered with object ids is :mod:`director.render`'s, which
+depends on the world, never the reverse).  It implements ``servo.scene.SceneQuery``.
 
 Conventions (owned here, checked numerically in ``tests/test_director_world.py``):
 
@@ -40,13 +40,14 @@ from typing import Any
 
 import numpy as np
 
+from director.errors import DirectorError
 from servo.scene import AABB, ClosestPoint, Hit
 
 WORLD_UP = np.array([0.0, 0.0, 1.0])
 _EPS = 1e-12
 
 
-class WorldError(ValueError):
+class WorldError(DirectorError, ValueError):
     """A user-facing mistake in building a world (bad size, unknown name...)."""
 
 
@@ -699,7 +700,7 @@ class World:
         self.background = tuple(background)
         self.ambient = tuple(ambient)
         self.time = 0.0
-        self._renderer = None
+        self.attached: dict[str, Any] = {}
         self._samples: dict[str, np.ndarray] = {}
 
     # -- building --------------------------------------------------------------
@@ -897,79 +898,20 @@ class World:
         return Visibility(vis / n_in if n_in else 0.0, n_in, vis, len(pts), status,
                           tuple(sorted(occl)))
 
-    # -- rendering --------------------------------------------------------------
-    @property
-    def renderer(self):
-        """The one offscreen renderer of this world (created on first use)."""
-        if self._renderer is None:
-            from director.render import Renderer
-
-            self._renderer = Renderer(self)
-        return self._renderer
-
-    def render(self, camera: str | Camera, width: int | None = None, height: int | None = None):
-        """RGB (H, W, 3) uint8 and depth (H, W) float32 (0 = nothing) seen by a camera."""
-        return self.renderer.render(camera, width, height)
-
-    def item_buffer(self, camera: str | Camera, width: int | None = None,
-                    height: int | None = None) -> np.ndarray:
-        """(H, W) int32 object ids seen by a camera (0 = background)."""
-        return self.renderer.item_buffer(camera, width, height)
-
-    def item_visibility(self, camera: str | Camera, width: int | None = None,
-                        height: int | None = None) -> dict[str, int]:
-        """Pixel count of every object visible in the camera's item buffer."""
-        ids = self.item_buffer(camera, width, height)
-        counts = np.bincount(ids.ravel())
-        return {o.name: int(counts[o.id]) for o in self.objects.values()
-                if o.id < len(counts) and counts[o.id] > 0}
-
-    def item_visibility_of(self, camera: str | Camera, name: str, width: int | None = None,
-                           height: int | None = None) -> Visibility:
-        """Visibility of ``name`` by item buffer: its pixels in the camera's item
-        buffer over its pixels when every other object is hidden (two renders).
-        Counts are pixels; status as :meth:`visibility`."""
-        if name not in self.objects:
-            raise WorldError(f"no object named {name!r}")
-        oid = self.objects[name].id
-        seen = int((self.item_buffer(camera, width, height) == oid).sum())
-        hidden = [o for o in self.objects.values() if o.name != name and o.visible]
-        for o in hidden:
-            o.visible = False
-        try:
-            alone = int((self.item_buffer(camera, width, height) == oid).sum())
-        finally:
-            for o in hidden:
-                o.visible = True
-        if alone == 0:
-            status = "out_of_view"
-        elif seen == alone:
-            status = "visible"
-        elif seen == 0:
-            status = "occluded"
-        else:
-            status = "partly_occluded"
-        return Visibility(seen / alone if alone else 0.0, alone, seen, alone, status)
-
-    def render_from(self, cMw: np.ndarray, fov: float = 60.0, width: int = 160,
-                    height: int = 120) -> tuple[np.ndarray, np.ndarray]:
-        """servo's render callback: RGB and depth seen from the pose ``cMw`` (the
-        world frame in the camera frame, servo's convention)."""
-        return self.render(Camera("__render_from__", inverse_pose(np.asarray(cMw, float)),
-                                  fov=fov, width=width, height=height))
+    # -- attachments ----------------------------------------------------------
+    def attach(self, key: str, resource: Any) -> Any:
+        """Keep a resource tied to this world (the renderer of
+        :func:`director.render.renderer_of`); :meth:`close` closes it."""
+        self.attached[key] = resource
+        return resource
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    # -- from a story -----------------------------------------------------------
-    @classmethod
-    def from_story(cls, story) -> World:
-        """Build the world a :class:`director.story.Story` declares (time 0)."""
-        from director.story import build_world
-
-        return build_world(story, cls)
+        """Close every attached resource (anything with a ``close()``)."""
+        for r in self.attached.values():
+            close = getattr(r, "close", None)
+            if close is not None:
+                close()
+        self.attached.clear()
 
 
 def _ray_hits_box(o, d, lo, hi) -> bool:

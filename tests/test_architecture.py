@@ -40,3 +40,104 @@ def test_room_does_not_import_forbidden_rooms(room: str) -> None:
 def test_top_level_layout_is_the_design_card() -> None:
     for name in ("pyproject.toml", "hpts", "servo", "director", "stories", "tests", "tools"):
         assert (ROOT / name).exists(), name
+
+
+# --------------------------------------------------------------------------- cycles
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _imports(path: Path, modules: set[str]) -> set[str]:
+    """Every module of ``modules`` that ``path`` imports, at module level or inside a
+    function (both are dependencies), but not under ``if TYPE_CHECKING:`` (type
+    hints only, never executed)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    me = _module_name(path)
+    skip: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            skip.update(id(n) for b in node.body for n in ast.walk(b))
+    found: set[str] = set()
+
+    def add(name: str) -> None:
+        # importing a.b.c runs a.b's __init__ too; a package's own submodules
+        # importing each other through it is how packages work (not a cycle)
+        parts = name.split(".")
+        for k in range(1, len(parts) + 1):
+            m = ".".join(parts[:k])
+            if m in modules and m != me and not me.startswith(m + "."):
+                found.add(m)
+
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                add(a.name)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            add(node.module)
+            for a in node.names:
+                add(f"{node.module}.{a.name}")
+    return found
+
+
+def import_graph(room: str) -> dict[str, set[str]]:
+    files = sorted((ROOT / room).rglob("*.py"))
+    modules = {_module_name(f) for f in files}
+    return {_module_name(f): _imports(f, modules) for f in files}
+
+
+def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One import cycle of the graph (as a path a -> ... -> a), or None."""
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(n: str) -> list[str] | None:
+        state[n] = 1
+        stack.append(n)
+        for m in sorted(graph.get(n, ())):
+            if state.get(m) == 1:
+                return stack[stack.index(m):] + [m]
+            if m not in state and (c := visit(m)) is not None:
+                return c
+        stack.pop()
+        state[n] = 2
+        return None
+
+    for n in sorted(graph):
+        if n not in state and (c := visit(n)) is not None:
+            return c
+    return None
+
+
+def test_the_cycle_finder_finds_a_cycle() -> None:
+    assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert find_cycle({"a": {"b"}, "b": set()}) is None
+
+
+@pytest.mark.parametrize("room", ["hpts", "servo", "director"])
+def test_no_import_cycle_inside_a_room(room: str) -> None:
+    graph = import_graph(room)
+    assert len(graph) > 5
+    cycle = find_cycle(graph)
+    assert cycle is None, f"import cycle in {room}/: {' -> '.join(cycle or [])}"
+
+
+def test_the_world_imports_nothing_above_it_and_rendering_depends_on_it() -> None:
+    graph = import_graph("director")
+    assert graph["director.world"] <= {"director.errors"}, graph["director.world"]
+    assert "director.world" in graph["director.render"]
+    assert "director.story" not in graph["director.world"]
+    assert "director.world" in graph["director.scene_build"]
+    assert "director.story" in graph["director.scene_build"]
+
+
+def test_the_director_calls_pinocchio_only_through_servo() -> None:
+    offenders = [str(f.relative_to(ROOT)) for f in sorted((ROOT / "director").rglob("*.py"))
+                 if "pinocchio" in imported_packages(f)]
+    assert not offenders, offenders

@@ -12,6 +12,7 @@ import pytest
 
 from director.engine import Engine
 from director.recording import Recording
+from director.render import item_buffer, render
 from director.story import load_story
 from servo.humanoid.model import EYE_JOINTS
 from servo.humanoid.realism import HumanSpeedLimits
@@ -134,8 +135,9 @@ def test_eyelids_close_over_the_eyes_in_a_real_render():
     """A close-up of the face (director.render): the dark eyeballs show between the
     lids when open, are half covered when sulky, and disappear under the skin-coloured
     lids when the actor's eyelids (servo.humanoid.eyelids) are guided shut."""
-    from director.agents import HumanoidAgent
-    from director.engine import ActorBody, EngineWorld
+    from director.actor_body import ActorBody
+    from director.engine import EngineWorld
+    from director.humanoid_agent import HumanoidAgent
     from director.render import Renderer
     from director.world import Camera, Light, look_at
     from servo.humanoid.model import load_humanoid
@@ -211,8 +213,8 @@ machine Lit()
 
 def _mean_intensity(world, camera, name):
     """The object's mean intensity in a full render of the camera (item-buffer mask)."""
-    rgb, _ = world.render(camera)
-    ids = world.item_buffer(camera)
+    rgb, _ = render(world, camera)
+    ids = item_buffer(world, camera)
     m = ids == world.objects[name].id
     assert m.sum() > 500
     return float(rgb[m].astype(float).mean() / 255.0), m
@@ -255,8 +257,8 @@ def test_the_contrast_criterion_brings_out_the_shading_for_the_live_camera(tmp_p
     from scipy.ndimage import binary_erosion
 
     def contrast(world):
-        rgb, _ = world.render("cam")
-        m = binary_erosion(world.item_buffer("cam") == world.objects["statue"].id,
+        rgb, _ = render(world, "cam")
+        m = binary_erosion(item_buffer(world, "cam") == world.objects["statue"].id,
                            iterations=3)
         gy, gx = np.gradient(rgb.astype(float).mean(axis=2) / 255.0)
         return float((gx[m] ** 2 + gy[m] ** 2).mean())

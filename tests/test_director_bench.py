@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import math
 
+import pytest
 from helpers import run_tool_json
 
 
+@pytest.mark.bench
 def test_engine_bench_prints_sim_speed_and_render_fps() -> None:
     m = run_tool_json(
         "tools/bench/engine_bench.py", "--frames", "10", "--repeat", "1", "--film-seconds", "1",

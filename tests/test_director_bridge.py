@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from director.agents import level
 from director.engine import Engine, EngineError
+from director.shots import level
 from director.story import load_story
 from hpts.compiler import compile_files
 
@@ -665,7 +665,7 @@ def test_every_bridge_primitive_is_documented_in_the_story_readme(tmp_path):
 
 
 def test_an_over_the_shoulder_shot_that_cannot_be_is_none_not_nan():
-    from director.agents import over_shoulder_pose
+    from director.shots import over_shoulder_pose
 
     head = np.array([1.0, 0.0, 1.6])
     assert over_shoulder_pose([1.05, 0.0], head, 320, 250.0) is None  # same place

@@ -97,6 +97,7 @@ def test_live_events_typed_on_stdin_are_recorded_and_replay_exactly(tmp_path, mo
     assert np.array_equal(rec._a["poses"], rec2._a["poses"])
 
 
+@pytest.mark.bench  # wall clock: real-time pacing
 def test_live_runs_at_real_time_from_the_first_tick_and_stamps_a_typed_event(
         tmp_path, monkeypatch, capsys):
     """A 2 s ``--live`` run lasts at least 2 s of wall time counted from its first

@@ -115,12 +115,13 @@ def test_a_run_folder_is_reused_but_never_something_else(tmp_path):
 
 
 def test_actor_frames_feet_on_the_floor_facing_its_heading(tmp_path):
-    """H2W (director.agents): a story's actor at (x, y) with heading h stands there,
+    """H2W (director.humanoid_agent): a story's actor at (x, y) with heading h stands there,
     soles on z = 0, eyes looking along (cos h, sin h), eyes 1.5-1.8 m high."""
     import math
 
-    from director.agents import HumanoidAgent
-    from director.engine import ActorBody, EngineWorld
+    from director.actor_body import ActorBody
+    from director.engine import EngineWorld
+    from director.humanoid_agent import HumanoidAgent
     from servo.humanoid.model import load_humanoid
 
     h = load_humanoid()

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from director.recording import Recording, RecordingError, RecordingWriter, Tick, world_poses
+from director.scene_build import build_world
 from director.story import load_story
-from director.world import World
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -184,7 +184,7 @@ def test_reading_what_is_not_a_recording(tmp_path):
 
 def test_a_story_world_is_recorded_tick_by_tick(tmp_path):
     story = load_story(ROOT / "tests" / "data" / "stories" / "sample" / "story.yaml")
-    world = World.from_story(story)
+    world = build_world(story)
     with RecordingWriter(tmp_path / "rec", dt=story.dt, meta={"title": story.title}) as w:
         for k in range(story.ticks):
             world.set_time(k * story.dt)

@@ -8,6 +8,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from director.render import (
+    item_buffer,
+    item_visibility,
+    item_visibility_of,
+    render,
+    render_from,
+    renderer_of,
+)
+from director.scene_build import build_world
 from director.story import load_story
 from director.video import VideoError, read_video, write_video
 from director.world import (
@@ -27,7 +36,7 @@ SAMPLE = Path(__file__).parent / "data" / "stories" / "sample" / "story.yaml"
 
 @pytest.fixture(scope="module")
 def world():
-    w = World.from_story(load_story(SAMPLE))
+    w = build_world(load_story(SAMPLE))
     yield w
     w.close()
 
@@ -51,7 +60,7 @@ def expected_rect(fov_deg, w, h, half_w, half_h, dist):
 def test_the_red_painting_fills_the_expected_region(world):
     # cam_front at (0, 0, 1.5) looks at the red painting 3 m away: 1.2 m wide,
     # 0.9 m high (its image is 4:3), fov 60 degrees
-    rgb, depth = world.render("cam_front", 320, 180)
+    rgb, depth = render(world, "cam_front", 320, 180)
     assert rgb.shape == (180, 320, 3) and rgb.dtype == np.uint8
     u0, u1, v0, v1 = expected_rect(60, 320, 180, 0.6, 0.45, 3.0)
     red = red_mask(rgb)
@@ -65,10 +74,10 @@ def test_the_red_painting_fills_the_expected_region(world):
 
 
 def test_resizing_keeps_one_renderer(world):
-    r = world.renderer
-    small, _ = world.render("cam_front", 160, 90)
-    big, _ = world.render("cam_front", 640, 360)
-    assert world.renderer is r and small.shape == (90, 160, 3) and big.shape == (360, 640, 3)
+    r = renderer_of(world)
+    small, _ = render(world, "cam_front", 160, 90)
+    big, _ = render(world, "cam_front", 640, 360)
+    assert renderer_of(world) is r and small.shape == (90, 160, 3) and big.shape == (360, 640, 3)
     # the same painting, four times wider and higher
     assert 15.0 < red_mask(big).sum() / red_mask(small).sum() < 17.0
 
@@ -84,7 +93,7 @@ def test_a_picture_is_upright_and_not_mirrored():
         )
     )
     w.add_camera(Camera("cam", look_at([0, 0, 1.5], [0, 2, 1.5])[0], fov=60, width=200, height=200))
-    rgb, _ = w.render("cam")
+    rgb, _ = render(w, "cam")
     red = red_mask(rgb)
     ys, xs = np.nonzero(red)
     assert red.sum() > 500
@@ -96,7 +105,7 @@ def test_item_buffer_ids_match_ray_cast_visibility(world):
     for cam_name in ("cam_front", "cam_side"):
         cam = world.cameras[cam_name]
         w, h = 160, 90
-        ids = world.item_buffer(cam_name, w, h)
+        ids = item_buffer(world, cam_name, w, h)
         # exact ids: no blended edge colours decoding to objects that are not there
         assert set(np.unique(ids)) <= {0} | {o.id for o in world.objects.values()}
         probe = Camera("probe", cam.pose, fov=cam.fov, width=w, height=h)
@@ -112,7 +121,7 @@ def test_item_buffer_ids_match_ray_cast_visibility(world):
                 seen.add(hit.name if hit else None)
         assert agree / total > 0.98, (cam_name, agree, total)
         assert len(seen) >= 3  # background, floor and at least a painting or the pillar
-    counts = world.item_visibility("cam_side")
+    counts = item_visibility(world, "cam_side")
     assert {"blue_painting", "pillar", "floor"} <= set(counts)
     assert "red_painting" not in counts  # behind cam_side
 
@@ -126,17 +135,17 @@ def test_item_buffer_visibility_agrees_with_rays():
     )
     w.add_camera(Camera("cam", look_at([0, 0, 1.5], [0, 4, 1.5])[0], fov=60, width=160, height=90))
     try:
-        assert w.item_visibility_of("cam", "picture").status == "visible"
+        assert item_visibility_of(w, "cam", "picture").status == "visible"
         # a wall at y = 2 spanning x in [-3, 0] hides the left half of the picture
         w.add(SceneObject("wall", Box((3.0, 0.2, 3.0)), homogeneous(None, (-1.5, 2, 1.5))))
-        by_ids = w.item_visibility_of("cam", "picture")
+        by_ids = item_visibility_of(w, "cam", "picture")
         by_rays = w.visibility("cam", "picture", samples=400)
         assert by_ids.status == by_rays.status == "partly_occluded"
         assert abs(by_ids.fraction - 0.5) < 0.05 and abs(by_rays.fraction - 0.5) < 0.1
         assert w.objects["wall"].visible  # restored after the second render
         # servo's render callback takes cMw, the world in the camera frame
         # (the picture spans u in [70, 90], its right half unhidden)
-        rgb, depth = w.render_from(
+        rgb, depth = render_from(w,
             inverse_pose(w.cameras["cam"].pose), fov=60, width=160, height=90
         )
         assert rgb.shape == (90, 160, 3) and math.isclose(depth[45, 85], 4.0, rel_tol=1e-3)
@@ -149,22 +158,22 @@ def test_poses_are_updated_per_frame(world):
     # a camera looking at where the timeline move puts the ball at t = 2 s
     probe = Camera("probe", look_at([0, -1.5, 2.0], [0, 1.5, 0.2])[0], fov=60, width=160, height=90)
     world.set_time(0.0)  # the ball rests at (-1, 1, 0.2): left of the image centre
-    before = world.item_buffer(probe) == ball.id
+    before = item_buffer(world, probe) == ball.id
     world.set_time(2.0)
-    after = world.item_buffer(probe) == ball.id
+    after = item_buffer(world, probe) == ball.id
     assert before.sum() > 20 and after.sum() > 20
     rows, cols = np.nonzero(after)
     assert abs(cols.mean() - 80) < 2 and abs(rows.mean() - 45) < 2
     assert np.nonzero(before)[1].mean() < 60
     ball.visible = False
-    assert not (world.item_buffer(probe) == ball.id).any()
+    assert not (item_buffer(world, probe) == ball.id).any()
     ball.visible = True
     world.set_time(0.0)
 
 
 def test_the_top_view_maps_world_to_pixels(world):
     world.set_time(2.0)
-    top = world.renderer.top_view(200, 200)
+    top = renderer_of(world).top_view(200, 200)
     u, v = top.world_to_pixel(world.objects["ball"].position)[0]
     patch = top.image[int(v) - 1 : int(v) + 2, int(u) - 1 : int(u) + 2].astype(int)
     assert (patch[..., 1] > patch[..., 0] + 60).all()  # the green ball seen from above
@@ -172,9 +181,9 @@ def test_the_top_view_maps_world_to_pixels(world):
 
 
 def test_rendering_is_deterministic(world):
-    a, _ = world.render("cam_side", 160, 90)
-    world.render("cam_front", 320, 180)
-    b, _ = world.render("cam_side", 160, 90)
+    a, _ = render(world, "cam_side", 160, 90)
+    render(world, "cam_front", 320, 180)
+    b, _ = render(world, "cam_side", 160, 90)
     assert np.array_equal(a, b)
 
 
@@ -185,7 +194,7 @@ def test_films_are_written_and_read_back(world, tmp_path):
     frames = []  # a cut every frame: cam_front on even frames, cam_side on odd ones
     for k in range(8):
         world.set_time(1.0 + 0.25 * k)
-        frames.append(world.render("cam_front" if k % 2 == 0 else "cam_side", 160, 90)[0])
+        frames.append(render(world, "cam_front" if k % 2 == 0 else "cam_side", 160, 90)[0])
     world.set_time(0.0)
     for name in ("film.mp4", "film.gif", "frames"):
         n = write_video(tmp_path / name, frames, fps=25)
@@ -206,12 +215,12 @@ def test_films_are_written_and_read_back(world, tmp_path):
 
 def lean_and_pyrender(world, camera, w, h):
     """(colour, depth) of the lean pass, then of pyrender's own pass, same frame."""
-    gl_renderer = world.renderer._offscreen._renderer  # director.render.LeanPyrenderer
+    gl_renderer = renderer_of(world)._offscreen._renderer  # director.render.LeanPyrenderer
     assert gl_renderer.lean
     try:
-        lean = world.renderer.render(camera, w, h)
+        lean = renderer_of(world).render(camera, w, h)
         gl_renderer.lean = False
-        ref = world.renderer.render(camera, w, h)
+        ref = renderer_of(world).render(camera, w, h)
     finally:
         gl_renderer.lean = True
     return lean, ref
@@ -230,7 +239,7 @@ def test_the_lean_pass_draws_what_pyrender_draws(world):
         assert np.array_equal(z, z_ref)
         assert rgb.std() > 10  # a real picture, not a blank frame
     # the lean pass ran pyrender's mesh.frag with constant light-loop bounds
-    cache = world.renderer._offscreen._renderer._program_cache._program_cache
+    cache = renderer_of(world)._offscreen._renderer._program_cache._program_cache
     assert any(key[0] == "lean" and key[4] == (1, 1, 0) for key in cache)
 
 
@@ -260,25 +269,25 @@ def test_light_counts_changing_between_frames_keep_the_lean_pass_exact():
 
 
 def test_film_frames_skip_the_depth_and_match_full_renders(world):
-    rgb, z = world.renderer.render("cam_side", 160, 90)
-    only, none = world.renderer.render("cam_side", 160, 90, depth=False)
+    rgb, z = renderer_of(world).render("cam_side", 160, 90)
+    only, none = renderer_of(world).render("cam_side", 160, 90, depth=False)
     assert none is None and z.shape == (90, 160) and np.array_equal(rgb, only)
     only[0, 0] = 7  # frames are fresh arrays: a later frame does not overwrite them
-    assert not np.array_equal(world.renderer.render("cam_side", 160, 90, depth=False)[0],
+    assert not np.array_equal(renderer_of(world).render("cam_side", 160, 90, depth=False)[0],
                               only)
 
 
 def test_multisampling_only_changes_the_edges():
-    from director.render import Renderer
+    from director.render import Renderer, set_renderer
 
     story = load_story(SAMPLE)
-    sharp, soft = World.from_story(story), World.from_story(story)
+    sharp, soft = build_world(story), build_world(story)
     try:
         with pytest.raises(ValueError, match="msaa"):
             Renderer(soft, msaa=3)
-        soft._renderer = Renderer(soft, msaa=4)
-        a, za = sharp.render("cam_front", 320, 180)
-        b, zb = soft.render("cam_front", 320, 180)
+        set_renderer(soft, Renderer(soft, msaa=4))
+        a, za = render(sharp, "cam_front", 320, 180)
+        b, zb = render(soft, "cam_front", 320, 180)
         u0, u1, v0, v1 = expected_rect(60, 320, 180, 0.6, 0.45, 3.0)
         d = np.abs(a.astype(int) - b).max(axis=-1) > 8
         edge = np.zeros_like(d)
@@ -301,7 +310,7 @@ def test_the_threaded_mp4_writer_writes_the_same_file(world, tmp_path):
     frames = []
     for k in range(6):
         world.set_time(0.4 * k)
-        frames.append(world.render("cam_front", 160, 90)[0])
+        frames.append(render(world, "cam_front", 160, 90)[0])
     world.set_time(0.0)
     for threaded in (True, False):
         with FrameWriter(tmp_path / f"t{threaded}.mp4", 25, threaded=threaded) as fw:

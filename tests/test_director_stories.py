@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from director.engine import Engine
+from director.render import item_buffer
 from director.replay import Replay
 from director.story import load_story
 from director.video import read_video
@@ -107,7 +108,7 @@ def test_museum_cut_shows_the_live_painting_where_the_servo_put_it(museum):
         task = next(t for t in rec.meta_at(i)["tasks"].values()
                     if t["agent"] == "cam_room" and t["args"][:1] == [name])
         rgb = rp.frame("cut", i, (w, h))
-        ids = rp.world.item_buffer("cam_room", w, h)
+        ids = item_buffer(rp.world, "cam_room", w, h)
         mask = ids == rp.world.objects[name].id
         ys, xs = np.nonzero(mask)
         des = np.array(task["desired"]) * (w / 640)
@@ -134,7 +135,7 @@ def test_museum_cut_back_shows_a_settled_shot_of_the_painting_left(museum):
     name = shot["args"][0]
     w, h = 320, 180
     rp.frame("cut", i, (w, h))
-    ids = rp.world.item_buffer("cam_room", w, h)
+    ids = item_buffer(rp.world, "cam_room", w, h)
     ys, xs = np.nonzero(ids == rp.world.objects[name].id)
     assert xs.size > 0.05 * w * h  # the painting fills a good part of the frame
     des = np.array(shot["desired"]) * (w / 640)
@@ -201,7 +202,7 @@ def test_the_eyelids_are_seen_closing_in_a_blink(museum):
         rp.set_tick(i)
         e = rp.eyes_camera("visitor", i, 160, 120).pose
         pose, _ = look_at(e[:3, 3] + 0.6 * e[:3, 2], e[:3, 3])  # in front of the face
-        buf = rp.world.item_buffer(Camera("close", pose, fov=30, width=160, height=120))
+        buf = item_buffer(rp.world, Camera("close", pose, fov=30, width=160, height=120))
         seen.append(int(np.isin(buf, list(ids)).sum()))
     assert lids[shut] < 0.1
     assert seen[0] > 30 and seen[1] < seen[0] / 4  # open eyes: two balls; shut: slits

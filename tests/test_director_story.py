@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from director.scene_build import build_world
 from director.story import StoryError, check_story, load_story
-from director.world import World
 
 SAMPLE_DIR = Path(__file__).parent / "data" / "stories" / "sample"
 SAMPLE = SAMPLE_DIR / "story.yaml"
@@ -55,7 +55,7 @@ def test_the_sample_story_loads():
 
 
 def test_the_sample_world():
-    w = World.from_story(load_story(SAMPLE))
+    w = build_world(load_story(SAMPLE))
     try:
         red = w.objects["red_painting"]
         assert math.isclose(red.shape.height, 0.9)  # 1.2 m wide, 4:3 image
@@ -321,7 +321,7 @@ def test_the_readme_example_is_a_valid_story(tmp_path):
     assert story.resource_names() == ["viewpoint", "visitor.vision"]
     assert [(b.agent, b.priority) for b in story.behaviours] == [("cam_room", 1.0),
                                                                  ("visitor", None)]
-    w = World.from_story(story)
+    w = build_world(story)
     try:
         statue = w.objects["statue"]
         assert np.allclose(statue.aabb().hi - statue.aabb().lo, [0.5, 0.5, 1.8])
@@ -339,7 +339,7 @@ def test_a_mesh_that_does_not_load_is_reported_at_its_line(tmp_path):
     (path.parent / "statue.stl").write_text("solid nothing\nendsolid\n")
     story = load_story(path)  # the file exists: loading it is the world's job
     with pytest.raises(StoryError) as exc:
-        World.from_story(story)
+        build_world(story)
     (problem,) = exc.value.problems
     assert problem.line == 4 and "statue" in problem.message
 

@@ -79,12 +79,12 @@ def stub_speed(story, repeat: int) -> float:
 
 def render_fps(folder: Path, frames: int, repeat: int, hide_actors: bool = False,
                lean: bool = True) -> float:
-    from director.render import Renderer
+    from director.render import Renderer, set_renderer
     from director.replay import Replay
 
     rp = Replay(folder)
     if not lean:  # the peer: pyrender's own renderer (set before the world's first frame)
-        rp.world._renderer = Renderer(rp.world, lean=False)
+        set_renderer(rp.world, Renderer(rp.world, lean=False))
     idx = rp.frame_indices(25.0)
     step = max(1, len(idx) // frames)
     sel = idx[::step][:frames]

@@ -1,0 +1,123 @@
+"""Actor bodies: an actor's visual meshes, eyeballs and eyelids as world objects.
+
+Posed from a configuration q through :class:`servo.humanoid.body.BodyPlacements`
+(the director never calls Pinocchio itself), then mapped to the world by ``H2W``
+(:mod:`director.humanoid_agent`).  Only the render pass poses them: ``director run
+--no-render`` never builds them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from director.humanoid_agent import H2W_R
+from director.world import Box, MeshShape, SceneObject, Sphere, World, homogeneous
+from servo.humanoid.body import BodyPlacements
+from servo.humanoid.eyelids import Eyelids
+
+ACTOR_FACES = 350  # per body part: decimated at load (render speed, issue §7)
+
+_MESHES: dict[tuple[str, tuple], object] = {}
+
+SKIN = (0.86, 0.68, 0.55, 1.0)
+SHIRT = (0.25, 0.4, 0.7, 1.0)
+TROUSERS = (0.2, 0.2, 0.25, 1.0)
+SHOES = (0.08, 0.08, 0.08, 1.0)
+
+
+def _part_color(name: str, shirt) -> tuple:
+    n = name.lower()
+    if "head" in n or "hand" in n or "neck" in n:
+        return SKIN
+    if "foot" in n:
+        return SHOES
+    if "leg" in n or "pelvis" in n:
+        return TROUSERS
+    return tuple(shirt)
+
+
+class ActorBody:
+    """An actor's visual meshes as world objects, posed from a configuration q
+    (Pinocchio geometry placements, then ``H2W``), with two dark eyeballs and their
+    **eyelids**: per eye an upper and a lower lid, thin skin-coloured plates tangent
+    to the eyeball (:data:`LID_GAP` m off its surface) whose margins are at the
+    elevations of :meth:`servo.humanoid.eyelids.Eyelids.pose_for` for the opening
+    (0 shut .. 1 open): open, the upper lid rests above the pupil (35 deg) and the
+    lower one below (-30 deg); shut, both margins meet at -8 deg and the plates
+    cover the whole eyeball seen from the front.
+
+    Eyeballs and lids sit in the *eye sockets*: the eyes frame of
+    :mod:`servo.humanoid.model` with the eye joints at 0 (fixed in the head, camera
+    convention x right, y down, z forward), so the lids stay on the eyes whatever
+    the gaze; the eyeball turns with the eye joints inside them."""
+
+    EYE_RADIUS = 0.013  # m
+    EYE_OFFSET = (0.032, 0.0, 0.035)  # m, eye centre in the socket frame (x: +-)
+    LID_GAP = 0.0015  # m, between the eyeball and its lids
+    LID_SIZE = {"upper": (0.034, 0.032, 0.002), "lower": (0.034, 0.022, 0.002)}
+    EYE_COLOR = (0.05, 0.05, 0.07, 1.0)
+
+    def __init__(self, world: World, name: str, humanoid, ground: float, shirt=SHIRT):
+        import trimesh  # mesh loading: only when a body is built (render passes)
+
+        self.h = humanoid
+        self.ground = ground
+        self.placements = BodyPlacements(humanoid)
+        self.parts: list[SceneObject] = []
+        self.H2W = homogeneous(H2W_R, (0.0, 0.0, ground))
+        for g in self.placements.parts:
+            key = (g.mesh_path, tuple(np.round(g.mesh_scale, 6)))
+            if key not in _MESHES:
+                m = trimesh.load(g.mesh_path, force="mesh")
+                m.apply_scale(np.asarray(g.mesh_scale, dtype=float))
+                if len(m.faces) > ACTOR_FACES:
+                    m = m.simplify_quadric_decimation(face_count=ACTOR_FACES)
+                _MESHES[key] = m
+            obj = SceneObject(f"{name}/{g.name}", MeshShape(_MESHES[key]),
+                              color=_part_color(g.name, shirt), kind="actor",
+                              info={"actor": name})
+            self.parts.append(world.add(obj))
+        info = {"actor": name}
+        self.eyes = [world.add(SceneObject(f"{name}/eye_{s}", Sphere(self.EYE_RADIUS),
+                                           color=self.EYE_COLOR, kind="actor", info=info))
+                     for s in ("l", "r")]
+        self.lids = [[world.add(SceneObject(f"{name}/lid_{w}_{s}", Box(self.LID_SIZE[w]),
+                                            color=SKIN, kind="actor", info=info))
+                      for w in ("upper", "lower")] for s in ("l", "r")]
+
+    @classmethod
+    def lid_pose(cls, socket_eye: np.ndarray, elevation: float, which: str) -> np.ndarray:
+        """World pose of a lid plate whose margin is at ``elevation`` (rad, + up) on the
+        eyeball centred at ``socket_eye`` (an eye-centred socket pose, y down, z
+        forward): the plate is tangent to the sphere of radius EYE_RADIUS + LID_GAP at
+        the margin and extends up (upper lid) or down (lower lid) from it."""
+        r = cls.EYE_RADIUS + cls.LID_GAP + cls.LID_SIZE[which][2] / 2
+        c, s = math.cos(elevation), math.sin(elevation)
+        m = np.array([0.0, -s, c])  # margin direction (y down)
+        up = np.array([0.0, -c, -s])  # tangent toward higher elevations
+        d = up if which == "upper" else -up
+        half = cls.LID_SIZE[which][1] / 2
+        R = np.column_stack([[1.0, 0.0, 0.0], np.cross(m, [1.0, 0.0, 0.0]), m])
+        M = np.eye(4)
+        M[:3, :3] = R
+        M[:3, 3] = r * m + half * d
+        return socket_eye @ M
+
+    def pose(self, q: np.ndarray, opening: float = 1.0) -> None:
+        bp = self.placements
+        bp.update(q)
+        for obj, M in zip(self.parts, bp.part_poses()):
+            obj.pose = self.H2W @ M
+        e = self.H2W @ bp.eyes_pose()
+        socket = self.H2W @ bp.socket_pose()
+        lp = Eyelids.pose_for(float(np.clip(opening, 0.0, 1.0)))
+        for eye, lids, side in zip(self.eyes, self.lids, (-1.0, 1.0)):
+            m = socket.copy()
+            m[:3, 3] = socket[:3, :3] @ (np.array(self.EYE_OFFSET) * (side, 1, 1)) \
+                + socket[:3, 3]
+            eye.pose = m.copy()
+            eye.pose[:3, :3] = e[:3, :3]  # the eyeball turns with the eye joints
+            lids[0].pose = self.lid_pose(m, lp.upper, "upper")
+            lids[1].pose = self.lid_pose(m, lp.lower, "lower")

@@ -1,0 +1,31 @@
+"""The director's errors: one base class, :class:`DirectorError`.
+
+Every mistake a user can make in a story, a behaviour's call or a run folder raises
+a subclass; the CLI catches the base and prints its message (never a traceback).
+Subclasses keep their historical names (``StoryError`` in :mod:`director.story`,
+``EngineError`` in :mod:`director.engine`, ...); the ones shared by several modules
+live here.
+"""
+
+from __future__ import annotations
+
+import difflib
+
+
+class DirectorError(Exception):
+    """A user-facing mistake met by the director (story, behaviour call, run folder)."""
+
+
+class AgentError(DirectorError, ValueError):
+    """A behaviour asked an agent for something that cannot be (bad name, bad point)."""
+
+
+class BridgeError(DirectorError, ValueError):
+    """A behaviour named something the story does not have, or gave a bad argument."""
+
+
+def did_you_mean(word: object, choices) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``choices`` to ``word`` (difflib,
+    ratio >= 0.6), or ``""``: the one hint of every director message."""
+    m = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
+    return f" (did you mean '{m[0]}'?)" if m else ""

@@ -1,0 +1,222 @@
+"""The shared machinery of camera shots: task base class, report, statuses, level.
+
+Conventions, written once here (the world's are in :mod:`director.world`):
+
+* camera twists T = (v, omega) are in the camera frame (x right, y down, z forward),
+  m/s and rad/s; the camera moves by ``wMc <- wMc @ exp_se3(T, dt)``
+  (:mod:`servo.se3`, :mod:`servo.features`);
+* **level cameras** (thesis Annex A): after every step of a task that does not
+  constrain the roll (point features: pursuit, pan, look-at), the camera is
+  re-levelled: its side axis x is kept parallel to the ground, x = z x up.
+
+Every task reports, after each step, a status (``running`` / ``done`` /
+``impossible``), an error (the norm of its image error e1 = s - s*) and a reason;
+the bridge (:mod:`director.bridge`) copies them into the behaviour's task handles.
+A task that is done keeps servoing (a converged shot stays converged while its
+target moves).  One module per shot in this package; a new shot subclasses
+:class:`CameraTask` (or :class:`FeatureServo`) and its primitive is declared in
+:mod:`director.primitives`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from director.world import Camera, World, inverse_pose, look_at
+from servo.features import object_twist_in_camera
+from servo.law import Servo, TaskStatus, VisualTask
+from servo.se3 import exp_se3, exp_so3
+
+RUNNING, DONE, IMPOSSIBLE = "running", "done", "impossible"
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def level(wMc: np.ndarray) -> np.ndarray:
+    """Re-level a camera (thesis Annex A): keep its optical axis z, make its side axis
+    x = z x up parallel to the ground, y = z x x (no roll).  A vertical optical axis
+    keeps its current side axis."""
+    z = wMc[:3, 2]
+    x = np.cross(z, UP)
+    n = np.linalg.norm(x)
+    if n < 1e-6:
+        return wMc
+    x = x / n
+    out = wMc.copy()
+    out[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    return out
+
+
+def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,
+                  gain: float = 2.0) -> tuple[np.ndarray, float]:
+    """Turn a level camera toward ``target`` (pan and tilt only, no translation):
+    angular speed ``gain * angle`` capped at ``w_max``.  Returns (pose, remaining angle)."""
+    eye = wMc[:3, 3]
+    d = np.asarray(target, dtype=float) - eye
+    n = np.linalg.norm(d)
+    if n < 1e-9:
+        return wMc, 0.0
+    d = d / n
+    z = wMc[:3, 2]
+    angle = math.acos(float(np.clip(z @ d, -1.0, 1.0)))
+    if angle < 1e-9:
+        return level(wMc), 0.0
+    step = min(angle, gain * angle * dt, w_max * dt)
+    axis = np.cross(z, d)
+    if np.linalg.norm(axis) < 1e-9:
+        axis = wMc[:3, 1]
+    axis = axis / np.linalg.norm(axis)
+    z_new = exp_so3(step * axis) @ z
+    pose, _ = look_at(eye, eye + z_new, previous_right=wMc[:3, 0])
+    return pose, angle - step
+
+
+
+
+@dataclass
+class Report:
+    """What a task says after a step (copied into the behaviour's task handle)."""
+
+    status: str = RUNNING
+    error: float = 0.0
+    reason: str = ""
+    features: list = field(default_factory=list)  # current image points (pixels)
+    desired: list = field(default_factory=list)  # desired image points (pixels)
+
+
+class CameraTask:
+    """Base of the camera tasks: ``step(cam, world, t, dt) -> new pose``."""
+
+    kind = "task"
+    level = True
+
+    def __init__(self) -> None:
+        self.report = Report()
+        self.twist = np.zeros(6)
+        self._done = False
+
+    def begin(self, cam: Camera, world: World, t: float) -> None:
+        """Called once when the task becomes the camera's active task."""
+
+    def step(self, cam: Camera, world: World, t: float, dt: float) -> np.ndarray:
+        raise NotImplementedError
+
+    def finish(self, error: float = 0.0) -> None:
+        self._done = True
+        self.report.status = DONE
+        self.report.error = error
+
+    def fail(self, reason: str, error: float = 0.0) -> None:
+        self.report.status = IMPOSSIBLE
+        self.report.reason = reason
+        self.report.error = error
+
+
+def _pixels(cam: Camera, s: np.ndarray) -> list:
+    """Normalised image coordinates (x, y, x, y, ...) -> pixel [[u, v], ...]."""
+    f = cam.focal_px
+    pts = np.asarray(s, dtype=float).reshape(-1, 2)
+    return [[float(cam.width / 2 + f * x), float(cam.height / 2 + f * y)] for x, y in pts]
+
+
+class FeatureServo(CameraTask):
+    """A visual servo of the camera on features of the world (thesis eq 2.13).
+
+    ``make(world, t)`` returns (feature, cdMw or s*, v_obj world velocity or None);
+    the feature is given in the world frame, so ``cMo`` is ``cMw``.  Optional
+    secondary tasks (distance, occlusion) act in the null space.  Before servoing, an
+    *aim* phase pans the camera toward ``aim_fn(t)`` when it is outside the view cone.
+    ``converge_done`` marks the task done at convergence; ``timeout`` (s) without
+    convergence makes it impossible ("no convergence").
+    """
+
+    kind = "servo"
+
+    def __init__(self, make, aim_fn=None, gain=1.2, secondary=(), interaction="current",
+                 precision=0.01, v_max=1.2, w_max=0.9, converge_done=True, timeout=20.0,
+                 level_roll=True, duration: float | None = None, margin=None,
+                 hold: float = 0.0, dsdt_fn=None):
+        super().__init__()
+        self.make = make
+        self.dsdt_fn = dsdt_fn  # (cMw, t) -> the features' motion due to the targets'
+        self.aim_fn = aim_fn
+        self.gain, self.secondary, self.interaction = gain, list(secondary), interaction
+        self.precision, self.v_max, self.w_max = precision, v_max, w_max
+        self.converge_done, self.timeout, self.level = converge_done, timeout, level_roll
+        self.duration = duration
+        self.margin = margin
+        self.hold = float(hold)
+        self._converged_at = None
+        self.t0 = None
+        self.aiming = aim_fn is not None
+        self.servo: Servo | None = None
+
+    def begin(self, cam, world, t):
+        self.t0 = t
+
+    def _aim(self, cam, t, dt):
+        target = self.aim_fn(t)
+        half = math.radians(cam.fov) / 2 * 0.7
+        d = target - cam.pose[:3, 3]
+        ang = math.acos(float(np.clip(cam.pose[:3, 2] @ d / max(np.linalg.norm(d), 1e-9),
+                                      -1, 1)))
+        if ang < half:
+            self.aiming = False
+            return None
+        pose, _ = rotate_toward(cam.pose, target, self.w_max, dt)
+        return pose
+
+    def step(self, cam, world, t, dt):
+        if self.report.status == IMPOSSIBLE:
+            self.twist = np.zeros(6)
+            return cam.pose
+        feature, desired, v_obj = self.make(world, t)
+        if self.servo is None or self.servo.task.features is not feature:
+            ratio = cam.width / cam.height
+            ty = math.tan(math.radians(cam.fov) / 2)
+            task = VisualTask(feature, desired, interaction=self.interaction, gain=self.gain,
+                              precision=self.precision, margin=self.margin,
+                              image=(ty * ratio, ty))
+            self.servo = Servo(task, self.secondary, alpha=1.0, v_max=self.v_max,
+                               w_max=self.w_max)
+        elif np.shape(desired) != (4, 4):
+            self.servo.task.set_desired(desired)
+        if self.aiming:
+            pose = self._aim(cam, t, dt)
+            if pose is not None:  # panning toward the target: the error is only read
+                self.twist = np.zeros(6)
+                e = self.servo.task.error(feature.value(inverse_pose(cam.pose)))
+                self.report.error = float(np.sqrt(e @ e))
+                return pose
+        cMw = inverse_pose(cam.pose)
+        v = None
+        if v_obj is not None:
+            v = object_twist_in_camera(cMw, v_obj)
+        dsdt = self.dsdt_fn(cMw, t) if self.dsdt_fn is not None else None
+        res = self.servo.compute(cMw, t, cMw=cMw, v_obj=v, dsdt=dsdt)
+        self.report.error = res.error_norm
+        self.report.features = _pixels(cam, res.value)
+        self.report.desired = _pixels(cam, self.servo.task.s_star)
+        if res.status is TaskStatus.IMPOSSIBLE:
+            self.fail(res.reason, res.error_norm)
+            self.twist = np.zeros(6)
+            return cam.pose
+        self.twist = res.twist
+        pose = cam.pose @ exp_se3(res.twist, dt)
+        if self.level:
+            pose = level(pose)
+        if not self._done:
+            elapsed = t - self.t0
+            if self.duration is not None:
+                if elapsed + dt >= self.duration - 1e-9:
+                    self.finish(res.error_norm)
+            elif res.status is TaskStatus.CONVERGED and self.converge_done:
+                if self._converged_at is None:
+                    self._converged_at = t
+                if t + dt - self._converged_at >= self.hold - 1e-9:
+                    self.finish(res.error_norm)
+            elif self.timeout is not None and elapsed > self.timeout:
+                self.fail(f"no convergence in {self.timeout:g} s", res.error_norm)
+        return pose

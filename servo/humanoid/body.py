@@ -1,0 +1,75 @@
+"""A humanoid's visible body: where each visual mesh and the eye sockets are at q.
+
+The director draws an actor from these placements (``director.actor_body``); it
+never calls Pinocchio itself.  Frames are the humanoid's (``model.py``: human.urdf
+X forward, Y up, Z right); poses are 4x4 homogeneous matrices ``oMx`` (the frame x
+in the model's world frame).
+
+The *eye socket* is the ``eyes`` frame with the eye joints at 0: fixed in the head
+(camera convention x right, y down, z forward), so eyelids drawn in it stay on the
+eyes whatever the gaze.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from servo.humanoid.model import Humanoid
+
+
+@dataclass(frozen=True)
+class VisualPart:
+    """One visual geometry of the URDF: its name, mesh file and mesh scale."""
+
+    name: str
+    mesh_path: str
+    mesh_scale: tuple[float, float, float]
+
+
+class BodyPlacements:
+    """Forward kinematics of a humanoid's visual model (own Pinocchio data: it never
+    disturbs the humanoid's servo queries).  Call :meth:`update` with a
+    configuration, then read :meth:`part_poses`, :meth:`eyes_pose`,
+    :meth:`socket_pose`."""
+
+    def __init__(self, humanoid: Humanoid) -> None:
+        self.h = humanoid
+        self.model = humanoid.model
+        self.gm = humanoid.visual_model
+        self.gd = pin.GeometryData(self.gm)
+        self.data = self.model.createData()
+        self.parts = [VisualPart(g.name, g.meshPath,
+                                 tuple(float(s) for s in np.asarray(g.meshScale)))
+                      for g in self.gm.geometryObjects]
+        self._yaw_j = self.model.getJointId("eye_yaw")
+        self._yaw_parent = self.model.parents[self._yaw_j]
+        q0 = humanoid.q_neutral.copy()
+        for j in ("eye_yaw", "eye_pitch"):
+            q0[humanoid.q_index(j)] = 0.0
+        pin.forwardKinematics(self.model, self.data, q0)
+        self._socket_offset = np.linalg.inv(self._socket_joint()) @ humanoid.eyes_pose(q0)
+
+    def _socket_joint(self) -> np.ndarray:
+        M = self.data.oMi[self._yaw_parent] * self.model.jointPlacements[self._yaw_j]
+        return M.homogeneous
+
+    def update(self, q: np.ndarray) -> None:
+        """Joint, geometry and eyes-frame placements at ``q``."""
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateGeometryPlacements(self.model, self.data, self.gm, self.gd)
+        pin.updateFramePlacement(self.model, self.data, self.h.eyes_frame_id)
+
+    def part_poses(self) -> list[np.ndarray]:
+        """``oMg`` of every visual part (order of :attr:`parts`), after :meth:`update`."""
+        return [M.homogeneous for M in self.gd.oMg]
+
+    def eyes_pose(self) -> np.ndarray:
+        """``oMe`` of the eyes frame (turns with the eye joints), after :meth:`update`."""
+        return self.data.oMf[self.h.eyes_frame_id].homogeneous
+
+    def socket_pose(self) -> np.ndarray:
+        """The eye socket: the eyes frame with the eye joints at 0, after :meth:`update`."""
+        return self._socket_joint() @ self._socket_offset
