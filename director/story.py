@@ -23,7 +23,6 @@ Units: metres, seconds, degrees for angles (``fov``, ``rotation``,
 from __future__ import annotations
 
 import difflib
-import inspect
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,8 +31,8 @@ from typing import Any
 import yaml
 from PIL import Image, UnidentifiedImageError
 
-from director.bridge import Bridge
 from director.errors import DirectorError
+from director.primitives import name_kinds
 from hpts.analysis import machine_name_params, machine_resources
 from hpts.compiler import compile_files
 from hpts.diagnostics import CompileError
@@ -1176,32 +1175,12 @@ def _check_behaviour_files(ck: _Checker, behaviours: list[BehaviourSpec],
                                f"one per {want}, but its agent '{b.agent}' is a {kind}")
 
 
-#: what a name given to a bridge primitive's parameter must be (director.bridge): the
-#: parameter names the primitives receive, mapped to the kinds of scene things
-NAME_KINDS = {
-    "camera": "camera", "agent": "camera or actor", "actor": "actor",
-    "actor_a": "actor", "actor_b": "actor", "painting": "painting", "obj": "object",
-    "target": "target", "eye": "target", "place": "target", "targets": "target",
-}
-
-
-def primitive_name_params() -> dict[str, list[tuple[str, str | None]]]:
-    """For every primitive of the engine's bridge: its parameters (after ``ctx``),
-    each with the kind (:data:`NAME_KINDS`) of scene thing it names, or None."""
-    out = {}
-    for attr in dir(Bridge):
-        if attr.startswith("p_"):
-            params = list(inspect.signature(getattr(Bridge, attr)).parameters)[2:]
-            out[attr[2:]] = [(n, NAME_KINDS.get(n)) for n in params]
-    return out
-
-
 def _check_arg_names(ck: _Checker, b: BehaviourSpec, prog, story: Story, cams, actors):
     """At load time, the string arguments (and lists of strings) of a behaviour that
     name scene things must be declared names of the right kind (a run would fail
     at the call, seconds later, pointing at the behaviour file)."""
     try:
-        kinds = machine_name_params(prog, b.machine, primitive_name_params())
+        kinds = machine_name_params(prog, b.machine, name_kinds())
     except Exception:  # pragma: no cover - an unexpected model shape: checked at run time
         return
     objects = [o.name for o in story.objects]

@@ -647,23 +647,6 @@ def test_over_the_shoulder_puts_the_speaker_and_the_other_axis_on_the_thirds(tmp
     assert worst < 5.0
 
 
-def test_every_bridge_primitive_is_documented_in_the_story_readme(tmp_path):
-    """stories/README.md's "Behaviour primitives" section names every primitive the
-    engine registers (so the documentation cannot drift from the code)."""
-    import re
-
-    readme = (ROOT / "stories" / "README.md").read_text()
-    m = re.search(r"^## Behaviour primitives\n(.*?)(?=^## )", readme, re.S | re.M)
-    assert m, "stories/README.md has no '## Behaviour primitives' section"
-    section = m.group(1)
-    story = load_story(gallery(tmp_path, OBSERVE, "  []"))
-    prims = sorted(Engine(story, bodies=False).bridge.primitives)
-    assert len(prims) >= 19
-    missing = [p for p in prims if not re.search(rf"`{p}\(", section)]
-    assert not missing, f"primitives not documented in stories/README.md: {missing}"
-    assert re.search(r"^## Zones and triggers\n", readme, re.M)
-
-
 def test_an_over_the_shoulder_shot_that_cannot_be_is_none_not_nan():
     from director.shots import over_shoulder_pose
 

@@ -1,0 +1,727 @@
+"""The director's host primitives: each declared once, next to its code.
+
+A primitive is a function ``fn(bridge, ctx, *params)`` decorated with
+:func:`primitive`, which declares its parameters' kinds and documentation, what
+its task handle exposes, when its task is done and when it is impossible.  That one
+declaration feeds
+
+* the engine's host (:class:`director.bridge.Bridge` registers every primitive of
+  :data:`PRIMITIVES`),
+* the story's load-time name checks (:func:`name_kinds`, read by
+  :mod:`director.story` through :mod:`hpts.analysis`),
+* the host signatures of ``hpts check --host director`` (:func:`host_signatures`,
+  the ``hpts.hosts`` entry point), and
+* the primitive tables of ``stories/README.md`` (:func:`markdown_table`; written
+  by ``tools/primitives_table.py``, checked by ``tests/test_director_primitives.py``).
+
+Parameter kinds (the host-signatures contract): ``camera actor object place number
+string bool list map any``; a *place* is an object, actor or camera name or a point
+``[x, y, z]`` (``[x, y]`` on the ground).  Defaults are read from the function's
+signature (a parameter with a default is optional).  ``names`` refines what a
+string must name at load time (``camera``, ``actor``, ``camera or actor``,
+``painting``, ``object``, ``target`` = an object, actor or camera): it defaults to
+the kind for camera / actor / object and to ``target`` for a place.
+
+Adding a primitive is one function here (ARCHITECTURE.md, "Adding a primitive").
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from director import shots as S
+from director.errors import AgentError, BridgeError, did_you_mean
+from director.humanoid_agent import HumanoidAgent
+from director.lights import LightTask
+from director.motion import ObjectMotion, Travel
+from hpts.host import RUNNING, STOPPED, CallContext, TaskHandle
+
+if TYPE_CHECKING:  # type hints only: the bridge imports this module
+    from director.bridge import Bridge
+
+KINDS = ("camera", "actor", "object", "place", "number", "string", "bool", "list", "map",
+         "any")
+#: the fields every task handle exposes (hpts.host.TaskHandle.hpts_field)
+TASK = ("status", "error", "done", "impossible", "running", "name")
+GROUPS = ("camera", "actor", "object", "light")
+_NO_DEFAULT = inspect.Parameter.empty
+
+
+@dataclass(frozen=True)
+class P:
+    """One parameter of a primitive: name, kind, documentation, and what a string
+    given to it must name at load time (``names``; see the module docstring)."""
+
+    name: str
+    kind: str
+    doc: str = ""
+    names: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"parameter {self.name}: unknown kind {self.kind!r}")
+        if self.names is None and self.kind in ("camera", "actor", "object", "place"):
+            object.__setattr__(self, "names", "target" if self.kind == "place" else self.kind)
+
+
+@dataclass(frozen=True)
+class Primitive:
+    """A declared primitive (see :func:`primitive`)."""
+
+    name: str
+    fn: Callable[..., Any]
+    params: tuple[P, ...]
+    defaults: tuple[Any, ...]  # per parameter, _NO_DEFAULT when required
+    doc: str
+    group: str
+    done: str
+    impossible: str
+    handle: tuple[str, ...]
+
+    def signature(self) -> str:
+        """``name(a, b, c=1.0[, d])`` -- a default of None reads as ``[, d]``."""
+        out, opt = [], []
+        for p, d in zip(self.params, self.defaults):
+            if d is _NO_DEFAULT:
+                out.append(p.name)
+            elif d is None:
+                opt.append(p.name)
+            else:
+                out.append(f"{p.name}={d!r}".replace("'", '"'))
+        tail = "".join(f"[, {n}]" for n in opt)
+        return f"{self.name}({', '.join(out)}{tail})"
+
+
+#: every primitive, in declaration order
+PRIMITIVES: dict[str, Primitive] = {}
+
+
+def primitive(*params: P, group: str, done: str, impossible: str,
+              handle: tuple[str, ...] = TASK) -> Callable[[Callable], Callable]:
+    """Declare ``fn(bridge, ctx, *params)`` as the primitive named like it.  The
+    declared parameters must be the function's (after ``bridge, ctx``), in order:
+    a mismatch fails at import, so no parameter goes unchecked."""
+    if group not in GROUPS:
+        raise ValueError(f"unknown primitive group {group!r}")
+
+    def deco(fn: Callable) -> Callable:
+        sig = list(inspect.signature(fn).parameters.values())[2:]
+        if [s.name for s in sig] != [p.name for p in params]:
+            raise TypeError(f"primitive {fn.__name__}: declared parameters "
+                            f"{[p.name for p in params]} but the function takes "
+                            f"{[s.name for s in sig]}")
+        if fn.__name__ in PRIMITIVES:
+            raise ValueError(f"primitive {fn.__name__} declared twice")
+        PRIMITIVES[fn.__name__] = Primitive(
+            fn.__name__, fn, tuple(params), tuple(s.default for s in sig),
+            " ".join(inspect.getdoc(fn).split()) if fn.__doc__ else "", group, done,
+            impossible, tuple(handle))
+        return fn
+
+    return deco
+
+
+class SaliencyJob(TaskHandle):
+    """A saliency task handle that also carries its fixations (world points)."""
+
+    __slots__ = ("points", "names")
+    kind = "task handle"
+
+    def __init__(self, name, started=0.0):
+        super().__init__(name, started)
+        self.points: list[np.ndarray] = []
+        self.names: list[str] = []
+
+    def hpts_field(self, name):
+        if name == "fixations":
+            return list(self.names)
+        return super().hpts_field(name)
+
+
+# --------------------------------------------------------------------------- readers
+
+
+def host_signatures() -> dict[str, Any]:
+    """The host-signatures dict of ``hpts check --host director`` (the brief's
+    contract 1): every primitive with its documentation, parameters (kind, doc,
+    default when optional) and the fields its handle exposes."""
+    prims = []
+    for p in PRIMITIVES.values():
+        params = []
+        for q, d in zip(p.params, p.defaults):
+            item: dict[str, Any] = {"name": q.name, "kind": q.kind}
+            if q.doc:
+                item["doc"] = q.doc
+            if d is not _NO_DEFAULT:
+                item["default"] = d
+            params.append(item)
+        doc = p.doc + (f" Done: {p.done}." if p.done not in ("—", "") else "") + (
+            f" Impossible: {p.impossible}." if p.impossible not in ("—", "") else "")
+        prims.append({"name": p.name, "doc": doc, "params": params,
+                      "handle": list(p.handle)})
+    # zones and the timeline raise events the story names (no fixed event names)
+    return {"host": "director", "primitives": prims, "events": []}
+
+
+def name_kinds() -> dict[str, list[tuple[str, str | None]]]:
+    """For :mod:`hpts.analysis`: every primitive's parameters, each with what a
+    string given to it must name (``P.names``), or None."""
+    return {p.name: [(q.name, q.names) for q in p.params] for p in PRIMITIVES.values()}
+
+
+def markdown_table(group: str) -> str:
+    """The ``stories/README.md`` table of one group of primitives."""
+    rows = ["| primitive | task | done | impossible |", "|---|---|---|---|"]
+    for p in PRIMITIVES.values():
+        if p.group == group:
+            rows.append(f"| `{p.signature()}` | {p.doc} | {p.done} | {p.impossible} |")
+    return "\n".join(rows)
+
+
+# --------------------------------------------------------------------------- camera
+
+
+@primitive(
+    P("camera", "camera", "the camera"),
+    P("target", "place", "what it looks at"),
+    P("eye", "place", "where it stands (default: where the camera is)"),
+    group="camera",
+    done="at once",
+    impossible="the eye is on the target or straight above it",
+)
+def look_at(b: Bridge, ctx: CallContext, camera, target, eye=None):
+    """placement at `eye` looking at `target`, level (Annex A); keeps looking at it"""
+    cam = b.camera_agent(camera)
+    tf, _ = b.target(target)
+    if eye is None:
+        e = cam.camera.pose[:3, 3].copy()
+
+        def ef(t):
+            return e
+    else:
+        ef, _ = b.target(eye, "eye")
+    return b.camera_task(ctx, "look_at", cam, S.Placement(ef, tf))
+
+
+@primitive(
+    P("agent", "any", "a camera or an actor", names="camera or actor"),
+    P("target", "place", "what it looks at"),
+    P("distance", "number", "m from the target"),
+    P("height", "number", "m, the camera's height"),
+    group="camera",
+    done="camera: at once; actor: on arrival",
+    impossible="as `look_at`",
+)
+def look_from(b: Bridge, ctx: CallContext, agent, target, distance=3.0, height=1.6):
+    """camera: placed `distance` m from the target, on its current side, at `height`,
+    looking at it; actor: walks to `distance` m from the target (walk slot) and looks at
+    it (gaze slot); the handle is the walk's"""
+    d = b.number(distance, "look_from distance")
+    ag = b.agent(agent)
+    tf, vf = b.target(target)
+    if isinstance(ag, HumanoidAgent):
+        h = b.handle(ctx, "look_from", ag, "walk")
+        ag.set_walk(tf, d, False, h)
+        g = b.handle(ctx, "look_from", ag, "gaze")
+        ag.set_gaze(tf, 0.02, g)
+        return h
+    cam = ag.camera
+    hgt = b.number(height, "look_from height", positive=False)
+
+    def eye(t):
+        c = tf(t)
+        u = cam.pose[:3, 3] - c
+        u[2] = 0.0
+        n = np.linalg.norm(u)
+        u = u / n if n > 1e-6 else -cam.pose[:3, 2] * np.array([1, 1, 0])
+        if np.linalg.norm(u) < 1e-6:
+            u = np.array([1.0, 0.0, 0.0])
+        u = u / np.linalg.norm(u)
+        return np.array([c[0], c[1], hgt]) + d * u
+
+    return b.camera_task(ctx, "look_from", ag, S.Placement(eye, tf))
+
+
+@primitive(
+    P("camera", "camera", "the camera"),
+    P("actor_a", "actor", "the actor whose shoulder is in the foreground"),
+    P("actor_b", "actor", "the speaker, on the other third"),
+    group="camera",
+    done="at convergence",
+    impossible="the two are at the same place, or the field of view is too wide",
+)
+def over_shoulder(b: Bridge, ctx: CallContext, camera, actor_a, actor_b):
+    """dialogue shot (Fig 5.9, Arijon's external reverse angles): behind `actor_a`'s
+    shoulder, `actor_b`'s head on one third of the image and `actor_a`'s body axis,
+    vertical, on the other; then a servo on that point and line, every tick, live or
+    not; both reverse angles of a pair stand on one side of the line of interest"""
+    cam = b.camera_agent(camera)
+    fa, va = b.target(actor_a, "actor")
+    fb, vb = b.target(actor_b, "actor", head=True)
+    # one side of the line of interest for a pair, whoever is in front: the two
+    # reverse angles of a dialogue never cross the line (the 180-degree rule)
+    side = 1.0 if str(actor_a) <= str(actor_b) else -1.0
+    return b.camera_task(ctx, "over_shoulder", cam,
+                             S.OverShoulder(fa, fb, side, axis_vel=va, head_vel=vb),
+                             args=(actor_a, actor_b))
+
+
+@primitive(
+    P("agent", "any", "a camera or an actor", names="camera or actor"),
+    P("painting", "object", "an object of type painting", names="painting"),
+    P("distance", "number", "m from the painting's front"),
+    P("hold", "number", "s the shot lasts after convergence"),
+    group="camera",
+    done="camera: `hold` s after convergence; actor: at convergence",
+    impossible="at once when that viewpoint is blocked (reason names the obstacle) or the "
+               "painting faces up or down; a corner lost from the image; no convergence in "
+               "20 s",
+)
+def look_at_painting(b: Bridge, ctx: CallContext, agent, painting, distance=2.0, hold=1.5):
+    """camera: servo of the painting's 4 corners to its front view from `distance` m (Fig
+    4.4); actor: gaze on its centre"""
+    d = b.number(distance, "look_at_painting distance")
+    hold = b.number(hold, "look_at_painting hold", positive=False)
+    ag = b.agent(agent)
+    if not S.is_painting(b.world, painting):
+        pool = [n for n in b.world.objects if S.is_painting(b.world, n)]
+        raise BridgeError(f"unknown painting {painting!r}{did_you_mean(painting, pool)}; "
+                          f"paintings: {', '.join(pool) or 'none'}")
+    if isinstance(ag, HumanoidAgent):
+        tf, _ = b.target(painting)
+        g = b.handle(ctx, "look_at_painting", ag, "gaze", args=(painting,))
+        ag.set_gaze(tf, 0.01, g)
+        return g
+    return b.camera_task(ctx, "look_at_painting", ag,
+                             S.painting_shot(b.world, painting, d, hold),
+                             args=(painting, d))
+
+
+@primitive(
+    P("camera", "camera", "the camera"),
+    P("target", "place", "what it centres"),
+    P("distance", "number", "m from the target"),
+    group="camera",
+    done="at convergence (image error < 0.02)",
+    impossible="no convergence in 20 s; the target lost",
+)
+def frame(b: Bridge, ctx: CallContext, camera, target, distance=3.0):
+    """point servo centring the target + distance secondary task (eq 2.14)"""
+    cam = b.camera_agent(camera)
+    d = b.number(distance, "frame distance")
+    tf, vf = b.target(target)
+    task = S.pursuit(tf, vf, d)
+    task.converge_done, task.timeout = True, 20.0
+    task.precision = 0.02
+    return b.camera_task(ctx, "frame", cam, task)
+
+
+@primitive(
+    P("camera", "camera", "the camera"),
+    P("target", "place", "the moving target"),
+    P("distance", "number", "m to keep from it (default: none)"),
+    group="camera",
+    done="never",
+    impossible="the target lost (behind the camera, out of the image)",
+)
+def pursuit(b: Bridge, ctx: CallContext, camera, target, distance=None):
+    """keep a moving target centred, its motion compensated (eq 2.10–2.11), optionally at
+    `distance` m"""
+    cam = b.camera_agent(camera)
+    d = None if distance is None else b.number(distance, "pursuit distance")
+    tf, vf = b.target(target)
+    return b.camera_task(ctx, "pursuit", cam, S.pursuit(tf, vf, d),
+                             args=(target,) if isinstance(target, str) else ())
+
+
+@primitive(
+    P("camera", "camera", "the camera"),
+    P("target", "place", "the moving target"),
+    P("distance", "number", "m to keep from it"),
+    group="camera",
+    done="never",
+    impossible="as `pursuit`",
+)
+def pursuit_avoid(b: Bridge, ctx: CallContext, camera, target, distance=4.0):
+    """`pursuit` + occlusion avoidance (eq 2.21–2.23); planes and zones are not occluders"""
+    cam = b.camera_agent(camera)
+    d = b.number(distance, "pursuit distance")
+    tf, vf = b.target(target)
+    ignore = [target] if isinstance(target, str) else []
+    ignore += [o.name for o in b.world.objects.values()
+               if o.kind == "plane" or o.info.get("on_enter") or o.info.get("on_exit")]
+    task = S.pursuit(tf, vf, d, scene=b.world, avoid_occlusion=True, ignore=ignore)
+    return b.camera_task(ctx, "pursuit_avoid", cam, task)
+
+
+@primitive(
+    P("camera", "camera", "the camera"),
+    P("targets", "list", "the targets, in turn", names="target"),
+    P("hold", "number", "s on each"),
+    group="camera",
+    done="after the last",
+    impossible="—",
+)
+def pan(b: Bridge, ctx: CallContext, camera, targets, hold=1.5):
+    """rotation only, level: centre each target in turn, `hold` s each"""
+    cam = b.camera_agent(camera)
+    if not isinstance(targets, list) or not targets:
+        raise BridgeError(f"pan needs a non-empty list of targets, got {targets!r}")
+    fns = [b.target(x)[0] for x in targets]
+    return b.camera_task(ctx, "pan", cam,
+                             S.Pan(fns, b.number(hold, "pan hold", positive=False)))
+
+
+@primitive(
+    P("camera", "camera", "the camera"),
+    P("target", "place", "the moving target"),
+    P("duration", "number", "s"),
+    group="camera",
+    done="after `duration` s",
+    impossible="the target lost",
+)
+def travelling(b: Bridge, ctx: CallContext, camera, target, duration=4.0):
+    """rigid 4-point link to the target (the camera translates with it)"""
+    cam = b.camera_agent(camera)
+    tf, vf = b.target(target)
+    return b.camera_task(ctx, "travelling", cam, S.travelling(
+        tf, vf, b.number(duration, "travelling duration"), cam.camera))
+
+
+@primitive(
+    P("camera", "camera", "the camera"),
+    P("points", "list", "the rails: at least 2 points [x, y, z]"),
+    P("duration", "number", "s along the rails"),
+    P("target", "place", "what it looks at (default: along the rails)"),
+    group="camera",
+    done="at the end of the rails",
+    impossible="—",
+)
+def rails(b: Bridge, ctx: CallContext, camera, points, duration=5.0, target=None):
+    """position along a Kochanek–Bartels spline through the points (ease in/out) in
+    `duration` s, looking at `target` (or along the rails)"""
+    cam = b.camera_agent(camera)
+    if not isinstance(points, list) or len(points) < 2:
+        raise BridgeError(f"rails need a list of at least 2 points, got {points!r}")
+    pts = [b.point(p, "rails point") for p in points]
+    tf = None if target is None else b.target(target)[0]
+    return b.camera_task(ctx, "rails", cam, S.Rails(
+        pts, b.number(duration, "rails duration"), tf))
+
+@primitive(
+    P("camera", "camera", "the camera"),
+    group="camera",
+    done="—",
+    impossible="—",
+    handle=(),
+)
+def show(b: Bridge, ctx: CallContext, camera):
+    """no task (returns none): while the calling machine holds `viewpoint`, `camera` is
+    the live one"""
+    b.camera_agent(camera)
+    b.shown[ctx.machine] = camera
+    return None
+
+
+# --------------------------------------------------------------------------- actor
+
+
+@primitive(
+    P("actor", "actor", "the actor"),
+    P("point", "list", "a point [x, y, z]"),
+    P("precision", "number", "image error of the eyes counted as converged"),
+    group="actor",
+    done="at convergence (image error of the eyes < `precision`)",
+    impossible="out of reach within the joint limits",
+)
+def look_at_point(b: Bridge, ctx: CallContext, actor, point, precision=0.02):
+    """gaze (eyes, neck, torso: eq 2.6 on the eyes) on a point"""
+    p = b.point(point)
+    return b.gaze(ctx, "look_at_point", actor, lambda t: p,
+                      b.number(precision, "precision"))
+
+
+@primitive(
+    P("agent", "any", "an actor (a camera: `frame(camera, target)`)", names="camera or actor"),
+    P("target", "place", "an object (its centre) or an actor (its head)"),
+    group="actor",
+    done="at convergence",
+    impossible="as `look_at_point`",
+)
+def look_at_object(b: Bridge, ctx: CallContext, agent, target):
+    """actor: gaze on an object's centre or an actor's head; camera: `frame(camera,
+    target)`"""
+    if isinstance(agent, str) and agent in b.cameras:
+        return frame(b, ctx, agent, target)
+    tf, _ = b.target(target, "object", head=True)
+    return b.gaze(ctx, "look_at_object", agent, tf, 0.02)
+
+
+@primitive(
+    P("actor", "actor", "the actor"),
+    group="actor",
+    done="at convergence",
+    impossible="as `look_at_point`",
+)
+def look_at_horizon(b: Bridge, ctx: CallContext, actor):
+    """gaze 30 m ahead along the heading, at eye height"""
+    a = b.actor_agent(actor)
+
+    def ahead(t):
+        e = a.head()
+        hd = a.heading()
+        return np.array([e[0] + 30 * math.cos(hd), e[1] + 30 * math.sin(hd), e[2]])
+
+    return b.gaze(ctx, "look_at_horizon", actor, ahead, 0.02)
+
+
+@primitive(
+    P("actor", "actor", "the actor"),
+    P("place", "place", "a point or a named place"),
+    P("stop", "number", "m from the place where it stops"),
+    group="actor",
+    done="within `stop` m",
+    impossible="—",
+)
+def walk_to(b: Bridge, ctx: CallContext, actor, place, stop=0.25):
+    """walk (turning toward the goal) to a point or a named place"""
+    a = b.actor_agent(actor)
+    if isinstance(place, str):
+        tf, _ = b.target(place, "place")
+    else:
+        p = b.point(place, "place")
+
+        def tf(t):
+            return p
+    h = b.handle(ctx, "walk_to", a, "walk")
+    a.set_walk(tf, b.number(stop, "stop distance"), False, h)
+    return h
+
+
+@primitive(
+    P("actor", "actor", "the actor"),
+    P("target", "place", "what it follows"),
+    P("distance", "number", "m behind it"),
+    group="actor",
+    done="never",
+    impossible="—",
+)
+def follow(b: Bridge, ctx: CallContext, actor, target, distance=1.5):
+    """walk after a (moving) target, keeping pace with it (its velocity fed forward, up to
+    1.3× the actor's `speed`) `distance` m behind, and stand there when it stops"""
+    a = b.actor_agent(actor)
+    tf, vf = b.target(target)
+    h = b.handle(ctx, "follow", a, "walk")
+    a.set_walk(tf, b.number(distance, "follow distance"), True, h, goal_vel=vf)
+    return h
+
+
+@primitive(
+    P("actor", "actor", "the actor"),
+    P("level", "any", "0 (closed) .. 1 (open) or a preset name"),
+    group="actor",
+    done="—",
+    impossible="—",
+    handle=(),
+)
+def eyelids(b: Bridge, ctx: CallContext, actor, level):
+    """no task (returns none): the lids' guide, 0 (closed) .. 1 (open) or `open`, `wide`,
+    `relaxed`, `sulky`, `sleepy`, `closed`"""
+    a = b.actor_agent(actor)
+    try:
+        a.eyelids.guide(level)
+    except (ValueError, TypeError) as exc:
+        raise BridgeError(str(exc)) from None
+    return None
+
+
+@primitive(
+    P("actor", "actor", "the actor"),
+    P("fov", "number", "degrees of the field of view"),
+    group="actor",
+    done="at once",
+    impossible="nothing in view",
+    handle=TASK + ("fixations",),
+)
+def saliency_map(b: Bridge, ctx: CallContext, actor, fov=120):
+    """a job: the objects in the actor's field of view, nearest the gaze axis first;
+    `job.fixations` lists their names (a geometric stand-in for the thesis's saliency
+    map)"""
+    a = b.actor_agent(actor)
+    b.number(fov, "fov")
+    h = b.handle(ctx, "saliency_map", a, "walk", SaliencyJob)
+    eyes = a.eyes_pose()
+    z = eyes[:3, 2]
+    scored = []
+    for o in b.world.objects.values():
+        if not o.visible or o.kind == "plane" or o.info.get("on_enter"):
+            continue
+        d = o.aabb().center - eyes[:3, 3]
+        n = np.linalg.norm(d)
+        if n < 1e-6:
+            continue
+        ang = math.degrees(math.acos(float(np.clip(z @ d / n, -1, 1))))
+        if ang <= fov / 2:
+            scored.append((ang, o.name, o.aabb().center.copy()))
+    scored.sort(key=lambda s: (s[0], s[1]))
+    h.names = [s[1] for s in scored]
+    h.points = [s[2] for s in scored]
+    b.tasks = [it for it in b.tasks if it[0] is not h]
+    if h.points:
+        h.finish(0.0)
+    else:
+        h.fail(1.0)
+    return h
+
+# -- object primitives ---------------------------------------------------------
+
+
+@primitive(
+    P("actor", "actor", "the actor"),
+    P("job", "any", "the handle returned by saliency_map"),
+    P("k", "number", "which fixation (modulo their number)"),
+    group="actor",
+    done="at convergence",
+    impossible="as `look_at_point`",
+)
+def look_at_fixation(b: Bridge, ctx: CallContext, actor, job, k=0):
+    """gaze on the `k`-th fixation of a `saliency_map` job (modulo their number)"""
+    if not isinstance(job, SaliencyJob):
+        raise BridgeError("look_at_fixation needs the handle returned by saliency_map")
+    if not job.points:
+        raise BridgeError("the saliency job has no fixations")
+    i = int(k) % len(job.points)
+    p = job.points[i]
+    return b.gaze(ctx, "look_at_fixation", actor, lambda t: p, 0.02)
+
+
+# --------------------------------------------------------------------------- object
+
+
+@primitive(
+    P("obj", "object", "a scene object (not an actor)"),
+    P("to", "list", "a point [x, y, z] or a list of waypoints"),
+    P("duration", "number", "s"),
+    group="object",
+    done="on arrival (`h.error`: the distance left)",
+    impossible="—",
+)
+def move_object(b: Bridge, ctx: CallContext, obj, to, duration=2.0):
+    """move a scene object (not an actor: actors `walk_to`) from where it is now to `to`, a
+    point `[x, y, z]`, or through a list of waypoints `[[x, y, z], ...]`, in `duration`
+    s, along a Kochanek–Bartels path (Annex C) at constant speed along the curve with
+    ease-in / ease-out; it starts and ends at rest, and its velocity is exact, so a
+    camera pursuing it compensates its motion (eq 2.10–2.11); a newer `move_object` of
+    the same object replaces it (the old handle reads `stopped`), `stop h` holds the
+    object where it is"""
+    if not isinstance(obj, str) or obj not in b.world.objects or \
+            b.world.objects[obj].kind == "actor":
+        pool = [n for n, o in b.world.objects.items() if o.kind != "actor"]
+        raise BridgeError(f"unknown object {obj!r}{did_you_mean(obj, pool)}; move_object moves "
+                          f"the scene's objects (an actor walks: walk_to)")
+    d = b.number(duration, "move_object duration")
+    if isinstance(to, list) and to and all(isinstance(p, (list, tuple)) for p in to):
+        pts = [b.point(p, "move_object waypoint") for p in to]
+    else:
+        pts = [b.point(to, "move_object destination")]
+    o = b.world.objects[obj]
+    start = o.path.position(b.world.time) if o.path is not None else o.pose[:3, 3]
+    keys = [np.asarray(start, dtype=float)]
+    for q in pts:  # a waypoint where the object already is adds nothing
+        if np.linalg.norm(q - keys[-1]) > 1e-9:
+            keys.append(q)
+    h = TaskHandle("move_object", ctx.time)
+    if len(keys) < 2:  # already there
+        h.finish(0.0)
+        return h
+    # a newer move of this object replaces the older one (its handle: stopped)
+    for it in b.tasks:
+        if isinstance(it[1], ObjectMotion) and it[1].name == obj and \
+                it[0].status == RUNNING:
+            it[0].status = STOPPED
+    motion = ObjectMotion(b.world, obj, Travel(keys, ctx.time, d))
+    h.on_cancel = lambda _h: motion.stop(b.world.time)
+    b.tasks.append((h, motion, "move_object", obj, ctx.machine))
+    b.args[id(h)] = [obj]
+    return h
+
+# -- light primitives ----------------------------------------------------------
+
+
+# --------------------------------------------------------------------------- light
+
+#: light_target criteria -> servo.secondary.lighting criteria
+CRITERIA = {"intensity": "luminance", "luminance": "luminance", "contrast": "contrast"}
+
+
+@primitive(
+    P("light", "string", "a free light (not bound to a camera)"),
+    P("target", "object", "the scene object to light"),
+    P("criterion", "string", "`intensity` or `contrast`"),
+    P("camera", "camera", "the camera it lights for (default: the live one)"),
+    group="light",
+    done="never",
+    impossible="the object leaves the light's view",
+)
+def light_target(b: Bridge, ctx: CallContext, light, target, criterion="intensity", camera=None):
+    """the light (a free one: not `bound_to` a camera) moves as a *virtual camera* focused
+    on the object (thesis §2.6.2, eq 2.29, Fig 2.22b): a primary task keeps the object
+    centred in the light's view at the distance it had, and in its null space the
+    lighting criterion seen by `camera` (default: the **live** camera, followed through
+    cuts) improves — `intensity` (mean intensity of the object's pixels, eq 2.24) or
+    `contrast` (mean squared image gradient inside its silhouette, eq 2.25–2.28); so the
+    light circles the object toward where it lights it best for the film.  One small
+    render (64×36) of the object alone per tick, image-gradient form of eq 2.29.  A
+    newer `light_target` of the same light replaces it (the old handle reads `stopped`);
+    `stop h` leaves the light where it is.  The light's pose is recorded every tick"""
+    if not isinstance(light, str) or light not in b.world.lights:
+        raise BridgeError(f"unknown light {light!r}{did_you_mean(light, b.world.lights)}; "
+                          f"lights: {', '.join(b.world.lights) or 'none'}")
+    li = b.world.lights[light]
+    if li.bound_to is not None:
+        raise BridgeError(f"light {light} is bound to camera {li.bound_to}: it moves with "
+                          "it; light_target moves a free light")
+    if not isinstance(target, str) or target not in b.world.objects or \
+            b.world.objects[target].kind in ("actor", "plane"):
+        pool = [n for n, o in b.world.objects.items() if o.kind not in ("actor", "plane")]
+        raise BridgeError(f"unknown object {target!r}{did_you_mean(target, pool)}; light_target "
+                          "lights a scene object")
+    if criterion not in CRITERIA:
+        raise BridgeError(f"light_target criterion must be 'intensity' or 'contrast', "
+                          f"got {criterion!r}")
+    if camera is not None:
+        b.camera_agent(camera)
+
+        def cam():
+            return camera
+    else:
+        def cam():
+            return b.live_camera()
+    if cam() is None:
+        raise BridgeError("light_target needs a camera: the story has none")
+    try:
+        task = LightTask(b.world, light, target, cam, CRITERIA[criterion])
+    except AgentError as exc:
+        raise BridgeError(str(exc)) from None
+    b.count += 1
+    old = b.lights.get(light)
+    for it in b.tasks:
+        if it[1] is old and it[0].status == RUNNING:
+            it[0].status = STOPPED
+    h = TaskHandle("light_target", ctx.time)
+
+    def cancel(_h, task=task):
+        if b.lights.get(light) is task:
+            del b.lights[light]
+
+    h.on_cancel = cancel
+    b.lights[light] = task
+    b.tasks.append((h, task, "light_target", light, ctx.machine))
+    b.args[id(h)] = [light, target, criterion]
+    return h
