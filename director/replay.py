@@ -201,7 +201,7 @@ class Replay:
             sw = min(tw - 4, round((th - 4) * cam.width / cam.height))
             sh = min(th - 4, round(sw * cam.height / cam.width))
             sw, sh = max(sw, 8), max(sh, 8)
-            rgb, _ = self.world.renderer.render(name, sw, sh, depth=False)
+            rgb, _ = renderer_of(self.world).render(name, sw, sh, depth=False)
             if overlay:
                 rgb = self.draw_overlay(rgb, name, i)
             x = (k % cols) * tw + (tw - sw) // 2

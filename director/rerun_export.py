@@ -78,6 +78,8 @@ def export(replay, out: str | Path, image_size: tuple[int, int] = (192, 108),
            ) -> dict[str, Any]:
     """Write the run opened in ``replay`` (a :class:`director.replay.Replay`) to
     ``out``; returns a summary (entities, ticks, time range)."""
+    from director.render import renderer_of
+
     rr = _rr()
     out = Path(out)
     if out.suffix != ".rrd":
@@ -177,7 +179,7 @@ def export(replay, out: str | Path, image_size: tuple[int, int] = (192, 108),
         if i % every == 0:
             for name, cam in world.cameras.items():
                 ch = round(cam.height * w / cam.width)
-                rgb, _ = world.renderer.render(name, w, ch, depth=False)
+                rgb, _ = renderer_of(world).render(name, w, ch, depth=False)
                 base = f"world/cameras/{_entity(name)}"
                 log(base, rr.Image(rgb))
                 cur, des = _features(meta, name, w / cam.width)
@@ -185,7 +187,7 @@ def export(replay, out: str | Path, image_size: tuple[int, int] = (192, 108),
                 log(f"{base}/desired", rr.Points2D(des, colors=[230, 40, 40], radii=2.0))
             for actor in replay.bodies:
                 cam = replay.eyes_camera(actor, i, w, w)
-                rgb, _ = world.renderer.render(cam, w, w, depth=False)
+                rgb, _ = renderer_of(world).render(cam, w, w, depth=False)
                 log(f"world/actors/{_entity(actor)}/eyes", rr.Image(rgb))
         if progress is not None:
             progress(i + 1, n)
