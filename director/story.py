@@ -1,12 +1,20 @@
 """Story scripts: one YAML file declaring a scene, its actors, cameras and behaviours.
 
-The format is documented in ``stories/README.md`` (with a complete example);
-this module is its reference.  :func:`load_story` reads a file and returns a
-:class:`Story` (plain dataclasses), or raises :class:`StoryError` listing
-**every** mistake found, each as ``story.yaml:LINE: message`` -- unknown keys
-(with "did you mean"), wrong types or ranges, missing files, unknown names (a
-camera, actor or object referenced but not declared), paths escaping the
-story's folder.  A user never sees a traceback for a mistake in a story.
+The format is documented in ``stories/README.md`` (with a complete example) and
+**declared once, here, as a pydantic schema**: the models below (:class:`Story`,
+:class:`ObjectSpec`, ...) give every key its type, range, default and
+documentation; the JSON Schema editors use (``stories/story.schema.json``) is
+generated from them (:func:`json_schema`; ``tools/story_schema.py`` writes it, a
+test checks it is up to date).  Adding a story key is adding one field to its
+model (and reading it where it is used, e.g. :mod:`director.scene_build`).
+
+:func:`load_story` reads a file and returns a :class:`Story`, or raises
+:class:`StoryError` listing **every** mistake found, each as ``story.yaml:LINE:
+message`` -- unknown keys (with "did you mean"), wrong types or ranges, missing
+files, unknown names (a camera, actor or object referenced but not declared),
+paths escaping the story's folder.  pydantic's errors are mapped back to the line
+of the YAML node they are about (:func:`_problem`).  A user never sees a traceback
+for a mistake in a story.
 
 Safety: the file is read with PyYAML's **SafeLoader** only (no Python tags, no
 code): ``yaml.compose`` builds the node tree -- whose marks give the line
@@ -22,16 +30,31 @@ Units: metres, seconds, degrees for angles (``fov``, ``rotation``,
 
 from __future__ import annotations
 
-import difflib
 import math
-from dataclasses import dataclass, field
+import typing
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import yaml
 from PIL import Image, UnidentifiedImageError
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    PlainValidator,
+    PrivateAttr,
+    ValidationError,
+    ValidationInfo,
+    WithJsonSchema,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
 
-from director.errors import DirectorError
+from director.errors import DirectorError, did_you_mean
 from director.primitives import name_kinds
 from hpts.analysis import machine_name_params, machine_resources
 from hpts.compiler import compile_files
@@ -48,6 +71,7 @@ MESH_SUFFIXES = {".gltf", ".glb", ".obj", ".stl", ".ply", ".off"}
 OBJECT_TYPES = ("box", "sphere", "cylinder", "plane", "painting", "text", "mesh")
 LIGHT_TYPES = ("directional", "point", "spot")
 ACTOR_MODELS = ("human",)
+_did_you_mean = did_you_mean  # the one hint (director.errors)
 
 
 # --------------------------------------------------------------------------- errors
@@ -73,154 +97,661 @@ class StoryError(DirectorError):
         super().__init__("\n".join(str(p) for p in self.problems))
 
 
-# --------------------------------------------------------------------------- model
+# --------------------------------------------------------------------------- value types
+#
+# Each is a PlainValidator (our own check, our own message, no coercion: a quoted
+# "1.5" is a text, not a number) with the JSON Schema editors see.  A failing check
+# raises _bad(message); the label ("object 'ball'.radius") is prefixed by _problem.
 
 
-@dataclass
-class PathSpec:
-    """Keys of a Kochanek--Bartels motion; ``times`` are absolute seconds."""
-
-    points: list[tuple[float, ...]]
-    times: list[float]
-    tension: float = 0.0
-    continuity: float = 0.0
-    bias: float = 0.0
-    loop: bool = False
-    line: int = 0
+def _bad(message: str) -> PydanticCustomError:
+    return PydanticCustomError("story", "{message}", {"message": message})
 
 
-@dataclass
-class ObjectSpec:
-    name: str
-    type: str
-    line: int
-    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    rotation: tuple[float, float, float] | None = None  # roll, pitch, yaw (deg)
-    facing: tuple[float, float, float] | None = None
-    color: tuple[float, float, float, float] | None = None  # None: grey; a text panel: black
-    size: tuple[float, ...] | None = None  # box (3), plane (2)
-    radius: float | None = None
-    height: float | None = None  # cylinder, painting/text (None: from the image)
-    width: float | None = None  # painting, text
-    image: Path | None = None
-    text: str | None = None
-    text_color: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
-    font_size: int = 64
-    file: Path | None = None
-    scale: float = 1.0
-    faces: int = 5000
-    hidden: bool = False
-    info: dict[str, Any] = field(default_factory=dict)
+def _type_name(v: Any) -> str:
+    if isinstance(v, bool):
+        return "a boolean"
+    if isinstance(v, (int, float)):
+        return "a number"
+    if isinstance(v, str):
+        return f"the text {v!r}" if len(v) < 40 else "a text"
+    if v is None:
+        return "nothing"
+    if isinstance(v, dict):
+        return "a mapping"
+    if isinstance(v, list):
+        return "a list"
+    return type(v).__name__
+
+
+def _number(v: Any, lo=None, hi=None, positive=False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise _bad(f"expected a number, got {_type_name(v)}")
+    v = float(v)
+    if not math.isfinite(v):
+        raise _bad("must be a finite number")
+    if positive and v <= 0:
+        raise _bad(f"must be > 0, got {v:g}")
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        rng = f"[{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}]"
+        raise _bad(f"must be in {rng}, got {v:g}")
+    return v
+
+
+def _bounds(lo, hi, positive) -> dict:
+    out: dict[str, Any] = {}
+    if positive:
+        out["exclusiveMinimum"] = 0
+    if lo is not None:
+        out["minimum"] = lo
+    if hi is not None:
+        out["maximum"] = hi
+    return out
+
+
+def Num(lo=None, hi=None, positive=False):  # noqa: N802 - a type
+    """A finite number (an integer is a number), optionally in [lo, hi] or > 0."""
+    return Annotated[float, PlainValidator(lambda v: _number(v, lo, hi, positive)),
+                     WithJsonSchema({"type": "number", **_bounds(lo, hi, positive)})]
+
+
+def _integer(v: Any, lo=None, hi=None) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise _bad(f"expected a whole number, got {_type_name(v)}")
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        raise _bad(f"must be in [{lo}, {hi}], got {v}")
+    return int(v)
+
+
+def Int(lo=None, hi=None):  # noqa: N802 - a type
+    """A whole number, optionally in [lo, hi]."""
+    return Annotated[int, PlainValidator(lambda v: _integer(v, lo, hi)),
+                     WithJsonSchema({"type": "integer", **_bounds(lo, hi, False)})]
+
+
+def _text(v: Any) -> str:
+    if not isinstance(v, str) or not v.strip():
+        raise _bad(f"expected a text, got {_type_name(v)}")
+    return v
+
+
+Text = Annotated[str, PlainValidator(_text), WithJsonSchema({"type": "string",
+                                                             "minLength": 1})]
+
+
+def _name(v: Any) -> str:
+    s = _text(v)
+    if any(c in s for c in " \t\n/\\:") or s.startswith("@"):
+        raise _bad(f"'{s}' is not a valid name (no spaces, '/', '\\', ':')")
+    return s
+
+
+Name = Annotated[str, PlainValidator(_name), WithJsonSchema(
+    {"type": "string", "pattern": "^[^@ \\t\\n/\\\\:][^ \\t\\n/\\\\:]*$"})]
+
+
+def _boolean(v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise _bad(f"expected true or false, got {_type_name(v)}")
+    return v
+
+
+Bool = Annotated[bool, PlainValidator(_boolean), WithJsonSchema({"type": "boolean"})]
+
+
+def _vector(v: Any, sizes: tuple[int, ...], lo=None, hi=None, nonzero=False) -> tuple:
+    label = " or ".join(str(s) for s in sizes)
+    if not isinstance(v, list) or len(v) not in sizes:
+        raise _bad(f"expected a list of {label} numbers, got {_type_name(v)}"
+                   + (f" of {len(v)}" if isinstance(v, list) else ""))
+    vals = tuple(_number(x, lo, hi) for x in v)
+    if nonzero and all(x == 0 for x in vals):
+        raise _bad("must not be the zero vector")
+    return vals
+
+
+def Vec(*sizes: int, lo=None, hi=None, nonzero=False):  # noqa: N802 - a type
+    """A list of ``sizes`` numbers (each in [lo, hi]), read as a tuple."""
+    item = {"type": "number", **_bounds(lo, hi, False)}
+    return Annotated[tuple[float, ...], PlainValidator(
+        lambda v: _vector(v, sizes, lo, hi, nonzero)),
+        WithJsonSchema({"type": "array", "items": item, "minItems": min(sizes),
+                        "maxItems": max(sizes)})]
+
+
+def _color(v: Any) -> tuple:
+    c = _vector(v, (3, 4), 0.0, 1.0)
+    return c if len(c) == 4 else (*c, 1.0)
+
+
+Color = Annotated[tuple[float, float, float, float], PlainValidator(_color), WithJsonSchema(
+    {"type": "array", "items": {"type": "number", "minimum": 0, "maximum": 1},
+     "minItems": 3, "maxItems": 4, "description": "RGB or RGBA in [0, 1]"})]
+
+
+def _mapping(what: str) -> Callable[[Any], dict]:
+    def check(v: Any) -> dict:
+        if not isinstance(v, dict):
+            raise _bad(f"expected a mapping{what}")
+        return v
+    return check
+
+
+def Mapping(what: str = ""):  # noqa: N802 - a type
+    return Annotated[dict[str, Any], PlainValidator(_mapping(what)),
+                     WithJsonSchema({"type": "object"})]
+
+
+def _one_of(choices: tuple[str, ...], what: str) -> Callable[[Any], str]:
+    def check(v: Any) -> str:
+        s = _text(v)
+        if s not in choices:
+            raise _bad(f"unknown {what} '{s}'{did_you_mean(s, choices)}; one of "
+                       f"{', '.join(choices)}")
+        return s
+    return check
+
+
+def OneOf(choices: tuple[str, ...], what: str):  # noqa: N802 - a type
+    return Annotated[str, PlainValidator(_one_of(choices, what)),
+                     WithJsonSchema({"type": "string", "enum": list(choices)})]
+
+
+def _file(v: Any, info: ValidationInfo, suffixes, library_ok: bool) -> Path:
+    """A file inside the story's folder (or, with ``library_ok``, the behaviour
+    library): never outside it, after resolving ``..`` and symbolic links."""
+    s = _text(v)
+    ctx = info.context or {}
+    folder, library = ctx["folder"], ctx["library"]
+    base, rel = folder, s
+    if s.startswith(LIBRARY_PREFIX):
+        if not library_ok:
+            raise _bad(f"'{LIBRARY_PREFIX}' names behaviour files only")
+        base, rel = library, s[len(LIBRARY_PREFIX):]
+    if Path(rel).is_absolute() or rel.startswith("~"):
+        raise _bad(f"'{s}' must be a path relative to the story's folder")
+    full = (base / rel).resolve()
+    if not full.is_relative_to(base):
+        where = "the behaviour library" if base == library else "the story's folder"
+        raise _bad(f"'{s}' is outside {where}; a story may only read files inside it")
+    if not full.is_file():
+        near = ""
+        if full.parent.is_dir():
+            near = did_you_mean(full.name, [p.name for p in full.parent.iterdir()])
+        raise _bad(f"file '{s}' not found{near}")
+    if suffixes is not None and full.suffix.lower() not in suffixes:
+        raise _bad(f"'{s}' should be one of {', '.join(sorted(suffixes))}")
+    return full
+
+
+def File(suffixes=None, library_ok: bool = False, image: bool = False):  # noqa: N802
+    """A file named relative to the story's folder."""
+    def check(v, info):
+        path = _file(v, info, suffixes, library_ok)
+        if image:
+            try:
+                with Image.open(path) as im:
+                    im.verify()
+            except (OSError, UnidentifiedImageError, SyntaxError) as exc:
+                raise _bad(f"'{path.name}' is not a readable image ({exc})") from None
+        return path
+    return Annotated[Path, PlainValidator(check), WithJsonSchema(
+        {"type": "string", "description": "a file relative to the story's folder"
+         + (f" ({LIBRARY_PREFIX}NAME: the behaviour library)" if library_ok else "")})]
+
+
+def _for_types(*types: str, required: bool = False):
+    """An object key only objects of ``types`` take (and need, with ``required``)."""
+    def check(v: Any, info: ValidationInfo) -> Any:
+        typ = info.data.get("type")
+        if typ is None:  # the type itself is wrong: reported already
+            return v
+        if v is None and required and typ in types:
+            raise _bad(f"a {typ} needs '{info.field_name}'")
+        if v is not None and typ not in types:
+            allowed = [k for k, f in ObjectSpec.model_fields.items()
+                       if typ in (f.json_schema_extra or {}).get("object_types", OBJECT_TYPES)]
+            raise _bad(f"unknown key '{info.field_name}' for a {typ}"
+                       f"{did_you_mean(info.field_name, allowed)}")
+        return v
+    return check
+
+
+class Spec(BaseModel):
+    """Base of every story item: unknown keys are errors; :attr:`line` (1-based) and
+    :attr:`lines` (key -> line of its value) say where the item and its keys are in
+    the file (set by the loader; not story keys)."""
+
+    model_config = ConfigDict(extra="forbid", arbitrary_types_allowed=True)
+
+    _line: int = PrivateAttr(0)
+    _lines: dict[str, int] = PrivateAttr(default_factory=dict)
+
+    @property
+    def line(self) -> int:
+        return self._line
+
+    @property
+    def lines(self) -> dict[str, int]:
+        return self._lines
+
+    def place(self, line: int, lines: dict[str, int] | None = None) -> Spec:
+        """Set where this item is in the file (returns it)."""
+        self._line = int(line)
+        self._lines = dict(lines or {})
+        return self
+
+
+# --------------------------------------------------------------------------- the schema
+
+
+def TypeKey(inner: Any, *types: str, required: bool = False, description: str = "",  # noqa: N802
+            check: Callable[[Any, str], None] | None = None) -> Any:
+    """An object key that only objects of ``types`` take (and, with ``required``,
+    need); ``check(value, type)`` adds a type-dependent check."""
+    guard = _for_types(*types, required=required)
+
+    def validate(v: Any, info: ValidationInfo) -> Any:
+        v = guard(v, info)
+        if check is not None and v is not None:
+            check(v, info.data["type"])
+        return v
+
+    extra: dict[str, Any] = {"object_types": list(types)}
+    if required:
+        extra["required_for"] = list(types)
+    return Annotated[inner | None, AfterValidator(validate), Field(
+        None, validate_default=True, json_schema_extra=extra,
+        description=description or f"{', '.join(types)}"
+        + (" (required)" if required else ""))]
+
+
+def _size_of(v: Any, typ: str) -> None:
+    n = 3 if typ == "box" else 2
+    if len(v) != n:
+        raise _bad(f"expected a list of {n} numbers, got a list of {len(v)}")
+
+
+class PathSpec(Spec):
+    """Keys of a Kochanek--Bartels motion: ``times`` (one per point, relative to the
+    path's start) or a ``duration`` spread evenly; read as absolute ``times``."""
+
+    points: list[Vec(3)] = Field(description="the keys, [x, y, z] each, at least 2")
+    times: Vec(*range(2, 10001), lo=0.0) | None = Field(
+        None, description="s, one per point, strictly increasing")
+    duration: Num(positive=True) | None = Field(None, description="s, instead of times")
+    tension: Num(-1.0, 1.0) = 0.0
+    continuity: Num(-1.0, 1.0) = 0.0
+    bias: Num(-1.0, 1.0) = 0.0
+    loop: Bool = Field(False, description="close the path and repeat it")
+
+    @model_validator(mode="after")
+    def _times(self) -> PathSpec:
+        if len(self.points) < 2:
+            raise _bad("a path needs at least 2 points")
+        if self.times is not None and self.duration is not None:
+            raise _bad("give either 'times' or 'duration', not both")
+        if self.times is not None:
+            if len(self.times) != len(self.points):
+                raise _bad(f"times: expected a list of {len(self.points)} numbers "
+                           f"(one per point), got a list of {len(self.times)}")
+            if any(b <= a for a, b in zip(self.times, self.times[1:])):
+                raise _bad("times: must be strictly increasing")
+            self.times = list(self.times)
+        elif self.duration is not None:
+            step = self.duration / (len(self.points) if self.loop else len(self.points) - 1)
+            self.times = [i * step for i in range(len(self.points))]
+            self.duration = None
+        else:
+            raise _bad("missing 'times' (one per point) or 'duration'")
+        self.points = [tuple(p) for p in self.points]
+        return self
+
+    def shifted(self, t0: float) -> PathSpec:
+        self.times = [t0 + t for t in self.times]
+        return self
+
+
+class ObjectSpec(Spec):
+    """A scene object; its ``type`` decides which of the type keys it takes."""
+
+    name: Name = Field(description="unique name of the object")
+    type: OneOf(OBJECT_TYPES, "object type")
+    position: Vec(3) = (0.0, 0.0, 0.0)
+    rotation: Vec(3) | None = Field(None, description="[roll, pitch, yaw] degrees")
+    facing: Vec(3, nonzero=True) | None = Field(
+        None, description="the normal of the face a viewer sees (flat objects)")
+    color: Color | None = Field(None, description="default grey; a text panel: black")
+    hidden: Bool = False
+    info: Mapping() = Field(default_factory=dict, description="informed-object data")
     path: PathSpec | None = None
+    size: TypeKey(Vec(2, 3, lo=1e-6), "box", "plane", required=True, check=_size_of,
+                  description="box [x, y, z], plane [width, height] (required)")
+    radius: TypeKey(Num(positive=True), "sphere", "cylinder", required=True)
+    height: TypeKey(Num(positive=True), "cylinder", "painting", "text",
+                    description="cylinder (required); painting, text: from the image")
+    width: TypeKey(Num(positive=True), "painting", "text", required=True)
+    image: TypeKey(File(IMAGE_SUFFIXES, image=True), "painting", required=True)
+    text: TypeKey(Text, "text", required=True)
+    text_color: TypeKey(Color, "text", description="text: default white")
+    font_size: TypeKey(Int(6, 512), "text", description="text: default 64")
+    file: TypeKey(File(MESH_SUFFIXES), "mesh", required=True)
+    scale: TypeKey(Num(positive=True), "mesh", description="mesh: default 1")
+    faces: TypeKey(Int(4, 2_000_000), "mesh", description="mesh: face budget, default 5000")
+
+    @field_validator("facing")
+    @classmethod
+    def _one_orientation(cls, v, info: ValidationInfo):
+        if v is not None and info.data.get("rotation") is not None:
+            raise _bad("give either 'rotation' or 'facing', not both")
+        return v
+
+    def model_post_init(self, _ctx: Any) -> None:
+        # defaults of the type keys (None in the file: the key was not given)
+        if self.text_color is None:
+            self.text_color = (1.0, 1.0, 1.0, 1.0)
+        if self.font_size is None:
+            self.font_size = 64
+        if self.scale is None:
+            self.scale = 1.0
+        if self.faces is None:
+            self.faces = 5000
 
 
-@dataclass
-class LightSpec:
-    name: str
-    type: str
-    line: int
-    position: tuple[float, float, float] | None = None  # None: (0, 0, 3), or the camera's
-    direction: tuple[float, float, float] | None = None
-    look_at: tuple[float, float, float] | None = None
-    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    intensity: float = 3.0
-    inner_cone: float = 0.0
-    outer_cone: float = 45.0
-    bound_to: str | None = None
+class LightSpec(Spec):
+    """A light; z of its frame is the direction it shines along."""
+
+    name: Name
+    type: OneOf(LIGHT_TYPES, "light type")
+    position: Vec(3) | None = Field(None, description="default [0, 0, 3]; bound: offset "
+                                    "in the camera frame")
+    direction: Vec(3, nonzero=True) | None = None
+    look_at: Vec(3) | None = None
+    color: Annotated[tuple[float, float, float], PlainValidator(lambda v: _color(v)[:3]),
+                     WithJsonSchema({"type": "array", "items": {"type": "number"},
+                                     "minItems": 3, "maxItems": 4})] = (1.0, 1.0, 1.0)
+    intensity: Num(lo=0.0) = 3.0
+    inner_cone: Num(0.0, 90.0) = 0.0
+    outer_cone: Num(0.0, 90.0) = 45.0
+    bound_to: Name | None = Field(None, description="a camera: the light moves with it")
+
+    @field_validator("look_at")
+    @classmethod
+    def _aim(cls, v, info: ValidationInfo):
+        if v is not None and info.data.get("direction") is not None:
+            raise _bad("give either 'direction' or 'look_at', not both")
+        if v is not None and v == (info.data.get("position") or (0.0, 0.0, 3.0)):
+            raise _bad("is the light's own position")
+        return v
+
+    @field_validator("outer_cone")
+    @classmethod
+    def _cones(cls, v, info: ValidationInfo):
+        if info.data.get("inner_cone", 0.0) > v:
+            raise _bad("inner_cone must not exceed outer_cone")
+        return v
 
 
-@dataclass
-class CameraSpec:
-    name: str
-    line: int
-    position: tuple[float, float, float]
-    look_at: tuple[float, float, float] | None = None
-    rotation: tuple[float, float, float] | None = None
-    fov: float = 60.0
-    size: tuple[int, int] | None = None
+def _pixels(v: Any) -> tuple[int, int]:
+    if not isinstance(v, list) or len(v) != 2:
+        raise _bad("expected [width, height] in pixels")
+    return (_integer(v[0], 8, 8192), _integer(v[1], 8, 8192))
 
 
-@dataclass
-class ActorSpec:
-    name: str
-    line: int
-    model: str = "human"
-    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    heading: float = 0.0
-    eyelids: float | str = "open"
-    blink_rate: float = 17.0
-    params: dict[str, Any] = field(default_factory=dict)
+class CameraSpec(Spec):
+    name: Name
+    position: Vec(3)
+    look_at: Vec(3) | None = None
+    rotation: Vec(3) | None = Field(None, description="[roll, pitch, yaw] degrees")
+    fov: Num(1.0, 179.0) = Field(60.0, description="vertical field of view, degrees")
+    size: Annotated[tuple[int, int], PlainValidator(_pixels), WithJsonSchema(
+        {"type": "array", "items": {"type": "integer", "minimum": 8, "maximum": 8192},
+         "minItems": 2, "maxItems": 2})] | None = Field(None, description="[width, height]")
+
+    @field_validator("look_at")
+    @classmethod
+    def _not_here(cls, v, info: ValidationInfo):
+        if v is not None and v == info.data.get("position"):
+            raise _bad("is the camera's own position")
+        return v
+
+    @field_validator("rotation")
+    @classmethod
+    def _one_aim(cls, v, info: ValidationInfo):
+        if v is not None and info.data.get("look_at") is not None:
+            raise _bad("give either 'look_at' or 'rotation', not both")
+        return v
 
 
-@dataclass
-class BehaviourSpec:
-    name: str
-    line: int
-    file: Path
-    machine: str
-    agent: str | None = None
-    args: dict[str, Any] = field(default_factory=dict)
-    priority: float | None = None  # None: the machine's own priority
-    start: float = 0.0
+def _eyelids(v: Any) -> float | str:
+    if isinstance(v, str):
+        if v not in PRESETS:
+            raise _bad(f"unknown preset '{v}'{did_you_mean(v, PRESETS)}; one of "
+                       f"{', '.join(PRESETS)} or a level in [0, 1]")
+        return v
+    return _number(v, 0.0, 1.0)
 
 
-@dataclass
-class ResourceSpec:
-    name: str
-    line: int
-    per: str | None = None  # None: one shared resource; "actor" / "camera": one each
-    initial: str | None = None
+def _params(v: Any) -> dict:
+    if not isinstance(v, dict):
+        raise _bad("expected a mapping of parameter: value")
+    for k, x in v.items():
+        if isinstance(x, (dict, list)) or x is None:
+            raise _bad(f"{k}: expected a number, text or boolean")
+    return v
 
 
-@dataclass
-class TimelineEntry:
-    at: float
-    line: int
-    event: str | None = None
-    args: dict[str, Any] = field(default_factory=dict)
-    move: str | None = None
-    path: PathSpec | None = None
+class ActorSpec(Spec):
+    name: Name
+    model: OneOf(ACTOR_MODELS, "model") = "human"
+    position: Annotated[tuple[float, float, float], PlainValidator(
+        lambda v: (lambda p: (p[0], p[1], p[2] if len(p) == 3 else 0.0))(_vector(v, (2, 3)))),
+        WithJsonSchema({"type": "array", "items": {"type": "number"}, "minItems": 2,
+                        "maxItems": 3})] = (0.0, 0.0, 0.0)
+    heading: Num() = Field(0.0, description="degrees, counter-clockwise from +x")
+    eyelids: Annotated[float | str, PlainValidator(_eyelids), WithJsonSchema(
+        {"oneOf": [{"type": "number", "minimum": 0, "maximum": 1},
+                   {"type": "string", "enum": list(PRESETS)}]})] = "open"
+    blink_rate: Num(0.0, 120.0) = Field(17.0, description="blinks per minute")
+    params: Annotated[dict[str, Any], PlainValidator(_params),
+                      WithJsonSchema({"type": "object"})] = Field(default_factory=dict)
 
 
-@dataclass
-class InteractiveEvent:
-    event: str
-    line: int
-    help: str = ""
+class BehaviourSpec(Spec):
+    name: Name | None = Field(None, description="default: the machine's name")
+    file: File({".hpts"}, library_ok=True)
+    machine: Text
+    agent: Name | None = Field(None, description="the camera or actor it drives")
+    args: Mapping(" of argument: value") = Field(default_factory=dict)
+    priority: Num() | None = Field(None, description="default: the machine's own")
+    start: Num(lo=0.0) = Field(0.0, description="s")
+
+    def model_post_init(self, _ctx: Any) -> None:
+        if self.name is None:
+            self.name = self.machine
 
 
-@dataclass
-class RenderSettings:
-    width: int = 640
-    height: int = 360
-    fps: float = 25.0
-    shadows: bool = False
+def _per(v: Any) -> str:
+    s = _text(v)
+    if s not in ("actor", "camera"):
+        raise _bad(f"must be 'actor' or 'camera'{did_you_mean(s, ('actor', 'camera'))}")
+    return s
 
 
-@dataclass
-class Story:
-    """A validated story (see ``stories/README.md``)."""
+def _or_a_name(schema: dict[str, Any]) -> None:
+    """JSON Schema of an item that may also be written as a bare name."""
+    obj = dict(schema)
+    schema.clear()
+    schema.update({"title": obj.get("title"), "description": obj.pop("description", ""),
+                   "anyOf": [{"type": "string"}, obj]})
 
-    file: Path
-    folder: Path
-    source: str
-    title: str = ""
-    description: str = ""
-    version: int = FORMAT_VERSION
-    duration: float = 10.0
-    dt: float = 0.04
-    seed: int = 0
-    render: RenderSettings = field(default_factory=RenderSettings)
-    background: tuple[float, float, float] = (0.1, 0.1, 0.12)
-    ambient: tuple[float, float, float] = (0.3, 0.3, 0.3)
-    objects: list[ObjectSpec] = field(default_factory=list)
-    lights: list[LightSpec] = field(default_factory=list)
-    cameras: list[CameraSpec] = field(default_factory=list)
-    actors: list[ActorSpec] = field(default_factory=list)
-    behaviours: list[BehaviourSpec] = field(default_factory=list)
-    resources: list[ResourceSpec] = field(default_factory=list)
-    timeline: list[TimelineEntry] = field(default_factory=list)
-    interactive: list[InteractiveEvent] = field(default_factory=list)
+
+class ResourceSpec(Spec):
+    """A resource (a bare name is ``{name: NAME}``): shared, or one per actor/camera."""
+
+    model_config = ConfigDict(json_schema_extra=_or_a_name)
+
+    name: Name
+    per: Annotated[str, PlainValidator(_per), WithJsonSchema(
+        {"type": "string", "enum": ["actor", "camera"]})] | None = None
+    initial: Name | None = Field(None, description="its first holder (shared ones)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _bare(cls, v: Any) -> Any:
+        return {"name": v} if isinstance(v, str) else v
+
+    @field_validator("initial")
+    @classmethod
+    def _shared(cls, v, info: ValidationInfo):
+        if v is not None and info.data.get("per") is not None:
+            raise _bad("'initial' is for shared resources only")
+        return v
+
+
+class TimelineEntry(Spec):
+    """An event posted at ``at`` s, or a ``move`` of an object along a path."""
+
+    at: Num(lo=0.0)
+    event: Name | None = None
+    args: Mapping() = Field(default_factory=dict)
+    move: Name | None = None
+    path: PathSpec | None = Field(None, description="times relative to 'at'")
+
+    @field_validator("at")
+    @classmethod
+    def _in_story(cls, v, info: ValidationInfo):
+        d = (info.context or {}).get("duration")
+        if d is not None and v > d:
+            raise _bad(f"{v:g} s is after the end of the story ({d:g} s)")
+        return v
+
+    @model_validator(mode="after")
+    def _kind(self) -> TimelineEntry:
+        given = self.model_fields_set
+        if ("event" in given) == ("move" in given):
+            raise _bad("needs exactly one of 'event' or 'move'")
+        if "event" in given and "path" in given:
+            raise _bad("'path' goes with 'move', not 'event'")
+        if "move" in given:
+            if self.path is None:
+                raise _bad("a move needs a 'path' (times relative to 'at')")
+            self.path.shifted(self.at)
+        return self
+
+
+class InteractiveEvent(Spec):
+    """An event a user may type during a live run (a bare name is ``{event: NAME}``)."""
+
+    model_config = ConfigDict(json_schema_extra=_or_a_name)
+
+    event: Name
+    help: Text | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _bare(cls, v: Any) -> Any:
+        return {"event": v} if isinstance(v, str) else v
+
+    def model_post_init(self, _ctx: Any) -> None:
+        if self.help is None:
+            self.help = ""
+
+
+class RenderSettings(Spec):
+    width: Int(16, 8192) = 640
+    height: Int(16, 8192) = 360
+    fps: Num(1.0, 240.0) = 25.0
+    shadows: Bool = False
+
+
+def _rgb(v: Any) -> tuple:
+    return _color(v)[:3]
+
+
+RGB = Annotated[tuple[float, float, float], PlainValidator(_rgb), WithJsonSchema(
+    {"type": "array", "items": {"type": "number", "minimum": 0, "maximum": 1},
+     "minItems": 3, "maxItems": 4})]
+
+
+class Scene(Spec):
+    background: RGB = (0.1, 0.1, 0.12)
+    ambient: RGB = (0.3, 0.3, 0.3)
+    objects: list[ObjectSpec] = Field(default_factory=list)
+    lights: list[LightSpec] = Field(default_factory=list)
+
+
+def _default_resources() -> list[ResourceSpec]:
+    return [ResourceSpec(name="viewpoint"), ResourceSpec(name="vision", per="actor")]
+
+
+def _version(v: Any) -> int:
+    v = _integer(v)
+    if v != FORMAT_VERSION:
+        raise _bad(f"this director reads story format {FORMAT_VERSION}, the file says {v}")
+    return v
+
+
+class StoryFile(Spec):
+    """A story file (see ``stories/README.md``)."""
+
+    model_config = ConfigDict(extra="forbid", arbitrary_types_allowed=True,
+                              title="director story",
+                              json_schema_extra={"$id": "story.schema.json"})
+
+    version: Annotated[int, PlainValidator(_version), WithJsonSchema(
+        {"type": "integer", "const": FORMAT_VERSION})] = FORMAT_VERSION
+    title: Text | None = None
+    description: Text | None = None
+    duration: Num(positive=True) = Field(description="seconds of story")
+    dt: Num(positive=True) = Field(0.04, description="s per tick (at most 1)")
+    seed: Int(0, 2**63 - 1) = 0
+    render: RenderSettings = Field(default_factory=RenderSettings)
+    scene: Scene = Field(default_factory=Scene)
+    actors: list[ActorSpec] = Field(default_factory=list)
+    cameras: list[CameraSpec] = Field(default_factory=list)
+    behaviours: list[BehaviourSpec] = Field(default_factory=list)
+    resources: list[ResourceSpec] = Field(default_factory=_default_resources)
+    timeline: list[TimelineEntry] = Field(default_factory=list)
+    interactive: list[InteractiveEvent] = Field(default_factory=list)
+
+    @field_validator("dt")
+    @classmethod
+    def _tick(cls, v, info: ValidationInfo):
+        if v > 1.0:
+            raise _bad(f"{v:g} s is too coarse a tick (at most 1 s)")
+        d = info.data.get("duration")
+        if d is not None and d / v > MAX_TICKS:
+            raise _bad(f"duration: {d / v:.0f} ticks is too many (at most {MAX_TICKS})")
+        return v
+
+    def model_post_init(self, _ctx: Any) -> None:
+        self.title = self.title or ""
+        self.description = self.description or ""
+
+
+class Story(StoryFile):
+    """A validated story: the file's keys, plus where it was read from."""
+
+    file: Path = Path()
+    folder: Path = Path()
+    source: str = ""
+
+    @property
+    def objects(self) -> list[ObjectSpec]:
+        return self.scene.objects
+
+    @property
+    def lights(self) -> list[LightSpec]:
+        return self.scene.lights
+
+    @property
+    def background(self) -> tuple[float, float, float]:
+        return self.scene.background
+
+    @property
+    def ambient(self) -> tuple[float, float, float]:
+        return self.scene.ambient
 
     @property
     def ticks(self) -> int:
@@ -240,6 +771,11 @@ class Story:
         return out
 
 
+def json_schema() -> dict[str, Any]:
+    """The JSON Schema of story files (``stories/story.schema.json``)."""
+    schema = StoryFile.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    return schema
 # --------------------------------------------------------------------------- YAML nodes
 
 
@@ -251,6 +787,32 @@ class Node:
     kind: str  # "map" | "seq" | "scalar"
     value: Any
     line: int
+    key_line: int = 0  # a mapping's value: the line of its key
+
+    def at(self, loc) -> tuple[Node, bool]:
+        """The node at ``loc`` (keys and indices), or the deepest one on the way
+        (second value False when ``loc`` does not exist)."""
+        node = self
+        for part in loc:
+            if node.kind == "map" and isinstance(part, str) and part in node.value:
+                node = node.value[part]
+            elif node.kind == "seq" and isinstance(part, int) and 0 <= part < len(node.value):
+                node = node.value[part]
+            else:
+                return node, False
+        return node, True
+
+    def lines(self, prefix: str = "") -> dict[str, int]:
+        """Line of every value under this node, by dotted path (``args.paintings[1]``)."""
+        out: dict[str, int] = {}
+        items = (self.value.items() if self.kind == "map" else
+                 ((f"[{i}]", v) for i, v in enumerate(self.value)) if self.kind == "seq"
+                 else ())
+        for k, v in items:
+            path = f"{prefix}{k}" if k.startswith("[") or not prefix else f"{prefix}.{k}"
+            out[path] = v.line
+            out.update(v.lines(path))
+        return out
 
     def plain(self) -> Any:
         if self.kind == "map":
@@ -310,7 +872,7 @@ def _convert(node, loader, problems, file, memo, active) -> Node | None:
                     continue
                 v = _convert(vnode, loader, problems, file, memo, active)
                 if v is not None:
-                    v.key_line = kline  # type: ignore[attr-defined]
+                    v.key_line = kline
                     out[k] = v
             res = Node("map", out, line)
         elif isinstance(node, yaml.SequenceNode):
@@ -328,625 +890,120 @@ def _convert(node, loader, problems, file, memo, active) -> Node | None:
     return res
 
 
-# --------------------------------------------------------------------------- checking
 
 
-def _did_you_mean(word: str, choices) -> str:
-    m = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
-    return f" (did you mean '{m[0]}'?)" if m else ""
+# --------------------------------------------------------------------------- errors -> lines
+
+#: list sections whose items are named in messages ("object 'ball'.radius: ...")
+_SECTIONS = {("scene", "objects"): "object", ("scene", "lights"): "light",
+             ("cameras",): "camera", ("actors",): "actor", ("behaviours",): "behaviour",
+             ("resources",): "resource"}
 
 
-def _type_name(v: Any) -> str:
-    if isinstance(v, bool):
-        return "a boolean"
-    if isinstance(v, (int, float)):
-        return "a number"
-    if isinstance(v, str):
-        return f"the text {v!r}" if len(v) < 40 else "a text"
-    if v is None:
-        return "nothing"
-    return type(v).__name__
-
-
-class _Checker:
-    """Collects problems while reading Nodes into plain values."""
-
-    def __init__(self, file: str, folder: Path, library: Path):
-        self.file = file
-        self.folder = folder.resolve()
-        self.library = library.resolve()
-        self.problems: list[Problem] = []
-        self.declared: list[tuple[str, str, int]] = []  # (kind, name, line), even if invalid
-
-    def declare(self, kind: str, name: str, line: int) -> None:
-        self.declared.append((kind, name, line))
-
-    def err(self, where: Node | int, message: str) -> None:
-        line = where.line if isinstance(where, Node) else int(where)
-        self.problems.append(Problem(line, message, self.file))
-
-    # -- structure ---------------------------------------------------------
-    def mapping(self, node: Node, what: str, allowed, required=()) -> dict[str, Node] | None:
-        if node.kind != "map":
-            self.err(node, f"{what}: expected a mapping of keys, got {self._got(node)}")
-            return None
-        for k, v in node.value.items():
-            if k not in allowed:
-                self.err(v.key_line, f"{what}: unknown key '{k}'{_did_you_mean(k, allowed)}")
-        for k in required:
-            if k not in node.value:
-                self.err(node, f"{what}: missing key '{k}'")
-        return {k: v for k, v in node.value.items() if k in allowed}
-
-    def sequence(self, node: Node, what: str) -> list[Node]:
-        if node.kind != "seq":
-            self.err(node, f"{what}: expected a list, got {self._got(node)}")
-            return []
-        return node.value
-
-    @staticmethod
-    def _got(node: Node) -> str:
-        if node.kind == "map":
-            return "a mapping"
-        if node.kind == "seq":
-            return "a list"
-        return _type_name(node.value)
-
-    # -- scalars -----------------------------------------------------------
-    def number(self, node: Node, what: str, lo=None, hi=None, positive=False) -> float | None:
-        v = node.value if node.kind == "scalar" else None
-        if node.kind != "scalar" or isinstance(v, bool) or not isinstance(v, (int, float)):
-            self.err(node, f"{what}: expected a number, got {self._got(node)}")
-            return None
-        v = float(v)
-        if not math.isfinite(v):
-            self.err(node, f"{what}: must be a finite number")
-            return None
-        if positive and v <= 0:
-            self.err(node, f"{what}: must be > 0, got {v:g}")
-            return None
-        if (lo is not None and v < lo) or (hi is not None and v > hi):
-            rng = f"[{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}]"
-            self.err(node, f"{what}: must be in {rng}, got {v:g}")
-            return None
-        return v
-
-    def integer(self, node: Node, what: str, lo=None, hi=None) -> int | None:
-        v = node.value if node.kind == "scalar" else None
-        if node.kind != "scalar" or isinstance(v, bool) or not isinstance(v, int):
-            self.err(node, f"{what}: expected a whole number, got {self._got(node)}")
-            return None
-        if (lo is not None and v < lo) or (hi is not None and v > hi):
-            self.err(node, f"{what}: must be in [{lo}, {hi}], got {v}")
-            return None
-        return int(v)
-
-    def string(self, node: Node, what: str) -> str | None:
-        if node.kind != "scalar" or not isinstance(node.value, str) or not node.value.strip():
-            self.err(node, f"{what}: expected a text, got {self._got(node)}")
-            return None
-        return node.value
-
-    def name(self, node: Node, what: str) -> str | None:
-        s = self.string(node, what)
-        if s is None:
-            return None
-        if any(c in s for c in " \t\n/\\:") or s.startswith("@"):
-            self.err(node, f"{what}: '{s}' is not a valid name (no spaces, '/', '\\', ':')")
-            return None
-        return s
-
-    def boolean(self, node: Node, what: str) -> bool | None:
-        if node.kind != "scalar" or not isinstance(node.value, bool):
-            self.err(node, f"{what}: expected true or false, got {self._got(node)}")
-            return None
-        return node.value
-
-    def vector(self, node: Node, what: str, n: int | tuple[int, ...], lo=None, hi=None,
-               nonzero=False) -> tuple[float, ...] | None:
-        sizes = (n,) if isinstance(n, int) else n
-        label = " or ".join(str(s) for s in sizes)
-        if node.kind != "seq" or len(node.value) not in sizes:
-            self.err(node, f"{what}: expected a list of {label} numbers, got {self._got(node)}"
-                     + (f" of {len(node.value)}" if node.kind == "seq" else ""))
-            return None
-        vals = [self.number(x, what, lo, hi) for x in node.value]
-        if any(v is None for v in vals):
-            return None
-        if nonzero and all(v == 0 for v in vals):
-            self.err(node, f"{what}: must not be the zero vector")
-            return None
-        return tuple(vals)  # type: ignore[arg-type]
-
-    def color(self, node: Node, what: str) -> tuple[float, ...] | None:
-        c = self.vector(node, what, (3, 4), 0.0, 1.0)
-        if c is None:
-            return None
-        return c if len(c) == 4 else (*c, 1.0)
-
-    # -- files -------------------------------------------------------------
-    def path(self, node: Node, what: str, suffixes=None, library_ok=False) -> Path | None:
-        s = self.string(node, what)
-        if s is None:
-            return None
-        base = self.folder
-        rel = s
-        if s.startswith(LIBRARY_PREFIX):
-            if not library_ok:
-                self.err(node, f"{what}: '{LIBRARY_PREFIX}' names behaviour files only")
-                return None
-            base, rel = self.library, s[len(LIBRARY_PREFIX):]
-        if Path(rel).is_absolute() or rel.startswith("~"):
-            self.err(node, f"{what}: '{s}' must be a path relative to the story's folder")
-            return None
-        full = (base / rel).resolve()
-        if not full.is_relative_to(base):
-            where = "the behaviour library" if base == self.library else "the story's folder"
-            self.err(node, f"{what}: '{s}' is outside {where}; a story may only read "
-                           f"files inside it")
-            return None
-        if not full.is_file():
-            near = ""
-            if full.parent.is_dir():
-                near = _did_you_mean(full.name, [p.name for p in full.parent.iterdir()])
-            self.err(node, f"{what}: file '{s}' not found{near}")
-            return None
-        if suffixes is not None and full.suffix.lower() not in suffixes:
-            self.err(node, f"{what}: '{s}' should be one of {', '.join(sorted(suffixes))}")
-            return None
-        return full
-
-
-# --------------------------------------------------------------------------- sections
-
-TOP_KEYS = ("version", "title", "description", "duration", "dt", "seed", "render", "scene",
-            "actors", "cameras", "behaviours", "resources", "timeline", "interactive")
-SCENE_KEYS = ("background", "ambient", "objects", "lights")
-RENDER_KEYS = ("width", "height", "fps", "shadows")
-COMMON_OBJECT_KEYS = ("name", "type", "position", "rotation", "facing", "color", "hidden",
-                      "info", "path")
-OBJECT_KEYS = {
-    "box": ("size",),
-    "sphere": ("radius",),
-    "cylinder": ("radius", "height"),
-    "plane": ("size",),
-    "painting": ("image", "width", "height"),
-    "text": ("text", "width", "height", "font_size", "text_color"),
-    "mesh": ("file", "scale", "faces"),
-}
-PATH_KEYS = ("points", "times", "duration", "tension", "continuity", "bias", "loop")
-LIGHT_KEYS = ("name", "type", "position", "direction", "look_at", "color", "intensity",
-              "inner_cone", "outer_cone", "bound_to")
-CAMERA_KEYS = ("name", "position", "look_at", "rotation", "fov", "size")
-ACTOR_KEYS = ("name", "model", "position", "heading", "eyelids", "blink_rate", "params")
-BEHAVIOUR_KEYS = ("name", "file", "machine", "agent", "args", "priority", "start")
-RESOURCE_KEYS = ("name", "per", "initial")
-TIMELINE_KEYS = ("at", "event", "args", "move", "path")
-INTERACTIVE_KEYS = ("event", "help")
-
-
-def _path_spec(ck: _Checker, node: Node, what: str, t0: float) -> PathSpec | None:
-    m = ck.mapping(node, what, PATH_KEYS, required=("points",))
-    if m is None or "points" not in m:
-        return None
-    pts_nodes = ck.sequence(m["points"], f"{what}.points")
-    pts = [ck.vector(p, f"{what}.points", 3) for p in pts_nodes]
-    if any(p is None for p in pts):
-        return None
-    if len(pts) < 2:
-        ck.err(m["points"], f"{what}.points: a path needs at least 2 points")
-        return None
-    loop = ck.boolean(m["loop"], f"{what}.loop") if "loop" in m else False
-    if "times" in m and "duration" in m:
-        ck.err(m["duration"], f"{what}: give either 'times' or 'duration', not both")
-        return None
-    if "times" in m:
-        times = ck.vector(m["times"], f"{what}.times", len(pts), lo=0.0)
-        if times is None:
-            return None
-        if any(b <= a for a, b in zip(times, times[1:])):
-            ck.err(m["times"], f"{what}.times: must be strictly increasing")
-            return None
-        times = [t0 + t for t in times]
-    elif "duration" in m:
-        dur = ck.number(m["duration"], f"{what}.duration", positive=True)
-        if dur is None:
-            return None
-        n_seg = len(pts) if loop else len(pts) - 1
-        step = dur / n_seg
-        times = [t0 + i * step for i in range(len(pts))]
-    else:
-        ck.err(node, f"{what}: missing 'times' (one per point) or 'duration'")
-        return None
-    tcb = {}
-    for k in ("tension", "continuity", "bias"):
-        tcb[k] = ck.number(m[k], f"{what}.{k}", -1.0, 1.0) if k in m else 0.0
-        if tcb[k] is None:
-            return None
-    if loop is None:
-        return None
-    return PathSpec([tuple(p) for p in pts], list(times), line=node.line, loop=loop,
-                    **tcb)  # type: ignore[arg-type]
-
-
-def _object(ck: _Checker, node: Node, i: int) -> ObjectSpec | None:
-    what = f"scene.objects[{i}]"
-    if node.kind != "map":
-        ck.mapping(node, what, ())
-        return None
-    typ_node = node.value.get("type")
-    typ = ck.string(typ_node, f"{what}.type") if typ_node is not None else None
-    if typ is not None and typ not in OBJECT_TYPES:
-        ck.err(typ_node, f"{what}.type: unknown object type '{typ}'"
-                         f"{_did_you_mean(typ, OBJECT_TYPES)}; one of {', '.join(OBJECT_TYPES)}")
-        typ = None
-    allowed = COMMON_OBJECT_KEYS + (OBJECT_KEYS[typ] if typ else
-                                    tuple(k for ks in OBJECT_KEYS.values() for k in ks))
-    m = ck.mapping(node, what, allowed, required=("name", "type"))
-    if m is None or "name" not in m:
-        return None
-    name = ck.name(m["name"], f"{what}.name")
-    if name is not None:
-        ck.declare("object", name, node.line)
-    if name is None or typ is None:
-        return None
-    what = f"object '{name}'"
-    spec = ObjectSpec(name=name, type=typ, line=node.line)
-    ok = True
-
-    def get(key, fn, *a, **kw):
-        nonlocal ok
-        if key not in m:
-            return None
-        v = fn(m[key], f"{what}.{key}", *a, **kw)
-        ok = ok and v is not None
-        return v
-
-    spec.position = get("position", ck.vector, 3) or spec.position
-    spec.rotation = get("rotation", ck.vector, 3)
-    spec.facing = get("facing", ck.vector, 3, nonzero=True)
-    if "rotation" in m and "facing" in m:
-        ck.err(m["facing"], f"{what}: give either 'rotation' or 'facing', not both")
-        ok = False
-    spec.color = get("color", ck.color) or spec.color
-    spec.hidden = bool(get("hidden", ck.boolean))
-    if "info" in m:
-        if m["info"].kind != "map":
-            ck.err(m["info"], f"{what}.info: expected a mapping")
-            ok = False
-        else:
-            spec.info = m["info"].plain()
-    if "path" in m:
-        spec.path = _path_spec(ck, m["path"], f"{what}.path", 0.0)
-        ok = ok and spec.path is not None
-
-    def need(key):
-        nonlocal ok
-        if key not in m:
-            ck.err(node, f"{what}: a {typ} needs '{key}'")
-            ok = False
-
-    if typ == "box":
-        need("size")
-        spec.size = get("size", ck.vector, 3, lo=1e-6)
-    elif typ == "plane":
-        need("size")
-        spec.size = get("size", ck.vector, 2, lo=1e-6)
-    elif typ == "sphere":
-        need("radius")
-        spec.radius = get("radius", ck.number, positive=True)
-    elif typ == "cylinder":
-        need("radius")
-        need("height")
-        spec.radius = get("radius", ck.number, positive=True)
-        spec.height = get("height", ck.number, positive=True)
-    elif typ == "painting":
-        need("image")
-        need("width")
-        spec.image = get("image", ck.path, IMAGE_SUFFIXES)
-        spec.width = get("width", ck.number, positive=True)
-        spec.height = get("height", ck.number, positive=True)
-        if spec.image is not None:
-            _check_image(ck, m["image"], spec.image, f"{what}.image")
-    elif typ == "text":
-        need("text")
-        need("width")
-        spec.text = get("text", ck.string)
-        spec.width = get("width", ck.number, positive=True)
-        spec.height = get("height", ck.number, positive=True)
-        spec.font_size = get("font_size", ck.integer, 6, 512) or spec.font_size
-        spec.text_color = get("text_color", ck.color) or spec.text_color
-    elif typ == "mesh":
-        need("file")
-        spec.file = get("file", ck.path, MESH_SUFFIXES)
-        spec.scale = get("scale", ck.number, positive=True) or spec.scale
-        spec.faces = get("faces", ck.integer, 4, 2_000_000) or spec.faces
-    return spec if ok else None
-
-
-def _check_image(ck: _Checker, node: Node, path: Path, what: str) -> None:
+def _valid_name(v: Any) -> str | None:
     try:
-        with Image.open(path) as im:
-            im.verify()
-    except (OSError, UnidentifiedImageError, SyntaxError) as exc:
-        ck.err(node, f"{what}: '{path.name}' is not a readable image ({exc})")
+        return _name(v)
+    except PydanticCustomError:
+        return None
 
 
-def _light(ck: _Checker, node: Node, i: int) -> LightSpec | None:
-    what = f"scene.lights[{i}]"
-    m = ck.mapping(node, what, LIGHT_KEYS, required=("name", "type"))
-    if m is None or "name" not in m or "type" not in m:
+def _item_name(kind: str, item: Any) -> str | None:
+    if kind == "resource" and isinstance(item, str):
+        return _valid_name(item)
+    if not isinstance(item, dict):
         return None
-    name = ck.name(m["name"], f"{what}.name")
-    typ = ck.string(m["type"], f"{what}.type")
-    if typ is not None and typ not in LIGHT_TYPES:
-        ck.err(m["type"], f"{what}.type: unknown light type '{typ}'"
-                          f"{_did_you_mean(typ, LIGHT_TYPES)}; one of {', '.join(LIGHT_TYPES)}")
-        typ = None
-    if name is not None:
-        ck.declare("light", name, node.line)
-    if name is None or typ is None:
-        return None
-    what = f"light '{name}'"
-    spec = LightSpec(name=name, type=typ, line=node.line)
-    ok = True
-    if "position" in m:
-        spec.position = ck.vector(m["position"], f"{what}.position", 3) or spec.position
-    if "direction" in m:
-        spec.direction = ck.vector(m["direction"], f"{what}.direction", 3, nonzero=True)
-        ok = ok and spec.direction is not None
-    if "look_at" in m:
-        spec.look_at = ck.vector(m["look_at"], f"{what}.look_at", 3)
-        ok = ok and spec.look_at is not None
-    if spec.direction is not None and spec.look_at is not None:
-        ck.err(m["look_at"], f"{what}: give either 'direction' or 'look_at', not both")
-        ok = False
-    if spec.look_at is not None and spec.look_at == (spec.position or (0.0, 0.0, 3.0)):
-        ck.err(m["look_at"], f"{what}.look_at: is the light's own position")
-        ok = False
-    if "color" in m:
-        c = ck.color(m["color"], f"{what}.color")
-        spec.color = c[:3] if c else spec.color
-    if "intensity" in m:
-        spec.intensity = ck.number(m["intensity"], f"{what}.intensity", lo=0.0) or 0.0
-    for k in ("inner_cone", "outer_cone"):
-        if k in m:
-            v = ck.number(m[k], f"{what}.{k}", 0.0, 90.0)
-            ok = ok and v is not None
-            setattr(spec, k, v if v is not None else getattr(spec, k))
-    if spec.inner_cone > spec.outer_cone:
-        ck.err(node, f"{what}: inner_cone must not exceed outer_cone")
-        ok = False
-    if "bound_to" in m:
-        spec.bound_to = ck.name(m["bound_to"], f"{what}.bound_to")
-        spec.bound_to_line = m["bound_to"].line  # type: ignore[attr-defined]
-    return spec if ok else None
+    n = item.get("name")
+    if kind == "behaviour" and n is None:
+        n = item.get("machine")
+    return _valid_name(n)
 
 
-def _camera(ck: _Checker, node: Node, i: int) -> CameraSpec | None:
-    what = f"cameras[{i}]"
-    m = ck.mapping(node, what, CAMERA_KEYS, required=("name", "position"))
-    if m is None or "name" not in m or "position" not in m:
-        return None
-    name = ck.name(m["name"], f"{what}.name")
-    if name is None:
-        return None
-    ck.declare("camera", name, node.line)
-    what = f"camera '{name}'"
-    pos = ck.vector(m["position"], f"{what}.position", 3)
-    if pos is None:
-        return None
-    spec = CameraSpec(name=name, line=node.line, position=pos)
-    ok = True
-    if "look_at" in m:
-        spec.look_at = ck.vector(m["look_at"], f"{what}.look_at", 3)
-        ok = ok and spec.look_at is not None
-        if spec.look_at is not None and spec.look_at == pos:
-            ck.err(m["look_at"], f"{what}.look_at: is the camera's own position")
-            ok = False
-    if "rotation" in m:
-        spec.rotation = ck.vector(m["rotation"], f"{what}.rotation", 3)
-        ok = ok and spec.rotation is not None
-    if "look_at" in m and "rotation" in m:
-        ck.err(m["rotation"], f"{what}: give either 'look_at' or 'rotation', not both")
-        ok = False
-    if "fov" in m:
-        fov = ck.number(m["fov"], f"{what}.fov", 1.0, 179.0)
-        ok = ok and fov is not None
-        spec.fov = fov if fov is not None else spec.fov
-    if "size" in m:
-        s = m["size"]
-        if s.kind != "seq" or len(s.value) != 2:
-            ck.err(s, f"{what}.size: expected [width, height] in pixels")
-            ok = False
+def _label(loc: tuple, data: Any) -> str:
+    """How a message names the place ``loc``: ``object 'ball'.path``, ``dt``,
+    ``timeline[2]``..."""
+    label, cur = "", data
+    i = 0
+    while i < len(loc):
+        part = loc[i]
+        kind = _SECTIONS.get(tuple(loc[:i]))
+        if kind is not None and isinstance(part, int):
+            item = cur[part] if isinstance(cur, list) and part < len(cur) else None
+            name = _item_name(kind, item)
+            label = f"{kind} '{name}'" if name else f"{'.'.join(map(str, loc[:i]))}[{part}]"
+        elif isinstance(part, int):
+            label += f"[{part}]"
         else:
-            wh = [ck.integer(x, f"{what}.size", 8, 8192) for x in s.value]
-            ok = ok and None not in wh
-            spec.size = tuple(wh) if None not in wh else None  # type: ignore[assignment]
-    return spec if ok else None
-
-
-def _actor(ck: _Checker, node: Node, i: int) -> ActorSpec | None:
-    what = f"actors[{i}]"
-    m = ck.mapping(node, what, ACTOR_KEYS, required=("name",))
-    if m is None or "name" not in m:
-        return None
-    name = ck.name(m["name"], f"{what}.name")
-    if name is None:
-        return None
-    ck.declare("actor", name, node.line)
-    what = f"actor '{name}'"
-    spec = ActorSpec(name=name, line=node.line)
-    ok = True
-    if "model" in m:
-        model = ck.string(m["model"], f"{what}.model")
-        if model is not None and model not in ACTOR_MODELS:
-            ck.err(m["model"], f"{what}.model: unknown model '{model}'"
-                               f"{_did_you_mean(model, ACTOR_MODELS)}; one of "
-                               f"{', '.join(ACTOR_MODELS)}")
-            model = None
-        ok = ok and model is not None
-        spec.model = model or spec.model
-    if "position" in m:
-        p = ck.vector(m["position"], f"{what}.position", (2, 3))
-        ok = ok and p is not None
-        if p is not None:
-            spec.position = (p[0], p[1], p[2] if len(p) == 3 else 0.0)
-    if "heading" in m:
-        h = ck.number(m["heading"], f"{what}.heading")
-        ok = ok and h is not None
-        spec.heading = h if h is not None else 0.0
-    if "eyelids" in m:
-        e = m["eyelids"]
-        if e.kind == "scalar" and isinstance(e.value, str):
-            if e.value not in PRESETS:
-                ck.err(e, f"{what}.eyelids: unknown preset '{e.value}'"
-                          f"{_did_you_mean(e.value, PRESETS)}; one of {', '.join(PRESETS)} "
-                          f"or a level in [0, 1]")
-                ok = False
-            else:
-                spec.eyelids = e.value
+            label = f"{label}.{part}" if label else str(part)
+        if isinstance(cur, dict):
+            cur = cur.get(part)
+        elif isinstance(cur, list) and isinstance(part, int) and part < len(cur):
+            cur = cur[part]
         else:
-            v = ck.number(e, f"{what}.eyelids", 0.0, 1.0)
-            ok = ok and v is not None
-            spec.eyelids = v if v is not None else spec.eyelids
-    if "blink_rate" in m:
-        v = ck.number(m["blink_rate"], f"{what}.blink_rate", 0.0, 120.0)
-        ok = ok and v is not None
-        spec.blink_rate = v if v is not None else spec.blink_rate
-    if "params" in m:
-        p = m["params"]
-        if p.kind != "map":
-            ck.err(p, f"{what}.params: expected a mapping of parameter: value")
-            ok = False
-        else:
-            for k, v in p.value.items():
-                if v.kind != "scalar" or v.value is None:
-                    ck.err(v, f"{what}.params.{k}: expected a number, text or boolean")
-                    ok = False
-            spec.params = p.plain()
-    return spec if ok else None
+            cur = None
+        i += 1
+    return label
 
 
-def _behaviour(ck: _Checker, node: Node, i: int) -> BehaviourSpec | None:
-    what = f"behaviours[{i}]"
-    m = ck.mapping(node, what, BEHAVIOUR_KEYS, required=("file", "machine"))
-    if m is None or "file" not in m or "machine" not in m:
-        return None
-    machine = ck.string(m["machine"], f"{what}.machine")
-    name = ck.name(m["name"], f"{what}.name") if "name" in m else machine
-    f = ck.path(m["file"], f"{what}.file", {".hpts"}, library_ok=True)
-    if machine is None or name is None or f is None:
-        return None
-    spec = BehaviourSpec(name=name, line=node.line, file=f, machine=machine)
-    what = f"behaviour '{name}'"
-    ok = True
-    if "agent" in m:
-        spec.agent = ck.name(m["agent"], f"{what}.agent")
-        spec.agent_line = m["agent"].line  # type: ignore[attr-defined]
-        ok = ok and spec.agent is not None
-    if "args" in m:
-        if m["args"].kind != "map":
-            ck.err(m["args"], f"{what}.args: expected a mapping of argument: value")
-            ok = False
-        else:
-            spec.args = m["args"].plain()
-            spec.arg_nodes = dict(m["args"].value)  # type: ignore[attr-defined]
-    if "priority" in m:
-        v = ck.number(m["priority"], f"{what}.priority")
-        ok = ok and v is not None
-        spec.priority = v
-    if "start" in m:
-        v = ck.number(m["start"], f"{what}.start", lo=0.0)
-        ok = ok and v is not None
-        spec.start = v if v is not None else 0.0
-    return spec if ok else None
+def _find_model(t: Any) -> type[BaseModel] | None:
+    if isinstance(t, type) and issubclass(t, BaseModel):
+        return t
+    for a in typing.get_args(t):
+        if (m := _find_model(a)) is not None:
+            return m
+    return None
 
 
-def _resource(ck: _Checker, node: Node, i: int) -> ResourceSpec | None:
-    what = f"resources[{i}]"
-    if node.kind == "scalar":
-        n = ck.name(node, what)
-        return ResourceSpec(n, node.line) if n else None
-    m = ck.mapping(node, what, RESOURCE_KEYS, required=("name",))
-    if m is None or "name" not in m:
-        return None
-    name = ck.name(m["name"], f"{what}.name")
-    if name is None:
-        return None
-    spec = ResourceSpec(name, node.line)
-    if "per" in m:
-        per = ck.string(m["per"], f"resource '{name}'.per")
-        if per not in ("actor", "camera"):
-            if per is not None:
-                ck.err(m["per"], f"resource '{name}'.per: must be 'actor' or 'camera'"
-                                 f"{_did_you_mean(per, ('actor', 'camera'))}")
-            return None
-        spec.per = per
-    if "initial" in m:
-        spec.initial = ck.name(m["initial"], f"resource '{name}'.initial")
-        spec.initial_line = m["initial"].line  # type: ignore[attr-defined]
-        if spec.initial is None:
-            return None
-        if spec.per is not None:
-            ck.err(m["initial"], f"resource '{name}': 'initial' is for shared resources only")
-            return None
-    return spec
+def _model_at(loc: tuple) -> type[BaseModel] | None:
+    cls: type[BaseModel] | None = StoryFile
+    for part in loc:
+        if isinstance(part, int) or cls is None:
+            continue
+        f = cls.model_fields.get(part)
+        cls = _find_model(f.annotation) if f is not None else None
+    return cls
 
 
-def _timeline(ck: _Checker, node: Node, i: int, duration: float | None) -> TimelineEntry | None:
-    what = f"timeline[{i}]"
-    m = ck.mapping(node, what, TIMELINE_KEYS, required=("at",))
-    if m is None or "at" not in m:
-        return None
-    at = ck.number(m["at"], f"{what}.at", lo=0.0)
-    if at is None:
-        return None
-    if duration is not None and at > duration:
-        ck.err(m["at"], f"{what}.at: {at:g} s is after the end of the story ({duration:g} s)")
-        return None
-    entry = TimelineEntry(at=at, line=node.line)
-    kinds = [k for k in ("event", "move") if k in m]
-    if len(kinds) != 1:
-        ck.err(node, f"{what}: needs exactly one of 'event' or 'move'")
-        return None
-    if "event" in m:
-        entry.event = ck.name(m["event"], f"{what}.event")
-        if "path" in m:
-            ck.err(m["path"], f"{what}: 'path' goes with 'move', not 'event'")
-            return None
-        if "args" in m:
-            if m["args"].kind != "map":
-                ck.err(m["args"], f"{what}.args: expected a mapping")
-                return None
-            entry.args = m["args"].plain()
-        return entry if entry.event else None
-    entry.move = ck.name(m["move"], f"{what}.move")
-    entry.move_line = m["move"].line  # type: ignore[attr-defined]
-    if "path" not in m:
-        ck.err(node, f"{what}: a move needs a 'path' (times relative to 'at')")
-        return None
-    entry.path = _path_spec(ck, m["path"], f"{what}.path", at)
-    return entry if entry.move and entry.path else None
-
-
-def _render(ck: _Checker, node: Node) -> RenderSettings:
-    r = RenderSettings()
-    m = ck.mapping(node, "render", RENDER_KEYS)
-    if m is None:
-        return r
-    if "width" in m:
-        r.width = ck.integer(m["width"], "render.width", 16, 8192) or r.width
-    if "height" in m:
-        r.height = ck.integer(m["height"], "render.height", 16, 8192) or r.height
-    if "fps" in m:
-        r.fps = ck.number(m["fps"], "render.fps", 1.0, 240.0) or r.fps
-    if "shadows" in m:
-        r.shadows = bool(ck.boolean(m["shadows"], "render.shadows"))
-    return r
+def _problem(err: dict, root: Node, data: Any, file: str) -> Problem:
+    """One pydantic error as ``story.yaml:LINE: message`` (the line of the YAML
+    node it is about; of the key for an unknown key)."""
+    loc = tuple(err["loc"])
+    typ = err["type"]
+    node, found = root.at(loc)
+    if typ == "extra_forbidden":
+        key = str(loc[-1])
+        model = _model_at(loc[:-1])
+        allowed = list(model.model_fields) if model is not None else []
+        where = _label(loc[:-1], data) or "story"
+        return Problem(node.key_line or node.line if found else node.line,
+                       f"{where}: unknown key '{key}'{did_you_mean(key, allowed)}", file)
+    if typ == "missing":
+        where = _label(loc[:-1], data) or "story"
+        return Problem(node.line, f"{where}: missing key '{loc[-1]}'", file)
+    where = _label(loc, data)
+    if typ == "story":
+        msg = err["ctx"]["message"]
+    elif typ in ("model_type", "model_attributes_type", "dict_type"):
+        msg = f"expected a mapping of keys, got {_type_name(err.get('input'))}"
+    elif typ == "list_type":
+        msg = f"expected a list, got {_type_name(err.get('input'))}"
+    else:  # pragma: no cover - every other error of the schema is one of ours
+        msg = err["msg"]
+    return Problem(node.line, f"{where}: {msg}" if where else msg, file)
 
 
 # --------------------------------------------------------------------------- loading
+
+
+class _Report:
+    """Problems found after the schema: cross references, behaviour files."""
+
+    def __init__(self, file: str):
+        self.file = file
+        self.problems: list[Problem] = []
+        self.declared: list[tuple[str, str, int]] = []  # (kind, name, line), even if invalid
+
+    def err(self, line: int, message: str) -> None:
+        self.problems.append(Problem(int(line), message, self.file))
 
 
 def check_story(path: str | Path, library: Path | None = None) -> tuple[Story | None,
@@ -964,13 +1021,29 @@ def check_story(path: str | Path, library: Path | None = None) -> tuple[Story | 
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         return None, [Problem(1, "the story is not UTF-8 text", label)]
-    ck = _Checker(label, path.resolve().parent, library or LIBRARY_DIR)
-    root = compose(text, ck.problems, label)
+    rep = _Report(label)
+    root = compose(text, rep.problems, label)
     if root is None:
-        return None, ck.problems
-    story = _story(ck, root, path, text)
-    if ck.problems:
-        return None, sorted(ck.problems)
+        return None, rep.problems
+    data = root.plain()
+    folder = path.resolve().parent
+    duration = data.get("duration") if isinstance(data, dict) else None
+    ctx = {"folder": folder, "library": (library or LIBRARY_DIR).resolve(),
+           "duration": float(duration) if isinstance(duration, (int, float)) and
+           not isinstance(duration, bool) and math.isfinite(duration) else None}
+    try:
+        sf: StoryFile | None = StoryFile.model_validate(data, context=ctx)
+    except ValidationError as exc:
+        sf = None
+        rep.problems.extend(_problem(e, root, data, label) for e in exc.errors())
+    story = _partial(data, ctx) if sf is None else Story.model_construct(
+        **{k: getattr(sf, k) for k in StoryFile.model_fields})
+    story.file, story.folder, story.source = path.resolve(), folder, text
+    _place(story, root, "resources" in data if isinstance(data, dict) else False)
+    _declare(rep, root, data)
+    _cross_check(rep, story)
+    if rep.problems:
+        return None, sorted(rep.problems)
     return story, []
 
 
@@ -982,150 +1055,136 @@ def load_story(path: str | Path, library: Path | None = None) -> Story:
     return story
 
 
-def _story(ck: _Checker, root: Node, path: Path, text: str) -> Story:
-    story = Story(file=path.resolve(), folder=path.resolve().parent, source=text)
-    m = ck.mapping(root, "story", TOP_KEYS, required=("duration",))
-    if m is None:
-        return story
-    if "version" in m:
-        v = ck.integer(m["version"], "version")
-        if v is not None and v != FORMAT_VERSION:
-            ck.err(m["version"], f"version: this director reads story format "
-                                 f"{FORMAT_VERSION}, the file says {v}")
-    for k in ("title", "description"):
-        if k in m:
-            setattr(story, k, ck.string(m[k], k) or "")
-    duration = ck.number(m["duration"], "duration", positive=True) if "duration" in m else None
-    story.duration = duration or story.duration
-    if "dt" in m:
-        dt = ck.number(m["dt"], "dt", positive=True)
-        if dt is not None and dt > 1.0:
-            ck.err(m["dt"], f"dt: {dt:g} s is too coarse a tick (at most 1 s)")
-        story.dt = dt or story.dt
-    if duration is not None and duration / story.dt > MAX_TICKS:
-        ck.err(m["duration"], f"duration: {duration / story.dt:.0f} ticks is too many "
-                              f"(at most {MAX_TICKS})")
-    if "seed" in m:
-        s = ck.integer(m["seed"], "seed", 0, 2**63 - 1)
-        story.seed = s if s is not None else 0
-    if "render" in m:
-        story.render = _render(ck, m["render"])
+def _valid_items(cls: type[Spec], items: Any, ctx: dict) -> list:
+    """The items of a list section that are valid on their own (None for the
+    others: positions are kept for the lines)."""
+    out = []
+    for it in items if isinstance(items, list) else []:
+        try:
+            out.append(cls.model_validate(it, context=ctx))
+        except ValidationError:
+            out.append(None)
+    return out
 
-    if "scene" in m:
-        sc = ck.mapping(m["scene"], "scene", SCENE_KEYS)
-        if sc is not None:
-            for k in ("background", "ambient"):
-                if k in sc:
-                    c = ck.color(sc[k], f"scene.{k}")
-                    if c:
-                        setattr(story, k, c[:3])
-            if "objects" in sc:
-                for i, n in enumerate(ck.sequence(sc["objects"], "scene.objects")):
-                    if (o := _object(ck, n, i)) is not None:
-                        story.objects.append(o)
-            if "lights" in sc:
-                for i, n in enumerate(ck.sequence(sc["lights"], "scene.lights")):
-                    if (li := _light(ck, n, i)) is not None:
-                        story.lights.append(li)
-    if "cameras" in m:
-        for i, n in enumerate(ck.sequence(m["cameras"], "cameras")):
-            if (c := _camera(ck, n, i)) is not None:
-                story.cameras.append(c)
-    if "actors" in m:
-        for i, n in enumerate(ck.sequence(m["actors"], "actors")):
-            if (a := _actor(ck, n, i)) is not None:
-                story.actors.append(a)
-    if "behaviours" in m:
-        for i, n in enumerate(ck.sequence(m["behaviours"], "behaviours")):
-            if (b := _behaviour(ck, n, i)) is not None:
-                story.behaviours.append(b)
-    if "resources" in m:
-        for i, n in enumerate(ck.sequence(m["resources"], "resources")):
-            if (r := _resource(ck, n, i)) is not None:
-                story.resources.append(r)
-    else:
-        story.resources = [ResourceSpec("viewpoint", 0), ResourceSpec("vision", 0, per="actor")]
-    if "timeline" in m:
-        for i, n in enumerate(ck.sequence(m["timeline"], "timeline")):
-            if (e := _timeline(ck, n, i, duration)) is not None:
-                story.timeline.append(e)
-        story.timeline.sort(key=lambda e: e.at)  # stable: same-time entries keep file order
-    if "interactive" in m:
-        for i, n in enumerate(ck.sequence(m["interactive"], "interactive")):
-            what = f"interactive[{i}]"
-            if n.kind == "scalar":
-                if (ev := ck.name(n, what)) is not None:
-                    story.interactive.append(InteractiveEvent(ev, n.line))
+
+def _partial(data: Any, ctx: dict) -> Story:
+    """A story of the valid parts of an invalid file, for the cross checks (its own
+    mistakes are reported by the schema already)."""
+    d = data if isinstance(data, dict) else {}
+    sc = d.get("scene") if isinstance(d.get("scene"), dict) else {}
+    num = ctx["duration"] if ctx["duration"] is not None and ctx["duration"] > 0 else 10.0
+    sections = {"actors": ActorSpec, "cameras": CameraSpec, "behaviours": BehaviourSpec,
+                "resources": ResourceSpec, "timeline": TimelineEntry,
+                "interactive": InteractiveEvent}
+    kw: dict[str, Any] = {k: _valid_items(c, d.get(k), ctx) for k, c in sections.items()}
+    if "resources" not in d:
+        kw["resources"] = _default_resources()
+    scene = Scene.model_construct(objects=_valid_items(ObjectSpec, sc.get("objects"), ctx),
+                                  lights=_valid_items(LightSpec, sc.get("lights"), ctx))
+    return Story.model_construct(duration=num, scene=scene, **kw)
+
+
+def _place(story: Story, root: Node, resources_given: bool) -> None:
+    """Set every item's lines from the node tree, drop the invalid items (None), and
+    sort the timeline (stable: same-time entries keep the file's order)."""
+    def place(items: list, loc: tuple) -> list:
+        out = []
+        for i, it in enumerate(items):
+            if it is None:
                 continue
-            im = ck.mapping(n, what, INTERACTIVE_KEYS, required=("event",))
-            if im is None or "event" not in im:
-                continue
-            ev = ck.name(im["event"], f"{what}.event")
-            hl = ck.string(im["help"], f"{what}.help") if "help" in im else ""
-            if ev is not None:
-                story.interactive.append(InteractiveEvent(ev, n.line, hl or ""))
-    _cross_check(ck, story)
-    return story
+            node, found = root.at((*loc, i))
+            if found:
+                it.place(node.line, node.lines())
+                for k in ("path",):
+                    sub = getattr(it, k, None)
+                    if isinstance(sub, PathSpec) and k in node.value:
+                        sub.place(node.value[k].line, node.value[k].lines())
+            out.append(it)
+        return out
+
+    story.scene.objects[:] = place(story.scene.objects, ("scene", "objects"))
+    story.scene.lights[:] = place(story.scene.lights, ("scene", "lights"))
+    for k in ("actors", "cameras", "behaviours", "timeline", "interactive"):
+        setattr(story, k, place(getattr(story, k), (k,)))
+    if resources_given:
+        story.resources = place(story.resources, ("resources",))
+    story.timeline.sort(key=lambda e: e.at)
 
 
-def _cross_check(ck: _Checker, story: Story) -> None:
+def _declare(rep: _Report, root: Node, data: Any) -> None:
+    """The names declared (valid names, even in items with other mistakes: one
+    mistake is reported once)."""
+    d = data if isinstance(data, dict) else {}
+    sc = d.get("scene") if isinstance(d.get("scene"), dict) else {}
+    for kind, loc, items in (("object", ("scene", "objects"), sc.get("objects")),
+                             ("light", ("scene", "lights"), sc.get("lights")),
+                             ("camera", ("cameras",), d.get("cameras")),
+                             ("actor", ("actors",), d.get("actors"))):
+        for i, it in enumerate(items if isinstance(items, list) else []):
+            name = _item_name(kind, it)
+            if name is not None:
+                rep.declared.append((kind, name, root.at((*loc, i))[0].line))
+
+
+def _cross_check(rep: _Report, story: Story) -> None:
     """Unique names; every name referenced is declared (declarations that had
     mistakes of their own still count, so one mistake is reported once)."""
     seen: dict[str, tuple[str, int]] = {}
-    for kind, name, line in ck.declared:
+    for kind, name, line in rep.declared:
         if name in seen:
             k0, l0 = seen[name]
-            ck.err(line, f"{kind} '{name}': the name is already used by the {k0} at line {l0}")
+            rep.err(line, f"{kind} '{name}': the name is already used by the {k0} at line {l0}")
         else:
             seen[name] = (kind, line)
-    cams = [n for k, n, _ in ck.declared if k == "camera"]
-    actors = [n for k, n, _ in ck.declared if k == "actor"]
-    objects = [n for k, n, _ in ck.declared if k == "object"]
+    cams = [n for k, n, _ in rep.declared if k == "camera"]
+    actors = [n for k, n, _ in rep.declared if k == "actor"]
+    objects = [n for k, n, _ in rep.declared if k == "object"]
 
     def ref(what, name, line, kinds: str, pool):
         if name not in pool:
-            ck.err(line, f"{what}: unknown {kinds} '{name}'{_did_you_mean(name, pool)}")
+            rep.err(line, f"{what}: unknown {kinds} '{name}'{_did_you_mean(name, pool)}")
 
     for li in story.lights:
         if li.bound_to is not None:
-            ref(f"light '{li.name}'.bound_to", li.bound_to, li.bound_to_line,  # type: ignore
+            ref(f"light '{li.name}'.bound_to", li.bound_to, li.lines.get("bound_to", li.line),
                 "camera", cams)
     seen_b: dict[str, int] = {}
     for b in story.behaviours:
         if b.name in seen_b:
-            ck.err(b.line, f"behaviour '{b.name}': already declared at line {seen_b[b.name]}; "
+            rep.err(b.line, f"behaviour '{b.name}': already declared at line {seen_b[b.name]}; "
                            f"give it a distinct 'name'")
         seen_b.setdefault(b.name, b.line)
         if b.agent is not None:
-            ref(f"behaviour '{b.name}'.agent", b.agent, b.agent_line,  # type: ignore
+            ref(f"behaviour '{b.name}'.agent", b.agent, b.lines.get("agent", b.line),
                 "camera or actor", cams + actors)
         if b.start > story.duration:
-            ck.err(b.line, f"behaviour '{b.name}': starts after the end of the story")
-    _check_behaviour_files(ck, story.behaviours, story.resources, cams, actors, story)
+            rep.err(b.line, f"behaviour '{b.name}': starts after the end of the story")
+    _check_behaviour_files(rep, story.behaviours, story.resources, cams, actors, story)
     seen_r: dict[str, int] = {}
     for r in story.resources:
         if r.name in seen_r:
-            ck.err(r.line, f"resource '{r.name}': already declared at line {seen_r[r.name]}")
+            rep.err(r.line, f"resource '{r.name}': already declared at line {seen_r[r.name]}")
         seen_r.setdefault(r.name, r.line)
         if r.initial is not None:
-            ref(f"resource '{r.name}'.initial", r.initial, r.initial_line,  # type: ignore
+            ref(f"resource '{r.name}'.initial", r.initial, r.lines.get("initial", r.line),
                 "camera or actor", cams + actors)
     for e in story.timeline:
         if e.move is not None:
-            ref(f"timeline move at {e.at:g} s", e.move, e.move_line,  # type: ignore
+            ref(f"timeline move at {e.at:g} s", e.move, e.lines.get("move", e.line),
                 "object", objects)
             if e.path is not None and not e.path.loop and e.path.times[-1] > story.duration:
-                ck.err(e.line, f"move of '{e.move}' ends at {e.path.times[-1]:g} s, after "
+                rep.err(e.line, f"move of '{e.move}' ends at {e.path.times[-1]:g} s, after "
                                f"the end of the story ({story.duration:g} s)")
     seen_i: dict[str, int] = {}
     for ev in story.interactive:
         if ev.event in seen_i:
-            ck.err(ev.line, f"interactive event '{ev.event}': already declared at line "
+            rep.err(ev.line, f"interactive event '{ev.event}': already declared at line "
                             f"{seen_i[ev.event]}")
         seen_i.setdefault(ev.event, ev.line)
 
 
-def _check_behaviour_files(ck: _Checker, behaviours: list[BehaviourSpec],
+
+def _check_behaviour_files(rep: _Report, behaviours: list[BehaviourSpec],
                            resources: list[ResourceSpec] = (), cams=(), actors=(),
                            story: Story | None = None) -> None:
     """Compile each behaviour file with hpts (any host primitive accepted here: the
@@ -1143,23 +1202,23 @@ def _check_behaviour_files(ck: _Checker, behaviours: list[BehaviourSpec],
                 errs = exc.errors
                 first = errs[0].headline() if errs else str(exc).splitlines()[0]
                 more = f" (and {len(errs) - 1} more; run `hpts check`)" if len(errs) > 1 else ""
-                ck.err(b.line, f"behaviour '{b.name}': {b.file.name} does not compile: "
+                rep.err(b.line, f"behaviour '{b.name}': {b.file.name} does not compile: "
                                f"{first}{more}")
                 programs[b.file] = None
         prog = programs[b.file]
         if prog is None:
             continue
         if b.machine not in prog.machines:
-            ck.err(b.line, f"behaviour '{b.name}': no machine '{b.machine}' in {b.file.name}"
+            rep.err(b.line, f"behaviour '{b.name}': no machine '{b.machine}' in {b.file.name}"
                            f"{_did_you_mean(b.machine, prog.machines)}")
             continue
         params = [p.name for p in prog.machines[b.machine].params]
         for k in b.args:
             if k not in params:
-                ck.err(b.line, f"behaviour '{b.name}'.args: machine {b.machine} has no "
+                rep.err(b.line, f"behaviour '{b.name}'.args: machine {b.machine} has no "
                                f"parameter '{k}'{_did_you_mean(k, params)}")
         if story is not None:
-            _check_arg_names(ck, b, prog, story, cams, actors)
+            _check_arg_names(rep, b, prog, story, cams, actors)
         kind = "actor" if b.agent in actors else "camera" if b.agent in cams else None
         for r, owner in sorted(machine_resources(prog, b.machine).items()):
             want = per.get(r)
@@ -1167,15 +1226,15 @@ def _check_behaviour_files(ck: _Checker, behaviours: list[BehaviourSpec],
                 continue  # shared, right kind, or an unknown agent (reported already)
             via = "" if owner == b.machine else f" (through the machine {owner} it starts)"
             if b.agent is None:
-                ck.err(b.line, f"behaviour '{b.name}': machine {b.machine} uses '{r}'{via}, "
+                rep.err(b.line, f"behaviour '{b.name}': machine {b.machine} uses '{r}'{via}, "
                                f"one per {want}: give it the {want} it drives "
                                f"(agent: {want.upper()})")
             else:
-                ck.err(b.line, f"behaviour '{b.name}': machine {b.machine} uses '{r}'{via}, "
+                rep.err(b.line, f"behaviour '{b.name}': machine {b.machine} uses '{r}'{via}, "
                                f"one per {want}, but its agent '{b.agent}' is a {kind}")
 
 
-def _check_arg_names(ck: _Checker, b: BehaviourSpec, prog, story: Story, cams, actors):
+def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, actors):
     """At load time, the string arguments (and lists of strings) of a behaviour that
     name scene things must be declared names of the right kind (a run would fail
     at the call, seconds later, pointing at the behaviour file)."""
@@ -1190,16 +1249,15 @@ def _check_arg_names(ck: _Checker, b: BehaviourSpec, prog, story: Story, cams, a
         "painting": [o.name for o in story.objects if o.type == "painting"],
         "object": objects, "target": objects + list(actors) + list(cams),
     }
-    nodes = getattr(b, "arg_nodes", {})
     for k, v in b.args.items():
         if k not in kinds:
             continue
         # the narrowest of the kinds this parameter is used as decides first
         order = sorted(kinds[k], key=lambda kd: (len(pools[kd]), kd))
-        node = nodes.get(k)
-        items = [(v, node)] if isinstance(v, str) else (
-            list(zip(v, node.value if node is not None and node.kind == "seq" else
-                     [node] * len(v))) if isinstance(v, list) else [])
+        here = b.lines.get(f"args.{k}", b.line)
+        items = [(v, here)] if isinstance(v, str) else (
+            [(x, b.lines.get(f"args.{k}[{j}]", here)) for j, x in enumerate(v)]
+            if isinstance(v, list) else [])
         for x, n in items:
             kind = next((kd for kd in order if x not in pools[kd]), None)
             if isinstance(x, str) and kind is not None:
@@ -1209,6 +1267,6 @@ def _check_arg_names(ck: _Checker, b: BehaviourSpec, prog, story: Story, cams, a
                 typ = next((o.type for o in story.objects if o.name == x), None)
                 if typ is not None:  # a declared object of another kind (the floor)
                     listing = f" ('{x}' is a {typ}){listing}"
-                ck.err(n if n is not None else b.line,
+                rep.err(n,
                        f"behaviour '{b.name}'.args.{k}: unknown {kind} '{x}'"
                        f"{_did_you_mean(x, pool)}{listing}")
