@@ -46,6 +46,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--no-render", action="store_true", help="simulate only")
     r.add_argument("--size", help="film size WxH (default: the story's render size)")
     r.add_argument("--fps", type=float, help="film frames per second (default: the story's)")
+    r.add_argument("--msaa", type=int, choices=(0, 2, 4, 8),
+                   help="film anti-aliasing samples per pixel (default: story render.msaa, 4)")
     r.add_argument("--live", action="store_true",
                    help="real-time pace; type event names + Enter to trigger them")
     r.add_argument("--duration", type=float, help="play only the first S seconds")
@@ -57,6 +59,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--overlay", action="store_true", help="draw current and desired features")
     p.add_argument("--size", help="WxH (default: the story's render size)")
     p.add_argument("--fps", type=float, help="frames per second (default: the story's)")
+    p.add_argument("--msaa", type=int, choices=(0, 2, 4, 8),
+                   help="anti-aliasing samples per pixel (default: the story's render.msaa, 4)")
     p.add_argument("--contact-sheet", action="store_true", help="one PNG of key frames")
     p.add_argument("--plots", action="store_true", help="thesis-style plots (PNG)")
     p.add_argument("--rerun", metavar="FILE.rrd",
@@ -197,7 +201,7 @@ def cmd_run(args) -> int:
               f"({res.duration / max(res.wall, 1e-9):.1f}x real time)", file=sys.stderr)
         if not args.no_render:
             t0 = time.perf_counter()
-            film = render_cut(out, size, fps, progress=True)
+            film = render_cut(out, size, fps, progress=True, msaa=args.msaa)
             print(f"director: film {film} rendered in {time.perf_counter() - t0:.1f} s",
                   file=sys.stderr)
     except DirectorError as exc:
@@ -275,7 +279,7 @@ def cmd_replay(args) -> int:
 
     try:
         folder = Path(args.folder)
-        rp = Replay(folder)
+        rp = Replay(folder, msaa=args.msaa)
         size = parse_size(args.size) if args.size else (rp.story.render.width,
                                                          rp.story.render.height)
         fps = _fps(args.fps) or rp.story.render.fps

@@ -31,7 +31,7 @@ from director.engine import EngineError, EngineWorld
 from director.errors import DirectorError
 from director.humanoid_agent import HumanoidAgent
 from director.recording import Recording, RecordingError
-from director.render import renderer_of
+from director.render import Renderer, renderer_of, set_renderer
 from director.scene_build import build_world
 from director.story import StoryError, load_story
 from director.world import Camera
@@ -60,7 +60,9 @@ def parse_size(text: str) -> tuple[int, int]:
 class Replay:
     """A run folder opened for rendering (see the module docstring)."""
 
-    def __init__(self, folder: str | Path):
+    def __init__(self, folder: str | Path, msaa: int | None = None):
+        """``msaa``: samples per pixel of the renders (0, 2, 4 or 8; default the
+        story's ``render.msaa``)."""
         self.folder = Path(folder)
         rec_dir = self.folder / "recording"
         if not rec_dir.is_dir():
@@ -92,6 +94,10 @@ class Replay:
             self.world = build_world(self.story, EngineWorld)
         except StoryError as exc:
             raise ReplayError(str(exc)) from None
+        self.msaa = self.story.render.msaa if msaa is None else int(msaa)
+        if self.msaa not in (0, 2, 4, 8):
+            raise ReplayError(f"--msaa must be 0, 2, 4 or 8 samples per pixel, got {msaa}")
+        set_renderer(self.world, Renderer(self.world, msaa=self.msaa))
         self.bodies: dict[str, ActorBody] = {}
         self.humanoids = {}
         for spec in self.story.actors:
@@ -368,9 +374,11 @@ class Replay:
 
 
 def render_cut(folder: str | Path, size: tuple[int, int] | None = None,
-               fps: float | None = None, progress: bool = False) -> Path:
-    """Render the director's cut of a run folder to ``DIR/film.mp4``."""
-    rp = Replay(folder)
+               fps: float | None = None, progress: bool = False,
+               msaa: int | None = None) -> Path:
+    """Render the director's cut of a run folder to ``DIR/film.mp4`` (``msaa``: samples
+    per pixel, default the story's ``render.msaa``)."""
+    rp = Replay(folder, msaa=msaa)
     size = size or (rp.story.render.width, rp.story.render.height)
     fps = fps or rp.story.render.fps
     out = Path(folder) / "film.mp4"

@@ -658,11 +658,22 @@ class InteractiveEvent(Spec):
             self.help = ""
 
 
+def _msaa(v: Any) -> int:
+    v = _integer(v)
+    if v not in (0, 2, 4, 8):
+        raise _bad(f"msaa must be 0, 2, 4 or 8 samples per pixel, got {v}")
+    return v
+
+
 class RenderSettings(Spec):
     width: Int(16, 8192) = 640
     height: Int(16, 8192) = 360
     fps: Num(1.0, 240.0) = 25.0
     shadows: Bool = False
+    msaa: Annotated[int, Field(description="anti-aliasing samples per pixel of films and "
+                                           "replays: 0 (off), 2, 4 or 8"),
+                    PlainValidator(lambda v: _msaa(v)),
+                    WithJsonSchema({"type": "integer", "enum": [0, 2, 4, 8]})] = 4
 
 
 def _rgb(v: Any) -> tuple:

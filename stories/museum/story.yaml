@@ -24,6 +24,7 @@ scene:
     - {name: south_wall, type: box, size: [12, 0.2, 3.2], position: [0, -4.1, 1.6], color: [0.85, 0.83, 0.78]}
     - {name: east_wall, type: box, size: [0.2, 8, 3.2], position: [6.1, 0, 1.6], color: [0.8, 0.78, 0.74]}
     - {name: west_wall, type: box, size: [0.2, 8, 3.2], position: [-6.1, 0, 1.6], color: [0.8, 0.78, 0.74]}
+    - {name: room_ceiling, type: box, size: [12.4, 8.4, 0.1], position: [0, 0, 3.25], color: [0.93, 0.92, 0.9]}
     - name: lilies
       type: painting
       image: assets/lilies.png
