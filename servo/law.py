@@ -46,11 +46,10 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg.lapack import dpotrf as _dpotrf
-from scipy.linalg.lapack import dpotrs as _dpotrs
 
 from .features import Feature, Stack
 from .gains import AdaptiveGain, ConstantGain, as_gain
+from .linalg import RCOND, null_projector, pinv, pinv_small
 from .redundancy import SecondaryTask, Weighted, as_weighted, secondary_twist
 from .status import ServoResult, TaskStatus
 
@@ -70,45 +69,8 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------- linear algebra
-def pinv(A: np.ndarray, rcond: float = 1e-6) -> tuple[np.ndarray, int]:
-    """Moore–Penrose pseudo-inverse by SVD and the numerical rank.
-
-    Singular values ``σ_i ≤ rcond · σ_max`` are treated as zero (ViSP's
-    ``vpMatrix::pseudoInverse`` threshold, 1e-6 by default).  Never NaN: a zero or
-    non-finite matrix gives a zero pseudo-inverse and rank 0.
-    """
-    A = np.asarray(A, dtype=float)
-    if A.size == 0 or not np.all(np.isfinite(A)):
-        return np.zeros(A.shape[::-1]), 0
-    U, S, Vt = np.linalg.svd(A, full_matrices=False)
-    if S.size == 0 or S[0] <= 0.0:
-        return np.zeros(A.shape[::-1]), 0
-    keep = S > rcond * S[0]
-    r = int(np.count_nonzero(keep))
-    return (Vt[:r].T / S[:r]) @ U[:, :r].T, r
-
-
-def pinv_small(A: np.ndarray, rcond: float = 1e-6) -> tuple[np.ndarray, int]:
-    """Pseudo-inverse of a small, well-conditioned matrix by Cholesky, else :func:`pinv`.
-
-    Full column rank (k ≥ 6): ``A⁺ = (AᵀA)⁻¹ Aᵀ``; full row rank (k < 6):
-    ``A⁺ = Aᵀ (A Aᵀ)⁻¹`` — the Moore–Penrose inverse in both cases.  The Cholesky
-    pivots r_ii of the Gram matrix bound its smallest eigenvalue (λ_min ≤ min r_ii²);
-    when ``min r_ii < 1e-3 · max r_ii`` (σ_min/σ_max possibly below ~1e-3, far above
-    ``rcond``) or the factorisation fails, the exact SVD route decides the rank.  A
-    few LAPACK calls instead of an SVD: ~4× faster on an 8×6 matrix.
-    """
-    k, n = A.shape
-    tall = k >= n
-    G = A.T @ A if tall else A @ A.T
-    c, info = _dpotrf(G)
-    if info == 0:
-        d = c.diagonal().tolist()
-        if min(d) > 1e-3 * max(d):  # False for NaN; inf fails the test too
-            if tall:
-                return _dpotrs(c, A.T)[0], n
-            return _dpotrs(c, A)[0].T, k
-    return pinv(A, rcond)
+# ``pinv`` (SVD) and ``pinv_small`` (Cholesky fast path) live in :mod:`servo.linalg`, with
+# the one threshold ``RCOND``; re-exported here under their historical names.
 
 
 def saturate(twist: np.ndarray, v_max: float | None, w_max: float | None) -> np.ndarray:
@@ -152,7 +114,7 @@ class VisualTask:
         margin: float | None = 0.5,
         image: tuple[float, float] = (_TAN30, 0.75 * _TAN30),
         desired_interaction: np.ndarray | None = None,
-        rcond: float = 1e-6,
+        rcond: float = RCOND,
     ):
         if isinstance(features, Feature):
             self.features = features
@@ -354,7 +316,7 @@ class Servo:
 
         contrib = {}
         if self.secondary:
-            P0 = np.eye(6) - Wp @ W
+            P0 = null_projector(Wp, W)
             cMw_ = cMo if cMw is None else np.asarray(cMw, dtype=float)
             T2, contrib = secondary_twist(P0, self.secondary, cMw_, t, lam, self.cascade)
             T = T + T2

@@ -13,7 +13,8 @@ below it,
     P_i = P_{i−1} − (P_{i−1} g_i)(P_{i−1} g_i)ᵀ / (g_iᵀ P_{i−1} g_i),
 
 so that to first order ``W P_i = 0`` and ``g_jᵀ P_i = 0`` for every j ≤ i: a task
-never disturbs the primary task nor a task of higher priority.
+never disturbs the primary task nor a task of higher priority.  The cascade step and
+its threshold are :func:`servo.linalg.cascade_step` (shared with the gaze servo).
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+
+from .linalg import cascade_step
 
 __all__ = ["SecondaryTask", "Weighted", "as_weighted", "secondary_twist"]
 
@@ -86,12 +89,10 @@ def secondary_twist(
         g = item.weight * _finite6(item.task.gradient(cMw, t))
         gd = item.weight * _finite6(item.task.time_derivative(cMw, t))
         Pi = P if cascade else P0
-        c = -lam * (Pi @ g) - Pi @ gd
+        Pg = Pi @ g
+        c = -lam * Pg - Pi @ gd
         parts[getattr(item.task, "name", type(item.task).__name__)] = c
         total = total + c
         if cascade:
-            Pg = P @ g
-            nrm = float(g @ Pg)
-            if nrm > 1e-12 * max(1.0, float(g @ g)):
-                P = P - np.outer(Pg, Pg) / nrm
+            P = cascade_step(P, g, Pg)
     return total, parts

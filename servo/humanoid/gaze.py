@@ -50,6 +50,7 @@ from servo.humanoid.limits import GradientLimits, PerAxisLimits
 from servo.humanoid.model import Chain, Humanoid, HumanoidError
 from servo.humanoid.transitions import BodyFrame, ChainSwitch, blend_weight, polar_interpolate
 from servo.law import TaskStatus
+from servo.linalg import RCOND, cascade_step, null_projector, pinv, pinv_damped, rank
 
 __all__ = [
     "GazeTask",
@@ -406,7 +407,7 @@ class GazeServo:
         compensation: float = 0.0,
         respect_velocity_limits: bool = True,
         hard_limits: bool = True,
-        rank_tol: float = 1e-6,
+        rank_tol: float = RCOND,
         stall_time: float | None = 1.0,
         transition_damping: float = 0.1,
     ) -> None:
@@ -701,7 +702,7 @@ class GazeServo:
         # is a one-dimensional task that lower terms must not undo).
         terms = self._terms
         if terms and r < n:
-            P = Pn = np.eye(n) - Wp @ H
+            P = Pn = null_projector(Wp, H)
             last = len(terms) - 1
             for i, term in enumerate(terms):
                 e2 = np.asarray(term.gradient(q, chain, t), dtype=float)
@@ -710,9 +711,7 @@ class GazeServo:
                 pe = P @ e2
                 qdot -= lam * pe
                 if i < last:
-                    npe = float(pe @ pe)
-                    if npe > 1e-24:
-                        P = P - np.outer(pe, pe) / npe
+                    P = cascade_step(P, e2, pe)
 
         def null_columns(K):  # P[:, K] = (I − W⁺W)[:, K], only the columns needed
             if len(K) == 1:
@@ -768,7 +767,7 @@ class GazeServo:
                 # per-axis method, eq 3.14, but at the limit itself); when that is not
                 # possible the axes able to serve the task are all at their limits.
                 if Pn is None:
-                    Pn = np.eye(n) - Wp @ H
+                    Pn = null_projector(Wp, H)
                 qdot, clamped, ok = _hard_limit_guard(
                     q, qdot, Pn, n - r, chain.lower, chain.upper, dt
                 )
@@ -858,31 +857,8 @@ def _hard_limit_guard(q, qdot, P, n_r, lower, upper, dt):
 
 
 def _pinv(H: np.ndarray, tol: float) -> tuple[np.ndarray, int]:
-    """``(W⁺, rank)`` of the task matrix W = H (thesis eq 3.6).
-
-    SVD pseudo-inverse, singular values ``σ ≤ tol·σ_max`` treated as zero (as
-    ``servo.law.pinv``).  A 2-row W of full rank (one image point: the look-at task)
-    takes the closed form ``W⁺ = Wᵀ (W Wᵀ)⁻¹`` — same result, no LAPACK call.
-    Never NaN: a zero or non-finite H gives W⁺ = 0, rank 0.
-    """
-    k, n = H.shape
-    if k == 2 and n >= 2:
-        G = (H @ H.T).tolist()
-        a, b, c = G[0][0], G[0][1], G[1][1]
-        det = a * c - b * b
-        half = 0.5 * (a + c)
-        lmax = half + math.sqrt(max(0.0, half * half - det))
-        if lmax > 0 and math.isfinite(lmax) and det > (tol * tol) * lmax * lmax:
-            # eigenvalues of W Wᵀ are σ²: λmin = det/λmax > tol² λmax ⇔ σmin > tol σmax
-            i = 1.0 / det
-            return H.T @ np.array(((c * i, -b * i), (-b * i, a * i))), 2
-    if not np.isfinite(H).all():
-        return np.zeros((n, k)), 0
-    U, S, Vt = np.linalg.svd(H, full_matrices=False)
-    if S.size == 0 or S[0] <= 0.0:
-        return np.zeros((n, k)), 0
-    r = int(np.count_nonzero(S > tol * S[0]))
-    return (Vt[:r].T / S[:r]) @ U[:, :r].T, r
+    """``(W⁺, rank)`` of the task matrix W = H (thesis eq 3.6): :func:`servo.linalg.pinv`."""
+    return pinv(H, tol)
 
 
 def _pinv_morph(H: np.ndarray, tol: float, mu_rel: float) -> tuple[np.ndarray, int]:
@@ -894,23 +870,10 @@ def _pinv_morph(H: np.ndarray, tol: float, mu_rel: float) -> tuple[np.ndarray, i
     the tick it crosses the rank threshold — a velocity jump.  Damping,
     ``σ / (σ² + μ²)`` with ``μ = mu_rel · σ_max`` (``mu_rel = μ0 √(α(1 − α))``, 0 at both
     ends: the first and last ticks are the exact pseudo-inverse), makes that velocity
-    grow smoothly, since σ/μ → 0 as α → 1 or 0.  ``rank`` counts σ > tol·σ_max.
+    grow smoothly, since σ/μ → 0 as α → 1 or 0 (:func:`servo.linalg.pinv_damped`).
     """
-    k, n = H.shape
-    if not np.isfinite(H).all():
-        return np.zeros((n, k)), 0
-    U, S, Vt = np.linalg.svd(H, full_matrices=False)
-    if S.size == 0 or S[0] <= 0.0:
-        return np.zeros((n, k)), 0
-    keep = S > tol * S[0]
-    r = int(np.count_nonzero(keep))
-    mu = mu_rel * S[0]
-    g = np.where(keep, S / (S * S + mu * mu), 0.0)
-    return (Vt.T * g) @ U.T, r
+    return pinv_damped(H, mu_rel, tol)
 
 
 def _rank(A: np.ndarray, tol: float) -> int:
-    if A.size == 0:
-        return 0
-    S = np.linalg.svd(A, compute_uv=False)
-    return int(np.count_nonzero(S > tol * S[0])) if S[0] > 0 else 0
+    return rank(A, tol)

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from servo.law import pinv
+from servo.linalg import pinv
 
 __all__ = [
     "blend_weight",
