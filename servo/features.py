@@ -39,6 +39,8 @@ features live in :mod:`servo.tasks`.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .se3 import skew
@@ -240,6 +242,7 @@ class Points(Feature):
             raise ValueError("Points: coordinates must be finite")
         self.points = pts
         self._homogeneous_T = np.hstack([pts, np.ones((pts.shape[0], 1))]).T.copy()
+        self._xyz = [tuple(p) for p in pts.tolist()]
         self.size = 2 * pts.shape[0]
 
     def camera_points(self, cMo) -> np.ndarray:
@@ -270,6 +273,83 @@ class Points(Feature):
         mono = (w[:, :3, None] * w[:, None, :]).reshape(-1, 12)
         L = (mono @ _POINT_ROWS).reshape(-1, 6)
         return xy.reshape(-1), L, reason, xy
+
+    def normal_equations(self, rows, s_star, bounds=(math.inf, math.inf)):
+        """Projection, error and the normal equations of eq 2.6 fused in scalar code.
+
+        ``rows`` is cMo as nested lists (``cMo.tolist()``), ``s_star`` the desired
+        values (a list), ``bounds`` the image half-extent (x_max, y_max) to test.
+        Returns ``(s, e, g, b, e2, inside)``: the image points s, the error e = s − s*,
+        the 21 upper entries ``g`` of ``G = LᵀL`` (row-major, i ≤ j), ``b = Lᵀe``,
+        ``e2 = ‖e‖²`` and whether every point is within ``bounds`` — summed per point
+        in closed form, without building L: with ``r = x² + y²`` and ι = 1/Z,
+        G = Σ [[ι², 0, −xι², −xyι, ι(1 + x²), −yι], [·, ι², −yι², −ι(1 + y²), xyι, xι],
+        [·, ·, rι², yι(1 + r), −xι(1 + r), 0], [·, ·, ·, x²y² + (1 + y²)², −xy(2 + r), −x],
+        [·, ·, ·, ·, (1 + x²)² + x²y², −y], [·, ·, ·, ·, ·, r]].  None when a point is
+        on or behind the image plane (depth ≤ MIN_DEPTH: :meth:`evaluate` says why).
+        ``(LᵀL)⁻¹Lᵀe`` then costs one 6×6 Cholesky solve
+        (:func:`servo.linalg.cholesky_solve6`).
+        """
+        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2) = rows[0], rows[1], rows[2]
+        xm, ym = bounds
+        A = B = C = D = E = F = Gy = H = I = J = K = 0.0
+        M33 = M34 = M35 = M44 = M45 = M55 = 0.0
+        b0 = b1 = b2 = b3 = b4 = b5 = e2 = 0.0
+        inside = True
+        s: list[float] = []
+        e: list[float] = []
+        it = iter(s_star)
+        for (X, Y, Zo), xd, yd in zip(self._xyz, it, it, strict=True):
+            Z = r20 * X + r21 * Y + r22 * Zo + t2
+            if Z <= MIN_DEPTH:
+                return None
+            iz = 1.0 / Z
+            x = (r00 * X + r01 * Y + r02 * Zo + t0) * iz
+            y = (r10 * X + r11 * Y + r12 * Zo + t1) * iz
+            if inside and not (-xm <= x <= xm and -ym <= y <= ym):
+                inside = False
+            ex = x - xd
+            ey = y - yd
+            s += (x, y)
+            e += (ex, ey)
+            e2 += ex * ex + ey * ey
+            xx, yy, xy = x * x, y * y, x * y
+            r = xx + yy
+            iz2 = iz * iz
+            xiz, yiz = x * iz, y * iz
+            ox, oy = 1.0 + xx, 1.0 + yy
+            A += iz2
+            B += xiz * iz
+            C += yiz * iz
+            D += r * iz2
+            E += xy * iz
+            F += ox * iz
+            Gy += yiz
+            H += oy * iz
+            I += xiz
+            J += yiz * (1.0 + r)
+            K += xiz * (1.0 + r)
+            M33 += xy * xy + oy * oy
+            M34 -= xy * (2.0 + r)
+            M35 -= x
+            M44 += ox * ox + xy * xy
+            M45 -= y
+            M55 += r
+            b0 -= iz * ex
+            b1 -= iz * ey
+            b2 += xiz * ex + yiz * ey
+            b3 += xy * ex + oy * ey
+            b4 -= ox * ex + xy * ey
+            b5 += y * ex - x * ey
+        g = (
+            A, 0.0, -B, -E, F, -Gy,
+            A, -C, -H, E, I,
+            D, J, -K, 0.0,
+            M33, M34, M35,
+            M44, M45,
+            M55,
+        )  # fmt: skip
+        return s, e, g, (b0, b1, b2, b3, b4, b5), e2, inside
 
     def in_front(self, cMo) -> bool:
         return bool(np.all(self.camera_points(cMo)[:, 2] > MIN_DEPTH))

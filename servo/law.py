@@ -47,9 +47,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .features import Feature, Stack
+from .features import Feature, Point, Points, Stack
 from .gains import AdaptiveGain, ConstantGain, as_gain
-from .linalg import RCOND, null_projector, pinv, pinv_small
+from .linalg import (
+    CHOLESKY_PIVOT_RATIO,
+    RCOND,
+    cholesky_solve6,
+    null_projector,
+    pinv,
+    pinv_small,
+)
 from .redundancy import SecondaryTask, Weighted, as_weighted, secondary_twist
 from .status import ServoResult, TaskStatus
 
@@ -89,6 +96,7 @@ def saturate(twist: np.ndarray, v_max: float | None, w_max: float | None) -> np.
 
 # --------------------------------------------------------------------------- task
 _MODES = ("current", "desired", "mean")
+_FUSED = (Points, Point)  # feature types with the fused scalar step (Servo._compute_fused)
 _TAN30 = math.tan(math.radians(30.0))
 
 
@@ -134,6 +142,7 @@ class VisualTask:
         self.margin = None if margin is None else float(margin)
         self.image = (float(image[0]), float(image[1]))
         self._bounds = np.array(self.image) + (0.0 if margin is None else self.margin)
+        self._xy_max = tuple(self._bounds.tolist())
         self.rcond = float(rcond)
         self.L_star: np.ndarray | None = None
         self.expected_rank: int | None = None
@@ -274,6 +283,48 @@ class Servo:
             return False
         return t - self._stall_t >= self.stall_time
 
+    def _compute_fused(self, cMo: np.ndarray, t: float) -> ServoResult | None:
+        """The commonest step — image points, current interaction matrix, no secondary
+        task, no tracking — in scalar code: projection, e1 and the normal equations
+        ``(LᵀL) x = Lᵀ e1`` fused (:meth:`Points.normal_equations`), one Cholesky solve
+        whose pivots are also the rank test (:func:`servo.linalg.cholesky_solve6`), so
+        ``x = L⁺ e1`` (full column rank) and ``T = −λ x`` (eq 2.13 without secondary
+        terms); no pseudo-inverse is formed.  Same result as the general path (checked
+        by the tests); None — the general path decides — when a point is behind the
+        image plane, L is rank-deficient or ill-conditioned, or cMo is not finite."""
+        task = self.task
+        ne = task.features.normal_equations(cMo.tolist(), task.s_star.tolist(), task._xy_max)
+        if ne is None:
+            return None
+        s, e, g, b, e2, inside = ne
+        sol = cholesky_solve6(g, b)
+        if sol is None:
+            return None
+        x0, x1, x2, x3, x4, x5, lo, hi = sol
+        if not lo > CHOLESKY_PIVOT_RATIO * hi:
+            return None
+        lam = float(task.gain(max(abs(x0), abs(x1), abs(x2), abs(x3), abs(x4), abs(x5))))
+        k = -lam
+        v = (k * x0, k * x1, k * x2, k * x3, k * x4, k * x5)
+        if self.v_max is not None or self.w_max is not None:
+            v = tuple(saturate(np.array(v), self.v_max, self.w_max).tolist())
+        if not math.isfinite(e2 + x0 + x1 + x2 + x3 + x4 + x5):
+            return None  # the general path validates cMo / reports the non-finite twist
+        if e2 < task.precision * task.precision:
+            return _FusedResult(v, e, s, TaskStatus.CONVERGED, "", lam, e2)
+        if not inside and task.margin is not None:
+            off = f"features outside the image beyond the margin ({task.margin})"
+            return _FusedResult(v, e, s, TaskStatus.IMPOSSIBLE, off, lam, e2)
+        if task.expected_rank is None:
+            task.expected_rank = 6
+        if self.stall_time is not None and self._stalled(math.sqrt(e2), float(t)):
+            reason = (
+                f"no progress: ‖e‖ did not decrease by {100 * self.stall_progress:g} % "
+                f"in {self.stall_time:g} s"
+            )
+            return _FusedResult(v, e, s, TaskStatus.IMPOSSIBLE, reason, lam, e2)
+        return _FusedResult(v, e, s, TaskStatus.RUNNING, "", lam, e2)
+
     def compute(
         self,
         cMo: np.ndarray,
@@ -291,6 +342,18 @@ class Servo:
         """
         task = self.task
         feats = task.features
+        if (
+            type(feats) in _FUSED
+            and task.mode == "current"
+            and dsdt is None
+            and v_obj is None
+            and not self.secondary
+            and type(cMo) is np.ndarray
+            and cMo.shape == (4, 4)
+        ):
+            res = self._compute_fused(cMo, t)
+            if res is not None:
+                return res
         cMo = np.asarray(cMo, dtype=float)
         if cMo.shape != (4, 4) or not math.isfinite(cMo.sum()):
             raise ValueError("cMo must be a finite 4x4 homogeneous matrix")
@@ -350,3 +413,39 @@ class Servo:
             )
             return ServoResult(T, e, s, TaskStatus.IMPOSSIBLE, reason, lam, rank, contrib)
         return ServoResult(T, e, s, TaskStatus.RUNNING, "", lam, rank, contrib)
+
+
+class _FusedResult(ServoResult):
+    """A :class:`ServoResult` of the fused step: same fields, but the arrays (twist, error,
+    value) are built from the step's Python floats on first access — a caller reading
+    only the twist does not pay for the other two."""
+
+    def __init__(self, v, e, s, status, reason, lam, e2):
+        self._lists = {"twist": v, "error": e, "value": s}
+        self._arrays: dict[str, np.ndarray] = {}
+        self.status = status
+        self.reason = reason
+        self.gain = lam
+        self.rank = 6
+        self.secondary = {}
+        self._e2 = e2
+
+    def _array(self, name: str) -> np.ndarray:
+        a = self._arrays.get(name)
+        if a is None:
+            a = self._arrays[name] = np.array(self._lists[name])
+        return a
+
+    def _set(self, name: str, value) -> None:
+        self._arrays[name] = value
+
+    twist = property(lambda self: self._array("twist"), lambda self, v: self._set("twist", v))
+    error = property(lambda self: self._array("error"), lambda self, v: self._set("error", v))
+    value = property(lambda self: self._array("value"), lambda self, v: self._set("value", v))
+
+    @property
+    def error_norm(self) -> float:
+        if "error" in self._arrays:
+            e = self._arrays["error"]
+            return float(np.sqrt(e @ e))
+        return math.sqrt(self._e2)

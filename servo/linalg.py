@@ -19,6 +19,8 @@ is already spent by the terms above, does not block the ones below.
 * :func:`pinv_damped` — ``σ / (σ² + μ²)`` (a task morph, thesis eq 3.20 made
   continuous).
 * :func:`rank`.
+* :func:`cholesky_solve6` — ``(WᵀW) x = Wᵀe`` for a 6-column W in scalar code, its
+  pivots giving the same rank test as :func:`pinv_small` (the camera law's fused path).
 * :func:`cascade_step` / :func:`null_projector` — the null-space priority cascade
   ``P_0 = I − W⁺W``, ``P_i = P_{i−1} − (P_{i−1} g_i)(P_{i−1} g_i)ᵀ / ‖P_{i−1} g_i‖²``
   (thesis §2.3, eq 2.12–2.13; Baerlocher 98 for gradient tasks, named by the thesis).
@@ -41,6 +43,7 @@ __all__ = [
     "pinv_small",
     "pinv_damped",
     "rank",
+    "cholesky_solve6",
     "null_projector",
     "cascade_step",
 ]
@@ -152,3 +155,80 @@ def cascade_step(P: np.ndarray, g: np.ndarray, Pg: np.ndarray | None = None) -> 
     if npg > (RCOND * RCOND) * max(1.0, float(g @ g)):
         return P - np.outer(Pg, Pg / npg)
     return P
+
+
+def cholesky_solve6(g, b):
+    """Solve ``G x = b`` for a symmetric 6×6 G (``g``: its 21 upper entries ``g_ij``,
+    i ≤ j, row-major; ``b``: 6 numbers) by one
+    Cholesky factorisation ``G = R Rᵀ``, in scalar code (no array is built: this runs
+    once per camera servo step, thesis §2.2.3's ``W⁺ e1 = (WᵀW)⁻¹ Wᵀ e1``).
+
+    Returns ``(x0, …, x5, min r_ii, max r_ii)`` — the pivots are the rank test of
+    :func:`pinv_small` (``min > CHOLESKY_PIVOT_RATIO · max``: full rank, well
+    conditioned) — or None when G is not numerically positive definite.
+    """
+    (
+        g00, g01, g02, g03, g04, g05, g11, g12, g13, g14, g15,
+        g22, g23, g24, g25, g33, g34, g35, g44, g45, g55,
+    ) = g  # fmt: skip
+    b0, b1, b2, b3, b4, b5 = b
+    d = g00
+    if not d > 0.0:
+        return None
+    l00 = math.sqrt(d)
+    i0 = 1.0 / l00
+    l10 = g01 * i0
+    l20 = g02 * i0
+    l30 = g03 * i0
+    l40 = g04 * i0
+    l50 = g05 * i0
+    d = g11 - l10 * l10
+    if not d > 0.0:
+        return None
+    l11 = math.sqrt(d)
+    i1 = 1.0 / l11
+    l21 = (g12 - l20 * l10) * i1
+    l31 = (g13 - l30 * l10) * i1
+    l41 = (g14 - l40 * l10) * i1
+    l51 = (g15 - l50 * l10) * i1
+    d = g22 - l20 * l20 - l21 * l21
+    if not d > 0.0:
+        return None
+    l22 = math.sqrt(d)
+    i2 = 1.0 / l22
+    l32 = (g23 - l30 * l20 - l31 * l21) * i2
+    l42 = (g24 - l40 * l20 - l41 * l21) * i2
+    l52 = (g25 - l50 * l20 - l51 * l21) * i2
+    d = g33 - l30 * l30 - l31 * l31 - l32 * l32
+    if not d > 0.0:
+        return None
+    l33 = math.sqrt(d)
+    i3 = 1.0 / l33
+    l43 = (g34 - l40 * l30 - l41 * l31 - l42 * l32) * i3
+    l53 = (g35 - l50 * l30 - l51 * l31 - l52 * l32) * i3
+    d = g44 - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43
+    if not d > 0.0:
+        return None
+    l44 = math.sqrt(d)
+    i4 = 1.0 / l44
+    l54 = (g45 - l50 * l40 - l51 * l41 - l52 * l42 - l53 * l43) * i4
+    d = g55 - l50 * l50 - l51 * l51 - l52 * l52 - l53 * l53 - l54 * l54
+    if not d > 0.0:
+        return None
+    l55 = math.sqrt(d)
+    i5 = 1.0 / l55
+    z0 = (b0) * i0
+    z1 = (b1 - l10 * z0) * i1
+    z2 = (b2 - l20 * z0 - l21 * z1) * i2
+    z3 = (b3 - l30 * z0 - l31 * z1 - l32 * z2) * i3
+    z4 = (b4 - l40 * z0 - l41 * z1 - l42 * z2 - l43 * z3) * i4
+    z5 = (b5 - l50 * z0 - l51 * z1 - l52 * z2 - l53 * z3 - l54 * z4) * i5
+    x5 = (z5) * i5
+    x4 = (z4 - l54 * x5) * i4
+    x3 = (z3 - l43 * x4 - l53 * x5) * i3
+    x2 = (z2 - l32 * x3 - l42 * x4 - l52 * x5) * i2
+    x1 = (z1 - l21 * x2 - l31 * x3 - l41 * x4 - l51 * x5) * i1
+    x0 = (z0 - l10 * x1 - l20 * x2 - l30 * x3 - l40 * x4 - l50 * x5) * i0
+    lo = min(l00, l11, l22, l33, l44, l55)
+    hi = max(l00, l11, l22, l33, l44, l55)
+    return x0, x1, x2, x3, x4, x5, lo, hi

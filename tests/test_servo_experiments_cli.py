@@ -111,6 +111,7 @@ def test_quick_is_listed_in_the_help():
     assert proc.returncode == 0 and "--quick" in proc.stdout
 
 
+@pytest.mark.bench
 def test_servo_bench_reports_speed_and_the_same_trajectory_as_the_toolbox():
     """One short interleaved run against machinevision-toolbox's IBVS: the JSON keys of
     the issue, and the two laws (pixel vs normalised units) drive the camera to the same
@@ -123,3 +124,8 @@ def test_servo_bench_reports_speed_and_the_same_trajectory_as_the_toolbox():
     assert res["ours_steps_to_0.5px"] is not None
     assert res["ours_steps_to_0.5px"] == res["corke_steps_to_0.5px"]
     assert res["final_camera_position_gap_m"] < 1e-4
+    assert "visp_ratio" in res and res["visp_status"]  # null when ViSP is absent, and why
+    if res["visp_ratio"] is not None:  # libvisp-dev and a C++ compiler are present
+        assert res["visp_ratio"] > 0
+        assert res["visp_steps_to_0.5px"] == res["ours_steps_to_0.5px"]
+        assert res["visp_final_camera_position_gap_m"] < 1e-6
