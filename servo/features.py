@@ -57,6 +57,7 @@ __all__ = [
     "Stack",
     "object_twist_in_camera",
     "point_interaction",
+    "registered_features",
     "wrap_angle",
 ]
 
@@ -105,12 +106,40 @@ def object_twist_in_camera(cMw, velocity, angular=(0.0, 0.0, 0.0), point=(0.0, 0
     return np.concatenate([v_c, w_c])
 
 
+_REGISTRY: dict[str, type] = {}
+
+
+def registered_features() -> dict[str, type]:
+    """Every concrete :class:`Feature` type defined so far (``module.Class`` → class).
+
+    A subclass registers itself when it is defined (``class F(Feature, abstract=True)``
+    opts out, for bases such as ``servo.tasks.OntoTask``); the tests check each one's
+    :meth:`Feature.examples` against central finite differences of its value, so a new
+    feature cannot skip the check of its interaction matrix."""
+    return dict(_REGISTRY)
+
+
 class Feature:
     """A visual feature: ``value`` s (k,) and interaction matrix L (k, 6), ṡ = L T_c."""
 
     size: int = 0
     #: indices of the components that are angles (their errors are wrapped to (−π, π])
     angular: tuple[int, ...] = ()
+
+    def __init_subclass__(cls, abstract: bool = False, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if not abstract:
+            _REGISTRY[f"{cls.__module__}.{cls.__qualname__}"] = cls
+
+    @classmethod
+    def examples(cls) -> dict[str, Feature]:
+        """Named instances, non-degenerate for cameras ≈ 2 m in front of the object
+        origin (the poses of the tests' finite-difference check of the interaction
+        matrix).  Every registered feature type must define it."""
+        raise NotImplementedError(
+            f"{cls.__module__}.{cls.__qualname__} defines no examples(): a feature must give "
+            "instances for the finite-difference check of its interaction matrix"
+        )
 
     def value(self, cMo) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -233,6 +262,10 @@ class Points(Feature):
     a rectangle is 4 points (8×6, rank 6).  The interaction matrix is computed in
     closed form as one product of the points' monomials with a constant matrix.
     """
+
+    @classmethod
+    def examples(cls):
+        return {"points": cls([[-0.1, -0.1, 0], [0.1, -0.1, 0.05], [0.1, 0.1, 0], [-0.1, 0.1, 0]])}
 
     def __init__(self, xyz):
         pts = np.asarray(xyz, dtype=float)
@@ -372,6 +405,10 @@ class Points(Feature):
 class Point(Points):
     """One image point (x, y) = (X/Z, Y/Z) of a 3D point, interaction thesis eq 2.6."""
 
+    @classmethod
+    def examples(cls):
+        return {"point": cls([0.1, 0.2, 0.3])}
+
     def __init__(self, xyz):
         super().__init__(_vec3(xyz, "Point")[None, :])
 
@@ -390,6 +427,10 @@ class Line(Feature):
 
     size = 2
     angular = (1,)
+
+    @classmethod
+    def examples(cls):
+        return {"line": cls([0.1, -0.2, 0.1], [1.0, 0.3, 0.2])}
 
     def __init__(self, point, direction):
         self.point = _vec3(point, "Line point")
@@ -502,6 +543,10 @@ class Sphere(Feature):
 
     size = 5
 
+    @classmethod
+    def examples(cls):
+        return {"sphere": cls([0.1, 0.1, 0.2], 0.3)}
+
     def __init__(self, center, radius):
         self.center = _vec3(center, "Sphere center")
         r = float(radius)
@@ -574,6 +619,10 @@ class Circle(Feature):
     """
 
     size = 5
+
+    @classmethod
+    def examples(cls):
+        return {"circle": cls([0.1, 0.0, 0.2], [0.2, 0.3, 1.0], 0.25)}
 
     def __init__(self, center, normal, radius):
         self.center = _vec3(center, "Circle center")
@@ -669,6 +718,10 @@ class Segment(Feature):
     size = 4
     angular = (3,)
 
+    @classmethod
+    def examples(cls):
+        return {"segment": cls([0.1, 0.1, 0.0], [-0.2, 0.3, 0.1])}
+
     def __init__(self, p1, p2):
         self.points = Points(np.vstack([_vec3(p1, "Segment p1"), _vec3(p2, "Segment p2")]))
 
@@ -726,6 +779,13 @@ class Cylinder(Feature):
 
     size = 4
     angular = (1, 3)
+
+    @classmethod
+    def examples(cls):
+        return {
+            "cylinder": cls([0.1, 0.0, 0.1], [0.1, 1.0, 0.05], 0.12),
+            "cylinder_tilted": cls([-0.1, 0.1, 0.3], [1.0, 0.2, 0.3], 0.2),
+        }
 
     def __init__(self, point, direction, radius):
         self.point = _vec3(point, "Cylinder point")
@@ -799,6 +859,20 @@ class Cylinder(Feature):
 # --------------------------------------------------------------------------- stack
 class Stack(Feature):
     """Features stacked: s = (s_1, …, s_m), L = [L_1; …; L_m] (thesis §2.2)."""
+
+    @classmethod
+    def examples(cls):
+        return {
+            "stack": cls(
+                [
+                    Points([[-0.1, -0.1, 0], [0.1, -0.1, 0], [0.1, 0.1, 0], [-0.1, 0.1, 0]]),
+                    Line([0, 0, 0], [0, 1, 0]),
+                    Sphere([0, 0, 0.5], 0.1),
+                    Segment([0, 0, 0], [0.2, 0, 0]),
+                    Cylinder([0.3, 0.0, 0.0], [0.0, 1.0, 0.0], 0.05),
+                ]
+            )
+        }
 
     def __init__(self, features):
         feats = list(features)

@@ -35,11 +35,13 @@ from .features import (
     Cylinder,
     Feature,
     Line,
+    Point,
     Sphere,
     Stack,
     _as_pose,
     wrap_angle,
 )
+from .se3 import from_translation_thetau
 
 __all__ = [
     "ImagePoint",
@@ -53,6 +55,8 @@ __all__ = [
 ]
 
 _EYE4 = np.eye(4)
+# Y's frame in X's, for the examples of tasks whose Y moved (the finite-difference check)
+_MOVED = from_translation_thetau([0.05, -0.1, 0.2], [0.1, 0.2, -0.1])
 
 
 def _finite(values, n: int, what: str) -> np.ndarray:
@@ -68,6 +72,10 @@ class ImagePoint(Feature):
     motion does not move it)."""
 
     size = 2
+
+    @classmethod
+    def examples(cls):
+        return {"image_point": cls(0.05, -0.02)}
 
     def __init__(self, x: float, y: float):
         self.xy = _finite([x, y], 2, "ImagePoint (x, y)")
@@ -88,6 +96,10 @@ class ImageLine(Feature):
     size = 2
     angular = (1,)
 
+    @classmethod
+    def examples(cls):
+        return {"image_line": cls(0.1, 0.7)}
+
     def __init__(self, rho: float, theta: float):
         r, t = _finite([rho, theta], 2, "ImageLine (rho, theta)")
         self.line = np.array([r, float(wrap_angle(t))])
@@ -103,7 +115,7 @@ class ImageLine(Feature):
 
 
 # --------------------------------------------------------------------------- base
-class OntoTask(Feature):
+class OntoTask(Feature, abstract=True):
     """``e = f(s_X, s_Y)``, ``L_e = A L_X + B L_Y`` with ``A = ∂f/∂s_X``, ``B = ∂f/∂s_Y``.
 
     Subclasses define :meth:`combine` (returning e, A, B) and :meth:`rank_hint`.
@@ -203,6 +215,16 @@ class PointOnPoint(OntoTask):
     _A = np.eye(2)
     _B = -np.eye(2)
 
+    @classmethod
+    def examples(cls):
+        return {
+            "point_on_point": cls(Point([0.1, 0.2, 0.0]), Point([-0.2, 0.1, 0.3])),
+            "point_on_moved_point": cls(
+                Point([0.1, 0.2, 0.0]), Point([-0.2, 0.1, 0.3]), pose_y=_MOVED
+            ),
+            "point_on_image_point": cls(Point([0.1, 0.2, 0.0]), ImagePoint(0.05, -0.02)),
+        }
+
     def __init__(self, x: Feature, y: Feature, pose_y=None):
         super().__init__(_need(x, 2, "PointOnPoint X"), _need(y, 2, "PointOnPoint Y"), pose_y)
 
@@ -222,6 +244,15 @@ class PointOnLine(OntoTask):
     """
 
     size = 1
+
+    @classmethod
+    def examples(cls):
+        line = Line([0, 0, 0.2], [1.0, 0.4, 0.1])
+        return {
+            "point_on_line": cls(Point([0.1, 0.2, 0.0]), line),
+            "point_on_moved_line": cls(Point([0.1, 0.2, 0.0]), line, pose_y=_MOVED),
+            "point_on_image_line": cls(Point([0.1, 0.2, 0.0]), ImageLine(0.1, 0.7)),
+        }
 
     def __init__(self, point: Feature, line: Feature, pose_y=None):
         super().__init__(
@@ -263,6 +294,14 @@ class LineOnLine(OntoTask):
     size = 2
     angular = (1,)
 
+    @classmethod
+    def examples(cls):
+        x = Line([0.1, 0, 0], [0.2, 1.0, 0.1])
+        return {
+            "line_on_line": cls(x, Line([-0.1, 0, 0.2], [0.1, 1.0, -0.2])),
+            "line_on_image_line": cls(x, ImageLine(0.0, 0.0)),
+        }
+
     def __init__(self, x: Feature, y: Feature, pose_y=None):
         super().__init__(
             _need(x, 2, "LineOnLine X", (Line,)),
@@ -285,6 +324,18 @@ class SphereOnPoint(OntoTask):
     ``r = √(2 (n20 + n02))`` (a disc of radius r has n20 = n02 = r²/4), whose row is
     ``(L_n20 + L_n02) / r``.  ``size`` is in normalised image units (``r ≈ R / Z``).
     """
+
+    @classmethod
+    def examples(cls):
+        return {
+            "sphere_on_point": cls(Sphere([0.1, 0.1, 0.0], 0.2), Point([0.0, -0.1, 0.1])),
+            "sphere_on_image_point_sized": cls(
+                Sphere([0.1, 0.1, 0.0], 0.2), ImagePoint(0.0, 0.0), size=0.1
+            ),
+            "circle_on_point_sized": cls(
+                Circle([0.1, 0.0, 0.2], [0.2, 0.3, 1.0], 0.25), Point([0.0, -0.1, 0.1]), size=0.2
+            ),
+        }
 
     def __init__(self, sphere: Feature, point: Feature, size: float | None = None,
                  pose_y=None):
@@ -326,6 +377,11 @@ class CylinderOnLines(OntoTask):
 
     size = 4
     angular = (1, 3)
+
+    @classmethod
+    def examples(cls):
+        cyl = Cylinder([0.1, 0.0, 0.1], [0.1, 1.0, 0.05], 0.12)
+        return {"cylinder_on_lines": cls(cyl, ImageLine(0.1, 0.0), ImageLine(-0.1, 0.0))}
 
     def __init__(self, cylinder: Feature, line1: Feature, line2: Feature, pose_y=None):
         if not isinstance(cylinder, Cylinder):

@@ -8,8 +8,10 @@ import pytest
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 
+import servo.tasks  # noqa: F401  (registers the "X onto Y" tasks for the check below)
 from servo.features import (
     Circle,
+    Feature,
     Line,
     Point,
     Points,
@@ -18,6 +20,7 @@ from servo.features import (
     Stack,
     object_twist_in_camera,
     point_interaction,
+    registered_features,
     wrap_angle,
 )
 from servo.se3 import (
@@ -75,13 +78,48 @@ def finite_difference_interaction(f, cMo, h=1e-6):
     return L
 
 
-@pytest.mark.parametrize("name", sorted(features_under_test()))
+def registered_examples():
+    """Every example of every feature type of servo that registered itself (features and
+    "X onto Y" tasks): no hand-kept list, a new feature is checked once defined."""
+    out = {}
+    for key, cls in registered_features().items():
+        if key.startswith("servo."):
+            for name, f in cls.examples().items():
+                out[f"{cls.__name__}:{name}"] = f
+    return out
+
+
+def test_every_registered_feature_gives_examples():
+    keys = registered_features()
+    assert {"servo.features.Cylinder", "servo.tasks.CylinderOnLines"} <= set(keys)
+    for key, cls in keys.items():
+        if key.startswith("servo."):
+            ex = cls.examples()
+            assert ex and all(isinstance(f, cls) for f in ex.values()), key
+    assert "OntoTask" not in {c.__name__ for c in keys.values()}  # abstract base
+
+
+def test_a_new_feature_registers_itself_and_must_give_examples():
+    class Blob(Feature):
+        size = 2
+
+    assert registered_features()[f"{__name__}.{Blob.__qualname__}"] is Blob
+    with pytest.raises(NotImplementedError, match="finite-difference check"):
+        Blob.examples()
+
+
+@pytest.mark.parametrize("name", sorted(registered_examples()))
 def test_interaction_matches_finite_differences(name):
-    f = features_under_test()[name]
+    f = registered_examples()[name]
     for cMo in random_poses(6):
+        assert f.degeneracy(cMo) is None
         L = f.interaction(cMo)
         assert L.shape == (f.size, 6)
         np.testing.assert_allclose(L, finite_difference_interaction(f, cMo), atol=1e-6, rtol=0)
+        s, L2, bad, _ = f.evaluate(cMo)  # the servo's one-call path agrees
+        assert bad is None
+        np.testing.assert_allclose(s, f.value(cMo), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(L2, L, rtol=0, atol=1e-14)
 
 
 def test_line_theta_wrap_is_handled_across_pi():

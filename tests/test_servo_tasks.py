@@ -7,14 +7,11 @@ import numpy as np
 import pytest
 
 from servo.features import (
-    Circle,
     Cylinder,
     Line,
     Point,
     Sphere,
-    Stack,
     object_twist_in_camera,
-    wrap_angle,
 )
 from servo.law import Servo, TaskStatus, VisualTask
 from servo.se3 import exp_se3, from_translation_thetau, inv
@@ -40,66 +37,9 @@ def poses(n: int, seed: int = 7):
     ]
 
 
-def fd(f, cMo, h=1e-6):
-    """Central differences of value() when the camera moves by the twist e_j (servo.se3:
-    cMo ← exp_se3(−T, dt) cMo); angle differences wrapped."""
-    L = np.zeros((f.size, 6))
-    for j in range(6):
-        T = np.zeros(6)
-        T[j] = 1.0
-        d = f.value(exp_se3(-T, h) @ cMo) - f.value(exp_se3(T, h) @ cMo)
-        for i in f.angular:
-            d[i] = wrap_angle(d[i])
-        L[:, j] = d / (2 * h)
-    return L
-
-
-MOVED = from_translation_thetau([0.05, -0.1, 0.2], [0.1, 0.2, -0.1])  # Y's frame in X's
-
-
-def tasks_under_test():
-    cyl = Cylinder([0.1, 0.0, 0.1], [0.1, 1.0, 0.05], 0.12)
-    return {
-        "point_on_point": PointOnPoint(Point([0.1, 0.2, 0.0]), Point([-0.2, 0.1, 0.3])),
-        "point_on_moved_point": PointOnPoint(
-            Point([0.1, 0.2, 0.0]), Point([-0.2, 0.1, 0.3]), pose_y=MOVED
-        ),
-        "point_on_image_point": PointOnPoint(Point([0.1, 0.2, 0.0]), ImagePoint(0.05, -0.02)),
-        "point_on_line": PointOnLine(Point([0.1, 0.2, 0.0]), Line([0, 0, 0.2], [1.0, 0.4, 0.1])),
-        "point_on_moved_line": PointOnLine(
-            Point([0.1, 0.2, 0.0]), Line([0, 0, 0.2], [1.0, 0.4, 0.1]), pose_y=MOVED
-        ),
-        "point_on_image_line": PointOnLine(Point([0.1, 0.2, 0.0]), ImageLine(0.1, 0.7)),
-        "line_on_line": LineOnLine(Line([0.1, 0, 0], [0.2, 1.0, 0.1]), Line([-0.1, 0, 0.2],
-                                                                         [0.1, 1.0, -0.2])),
-        "line_on_image_line": LineOnLine(Line([0.1, 0, 0], [0.2, 1.0, 0.1]), ImageLine(0.0, 0.0)),
-        "sphere_on_point": SphereOnPoint(Sphere([0.1, 0.1, 0.0], 0.2), Point([0.0, -0.1, 0.1])),
-        "sphere_on_image_point_sized": SphereOnPoint(
-            Sphere([0.1, 0.1, 0.0], 0.2), ImagePoint(0.0, 0.0), size=0.1
-        ),
-        "circle_on_point_sized": SphereOnPoint(
-            Circle([0.1, 0.0, 0.2], [0.2, 0.3, 1.0], 0.25), Point([0.0, -0.1, 0.1]), size=0.2
-        ),
-        "cylinder_feature": cyl,
-        "cylinder_on_lines": CylinderOnLines(cyl, ImageLine(0.1, 0.0), ImageLine(-0.1, 0.0)),
-        "stack_of_tasks": Stack(
-            [PointOnLine(Point([0.1, 0.2, 0.0]), ImageLine(0.1, 0.7)),
-             PointOnPoint(Point([-0.1, 0.0, 0.0]), ImagePoint(0.0, 0.0))]
-        ),
-    }
-
-
-@pytest.mark.parametrize("name", sorted(tasks_under_test()))
-def test_interaction_matches_finite_differences(name):
-    task = tasks_under_test()[name]
-    for cMo in poses(4):
-        assert task.degeneracy(cMo) is None
-        L = task.interaction(cMo)
-        assert L.shape == (task.size, 6)
-        np.testing.assert_allclose(L, fd(task, cMo), atol=1e-6, rtol=0)
-        s, L2, bad, _ = task.evaluate(cMo)
-        np.testing.assert_allclose(s, task.value(cMo), rtol=0, atol=1e-14)
-        np.testing.assert_allclose(L2, L, rtol=0, atol=1e-14)
+# The interaction matrix of every task (each registers itself with examples, see
+# servo.features.registered_features) is checked against finite differences in
+# tests/test_servo_features.py::test_interaction_matches_finite_differences.
 
 
 def test_point_on_line_error_is_the_signed_image_distance():
