@@ -278,6 +278,26 @@ class Points(Feature):
         self._xyz = [tuple(p) for p in pts.tolist()]
         self.size = 2 * pts.shape[0]
 
+    @classmethod
+    def from_pixels(cls, uv, depth, camera, cMo=None) -> Points:
+        """Points seen at pixels ``uv`` (n, 2) with depths ``depth`` (m; one value or n)
+        by a camera of intrinsics ``camera`` (:class:`servo.camera.CameraParameters`)
+        at pose ``cMo`` (default: the object frame is the camera frame).
+
+        Back-projection of the pinhole model: ``(x, y) = camera.normalized(uv)``,
+        ``P_c = Z (x, y, 1)``, ``P_o = cMo⁻¹ P_c`` — what ViSP's
+        ``vpFeatureBuilder::create(s, cam, u, v)`` + a depth give a ``vpFeaturePoint``.
+        """
+        xy = camera.normalized(np.asarray(uv, dtype=float).reshape(-1, 2))
+        Z = np.broadcast_to(np.asarray(depth, dtype=float), (xy.shape[0],))
+        if not np.all(np.isfinite(Z)) or np.any(Z <= MIN_DEPTH):
+            raise ValueError(f"Points.from_pixels: depths must be finite and > 0, got {depth!r}")
+        Pc = np.column_stack([xy * Z[:, None], Z])
+        if cMo is not None:
+            M = _as_pose(cMo)
+            Pc = (Pc - M[:3, 3]) @ M[:3, :3]  # Rᵀ (P_c − t)
+        return Points(Pc)
+
     def camera_points(self, cMo) -> np.ndarray:
         M = _as_pose(cMo)
         return self.points @ M[:3, :3].T + M[:3, 3]

@@ -26,6 +26,8 @@ __all__ = [
     "exp_so3",
     "log_so3",
     "exp_se3",
+    "exp_se3_first_order",
+    "move_camera",
     "log_se3",
     "from_translation_thetau",
     "thetau",
@@ -120,6 +122,38 @@ def exp_se3(twist: np.ndarray, dt: float = 1.0) -> np.ndarray:
             0.0, 0.0, 0.0, 1.0,
         ]
     ).reshape(4, 4)
+
+
+def exp_se3_first_order(twist: np.ndarray, dt: float = 1.0) -> np.ndarray:
+    """First-order displacement of the twist held during ``dt``: Corke's ``SE3.Delta``
+    (``trnorm(delta2tr(T dt))``, RVC3 §3.1): ``[[I + [ω dt]×, v dt], [0, 1]]`` with the
+    rotation re-orthonormalised (z column kept, ``n = o × a``, ``o = a × n``).  Agrees
+    with :func:`exp_se3` to first order in ``T dt``; Corke's toolbox moves its camera by
+    it (``pose ← pose · Delta(v)``)."""
+    vx, vy, vz, wx, wy, wz = (float(c) * float(dt) for c in np.asarray(twist).reshape(6))
+    o = (-wz, 1.0, wx)  # columns of I + [ω]×: n = (1, wz, −wy), o = (−wz, 1, wx), a = (wy, −wx, 1)
+    a = (wy, -wx, 1.0)
+    n = (o[1] * a[2] - o[2] * a[1], o[2] * a[0] - o[0] * a[2], o[0] * a[1] - o[1] * a[0])
+    o = (a[1] * n[2] - a[2] * n[1], a[2] * n[0] - a[0] * n[2], a[0] * n[1] - a[1] * n[0])
+    nn, no, na = (math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) for c in (n, o, a))
+    M = np.eye(4)
+    M[:3, 0] = [c / nn for c in n]
+    M[:3, 1] = [c / no for c in o]
+    M[:3, 2] = [c / na for c in a]
+    M[:3, 3] = (vx, vy, vz)
+    return M
+
+
+def move_camera(cMo: np.ndarray, twist: np.ndarray, dt: float, update: str = "exponential"):
+    """The pose ``cMo`` after the camera held ``twist`` (camera frame) during ``dt``:
+    ``cMo ← D⁻¹ · cMo`` with ``D = exp_se3(T, dt)`` (``update="exponential"``, ViSP's
+    ``vpSimulatorCamera``) or ``D = exp_se3_first_order(T, dt)`` (``"first_order"``,
+    Corke's toolbox)."""
+    if update == "exponential":
+        return exp_se3(twist, -dt) @ cMo
+    if update == "first_order":
+        return inv(exp_se3_first_order(twist, dt)) @ cMo
+    raise ValueError(f"update must be 'exponential' or 'first_order', got {update!r}")
 
 
 def log_se3(M: np.ndarray) -> np.ndarray:
