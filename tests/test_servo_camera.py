@@ -75,7 +75,7 @@ def test_visp_convention_reproduces_the_tutorial_counts_in_a_few_lines():
     counts = {}
     for g, gain in (("constant", None), ("adaptive", AdaptiveGain(4.0, 0.4, 30.0))):
         for mode in ("current", "desired", "mean"):
-            task = compat.visual_task(Points(square), cdMo, compat.VISP, mode, gain)
+            task = compat.visual_task(Points(square), cdMo, compat.VISP, None, mode, gain)
             run = compat.run(compat.servo(task, compat.VISP), cMo, compat.VISP)
             counts[g, mode] = run.iterations
     assert [counts["constant", m] for m in ("current", "desired", "mean")] == [191, 211, 203]
