@@ -364,3 +364,46 @@ def test_gaze_bench_compares_the_same_task_with_pink():
     assert res["plain_pinv_violation_rad"] < 1e-3
     assert res["plain_pinv_violation_rad_8dof"] > 0.02
     assert res["overshoot_case"] == "8dof" and res["max_violation_rad_8dof"] == 0.0
+
+
+class _ZeroTerm:
+    """A secondary term that asks nothing (e2 = 0): the servo then takes its general
+    path (secondary terms), which must agree with the lean look-at path."""
+
+    name = "zero"
+
+    def gradient(self, q, chain, t):
+        return np.zeros(chain.n)
+
+
+@pytest.mark.parametrize("limits", [None, "per_axis"])
+def test_lean_look_at_path_equals_the_general_path(human, limits):
+    """The bench case (neck at 1.40 rad, target at 110° yaw: the per-axis method cuts the
+    neck on most ticks, then the hard-limit guard) run twice, tick by tick."""
+    h = human
+    q0 = h.q_neutral.copy()
+    q0[h.q_index("middle_cervical_Y")] = 1.40
+    p = h.eyes_pose(h.q_neutral)[:3, 3]
+    y, e = np.deg2rad(110.0), np.deg2rad(10.0)
+    target = p + 2.0 * np.array([np.cos(e) * np.cos(y), np.sin(e), -np.cos(e) * np.sin(y)])
+
+    def make(secondary):
+        lim = PerAxisLimits() if limits else None
+        return GazeServo(h, "10dof", look_at_point(target), gain=5.0, limits=lim,
+                         secondary=secondary, stall_time=None)  # fmt: skip
+
+    lean, general = make(()), make([_ZeroTerm()])
+    qa = qb = q0
+    cuts = 0
+    for k in range(150):
+        qa, sa, ia = lean.step(qa, 0.01, 0.01 * k)
+        qb, sb, ib = general.step(qb, 0.01, 0.01 * k)
+        assert sa is sb and ia.reason == ib.reason and ia.rank == ib.rank
+        assert list(ia.cut) == list(ib.cut) and list(ia.clamped) == list(ib.clamped)
+        np.testing.assert_allclose(ia.qdot, ib.qdot, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(qa, qb, rtol=0, atol=1e-10)
+        cuts += len(ia.cut)
+    assert sa is TaskStatus.CONVERGED
+    assert (cuts > 50) == (limits is not None)  # the per-axis cut was exercised
+    c = lean.chain
+    assert violation(c.get(qa), c.lower, c.upper).max() == 0.0

@@ -47,6 +47,7 @@ import numpy as np
 
 from servo.features import MIN_DEPTH, Feature, Line, Point, Points, Sphere, Stack
 from servo.humanoid.limits import GradientLimits, PerAxisLimits
+from servo.humanoid.limits import _prepared as _limits_prepared
 from servo.humanoid.model import Chain, Humanoid, HumanoidError
 from servo.humanoid.transitions import BodyFrame, ChainSwitch, blend_weight, polar_interpolate
 from servo.law import TaskStatus
@@ -679,10 +680,89 @@ class GazeServo:
         centre = h.frame_pose(q_full, name)[:3, 3]
         return BodyFrame.make(centre, h.up, h.forward)
 
+    def _solve_lean(self, chain, q_full, J, e1, L, err, dt):
+        """:meth:`_solve` for the commonest tick — a 2-row task (one image point), no
+        secondary term, no limits or the per-axis method cutting at most one axis, no
+        hard limit reached — on Python floats: ``G = H Hᵀ`` (2×2), ``W⁺e1 = Hᵀ G⁻¹ e1``
+        (eq 3.6, the closed form of :func:`servo.linalg.pinv`), the null-projector column
+        of the cut axis ``P[:, k] = e_k − Hᵀ G⁻¹ H[:, k]`` and eq 3.14 for it, the
+        velocity scaling and the limit test.  Same result as the general path (tested);
+        None — the general path decides — in every other case."""
+        H = L @ J  # eq 3.5
+        h0, h1 = H.tolist()
+        a = b = c = 0.0
+        for u, w in zip(h0, h1, strict=True):
+            a += u * u
+            b += u * w
+            c += w * w
+        det = a * c - b * b
+        half = 0.5 * (a + c)
+        lmax = half + math.sqrt(max(0.0, half * half - det))
+        tol = self.rank_tol
+        if not (lmax > 0 and math.isfinite(lmax) and det > (tol * tol) * lmax * lmax):
+            return None  # rank < 2: the general path (SVD) decides
+        i = 1.0 / det
+        g00, g01, g11 = c * i, -b * i, a * i
+        e0, e1_ = e1.tolist()
+        y0, y1 = g00 * e0 + g01 * e1_, g01 * e0 + g11 * e1_  # G⁻¹ e1
+        lam = float(self.gain(err))
+        qd = [-lam * (u * y0 + w * y1) for u, w in zip(h0, h1, strict=True)]
+        n = chain.n
+        q = q_full[chain.q_index].tolist()
+        cut = _NONE
+        per_axis = self._per_axis
+        if per_axis is not None:
+            _, _, _, lo_t, hi_t = _limits_prepared(per_axis, chain.lower, chain.upper)
+            side = {}
+            for k, (v, lo_k, hi_k) in enumerate(zip(q, lo_t, hi_t, strict=True)):
+                if v >= hi_k:
+                    side[k] = 1.0
+                elif v <= lo_k:
+                    side[k] = -1.0
+            if side:
+                ptol = per_axis.tol
+                K = [k for k in side if side[k] * qd[k] > ptol]
+                if K:
+                    if len(K) > 1 or n - 2 < 1:
+                        return None
+                    k = K[0]
+                    scale = max(1.0, max(abs(qd[j]) for j in side))
+                    hk0, hk1 = h0[k], h1[k]
+                    w0, w1 = g00 * hk0 + g01 * hk1, g01 * hk0 + g11 * hk1  # G⁻¹ H[:, k]
+                    col = [-(u * w0 + w * w1) for u, w in zip(h0, h1, strict=True)]
+                    col[k] += 1.0  # P[:, k] = e_k − W⁺ H[:, k]
+                    pkk = col[k]
+                    if not pkk > 1e-12:
+                        return None
+                    f = -qd[k] / pkk
+                    out = [v + p * f for v, p in zip(qd, col, strict=True)]
+                    if abs(out[k]) > 1e-9 * scale:
+                        return None
+                    out[k] = 0.0
+                    if any(side[j] * out[j] > ptol for j in side if j != k):
+                        return None  # cutting k drives another axis: the general loop
+                    qd = out
+                    cut = np.array(K)
+        lo_l, hi_l, inv_v = chain._lists
+        if self.respect_velocity_limits:
+            m = max(abs(v) * w for v, w in zip(qd, inv_v, strict=True))
+            if m > 1.0:
+                qd = [v / m for v in qd]
+        q_new = [a_ + v * dt for a_, v in zip(q, qd, strict=True)]
+        if not self.hard_limits or any(
+            v > hi or v < lo for v, lo, hi in zip(q_new, lo_l, hi_l, strict=True)
+        ):
+            return None  # the hard-limit guard (or the method-alone stop rule): general path
+        return _Solution(np.array(q_new), np.array(qd), 2, cut, _NONE)
+
     def _solve(self, chain, q_full, J, e1, L, ds, err, precision, t, dt, mu=0.0):
         """The chain's joint velocities for the task (e1, L): eq 3.5–3.8 with the
         secondary terms, the joint-limit method and the hard-limit guard.  ``_Stop`` when
         the task is impossible on this chain."""
+        if mu == 0.0 and ds is None and L.shape[0] == 2 and not self._terms:
+            sol = self._solve_lean(chain, q_full, J, e1, L, err, dt)
+            if sol is not None:
+                return sol
         n = chain.n
         q = q_full[chain.q_index]
         H = L @ J  # eq 3.5
@@ -755,13 +835,14 @@ class GazeServo:
                 return _Stop(f"{res.reason} ({names})", r, res.in_difficulty)
             qdot, cut = res.qdot, res.in_difficulty
 
+        lo_l, hi_l, inv_v = chain._lists
         if self.respect_velocity_limits:
-            qdot = _velocity_scaled(qdot, chain._inv_velocity_limit)
+            qdot = _velocity_scaled(qdot, inv_v)
 
         clamped = _NONE
         q_new = q + qdot * dt
         if self.hard_limits:
-            if np.count_nonzero(q_new > chain.upper) or np.count_nonzero(q_new < chain.lower):
+            if any(v > b or v < a for v, a, b in zip(q_new.tolist(), lo_l, hi_l)):
                 # The thesis's stop rule at the hard limits: an axis about to cross lands
                 # on its limit, the rest of its motion is redone in the null space (as the
                 # per-axis method, eq 3.14, but at the limit itself); when that is not
@@ -776,7 +857,7 @@ class GazeServo:
                     reason = "every axis able to serve the task is at its limit: " + names
                     return _Stop(reason, r, cut)
                 if self.respect_velocity_limits:
-                    qdot = _velocity_scaled(qdot, chain._inv_velocity_limit)
+                    qdot = _velocity_scaled(qdot, inv_v)
                 q_new = np.clip(q + qdot * dt, chain.lower, chain.upper)  # rounding only
         else:
             # method alone: still stop when no free axis can serve the task any more
@@ -819,9 +900,12 @@ class GazeServo:
         return np.array(q_full, dtype=float, copy=True), TaskStatus.IMPOSSIBLE, info
 
 
-def _velocity_scaled(qdot: np.ndarray, inv_vmax: np.ndarray) -> np.ndarray:
-    """Scale q̇ uniformly (direction kept) so every |q̇_i| ≤ its velocity limit."""
-    m = float(np.maximum.reduce(np.abs(qdot) * inv_vmax)) if qdot.size else 0.0
+def _velocity_scaled(qdot: np.ndarray, inv_vmax) -> np.ndarray:
+    """Scale q̇ uniformly (direction kept) so every |q̇_i| ≤ its velocity limit
+    (``inv_vmax``: the inverse limits, an array or a list of floats)."""
+    if not qdot.size:
+        return qdot
+    m = max(abs(v) * w for v, w in zip(qdot.tolist(), inv_vmax))
     return qdot / m if m > 1.0 else qdot
 
 

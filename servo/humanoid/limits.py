@@ -61,7 +61,7 @@ def _prepared(method, lower, upper):
         return hit[2]
     lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     qmin, qmax = thresholds(lo, hi, method.rho)
-    val = (qmin, qmax, hi - lo)
+    val = (qmin, qmax, hi - lo, qmin.tolist(), qmax.tolist())
     if len(method._cache) > 64:
         method._cache.clear()
     method._cache[key] = (lower, upper, val)
@@ -106,7 +106,7 @@ class GradientLimits:
         self._cut = PerAxisLimits(rho=self.rho)
 
     def _s(self, q, lower, upper):
-        qmin, qmax, d = _prepared(self, lower, upper)
+        qmin, qmax, d, _, _ = _prepared(self, lower, upper)
         q = np.asarray(q, dtype=float)
         s = np.minimum(q - qmin, 0.0) + np.maximum(q - qmax, 0.0)
         return s, d
@@ -154,15 +154,15 @@ class PerAxisLimits:
 
     def any_in_zone(self, q, lower, upper) -> bool:
         """Whether any axis is in its critical zone (outside [q̄_min, q̄_max], eq 3.9)."""
-        qmin, qmax, _ = _prepared(self, lower, upper)
-        return bool((q >= qmax).any() or (q <= qmin).any())
+        _, _, _, lo, hi = _prepared(self, lower, upper)
+        return any(v >= b or v <= a for v, a, b in zip(np.asarray(q).tolist(), lo, hi))
 
     def difficulty(self, q, qdot, lower, upper) -> np.ndarray:
         """Indices of the axes in their critical zone moving toward their limit."""
         return np.flatnonzero(self._difficult(q, qdot, lower, upper))
 
     def _difficult(self, q, qdot, lower, upper) -> np.ndarray:
-        qmin, qmax, _ = _prepared(self, lower, upper)
+        qmin, qmax, _, _, _ = _prepared(self, lower, upper)
         q = np.asarray(q, dtype=float)
         return ((q >= qmax) & (qdot > self.tol)) | ((q <= qmin) & (qdot < -self.tol))
 
@@ -193,22 +193,28 @@ class PerAxisLimits:
             n_r = E.shape[1] if E.ndim == 2 else 0
         elif null_projector is None or n_r is None:
             raise ValueError("give the kernel basis E, or null_projector and n_r")
-        qmin, qmax, _ = _prepared(self, lower, upper)
-        # the few axes in their critical zone, as +1 (upper side) / −1 (lower side)
-        hi = q >= qmax
-        zone = (hi | (q <= qmin)).nonzero()[0].tolist()
-        if not zone:
+        _, _, _, lo_l, hi_l = _prepared(self, lower, upper)
+        # the few axes in their critical zone, as +1 (upper side) / −1 (lower side);
+        # scalar tests on Python floats (a handful of axes: cheaper than array passes)
+        side = {}
+        for k, (v, a, b) in enumerate(zip(q.tolist(), lo_l, hi_l)):
+            if v >= b:
+                side[k] = 1.0
+            elif v <= a:
+                side[k] = -1.0
+        if not side:
             return LimitResult(qdot0, _EMPTY)
-        side = {k: (1.0 if hi[k] else -1.0) for k in zone}
+        zone = list(side)
         tol = self.tol
+        v0 = qdot0.tolist()
 
         def troubled(v) -> list[int]:
             return [k for k in zone if side[k] * v[k] > tol]
 
-        K = troubled(qdot0)
+        K = troubled(v0)
         if not K:
             return LimitResult(qdot0, _EMPTY)
-        scale = max(1.0, max(abs(float(qdot0[k])) for k in zone))
+        scale = max(1.0, max(abs(v0[k]) for k in zone))
         out = qdot0
         for _ in range(len(zone)):
             if len(K) > n_r:
@@ -225,12 +231,13 @@ class PerAxisLimits:
                 if len(K) == 1:
                     k = K[0]
                     pkk = float(PK[k, 0])
-                    motion = PK[:, 0] * (-float(qdot0[k]) / pkk) if pkk > 1e-12 else None
+                    motion = PK[:, 0] * (-v0[k] / pkk) if pkk > 1e-12 else None
                 else:
                     PKK = PK[K, :]
                     motion = PK @ (np.linalg.pinv(PKK, rcond=1e-10) @ -qdot0[K])
             out = qdot0 + motion if motion is not None else qdot0.copy()
-            if max(abs(float(out[k])) for k in K) > 1e-9 * scale:
+            ol = out.tolist()
+            if max(abs(ol[k]) for k in K) > 1e-9 * scale:
                 return LimitResult(
                     np.zeros_like(qdot0),
                     np.array(K),
@@ -239,7 +246,8 @@ class PerAxisLimits:
                 )
             for k in K:
                 out[k] = 0.0
-            more = [k for k in troubled(out) if k not in K]
+                ol[k] = 0.0
+            more = [k for k in troubled(ol) if k not in K]
             if not more:
                 return LimitResult(out, np.array(K))
             K = sorted(K + more)

@@ -61,6 +61,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.metadata
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -170,6 +171,8 @@ class Chain:
         inv = 1.0 / np.maximum(self.velocity_limit, 1e-12)
         inv.setflags(write=False)
         object.__setattr__(self, "_inv_velocity_limit", inv)
+        # the same as Python floats, for the servo's per-tick scalar tests
+        object.__setattr__(self, "_lists", (self.lower.tolist(), self.upper.tolist(), inv.tolist()))
 
     @property
     def n(self) -> int:
@@ -312,7 +315,7 @@ class Humanoid:
             q = np.asarray(q, dtype=float)
         if q.shape != (self.model.nq,):
             raise HumanoidError(f"q must have shape ({self.model.nq},), got {q.shape}")
-        if not np.isfinite(q).all():
+        if not math.isfinite(float(q.sum())) and not np.isfinite(q).all():
             raise HumanoidError("q contains NaN or infinity")
         return q
 
@@ -349,7 +352,7 @@ class Humanoid:
         # forward kinematics in tests/test_humanoid_model.py).
         J = pin.computeFrameJacobian(self.model, self.data, q, self.eyes_frame_id, _LOCAL)
         J = J[:, columns] if columns is not None else np.array(J)
-        return np.array(self.data.iMf[0].homogeneous), J
+        return self.data.iMf[0].homogeneous, J  # .homogeneous is a fresh array (a copy)
 
     # -- chains ------------------------------------------------------------------------
     @property
