@@ -45,6 +45,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dpotrf as _dpotrf
+from scipy.linalg.lapack import dpotrs as _dpotrs
 
 __all__ = [
     "WalkCycle",
@@ -267,6 +269,9 @@ class Locomotion:
         self.hip_offset = {s: self.data.oMi[hips[s]].translation.copy() for s in SIDES}
         self.leg_length = float(np.linalg.norm(self.hip_offset["right"] - self.rest["right"]))
         self.hip_height0 = float((self.hip_offset["right"] - self.rest["right"]) @ self.up)
+        self._damp6 = 1e-8 * np.eye(6)
+        self._left0 = np.cross(self.up, self.forward)
+        self._right0 = -self._left0
         self.reset()
 
     # -- state ----------------------------------------------------------------------
@@ -282,12 +287,12 @@ class Locomotion:
         """World forward, left and the yaw rotation of the body."""
         R = pin.AngleAxis(float(q[self.yaw_q]), self.up).matrix()
         fwd = R @ self.forward
-        return fwd, np.cross(self.up, fwd), R
+        return fwd, R @ self._left0, R  # up × (R f) = R (up × f): R turns about up
 
     def _rest_world(self, q: np.ndarray, side: str, width: float, R: np.ndarray) -> np.ndarray:
         """Where the foot stands when under its hip (world, on the ground)."""
         p = R @ self.rest[side]
-        lateral = np.cross(self.forward, self.up)  # right, body frame
+        lateral = self._right0  # forward × up: right, body frame
         sign = 1.0 if side == "right" else -1.0
         p = p + sign * width * (R @ lateral)
         p = p + q[self.root_q]
@@ -420,7 +425,7 @@ class Locomotion:
         turns round mid-step. The swing path (lift-off → landing) then stays on that
         side too (both ends do, and the planted foot does not move)."""
         other = self.feet["left" if side == "right" else "right"].world
-        right = R @ np.cross(self.forward, self.up)
+        right = R @ self._right0
         sign = 1.0 if side == "right" else -1.0
         gap = float((land - other) @ right) * sign
         if gap < self.min_foot_gap:
@@ -442,26 +447,38 @@ class Locomotion:
     def _solve_leg(self, q: np.ndarray, side: str, target: pin.SE3, iters: int = 12) -> float:
         """Damped Gauss–Newton IK of one leg's foot frame onto ``target`` (in place).
 
-        Returns the remaining position error (m)."""
+        Each iteration is one compiled Pinocchio pass over the foot's supporting joints
+        only (``computeFrameJacobian``, LOCAL: the Jacobian and, in ``data.iMf[0]``, the
+        foot's world placement — not the whole body's joints and frames), then the 6×6
+        step ``dq = −Jᵀ (J Jᵀ + 10⁻⁸ I)⁻¹ log6(target⁻¹ · oMf)`` on the leg's six joints,
+        clipped to their limits; warm-started from the previous tick, it converges in a
+        few iterations.  Returns the remaining position error (m)."""
         fid = self.foot_fid[side]
         iq, iv = self.legs[side], self.legs_v[side]
         knee = iq[3]
-        err = np.zeros(6)
+        lo, hi = self.lower[iq], self.upper[iq]
+        model, data = self.model, self.data
+        damp = self._damp6
+        oMf = None
         for it in range(iters):
-            pin.computeJointJacobians(self.model, self.data, q)  # also the kinematics
-            oMf = pin.updateFramePlacement(self.model, self.data, fid)
-            J = pin.getFrameJacobian(self.model, self.data, fid, pin.ReferenceFrame.LOCAL)
+            J = pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL)
+            oMf = data.iMf[0]
             err = pin.log6(target.actInv(oMf)).vector
-            if np.linalg.norm(err) < 1e-9:
+            if float(err @ err) < 1e-18:
                 break
             if it == 0 and q[knee] < 0.05:  # a straight knee is singular: bent guess
                 q[knee] = 0.1
+                oMf = None
                 continue
             Jl = J[:, iv]
-            dq = -Jl.T @ np.linalg.solve(Jl @ Jl.T + 1e-8 * np.eye(6), err)
-            q[iq] = np.clip(q[iq] + dq, self.lower[iq], self.upper[iq])
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return float(np.linalg.norm(self.data.oMf[fid].translation - target.translation))
+            c, _ = _dpotrf(Jl @ Jl.T + damp)  # SPD: one Cholesky (LAPACK, no wrapper)
+            dq = Jl.T @ _dpotrs(c, err)[0]
+            q[iq] = np.minimum(np.maximum(q[iq] - dq, lo), hi)
+            oMf = None
+        if oMf is None:  # the last iteration moved the leg: its foot placement
+            pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL)
+            oMf = data.iMf[0]
+        return float(np.linalg.norm(oMf.translation - target.translation))
 
 
 def foot_skate(humanoid, q_prev, q_new, dt: float, stance: dict[str, bool], data=None) -> float:
