@@ -207,3 +207,43 @@ def test_erratic_requests_never_cross_the_feet_nor_slide_them(human):
         min_gap = min(min_gap, data.oMf[rf].translation[2] - data.oMf[lf].translation[2])
     assert worst_skate < 1e-3
     assert min_gap > 0.1  # right foot stays to the right of the left one (Z is right)
+
+
+def test_leg_ik_is_closed_form_and_exact_on_reachable_targets():
+    """Foot poses of random leg configurations (within the limits, knee bent): the
+    closed-form IK puts the foot frame back on them (position and orientation), from a
+    different start, without iterating; a target out of reach falls back to the
+    iterations (least squares: the foot as close as the leg allows)."""
+    import pinocchio as pin
+
+    from servo.humanoid.locomotion import LEG_JOINTS, Locomotion
+
+    h = load_humanoid()
+    loco = Locomotion(h)
+    m, d = h.model, h.model.createData()
+    rng = np.random.default_rng(12)
+    for side in ("right", "left"):
+        iq = [h.q_index(f"{side}_{j}") for j in LEG_JOINTS]
+        fid = m.getFrameId(f"{side}_foot")
+        for _ in range(25):
+            q = h.q_neutral.copy()
+            q[[h.q_index(n) for n in ("root_x", "root_z")]] = rng.uniform(-1, 1, 2)
+            q[h.q_index("root_yaw")] = rng.uniform(-3, 3)
+            lo, hi = m.lowerPositionLimit[iq], m.upperPositionLimit[iq]
+            q[iq] = lo + (hi - lo) * rng.uniform(0.2, 0.8, 6)
+            q[iq[3]] = rng.uniform(0.2, 1.5)  # knee bent
+            pin.framesForwardKinematics(m, d, q)
+            target = d.oMf[fid].copy()
+            q2 = q.copy()
+            q2[iq] = 0.5 * (lo + hi) * 0.3
+            resid = loco.solve_leg(q2, side, target)
+            pin.framesForwardKinematics(m, d, q2)
+            got = d.oMf[fid]
+            # closed form: exact to rounding (the iterations stop at 1e-9 on log6)
+            assert resid < 1e-12
+            np.testing.assert_allclose(got.translation, target.translation, atol=1e-12)
+            np.testing.assert_allclose(got.rotation, target.rotation, atol=1e-12)
+    far = pin.SE3(np.eye(3), h.eyes_pose(h.q_neutral)[:3, 3] + [0.0, -3.0, 0.0])
+    q = h.q_neutral.copy()
+    assert loco.solve_leg(q, "right", far) > 1.0  # out of reach: best effort, reported
+    assert np.isfinite(q).all()

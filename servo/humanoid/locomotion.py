@@ -41,6 +41,7 @@ rotated by ``root_yaw``. Velocities in m/s, times in s.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -272,6 +273,7 @@ class Locomotion:
         self._damp6 = 1e-8 * np.eye(6)
         self._left0 = np.cross(self.up, self.forward)
         self._right0 = -self._left0
+        self._geo = {s: self._leg_geometry(s) for s in SIDES}
         self.reset()
 
     # -- state ----------------------------------------------------------------------
@@ -390,9 +392,10 @@ class Locomotion:
         q[self.root_q] = q[self.root_q] - (q[self.root_q] @ self.up + self.crouch) * self.up
         # 7. legs by IK on the foot targets
         resid = 0.0
+        pin.forwardKinematics(self.model, self.data, q)  # the hips' parent placements
         for f in self.feet.values():
             target = pin.SE3(R @ self.foot_rot0[f.side], f.world)
-            resid = max(resid, self._solve_leg(q, f.side, target))
+            resid = max(resid, self.solve_leg(q, f.side, target, kinematics=False))
         info = LocomotionInfo(
             walking=self.walking,
             phase=self.phase,
@@ -444,6 +447,130 @@ class Locomotion:
             for f in self.feet.values()
         )
 
+    # -- leg IK ---------------------------------------------------------------------------
+    def solve_leg(self, q: np.ndarray, side: str, target, kinematics: bool = True) -> float:
+        """Put the ``side`` leg's foot frame on ``target`` (a ``pin.SE3`` or a 4×4 world
+        pose) by writing the leg's six joints of ``q`` in place; returns the remaining
+        position error (m).  Closed form (:meth:`_solve_leg_analytic`) when the leg's
+        structure allows it and the solution is within the joint limits; otherwise the
+        damped Gauss–Newton iterations (:meth:`_solve_leg`, least squares, clipped).
+        ``kinematics=False``: the caller has already run ``pin.forwardKinematics`` on
+        ``self.data`` for this root pose."""
+        if side not in SIDES:
+            raise ValueError(f"side must be one of {SIDES}, got {side!r}")
+        if not isinstance(target, pin.SE3):
+            target = pin.SE3(np.asarray(target, dtype=float))
+        if kinematics:
+            pin.forwardKinematics(self.model, self.data, q)
+        r = self._solve_leg_analytic(q, side, target)
+        if r is None:
+            r = self._solve_leg(q, side, target)
+        return r
+
+    # -- analytic leg IK ------------------------------------------------------------------
+    def _leg_geometry(self, side: str):
+        """The leg's closed-form parameters when its structure allows it, else None.
+
+        Needed (human.urdf's legs): hip joints Z, X, Y through one point, the knee about
+        Z, the ankle Z then X through one point, every joint frame unrotated, the thigh
+        and shank along −Y, the foot frame on the ankle.  Returns the axis signs
+        ``σ`` (q_i turns about σ_i times its coordinate axis), the hip offset in the
+        hip's parent frame and the thigh and shank lengths."""
+        m = self.model
+        want = ("z", "x", "y", "z", "z", "x")
+        signs, trans = [], []
+        for name, ax in zip(LEG_JOINTS, want, strict=True):
+            jid = m.getJointId(f"{side}_{name}")
+            j = m.joints[jid]
+            short = j.shortname()
+            if short == f"JointModelR{ax.upper()}":
+                sign = 1.0
+            elif short == "JointModelRevoluteUnaligned":
+                a = np.asarray(j.extract().axis, dtype=float)
+                e = np.zeros(3)
+                e["xyz".index(ax)] = 1.0
+                if abs(abs(a @ e) - 1.0) > 1e-12:
+                    return None
+                sign = float(np.sign(a @ e))
+            else:
+                return None
+            M = m.jointPlacements[jid]
+            if not np.allclose(M.rotation, np.eye(3), atol=1e-12):
+                return None
+            signs.append(sign)
+            trans.append(np.array(M.translation))
+        t = trans
+        thigh, shank = t[3], t[4]
+        if (np.abs(t[1]).max() > 1e-12 or np.abs(t[2]).max() > 1e-12 or np.abs(t[5]).max() > 1e-12
+                or abs(thigh[0]) + abs(thigh[2]) > 1e-12 or abs(shank[0]) + abs(shank[2]) > 1e-12
+                or thigh[1] >= 0 or shank[1] >= 0):  # fmt: skip
+            return None
+        f = m.frames[self.foot_fid[side]]
+        if f.parentJoint != m.getJointId(f"{side}_ankle_X") or not np.allclose(
+            f.placement.homogeneous, np.eye(4), atol=1e-12
+        ):
+            return None
+        return tuple(signs), m.parents[m.getJointId(f"{side}_hip_Z")], t[0], -thigh[1], -shank[1]
+
+    def _solve_leg_analytic(self, q: np.ndarray, side: str, target: pin.SE3) -> float | None:
+        """Closed-form IK of one leg (in place): the foot frame onto ``target``.
+
+        In the hip's frame, with p the ankle and R_t the foot orientation, the chain is
+        ``p = Rz(θ1) Rx(θ2) Ry(θ3) (a + Rz(−θ4) b)`` (a, b the thigh and shank, both
+        along −y; the knee turns about −z) and ``R_t = Rz(θ1) Rx(θ2) Ry(θ3) Rz(−θ4)
+        Rz(θ5) Rx(θ6)`` (axis signs of the URDF folded in).  Then (Kajita's
+        construction): the knee from the hip–ankle distance,
+        ``‖p‖² = L1² + L2² + 2 L1 L2 cos θ4``; the ankle from the hip seen in the foot
+        frame, ``r = −R_tᵀ p = −Rx(θ6)ᵀ Rz(θ5)ᵀ v`` with ``v = Rz(θ4)a + b`` in the
+        shank's xy plane: θ6 = atan2(−r_z, r_y), then θ5 turns the result onto −v; the
+        hip from ``R_t Rx(θ6)ᵀ Rz(θ5)ᵀ Rz(θ4) = Rz(θ1) Rx(θ2) Ry(θ3)`` (Z-X-Y angles).
+        Returns the remaining position error (m), or None when a joint would leave
+        its limits or the target is out of reach (the caller then iterates)."""
+        geo = self._geo[side]
+        if geo is None:
+            return None
+        (s1, s2, s3, s4, s5, s6), parent, hip, L1, L2 = geo
+        oMp = self.data.oMi[parent]
+        Rp = oMp.rotation
+        p = Rp.T @ (target.translation - oMp.translation) - hip
+        Rt = Rp.T @ target.rotation
+        d2 = float(p @ p)
+        c4 = (d2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+        if not -1.0 <= c4 <= 1.0:
+            return None  # out of reach
+        t4 = math.acos(c4)  # knee about −z: θ4 ≥ 0 bends it backward
+        s_4 = math.sin(t4)
+        v = np.array([L1 * s_4, -L1 * c4 - L2, 0.0])  # Rz(θ4) a + b
+        r = -(Rt.T @ p)
+        iq = self.legs[side]
+        lo, hi = self.lower[iq], self.upper[iq]
+        shin = np.array([-L2 * s_4, -L1 - L2 * c4, 0.0])  # a + Rz(−θ4) b
+        psi0 = math.atan2(-r[2], r[1])  # Rx(ψ) r has no z component (two branches)
+        for psi in (psi0, psi0 - math.copysign(math.pi, psi0)):
+            cp, sp = math.cos(psi), math.sin(psi)
+            wy = cp * r[1] - sp * r[2]
+            t5 = math.atan2(-v[1], -v[0]) - math.atan2(wy, r[0])  # Rz(θ5) w = −v
+            t5 = math.atan2(math.sin(t5), math.cos(t5))
+            # hip: R123 = Rt Rx(−ψ) Rz(−θ5) Rz(θ4), Z-X-Y angles (|θ2| ≤ π/2 branch)
+            R123 = Rt @ _rx(-psi) @ _rz(t4 - t5)
+            b = math.asin(max(-1.0, min(1.0, R123[2, 1])))
+            a = math.atan2(-R123[0, 1], R123[1, 1])
+            c = math.atan2(-R123[2, 0], R123[2, 2])
+            # joint values: q_i = angle / σ_i (σ = ±1); the bend θ4 is about −z
+            sol = np.array([s1 * a, s2 * b, s3 * c, -s4 * t4, s5 * t5, s6 * psi])
+            if np.any(sol < lo) or np.any(sol > hi):
+                continue
+            # the forward chain of these angles, as a guard on the branch: the ankle
+            # position R123 (a + Rz(−θ4) b) and the foot orientation must be the target's
+            Rh = _rz(a) @ _rx(b) @ _ry(c)
+            resid = float(np.linalg.norm(Rh @ shin - p))
+            rot = Rh @ _rz(t5 - t4) @ _rx(psi) - Rt
+            if resid > 1e-9 or float(np.abs(rot).max()) > 1e-9:
+                continue
+            q[iq] = sol
+            return resid
+        return None
+
     def _solve_leg(self, q: np.ndarray, side: str, target: pin.SE3, iters: int = 12) -> float:
         """Damped Gauss–Newton IK of one leg's foot frame onto ``target`` (in place).
 
@@ -479,6 +606,21 @@ class Locomotion:
             pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL)
             oMf = data.iMf[0]
         return float(np.linalg.norm(oMf.translation - target.translation))
+
+
+def _rx(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _ry(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rz(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def foot_skate(humanoid, q_prev, q_new, dt: float, stance: dict[str, bool], data=None) -> float:
