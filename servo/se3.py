@@ -181,10 +181,11 @@ def from_translation_thetau(t, tu) -> np.ndarray:
 def inv(M: np.ndarray) -> np.ndarray:
     """Inverse of a homogeneous matrix: ``[[Rᵀ, −Rᵀ t], [0, 1]]``."""
     M = np.asarray(M, dtype=float)
-    R, t = M[:3, :3], M[:3, 3]
-    out = np.eye(4)
+    R = M[:3, :3]
+    out = np.empty((4, 4))
     out[:3, :3] = R.T
-    out[:3, 3] = -R.T @ t
+    out[:3, 3] = -(M[:3, 3] @ R)  # −Rᵀ t
+    out[3] = (0.0, 0.0, 0.0, 1.0)
     return out
 
 

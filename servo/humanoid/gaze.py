@@ -52,6 +52,7 @@ from servo.humanoid.model import Chain, Humanoid, HumanoidError
 from servo.humanoid.transitions import BodyFrame, ChainSwitch, blend_weight, polar_interpolate
 from servo.law import TaskStatus
 from servo.linalg import RCOND, cascade_step, null_projector, pinv, pinv_damped, rank
+from servo.se3 import inv
 
 __all__ = [
     "GazeTask",
@@ -167,7 +168,7 @@ def look_at_rectangle(corners, distance: float, precision: float = 1e-3) -> Gaze
     wMc = np.eye(4)
     wMc[:3, :3] = np.column_stack([x, y, z])
     wMc[:3, 3] = centre - distance * z
-    cMw = np.linalg.inv(wMc)
+    cMw = inv(wMc)
     feature = Points(c)
     return GazeTask("look_at_rectangle", lambda t: feature, feature.value(cMw), precision)
 
@@ -287,12 +288,8 @@ def _evaluate(task: GazeTask, oMe: np.ndarray, t: float, dt: float, want_ds: boo
 
 
 def _inverse_pose(oMe: np.ndarray) -> np.ndarray:
-    R = oMe[:3, :3]
-    cMw = np.empty((4, 4))
-    cMw[:3, :3] = R.T
-    cMw[:3, 3] = -R.T @ oMe[:3, 3]
-    cMw[3] = (0.0, 0.0, 0.0, 1.0)
-    return cMw
+    """cMw = oMe⁻¹ (:func:`servo.se3.inv`, the one pose inverse)."""
+    return inv(oMe)
 
 
 def _embedding(k1: int, k2: int) -> tuple[np.ndarray, np.ndarray]:
