@@ -214,7 +214,7 @@ class StepInfo:
 
 @dataclass(slots=True)
 class _Solution:
-    q_new: np.ndarray
+    q_new: np.ndarray | list  # the chain's new joint values
     qdot: np.ndarray
     rank: int
     cut: np.ndarray
@@ -253,24 +253,28 @@ def _evaluate(task: GazeTask, oMe: np.ndarray, t: float, dt: float, want_ds: boo
     Annex B), L its interaction matrix, ``ds`` the rate of s due to the target's own motion
     (``(s(t + dt) − s(t)) / dt``, eq 2.10–2.11) when ``want_ds`` — or the reason the
     feature is undefined (a string)."""
-    R = oMe[:3, :3]
     desired = task.desired
     feature = task.feature_at(t)
     if type(feature) is Point:  # lean path for the commonest task (eq 2.6)
         # Rᵀ (p − o): the point in the eyes, as Python floats (scalar maths is cheaper)
-        X, Y, Z = ((feature.points[0] - oMe[:3, 3]) @ R).tolist()
+        (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz), _ = oMe.tolist()
+        px, py, pz = feature._xyz[0]
+        dx, dy, dz = px - ox, py - oy, pz - oz
+        Z = r02 * dx + r12 * dy + r22 * dz
         if Z <= MIN_DEPTH:
             return "target behind the image plane (point depth <= 0)"
         iz = 1.0 / Z
-        x, y = X * iz, Y * iz
-        s = np.array((x, y))
+        x = (r00 * dx + r10 * dy + r20 * dz) * iz
+        y = (r01 * dx + r11 * dy + r21 * dz) * iz
+        d0, d1 = desired.tolist()
+        s = (x, y)  # made an array only if the tracking term needs it
         L = np.array(
             (
                 (-iz, 0.0, x * iz, x * y, -(1.0 + x * x), y),
                 (0.0, -iz, y * iz, 1.0 + y * y, -x * y, -x),
             )
         )
-        e1 = s - desired
+        e1 = np.array((x - d0, y - d1))
         cMw = None
     else:
         cMw = _inverse_pose(oMe)
@@ -283,6 +287,8 @@ def _evaluate(task: GazeTask, oMe: np.ndarray, t: float, dt: float, want_ds: boo
     if want_ds:
         if cMw is None:
             cMw = _inverse_pose(oMe)
+        if type(s) is tuple:
+            s = np.array(s)
         ds = feature.error(task.feature_at(t + dt).value(cMw), s) / dt
     return e1, L, ds
 
@@ -750,7 +756,8 @@ class GazeServo:
             v > hi or v < lo for v, lo, hi in zip(q_new, lo_l, hi_l, strict=True)
         ):
             return None  # the hard-limit guard (or the method-alone stop rule): general path
-        return _Solution(np.array(q_new), np.array(qd), 2, cut, _NONE)
+        # q_new stays a list: the caller writes it into the body's q in one assignment
+        return _Solution(q_new, np.array(qd), 2, cut, _NONE)
 
     def _solve(self, chain, q_full, J, e1, L, ds, err, precision, t, dt, mu=0.0):
         """The chain's joint velocities for the task (e1, L): eq 3.5–3.8 with the
