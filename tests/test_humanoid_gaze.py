@@ -344,6 +344,7 @@ def test_bad_input_gives_clear_errors(human):
         GazeServo(human, "5dof", look_at_point([1.0, 0.5, 0.0]), gain=-1)
 
 
+@pytest.mark.bench
 def test_gaze_bench_compares_the_same_task_with_pink():
     """The benchmark's pink task is the same image-point task: both converge in about
     the same number of steps to the same image error; ours never crosses a limit, the
