@@ -247,3 +247,20 @@ def test_leg_ik_is_closed_form_and_exact_on_reachable_targets():
     q = h.q_neutral.copy()
     assert loco.solve_leg(q, "right", far) > 1.0  # out of reach: best effort, reported
     assert np.isfinite(q).all()
+
+
+@pytest.mark.bench
+def test_locomotion_bench_same_walk_both_ways():
+    """tools/bench/locomotion_bench.py: the closed-form and the iterative legs walk the
+    same walk (joints within 1e-6 rad), its JSON keys; the iterative option is refused
+    when misspelt."""
+    from helpers import load_tool
+
+    from servo.humanoid.locomotion import Locomotion
+
+    res = load_tool("tools/bench/locomotion_bench.py").run(runs=1, ticks=90)
+    assert res["max_joint_gap_rad"] < 1e-6
+    assert res["ik_residual_m"] < 1e-9 and res["iterative_ik_residual_m"] < 1e-6
+    assert res["us_per_tick"] > 0 and res["iterative_ratio"] > 0
+    with pytest.raises(ValueError, match="leg_ik"):
+        Locomotion(load_humanoid(), leg_ik="numeric")

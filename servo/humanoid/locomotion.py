@@ -205,7 +205,8 @@ class Locomotion:
     (``root_y``) so every foot stays within ``reach`` × leg length of its hip, with
     at least ``crouch_m``; it moves at most ``crouch_rate`` m/s. A swinging foot
     lands at least ``min_foot_gap`` (m, ankle to ankle, across the body) on its own
-    side of the planted one.
+    side of the planted one. ``leg_ik``: ``"analytic"`` (closed form, the iterations
+    as fallback) or ``"iterative"`` (damped Gauss–Newton only, for comparison).
     """
 
     def __init__(
@@ -220,6 +221,7 @@ class Locomotion:
         reach: float = 0.985,
         crouch_rate: float = 0.5,
         min_foot_gap: float = 0.12,
+        leg_ik: str = "analytic",
     ) -> None:
         if not (0.5 < duty < 0.9):
             raise ValueError(f"duty factor must be in (0.5, 0.9) (double support), got {duty}")
@@ -242,6 +244,9 @@ class Locomotion:
             raise ValueError(f"min_foot_gap must be a distance >= 0 (m), got {min_foot_gap!r}")
         self.min_foot_gap = float(min_foot_gap)
         self.crouch_rate = float(crouch_rate)
+        if leg_ik not in ("analytic", "iterative"):
+            raise ValueError(f"leg_ik must be 'analytic' or 'iterative', got {leg_ik!r}")
+        self.leg_ik = leg_ik
         try:
             self.root_q = np.array([humanoid.q_index(n) for n in ("root_x", "root_y", "root_z")])
             self.yaw_q = humanoid.q_index("root_yaw")
@@ -462,7 +467,7 @@ class Locomotion:
             target = pin.SE3(np.asarray(target, dtype=float))
         if kinematics:
             pin.forwardKinematics(self.model, self.data, q)
-        r = self._solve_leg_analytic(q, side, target)
+        r = self._solve_leg_analytic(q, side, target) if self.leg_ik == "analytic" else None
         if r is None:
             r = self._solve_leg(q, side, target)
         return r
