@@ -39,6 +39,8 @@ features live in :mod:`servo.tasks`.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .se3 import skew
@@ -55,6 +57,7 @@ __all__ = [
     "Stack",
     "object_twist_in_camera",
     "point_interaction",
+    "registered_features",
     "wrap_angle",
 ]
 
@@ -103,12 +106,40 @@ def object_twist_in_camera(cMw, velocity, angular=(0.0, 0.0, 0.0), point=(0.0, 0
     return np.concatenate([v_c, w_c])
 
 
+_REGISTRY: dict[str, type] = {}
+
+
+def registered_features() -> dict[str, type]:
+    """Every concrete :class:`Feature` type defined so far (``module.Class`` → class).
+
+    A subclass registers itself when it is defined (``class F(Feature, abstract=True)``
+    opts out, for bases such as ``servo.tasks.OntoTask``); the tests check each one's
+    :meth:`Feature.examples` against central finite differences of its value, so a new
+    feature cannot skip the check of its interaction matrix."""
+    return dict(_REGISTRY)
+
+
 class Feature:
     """A visual feature: ``value`` s (k,) and interaction matrix L (k, 6), ṡ = L T_c."""
 
     size: int = 0
     #: indices of the components that are angles (their errors are wrapped to (−π, π])
     angular: tuple[int, ...] = ()
+
+    def __init_subclass__(cls, abstract: bool = False, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if not abstract:
+            _REGISTRY[f"{cls.__module__}.{cls.__qualname__}"] = cls
+
+    @classmethod
+    def examples(cls) -> dict[str, Feature]:
+        """Named instances, non-degenerate for cameras ≈ 2 m in front of the object
+        origin (the poses of the tests' finite-difference check of the interaction
+        matrix).  Every registered feature type must define it."""
+        raise NotImplementedError(
+            f"{cls.__module__}.{cls.__qualname__} defines no examples(): a feature must give "
+            "instances for the finite-difference check of its interaction matrix"
+        )
 
     def value(self, cMo) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -232,6 +263,10 @@ class Points(Feature):
     closed form as one product of the points' monomials with a constant matrix.
     """
 
+    @classmethod
+    def examples(cls):
+        return {"points": cls([[-0.1, -0.1, 0], [0.1, -0.1, 0.05], [0.1, 0.1, 0], [-0.1, 0.1, 0]])}
+
     def __init__(self, xyz):
         pts = np.asarray(xyz, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] == 0:
@@ -240,7 +275,28 @@ class Points(Feature):
             raise ValueError("Points: coordinates must be finite")
         self.points = pts
         self._homogeneous_T = np.hstack([pts, np.ones((pts.shape[0], 1))]).T.copy()
+        self._xyz = [tuple(p) for p in pts.tolist()]
         self.size = 2 * pts.shape[0]
+
+    @classmethod
+    def from_pixels(cls, uv, depth, camera, cMo=None) -> Points:
+        """Points seen at pixels ``uv`` (n, 2) with depths ``depth`` (m; one value or n)
+        by a camera of intrinsics ``camera`` (:class:`servo.camera.CameraParameters`)
+        at pose ``cMo`` (default: the object frame is the camera frame).
+
+        Back-projection of the pinhole model: ``(x, y) = camera.normalized(uv)``,
+        ``P_c = Z (x, y, 1)``, ``P_o = cMo⁻¹ P_c`` — what ViSP's
+        ``vpFeatureBuilder::create(s, cam, u, v)`` + a depth give a ``vpFeaturePoint``.
+        """
+        xy = camera.normalized(np.asarray(uv, dtype=float).reshape(-1, 2))
+        Z = np.broadcast_to(np.asarray(depth, dtype=float), (xy.shape[0],))
+        if not np.all(np.isfinite(Z)) or np.any(Z <= MIN_DEPTH):
+            raise ValueError(f"Points.from_pixels: depths must be finite and > 0, got {depth!r}")
+        Pc = np.column_stack([xy * Z[:, None], Z])
+        if cMo is not None:
+            M = _as_pose(cMo)
+            Pc = (Pc - M[:3, 3]) @ M[:3, :3]  # Rᵀ (P_c − t)
+        return Points(Pc)
 
     def camera_points(self, cMo) -> np.ndarray:
         M = _as_pose(cMo)
@@ -271,6 +327,83 @@ class Points(Feature):
         L = (mono @ _POINT_ROWS).reshape(-1, 6)
         return xy.reshape(-1), L, reason, xy
 
+    def normal_equations(self, rows, s_star, bounds=(math.inf, math.inf)):
+        """Projection, error and the normal equations of eq 2.6 fused in scalar code.
+
+        ``rows`` is cMo as nested lists (``cMo.tolist()``), ``s_star`` the desired
+        values (a list), ``bounds`` the image half-extent (x_max, y_max) to test.
+        Returns ``(s, e, g, b, e2, inside)``: the image points s, the error e = s − s*,
+        the 21 upper entries ``g`` of ``G = LᵀL`` (row-major, i ≤ j), ``b = Lᵀe``,
+        ``e2 = ‖e‖²`` and whether every point is within ``bounds`` — summed per point
+        in closed form, without building L: with ``r = x² + y²`` and ι = 1/Z,
+        G = Σ [[ι², 0, −xι², −xyι, ι(1 + x²), −yι], [·, ι², −yι², −ι(1 + y²), xyι, xι],
+        [·, ·, rι², yι(1 + r), −xι(1 + r), 0], [·, ·, ·, x²y² + (1 + y²)², −xy(2 + r), −x],
+        [·, ·, ·, ·, (1 + x²)² + x²y², −y], [·, ·, ·, ·, ·, r]].  None when a point is
+        on or behind the image plane (depth ≤ MIN_DEPTH: :meth:`evaluate` says why).
+        ``(LᵀL)⁻¹Lᵀe`` then costs one 6×6 Cholesky solve
+        (:func:`servo.linalg.cholesky_solve6`).
+        """
+        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2) = rows[0], rows[1], rows[2]
+        xm, ym = bounds
+        A = B = C = D = E = F = Gy = H = I = J = K = 0.0
+        M33 = M34 = M35 = M44 = M45 = M55 = 0.0
+        b0 = b1 = b2 = b3 = b4 = b5 = e2 = 0.0
+        inside = True
+        s: list[float] = []
+        e: list[float] = []
+        it = iter(s_star)
+        for (X, Y, Zo), xd, yd in zip(self._xyz, it, it, strict=True):
+            Z = r20 * X + r21 * Y + r22 * Zo + t2
+            if Z <= MIN_DEPTH:
+                return None
+            iz = 1.0 / Z
+            x = (r00 * X + r01 * Y + r02 * Zo + t0) * iz
+            y = (r10 * X + r11 * Y + r12 * Zo + t1) * iz
+            if inside and not (-xm <= x <= xm and -ym <= y <= ym):
+                inside = False
+            ex = x - xd
+            ey = y - yd
+            s += (x, y)
+            e += (ex, ey)
+            e2 += ex * ex + ey * ey
+            xx, yy, xy = x * x, y * y, x * y
+            r = xx + yy
+            iz2 = iz * iz
+            xiz, yiz = x * iz, y * iz
+            ox, oy = 1.0 + xx, 1.0 + yy
+            A += iz2
+            B += xiz * iz
+            C += yiz * iz
+            D += r * iz2
+            E += xy * iz
+            F += ox * iz
+            Gy += yiz
+            H += oy * iz
+            I += xiz
+            J += yiz * (1.0 + r)
+            K += xiz * (1.0 + r)
+            M33 += xy * xy + oy * oy
+            M34 -= xy * (2.0 + r)
+            M35 -= x
+            M44 += ox * ox + xy * xy
+            M45 -= y
+            M55 += r
+            b0 -= iz * ex
+            b1 -= iz * ey
+            b2 += xiz * ex + yiz * ey
+            b3 += xy * ex + oy * ey
+            b4 -= ox * ex + xy * ey
+            b5 += y * ex - x * ey
+        g = (
+            A, 0.0, -B, -E, F, -Gy,
+            A, -C, -H, E, I,
+            D, J, -K, 0.0,
+            M33, M34, M35,
+            M44, M45,
+            M55,
+        )  # fmt: skip
+        return s, e, g, (b0, b1, b2, b3, b4, b5), e2, inside
+
     def in_front(self, cMo) -> bool:
         return bool(np.all(self.camera_points(cMo)[:, 2] > MIN_DEPTH))
 
@@ -292,6 +425,10 @@ class Points(Feature):
 class Point(Points):
     """One image point (x, y) = (X/Z, Y/Z) of a 3D point, interaction thesis eq 2.6."""
 
+    @classmethod
+    def examples(cls):
+        return {"point": cls([0.1, 0.2, 0.3])}
+
     def __init__(self, xyz):
         super().__init__(_vec3(xyz, "Point")[None, :])
 
@@ -310,6 +447,10 @@ class Line(Feature):
 
     size = 2
     angular = (1,)
+
+    @classmethod
+    def examples(cls):
+        return {"line": cls([0.1, -0.2, 0.1], [1.0, 0.3, 0.2])}
 
     def __init__(self, point, direction):
         self.point = _vec3(point, "Line point")
@@ -422,6 +563,10 @@ class Sphere(Feature):
 
     size = 5
 
+    @classmethod
+    def examples(cls):
+        return {"sphere": cls([0.1, 0.1, 0.2], 0.3)}
+
     def __init__(self, center, radius):
         self.center = _vec3(center, "Sphere center")
         r = float(radius)
@@ -494,6 +639,10 @@ class Circle(Feature):
     """
 
     size = 5
+
+    @classmethod
+    def examples(cls):
+        return {"circle": cls([0.1, 0.0, 0.2], [0.2, 0.3, 1.0], 0.25)}
 
     def __init__(self, center, normal, radius):
         self.center = _vec3(center, "Circle center")
@@ -589,6 +738,10 @@ class Segment(Feature):
     size = 4
     angular = (3,)
 
+    @classmethod
+    def examples(cls):
+        return {"segment": cls([0.1, 0.1, 0.0], [-0.2, 0.3, 0.1])}
+
     def __init__(self, p1, p2):
         self.points = Points(np.vstack([_vec3(p1, "Segment p1"), _vec3(p2, "Segment p2")]))
 
@@ -646,6 +799,13 @@ class Cylinder(Feature):
 
     size = 4
     angular = (1, 3)
+
+    @classmethod
+    def examples(cls):
+        return {
+            "cylinder": cls([0.1, 0.0, 0.1], [0.1, 1.0, 0.05], 0.12),
+            "cylinder_tilted": cls([-0.1, 0.1, 0.3], [1.0, 0.2, 0.3], 0.2),
+        }
 
     def __init__(self, point, direction, radius):
         self.point = _vec3(point, "Cylinder point")
@@ -719,6 +879,20 @@ class Cylinder(Feature):
 # --------------------------------------------------------------------------- stack
 class Stack(Feature):
     """Features stacked: s = (s_1, …, s_m), L = [L_1; …; L_m] (thesis §2.2)."""
+
+    @classmethod
+    def examples(cls):
+        return {
+            "stack": cls(
+                [
+                    Points([[-0.1, -0.1, 0], [0.1, -0.1, 0], [0.1, 0.1, 0], [-0.1, 0.1, 0]]),
+                    Line([0, 0, 0], [0, 1, 0]),
+                    Sphere([0, 0, 0.5], 0.1),
+                    Segment([0, 0, 0], [0.2, 0, 0]),
+                    Cylinder([0.3, 0.0, 0.0], [0.0, 1.0, 0.0], 0.05),
+                ]
+            )
+        }
 
     def __init__(self, features):
         feats = list(features)

@@ -47,9 +47,12 @@ import numpy as np
 
 from servo.features import MIN_DEPTH, Feature, Line, Point, Points, Sphere, Stack
 from servo.humanoid.limits import GradientLimits, PerAxisLimits
+from servo.humanoid.limits import _prepared as _limits_prepared
 from servo.humanoid.model import Chain, Humanoid, HumanoidError
 from servo.humanoid.transitions import BodyFrame, ChainSwitch, blend_weight, polar_interpolate
 from servo.law import TaskStatus
+from servo.linalg import RCOND, cascade_step, null_projector, pinv, pinv_damped, rank
+from servo.se3 import inv
 
 __all__ = [
     "GazeTask",
@@ -165,7 +168,7 @@ def look_at_rectangle(corners, distance: float, precision: float = 1e-3) -> Gaze
     wMc = np.eye(4)
     wMc[:3, :3] = np.column_stack([x, y, z])
     wMc[:3, 3] = centre - distance * z
-    cMw = np.linalg.inv(wMc)
+    cMw = inv(wMc)
     feature = Points(c)
     return GazeTask("look_at_rectangle", lambda t: feature, feature.value(cMw), precision)
 
@@ -211,7 +214,7 @@ class StepInfo:
 
 @dataclass(slots=True)
 class _Solution:
-    q_new: np.ndarray
+    q_new: np.ndarray | list  # the chain's new joint values
     qdot: np.ndarray
     rank: int
     cut: np.ndarray
@@ -250,24 +253,28 @@ def _evaluate(task: GazeTask, oMe: np.ndarray, t: float, dt: float, want_ds: boo
     Annex B), L its interaction matrix, ``ds`` the rate of s due to the target's own motion
     (``(s(t + dt) − s(t)) / dt``, eq 2.10–2.11) when ``want_ds`` — or the reason the
     feature is undefined (a string)."""
-    R = oMe[:3, :3]
     desired = task.desired
     feature = task.feature_at(t)
     if type(feature) is Point:  # lean path for the commonest task (eq 2.6)
         # Rᵀ (p − o): the point in the eyes, as Python floats (scalar maths is cheaper)
-        X, Y, Z = ((feature.points[0] - oMe[:3, 3]) @ R).tolist()
+        (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz), _ = oMe.tolist()
+        px, py, pz = feature._xyz[0]
+        dx, dy, dz = px - ox, py - oy, pz - oz
+        Z = r02 * dx + r12 * dy + r22 * dz
         if Z <= MIN_DEPTH:
             return "target behind the image plane (point depth <= 0)"
         iz = 1.0 / Z
-        x, y = X * iz, Y * iz
-        s = np.array((x, y))
+        x = (r00 * dx + r10 * dy + r20 * dz) * iz
+        y = (r01 * dx + r11 * dy + r21 * dz) * iz
+        d0, d1 = desired.tolist()
+        s = (x, y)  # made an array only if the tracking term needs it
         L = np.array(
             (
                 (-iz, 0.0, x * iz, x * y, -(1.0 + x * x), y),
                 (0.0, -iz, y * iz, 1.0 + y * y, -x * y, -x),
             )
         )
-        e1 = s - desired
+        e1 = np.array((x - d0, y - d1))
         cMw = None
     else:
         cMw = _inverse_pose(oMe)
@@ -280,17 +287,15 @@ def _evaluate(task: GazeTask, oMe: np.ndarray, t: float, dt: float, want_ds: boo
     if want_ds:
         if cMw is None:
             cMw = _inverse_pose(oMe)
+        if type(s) is tuple:
+            s = np.array(s)
         ds = feature.error(task.feature_at(t + dt).value(cMw), s) / dt
     return e1, L, ds
 
 
 def _inverse_pose(oMe: np.ndarray) -> np.ndarray:
-    R = oMe[:3, :3]
-    cMw = np.empty((4, 4))
-    cMw[:3, :3] = R.T
-    cMw[:3, 3] = -R.T @ oMe[:3, 3]
-    cMw[3] = (0.0, 0.0, 0.0, 1.0)
-    return cMw
+    """cMw = oMe⁻¹ (:func:`servo.se3.inv`, the one pose inverse)."""
+    return inv(oMe)
 
 
 def _embedding(k1: int, k2: int) -> tuple[np.ndarray, np.ndarray]:
@@ -406,7 +411,7 @@ class GazeServo:
         compensation: float = 0.0,
         respect_velocity_limits: bool = True,
         hard_limits: bool = True,
-        rank_tol: float = 1e-6,
+        rank_tol: float = RCOND,
         stall_time: float | None = 1.0,
         transition_damping: float = 0.1,
     ) -> None:
@@ -678,10 +683,90 @@ class GazeServo:
         centre = h.frame_pose(q_full, name)[:3, 3]
         return BodyFrame.make(centre, h.up, h.forward)
 
+    def _solve_lean(self, chain, q_full, J, e1, L, err, dt):
+        """:meth:`_solve` for the commonest tick — a 2-row task (one image point), no
+        secondary term, no limits or the per-axis method cutting at most one axis, no
+        hard limit reached — on Python floats: ``G = H Hᵀ`` (2×2), ``W⁺e1 = Hᵀ G⁻¹ e1``
+        (eq 3.6, the closed form of :func:`servo.linalg.pinv`), the null-projector column
+        of the cut axis ``P[:, k] = e_k − Hᵀ G⁻¹ H[:, k]`` and eq 3.14 for it, the
+        velocity scaling and the limit test.  Same result as the general path (tested);
+        None — the general path decides — in every other case."""
+        H = L @ J  # eq 3.5
+        h0, h1 = H.tolist()
+        a = b = c = 0.0
+        for u, w in zip(h0, h1, strict=True):
+            a += u * u
+            b += u * w
+            c += w * w
+        det = a * c - b * b
+        half = 0.5 * (a + c)
+        lmax = half + math.sqrt(max(0.0, half * half - det))
+        tol = self.rank_tol
+        if not (lmax > 0 and math.isfinite(lmax) and det > (tol * tol) * lmax * lmax):
+            return None  # rank < 2: the general path (SVD) decides
+        i = 1.0 / det
+        g00, g01, g11 = c * i, -b * i, a * i
+        e0, e1_ = e1.tolist()
+        y0, y1 = g00 * e0 + g01 * e1_, g01 * e0 + g11 * e1_  # G⁻¹ e1
+        lam = float(self.gain(err))
+        qd = [-lam * (u * y0 + w * y1) for u, w in zip(h0, h1, strict=True)]
+        n = chain.n
+        q = q_full[chain.q_index].tolist()
+        cut = _NONE
+        per_axis = self._per_axis
+        if per_axis is not None:
+            _, _, _, lo_t, hi_t = _limits_prepared(per_axis, chain.lower, chain.upper)
+            side = {}
+            for k, (v, lo_k, hi_k) in enumerate(zip(q, lo_t, hi_t, strict=True)):
+                if v >= hi_k:
+                    side[k] = 1.0
+                elif v <= lo_k:
+                    side[k] = -1.0
+            if side:
+                ptol = per_axis.tol
+                K = [k for k in side if side[k] * qd[k] > ptol]
+                if K:
+                    if len(K) > 1 or n - 2 < 1:
+                        return None
+                    k = K[0]
+                    scale = max(1.0, max(abs(qd[j]) for j in side))
+                    hk0, hk1 = h0[k], h1[k]
+                    w0, w1 = g00 * hk0 + g01 * hk1, g01 * hk0 + g11 * hk1  # G⁻¹ H[:, k]
+                    col = [-(u * w0 + w * w1) for u, w in zip(h0, h1, strict=True)]
+                    col[k] += 1.0  # P[:, k] = e_k − W⁺ H[:, k]
+                    pkk = col[k]
+                    if not pkk > 1e-12:
+                        return None
+                    f = -qd[k] / pkk
+                    out = [v + p * f for v, p in zip(qd, col, strict=True)]
+                    if abs(out[k]) > 1e-9 * scale:
+                        return None
+                    out[k] = 0.0
+                    if any(side[j] * out[j] > ptol for j in side if j != k):
+                        return None  # cutting k drives another axis: the general loop
+                    qd = out
+                    cut = np.array(K)
+        lo_l, hi_l, inv_v = chain._lists
+        if self.respect_velocity_limits:
+            m = max(abs(v) * w for v, w in zip(qd, inv_v, strict=True))
+            if m > 1.0:
+                qd = [v / m for v in qd]
+        q_new = [a_ + v * dt for a_, v in zip(q, qd, strict=True)]
+        if not self.hard_limits or any(
+            v > hi or v < lo for v, lo, hi in zip(q_new, lo_l, hi_l, strict=True)
+        ):
+            return None  # the hard-limit guard (or the method-alone stop rule): general path
+        # q_new stays a list: the caller writes it into the body's q in one assignment
+        return _Solution(q_new, np.array(qd), 2, cut, _NONE)
+
     def _solve(self, chain, q_full, J, e1, L, ds, err, precision, t, dt, mu=0.0):
         """The chain's joint velocities for the task (e1, L): eq 3.5–3.8 with the
         secondary terms, the joint-limit method and the hard-limit guard.  ``_Stop`` when
         the task is impossible on this chain."""
+        if mu == 0.0 and ds is None and L.shape[0] == 2 and not self._terms:
+            sol = self._solve_lean(chain, q_full, J, e1, L, err, dt)
+            if sol is not None:
+                return sol
         n = chain.n
         q = q_full[chain.q_index]
         H = L @ J  # eq 3.5
@@ -701,7 +786,7 @@ class GazeServo:
         # is a one-dimensional task that lower terms must not undo).
         terms = self._terms
         if terms and r < n:
-            P = Pn = np.eye(n) - Wp @ H
+            P = Pn = null_projector(Wp, H)
             last = len(terms) - 1
             for i, term in enumerate(terms):
                 e2 = np.asarray(term.gradient(q, chain, t), dtype=float)
@@ -710,9 +795,7 @@ class GazeServo:
                 pe = P @ e2
                 qdot -= lam * pe
                 if i < last:
-                    npe = float(pe @ pe)
-                    if npe > 1e-24:
-                        P = P - np.outer(pe, pe) / npe
+                    P = cascade_step(P, e2, pe)
 
         def null_columns(K):  # P[:, K] = (I − W⁺W)[:, K], only the columns needed
             if len(K) == 1:
@@ -756,19 +839,20 @@ class GazeServo:
                 return _Stop(f"{res.reason} ({names})", r, res.in_difficulty)
             qdot, cut = res.qdot, res.in_difficulty
 
+        lo_l, hi_l, inv_v = chain._lists
         if self.respect_velocity_limits:
-            qdot = _velocity_scaled(qdot, chain._inv_velocity_limit)
+            qdot = _velocity_scaled(qdot, inv_v)
 
         clamped = _NONE
         q_new = q + qdot * dt
         if self.hard_limits:
-            if np.count_nonzero(q_new > chain.upper) or np.count_nonzero(q_new < chain.lower):
+            if any(v > b or v < a for v, a, b in zip(q_new.tolist(), lo_l, hi_l)):
                 # The thesis's stop rule at the hard limits: an axis about to cross lands
                 # on its limit, the rest of its motion is redone in the null space (as the
                 # per-axis method, eq 3.14, but at the limit itself); when that is not
                 # possible the axes able to serve the task are all at their limits.
                 if Pn is None:
-                    Pn = np.eye(n) - Wp @ H
+                    Pn = null_projector(Wp, H)
                 qdot, clamped, ok = _hard_limit_guard(
                     q, qdot, Pn, n - r, chain.lower, chain.upper, dt
                 )
@@ -777,7 +861,7 @@ class GazeServo:
                     reason = "every axis able to serve the task is at its limit: " + names
                     return _Stop(reason, r, cut)
                 if self.respect_velocity_limits:
-                    qdot = _velocity_scaled(qdot, chain._inv_velocity_limit)
+                    qdot = _velocity_scaled(qdot, inv_v)
                 q_new = np.clip(q + qdot * dt, chain.lower, chain.upper)  # rounding only
         else:
             # method alone: still stop when no free axis can serve the task any more
@@ -820,9 +904,12 @@ class GazeServo:
         return np.array(q_full, dtype=float, copy=True), TaskStatus.IMPOSSIBLE, info
 
 
-def _velocity_scaled(qdot: np.ndarray, inv_vmax: np.ndarray) -> np.ndarray:
-    """Scale q̇ uniformly (direction kept) so every |q̇_i| ≤ its velocity limit."""
-    m = float(np.maximum.reduce(np.abs(qdot) * inv_vmax)) if qdot.size else 0.0
+def _velocity_scaled(qdot: np.ndarray, inv_vmax) -> np.ndarray:
+    """Scale q̇ uniformly (direction kept) so every |q̇_i| ≤ its velocity limit
+    (``inv_vmax``: the inverse limits, an array or a list of floats)."""
+    if not qdot.size:
+        return qdot
+    m = max(abs(v) * w for v, w in zip(qdot.tolist(), inv_vmax))
     return qdot / m if m > 1.0 else qdot
 
 
@@ -858,31 +945,8 @@ def _hard_limit_guard(q, qdot, P, n_r, lower, upper, dt):
 
 
 def _pinv(H: np.ndarray, tol: float) -> tuple[np.ndarray, int]:
-    """``(W⁺, rank)`` of the task matrix W = H (thesis eq 3.6).
-
-    SVD pseudo-inverse, singular values ``σ ≤ tol·σ_max`` treated as zero (as
-    ``servo.law.pinv``).  A 2-row W of full rank (one image point: the look-at task)
-    takes the closed form ``W⁺ = Wᵀ (W Wᵀ)⁻¹`` — same result, no LAPACK call.
-    Never NaN: a zero or non-finite H gives W⁺ = 0, rank 0.
-    """
-    k, n = H.shape
-    if k == 2 and n >= 2:
-        G = (H @ H.T).tolist()
-        a, b, c = G[0][0], G[0][1], G[1][1]
-        det = a * c - b * b
-        half = 0.5 * (a + c)
-        lmax = half + math.sqrt(max(0.0, half * half - det))
-        if lmax > 0 and math.isfinite(lmax) and det > (tol * tol) * lmax * lmax:
-            # eigenvalues of W Wᵀ are σ²: λmin = det/λmax > tol² λmax ⇔ σmin > tol σmax
-            i = 1.0 / det
-            return H.T @ np.array(((c * i, -b * i), (-b * i, a * i))), 2
-    if not np.isfinite(H).all():
-        return np.zeros((n, k)), 0
-    U, S, Vt = np.linalg.svd(H, full_matrices=False)
-    if S.size == 0 or S[0] <= 0.0:
-        return np.zeros((n, k)), 0
-    r = int(np.count_nonzero(S > tol * S[0]))
-    return (Vt[:r].T / S[:r]) @ U[:, :r].T, r
+    """``(W⁺, rank)`` of the task matrix W = H (thesis eq 3.6): :func:`servo.linalg.pinv`."""
+    return pinv(H, tol)
 
 
 def _pinv_morph(H: np.ndarray, tol: float, mu_rel: float) -> tuple[np.ndarray, int]:
@@ -894,23 +958,10 @@ def _pinv_morph(H: np.ndarray, tol: float, mu_rel: float) -> tuple[np.ndarray, i
     the tick it crosses the rank threshold — a velocity jump.  Damping,
     ``σ / (σ² + μ²)`` with ``μ = mu_rel · σ_max`` (``mu_rel = μ0 √(α(1 − α))``, 0 at both
     ends: the first and last ticks are the exact pseudo-inverse), makes that velocity
-    grow smoothly, since σ/μ → 0 as α → 1 or 0.  ``rank`` counts σ > tol·σ_max.
+    grow smoothly, since σ/μ → 0 as α → 1 or 0 (:func:`servo.linalg.pinv_damped`).
     """
-    k, n = H.shape
-    if not np.isfinite(H).all():
-        return np.zeros((n, k)), 0
-    U, S, Vt = np.linalg.svd(H, full_matrices=False)
-    if S.size == 0 or S[0] <= 0.0:
-        return np.zeros((n, k)), 0
-    keep = S > tol * S[0]
-    r = int(np.count_nonzero(keep))
-    mu = mu_rel * S[0]
-    g = np.where(keep, S / (S * S + mu * mu), 0.0)
-    return (Vt.T * g) @ U.T, r
+    return pinv_damped(H, mu_rel, tol)
 
 
 def _rank(A: np.ndarray, tol: float) -> int:
-    if A.size == 0:
-        return 0
-    S = np.linalg.svd(A, compute_uv=False)
-    return int(np.count_nonzero(S > tol * S[0])) if S[0] > 0 else 0
+    return rank(A, tol)
