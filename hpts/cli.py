@@ -277,7 +277,7 @@ def cmd_run(ns) -> int:
         if k not in names:
             raise UsageError(f"{ns.machine} has no parameter {k!r} (parameters: "
                              f"{', '.join(v.name for v in mach.params) or 'none'})")
-    from hpts.runtime import TYPES
+    from hpts.lowering import TYPES
 
     for v in list(mach.params) + list(mach.inputs):
         if v in mach.params and v.default is None and v.name not in args:

@@ -1,0 +1,362 @@
+"""Lowering: a checked :class:`~hpts.model.Machine` -> the runtime's compiled form.
+
+:class:`CMachine` holds one machine definition compiled for the runtime: its
+regions (:class:`CRegion`), states (:class:`CState`) and transitions
+(:class:`CTrans`) with their expressions compiled to closures
+(:mod:`hpts.expr`), constant durations turned into ticks, each transition's
+target configuration and the resources it enters with precomputed (one
+computation of each fact; the compiler has already checked names, targets and
+durations, so nothing here re-checks them except values only known at run
+time).
+"""
+
+from __future__ import annotations
+
+import math
+
+from hpts import model as m
+from hpts.expr import (
+    HptsRuntimeError,
+    Scope,
+    compile_actions,
+    compile_expr,
+    constant,
+    describe,
+    expr_text,
+    primitive_names,
+)
+
+TYPES = {
+    "number": lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
+    "string": lambda v: isinstance(v, str),
+    "bool": lambda v: isinstance(v, bool),
+    "list": lambda v: isinstance(v, list),
+}
+
+
+class Hysteresis:
+    """Scheduler hysteresis: a resource held for less than ``min_hold`` seconds
+    cannot be taken away; a request must beat the holder's priority by more than
+    ``margin``."""
+
+    __slots__ = ("min_hold", "margin")
+
+    def __init__(self, min_hold: float = 0.0, margin: float = 0.0):
+        if not (min_hold >= 0 and margin >= 0 and math.isfinite(min_hold + margin)):
+            raise ValueError("hysteresis min_hold and margin must be finite and >= 0")
+        self.min_hold, self.margin = float(min_hold), float(margin)
+
+
+
+class CTrans:
+    __slots__ = ("source", "target", "loc", "event", "guard", "after_c", "after_f", "timeout",
+                 "index",
+                 "pref_c", "pref_f", "actions", "order", "why", "neutral", "model")
+
+
+class CState:
+    __slots__ = ("name", "loc", "region", "depth", "final", "uninterruptible", "adaptation",
+                 "adaptation_for", "uses", "inherited", "min_c", "min_f", "max_c", "max_f",
+                 "every_c", "every_f", "entry", "during", "exit", "regions", "transitions",
+                 "by_event", "polled", "sub_uses", "init_cfg", "enter_res", "init_uses",
+                 "init_inh", "static", "model")
+
+    def __repr__(self) -> str:
+        return f"<state {self.name}>"
+
+
+class CRegion:
+    __slots__ = ("name", "states", "initial", "parent", "path", "adaptations", "depth")
+
+
+class CMachine:
+    """One machine definition compiled for the runtime."""
+
+    def __init__(self, mach: m.Machine, program: m.Program, dt: float,
+                 bind: dict[str, str] | None = None):
+        self.name = mach.name
+        # resource bindings of the instances running this compilation (Runtime.launch
+        # ``resources=``): a resource written ``r`` in the machine is ``bind[r]`` in the
+        # scheduler; expressions keep the written names (free(r) maps them)
+        self.bind: dict[str, str] = dict(bind) if bind else {}
+        self.model = mach
+        self.dt = dt
+        self.params = list(mach.params)
+        self.inputs = {v.name for v in mach.inputs}
+        self.outputs = {v.name for v in mach.outputs}
+        self.var_specs = list(mach.params) + list(mach.inputs) + list(mach.outputs) + list(
+            mach.vars)
+        self.types = {v.name: v.type for v in self.var_specs if v.type in TYPES}
+        names = {v.name for v in self.var_specs}
+        resources = set(mach.resources)
+        self._collect_uses(mach.body, resources)
+        self.resources = resources
+        self.scope = Scope(names, resources, set(program.machines))
+        self.tscope = Scope(names, resources, set(program.machines), allow_event=True)
+        self.defaults = [(v, compile_expr(v.default, self.scope) if v.default is not None
+                          else None) for v in self.var_specs]
+        ok, val = constant(mach.priority)
+        self.prio_c = float(val) if ok and isinstance(val, (int, float)) else (
+            1.0 if mach.priority is None else None)
+        self.prio_f = None if self.prio_c is not None else compile_expr(mach.priority,
+                                                                        self.scope)
+        # a priority reading only never-assigned names and calling nothing keeps its value:
+        # evaluated once per instance (precompiled), not every tick
+        self.prio_static = self.prio_f is not None and _static_expr(
+            mach.priority, _assigned_names(mach), set(self.inputs))
+        if mach.body is None:
+            raise HptsRuntimeError(f"machine {mach.name} has no states", mach.loc)
+        self.regions: list[CRegion] = []
+        self.states: list[CState] = []
+        self.top = self._region(mach.body, None, "", 0)
+        self.uses_any = any(s.uses for s in self.states)
+        self._inherit()
+        for s in self.states:
+            s.sub_uses = self._sub_uses(s)
+            s.enter_res = _cfg_uses(s.init_cfg) | _cfg_inherited(s.init_cfg)
+            s.init_uses = tuple(r for st in _cfg_states(s.init_cfg) for r in st.uses)
+            s.init_inh = _cfg_inherited(s.init_cfg)
+            if s.min_f is None and s.max_f is None and s.every_f is None and not any(
+                    tr.after_f is not None for tr in s.transitions):
+                mn, mx = s.min_c or 0, s.max_c
+                s.static = (mn, mx, s.every_c or 0, _due(s, mn, mx, None))
+            else:
+                s.static = None
+        for s in self.states:
+            for tr in s.transitions:
+                tr.neutral = (tr.target is not None and not s.sub_uses and not
+                              _cfg_uses(tr.target.init_cfg) and not tr.target.inherited)
+        self.primitives = primitive_names(mach)
+
+    # -- building ----------------------------------------------------------
+    def _collect_uses(self, region: m.Region | None, acc: set) -> None:
+        if region is None:
+            return
+        for st in region.states.values():
+            acc.update(st.uses)
+            for r in st.regions:
+                self._collect_uses(r, acc)
+
+    def _duration(self, e: m.Expr | None, what: str):
+        if e is None:
+            return None, None
+        ok, val = constant(e)
+        if ok:
+            return self._ticks(val, e.loc, what), None
+        return None, compile_expr(e, self.scope)
+
+    def _ticks(self, val: object, loc: m.Loc, what: str) -> int:
+        if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val):
+            raise HptsRuntimeError(f"{what} must be a number of seconds, got a {describe(val)}",
+                                   loc)
+        if val < 0:
+            raise HptsRuntimeError(f"{what} must not be negative ({val})", loc)
+        return max(0, math.ceil(val / self.dt - 1e-9))
+
+    def _region(self, reg: m.Region, parent: CState | None, prefix: str, depth: int) -> CRegion:
+        cr = CRegion()
+        cr.name, cr.parent, cr.depth = reg.name, parent, depth
+        cr.path = prefix
+        cr.states = {}
+        cr.adaptations = []
+        self.regions.append(cr)
+        for st in reg.states.values():
+            cs = CState()
+            cs.model, cs.name, cs.loc, cs.region, cs.depth = st, st.name, st.loc, cr, depth
+            cs.final, cs.uninterruptible, cs.adaptation = st.final, st.uninterruptible, \
+                st.adaptation
+            cs.adaptation_for = frozenset(self._bound(st.adaptation_for))
+            cs.uses = frozenset(self._bound(st.uses))
+            cs.inherited = frozenset(self._bound(st.inherited)) | cs.uses
+            cs.min_c, cs.min_f = self._duration(st.min_duration, "minimum duration")
+            cs.max_c, cs.max_f = self._duration(st.max_duration, "maximum duration")
+            cs.every_c, cs.every_f = self._duration(st.every, "period")
+            cs.entry = compile_actions(st.entry, self.scope)
+            cs.during = compile_actions(st.during, self.scope)
+            cs.exit = compile_actions(st.exit, self.scope)
+            cr.states[st.name] = cs
+            self.states.append(cs)
+            if cs.adaptation:
+                cr.adaptations.append(cs)
+            cs.regions = []
+            for sub in st.regions:
+                sub_prefix = f"{prefix}/{st.name}.{sub.name}" if prefix else f"{st.name}.{sub.name}"
+                cs.regions.append(self._region(sub, cs, sub_prefix, depth + 1))
+        init = reg.initial or next((n for n, s in reg.states.items() if s.initial), None)
+        if init is None or init not in cr.states:
+            raise HptsRuntimeError(f"region {reg.name or self.name} has no initial state",
+                                   reg.loc)
+        cr.initial = cr.states[init]
+        for order, (st, cs) in enumerate(zip(reg.states.values(), cr.states.values())):
+            cs.transitions, cs.by_event, cs.polled = [], {}, False
+            for k, t in enumerate(st.transitions):
+                tr = CTrans()
+                tr.model, tr.source, tr.loc, tr.event, tr.timeout = t, cs, t.loc, t.event, \
+                    t.timeout
+                tr.order = order * 10000 + k
+                tr.index = k
+                if t.target == m.RESUME:
+                    tr.target = None
+                elif t.target in cr.states:
+                    tr.target = cr.states[t.target]
+                else:
+                    raise HptsRuntimeError(f"transition to unknown state {t.target!r}", t.loc)
+                tr.guard = compile_expr(t.guard, self.scope) if t.guard is not None else None
+                tr.after_c, tr.after_f = self._duration(t.after, "after delay")
+                ok, val = constant(t.preference)
+                if t.preference is None:
+                    tr.pref_c, tr.pref_f = 1.0, None
+                elif ok:
+                    tr.pref_c, tr.pref_f = self._pref(val, t.preference.loc), None
+                else:
+                    tr.pref_c, tr.pref_f = None, compile_expr(t.preference, self.scope)
+                tr.actions = compile_actions(t.actions, self.tscope)
+                tr.why = _why(t)
+                if t.timeout and cs.max_c is None and cs.max_f is None:
+                    raise HptsRuntimeError(
+                        f"'on timeout' in state {cs.name} which has no maximum duration", t.loc)
+                cs.transitions.append(tr)
+                if t.event is not None:
+                    cs.by_event.setdefault(t.event, []).append(tr)
+                elif t.guard is not None and not t.timeout:
+                    cs.polled = True
+        for cs in cr.states.values():
+            cs.init_cfg = None
+        return cr
+
+    def _bound(self, names):
+        """Resource names as the scheduler sees them (``bind`` applied)."""
+        b = self.bind
+        return [b.get(r, r) for r in names] if b else names
+
+    @staticmethod
+    def _pref(val: object, loc: m.Loc) -> float:
+        if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val):
+            raise HptsRuntimeError(f"preference must be a number, got a {describe(val)}", loc)
+        if not 0.0 <= val <= 1.0:
+            raise HptsRuntimeError(f"preference must be in [0, 1], got {val}", loc)
+        return float(val)
+
+    def _sub_uses(self, s: CState) -> frozenset:
+        acc = set(s.uses)
+        for r in s.regions:
+            for c in r.states.values():
+                acc |= self._sub_uses(c)
+        return frozenset(acc)
+
+    def _inherit(self) -> None:
+        """inherited(S) = uses(S) + inherited of its resource-using successors and of the
+        initial states of its regions (fixed point), unless the compiler gave it."""
+
+        def init_cfg(s: CState):
+            if s.init_cfg is None:
+                s.init_cfg = (s, tuple(init_cfg(r.initial) for r in s.regions))
+            return s.init_cfg
+
+        for s in self.states:
+            init_cfg(s)
+        given = {s: bool(s.model.inherited) for s in self.states}
+        changed = True
+        while changed:
+            changed = False
+            for s in self.states:
+                if given[s] or not (s.uses or s.regions):
+                    continue
+                acc = set(s.inherited)
+                for tr in s.transitions:
+                    t = tr.target
+                    if t is not None and t is not s and t.inherited and (t.uses or t.regions):
+                        acc |= t.inherited
+                for r in s.regions:
+                    acc |= r.initial.inherited
+                if len(acc) != len(s.inherited):
+                    s.inherited = frozenset(acc)
+                    changed = True
+
+
+def _model_nodes(x: object):
+    if isinstance(x, (m.Expr, m.Action, m.Machine, m.Region, m.State, m.Transition, m.Var)):
+        yield x
+        for v in vars(x).values():
+            yield from _model_nodes(v)
+    elif isinstance(x, list):
+        for v in x:
+            yield from _model_nodes(v)
+    elif isinstance(x, dict):
+        for v in x.values():
+            yield from _model_nodes(v)
+
+
+def _assigned_names(mach: m.Machine) -> set[str]:
+    out = set()
+    for n in _model_nodes(mach):
+        if isinstance(n, m.Assign) and isinstance(n.target, m.Name):
+            out.add(n.target.name)
+        elif isinstance(n, m.Start) and n.var:
+            out.add(n.var)
+    return out
+
+
+def _static_expr(e: m.Expr, assigned: set[str], inputs: set[str]) -> bool:
+    for n in _model_nodes(e):
+        if isinstance(n, m.Call):
+            return False
+        if isinstance(n, m.Name) and (n.name in assigned or n.name in inputs or
+                                      n.name == "event"):
+            return False
+    return True
+
+
+def _why(t: m.Transition) -> str:
+    parts = []
+    if t.event:
+        parts.append(f"on {t.event}")
+    if t.timeout:
+        parts.append("timeout")
+    if t.after is not None:
+        ok, v = constant(t.after)
+        parts.append(f"after {v:g}s" if ok and isinstance(v, (int, float)) else
+                     f"after {expr_text(t.after)}")
+    if t.guard is not None:
+        parts.append(f"when {expr_text(t.guard)}")
+    return " ".join(parts) or "immediately"
+
+
+def _due(st: CState, min_t: int, max_t: int | None, after: list | None) -> int | None:
+    """Ticks after entry when the first non-event transition may fire (None: never;
+    until then the state's region is not evaluated unless an event arrives)."""
+    due = None
+    for i, tr in enumerate(st.transitions):
+        if tr.event is not None:
+            continue
+        if tr.timeout:
+            d = max_t
+        else:
+            a = tr.after_c if tr.after_c is not None else (after[i] if after is not None
+                                                            else 0)
+            d = max(a or 0, min_t)
+        if d is not None and (due is None or d < due):
+            due = d
+    return due
+
+
+def _cfg_states(cfg) -> list[CState]:
+    out = [cfg[0]]
+    for sub in cfg[1]:
+        out.extend(_cfg_states(sub))
+    return out
+
+
+def _cfg_uses(cfg) -> frozenset:
+    acc = set(cfg[0].uses)
+    for sub in cfg[1]:
+        acc |= _cfg_uses(sub)
+    return frozenset(acc)
+
+
+def _cfg_inherited(cfg) -> frozenset:
+    acc = set(cfg[0].inherited)
+    for sub in cfg[1]:
+        acc |= _cfg_inherited(sub)
+    return frozenset(acc)
+

@@ -1,0 +1,474 @@
+"""The tick phases of the runtime: deliver events (1), propose transitions
+(2), execute the chosen moves -- exit, transition and entry actions (4) -- and
+the during actions; the buffered writes and the one-writer rule; host calls.
+Phase 3 is :mod:`hpts.arbitration`.  A part of :class:`hpts.runtime.Runtime`.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+
+from hpts import model as m
+from hpts.expr import HptsRuntimeError, Record, RuntimeValue
+from hpts.host import CallContext
+from hpts.instances import Instance, Slot, _inside, _nested, _region_label
+from hpts.lowering import CMachine, CRegion, CState, _due
+
+_NO_WRITES: dict = {}
+
+
+class TickPhases:
+    # -- phase 1 ----------------------------------------------------------
+    def _deliver(self, t: int, now: float) -> None:
+        events: dict[str, list] = {}
+        for inst in self._targeted:
+            inst.targeted = None
+        self._targeted = []
+        queued = self._emitted
+        self._emitted = []
+        for name, args in self.host.poll(now):
+            queued.append((name, args, None))
+        ext = self._external
+        while ext and ext[0][0] <= t:
+            _, _, name, args = heapq.heappop(ext)
+            queued.append((name, args, None))
+        for name, args, target in queued:
+            if target is None:
+                events.setdefault(name, args)
+            else:
+                if target.targeted is None:
+                    target.targeted = {}
+                    self._targeted.append(target)
+                target.targeted.setdefault(name, args)
+            if self._host_hooks:
+                self.host.on_event(name, args)
+            if self.listeners:
+                rec = {"t": now, "event": name, "args": args}
+                if target is not None:
+                    rec["to"] = target.name
+                self._record(rec)
+        self._events = events
+
+    # -- phase 2 ----------------------------------------------------------
+    def _propose(self, t: int) -> dict:
+        props: dict[Instance, list] = {}
+        ev = self._evaluate
+        if self._polled:
+            for slot in list(self._polled):
+                ev(slot, t, props)
+        wake = self._wake.pop(t, None)
+        if wake:
+            for slot in wake:
+                if slot.alive and not slot.polled:
+                    slot.polled = True
+                    self._polled[slot] = None
+                    ev(slot, t, props)
+        if self._events:
+            listen = self._listen
+            for name in self._events:
+                d = listen.get(name)
+                if d:
+                    for slot in list(d):
+                        ev(slot, t, props)
+        for inst in self._targeted:
+            if inst.targeted:
+                for name in inst.targeted:
+                    for slot in list(self._listen.get(name, ())):
+                        if slot.inst is inst:
+                            ev(slot, t, props)
+        return props
+
+    def _evaluate(self, slot: Slot, t: int, props: dict) -> None:
+        if slot.ev_tick == t or not slot.alive:
+            return
+        slot.ev_tick = t
+        inst = slot.inst
+        if inst.suspended or inst.stopped:
+            return
+        age = t - slot.entered
+        found = None
+        for tr in slot.state.transitions:
+            args = ()
+            if tr.timeout:
+                if slot.max_t is None or age < slot.max_t:
+                    continue
+            else:
+                if age < slot.min_t:
+                    continue
+                e = tr.event
+                if e is not None:
+                    events = self._events
+                    if e in events:
+                        args = events[e]
+                    else:
+                        targeted = inst.targeted
+                        if targeted and e in targeted:
+                            args = targeted[e]
+                        else:
+                            continue
+                a = tr.after_c
+                if a is not None:
+                    if age < a:
+                        continue
+                elif tr.after_f is not None and age < slot.after[tr.index]:
+                    continue
+            g = tr.guard
+            if g is not None and not g(inst):
+                continue
+            pref = tr.pref_c
+            if pref is None:
+                pref = CMachine._pref(tr.pref_f(inst), tr.loc)
+            if found is None:
+                found = props.get(inst)
+                if found is None:
+                    found = props[inst] = []
+            found.append((slot, tr, pref, args))
+
+    # -- phase 4 ----------------------------------------------------------
+    def _execute(self, t: int, now: float, moves: list) -> None:
+        self._adapt_tick = -1  # configurations change: forget the adaptation cache
+        # order: launch order, outer slots first; drop moves inside an exited subtree
+        if len(moves) > 1:
+            moves.sort(key=lambda mv: (mv[0].order, mv[1].region.depth))
+            kept: list = []
+            last, mine = None, []  # slots moved for the current instance
+            for mv in moves:
+                if mv[0] is not last:
+                    last, mine = mv[0], []
+                if not mv[1].alive or any(_inside(mv[1], k) for k in mine):
+                    continue
+                mine.append(mv[1])
+                kept.append(mv)
+        else:
+            kept = moves
+        plans = []
+        # exit phase
+        for mv in kept:
+            inst, slot, tr, _args, forced = mv
+            st = slot.state
+            if forced is not None:
+                cfg = forced[0].init_cfg
+            elif tr.target is not None:
+                cfg = tr.target.init_cfg
+            else:  # resume: the remembered configuration, or the initial state
+                cfg = inst.history.pop(slot.region.path, None) or slot.region.initial.init_cfg
+            saved = slot.config() if cfg[0].adaptation and not st.adaptation else None
+            self._exit_subtree(inst, slot, t)
+            if saved is not None:
+                inst.history[slot.region.path] = saved
+            plans.append((mv, st.name, cfg))
+        if self._buf:
+            self._flush()
+        # transition actions
+        for mv, _b, _c in plans:
+            tr = mv[2]
+            if tr is not None and tr.actions is not None:
+                inst = mv[0]
+                inst.event_args = mv[3]
+                self._run(inst, tr.actions, mv[1].region)
+        if self._buf:
+            self._flush()
+        # entry phase
+        listeners = self.listeners
+        for mv, before, cfg in plans:
+            inst, slot, tr, _args, forced = mv
+            self._enter(inst, slot, cfg, t)
+            if listeners:
+                if forced is not None:
+                    why = forced[1]
+                elif tr.target is None:
+                    why = "resume" + (f" ({tr.why})" if tr.why != "immediately" else "")
+                else:
+                    why = tr.why
+                rec = {"t": now, "machine": inst.name, "from": before, "to": cfg[0].name,
+                       "why": why}
+                if slot.region.path:
+                    rec["path"] = slot.label()
+                self._record(rec)
+                for s in slot.walk():
+                    if s is not slot:
+                        self._record({"t": now, "machine": inst.name, "from": None,
+                                      "to": s.state.name, "why": f"enter {s.parent.state.name}",
+                                      "path": s.label()})
+            if slot.parent is None and slot.state.final:
+                inst.finished = True
+        if self._buf:
+            self._flush()
+
+    def _run(self, inst: Instance, fn, region: CRegion) -> None:
+        """Run one action sequence of ``inst`` written in ``region`` (the writer of the
+        variables it assigns: see :meth:`_write`)."""
+        self._seq += 1
+        inst.seq = self._seq
+        self._writer = (inst, region)
+        inst.local.clear()
+        try:
+            fn(inst)
+        finally:
+            inst.local.clear()
+            self._writer = None
+
+    def _exit_subtree(self, inst: Instance, slot: Slot, t: int) -> None:
+        if not slot.subs:  # atomic state: the common case
+            st = slot.state
+            if st.exit is not None:
+                self._run(inst, st.exit, slot.region)
+            self._unregister(slot)
+            for r in st.uses:
+                self._release(inst, r)
+            return
+        for s in slot.post_order():  # innermost first, regions in source order
+            st = s.state
+            if st.exit is not None:
+                self._run(inst, st.exit, s.region)
+            self._unregister(s)
+            for r in st.uses:
+                self._release(inst, r)
+            if s is not slot:
+                s.alive = False
+        slot.subs = []
+
+    def _enter(self, inst: Instance, slot: Slot, cfg, t: int) -> None:
+        """Enter configuration ``cfg`` (nested (state, subconfigs)) in ``slot``,
+        entry actions outermost first."""
+        st, subs = cfg
+        slot.state = st
+        slot.entered = t
+        slot.ev_tick = -1
+        if st.static is not None:  # every duration a constant: precompiled
+            slot.min_t, slot.max_t, slot.every_t, due = st.static
+            slot.after = None
+            slot.next_during = t
+            for r in st.uses:
+                self._acquire(inst, r, t)
+            self._register(slot, t, due)
+            if st.entry is not None:
+                self._run(inst, st.entry, slot.region)
+            if st.regions:
+                self._enter_regions(inst, slot, st, subs, t)
+            else:
+                slot.subs = []
+            return
+        slot.min_t = st.min_c if st.min_c is not None else (
+            self._dyn_ticks(inst, st.min_f, st.loc, "minimum duration") if st.min_f else 0)
+        slot.max_t = st.max_c if st.max_c is not None else (
+            self._dyn_ticks(inst, st.max_f, st.loc, "maximum duration") if st.max_f else None)
+        if any(tr.after_f is not None for tr in st.transitions):
+            slot.after = [self._dyn_ticks(inst, tr.after_f, tr.loc, "after delay")
+                          if tr.after_f is not None else 0 for tr in st.transitions]
+        else:
+            slot.after = None
+        slot.every_t = st.every_c if st.every_c is not None else (
+            self._dyn_ticks(inst, st.every_f, st.loc, "period") if st.every_f else 0)
+        slot.next_during = t
+        for r in st.uses:
+            self._acquire(inst, r, t)
+        self._register(slot, t)
+        if st.entry is not None:
+            self._run(inst, st.entry, slot.region)
+        self._enter_regions(inst, slot, st, subs, t)
+
+    def _enter_regions(self, inst: Instance, slot: Slot, st: CState, subs, t: int) -> None:
+        slot.subs = []
+        for reg, sub in zip(st.regions, subs):
+            child = Slot(inst, reg, slot)
+            slot.subs.append(child)
+            self._enter(inst, child, sub, t)
+
+    def _dyn_ticks(self, inst: Instance, f, loc, what) -> int:
+        local, inst.local = inst.local, _NO_WRITES
+        try:
+            return inst.cm._ticks(f(inst), loc, what)
+        finally:
+            inst.local = local
+
+    def _register(self, slot: Slot, t: int, due: int | None | bool = False) -> None:
+        st = slot.state
+        for e in st.by_event:
+            d = self._listen.get(e)
+            if d is None:
+                d = self._listen[e] = {}
+            d[slot] = None
+        if st.during is not None:
+            self._during[slot] = None
+        # polling starts when the earliest non-event transition can fire (its
+        # ``after`` and the minimum duration elapsed): until then, nothing to evaluate
+        slot.polled = False
+        if due is False:
+            due = _due(st, slot.min_t, slot.max_t, slot.after)
+        if due is not None:
+            wt = t + due
+            if self._ticking and wt <= self.tick:  # entered during this tick: next one
+                wt = self.tick + 1
+            self._wake.setdefault(wt, []).append(slot)
+
+    def _unregister(self, slot: Slot) -> None:
+        st = slot.state
+        for e in st.by_event:
+            d = self._listen.get(e)
+            if d is not None:
+                d.pop(slot, None)
+        self._during.pop(slot, None)
+        if slot.polled:
+            self._polled.pop(slot, None)
+            slot.polled = False
+        slot.ev_tick = -1
+
+    def _acquire(self, inst: Instance, r: str, t: int) -> None:
+        c = inst.res_count.get(r, 0)
+        inst.res_count[r] = c + 1
+        if c == 0:
+            h = self.holders.get(r)
+            if h is not None and h is not inst:
+                raise HptsRuntimeError(f"internal: {r} would be held by {h.name} and {inst.name}")
+            inst.held.add(r)
+            # released and taken again by the same machine in this tick (Travelling ->
+            # Follow, both using r): it never let go, the hold time keeps counting
+            since = self._released_since.pop((inst, r), None) if self._ticking else None
+            inst.hold_since[r] = t if since is None else since
+            if r not in self._res_before:
+                self._res_before[r] = self.holders.get(r)
+            self.holders[r] = inst
+
+    def _release(self, inst: Instance, r: str) -> None:
+        c = inst.res_count.get(r, 0) - 1
+        inst.res_count[r] = c
+        if c <= 0:
+            inst.res_count.pop(r, None)
+            inst.held.discard(r)
+            since = inst.hold_since.pop(r, None)
+            if since is not None and self._ticking:
+                self._released_since[(inst, r)] = since
+            if self.holders.get(r) is inst:
+                if r not in self._res_before:
+                    self._res_before[r] = inst
+                del self.holders[r]
+
+    def _emit_resources(self) -> None:
+        if not self._res_before:
+            return
+        changed = self._res_before
+        self._res_before = {}
+        if not self.listeners:
+            return
+        now = self.tick * self.dt
+        for r in sorted(changed):
+            h = self.holders.get(r)
+            if h is not changed[r]:
+                self._record({"t": now, "resource": r, "holder": h.name if h else None})
+
+    def _run_during(self, t: int) -> None:
+        for slot in list(self._during):
+            inst = slot.inst
+            if not slot.alive or inst.suspended or inst.stopped or t < slot.next_during:
+                continue
+            slot.next_during = t + max(1, slot.every_t)
+            self._run(inst, slot.state.during, slot.region)
+        self._flush()
+
+    # -- writes -----------------------------------------------------------
+    def _write(self, inst: Instance, name: str, value: object, loc: m.Loc) -> None:
+        if not self._in_step:  # outside a tick (hot reload, defaults): immediate
+            if name == "@priority":
+                inst.prio_override = value
+            else:
+                inst.vars[name] = value
+            return
+        key = (inst, name)
+        w = self._writer
+        if w is not None:
+            prev = self._tick_writes.get(key)
+            if prev is None:
+                self._tick_writes[key] = (w[0], w[1], loc)
+            elif (prev[0] is not w[0] or (prev[1] is not w[1] and
+                                          not _nested(prev[1], w[1]))):
+                self._two_writers(inst, name, prev, w, loc)
+        old = self._buf.get(key)
+        if old is not None and old[2] != self._seq and not _same(old[0], value):
+            shown = name if name != "@priority" else "priority"
+            raise HptsRuntimeError(
+                f"two different values written to {inst.name}.{shown} in one phase "
+                f"({_show(old[0])} and {_show(value)})", loc, other=old[1])
+        self._buf[key] = (value, loc, self._seq)
+
+    def _two_writers(self, inst: Instance, name: str, prev: tuple, w: tuple,
+                     loc: m.Loc) -> None:
+        shown = name if name != "@priority" else "priority"
+        if prev[0] is not w[0]:
+            who = f"two machines, {prev[0].name} and {w[0].name}"
+        else:
+            who = (f"two parallel regions, {_region_label(inst, prev[1])} and "
+                   f"{_region_label(inst, w[1])}")
+        raise HptsRuntimeError(
+            f"{inst.name}.{shown} written by {who}, in one tick (one region of one machine "
+            "may write a variable per tick: otherwise their order would decide)", loc,
+            other=prev[2])
+
+    def _flush(self) -> None:
+        buf = self._buf
+        if not buf:
+            return
+        for (inst, name), (value, _loc, _s) in buf.items():
+            if name == "@priority":
+                inst.prio_override = value
+                inst.prio_tick = -1
+            else:
+                inst.vars[name] = value
+        buf.clear()
+
+    # -- host calls -------------------------------------------------------
+    def _call(self, inst: Instance, name: str, args: list, kwargs: dict, loc: m.Loc) -> object:
+        fn = self.host.lookup(name)
+        if fn is None:
+            raise HptsRuntimeError(f"the host has no primitive {name!r}", loc)
+        try:
+            out = fn(CallContext(self.tick * self.dt, inst.name, self.rng), *args, **kwargs)
+        except HptsRuntimeError:
+            raise
+        except Exception as exc:  # the host's failure, reported at the call site
+            raise HptsRuntimeError(f"primitive {name}() failed: {type(exc).__name__}: {exc}",
+                                   loc) from None
+        return _behaviour_value(out, name, loc)
+
+    # -- lifecycle ----------------------------------------------------------
+
+def _behaviour_value(v: object, name: str, loc: m.Loc) -> object:
+    """A primitive's result as a behaviour value: numpy scalars and arrays become
+    numbers and lists, tuples lists, dicts records; NaN is refused (degenerate cases
+    are statuses, not numbers)."""
+    if v is None or isinstance(v, (bool, str, RuntimeValue)):
+        return v
+    if isinstance(v, (int, float)):
+        if isinstance(v, float) and not math.isfinite(v):
+            raise HptsRuntimeError(f"primitive {name}() returned {v}", loc)
+        return v
+    if isinstance(v, np.generic):
+        return _behaviour_value(v.item(), name, loc)
+    if isinstance(v, (np.ndarray, tuple, list)):
+        return [_behaviour_value(x, name, loc) for x in (v.tolist() if isinstance(
+            v, np.ndarray) else v)]
+    if isinstance(v, dict):
+        return Record({str(k): _behaviour_value(x, name, loc) for k, x in v.items()})
+    return v  # an opaque host value: behaviours may pass it around, never read into it
+
+
+
+def _same(a: object, b: object) -> bool:
+    if a is b:
+        return True
+    if isinstance(a, (RuntimeValue,)) or isinstance(b, RuntimeValue):
+        return False
+    return type(a) is type(b) and a == b
+
+
+def _show(v: object) -> str:
+    if isinstance(v, str):
+        return repr(v)
+    if isinstance(v, RuntimeValue):
+        return repr(v)
+    return str(v)
+
+
