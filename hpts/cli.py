@@ -28,6 +28,7 @@ import sys
 from pathlib import Path
 
 from hpts.diagnostics import CompileError
+from hpts.errors import HptsError
 from hpts.expr import HptsRuntimeError
 
 EXAMPLES = """\
@@ -48,7 +49,7 @@ e.g. --event 'task_done("look_at")@4', only those).
 """
 
 
-class UsageError(Exception):
+class UsageError(HptsError):
     """A mistake on the command line (exit status 2)."""
 
 
@@ -375,7 +376,44 @@ def main(argv: list[str] | None = None) -> int:
         n = len(e.errors)
         print(f"{n} error{'s' if n != 1 else ''}", file=sys.stderr)
         return 1
+    except HptsError as e:  # any other error about the user's files
+        print(f"hpts: error: {e}", file=sys.stderr)
+        return 1
     except SystemExit as e:  # --help
         return int(e.code or 0) if isinstance(e.code, int) else 0
+    except KeyboardInterrupt:
+        print("hpts: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:
         return 0
+    except MemoryError:
+        return internal_error(MemoryError("out of memory"))
+    except Exception as e:  # a bug of ours, never the user's: exit 70 (contract 3)
+        return internal_error(e)
+
+
+EXIT_OK, EXIT_USER, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 70  # contract 3 of the brief
+
+
+def internal_error(exc: BaseException) -> int:
+    """Report an unexpected exception as one line and write its traceback to a log
+    file (in the temporary directory): ``internal error: <summary>, please report
+    (traceback: PATH)``; exit status 70."""
+    import tempfile
+    import traceback
+
+    text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    summary = f"{type(exc).__name__}: {exc}".splitlines()[0][:200] if str(exc) else \
+        type(exc).__name__
+    try:
+        fd, path = tempfile.mkstemp(prefix="hpts-internal-", suffix=".log")
+        with open(fd, "w", encoding="utf-8") as f:
+            f.write(f"hpts {' '.join(sys.argv[1:])}\n\n{text}")
+    except OSError:
+        path = "(could not be written)"
+    print(f"internal error: {summary}, please report (traceback: {path})", file=sys.stderr)
+    return EXIT_INTERNAL
+
+
+if __name__ == "__main__":  # python -m hpts.cli
+    sys.exit(main())

@@ -20,6 +20,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
+from hpts.errors import HptsError
 from hpts.model import Loc
 
 ERROR = "error"
@@ -66,7 +67,7 @@ def format_all(diagnostics: Iterable[Diagnostic], sources: Mapping[str, str] | N
     return "\n".join(d.format(sources) for d in sorted(diagnostics, key=sort_key))
 
 
-class CompileError(Exception):
+class CompileError(HptsError):
     """A behaviour program that cannot be compiled: ``.diagnostics`` lists every
     error (and the warnings found on the way); ``str()`` is the full report."""
 

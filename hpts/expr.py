@@ -37,6 +37,7 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 
 from hpts import model as m
+from hpts.errors import HptsError
 
 BUILTIN_NAMES = (
     "len min max abs round floor ceil sqrt clamp random uniform choice str num contains"
@@ -45,7 +46,7 @@ PREDICATES = ("free", "wanted")
 MAX_SEQUENCE = 100_000  # longest list/string an expression may build
 
 
-class HptsRuntimeError(Exception):
+class HptsRuntimeError(HptsError):
     """A behaviour failed while running: the message starts with ``file:line:col``.
 
     ``other`` is a second location when the error involves two places (two

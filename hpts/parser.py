@@ -41,6 +41,7 @@ from lark.exceptions import (
     VisitError,
 )
 from lark.indenter import Indenter
+from lark.lexer import BasicLexer, Lexer
 from lark.visitors import Transformer_NonRecursive
 
 from hpts.diagnostics import Diagnostic
@@ -169,17 +170,78 @@ class HptsIndenter(Indenter):
         return super().process(stream)
 
 
+def _cache_file() -> str | None:
+    """Where Lark keeps the analysed LALR tables between runs: a per-user cache
+    folder (``$XDG_CACHE_HOME/hpts`` or ``~/.cache/hpts``), the file named after
+    the grammar's and Lark's versions (a changed grammar never reads stale
+    tables).  None (no cache) when no such folder can be made."""
+    import hashlib
+    import os
+
+    import lark
+
+    key = hashlib.sha256(GRAMMAR_PATH.read_bytes() + lark.__version__.encode() + b"one-scan-1").hexdigest()[:16]
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = Path(base) / "hpts"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not os.access(folder, os.W_OK):
+            return None
+    except OSError:
+        return None
+    return str(folder / f"grammar-{key}.lark-cache")
+
+
+_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
+
+
+class OneScanLexer(Lexer):
+    """Lark's contextual lexer with ONE scanner: every token is matched by a
+    single regular expression over all terminals (compiled once per process,
+    where the contextual lexer compiles one per parser state, ~0.15 s of every
+    start-up), then a keyword the parser cannot take where it stands is read as
+    a plain ``NAME`` when a name fits (``child.priority``, ``emit stop``) -- the
+    one thing the contextual lexer did for this grammar."""
+
+    __future_interface__ = 2
+
+    def __init__(self, conf) -> None:
+        self.scanner = BasicLexer(conf)
+
+    def lex(self, lexer_state, parser_state):
+        scanner = self.scanner
+        states = parser_state.parse_conf.parse_table.states
+        try:
+            while True:
+                tok = scanner.next_token(lexer_state, parser_state)
+                accepts = states[parser_state.position]
+                if tok.type not in accepts and "NAME" in accepts and _NAME_RE.match(tok):
+                    tok.type = "NAME"
+                yield tok
+        except EOFError:
+            pass
+
+
 @lru_cache(maxsize=1)
 def get_lark() -> Lark:
-    """The LALR parser, built once per process (the grammar is analysed once)."""
-    return Lark(
-        GRAMMAR_PATH.read_text(encoding="utf-8"),
+    """The LALR parser, built once per process; its tables are cached on disk
+    (:func:`_cache_file`), so a new process loads them instead of analysing the
+    grammar again (``hpts check`` of a small file starts in well under 0.2 s)."""
+    options = dict(
         parser="lalr",
-        lexer="contextual",
+        lexer=OneScanLexer,
         postlex=HptsIndenter(),
         propagate_positions=True,
         maybe_placeholders=True,
     )
+    text = GRAMMAR_PATH.read_text(encoding="utf-8")
+    cache = _cache_file()
+    if cache is not None:
+        try:
+            return Lark(text, cache=cache, **options)
+        except Exception:  # a damaged or unwritable cache: analyse the grammar instead
+            pass
+    return Lark(text, **options)
 
 
 # --------------------------------------------------------------------------
