@@ -180,7 +180,8 @@ def _cache_file() -> str | None:
 
     import lark
 
-    key = hashlib.sha256(GRAMMAR_PATH.read_bytes() + lark.__version__.encode() + b"one-scan-1").hexdigest()[:16]
+    seed = GRAMMAR_PATH.read_bytes() + lark.__version__.encode() + b"one-scan-1"
+    key = hashlib.sha256(seed).hexdigest()[:16]
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     folder = Path(base) / "hpts"
     try:

@@ -79,7 +79,8 @@ def test_parser_tables_are_cached_per_user(tmp_path: Path) -> None:
 
 @pytest.mark.bench
 def test_check_of_a_small_file_starts_fast(tmp_path: Path) -> None:
-    """`hpts check` of a 20-line file in < 0.3 s of CPU on a loaded machine (target 0.2 s) (cached tables, compiled
+    """`hpts check` of a 20-line file in < 0.3 s of CPU on a loaded machine (target
+    0.2 s) (cached tables, compiled
     bytecode); CPU time, not wall clock, on a shared machine."""
     text = OK * 1 + "".join(f"machine N{k}\n    initial state A\n        -> A after 1s\n"
                             for k in range(5))
