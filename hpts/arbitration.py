@@ -16,6 +16,7 @@ from hpts.explain import _num
 from hpts.expr import HptsRuntimeError, describe
 from hpts.instances import Instance, Slot, _inside
 from hpts.lowering import CTrans, _cfg_inherited, _cfg_states, _cfg_uses
+from hpts.steps import Move, Preemption, Proposal
 
 _INF = math.inf
 _FOREVER = 1 << 62  # prio_tick of a priority that cannot change until overridden
@@ -51,17 +52,17 @@ class Arbitration:
         """Per slot the best proposal (weight, then source order); outer wins."""
         if len(plist) == 1:
             return plist
-        best: dict[Slot, tuple] = {}
+        best: dict[Slot, Proposal] = {}
         for p in plist:
-            b = best.get(p[0])
-            if b is None or p[2] > b[2]:
-                best[p[0]] = p
+            b = best.get(p.slot)
+            if b is None or p.pref > b.pref:
+                best[p.slot] = p
         if len(best) == 1:
             return list(best.values())
-        chosen = sorted(best.values(), key=lambda p: p[0].region.depth)
+        chosen = sorted(best.values(), key=lambda p: p.slot.region.depth)
         out: list = []
         for p in chosen:
-            if not any(_inside(p[0], q[0]) for q in out):
+            if not any(_inside(p.slot, q.slot) for q in out):
                 out.append(p)
         return out
 
@@ -70,9 +71,9 @@ class Arbitration:
         bidders: list = []
         for inst, plist in props.items():
             best = self._best_moves(plist)
-            if not inst.cm.uses_any or all(p[1].neutral for p in best):
+            if not inst.cm.uses_any or all(p.tr.neutral for p in best):
                 for p in best:
-                    moves.append((inst, p[0], p[1], p[3], None))
+                    moves.append(Move(inst, p.slot, p.tr, p.args))
                 if self.record_explain:  # formatted later, by explanation()
                     self._explain.append((inst, best, inst.prio_val if inst.prio_tick >= t
                                           else self._priority(inst)))
@@ -92,11 +93,11 @@ class Arbitration:
         for inst, plist in bidders:
             needs: set = set()
             for q in plist:
-                tgt = q[1].target
+                tgt = q.tr.target
                 if tgt is not None:
                     needs |= tgt.enter_res
                 else:
-                    cfg = self._target_cfg(inst, q[0], q[1])
+                    cfg = self._target_cfg(inst, q.slot, q.tr)
                     needs |= _cfg_uses(cfg) | _cfg_inherited(cfg)
             for r in needs:
                 demand[r] = demand.get(r, 0) + 1
@@ -120,7 +121,7 @@ class Arbitration:
                 continue
             best = self._best_moves(plist)
             for p in best:
-                moves.append((inst, p[0], p[1], p[3], None))
+                moves.append(Move(inst, p.slot, p.tr, p.args))
             if self.record_explain:
                 self._explain.append((inst, best, self._priority(inst)))
         return rest
@@ -129,16 +130,16 @@ class Arbitration:
         p = self._priority(inst)
         if len(plist) == 1:  # the common case: one fireable transition
             holds, admit = self._after(inst, plist)
-            o = sched.Option("go", p * plist[0][2], holds, admit - holds, plist)
-            if plist[0][1].target is None and self.record_explain:
+            o = sched.Option("go", p * plist[0].pref, holds, admit - holds, plist)
+            if plist[0].tr.target is None and self.record_explain:
                 o.label = self._resume_label(inst, plist[0])
             return [o]
         by_slot: dict[Slot, list] = {}
         for q in plist:
-            by_slot.setdefault(q[0], []).append(q)
+            by_slot.setdefault(q.slot, []).append(q)
         slots = sorted(by_slot, key=lambda s: s.region.depth)
         for s in slots:
-            by_slot[s].sort(key=lambda q: (-q[2], q[1].order))
+            by_slot[s].sort(key=lambda q: (-q.pref, q.tr.order))
         combos: list[list] = [[]]
         for s in slots:
             nxt = []
@@ -153,22 +154,23 @@ class Arbitration:
             mv = [q for q in c if q is not None]
             if not mv:
                 continue
-            if any(_inside(a[0], b[0]) for a in mv for b in mv if a is not b):
+            if any(_inside(a.slot, b.slot) for a in mv for b in mv if a is not b):
                 continue
             holds, admit = self._after(inst, mv)
-            w = sum(p * q[2] for q in mv)
+            w = sum(p * q.pref for q in mv)
             opts.append(sched.Option("go", w, holds, admit - holds, mv))
         opts.sort(key=lambda o: -o.weight)  # stable: source order among equal weights
         return opts
 
     def _resume_label(self, inst: Instance, q) -> str:
-        cfg = self._target_cfg(inst, q[0], q[1])
-        return f"{q[1].source.name} -> resume ({cfg[0].name})"
+        cfg = self._target_cfg(inst, q.slot, q.tr)
+        return f"{q.tr.source.name} -> resume ({cfg[0].name})"
 
     def _after(self, inst: Instance, moves: list) -> tuple[frozenset, frozenset]:
         cnt = dict(inst.res_count)
         admit: set = set()
-        for slot, tr, _pref, _args in moves:
+        for q in moves:
+            slot, tr = q.slot, q.tr
             if slot.subs:
                 for s in slot.walk():
                     for r in s.state.uses:
@@ -295,7 +297,7 @@ class Arbitration:
             p.yieldable = released
             p.options.append(sched.Option(
                 "preempt", -(p.priority + margin), frozenset(inst.held - released), frozenset(),
-                [(slot, None, 1.0, (), target, slot.state)]))
+                [Preemption(slot, target, slot.state)]))
         parts.sort(key=lambda p: p.order)
         new_wanted: dict[str, float] = {}
         for comp in sched.components(parts):
@@ -309,12 +311,12 @@ class Arbitration:
                 inst = p.key
                 if o.kind == "go":
                     for q in o.moves:
-                        moves.append((inst, q[0], q[1], q[3], None))
+                        moves.append(Move(inst, q.slot, q.tr, q.args))
                 elif o.kind == "preempt":
-                    slot, target = o.moves[0][0], o.moves[0][4]
+                    pre = o.moves[0]
                     takers = self._takers(parts, comp, choice, i, inst.held - o.holds)
-                    why = self._preempt_why(inst.held - o.holds, takers, p.priority)
-                    moves.append((inst, slot, None, (), (target, why)))
+                    pre.why = self._preempt_why(inst.held - o.holds, takers, p.priority)
+                    moves.append(Move(inst, pre.slot, None, (), pre))
                 # a go option refused for resources: the holders learn they are wanted
                 first = p.options[0]
                 if first.kind == "go" and o is not first:

@@ -196,6 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--event", "-e", action="append", default=[], metavar="NAME@T")
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--trace", metavar="OUT.jsonl", help="write the JSON-lines trace")
+    r.add_argument("--trace-vars", action="store_true",
+                   help="also trace every variable write (values cut at 200 characters)")
     r.add_argument("--explain", action="store_true",
                    help="print the scheduler's decisions of every tick with a bid")
     r.add_argument("--watch", action="store_true",
@@ -301,7 +303,7 @@ def cmd_run(ns) -> int:
     host = StubHost(task_time=ns.task_time, rules=rules)
     try:
         rt = Runtime(program, host, dt=ns.dt, seed=ns.seed, listeners=listeners,
-                     hysteresis=Hysteresis(ns.min_hold, ns.margin))
+                     hysteresis=Hysteresis(ns.min_hold, ns.margin), trace_vars=ns.trace_vars)
         for name, eargs, t in events:
             rt.post(name, eargs, at=t)
         rt.launch(ns.machine, args)

@@ -12,13 +12,13 @@ def _option_label(o: sched.Option) -> str:
     if o.kind == "stay":
         return "stay"
     if o.kind == "preempt":
-        source, target = o.moves[0][5], o.moves[0][4]
-        return f"{source.name} -> {target.name} (forced)"
+        pre = o.moves[0]
+        return f"{pre.source.name} -> {pre.target.name} (forced)"
     return " + ".join(_move_label(q) for q in o.moves)
 
 
 def _move_label(p) -> str:
-    tr = p[1]
+    tr = p.tr
     to = tr.target.name if tr.target is not None else "resume"
     return f"{tr.source.name} -> {to}"
 

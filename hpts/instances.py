@@ -12,6 +12,7 @@ from hpts import model as m
 from hpts.expr import HptsRuntimeError, RuntimeValue, describe
 from hpts.host import TaskHandle
 from hpts.lowering import TYPES, CMachine, CRegion, CState, _cfg_uses
+from hpts.steps import Fired, Launched, Stopped, Waiting
 
 if TYPE_CHECKING:
     from hpts.runtime import Runtime
@@ -266,12 +267,9 @@ class Lifecycle:
         self.by_name[inst.name] = inst
         if parent is not None:
             parent.children.append(inst)
-        if self.listeners:
-            rec = {"t": self.tick * self.dt, "launch": inst.name,
-                   "machine_type": cm.name, "parent": parent.name if parent else None}
-            if cm.bind:
-                rec["resources"] = dict(sorted(cm.bind.items()))
-            self._record(rec)
+        self._items.append(Launched(self.tick * self.dt, inst.name, cm.name,
+                                    parent.name if parent else None,
+                                    dict(sorted(cm.bind.items())) if cm.bind else None))
         return inst
 
     def _bound_machine(self, mach: m.Machine, program: m.Program, bind: dict[str, str],
@@ -301,23 +299,20 @@ class Lifecycle:
         if busy:
             if inst not in self._waiting:
                 self._waiting.append(inst)
-                if self.listeners:
-                    self._record({"t": self.tick * self.dt, "waiting": inst.name, "for": busy})
+                self._items.append(Waiting(self.tick * self.dt, inst.name, busy))
             return False
         if inst in self._waiting:
             self._waiting.remove(inst)
         inst.top = Slot(inst, inst.cm.top, None)
-        if self.listeners:
-            self._record({"t": self.tick * self.dt, "machine": inst.name, "from": None,
-                          "to": cfg[0].name, "why": "launch"})
+        now = self.tick * self.dt
+        self._items.append(Fired(now, inst.name, None, cfg[0].name, "launch"))
         self._enter(inst, inst.top, cfg, self.tick)
         inst.entered_yet = True
-        if self.listeners:
+        if inst.top.subs:
             for s in inst.top.walk():
                 if s is not inst.top:
-                    self._record({"t": self.tick * self.dt, "machine": inst.name,
-                                  "from": None, "to": s.state.name, "why": "launch",
-                                  "path": s.label()})
+                    self._items.append(Fired(now, inst.name, None, s.state.name, "launch",
+                                             s.label()))
         if inst.top.state.final:
             inst.finished = True
         return True
@@ -358,14 +353,15 @@ class Lifecycle:
             self._exit_subtree(inst, inst.top, self.tick)
             inst.top.alive = False
         inst.stopped = True
-        if self.listeners:
-            self._record({"t": self.tick * self.dt, "stop": inst.name})
+        self._items.append(Stopped(self.tick * self.dt, inst.name))
 
     def stop(self, handle: MachineHandle) -> None:
         """Stop a machine (and its children) from outside, at once."""
         self._stop(handle._inst)
         self._flush()
         self._emit_resources()
+        if not self._in_step:
+            self._hand_over()
 
     # -- trace ------------------------------------------------------------
 

@@ -16,6 +16,7 @@ from hpts.expr import HptsRuntimeError, Record, RuntimeValue
 from hpts.host import CallContext
 from hpts.instances import Instance, Slot, _inside, _nested, _region_label
 from hpts.lowering import CMachine, CRegion, CState, _due
+from hpts.steps import EventDelivered, Exited, Fired, Proposal, ResourceChange, Write
 
 _NO_WRITES: dict = {}
 
@@ -45,11 +46,8 @@ class TickPhases:
                 target.targeted.setdefault(name, args)
             if self._host_hooks:
                 self.host.on_event(name, args)
-            if self.listeners:
-                rec = {"t": now, "event": name, "args": args}
-                if target is not None:
-                    rec["to"] = target.name
-                self._record(rec)
+            self._items.append(EventDelivered(now, name, args,
+                                              target.name if target is not None else None))
         self._events = events
 
     # -- phase 2 ----------------------------------------------------------
@@ -125,32 +123,32 @@ class TickPhases:
                 found = props.get(inst)
                 if found is None:
                     found = props[inst] = []
-            found.append((slot, tr, pref, args))
+            found.append(Proposal(slot, tr, pref, args))
 
     # -- phase 4 ----------------------------------------------------------
     def _execute(self, t: int, now: float, moves: list) -> None:
         self._adapt_tick = -1  # configurations change: forget the adaptation cache
         # order: launch order, outer slots first; drop moves inside an exited subtree
         if len(moves) > 1:
-            moves.sort(key=lambda mv: (mv[0].order, mv[1].region.depth))
+            moves.sort(key=lambda mv: (mv.inst.order, mv.slot.region.depth))
             kept: list = []
             last, mine = None, []  # slots moved for the current instance
             for mv in moves:
-                if mv[0] is not last:
-                    last, mine = mv[0], []
-                if not mv[1].alive or any(_inside(mv[1], k) for k in mine):
+                if mv.inst is not last:
+                    last, mine = mv.inst, []
+                if not mv.slot.alive or any(_inside(mv.slot, k) for k in mine):
                     continue
-                mine.append(mv[1])
+                mine.append(mv.slot)
                 kept.append(mv)
         else:
             kept = moves
         plans = []
         # exit phase
         for mv in kept:
-            inst, slot, tr, _args, forced = mv
+            inst, slot, tr, forced = mv.inst, mv.slot, mv.tr, mv.forced
             st = slot.state
             if forced is not None:
-                cfg = forced[0].init_cfg
+                cfg = forced.target.init_cfg
             elif tr.target is not None:
                 cfg = tr.target.init_cfg
             else:  # resume: the remembered configuration, or the initial state
@@ -164,35 +162,31 @@ class TickPhases:
             self._flush()
         # transition actions
         for mv, _b, _c in plans:
-            tr = mv[2]
+            tr = mv.tr
             if tr is not None and tr.actions is not None:
-                inst = mv[0]
-                inst.event_args = mv[3]
-                self._run(inst, tr.actions, mv[1].region)
+                inst = mv.inst
+                inst.event_args = mv.args
+                self._run(inst, tr.actions, mv.slot.region)
         if self._buf:
             self._flush()
         # entry phase
-        listeners = self.listeners
+        items = self._items
         for mv, before, cfg in plans:
-            inst, slot, tr, _args, forced = mv
+            inst, slot, tr, forced = mv.inst, mv.slot, mv.tr, mv.forced
             self._enter(inst, slot, cfg, t)
-            if listeners:
-                if forced is not None:
-                    why = forced[1]
-                elif tr.target is None:
-                    why = "resume" + (f" ({tr.why})" if tr.why != "immediately" else "")
-                else:
-                    why = tr.why
-                rec = {"t": now, "machine": inst.name, "from": before, "to": cfg[0].name,
-                       "why": why}
-                if slot.region.path:
-                    rec["path"] = slot.label()
-                self._record(rec)
+            if forced is not None:
+                why = forced.why
+            elif tr.target is None:
+                why = "resume" + (f" ({tr.why})" if tr.why != "immediately" else "")
+            else:
+                why = tr.why
+            items.append(Fired(now, inst.name, before, cfg[0].name, why,
+                               slot.label() if slot.region.path else None))
+            if slot.subs:
                 for s in slot.walk():
                     if s is not slot:
-                        self._record({"t": now, "machine": inst.name, "from": None,
-                                      "to": s.state.name, "why": f"enter {s.parent.state.name}",
-                                      "path": s.label()})
+                        items.append(Fired(now, inst.name, None, s.state.name,
+                                           f"enter {s.parent.state.name}", s.label()))
             if slot.parent is None and slot.state.final:
                 inst.finished = True
         if self._buf:
@@ -214,14 +208,17 @@ class TickPhases:
     def _exit_subtree(self, inst: Instance, slot: Slot, t: int) -> None:
         if not slot.subs:  # atomic state: the common case
             st = slot.state
+            self._items.append(Exited(t * self.dt, inst.name, st.name))
             if st.exit is not None:
                 self._run(inst, st.exit, slot.region)
             self._unregister(slot)
             for r in st.uses:
                 self._release(inst, r)
             return
+        now = t * self.dt
         for s in slot.post_order():  # innermost first, regions in source order
             st = s.state
+            self._items.append(Exited(now, inst.name, st.name))
             if st.exit is not None:
                 self._run(inst, st.exit, s.region)
             self._unregister(s)
@@ -352,13 +349,14 @@ class TickPhases:
             return
         changed = self._res_before
         self._res_before = {}
-        if not self.listeners:
-            return
         now = self.tick * self.dt
+        items = self._items
         for r in sorted(changed):
             h = self.holders.get(r)
-            if h is not changed[r]:
-                self._record({"t": now, "resource": r, "holder": h.name if h else None})
+            b = changed[r]
+            if h is not b:
+                items.append(ResourceChange(now, r, h.name if h else None,
+                                            b.name if b else None))
 
     def _run_during(self, t: int) -> None:
         for slot in list(self._during):
@@ -411,12 +409,16 @@ class TickPhases:
         buf = self._buf
         if not buf:
             return
+        now = self.tick * self.dt
+        items = self._items
         for (inst, name), (value, _loc, _s) in buf.items():
             if name == "@priority":
                 inst.prio_override = value
                 inst.prio_tick = -1
             else:
                 inst.vars[name] = value
+            items.append(Write(now, inst.name, name if name != "@priority" else "priority",
+                               value))
         buf.clear()
 
     # -- host calls -------------------------------------------------------

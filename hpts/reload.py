@@ -179,6 +179,7 @@ def swap_program(self, program: Program) -> list[str]:
     self.program = program
     self._buf.clear()
     self._emit_resources()
+    self._hand_over()
     return notes
 
 

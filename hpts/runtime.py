@@ -88,6 +88,7 @@ from hpts.host import Host
 from hpts.instances import Instance, Lifecycle, MachineHandle, Slot, _check_bindings
 from hpts.lowering import CMachine, CRegion
 from hpts.phases import TickPhases
+from hpts.steps import StepRecord
 
 _NO_WRITES: dict = {}  # the (always empty) overlay while evaluating a priority
 
@@ -113,7 +114,7 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
     def __init__(self, program: m.Program, host: Host | None = None, dt: float = 0.04,
                  seed: int = 0, hysteresis: Hysteresis | None = None,
                  listeners: Iterable[Callable[[dict], None]] = (), keep_explain: bool = False,
-                 pause_gc: bool = True):
+                 pause_gc: bool = True, trace_vars: bool = False):
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
         self.program = program
@@ -126,6 +127,9 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         self.listeners: list[Callable[[dict], None]] = list(listeners)
         self.keep_explain = keep_explain
         self.pause_gc = pause_gc
+        self.trace_vars = trace_vars  # variable writes in the listeners' records too
+        self._items: list = []  # what happened since the last hand-over (hpts.steps)
+        self.last_step: StepRecord | None = None
         self.explain_log: list[list[dict]] = []
         self.tick = 0
         self.machines: dict[str, CMachine] = {}
@@ -205,6 +209,7 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
                 self._buf.clear()
                 self._tick_writes.clear()
             self._emit_resources()
+            self._hand_over()
         return inst.handle
 
     def post(self, event: str, args: Iterable = (), at: float | None = None) -> None:
@@ -240,7 +245,7 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
                 inst, best, w = r
                 for p in best:
                     out.append({"machine": inst.name, "bid": _move_label(p),
-                                "weight": w * p[2], "result": "fires"})
+                                "weight": w * p.pref, "result": "fires"})
                 continue
             parts, comp, choice, exact = r
             rec = []
@@ -258,10 +263,14 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         return self.by_name[name].handle
 
     # -- tick -------------------------------------------------------------
-    def step(self) -> None:
-        """One tick (phases in the module docstring)."""
+    def step(self) -> StepRecord:
+        """One tick (phases in the module docstring); returns what happened in it
+        (:class:`~hpts.steps.StepRecord`), also kept as ``last_step``.  The
+        listeners receive the trace records written from it."""
         t = self.tick
         now = t * self.dt
+        record = StepRecord(t, now, self._items)  # with what happened between ticks
+        self._items = record.items
         self._in_step = self._ticking = True
         self._explain = []
         if self._tick_writes:
@@ -300,11 +309,25 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
                 self._buf.clear()
             if gc_was:
                 gc.enable()
+            self._hand_over()
         if self.keep_explain:
             self.explain_log.append(self.explanation())
         self.tick = t + 1
+        self.last_step = record
+        return record
+
+    def _hand_over(self) -> None:
+        """Give the listeners the trace records of what happened since the last
+        hand-over (end of a tick, or a launch / stop between ticks)."""
+        items, self._items = self._items, []
+        if self.listeners and items:
+            for rec in StepRecord(self.tick, self.tick * self.dt, items).trace_records(
+                    self.trace_vars):
+                for f in self.listeners:
+                    f(rec)
 
     def _record(self, rec: dict) -> None:
+        """A record that is not part of a tick (hot reload): to the listeners now."""
         for f in self.listeners:
             f(rec)
 

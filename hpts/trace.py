@@ -12,7 +12,12 @@ Record kinds (every record has ``"t"``, seconds, rounded to :data:`DIGITS`):
 * launch ``{"t": ..., "launch": "Dialogue#3", "machine_type": "Dialogue",
   "parent": "Director#1" | null}``, stop ``{"t": ..., "stop": "Dialogue#3"}``,
   a launch waiting for its initial resources ``{"t": ..., "waiting": "Room#4",
-  "for": ["viewpoint"]}``, hot reloads ``{"t": ..., "reload": "ok" | "error", ...}``.
+  "for": ["viewpoint"]}``, hot reloads ``{"t": ..., "reload": "ok" | "error", ...}``;
+* with ``Runtime(trace_vars=True)`` (``hpts run --trace-vars``), variable writes
+  ``{"t": ..., "write": "Room#2", "var": "i", "value": 3}`` (a value longer than
+  200 characters of JSON is cut and ends with ``...``).
+
+The records are written from the tick's :class:`hpts.steps.StepRecord`.
 
 Machine names are ``Name#k`` with ``k`` the launch counter of the run (unique
 and stable).  Floats are rounded to 6 decimals everywhere in a record, keys
@@ -23,6 +28,7 @@ same bytes.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import IO
@@ -30,21 +36,83 @@ from typing import IO
 DIGITS = 6
 
 
-def clean(value: object) -> object:
-    """Round floats (recursively) and turn runtime values into JSON-able text."""
+MAX_DEPTH = 64  # deeper values are cut in the trace (see the resource budget)
+
+
+def clean(value: object, _depth: int = 0) -> object:
+    """Round floats (recursively) and turn runtime values into JSON-able text.
+    A non-finite float becomes the string ``"inf"`` / ``"-inf"`` / ``"nan"``
+    (never the non-JSON token ``Infinity``); values nested deeper than
+    :data:`MAX_DEPTH` become ``"..."``."""
     if isinstance(value, float):
+        if value != value or value in (math.inf, -math.inf):
+            return str(value)
         r = round(value, DIGITS)
         return 0.0 if r == 0 else r
     if isinstance(value, (bool, int, str)) or value is None:
         return value
+    if _depth >= MAX_DEPTH:
+        return "..."
     if isinstance(value, (list, tuple)):
-        return [clean(v) for v in value]
+        return [clean(v, _depth + 1) for v in value]
     if isinstance(value, dict):
-        return {str(k): clean(v) for k, v in value.items()}
+        return {str(k): clean(v, _depth + 1) for k, v in value.items()}
     try:
-        return {str(k): clean(v) for k, v in dict(value).items()}  # Record
+        return {str(k): clean(v, _depth + 1) for k, v in dict(value).items()}  # Record
     except (TypeError, ValueError):
         return repr(value)
+
+
+def clean_bounded(value: object, chars: int) -> object:
+    """:func:`clean`, but a value whose JSON text would exceed ``chars``
+    characters becomes the start of that text followed by ``...`` (at most
+    ``chars`` elements are looked at, so a huge value costs no more than a small
+    one)."""
+    out: list[str] = []
+    n = 0
+
+    def walk(v, depth):
+        nonlocal n
+        if n > chars:
+            return
+        if isinstance(v, (list, tuple)) or isinstance(v, dict) or (
+                not isinstance(v, (str, int, float, bool)) and v is not None and
+                hasattr(v, "keys")):
+            if depth >= MAX_DEPTH:
+                out.append('"..."')
+                n += 5
+                return
+            items = list(v.items()) if hasattr(v, "items") else None
+            seq = items if items is not None else v
+            out.append("{" if items is not None else "[")
+            n += 1
+            for k, x in enumerate(seq):
+                if n > chars:
+                    break
+                if k:
+                    out.append(", ")
+                    n += 2
+                if items is not None:
+                    key = json.dumps(str(x[0]), ensure_ascii=False)
+                    out.append(key + ": ")
+                    n += len(key) + 2
+                    walk(x[1], depth + 1)
+                else:
+                    walk(x, depth + 1)
+            out.append("}" if items is not None else "]")
+            n += 1
+            return
+        if isinstance(v, str) and len(v) > chars:
+            v = v[: chars + 1]
+        text = json.dumps(clean(v), ensure_ascii=False)
+        out.append(text)
+        n += len(text)
+
+    walk(value, 0)
+    text = "".join(out)
+    if n <= chars:
+        return clean(value)
+    return text[:chars] + "..."
 
 
 def dumps(record: dict) -> str:
@@ -123,6 +191,8 @@ def timeline_line(r: dict) -> str:
         return f"{t}  launch of {r['waiting']} waits for {', '.join(r['for'])}"
     if "reload" in r:
         return f"{t}  reload: {r['reload']}"
+    if "write" in r:
+        return f"{t}  {r['write']}.{r['var']} = {json.dumps(r['value'], ensure_ascii=False)}"
     return f"{t}  {dumps(r)}"
 
 
