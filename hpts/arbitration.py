@@ -49,7 +49,8 @@ class Arbitration:
         return inst.prio_val
 
     def _best_moves(self, plist: list) -> list:
-        """Per slot the best proposal (weight, then source order); outer wins."""
+        """Per slot the best proposal (weight, then source order); between an inner and
+        an outer slot, the larger weight (a tie: the outer one)."""
         if len(plist) == 1:
             return plist
         best: dict[Slot, Proposal] = {}
@@ -59,10 +60,14 @@ class Arbitration:
                 best[p.slot] = p
         if len(best) == 1:
             return list(best.values())
-        chosen = sorted(best.values(), key=lambda p: p.slot.region.depth)
+        # an inner and an outer transition conflict (the outer one exits the inner
+        # region): the one with the larger weight wins -- priority x preference, the
+        # priority being the machine's, so the preference -- and on a tie the outer
+        # one (the documented default; `prefer` below 1 on the outer one overrides it)
+        chosen = sorted(best.values(), key=lambda p: (-p.pref, p.slot.region.depth))
         out: list = []
         for p in chosen:
-            if not any(_inside(p.slot, q.slot) for q in out):
+            if not any(_inside(p.slot, q.slot) or _inside(q.slot, p.slot) for q in out):
                 out.append(p)
         return out
 
@@ -95,7 +100,9 @@ class Arbitration:
             for q in plist:
                 tgt = q.tr.target
                 if tgt is not None:
-                    needs |= tgt.enter_res
+                    needs |= q.tr.enter_res
+                elif q.tr.internal:
+                    continue
                 else:
                     cfg = self._target_cfg(inst, q.slot, q.tr)
                     needs |= _cfg_uses(cfg) | _cfg_inherited(cfg)
@@ -131,7 +138,7 @@ class Arbitration:
         if len(plist) == 1:  # the common case: one fireable transition
             holds, admit = self._after(inst, plist)
             o = sched.Option("go", p * plist[0].pref, holds, admit - holds, plist)
-            if plist[0].tr.target is None and self.record_explain:
+            if plist[0].tr.target is None and not plist[0].tr.internal and self.record_explain:
                 o.label = self._resume_label(inst, plist[0])
             return [o]
         by_slot: dict[Slot, list] = {}
@@ -171,6 +178,8 @@ class Arbitration:
         admit: set = set()
         for q in moves:
             slot, tr = q.slot, q.tr
+            if tr.internal:  # stays: holds what it holds
+                continue
             if slot.subs:
                 for s in slot.walk():
                     for r in s.state.uses:
@@ -180,9 +189,9 @@ class Arbitration:
                     cnt[r] -= 1
             tgt = tr.target
             if tgt is not None:
-                for r in tgt.init_uses:
+                for r in tr.init_uses:
                     cnt[r] = cnt.get(r, 0) + 1
-                admit |= tgt.init_inh
+                admit |= tr.init_inh
                 continue
             cfg = self._target_cfg(inst, slot, tr)
             for st in _cfg_states(cfg):
@@ -194,9 +203,10 @@ class Arbitration:
     def _target_cfg(self, inst: Instance, slot: Slot, tr: CTrans):
         """The configuration a transition enters (``resume``: the remembered one)."""
         if tr.target is not None:
-            return tr.target.init_cfg
-        h = inst.history.get(slot.region.path)
-        return h if h is not None else slot.region.initial.init_cfg
+            return tr.cfg
+        if tr.internal:
+            return slot.config()
+        return self._history_cfg(inst, slot, tr)[0]
 
     def _adaptation_move(self, inst: Instance, res: frozenset):
         """The forced transition sending ``inst`` to an adaptation state that releases

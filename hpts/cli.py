@@ -107,7 +107,8 @@ def parse_arg(text: str) -> tuple[str, object]:
     return k, parse_value(v)
 
 
-_EVENT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\((.*)\))?\s*@\s*([^@]+?)\s*$")
+_EVENT = re.compile(
+    r"^\s*([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)\s*(?:\((.*)\))?\s*@\s*([^@]+?)\s*$")
 
 
 def _split_args(text: str) -> list[str]:

@@ -55,10 +55,12 @@ from hpts.model import (
     Expr,
     Field,
     Index,
+    InState,
     ListExpr,
     Literal,
     Loc,
     Machine,
+    MapExpr,
     Name,
     Program,
     Region,
@@ -223,9 +225,12 @@ class _Loader:
 class _Checker:
     """Checks every machine of a program; diagnostics go to ``self.out``."""
 
-    def __init__(self, machines: dict[str, Machine], primitives: set[str] | None) -> None:
+    def __init__(self, machines: dict[str, Machine], primitives: set[str] | None,
+                 host: dict | None = None) -> None:
         self.machines = machines
         self.primitives = primitives
+        self.host = host  # contract 1: {"host", "primitives": [...], "events": [...]}
+        self.host_events = [e["name"] for e in (host or {}).get("events", [])]
         self.out: list[Diagnostic] = []
 
     def error(self, loc: Loc, message: str) -> None:
@@ -286,7 +291,35 @@ class _Checker:
         if m.body is None or not m.body.states:
             self.error(m.loc, f"machine '{m.name}' has no states (it needs an initial state)")
             return
+        self.all_states = {st.name for st in _all_states(m.body)}
+        # states entered from another region (a transition leaving its composite, a
+        # nested target, ``-> resume X``): reachable from there
+        self.cross_targets: set[str] = set()
+        for reg in _all_regions(m.body):
+            for st in reg.states.values():
+                for t in st.transitions:
+                    for n in [*(t.targets or [t.target]), t.history_of]:
+                        if n and n not in reg.states:
+                            self.cross_targets.add(n)
+        self.paths = {}
+        _state_paths(m.body, (), self.paths)
         self.check_region(m.body, f"machine '{m.name}'", top=True)
+
+    def check_event(self, name: str, loc: Loc, listening: bool) -> None:
+        """An event must be declared (``events a, b`` in the machine or its file, or
+        raised by the declared host) once the machine or its file declares any."""
+        if not self.m.events_declared:
+            return
+        known = set(self.m.events) | set(self.host_events)
+        if name.endswith(".*"):
+            prefix = name[:-2]
+            if any(k == prefix or k.startswith(prefix + ".") for k in known):
+                return
+        elif name in known:
+            return
+        what = "listened to" if listening else "emitted"
+        self.error(loc, f"event '{name}' is {what} but not declared (declare it with "
+                   f"'events {name}')" + _suggest(name, known))
 
     def check_declared_type(self, v: Var, t: str | None, loc: Loc, what: str) -> None:
         if v.type in (None, "any") or t in (None, "any", "none"):
@@ -309,14 +342,16 @@ class _Checker:
         self.check_adaptations(region)
         # reachability: from the initial state, and from adaptation states (the
         # scheduler enters those when it takes a resource away)
-        roots = [s.name for s in region.states.values() if s.initial or s.adaptation]
+        roots = [s.name for s in region.states.values() if s.initial or s.adaptation or
+                 s.name in self.cross_targets]
         reached = set(roots)
         todo = list(roots)
         while todo:
             for t in region.states[todo.pop()].transitions:
-                if t.target in region.states and t.target not in reached:
-                    reached.add(t.target)
-                    todo.append(t.target)
+                for n in t.targets or [t.target]:
+                    if n in region.states and n not in reached:
+                        reached.add(n)
+                        todo.append(n)
         if initials:
             for s in region.states.values():
                 if s.name not in reached:
@@ -429,23 +464,58 @@ class _Checker:
 
     def check_transition(self, t: Transition, s: State, region: Region) -> None:
         target_loc = t.__dict__.get("_target_loc", t.loc)
-        if t.target == RESUME:
-            if not s.adaptation:
+        target_locs = t.__dict__.get("_target_locs", [target_loc])
+        if t.internal:
+            pass
+        elif t.target == RESUME:
+            if t.history_of:
+                x = _find_state(self.m.body, t.history_of) if self.m.body else None
+                if x is None:
+                    self.error(target_loc, f"unknown state '{t.history_of}'"
+                               + _suggest(t.history_of, self.all_states))
+                elif not x.regions:
+                    self.error(target_loc, f"'-> resume {t.history_of}': '{t.history_of}' is "
+                               "not a composite state (only composites have a history)")
+            elif not s.adaptation:
                 self.error(
                     target_loc,
-                    f"'-> resume' is only allowed in an adaptation state ('{s.name}' is not one)",
+                    f"'-> resume' is only allowed in an adaptation state ('{s.name}' is not one; "
+                    "'-> resume X' returns to the history of a composite X)",
                 )
-        elif t.target not in region.states:
-            elsewhere = _find_state(self.m.body, t.target) if self.m.body else None
-            if elsewhere is not None:
-                self.error(
-                    target_loc,
-                    f"state '{t.target}' is in another region: a transition stays in its region",
-                )
-            else:
-                self.error(
-                    target_loc, f"unknown state '{t.target}'" + _suggest(t.target, region.states)
-                )
+        else:
+            found = []
+            for k, name in enumerate(t.targets or [t.target]):
+                where = target_locs[k] if k < len(target_locs) else target_loc
+                st = _find_state(self.m.body, name) if self.m.body else None
+                if st is None:
+                    self.error(where, f"unknown state '{name}'"
+                               + _suggest(name, set(region.states) | self.all_states))
+                else:
+                    found.append((name, where))
+            if len(found) > 1:
+                paths = {n: self.paths.get(n, ()) for n, _ in found}
+                for i, (a, _wa) in enumerate(found):
+                    for b, wb in found[i + 1:]:
+                        pa, pb = paths[a], paths[b]
+                        k = 0
+                        while k < min(len(pa), len(pb)) and pa[k] == pb[k]:
+                            k += 1
+                        if k == len(pa) or k == len(pb):
+                            self.error(wb, f"targets '{a}' and '{b}': one is inside the other")
+                        elif pa[k][0] == pb[k][0]:
+                            self.error(wb, f"targets '{a}' and '{b}' are in the same region "
+                                       "(a region has one active state: several targets must "
+                                       "be in parallel regions)")
+        if t.keep_time and t.target != RESUME:
+            self.error(t.loc, "'keep' (timers keep their elapsed time) goes with '-> resume'")
+        if t.done is not None:
+            if not s.regions:
+                self.error(t.loc, f"'on done': state '{s.name}' is not a composite state")
+            elif t.done and t.done not in {r.name for r in s.regions}:
+                self.error(t.loc, f"'on done({t.done})': state '{s.name}' has no region "
+                           f"'{t.done}'" + _suggest(t.done, {r.name for r in s.regions}))
+        if t.event is not None:
+            self.check_event(t.event, t.loc, listening=True)
         if t.timeout and s.max_duration is None:
             self.error(
                 t.loc,
@@ -473,6 +543,7 @@ class _Checker:
         elif isinstance(a, Start):
             self.start(a, event_ok)
         elif isinstance(a, Emit):
+            self.check_event(a.event, a.loc, listening=False)
             for e in a.args:
                 self.expr(e, event_ok)
             if a.to is not None:
@@ -590,6 +661,15 @@ class _Checker:
             for item in e.items:
                 self.expr(item, event_ok)
             return "list"
+        if isinstance(e, MapExpr):
+            for item in e.values:
+                self.expr(item, event_ok)
+            return "map"
+        if isinstance(e, InState):
+            if e.state not in self.all_states:
+                self.error(e.loc, f"in({e.state}): unknown state '{e.state}'"
+                           + _suggest(e.state, self.all_states))
+            return "bool"
         if isinstance(e, Name):
             return self.name(e, event_ok)
         if isinstance(e, Unary):
@@ -791,6 +871,26 @@ def _find_state(region: Region, name: str) -> State | None:
     return None
 
 
+def _state_paths(region: Region | None, prefix: tuple, out: dict) -> None:
+    """``{state: ((region id, state), ...)}`` from the top region down to it."""
+    if region is None:
+        return
+    for st in region.states.values():
+        path = prefix + ((id(region), st.name),)
+        out.setdefault(st.name, path)
+        for r in st.regions:
+            _state_paths(r, path, out)
+
+
+def _all_regions(region: Region | None) -> Iterable[Region]:
+    if region is None:
+        return
+    yield region
+    for s in region.states.values():
+        for r in s.regions:
+            yield from _all_regions(r)
+
+
 def _all_states(region: Region | None) -> Iterable[State]:
     if region is None:
         return
@@ -902,6 +1002,9 @@ def _build(loader: _Loader, primitives: set[str] | None) -> Program:
         diagnostics.extend(pf.diagnostics)
         syntax_ok = syntax_ok and not any(d.is_error for d in pf.diagnostics)
         for m in pf.machines:
+            if pf.events_declared:  # file-level ``events`` lines: every machine of the file
+                m.events = list(dict.fromkeys([*pf.events, *m.events]))
+                m.events_declared = True
             if m.name in machines:
                 diagnostics.append(
                     Diagnostic(

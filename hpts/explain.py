@@ -19,6 +19,8 @@ def _option_label(o: sched.Option) -> str:
 
 def _move_label(p) -> str:
     tr = p.tr
+    if tr.internal:
+        return f"{tr.source.name} (internal)"
     to = tr.target.name if tr.target is not None else "resume"
     return f"{tr.source.name} -> {to}"
 

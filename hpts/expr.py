@@ -182,6 +182,10 @@ def expr_text(e: m.Expr | None) -> str:
         return repr(v)
     if isinstance(e, m.ListExpr):
         return "[" + ", ".join(expr_text(i) for i in e.items) + "]"
+    if isinstance(e, m.MapExpr):
+        return "{" + ", ".join(f"{k}: {expr_text(v)}" for k, v in zip(e.keys, e.values)) + "}"
+    if isinstance(e, m.InState):
+        return f"in({e.state})"
     if isinstance(e, m.Name):
         return e.name
     if isinstance(e, m.Unary):
@@ -495,6 +499,13 @@ def compile_expr(e: m.Expr, scope: Scope) -> Callable:
     if isinstance(e, m.ListExpr):
         items = [compile_expr(i, scope) for i in e.items]
         return lambda c: [i(c) for i in items]
+    if isinstance(e, m.MapExpr):
+        keys = list(e.keys)
+        values = [compile_expr(v, scope) for v in e.values]
+        return lambda c: Record(dict(zip(keys, [v(c) for v in values])))
+    if isinstance(e, m.InState):
+        st = e.state
+        return lambda c: c.in_state(st)
     if isinstance(e, m.Name):
         n = e.name
         if n in scope.variables:

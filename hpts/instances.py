@@ -114,7 +114,8 @@ class Instance:
 
     __slots__ = ("rt", "cm", "name", "order", "vars", "local", "event_args", "rng", "parent",
                  "children", "handle", "suspended", "stopped", "finished", "prio_override",
-                 "prio_val", "prio_tick", "res_count", "held", "hold_since", "history",
+                 "prio_val", "prio_tick", "res_count", "held", "hold_since", "history", "ages",
+                 "pending",
                  "targeted", "top", "entered_yet", "seq")
 
     def __init__(self, rt: Runtime, cm: CMachine, order: int, parent: Instance | None):
@@ -133,6 +134,11 @@ class Instance:
         self.held: set[str] = set()
         self.hold_since: dict[str, int] = {}
         self.history: dict[str, tuple] = {}
+        self.ages: dict[str, dict] = {}  # ticks spent in remembered states (resume keep)
+        # this phase's writes not yet applied, with the region that wrote them: the
+        # later sequences of the same lineage read them (exit inner -> outer, entry
+        # outer -> inner: ``x = x + 1`` at two levels gives 2)
+        self.pending: dict[str, tuple] = {}
         self.targeted: dict | None = None
         self.top: Slot | None = None
         self.entered_yet = False
@@ -167,6 +173,15 @@ class Instance:
         if t is not None and value is not None and not TYPES[t](value):
             raise HptsRuntimeError(f"{name} is a {t}, cannot hold a {describe(value)}", loc)
         self.rt._write(self, name, value, loc)
+
+    def in_state(self, name: str) -> bool:
+        """``in(State)``: ``State`` is active in this machine, at any depth."""
+        top = self.top
+        if top is None:
+            return False
+        if top.state.name == name:
+            return True
+        return any(s.state.name == name for s in top.walk())
 
     def call(self, name: str, args: list, kwargs: dict, loc: m.Loc) -> object:
         return self.rt._call(self, name, args, kwargs, loc)

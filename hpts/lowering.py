@@ -17,6 +17,7 @@ import math
 from hpts import model as m
 from hpts.expr import (
     HptsRuntimeError,
+    Record,
     Scope,
     compile_actions,
     compile_expr,
@@ -31,6 +32,7 @@ TYPES = {
     "string": lambda v: isinstance(v, str),
     "bool": lambda v: isinstance(v, bool),
     "list": lambda v: isinstance(v, list),
+    "map": lambda v: isinstance(v, Record),
 }
 
 
@@ -49,8 +51,17 @@ class Hysteresis:
 
 
 class CTrans:
+    """A transition, lowered.  ``target`` is the state entered in the region of
+    the exited slot -- the source's region, or for a transition leaving its
+    composite the region of the least common ancestor (``up`` levels above the
+    source's region) -- and ``cfg`` the whole configuration entered there
+    (nested and multiple targets included); ``target`` None: ``resume``
+    (``hist`` "deep" | "shallow", ``hist_of`` a composite state or None for the
+    region's adaptation history).  ``internal``: runs its actions only."""
+
     __slots__ = ("source", "target", "loc", "event", "guard", "after_c", "after_f", "timeout",
-                 "index",
+                 "index", "prefix", "up", "cfg", "enter_res", "init_uses", "init_inh",
+                 "internal", "hist", "hist_of", "keep", "done",
                  "pref_c", "pref_f", "actions", "order", "why", "neutral", "model")
 
 
@@ -59,7 +70,7 @@ class CState:
                  "adaptation_for", "uses", "inherited", "min_c", "min_f", "max_c", "max_f",
                  "every_c", "every_f", "entry", "during", "exit", "regions", "transitions",
                  "by_event", "polled", "sub_uses", "init_cfg", "enter_res", "init_uses",
-                 "init_inh", "static", "model")
+                 "init_inh", "static", "model", "keeps_history")
 
     def __repr__(self) -> str:
         return f"<state {self.name}>"
@@ -109,7 +120,13 @@ class CMachine:
         self.regions: list[CRegion] = []
         self.states: list[CState] = []
         self.top = self._region(mach.body, None, "", 0)
+        self.by_state = {s.name: s for s in self.states}
         self.uses_any = any(s.uses for s in self.states)
+        for s in self.states:
+            _init_cfg(s)
+        for s in self.states:
+            for tr in s.transitions:
+                self._resolve(tr)
         self._inherit()
         for s in self.states:
             s.sub_uses = self._sub_uses(s)
@@ -124,8 +141,15 @@ class CMachine:
                 s.static = None
         for s in self.states:
             for tr in s.transitions:
-                tr.neutral = (tr.target is not None and not s.sub_uses and not
-                              _cfg_uses(tr.target.init_cfg) and not tr.target.inherited)
+                if tr.cfg is not None:
+                    tr.enter_res = _cfg_uses(tr.cfg) | _cfg_inherited(tr.cfg)
+                    tr.init_uses = tuple(r for st in _cfg_states(tr.cfg) for r in st.uses)
+                    tr.init_inh = _cfg_inherited(tr.cfg)
+                exits_uses = bool(s.sub_uses) or (tr.up > 0 and bool(
+                    _ancestor(s, tr.up).sub_uses))
+                tr.neutral = tr.internal or (
+                    tr.target is not None and not exits_uses and not tr.enter_res
+                    and not tr.target.inherited)
         self.primitives = primitive_names(mach)
 
     # -- building ----------------------------------------------------------
@@ -195,12 +219,12 @@ class CMachine:
                     t.timeout
                 tr.order = order * 10000 + k
                 tr.index = k
-                if t.target == m.RESUME:
-                    tr.target = None
-                elif t.target in cr.states:
-                    tr.target = cr.states[t.target]
-                else:
-                    raise HptsRuntimeError(f"transition to unknown state {t.target!r}", t.loc)
+                tr.target = tr.cfg = None  # resolved when every state is known
+                tr.up, tr.internal, tr.keep = 0, bool(t.internal), bool(t.keep_time)
+                tr.hist, tr.hist_of = t.history, None
+                tr.enter_res, tr.init_uses, tr.init_inh = frozenset(), (), frozenset()
+                tr.prefix = t.event[:-2] if t.event and t.event.endswith(".*") else None
+                tr.done = None if t.done is None else t.done
                 tr.guard = compile_expr(t.guard, self.scope) if t.guard is not None else None
                 tr.after_c, tr.after_f = self._duration(t.after, "after delay")
                 ok, val = constant(t.preference)
@@ -222,7 +246,54 @@ class CMachine:
                     cs.polled = True
         for cs in cr.states.values():
             cs.init_cfg = None
+            cs.keeps_history = False
         return cr
+
+    def _resolve(self, tr: CTrans) -> None:
+        """Where a transition goes: the least common ancestor region of its source and
+        targets (``up``), the state entered there and the configuration below it."""
+        t, src = tr.model, tr.source
+        if tr.internal:
+            return
+        if t.target == m.RESUME and not t.history_of:
+            return  # the region's adaptation history, resolved at run time
+        names = [t.history_of] if t.target == m.RESUME else (t.targets or [t.target])
+        targets = []
+        for n in names:
+            st = self.by_state.get(n)
+            if st is None:
+                raise HptsRuntimeError(f"transition to unknown state {n!r}", t.loc)
+            targets.append(st)
+        ps = _chain(src)
+        chains = [_chain(x) for x in targets]
+        j = len(ps) - 1
+        for c in chains:
+            k = 0
+            while k < len(c) and k < len(ps) and c[k][0] is ps[k][0]:
+                if c[k][1] is not ps[k][1]:
+                    k += 1
+                    break
+                k += 1
+            j = min(j, k - 1)
+        roots = {id(c[j][1]) for c in chains}
+        if len(roots) != 1:
+            raise HptsRuntimeError("the targets of one transition are states of one region "
+                                   "(they must be in parallel regions)", t.loc)
+        root = chains[0][j][1]
+        tr.up = len(ps) - 1 - j
+        if t.target == m.RESUME:  # -> resume X: X's history, X in the exited region
+            if root is not targets[0]:
+                raise HptsRuntimeError(
+                    f"'-> resume {t.history_of}': {t.history_of} must be in the source's "
+                    "region or an enclosing one", t.loc)
+            if not root.regions:
+                raise HptsRuntimeError(f"'-> resume {t.history_of}': {t.history_of} is not a "
+                                       "composite state (it has no history)", t.loc)
+            tr.hist_of = root
+            root.keeps_history = True
+            return
+        tr.target = root
+        tr.cfg = _build_cfg(root, [c[j + 1:] for c in chains if len(c) > j + 1], t.loc)
 
     def _bound(self, names):
         """Resource names as the scheduler sees them (``bind`` applied)."""
@@ -272,6 +343,49 @@ class CMachine:
                 if len(acc) != len(s.inherited):
                     s.inherited = frozenset(acc)
                     changed = True
+
+
+def _init_cfg(s: CState):
+    """The configuration entering ``s`` enters: ``(s, (sub-configs...))``, every
+    region's initial state, recursively (computed once per state)."""
+    if s.init_cfg is None:
+        s.init_cfg = (s, tuple(_init_cfg(r.initial) for r in s.regions))
+    return s.init_cfg
+
+
+def _chain(s: CState) -> list:
+    """``[(region, state), ...]`` from the machine's top region down to ``s``."""
+    out = []
+    while s is not None:
+        out.append((s.region, s))
+        s = s.region.parent
+    out.reverse()
+    return out
+
+
+def _ancestor(s: CState, up: int) -> CState:
+    for _ in range(up):
+        s = s.region.parent
+    return s
+
+
+def _build_cfg(root: CState, below: list, loc) -> tuple:
+    """The configuration entering ``root`` with the states of ``below`` (chains
+    under ``root``) active: a region with no target enters its initial state."""
+    if not below:
+        return root.init_cfg
+    subs = []
+    for r in root.regions:
+        here = [c for c in below if c[0][0] is r]
+        if not here:
+            subs.append(r.initial.init_cfg)
+            continue
+        states = {id(c[0][1]) for c in here}
+        if len(states) > 1:
+            raise HptsRuntimeError(f"two targets in region {r.name} of {root.name}: a region "
+                                   "has one active state", loc)
+        subs.append(_build_cfg(here[0][0][1], [c[1:] for c in here if len(c) > 1], loc))
+    return (root, tuple(subs))
 
 
 def _model_nodes(x: object):

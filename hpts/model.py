@@ -110,6 +110,21 @@ class Field(Expr):
 
 
 @dataclass
+class MapExpr(Expr):
+    """``{name: expr, "key": expr}``: a map (a record: ``m.name``, ``m["key"]``)."""
+
+    keys: list[str]
+    values: list[Expr]
+
+
+@dataclass
+class InState(Expr):
+    """``in(State)``: is the state active in this machine (at any depth)?"""
+
+    state: str
+
+
+@dataclass
 class Call(Expr):
     """A call of a whitelisted built-in, a host primitive or a resource
     predicate (``free(viewpoint)``, ``wanted(viewpoint)``)."""
@@ -195,14 +210,21 @@ class Transition:
     [prefer P] [do ACTIONS]``.  All given conditions must hold."""
 
     source: str
-    target: str  # a state name of the same region, or RESUME
+    target: str  # the (first) target state's name, or RESUME
     loc: Loc
-    event: str | None = None
+    event: str | None = None  # a name (dots allowed) or a pattern ending in ".*"
     guard: Expr | None = None
     after: Expr | None = None  # seconds spent in the source state
     timeout: bool = False  # fires when the source's max duration is reached
     preference: Expr | None = None  # default 1.0
     actions: list[Action] = field(default_factory=list)
+    # every target (``-> A, B``: states of parallel regions entered together)
+    targets: list[str] = field(default_factory=list)
+    internal: bool = False  # ``-> internal``: actions only, no exit, no entry
+    history: str | None = None  # "deep" | "shallow" for ``-> resume [..]``
+    history_of: str | None = None  # ``-> resume X``: the composite X's history
+    keep_time: bool = False  # ``-> resume .. keep``: timers keep the elapsed time
+    done: str | None = None  # ``on done`` ("") / ``on done(Region)``: completion
 
 
 @dataclass
@@ -247,6 +269,8 @@ class Machine:
     priority: Expr | None = None  # default 1.0
     resources: list[str] = field(default_factory=list)
     body: Region | None = None
+    events: list[str] = field(default_factory=list)  # declared (``events a, b``)
+    events_declared: bool = False  # an ``events`` line (machine or file) was written
 
 
 @dataclass

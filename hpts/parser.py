@@ -46,6 +46,7 @@ from lark.visitors import Transformer_NonRecursive
 
 from hpts.diagnostics import Diagnostic
 from hpts.model import (
+    RESUME,
     Action,
     Assign,
     Binary,
@@ -57,10 +58,12 @@ from hpts.model import (
     Expr,
     Field,
     Index,
+    InState,
     ListExpr,
     Literal,
     Loc,
     Machine,
+    MapExpr,
     Name,
     Region,
     Start,
@@ -71,7 +74,7 @@ from hpts.model import (
 )
 
 GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
-TYPES = ("number", "string", "bool", "list", "any")
+TYPES = ("number", "string", "bool", "list", "map", "any")
 MAX_NESTING = 64  # brackets deeper than this are refused (keeps every pass shallow)
 MAX_EXPR_DEPTH = 100  # operators nested deeper than this are refused (idem)
 UNITS = {"ms": 0.001, "s": 1.0, "min": 60.0}
@@ -85,6 +88,8 @@ class ParsedFile:
     imports: list[tuple[str, Loc]] = field(default_factory=list)
     machines: list[Machine] = field(default_factory=list)
     diagnostics: list[Diagnostic] = field(default_factory=list)
+    events: list[str] = field(default_factory=list)  # file-level ``events`` lines
+    events_declared: bool = False
 
 
 class _IndentProblem(Exception):
@@ -98,8 +103,8 @@ class HptsIndenter(Indenter):
     closes blocks down to a column some enclosing block uses."""
 
     NL_type = "_NL"
-    OPEN_PAREN_types = ["LPAR", "LSQB"]
-    CLOSE_PAREN_types = ["RPAR", "RSQB"]
+    OPEN_PAREN_types = ["LPAR", "LSQB", "LBRACE"]
+    CLOSE_PAREN_types = ["RPAR", "RSQB", "RBRACE"]
     INDENT_type = "_INDENT"
     DEDENT_type = "_DEDENT"
     tab_len = 8
@@ -196,6 +201,12 @@ def _cache_file() -> str | None:
 _NAME_RE = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
 
 
+class _EventText(str):
+    """An event name or pattern, remembering its first token (for messages)."""
+
+    tok: Token | None = None
+
+
 class OneScanLexer(Lexer):
     """Lark's contextual lexer with ONE scanner: every token is matched by a
     single regular expression over all terminals (compiled once per process,
@@ -249,7 +260,7 @@ def get_lark() -> Lark:
 # Parse tree -> model
 # --------------------------------------------------------------------------
 
-_PUNCT = {"LPAR", "RPAR", "LSQB", "RSQB", "ARROW"}
+_PUNCT = {"LPAR", "RPAR", "LSQB", "RSQB", "LBRACE", "RBRACE", "ARROW"}
 _STRING_ESCAPES = {"n": "\n", "t": "\t", '"': '"', "\\": "\\"}
 
 
@@ -317,6 +328,23 @@ class ModelBuilder(Transformer_NonRecursive):
     def start(self, meta, children):
         return [c for c in children if c is not None]
 
+    def events_decl(self, meta, children):
+        return ("events", [str(c) for c in children], meta)
+
+    def event_name(self, meta, children):
+        return ".".join(str(c) for c in children)
+
+    def event_pattern(self, meta, children):
+        parts = [str(c) for c in children if c is not None]
+        if parts[-1] != "*" and any(not _NAME_RE.match(p) for p in parts):
+            self.error(children[-1], "an event pattern ends with '.*'")
+        if parts[-1] not in ("*",) and not _NAME_RE.match(parts[-1]):
+            self.error(children[-1], "an event pattern ends with '.*' (call.*)")
+            parts[-1] = "*"
+        out = _EventText(".".join(parts))
+        out.tok = children[0]
+        return out
+
     def import_stmt(self, meta, children):
         (tok,) = children
         text = self.string(meta, [tok]).value
@@ -338,6 +366,9 @@ class ModelBuilder(Transformer_NonRecursive):
                 {"input": m.inputs, "output": m.outputs, "var": m.vars}[kind].append(item)
             elif item[0] == "resources":
                 m.resources.extend(item[1])
+            elif item[0] == "events":
+                m.events.extend(item[1])
+                m.events_declared = True
             elif item[0] == "priority":
                 if seen_priority is not None:
                     self.error(item[1], f"machine '{m.name}' has two 'priority' lines")
@@ -515,16 +546,32 @@ class ModelBuilder(Transformer_NonRecursive):
 
     # ---------------------------------------------------------------- transitions
     def transition(self, meta, children):
-        arrow, target, *rest = children
+        arrow, targets, *rest = children
         actions = rest.pop() if rest and isinstance(rest[-1], list) else []
-        t = Transition(source="", target=str(target), loc=self.loc(arrow), actions=actions)
-        t.__dict__["_target_loc"] = self.loc(target)
+        first = targets[0]
+        t = Transition(source="", target="", loc=self.loc(arrow), actions=actions)
+        t.__dict__["_target_loc"] = self.loc(first[2])
+        t.__dict__["_target_locs"] = [self.loc(x[2]) for x in targets]
+        for kind, value, where in targets:
+            if kind == "state":
+                t.targets.append(value)
+            elif kind == "internal":
+                t.internal = True
+            else:
+                if len(targets) > 1:
+                    self.error(where, "'resume' cannot be combined with other targets")
+                t.history, t.history_of, t.keep_time = value
+                t.history = t.history or "deep"
+                t.targets.append(RESUME)
+        t.target = t.targets[0] if t.targets else ""
         seen: set[str] = set()
         for kind, value, where in rest:
-            if kind in seen or (kind in ("event", "timeout") and {"event", "timeout"} & seen):
+            once = ("event", "timeout", "done")
+            if kind in seen or (kind in once and set(once) & seen):
                 words = {
                     "event": "on",
                     "timeout": "on timeout",
+                    "done": "on done",
                     "when": "when",
                     "after": "after",
                     "prefer": "prefer",
@@ -532,10 +579,13 @@ class ModelBuilder(Transformer_NonRecursive):
                 if kind in seen:
                     self.error(where, f"'{words}' is written twice in this transition")
                 else:
-                    self.error(where, "a transition has at most one 'on' (an event or 'timeout')")
+                    self.error(where, "a transition has at most one 'on' (an event, 'timeout' "
+                               "or 'done')")
             seen.add(kind)
             if kind == "event":
                 t.event = value
+            elif kind == "done":
+                t.done = value
             elif kind == "timeout":
                 t.timeout = True
             elif kind == "when":
@@ -546,14 +596,30 @@ class ModelBuilder(Transformer_NonRecursive):
                 t.preference = value
         return t
 
+    def targets(self, meta, children):
+        return [c for c in children]
+
     def target(self, meta, children):
-        return children[0]
+        return ("state", str(children[0]), children[0])
+
+    def internal_target(self, meta, children):
+        return [("internal", None, children[0])]
+
+    def resume_target(self, meta, children):
+        tok, kind, name, keep = children
+        return ("resume", (str(kind) if kind is not None else None,
+                           str(name) if name is not None else None, keep is not None), tok)
+
+    def tr_done(self, meta, children):
+        region = next((c for c in children if isinstance(c, Token) and c.type == "NAME"), None)
+        return ("done", str(region) if region is not None else "", meta)
 
     def tr_timeout(self, meta, children):
         return ("timeout", True, meta)
 
     def tr_event(self, meta, children):
-        return ("event", str(children[0]), children[0])
+        name = children[0]
+        return ("event", str(name), getattr(name, "tok", meta))
 
     def tr_when(self, meta, children):
         return ("when", children[0], meta)
@@ -727,6 +793,26 @@ class ModelBuilder(Transformer_NonRecursive):
         (tok,) = children
         return Name(loc=self.loc(tok), name=str(tok))
 
+    def map(self, meta, children):
+        keys, values = [], []
+        for k, v in (c for c in children if isinstance(c, tuple)):
+            if k in keys:
+                self.error(v, f"key '{k}' is written twice in this map")
+            keys.append(k)
+            values.append(v)
+        return self.deep(MapExpr(loc=self.loc(children[0]), keys=keys, values=values), *values)
+
+    def map_item(self, meta, children):
+        key, value = children
+        text = str(key)
+        if key.type == "STRING":
+            text = _unescape(text[1:-1]) or text[1:-1]
+        return (text, value)
+
+    def in_state(self, meta, children):
+        name = next(c for c in children if isinstance(c, Token) and c.type == "NAME")
+        return InState(loc=self.loc(children[0]), state=str(name))
+
     def list(self, meta, children):
         items = _items(children)
         return self.deep(ListExpr(loc=self.loc(children[0]), items=items), *items)
@@ -757,6 +843,8 @@ _EXPR_START = {
     "NONE",
     "LPAR",
     "LSQB",
+    "LBRACE",
+    "IN",
     "ADD_OP",
     "NOT",
 }
@@ -808,7 +896,7 @@ def _literal_of(name: str) -> str | None:
 
 _STATE_START = {"_STATE", "_INITIAL", "_FINAL", "_ADAPTATION", "_UNINTERRUPTIBLE"}
 _STATE_ITEMS = {"ARROW", "_ON", "_DURING", "_REGION"}
-_MACHINE_ITEMS = {"_RESOURCES", "_PRIORITY", "INPUT", "OUTPUT", "VAR"}
+_MACHINE_ITEMS = {"_RESOURCES", "_PRIORITY", "INPUT", "OUTPUT", "VAR", "_EVENTS"}
 _ACTION_START = {"_EMIT", "_START", "STOP", "SUSPEND", "RESUME"}
 
 
@@ -816,14 +904,14 @@ def _expected_words(expected: set[str], prev: Token | None) -> list[str]:
     exp = set(expected) - {"_DEDENT", "COMMENT"}
     words: list[str] = []
     if {"_MACHINE", "_IMPORT"} <= exp:  # the top level of a file
-        return ["'machine' or 'import' at the start of a line"]
+        return ["'machine', 'import' or 'events' at the start of a line"]
     if _STATE_ITEMS <= exp:  # the body of a state
         words.append(
             "a transition ('-> ...'), 'on enter:', 'during:', 'on exit:', a sub-state or a region"
         )
         exp -= _STATE_ITEMS | _STATE_START | {"_NL"}
     if _MACHINE_ITEMS <= exp:  # the body of a machine
-        words.append("'resources', 'priority', 'input', 'output', 'var' or a state")
+        words.append("'resources', 'events', 'priority', 'input', 'output', 'var' or a state")
         exp -= _MACHINE_ITEMS | _STATE_START
     if len(exp & _EXPR_START) >= 4:
         words.append("an expression")
@@ -835,6 +923,7 @@ def _expected_words(expected: set[str], prev: Token | None) -> list[str]:
         kind = _NAME_AFTER.get(prev.type, "a name") if prev is not None else "a name"
         if kind == "a state name or 'resume'":
             exp.discard("RESUME")
+            exp.discard("INTERNAL")
         if kind.startswith("a type"):
             kind = "a type (number, string, bool, list, any)" if prev is not None else kind
         words.append(kind)
@@ -1104,4 +1193,7 @@ def _parse(text: str, filename: str) -> ParsedFile:
             result.machines.append(item)
         elif isinstance(item, tuple) and item[0] == "import":
             result.imports.append((item[1], item[2]))
+        elif isinstance(item, tuple) and item[0] == "events":
+            result.events.extend(item[1])
+            result.events_declared = True
     return result

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from hpts import model as m
-from hpts.expr import HptsRuntimeError, Record, RuntimeValue
+from hpts.expr import HptsRuntimeError, Record, RuntimeValue, describe
 from hpts.host import CallContext
 from hpts.instances import Instance, Slot, _inside, _nested, _region_label
 from hpts.lowering import CMachine, CRegion, CState, _due
@@ -67,16 +67,18 @@ class TickPhases:
         if self._events:
             listen = self._listen
             for name in self._events:
-                d = listen.get(name)
-                if d:
-                    for slot in list(d):
-                        ev(slot, t, props)
+                for key in _listen_keys(name):
+                    d = listen.get(key)
+                    if d:
+                        for slot in list(d):
+                            ev(slot, t, props)
         for inst in self._targeted:
             if inst.targeted:
                 for name in inst.targeted:
-                    for slot in list(self._listen.get(name, ())):
-                        if slot.inst is inst:
-                            ev(slot, t, props)
+                    for key in _listen_keys(name):
+                        for slot in list(self._listen.get(key, ())):
+                            if slot.inst is inst:
+                                ev(slot, t, props)
         return props
 
     def _evaluate(self, slot: Slot, t: int, props: dict) -> None:
@@ -98,15 +100,22 @@ class TickPhases:
                     continue
                 e = tr.event
                 if e is not None:
-                    events = self._events
-                    if e in events:
-                        args = events[e]
-                    else:
-                        targeted = inst.targeted
-                        if targeted and e in targeted:
-                            args = targeted[e]
-                        else:
+                    if tr.prefix is not None:  # on call.*: the first matching event
+                        args = _match(tr.prefix, self._events, inst.targeted)
+                        if args is None:
                             continue
+                    else:
+                        events = self._events
+                        if e in events:
+                            args = events[e]
+                        else:
+                            targeted = inst.targeted
+                            if targeted and e in targeted:
+                                args = targeted[e]
+                            else:
+                                continue
+                elif tr.done is not None and not _done(slot, tr.done):
+                    continue
                 a = tr.after_c
                 if a is not None:
                     if age < a:
@@ -114,8 +123,14 @@ class TickPhases:
                 elif tr.after_f is not None and age < slot.after[tr.index]:
                     continue
             g = tr.guard
-            if g is not None and not g(inst):
-                continue
+            if g is not None:
+                ok = g(inst)
+                if ok is not True:
+                    if ok is False:
+                        continue
+                    raise HptsRuntimeError(
+                        f"a guard must be true or false, got {describe(ok)} "
+                        f"({_show(ok)[:40]})", tr.model.guard.loc)
             pref = tr.pref_c
             if pref is None:
                 pref = CMachine._pref(tr.pref_f(inst), tr.loc)
@@ -123,7 +138,13 @@ class TickPhases:
                 found = props.get(inst)
                 if found is None:
                     found = props[inst] = []
-            found.append(Proposal(slot, tr, pref, args))
+            if tr.up:  # leaves its composite: competes in the region it exits
+                target_slot = slot
+                for _ in range(tr.up):
+                    target_slot = target_slot.parent
+                found.append(Proposal(target_slot, tr, pref, args))
+            else:
+                found.append(Proposal(slot, tr, pref, args))
 
     # -- phase 4 ----------------------------------------------------------
     def _execute(self, t: int, now: float, moves: list) -> None:
@@ -138,7 +159,8 @@ class TickPhases:
                     last, mine = mv.inst, []
                 if not mv.slot.alive or any(_inside(mv.slot, k) for k in mine):
                     continue
-                mine.append(mv.slot)
+                if mv.tr is None or not mv.tr.internal:  # an internal one exits nothing
+                    mine.append(mv.slot)
                 kept.append(mv)
         else:
             kept = moves
@@ -147,21 +169,27 @@ class TickPhases:
         for mv in kept:
             inst, slot, tr, forced = mv.inst, mv.slot, mv.tr, mv.forced
             st = slot.state
+            ages = None
             if forced is not None:
                 cfg = forced.target.init_cfg
+            elif tr.internal:
+                plans.append((mv, st.name, None, None))
+                continue
             elif tr.target is not None:
-                cfg = tr.target.init_cfg
+                cfg = tr.cfg
             else:  # resume: the remembered configuration, or the initial state
-                cfg = inst.history.pop(slot.region.path, None) or slot.region.initial.init_cfg
+                cfg, ages = self._history_cfg(inst, slot, tr, pop=True)
             saved = slot.config() if cfg[0].adaptation and not st.adaptation else None
+            if saved is not None:
+                inst.ages[slot.region.path] = _ages(slot, t)
             self._exit_subtree(inst, slot, t)
             if saved is not None:
                 inst.history[slot.region.path] = saved
-            plans.append((mv, st.name, cfg))
+            plans.append((mv, st.name, cfg, ages))
         if self._buf:
             self._flush()
         # transition actions
-        for mv, _b, _c in plans:
+        for mv, _b, _c, _a in plans:
             tr = mv.tr
             if tr is not None and tr.actions is not None:
                 inst = mv.inst
@@ -171,9 +199,11 @@ class TickPhases:
             self._flush()
         # entry phase
         items = self._items
-        for mv, before, cfg in plans:
+        for mv, before, cfg, ages in plans:
+            if cfg is None:  # internal: no exit, no entry
+                continue
             inst, slot, tr, forced = mv.inst, mv.slot, mv.tr, mv.forced
-            self._enter(inst, slot, cfg, t)
+            self._enter(inst, slot, cfg, t, ages)
             if forced is not None:
                 why = forced.why
             elif tr.target is None:
@@ -199,6 +229,10 @@ class TickPhases:
         inst.seq = self._seq
         self._writer = (inst, region)
         inst.local.clear()
+        if inst.pending:  # earlier sequences of this lineage in this phase: seen, in order
+            for name, (value, reg) in inst.pending.items():
+                if _nested(reg, region):
+                    inst.local[name] = value
         try:
             fn(inst)
         finally:
@@ -216,6 +250,14 @@ class TickPhases:
                 self._release(inst, r)
             return
         now = t * self.dt
+        for s in slot.post_order():  # remember the history of the composites left
+            if s.state.keeps_history and s.subs:
+                key = "@" + s.state.name
+                inst.history[key] = tuple(c.config() for c in s.subs)
+                ages: dict = {}
+                for c in s.subs:
+                    ages.update(_ages(c, t))
+                inst.ages[key] = ages
         for s in slot.post_order():  # innermost first, regions in source order
             st = s.state
             self._items.append(Exited(now, inst.name, st.name))
@@ -228,10 +270,16 @@ class TickPhases:
                 s.alive = False
         slot.subs = []
 
-    def _enter(self, inst: Instance, slot: Slot, cfg, t: int) -> None:
+    def _enter(self, inst: Instance, slot: Slot, cfg, t: int, ages: dict | None = None) -> None:
         """Enter configuration ``cfg`` (nested (state, subconfigs)) in ``slot``,
-        entry actions outermost first."""
+        entry actions outermost first.  ``ages`` (``-> resume .. keep``): ticks
+        already spent in each state, by name -- its timers keep that time."""
         st, subs = cfg
+        if ages:
+            t0 = t
+            t = t - ages.get(st.name, 0)
+            self._enter_kept(inst, slot, cfg, t, t0, ages)
+            return
         slot.state = st
         slot.entered = t
         slot.ev_tick = -1
@@ -268,12 +316,60 @@ class TickPhases:
             self._run(inst, st.entry, slot.region)
         self._enter_regions(inst, slot, st, subs, t)
 
-    def _enter_regions(self, inst: Instance, slot: Slot, st: CState, subs, t: int) -> None:
+    def _enter_regions(self, inst: Instance, slot: Slot, st: CState, subs, t: int,
+                       ages: dict | None = None) -> None:
         slot.subs = []
         for reg, sub in zip(st.regions, subs):
             child = Slot(inst, reg, slot)
             slot.subs.append(child)
-            self._enter(inst, child, sub, t)
+            self._enter(inst, child, sub, t, ages)
+
+    def _enter_kept(self, inst: Instance, slot: Slot, cfg, since: int, now: int,
+                    ages: dict) -> None:
+        """Enter ``cfg`` as if entered at tick ``since`` (timers keep their elapsed
+        time): the entry actions run now, the resources are taken now."""
+        st, subs = cfg
+        slot.state, slot.entered, slot.ev_tick = st, since, -1
+        slot.min_t = st.min_c if st.min_c is not None else (
+            self._dyn_ticks(inst, st.min_f, st.loc, "minimum duration") if st.min_f else 0)
+        slot.max_t = st.max_c if st.max_c is not None else (
+            self._dyn_ticks(inst, st.max_f, st.loc, "maximum duration") if st.max_f else None)
+        slot.after = [self._dyn_ticks(inst, tr.after_f, tr.loc, "after delay")
+                      if tr.after_f is not None else 0 for tr in st.transitions] if any(
+            tr.after_f is not None for tr in st.transitions) else None
+        slot.every_t = st.every_c if st.every_c is not None else (
+            self._dyn_ticks(inst, st.every_f, st.loc, "period") if st.every_f else 0)
+        slot.next_during = now
+        for r in st.uses:
+            self._acquire(inst, r, now)
+        self._register(slot, since)
+        if st.entry is not None:
+            self._run(inst, st.entry, slot.region)
+        self._enter_regions(inst, slot, st, subs, now, ages)
+
+    def _history_cfg(self, inst: Instance, slot: Slot, tr, pop: bool = False):
+        """The configuration ``-> resume`` enters in ``slot`` and, with ``keep``, the
+        ticks already spent in its states: the region's adaptation history, or
+        ``-> resume X`` the history of composite X (its initial configuration when
+        it has none); ``shallow`` keeps only the remembered states of the first
+        level, their sub-regions entering their initial states."""
+        if tr.hist_of is not None:
+            x = tr.hist_of
+            key = "@" + x.name
+            subs = inst.history.get(key)
+            if subs is None:
+                return x.init_cfg, None
+            if tr.hist == "shallow":
+                subs = tuple(c[0].init_cfg for c in subs)
+            return (x, subs), (inst.ages.get(key) if tr.keep else None)
+        key = slot.region.path
+        cfg = inst.history.pop(key, None) if pop else inst.history.get(key)
+        ages = inst.ages.pop(key, None) if pop else inst.ages.get(key)
+        if cfg is None:
+            return slot.region.initial.init_cfg, None
+        if tr.hist == "shallow":
+            cfg = cfg[0].init_cfg
+        return cfg, (ages if tr.keep else None)
 
     def _dyn_ticks(self, inst: Instance, f, loc, what) -> int:
         local, inst.local = inst.local, _NO_WRITES
@@ -384,8 +480,10 @@ class TickPhases:
             elif (prev[0] is not w[0] or (prev[1] is not w[1] and
                                           not _nested(prev[1], w[1]))):
                 self._two_writers(inst, name, prev, w, loc)
+        if w is not None and w[0] is inst:
+            inst.pending[name] = (value, w[1])
         old = self._buf.get(key)
-        if old is not None and old[2] != self._seq and not _same(old[0], value):
+        if w is None and old is not None and old[2] != self._seq and not _same(old[0], value):
             shown = name if name != "@priority" else "priority"
             raise HptsRuntimeError(
                 f"two different values written to {inst.name}.{shown} in one phase "
@@ -412,6 +510,8 @@ class TickPhases:
         now = self.tick * self.dt
         items = self._items
         for (inst, name), (value, _loc, _s) in buf.items():
+            if inst.pending:
+                inst.pending.clear()
             if name == "@priority":
                 inst.prio_override = value
                 inst.prio_tick = -1
@@ -474,3 +574,46 @@ def _show(v: object) -> str:
     return str(v)
 
 
+
+
+_KEYS: dict[str, tuple[str, ...]] = {}
+
+
+def _listen_keys(name: str) -> tuple[str, ...]:
+    """The listener keys an event reaches: its name and every pattern matching it
+    (``call.ring`` -> ``call.ring``, ``call.*``, ``call.ring.*``)."""
+    keys = _KEYS.get(name)
+    if keys is None:
+        parts = name.split(".")
+        keys = (name, *(".".join(parts[:k]) + ".*" for k in range(1, len(parts) + 1)))
+        if len(_KEYS) < 10_000:
+            _KEYS[name] = keys
+    return keys
+
+
+def _match(prefix: str, events: dict, targeted: dict | None):
+    """The arguments of the first delivered event matching ``prefix.*`` (None: none)."""
+    dotted = prefix + "."
+    for src in (events, targeted or {}):
+        for name, args in src.items():
+            if name == prefix or name.startswith(dotted):
+                return args
+    return None
+
+
+def _done(slot: Slot, which) -> bool:
+    """``on done`` (``which`` "": every region) / ``on done(R)``: the composite's
+    regions are in final states (the completion of SCXML's ``done.state``)."""
+    if not slot.subs:
+        return False
+    if which == "":
+        return all(s.state.final for s in slot.subs)
+    for s in slot.subs:
+        if s.region.name == which:
+            return s.state.final
+    return False
+
+
+def _ages(slot: Slot, t: int) -> dict:
+    """Ticks spent so far in the states of ``slot``'s subtree, by state name."""
+    return {s.state.name: t - s.entered for s in slot.walk()}

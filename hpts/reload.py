@@ -177,6 +177,8 @@ def swap_program(self, program: Program) -> list[str]:
     self.machines.update(new)
     self._bound_cms = bound
     self.program = program
+    for _i, _n in self._buf:
+        _i.pending.clear()
     self._buf.clear()
     self._emit_resources()
     self._hand_over()

@@ -206,6 +206,8 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
                 self._flush()
             finally:
                 self._in_step = False
+                for _i, _n in self._buf:
+                    _i.pending.clear()
                 self._buf.clear()
                 self._tick_writes.clear()
             self._emit_resources()
@@ -306,6 +308,8 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         finally:
             self._in_step = self._ticking = False
             if self._buf:
+                for _i, _n in self._buf:
+                    _i.pending.clear()
                 self._buf.clear()
             if gc_was:
                 gc.enable()

@@ -31,7 +31,8 @@ class Proposal:
         self.slot, self.tr, self.pref, self.args = slot, tr, pref, args
 
     def __repr__(self) -> str:
-        to = self.tr.target.name if self.tr.target is not None else "resume"
+        to = (self.tr.target.name if self.tr.target is not None else
+              "internal" if self.tr.internal else "resume")
         return f"<proposal {self.tr.source.name} -> {to} pref {self.pref}>"
 
 

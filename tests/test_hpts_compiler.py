@@ -178,10 +178,19 @@ CHECKS = [
     (machine("initial state A\n    -> Nowhere"), "Nowhere", "unknown state 'Nowhere'"),
     (machine("initial state A\n    -> Bee\nstate Be"), "Bee", "(did you mean 'Be'?)"),
     (
-        machine("initial state A\n    initial state X\n    -> B\nstate B\n    -> X"),
+        machine("initial state A\n    region P\n        initial state X\n    region Q\n"
+                "        initial state Y\n    -> A, X\nstate B"),
         "X@2",
-        "state 'X' is in another region",
+        "targets 'A' and 'X': one is inside the other",
     ),
+    (
+        machine("initial state A\n    -> B, C\nstate B\nstate C"),
+        "C",
+        "are in the same region",
+    ),
+    (machine("initial state A\n    -> B on done\nstate B"), "->", "is not a composite"),
+    (machine("initial state A\n    -> resume B\nstate B"), "resume", "not a composite state"),
+    (machine("initial state A\n    -> B when in(Bb)\nstate B"), "in(", "unknown state 'Bb'"),
     (
         machine("initial state A\n    -> B\nfinal state B\n    -> A"),
         "-> A",

@@ -22,7 +22,7 @@ machine Worker(level: number = 1, pref: number = 1)
     initial state Idle
         -> Work on go prefer pref
     state Work uses R
-        -> Idle on done
+        -> Idle on finished
     adaptation state Pause
         -> resume when free(R)
 """

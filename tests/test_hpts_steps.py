@@ -86,7 +86,8 @@ def test_trace_values_are_bounded_and_json() -> None:
 
 def test_hpts_run_trace_vars(tmp_path: Path, capsys) -> None:
     f = tmp_path / "c.hpts"
-    f.write_text("machine C\n    var k = 0\n    initial state S\n        -> S after 1s do k = k + 1\n")
+    f.write_text("machine C\n    var k = 0\n    initial state S\n"
+                 "        -> S after 1s do k = k + 1\n")
     trace = tmp_path / "t.jsonl"
     assert main(["run", str(f), "-m", "C", "-d", "2", "--trace", str(trace), "--trace-vars"]) == 0
     assert "C#1.k = 1" in capsys.readouterr().out
