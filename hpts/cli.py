@@ -27,6 +27,7 @@ import re
 import sys
 from pathlib import Path
 
+from hpts.budget import MAX_TICKS
 from hpts.diagnostics import CompileError
 from hpts.errors import HptsError
 from hpts.expr import HptsRuntimeError
@@ -74,7 +75,11 @@ def ticks_for(duration: float, dt: float) -> int:
     """How many ticks ``hpts run --duration S`` runs: every tick up to the first at or
     after ``S`` -- ``S`` inclusive, so an event stamped ``@S`` (delivered at the tick
     ``ceil(S / dt)``, see ``Runtime.post``) is delivered: ``ceil(S / dt) + 1`` ticks."""
-    return math.ceil(duration / dt - 1e-9) + 1
+    ratio = duration / dt
+    if not math.isfinite(ratio) or ratio > MAX_TICKS:
+        raise UsageError(f"--duration {duration:g} at --dt {dt:g} would run more than "
+                         f"{MAX_TICKS} ticks (the resource budget)")
+    return math.ceil(ratio - 1e-9) + 1
 
 
 def parse_value(text: str) -> object:
@@ -147,6 +152,16 @@ def parse_event(text: str) -> tuple[str, list, float]:
     return name, values, t
 
 
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 0 <= v < 2**63:
+        raise argparse.ArgumentTypeError(f"a seed is 0 <= SEED < 2**63, got {text}")
+    return v
+
+
 def _positive(text: str) -> float:
     try:
         v = float(text)
@@ -195,7 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seconds to run, inclusive (an event @S is delivered)")
     r.add_argument("--dt", type=_positive, default=0.04, metavar="D", help="tick (s)")
     r.add_argument("--event", "-e", action="append", default=[], metavar="NAME@T")
-    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--seed", type=_seed, default=0, help="the RNG seed, 0 <= SEED < 2**63")
     r.add_argument("--trace", metavar="OUT.jsonl", help="write the JSON-lines trace")
     r.add_argument("--trace-vars", action="store_true",
                    help="also trace every variable write (values cut at 200 characters)")
@@ -218,20 +233,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _load(files: list[str]):
-    from hpts.compiler import compile_files
+    from hpts.compiler import compile_files, file_problem
 
     for f in files:
-        if not Path(f).is_file():
-            raise UsageError(f"no such file: {f}")
+        problem = file_problem(f)
+        if problem is not None:
+            raise UsageError(f"{f!r}: {problem}" if "\x00" in f else f"{f}: {problem}")
     return compile_files(files)
 
 
 def cmd_check(ns) -> int:
-    from hpts.compiler import check_files
+    from hpts.compiler import check_files, file_problem
 
-    missing = [f for f in ns.files if not Path(f).is_file()]
-    if missing:
-        raise UsageError(f"no such file: {', '.join(missing)}")
+    for f in ns.files:
+        problem = file_problem(f)
+        if problem is not None:
+            raise UsageError(f"{f!r}: {problem}" if "\x00" in f else f"{f}: {problem}")
     return check_files(ns.files)
 
 
@@ -262,6 +279,7 @@ def cmd_run(ns) -> int:
     from hpts.stubhost import StubHost, parse_task_rule
     from hpts.trace import TraceWriter, timeline_line
 
+    n_ticks = ticks_for(ns.duration, ns.dt)  # refused before anything is built
     args = dict(parse_arg(a) for a in ns.arg)
     events = [parse_event(e) for e in ns.event]
     rules = {}
@@ -309,7 +327,7 @@ def cmd_run(ns) -> int:
             rt.post(name, eargs, at=t)
         rt.launch(ns.machine, args)
         watcher = Watcher(ns.files, program) if ns.watch else None
-        n = ticks_for(ns.duration, ns.dt)
+        n = n_ticks
         t0 = None
         last_explain = ""
         for _ in range(n):

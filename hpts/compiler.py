@@ -35,12 +35,14 @@ from __future__ import annotations
 
 import difflib
 import os
+import stat
 import sys
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
+from hpts.budget import MAX_FILE, MAX_NAME
 from hpts.diagnostics import ERROR, WARNING, CompileError, Diagnostic, format_all
 from hpts.model import (
     RESUME,
@@ -125,6 +127,29 @@ def _a(t: str) -> str:
     }.get(t, t)
 
 
+def file_problem(path: str | Path) -> str | None:
+    """Why ``path`` cannot be read as a behaviour file (None: it can): a NUL byte or
+    an over-long name, a missing file, or anything but a regular file (a FIFO, a
+    device or a folder is refused at once: reading it could block for ever)."""
+    text = str(path)
+    if "\x00" in text:
+        return "the file name contains a NUL byte"
+    if any(len(part) > MAX_NAME for part in text.split(os.sep)):
+        return f"a name in the path is longer than {MAX_NAME} characters"
+    try:
+        st = os.stat(text)
+    except FileNotFoundError:
+        return "no such file"
+    except OSError as e:
+        return e.strerror or type(e).__name__
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a folder" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
+                else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+                else "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+        return f"not a regular file ({kind})" if kind != "not a regular file" else kind
+    return None
+
+
 def _suggest(name: str, candidates: Iterable[str]) -> str:
     close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)
     return f" (did you mean '{close[0]}'?)" if close else ""
@@ -147,11 +172,20 @@ class _Loader:
         self.diagnostics.append(Diagnostic(loc, message))
 
     def read(self, path: Path, display: str, where: Loc) -> str | None:
+        problem = file_problem(path)
+        if problem is not None:
+            self.error(where, f"cannot read '{display}': {problem}")
+            return None
         try:
-            data = path.read_bytes()
+            with open(path, "rb") as f:  # a regular file: opening it cannot block
+                data = f.read(MAX_FILE * 4 + 1)
         except OSError as e:
             reason = e.strerror or type(e).__name__
             self.error(where, f"cannot read '{display}': {reason}")
+            return None
+        if len(data) > MAX_FILE * 4:
+            self.error(where, f"cannot read '{display}': larger than {MAX_FILE * 4} bytes (the "
+                       "resource budget)")
             return None
         try:
             return data.decode("utf-8-sig")
@@ -169,7 +203,7 @@ class _Loader:
         display = display or os.path.normpath(str(path))
         try:
             resolved = path.resolve()
-        except (OSError, RuntimeError) as e:
+        except (OSError, RuntimeError, ValueError) as e:
             self.error(Loc(display, 1, 1), f"cannot read '{display}': {e}")
             return
         root = resolved.parent
@@ -195,11 +229,15 @@ class _Loader:
         if not rel:
             self.error(loc, "empty import path")
             return
+        problem = file_problem(rel) if ("\x00" in rel or len(rel) > 4096) else None
+        if problem is not None or len(rel) > 4096:
+            self.error(loc, f"cannot import: {problem or 'the path is too long'}")
+            return
         target = base / rel
         display = os.path.normpath(str(target))
         try:
             resolved = target.resolve()
-        except (OSError, RuntimeError) as e:
+        except (OSError, RuntimeError, ValueError) as e:
             self.error(loc, f"cannot import '{rel}': {e}")
             return
         if not resolved.is_relative_to(root):

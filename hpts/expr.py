@@ -37,13 +37,13 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 
 from hpts import model as m
+from hpts.budget import MAX_INT, MAX_SEQUENCE
 from hpts.errors import HptsError
 
 BUILTIN_NAMES = (
     "len min max abs round floor ceil sqrt clamp random uniform choice str num contains"
 ).split()
 PREDICATES = ("free", "wanted")
-MAX_SEQUENCE = 100_000  # longest list/string an expression may build
 
 
 class HptsRuntimeError(HptsError):
@@ -145,7 +145,16 @@ def _is_num(v: object) -> bool:
 
 def _check_size(v: object, loc: m.Loc) -> object:
     if isinstance(v, (str, list)) and len(v) > MAX_SEQUENCE:
-        raise HptsRuntimeError(f"value too long ({len(v)} items)", loc)
+        raise HptsRuntimeError(f"value too long ({len(v)} items; the resource budget allows "
+                               f"{MAX_SEQUENCE})", loc)
+    return v
+
+
+def _int_ok(v: object, loc: m.Loc) -> object:
+    """Integers are 64-bit (the resource budget): a larger result is an error."""
+    if v.__class__ is int and not -MAX_INT - 1 <= v <= MAX_INT:
+        raise HptsRuntimeError("integer overflow: the result is beyond 64 bits (the resource "
+                               "budget; write 1.0 * x for a float)", loc)
     return v
 
 
@@ -386,15 +395,24 @@ def _arith(op: str, loc: m.Loc, fa, fb):
 
         def f(c):
             a, b = fa(c), fb(c)
-            if (_is_num(a) and _is_num(b)) or (type(a) is type(b) and type(a) in (str, list)):
-                return _check_size(_finite(a + b, loc, "sum"), loc)
+            if _is_num(a) and _is_num(b):
+                return _int_ok(_finite(a + b, loc, "sum"), loc)
+            if type(a) is type(b) and type(a) in (str, list):
+                if len(a) + len(b) > MAX_SEQUENCE:  # refused before it is built
+                    raise _fail(loc, f"value too long ({len(a) + len(b)} items; the resource "
+                                f"budget allows {MAX_SEQUENCE})")
+                return a + b
             raise _fail(loc, f"cannot add a {describe(a)} and a {describe(b)}")
     elif op in ("-", "*"):
 
         def f(c):
             a, b = fa(c), fb(c)
             if _is_num(a) and _is_num(b):
-                return _finite(a - b if op == "-" else a * b, loc, "result")
+                if op == "*" and a.__class__ is int and b.__class__ is int and a and b and (
+                        abs(a).bit_length() + abs(b).bit_length() > 130):
+                    raise _fail(loc, "integer overflow: the result is beyond 64 bits (the "
+                                "resource budget)")  # refused before it is computed
+                return _int_ok(_finite(a - b if op == "-" else a * b, loc, "result"), loc)
             word = "subtract" if op == "-" else "multiply"
             raise _fail(loc, f"cannot {word} a {describe(a)} and a {describe(b)}")
     elif op in ("/", "%"):
@@ -405,7 +423,7 @@ def _arith(op: str, loc: m.Loc, fa, fb):
                 raise _fail(loc, f"cannot divide a {describe(a)} by a {describe(b)}")
             if b == 0:
                 raise _fail(loc, "division by zero")
-            return _finite(a / b if op == "/" else a % b, loc, "result")
+            return _int_ok(_finite(a / b if op == "/" else a % b, loc, "result"), loc)
     else:  # pragma: no cover - the grammar has no other operator
         raise _fail(loc, f"unknown operator {op!r}")
     return f
@@ -481,7 +499,7 @@ def _builtin_call(loc: m.Loc, name: str, fargs, fkw):
         args = [a(c) for a in fargs]
         kw = {k: v(c) for k, v in fkw.items()}
         try:
-            return _check_size(fn(c, *args, **kw), loc)
+            return _int_ok(_check_size(fn(c, *args, **kw), loc), loc)
         except HptsRuntimeError:
             raise
         except (TypeError, ValueError, OverflowError) as exc:

@@ -9,6 +9,7 @@ import math
 from typing import TYPE_CHECKING
 
 from hpts import model as m
+from hpts.budget import MAX_EVENTS_PER_TICK, MAX_INSTANCES, MAX_STARTS_PER_TICK, check_value
 from hpts.expr import HptsRuntimeError, RuntimeValue, describe
 from hpts.host import TaskHandle
 from hpts.lowering import TYPES, CMachine, CRegion, CState, _cfg_uses
@@ -16,6 +17,15 @@ from hpts.steps import Fired, Launched, Stopped, Waiting
 
 if TYPE_CHECKING:
     from hpts.runtime import Runtime
+
+
+_SMALL = (float, bool, type(None))  # values that always fit the budget
+
+
+def _budget(value: object, loc: m.Loc, what: str) -> None:
+    why = check_value(value)
+    if why is not None:
+        raise HptsRuntimeError(f"{what} would hold {why} (the resource budget)", loc)
 
 
 class Slot:
@@ -149,6 +159,8 @@ class Instance:
         t = self.cm.types.get(name)
         if t is not None and value is not None and not TYPES[t](value):
             raise HptsRuntimeError(f"{name} is a {t}, cannot hold a {describe(value)}", loc)
+        if value.__class__ not in _SMALL:
+            _budget(value, loc, name)
         self.local[name] = value
         self.rt._write(self, name, value, loc)
 
@@ -172,6 +184,8 @@ class Instance:
         t = self.cm.types.get(name)
         if t is not None and value is not None and not TYPES[t](value):
             raise HptsRuntimeError(f"{name} is a {t}, cannot hold a {describe(value)}", loc)
+        if value.__class__ not in _SMALL:
+            _budget(value, loc, name)
         self.rt._write(self, name, value, loc)
 
     def in_state(self, name: str) -> bool:
@@ -208,7 +222,14 @@ class Instance:
             return  # ``emit e to h`` before ``h`` was started: nobody to tell
         if to is not None and not isinstance(to, MachineHandle):
             raise HptsRuntimeError(f"emit {event} to a {describe(to)}: not a machine", loc)
-        self.rt._emitted.append((event, args, to._inst if to is not None else None))
+        if args:
+            _budget(args, loc, f"the arguments of {event}")
+        rt = self.rt
+        if len(rt._emitted) >= MAX_EVENTS_PER_TICK:
+            raise HptsRuntimeError(
+                f"{self.name} emits more than {MAX_EVENTS_PER_TICK} events in one tick "
+                "(an event storm; the resource budget)", loc)
+        rt._emitted.append((event, args, to._inst if to is not None else None))
 
     def start(self, machine: str, args: list, kwargs: dict, priority: object,
               loc: m.Loc) -> MachineHandle:
@@ -334,6 +355,18 @@ class Lifecycle:
 
     def _start_child(self, parent: Instance, machine: str, args: list, kwargs: dict,
                      priority, loc) -> MachineHandle:
+        if self._started_tick != self.tick:
+            self._started_tick, self._started_count = self.tick, 0
+        self._started_count += 1
+        if self._started_count > MAX_STARTS_PER_TICK:
+            raise HptsRuntimeError(
+                f"{parent.name} starts {machine}: more than {MAX_STARTS_PER_TICK} machines "
+                "started in one tick (a machine starting itself? the resource budget)", loc)
+        alive = len(self.instances) - self._stopped_count
+        if alive >= MAX_INSTANCES:
+            raise HptsRuntimeError(
+                f"{parent.name} starts {machine}: {MAX_INSTANCES} machines are alive (the "
+                "resource budget)", loc)
         inst = self._create(machine, args, kwargs, priority, loc, parent)
         self._starts.append(inst)
         return inst.handle
@@ -368,6 +401,7 @@ class Lifecycle:
             self._exit_subtree(inst, inst.top, self.tick)
             inst.top.alive = False
         inst.stopped = True
+        self._stopped_count += 1
         self._items.append(Stopped(self.tick * self.dt, inst.name))
 
     def stop(self, handle: MachineHandle) -> None:

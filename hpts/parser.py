@@ -26,6 +26,7 @@ compiler's messages (never part of the contract): ``State._uses_locs`` and
 
 from __future__ import annotations
 
+import math
 import re
 from collections import deque
 from dataclasses import dataclass, field
@@ -44,6 +45,7 @@ from lark.indenter import Indenter
 from lark.lexer import BasicLexer, Lexer
 from lark.visitors import Transformer_NonRecursive
 
+from hpts.budget import MAX_FILE, MAX_INT, MAX_LINE, MAX_LITERAL_ITEMS, MAX_STATES
 from hpts.diagnostics import Diagnostic
 from hpts.model import (
     RESUME,
@@ -763,14 +765,31 @@ class ModelBuilder(Transformer_NonRecursive):
     def number(self, meta, children):
         (tok,) = children
         text = str(tok)
-        value: object = float(text) if any(c in text for c in ".eE") else int(text)
+        value: object
+        if any(c in text for c in ".eE"):
+            value = float(text)
+            if not math.isfinite(value):
+                self.error(tok, f"number too large: {text[:20]} overflows a float (the "
+                           "resource budget)")
+                value = 0.0
+        elif len(text) > 19 or int(text) > MAX_INT:
+            self.error(tok, f"integer too large: {text[:20]}{'...' if len(text) > 20 else ''} "
+                       "is beyond 64 bits (the resource budget)")
+            value = 0
+        else:
+            value = int(text)
         return Literal(loc=self.loc(tok), value=value)
 
     def duration(self, meta, children):
         (tok,) = children
         m = re.fullmatch(r"(\d+(?:\.\d+)?)(ms|min|s)", str(tok))
         assert m is not None  # the terminal's pattern guarantees it
-        return Literal(loc=self.loc(tok), value=float(m.group(1)) * UNITS[m.group(2)])
+        value = float(m.group(1)) * UNITS[m.group(2)]
+        if not math.isfinite(value) or value > 1e12:
+            self.error(tok, f"duration too large: {str(tok)[:20]} (the resource budget: at most "
+                       "1e12 s)")
+            value = 0.0
+        return Literal(loc=self.loc(tok), value=value)
 
     def string(self, meta, children):
         (tok,) = children
@@ -794,12 +813,14 @@ class ModelBuilder(Transformer_NonRecursive):
         return Name(loc=self.loc(tok), name=str(tok))
 
     def map(self, meta, children):
-        keys, values = [], []
+        keys, values, seen = [], [], set()
         for k, v in (c for c in children if isinstance(c, tuple)):
-            if k in keys:
+            if k in seen:
                 self.error(v, f"key '{k}' is written twice in this map")
+            seen.add(k)
             keys.append(k)
             values.append(v)
+        self._literal_items(children[0], len(keys))
         return self.deep(MapExpr(loc=self.loc(children[0]), keys=keys, values=values), *values)
 
     def map_item(self, meta, children):
@@ -813,8 +834,14 @@ class ModelBuilder(Transformer_NonRecursive):
         name = next(c for c in children if isinstance(c, Token) and c.type == "NAME")
         return InState(loc=self.loc(children[0]), state=str(name))
 
+    def _literal_items(self, where, n: int) -> None:
+        if n > MAX_LITERAL_ITEMS:
+            self.error(where, f"a literal of {n} items: at most {MAX_LITERAL_ITEMS} (the resource "
+                       "budget)")
+
     def list(self, meta, children):
         items = _items(children)
+        self._literal_items(children[0], len(items))
         return self.deep(ListExpr(loc=self.loc(children[0]), items=items), *items)
 
     def atom(self, meta, children):  # ( expr )
@@ -1062,11 +1089,26 @@ def _describe_char_error(e: UnexpectedCharacters, text: str) -> tuple[int, int, 
     return line, col, f"unexpected character {ch!r}"
 
 
+_STATE_LINE = re.compile(r"^[ ]*(?:(?:initial|final|adaptation|uninterruptible)\b[^\n]*?)?"
+                         r"\bstate[ ]+[A-Za-z_]", re.M)
+
+
 def _check_text(text: str, filename: str) -> list[Diagnostic]:
     """Problems that are clearer found before lexing: tabs in indentation,
     brackets nested too deep."""
     out: list[Diagnostic] = []
+    if len(text) > MAX_FILE:
+        return [Diagnostic(Loc(filename, 1, 1), f"file too large: {len(text)} characters, at "
+                           f"most {MAX_FILE} (the resource budget)")]
+    n_states = len(_STATE_LINE.findall(text))
+    if n_states > MAX_STATES:
+        return [Diagnostic(Loc(filename, 1, 1), f"too many states: {n_states}, at most "
+                           f"{MAX_STATES} per file (the resource budget)")]
     for n, line in enumerate(text.split("\n"), start=1):
+        if len(line) > MAX_LINE:
+            out.append(Diagnostic(Loc(filename, n, MAX_LINE + 1), f"line too long: {len(line)} "
+                                  f"characters, at most {MAX_LINE} (the resource budget)"))
+            continue
         stripped = line.lstrip(" \t")
         lead = line[: len(line) - len(stripped)]
         if "\t" in lead and stripped and not stripped.startswith("#"):

@@ -170,6 +170,8 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         self._adapt_cache: dict = {}
         self._adapt_tick = -1
         self._bound_cms: dict[tuple, CMachine] = {}  # (machine, bindings) -> compiled
+        self._started_tick, self._started_count = -1, 0  # the budget's starts per tick
+        self._stopped_count = 0
         self.record_explain = True
         h = type(self.host)
         self._host_hooks = bool(self.host.sources) or any(

@@ -141,10 +141,11 @@ def test_pathological_inputs_fail_cleanly() -> None:
         " " * (4 * (i + 1)) + f"initial state S{i}\n" for i in range(300)
     )
     chains = [
-        "machine M\n    var x = " + op.join(["1"] * 3000) + "\n    initial state A\n"
+        "machine M\n    var x = " + op.join(["1"] * 600) + "\n    initial state A\n"
         for op in (" + ", " and ", " if true else ")
     ]
-    chains.append("machine M\n    var x = " + "not " * 3000 + "1\n    initial state A\n")
+    chains.append("machine M\n    var x = " + "not " * 600 + "1\n    initial state A\n")
+    # (600, not 3000: a longer line is refused before parsing by the resource budget)
     for text in (deep, *chains):
         with pytest.raises(CompileError) as info:
             compile_source(text, "p.hpts")
