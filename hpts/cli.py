@@ -195,6 +195,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="{check,graph,run}", parser_class=_Parser)
     c = sub.add_parser("check", help="compile files and report every error")
     c.add_argument("files", nargs="+", metavar="FILE")
+    c.add_argument("--host", metavar="NAME|FILE.json",
+                   help="check primitive calls (names, arity, argument kinds) and events "
+                        "against a host's signatures (an hpts.hosts entry point, e.g. "
+                        "director, or a JSON file)")
     g = sub.add_parser("graph", help="draw machines as Graphviz dot or Mermaid")
     g.add_argument("file", metavar="FILE")
     g.add_argument("--machine", "-m", metavar="M")
@@ -210,6 +214,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seconds to run, inclusive (an event @S is delivered)")
     r.add_argument("--dt", type=_positive, default=0.04, metavar="D", help="tick (s)")
     r.add_argument("--event", "-e", action="append", default=[], metavar="NAME@T")
+    r.add_argument("--host", metavar="NAME|FILE.json",
+                   help="the stub host offers exactly these primitives (signatures)")
     r.add_argument("--seed", type=_seed, default=0, help="the RNG seed, 0 <= SEED < 2**63")
     r.add_argument("--trace", metavar="OUT.jsonl", help="write the JSON-lines trace")
     r.add_argument("--trace-vars", action="store_true",
@@ -232,14 +238,14 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _load(files: list[str]):
+def _load(files: list[str], host: dict | None = None):
     from hpts.compiler import compile_files, file_problem
 
     for f in files:
         problem = file_problem(f)
         if problem is not None:
             raise UsageError(f"{f!r}: {problem}" if "\x00" in f else f"{f}: {problem}")
-    return compile_files(files)
+    return compile_files(files, host=host)
 
 
 def cmd_check(ns) -> int:
@@ -249,7 +255,18 @@ def cmd_check(ns) -> int:
         problem = file_problem(f)
         if problem is not None:
             raise UsageError(f"{f!r}: {problem}" if "\x00" in f else f"{f}: {problem}")
-    return check_files(ns.files)
+    return check_files(ns.files, host=_host(ns))
+
+
+def _host(ns) -> dict | None:
+    from hpts.signatures import SignatureError, load_host
+
+    if not getattr(ns, "host", None):
+        return None
+    try:
+        return load_host(ns.host)
+    except SignatureError as e:
+        raise UsageError(str(e)) from None
 
 
 def cmd_graph(ns) -> int:
@@ -289,7 +306,8 @@ def cmd_run(ns) -> int:
         except ValueError as e:
             raise UsageError(str(e)) from None
         rules[name] = rule
-    program = _load(ns.files)
+    signatures = _host(ns)
+    program = _load(ns.files, signatures)
     if ns.machine not in program.machines:
         known = ", ".join(sorted(program.machines)) or "none"
         raise UsageError(f"no machine {ns.machine!r} in {', '.join(ns.files)} (machines: {known})")
@@ -319,7 +337,7 @@ def cmd_run(ns) -> int:
         listeners.append(_guarded(writer))
     if not ns.quiet:
         listeners.append(lambda r: print(timeline_line(r)))
-    host = StubHost(task_time=ns.task_time, rules=rules)
+    host = StubHost(task_time=ns.task_time, rules=rules, signatures=signatures)
     try:
         rt = Runtime(program, host, dt=ns.dt, seed=ns.seed, listeners=listeners,
                      hysteresis=Hysteresis(ns.min_hold, ns.margin), trace_vars=ns.trace_vars)

@@ -269,6 +269,9 @@ class _Checker:
         self.primitives = primitives
         self.host = host  # contract 1: {"host", "primitives": [...], "events": [...]}
         self.host_events = [e["name"] for e in (host or {}).get("events", [])]
+        self.signatures = {p["name"]: p for p in (host or {}).get("primitives", [])}
+        if host is not None and primitives is None:
+            self.primitives = set(self.signatures)
         self.out: list[Diagnostic] = []
 
     def error(self, loc: Loc, message: str) -> None:
@@ -553,7 +556,7 @@ class _Checker:
                 self.error(t.loc, f"'on done({t.done})': state '{s.name}' has no region "
                            f"'{t.done}'" + _suggest(t.done, {r.name for r in s.regions}))
         if t.event is not None:
-            self.check_event(t.event, t.loc, listening=True)
+            self.check_event(t.event, t.__dict__.get("_event_loc", t.loc), listening=True)
         if t.timeout and s.max_duration is None:
             self.error(
                 t.loc,
@@ -861,6 +864,13 @@ class _Checker:
         if self.primitives is not None and e.func not in self.primitives:
             known = [*BUILTINS, *RESOURCE_PREDICATES, *self.primitives]
             self.error(e.loc, f"unknown function '{e.func}'" + _suggest(e.func, known))
+        elif self.signatures and e.func in self.signatures:
+            from hpts.signatures import check_call
+
+            kw_types = {k: self.expr_type_only(v) for k, v in e.kwargs.items()}
+            for msg in check_call(self.signatures[e.func], len(e.args), list(e.kwargs), types,
+                                  kw_types):
+                self.error(e.loc, msg)
         return None
 
     def builtin_types(self, e: Call, types: list[str | None]) -> None:
@@ -1032,7 +1042,7 @@ def compute_inherited(region: Region) -> None:
 # --------------------------------------------------------------------------
 
 
-def _build(loader: _Loader, primitives: set[str] | None) -> Program:
+def _build(loader: _Loader, primitives: set[str] | None, host: dict | None = None) -> Program:
     diagnostics = list(loader.diagnostics)
     machines: dict[str, Machine] = {}
     syntax_ok = True
@@ -1052,7 +1062,7 @@ def _build(loader: _Loader, primitives: set[str] | None) -> Program:
                 continue
             machines[m.name] = m
     if syntax_ok:
-        checker = _Checker(machines, primitives)
+        checker = _Checker(machines, primitives, host)
         for m in machines.values():
             deep = too_deep(m)
             if deep is not None:
@@ -1080,7 +1090,8 @@ def _build(loader: _Loader, primitives: set[str] | None) -> Program:
     )
 
 
-def compile_files(paths: Iterable[str | Path], primitives: set[str] | None = None) -> Program:
+def compile_files(paths: Iterable[str | Path], primitives: set[str] | None = None,
+                  host: dict | None = None) -> Program:
     """Compile root files and everything they import into one checked Program.
 
     Raises :class:`CompileError` (and nothing else) when anything is wrong.
@@ -1090,7 +1101,7 @@ def compile_files(paths: Iterable[str | Path], primitives: set[str] | None = Non
     try:
         for p in paths:
             loader.load_root(Path(p))
-        return _build(loader, primitives)
+        return _build(loader, primitives, host)
     except CompileError:
         raise
     except RecursionError:
@@ -1101,14 +1112,15 @@ def compile_files(paths: Iterable[str | Path], primitives: set[str] | None = Non
 
 
 def compile_source(
-    text: str, filename: str = "<string>", primitives: set[str] | None = None
+    text: str, filename: str = "<string>", primitives: set[str] | None = None,
+    host: dict | None = None,
 ) -> Program:
     """Compile one file given as text (its imports are read from disk, relative
     to ``filename``'s folder)."""
     loader = _Loader()
     try:
         loader.load_root(Path(filename), text=text, display=filename)
-        return _build(loader, primitives)
+        return _build(loader, primitives, host)
     except CompileError:
         raise
     except RecursionError:
@@ -1118,7 +1130,8 @@ def compile_source(
 
 
 def check_files(
-    paths: Iterable[str | Path], stream: TextIO | None = None, primitives: set[str] | None = None
+    paths: Iterable[str | Path], stream: TextIO | None = None, primitives: set[str] | None = None,
+    host: dict | None = None,
 ) -> int:
     """``hpts check``: compile each file as the root of its own program (with
     its imports), print every diagnostic once (source line and caret) and a
@@ -1130,7 +1143,7 @@ def check_files(
     machines: set[tuple[str, str]] = set()  # (file, name): each counted once
     for path in paths:
         try:
-            program = compile_files([path], primitives)
+            program = compile_files([path], primitives, host)
         except CompileError as e:
             diagnostics, more = e.diagnostics, e.sources
         else:

@@ -586,6 +586,7 @@ class ModelBuilder(Transformer_NonRecursive):
             seen.add(kind)
             if kind == "event":
                 t.event = value
+                t.__dict__["_event_loc"] = self.loc(where)
             elif kind == "done":
                 t.done = value
             elif kind == "timeout":

@@ -72,8 +72,13 @@ class StubHost(Host):
     """Every primitive returns a task finishing after a set time (see module doc)."""
 
     def __init__(self, task_time: float = DEFAULT_TASK_TIME,
-                 rules: dict[str, TaskRule] | None = None) -> None:
+                 rules: dict[str, TaskRule] | None = None,
+                 signatures: dict | None = None) -> None:
         super().__init__()
+        # with a host's signatures (hpts.signatures, `hpts run --host`): exactly its
+        # primitives, the same the checker knows; without: any name is a primitive
+        self.signatures = ({p["name"]: p for p in signatures.get("primitives", [])}
+                           if signatures is not None else None)
         if not (task_time >= 0 and math.isfinite(task_time)):
             raise ValueError(f"task time must be a finite number >= 0, got {task_time}")
         self.task_time = task_time
@@ -85,7 +90,7 @@ class StubHost(Host):
         self._dt = 0.04
 
     def has(self, name: str) -> bool:
-        return True
+        return self.signatures is None or name in self.signatures or name in self.primitives
 
     def lookup(self, name: str):
         fn = self.primitives.get(name)
