@@ -311,6 +311,7 @@ def cmd_run(ns) -> int:
     if ns.machine not in program.machines:
         known = ", ".join(sorted(program.machines)) or "none"
         raise UsageError(f"no machine {ns.machine!r} in {', '.join(ns.files)} (machines: {known})")
+    _warn_unheard(program, events)
     mach = program.machines[ns.machine]
     names = {v.name for v in mach.params} | {v.name for v in mach.inputs}
     for k in args:
@@ -341,6 +342,9 @@ def cmd_run(ns) -> int:
     try:
         rt = Runtime(program, host, dt=ns.dt, seed=ns.seed, listeners=listeners,
                      hysteresis=Hysteresis(ns.min_hold, ns.margin), trace_vars=ns.trace_vars)
+        for w in rt.warnings:
+            print(w, file=sys.stderr)
+        shown = len(rt.warnings)
         for name, eargs, t in events:
             rt.post(name, eargs, at=t)
         rt.launch(ns.machine, args)
@@ -379,6 +383,9 @@ def cmd_run(ns) -> int:
                 writer.close()
             except OSError as e:
                 trace_error = trace_error or e
+    if "rt" in locals():
+        for w in rt.warnings[shown:]:  # durations computed while running
+            print(w, file=sys.stderr)
     if trace_error is not None:
         raise UsageError(f"cannot write the trace {ns.trace}: "
                          f"{trace_error.strerror or trace_error}")
@@ -386,6 +393,37 @@ def cmd_run(ns) -> int:
         last = (rt.tick - 1) * ns.dt
         print(f"{last:8.2f}s  end ({rt.tick} ticks of {ns.dt:g} s)")
     return status
+
+
+def listened_events(program) -> set[str]:
+    """Every event name or pattern (``call.*``) some transition of the program
+    listens to."""
+    out: set[str] = set()
+    todo = [m.body for m in program.machines.values() if m.body is not None]
+    while todo:
+        region = todo.pop()
+        for st in region.states.values():
+            out.update(t.event for t in st.transitions if t.event)
+            todo.extend(st.regions)
+    return out
+
+
+def _warn_unheard(program, events) -> None:
+    """``--event NAME@T`` of an event no machine listens to: a warning (a typo?)."""
+    import difflib
+
+    from hpts.stubhost import STUB_EVENTS
+
+    heard = listened_events(program)
+    for name, _args, t in events:
+        if name in heard or name in STUB_EVENTS or any(
+                h.endswith(".*") and (name == h[:-2] or name.startswith(h[:-1]))
+                for h in heard):
+            continue
+        close = difflib.get_close_matches(name, sorted(heard), n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        print(f"hpts: warning: --event {name}@{t:g}: no machine listens to '{name}'{hint}",
+              file=sys.stderr)
 
 
 def _report_reload(res) -> None:

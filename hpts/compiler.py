@@ -1048,6 +1048,10 @@ def _build(loader: _Loader, primitives: set[str] | None, host: dict | None = Non
     syntax_ok = True
     for pf in loader.parsed:
         diagnostics.extend(pf.diagnostics)
+        if not pf.machines and not pf.imports and not pf.diagnostics:
+            diagnostics.append(Diagnostic(Loc(pf.filename, 1, 1),
+                                          "this file defines no machine (is it empty?)",
+                                          WARNING))
         syntax_ok = syntax_ok and not any(d.is_error for d in pf.diagnostics)
         for m in pf.machines:
             if pf.events_declared:  # file-level ``events`` lines: every machine of the file

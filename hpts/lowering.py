@@ -92,6 +92,8 @@ class CMachine:
         self.bind: dict[str, str] = dict(bind) if bind else {}
         self.model = mach
         self.dt = dt
+        # durations that are not a whole number of ticks: (where, what, written, run)
+        self.rounded: list[tuple[m.Loc, str, float, float]] = []
         self.params = list(mach.params)
         self.inputs = {v.name for v in mach.inputs}
         self.outputs = {v.name for v in mach.outputs}
@@ -175,7 +177,10 @@ class CMachine:
                                    loc)
         if val < 0:
             raise HptsRuntimeError(f"{what} must not be negative ({val})", loc)
-        return max(0, math.ceil(val / self.dt - 1e-9))
+        n = max(0, math.ceil(val / self.dt - 1e-9))
+        if val and abs(n * self.dt - val) > 1e-9 * max(1.0, val):
+            self.rounded.append((loc, what, float(val), n * self.dt))
+        return n
 
     def _region(self, reg: m.Region, parent: CState | None, prefix: str, depth: int) -> CRegion:
         cr = CRegion()

@@ -1176,23 +1176,14 @@ def parse_source(text: str, filename: str) -> ParsedFile:
     return result
 
 
-def _parse(text: str, filename: str) -> ParsedFile:
-    result = ParsedFile(filename)
-    if text.startswith("\ufeff"):  # a byte-order mark some editors write
-        text = text[1:]
-    pre = _check_text(text, filename)
-    if pre:
-        result.diagnostics.extend(pre)
-        return result
-    if not text.endswith("\n"):
-        text += "\n"
+def _syntax(text: str, filename: str):
+    """Parse ``text``: ``(tree, None)``, or ``(None, the first syntax error)``."""
     lark = get_lark()
     indenter: HptsIndenter = lark.options.postlex
     try:
         tree = lark.parse(text)
     except _IndentProblem as p:
-        result.diagnostics.append(Diagnostic(Loc(filename, p.line, p.col), p.message))
-        return result
+        return None, Diagnostic(Loc(filename, p.line, p.col), p.message)
     except UnexpectedToken as e:
         hist = [t for t in indenter.history if t is not e.token]
         layout = ("_NL", "_INDENT", "_DEDENT")
@@ -1210,16 +1201,59 @@ def _parse(text: str, filename: str) -> ParsedFile:
                 line, col, msg = b.line, b.column, f"this '{b}' is never closed"
             else:
                 msg += f" (is the '{b}' at line {b.line} closed?)"
-        result.diagnostics.append(Diagnostic(Loc(filename, line, col), msg))
-        return result
+        return None, Diagnostic(Loc(filename, line, col), msg)
     except UnexpectedCharacters as e:
         line, col, msg = _describe_char_error(e, text)
-        result.diagnostics.append(Diagnostic(Loc(filename, line, col), msg))
-        return result
+        return None, Diagnostic(Loc(filename, line, col), msg)
     except (UnexpectedEOF, UnexpectedInput) as e:  # pragma: no cover - LALR raises the above
         line = getattr(e, "line", 1) or 1
         col = getattr(e, "column", 1) or 1
-        result.diagnostics.append(Diagnostic(Loc(filename, line, col), "syntax error"))
+        return None, Diagnostic(Loc(filename, line, col), "syntax error")
+    return tree, None
+
+
+def _more_syntax_errors(text: str, filename: str, first: Diagnostic) -> list[Diagnostic]:
+    """Every syntax error of a file, not only the first (up to
+    :data:`MAX_SYNTAX_ERRORS`): after an error, the line it is on and the lines of
+    the block under it are blanked out (line numbers unchanged) and the text is
+    parsed again -- re-synchronising at the next line of the same indentation."""
+    found = [first]
+    lines = text.split("\n")
+    while len(found) < MAX_SYNTAX_ERRORS:
+        n = found[-1].loc.line - 1
+        if not 0 <= n < len(lines) or not lines[n].strip():
+            break
+        indent = len(lines[n]) - len(lines[n].lstrip(" "))
+        lines[n] = ""
+        k = n + 1
+        while k < len(lines) and (not lines[k].strip() or
+                                  len(lines[k]) - len(lines[k].lstrip(" ")) > indent):
+            lines[k] = ""
+            k += 1
+        _tree, diag = _syntax("\n".join(lines), filename)
+        if diag is None or (diag.loc.line, diag.loc.col) <= (found[-1].loc.line,
+                                                             found[-1].loc.col):
+            break
+        found.append(diag)
+    return found
+
+
+MAX_SYNTAX_ERRORS = 20  # syntax errors reported per file (then the rest is not read)
+
+
+def _parse(text: str, filename: str) -> ParsedFile:
+    result = ParsedFile(filename)
+    if text.startswith("\ufeff"):  # a byte-order mark some editors write
+        text = text[1:]
+    pre = _check_text(text, filename)
+    if pre:
+        result.diagnostics.extend(pre)
+        return result
+    if not text.endswith("\n"):
+        text += "\n"
+    tree, diag = _syntax(text, filename)
+    if diag is not None:
+        result.diagnostics.extend(_more_syntax_errors(text, filename, diag))
         return result
     builder = ModelBuilder(filename)
     try:

@@ -374,9 +374,12 @@ class TickPhases:
     def _dyn_ticks(self, inst: Instance, f, loc, what) -> int:
         local, inst.local = inst.local, _NO_WRITES
         try:
-            return inst.cm._ticks(f(inst), loc, what)
+            n = inst.cm._ticks(f(inst), loc, what)
         finally:
             inst.local = local
+        if inst.cm.rounded:
+            self._note_rounded(inst.cm)
+        return n
 
     def _register(self, slot: Slot, t: int, due: int | None | bool = False) -> None:
         st = slot.state

@@ -135,6 +135,10 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         self.machines: dict[str, CMachine] = {}
         for name, mach in program.machines.items():
             self.machines[name] = CMachine(mach, program, self.dt)
+        self._warned: set = set()
+        self.warnings: list[str] = []  # durations rounded to whole ticks (see rounding())
+        for cm in self.machines.values():
+            self._note_rounded(cm)
         missing = sorted({p for cm in self.machines.values() for p in cm.primitives
                           if not self.host.has(p)})
         if missing:
@@ -321,6 +325,18 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         self.tick = t + 1
         self.last_step = record
         return record
+
+    def _note_rounded(self, cm: CMachine) -> None:
+        """Warnings for the durations of ``cm`` that are not a multiple of the tick
+        (each place once): they run rounded up to whole ticks."""
+        for loc, what, val, run in cm.rounded:
+            key = (str(loc), what)
+            if key in self._warned:
+                continue
+            self._warned.add(key)
+            self.warnings.append(f"{loc}: warning: {what} {val:g} s is not a multiple of the "
+                                 f"tick ({self.dt:g} s): it runs as {run:g} s")
+        cm.rounded.clear()
 
     def _hand_over(self) -> None:
         """Give the listeners the trace records of what happened since the last

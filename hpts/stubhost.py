@@ -68,6 +68,9 @@ def parse_task_rule(text: str) -> tuple[str, TaskRule]:
     return name, TaskRule("done", parse_duration(rule))
 
 
+STUB_EVENTS = ("task_done", "task_impossible")  # the events the stub host itself listens to
+
+
 class StubHost(Host):
     """Every primitive returns a task finishing after a set time (see module doc)."""
 
@@ -130,7 +133,7 @@ class StubHost(Host):
         self.tasks = keep
 
     def on_event(self, name: str, args: list) -> None:
-        if name not in ("task_done", "task_impossible"):
+        if name not in STUB_EVENTS:
             return
         names = {a for a in args if isinstance(a, str)}
         for h, _rule, _due in self.tasks:
