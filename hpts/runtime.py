@@ -16,13 +16,21 @@ one tick, in the phases of the HPTS++ runtime:
    any) was delivered, its guard holds, its ``after`` delay has elapsed and the
    source state's minimum duration has elapsed -- except ``on timeout``, which
    fires when the maximum duration is reached;
-3. **schedule** (:mod:`hpts.scheduler`): at most one transition per region; an
-   outer transition wins over the inner ones; resource conflicts are settled by
+3. **schedule** (:mod:`hpts.arbitration`, :mod:`hpts.scheduler`): at most one
+   transition per region; between an inner and an outer transition the larger
+   weight (priority x preference; a tie: the outer one); resource conflicts are settled by
    weight, possibly sending a holder to its adaptation state (a forced
    transition, remembered for ``-> resume``);
 4. **exit** actions (innermost first), **transition** actions, **entry** actions
    (outermost first; entering a composite enters every region's initial state),
    **during** actions of the active states whose ``every`` period is due.
+
+The runtime's parts: :mod:`hpts.lowering` (machines compiled for the runtime),
+:mod:`hpts.instances` (instances, regions, handles, lifecycle), :mod:`hpts.phases`
+(phases 1, 2 and 4, writes), :mod:`hpts.arbitration` (phase 3),
+:mod:`hpts.explain`, :mod:`hpts.steps` (the named payloads and the
+:class:`~hpts.steps.StepRecord` :meth:`Runtime.step` returns), :mod:`hpts.reload`
+and :mod:`hpts.budget` (the resource budget).
 
 Writes are buffered and applied at the end of each phase, so the order of
 regions and machines never changes the result.  A variable (a child's input, a
