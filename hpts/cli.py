@@ -239,7 +239,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _load(files: list[str], host: dict | None = None):
-    from hpts.compiler import compile_files, file_problem
+    from hpts.compiler import compile_files
+    from hpts.files import file_problem
 
     for f in files:
         problem = file_problem(f)
@@ -249,7 +250,8 @@ def _load(files: list[str], host: dict | None = None):
 
 
 def cmd_check(ns) -> int:
-    from hpts.compiler import check_files, file_problem
+    from hpts.compiler import check_files
+    from hpts.files import file_problem
 
     for f in ns.files:
         problem = file_problem(f)

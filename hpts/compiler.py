@@ -35,15 +35,15 @@ from __future__ import annotations
 
 import difflib
 import os
-import stat
 import sys
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
-from hpts.budget import MAX_FILE, MAX_NAME
+from hpts.budget import MAX_FILE
 from hpts.diagnostics import ERROR, WARNING, CompileError, Diagnostic, format_all
+from hpts.files import file_problem
 from hpts.model import (
     RESUME,
     Action,
@@ -73,6 +73,7 @@ from hpts.model import (
     Var,
 )
 from hpts.parser import ParsedFile, parse_source
+from hpts.signatures import check_call
 
 # name -> (min args, max args or None, result type or None); see LANGUAGE.md
 BUILTINS: dict[str, tuple[int, int | None, str | None]] = {
@@ -125,29 +126,6 @@ def _a(t: str) -> str:
         "list": "a list",
         "none": "none",
     }.get(t, t)
-
-
-def file_problem(path: str | Path) -> str | None:
-    """Why ``path`` cannot be read as a behaviour file (None: it can): a NUL byte or
-    an over-long name, a missing file, or anything but a regular file (a FIFO, a
-    device or a folder is refused at once: reading it could block for ever)."""
-    text = str(path)
-    if "\x00" in text:
-        return "the file name contains a NUL byte"
-    if any(len(part) > MAX_NAME for part in text.split(os.sep)):
-        return f"a name in the path is longer than {MAX_NAME} characters"
-    try:
-        st = os.stat(text)
-    except FileNotFoundError:
-        return "no such file"
-    except OSError as e:
-        return e.strerror or type(e).__name__
-    if not stat.S_ISREG(st.st_mode):
-        kind = ("a folder" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
-                else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
-                else "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
-        return f"not a regular file ({kind})" if kind != "not a regular file" else kind
-    return None
 
 
 def _suggest(name: str, candidates: Iterable[str]) -> str:
@@ -865,8 +843,6 @@ class _Checker:
             known = [*BUILTINS, *RESOURCE_PREDICATES, *self.primitives]
             self.error(e.loc, f"unknown function '{e.func}'" + _suggest(e.func, known))
         elif self.signatures and e.func in self.signatures:
-            from hpts.signatures import check_call
-
             kw_types = {k: self.expr_type_only(v) for k, v in e.kwargs.items()}
             for msg in check_call(self.signatures[e.func], len(e.args), list(e.kwargs), types,
                                   kw_types):

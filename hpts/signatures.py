@@ -22,6 +22,7 @@ import json
 from pathlib import Path
 
 from hpts.errors import HptsError
+from hpts.files import file_problem
 
 KINDS = ("camera", "actor", "object", "place", "number", "string", "bool", "list", "map",
          "any")
@@ -44,8 +45,6 @@ def load_host(spec: str) -> dict:
     """The signatures dict of ``--host spec``: a JSON file, or an entry point of the
     ``hpts.hosts`` group (a callable returning the dict)."""
     if spec.endswith(".json") or Path(spec).is_file():
-        from hpts.compiler import file_problem
-
         problem = file_problem(spec)
         if problem is not None:
             raise SignatureError(f"--host {spec}: {problem}")
