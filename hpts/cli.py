@@ -27,7 +27,9 @@ import re
 import sys
 from pathlib import Path
 
+from hpts.budget import MAX_TICKS
 from hpts.diagnostics import CompileError
+from hpts.errors import HptsError
 from hpts.expr import HptsRuntimeError
 
 EXAMPLES = """\
@@ -48,7 +50,7 @@ e.g. --event 'task_done("look_at")@4', only those).
 """
 
 
-class UsageError(Exception):
+class UsageError(HptsError):
     """A mistake on the command line (exit status 2)."""
 
 
@@ -73,7 +75,11 @@ def ticks_for(duration: float, dt: float) -> int:
     """How many ticks ``hpts run --duration S`` runs: every tick up to the first at or
     after ``S`` -- ``S`` inclusive, so an event stamped ``@S`` (delivered at the tick
     ``ceil(S / dt)``, see ``Runtime.post``) is delivered: ``ceil(S / dt) + 1`` ticks."""
-    return math.ceil(duration / dt - 1e-9) + 1
+    ratio = duration / dt
+    if not math.isfinite(ratio) or ratio > MAX_TICKS:
+        raise UsageError(f"--duration {duration:g} at --dt {dt:g} would run more than "
+                         f"{MAX_TICKS} ticks (the resource budget)")
+    return math.ceil(ratio - 1e-9) + 1
 
 
 def parse_value(text: str) -> object:
@@ -106,7 +112,8 @@ def parse_arg(text: str) -> tuple[str, object]:
     return k, parse_value(v)
 
 
-_EVENT = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\((.*)\))?\s*@\s*([^@]+?)\s*$")
+_EVENT = re.compile(
+    r"^\s*([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)\s*(?:\((.*)\))?\s*@\s*([^@]+?)\s*$")
 
 
 def _split_args(text: str) -> list[str]:
@@ -145,6 +152,16 @@ def parse_event(text: str) -> tuple[str, list, float]:
     return name, values, t
 
 
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 0 <= v < 2**63:
+        raise argparse.ArgumentTypeError(f"a seed is 0 <= SEED < 2**63, got {text}")
+    return v
+
+
 def _positive(text: str) -> float:
     try:
         v = float(text)
@@ -178,6 +195,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="{check,graph,run}", parser_class=_Parser)
     c = sub.add_parser("check", help="compile files and report every error")
     c.add_argument("files", nargs="+", metavar="FILE")
+    c.add_argument("--host", metavar="NAME|FILE.json",
+                   help="check primitive calls (names, arity, argument kinds) and events "
+                        "against a host's signatures (an hpts.hosts entry point, e.g. "
+                        "director, or a JSON file)")
     g = sub.add_parser("graph", help="draw machines as Graphviz dot or Mermaid")
     g.add_argument("file", metavar="FILE")
     g.add_argument("--machine", "-m", metavar="M")
@@ -193,8 +214,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seconds to run, inclusive (an event @S is delivered)")
     r.add_argument("--dt", type=_positive, default=0.04, metavar="D", help="tick (s)")
     r.add_argument("--event", "-e", action="append", default=[], metavar="NAME@T")
-    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--host", metavar="NAME|FILE.json",
+                   help="the stub host offers exactly these primitives (signatures)")
+    r.add_argument("--seed", type=_seed, default=0, help="the RNG seed, 0 <= SEED < 2**63")
     r.add_argument("--trace", metavar="OUT.jsonl", help="write the JSON-lines trace")
+    r.add_argument("--trace-vars", action="store_true",
+                   help="also trace every variable write (values cut at 200 characters)")
     r.add_argument("--explain", action="store_true",
                    help="print the scheduler's decisions of every tick with a bid")
     r.add_argument("--watch", action="store_true",
@@ -213,22 +238,37 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _load(files: list[str]):
+def _load(files: list[str], host: dict | None = None):
     from hpts.compiler import compile_files
+    from hpts.files import file_problem
 
     for f in files:
-        if not Path(f).is_file():
-            raise UsageError(f"no such file: {f}")
-    return compile_files(files)
+        problem = file_problem(f)
+        if problem is not None:
+            raise UsageError(f"{f!r}: {problem}" if "\x00" in f else f"{f}: {problem}")
+    return compile_files(files, host=host)
 
 
 def cmd_check(ns) -> int:
     from hpts.compiler import check_files
+    from hpts.files import file_problem
 
-    missing = [f for f in ns.files if not Path(f).is_file()]
-    if missing:
-        raise UsageError(f"no such file: {', '.join(missing)}")
-    return check_files(ns.files)
+    for f in ns.files:
+        problem = file_problem(f)
+        if problem is not None:
+            raise UsageError(f"{f!r}: {problem}" if "\x00" in f else f"{f}: {problem}")
+    return check_files(ns.files, host=_host(ns))
+
+
+def _host(ns) -> dict | None:
+    from hpts.signatures import SignatureError, load_host
+
+    if not getattr(ns, "host", None):
+        return None
+    try:
+        return load_host(ns.host)
+    except SignatureError as e:
+        raise UsageError(str(e)) from None
 
 
 def cmd_graph(ns) -> int:
@@ -258,6 +298,7 @@ def cmd_run(ns) -> int:
     from hpts.stubhost import StubHost, parse_task_rule
     from hpts.trace import TraceWriter, timeline_line
 
+    n_ticks = ticks_for(ns.duration, ns.dt)  # refused before anything is built
     args = dict(parse_arg(a) for a in ns.arg)
     events = [parse_event(e) for e in ns.event]
     rules = {}
@@ -267,17 +308,19 @@ def cmd_run(ns) -> int:
         except ValueError as e:
             raise UsageError(str(e)) from None
         rules[name] = rule
-    program = _load(ns.files)
+    signatures = _host(ns)
+    program = _load(ns.files, signatures)
     if ns.machine not in program.machines:
         known = ", ".join(sorted(program.machines)) or "none"
         raise UsageError(f"no machine {ns.machine!r} in {', '.join(ns.files)} (machines: {known})")
+    _warn_unheard(program, events)
     mach = program.machines[ns.machine]
     names = {v.name for v in mach.params} | {v.name for v in mach.inputs}
     for k in args:
         if k not in names:
             raise UsageError(f"{ns.machine} has no parameter {k!r} (parameters: "
                              f"{', '.join(v.name for v in mach.params) or 'none'})")
-    from hpts.runtime import TYPES
+    from hpts.lowering import TYPES
 
     for v in list(mach.params) + list(mach.inputs):
         if v in mach.params and v.default is None and v.name not in args:
@@ -297,15 +340,18 @@ def cmd_run(ns) -> int:
         listeners.append(_guarded(writer))
     if not ns.quiet:
         listeners.append(lambda r: print(timeline_line(r)))
-    host = StubHost(task_time=ns.task_time, rules=rules)
+    host = StubHost(task_time=ns.task_time, rules=rules, signatures=signatures)
     try:
         rt = Runtime(program, host, dt=ns.dt, seed=ns.seed, listeners=listeners,
-                     hysteresis=Hysteresis(ns.min_hold, ns.margin))
+                     hysteresis=Hysteresis(ns.min_hold, ns.margin), trace_vars=ns.trace_vars)
+        for w in rt.warnings:
+            print(w, file=sys.stderr)
+        shown = len(rt.warnings)
         for name, eargs, t in events:
             rt.post(name, eargs, at=t)
         rt.launch(ns.machine, args)
         watcher = Watcher(ns.files, program) if ns.watch else None
-        n = ticks_for(ns.duration, ns.dt)
+        n = n_ticks
         t0 = None
         last_explain = ""
         for _ in range(n):
@@ -339,6 +385,9 @@ def cmd_run(ns) -> int:
                 writer.close()
             except OSError as e:
                 trace_error = trace_error or e
+    if "rt" in locals():
+        for w in rt.warnings[shown:]:  # durations computed while running
+            print(w, file=sys.stderr)
     if trace_error is not None:
         raise UsageError(f"cannot write the trace {ns.trace}: "
                          f"{trace_error.strerror or trace_error}")
@@ -346,6 +395,37 @@ def cmd_run(ns) -> int:
         last = (rt.tick - 1) * ns.dt
         print(f"{last:8.2f}s  end ({rt.tick} ticks of {ns.dt:g} s)")
     return status
+
+
+def listened_events(program) -> set[str]:
+    """Every event name or pattern (``call.*``) some transition of the program
+    listens to."""
+    out: set[str] = set()
+    todo = [m.body for m in program.machines.values() if m.body is not None]
+    while todo:
+        region = todo.pop()
+        for st in region.states.values():
+            out.update(t.event for t in st.transitions if t.event)
+            todo.extend(st.regions)
+    return out
+
+
+def _warn_unheard(program, events) -> None:
+    """``--event NAME@T`` of an event no machine listens to: a warning (a typo?)."""
+    import difflib
+
+    from hpts.stubhost import STUB_EVENTS
+
+    heard = listened_events(program)
+    for name, _args, t in events:
+        if name in heard or name in STUB_EVENTS or any(
+                h.endswith(".*") and (name == h[:-2] or name.startswith(h[:-1]))
+                for h in heard):
+            continue
+        close = difflib.get_close_matches(name, sorted(heard), n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        print(f"hpts: warning: --event {name}@{t:g}: no machine listens to '{name}'{hint}",
+              file=sys.stderr)
 
 
 def _report_reload(res) -> None:
@@ -375,7 +455,44 @@ def main(argv: list[str] | None = None) -> int:
         n = len(e.errors)
         print(f"{n} error{'s' if n != 1 else ''}", file=sys.stderr)
         return 1
+    except HptsError as e:  # any other error about the user's files
+        print(f"hpts: error: {e}", file=sys.stderr)
+        return 1
     except SystemExit as e:  # --help
         return int(e.code or 0) if isinstance(e.code, int) else 0
+    except KeyboardInterrupt:
+        print("hpts: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:
         return 0
+    except MemoryError:
+        return internal_error(MemoryError("out of memory"))
+    except Exception as e:  # a bug of ours, never the user's: exit 70 (contract 3)
+        return internal_error(e)
+
+
+EXIT_OK, EXIT_USER, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 70  # contract 3 of the brief
+
+
+def internal_error(exc: BaseException) -> int:
+    """Report an unexpected exception as one line and write its traceback to a log
+    file (in the temporary directory): ``internal error: <summary>, please report
+    (traceback: PATH)``; exit status 70."""
+    import tempfile
+    import traceback
+
+    text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    summary = f"{type(exc).__name__}: {exc}".splitlines()[0][:200] if str(exc) else \
+        type(exc).__name__
+    try:
+        fd, path = tempfile.mkstemp(prefix="hpts-internal-", suffix=".log")
+        with open(fd, "w", encoding="utf-8") as f:
+            f.write(f"hpts {' '.join(sys.argv[1:])}\n\n{text}")
+    except OSError:
+        path = "(could not be written)"
+    print(f"internal error: {summary}, please report (traceback: {path})", file=sys.stderr)
+    return EXIT_INTERNAL
+
+
+if __name__ == "__main__":  # python -m hpts.cli
+    sys.exit(main())

@@ -41,7 +41,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
+from hpts.budget import MAX_FILE
 from hpts.diagnostics import ERROR, WARNING, CompileError, Diagnostic, format_all
+from hpts.files import file_problem
 from hpts.model import (
     RESUME,
     Action,
@@ -55,10 +57,12 @@ from hpts.model import (
     Expr,
     Field,
     Index,
+    InState,
     ListExpr,
     Literal,
     Loc,
     Machine,
+    MapExpr,
     Name,
     Program,
     Region,
@@ -69,6 +73,7 @@ from hpts.model import (
     Var,
 )
 from hpts.parser import ParsedFile, parse_source
+from hpts.signatures import check_call
 
 # name -> (min args, max args or None, result type or None); see LANGUAGE.md
 BUILTINS: dict[str, tuple[int, int | None, str | None]] = {
@@ -145,11 +150,20 @@ class _Loader:
         self.diagnostics.append(Diagnostic(loc, message))
 
     def read(self, path: Path, display: str, where: Loc) -> str | None:
+        problem = file_problem(path)
+        if problem is not None:
+            self.error(where, f"cannot read '{display}': {problem}")
+            return None
         try:
-            data = path.read_bytes()
+            with open(path, "rb") as f:  # a regular file: opening it cannot block
+                data = f.read(MAX_FILE * 4 + 1)
         except OSError as e:
             reason = e.strerror or type(e).__name__
             self.error(where, f"cannot read '{display}': {reason}")
+            return None
+        if len(data) > MAX_FILE * 4:
+            self.error(where, f"cannot read '{display}': larger than {MAX_FILE * 4} bytes (the "
+                       "resource budget)")
             return None
         try:
             return data.decode("utf-8-sig")
@@ -167,7 +181,7 @@ class _Loader:
         display = display or os.path.normpath(str(path))
         try:
             resolved = path.resolve()
-        except (OSError, RuntimeError) as e:
+        except (OSError, RuntimeError, ValueError) as e:
             self.error(Loc(display, 1, 1), f"cannot read '{display}': {e}")
             return
         root = resolved.parent
@@ -193,11 +207,15 @@ class _Loader:
         if not rel:
             self.error(loc, "empty import path")
             return
+        problem = file_problem(rel) if ("\x00" in rel or len(rel) > 4096) else None
+        if problem is not None or len(rel) > 4096:
+            self.error(loc, f"cannot import: {problem or 'the path is too long'}")
+            return
         target = base / rel
         display = os.path.normpath(str(target))
         try:
             resolved = target.resolve()
-        except (OSError, RuntimeError) as e:
+        except (OSError, RuntimeError, ValueError) as e:
             self.error(loc, f"cannot import '{rel}': {e}")
             return
         if not resolved.is_relative_to(root):
@@ -223,9 +241,15 @@ class _Loader:
 class _Checker:
     """Checks every machine of a program; diagnostics go to ``self.out``."""
 
-    def __init__(self, machines: dict[str, Machine], primitives: set[str] | None) -> None:
+    def __init__(self, machines: dict[str, Machine], primitives: set[str] | None,
+                 host: dict | None = None) -> None:
         self.machines = machines
         self.primitives = primitives
+        self.host = host  # contract 1: {"host", "primitives": [...], "events": [...]}
+        self.host_events = [e["name"] for e in (host or {}).get("events", [])]
+        self.signatures = {p["name"]: p for p in (host or {}).get("primitives", [])}
+        if host is not None and primitives is None:
+            self.primitives = set(self.signatures)
         self.out: list[Diagnostic] = []
 
     def error(self, loc: Loc, message: str) -> None:
@@ -286,7 +310,35 @@ class _Checker:
         if m.body is None or not m.body.states:
             self.error(m.loc, f"machine '{m.name}' has no states (it needs an initial state)")
             return
+        self.all_states = {st.name for st in _all_states(m.body)}
+        # states entered from another region (a transition leaving its composite, a
+        # nested target, ``-> resume X``): reachable from there
+        self.cross_targets: set[str] = set()
+        for reg in _all_regions(m.body):
+            for st in reg.states.values():
+                for t in st.transitions:
+                    for n in [*(t.targets or [t.target]), t.history_of]:
+                        if n and n not in reg.states:
+                            self.cross_targets.add(n)
+        self.paths = {}
+        _state_paths(m.body, (), self.paths)
         self.check_region(m.body, f"machine '{m.name}'", top=True)
+
+    def check_event(self, name: str, loc: Loc, listening: bool) -> None:
+        """An event must be declared (``events a, b`` in the machine or its file, or
+        raised by the declared host) once the machine or its file declares any."""
+        if not self.m.events_declared:
+            return
+        known = set(self.m.events) | set(self.host_events)
+        if name.endswith(".*"):
+            prefix = name[:-2]
+            if any(k == prefix or k.startswith(prefix + ".") for k in known):
+                return
+        elif name in known:
+            return
+        what = "listened to" if listening else "emitted"
+        self.error(loc, f"event '{name}' is {what} but not declared (declare it with "
+                   f"'events {name}')" + _suggest(name, known))
 
     def check_declared_type(self, v: Var, t: str | None, loc: Loc, what: str) -> None:
         if v.type in (None, "any") or t in (None, "any", "none"):
@@ -309,14 +361,16 @@ class _Checker:
         self.check_adaptations(region)
         # reachability: from the initial state, and from adaptation states (the
         # scheduler enters those when it takes a resource away)
-        roots = [s.name for s in region.states.values() if s.initial or s.adaptation]
+        roots = [s.name for s in region.states.values() if s.initial or s.adaptation or
+                 s.name in self.cross_targets]
         reached = set(roots)
         todo = list(roots)
         while todo:
             for t in region.states[todo.pop()].transitions:
-                if t.target in region.states and t.target not in reached:
-                    reached.add(t.target)
-                    todo.append(t.target)
+                for n in t.targets or [t.target]:
+                    if n in region.states and n not in reached:
+                        reached.add(n)
+                        todo.append(n)
         if initials:
             for s in region.states.values():
                 if s.name not in reached:
@@ -429,23 +483,58 @@ class _Checker:
 
     def check_transition(self, t: Transition, s: State, region: Region) -> None:
         target_loc = t.__dict__.get("_target_loc", t.loc)
-        if t.target == RESUME:
-            if not s.adaptation:
+        target_locs = t.__dict__.get("_target_locs", [target_loc])
+        if t.internal:
+            pass
+        elif t.target == RESUME:
+            if t.history_of:
+                x = _find_state(self.m.body, t.history_of) if self.m.body else None
+                if x is None:
+                    self.error(target_loc, f"unknown state '{t.history_of}'"
+                               + _suggest(t.history_of, self.all_states))
+                elif not x.regions:
+                    self.error(target_loc, f"'-> resume {t.history_of}': '{t.history_of}' is "
+                               "not a composite state (only composites have a history)")
+            elif not s.adaptation:
                 self.error(
                     target_loc,
-                    f"'-> resume' is only allowed in an adaptation state ('{s.name}' is not one)",
+                    f"'-> resume' is only allowed in an adaptation state ('{s.name}' is not one; "
+                    "'-> resume X' returns to the history of a composite X)",
                 )
-        elif t.target not in region.states:
-            elsewhere = _find_state(self.m.body, t.target) if self.m.body else None
-            if elsewhere is not None:
-                self.error(
-                    target_loc,
-                    f"state '{t.target}' is in another region: a transition stays in its region",
-                )
-            else:
-                self.error(
-                    target_loc, f"unknown state '{t.target}'" + _suggest(t.target, region.states)
-                )
+        else:
+            found = []
+            for k, name in enumerate(t.targets or [t.target]):
+                where = target_locs[k] if k < len(target_locs) else target_loc
+                st = _find_state(self.m.body, name) if self.m.body else None
+                if st is None:
+                    self.error(where, f"unknown state '{name}'"
+                               + _suggest(name, set(region.states) | self.all_states))
+                else:
+                    found.append((name, where))
+            if len(found) > 1:
+                paths = {n: self.paths.get(n, ()) for n, _ in found}
+                for i, (a, _wa) in enumerate(found):
+                    for b, wb in found[i + 1:]:
+                        pa, pb = paths[a], paths[b]
+                        k = 0
+                        while k < min(len(pa), len(pb)) and pa[k] == pb[k]:
+                            k += 1
+                        if k == len(pa) or k == len(pb):
+                            self.error(wb, f"targets '{a}' and '{b}': one is inside the other")
+                        elif pa[k][0] == pb[k][0]:
+                            self.error(wb, f"targets '{a}' and '{b}' are in the same region "
+                                       "(a region has one active state: several targets must "
+                                       "be in parallel regions)")
+        if t.keep_time and t.target != RESUME:
+            self.error(t.loc, "'keep' (timers keep their elapsed time) goes with '-> resume'")
+        if t.done is not None:
+            if not s.regions:
+                self.error(t.loc, f"'on done': state '{s.name}' is not a composite state")
+            elif t.done and t.done not in {r.name for r in s.regions}:
+                self.error(t.loc, f"'on done({t.done})': state '{s.name}' has no region "
+                           f"'{t.done}'" + _suggest(t.done, {r.name for r in s.regions}))
+        if t.event is not None:
+            self.check_event(t.event, t.__dict__.get("_event_loc", t.loc), listening=True)
         if t.timeout and s.max_duration is None:
             self.error(
                 t.loc,
@@ -473,6 +562,7 @@ class _Checker:
         elif isinstance(a, Start):
             self.start(a, event_ok)
         elif isinstance(a, Emit):
+            self.check_event(a.event, a.loc, listening=False)
             for e in a.args:
                 self.expr(e, event_ok)
             if a.to is not None:
@@ -590,6 +680,15 @@ class _Checker:
             for item in e.items:
                 self.expr(item, event_ok)
             return "list"
+        if isinstance(e, MapExpr):
+            for item in e.values:
+                self.expr(item, event_ok)
+            return "map"
+        if isinstance(e, InState):
+            if e.state not in self.all_states:
+                self.error(e.loc, f"in({e.state}): unknown state '{e.state}'"
+                           + _suggest(e.state, self.all_states))
+            return "bool"
         if isinstance(e, Name):
             return self.name(e, event_ok)
         if isinstance(e, Unary):
@@ -743,6 +842,11 @@ class _Checker:
         if self.primitives is not None and e.func not in self.primitives:
             known = [*BUILTINS, *RESOURCE_PREDICATES, *self.primitives]
             self.error(e.loc, f"unknown function '{e.func}'" + _suggest(e.func, known))
+        elif self.signatures and e.func in self.signatures:
+            kw_types = {k: self.expr_type_only(v) for k, v in e.kwargs.items()}
+            for msg in check_call(self.signatures[e.func], len(e.args), list(e.kwargs), types,
+                                  kw_types):
+                self.error(e.loc, msg)
         return None
 
     def builtin_types(self, e: Call, types: list[str | None]) -> None:
@@ -789,6 +893,26 @@ def _find_state(region: Region, name: str) -> State | None:
             if found is not None:
                 return found
     return None
+
+
+def _state_paths(region: Region | None, prefix: tuple, out: dict) -> None:
+    """``{state: ((region id, state), ...)}`` from the top region down to it."""
+    if region is None:
+        return
+    for st in region.states.values():
+        path = prefix + ((id(region), st.name),)
+        out.setdefault(st.name, path)
+        for r in st.regions:
+            _state_paths(r, path, out)
+
+
+def _all_regions(region: Region | None) -> Iterable[Region]:
+    if region is None:
+        return
+    yield region
+    for s in region.states.values():
+        for r in s.regions:
+            yield from _all_regions(r)
 
 
 def _all_states(region: Region | None) -> Iterable[State]:
@@ -894,14 +1018,21 @@ def compute_inherited(region: Region) -> None:
 # --------------------------------------------------------------------------
 
 
-def _build(loader: _Loader, primitives: set[str] | None) -> Program:
+def _build(loader: _Loader, primitives: set[str] | None, host: dict | None = None) -> Program:
     diagnostics = list(loader.diagnostics)
     machines: dict[str, Machine] = {}
     syntax_ok = True
     for pf in loader.parsed:
         diagnostics.extend(pf.diagnostics)
+        if not pf.machines and not pf.imports and not pf.diagnostics:
+            diagnostics.append(Diagnostic(Loc(pf.filename, 1, 1),
+                                          "this file defines no machine (is it empty?)",
+                                          WARNING))
         syntax_ok = syntax_ok and not any(d.is_error for d in pf.diagnostics)
         for m in pf.machines:
+            if pf.events_declared:  # file-level ``events`` lines: every machine of the file
+                m.events = list(dict.fromkeys([*pf.events, *m.events]))
+                m.events_declared = True
             if m.name in machines:
                 diagnostics.append(
                     Diagnostic(
@@ -911,7 +1042,7 @@ def _build(loader: _Loader, primitives: set[str] | None) -> Program:
                 continue
             machines[m.name] = m
     if syntax_ok:
-        checker = _Checker(machines, primitives)
+        checker = _Checker(machines, primitives, host)
         for m in machines.values():
             deep = too_deep(m)
             if deep is not None:
@@ -939,7 +1070,8 @@ def _build(loader: _Loader, primitives: set[str] | None) -> Program:
     )
 
 
-def compile_files(paths: Iterable[str | Path], primitives: set[str] | None = None) -> Program:
+def compile_files(paths: Iterable[str | Path], primitives: set[str] | None = None,
+                  host: dict | None = None) -> Program:
     """Compile root files and everything they import into one checked Program.
 
     Raises :class:`CompileError` (and nothing else) when anything is wrong.
@@ -949,7 +1081,7 @@ def compile_files(paths: Iterable[str | Path], primitives: set[str] | None = Non
     try:
         for p in paths:
             loader.load_root(Path(p))
-        return _build(loader, primitives)
+        return _build(loader, primitives, host)
     except CompileError:
         raise
     except RecursionError:
@@ -960,14 +1092,15 @@ def compile_files(paths: Iterable[str | Path], primitives: set[str] | None = Non
 
 
 def compile_source(
-    text: str, filename: str = "<string>", primitives: set[str] | None = None
+    text: str, filename: str = "<string>", primitives: set[str] | None = None,
+    host: dict | None = None,
 ) -> Program:
     """Compile one file given as text (its imports are read from disk, relative
     to ``filename``'s folder)."""
     loader = _Loader()
     try:
         loader.load_root(Path(filename), text=text, display=filename)
-        return _build(loader, primitives)
+        return _build(loader, primitives, host)
     except CompileError:
         raise
     except RecursionError:
@@ -977,7 +1110,8 @@ def compile_source(
 
 
 def check_files(
-    paths: Iterable[str | Path], stream: TextIO | None = None, primitives: set[str] | None = None
+    paths: Iterable[str | Path], stream: TextIO | None = None, primitives: set[str] | None = None,
+    host: dict | None = None,
 ) -> int:
     """``hpts check``: compile each file as the root of its own program (with
     its imports), print every diagnostic once (source line and caret) and a
@@ -989,7 +1123,7 @@ def check_files(
     machines: set[tuple[str, str]] = set()  # (file, name): each counted once
     for path in paths:
         try:
-            program = compile_files([path], primitives)
+            program = compile_files([path], primitives, host)
         except CompileError as e:
             diagnostics, more = e.diagnostics, e.sources
         else:

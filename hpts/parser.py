@@ -26,6 +26,7 @@ compiler's messages (never part of the contract): ``State._uses_locs`` and
 
 from __future__ import annotations
 
+import math
 import re
 from collections import deque
 from dataclasses import dataclass, field
@@ -41,10 +42,13 @@ from lark.exceptions import (
     VisitError,
 )
 from lark.indenter import Indenter
+from lark.lexer import BasicLexer, Lexer
 from lark.visitors import Transformer_NonRecursive
 
+from hpts.budget import MAX_FILE, MAX_INT, MAX_LINE, MAX_LITERAL_ITEMS, MAX_STATES
 from hpts.diagnostics import Diagnostic
 from hpts.model import (
+    RESUME,
     Action,
     Assign,
     Binary,
@@ -56,10 +60,12 @@ from hpts.model import (
     Expr,
     Field,
     Index,
+    InState,
     ListExpr,
     Literal,
     Loc,
     Machine,
+    MapExpr,
     Name,
     Region,
     Start,
@@ -70,7 +76,7 @@ from hpts.model import (
 )
 
 GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
-TYPES = ("number", "string", "bool", "list", "any")
+TYPES = ("number", "string", "bool", "list", "map", "any")
 MAX_NESTING = 64  # brackets deeper than this are refused (keeps every pass shallow)
 MAX_EXPR_DEPTH = 100  # operators nested deeper than this are refused (idem)
 UNITS = {"ms": 0.001, "s": 1.0, "min": 60.0}
@@ -84,6 +90,8 @@ class ParsedFile:
     imports: list[tuple[str, Loc]] = field(default_factory=list)
     machines: list[Machine] = field(default_factory=list)
     diagnostics: list[Diagnostic] = field(default_factory=list)
+    events: list[str] = field(default_factory=list)  # file-level ``events`` lines
+    events_declared: bool = False
 
 
 class _IndentProblem(Exception):
@@ -97,8 +105,8 @@ class HptsIndenter(Indenter):
     closes blocks down to a column some enclosing block uses."""
 
     NL_type = "_NL"
-    OPEN_PAREN_types = ["LPAR", "LSQB"]
-    CLOSE_PAREN_types = ["RPAR", "RSQB"]
+    OPEN_PAREN_types = ["LPAR", "LSQB", "LBRACE"]
+    CLOSE_PAREN_types = ["RPAR", "RSQB", "RBRACE"]
     INDENT_type = "_INDENT"
     DEDENT_type = "_DEDENT"
     tab_len = 8
@@ -169,24 +177,92 @@ class HptsIndenter(Indenter):
         return super().process(stream)
 
 
+def _cache_file() -> str | None:
+    """Where Lark keeps the analysed LALR tables between runs: a per-user cache
+    folder (``$XDG_CACHE_HOME/hpts`` or ``~/.cache/hpts``), the file named after
+    the grammar's and Lark's versions (a changed grammar never reads stale
+    tables).  None (no cache) when no such folder can be made."""
+    import hashlib
+    import os
+
+    import lark
+
+    seed = GRAMMAR_PATH.read_bytes() + lark.__version__.encode() + b"one-scan-1"
+    key = hashlib.sha256(seed).hexdigest()[:16]
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = Path(base) / "hpts"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not os.access(folder, os.W_OK):
+            return None
+    except OSError:
+        return None
+    return str(folder / f"grammar-{key}.lark-cache")
+
+
+_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
+
+
+class _EventText(str):
+    """An event name or pattern, remembering its first token (for messages)."""
+
+    tok: Token | None = None
+
+
+class OneScanLexer(Lexer):
+    """Lark's contextual lexer with ONE scanner: every token is matched by a
+    single regular expression over all terminals (compiled once per process,
+    where the contextual lexer compiles one per parser state, ~0.15 s of every
+    start-up), then a keyword the parser cannot take where it stands is read as
+    a plain ``NAME`` when a name fits (``child.priority``, ``emit stop``) -- the
+    one thing the contextual lexer did for this grammar."""
+
+    __future_interface__ = 2
+
+    def __init__(self, conf) -> None:
+        self.scanner = BasicLexer(conf)
+
+    def lex(self, lexer_state, parser_state):
+        scanner = self.scanner
+        states = parser_state.parse_conf.parse_table.states
+        try:
+            while True:
+                tok = scanner.next_token(lexer_state, parser_state)
+                accepts = states[parser_state.position]
+                if tok.type not in accepts and "NAME" in accepts and _NAME_RE.match(tok):
+                    tok.type = "NAME"
+                yield tok
+        except EOFError:
+            pass
+
+
 @lru_cache(maxsize=1)
 def get_lark() -> Lark:
-    """The LALR parser, built once per process (the grammar is analysed once)."""
-    return Lark(
-        GRAMMAR_PATH.read_text(encoding="utf-8"),
+    """The LALR parser, built once per process; its tables are cached on disk
+    (:func:`_cache_file`), so a new process loads them instead of analysing the
+    grammar again (``hpts check`` of a small file starts in well under 0.2 s)."""
+    options = dict(
         parser="lalr",
-        lexer="contextual",
+        lexer=OneScanLexer,
         postlex=HptsIndenter(),
         propagate_positions=True,
         maybe_placeholders=True,
     )
+    text = GRAMMAR_PATH.read_text(encoding="utf-8")
+    cache = _cache_file()
+    if cache is not None:
+        try:
+            return Lark(text, cache=cache, **options)
+        except Exception:  # a damaged or unwritable cache: analyse the grammar instead
+            pass
+    return Lark(text, **options)
 
 
 # --------------------------------------------------------------------------
 # Parse tree -> model
 # --------------------------------------------------------------------------
 
-_PUNCT = {"LPAR", "RPAR", "LSQB", "RSQB", "ARROW"}
+_PUNCT = {"LPAR", "RPAR", "LSQB", "RSQB", "LBRACE", "RBRACE", "ARROW"}
 _STRING_ESCAPES = {"n": "\n", "t": "\t", '"': '"', "\\": "\\"}
 
 
@@ -254,6 +330,23 @@ class ModelBuilder(Transformer_NonRecursive):
     def start(self, meta, children):
         return [c for c in children if c is not None]
 
+    def events_decl(self, meta, children):
+        return ("events", [str(c) for c in children], meta)
+
+    def event_name(self, meta, children):
+        return ".".join(str(c) for c in children)
+
+    def event_pattern(self, meta, children):
+        parts = [str(c) for c in children if c is not None]
+        if parts[-1] != "*" and any(not _NAME_RE.match(p) for p in parts):
+            self.error(children[-1], "an event pattern ends with '.*'")
+        if parts[-1] not in ("*",) and not _NAME_RE.match(parts[-1]):
+            self.error(children[-1], "an event pattern ends with '.*' (call.*)")
+            parts[-1] = "*"
+        out = _EventText(".".join(parts))
+        out.tok = children[0]
+        return out
+
     def import_stmt(self, meta, children):
         (tok,) = children
         text = self.string(meta, [tok]).value
@@ -275,6 +368,9 @@ class ModelBuilder(Transformer_NonRecursive):
                 {"input": m.inputs, "output": m.outputs, "var": m.vars}[kind].append(item)
             elif item[0] == "resources":
                 m.resources.extend(item[1])
+            elif item[0] == "events":
+                m.events.extend(item[1])
+                m.events_declared = True
             elif item[0] == "priority":
                 if seen_priority is not None:
                     self.error(item[1], f"machine '{m.name}' has two 'priority' lines")
@@ -452,16 +548,32 @@ class ModelBuilder(Transformer_NonRecursive):
 
     # ---------------------------------------------------------------- transitions
     def transition(self, meta, children):
-        arrow, target, *rest = children
+        arrow, targets, *rest = children
         actions = rest.pop() if rest and isinstance(rest[-1], list) else []
-        t = Transition(source="", target=str(target), loc=self.loc(arrow), actions=actions)
-        t.__dict__["_target_loc"] = self.loc(target)
+        first = targets[0]
+        t = Transition(source="", target="", loc=self.loc(arrow), actions=actions)
+        t.__dict__["_target_loc"] = self.loc(first[2])
+        t.__dict__["_target_locs"] = [self.loc(x[2]) for x in targets]
+        for kind, value, where in targets:
+            if kind == "state":
+                t.targets.append(value)
+            elif kind == "internal":
+                t.internal = True
+            else:
+                if len(targets) > 1:
+                    self.error(where, "'resume' cannot be combined with other targets")
+                t.history, t.history_of, t.keep_time = value
+                t.history = t.history or "deep"
+                t.targets.append(RESUME)
+        t.target = t.targets[0] if t.targets else ""
         seen: set[str] = set()
         for kind, value, where in rest:
-            if kind in seen or (kind in ("event", "timeout") and {"event", "timeout"} & seen):
+            once = ("event", "timeout", "done")
+            if kind in seen or (kind in once and set(once) & seen):
                 words = {
                     "event": "on",
                     "timeout": "on timeout",
+                    "done": "on done",
                     "when": "when",
                     "after": "after",
                     "prefer": "prefer",
@@ -469,10 +581,14 @@ class ModelBuilder(Transformer_NonRecursive):
                 if kind in seen:
                     self.error(where, f"'{words}' is written twice in this transition")
                 else:
-                    self.error(where, "a transition has at most one 'on' (an event or 'timeout')")
+                    self.error(where, "a transition has at most one 'on' (an event, 'timeout' "
+                               "or 'done')")
             seen.add(kind)
             if kind == "event":
                 t.event = value
+                t.__dict__["_event_loc"] = self.loc(where)
+            elif kind == "done":
+                t.done = value
             elif kind == "timeout":
                 t.timeout = True
             elif kind == "when":
@@ -483,14 +599,30 @@ class ModelBuilder(Transformer_NonRecursive):
                 t.preference = value
         return t
 
+    def targets(self, meta, children):
+        return [c for c in children]
+
     def target(self, meta, children):
-        return children[0]
+        return ("state", str(children[0]), children[0])
+
+    def internal_target(self, meta, children):
+        return [("internal", None, children[0])]
+
+    def resume_target(self, meta, children):
+        tok, kind, name, keep = children
+        return ("resume", (str(kind) if kind is not None else None,
+                           str(name) if name is not None else None, keep is not None), tok)
+
+    def tr_done(self, meta, children):
+        region = next((c for c in children if isinstance(c, Token) and c.type == "NAME"), None)
+        return ("done", str(region) if region is not None else "", meta)
 
     def tr_timeout(self, meta, children):
         return ("timeout", True, meta)
 
     def tr_event(self, meta, children):
-        return ("event", str(children[0]), children[0])
+        name = children[0]
+        return ("event", str(name), getattr(name, "tok", meta))
 
     def tr_when(self, meta, children):
         return ("when", children[0], meta)
@@ -634,14 +766,31 @@ class ModelBuilder(Transformer_NonRecursive):
     def number(self, meta, children):
         (tok,) = children
         text = str(tok)
-        value: object = float(text) if any(c in text for c in ".eE") else int(text)
+        value: object
+        if any(c in text for c in ".eE"):
+            value = float(text)
+            if not math.isfinite(value):
+                self.error(tok, f"number too large: {text[:20]} overflows a float (the "
+                           "resource budget)")
+                value = 0.0
+        elif len(text) > 19 or int(text) > MAX_INT:
+            self.error(tok, f"integer too large: {text[:20]}{'...' if len(text) > 20 else ''} "
+                       "is beyond 64 bits (the resource budget)")
+            value = 0
+        else:
+            value = int(text)
         return Literal(loc=self.loc(tok), value=value)
 
     def duration(self, meta, children):
         (tok,) = children
         m = re.fullmatch(r"(\d+(?:\.\d+)?)(ms|min|s)", str(tok))
         assert m is not None  # the terminal's pattern guarantees it
-        return Literal(loc=self.loc(tok), value=float(m.group(1)) * UNITS[m.group(2)])
+        value = float(m.group(1)) * UNITS[m.group(2)]
+        if not math.isfinite(value) or value > 1e12:
+            self.error(tok, f"duration too large: {str(tok)[:20]} (the resource budget: at most "
+                       "1e12 s)")
+            value = 0.0
+        return Literal(loc=self.loc(tok), value=value)
 
     def string(self, meta, children):
         (tok,) = children
@@ -664,8 +813,36 @@ class ModelBuilder(Transformer_NonRecursive):
         (tok,) = children
         return Name(loc=self.loc(tok), name=str(tok))
 
+    def map(self, meta, children):
+        keys, values, seen = [], [], set()
+        for k, v in (c for c in children if isinstance(c, tuple)):
+            if k in seen:
+                self.error(v, f"key '{k}' is written twice in this map")
+            seen.add(k)
+            keys.append(k)
+            values.append(v)
+        self._literal_items(children[0], len(keys))
+        return self.deep(MapExpr(loc=self.loc(children[0]), keys=keys, values=values), *values)
+
+    def map_item(self, meta, children):
+        key, value = children
+        text = str(key)
+        if key.type == "STRING":
+            text = _unescape(text[1:-1]) or text[1:-1]
+        return (text, value)
+
+    def in_state(self, meta, children):
+        name = next(c for c in children if isinstance(c, Token) and c.type == "NAME")
+        return InState(loc=self.loc(children[0]), state=str(name))
+
+    def _literal_items(self, where, n: int) -> None:
+        if n > MAX_LITERAL_ITEMS:
+            self.error(where, f"a literal of {n} items: at most {MAX_LITERAL_ITEMS} (the resource "
+                       "budget)")
+
     def list(self, meta, children):
         items = _items(children)
+        self._literal_items(children[0], len(items))
         return self.deep(ListExpr(loc=self.loc(children[0]), items=items), *items)
 
     def atom(self, meta, children):  # ( expr )
@@ -694,6 +871,8 @@ _EXPR_START = {
     "NONE",
     "LPAR",
     "LSQB",
+    "LBRACE",
+    "IN",
     "ADD_OP",
     "NOT",
 }
@@ -745,7 +924,7 @@ def _literal_of(name: str) -> str | None:
 
 _STATE_START = {"_STATE", "_INITIAL", "_FINAL", "_ADAPTATION", "_UNINTERRUPTIBLE"}
 _STATE_ITEMS = {"ARROW", "_ON", "_DURING", "_REGION"}
-_MACHINE_ITEMS = {"_RESOURCES", "_PRIORITY", "INPUT", "OUTPUT", "VAR"}
+_MACHINE_ITEMS = {"_RESOURCES", "_PRIORITY", "INPUT", "OUTPUT", "VAR", "_EVENTS"}
 _ACTION_START = {"_EMIT", "_START", "STOP", "SUSPEND", "RESUME"}
 
 
@@ -753,14 +932,14 @@ def _expected_words(expected: set[str], prev: Token | None) -> list[str]:
     exp = set(expected) - {"_DEDENT", "COMMENT"}
     words: list[str] = []
     if {"_MACHINE", "_IMPORT"} <= exp:  # the top level of a file
-        return ["'machine' or 'import' at the start of a line"]
+        return ["'machine', 'import' or 'events' at the start of a line"]
     if _STATE_ITEMS <= exp:  # the body of a state
         words.append(
             "a transition ('-> ...'), 'on enter:', 'during:', 'on exit:', a sub-state or a region"
         )
         exp -= _STATE_ITEMS | _STATE_START | {"_NL"}
     if _MACHINE_ITEMS <= exp:  # the body of a machine
-        words.append("'resources', 'priority', 'input', 'output', 'var' or a state")
+        words.append("'resources', 'events', 'priority', 'input', 'output', 'var' or a state")
         exp -= _MACHINE_ITEMS | _STATE_START
     if len(exp & _EXPR_START) >= 4:
         words.append("an expression")
@@ -772,6 +951,7 @@ def _expected_words(expected: set[str], prev: Token | None) -> list[str]:
         kind = _NAME_AFTER.get(prev.type, "a name") if prev is not None else "a name"
         if kind == "a state name or 'resume'":
             exp.discard("RESUME")
+            exp.discard("INTERNAL")
         if kind.startswith("a type"):
             kind = "a type (number, string, bool, list, any)" if prev is not None else kind
         words.append(kind)
@@ -910,11 +1090,26 @@ def _describe_char_error(e: UnexpectedCharacters, text: str) -> tuple[int, int, 
     return line, col, f"unexpected character {ch!r}"
 
 
+_STATE_LINE = re.compile(r"^[ ]*(?:(?:initial|final|adaptation|uninterruptible)\b[^\n]*?)?"
+                         r"\bstate[ ]+[A-Za-z_]", re.M)
+
+
 def _check_text(text: str, filename: str) -> list[Diagnostic]:
     """Problems that are clearer found before lexing: tabs in indentation,
     brackets nested too deep."""
     out: list[Diagnostic] = []
+    if len(text) > MAX_FILE:
+        return [Diagnostic(Loc(filename, 1, 1), f"file too large: {len(text)} characters, at "
+                           f"most {MAX_FILE} (the resource budget)")]
+    n_states = len(_STATE_LINE.findall(text))
+    if n_states > MAX_STATES:
+        return [Diagnostic(Loc(filename, 1, 1), f"too many states: {n_states}, at most "
+                           f"{MAX_STATES} per file (the resource budget)")]
     for n, line in enumerate(text.split("\n"), start=1):
+        if len(line) > MAX_LINE:
+            out.append(Diagnostic(Loc(filename, n, MAX_LINE + 1), f"line too long: {len(line)} "
+                                  f"characters, at most {MAX_LINE} (the resource budget)"))
+            continue
         stripped = line.lstrip(" \t")
         lead = line[: len(line) - len(stripped)]
         if "\t" in lead and stripped and not stripped.startswith("#"):
@@ -981,23 +1176,14 @@ def parse_source(text: str, filename: str) -> ParsedFile:
     return result
 
 
-def _parse(text: str, filename: str) -> ParsedFile:
-    result = ParsedFile(filename)
-    if text.startswith("\ufeff"):  # a byte-order mark some editors write
-        text = text[1:]
-    pre = _check_text(text, filename)
-    if pre:
-        result.diagnostics.extend(pre)
-        return result
-    if not text.endswith("\n"):
-        text += "\n"
+def _syntax(text: str, filename: str):
+    """Parse ``text``: ``(tree, None)``, or ``(None, the first syntax error)``."""
     lark = get_lark()
     indenter: HptsIndenter = lark.options.postlex
     try:
         tree = lark.parse(text)
     except _IndentProblem as p:
-        result.diagnostics.append(Diagnostic(Loc(filename, p.line, p.col), p.message))
-        return result
+        return None, Diagnostic(Loc(filename, p.line, p.col), p.message)
     except UnexpectedToken as e:
         hist = [t for t in indenter.history if t is not e.token]
         layout = ("_NL", "_INDENT", "_DEDENT")
@@ -1015,16 +1201,59 @@ def _parse(text: str, filename: str) -> ParsedFile:
                 line, col, msg = b.line, b.column, f"this '{b}' is never closed"
             else:
                 msg += f" (is the '{b}' at line {b.line} closed?)"
-        result.diagnostics.append(Diagnostic(Loc(filename, line, col), msg))
-        return result
+        return None, Diagnostic(Loc(filename, line, col), msg)
     except UnexpectedCharacters as e:
         line, col, msg = _describe_char_error(e, text)
-        result.diagnostics.append(Diagnostic(Loc(filename, line, col), msg))
-        return result
+        return None, Diagnostic(Loc(filename, line, col), msg)
     except (UnexpectedEOF, UnexpectedInput) as e:  # pragma: no cover - LALR raises the above
         line = getattr(e, "line", 1) or 1
         col = getattr(e, "column", 1) or 1
-        result.diagnostics.append(Diagnostic(Loc(filename, line, col), "syntax error"))
+        return None, Diagnostic(Loc(filename, line, col), "syntax error")
+    return tree, None
+
+
+def _more_syntax_errors(text: str, filename: str, first: Diagnostic) -> list[Diagnostic]:
+    """Every syntax error of a file, not only the first (up to
+    :data:`MAX_SYNTAX_ERRORS`): after an error, the line it is on and the lines of
+    the block under it are blanked out (line numbers unchanged) and the text is
+    parsed again -- re-synchronising at the next line of the same indentation."""
+    found = [first]
+    lines = text.split("\n")
+    while len(found) < MAX_SYNTAX_ERRORS:
+        n = found[-1].loc.line - 1
+        if not 0 <= n < len(lines) or not lines[n].strip():
+            break
+        indent = len(lines[n]) - len(lines[n].lstrip(" "))
+        lines[n] = ""
+        k = n + 1
+        while k < len(lines) and (not lines[k].strip() or
+                                  len(lines[k]) - len(lines[k].lstrip(" ")) > indent):
+            lines[k] = ""
+            k += 1
+        _tree, diag = _syntax("\n".join(lines), filename)
+        if diag is None or (diag.loc.line, diag.loc.col) <= (found[-1].loc.line,
+                                                             found[-1].loc.col):
+            break
+        found.append(diag)
+    return found
+
+
+MAX_SYNTAX_ERRORS = 20  # syntax errors reported per file (then the rest is not read)
+
+
+def _parse(text: str, filename: str) -> ParsedFile:
+    result = ParsedFile(filename)
+    if text.startswith("\ufeff"):  # a byte-order mark some editors write
+        text = text[1:]
+    pre = _check_text(text, filename)
+    if pre:
+        result.diagnostics.extend(pre)
+        return result
+    if not text.endswith("\n"):
+        text += "\n"
+    tree, diag = _syntax(text, filename)
+    if diag is not None:
+        result.diagnostics.extend(_more_syntax_errors(text, filename, diag))
         return result
     builder = ModelBuilder(filename)
     try:
@@ -1041,4 +1270,7 @@ def _parse(text: str, filename: str) -> ParsedFile:
             result.machines.append(item)
         elif isinstance(item, tuple) and item[0] == "import":
             result.imports.append((item[1], item[2]))
+        elif isinstance(item, tuple) and item[0] == "events":
+            result.events.extend(item[1])
+            result.events_declared = True
     return result
