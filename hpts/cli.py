@@ -175,7 +175,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="hpts", description="Behaviour files: hierarchical parallel state "
                 "machines with time and resources (HPTS).", epilog=EXAMPLES,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = p.add_subparsers(dest="command", metavar="{check,graph,run}", parser_class=_Parser)
+    sub = p.add_subparsers(dest="command", metavar="{check,graph,run,import-scxml}",
+                           parser_class=_Parser)
     c = sub.add_parser("check", help="compile files and report every error")
     c.add_argument("files", nargs="+", metavar="FILE")
     g = sub.add_parser("graph", help="draw machines as Graphviz dot or Mermaid")
@@ -210,6 +211,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", "-q", action="store_true", help="no timeline on stdout")
     r.add_argument("--realtime", action="store_true",
                    help="pace the ticks on the wall clock (useful with --watch)")
+    # hpts-tools' commands (import-scxml, fmt, lsp): each module adds its own
+    # subparser and handler (ns.func)
+    from hpts import scxml
+
+    for tool in (scxml,):
+        tool.add_parser(sub)
     return p
 
 
@@ -366,6 +373,8 @@ def main(argv: list[str] | None = None) -> int:
         if ns.command is None:
             parser.print_help()
             return 2
+        if getattr(ns, "func", None) is not None:
+            return ns.func(ns)
         return {"check": cmd_check, "graph": cmd_graph, "run": cmd_run}[ns.command](ns)
     except UsageError as e:
         print(f"hpts: error: {e}", file=sys.stderr)

@@ -1,0 +1,934 @@
+"""``hpts import-scxml``: an SCXML document -> a ``.hpts`` machine.
+
+Only the part of SCXML (W3C, 2015) that means the same thing in HPTS is
+converted; everything else is refused, every refusal at once, each as
+``FILE.scxml:line: <element> is not supported: why`` (never a silent
+approximation).  The mapping and every difference between SCXML's
+run-to-completion steps and HPTS's ticks are in ``LANGUAGE.md``, section
+"Importing SCXML".
+
+The XML is read with expat directly (the standard library), safely: a document
+with a DOCTYPE, an entity declaration or an external reference is refused
+before any entity is expanded, the file size, the element count and the
+nesting depth are bounded.
+
+Structure of this module: :func:`read_xml` (XML -> :class:`Node` tree with line
+numbers), :class:`Converter` (nodes -> SCXML states -> checks -> ``.hpts``
+text), :func:`convert_expr` (the ECMAScript expression subset -> an hpts
+expression, printed by :mod:`hpts.pretty`), :func:`import_scxml` (the entry
+point used by the command line).
+"""
+
+from __future__ import annotations
+
+import re
+import xml.parsers.expat
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hpts.model import Binary, Expr, ListExpr, Literal, Loc, Name, Unary
+from hpts.pretty import format_expr
+
+SCXML_NS = "http://www.w3.org/2005/07/scxml"
+MAX_BYTES = 4 * 1024 * 1024  # an SCXML chart is a few kB; refuse anything absurd
+MAX_ELEMENTS = 50_000
+MAX_DEPTH = 60  # hpts nests regions at most 64 levels deep (hpts.compiler)
+
+# words the hpts grammar reserves (grammar.lark); a state or variable named so
+# gets a trailing underscore
+KEYWORDS = {
+    "import", "machine", "resources", "priority", "input", "output", "var", "stop",
+    "suspend", "state", "initial", "final", "adaptation", "uninterruptible", "uses",
+    "for", "every", "on", "enter", "exit", "during", "region", "timeout", "when",
+    "after", "prefer", "do", "emit", "to", "start", "resume", "if", "else", "or",
+    "and", "not", "in", "true", "false", "none", "event",
+}
+_NAME = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
+
+
+class ScxmlError(Exception):
+    """The document cannot be converted: ``.problems`` lists every message."""
+
+    def __init__(self, problems: list[str]) -> None:
+        self.problems = problems
+        super().__init__("\n".join(problems))
+
+
+# --------------------------------------------------------------------------
+# XML -> nodes
+# --------------------------------------------------------------------------
+
+
+@dataclass
+class Node:
+    tag: str  # local name ("state"), or "{uri}name" outside the SCXML namespace
+    attrs: dict[str, str]
+    line: int
+    children: list[Node] = field(default_factory=list)
+    text: str = ""
+
+
+def read_xml(data: bytes, filename: str) -> Node:
+    """Parse ``data`` into a :class:`Node` tree; raise :class:`ScxmlError` for
+    malformed or unsafe XML (DOCTYPE, entities, external references, too big)."""
+    if len(data) > MAX_BYTES:
+        raise ScxmlError([f"{filename}:1: the document is larger than {MAX_BYTES} bytes"])
+    p = xml.parsers.expat.ParserCreate(namespace_separator=" ")
+    stack: list[Node] = []
+    root: list[Node] = []
+    count = [0]
+
+    class Refused(Exception):
+        pass
+
+    def refuse(what: str) -> None:
+        raise Refused(f"{filename}:{p.CurrentLineNumber}: {what}")
+
+    def start(name: str, attrs: dict[str, str]) -> None:
+        count[0] += 1
+        if count[0] > MAX_ELEMENTS:
+            refuse(f"more than {MAX_ELEMENTS} elements")
+        if len(stack) >= MAX_DEPTH:
+            refuse(f"elements nested more than {MAX_DEPTH} levels deep")
+        uri, _, local = name.rpartition(" ")
+        tag = local if uri in ("", SCXML_NS) else f"{{{uri}}}{local}"
+        clean = {}
+        for k, v in attrs.items():
+            kuri, _, klocal = k.rpartition(" ")
+            if kuri == "":
+                clean[klocal] = v
+        node = Node(tag, clean, p.CurrentLineNumber)
+        (stack[-1].children if stack else root).append(node)
+        stack.append(node)
+
+    def end(name: str) -> None:
+        stack.pop()
+
+    def chars(text: str) -> None:
+        if stack:
+            stack[-1].text += text
+
+    def doctype(*_args) -> None:
+        refuse("a DOCTYPE is not supported: SCXML documents need none, and its entities "
+               "could expand without bound")
+
+    def entity(*_args) -> None:
+        refuse("entity declarations are not supported")
+
+    def external(*_args) -> int:
+        refuse("external entities are not supported")
+        return 0
+
+    p.StartElementHandler = start
+    p.EndElementHandler = end
+    p.CharacterDataHandler = chars
+    p.StartDoctypeDeclHandler = doctype
+    p.EntityDeclHandler = entity
+    p.ExternalEntityRefHandler = external
+    p.SetParamEntityParsing(xml.parsers.expat.XML_PARAM_ENTITY_PARSING_NEVER)
+    try:
+        p.Parse(data, True)
+    except Refused as e:
+        raise ScxmlError([str(e)]) from None
+    except xml.parsers.expat.ExpatError as e:
+        msg = xml.parsers.expat.ErrorString(e.code)
+        raise ScxmlError([f"{filename}:{e.lineno}: not well-formed XML: {msg}"]) from None
+    if not root:  # pragma: no cover - expat refuses a document without an element
+        raise ScxmlError([f"{filename}:1: no element"])
+    return root[0]
+
+
+# --------------------------------------------------------------------------
+# Expressions: the ECMAScript subset
+# --------------------------------------------------------------------------
+
+_TOKEN = re.compile(
+    r"\s*(?:(?P<num>\d+(?:\.\d*)?(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)"
+    r"|(?P<str>'(?:[^'\\\n]|\\.)*'|\"(?:[^\"\\\n]|\\.)*\")"
+    r"|(?P<name>[A-Za-z_$][A-Za-z_0-9$]*)"
+    r"|(?P<op>===|!==|==|!=|<=|>=|&&|\|\||[-+*/%<>!()\[\],.?:=]))"
+)
+_BINARY_LEVELS = [
+    ("||",),
+    ("&&",),
+    ("==", "!=", "===", "!=="),
+    ("<", "<=", ">", ">="),
+    ("+", "-"),
+    ("*", "/", "%"),
+]
+_HPTS_OP = {"||": "or", "&&": "and", "===": "==", "!==": "!="}
+_JS_ESCAPES = {"n": "\n", "t": "\t", "\\": "\\", "'": "'", '"': '"'}
+
+
+class ExprError(Exception):
+    pass
+
+
+class _ExprParser:
+    """Precedence climbing over ECMAScript's operators, building hpts model
+    expressions (printed back by :func:`hpts.pretty.format_expr`)."""
+
+    def __init__(self, text: str, names: dict[str, str], loc: Loc) -> None:
+        self.loc = loc
+        self.names = names
+        self.toks: list[tuple[str, str]] = []
+        pos = 0
+        text = text.strip()
+        while pos < len(text):
+            m = _TOKEN.match(text, pos)
+            if not m or m.end() == pos:
+                raise ExprError(f"cannot read {text[pos:pos + 10]!r}")
+            kind = m.lastgroup
+            self.toks.append((kind, m.group(kind)))
+            pos = m.end()
+            while pos < len(text) and text[pos].isspace():
+                pos += 1
+        self.i = 0
+
+    def peek(self) -> tuple[str, str] | None:
+        return self.toks[self.i] if self.i < len(self.toks) else None
+
+    def take(self) -> tuple[str, str]:
+        t = self.peek()
+        if t is None:
+            raise ExprError("the expression ends too early")
+        self.i += 1
+        return t
+
+    def expect(self, op: str) -> None:
+        t = self.take()
+        if t != ("op", op):
+            raise ExprError(f"expected {op!r}, found {t[1]!r}")
+
+    def parse(self) -> Expr:
+        if not self.toks:
+            raise ExprError("empty expression")
+        e = self.binary(0)
+        t = self.peek()
+        if t is not None:
+            if t[1] in ("?", ":"):
+                raise ExprError("the conditional operator '?:' is not supported")
+            if t[1] == "=":
+                raise ExprError("assignment inside an expression is not supported")
+            raise ExprError(f"unexpected {t[1]!r}")
+        return e
+
+    def binary(self, level: int) -> Expr:
+        if level == len(_BINARY_LEVELS):
+            return self.unary()
+        left = self.binary(level + 1)
+        while True:
+            t = self.peek()
+            if t is None or t[0] != "op" or t[1] not in _BINARY_LEVELS[level]:
+                return left
+            self.i += 1
+            right = self.binary(level + 1)
+            left = Binary(self.loc, _HPTS_OP.get(t[1], t[1]), left, right)
+
+    def unary(self) -> Expr:
+        t = self.peek()
+        if t == ("op", "!"):
+            self.i += 1
+            return Unary(self.loc, "not", self.unary())
+        if t == ("op", "-"):
+            self.i += 1
+            inner = self.unary()
+            if isinstance(inner, Literal) and isinstance(inner.value, int | float):
+                return Literal(self.loc, -inner.value)
+            return Unary(self.loc, "-", inner)
+        if t == ("op", "+"):
+            self.i += 1
+            return self.unary()
+        return self.postfix()
+
+    def postfix(self) -> Expr:
+        e = self.atom()
+        t = self.peek()
+        if t is not None and t[1] in (".", "[", "("):
+            what = {".": "property access", "[": "indexing", "(": "function calls"}[t[1]]
+            raise ExprError(f"{what} is not supported")
+        return e
+
+    def atom(self) -> Expr:
+        kind, text = self.take()
+        if kind == "num":
+            v = float(text)
+            if v != v or v in (float("inf"), float("-inf")):
+                raise ExprError(f"{text} is not a finite number")
+            return Literal(self.loc, int(v) if v.is_integer() and "." not in text
+                           and "e" not in text.lower() else v)
+        if kind == "str":
+            body, out, i = text[1:-1], [], 0
+            while i < len(body):
+                if body[i] == "\\":
+                    nxt = body[i + 1]
+                    if nxt not in _JS_ESCAPES:
+                        raise ExprError(f"the string escape \\{nxt} is not supported")
+                    out.append(_JS_ESCAPES[nxt])
+                    i += 2
+                else:
+                    out.append(body[i])
+                    i += 1
+            return Literal(self.loc, "".join(out))
+        if kind == "name":
+            if text in ("true", "false"):
+                return Literal(self.loc, text == "true")
+            if text in ("null", "undefined"):
+                return Literal(self.loc, None)
+            if text == "In":
+                raise ExprError("In(state) is not supported yet (hpts has no in(State) "
+                                "predicate)")
+            if text == "_event":
+                raise ExprError("_event (the event's data) is not supported yet (hpts events "
+                                "carry no named data)")
+            if text.startswith("_"):
+                raise ExprError(f"the system variable {text} is not supported")
+            if self.peek() == ("op", "("):
+                raise ExprError(f"function calls are not supported ({text}(...))")
+            if text not in self.names:
+                raise ExprError(f"{text!r} is not a <data> of the document")
+            return Name(self.loc, self.names[text])
+        if (kind, text) == ("op", "("):
+            e = self.binary(0)
+            self.expect(")")
+            return e
+        if (kind, text) == ("op", "["):
+            items: list[Expr] = []
+            if self.peek() != ("op", "]"):
+                items.append(self.binary(0))
+                while self.peek() == ("op", ","):
+                    self.i += 1
+                    items.append(self.binary(0))
+            self.expect("]")
+            return ListExpr(self.loc, items)
+        raise ExprError(f"unexpected {text!r}")
+
+
+def convert_expr(text: str, names: dict[str, str], loc: Loc | None = None) -> str:
+    """An ECMAScript expression of the supported subset as hpts source text.
+
+    Supported: numbers, strings, ``true false null undefined``, the document's
+    ``<data>`` names, array literals, ``|| && !``, ``== != === !==``,
+    ``< <= > >=``, ``+ - * / %``, unary ``-``/``+``, parentheses.  Anything
+    else raises :class:`ExprError` naming it."""
+    return format_expr(_ExprParser(text, names, loc or Loc("<scxml>", 1, 1)).parse())
+
+
+# --------------------------------------------------------------------------
+# SCXML states
+# --------------------------------------------------------------------------
+
+
+@dataclass
+class SAction:
+    text: str  # hpts source of the action
+    assigns: str | None = None  # the variable it writes
+
+
+@dataclass
+class STransition:
+    node: Node
+    events: list[str]  # [] = eventless
+    cond: str | None
+    target: SState | None  # None = targetless
+    actions: list[SAction]
+
+
+@dataclass
+class SState:
+    node: Node
+    kind: str  # "atomic" | "compound" | "parallel" | "final" | "scxml"
+    id: str
+    name: str = ""
+    parent: SState | None = None
+    children: list[SState] = field(default_factory=list)
+    initial: SState | None = None
+    entry: list[SAction] = field(default_factory=list)
+    exit: list[SAction] = field(default_factory=list)
+    transitions: list[STransition] = field(default_factory=list)
+
+    def ancestors(self) -> list[SState]:
+        out, s = [], self.parent
+        while s is not None:
+            out.append(s)
+            s = s.parent
+        return out
+
+
+def _mangle(raw: str, used: set[str], fallback: str) -> str:
+    name = re.sub(r"[^A-Za-z_0-9]", "_", raw) or fallback
+    if not re.match(r"[A-Za-z_]", name):
+        name = "s_" + name
+    if name in KEYWORDS:
+        name += "_"
+    base, k = name, 2
+    while name in used:
+        name = f"{base}_{k}"
+        k += 1
+    used.add(name)
+    return name
+
+
+_EXECUTABLE_REFUSED = {
+    "if": "conditional executable content has no hpts equivalent (an action list has no "
+          "branches)",
+    "elseif": "conditional executable content has no hpts equivalent",
+    "else": "conditional executable content has no hpts equivalent",
+    "foreach": "loops in executable content have no hpts equivalent",
+    "script": "scripts are not run (hpts never evaluates host-language code)",
+    "cancel": "delayed <send> is not supported, so there is nothing to cancel",
+}
+_STATE_REFUSED = {
+    "invoke": "invoking external services is not supported (start an hpts machine instead)",
+    "donedata": "done events carry no data in hpts",
+    "script": "scripts are not run (hpts never evaluates host-language code)",
+}
+
+
+class Converter:
+    """One SCXML document -> ``.hpts`` text; ``problems`` collects every refusal."""
+
+    def __init__(self, root: Node, filename: str) -> None:
+        self.root = root
+        self.filename = filename
+        self.problems: list[str] = []
+        self.by_id: dict[str, SState] = {}
+        self.used_names: set[str] = set()
+        self.data: dict[str, str] = {}  # SCXML data id -> hpts variable name
+        self.data_init: list[tuple[str, str]] = []  # (hpts name, hpts expr)
+        self.pending: list[tuple[SState, Node]] = []  # transitions, read once ids are known
+        self.initial_refs: list[tuple[SState, str, Node]] = []
+
+    # ------------------------------------------------------------- reporting
+    def refuse(self, node: Node, what: str, why: str) -> None:
+        self.problems.append(f"{self.filename}:{node.line}: {what} is not supported: {why}")
+
+    def bad(self, node: Node, message: str) -> None:
+        self.problems.append(f"{self.filename}:{node.line}: {message}")
+
+    def loc(self, node: Node) -> Loc:
+        return Loc(self.filename, node.line, 1)
+
+    # ------------------------------------------------------------- reading
+    def convert(self) -> str:
+        r = self.root
+        if r.tag != "scxml":
+            raise ScxmlError([f"{self.filename}:{r.line}: the root element is <{r.tag}>, "
+                              "expected <scxml> (namespace " + SCXML_NS + ")"])
+        dm = r.attrs.get("datamodel", "ecmascript")
+        if dm not in ("ecmascript", "null"):
+            self.refuse(r, f'<scxml datamodel="{dm}">',
+                        "only the ecmascript subset and the null data model are read")
+        if r.attrs.get("binding", "early") != "early":
+            self.refuse(r, '<scxml binding="late">',
+                        "hpts initialises every variable when the machine starts (early "
+                        "binding)")
+        self.null_dm = dm == "null"
+        # data first: expressions anywhere may read any <data> (early binding)
+        self.collect_data(r)
+        top = SState(r, "scxml", r.attrs.get("name", ""))
+        self.read_children(top, r)
+        if not top.children:
+            self.bad(r, "the document has no state")
+        self.resolve_initial(top, r.attrs.get("initial"), r)
+        for ref_state, ref, node in self.initial_refs:
+            self.resolve_initial(ref_state, ref, node)
+        for s, tnode in self.pending:
+            self.read_transition(s, tnode)
+        self.check(top)
+        if self.problems:
+            raise ScxmlError(self.problems)
+        return self.emit(top)
+
+    def collect_data(self, node: Node) -> None:
+        for c in node.children:
+            if c.tag == "datamodel":
+                for d in c.children:
+                    if d.tag != "data":
+                        self.unknown(d, "<datamodel>")
+                        continue
+                    self.read_data(d)
+            elif c.tag in ("state", "parallel", "final"):
+                self.collect_data(c)
+
+    def read_data(self, d: Node) -> None:
+        did = d.attrs.get("id")
+        if not did:
+            self.bad(d, "<data> needs an id")
+            return
+        if self.null_dm:
+            self.refuse(d, "<data>", 'the null data model has no variables (datamodel="null")')
+            return
+        if "src" in d.attrs:
+            self.refuse(d, "<data src>", "data is never read from other files")
+            return
+        if did in self.data:
+            self.bad(d, f"<data id={did!r}> is declared twice")
+            return
+        if not _NAME.match(did):
+            self.refuse(d, f"<data id={did!r}>", "the id must be an identifier (it becomes "
+                        "an hpts variable)")
+            return
+        name = _mangle(did, self.used_names, "data")
+        self.data[did] = name
+        text = d.attrs.get("expr")
+        if text is None and d.text.strip():
+            text = d.text.strip()
+        if d.children:
+            self.refuse(d.children[0], f"<{d.children[0].tag}> inside <data>",
+                        "data is an expression")
+            return
+        if text is None:
+            self.data_init.append((name, "none"))
+            return
+        try:
+            value = convert_expr(text, {}, self.loc(d))
+        except ExprError as e:
+            why = str(e)
+            if "is not a <data>" in why:
+                why = "a variable starts from a constant (it may not read another <data>)"
+            self.refuse(d, f"<data expr={text!r}>", why)
+            return
+        self.data_init.append((name, value))
+
+    def unknown(self, node: Node, where: str) -> None:
+        tag = node.tag
+        if tag.startswith("{"):
+            self.refuse(node, f"<{tag}>", "elements of other namespaces are not read")
+        else:
+            self.refuse(node, f"<{tag}> inside {where}", "it is not an element of this SCXML "
+                        "subset")
+
+    def read_children(self, s: SState, node: Node) -> None:
+        initial_elem = None
+        for c in node.children:
+            if c.tag in ("state", "parallel", "final"):
+                child = self.read_state(c, s)
+                if child is not None:
+                    s.children.append(child)
+            elif c.tag == "history":
+                self.refuse(c, "<history>", "hpts has no history states yet (only `-> resume` "
+                            "from an adaptation state)")
+            elif c.tag == "datamodel":
+                pass  # read by collect_data
+            elif c.tag == "initial" and s.kind != "scxml":
+                initial_elem = c
+            elif c.tag in ("onentry", "onexit") and s.kind != "scxml":
+                acts = self.read_actions(c)
+                (s.entry if c.tag == "onentry" else s.exit).extend(acts)
+            elif c.tag == "transition" and s.kind != "scxml":
+                self.pending.append((s, c))
+            elif c.tag in _STATE_REFUSED:
+                self.refuse(c, f"<{c.tag}>", _STATE_REFUSED[c.tag])
+            else:
+                self.unknown(c, f"<{node.tag}>")
+        if s.kind in ("atomic", "compound") and s.children:
+            s.kind = "compound"
+        if initial_elem is not None:
+            if "initial" in node.attrs:
+                self.bad(initial_elem, f"<{node.tag} id={s.id!r}> has both an initial "
+                         "attribute and an <initial> element")
+            trs = [c for c in initial_elem.children if c.tag == "transition"]
+            others = [c for c in initial_elem.children if c.tag != "transition"]
+            for o in others:
+                self.unknown(o, "<initial>")
+            if len(trs) != 1:
+                self.bad(initial_elem, "<initial> needs exactly one <transition>")
+            else:
+                tr = trs[0]
+                if tr.children:
+                    self.refuse(tr, "executable content in <initial>'s <transition>",
+                                "hpts enters the initial state without running actions on "
+                                "the way (put them in the target's <onentry>)")
+                if "target" not in tr.attrs:
+                    self.bad(tr, "<initial>'s <transition> needs a target")
+                else:
+                    self.initial_refs.append((s, tr.attrs["target"], tr))
+        elif s.kind == "compound":
+            self.initial_refs.append((s, node.attrs.get("initial"), node))
+
+    def read_state(self, node: Node, parent: SState) -> SState | None:
+        sid = node.attrs.get("id")
+        kind = {"state": "atomic", "parallel": "parallel", "final": "final"}[node.tag]
+        s = SState(node, kind, sid or "", parent=parent)
+        if sid:
+            if sid in self.by_id:
+                self.bad(node, f"the id {sid!r} is used twice (first at line "
+                         f"{self.by_id[sid].node.line})")
+            self.by_id[sid] = s
+        s.name = _mangle(sid or "", self.used_names, f"state{len(self.used_names) + 1}")
+        if kind == "final":
+            for c in node.children:
+                if c.tag in ("onentry", "onexit"):
+                    (s.entry if c.tag == "onentry" else s.exit).extend(self.read_actions(c))
+                elif c.tag == "donedata":
+                    self.refuse(c, "<donedata>", _STATE_REFUSED["donedata"])
+                else:
+                    self.unknown(c, "<final>")
+            return s
+        if "initial" in node.attrs and kind == "parallel":
+            self.bad(node, "<parallel> has no initial attribute (every child is entered)")
+        self.read_children(s, node)
+        if kind == "parallel" and not s.children:
+            self.bad(node, f"<parallel id={sid!r}> has no child state")
+        return s
+
+    def resolve_initial(self, s: SState, ref: str | None, node: Node) -> None:
+        if not s.children or s.kind == "parallel":
+            return
+        if ref is None:
+            s.initial = s.children[0]
+            return
+        ids = ref.split()
+        if len(ids) != 1:
+            self.refuse(node, f"initial={ref!r}", "several initial states (only a <parallel> "
+                        "enters several states)")
+            return
+        target = self.by_id.get(ids[0])
+        if target is None:
+            self.bad(node, f"initial state {ids[0]!r} does not exist")
+        elif target.parent is not s:
+            self.refuse(node, f"initial={ref!r}", f"{ids[0]!r} is not a child of "
+                        f"{s.id or 'the document'} (hpts enters a composite through its own "
+                        "initial state)")
+        else:
+            s.initial = target
+
+    def read_actions(self, block: Node) -> list[SAction]:
+        out = []
+        for c in block.children:
+            a = self.read_action(c)
+            if a is not None:
+                out.append(a)
+        return out
+
+    def read_action(self, c: Node) -> SAction | None:
+        if c.tag == "assign":
+            loc = c.attrs.get("location")
+            if loc is None:
+                self.bad(c, "<assign> needs a location")
+                return None
+            if loc not in self.data:
+                if _NAME.match(loc):
+                    self.bad(c, f"<assign location={loc!r}>: no <data id={loc!r}>")
+                else:
+                    self.refuse(c, f"<assign location={loc!r}>", "only whole variables are "
+                                "assigned (no property or index paths)")
+                return None
+            text = c.attrs.get("expr")
+            if text is None:
+                self.refuse(c, "<assign> with content", "the value must be an expr attribute")
+                return None
+            value = self.expr(c, text, "<assign>")
+            if value is None:
+                return None
+            return SAction(f"{self.data[loc]} = {value}", self.data[loc])
+        if c.tag in ("raise", "send"):
+            return self.read_event_action(c)
+        if c.tag == "log":
+            return None  # no effect on the machine
+        if c.tag in _EXECUTABLE_REFUSED:
+            self.refuse(c, f"<{c.tag}>", _EXECUTABLE_REFUSED[c.tag])
+            return None
+        self.unknown(c, "executable content")
+        return None
+
+    def read_event_action(self, c: Node) -> SAction | None:
+        tag = f"<{c.tag}>"
+        for attr, why in (("eventexpr", "event names are fixed in hpts"),
+                          ("delay", "delayed events are not supported yet"),
+                          ("delayexpr", "delayed events are not supported yet"),
+                          ("targetexpr", "events go to the machine itself"),
+                          ("typeexpr", "events go to the machine itself"),
+                          ("idlocation", "sent events have no ids"),
+                          ("namelist", "events carry no named data yet")):
+            if attr in c.attrs:
+                self.refuse(c, f"{tag} with {attr}", why)
+                return None
+        target = c.attrs.get("target")
+        if target not in (None, "#_internal"):
+            self.refuse(c, f"{tag} target={target!r}", "only events to the machine itself "
+                        "(no target, or #_internal) are supported")
+            return None
+        typ = c.attrs.get("type")
+        if typ not in (None, "http://www.w3.org/TR/scxml/#SCXMLEventProcessor", "scxml"):
+            self.refuse(c, f"{tag} type={typ!r}", "only the SCXML event processor is "
+                        "supported")
+            return None
+        for k in c.children:
+            self.refuse(k, f"<{k.tag}> inside {tag}", "events carry no data yet")
+            return None
+        ev = c.attrs.get("event")
+        if not ev:
+            self.bad(c, f"{tag} needs an event")
+            return None
+        name = self.event_name(c, ev)
+        if name is None:
+            return None
+        return SAction(f"emit {name}")
+
+    def event_name(self, node: Node, ev: str) -> str | None:
+        if "." in ev:
+            self.refuse(node, f"the event {ev!r}", "hpts event names have no dots yet")
+            return None
+        if not _NAME.match(ev):
+            self.refuse(node, f"the event {ev!r}", "an event name must be an identifier")
+            return None
+        if ev == "timeout":
+            self.refuse(node, "the event 'timeout'", "`on timeout` is hpts's maximum-duration "
+                        "clause, not an event")
+            return None
+        return ev
+
+    def expr(self, node: Node, text: str, what: str) -> str | None:
+        try:
+            return convert_expr(text, self.data, self.loc(node))
+        except ExprError as e:
+            self.refuse(node, f"{what} {text!r}", str(e))
+            return None
+
+    def read_transition(self, s: SState, t: Node) -> None:
+        events: list[str] = []
+        ok = True
+        for desc in t.attrs.get("event", "").split():
+            if desc == "*":
+                self.refuse(t, 'event="*"', "hpts has no wildcard events yet")
+                ok = False
+                continue
+            d = desc[:-2] if desc.endswith(".*") else desc.rstrip(".")
+            name = self.event_name(t, d)
+            if name is None:
+                ok = False
+            elif name not in events:
+                events.append(name)
+        if "event" in t.attrs and not t.attrs["event"].split():
+            self.bad(t, 'event="" names no event (leave the attribute out for an eventless '
+                     "transition)")
+            ok = False
+        cond = None
+        if "cond" in t.attrs:
+            cond = self.expr(t, t.attrs["cond"], "cond")
+            ok = ok and cond is not None
+        target = None
+        if "target" in t.attrs:
+            ids = t.attrs["target"].split()
+            if len(ids) != 1:
+                self.refuse(t, f"target={t.attrs['target']!r}", "a transition enters one "
+                            "state in hpts (no multi-target entry of parallel regions yet)")
+                return
+            target = self.by_id.get(ids[0])
+            if target is None:
+                self.bad(t, f"the target {ids[0]!r} does not exist")
+                return
+            if not self.same_region(s, target):
+                self.refuse(t, f"the transition from {s.id!r} to {ids[0]!r}",
+                            "hpts transitions stay within one region yet (no cross-level "
+                            "transitions: the target must be a sibling of the source, "
+                            "outside any <parallel> between them)")
+                return
+            if t.attrs.get("type") == "internal" and target is s and s.kind != "atomic":
+                self.refuse(t, 'type="internal"', "hpts has no internal transitions yet")
+                return
+        elif s.kind != "atomic" or s.entry or s.exit:
+            # targetless: runs its actions without leaving the state; an atomic
+            # state without entry/exit actions shows no difference when left and
+            # re-entered, anything else would
+            self.refuse(t, f"the targetless transition in {s.id!r}",
+                        "hpts has no internal transitions yet (only self-loops, which would "
+                        "exit and re-enter the state"
+                        + (": it has onentry/onexit actions)" if s.kind == "atomic"
+                           else " and restart its children)"))
+            return
+        actions = self.read_actions(t)
+        if len(actions) != len([c for c in t.children if c.tag != "log"]):
+            ok = False
+        if ok:
+            s.transitions.append(STransition(t, events, cond, target, actions))
+
+    @staticmethod
+    def region_of(s: SState) -> SState | None:
+        """The hpts region a state lives in: its parent, or itself when its parent is a
+        <parallel> (each child of a parallel is a region holding just that child)."""
+        if s.parent is not None and s.parent.kind == "parallel":
+            return s
+        return s.parent
+
+    def same_region(self, a: SState, b: SState) -> bool:
+        return self.region_of(a) is self.region_of(b) and a.parent is b.parent
+
+    # ------------------------------------------------------------- checks
+    def check(self, top: SState) -> None:
+        states = list(self.walk(top))
+        # SCXML gives an inner transition priority over an outer one on the same
+        # event; hpts lets the outer one win: refuse the documents where it matters
+        for s in states:
+            for anc in s.ancestors():
+                if anc.kind == "scxml":
+                    continue
+                for t in s.transitions:
+                    for u in anc.transitions:
+                        if set(t.events) & set(u.events) or (not t.events and not u.events):
+                            what = (f"event {sorted(set(t.events) & set(u.events))[0]!r}"
+                                    if t.events else "eventless transitions")
+                            self.refuse(u.node, f"the transition of {anc.id!r} competing "
+                                        f"with the one of its descendant {s.id!r} (line "
+                                        f"{t.node.line}) on {what}",
+                                        "SCXML fires the inner transition, hpts the outer one "
+                                        "(until the scheduler weighs them)")
+        # two writes of one variable in one phase of one tick: nested or parallel
+        # states entered (or exited) together
+        for phase in ("entry", "exit"):
+            writers: dict[str, list[SState]] = {}
+            for s in states:
+                for a in getattr(s, phase):
+                    if a.assigns and s not in writers.setdefault(a.assigns, []):
+                        writers[a.assigns].append(s)
+            for var, ss in writers.items():
+                for i, a in enumerate(ss):
+                    for b in ss[i + 1:]:
+                        together = a in b.ancestors() or b in a.ancestors() or \
+                            self.lca(a, b).kind == "parallel"
+                        if together:
+                            tag = "onentry" if phase == "entry" else "onexit"
+                            self.refuse(b.node, f"<{tag}> assigning {var!r} in both {a.id!r} "
+                                        f"and {b.id!r}",
+                                        "hpts runs the actions of states entered (or exited) "
+                                        "together in one phase, where one variable has one "
+                                        "writer; SCXML runs them in sequence")
+
+    def walk(self, s: SState):
+        yield s
+        for c in s.children:
+            yield from self.walk(c)
+
+    @staticmethod
+    def lca(a: SState, b: SState) -> SState:
+        anc = set(map(id, [a] + a.ancestors()))
+        for s in [b] + b.ancestors():
+            if id(s) in anc:
+                return s
+        raise AssertionError("states of one document share the root")  # pragma: no cover
+
+    # ------------------------------------------------------------- writing
+    def emit(self, top: SState) -> str:
+        raw = top.id or Path(self.filename).stem
+        name = re.sub(r"[^A-Za-z_0-9]", "_", raw) or "Chart"
+        if not re.match(r"[A-Za-z_]", name):
+            name = "M_" + name
+        name = name[0].upper() + name[1:]
+        if name in KEYWORDS or name.lower() in KEYWORDS:
+            name += "_"
+        lines = [f"# converted from {Path(self.filename).name} by `hpts import-scxml`",
+                 f"machine {name}"]
+        renamed = [(s.id, s.name) for s in self.walk(top) if s.kind != "scxml" and s.id
+                   and s.id != s.name]
+        for sid, sname in renamed:
+            lines.append(f"    # state {sid!r} is named {sname}")
+        for var, value in self.data_init:
+            lines.append(f"    var {var} = {value}")
+        for c in top.children:
+            self.emit_state(c, top, 1, lines)
+        return "\n".join(lines) + "\n"
+
+    def emit_state(self, s: SState, parent: SState, depth: int, lines: list[str]) -> None:
+        pad = "    " * depth
+        mods = ""
+        if parent.kind != "parallel" and parent.initial is s:
+            mods += "initial "
+        if parent.kind == "parallel":
+            mods += "initial "
+        if s.kind == "final":
+            mods += "final "
+        lines.append(f"{pad}{mods}state {s.name}")
+        inner = pad + "    "
+        for label, acts in (("on enter", s.entry), ("on exit", s.exit)):
+            if acts:
+                lines.append(f"{inner}{label}:")
+                lines.extend(f"{inner}    {a.text}" for a in acts)
+        if s.kind == "compound":
+            for c in s.children:
+                self.emit_state(c, s, depth + 1, lines)
+        elif s.kind == "parallel":
+            for c in s.children:
+                lines.append(f"{inner}region {c.name}")
+                self.emit_state(c, s, depth + 2, lines)
+        # eventless transitions first: SCXML takes them before any event
+        ordered = [t for t in s.transitions if not t.events] + \
+                  [t for t in s.transitions if t.events]
+        for t in ordered:
+            target = (t.target or s).name
+            for ev in t.events or [None]:
+                text = f"{inner}-> {target}"
+                if ev:
+                    text += f" on {ev}"
+                if t.cond:
+                    text += f" when {t.cond}"
+                if t.actions:
+                    text += " do " + "; ".join(a.text for a in t.actions)
+                lines.append(text)
+
+
+def convert_text(data: bytes, filename: str) -> str:
+    """SCXML bytes -> ``.hpts`` text; raises :class:`ScxmlError`."""
+    return Converter(read_xml(data, filename), filename).convert()
+
+
+def import_scxml(path: str, output: str | None = None) -> str:
+    """Read ``path``, convert it, check that the result compiles, write it to
+    ``output`` when given; return the text.  Raises :class:`ScxmlError` for a
+    document outside the subset and :class:`OSError` for unreadable files."""
+    from hpts.compiler import compile_source
+    from hpts.diagnostics import CompileError
+
+    p = Path(path)
+    with open(p, "rb") as f:
+        data = f.read(MAX_BYTES + 1)
+    text = convert_text(data, str(path))
+    out_name = output or (str(p.with_suffix(".hpts")))
+    try:
+        compile_source(text, out_name)
+    except CompileError as e:
+        raise ScxmlError([f"{path}:1: the converted machine does not compile:"]
+                         + [d.headline() for d in e.errors]) from None
+    if output:
+        Path(output).parent.mkdir(parents=True, exist_ok=True)
+        Path(output).write_text(text, encoding="utf-8")
+    return text
+
+
+# --------------------------------------------------------------------------
+# Command line
+# --------------------------------------------------------------------------
+
+
+def add_parser(sub) -> None:
+    """``hpts import-scxml FILE.scxml [-o FILE.hpts]`` (wired by :mod:`hpts.cli`)."""
+    p = sub.add_parser("import-scxml", help="convert an SCXML statechart to a .hpts machine")
+    p.add_argument("file", metavar="FILE.scxml")
+    p.add_argument("-o", "--output", metavar="FILE.hpts",
+                   help="write the machine there (default: standard output)")
+    p.set_defaults(func=run)
+
+
+def run(ns) -> int:
+    import sys
+
+    from hpts.cli import UsageError
+
+    if not Path(ns.file).is_file():
+        raise UsageError(f"no such file: {ns.file}")
+    try:
+        text = import_scxml(ns.file, ns.output)
+    except ScxmlError as e:
+        print(str(e), file=sys.stderr)
+        n = len(e.problems)
+        print(f"{n} problem{'s' if n != 1 else ''}: {ns.file} was not converted",
+              file=sys.stderr)
+        return 1
+    except OSError as e:
+        raise UsageError(f"cannot convert {ns.file}: {e.strerror or e}") from None
+    if ns.output:
+        print(f"wrote {ns.output}")
+    else:
+        sys.stdout.write(text)
+    return 0

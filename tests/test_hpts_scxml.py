@@ -1,0 +1,209 @@
+"""``hpts import-scxml``: SCXML documents (tests/data/scxml) converted, then the
+converted machine run by ``hpts run``; the states it visits are those SCXML's
+semantics visit for the same events.  Everything outside the subset is refused
+with ``FILE.scxml:line: <element> is not supported: why``."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from hpts.cli import main
+
+DATA = Path(__file__).parent / "data" / "scxml"
+
+
+def convert(tmp_path: Path, name: str) -> Path:
+    out = tmp_path / (Path(name).stem + ".hpts")
+    assert main(["import-scxml", str(DATA / name), "-o", str(out)]) == 0
+    assert main(["check", str(out)]) == 0
+    return out
+
+
+def visits(tmp_path: Path, hpts: Path, machine: str, events: list[str], duration: float = 1.0,
+           dt: float = 0.1) -> list[tuple[float, str, str]]:
+    """Run the machine; (t, region path, state entered) for every state change."""
+    trace = tmp_path / "trace.jsonl"
+    args = ["run", str(hpts), "-m", machine, "-d", str(duration), "--dt", str(dt), "-q",
+            "--trace", str(trace)]
+    for e in events:
+        args += ["--event", e]
+    assert main(args) == 0
+    recs = [json.loads(line) for line in trace.read_text().splitlines()]
+    return [(r["t"], r.get("path", r["machine"]), r["to"]) for r in recs if "to" in r]
+
+
+def entered(v: list[tuple[float, str, str]]) -> list[str]:
+    return [s for _, _, s in v]
+
+
+def refusal(tmp_path: Path, body: str, capsys, head: str | None = None) -> str:
+    doc = tmp_path / "doc.scxml"
+    doc.write_text(head or ('<?xml version="1.0"?>\n<scxml xmlns="http://www.w3.org/2005/07/'
+                            'scxml" version="1.0">\n') + body + "\n</scxml>\n")
+    assert main(["import-scxml", str(doc), "-o", str(tmp_path / "doc.hpts")]) == 1
+    assert not (tmp_path / "doc.hpts").exists()
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    return err
+
+
+# ------------------------------------------------------------------ behaviour
+
+
+def test_atomic_states_guard_counter_final(tmp_path: Path) -> None:
+    hp = convert(tmp_path, "basic.scxml")
+    v = visits(tmp_path, hp, "Basic", ["start@0.1", "finish@0.2", "pause@0.3", "start@0.4",
+                                       "finish@0.5", "start@0.7"])
+    # finish@0.2 is refused by its guard (count == 1); the second entry of
+    # running makes count 2; done is final: start@0.7 changes nothing
+    assert entered(v) == ["idle", "running", "paused", "running", "done"]
+    assert v[-1][0] == 0.5
+
+
+def test_compound_parent_transition_and_raised_event(tmp_path: Path) -> None:
+    hp = convert(tmp_path, "compound.scxml")
+    v = visits(tmp_path, hp, "Compound", ["power@0.1", "up@0.2", "power@0.3", "power@0.6"])
+    # `on` enters its initial child low; power leaves `on` from high (the
+    # compound's own transition); on's onexit raises powered_down: off -> standby
+    assert entered(v) == ["off", "on_", "low", "high", "off", "standby", "on_", "low"]
+    assert ("Compound#1/on_.on_", "high") == v[3][1:]
+
+
+def test_parallel_regions_and_leaving_the_parallel(tmp_path: Path) -> None:
+    hp = convert(tmp_path, "parallel.scxml")
+    v = visits(tmp_path, hp, "Parallel", ["tick@0.1", "tick@0.2", "noise@0.3"])
+    light = [s for _, p, s in v if p.endswith("light.light")]
+    sound = [s for _, p, s in v if p.endswith("sound.sound")]
+    assert light == ["red", "green", "red"]  # tick only moves the light region
+    assert sound == ["quiet", "loud"]
+    # loud's onentry raises alarm: the parallel's transition leaves both regions
+    assert v[-1][1:] == ("Parallel#1", "stopped")
+    assert v[-1][0] == pytest.approx(0.4)  # the raised event is taken one tick later
+
+
+def test_initial_element_eventless_multi_event_self_transition(tmp_path: Path) -> None:
+    hp = convert(tmp_path, "counting.scxml")
+    text = hp.read_text()
+    assert 'var label = "start"' in text  # <data> content as its value
+    v = visits(tmp_path, hp, "Counting", ["next@0.1", "more@0.3", "next@0.5", "reset@0.8",
+                                          "next@0.9"], duration=1.2)
+    # "next more": either event moves a -> b and counts; b goes back to a while
+    # n < 3 without an event, to the final child `enough` at n == 3
+    assert entered(v) == ["counting", "a", "b", "a", "b", "a", "b", "enough",
+                          # reset: the external self-transition exits and re-enters
+                          # counting (onentry resets n), its initial child again
+                          "counting", "a", "b", "a"]
+    assert [t for t, _, s in v if s == "enough"] == [pytest.approx(0.6)]
+
+
+def test_send_and_raise_to_self(tmp_path: Path) -> None:
+    hp = convert(tmp_path, "send.scxml")
+    v = visits(tmp_path, hp, "Send", ["go@0.3"])
+    assert entered(v) == ["one", "two", "three", "four", "end"]
+
+
+def test_output_to_stdout_and_names_kept_readable(capsys) -> None:
+    assert main(["import-scxml", str(DATA / "compound.scxml")]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("# converted from compound.scxml")
+    assert "# state 'on' is named on_" in out  # a keyword gets an underscore
+    assert "    initial state off\n" in out
+
+
+def test_expressions_of_the_ecmascript_subset() -> None:
+    from hpts.scxml import ExprError, convert_expr
+
+    names = {"a": "a", "b": "b"}
+    assert convert_expr("a === 1 && !(b > 2) || a != 'x'", names) == \
+        'a == 1 and not b > 2 or a != "x"'
+    assert convert_expr("(a + 1) * -2 % 3", names) == "(a + 1) * -2 % 3"
+    assert convert_expr("[1, 2.5, null, true]", names) == "[1, 2.5, none, true]"
+    for bad, why in (("a.length", "property access"), ("f(1)", "function calls"),
+                     ("c + 1", "'c' is not a <data>"), ("In('s1')", "In(state)"),
+                     ("_event.data", "_event"), ("a ? 1 : 2", "'?:'"), ("a = 2", "assignment"),
+                     ("1e999", "finite")):
+        with pytest.raises(ExprError, match=re.escape(why)):
+            convert_expr(bad, names)
+
+
+# ------------------------------------------------------------------ refusals
+
+
+@pytest.mark.parametrize("body, expected", [
+    ('<state id="a"><history id="h"/><state id="a1"/></state>',
+     ":3: <history> is not supported: hpts has no history states yet"),
+    ('<state id="a"><state id="a1"><transition event="e" target="b"/></state></state>'
+     '<state id="b"/>',
+     ":3: the transition from 'a1' to 'b' is not supported: hpts transitions stay within"),
+    ('<state id="a"><transition event="call.ring" target="a"/></state>',
+     ":3: the event 'call.ring' is not supported: hpts event names have no dots yet"),
+    ('<state id="a"><transition event="*" target="a"/></state>',
+     ':3: event="*" is not supported: hpts has no wildcard events yet'),
+    ('<state id="a"><onentry><script>x = 1</script></onentry></state>',
+     ":3: <script> is not supported: scripts are not run"),
+    ('<state id="a"><invoke type="http" src="x"/></state>',
+     ":3: <invoke> is not supported"),
+    ('<state id="a"><onentry><send event="e" delay="1s"/></onentry></state>',
+     ":3: <send> with delay is not supported: delayed events"),
+    ('<datamodel><data id="x" expr="1"/></datamodel>\n<state id="a">'
+     '<transition cond="In(\'a\')" target="a"/></state>',
+     ":4: cond \"In('a')\" is not supported: In(state) is not supported yet"),
+    ('<state id="p"><parallel id="q"><state id="r"/><state id="s"/></parallel>'
+     '<transition event="e" target="q r"/></state>',
+     ":3: target='q r' is not supported: a transition enters one state"),
+    ('<state id="a"><onentry><if cond="true"><raise event="e"/></if></onentry></state>',
+     ":3: <if> is not supported: conditional executable content"),
+    ('<state id="a"><onentry><raise event="e"/></onentry><transition event="f"/></state>',
+     ":3: the targetless transition in 'a' is not supported: hpts has no internal "
+     "transitions yet"),
+    ('<state id="a"><state id="a1"><transition event="e" target="a2"/></state>'
+     '<state id="a2"/><transition event="e" target="b"/></state><state id="b"/>',
+     ":3: the transition of 'a' competing with the one of its descendant 'a1' (line 3) on "
+     "event 'e' is not supported: SCXML fires the inner transition"),
+    ('<datamodel><data id="x" expr="0"/></datamodel>\n<parallel id="p"><state id="r">'
+     '<onentry><assign location="x" expr="1"/></onentry></state><state id="s"><onentry>'
+     '<assign location="x" expr="2"/></onentry></state></parallel>',
+     ":4: <onentry> assigning 'x' in both 'r' and 's' is not supported"),
+    ('<state id="a"><onentry><send event="e" target="http://example.com/"/></onentry></state>',
+     ":3: <send> target='http://example.com/' is not supported"),
+    ('<state id="a"><transition event="e" target="nowhere"/></state>',
+     ":3: the target 'nowhere' does not exist"),
+])
+def test_refused_constructs_name_element_and_line(tmp_path: Path, capsys, body: str,
+                                                  expected: str) -> None:
+    err = refusal(tmp_path, body, capsys)
+    assert f"doc.scxml{expected}" in err, err
+    assert "was not converted" in err
+
+
+def test_every_problem_reported_at_once(tmp_path: Path, capsys) -> None:
+    err = refusal(tmp_path, '<state id="a"><history id="h"/></state>\n'
+                  '<state id="b"><onentry><script/></onentry></state>', capsys)
+    assert "doc.scxml:3: <history>" in err and "doc.scxml:4: <script>" in err
+    assert "2 problems" in err
+
+
+def test_unsafe_and_malformed_xml_refused(tmp_path: Path, capsys) -> None:
+    bomb = ('<?xml version="1.0"?>\n<!DOCTYPE scxml [\n <!ENTITY a "aaaaaaaaaa">\n'
+            ' <!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">\n]>\n'
+            '<scxml xmlns="http://www.w3.org/2005/07/scxml"><state id="s">&b;</state></scxml>\n')
+    err = refusal(tmp_path, "", capsys, head=bomb)
+    assert "doc.scxml:2: a DOCTYPE is not supported" in err
+    external = ('<?xml version="1.0"?>\n<!DOCTYPE scxml SYSTEM "file:///etc/passwd">\n'
+                '<scxml xmlns="http://www.w3.org/2005/07/scxml"/>')
+    err = refusal(tmp_path, "", capsys, head=external)
+    assert "DOCTYPE is not supported" in err and "root:" not in err
+    err = refusal(tmp_path, "", capsys, head='<scxml xmlns="http://www.w3.org/2005/07/scxml">'
+                  '\n<state id="a">\n</scxml>')
+    assert "doc.scxml:3: not well-formed XML: mismatched tag" in err
+    err = refusal(tmp_path, "", capsys, head='<?xml version="1.0"?>\n<html/>')
+    assert "doc.scxml:2: the root element is <html>, expected <scxml>" in err
+
+
+def test_missing_file_is_a_usage_error(tmp_path: Path, capsys) -> None:
+    assert main(["import-scxml", str(tmp_path / "none.scxml")]) == 2
+    assert "no such file" in capsys.readouterr().err
