@@ -175,7 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="hpts", description="Behaviour files: hierarchical parallel state "
                 "machines with time and resources (HPTS).", epilog=EXAMPLES,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = p.add_subparsers(dest="command", metavar="{check,graph,run,import-scxml,fmt}",
+    sub = p.add_subparsers(dest="command", metavar="{check,graph,run,import-scxml,fmt,lsp}",
                            parser_class=_Parser)
     c = sub.add_parser("check", help="compile files and report every error")
     c.add_argument("files", nargs="+", metavar="FILE")
@@ -213,9 +213,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pace the ticks on the wall clock (useful with --watch)")
     # hpts-tools' commands (import-scxml, fmt, lsp): each module adds its own
     # subparser and handler (ns.func)
-    from hpts import fmt, scxml
+    from hpts import fmt, lsp, scxml
 
-    for tool in (scxml, fmt):
+    for tool in (scxml, fmt, lsp):
         tool.add_parser(sub)
     return p
 
