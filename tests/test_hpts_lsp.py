@@ -327,3 +327,23 @@ def test_unknown_host_is_a_usage_error() -> None:
                          cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)),
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "no host 'no_such_host'" in out.stderr
+
+
+def test_textmate_grammar_patterns_read_the_library() -> None:
+    import re
+
+    g = json.loads((ROOT / "tools" / "editors" / "hpts.tmLanguage.json").read_text())
+    assert g["scopeName"] == "source.hpts" and g["fileTypes"] == ["hpts"]
+    repo = g["repository"]
+    pats = [p for p in repo.values() if "match" in p]
+    pats += [p for p in repo["expression"]["patterns"] if "match" in p]
+    for p in pats:
+        re.compile(p["match"])  # Oniguruma syntax used is Python-compatible
+    state = re.compile(repo["state"]["match"])
+    m = state.match("    adaptation for vision, legs state Blink")
+    assert m and m.group(3) == "Blink"
+    text = (ROOT / "stories" / "behaviours" / "observe_paintings.hpts").read_text()
+    machines = [re.match(repo["machine"]["match"], ln) for ln in text.splitlines()]
+    assert [m.group(2) for m in machines if m] == ["ObservePaintings"]
+    targets = re.findall(repo["transition"]["match"], text)
+    assert ("->", "End") in targets
