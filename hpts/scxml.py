@@ -43,6 +43,9 @@ KEYWORDS = {
     "after", "prefer", "do", "emit", "to", "start", "resume", "if", "else", "or",
     "and", "not", "in", "true", "false", "none", "event",
 }
+# names the compiler reserves for built-ins and resource predicates
+_RESERVED = {"len", "min", "max", "abs", "round", "floor", "ceil", "sqrt", "clamp", "random",
+             "uniform", "choice", "str", "num", "contains", "free", "wanted", "event"}
 _NAME = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
 
 
@@ -359,7 +362,7 @@ def _mangle(raw: str, used: set[str], fallback: str) -> str:
     name = re.sub(r"[^A-Za-z_0-9]", "_", raw) or fallback
     if not re.match(r"[A-Za-z_]", name):
         name = "s_" + name
-    if name in KEYWORDS:
+    if name in KEYWORDS or name in _RESERVED:
         name += "_"
     base, k = name, 2
     while name in used:
@@ -888,8 +891,8 @@ def import_scxml(path: str, output: str | None = None) -> str:
     try:
         compile_source(text, out_name)
     except CompileError as e:
-        raise ScxmlError([f"{path}:1: the converted machine does not compile:"]
-                         + [d.headline() for d in e.errors]) from None
+        raise ScxmlError([f"{path}:1: the converted machine does not compile: {d.headline()}"
+                          for d in e.errors]) from None
     if output:
         Path(output).parent.mkdir(parents=True, exist_ok=True)
         Path(output).write_text(text, encoding="utf-8")

@@ -207,3 +207,13 @@ def test_unsafe_and_malformed_xml_refused(tmp_path: Path, capsys) -> None:
 def test_missing_file_is_a_usage_error(tmp_path: Path, capsys) -> None:
     assert main(["import-scxml", str(tmp_path / "none.scxml")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_ids_that_are_not_hpts_names_are_renamed(tmp_path: Path) -> None:
+    hp = convert(tmp_path, "names.scxml")
+    text = hp.read_text()
+    assert "machine Machine_" in text and "var len_ = 1" in text
+    assert "# state 's.2' is named s_2" in text and "# state '2x' is named s_2x" in text
+    # events named like keywords stay events (`on do`, `on if`, `emit do`)
+    v = visits(tmp_path, hp, "Machine_", ["enter@0.1", "stop@0.2", "if@0.4"], duration=0.6)
+    assert entered(v) == ["final_", "s_2", "s_3", "s_2x", "final_"]  # state_ == 2 + 1 + 3
