@@ -291,7 +291,9 @@ def format_source(text: str, filename: str = "<text>") -> tuple[str | None, list
 def add_parser(sub) -> None:
     """``hpts fmt FILE... [--check]`` (wired by :mod:`hpts.cli`)."""
     p = sub.add_parser("fmt", help="format behaviour files in place (comments kept)")
-    p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("files", nargs="+", metavar="FILE",
+                   help="files to format in place; '-' formats standard input to standard "
+                   "output (for editors)")
     p.add_argument("--check", action="store_true",
                    help="change nothing; exit 1 if a file is not formatted")
     p.set_defaults(func=run)
@@ -300,6 +302,17 @@ def add_parser(sub) -> None:
 def run(ns) -> int:
     from hpts.cli import UsageError
 
+    if ns.files == ["-"]:
+        text = sys.stdin.read()
+        new, errors = format_source(text, "<stdin>")
+        if new is None:
+            print(format_all(errors, {"<stdin>": text}), file=sys.stderr)
+            sys.stdout.write(text)
+            return 1
+        if ns.check:
+            return 0 if new == text else 1
+        sys.stdout.write(new)
+        return 0
     missing = [f for f in ns.files if not Path(f).is_file()]
     if missing:
         raise UsageError(f"no such file: {', '.join(missing)}")

@@ -142,3 +142,18 @@ def test_small_cases(src: str, want: str | None) -> None:
     out, errors = format_source(src, "s.hpts")
     assert out == want
     assert bool(errors) == (want is None)
+
+
+def test_stdin_to_stdout_for_editors() -> None:
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, "-m", "hpts", "fmt", "-"], input=MESSY, text=True,
+                         capture_output=True, env=env, cwd=ROOT, timeout=60)
+    assert out.returncode == 0 and out.stdout == EXPECTED
+    out = subprocess.run([sys.executable, "-m", "hpts", "fmt", "-"], input="machine M\n  ->\n",
+                         text=True, capture_output=True, env=env, cwd=ROOT, timeout=60)
+    assert out.returncode == 1 and out.stdout == "machine M\n  ->\n"  # left as it was
+    assert "<stdin>:2:" in out.stderr
