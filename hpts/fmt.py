@@ -324,9 +324,10 @@ def run(ns) -> int:
             raise UsageError(f"cannot read {f}: {getattr(e, 'strerror', None) or e}") from None
         try:
             new, errors = format_source(text, f)
-        except FormatError as e:
-            print(f"hpts: error: {e}", file=sys.stderr)
-            status = max(status, 1)
+        except FormatError as e:  # a bug of ours: exit 70 (contract 3)
+            from hpts.cli import internal_error
+
+            status = internal_error(e)
             continue
         if new is None:
             print(format_all(errors, {f: text}), file=sys.stderr)
