@@ -157,3 +157,17 @@ def test_stdin_to_stdout_for_editors() -> None:
                          text=True, capture_output=True, env=env, cwd=ROOT, timeout=60)
     assert out.returncode == 1 and out.stdout == "machine M\n  ->\n"  # left as it was
     assert "<stdin>:2:" in out.stderr
+
+
+def test_a_layout_that_changes_the_meaning_is_never_written(tmp_path: Path, capsys,
+                                                            monkeypatch) -> None:
+    import hpts.fmt
+
+    # a stand-in for a formatter bug: the layout renames a state
+    monkeypatch.setattr(hpts.fmt, "layout", lambda text: text.replace("A", "B"))
+    f = tmp_path / "m.hpts"
+    src = "machine M\n  initial state A\n"
+    f.write_text(src)
+    assert main(["fmt", str(f)]) == 70
+    assert f.read_text() == src
+    assert "internal error:" in capsys.readouterr().err
