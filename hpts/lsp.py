@@ -37,6 +37,7 @@ from hpts.diagnostics import CompileError, Diagnostic
 from hpts.model import (
     Call,
     Emit,
+    Loc,
     Machine,
     Name,
     Region,
@@ -244,29 +245,23 @@ def _index_machine(a: Analysis, m: Machine, imports: set[str]) -> None:
 def analyse(text: str, file: str, primitives: set[str] | None = None) -> Analysis:
     """Compile ``text`` (as the file ``file``) and index every name in it and in the
     files it imports."""
-    from hpts.compiler import _Loader
-    from hpts.parser import parse_source
+    from hpts.compiler import _build, _Loader
 
     a = Analysis(file=file, text=text)
-    try:
-        from hpts.compiler import compile_source
-
-        program = compile_source(text, file, primitives)
-        a.diagnostics = list(program.warnings)
-        a.sources = dict(program.sources)
-    except CompileError as e:
-        a.diagnostics = list(e.diagnostics)
-        a.sources = dict(e.sources)
-    a.sources[file] = text
-    # the index: this file and its imports, parsed (the model before checks)
+    # one reading of the file and its imports serves the checks and the index
     loader = _Loader()
     try:
         loader.load_root(Path(file), text=text, display=file)
-    except RecursionError:  # pragma: no cover - the compiler reported it
-        pass
+        program = _build(loader, primitives)
+        a.diagnostics = list(program.warnings)
+    except CompileError as e:
+        a.diagnostics = list(e.diagnostics)
+    except RecursionError:
+        a.diagnostics = [Diagnostic(Loc(file, 1, 1), "input nested too deeply to compile")]
+    a.sources = dict(loader.sources)
+    a.sources[file] = text
     a.ok = not any(d.is_error for pf in loader.parsed if pf.filename == file
                    for d in pf.diagnostics)
-    a.sources.update(loader.sources)
     import_paths: set[str] = set()
     for pf in loader.parsed:
         for m in pf.machines:
@@ -277,9 +272,9 @@ def analyse(text: str, file: str, primitives: set[str] | None = None) -> Analysi
         for m in pf.machines:
             if a.machines.get(m.name) is m:
                 _index_machine(a, m, import_paths)
-    own = parse_source(text, file)
+    own = next((pf for pf in loader.parsed if pf.filename == file), None)
     lines = text.splitlines()
-    for rel, loc in own.imports:
+    for rel, loc in (own.imports if own is not None else []):
         target = (Path(file).parent / rel).resolve()
         line = lines[loc.line - 1] if 0 < loc.line <= len(lines) else ""
         q = line.find('"' + rel)
