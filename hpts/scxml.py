@@ -819,7 +819,7 @@ class Converter:
         if not re.match(r"[A-Za-z_]", name):
             name = "M_" + name
         name = name[0].upper() + name[1:]
-        if name in KEYWORDS or name.lower() in KEYWORDS:
+        if name in KEYWORDS:
             name += "_"
         lines = [f"# converted from {Path(self.filename).name} by `hpts import-scxml`",
                  f"machine {name}"]

@@ -212,8 +212,21 @@ def test_missing_file_is_a_usage_error(tmp_path: Path, capsys) -> None:
 def test_ids_that_are_not_hpts_names_are_renamed(tmp_path: Path) -> None:
     hp = convert(tmp_path, "names.scxml")
     text = hp.read_text()
-    assert "machine Machine_" in text and "var len_ = 1" in text
+    assert "machine Machine\n" in text and "var len_ = 1" in text
     assert "# state 's.2' is named s_2" in text and "# state '2x' is named s_2x" in text
     # events named like keywords stay events (`on do`, `on if`, `emit do`)
-    v = visits(tmp_path, hp, "Machine_", ["enter@0.1", "stop@0.2", "if@0.4"], duration=0.6)
+    v = visits(tmp_path, hp, "Machine", ["enter@0.1", "stop@0.2", "if@0.4"], duration=0.6)
     assert entered(v) == ["final_", "s_2", "s_3", "s_2x", "final_"]  # state_ == 2 + 1 + 3
+
+
+def test_document_order_false_cond_and_one_event_for_every_region(tmp_path: Path) -> None:
+    hp = convert(tmp_path, "priority.scxml")
+    v = visits(tmp_path, hp, "Priority", ["e@0.1", "back@0.2", "e@0.3", "split@0.4",
+                                          "go@0.6"])
+    # x == 0: the first transition's cond is false, the second (not the third) fires;
+    # back in s with x == 1 the first fires
+    assert entered(v)[:4] == ["s", "t2", "s", "t1"]
+    assert "t3" not in entered(v)
+    # go moves both regions of the parallel state in the same step
+    moved = [(t, s) for t, _, s in v if s in ("l2", "r2")]
+    assert sorted(moved) == [(0.6, "l2"), (0.6, "r2")]
