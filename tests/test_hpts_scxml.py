@@ -10,6 +10,8 @@ import re
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from hpts.cli import main
 
@@ -230,3 +232,71 @@ def test_document_order_false_cond_and_one_event_for_every_region(tmp_path: Path
     # go moves both regions of the parallel state in the same step
     moved = [(t, s) for t, _, s in v if s in ("l2", "r2")]
     assert sorted(moved) == [(0.6, "l2"), (0.6, "r2")]
+
+
+# ------------------------------------------------------------------ fuzzing
+
+_IDS = ["a", "b", "c", "p", "on", "s.1"]
+_EVENTS = ["e", "f", "e", "f", "e f", "e.*", "done.state.a", "*", ""]
+_EXPRS = ["x + 1", "x > 1", "x + 1", "x > 1", "true", "'s'", "x ==", "In('a')", "[x, 2]"]
+
+
+_CHILDREN = {  # what may come inside what (mostly valid SCXML, with some mistakes)
+    "top": ["state", "state", "parallel", "final"],
+    "state": ["state", "state", "final", "parallel", "transition", "transition", "onentry",
+              "onexit", "history", "initial"],
+    "parallel": ["state", "state", "transition", "onentry", "onexit"],
+    "final": ["onentry", "onexit"],
+    "transition": ["assign", "raise", "send", "log"],
+    "onentry": ["assign", "raise", "send", "log", "if"],
+    "onexit": ["assign", "raise", "send"],
+    "initial": ["transition"],
+}
+
+
+@st.composite
+def _element(draw, parent: str = "top", depth: int = 0) -> str:
+    tag = draw(st.sampled_from(_CHILDREN[parent]))
+    attrs = {}
+    if tag in ("state", "parallel", "final", "history") and draw(st.integers(0, 4)):
+        attrs["id"] = draw(st.sampled_from(_IDS))
+    if tag == "transition":
+        for k, vals in (("event", _EVENTS), ("target", _IDS + _IDS + ["a b", "zz"]),
+                        ("cond", _EXPRS), ("type", ["internal", "external"])):
+            if draw(st.integers(0, 2)) if k in ("event", "target") else not draw(st.integers(0, 3)):
+                attrs[k] = draw(st.sampled_from(vals))
+    if tag == "assign":
+        attrs["location"] = draw(st.sampled_from(["x", "x", "y", "x.f"]))
+        attrs["expr"] = draw(st.sampled_from(_EXPRS))
+    if tag in ("raise", "send"):
+        attrs["event"] = draw(st.sampled_from(_EVENTS))
+        if not draw(st.integers(0, 3)):
+            attrs[draw(st.sampled_from(["delay", "target", "namelist"]))] = "#_internal"
+    if tag == "state" and not draw(st.integers(0, 3)):
+        attrs["initial"] = draw(st.sampled_from(_IDS))
+    kids = []
+    if tag in _CHILDREN and depth < 3:
+        kids = draw(st.lists(_element(tag, depth + 1), max_size=3))
+    text = "".join(f' {k}="{v}"' for k, v in attrs.items())
+    return f"<{tag}{text}>{''.join(kids)}</{tag}>"
+
+
+@settings(max_examples=100, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(_element(), min_size=1, max_size=4))
+def test_any_document_converts_or_is_refused_cleanly(children: list[str]) -> None:
+    from hpts.compiler import compile_source
+    from hpts.diagnostics import CompileError
+    from hpts.scxml import ScxmlError, convert_text
+
+    doc = ('<scxml xmlns="http://www.w3.org/2005/07/scxml" version="1.0">'
+           '<datamodel><data id="x" expr="0"/></datamodel>' + "".join(children) + "</scxml>")
+    try:
+        text = convert_text(doc.encode(), "f.scxml")
+    except ScxmlError as e:
+        assert e.problems and all(re.match(r"f\.scxml:\d+: \S", p) for p in e.problems), e
+        return
+    try:
+        compile_source(text, "f.hpts")
+    except CompileError as e:  # a converted document always compiles
+        pytest.fail(f"{doc}\n{text}\n{e}")
