@@ -527,7 +527,9 @@ class Converter:
                 self.unknown(c, f"<{node.tag}>")
         if s.kind in ("atomic", "compound") and s.children:
             s.kind = "compound"
-        if initial_elem is not None:
+        if initial_elem is not None and s.kind == "parallel":
+            self.bad(initial_elem, "<parallel> has no <initial> (every child is entered)")
+        elif initial_elem is not None:
             if "initial" in node.attrs:
                 self.bad(initial_elem, f"<{node.tag} id={s.id!r}> has both an initial "
                          "attribute and an <initial> element")
