@@ -15,6 +15,7 @@ What an editor gets:
   declaration;
 * **go to definition / find references** for states, machines, variables and
   imported files (across the file and the files it imports);
+* **rename** of a state, variable, machine or event (every reference above);
 * **document symbols** (machines, their variables, states and regions nested);
 * **formatting** (:mod:`hpts.fmt`; nothing when the text has syntax errors).
 
@@ -667,6 +668,21 @@ def build_server(host: dict | None = None):
             return None
         inc = params.context.include_declaration if params.context else True
         return [loc(sp) for sp in references_of(a, o, inc)]
+
+    @server.feature(T.TEXT_DOCUMENT_RENAME)
+    def rename(ls, params: T.RenameParams) -> T.WorkspaceEdit | None:
+        a = get(params.text_document.uri)
+        o = occurrence_at(a, params.position.line, params.position.character)
+        if o is None or o.kind not in ("state", "var", "machine", "event"):
+            return None
+        if not _WORD.fullmatch(params.new_name) or params.new_name in KEYWORDS:
+            raise ValueError(f"{params.new_name!r} is not a name")
+        changes: dict[str, list[T.TextEdit]] = {}
+        for sp in references_of(a, o):
+            u = from_fs_path(sp.file) or sp.file
+            changes.setdefault(u, []).append(T.TextEdit(range=rng(sp),
+                                                        new_text=params.new_name))
+        return T.WorkspaceEdit(changes=changes)
 
     skinds = {"machine": T.SymbolKind.Class, "variable": T.SymbolKind.Variable,
               "state": T.SymbolKind.Enum, "region": T.SymbolKind.Namespace}

@@ -347,3 +347,17 @@ def test_textmate_grammar_patterns_read_the_library() -> None:
     assert [m.group(2) for m in machines if m] == ["ObservePaintings"]
     targets = re.findall(repo["transition"]["match"], text)
     assert ("->", "End") in targets
+
+
+def test_rename_a_state_everywhere(client: Client, workspace: Path) -> None:
+    u = uri(workspace, "main.hpts")
+    edit = client.request("textDocument/rename", {
+        "textDocument": {"uri": u}, "position": pos(MAIN, "-> Frame on", 4),
+        "newName": "Compose"})
+    edits = edit["changes"][u]
+    assert sorted(e["range"]["start"]["line"] for e in edits) == [7, 10, 15]
+    assert all(e["newText"] == "Compose" for e in edits)
+    lines = MAIN.splitlines()
+    for e in edits:  # each edit covers exactly the word Frame
+        r = e["range"]
+        assert lines[r["start"]["line"]][r["start"]["character"]:r["end"]["character"]] == "Frame"
