@@ -15,6 +15,8 @@ What an editor gets:
   declaration;
 * **go to definition / find references** for states, machines, variables and
   imported files (across the file and the files it imports);
+* **signature help** inside the parentheses of a primitive, a built-in or
+  ``start Machine(``, the current parameter highlighted;
 * **rename** of a state, variable, machine or event (every reference above);
 * **document symbols** (machines, their variables, states and regions nested);
 * **formatting** (:mod:`hpts.fmt`; nothing when the text has syntax errors).
@@ -481,6 +483,57 @@ def completions(a: Analysis, line: int, col: int, host: dict | None) -> list[dic
     return items
 
 
+def signature_at(a: Analysis, line: int, col: int, host: dict | None) -> dict | None:
+    """The call around the cursor: {"label", "doc", "params": [label...], "active"} for a
+    host primitive, a built-in or ``start Machine(``; None elsewhere."""
+    from hpts.compiler import BUILTINS
+
+    lines = a.text.splitlines()
+    before = lines[line][:col] if line < len(lines) else ""
+    # forward scan: open brackets (position, commas so far), strings skipped
+    stack: list[list] = []
+    quote = False
+    for k, ch in enumerate(before):
+        if quote:
+            quote = not (ch == '"' and before[k - 1] != "\\")
+        elif ch == '"':
+            quote = True
+        elif ch in "([":
+            stack.append([k, ch, 0])
+        elif ch in ")]":
+            if stack:
+                stack.pop()
+        elif ch == "," and stack:
+            stack[-1][2] += 1
+    if quote or not stack or stack[-1][1] != "(":
+        return None
+    i, _, commas = stack[-1]
+    m = re.search(r"(start\s+)?([A-Za-z_][A-Za-z_0-9]*)\s*$", before[:i])
+    if not m:
+        return None
+    name = m.group(2)
+    if m.group(1):
+        mm = a.machines.get(name)
+        if mm is None:
+            return None
+        params = [v.name + (f": {v.type}" if v.type else "") for v in mm.params]
+        return {"label": f"start {name}({', '.join(params)})", "doc": f"machine {name}",
+                "params": params, "active": commas}
+    prim = _primitives(host).get(name)
+    if prim is not None:
+        params = [f"{x.get('name')}: {x.get('kind', 'any')}"
+                  + (f" = {json.dumps(x['default'])}" if "default" in x else "")
+                  for x in prim.get("params", [])]
+        return {"label": _signature(prim), "doc": prim.get("doc", ""), "params": params,
+                "active": commas}
+    if name in BUILTINS:
+        lo, hi, _ = BUILTINS[name]
+        params = [f"x{k + 1}" for k in range(hi if hi is not None else max(lo, 1))]
+        return {"label": f"{name}({', '.join(params)})", "doc": "built-in", "params": params,
+                "active": commas}
+    return None
+
+
 def symbols(a: Analysis) -> list[dict]:
     """The outline: machines -> variables, states (-> regions -> states)."""
     lines = a.text.splitlines()
@@ -668,6 +721,21 @@ def build_server(host: dict | None = None):
             return None
         inc = params.context.include_declaration if params.context else True
         return [loc(sp) for sp in references_of(a, o, inc)]
+
+    @server.feature(T.TEXT_DOCUMENT_SIGNATURE_HELP,
+                    T.SignatureHelpOptions(trigger_characters=["(", ","]))
+    def signature_help(ls, params: T.SignatureHelpParams) -> T.SignatureHelp | None:
+        a = get(params.text_document.uri)
+        doc = server.workspace.get_text_document(params.text_document.uri)
+        view = Analysis(**{**a.__dict__, "text": doc.source})
+        sig = signature_at(view, params.position.line, params.position.character, host)
+        if sig is None:
+            return None
+        info = T.SignatureInformation(
+            label=sig["label"], documentation=sig["doc"] or None,
+            parameters=[T.ParameterInformation(label=p) for p in sig["params"]])
+        active = min(sig["active"], max(0, len(sig["params"]) - 1))
+        return T.SignatureHelp(signatures=[info], active_signature=0, active_parameter=active)
 
     @server.feature(T.TEXT_DOCUMENT_RENAME)
     def rename(ls, params: T.RenameParams) -> T.WorkspaceEdit | None:

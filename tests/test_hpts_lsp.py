@@ -361,3 +361,25 @@ def test_rename_a_state_everywhere(client: Client, workspace: Path) -> None:
     for e in edits:  # each edit covers exactly the word Frame
         r = e["range"]
         assert lines[r["start"]["line"]][r["start"]["character"]:r["end"]["character"]] == "Frame"
+
+
+def test_signature_help_while_typing_arguments(client: Client, workspace: Path) -> None:
+    u = uri(workspace, "sig.hpts")
+    text = ('import "common.hpts"\nmachine M\n    var s = none\n    var h = none\n'
+            '    initial state A\n        on enter: s = look_at(cam, "a, (b"\n')
+    open_doc(client, u, text)
+    line = text.splitlines()[5]
+    h = client.request("textDocument/signatureHelp", {
+        "textDocument": {"uri": u}, "position": {"line": 5, "character": len(line)}})
+    assert h["signatures"][0]["label"] == \
+        "look_at(camera: camera, actor: actor, gain: number = 1.0)"
+    assert h["activeParameter"] == 1  # the comma inside the string does not count
+    assert h["signatures"][0]["documentation"] == "Frame the actor's face in the camera."
+    text2 = text.replace('look_at(cam, "a, (b"', "h = start Helper(")
+    change(client, u, text2, 2)
+    line = text2.splitlines()[5]
+    h = client.request("textDocument/signatureHelp", {
+        "textDocument": {"uri": u}, "position": {"line": 5, "character": len(line)}})
+    assert h["signatures"][0]["label"] == "start Helper(seconds: number)"
+    assert client.request("textDocument/signatureHelp", {
+        "textDocument": {"uri": u}, "position": {"line": 4, "character": 5}}) is None
