@@ -46,6 +46,7 @@ KEYWORDS = {
 # names the compiler reserves for built-ins and resource predicates
 _RESERVED = {"len", "min", "max", "abs", "round", "floor", "ceil", "sqrt", "clamp", "random",
              "uniform", "choice", "str", "num", "contains", "free", "wanted", "event"}
+TIMEOUT_EVENT = "timeout_"  # what an SCXML event named `timeout` is called in hpts
 _NAME = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
 
 
@@ -379,7 +380,7 @@ _EXECUTABLE_REFUSED = {
     "else": "conditional executable content has no hpts equivalent",
     "foreach": "loops in executable content have no hpts equivalent",
     "script": "scripts are not run (hpts never evaluates host-language code)",
-    "cancel": "delayed <send> is not supported, so there is nothing to cancel",
+    "cancel": "cancelling a delayed <send> is not supported yet",
 }
 _STATE_REFUSED = {
     "invoke": "invoking external services is not supported (start an hpts machine instead)",
@@ -401,6 +402,10 @@ class Converter:
         self.data_init: list[tuple[str, str]] = []  # (hpts name, hpts expr)
         self.pending: list[tuple[SState, Node]] = []  # transitions, read once ids are known
         self.initial_refs: list[tuple[SState, str, Node]] = []
+        self.delayed: list[tuple[str, float]] = []  # (event, seconds) of each delayed <send>
+        self.renamed_events: dict[str, str] = {}
+        self.all_events = {w for n in _iter(root) for w in n.attrs.get("event", "").split()}
+        self.machine_name = _machine_name(root.attrs.get("name", "") or Path(filename).stem)
 
     # ------------------------------------------------------------- reporting
     def refuse(self, node: Node, what: str, why: str) -> None:
@@ -641,8 +646,6 @@ class Converter:
     def read_event_action(self, c: Node) -> SAction | None:
         tag = f"<{c.tag}>"
         for attr, why in (("eventexpr", "event names are fixed in hpts"),
-                          ("delay", "delayed events are not supported yet"),
-                          ("delayexpr", "delayed events are not supported yet"),
                           ("targetexpr", "events go to the machine itself"),
                           ("typeexpr", "events go to the machine itself"),
                           ("idlocation", "sent events have no ids"),
@@ -670,7 +673,40 @@ class Converter:
         name = self.event_name(c, ev)
         if name is None:
             return None
+        delay = self.delay(c) if c.tag == "send" else 0.0
+        if delay is None:
+            return None
+        if delay > 0:
+            # a child machine waits, then emits: the event arrives whatever the
+            # sender does meanwhile, as SCXML's delayed <send>
+            self.delayed.append((name, delay))
+            return SAction(f"start {self.machine_name}_send{len(self.delayed)}()")
         return SAction(f"emit {name}")
+
+    def delay(self, c: Node) -> float | None:
+        """The seconds of a <send>'s delay (CSS2 time: 1s, 500ms, 1.5s); 0 without one."""
+        if "delay" in c.attrs and "delayexpr" in c.attrs:
+            self.bad(c, "<send> has both delay and delayexpr")
+            return None
+        text = c.attrs.get("delay")
+        if "delayexpr" in c.attrs:
+            m = re.fullmatch(r"\s*(['\"])(.*)\1\s*", c.attrs["delayexpr"])
+            if not m:
+                self.refuse(c, f"<send delayexpr={c.attrs['delayexpr']!r}>", "a delay must be "
+                            "a constant (a quoted time such as '1s')")
+                return None
+            text = m.group(2)
+        if text is None:
+            return 0.0
+        m = re.fullmatch(r"\s*(\d+(?:\.\d*)?|\.\d+)\s*(ms|s)\s*", text)
+        if not m:
+            self.bad(c, f"<send> delay {text!r} is not a time (CSS2: 2s, 500ms, 1.5s)")
+            return None
+        seconds = float(m.group(1)) * (0.001 if m.group(2) == "ms" else 1.0)
+        if seconds > 1e6:
+            self.bad(c, f"<send> delay {text!r} is too long")
+            return None
+        return seconds
 
     def event_name(self, node: Node, ev: str) -> str | None:
         if "." in ev:
@@ -679,9 +715,12 @@ class Converter:
         if not _NAME.match(ev):
             self.refuse(node, f"the event {ev!r}", "an event name must be an identifier")
             return None
-        if ev == "timeout":
-            self.refuse(node, "the event 'timeout'", "`on timeout` is hpts's maximum-duration "
-                        "clause, not an event")
+        if ev == "timeout":  # `on timeout` is hpts's maximum-duration clause
+            self.renamed_events["timeout"] = TIMEOUT_EVENT
+            return TIMEOUT_EVENT
+        if ev == TIMEOUT_EVENT and "timeout" in self.all_events:
+            self.refuse(node, f"the event {ev!r}", "it is the name the event 'timeout' of the "
+                        "document takes in hpts")
             return None
         return ev
 
@@ -816,15 +855,11 @@ class Converter:
 
     # ------------------------------------------------------------- writing
     def emit(self, top: SState) -> str:
-        raw = top.id or Path(self.filename).stem
-        name = re.sub(r"[^A-Za-z_0-9]", "_", raw) or "Chart"
-        if not re.match(r"[A-Za-z_]", name):
-            name = "M_" + name
-        name = name[0].upper() + name[1:]
-        if name in KEYWORDS:
-            name += "_"
+        name = self.machine_name
         lines = [f"# converted from {Path(self.filename).name} by `hpts import-scxml`",
                  f"machine {name}"]
+        for old, new in self.renamed_events.items():
+            lines.append(f"    # event {old!r} is named {new}")
         renamed = [(s.id, s.name) for s in self.walk(top) if s.kind != "scxml" and s.id
                    and s.id != s.name]
         for sid, sname in renamed:
@@ -833,6 +868,13 @@ class Converter:
             lines.append(f"    var {var} = {value}")
         for c in top.children:
             self.emit_state(c, top, 1, lines)
+        for k, (event, seconds) in enumerate(self.delayed, 1):
+            lines += ["", f"# <send event={event!r} delay=\"{seconds:g}s\">",
+                      f"machine {name}_send{k}",
+                      f"    initial state Wait for ..{seconds:g}s",
+                      f"        on exit: emit {event}",
+                      "        -> Sent on timeout",
+                      "    final state Sent"]
         return "\n".join(lines) + "\n"
 
     def emit_state(self, s: SState, parent: SState, depth: int, lines: list[str]) -> None:
@@ -871,6 +913,20 @@ class Converter:
                 if t.actions:
                     text += " do " + "; ".join(a.text for a in t.actions)
                 lines.append(text)
+
+
+def _iter(node: Node):
+    yield node
+    for c in node.children:
+        yield from _iter(c)
+
+
+def _machine_name(raw: str) -> str:
+    name = re.sub(r"[^A-Za-z_0-9]", "_", raw) or "Chart"
+    if not re.match(r"[A-Za-z_]", name):
+        name = "M_" + name
+    name = name[0].upper() + name[1:]
+    return name + "_" if name in KEYWORDS else name
 
 
 def convert_text(data: bytes, filename: str) -> str:

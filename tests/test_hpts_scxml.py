@@ -108,6 +108,16 @@ def test_send_and_raise_to_self(tmp_path: Path) -> None:
     assert entered(v) == ["one", "two", "three", "four", "end"]
 
 
+def test_delayed_send_arrives_after_the_sender_left(tmp_path: Path) -> None:
+    hp = convert(tmp_path, "delayed.scxml")
+    assert "# event 'timeout' is named timeout_" in hp.read_text()
+    v = visits(tmp_path, hp, "Delayed", [], duration=1.5)
+    main_states = [(t, s) for t, p, s in v if p == "Delayed#1"]
+    # ping (300 ms) moves s0 -> s1; timeout (1 s), sent from s0, arrives in s1:
+    # pass, not fail; each delayed event lands one tick after its delay
+    assert main_states == [(0.0, "s0"), (pytest.approx(0.4), "s1"), (pytest.approx(1.1), "pass")]
+
+
 def test_output_to_stdout_and_names_kept_readable(capsys) -> None:
     assert main(["import-scxml", str(DATA / "compound.scxml")]) == 0
     out = capsys.readouterr().out
@@ -149,8 +159,10 @@ def test_expressions_of_the_ecmascript_subset() -> None:
      ":3: <script> is not supported: scripts are not run"),
     ('<state id="a"><invoke type="http" src="x"/></state>',
      ":3: <invoke> is not supported"),
-    ('<state id="a"><onentry><send event="e" delay="1s"/></onentry></state>',
-     ":3: <send> with delay is not supported: delayed events"),
+    ('<state id="a"><onentry><send event="e" delayexpr="d"/></onentry></state>',
+     ":3: <send delayexpr='d'> is not supported: a delay must be a constant"),
+    ('<state id="a"><onentry><send event="e" delay="soon"/></onentry></state>',
+     ":3: <send> delay 'soon' is not a time"),
     ('<datamodel><data id="x" expr="1"/></datamodel>\n<state id="a">'
      '<transition cond="In(\'a\')" target="a"/></state>',
      ":4: cond \"In('a')\" is not supported: In(state) is not supported yet"),
