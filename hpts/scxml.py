@@ -380,7 +380,6 @@ _EXECUTABLE_REFUSED = {
     "else": "conditional executable content has no hpts equivalent",
     "foreach": "loops in executable content have no hpts equivalent",
     "script": "scripts are not run (hpts never evaluates host-language code)",
-    "cancel": "cancelling a delayed <send> is not supported yet",
 }
 _STATE_REFUSED = {
     "invoke": "invoking external services is not supported (start an hpts machine instead)",
@@ -404,6 +403,7 @@ class Converter:
         self.initial_refs: list[tuple[SState, str, Node]] = []
         self.delayed: list[tuple[str, float]] = []  # (event, seconds) of each delayed <send>
         self.renamed_events: dict[str, str] = {}
+        self.send_ids: dict[str, str] = {}  # <send id> -> the variable of its timer
         self.all_events = {w for n in _iter(root) for w in n.attrs.get("event", "").split()}
         self.machine_name = _machine_name(root.attrs.get("name", "") or Path(filename).stem)
 
@@ -635,6 +635,16 @@ class Converter:
             return SAction(f"{self.data[loc]} = {value}", self.data[loc])
         if c.tag in ("raise", "send"):
             return self.read_event_action(c)
+        if c.tag == "cancel":
+            if "sendidexpr" in c.attrs:
+                self.refuse(c, "<cancel sendidexpr>", "the id must be a constant (sendid)")
+                return None
+            sid = c.attrs.get("sendid")
+            if not sid:
+                self.bad(c, "<cancel> needs a sendid")
+                return None
+            # a <cancel> of an id no delayed <send> uses cancels nothing (SCXML too)
+            return SAction(f"stop {self.send_handle(sid)}")
         if c.tag == "log":
             return None  # no effect on the machine
         if c.tag in _EXECUTABLE_REFUSED:
@@ -678,10 +688,21 @@ class Converter:
             return None
         if delay > 0:
             # a child machine waits, then emits: the event arrives whatever the
-            # sender does meanwhile, as SCXML's delayed <send>
+            # sender does meanwhile, as SCXML's delayed <send>; with an id, its
+            # handle is kept for <cancel> (stopping it before it emits)
             self.delayed.append((name, delay))
-            return SAction(f"start {self.machine_name}_send{len(self.delayed)}()")
+            start = f"start {self.machine_name}_send{len(self.delayed)}()"
+            sid = c.attrs.get("id")
+            if sid is not None:
+                return SAction(f"{self.send_handle(sid)} = {start}", self.send_handle(sid))
+            return SAction(start)
         return SAction(f"emit {name}")
+
+    def send_handle(self, sid: str) -> str:
+        """The variable holding the timer machine of the delayed <send id=sid>."""
+        if sid not in self.send_ids:
+            self.send_ids[sid] = _mangle("send_" + sid, self.used_names, "send")
+        return self.send_ids[sid]
 
     def delay(self, c: Node) -> float | None:
         """The seconds of a <send>'s delay (CSS2 time: 1s, 500ms, 1.5s); 0 without one."""
@@ -866,14 +887,15 @@ class Converter:
             lines.append(f"    # state {sid!r} is named {sname}")
         for var, value in self.data_init:
             lines.append(f"    var {var} = {value}")
+        for sid, var in self.send_ids.items():
+            lines.append(f"    var {var} = none  # the timer of <send id={sid!r}>")
         for c in top.children:
             self.emit_state(c, top, 1, lines)
         for k, (event, seconds) in enumerate(self.delayed, 1):
             lines += ["", f"# <send event={event!r} delay=\"{seconds:g}s\">",
                       f"machine {name}_send{k}",
                       f"    initial state Wait for ..{seconds:g}s",
-                      f"        on exit: emit {event}",
-                      "        -> Sent on timeout",
+                      f"        -> Sent on timeout do emit {event}",
                       "    final state Sent"]
         return "\n".join(lines) + "\n"
 

@@ -171,6 +171,8 @@ def test_expressions_of_the_ecmascript_subset() -> None:
      ":3: target='q r' is not supported: a transition enters one state"),
     ('<state id="a"><onentry><if cond="true"><raise event="e"/></if></onentry></state>',
      ":3: <if> is not supported: conditional executable content"),
+    ('<state id="a"><onentry><cancel sendidexpr="x"/></onentry></state>',
+     ":3: <cancel sendidexpr> is not supported: the id must be a constant"),
     ('<state id="a"><onentry><raise event="e"/></onentry><transition event="f"/></state>',
      ":3: the targetless transition in 'a' is not supported: hpts has no internal "
      "transitions yet"),
@@ -312,3 +314,13 @@ def test_any_document_converts_or_is_refused_cleanly(children: list[str]) -> Non
         compile_source(text, "f.hpts")
     except CompileError as e:  # a converted document always compiles
         pytest.fail(f"{doc}\n{text}\n{e}")
+
+
+def test_cancel_of_a_delayed_send(tmp_path: Path) -> None:
+    hp = convert(tmp_path, "cancel.scxml")
+    # cancelled at 0.2 s: `late` never comes, `check` (1 s) leads to pass
+    v = visits(tmp_path, hp, "Cancel", ["stop_it@0.2"], duration=1.5)
+    assert [s for _, p, s in v if p == "Cancel#1"] == ["s0", "s1", "pass"]
+    # not cancelled: `late` (500 ms) comes first
+    v = visits(tmp_path, hp, "Cancel", [], duration=1.5)
+    assert [(t, s) for t, p, s in v if p == "Cancel#1"][-1] == (pytest.approx(0.6), "fail")
