@@ -26,8 +26,8 @@ import xml.parsers.expat
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hpts.model import Binary, Expr, ListExpr, Literal, Loc, Name, Unary
-from hpts.pretty import format_expr
+from hpts.model import Binary, Call, Expr, Field, Index, ListExpr, Literal, Loc, Name, Unary
+from hpts.pretty import format_expr, format_literal
 
 SCXML_NS = "http://www.w3.org/2005/07/scxml"
 MAX_BYTES = 4 * 1024 * 1024  # an SCXML chart is a few kB; refuse anything absurd
@@ -46,7 +46,9 @@ KEYWORDS = {
 # names the compiler reserves for built-ins and resource predicates
 _RESERVED = {"len", "min", "max", "abs", "round", "floor", "ceil", "sqrt", "clamp", "random",
              "uniform", "choice", "str", "num", "contains", "free", "wanted", "event"}
-TIMEOUT_EVENT = "timeout_"  # what an SCXML event named `timeout` is called in hpts
+# first words of event names that hpts keeps for its own clauses (`on timeout`,
+# `on done`): such an SCXML event is renamed with an underscore (timeout_)
+_EVENT_WORDS = ("timeout", "done")
 _NAME = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
 
 
@@ -172,9 +174,12 @@ class _ExprParser:
     """Precedence climbing over ECMAScript's operators, building hpts model
     expressions (printed back by :func:`hpts.pretty.format_expr`)."""
 
-    def __init__(self, text: str, names: dict[str, str], loc: Loc) -> None:
+    def __init__(self, text: str, names: dict[str, str], loc: Loc,
+                 states: dict[str, str] | None = None, event_ok: bool = False) -> None:
         self.loc = loc
         self.names = names
+        self.states = states or {}
+        self.event_ok = event_ok
         self.toks: list[tuple[str, str]] = []
         pos = 0
         text = text.strip()
@@ -217,6 +222,19 @@ class _ExprParser:
             raise ExprError(f"unexpected {t[1]!r}")
         return e
 
+    def event_data(self) -> Expr:
+        """``_event.data`` (the triggering event's data: its first argument in hpts)."""
+        if self.peek() != ("op", ".") or self.i + 1 >= len(self.toks) or \
+                self.toks[self.i + 1] != ("name", "data"):
+            nxt = self.toks[self.i + 1][1] if self.i + 1 < len(self.toks) else ""
+            raise ExprError(f"_event.{nxt} is not supported (only _event.data, the event's "
+                            "data)" if nxt else "_event alone is not supported (only "
+                            "_event.data)")
+        if not self.event_ok:
+            raise ExprError("_event.data is read only in a transition with an event")
+        self.i += 2
+        return Index(self.loc, Name(self.loc, "event"), Literal(self.loc, 0))
+
     def binary(self, level: int) -> Expr:
         if level == len(_BINARY_LEVELS):
             return self.unary()
@@ -247,11 +265,23 @@ class _ExprParser:
 
     def postfix(self) -> Expr:
         e = self.atom()
-        t = self.peek()
-        if t is not None and t[1] in (".", "[", "("):
-            what = {".": "property access", "[": "indexing", "(": "function calls"}[t[1]]
-            raise ExprError(f"{what} is not supported")
-        return e
+        while True:
+            t = self.peek()
+            if t == ("op", "."):
+                self.i += 1
+                kind, name = self.take()
+                if kind != "name":
+                    raise ExprError(f"expected a property name after '.', found {name!r}")
+                e = Field(self.loc, e, name)
+            elif t == ("op", "["):
+                self.i += 1
+                index = self.binary(0)
+                self.expect("]")
+                e = Index(self.loc, e, index)
+            elif t == ("op", "("):
+                raise ExprError("function calls are not supported")
+            else:
+                return e
 
     def atom(self) -> Expr:
         kind, text = self.take()
@@ -280,11 +310,17 @@ class _ExprParser:
             if text in ("null", "undefined"):
                 return Literal(self.loc, None)
             if text == "In":
-                raise ExprError("In(state) is not supported yet (hpts has no in(State) "
-                                "predicate)")
+                self.expect("(")
+                kind, sid = self.take()
+                self.expect(")")
+                if kind != "str":
+                    raise ExprError("In() takes a state id between quotes")
+                sid = sid[1:-1]
+                if sid not in self.states:
+                    raise ExprError(f"In({sid!r}): no state {sid!r}")
+                return Call(self.loc, "in", [Name(self.loc, self.states[sid])])
             if text == "_event":
-                raise ExprError("_event (the event's data) is not supported yet (hpts events "
-                                "carry no named data)")
+                return self.event_data()
             if text.startswith("_"):
                 raise ExprError(f"the system variable {text} is not supported")
             if self.peek() == ("op", "("):
@@ -308,14 +344,18 @@ class _ExprParser:
         raise ExprError(f"unexpected {text!r}")
 
 
-def convert_expr(text: str, names: dict[str, str], loc: Loc | None = None) -> str:
+def convert_expr(text: str, names: dict[str, str], loc: Loc | None = None,
+                 states: dict[str, str] | None = None, event_ok: bool = False) -> str:
     """An ECMAScript expression of the supported subset as hpts source text.
 
     Supported: numbers, strings, ``true false null undefined``, the document's
     ``<data>`` names, array literals, ``|| && !``, ``== != === !==``,
-    ``< <= > >=``, ``+ - * / %``, unary ``-``/``+``, parentheses.  Anything
-    else raises :class:`ExprError` naming it."""
-    return format_expr(_ExprParser(text, names, loc or Loc("<scxml>", 1, 1)).parse())
+    ``< <= > >=``, ``+ - * / %``, unary ``-``/``+``, parentheses, ``a.b`` and
+    ``a[i]``, ``In('state')`` (``in(state)``; ``states`` maps ids to hpts names),
+    ``_event.data`` (``event[0]``, with ``event_ok``).  Anything else raises
+    :class:`ExprError` naming it."""
+    return format_expr(_ExprParser(text, names, loc or Loc("<scxml>", 1, 1), states,
+                                   event_ok).parse())
 
 
 # --------------------------------------------------------------------------
@@ -332,10 +372,14 @@ class SAction:
 @dataclass
 class STransition:
     node: Node
-    events: list[str]  # [] = eventless
+    events: list[str]  # hpts event patterns; [] = eventless
     cond: str | None
-    target: SState | None  # None = targetless
+    target: SState | None  # the first target; None = targetless
     actions: list[SAction]
+    targets: list[SState] = field(default_factory=list)
+    history: SState | None = None  # a <history> target: resume its parent
+    done_of: list[SState] = field(default_factory=list)  # done.state.X descriptors
+    prefer: float | None = None  # set when an inner transition must win over this one
 
 
 @dataclass
@@ -350,6 +394,8 @@ class SState:
     entry: list[SAction] = field(default_factory=list)
     exit: list[SAction] = field(default_factory=list)
     transitions: list[STransition] = field(default_factory=list)
+
+    history_type: str = ""  # "shallow" | "deep" for a <history>
 
     def ancestors(self) -> list[SState]:
         out, s = [], self.parent
@@ -401,9 +447,13 @@ class Converter:
         self.data_init: list[tuple[str, str]] = []  # (hpts name, hpts expr)
         self.pending: list[tuple[SState, Node]] = []  # transitions, read once ids are known
         self.initial_refs: list[tuple[SState, str, Node]] = []
-        self.delayed: list[tuple[str, float]] = []  # (event, seconds) of each delayed <send>
+        # (event, seconds, with data) of each delayed <send>
+        self.delayed: list[tuple[str, float, bool]] = []
         self.renamed_events: dict[str, str] = {}
         self.send_ids: dict[str, str] = {}  # <send id> -> the variable of its timer
+        self.pending_blocks: list[tuple[SState, Node]] = []  # onentry/onexit, read later
+        self.histories: list[tuple[SState, Node]] = []
+        self.event_context = False  # reading a transition with an event (_event readable)
         self.all_events = {w for n in _iter(root) for w in n.attrs.get("event", "").split()}
         self.machine_name = _machine_name(root.attrs.get("name", "") or Path(filename).stem)
 
@@ -441,6 +491,10 @@ class Converter:
         self.resolve_initial(top, r.attrs.get("initial"), r)
         for ref_state, ref, node in self.initial_refs:
             self.resolve_initial(ref_state, ref, node)
+        for s, block in self.pending_blocks:
+            (s.entry if block.tag == "onentry" else s.exit).extend(self.read_actions(block))
+        for h, hnode in self.histories:
+            self.check_history(h, hnode)
         for s, tnode in self.pending:
             self.read_transition(s, tnode)
         self.check(top)
@@ -515,15 +569,13 @@ class Converter:
                 if child is not None:
                     s.children.append(child)
             elif c.tag == "history":
-                self.refuse(c, "<history>", "hpts has no history states yet (only `-> resume` "
-                            "from an adaptation state)")
+                self.read_history(c, s)
             elif c.tag == "datamodel":
                 pass  # read by collect_data
             elif c.tag == "initial" and s.kind != "scxml":
                 initial_elem = c
             elif c.tag in ("onentry", "onexit") and s.kind != "scxml":
-                acts = self.read_actions(c)
-                (s.entry if c.tag == "onentry" else s.exit).extend(acts)
+                self.pending_blocks.append((s, c))  # read once every state is known
             elif c.tag == "transition" and s.kind != "scxml":
                 self.pending.append((s, c))
             elif c.tag in _STATE_REFUSED:
@@ -557,6 +609,56 @@ class Converter:
         elif s.kind == "compound":
             self.initial_refs.append((s, node.attrs.get("initial"), node))
 
+    def read_history(self, node: Node, parent: SState) -> None:
+        """<history id type> of a compound or parallel state: a target meaning
+        `-> resume shallow|deep Parent`."""
+        hid = node.attrs.get("id")
+        typ = node.attrs.get("type", "shallow")
+        if typ not in ("shallow", "deep"):
+            self.bad(node, f'<history type="{typ}">: the type is shallow or deep')
+            return
+        if not hid:
+            self.bad(node, "<history> needs an id (it is only ever a transition's target)")
+            return
+        if parent.kind == "scxml":
+            self.unknown(node, "<scxml>")
+            return
+        h = SState(node, "history", hid, parent=parent)
+        h.history_type = typ
+        if hid in self.by_id:
+            self.bad(node, f"the id {hid!r} is used twice (first at line "
+                     f"{self.by_id[hid].node.line})")
+        self.by_id[hid] = h
+        self.histories.append((h, node))
+
+    def check_history(self, h: SState, node: Node) -> None:
+        """The default of a history (when its state never ran) must be the state's own
+        initial configuration: hpts's `-> resume X` enters X's initial states then."""
+        trs = [c for c in node.children if c.tag == "transition"]
+        for c in node.children:
+            if c.tag != "transition":
+                self.unknown(c, "<history>")
+        if len(trs) > 1:
+            self.bad(node, "<history> has at most one <transition>")
+            return
+        if not trs:
+            return
+        tr = trs[0]
+        if tr.children:
+            self.refuse(tr, "executable content in <history>'s <transition>", "hpts resumes "
+                        "without running actions on the way")
+            return
+        ids = tr.attrs.get("target", "").split()
+        x = h.parent
+        default = x.initial if x.kind != "parallel" else None
+        ok = (x.kind == "parallel" and sorted(ids) == sorted(c.id for c in x.children)) or \
+            (default is not None and ids == [default.id])
+        if not ok:
+            self.refuse(tr, f"the default target {tr.attrs.get('target', '')!r} of "
+                        f"<history id={h.id!r}>", f"hpts resumes a state never left in its "
+                        f"initial configuration (here {default.id if default else 'every child'}"
+                        f" of {x.id!r})")
+
     def read_state(self, node: Node, parent: SState) -> SState | None:
         sid = node.attrs.get("id")
         kind = {"state": "atomic", "parallel": "parallel", "final": "final"}[node.tag]
@@ -570,7 +672,7 @@ class Converter:
         if kind == "final":
             for c in node.children:
                 if c.tag in ("onentry", "onexit"):
-                    (s.entry if c.tag == "onentry" else s.exit).extend(self.read_actions(c))
+                    self.pending_blocks.append((s, c))
                 elif c.tag == "donedata":
                     self.refuse(c, "<donedata>", _STATE_REFUSED["donedata"])
                 else:
@@ -595,7 +697,10 @@ class Converter:
                         "enters several states)")
             return
         target = self.by_id.get(ids[0])
-        if target is None:
+        if target is not None and target.kind == "history":
+            self.refuse(node, f"initial={ref!r}", "a history is a transition's target in "
+                        "hpts, never an initial state")
+        elif target is None:
             self.bad(node, f"initial state {ids[0]!r} does not exist")
         elif target.parent is not s:
             self.refuse(node, f"initial={ref!r}", f"{ids[0]!r} is not a child of "
@@ -658,8 +763,7 @@ class Converter:
         for attr, why in (("eventexpr", "event names are fixed in hpts"),
                           ("targetexpr", "events go to the machine itself"),
                           ("typeexpr", "events go to the machine itself"),
-                          ("idlocation", "sent events have no ids"),
-                          ("namelist", "events carry no named data yet")):
+                          ("idlocation", "sent events have no ids")):
             if attr in c.attrs:
                 self.refuse(c, f"{tag} with {attr}", why)
                 return None
@@ -673,8 +777,8 @@ class Converter:
             self.refuse(c, f"{tag} type={typ!r}", "only the SCXML event processor is "
                         "supported")
             return None
-        for k in c.children:
-            self.refuse(k, f"<{k.tag}> inside {tag}", "events carry no data yet")
+        data = self.event_data(c)
+        if data is False:
             return None
         ev = c.attrs.get("event")
         if not ev:
@@ -690,13 +794,67 @@ class Converter:
             # a child machine waits, then emits: the event arrives whatever the
             # sender does meanwhile, as SCXML's delayed <send>; with an id, its
             # handle is kept for <cancel> (stopping it before it emits)
-            self.delayed.append((name, delay))
-            start = f"start {self.machine_name}_send{len(self.delayed)}()"
+            self.delayed.append((name, delay, data is not None))
+            arg = f"data={data}" if data is not None else ""
+            start = f"start {self.machine_name}_send{len(self.delayed)}({arg})"
             sid = c.attrs.get("id")
             if sid is not None:
                 return SAction(f"{self.send_handle(sid)} = {start}", self.send_handle(sid))
             return SAction(start)
-        return SAction(f"emit {name}")
+        return SAction(f"emit {name}" + (f"({data})" if data is not None else ""))
+
+    def event_data(self, c: Node):
+        """The data of a <send> as an hpts expression: a map of its <param>s and
+        namelist (SCXML's _event.data), or its <content expr>; None without data,
+        False when refused."""
+        keys: list[tuple[str, str]] = []
+        content = None
+        for name in c.attrs.get("namelist", "").split():
+            if name not in self.data:
+                self.bad(c, f"namelist: no <data id={name!r}>")
+                return False
+            keys.append((name, self.data[name]))
+        for k in c.children:
+            if k.tag == "param":
+                pname = k.attrs.get("name")
+                if not pname:
+                    self.bad(k, "<param> needs a name")
+                    return False
+                if "location" in k.attrs:
+                    loc = k.attrs["location"]
+                    if loc not in self.data:
+                        self.bad(k, f"<param location={loc!r}>: no <data id={loc!r}>")
+                        return False
+                    keys.append((pname, self.data[loc]))
+                elif "expr" in k.attrs:
+                    value = self.expr(k, k.attrs["expr"], "<param expr>")
+                    if value is None:
+                        return False
+                    keys.append((pname, value))
+                else:
+                    self.bad(k, "<param> needs an expr or a location")
+                    return False
+            elif k.tag == "content" and "expr" in k.attrs and not k.children:
+                content = self.expr(k, k.attrs["expr"], "<content expr>")
+                if content is None:
+                    return False
+            elif k.tag == "content":
+                self.refuse(k, "<content> without expr", "event data is an expression")
+                return False
+            else:
+                self.unknown(k, f"<{c.tag}>")
+                return False
+        if content is not None and keys:
+            self.bad(c, f"<{c.tag}> has both <content> and params")
+            return False
+        if content is not None:
+            return content
+        if not keys:
+            return None
+        def key(k: str) -> str:
+            return k if _NAME.match(k) and k not in KEYWORDS else format_literal(k)
+
+        return "{" + ", ".join(f"{key(k)}: {v}" for k, v in keys) + "}"
 
     def send_handle(self, sid: str) -> str:
         """The variable holding the timer machine of the delayed <send id=sid>."""
@@ -730,85 +888,121 @@ class Converter:
         return seconds
 
     def event_name(self, node: Node, ev: str) -> str | None:
-        if "." in ev:
-            self.refuse(node, f"the event {ev!r}", "hpts event names have no dots yet")
+        """An SCXML event name as an hpts one: dotted names stay; a first word
+        hpts keeps for itself (`timeout`, `done`) gets an underscore."""
+        words = ev.split(".")
+        if not all(_NAME.match(w) for w in words):
+            self.refuse(node, f"the event {ev!r}", "each part of an event name must be an "
+                        "identifier")
             return None
-        if not _NAME.match(ev):
-            self.refuse(node, f"the event {ev!r}", "an event name must be an identifier")
-            return None
-        if ev == "timeout":  # `on timeout` is hpts's maximum-duration clause
-            self.renamed_events["timeout"] = TIMEOUT_EVENT
-            return TIMEOUT_EVENT
-        if ev == TIMEOUT_EVENT and "timeout" in self.all_events:
-            self.refuse(node, f"the event {ev!r}", "it is the name the event 'timeout' of the "
-                        "document takes in hpts")
-            return None
-        return ev
+        if words[0] in _EVENT_WORDS:
+            new = words[0] + "_"
+            if new in {e.split(".")[0] for e in self.all_events}:
+                self.refuse(node, f"the event {ev!r}", f"{words[0]!r} is renamed {new!r} in "
+                            f"hpts, a name the document already uses")
+                return None
+            self.renamed_events[words[0]] = new
+            words[0] = new
+        return ".".join(words)
 
     def expr(self, node: Node, text: str, what: str) -> str | None:
         try:
-            return convert_expr(text, self.data, self.loc(node))
+            states = {k: v.name for k, v in self.by_id.items() if v.kind != "history"}
+            return convert_expr(text, self.data, self.loc(node), states, self.event_context)
         except ExprError as e:
             self.refuse(node, f"{what} {text!r}", str(e))
             return None
 
     def read_transition(self, s: SState, t: Node) -> None:
+        """One <transition> -> an STransition: hpts event patterns (SCXML's prefix
+        matching: `e` is `on e.*`), completion guards, the targets text."""
         events: list[str] = []
+        done_of: list[SState] = []  # done.state.X descriptors
         ok = True
         for desc in t.attrs.get("event", "").split():
             if desc == "*":
-                self.refuse(t, 'event="*"', "hpts has no wildcard events yet")
+                self.refuse(t, 'event="*"', "hpts has no pattern matching every event")
                 ok = False
                 continue
             d = desc[:-2] if desc.endswith(".*") else desc.rstrip(".")
+            words = d.split(".")
+            if words[:2] == ["done", "state"] and len(words) > 2:
+                x = self.by_id.get(".".join(words[2:]))
+                if x is None or x.kind in ("history", "atomic", "final"):
+                    self.bad(t, f"event {desc!r}: no compound or parallel state "
+                             f"{'.'.join(words[2:])!r} to complete")
+                    ok = False
+                else:
+                    done_of.append(x)
+                continue
+            if words[0] in ("done", "error"):
+                why = ("hpts reports a runtime error and stops: it raises no error events"
+                       if words[0] == "error" else "only done.state.ID (the completion of "
+                       "a state) has an hpts equivalent")
+                self.refuse(t, f"the event {desc!r}", why)
+                ok = False
+                continue
             name = self.event_name(t, d)
             if name is None:
                 ok = False
-            elif name not in events:
-                events.append(name)
+            elif name + ".*" not in events:
+                events.append(name + ".*")
         if "event" in t.attrs and not t.attrs["event"].split():
             self.bad(t, 'event="" names no event (leave the attribute out for an eventless '
                      "transition)")
             ok = False
-        cond = None
-        if "cond" in t.attrs:
-            cond = self.expr(t, t.attrs["cond"], "cond")
-            ok = ok and cond is not None
-        target = None
-        if "target" in t.attrs:
-            ids = t.attrs["target"].split()
-            if len(ids) != 1:
-                self.refuse(t, f"target={t.attrs['target']!r}", "a transition enters one "
-                            "state in hpts (no multi-target entry of parallel regions yet)")
-                return
-            target = self.by_id.get(ids[0])
-            if target is None:
-                self.bad(t, f"the target {ids[0]!r} does not exist")
-                return
-            if not self.same_region(s, target):
-                self.refuse(t, f"the transition from {s.id!r} to {ids[0]!r}",
-                            "hpts transitions stay within one region yet (no cross-level "
-                            "transitions: the target must be a sibling of the source, "
-                            "outside any <parallel> between them)")
-                return
-            if t.attrs.get("type") == "internal" and target is s and s.kind != "atomic":
-                self.refuse(t, 'type="internal"', "hpts has no internal transitions yet")
-                return
-        elif s.kind != "atomic" or s.entry or s.exit:
-            # targetless: runs its actions without leaving the state; an atomic
-            # state without entry/exit actions shows no difference when left and
-            # re-entered, anything else would
-            self.refuse(t, f"the targetless transition in {s.id!r}",
-                        "hpts has no internal transitions yet (only self-loops, which would "
-                        "exit and re-enter the state"
-                        + (": it has onentry/onexit actions)" if s.kind == "atomic"
-                           else " and restart its children)"))
-            return
-        actions = self.read_actions(t)
+        self.event_context = bool(events)
+        try:
+            cond = None
+            if "cond" in t.attrs:
+                if done_of and not events:
+                    self.event_context = False
+                cond = self.expr(t, t.attrs["cond"], "cond")
+                ok = ok and cond is not None
+            actions = self.read_actions(t)
+        finally:
+            self.event_context = False
         if len(actions) != len([c for c in t.children if c.tag != "log"]):
             ok = False
-        if ok:
-            s.transitions.append(STransition(t, events, cond, target, actions))
+        targets: list[SState] = []
+        history = None
+        for tid in t.attrs.get("target", "").split():
+            tgt = self.by_id.get(tid)
+            if tgt is None:
+                self.bad(t, f"the target {tid!r} does not exist")
+                return
+            targets.append(tgt)
+        hist = [x for x in targets if x.kind == "history"]
+        if hist:
+            if len(targets) > 1:
+                self.refuse(t, f"target={t.attrs['target']!r}", "a history is resumed alone "
+                            "in hpts (no history among several targets)")
+                return
+            history = hist[0]
+            x = history.parent
+            chain = [s] + s.ancestors()
+            if not any(self.region_of(x) is self.region_of(a) for a in chain):
+                self.refuse(t, f"the transition from {s.id!r} to the history {history.id!r}",
+                            f"hpts resumes {x.id!r} only from its own region or one inside it")
+                return
+        if t.attrs.get("type") == "internal" and targets and s.kind != "atomic" and \
+                all(s in x.ancestors() for x in targets):
+            self.refuse(t, 'type="internal" with a target inside the source',
+                        "hpts has no transition to a sub-state that does not exit its source")
+            return
+        if done_of and (not targets or any(not (x is s or s in x.ancestors())
+                                           for x in done_of)):
+            self.refuse(t, "done.state.ID", "hpts sees completion as a condition, not an "
+                        "event: the transition must leave the completed state (be written "
+                        "on it or an ancestor, with a target)")
+            return
+        if not ok:
+            return
+        tr = STransition(t, events, cond, targets[0] if targets else None, actions)
+        tr.targets = targets
+        tr.history = history
+        tr.done_of = done_of
+        s.transitions.append(tr)
 
     @staticmethod
     def region_of(s: SState) -> SState | None:
@@ -824,24 +1018,26 @@ class Converter:
     # ------------------------------------------------------------- checks
     def check(self, top: SState) -> None:
         states = list(self.walk(top))
-        # SCXML gives an inner transition priority over an outer one on the same
-        # event; hpts lets the outer one win: refuse the documents where it matters
-        for s in states:
-            for anc in s.ancestors():
+        # SCXML lets an inner transition win over an outer one it conflicts with, and
+        # takes eventless transitions before event ones; hpts weighs them (priority x
+        # preference, a tie going to the outer one): every transition of a state
+        # involved in such a conflict gets a preference growing with its depth,
+        # eventless ones above event ones
+        involved: set[int] = set()
+        for st in states:
+            for anc in st.ancestors():
                 if anc.kind == "scxml":
                     continue
-                for t in s.transitions:
-                    for u in anc.transitions:
-                        if set(t.events) & set(u.events) or (not t.events and not u.events):
-                            what = (f"event {sorted(set(t.events) & set(u.events))[0]!r}"
-                                    if t.events else "eventless transitions")
-                            self.refuse(u.node, f"the transition of {anc.id!r} competing "
-                                        f"with the one of its descendant {s.id!r} (line "
-                                        f"{t.node.line}) on {what}",
-                                        "SCXML fires the inner transition, hpts the outer one "
-                                        "(until the scheduler weighs them)")
-        # two writes of one variable in one phase of one tick: nested or parallel
-        # states entered (or exited) together
+                if any(_overlap(t, u) for t in st.transitions for u in anc.transitions):
+                    involved.update((id(st), id(anc)))
+        for st in states:
+            if id(st) in involved:
+                d = len(st.ancestors())
+                for t in st.transitions:
+                    eventless = not t.events
+                    t.prefer = round((0.5 if eventless else 0.1) + 0.4 * d / (d + 1), 6)
+        # two writes of one variable in one phase of one tick by two parallel regions
+        # (nested levels are ordered in hpts, parallel regions have one writer)
         for phase in ("entry", "exit"):
             writers: dict[str, list[SState]] = {}
             for s in states:
@@ -851,15 +1047,14 @@ class Converter:
             for var, ss in writers.items():
                 for i, a in enumerate(ss):
                     for b in ss[i + 1:]:
-                        together = a in b.ancestors() or b in a.ancestors() or \
-                            self.lca(a, b).kind == "parallel"
-                        if together:
+                        nested = a in b.ancestors() or b in a.ancestors()
+                        if not nested and self.lca(a, b).kind == "parallel":
                             tag = "onentry" if phase == "entry" else "onexit"
                             self.refuse(b.node, f"<{tag}> assigning {var!r} in both {a.id!r} "
                                         f"and {b.id!r}",
-                                        "hpts runs the actions of states entered (or exited) "
-                                        "together in one phase, where one variable has one "
-                                        "writer; SCXML runs them in sequence")
+                                        "hpts runs the actions of parallel regions entered (or "
+                                        "exited) together in one phase, where a variable has "
+                                        "one writer; SCXML runs them in sequence")
 
     def walk(self, s: SState):
         yield s
@@ -891,11 +1086,12 @@ class Converter:
             lines.append(f"    var {var} = none  # the timer of <send id={sid!r}>")
         for c in top.children:
             self.emit_state(c, top, 1, lines)
-        for k, (event, seconds) in enumerate(self.delayed, 1):
+        for k, (event, seconds, with_data) in enumerate(self.delayed, 1):
             lines += ["", f"# <send event={event!r} delay=\"{seconds:g}s\">",
-                      f"machine {name}_send{k}",
+                      f"machine {name}_send{k}" + ("(data)" if with_data else ""),
                       f"    initial state Wait for ..{seconds:g}s",
-                      f"        -> Sent on timeout do emit {event}",
+                      f"        -> Sent on timeout do emit {event}"
+                      + ("(data)" if with_data else ""),
                       "    final state Sent"]
         return "\n".join(lines) + "\n"
 
@@ -925,16 +1121,74 @@ class Converter:
         ordered = [t for t in s.transitions if not t.events] + \
                   [t for t in s.transitions if t.events]
         for t in ordered:
-            target = (t.target or s).name
-            for ev in t.events or [None]:
-                text = f"{inner}-> {target}"
-                if ev:
-                    text += f" on {ev}"
-                if t.cond:
-                    text += f" when {t.cond}"
+            target = self.target_text(s, t)
+            clauses: list[tuple[str, str | None]] = []  # (on clause, extra guard)
+            for x in t.done_of:
+                if x is s and x.kind == "compound":
+                    clauses.append(("on done", None))
+                else:
+                    clauses.append(("", self.done_guard(x)))
+            clauses += [(f"on {ev}", None) for ev in t.events]
+            if not t.events and not t.done_of:
+                clauses.append(("", None))
+            for on, guard in clauses:
+                text = f"{inner}-> {target}" + (f" {on}" if on else "")
+                cond = " and ".join(f"({c})" if guard and t.cond else c
+                                    for c in (guard, t.cond) if c)
+                if cond:
+                    text += f" when {cond}"
+                if t.prefer is not None:
+                    text += f" prefer {t.prefer:g}"
                 if t.actions:
                     text += " do " + "; ".join(a.text for a in t.actions)
                 lines.append(text)
+
+    def target_text(self, s: SState, t: STransition) -> str:
+        if t.history is not None:
+            return f"resume {t.history.history_type} {t.history.parent.name}"
+        if not t.targets:
+            return "internal"
+        names = []
+        chain = [s] + s.ancestors()
+        for x in t.targets:
+            # a child of a parallel is its own region in hpts: re-entering it from
+            # inside re-enters the whole parallel state in SCXML
+            if x.parent is not None and x.parent.kind == "parallel" and x in chain:
+                x = x.parent
+            names.append(x.name)
+        return ", ".join(names)
+
+    def done_guard(self, x: SState) -> str:
+        """`x` has completed (SCXML's done.state.x): a compound is in one of its final
+        children, a parallel state has every child completed."""
+        if x.kind == "compound":
+            finals = [c for c in x.children if c.kind == "final"]
+            return " or ".join(f"in({c.name})" for c in finals) or "false"
+        if x.kind == "parallel":
+            parts = [self.done_guard(c) for c in x.children]
+            if "false" in parts:
+                return "false"
+            return " and ".join(f"({p})" if " or " in p else p for p in parts)
+        return "false"
+
+
+def _overlap(t: STransition, u: STransition) -> bool:
+    """Would SCXML fire the inner transition ``t`` where hpts, by default, fires the
+    outer ``u``: both eventless (completions count as eventless), or both on events
+    one pattern can match for both (one a prefix of the other).  (An inner eventless
+    transition against an outer event one: SCXML takes the eventless first, then the
+    event fires the outer one; hpts's default, the outer one, ends in the same
+    configuration.  An inner event transition against an outer eventless one: SCXML
+    takes the outer one first, as hpts's default.)"""
+    if not t.events or not u.events:
+        return not t.events and not u.events
+    for a in t.events:
+        for b in u.events:
+            pa, pb = a[:-2].split("."), b[:-2].split(".")
+            n = min(len(pa), len(pb))
+            if pa[:n] == pb[:n]:
+                return True
+    return False
 
 
 def _iter(node: Node):

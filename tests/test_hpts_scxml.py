@@ -134,10 +134,15 @@ def test_expressions_of_the_ecmascript_subset() -> None:
         'a == 1 and not b > 2 or a != "x"'
     assert convert_expr("(a + 1) * -2 % 3", names) == "(a + 1) * -2 % 3"
     assert convert_expr("[1, 2.5, null, true]", names) == "[1, 2.5, none, true]"
-    for bad, why in (("a.length", "property access"), ("f(1)", "function calls"),
-                     ("c + 1", "'c' is not a <data>"), ("In('s1')", "In(state)"),
-                     ("_event.data", "_event"), ("a ? 1 : 2", "'?:'"), ("a = 2", "assignment"),
-                     ("1e999", "finite")):
+    assert convert_expr("a.who[0] == b", names) == "a.who[0] == b"
+    assert convert_expr("In('s.1') && !In('p')", names, states={"s.1": "s_1", "p": "p"}) == \
+        "in(s_1) and not in(p)"
+    assert convert_expr("_event.data.n + 1", names, event_ok=True) == "event[0].n + 1"
+    for bad, why in (("f(1)", "function calls"), ("a.length()", "function calls"),
+                     ("c + 1", "'c' is not a <data>"), ("In('zz')", "no state 'zz'"),
+                     ("_event.data", "only in a transition with an event"),
+                     ("_event.name", "_event.name is not supported"),
+                     ("a ? 1 : 2", "'?:'"), ("a = 2", "assignment"), ("1e999", "finite")):
         with pytest.raises(ExprError, match=re.escape(why)):
             convert_expr(bad, names)
 
@@ -146,15 +151,21 @@ def test_expressions_of_the_ecmascript_subset() -> None:
 
 
 @pytest.mark.parametrize("body, expected", [
-    ('<state id="a"><history id="h"/><state id="a1"/></state>',
-     ":3: <history> is not supported: hpts has no history states yet"),
-    ('<state id="a"><state id="a1"><transition event="e" target="b"/></state></state>'
-     '<state id="b"/>',
-     ":3: the transition from 'a1' to 'b' is not supported: hpts transitions stay within"),
-    ('<state id="a"><transition event="call.ring" target="a"/></state>',
-     ":3: the event 'call.ring' is not supported: hpts event names have no dots yet"),
+    ('<state id="a"><history id="h" type="deep"><transition target="a2"/></history>'
+     '<state id="a1"/><state id="a2"/></state>',
+     ":3: the default target 'a2' of <history id='h'> is not supported: hpts resumes a "
+     "state never left in its initial configuration (here a1 of 'a')"),
+    ('<state id="c"><state id="a"><history id="h"/><state id="a1"/></state></state>'
+     '<state id="b"><transition event="e" target="h"/></state>',
+     ":3: the transition from 'b' to the history 'h' is not supported: hpts resumes 'a' "
+     "only from its own region"),
     ('<state id="a"><transition event="*" target="a"/></state>',
-     ':3: event="*" is not supported: hpts has no wildcard events yet'),
+     ':3: event="*" is not supported: hpts has no pattern matching every event'),
+    ('<state id="a"><transition event="error.execution" target="a"/></state>',
+     ":3: the event 'error.execution' is not supported: hpts reports a runtime error"),
+    ('<state id="a"><transition event="call.1x" target="a"/></state>',
+     ":3: the event 'call.1x' is not supported: each part of an event name must be an "
+     "identifier"),
     ('<state id="a"><onentry><script>x = 1</script></onentry></state>',
      ":3: <script> is not supported: scripts are not run"),
     ('<state id="a"><invoke type="http" src="x"/></state>',
@@ -164,22 +175,25 @@ def test_expressions_of_the_ecmascript_subset() -> None:
     ('<state id="a"><onentry><send event="e" delay="soon"/></onentry></state>',
      ":3: <send> delay 'soon' is not a time"),
     ('<datamodel><data id="x" expr="1"/></datamodel>\n<state id="a">'
-     '<transition cond="In(\'a\')" target="a"/></state>',
-     ":4: cond \"In('a')\" is not supported: In(state) is not supported yet"),
-    ('<state id="p"><parallel id="q"><state id="r"/><state id="s"/></parallel>'
-     '<transition event="e" target="q r"/></state>',
-     ":3: target='q r' is not supported: a transition enters one state"),
+     '<transition cond="In(\'zz\')" target="a"/></state>',
+     ":4: cond \"In('zz')\" is not supported: In('zz'): no state 'zz'"),
+    ('<state id="a"><state id="h1"/><history id="h"/></state><state id="b">'
+     '<transition event="e" target="a h"/></state>',
+     ":3: target='a h' is not supported: a history is resumed alone"),
     ('<state id="a"><onentry><if cond="true"><raise event="e"/></if></onentry></state>',
      ":3: <if> is not supported: conditional executable content"),
     ('<state id="a"><onentry><cancel sendidexpr="x"/></onentry></state>',
      ":3: <cancel sendidexpr> is not supported: the id must be a constant"),
-    ('<state id="a"><onentry><raise event="e"/></onentry><transition event="f"/></state>',
-     ":3: the targetless transition in 'a' is not supported: hpts has no internal "
-     "transitions yet"),
-    ('<state id="a"><state id="a1"><transition event="e" target="a2"/></state>'
-     '<state id="a2"/><transition event="e" target="b"/></state><state id="b"/>',
-     ":3: the transition of 'a' competing with the one of its descendant 'a1' (line 3) on "
-     "event 'e' is not supported: SCXML fires the inner transition"),
+    ('<state id="a"><state id="a1"/><transition event="e" type="internal" target="a1"/>'
+     '</state>',
+     ':3: type="internal" with a target inside the source is not supported'),
+    ('<state id="a"><state id="a1"/><final id="f"/></state><state id="b">'
+     '<transition event="done.state.a" target="b"/></state>',
+     ":3: done.state.ID is not supported: hpts sees completion as a condition"),
+    ('<datamodel><data id="x" expr="0"/></datamodel>\n<state id="a"><onentry>'
+     '<assign location="x" expr="_event.data"/></onentry></state>',
+     ":4: <assign> '_event.data' is not supported: _event.data is read only in a "
+     "transition with an event"),
     ('<datamodel><data id="x" expr="0"/></datamodel>\n<parallel id="p"><state id="r">'
      '<onentry><assign location="x" expr="1"/></onentry></state><state id="s"><onentry>'
      '<assign location="x" expr="2"/></onentry></state></parallel>',
@@ -188,6 +202,8 @@ def test_expressions_of_the_ecmascript_subset() -> None:
      ":3: <send> target='http://example.com/' is not supported"),
     ('<state id="a"><transition event="e" target="nowhere"/></state>',
      ":3: the target 'nowhere' does not exist"),
+    ('<state id="a" initial="h"><history id="h"/><state id="a1"/></state>',
+     ":3: initial='h' is not supported: a history is a transition's target"),
 ])
 def test_refused_constructs_name_element_and_line(tmp_path: Path, capsys, body: str,
                                                   expected: str) -> None:
@@ -197,9 +213,9 @@ def test_refused_constructs_name_element_and_line(tmp_path: Path, capsys, body: 
 
 
 def test_every_problem_reported_at_once(tmp_path: Path, capsys) -> None:
-    err = refusal(tmp_path, '<state id="a"><history id="h"/></state>\n'
+    err = refusal(tmp_path, '<state id="a"><invoke/></state>\n'
                   '<state id="b"><onentry><script/></onentry></state>', capsys)
-    assert "doc.scxml:3: <history>" in err and "doc.scxml:4: <script>" in err
+    assert "doc.scxml:3: <invoke>" in err and "doc.scxml:4: <script>" in err
     assert "2 problems" in err
 
 
