@@ -340,3 +340,82 @@ def test_cancel_of_a_delayed_send(tmp_path: Path) -> None:
     # not cancelled: `late` (500 ms) comes first
     v = visits(tmp_path, hp, "Cancel", [], duration=1.5)
     assert [(t, s) for t, p, s in v if p == "Cancel#1"][-1] == (pytest.approx(0.6), "fail")
+
+
+def writes(tmp_path: Path, hpts: Path, machine: str, events: list[str], var: str,
+           duration: float = 1.0) -> list[tuple[float, object]]:
+    trace = tmp_path / "vars.jsonl"
+    args = ["run", str(hpts), "-m", machine, "-d", str(duration), "--dt", "0.1", "-q",
+            "--trace-vars", "--trace", str(trace)]
+    for e in events:
+        args += ["--event", e]
+    assert main(args) == 0
+    recs = [json.loads(line) for line in trace.read_text().splitlines()]
+    return [(r["t"], r["value"]) for r in recs if r.get("var") == var]
+
+
+def test_cross_level_nested_and_multiple_targets_targetless(tmp_path: Path) -> None:
+    hp = convert(tmp_path, "crosslevel.scxml")
+    events = ["tick@0.1", "tick@0.2", "hangup@0.3", "ring@0.4", "answer@0.5", "hangup@0.6",
+              "both@0.7"]
+    v = visits(tmp_path, hp, "Cross", events)
+    top = [(t, s) for t, p, s in v if p == "Cross#1"]
+    # hangup leaves busy from inside dialling; ring enters line at its non-initial
+    # ringing; answer goes back into busy's dialling; both enters p at l2 and r2
+    assert [s for _, s in top] == ["busy", "idle", "line", "busy", "idle", "p"]
+    assert ("Cross#1/line.line", "ringing") in [(p, s) for _, p, s in v]
+    assert [s for t, p, s in v if t == 0.7 and p != "Cross#1"] == \
+        ["left", "l2", "right", "r2"]
+    # the targetless transition counts without leaving dialling (busy's onentry ran
+    # once until answer re-entered it)
+    assert writes(tmp_path, hp, "Cross", events, "ticks") == [(0.1, 1), (0.2, 2)]
+    assert writes(tmp_path, hp, "Cross", events, "entries") == [(0.0, 1), (0.5, 2)]
+
+
+def test_shallow_and_deep_history(tmp_path: Path) -> None:
+    hp = convert(tmp_path, "history.scxml")
+    assert "-> resume shallow work on back_shallow.*" in hp.read_text()
+    v = visits(tmp_path, hp, "History", ["next@0.1", "next@0.2", "call@0.3", "back_deep@0.4",
+                                         "call@0.5", "back_shallow@0.6", "call@0.7",
+                                         "back_deep@0.8"])
+    after = {t: [s for tt, _, s in v if tt == t] for t in (0.4, 0.6, 0.8)}
+    assert after[0.4] == ["work", "b", "b2"]  # deep: down to b2
+    assert after[0.6] == ["work", "b", "b1"]  # shallow: b, which starts at b1
+    assert after[0.8] == ["work", "b", "b1"]  # deep: the configuration left at 0.7
+
+
+def test_completion_of_a_compound_and_of_a_parallel_state(tmp_path: Path) -> None:
+    hp = convert(tmp_path, "done.scxml")
+    v = visits(tmp_path, hp, "Done", ["go@0.1", "l@0.4", "r@0.6"])
+    top = [(t, s) for t, p, s in v if p == "Done#1"]
+    # done.state.task once step2 (final) is entered; done.state.both once both
+    # regions are final -- each seen one tick after the final state was entered
+    assert top == [(0.0, "task"), (pytest.approx(0.2), "both"), (pytest.approx(0.7), "end")]
+    v = visits(tmp_path, hp, "Done", ["go@0.1", "l@0.4"])
+    assert "end" not in entered(v)  # one region done is not enough
+
+
+def test_event_data_in_and_dotted_events(tmp_path: Path) -> None:
+    hp = convert(tmp_path, "data.scxml")
+    events = ["call@0.1", "report@0.4", "sum@0.6"]
+    # the raised call.ring carries {caller: "bob"}; `call` also matches call.* events
+    assert writes(tmp_path, hp, "Data", events, "who") == [(pytest.approx(0.2), "bob")]
+    # In('ringing') in the other region; namelist data then <content> data
+    v = visits(tmp_path, hp, "Data", events)
+    assert ("noticed" in entered(v))
+    assert writes(tmp_path, hp, "Data", events, "total") == [(pytest.approx(0.5), 2),
+                                                            (pytest.approx(0.7), 22)]
+
+
+def test_inner_transition_wins_over_the_outer_one(tmp_path: Path, capsys) -> None:
+    doc = tmp_path / "conflict.scxml"
+    doc.write_text('<scxml xmlns="http://www.w3.org/2005/07/scxml" version="1.0" '
+                   'name="Conflict">\n<state id="outer">\n<state id="inner">\n'
+                   '<transition event="e" target="inner2"/>\n</state>\n<state id="inner2"/>\n'
+                   '<transition event="e" target="away"/>\n</state>\n<state id="away"/>\n'
+                   "</scxml>\n")
+    out = tmp_path / "conflict.hpts"
+    assert main(["import-scxml", str(doc), "-o", str(out)]) == 0
+    v = visits(tmp_path, out, "Conflict", ["e@0.1", "e@0.2"])
+    # SCXML: the first e is taken by inner (the descendant), the second by outer
+    assert entered(v) == ["outer", "inner", "inner2", "away"]
