@@ -7,8 +7,9 @@ has no comments), and changes only layout:
   from the indentation, ``hpts.parser.HptsIndenter``);
 * inside a line, one space between tokens, none inside ``( )`` / ``[ ]``, before
   ``, ; :`` and ``)``, around ``.`` and ``..`` (``for 2s..6s``), after a unary
-  ``-``, around a keyword argument's ``=`` (``follow(body, speed=1.2)``), and
-  before the ``(`` of a call or a machine's parameters;
+  ``-``, around a keyword argument's ``=`` (``follow(body, speed=1.2)``), inside
+  ``{ }`` (``{who: "bob"}``), and before the ``(`` of a call, of ``in(State)``
+  or of a machine's parameters;
 * a trailing comment keeps its column when the code still ends before it, else
   sits two spaces after the code; a comment line takes the indentation of the
   code it stands above;
@@ -38,7 +39,7 @@ KEYWORDS = {
     "suspend", "state", "initial", "final", "adaptation", "uninterruptible", "uses",
     "for", "every", "on", "enter", "exit", "during", "region", "timeout", "when",
     "after", "prefer", "do", "emit", "to", "start", "resume", "if", "else", "or",
-    "and", "not", "in",
+    "and", "not", "in", "events", "internal", "shallow", "deep", "keep",
 }
 ATOMS = {"true", "false", "none"}
 _TOKEN = re.compile(
@@ -47,7 +48,7 @@ _TOKEN = re.compile(
     r"|(?P<str>\"(?:[^\"\\\n]|\\.)*\")"
     r"|(?P<num>\d+(?:\.\d+)?(?:ms|min|s)(?![A-Za-z_0-9])|\d+(?:\.\d+)?(?:[eE][+-]?\d+)?)"
     r"|(?P<name>[A-Za-z_][A-Za-z_0-9]*)"
-    r"|(?P<op>->|\.\.|==|!=|<=|>=|[-+*/%<>=()\[\],;:.])"
+    r"|(?P<op>->|\.\.|==|!=|<=|>=|[-+*/%<>=()\[\]{},;:.])"
     r"|(?P<cont>\\[ \t]*$)"
     r"|(?P<other>.)"
 )
@@ -99,9 +100,9 @@ def _space(toks: list[_Tok], i: int, kwarg_eq: set[int]) -> str:
     a, b = toks[i - 1], toks[i]
     if b.kind == "comment":
         return "  "
-    if b.text in (")", "]", ",", ";", ":"):
+    if b.text in (")", "]", "}", ",", ";", ":"):
         return ""
-    if a.text in ("(", "[", "."):
+    if a.text in ("(", "[", "{", "."):
         return ""
     if b.text == ".":
         return ""
@@ -114,6 +115,8 @@ def _space(toks: list[_Tok], i: int, kwarg_eq: set[int]) -> str:
     if a.text in ("-", "+") and (i < 2 or not _operand_end(toks, i - 2)):
         return ""  # unary sign
     if b.text in ("(", "["):
+        if b.text == "(" and a.text == "in" and (i < 2 or not _operand_end(toks, i - 2)):
+            return ""  # the predicate in(State), not the operator `x in (..)`
         return "" if _operand_end(toks, i - 1) else " "
     return " "
 
@@ -124,11 +127,11 @@ def _kwarg_equals(toks: list[_Tok]) -> set[int]:
     out: set[int] = set()
     stack: list[str] = []
     for i, t in enumerate(toks):
-        if t.text in ("(", "["):
+        if t.text in ("(", "[", "{"):
             call = t.text == "(" and i > 0 and _operand_end(toks, i - 1)
             params = i > 1 and toks[i - 2].text == "machine"
             stack.append("call" if call and not params else "other")
-        elif t.text in (")", "]"):
+        elif t.text in (")", "]", "}"):
             if stack:
                 stack.pop()
         elif t.text == "=" and stack and stack[-1] == "call" and i > 0 and _is_name(toks, i - 1):
@@ -167,9 +170,9 @@ def _comment_col(line: str) -> int | None:
 def _depth_change(line: str) -> int:
     d = 0
     for t in _tokens(line):
-        if t.text in ("(", "["):
+        if t.text in ("(", "[", "{"):
             d += 1
-        elif t.text in (")", "]"):
+        elif t.text in (")", "]", "}"):
             d -= 1
     return d
 

@@ -171,3 +171,52 @@ def test_a_layout_that_changes_the_meaning_is_never_written(tmp_path: Path, caps
     assert main(["fmt", str(f)]) == 70
     assert f.read_text() == src
     assert "internal error:" in capsys.readouterr().err
+
+
+STATECHART = """\
+events  ping,call.ring
+machine M
+  events a , b.c
+  var m = {who:"bob" , "n":2}
+  var x = 0
+  initial state P
+    region L
+      initial state L1
+        -> L2 on call.*  when in( R1 ) and not in(R2) and x in ( [1] )
+      final state L2
+    region R
+      initial state R1
+        -> internal on b.c do x = x+1 ; emit call.ring( {who : m.who} )
+      final state R2
+    -> Q on done( L )
+    -> L2 , R2 on a
+  state Q
+    -> resume   shallow P keep on ping
+"""
+STATECHART_FORMATTED = """\
+events ping, call.ring
+machine M
+    events a, b.c
+    var m = {who: "bob", "n": 2}
+    var x = 0
+    initial state P
+        region L
+            initial state L1
+                -> L2 on call.* when in(R1) and not in(R2) and x in ([1])
+            final state L2
+        region R
+            initial state R1
+                -> internal on b.c do x = x + 1; emit call.ring({who: m.who})
+            final state R2
+        -> Q on done(L)
+        -> L2, R2 on a
+    state Q
+        -> resume shallow P keep on ping
+"""
+
+
+def test_statechart_syntax_maps_patterns_history_in() -> None:
+    out, errors = format_source(STATECHART, "s.hpts")
+    assert errors == [] and out == STATECHART_FORMATTED
+    assert format_source(out, "s.hpts")[0] == out
+    assert meaning(out)[0] == meaning(STATECHART)[0]
