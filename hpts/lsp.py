@@ -40,6 +40,7 @@ from hpts.diagnostics import CompileError, Diagnostic
 from hpts.model import (
     Call,
     Emit,
+    InState,
     Loc,
     Machine,
     Name,
@@ -55,7 +56,7 @@ KEYWORDS = [
     "final", "adaptation", "uninterruptible", "state", "uses", "for", "every", "on",
     "enter", "exit", "during", "region", "timeout", "when", "after", "prefer", "do",
     "emit", "to", "start", "stop", "suspend", "resume", "if", "else", "or", "and", "not",
-    "in", "true", "false", "none",
+    "in", "true", "false", "none", "events", "internal", "shallow", "deep", "keep", "done",
 ]
 TASK_FIELDS = ["done", "impossible", "running", "status", "error"]
 CHILD_FIELDS = ["done", "state", "priority", "name", "running"]
@@ -168,7 +169,8 @@ def _lines(analysis: Analysis, file: str) -> list[str]:
 def _word_span(lines: list[str], file: str, line: int, col: int, name: str) -> Span:
     """The span of ``name`` on ``line`` (1-based), searched from ``col`` (1-based)."""
     text = lines[line - 1] if 0 < line <= len(lines) else ""
-    for m in re.finditer(rf"\b{re.escape(name)}\b", text):
+    end = r"\b" if name[-1:].isalnum() or name[-1:] == "_" else ""
+    for m in re.finditer(rf"(?<![\w.]){re.escape(name)}{end}", text):
         if m.start() >= col - 1:
             return Span(file, line - 1, m.start(), m.end())
     return Span(file, line - 1, max(0, col - 1), max(0, col - 1) + len(name))
@@ -205,6 +207,7 @@ def _index_machine(a: Analysis, m: Machine, imports: set[str]) -> None:
     occ = a.occurrences
     occ.append(Occurrence("machine", m.name, "", _word_span(lines, file, m.loc.line, m.loc.col,
                                                               m.name), True, m))
+    a.events.update(getattr(m, "events", []) or [])
     variables: dict[str, Var] = {}
     for v in m.params + m.inputs + m.outputs + m.vars:
         variables.setdefault(v.name, v)
@@ -222,9 +225,12 @@ def _index_machine(a: Analysis, m: Machine, imports: set[str]) -> None:
                                   _word_span(lines, file, n.loc.line, n.loc.col, n.name)))
         elif isinstance(n, Transition):
             tl = n.__dict__.get("_target_loc", n.loc)
-            if n.target in states:
-                occ.append(Occurrence("state", n.target, m.name,
-                                      _word_span(lines, file, tl.line, tl.col, n.target)))
+            col = tl.col
+            for target in (n.targets or [n.target]) + ([n.history_of] if n.history_of else []):
+                if target in states:
+                    sp = _word_span(lines, file, tl.line, col, target)
+                    occ.append(Occurrence("state", target, m.name, sp))
+                    col = sp.end + 1
             if n.event:
                 a.events.add(n.event)
                 occ.append(Occurrence("event", n.event, "",
@@ -239,6 +245,9 @@ def _index_machine(a: Analysis, m: Machine, imports: set[str]) -> None:
             a.events.add(n.event)
             occ.append(Occurrence("event", n.event, "",
                                   _word_span(lines, file, n.loc.line, n.loc.col, n.event)))
+        elif isinstance(n, InState) and n.state in states:
+            occ.append(Occurrence("state", n.state, m.name,
+                                  _word_span(lines, file, n.loc.line, n.loc.col, n.state)))
         elif isinstance(n, Call):
             occ.append(Occurrence("call", n.func, "",
                                   _word_span(lines, file, n.loc.line, n.loc.col, n.func),
@@ -333,11 +342,20 @@ def machine_at(a: Analysis, line: int) -> Machine | None:
 def _format_transition(t: Transition) -> str:
     from hpts.pretty import format_actions, format_duration, format_expr
 
-    text = f"-> {t.target}"
+    if t.internal:
+        target = "internal"
+    elif t.history or t.history_of or t.target == "resume":
+        target = " ".join(w for w in ("resume", t.history, t.history_of,
+                                      "keep" if t.keep_time else None) if w)
+    else:
+        target = ", ".join(t.targets or [t.target])
+    text = f"-> {target}"
     if t.event:
         text += f" on {t.event}"
     if t.timeout:
         text += " on timeout"
+    if t.done is not None:
+        text += " on done" + (f"({t.done})" if t.done else "")
     if t.guard is not None:
         text += f" when {format_expr(t.guard)}"
     if t.after is not None:
@@ -448,7 +466,7 @@ def completions(a: Analysis, line: int, col: int, host: dict | None) -> list[dic
                                     if e.get("name")}):
             add(e, "event", "event")
         if "emit" not in before.split()[-1:] and re.search(r"\bon\s+\w*$", before):
-            for w in ("enter", "exit", "timeout"):
+            for w in ("enter", "exit", "timeout", "done"):
                 add(w, "keyword")
         return items
     if re.search(r"\.\s*[A-Za-z_0-9]*$", before):

@@ -383,3 +383,68 @@ def test_signature_help_while_typing_arguments(client: Client, workspace: Path) 
     assert h["signatures"][0]["label"] == "start Helper(seconds: number)"
     assert client.request("textDocument/signatureHelp", {
         "textDocument": {"uri": u}, "position": {"line": 4, "character": 5}}) is None
+
+
+STATECHART = """\
+machine M
+    events ping, call.ring
+    var x = 0
+    initial state P
+        region L
+            initial state L1
+                -> L2 on call.* when in(R1)
+            final state L2
+        region R
+            initial state R1
+                -> internal on ping do x = x + 1
+            final state R2
+        -> Q on done(L)
+        -> L2, R2 on ping
+    state Q
+        -> resume shallow P on call.ring
+"""
+
+
+def test_statechart_syntax_references_and_events(client: Client, workspace: Path) -> None:
+    u = uri(workspace, "statechart.hpts")
+    assert open_doc(client, u, STATECHART) == []
+    # R2 as the second of two targets, R1 read by in(): both are references
+    refs = client.request("textDocument/references", {
+        "textDocument": {"uri": u}, "position": pos(STATECHART, "state R1", 6),
+        "context": {"includeDeclaration": False}})
+    assert [r["range"]["start"] for r in refs] == [pos(STATECHART, "R1)")]
+    refs = client.request("textDocument/references", {
+        "textDocument": {"uri": u}, "position": pos(STATECHART, "state R2", 6),
+        "context": {"includeDeclaration": False}})
+    assert [r["range"]["start"] for r in refs] == [pos(STATECHART, "R2 on ping")]
+    # the composite of `resume shallow P` is a reference of P
+    d = client.request("textDocument/definition", {
+        "textDocument": {"uri": u}, "position": pos(STATECHART, "P on call.ring")})
+    assert d[0]["range"]["start"] == pos(STATECHART, "P\n")
+    # declared events are offered after `on`
+    got = labels(client.request("textDocument/completion", {
+        "textDocument": {"uri": u}, "position": pos(STATECHART, "on ping do", 3)}))
+    assert {"ping", "call.ring", "done", "timeout"} <= set(got)
+    h = client.request("textDocument/hover", {"textDocument": {"uri": u},
+                                              "position": pos(STATECHART, "state P", 6)})
+    value = h["contents"]["value"]
+    assert "`-> Q on done(L)`" in value and "`-> L2, R2 on ping`" in value
+
+
+def test_director_host_signatures(workspace: Path) -> None:
+    """`--host director`: the director's own primitive table (contract 1)."""
+    c = Client(["--host", "director"])
+    try:
+        c.request("initialize", {"processId": None, "rootUri": workspace.as_uri(),
+                                 "capabilities": {}})
+        c.notify("initialized", {})
+        u = uri(workspace, "dir.hpts")
+        text = ("machine M(cam, who)\n    var s = none\n    initial state A\n"
+                "        on enter: s = look_att(cam, who)\n")
+        diags = open_doc(c, u, text)
+        assert len(diags) == 1 and "look_at" in diags[0]["message"].replace("look_att", "")
+        got = labels(c.request("textDocument/completion", {
+            "textDocument": {"uri": u}, "position": {"line": 3, "character": 20}}))
+        assert got["look_at"]["detail"].startswith("look_at(camera: camera, target: place")
+    finally:
+        c.close()
