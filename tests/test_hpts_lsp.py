@@ -448,3 +448,13 @@ def test_director_host_signatures(workspace: Path) -> None:
         assert got["look_at"]["detail"].startswith("look_at(camera: camera, target: place")
     finally:
         c.close()
+
+
+def test_textmate_grammar_colours_dotted_events() -> None:
+    import re
+
+    g = json.loads((ROOT / "tools" / "editors" / "hpts.tmLanguage.json").read_text())
+    ev = next(p for p in g["repository"]["expression"]["patterns"]
+              if "emit" in p.get("match", ""))
+    assert re.search(ev["match"], "-> A on call.* when x").group(2) == "call.*"
+    assert re.search(ev["match"], "do emit call.ring({who: 1})").group(2) == "call.ring"
