@@ -41,7 +41,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
+from hpts.budget import MAX_FILE
 from hpts.diagnostics import ERROR, WARNING, CompileError, Diagnostic, format_all
+from hpts.files import file_problem
 from hpts.model import (
     RESUME,
     Action,
@@ -71,6 +73,7 @@ from hpts.model import (
     Var,
 )
 from hpts.parser import ParsedFile, parse_source
+from hpts.signatures import check_call
 
 # name -> (min args, max args or None, result type or None); see LANGUAGE.md
 BUILTINS: dict[str, tuple[int, int | None, str | None]] = {
@@ -147,11 +150,20 @@ class _Loader:
         self.diagnostics.append(Diagnostic(loc, message))
 
     def read(self, path: Path, display: str, where: Loc) -> str | None:
+        problem = file_problem(path)
+        if problem is not None:
+            self.error(where, f"cannot read '{display}': {problem}")
+            return None
         try:
-            data = path.read_bytes()
+            with open(path, "rb") as f:  # a regular file: opening it cannot block
+                data = f.read(MAX_FILE * 4 + 1)
         except OSError as e:
             reason = e.strerror or type(e).__name__
             self.error(where, f"cannot read '{display}': {reason}")
+            return None
+        if len(data) > MAX_FILE * 4:
+            self.error(where, f"cannot read '{display}': larger than {MAX_FILE * 4} bytes (the "
+                       "resource budget)")
             return None
         try:
             return data.decode("utf-8-sig")
@@ -169,7 +181,7 @@ class _Loader:
         display = display or os.path.normpath(str(path))
         try:
             resolved = path.resolve()
-        except (OSError, RuntimeError) as e:
+        except (OSError, RuntimeError, ValueError) as e:
             self.error(Loc(display, 1, 1), f"cannot read '{display}': {e}")
             return
         root = resolved.parent
@@ -195,11 +207,15 @@ class _Loader:
         if not rel:
             self.error(loc, "empty import path")
             return
+        problem = file_problem(rel) if ("\x00" in rel or len(rel) > 4096) else None
+        if problem is not None or len(rel) > 4096:
+            self.error(loc, f"cannot import: {problem or 'the path is too long'}")
+            return
         target = base / rel
         display = os.path.normpath(str(target))
         try:
             resolved = target.resolve()
-        except (OSError, RuntimeError) as e:
+        except (OSError, RuntimeError, ValueError) as e:
             self.error(loc, f"cannot import '{rel}': {e}")
             return
         if not resolved.is_relative_to(root):
@@ -231,6 +247,9 @@ class _Checker:
         self.primitives = primitives
         self.host = host  # contract 1: {"host", "primitives": [...], "events": [...]}
         self.host_events = [e["name"] for e in (host or {}).get("events", [])]
+        self.signatures = {p["name"]: p for p in (host or {}).get("primitives", [])}
+        if host is not None and primitives is None:
+            self.primitives = set(self.signatures)
         self.out: list[Diagnostic] = []
 
     def error(self, loc: Loc, message: str) -> None:
@@ -515,7 +534,7 @@ class _Checker:
                 self.error(t.loc, f"'on done({t.done})': state '{s.name}' has no region "
                            f"'{t.done}'" + _suggest(t.done, {r.name for r in s.regions}))
         if t.event is not None:
-            self.check_event(t.event, t.loc, listening=True)
+            self.check_event(t.event, t.__dict__.get("_event_loc", t.loc), listening=True)
         if t.timeout and s.max_duration is None:
             self.error(
                 t.loc,
@@ -823,6 +842,11 @@ class _Checker:
         if self.primitives is not None and e.func not in self.primitives:
             known = [*BUILTINS, *RESOURCE_PREDICATES, *self.primitives]
             self.error(e.loc, f"unknown function '{e.func}'" + _suggest(e.func, known))
+        elif self.signatures and e.func in self.signatures:
+            kw_types = {k: self.expr_type_only(v) for k, v in e.kwargs.items()}
+            for msg in check_call(self.signatures[e.func], len(e.args), list(e.kwargs), types,
+                                  kw_types):
+                self.error(e.loc, msg)
         return None
 
     def builtin_types(self, e: Call, types: list[str | None]) -> None:
@@ -994,12 +1018,16 @@ def compute_inherited(region: Region) -> None:
 # --------------------------------------------------------------------------
 
 
-def _build(loader: _Loader, primitives: set[str] | None) -> Program:
+def _build(loader: _Loader, primitives: set[str] | None, host: dict | None = None) -> Program:
     diagnostics = list(loader.diagnostics)
     machines: dict[str, Machine] = {}
     syntax_ok = True
     for pf in loader.parsed:
         diagnostics.extend(pf.diagnostics)
+        if not pf.machines and not pf.imports and not pf.diagnostics:
+            diagnostics.append(Diagnostic(Loc(pf.filename, 1, 1),
+                                          "this file defines no machine (is it empty?)",
+                                          WARNING))
         syntax_ok = syntax_ok and not any(d.is_error for d in pf.diagnostics)
         for m in pf.machines:
             if pf.events_declared:  # file-level ``events`` lines: every machine of the file
@@ -1014,7 +1042,7 @@ def _build(loader: _Loader, primitives: set[str] | None) -> Program:
                 continue
             machines[m.name] = m
     if syntax_ok:
-        checker = _Checker(machines, primitives)
+        checker = _Checker(machines, primitives, host)
         for m in machines.values():
             deep = too_deep(m)
             if deep is not None:
@@ -1042,7 +1070,8 @@ def _build(loader: _Loader, primitives: set[str] | None) -> Program:
     )
 
 
-def compile_files(paths: Iterable[str | Path], primitives: set[str] | None = None) -> Program:
+def compile_files(paths: Iterable[str | Path], primitives: set[str] | None = None,
+                  host: dict | None = None) -> Program:
     """Compile root files and everything they import into one checked Program.
 
     Raises :class:`CompileError` (and nothing else) when anything is wrong.
@@ -1052,7 +1081,7 @@ def compile_files(paths: Iterable[str | Path], primitives: set[str] | None = Non
     try:
         for p in paths:
             loader.load_root(Path(p))
-        return _build(loader, primitives)
+        return _build(loader, primitives, host)
     except CompileError:
         raise
     except RecursionError:
@@ -1063,14 +1092,15 @@ def compile_files(paths: Iterable[str | Path], primitives: set[str] | None = Non
 
 
 def compile_source(
-    text: str, filename: str = "<string>", primitives: set[str] | None = None
+    text: str, filename: str = "<string>", primitives: set[str] | None = None,
+    host: dict | None = None,
 ) -> Program:
     """Compile one file given as text (its imports are read from disk, relative
     to ``filename``'s folder)."""
     loader = _Loader()
     try:
         loader.load_root(Path(filename), text=text, display=filename)
-        return _build(loader, primitives)
+        return _build(loader, primitives, host)
     except CompileError:
         raise
     except RecursionError:
@@ -1080,7 +1110,8 @@ def compile_source(
 
 
 def check_files(
-    paths: Iterable[str | Path], stream: TextIO | None = None, primitives: set[str] | None = None
+    paths: Iterable[str | Path], stream: TextIO | None = None, primitives: set[str] | None = None,
+    host: dict | None = None,
 ) -> int:
     """``hpts check``: compile each file as the root of its own program (with
     its imports), print every diagnostic once (source line and caret) and a
@@ -1092,7 +1123,7 @@ def check_files(
     machines: set[tuple[str, str]] = set()  # (file, name): each counted once
     for path in paths:
         try:
-            program = compile_files([path], primitives)
+            program = compile_files([path], primitives, host)
         except CompileError as e:
             diagnostics, more = e.diagnostics, e.sources
         else:

@@ -26,6 +26,7 @@ compiler's messages (never part of the contract): ``State._uses_locs`` and
 
 from __future__ import annotations
 
+import math
 import re
 from collections import deque
 from dataclasses import dataclass, field
@@ -44,6 +45,7 @@ from lark.indenter import Indenter
 from lark.lexer import BasicLexer, Lexer
 from lark.visitors import Transformer_NonRecursive
 
+from hpts.budget import MAX_FILE, MAX_INT, MAX_LINE, MAX_LITERAL_ITEMS, MAX_STATES
 from hpts.diagnostics import Diagnostic
 from hpts.model import (
     RESUME,
@@ -584,6 +586,7 @@ class ModelBuilder(Transformer_NonRecursive):
             seen.add(kind)
             if kind == "event":
                 t.event = value
+                t.__dict__["_event_loc"] = self.loc(where)
             elif kind == "done":
                 t.done = value
             elif kind == "timeout":
@@ -763,14 +766,31 @@ class ModelBuilder(Transformer_NonRecursive):
     def number(self, meta, children):
         (tok,) = children
         text = str(tok)
-        value: object = float(text) if any(c in text for c in ".eE") else int(text)
+        value: object
+        if any(c in text for c in ".eE"):
+            value = float(text)
+            if not math.isfinite(value):
+                self.error(tok, f"number too large: {text[:20]} overflows a float (the "
+                           "resource budget)")
+                value = 0.0
+        elif len(text) > 19 or int(text) > MAX_INT:
+            self.error(tok, f"integer too large: {text[:20]}{'...' if len(text) > 20 else ''} "
+                       "is beyond 64 bits (the resource budget)")
+            value = 0
+        else:
+            value = int(text)
         return Literal(loc=self.loc(tok), value=value)
 
     def duration(self, meta, children):
         (tok,) = children
         m = re.fullmatch(r"(\d+(?:\.\d+)?)(ms|min|s)", str(tok))
         assert m is not None  # the terminal's pattern guarantees it
-        return Literal(loc=self.loc(tok), value=float(m.group(1)) * UNITS[m.group(2)])
+        value = float(m.group(1)) * UNITS[m.group(2)]
+        if not math.isfinite(value) or value > 1e12:
+            self.error(tok, f"duration too large: {str(tok)[:20]} (the resource budget: at most "
+                       "1e12 s)")
+            value = 0.0
+        return Literal(loc=self.loc(tok), value=value)
 
     def string(self, meta, children):
         (tok,) = children
@@ -794,12 +814,14 @@ class ModelBuilder(Transformer_NonRecursive):
         return Name(loc=self.loc(tok), name=str(tok))
 
     def map(self, meta, children):
-        keys, values = [], []
+        keys, values, seen = [], [], set()
         for k, v in (c for c in children if isinstance(c, tuple)):
-            if k in keys:
+            if k in seen:
                 self.error(v, f"key '{k}' is written twice in this map")
+            seen.add(k)
             keys.append(k)
             values.append(v)
+        self._literal_items(children[0], len(keys))
         return self.deep(MapExpr(loc=self.loc(children[0]), keys=keys, values=values), *values)
 
     def map_item(self, meta, children):
@@ -813,8 +835,14 @@ class ModelBuilder(Transformer_NonRecursive):
         name = next(c for c in children if isinstance(c, Token) and c.type == "NAME")
         return InState(loc=self.loc(children[0]), state=str(name))
 
+    def _literal_items(self, where, n: int) -> None:
+        if n > MAX_LITERAL_ITEMS:
+            self.error(where, f"a literal of {n} items: at most {MAX_LITERAL_ITEMS} (the resource "
+                       "budget)")
+
     def list(self, meta, children):
         items = _items(children)
+        self._literal_items(children[0], len(items))
         return self.deep(ListExpr(loc=self.loc(children[0]), items=items), *items)
 
     def atom(self, meta, children):  # ( expr )
@@ -1062,11 +1090,26 @@ def _describe_char_error(e: UnexpectedCharacters, text: str) -> tuple[int, int, 
     return line, col, f"unexpected character {ch!r}"
 
 
+_STATE_LINE = re.compile(r"^[ ]*(?:(?:initial|final|adaptation|uninterruptible)\b[^\n]*?)?"
+                         r"\bstate[ ]+[A-Za-z_]", re.M)
+
+
 def _check_text(text: str, filename: str) -> list[Diagnostic]:
     """Problems that are clearer found before lexing: tabs in indentation,
     brackets nested too deep."""
     out: list[Diagnostic] = []
+    if len(text) > MAX_FILE:
+        return [Diagnostic(Loc(filename, 1, 1), f"file too large: {len(text)} characters, at "
+                           f"most {MAX_FILE} (the resource budget)")]
+    n_states = len(_STATE_LINE.findall(text))
+    if n_states > MAX_STATES:
+        return [Diagnostic(Loc(filename, 1, 1), f"too many states: {n_states}, at most "
+                           f"{MAX_STATES} per file (the resource budget)")]
     for n, line in enumerate(text.split("\n"), start=1):
+        if len(line) > MAX_LINE:
+            out.append(Diagnostic(Loc(filename, n, MAX_LINE + 1), f"line too long: {len(line)} "
+                                  f"characters, at most {MAX_LINE} (the resource budget)"))
+            continue
         stripped = line.lstrip(" \t")
         lead = line[: len(line) - len(stripped)]
         if "\t" in lead and stripped and not stripped.startswith("#"):
@@ -1133,23 +1176,14 @@ def parse_source(text: str, filename: str) -> ParsedFile:
     return result
 
 
-def _parse(text: str, filename: str) -> ParsedFile:
-    result = ParsedFile(filename)
-    if text.startswith("\ufeff"):  # a byte-order mark some editors write
-        text = text[1:]
-    pre = _check_text(text, filename)
-    if pre:
-        result.diagnostics.extend(pre)
-        return result
-    if not text.endswith("\n"):
-        text += "\n"
+def _syntax(text: str, filename: str):
+    """Parse ``text``: ``(tree, None)``, or ``(None, the first syntax error)``."""
     lark = get_lark()
     indenter: HptsIndenter = lark.options.postlex
     try:
         tree = lark.parse(text)
     except _IndentProblem as p:
-        result.diagnostics.append(Diagnostic(Loc(filename, p.line, p.col), p.message))
-        return result
+        return None, Diagnostic(Loc(filename, p.line, p.col), p.message)
     except UnexpectedToken as e:
         hist = [t for t in indenter.history if t is not e.token]
         layout = ("_NL", "_INDENT", "_DEDENT")
@@ -1167,16 +1201,59 @@ def _parse(text: str, filename: str) -> ParsedFile:
                 line, col, msg = b.line, b.column, f"this '{b}' is never closed"
             else:
                 msg += f" (is the '{b}' at line {b.line} closed?)"
-        result.diagnostics.append(Diagnostic(Loc(filename, line, col), msg))
-        return result
+        return None, Diagnostic(Loc(filename, line, col), msg)
     except UnexpectedCharacters as e:
         line, col, msg = _describe_char_error(e, text)
-        result.diagnostics.append(Diagnostic(Loc(filename, line, col), msg))
-        return result
+        return None, Diagnostic(Loc(filename, line, col), msg)
     except (UnexpectedEOF, UnexpectedInput) as e:  # pragma: no cover - LALR raises the above
         line = getattr(e, "line", 1) or 1
         col = getattr(e, "column", 1) or 1
-        result.diagnostics.append(Diagnostic(Loc(filename, line, col), "syntax error"))
+        return None, Diagnostic(Loc(filename, line, col), "syntax error")
+    return tree, None
+
+
+def _more_syntax_errors(text: str, filename: str, first: Diagnostic) -> list[Diagnostic]:
+    """Every syntax error of a file, not only the first (up to
+    :data:`MAX_SYNTAX_ERRORS`): after an error, the line it is on and the lines of
+    the block under it are blanked out (line numbers unchanged) and the text is
+    parsed again -- re-synchronising at the next line of the same indentation."""
+    found = [first]
+    lines = text.split("\n")
+    while len(found) < MAX_SYNTAX_ERRORS:
+        n = found[-1].loc.line - 1
+        if not 0 <= n < len(lines) or not lines[n].strip():
+            break
+        indent = len(lines[n]) - len(lines[n].lstrip(" "))
+        lines[n] = ""
+        k = n + 1
+        while k < len(lines) and (not lines[k].strip() or
+                                  len(lines[k]) - len(lines[k].lstrip(" ")) > indent):
+            lines[k] = ""
+            k += 1
+        _tree, diag = _syntax("\n".join(lines), filename)
+        if diag is None or (diag.loc.line, diag.loc.col) <= (found[-1].loc.line,
+                                                             found[-1].loc.col):
+            break
+        found.append(diag)
+    return found
+
+
+MAX_SYNTAX_ERRORS = 20  # syntax errors reported per file (then the rest is not read)
+
+
+def _parse(text: str, filename: str) -> ParsedFile:
+    result = ParsedFile(filename)
+    if text.startswith("\ufeff"):  # a byte-order mark some editors write
+        text = text[1:]
+    pre = _check_text(text, filename)
+    if pre:
+        result.diagnostics.extend(pre)
+        return result
+    if not text.endswith("\n"):
+        text += "\n"
+    tree, diag = _syntax(text, filename)
+    if diag is not None:
+        result.diagnostics.extend(_more_syntax_errors(text, filename, diag))
         return result
     builder = ModelBuilder(filename)
     try:

@@ -16,13 +16,21 @@ one tick, in the phases of the HPTS++ runtime:
    any) was delivered, its guard holds, its ``after`` delay has elapsed and the
    source state's minimum duration has elapsed -- except ``on timeout``, which
    fires when the maximum duration is reached;
-3. **schedule** (:mod:`hpts.scheduler`): at most one transition per region; an
-   outer transition wins over the inner ones; resource conflicts are settled by
+3. **schedule** (:mod:`hpts.arbitration`, :mod:`hpts.scheduler`): at most one
+   transition per region; between an inner and an outer transition the larger
+   weight (priority x preference; a tie: the outer one); resource conflicts are settled by
    weight, possibly sending a holder to its adaptation state (a forced
    transition, remembered for ``-> resume``);
 4. **exit** actions (innermost first), **transition** actions, **entry** actions
    (outermost first; entering a composite enters every region's initial state),
    **during** actions of the active states whose ``every`` period is due.
+
+The runtime's parts: :mod:`hpts.lowering` (machines compiled for the runtime),
+:mod:`hpts.instances` (instances, regions, handles, lifecycle), :mod:`hpts.phases`
+(phases 1, 2 and 4, writes), :mod:`hpts.arbitration` (phase 3),
+:mod:`hpts.explain`, :mod:`hpts.steps` (the named payloads and the
+:class:`~hpts.steps.StepRecord` :meth:`Runtime.step` returns), :mod:`hpts.reload`
+and :mod:`hpts.budget` (the resource budget).
 
 Writes are buffered and applied at the end of each phase, so the order of
 regions and machines never changes the result.  A variable (a child's input, a
@@ -135,6 +143,10 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         self.machines: dict[str, CMachine] = {}
         for name, mach in program.machines.items():
             self.machines[name] = CMachine(mach, program, self.dt)
+        self._warned: set = set()
+        self.warnings: list[str] = []  # durations rounded to whole ticks (see rounding())
+        for cm in self.machines.values():
+            self._note_rounded(cm)
         missing = sorted({p for cm in self.machines.values() for p in cm.primitives
                           if not self.host.has(p)})
         if missing:
@@ -170,6 +182,8 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         self._adapt_cache: dict = {}
         self._adapt_tick = -1
         self._bound_cms: dict[tuple, CMachine] = {}  # (machine, bindings) -> compiled
+        self._started_tick, self._started_count = -1, 0  # the budget's starts per tick
+        self._stopped_count = 0
         self.record_explain = True
         h = type(self.host)
         self._host_hooks = bool(self.host.sources) or any(
@@ -319,6 +333,18 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         self.tick = t + 1
         self.last_step = record
         return record
+
+    def _note_rounded(self, cm: CMachine) -> None:
+        """Warnings for the durations of ``cm`` that are not a multiple of the tick
+        (each place once): they run rounded up to whole ticks."""
+        for loc, what, val, run in cm.rounded:
+            key = (str(loc), what)
+            if key in self._warned:
+                continue
+            self._warned.add(key)
+            self.warnings.append(f"{loc}: warning: {what} {val:g} s is not a multiple of the "
+                                 f"tick ({self.dt:g} s): it runs as {run:g} s")
+        cm.rounded.clear()
 
     def _hand_over(self) -> None:
         """Give the listeners the trace records of what happened since the last
