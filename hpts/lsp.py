@@ -73,29 +73,18 @@ class HostError(Exception):
 
 
 def load_host(spec: str | None) -> dict | None:
-    """The host's signature dict: ``None`` for no host, a JSON file's content, or
-    the result of the ``hpts.hosts`` entry point named ``spec``."""
+    """The host's signature dict: ``None`` for no host, else what ``hpts check --host``
+    reads (:func:`hpts.signatures.load_host`: a JSON file or an ``hpts.hosts`` entry
+    point)."""
     if not spec:
         return None
-    if spec.endswith(".json") or Path(spec).is_file():
-        try:
-            data = json.loads(Path(spec).read_text(encoding="utf-8"))
-        except (OSError, ValueError) as e:
-            raise HostError(f"cannot read the host signatures {spec}: {e}") from None
-    else:
-        from importlib.metadata import entry_points
+    from hpts.signatures import SignatureError
+    from hpts.signatures import load_host as load
 
-        eps = [ep for ep in entry_points(group="hpts.hosts") if ep.name == spec]
-        if not eps:
-            known = ", ".join(sorted(ep.name for ep in entry_points(group="hpts.hosts")))
-            raise HostError(f"no host {spec!r} (hosts: {known or 'none'}; or give FILE.json)")
-        try:
-            data = eps[0].load()()
-        except Exception as e:  # noqa: BLE001 - a broken host is reported, not raised
-            raise HostError(f"host {spec!r} gave no signatures: {e}") from None
-    if not isinstance(data, dict) or not isinstance(data.get("primitives", []), list):
-        raise HostError(f"{spec}: expected {{\"host\": ..., \"primitives\": [...]}}")
-    return data
+    try:
+        return load(spec)
+    except SignatureError as e:
+        raise HostError(str(e)) from None
 
 
 def _signature(p: dict) -> str:
@@ -254,7 +243,8 @@ def _index_machine(a: Analysis, m: Machine, imports: set[str]) -> None:
                                   target=n))
 
 
-def analyse(text: str, file: str, primitives: set[str] | None = None) -> Analysis:
+def analyse(text: str, file: str, primitives: set[str] | None = None,
+            host: dict | None = None) -> Analysis:
     """Compile ``text`` (as the file ``file``) and index every name in it and in the
     files it imports."""
     from hpts.compiler import _build, _Loader
@@ -264,7 +254,7 @@ def analyse(text: str, file: str, primitives: set[str] | None = None) -> Analysi
     loader = _Loader()
     try:
         loader.load_root(Path(file), text=text, display=file)
-        program = _build(loader, primitives)
+        program = _build(loader, primitives, host)
         a.diagnostics = list(program.warnings)
     except CompileError as e:
         a.diagnostics = list(e.diagnostics)
@@ -646,7 +636,7 @@ def build_server(host: dict | None = None):
 
     def refresh(uri: str) -> None:
         doc = server.workspace.get_text_document(uri)
-        a = analyse(doc.source, path_of(uri), primitives)
+        a = analyse(doc.source, path_of(uri), primitives, host)
         if a.ok or uri not in cache:
             cache[uri] = a
         else:  # keep the last index that parsed, with the new diagnostics

@@ -198,8 +198,12 @@ def test_diagnostics_as_you_type(client: Client, workspace: Path) -> None:
                    "        on enter: s = look_att(1, 2)\n", 3)
     assert len(diags) == 1 and "look_att" in diags[0]["message"] and \
         "look_at" in diags[0]["message"].replace("look_att", "")
+    # a call missing a parameter the host's signature requires
+    diags = change(client, u, "machine M(cam)\n    var s = none\n    initial state A\n"
+                   "        on enter: s = look_at(cam)\n", 5)
+    assert [d["message"] for d in diags] == ["look_at() needs 'actor'"]
     # a syntax error while typing
-    diags = change(client, u, "machine M\n    initial state A\n        -> \n", 4)
+    diags = change(client, u, "machine M\n    initial state A\n        -> \n", 6)
     assert diags and diags[0]["range"]["start"]["line"] == 2
 
 
@@ -326,7 +330,7 @@ def test_unknown_host_is_a_usage_error() -> None:
     out = subprocess.run([sys.executable, "-m", "hpts", "lsp", "--host", "no_such_host"],
                          cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)),
                          capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2 and "no host 'no_such_host'" in out.stderr
+    assert out.returncode == 2 and "--host no_such_host: no such host" in out.stderr
 
 
 def test_textmate_grammar_patterns_read_the_library() -> None:
