@@ -419,3 +419,20 @@ def test_inner_transition_wins_over_the_outer_one(tmp_path: Path, capsys) -> Non
     v = visits(tmp_path, out, "Conflict", ["e@0.1", "e@0.2"])
     # SCXML: the first e is taken by inner (the descendant), the second by outer
     assert entered(v) == ["outer", "inner", "inner2", "away"]
+
+
+def test_targeting_a_parallel_child_from_inside_re_enters_the_parallel(tmp_path: Path) -> None:
+    doc = tmp_path / "rt.scxml"
+    doc.write_text(
+        '<scxml xmlns="http://www.w3.org/2005/07/scxml" version="1.0" name="Rt">\n'
+        '<parallel id="p">\n'
+        '<state id="c"><state id="c1"><transition event="e" target="c2"/></state>'
+        '<state id="c2"><transition event="reset" target="c"/></state></state>\n'
+        '<state id="d"><state id="d1"><transition event="f" target="d2"/></state>'
+        '<state id="d2"/></state>\n</parallel>\n</scxml>\n')
+    out = tmp_path / "rt.hpts"
+    assert main(["import-scxml", str(doc), "-o", str(out)]) == 0
+    v = visits(tmp_path, out, "Rt", ["e@0.1", "f@0.2", "reset@0.3"], duration=0.5)
+    # SCXML: the transition's domain is above the parallel state (c's parent is not
+    # compound): p is exited and re-entered, d back at d1 too
+    assert [s for t, _, s in v if t == pytest.approx(0.3)] == ["p", "c", "c1", "d", "d1"]
