@@ -101,8 +101,7 @@ def read_xml(data: bytes, filename: str) -> Node:
         clean = {}
         for k, v in attrs.items():
             kuri, _, klocal = k.rpartition(" ")
-            if kuri == "":
-                clean[klocal] = v
+            clean[klocal if kuri == "" else f"{{{kuri}}}{klocal}"] = v
         node = Node(tag, clean, p.CurrentLineNumber)
         (stack[-1].children if stack else root).append(node)
         stack.append(node)
@@ -482,6 +481,12 @@ class Converter:
                         "hpts initialises every variable when the machine starts (early "
                         "binding)")
         self.null_dm = dm == "null"
+        for n in _iter(r):
+            for k in n.attrs:
+                if k.startswith("{") and not k.startswith("{http://www.w3.org/XML/1998/"):
+                    self.refuse(n, f"the attribute {k}", "attributes of other namespaces "
+                                "are not read (e.g. a conformance test's conf:* before its "
+                                "XSLT to a data model)")
         # data first: expressions anywhere may read any <data> (early binding)
         self.collect_data(r)
         top = SState(r, "scxml", r.attrs.get("name", ""))

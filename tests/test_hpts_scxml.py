@@ -202,6 +202,10 @@ def test_expressions_of_the_ecmascript_subset() -> None:
      ":3: <send> target='http://example.com/' is not supported"),
     ('<state id="a"><transition event="e" target="nowhere"/></state>',
      ":3: the target 'nowhere' does not exist"),
+    ('<state id="a" xmlns:conf="http://www.w3.org/2005/scxml-conformance">'
+     '<transition conf:targetpass=""/></state>',
+     ":3: the attribute {http://www.w3.org/2005/scxml-conformance}targetpass is not "
+     "supported"),
     ('<state id="a" initial="h"><history id="h"/><state id="a1"/></state>',
      ":3: initial='h' is not supported: a history is a transition's target"),
 ])
