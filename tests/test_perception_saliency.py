@@ -1,0 +1,165 @@
+"""The Itti--Koch saliency map of an eye's render (director.perception.saliency):
+a colour singleton is fixated first, fixations never repeat within the inhibition
+radius, inhibition zones carry over successive maps and decay, fixations land on
+the rendered object in 3D."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+from helpers import load_tool
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+from director.perception import saliency as S  # noqa: E402
+
+bench = load_tool("tools/bench/saliency_bench.py")
+
+
+@pytest.fixture(scope="module")
+def singleton():
+    w, cam, red = bench.singleton_world(red_at=6)  # bottom-left: off-centre
+    rgb, depth, items = bench.render_eye(w, cam)
+    return w, cam, red, rgb, depth, items
+
+
+def test_render_shows_nine_balls_of_equal_luminance(singleton):
+    w, cam, red, rgb, depth, items = singleton
+    ids = {w.objects[f"ball{k}"].id for k in range(9)}
+    assert ids <= set(np.unique(items).tolist())
+    red_px = rgb[items == red].astype(float)
+    green_px = rgb[items == w.objects["ball8"].id].astype(float)  # its mirror image
+    assert red_px[:, 0].mean() > 1.5 * red_px[:, 1].mean()
+    # same intensity (r+g+b)/3 within 5 %: only colour tells the red ball apart
+    assert abs(red_px.mean() - green_px.mean()) < 0.05 * green_px.mean()
+
+
+def test_colour_singleton_is_fixated_first(singleton):
+    w, cam, red, rgb, depth, items = singleton
+    p = S.SaliencyParams(n_fixations=5)
+    res = S.saliency(rgb, depth, p)
+    fix = S.find_fixations(res.full, p, depth, items, eye_pose=w.cameras[cam].pose)
+    assert fix[0].item == red
+    ball = w.objects["ball6"].position
+    # back-projected with the depth buffer: on the ball's surface, seen from the eye
+    assert np.linalg.norm(fix[0].point_world - ball) < 0.15 + 0.08
+    # and the colour channel is what made it: without colour it is not first
+    p_nocol = S.SaliencyParams(n_fixations=5, weights=(1.0, 0.0, 1.0, 1.0))
+    r2 = S.saliency(rgb, depth, p_nocol)
+    assert S.find_fixations(r2.full, p_nocol, depth, items)[0].item != red
+
+
+
+def test_bench_json(capsys):
+    assert bench.main(["--runs", "3", "--layouts", "2", "--json"]) == 0
+    import json
+
+    res = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for k in ("ms_per_map", "opencv_ms_per_map", "singleton_rank", "opencv_singleton_rank"):
+        assert k in res
+    assert res["singleton_rank"] == 1
+    assert res["ms_per_map"] > 0 and res["opencv_ms_per_map"] > 0
+
+
+def test_inhibition_of_return_within_a_map():
+    # five equal white discs on black: every one is fixated once, none twice
+    n = 128
+    yy, xx = np.mgrid[:n, :n]
+    img = np.zeros((n, n, 3))
+    centres = [(30, 30), (98, 30), (64, 64), (30, 98), (98, 98)]
+    for cx, cy in centres:
+        img[(xx - cx) ** 2 + (yy - cy) ** 2 < 25] = 1.0
+    p = S.SaliencyParams(n_fixations=5, centre_sigma_deg=math.inf, ior_radius_deg=10.0,
+                         min_ratio=0.0)
+    fix = S.find_fixations(S.saliency(img, None, p).full, p)
+    assert len(fix) == 5
+    rays = S.pixel_rays(n, p.fov_deg)
+    dirs = [rays[int(f.v), int(f.u)] for f in fix]
+    for i in range(5):
+        for j in range(i):
+            assert math.degrees(math.acos(min(1.0, float(dirs[i] @ dirs[j])))) > 10.0
+    hit = {min(range(5), key=lambda k: (f.u - centres[k][0]) ** 2 + (f.v - centres[k][1]) ** 2)
+           for f in fix}
+    assert hit == set(range(5))
+
+
+def test_inhibition_zones_carry_over_and_decay(singleton):
+    w, cam, red, rgb, depth, items = singleton
+    pose = w.cameras[cam].pose
+    p = S.SaliencyParams(n_fixations=3)
+    res = S.saliency(rgb, depth, p)
+    first = S.find_fixations(res.full, p, depth, items, eye_pose=pose)[0]
+    ior = S.InhibitionOfReturn(radius_deg=8.0, tau_s=2.0)
+    ior.add(first.point_world, t=0.0)
+    rays_w = S.pixel_rays(128, p.fov_deg) @ pose[:3, :3].T
+    f_now = ior.factor(rays_w, pose[:3, 3], t=0.1)
+    again = S.find_fixations(res.full, p, depth, items, eye_pose=pose, inhibit=f_now)
+    assert again[0].item != red  # the next map looks elsewhere
+    # 10 s later the zone has decayed: the singleton wins again
+    f_late = ior.factor(rays_w, pose[:3, 3], t=10.0)
+    assert S.find_fixations(res.full, p, depth, items, inhibit=f_late)[0].item == red
+    assert ior.zones == []
+
+
+def test_motion_channel_finds_what_moved():
+    n = 128
+    rng = np.random.default_rng(3)
+    bg = rng.random((n, n, 3)) * 0.2 + 0.4
+    a = bg.copy()
+    b = bg.copy()
+    a[90:100, 20:30] = 0.5
+    b[90:100, 24:34] = 0.5  # a patch barely different from the clutter moved 4 px
+    p = S.SaliencyParams(centre_sigma_deg=math.inf, weights=(0.0, 0.0, 0.0, 1.0))
+    prev = S.saliency(a, None, p).intensity
+    res = S.saliency(b, None, p, prev_intensity=prev)
+    f = S.find_fixations(res.full, p)[0]
+    assert 18 <= f.u <= 38 and 85 <= f.v <= 105
+
+
+def test_depth_weighting_prefers_the_near_twin():
+    n = 128
+    yy, xx = np.mgrid[:n, :n]
+    img = np.zeros((n, n, 3))
+    z = np.zeros((n, n))
+    for cx, d in ((40, 1.0), (88, 4.0)):
+        m = (xx - cx) ** 2 + (yy - 64) ** 2 < 36
+        img[m] = 0.9
+        z[m] = d
+    near = S.SaliencyParams(depth_weight=1.0, centre_sigma_deg=math.inf)
+    f = S.find_fixations(S.saliency(img, z, near).full, near, z)[0]
+    assert abs(f.u - 40) < 6 and abs(f.depth - 1.0) < 1e-6
+
+
+def test_narrow_centre_gaussian_keeps_the_gaze_central():
+    n = 128
+    yy, xx = np.mgrid[:n, :n]
+    img = np.zeros((n, n, 3))
+    img[(xx - 20) ** 2 + (yy - 64) ** 2 < 40] = 1.0  # bright, far off-centre
+    img[(xx - 70) ** 2 + (yy - 64) ** 2 < 40] = 0.6  # dimmer, near the centre
+    wide = S.SaliencyParams(centre_sigma_deg=math.inf)
+    drunk = S.SaliencyParams(centre_sigma_deg=8.0)
+    assert abs(S.find_fixations(S.saliency(img, None, wide).full, wide)[0].u - 20) < 6
+    assert abs(S.find_fixations(S.saliency(img, None, drunk).full, drunk)[0].u - 70) < 6
+
+
+@pytest.mark.parametrize("kw", [dict(fov_deg=0), dict(depth_weight=-0.1), dict(n_fixations=0),
+                                dict(ior_radius_deg=0.0), dict(centre_sigma_deg=-1.0)])
+def test_bad_parameters_are_clean_errors(kw):
+    with pytest.raises(ValueError, match="saliency"):
+        S.SaliencyParams(**kw)
+
+
+def test_flat_image_has_no_fixation_and_no_nan():
+    img = np.full((128, 128, 3), 0.5)
+    res = S.saliency(img, np.zeros((128, 128)))
+    assert np.all(np.isfinite(res.full)) and float(res.full.max()) == 0.0
+    assert S.find_fixations(res.full) == []
+
+
+def test_back_projection_inverts_projection():
+    pt = np.array([0.3, -0.2, 2.5])
+    uv, z = S.project(pt, 128, 120.0)
+    assert np.allclose(S.back_project(uv[0, 0], uv[0, 1], z[0], 128, 120.0), pt)
