@@ -38,6 +38,11 @@ actor
 ``eyelids(actor, level)``                 guide the lids (0..1 or a preset), done at once
 ``saliency_map(actor, fov)``              the objects the actor sees, most salient first
 ``look_at_fixation(actor, job, k)``       gaze on the k-th fixation of a saliency job
+``look_at_ground(actor, d[, side, prec])`` gaze on the ground d m ahead, side m left
+``look_at_part(actor, obj, u, v)``         gaze on a point of obj's face toward the actor
+                                          (u, v in [-1, 1]: across, up) -- a search
+``reach(actor, obj[, duration])``         STUB reach (the arm does not move): done
+                                          after duration s; the gaze coupling is real
 object
 ``move_object(obj, to, duration)``        a Kochanek path from where the object is now
                                           to a point or through a list of waypoints,
@@ -77,17 +82,23 @@ def _mean(word, choices) -> str:
 class SaliencyJob(TaskHandle):
     """A saliency task handle that also carries its fixations (world points)."""
 
-    __slots__ = ("points", "names")
+    __slots__ = ("points", "names", "values", "speeds")
     kind = "task handle"
 
     def __init__(self, name, started=0.0):
         super().__init__(name, started)
         self.points: list[np.ndarray] = []
         self.names: list[str] = []
+        self.values: list[float] = []
+        self.speeds: list[float] = []
 
     def hpts_field(self, name):
         if name == "fixations":
             return list(self.names)
+        if name == "salience":  # the first fixation's saliency, 0 without any
+            return float(self.values[0]) if self.values else 0.0
+        if name == "moving":  # the first fixation's object moves (m/s > 0.1)
+            return bool(self.speeds and self.speeds[0] > 0.1)
         return super().hpts_field(name)
 
 
@@ -201,7 +212,8 @@ class Bridge(Host):
                      "pursuit", "pursuit_avoid", "pan", "travelling", "rails", "show",
                      "look_at_point", "look_at_object", "look_at_horizon", "walk_to",
                      "follow", "eyelids", "saliency_map", "look_at_fixation",
-                     "move_object", "light_target"):
+                     "move_object", "light_target", "look_at_ground", "look_at_part",
+                     "reach"):
             self.register(name, getattr(self, "p_" + name))
 
     # -- names ------------------------------------------------------------------
@@ -307,7 +319,7 @@ class Bridge(Host):
         for h, src, _prim, agent, _m in self.tasks:
             if h.status != RUNNING:
                 continue
-            if isinstance(src, ObjectMotion):
+            if isinstance(src, ObjectMotion) or type(src).__name__ == "_Timer":
                 src.update(self.world.time, self.dt)
             rep = self._report(src, agent)
             h.error = float(rep.error)
@@ -320,13 +332,16 @@ class Bridge(Host):
         self.args = {k: v for k, v in self.args.items() if k in live}
 
     def _report(self, src, agent):
-        if isinstance(src, (A.CameraTask, ObjectMotion, A.LightTask)):
+        if isinstance(src, (A.CameraTask, ObjectMotion, A.LightTask)) or \
+                type(src).__name__ == "_Timer":
             return src.report
         a = self.actors[agent]
         return a.gaze_report if src == "gaze" else a.walk_report
 
     def _current(self, item) -> bool:
         h, src, _p, agent, _m = item
+        if type(src).__name__ == "_Timer":
+            return h.status == RUNNING
         if isinstance(src, ObjectMotion):
             return src.current()
         if isinstance(src, A.LightTask):
@@ -511,10 +526,77 @@ class Bridge(Host):
                           self.number(precision, "precision"))
 
     def p_look_at_object(self, ctx, agent, target):
+        """Gaze on an object (an actor: its head).  An informed object's "how to look
+        at me" hint (story ``info.look``, :mod:`director.perception.keys`) says where:
+        a face's ``eyes`` (their midpoint), a product's ``label``, a sign's
+        ``corners`` (their centre); hint points are in the object's frame."""
         if isinstance(agent, str) and agent in self.cameras:
             return self.p_frame(ctx, agent, target)
+        if isinstance(target, str) and target in self.world.objects:
+            from director.perception.keys import look_point
+
+            o = self.world.objects[target]
+            local = look_point(o.info)
+            if local is not None:
+                def tf(t, o=o, local=local):
+                    return (o.pose @ np.r_[local, 1.0])[:3]
+
+                return self._gaze(ctx, "look_at_object", agent, tf, 0.02)
         tf, _ = self.target(target, "object", head=True)
         return self._gaze(ctx, "look_at_object", agent, tf, 0.02)
+
+    def p_look_at_ground(self, ctx, actor, distance, side=0.0, precision=0.05):
+        """Gaze on the ground point ``distance`` m ahead of the actor and ``side`` m to
+        its left, fixed where it is at the call (thesis Fig 6.5's ground targets)."""
+        a = self._actor(actor)
+        d = self.number(distance, "look_at_ground distance")
+        sd = self.number(side, "look_at_ground side", positive=False)
+        hd = a.heading()
+        f = a.feet
+        p = np.array([f[0] + d * math.cos(hd) - sd * math.sin(hd),
+                      f[1] + d * math.sin(hd) + sd * math.cos(hd), 0.0])
+        return self._gaze(ctx, "look_at_ground", actor, lambda t: p,
+                          self.number(precision, "precision"))
+
+    def p_look_at_part(self, ctx, actor, obj, u=0.0, v=0.0):
+        """Gaze on the point (u, v) of the face of ``obj``'s box that faces the actor
+        (u across, v up, both in [-1, 1]): a search scans a shelf this way."""
+        a = self._actor(actor)
+        if not isinstance(obj, str) or obj not in self.world.objects:
+            raise BridgeError(f"unknown object {obj!r}{_mean(obj, self.world.objects)}")
+        uu = float(np.clip(self.number(u, "u", positive=False), -1, 1))
+        vv = float(np.clip(self.number(v, "v", positive=False), -1, 1))
+        box = self.world.objects[obj].aabb()
+        c, half = box.center, (box.hi - box.lo) / 2
+        to = a.head() - c
+        ax = 0 if abs(to[0]) * half[1] >= abs(to[1]) * half[0] else 1
+        p = c.copy()
+        p[ax] += math.copysign(half[ax], to[ax])
+        p[1 - ax] += uu * half[1 - ax] * 0.9
+        p[2] += vv * half[2] * 0.9
+        return self._gaze(ctx, "look_at_part", actor, lambda t: p, 0.02)
+
+    def p_reach(self, ctx, actor, obj, duration=1.2):
+        """A STUB reach (the arm does not move; the night-grocery work brings the real
+        one): a task done ``duration`` s after the call.  The gaze--attention coupling
+        (look at the object while reaching) is the behaviour's."""
+        self._actor(actor)
+        self.target(obj, "object")
+        d = self.number(duration, "reach duration")
+        h = TaskHandle("reach", ctx.time)
+        end = ctx.time + d
+
+        class _Timer:
+            report = A.Report()
+
+            def update(self, t, dt, _end=end):
+                if t + dt >= _end - 1e-9 and self.report.status == RUNNING:
+                    self.report.status = A.DONE
+
+        timer = _Timer()
+        timer.report = A.Report()
+        self.tasks.append((h, timer, "reach", actor, ctx.machine))
+        return h
 
     def p_look_at_horizon(self, ctx, actor):
         a = self._actor(actor)
@@ -555,10 +637,21 @@ class Bridge(Host):
         return None
 
     def p_saliency_map(self, ctx, actor, fov=120):
-        """The objects in the actor's field of view, nearest to the gaze axis first
-        (a geometric stand-in for the thesis's saliency map: documented as such)."""
+        """The saliency map of what the actor's eyes see (thesis §6.3): its fixations
+        (``job.fixations``: the objects' names, most salient first), from the eye
+        render captured next (:mod:`director.perception.eyes`); done when the map
+        arrives, impossible when it has no fixation."""
         a = self._actor(actor)
-        self.number(fov, "fov")
+        fov = self.number(fov, "fov")
+        if not fov < 180:
+            raise BridgeError(f"fov must be in (0, 180) degrees, got {fov:g}")
+        perception = getattr(self, "perception", None)
+        if perception is not None:
+            h = SaliencyJob("saliency_map", ctx.time)
+            self._count += 1
+            perception.request(a.name, h, fov)
+            return h
+        # without an engine (a bare Bridge): the geometric stand-in, named as such
         h = self._handle(ctx, "saliency_map", a, "walk", SaliencyJob)
         eyes = a.eyes_pose()
         z = eyes[:3, 2]

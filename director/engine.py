@@ -270,6 +270,14 @@ class Engine:
                                                    tuple(shirt) + (1.0,) * (4 - len(shirt)))
         self.world.actors = self.actors
         self.bridge = Bridge(self.world, self.cameras, self.actors)
+        # the characters' perception (thesis ch 6): eye renders whether or not the film
+        # is rendered (director/perception/eyes.py)
+        from director.perception.eyes import Perception
+
+        self.perception = Perception(self.world, self.actors, self.dt,
+                                     lambda n, a: self.bridge.pending.append((n, a)),
+                                     live=event_source is not None)
+        self.bridge.perception = self.perception
         self.bridge.live_camera = lambda: self.live  # light_target lights for it
         files = sorted({b.file for b in story.behaviours})
         try:
@@ -457,6 +465,7 @@ class Engine:
         self.bridge.sync()
         self.world.set_time(t + self.dt)
         self.bridge.check_zones()
+        self.perception.step(k, t)
         self.tick = k + 1
         return rec
 
@@ -511,8 +520,10 @@ class Engine:
                 writer.close() if finished else writer.flush()
             if trace is not None:
                 trace.close()
+            self.perception.close()
             if folder is not None:
                 self._write_events()
+                self.perception.write(folder)
             self._events_path = None
         return RunResult(folder, self.n_ticks, self.duration, time.perf_counter() - t0)
 

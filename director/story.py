@@ -609,6 +609,9 @@ def _object(ck: _Checker, node: Node, i: int) -> ObjectSpec | None:
             ok = False
         else:
             spec.info = m["info"].plain()
+            from director.perception.keys import check_info  # informed objects
+
+            check_info(spec.info, lambda k, msg: ck.err(m["info"].value[k], msg), what)
     if "path" in m:
         spec.path = _path_spec(ck, m["path"], f"{what}.path", 0.0)
         ok = ok and spec.path is not None
@@ -822,6 +825,11 @@ def _actor(ck: _Checker, node: Node, i: int) -> ActorSpec | None:
                     ck.err(v, f"{what}.params.{k}: expected a number, text or boolean")
                     ok = False
             spec.params = p.plain()
+            from director.perception.keys import check_actor_params  # cognitive keys
+
+            n0 = len(ck.problems)
+            check_actor_params(spec.params, lambda k, msg: ck.err(p.value[k], msg), what)
+            ok = ok and len(ck.problems) == n0
     return spec if ok else None
 
 
@@ -1114,6 +1122,9 @@ def _cross_check(ck: _Checker, story: Story) -> None:
             if e.path is not None and not e.path.loop and e.path.times[-1] > story.duration:
                 ck.err(e.line, f"move of '{e.move}' ends at {e.path.times[-1]:g} s, after "
                                f"the end of the story ({story.duration:g} s)")
+    from director.perception.keys import check_interest  # an actor's tag exists
+
+    check_interest(story.actors, story.objects, lambda a, msg: ck.err(a.line, msg))
     seen_i: dict[str, int] = {}
     for ev in story.interactive:
         if ev.event in seen_i:

@@ -173,6 +173,10 @@ class SaliencyResult:
     full: np.ndarray
     conspicuity: dict[str, np.ndarray] = field(default_factory=dict)
     intensity: np.ndarray | None = None
+    #: the fused map's maximum before its scaling to [0, 1]: high when one thing
+    #: stands out (N(.) promoted it in its channels), low in clutter -- comparable
+    #: between images, unlike the scaled map
+    peak: float = 0.0
 
 
 # ----------------------------------------------------------------- filters
@@ -496,10 +500,10 @@ def saliency(rgb: np.ndarray, depth: np.ndarray | None = None,
     if mx > 1e-12:
         S = S / mx
     else:
-        S = np.zeros_like(S)
+        S, mx = np.zeros_like(S), 0.0
     full = _to_level(S, OUTPUT_LEVEL, 0)
     assert full.shape == (n, n)
-    return SaliencyResult(S.astype(np.float32), full.astype(np.float32), consp, inten)
+    return SaliencyResult(S.astype(np.float32), full.astype(np.float32), consp, inten, mx)
 
 
 # ----------------------------------------------------------------- fixations

@@ -1,0 +1,498 @@
+"""What the characters see: eye renders, saliency maps, fixations, ``seen`` events, visual memory.
+
+Thesis §6.3 (THESIS.md §2.3).  Perception is part of the simulation (``director run
+--no-render`` skips the film only): every **attentive** actor (one whose story
+``params`` ask for it -- ``attentive: true`` or any perception key below -- or one a
+behaviour called ``saliency_map`` for) gets its eye view rendered at its own rate:
+
+* **the eye view**: 128×128, ≈ 120° field of view (actor key ``fov``), colour + depth
+  + item buffer, from the ``eyes`` frame (:meth:`HumanoidAgent.eyes_pose`), the
+  actor's own body, eyeballs and lids hidden for that render, the other actors'
+  bodies posed as they are now;
+* **the rate**: ``eye_rate`` Hz (default 5; 5--10 is human-like, a capture every
+  ``round(1 / (rate dt))`` ticks, staggered between actors);
+* **asynchronous** (thesis §6.3.2: the 2003 map took ≈ 1 s and ran in a parallel
+  process): the render is taken on the simulation thread, the saliency map and its
+  fixations are computed by a worker thread; the eye pose and the object poses at
+  capture are stored with the capture and each fixation is re-registered when the
+  result arrives (a point on an object follows that object's motion since the
+  capture).  A result is consumed :data:`DELAY_TICKS` ticks after its capture: a
+  non-live run waits for it then (deterministic: same seed, same recording); a
+  ``--live`` run never waits (a late result is used at the first tick it is ready);
+* **fixations** (:func:`director.perception.saliency.find_fixations`), with inhibition
+  of return across maps (:class:`~director.perception.saliency.InhibitionOfReturn`,
+  world zones) and **visual memory** (:class:`VisualMemory`): a remembered static
+  object is suppressed in the next maps until its memory decays
+  (``confidence_in_memory`` sets the decay time);
+* **``seen`` events**: when an attentive actor's gaze task converges, one ray cast
+  along its optical axis names the gazed object; the behaviours receive
+  ``seen(actor, object, tags)`` and the object enters the actor's visual memory.
+
+Actor keys (story ``actors[].params``; checked by :mod:`director.perception.keys`):
+``fov`` (deg), ``eye_rate`` (Hz), ``depth_weight`` [0, 1], ``centre_sigma`` (deg),
+``distractibility``, ``anticipation``, ``self_confidence``, ``confidence_in_memory``
+(all in [0, 1]), ``interest`` (a tag the actor is drawn to: its objects weigh
+double in the map).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from director.perception import saliency as S
+
+SIZE = 128
+#: ticks between a capture and the use of its map (2 ticks = 80 ms at 25 Hz: a
+#: human's latency from image to saccade is ≈ 150--250 ms, so this is never the
+#: bottleneck of believability)
+DELAY_TICKS = 2
+PERCEPTION_KEYS = ("attentive", "fov", "eye_rate", "depth_weight", "centre_sigma",
+                   "distractibility", "anticipation", "self_confidence",
+                   "confidence_in_memory", "interest")
+
+
+def memory_decay_s(confidence_in_memory: float) -> float:
+    """Time constant (s) of the visual memory: 1 s for no confidence in one's memory,
+    up to 31 s for full confidence (a remembered static object is not looked at again
+    while its remembered confidence exceeds 1/2, i.e. for ≈ 0.7 τ)."""
+    return 1.0 + 30.0 * float(confidence_in_memory)
+
+
+@dataclass
+class Memory:
+    name: str
+    position: np.ndarray
+    time: float
+    tags: tuple[str, ...] = ()
+
+
+class VisualMemory:
+    """Remembered objects: name -> (position, time seen, tags); confidence
+    exp(-(t - t_seen)/τ).  An object that moved more than ``moved_m`` since it was
+    remembered is news (no suppression)."""
+
+    def __init__(self, tau_s: float, moved_m: float = 0.1):
+        self.tau = float(tau_s)
+        self.moved = float(moved_m)
+        self.items: dict[str, Memory] = {}
+
+    def remember(self, name: str, position, t: float, tags=()) -> None:
+        self.items[name] = Memory(name, np.asarray(position, dtype=float).copy(), float(t),
+                                  tuple(tags))
+
+    def confidence(self, name: str, t: float, position=None) -> float:
+        m = self.items.get(name)
+        if m is None:
+            return 0.0
+        if position is not None and np.linalg.norm(np.asarray(position) - m.position) > \
+                self.moved:
+            return 0.0
+        return math.exp(-max(0.0, t - m.time) / self.tau)
+
+
+@dataclass
+class Capture:
+    actor: str
+    tick: int
+    time: float
+    eye_pose: np.ndarray
+    q: np.ndarray
+    object_poses: dict[int, np.ndarray]
+    future: Future
+    jobs: list = field(default_factory=list)
+
+
+@dataclass
+class Vision:
+    """Per-actor perception state."""
+
+    actor: str
+    params: S.SaliencyParams
+    period: int
+    phase: int
+    ior: S.InhibitionOfReturn
+    memory: VisualMemory | None
+    interest: str | None = None
+    prev_intensity: np.ndarray | None = None
+    prev_rot: np.ndarray | None = None
+    pending: deque = field(default_factory=deque)
+    fixations: list = field(default_factory=list)  # latest: list of dict
+    last_map: np.ndarray | None = None
+    waiting: list = field(default_factory=list)  # SaliencyJob handles to fill
+    seen_handle: object = None  # the gaze report already named
+    # statistics for the gaze report
+    n_fixations: int = 0
+    n_refixations: int = 0
+    fixated: dict = field(default_factory=dict)  # object -> last time fixated
+
+
+class Perception:
+    """The perception of every attentive actor of one engine (see the module
+    docstring).  ``post(name, args)`` queues an event for the behaviours."""
+
+    def __init__(self, world, actors: dict, dt: float, post, live: bool = False,
+                 memory: bool = True):
+        self.world = world
+        self.actors = actors
+        self.dt = float(dt)
+        self.post = post
+        self.live = bool(live)
+        self.memory_on = bool(memory)
+        self.visions: dict[str, Vision] = {}
+        self._pool: ThreadPoolExecutor | None = None
+        self._renderer = None
+        self._names: dict[int, str] = {}
+        self.captures = 0
+        self.log: list[dict] = []  # one entry per consumed map (recorded in signals)
+        for name, a in actors.items():
+            p = a.params
+            if any(k in p for k in PERCEPTION_KEYS if k != "attentive") or p.get("attentive"):
+                self.enable(name)
+
+    # -- set-up -------------------------------------------------------------------
+    def enable(self, actor: str, fov: float | None = None) -> Vision:
+        v = self.visions.get(actor)
+        if v is not None:
+            if fov is not None and abs(fov - v.params.fov_deg) > 1e-9:
+                v.params = S.SaliencyParams(**{**v.params.__dict__, "fov_deg": float(fov)})
+            return v
+        p = self.actors[actor].params
+        sp = S.SaliencyParams(
+            fov_deg=float(fov if fov is not None else p.get("fov", 120.0)),
+            depth_weight=float(p.get("depth_weight", 0.5)),
+            centre_sigma_deg=float(p.get("centre_sigma", 40.0)),
+            n_fixations=5)
+        rate = float(p.get("eye_rate", 5.0))
+        period = max(1, int(round(1.0 / (rate * self.dt))))
+        cim = float(p.get("confidence_in_memory", 0.5))
+        mem = VisualMemory(memory_decay_s(cim)) if self.memory_on else None
+        v = Vision(actor, sp, period, len(self.visions) % period,
+                   S.InhibitionOfReturn(sp.ior_radius_deg, tau_s=2.0), mem,
+                   interest=p.get("interest"))
+        self.visions[actor] = v
+        return v
+
+    #: the eye views' stand-in of another actor's body (an eye-view level of detail:
+    #: 3 draw calls instead of the ~29 of its meshes, which cost ≈ 8 ms of CPU per
+    #: 128x128 render here): head, torso, legs; colours of ActorBody's skin / shirt /
+    #: trousers; hidden in every other render
+    PROXY = (("head", "sphere", 0.11, (0.86, 0.67, 0.55)),
+             ("torso", "box", (0.38, 0.24, 0.62), (0.25, 0.35, 0.6)),
+             ("legs", "box", (0.3, 0.2, 0.85), (0.2, 0.2, 0.25)))
+
+    def _setup_render(self) -> None:
+        if self._renderer is not None:
+            return
+        from director.render import Renderer
+        from director.world import Box, SceneObject, Sphere
+
+        self.proxies: dict[str, list] = {}
+        for name in self.actors:
+            parts = []
+            for part, kind, size, color in self.PROXY:
+                shape = Sphere(size) if kind == "sphere" else Box(size)
+                o = SceneObject(f"{name}/__eyes_{part}", shape, color=color, kind="actor",
+                                info={"actor": name, "proxy": True}, visible=False)
+                parts.append(self.world.add(o))
+            self.proxies[name] = parts
+
+        self._renderer = Renderer(self.world, SIZE, SIZE)
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="saliency")
+
+    def name_of(self, item: int) -> str | None:
+        if item == 0:
+            return None
+        if not self._names or item not in self._names:
+            self._names = {o.id: (o.info.get("actor") if o.kind == "actor" and
+                                  isinstance(o.info, dict) and o.info.get("actor") else o.name)
+                           for o in self.world.objects.values()}
+        return self._names.get(item)
+
+    def tags_of(self, name: str | None) -> list[str]:
+        o = self.world.objects.get(name) if name else None
+        if o is None or not isinstance(o.info, dict):
+            return ["actor"] if name in self.actors else []
+        t = o.info.get("tags", [])
+        return [str(x) for x in t] if isinstance(t, list) else [str(t)]
+
+    # -- the tick -------------------------------------------------------------------
+    def step(self, tick: int, t: float) -> None:
+        """After the agents' step of tick ``tick`` (state at t + dt): name what a gaze
+        that came to rest looks at, consume the maps that are due, then capture the
+        eye views that are due."""
+        for v in self.visions.values():
+            a = self.actors[v.actor]
+            rep = a.gaze_report
+            if rep.status == "done" and v.seen_handle is not rep:
+                v.seen_handle = rep
+                self.on_converged(v.actor, t + self.dt)
+        for v in self.visions.values():
+            self._consume(v, tick, t + self.dt)
+        for v in self.visions.values():
+            if (tick - v.phase) % v.period == 0:
+                self._capture(v, tick, t + self.dt)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def _eye_camera(self, v: Vision, pose: np.ndarray):
+        from director.world import Camera
+
+        return Camera(f"__eyes_{v.actor}", pose, fov=v.params.fov_deg, width=SIZE, height=SIZE)
+
+    def _capture(self, v: Vision, tick: int, t: float) -> None:
+        self._setup_render()
+        a = self.actors[v.actor]
+        # the actor's own body, eyeballs and lids are not in its view; the others are
+        # seen as their stand-ins (PROXY), posed now
+        own = [o for o in self.world.objects.values() if o.kind == "actor"]
+        vis = [o.visible for o in own]
+        for o in own:
+            o.visible = False
+        for name, other in self.actors.items():
+            if name == v.actor:
+                continue
+            f, e = other.feet, other.eyes_pose()
+            hd = other.heading()
+            R = np.array([[math.cos(hd), -math.sin(hd), 0], [math.sin(hd), math.cos(hd), 0],
+                          [0, 0, 1.0]])
+            head, torso, legs = self.proxies[name]
+            for o, c in ((head, e[:3, 3] - 0.05 * e[:3, 2] + np.array([0, 0, 0.03])),
+                         (torso, f + np.array([0, 0, 1.13])), (legs, f + np.array([0, 0, 0.43]))):
+                o.pose = np.eye(4)
+                o.pose[:3, :3] = R
+                o.pose[:3, 3] = c
+                o.visible = True
+        pose = a.eyes_pose()
+        cam = self._eye_camera(v, pose)
+        try:
+            rgb, depth = self._renderer.render(cam, SIZE, SIZE, depth=True)
+        finally:
+            for o, was in zip(own, vis):
+                o.visible = was
+            for parts in self.proxies.values():
+                for o in parts:
+                    o.visible = False
+        # inhibition (zones of earlier maps), memory and interest, from the world now:
+        # angular discs around the objects (no item-buffer pass: one render a capture)
+        rays_w = S.pixel_rays(SIZE, v.params.fov_deg) @ pose[:3, :3].T
+        inhibit = v.ior.factor(rays_w, pose[:3, 3], t)
+        weight = np.ones((SIZE, SIZE))
+        for name, conf in self._weights(v, t):
+            c, radius = self._extent(name)
+            d = c - pose[:3, 3]
+            nd = float(np.linalg.norm(d))
+            if nd < 1e-6 or float(d @ pose[:3, 2]) <= 0:
+                continue
+            ang = math.atan2(radius, nd) + math.radians(2.0)
+            weight[rays_w @ (d / nd) >= math.cos(ang)] *= conf
+        H = None
+        if v.prev_rot is not None:
+            H = S.rotation_homography(pose[:3, :3].T @ v.prev_rot, SIZE, v.params.fov_deg)
+        prev = v.prev_intensity
+        params = v.params
+
+        def work():
+            res = S.saliency(rgb, depth, params, prev_intensity=prev, prev_homography=H)
+            full = res.full * weight
+            fix = S.find_fixations(full, params, depth, None, eye_pose=pose, inhibit=inhibit)
+            return res, full, fix
+
+        fut = self._pool.submit(work)
+        poses = {o.id: o.pose.copy() for o in self.world.objects.values() if o.kind != "actor"}
+        v.pending.append(Capture(v.actor, tick, t, pose.copy(), a.q.copy(), poses, fut,
+                                 jobs=list(v.waiting)))
+        v.waiting = []
+        v.prev_rot = pose[:3, :3].copy()
+        self.captures += 1
+
+    def _weights(self, v: Vision, t: float):
+        """(object, factor) of the map: remembered static objects damped by their
+        memory's confidence (1 - c), objects carrying the actor's interest doubled."""
+        out = []
+        names = list(self.actors) + [o.name for o in self.world.objects.values()
+                                     if o.kind not in ("actor", "plane") and o.visible]
+        for name in names:
+            if name == v.actor:
+                continue
+            f = 1.0
+            if v.memory is not None and name in v.memory.items:
+                f *= 1.0 - v.memory.confidence(name, t, self._position(name))
+            if v.interest and v.interest in self.tags_of(name):
+                f *= 2.0
+            if f != 1.0:
+                out.append((name, f))
+        return out
+
+    def _extent(self, name: str) -> tuple[np.ndarray, float]:
+        if name in self.actors:
+            return self.actors[name].head(), 0.15
+        box = self.world.objects[name].aabb()
+        return box.center, 0.5 * float(np.linalg.norm(box.hi - box.lo))
+
+    def name_at(self, eye: np.ndarray, point: np.ndarray, exclude: str = "") -> str | None:
+        """The object a fixation's 3D point lies on: a ray cast from the eye at capture
+        through it (an actor's body when the point is inside its 0.35 m x 1.9 m
+        cylinder)."""
+        for name, a in self.actors.items():
+            if name == exclude:
+                continue
+            f = a.feet
+            if np.linalg.norm(point[:2] - f[:2]) < 0.35 and -0.05 < point[2] - f[2] < 1.95:
+                return name
+        d = point - eye
+        nd = float(np.linalg.norm(d))
+        if nd < 1e-9:
+            return None
+        hit = self.world.ray_cast(eye, d, max_dist=nd + 0.3)
+        if hit is not None and hit.distance > nd - 0.3:
+            return hit.name
+        return None if hit is None else hit.name
+
+    def _distance(self, eye, name: str) -> float:
+        p = self._position(name)
+        return 3.0 if p is None else float(np.linalg.norm(p - eye))
+
+    def _position(self, name: str):
+        if name in self.actors:
+            return self.actors[name].head()
+        o = self.world.objects.get(name)
+        return None if o is None else o.aabb().center
+
+    def _consume(self, v: Vision, tick: int, t: float) -> None:
+        while v.pending:
+            cap = v.pending[0]
+            if tick < cap.tick + DELAY_TICKS:
+                return
+            if self.live and not cap.future.done():
+                return  # live: never wait, use it when it is ready
+            v.pending.popleft()
+            res, full, fix = cap.future.result()  # non-live: wait (deterministic)
+            v.prev_intensity = res.intensity
+            v.last_map = full
+            out = []
+            for f in fix:
+                point = f.point_world
+                if point is None:
+                    continue
+                name = self.name_at(cap.eye_pose[:3, 3], point, v.actor)
+                o = self.world.objects.get(name) if name else None
+                if o is not None and o.id in cap.object_poses:
+                    # re-registered (thesis §6.3.2): the point rides its object since capture
+                    M0 = cap.object_poses[o.id]
+                    local = np.linalg.inv(M0) @ np.r_[point, 1.0]
+                    point = (o.pose @ local)[:3]
+                elif name in self.actors:
+                    point = point + (self.actors[name].head() - self._head_at(cap, name))
+                speed = 0.0
+                if o is not None:
+                    speed = float(np.linalg.norm(self.world.twist(name)[0]))
+                elif name in self.actors:
+                    speed = float(self.actors[name].speed)
+                out.append({"point": np.asarray(point, dtype=float), "object": name,
+                            "tags": self.tags_of(name), "value": float(f.value) * res.peak,
+                            "u": f.u, "v": f.v, "depth": f.depth, "speed": speed})
+            v.fixations = out
+            small = S._to_level(full.astype(np.float32), 0, 2)
+            small = np.clip(small / max(float(small.max()), 1e-9) * 255, 0, 255)
+            self.log.append({
+                "actor": v.actor, "t": round(t, 6), "captured": round(cap.time, 6),
+                "eye_pose": np.round(cap.eye_pose, 6).tolist(), "fov": v.params.fov_deg,
+                "fixations": [{"u": o["u"], "v": o["v"], "value": round(o["value"], 4),
+                               "object": o["object"],
+                               "point": np.round(o["point"], 4).tolist()} for o in out],
+                "zones": [np.round(p, 4).tolist() for p, _lv in v.ior.active(t)],
+                "ior_radius_deg": v.params.ior_radius_deg,
+                "map32": small.astype(np.uint8).ravel().tolist()})
+            for job in cap.jobs:
+                job.points = [o["point"] for o in out]
+                job.names = [o["object"] or "" for o in out]
+                job.values = [o["value"] for o in out]
+                job.speeds = [o["speed"] for o in out]
+                if job.status == "running":
+                    if out:
+                        job.finish(0.0)
+                    else:
+                        job.fail(1.0)
+
+    def write(self, folder) -> None:
+        """``perception.jsonl`` in the run folder: one line per map consumed (actor,
+        time, capture time, eye pose at capture, fixations with pixel, value, object
+        and world point, the inhibition zones, the map at 32x32 as 0..255) and a
+        last line of per-actor statistics (fixations, refixations)."""
+        import json
+        from pathlib import Path
+
+        if not self.visions:
+            return
+        with open(Path(folder) / "perception.jsonl", "w", encoding="utf-8") as f:
+            for e in self.log:
+                f.write(json.dumps(e) + "\n")
+            stats = {n: {"fixations": v.n_fixations, "refixations": v.n_refixations,
+                         "memory": v.memory is not None,
+                         "captures_per_s": 1.0 / (v.period * self.dt)}
+                     for n, v in self.visions.items()}
+            f.write(json.dumps({"stats": stats}) + "\n")
+
+    def _head_at(self, cap: Capture, name: str) -> np.ndarray:
+        return self.actors[name].head()  # no history of other actors' heads: no shift
+
+    # -- requests from the bridge ------------------------------------------------------
+    def request(self, actor: str, job, fov: float | None = None) -> None:
+        """A behaviour asked for a saliency map: the job is filled by the next capture."""
+        v = self.enable(actor, fov)
+        v.waiting.append(job)
+
+    def gazed(self, actor: str, t: float) -> tuple[str, list[str]] | None:
+        """One ray cast along the actor's optical axis: the gazed object and its tags
+        (another actor counts when the ray passes within 0.15 m of its head)."""
+        a = self.actors[actor]
+        e = a.eyes_pose()
+        o, d = e[:3, 3], e[:3, 2]
+        hit = self.world.ray_cast(o, d, max_dist=60.0)
+        best, dist = (hit.name, hit.distance) if hit is not None else (None, math.inf)
+        for name, other in self.actors.items():
+            if name == actor:
+                continue
+            h = other.head() - o
+            s = float(h @ d)
+            if 0 < s < dist and np.linalg.norm(h - s * d) < 0.15:
+                best, dist = name, s
+        if best is None:
+            return None
+        return best, self.tags_of(best)
+
+    def on_converged(self, actor: str, t: float) -> None:
+        """An attentive actor's gaze came to rest: name what it looks at, post ``seen``,
+        remember it, count refixations."""
+        v = self.visions.get(actor)
+        if v is None:
+            return
+        g = self.gazed(actor, t)
+        if g is None:
+            return
+        name, tags = g
+        e = self.actors[actor].eyes_pose()
+        v.ior.add(e[:3, 3] + e[:3, 2] * max(0.3, self._distance(e[:3, 3], name)), t)
+        v.n_fixations += 1
+        last = v.fixated.get(name)
+        if last is not None and t - last < 10.0:
+            v.n_refixations += 1
+        v.fixated[name] = t
+        if v.memory is not None:
+            v.memory.remember(name, self._position(name), t, tags)
+        self.post("seen", [actor, name, tags])
+
+
+__all__ = ["Perception", "VisualMemory", "Vision", "PERCEPTION_KEYS", "DELAY_TICKS",
+           "memory_decay_s"]
