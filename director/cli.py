@@ -6,6 +6,7 @@
                        [--duration S] [--events FILE]
     director replay DIR [--view cut|camera:NAME|top|eyes:ACTOR] [--out FILE] [--overlay]
                         [--size WxH] [--fps N] [--contact-sheet] [--plots]
+    director report DIR [--json] [--png]        (the film report: director.report)
 
 ``run`` simulates the story into a run folder (default ``runs/<story folder>``), then
 renders the director's cut to ``DIR/film.mp4``.  ``--live`` paces the simulation at
@@ -57,6 +58,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, help="frames per second (default: the story's)")
     p.add_argument("--contact-sheet", action="store_true", help="one PNG of key frames")
     p.add_argument("--plots", action="store_true", help="thesis-style plots (PNG)")
+    f = sub.add_parser("report", help="the film report of a run folder (director.report)")
+    f.add_argument("folder", help="run folder (made by director run)")
+    f.add_argument("--json", action="store_true", help="end with one JSON line")
+    f.add_argument("--png", action="store_true", help="write RUN/film_report.png")
     return ap
 
 
@@ -66,6 +71,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.cmd == "run":
             return cmd_run(args)
+        if args.cmd == "report":
+            from director.report import run as cmd_report
+
+            return cmd_report(args)
         return cmd_replay(args)
     except UserError as exc:
         print(f"director: {exc}", file=sys.stderr)

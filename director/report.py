@@ -1,0 +1,720 @@
+"""The film report: a run folder read as a film -- shot list, statistics, rule checks.
+
+``director report RUN [--json] [--png]`` reads ``RUN/recording`` (and the story it names,
+to rebuild the world for the visibility checks) and prints:
+
+* the **shot list**: one shot per stretch of the director's cut with one live camera
+  filming one subject -- ``start``, ``end`` (s), ``camera``, ``size`` (the size class of
+  :mod:`director.framing`, from the height the frame spans at the subject),
+  ``subject`` (from the live camera's task: ``shot`` / ``pursuit`` / ``look_at_painting``
+  / ``over_shoulder``'s speaker ...; "" when the task names none) and ``transition``
+  into it: ``cut`` (the live camera changes), ``blend`` (a ``blend_to`` was recorded:
+  a task ``CAM:blend_to@t`` in the tick's task table) or ``move`` (same camera, new
+  subject: an animated transition, thesis §5.2.2);
+* **statistics**: shot lengths (mean, median, min, max; a lognormal fit by maximum
+  likelihood -- mu, sigma of log lengths, Salt's measure of editing pace), counted
+  over the shots ended by a transition (the last one is cut short by the end of the
+  film and is left out of the statistics, not of the list);
+* **rule checks** (thesis §5.2.2, Arijon):
+  ``line_of_action_violations`` -- a cut between two shots of the same pair of
+  actors whose cameras are on the two sides of the line through them (a camera within
+  15 deg of the line, seen from the pair's middle, is neutral and breaks no rule);
+  ``jump_cuts`` -- a cut to the same subject that changes the viewing direction by
+  less than 30 deg (horizontal) and keeps the size class (the 30-degree rule);
+  ``short_shots`` -- shots ended by a transition before ``film.min_shot`` s;
+  ``dead_air_s`` -- time during which nobody holds ``viewpoint`` or the live camera
+  has no task (a frozen, unattended frame);
+* **camera work**: ``subject_visible_fraction`` -- the fraction of live frames whose
+  subject is in frame and unoccluded (an actor: its eyes point; an object: at least
+  half of its box corners and centre; occluders: the scene's solids by ray casts,
+  and the other actors as capsules), ``frames_subject_off_screen``,
+  ``min_camera_actor_distance_m`` -- the least distance from any camera to any actor's
+  capsules (body and head, :func:`actor_capsules`) over the run,
+  ``max_camera_accel`` (m/s^2), ``max_camera_angular_accel_deg`` (deg/s^2) and
+  ``max_camera_jerk`` (m/s^3) of the live camera, by finite differences of its
+  recorded poses over stretches where it stays live (a camera moving while not
+  live is not on screen).
+
+Story keys (``film:`` in the story YAML, all optional): ``min_shot`` (1.5 s),
+``max_shot`` (12 s), ``clearance`` (0.5 m), ``accel`` (2.0 m/s^2),
+``angular_accel`` (180 deg/s^2); the report reads them for its checks.
+
+With ``--json`` the last line printed is one JSON object with (at least) ``shots``,
+``shot_length_s`` {mean, median, min, max, lognormal_mu, lognormal_sigma},
+``line_of_action_violations``, ``jump_cuts``, ``short_shots``, ``dead_air_s``,
+``subject_visible_fraction``, ``min_camera_actor_distance_m``, ``max_camera_accel``.
+``--png`` writes ``RUN/film_report.png``: the timeline strip, one thumbnail per shot
+placed at its time, framed in its camera's colour.
+
+Exit codes: 0 ok, 2 a bad run folder (clean one-line message).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+FILM_DEFAULTS = {"min_shot": 1.5, "max_shot": 12.0, "clearance": 0.5, "accel": 2.0,
+                 "angular_accel": 180.0}
+NEUTRAL_DEG = 15.0  # a camera this close to the line of interest is a neutral shot
+JUMP_DEG = 30.0  # the 30-degree rule
+
+#: body capsule (m): a segment from BODY_LO to BODY_HI above the feet, radius BODY_R;
+#: head: a sphere of HEAD_R round the middle of the head (eyes - HEAD_DROP ... skull)
+BODY_LO, BODY_HI, BODY_R = 0.25, 1.40, 0.27
+HEAD_R = 0.14
+
+
+class ReportError(ValueError):
+    """A run folder that cannot be reported on."""
+
+
+def film_settings(source: str) -> dict:
+    """The story's ``film:`` keys over the defaults (:data:`FILM_DEFAULTS`)."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(source) or {}
+    except yaml.YAMLError:
+        data = {}
+    film = data.get("film") if isinstance(data, dict) else None
+    out = dict(FILM_DEFAULTS)
+    if isinstance(film, dict):
+        for k in FILM_DEFAULTS:
+            v = film.get(k)
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
+                out[k] = float(v)
+    return out
+
+
+def actor_capsules(feet: np.ndarray, eyes: np.ndarray):
+    """An actor as capsules ``(a, b, radius)``: the body (a vertical segment above the
+    feet) and the head (a sphere round the eyes, slightly behind)."""
+    feet = np.asarray(feet, float)
+    lo = feet + np.array([0.0, 0.0, BODY_LO])
+    hi = feet + np.array([0.0, 0.0, BODY_HI])
+    head = np.asarray(eyes, float) + np.array([0.0, 0.0, 0.02])
+    return [(lo, hi, BODY_R), (head, head, HEAD_R)]
+
+
+def point_segment_distance(p, a, b) -> float:
+    p, a, b = (np.asarray(v, float) for v in (p, a, b))
+    ab = b - a
+    n = float(ab @ ab)
+    s = 0.0 if n < 1e-12 else float(np.clip((p - a) @ ab / n, 0.0, 1.0))
+    return float(np.linalg.norm(p - (a + s * ab)))
+
+
+def capsule_distance(p, capsules) -> float:
+    """Distance from point p to the surface of the nearest capsule (0 inside)."""
+    return max(0.0, min(point_segment_distance(p, a, b) - r for a, b, r in capsules))
+
+
+def segment_distance(p1, q1, p2, q2) -> float:
+    """Least distance between segments p1-q1 and p2-q2 (closed form, Ericson,
+    *Real-Time Collision Detection* §5.1.9)."""
+    p1, q1, p2, q2 = (np.asarray(v, float) for v in (p1, q1, p2, q2))
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a, e, f = float(d1 @ d1), float(d2 @ d2), float(d2 @ r)
+    if a < 1e-12 and e < 1e-12:
+        return float(np.linalg.norm(r))
+    if a < 1e-12:
+        s, t = 0.0, min(max(f / e, 0.0), 1.0)
+    else:
+        c = float(d1 @ r)
+        if e < 1e-12:
+            t, s = 0.0, min(max(-c / a, 0.0), 1.0)
+        else:
+            b = float(d1 @ d2)
+            den = a * e - b * b
+            s = min(max((b * f - c * e) / den, 0.0), 1.0) if den > 1e-12 else 0.0
+            t = (b * s + f) / e
+            if t < 0.0:
+                t, s = 0.0, min(max(-c / a, 0.0), 1.0)
+            elif t > 1.0:
+                t, s = 1.0, min(max((b - c) / a, 0.0), 1.0)
+    return float(np.linalg.norm((p1 + s * d1) - (p2 + t * d2)))
+
+
+def segment_hits_capsule(o, q, a, b, r) -> bool:
+    """Does the segment o -> q pass within r of the segment a -> b?"""
+    return segment_distance(o, q, a, b) < r
+
+
+@dataclass
+class Shot:
+    start: float
+    end: float
+    camera: str
+    size: str
+    subject: str
+    transition: str
+    primitive: str = ""
+    pair: list = field(default_factory=list)
+    side: float = 0.0  # side of the line of interest at the shot's start
+    side_end: float = 0.0
+    view_start: list = field(default_factory=list)  # subject -> camera (horizontal)
+    view_end: list = field(default_factory=list)
+
+    @property
+    def length(self) -> float:
+        return self.end - self.start
+
+    def public(self) -> dict:
+        d = asdict(self)
+        for k in ("pair", "side", "side_end", "view_start", "view_end"):
+            d.pop(k)
+        d["start"], d["end"] = round(self.start, 3), round(self.end, 3)
+        return d
+
+
+# --------------------------------------------------------------------------- the analysis
+
+
+def _subject_of(task: dict | None) -> tuple[str, list]:
+    """(subject, pair) named by a camera task of the recording."""
+    if not task:
+        return "", []
+    prim, args = task.get("primitive", ""), [a for a in task.get("args", [])
+                                              if isinstance(a, str)]
+    if prim == "over_shoulder" and len(args) >= 2:
+        return args[1], [args[0], args[1]]
+    if prim == "two_shot" and len(args) >= 2:
+        return "+".join(args), list(args)
+    if args:
+        return args[0], []
+    return "", []
+
+
+class FilmAnalysis:
+    """The measurements of a run folder (see the module docstring)."""
+
+    def __init__(self, folder: str | Path):
+        from director.recording import Recording, RecordingError
+
+        self.folder = Path(folder)
+        rec_dir = self.folder / "recording"
+        if not rec_dir.is_dir():
+            raise ReportError(f"{self.folder}: not a run folder (no recording/ inside); "
+                              "make one with `director run STORY --out DIR`")
+        try:
+            self.rec = Recording.open(rec_dir)
+        except RecordingError as exc:
+            raise ReportError(str(exc)) from None
+        if len(self.rec) == 0:
+            raise ReportError(f"{rec_dir}: the recording holds no tick")
+        self.meta = self.rec.meta if isinstance(self.rec.meta, dict) else {}
+        copy = self.folder / "story.yaml"
+        source = copy.read_text(encoding="utf-8") if copy.is_file() else ""
+        self.film = film_settings(source)
+        self.dt = float(self.rec.dt)
+        self.times = np.asarray(self.rec.times, float)
+        self.n = len(self.rec)
+        self._world()
+
+    # -- the world ------------------------------------------------------------------
+    def _world(self) -> None:
+        from director.agents import H2W_R, HumanoidAgent
+        from director.engine import EngineWorld
+        from director.story import StoryError, build_world, load_story
+        from servo.humanoid.model import load_humanoid
+
+        name = self.meta.get("story")
+        if not isinstance(name, str) or not name:
+            raise ReportError(f"{self.folder}: the recording does not name its story")
+        try:
+            self.story = load_story(Path(name))
+            self.world = build_world(self.story, EngineWorld)
+        except (StoryError, OSError) as exc:
+            raise ReportError(f"cannot rebuild the world of this run from {name}: "
+                              f"{str(exc).splitlines()[0]}") from None
+        self.fov = {c.name: float(c.fov) for c in self.story.cameras}
+        size = self.meta.get("size") or [self.story.render.width, self.story.render.height]
+        self.width, self.height = int(size[0]), int(size[1])
+        self.actors = [a for a in self.rec.actors]
+        self.pose_index = {n: i for i, n in enumerate(self.rec.pose_names)}
+        poses = self.rec._a["poses"]
+        self.cam_pos = {c: poses[:, self.pose_index[c], :3, 3].copy()
+                        for c in self.fov if c in self.pose_index}
+        self.cam_R = {c: poses[:, self.pose_index[c], :3, :3].copy()
+                      for c in self.fov if c in self.pose_index}
+        self.obj_pose = {o: poses[:, i] for o, i in self.pose_index.items()
+                         if o in self.world.objects}
+        # actors: feet, eyes, skull, chin, soles per tick (FK of the recorded q)
+        self.feet, self.eyes, self.skull, self.chin = {}, {}, {}, {}
+        h = load_humanoid() if self.actors else None
+        from director.framing import anthropometry
+
+        an = anthropometry(h) if h is not None else None
+        specs = {a.name: a for a in self.story.actors}
+        for name in self.actors:
+            spec = specs.get(name)
+            ground = HumanoidAgent(name, h, spec.position if spec else (0, 0),
+                                   spec.heading if spec else 0.0,
+                                   np.random.default_rng(0)).ground
+            off = np.array([0.0, 0.0, ground])
+            q_all = self.rec.joints(name)
+            ri = [h.q_index(n) for n in ("root_x", "root_y", "root_z")]
+            feet, eyes, skull, chin = (np.zeros((self.n, 3)) for _ in range(4))
+
+            class _P:
+                pass
+
+            ag = _P()
+            ag.ground = ground
+            for k in range(self.n):
+                q = q_all[k]
+                r = H2W_R @ q[ri] + off
+                feet[k] = (r[0], r[1], 0.0)
+                e = H2W_R @ h.eyes_pose(q)[:3, 3] + off
+                eyes[k] = e
+                ag.q = q
+                ag.head = (lambda e=e: e)
+                pts = an.points(ag, q=q)
+                skull[k], chin[k] = pts["skull"], pts["chin"]
+            self.feet[name], self.eyes[name] = feet, eyes
+            self.skull[name], self.chin[name] = skull, chin
+
+    def _set_objects(self, k: int) -> None:
+        for o, arr in self.obj_pose.items():
+            self.world.objects[o].pose = arr[k]
+
+    # -- per tick ---------------------------------------------------------------------
+    def live(self) -> list:
+        return self.rec.live_cameras()
+
+    def camera_task(self, k: int, cam: str) -> dict | None:
+        tasks = self.rec.meta_at(k).get("tasks", {})
+        best = None
+        for key, t in sorted(tasks.items()):
+            if t.get("agent") == cam and t.get("primitive") not in ("blend_to", "cut_to"):
+                best = dict(t, key=key)
+        return best
+
+    def blends(self, k: int) -> dict[str, dict]:
+        """Cameras entered by a ``blend_to`` recorded at tick k."""
+        out = {}
+        for key, t in self.rec.meta_at(k).get("tasks", {}).items():
+            if t.get("primitive") == "blend_to":
+                out[t.get("agent")] = dict(t, key=key)
+        return out
+
+    def subject_point(self, subject: str, k: int) -> np.ndarray | None:
+        if subject in self.eyes:
+            return self.eyes[subject][k]
+        if "+" in subject:
+            pts = [self.eyes[s][k] for s in subject.split("+") if s in self.eyes]
+            return np.mean(pts, axis=0) if pts else None
+        if subject in self.world.objects:
+            self._set_objects(k)
+            return self.world.objects[subject].aabb().center.copy()
+        if subject in self.cam_pos:
+            return self.cam_pos[subject][k]
+        return None
+
+    def span_at(self, cam: str, subject: str, k: int) -> float:
+        """Height (m) the frame of ``cam`` spans at the subject's depth."""
+        p = self.subject_point(subject, k)
+        if p is None:
+            return math.nan
+        z = float(self.cam_R[cam][k][:, 2] @ (p - self.cam_pos[cam][k]))
+        if z <= 1e-6:
+            return math.nan
+        return 2.0 * z * math.tan(math.radians(self.fov[cam]) / 2)
+
+    def _project(self, cam: str, k: int, p: np.ndarray):
+        R, c = self.cam_R[cam][k], self.cam_pos[cam][k]
+        pc = R.T @ (np.asarray(p, float) - c)
+        if pc[2] <= 1e-6:
+            return None
+        f = (self.height / 2) / math.tan(math.radians(self.fov[cam]) / 2)
+        return self.width / 2 + f * pc[0] / pc[2], self.height / 2 + f * pc[1] / pc[2]
+
+    def _in_frame(self, cam, k, p) -> bool:
+        uv = self._project(cam, k, p)
+        return uv is not None and 0 <= uv[0] <= self.width and 0 <= uv[1] <= self.height
+
+    def _occluded(self, cam: str, k: int, p: np.ndarray, subject: str) -> bool:
+        c = self.cam_pos[cam][k]
+        self._set_objects(k)
+        ignore = [s for s in subject.split("+")] if subject else []
+        if not self.world.line_of_sight(c, p, ignore=ignore):
+            return True
+        for a in self.actors:
+            if a in ignore:
+                continue
+            for lo, hi, r in actor_capsules(self.feet[a][k], self.eyes[a][k]):
+                if segment_hits_capsule(c, p, lo, hi, r):
+                    return True
+        return False
+
+    def subject_visible(self, cam: str, subject: str, k: int) -> tuple[bool, bool]:
+        """(in frame, visible) of the shot's subject at tick k."""
+        if not subject:
+            return True, True
+        names = subject.split("+")
+        if all(n in self.eyes for n in names):
+            pts = [self.eyes[n][k] for n in names]
+            inside = all(self._in_frame(cam, k, p) for p in pts)
+            vis = inside and not any(self._occluded(cam, k, p, subject) for p in pts)
+            return inside, vis
+        if subject in self.world.objects:
+            self._set_objects(k)
+            box = self.world.objects[subject].aabb()
+            c, h = box.center, 0.5 * (box.hi - box.lo)
+            # the centre and four points of the box's middle cross (0.8 of the way to the
+            # faces): a flat painting keeps them on its surface
+            pts = [c] + [c + 0.8 * np.array(v) * h for v in
+                         ((1, 1, 1), (-1, -1, 1), (1, -1, -1), (-1, 1, -1))]
+            inside = [p for p in pts if self._in_frame(cam, k, p)]
+            if 2 * len(inside) < len(pts):
+                return False, False
+            ok = [p for p in inside if not self._occluded(cam, k, p, subject)]
+            return True, 2 * len(ok) >= len(pts)
+        p = self.subject_point(subject, k)
+        if p is None:
+            return True, True
+        inside = self._in_frame(cam, k, p)
+        return inside, inside and not self._occluded(cam, k, p, subject)
+
+    # -- the film -----------------------------------------------------------------------
+    def shots(self) -> list[Shot]:
+        lives = self.live()
+        out: list[Shot] = []
+        cur = None
+        for k in range(self.n):
+            cam = lives[k]
+            task = self.camera_task(k, cam) if cam else None
+            subject, pair = _subject_of(task)
+            if cur is None:
+                cur = dict(start=k, camera=cam, subject=subject, pair=pair, transition="cut",
+                           primitive=(task or {}).get("primitive", ""))
+                continue
+            trans = None
+            if cam != cur["camera"]:
+                trans = "blend" if cam in self.blends(k) else "cut"
+            elif subject != cur["subject"] and subject and cur["subject"]:
+                trans = "move"
+            if trans is not None:
+                out.append(self._close(cur, k))
+                cur = dict(start=k, camera=cam, subject=subject, pair=pair, transition=trans,
+                           primitive=(task or {}).get("primitive", ""))
+            elif not cur["subject"] and subject:  # the task names its subject later
+                cur["subject"], cur["pair"] = subject, pair
+                cur["primitive"] = (task or {}).get("primitive", "")
+        if cur is not None:
+            out.append(self._close(cur, self.n))
+        return out
+
+    def _pair_for(self, subject: str, pair: list) -> list:
+        if len(pair) == 2:
+            return sorted(pair)
+        names = subject.split("+") if subject else []
+        if len(self.actors) == 2 and any(n in self.actors for n in names):
+            return sorted(self.actors)
+        return []
+
+    def _side(self, cam: str, pair: list, k: int) -> float:
+        from director.framing import line_side
+
+        if len(pair) != 2 or pair[0] not in self.feet or pair[1] not in self.feet:
+            return 0.0
+        a, b = self.feet[pair[0]][k], self.feet[pair[1]][k]
+        c = self.cam_pos[cam][k]
+        mid = 0.5 * (a + b)
+        u, w = (b - a)[:2], (c - mid)[:2]
+        nu, nw = np.linalg.norm(u), np.linalg.norm(w)
+        if nu < 1e-6 or nw < 1e-6:
+            return 0.0
+        ang = math.degrees(math.asin(min(1.0, abs(u[0] * w[1] - u[1] * w[0]) / (nu * nw))))
+        if ang < NEUTRAL_DEG:
+            return 0.0
+        return line_side(a, b, c)
+
+    def _view(self, cam: str, subject: str, k: int) -> list:
+        p = self.subject_point(subject, k) if subject else None
+        if p is None:
+            return []
+        d = (self.cam_pos[cam][k] - p)[:2]
+        n = np.linalg.norm(d)
+        return [] if n < 1e-6 else list(d / n)
+
+    def _close(self, cur: dict, end_k: int) -> Shot:
+        cam, subject = cur["camera"], cur["subject"]
+        k0, k1 = cur["start"], max(cur["start"], end_k - 1)
+        size = "unknown"
+        if cam in self.cam_pos and subject:
+            spans = [self.span_at(cam, subject, k) for k in range(k0, k1 + 1,
+                                                                   max(1, (k1 - k0) // 20))]
+            spans = [s for s in spans if math.isfinite(s)]
+            if spans:
+                from director.framing import classify
+
+                size = classify(float(np.median(spans)))
+        pair = self._pair_for(subject, cur["pair"]) if cam in self.cam_pos else []
+        return Shot(start=float(self.times[k0]), end=float(self.times[end_k - 1] + self.dt)
+                    if end_k > 0 else 0.0, camera=cam or "", size=size, subject=subject,
+                    transition=cur["transition"], primitive=cur["primitive"], pair=pair,
+                    side=self._side(cam, pair, k0) if pair else 0.0,
+                    side_end=self._side(cam, pair, k1) if pair else 0.0,
+                    view_start=self._view(cam, subject, k0) if cam in self.cam_pos else [],
+                    view_end=self._view(cam, subject, k1) if cam in self.cam_pos else [])
+
+    # -- rules ---------------------------------------------------------------------------
+    def rules(self, shots: list[Shot]) -> dict:
+        loa, jumps = [], []
+        for s0, s1 in zip(shots, shots[1:]):
+            if s1.transition not in ("cut", "blend"):
+                continue
+            if s0.pair and s0.pair == s1.pair and s0.side_end and s1.side and \
+                    s0.side_end != s1.side and s1.transition == "cut":
+                loa.append(round(s1.start, 3))
+            if s0.subject and s0.subject == s1.subject and s0.view_end and s1.view_start:
+                ang = math.degrees(math.acos(float(np.clip(
+                    np.dot(s0.view_end, s1.view_start), -1, 1))))
+                if ang < JUMP_DEG and s0.size == s1.size:
+                    jumps.append(round(s1.start, 3))
+        ended = shots[:-1]
+        short = [round(s.start, 3) for s in ended if s.length < self.film["min_shot"] - 1e-6]
+        return {"line_of_action_violations": loa, "jump_cuts": jumps, "short_shots": short}
+
+    def dead_air(self) -> float:
+        ticks = 0
+        lives = self.live()
+        declared = any(r.name == "viewpoint" for r in self.story.resources)
+        for k in range(self.n):
+            m = self.rec.meta_at(k)
+            holder = m.get("resources", {}).get("viewpoint")
+            if (declared and holder is None) or (
+                    lives[k] and self.camera_task(k, lives[k]) is None):
+                ticks += 1
+        return ticks * self.dt
+
+    def visibility(self, shots: list[Shot]) -> tuple[float, int]:
+        lives = self.live()
+        seen = off = total = 0
+        for s in shots:
+            k0 = int(round(s.start / self.dt))
+            k1 = int(round(s.end / self.dt))
+            for k in range(k0, min(k1, self.n)):
+                cam = lives[k]
+                if cam not in self.cam_pos or not s.subject:
+                    continue
+                total += 1
+                inside, vis = self.subject_visible(cam, s.subject, k)
+                seen += int(vis)
+                off += int(not inside)
+        return (seen / total if total else 1.0), off
+
+    def distances(self) -> float:
+        best = math.inf
+        for P in self.cam_pos.values():
+            for a in self.actors:
+                for k in range(self.n):
+                    d = capsule_distance(P[k], actor_capsules(self.feet[a][k],
+                                                              self.eyes[a][k]))
+                    best = min(best, d)
+        return best
+
+    def kinematics(self) -> dict:
+        """Peak linear acceleration (m/s^2), angular acceleration (deg/s^2) and jerk
+        (m/s^3) of the live camera over stretches where it stays live."""
+        lives = self.live()
+        dt = self.dt
+        acc = ang = jerk = 0.0
+        per: dict[str, float] = {}
+        k = 0
+        while k < self.n:
+            cam = lives[k]
+            j = k
+            while j + 1 < self.n and lives[j + 1] == cam:
+                j += 1
+            if cam in self.cam_pos and j - k >= 3:
+                P = self.cam_pos[cam][k:j + 1]
+                v = np.diff(P, axis=0) / dt
+                a = np.diff(v, axis=0) / dt
+                if len(a):
+                    am = float(np.max(np.linalg.norm(a, axis=1)))
+                    acc = max(acc, am)
+                    per[cam] = max(per.get(cam, 0.0), am)
+                if len(a) > 1:
+                    jerk = max(jerk, float(np.max(np.linalg.norm(np.diff(a, axis=0) / dt,
+                                                                 axis=1))))
+                R = self.cam_R[cam][k:j + 1]
+                w = np.array([_log_so3(R[i].T @ R[i + 1]) for i in range(len(R) - 1)]) / dt
+                w = np.einsum("nij,nj->ni", R[:-1], w)  # world frame
+                if len(w) > 1:
+                    al = np.diff(w, axis=0) / dt
+                    ang = max(ang, math.degrees(float(np.max(np.linalg.norm(al, axis=1)))))
+            k = j + 1
+        return {"max_camera_accel": acc, "max_camera_angular_accel_deg": ang,
+                "max_camera_jerk": jerk, "max_camera_accel_by_camera": per}
+
+    def report(self) -> dict:
+        shots = self.shots()
+        lengths = np.array([s.length for s in shots[:-1]] or [shots[-1].length])
+        logl = np.log(np.maximum(lengths, 1e-6))
+        stats = {"mean": float(lengths.mean()), "median": float(np.median(lengths)),
+                 "min": float(lengths.min()), "max": float(lengths.max()),
+                 "lognormal_mu": float(logl.mean()), "lognormal_sigma": float(logl.std())}
+        rules = self.rules(shots)
+        vis, off = self.visibility(shots)
+        kin = self.kinematics()
+        out = {
+            "run": str(self.folder),
+            "duration_s": float(self.n * self.dt),
+            "film": self.film,
+            "shots": [s.public() for s in shots],
+            "shot_length_s": {k: round(v, 4) for k, v in stats.items()},
+            "line_of_action_violations": len(rules["line_of_action_violations"]),
+            "line_of_action_violation_times": rules["line_of_action_violations"],
+            "jump_cuts": len(rules["jump_cuts"]),
+            "jump_cut_times": rules["jump_cuts"],
+            "short_shots": len(rules["short_shots"]),
+            "short_shot_times": rules["short_shots"],
+            "dead_air_s": round(self.dead_air(), 4),
+            "subject_visible_fraction": round(vis, 4),
+            "frames_subject_off_screen": off,
+            "min_camera_actor_distance_m": (round(self.distances(), 4) if self.actors
+                                            else None),
+        }
+        out.update({k: (round(v, 4) if isinstance(v, float) else
+                        {c: round(x, 4) for c, x in v.items()}) for k, v in kin.items()})
+        return out
+
+
+def _log_so3(R: np.ndarray) -> np.ndarray:
+    """The rotation vector of R (axis * angle), robust near 0."""
+    c = float(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))
+    th = math.acos(c)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if th < 1e-6:
+        return 0.5 * v
+    return th / (2.0 * math.sin(th)) * v if th < math.pi - 1e-6 else th * _axis_pi(R)
+
+
+def _axis_pi(R):
+    i = int(np.argmax(np.diag(R)))
+    v = R[:, i] + np.eye(3)[i]
+    return v / np.linalg.norm(v)
+
+
+# --------------------------------------------------------------------------- output
+
+
+def text(rep: dict) -> str:
+    lines = [f"film report: {rep['run']} ({rep['duration_s']:g} s)", "",
+             f"{'#':>3}  {'start':>7}  {'end':>7}  {'len':>6}  {'camera':<14}{'size':<15}"
+             f"{'subject':<16}transition"]
+    for i, s in enumerate(rep["shots"], 1):
+        lines.append(f"{i:>3}  {s['start']:7.2f}  {s['end']:7.2f}  {s['end'] - s['start']:6.2f}"
+                     f"  {s['camera']:<14}{s['size']:<15}{s['subject'] or '-':<16}"
+                     f"{s['transition']}")
+    sl = rep["shot_length_s"]
+    f = rep["film"]
+    d = rep["min_camera_actor_distance_m"]
+    lines += ["",
+              f"shot length: mean {sl['mean']:.2f} s, median {sl['median']:.2f} s, "
+              f"min {sl['min']:.2f} s, max {sl['max']:.2f} s; lognormal mu {sl['lognormal_mu']:.3f}"
+              f" sigma {sl['lognormal_sigma']:.3f}",
+              f"line of action violations: {rep['line_of_action_violations']}"
+              f"  jump cuts (30 deg rule): {rep['jump_cuts']}"
+              f"  short shots (< {f['min_shot']:g} s): {rep['short_shots']}"
+              f"  dead air: {rep['dead_air_s']:.2f} s",
+              f"subject visible in {100 * rep['subject_visible_fraction']:.1f} % of live frames"
+              f" ({rep['frames_subject_off_screen']} frames off screen)",
+              "min camera-actor distance: " + ("-" if d is None else f"{d:.3f} m")
+              + f" (clearance {f['clearance']:g} m)",
+              f"live camera peaks: accel {rep['max_camera_accel']:.2f} m/s^2 (bound "
+              f"{f['accel']:g}), angular accel {rep['max_camera_angular_accel_deg']:.0f} deg/s^2"
+              f" (bound {f['angular_accel']:g}), jerk {rep['max_camera_jerk']:.1f} m/s^3"]
+    return "\n".join(lines)
+
+
+CAMERA_COLOURS = [(230, 159, 0), (86, 180, 233), (0, 158, 115), (240, 228, 66),
+                  (0, 114, 178), (213, 94, 0), (204, 121, 167)]
+
+
+def timeline_png(folder: str | Path, rep: dict, out: Path | None = None,
+                 thumb=(160, 90)) -> Path:
+    """The timeline strip: one thumbnail per shot (its middle frame), placed at its
+    start time, framed in its camera's colour, with a coloured bar per shot."""
+    from PIL import Image, ImageDraw
+
+    from director.replay import Replay
+
+    rp = Replay(folder)
+    shots = rep["shots"]
+    cams = sorted({s["camera"] for s in shots})
+    col = {c: CAMERA_COLOURS[i % len(CAMERA_COLOURS)] for i, c in enumerate(cams)}
+    tw, th = thumb
+    dur = max(rep["duration_s"], 1e-6)
+    width = max(960, int(tw * 1.1 * len(shots)) if len(shots) < 12 else 1600)
+    rows = 2
+    img = Image.new("RGB", (width, 40 + rows * (th + 24) + 40), (24, 24, 24))
+    d = ImageDraw.Draw(img)
+    x_of = lambda t: int(10 + (width - 20) * t / dur)  # noqa: E731
+    for s in shots:
+        d.rectangle([x_of(s["start"]), 12, max(x_of(s["end"]) - 1, x_of(s["start"]) + 1), 30],
+                    fill=col[s["camera"]])
+    lastx = [-10 ** 9] * rows
+    for j, s in enumerate(shots):
+        k = rp.index_at(0.5 * (s["start"] + s["end"]))
+        frame = Image.fromarray(rp.frame("cut", k, thumb))
+        x = min(max(x_of(s["start"]), 10), width - tw - 10)
+        row = 0 if x >= lastx[0] + tw + 4 else (1 if x >= lastx[1] + tw + 4 else j % rows)
+        lastx[row] = x
+        y = 40 + row * (th + 24)
+        d.rectangle([x - 3, y - 3, x + tw + 2, y + th + 2], outline=col[s["camera"]], width=3)
+        img.paste(frame, (x, y))
+        d.text((x, y + th + 4), f"{s['start']:.1f}s {s['size']} {s['transition']}",
+               fill=(230, 230, 230))
+    y = 40 + rows * (th + 24) + 8
+    x = 10
+    for c in cams:
+        d.rectangle([x, y, x + 14, y + 14], fill=col[c])
+        d.text((x + 20, y + 2), c, fill=(230, 230, 230))
+        x += 30 + 8 * len(c)
+    rp.world.close()
+    out = out or Path(folder) / "film_report.png"
+    img.save(out)
+    return out
+
+
+def analyse(folder: str | Path) -> dict:
+    return FilmAnalysis(folder).report()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="director report",
+                                 description="The film report of a run folder.")
+    ap.add_argument("folder", help="run folder (made by director run)")
+    ap.add_argument("--json", action="store_true", help="end with one JSON line")
+    ap.add_argument("--png", action="store_true", help="write RUN/film_report.png")
+    args = ap.parse_args(argv)
+    return run(args)
+
+
+def run(args) -> int:
+    try:
+        rep = analyse(args.folder)
+    except ReportError as exc:
+        print(f"director: {exc}", file=sys.stderr)
+        return 2
+    print(text(rep))
+    if args.png:
+        p = timeline_png(args.folder, rep)
+        print(f"timeline strip: {p}")
+    if args.json:
+        print(json.dumps(rep, sort_keys=True))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
