@@ -235,6 +235,10 @@ class HumanoidAgent:
         eyes' 700 deg/s."""
         return max(0.2, 2.5 * SaccadeParams().duration(amplitude_deg))
 
+    #: gaze shifts from this amplitude (deg) trigger a blink (Evinger et al. 1994:
+    #: gaze-evoked blinks; the eyelids keep their configured rate)
+    BLINK_SHIFT_DEG = 30.0
+
     def _shift(self, task, fn, t: float) -> None:
         """Start a gaze shift to ``task`` at time ``t`` (see :meth:`set_gaze`)."""
         oMe = self.h.eyes_pose(self.q)
@@ -244,6 +248,8 @@ class HumanoidAgent:
         u0, u1 = old - e, new - e
         cos = float(u0 @ u1 / max(np.linalg.norm(u0) * np.linalg.norm(u1), 1e-12))
         amp = math.degrees(math.acos(float(np.clip(cos, -1.0, 1.0))))
+        if amp >= self.BLINK_SHIFT_DEG:  # large gaze shifts come with a blink
+            self.eyelids.blink()
         tau = self.shift_duration(amp)
         body = BodyFrame.make(e, self.h.up, oMe[:3, 2] - (oMe[:3, 2] @ self.h.up) * self.h.up
                               if abs(float(oMe[:3, 2] @ self.h.up)) < 0.99 else self.h.forward)

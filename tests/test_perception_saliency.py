@@ -163,3 +163,29 @@ def test_back_projection_inverts_projection():
     pt = np.array([0.3, -0.2, 2.5])
     uv, z = S.project(pt, 128, 120.0)
     assert np.allclose(S.back_project(uv[0, 0], uv[0, 1], z[0], 128, 120.0), pt)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("rate", [17.0, 26.0])
+def test_blinks_per_minute_within_ten_percent_of_the_configured_rate(seed, rate):
+    from servo.humanoid.eyelids import Eyelids
+
+    lids = Eyelids(np.random.default_rng(seed), rate_per_min=rate)
+    prev = 0
+    for minute in range(4):
+        for _ in range(1500):  # 60 s at the engine's 25 Hz
+            lids.step(0.04)
+        n = lids.blinks - prev
+        prev = lids.blinks
+        assert abs(n - rate) <= 0.1 * rate, (minute, n)
+
+
+def test_gaze_evoked_blinks_keep_the_rate():
+    from servo.humanoid.eyelids import Eyelids
+
+    lids = Eyelids(np.random.default_rng(5), rate_per_min=17.0)
+    for k in range(1500 * 2):
+        if k % 100 == 50:  # a large gaze shift every 4 s
+            lids.blink()
+        lids.step(0.04)
+    assert abs(lids.blinks / 2.0 - 17.0) <= 1.7

@@ -13,8 +13,15 @@ Human figures used for the defaults (documented here, once):
   up phase ≈ 150–250 ms (Evinger et al. 1991, *Invest. Ophthalmol.* 32:387) —
   :class:`BlinkShape`.
 
-Blinks are a renewal process: the gap between two blink onsets is a refractory
-time plus an exponential draw, so the mean rate is exactly the requested one.
+Blinks are a **jittered clock**: the n-th blink of a run of period T = 60 / rate
+starts at n T + j_n, j_n drawn uniformly in ±0.35 T (never closer than the
+refractory time to the previous one), so a minute holds the requested number of
+blinks within one (±6 % at 17/min; a renewal process of exponential gaps would
+give ±25 %, one standard deviation, which an animator sees as "it blinks 12/min"
+-- issue 9 measured exactly that).  A blink triggered by the gaze
+(:meth:`Eyelids.blink`, e.g. at a large gaze shift: Evinger et al. 1994, *Exp.
+Brain Res.* 100:337, gaze-evoked blinks) takes the place of the clock's next
+blink, so the rate stays the configured one.
 All randomness comes from the seeded :class:`numpy.random.Generator` given to
 the constructor: same seed, same dt sequence → the same lids bit for bit.
 
@@ -126,6 +133,8 @@ class Eyelids:
         self.blinking = True
         self.blinks = 0
         self._blink_start: float | None = None
+        self._clock0 = 0.0  # the clock's origin (reset by set_rate)
+        self._slot = 0  # index of the clock's next blink
         self.set_rate(rate_per_min)
         self._next_blink = self._draw_gap()
 
@@ -141,8 +150,9 @@ class Eyelids:
                 f"period (max {60.0 / self.refractory_s:.0f}/min)"
             )
         self.rate_per_min = rate
+        self._clock0, self._slot = self.time, 0
         if hasattr(self, "_next_blink"):
-            self._next_blink = self.time + self._draw_gap()
+            self._next_blink = self._draw_gap()
 
     def guide(self, level: float | str, blinking: bool = True) -> None:
         """Guided mode: the lids go to ``level`` (0..1 or a preset name such as
@@ -162,9 +172,10 @@ class Eyelids:
         self.guide(1.0, blinking=True)
 
     def blink(self) -> None:
-        """Trigger one blink now (a guided blink, e.g. at a gaze shift)."""
+        """Trigger one blink now (a guided blink, e.g. at a gaze shift); it takes the
+        place of the clock's next blink (the rate stays the configured one)."""
         if self._blink_start is None:
-            self._start_blink()
+            self._start_blink(replaces=True)
 
     # -- simulation -----------------------------------------------------------------
     def step(self, dt: float) -> float:
@@ -178,9 +189,10 @@ class Eyelids:
             self._blink_start = None
         if self._blink_start is None and self.time >= self._next_blink:
             if self.blinking and self.rate_per_min > 0.0:
-                self._start_blink()
+                self._start_blink(replaces=True)
             else:
-                self._next_blink = self.time + self._draw_gap()
+                self._slot += 1
+                self._next_blink = self._draw_gap()
         return self.opening
 
     @property
@@ -214,14 +226,23 @@ class Eyelids:
         return LidPose(upper=float(max(upper, lower)), lower=float(lower))
 
     # -- internals ------------------------------------------------------------------
-    def _start_blink(self) -> None:
+    def _start_blink(self, replaces: bool = True) -> None:
         self._blink_start = self.time
         self.blinks += 1
-        self._next_blink = self.time + self._draw_gap()
+        if replaces:
+            self._slot += 1
+            self._next_blink = self._draw_gap()
+        self._next_blink = max(self._next_blink, self.time + self.refractory_s)
+
+    def _period(self) -> float:
+        return 60.0 / self.rate_per_min if self.rate_per_min > 0.0 else float("inf")
 
     def _draw_gap(self) -> float:
-        """Onset-to-onset gap: refractory + exponential, mean = 60 / rate."""
+        """The clock's next blink onset (absolute time): slot n at t0 + (n + 1) T +
+        U(-0.35 T, 0.35 T), at least the refractory time after the last onset."""
         if self.rate_per_min <= 0.0:
             return float("inf")
-        mean = 60.0 / self.rate_per_min
-        return self.refractory_s + float(self.rng.exponential(mean - self.refractory_s))
+        T = self._period()
+        t = self._clock0 + (self._slot + 1) * T + float(self.rng.uniform(-0.35, 0.35)) * T
+        last = self._blink_start if self._blink_start is not None else -np.inf
+        return max(t, last + self.refractory_s, self.time)
