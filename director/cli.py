@@ -7,6 +7,7 @@
     director replay DIR [--view cut|camera:NAME|top|eyes:ACTOR] [--out FILE] [--overlay]
                         [--size WxH] [--fps N] [--contact-sheet] [--plots]
     director report DIR [--json] [--png]        (the film report: director.report)
+    director report DIR --gaze [--json]         (the gaze report: director.gaze_report)
 
 ``run`` simulates the story into a run folder (default ``runs/<story folder>``), then
 renders the director's cut to ``DIR/film.mp4``.  ``--live`` paces the simulation at
@@ -64,6 +65,8 @@ def _parser() -> argparse.ArgumentParser:
     f.add_argument("folder", help="run folder (made by director run)")
     f.add_argument("--json", action="store_true", help="end with one JSON line")
     f.add_argument("--png", action="store_true", help="write RUN/film_report.png")
+    f.add_argument("--gaze", action="store_true",
+                   help="the characters' gaze instead (director.gaze_report)")
     return ap
 
 
@@ -73,6 +76,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.cmd == "run":
             return cmd_run(args)
+        if args.cmd == "report" and args.gaze:
+            from director.gaze_report import run as cmd_gaze
+
+            return cmd_gaze(args)
         if args.cmd == "report":
             from director.report import run as cmd_report
 

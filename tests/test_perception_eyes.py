@@ -159,3 +159,68 @@ def test_bad_perception_keys_are_story_line_errors(tmp_path, old, new, msg, wher
     assert out.returncode in (1, 2), out.stderr  # the CLI's code for a story's mistakes
     assert f"story.yaml:{line}:" in out.stderr and msg in out.stderr, out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_gaze_report_json(street):
+    folder = street[0]
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, "-m", "director.cli", "report", str(folder), "--gaze",
+                          "--json"], capture_output=True, text=True, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr
+    rep = json.loads(out.stdout.strip().splitlines()[-1])
+    for name in ("ana", "ben"):
+        r = rep["actors"][name]
+        for k in ("saccades", "main_sequence_ms", "blinks_per_min", "max_head_roll_deg",
+                  "refixation_rate"):
+            assert k in r
+        assert r["saccades"] > 0 and set(r["main_sequence_ms"]) == {"intercept", "slope"}
+        assert r["refixation_rate"] is None or 0.0 <= r["refixation_rate"] <= 1.0
+    assert any(rep["actors"][n]["refixation_rate"] is not None for n in ("ana", "ben"))
+    assert "gaze shifts" in out.stdout
+
+
+GAZER = """version: 1
+title: blinks
+duration: 60.0
+dt: 0.04
+seed: 3
+scene:
+  objects:
+    - {name: floor, type: plane, size: [10, 10], color: [0.5, 0.5, 0.5]}
+    - {name: a, type: sphere, radius: 0.1, position: [2, 1, 1.5], color: [1, 0, 0]}
+    - {name: b, type: sphere, radius: 0.1, position: [2, -1, 1.2], color: [0, 1, 0]}
+  lights:
+    - {name: sun, type: directional, position: [0, 0, 5], look_at: [1, 0, 0]}
+cameras:
+  - {name: cam, position: [-3, 0, 1.6], look_at: [0, 0, 1.4]}
+actors:
+  - {name: sara, position: [0, 0], heading: 0, blink_rate: 17}
+behaviours:
+  - {name: look, file: look.hpts, machine: Alternate, agent: sara}
+resources:
+  - {name: viewpoint, initial: cam}
+  - {name: vision, per: actor}
+"""
+
+ALTERNATE = """machine Alternate(actor)
+    var look = none
+    initial state A
+        on enter: look = look_at_object(actor, "a")
+        -> B after 2s
+    state B
+        on enter: look = look_at_object(actor, "b")
+        -> A after 2s
+"""
+
+
+def test_blink_rate_of_a_real_run_is_the_configured_one(tmp_path):
+    story = tmp_path / "s" / "story.yaml"
+    story.parent.mkdir()
+    story.write_text(GAZER)
+    (story.parent / "look.hpts").write_text(ALTERNATE)
+    assert run(tmp_path / "run", story=story, duration="60").returncode == 0
+    from director.gaze_report import analyse
+
+    r = analyse(tmp_path / "run")["actors"]["sara"]
+    assert abs(r["blinks_per_min"] - 17.0) <= 1.7
+    assert r["saccades"] >= 25  # a shift every 2 s, both ways

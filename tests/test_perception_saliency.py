@@ -184,8 +184,10 @@ def test_gaze_evoked_blinks_keep_the_rate():
     from servo.humanoid.eyelids import Eyelids
 
     lids = Eyelids(np.random.default_rng(5), rate_per_min=17.0)
+    at_shift = 0
     for k in range(1500 * 2):
-        if k % 100 == 50:  # a large gaze shift every 4 s
-            lids.blink()
+        if k % 50 == 25:  # a large gaze shift every 2 s
+            at_shift += lids.blink()
         lids.step(0.04)
     assert abs(lids.blinks / 2.0 - 17.0) <= 1.7
+    assert at_shift > 0.5 * lids.blinks  # most blinks come with a gaze shift

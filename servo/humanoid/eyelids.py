@@ -20,8 +20,9 @@ blinks within one (±6 % at 17/min; a renewal process of exponential gaps would
 give ±25 %, one standard deviation, which an animator sees as "it blinks 12/min"
 -- issue 9 measured exactly that).  A blink triggered by the gaze
 (:meth:`Eyelids.blink`, e.g. at a large gaze shift: Evinger et al. 1994, *Exp.
-Brain Res.* 100:337, gaze-evoked blinks) takes the place of the clock's next
-blink, so the rate stays the configured one.
+Brain Res.* 100:337, gaze-evoked blinks) happens when the clock's next blink is
+due within T/2 and takes its place: blinks gather at gaze shifts, the rate stays
+the configured one.
 All randomness comes from the seeded :class:`numpy.random.Generator` given to
 the constructor: same seed, same dt sequence → the same lids bit for bit.
 
@@ -171,11 +172,19 @@ class Eyelids:
         """Back to random mode: lids wide open, random blinking on."""
         self.guide(1.0, blinking=True)
 
-    def blink(self) -> None:
-        """Trigger one blink now (a guided blink, e.g. at a gaze shift); it takes the
-        place of the clock's next blink (the rate stays the configured one)."""
-        if self._blink_start is None:
-            self._start_blink(replaces=True)
+    def blink(self, force: bool = False) -> bool:
+        """A gaze-evoked blink now (e.g. at a large gaze shift), when the clock's next
+        blink is due within half a period: it takes that one's place (the rate stays
+        the configured one).  ``force``: blink now whatever the clock (an extra
+        blink; so is any blink without random blinking).  Returns whether the lids
+        started a blink."""
+        if self._blink_start is not None:
+            return False
+        due = self._next_blink - self.time < 0.5 * self._period()
+        if not (due or force or self.rate_per_min <= 0.0 or not self.blinking):
+            return False
+        self._start_blink(replaces=due)
+        return True
 
     # -- simulation -----------------------------------------------------------------
     def step(self, dt: float) -> float:
