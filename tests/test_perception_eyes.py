@@ -133,14 +133,15 @@ def test_own_body_and_lids_never_in_the_eye_view():
 
 
 BAD = [  # (old, new, message, the text of the line reported)
-    ("confidence: 0.2", "confidence: -0.2", "params.confidence: must be a number in [0, 1]",
+    ("confidence: 0.2", "confidence: -0.2", "confidence: must be a number in [0, 1]",
      "confidence: -0.2"),
     ("eye_rate: 5, attentive: true", "eye_rate: 5, attentive: true, fov: 0",
-     "params.fov: the eye's field of view must be in (0, 180)", "fov: 0"),
+     "fov: the eye's field of view must be in (0, 180)", "fov: 0"),
     ("distractibility: 0.9,", "distractibility: 0.9, interest: cookies,",
      "unknown tag 'cookies'", "- name: ben"),
+    # the sign's info mapping (the line of its `info:` key, just above its tags)
     ("reading_distance: 6.0}", "reading_distance: -1}", "reading_distance: must be a positive",
-     "reading_distance: -1"),
+     ("tags: [sign]", -1)),
 ]
 
 
@@ -154,7 +155,8 @@ def test_bad_perception_keys_are_story_line_errors(tmp_path, old, new, msg, wher
         (STREET.parent / "behaviours" / "street.hpts").read_text())
     bad = folder / "story.yaml"
     bad.write_text(text.replace(old, new, 1))
-    line = next(i for i, t in enumerate(bad.read_text().splitlines(), 1) if where in t)
+    where, shift = where if isinstance(where, tuple) else (where, 0)
+    line = shift + next(i for i, t in enumerate(bad.read_text().splitlines(), 1) if where in t)
     out = run(tmp_path / "out", story=bad, duration="0.2")
     assert out.returncode in (1, 2), out.stderr  # the CLI's code for a story's mistakes
     assert f"story.yaml:{line}:" in out.stderr and msg in out.stderr, out.stderr

@@ -45,80 +45,82 @@ def _num(v) -> float | None:
     return float(v)
 
 
-def check_actor_params(params: dict, err, what: str) -> None:
-    """Report bad perception keys of one actor's params: ``err(key, message)``."""
+def check_actor_params(params: dict, err) -> None:
+    """Report bad perception keys of one actor's params: ``err(key, message)``
+    (the message starts with the key)."""
     for k in UNIT:
         if k in params:
             x = _num(params[k])
             if x is None or not 0.0 <= x <= 1.0:
-                err(k, f"{what}.params.{k}: must be a number in [0, 1], got {params[k]!r}")
+                err(k, f"{k}: must be a number in [0, 1], got {params[k]!r}")
     if "fov" in params:
         x = _num(params["fov"])
         if x is None or not 0.0 < x < 180.0:
-            err("fov", f"{what}.params.fov: the eye's field of view must be in (0, 180) "
+            err("fov", f"fov: the eye's field of view must be in (0, 180) "
                        f"degrees, got {params['fov']!r}")
     if "eye_rate" in params:
         x = _num(params["eye_rate"])
         if x is None or not 0.0 < x <= 30.0:
-            err("eye_rate", f"{what}.params.eye_rate: eye renders per second must be in "
+            err("eye_rate", f"eye_rate: eye renders per second must be in "
                             f"(0, 30], got {params['eye_rate']!r}")
     if "centre_sigma" in params:
         x = _num(params["centre_sigma"])
         if x is None or x <= 0:
-            err("centre_sigma", f"{what}.params.centre_sigma: must be a positive angle, got "
+            err("centre_sigma", f"centre_sigma: must be a positive angle, got "
                                 f"{params['centre_sigma']!r}")
     if "attentive" in params and not isinstance(params["attentive"], bool):
-        err("attentive", f"{what}.params.attentive: true or false, got {params['attentive']!r}")
+        err("attentive", f"attentive: true or false, got {params['attentive']!r}")
     if "interest" in params and not isinstance(params["interest"], str):
-        err("interest", f"{what}.params.interest: a tag (a word), got {params['interest']!r}")
+        err("interest", f"interest: a tag (a word), got {params['interest']!r}")
 
 
 def _point(v) -> bool:
     return isinstance(v, list) and len(v) == 3 and all(_num(x) is not None for x in v)
 
 
-def check_info(info: dict, err, what: str) -> None:
-    """Report bad informed-object keys: ``err(key, message)``."""
+def check_info(info: dict, err) -> None:
+    """Report bad informed-object keys: ``err(key, message)`` (the message starts
+    with the key)."""
     if "tags" in info:
         t = info["tags"]
         if not (isinstance(t, list) and all(isinstance(x, str) and x for x in t)):
-            err("tags", f"{what}.info.tags: expected a list of words, got {t!r}")
+            err("tags", f"tags: expected a list of words, got {t!r}")
     if "look" not in info:
         return
     lk = info["look"]
     if not isinstance(lk, dict) or not lk:
-        err("look", f"{what}.info.look: expected a mapping (eyes, label, or corners with "
+        err("look", f"look: expected a mapping (eyes, label, or corners with "
                     f"reading_distance), got {lk!r}")
         return
     known = ("eyes", "label", "corners", "reading_distance")
     for k in lk:
         if k not in known:
-            err("look", f"{what}.info.look: unknown hint '{k}'; one of {', '.join(known)}")
+            err("look", f"look: unknown hint '{k}'; one of {', '.join(known)}")
     if "eyes" in lk and not (isinstance(lk["eyes"], list) and len(lk["eyes"]) == 2 and
                              all(_point(p) for p in lk["eyes"])):
-        err("look", f"{what}.info.look.eyes: expected two points [x, y, z]")
+        err("look", f"look.eyes: expected two points [x, y, z]")
     if "label" in lk and not _point(lk["label"]):
-        err("look", f"{what}.info.look.label: expected a point [x, y, z]")
+        err("look", f"look.label: expected a point [x, y, z]")
     if "corners" in lk and not (isinstance(lk["corners"], list) and len(lk["corners"]) == 4
                                 and all(_point(p) for p in lk["corners"])):
-        err("look", f"{what}.info.look.corners: expected 4 points [x, y, z]")
+        err("look", f"look.corners: expected 4 points [x, y, z]")
     if "reading_distance" in lk:
         x = _num(lk["reading_distance"])
         if x is None or x <= 0:
-            err("look", f"{what}.info.look.reading_distance: must be a positive distance, "
+            err("look", f"look.reading_distance: must be a positive distance, "
                         f"got {lk['reading_distance']!r}")
 
 
 def check_interest(actors, objects, err) -> None:
     """An actor's ``interest`` tag must be carried by some object: ``err(actor, msg)``."""
-    from director.story import _did_you_mean
+    from director.errors import did_you_mean as _did_you_mean
 
     tags = sorted({t for o in objects if isinstance(o.info, dict)
                    for t in (o.info.get("tags") or []) if isinstance(t, str)})
     for a in actors:
         tag = a.params.get("interest")
         if isinstance(tag, str) and tag not in tags:
-            err(a, f"actor '{a.name}'.params.interest: unknown tag '{tag}'"
+            err(a, f"actor '{a.name}'.params: interest: unknown tag '{tag}'"
                    f"{_did_you_mean(tag, tags)}; the objects' tags: {', '.join(tags) or 'none'}")
 
 
