@@ -139,9 +139,9 @@ BAD = [  # (old, new, message, the text of the line reported)
      "fov: the eye's field of view must be in (0, 180)", "fov: 0"),
     ("distractibility: 0.9,", "distractibility: 0.9, interest: cookies,",
      "unknown tag 'cookies'", "- name: ben"),
-    # the sign's info mapping (the line of its `info:` key, just above its tags)
+    # the sign's info mapping (reported at its first line, its tags)
     ("reading_distance: 6.0}", "reading_distance: -1}", "reading_distance: must be a positive",
-     ("tags: [sign]", -1)),
+     "tags: [sign]"),
 ]
 
 

@@ -98,12 +98,12 @@ def check_info(info: dict, err) -> None:
             err("look", f"look: unknown hint '{k}'; one of {', '.join(known)}")
     if "eyes" in lk and not (isinstance(lk["eyes"], list) and len(lk["eyes"]) == 2 and
                              all(_point(p) for p in lk["eyes"])):
-        err("look", f"look.eyes: expected two points [x, y, z]")
+        err("look", "look.eyes: expected two points [x, y, z]")
     if "label" in lk and not _point(lk["label"]):
-        err("look", f"look.label: expected a point [x, y, z]")
+        err("look", "look.label: expected a point [x, y, z]")
     if "corners" in lk and not (isinstance(lk["corners"], list) and len(lk["corners"]) == 4
                                 and all(_point(p) for p in lk["corners"])):
-        err("look", f"look.corners: expected 4 points [x, y, z]")
+        err("look", "look.corners: expected 4 points [x, y, z]")
     if "reading_distance" in lk:
         x = _num(lk["reading_distance"])
         if x is None or x <= 0:
