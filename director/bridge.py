@@ -34,7 +34,7 @@ from director.errors import BridgeError, did_you_mean
 from director.humanoid_agent import HumanoidAgent
 from director.lights import LightTask
 from director.motion import ObjectMotion
-from director.primitives import PRIMITIVES
+from director.primitives import PRIMITIVES, StubTimer
 from director.shots import DONE, IMPOSSIBLE, CameraTask
 from director.world import World
 from hpts.host import RUNNING, Host, TaskHandle
@@ -176,7 +176,7 @@ class Bridge(Host):
         for h, src, _prim, agent, _m in self.tasks:
             if h.status != RUNNING:
                 continue
-            if isinstance(src, ObjectMotion):
+            if isinstance(src, (ObjectMotion, StubTimer)):
                 src.update(self.world.time, self.dt)
             rep = self._report(src, agent)
             h.error = float(rep.error)
@@ -189,13 +189,15 @@ class Bridge(Host):
         self.args = {k: v for k, v in self.args.items() if k in live}
 
     def _report(self, src, agent):
-        if isinstance(src, (CameraTask, ObjectMotion, LightTask)):
+        if isinstance(src, (CameraTask, ObjectMotion, LightTask, StubTimer)):
             return src.report
         a = self.actors[agent]
         return a.gaze_report if src == "gaze" else a.walk_report
 
     def _current(self, item) -> bool:
         h, src, _p, agent, _m = item
+        if isinstance(src, StubTimer):
+            return h.status == RUNNING
         if isinstance(src, ObjectMotion):
             return src.current()
         if isinstance(src, LightTask):

@@ -6,6 +6,8 @@
                        [--duration S] [--events FILE]
     director replay DIR [--view cut|camera:NAME|top|eyes:ACTOR] [--out FILE] [--overlay]
                         [--size WxH] [--fps N] [--contact-sheet] [--plots]
+    director report DIR [--json] [--png]        (the film report: director.report)
+    director report DIR --gaze [--json]         (the gaze report: director.gaze_report)
 
 ``run`` simulates the story into a run folder (default ``runs/<story folder>``), then
 renders the director's cut to ``DIR/film.mp4``.  ``--live`` paces the simulation at
@@ -89,6 +91,12 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--retries", type=int, default=1, help="retries of a failed run (default 1)")
     s.add_argument("--seed", type=int, default=0, help="seed of the random draws (default 0)")
     s.add_argument("--out", required=True, help="sweep folder (results.csv, results.parquet)")
+    f = sub.add_parser("report", help="the film report of a run folder (director.report)")
+    f.add_argument("folder", help="run folder (made by director run)")
+    f.add_argument("--json", action="store_true", help="end with one JSON line")
+    f.add_argument("--png", action="store_true", help="write RUN/film_report.png")
+    f.add_argument("--gaze", action="store_true",
+                   help="the characters' gaze instead (director.gaze_report)")
     return ap
 
 
@@ -125,6 +133,14 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_run(args)
         if args.cmd == "sweep":
             return cmd_sweep(args)
+        if args.cmd == "report" and args.gaze:
+            from director.gaze_report import run as cmd_gaze
+
+            return cmd_gaze(args)
+        if args.cmd == "report":
+            from director.report import run as cmd_report
+
+            return cmd_report(args)
         return cmd_replay(args)
     except UserError as exc:
         print(f"director: {exc}", file=sys.stderr)

@@ -128,20 +128,40 @@ def primitive(*params: P, group: str, done: str, impossible: str,
 
 
 class SaliencyJob(TaskHandle):
-    """A saliency task handle that also carries its fixations (world points)."""
+    """A saliency task handle that also carries its fixations (world points, the
+    objects' names, their saliency, their objects' speeds)."""
 
-    __slots__ = ("points", "names")
+    __slots__ = ("points", "names", "values", "speeds")
     kind = "task handle"
 
     def __init__(self, name, started=0.0):
         super().__init__(name, started)
         self.points: list[np.ndarray] = []
         self.names: list[str] = []
+        self.values: list[float] = []
+        self.speeds: list[float] = []
 
     def hpts_field(self, name):
         if name == "fixations":
             return list(self.names)
+        if name == "salience":  # the first fixation's saliency, 0 without any
+            return float(self.values[0]) if self.values else 0.0
+        if name == "moving":  # the first fixation's object moves (> 0.1 m/s)
+            return bool(self.speeds and self.speeds[0] > 0.1)
         return super().hpts_field(name)
+
+
+class StubTimer:
+    """The task of a STUB primitive (``reach``: the arm does not move yet): done
+    ``duration`` s after its start.  The bridge steps it like an object motion."""
+
+    def __init__(self, end: float):
+        self.end = float(end)
+        self.report = S.Report()
+
+    def update(self, t: float, dt: float) -> None:
+        if t + dt >= self.end - 1e-9 and self.report.status == RUNNING:
+            self.report.status = S.DONE
 
 
 # --------------------------------------------------------------------------- readers
@@ -455,12 +475,92 @@ def look_at_point(b: Bridge, ctx: CallContext, actor, point, precision=0.02):
     impossible="as `look_at_point`",
 )
 def look_at_object(b: Bridge, ctx: CallContext, agent, target):
-    """actor: gaze on an object's centre or an actor's head; camera: `frame(camera,
-    target)`"""
+    """actor: gaze on an object's centre or an actor's head -- or where an informed
+    object's `info.look` hint says (a face's `eyes`, a product's `label`, a sign's
+    `corners`); camera: `frame(camera, target)`"""
     if isinstance(agent, str) and agent in b.cameras:
         return frame(b, ctx, agent, target)
+    if isinstance(target, str) and target in b.world.objects:
+        from director.perception.keys import look_point
+
+        o = b.world.objects[target]
+        local = look_point(o.info)
+        if local is not None:
+            def tf(t, o=o, local=local):
+                return (o.pose @ np.r_[local, 1.0])[:3]
+
+            return b.gaze(ctx, "look_at_object", agent, tf, 0.02)
     tf, _ = b.target(target, "object", head=True)
     return b.gaze(ctx, "look_at_object", agent, tf, 0.02)
+
+
+@primitive(
+    P("actor", "actor", "the actor"),
+    P("distance", "number", "m ahead of the actor"),
+    P("side", "number", "m to its left"),
+    P("precision", "number", "image error of the eyes counted as converged"),
+    group="actor",
+    done="at convergence",
+    impossible="as `look_at_point`",
+)
+def look_at_ground(b: Bridge, ctx: CallContext, actor, distance, side=0.0, precision=0.05):
+    """gaze on the ground `distance` m ahead of the actor and `side` m to its left, fixed
+    where it is at the call (thesis Fig 6.5's ground targets)"""
+    a = b.actor_agent(actor)
+    d = b.number(distance, "look_at_ground distance")
+    sd = b.number(side, "look_at_ground side", positive=False)
+    hd = a.heading()
+    f = a.feet
+    p = np.array([f[0] + d * math.cos(hd) - sd * math.sin(hd),
+                  f[1] + d * math.sin(hd) + sd * math.cos(hd), 0.0])
+    return b.gaze(ctx, "look_at_ground", actor, lambda t: p, b.number(precision, "precision"))
+
+
+@primitive(
+    P("actor", "actor", "the actor"),
+    P("obj", "object", "the object scanned (a shelf, a cupboard)"),
+    P("u", "number", "across its face, -1 .. 1"),
+    P("v", "number", "up its face, -1 .. 1"),
+    group="actor",
+    done="at convergence",
+    impossible="as `look_at_point`",
+)
+def look_at_part(b: Bridge, ctx: CallContext, actor, obj, u=0.0, v=0.0):
+    """gaze on the point (u across, v up, in [-1, 1]) of the face of `obj`'s box that
+    faces the actor: a search scans a shelf with random (u, v)"""
+    a = b.actor_agent(actor)
+    if not isinstance(obj, str) or obj not in b.world.objects:
+        raise BridgeError(f"unknown object {obj!r}{did_you_mean(obj, b.world.objects)}")
+    uu = float(np.clip(b.number(u, "u", positive=False), -1, 1))
+    vv = float(np.clip(b.number(v, "v", positive=False), -1, 1))
+    box = b.world.objects[obj].aabb()
+    c, half = box.center, (box.hi - box.lo) / 2
+    to = a.head() - c
+    ax = 0 if abs(to[0]) * half[1] >= abs(to[1]) * half[0] else 1
+    p = c.copy()
+    p[ax] += math.copysign(half[ax], to[ax])
+    p[1 - ax] += uu * half[1 - ax] * 0.9
+    p[2] += vv * half[2] * 0.9
+    return b.gaze(ctx, "look_at_part", actor, lambda t: p, 0.02)
+
+
+@primitive(
+    P("actor", "actor", "the actor"),
+    P("obj", "place", "what it reaches for (or where it puts it down)"),
+    P("duration", "number", "s"),
+    group="actor",
+    done="after `duration` s",
+    impossible="—",
+)
+def reach(b: Bridge, ctx: CallContext, actor, obj, duration=1.2):
+    """a **stub** reach (the arm does not move yet; the night-grocery work brings it): a
+    timer for the grasp--attention coupling (looking at the object while reaching)"""
+    b.actor_agent(actor)
+    b.target(obj, "object")
+    d = b.number(duration, "reach duration")
+    h = TaskHandle("reach", ctx.time)
+    b.tasks.append((h, StubTimer(ctx.time + d), "reach", actor, ctx.machine))
+    return h
 
 
 @primitive(
@@ -545,39 +645,27 @@ def eyelids(b: Bridge, ctx: CallContext, actor, level):
     P("actor", "actor", "the actor"),
     P("fov", "number", "degrees of the field of view"),
     group="actor",
-    done="at once",
-    impossible="nothing in view",
-    handle=TASK + ("fixations",),
+    done="when the map arrives (a few ticks)",
+    impossible="no fixation",
+    handle=TASK + ("fixations", "salience", "moving"),
 )
 def saliency_map(b: Bridge, ctx: CallContext, actor, fov=120):
-    """a job: the objects in the actor's field of view, nearest the gaze axis first;
-    `job.fixations` lists their names (a geometric stand-in for the thesis's saliency
-    map)"""
+    """a job filled by the actor's next eye render (its eye view, 128×128, rendered and
+    its Itti--Koch saliency map computed by the engine, thesis §6.3; see *Perception*):
+    `job.fixations` lists the fixated objects' names, most salient first,
+    `job.salience` the first one's saliency (≈ 0.05 in a plain view, ≈ 0.15 for a lone
+    bright object), `job.moving` whether it moves"""
     a = b.actor_agent(actor)
-    b.number(fov, "fov")
-    h = b.handle(ctx, "saliency_map", a, "walk", SaliencyJob)
-    eyes = a.eyes_pose()
-    z = eyes[:3, 2]
-    scored = []
-    for o in b.world.objects.values():
-        if not o.visible or o.kind == "plane" or o.info.get("on_enter"):
-            continue
-        d = o.aabb().center - eyes[:3, 3]
-        n = np.linalg.norm(d)
-        if n < 1e-6:
-            continue
-        ang = math.degrees(math.acos(float(np.clip(z @ d / n, -1, 1))))
-        if ang <= fov / 2:
-            scored.append((ang, o.name, o.aabb().center.copy()))
-    scored.sort(key=lambda s: (s[0], s[1]))
-    h.names = [s[1] for s in scored]
-    h.points = [s[2] for s in scored]
-    b.tasks = [it for it in b.tasks if it[0] is not h]
-    if h.points:
-        h.finish(0.0)
-    else:
-        h.fail(1.0)
+    fov = b.number(fov, "fov")
+    if not fov < 180:
+        raise BridgeError(f"fov must be in (0, 180) degrees, got {fov:g}")
+    perception = getattr(b, "perception", None)
+    if perception is None:
+        raise BridgeError("saliency_map needs the engine's perception (director run)")
+    h = SaliencyJob("saliency_map", ctx.time)
+    perception.request(a.name, h, fov)
     return h
+
 
 # -- object primitives ---------------------------------------------------------
 

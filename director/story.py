@@ -423,7 +423,8 @@ class ObjectSpec(Spec):
         None, description="the normal of the face a viewer sees (flat objects)")
     color: Color | None = Field(None, description="default grey; a text panel: black")
     hidden: Bool = False
-    info: Mapping() = Field(default_factory=dict, description="informed-object data")
+    info: Annotated[Mapping(), AfterValidator(_info)] = Field(
+        default_factory=dict, description="informed-object data: tags, look hints, zones")
     path: PathSpec | None = None
     size: TypeKey(Vec(2, 3, lo=1e-6), "box", "plane", required=True, check=_size_of,
                   description="box [x, y, z], plane [width, height] (required)")
@@ -538,6 +539,22 @@ def _params(v: Any) -> dict:
     for k, x in v.items():
         if isinstance(x, (dict, list)) or x is None:
             raise _bad(f"{k}: expected a number, text or boolean")
+    from director.perception.keys import check_actor_params  # cognitive keys
+
+    check_actor_params(v, _raise)
+    return v
+
+
+def _raise(_key: str, message: str) -> None:
+    raise _bad(message)
+
+
+def _info(v: Any) -> Any:
+    """Informed objects' tags and "how to look at me" hints (director.perception.keys)."""
+    if isinstance(v, dict):
+        from director.perception.keys import check_info
+
+        check_info(v, _raise)
     return v
 
 
@@ -1186,6 +1203,9 @@ def _cross_check(rep: _Report, story: Story) -> None:
             if e.path is not None and not e.path.loop and e.path.times[-1] > story.duration:
                 rep.err(e.line, f"move of '{e.move}' ends at {e.path.times[-1]:g} s, after "
                                f"the end of the story ({story.duration:g} s)")
+    from director.perception.keys import check_interest  # an actor's tag exists
+
+    check_interest(story.actors, story.objects, lambda a, msg: rep.err(a.line, msg))
     seen_i: dict[str, int] = {}
     for ev in story.interactive:
         if ev.event in seen_i:
