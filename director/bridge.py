@@ -203,6 +203,9 @@ class Bridge(Host):
                      "follow", "eyelids", "saliency_map", "look_at_fixation",
                      "move_object", "light_target"):
             self.register(name, getattr(self, "p_" + name))
+        from director.film_primitives import install
+
+        install(self)  # shot, two_shot, cut_to (the film grammar)
 
     # -- names ------------------------------------------------------------------
     def _camera(self, name) -> A.CameraAgent:

@@ -72,22 +72,22 @@ class Size:
 
 
 SIZES: dict[str, Size] = {s.name: s for s in (
-    Size("extreme_close", "eyes", 0.40, "chin", 0.80),
-    Size("close", "skull", 0.10, "chin", 0.68),
-    Size("medium_close", "skull", 0.10, "chin", 0.45),
-    Size("medium", "skull", 0.10, "chin", 0.35),
-    Size("medium_long", "skull", 0.08, "chin", 0.26),
+    Size("extreme_close", "skull", 0.03, "neck", 0.97),
+    Size("close", "skull", 0.10, "neck", 0.62),
+    Size("medium_close", "skull", 0.10, "neck", 0.45),
+    Size("medium", "skull", 0.10, "neck", 0.32),
+    Size("medium_long", "skull", 0.08, "neck", 0.235),
     Size("full", "skull", 0.08, "soles", 0.92),
     Size("long", "skull", 0.38, "soles", 0.70),
 )}
 
 #: anthropometric point -> (body parts, which extreme); "eyes" is the gaze frame origin
-POINTS = {"skull": (("middle_head_0",), "top"), "chin": (("middle_head_0",), "bottom"),
+POINTS = {"skull": (("middle_head_0",), "top"), "neck": (("middle_thorax_0",), "notch"),
           "soles": (("left_foot_0", "right_foot_0"), "bottom"), "eyes": ((), "centre")}
 
 #: heights above the soles (m) of the points on human.urdf standing at rest (measured
 #: by :func:`rest_heights`); used to size shots before any servoing and by classify()
-REST = {"skull": 1.787, "chin": 1.549, "eyes": 1.654, "soles": 0.0}
+REST = {"skull": 1.787, "neck": 1.600, "eyes": 1.654, "soles": 0.0}
 
 
 def frame_span(size: Size) -> float:
@@ -139,13 +139,26 @@ class Anthropometry:
         names = [g.name for g in self.gm.geometryObjects]
         self.index = {n: i for i, n in enumerate(names)}
         self.verts: dict[str, np.ndarray] = {}
+        self.normals: dict[str, np.ndarray] = {}
         for _pt, (parts, _w) in POINTS.items():
             for p in parts:
                 if p not in self.verts:
-                    self.verts[p] = _part_vertices(self.gm.geometryObjects[self.index[p]])
+                    self.verts[p], self.normals[p] = _part_vertices(
+                        self.gm.geometryObjects[self.index[p]])
+        # the neck: the collar's front point (the suprasternal notch), a vertex of the
+        # thorax fixed in the body -- the front-most of its top 3 cm at rest
+        import pinocchio as pin
 
-    def part_world(self, agent, q=None) -> dict[str, np.ndarray]:
-        """World vertices (n, 3) of every part used by a point, at configuration q."""
+        pin.forwardKinematics(self.h.model, self.data, self.h.q_neutral)
+        g = self.gm.geometryObjects[self.index["middle_thorax_0"]]
+        M = (self.data.oMi[g.parentJoint] * g.placement).homogeneous
+        vh = self.verts["middle_thorax_0"] @ M[:3, :3].T + M[:3, 3]  # X fwd, Y up
+        top = vh[:, 1] >= vh[:, 1].max() - 0.03
+        self.notch = int(np.flatnonzero(top)[np.argmax(vh[top, 0])])
+
+    def part_world(self, agent, q=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """World vertices and normals (n, 3) of every part used by a point, at
+        configuration q."""
         import pinocchio as pin
 
         q = agent.q if q is None else q
@@ -155,21 +168,33 @@ class Anthropometry:
         for p, v in self.verts.items():
             g = self.gm.geometryObjects[self.index[p]]
             M = (self.data.oMi[g.parentJoint] * g.placement).homogeneous
-            vh = v @ M[:3, :3].T + M[:3, 3]
-            out[p] = vh @ R_h2w.T + off
+            R = R_h2w @ M[:3, :3]
+            out[p] = (v @ R.T + (R_h2w @ M[:3, 3] + off), self.normals[p] @ R.T)
         return out
 
     def points(self, agent, cMw: np.ndarray | None = None, q=None) -> dict[str, np.ndarray]:
         """World positions of the anthropometric points.  With a camera (``cMw``) the
-        top / bottom points are the silhouette extremes seen by that camera; without,
-        the extremes along the world's up axis."""
+        top / bottom points are the silhouette extremes seen by that camera among the
+        vertices facing it (a vertex on the far side of a part is hidden by the part
+        itself, or by the head for the collar's back); without, the extremes along the
+        world's up axis."""
         parts = self.part_world(agent, q)
         out = {}
         for name, (pnames, which) in POINTS.items():
             if which == "centre":
                 out[name] = agent.head()
                 continue
-            v = np.concatenate([parts[p] for p in pnames])
+            if which == "notch":
+                notch = parts[pnames[0]][0][self.notch].copy()
+                out[name] = notch
+                continue
+            v = np.concatenate([parts[p][0] for p in pnames])
+            if cMw is not None:
+                nrm = np.concatenate([parts[p][1] for p in pnames])
+                c = -cMw[:3, :3].T @ cMw[:3, 3]
+                keep = np.einsum("ij,ij->i", nrm, v - c) < 0.0
+                if keep.any():
+                    v = v[keep]
             if cMw is None:
                 key = v[:, 2]
                 i = int(np.argmax(key)) if which == "top" else int(np.argmin(key))
@@ -187,17 +212,22 @@ class Anthropometry:
         return out
 
 
+def _image_x(v: np.ndarray, cMw: np.ndarray) -> np.ndarray:
+    pc = v @ cMw[:3, :3].T + cMw[:3, 3]
+    return pc[:, 0] / np.maximum(pc[:, 2], 1e-6)
+
+
 def _h2w(agent):
     from director.agents import H2W_R
 
     return H2W_R, np.array([0.0, 0.0, agent.ground])
 
 
-_VERTS: dict[tuple, np.ndarray] = {}
+_VERTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
 
-def _part_vertices(g) -> np.ndarray:
-    """The vertices of a body part's mesh, decimated as the renderer draws it
+def _part_vertices(g) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices and vertex normals of a body part's mesh, decimated as the renderer draws it
     (:data:`director.engine.ACTOR_FACES`), in the part's frame."""
     import trimesh
 
@@ -209,7 +239,8 @@ def _part_vertices(g) -> np.ndarray:
         m.apply_scale(np.asarray(g.meshScale, dtype=float))
         if len(m.faces) > ACTOR_FACES:
             m = m.simplify_quadric_decimation(face_count=ACTOR_FACES)
-        _VERTS[key] = np.asarray(m.vertices, dtype=float).copy()
+        _VERTS[key] = (np.asarray(m.vertices, dtype=float).copy(),
+                       np.asarray(m.vertex_normals, dtype=float).copy())
     return _VERTS[key]
 
 
@@ -238,7 +269,6 @@ def shot_placement(top_w: np.ndarray, bottom_w: np.ndarray, facing: np.ndarray,
     (bottom_line - top_line) * 2 tan(fov/2), points taken as at one depth), the point
     between them on the image row between the lines, ``x_line`` (normalised image x)
     the subject's horizontal place.  Returns wMc."""
-    from director.world import look_at
 
     th = math.tan(math.radians(fov_deg) / 2)
     top_w, bottom_w = np.asarray(top_w, float), np.asarray(bottom_w, float)
@@ -256,18 +286,24 @@ def shot_placement(top_w: np.ndarray, bottom_w: np.ndarray, facing: np.ndarray,
     mid_line = line_y(0.5 * (size.top_line + size.bottom_line), th)
     mid = 0.5 * (top_w + bottom_w)
     eye = mid + dist * (math.cos(el) * u + math.sin(el) * np.array([0, 0, 1.0]))
-    pose, _ = look_at(eye, mid)
-    # rotate the optical axis so that mid lands at (x_line, mid_line): tilt up by
-    # atan(mid_line) (mid below centre -> the camera looks up), pan by atan(x_line)
-    pitch = math.atan(mid_line)
-    yaw = math.atan(x_line)
-    R = pose[:3, :3]
+    return framing_pose(eye, mid, mid_line, x_line)
+
+
+def framing_pose(eye, mid, mid_y: float, x: float = 0.0) -> np.ndarray:
+    """The level pose at ``eye`` that sees the point ``mid`` at normalised image
+    coordinates (``x``, ``mid_y``): look at it (Annex A), then tilt by atan(mid_y) (a
+    point to show below the centre makes the camera look up) and pan by atan(x)."""
+    from director.world import look_at
+
+    pose, _ = look_at(np.asarray(eye, float), np.asarray(mid, float))
+    pitch = math.atan(mid_y)
+    yaw = math.atan(x)
     Rx = np.array([[1, 0, 0], [0, math.cos(pitch), -math.sin(pitch)],
                    [0, math.sin(pitch), math.cos(pitch)]])
     Ry = np.array([[math.cos(yaw), 0, -math.sin(yaw)], [0, 1, 0],
                    [math.sin(yaw), 0, math.cos(yaw)]])
     out = pose.copy()
-    out[:3, :3] = R @ Ry @ Rx
+    out[:3, :3] = pose[:3, :3] @ Ry @ Rx
     return out
 
 

@@ -277,7 +277,7 @@ class FilmAnalysis:
                 ag.q = q
                 ag.head = (lambda e=e: e)
                 pts = an.points(ag, q=q)
-                skull[k], chin[k] = pts["skull"], pts["chin"]
+                skull[k], chin[k] = pts["skull"], pts["neck"]
             self.feet[name], self.eyes[name] = feet, eyes
             self.skull[name], self.chin[name] = skull, chin
 

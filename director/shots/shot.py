@@ -1,0 +1,316 @@
+"""``shot`` and ``two_shot``: the shot grammar of thesis §5.2.1 as camera tasks.
+
+A :class:`ShotTask` frames an actor at a **size** (:mod:`director.framing`): the two
+anthropometric points of the size (silhouette extremes of the actor's body parts, as
+the camera sees them) are servoed onto the size's two frame lines, at the image column
+``x*`` of the horizontal placement (centre or a third line), by the point features of
+thesis eq 2.6 stacked (4 rows):
+
+    e1 = s - s*,   s = (x_top, y_top, x_bot, y_bot),   T1 = -lambda L+ e1 - L+ ds/dt_obj
+
+(the last term compensates the subject's own motion, thesis §2.2.4.2, eq 2.10-2.11,
+alpha = 1: a walking subject stays framed).  The two points leave the camera two free
+DoF -- the orbit round the subject, horizontal and vertical -- used by the
+**secondary task** of thesis eq 2.13 in the null space of L: the camera is pulled
+toward the point of the sphere round the subject at the **angle** (elevation: eye,
+high, low) and the **side** (azimuth from the subject's facing: left, right, or auto =
+where the camera is) of the shot:
+
+    e2 = cRw (c - c*),   T = T1 - lambda2 (I - L+ L) (e2, 0)
+
+so the angle is kept while the primary task holds the framing (thesis Fig 5.6).  The
+camera stays level (Annex A).
+
+Placement: when the task begins on a camera that is not live (nobody sees it), the
+camera is placed at once at :func:`director.framing.shot_placement` -- the look-from
+pose that frames the two points -- so a cut to it shows a settled shot; on the live
+camera the servo carries it there (an animated transition, §5.2.2).  Done at
+convergence (``|e1| < precision``); it keeps servoing afterwards (a settled shot stays
+settled while the subject moves), live or not.
+
+A :class:`TwoShot` frames two actors: the virtual subject is their pair -- the higher
+skull to the size's top line, the lower bottom point to its bottom line, the middle of
+the two heads on the centre column -- seen from the side of the line of interest
+(the line through the two actors) that the caller chooses, square to that line; the
+frame is widened (the lines drawn closer) until both heads fit within the frame box
+(|x| <= 0.38 of the frame width from the centre).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from director import framing as F
+from director.agents import DONE, IMPOSSIBLE, CameraTask, _pixels, level
+from director.world import inverse_pose
+from servo.features import point_interaction
+
+THIRD = 1.0 / 3.0  # the thirds verticals are at x = +-(1/3)(w/2) from the centre
+
+
+def thirds_x(where: str, width: int, focal_px: float) -> float:
+    """Normalised image x of a horizontal placement: ``centre`` 0, ``left`` / ``right``
+    the left / right third vertical (x = -+ w / (6 f))."""
+    off = width / (6.0 * focal_px)
+    return {"centre": 0.0, "left": -off, "right": off}[where]
+
+
+class ShotTask(CameraTask):
+    """The ``shot`` primitive's task (module docstring).  ``actor`` is a
+    :class:`director.agents.HumanoidAgent`; ``live()`` tells whether the camera is
+    the live one; ``side`` left / right / auto; ``thirds`` centre / left / right."""
+
+    kind = "shot"
+
+    def __init__(self, actor, size: str, angle: str = "eye", side: str = "auto",
+                 thirds: str = "centre", live=None, gain: float = 2.0,
+                 orbit_gain: float = 0.8, precision: float = 0.015, v_max: float = 1.6,
+                 w_max: float = 1.4):
+        super().__init__()
+        self.actor = actor
+        self.size = F.size_of(size)
+        self.angle, self.side, self.thirds = angle, side, thirds
+        self.elevation = F.ANGLES[angle]
+        self.live = live or (lambda: False)
+        self.gain, self.orbit_gain, self.precision = gain, orbit_gain, precision
+        self.v_max, self.w_max = v_max, w_max
+        self.an = F.anthropometry(actor.h)
+        self.azimuth: float | None = None  # from the subject's facing, deg
+        self.lines = (self.size.top_line, self.size.bottom_line)
+
+    # -- geometry ------------------------------------------------------------------
+    def facing(self) -> np.ndarray:
+        hd = self.actor.heading()
+        return np.array([math.cos(hd), math.sin(hd), 0.0])
+
+    def points(self, cMw) -> tuple[np.ndarray, np.ndarray]:
+        pts = self.an.points(self.actor, cMw)
+        return pts[self.size.top], pts[self.size.bottom]
+
+    def subject_velocity(self) -> np.ndarray:
+        return np.asarray(self.actor.velocity, float)
+
+    def _x_star(self, cam) -> float:
+        return thirds_x(self.thirds, cam.width, cam.focal_px)
+
+    def _choose_azimuth(self, cam) -> float:
+        if self.side == "left":
+            return 35.0
+        if self.side == "right":
+            return -35.0
+        d = cam.pose[:3, 3] - self.actor.head()
+        d[2] = 0.0
+        f = self.facing()
+        if np.linalg.norm(d) < 1e-6:
+            return 0.0
+        a = math.degrees(math.atan2(f[0] * d[1] - f[1] * d[0], f @ d))
+        return a
+
+    def placement(self, cam) -> np.ndarray:
+        top, bot = self.points(None)
+        size = F.Size(self.size.name, self.size.top, self.lines[0], self.size.bottom,
+                      self.lines[1])
+        return F.shot_placement(top, bot, self.facing(), size, cam.fov, self.elevation,
+                                self.azimuth, self._x_star(cam))
+
+    def begin(self, cam, world, t):
+        self.azimuth = self._choose_azimuth(cam)
+        self.t0 = t
+        if not self.live():
+            pose = self.placement(cam)
+            if np.all(np.isfinite(pose)):
+                cam.pose = pose
+
+    def desired_eye(self) -> np.ndarray:
+        """c*: the camera position at the shot's angle and side, at the current distance
+        (the primary task sets the distance)."""
+        top, bot = self.points(None)
+        mid = 0.5 * (top + bot)
+        return mid, self.azimuth, self.elevation
+
+    # -- control -------------------------------------------------------------------
+    def _targets(self, cam):
+        """s* = (x*, y_top*, y_bottom*) and the look-from pose c*, R* of the shot."""
+        th = math.tan(math.radians(cam.fov) / 2)
+        xs = self._x_star(cam)
+        s_star = np.array([xs, F.line_y(self.lines[0], th), F.line_y(self.lines[1], th)])
+        return s_star, self.placement(cam)
+
+    def step(self, cam, world, t, dt):
+        from servo.se3 import exp_se3
+
+        if self.report.status == IMPOSSIBLE:
+            self.twist = np.zeros(6)
+            return cam.pose
+        cMw = inverse_pose(cam.pose)
+        R_cw = cMw[:3, :3]
+        top, bot = self.points(cMw)
+        s_star, goal = self._targets(cam)
+        v_subj = self.subject_velocity()
+        # each point's own world velocity (the head bobs as the subject walks), from
+        # its motion over the last tick; the body's for the first tick
+        prev = getattr(self, "_prev", None)
+        vel = [v_subj, v_subj]
+        if prev is not None and dt > 0:
+            vel = [(top - prev[0]) / dt, (bot - prev[1]) / dt]
+            vel = [v if np.linalg.norm(v - v_subj) < 2.0 else v_subj for v in vel]
+        self._prev = (top.copy(), bot.copy())
+        rows, s, dsdt = [], [], []
+        for k, p in enumerate((top, bot)):
+            v_obj = R_cw @ vel[k]
+            pc = R_cw @ p + cMw[:3, 3]
+            Z = float(pc[2])
+            if Z < 0.05:
+                self.fail("the subject is behind the camera")
+                self.twist = np.zeros(6)
+                return cam.pose
+            x, y = pc[0] / Z, pc[1] / Z
+            Lp = point_interaction(x, y, Z)
+            rows.append(Lp)
+            s.append((x, y))
+            dsdt.append(((v_obj[0] - x * v_obj[2]) / Z, (v_obj[1] - y * v_obj[2]) / Z))
+        # features: the column of the top point (the head: what is centred or put on a
+        # third; the lowest foot of a walker swaps sides at every step) and the rows
+        # of both points (3 rows); 5 DoF: the roll stays level (Annex A)
+        L = np.vstack([rows[0][0], rows[0][1], rows[1][1]])[:, :5]
+        sv = np.array([s[0][0], s[0][1], s[1][1]])
+        ds = np.array([dsdt[0][0], dsdt[0][1], dsdt[1][1]])
+        e1 = sv - s_star
+        Lp = np.linalg.pinv(L)
+        T5 = -self.gain * Lp @ e1 - Lp @ ds
+        # secondary (thesis eq 2.13): orbit toward the shot's angle and side, in the
+        # null space of the framing
+        c = cam.pose[:3, 3]
+        c_goal = goal[:3, 3]
+        mid = 0.5 * (top + bot)
+        dist = float(np.linalg.norm(c - mid))
+        u = c_goal - mid
+        u = u / max(np.linalg.norm(u), 1e-9)
+        c_star = mid + dist * u
+        e2 = R_cw @ (c - c_star)
+        P = np.eye(5) - Lp @ L
+        T5 = T5 - self.orbit_gain * P @ np.concatenate([e2, np.zeros(2)])
+        T_ibvs = np.concatenate([T5, [0.0]])
+        # far from the framing: move and turn together toward the look-from pose c*,
+        # the subject kept framed from wherever the camera is (thesis Annex A), the
+        # subject's own motion fed forward; the image servo takes over near it
+        far = float(np.linalg.norm(c - c_goal))
+        w = float(np.clip((far - 0.2) / 0.6, 0.0, 1.0))
+        if w > 0.0:
+            here = F.framing_pose(c, mid, 0.5 * (s_star[1] + s_star[2]), s_star[0])
+            v_p = R_cw @ (1.2 * (c_goal - c) + v_subj)
+            w_p = _log_so3(R_cw @ here[:3, :3]) * 3.0
+            T_p = np.concatenate([v_p, w_p])
+            T = w * T_p + (1.0 - w) * T_ibvs
+        else:
+            T = T_ibvs
+        v, wv = T[:3], T[3:]
+        nv, nw = np.linalg.norm(v), np.linalg.norm(wv)
+        if nv > self.v_max:
+            T[:3] *= self.v_max / nv
+        if nw > self.w_max:
+            T[3:] *= self.w_max / nw
+        if not np.all(np.isfinite(T)):
+            self.fail("degenerate framing")
+            self.twist = np.zeros(6)
+            return cam.pose
+        self.twist = T
+        pose = level(cam.pose @ exp_se3(T, dt))
+        err = float(np.linalg.norm(e1))
+        self.report.error = err
+        self.report.features = _pixels(cam, np.concatenate([top_bottom_px(s)]))
+        self.report.desired = _pixels(cam, np.array([s_star[0], s_star[1], s_star[0],
+                                                     s_star[2]]))
+        if err < self.precision and w == 0.0 and self.report.status != DONE:
+            self.finish(err)
+        return pose
+
+
+def top_bottom_px(s) -> np.ndarray:
+    return np.array([s[0][0], s[0][1], s[1][0], s[1][1]])
+
+
+def _log_so3(R: np.ndarray) -> np.ndarray:
+    """Rotation vector of R (axis * angle)."""
+    c = float(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))
+    th = math.acos(c)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if th < 1e-6:
+        return 0.5 * v
+    if th > math.pi - 1e-4:
+        i = int(np.argmax(np.diag(R)))
+        a = R[:, i] + np.eye(3)[i]
+        return th * a / np.linalg.norm(a)
+    return th / (2.0 * math.sin(th)) * v
+
+
+class TwoShot(ShotTask):
+    """The ``two_shot`` primitive's task (module docstring): ``actor`` and ``other``,
+    seen from the ``side`` (+1 / -1) of the oriented line actor -> other."""
+
+    kind = "two_shot"
+    BOX = 0.38  # heads within |x| <= BOX * width of the centre
+
+    def __init__(self, actor, other, size: str = "medium", side: float = 1.0, angle="eye",
+                 live=None, **kw):
+        super().__init__(actor, size, angle=angle, side="auto", thirds="centre", live=live,
+                         **kw)
+        self.other = other
+        self.an2 = F.anthropometry(other.h)
+        self.line_side = 1.0 if side >= 0 else -1.0
+
+    def facing(self) -> np.ndarray:
+        """Square to the line of interest, toward the chosen side."""
+        d = self.other.feet - self.actor.feet
+        n = np.array([-d[1], d[0], 0.0]) * self.line_side
+        nn = np.linalg.norm(n)
+        return n / nn if nn > 1e-6 else super().facing()
+
+    def _choose_azimuth(self, cam) -> float:
+        return 0.0
+
+    def points(self, cMw):
+        pa = self.an.points(self.actor, cMw)
+        pb = self.an2.points(self.other, cMw)
+        top = pa[self.size.top] if pa[self.size.top][2] >= pb[self.size.top][2] else \
+            pb[self.size.top]
+        bot = pa[self.size.bottom] if pa[self.size.bottom][2] <= pb[self.size.bottom][2] \
+            else pb[self.size.bottom]
+        mid = 0.5 * (self.actor.head() + self.other.head())
+        # the virtual subject on the vertical through the middle of the two heads
+        top = np.array([mid[0], mid[1], top[2]])
+        bot = np.array([mid[0], mid[1], bot[2]])
+        return top, bot
+
+    def subject_velocity(self):
+        return 0.5 * (np.asarray(self.actor.velocity) + np.asarray(self.other.velocity))
+
+    def _fit_lines(self, cam) -> None:
+        """Draw the lines closer (a wider frame) until both heads fit the frame box."""
+        aspect = cam.width / cam.height
+        sep = float(np.linalg.norm((self.actor.head() - self.other.head())[:2]))
+        top, bot = self.points(None)
+        span = abs(top[2] - bot[2])
+        t0, b0 = self.size.top_line, self.size.bottom_line
+        # frame height needed so that sep fits in 2 * BOX of the width
+        need = (sep + 0.3) / (2 * self.BOX * aspect)
+        have = span / (b0 - t0)
+        if need > have:
+            k = have / need
+            mid = 0.5 * (t0 + b0)
+            self.lines = (mid - 0.5 * (b0 - t0) * k, mid + 0.5 * (b0 - t0) * k)
+        else:
+            self.lines = (t0, b0)
+
+    def begin(self, cam, world, t):
+        self._fit_lines(cam)
+        super().begin(cam, world, t)
+
+    def step(self, cam, world, t, dt):
+        self._fit_lines(cam)
+        return super().step(cam, world, t, dt)
+
+
+__all__ = ["ShotTask", "TwoShot", "thirds_x"]
