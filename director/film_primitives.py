@@ -33,10 +33,12 @@ def _choice(value, choices, what: str, error):
 
 
 def line_side(bridge, a: str, b: str) -> float:
-    """The side of the line of interest of the pair (a, b) that the pair's shots keep:
-    +1 = the left of the oriented line min(a, b) -> max(a, b) (the same rule as
-    ``over_shoulder``'s, so a dialogue's shots never cross the line)."""
-    return 1.0 if a <= b else -1.0
+    """The side of the line of interest of the pair (a, b) that the pair's shots keep,
+    for the oriented line a -> b: the right of min(a, b) -> max(a, b), where
+    ``over_shoulder(cam, a, b)`` stands for either order (its camera is at
+    ``shoulder * (up x u)``, u from max to min) -- so a dialogue's shots never cross
+    the line."""
+    return -1.0 if a <= b else 1.0
 
 
 def install(bridge) -> None:

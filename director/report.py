@@ -67,7 +67,7 @@ JUMP_DEG = 30.0  # the 30-degree rule
 
 #: body capsule (m): a segment from BODY_LO to BODY_HI above the feet, radius BODY_R;
 #: head: a sphere of HEAD_R round the middle of the head (eyes - HEAD_DROP ... skull)
-BODY_LO, BODY_HI, BODY_R = 0.25, 1.40, 0.27
+BODY_LO, BODY_HI, BODY_R = 0.25, 1.30, 0.25
 HEAD_R = 0.14
 
 
@@ -186,7 +186,7 @@ def _subject_of(task: dict | None) -> tuple[str, list]:
     if prim == "over_shoulder" and len(args) >= 2:
         return args[1], [args[0], args[1]]
     if prim == "two_shot" and len(args) >= 2:
-        return "+".join(args), list(args)
+        return "+".join(args[:2]), list(args[:2])
     if args:
         return args[0], []
     return "", []
