@@ -218,7 +218,7 @@ def _image_x(v: np.ndarray, cMw: np.ndarray) -> np.ndarray:
 
 
 def _h2w(agent):
-    from director.agents import H2W_R
+    from director.humanoid_agent import H2W_R
 
     return H2W_R, np.array([0.0, 0.0, agent.ground])
 
@@ -231,7 +231,7 @@ def _part_vertices(g) -> tuple[np.ndarray, np.ndarray]:
     (:data:`director.engine.ACTOR_FACES`), in the part's frame."""
     import trimesh
 
-    from director.engine import ACTOR_FACES
+    from director.actor_body import ACTOR_FACES
 
     key = (g.meshPath, tuple(np.round(g.meshScale, 6)))
     if key not in _VERTS:
@@ -327,7 +327,7 @@ def rest_heights(humanoid=None) -> dict[str, float]:
         ground = 0.0
 
         def head(self):
-            from director.agents import H2W_R
+            from director.humanoid_agent import H2W_R
 
             return H2W_R @ h.eyes_pose(self.q)[:3, 3]
 

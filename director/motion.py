@@ -1,51 +1,94 @@
-"""Eased camera motion: acceleration-bounded twists (what a camera operator accepts).
-
-A camera task computes the twist it wants, ``T = (v, omega)`` in the camera frame
-(:mod:`director.agents`); the camera does not jump to it: the change of its **world**
-linear velocity per tick is bounded by ``accel * dt`` and the change of its world
-angular velocity by ``angular_accel * dt`` (story keys ``film.accel``, default
-2 m/s^2, and ``film.angular_accel``, default 180 deg/s^2).  So velocity and angular
-velocity are continuous at a task's start, at a switch of tasks (the old task's twist
-is where the new one starts from: the twists blend over the time the bound needs, as
-the thesis's transitions between tasks do, §3.4) and at a stop.
-
-This is a rate limiter on the commanded twist, direction preserved (the velocity
-moves straight toward the commanded one): the classic velocity-ramp of motion
-control; with a servo's exponential decrease it gives a trapezoidal-then-exponential
-speed profile.
-"""
+"""Object motions driven by behaviours (``move_object``): timed Kochanek--Bartels
+travels appended to an object's :class:`director.world.MotionSequence`, so the
+world's exact velocities (``World.twist``) hold for the cameras that track it."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-DEFAULT_ACCEL = 2.0  # m/s^2
-DEFAULT_ANGULAR_ACCEL = 180.0  # deg/s^2
+from director import world as W
+from director.shots.base import DONE, Report
+from director.world import World
+from hpts.host import RUNNING
+from servo.spline import EaseInOut, SplineTravel, TCBSpline
 
 
-def _toward(cur: np.ndarray, want: np.ndarray, step: float) -> np.ndarray:
-    d = want - cur
-    n = float(np.linalg.norm(d))
-    if n <= step or n < 1e-12:
-        return want.copy()
-    return cur + d * (step / n)
+class Hold:
+    """An object at rest from ``start`` on (a stopped ``move_object``)."""
+
+    def __init__(self, start: float, point):
+        self.start = float(start)
+        self.point = np.asarray(point, dtype=float).copy()
+
+    def position(self, t):
+        return self.point.copy()
+
+    def velocity(self, t):
+        return np.zeros(3)
 
 
-def ease_twist(R_wc: np.ndarray, prev_world: np.ndarray, want_cam: np.ndarray, dt: float,
-               accel: float = DEFAULT_ACCEL,
-               angular_accel_deg: float = DEFAULT_ANGULAR_ACCEL) -> tuple[np.ndarray,
-                                                                          np.ndarray]:
-    """The twist the camera really takes: ``want_cam`` (camera frame) rate-limited from
-    ``prev_world`` (the world-frame (v, omega) of the last tick).  Returns
-    (camera-frame twist, world-frame twist)."""
-    want_w = np.concatenate([R_wc @ want_cam[:3], R_wc @ want_cam[3:]])
-    v = _toward(prev_world[:3], want_w[:3], accel * dt)
-    w = _toward(prev_world[3:], want_w[3:], math.radians(angular_accel_deg) * dt)
-    out_w = np.concatenate([v, w])
-    out_c = np.concatenate([R_wc.T @ v, R_wc.T @ w])
-    return out_c, out_w
+class Travel:
+    """A timed Kochanek--Bartels travel (thesis Annex C): ``servo.spline.SplineTravel``
+    through ``keys`` from ``start`` for ``duration`` s, at constant speed along the
+    curve with ease-in / ease-out (it starts and ends at rest, its velocity is
+    continuous and is the exact time derivative of its position); before the start
+    it rests at the first key, after the end at the last."""
+
+    def __init__(self, keys, start: float, duration: float):
+        self.keys = np.asarray(keys, dtype=float)
+        self.start, self.end = float(start), float(start) + float(duration)
+        self.travel = SplineTravel(TCBSpline(self.keys), duration, EaseInOut(),
+                                   start_time=start)
+
+    def position(self, t):
+        if t >= self.end:
+            return self.keys[-1].copy()
+        return np.asarray(self.travel.position(t), dtype=float)
+
+    def velocity(self, t):
+        if t <= self.start or t >= self.end:
+            return np.zeros(3)
+        return np.asarray(self.travel.velocity(t), dtype=float)
 
 
-__all__ = ["ease_twist", "DEFAULT_ACCEL", "DEFAULT_ANGULAR_ACCEL"]
+class ObjectMotion:
+    """A behaviour-driven motion of a scene object (``move_object``): a
+    :class:`Travel` (Kochanek--Bartels, thesis Annex C) from the object's position
+    at the call through the waypoints, appended to the object's
+    :class:`director.world.MotionSequence` so that the world's exact velocities
+    (``World.twist``, used by pursuit's tracking compensation, eq 2.10-2.11) hold.
+    Done when the path's last key is reached; a newer move of the same object
+    replaces it (this handle reads ``stopped``); ``stop h`` holds the object where it
+    is."""
+
+    def __init__(self, world: World, name: str, path):
+        self.world, self.name, self.path = world, name, path
+        self.end = path.end
+        self.report = Report()
+        o = world.objects[name]
+        old = o.path
+        if old is None:
+            seq = W.MotionSequence([], o.pose[:3, 3].copy())
+        elif isinstance(old, W.MotionSequence):
+            seq = W.MotionSequence(list(old.paths), old.rest)
+        else:
+            seq = W.MotionSequence([old], o.pose[:3, 3].copy())
+        seq.paths.append(path)  # starts last: active from now on
+        o.path = seq
+
+    def current(self) -> bool:
+        o = self.world.objects[self.name]
+        return isinstance(o.path, W.MotionSequence) and bool(o.path.paths) and \
+            o.path.paths[-1] is self.path
+
+    def update(self, t: float, dt: float) -> None:
+        p = self.world.objects[self.name].pose[:3, 3]
+        self.report.error = float(np.linalg.norm(self.path.keys[-1] - p))
+        if t + dt >= self.end - 1e-9 and self.report.status == RUNNING:
+            self.report.status = DONE
+            self.report.error = 0.0
+
+    def stop(self, t: float) -> None:
+        if self.current():
+            o = self.world.objects[self.name]
+            o.path.paths.append(Hold(t, o.path.position(t)))

@@ -220,9 +220,10 @@ class FilmAnalysis:
 
     # -- the world ------------------------------------------------------------------
     def _world(self) -> None:
-        from director.agents import H2W_R, HumanoidAgent
         from director.engine import EngineWorld
-        from director.story import StoryError, build_world, load_story
+        from director.humanoid_agent import H2W_R, HumanoidAgent
+        from director.scene_build import build_world
+        from director.story import StoryError, load_story
         from servo.humanoid.model import load_humanoid
 
         name = self.meta.get("story")

@@ -101,7 +101,7 @@ def measure(rp: Replay, k: int, cam: str, subject: str, size: str) -> tuple[floa
     s = F.SIZES[size]
     neck_row = np.nan
     if "neck" in (s.top, s.bottom):
-        from director.agents import H2W_R
+        from director.humanoid_agent import H2W_R
 
         h = rp.humanoids[subject]
         an = F.anthropometry(h)

@@ -43,8 +43,8 @@ import math
 import numpy as np
 
 from director import framing as F
-from director.agents import DONE, IMPOSSIBLE, CameraTask, _pixels, level
-from director.motion import DEFAULT_ACCEL, DEFAULT_ANGULAR_ACCEL, ease_twist
+from director.camera_motion import DEFAULT_ACCEL, DEFAULT_ANGULAR_ACCEL, ease_twist
+from director.shots.base import DONE, IMPOSSIBLE, CameraTask, _pixels, level
 from director.world import inverse_pose
 from servo.features import point_interaction
 
