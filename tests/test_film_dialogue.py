@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from helpers import ROOT
 
+from director import render as R
 from director.engine import Engine
 from director.replay import Replay
 from director.report import analyse
@@ -51,7 +52,7 @@ def test_the_speaker_is_on_a_third_within_2_percent_of_the_width(dialogue):
             k = rp.index_at(s["end"] - 0.1)  # settled, just before the next cut
             rp.set_tick(k)
             cam = rp.world.cameras[s["camera"]]
-            ids = rp.world.item_buffer(s["camera"], cam.width, cam.height)
+            ids = R.item_buffer(rp.world, s["camera"], cam.width, cam.height)
             head = np.nonzero(ids == rp.world.objects[f"{s['subject']}/middle_head_0"].id)
             assert head[1].size > 50
             u = 0.5 * (head[1].min() + head[1].max() + 1) / cam.width

@@ -10,6 +10,7 @@ import pytest
 from helpers import ROOT
 
 from director import framing as F
+from director import render as R
 from director.engine import Engine, EngineError
 from director.recording import Recording
 from director.replay import Replay
@@ -70,7 +71,7 @@ def marker_row(rp: Replay, cam: str, point: np.ndarray) -> float:
     w = rp.world
     if "__marker__" not in w.objects:
         w.add(SceneObject("__marker__", Sphere(0.004), color=(1, 0, 0), kind="marker"))
-        w.renderer.sync()
+        R.renderer_of(w).sync()
     m = w.objects["__marker__"]
     m.pose = np.eye(4)
     m.pose[:3, 3] = point
@@ -79,7 +80,7 @@ def marker_row(rp: Replay, cam: str, point: np.ndarray) -> float:
         o.visible = False
     try:
         c = w.cameras[cam]
-        ids = w.item_buffer(cam, c.width, c.height)
+        ids = R.item_buffer(w, cam, c.width, c.height)
     finally:
         for o in shown:
             o.visible = True
@@ -92,7 +93,7 @@ def measure(rp: Replay, k: int, cam: str, subject: str, size: str) -> tuple[floa
     item-buffer render of ``cam`` at tick k."""
     rp.set_tick(k)
     c = rp.world.cameras[cam]
-    ids = rp.world.item_buffer(cam, c.width, c.height)
+    ids = R.item_buffer(rp.world, cam, c.width, c.height)
     H = ids.shape[0]
     head = part_rows(ids, rp.world, [f"{subject}/middle_head_0"])
     feet = part_rows(ids, rp.world, [f"{subject}/left_foot_0", f"{subject}/right_foot_0"])
