@@ -813,3 +813,113 @@ def light_target(b: Bridge, ctx: CallContext, light, target, criterion="intensit
     b.tasks.append((h, task, "light_target", light, ctx.machine))
     b.args[id(h)] = [light, target, criterion]
     return h
+
+
+# --------------------------------------------------------------------------- film grammar
+# (thesis §5.2.1; sizes in director/framing.py, tasks in director/shots/shot.py)
+
+
+def _choice(value, choices, what: str):
+    if not isinstance(value, str) or value not in choices:
+        raise BridgeError(f"unknown {what} {value!r}; {what}s: {', '.join(choices)}")
+    return value
+
+
+def _film_actor(b: Bridge, name, what: str):
+    if not isinstance(name, str) or name not in b.actors:
+        kind = ("a camera" if isinstance(name, str) and name in b.cameras else "an object"
+                if isinstance(name, str) and name in b.world.objects else None)
+        raise BridgeError(f"{what} must be an actor, got {name!r}"
+                          + (f" ({kind})" if kind else "")
+                          + f"; actors: {', '.join(b.actors) or 'none'}")
+    return b.actors[name]
+
+
+def _live_of(b: Bridge, cam):
+    return lambda: b.live_camera() == cam.name
+
+
+def line_of_interest_side(first: str, second: str) -> float:
+    """The side of the line of interest that every shot of the pair keeps, for the
+    oriented line min(a, b) -> max(a, b): its right (-1), where ``over_shoulder``
+    stands for either order (its camera is at ``shoulder * (up x u)``, u from the
+    second to the first of the sorted pair) -- so a dialogue's shots never cross it."""
+    return -1.0
+
+
+@primitive(
+    P("camera", "camera", "the camera"),
+    P("subject", "actor", "the actor framed"),
+    P("size", "string", "extreme_close, close, medium_close, medium, medium_long, full, long"),
+    P("angle", "string", "eye, high (+25 deg) or low (-20 deg)"),
+    P("side", "string", "left, right (35 deg off the subject's facing) or auto"),
+    P("thirds", "string", "centre, left or right: the head's column"),
+    group="camera",
+    done="at convergence (image error < 0.015); keeps servoing",
+    impossible="the subject behind the camera",
+)
+def shot(b: Bridge, ctx: CallContext, camera, subject, size="medium", angle="eye",
+         side="auto", thirds="centre"):
+    """frame an actor at a shot size (thesis §5.2.1): the size's two anthropometric
+    points on two frame lines and the head on the centre or a third, held by a visual
+    servo (eq 2.6, the subject's motion compensated, eq 2.10-2.11); the camera orbits in
+    the null space (eq 2.13) to the `angle` and `side`; an unseen camera is placed at
+    once, the live one moves and turns together toward the framing, eased (sizes:
+    "Shot grammar" below)"""
+    from director import framing as F
+    from director.shots.shot import ShotTask
+
+    cam = b.camera_agent(camera)
+    a = _film_actor(b, subject, "shot subject")
+    _choice(size, F.SIZE_ORDER, "shot size")
+    _choice(angle, tuple(F.ANGLES), "shot angle")
+    _choice(side, F.SIDES, "shot side")
+    _choice(thirds, ("centre", "left", "right"), "thirds placement")
+    task = ShotTask(a, size, angle=angle, side=side, thirds=thirds, live=_live_of(b, cam))
+    return b.camera_task(ctx, "shot", cam, task, args=(subject, size, angle))
+
+
+@primitive(
+    P("camera", "camera", "the camera"),
+    P("a", "actor", "one actor"),
+    P("b", "actor", "the other actor"),
+    P("size", "string", "the size of the pair (widened until both heads fit)"),
+    P("angle", "string", "eye, high or low"),
+    group="camera",
+    done="at convergence",
+    impossible="as `shot`",
+)
+def two_shot(br: Bridge, ctx: CallContext, camera, a, b, size="medium", angle="eye"):
+    """both actors in one frame: the higher skull and the lower bottom point of the size
+    on its lines, the middle of the two heads centred, seen square to their line of
+    interest from the side every shot of the pair keeps (the rule of `over_shoulder`);
+    the frame widens until both heads are within 38 % of the width from the centre"""
+    from director import framing as F
+    from director.shots.shot import TwoShot
+
+    cam = br.camera_agent(camera)
+    _film_actor(br, a, "two_shot actor")
+    _film_actor(br, b, "two_shot actor")
+    if a == b:
+        raise BridgeError(f"two_shot needs two different actors, got {a!r} twice")
+    _choice(size, F.SIZE_ORDER, "shot size")
+    _choice(angle, tuple(F.ANGLES), "shot angle")
+    lo, hi = (a, b) if a <= b else (b, a)
+    task = TwoShot(br.actors[lo], br.actors[hi], size, side=line_of_interest_side(lo, hi),
+                   angle=angle, live=_live_of(br, cam))
+    return br.camera_task(ctx, "two_shot", cam, task, args=(lo, hi, size))
+
+
+@primitive(
+    P("camera", "camera", "the camera cut to"),
+    group="camera",
+    done="—",
+    impossible="—",
+    handle=(),
+)
+def cut_to(b: Bridge, ctx: CallContext, camera):
+    """no task (returns none): while the calling machine holds `viewpoint`, `camera` is
+    live from the next frame (a cut; as `show`)"""
+    b.camera_agent(camera)
+    b.shown[ctx.machine] = camera
+    return None

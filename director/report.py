@@ -67,7 +67,7 @@ JUMP_DEG = 30.0  # the 30-degree rule
 
 #: body capsule (m): a segment from BODY_LO to BODY_HI above the feet, radius BODY_R;
 #: head: a sphere of HEAD_R round the middle of the head (eyes - HEAD_DROP ... skull)
-BODY_LO, BODY_HI, BODY_R = 0.25, 1.40, 0.27
+BODY_LO, BODY_HI, BODY_R = 0.25, 1.30, 0.25
 HEAD_R = 0.14
 
 
@@ -186,7 +186,7 @@ def _subject_of(task: dict | None) -> tuple[str, list]:
     if prim == "over_shoulder" and len(args) >= 2:
         return args[1], [args[0], args[1]]
     if prim == "two_shot" and len(args) >= 2:
-        return "+".join(args), list(args)
+        return "+".join(args[:2]), list(args[:2])
     if args:
         return args[0], []
     return "", []
@@ -220,9 +220,10 @@ class FilmAnalysis:
 
     # -- the world ------------------------------------------------------------------
     def _world(self) -> None:
-        from director.agents import H2W_R, HumanoidAgent
         from director.engine import EngineWorld
-        from director.story import StoryError, build_world, load_story
+        from director.humanoid_agent import H2W_R, HumanoidAgent
+        from director.scene_build import build_world
+        from director.story import StoryError, load_story
         from servo.humanoid.model import load_humanoid
 
         name = self.meta.get("story")
@@ -277,7 +278,7 @@ class FilmAnalysis:
                 ag.q = q
                 ag.head = (lambda e=e: e)
                 pts = an.points(ag, q=q)
-                skull[k], chin[k] = pts["skull"], pts["chin"]
+                skull[k], chin[k] = pts["skull"], pts["neck"]
             self.feet[name], self.eyes[name] = feet, eyes
             self.skull[name], self.chin[name] = skull, chin
 
