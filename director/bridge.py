@@ -63,8 +63,35 @@ class Bridge(Host):
         self.lights: dict[str, LightTask] = {}  # light -> its running task
         #: the live camera's name (the engine sets it: the ``viewpoint`` holder's)
         self.live_camera = lambda: next(iter(self.cameras), None)
+        #: task handle id -> the names of what its primitive was asked to act on
+        #: (its place / actor / object parameters), recorded as the task's ``target``
+        self.targets: dict[int, list[str]] = {}
         for p in PRIMITIVES.values():
-            self.register(p.name, functools.partial(p.fn, self))
+            self.register(p.name, self._recorded(p))
+
+    def _recorded(self, p):
+        """The primitive ``p`` bound to this bridge; a task it returns is recorded with
+        the names its place / actor / object arguments gave (every task names its
+        target, whatever the primitive)."""
+        fn = functools.partial(p.fn, self)
+        named = [(k, q) for k, q in enumerate(p.params)
+                 if q.kind in ("place", "actor", "object")
+                 or (q.kind == "list" and q.names == "target")]
+
+        def call(ctx, *args, **kwargs):
+            h = fn(ctx, *args, **kwargs)
+            if isinstance(h, TaskHandle) and named:
+                names: list[str] = []
+                for k, q in named:
+                    v = args[k] if k < len(args) else kwargs.get(q.name)
+                    for x in (v if isinstance(v, list) else [v]):
+                        if isinstance(x, str) and x not in names:
+                            names.append(x)
+                if names:
+                    self.targets[id(h)] = names
+            return h
+
+        return call
 
     # -- names ------------------------------------------------------------------
     def camera_agent(self, name) -> CameraAgent:
@@ -215,6 +242,9 @@ class Bridge(Host):
             rec = {"primitive": prim, "agent": agent, "machine": machine,
                    "args": self.args.get(id(h), []), "status": h.status,
                    "error": float(h.error)}
+            target = self.targets.get(id(h))
+            if target:
+                rec["target"] = target[0] if len(target) == 1 else target
             if rep is not None:
                 if rep.reason:
                     rec["reason"] = rep.reason
