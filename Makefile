@@ -3,7 +3,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: demo hpts-demo test lint
+.PHONY: demo hpts-demo test lint typecheck bench
 
 $(VENV)/.installed: pyproject.toml constraints.txt tools/setup.sh
 	./tools/setup.sh
@@ -18,5 +18,12 @@ hpts-demo: $(VENV)/.installed
 lint: $(VENV)/.installed
 	$(VENV)/bin/ruff check .
 
-test: $(VENV)/.installed lint
+typecheck: $(VENV)/.installed
+	$(PY) -m mypy
+
+# the default run skips wall-clock tests and benchmarks (pytest marker `bench`)
+test: $(VENV)/.installed lint typecheck
 	$(PY) -m pytest -q -n 2 -p no:cacheprovider
+
+bench: $(VENV)/.installed
+	$(PY) -m pytest -q -p no:cacheprovider -m bench

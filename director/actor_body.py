@@ -9,6 +9,7 @@ Posed from a configuration q through :class:`servo.humanoid.body.BodyPlacements`
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -70,7 +71,7 @@ class ActorBody:
         for g in self.placements.parts:
             key = (g.mesh_path, tuple(np.round(g.mesh_scale, 6)))
             if key not in _MESHES:
-                m = trimesh.load(g.mesh_path, force="mesh")
+                m: Any = trimesh.load(g.mesh_path, force="mesh")  # a Trimesh
                 m.apply_scale(np.asarray(g.mesh_scale, dtype=float))
                 if len(m.faces) > ACTOR_FACES:
                     m = m.simplify_quadric_decimation(face_count=ACTOR_FACES)

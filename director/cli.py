@@ -84,9 +84,10 @@ def _fps(v):
 
 
 def cmd_run(args) -> int:
+    # the renderer (pyrender, OpenGL) is imported only when the film is rendered
     from director.engine import Engine, read_user_events
-    from director.replay import parse_size, render_cut
     from director.story import load_story
+    from director.video import parse_size
 
     try:
         story = load_story(args.story)
@@ -112,6 +113,8 @@ def cmd_run(args) -> int:
         print(f"director: simulated {res.duration:g} s in {res.wall:.1f} s "
               f"({res.duration / max(res.wall, 1e-9):.1f}x real time)", file=sys.stderr)
         if not args.no_render:
+            from director.replay import render_cut
+
             t0 = time.perf_counter()
             film = render_cut(out, size, fps, progress=True)
             print(f"director: film {film} rendered in {time.perf_counter() - t0:.1f} s",
@@ -187,7 +190,8 @@ def _live_printer(rec: dict) -> None:
 
 
 def cmd_replay(args) -> int:
-    from director.replay import Replay, parse_size
+    from director.replay import Replay
+    from director.video import parse_size
 
     try:
         folder = Path(args.folder)

@@ -62,6 +62,12 @@ from hpts.trace import TraceWriter, clean
 from servo.humanoid.model import load_humanoid
 from servo.scene import AABB
 
+#: the phases of a tick, in order (:attr:`Engine.phases`): world time and launches,
+#: the hpts runtime, the tick's snapshot + the recording writer, the camera agents,
+#: the humanoid agents, the bridge's sync (light tasks, task statuses), the world
+#: after the step (paths, zones)
+PHASES = ("world", "hpts", "recording", "cameras", "actors", "bridge")
+
 
 class EngineError(DirectorError):
     """A story that cannot be played (bad behaviour, unknown name at run time...)."""
@@ -114,13 +120,16 @@ class Engine:
     def __init__(self, story: Story, *, duration: float | None = None,
                  user_events: Iterable[tuple[float, str]] = (),
                  event_source: Callable[[], list[str]] | None = None,
-                 bodies: bool = True):
+                 bodies: bool = True, profile: bool = False):
         self.story = story
+        #: with ``profile``: seconds spent in each phase of the ticks so far
+        #: (:data:`PHASES`; ``tools/bench/engine_bench.py`` prints them)
+        self.phases: dict[str, float] | None = dict.fromkeys(PHASES, 0.0) if profile else None
         self.dt = float(story.dt)
         self.duration = float(duration if duration is not None else story.duration)
         self.n_ticks = int(round(self.duration / self.dt))
         try:
-            self.world = build_world(story, EngineWorld)
+            self.world: EngineWorld = build_world(story, EngineWorld)  # type: ignore[assignment]
         except StoryError as exc:
             raise EngineError(str(exc)) from None
         seeds = np.random.SeedSequence(story.seed).spawn(max(1, len(story.actors)))
@@ -299,6 +308,9 @@ class Engine:
         """One tick (module docstring); returns what was recorded for it."""
         k = self.tick
         t = k * self.dt
+        ph = self.phases
+        clock = time.perf_counter
+        t0 = clock() if ph is not None else 0.0
         self.world.set_time(t)
         self._launch_due(t)
         if self.event_source is not None:
@@ -309,18 +321,44 @@ class Engine:
             if typed:
                 self._write_events()
         self._events_now = []
+        if ph is not None:
+            t1 = clock()
+            ph["world"] += t1 - t0
+            t0 = t1
         try:
             self.rt.step()
         except HptsRuntimeError as exc:
             raise EngineError(f"at t={t:.2f} s: {exc}") from None
+        if ph is not None:
+            t1 = clock()
+            ph["hpts"] += t1 - t0
+            t0 = t1
         rec = self.snapshot(k, t)
+        if ph is not None:
+            t1 = clock()
+            ph["recording"] += t1 - t0
+            t0 = t1
         for c in self.cameras.values():
             c.step(t, self.dt)
+        if ph is not None:
+            t1 = clock()
+            ph["cameras"] += t1 - t0
+            t0 = t1
         for a in self.actors.values():
             a.step(t, self.dt)
+        if ph is not None:
+            t1 = clock()
+            ph["actors"] += t1 - t0
+            t0 = t1
         self.bridge.sync()
+        if ph is not None:
+            t1 = clock()
+            ph["bridge"] += t1 - t0
+            t0 = t1
         self.world.set_time(t + self.dt)
         self.bridge.check_zones()
+        if ph is not None:
+            ph["world"] += clock() - t0
         self.tick = k + 1
         return rec
 
@@ -354,7 +392,12 @@ class Engine:
                 rec = self.step()
                 if writer is not None:
                     chunks = writer._chunks
-                    writer.append(rec)
+                    if self.phases is not None:
+                        tw = time.perf_counter()
+                        writer.append(rec)
+                        self.phases["recording"] += time.perf_counter() - tw
+                    else:
+                        writer.append(rec)
                     if writer._chunks != chunks:  # a chunk is on disk: the trace too
                         trace.flush()
                 if bar is not None:

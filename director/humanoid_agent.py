@@ -15,6 +15,7 @@ is ``root_yaw`` (rad).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -126,10 +127,11 @@ class HumanoidAgent:
         self.gaze_handle = None
         self.gaze_target = None
         self.gaze_report = Report()
-        self.walk_goal = None  # callable t -> world point
+        self.walk_goal: Callable[[float], np.ndarray] | None = None  # t -> world point
         self.walk_stop = 0.25
         self.walk_follow = False
-        self.walk_goal_vel = None  # callable t -> world velocity of a followed target
+        # callable t -> world velocity of a followed target
+        self.walk_goal_vel: Callable[[float], np.ndarray] | None = None
         self.walk_handle = None
         self.walk_report = Report()
         self.walk_speed = float(self.params.get("speed", walk_speed))
@@ -239,7 +241,7 @@ class HumanoidAgent:
         """Start a gaze shift to ``task`` at time ``t`` (see :meth:`set_gaze`)."""
         oMe = self.h.eyes_pose(self.q)
         e = oMe[:3, 3]
-        old = self.gaze.task.feature_at(t).points[0]
+        old = self.gaze.task.feature_at(t).points[0]  # type: ignore[attr-defined]  # a Point
         new = np.asarray(fn(t), dtype=float)
         u0, u1 = old - e, new - e
         cos = float(u0 @ u1 / max(np.linalg.norm(u0) * np.linalg.norm(u1), 1e-12))
@@ -283,7 +285,7 @@ class HumanoidAgent:
         v_w = np.zeros(3)
         walking = self.walk_goal is not None and not (
             self.walk_handle is not None and self.walk_handle.suspended)
-        if walking:
+        if walking and self.walk_goal is not None:
             goal = np.asarray(self.walk_goal(t), dtype=float)
             d = goal[:2] - self.feet[:2]
             dist = float(np.linalg.norm(d))

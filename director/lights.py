@@ -6,11 +6,10 @@ import numpy as np
 
 from director.errors import AgentError
 from director.shots.base import IMPOSSIBLE, Report
-from director.world import Camera, World, inverse_pose
+from director.world import Camera, World
 from servo.features import Sphere
 from servo.law import Servo, TaskStatus, VisualTask
-from servo.se3 import exp_se3
-from servo.secondary.lighting import LightLighting, View, criterion_cost
+from servo.se3 import exp_se3, inv
 
 
 class LightTask:
@@ -41,6 +40,10 @@ class LightTask:
                  size: tuple[int, int] = (64, 36), gradient: str = "image",
                  weight: float | None = None, gain: float = 1.0, v_max: float = 1.0,
                  w_max: float = 1.0):
+        # the lighting criteria (scipy.ndimage) and the renderer are loaded by the first
+        # light_target only: a run without one never imports them (start-up, issue 12 §2)
+        from servo.secondary.lighting import LightLighting
+
         self.world, self.light, self.target = world, light, target
         self.camera_fn = camera_fn
         self.criterion = criterion
@@ -71,7 +74,7 @@ class LightTask:
         return Camera("__light_view__", cam.pose.copy(), fov=cam.fov, width=w, height=h)
 
     def _cMw(self, t):
-        return inverse_pose(self.world.camera(self.camera_fn()).pose)
+        return inv(self.world.camera(self.camera_fn()).pose)
 
     def render(self, cMw: np.ndarray, lMw: np.ndarray):
         """The renderer of :mod:`servo.secondary.lighting`: intensity and depth of the
@@ -79,12 +82,12 @@ class LightTask:
         world = self.world
         li = world.lights[self.light]
         cam = self._camera()
-        cam.pose = inverse_pose(cMw)
+        cam.pose = inv(cMw)
         saved_pose = li.pose
         hidden = [o for o in world.objects.values() if o.visible and o.name != self.target]
         for o in hidden:
             o.visible = False
-        li.pose = inverse_pose(lMw)
+        li.pose = inv(lMw)
         try:
             # render-only module, imported on the first render: a run without a
             # light_target never loads pyrender (start-up, issue 12 §2)
@@ -95,6 +98,8 @@ class LightTask:
             li.pose = saved_pose
             for o in hidden:
                 o.visible = True
+        from servo.secondary.lighting import View
+
         f = cam.focal_px
         return View(rgb.astype(float).mean(axis=2) / 255.0, np.asarray(depth),
                           f, f, cam.width / 2, cam.height / 2)
@@ -102,8 +107,10 @@ class LightTask:
     def measure(self) -> float:
         """The criterion seen by the camera now (mean intensity of the target, or its
         mean squared image gradient)."""
+        from servo.secondary.lighting import criterion_cost
+
         li = self.world.lights[self.light]
-        return -criterion_cost(self.render(self._cMw(0.0), inverse_pose(li.pose)),
+        return -criterion_cost(self.render(self._cMw(0.0), inv(li.pose)),
                                self.criterion)
 
     def step(self, t: float, dt: float) -> None:
@@ -111,7 +118,7 @@ class LightTask:
             self.twist = np.zeros(6)
             return
         li = self.world.lights[self.light]
-        lMw = inverse_pose(li.pose)
+        lMw = inv(li.pose)
         res = self.servo.compute(lMw, t, cMw=lMw)
         self.report.error = res.error_norm
         if res.status is TaskStatus.IMPOSSIBLE or not np.all(np.isfinite(res.twist)):

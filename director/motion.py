@@ -89,6 +89,6 @@ class ObjectMotion:
             self.report.error = 0.0
 
     def stop(self, t: float) -> None:
-        if self.current():
-            o = self.world.objects[self.name]
+        o = self.world.objects[self.name]
+        if self.current() and isinstance(o.path, W.MotionSequence):
             o.path.paths.append(Hold(t, o.path.position(t)))

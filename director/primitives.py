@@ -556,6 +556,7 @@ def saliency_map(b: Bridge, ctx: CallContext, actor, fov=120):
     a = b.actor_agent(actor)
     b.number(fov, "fov")
     h = b.handle(ctx, "saliency_map", a, "walk", SaliencyJob)
+    assert isinstance(h, SaliencyJob)
     eyes = a.eyes_pose()
     z = eyes[:3, 2]
     scored = []

@@ -323,6 +323,26 @@ class Recording:
         return cls(folder, header, layout, arrays, meta, complete, warnings)
 
     # -- access -------------------------------------------------------------
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every recorded array by name (``poses``, ``joints``, ``signals``...), read-only
+        views: two recordings are the same run when these and :attr:`meta_text` are
+        equal byte for byte."""
+        out = {}
+        for k, a in self._a.items():
+            v = a.view()
+            v.flags.writeable = False
+            out[k] = v
+        return out
+
+    @property
+    def meta_text(self) -> str:
+        """The per-tick metadata as written (JSON text)."""
+        return self._meta_text
+
+    def poses_at(self, i: int) -> np.ndarray:
+        """The (n_poses, 4, 4) poses of tick index ``i``, in :attr:`pose_names` order."""
+        return self._a["poses"][i]
+
     def __len__(self) -> int:
         return len(self._meta_text)
 

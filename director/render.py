@@ -88,8 +88,8 @@ from director.world import (  # noqa: E402
     Visibility,
     World,
     WorldError,
-    inverse_pose,
 )
+from servo.se3 import inv  # noqa: E402
 
 # camera/light frame (x right, y down, z forward) -> OpenGL (x right, y up, -z forward)
 CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
@@ -578,6 +578,28 @@ class Renderer:
         self._aim(camera, width, height)
         return self._render(self._flags(), depth)
 
+    def render_reference(self, camera: str | Camera, width: int | None = None,
+                         height: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The same frame as :meth:`render` (colour and depth), drawn by pyrender's own
+        forward pass into the same framebuffer: the reference the lean pass is
+        checked against (``tests/test_director_render.py``).  Without the lean
+        renderer it is :meth:`render`."""
+        gl_renderer = self._offscreen._renderer
+        if not isinstance(gl_renderer, LeanPyrenderer):
+            return self.render(camera, width, height)
+        gl_renderer.lean = False
+        try:
+            return self.render(camera, width, height)
+        finally:
+            gl_renderer.lean = True
+
+    def light_count_programs(self) -> list[tuple[int, int, int]]:
+        """The (directional, point, spot) light counts the lean pass has compiled
+        ``mesh.frag`` for (one program per set of counts, constant loop bounds)."""
+        cache = getattr(self._offscreen._renderer, "_program_cache", None)
+        keys = getattr(cache, "_program_cache", {})
+        return sorted({k[4] for k in keys if isinstance(k, tuple) and k and k[0] == "lean"})
+
     def _render(self, flags: int, depth: bool = False, seg_node_map=None):
         self._offscreen._renderer.read_depth = bool(depth)  # pyrender's own ignores it
         color, z = self._offscreen.render(self.scene, flags=flags, seg_node_map=seg_node_map)
@@ -721,5 +743,5 @@ def render_from(world: World, cMw: np.ndarray, fov: float = 60.0, width: int = 1
                 height: int = 120) -> tuple[np.ndarray, np.ndarray]:
     """servo's render callback: RGB and depth seen from the pose ``cMw`` (the world
     frame in the camera frame, servo's convention)."""
-    return render(world, Camera("__render_from__", inverse_pose(np.asarray(cMw, float)),
+    return render(world, Camera("__render_from__", inv(np.asarray(cMw, float)),
                                 fov=fov, width=width, height=height))

@@ -32,6 +32,7 @@ from director.recording import Recording, RecordingError
 from director.render import renderer_of
 from director.scene_build import build_world
 from director.story import StoryError, load_story
+from director.video import parse_size
 from director.world import Camera
 from servo.humanoid.model import load_humanoid
 
@@ -43,16 +44,6 @@ ACTOR = (255, 120, 90)
 
 class ReplayError(DirectorError):
     """A run folder or a view that cannot be replayed (clean message for the CLI)."""
-
-
-def parse_size(text: str) -> tuple[int, int]:
-    try:
-        w, h = (int(x) for x in text.lower().split("x"))
-    except ValueError:
-        raise ReplayError(f"--size must be WIDTHxHEIGHT (e.g. 640x360), got {text!r}") from None
-    if not (16 <= w <= 4096 and 16 <= h <= 4096):
-        raise ReplayError(f"--size {text}: width and height must be in [16, 4096]")
-    return w, h
 
 
 class Replay:
@@ -114,7 +105,7 @@ class Replay:
 
     def set_tick(self, i: int) -> None:
         """Put the world in the recorded state of tick index i."""
-        poses = self.rec._a["poses"][i]
+        poses = self.rec.poses_at(i)
         for k, name in enumerate(self.rec.pose_names):
             if name in self.world.cameras:
                 self.world.cameras[name].pose = poses[k].copy()

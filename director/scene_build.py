@@ -12,6 +12,7 @@ import numpy as np
 from director import world as W
 from director.story import ObjectSpec, PathSpec, Problem, Story, StoryError
 from director.world import World
+from servo.se3 import look_at_pose
 
 
 def build_world(story: Story, world_cls: type[World] = World) -> World:
@@ -33,9 +34,9 @@ def build_world(story: Story, world_cls: type[World] = World) -> World:
     w0, h0 = story.render.width, story.render.height
     for c in story.cameras:
         if c.look_at is not None:
-            pose, _ = W.look_at(c.position, c.look_at)
+            pose, _ = look_at_pose(c.position, c.look_at)
         else:
-            rot = W.rotation_rpy(*c.rotation) if c.rotation else W.look_at(
+            rot = W.rotation_rpy(*c.rotation) if c.rotation else look_at_pose(
                 (0, 0, 0), (1, 0, 0))[0][:3, :3]
             pose = W.homogeneous(rot, c.position)
         w, h = c.size or (w0, h0)
@@ -50,7 +51,7 @@ def build_world(story: Story, world_cls: type[World] = World) -> World:
             if target is None:
                 d = li.direction or (0.0, 0.0, -1.0)
                 target = tuple(np.add(position, d))
-            pose, _ = W.look_at(position, target)
+            pose, _ = look_at_pose(position, target)
             offset = np.eye(4)
         try:
             world.add_light(W.Light(li.name, li.type, pose, color=li.color,

@@ -40,7 +40,6 @@ from typing import Annotated, Any
 import yaml
 from PIL import Image, UnidentifiedImageError
 from pydantic import (
-    AfterValidator,
     BaseModel,
     ConfigDict,
     Field,
@@ -52,7 +51,7 @@ from pydantic import (
     field_validator,
     model_validator,
 )
-from pydantic_core import PydanticCustomError
+from pydantic_core import PydanticCustomError, core_schema
 
 from director.errors import DirectorError, did_you_mean
 from director.primitives import name_kinds
@@ -104,6 +103,23 @@ class StoryError(DirectorError):
 # raises _bad(message); the label ("object 'ball'.radius") is prefixed by _problem.
 
 
+class Check:
+    """Annotation metadata: validate with ``fn`` (no coercion) and show ``schema`` in
+    the JSON Schema.  ``Annotated[float, Num(positive=True)]``."""
+
+    def __init__(self, fn: Callable[..., Any], schema: dict[str, Any],
+                 with_info: bool = False) -> None:
+        self.fn, self.schema, self.with_info = fn, schema, with_info
+
+    def __get_pydantic_core_schema__(self, source: Any, handler: Any) -> Any:
+        if self.with_info:
+            return core_schema.with_info_plain_validator_function(self.fn)
+        return core_schema.no_info_plain_validator_function(self.fn)
+
+    def __get_pydantic_json_schema__(self, schema: Any, handler: Any) -> dict[str, Any]:
+        return dict(self.schema)
+
+
 def _bad(message: str) -> PydanticCustomError:
     return PydanticCustomError("story", "{message}", {"message": message})
 
@@ -151,8 +167,8 @@ def _bounds(lo, hi, positive) -> dict:
 
 def Num(lo=None, hi=None, positive=False):  # noqa: N802 - a type
     """A finite number (an integer is a number), optionally in [lo, hi] or > 0."""
-    return Annotated[float, PlainValidator(lambda v: _number(v, lo, hi, positive)),
-                     WithJsonSchema({"type": "number", **_bounds(lo, hi, positive)})]
+    return Check(lambda v: _number(v, lo, hi, positive),
+                 {"type": "number", **_bounds(lo, hi, positive)})
 
 
 def _integer(v: Any, lo=None, hi=None) -> int:
@@ -165,8 +181,7 @@ def _integer(v: Any, lo=None, hi=None) -> int:
 
 def Int(lo=None, hi=None):  # noqa: N802 - a type
     """A whole number, optionally in [lo, hi]."""
-    return Annotated[int, PlainValidator(lambda v: _integer(v, lo, hi)),
-                     WithJsonSchema({"type": "integer", **_bounds(lo, hi, False)})]
+    return Check(lambda v: _integer(v, lo, hi), {"type": "integer", **_bounds(lo, hi, False)})
 
 
 def _text(v: Any) -> str:
@@ -175,8 +190,7 @@ def _text(v: Any) -> str:
     return v
 
 
-Text = Annotated[str, PlainValidator(_text), WithJsonSchema({"type": "string",
-                                                             "minLength": 1})]
+Text = Check(_text, {"type": "string", "minLength": 1})
 
 
 def _name(v: Any) -> str:
@@ -186,8 +200,8 @@ def _name(v: Any) -> str:
     return s
 
 
-Name = Annotated[str, PlainValidator(_name), WithJsonSchema(
-    {"type": "string", "pattern": "^[^@ \\t\\n/\\\\:][^ \\t\\n/\\\\:]*$"})]
+Name = Check(_name, {"type": "string",
+                     "pattern": "^[^@ \\t\\n/\\\\:][^ \\t\\n/\\\\:]*$"})
 
 
 def _boolean(v: Any) -> bool:
@@ -196,7 +210,7 @@ def _boolean(v: Any) -> bool:
     return v
 
 
-Bool = Annotated[bool, PlainValidator(_boolean), WithJsonSchema({"type": "boolean"})]
+Bool = Check(_boolean, {"type": "boolean"})
 
 
 def _vector(v: Any, sizes: tuple[int, ...], lo=None, hi=None, nonzero=False) -> tuple:
@@ -213,10 +227,9 @@ def _vector(v: Any, sizes: tuple[int, ...], lo=None, hi=None, nonzero=False) -> 
 def Vec(*sizes: int, lo=None, hi=None, nonzero=False):  # noqa: N802 - a type
     """A list of ``sizes`` numbers (each in [lo, hi]), read as a tuple."""
     item = {"type": "number", **_bounds(lo, hi, False)}
-    return Annotated[tuple[float, ...], PlainValidator(
-        lambda v: _vector(v, sizes, lo, hi, nonzero)),
-        WithJsonSchema({"type": "array", "items": item, "minItems": min(sizes),
-                        "maxItems": max(sizes)})]
+    return Check(lambda v: _vector(v, sizes, lo, hi, nonzero),
+                 {"type": "array", "items": item, "minItems": min(sizes),
+                  "maxItems": max(sizes)})
 
 
 def _color(v: Any) -> tuple:
@@ -224,9 +237,9 @@ def _color(v: Any) -> tuple:
     return c if len(c) == 4 else (*c, 1.0)
 
 
-Color = Annotated[tuple[float, float, float, float], PlainValidator(_color), WithJsonSchema(
-    {"type": "array", "items": {"type": "number", "minimum": 0, "maximum": 1},
-     "minItems": 3, "maxItems": 4, "description": "RGB or RGBA in [0, 1]"})]
+Color = Check(_color, {"type": "array", "items": {"type": "number", "minimum": 0,
+                                                 "maximum": 1},
+                       "minItems": 3, "maxItems": 4, "description": "RGB or RGBA in [0, 1]"})
 
 
 def _mapping(what: str) -> Callable[[Any], dict]:
@@ -238,8 +251,7 @@ def _mapping(what: str) -> Callable[[Any], dict]:
 
 
 def Mapping(what: str = ""):  # noqa: N802 - a type
-    return Annotated[dict[str, Any], PlainValidator(_mapping(what)),
-                     WithJsonSchema({"type": "object"})]
+    return Check(_mapping(what), {"type": "object"})
 
 
 def _one_of(choices: tuple[str, ...], what: str) -> Callable[[Any], str]:
@@ -253,8 +265,7 @@ def _one_of(choices: tuple[str, ...], what: str) -> Callable[[Any], str]:
 
 
 def OneOf(choices: tuple[str, ...], what: str):  # noqa: N802 - a type
-    return Annotated[str, PlainValidator(_one_of(choices, what)),
-                     WithJsonSchema({"type": "string", "enum": list(choices)})]
+    return Check(_one_of(choices, what), {"type": "string", "enum": list(choices)})
 
 
 def _file(v: Any, info: ValidationInfo, suffixes, library_ok: bool) -> Path:
@@ -295,26 +306,9 @@ def File(suffixes=None, library_ok: bool = False, image: bool = False):  # noqa:
             except (OSError, UnidentifiedImageError, SyntaxError) as exc:
                 raise _bad(f"'{path.name}' is not a readable image ({exc})") from None
         return path
-    return Annotated[Path, PlainValidator(check), WithJsonSchema(
-        {"type": "string", "description": "a file relative to the story's folder"
-         + (f" ({LIBRARY_PREFIX}NAME: the behaviour library)" if library_ok else "")})]
-
-
-def _for_types(*types: str, required: bool = False):
-    """An object key only objects of ``types`` take (and need, with ``required``)."""
-    def check(v: Any, info: ValidationInfo) -> Any:
-        typ = info.data.get("type")
-        if typ is None:  # the type itself is wrong: reported already
-            return v
-        if v is None and required and typ in types:
-            raise _bad(f"a {typ} needs '{info.field_name}'")
-        if v is not None and typ not in types:
-            allowed = [k for k, f in ObjectSpec.model_fields.items()
-                       if typ in (f.json_schema_extra or {}).get("object_types", OBJECT_TYPES)]
-            raise _bad(f"unknown key '{info.field_name}' for a {typ}"
-                       f"{did_you_mean(info.field_name, allowed)}")
-        return v
-    return check
+    return Check(check, {"type": "string", "description": "a file relative to the story's "
+                         "folder" + (f" ({LIBRARY_PREFIX}NAME: the behaviour library)"
+                                     if library_ok else "")}, with_info=True)
 
 
 class Spec(BaseModel):
@@ -345,25 +339,54 @@ class Spec(BaseModel):
 # --------------------------------------------------------------------------- the schema
 
 
-def TypeKey(inner: Any, *types: str, required: bool = False, description: str = "",  # noqa: N802
-            check: Callable[[Any, str], None] | None = None) -> Any:
-    """An object key that only objects of ``types`` take (and, with ``required``,
-    need); ``check(value, type)`` adds a type-dependent check."""
-    guard = _for_types(*types, required=required)
+class ForTypes:
+    """Annotation metadata of an object key that only objects of ``types`` take
+    (and, with ``required``, need); ``check(value, type)`` adds a type-dependent
+    check.  Put it after the value's own check: ``Annotated[float | None,
+    Num(positive=True), ForTypes("sphere")]`` (a default of None, validated)."""
 
-    def validate(v: Any, info: ValidationInfo) -> Any:
-        v = guard(v, info)
-        if check is not None and v is not None:
-            check(v, info.data["type"])
+    def __init__(self, *types: str, required: bool = False,
+                 check: Callable[[Any, str], None] | None = None) -> None:
+        self.types, self.required, self.check = types, required, check
+
+    def validate(self, v: Any, handler: Any, info: ValidationInfo) -> Any:
+        typ = info.data.get("type")
+        if v is None:
+            if required_missing := (self.required and typ in self.types):
+                assert required_missing
+                raise _bad(f"a {typ} needs '{info.field_name}'")
+            return None
+        if typ is not None and typ not in self.types:
+            allowed = [k for k, f in ObjectSpec.model_fields.items()
+                       if typ in _types_of(f)]
+            raise _bad(f"unknown key '{info.field_name}' for a {typ}"
+                       f"{did_you_mean(info.field_name, allowed)}")
+        v = handler(v)
+        if self.check is not None and typ is not None:
+            self.check(v, typ)
         return v
 
-    extra: dict[str, Any] = {"object_types": list(types)}
-    if required:
-        extra["required_for"] = list(types)
-    return Annotated[inner | None, AfterValidator(validate), Field(
-        None, validate_default=True, json_schema_extra=extra,
-        description=description or f"{', '.join(types)}"
-        + (" (required)" if required else ""))]
+    def __get_pydantic_core_schema__(self, source: Any, handler: Any) -> Any:
+        return core_schema.with_info_wrap_validator_function(self.validate, handler(source))
+
+    def __get_pydantic_json_schema__(self, schema: Any, handler: Any) -> dict[str, Any]:
+        out = dict(handler(schema))
+        out["object_types"] = list(self.types)
+        if self.required:
+            out["required_for"] = list(self.types)
+        return out
+
+
+def _types_of(f: Any) -> tuple[str, ...]:
+    """The object types a field of :class:`ObjectSpec` is for (all: a common key)."""
+    for m in f.metadata:
+        if isinstance(m, ForTypes):
+            return m.types
+    return OBJECT_TYPES
+
+
+#: the default of an object type key (None: not given; checked by its ForTypes)
+_TYPE_KEY: Any = Field(None, validate_default=True)
 
 
 def _size_of(v: Any, typ: str) -> None:
@@ -376,14 +399,16 @@ class PathSpec(Spec):
     """Keys of a Kochanek--Bartels motion: ``times`` (one per point, relative to the
     path's start) or a ``duration`` spread evenly; read as absolute ``times``."""
 
-    points: list[Vec(3)] = Field(description="the keys, [x, y, z] each, at least 2")
-    times: Vec(*range(2, 10001), lo=0.0) | None = Field(
+    points: list[Annotated[tuple[float, ...], Vec(3)]] = Field(
+        description="the keys, [x, y, z] each, at least 2")
+    times: Annotated[tuple[float, ...] | None, Vec(*range(2, 10001), lo=0.0)] = Field(
         None, description="s, one per point, strictly increasing")
-    duration: Num(positive=True) | None = Field(None, description="s, instead of times")
-    tension: Num(-1.0, 1.0) = 0.0
-    continuity: Num(-1.0, 1.0) = 0.0
-    bias: Num(-1.0, 1.0) = 0.0
-    loop: Bool = Field(False, description="close the path and repeat it")
+    duration: Annotated[float | None, Num(positive=True)] = Field(
+        None, description="s, instead of times")
+    tension: Annotated[float, Num(-1.0, 1.0)] = 0.0
+    continuity: Annotated[float, Num(-1.0, 1.0)] = 0.0
+    bias: Annotated[float, Num(-1.0, 1.0)] = 0.0
+    loop: Annotated[bool, Bool] = Field(False, description="close the path and repeat it")
 
     @model_validator(mode="after")
     def _times(self) -> PathSpec:
@@ -415,29 +440,43 @@ class PathSpec(Spec):
 class ObjectSpec(Spec):
     """A scene object; its ``type`` decides which of the type keys it takes."""
 
-    name: Name = Field(description="unique name of the object")
-    type: OneOf(OBJECT_TYPES, "object type")
-    position: Vec(3) = (0.0, 0.0, 0.0)
-    rotation: Vec(3) | None = Field(None, description="[roll, pitch, yaw] degrees")
-    facing: Vec(3, nonzero=True) | None = Field(
+    name: Annotated[str, Name] = Field(description="unique name of the object")
+    type: Annotated[str, OneOf(OBJECT_TYPES, "object type")]
+    position: Annotated[tuple[float, ...], Vec(3)] = (0.0, 0.0, 0.0)
+    rotation: Annotated[tuple[float, ...] | None, Vec(3)] = Field(
+        None, description="[roll, pitch, yaw] degrees")
+    facing: Annotated[tuple[float, ...] | None, Vec(3, nonzero=True)] = Field(
         None, description="the normal of the face a viewer sees (flat objects)")
-    color: Color | None = Field(None, description="default grey; a text panel: black")
-    hidden: Bool = False
-    info: Mapping() = Field(default_factory=dict, description="informed-object data")
+    color: Annotated[tuple[float, ...] | None, Color] = Field(
+        None, description="default grey; a text panel: black")
+    hidden: Annotated[bool, Bool] = False
+    info: Annotated[dict[str, Any], Mapping()] = Field(
+        default_factory=dict, description="informed-object data")
     path: PathSpec | None = None
-    size: TypeKey(Vec(2, 3, lo=1e-6), "box", "plane", required=True, check=_size_of,
-                  description="box [x, y, z], plane [width, height] (required)")
-    radius: TypeKey(Num(positive=True), "sphere", "cylinder", required=True)
-    height: TypeKey(Num(positive=True), "cylinder", "painting", "text",
-                    description="cylinder (required); painting, text: from the image")
-    width: TypeKey(Num(positive=True), "painting", "text", required=True)
-    image: TypeKey(File(IMAGE_SUFFIXES, image=True), "painting", required=True)
-    text: TypeKey(Text, "text", required=True)
-    text_color: TypeKey(Color, "text", description="text: default white")
-    font_size: TypeKey(Int(6, 512), "text", description="text: default 64")
-    file: TypeKey(File(MESH_SUFFIXES), "mesh", required=True)
-    scale: TypeKey(Num(positive=True), "mesh", description="mesh: default 1")
-    faces: TypeKey(Int(4, 2_000_000), "mesh", description="mesh: face budget, default 5000")
+    size: Annotated[tuple[float, ...] | None, Vec(2, 3, lo=1e-6),
+                    ForTypes("box", "plane", required=True, check=_size_of)] = Field(
+        None, validate_default=True, description="box [x, y, z], plane [width, height]")
+    radius: Annotated[float | None, Num(positive=True),
+                      ForTypes("sphere", "cylinder", required=True)] = _TYPE_KEY
+    height: Annotated[float | None, Num(positive=True),
+                      ForTypes("cylinder", "painting", "text")] = Field(
+        None, validate_default=True, description="cylinder (required); painting, text: "
+        "default from the image")
+    width: Annotated[float | None, Num(positive=True),
+                     ForTypes("painting", "text", required=True)] = _TYPE_KEY
+    image: Annotated[Path | None, File(IMAGE_SUFFIXES, image=True),
+                     ForTypes("painting", required=True)] = _TYPE_KEY
+    text: Annotated[str | None, Text, ForTypes("text", required=True)] = _TYPE_KEY
+    text_color: Annotated[tuple[float, ...] | None, Color, ForTypes("text")] = Field(
+        None, validate_default=True, description="default white")
+    font_size: Annotated[int | None, Int(6, 512), ForTypes("text")] = Field(
+        None, validate_default=True, description="default 64")
+    file: Annotated[Path | None, File(MESH_SUFFIXES), ForTypes("mesh", required=True)] = \
+        _TYPE_KEY
+    scale: Annotated[float | None, Num(positive=True), ForTypes("mesh")] = Field(
+        None, validate_default=True, description="default 1")
+    faces: Annotated[int | None, Int(4, 2_000_000), ForTypes("mesh")] = Field(
+        None, validate_default=True, description="face budget, default 5000")
 
     @field_validator("facing")
     @classmethod
@@ -461,19 +500,21 @@ class ObjectSpec(Spec):
 class LightSpec(Spec):
     """A light; z of its frame is the direction it shines along."""
 
-    name: Name
-    type: OneOf(LIGHT_TYPES, "light type")
-    position: Vec(3) | None = Field(None, description="default [0, 0, 3]; bound: offset "
+    name: Annotated[str, Name]
+    type: Annotated[str, OneOf(LIGHT_TYPES, "light type")]
+    position: Annotated[tuple[float, ...] | None, Vec(3)] = Field(
+        None, description="default [0, 0, 3]; bound: offset "
                                     "in the camera frame")
-    direction: Vec(3, nonzero=True) | None = None
-    look_at: Vec(3) | None = None
+    direction: Annotated[tuple[float, ...] | None, Vec(3, nonzero=True)] = None
+    look_at: Annotated[tuple[float, ...] | None, Vec(3)] = None
     color: Annotated[tuple[float, float, float], PlainValidator(lambda v: _color(v)[:3]),
                      WithJsonSchema({"type": "array", "items": {"type": "number"},
                                      "minItems": 3, "maxItems": 4})] = (1.0, 1.0, 1.0)
-    intensity: Num(lo=0.0) = 3.0
-    inner_cone: Num(0.0, 90.0) = 0.0
-    outer_cone: Num(0.0, 90.0) = 45.0
-    bound_to: Name | None = Field(None, description="a camera: the light moves with it")
+    intensity: Annotated[float, Num(lo=0.0)] = 3.0
+    inner_cone: Annotated[float, Num(0.0, 90.0)] = 0.0
+    outer_cone: Annotated[float, Num(0.0, 90.0)] = 45.0
+    bound_to: Annotated[str | None, Name] = Field(
+        None, description="a camera: the light moves with it")
 
     @field_validator("look_at")
     @classmethod
@@ -499,11 +540,13 @@ def _pixels(v: Any) -> tuple[int, int]:
 
 
 class CameraSpec(Spec):
-    name: Name
-    position: Vec(3)
-    look_at: Vec(3) | None = None
-    rotation: Vec(3) | None = Field(None, description="[roll, pitch, yaw] degrees")
-    fov: Num(1.0, 179.0) = Field(60.0, description="vertical field of view, degrees")
+    name: Annotated[str, Name]
+    position: Annotated[tuple[float, ...], Vec(3)]
+    look_at: Annotated[tuple[float, ...] | None, Vec(3)] = None
+    rotation: Annotated[tuple[float, ...] | None, Vec(3)] = Field(
+        None, description="[roll, pitch, yaw] degrees")
+    fov: Annotated[float, Num(1.0, 179.0)] = Field(
+        60.0, description="vertical field of view, degrees")
     size: Annotated[tuple[int, int], PlainValidator(_pixels), WithJsonSchema(
         {"type": "array", "items": {"type": "integer", "minimum": 8, "maximum": 8192},
          "minItems": 2, "maxItems": 2})] | None = Field(None, description="[width, height]")
@@ -542,29 +585,29 @@ def _params(v: Any) -> dict:
 
 
 class ActorSpec(Spec):
-    name: Name
-    model: OneOf(ACTOR_MODELS, "model") = "human"
+    name: Annotated[str, Name]
+    model: Annotated[str, OneOf(ACTOR_MODELS, "model")] = "human"
     position: Annotated[tuple[float, float, float], PlainValidator(
         lambda v: (lambda p: (p[0], p[1], p[2] if len(p) == 3 else 0.0))(_vector(v, (2, 3)))),
         WithJsonSchema({"type": "array", "items": {"type": "number"}, "minItems": 2,
                         "maxItems": 3})] = (0.0, 0.0, 0.0)
-    heading: Num() = Field(0.0, description="degrees, counter-clockwise from +x")
+    heading: Annotated[float, Num()] = Field(0.0, description="degrees, counter-clockwise from +x")
     eyelids: Annotated[float | str, PlainValidator(_eyelids), WithJsonSchema(
         {"oneOf": [{"type": "number", "minimum": 0, "maximum": 1},
                    {"type": "string", "enum": list(PRESETS)}]})] = "open"
-    blink_rate: Num(0.0, 120.0) = Field(17.0, description="blinks per minute")
+    blink_rate: Annotated[float, Num(0.0, 120.0)] = Field(17.0, description="blinks per minute")
     params: Annotated[dict[str, Any], PlainValidator(_params),
                       WithJsonSchema({"type": "object"})] = Field(default_factory=dict)
 
 
 class BehaviourSpec(Spec):
-    name: Name | None = Field(None, description="default: the machine's name")
-    file: File({".hpts"}, library_ok=True)
-    machine: Text
-    agent: Name | None = Field(None, description="the camera or actor it drives")
-    args: Mapping(" of argument: value") = Field(default_factory=dict)
-    priority: Num() | None = Field(None, description="default: the machine's own")
-    start: Num(lo=0.0) = Field(0.0, description="s")
+    name: Annotated[str | None, Name] = Field(None, description="default: the machine's name")
+    file: Annotated[Path, File({".hpts"}, library_ok=True)]
+    machine: Annotated[str, Text]
+    agent: Annotated[str | None, Name] = Field(None, description="the camera or actor it drives")
+    args: Annotated[dict[str, Any], Mapping(" of argument: value")] = Field(default_factory=dict)
+    priority: Annotated[float | None, Num()] = Field(None, description="default: the machine's own")
+    start: Annotated[float, Num(lo=0.0)] = Field(0.0, description="s")
 
     def model_post_init(self, _ctx: Any) -> None:
         if self.name is None:
@@ -591,10 +634,10 @@ class ResourceSpec(Spec):
 
     model_config = ConfigDict(json_schema_extra=_or_a_name)
 
-    name: Name
+    name: Annotated[str, Name]
     per: Annotated[str, PlainValidator(_per), WithJsonSchema(
         {"type": "string", "enum": ["actor", "camera"]})] | None = None
-    initial: Name | None = Field(None, description="its first holder (shared ones)")
+    initial: Annotated[str | None, Name] = Field(None, description="its first holder (shared ones)")
 
     @model_validator(mode="before")
     @classmethod
@@ -612,10 +655,10 @@ class ResourceSpec(Spec):
 class TimelineEntry(Spec):
     """An event posted at ``at`` s, or a ``move`` of an object along a path."""
 
-    at: Num(lo=0.0)
-    event: Name | None = None
-    args: Mapping() = Field(default_factory=dict)
-    move: Name | None = None
+    at: Annotated[float, Num(lo=0.0)]
+    event: Annotated[str | None, Name] = None
+    args: Annotated[dict[str, Any], Mapping()] = Field(default_factory=dict)
+    move: Annotated[str | None, Name] = None
     path: PathSpec | None = Field(None, description="times relative to 'at'")
 
     @field_validator("at")
@@ -645,8 +688,8 @@ class InteractiveEvent(Spec):
 
     model_config = ConfigDict(json_schema_extra=_or_a_name)
 
-    event: Name
-    help: Text | None = None
+    event: Annotated[str, Name]
+    help: Annotated[str | None, Text] = None
 
     @model_validator(mode="before")
     @classmethod
@@ -659,24 +702,23 @@ class InteractiveEvent(Spec):
 
 
 class RenderSettings(Spec):
-    width: Int(16, 8192) = 640
-    height: Int(16, 8192) = 360
-    fps: Num(1.0, 240.0) = 25.0
-    shadows: Bool = False
+    width: Annotated[int, Int(16, 8192)] = 640
+    height: Annotated[int, Int(16, 8192)] = 360
+    fps: Annotated[float, Num(1.0, 240.0)] = 25.0
+    shadows: Annotated[bool, Bool] = False
 
 
 def _rgb(v: Any) -> tuple:
     return _color(v)[:3]
 
 
-RGB = Annotated[tuple[float, float, float], PlainValidator(_rgb), WithJsonSchema(
-    {"type": "array", "items": {"type": "number", "minimum": 0, "maximum": 1},
-     "minItems": 3, "maxItems": 4})]
+RGB = Check(_rgb, {"type": "array", "items": {"type": "number", "minimum": 0, "maximum": 1},
+                   "minItems": 3, "maxItems": 4})
 
 
 class Scene(Spec):
-    background: RGB = (0.1, 0.1, 0.12)
-    ambient: RGB = (0.3, 0.3, 0.3)
+    background: Annotated[tuple[float, ...], RGB] = (0.1, 0.1, 0.12)
+    ambient: Annotated[tuple[float, ...], RGB] = (0.3, 0.3, 0.3)
     objects: list[ObjectSpec] = Field(default_factory=list)
     lights: list[LightSpec] = Field(default_factory=list)
 
@@ -701,11 +743,11 @@ class StoryFile(Spec):
 
     version: Annotated[int, PlainValidator(_version), WithJsonSchema(
         {"type": "integer", "const": FORMAT_VERSION})] = FORMAT_VERSION
-    title: Text | None = None
-    description: Text | None = None
-    duration: Num(positive=True) = Field(description="seconds of story")
-    dt: Num(positive=True) = Field(0.04, description="s per tick (at most 1)")
-    seed: Int(0, 2**63 - 1) = 0
+    title: Annotated[str | None, Text] = None
+    description: Annotated[str | None, Text] = None
+    duration: Annotated[float, Num(positive=True)] = Field(description="seconds of story")
+    dt: Annotated[float, Num(positive=True)] = Field(0.04, description="s per tick (at most 1)")
+    seed: Annotated[int, Int(0, 2**63 - 1)] = 0
     render: RenderSettings = Field(default_factory=RenderSettings)
     scene: Scene = Field(default_factory=Scene)
     actors: list[ActorSpec] = Field(default_factory=list)

@@ -20,6 +20,7 @@ import queue
 import threading
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -62,7 +63,7 @@ class FrameWriter:
             raise VideoError(f"{self.path}: write .mp4, .gif, or a folder for PNG frames")
         self.count = 0
         self._size: tuple[int, int] | None = None
-        self._mp4 = None
+        self._mp4: Any = None  # the imageio-ffmpeg writer generator, once opened
         self._gif: list = []
         if self.kind == "png":
             self.path.mkdir(parents=True, exist_ok=True)
@@ -77,8 +78,8 @@ class FrameWriter:
         elif self.kind == ".gif":
             from PIL import Image
 
-            self._gif.append(Image.fromarray(a).quantize(colors=255, method=Image.MEDIANCUT,
-                                                         dither=Image.Dither.NONE))
+            self._gif.append(Image.fromarray(a).quantize(
+                colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE))
         else:
             from PIL import Image
 
@@ -190,3 +191,13 @@ def read_video(path: str | Path) -> list[np.ndarray]:
     meta = next(gen)
     w, h = meta["size"]
     return [np.frombuffer(b, dtype=np.uint8).reshape(h, w, 3).copy() for b in gen]
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise VideoError(f"--size must be WIDTHxHEIGHT (e.g. 640x360), got {text!r}") from None
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise VideoError(f"--size {text}: width and height must be in [16, 4096]")
+    return w, h

@@ -10,6 +10,9 @@ depends on the world, never the reverse).  It implements ``servo.scene.SceneQuer
 
 Conventions (owned here, checked numerically in ``tests/test_director_world.py``):
 
+- Poses, point transforms and ``look_at`` are :mod:`servo.se3`'s (``inverse_pose`` is
+  ``se3.inv``, ``look_at`` is ``se3.look_at_pose``); ray/box slab tests are
+  ``servo.scene.AABB.ray``.
 - World frame: right-handed, **z up**, metres, the ground is the plane z = 0.
 - Every pose is a 4x4 homogeneous matrix ``wMo``: the frame of the thing
   expressed in the world frame (columns = its axes, last column = its origin).
@@ -40,8 +43,11 @@ from typing import Any
 
 import numpy as np
 
-from director.errors import DirectorError
+from director.errors import DirectorError, did_you_mean
 from servo.scene import AABB, ClosestPoint, Hit
+from servo.se3 import inv as inverse_pose
+from servo.se3 import look_at_pose as look_at  # noqa: F401 - re-exported (older callers)
+from servo.se3 import transform_points
 
 WORLD_UP = np.array([0.0, 0.0, 1.0])
 _EPS = 1e-12
@@ -73,37 +79,6 @@ def homogeneous(rotation: np.ndarray | None = None, position: Sequence[float] = 
     return m
 
 
-def look_at(
-    eye: Sequence[float], target: Sequence[float], previous_right: np.ndarray | None = None
-) -> tuple[np.ndarray, bool]:
-    """Camera pose ``wMc`` at ``eye`` looking at ``target`` (thesis Annex A).
-
-    front z = normalised(target - eye); the side axis x = front x up is kept
-    parallel to the ground (no roll); down y = z x x.  Returns ``(wMc, ok)``;
-    when the view direction is vertical or eye == target (Annex A's degenerate
-    case) the side axis is taken from ``previous_right`` (or world -y / x) and
-    ``ok`` is False -- never a NaN.
-    """
-    eye = np.asarray(eye, dtype=float)
-    front = np.asarray(target, dtype=float) - eye
-    norm = np.linalg.norm(front)
-    ok = True
-    if norm < 1e-9:
-        front, ok = np.array([1.0, 0.0, 0.0]), False
-    else:
-        front = front / norm
-    right = np.cross(front, WORLD_UP)
-    if np.linalg.norm(right) < 1e-9:
-        ok = False
-        right = previous_right if previous_right is not None else np.array([0.0, -1.0, 0.0])
-        right = right - front * float(right @ front)
-        if np.linalg.norm(right) < 1e-9:
-            right = np.cross(front, [1.0, 0.0, 0.0])
-    right = right / np.linalg.norm(right)
-    down = np.cross(front, right)
-    return homogeneous(np.column_stack([right, down, front]), eye), ok
-
-
 def facing_rotation(normal: Sequence[float]) -> np.ndarray:
     """Rotation of a flat object whose face normal (local +z) points along ``normal``,
     its up axis (local +y) as close to world +z as possible."""
@@ -118,18 +93,6 @@ def facing_rotation(normal: Sequence[float]) -> np.ndarray:
     y = up / np.linalg.norm(up)
     x = np.cross(y, z)
     return np.column_stack([x, y, z])
-
-
-def transform_points(m: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    pts = np.asarray(pts, dtype=float)
-    return pts @ m[:3, :3].T + m[:3, 3]
-
-
-def inverse_pose(m: np.ndarray) -> np.ndarray:
-    inv = np.eye(4)
-    inv[:3, :3] = m[:3, :3].T
-    inv[:3, 3] = -m[:3, :3].T @ m[:3, 3]
-    return inv
 
 
 # --------------------------------------------------------------------------- shapes
@@ -734,11 +697,7 @@ class World:
         if isinstance(camera, Camera):
             return camera
         if camera not in self.cameras:
-            from difflib import get_close_matches
-
-            near = get_close_matches(str(camera), list(self.cameras), n=1)
-            hint = f" (did you mean {near[0]!r}?)" if near else ""
-            raise WorldError(f"no camera named {camera!r}{hint}")
+            raise WorldError(f"no camera named {camera!r}{did_you_mean(camera, self.cameras)}")
         return self.cameras[camera]
 
     def object_by_id(self, oid: int) -> SceneObject | None:
@@ -826,8 +785,7 @@ class World:
         d_w = d_w / n
         best: RayHit | None = None
         for obj in self._candidates(ignore):
-            box = obj.aabb()
-            if not _ray_hits_box(o_w, d_w, box.lo - 1e-9, box.hi + 1e-9):
+            if obj.aabb().expanded(1e-9).ray(o_w, d_w) is None:
                 continue
             r = obj.pose[:3, :3]
             o_l = r.T @ (o_w - obj.pose[:3, 3])
@@ -912,19 +870,3 @@ class World:
             if close is not None:
                 close()
         self.attached.clear()
-
-
-def _ray_hits_box(o, d, lo, hi) -> bool:
-    t0, t1 = 0.0, math.inf
-    for a in range(3):
-        if abs(d[a]) < _EPS:
-            if o[a] < lo[a] or o[a] > hi[a]:
-                return False
-            continue
-        ta, tb = (lo[a] - o[a]) / d[a], (hi[a] - o[a]) / d[a]
-        if ta > tb:
-            ta, tb = tb, ta
-        t0, t1 = max(t0, ta), min(t1, tb)
-        if t0 > t1:
-            return False
-    return True

@@ -28,11 +28,12 @@ from itertools import product
 
 import numpy as np
 
+from servo.errors import ServoError
 from servo.scene import AABB, SceneQuery
 from servo.spline import TCBSpline
 
 
-class PlanningError(ValueError):
+class PlanningError(ServoError):
     """No path: start or goal not free, goal unreachable, or iteration budget spent."""
 
 

@@ -210,3 +210,42 @@ def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     cMw[:3, :3] = np.vstack([side, down, front])
     cMw[:3, 3] = -cMw[:3, :3] @ eye
     return cMw
+
+
+# ----------------------------------------------------------------------------------------
+# Added for the director (issue 12 §1: one pose core, used by director/ too).
+
+
+def look_at_pose(eye, target, previous_right=None, up=(0.0, 0.0, 1.0)):
+    """Camera pose ``wMc`` at ``eye`` looking at ``target`` (thesis Annex A), and
+    whether it is well defined: ``(wMc, ok)``.  Never raises, never NaN.
+
+    The same axes as :func:`look_at` (which returns ``cMw`` and raises on a degenerate
+    view): front z = normalised(target − eye); side x = front × up, parallel to the
+    ground (no roll); down y = z × x.  When the view direction is along ``up`` or eye
+    == target (Annex A's degenerate case) the side axis is taken from
+    ``previous_right`` (or world −y, then x) and ``ok`` is False.
+    """
+    eye = np.asarray(eye, dtype=float).reshape(3)
+    up = np.asarray(up, dtype=float).reshape(3)
+    front = np.asarray(target, dtype=float).reshape(3) - eye
+    norm = float(np.linalg.norm(front))
+    ok = True
+    if norm < 1e-9:
+        front, ok = np.array([1.0, 0.0, 0.0]), False
+    else:
+        front = front / norm
+    right = np.cross(front, up)
+    if np.linalg.norm(right) < 1e-9:
+        ok = False
+        right = (np.asarray(previous_right, dtype=float) if previous_right is not None
+                 else np.array([0.0, -1.0, 0.0]))
+        right = right - front * float(right @ front)
+        if np.linalg.norm(right) < 1e-9:
+            right = np.cross(front, [1.0, 0.0, 0.0])
+    right = right / np.linalg.norm(right)
+    down = np.cross(front, right)
+    wMc = np.eye(4)
+    wMc[:3, :3] = np.column_stack([right, down, front])
+    wMc[:3, 3] = eye
+    return wMc, ok

@@ -93,8 +93,8 @@ def test_live_events_typed_on_stdin_are_recorded_and_replay_exactly(tmp_path, mo
     assert main(["run", str(MUSEUM), "--out", str(again), "--duration", "1.0", "--events",
                  str(live / "events.json"), "--no-render"]) == 0
     rec2 = Recording.open(again / "recording")
-    assert rec._meta_text == rec2._meta_text
-    assert np.array_equal(rec._a["poses"], rec2._a["poses"])
+    assert rec.meta_text == rec2.meta_text
+    assert np.array_equal(rec.arrays()["poses"], rec2.arrays()["poses"])
 
 
 @pytest.mark.bench  # wall clock: real-time pacing
@@ -147,5 +147,5 @@ def test_live_runs_at_real_time_from_the_first_tick_and_stamps_a_typed_event(
     assert main(["run", str(MUSEUM), "--out", str(again), "--duration", "2.0", "--events",
                  str(live / "events.json"), "--no-render"]) == 0
     a, b = Recording.open(live / "recording"), Recording.open(again / "recording")
-    assert a._meta_text == b._meta_text
-    assert np.array_equal(a._a["poses"], b._a["poses"])
+    assert a.meta_text == b.meta_text
+    assert np.array_equal(a.arrays()["poses"], b.arrays()["poses"])

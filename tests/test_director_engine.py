@@ -19,10 +19,12 @@ MUSEUM = ROOT / "stories" / "museum" / "story.yaml"
 def _same(a: Path, b: Path) -> None:
     ra, rb = Recording.open(a / "recording"), Recording.open(b / "recording")
     assert len(ra) == len(rb) > 0 and ra.layout == rb.layout
-    for k in ra._a:
-        assert ra._a[k].dtype == rb._a[k].dtype
-        assert ra._a[k].tobytes() == rb._a[k].tobytes(), k  # bit for bit
-    assert ra._meta_text == rb._meta_text
+    xa, xb = ra.arrays(), rb.arrays()
+    assert xa.keys() == xb.keys()
+    for k in xa:
+        assert xa[k].dtype == xb[k].dtype
+        assert xa[k].tobytes() == xb[k].tobytes(), k  # bit for bit
+    assert ra.meta_text == rb.meta_text
     assert (a / "trace.jsonl").read_bytes() == (b / "trace.jsonl").read_bytes()
 
 

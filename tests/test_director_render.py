@@ -215,15 +215,9 @@ def test_films_are_written_and_read_back(world, tmp_path):
 
 def lean_and_pyrender(world, camera, w, h):
     """(colour, depth) of the lean pass, then of pyrender's own pass, same frame."""
-    gl_renderer = renderer_of(world)._offscreen._renderer  # director.render.LeanPyrenderer
-    assert gl_renderer.lean
-    try:
-        lean = renderer_of(world).render(camera, w, h)
-        gl_renderer.lean = False
-        ref = renderer_of(world).render(camera, w, h)
-    finally:
-        gl_renderer.lean = True
-    return lean, ref
+    r = renderer_of(world)
+    assert r.lean
+    return r.render(camera, w, h), r.render_reference(camera, w, h)
 
 
 def assert_same_image(a, b):
@@ -239,8 +233,7 @@ def test_the_lean_pass_draws_what_pyrender_draws(world):
         assert np.array_equal(z, z_ref)
         assert rgb.std() > 10  # a real picture, not a blank frame
     # the lean pass ran pyrender's mesh.frag with constant light-loop bounds
-    cache = renderer_of(world)._offscreen._renderer._program_cache._program_cache
-    assert any(key[0] == "lean" and key[4] == (1, 1, 0) for key in cache)
+    assert (1, 1, 0) in renderer_of(world).light_count_programs()
 
 
 def test_light_counts_changing_between_frames_keep_the_lean_pass_exact():

@@ -25,10 +25,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from director.world import Camera, World, inverse_pose, look_at
+from director.world import Camera, World
 from servo.features import object_twist_in_camera
 from servo.law import Servo, TaskStatus, VisualTask
-from servo.se3 import exp_se3, exp_so3
+from servo.se3 import exp_se3, exp_so3, inv, look_at_pose
 
 RUNNING, DONE, IMPOSSIBLE = "running", "done", "impossible"
 UP = np.array([0.0, 0.0, 1.0])
@@ -69,7 +69,7 @@ def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,
         axis = wMc[:3, 1]
     axis = axis / np.linalg.norm(axis)
     z_new = exp_so3(step * axis) @ z
-    pose, _ = look_at(eye, eye + z_new, previous_right=wMc[:3, 0])
+    pose, _ = look_at_pose(eye, eye + z_new, previous_right=wMc[:3, 0])
     return pose, angle - step
 
 
@@ -187,10 +187,10 @@ class FeatureServo(CameraTask):
             pose = self._aim(cam, t, dt)
             if pose is not None:  # panning toward the target: the error is only read
                 self.twist = np.zeros(6)
-                e = self.servo.task.error(feature.value(inverse_pose(cam.pose)))
+                e = self.servo.task.error(feature.value(inv(cam.pose)))
                 self.report.error = float(np.sqrt(e @ e))
                 return pose
-        cMw = inverse_pose(cam.pose)
+        cMw = inv(cam.pose)
         v = None
         if v_obj is not None:
             v = object_twist_in_camera(cMw, v_obj)

@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from director.shots.base import IMPOSSIBLE, UP, FeatureServo
-from director.world import inverse_pose, look_at
 from servo.features import Line, Point, Stack, object_twist_in_camera
+from servo.se3 import inv, look_at_pose
 
 
 def over_shoulder_pose(axis_a, head_b, width: int, focal_px: float, side: float = 1.0,
@@ -53,7 +53,7 @@ def over_shoulder_pose(axis_a, head_b, width: int, focal_px: float, side: float 
     d = ea + eb
     d = d / np.linalg.norm(d)
     eye = np.array([c[0], c[1], hb[2]])
-    pose, _ = look_at(eye, eye + np.array([d[0], d[1], 0.0]))
+    pose, _ = look_at_pose(eye, eye + np.array([d[0], d[1], 0.0]))
     return pose
 
 
@@ -90,7 +90,7 @@ class OverShoulder(FeatureServo):
 
     def _make(self, world, t):
         if self.s_star is None:
-            self.s_star = self.features(t).value(inverse_pose(self.placement))
+            self.s_star = self.features(t).value(inv(self.placement))
         return self.features(t), self.s_star, None
 
     def begin(self, cam, world, t):

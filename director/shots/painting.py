@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from director.shots.base import FeatureServo
-from director.world import Quad, World, inverse_pose, look_at
+from director.world import Quad, World
 from servo.features import Points
+from servo.se3 import inv, look_at_pose
 
 
 def painting_shot(world: World, name: str, distance: float, hold: float = 1.5) -> FeatureServo:
@@ -18,9 +19,9 @@ def painting_shot(world: World, name: str, distance: float, hold: float = 1.5) -
     centre = corners.mean(axis=0)
     normal = obj.pose[:3, 2]
     eye = centre + distance * normal
-    wMcd, ok = look_at(eye, centre)
+    wMcd, ok = look_at_pose(eye, centre)
     feature = Points(corners)
-    cdMw = inverse_pose(wMcd)
+    cdMw = inv(wMcd)
     task = FeatureServo(lambda w, t: (feature, cdMw, None), aim_fn=lambda t: centre,
                         gain=1.5, interaction="mean", precision=0.01, level_roll=False,
                         hold=hold, v_max=1.6, w_max=1.0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from director.shots.base import CameraTask
-from director.world import look_at
+from servo.se3 import look_at_pose
 
 
 class Placement(CameraTask):
@@ -23,7 +23,7 @@ class Placement(CameraTask):
         self.eye = np.asarray(self.eye_fn(t), dtype=float)
 
     def step(self, cam, world, t, dt):
-        pose, ok = look_at(self.eye, self.target_fn(t), previous_right=cam.pose[:3, 0])
+        pose, ok = look_at_pose(self.eye, self.target_fn(t), previous_right=cam.pose[:3, 0])
         if not ok:
             self.fail("degenerate placement: the eye is on the target or straight above it")
         elif not self._done:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from director.shots.base import CameraTask
-from director.world import look_at
+from servo.se3 import look_at_pose
 from servo.spline import EaseInOut, SplineTravel, TCBSpline
 
 
@@ -33,7 +33,7 @@ class Rails(CameraTask):
         else:
             v = self.travel.velocity(t + dt)
             target = p + (v if np.linalg.norm(v) > 1e-9 else cam.pose[:3, 2])
-        pose, _ = look_at(p, target, previous_right=cam.pose[:3, 0])
+        pose, _ = look_at_pose(p, target, previous_right=cam.pose[:3, 0])
         if t + dt >= self.travel.end_time - 1e-9 and not self._done:
             self.finish()
         return pose

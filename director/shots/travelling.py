@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from director.shots.base import FeatureServo
-from director.world import Camera, inverse_pose, look_at
+from director.world import Camera
 from servo.features import Points
+from servo.se3 import inv, look_at_pose
 
 
 def travelling(target_fn, velocity_fn, duration: float, cam: Camera) -> FeatureServo:
@@ -18,10 +19,10 @@ def travelling(target_fn, velocity_fn, duration: float, cam: Camera) -> FeatureS
     def make(world, t):
         c = target_fn(t)
         if "offsets" not in state:
-            wMcd, _ = look_at(cam.pose[:3, 3], c)
+            wMcd, _ = look_at_pose(cam.pose[:3, 3], c)
             r, u = wMcd[:3, 0], -wMcd[:3, 1]
             state["offsets"] = np.array([-r + u, r + u, r - u, -r - u]) * 0.3
-            state["cdMw"] = inverse_pose(wMcd)
+            state["cdMw"] = inv(wMcd)
             state["s0"] = Points(c + state["offsets"]).value(state["cdMw"])
         return Points(c + state["offsets"]), state["s0"], velocity_fn(t)
 

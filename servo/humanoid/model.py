@@ -68,6 +68,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from servo.errors import ServoError
+
 __all__ = [
     "ROOT_JOINTS",
     "EYE_JOINTS",
@@ -111,7 +113,7 @@ _LOCAL = pin.ReferenceFrame.LOCAL
 _AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
 
-class HumanoidError(ValueError):
+class HumanoidError(ServoError):
     """A user mistake in loading or addressing a humanoid (bad path, name, shape)."""
 
 

@@ -19,6 +19,11 @@ Each measure is the best of ``--repeat`` runs (the machine is shared: the load
 average before and after is printed and put in the JSON).
 
     .venv/bin/python tools/bench/engine_bench.py [--json] [--frames 200] [--repeat 3]
+                                                 [--sim-only]
+
+The simulation's tick is broken down by phase (``director.engine.PHASES``: world,
+hpts, recording, cameras, actors, bridge), ms per tick and share, timed by the
+engine itself (``Engine(profile=True)``), and put in the JSON as ``tick_ms``.
 
 With ``--json`` the last line printed is one JSON object.
 """
@@ -38,19 +43,24 @@ sys.path.insert(0, str(ROOT))
 MUSEUM = ROOT / "stories" / "museum" / "story.yaml"
 
 
-def sim_speed(story, folder: Path, repeat: int) -> tuple[float, float]:
-    """(sim_speed, wall seconds) of the best run, recording included (actor bodies are
-    posed only by the render pass, so the simulation does not build them)."""
+def sim_speed(story, folder: Path, repeat: int) -> tuple[float, float, dict]:
+    """(sim_speed, wall seconds, per-phase ms per tick) of the best run, recording
+    included (actor bodies are posed only by the render pass, so the simulation does
+    not build them).  The phases (``director.engine.PHASES``) are timed by the
+    engine itself (``Engine(profile=True)``: a few clock reads per tick)."""
     from director.engine import Engine
 
-    best = None
+    best, phases = None, {}
     for k in range(repeat):
-        eng = Engine(story, bodies=False)  # bodies are posed only when rendering the film
-        t0 = time.perf_counter()
+        eng = Engine(story, bodies=False, profile=True)  # bodies: only for the film
+        t0, c0 = time.perf_counter(), time.process_time()
         eng.run(folder / f"run{k}")
-        wall = time.perf_counter() - t0
-        best = wall if best is None else min(best, wall)
-    return story.duration / best, best
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        if best is None or wall < best:
+            best = wall
+            phases = {p: 1000 * s / eng.n_ticks for p, s in eng.phases.items()}
+            phases["cpu_s"] = cpu
+    return story.duration / best, best, phases
 
 
 def stub_speed(story, repeat: int) -> float:
@@ -136,6 +146,8 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=200)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--film-seconds", type=float, default=8.0)
+    ap.add_argument("--sim-only", action="store_true",
+                    help="the simulation and its per-phase breakdown only (no rendering)")
     a = ap.parse_args(argv)
     if a.frames < 1 or a.repeat < 1 or not a.film_seconds > 0:
         ap.error("--frames and --repeat must be >= 1, --film-seconds > 0")
@@ -145,11 +157,24 @@ def main(argv=None) -> int:
     story = load_story(MUSEUM)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        speed, wall = sim_speed(story, tmp, a.repeat)
+        speed, wall, phases = sim_speed(story, tmp, a.repeat)
+        cpu = phases.pop("cpu_s")
         stub = stub_speed(story, a.repeat)
-        print(f"sim_speed  {speed:7.1f}x real time  ({story.duration:g} s in {wall:.2f} s; "
-              f"target >= 20)   peer hpts-only: {stub:.0f}x  ratio engine/hpts "
-              f"{speed / stub:.3f}")
+        print(f"sim_speed  {speed:7.1f}x real time  ({story.duration:g} s in {wall:.2f} s, "
+              f"{cpu:.2f} CPU s: {story.duration / cpu:.1f}x per CPU second; target >= 50)"
+              f"   peer hpts-only: {stub:.0f}x  ratio engine/hpts {speed / stub:.3f}")
+        tick_ms = sum(phases.values())
+        print(f"per tick   {tick_ms:.2f} ms of {1000 * story.dt:g} ms simulated "
+              f"({len(story.actors)} actors, {len(story.cameras)} cameras):")
+        for name, ms in phases.items():
+            print(f"    {name:<10} {ms:7.3f} ms  {100 * ms / max(tick_ms, 1e-12):5.1f} %")
+        if a.sim_only:
+            res = {"sim_speed": speed, "sim_wall_s": wall, "sim_cpu_s": cpu,
+                   "hpts_only_speed": stub, "tick_ms": phases,
+                   "story": "stories/museum/story.yaml"}
+            if a.json:
+                print(json.dumps(res))
+            return 0
         fps = render_fps(tmp / "run0", a.frames, a.repeat)
         fps_bare = render_fps(tmp / "run0", a.frames, a.repeat, hide_actors=True)
         fps_stock = render_fps(tmp / "run0", a.frames, a.repeat, lean=False)
@@ -164,6 +189,7 @@ def main(argv=None) -> int:
     print(f"load average (1 min) before {load_before:.1f}, after {load_after:.1f} "
           f"on {os.cpu_count()} cores")
     res = {"sim_speed": speed, "sim_wall_s": wall, "hpts_only_speed": stub,
+           "sim_cpu_s": cpu, "tick_ms": phases,
            "render_fps": fps, "render_fps_no_actors": fps_bare,
            "render_fps_pyrender": fps_stock, "film_fps": film,
            "film_fps_sync_writer": film_sync, "frames": a.frames,
