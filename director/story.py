@@ -57,7 +57,8 @@ from director.errors import DirectorError, did_you_mean
 from director.primitives import name_kinds
 from hpts.analysis import machine_name_params, machine_resources
 from hpts.compiler import compile_files
-from hpts.diagnostics import CompileError
+from hpts.diagnostics import CompileError, Diagnostic
+from hpts.model import Loc
 from servo.humanoid.eyelids import PRESETS
 
 FORMAT_VERSION = 1
@@ -76,16 +77,16 @@ _did_you_mean = did_you_mean  # the one hint (director.errors)
 # --------------------------------------------------------------------------- errors
 
 
-@dataclass(frozen=True, order=True)
-class Problem:
-    """One mistake in a story: where (file, 1-based line) and what."""
+class Problem(Diagnostic):
+    """One mistake in a story: hpts's :class:`~hpts.diagnostics.Diagnostic` (the one
+    diagnostic type of behaviour files and stories) at a 1-based line of the story
+    file, column 0 (a whole line): ``str()`` is ``story.yaml:LINE: message``."""
 
-    line: int
-    message: str
-    file: str = ""
+    def __init__(self, line: int, message: str, file: str = "") -> None:
+        super().__init__(Loc(file, int(line), 0), message)
 
-    def __str__(self) -> str:
-        return f"{self.file}:{self.line}: {self.message}"
+    def __lt__(self, other: Problem) -> bool:
+        return (self.line, self.message) < (other.line, other.message)
 
 
 class StoryError(DirectorError):

@@ -38,10 +38,28 @@ class Diagnostic:
     def is_error(self) -> bool:
         return self.severity == ERROR
 
+    @property
+    def file(self) -> str:
+        return self.loc.file
+
+    @property
+    def line(self) -> int:
+        return self.loc.line
+
+    @property
+    def col(self) -> int:
+        """1-based column; 0 for a diagnostic about a whole line (story files)."""
+        return self.loc.col
+
     def headline(self) -> str:
-        """``file:line:col: message`` (``warning:`` before the message of a warning)."""
+        """``file:line:col: message`` (``warning:`` before the message of a warning);
+        ``file:line: message`` when the column is 0 (a whole line)."""
         tag = "" if self.is_error else "warning: "
-        return f"{self.loc}: {tag}{self.message}"
+        where = str(self.loc) if self.loc.col else f"{self.loc.file}:{self.loc.line}"
+        return f"{where}: {tag}{self.message}"
+
+    def __str__(self) -> str:
+        return self.headline()
 
     def format(self, sources: Mapping[str, str] | None = None) -> str:
         """The headline, then the source line and a caret when the text is known."""

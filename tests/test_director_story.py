@@ -456,3 +456,16 @@ def test_unknown_names_in_behaviour_args_are_found_at_load_time(tmp_path):
     assert any("unknown camera or actor 'cam_frnt'" in str(p)
                and "did you mean 'cam_front'" in str(p) for p in problems), problems
     assert load_story(SAMPLE)  # the sample's right names still load
+
+
+def test_story_problems_are_the_hpts_diagnostic_type(tmp_path):
+    """One diagnostic type for behaviour files and stories: a story's problem is an
+    ``hpts.diagnostics.Diagnostic`` of the whole line (column 0), read as
+    ``story.yaml:LINE: message``."""
+    from hpts.diagnostics import Diagnostic
+
+    _, problems = check_story(story_copy(tmp_path, "duration: 5\ntitel: x\n"))
+    (p,) = problems
+    assert isinstance(p, Diagnostic) and p.is_error and (p.line, p.col) == (2, 0)
+    assert str(p) == p.headline() == f"{p.file}:2: story: unknown key 'titel' " \
+        "(did you mean 'title'?)"
