@@ -78,7 +78,7 @@ class Arbitration:
             best = self._best_moves(plist)
             if not inst.cm.uses_any or all(p.tr.neutral for p in best):
                 for p in best:
-                    moves.append(Move(inst, p.slot, p.tr, p.args))
+                    moves.append(p)  # a chosen proposal is its own move
                 if self.record_explain:  # formatted later, by explanation()
                     self._explain.append((inst, best, inst.prio_val if inst.prio_tick >= t
                                           else self._priority(inst)))
@@ -128,7 +128,7 @@ class Arbitration:
                 continue
             best = self._best_moves(plist)
             for p in best:
-                moves.append(Move(inst, p.slot, p.tr, p.args))
+                moves.append(p)  # a chosen proposal is its own move
             if self.record_explain:
                 self._explain.append((inst, best, self._priority(inst)))
         return rest
@@ -321,7 +321,7 @@ class Arbitration:
                 inst = p.key
                 if o.kind == "go":
                     for q in o.moves:
-                        moves.append(Move(inst, q.slot, q.tr, q.args))
+                        moves.append(q)
                 elif o.kind == "preempt":
                     pre = o.moves[0]
                     takers = self._takers(parts, comp, choice, i, inst.held - o.holds)

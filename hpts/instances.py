@@ -303,7 +303,7 @@ class Lifecycle:
         self.by_name[inst.name] = inst
         if parent is not None:
             parent.children.append(inst)
-        self._items.append(Launched(self.tick * self.dt, inst.name, cm.name,
+        self._items.append((Launched, self.tick * self.dt, inst.name, cm.name,
                                     parent.name if parent else None,
                                     dict(sorted(cm.bind.items())) if cm.bind else None))
         return inst
@@ -335,19 +335,19 @@ class Lifecycle:
         if busy:
             if inst not in self._waiting:
                 self._waiting.append(inst)
-                self._items.append(Waiting(self.tick * self.dt, inst.name, busy))
+                self._items.append((Waiting, self.tick * self.dt, inst.name, busy))
             return False
         if inst in self._waiting:
             self._waiting.remove(inst)
         inst.top = Slot(inst, inst.cm.top, None)
         now = self.tick * self.dt
-        self._items.append(Fired(now, inst.name, None, cfg[0].name, "launch"))
+        self._items.append((Fired, now, inst.name, None, cfg[0].name, "launch"))
         self._enter(inst, inst.top, cfg, self.tick)
         inst.entered_yet = True
         if inst.top.subs:
             for s in inst.top.walk():
                 if s is not inst.top:
-                    self._items.append(Fired(now, inst.name, None, s.state.name, "launch",
+                    self._items.append((Fired, now, inst.name, None, s.state.name, "launch",
                                              s.label()))
         if inst.top.state.final:
             inst.finished = True
@@ -402,7 +402,7 @@ class Lifecycle:
             inst.top.alive = False
         inst.stopped = True
         self._stopped_count += 1
-        self._items.append(Stopped(self.tick * self.dt, inst.name))
+        self._items.append((Stopped, self.tick * self.dt, inst.name))
 
     def stop(self, handle: MachineHandle) -> None:
         """Stop a machine (and its children) from outside, at once."""

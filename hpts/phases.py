@@ -46,7 +46,7 @@ class TickPhases:
                 target.targeted.setdefault(name, args)
             if self._host_hooks:
                 self.host.on_event(name, args)
-            self._items.append(EventDelivered(now, name, args,
+            self._items.append((EventDelivered, now, name, args,
                                               target.name if target is not None else None))
         self._events = events
 
@@ -66,8 +66,9 @@ class TickPhases:
                     ev(slot, t, props)
         if self._events:
             listen = self._listen
+            patterns = self._patterns
             for name in self._events:
-                for key in _listen_keys(name):
+                for key in (_listen_keys(name) if patterns else (name,)):
                     d = listen.get(key)
                     if d:
                         for slot in list(d):
@@ -75,7 +76,7 @@ class TickPhases:
         for inst in self._targeted:
             if inst.targeted:
                 for name in inst.targeted:
-                    for key in _listen_keys(name):
+                    for key in (_listen_keys(name) if self._patterns else (name,)):
                         for slot in list(self._listen.get(key, ())):
                             if slot.inst is inst:
                                 ev(slot, t, props)
@@ -210,12 +211,12 @@ class TickPhases:
                 why = "resume" + (f" ({tr.why})" if tr.why != "immediately" else "")
             else:
                 why = tr.why
-            items.append(Fired(now, inst.name, before, cfg[0].name, why,
+            items.append((Fired, now, inst.name, before, cfg[0].name, why,
                                slot.label() if slot.region.path else None))
             if slot.subs:
                 for s in slot.walk():
                     if s is not slot:
-                        items.append(Fired(now, inst.name, None, s.state.name,
+                        items.append((Fired, now, inst.name, None, s.state.name,
                                            f"enter {s.parent.state.name}", s.label()))
             if slot.parent is None and slot.state.final:
                 inst.finished = True
@@ -242,7 +243,7 @@ class TickPhases:
     def _exit_subtree(self, inst: Instance, slot: Slot, t: int) -> None:
         if not slot.subs:  # atomic state: the common case
             st = slot.state
-            self._items.append(Exited(t * self.dt, inst.name, st.name))
+            self._items.append((Exited, t * self.dt, inst.name, st.name))
             if st.exit is not None:
                 self._run(inst, st.exit, slot.region)
             self._unregister(slot)
@@ -260,7 +261,7 @@ class TickPhases:
                 inst.ages[key] = ages
         for s in slot.post_order():  # innermost first, regions in source order
             st = s.state
-            self._items.append(Exited(now, inst.name, st.name))
+            self._items.append((Exited, now, inst.name, st.name))
             if st.exit is not None:
                 self._run(inst, st.exit, s.region)
             self._unregister(s)
@@ -454,7 +455,7 @@ class TickPhases:
             h = self.holders.get(r)
             b = changed[r]
             if h is not b:
-                items.append(ResourceChange(now, r, h.name if h else None,
+                items.append((ResourceChange, now, r, h.name if h else None,
                                             b.name if b else None))
 
     def _run_during(self, t: int) -> None:
@@ -520,7 +521,7 @@ class TickPhases:
                 inst.prio_tick = -1
             else:
                 inst.vars[name] = value
-            items.append(Write(now, inst.name, name if name != "@priority" else "priority",
+            items.append((Write, now, inst.name, name if name != "@priority" else "priority",
                                value))
         buf.clear()
 

@@ -143,6 +143,10 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         self.machines: dict[str, CMachine] = {}
         for name, mach in program.machines.items():
             self.machines[name] = CMachine(mach, program, self.dt)
+        # some transition listens to a pattern (``on call.*``): deliveries look up
+        # every prefix of an event's name too
+        self._patterns = any(tr.prefix is not None for cm in self.machines.values()
+                             for st in cm.states for tr in st.transitions)
         self._warned: set = set()
         self.warnings: list[str] = []  # durations rounded to whole ticks (see rounding())
         for cm in self.machines.values():
@@ -286,7 +290,6 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         t = self.tick
         now = t * self.dt
         record = StepRecord(t, now, self._items)  # with what happened between ticks
-        self._items = record.items
         self._in_step = self._ticking = True
         self._explain = []
         if self._tick_writes:
@@ -327,7 +330,10 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
                 self._buf.clear()
             if gc_was:
                 gc.enable()
-            self._hand_over()
+            if self.listeners:
+                self._hand_over()
+            else:
+                self._items = []
         if self.keep_explain:
             self.explain_log.append(self.explanation())
         self.tick = t + 1
@@ -350,7 +356,7 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         """Give the listeners the trace records of what happened since the last
         hand-over (end of a tick, or a launch / stop between ticks)."""
         items, self._items = self._items, []
-        if self.listeners and items:
+        if items and self.listeners:
             for rec in StepRecord(self.tick, self.tick * self.dt, items).trace_records(
                     self.trace_vars):
                 for f in self.listeners:

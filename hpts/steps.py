@@ -14,21 +14,22 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 # longest text of a written value in the trace (``--trace-vars``); longer values
 # are cut and marked, so a trace line stays small whatever a behaviour builds
 TRACE_VALUE_CHARS = 200
 
 
 class Proposal:
-    """Transition ``tr`` of the active region ``slot`` is fireable, with
-    preference ``pref`` and the triggering event's arguments ``args``."""
+    """Transition ``tr`` of the active region ``slot`` (of machine ``inst``) is
+    fireable, with preference ``pref`` and the triggering event's arguments
+    ``args``.  A proposal the scheduler chooses is executed as it is: it is a
+    :class:`Move` without ``forced``."""
 
-    __slots__ = ("slot", "tr", "pref", "args")
+    __slots__ = ("inst", "slot", "tr", "pref", "args")
+    forced = None
 
     def __init__(self, slot, tr, pref: float, args) -> None:
-        self.slot, self.tr, self.pref, self.args = slot, tr, pref, args
+        self.inst, self.slot, self.tr, self.pref, self.args = slot.inst, slot, tr, pref, args
 
     def __repr__(self) -> str:
         to = (self.tr.target.name if self.tr.target is not None else
@@ -47,9 +48,9 @@ class Preemption:
 
 
 class Move:
-    """One region change executed in phase 4: ``tr`` fired in ``slot`` of
-    ``inst`` (``args``: the event's arguments), or ``forced`` (a
-    :class:`Preemption`, ``tr`` is None)."""
+    """One region change executed in phase 4 that is not a proposal: ``forced``
+    (a :class:`Preemption`, ``tr`` None).  Phase 4 reads the same fields of a
+    chosen :class:`Proposal` (``inst slot tr args``, ``forced`` None)."""
 
     __slots__ = ("inst", "slot", "tr", "args", "forced")
 
@@ -176,15 +177,24 @@ class Write:
                 "value": clean_bounded(self.value, TRACE_VALUE_CHARS)}
 
 
-@dataclass
 class StepRecord:
     """What happened in one tick, in the order it happened (``items``), with
     views by kind.  ``Runtime.step()`` returns it; ``Runtime.last_step`` keeps
-    the last one."""
+    the last one.  (The runtime appends plain tuples ``(kind, fields...)``; the
+    record objects are made when first asked for.)"""
 
-    tick: int
-    time: float
-    items: list = field(default_factory=list)
+    __slots__ = ("tick", "time", "raw", "_items")
+
+    def __init__(self, tick: int, time: float, raw: list | None = None) -> None:
+        self.tick, self.time = tick, time
+        self.raw = raw if raw is not None else []
+        self._items: list | None = None
+
+    @property
+    def items(self) -> list:
+        if self._items is None or len(self._items) != len(self.raw):
+            self._items = [x[0](*x[1:]) if type(x) is tuple else x for x in self.raw]
+        return self._items
 
     def _of(self, kind) -> list:
         return [x for x in self.items if isinstance(x, kind)]

@@ -96,8 +96,12 @@ def test_hpts_run_trace_vars(tmp_path: Path, capsys) -> None:
 
 
 def test_payloads_are_named() -> None:
-    p = Proposal("slot", None, 0.5, [1])
-    assert (p.slot, p.pref, p.args) == ("slot", 0.5, [1])
+    class FakeSlot:
+        inst = "inst"
+
+    slot = FakeSlot()
+    p = Proposal(slot, None, 0.5, [1])
+    assert (p.inst, p.slot, p.pref, p.args, p.forced) == ("inst", slot, 0.5, [1], None)
     pre = Preemption("slot", "Pause", "Work", "preempted: r")
     mv = Move("inst", "slot", None, (), pre)
     assert mv.forced.target == "Pause" and mv.tr is None
