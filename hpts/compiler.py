@@ -660,8 +660,10 @@ class _Checker:
         t = self.expr(e, event_ok)
         if t in (None, "any") or t == want:
             return
-        if want == "bool":
-            return  # any value has a truth value; guards are not pedantic
+        if want == "bool":  # a guard is true or false, never a truthy value
+            self.error(e.loc, f"{what} must be true or false, not {_a(t)} (compare it: "
+                       "x != 0, s != \"\", len(l) > 0)")
+            return
         self.error(e.loc, f"{what} must be {_a(want)}, not {_a(t)}")
 
     def expr_type_only(self, e: Expr) -> str | None:

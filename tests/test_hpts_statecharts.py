@@ -283,3 +283,13 @@ def test_event_option_accepts_dotted_names_and_patterns(tmp_path, capsys) -> Non
     f.write_text("machine M\n    initial state A\n        -> B on call.*\n    state B\n")
     assert main(["run", str(f), "-m", "M", "-d", "1", "--event", "call.ring@0.5"]) == 0
     assert "A -> B" in capsys.readouterr().out
+
+
+def test_a_guard_of_known_non_boolean_type_is_a_compile_error() -> None:
+    from hpts.diagnostics import CompileError
+
+    with pytest.raises(CompileError) as info:
+        compile_source('machine M\n    initial state A\n        -> B when "no"\n    state B\n',
+                       "g.hpts")
+    assert info.value.messages()[0].startswith("g.hpts:3:19: a guard must be true or false, "
+                                               "not a string")
