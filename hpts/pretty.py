@@ -14,6 +14,7 @@ writes them back with a unit (``2s``, ``0.5s``) for graphs and messages.
 from __future__ import annotations
 
 import math
+import re
 
 from hpts.model import (
     Action,
@@ -27,13 +28,16 @@ from hpts.model import (
     Expr,
     Field,
     Index,
+    InState,
     ListExpr,
     Literal,
+    MapExpr,
     Name,
     Start,
     Unary,
 )
 
+_NAME = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
 _COND, _OR, _AND, _NOT, _CMP, _SUM, _PROD, _UNARY, _POSTFIX, _ATOM = range(1, 11)
 _BINARY_LEVEL = {
     "or": _OR,
@@ -108,6 +112,11 @@ def format_expr(e: Expr | None) -> str:
         return e.name
     if isinstance(e, ListExpr):
         return "[" + ", ".join(format_expr(i) for i in e.items) + "]"
+    if isinstance(e, MapExpr):
+        return "{" + ", ".join(f"{k if _NAME.fullmatch(k) else format_literal(k)}: "
+                               f"{format_expr(v)}" for k, v in zip(e.keys, e.values)) + "}"
+    if isinstance(e, InState):
+        return f"in({e.state})"
     if isinstance(e, Unary):
         if e.op == "not":
             inner = e.operand

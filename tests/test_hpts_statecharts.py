@@ -293,3 +293,13 @@ def test_a_guard_of_known_non_boolean_type_is_a_compile_error() -> None:
                        "g.hpts")
     assert info.value.messages()[0].startswith("g.hpts:3:19: a guard must be true or false, "
                                                "not a string")
+
+
+def test_maps_and_in_state_print_back_as_source() -> None:
+    from hpts.parser import parse_source
+    from hpts.pretty import format_expr
+
+    pf = parse_source('machine M\n    var m = {a: 1, "b c": [2]}\n    var k = in(A)\n'
+                      "    initial state A\n", "p.hpts")
+    assert [format_expr(v.default) for v in pf.machines[0].vars] == ['{a: 1, "b c": [2]}',
+                                                                     "in(A)"]
