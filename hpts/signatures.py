@@ -27,12 +27,13 @@ from hpts.files import file_problem
 KINDS = ("camera", "actor", "object", "place", "number", "string", "bool", "list", "map",
          "any")
 # which kinds a value of a known type may be given to (a name of a camera, an
-# actor, an object or a place is written as a string, or a parameter holding one)
+# actor, an object or a place is written as a string, or a parameter holding one;
+# a place may also be a point, a list [x, y, z])
 ACCEPTS = {
     "number": {"number", "any"},
     "string": {"string", "camera", "actor", "object", "place", "any"},
     "bool": {"bool", "any"},
-    "list": {"list", "any"},
+    "list": {"list", "place", "any"},
     "map": {"map", "any"},
 }
 
