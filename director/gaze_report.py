@@ -19,8 +19,9 @@ eyelids per tick; ``perception.jsonl`` when the actors were attentive), per acto
   Listing: a few degrees);
 * **mutual gaze** and **gaze away** durations in a conversation (an actor's gaze
   within 5° of another's eyes; Eyes Alive: ≈ 3.1 s talking, 7.9 s listening);
-* the **refixation rate** (``perception.jsonl``: fixations of an object already
-  fixated within 10 s, over all fixations).
+* the **refixation rate** (``perception.jsonl``: the share of the actor's saliency
+  maps whose strongest fixation is an object it looked at less than 10 s before --
+  what the visual memory suppresses).
 
 ``--json`` ends with one JSON line: ``{"actors": {name: {"saccades", "main_sequence_ms":
 {"intercept", "slope"}, "peak_velocity_deg_s", "share_under_15deg",
@@ -138,7 +139,7 @@ def analyse(folder) -> dict:
                 away += [(e - s) * dt for s, e in _runs(~look)][1:-1] if len(_runs(~look)) > 2 \
                     else []
         st = stats.get(a, {})
-        fx = st.get("fixations", 0)
+        fx = st.get("maps", 0)
         out[a] = {
             "saccades": len(shifts),
             "main_sequence_ms": ms,
@@ -149,7 +150,7 @@ def analyse(folder) -> dict:
             "head_share_large": round(float(np.mean(large)), 3) if large else None,
             "blinks_per_min": round(60.0 * blinks / duration, 2),
             "max_head_roll_deg": round(float(np.max(np.abs(roll))), 2),
-            "refixation_rate": round(st.get("refixations", 0) / fx, 3) if fx else None,
+            "refixation_rate": round(st.get("map_refixations", 0) / fx, 3) if fx else None,
             "mutual_gaze_s": round(float(np.mean(mutual)), 2) if mutual else None,
             "gaze_away_s": round(float(np.mean(away)), 2) if away else None,
         }

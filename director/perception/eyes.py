@@ -51,6 +51,8 @@ SIZE = 128
 #: human's latency from image to saccade is ≈ 150--250 ms, so this is never the
 #: bottleneck of believability)
 DELAY_TICKS = 2
+#: a fixation of an object the actor looked at less than this long ago is a refixation
+REFIX_WINDOW_S = 10.0
 PERCEPTION_KEYS = ("attentive", "fov", "eye_rate", "depth_weight", "centre_sigma",
                    "distractibility", "anticipation", "self_confidence",
                    "confidence_in_memory", "interest")
@@ -128,6 +130,8 @@ class Vision:
     # statistics for the gaze report
     n_fixations: int = 0
     n_refixations: int = 0
+    n_maps: int = 0  # maps with a fixation
+    n_map_refix: int = 0  # ... whose strongest fixation is an object seen < 10 s ago
     fixated: dict = field(default_factory=dict)  # object -> last time fixated
 
 
@@ -403,6 +407,11 @@ class Perception:
                             "tags": self.tags_of(name), "value": float(f.value) * res.peak,
                             "u": f.u, "v": f.v, "depth": f.depth, "speed": speed})
             v.fixations = out
+            if out:
+                v.n_maps += 1
+                top, last = out[0]["object"], v.fixated.get(out[0]["object"])
+                if top is not None and last is not None and t - last < REFIX_WINDOW_S:
+                    v.n_map_refix += 1
             small = S._to_level(full.astype(np.float32), 0, 2)
             small = np.clip(small / max(float(small.max()), 1e-9) * 255, 0, 255)
             self.log.append({
@@ -439,6 +448,7 @@ class Perception:
             for e in self.log:
                 f.write(json.dumps(e) + "\n")
             stats = {n: {"fixations": v.n_fixations, "refixations": v.n_refixations,
+                         "maps": v.n_maps, "map_refixations": v.n_map_refix,
                          "memory": v.memory is not None,
                          "captures_per_s": 1.0 / (v.period * self.dt)}
                      for n, v in self.visions.items()}
@@ -486,7 +496,7 @@ class Perception:
         v.ior.add(e[:3, 3] + e[:3, 2] * max(0.3, self._distance(e[:3, 3], name)), t)
         v.n_fixations += 1
         last = v.fixated.get(name)
-        if last is not None and t - last < 10.0:
+        if last is not None and t - last < REFIX_WINDOW_S:
             v.n_refixations += 1
         v.fixated[name] = t
         if v.memory is not None:

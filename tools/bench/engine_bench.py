@@ -136,6 +136,8 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=200)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--film-seconds", type=float, default=8.0)
+    ap.add_argument("--street", action="store_true",
+                    help="also the street story's perception (street_perception)")
     a = ap.parse_args(argv)
     if a.frames < 1 or a.repeat < 1 or not a.film_seconds > 0:
         ap.error("--frames and --repeat must be >= 1, --film-seconds > 0")
@@ -169,9 +171,55 @@ def main(argv=None) -> int:
            "film_fps_sync_writer": film_sync, "frames": a.frames,
            "load_before": load_before, "load_after": load_after,
            "story": "stories/museum/story.yaml", "size": [640, 360]}
+    if a.street:
+        res["street"] = street_perception(repeat=a.repeat)
     if a.json:
         print(json.dumps(res))
     return 0
+
+
+def street_perception(duration: float = 12.0, repeat: int = 1) -> dict:
+    """The street story (issue 9 §Performance): simulated seconds per wall second with
+    its two attentive characters computing eye renders and saliency maps at 5 Hz each
+    (target >= 5x), peer in the same process: the same story with perception off; and
+    the refixation rate (fixations of an object fixated in the last 10 s / fixations)
+    with and without visual memory: the share of saliency maps whose strongest
+    fixation is an object the actor looked at less than 10 s before."""
+    from director.engine import Engine
+    from director.story import load_story
+
+    story = load_story(ROOT / "stories" / "street" / "story.yaml")
+
+    def play(perception: bool = True, memory: bool = True):
+        best, stats = None, {}
+        for _ in range(repeat):
+            eng = Engine(story, duration=duration, bodies=False)
+            if not perception:
+                eng.perception.visions.clear()
+            if not memory:
+                for v in eng.perception.visions.values():
+                    v.memory = None
+            t0 = time.perf_counter()
+            for _k in range(eng.n_ticks):
+                eng.step()
+            wall = time.perf_counter() - t0
+            eng.perception.close()
+            best = wall if best is None else min(best, wall)
+            stats = {n: (v.n_maps, v.n_map_refix)
+                     for n, v in eng.perception.visions.items()}
+        fx = sum(a for a, _ in stats.values())
+        rf = sum(b for _, b in stats.values())
+        return duration / best, (rf / fx if fx else None), eng.perception.captures
+
+    on, refix_mem, captures = play()
+    off, _, _ = play(perception=False)
+    _, refix_nomem, _ = play(memory=False)
+    print(f"street     {on:7.2f}x real time with perception ({captures} eye renders + maps, "
+          f"target >= 5)   peer without perception: {off:.2f}x  ratio {on / off:.2f}; "
+          f"refixation rate with memory {refix_mem}, without {refix_nomem}")
+    return {"street_speed": on, "street_speed_no_perception": off, "eye_captures": captures,
+            "refixation_rate_memory": refix_mem, "refixation_rate_no_memory": refix_nomem,
+            "duration": duration}
 
 
 if __name__ == "__main__":
