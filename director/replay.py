@@ -168,8 +168,26 @@ class Replay:
         if view == "top":
             return self.top(i, w, h)
         if view.startswith("eyes:"):
-            cam = self.eyes_camera(view.split(":", 1)[1], i, w, h)
-            rgb, _ = renderer_of(self.world).render(cam, w, h, depth=False)
+            actor = view.split(":", 1)[1]
+            cam = self.eyes_camera(actor, i, w, h)
+            # the actor's own body, eyeballs and lids are not in its view
+            own = [o for o in self.world.objects.values()
+                   if o.kind == "actor" and o.info.get("actor") == actor]
+            for o in own:
+                o.visible = False
+            try:
+                rgb, _ = renderer_of(self.world).render(cam, w, h, depth=False)
+            finally:
+                for o in own:
+                    o.visible = True
+            if overlay:  # saliency map, fixations, inhibition zones (perception.jsonl)
+                from director.perception import overlay as O
+
+                if not hasattr(self, "_perception"):
+                    self._perception = O.load(self.folder)
+                t = float(self.rec.times[i])
+                rgb = O.draw(rgb, cam, O.latest(self._perception.get(actor, []), t),
+                             f"eyes:{actor}  t={t:.2f}s")
             return rgb
         name = self.camera_at(view, i)
         if name is None or name not in self.world.cameras:
