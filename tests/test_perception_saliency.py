@@ -191,3 +191,24 @@ def test_gaze_evoked_blinks_keep_the_rate():
         lids.step(0.04)
     assert abs(lids.blinks / 2.0 - 17.0) <= 1.7
     assert at_shift > 0.5 * lids.blinks  # most blinks come with a gaze shift
+
+
+def test_overlay_draws_the_map_and_the_fixations_where_they_are():
+    from director.perception import overlay as O
+    from director.world import Camera, look_at
+
+    pose, _ = look_at((0.0, 0.0, 1.6), (3.0, 0.0, 1.6))
+    cam = Camera("eyes", pose, fov=70, width=320, height=180)
+    small = np.zeros((32, 32))
+    small[12:20, 12:20] = 255  # salient in the middle of the capture's view
+    ball = [3.0, 0.0, 1.6]  # straight ahead
+    entry = {"t": 1.0, "eye_pose": pose.tolist(), "fov": 120.0,
+             "map32": small.astype(int).ravel().tolist(), "ior_radius_deg": 8.0,
+             "fixations": [{"u": 64, "v": 64, "value": 0.2, "object": "ball", "point": ball}],
+             "zones": [[3.0, 1.5, 1.6]]}
+    grey = np.full((180, 320, 3), 100, dtype=np.uint8)
+    out = O.draw(grey, cam, entry, "eyes:x")
+    assert out[90, 120, 0] > 150 and out[90, 120, 1] < 100  # the veil: red in the middle
+    assert tuple(out[5, 5]) == (100, 100, 100)  # nothing where the map is 0
+    assert tuple(out[90, 160]) == (255, 230, 40)  # the fixation disc, straight ahead
+    assert O.latest([entry], 0.5) is None and O.latest([entry], 1.5) is entry
