@@ -27,6 +27,12 @@ class CameraAgent:
         self.twist = np.zeros(6)
         self.velocity = np.zeros(3)  # world velocity of the camera's origin (m/s)
         self.suspended = False
+        #: set by the engine each tick: is this camera the live one?
+        self.live = False
+        #: world-frame (v, omega) of the last step (eased motion, director.camera_motion)
+        self.world_twist = np.zeros(6)
+        #: the film keys (story ``film:``): acceleration bounds and actor clearance
+        self.accel, self.angular_accel, self.clearance = 2.0, 180.0, 0.5
 
     def assign(self, task: CameraTask, handle, t: float) -> None:
         if self.handle is not None and self.handle is not handle:
@@ -43,14 +49,40 @@ class CameraAgent:
         if self.task is None or (self.handle is not None and self.handle.suspended):
             self.twist = np.zeros(6)
             self.velocity = np.zeros(3)
+            self.world_twist = np.zeros(6)
             return
         pose = self.task.step(self.camera, self.world, t, dt)
         if not np.all(np.isfinite(pose)):  # never NaN: a degenerate step is a status
             self.task.fail("non-finite camera pose")
             pose = self.camera.pose
+        pose = self._film_motion(pose, dt)
         # the origin's real motion over the step, whatever the task (servo twists,
         # placements and rails set the pose directly): a camera used as a target
         # moves at this velocity (tracking compensation, thesis eq 2.10-2.11)
         self.velocity = (pose[:3, 3] - self.camera.pose[:3, 3]) / dt
         self.camera.pose = pose
         self.twist = self.task.twist
+
+    def _film_motion(self, want: np.ndarray, dt: float) -> np.ndarray:
+        """Camera work an operator accepts (director.camera_motion): actors' capsules
+        kept ``clearance`` m away; the live camera's velocity and angular velocity
+        changing by at most ``accel`` and ``angular_accel`` (eased: no step at a task
+        start or switch -- the old twist blends into the new one); an unseen camera
+        may jump (a placement before a cut), and then starts from rest."""
+        from director import camera_motion as M
+
+        actors = getattr(self.world, "actors", {}) or {}
+        caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
+        # the desired pose keeps a margin (the easing lags it), the reached one the
+        # clearance itself (a last resort push, rarely active)
+        old = self.camera.pose
+        if self.live:
+            want = M.keep_clear(want, caps, self.clearance + 0.15)
+            pose, self.world_twist = M.eased_pose(old, want, self.world_twist, dt,
+                                                  self.accel, self.angular_accel)
+            return M.keep_clear(pose, caps, self.clearance + 0.03)
+        want = M.keep_clear(want, caps, self.clearance)
+        w = M.twist_between(old, want, dt)
+        jump = np.linalg.norm(w[:3]) > 3.0 or np.linalg.norm(w[3:]) > 4.0
+        self.world_twist = np.zeros(6) if jump else w
+        return want

@@ -49,3 +49,93 @@ def ease_twist(R_wc: np.ndarray, prev_world: np.ndarray, want_cam: np.ndarray, d
 
 
 __all__ = ["ease_twist", "DEFAULT_ACCEL", "DEFAULT_ANGULAR_ACCEL"]
+
+
+def twist_between(old: np.ndarray, new: np.ndarray, dt: float) -> np.ndarray:
+    """World-frame (v, omega) that carries pose ``old`` to ``new`` in ``dt``."""
+    v = (new[:3, 3] - old[:3, 3]) / dt
+    R = old[:3, :3].T @ new[:3, :3]
+    c = float(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))
+    th = math.acos(c)
+    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if th < 1e-9:
+        w_c = 0.5 * axis
+    elif th > math.pi - 1e-4:
+        i = int(np.argmax(np.diag(R)))
+        a = R[:, i] + np.eye(3)[i]
+        w_c = th * a / np.linalg.norm(a)
+    else:
+        w_c = th / (2.0 * math.sin(th)) * axis
+    return np.concatenate([v, old[:3, :3] @ w_c / dt])
+
+
+def advance(pose: np.ndarray, world_twist: np.ndarray, dt: float) -> np.ndarray:
+    """``pose`` moved by a world-frame twist for ``dt`` (translation of the origin,
+    rotation about it)."""
+    out = pose.copy()
+    out[:3, 3] = pose[:3, 3] + world_twist[:3] * dt
+    out[:3, :3] = _exp3(world_twist[3:] * dt) @ pose[:3, :3]
+    return out
+
+
+def _exp3(w: np.ndarray) -> np.ndarray:
+    """Rodrigues' formula: the rotation of vector w (axis * angle)."""
+    th = float(np.linalg.norm(w))
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if th < 1e-9:
+        return np.eye(3) + K
+    return np.eye(3) + math.sin(th) / th * K + (1.0 - math.cos(th)) / th ** 2 * K @ K
+
+
+def eased_pose(old: np.ndarray, want: np.ndarray, prev_world: np.ndarray, dt: float,
+               accel: float = DEFAULT_ACCEL,
+               angular_accel_deg: float = DEFAULT_ANGULAR_ACCEL):
+    """The pose the camera reaches when it wants ``want``: the world twist that would
+    take it there, rate-limited from ``prev_world`` (:func:`ease_twist`).  Returns
+    (pose, world twist)."""
+    w = twist_between(old, want, dt)
+    R = np.eye(3)
+    _c, world = ease_twist(R, prev_world, w, dt, accel, angular_accel_deg)
+    return advance(old, world, dt), world
+
+
+#: actor capsules (m): the body, a vertical segment BODY_LO..BODY_HI above the feet
+#: of radius BODY_R; the head, a sphere of HEAD_R round the eyes (raised 2 cm)
+BODY_LO, BODY_HI, BODY_R = 0.25, 1.30, 0.25
+HEAD_R = 0.14
+DEFAULT_CLEARANCE = 0.5  # m, story key film.clearance
+
+
+def actor_capsules(feet, eyes):
+    """An actor as capsules ``(a, b, radius)``: body and head."""
+    feet = np.asarray(feet, float)
+    head = np.asarray(eyes, float) + np.array([0.0, 0.0, 0.02])
+    return [(feet + np.array([0.0, 0.0, BODY_LO]), feet + np.array([0.0, 0.0, BODY_HI]),
+             BODY_R), (head, head, HEAD_R)]
+
+
+def keep_clear(pose: np.ndarray, capsules, clearance: float) -> np.ndarray:
+    """The pose moved out (radially from the nearest axis point) to ``clearance`` from
+    every capsule's surface: a camera never comes closer to an actor."""
+    p = pose[:3, 3].copy()
+    for _ in range(3):
+        moved = False
+        for a, b, r in capsules:
+            ab = b - a
+            n = float(ab @ ab)
+            s = 0.0 if n < 1e-12 else float(np.clip((p - a) @ ab / n, 0.0, 1.0))
+            q = a + s * ab
+            d = p - q
+            dist = float(np.linalg.norm(d))
+            need = r + clearance
+            if dist < need:
+                u = d / dist if dist > 1e-9 else np.array([1.0, 0.0, 0.0])
+                p = q + u * need
+                moved = True
+        if not moved:
+            break
+    if np.array_equal(p, pose[:3, 3]):
+        return pose
+    out = pose.copy()
+    out[:3, 3] = p
+    return out

@@ -163,6 +163,12 @@ class Engine:
         self.agent_of: dict[str, str] = {}
         self.behaviour_of: dict[str, str] = {}  # top-level instance -> behaviour
         self.live: str | None = None
+        self._cut_at: float | None = None  # time of the last cut (None: no frame yet)
+        film = story.film
+        self.min_shot = float(film.min_shot)
+        for c in self.cameras.values():
+            c.accel, c.angular_accel = float(film.accel), float(film.angular_accel)
+            c.clearance = float(film.clearance)
         for r in story.resources:
             if r.name == "viewpoint" and r.initial in self.cameras:
                 self.live = r.initial
@@ -253,10 +259,22 @@ class Engine:
                        or (self.agent_of.get(n) if self.agent_of.get(n) in self.cameras
                            else None))
                 if cam is not None:
-                    self.live = cam
+                    self._cut(cam)
                     break
                 inst = inst.parent
         return self.live
+
+    def _cut(self, cam: str) -> None:
+        """Make ``cam`` live -- unless the current shot is younger than the story's
+        ``film.min_shot``: then the cut waits until it is that long (the editing
+        hysteresis of issue 8; the first frame is not a cut)."""
+        if cam == self.live:
+            return
+        t = self.tick * self.dt
+        if self._cut_at is not None and t - self._cut_at < self.min_shot - 1e-9:
+            return
+        self.live = cam
+        self._cut_at = t
 
     def machines(self) -> dict[str, str]:
         out = {}
@@ -314,6 +332,10 @@ class Engine:
         except HptsRuntimeError as exc:
             raise EngineError(f"at t={t:.2f} s: {exc}") from None
         rec = self.snapshot(k, t)
+        if self._cut_at is None:
+            self._cut_at = t  # the film's first frame starts the first shot
+        for name, c in self.cameras.items():
+            c.live = name == rec.live_camera
         for c in self.cameras.values():
             c.step(t, self.dt)
         for a in self.actors.values():

@@ -130,44 +130,36 @@ class Anthropometry:
     ``to_world`` (:data:`director.agents.H2W_R` and the ground offset)."""
 
     def __init__(self, humanoid):
-        import pinocchio as pin
+        from servo.humanoid.body import BodyPlacements
 
         self.h = humanoid
-        self.gm = humanoid.visual_model
-        self.gd = pin.GeometryData(self.gm)
-        self.data = humanoid.model.createData()
-        names = [g.name for g in self.gm.geometryObjects]
-        self.index = {n: i for i, n in enumerate(names)}
+        self.body = BodyPlacements(humanoid)  # its own kinematics data
+        self.index = {p.name: i for i, p in enumerate(self.body.parts)}
         self.verts: dict[str, np.ndarray] = {}
         self.normals: dict[str, np.ndarray] = {}
         for _pt, (parts, _w) in POINTS.items():
             for p in parts:
                 if p not in self.verts:
                     self.verts[p], self.normals[p] = _part_vertices(
-                        self.gm.geometryObjects[self.index[p]])
+                        self.body.parts[self.index[p]])
         # the neck: the collar's front point (the suprasternal notch), a vertex of the
         # thorax fixed in the body -- the front-most of its top 3 cm at rest
-        import pinocchio as pin
-
-        pin.forwardKinematics(self.h.model, self.data, self.h.q_neutral)
-        g = self.gm.geometryObjects[self.index["middle_thorax_0"]]
-        M = (self.data.oMi[g.parentJoint] * g.placement).homogeneous
+        self.body.update(self.h.q_neutral)
+        M = self.body.part_poses()[self.index["middle_thorax_0"]]
         vh = self.verts["middle_thorax_0"] @ M[:3, :3].T + M[:3, 3]  # X fwd, Y up
         top = vh[:, 1] >= vh[:, 1].max() - 0.03
         self.notch = int(np.flatnonzero(top)[np.argmax(vh[top, 0])])
 
     def part_world(self, agent, q=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """World vertices and normals (n, 3) of every part used by a point, at
-        configuration q."""
-        import pinocchio as pin
-
+        configuration q (:class:`servo.humanoid.body.BodyPlacements`)."""
         q = agent.q if q is None else q
-        pin.forwardKinematics(self.h.model, self.data, q)
+        self.body.update(q)
+        poses = self.body.part_poses()
         out = {}
         R_h2w, off = _h2w(agent)
         for p, v in self.verts.items():
-            g = self.gm.geometryObjects[self.index[p]]
-            M = (self.data.oMi[g.parentJoint] * g.placement).homogeneous
+            M = poses[self.index[p]]
             R = R_h2w @ M[:3, :3]
             out[p] = (v @ R.T + (R_h2w @ M[:3, 3] + off), self.normals[p] @ R.T)
         return out
@@ -226,17 +218,17 @@ def _h2w(agent):
 _VERTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
 
-def _part_vertices(g) -> tuple[np.ndarray, np.ndarray]:
+def _part_vertices(part) -> tuple[np.ndarray, np.ndarray]:
     """The vertices and vertex normals of a body part's mesh, decimated as the renderer draws it
     (:data:`director.engine.ACTOR_FACES`), in the part's frame."""
     import trimesh
 
     from director.actor_body import ACTOR_FACES
 
-    key = (g.meshPath, tuple(np.round(g.meshScale, 6)))
+    key = (part.mesh_path, tuple(np.round(part.mesh_scale, 6)))
     if key not in _VERTS:
-        m = trimesh.load(g.meshPath, force="mesh")
-        m.apply_scale(np.asarray(g.meshScale, dtype=float))
+        m = trimesh.load(part.mesh_path, force="mesh")
+        m.apply_scale(np.asarray(part.mesh_scale, dtype=float))
         if len(m.faces) > ACTOR_FACES:
             m = m.simplify_quadric_decimation(face_count=ACTOR_FACES)
         _VERTS[key] = (np.asarray(m.vertices, dtype=float).copy(),

@@ -23,7 +23,8 @@ to rebuild the world for the visibility checks) and prints:
   less than 30 deg (horizontal) and keeps the size class (the 30-degree rule);
   ``short_shots`` -- shots ended by a transition before ``film.min_shot`` s;
   ``dead_air_s`` -- time during which nobody holds ``viewpoint`` or the live camera
-  has no task (a frozen, unattended frame);
+  has no task (a frozen, unattended frame), in stretches of at least 0.5 s (a
+  one-tick handover between two behaviours is not dead air);
 * **camera work**: ``subject_visible_fraction`` -- the fraction of live frames whose
   subject is in frame and unoccluded (an actor: its eyes point; an object: at least
   half of its box corners and centre; occluders: the scene's solids by ray casts,
@@ -65,10 +66,7 @@ FILM_DEFAULTS = {"min_shot": 1.5, "max_shot": 12.0, "clearance": 0.5, "accel": 2
 NEUTRAL_DEG = 15.0  # a camera this close to the line of interest is a neutral shot
 JUMP_DEG = 30.0  # the 30-degree rule
 
-#: body capsule (m): a segment from BODY_LO to BODY_HI above the feet, radius BODY_R;
-#: head: a sphere of HEAD_R round the middle of the head (eyes - HEAD_DROP ... skull)
-BODY_LO, BODY_HI, BODY_R = 0.25, 1.30, 0.25
-HEAD_R = 0.14
+from director.camera_motion import BODY_R, actor_capsules  # noqa: E402,F401
 
 
 class ReportError(ValueError):
@@ -76,7 +74,8 @@ class ReportError(ValueError):
 
 
 def film_settings(source: str) -> dict:
-    """The story's ``film:`` keys over the defaults (:data:`FILM_DEFAULTS`)."""
+    """The story's ``film:`` keys over the defaults (:data:`FILM_DEFAULTS`, the same as
+    :class:`director.story.FilmSettings`'s)."""
     import yaml
 
     try:
@@ -91,16 +90,6 @@ def film_settings(source: str) -> dict:
             if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
                 out[k] = float(v)
     return out
-
-
-def actor_capsules(feet: np.ndarray, eyes: np.ndarray):
-    """An actor as capsules ``(a, b, radius)``: the body (a vertical segment above the
-    feet) and the head (a sphere round the eyes, slightly behind)."""
-    feet = np.asarray(feet, float)
-    lo = feet + np.array([0.0, 0.0, BODY_LO])
-    hi = feet + np.array([0.0, 0.0, BODY_HI])
-    head = np.asarray(eyes, float) + np.array([0.0, 0.0, 0.02])
-    return [(lo, hi, BODY_R), (head, head, HEAD_R)]
 
 
 def point_segment_distance(p, a, b) -> float:
@@ -483,19 +472,32 @@ class FilmAnalysis:
                     jumps.append(round(s1.start, 3))
         ended = shots[:-1]
         short = [round(s.start, 3) for s in ended if s.length < self.film["min_shot"] - 1e-6]
-        return {"line_of_action_violations": loa, "jump_cuts": jumps, "short_shots": short}
+        long_ = [round(s.start, 3) for s in shots if s.length > self.film["max_shot"] + 1e-6]
+        return {"line_of_action_violations": loa, "jump_cuts": jumps, "short_shots": short,
+                "long_shots": long_}
+
+    #: a stretch without a holder shorter than this is a handover, not dead air
+    HANDOVER_S = 0.5
 
     def dead_air(self) -> float:
-        ticks = 0
+        """Seconds of stretches (each at least :data:`HANDOVER_S` long) during which
+        nobody holds ``viewpoint`` (when the story has it) or the live camera has no
+        task: a frozen, unattended frame."""
         lives = self.live()
         declared = any(r.name == "viewpoint" for r in self.story.resources)
+        total, run = 0, 0
         for k in range(self.n):
             m = self.rec.meta_at(k)
             holder = m.get("resources", {}).get("viewpoint")
-            if (declared and holder is None) or (
-                    lives[k] and self.camera_task(k, lives[k]) is None):
-                ticks += 1
-        return ticks * self.dt
+            dead = (declared and holder is None) or (
+                lives[k] and self.camera_task(k, lives[k]) is None)
+            if dead:
+                run += 1
+            if not dead or k == self.n - 1:
+                if run * self.dt >= self.HANDOVER_S - 1e-9:
+                    total += run
+                run = 0 if not dead else run
+        return total * self.dt
 
     def visibility(self, shots: list[Shot]) -> tuple[float, int]:
         lives = self.live()
@@ -579,6 +581,8 @@ class FilmAnalysis:
             "jump_cut_times": rules["jump_cuts"],
             "short_shots": len(rules["short_shots"]),
             "short_shot_times": rules["short_shots"],
+            "long_shots": len(rules["long_shots"]),
+            "long_shot_times": rules["long_shots"],
             "dead_air_s": round(self.dead_air(), 4),
             "subject_visible_fraction": round(vis, 4),
             "frames_subject_off_screen": off,
@@ -627,6 +631,7 @@ def text(rep: dict) -> str:
               f"line of action violations: {rep['line_of_action_violations']}"
               f"  jump cuts (30 deg rule): {rep['jump_cuts']}"
               f"  short shots (< {f['min_shot']:g} s): {rep['short_shots']}"
+              f"  long shots (> {f['max_shot']:g} s): {rep['long_shots']}"
               f"  dead air: {rep['dead_air_s']:.2f} s",
               f"subject visible in {100 * rep['subject_visible_fraction']:.1f} % of live frames"
               f" ({rep['frames_subject_off_screen']} frames off screen)",

@@ -665,6 +665,22 @@ class RenderSettings(Spec):
     shadows: Bool = False
 
 
+class FilmSettings(Spec):
+    """The film's editing and camera-work keys (issue 8; used by the engine and
+    ``director report``)."""
+
+    min_shot: Num(0.0, 60.0) = Field(1.5, description="s, the shortest shot: an earlier "
+                                     "cut waits (editing hysteresis)")
+    max_shot: Num(0.5, 600.0) = Field(12.0, description="s, the longest shot the report "
+                                      "accepts")
+    clearance: Num(0.0, 5.0) = Field(0.5, description="m, no camera comes closer to an "
+                                     "actor")
+    accel: Num(0.01, 100.0) = Field(2.0, description="m/s^2, the live camera's "
+                                    "acceleration bound")
+    angular_accel: Num(1.0, 10000.0) = Field(180.0, description="deg/s^2, the live "
+                                             "camera's angular acceleration bound")
+
+
 def _rgb(v: Any) -> tuple:
     return _color(v)[:3]
 
@@ -707,6 +723,7 @@ class StoryFile(Spec):
     dt: Num(positive=True) = Field(0.04, description="s per tick (at most 1)")
     seed: Int(0, 2**63 - 1) = 0
     render: RenderSettings = Field(default_factory=RenderSettings)
+    film: FilmSettings = Field(default_factory=FilmSettings)
     scene: Scene = Field(default_factory=Scene)
     actors: list[ActorSpec] = Field(default_factory=list)
     cameras: list[CameraSpec] = Field(default_factory=list)

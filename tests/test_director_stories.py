@@ -31,18 +31,29 @@ def museum(tmp_path_factory):
 
 
 def _shots(rp):
-    """(start time, painting, statuses over time) of every painting shot of cam_room."""
+    """(start time, painting, statuses over time) of every painting shot of the two
+    painting cameras."""
     shots = {}
     for i in range(len(rp.rec)):
         for key, t in rp.rec.meta_at(i)["tasks"].items():
-            if t["agent"] == "cam_room" and t["primitive"] == "look_at_painting":
+            if t["agent"] in ("cam_room", "cam_room2") and t["primitive"] == "look_at_painting":
                 shots.setdefault(key, (rp.rec.times[i], t["args"][0], []))[2].append(
                     t["status"])
     return sorted(shots.values(), key=lambda s: s[0])
 
 
+def _live_painting(rec, i):
+    cam = rec.live_cameras()[i]
+    return next((t["args"][0] for t in rec.meta_at(i)["tasks"].values()
+                 if t["agent"] == cam and t["primitive"] == "look_at_painting"), None)
+
+
 def test_museum_fig_4_4_is_interrupted_by_the_follow_camera_and_resumes_the_same_painting(
         museum):
+    """The museum's paintings filmed by two cameras taking turns (FilmPaintings, after
+    Fig 4.4); the follow camera interrupts them when the visitor enters the zone; the
+    cut waits until the live shot is film.min_shot long (issue 8); then the painting
+    film resumes the very painting it had left."""
     _, rp = museum
     rec = rp.rec
     lives = rec.live_cameras()
@@ -52,24 +63,23 @@ def test_museum_fig_4_4_is_interrupted_by_the_follow_camera_and_resumes_the_same
                   if any(e["name"] == "visitor_in_zone" for e in rec.meta_at(i)["events"]))
     i_zone = rec.index_at(zone_t)
     follow = [i for i, c in enumerate(lives) if c == "cam_follow"]
-    assert follow and follow[0] - i_zone <= 2
+    wait = round(rp.story.film.min_shot / rec.dt)  # the cut waits at most min_shot
+    assert follow and follow[0] - i_zone <= wait + 2
     held = [i for i in follow if (holders[i] or "").startswith("FollowVisitor")]
     assert held == follow[: len(held)] and len(follow) - len(held) <= 1  # then released
-    # the painting camera was paused while the follow camera was live ...
-    states = [rec.meta_at(i)["machines"]["ObservePaintings#1"] for i in follow]
-    assert set(states) == {"Pause"}
-    # ... for the follow behaviour's 8 s, then it is live again
-    assert abs(len(held) * rec.dt - 8.0) < 0.05
-    assert lives[follow[-1] + 1] == "cam_room"
+    # the painting film waited while the follow camera was live ...
+    states = [rec.meta_at(i)["machines"]["FilmPaintings#1"] for i in follow]
+    assert set(states) == {"Wait"}
+    # ... for the follow behaviour's 8 s (less the delayed cut), then it is live again
+    assert 8.0 - rp.story.film.min_shot - 0.05 < len(held) * rec.dt < 8.05
+    assert lives[follow[-1] + 1] in ("cam_room", "cam_room2")
+    # resumes the very painting it had left
+    assert _live_painting(rec, follow[0] - 1) == _live_painting(rec, follow[-1] + 1)
+    # every painting observed, in order, each shot done
     shots = _shots(rp)
-    left = [s for s in shots if s[0] <= rec.times[follow[0]]][-1]  # the interrupted shot
-    after = [s for s in shots if s[0] > rec.times[follow[-1]]]
-    assert after[0][1] == left[1]  # resumes the very painting it had left
-    # every painting observed, in order, each shot done (the interrupted painting is
-    # shot again on resume)
     done = [s[1] for s in shots if s[2][-1] == "done"]
     assert [p for k, p in enumerate(done) if k == 0 or done[k - 1] != p] == PAINTINGS
-    assert rec.meta_at(len(rec) - 1)["machines"]["ObservePaintings#1"] == "End"
+    assert rec.meta_at(len(rec) - 1)["machines"]["FilmPaintings#1"] == "Last"
 
 
 def test_museum_visitor_walks_to_each_stop_and_looks_at_its_painting(museum):
@@ -101,10 +111,10 @@ def test_museum_cut_shows_the_live_painting_where_the_servo_put_it(museum):
     rec = rp.rec
     w, h = 320, 180
     for name in ("lilies", "dancers"):
+        # a done shot of the painting while its camera (cam_room) is live
         i = next(i for i in range(len(rec)) for t in rec.meta_at(i)["tasks"].values()
                  if t["agent"] == "cam_room" and t["args"][:1] == [name]
-                 and t["status"] == "done")
-        assert rec.live_cameras()[i] == "cam_room"
+                 and t["status"] == "done" and rec.live_cameras()[i] == "cam_room")
         task = next(t for t in rec.meta_at(i)["tasks"].values()
                     if t["agent"] == "cam_room" and t["args"][:1] == [name])
         rgb = rp.frame("cut", i, (w, h))

@@ -43,7 +43,6 @@ import math
 import numpy as np
 
 from director import framing as F
-from director.camera_motion import DEFAULT_ACCEL, DEFAULT_ANGULAR_ACCEL, ease_twist
 from director.shots.base import DONE, IMPOSSIBLE, CameraTask, _pixels, level
 from director.world import inverse_pose
 from servo.features import point_interaction
@@ -78,7 +77,6 @@ class ShotTask(CameraTask):
         self.gain, self.orbit_gain, self.precision = gain, orbit_gain, precision
         self.v_max, self.w_max = v_max, w_max
         self.an = F.anthropometry(actor.h)
-        self.accel, self.angular_accel = DEFAULT_ACCEL, DEFAULT_ANGULAR_ACCEL
         self.azimuth: float | None = None  # from the subject's facing, deg
         self.lines = (self.size.top_line, self.size.bottom_line)
 
@@ -218,17 +216,6 @@ class ShotTask(CameraTask):
             self.fail("degenerate framing")
             self.twist = np.zeros(6)
             return cam.pose
-        # eased (director.motion): the live camera's world velocity and angular
-        # velocity change by at most accel dt and angular_accel dt per tick, from the
-        # twist the camera had (whatever task gave it), so a start or a switch of
-        # tasks never steps the velocity; an unseen camera moves at once
-        R_wc = cam.pose[:3, :3]
-        prev = getattr(cam, "film_twist", None)
-        if self.live() and prev is not None:
-            T, world = ease_twist(R_wc, prev, T, dt, self.accel, self.angular_accel)
-        else:
-            world = np.concatenate([R_wc @ T[:3], R_wc @ T[3:]])
-        cam.film_twist = world
         self.twist = T
         pose = level(cam.pose @ exp_se3(T, dt))
         err = float(np.linalg.norm(e1))

@@ -1,8 +1,9 @@
-# The museum: a camera observes every painting of a room (thesis Fig 4.4); a
-# visitor walks through and looks at the paintings; when the visitor enters the
-# east half of the room a second camera, which had been following the visitor
-# all along, takes the viewpoint for 8 s; then the first camera resumes the very
-# painting it had left.
+# The museum: two cameras film every painting of a room in turn, cutting to
+# each painting once its shot has settled (FilmPaintings, after thesis Fig 4.4);
+# a visitor walks through and looks at the paintings; when the visitor enters
+# the east half of the room a third camera, which had been framing the visitor
+# (a full shot) all along, takes the viewpoint for 8 s; then the painting
+# cameras resume where they had left.
 #
 # The four paintings are small images generated with numpy + Pillow (seeded):
 # lilies (blue-green with pink flowers), sunflowers (yellow discs on ochre),
@@ -66,7 +67,10 @@ scene:
     - {name: lamp_south, type: point, position: [2.5, -2, 2.9], intensity: 5.0}
 
 cameras:
-  - {name: cam_room, position: [0, -2.5, 1.7], look_at: [-3, 4, 1.6], fov: 50}
+  # the painting cameras stand where their first shots are (placed before the
+  # first frame)
+  - {name: cam_room, position: [-3, 1.4, 1.6], look_at: [-3, 4, 1.6], fov: 50}
+  - {name: cam_room2, position: [2.5, 1.4, 1.6], look_at: [2.5, 4, 1.6], fov: 50}
   - {name: cam_follow, position: [5.2, -3.4, 2.3], look_at: [0, 0, 1.0], fov: 55}
 
 actors:
@@ -78,10 +82,10 @@ actors:
 
 behaviours:
   - name: observe
-    file: "@behaviours/observe_paintings.hpts"
-    machine: ObservePaintings
+    file: behaviours/museum.hpts
+    machine: FilmPaintings
     agent: cam_room
-    args: {paintings: [lilies, sunflowers, dancers, pearl], distance: 2.6}
+    args: {cam_b: cam_room2, paintings: [lilies, sunflowers, dancers, pearl], distance: 2.6}
   - name: visit
     file: behaviours/museum.hpts
     machine: Visit

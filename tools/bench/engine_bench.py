@@ -3,6 +3,8 @@
 ``sim_speed`` -- simulated seconds per wall second of the museum story, no rendering,
 recording written (target >= 20x real time); peer in the same process: the same
 behaviours on hpts's stub host (no servo, no humanoid), i.e. the cost of hpts alone.
+``sim_speed_dialogue`` -- the same for the dialogue story (three cameras on shot
+tasks, two actors; issue 8).
 
 ``render_fps`` -- frames per second of the museum's director's cut at 640x360 (the
 live camera, actors posed from the recording; target >= 25); peers in the same
@@ -36,6 +38,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 MUSEUM = ROOT / "stories" / "museum" / "story.yaml"
+DIALOGUE = ROOT / "stories" / "dialogue" / "story.yaml"  # issue 8: three cameras, two actors
 
 
 def sim_speed(story, folder: Path, repeat: int) -> tuple[float, float]:
@@ -150,6 +153,10 @@ def main(argv=None) -> int:
         print(f"sim_speed  {speed:7.1f}x real time  ({story.duration:g} s in {wall:.2f} s; "
               f"target >= 20)   peer hpts-only: {stub:.0f}x  ratio engine/hpts "
               f"{speed / stub:.3f}")
+        dstory = load_story(DIALOGUE)
+        dspeed, dwall = sim_speed(dstory, tmp / "dialogue", a.repeat)
+        print(f"sim_speed  {dspeed:7.1f}x real time  dialogue ({dstory.duration:g} s in "
+              f"{dwall:.2f} s; target >= 20)")
         fps = render_fps(tmp / "run0", a.frames, a.repeat)
         fps_bare = render_fps(tmp / "run0", a.frames, a.repeat, hide_actors=True)
         fps_stock = render_fps(tmp / "run0", a.frames, a.repeat, lean=False)
@@ -164,6 +171,7 @@ def main(argv=None) -> int:
     print(f"load average (1 min) before {load_before:.1f}, after {load_after:.1f} "
           f"on {os.cpu_count()} cores")
     res = {"sim_speed": speed, "sim_wall_s": wall, "hpts_only_speed": stub,
+           "sim_speed_dialogue": dspeed, "sim_wall_s_dialogue": dwall,
            "render_fps": fps, "render_fps_no_actors": fps_bare,
            "render_fps_pyrender": fps_stock, "film_fps": film,
            "film_fps_sync_writer": film_sync, "frames": a.frames,
