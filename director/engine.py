@@ -96,15 +96,38 @@ TROUSERS = (0.2, 0.2, 0.25, 1.0)
 SHOES = (0.08, 0.08, 0.08, 1.0)
 
 
-def _part_color(name: str, shirt) -> tuple:
+def _part_color(name: str, shirt, trousers=TROUSERS) -> tuple:
     n = name.lower()
     if "head" in n or "hand" in n or "neck" in n:
         return SKIN
     if "foot" in n:
         return SHOES
     if "leg" in n or "pelvis" in n:
-        return TROUSERS
+        return tuple(trousers)
     return tuple(shirt)
+
+
+def _hair_mesh(style: str):
+    """A hair piece in the eye-socket frame (x right, y down, z forward, origin at
+    the cyclopean eye): ``short`` a cap over the skull, ``long`` a cap and a fall of
+    hair down to the shoulders at the back; ``bald`` none."""
+    import trimesh
+
+    if style == "bald":
+        return None
+    cap = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+    cap.apply_scale((0.085, 0.075, 0.1))
+    cap.apply_translation((0.0, -0.045, -0.055))
+    # keep the part above the brow and behind the face
+    keep = [i for i, f in enumerate(cap.faces)
+            if cap.vertices[f][:, 1].mean() < -0.03 or cap.vertices[f][:, 2].mean() < -0.06]
+    cap = cap.submesh([keep], append=True)
+    parts = [cap]
+    if style == "long":
+        fall = trimesh.creation.box(extents=(0.17, 0.26, 0.06))
+        fall.apply_translation((0.0, 0.07, -0.13))
+        parts.append(fall)
+    return trimesh.util.concatenate(parts)
 
 
 class ActorBody:
@@ -128,7 +151,8 @@ class ActorBody:
     LID_SIZE = {"upper": (0.034, 0.032, 0.002), "lower": (0.034, 0.022, 0.002)}
     EYE_COLOR = (0.05, 0.05, 0.07, 1.0)
 
-    def __init__(self, world: World, name: str, humanoid, ground: float, shirt=SHIRT):
+    def __init__(self, world: World, name: str, humanoid, ground: float, shirt=SHIRT,
+                 look: dict | None = None):
         import pinocchio as pin
         import trimesh
 
@@ -139,6 +163,9 @@ class ActorBody:
         self.data = humanoid.model.createData()
         self.parts: list[SceneObject] = []
         self.H2W = homogeneous(A.H2W_R, (0.0, 0.0, ground))
+        look = dict(look or {})
+        shirt = tuple(look.get("shirt", shirt))
+        trousers = tuple(look.get("trousers", TROUSERS))
         for g in self.gm.geometryObjects:
             key = (g.meshPath, tuple(np.round(g.meshScale, 6)))
             if key not in _MESHES:
@@ -148,10 +175,16 @@ class ActorBody:
                     m = m.simplify_quadric_decimation(face_count=ACTOR_FACES)
                 _MESHES[key] = m
             obj = SceneObject(f"{name}/{g.name}", MeshShape(_MESHES[key]),
-                              color=_part_color(g.name, shirt), kind="actor",
+                              color=_part_color(g.name, shirt, trousers), kind="actor",
                               info={"actor": name})
             self.parts.append(world.add(obj))
         info = {"actor": name}
+        self.hair = None
+        hm = _hair_mesh(str(look.get("hair_style", "short")))
+        if hm is not None:
+            self.hair = world.add(SceneObject(f"{name}/hair", MeshShape(hm),
+                                              color=tuple(look.get("hair", (0.12, 0.08, 0.05, 1))),
+                                              kind="actor", info=info))
         self.eyes = [world.add(SceneObject(f"{name}/eye_{s}", Sphere(self.EYE_RADIUS),
                                            color=self.EYE_COLOR, kind="actor", info=info))
                      for s in ("l", "r")]
@@ -209,6 +242,8 @@ class ActorBody:
         e = self.H2W @ self.data.oMf[self.h.eyes_frame_id].homogeneous
         socket = self.H2W @ self._socket_of_data() @ self._socket_offset
         lp = Eyelids.pose_for(float(np.clip(opening, 0.0, 1.0)))
+        if self.hair is not None:
+            self.hair.pose = socket.copy()
         for eye, lids, side in zip(self.eyes, self.lids, (-1.0, 1.0)):
             m = socket.copy()
             m[:3, 3] = socket[:3, :3] @ (np.array(self.EYE_OFFSET) * (side, 1, 1)) \
@@ -267,7 +302,8 @@ class Engine:
                 shirt = spec.params.get("shirt") if isinstance(spec.params.get("shirt"),
                                                                list) else SHIRT
                 self.bodies[spec.name] = ActorBody(self.world, spec.name, h, a.ground,
-                                                   tuple(shirt) + (1.0,) * (4 - len(shirt)))
+                                                   tuple(shirt) + (1.0,) * (4 - len(shirt)),
+                                                   look=spec.look)
         self.world.actors = self.actors
         self.bridge = Bridge(self.world, self.cameras, self.actors)
         self.bridge.live_camera = lambda: self.live  # light_target lights for it

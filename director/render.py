@@ -506,6 +506,12 @@ class Renderer:
             mesh = pyrender.Mesh.from_trimesh(tm, material=_material(obj.color,
                                                                      emissive=obj.emissive),
                                               smooth=not isinstance(obj.shape, Box))
+            if isinstance(obj.shape, MeshShape) and tm.visual.kind == "vertex":
+                # a mesh's own vertex colours are kept (times the object's colour):
+                # pyrender drops them when a material is given
+                vc = np.asarray(tm.visual.vertex_colors, dtype=np.float32)[:, :3] / 255.0
+                for prim in mesh.primitives:
+                    prim.color_0 = vc
         node = self.scene.add(mesh, name=obj.name, pose=obj.pose)
         self.object_nodes[obj.name] = node
         self._seg_map[node] = id_to_rgb(obj.id)

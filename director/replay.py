@@ -99,7 +99,8 @@ class Replay:
             shirt = spec.params.get("shirt") if isinstance(spec.params.get("shirt"),
                                                            list) else None
             kw = {} if shirt is None else {"shirt": tuple(shirt) + (1.0,) * (4 - len(shirt))}
-            self.bodies[spec.name] = ActorBody(self.world, spec.name, h, ground, **kw)
+            self.bodies[spec.name] = ActorBody(self.world, spec.name, h, ground, look=spec.look,
+                                               **kw)
             self.humanoids[spec.name] = h
         self.dt = self.rec.dt
         self.duration = float(self.rec.times[-1] + self.dt)

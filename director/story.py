@@ -143,6 +143,8 @@ class ActorSpec:
     eyelids: float | str = "open"
     blink_rate: float = 17.0
     params: dict[str, Any] = field(default_factory=dict)
+    #: how the actor looks: shirt / trousers / hair colours, hair style (``look:``)
+    look: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -214,6 +216,8 @@ class Story:
     resources: list[ResourceSpec] = field(default_factory=list)
     timeline: list[TimelineEntry] = field(default_factory=list)
     interactive: list[InteractiveEvent] = field(default_factory=list)
+    #: declared story parameters (``director.story_params``), name -> ParamSpec
+    parameters: dict = field(default_factory=dict)
 
     @property
     def ticks(self) -> int:
@@ -493,7 +497,8 @@ class _Checker:
 # --------------------------------------------------------------------------- sections
 
 TOP_KEYS = ("version", "title", "description", "duration", "dt", "seed", "render", "scene",
-            "actors", "cameras", "behaviours", "resources", "timeline", "interactive")
+            "actors", "cameras", "behaviours", "resources", "timeline", "interactive",
+            "parameters")
 SCENE_KEYS = ("background", "ambient", "objects", "lights")
 RENDER_KEYS = ("width", "height", "fps", "shadows")
 COMMON_OBJECT_KEYS = ("name", "type", "position", "rotation", "facing", "color", "hidden",
@@ -511,7 +516,10 @@ PATH_KEYS = ("points", "times", "duration", "tension", "continuity", "bias", "lo
 LIGHT_KEYS = ("name", "type", "position", "direction", "look_at", "color", "intensity",
               "inner_cone", "outer_cone", "bound_to")
 CAMERA_KEYS = ("name", "position", "look_at", "rotation", "fov", "size")
-ACTOR_KEYS = ("name", "model", "position", "heading", "eyelids", "blink_rate", "params")
+ACTOR_KEYS = ("name", "model", "position", "heading", "eyelids", "blink_rate", "params",
+              "look")
+LOOK_KEYS = ("shirt", "trousers", "hair", "hair_style")
+HAIR_STYLES = ("short", "long", "bald")
 BEHAVIOUR_KEYS = ("name", "file", "machine", "agent", "args", "priority", "start")
 RESOURCE_KEYS = ("name", "per", "initial")
 TIMELINE_KEYS = ("at", "event", "args", "move", "path")
@@ -822,6 +830,26 @@ def _actor(ck: _Checker, node: Node, i: int) -> ActorSpec | None:
                     ck.err(v, f"{what}.params.{k}: expected a number, text or boolean")
                     ok = False
             spec.params = p.plain()
+    if "look" in m:
+        lk = ck.mapping(m["look"], f"{what}.look", LOOK_KEYS)
+        if lk is None:
+            ok = False
+        else:
+            for k in ("shirt", "trousers", "hair"):
+                if k in lk:
+                    c = ck.color(lk[k], f"{what}.look.{k}")
+                    ok = ok and c is not None
+                    if c is not None:
+                        spec.look[k] = c
+            if "hair_style" in lk:
+                st = ck.string(lk["hair_style"], f"{what}.look.hair_style")
+                if st is not None and st not in HAIR_STYLES:
+                    ck.err(lk["hair_style"], f"{what}.look.hair_style: unknown style '{st}'"
+                           f"{_did_you_mean(st, HAIR_STYLES)}; one of {', '.join(HAIR_STYLES)}")
+                    st = None
+                ok = ok and st is not None
+                if st is not None:
+                    spec.look["hair_style"] = st
     return spec if ok else None
 
 
@@ -1007,6 +1035,10 @@ def _story(ck: _Checker, root: Node, path: Path, text: str) -> Story:
         story.seed = s if s is not None else 0
     if "render" in m:
         story.render = _render(ck, m["render"])
+    if "parameters" in m:
+        from director.story_params import parse_declarations
+
+        story.parameters = parse_declarations(ck, m["parameters"])
 
     if "scene" in m:
         sc = ck.mapping(m["scene"], "scene", SCENE_KEYS)

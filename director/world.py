@@ -427,6 +427,7 @@ def text_image(
     probe = ImageDraw.Draw(Image.new("RGB", (1, 1)))
     x0, y0, x1, y1 = probe.multiline_textbbox((0, 0), text, font=font, align="center")
     w, h = int(x1 - x0) + 2 * margin_px, int(y1 - y0) + 2 * margin_px
+    w = (w + 3) // 4 * 4  # RGB rows of 4k bytes: OpenGL's default unpack alignment
     bg = tuple(int(round(255 * c)) for c in background[:3])
     fg = tuple(int(round(255 * c)) for c in color[:3])
     img = Image.new("RGB", (max(w, 1), max(h, 1)), bg)
