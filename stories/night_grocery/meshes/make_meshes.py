@@ -69,7 +69,7 @@ def sofa() -> trimesh.Trimesh:
              _box((0.9, 0.55, 0.1), (-0.45, -0.08, 0.47), red),   # cushions
              _box((0.9, 0.55, 0.1), (0.45, -0.08, 0.47), red)]
     m = trimesh.util.concatenate(parts)
-    m.apply_translation((0, 0, -m.bounds[:, 2].mean()))  # centred: the story's position is the centre
+    m.apply_translation((0, 0, -m.bounds[:, 2].mean()))  # the story places its centre
     return m
 
 
