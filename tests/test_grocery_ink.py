@@ -1,0 +1,93 @@
+"""The night grocery's Ink dialogue: source and JSON in sync, tags, variables, endings."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from director.ink_dialogue import InkError, InkScript, parse_tags, speaking_time
+
+ROOT = Path(__file__).resolve().parents[1]
+DIALOGUE = ROOT / "stories" / "night_grocery" / "dialogue"
+INK, JSON = DIALOGUE / "night_grocery.ink", DIALOGUE / "night_grocery.json"
+COMPILER = ROOT / "tools" / "ink" / "node_modules" / "inkjs" / "bin" / "inkjs-compiler.js"
+
+
+def _why_no_compiler() -> str | None:
+    if shutil.which("node") is None:
+        return "Node.js is not installed: the .ink/.json sync needs inkjs's compiler"
+    if not COMPILER.is_file():
+        return "inkjs is not installed: run `npm install` in tools/ink"
+    return None
+
+
+@pytest.mark.skipif(_why_no_compiler() is not None, reason=str(_why_no_compiler()))
+def test_the_shipped_json_is_the_compiled_ink_source(tmp_path):
+    out = tmp_path / "out.json"
+    subprocess.run(["node", str(COMPILER), str(INK), "-o", str(out)], check=True,
+                   capture_output=True, timeout=120)
+    fresh = json.loads(out.read_text(encoding="utf-8-sig"))
+    shipped = json.loads(JSON.read_text(encoding="utf-8-sig"))
+    assert fresh == shipped, ("stories/night_grocery/dialogue/night_grocery.json is stale: "
+                              "run tools/ink/compile.sh on the .ink")
+
+
+def _script(**params):
+    return InkScript(JSON, params)
+
+
+def test_tags_are_stage_directions():
+    kn = _script(sara_shy=0.9).play("shop_talk")
+    first = kn.lines[0]
+    assert (first.speaker, first.look, first.shot) == ("jean", "sara", "wide")
+    assert first.text == "Good evening. Just these, please."
+    assert {ln.speaker for ln in kn.lines} == {"jean", "sara"}
+    waits = [ln.wait for ln in kn.lines]
+    assert 1.2 in waits  # "#wait: 1.2" on Jean's question
+
+
+def test_shyness_changes_where_sara_looks():
+    shy = _script(sara_shy=0.9).play("shop_talk")
+    bold = _script(sara_shy=0.2).play("shop_talk")
+    assert shy.lines[3].look == "counter" and bold.lines[3].look == "jean"
+    assert shy.lines[3].text != bold.lines[3].text
+
+
+def test_parameters_bound_to_ink_globals_change_the_ending():
+    a = _script(sara_pregnant=True, mistress=False)
+    a.play("home_chat")
+    assert a.play("ending").ending == "family"
+    b = _script(sara_pregnant=False, mistress=False)
+    b.play("home_chat")
+    assert b.play("ending").ending == "quiet_evening"
+    c = _script(sara_pregnant=True, mistress=True)
+    c.play("home_chat")
+    c.play("home_phone")
+    assert c.get("sara_doubts") is True
+    assert c.play("ending").ending == "doubt"
+    assert set(c.bound) == {"sara_pregnant", "mistress"}
+
+
+def test_speaking_time_follows_the_text_length():
+    assert speaking_time("Hello?") == pytest.approx(1.2)  # the minimum
+    long = "You said you'd leave her. I'm not waiting any longer."
+    assert speaking_time(long) == pytest.approx(0.8 + len(long) / 15)
+    kn = _script().play("shop_talk")
+    assert kn.duration == pytest.approx(sum(ln.duration + ln.wait for ln in kn.lines))
+
+
+def test_bad_tags_and_knots_are_clean_errors():
+    with pytest.raises(InkError, match="unknown stage direction #colour: red"):
+        parse_tags(["colour: red"], "x.ink: knot k, line 1")
+    with pytest.raises(InkError, match="not a number"):
+        parse_tags(["wait: soon"], "w")
+    with pytest.raises(InkError, match="one of close, wide"):
+        parse_tags(["shot: extreme"], "w")
+    with pytest.raises(InkError, match="no knot 'shop_tak' \\(did you mean 'shop_talk'"):
+        _script().play("shop_tak")
+    with pytest.raises(InkError, match="no Ink variable"):
+        _script().set("nope", 1)
