@@ -48,6 +48,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="real-time pace; type event names + Enter to trigger them")
     r.add_argument("--duration", type=float, help="play only the first S seconds")
     r.add_argument("--events", help="user events to replay (a run's events.json)")
+    r.add_argument("--event", action="append", default=[], metavar="NAME@T",
+                   help="post a user event at T seconds (repeatable), e.g. phone_ring@30")
+    r.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a story parameter (repeatable); --param help lists them")
     p = sub.add_parser("replay", help="re-render a view of a run folder")
     p.add_argument("folder", help="run folder (made by director run)")
     p.add_argument("--view", default="cut", help="cut | camera:NAME | top | eyes:ACTOR")
@@ -96,15 +100,22 @@ def cmd_run(args) -> int:
     from director.replay import parse_size, render_cut
     from director.story import load_story
 
-    errors = _known_errors()
+    from director.story_params import ParamError, help_text, parse_assignments
+
+    errors = _known_errors() + (ParamError,)
     try:
-        story = load_story(args.story)
+        story = load_story(_story_file(args.story))
+        if args.param == ["help"]:
+            print(f"{story.file.name}: parameters\n{help_text(story.parameters)}")
+            return 0
+        params = parse_assignments(args.param)
         size = parse_size(args.size) if args.size else None
         fps = _fps(args.fps)
         if args.duration is not None and not (story.dt <= args.duration <= story.duration):
             raise UserError(f"--duration must be in [{story.dt:g}, {story.duration:g}] s "
                             "(at least one tick, at most the story)")
         events = read_user_events(args.events) if args.events else []
+        events += [_timed_event(e, story) for e in args.event]
         out = Path(args.out) if args.out else Path("runs") / story.folder.name
         source = None
         pace = None
@@ -112,7 +123,7 @@ def cmd_run(args) -> int:
             source, pace = _live(story)
         # actor bodies are only posed by the render pass: not built for --no-render
         engine = Engine(story, duration=args.duration, user_events=events,
-                        event_source=source, bodies=not args.no_render)
+                        event_source=source, bodies=not args.no_render, params=params)
         if args.live:
             engine.listeners.append(_live_printer)
         print(f"director: playing {story.file.name} ({engine.duration:g} s, "
@@ -120,6 +131,11 @@ def cmd_run(args) -> int:
         res = engine.run(out, progress=not args.live, pace=pace)
         print(f"director: simulated {res.duration:g} s in {res.wall:.1f} s "
               f"({res.duration / max(res.wall, 1e-9):.1f}x real time)", file=sys.stderr)
+        from director.subtitles import Subtitles
+
+        subs = Subtitles.from_run(out)
+        if subs.cues:
+            subs.write_srt(out / "film.srt")
         if not args.no_render:
             t0 = time.perf_counter()
             film = render_cut(out, size, fps, progress=True)
@@ -131,6 +147,31 @@ def cmd_run(args) -> int:
         where = f" {exc.filename}" if exc.filename else ""
         raise UserError(f"cannot write{where}: {exc.strerror or exc}") from None
     return 0
+
+
+def _story_file(arg: str) -> str:
+    """A story folder stands for its ``story.yaml``."""
+    p = Path(arg)
+    return str(p / "story.yaml") if p.is_dir() else arg
+
+
+def _timed_event(text: str, story) -> tuple[float, str]:
+    """``NAME@T`` (``--event phone_ring@30``) -> (30.0, "phone_ring")."""
+    import math
+
+    name, sep, at = text.rpartition("@")
+    try:
+        t = float(at)
+    except ValueError:
+        t = float("nan")
+    if not sep or not name or not math.isfinite(t):
+        raise UserError(f"--event {text!r}: expected NAME@SECONDS, e.g. phone_ring@30")
+    if not 0 <= t <= story.duration:
+        raise UserError(f"--event {text!r}: {t:g} s is outside the story (0 .. "
+                        f"{story.duration:g} s)")
+    if any(c.isspace() for c in name):
+        raise UserError(f"--event {text!r}: an event name has no spaces")
+    return t, name
 
 
 def _live(story):

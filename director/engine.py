@@ -274,7 +274,7 @@ class Engine:
     def __init__(self, story: Story, *, duration: float | None = None,
                  user_events: Iterable[tuple[float, str]] = (),
                  event_source: Callable[[], list[str]] | None = None,
-                 bodies: bool = True):
+                 bodies: bool = True, params: dict | None = None):
         from hpts.compiler import compile_files
         from hpts.diagnostics import CompileError
         from hpts.runtime import Runtime
@@ -307,6 +307,19 @@ class Engine:
         self.world.actors = self.actors
         self.bridge = Bridge(self.world, self.cameras, self.actors)
         self.bridge.live_camera = lambda: self.live  # light_target lights for it
+        # story parameters (declared in the story, set by `--param`): checked here
+        from director.scenario_prims import ScenarioPrims, story_dialogue
+        from director.story_params import ParamError, resolve
+
+        try:
+            self.params = resolve(story.parameters, dict(params or {}))
+        except ParamError as exc:
+            raise EngineError(str(exc)) from None
+        try:
+            ink = story_dialogue(story, self.params)
+        except ValueError as exc:  # InkError
+            raise EngineError(str(exc)) from None
+        self.scenario = ScenarioPrims(self.world, self.bridge, self.actors, ink)
         files = sorted({b.file for b in story.behaviours})
         try:
             self.program = compile_files(files, primitives=set(self.bridge.primitives))
@@ -369,6 +382,9 @@ class Engine:
         if b.agent is not None and params and params[0] not in args:
             args[params[0]] = b.agent
         for k, v in self.actor_params.get(b.agent, {}).items():
+            if k in params and k not in args:
+                args[k] = v
+        for k, v in self.params.items():  # story parameters, by name
             if k in params and k not in args:
                 args[k] = v
         return args
@@ -490,6 +506,7 @@ class Engine:
             c.step(t, self.dt)
         for a in self.actors.values():
             a.step(t, self.dt)
+        self.scenario.step(t, self.dt)
         self.bridge.sync()
         self.world.set_time(t + self.dt)
         self.bridge.check_zones()
@@ -510,12 +527,14 @@ class Engine:
             meta = {"story": str(self.story.file), "title": self.story.title,
                     "seed": self.story.seed, "duration": self.duration,
                     "cameras": list(self.world.cameras), "actors": list(self.actors),
-                    "fps": self.story.render.fps,
+                    "fps": self.story.render.fps, "params": dict(self.params),
                     "size": [self.story.render.width, self.story.render.height]}
             writer = RecordingWriter(folder / "recording", self.dt, meta)
             trace = TraceWriter(folder / "trace.jsonl")
             self.listeners.append(trace)
             (folder / "story.yaml").write_text(self.story.source, encoding="utf-8")
+            (folder / "params.json").write_text(json.dumps(self.params, indent=1) + "\n",
+                                                encoding="utf-8")
             self._events_path = folder / "events.json"
             self._write_events()
         bar = None
@@ -562,7 +581,8 @@ def prepare_run_folder(folder: Path) -> None:
         if not (rec / "header.json").exists() and any(rec.iterdir()):
             raise EngineError(f"{rec} exists and is not a recording: not overwriting it")
         shutil.rmtree(rec)
-    for name in ("trace.jsonl", "story.yaml", "events.json", "film.mp4"):
+    for name in ("trace.jsonl", "story.yaml", "events.json", "film.mp4", "params.json",
+                 "film.srt"):
         p = folder / name
         if p.is_file():
             p.unlink()

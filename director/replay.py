@@ -104,6 +104,9 @@ class Replay:
             self.humanoids[spec.name] = h
         self.dt = self.rec.dt
         self.duration = float(self.rec.times[-1] + self.dt)
+        from director.subtitles import Subtitles
+
+        self.subtitles = Subtitles.from_run(self.folder)
         self._top_bounds = None
         self._names = set(self.rec.pose_names)
 
@@ -176,6 +179,8 @@ class Replay:
         rgb, _ = self.world.renderer.render(name, w, h, depth=False)  # colour only
         if overlay:
             rgb = self.draw_overlay(rgb, name, i)
+        if view == "cut" and self.subtitles.cues:  # the dialogue's lines, burnt in
+            rgb = self.subtitles.burn(rgb, float(self.rec.times[i]))
         return rgb
 
     def draw_overlay(self, rgb: np.ndarray, camera: str, i: int) -> np.ndarray:

@@ -15,7 +15,7 @@
 version: 1
 title: A slice of life at the night grocery
 description: Jean, Sara, a packet of cookies, a drink at home and a phone that may ring.
-duration: 96.0
+duration: 110.0
 dt: 0.04
 seed: 2003
 render: {width: 640, height: 360, fps: 25}
@@ -63,6 +63,8 @@ scene:
     - {name: counter_top, type: box, size: [2.5, 0.8, 0.05], position: [-6.6, -1.8, 1.025], color: [0.2, 0.2, 0.22]}
     - {name: till, type: box, size: [0.45, 0.35, 0.25], position: [-7.4, -1.9, 1.175], color: [0.12, 0.12, 0.14],
        info: {what: the till}}
+    - {name: shop_phone, type: box, size: [0.2, 0.16, 0.08], position: [-5.75, -2.0, 1.09], color: [0.1, 0.1, 0.1],
+       info: {what: the shop's telephone}}
     - {name: till_screen, type: box, size: [0.3, 0.04, 0.18], position: [-7.4, -1.78, 1.4], color: [0.2, 0.7, 0.4]}
     - {name: fridge_shop, type: box, size: [0.7, 2.2, 2.0], position: [-11.6, -1.6, 1.0], color: [0.85, 0.9, 0.95],
        info: {what: the drinks fridge}}
@@ -84,21 +86,38 @@ scene:
     - {name: armchair, type: box, size: [0.8, 0.8, 0.45], position: [6.6, 0.9, 0.225], color: [0.3, 0.35, 0.5],
        info: {what: the armchair, seat_height: 0.45}}
     - {name: armchair_back, type: box, size: [0.2, 0.8, 0.5], position: [7.0, 0.9, 0.7], color: [0.25, 0.3, 0.45]}
-    - {name: table, type: box, size: [1.2, 0.6, 0.42], position: [4.9, 0.9, 0.21], color: [0.35, 0.22, 0.12]}
-    - {name: glass_jean, type: cylinder, radius: 0.035, height: 0.12, position: [4.6, 0.85, 0.48], color: [0.75, 0.55, 0.2],
+    - {name: table, type: box, size: [1.0, 0.6, 0.72], position: [4.9, 0.9, 0.36], color: [0.35, 0.22, 0.12]}
+    - {name: glass_jean, type: cylinder, radius: 0.035, height: 0.12, position: [4.55, 1.1, 0.78], color: [0.75, 0.55, 0.2],
        info: {what: Jean's glass, graspable: true}}
-    - {name: glass_sara, type: cylinder, radius: 0.035, height: 0.12, position: [5.3, 0.95, 0.48], color: [0.9, 0.6, 0.15],
+    - {name: glass_sara, type: cylinder, radius: 0.035, height: 0.12, position: [5.3, 0.95, 0.78], color: [0.9, 0.6, 0.15],
        info: {what: Sara's glass, graspable: true}}
-    - {name: bottle, type: cylinder, radius: 0.04, height: 0.3, position: [4.95, 0.75, 0.57], color: [0.15, 0.3, 0.12]}
-    - {name: phone_table, type: box, size: [0.5, 0.4, 0.72], position: [2.4, -2.5, 0.36], color: [0.3, 0.2, 0.12]}
-    - {name: phone, type: box, size: [0.24, 0.18, 0.07], position: [2.4, -2.5, 0.755], color: [0.7, 0.08, 0.08],
+    - {name: bottle, type: cylinder, radius: 0.04, height: 0.3, position: [4.95, 0.75, 0.87], color: [0.15, 0.3, 0.12]}
+    - {name: phone_table, type: box, size: [0.5, 0.4, 0.95], position: [2.4, -2.5, 0.475], color: [0.3, 0.2, 0.12]}
+    - {name: phone, type: box, size: [0.24, 0.18, 0.07], position: [2.4, -2.45, 0.985], color: [0.7, 0.08, 0.08],
        info: {what: the telephone}}
-    - {name: handset, type: box, size: [0.22, 0.06, 0.05], position: [2.4, -2.5, 0.815], color: [0.75, 0.1, 0.1],
+    - {name: handset, type: box, size: [0.22, 0.06, 0.05], position: [2.4, -2.4, 1.045], color: [0.75, 0.1, 0.1],
        info: {what: the handset, graspable: true}}
     - {name: cupboard, type: box, size: [1.6, 0.5, 2.0], position: [10, 2.75, 1.0], color: [0.7, 0.6, 0.45],
        info: {what: the kitchen cupboard}}
     - {name: kitchen_counter, type: box, size: [2.6, 0.6, 0.9], position: [10.6, -2.7, 0.45], color: [0.9, 0.9, 0.88]}
     - {name: fridge, type: box, size: [0.7, 0.7, 1.8], position: [11.6, 0.0, 0.9], color: [0.92, 0.94, 0.96]}
+    # ------------------------------------------------------------------ places (hidden markers; info.heading: the facing on arrival)
+    - {name: at_cookies, type: box, size: [0.2, 0.2, 0.02], position: [-10.4, 0.04, 0.01], hidden: true, info: {heading: 90}}
+    - {name: at_till, type: box, size: [0.2, 0.2, 0.02], position: [-6.45, -1.1, 0.01], hidden: true, info: {heading: -90}}
+    - {name: at_door, type: box, size: [0.2, 0.2, 0.02], position: [9.0, 0.0, 0.01], hidden: true, info: {heading: 180}}
+    - {name: at_table, type: box, size: [0.2, 0.2, 0.02], position: [4.55, 1.5, 0.01], hidden: true, info: {heading: -90}}
+    - {name: at_sofa, type: box, size: [0.2, 0.2, 0.02], position: [4.2, 1.65, 0.01], hidden: true, info: {heading: -90}}
+    - {name: at_armchair, type: box, size: [0.2, 0.2, 0.02], position: [6.0, 0.9, 0.01], hidden: true, info: {heading: 180}}
+    - {name: at_phone, type: box, size: [0.2, 0.2, 0.02], position: [2.25, -2.0, 0.01], hidden: true, info: {heading: -90}}
+    - {name: at_after, type: box, size: [0.2, 0.2, 0.02], position: [4.6, -0.2, 0.01], hidden: true}
+    - {name: at_cupboard, type: box, size: [0.2, 0.2, 0.02], position: [10.0, 2.1, 0.01], hidden: true, info: {heading: 90}}
+    # zones: the cameras switch on them
+    - {name: isle_zone, type: box, size: [4.2, 1.2, 0.1], position: [-9.9, -0.2, 0.05], hidden: true,
+       info: {on_enter: isle_in, on_exit: isle_out}}
+    - {name: hall_zone, type: box, size: [1.6, 1.8, 0.1], position: [2.8, -2.1, 0.05], hidden: true,
+       info: {on_enter: hall_in, on_exit: hall_out}}
+    - {name: kitchen_zone, type: box, size: [4.0, 6.0, 0.1], position: [10.1, 0, 0.05], hidden: true,
+       info: {on_enter: kitchen_in, on_exit: kitchen_out}}
     # ------------------------------------------------------------------ title panels
     - {name: credits, type: text, text: "A slice of life\nat the night grocery\n\nwith Jean and Sara", width: 3.2, height: 1.8,
        font_size: 56, text_color: [0.95, 0.9, 0.7], color: [0.02, 0.02, 0.05], position: [-30, 0, 1.6], facing: [1, 0, 0]}
@@ -132,7 +151,7 @@ cameras:
 
 actors:
   - name: jean
-    position: [-7.2, 1.6]
+    position: [-8.6, -0.4]
     heading: 180
     eyelids: open
     blink_rate: 15
@@ -145,6 +164,21 @@ actors:
     blink_rate: 20
     look: {shirt: [0.8, 0.16, 0.3], trousers: [0.12, 0.12, 0.16], hair: [0.55, 0.22, 0.08], hair_style: long}
     params: {speed: 0.8}
+
+behaviours:
+  - name: scenario
+    file: behaviours/scenario.hpts
+    machine: Scenario
+  - name: jean_gaze
+    file: behaviours/scenario.hpts
+    machine: Attention
+    agent: jean
+    args: {other: sara, shy: 0.1}
+  - name: sara_gaze
+    file: behaviours/scenario.hpts
+    machine: Attention
+    agent: sara
+    args: {other: jean, shy: 0.8}
 
 resources:
   - {name: viewpoint, initial: cam_titles}

@@ -1,0 +1,576 @@
+"""Host primitives an interactive fiction needs beyond the camera and gaze ones:
+walking somewhere through the set, staging, handling props, sitting, speaking Ink.
+
+:class:`ScenarioPrims` registers them on the engine's :class:`~director.bridge.Bridge`
+and is stepped by the engine every tick after the actors (its tasks then post their
+handles' statuses, read by the next tick's guards, like the bridge's).
+
+=====================================  ==================================================
+``go_to(actor, place[, facing])``      walk to a place (object, point) along a path
+                                       planned round the furniture and through doors
+                                       (:mod:`director.navigation`), then turn to
+                                       ``facing`` (degrees, or a target to face; default
+                                       the place's ``info.heading``); done when facing it;
+                                       impossible when there is no way
+``place(actor, place[, heading])``     stage an actor there at once (between scenes)
+``pick(actor, obj[, hand])``           reach the object with the hand (a hand-frame
+                                       position task, :mod:`servo.humanoid.reach`), take
+                                       it, bring it to the carry pose; done when held;
+                                       the object then follows the hand
+``put_down(actor, place)``             reach ``place`` (an object: on top of it; a point),
+                                       let go, arm back to rest; done when at rest
+``hold_to_ear(actor)``                 the held object (the handset) to the ear
+``sit(actor, seat)`` / ``stand(actor)`` a scripted pose blend (1.2 s) onto the seat's top
+                                       (pelvis over the seat, thighs level, shins down),
+                                       and back up; done when seated / standing
+``say(knot)``                          play an Ink knot (:mod:`director.ink_dialogue`): for
+                                       each line the event ``line(speaker, text, look,
+                                       shot, duration)`` is posted as it starts; done
+                                       after the last line; ``h.ending`` is the knot's
+                                       ``#ending`` tag (else "")
+``ink_get(name)`` / ``ink_set(n, v)``  read / write an Ink variable (returns the value)
+=====================================  ==================================================
+
+``stop h`` ends any of them where it is (a held object stays held); ``suspend h``
+pauses a dialogue between lines.  An unknown name, an object that is not
+``graspable`` (its ``info``), a knot the Ink file lacks: an error at the call.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from director import agents as A
+from director.bridge import BridgeError, _mean
+from director.navigation import NavGrid, NavigationError, PathFollower, turn_toward
+from hpts.host import RUNNING, TaskHandle
+
+SIT_TIME = 1.2  # s, the pose blend
+TURN_RATE = 1.8  # rad/s, turning on the spot at the end of a walk
+
+
+class SayHandle(TaskHandle):
+    __slots__ = ("ending", "knot")
+    kind = "task handle"
+
+    def __init__(self, name, started=0.0):
+        super().__init__(name, started)
+        self.ending = ""
+        self.knot = ""
+
+    def hpts_field(self, name):
+        if name == "ending":
+            return self.ending
+        if name == "knot":
+            return self.knot
+        return super().hpts_field(name)
+
+
+class _Task:
+    """One running task of these primitives: its handle, and a ``step(t, dt)``."""
+
+    def __init__(self, handle: TaskHandle, actor: str | None):
+        self.handle = handle
+        self.actor = actor
+
+
+class ScenarioPrims:
+    """See the module docstring.  ``ink``: a :class:`director.ink_dialogue.InkScript`
+    (or None when the story has no dialogue)."""
+
+    def __init__(self, world, bridge, actors: dict, ink=None):
+        self.world = world
+        self.bridge = bridge
+        self.actors = actors
+        self.ink = ink
+        self._grid: NavGrid | None = None
+        self.tasks: list[_Task] = []
+        self.arm: dict[str, dict] = {}  # actor -> {"reach": ReachTask, "held": obj, ...}
+        self.pose: dict[str, dict] = {}  # actor -> sitting blend state
+        self.time = 0.0
+        self.lines: list[dict] = []  # every line said: t, speaker, text, duration
+        for name in ("go_to", "place", "pick", "put_down", "hold_to_ear", "sit", "stand",
+                     "say", "ink_get", "ink_set", "glance_down", "look_at_random"):
+            bridge.register(name, getattr(self, "p_" + name))
+
+    # -- helpers --------------------------------------------------------------------
+    @property
+    def grid(self) -> NavGrid:
+        if self._grid is None:
+            self._grid = NavGrid.from_world(self.world, radius=0.25)
+        return self._grid
+
+    def _actor(self, name) -> A.HumanoidAgent:
+        return self.bridge._actor(name)
+
+    def _obj(self, name, what="object"):
+        if not isinstance(name, str) or name not in self.world.objects:
+            raise BridgeError(f"unknown {what} {name!r}{_mean(name, self.world.objects)}")
+        return self.world.objects[name]
+
+    def _point(self, ref, what="place") -> np.ndarray:
+        if isinstance(ref, str):
+            if ref in self.actors:
+                return self.actors[ref].feet.copy()
+            o = self._obj(ref, what)
+            c = o.aabb().center.copy()
+            c[2] = 0.0
+            return c
+        return self.bridge.point(ref, what)
+
+    def _handle(self, prim, ctx, cls=TaskHandle) -> TaskHandle:
+        h = cls(prim, ctx.time)
+        return h
+
+    def _start(self, task: _Task) -> TaskHandle:
+        # a new task of the same actor and kind replaces the old one
+        for old in self.tasks:
+            if (old.actor == task.actor and type(old) is type(task) and task.actor is not None
+                    and old.handle.status == RUNNING):
+                old.handle.cancel()
+        self.tasks.append(task)
+        return task.handle
+
+    def _arm(self, a: A.HumanoidAgent, side: str = "right") -> dict:
+        if side not in ("left", "right"):
+            raise BridgeError(f"hand must be 'left' or 'right', got {side!r}")
+        key = f"{a.name}/{side}"
+        st = self.arm.get(key)
+        if st is None:
+            from servo.humanoid.reach import ReachTask
+
+            st = {"reach": ReachTask(a.h, side), "held": None, "mode": "rest", "target": None,
+                  "actor": a.name}
+            self.arm[key] = st
+        return st
+
+    def _holding(self, a: A.HumanoidAgent, hand) -> dict:
+        """The arm of ``hand``, or (None) the one holding something (right first)."""
+        if hand is not None:
+            return self._arm(a, hand)
+        for side in ("right", "left"):
+            st = self.arm.get(f"{a.name}/{side}")
+            if st is not None and st["held"] is not None:
+                return st
+        return self._arm(a, "right")
+
+    # -- primitives ---------------------------------------------------------------
+    def p_go_to(self, ctx, actor, place, facing=None):
+        a = self._actor(actor)
+        goal = self._point(place)
+        heading = None
+        if facing is None and isinstance(place, str) and place in self.world.objects:
+            info = self.world.objects[place].info or {}
+            if isinstance(info.get("heading"), (int, float)):
+                heading = math.radians(float(info["heading"]))
+        elif isinstance(facing, (int, float)) and not isinstance(facing, bool):
+            heading = math.radians(float(facing))
+        elif facing is not None:
+            heading = ("target", self._point(facing, "facing"))
+        h = self._handle("go_to", ctx)
+        try:
+            path = self.grid.plan(a.feet, goal)
+        except NavigationError as exc:
+            h.fail(0.0)
+            h.error = 0.0
+            self.bridge.pending.append(("no_way", [actor, str(exc)]))
+            return h
+        return self._start(_GoTo(h, a, path, heading))
+
+    def p_place(self, ctx, actor, place, heading=None):
+        a = self._actor(actor)
+        p = self._point(place)
+        if heading is None and isinstance(place, str) and place in self.world.objects:
+            info = self.world.objects[place].info or {}
+            heading = info.get("heading")
+        hd = a.heading() if heading is None else math.radians(
+            self.bridge.number(heading, "heading", positive=False))
+        a.q[a.h.q_index("root_x")] = float(p[0])
+        a.q[a.h.q_index("root_z")] = -float(p[1])
+        a.q[a.yaw_i] = hd
+        a.velocity = np.zeros(3)
+        a.speed = 0.0
+        a._pose_cache = None
+        if a.walk_handle is not None:
+            a.walk_handle.cancel()
+        self.pose.pop(a.name, None)
+        return None
+
+    def p_pick(self, ctx, actor, obj, hand="right"):
+        a = self._actor(actor)
+        o = self._obj(obj)
+        if not (isinstance(o.info, dict) and o.info.get("graspable")):
+            raise BridgeError(f"{obj!r} is not graspable (its info has no `graspable: true`)")
+        st = self._arm(a, hand)
+        if st["held"] is not None and st["held"] != obj:
+            raise BridgeError(f"{actor} already holds {st['held']}: put it down first")
+        return self._start(_Pick(self._handle("pick", ctx), a, st, o))
+
+    def p_put_down(self, ctx, actor, place, hand=None):
+        a = self._actor(actor)
+        st = self._holding(a, hand)
+        if st["held"] is None:  # nothing in the hand: nothing to do
+            h = self._handle("put_down", ctx)
+            h.finish(0.0)
+            return h
+        held = self.world.objects[st["held"]]
+        if isinstance(place, str):
+            # the spot of the object's top nearest to the hand's shoulder (reachable)
+            box = self._obj(place, "place").aabb()
+            s = a.to_world(st["reach"].shoulder_position(a.q))
+            m = 0.06
+            c = np.array([np.clip(s[0], box.lo[0] + m, box.hi[0] - m) if box.hi[0] - box.lo[0]
+                          > 2 * m else box.center[0],
+                          np.clip(s[1], box.lo[1] + m, box.hi[1] - m) if box.hi[1] - box.lo[1]
+                          > 2 * m else box.center[1], box.hi[2]])
+        else:
+            c = self.bridge.point(place, "place")
+        half = 0.5 * float(held.aabb().hi[2] - held.aabb().lo[2])
+        spot = c + np.array([0.0, 0.0, half + 0.002])
+        return self._start(_PutDown(self._handle("put_down", ctx), a, st, held, spot))
+
+    def p_hold_to_ear(self, ctx, actor, hand=None):
+        a = self._actor(actor)
+        st = self._holding(a, hand)
+        h = self._handle("hold_to_ear", ctx)
+        if st["held"] is None:  # nothing in the hand (the pick failed): nothing to do
+            h.fail(0.0)
+            return h
+        st["mode"] = "ear"
+        h.finish(0.0)
+        return h
+
+    def p_glance_down(self, ctx, actor, distance=1.5):
+        """Gaze at the floor ``distance`` m ahead of the actor (read as it walks)."""
+        a = self._actor(actor)
+        d = self.bridge.number(distance, "glance distance")
+
+        def fn(t):
+            f, hd = a.feet, a.heading()
+            return np.array([f[0] + d * math.cos(hd), f[1] + d * math.sin(hd), 0.0])
+
+        return self.bridge._gaze(ctx, "glance_down", actor, fn, 0.05)
+
+    def p_look_at_random(self, ctx, actor, obj):
+        """Gaze at a random point of the object's box face turned to the actor (the
+        thesis's search of a cupboard: random targets on it), from the run's RNG."""
+        a = self._actor(actor)
+        box = self._obj(obj).aabb()
+        u = ctx.rng.uniform(0.1, 0.9, size=3)
+        p = box.lo + u * (box.hi - box.lo)
+        # onto the face nearest to the actor (x or y), so the point is visible
+        f = a.feet
+        near = np.clip(f, box.lo, box.hi)
+        k = int(np.argmax(np.abs((f - box.center)[:2]) / np.maximum(box.hi - box.lo, 1e-6)[:2]))
+        p[k] = near[k]
+        return self.bridge._gaze(ctx, "look_at_random", actor, lambda t: p, 0.05)
+
+    def p_sit(self, ctx, actor, seat):
+        a = self._actor(actor)
+        o = self._obj(seat, "seat")
+        return self._start(_Sit(self._handle("sit", ctx), a, self, o))
+
+    def p_stand(self, ctx, actor):
+        a = self._actor(actor)
+        return self._start(_Sit(self._handle("stand", ctx), a, self, None))
+
+    def p_say(self, ctx, knot):
+        from director.ink_dialogue import InkError
+
+        if self.ink is None:
+            raise BridgeError("this story has no Ink dialogue (parameters: dialogue file)")
+        try:
+            kn = self.ink.play(str(knot))
+        except InkError as exc:
+            raise BridgeError(str(exc)) from None
+        h = SayHandle("say", ctx.time)
+        h.knot = kn.name
+        h.ending = kn.ending or ""
+        return self._start(_Say(h, self, kn))
+
+    def p_ink_get(self, ctx, name):
+        from director.ink_dialogue import InkError
+
+        if self.ink is None:
+            raise BridgeError("this story has no Ink dialogue")
+        try:
+            return self.ink.get(str(name))
+        except InkError as exc:
+            raise BridgeError(str(exc)) from None
+
+    def p_ink_set(self, ctx, name, value):
+        from director.ink_dialogue import InkError
+
+        if self.ink is None:
+            raise BridgeError("this story has no Ink dialogue")
+        try:
+            self.ink.set(str(name), value)
+        except InkError as exc:
+            raise BridgeError(str(exc)) from None
+        return value
+
+    # -- the tick ---------------------------------------------------------------------
+    def step(self, t: float, dt: float) -> None:
+        """After the actors' step: advance every task, hold the arms and the seated
+        poses, carry the held objects."""
+        self.time = t
+        for task in self.tasks:
+            if task.handle.status == RUNNING and not task.handle.suspended:
+                task.step(t, dt)
+        self.tasks = [k for k in self.tasks if k.handle.status == RUNNING]
+        for name, ps in self.pose.items():
+            _apply_sit(self.actors[name], ps)
+        for st in self.arm.values():
+            a = self.actors[st["actor"]]
+            reach = st["reach"]
+            if st["mode"] == "carry":
+                a.q, _, _ = reach.step(a.q, _carry_point(a, reach), dt)
+            elif st["mode"] == "ear":
+                a.q, _, _ = reach.step(a.q, _ear_point(a, reach.side), dt)
+            elif st["mode"] == "target" and st["target"] is not None:
+                a.q, st["status"], st["info"] = reach.step(a.q, a.to_humanoid(st["target"]), dt)
+            elif st["mode"] == "rest":
+                a.q, _ = reach.rest_step(a.q, dt)
+            a._pose_cache = None
+            if st["held"] is not None:
+                o = self.world.objects[st["held"]]
+                hand = a.to_world(reach.hand(a.q))
+                M = o.pose.copy()
+                M[:3, 3] = hand + st.get("grip", np.zeros(3))
+                o.pose = M
+
+
+# ------------------------------------------------------------------------------- tasks
+
+
+def _carry_point(a, reach) -> np.ndarray:
+    """In front of the chest, on the hand's side (model frame: X fwd, Y up, Z right)."""
+    s = reach.shoulder_position(a.q)
+    yaw = a.q[a.yaw_i]
+    fwd = np.array([math.cos(yaw), 0.0, -math.sin(yaw)])
+    return s + 0.32 * fwd + np.array([0.0, -0.3, 0.0])
+
+
+def _ear_point(a, side: str = "right") -> np.ndarray:
+    """Beside the head, at the ear of the hand's side, a little below the eyes."""
+    oMe = a.h.eyes_pose(a.q)
+    e = oMe[:3, 3]
+    right = oMe[:3, 0] * (1.0 if side == "right" else -1.0)
+    return e + 0.11 * right - 0.07 * a.h.up - 0.04 * oMe[:3, 2]
+
+
+class _GoTo(_Task):
+    def __init__(self, handle, a, path, heading):
+        super().__init__(handle, a.name)
+        self.a = a
+        self.follow = PathFollower(path, lookahead=0.8)
+        self.heading = heading
+        self.turning = False
+        handle.on_cancel = self._cancel
+        a.set_walk(lambda t: np.r_[self.follow.carrot(a.feet), 0.0], 0.12, False, handle)
+
+    def _cancel(self, h):
+        self.a.drop_walk(h)
+
+    def step(self, t, dt):
+        a, h = self.a, self.handle
+        if not self.turning:
+            if a.walk_handle is not h:
+                return
+            h.error = float(np.linalg.norm(self.follow.goal - a.feet[:2]))
+            if a.walk_report.status == A.DONE:
+                a.drop_walk(h)
+                self.turning = True
+            else:
+                return
+        if self.heading is None:
+            h.finish(h.error)
+            return
+        if isinstance(self.heading, tuple):
+            d = self.heading[1][:2] - a.feet[:2]
+            want = math.atan2(d[1], d[0])
+        else:
+            want = self.heading
+        a.q[a.yaw_i], ok = turn_toward(a.q[a.yaw_i], want, TURN_RATE, dt)
+        a._pose_cache = None
+        if ok:
+            h.finish(h.error)
+
+
+class _Pick(_Task):
+    def __init__(self, handle, a, st, obj):
+        super().__init__(handle, a.name)
+        self.a, self.st, self.obj = a, st, obj
+        self.phase = "reach"
+        st["reach"].reset()
+        handle.on_cancel = self._cancel
+
+    def _cancel(self, h):
+        if self.st["held"] is None:
+            self.st["mode"] = "rest"
+
+    def step(self, t, dt):
+        st, h = self.st, self.handle
+        if self.phase == "reach":
+            box = self.obj.aabb()
+            c = box.center.copy()
+            # the near face, half-way up: where a hand closes on a packet or a glass
+            d = c[:2] - self.a.feet[:2]
+            n = np.linalg.norm(d)
+            if n > 1e-6:
+                half = 0.5 * float(np.min(box.hi[:2] - box.lo[:2]))
+                c[:2] -= d / n * min(half, 0.05)
+            st["mode"], st["target"] = "target", c
+            status = st.get("status")
+            info = st.get("info")
+            if info is not None:
+                h.error = float(info.error)
+            if status is not None and status.name == "CONVERGED":
+                st["held"] = self.obj.name
+                hand = self.a.to_world(st["reach"].hand(self.a.q))
+                st["grip"] = self.obj.pose[:3, 3] - hand
+                st["mode"] = "carry"
+                self.phase = "lift"
+                self.t_lift = t
+                st["status"] = st["info"] = None
+            elif status is not None and status.name == "IMPOSSIBLE":
+                st["mode"], st["status"], st["info"] = "rest", None, None
+                h.fail(h.error)
+        elif t - self.t_lift >= 0.6:
+            h.finish(0.0)
+
+
+class _PutDown(_Task):
+    def __init__(self, handle, a, st, obj, spot):
+        super().__init__(handle, a.name)
+        self.a, self.st, self.obj, self.spot = a, st, obj, spot
+        self.phase = "reach"
+        st["reach"].reset()
+        handle.on_cancel = lambda h: None
+
+    def step(self, t, dt):
+        st, h = self.st, self.handle
+        if self.phase == "reach":
+            st["mode"], st["target"] = "target", self.spot - st.get("grip", np.zeros(3))
+            status = st.get("status")
+            if st.get("info") is not None:
+                h.error = float(st["info"].error)
+            if status is not None and status.name in ("CONVERGED", "IMPOSSIBLE"):
+                # let go: on the spot if reached, else where the hand is, dropped level
+                M = self.obj.pose.copy()
+                if status.name == "CONVERGED":
+                    M[:3, 3] = self.spot
+                self.obj.pose = M
+                st["held"], st["mode"], st["status"], st["info"] = None, "rest", None, None
+                self.phase = "rest"
+                if status.name == "IMPOSSIBLE":
+                    h.fail(h.error)
+        else:
+            _, at_rest = st["reach"].rest_step(self.a.q, dt)
+            if at_rest:
+                h.finish(0.0)
+
+
+def _sit_pose(a, seat_top: float) -> dict:
+    """Joint targets of a seated pose: thighs level, shins vertical, pelvis above the
+    seat's top (human.urdf: hip and knee flexion about Z)."""
+    return {"left_hip_Z": 1.5, "right_hip_Z": 1.5, "left_knee_Z": 1.5, "right_knee_Z": 1.5,
+            "left_ankle_Z": 0.0, "right_ankle_Z": 0.0}
+
+
+def _apply_sit(a, ps: dict) -> None:
+    u = ps["u"]
+    s = u * u * (3 - 2 * u)  # smoothstep: starts and ends at rest
+    for j, v in ps["joints"].items():
+        i = a.h.q_index(j)
+        a.q[i] = (1 - s) * a.q[i] + s * v if ps.get("blend_from") is None else \
+            (1 - s) * ps["blend_from"][j] + s * v
+    root = ps["stand_root"] + s * (ps["seat_root"] - ps["stand_root"])
+    a.q[a.root_i] = root
+    a._pose_cache = None
+
+
+class _Sit(_Task):
+    def __init__(self, handle, a, prims, seat):
+        super().__init__(handle, a.name)
+        self.a, self.prims, self.seat = a, prims, seat
+        self.t0 = None
+        if seat is not None:
+            box = seat.aabb()
+            info = seat.info if isinstance(seat.info, dict) else {}
+            top = float(info.get("seat_height", box.hi[2]))
+            # pelvis over the seat: between the feet and the seat's centre, above its top
+            feet = a.feet
+            c = box.center
+            d = c[:2] - feet[:2]
+            n = float(np.linalg.norm(d))
+            back = min(0.42, n) if n > 1e-6 else 0.0
+            pelvis_xy = feet[:2] + (d / n * back if n > 1e-6 else 0.0)
+            stand_root = a.q[a.root_i].copy()
+            seat_root = stand_root.copy()
+            w = np.array([pelvis_xy[0], pelvis_xy[1], top + 0.1])
+            h_seat = a.to_humanoid(w)
+            seat_root[0], seat_root[2] = h_seat[0], h_seat[2]
+            seat_root[1] = h_seat[1]
+            self.state = {"u": 0.0, "joints": _sit_pose(a, top), "stand_root": stand_root,
+                          "seat_root": seat_root,
+                          "blend_from": {j: float(a.q[a.h.q_index(j)])
+                                         for j in _sit_pose(a, top)}}
+            prims.pose[a.name] = self.state
+        else:
+            self.state = prims.pose.get(a.name)
+        handle.on_cancel = lambda h: None
+
+    def step(self, t, dt):
+        if self.state is None:  # standing already
+            self.handle.finish(0.0)
+            return
+        sitting = self.seat is not None
+        self.state["u"] = float(np.clip(self.state["u"] + (dt if sitting else -dt) / SIT_TIME,
+                                        0.0, 1.0))
+        if sitting and self.state["u"] >= 1.0:
+            self.handle.finish(0.0)
+        elif not sitting and self.state["u"] <= 0.0:
+            _apply_sit(self.a, self.state)
+            self.prims.pose.pop(self.a.name, None)
+            self.handle.finish(0.0)
+
+
+class _Say(_Task):
+    def __init__(self, handle, prims, knot):
+        super().__init__(handle, None)
+        self.prims, self.knot = prims, knot
+        self.k = -1
+        self.next_at = None
+        handle.on_cancel = lambda h: None
+
+    def step(self, t, dt):
+        if self.next_at is None:
+            self.next_at = t
+        if t + 1e-9 < self.next_at:
+            return
+        self.k += 1
+        if self.k >= len(self.knot.lines):
+            self.handle.finish(0.0)
+            return
+        ln = self.knot.lines[self.k]
+        dur = ln.duration
+        self.prims.bridge.pending.append(("line", [ln.speaker, ln.text, ln.look or "",
+                                                   ln.shot, round(dur, 3)]))
+        self.prims.lines.append({"t": t + dt, "speaker": ln.speaker, "text": ln.text,
+                                 "duration": dur})
+        self.next_at = t + dur + ln.wait
+
+
+def story_dialogue(story, values: dict):
+    """The story's Ink script, when its folder has ``dialogue/*.json`` (one file)."""
+    from director.ink_dialogue import InkScript
+
+    folder = Path(story.folder) / "dialogue"
+    files = sorted(folder.glob("*.json")) if folder.is_dir() else []
+    if not files:
+        return None
+    return InkScript(files[0], values)

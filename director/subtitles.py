@@ -1,0 +1,136 @@
+"""Subtitles of a run: the dialogue lines it spoke, as an ``.srt`` and burnt in the cut.
+
+The Ink player (``say`` in :mod:`director.scenario_prims`) posts one hpts event per
+line as it starts, ``line(speaker, text, look, shot, duration)``; the run's trace
+(``trace.jsonl``) keeps every event with its time.  :meth:`Subtitles.from_run`
+reads them back into cues (start, end, speaker, text): a cue lasts the line's
+speaking time, and ends early when the next line starts.  ``director run`` writes
+``film.srt`` beside the film (SubRip: index, ``HH:MM:SS,mmm --> HH:MM:SS,mmm``,
+text, blank line) and the director's cut draws the current cue at the bottom of
+the image (white text on a translucent dark band, the speaker's name first; a
+voice on the phone in italics-like brackets).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+SPEAKER_COLOURS = {"jean": (150, 190, 255), "sara": (255, 160, 180), "caller": (230, 230, 150)}
+
+
+@dataclass
+class Cue:
+    start: float
+    end: float
+    speaker: str
+    text: str
+
+    def label(self) -> str:
+        if self.speaker == "caller":
+            return f"[on the phone] {self.text}"
+        return f"{self.speaker.capitalize()}: {self.text}"
+
+
+def _srt_time(t: float) -> str:
+    ms = int(round(max(t, 0.0) * 1000))
+    h, ms = divmod(ms, 3_600_000)
+    m, ms = divmod(ms, 60_000)
+    s, ms = divmod(ms, 1000)
+    return f"{h:02d}:{m:02d}:{s:02d},{ms:03d}"
+
+
+class Subtitles:
+    def __init__(self, cues: list[Cue]):
+        self.cues = sorted(cues, key=lambda c: c.start)
+        for a, b in zip(self.cues[:-1], self.cues[1:]):
+            a.end = min(a.end, b.start)
+        self._font = None
+
+    @classmethod
+    def from_events(cls, events) -> Subtitles:
+        """From ``(t, name, args)`` triples (only ``line`` events count)."""
+        cues = []
+        for t, name, args in events:
+            if name != "line" or not isinstance(args, list) or len(args) < 5:
+                continue
+            speaker, text, _look, _shot, dur = args[:5]
+            try:
+                dur = float(dur)
+            except (TypeError, ValueError):
+                continue
+            cues.append(Cue(float(t), float(t) + dur, str(speaker), str(text)))
+        return cls(cues)
+
+    @classmethod
+    def from_run(cls, folder: str | Path) -> Subtitles:
+        path = Path(folder) / "trace.jsonl"
+        events = []
+        if path.is_file():
+            with path.open(encoding="utf-8") as fh:
+                for raw in fh:
+                    try:
+                        rec = json.loads(raw)
+                    except ValueError:
+                        continue  # a truncated last line of a killed run
+                    if isinstance(rec, dict) and rec.get("event") == "line":
+                        events.append((rec.get("t", 0.0), "line", rec.get("args")))
+        return cls.from_events(events)
+
+    def at(self, t: float) -> Cue | None:
+        for c in self.cues:
+            if c.start <= t + 1e-9 < c.end:
+                return c
+        return None
+
+    def srt(self) -> str:
+        out = []
+        for k, c in enumerate(self.cues, 1):
+            out.append(f"{k}\n{_srt_time(c.start)} --> {_srt_time(c.end)}\n{c.label()}\n")
+        return "\n".join(out)
+
+    def write_srt(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.write_text(self.srt(), encoding="utf-8")
+        return path
+
+    def burn(self, rgb: np.ndarray, t: float) -> np.ndarray:
+        """The frame with the cue of time ``t`` drawn at the bottom (unchanged if none)."""
+        cue = self.at(t)
+        if cue is None:
+            return rgb
+        from PIL import Image, ImageDraw, ImageFont
+
+        h, w = rgb.shape[:2]
+        size = max(10, int(round(h * 0.05)))
+        if self._font is None or self._font[0] != size:
+            self._font = (size, ImageFont.load_default(size=size))
+        font = self._font[1]
+        img = Image.fromarray(rgb)
+        d = ImageDraw.Draw(img, "RGBA")
+        text = _wrap(d, cue.label(), font, int(w * 0.9))
+        x0, y0, x1, y1 = d.multiline_textbbox((0, 0), text, font=font, align="center")
+        tw, th = x1 - x0, y1 - y0
+        x = (w - tw) // 2
+        y = h - th - int(h * 0.06)
+        d.rectangle((x - 8, y - 5, x + tw + 8, y + th + 8), fill=(0, 0, 0, 150))
+        colour = SPEAKER_COLOURS.get(cue.speaker, (255, 255, 255))
+        d.multiline_text((x - x0, y - y0), text, font=font, align="center", fill=colour)
+        return np.asarray(img)
+
+
+def _wrap(draw, text: str, font, width: int) -> str:
+    words, lines, cur = text.split(), [], ""
+    for wd in words:
+        trial = f"{cur} {wd}".strip()
+        if cur and draw.textlength(trial, font=font) > width:
+            lines.append(cur)
+            cur = wd
+        else:
+            cur = trial
+    if cur:
+        lines.append(cur)
+    return "\n".join(lines)
