@@ -99,7 +99,6 @@ def cmd_run(args) -> int:
     from director.engine import Engine, read_user_events
     from director.replay import parse_size, render_cut
     from director.story import load_story
-
     from director.story_params import ParamError, help_text, parse_assignments
 
     errors = _known_errors() + (ParamError,)
@@ -109,6 +108,9 @@ def cmd_run(args) -> int:
             print(f"{story.file.name}: parameters\n{help_text(story.parameters)}")
             return 0
         params = parse_assignments(args.param)
+        from director.story_params import resolve
+
+        resolve(story.parameters, params)  # before the (slow) engine: a typo fails at once
         size = parse_size(args.size) if args.size else None
         fps = _fps(args.fps)
         if args.duration is not None and not (story.dt <= args.duration <= story.duration):

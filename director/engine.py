@@ -120,7 +120,7 @@ def _hair_mesh(style: str):
     cap.apply_translation((0.0, -0.045, -0.055))
     # keep the part above the brow and behind the face
     keep = [i for i, f in enumerate(cap.faces)
-            if cap.vertices[f][:, 1].mean() < -0.03 or cap.vertices[f][:, 2].mean() < -0.06]
+            if cap.vertices[f][:, 1].mean() < -0.06 or cap.vertices[f][:, 2].mean() < -0.075]
     cap = cap.submesh([keep], append=True)
     parts = [cap]
     if style == "long":
@@ -319,7 +319,8 @@ class Engine:
             ink = story_dialogue(story, self.params)
         except ValueError as exc:  # InkError
             raise EngineError(str(exc)) from None
-        self.scenario = ScenarioPrims(self.world, self.bridge, self.actors, ink)
+        self.scenario = ScenarioPrims(self.world, self.bridge, self.actors, ink,
+                                      folder=story.folder, given=dict(params or {}))
         files = sorted({b.file for b in story.behaviours})
         try:
             self.program = compile_files(files, primitives=set(self.bridge.primitives))

@@ -69,6 +69,21 @@ class SayHandle(TaskHandle):
         return super().hpts_field(name)
 
 
+class FaceHandle(TaskHandle):
+    __slots__ = ("track", "clock")
+    kind = "task handle"
+
+    def __init__(self, name, started=0.0):
+        super().__init__(name, started)
+        self.track = None
+        self.clock = None
+
+    def hpts_field(self, name):
+        if name == "lost":
+            return self.track is None or self.track.lost(self.clock())
+        return super().hpts_field(name)
+
+
 class _Task:
     """One running task of these primitives: its handle, and a ``step(t, dt)``."""
 
@@ -81,7 +96,10 @@ class ScenarioPrims:
     """See the module docstring.  ``ink``: a :class:`director.ink_dialogue.InkScript`
     (or None when the story has no dialogue)."""
 
-    def __init__(self, world, bridge, actors: dict, ink=None):
+    def __init__(self, world, bridge, actors: dict, ink=None, folder=None, given=()):
+        self.folder = Path(folder).resolve() if folder is not None else None
+        self.given = dict(given or {})  # parameters set on the command line
+        self.faces: dict[tuple, object] = {}  # (source, camera) -> FaceTrack
         self.world = world
         self.bridge = bridge
         self.actors = actors
@@ -93,7 +111,8 @@ class ScenarioPrims:
         self.time = 0.0
         self.lines: list[dict] = []  # every line said: t, speaker, text, duration
         for name in ("go_to", "place", "pick", "put_down", "hold_to_ear", "sit", "stand",
-                     "say", "ink_get", "ink_set", "glance_down", "look_at_random"):
+                     "say", "ink_get", "ink_set", "glance_down", "look_at_random",
+                     "look_at_face"):
             bridge.register(name, getattr(self, "p_" + name))
 
     # -- helpers --------------------------------------------------------------------
@@ -268,6 +287,57 @@ class ScenarioPrims:
         p[k] = near[k]
         return self.bridge._gaze(ctx, "look_at_random", actor, lambda t: p, 0.05)
 
+    def _face_source(self, source: str):
+        from director.face_input import FaceInputError, StdinBoxes, detect_faces, read_boxes
+
+        if source == "-":
+            return None, StdinBoxes()
+        if source.startswith("webcam:"):
+            try:
+                return detect_faces(source), None
+            except FaceInputError as exc:
+                raise BridgeError(str(exc)) from None
+        p = Path(source)
+        if not p.is_absolute() and self.folder is not None:
+            p = (self.folder / p).resolve()
+        from_cli = source in self.given.values()
+        if self.folder is not None and not from_cli and self.folder not in p.parents:
+            raise BridgeError(f"face source {source!r} is outside the story's folder")
+        try:
+            if p.suffix.lower() in (".jsonl", ".json", ".txt"):
+                return read_boxes(p), None
+            return detect_faces(str(p)), None
+        except FaceInputError as exc:
+            raise BridgeError(str(exc)) from None
+
+    def p_look_at_face(self, ctx, actor, source, camera):
+        """Gaze on the user's face (:mod:`director.face_input`): ``source`` a JSON-lines
+        file of face boxes, ``-`` (standard input), a video file or ``webcam:N``;
+        ``camera`` the story camera standing for the user camera (its pose, size and
+        field of view).  ``h.lost``: no box for a second."""
+        from director.face_input import FaceCamera, FaceTrack
+
+        self._actor(actor)  # checked: an unknown actor is an error at the call
+        cam = self.bridge._camera(camera).camera
+        key = (str(source), str(camera))
+        track = self.faces.get(key)
+        if track is None:
+            boxes, live = self._face_source(str(source))
+            fc = FaceCamera(cam.width, cam.height, cam.fov, pose=cam.pose.copy())
+            ahead = cam.pose[:3, 3] + 1.0 * cam.pose[:3, 2]
+            track = FaceTrack(fc, boxes, live, default=None)
+            track.fallback = ahead
+            self.faces[key] = track
+
+        def fn(t, track=track):
+            p = track.point(t)
+            return track.fallback if p is None else p
+
+        h = self.bridge._gaze(ctx, "look_at_face", actor, fn, 0.02, cls=FaceHandle)
+        h.track = track
+        h.clock = lambda: self.time
+        return h
+
     def p_sit(self, ctx, actor, seat):
         a = self._actor(actor)
         o = self._obj(seat, "seat")
@@ -366,7 +436,7 @@ class _GoTo(_Task):
     def __init__(self, handle, a, path, heading):
         super().__init__(handle, a.name)
         self.a = a
-        self.follow = PathFollower(path, lookahead=0.8)
+        self.follow = PathFollower(path, lookahead=1.3)
         self.heading = heading
         self.turning = False
         handle.on_cancel = self._cancel

@@ -8,8 +8,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from director.navigation import (RADIUS, Footprint, NavGrid, NavigationError, PathFollower,
-                                 floors_and_obstacles, path_length, turn_toward)
+from director.navigation import (
+    RADIUS,
+    Footprint,
+    NavGrid,
+    NavigationError,
+    PathFollower,
+    floors_and_obstacles,
+    path_length,
+    turn_toward,
+)
 from director.story import build_world, load_story
 
 STORY = Path(__file__).resolve().parents[1] / "stories" / "night_grocery" / "story.yaml"

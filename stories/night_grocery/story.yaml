@@ -15,7 +15,7 @@
 version: 1
 title: A slice of life at the night grocery
 description: Jean, Sara, a packet of cookies, a drink at home and a phone that may ring.
-duration: 110.0
+duration: 115.0
 dt: 0.04
 seed: 2003
 render: {width: 640, height: 360, fps: 25}
@@ -104,7 +104,7 @@ scene:
     # ------------------------------------------------------------------ places (hidden markers; info.heading: the facing on arrival)
     - {name: at_cookies, type: box, size: [0.2, 0.2, 0.02], position: [-10.4, 0.04, 0.01], hidden: true, info: {heading: 90}}
     - {name: at_till, type: box, size: [0.2, 0.2, 0.02], position: [-6.45, -1.1, 0.01], hidden: true, info: {heading: -90}}
-    - {name: at_door, type: box, size: [0.2, 0.2, 0.02], position: [9.0, 0.0, 0.01], hidden: true, info: {heading: 180}}
+    - {name: at_door, type: box, size: [0.2, 0.2, 0.02], position: [8.6, 0.2, 0.01], hidden: true, info: {heading: 180}}
     - {name: at_table, type: box, size: [0.2, 0.2, 0.02], position: [4.55, 1.5, 0.01], hidden: true, info: {heading: -90}}
     - {name: at_sofa, type: box, size: [0.2, 0.2, 0.02], position: [4.2, 1.65, 0.01], hidden: true, info: {heading: -90}}
     - {name: at_armchair, type: box, size: [0.2, 0.2, 0.02], position: [6.0, 0.9, 0.01], hidden: true, info: {heading: 180}}

@@ -1,0 +1,41 @@
+"""Subtitles from the dialogue's line events: .srt and burnt into frames."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from director.subtitles import Subtitles
+
+
+def _trace(tmp_path, lines):
+    with (tmp_path / "trace.jsonl").open("w") as fh:
+        for t, args in lines:
+            fh.write(json.dumps({"t": t, "event": "line", "args": args}) + "\n")
+        fh.write(json.dumps({"t": 9.0, "event": "scene", "args": ["x"]}) + "\n")
+        fh.write('{"t": 9.5, "event": "li')  # a killed run's truncated last line
+    return tmp_path
+
+
+def test_srt_from_the_line_events_of_a_run(tmp_path):
+    _trace(tmp_path, [(1.0, ["jean", "Hello?", "sara", "close", 1.2]),
+                      (2.0, ["caller", "It's me.", "", "close", 1.5]),
+                      (3661.25, ["sara", "Late.", "jean", "wide", 1.2])])
+    subs = Subtitles.from_run(tmp_path)
+    srt = subs.srt()
+    assert srt.startswith("1\n00:00:01,000 --> 00:00:02,000\nJean: Hello?\n")  # cut at the next
+    assert "2\n00:00:02,000 --> 00:00:03,500\n[on the phone] It's me.\n" in srt
+    assert "3\n01:01:01,250 --> 01:01:02,450\nSara: Late.\n" in srt
+    assert subs.at(1.5).text == "Hello?" and subs.at(5.0) is None
+
+
+def test_burnt_subtitles_change_only_the_bottom_of_the_frame(tmp_path):
+    _trace(tmp_path, [(1.0, ["sara", "Cookies at this hour?", "jean", "close", 2.2])])
+    subs = Subtitles.from_run(tmp_path)
+    img = np.full((360, 640, 3), 90, np.uint8)
+    out = subs.burn(img, 1.5)
+    changed = np.any(out != img, axis=2)
+    rows = np.where(changed.any(axis=1))[0]
+    assert len(rows) and rows.min() > 360 * 0.7  # the band is at the bottom
+    assert np.array_equal(subs.burn(img, 5.0), img)  # no cue, no change
