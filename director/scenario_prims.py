@@ -1,9 +1,10 @@
 """Host primitives an interactive fiction needs beyond the camera and gaze ones:
 walking somewhere through the set, staging, handling props, sitting, speaking Ink.
 
-:class:`ScenarioPrims` registers them on the engine's :class:`~director.bridge.Bridge`
-and is stepped by the engine every tick after the actors (its tasks then post their
-handles' statuses, read by the next tick's guards, like the bridge's).
+:class:`ScenarioPrims` holds their state (one per run, ``bridge.scenario``); they are
+declared at the end of :mod:`director.primitives` (the primitive registry), and the
+engine steps it every tick after the actors (its tasks then post their handles'
+statuses, read by the next tick's guards, like the bridge's).
 
 =====================================  ==================================================
 ``go_to(actor, place[, facing])``      walk to a place (object, point) along a path
@@ -43,9 +44,10 @@ from pathlib import Path
 
 import numpy as np
 
-from director import agents as A
-from director.bridge import BridgeError, _mean
+from director.errors import BridgeError, did_you_mean
+from director.humanoid_agent import HumanoidAgent
 from director.navigation import NavGrid, NavigationError, PathFollower, turn_toward
+from director.shots.base import DONE
 from hpts.host import RUNNING, TaskHandle
 
 SIT_TIME = 1.2  # s, the pose blend
@@ -110,10 +112,7 @@ class ScenarioPrims:
         self.pose: dict[str, dict] = {}  # actor -> sitting blend state
         self.time = 0.0
         self.lines: list[dict] = []  # every line said: t, speaker, text, duration
-        for name in ("go_to", "place", "pick", "put_down", "hold_to_ear", "sit", "stand",
-                     "say", "ink_get", "ink_set", "glance_down", "look_at_random",
-                     "look_at_face"):
-            bridge.register(name, getattr(self, "p_" + name))
+        bridge.scenario = self  # the declarations at the end of director.primitives call it
 
     # -- helpers --------------------------------------------------------------------
     @property
@@ -122,12 +121,13 @@ class ScenarioPrims:
             self._grid = NavGrid.from_world(self.world, radius=0.25)
         return self._grid
 
-    def _actor(self, name) -> A.HumanoidAgent:
-        return self.bridge._actor(name)
+    def _actor(self, name) -> HumanoidAgent:
+        return self.bridge.actor_agent(name)
 
     def _obj(self, name, what="object"):
         if not isinstance(name, str) or name not in self.world.objects:
-            raise BridgeError(f"unknown {what} {name!r}{_mean(name, self.world.objects)}")
+            raise BridgeError(f"unknown {what} {name!r}"
+                              f"{did_you_mean(name, self.world.objects)}")
         return self.world.objects[name]
 
     def _point(self, ref, what="place") -> np.ndarray:
@@ -153,7 +153,7 @@ class ScenarioPrims:
         self.tasks.append(task)
         return task.handle
 
-    def _arm(self, a: A.HumanoidAgent, side: str = "right") -> dict:
+    def _arm(self, a: HumanoidAgent, side: str = "right") -> dict:
         if side not in ("left", "right"):
             raise BridgeError(f"hand must be 'left' or 'right', got {side!r}")
         key = f"{a.name}/{side}"
@@ -166,7 +166,7 @@ class ScenarioPrims:
             self.arm[key] = st
         return st
 
-    def _holding(self, a: A.HumanoidAgent, hand) -> dict:
+    def _holding(self, a: HumanoidAgent, hand) -> dict:
         """The arm of ``hand``, or (None) the one holding something (right first)."""
         if hand is not None:
             return self._arm(a, hand)
@@ -271,7 +271,7 @@ class ScenarioPrims:
             f, hd = a.feet, a.heading()
             return np.array([f[0] + d * math.cos(hd), f[1] + d * math.sin(hd), 0.0])
 
-        return self.bridge._gaze(ctx, "glance_down", actor, fn, 0.05)
+        return self.bridge.gaze(ctx, "glance_down", actor, fn, 0.05)
 
     def p_look_at_random(self, ctx, actor, obj):
         """Gaze at a random point of the object's box face turned to the actor (the
@@ -285,7 +285,7 @@ class ScenarioPrims:
         near = np.clip(f, box.lo, box.hi)
         k = int(np.argmax(np.abs((f - box.center)[:2]) / np.maximum(box.hi - box.lo, 1e-6)[:2]))
         p[k] = near[k]
-        return self.bridge._gaze(ctx, "look_at_random", actor, lambda t: p, 0.05)
+        return self.bridge.gaze(ctx, "look_at_random", actor, lambda t: p, 0.05)
 
     def _face_source(self, source: str):
         from director.face_input import FaceInputError, StdinBoxes, detect_faces, read_boxes
@@ -318,7 +318,7 @@ class ScenarioPrims:
         from director.face_input import FaceCamera, FaceTrack
 
         self._actor(actor)  # checked: an unknown actor is an error at the call
-        cam = self.bridge._camera(camera).camera
+        cam = self.bridge.camera_agent(camera).camera
         key = (str(source), str(camera))
         track = self.faces.get(key)
         if track is None:
@@ -333,7 +333,7 @@ class ScenarioPrims:
             p = track.point(t)
             return track.fallback if p is None else p
 
-        h = self.bridge._gaze(ctx, "look_at_face", actor, fn, 0.02, cls=FaceHandle)
+        h = self.bridge.gaze(ctx, "look_at_face", actor, fn, 0.02, cls=FaceHandle)
         h.track = track
         h.clock = lambda: self.time
         return h
@@ -451,7 +451,7 @@ class _GoTo(_Task):
             if a.walk_handle is not h:
                 return
             h.error = float(np.linalg.norm(self.follow.goal - a.feet[:2]))
-            if a.walk_report.status == A.DONE:
+            if a.walk_report.status == DONE:
                 a.drop_walk(h)
                 self.turning = True
             else:

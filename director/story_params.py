@@ -27,13 +27,15 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from director.errors import DirectorError
+
 TYPES = ("bool", "number", "integer", "text", "choice")
 PARAM_KEYS = ("type", "default", "min", "max", "choices", "doc")
 TRUE = ("true", "yes", "on", "1")
 FALSE = ("false", "no", "off", "0")
 
 
-class ParamError(ValueError):
+class ParamError(DirectorError, ValueError):
     """A parameter value that does not fit its declaration (clean message)."""
 
 

@@ -53,7 +53,7 @@ def test_tags_are_stage_directions():
 def test_shyness_changes_where_sara_looks():
     shy = _script(sara_shy=0.9).play("shop_talk")
     bold = _script(sara_shy=0.2).play("shop_talk")
-    assert shy.lines[3].look == "counter" and bold.lines[3].look == "jean"
+    assert shy.lines[3].look == "till" and bold.lines[3].look == "jean"
     assert shy.lines[3].text != bold.lines[3].text
 
 

@@ -18,7 +18,8 @@ from director.navigation import (
     path_length,
     turn_toward,
 )
-from director.story import build_world, load_story
+from director.scene_build import build_world
+from director.story import load_story
 
 STORY = Path(__file__).resolve().parents[1] / "stories" / "night_grocery" / "story.yaml"
 

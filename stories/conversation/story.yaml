@@ -7,7 +7,7 @@
 # the screen (cam_avatar), looking at the user, away from the avatar.
 #
 #   director run stories/conversation --out runs/conversation
-#   python -m director.face_input side-by-side runs/conversation   # avatar | input
+#   python -m director.face_replay side-by-side runs/conversation   # avatar | input
 version: 1
 title: The conversational agent
 description: An avatar looks at you -- its gaze follows your face.

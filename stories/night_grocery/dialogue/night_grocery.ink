@@ -26,14 +26,14 @@ Good evening. Just these, please. #speaker: jean #look: sara #shot: wide
 Cookies at this hour? #speaker: sara #look: cookies
 I work nights too. We keep the same hours, you and I. #speaker: jean #look: sara
 {sara_shy > 0.5:
-    I... I noticed. You come in every Tuesday. #speaker: sara #look: counter
+    I... I noticed. You come in every Tuesday. #speaker: sara #look: till
 - else:
     I know. Every Tuesday, same packet. #speaker: sara #look: jean
 }
 That's two euros twenty. #speaker: sara #look: till
 Keep the change. Are you free when your shift ends? #speaker: jean #look: sara #wait: 1.2
 {sara_shy > 0.5:
-    Maybe. Yes. #speaker: sara #look: counter #shot: wide
+    Maybe. Yes. #speaker: sara #look: till #shot: wide
 - else:
     I thought you'd never ask. #speaker: sara #look: jean #shot: wide
 }
@@ -41,13 +41,13 @@ Keep the change. Are you free when your shift ends? #speaker: jean #look: sara #
 
 === shop_phone ===
 {mistress:
-    Night grocery, good evening. #speaker: sara #look: counter
+    Night grocery, good evening. #speaker: sara #look: till
     Is Jean there? Tell him I'm waiting for his call. #speaker: caller
     ~ sara_doubts = true
     ~ phone_at_shop = true
     She hangs up... Someone was asking for you. #speaker: sara #look: jean #wait: 1.0
 - else:
-    Night grocery, good evening... No, we close at six. Goodnight. #speaker: sara #look: counter
+    Night grocery, good evening... No, we close at six. Goodnight. #speaker: sara #look: till
     ~ phone_at_shop = true
 }
 -> END
@@ -98,14 +98,14 @@ Hello? #speaker: jean #look: handset
 {sara_doubts:
     Who was that, Jean? #speaker: sara #look: jean #shot: wide
     {sara_pregnant:
-        Nobody. Nobody important. #speaker: jean #look: floor
-        I'm carrying your child and you lie to me. #speaker: sara #look: jean #wait: 1.2
+        Nobody. Nobody important. #speaker: jean #look: floor #shot: wide
+        I'm carrying your child and you lie to me. #speaker: sara #look: jean #wait: 1.2 #shot: wide
     - else:
-        Nobody. Nobody important. #speaker: jean #look: floor
-        Then why won't you look at me? #speaker: sara #look: jean #wait: 1.2
+        Nobody. Nobody important. #speaker: jean #look: floor #shot: wide
+        Then why won't you look at me? #speaker: sara #look: jean #wait: 1.2 #shot: wide
     }
 - else:
-    Your mother? #speaker: sara #look: jean
+    Your mother? #speaker: sara #look: jean #shot: wide
     Who else would call at this hour? #speaker: jean #look: sara #shot: wide
 }
 -> END
