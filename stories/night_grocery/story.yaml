@@ -56,7 +56,7 @@ scene:
     - {name: shelf_isle_b2, type: box, size: [3.8, 0.45, 0.04], position: [-9.7, 0.52, 1.32], color: [0.6, 0.6, 0.65]}
     - {name: goods_isle, type: mesh, file: meshes/products_isle.glb, position: [0, 0, 0], color: [1, 1, 1],
        info: {what: goods}}
-    - {name: cookies, type: box, size: [0.2, 0.07, 0.27], position: [-10.23, 0.45, 0.985], color: [0.85, 0.55, 0.2],
+    - {name: cookies, type: box, size: [0.2, 0.07, 0.27], position: [-10.27, 0.4, 1.475], color: [0.85, 0.55, 0.2],
        info: {what: a packet of cookies, graspable: true}}
     # the counter and its till, Sara's side to the south
     - {name: counter, type: box, size: [2.4, 0.7, 1.0], position: [-6.6, -1.8, 0.5], color: [0.45, 0.3, 0.2]}
@@ -102,7 +102,7 @@ scene:
     - {name: kitchen_counter, type: box, size: [2.6, 0.6, 0.9], position: [10.6, -2.7, 0.45], color: [0.9, 0.9, 0.88]}
     - {name: fridge, type: box, size: [0.7, 0.7, 1.8], position: [11.6, 0.0, 0.9], color: [0.92, 0.94, 0.96]}
     # ------------------------------------------------------------------ places (hidden markers; info.heading: the facing on arrival)
-    - {name: at_cookies, type: box, size: [0.2, 0.2, 0.02], position: [-10.4, 0.04, 0.01], hidden: true, info: {heading: 90}}
+    - {name: at_cookies, type: box, size: [0.2, 0.2, 0.02], position: [-10.49, 0.04, 0.01], hidden: true, info: {heading: 90}}
     - {name: at_till, type: box, size: [0.2, 0.2, 0.02], position: [-6.45, -1.1, 0.01], hidden: true, info: {heading: -90}}
     - {name: at_door, type: box, size: [0.2, 0.2, 0.02], position: [8.6, 0.2, 0.01], hidden: true, info: {heading: 180}}
     - {name: at_table, type: box, size: [0.2, 0.2, 0.02], position: [4.55, 1.5, 0.01], hidden: true, info: {heading: -90}}

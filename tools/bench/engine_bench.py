@@ -136,6 +136,8 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=200)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--film-seconds", type=float, default=8.0)
+    ap.add_argument("--grocery", action="store_true",
+                    help="also the night grocery (issue 10): sim speed and cut fps")
     a = ap.parse_args(argv)
     if a.frames < 1 or a.repeat < 1 or not a.film_seconds > 0:
         ap.error("--frames and --repeat must be >= 1, --film-seconds > 0")
@@ -160,10 +162,11 @@ def main(argv=None) -> int:
         film_sync = film_fps(tmp / "run0", a.film_seconds, a.repeat, threaded=False)
         print(f"film_fps   {film:7.1f} fps rendered + encoded to MP4   peer writer in the "
               f"render thread: {film_sync:.1f} fps  ratio {film / film_sync:.2f}")
+    extra = grocery(speed, a.frames, a.repeat) if a.grocery else {}
     load_after = os.getloadavg()[0]
     print(f"load average (1 min) before {load_before:.1f}, after {load_after:.1f} "
           f"on {os.cpu_count()} cores")
-    res = {"sim_speed": speed, "sim_wall_s": wall, "hpts_only_speed": stub,
+    res = {**extra, "sim_speed": speed, "sim_wall_s": wall, "hpts_only_speed": stub,
            "render_fps": fps, "render_fps_no_actors": fps_bare,
            "render_fps_pyrender": fps_stock, "film_fps": film,
            "film_fps_sync_writer": film_sync, "frames": a.frames,
@@ -172,6 +175,35 @@ def main(argv=None) -> int:
     if a.json:
         print(json.dumps(res))
     return 0
+
+
+GROCERY = ROOT / "stories" / "night_grocery" / "story.yaml"
+
+
+def grocery(museum_speed: float, frames: int, repeat: int) -> dict:
+    """The night grocery (issue 10: >= 5x real time without rendering, the cut at
+    >= 25 fps at 640x360), the phone ringing at 58 s with the mistress calling (its
+    longest path), side by side with the museum's speed measured above."""
+    from director.engine import Engine
+    from director.story import load_story
+
+    story = load_story(GROCERY)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        best = None
+        for k in range(repeat):
+            eng = Engine(story, bodies=False, params={"mistress": True},
+                         user_events=[(58.0, "phone_ring")])
+            t0 = time.perf_counter()
+            eng.run(tmp / f"g{k}")
+            wall = time.perf_counter() - t0
+            best = wall if best is None else min(best, wall)
+        speed = story.duration / best
+        fps = render_fps(tmp / "g0", frames, repeat)
+    print(f"grocery    {speed:7.1f}x real time  ({story.duration:g} s in {best:.2f} s; target "
+          f">= 5)   ratio grocery/museum {speed / museum_speed:.2f}; cut {fps:.1f} fps at "
+          f"640x360 (target >= 25)")
+    return {"grocery_sim_speed": speed, "grocery_sim_wall_s": best, "grocery_render_fps": fps}
 
 
 if __name__ == "__main__":

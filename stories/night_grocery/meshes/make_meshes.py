@@ -27,7 +27,7 @@ SHELVES = {"wall": 2.58, "isle": 0.48}
 BOARDS = (0.32, 0.82, 1.32)
 X_RANGE = (-11.5, -8.0)
 #: the slot left empty for the packet of cookies (a separate object of the story)
-COOKIE_SLOT = ("isle", 1, 4)
+COOKIE_SLOT = ("isle", 2, 4)
 
 
 def _box(size, centre, colour):
@@ -52,6 +52,8 @@ def products(seed: int = 3) -> dict[str, trimesh.Trimesh]:
                 c = rng.choice(COLOURS)
                 if (unit, lvl, k) != COOKIE_SLOT:
                     parts.append(_box((w, 0.22, h), (x + w / 2, y, z + h / 2 + 0.02), c))
+                else:
+                    print(f"cookie slot: x = {x + w / 2:.3f}, board z = {z}")
                 x += w + 0.06
                 k += 1
         out[unit] = trimesh.util.concatenate(parts)

@@ -1,0 +1,111 @@
+"""The night grocery played for real: scenes, endings, the phone at any moment."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from director.engine import Engine
+from director.scenario_report import report_fields, scenario_path
+from director.story import load_story
+
+ROOT = Path(__file__).resolve().parents[1]
+STORY = ROOT / "stories" / "night_grocery" / "story.yaml"
+
+
+@pytest.fixture(scope="module")
+def story():
+    return load_story(STORY)
+
+
+def _play(story, folder=None, **kw):
+    eng = Engine(story, bodies=False, **kw)
+    if folder is not None:
+        eng.run(folder)
+        return eng, None
+    ticks = [eng.step() for _ in range(eng.n_ticks)]
+    return eng, ticks
+
+
+def _events(ticks, name):
+    return [(t.time, e["args"]) for t in ticks for e in t.events if e["name"] == name]
+
+
+@pytest.fixture(scope="module")
+def default_run(story, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("default")
+    _play(story, folder)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def mistress_run(story, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("mistress")
+    _play(story, folder, params={"mistress": True, "sara_pregnant": True},
+          user_events=[(58.0, "phone_ring")])
+    return folder
+
+
+def test_the_default_story_plays_every_scene_to_its_ending(default_run):
+    p = scenario_path(default_run)
+    assert p["scenes"] == ["credits", "shop_walk", "shop_talk", "ellipsis", "home_chat",
+                           "thanks"]
+    assert p["ending"] == "family"  # Sara is pregnant by default, nobody called
+    assert report_fields(default_run) == {"scenes": p["scenes"], "ending": "family"}
+    srt = (default_run / "trace.jsonl").read_text()
+    assert '"line"' in srt and "I'm expecting a baby." in srt
+
+
+def test_the_mistress_calling_at_home_changes_the_ending(mistress_run, default_run):
+    p = scenario_path(mistress_run)
+    assert p["scenes"][:5] == ["credits", "shop_walk", "shop_talk", "ellipsis", "home_chat"]
+    assert "home_phone" in p["scenes"] and "after_call" in p["scenes"]
+    assert p["scenes"][-1] == "thanks"  # the story reached its end within the run
+    assert p["ending"] == "doubt" != scenario_path(default_run)["ending"]
+    text = (mistress_run / "trace.jsonl").read_text()
+    assert "You said you'd leave her." in text and "Who was that, Jean?" in text
+
+
+def test_jean_carries_the_cookies_to_the_counter(story, tmp_path):
+    eng, ticks = _play(story, duration=16.0)
+    cookies = eng.world.objects["cookies"]
+    start = np.array([-10.27, 0.4])
+    end = cookies.pose[:2, 3]
+    # moved from the shelf to the counter top, where Jean put them down
+    assert np.linalg.norm(end - start) > 2.5
+    c = eng.world.objects["counter_top"].aabb()
+    assert c.lo[0] <= end[0] <= c.hi[0] and c.lo[1] <= end[1] <= c.hi[1]
+    assert abs(cookies.aabb().lo[2] - c.hi[2]) < 0.03  # resting on it, not in the air
+    # and Jean walked round the isle shelf, never through it
+    shelf = eng.world.objects["shelf_isle"].aabb()
+    h = eng.actors["jean"].h
+    ix, iz = h.q_index("root_x"), h.q_index("root_z")
+    for t in ticks:
+        q = t.joints["jean"]
+        x, y = q[ix], -q[iz]
+        assert not (shelf.lo[0] < x < shelf.hi[0] and shelf.lo[1] < y < shelf.hi[1])
+
+
+PHONE_CAMERA = {"credits": "cam_phone", "shop_walk": "cam_dlg_side",
+                "shop_talk": "cam_dlg_side", "ellipsis": "cam_phone"}
+
+
+@pytest.mark.parametrize("at", sorted(np.random.default_rng(2003).uniform(1.0, 38.0, 3)
+                                      .round(2).tolist()) + [2.0])
+def test_the_phone_preempts_the_current_shot_within_one_tick(story, at):
+    eng = Engine(story, bodies=False, duration=min(story.duration, at + 3.0),
+                 user_events=[(at, "phone_ring")])
+    ticks = [eng.step() for _ in range(eng.n_ticks)]
+    scenes = [(t, a[0]) for t, a in _events(ticks, "scene")]
+    current = [s for t, s in scenes if t <= at][-1]
+    k = next(i for i, t in enumerate(ticks) if t.time >= at - 1e-9)
+    before, now = ticks[k - 1].live_camera, ticks[k].live_camera
+    assert now == PHONE_CAMERA[current], (at, current, before, now)
+    assert before != now
+    # the scene adapts: Sara answers the shop phone, or the call is missed at home
+    after = [s for t, s in scenes if t >= at - 1e-9]
+    assert after and after[0] in ("shop_phone", "missed_call")
+    assert math.isclose(ticks[k].time, math.ceil(at / story.dt - 1e-9) * story.dt)
