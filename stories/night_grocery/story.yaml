@@ -125,11 +125,10 @@ scene:
        font_size: 56, text_color: [0.95, 0.95, 0.95], color: [0.02, 0.02, 0.05], position: [-30, 8, 2.0], facing: [1, 0, 0]}
     - {name: thanks, type: text, text: "Thank you for watching\n\nafter the thesis\nVision-referenced animation (2003)", width: 3.2, height: 1.8,
        font_size: 48, text_color: [0.9, 0.9, 0.9], color: [0.02, 0.02, 0.05], position: [-30, -8, 1.6], facing: [1, 0, 0]}
-  lights:
+  lights:  # at most 4 of each type: the renderer's fast path (pyrender's shader limit)
     - {name: shop_tube_1, type: point, position: [-10, 0.5, 2.85], color: [0.92, 1.0, 0.95], intensity: 7}
     - {name: shop_tube_2, type: point, position: [-6.5, -0.8, 2.85], color: [0.92, 1.0, 0.95], intensity: 7}
-    - {name: living_lamp, type: point, position: [5, 0.5, 2.6], color: [1.0, 0.85, 0.65], intensity: 6}
-    - {name: hall_lamp, type: point, position: [3.0, -2.0, 2.6], color: [1.0, 0.85, 0.65], intensity: 3}
+    - {name: living_lamp, type: point, position: [4.5, -0.5, 2.6], color: [1.0, 0.85, 0.65], intensity: 7}
     - {name: kitchen_lamp, type: point, position: [10, 0, 2.6], color: [1.0, 0.95, 0.9], intensity: 5}
     - {name: panel_light, type: directional, position: [-25, 0, 2], look_at: [-30, 0, 1.6], intensity: 2}
 
