@@ -91,17 +91,15 @@ def cmd_run(args) -> int:
     from director.engine import Engine, read_user_events
     from director.replay import parse_size, render_cut
     from director.story import load_story
-    from director.story_params import help_text, parse_assignments
+    from director.story_params import help_text, parse_assignments, resolve, specs
 
     try:
         story = load_story(_story_file(args.story))
         if args.param == ["help"]:
-            print(f"{story.file.name}: parameters\n{help_text(story.parameters)}")
+            print(f"{story.file.name}: parameters\n{help_text(specs(story))}")
             return 0
         params = parse_assignments(args.param)
-        from director.story_params import resolve
-
-        resolve(story.parameters, params)  # before the (slow) engine: a typo fails at once
+        resolve(specs(story), params)  # before the (slow) engine: a typo fails at once
         size = parse_size(args.size) if args.size else None
         fps = _fps(args.fps)
         if args.duration is not None and not (story.dt <= args.duration <= story.duration):

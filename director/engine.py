@@ -138,16 +138,16 @@ class Engine:
                                                                list) else SHIRT
                 self.bodies[spec.name] = ActorBody(self.world, spec.name, h, a.ground,
                                                    tuple(shirt) + (1.0,) * (4 - len(shirt)),
-                                                   look=spec.look)
+                                                   look=spec.look.as_dict())
         self.world.actors = self.actors
         self.bridge = Bridge(self.world, self.cameras, self.actors)
         self.bridge.live_camera = lambda: self.live  # light_target lights for it
         # story parameters (declared in the story, set by `--param`): checked here
         from director.scenario_prims import ScenarioPrims, story_dialogue
-        from director.story_params import ParamError, resolve
+        from director.story_params import ParamError, resolve, specs
 
         try:
-            self.params = resolve(story.parameters, dict(params or {}))
+            self.params = resolve(specs(story), dict(params or {}))
         except ParamError as exc:
             raise EngineError(str(exc)) from None
         try:

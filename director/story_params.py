@@ -30,7 +30,6 @@ from typing import Any
 from director.errors import DirectorError
 
 TYPES = ("bool", "number", "integer", "text", "choice")
-PARAM_KEYS = ("type", "default", "min", "max", "choices", "doc")
 TRUE = ("true", "yes", "on", "1")
 FALSE = ("false", "no", "off", "0")
 
@@ -114,49 +113,16 @@ def _mean(word, choices) -> str:
     return f" (did you mean '{m[0]}'?)" if m else ""
 
 
-def parse_declarations(ck, node) -> dict[str, ParamSpec]:
-    """Read a story's ``parameters`` mapping (a :class:`director.story.Node`) with the
-    story checker ``ck`` (problems reported as ``story.yaml:LINE: message``)."""
-    out: dict[str, ParamSpec] = {}
-    if node.kind != "map":
-        ck.err(node, "parameters: expected a mapping of NAME: {type, default, ...}")
-        return out
-    for name, spec in node.value.items():
-        what = f"parameters.{name}"
-        if not isinstance(name, str) or not name.isidentifier():
-            ck.err(spec, f"{what}: a parameter name is a word (letters, digits, _)")
+def specs(story) -> dict[str, ParamSpec]:
+    """A story's declared parameters (``story.parameters``, the schema's
+    ``ParamDecl``) as :class:`ParamSpec` (their checks, their descriptions)."""
+    out = {}
+    for name, d in (getattr(story, "parameters", None) or {}).items():
+        if isinstance(d, ParamSpec):
+            out[name] = d
             continue
-        m = ck.mapping(spec, what, PARAM_KEYS, required=("type", "default"))
-        if m is None or "type" not in m or "default" not in m:
-            continue
-        t = m["type"].value if m["type"].kind == "scalar" else None
-        if t not in TYPES:
-            ck.err(m["type"], f"{what}.type: expected one of {', '.join(TYPES)}, got {t!r}"
-                   + _mean(t, TYPES))
-            continue
-        p = ParamSpec(name, t, None, line=spec.line)
-        if "doc" in m:
-            p.doc = ck.string(m["doc"], f"{what}.doc") or ""
-        for k in ("min", "max"):
-            if k in m:
-                if t not in ("number", "integer"):
-                    ck.err(m[k], f"{what}.{k}: only numbers have a range")
-                else:
-                    setattr(p, k, ck.number(m[k], f"{what}.{k}"))
-        if "choices" in m:
-            cs = [c.value for c in ck.sequence(m["choices"], f"{what}.choices")]
-            if t != "choice" or not cs or not all(isinstance(c, str) for c in cs):
-                ck.err(m["choices"], f"{what}.choices: a non-empty list of texts, for type choice")
-            p.choices = [str(c) for c in cs]
-        elif t == "choice":
-            ck.err(spec, f"{what}: a choice needs its choices")
-        d = m["default"]
-        try:
-            p.default = p.check(d.value if d.kind == "scalar" else d.plain(), "default of ")
-        except ParamError as exc:
-            ck.err(d, f"{what}.default: {exc}")
-            continue
-        out[name] = p
+        out[name] = ParamSpec(name, d.type, d.default, d.doc or "", d.min, d.max,
+                              list(d.choices or []))
     return out
 
 

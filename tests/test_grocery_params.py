@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from director.story import StoryError, load_story
-from director.story_params import ParamError, parse_assignments, resolve
+from director.story_params import ParamError, parse_assignments, resolve, specs
 
 ROOT = Path(__file__).resolve().parents[1]
 GROCERY = ROOT / "stories" / "night_grocery"
@@ -24,7 +24,7 @@ def _cli(*args, timeout=120):
 
 def test_the_night_grocery_declares_its_parameters_with_defaults():
     story = load_story(GROCERY / "story.yaml")
-    p = story.parameters
+    p = specs(story)
     assert {"sara_pregnant", "mistress", "jean_shy", "sara_shy"} <= set(p)
     assert p["sara_pregnant"].type == "bool" and p["mistress"].type == "bool"
     assert (p["jean_shy"].min, p["jean_shy"].max) == (0, 1)
@@ -33,7 +33,7 @@ def test_the_night_grocery_declares_its_parameters_with_defaults():
 
 
 def test_values_from_the_command_line_are_parsed_and_checked():
-    p = load_story(GROCERY / "story.yaml").parameters
+    p = specs(load_story(GROCERY / "story.yaml"))
     vals = resolve(p, parse_assignments(["mistress=true", "jean_shy=0.7", "sara_pregnant=no"]))
     assert vals["mistress"] is True and vals["jean_shy"] == 0.7 and vals["sara_pregnant"] is False
     with pytest.raises(ParamError, match="unknown parameter 'mistres'.*did you mean 'mistress'"):
@@ -70,7 +70,6 @@ def test_bad_declarations_are_story_errors_with_their_line(tmp_path):
     with pytest.raises(StoryError) as ei:
         load_story(tmp_path / "story.yaml")
     text = str(ei.value)
-    assert "story.yaml:3: parameters.a.default: default of parameter a: expected true or false" \
-        in text
-    assert "story.yaml:4: parameters.b.type: expected one of bool, number" in text
-    assert "story.yaml:5: parameters.c: unknown key 'dok' (did you mean 'doc'?)" in text
+    assert "story.yaml:3: parameters.a: default: expected true or false, got 3" in text
+    assert "story.yaml:4: parameters.b.type: unknown parameter type 'colour'; one of bool" in text
+    assert "story.yaml:5: parameters.c: unknown key 'dok'" in text
