@@ -615,7 +615,8 @@ class _Say(_Task):
         self.prims, self.knot = prims, knot
         self.k = -1
         self.next_at = None
-        handle.on_cancel = lambda h: None
+        # stopped mid-line (the phone): the subtitle ends now (event line_end)
+        handle.on_cancel = lambda h: prims.bridge.pending.append(("line_end", []))
 
     def step(self, t, dt):
         if self.next_at is None:

@@ -4,7 +4,8 @@ The Ink player (``say`` in :mod:`director.scenario_prims`) posts one hpts event 
 line as it starts, ``line(speaker, text, look, shot, duration)``; the run's trace
 (``trace.jsonl``) keeps every event with its time.  :meth:`Subtitles.from_run`
 reads them back into cues (start, end, speaker, text): a cue lasts the line's
-speaking time, and ends early when the next line starts.  ``director run`` writes
+speaking time, and ends early when the next line starts or when the dialogue is
+stopped (the event ``line_end``, e.g. the phone interrupting it).  ``director run`` writes
 ``film.srt`` beside the film (SubRip: index, ``HH:MM:SS,mmm --> HH:MM:SS,mmm``,
 text, blank line) and the director's cut draws the current cue at the bottom of
 the image (white text on a translucent dark band, the speaker's name first; a
@@ -52,9 +53,13 @@ class Subtitles:
 
     @classmethod
     def from_events(cls, events) -> Subtitles:
-        """From ``(t, name, args)`` triples (only ``line`` events count)."""
-        cues = []
+        """From ``(t, name, args)`` triples (``line`` and ``line_end`` events)."""
+        cues: list[Cue] = []
         for t, name, args in events:
+            if name == "line_end":  # the dialogue was stopped: its current line ends
+                if cues and cues[-1].end > float(t):
+                    cues[-1].end = float(t)
+                continue
             if name != "line" or not isinstance(args, list) or len(args) < 5:
                 continue
             speaker, text, _look, _shot, dur = args[:5]
@@ -76,8 +81,8 @@ class Subtitles:
                         rec = json.loads(raw)
                     except ValueError:
                         continue  # a truncated last line of a killed run
-                    if isinstance(rec, dict) and rec.get("event") == "line":
-                        events.append((rec.get("t", 0.0), "line", rec.get("args")))
+                    if isinstance(rec, dict) and rec.get("event") in ("line", "line_end"):
+                        events.append((rec.get("t", 0.0), rec["event"], rec.get("args")))
         return cls.from_events(events)
 
     def at(self, t: float) -> Cue | None:

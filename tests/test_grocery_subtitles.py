@@ -30,6 +30,16 @@ def test_srt_from_the_line_events_of_a_run(tmp_path):
     assert subs.at(1.5).text == "Hello?" and subs.at(5.0) is None
 
 
+def test_a_stopped_dialogue_ends_its_subtitle(tmp_path):
+    with (tmp_path / "trace.jsonl").open("w") as fh:
+        fh.write(json.dumps({"t": 1.0, "event": "line",
+                             "args": ["sara", "Not for me, I'll keep to juice.", "", "close",
+                                      2.9]}) + "\n")
+        fh.write(json.dumps({"t": 1.8, "event": "line_end", "args": []}) + "\n")
+    subs = Subtitles.from_run(tmp_path)
+    assert subs.at(1.5) is not None and subs.at(2.0) is None
+
+
 def test_burnt_subtitles_change_only_the_bottom_of_the_frame(tmp_path):
     _trace(tmp_path, [(1.0, ["sara", "Cookies at this hour?", "jean", "close", 2.2])])
     subs = Subtitles.from_run(tmp_path)
