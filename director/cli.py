@@ -54,6 +54,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="real-time pace; type event names + Enter to trigger them")
     r.add_argument("--duration", type=float, help="play only the first S seconds")
     r.add_argument("--events", help="user events to replay (a run's events.json)")
+    r.add_argument("--event", action="append", default=[], metavar="NAME@T",
+                   help="post a user event at T seconds (repeatable), e.g. phone_ring@30")
+    r.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a story parameter (repeatable); --param help lists them")
     p = sub.add_parser("replay", help="re-render a view of a run folder")
     p.add_argument("folder", help="run folder (made by director run)")
     p.add_argument("--view", default="cut", help="cut | camera:NAME | grid | top | eyes:ACTOR")
@@ -191,16 +195,23 @@ def cmd_run(args) -> int:
     # the renderer (pyrender, OpenGL) is imported only when the film is rendered
     from director.engine import Engine, read_user_events
     from director.story import load_story
+    from director.story_params import help_text, parse_assignments, resolve, specs
     from director.video import parse_size
 
     try:
         story = load_story(story_file(args.story))
+        if args.param == ["help"]:
+            print(f"{story.file.name}: parameters\n{help_text(specs(story))}")
+            return 0
+        params = parse_assignments(args.param)
+        resolve(specs(story), params)  # before the (slow) engine: a typo fails at once
         size = parse_size(args.size) if args.size else None
         fps = _fps(args.fps)
         if args.duration is not None and not (story.dt <= args.duration <= story.duration):
             raise UserError(f"--duration must be in [{story.dt:g}, {story.duration:g}] s "
                             "(at least one tick, at most the story)")
         events = read_user_events(args.events) if args.events else []
+        events += [_timed_event(e, story) for e in args.event]
         out = Path(args.out) if args.out else Path("runs") / story.folder.name
         source = None
         pace = None
@@ -208,7 +219,7 @@ def cmd_run(args) -> int:
             source, pace = _live(story)
         # actor bodies are only posed by the render pass: not built for --no-render
         engine = Engine(story, duration=args.duration, user_events=events,
-                        event_source=source, bodies=not args.no_render)
+                        event_source=source, bodies=not args.no_render, params=params)
         if args.live:
             engine.listeners.append(_live_printer)
         print(f"director: playing {story.file.name} ({engine.duration:g} s, "
@@ -216,6 +227,11 @@ def cmd_run(args) -> int:
         res = engine.run(out, progress=not args.live, pace=pace)
         print(f"director: simulated {res.duration:g} s in {res.wall:.1f} s "
               f"({res.duration / max(res.wall, 1e-9):.1f}x real time)", file=sys.stderr)
+        from director.subtitles import Subtitles
+
+        subs = Subtitles.from_run(out)
+        if subs.cues:
+            subs.write_srt(out / "film.srt")
         if not args.no_render:
             from director.replay import render_cut
 
@@ -229,6 +245,25 @@ def cmd_run(args) -> int:
         where = f" {exc.filename}" if exc.filename else ""
         raise UserError(f"cannot write{where}: {exc.strerror or exc}") from None
     return 0
+
+
+def _timed_event(text: str, story) -> tuple[float, str]:
+    """``NAME@T`` (``--event phone_ring@30``) -> (30.0, "phone_ring")."""
+    import math
+
+    name, sep, at = text.rpartition("@")
+    try:
+        t = float(at)
+    except ValueError:
+        t = float("nan")
+    if not sep or not name or not math.isfinite(t):
+        raise UserError(f"--event {text!r}: expected NAME@SECONDS, e.g. phone_ring@30")
+    if not 0 <= t <= story.duration:
+        raise UserError(f"--event {text!r}: {t:g} s is outside the story (0 .. "
+                        f"{story.duration:g} s)")
+    if any(c.isspace() for c in name):
+        raise UserError(f"--event {text!r}: an event name has no spaces")
+    return t, name
 
 
 def _live(story):

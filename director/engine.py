@@ -120,7 +120,7 @@ class Engine:
     def __init__(self, story: Story, *, duration: float | None = None,
                  user_events: Iterable[tuple[float, str]] = (),
                  event_source: Callable[[], list[str]] | None = None,
-                 bodies: bool = True, profile: bool = False):
+                 bodies: bool = True, profile: bool = False, params: dict | None = None):
         self.story = story
         #: with ``profile``: seconds spent in each phase of the ticks so far
         #: (:data:`PHASES`; ``tools/bench/engine_bench.py`` prints them)
@@ -146,7 +146,8 @@ class Engine:
                 shirt = spec.params.get("shirt") if isinstance(spec.params.get("shirt"),
                                                                list) else SHIRT
                 self.bodies[spec.name] = ActorBody(self.world, spec.name, h, a.ground,
-                                                   tuple(shirt) + (1.0,) * (4 - len(shirt)))
+                                                   tuple(shirt) + (1.0,) * (4 - len(shirt)),
+                                                   look=spec.look.as_dict())
         self.world.actors = self.actors
         self.bridge = Bridge(self.world, self.cameras, self.actors)
         # the characters' perception (thesis ch 6): eye renders whether or not the film
@@ -158,6 +159,20 @@ class Engine:
                                      live=event_source is not None)
         self.bridge.perception = self.perception
         self.bridge.live_camera = lambda: self.live  # light_target lights for it
+        # story parameters (declared in the story, set by `--param`): checked here
+        from director.scenario_prims import ScenarioPrims, story_dialogue
+        from director.story_params import ParamError, resolve, specs
+
+        try:
+            self.params = resolve(specs(story), dict(params or {}))
+        except ParamError as exc:
+            raise EngineError(str(exc)) from None
+        try:
+            ink = story_dialogue(story, self.params)
+        except ValueError as exc:  # InkError
+            raise EngineError(str(exc)) from None
+        self.scenario = ScenarioPrims(self.world, self.bridge, self.actors, ink,
+                                      folder=story.folder, given=dict(params or {}))
         files = sorted({b.file for b in story.behaviours})
         try:
             self.program = compile_files(files, primitives=set(self.bridge.primitives))
@@ -224,6 +239,9 @@ class Engine:
         if b.agent is not None and params and params[0] not in args:
             args[params[0]] = b.agent
         for k, v in self.actor_params.get(b.agent, {}).items():
+            if k in params and k not in args:
+                args[k] = v
+        for k, v in self.params.items():  # story parameters, by name
             if k in params and k not in args:
                 args[k] = v
         return args
@@ -376,6 +394,7 @@ class Engine:
             t0 = t1
         for a in self.actors.values():
             a.step(t, self.dt)
+        self.scenario.step(t, self.dt)
         if ph is not None:
             t1 = clock()
             ph["actors"] += t1 - t0
@@ -403,12 +422,14 @@ class Engine:
             meta = {"story": str(self.story.file), "title": self.story.title,
                     "seed": self.story.seed, "duration": self.duration,
                     "cameras": list(self.world.cameras), "actors": list(self.actors),
-                    "fps": self.story.render.fps,
+                    "fps": self.story.render.fps, "params": dict(self.params),
                     "size": [self.story.render.width, self.story.render.height]}
             writer = RecordingWriter(folder / "recording", self.dt, meta)
             trace = TraceWriter(folder / "trace.jsonl")
             self.listeners.append(trace)
             (folder / "story.yaml").write_text(self.story.source, encoding="utf-8")
+            (folder / "params.json").write_text(json.dumps(self.params, indent=1) + "\n",
+                                                encoding="utf-8")
             self._events_path = folder / "events.json"
             self._write_events()
         bar = None
@@ -462,7 +483,8 @@ def prepare_run_folder(folder: Path) -> None:
         if not (rec / "header.json").exists() and any(rec.iterdir()):
             raise EngineError(f"{rec} exists and is not a recording: not overwriting it")
         shutil.rmtree(rec)
-    for name in ("trace.jsonl", "story.yaml", "events.json", "film.mp4"):
+    for name in ("trace.jsonl", "story.yaml", "events.json", "film.mp4", "params.json",
+                 "film.srt"):
         p = folder / name
         if p.is_file():
             p.unlink()

@@ -923,3 +923,183 @@ def cut_to(b: Bridge, ctx: CallContext, camera):
     b.camera_agent(camera)
     b.shown[ctx.machine] = camera
     return None
+# --------------------------------------------------------------------------- the fiction's
+# Walking through the set, staging, props, sitting, Ink dialogue, the user's face: each
+# calls the run's director.scenario_prims.ScenarioPrims (``bridge.scenario``), which
+# holds their state and steps their tasks every tick (the engine makes it).
+
+
+def _s(b: Bridge):
+    sc = getattr(b, "scenario", None)
+    if sc is None:
+        from director.errors import BridgeError
+
+        raise BridgeError("this host runs no scenario primitives (engine only)")
+    return sc
+
+
+@primitive(
+    P("actor", "actor", "who walks"),
+    P("place", "place", "where to: an object (its centre on the floor), an actor, a point"),
+    P("facing", "any", "the heading on arrival (degrees) or a place to face; default the "
+                       "place's `info.heading`"),
+    group="actor",
+    done="on arrival, facing the heading",
+    impossible="no way there (closed doors, furniture)",
+)
+def go_to(b: Bridge, ctx: CallContext, actor, place, facing=None):
+    """walk along a path planned round the furniture and through doors (A* on an
+    occupancy grid of the floors, `director.navigation`), then turn on the spot"""
+    return _s(b).p_go_to(ctx, actor, place, facing)
+
+
+@primitive(
+    P("actor", "actor", "who"),
+    P("place", "place", "where"),
+    P("heading", "number", "degrees; default the place's `info.heading`"),
+    group="actor",
+    done="— (returns none)",
+    impossible="—",
+)
+def place(b: Bridge, ctx: CallContext, actor, place, heading=None):
+    """stage an actor there at once (between scenes, out of shot)"""
+    return _s(b).p_place(ctx, actor, place, heading)
+
+
+@primitive(
+    P("actor", "actor", "who"),
+    P("obj", "object", "a `graspable` object"),
+    P("hand", "string", "`right` or `left`"),
+    group="actor",
+    done="held, in the carry pose",
+    impossible="out of the arm's reach, or blocked by the joint limits",
+)
+def pick(b: Bridge, ctx: CallContext, actor, obj, hand="right"):
+    """reach the object with a hand-frame position task (`servo.humanoid.reach`), take
+    it, bring it to the carry pose; it then follows the hand"""
+    return _s(b).p_pick(ctx, actor, obj, hand)
+
+
+@primitive(
+    P("actor", "actor", "who"),
+    P("place", "place", "an object (on its top, the spot nearest the shoulder) or a point"),
+    P("hand", "string", "`right` / `left`; default the hand holding something"),
+    group="actor",
+    done="let go, the arm back at rest (at once when the hand is empty)",
+    impossible="the spot out of reach (the object is left on it anyway)",
+)
+def put_down(b: Bridge, ctx: CallContext, actor, place, hand=None):
+    """reach the spot with the held object, let go, arm back to rest"""
+    return _s(b).p_put_down(ctx, actor, place, hand)
+
+
+@primitive(
+    P("actor", "actor", "who"),
+    P("hand", "string", "the hand holding the handset"),
+    group="actor",
+    done="at once",
+    impossible="the hand holds nothing",
+)
+def hold_to_ear(b: Bridge, ctx: CallContext, actor, hand=None):
+    """the held object (a handset) to the ear of the hand's side"""
+    return _s(b).p_hold_to_ear(ctx, actor, hand)
+
+
+@primitive(
+    P("actor", "actor", "who"),
+    P("seat", "object", "the seat (`info.seat_height`, default its top)"),
+    group="actor",
+    done="seated (a 1.2 s pose blend)",
+    impossible="—",
+)
+def sit(b: Bridge, ctx: CallContext, actor, seat):
+    """a scripted pose blend onto the seat: pelvis over it, thighs level, shins down"""
+    return _s(b).p_sit(ctx, actor, seat)
+
+
+@primitive(
+    P("actor", "actor", "who"),
+    group="actor",
+    done="standing (at once when not seated)",
+    impossible="—",
+)
+def stand(b: Bridge, ctx: CallContext, actor):
+    """the sitting blend played back"""
+    return _s(b).p_stand(ctx, actor)
+
+
+@primitive(
+    P("actor", "actor", "who"),
+    P("distance", "number", "m ahead"),
+    group="actor",
+    done="at convergence",
+    impossible="as `look_at_point`",
+)
+def glance_down(b: Bridge, ctx: CallContext, actor, distance=1.5):
+    """gaze on the floor `distance` m ahead (follows the actor as it walks)"""
+    return _s(b).p_glance_down(ctx, actor, distance)
+
+
+@primitive(
+    P("actor", "actor", "who"),
+    P("obj", "object", "a shelf, a cupboard"),
+    group="actor",
+    done="at convergence",
+    impossible="as `look_at_point`",
+)
+def look_at_random(b: Bridge, ctx: CallContext, actor, obj):
+    """gaze on a random point (the run's RNG) of the object's face turned to the actor:
+    searching a cupboard (thesis §7.2)"""
+    return _s(b).p_look_at_random(ctx, actor, obj)
+
+
+@primitive(
+    P("actor", "actor", "who"),
+    P("source", "string", "face boxes: a .jsonl file, `-` (stdin), a video, `webcam:N`"),
+    P("camera", "camera", "the story camera standing for the user camera"),
+    group="actor",
+    done="at convergence",
+    impossible="as `look_at_point`",
+    handle=TASK + ("lost",),
+)
+def look_at_face(b: Bridge, ctx: CallContext, actor, source, camera):
+    """gaze on the user's face (`director.face_input`): boxes carried into the world by
+    the user camera, re-registered between detections; `h.lost`: no box for 1 s"""
+    return _s(b).p_look_at_face(ctx, actor, source, camera)
+
+
+@primitive(
+    P("knot", "string", "a knot of the story's Ink dialogue"),
+    group="object",
+    done="after the last line",
+    impossible="—",
+    handle=TASK + ("ending", "knot"),
+)
+def say(b: Bridge, ctx: CallContext, knot):
+    """play an Ink knot (`director.ink_dialogue`): each line posts the event
+    `line(speaker, text, look, shot, duration)` as it starts; `h.ending` is the knot's
+    `#ending` tag"""
+    return _s(b).p_say(ctx, knot)
+
+
+@primitive(
+    P("name", "string", "an Ink variable"),
+    group="object",
+    done="— (returns its value)",
+    impossible="—",
+)
+def ink_get(b: Bridge, ctx: CallContext, name):
+    """read a variable of the story's Ink dialogue"""
+    return _s(b).p_ink_get(ctx, name)
+
+
+@primitive(
+    P("name", "string", "an Ink variable"),
+    P("value", "any", "its new value"),
+    group="object",
+    done="— (returns the value)",
+    impossible="—",
+)
+def ink_set(b: Bridge, ctx: CallContext, name, value):
+    """write a variable of the story's Ink dialogue"""
+    return _s(b).p_ink_set(ctx, name, value)

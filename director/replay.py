@@ -100,10 +100,14 @@ class Replay:
             shirt = spec.params.get("shirt") if isinstance(spec.params.get("shirt"),
                                                            list) else None
             kw = {} if shirt is None else {"shirt": tuple(shirt) + (1.0,) * (4 - len(shirt))}
-            self.bodies[spec.name] = ActorBody(self.world, spec.name, h, ground, **kw)
+            self.bodies[spec.name] = ActorBody(self.world, spec.name, h, ground,
+                                               look=spec.look.as_dict(), **kw)
             self.humanoids[spec.name] = h
         self.dt = self.rec.dt
         self.duration = float(self.rec.times[-1] + self.dt)
+        from director.subtitles import Subtitles
+
+        self.subtitles = Subtitles.from_run(self.folder)
         self._top_bounds = None
         self._names = set(self.rec.pose_names)
 
@@ -197,6 +201,8 @@ class Replay:
         rgb, _ = renderer_of(self.world).render(name, w, h, depth=False)  # colour only
         if overlay:
             rgb = self.draw_overlay(rgb, name, i)
+        if view == "cut" and self.subtitles.cues:  # the dialogue's lines, burnt in
+            rgb = self.subtitles.burn(rgb, float(self.rec.times[i]))
         return rgb
 
     def grid(self, i: int, w: int, h: int, overlay: bool = False) -> np.ndarray:

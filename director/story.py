@@ -602,6 +602,53 @@ def _info(v: Any) -> Any:
     return v
 
 
+HAIR_STYLES = ("short", "long", "bald")
+
+
+class LookSpec(Spec):
+    """How an actor is told apart at a glance (clothes and hair)."""
+
+    shirt: Annotated[tuple[float, ...] | None, Color] = Field(
+        None, description="the shirt's colour")
+    trousers: Annotated[tuple[float, ...] | None, Color] = Field(
+        None, description="the trousers' colour")
+    hair: Annotated[tuple[float, ...] | None, Color] = Field(
+        None, description="the hair's colour")
+    hair_style: Annotated[str, OneOf(HAIR_STYLES, "hair style")] = "short"
+
+    def as_dict(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in ("shirt", "trousers", "hair", "hair_style")
+                if getattr(self, k) is not None}
+
+
+class ParamDecl(Spec):
+    """A story parameter (``director.story_params``): set with ``--param NAME=VALUE``."""
+
+    type: Annotated[str, OneOf(("bool", "number", "integer", "text", "choice"),
+                               "parameter type")]
+    default: Any = Field(description="the value when not given")
+    min: Annotated[float | None, Num()] = None
+    max: Annotated[float | None, Num()] = None
+    choices: list[Annotated[str, Text]] | None = None
+    doc: Annotated[str | None, Text] = None
+
+    @model_validator(mode="after")
+    def _default_fits(self) -> ParamDecl:
+        from director.story_params import ParamError, ParamSpec
+
+        if (self.min is not None or self.max is not None) and self.type not in (
+                "number", "integer"):
+            raise _bad("only numbers have a range (min, max)")
+        if self.type == "choice" and not self.choices:
+            raise _bad("a choice needs its choices")
+        try:
+            self.default = ParamSpec("default", self.type, None, min=self.min, max=self.max,
+                                     choices=list(self.choices or [])).check(self.default)
+        except ParamError as exc:
+            raise _bad(str(exc).replace("parameter default", "default")) from None
+        return self
+
+
 class ActorSpec(Spec):
     name: Annotated[str, Name]
     model: Annotated[str, OneOf(ACTOR_MODELS, "model")] = "human"
@@ -616,6 +663,7 @@ class ActorSpec(Spec):
     blink_rate: Annotated[float, Num(0.0, 120.0)] = Field(17.0, description="blinks per minute")
     params: Annotated[dict[str, Any], PlainValidator(_params),
                       WithJsonSchema({"type": "object"})] = Field(default_factory=dict)
+    look: LookSpec = Field(default_factory=LookSpec, description="clothes and hair")
 
 
 class BehaviourSpec(Spec):
@@ -802,6 +850,8 @@ class StoryFile(Spec):
     resources: list[ResourceSpec] = Field(default_factory=_default_resources)
     timeline: list[TimelineEntry] = Field(default_factory=list)
     interactive: list[InteractiveEvent] = Field(default_factory=list)
+    parameters: dict[Name, ParamDecl] = Field(
+        default_factory=dict, description="the story's knobs: director run --param NAME=VALUE")
 
     @field_validator("dt")
     @classmethod
