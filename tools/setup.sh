@@ -57,5 +57,13 @@ if [ -f "$stamp" ] && [ "$stamp" -nt pyproject.toml ] && [ "$stamp" -nt constrai
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -c constraints.txt -e '.[dev]'
+# inkjs's compiler (Node), which keeps the stories' .ink dialogue and its compiled
+# JSON in sync (tests/test_grocery_ink.py); skipped with a message when npm is absent
+if command -v npm >/dev/null 2>&1; then
+  (cd tools/ink && npm install --no-audit --no-fund --silent) \
+    || echo "setup: npm install in tools/ink failed (the Ink sync test will be skipped)"
+else
+  echo "setup: no npm: the Ink source/JSON sync test will be skipped"
+fi
 touch "$stamp"
 echo "setup: ready (.venv)"
