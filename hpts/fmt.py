@@ -303,8 +303,6 @@ def add_parser(sub) -> None:
 
 
 def run(ns) -> int:
-    from hpts.cli import UsageError
-
     if ns.files == ["-"]:
         text = sys.stdin.read()
         new, errors = format_source(text, "<stdin>")
@@ -318,20 +316,16 @@ def run(ns) -> int:
         return 0
     missing = [f for f in ns.files if not Path(f).is_file()]
     if missing:
-        raise UsageError(f"no such file: {', '.join(missing)}")
+        return _usage(f"no such file: {', '.join(missing)}")
     status, changed = 0, 0
     for f in ns.files:
         try:
             text = Path(f).read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as e:
-            raise UsageError(f"cannot read {f}: {getattr(e, 'strerror', None) or e}") from None
-        try:
-            new, errors = format_source(text, f)
-        except FormatError as e:  # a bug of ours: exit 70 (contract 3)
-            from hpts.cli import internal_error
-
-            status = internal_error(e)
-            continue
+            return _usage(f"cannot read {f}: {getattr(e, 'strerror', None) or e}")
+        # a FormatError is a bug of ours: it reaches the command line's handler of
+        # internal errors (exit 70, contract 3) and nothing is written
+        new, errors = format_source(text, f)
         if new is None:
             print(format_all(errors, {f: text}), file=sys.stderr)
             print(f"{f}: not formatted ({len(errors)} syntax error"
@@ -348,10 +342,18 @@ def run(ns) -> int:
             try:
                 Path(f).write_text(new, encoding="utf-8")
             except OSError as e:
-                raise UsageError(f"cannot write {f}: {e.strerror or e}") from None
+                return _usage(f"cannot write {f}: {e.strerror or e}")
             print(f"reformatted {f}")
     n = len(ns.files)
     verb = "would be reformatted" if ns.check else "reformatted"
     print(f"{changed} file{'s' if changed != 1 else ''} {verb}, {n - changed} unchanged",
           file=sys.stderr)
     return status
+
+
+def _usage(message: str) -> int:
+    """A command-line mistake: one line on stderr, exit status 2 (contract 3)."""
+    import sys
+
+    print(f"hpts: error: {message}", file=sys.stderr)
+    return 2

@@ -809,11 +809,12 @@ def add_parser(sub) -> None:
 
 
 def run(ns) -> int:
-    from hpts.cli import UsageError
+    import sys
 
     try:
         host = load_host(ns.host)
     except HostError as e:
-        raise UsageError(str(e)) from None
+        print(f"hpts: error: {e}", file=sys.stderr)
+        return 2
     build_server(host).start_io()
     return 0

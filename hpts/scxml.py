@@ -1255,10 +1255,12 @@ def add_parser(sub) -> None:
 def run(ns) -> int:
     import sys
 
-    from hpts.cli import UsageError
+    def usage(message: str) -> int:  # a command-line mistake: exit 2 (contract 3)
+        print(f"hpts: error: {message}", file=sys.stderr)
+        return 2
 
     if not Path(ns.file).is_file():
-        raise UsageError(f"no such file: {ns.file}")
+        return usage(f"no such file: {ns.file}")
     try:
         text = import_scxml(ns.file, ns.output)
     except ScxmlError as e:
@@ -1268,7 +1270,7 @@ def run(ns) -> int:
               file=sys.stderr)
         return 1
     except OSError as e:
-        raise UsageError(f"cannot convert {ns.file}: {e.strerror or e}") from None
+        return usage(f"cannot convert {ns.file}: {e.strerror or e}")
     if ns.output:
         print(f"wrote {ns.output}")
     else:
