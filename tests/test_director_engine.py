@@ -61,21 +61,23 @@ def test_the_recording_holds_every_channel_of_a_tick(tmp_path):
     assert rec.signal("cam_room.twist").shape == (50, 6)
     m = rec.meta_at(30)
     assert m["live_camera"] == "cam_room"
-    assert m["resources"] == {"viewpoint": "ObservePaintings#1"}
-    assert m["machines"] == {"ObservePaintings#1": "Observe", "Visit#2": "Walk",
+    assert m["resources"] == {"viewpoint": "FilmPaintings#1"}
+    assert m["machines"] == {"FilmPaintings#1": "Prepare", "Visit#2": "Walk",
                              "FollowVisitor#3": "Track"}
     # the story's behaviour names beside the hpts instance names (format 1.1)
-    assert m["behaviours"] == {"ObservePaintings#1": "observe", "Visit#2": "visit",
+    assert m["behaviours"] == {"FilmPaintings#1": "observe", "Visit#2": "visit",
                                "FollowVisitor#3": "follow"}
     assert rec.behaviours() == {"follow": ["FollowVisitor#3"],
-                                "observe": ["ObservePaintings#1"], "visit": ["Visit#2"]}
-    assert rec.machine_states("observe")[30] == "Observe"
-    shot = next(t for t in m["tasks"].values() if t["primitive"] == "look_at_painting")
-    assert shot["status"] == "running" and shot["args"] == ["lilies", 2.6]
+                                "observe": ["FilmPaintings#1"], "visit": ["Visit#2"]}
+    assert rec.machine_states("observe")[30] == "Prepare"
+    shot = next(t for t in m["tasks"].values() if t["primitive"] == "look_at_painting"
+                and t["agent"] == "cam_room")
+    assert shot["status"] in ("running", "done") and shot["args"] == ["lilies", 2.6]
     assert len(shot["features"]) == len(shot["desired"]) == 4
-    # the servo moved the camera: the recorded twist integrates to the recorded poses
-    p = rec.pose("cam_room")[:, :3, 3]
-    assert np.linalg.norm(p[-1] - p[0]) > 0.5
+    # the servo moved the follow camera with the walking visitor (after its placement
+    # before the first frame)
+    p = rec.pose("cam_follow")[:, :3, 3]
+    assert np.linalg.norm(p[-1] - p[1]) > 0.5
     assert json.loads((tmp_path / "events.json").read_text()) == []
     assert (tmp_path / "story.yaml").read_text() == MUSEUM.read_text()
     trace = [json.loads(line) for line in (tmp_path / "trace.jsonl").read_text().splitlines()]
@@ -93,7 +95,10 @@ def test_user_events_are_delivered_recorded_and_replay_exactly(tmp_path):
     rec = Recording.open(tmp_path / "live" / "recording")
     i = rec.index_at(1.0)
     assert [e["name"] for e in rec.meta_at(i)["events"]] == ["visitor_in_zone"]
-    assert rec.live_cameras()[i + 2] == "cam_follow"  # the follow camera took over
+    # the follow camera took over (the cut waits until the live shot is film.min_shot
+    # long: the first shot started at 0 s)
+    wait = round(story.film.min_shot / story.dt)
+    assert "cam_follow" in rec.live_cameras()[i:wait + 3]
     Engine(story, duration=3.0, bodies=False, user_events=events).run(tmp_path / "again")
     _same(tmp_path / "live", tmp_path / "again")
 
@@ -234,6 +239,6 @@ def test_a_killed_run_keeps_its_trace_and_its_typed_events(tmp_path):
     assert not rec.complete and len(rec) == 250
     lines = [json.loads(x) for x in (folder / "trace.jsonl").read_text().splitlines()]
     assert any(r.get("event") == "visitor_in_zone" and r["t"] == 1.2 for r in lines)
-    assert any(r.get("to") == "Pause" for r in lines)  # the follow camera took over
+    assert any(r.get("to") == "Wait" for r in lines)  # the follow camera took over
     assert max(r["t"] for r in lines) >= 9.0  # up to the chunk, not just the start
     assert read_user_events(folder / "events.json") == [(1.2, "visitor_in_zone")]

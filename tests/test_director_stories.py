@@ -139,20 +139,21 @@ def test_museum_cut_back_shows_a_settled_shot_of_the_painting_left(museum):
     rec = rp.rec
     lives = rec.live_cameras()
     i = next(k for k in range(1, len(rec)) if lives[k - 1] == "cam_follow"
-             and lives[k] == "cam_room")
+             and lives[k] in ("cam_room", "cam_room2"))
+    cam = lives[i]
     shot = next(t for t in rec.meta_at(i - 1)["tasks"].values()
-                if t["agent"] == "cam_room" and t["primitive"] == "look_at_painting")
+                if t["agent"] == cam and t["primitive"] == "look_at_painting")
     name = shot["args"][0]
     w, h = 320, 180
     rp.frame("cut", i, (w, h))
-    ids = item_buffer(rp.world, "cam_room", w, h)
+    ids = item_buffer(rp.world, cam, w, h)
     ys, xs = np.nonzero(ids == rp.world.objects[name].id)
     assert xs.size > 0.05 * w * h  # the painting fills a good part of the frame
     des = np.array(shot["desired"]) * (w / 640)
     assert abs(xs.min() - des[:, 0].min()) <= 2 and abs(xs.max() + 1 - des[:, 0].max()) <= 2
     assert abs(ys.min() - des[:, 1].min()) <= 2 and abs(ys.max() + 1 - des[:, 1].max()) <= 2
     # and the camera is still: no swing after the cut
-    tw = rec.signal("cam_room.twist")[i:i + 5]
+    tw = rec.signal(f"{cam}.twist")[i:i + 5]
     assert np.abs(tw).max() < 0.05
 
 
