@@ -13,6 +13,10 @@ from director.shots.base import CameraTask
 from director.world import Camera, World
 
 
+#: the task kinds whose motion the live camera eases (director.camera_motion)
+EASED = ("servo", "shot", "two_shot")
+
+
 class CameraAgent:
     """A camera and its active task (one at a time: a new shot replaces the old)."""
 
@@ -76,7 +80,9 @@ class CameraAgent:
         # the desired pose keeps a margin (the easing lags it), the reached one the
         # clearance itself (a last resort push, rarely active)
         old = self.camera.pose
-        if self.live:
+        # servoed shots are eased; rails (their own ease in / out), placements, pans and
+        # the over-the-shoulder placement keep the path their task gives
+        if self.live and getattr(self.task, "kind", "") in EASED:
             want = M.keep_clear(want, caps, self.clearance + 0.15)
             pose, self.world_twist = M.eased_pose(old, want, self.world_twist, dt,
                                                   self.accel, self.angular_accel)

@@ -217,9 +217,11 @@ def test_the_live_camera_is_the_one_the_viewpoint_holder_drives_or_shows(tmp_pat
 """, duration=3.0)
     engine = Engine(load_story(path), bodies=False)
     lives = [engine.step().live_camera for _ in range(engine.n_ticks)]
-    assert lives[10] == "cam" and lives[35] == "cam2"
-    # shown by B: stays cam2 while the machine shows it
-    assert set(lives[26:50]) == {"cam2"}
+    # the show at 1 s cuts once the first shot is film.min_shot (1.5 s) long
+    assert lives[10] == "cam" and lives[35] == "cam" and lives[40] == "cam2"
+    # shown by B: stays cam2 while the machine shows it (from the delayed cut, and for
+    # a shot of at least min_shot after it: A's request at 2 s waits until 3 s)
+    assert set(lives[38:75]) == {"cam2"}
 
 
 def test_level_removes_the_roll_and_keeps_the_optical_axis():

@@ -83,14 +83,15 @@ def test_a_bad_story_reports_its_line(tmp_path, capsys):
 def test_live_events_typed_on_stdin_are_recorded_and_replay_exactly(tmp_path, monkeypatch):
     monkeypatch.setattr("sys.stdin", io.StringIO("nonsense\nvisitor_in_zone\n"))
     live = tmp_path / "live"
-    assert main(["run", str(MUSEUM), "--out", str(live), "--duration", "1.0", "--live",
+    # 2 s: the cut to the follow camera waits until the first shot is film.min_shot long
+    assert main(["run", str(MUSEUM), "--out", str(live), "--duration", "2.0", "--live",
                  "--no-render"]) == 0
     ev = (live / "events.json").read_text()
     assert "visitor_in_zone" in ev and "nonsense" not in ev  # unknown names refused
     rec = Recording.open(live / "recording")
     assert "cam_follow" in rec.live_cameras()
     again = tmp_path / "again"
-    assert main(["run", str(MUSEUM), "--out", str(again), "--duration", "1.0", "--events",
+    assert main(["run", str(MUSEUM), "--out", str(again), "--duration", "2.0", "--events",
                  str(live / "events.json"), "--no-render"]) == 0
     rec2 = Recording.open(again / "recording")
     assert rec._meta_text == rec2._meta_text
