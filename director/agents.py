@@ -12,7 +12,6 @@ import numpy as np
 from director.shots.base import CameraTask
 from director.world import Camera, World
 
-
 #: the task kinds whose motion the live camera eases (director.camera_motion)
 EASED = ("servo", "shot", "two_shot")
 
