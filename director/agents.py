@@ -82,7 +82,7 @@ class CameraAgent:
         # servoed shots are eased; rails (their own ease in / out), placements, pans and
         # the over-the-shoulder placement keep the path their task gives
         if self.live and getattr(self.task, "kind", "") in EASED:
-            want = M.keep_clear(want, caps, self.clearance + 0.15)
+            want = M.keep_clear(want, caps, self.clearance + 0.03)
             pose, self.world_twist = M.eased_pose(old, want, self.world_twist, dt,
                                                   self.accel, self.angular_accel)
             return M.keep_clear(pose, caps, self.clearance + 0.03)

@@ -10,8 +10,8 @@ dt: 0.04
 seed: 3
 render: {width: 640, height: 360, fps: 25}
 # an extreme close-up with a 50 deg lens stands 0.2 m from the face: the gallery
-# lets its cameras come that close (the default clearance is 0.5 m)
-film: {clearance: 0.05}
+# lets its cameras come that close (clearance 0; the default is 0.5 m)
+film: {clearance: 0.0}
 
 scene:
   background: [0.12, 0.12, 0.14]
