@@ -12,6 +12,9 @@ import numpy as np
 from director.shots.base import CameraTask
 from director.world import Camera, World
 
+#: the task kinds whose motion the live camera eases (director.camera_motion)
+EASED = ("servo", "shot", "two_shot")
+
 
 class CameraAgent:
     """A camera and its active task (one at a time: a new shot replaces the old)."""
@@ -76,8 +79,10 @@ class CameraAgent:
         # the desired pose keeps a margin (the easing lags it), the reached one the
         # clearance itself (a last resort push, rarely active)
         old = self.camera.pose
-        if self.live:
-            want = M.keep_clear(want, caps, self.clearance + 0.15)
+        # servoed shots are eased; rails (their own ease in / out), placements, pans and
+        # the over-the-shoulder placement keep the path their task gives
+        if self.live and getattr(self.task, "kind", "") in EASED:
+            want = M.keep_clear(want, caps, self.clearance + 0.03)
             pose, self.world_twist = M.eased_pose(old, want, self.world_twist, dt,
                                                   self.accel, self.angular_accel)
             return M.keep_clear(pose, caps, self.clearance + 0.03)
