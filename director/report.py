@@ -708,12 +708,19 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run(args) -> int:
+    from director.scenario_report import ScenarioReportError, report_fields
+
     try:
         rep = analyse(args.folder)
-    except ReportError as exc:
+        # the scenario's path (issue 10): the scenes visited and the ending, from the
+        # trace (empty / null for a story without a scenario)
+        rep.update(report_fields(args.folder))
+    except (ReportError, ScenarioReportError) as exc:
         print(f"director: {exc}", file=sys.stderr)
         return 2
     print(text(rep))
+    if rep.get("scenes"):
+        print(f"scenes: {' > '.join(rep['scenes'])}; ending: {rep.get('ending')}")
     if args.png:
         p = timeline_png(args.folder, rep)
         print(f"timeline strip: {p}")

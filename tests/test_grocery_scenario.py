@@ -109,3 +109,21 @@ def test_the_phone_preempts_the_current_shot_within_one_tick(story, at):
     after = [s for t, s in scenes if t >= at - 1e-9]
     assert after and after[0] in ("shop_phone", "missed_call")
     assert math.isclose(ticks[k].time, math.ceil(at / story.dt - 1e-9) * story.dt)
+
+
+def test_director_report_json_gives_the_scenes_and_the_ending(default_run, mistress_run):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    outs = {}
+    for name, run in (("default", default_run), ("mistress", mistress_run)):
+        r = subprocess.run([sys.executable, "-m", "director.cli", "report", str(run), "--json"],
+                           capture_output=True, text=True, env=env, timeout=600)
+        assert r.returncode == 0, r.stderr
+        outs[name] = json.loads(r.stdout.strip().splitlines()[-1])
+    assert outs["default"]["scenes"][0] == "credits" and outs["default"]["ending"] == "family"
+    assert outs["mistress"]["ending"] == "doubt"
+    assert "shot_length_s" in outs["default"]  # the film report's figures are there too
