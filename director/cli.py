@@ -17,8 +17,21 @@ stamped at the current simulation time, delivered to the behaviours and recorded
 (``--out``; default ``DIR/<view>.mp4``), a contact sheet (``DIR/contact_sheet.png``)
 and thesis-style plots (``DIR/plots/*.png``).
 
-Mistakes (a bad story, a missing run folder, an unknown view...) print a clean
-message and exit with status 2 -- never a traceback.
+Exit status (the same for ``python -m director``; README "Exit codes"):
+
+- 0 -- done;
+- 1 -- the user's files have errors: a story with mistakes, a behaviour that does not
+  compile or fails while the story plays (``story.yaml:LINE: ...``,
+  ``file.hpts:line:col: ...``);
+- 2 -- usage or input errors: a bad flag or value, a missing or damaged run folder
+  or events file, an unknown view, an output that cannot be written (its path named);
+- 70 -- an internal error (a bug of the director): one line ``director: internal
+  error: SUMMARY, please report (traceback: PATH)``, the traceback written to
+  ``PATH`` (``DIR/director-error.log`` in the run folder when there is one, else a
+  temporary file);
+- 130 -- interrupted (^C).
+
+Never a traceback on the terminal.
 """
 
 from __future__ import annotations
@@ -30,9 +43,16 @@ import threading
 import time
 from pathlib import Path
 
+EXIT_OK, EXIT_FILES, EXIT_USAGE, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 70, 130
+
 
 class UserError(Exception):
-    pass
+    """A mistake of the user's, reported in one clean message with exit ``code``:
+    1 for errors in the user's files (story, behaviours), 2 for usage or input."""
+
+    def __init__(self, message: str, code: int = EXIT_USAGE):
+        super().__init__(message)
+        self.code = code
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -61,50 +81,131 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = _parser()
-    args = ap.parse_args(argv)
+    """The ``director`` entry point: never raises, never prints a traceback; returns
+    the exit status (module docstring)."""
+    args = None
     try:
+        ap = _parser()
+        try:
+            args = ap.parse_args(argv)
+        except SystemExit as exc:  # --help (0) or a usage error argparse printed (2)
+            return exc.code if isinstance(exc.code, int) else EXIT_USAGE
         if args.cmd == "run":
             return cmd_run(args)
         return cmd_replay(args)
     except UserError as exc:
         print(f"director: {exc}", file=sys.stderr)
-        return 2
+        return exc.code
     except KeyboardInterrupt:
         print("director: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # stderr/stdout closed by the reader (| head)
+        return EXIT_OK
+    except BaseException as exc:  # noqa: BLE001 - the last line of defence: see docstring
+        if isinstance(exc, SystemExit):
+            return exc.code if isinstance(exc.code, int) else EXIT_INTERNAL
+        return internal_error(exc, _run_folder(args))
 
 
-def _known_errors():
-    from director.engine import EngineError
+def _run_folder(args) -> Path | None:
+    """The run folder a command works in (for the internal-error log), if it exists."""
+    if args is None:
+        return None
+    try:
+        folder = getattr(args, "folder", None) or getattr(args, "out", None)
+        if folder is None and getattr(args, "cmd", None) == "run":
+            folder = str(Path("runs") / Path(args.story).resolve().parent.name)
+        p = Path(folder) if folder else None
+        return p if p is not None and p.is_dir() else None
+    except (OSError, ValueError):
+        return None
+
+
+def internal_error(exc: BaseException, folder: Path | None = None,
+                   prog: str = "director") -> int:
+    """Report an unexpected exception in one line, its traceback in a log file
+    (``folder/director-error.log``, else a temporary file); returns 70."""
+    import tempfile
+    import traceback
+
+    text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    path = None
+    if folder is not None:
+        try:
+            path = folder / f"{prog}-error.log"
+            path.write_text(text, encoding="utf-8")
+        except OSError:
+            path = None
+    if path is None:
+        try:
+            fd, name = tempfile.mkstemp(prefix=f"{prog}-error-", suffix=".log")
+            with open(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+            path = Path(name)
+        except OSError:
+            path = None
+    summary = f"{type(exc).__name__}: {exc}".splitlines()[0] if str(exc) else \
+        type(exc).__name__
+    if len(summary) > 200:
+        summary = summary[:197] + "..."
+    where = str(path) if path is not None else "not written: no writable folder"
+    try:
+        print(f"{prog}: internal error: {summary}, please report (traceback: {where})",
+              file=sys.stderr)
+    except (OSError, ValueError):
+        pass
+    return EXIT_INTERNAL
+
+
+def _usage_errors():
+    """Errors about the command's input (exit 2), as opposed to the user's story and
+    behaviour files (exit 1)."""
+    from director.events_file import EventsFileError
     from director.recording import RecordingError
     from director.replay import ReplayError
-    from director.story import StoryError
     from director.video import VideoError
 
-    return (EngineError, ReplayError, StoryError, RecordingError, VideoError)
+    return (EventsFileError, ReplayError, RecordingError, VideoError)
+
+
+#: frames per second accepted on the command line (a GIF frame lasts at most 655 s)
+FPS_RANGE = (0.1, 240.0)
 
 
 def _fps(v):
-    if v is not None and not (0 < v <= 240):
-        raise UserError(f"--fps must be in (0, 240], got {v:g}")
+    lo, hi = FPS_RANGE
+    if v is not None and not (lo <= v <= hi):
+        raise UserError(f"--fps must be in [{lo:g}, {hi:g}], got {v:g}")
     return v
 
 
-def cmd_run(args) -> int:
-    from director.engine import Engine, read_user_events
-    from director.replay import parse_size, render_cut
-    from director.story import load_story
+def _cannot_write(exc: OSError) -> UserError:
+    where = f" {exc.filename}" if exc.filename else ""
+    return UserError(f"cannot write{where}: {exc.strerror or exc}")
 
-    errors = _known_errors()
+
+def cmd_run(args) -> int:
+    from director import safe_io
+    from director.engine import Engine, EngineError, prepare_run_folder
+    from director.events_file import read_events
+    from director.replay import parse_size, render_cut
+    from director.story import StoryError, load_story
+
+    usage = _usage_errors()
     try:
+        try:
+            safe_io.check_regular(args.story)
+        except OSError as exc:
+            raise UserError(f"cannot read the story {exc}") from None
         story = load_story(args.story)
         size = parse_size(args.size) if args.size else None
         fps = _fps(args.fps)
         if args.duration is not None and not (story.dt <= args.duration <= story.duration):
             raise UserError(f"--duration must be in [{story.dt:g}, {story.duration:g}] s "
                             "(at least one tick, at most the story)")
-        events = read_user_events(args.events) if args.events else []
+        events = []
+        if args.events:
+            events = read_events(args.events, declared=[e.event for e in story.interactive])
         out = Path(args.out) if args.out else Path("runs") / story.folder.name
         source = None
         pace = None
@@ -113,6 +214,10 @@ def cmd_run(args) -> int:
         # actor bodies are only posed by the render pass: not built for --no-render
         engine = Engine(story, duration=args.duration, user_events=events,
                         event_source=source, bodies=not args.no_render)
+        try:
+            prepare_run_folder(out)  # the story is good: now the previous run may go
+        except EngineError as exc:
+            raise UserError(str(exc)) from None
         if args.live:
             engine.listeners.append(_live_printer)
         print(f"director: playing {story.file.name} ({engine.duration:g} s, "
@@ -125,11 +230,12 @@ def cmd_run(args) -> int:
             film = render_cut(out, size, fps, progress=True)
             print(f"director: film {film} rendered in {time.perf_counter() - t0:.1f} s",
                   file=sys.stderr)
-    except errors as exc:
+    except (StoryError, EngineError) as exc:  # the story or its behaviours are wrong
+        raise UserError(str(exc), EXIT_FILES) from None
+    except usage as exc:
         raise UserError(str(exc)) from None
     except OSError as exc:  # an --out that is a file, no permission, disk full...
-        where = f" {exc.filename}" if exc.filename else ""
-        raise UserError(f"cannot write{where}: {exc.strerror or exc}") from None
+        raise _cannot_write(exc) from None
     return 0
 
 
@@ -146,7 +252,7 @@ def _live(story):
 
     def reader():
         for line in sys.stdin:
-            name = line.strip()
+            name = line.strip()[:1000]
             if name:
                 q.put(name)
 
@@ -154,6 +260,8 @@ def _live(story):
     if known:
         print("director: live -- type an event and Enter: " + ", ".join(sorted(known)),
               file=sys.stderr)
+    else:
+        print("director: live -- this story declares no interactive events", file=sys.stderr)
     clock = {"start": None, "shown": -1}
 
     def source():
@@ -165,9 +273,9 @@ def _live(story):
                 name = q.get_nowait()
             except queue.Empty:
                 return out
-            if known and name not in known:
-                print(f"director: unknown event {name!r}; known: {', '.join(sorted(known))}",
-                      file=sys.stderr)
+            if name not in known:  # the story declares the events a user may trigger
+                print(f"director: unknown event {name!r}; the story's interactive events: "
+                      f"{', '.join(sorted(known)) or 'none'}", file=sys.stderr)
                 continue
             out.append(name)
 
@@ -198,7 +306,7 @@ def _live_printer(rec: dict) -> None:
 def cmd_replay(args) -> int:
     from director.replay import Replay, parse_size
 
-    errors = _known_errors()
+    usage = _usage_errors()
     try:
         folder = Path(args.folder)
         rp = Replay(folder)
@@ -223,11 +331,10 @@ def cmd_replay(args) -> int:
             n = rp.render(args.view, out, size, fps, args.overlay, progress=True)
             print(f"director: {n} frames of view {args.view} -> {out}", file=sys.stderr)
         rp.world.close()
-    except errors as exc:
+    except usage as exc:
         raise UserError(str(exc)) from None
     except OSError as exc:  # an --out that is a file, no permission, disk full...
-        where = f" {exc.filename}" if exc.filename else ""
-        raise UserError(f"cannot write{where}: {exc.strerror or exc}") from None
+        raise _cannot_write(exc) from None
     return 0
 
 

@@ -74,7 +74,7 @@ def test_a_bad_story_reports_its_line(tmp_path, capsys):
     shutil.copytree(MUSEUM.parent, bad)
     text = (bad / "story.yaml").read_text().replace("fov: 55}", "fov: 55, zoom: 2}")
     (bad / "story.yaml").write_text(text)
-    assert main(["run", str(bad / "story.yaml"), "--no-render"]) == 2
+    assert main(["run", str(bad / "story.yaml"), "--no-render"]) == 1  # the user's file
     err = capsys.readouterr().err
     line = next(i + 1 for i, s in enumerate(text.splitlines()) if "zoom" in s)
     assert f"story.yaml:{line}:" in err and "zoom" in err and "Traceback" not in err

@@ -1,4 +1,5 @@
-"""User mistakes around runs and recordings give a clean message (exit 2), never a traceback,
+"""User mistakes around runs and recordings give a clean message (exit 2; 1 for the story's
+own), never a traceback,
 and replay refuses to rebuild a world its story no longer describes."""
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ def test_a_story_with_control_characters_is_a_clean_story_error(tmp_path: Path) 
     bad = tmp_path / "story.yaml"
     bad.write_bytes(b"\x00\x01\xff")
     p = run_cli("run", str(bad), "--no-render")
-    assert p.returncode == 2 and "Traceback" not in p.stderr and "story.yaml:1:" in p.stderr
+    assert p.returncode == 1 and "Traceback" not in p.stderr and "story.yaml:1:" in p.stderr
 
 
 def test_events_far_in_the_future_are_refused(tmp_path: Path, capsys) -> None:
@@ -100,7 +101,7 @@ def test_a_missing_machine_parameter_is_reported_before_the_previous_run_is_touc
                         "    agent: " + _first_camera(text) + "\n", 1)
     (bad / "story.yaml").write_text(text)
     before = sorted(p.name for p in out.iterdir())
-    assert main(["run", str(bad / "story.yaml"), "--out", str(out), "--no-render"]) == 2
+    assert main(["run", str(bad / "story.yaml"), "--out", str(out), "--no-render"]) == 1
     err = capsys.readouterr().err
     assert "needs kind" in err and "Traceback" not in err
     assert sorted(p.name for p in out.iterdir()) == before  # the previous run is intact
