@@ -30,10 +30,15 @@ Each chunk is a NumPy ``.npz`` archive holding, for its n ticks:
 - ``layout`` () str -- JSON: {"poses": [names], "joints": [[actor, nq]],
   "eyelids": [[actor, k]], "signals": [[name, m]]}; the same in every chunk.
 
-Chunks are written whole to ``*.partial`` then renamed (atomic on POSIX) after
+Ticks are consecutive from 0 and ``time == tick * dt``; the reader checks it (a
+forged time cannot make a replay last 10^9 s).  Chunks are written whole to
+``*.partial`` then renamed (atomic on POSIX) after
 an fsync, every ``chunk_ticks`` ticks (default 250 = 10 s at 25 Hz): a run
 killed midway leaves a recording readable up to its last complete chunk
-(``footer.json`` missing -> :attr:`Recording.complete` is False).  Floats are
+(``footer.json`` missing -> :attr:`Recording.complete` is False); a write error (a
+full disk) removes the ``.partial`` file and names the path.  Reading checks
+everything (:meth:`Recording.open`): a damaged chunk ends the readable part, damaged
+per-tick metadata is a :class:`RecordingError`, never a ``KeyError``.  Floats are
 stored as float64 in the arrays and as ``repr`` in JSON, so a recording reads
 back **bit-exact**; NaN and infinities are refused when writing.
 JSON values come back as JSON types (lists, not tuples or arrays).
@@ -46,6 +51,7 @@ ignores safely.  1.0: the above without ``behaviours``; 1.1 adds ``behaviours``
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -123,12 +129,24 @@ def _dumps(obj) -> str:
 
 
 def _write_atomic(path: Path, write) -> None:
+    """Write ``path`` whole or not at all: to ``path.partial``, fsync, rename.  On any
+    error the ``.partial`` file is removed and the ``OSError`` names ``path`` (a full
+    disk, no permission)."""
     tmp = path.with_name(path.name + ".partial")
-    with open(tmp, "wb") as f:
-        write(f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException as exc:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        if isinstance(exc, OSError):
+            raise OSError(exc.errno or errno.EIO, exc.strerror or str(exc), str(path)) from None
+        raise
 
 
 def _vec(x, what: str) -> np.ndarray:
@@ -181,8 +199,13 @@ class RecordingWriter:
             raise RecordingError("the recording is closed")
         if self._last_tick is not None and t.tick <= self._last_tick:
             raise RecordingError(f"tick {t.tick} recorded after tick {self._last_tick}")
+        want = 0 if self._last_tick is None else self._last_tick + 1
+        if t.tick != want:  # the reader checks ticks are consecutive from 0
+            raise RecordingError(f"tick {t.tick} recorded where tick {want} was due")
         if not math.isfinite(t.time):
             raise RecordingError(f"tick {t.tick}: time is not finite")
+        if not math.isclose(t.time, t.tick * self.dt, rel_tol=1e-9, abs_tol=1e-9):
+            raise RecordingError(f"tick {t.tick}: time {t.time!r} is not tick * dt")
         lay = self._layout_of(t)
         if self._layout is None:
             self._layout = lay
@@ -242,6 +265,109 @@ class RecordingWriter:
             self.flush()
 
 
+#: uncompressed bytes a chunk may hold (a forged archive cannot fill the memory)
+MAX_CHUNK_BYTES = 1 << 30
+#: bytes of header.json / footer.json
+MAX_JSON_BYTES = 10_000_000
+_META_TYPES = {"live_camera": (str, type(None)), "machines": dict, "behaviours": dict,
+               "resources": dict, "tasks": dict, "events": list}
+
+
+def _short(exc: BaseException) -> str:
+    text = str(exc) or type(exc).__name__
+    return text if len(text) <= 160 else text[:157] + "..."
+
+
+def _read_json(path: Path):
+    from director import safe_io
+
+    try:
+        return json.loads(safe_io.read_text(path, MAX_JSON_BYTES))
+    except OSError as exc:
+        raise RecordingError(f"{path}: unreadable ({exc.strerror or exc})") from None
+    except (ValueError, RecursionError) as exc:
+        raise RecordingError(f"{path}: unreadable ({_short(exc)})") from None
+
+
+def _valid_layout(lay) -> bool:
+    if not isinstance(lay, dict) or set(lay) != {"poses", "joints", "eyelids", "signals"}:
+        return False
+    if not (isinstance(lay["poses"], list) and all(isinstance(n, str) for n in lay["poses"])):
+        return False
+    for key in ("joints", "eyelids", "signals"):
+        v = lay[key]
+        if not isinstance(v, list) or not all(
+                isinstance(e, list) and len(e) == 2 and isinstance(e[0], str)
+                and isinstance(e[1], int) and not isinstance(e[1], bool) and 0 <= e[1] < 10**6
+                for e in v):
+            return False
+    return True
+
+
+def _read_chunk(path: Path, dt: float, first_tick: int) -> tuple[dict, dict]:
+    """One chunk's arrays and layout, every array checked (ValueError when damaged)."""
+    from director import safe_io
+
+    why = safe_io.regular_problem(path)
+    if why is not None:
+        raise ValueError(why)
+    with zipfile.ZipFile(path) as zf:
+        total = sum(i.file_size for i in zf.infolist())
+    if total > MAX_CHUNK_BYTES:
+        raise ValueError(f"{total} bytes uncompressed, more than {MAX_CHUNK_BYTES}")
+    with np.load(path, allow_pickle=False) as z:
+        data = {n: z[n] for n in z.files}
+    layout = data.pop("layout")
+    if layout.shape != () or layout.dtype.kind != "U":
+        raise ValueError("bad layout")
+    lay = json.loads(str(layout))
+    if not _valid_layout(lay):
+        raise ValueError("bad layout")
+    tick, time = data["tick"], data["time"]
+    n = len(tick) if tick.ndim == 1 else -1
+    if n < 1 or tick.dtype.kind not in "iu" or time.shape != (n,) or time.dtype.kind != "f":
+        raise ValueError("bad tick or time array")
+    meta = data["meta"]
+    if meta.shape != (n,) or meta.dtype.kind != "U":
+        raise ValueError("bad meta array")
+    shapes = {"poses": (n, len(lay["poses"]), 4, 4)}
+    for key in ("joints", "eyelids", "signals"):
+        for i, (_, size) in enumerate(lay[key]):
+            shapes[f"{key}_{i}"] = (n, size)
+    if set(data) != set(shapes) | {"tick", "time", "meta"}:
+        raise ValueError("unexpected or missing arrays")
+    for name, shape in shapes.items():
+        a = data[name]
+        if a.shape != shape or a.dtype.kind != "f":
+            raise ValueError(f"{name}: shape {a.shape}, expected {shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{name}: NaN or infinity")
+    if not np.array_equal(tick, np.arange(first_tick, first_tick + n)):
+        raise ValueError(f"ticks are not consecutive from {first_tick}")
+    if not (np.all(np.isfinite(time)) and np.allclose(time, tick * dt, rtol=1e-9, atol=1e-9)):
+        raise ValueError("times are not tick * dt")
+    return data, lay
+
+
+def _checked_meta(text: str, folder: Path, i: int) -> dict[str, Any]:
+    try:
+        m = json.loads(text)
+    except (ValueError, RecursionError):
+        m = None
+    if not isinstance(m, dict):
+        raise RecordingError(f"{folder}: tick {i}: damaged metadata (not a JSON object)")
+    for key, typ in _META_TYPES.items():
+        if key not in m:
+            m[key] = None if key == "live_camera" else [] if key == "events" else {}
+        elif not isinstance(m[key], typ):
+            raise RecordingError(f"{folder}: tick {i}: damaged metadata ('{key}')")
+    if not all(isinstance(v, str) for v in m["behaviours"].values()):
+        raise RecordingError(f"{folder}: tick {i}: damaged metadata ('behaviours')")
+    if not all(isinstance(v, dict) for v in m["tasks"].values()):
+        raise RecordingError(f"{folder}: tick {i}: damaged metadata ('tasks')")
+    return m
+
+
 class Recording:
     """A recording read back (all chunks up to the first missing or damaged one)."""
 
@@ -261,37 +387,46 @@ class Recording:
     # -- opening ------------------------------------------------------------
     @classmethod
     def open(cls, folder: str | Path) -> Recording:
+        """Read a recording folder.  Everything in it is checked before use (it may
+        come from anyone): ``header.json`` (format, version, ``dt``), then chunk after
+        chunk -- regular files only, at most :data:`MAX_CHUNK_BYTES` uncompressed, the
+        layout well-formed, every array of the right shape and dtype, poses, joints,
+        lids and signals finite, ticks consecutive from 0 and times equal to
+        ``tick * dt`` -- reading up to the first missing or damaged chunk (a warning
+        says why).  The per-tick metadata is checked when read (:meth:`meta_at`)."""
         folder = Path(folder)
-        try:
-            header = json.loads((folder / "header.json").read_text())
-        except FileNotFoundError:
-            raise RecordingError(f"{folder}: no recording here (header.json missing)") from None
-        except (OSError, ValueError) as exc:
-            raise RecordingError(f"{folder}/header.json: unreadable ({exc})") from None
+        hpath = folder / "header.json"
+        if not hpath.exists() and not hpath.is_symlink():
+            raise RecordingError(f"{folder}: no recording here (header.json missing)")
+        header = _read_json(hpath)
         if not isinstance(header, dict) or header.get("format") != FORMAT:
             raise RecordingError(f"{folder}: not a {FORMAT} folder")
-        if not isinstance(header.get("version"), int) or header["version"] > VERSION:
-            raise RecordingError(f"{folder}: recording format version {header.get('version')} "
+        version = header.get("version")
+        if isinstance(version, bool) or not isinstance(version, int) or version > VERSION:
+            raise RecordingError(f"{folder}: recording format version {version!r} "
                                  f"is newer than this reader ({VERSION})")
         dt = header.get("dt")
         if isinstance(dt, bool) or not isinstance(dt, int | float) or not (
                 math.isfinite(dt) and dt > 0):
             raise RecordingError(f"{folder}/header.json: dt must be a number > 0, got {dt!r}")
+        if not isinstance(header.get("meta", {}), dict):
+            raise RecordingError(f"{folder}/header.json: 'meta' must be a mapping")
         warnings: list[str] = []
         parts: dict[str, list[np.ndarray]] = {}
         meta: list[str] = []
         layout = None
         k = 0
+        n_ticks = 0
         while True:
             path = folder / f"chunk_{k:06d}.npz"
             if not path.exists():
                 break
             try:
-                with np.load(path, allow_pickle=False) as z:
-                    data = {n: z[n] for n in z.files}
-                lay = json.loads(str(data.pop("layout")))
-            except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as exc:
-                warnings.append(f"{path.name}: damaged ({exc}); read up to the chunk before")
+                data, lay = _read_chunk(path, float(dt), n_ticks)
+            except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError,
+                    RecursionError, MemoryError) as exc:
+                warnings.append(f"{path.name}: damaged ({_short(exc)}); read up to the chunk "
+                                f"before")
                 break
             if layout is None:
                 layout = lay
@@ -300,21 +435,24 @@ class Recording:
                                 f"read up to the chunk before")
                 break
             meta.extend(str(s) for s in data.pop("meta"))
+            n_ticks += len(data["tick"])
             for n, a in data.items():
                 parts.setdefault(n, []).append(a)
             k += 1
         later = sorted(p.name for p in folder.glob("chunk_*.npz")
-                       if re.fullmatch(r"chunk_\d+\.npz", p.name) and int(p.stem[6:]) > k)
+                       if re.fullmatch(r"chunk_\d{1,9}\.npz", p.name) and int(p.stem[6:]) > k)
         if later:
-            warnings.append(f"chunk {k:06d} missing: {len(later)} later chunk(s) ignored")
+            warnings.append(f"chunk {k:06d} missing or damaged: {len(later)} later chunk(s) "
+                            f"ignored")
         arrays = {n: np.concatenate(v) for n, v in parts.items()}
         footer = folder / "footer.json"
         complete = False
         if footer.exists():
             try:
-                f = json.loads(footer.read_text())
-                complete = bool(f.get("complete")) and f.get("ticks") == len(meta)
-            except (OSError, ValueError):
+                f = _read_json(footer)
+                complete = (isinstance(f, dict) and f.get("complete") is True
+                            and f.get("ticks") == len(meta) and not later)
+            except RecordingError:
                 pass
         if not complete:
             warnings.append("the run did not finish: recording read up to its last chunk")
@@ -370,8 +508,11 @@ class Recording:
         return self._channel("signals", name)
 
     def meta_at(self, i: int) -> dict[str, Any]:
+        """The metadata of tick index i (:class:`Tick`'s meta fields), checked: a
+        damaged entry is a :class:`RecordingError` naming the tick, never a
+        ``JSONDecodeError`` or ``KeyError``."""
         if i not in self._meta_cache:
-            self._meta_cache[i] = json.loads(self._meta_text[i])
+            self._meta_cache[i] = _checked_meta(self._meta_text[i], self.folder, i)
         return self._meta_cache[i]
 
     def live_cameras(self) -> list[str | None]:

@@ -12,7 +12,9 @@ Views (``director replay DIR --view ...``):
 (green discs) and their desired positions (red crosses) as recorded.
 
 The world is rebuilt from the story the run played (its path is in the recording's
-header); poses of cameras, objects and lights come from the recording, actors are
+header), which must be exactly the run folder's copy ``DIR/story.yaml``: a missing or
+different copy is refused (the world would not be the one recorded); poses of
+cameras, objects and lights come from the recording, actors are
 posed from their recorded joint configurations (Pinocchio forward kinematics).
 Frames are taken at the output fps: frame i shows the last tick at or before i / fps.
 """
@@ -70,14 +72,27 @@ class Replay:
         story_name = meta.get("story") if isinstance(meta, dict) else None
         if not isinstance(story_name, str) or not story_name:
             raise ReplayError(f"{rec_dir}: the recording does not name its story")
+        from director import safe_io
+
+        if safe_io.name_problem(story_name) is not None:
+            raise ReplayError(f"{rec_dir}: the recording names no valid story file")
         path = Path(story_name)
+        copy = self.folder / "story.yaml"
+        why = safe_io.regular_problem(copy)
+        if why is not None:
+            raise ReplayError(f"{copy}: {why}: the run folder's copy of the story it played "
+                              "is missing, so replay cannot check it rebuilds the same "
+                              "world; run the story again")
+        try:
+            played = safe_io.read_text(copy, 10_000_000)
+        except OSError as exc:
+            raise ReplayError(f"cannot read {copy}: {exc.strerror or exc}") from None
         try:
             self.story = load_story(path)
         except StoryError as exc:
             raise ReplayError(f"cannot rebuild the world of this run from {path}: "
                               f"{str(exc).splitlines()[0]}") from None
-        copy = self.folder / "story.yaml"
-        if copy.is_file() and copy.read_text(encoding="utf-8") != self.story.source:
+        if played != self.story.source:
             raise ReplayError(f"{path} changed since this run (its copy is {copy}): "
                               "replay would rebuild a different world; run the story again")
         try:
@@ -192,18 +207,26 @@ class Replay:
         for rec in tasks.values():
             if rec.get("agent") != camera:
                 continue
-            cur, des = rec.get("features") or [], rec.get("desired") or []
-            for (u, v), (ud, vd) in zip(cur, des):
-                d.line([(u * sx, v * sy), (ud * sx, vd * sy)], fill=(255, 255, 255), width=1)
-            for u, v in des:
-                u, v = u * sx, v * sy
-                d.line([(u - 6, v - 6), (u + 6, v + 6)], fill=(230, 40, 40), width=2)
-                d.line([(u - 6, v + 6), (u + 6, v - 6)], fill=(230, 40, 40), width=2)
-            for u, v in cur:
-                u, v = u * sx, v * sy
-                d.ellipse([u - 4, v - 4, u + 4, v + 4], fill=(40, 220, 60))
-            d.text((6, y), f"{rec['primitive']} {rec['status']} |e|={rec['error']:.3f}",
-                   fill=(255, 255, 255))
+            try:  # a damaged entry is drawn as far as it goes, never a traceback
+                cur = _points(rec.get("features"))
+                des = _points(rec.get("desired"))
+                for (u, v), (ud, vd) in zip(cur, des):
+                    d.line([(u * sx, v * sy), (ud * sx, vd * sy)], fill=(255, 255, 255),
+                           width=1)
+                for u, v in des:
+                    u, v = u * sx, v * sy
+                    d.line([(u - 6, v - 6), (u + 6, v + 6)], fill=(230, 40, 40), width=2)
+                    d.line([(u - 6, v + 6), (u + 6, v - 6)], fill=(230, 40, 40), width=2)
+                for u, v in cur:
+                    u, v = u * sx, v * sy
+                    d.ellipse([u - 4, v - 4, u + 4, v + 4], fill=(40, 220, 60))
+                err = rec.get("error")
+                err = f"{err:.3f}" if isinstance(err, int | float) else "?"
+                d.text((6, y), f"{str(rec.get('primitive', '?'))[:40]} "
+                               f"{str(rec.get('status', '?'))[:20]} |e|={err}",
+                       fill=(255, 255, 255))
+            except (TypeError, ValueError, OverflowError):
+                pass
             y += 12
         d.text((6, h - 14), f"{camera}  t={self.rec.times[i]:.2f}s", fill=(255, 255, 255))
         return np.asarray(img)
@@ -328,6 +351,19 @@ class Replay:
         out.parent.mkdir(parents=True, exist_ok=True)
         sheet.save(out)
         return out
+
+
+def _points(v) -> list[tuple[float, float]]:
+    """Recorded image points ``[[u, v], ...]`` (finite, on a sane scale) or []."""
+    if not isinstance(v, list):
+        return []
+    out = []
+    for p in v[:1000]:
+        if (isinstance(p, list) and len(p) == 2 and all(isinstance(x, int | float)
+                                                        and not isinstance(x, bool)
+                                                        and abs(x) < 1e6 for x in p)):
+            out.append((float(p[0]), float(p[1])))
+    return out
 
 
 def render_cut(folder: str | Path, size: tuple[int, int] | None = None,

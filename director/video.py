@@ -12,11 +12,23 @@ into ffmpeg's pipe blocks until ffmpeg has read it, and that wait now overlaps t
 rendering of the next frame (2 cores: Python + llvmpipe on one side, x264 on the
 other).  The frames reach ffmpeg in order, so the file is the same byte for byte;
 an encoder failure is raised by the next ``append`` or by ``close``.
+
+Nothing half-written: frames go to a temporary sibling of the output --
+``film.partial.mp4``, ``film.partial.gif``, ``frames.partial/`` -- renamed to the
+output name by :meth:`FrameWriter.close` once complete (an atomic ``os.replace``).
+An error (an encoder failure, a full disk, an exception in the ``with`` block) removes
+the temporary and leaves any previous output untouched; a render killed outright
+(``kill -9``) leaves at most ``*.partial.*``, never a ``film.mp4`` that looks complete.
+Write errors name the output's path (``OSError.filename``).
 """
 
 from __future__ import annotations
 
+import errno
+import math
+import os
 import queue
+import shutil
 import threading
 from collections.abc import Iterable
 from pathlib import Path
@@ -24,6 +36,15 @@ from pathlib import Path
 import numpy as np
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
+#: frames per second a writer accepts (a GIF frame lasts at most 655.35 s)
+FPS_RANGE = (0.01, 1000.0)
+
+
+def partial_path(path: str | Path) -> Path:
+    """The temporary name frames are written under before ``path`` is complete:
+    ``film.mp4`` -> ``film.partial.mp4``, ``frames`` -> ``frames.partial``."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.partial{path.suffix}")
 
 
 class VideoError(ValueError):
@@ -51,8 +72,9 @@ class FrameWriter:
         self._queue: queue.Queue | None = None
         self._thread: threading.Thread | None = None
         self._error: BaseException | None = None
-        if not fps > 0:
-            raise VideoError(f"fps must be positive, got {fps}")
+        lo, hi = FPS_RANGE
+        if not (isinstance(fps, int | float) and math.isfinite(fps) and lo <= fps <= hi):
+            raise VideoError(f"fps must be in [{lo:g}, {hi:g}], got {fps}")
         self.fps = float(fps)
         self.quality = quality
         self.kind = self.path.suffix.lower() if self.path.suffix else "png"
@@ -62,8 +84,15 @@ class FrameWriter:
         self._size: tuple[int, int] | None = None
         self._mp4 = None
         self._gif: list = []
+        self.tmp = partial_path(self.path)
+        self.closed = False
+        if self.kind == "png" and self.path.exists() and not self.path.is_dir():
+            raise VideoError(f"{self.path}: exists and is not a folder for PNG frames")
+        if self.kind != "png" and self.path.is_dir():
+            raise VideoError(f"{self.path}: is a folder, not a film file")
+        self._remove_tmp()
         if self.kind == "png":
-            self.path.mkdir(parents=True, exist_ok=True)
+            self.tmp.mkdir(parents=True)
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
 
@@ -80,7 +109,7 @@ class FrameWriter:
         else:
             from PIL import Image
 
-            Image.fromarray(a).save(self.path / f"frame_{self.count:05d}.png")
+            Image.fromarray(a).save(self.tmp / f"frame_{self.count:05d}.png")
         self.count += 1
 
     def _append_mp4(self, a: np.ndarray) -> None:
@@ -92,7 +121,7 @@ class FrameWriter:
             import imageio_ffmpeg
 
             self._mp4 = imageio_ffmpeg.write_frames(
-                str(self.path), (pw, ph), fps=self.fps, codec="libx264", pix_fmt_in="rgb24",
+                str(self.tmp), (pw, ph), fps=self.fps, codec="libx264", pix_fmt_in="rgb24",
                 pix_fmt_out="yuv420p", quality=self.quality, macro_block_size=1,
                 ffmpeg_log_level="error")
             self._mp4.send(None)
@@ -126,7 +155,7 @@ class FrameWriter:
             exc, self._error = self._error, None
             raise VideoError(f"{self.path}: the MP4 encoder failed: {exc}") from exc
 
-    def close(self) -> None:
+    def _stop_encoder(self) -> None:
         if self._thread is not None:
             self._queue.put(None)
             self._thread.join()
@@ -134,19 +163,78 @@ class FrameWriter:
             self._queue = None
         if self._mp4 is not None:
             mp4, self._mp4 = self._mp4, None
-            mp4.close()
-        self._raise_encoder_error()
-        if self._gif:
-            first, rest = self._gif[0], self._gif[1:]
-            first.save(self.path, save_all=True, append_images=rest, loop=0,
-                       duration=int(round(1000 / self.fps)), optimize=False, disposal=1)
+            try:
+                mp4.close()
+            except Exception as exc:  # noqa: BLE001 - ffmpeg failed at the end (disk full)
+                self._error = self._error or exc
+
+    def _remove_tmp(self) -> None:
+        try:
+            if self.tmp.is_dir() and not self.tmp.is_symlink():
+                shutil.rmtree(self.tmp)
+            elif self.tmp.exists() or self.tmp.is_symlink():
+                self.tmp.unlink()
+        except OSError:
+            pass
+
+    def close(self) -> None:
+        """Finish the output and give it its name (module docstring); on any failure
+        the temporary is removed and the error raised (naming the output)."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._stop_encoder()
+            self._raise_encoder_error()
+            if self._gif:
+                first, rest = self._gif[0], self._gif[1:]
+                first.save(self.tmp, format="GIF", save_all=True, append_images=rest, loop=0,
+                           duration=int(round(1000 / self.fps)), optimize=False, disposal=1)
+                self._gif = []
+            if self.count == 0:
+                return
+            self._finish()
+        except OSError as exc:
+            self._remove_tmp()
+            raise OSError(exc.errno or errno.EIO, exc.strerror or str(exc),
+                          str(self.path)) from None
+        except BaseException:
+            self._remove_tmp()
+            raise
+        finally:
+            if self.count == 0:
+                self._remove_tmp()
+
+    def _finish(self) -> None:
+        if self.kind != "png":
+            os.replace(self.tmp, self.path)
+            return
+        self.path.mkdir(parents=True, exist_ok=True)
+        for old in self.path.glob("frame_*.png"):
+            old.unlink()
+        for new in sorted(self.tmp.iterdir()):
+            os.replace(new, self.path / new.name)
+        self.tmp.rmdir()
+
+    def abort(self) -> None:
+        """Stop writing: the temporary is removed, the output (if any) left as it was."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._stop_encoder()
+        finally:
             self._gif = []
+            self._remove_tmp()
 
     def __enter__(self) -> FrameWriter:
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
 
 
 def open_video(path: str | Path, fps: float = 25.0) -> FrameWriter:
