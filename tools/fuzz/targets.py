@@ -360,6 +360,7 @@ class Expr(Target):
 class Story(Target):
     name, suffix = "story", ".yaml"
     strategy = story_text()
+    warm = STORY_TEXTS  # the lazy imports (the bridge, hpts) happen before the timer
 
     def setup(self, work):
         super().setup(work)

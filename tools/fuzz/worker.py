@@ -79,10 +79,11 @@ def main(argv=None) -> int:
     work = Path(tempfile.mkdtemp(prefix=f"fuzz-{a.target}-"))
     target.setup(work)
     # warm up the imports the target does lazily, so the cap is measured after them
-    try:
-        target.run(_WARM[a.target])
-    except BaseException:  # noqa: BLE001 - the warm-up input may well be refused
-        pass
+    for x in getattr(target, "warm", None) or [_WARM[a.target]]:
+        try:
+            target.run(x)
+        except BaseException:  # noqa: BLE001 - a warm-up input may well be refused
+            pass
     cap = _vm_size() + a.mem_mb * 1024 * 1024
     resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
