@@ -26,6 +26,7 @@ ticks per run           10 000 000                  ``director.story`` (``MAX_TI
 
 from __future__ import annotations
 
+import math
 import os
 import warnings
 from pathlib import Path
@@ -107,5 +108,29 @@ def image_size(path: str | os.PathLike) -> tuple[int, int]:
     return w, h
 
 
-__all__ = ["BudgetError", "MAX_TEXT_PIXELS", "MAX_TEXT_CHARS", "MAX_IMAGE_PIXELS",
+def nonfinite(value, where: str = "") -> str | None:
+    """The place (``where.key[2]``) of the first NaN or infinity inside a plain value
+    (the free data a story hands to behaviours: ``args``, ``info``, ``params``), or
+    None.  A NaN argument would fail at run time, seconds later and far from its line."""
+    stack = [(value, where)]
+    while stack:
+        v, at = stack.pop()
+        if isinstance(v, float) and not math.isfinite(v):
+            return at or "the value"
+        if isinstance(v, dict):
+            stack.extend((x, f"{at}.{k}" if at else str(k)) for k, x in reversed(v.items()))
+        elif isinstance(v, list | tuple):
+            stack.extend((x, f"{at}[{i}]") for i, x in reversed(list(enumerate(v))))
+    return None
+
+
+def control_character(text: str) -> str | None:
+    """The first control character of a name (``\\x00``, ``\\n``...), or None."""
+    for c in text:
+        if ord(c) < 32 or 127 <= ord(c) < 160:
+            return repr(c)
+    return None
+
+
+__all__ = ["nonfinite", "control_character", "BudgetError", "MAX_TEXT_PIXELS", "MAX_TEXT_CHARS", "MAX_IMAGE_PIXELS",
            "MAX_ASSET_BYTES", "text_panel_size", "image_size", "check_asset"]
