@@ -22,6 +22,7 @@ Frames are taken at the output fps: frame i shows the last tick at or before i /
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -349,7 +350,13 @@ class Replay:
                    fill=(230, 230, 230))
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        sheet.save(out)
+        tmp = out.with_name(f"{out.stem}.partial{out.suffix}")
+        try:  # whole or not at all, as the films (director.video)
+            sheet.save(tmp, format="PNG")
+            os.replace(tmp, out)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise OSError(exc.errno, exc.strerror or str(exc), str(out)) from None
         return out
 
 
