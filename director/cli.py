@@ -160,12 +160,13 @@ def internal_error(exc: BaseException, folder: Path | None = None,
 def _usage_errors():
     """Errors about the command's input (exit 2), as opposed to the user's story and
     behaviour files (exit 1)."""
+    from director.errors import DirectorError
     from director.events_file import EventsFileError
     from director.recording import RecordingError
     from director.replay import ReplayError
     from director.video import VideoError
 
-    return (EventsFileError, ReplayError, RecordingError, VideoError)
+    return (EventsFileError, ReplayError, RecordingError, VideoError, DirectorError)
 
 
 #: frames per second accepted on the command line (a GIF frame lasts at most 655 s)
@@ -186,17 +187,22 @@ def _cannot_write(exc: OSError) -> UserError:
 
 def cmd_run(args) -> int:
     from director import safe_io
+
+    try:  # at once, before the engine's imports: a FIFO must not wait for them
+        safe_io.check_regular(args.story)
+        if args.events:
+            safe_io.check_regular(args.events)
+    except OSError as exc:
+        what = "the story" if exc.filename == args.story else "the events file"
+        raise UserError(f"cannot read {what} {exc}") from None
     from director.engine import Engine, EngineError, prepare_run_folder
+    from director.errors import AgentError, BridgeError
     from director.events_file import read_events
     from director.replay import parse_size, render_cut
     from director.story import StoryError, load_story
 
     usage = _usage_errors()
     try:
-        try:
-            safe_io.check_regular(args.story)
-        except OSError as exc:
-            raise UserError(f"cannot read the story {exc}") from None
         story = load_story(args.story)
         size = parse_size(args.size) if args.size else None
         fps = _fps(args.fps)
@@ -230,7 +236,7 @@ def cmd_run(args) -> int:
             film = render_cut(out, size, fps, progress=True)
             print(f"director: film {film} rendered in {time.perf_counter() - t0:.1f} s",
                   file=sys.stderr)
-    except (StoryError, EngineError) as exc:  # the story or its behaviours are wrong
+    except (StoryError, EngineError, AgentError, BridgeError) as exc:  # the user's files
         raise UserError(str(exc), EXIT_FILES) from None
     except usage as exc:
         raise UserError(str(exc)) from None

@@ -24,6 +24,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from director import safe_io
+from director.errors import DirectorError
 
 MAX_BYTES = 10_000_000
 MAX_EVENTS = 100_000
@@ -31,7 +32,7 @@ MAX_NAME = 200
 MAX_TIME = 1e9
 
 
-class EventsFileError(ValueError):
+class EventsFileError(DirectorError, ValueError):
     """An events file that cannot be replayed (the message names the file)."""
 
 

@@ -132,5 +132,6 @@ def control_character(text: str) -> str | None:
     return None
 
 
-__all__ = ["nonfinite", "control_character", "BudgetError", "MAX_TEXT_PIXELS", "MAX_TEXT_CHARS", "MAX_IMAGE_PIXELS",
-           "MAX_ASSET_BYTES", "text_panel_size", "image_size", "check_asset"]
+__all__ = ["nonfinite", "control_character", "BudgetError", "MAX_TEXT_PIXELS",
+           "MAX_TEXT_CHARS", "MAX_IMAGE_PIXELS", "MAX_ASSET_BYTES", "text_panel_size",
+           "image_size", "check_asset"]

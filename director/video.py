@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from director.errors import DirectorError
+
 VIDEO_SUFFIXES = (".mp4", ".gif")
 #: frames per second a writer accepts (a GIF frame lasts at most 655.35 s)
 FPS_RANGE = (0.01, 1000.0)
@@ -47,7 +49,7 @@ def partial_path(path: str | Path) -> Path:
     return path.with_name(f"{path.stem}.partial{path.suffix}")
 
 
-class VideoError(ValueError):
+class VideoError(DirectorError, ValueError):
     """Bad output name, bad frame, or the encoder failed."""
 
 
