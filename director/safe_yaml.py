@@ -79,8 +79,9 @@ def check_budget(text: str, max_nodes: int = MAX_NODES, max_depth: int = MAX_DEP
                                yaml.DocumentStartEvent, yaml.DocumentEndEvent)):
                 continue
             if isinstance(ev, yaml.AliasEvent):
-                if ev.anchor in open_anchors:
-                    raise YamlBudgetError(_line(ev), f"recursive YAML alias *{ev.anchor}")
+                if ev.anchor in open_anchors:  # recursive: the loader reports (and cuts) it
+                    _add(stack, 1, 0, ev, max_nodes, max_depth)
+                    continue
                 if ev.anchor not in anchors:
                     raise YamlBudgetError(_line(ev), f"unknown YAML alias *{ev.anchor}")
                 n, d = anchors[ev.anchor]

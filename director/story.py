@@ -30,7 +30,6 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from PIL import Image, UnidentifiedImageError
 
 from director.bridge import Bridge
 from director.errors import DirectorError
@@ -263,8 +262,13 @@ class Node:
 
 def compose(text: str, problems: list[Problem], file: str) -> Node | None:
     """Parse YAML text into a :class:`Node` tree with SafeLoader (safe tags only)."""
+    from director.safe_yaml import YamlBudgetError, check_budget
+
     loader = None
     try:
+        # the budget first (director.safe_yaml): nodes after alias expansion, depth,
+        # number literals -- so the tree below is small and shallow
+        check_budget(text)
         loader = yaml.SafeLoader(text)  # its reader already refuses control characters
         root = loader.get_single_node()
         if root is None:
@@ -278,6 +282,10 @@ def compose(text: str, problems: list[Problem], file: str) -> Node | None:
         problems.append(Problem(line, f"not valid YAML: {what}", file))
     except yaml.YAMLError as exc:
         problems.append(Problem(1, f"not valid YAML: {exc}", file))
+    except YamlBudgetError as exc:
+        problems.append(Problem(exc.line, exc.message, file))
+    except (RecursionError, ValueError, OverflowError) as exc:  # a value PyYAML cannot build
+        problems.append(Problem(1, f"not valid YAML: {type(exc).__name__}", file))
     finally:
         if loader is not None:
             loader.dispose()
@@ -322,6 +330,9 @@ def _convert(node, loader, problems, file, memo, active) -> Node | None:
                 res = Node("scalar", loader.construct_object(node), line)
             except yaml.constructor.ConstructorError as exc:
                 problems.append(Problem(line, f"bad value: {exc.problem}", file))
+                return None
+            except (ValueError, OverflowError) as exc:  # e.g. a malformed !!timestamp
+                problems.append(Problem(line, f"bad value: {str(exc)[:100]}", file))
                 return None
     finally:
         active.discard(key)
@@ -432,6 +443,16 @@ class _Checker:
         s = self.string(node, what)
         if s is None:
             return None
+        from director.limits import control_character
+
+        bad = control_character(s)
+        if bad is not None:
+            self.err(node, f"{what}: {s[:40]!r} holds the control character {bad}; a name "
+                           "cannot")
+            return None
+        if len(s) > 200:
+            self.err(node, f"{what}: a name is at most 200 characters")
+            return None
         if any(c in s for c in " \t\n/\\:") or s.startswith("@"):
             self.err(node, f"{what}: '{s}' is not a valid name (no spaces, '/', '\\', ':')")
             return None
@@ -477,20 +498,35 @@ class _Checker:
                 self.err(node, f"{what}: '{LIBRARY_PREFIX}' names behaviour files only")
                 return None
             base, rel = self.library, s[len(LIBRARY_PREFIX):]
+        from director import safe_io
+
+        why = safe_io.name_problem(rel)
+        if why is not None:
+            self.err(node, f"{what}: {s[:60]!r}: {why}")
+            return None
         if Path(rel).is_absolute() or rel.startswith("~"):
             self.err(node, f"{what}: '{s}' must be a path relative to the story's folder")
             return None
-        full = (base / rel).resolve()
+        try:
+            full = (base / rel).resolve()
+        except (OSError, RuntimeError) as exc:  # a symbolic-link loop
+            self.err(node, f"{what}: '{s}' cannot be resolved ({exc})")
+            return None
         if not full.is_relative_to(base):
             where = "the behaviour library" if base == self.library else "the story's folder"
             self.err(node, f"{what}: '{s}' is outside {where}; a story may only read "
                            f"files inside it")
             return None
-        if not full.is_file():
+        why = safe_io.regular_problem(full)  # never opens it: a FIFO cannot block us
+        if why == "no such file":
             near = ""
             if full.parent.is_dir():
                 near = _did_you_mean(full.name, [p.name for p in full.parent.iterdir()])
             self.err(node, f"{what}: file '{s}' not found{near}")
+            return None
+        if why is not None:
+            self.err(node, f"{what}: '{s}' {why}" if why.startswith("is ") else
+                     f"{what}: '{s}': {why}")
             return None
         if suffixes is not None and full.suffix.lower() not in suffixes:
             self.err(node, f"{what}: '{s}' should be one of {', '.join(sorted(suffixes))}")
@@ -617,6 +653,7 @@ def _object(ck: _Checker, node: Node, i: int) -> ObjectSpec | None:
             ok = False
         else:
             spec.info = m["info"].plain()
+            ok = _finite(ck, m["info"], f"{what}.info") and ok
     if "path" in m:
         spec.path = _path_spec(ck, m["path"], f"{what}.path", 0.0)
         ok = ok and spec.path is not None
@@ -657,6 +694,14 @@ def _object(ck: _Checker, node: Node, i: int) -> ObjectSpec | None:
         spec.height = get("height", ck.number, positive=True)
         spec.font_size = get("font_size", ck.integer, 6, 512) or spec.font_size
         spec.text_color = get("text_color", ck.color) or spec.text_color
+        if spec.text is not None:  # the texture's size, measured before it is ever drawn
+            from director.limits import BudgetError, text_panel_size
+
+            try:
+                text_panel_size(spec.text, spec.font_size)
+            except BudgetError as exc:
+                ck.err(m["text"], f"{what}.text: {exc}")
+                ok = False
     elif typ == "mesh":
         need("file")
         spec.file = get("file", ck.path, MESH_SUFFIXES)
@@ -665,12 +710,36 @@ def _object(ck: _Checker, node: Node, i: int) -> ObjectSpec | None:
     return spec if ok else None
 
 
+def _finite(ck: _Checker, node: Node, what: str) -> bool:
+    """False (and a problem at the value's line) when the free data under ``node`` (the
+    ``info``, ``params`` or ``args`` handed to behaviours) holds NaN or an infinity: it
+    would fail at run time, seconds later and far from its line."""
+    stack, seen = [(node, what)], set()
+    while stack:
+        n, at = stack.pop()
+        if id(n) in seen:  # an alias: checked once
+            continue
+        seen.add(id(n))
+        if n.kind == "scalar":
+            if isinstance(n.value, float) and not math.isfinite(n.value):
+                ck.err(n, f"{at}: NaN or infinity ({n.value}) cannot be passed to a behaviour")
+                return False
+        elif n.kind == "map":
+            stack.extend((v, f"{at}.{k}") for k, v in reversed(list(n.value.items())))
+        else:
+            stack.extend((v, f"{at}[{i}]") for i, v in reversed(list(enumerate(n.value))))
+    return True
+
+
 def _check_image(ck: _Checker, node: Node, path: Path, what: str) -> None:
+    """A readable image within the pixel budget, read from its header only
+    (:func:`director.limits.image_size`: a decompression bomb is refused unread)."""
+    from director.limits import BudgetError, image_size
+
     try:
-        with Image.open(path) as im:
-            im.verify()
-    except (OSError, UnidentifiedImageError, SyntaxError) as exc:
-        ck.err(node, f"{what}: '{path.name}' is not a readable image ({exc})")
+        image_size(path)
+    except (BudgetError, OSError) as exc:
+        ck.err(node, f"{what}: {exc}")
 
 
 def _light(ck: _Checker, node: Node, i: int) -> LightSpec | None:
@@ -826,6 +895,7 @@ def _actor(ck: _Checker, node: Node, i: int) -> ActorSpec | None:
                     ck.err(v, f"{what}.params.{k}: expected a number, text or boolean")
                     ok = False
             spec.params = p.plain()
+            ok = _finite(ck, p, f"{what}.params") and ok
     return spec if ok else None
 
 
@@ -852,6 +922,7 @@ def _behaviour(ck: _Checker, node: Node, i: int) -> BehaviourSpec | None:
             ok = False
         else:
             spec.args = m["args"].plain()
+            ok = _finite(ck, m["args"], f"{what}.args") and ok
             spec.arg_nodes = dict(m["args"].value)  # type: ignore[attr-defined]
     if "priority" in m:
         v = ck.number(m["priority"], f"{what}.priority")
@@ -921,6 +992,8 @@ def _timeline(ck: _Checker, node: Node, i: int, duration: float | None) -> Timel
                 ck.err(m["args"], f"{what}.args: expected a mapping")
                 return None
             entry.args = m["args"].plain()
+            if not _finite(ck, m["args"], f"{what}.args"):
+                return None
         return entry if entry.event else None
     entry.move = ck.name(m["move"], f"{what}.move")
     entry.move_line = m["move"].line  # type: ignore[attr-defined]
@@ -955,8 +1028,10 @@ def check_story(path: str | Path, library: Path | None = None) -> tuple[Story | 
     """Read and validate a story; returns ``(story, [])`` or ``(None, problems)``."""
     path = Path(path)
     label = str(path)
-    try:
-        raw = path.read_bytes()
+    from director import safe_io
+
+    try:  # a regular file only: a FIFO or a device is refused at once
+        raw = safe_io.read_bytes(path, MAX_BYTES + 1)
     except OSError as exc:
         return None, [Problem(0, f"cannot read the story: {exc.strerror or exc}", label)]
     if len(raw) > MAX_BYTES:
@@ -1003,6 +1078,9 @@ def _story(ck: _Checker, root: Node, path: Path, text: str) -> Story:
         if dt is not None and dt > 1.0:
             ck.err(m["dt"], f"dt: {dt:g} s is too coarse a tick (at most 1 s)")
         story.dt = dt or story.dt
+    if duration is not None and duration < story.dt * (1 - 1e-9):
+        ck.err(m["duration"], f"duration: {duration:g} s is shorter than one tick "
+                              f"(dt = {story.dt:g} s): nothing would run")
     if duration is not None and duration / story.dt > MAX_TICKS:
         ck.err(m["duration"], f"duration: {duration / story.dt:.0f} ticks is too many "
                               f"(at most {MAX_TICKS})")

@@ -71,8 +71,8 @@ def test_giant_numbers_and_recursive_aliases() -> None:
     with pytest.raises(safe_yaml.YamlBudgetError, match="number literal longer"):
         safe_yaml.check_budget("seed: !!int '" + "9" * 5000 + "'")
     assert safe_yaml.check_budget("title: '" + "9" * 5000 + "'") == 3  # a text is fine
-    with pytest.raises(safe_yaml.YamlBudgetError, match="recursive YAML alias"):
-        safe_yaml.check_budget("a: &a [1, *a]")
+    # a recursive alias counts once: the story loader reports it (and cuts the loop)
+    assert safe_yaml.check_budget("a: &a [1, *a]") == 5
 
 
 @pytest.mark.parametrize("kind", ["fifo", "device", "dir"])
