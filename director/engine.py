@@ -35,8 +35,6 @@ the machines the actor drives, unless the behaviour's ``args`` give them.
 from __future__ import annotations
 
 import json
-import math
-import os
 import shutil
 import time
 from collections.abc import Callable, Iterable
@@ -177,10 +175,12 @@ class Engine:
         the start of a run and as each typed event arrives, so a killed run keeps them."""
         if self._events_path is None:
             return
+        from director.recording import write_atomic
+
         text = json.dumps([{"t": t, "event": n} for t, n in self.user_events], indent=1)
-        tmp = self._events_path.with_name("events.json.partial")
-        tmp.write_text(text + "\n", encoding="utf-8")
-        os.replace(tmp, self._events_path)
+        # whole or not at all; on a full disk the .partial goes and the error names the path
+        write_atomic(self._events_path, lambda f: f.write((text + "\n").encode("utf-8")),
+                     sync=False)
 
     # -- trace -------------------------------------------------------------------
     def _dispatch(self, rec: dict) -> None:
@@ -386,23 +386,23 @@ def prepare_run_folder(folder: Path) -> None:
         if not (rec / "header.json").exists() and any(rec.iterdir()):
             raise EngineError(f"{rec} exists and is not a recording: not overwriting it")
         shutil.rmtree(rec)
-    for name in ("trace.jsonl", "story.yaml", "events.json", "film.mp4"):
+    for name in ("trace.jsonl", "story.yaml", "events.json", "film.mp4", "film.partial.mp4",
+                 "events.json.partial", "director-error.log"):
         p = folder / name
         if p.is_file():
             p.unlink()
 
 
-def read_user_events(path: str | Path) -> list[tuple[float, str]]:
-    """The user events of a run (``events.json``: ``[{"t": 3.2, "event": "x"}, ...]``)."""
-    path = Path(path)
+def read_user_events(path: str | Path, declared=None) -> list[tuple[float, str]]:
+    """The user events of a run (``events.json``: ``[{"t": 3.2, "event": "x"}, ...]``),
+    every edge checked by :func:`director.events_file.read_events` (regular file, size,
+    nesting, names, times; with ``declared``, the story's interactive events only)."""
+    from director.events_file import EventsFileError, read_events
+
     try:
-        data = json.loads(path.read_text())
-        out = [(float(d["t"]), str(d["event"])) for d in data]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise EngineError(f"{path}: not an events file ({exc})") from None
-    if any(not math.isfinite(t) or not 0 <= t <= 1e9 for t, _ in out):
-        raise EngineError(f"{path}: event times must be finite, >= 0 and <= 1e9 s")
-    return out
+        return read_events(path, declared)
+    except EventsFileError as exc:
+        raise EngineError(str(exc)) from None
 
 
 def run_story(story: Story, folder: str | Path | None = None, **kw) -> RunResult:

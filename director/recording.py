@@ -130,16 +130,17 @@ def _dumps(obj) -> str:
         raise RecordingError(f"cannot record NaN or infinity: {exc}") from None
 
 
-def _write_atomic(path: Path, write) -> None:
-    """Write ``path`` whole or not at all: to ``path.partial``, fsync, rename.  On any
+def write_atomic(path: Path, write, sync: bool = True) -> None:
+    """Write ``path`` whole or not at all: to ``path.partial``, (fsync,) rename.  On any
     error the ``.partial`` file is removed and the ``OSError`` names ``path`` (a full
-    disk, no permission)."""
+    disk, no permission).  ``write(f)`` writes bytes to the open file."""
     tmp = path.with_name(path.name + ".partial")
     try:
         with open(tmp, "wb") as f:
             write(f)
             f.flush()
-            os.fsync(f.fileno())
+            if sync:
+                os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException as exc:
         try:
@@ -179,7 +180,7 @@ class RecordingWriter:
         self.header = {"format": FORMAT, "version": VERSION, "minor": MINOR, "dt": self.dt,
                        "chunk_ticks": self.chunk_ticks, "meta": dict(meta or {})}
         text = _dumps(self.header)
-        _write_atomic(self.folder / "header.json", lambda f: f.write(text.encode()))
+        write_atomic(self.folder / "header.json", lambda f: f.write(text.encode()))
         self._layout: dict[str, Any] | None = None
         self._buf: list[Tick] = []
         self._meta_json: list[str] = []  # the buffered ticks' meta, serialised once
@@ -243,7 +244,7 @@ class RecordingWriter:
                     [_vec(getattr(t, key)[name], f"{key} of {name!r}") for t in buf],
                     dtype=np.float64).reshape(len(buf), size)
         path = self.folder / f"chunk_{self._chunks:06d}.npz"
-        _write_atomic(path, lambda f: np.savez(f, **arrays))
+        write_atomic(path, lambda f: np.savez(f, **arrays))
         self._chunks += 1
         self._ticks += len(buf)
         self._buf, self._meta_json = [], []
@@ -254,7 +255,7 @@ class RecordingWriter:
             return
         self.flush()
         text = _dumps({"ticks": self._ticks, "chunks": self._chunks, "complete": True})
-        _write_atomic(self.folder / "footer.json", lambda f: f.write(text.encode()))
+        write_atomic(self.folder / "footer.json", lambda f: f.write(text.encode()))
         self.closed = True
 
     def __enter__(self) -> RecordingWriter:
