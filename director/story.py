@@ -292,6 +292,13 @@ def compose(text: str, problems: list[Problem], file: str) -> Node | None:
     return None
 
 
+def _bad_value(exc: Exception) -> str:
+    if isinstance(exc, yaml.constructor.ConstructorError):
+        return str(exc.problem)
+    text = str(exc) or type(exc).__name__
+    return text if len(text) <= 100 else text[:97] + "..."
+
+
 def _convert(node, loader, problems, file, memo, active) -> Node | None:
     key = id(node)
     if key in memo:
@@ -310,7 +317,12 @@ def _convert(node, loader, problems, file, memo, active) -> Node | None:
                 if not isinstance(knode, yaml.ScalarNode):
                     problems.append(Problem(kline, "a key must be a plain name", file))
                     continue
-                k = loader.construct_object(knode)
+                try:
+                    k = loader.construct_object(knode)
+                except (yaml.constructor.ConstructorError, ValueError, IndexError,
+                        OverflowError, TypeError) as exc:  # `!!int "" : x`, `!!float x: 1`
+                    problems.append(Problem(kline, f"bad key: {_bad_value(exc)}", file))
+                    continue
                 if not isinstance(k, str):
                     k = str(k)
                 if k in out:
@@ -328,11 +340,9 @@ def _convert(node, loader, problems, file, memo, active) -> Node | None:
         else:
             try:
                 res = Node("scalar", loader.construct_object(node), line)
-            except yaml.constructor.ConstructorError as exc:
-                problems.append(Problem(line, f"bad value: {exc.problem}", file))
-                return None
-            except (ValueError, OverflowError) as exc:  # e.g. a malformed !!timestamp
-                problems.append(Problem(line, f"bad value: {str(exc)[:100]}", file))
+            except (yaml.constructor.ConstructorError, ValueError, IndexError, OverflowError,
+                    TypeError) as exc:  # a tag its text does not fit: `!!float text`
+                problems.append(Problem(line, f"bad value: {_bad_value(exc)}", file))
                 return None
     finally:
         active.discard(key)

@@ -178,3 +178,18 @@ def test_a_good_painting_still_loads(folder: Path) -> None:
     text = BASE.replace("cameras:", "    - {name: p, type: painting, image: ok.png, width: 1}"
                                     "\ncameras:")
     assert problems_of(folder, text) == []
+
+
+@pytest.mark.parametrize("text, needle", [
+    ('duration: 1\n!!int "": 3\n', "2: bad key:"),
+    ("duration: 1\ntitle: !!float the museum\n", "2: bad value: could not convert"),
+    ("duration: 1\n? !!float x\n: 1\n", "2: bad key:"),
+    ("duration: 1\nx: !!timestamp 2020-13-45\n", "2: bad value: month must be in 1..12"),
+    ("duration: 1\nscene:\n  objects:\n    - {name: p, type: painting, width: 1, "
+     'image: "a\\0.png"}\n', "NUL byte"),
+])
+def test_values_a_tag_does_not_fit_are_clean_errors(folder: Path, text: str,
+                                                    needle: str) -> None:
+    """Found by the fuzzer (tools/fuzz, target story): these escaped as IndexError,
+    ValueError and 'embedded null byte' tracebacks."""
+    one_problem(folder, text, needle)
