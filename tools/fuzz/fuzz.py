@@ -4,6 +4,7 @@
                               [--inputs N] [--batch B] [--seed S] [--mem-mb M]
                               [--time-limit T] [--out DIR] [--findings DIR]
     python tools/fuzz/fuzz.py --replay tools/fuzz/findings/FILE
+    python tools/fuzz/fuzz.py --collect STATE... [--findings DIR]
 
 Each target gets ``--inputs`` inputs, drawn by hypothesis in worker processes
 (``worker.py``) of ``--batch`` inputs each, every worker under
@@ -139,6 +140,41 @@ def write_findings(findings: list[dict], folder: Path) -> list[Path]:
     return out
 
 
+def collect(states: list[Path], folder: Path) -> int:
+    """Sum up campaigns' worker state folders (``--out`` of earlier runs, finished or
+    stopped midway: a worker's ``current`` tells how far it got) and write their
+    findings; prints one line per target."""
+    per: dict[str, dict] = {}
+    findings: list[dict] = []
+    for root in states:
+        for state in sorted(p for p in root.iterdir() if p.is_dir()):
+            target = state.name.rsplit("-", 1)[0]
+            r = per.setdefault(target, {"inputs": 0, "ok": 0, "clean": 0, "finding": 0,
+                                        "workers": 0})
+            r["workers"] += 1
+            if (state / "result.json").exists():
+                res = json.loads((state / "result.json").read_text())
+                for k in ("ok", "clean", "finding"):
+                    r[k] += res[k]
+                r["inputs"] += res["ok"] + res["clean"] + res["finding"]
+            elif (state / "current").exists():
+                head = (state / "current").read_text(errors="surrogatepass").split("\n", 1)[0]
+                r["inputs"] += int(head) if head.isdigit() else 0
+            if (state / "findings.jsonl").exists():
+                for line in (state / "findings.jsonl").read_text(
+                        errors="surrogatepass").splitlines():
+                    findings.append(json.loads(line))
+    for t, r in sorted(per.items()):
+        print(f"{t:10s} {r['inputs']:7d} inputs ({r['workers']} workers)  {r['finding']:5d} "
+              f"inputs with findings")
+    written = write_findings(findings, folder) if findings else []
+    print(f"total: {sum(r['inputs'] for r in per.values())} inputs, {len(written)} distinct "
+          f"finding(s)" + (f" written to {folder}" if written else ""))
+    for p in written:
+        print(f"  {p.name}: {p.with_suffix('.txt').read_text().splitlines()[2]}")
+    return 1 if written else 0
+
+
 def replay(path: Path) -> int:
     import traceback
 
@@ -147,12 +183,22 @@ def replay(path: Path) -> int:
     target = TARGETS[path.name.split("-", 1)[0]]
     target.setup(Path(tempfile.mkdtemp(prefix="fuzz-replay-")))
     x = target.read_input(path)
+    import signal
+
+    class Hang(BaseException):  # not an OSError: the code under test must not eat it
+        pass
+
+    def on_alarm(signum, frame):
+        raise Hang("hang: still running after 10 s")
+
+    signal.signal(signal.SIGALRM, on_alarm)
+    signal.alarm(10)
     try:
         target.run(x)
         print("ok")
     except target.clean as exc:
         print(f"clean error: {type(exc).__name__}: {str(exc)[:500]}")
-    except Exception:  # noqa: BLE001 - show it
+    except (Exception, Hang):  # noqa: BLE001 - show it
         traceback.print_exc()
         return 1
     return 0
@@ -170,11 +216,15 @@ def main(argv=None) -> int:
     ap.add_argument("--findings", default=str(HERE / "findings"))
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     ap.add_argument("--replay", help="run one finding's input file in-process")
+    ap.add_argument("--collect", nargs="+", metavar="STATE",
+                    help="sum up earlier campaigns' --out folders and write their findings")
     a = ap.parse_args(argv)
     sys.path.insert(0, str(HERE))
     sys.path.insert(0, str(ROOT))
     if a.replay:
         return replay(Path(a.replay))
+    if a.collect:
+        return collect([Path(p) for p in a.collect], Path(a.findings))
     targets = [t.strip() for t in a.targets.split(",") if t.strip()]
     bad = [t for t in targets if t not in ALL + ["selftest"]]
     if bad:

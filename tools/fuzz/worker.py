@@ -54,7 +54,7 @@ def _signature(exc: BaseException) -> str:
     frames = traceback.extract_tb(exc.__traceback__)
     root = str(Path(__file__).resolve().parents[2])
     own = [f for f in frames if f.filename.startswith(root) and "/tools/fuzz/" not in
-           f.filename]
+           f.filename and "/.venv/" not in f.filename]
     where = own[-1] if own else None
     loc = f"{os.path.relpath(where.filename, root)}:{where.lineno}" if where else "the harness"
     return f"{type(exc).__name__} at {loc}"
