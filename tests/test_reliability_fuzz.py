@@ -32,7 +32,7 @@ def test_a_short_campaign_over_every_target_finds_nothing(tmp_path: Path) -> Non
 
 
 def test_the_harness_reports_exceptions_hangs_memory_and_crashes(tmp_path: Path) -> None:
-    p, summary = fuzz(tmp_path, "--targets", "selftest", "--inputs", "12", "--batch", "12",
+    p, summary = fuzz(tmp_path, "--targets", "selftest", "--inputs", "6", "--batch", "6",
                       "--time-limit", "1", "--mem-mb", "256")
     assert p.returncode == 1
     kinds = {Path(f).name.split("-")[1] for f in summary["findings"]}

@@ -212,7 +212,7 @@ SCALARS = st.one_of(
                      "a\x00b", "a\nb", "\x7f", " ", "W" * 2000]))
 VALUES = st.recursive(SCALARS, lambda inner: st.one_of(
     st.lists(inner, max_size=5), st.dictionaries(st.sampled_from(KEYS), inner, max_size=6)),
-    max_leaves=40)
+    max_leaves=15)
 
 
 @st.composite

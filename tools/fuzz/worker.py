@@ -90,6 +90,7 @@ def main(argv=None) -> int:
     counts = {"ok": 0, "clean": 0, "finding": 0}
     seen: dict[str, dict] = {}
     current = state / "current"
+    cur_fd = os.open(current, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
     findings = state / "findings.jsonl"
 
     def on_alarm(signum, frame):
@@ -115,9 +116,10 @@ def main(argv=None) -> int:
     @seed(a.seed)
     @given(target.strategy)
     def feed(x):
-        with open(current, "w", encoding="utf-8", errors="surrogatepass") as f:
-            f.write(f"{counts['ok'] + counts['clean'] + counts['finding']}\n")
-            json.dump(x, f)
+        data = (f"{counts['ok'] + counts['clean'] + counts['finding']}\n"
+                + json.dumps(x)).encode("utf-8", "surrogatepass")
+        os.pwrite(cur_fd, data, 0)  # one open file for the run: opening is slow under load
+        os.ftruncate(cur_fd, len(data))
         try:
             signal.setitimer(signal.ITIMER_REAL, a.time_limit)
             try:
@@ -144,6 +146,7 @@ def main(argv=None) -> int:
     (state / "result.json").write_text(json.dumps(
         counts | {"seconds": time.perf_counter() - t0, "peak_rss_mb": rss / 2**20,
                   "cap_mb": cap / 2**20}))
+    os.close(cur_fd)
     current.unlink(missing_ok=True)
     return 0
 
