@@ -147,7 +147,15 @@ def _expr_strategy():
     return st.recursive(atom, extend, max_leaves=25)
 
 
-EXPR = _expr_strategy()
+_NUM = st.sampled_from(NUMBERS)
+#: an expression, or arithmetic between the edge numbers (overflow, 1e999, 400 digits),
+#: which a recursive strategy alone reaches too rarely
+EXPR = st.one_of(_expr_strategy(),
+                 st.tuples(_NUM, st.sampled_from(["+", "-", "*", "/", "%", "<", "=="]),
+                           _NUM).map(lambda t: f"({t[0]} {t[1]} {t[2]})"),
+                 st.tuples(st.sampled_from(["round", "floor", "ceil", "sqrt", "abs", "str",
+                                            "num", "min", "len"]), _NUM).map(
+                     lambda t: f"{t[0]}({t[1]})"))
 EXPR_MACHINE = """machine M(p = 3)
     resources viewpoint
     var x = 2
