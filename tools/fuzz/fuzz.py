@@ -9,9 +9,10 @@
 Each target gets ``--inputs`` inputs, drawn by hypothesis in worker processes
 (``worker.py``) of ``--batch`` inputs each, every worker under
 ``RLIMIT_AS`` = its size after imports + ``--mem-mb`` and every input under
-``--time-limit`` seconds.  A worker that dies (a crash, the memory cap hit in C code)
-or stops making progress (a hang the in-process timer could not interrupt: killed
-after ``--time-limit`` + 20 s) is reported with the input it was running and
+``--time-limit`` CPU seconds (and 12 x as many wall-clock seconds, at least 60, for a
+blocked read).  A worker that dies (a crash, the memory cap hit in C code) or stops
+making progress (a hang the in-process timers could not interrupt: killed a minute
+after its wall-clock limit) is reported with the input it was running and
 replaced by a new one (next seed) for the inputs left.  The campaign prints one line
 per target (inputs run, clean errors, findings, seconds, peak memory) and writes each
 finding as a replayable file in ``--findings`` (default ``tools/fuzz/findings``):
@@ -72,7 +73,8 @@ def run_target(target: str, inputs: int, batch: int, seed: int, mem_mb: int,
                 mt = None
             if mt != last_mtime:
                 last_mtime, last_change = mt, time.monotonic()
-            elif time.monotonic() - last_change > time_limit + 20 + (60 if mt is None else 0):
+            elif time.monotonic() - last_change > max(60.0, 12 * time_limit) + 60 + (
+                    120 if mt is None else 0):
                 proc.kill()
                 hung = True
         out = proc.stdout.read().decode("utf-8", "replace") if proc.stdout else ""
@@ -189,10 +191,12 @@ def replay(path: Path) -> int:
         pass
 
     def on_alarm(signum, frame):
-        raise Hang("hang: still running after 10 s")
+        raise Hang("hang: over 5 s of CPU or 60 s of wall clock")
 
     signal.signal(signal.SIGALRM, on_alarm)
-    signal.alarm(10)
+    signal.signal(signal.SIGPROF, on_alarm)
+    signal.setitimer(signal.ITIMER_PROF, 5.0)  # CPU seconds: a runaway computation
+    signal.alarm(60)  # wall clock: a blocked read
     try:
         target.run(x)
         print("ok")

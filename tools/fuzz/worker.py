@@ -11,7 +11,10 @@ target needs, the worker caps its own address space at what it uses then plus
 - ``DIR/current`` is rewritten with it first, after a line counting the inputs done
   (so a crash -- a segfault, the kernel killing the process -- leaves the input that
   caused it for the parent to report);
-- it runs under a wall-clock limit (``setitimer``: a Python-level hang raises);
+- it runs under ``--time-limit`` CPU seconds (``ITIMER_PROF``: a runaway computation
+  raises) and 12 times as many wall-clock seconds, at least 60 (``ITIMER_REAL``: a
+  blocked read raises) -- CPU time, so a machine busy with other work makes no false
+  hangs;
 - the outcome is ``ok``, ``clean`` (a user error of the target's kinds) or a
   **finding**: any other exception (``exception``), the time limit (``hang``),
   ``MemoryError`` or the resident size growing past the cap (``memory``); findings
@@ -97,6 +100,10 @@ def main(argv=None) -> int:
         raise Hang()
 
     signal.signal(signal.SIGALRM, on_alarm)
+    signal.signal(signal.SIGPROF, on_alarm)
+    # CPU seconds for a runaway computation (a wall-clock limit would fire on a machine
+    # busy with other work), and a wall-clock limit 12x longer for a blocked read
+    wall = max(60.0, 12 * a.time_limit)
 
     def record(kind: str, sig: str, x, detail: str) -> None:
         counts["finding"] += 1
@@ -121,11 +128,13 @@ def main(argv=None) -> int:
         os.pwrite(cur_fd, data, 0)  # one open file for the run: opening is slow under load
         os.ftruncate(cur_fd, len(data))
         try:
-            signal.setitimer(signal.ITIMER_REAL, a.time_limit)
+            signal.setitimer(signal.ITIMER_PROF, a.time_limit)
+            signal.setitimer(signal.ITIMER_REAL, wall)
             try:
                 target.run(x)
             finally:
                 signal.setitimer(signal.ITIMER_REAL, 0)
+                signal.setitimer(signal.ITIMER_PROF, 0)
             counts["ok"] += 1
         except Hang:
             record("hang", f"hang in {a.target}", x, traceback.format_exc())
