@@ -427,7 +427,8 @@ class Recording:
             try:
                 data, lay = _read_chunk(path, float(dt), n_ticks)
             except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError,
-                    RecursionError, MemoryError) as exc:
+                    RecursionError, MemoryError, NotImplementedError) as exc:
+                # NotImplementedError: an unknown zip compression method (fuzz finding)
                 warnings.append(f"{path.name}: damaged ({_short(exc)}); read up to the chunk "
                                 f"before")
                 break
