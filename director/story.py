@@ -38,7 +38,6 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import yaml
-from PIL import Image, UnidentifiedImageError
 from pydantic import (
     AfterValidator,
     BaseModel,
@@ -196,7 +195,14 @@ Text = Check(_text, {"type": "string", "minLength": 1})
 
 
 def _name(v: Any) -> str:
+    from director.limits import control_character
+
     s = _text(v)
+    bad = control_character(s)
+    if bad is not None:
+        raise _bad(f"{s[:40]!r} holds the control character {bad}; a name cannot")
+    if len(s) > 200:
+        raise _bad("a name is at most 200 characters")
     if any(c in s for c in " \t\n/\\:") or s.startswith("@"):
         raise _bad(f"'{s}' is not a valid name (no spaces, '/', '\\', ':')")
     return s
@@ -244,10 +250,28 @@ Color = Check(_color, {"type": "array", "items": {"type": "number", "minimum": 0
                        "minItems": 3, "maxItems": 4, "description": "RGB or RGBA in [0, 1]"})
 
 
+def _finite_data(v: Any) -> None:
+    """The free data handed to behaviours (``info``, ``params``, ``args``) holds no NaN
+    or infinity: it would fail at run time, seconds later and far from its line."""
+    stack, seen = [v], set()
+    while stack:
+        x = stack.pop()
+        if id(x) in seen:  # an alias: checked once
+            continue
+        seen.add(id(x))
+        if isinstance(x, float) and not math.isfinite(x):
+            raise _bad(f"NaN or infinity ({x}) cannot be passed to a behaviour")
+        if isinstance(x, dict):
+            stack.extend(x.values())
+        elif isinstance(x, list):
+            stack.extend(x)
+
+
 def _mapping(what: str) -> Callable[[Any], dict]:
     def check(v: Any) -> dict:
         if not isinstance(v, dict):
             raise _bad(f"expected a mapping{what}")
+        _finite_data(v)
         return v
     return check
 
@@ -281,17 +305,28 @@ def _file(v: Any, info: ValidationInfo, suffixes, library_ok: bool) -> Path:
         if not library_ok:
             raise _bad(f"'{LIBRARY_PREFIX}' names behaviour files only")
         base, rel = library, s[len(LIBRARY_PREFIX):]
+    from director import safe_io
+
+    why = safe_io.name_problem(rel)
+    if why is not None:
+        raise _bad(f"{s[:60]!r}: {why}")
     if Path(rel).is_absolute() or rel.startswith("~"):
         raise _bad(f"'{s}' must be a path relative to the story's folder")
-    full = (base / rel).resolve()
+    try:
+        full = (base / rel).resolve()
+    except (OSError, RuntimeError) as exc:  # a symbolic-link loop
+        raise _bad(f"'{s}' cannot be resolved ({exc})") from None
     if not full.is_relative_to(base):
         where = "the behaviour library" if base == library else "the story's folder"
         raise _bad(f"'{s}' is outside {where}; a story may only read files inside it")
-    if not full.is_file():
+    why = safe_io.regular_problem(full)  # never opens it: a FIFO cannot block us
+    if why == "no such file":
         near = ""
         if full.parent.is_dir():
             near = did_you_mean(full.name, [p.name for p in full.parent.iterdir()])
         raise _bad(f"file '{s}' not found{near}")
+    if why is not None:
+        raise _bad(f"'{s}' {why}" if why.startswith("is ") else f"'{s}': {why}")
     if suffixes is not None and full.suffix.lower() not in suffixes:
         raise _bad(f"'{s}' should be one of {', '.join(sorted(suffixes))}")
     return full
@@ -301,12 +336,13 @@ def File(suffixes=None, library_ok: bool = False, image: bool = False):  # noqa:
     """A file named relative to the story's folder."""
     def check(v, info):
         path = _file(v, info, suffixes, library_ok)
-        if image:
+        if image:  # read from its header only: a decompression bomb is refused unread
+            from director.limits import BudgetError, image_size
+
             try:
-                with Image.open(path) as im:
-                    im.verify()
-            except (OSError, UnidentifiedImageError, SyntaxError) as exc:
-                raise _bad(f"'{path.name}' is not a readable image ({exc})") from None
+                image_size(path)
+            except (BudgetError, OSError) as exc:
+                raise _bad(str(exc)) from None
         return path
     return Check(check, {"type": "string", "description": "a file relative to the story's "
                          "folder" + (f" ({LIBRARY_PREFIX}NAME: the behaviour library)"
@@ -486,6 +522,19 @@ class ObjectSpec(Spec):
         if v is not None and info.data.get("rotation") is not None:
             raise _bad("give either 'rotation' or 'facing', not both")
         return v
+
+    @model_validator(mode="after")
+    def _panel_budget(self) -> ObjectSpec:
+        """A text panel's texture size, measured with the font before it is ever drawn
+        (director.limits): a huge text at a huge font is refused, even --no-render."""
+        if self.type == "text" and self.text:
+            from director.limits import BudgetError, text_panel_size
+
+            try:
+                text_panel_size(self.text, self.font_size or 64)
+            except BudgetError as exc:
+                raise _bad(f"text: {exc}") from None
+        return self
 
     def model_post_init(self, _ctx: Any) -> None:
         # defaults of the type keys (None in the file: the key was not given)
@@ -859,6 +908,9 @@ class StoryFile(Spec):
         if v > 1.0:
             raise _bad(f"{v:g} s is too coarse a tick (at most 1 s)")
         d = info.data.get("duration")
+        if d is not None and d < v * (1 - 1e-9):
+            raise _bad(f"duration: {d:g} s is shorter than one tick (dt = {v:g} s): "
+                       "nothing would run")
         if d is not None and d / v > MAX_TICKS:
             raise _bad(f"duration: {d / v:.0f} ticks is too many (at most {MAX_TICKS})")
         return v
@@ -962,8 +1014,13 @@ class Node:
 
 def compose(text: str, problems: list[Problem], file: str) -> Node | None:
     """Parse YAML text into a :class:`Node` tree with SafeLoader (safe tags only)."""
+    from director.safe_yaml import YamlBudgetError, check_budget
+
     loader = None
     try:
+        # the budget first (director.safe_yaml): nodes after alias expansion, depth,
+        # number literals -- so the tree below is small and shallow
+        check_budget(text)
         loader = yaml.SafeLoader(text)  # its reader already refuses control characters
         root = loader.get_single_node()
         if root is None:
@@ -977,10 +1034,21 @@ def compose(text: str, problems: list[Problem], file: str) -> Node | None:
         problems.append(Problem(line, f"not valid YAML: {what}", file))
     except yaml.YAMLError as exc:
         problems.append(Problem(1, f"not valid YAML: {exc}", file))
+    except YamlBudgetError as exc:
+        problems.append(Problem(exc.line, exc.message, file))
+    except (RecursionError, ValueError, OverflowError) as exc:  # a value PyYAML cannot build
+        problems.append(Problem(1, f"not valid YAML: {type(exc).__name__}", file))
     finally:
         if loader is not None:
             loader.dispose()
     return None
+
+
+def _bad_value(exc: Exception) -> str:
+    if isinstance(exc, yaml.constructor.ConstructorError):
+        return str(exc.problem)
+    text = str(exc) or type(exc).__name__
+    return text if len(text) <= 100 else text[:97] + "..."
 
 
 def _convert(node, loader, problems, file, memo, active) -> Node | None:
@@ -1001,7 +1069,12 @@ def _convert(node, loader, problems, file, memo, active) -> Node | None:
                 if not isinstance(knode, yaml.ScalarNode):
                     problems.append(Problem(kline, "a key must be a plain name", file))
                     continue
-                k = loader.construct_object(knode)
+                try:
+                    k = loader.construct_object(knode)
+                except (yaml.constructor.ConstructorError, ValueError, IndexError,
+                        OverflowError, TypeError) as exc:  # `!!int "" : x`, `!!float x: 1`
+                    problems.append(Problem(kline, f"bad key: {_bad_value(exc)}", file))
+                    continue
                 if not isinstance(k, str):
                     k = str(k)
                 if k in out:
@@ -1019,8 +1092,9 @@ def _convert(node, loader, problems, file, memo, active) -> Node | None:
         else:
             try:
                 res = Node("scalar", loader.construct_object(node), line)
-            except yaml.constructor.ConstructorError as exc:
-                problems.append(Problem(line, f"bad value: {exc.problem}", file))
+            except (yaml.constructor.ConstructorError, ValueError, IndexError, OverflowError,
+                    TypeError) as exc:  # a tag its text does not fit: `!!float text`
+                problems.append(Problem(line, f"bad value: {_bad_value(exc)}", file))
                 return None
     finally:
         active.discard(key)
@@ -1149,8 +1223,10 @@ def check_story(path: str | Path, library: Path | None = None) -> tuple[Story | 
     """Read and validate a story; returns ``(story, [])`` or ``(None, problems)``."""
     path = Path(path)
     label = str(path)
-    try:
-        raw = path.read_bytes()
+    from director import safe_io
+
+    try:  # a regular file only: a FIFO or a device is refused at once
+        raw = safe_io.read_bytes(path, MAX_BYTES + 1)
     except OSError as exc:
         return None, [Problem(0, f"cannot read the story: {exc.strerror or exc}", label)]
     if len(raw) > MAX_BYTES:
