@@ -63,6 +63,7 @@ def text_panel_size(text: str, font_px: int, margin_px: int = TEXT_MARGIN_PX
     probe = ImageDraw.Draw(Image.new("RGB", (1, 1)))
     x0, y0, x1, y1 = probe.multiline_textbbox((0, 0), text, font=font, align="center")
     w, h = int(x1 - x0) + 2 * margin_px, int(y1 - y0) + 2 * margin_px
+    w = (w + 3) // 4 * 4  # as text_image: rows of 4k bytes (OpenGL's unpack alignment)
     if w * h > MAX_TEXT_PIXELS:
         raise BudgetError(f"the text at font_size {font_px} needs a {w} x {h} pixel texture "
                           f"({w * h / 1e6:.0f} M pixels); the limit is "

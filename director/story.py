@@ -253,18 +253,18 @@ Color = Check(_color, {"type": "array", "items": {"type": "number", "minimum": 0
 def _finite_data(v: Any) -> None:
     """The free data handed to behaviours (``info``, ``params``, ``args``) holds no NaN
     or infinity: it would fail at run time, seconds later and far from its line."""
-    stack, seen = [v], set()
+    stack, seen = [(v, "")], set()
     while stack:
-        x = stack.pop()
+        x, where = stack.pop()
         if id(x) in seen:  # an alias: checked once
             continue
         seen.add(id(x))
         if isinstance(x, float) and not math.isfinite(x):
-            raise _bad(f"NaN or infinity ({x}) cannot be passed to a behaviour")
+            raise _bad(f"NaN or infinity ({x}) at {where} cannot be passed to a behaviour")
         if isinstance(x, dict):
-            stack.extend(x.values())
+            stack.extend((v, f"{where}.{k}") for k, v in x.items())
         elif isinstance(x, list):
-            stack.extend(x)
+            stack.extend((v, f"{where}[{i}]") for i, v in enumerate(x))
 
 
 def _mapping(what: str) -> Callable[[Any], dict]:

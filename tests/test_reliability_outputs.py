@@ -97,7 +97,8 @@ def test_a_story_that_is_not_a_regular_file_is_refused_at_once(tmp_path: Path, k
         path.mkdir()
     p = cli("run", str(path), "--no-render", timeout=120)  # a blocked read: TimeoutExpired
     clean(p, 2, str(path))
-    assert "not a regular file" in p.stderr
+    # a folder is a story folder (its story.yaml); one without a story.yaml says so
+    assert ("no such file" if kind == "directory" else "not a regular file") in p.stderr
 
 
 def test_an_events_fifo_is_refused_at_once(run, tmp_path: Path) -> None:

@@ -107,7 +107,7 @@ def test_a_huge_text_panel_is_refused_at_load_even_without_rendering(folder: Pat
                         "--no-render", "--out", str(folder / "run")], capture_output=True,
                        text=True, timeout=300, cwd=ROOT, env=ENV)
     assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr[-2000:]
-    assert "object 'credits'.text" in p.stderr and "the limit is 16 M" in p.stderr
+    assert "object 'credits': text:" in p.stderr and "the limit is 16 M" in p.stderr
     assert time.perf_counter() - t0 < 120 and not (folder / "run").exists()
 
 
@@ -131,9 +131,11 @@ def test_a_decompression_bomb_painting_names_its_file(folder: Path) -> None:
 
 
 @pytest.mark.parametrize("old, new, needle", [
-    ("gain: 1.0}", "gain: .nan}", "behaviour 'look'.args.gain: NaN"),
-    ("args: {who: x}", "args: {who: [1, -.inf]}", "timeline[0].args.who[1]: NaN or infinity"),
-    ("info: {weight: 1}", "info: {weight: .inf}", "object 'ball'.info.weight: NaN"),
+    ("gain: 1.0}", "gain: .nan}", "behaviour 'look'.args: NaN or infinity (nan) at .gain"),
+    ("args: {who: x}", "args: {who: [1, -.inf]}",
+     "timeline[0].args: NaN or infinity (-inf) at .who[1]"),
+    ("info: {weight: 1}", "info: {weight: .inf}",
+     "object 'ball'.info: NaN or infinity (inf) at .weight"),
 ])
 def test_nan_and_infinite_arguments_are_refused_at_load(folder: Path, old, new,
                                                         needle) -> None:
