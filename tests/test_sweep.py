@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import os
 import subprocess
 import sys
@@ -89,3 +90,18 @@ def test_a_failing_run_is_recorded_not_fatal(tmp_path):
     rows = list(csv.DictReader((out / "results.csv").open()))
     assert rows[0]["status"] == "failed" and rows[0]["error"]
     assert "1 failed" in (out / "summary.txt").read_text()
+
+
+def test_a_parameterised_story_sweeps_its_parameters(tmp_path):
+    out = tmp_path / "sw"
+    r = _sweep(str(ROOT / "stories/night_grocery"), "--param", "mistress=true,false",
+               "--duration", "1", "--out", str(out), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert sorted(row["param.mistress"] for row in rows) == ["false", "true"]
+    assert {row["status"] for row in rows} == {"ok"}
+    for row in rows:  # each run received its parameter (recorded in its run folder)
+        params = out / "runs" / row["run_id"] / "run" / "params.json"
+        assert params.is_file(), list((out / "runs" / row["run_id"] / "run").iterdir())
+        assert str(json.loads(params.read_text()).get("mistress")).lower() == \
+            row["param.mistress"]
