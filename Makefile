@@ -3,13 +3,17 @@ VENV := .venv
 PY := $(VENV)/bin/python
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: demo hpts-demo test lint typecheck bench
+.PHONY: demo museum-demo hpts-demo test lint typecheck bench
 
 $(VENV)/.installed: pyproject.toml constraints.txt tools/setup.sh
 	./tools/setup.sh
 
+# the flagship: the night grocery, default parameters, the phone ringing at 58 s
 demo: $(VENV)/.installed
-	$(VENV)/bin/director run stories/museum/story.yaml --out runs/museum
+	$(VENV)/bin/director run stories/night_grocery --event phone_ring@58 --out runs/night_grocery
+
+museum-demo: $(VENV)/.installed
+	$(VENV)/bin/director run stories/museum --out runs/museum
 
 hpts-demo: $(VENV)/.installed
 	$(VENV)/bin/hpts run stories/behaviours/director.hpts --machine Director --duration 30 \

@@ -194,8 +194,10 @@ class Engine:
         self.behaviour_of: dict[str, str] = {}  # top-level instance -> behaviour
         self.live: str | None = None
         self._cut_at: float | None = None  # time of the last cut (None: no frame yet)
+        self._last_holder: str | None = None  # the last `viewpoint` holder's name
         film = story.film
         self.min_shot = float(film.min_shot)
+        self.interrupt_cuts = bool(film.interrupt_cuts)
         for c in self.cameras.values():
             c.accel, c.angular_accel = float(film.accel), float(film.angular_accel)
             c.clearance = float(film.clearance)
@@ -286,6 +288,11 @@ class Engine:
 
     def _live_camera(self) -> str | None:
         holder = self.rt.holders.get("viewpoint")
+        # with film.interrupt_cuts, a new holder of `viewpoint` (the scheduler preempted
+        # the last one: the phone rings) cuts at once; else min_shot holds for every cut
+        force = (self.interrupt_cuts and holder is not None
+                 and getattr(holder, "name", None) != self._last_holder)
+        self._last_holder = getattr(holder, "name", None)
         if holder is not None:
             inst = holder
             while inst is not None:
@@ -294,19 +301,21 @@ class Engine:
                        or (self.agent_of.get(n) if self.agent_of.get(n) in self.cameras
                            else None))
                 if cam is not None:
-                    self._cut(cam)
+                    self._cut(cam, force=force)
                     break
                 inst = inst.parent
         return self.live
 
-    def _cut(self, cam: str) -> None:
+    def _cut(self, cam: str, force: bool = False) -> None:
         """Make ``cam`` live -- unless the current shot is younger than the story's
         ``film.min_shot``: then the cut waits until it is that long (the editing
-        hysteresis of issue 8; the first frame is not a cut)."""
+        hysteresis of issue 8; the first frame is not a cut).  ``force`` (a new
+        `viewpoint` holder) cuts at once."""
         if cam == self.live:
             return
         t = self.tick * self.dt
-        if self._cut_at is not None and t - self._cut_at < self.min_shot - 1e-9:
+        if (not force and self._cut_at is not None
+                and t - self._cut_at < self.min_shot - 1e-9):
             return
         self.live = cam
         self._cut_at = t

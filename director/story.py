@@ -840,6 +840,9 @@ class FilmSettings(Spec):
 
     min_shot: Num(0.0, 60.0) = Field(1.5, description="s, the shortest shot: an earlier "
                                      "cut waits (editing hysteresis)")
+    interrupt_cuts: Annotated[bool, Bool] = Field(
+        False, description="a new holder of `viewpoint` (an interruption: the phone rings) "
+                           "cuts at once, even before min_shot (the short shot is reported)")
     max_shot: Num(0.5, 600.0) = Field(12.0, description="s, the longest shot the report "
                                       "accepts")
     clearance: Num(0.0, 5.0) = Field(0.5, description="m, no camera comes closer to an "

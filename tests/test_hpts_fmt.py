@@ -12,8 +12,10 @@ from hpts.cli import main
 from hpts.fmt import format_source, meaning
 
 ROOT = Path(__file__).resolve().parents[1]
+# every behaviour file of the project -- not the fuzzer's findings (hostile inputs
+# kept as regression cases, refused by the compiler on purpose)
 LIBRARY = sorted(p for p in ROOT.glob("**/*.hpts") if ".venv" not in p.parts
-                 and "node_modules" not in p.parts)
+                 and "node_modules" not in p.parts and "findings" not in p.parts)
 
 MESSY = '''
 

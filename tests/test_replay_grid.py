@@ -38,16 +38,26 @@ def test_grid_tiles_every_camera_and_frames_the_live_one(run):
     finally:
         rp.world.close()
     assert img.shape == (360, 640, 3)
-    assert len(names) == 2 and live in names
+    assert len(names) >= 2 and live in names
+    # the tiles as Replay.grid lays them out: ceil(sqrt(n)) columns
+    import math
+
+    cols = math.ceil(math.sqrt(len(names)))
+    rows = math.ceil(len(names) / cols)
+    tw, th = 640 // cols, 360 // rows
+
+    def tile(k):
+        return img[(k // cols) * th:(k // cols + 1) * th, (k % cols) * tw:(k % cols + 1) * tw]
+
+    def yellow(a):
+        return int(np.all(np.abs(a.astype(int) - LIVE) < 30, axis=2).sum())
+
     k = names.index(live)
-    half = img[:, k * 320:(k + 1) * 320]
-    other = img[:, (1 - k) * 320:(2 - k) * 320]
-    yellow = np.all(np.abs(half.astype(int) - LIVE) < 30, axis=2)
-    assert yellow.sum() > 2 * 300  # the frame around the live tile
-    assert np.all(np.abs(other.astype(int) - LIVE) < 30, axis=2).sum() < yellow.sum() / 5
-    # both tiles hold a render (not the black background)
-    for tile in (half, other):
-        assert (tile.max(axis=2) > 40).mean() > 0.3
+    assert yellow(tile(k)) > 2 * 200  # the frame around the live tile
+    for j in range(len(names)):
+        if j != k:
+            assert yellow(tile(j)) < yellow(tile(k)) / 5
+        assert (tile(j).max(axis=2) > 40).mean() > 0.2  # a render, not the background
 
 
 def test_grid_view_renders_to_a_file(run, tmp_path):

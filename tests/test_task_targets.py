@@ -32,7 +32,7 @@ def test_every_task_of_a_run_records_its_target(tmp_path):
             if wants:
                 assert task.get("target"), (prim, task)
                 seen[prim] = task["target"]
-    # the museum's follow camera pursues the visitor; the room camera looks at paintings
-    assert "visitor" in [v for v in seen.values() if isinstance(v, str)] or any(
-        isinstance(v, list) and "visitor" in v for v in seen.values()), seen
-    assert any(prim.startswith("pursuit") for prim in seen), seen
+    # the museum's follow camera frames the visitor; the room cameras film paintings
+    assert seen.get("shot") == "visitor", seen
+    paintings = {"lilies", "sunflowers", "dancers", "pearl"}
+    assert seen.get("look_at_painting") in paintings, seen

@@ -19,6 +19,8 @@ duration: 115.0
 dt: 0.04
 seed: 2003
 render: {width: 640, height: 360, fps: 25}
+# the phone interrupts whatever is on screen: its shot cuts in on the very tick it rings
+film: {interrupt_cuts: true}
 
 parameters:
   sara_pregnant: {type: bool, default: true, doc: Sara is expecting a child (she tells Jean over the drink; she drinks juice)}
