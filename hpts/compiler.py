@@ -72,7 +72,7 @@ from hpts.model import (
     Unary,
     Var,
 )
-from hpts.parser import ParsedFile, parse_source
+from hpts.parser import ParsedFile, gc_paused, parse_source
 from hpts.signatures import check_call
 
 # name -> (min args, max args or None, result type or None); see LANGUAGE.md
@@ -676,6 +676,13 @@ class _Checker:
 
     def expr(self, e: Expr, event_ok: bool) -> str | None:  # noqa: C901 - one case per node
         """Check an expression; return its type when it is known."""
+        kind = type(e)  # the frequent nodes first (a large file has thousands)
+        if kind is Name:
+            return self.name(e, event_ok)  # type: ignore[arg-type]
+        if kind is Literal:
+            return _type_of_value(e.value)  # type: ignore[attr-defined]
+        if kind is Binary:
+            return self.binary(e, event_ok)  # type: ignore[arg-type]
         if isinstance(e, Literal):
             return _type_of_value(e.value)
         if isinstance(e, ListExpr):
@@ -1081,9 +1088,10 @@ def compile_files(paths: Iterable[str | Path], primitives: set[str] | None = Non
     """
     loader = _Loader()
     try:
-        for p in paths:
-            loader.load_root(Path(p))
-        return _build(loader, primitives, host)
+        with gc_paused():
+            for p in paths:
+                loader.load_root(Path(p))
+            return _build(loader, primitives, host)
     except CompileError:
         raise
     except RecursionError:
@@ -1101,8 +1109,9 @@ def compile_source(
     to ``filename``'s folder)."""
     loader = _Loader()
     try:
-        loader.load_root(Path(filename), text=text, display=filename)
-        return _build(loader, primitives, host)
+        with gc_paused():
+            loader.load_root(Path(filename), text=text, display=filename)
+            return _build(loader, primitives, host)
     except CompileError:
         raise
     except RecursionError:

@@ -1,18 +1,20 @@
 """Parser: ``.hpts`` text -> :mod:`hpts.model` objects, one file at a time.
 
-The grammar is ``grammar.lark`` (read it as the syntax reference).  This module
-holds the three pieces around it:
+The grammar is ``grammar.lark`` (read it as the syntax reference).  A file is
+read in two ways that give the same result:
 
-* :class:`HptsIndenter`, the post-lexer turning indentation into ``_INDENT`` /
-  ``_DEDENT`` tokens (tabs are refused before lexing; a dedent to a column no
-  enclosing block uses is reported where it happens);
-* :class:`ModelBuilder`, a Lark ``Transformer`` building the plain dataclasses
-  of :mod:`hpts.model`, a :class:`~hpts.model.Loc` on every node; durations
-  (``2s``, ``500ms``, ``1.5min``) become seconds; shape errors that the
-  grammar accepts on purpose (``a + b = 1``, a clause given twice) become
-  diagnostics, so one file reports all of them;
-* the translation of Lark's syntax errors into sentences (``expected a state
-  name or 'resume' after '->'``), never raw token names.
+* :mod:`hpts.fastparse`, a hand-written scanner and recursive-descent parser
+  of the same grammar (about 15 times faster than Lark, and no Lark import),
+  reads every file it accepts;
+* :mod:`hpts.lalr`, the Lark LALR parser, reads any file the fast parser
+  refuses (at its first doubt); every syntax error's message, and the
+  recovery reporting several per file, comes from there.
+
+Both call :class:`Builder`, one method per grammar rule, which builds the
+plain dataclasses of :mod:`hpts.model`, a :class:`~hpts.model.Loc` on every
+node; durations (``2s``, ``500ms``, ``1.5min``) become seconds; shape errors
+that the grammar accepts on purpose (``a + b = 1``, a clause given twice)
+become diagnostics, so one file reports all of them.
 
 :func:`parse_source` is the entry point; it never raises for bad text: it
 returns a :class:`ParsedFile` whose ``diagnostics`` say what is wrong.
@@ -26,24 +28,13 @@ compiler's messages (never part of the contract): ``State._uses_locs`` and
 
 from __future__ import annotations
 
+import gc
 import math
 import re
-from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
-
-from lark import Lark, Token, v_args
-from lark.exceptions import (
-    UnexpectedCharacters,
-    UnexpectedEOF,
-    UnexpectedInput,
-    UnexpectedToken,
-    VisitError,
-)
-from lark.indenter import Indenter
-from lark.lexer import BasicLexer, Lexer
-from lark.visitors import Transformer_NonRecursive
 
 from hpts.budget import MAX_FILE, MAX_INT, MAX_LINE, MAX_LITERAL_ITEMS, MAX_STATES
 from hpts.diagnostics import Diagnostic
@@ -94,168 +85,28 @@ class ParsedFile:
     events_declared: bool = False
 
 
-class _IndentProblem(Exception):
-    def __init__(self, line: int, col: int, message: str) -> None:
-        super().__init__(message)
-        self.line, self.col, self.message = line, col, message
-
-
-class HptsIndenter(Indenter):
-    """Python-style indentation: a deeper line opens a block, a shallower one
-    closes blocks down to a column some enclosing block uses."""
-
-    NL_type = "_NL"
-    OPEN_PAREN_types = ["LPAR", "LSQB", "LBRACE"]
-    CLOSE_PAREN_types = ["RPAR", "RSQB", "RBRACE"]
-    INDENT_type = "_INDENT"
-    DEDENT_type = "_DEDENT"
-    tab_len = 8
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.history: deque[Token] = deque(maxlen=6)
-
-    def handle_NL(self, token: Token):  # noqa: N802 (Lark's name)
-        if self.paren_level > 0:
-            return
-        yield token
-        indent_str = token.rsplit("\n", 1)[1]
-        indent = len(indent_str)
-        line, col = token.end_line, indent + 1
-        if indent > self.indent_level[-1]:
-            self.indent_level.append(indent)
-            yield Token.new_borrow_pos(self.INDENT_type, indent_str, token)
-            return
-        open_levels = list(self.indent_level)
-        while indent < self.indent_level[-1]:
-            self.indent_level.pop()
-            yield Token.new_borrow_pos(self.DEDENT_type, indent_str, token)
-        if indent != self.indent_level[-1]:
-            levels = _join([str(n) for n in sorted(set(open_levels))])
-            raise _IndentProblem(
-                line,
-                col,
-                f"this line is indented by {indent} spaces, which matches no enclosing "
-                f"block (expected {levels})",
-            )
-
-    def _process(self, stream):
-        first = True
-        last = None
-        for token in stream:
-            if first and token.type != self.NL_type and token.column > 1:
-                raise _IndentProblem(token.line, token.column, "unexpected indentation")
-            first = False
-            last = token
-            if token.type == self.NL_type:
-                for t in self.handle_NL(token):
-                    self.history.append(t)
-                    yield t
-            else:
-                self.history.append(token)
-                yield token
-            if token.type in self.OPEN_PAREN_types:
-                self.paren_level += 1
-                self.open_brackets.append(token)
-            elif token.type in self.CLOSE_PAREN_types:
-                self.paren_level = max(0, self.paren_level - 1)
-                if self.open_brackets:
-                    self.open_brackets.pop()
-        if self.open_brackets:
-            b = self.open_brackets[-1]
-            raise _IndentProblem(b.line, b.column, f"this '{b}' is never closed")
-        while len(self.indent_level) > 1:
-            self.indent_level.pop()
-            if last is not None:
-                yield Token.new_borrow_pos(self.DEDENT_type, "", last)
-            else:  # pragma: no cover - an indented block needs at least one token
-                yield Token(self.DEDENT_type, "", 0, 1, 1, 1, 1, 0)
-
-    def process(self, stream):
-        self.history.clear()
-        self.open_brackets: list[Token] = []
-        return super().process(stream)
-
-
-def _cache_file() -> str | None:
-    """Where Lark keeps the analysed LALR tables between runs: a per-user cache
-    folder (``$XDG_CACHE_HOME/hpts`` or ``~/.cache/hpts``), the file named after
-    the grammar's and Lark's versions (a changed grammar never reads stale
-    tables).  None (no cache) when no such folder can be made."""
-    import hashlib
-    import os
-
-    import lark
-
-    seed = GRAMMAR_PATH.read_bytes() + lark.__version__.encode() + b"one-scan-1"
-    key = hashlib.sha256(seed).hexdigest()[:16]
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    folder = Path(base) / "hpts"
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        if not os.access(folder, os.W_OK):
-            return None
-    except OSError:
-        return None
-    return str(folder / f"grammar-{key}.lark-cache")
-
 
 _NAME_RE = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
+
+
+class Tok(str):
+    """A token as :class:`Builder` reads it: its text, ``type`` (the terminal's
+    name in ``grammar.lark``), ``line`` and ``column`` (1-based); the
+    attributes of Lark's ``Token`` (which :mod:`hpts.lalr` adds to
+    :data:`TOKEN_TYPES`), so the builder takes either."""
+
+    __slots__ = ("type", "line", "column", "end_line", "end_column", "start_pos", "end_pos",
+                 "value")
+
+
+TOKEN_TYPES: set[type] = {Tok}  # the classes the builder takes as tokens
 
 
 class _EventText(str):
     """An event name or pattern, remembering its first token (for messages)."""
 
-    tok: Token | None = None
+    tok: Tok | None = None
 
-
-class OneScanLexer(Lexer):
-    """Lark's contextual lexer with ONE scanner: every token is matched by a
-    single regular expression over all terminals (compiled once per process,
-    where the contextual lexer compiles one per parser state, ~0.15 s of every
-    start-up), then a keyword the parser cannot take where it stands is read as
-    a plain ``NAME`` when a name fits (``child.priority``, ``emit stop``) -- the
-    one thing the contextual lexer did for this grammar."""
-
-    __future_interface__ = 2
-
-    def __init__(self, conf) -> None:
-        self.scanner = BasicLexer(conf)
-
-    def lex(self, lexer_state, parser_state):
-        scanner = self.scanner
-        states = parser_state.parse_conf.parse_table.states
-        try:
-            while True:
-                tok = scanner.next_token(lexer_state, parser_state)
-                accepts = states[parser_state.position]
-                if tok.type not in accepts and "NAME" in accepts and _NAME_RE.match(tok):
-                    tok.type = "NAME"
-                yield tok
-        except EOFError:
-            pass
-
-
-@lru_cache(maxsize=1)
-def get_lark() -> Lark:
-    """The LALR parser, built once per process; its tables are cached on disk
-    (:func:`_cache_file`), so a new process loads them instead of analysing the
-    grammar again (``hpts check`` of a small file starts in well under 0.2 s)."""
-    options = dict(
-        parser="lalr",
-        lexer=OneScanLexer,
-        postlex=HptsIndenter(),
-        propagate_positions=True,
-        maybe_placeholders=True,
-    )
-    text = GRAMMAR_PATH.read_text(encoding="utf-8")
-    cache = _cache_file()
-    if cache is not None:
-        try:
-            return Lark(text, cache=cache, **options)
-        except Exception:  # a damaged or unwritable cache: analyse the grammar instead
-            pass
-    return Lark(text, **options)
 
 
 # --------------------------------------------------------------------------
@@ -285,29 +136,36 @@ def _unescape(body: str) -> str | None:
 def _items(children) -> list:
     """Children without placeholders and bracket tokens."""
     return [
-        c for c in children if c is not None and not (isinstance(c, Token) and c.type in _PUNCT)
+        c for c in children if c is not None and not (type(c) in TOKEN_TYPES and c.type in _PUNCT)
     ]
 
 
-@v_args(meta=True)
-class ModelBuilder(Transformer_NonRecursive):
-    """Builds :mod:`hpts.model` objects; problems go to ``self.diagnostics``.
+_new = object.__new__
+_DURATION = re.compile(r"(\d+(?:\.\d+)?)(ms|min|s)")
+_LOCATED = (Expr, Action, Machine, State, Transition, Var, Region)  # nodes with a ``loc``
 
-    Non-recursive (a long chain of operators cannot overflow Python's stack);
-    expressions deeper than :data:`MAX_EXPR_DEPTH` are refused here, so every
+
+class Builder:
+    """Builds :mod:`hpts.model` objects, one method per rule of ``grammar.lark``
+    called with ``(meta, children)`` as Lark gives them (the fast parser calls
+    them the same way); problems go to ``self.diagnostics``.
+
+    Expressions deeper than :data:`MAX_EXPR_DEPTH` are refused here, so every
     later pass (checks, pretty-printing, the runtime's compiler) may recurse.
     """
 
     def __init__(self, filename: str) -> None:
-        super().__init__()
         self.filename = filename
         self.diagnostics: list[Diagnostic] = []
 
     # ---------------------------------------------------------------- helpers
     def loc(self, node) -> Loc:
-        if isinstance(node, Token):
-            return Loc(self.filename, node.line or 1, node.column or 1)
-        if isinstance(node, Expr | Action | Machine | State | Transition | Var | Region):
+        if type(node) in TOKEN_TYPES:  # Loc(file, line, col), without the frozen __init__
+            loc = _new(Loc)
+            d = loc.__dict__
+            d["file"], d["line"], d["col"] = self.filename, node.line or 1, node.column or 1
+            return loc
+        if isinstance(node, _LOCATED):
             return node.loc
         if getattr(node, "empty", True):
             return Loc(self.filename, 1, 1)
@@ -318,9 +176,13 @@ class ModelBuilder(Transformer_NonRecursive):
 
     def deep(self, e: Expr, *children) -> Expr:
         """Record the depth of a new expression node; refuse absurd nesting."""
-        d = 1 + max(
-            (c.__dict__.get("_depth", 1) for c in children if isinstance(c, Expr)), default=0
-        )
+        d = 0
+        for c in children:
+            if isinstance(c, Expr):
+                cd = c.__dict__.get("_depth", 1)
+                if cd > d:
+                    d = cd
+        d += 1
         e.__dict__["_depth"] = d
         if d == MAX_EXPR_DEPTH + 1:
             self.error(e, f"expression nested too deeply (more than {MAX_EXPR_DEPTH} levels)")
@@ -466,7 +328,9 @@ class ModelBuilder(Transformer_NonRecursive):
         return ("clause", "every", children[0], meta)
 
     def state(self, meta, children):
-        name_i = next(i for i, c in enumerate(children) if isinstance(c, Token))
+        name_i = 0
+        while type(children[name_i]) not in TOKEN_TYPES:  # the modifiers come first
+            name_i += 1
         name = children[name_i]
         s = State(name=str(name), loc=self.loc(name))
         s.__dict__["_uses_locs"] = []
@@ -614,7 +478,7 @@ class ModelBuilder(Transformer_NonRecursive):
                            str(name) if name is not None else None, keep is not None), tok)
 
     def tr_done(self, meta, children):
-        region = next((c for c in children if isinstance(c, Token) and c.type == "NAME"), None)
+        region = next((c for c in children if type(c) in TOKEN_TYPES and c.type == "NAME"), None)
         return ("done", str(region) if region is not None else "", meta)
 
     def tr_timeout(self, meta, children):
@@ -767,7 +631,7 @@ class ModelBuilder(Transformer_NonRecursive):
         (tok,) = children
         text = str(tok)
         value: object
-        if any(c in text for c in ".eE"):
+        if "." in text or "e" in text or "E" in text:
             value = float(text)
             if not math.isfinite(value):
                 self.error(tok, f"number too large: {text[:20]} overflows a float (the "
@@ -783,7 +647,7 @@ class ModelBuilder(Transformer_NonRecursive):
 
     def duration(self, meta, children):
         (tok,) = children
-        m = re.fullmatch(r"(\d+(?:\.\d+)?)(ms|min|s)", str(tok))
+        m = _DURATION.fullmatch(tok)
         assert m is not None  # the terminal's pattern guarantees it
         value = float(m.group(1)) * UNITS[m.group(2)]
         if not math.isfinite(value) or value > 1e12:
@@ -832,7 +696,7 @@ class ModelBuilder(Transformer_NonRecursive):
         return (text, value)
 
     def in_state(self, meta, children):
-        name = next(c for c in children if isinstance(c, Token) and c.type == "NAME")
+        name = next(c for c in children if type(c) in TOKEN_TYPES and c.type == "NAME")
         return InState(loc=self.loc(children[0]), state=str(name))
 
     def _literal_items(self, where, n: int) -> None:
@@ -857,239 +721,6 @@ class _NameList(list):
         self.locs = locs
 
 
-# --------------------------------------------------------------------------
-# Syntax errors in words
-# --------------------------------------------------------------------------
-
-_EXPR_START = {
-    "NAME",
-    "NUMBER",
-    "DURATION",
-    "STRING",
-    "TRUE",
-    "FALSE",
-    "NONE",
-    "LPAR",
-    "LSQB",
-    "LBRACE",
-    "IN",
-    "ADD_OP",
-    "NOT",
-}
-_OPERATORS = {"ADD_OP", "MUL_OP", "COMP_OP", "AND", "OR", "IN", "NOT", "_IF", "LSQB", "DOT"}
-_WORDS = {
-    "NAME": "a name",
-    "NUMBER": "a number",
-    "DURATION": "a duration",
-    "STRING": "a string",
-    "_NL": "end of line",
-    "_INDENT": "an indented block",
-    "_DEDENT": "end of block",
-    "$END": "end of file",
-}
-# what a name is, judging by the token before it
-_NAME_AFTER = {
-    "ARROW": "a state name or 'resume'",
-    "_STATE": "a state name",
-    "_MACHINE": "a machine name",
-    "_REGION": "a region name",
-    "_START": "a machine name",
-    "_EMIT": "an event name",
-    "_ON": "an event name",
-    "_USES": "a resource name",
-    "_RESOURCES": "a resource name",
-    "_FOR": "a resource name",
-    "INPUT": "a variable name",
-    "OUTPUT": "a variable name",
-    "VAR": "a variable name",
-    "DOT": "a field name",
-    "COLON": "a type (number, string, bool, list, any)",
-}
-
-
-def _token_text(tok: Token) -> str:
-    if tok.type in ("_NL", "_INDENT", "_DEDENT", "$END"):
-        return _WORDS[tok.type]
-    if tok.type == "STRING":
-        return "a string"
-    return f"'{tok}'"
-
-
-def _literal_of(name: str) -> str | None:
-    for t in get_lark().terminals:
-        if t.name == name and t.pattern.type == "str":
-            return t.pattern.value
-    return None
-
-
-_STATE_START = {"_STATE", "_INITIAL", "_FINAL", "_ADAPTATION", "_UNINTERRUPTIBLE"}
-_STATE_ITEMS = {"ARROW", "_ON", "_DURING", "_REGION"}
-_MACHINE_ITEMS = {"_RESOURCES", "_PRIORITY", "INPUT", "OUTPUT", "VAR", "_EVENTS"}
-_ACTION_START = {"_EMIT", "_START", "STOP", "SUSPEND", "RESUME"}
-
-
-def _expected_words(expected: set[str], prev: Token | None) -> list[str]:
-    exp = set(expected) - {"_DEDENT", "COMMENT"}
-    words: list[str] = []
-    if {"_MACHINE", "_IMPORT"} <= exp:  # the top level of a file
-        return ["'machine', 'import' or 'events' at the start of a line"]
-    if _STATE_ITEMS <= exp:  # the body of a state
-        words.append(
-            "a transition ('-> ...'), 'on enter:', 'during:', 'on exit:', a sub-state or a region"
-        )
-        exp -= _STATE_ITEMS | _STATE_START | {"_NL"}
-    if _MACHINE_ITEMS <= exp:  # the body of a machine
-        words.append("'resources', 'events', 'priority', 'input', 'output', 'var' or a state")
-        exp -= _MACHINE_ITEMS | _STATE_START
-    if len(exp & _EXPR_START) >= 4:
-        words.append("an expression")
-        exp -= _EXPR_START
-    if len(exp & _OPERATORS) >= 3:
-        words.append("an operator")
-        exp -= _OPERATORS
-    if "NAME" in exp:
-        kind = _NAME_AFTER.get(prev.type, "a name") if prev is not None else "a name"
-        if kind == "a state name or 'resume'":
-            exp.discard("RESUME")
-            exp.discard("INTERNAL")
-        if kind.startswith("a type"):
-            kind = "a type (number, string, bool, list, any)" if prev is not None else kind
-        words.append(kind)
-        exp.discard("NAME")
-    for name in sorted(exp):
-        if name in _WORDS:
-            words.append(_WORDS[name])
-            continue
-        lit = _literal_of(name)
-        words.append(f"'{lit}'" if lit is not None else name.strip("_").lower())
-    return words
-
-
-def _join(words: list[str]) -> str:
-    if len(words) > 6:
-        words = words[:6] + ["..."]
-    if len(words) <= 1:
-        return "".join(words)
-    return ", ".join(words[:-1]) + " or " + words[-1]
-
-
-def _describe_token_error(e: UnexpectedToken, prev: Token | None) -> tuple[int, int, str]:
-    tok = e.token
-    line = tok.line or 1
-    col = tok.column or 1
-    if tok.type in ("_INDENT", "_DEDENT") and tok.end_line:
-        line, col = tok.end_line, tok.end_column
-    try:
-        expected = set(e.interactive_parser.accepts())
-    except Exception:  # pragma: no cover - accepts() replays the parser; be safe
-        expected = set(e.expected or ())
-    if tok.type == "$END" and prev is not None:
-        line = prev.end_line or prev.line or 1
-        col = prev.end_column or prev.column or 1
-    if tok.type == "_INDENT":
-        return line, col, "unexpected indentation"
-    after = ""
-    if prev is not None and prev.type not in ("_NL", "_INDENT", "_DEDENT"):
-        after = f" after '{prev}'"
-    if "_INDENT" in expected and len(expected) == 1:
-        if prev is not None and prev.type == "COLON":
-            return (
-                line,
-                col,
-                ("expected actions after ':' (on the same line, or in an indented block below)"),
-            )
-        return line, col, f"expected an indented block{after}"
-    if tok.type == "NAME" and prev is not None and prev.type == "NAME":
-        return (
-            line,
-            col,
-            (
-                f"unexpected '{tok}'{after}: two names in a row (a missing operator, comma or "
-                "keyword?)"
-            ),
-        )
-    if tok.type == "EQUAL" and "EQUAL" not in expected and "NAME" not in expected:
-        return line, col, "unexpected '=': to compare two values write '=='"
-    if tok.type == "COLON" and "COLON" not in expected:
-        return (
-            line,
-            col,
-            ("unexpected ':': a block is opened by indenting the lines below, no ':' needed"),
-        )
-    if tok.type == "_IF" and "_WHEN" in expected:
-        return line, col, "unexpected 'if': a transition's guard is written 'when'"
-    if tok.type == "_REGION" and "_REGION" not in expected:
-        return line, col, "a 'region' belongs inside a composite state: indent it under the state"
-    if tok.type == "ARROW" and "ARROW" not in expected and _MACHINE_ITEMS <= expected:
-        return line, col, "a transition belongs to a state: indent it under the state"
-    if (tok.type in _ACTION_START or tok.type == "NAME") and _STATE_ITEMS <= expected:
-        return (
-            line,
-            col,
-            (
-                f"unexpected {_token_text(tok)}: actions go after 'on enter:', 'during:', "
-                "'on exit:' or a transition's 'do'"
-            ),
-        )
-    if tok.type in _STATE_START | _STATE_ITEMS | {"_MACHINE"} and {"_MACHINE", "_IMPORT"} <= (
-        expected
-    ):
-        return (
-            line,
-            col,
-            (
-                f"unexpected {_token_text(tok)}: only 'machine' and 'import' start a line at the "
-                "top level (states are indented under their machine)"
-            ),
-        )
-    if tok.type == "COMP_OP" and "COMP_OP" not in expected:
-        return (
-            line,
-            col,
-            (f"unexpected '{tok}': comparisons cannot be chained (write 'a < b and b < c')"),
-        )
-    words = _expected_words(expected, prev)
-    found = _token_text(tok)
-    if not words:
-        return line, col, f"unexpected {found}"
-    hint = " (a duration range is written 'for 2s..6s')" if "_DOTDOT" in expected else ""
-    return line, col, f"expected {_join(words)}{after}, found {found}{hint}"
-
-
-_CHAR_HINTS = {
-    "'": 'strings are written between double quotes ("...")',
-    "{": "blocks are written by indentation, not braces",
-    "}": "blocks are written by indentation, not braces",
-    "&": "write 'and' instead of '&&'",
-    "|": "write 'or' instead of '||'",
-    "!": "write 'not' (or '!=' for 'is different from')",
-    "\t": "tabs are not allowed: indent with spaces",
-}
-
-
-def _describe_char_error(e: UnexpectedCharacters, text: str) -> tuple[int, int, str]:
-    pos = e.pos_in_stream
-    ch = text[pos] if 0 <= pos < len(text) else ""
-    line, col = e.line, e.column
-    if ch == '"':
-        return line, col, "unterminated string (a string ends with '\"' on the same line)"
-    if ch.isdigit():
-        m = re.match(r"\d+(\.\d+)?([A-Za-z_]\w*)", text[pos:])
-        if m:
-            return (
-                line,
-                col,
-                (
-                    f"'{m.group(0)}' is not a number nor a duration "
-                    "(durations are written 2s, 500ms, 1.5min)"
-                ),
-            )
-        return line, col, "malformed number"
-    if ch in _CHAR_HINTS:
-        return line, col, f"unexpected character {ch!r}: {_CHAR_HINTS[ch]}"
-    return line, col, f"unexpected character {ch!r}"
-
-
 _STATE_LINE = re.compile(r"^[ ]*(?:(?:initial|final|adaptation|uninterruptible)\b[^\n]*?)?"
                          r"\bstate[ ]+[A-Za-z_]", re.M)
 
@@ -1105,140 +736,79 @@ def _check_text(text: str, filename: str) -> list[Diagnostic]:
     if n_states > MAX_STATES:
         return [Diagnostic(Loc(filename, 1, 1), f"too many states: {n_states}, at most "
                            f"{MAX_STATES} per file (the resource budget)")]
-    for n, line in enumerate(text.split("\n"), start=1):
-        if len(line) > MAX_LINE:
-            out.append(Diagnostic(Loc(filename, n, MAX_LINE + 1), f"line too long: {len(line)} "
-                                  f"characters, at most {MAX_LINE} (the resource budget)"))
-            continue
-        stripped = line.lstrip(" \t")
-        lead = line[: len(line) - len(stripped)]
-        if "\t" in lead and stripped and not stripped.startswith("#"):
-            out.append(
-                Diagnostic(
-                    Loc(filename, n, lead.index("\t") + 1),
-                    "tab in indentation: indent with spaces (4 per level)",
-                )
-            )
-    depth = 0
-    line, col = 1, 0
-    in_string = in_comment = False
-    for ch in text:
-        col += 1
-        if ch == "\n":
-            line, col, in_string, in_comment = line + 1, 0, False, False
-            continue
-        if in_comment:
-            continue
-        if in_string:
-            if ch == '"':
-                in_string = False
-            continue
-        if ch == "#":
-            in_comment = True
-        elif ch == '"':
-            in_string = True
-        elif ch in "([":
-            depth += 1
-            if depth > MAX_NESTING:
+    lines = text.split("\n")
+    if "\t" in text or max(map(len, lines)) > MAX_LINE:
+        for n, line in enumerate(lines, start=1):
+            if len(line) > MAX_LINE:
+                out.append(Diagnostic(Loc(filename, n, MAX_LINE + 1), f"line too long: "
+                                      f"{len(line)} characters, at most {MAX_LINE} (the "
+                                      "resource budget)"))
+                continue
+            stripped = line.lstrip(" \t")
+            lead = line[: len(line) - len(stripped)]
+            if "\t" in lead and stripped and not stripped.startswith("#"):
                 out.append(
                     Diagnostic(
-                        Loc(filename, line, col),
-                        f"brackets nested too deeply (more than {MAX_NESTING} levels)",
+                        Loc(filename, n, lead.index("\t") + 1),
+                        "tab in indentation: indent with spaces (4 per level)",
                     )
                 )
-                break
-        elif ch in ")]":
-            depth = max(0, depth - 1)
+    if text.count("(") + text.count("[") > MAX_NESTING:
+        depth = 0
+        for m in _BRACKET_SCAN.finditer(text):  # strings and comments skipped whole
+            ch = m.group()
+            if ch in "([":
+                depth += 1
+                if depth > MAX_NESTING:
+                    pos = m.start()
+                    line = text.count("\n", 0, pos) + 1
+                    out.append(
+                        Diagnostic(
+                            Loc(filename, line, pos - text.rfind("\n", 0, pos)),
+                            f"brackets nested too deeply (more than {MAX_NESTING} levels)",
+                        )
+                    )
+                    break
+            elif ch in ")]":
+                depth = max(0, depth - 1)
     return out
 
 
-# a line starting with one of these is not the continuation of an expression
-_STRUCTURE_WORDS = (
-    r"(->|(machine|state|initial|final|adaptation|uninterruptible|region|on|during|input|"
-    r"output|var|resources|priority|import)\b)"
-)
+# a string runs to its closing quote or the end of its line; a comment to the end of its line
+_BRACKET_SCAN = re.compile(r'"[^"\n]*"?|#[^\n]*|[()\[\]]')
 
 
 _IMPORT_LINE = re.compile(r'^import[ \t]+"((?:[^"\\\n]|\\.)*)"', re.M)
 
 
+@contextmanager
+def gc_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector paused (then restored as it was):
+    reading a file allocates tens of thousands of objects and frees none, and
+    the collector would scan them again and again (13 % of a large file's
+    compile time)."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def parse_source(text: str, filename: str) -> ParsedFile:
     """Parse one file's text; syntax errors and shape errors are returned as
-    diagnostics (at most one syntax error: the parser stops at the first).
+    diagnostics (several syntax errors: see :func:`hpts.lalr._more_syntax_errors`).
     When the file does not parse, its ``import "..."`` lines are still found
     (so errors in the imported files are reported too)."""
-    result = _parse(text, filename)
+    with gc_paused():
+        result = _parse(text, filename)
     if any(d.is_error for d in result.diagnostics) and not result.machines:
         result.imports = [
             (m.group(1), Loc(filename, text.count("\n", 0, m.start()) + 1, 8))
             for m in _IMPORT_LINE.finditer(text)
         ]
     return result
-
-
-def _syntax(text: str, filename: str):
-    """Parse ``text``: ``(tree, None)``, or ``(None, the first syntax error)``."""
-    lark = get_lark()
-    indenter: HptsIndenter = lark.options.postlex
-    try:
-        tree = lark.parse(text)
-    except _IndentProblem as p:
-        return None, Diagnostic(Loc(filename, p.line, p.col), p.message)
-    except UnexpectedToken as e:
-        hist = [t for t in indenter.history if t is not e.token]
-        layout = ("_NL", "_INDENT", "_DEDENT")
-        prev = hist[-1] if hist else None
-        if prev is not None and prev.type in layout:
-            before = [t for t in hist if t.type not in layout]
-            prev = before[-1] if before and before[-1].type == "COLON" else prev
-        line, col, msg = _describe_token_error(e, prev)
-        opened = indenter.open_brackets
-        if opened and opened[-1].line < line:
-            b = opened[-1]
-            lines = text.splitlines()
-            here = lines[line - 1].lstrip() if 0 < line <= len(lines) else ""
-            if re.match(_STRUCTURE_WORDS, here):
-                line, col, msg = b.line, b.column, f"this '{b}' is never closed"
-            else:
-                msg += f" (is the '{b}' at line {b.line} closed?)"
-        return None, Diagnostic(Loc(filename, line, col), msg)
-    except UnexpectedCharacters as e:
-        line, col, msg = _describe_char_error(e, text)
-        return None, Diagnostic(Loc(filename, line, col), msg)
-    except (UnexpectedEOF, UnexpectedInput) as e:  # pragma: no cover - LALR raises the above
-        line = getattr(e, "line", 1) or 1
-        col = getattr(e, "column", 1) or 1
-        return None, Diagnostic(Loc(filename, line, col), "syntax error")
-    return tree, None
-
-
-def _more_syntax_errors(text: str, filename: str, first: Diagnostic) -> list[Diagnostic]:
-    """Every syntax error of a file, not only the first (up to
-    :data:`MAX_SYNTAX_ERRORS`): after an error, the line it is on and the lines of
-    the block under it are blanked out (line numbers unchanged) and the text is
-    parsed again -- re-synchronising at the next line of the same indentation."""
-    found = [first]
-    lines = text.split("\n")
-    while len(found) < MAX_SYNTAX_ERRORS:
-        n = found[-1].loc.line - 1
-        if not 0 <= n < len(lines) or not lines[n].strip():
-            break
-        indent = len(lines[n]) - len(lines[n].lstrip(" "))
-        lines[n] = ""
-        k = n + 1
-        while k < len(lines) and (not lines[k].strip() or
-                                  len(lines[k]) - len(lines[k].lstrip(" ")) > indent):
-            lines[k] = ""
-            k += 1
-        _tree, diag = _syntax("\n".join(lines), filename)
-        if diag is None or (diag.loc.line, diag.loc.col) <= (found[-1].loc.line,
-                                                             found[-1].loc.col):
-            break
-        found.append(diag)
-    return found
-
-
-MAX_SYNTAX_ERRORS = 20  # syntax errors reported per file (then the rest is not read)
 
 
 def _parse(text: str, filename: str) -> ParsedFile:
@@ -1251,19 +821,22 @@ def _parse(text: str, filename: str) -> ParsedFile:
         return result
     if not text.endswith("\n"):
         text += "\n"
-    tree, diag = _syntax(text, filename)
-    if diag is not None:
-        result.diagnostics.extend(_more_syntax_errors(text, filename, diag))
-        return result
-    builder = ModelBuilder(filename)
+    from hpts import fastparse
+
+    builder = Builder(filename)
     try:
-        items = builder.transform(tree)
-    except (VisitError, RecursionError) as e:  # pragma: no cover - a bug, said cleanly
-        cause = getattr(e, "orig_exc", e)
-        result.diagnostics.append(
-            Diagnostic(Loc(filename, 1, 1), f"internal error while reading this file: {cause!r}")
-        )
+        items = fastparse.parse(text, builder)
+    except (fastparse.Refused, RecursionError):  # not for the fast parser: Lark decides
+        from hpts import lalr
+
+        lalr.parse_with_lark(text, filename, result)
         return result
+    collect(result, items, builder)
+    return result
+
+
+def collect(result: ParsedFile, items: list, builder: Builder) -> None:
+    """Put the file's items (what :meth:`Builder.start` returns) into ``result``."""
     result.diagnostics.extend(builder.diagnostics)
     for item in items:
         if isinstance(item, Machine):
@@ -1273,4 +846,3 @@ def _parse(text: str, filename: str) -> ParsedFile:
         elif isinstance(item, tuple) and item[0] == "events":
             result.events.extend(item[1])
             result.events_declared = True
-    return result

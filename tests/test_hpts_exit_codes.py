@@ -65,14 +65,17 @@ def test_python_dash_m_hpts_cli_runs_main(tmp_path: Path) -> None:
 
 
 def test_parser_tables_are_cached_per_user(tmp_path: Path) -> None:
+    """Lark's tables (used for a file the fast parser refuses: here a syntax
+    error) are analysed once, then read from the per-user cache."""
     env = {"XDG_CACHE_HOME": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin",
            "PYTHONPATH": str(ROOT)}
-    good = tmp_path / "good.hpts"
-    good.write_text(OK)
+    bad = tmp_path / "bad.hpts"
+    bad.write_text(OK + "    state B\n        -> A when\n")
     for _ in range(2):
-        out = subprocess.run([sys.executable, "-m", "hpts", "check", str(good)], env=env,
+        out = subprocess.run([sys.executable, "-m", "hpts", "check", str(bad)], env=env,
                              capture_output=True, text=True, timeout=60)
-        assert out.returncode == 0, out.stderr
+        assert out.returncode == 1, out.stderr
+        assert "expected an expression after 'when'" in out.stderr + out.stdout
     cached = list((tmp_path / "cache" / "hpts").glob("grammar-*.lark-cache"))
     assert len(cached) == 1 and cached[0].stat().st_size > 1000
 
