@@ -188,7 +188,13 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def build_parser() -> argparse.ArgumentParser:
+_OWN_COMMANDS = ("check", "graph", "run")
+
+
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The command line; the tool commands (import-scxml, fmt, lsp) are imported
+    and added unless ``argv`` names one of hpts' own commands (``hpts check``
+    then imports nothing it does not use: start-up time)."""
     p = _Parser(prog="hpts", description="Behaviour files: hierarchical parallel state "
                 "machines with time and resources (HPTS).", epilog=EXAMPLES,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -238,10 +244,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pace the ticks on the wall clock (useful with --watch)")
     # hpts-tools' commands (import-scxml, fmt, lsp): each module adds its own
     # subparser and handler (ns.func)
-    from hpts import fmt, lsp, scxml
+    words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
+    if not words or words[0] not in _OWN_COMMANDS:
+        from hpts import fmt, lsp, scxml
 
-    for tool in (scxml, fmt, lsp):
-        tool.add_parser(sub)
+        for tool in (scxml, fmt, lsp):
+            tool.add_parser(sub)
     return p
 
 
@@ -447,7 +455,7 @@ def _report_reload(res) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    parser = build_parser(argv)
     try:
         ns = parser.parse_args(argv)
         if ns.command is None:

@@ -33,7 +33,6 @@ It also fills :attr:`State.inherited` (see :func:`compute_inherited`).
 
 from __future__ import annotations
 
-import difflib
 import os
 import sys
 from collections.abc import Iterable
@@ -129,6 +128,8 @@ def _a(t: str) -> str:
 
 
 def _suggest(name: str, candidates: Iterable[str]) -> str:
+    import difflib  # only for a mistake (start-up time of a clean `hpts check`)
+
     close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)
     return f" (did you mean '{close[0]}'?)" if close else ""
 

@@ -66,7 +66,7 @@ OPERATORS = {
 # as the other terminals begin with different characters.  Blanks before a
 # token are part of its match; an "ign" match (comment, line continuation,
 # blanks at the end of the text) is no token; "pun" is punctuation the parse
-# tree drops (``:`` ``,`` ``.`` ``=`` ``;``)
+# tree drops (``:`` ``,`` ``.`` ``=`` ``;``); "bad" is any other character
 _SCAN = re.compile(
     r"[ \t\f]*(?:"
     r"(?P<NAME>[A-Za-z_][A-Za-z_0-9]*)"
@@ -77,6 +77,7 @@ _SCAN = re.compile(
     r"|(?P<NUMBER>\d+(?:\.\d+)?(?:[eE][+-]?\d+)?(?![A-Za-z_]))"
     r'|(?P<STRING>"(?:[^"\\\n]|\\.)*")'
     r"|(?P<ign>\\[ \t]*\r?\n|#[^\n]*|\Z)"
+    r"|(?P<bad>[\s\S])"
     r")"
 )
 _OPEN = {"LPAR", "LSQB", "LBRACE"}
@@ -98,18 +99,18 @@ def tokenize(text: str) -> tuple[list[str], list[Tok | None]]:
     new = str.__new__
     keywords, operators = KEYWORDS, OPERATORS
     for m in _SCAN.finditer(text):
-        if m.start() != pos:  # a character no terminal takes
-            raise Refused
         kind = m.lastgroup
         start, pos = m.span(kind)
         if kind == "NAME":
             value = text[start:pos]
+            kind = keywords.get(value, "NAME")
             t = new(Tok, value)
-            t.type, t.line, t.column = keywords.get(value, "NAME"), line, start - line_start + 1
+            t.type, t.line, t.column = kind, line, start - line_start + 1
+            add_type(kind)
+            add_tok(t)
         elif kind == "pun":
             add_type(operators[text[start]])
             add_tok(None)
-            continue
         elif kind == "_NL":
             value = text[start:pos]
             line += value.count("\n")
@@ -130,12 +131,12 @@ def tokenize(text: str) -> tuple[list[str], list[Tok | None]]:
                     add_tok(None)
                 if indent != levels[-1]:
                     raise Refused
-            continue
         elif kind == "ign":
             if text[pos - 1 : pos] == "\n":
                 line += 1
                 line_start = pos
-            continue
+        elif kind == "bad":  # a character no terminal takes
+            raise Refused
         else:
             value = text[start:pos]
             if kind == "OP":
@@ -146,11 +147,11 @@ def tokenize(text: str) -> tuple[list[str], list[Tok | None]]:
                     paren = max(0, paren - 1)
             t = new(Tok, value)
             t.type, t.line, t.column = kind, line, start - line_start + 1
-        if not types and t.column > 1:  # the first token is indented
-            raise Refused
-        add_type(t.type)
-        add_tok(t)
-    if pos != len(text) or paren:
+            add_type(kind)
+            add_tok(t)
+    if types and types[0] != "_NL" and (toks[0] is None or toks[0].column > 1):
+        raise Refused  # the first token is indented (Lark's "unexpected indentation")
+    if paren:
         raise Refused
     t = new(Tok, "")
     t.type, t.line, t.column = "$END", line, 1

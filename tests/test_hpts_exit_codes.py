@@ -82,9 +82,8 @@ def test_parser_tables_are_cached_per_user(tmp_path: Path) -> None:
 
 @pytest.mark.bench
 def test_check_of_a_small_file_starts_fast(tmp_path: Path) -> None:
-    """`hpts check` of a 20-line file in < 0.3 s of CPU on a loaded machine (target
-    0.2 s) (cached tables, compiled
-    bytecode); CPU time, not wall clock, on a shared machine."""
+    """`hpts check` of a 20-line file in < 0.2 s of CPU (fast parser, no Lark, lazy
+    tool imports, compiled bytecode); CPU time, not wall clock, on a shared machine."""
     text = OK * 1 + "".join(f"machine N{k}\n    initial state A\n        -> A after 1s\n"
                             for k in range(5))
     f = tmp_path / "small.hpts"
@@ -103,4 +102,26 @@ def test_check_of_a_small_file_starts_fast(tmp_path: Path) -> None:
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         best = min(best, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
     time.sleep(0)
-    assert best < 0.3, best  # 0.21-0.23 s measured at load average 7 on 2 cores
+    assert best < 0.2, best  # 0.21-0.23 s before the fast parser, 0.16-0.17 s after (load 10)
+
+
+def test_check_of_a_valid_file_imports_only_the_compiler(tmp_path: Path) -> None:
+    """`hpts check` of a valid file reads it with the fast parser: Lark, the tool
+    commands (fmt, lsp, import-scxml), the runtime and pydantic are never imported
+    (start-up time); a file with a syntax error brings Lark in for its message."""
+    good = tmp_path / "good.hpts"
+    good.write_text(OK)
+    bad = tmp_path / "bad.hpts"
+    bad.write_text(OK + "    state C\n        -> A when\n")
+    probe = ("import sys\nfrom hpts.cli import main\nrc = main(['check', sys.argv[1]])\n"
+             "heavy = ('lark', 'pydantic', 'hpts.lsp', 'hpts.fmt', 'hpts.scxml', 'hpts.runtime',"
+             " 'hpts.lalr', 'pygls', 'jsonschema')\n"
+             "print(rc, sorted(m for m in sys.modules if m.startswith(heavy)))\n")
+    env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
+    out = subprocess.run([sys.executable, "-c", probe, str(good)], env=env,
+                         capture_output=True, text=True, timeout=60)
+    assert out.stdout.strip().splitlines()[-1] == "0 []", out.stdout + out.stderr
+    out = subprocess.run([sys.executable, "-c", probe, str(bad)], env=env,
+                         capture_output=True, text=True, timeout=60)
+    last = out.stdout.strip().splitlines()[-1]
+    assert last.startswith("1 [") and "'hpts.lalr'" in last and "'lark'" in last, last

@@ -79,7 +79,8 @@ TRICKY = [
     "machine M\n    initial state A\n        -> A, internal\n",
     "machine M\n    initial state A\n        -> internal on x.*\n",
     "machine M\n    initial state A\n        -> B on done(R) after 2s prefer 0.5 do:\n"
-    "            x = 1\n            y = [1, 2,]; z = {a: 1, \"b c\": [in(A)],}\n",
+    "            x = 1\n"
+    "            y = [1, 2,]; z = {a: 1, \"b c\": [in(A)],}\n",
     "machine M\n    var x = a if b else c if d else e\n    initial state A\n",
     "machine M\n    var x = not a == b and c not in d or -e * f[1].g % 2\n"
     "    initial state A\n",
