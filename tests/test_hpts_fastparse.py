@@ -88,7 +88,8 @@ TRICKY = [
     "events a.b, c\nmachine M(x, y: number = 2,)\n    events d\n    resources r, s\n"
     "    priority 1 +\\\n      2\n    input i: bool = true   # comment\n\n"
     "    initial adaptation for r uninterruptible state A\n        region R\n"
-    "            initial state C\n                on enter:\n                    h = start N(1, k = (2\n"
+    "            initial state C\n                on enter:\n"
+    "                    h = start N(1, k = (2\n"
     "                        + 3)) priority 2\n                on exit: stop h; suspend h;\n",
     # the builder's own checks (two priorities, a clause twice, a bad assignment)
     "machine M\n    priority 1\n    priority 2\n    initial state A for 1s.. for 2s..\n"
