@@ -14,7 +14,12 @@ What is drawn, in both formats:
   (regions run in parallel; Mermaid separates them with ``--``);
 * a transition is labelled ``on EVENT when GUARD after 2s timeout prefer P /
   ACTIONS`` (only the parts it has), guards and actions pretty-printed from
-  the AST (:mod:`hpts.pretty`); ``-> resume`` goes to a history node ``H``.
+  the AST (:mod:`hpts.pretty`); ``-> resume`` goes to a history node ``H``
+  (``-> resume [shallow|deep] X``: a node inside composite ``X``, ``H``
+  shallow, ``H*`` deep, as in UML); a transition to a state of another region
+  (leaving a composite, or into a nested state) is drawn between the two, one
+  arrow per target of ``-> A, B``; an internal transition is a loop labelled
+  ``internal``.
 """
 
 from __future__ import annotations
@@ -119,16 +124,28 @@ def _label(lines: list[str]) -> str:
 class _Dot:
     def __init__(self) -> None:
         self.out: list[str] = []
+        self.where: dict[str, tuple[str, Region]] = {}  # state -> (its region's path, region)
+        self.late: list[tuple] = []  # edges between regions, drawn after the machine
+        self.history: dict[str, dict[str, str]] = {}  # path -> history node -> label
 
     def line(self, depth: int, text: str) -> None:
         self.out.append("    " * depth + text)
 
     def machine(self, m: Machine) -> None:
+        self.where, self.late, self.history = {}, [], {}
+        if m.body is not None:
+            self.index(m.body, m.name)
+        for name, (path, r) in self.where.items():  # history nodes, before any is drawn
+            for t in r.states[name].transitions:
+                if t.target == RESUME:
+                    self.history_node(t, path)
         self.line(1, f"subgraph {_q('cluster_' + m.name)} {{")
         self.line(2, f"label={_label(machine_title(m))}; labeljust=l; style=rounded;")
         if m.body is not None:
             self.region(m.body, m.name, 2)
         self.line(1, "}")
+        for a, b, label, tail, head in self.late:
+            self.edge(1, a, b, label, tail=tail, head=head)
 
     def region(self, r: Region, path: str, depth: int) -> None:
         if r.initial is not None:
@@ -141,31 +158,60 @@ class _Dot:
                 "",
                 head=self.cluster(path, r.states[r.initial]),
             )
-        history = False
         for s in r.states.values():
             self.state(s, path, depth)
         for s in r.states.values():
             for t in s.transitions:
-                if t.target == RESUME:
-                    history = True
-                    self.edge(
-                        depth,
-                        self.node_id(path, s.name, r),
-                        f"{path}/H",
-                        transition_label(t),
-                        tail=self.cluster(path, s),
-                    )
-                elif t.target in r.states:
-                    self.edge(
-                        depth,
-                        self.node_id(path, s.name, r),
-                        self.node_id(path, t.target, r),
-                        transition_label(t),
-                        tail=self.cluster(path, s),
-                        head=self.cluster(path, r.states[t.target]),
-                    )
-        if history:
-            self.line(depth, f'{_q(path + "/H")} [shape=circle, label="H", width=0.3];')
+                self.transition(s, t, path, r, depth)
+        for node, label in self.history.get(path, {}).items():
+            self.line(depth, f'{_q(node)} [shape=circle, label={_q(label)}, width=0.3];')
+
+    def transition(self, s: State, t: Transition, path: str, r: Region, depth: int) -> None:
+        """The edges of one transition: to a state of this region (drawn here), to a
+        state of another region (drawn at the top level, so no cluster swallows
+        the far node), one edge per target of a multi-target one, a loop for an
+        internal one, to a history node for ``-> resume``."""
+        src, tail, label = self.node_id(path, s.name, r), self.cluster(path, s), transition_label(t)
+        if t.internal:
+            self.edge(depth, src, src, ("internal " + label).strip(), tail=tail, head=tail)
+            return
+        if t.target == RESUME:
+            node = self.history_node(t, path)
+            self.edge(depth, src, node, label, tail=tail)
+            return
+        for target in t.targets or [t.target]:
+            if target in r.states:
+                self.edge(depth, src, self.node_id(path, target, r), label, tail=tail,
+                          head=self.cluster(path, r.states[target]))
+            elif target in self.where:  # another region of the machine: drawn at top level
+                tpath, tr = self.where[target]
+                self.late.append((src, self.node_id(tpath, target, tr), label, tail,
+                                  self.cluster(tpath, tr.states[target])))
+
+    def history_node(self, t: Transition, path: str) -> str:
+        """The history node ``-> resume`` goes to: the region's own ``H`` (the
+        configuration left for the adaptation state), or inside composite ``X``
+        for ``-> resume [shallow|deep] X``: ``H`` shallow, ``H*`` deep (UML)."""
+        if t.history_of is None or t.history_of not in self.where:
+            node, home, label = f"{path}/H", path, "H"
+        else:
+            xpath, xr = self.where[t.history_of]
+            x = xr.states[t.history_of]
+            home = f"{xpath}/{x.name}"
+            label = "H*" if t.history == "deep" else "H"
+            node = f"{home}/{label}"
+        self.history.setdefault(home, {})[node] = label
+        return node
+
+    def index(self, r: Region, path: str) -> None:
+        """Where each state of the machine is drawn (state names are unique in it)."""
+        for s in r.states.values():
+            self.where[s.name] = (path, r)
+            if s.regions:
+                sub = f"{path}/{s.name}"
+                implicit = len(s.regions) == 1 and s.regions[0].name == s.name
+                for rr in s.regions:
+                    self.index(rr, sub if implicit else f"{sub}/{rr.name}")
 
     def cluster(self, path: str, s: State) -> str | None:
         return f"cluster_{path}/{s.name}" if s.regions else None
@@ -202,6 +248,9 @@ class _Dot:
             self.line(depth + 2, f"label={_q('region ' + r.name)}; style=dotted;")
             self.region(r, rpath, depth + 2)
             self.line(depth + 1, "}")
+        if not implicit:  # `-> resume X` history nodes of X (an implicit region drew them)
+            for node, label in self.history.get(sub, {}).items():
+                self.line(depth + 1, f'{_q(node)} [shape=circle, label={_q(label)}, width=0.3];')
         self.line(depth, "}")
 
     def edge(
@@ -259,40 +308,78 @@ class _Mermaid:
     def __init__(self) -> None:
         self.out: list[str] = []
         self.classes: dict[str, list[str]] = {"adaptation": [], "uninterruptible": []}
+        self.where: dict[str, tuple[str, Region]] = {}  # state -> (its region's prefix, region)
+        self.late: list[str] = []  # transitions between regions, written after the machine
+        self.history: dict[str, dict[str, str]] = {}  # prefix -> history node -> label
 
     def line(self, depth: int, text: str) -> None:
         self.out.append("    " * depth + text)
 
     def machine(self, m: Machine) -> None:
         mid = f"{m.name}"
+        self.where, self.late, self.history = {}, [], {}
+        if m.body is not None:
+            self.index(m.body, mid)
+        for name, (prefix, r) in self.where.items():  # history nodes, before any is drawn
+            for t in r.states[name].transitions:
+                if t.target == RESUME:
+                    self.history_node(t, prefix)
         self.line(1, f'state "{"<br/>".join(_m(x) for x in machine_title(m))}" as {mid}')
         self.line(1, f"state {mid} {{")
         if m.body is not None:
             self.region(m.body, mid, 2)
+        for text in self.late:
+            self.line(2, text)
         self.line(1, "}")
 
+    def index(self, r: Region, prefix: str) -> None:
+        for s in r.states.values():
+            self.where[s.name] = (prefix, r)
+            sid = self.sid(prefix, s.name)
+            for rr in s.regions:
+                self.index(rr, f"{sid}__{rr.name}" if len(s.regions) > 1 else sid)
+
+    def history_node(self, t: Transition, prefix: str) -> str:
+        """As :meth:`_Dot.history_node`: the region's ``H``, or ``H`` / ``H*``
+        (shallow / deep) inside composite ``X`` for ``-> resume [..] X``."""
+        if t.history_of is None or t.history_of not in self.where:
+            node, home, label = f"{prefix}__H", prefix, "H"
+        else:
+            home = self.sid(self.where[t.history_of][0], t.history_of)
+            deep = t.history == "deep"
+            label = "H*" if deep else "H"
+            node = f"{home}__{'Hdeep' if deep else 'H'}"
+        self.history.setdefault(home, {})[node] = label
+        return node
+
     def region(self, r: Region, prefix: str, depth: int) -> None:
-        history = False
         for s in r.states.values():
             self.state(s, prefix, depth)
         if r.initial is not None:
             self.line(depth, f"[*] --> {self.sid(prefix, r.initial)}")
         for s in r.states.values():
+            src = self.sid(prefix, s.name)
             for t in s.transitions:
                 label = transition_label(t)
+                if t.internal:
+                    label = ("internal " + label).strip()
                 suffix = f" : {_m(label)}" if label else ""
-                if t.target == RESUME:
-                    history = True
-                    target = f"{prefix}__H"
-                elif t.target in r.states:
-                    target = self.sid(prefix, t.target)
-                else:  # pragma: no cover - the compiler refuses unknown targets
+                if t.internal:
+                    self.line(depth, f"{src} --> {src}{suffix}")
                     continue
-                self.line(depth, f"{self.sid(prefix, s.name)} --> {target}{suffix}")
+                if t.target == RESUME:
+                    self.line(depth, f"{src} --> {self.history_node(t, prefix)}{suffix}")
+                    continue
+                for target in t.targets or [t.target]:
+                    if target in r.states:
+                        self.line(depth, f"{src} --> {self.sid(prefix, target)}{suffix}")
+                    elif target in self.where:  # another region: after the machine's states
+                        far = self.sid(self.where[target][0], target)
+                        self.late.append(f"{src} --> {far}{suffix}")
             if s.final:
-                self.line(depth, f"{self.sid(prefix, s.name)} --> [*]")
-        if history:
-            self.line(depth, f'state "H" as {prefix}__H')
+                self.line(depth, f"{src} --> [*]")
+        for node, label in self.history.get(prefix, {}).items():
+            self.line(depth, f'state "{label}" as {node}')
 
     def sid(self, prefix: str, name: str) -> str:
         return f"{prefix}__{name}"
@@ -311,6 +398,9 @@ class _Mermaid:
             if i:
                 self.line(depth + 1, "--")
             self.region(r, f"{sid}__{r.name}" if len(s.regions) > 1 else sid, depth + 1)
+        if len(s.regions) > 1:  # `-> resume X` history nodes of X (one region drew them)
+            for node, label in self.history.get(sid, {}).items():
+                self.line(depth + 1, f'state "{label}" as {node}')
         self.line(depth, "}")
 
 

@@ -175,3 +175,75 @@ def test_mermaid_state_diagram(program) -> None:
     assert "class Surveillance__Patrol__legs__Resting uninterruptible" in text
     assert "priority 2.0 if alarm else 0.5 + confidence / 2" in text
     assert "confidence #gt;= 0.5" in text  # HTML-ish characters as entities
+
+
+JUMPS = """
+machine M
+    resources r
+    var x = 0
+    initial state Work
+        region A
+            initial state A1
+                -> A2 on go
+            state A2
+                -> Done on finish
+        region B
+            initial state B1
+                -> B2 on go
+            state B2
+        -> Call on ring
+    state Call
+        -> resume shallow Work on hangup
+        -> resume deep Work on back
+        -> A2, B2 on jump
+        -> internal on ping do x = 1
+    final state Done
+    adaptation state Pause
+        -> resume when free(r)
+"""
+
+
+def _cluster_nodes(g, name: str) -> set[str]:
+    """Names of the nodes declared inside the cluster ``name`` (at any depth)."""
+    for sub in g.get_subgraphs():
+        if sub.get_name().strip('"') == name:
+            return set(all_nodes(sub))
+        found = _cluster_nodes(sub, name)
+        if found:
+            return found
+    return set()
+
+
+def test_dot_draws_cross_region_multi_target_history_and_internal_edges() -> None:
+    g = dot_graph(to_dot(compile_source(JUMPS, "j.hpts")))
+    edges = {(e.get_source().strip('"'), e.get_destination().strip('"'), label(e))
+             for e in all_edges(g)}
+    # leaving the composite from an inner state; one edge per target of `-> A2, B2`
+    assert ("M/Work/A/A2", "M/Done", "on finish") in edges
+    assert ("M/Call", "M/Work/A/A2", "on jump") in edges
+    assert ("M/Call", "M/Work/B/B2", "on jump") in edges
+    # history of the composite Work: shallow H and deep H*, drawn inside Work
+    assert ("M/Call", "M/Work/H", "on hangup") in edges
+    assert ("M/Call", "M/Work/H*", "on back") in edges
+    inside = _cluster_nodes(g, "cluster_M/Work")
+    assert {"M/Work/H", "M/Work/H*"} <= inside and "M/H" not in inside
+    nodes = all_nodes(g)
+    assert label(nodes["M/Work/H*"]) == "H*" and label(nodes["M/Work/H"]) == "H"
+    assert ("M/Pause", "M/H", "when free(r)") in edges  # the adaptation resume, as before
+    assert ("M/Call", "M/Call", "internal on ping / x = 1") in edges
+    # the far end of a cross-region edge stays in its own cluster
+    assert "M/Done" not in inside and "M/Work/A/A2" in _cluster_nodes(g, "cluster_M/Work/A")
+
+
+def test_mermaid_draws_cross_region_multi_target_and_history_edges() -> None:
+    text = to_mermaid(compile_source(JUMPS, "j.hpts"))
+    lines = [x.strip() for x in text.splitlines()]
+    assert "M__Work__A__A2 --> M__Done : on finish" in lines
+    assert "M__Call --> M__Work__A__A2 : on jump" in lines
+    assert "M__Call --> M__Work__B__B2 : on jump" in lines
+    assert "M__Call --> M__Work__H : on hangup" in lines
+    assert "M__Call --> M__Work__Hdeep : on back" in lines
+    assert 'state "H*" as M__Work__Hdeep' in lines
+    work = text[text.index("state M__Work {"):]
+    assert 'state "H*" as M__Work__Hdeep' in work[:work.index("\n        }")]
+    assert "M__Call --> M__Call : internal on ping / x = 1" in lines
