@@ -784,6 +784,14 @@ class _Checker:
 
     def field(self, e: Field, event_ok: bool) -> str | None:
         t = self.expr(e.target, event_ok)
+        if isinstance(e.target, Name) and e.target.name == "event" and event_ok:
+            self.error(
+                e.loc,
+                f"'event.{e.name}': 'event' is the list of the triggering event's "
+                f"arguments; the field of its first argument is event[0].{e.name} "
+                f"(emit call({{{e.name}: ...}}))",
+            )
+            return None
         if t not in (None, "any"):
             self.error(
                 e.loc,

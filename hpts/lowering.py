@@ -230,7 +230,10 @@ class CMachine:
                 tr.enter_res, tr.init_uses, tr.init_inh = frozenset(), (), frozenset()
                 tr.prefix = t.event[:-2] if t.event and t.event.endswith(".*") else None
                 tr.done = None if t.done is None else t.done
-                tr.guard = compile_expr(t.guard, self.scope) if t.guard is not None else None
+                # `event` (the triggering event's arguments) in the guard and prefer
+                # of an `on EVENT` transition, as in its `do` (LANGUAGE.md)
+                escope = self.tscope if t.event else self.scope
+                tr.guard = compile_expr(t.guard, escope) if t.guard is not None else None
                 tr.after_c, tr.after_f = self._duration(t.after, "after delay")
                 ok, val = constant(t.preference)
                 if t.preference is None:
@@ -238,7 +241,7 @@ class CMachine:
                 elif ok:
                     tr.pref_c, tr.pref_f = self._pref(val, t.preference.loc), None
                 else:
-                    tr.pref_c, tr.pref_f = None, compile_expr(t.preference, self.scope)
+                    tr.pref_c, tr.pref_f = None, compile_expr(t.preference, escope)
                 tr.actions = compile_actions(t.actions, self.tscope)
                 tr.why = _why(t)
                 if t.timeout and cs.max_c is None and cs.max_f is None:

@@ -123,6 +123,8 @@ class TickPhases:
                         continue
                 elif tr.after_f is not None and age < slot.after[tr.index]:
                     continue
+            if args:  # `event` in the guard / prefer: this event's arguments
+                inst.event_args = args
             g = tr.guard
             if g is not None:
                 ok = g(inst)

@@ -170,6 +170,12 @@ def read_trace(path: str | Path) -> list[dict]:
 def timeline_line(r: dict) -> str:
     """One human-readable line of the timeline printed by ``hpts run``."""
     t = f"{r['t']:8.2f}s"
+    if "event" in r:  # before transitions: an event sent to a machine has a "to" too
+        args = r.get("args")
+        text = (f"({', '.join(json.dumps(clean(a), ensure_ascii=False) for a in args)})"
+                if args else "")
+        to = f" to {r['to']}" if r.get("to") else ""
+        return f"{t}  event {r['event']}{text}{to}"
     if "to" in r:
         where = r.get("path", r["machine"])
         why = f"  ({r['why']})" if r.get("why") else ""
@@ -179,9 +185,6 @@ def timeline_line(r: dict) -> str:
     if "resource" in r:
         h = r["holder"]
         return f"{t}  [{r['resource']}] " + (f"held by {h}" if h else "released")
-    if "event" in r:
-        args = f"({', '.join(json.dumps(a) for a in r['args'])})" if r.get("args") else ""
-        return f"{t}  event {r['event']}{args}"
     if "launch" in r:
         par = f" by {r['parent']}" if r.get("parent") else ""
         return f"{t}  launch {r['launch']}{par}"

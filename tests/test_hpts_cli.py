@@ -190,3 +190,25 @@ def test_duration_is_inclusive_and_an_event_at_the_end_is_delivered(
     (moved,) = [r for r in recs if r.get("to") == "B"]
     assert moved["t"] == pytest.approx(at)
     assert out.rstrip().endswith(f"{at:.2f}s  end ({ticks} ticks of {float(dt):g} s)")
+
+
+def test_timeline_shows_an_event_with_a_map_sent_to_a_child(tmp_path: Path, capsys) -> None:
+    """`emit call({...}) to h`: the timeline prints the event, its map argument
+    and its receiver (an event sent to a machine has a "to", like a transition)."""
+    from hpts.trace import timeline_line
+
+    f = tmp_path / "phone.hpts"
+    f.write_text(
+        "events call\n"
+        "machine Callee\n    initial state Idle\n"
+        "        -> Mum on call when event[0].from == \"mum\"\n    state Mum\n"
+        "machine Phone\n    var h = none\n    initial state Ring\n"
+        "        on enter: h = start Callee()\n"
+        "        -> Done after 0.08s do emit call({from: \"mum\", n: [1, 2.5]}) to h\n"
+        "    final state Done\n")
+    assert main(["run", str(f), "-m", "Phone", "-d", "0.3"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert '    0.12s  event call({"from": "mum", "n": [1, 2.5]}) to Callee#2' in out
+    assert "    0.12s  Callee#2: Idle -> Mum  (on call when event[0].from == \"mum\")" in out
+    line = timeline_line({"t": 1.0, "event": "go", "args": [{"a": {"b": 1}}, "x"]})
+    assert line == '    1.00s  event go({"a": {"b": 1}}, "x")'

@@ -746,3 +746,47 @@ def test_a_launch_waits_for_the_resources_of_its_initial_state() -> None:
     assert later.state == "Use" and rt.holders["R"].name == "Later#2"
     (w,) = [r for r in mem.records if "waiting" in r]
     assert w == {"t": 0.0, "waiting": "Later#2", "for": ["R"]}
+
+
+EVENT_GUARD = """
+events call
+machine Callee
+    var who = ""
+    initial state Idle
+        -> Mum on call when event[0].from == "mum" do who = event[0].from
+        -> Other on call prefer 0.5 if event[0].n > 1 else 0.25
+    state Mum
+    state Other
+machine Phone(from: string)
+    var h = none
+    initial state Ring
+        on enter: h = start Callee()
+        -> Done after 0.08s do emit call({from: from, n: 2}) to h
+    final state Done
+"""
+
+
+@pytest.mark.parametrize(("caller", "state"), [("mum", "Mum"), ("dad", "Other")])
+def test_a_guard_and_a_preference_read_the_event_data(caller: str, state: str) -> None:
+    """`on call when event[0].from == "mum"`: the guard (and `prefer`) of an
+    `on EVENT` transition see that event's arguments, as its `do` does."""
+    rt = Runtime(program(EVENT_GUARD), LogHost(), dt=0.04)
+    rt.launch("Phone", {"from": caller})
+    rt.run(0.3)
+    (callee,) = [i for i in rt.instances if i.cm.name == "Callee"]
+    assert callee.handle.state == state
+    assert callee.vars["who"] == ("mum" if caller == "mum" else "")
+
+
+def test_event_dot_field_is_a_compile_error_pointing_at_event_index() -> None:
+    from hpts.diagnostics import CompileError
+
+    src = "machine M\n    initial state A\n        -> B on call when event.from == \"mum\"\n" \
+          "    state B\n"
+    with pytest.raises(CompileError) as err:
+        compile_source(src, "e.hpts")
+    report = str(err.value).splitlines()
+    assert report[0].startswith("e.hpts:3:33: 'event.from': 'event' is the list of the "
+                                "triggering event's arguments")
+    assert "event[0].from" in report[0]
+    assert report[2] == " " * 4 + " " * 32 + "^"
