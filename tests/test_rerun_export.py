@@ -64,3 +64,35 @@ def test_rerun_refuses_a_bad_file_name(tmp_path):
     assert r.returncode == 2
     assert "must end in .rrd" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def _texts(store, entity: str) -> list[str]:
+    t = store.reader("sim", contents=entity).to_arrow_table()
+    col = [c for c in t.column_names if c.endswith(":TextLog:text")]
+    assert col, t.column_names
+    return [x for row in t.column(col[0]).to_pylist() if row for x in row]
+
+
+def test_rerun_holds_vision_holders_events_and_features_of_the_street(tmp_path):
+    """The street story's two attentive walkers: each actor's `vision` holder and the
+    events (`seen ...`) are text logs on the sim time line, the camera's current and
+    desired servo features are 2-D points on its image."""
+    import rerun.chunk as rc
+
+    r = _director("run", str(ROOT / "stories/street"), "--no-render", "--duration", "2",
+                  "--out", str(tmp_path / "run"), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    rrd = tmp_path / "street.rrd"
+    r = _director("replay", str(tmp_path / "run"), "--rerun", str(rrd), "--rerun-fps", "1",
+                  cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    store = rc.RrdReader(rrd).stream().collect()
+    paths = set(store.schema().entity_paths())
+    for must in ("/resources/ana.vision", "/resources/ben.vision", "/events",
+                 "/world/cameras/cam_street/features", "/world/cameras/cam_street/desired"):
+        assert must in paths, (must, sorted(p for p in paths if "objects" not in p))
+    assert any(t.startswith("ana.vision: WalkSurveillance") for t in
+               _texts(store, "/resources/ana.vision"))
+    assert any(t.startswith("seen ") for t in _texts(store, "/events"))
+    pts = store.reader("sim", contents="/world/cameras/cam_street/features").to_arrow_table()
+    assert any(c.endswith("Points2D:positions") for c in pts.column_names), pts.column_names
