@@ -63,8 +63,8 @@ from servo.scene import AABB
 #: the phases of a tick, in order (:attr:`Engine.phases`): world time and launches,
 #: the hpts runtime, the tick's snapshot + the recording writer, the camera agents,
 #: the humanoid agents, the bridge's sync (light tasks, task statuses), the world
-#: after the step (paths, zones)
-PHASES = ("world", "hpts", "recording", "cameras", "actors", "bridge")
+#: after the step (paths, zones), the characters' perception (eye renders, saliency)
+PHASES = ("world", "hpts", "recording", "cameras", "actors", "bridge", "perception")
 
 
 class EngineError(DirectorError):
@@ -415,9 +415,13 @@ class Engine:
             t0 = t1
         self.world.set_time(t + self.dt)
         self.bridge.check_zones()
+        if ph is not None:
+            t1 = clock()
+            ph["world"] += t1 - t0
+            t0 = t1
         self.perception.step(k, t)
         if ph is not None:
-            ph["world"] += clock() - t0
+            ph["perception"] += clock() - t0
         self.tick = k + 1
         return rec
 

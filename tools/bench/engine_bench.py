@@ -1,10 +1,15 @@
 """Engine benchmark (issue 5 §7): simulation speed and director's-cut render speed.
 
-``sim_speed`` -- simulated seconds per wall second of the museum story, no rendering,
-recording written (target >= 20x real time); peer in the same process: the same
-behaviours on hpts's stub host (no servo, no humanoid), i.e. the cost of hpts alone.
-``sim_speed_dialogue`` -- the same for the dialogue story (three cameras on shot
-tasks, two actors; issue 8).
+``NAME_sim_speed`` -- simulated seconds per wall second of each story of
+:data:`SIM_STORIES` (``museum`` >= 50x real time, issue 12; ``dialogue`` >= 20x, issue 8;
+``street`` >= 5x with its two attentive characters' eye renders and saliency maps at 5 Hz,
+issue 9; ``night_grocery`` >= 5x, issue 10), no rendering, recording written; beside it
+``NAME_sim_speed_cpu`` (per CPU second: what a shared machine can compare),
+``NAME_cpu_s_per_sim_s`` and ``NAME_tick_ms`` (the per-phase breakdown, below).
+``--stories`` picks some of them.  ``sim_speed`` / ``sim_speed_dialogue`` are the
+museum's and the dialogue's (the keys of the first version); peer of the museum in the
+same process: the same behaviours on hpts's stub host (no servo, no humanoid), i.e. the
+cost of hpts alone (``hpts_only_speed``).
 
 ``render_fps`` -- frames per second of the museum's director's cut at 640x360 (the
 live camera, actors posed from the recording; target >= 25); peers in the same
@@ -21,11 +26,11 @@ Each measure is the best of ``--repeat`` runs (the machine is shared: the load
 average before and after is printed and put in the JSON).
 
     .venv/bin/python tools/bench/engine_bench.py [--json] [--frames 200] [--repeat 3]
-                                                 [--sim-only]
+                                                 [--sim-only] [--stories museum ...]
 
 The simulation's tick is broken down by phase (``director.engine.PHASES``: world,
-hpts, recording, cameras, actors, bridge), ms per tick and share, timed by the
-engine itself (``Engine(profile=True)``), and put in the JSON as ``tick_ms``.
+hpts, recording, cameras, actors, bridge, perception), ms per tick and share, timed by
+the engine itself (``Engine(profile=True)``), and put in the JSON as ``NAME_tick_ms``.
 
 With ``--json`` the last line printed is one JSON object.
 """
@@ -46,16 +51,32 @@ MUSEUM = ROOT / "stories" / "museum" / "story.yaml"
 DIALOGUE = ROOT / "stories" / "dialogue" / "story.yaml"  # issue 8: three cameras, two actors
 
 
-def sim_speed(story, folder: Path, repeat: int) -> tuple[float, float, dict]:
+#: the stories the simulation is measured on: JSON key prefix -> (story file, Engine
+#: keywords, target in x real time from the issues).  The night grocery plays its longest
+#: path (the phone ringing at 58 s with the mistress calling); the street runs its two
+#: attentive characters' eye renders and saliency maps at 5 Hz each (issue 9).
+SIM_STORIES = {
+    "museum": (MUSEUM, {}, 50.0),  # issue 12 (issue 8: >= 20)
+    "dialogue": (DIALOGUE, {}, 20.0),  # issue 8
+    "street": (ROOT / "stories" / "street" / "story.yaml", {}, 5.0),  # issue 9
+    "night_grocery": (ROOT / "stories" / "night_grocery" / "story.yaml",
+                      {"params": {"mistress": True}, "user_events": [(58.0, "phone_ring")]},
+                      5.0),  # issue 10
+}
+
+
+def sim_speed(story, folder: Path, repeat: int, **engine_kw) -> tuple[float, float, dict]:
     """(sim_speed, wall seconds, per-phase ms per tick) of the best run, recording
     included (actor bodies are posed only by the render pass, so the simulation does
     not build them).  The phases (``director.engine.PHASES``) are timed by the
-    engine itself (``Engine(profile=True)``: a few clock reads per tick)."""
+    engine itself (``Engine(profile=True)``: a few clock reads per tick); ``cpu_s`` in
+    the phases is the best run's CPU time (``time.process_time``), load included
+    (the engine is built before the clock starts: loading is not simulating)."""
     from director.engine import Engine
 
     best, phases = None, {}
     for k in range(repeat):
-        eng = Engine(story, bodies=False, profile=True)  # bodies: only for the film
+        eng = Engine(story, bodies=False, profile=True, **engine_kw)  # bodies: only for films
         t0, c0 = time.perf_counter(), time.process_time()
         eng.run(folder / f"run{k}")
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -64,6 +85,34 @@ def sim_speed(story, folder: Path, repeat: int) -> tuple[float, float, dict]:
             phases = {p: 1000 * s / eng.n_ticks for p, s in eng.phases.items()}
             phases["cpu_s"] = cpu
     return story.duration / best, best, phases
+
+
+def sim_all(names, folder: Path, repeat: int) -> dict:
+    """Every story of ``names`` (keys of :data:`SIM_STORIES`): prints its speed (wall and
+    per CPU second), CPU seconds per simulated second and the per-phase breakdown of a
+    tick; returns the JSON keys ``NAME_sim_speed`` (simulated s per wall s, best run),
+    ``NAME_sim_speed_cpu`` (per CPU s), ``NAME_cpu_s_per_sim_s``, ``NAME_tick_ms``."""
+    from director.story import load_story
+
+    res = {}
+    for name in names:
+        path, kw, target = SIM_STORIES[name]
+        story = load_story(path)
+        speed, wall, phases = sim_speed(story, folder / name, repeat, **kw)
+        cpu = phases.pop("cpu_s")
+        tick_ms = sum(phases.values())
+        print(f"{name:<14} {speed:6.1f}x real time ({story.duration:g} s in {wall:.2f} s), "
+              f"{story.duration / cpu:6.1f}x per CPU s ({cpu / story.duration:.3f} CPU s per "
+              f"simulated s); target >= {target:g}")
+        print(f"    per tick {tick_ms:.2f} ms of {1000 * story.dt:g} ms simulated "
+              f"({len(story.actors)} actors, {len(story.cameras)} cameras): " + ", ".join(
+                  f"{p} {ms:.2f} ({100 * ms / max(tick_ms, 1e-12):.0f} %)"
+                  for p, ms in phases.items()))
+        res.update({f"{name}_sim_speed": speed, f"{name}_sim_speed_cpu": story.duration / cpu,
+                    f"{name}_cpu_s_per_sim_s": cpu / story.duration,
+                    f"{name}_sim_wall_s": wall, f"{name}_tick_ms": phases,
+                    f"{name}_target": target})
+    return res
 
 
 def stub_speed(story, repeat: int) -> float:
@@ -151,6 +200,9 @@ def main(argv=None) -> int:
     ap.add_argument("--film-seconds", type=float, default=8.0)
     ap.add_argument("--sim-only", action="store_true",
                     help="the simulation and its per-phase breakdown only (no rendering)")
+    ap.add_argument("--stories", nargs="+", choices=list(SIM_STORIES),
+                    default=list(SIM_STORIES),
+                    help="the stories whose simulation is measured (default: all four)")
     ap.add_argument("--street", action="store_true",
                     help="also the street story's perception (street_perception)")
     ap.add_argument("--grocery", action="store_true",
@@ -162,48 +214,47 @@ def main(argv=None) -> int:
 
     load_before = os.getloadavg()[0]
     story = load_story(MUSEUM)
+    names = list(a.stories) if a.sim_only else list(dict.fromkeys(["museum"] + a.stories))
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        speed, wall, phases = sim_speed(story, tmp, a.repeat)
-        cpu = phases.pop("cpu_s")
-        stub = stub_speed(story, a.repeat)
-        print(f"sim_speed  {speed:7.1f}x real time  ({story.duration:g} s in {wall:.2f} s, "
-              f"{cpu:.2f} CPU s: {story.duration / cpu:.1f}x per CPU second; target >= 50)"
-              f"   peer hpts-only: {stub:.0f}x  ratio engine/hpts {speed / stub:.3f}")
-        tick_ms = sum(phases.values())
-        print(f"per tick   {tick_ms:.2f} ms of {1000 * story.dt:g} ms simulated "
-              f"({len(story.actors)} actors, {len(story.cameras)} cameras):")
-        for name, ms in phases.items():
-            print(f"    {name:<10} {ms:7.3f} ms  {100 * ms / max(tick_ms, 1e-12):5.1f} %")
-        dstory = load_story(DIALOGUE)
-        dspeed, dwall, _dph = sim_speed(dstory, tmp / "dialogue", a.repeat)
-        print(f"sim_speed  {dspeed:7.1f}x real time  dialogue ({dstory.duration:g} s in "
-              f"{dwall:.2f} s; target >= 20)")
+        sims = sim_all(names, tmp, a.repeat)
+        # the keys of the first version of this benchmark (museum, dialogue)
+        legacy = {}
+        if "museum" in names:
+            stub = stub_speed(story, a.repeat)
+            legacy = {"sim_speed": sims["museum_sim_speed"],
+                      "sim_wall_s": sims["museum_sim_wall_s"],
+                      "sim_cpu_s": sims["museum_cpu_s_per_sim_s"] * story.duration,
+                      "tick_ms": sims["museum_tick_ms"], "hpts_only_speed": stub}
+            print(f"museum peer hpts-only (its behaviours on hpts's stub host): {stub:.0f}x, "
+                  f"ratio engine/hpts {sims['museum_sim_speed'] / stub:.3f}")
+        if "dialogue" in names:
+            legacy.update({"sim_speed_dialogue": sims["dialogue_sim_speed"],
+                           "sim_wall_s_dialogue": sims["dialogue_sim_wall_s"]})
         if a.sim_only:
-            res = {"sim_speed": speed, "sim_wall_s": wall, "sim_cpu_s": cpu,
-                   "hpts_only_speed": stub, "tick_ms": phases,
-                   "sim_speed_dialogue": dspeed, "sim_wall_s_dialogue": dwall,
+            load_after = os.getloadavg()[0]
+            print(f"load average (1 min) before {load_before:.1f}, after {load_after:.1f} "
+                  f"on {os.cpu_count()} cores")
+            res = {**sims, **legacy, "load_before": load_before, "load_after": load_after,
                    "story": "stories/museum/story.yaml"}
             if a.json:
                 print(json.dumps(res))
             return 0
-        fps = render_fps(tmp / "run0", a.frames, a.repeat)
-        fps_bare = render_fps(tmp / "run0", a.frames, a.repeat, hide_actors=True)
-        fps_stock = render_fps(tmp / "run0", a.frames, a.repeat, lean=False)
+        fps = render_fps(tmp / "museum" / "run0", a.frames, a.repeat)
+        fps_bare = render_fps(tmp / "museum" / "run0", a.frames, a.repeat, hide_actors=True)
+        fps_stock = render_fps(tmp / "museum" / "run0", a.frames, a.repeat, lean=False)
         print(f"render_fps {fps:7.1f} fps at 640x360 (target >= 25)   peers: without actors "
               f"{fps_bare:.1f} fps (ratio {fps / fps_bare:.2f}), pyrender's own renderer "
               f"{fps_stock:.1f} fps (speed-up {fps / fps_stock:.2f}x)")
-        film = film_fps(tmp / "run0", a.film_seconds, a.repeat)
-        film_sync = film_fps(tmp / "run0", a.film_seconds, a.repeat, threaded=False)
+        film = film_fps(tmp / "museum" / "run0", a.film_seconds, a.repeat)
+        film_sync = film_fps(tmp / "museum" / "run0", a.film_seconds, a.repeat, threaded=False)
         print(f"film_fps   {film:7.1f} fps rendered + encoded to MP4   peer writer in the "
               f"render thread: {film_sync:.1f} fps  ratio {film / film_sync:.2f}")
-    extra = grocery(speed, a.frames, a.repeat) if a.grocery else {}
+    extra = grocery(sims["museum_sim_speed"], a.frames, a.repeat) if a.grocery else {}
     load_after = os.getloadavg()[0]
     print(f"load average (1 min) before {load_before:.1f}, after {load_after:.1f} "
           f"on {os.cpu_count()} cores")
-    res = {**extra, "sim_speed": speed, "sim_wall_s": wall, "hpts_only_speed": stub,
-           "sim_cpu_s": cpu, "tick_ms": phases,
-           "sim_speed_dialogue": dspeed, "sim_wall_s_dialogue": dwall,
+    res = {**extra, **sims, **legacy,
            "render_fps": fps, "render_fps_no_actors": fps_bare,
            "render_fps_pyrender": fps_stock, "film_fps": film,
            "film_fps_sync_writer": film_sync, "frames": a.frames,
