@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -149,19 +150,41 @@ class Anthropometry:
         vh = self.verts["middle_thorax_0"] @ M[:3, :3].T + M[:3, 3]  # X fwd, Y up
         top = vh[:, 1] >= vh[:, 1].max() - 0.03
         self.notch = int(np.flatnonzero(top)[np.argmax(vh[top, 0])])
+        import pinocchio
+
+        self._fk = pinocchio.forwardKinematics
+        geoms = self.body.gm.geometryObjects
+        self._placement = {p: (geoms[self.index[p]].parentJoint, geoms[self.index[p]].placement)
+                           for p in self.verts}
+        self._parts_cache: dict[tuple, dict] = {}
 
     def part_world(self, agent, q=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """World vertices and normals (n, 3) of every part used by a point, at
-        configuration q (:class:`servo.humanoid.body.BodyPlacements`)."""
+        configuration q (:class:`servo.humanoid.body.BodyPlacements`).  The last few
+        results are kept, keyed on the configuration's and the ground's bits: the shots
+        of every camera on a subject ask for the same tick's parts (read-only arrays);
+        only the parts a point uses are placed (``oMi[parent] * placement``, Pinocchio's
+        own ``updateGeometryPlacements`` product, bit for bit)."""
         q = agent.q if q is None else q
-        self.body.update(q)
-        poses = self.body.part_poses()
+        key = (np.asarray(q, dtype=float).tobytes(), float(agent.ground))
+        hit = self._parts_cache.get(key)
+        if hit is not None:
+            return hit
+        body = self.body
+        self._fk(body.model, body.data, q)
+        oMi = body.data.oMi
         out = {}
         R_h2w, off = _h2w(agent)
         for p, v in self.verts.items():
-            M = poses[self.index[p]]
+            joint, placement = self._placement[p]
+            M = (oMi[joint] * placement).homogeneous
             R = R_h2w @ M[:3, :3]
             out[p] = (v @ R.T + (R_h2w @ M[:3, 3] + off), self.normals[p] @ R.T)
+            for a in out[p]:
+                a.flags.writeable = False
+        if len(self._parts_cache) >= 8:
+            self._parts_cache.pop(next(iter(self._parts_cache)))
+        self._parts_cache[key] = out
         return out
 
     def points(self, agent, cMw: np.ndarray | None = None, q=None) -> dict[str, np.ndarray]:
@@ -220,20 +243,78 @@ _VERTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
 def _part_vertices(part) -> tuple[np.ndarray, np.ndarray]:
     """The vertices and vertex normals of a body part's mesh, decimated as the renderer draws it
-    (:data:`director.engine.ACTOR_FACES`), in the part's frame."""
-    import trimesh
-
-    from director.actor_body import ACTOR_FACES
-
+    (:data:`director.engine.ACTOR_FACES`), in the part's frame.  Kept in memory, and on
+    disk between runs (:func:`_verts_cache_file`: trimesh's import and the decimation
+    are most of a story's start-up), the arrays read back bit for bit."""
     key = (part.mesh_path, tuple(np.round(part.mesh_scale, 6)))
     if key not in _VERTS:
+        path = _verts_cache_file(part.mesh_path, key[1])
+        if path is not None:
+            try:
+                with np.load(path, allow_pickle=False) as z:
+                    _VERTS[key] = (z["vertices"].copy(), z["normals"].copy())
+                return _VERTS[key]
+            except (OSError, KeyError, ValueError):
+                pass
+        import trimesh
+
+        from director.actor_body import ACTOR_FACES
+
         m = trimesh.load(part.mesh_path, force="mesh")
         m.apply_scale(np.asarray(part.mesh_scale, dtype=float))
         if len(m.faces) > ACTOR_FACES:
             m = m.simplify_quadric_decimation(face_count=ACTOR_FACES)
         _VERTS[key] = (np.asarray(m.vertices, dtype=float).copy(),
                        np.asarray(m.vertex_normals, dtype=float).copy())
+        if path is not None:
+            _write_verts(path, *_VERTS[key])
     return _VERTS[key]
+
+
+def _verts_cache_file(mesh_path: str, scale: tuple) -> Path | None:
+    """The disk cache of a part's decimated vertices: a per-user cache folder
+    (``$XDG_CACHE_HOME/director`` or ``~/.cache/director``), the file named after the
+    mesh's bytes, its scale, the face budget and the versions of trimesh and
+    fast-simplification (a changed mesh or library never reads stale vertices).  None
+    (no cache) when the mesh cannot be read or no such folder can be made."""
+    import hashlib
+    import os
+    from importlib import metadata
+
+    from director.actor_body import ACTOR_FACES
+
+    try:
+        seed = Path(mesh_path).read_bytes()
+        versions = []
+        for dist in ("trimesh", "fast-simplification"):
+            try:
+                versions.append(metadata.version(dist))
+            except metadata.PackageNotFoundError:
+                versions.append("-")
+    except OSError:
+        return None
+    seed += repr((scale, ACTOR_FACES, versions, "verts-1")).encode()
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = Path(base) / "director"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not os.access(folder, os.W_OK):
+            return None
+    except OSError:
+        return None
+    return folder / f"verts-{hashlib.sha256(seed).hexdigest()[:20]}.npz"
+
+
+def _write_verts(path: Path, vertices: np.ndarray, normals: np.ndarray) -> None:
+    """Write the cache file atomically (a concurrent run reads a whole file or none)."""
+    import os
+
+    tmp = path.with_name(f"{path.stem}.{os.getpid()}.partial.npz")
+    try:
+        np.savez(tmp, vertices=vertices, normals=normals)
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)
 
 
 _ANTHRO: dict[int, Anthropometry] = {}

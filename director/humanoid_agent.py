@@ -142,6 +142,7 @@ class HumanoidAgent:
         self.speed = 0.0
         self.velocity = np.zeros(3)
         self._pose_cache: tuple[int, np.ndarray] | None = None
+        self._eyes_cache: tuple[tuple, np.ndarray] | None = None
         self.realistic_gaze = bool(realistic_gaze)
         self.speeds = HumanSpeedLimits()
         self.lead: EyeLead | None = None
@@ -172,12 +173,18 @@ class HumanoidAgent:
         return self.eyes_pose()[:3, 3]
 
     def eyes_pose(self) -> np.ndarray:
-        """World pose of the eyes (camera convention: x right, y down, z forward)."""
+        """World pose of the eyes (camera convention: x right, y down, z forward).
+        Kept for the configuration's and the ground's bits (every camera's shot, the
+        capsules and the gaze ask for it several times a tick); a copy is returned."""
+        key = (self.q.tobytes(), self.ground)
+        if self._eyes_cache is not None and self._eyes_cache[0] == key:
+            return self._eyes_cache[1].copy()
         oMe = self.h.eyes_pose(self.q)
         out = np.eye(4)
         out[:3, :3] = H2W_R @ oMe[:3, :3]
         out[:3, 3] = self.to_world(oMe[:3, 3])
-        return out
+        self._eyes_cache = (key, out)
+        return out.copy()
 
     def heading(self) -> float:
         return float(self.q[self.yaw_i])
