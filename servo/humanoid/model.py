@@ -396,15 +396,25 @@ class Humanoid:
     # -- geometry (for renderers) ----------------------------------------------------------
     @property
     def visual_model(self) -> pin.GeometryModel:
-        """Visual geometry of the URDF bound to this model (loaded on first use)."""
+        """Visual geometry of the URDF bound to this model (loaded on first use; shared,
+        read-only, by every humanoid loaded from the same URDF with the same joints: a
+        story's actors pay for it once)."""
         if self._visual_model is None:
-            self._visual_model = pin.buildGeomFromUrdf(
-                self.model,
-                str(self.urdf_path),
-                pin.GeometryType.VISUAL,
-                package_dirs=[str(_share_dir())],
-            )
+            key = (str(self.urdf_path), tuple(self.model.names))
+            gm = _VISUAL_MODELS.get(key)
+            if gm is None:
+                gm = _VISUAL_MODELS[key] = pin.buildGeomFromUrdf(
+                    self.model,
+                    str(self.urdf_path),
+                    pin.GeometryType.VISUAL,
+                    package_dirs=[str(_share_dir())],
+                )
+            self._visual_model = gm
         return self._visual_model
+
+
+#: the visual geometry models built so far, by (URDF path, joint names)
+_VISUAL_MODELS: dict[tuple, pin.GeometryModel] = {}
 
 
 def _axis(spec: str | Sequence[float]) -> np.ndarray:
