@@ -534,17 +534,36 @@ class SceneObject:
             self.kind = self.shape.kind
         if len(self.color) == 3:
             self.color = (*self.color, 1.0)
+        # (pose bits, shape, box, box grown by 1e-9) of the last aabb(): an object that
+        # did not move keeps its box (ray casts and clearances ask for it many times a tick)
+        self._aabb_c: tuple | None = None
 
     @property
     def position(self) -> np.ndarray:
         return self.pose[:3, 3].copy()
 
     def aabb(self) -> AABB:
+        """World axis-aligned box (read-only arrays: it is kept while the object does
+        not move, recomputed when its pose's bits or its shape change)."""
+        return self._boxes()[0]
+
+    def _boxes(self) -> tuple[AABB, AABB]:
+        """(aabb, aabb grown by 1e-9: the ray casts' test box)."""
+        key = self.pose.tobytes()
+        c = self._aabb_c
+        if c is not None and c[0] == key and c[1] is self.shape:
+            return c[2], c[3]
         lo, hi = self.shape.local_bounds()
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
                             for z in (lo[2], hi[2])])
         w = transform_points(self.pose, corners)
-        return AABB(w.min(axis=0), w.max(axis=0), self.name)
+        box = AABB(w.min(axis=0), w.max(axis=0), self.name)
+        grown = box.expanded(1e-9)
+        for b in (box, grown):
+            b.lo.flags.writeable = False
+            b.hi.flags.writeable = False
+        self._aabb_c = (key, self.shape, box, grown)
+        return box, grown
 
     def corners(self) -> np.ndarray:
         """World corners of a flat object: top-left, top-right, bottom-right,
@@ -786,7 +805,7 @@ class World:
         d_w = d_w / n
         best: RayHit | None = None
         for obj in self._candidates(ignore):
-            if obj.aabb().expanded(1e-9).ray(o_w, d_w) is None:
+            if obj._boxes()[1].ray(o_w, d_w) is None:
                 continue
             r = obj.pose[:3, :3]
             o_l = r.T @ (o_w - obj.pose[:3, 3])
