@@ -43,7 +43,7 @@ import math
 
 import numpy as np
 
-from .se3 import skew
+from .se3 import cross3, skew
 
 __all__ = [
     "Feature",
@@ -102,7 +102,7 @@ def object_twist_in_camera(cMw, velocity, angular=(0.0, 0.0, 0.0), point=(0.0, 0
     R = cMw[:3, :3]
     w_c = R @ np.asarray(angular, dtype=float)
     p_c = R @ np.asarray(point, dtype=float) + cMw[:3, 3]
-    v_c = R @ np.asarray(velocity, dtype=float) - np.cross(w_c, p_c)
+    v_c = R @ np.asarray(velocity, dtype=float) - cross3(w_c, p_c)
     return np.concatenate([v_c, w_c])
 
 
@@ -464,7 +464,7 @@ class Line(Feature):
         M = _as_pose(cMo)
         P = M[:3, :3] @ self.point + M[:3, 3]
         u = M[:3, :3] @ self.direction
-        return P, u, np.cross(P, u)
+        return P, u, cross3(P, u)
 
     def value(self, cMo) -> np.ndarray:
         _, _, n = self._plane(cMo)

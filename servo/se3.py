@@ -40,6 +40,15 @@ __all__ = [
 _SMALL = 1e-8
 
 
+def cross3(a, b) -> np.ndarray:
+    """a x b of two float 3-vectors in plain float arithmetic: the same products and
+    differences as ``np.cross`` (so the same bits), without its ~10 us of array
+    machinery per call (the cameras take dozens a tick)."""
+    a0, a1, a2 = a.tolist() if type(a) is np.ndarray else (float(v) for v in a)
+    b0, b1, b2 = b.tolist() if type(b) is np.ndarray else (float(v) for v in b)
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def skew(w: np.ndarray) -> np.ndarray:
     """The 3×3 matrix ``[w]×`` with ``[w]× u = w × u``."""
     x, y, z = np.asarray(w, dtype=float).reshape(3)
@@ -270,16 +279,16 @@ def look_at_pose(eye, target, previous_right=None, up=(0.0, 0.0, 1.0)):
         front, ok = np.array([1.0, 0.0, 0.0]), False
     else:
         front = front / norm
-    right = np.cross(front, up)
+    right = cross3(front, up)
     if np.linalg.norm(right) < 1e-9:
         ok = False
         right = (np.asarray(previous_right, dtype=float) if previous_right is not None
                  else np.array([0.0, -1.0, 0.0]))
         right = right - front * float(right @ front)
         if np.linalg.norm(right) < 1e-9:
-            right = np.cross(front, [1.0, 0.0, 0.0])
+            right = cross3(front, [1.0, 0.0, 0.0])
     right = right / np.linalg.norm(right)
-    down = np.cross(front, right)
+    down = cross3(front, right)
     wMc = np.eye(4)
     wMc[:3, :3] = np.column_stack([right, down, front])
     wMc[:3, 3] = eye

@@ -28,7 +28,7 @@ import numpy as np
 from director.world import Camera, World
 from servo.features import object_twist_in_camera
 from servo.law import Servo, TaskStatus, VisualTask
-from servo.se3 import exp_se3, exp_so3, inv, look_at_pose
+from servo.se3 import cross3, exp_se3, exp_so3, inv, look_at_pose
 
 RUNNING, DONE, IMPOSSIBLE = "running", "done", "impossible"
 UP = np.array([0.0, 0.0, 1.0])
@@ -39,13 +39,13 @@ def level(wMc: np.ndarray) -> np.ndarray:
     x = z x up parallel to the ground, y = z x x (no roll).  A vertical optical axis
     keeps its current side axis."""
     z = wMc[:3, 2]
-    x = np.cross(z, UP)
+    x = cross3(z, UP)
     n = np.linalg.norm(x)
     if n < 1e-6:
         return wMc
     x = x / n
     out = wMc.copy()
-    out[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    out[:3, :3] = np.column_stack([x, cross3(z, x), z])
     return out
 
 
@@ -64,7 +64,7 @@ def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,
     if angle < 1e-9:
         return level(wMc), 0.0
     step = min(angle, gain * angle * dt, w_max * dt)
-    axis = np.cross(z, d)
+    axis = cross3(z, d)
     if np.linalg.norm(axis) < 1e-9:
         axis = wMc[:3, 1]
     axis = axis / np.linalg.norm(axis)
