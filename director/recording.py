@@ -182,8 +182,12 @@ class RecordingWriter:
         text = _dumps(self.header)
         write_atomic(self.folder / "header.json", lambda f: f.write(text.encode()))
         self._layout: dict[str, Any] | None = None
-        self._buf: list[Tick] = []
+        self._buf: list[int] = []  # the buffered ticks' numbers (their arrays: below)
+        self._times: list[float] = []
         self._meta_json: list[str] = []  # the buffered ticks' meta, serialised once
+        self._names: dict[str, tuple] = {}
+        self._poses = np.empty((0, 0, 4, 4))
+        self._channels: list = []
         self._chunks = 0
         self._ticks = 0
         self._last_tick: int | None = None
@@ -209,45 +213,86 @@ class RecordingWriter:
             raise RecordingError(f"tick {t.tick}: time is not finite")
         if not math.isclose(t.time, t.tick * self.dt, rel_tol=1e-9, abs_tol=1e-9):
             raise RecordingError(f"tick {t.tick}: time {t.time!r} is not tick * dt")
-        lay = self._layout_of(t)
         if self._layout is None:
-            self._layout = lay
-        elif lay != self._layout:
+            self._start_layout(t)
+        elif not self._same_channels(t):
             raise RecordingError(f"tick {t.tick}: channels changed during the run "
-                                 f"({lay} instead of {self._layout})")
-        for name, m in t.poses.items():
-            if np.shape(m) != (4, 4):
+                                 f"({self._layout_of(t)} instead of {self._layout})")
+        # the tick goes straight into the chunk's preallocated arrays (row n); a refused
+        # tick leaves row n to the next one
+        n = len(self._buf)
+        row = self._poses[n]
+        for j, (name, m) in enumerate(t.poses.items()):
+            if getattr(m, "shape", None) != (4, 4) and np.shape(m) != (4, 4):
                 raise RecordingError(f"tick {t.tick}: pose of {name!r} is not 4x4")
-            _vec(m, f"pose of {name!r}")
+            row[j] = m
+        if not np.isfinite(row).all():
+            for name, m in t.poses.items():
+                _vec(m, f"pose of {name!r}")
+        for key, bufs in self._channels:
+            values = getattr(t, key)
+            for (name, size), buf in bufs:
+                v = values[name]
+                if np.size(v) != size:  # pragma: no cover - _same_channels checked it
+                    raise RecordingError(f"tick {t.tick}: {key} of {name!r} changed size")
+                buf[n] = np.reshape(v, -1)
+        for key, bufs in self._channels:
+            for (name, _size), buf in bufs:
+                if not np.isfinite(buf[n]).all():
+                    raise RecordingError(f"{key} of {name!r}: NaN or infinity in a "
+                                         "recorded value")
         self._meta_json.append(_dumps(t.meta()))  # refuse unrecordable meta now, not at flush
-        self._buf.append(t)
+        self._buf.append(t.tick)
+        self._times.append(t.time)
         self._last_tick = t.tick
         if len(self._buf) >= self.chunk_ticks:
             self.flush()
+
+    def _start_layout(self, t: Tick) -> None:
+        """The channels of the first tick, and one chunk's arrays for them."""
+        self._layout = lay = self._layout_of(t)
+        self._names = {"poses": tuple(t.poses)}
+        for key in ("joints", "eyelids", "signals"):
+            self._names[key] = tuple((k, int(np.size(v))) for k, v in getattr(t, key).items())
+        c = self.chunk_ticks
+        self._poses = np.empty((c, len(lay["poses"]), 4, 4), dtype=np.float64)
+        self._channels = [(key, [((name, size), np.empty((c, size), dtype=np.float64))
+                                 for name, size in self._names[key]])
+                          for key in ("joints", "eyelids", "signals")]
+
+    def _same_channels(self, t: Tick) -> bool:
+        names = self._names
+        if tuple(t.poses) != names["poses"]:
+            return False
+        for key in ("joints", "eyelids", "signals"):
+            values, want = getattr(t, key), names[key]
+            if len(values) != len(want):
+                return False
+            for (k, v), (wk, ws) in zip(values.items(), want):
+                if k != wk or np.size(v) != ws:
+                    return False
+        return True
 
     def flush(self) -> None:
         """Write the buffered ticks as the next chunk (nothing if empty)."""
         if not self._buf:
             return
-        buf, lay = self._buf, self._layout
+        n, lay = len(self._buf), self._layout
         arrays: dict[str, np.ndarray] = {
-            "tick": np.array([t.tick for t in buf], dtype=np.int64),
-            "time": np.array([t.time for t in buf], dtype=np.float64),
-            "poses": np.array([[t.poses[n] for n in lay["poses"]] for t in buf],
-                              dtype=np.float64).reshape(len(buf), len(lay["poses"]), 4, 4),
+            "tick": np.array(self._buf, dtype=np.int64),
+            "time": np.array(self._times, dtype=np.float64),
+            "poses": self._poses[:n],
             "meta": np.array(self._meta_json),
             "layout": np.array(_dumps(lay)),
         }
-        for key in ("joints", "eyelids", "signals"):
-            for i, (name, size) in enumerate(lay[key]):
-                arrays[f"{key}_{i}"] = np.array(
-                    [_vec(getattr(t, key)[name], f"{key} of {name!r}") for t in buf],
-                    dtype=np.float64).reshape(len(buf), size)
+        for key, bufs in self._channels:
+            for i, (_name, buf) in enumerate(bufs):
+                arrays[f"{key}_{i}"] = buf[:n]
         path = self.folder / f"chunk_{self._chunks:06d}.npz"
         write_atomic(path, lambda f: np.savez(f, **arrays))
         self._chunks += 1
-        self._ticks += len(buf)
-        self._buf, self._meta_json = [], []
+        self._ticks += n
+        self._buf, self._times, self._meta_json = [], [], []
 
     def close(self) -> None:
         """Flush and write the footer (the mark of a complete recording)."""
