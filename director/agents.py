@@ -36,6 +36,10 @@ class CameraAgent:
         self.world_twist = np.zeros(6)
         #: the film keys (story ``film:``): acceleration bounds and actor clearance
         self.accel, self.angular_accel, self.clearance = 2.0, 180.0, 0.5
+        #: the engine's one-slot holder of this tick's actor capsules, shared by its
+        #: cameras (the actors do not move while the cameras step; emptied every tick);
+        #: None: computed at every step
+        self.capsules: list | None = None
 
     def assign(self, task: CameraTask, handle, t: float) -> None:
         if self.handle is not None and self.handle is not handle:
@@ -74,8 +78,13 @@ class CameraAgent:
         may jump (a placement before a cut), and then starts from rest."""
         from director import camera_motion as M
 
-        actors = getattr(self.world, "actors", {}) or {}
-        caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
+        holder = self.capsules
+        caps = holder[0] if holder is not None else None
+        if caps is None:
+            actors = getattr(self.world, "actors", {}) or {}
+            caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
+            if holder is not None:
+                holder[0] = caps
         # the desired pose keeps a margin (the easing lags it), the reached one the
         # clearance itself (a last resort push, rarely active)
         old = self.camera.pose

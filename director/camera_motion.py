@@ -116,26 +116,39 @@ def actor_capsules(feet, eyes):
 
 def keep_clear(pose: np.ndarray, capsules, clearance: float) -> np.ndarray:
     """The pose moved out (radially from the nearest axis point) to ``clearance`` from
-    every capsule's surface: a camera never comes closer to an actor."""
-    p = pose[:3, 3].copy()
+    every capsule's surface: a camera never comes closer to an actor.  (Plain float
+    arithmetic on the 3-vectors, in the order numpy's 3-element dot, clip and norm
+    take: the same bits, without ~1 us of array machinery per operation.)"""
+    p0, p1, p2 = pose0 = pose[:3, 3].tolist()
+    caps = []
+    for a, b, r in capsules:
+        a0, a1, a2 = np.asarray(a, dtype=float).tolist()
+        b0, b1, b2 = np.asarray(b, dtype=float).tolist()
+        caps.append((a0, a1, a2, b0 - a0, b1 - a1, b2 - a2, float(r)))
     for _ in range(3):
         moved = False
-        for a, b, r in capsules:
-            ab = b - a
-            n = float(ab @ ab)
-            s = 0.0 if n < 1e-12 else float(np.clip((p - a) @ ab / n, 0.0, 1.0))
-            q = a + s * ab
-            d = p - q
-            dist = float(np.linalg.norm(d))
+        for a0, a1, a2, e0, e1, e2, r in caps:
+            n = e0 * e0 + e1 * e1 + e2 * e2
+            if n < 1e-12:
+                s = 0.0
+            else:
+                s = ((p0 - a0) * e0 + (p1 - a1) * e1 + (p2 - a2) * e2) / n
+                s = 0.0 if s < 0.0 else 1.0 if s > 1.0 else s
+            q0, q1, q2 = a0 + s * e0, a1 + s * e1, a2 + s * e2
+            d0, d1, d2 = p0 - q0, p1 - q1, p2 - q2
+            dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
             need = r + clearance
             if dist < need:
-                u = d / dist if dist > 1e-9 else np.array([1.0, 0.0, 0.0])
-                p = q + u * need
+                if dist > 1e-9:
+                    u0, u1, u2 = d0 / dist, d1 / dist, d2 / dist
+                else:
+                    u0, u1, u2 = 1.0, 0.0, 0.0
+                p0, p1, p2 = q0 + u0 * need, q1 + u1 * need, q2 + u2 * need
                 moved = True
         if not moved:
             break
-    if np.array_equal(p, pose[:3, 3]):
+    if [p0, p1, p2] == pose0:
         return pose
     out = pose.copy()
-    out[:3, 3] = p
+    out[:3, 3] = (p0, p1, p2)
     return out

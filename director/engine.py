@@ -198,9 +198,11 @@ class Engine:
         film = story.film
         self.min_shot = float(film.min_shot)
         self.interrupt_cuts = bool(film.interrupt_cuts)
+        self._capsules: list = [None]  # this tick's actor capsules (CameraAgent.capsules)
         for c in self.cameras.values():
             c.accel, c.angular_accel = float(film.accel), float(film.angular_accel)
             c.clearance = float(film.clearance)
+            c.capsules = self._capsules
         for r in story.resources:
             if r.name == "viewpoint" and r.initial in self.cameras:
                 self.live = r.initial
@@ -395,6 +397,7 @@ class Engine:
             self._cut_at = t  # the film's first frame starts the first shot
         for name, c in self.cameras.items():
             c.live = name == rec.live_camera
+        self._capsules[0] = None  # the actors are where this tick's snapshot saw them
         for c in self.cameras.values():
             c.step(t, self.dt)
         if ph is not None:
