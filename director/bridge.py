@@ -214,6 +214,8 @@ class Bridge(Host):
         self.tasks = [it for it in self.tasks if self._current(it)]
         live = {id(it[0]) for it in self.tasks}
         self.args = {k: v for k, v in self.args.items() if k in live}
+        # keyed by id(handle) as args: a forgotten handle's id may be a new one's
+        self.targets = {k: v for k, v in self.targets.items() if k in live}
 
     def _report(self, src, agent):
         if isinstance(src, (CameraTask, ObjectMotion, LightTask, StubTimer)):
