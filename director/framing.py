@@ -131,31 +131,36 @@ class Anthropometry:
     ``to_world`` (:data:`director.agents.H2W_R` and the ground offset)."""
 
     def __init__(self, humanoid):
-        from servo.humanoid.body import BodyPlacements
+        import pinocchio
+
+        from servo.humanoid.body import VisualPart
 
         self.h = humanoid
-        self.body = BodyPlacements(humanoid)  # its own kinematics data
-        self.index = {p.name: i for i, p in enumerate(self.body.parts)}
+        # its own kinematics data; the parts a point uses: mesh, scale, parent joint and
+        # placement (from the disk cache of :func:`_part_table`: building the URDF's
+        # visual model is ~0.6 s of a story's start-up)
+        self._fk = pinocchio.forwardKinematics
+        self.model = humanoid.model
+        self.data = humanoid.model.createData()
+        table = _part_table(humanoid, sorted({p for ps, _w in POINTS.values() for p in ps}))
         self.verts: dict[str, np.ndarray] = {}
         self.normals: dict[str, np.ndarray] = {}
+        self._placement: dict[str, tuple] = {}
         for _pt, (parts, _w) in POINTS.items():
             for p in parts:
                 if p not in self.verts:
+                    mesh, scale, joint, placement = table[p]
                     self.verts[p], self.normals[p] = _part_vertices(
-                        self.body.parts[self.index[p]])
+                        VisualPart(p, mesh, scale))
+                    self._placement[p] = (joint, pinocchio.SE3(placement))
         # the neck: the collar's front point (the suprasternal notch), a vertex of the
         # thorax fixed in the body -- the front-most of its top 3 cm at rest
-        self.body.update(self.h.q_neutral)
-        M = self.body.part_poses()[self.index["middle_thorax_0"]]
+        self._fk(self.model, self.data, self.h.q_neutral)
+        joint, placement = self._placement["middle_thorax_0"]
+        M = (self.data.oMi[joint] * placement).homogeneous
         vh = self.verts["middle_thorax_0"] @ M[:3, :3].T + M[:3, 3]  # X fwd, Y up
         top = vh[:, 1] >= vh[:, 1].max() - 0.03
         self.notch = int(np.flatnonzero(top)[np.argmax(vh[top, 0])])
-        import pinocchio
-
-        self._fk = pinocchio.forwardKinematics
-        geoms = self.body.gm.geometryObjects
-        self._placement = {p: (geoms[self.index[p]].parentJoint, geoms[self.index[p]].placement)
-                           for p in self.verts}
         self._parts_cache: dict[tuple, dict] = {}
 
     def part_world(self, agent, q=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -170,9 +175,8 @@ class Anthropometry:
         hit = self._parts_cache.get(key)
         if hit is not None:
             return hit
-        body = self.body
-        self._fk(body.model, body.data, q)
-        oMi = body.data.oMi
+        self._fk(self.model, self.data, q)
+        oMi = self.data.oMi
         out = {}
         R_h2w, off = _h2w(agent)
         for p, v in self.verts.items():
@@ -238,6 +242,72 @@ def _h2w(agent):
     return H2W_R, np.array([0.0, 0.0, agent.ground])
 
 
+def _part_table(humanoid, names) -> dict[str, tuple[str, tuple, int, np.ndarray]]:
+    """name -> (mesh path, mesh scale, parent joint id, placement 4x4) of the visual
+    parts ``names`` of a humanoid: read from the URDF's visual model, kept on disk
+    between runs (``~/.cache/director``, the file named after the URDF's bytes, the
+    model's joint names and Pinocchio's version, written atomically), the placements
+    read back bit for bit."""
+    import json
+    import os
+
+    import pinocchio
+
+    folder = _cache_folder()
+    path = None
+    if folder is not None:
+        try:
+            seed = Path(humanoid.urdf_path).read_bytes()
+        except OSError:
+            seed = None
+        if seed is not None:
+            import hashlib
+
+            seed += repr((tuple(humanoid.model.names), pinocchio.__version__, tuple(names),
+                          "parts-1")).encode()
+            path = folder / f"parts-{hashlib.sha256(seed).hexdigest()[:20]}.json"
+            try:
+                raw = json.loads(path.read_text(encoding="utf-8"))
+                return {n: (str(m), tuple(float(v) for v in sc), int(j),
+                            np.array(pl, dtype=np.float64).reshape(4, 4))
+                        for n, (m, sc, j, pl) in raw.items()}
+            except (OSError, ValueError, TypeError, KeyError):
+                pass
+    gm = humanoid.visual_model
+    out = {}
+    for g in gm.geometryObjects:
+        if g.name in names:
+            out[g.name] = (str(g.meshPath), tuple(float(v) for v in np.asarray(g.meshScale)),
+                           int(g.parentJoint), np.array(g.placement.homogeneous))
+    if path is not None:
+        # repr of a float reads back the same float: json keeps the bits
+        text = json.dumps({n: [m, list(sc), j, pl.reshape(-1).tolist()]
+                           for n, (m, sc, j, pl) in out.items()})
+        tmp = path.with_name(f"{path.stem}.{os.getpid()}.partial")
+        try:
+            tmp.write_text(text, encoding="utf-8")
+            os.replace(tmp, path)
+        except OSError:
+            tmp.unlink(missing_ok=True)
+    return out
+
+
+def _cache_folder() -> Path | None:
+    """The per-user cache folder of the director (``$XDG_CACHE_HOME/director`` or
+    ``~/.cache/director``), None when it cannot be made or written."""
+    import os
+
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = Path(base) / "director"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not os.access(folder, os.W_OK):
+            return None
+    except OSError:
+        return None
+    return folder
+
+
 _VERTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
 
@@ -278,7 +348,6 @@ def _verts_cache_file(mesh_path: str, scale: tuple) -> Path | None:
     fast-simplification (a changed mesh or library never reads stale vertices).  None
     (no cache) when the mesh cannot be read or no such folder can be made."""
     import hashlib
-    import os
     from importlib import metadata
 
     from director.actor_body import ACTOR_FACES
@@ -294,13 +363,8 @@ def _verts_cache_file(mesh_path: str, scale: tuple) -> Path | None:
     except OSError:
         return None
     seed += repr((scale, ACTOR_FACES, versions, "verts-1")).encode()
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    folder = Path(base) / "director"
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        if not os.access(folder, os.W_OK):
-            return None
-    except OSError:
+    folder = _cache_folder()
+    if folder is None:
         return None
     return folder / f"verts-{hashlib.sha256(seed).hexdigest()[:20]}.npz"
 
