@@ -191,15 +191,18 @@ class Anthropometry:
         self._parts_cache[key] = out
         return out
 
-    def points(self, agent, cMw: np.ndarray | None = None, q=None) -> dict[str, np.ndarray]:
-        """World positions of the anthropometric points.  With a camera (``cMw``) the
-        top / bottom points are the silhouette extremes seen by that camera among the
-        vertices facing it (a vertex on the far side of a part is hidden by the part
-        itself, or by the head for the collar's back); without, the extremes along the
-        world's up axis."""
+    def points(self, agent, cMw: np.ndarray | None = None, q=None,
+               names=None) -> dict[str, np.ndarray]:
+        """World positions of the anthropometric points (``names``: only those; default
+        all of :data:`POINTS`).  With a camera (``cMw``) the top / bottom points are the
+        silhouette extremes seen by that camera among the vertices facing it (a vertex
+        on the far side of a part is hidden by the part itself, or by the head for the
+        collar's back); without, the extremes along the world's up axis."""
         parts = self.part_world(agent, q)
         out = {}
-        for name, (pnames, which) in POINTS.items():
+        c = None
+        for name in (POINTS if names is None else names):
+            pnames, which = POINTS[name]
             if which == "centre":
                 out[name] = agent.head()
                 continue
@@ -207,28 +210,44 @@ class Anthropometry:
                 notch = parts[pnames[0]][0][self.notch].copy()
                 out[name] = notch
                 continue
-            v = np.concatenate([parts[p][0] for p in pnames])
-            if cMw is not None:
-                nrm = np.concatenate([parts[p][1] for p in pnames])
-                c = -cMw[:3, :3].T @ cMw[:3, 3]
-                keep = np.einsum("ij,ij->i", nrm, v - c) < 0.0
-                if keep.any():
-                    v = v[keep]
+            v, nrm = self._group(parts, pnames)
             if cMw is None:
                 key = v[:, 2]
                 i = int(np.argmax(key)) if which == "top" else int(np.argmin(key))
+                out[name] = v[i].copy()
+                continue
+            if c is None:
+                c = -cMw[:3, :3].T @ cMw[:3, 3]
+            keep = np.einsum("ij,ij->i", nrm, v - c) < 0.0
+            if keep.any():
+                v = v[keep]
+            pc = v @ cMw[:3, :3].T + cMw[:3, 3]
+            # y = y_c / z_c where z_c > 1e-6; the extreme row among those (the first
+            # of equals, as nanargmin / nanargmax on NaN elsewhere)
+            front = pc[:, 2] > 1e-6
+            if not front.any():
+                key = v[:, 2]
+                i = int(np.argmax(key)) if which == "top" else int(np.argmin(key))
             else:
-                pc = v @ cMw[:3, :3].T + cMw[:3, 3]
-                z = np.where(pc[:, 2] > 1e-6, pc[:, 2], np.inf)
-                y = pc[:, 1] / z
-                y = np.where(np.isfinite(z), y, np.nan)
-                if np.all(np.isnan(y)):
-                    key = v[:, 2]
-                    i = int(np.argmax(key)) if which == "top" else int(np.argmin(key))
-                else:
-                    i = int(np.nanargmin(y)) if which == "top" else int(np.nanargmax(y))
+                y = pc[:, 1] / np.where(front, pc[:, 2], np.inf)
+                i = (int(np.argmin(np.where(front, y, np.inf))) if which == "top"
+                     else int(np.argmax(np.where(front, y, -np.inf))))
             out[name] = v[i].copy()
         return out
+
+    def _group(self, parts: dict, pnames: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """The world vertices and normals of parts ``pnames`` end to end (kept with the
+        tick's parts: every camera's shot asks for the same)."""
+        if len(pnames) == 1:
+            return parts[pnames[0]]
+        key = ("group",) + tuple(pnames)
+        g = parts.get(key)
+        if g is None:
+            g = parts[key] = (np.concatenate([parts[p][0] for p in pnames]),
+                              np.concatenate([parts[p][1] for p in pnames]))
+            for a in g:
+                a.flags.writeable = False
+        return g
 
 
 def _image_x(v: np.ndarray, cMw: np.ndarray) -> np.ndarray:

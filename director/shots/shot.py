@@ -86,7 +86,7 @@ class ShotTask(CameraTask):
         return np.array([math.cos(hd), math.sin(hd), 0.0])
 
     def points(self, cMw) -> tuple[np.ndarray, np.ndarray]:
-        pts = self.an.points(self.actor, cMw)
+        pts = self.an.points(self.actor, cMw, names=(self.size.top, self.size.bottom))
         return pts[self.size.top], pts[self.size.bottom]
 
     def subject_velocity(self) -> np.ndarray:
@@ -272,8 +272,9 @@ class TwoShot(ShotTask):
         return 0.0
 
     def points(self, cMw):
-        pa = self.an.points(self.actor, cMw)
-        pb = self.an2.points(self.other, cMw)
+        names = (self.size.top, self.size.bottom)
+        pa = self.an.points(self.actor, cMw, names=names)
+        pb = self.an2.points(self.other, cMw, names=names)
         top = pa[self.size.top] if pa[self.size.top][2] >= pb[self.size.top][2] else \
             pb[self.size.top]
         bot = pa[self.size.bottom] if pa[self.size.bottom][2] <= pb[self.size.bottom][2] \
