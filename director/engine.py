@@ -156,6 +156,10 @@ class Engine:
                                      lambda n, a: self.bridge.pending.append((n, a)),
                                      live=event_source is not None)
         self.bridge.perception = self.perception
+        if self.perception.visions:
+            # the eye renderer of the story's attentive actors is made with the world
+            # (loading pyrender is loading, not simulating: ~1 s of CPU)
+            self.perception._setup_render()
         self.bridge.live_camera = lambda: self.live  # light_target lights for it
         # story parameters (declared in the story, set by `--param`): checked here
         from director.scenario_prims import ScenarioPrims, story_dialogue
