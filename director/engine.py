@@ -63,8 +63,8 @@ from servo.scene import AABB
 #: the phases of a tick, in order (:attr:`Engine.phases`): world time and launches,
 #: the hpts runtime, the tick's snapshot + the recording writer, the camera agents,
 #: the humanoid agents, the bridge's sync (light tasks, task statuses), the world
-#: after the step (paths, zones)
-PHASES = ("world", "hpts", "recording", "cameras", "actors", "bridge")
+#: after the step (paths, zones), the characters' perception (eye renders, saliency)
+PHASES = ("world", "hpts", "recording", "cameras", "actors", "bridge", "perception")
 
 
 class EngineError(DirectorError):
@@ -156,6 +156,10 @@ class Engine:
                                      lambda n, a: self.bridge.pending.append((n, a)),
                                      live=event_source is not None)
         self.bridge.perception = self.perception
+        if self.perception.visions:
+            # the eye renderer of the story's attentive actors is made with the world
+            # (loading pyrender is loading, not simulating: ~1 s of CPU)
+            self.perception._setup_render()
         self.bridge.live_camera = lambda: self.live  # light_target lights for it
         # story parameters (declared in the story, set by `--param`): checked here
         from director.scenario_prims import ScenarioPrims, story_dialogue
@@ -198,9 +202,11 @@ class Engine:
         film = story.film
         self.min_shot = float(film.min_shot)
         self.interrupt_cuts = bool(film.interrupt_cuts)
+        self._capsules: list = [None]  # this tick's actor capsules (CameraAgent.capsules)
         for c in self.cameras.values():
             c.accel, c.angular_accel = float(film.accel), float(film.angular_accel)
             c.clearance = float(film.clearance)
+            c.capsules = self._capsules
         for r in story.resources:
             if r.name == "viewpoint" and r.initial in self.cameras:
                 self.live = r.initial
@@ -395,6 +401,7 @@ class Engine:
             self._cut_at = t  # the film's first frame starts the first shot
         for name, c in self.cameras.items():
             c.live = name == rec.live_camera
+        self._capsules[0] = None  # the actors are where this tick's snapshot saw them
         for c in self.cameras.values():
             c.step(t, self.dt)
         if ph is not None:
@@ -415,9 +422,13 @@ class Engine:
             t0 = t1
         self.world.set_time(t + self.dt)
         self.bridge.check_zones()
+        if ph is not None:
+            t1 = clock()
+            ph["world"] += t1 - t0
+            t0 = t1
         self.perception.step(k, t)
         if ph is not None:
-            ph["world"] += clock() - t0
+            ph["perception"] += clock() - t0
         self.tick = k + 1
         return rec
 

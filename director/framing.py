@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -130,49 +131,78 @@ class Anthropometry:
     ``to_world`` (:data:`director.agents.H2W_R` and the ground offset)."""
 
     def __init__(self, humanoid):
-        from servo.humanoid.body import BodyPlacements
+        import pinocchio
+
+        from servo.humanoid.body import VisualPart
 
         self.h = humanoid
-        self.body = BodyPlacements(humanoid)  # its own kinematics data
-        self.index = {p.name: i for i, p in enumerate(self.body.parts)}
+        # its own kinematics data; the parts a point uses: mesh, scale, parent joint and
+        # placement (from the disk cache of :func:`_part_table`: building the URDF's
+        # visual model is ~0.6 s of a story's start-up)
+        self._fk = pinocchio.forwardKinematics
+        self.model = humanoid.model
+        self.data = humanoid.model.createData()
+        table = _part_table(humanoid, sorted({p for ps, _w in POINTS.values() for p in ps}))
         self.verts: dict[str, np.ndarray] = {}
         self.normals: dict[str, np.ndarray] = {}
+        self._placement: dict[str, tuple] = {}
         for _pt, (parts, _w) in POINTS.items():
             for p in parts:
                 if p not in self.verts:
+                    mesh, scale, joint, placement = table[p]
                     self.verts[p], self.normals[p] = _part_vertices(
-                        self.body.parts[self.index[p]])
+                        VisualPart(p, mesh, scale))
+                    self._placement[p] = (joint, pinocchio.SE3(placement))
         # the neck: the collar's front point (the suprasternal notch), a vertex of the
         # thorax fixed in the body -- the front-most of its top 3 cm at rest
-        self.body.update(self.h.q_neutral)
-        M = self.body.part_poses()[self.index["middle_thorax_0"]]
+        self._fk(self.model, self.data, self.h.q_neutral)
+        joint, placement = self._placement["middle_thorax_0"]
+        M = (self.data.oMi[joint] * placement).homogeneous
         vh = self.verts["middle_thorax_0"] @ M[:3, :3].T + M[:3, 3]  # X fwd, Y up
         top = vh[:, 1] >= vh[:, 1].max() - 0.03
         self.notch = int(np.flatnonzero(top)[np.argmax(vh[top, 0])])
+        self._parts_cache: dict[tuple, dict] = {}
 
     def part_world(self, agent, q=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """World vertices and normals (n, 3) of every part used by a point, at
-        configuration q (:class:`servo.humanoid.body.BodyPlacements`)."""
+        configuration q (:class:`servo.humanoid.body.BodyPlacements`).  The last few
+        results are kept, keyed on the configuration's and the ground's bits: the shots
+        of every camera on a subject ask for the same tick's parts (read-only arrays);
+        only the parts a point uses are placed (``oMi[parent] * placement``, Pinocchio's
+        own ``updateGeometryPlacements`` product, bit for bit)."""
         q = agent.q if q is None else q
-        self.body.update(q)
-        poses = self.body.part_poses()
+        key = (np.asarray(q, dtype=float).tobytes(), float(agent.ground))
+        hit = self._parts_cache.get(key)
+        if hit is not None:
+            return hit
+        self._fk(self.model, self.data, q)
+        oMi = self.data.oMi
         out = {}
         R_h2w, off = _h2w(agent)
         for p, v in self.verts.items():
-            M = poses[self.index[p]]
+            joint, placement = self._placement[p]
+            M = (oMi[joint] * placement).homogeneous
             R = R_h2w @ M[:3, :3]
             out[p] = (v @ R.T + (R_h2w @ M[:3, 3] + off), self.normals[p] @ R.T)
+            for a in out[p]:
+                a.flags.writeable = False
+        if len(self._parts_cache) >= 8:
+            self._parts_cache.pop(next(iter(self._parts_cache)))
+        self._parts_cache[key] = out
         return out
 
-    def points(self, agent, cMw: np.ndarray | None = None, q=None) -> dict[str, np.ndarray]:
-        """World positions of the anthropometric points.  With a camera (``cMw``) the
-        top / bottom points are the silhouette extremes seen by that camera among the
-        vertices facing it (a vertex on the far side of a part is hidden by the part
-        itself, or by the head for the collar's back); without, the extremes along the
-        world's up axis."""
+    def points(self, agent, cMw: np.ndarray | None = None, q=None,
+               names=None) -> dict[str, np.ndarray]:
+        """World positions of the anthropometric points (``names``: only those; default
+        all of :data:`POINTS`).  With a camera (``cMw``) the top / bottom points are the
+        silhouette extremes seen by that camera among the vertices facing it (a vertex
+        on the far side of a part is hidden by the part itself, or by the head for the
+        collar's back); without, the extremes along the world's up axis."""
         parts = self.part_world(agent, q)
         out = {}
-        for name, (pnames, which) in POINTS.items():
+        c = None
+        for name in (POINTS if names is None else names):
+            pnames, which = POINTS[name]
             if which == "centre":
                 out[name] = agent.head()
                 continue
@@ -180,28 +210,44 @@ class Anthropometry:
                 notch = parts[pnames[0]][0][self.notch].copy()
                 out[name] = notch
                 continue
-            v = np.concatenate([parts[p][0] for p in pnames])
-            if cMw is not None:
-                nrm = np.concatenate([parts[p][1] for p in pnames])
-                c = -cMw[:3, :3].T @ cMw[:3, 3]
-                keep = np.einsum("ij,ij->i", nrm, v - c) < 0.0
-                if keep.any():
-                    v = v[keep]
+            v, nrm = self._group(parts, pnames)
             if cMw is None:
                 key = v[:, 2]
                 i = int(np.argmax(key)) if which == "top" else int(np.argmin(key))
+                out[name] = v[i].copy()
+                continue
+            if c is None:
+                c = -cMw[:3, :3].T @ cMw[:3, 3]
+            keep = np.einsum("ij,ij->i", nrm, v - c) < 0.0
+            if keep.any():
+                v = v[keep]
+            pc = v @ cMw[:3, :3].T + cMw[:3, 3]
+            # y = y_c / z_c where z_c > 1e-6; the extreme row among those (the first
+            # of equals, as nanargmin / nanargmax on NaN elsewhere)
+            front = pc[:, 2] > 1e-6
+            if not front.any():
+                key = v[:, 2]
+                i = int(np.argmax(key)) if which == "top" else int(np.argmin(key))
             else:
-                pc = v @ cMw[:3, :3].T + cMw[:3, 3]
-                z = np.where(pc[:, 2] > 1e-6, pc[:, 2], np.inf)
-                y = pc[:, 1] / z
-                y = np.where(np.isfinite(z), y, np.nan)
-                if np.all(np.isnan(y)):
-                    key = v[:, 2]
-                    i = int(np.argmax(key)) if which == "top" else int(np.argmin(key))
-                else:
-                    i = int(np.nanargmin(y)) if which == "top" else int(np.nanargmax(y))
+                y = pc[:, 1] / np.where(front, pc[:, 2], np.inf)
+                i = (int(np.argmin(np.where(front, y, np.inf))) if which == "top"
+                     else int(np.argmax(np.where(front, y, -np.inf))))
             out[name] = v[i].copy()
         return out
+
+    def _group(self, parts: dict, pnames: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """The world vertices and normals of parts ``pnames`` end to end (kept with the
+        tick's parts: every camera's shot asks for the same)."""
+        if len(pnames) == 1:
+            return parts[pnames[0]]
+        key = ("group",) + tuple(pnames)
+        g = parts.get(key)
+        if g is None:
+            g = parts[key] = (np.concatenate([parts[p][0] for p in pnames]),
+                              np.concatenate([parts[p][1] for p in pnames]))
+            for a in g:
+                a.flags.writeable = False
+        return g
 
 
 def _image_x(v: np.ndarray, cMw: np.ndarray) -> np.ndarray:
@@ -215,25 +261,143 @@ def _h2w(agent):
     return H2W_R, np.array([0.0, 0.0, agent.ground])
 
 
+def _part_table(humanoid, names) -> dict[str, tuple[str, tuple, int, np.ndarray]]:
+    """name -> (mesh path, mesh scale, parent joint id, placement 4x4) of the visual
+    parts ``names`` of a humanoid: read from the URDF's visual model, kept on disk
+    between runs (``~/.cache/director``, the file named after the URDF's bytes, the
+    model's joint names and Pinocchio's version, written atomically), the placements
+    read back bit for bit."""
+    import json
+    import os
+
+    import pinocchio
+
+    folder = _cache_folder()
+    path = None
+    if folder is not None:
+        try:
+            seed = Path(humanoid.urdf_path).read_bytes()
+        except OSError:
+            seed = None
+        if seed is not None:
+            import hashlib
+
+            seed += repr((tuple(humanoid.model.names), pinocchio.__version__, tuple(names),
+                          "parts-1")).encode()
+            path = folder / f"parts-{hashlib.sha256(seed).hexdigest()[:20]}.json"
+            try:
+                raw = json.loads(path.read_text(encoding="utf-8"))
+                return {n: (str(m), tuple(float(v) for v in sc), int(j),
+                            np.array(pl, dtype=np.float64).reshape(4, 4))
+                        for n, (m, sc, j, pl) in raw.items()}
+            except (OSError, ValueError, TypeError, KeyError):
+                pass
+    gm = humanoid.visual_model
+    out = {}
+    for g in gm.geometryObjects:
+        if g.name in names:
+            out[g.name] = (str(g.meshPath), tuple(float(v) for v in np.asarray(g.meshScale)),
+                           int(g.parentJoint), np.array(g.placement.homogeneous))
+    if path is not None:
+        # repr of a float reads back the same float: json keeps the bits
+        text = json.dumps({n: [m, list(sc), j, pl.reshape(-1).tolist()]
+                           for n, (m, sc, j, pl) in out.items()})
+        tmp = path.with_name(f"{path.stem}.{os.getpid()}.partial")
+        try:
+            tmp.write_text(text, encoding="utf-8")
+            os.replace(tmp, path)
+        except OSError:
+            tmp.unlink(missing_ok=True)
+    return out
+
+
+def _cache_folder() -> Path | None:
+    """The per-user cache folder of the director (``$XDG_CACHE_HOME/director`` or
+    ``~/.cache/director``), None when it cannot be made or written."""
+    import os
+
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = Path(base) / "director"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not os.access(folder, os.W_OK):
+            return None
+    except OSError:
+        return None
+    return folder
+
+
 _VERTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
 
 def _part_vertices(part) -> tuple[np.ndarray, np.ndarray]:
     """The vertices and vertex normals of a body part's mesh, decimated as the renderer draws it
-    (:data:`director.engine.ACTOR_FACES`), in the part's frame."""
-    import trimesh
-
-    from director.actor_body import ACTOR_FACES
-
+    (:data:`director.engine.ACTOR_FACES`), in the part's frame.  Kept in memory, and on
+    disk between runs (:func:`_verts_cache_file`: trimesh's import and the decimation
+    are most of a story's start-up), the arrays read back bit for bit."""
     key = (part.mesh_path, tuple(np.round(part.mesh_scale, 6)))
     if key not in _VERTS:
+        path = _verts_cache_file(part.mesh_path, key[1])
+        if path is not None:
+            try:
+                with np.load(path, allow_pickle=False) as z:
+                    _VERTS[key] = (z["vertices"].copy(), z["normals"].copy())
+                return _VERTS[key]
+            except (OSError, KeyError, ValueError):
+                pass
+        import trimesh
+
+        from director.actor_body import ACTOR_FACES
+
         m = trimesh.load(part.mesh_path, force="mesh")
         m.apply_scale(np.asarray(part.mesh_scale, dtype=float))
         if len(m.faces) > ACTOR_FACES:
             m = m.simplify_quadric_decimation(face_count=ACTOR_FACES)
         _VERTS[key] = (np.asarray(m.vertices, dtype=float).copy(),
                        np.asarray(m.vertex_normals, dtype=float).copy())
+        if path is not None:
+            _write_verts(path, *_VERTS[key])
     return _VERTS[key]
+
+
+def _verts_cache_file(mesh_path: str, scale: tuple) -> Path | None:
+    """The disk cache of a part's decimated vertices: a per-user cache folder
+    (``$XDG_CACHE_HOME/director`` or ``~/.cache/director``), the file named after the
+    mesh's bytes, its scale, the face budget and the versions of trimesh and
+    fast-simplification (a changed mesh or library never reads stale vertices).  None
+    (no cache) when the mesh cannot be read or no such folder can be made."""
+    import hashlib
+    from importlib import metadata
+
+    from director.actor_body import ACTOR_FACES
+
+    try:
+        seed = Path(mesh_path).read_bytes()
+        versions = []
+        for dist in ("trimesh", "fast-simplification"):
+            try:
+                versions.append(metadata.version(dist))
+            except metadata.PackageNotFoundError:
+                versions.append("-")
+    except OSError:
+        return None
+    seed += repr((scale, ACTOR_FACES, versions, "verts-1")).encode()
+    folder = _cache_folder()
+    if folder is None:
+        return None
+    return folder / f"verts-{hashlib.sha256(seed).hexdigest()[:20]}.npz"
+
+
+def _write_verts(path: Path, vertices: np.ndarray, normals: np.ndarray) -> None:
+    """Write the cache file atomically (a concurrent run reads a whole file or none)."""
+    import os
+
+    tmp = path.with_name(f"{path.stem}.{os.getpid()}.partial.npz")
+    try:
+        np.savez(tmp, vertices=vertices, normals=normals)
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)
 
 
 _ANTHRO: dict[int, Anthropometry] = {}
