@@ -345,6 +345,7 @@ class Points(Feature):
         """
         (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2) = rows[0], rows[1], rows[2]
         xm, ym = bounds
+        nxm, nym = -xm, -ym
         A = B = C = D = E = F = Gy = H = I = J = K = 0.0
         M33 = M34 = M35 = M44 = M45 = M55 = 0.0
         b0 = b1 = b2 = b3 = b4 = b5 = e2 = 0.0
@@ -359,18 +360,24 @@ class Points(Feature):
             iz = 1.0 / Z
             x = (r00 * X + r01 * Y + r02 * Zo + t0) * iz
             y = (r10 * X + r11 * Y + r12 * Zo + t1) * iz
-            if inside and not (-xm <= x <= xm and -ym <= y <= ym):
+            if x > xm or x < nxm or y > ym or y < nym:
                 inside = False
             ex = x - xd
             ey = y - yd
             s += (x, y)
             e += (ex, ey)
             e2 += ex * ex + ey * ey
-            xx, yy, xy = x * x, y * y, x * y
+            xx = x * x
+            yy = y * y
+            xy = x * y
             r = xx + yy
             iz2 = iz * iz
-            xiz, yiz = x * iz, y * iz
-            ox, oy = 1.0 + xx, 1.0 + yy
+            xiz = x * iz
+            yiz = y * iz
+            ox = 1.0 + xx
+            oy = 1.0 + yy
+            opr = 1.0 + r
+            q = xy * xy
             A += iz2
             B += xiz * iz
             C += yiz * iz
@@ -380,12 +387,12 @@ class Points(Feature):
             Gy += yiz
             H += oy * iz
             I += xiz
-            J += yiz * (1.0 + r)
-            K += xiz * (1.0 + r)
-            M33 += xy * xy + oy * oy
+            J += yiz * opr
+            K += xiz * opr
+            M33 += q + oy * oy
             M34 -= xy * (2.0 + r)
             M35 -= x
-            M44 += ox * ox + xy * xy
+            M44 += ox * ox + q
             M45 -= y
             M55 += r
             b0 -= iz * ex

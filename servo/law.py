@@ -303,15 +303,18 @@ class Servo:
         x0, x1, x2, x3, x4, x5, lo, hi = sol
         if not lo > CHOLESKY_PIVOT_RATIO * hi:
             return None
-        lam = float(task.gain(max(abs(x0), abs(x1), abs(x2), abs(x3), abs(x4), abs(x5))))
-        k = -lam
-        v = (k * x0, k * x1, k * x2, k * x3, k * x4, k * x5)
+        gain = task.gain
+        if type(gain) is ConstantGain:  # λ does not depend on ‖W⁺e1‖∞
+            lam = gain.lam
+        else:
+            lam = float(gain(max(abs(x0), abs(x1), abs(x2), abs(x3), abs(x4), abs(x5))))
+        v = [-lam * x0, -lam * x1, -lam * x2, -lam * x3, -lam * x4, -lam * x5]
         if self.v_max is not None or self.w_max is not None:
-            v = tuple(saturate(np.array(v), self.v_max, self.w_max).tolist())
+            v = saturate(np.array(v), self.v_max, self.w_max).tolist()
         if not math.isfinite(e2 + x0 + x1 + x2 + x3 + x4 + x5):
             return None  # the general path validates cMo / reports the non-finite twist
         if e2 < task.precision * task.precision:
-            return _FusedResult(v, e, s, TaskStatus.CONVERGED, "", lam, e2)
+            return _FusedResult(v, e, s, _CONVERGED, "", lam, e2)
         if not inside and task.margin is not None:
             off = f"features outside the image beyond the margin ({task.margin})"
             return _FusedResult(v, e, s, TaskStatus.IMPOSSIBLE, off, lam, e2)
@@ -323,7 +326,7 @@ class Servo:
                 f"in {self.stall_time:g} s"
             )
             return _FusedResult(v, e, s, TaskStatus.IMPOSSIBLE, reason, lam, e2)
-        return _FusedResult(v, e, s, TaskStatus.RUNNING, "", lam, e2)
+        return _FusedResult(v, e, s, _RUNNING, "", lam, e2)
 
     def compute(
         self,
@@ -415,14 +418,21 @@ class Servo:
         return ServoResult(T, e, s, TaskStatus.RUNNING, "", lam, rank, contrib)
 
 
+_RUNNING, _CONVERGED = TaskStatus.RUNNING, TaskStatus.CONVERGED
+
+
 class _FusedResult(ServoResult):
-    """A :class:`ServoResult` of the fused step: same fields, but the arrays (twist, error,
-    value) are built from the step's Python floats on first access — a caller reading
-    only the twist does not pay for the other two."""
+    """A :class:`ServoResult` of the fused step: same fields; the twist is an array at
+    once (every caller reads it), the error and value arrays are built from the step's
+    Python floats on first access — a caller reading only the twist does not pay for
+    them."""
 
     def __init__(self, v, e, s, status, reason, lam, e2):
-        self._lists = {"twist": v, "error": e, "value": s}
-        self._arrays: dict[str, np.ndarray] = {}
+        self._twist = np.array(v)
+        self._e = e
+        self._s = s
+        self._error = None
+        self._value = None
         self.status = status
         self.reason = reason
         self.gain = lam
@@ -430,22 +440,35 @@ class _FusedResult(ServoResult):
         self.secondary = {}
         self._e2 = e2
 
-    def _array(self, name: str) -> np.ndarray:
-        a = self._arrays.get(name)
-        if a is None:
-            a = self._arrays[name] = np.array(self._lists[name])
-        return a
+    def _get_twist(self) -> np.ndarray:
+        return self._twist
 
-    def _set(self, name: str, value) -> None:
-        self._arrays[name] = value
+    def _set_twist(self, value) -> None:
+        self._twist = value
 
-    twist = property(lambda self: self._array("twist"), lambda self, v: self._set("twist", v))
-    error = property(lambda self: self._array("error"), lambda self, v: self._set("error", v))
-    value = property(lambda self: self._array("value"), lambda self, v: self._set("value", v))
+    def _get_error(self) -> np.ndarray:
+        if self._error is None:
+            self._error = np.array(self._e)
+        return self._error
+
+    def _set_error(self, value) -> None:
+        self._error = value
+
+    def _get_value(self) -> np.ndarray:
+        if self._value is None:
+            self._value = np.array(self._s)
+        return self._value
+
+    def _set_value(self, value) -> None:
+        self._value = value
+
+    twist = property(_get_twist, _set_twist)
+    error = property(_get_error, _set_error)
+    value = property(_get_value, _set_value)
 
     @property
     def error_norm(self) -> float:
-        if "error" in self._arrays:
-            e = self._arrays["error"]
+        if self._error is not None:
+            e = self._error
             return float(np.sqrt(e @ e))
         return math.sqrt(self._e2)
