@@ -236,14 +236,15 @@ def internal_error(exc: BaseException, folder: Path | None = None,
 
 def _usage_errors():
     """Errors about the command's input (exit 2), as opposed to the user's story and
-    behaviour files (exit 1)."""
+    behaviour files (exit 1).  ``director.replay.ReplayError`` is a ``DirectorError``:
+    not imported here, since importing ``director.replay`` pulls in the renderer
+    (pyrender, trimesh, scipy.spatial: ≈ 1 s) that ``run --no-render`` never needs."""
     from director.errors import DirectorError
     from director.events_file import EventsFileError
     from director.recording import RecordingError
-    from director.replay import ReplayError
     from director.video import VideoError
 
-    return (EventsFileError, ReplayError, RecordingError, VideoError, DirectorError)
+    return (EventsFileError, RecordingError, VideoError, DirectorError)
 
 
 #: frames per second accepted on the command line (a GIF frame lasts at most 655 s)

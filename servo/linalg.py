@@ -33,8 +33,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg.lapack import dpotrf as _dpotrf
-from scipy.linalg.lapack import dpotrs as _dpotrs
 
 __all__ = [
     "RCOND",
@@ -53,6 +51,21 @@ RCOND = 1e-6
 #: Cholesky fast path: used when every pivot r_ii of the Gram matrix is above this
 #: fraction of the largest (σ_min/σ_max then safely above RCOND); else the SVD decides
 CHOLESKY_PIVOT_RATIO = 1e-3
+
+
+_LAPACK: tuple | None = None
+
+
+def _lapack() -> tuple:
+    """scipy's LAPACK Cholesky ``(dpotrf, dpotrs)``, imported on first use: importing
+    ``scipy.linalg`` costs ≈ 0.3 s of CPU, which a command that never takes the
+    general camera law (``director run --help``, a story without cameras) should not pay."""
+    global _LAPACK
+    if _LAPACK is None:
+        from scipy.linalg.lapack import dpotrf, dpotrs
+
+        _LAPACK = (dpotrf, dpotrs)
+    return _LAPACK
 
 
 def pinv(A: np.ndarray, rcond: float = RCOND) -> tuple[np.ndarray, int]:
@@ -96,6 +109,7 @@ def pinv_small(A: np.ndarray, rcond: float = RCOND) -> tuple[np.ndarray, int]:
     k, n = A.shape
     tall = k >= n
     G = A.T @ A if tall else A @ A.T
+    _dpotrf, _dpotrs = _LAPACK or _lapack()
     c, info = _dpotrf(G)
     if info == 0:
         d = c.diagonal().tolist()

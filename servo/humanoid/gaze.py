@@ -575,8 +575,79 @@ class GazeServo:
                 self._transition = tr = None
                 self._reset_progress()
         if tr is None:
+            res = self._step_fused(q_full, dt, t)
+            if res is not None:
+                return res
             return self._step_plain(q_full, dt, t)
         return self._step_transition(q_full, dt, t, tr, alpha)
+
+    def _step_fused(self, q_full, dt, t):
+        """The commonest tick — look at one point (no tracking term), no secondary term,
+        no limits or the per-axis method, nothing unusual — in one pass on Python floats:
+        Pinocchio's eyes Jacobian and pose (one call), the point in the eyes and its
+        interaction rows (eq 2.6), ``H = L·J`` (eq 3.5, one product), then
+        :meth:`_lean_velocity` (eq 3.6, 3.14).  The same tick as :meth:`_step_plain`
+        (tested tick by tick); None — and nothing is changed, the general path decides
+        and reports — in every other case (a bad q, the target behind the eyes, rank
+        loss, two axes to cut, a hard limit reached, the stall rule firing)."""
+        task = self.task
+        feature = task.feature_at(t)
+        if type(feature) is not Point or (task.moving and self.compensation > 0.0):
+            return None
+        if self.secondary or self._limit_term is not None:
+            return None
+        h = self.humanoid
+        if type(q_full) is not np.ndarray or q_full.dtype != np.float64:
+            return None
+        ql = q_full.tolist()
+        if len(ql) != h._nq or q_full.ndim != 1 or not math.isfinite(sum(ql)):
+            return None  # the general path validates q and says what is wrong
+        rows, J = h._eyes_rows_and_jacobian(q_full)
+        # Rᵀ (p − o): the point in the eyes (oMe = [R, o]), then x = X/Z, y = Y/Z
+        (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz), _ = rows
+        px, py, pz = feature._xyz[0]
+        dx, dy, dz = px - ox, py - oy, pz - oz
+        Z = r02 * dx + r12 * dy + r22 * dz
+        if Z <= MIN_DEPTH:
+            return None
+        iz = 1.0 / Z
+        x = (r00 * dx + r10 * dy + r20 * dz) * iz
+        y = (r01 * dx + r11 * dy + r21 * dz) * iz
+        d0, d1 = task.desired.tolist()
+        ex, ey = x - d0, y - d1
+        err = math.sqrt(ex * ex + ey * ey)
+        precision = task.precision
+        progress = err < 0.99 * self._best_err or err < precision or task.moving
+        if (
+            not progress
+            and self.stall_time is not None
+            and self._since_best + dt > self.stall_time
+        ):
+            return None  # the stall rule stops the task: the general path reports it
+        chain = self.chain
+        L = np.array(
+            (
+                (-iz, 0.0, x * iz, x * y, -(1.0 + x * x), y),
+                (0.0, -iz, y * iz, 1.0 + y * y, -x * y, -x),
+            )
+        )
+        H = np.dot(L, J.take(chain.v_index, axis=1))  # eq 3.5
+        (a, b), (_, c) = np.dot(H, H.T).tolist()  # G = H Hᵀ
+        h0, h1 = H.tolist()
+        q = [ql[i] for i in chain._q_list]
+        lean = self._lean_velocity(chain, q, h0, h1, ex, ey, err, dt, (a, b, c))
+        if lean is None:
+            return None
+        if progress:
+            self._best_err, self._since_best = err, 0.0
+        else:
+            self._since_best += dt
+        q_new, qd, cut = lean
+        out = q_full.copy()
+        out[chain.q_index] = q_new
+        status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
+        info = StepInfo(np.array((ex, ey)), err, 2, np.array(qd), "", cut, _NONE, chain.name)
+        return out, status, info
 
     def _step_plain(self, q_full, dt, t):
         chain = self.chain
@@ -686,78 +757,120 @@ class GazeServo:
     def _solve_lean(self, chain, q_full, J, e1, L, err, dt):
         """:meth:`_solve` for the commonest tick — a 2-row task (one image point), no
         secondary term, no limits or the per-axis method cutting at most one axis, no
-        hard limit reached — on Python floats: ``G = H Hᵀ`` (2×2), ``W⁺e1 = Hᵀ G⁻¹ e1``
-        (eq 3.6, the closed form of :func:`servo.linalg.pinv`), the null-projector column
-        of the cut axis ``P[:, k] = e_k − Hᵀ G⁻¹ H[:, k]`` and eq 3.14 for it, the
-        velocity scaling and the limit test.  Same result as the general path (tested);
-        None — the general path decides — in every other case."""
-        H = L @ J  # eq 3.5
-        h0, h1 = H.tolist()
-        a = b = c = 0.0
-        for u, w in zip(h0, h1, strict=True):
-            a += u * u
-            b += u * w
-            c += w * w
+        hard limit reached — on Python floats (:meth:`_lean_velocity`).  Same result as
+        the general path (tested); None — the general path decides — in every other
+        case."""
+        h0, h1 = (L @ J).tolist()  # eq 3.5
+        e0, e1_ = e1.tolist()
+        lean = self._lean_velocity(chain, q_full[chain.q_index].tolist(), h0, h1, e0, e1_, err, dt)
+        if lean is None:
+            return None
+        q_new, qd, cut = lean
+        # q_new stays a list: the caller writes it into the body's q in one assignment
+        return _Solution(q_new, np.array(qd), 2, cut, _NONE)
+
+    def _lean_velocity(self, chain, q, h0, h1, e0, e1_, err, dt, gram=None):
+        """The lean tick's joint velocities on Python floats (no array is built): the
+        rows ``h0, h1`` of H = L·J (eq 3.5), the error ``(e0, e1_)``, the chain's joint
+        values ``q`` (a list); ``gram`` the entries ``(a, b, c)`` of ``G = H Hᵀ`` when
+        the caller has them.  ``W⁺e1 = Hᵀ G⁻¹ e1`` (eq 3.6, the closed form of
+        :func:`servo.linalg.pinv`), the null-projector column of the cut axis
+        ``P[:, k] = e_k − Hᵀ G⁻¹ H[:, k]`` and eq 3.14 for it, the velocity scaling and
+        the limit test, in as few passes over the joints as possible (this is the gaze
+        servo's hot loop).  ``(q_new, q̇, cut)`` (lists, ``cut`` an index array), or
+        None when the general path must decide (rank < 2, more than one axis to cut, a
+        hard limit reached, the guard off)."""
+        if gram is None:
+            a = b = c = 0.0
+            for u, w in zip(h0, h1, strict=True):
+                a += u * u
+                b += u * w
+                c += w * w
+        else:
+            a, b, c = gram
         det = a * c - b * b
         half = 0.5 * (a + c)
         lmax = half + math.sqrt(max(0.0, half * half - det))
         tol = self.rank_tol
         if not (lmax > 0 and math.isfinite(lmax) and det > (tol * tol) * lmax * lmax):
             return None  # rank < 2: the general path (SVD) decides
+        if not self.hard_limits:
+            return None  # the method-alone stop rule: general path
         i = 1.0 / det
         g00, g01, g11 = c * i, -b * i, a * i
-        e0, e1_ = e1.tolist()
         y0, y1 = g00 * e0 + g01 * e1_, g01 * e0 + g11 * e1_  # G⁻¹ e1
         lam = float(self.gain(err))
-        qd = [-lam * (u * y0 + w * y1) for u, w in zip(h0, h1, strict=True)]
-        n = chain.n
-        q = q_full[chain.q_index].tolist()
-        cut = _NONE
+        lo_l, hi_l, inv_v = chain._lists
         per_axis = self._per_axis
+        # one pass: q̇ = −λ W⁺ e1, the axes in their critical zone (eq 3.9), max |q̇|/v_max
+        qd = []
+        side = None
+        m = 0.0
         if per_axis is not None:
             _, _, _, lo_t, hi_t = _limits_prepared(per_axis, chain.lower, chain.upper)
-            side = {}
-            for k, (v, lo_k, hi_k) in enumerate(zip(q, lo_t, hi_t, strict=True)):
+            k = 0
+            for u, w, v, lo_k, hi_k, iv in zip(h0, h1, q, lo_t, hi_t, inv_v, strict=True):
+                d = -lam * (u * y0 + w * y1)
+                qd.append(d)
                 if v >= hi_k:
+                    if side is None:
+                        side = {}
                     side[k] = 1.0
                 elif v <= lo_k:
+                    if side is None:
+                        side = {}
                     side[k] = -1.0
-            if side:
-                ptol = per_axis.tol
-                K = [k for k in side if side[k] * qd[k] > ptol]
-                if K:
-                    if len(K) > 1 or n - 2 < 1:
-                        return None
-                    k = K[0]
-                    scale = max(1.0, max(abs(qd[j]) for j in side))
-                    hk0, hk1 = h0[k], h1[k]
-                    w0, w1 = g00 * hk0 + g01 * hk1, g01 * hk0 + g11 * hk1  # G⁻¹ H[:, k]
-                    col = [-(u * w0 + w * w1) for u, w in zip(h0, h1, strict=True)]
-                    col[k] += 1.0  # P[:, k] = e_k − W⁺ H[:, k]
-                    pkk = col[k]
-                    if not pkk > 1e-12:
-                        return None
-                    f = -qd[k] / pkk
-                    out = [v + p * f for v, p in zip(qd, col, strict=True)]
-                    if abs(out[k]) > 1e-9 * scale:
-                        return None
-                    out[k] = 0.0
-                    if any(side[j] * out[j] > ptol for j in side if j != k):
-                        return None  # cutting k drives another axis: the general loop
-                    qd = out
-                    cut = np.array(K)
-        lo_l, hi_l, inv_v = chain._lists
-        if self.respect_velocity_limits:
-            m = max(abs(v) * w for v, w in zip(qd, inv_v, strict=True))
-            if m > 1.0:
-                qd = [v / m for v in qd]
-        q_new = [a_ + v * dt for a_, v in zip(q, qd, strict=True)]
-        if not self.hard_limits or any(
-            v > hi or v < lo for v, lo, hi in zip(q_new, lo_l, hi_l, strict=True)
-        ):
-            return None  # the hard-limit guard (or the method-alone stop rule): general path
-        # q_new stays a list: the caller writes it into the body's q in one assignment
-        return _Solution(q_new, np.array(qd), 2, cut, _NONE)
+                d = abs(d) * iv
+                if d > m:
+                    m = d
+                k += 1
+        else:
+            for u, w, iv in zip(h0, h1, inv_v, strict=True):
+                d = -lam * (u * y0 + w * y1)
+                qd.append(d)
+                d = abs(d) * iv
+                if d > m:
+                    m = d
+        cut = _NONE
+        if side:
+            ptol = per_axis.tol
+            K = [j for j in side if side[j] * qd[j] > ptol]
+            if K:
+                if len(K) > 1 or chain.n - 2 < 1:
+                    return None
+                k = K[0]
+                scale = max(1.0, max(abs(qd[j]) for j in side))
+                hk0, hk1 = h0[k], h1[k]
+                w0, w1 = g00 * hk0 + g01 * hk1, g01 * hk0 + g11 * hk1  # G⁻¹ H[:, k]
+                pkk = 1.0 - (hk0 * w0 + hk1 * w1)  # P[k, k] = 1 − (W⁺H)[k, k]
+                if not pkk > 1e-12:
+                    return None
+                f = -qd[k] / pkk
+                if abs(qd[k] + pkk * f) > 1e-9 * scale:
+                    return None
+                # q̇ + P[:, k] f, P[:, k] = e_k − W⁺ H[:, k] (eq 3.14); axis k lands on 0
+                out = []
+                m = 0.0
+                for v, u, w, iv in zip(qd, h0, h1, inv_v, strict=True):
+                    d = v - (u * w0 + w * w1) * f
+                    out.append(d)
+                    d = abs(d) * iv
+                    if d > m:
+                        m = d
+                out[k] = 0.0
+                if any(side[j] * out[j] > ptol for j in side if j != k):
+                    return None  # cutting k drives another axis: the general loop
+                qd = out
+                cut = np.array(K)
+        if self.respect_velocity_limits and m > 1.0:
+            qd = [v / m for v in qd]
+        q_new = []
+        for a_, v, lo, hi in zip(q, qd, lo_l, hi_l, strict=True):
+            a_ += v * dt
+            if a_ > hi or a_ < lo:
+                return None  # the hard-limit guard: general path
+            q_new.append(a_)
+        return q_new, qd, cut
 
     def _solve(self, chain, q_full, J, e1, L, ds, err, precision, t, dt, mu=0.0):
         """The chain's joint velocities for the task (e1, L): eq 3.5–3.8 with the

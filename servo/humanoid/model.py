@@ -175,6 +175,7 @@ class Chain:
         object.__setattr__(self, "_inv_velocity_limit", inv)
         # the same as Python floats, for the servo's per-tick scalar tests
         object.__setattr__(self, "_lists", (self.lower.tolist(), self.upper.tolist(), inv.tolist()))
+        object.__setattr__(self, "_q_list", self.q_index.tolist())
 
     @property
     def n(self) -> int:
@@ -283,6 +284,7 @@ class Humanoid:
         self._eyes_frame = model.frames[self.eyes_frame_id]
         self._eyes_joint = self._eyes_frame.parentJoint
         self._J = np.zeros((6, model.nv))
+        self._nq = int(model.nq)
         self._chain_table = dict(chain_table)
         self._chains: dict[str, Chain] = {}
         self._visual_model = None
@@ -355,6 +357,13 @@ class Humanoid:
         J = pin.computeFrameJacobian(self.model, self.data, q, self.eyes_frame_id, _LOCAL)
         J = J[:, columns] if columns is not None else np.array(J)
         return self.data.iMf[0].homogeneous, J  # .homogeneous is a fresh array (a copy)
+
+    def _eyes_rows_and_jacobian(self, q: np.ndarray) -> tuple[list, np.ndarray]:
+        """:meth:`eyes_pose_and_jacobian` for a ``q`` the caller has checked (float64,
+        shape (nq,), finite): ``(oMeyes as nested lists, J 6×nv LOCAL)`` — the gaze
+        servo's fused tick reads the pose as Python floats."""
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.eyes_frame_id, _LOCAL)
+        return self.data.iMf[0].homogeneous.tolist(), J
 
     # -- chains ------------------------------------------------------------------------
     @property
