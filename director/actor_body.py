@@ -146,7 +146,9 @@ class ActorBody:
             obj.pose = self.H2W @ M
         e = self.H2W @ bp.eyes_pose()
         socket = self.H2W @ bp.socket_pose()
-        lp = Eyelids.pose_for(float(np.clip(opening, 0.0, 1.0)))
+        # the lids follow the eye's pitch (servo.humanoid.eyelids.Eyelids.pose_for)
+        pitch = float(q[self.h.q_index("eye_pitch")])
+        lp = Eyelids.pose_for(float(np.clip(opening, 0.0, 1.0)), pitch)
         if self.hair is not None:
             self.hair.pose = socket.copy()
         for eye, lids, side in zip(self.eyes, self.lids, (-1.0, 1.0)):

@@ -349,6 +349,9 @@ class Engine:
             lids[name] = a.lids()
             signals[f"{name}.gaze_error"] = np.array([a.gaze_report.error])
             signals[f"{name}.speed"] = np.array([a.speed])
+            # the eye angles at sub-steps of the last tick while a saccade flew (flag
+            # first, then yaw, pitch pairs; director.humanoid_agent.HumanoidAgent.eye_fine)
+            signals[f"{name}.eye_fine"] = a.eye_fine.copy()
         return Tick(tick=k, time=t, poses=poses, joints=joints, eyelids=lids, signals=signals,
                     live_camera=self._live_camera(), machines=self.machines(),
                     resources={r: (h.name if h else None) for r, h in

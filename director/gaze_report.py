@@ -4,12 +4,20 @@ Read from the run folder alone (``recording/``: every actor's joint configuratio
 eyelids per tick; ``perception.jsonl`` when the actors were attentive), per actor:
 
 * **gaze shifts** ("saccades"): the gaze direction (z of the ``eyes`` frame, by
-  Pinocchio from the recorded q) moving faster than 30 °/s, the usual velocity
-  criterion of eye trackers (:func:`servo.humanoid.realism.saccade_durations`);
+  Pinocchio from the recorded q) and the eyes in the head both moving faster than
+  30 °/s, the usual velocity criterion of eye trackers
+  (:func:`servo.humanoid.realism.saccade_durations`);
   per shift its amplitude (angle between the directions at its start and end), its
-  duration (at the recording's sampling: a tick is 40 ms at 25 Hz, so a human
-  70 ms saccade reads as 2--3 ticks), its peak angular velocity, and the head's
-  share (the head's own rotation, the eye joints zeroed, over the gaze's);
+  duration, its peak angular velocity, and the head's share (the head's own
+  rotation, the eye joints zeroed, over the gaze's).  **Sampling**: a tick is 40 ms
+  at 25 Hz, longer than half a human saccade, so the engine records, for every tick
+  during which a saccade flew, the *eye angles at 8 sub-steps of the tick* (the
+  signal ``ACTOR.eye_fine``: a flag, then yaw/pitch pairs; 5 ms at 25 Hz --
+  :attr:`director.humanoid_agent.HumanoidAgent.eye_fine`).  The report inserts those
+  samples between the ticks, the trunk and neck joints interpolated linearly
+  between the two ticks' recorded q, and measures on that series: durations are
+  resolved to 5 ms, measured from recorded angles (the planned saccade is never
+  read back).  Recordings without the signal are measured at the tick;
 * the **main sequence** fit duration = intercept + slope × amplitude (ms, ms/deg;
   human: 20--30 ms + 2.2--2.7 ms/deg, Carpenter 1988), the share of shifts under
   15° (human: most of them; Bahill et al. 1975), the head share below / above 20°
@@ -82,6 +90,38 @@ def actor_series(h, Q: np.ndarray):
     return np.array(gaze), np.array(head), np.array(pos), np.array(roll)
 
 
+def fine_series(h, Q: np.ndarray, t: np.ndarray, fine: np.ndarray | None):
+    """``(times, gaze, head)``: the per-tick series with the sub-tick eye samples of
+    ``fine`` (the ``ACTOR.eye_fine`` signal, module docstring) inserted -- body joints
+    interpolated linearly between ticks k-1 and k, eye angles as recorded."""
+    ey, ep = h.q_index("eye_yaw"), h.q_index("eye_pitch")
+    if fine is None or fine.shape[1] < 3 or not np.any(fine[:, 0] > 0.5):
+        gaze, head, _p, _r = actor_series(h, Q)
+        return t, gaze, head, _eye_dirs(Q[:, ey], Q[:, ep])
+    n = (fine.shape[1] - 1) // 2
+    times, qs = [float(t[0])], [np.asarray(Q[0], dtype=float)]
+    for k in range(1, len(t)):
+        if fine[k, 0] > 0.5:
+            q0, q1 = np.asarray(Q[k - 1], dtype=float), np.asarray(Q[k], dtype=float)
+            for i in range(1, n + 1):
+                qi = q0 + (q1 - q0) * (i / n)
+                qi[ey], qi[ep] = fine[k, 2 * i - 1], fine[k, 2 * i]
+                times.append(float(t[k - 1] + (t[k] - t[k - 1]) * i / n))
+                qs.append(qi)
+        else:
+            times.append(float(t[k]))
+            qs.append(np.asarray(Q[k], dtype=float))
+    qs = np.array(qs)
+    gaze, head, _p, _r = actor_series(h, qs)
+    return np.array(times), gaze, head, _eye_dirs(qs[:, ey], qs[:, ep])
+
+
+def _eye_dirs(yaw: np.ndarray, pitch: np.ndarray) -> np.ndarray:
+    """The eye-in-head directions of eye angles (servo.humanoid.saccade's d(ψ, θ))."""
+    cp = np.cos(pitch)
+    return np.stack([-np.sin(yaw) * cp, -np.sin(pitch), np.cos(yaw) * cp], axis=1)
+
+
 def analyse(folder) -> dict:
     from director.recording import Recording, RecordingError
     from servo.humanoid.model import load_humanoid
@@ -105,17 +145,26 @@ def analyse(folder) -> dict:
         if lines and "stats" in lines[-1]:
             stats = lines[-1]["stats"]
     out = {}
-    for a, (gaze, head, pos, roll) in series.items():
-        speed = np.array([_angle(g0, g1) for g0, g1 in zip(gaze[:-1], gaze[1:])]) / dt
+    names = set(rec.signal_names)
+    for a, (gaze_k, _hk, pos, roll) in series.items():
+        fine = rec.signal(f"{a}.eye_fine") if f"{a}.eye_fine" in names else None
+        tf, gaze, head, eye = fine_series(h, rec.joints(a), t, fine)
+        step = np.diff(tf)
+        speed = np.array([_angle(g0, g1) for g0, g1 in zip(gaze[:-1], gaze[1:])]) / step
+        espeed = np.array([_angle(g0, g1) for g0, g1 in zip(eye[:-1], eye[1:])]) / step
         shifts = []
-        for s, e in _runs(speed > THRESHOLD_DEG_S):
+        # a saccade: the gaze AND the eyes in their orbits faster than the threshold
+        # (the gaze carried by the head with the eyes still, or held by the VOR while
+        # the head turns, is not one)
+        for s, e in _runs((speed > THRESHOLD_DEG_S) & (espeed > THRESHOLD_DEG_S)):
             amp = _angle(gaze[s], gaze[e])
             if amp < 1.0:
                 continue
-            shifts.append({"t": round(float(t[s]), 3), "amplitude_deg": amp,
-                           "duration_ms": 1000.0 * (e - s) * dt,
+            shifts.append({"t": round(float(tf[s]), 3), "amplitude_deg": amp,
+                           "duration_ms": 1000.0 * float(tf[e] - tf[s]),
                            "peak_deg_s": float(speed[s:e].max()),
                            "head_share": min(1.5, _angle(head[s], head[e]) / amp)})
+        gaze = gaze_k
         amps = np.array([x["amplitude_deg"] for x in shifts])
         durs = np.array([x["duration_ms"] for x in shifts])
         ms = {"intercept": None, "slope": None}

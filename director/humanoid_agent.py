@@ -21,16 +21,11 @@ import numpy as np
 
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, Report
 from servo.humanoid.eyelids import Eyelids
-from servo.humanoid.gaze import GazeServo, look_at_point
+from servo.humanoid.gaze import GazeServo, look_at_point, look_with_axis
 from servo.humanoid.locomotion import Locomotion
-from servo.humanoid.model import Humanoid
-from servo.humanoid.realism import (
-    HumanSpeedLimits,
-    RestPosture,
-    SaccadeParams,
-    human_paced_step,
-)
-from servo.humanoid.transitions import BodyFrame
+from servo.humanoid.model import HUMAN_CHAINS, Humanoid
+from servo.humanoid.realism import HumanSpeedLimits, RestPosture, human_paced_step
+from servo.humanoid.saccade import MainSequence, Saccade, eye_angles, slerp
 from servo.law import TaskStatus
 
 #: height of human.urdf's foot frame above the sole of foot_mesh.STL (m), measured at
@@ -41,54 +36,23 @@ SOLE_BELOW_FOOT_FRAME = 0.0765
 H2W_R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
 
-class EyeLead:
-    """The joint-space secondary term of a realistic gaze shift (thesis §3.6.1-3.6.3),
-    one :class:`~servo.humanoid.gaze.JointTask` in the gaze servo's null space:
+class BodyRest:
+    """Least effort with a say per joint (thesis eq 3.29-3.30, weighted): ``e2 = w (q -
+    0)`` over the head servo's chain, the weights heavy on the lumbar joints and light on
+    the neck, so that in the null space of the head task the trunk returns upright and the
+    neck carries the gaze ("the torso stays upright while looking")."""
 
-    * during the shift (``tau`` s from its start) it holds the neck and trunk where
-      they were, ``e2 = alpha_hold (q - q_hold)`` on those joints: the gaze task is
-      then served by the eyes -- **the eyes lead** (a saccade; at their limits the
-      hard-limit guard hands the rest to the neck);
-    * then, over ``fade`` s (a cosine), the hold gives way to the vestibulo-ocular
-      reflex, ``e2 = alpha_vor q_eye`` (a rest posture of the eyes only, §3.6.3): in
-      the null space of the gaze task the eyes return to centre while **the head
-      follows** and carries the gaze, the image error staying ~0.
+    name = "body_rest"
 
-    The weights change smoothly in time, so the joint velocities never jump."""
+    #: weights by joint-name prefix (the rest are 1)
+    WEIGHTS = {"middle_lumbar": 6.0, "middle_thoracic": 2.5, "middle_cervical": 0.6}
 
-    name = "eye_lead"
-
-    def __init__(self, chain, alpha_hold: float = 1.0, alpha_vor: float = 0.5,
-                 fade: float = 0.3):
-        names = list(chain.joint_names)
-        self.is_eye = np.array([n in ("eye_yaw", "eye_pitch") for n in names])
-        self.is_body = np.array([n not in ("eye_yaw", "eye_pitch", "root_x", "root_y",
-                                           "root_z") for n in names]) & ~self.is_eye
-        self.alpha_hold, self.alpha_vor, self.fade = alpha_hold, alpha_vor, fade
-        self.q_hold = np.zeros(len(names))
-        self.t0, self.tau = -math.inf, 0.0
-        self.chain = chain
-
-    def shift(self, q_full, t: float, tau: float) -> None:
-        """A gaze shift starts at ``t`` and lasts ``tau`` s: hold the body as it is."""
-        self.q_hold = self.chain.get(q_full).copy()
-        self.t0, self.tau = float(t), float(tau)
-
-    def weight(self, t: float) -> float:
-        """1 while the eyes lead, then a cosine down to 0 (the VOR's share is 1 - w)."""
-        x = (t - self.t0 - self.tau) / self.fade
-        if x <= 0.0:
-            return 1.0 if t >= self.t0 else 0.0
-        if x >= 1.0:
-            return 0.0
-        return 0.5 + 0.5 * math.cos(math.pi * x)
+    def __init__(self, chain):
+        self.w = np.array([next((v for k, v in self.WEIGHTS.items() if n.startswith(k)), 1.0)
+                           for n in chain.joint_names])
 
     def gradient(self, q, chain, t: float) -> np.ndarray:
-        w = self.weight(t)
-        q = np.asarray(q, dtype=float)
-        hold = np.where(self.is_body, self.alpha_hold * (q - self.q_hold), 0.0)
-        vor = np.where(self.is_eye, self.alpha_vor * q, 0.0)
-        return w * hold + (1.0 - w) * vor
+        return self.w * np.asarray(q, dtype=float)
 
 
 class HumanoidAgent:
@@ -96,12 +60,24 @@ class HumanoidAgent:
     §3.2), a locomotion module (§3.5) and eyelids (§6.2.1).  Two task slots: ``gaze``
     and ``walk``.
 
-    ``realistic_gaze`` (default True): every new gaze target is a gaze shift --
-    a polar transition of the target (§3.4.2.3), the eyes leading, the head following
-    and the eyes re-centring (:class:`EyeLead`, §3.6), joint speeds capped at human
-    limits (:func:`~servo.humanoid.realism.human_paced_step`); see :meth:`set_gaze`.
-    False: the plain servo of thesis §3.2 with an instant switch of target (kept as
-    the reference the tests compare against)."""
+    ``realistic_gaze`` (default True): every new gaze target is a gaze shift -- a
+    ballistic **saccade** of the eyes on the main sequence
+    (:class:`~servo.humanoid.saccade.Saccade`, evaluated analytically: a 20° shift takes
+    ≈ 70 ms, under two ticks), the **head following** more slowly (its own servo, on
+    the trunk and neck only, its target moved over :meth:`head_duration`), the eye
+    angles solved in the head's frame at every instant (the **vestibulo-ocular
+    reflex**: the eyes counter-rotate while the head turns, the gaze stays on target).
+    The head's task keeps the world's vertical vertical in its image (a point + the
+    vertical line through it, thesis §3.2 ``look_with_axis``: no head roll, Donders'
+    law) and its null space pulls the trunk upright (:class:`BodyRest`); joint speeds
+    are capped at human limits (:func:`~servo.humanoid.realism.human_paced_step`).
+    See :meth:`set_gaze`.  False: the plain 10-DoF servo of thesis §3.2 with an instant
+    switch of target (kept as the reference the tests compare against).
+
+    Recording at a finer step (:attr:`eye_fine`, recorded as the signal
+    ``ACTOR.eye_fine`` by the engine): while a saccade is in flight during a tick, the
+    eye angles at :attr:`FINE` sub-steps of the tick (5 ms at 25 Hz), so that
+    ``director report RUN --gaze`` measures durations finer than a tick."""
 
     kind = "actor"
     STAND_HEIGHT = 0.0  # filled from the model: pelvis height above the soles
@@ -144,7 +120,17 @@ class HumanoidAgent:
         self._pose_cache: tuple[int, np.ndarray] | None = None
         self.realistic_gaze = bool(realistic_gaze)
         self.speeds = HumanSpeedLimits()
-        self.lead: EyeLead | None = None
+        self.head_servo: GazeServo | None = None  # the head's servo (realistic gaze)
+        self.saccade: Saccade | None = None
+        self._head_shift = (0.0, 1.0, np.zeros(3))  # (t0, tau, head direction at t0)
+        self._eye_pos = np.zeros(3)  # the eyes' centre (humanoid frame) at the last step
+        self._eye_i = (humanoid.q_index("eye_yaw"), humanoid.q_index("eye_pitch"))
+        self._eye_lim = (humanoid.model.lowerPositionLimit[list(self._eye_i)].copy(),
+                         humanoid.model.upperPositionLimit[list(self._eye_i)].copy())
+        self.eye_fine = np.zeros(1 + 2 * self.FINE)
+        self._gaze_fn: Callable[[float], np.ndarray] | None = None
+        self._precision = 1e-3
+        self._eye0 = (0.0, 0.0)  # the eye angles at the saccade's onset
         self._time = 0.0  # the time of the next step (a gaze shift set now starts then)
 
     # -- frames -----------------------------------------------------------------
@@ -186,15 +172,9 @@ class HumanoidAgent:
     def set_gaze(self, target_fn, precision: float, handle, t: float | None = None) -> None:
         """Look at a world point (a function of time): thesis eq 2.6 on the eyes.
 
-        With realistic gaze (the default, thesis §3.4 and §3.6) a new target is a
-        *gaze shift*, never a jump: :meth:`GazeServo.transition_to` with
-        ``path="polar"`` moves a virtual target from the old target to the new one
-        round the eyes (eq 3.16-3.24, Fig 3.14b) over :meth:`shift_duration`; during
-        the shift the eyes lead (:class:`EyeLead` holds the neck and trunk in the null
-        space), then the head follows while the vestibulo-ocular reflex re-centres
-        the eyes (§3.6.3); joint speeds are capped at human limits
-        (:func:`~servo.humanoid.realism.human_paced_step`).  The first gaze of an actor
-        shifts from where its eyes look (3 m along the optical axis)."""
+        With realistic gaze (the default, thesis §3.6) a new target starts a gaze shift
+        at ``t`` (default: the next step's time): a saccade from where the eyes look now
+        (:meth:`_shift`), the head following over :meth:`head_duration`."""
         if self.gaze_handle is not None and self.gaze_handle is not handle:
             self.gaze_handle.cancel()
         now = self._time if t is None else float(t)
@@ -202,61 +182,123 @@ class HumanoidAgent:
         def fn(tt):
             return self.to_humanoid(target_fn(tt))
 
-        task = look_at_point(fn, precision)
-        if self.gaze is None:
-            if self.realistic_gaze:
-                oMe = self.h.eyes_pose(self.q)
-                here = oMe[:3, 3] + 3.0 * oMe[:3, 2]
-                start = look_at_point(here, precision)
-                self.lead = EyeLead(self.h.chain("10dof"))
-                sec = [self.lead, RestPosture(alpha=1.0, rest="zero")]
-                self.gaze = GazeServo(self.h, "10dof", start, gain=self.GAZE_GAIN,
-                                      secondary=sec)
-            else:
+        if self.realistic_gaze:
+            self._shift(fn, now)
+        else:
+            task = look_at_point(fn, precision)
+            if self.gaze is None:
                 # least effort (thesis eq 3.29-3.30): upright body in the null space
                 self.gaze = GazeServo(self.h, "10dof", task, gain=2.5,
                                       secondary=[RestPosture(alpha=1.0, rest="zero")])
-        elif not self.realistic_gaze:
-            self.gaze.set_task(task)
-        if self.realistic_gaze:
-            self._shift(task, fn, now)
+            else:
+                self.gaze.set_task(task)
         self.gaze_target = target_fn
+        self._gaze_fn = fn
+        self._precision = float(precision)
         self.gaze_handle = handle
         self.gaze_report = Report()
 
-    #: gain of the realistic gaze servo (1/s): lambda dt = 0.24 at 25 Hz is smooth;
-    #: 10 (0.4) already overshoots in a 30 deg shift (tests/test_director_actors.py)
-    GAZE_GAIN = 6.0
+    #: gain of the head's servo (1/s): it tracks the head's moving virtual target
+    HEAD_GAIN = 6.0
+    #: the head's chain: trunk and neck (the eyes are solved analytically)
+    HEAD_JOINTS = HUMAN_CHAINS["10dof"][:-2]
+    #: sub-steps per tick of :attr:`eye_fine`
+    FINE = 8
+    #: the main sequence of the saccades (servo.humanoid.saccade)
+    SEQUENCE = MainSequence()
 
     @staticmethod
-    def shift_duration(amplitude_deg: float) -> float:
-        """The gaze shift's period tau (s): 2.5 x the saccade main sequence
-        (:class:`~servo.humanoid.realism.SaccadeParams`: 30 ms + 2.6 ms/deg), at least
-        0.2 s -- the sigmoid blend of :meth:`GazeServo.transition_to` then moves the
-        virtual target at most ~2.5 A / tau ~ 330 deg/s (steepness 10), within the
-        eyes' 700 deg/s."""
-        return max(0.2, 2.5 * SaccadeParams().duration(amplitude_deg))
+    def head_duration(amplitude_deg: float) -> float:
+        """The head's part of a gaze shift (s): 0.15 s + 7 ms/deg, at least 0.25 s --
+        slower than the saccade (the head's inertia; Freedman & Sparks 1997 report head
+        movements of 200-600 ms for 20-80° gaze shifts)."""
+        return max(0.25, 0.15 + 0.007 * abs(float(amplitude_deg)))
 
     #: gaze shifts from this amplitude (deg) trigger a blink (Evinger et al. 1994:
     #: gaze-evoked blinks; the eyelids keep their configured rate)
     BLINK_SHIFT_DEG = 30.0
 
-    def _shift(self, task, fn, t: float) -> None:
-        """Start a gaze shift to ``task`` at time ``t`` (see :meth:`set_gaze`)."""
+    def _head_q(self, q) -> np.ndarray:
+        """q with both eye joints at 0: its ``eyes`` frame is the head's frame."""
+        qh = np.array(q, dtype=float)
+        qh[self._eye_i[0]] = qh[self._eye_i[1]] = 0.0
+        return qh
+
+    def _head_virtual(self, t: float) -> np.ndarray:
+        """The head task's target at t (humanoid frame): the gaze target seen from the
+        eyes, its direction moved from the head's direction at the shift's start to the
+        target's over the head's duration (minimum jerk), at the target's distance."""
+        t0, tau, h0 = self._head_shift
+        p = np.asarray(self._gaze_fn(t), dtype=float)
+        d = p - self._eye_pos
+        r = float(np.linalg.norm(d))
+        if r < 1e-6:
+            return p
+        x = min(max((t - t0) / tau, 0.0), 1.0)
+        s = x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
+        return self._eye_pos + r * slerp(h0, d / r, s)
+
+    def _shift(self, fn, t: float) -> None:
+        """Start a gaze shift to the target ``fn`` (humanoid frame) at time ``t``."""
+        self._gaze_fn = fn
         oMe = self.h.eyes_pose(self.q)
-        e = oMe[:3, 3]
-        old = self.gaze.task.feature_at(t).points[0]  # type: ignore[attr-defined]  # a Point
-        new = np.asarray(fn(t), dtype=float)
-        u0, u1 = old - e, new - e
-        cos = float(u0 @ u1 / max(np.linalg.norm(u0) * np.linalg.norm(u1), 1e-12))
-        amp = math.degrees(math.acos(float(np.clip(cos, -1.0, 1.0))))
+        e, g0 = oMe[:3, 3], oMe[:3, 2].copy()
+        self._eye_pos = e.copy()
+        d = np.asarray(fn(t), dtype=float) - e
+        u = d / max(float(np.linalg.norm(d)), 1e-12)
+        amp = math.degrees(math.acos(float(np.clip(g0 @ u, -1.0, 1.0))))
         if amp >= self.BLINK_SHIFT_DEG:  # large gaze shifts come with a blink
             self.eyelids.blink()
-        tau = self.shift_duration(amp)
-        body = BodyFrame.make(e, self.h.up, oMe[:3, 2] - (oMe[:3, 2] @ self.h.up) * self.h.up
-                              if abs(float(oMe[:3, 2] @ self.h.up)) < 0.99 else self.h.forward)
-        self.gaze.transition_to(task, tau=tau, path="polar", body=body, t_start=t)
-        self.lead.shift(self.q, t, tau)
+        Mh = self.h.eyes_pose(self._head_q(self.q))
+        h0 = Mh[:3, 2].copy()
+        # how far the eyes can go toward the target in their orbits (the head is slow)
+        yaw, pitch = eye_angles(Mh[:3, :3], u)
+        lo, hi = self._eye_lim
+        yaw, pitch = min(max(yaw, lo[0]), hi[0]), min(max(pitch, lo[1]), hi[1])
+        cp = math.cos(pitch)
+        g1 = Mh[:3, :3] @ np.array([-math.sin(yaw) * cp, -math.sin(pitch), math.cos(yaw) * cp])
+        reach = math.degrees(math.acos(float(np.clip(g0 @ g1, -1.0, 1.0))))
+        self.saccade = Saccade(t, g0, amp, self.SEQUENCE, reach_deg=reach)
+        self._eye0 = (float(self.q[self._eye_i[0]]), float(self.q[self._eye_i[1]]))
+        head_amp = math.degrees(math.acos(float(np.clip(h0 @ u, -1.0, 1.0))))
+        self._head_shift = (float(t), self.head_duration(head_amp), h0)
+        task = look_with_axis(self._head_virtual, self.h.up, 1e-3)
+        if self.head_servo is None:
+            chain = self.h.chain(self.HEAD_JOINTS)
+            self.head_servo = GazeServo(self.h, chain, task, gain=self.HEAD_GAIN,
+                                  secondary=[BodyRest(chain)], stall_time=None)
+        else:
+            self.head_servo.set_task(task)
+
+    def _eyes_at(self, qh: np.ndarray, t: float) -> tuple[float, float, float]:
+        """(eye_yaw, eye_pitch, gaze error in rad) at time t for the head
+        configuration ``qh`` (eyes at 0): the saccade's direction in the head's frame,
+        within the eyes' limits."""
+        M = self.h.eyes_pose(qh)
+        e, R = M[:3, 3], M[:3, :3]
+        d = np.asarray(self._gaze_fn(t), dtype=float) - e
+        n = float(np.linalg.norm(d))
+        u = d / n if n > 1e-9 else R[:, 2]
+        sac = self.saccade
+        lo, hi = self._eye_lim
+        if sac is not None and sac.share < 1.0 and t < sac.end:
+            # a target beyond the eyes' range: the eyes go on the main sequence to their
+            # limit toward it (in the orbit), the head carrying the gaze on from there
+            yaw, pitch = eye_angles(R, u)
+            yaw = min(max(yaw, float(lo[0])), float(hi[0]))
+            pitch = min(max(pitch, float(lo[1])), float(hi[1]))
+            p = sac.progress(t)
+            yaw = self._eye0[0] + p * (yaw - self._eye0[0])
+            pitch = self._eye0[1] + p * (pitch - self._eye0[1])
+        else:
+            g = sac.direction(t, u) if sac is not None else u
+            yaw, pitch = eye_angles(R, g)
+            yaw = min(max(yaw, float(lo[0])), float(hi[0]))
+            pitch = min(max(pitch, float(lo[1])), float(hi[1]))
+        cp = math.cos(pitch)
+        actual = R @ np.array([-math.sin(yaw) * cp, -math.sin(pitch), math.cos(yaw) * cp])
+        err = math.acos(max(-1.0, min(1.0, float(actual @ u))))
+        return yaw, pitch, err
 
     def drop_gaze(self, handle) -> None:
         if self.gaze_handle is handle:
@@ -288,6 +330,7 @@ class HumanoidAgent:
 
     def step(self, t: float, dt: float) -> None:
         self._time = t
+        q_start = self.q.copy()  # the configuration recorded at t (_turn edits self.q)
         v_w = np.zeros(3)
         walking = self.walk_goal is not None and not (
             self.walk_handle is not None and self.walk_handle.suspended)
@@ -309,7 +352,7 @@ class HumanoidAgent:
                 self._turn(np.array([u[0], u[1]]), dt)
             elif self.walk_report.status == RUNNING and not self.walk_follow:
                 self.walk_report.status = DONE
-        elif self.gaze_target is not None and self.gaze is not None:
+        elif self.gaze_target is not None and (self.gaze or self.head_servo) is not None:
             # standing: turn the body toward a gaze target far to the side
             g = np.asarray(self.gaze_target(t), dtype=float)[:2] - self.feet[:2]
             if np.linalg.norm(g) > 0.3:
@@ -323,22 +366,61 @@ class HumanoidAgent:
         self.speed = float(np.linalg.norm(self.velocity[:2]))
         q[self.yaw_i] = self.q[self.yaw_i]
         self.q = q
+        self.eye_fine[0] = 0.0
         if self.gaze_target is not None and not (
                 self.gaze_handle is not None and self.gaze_handle.suspended):
             if self.realistic_gaze:
-                q, status, ginfo = human_paced_step(self.gaze, self.q, dt, t, self.speeds)
+                self._gaze_step(t, dt, q_start)
             else:
                 q, status, ginfo = self.gaze.step(self.q, dt, t + dt)
-            self.q = np.asarray(q, dtype=float)
-            self.gaze_report.error = float(ginfo.error_norm)
-            if status is TaskStatus.IMPOSSIBLE:
-                if self.gaze_report.status == RUNNING:
-                    self.gaze_report.status = IMPOSSIBLE
-                    self.gaze_report.reason = ginfo.reason
-            elif status is TaskStatus.CONVERGED and self.gaze_report.status == RUNNING:
-                self.gaze_report.status = DONE
+                self.q = np.asarray(q, dtype=float)
+                self._gaze_status(status, float(ginfo.error_norm), ginfo.reason)
         self.opening = self.eyelids.step(dt)
         self._time = t + dt
+
+    def _gaze_status(self, status, error: float, reason: str = "") -> None:
+        self.gaze_report.error = error
+        if status is TaskStatus.IMPOSSIBLE:
+            if self.gaze_report.status == RUNNING:
+                self.gaze_report.status = IMPOSSIBLE
+                self.gaze_report.reason = reason
+        elif status is TaskStatus.CONVERGED and self.gaze_report.status == RUNNING:
+            self.gaze_report.status = DONE
+
+    def _gaze_step(self, t: float, dt: float, q_start: np.ndarray) -> None:
+        """One tick of the realistic gaze (class docstring): the head's servo on q with
+        the eyes at 0, then the eyes from the saccade at t + dt (and at the sub-steps
+        of the tick while it is in flight, :attr:`eye_fine`: the body interpolated
+        linearly from ``q_start``, the configuration recorded at t, to the new one --
+        what ``director report --gaze`` reconstructs)."""
+        qh0 = self._head_q(self.q)
+        self._eye_pos = self.h.eyes_pose(qh0)[:3, 3]
+        q1, hstatus, hinfo = human_paced_step(self.head_servo, qh0, dt, t, self.speeds)
+        q1 = np.asarray(q1, dtype=float)
+        sac = self.saccade
+        if sac is not None and sac.t0 < t + dt and sac.end > t:  # in flight this tick
+            n = self.FINE
+            fine = self.eye_fine
+            qs = self._head_q(q_start)
+            for i in range(1, n + 1):
+                ts = t + dt * i / n
+                yaw, pitch, _ = self._eyes_at(qs + (q1 - qs) * (i / n), ts)
+                fine[2 * i - 1], fine[2 * i] = yaw, pitch
+            fine[0] = 1.0
+            yaw, pitch = float(fine[-2]), float(fine[-1])
+            err = self._eyes_at(q1, t + dt)[2]
+        else:
+            yaw, pitch, err = self._eyes_at(q1, t + dt)
+        q1[self._eye_i[0]], q1[self._eye_i[1]] = yaw, pitch
+        self.q = q1
+        landed = sac is None or t + dt >= sac.end
+        if landed and err < self._precision:
+            status = TaskStatus.CONVERGED
+        elif hstatus is TaskStatus.IMPOSSIBLE and landed:
+            status = TaskStatus.IMPOSSIBLE
+        else:
+            status = TaskStatus.RUNNING
+        self._gaze_status(status, math.tan(min(err, 1.5)), hinfo.reason)
 
     def lids(self) -> np.ndarray:
         """(opening, upper lid angle, lower lid angle) -- :mod:`servo.humanoid.eyelids`."""

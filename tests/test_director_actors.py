@@ -108,11 +108,13 @@ def test_gaze_joint_speeds_stay_within_human_limits(shifts):
 
 
 def test_a_new_gaze_target_blends_in_without_a_velocity_jump(shifts):
-    """The switch goes through GazeServo.transition_to (polar path): the joint
-    velocities ramp up from rest; the plain servo's instant switch (the control)
-    jumps to its peak speed in one tick."""
+    """The head follows a gaze shift smoothly: its target moves on a minimum-jerk
+    path (HumanoidAgent._head_virtual), so the trunk and neck velocities ramp up from
+    rest; the plain servo's instant switch (the control) jumps to its peak speed in
+    one tick.  (The eyes are ballistic by design -- a saccade -- and not checked
+    here: tests/test_saccades.py measures them.)"""
     (sara, rec), (_, plain) = shifts
-    chain = sara.h.chain("10dof")
+    chain = sara.h.chain(list(sara.HEAD_JOINTS))
 
     def jump_ratio(r):
         qdot = np.diff(r.joints("sara")[:, chain.q_index], axis=0) / DT
