@@ -51,11 +51,6 @@ def test_no_render_still_renders_the_eyes_at_each_actors_rate(street):
     assert all(abs(m["t"] - m["captured"] - 0.08) < 1e-6 for m in maps)
 
 
-@pytest.mark.xfail(reason="regression since the ballistic saccades (perception branch): the "
-                   "walker's fixation values fall from ~0.09 to ~0.01 after 0.5 s of walking "
-                   "(perception.jsonl), so her Distraction pull never passes 0.6; cause not "
-                   "found yet (IOR/memory on a perfectly stabilised gaze is the suspect)",
-                   strict=False)
 def test_the_walker_sees_the_rolling_ball_and_is_distracted_then_resumes(street):
     _, maps, _, trace = street
     ball = [m["t"] for m in maps if m["actor"] == "ana" and m["fixations"] and

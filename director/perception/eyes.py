@@ -294,6 +294,10 @@ class Perception:
         weight = np.ones((SIZE, SIZE))
         for name, conf in self._weights(v, t):
             c, radius = self._extent(name)
+            if radius > self.MEMORY_MAX_RADIUS:
+                # a surface (a 40 m pavement): its bounding disc covers the whole view,
+                # so remembering it would damp everything seen over it
+                continue
             d = c - pose[:3, 3]
             nd = float(np.linalg.norm(d))
             if nd < 1e-6 or float(d @ pose[:3, 2]) <= 0:
@@ -319,6 +323,10 @@ class Perception:
         v.waiting = []
         v.prev_rot = pose[:3, :3].copy()
         self.captures += 1
+
+    #: objects larger than this (m, half their bounding box's diagonal) are surfaces,
+    #: not damped as remembered objects (nor doubled by interest) over the whole view
+    MEMORY_MAX_RADIUS = 3.0
 
     def _weights(self, v: Vision, t: float):
         """(object, factor) of the map: remembered static objects damped by their
