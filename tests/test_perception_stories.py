@@ -1,0 +1,130 @@
+"""The perception behaviours run by real characters in stories (the real Pinocchio
+model, eye renders through EGL, the hpts runtime): Search and GraspAttention in
+stories/shop (the search ends on a `seen` event, the gaze is on the object while
+reaching and on the place while putting down, the grasp outranks a distraction on
+`vision`)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+ROOT = Path(__file__).resolve().parents[1]
+SHOP = ROOT / "stories" / "shop" / "story.yaml"
+PLACE = np.array([-0.15, 0.40, 1.36])
+
+
+def _run(story: Path, folder: Path, *extra: str):
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYOPENGL_PLATFORM="egl")
+    out = subprocess.run([sys.executable, "-m", "director.cli", "run", str(story), "--out",
+                          str(folder), "--no-render", *extra], capture_output=True, text=True,
+                         env=env, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    trace = [json.loads(x) for x in (folder / "trace.jsonl").read_text().splitlines()]
+    return trace
+
+
+@pytest.fixture(scope="module")
+def shop(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("shop") / "run"
+    trace = _run(SHOP, folder, "--duration", "12")
+    return folder, trace
+
+
+def _moves(trace, machine_type):
+    inst = [r["launch"] for r in trace if r.get("machine_type") == machine_type]
+    assert inst, f"no {machine_type} launched"
+    return inst[0], [r for r in trace if r.get("machine") == inst[0] and "to" in r]
+
+
+def test_search_scans_the_shelf_until_the_cookies_are_seen(shop):
+    _, trace = shop
+    search, moves = _moves(trace, "Search")
+    scans = [r for r in moves if r["to"] == "Scan"]
+    found = [r for r in moves if r["to"] == "Found"]
+    assert len(scans) >= 3 and len(found) == 1  # it looked around before finding them
+    seen = [r for r in trace if r.get("event") == "seen" and r["t"] <= found[0]["t"]]
+    assert seen[-1]["args"][:2] == ["lea", "cookies"]  # a seen event ended it...
+    assert "cookies" in seen[-1]["args"][2]
+    others = {r["args"][1] for r in seen[:-1]}
+    assert others - {"cookies"}, "only the cookies were ever seen"  # ...not the first one
+    assert any(r["to"] == "Done" for r in moves)
+
+
+def test_grasp_looks_at_the_object_then_at_the_place(shop):
+    """GraspAttention with the real reach (pick / put_down, servo.humanoid.reach): the
+    gaze is on the cookies while the hand goes for them, on the place while putting
+    them down, and the cookies end there."""
+    from director.humanoid_agent import H2W_R
+    from director.recording import Recording
+    from servo.humanoid.model import load_humanoid
+
+    folder, trace = shop
+    grasp, moves = _moves(trace, "GraspAttention")
+    t_reach = next(r["t"] for r in moves if r["to"] == "Reach")
+    t_put = next(r["t"] for r in moves if r["to"] == "Put")
+    t_done = next(r["t"] for r in moves if r["to"] == "Done")
+    assert t_reach < t_put < t_done
+    rec = Recording.open(folder / "recording")
+    t = np.asarray(rec.times)
+    h = load_humanoid()
+    Q = rec.joints("lea")
+    P = rec.pose("cookies")
+    cookies = P[:, :3, 3]
+    # look_at_object aims at an informed object's label (its info.look hint)
+    label = P[:, :3, :3] @ np.array([0.0, -0.036, 0.0]) + cookies
+    errs_reach, errs_put = [], []
+    from director.humanoid_agent import SOLE_BELOW_FOOT_FRAME
+    from servo.humanoid.locomotion import Locomotion
+
+    z0 = -Locomotion(h).ground + SOLE_BELOW_FOOT_FRAME  # HumanoidAgent.to_world
+    for k in range(len(t)):
+        M = h.eyes_pose(Q[k])
+        e = H2W_R @ M[:3, 3] + np.array([0.0, 0.0, z0])
+        g = H2W_R @ M[:3, 2]
+        for lo, hi, target, out in ((t_reach + 0.3, t_put, label[k], errs_reach),
+                                    (t_put + 0.3, t_done, PLACE, errs_put)):
+            if lo <= t[k] < hi:
+                d = target - e
+                out.append(math.degrees(math.acos(float(np.clip(g @ d / np.linalg.norm(d),
+                                                                -1, 1)))))
+    assert errs_reach and errs_put
+    assert np.median(errs_reach) < 3.0 and np.median(errs_put) < 3.0, (
+        np.median(errs_reach), np.median(errs_put))
+    # the cookies were carried to the place
+    k_end = int(np.searchsorted(t, t_done))
+    assert np.linalg.norm(cookies[k_end][:2] - PLACE[:2]) < 0.15
+    assert np.linalg.norm(cookies[0] - [0.22, 0.40, 1.475]) < 1e-6
+
+
+def test_the_grasp_outranks_the_distraction_on_vision(shop):
+    """Competition on `vision` (thesis §6.3): the Distraction (priority 0.5 + 1.5 x 0.9
+    = 1.85) outranks the Search (1.5) but not GraspAttention (3): while the grasp
+    runs, the drifting balloon is the strongest fixation and the Distraction wants
+    to look (it waits in Decide), yet vision stays with the grasp; the Distraction
+    gets it the tick the grasp releases it."""
+    folder, trace = shop
+    grasp, moves = _moves(trace, "GraspAttention")
+    t0 = next(r["t"] for r in moves if r["to"] == "Reach")
+    t1 = next(r["t"] for r in moves if r["to"] == "Done")
+    holders = [r for r in trace if r.get("resource") == "lea.vision" and t0 <= r["t"] < t1]
+    assert holders and all(r["holder"] == grasp for r in holders)
+    maps = [json.loads(x) for x in (folder / "perception.jsonl").read_text().splitlines()[:-1]]
+    balloon = [m["t"] for m in maps if m["actor"] == "lea" and m["fixations"]
+               and m["fixations"][0]["object"] == "balloon" and t0 < m["t"] < t1]
+    assert balloon, "the balloon never was the strongest fixation during the grasp"
+    dist, dmoves = _moves(trace, "Distraction")
+    looks = [r for r in dmoves if r["to"] == "Look"]
+    assert not [r for r in looks if t0 <= r["t"] < t1]
+    waiting = [r for r in dmoves if r["to"] == "Decide" and t0 < r["t"] < t1]
+    assert waiting and any(abs(r["t"] - t1) < 1e-6 for r in looks)
+    given = [r for r in trace if r.get("resource") == "lea.vision" and abs(r["t"] - t1) < 1e-6]
+    assert given and given[-1]["holder"] == dist
