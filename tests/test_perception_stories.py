@@ -128,3 +128,59 @@ def test_the_grasp_outranks_the_distraction_on_vision(shop):
     assert waiting and any(abs(r["t"] - t1) < 1e-6 for r in looks)
     given = [r for r in trace if r.get("resource") == "lea.vision" and abs(r["t"] - t1) < 1e-6]
     assert given and given[-1]["holder"] == dist
+
+
+# ------------------------------------------------------------------ conversation
+CHAT = ROOT / "stories" / "chat" / "story.yaml"
+
+
+@pytest.fixture(scope="module")
+def chat(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("chat") / "run"
+    _run(CHAT, folder)
+    from director.gaze_report import analyse
+
+    return folder, analyse(folder)["actors"]
+
+
+def test_conversation_blinks_at_26_per_minute_closing_faster_than_opening(chat):
+    """A real 60 s run: every speaker and listener blinks 26/min within 10 % (the
+    conversation rate, servo.humanoid.eyelids), and in the recorded lids a blink
+    closes in fewer ticks than it opens (80 ms down, 200 ms up)."""
+    from director.recording import Recording
+
+    folder, rep = chat
+    rec = Recording.open(folder / "recording")
+    for name in ("ana", "ben", "cleo", "dan"):
+        assert abs(rep[name]["blinks_per_min"] - 26.0) <= 2.6, (name, rep[name])
+        o = rec.eyelids(name)[:, 0]
+        closing, opening = [], []
+        k = 1
+        while k < len(o):
+            if o[k] < o[k - 1] - 1e-9 and o[k - 1] >= 1.0 - 1e-9:  # a blink starts
+                j = k
+                while j < len(o) and o[j] < o[j - 1] - 1e-9:
+                    j += 1
+                m = j  # lowest (or shut) from here
+                while m < len(o) and o[m] < 1.0 - 1e-9:
+                    m += 1
+                low = int(np.argmin(o[k - 1:m])) + k - 1
+                closing.append(low - (k - 1))
+                opening.append(m - low)
+                k = m
+            k += 1
+        assert len(closing) >= 20
+        assert np.mean(closing) < np.mean(opening), (name, np.mean(closing), np.mean(opening))
+
+
+def test_conversation_mutual_gaze_by_role_and_shyness(chat):
+    """Eyes Alive (Lee et al. 2002): mutual gaze ~3.1 s talking, ~7.9 s listening for
+    an average person, measured by director report --gaze (gaze within 5 deg of the
+    partner's eyes); the shy pair looks at each other for less and away for longer."""
+    _, rep = chat
+    m = {n: rep[n]["mutual_gaze_s"] for n in ("ana", "ben", "cleo", "dan")}
+    away = {n: rep[n]["gaze_away_s"] for n in ("ana", "ben", "cleo", "dan")}
+    assert 2.5 <= m["ana"] <= 4.5, m  # talking, at ease: 3.1 x 1.2
+    assert 6.0 <= m["ben"] <= 11.5 and m["ben"] > 2.0 * m["ana"], m  # listening
+    assert m["cleo"] < 0.7 * m["ana"] and m["dan"] < 0.7 * m["ben"], m  # shy: less
+    assert away["cleo"] > 1.5 * away["ana"] and away["dan"] > 1.5 * away["ben"], away
