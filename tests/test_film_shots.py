@@ -28,7 +28,7 @@ def gallery(tmp_path_factory):
 
 
 def settled_frames(rec: Recording, precision: float = 0.015):
-    """(tick, camera, subject, size, angle) of the last tick of every shot task at
+    """(tick, camera, subject, size, angle) of the last state of every shot task at
     which it was converged (done, and its image error below ``precision`` at that
     very tick -- a walking subject's framing is checked while it walks).  A camera's
     task at a tick is its latest started one (on the tick of a switch the table also
@@ -43,7 +43,10 @@ def settled_frames(rec: Recording, precision: float = 0.015):
                     now[t["agent"]] = (started, key, t)
         for cam, (_s, key, t) in now.items():
             if t["status"] == "done" and t["error"] < precision:
-                best[(key, cam, *t["args"])] = k
+                # tick k records the error of the task's last step, from t - dt to t:
+                # measured on the state of tick k - 1 (a walker's lowest sole swaps
+                # feet between two ticks: the state of tick k is not the one measured)
+                best[(key, cam, *t["args"])] = k - 1
     return sorted((k, cam, *args) for (_key, cam, *args), k in best.items())
 
 
@@ -124,9 +127,6 @@ def measure(rp: Replay, k: int, cam: str, subject: str, size: str) -> tuple[floa
     return val[s.top] / H, val[s.bottom] / H
 
 
-@pytest.mark.xfail(strict=False, reason="integration regression (round 2 merge): the walking "
-                   "actor's `full` shot never settles on the merged main (closed-form leg IK / "
-                   "gaze changes); passes on the film branch alone")
 def test_every_size_lands_its_two_points_within_3_percent_on_renders(gallery):
     rec = Recording.open(gallery / "recording")
     frames = settled_frames(rec)

@@ -92,6 +92,15 @@ class ShotTask(CameraTask):
     def subject_velocity(self) -> np.ndarray:
         return np.asarray(self.actor.velocity, float)
 
+    def anchor(self, top: np.ndarray, bot: np.ndarray) -> np.ndarray:
+        """The point the camera is placed and orbits round: half-way up the two points,
+        on the vertical through the pelvis.  Not the middle of the two points: the
+        bottom one (the lowest sole) swaps from one foot to the other at every step of
+        a walker, and a placement goal that jumps by half a stride kept a walking
+        subject's ``full`` shot from ever settling."""
+        r = self.actor.feet
+        return np.array([r[0], r[1], 0.5 * (top[2] + bot[2])])
+
     def _x_star(self, cam) -> float:
         return thirds_x(self.thirds, cam.width, cam.focal_px)
 
@@ -112,6 +121,9 @@ class ShotTask(CameraTask):
         top, bot = self.points(None)
         size = F.Size(self.size.name, self.size.top, self.lines[0], self.size.bottom,
                       self.lines[1])
+        mid = self.anchor(top, bot)
+        dz = 0.5 * (top[2] - bot[2])
+        top, bot = mid + [0.0, 0.0, dz], mid - [0.0, 0.0, dz]
         return F.shot_placement(top, bot, self.facing(), size, cam.fov, self.elevation,
                                 self.azimuth, self._x_star(cam))
 
@@ -184,7 +196,7 @@ class ShotTask(CameraTask):
         # null space of the framing
         c = cam.pose[:3, 3]
         c_goal = goal[:3, 3]
-        mid = 0.5 * (top + bot)
+        mid = self.anchor(top, bot)
         dist = float(np.linalg.norm(c - mid))
         u = c_goal - mid
         u = u / max(np.linalg.norm(u), 1e-9)
@@ -197,7 +209,11 @@ class ShotTask(CameraTask):
         # the subject kept framed from wherever the camera is (thesis Annex A), the
         # subject's own motion fed forward; the image servo takes over near it
         far = float(np.linalg.norm(c - c_goal))
-        w = float(np.clip((far - 0.2) / 0.6, 0.0, 1.0))
+        # (the dead zone grows with the shot's distance: the look-from pose takes the
+        # points as at one depth, the servo's equilibrium differs from it by ~15 % of
+        # the distance for a walker's spread feet seen at 35 deg)
+        near = max(0.2, 0.2 * dist)
+        w = float(np.clip((far - near) / max(0.6, 0.3 * dist), 0.0, 1.0))
         if w > 0.0:
             here = F.framing_pose(c, mid, 0.5 * (s_star[1] + s_star[2]), s_star[0])
             v_p = R_cw @ (1.2 * (c_goal - c) + v_subj)
@@ -283,6 +299,9 @@ class TwoShot(ShotTask):
         top = np.array([mid[0], mid[1], top[2]])
         bot = np.array([mid[0], mid[1], bot[2]])
         return top, bot
+
+    def anchor(self, top, bot):
+        return 0.5 * (top + bot)  # already on the vertical through the heads' middle
 
     def subject_velocity(self):
         return 0.5 * (np.asarray(self.actor.velocity) + np.asarray(self.other.velocity))
