@@ -36,6 +36,11 @@ class CameraAgent:
         self.world_twist = np.zeros(6)
         #: the film keys (story ``film:``): acceleration bounds and actor clearance
         self.accel, self.angular_accel, self.clearance = 2.0, 180.0, 0.5
+        #: a blend under way into this camera (director.shots.blend): the camera shown
+        #: from, and the pose its own task moves meanwhile
+        self.blend = None
+        self.blend_from: CameraAgent | None = None
+        self.task_pose: np.ndarray | None = None
 
     def assign(self, task: CameraTask, handle, t: float) -> None:
         if self.handle is not None and self.handle is not handle:
@@ -48,7 +53,31 @@ class CameraAgent:
             self.task, self.handle = None, None
             self.twist = np.zeros(6)
 
+    def start_blend(self, blend, source: CameraAgent, t: float) -> None:
+        """Become live through a blend from ``source`` (director.shots.blend): the
+        frame starts at the source camera's pose, this camera's task goes on, unseen,
+        on :attr:`task_pose`."""
+        self.task_pose = self.camera.pose.copy()
+        d = float(np.linalg.norm(self.task_pose[:3, 3] - source.camera.pose[:3, 3]))
+        blend.start(source.name, t, d, self.accel)
+        self.blend, self.blend_from = blend, source
+        self.camera.pose = source.camera.pose.copy()
+        self.world_twist = source.world_twist.copy()
+
+    def _end_blend(self) -> None:
+        if self.blend is not None:
+            self.blend.finish()
+        if self.task_pose is not None:
+            self.camera.pose = self.task_pose
+        self.blend, self.blend_from, self.task_pose = None, None, None
+
     def step(self, t: float, dt: float) -> None:
+        if self.blend is not None:
+            if not self.live:  # cut away during the blend: the camera is its task's
+                self._end_blend()
+            else:
+                self._blend_step(t, dt)
+                return
         if self.task is None or (self.handle is not None and self.handle.suspended):
             self.twist = np.zeros(6)
             self.velocity = np.zeros(3)
@@ -65,6 +94,40 @@ class CameraAgent:
         self.velocity = (pose[:3, 3] - self.camera.pose[:3, 3]) / dt
         self.camera.pose = pose
         self.twist = self.task.twist
+
+    def _blend_step(self, t: float, dt: float) -> None:
+        """One tick of a blend: the task steps on its own pose (as an unseen camera:
+        not eased), the frame is the interpolation of the two cameras' poses."""
+        from director import camera_motion as M
+        from director.shots.blend import blend_pose
+
+        shown = self.camera.pose
+        self.camera.pose = self.task_pose
+        active = self.task is not None and not (self.handle is not None
+                                                and self.handle.suspended)
+        if active:
+            self.live = False
+            try:
+                pose = self.task.step(self.camera, self.world, t, dt)
+                if not np.all(np.isfinite(pose)):
+                    self.task.fail("non-finite camera pose")
+                    pose = self.camera.pose
+                pose = self._film_motion(pose, dt)
+            finally:
+                self.live = True
+            self.task_pose = pose
+            self.twist = self.task.twist
+        s = self.blend.fraction(t + dt)
+        out = blend_pose(self.blend_from.camera.pose, self.task_pose, s)
+        actors = getattr(self.world, "actors", {}) or {}
+        caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
+        out = M.keep_clear(out, caps, self.clearance)
+        self.velocity = (out[:3, 3] - shown[:3, 3]) / dt
+        self.world_twist = M.twist_between(shown, out, dt)
+        self.camera.pose = out
+        if self.blend.over(t + dt):
+            self.task_pose = out  # the frame is the task's from now on
+            self._end_blend()
 
     def _film_motion(self, want: np.ndarray, dt: float) -> np.ndarray:
         """Camera work an operator accepts (director.camera_motion): actors' capsules

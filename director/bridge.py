@@ -36,6 +36,7 @@ from director.lights import LightTask
 from director.motion import ObjectMotion
 from director.primitives import PRIMITIVES, StubTimer
 from director.shots import DONE, IMPOSSIBLE, CameraTask
+from director.shots.blend import Blend, Cut
 from director.world import World
 from hpts.host import RUNNING, Host, TaskHandle
 
@@ -53,6 +54,9 @@ class Bridge(Host):
         self.tasks: list[tuple[TaskHandle, object, str, str, str]] = []  # handle, report src
         self.shown: dict[str, str] = {}  # machine -> camera it shows
         self.drives: dict[str, str] = {}  # machine -> camera it last commanded
+        #: camera -> its pending transition (a blend_to or a forced cut_to), taken by
+        #: the engine when it makes the camera live (director.shots.blend)
+        self.transitions: dict[str, object] = {}
         self.pending: list[tuple[str, list]] = []
         self.zones = [o for o in world.objects.values()
                       if isinstance(o.info, dict) and (o.info.get("on_enter") or
@@ -216,7 +220,7 @@ class Bridge(Host):
         self.args = {k: v for k, v in self.args.items() if k in live}
 
     def _report(self, src, agent):
-        if isinstance(src, (CameraTask, ObjectMotion, LightTask, StubTimer)):
+        if isinstance(src, (CameraTask, ObjectMotion, LightTask, StubTimer, Blend, Cut)):
             return src.report
         a = self.actors[agent]
         return a.gaze_report if src == "gaze" else a.walk_report
@@ -229,6 +233,9 @@ class Bridge(Host):
             return src.current()
         if isinstance(src, LightTask):
             return self.lights.get(src.light) is src
+        if isinstance(src, (Blend, Cut)):  # until done, and the tick after (recorded)
+            return h.status == RUNNING or (src.t0 is not None
+                                           and self.time - src.t0 <= self.dt + 1e-9)
         if isinstance(src, CameraTask):
             return self.cameras[agent].handle is h
         a = self.actors[agent]

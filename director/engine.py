@@ -50,6 +50,7 @@ from director.errors import DirectorError
 from director.humanoid_agent import HumanoidAgent
 from director.recording import Recording, RecordingWriter, Tick
 from director.scene_build import build_world
+from director.shots.blend import Blend, Cut
 from director.story import Story, StoryError
 from director.world import World
 from hpts.compiler import compile_files
@@ -310,15 +311,30 @@ class Engine:
         """Make ``cam`` live -- unless the current shot is younger than the story's
         ``film.min_shot``: then the cut waits until it is that long (the editing
         hysteresis of issue 8; the first frame is not a cut).  ``force`` (a new
-        `viewpoint` holder) cuts at once."""
+        `viewpoint` holder, or ``cut_to(cam, true)``) cuts at once.  A pending
+        ``blend_to`` of ``cam`` (:mod:`director.shots.blend`) makes the switch an
+        animated transition from the live camera."""
         if cam == self.live:
+            self.bridge.transitions.pop(cam, None)
             return
         t = self.tick * self.dt
-        if (not force and self._cut_at is not None
-                and t - self._cut_at < self.min_shot - 1e-9):
+        req = self.bridge.transitions.get(cam)
+        forced = isinstance(req, Cut)
+        early = self._cut_at is not None and t - self._cut_at < self.min_shot - 1e-9
+        if not (force or forced) and early:
             return
+        old = self.live
         self.live = cam
         self._cut_at = t
+        self.bridge.transitions.pop(cam, None)
+        if forced:
+            req.start(t, early)
+        elif isinstance(req, Blend):
+            if old in self.cameras and self.tick > 0:
+                self.cameras[cam].start_blend(req, self.cameras[old], t)
+            else:  # nothing to blend from: a cut
+                req.start(old or cam, t, 0.0, 0.0)
+                req.finish()
 
     def machines(self) -> dict[str, str]:
         out = {}
@@ -330,6 +346,7 @@ class Engine:
         return out
 
     def snapshot(self, k: int, t: float) -> Tick:
+        live = self._live_camera()  # first: a blend starting now sets the frame's pose
         poses = {}
         for name, c in self.world.cameras.items():
             poses[name] = c.pose.copy()
@@ -350,7 +367,7 @@ class Engine:
             signals[f"{name}.gaze_error"] = np.array([a.gaze_report.error])
             signals[f"{name}.speed"] = np.array([a.speed])
         return Tick(tick=k, time=t, poses=poses, joints=joints, eyelids=lids, signals=signals,
-                    live_camera=self._live_camera(), machines=self.machines(),
+                    live_camera=live, machines=self.machines(),
                     resources={r: (h.name if h else None) for r, h in
                                sorted(self.rt.holders.items())},
                     tasks=self.bridge.task_table(), events=list(self._events_now),

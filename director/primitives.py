@@ -272,11 +272,14 @@ def look_from(b: Bridge, ctx: CallContext, agent, target, distance=3.0, height=1
     P("camera", "camera", "the camera"),
     P("actor_a", "actor", "the actor whose shoulder is in the foreground"),
     P("actor_b", "actor", "the speaker, on the other third"),
+    P("size", "string", "a shot size of `actor_b` (as `shot`); default: the one the "
+                        "lens gives at a 0.45 m shoulder offset"),
     group="camera",
     done="at convergence",
-    impossible="the two are at the same place, or the field of view is too wide",
+    impossible="the two are at the same place, the field of view is too wide, or the "
+               "size too tight for the pair",
 )
-def over_shoulder(b: Bridge, ctx: CallContext, camera, actor_a, actor_b):
+def over_shoulder(b: Bridge, ctx: CallContext, camera, actor_a, actor_b, size=None):
     """dialogue shot (Fig 5.9, Arijon's external reverse angles): behind `actor_a`'s
     shoulder, `actor_b`'s head on one third of the image and `actor_a`'s body axis,
     vertical, on the other; then a servo on that point and line, every tick, live or
@@ -287,9 +290,14 @@ def over_shoulder(b: Bridge, ctx: CallContext, camera, actor_a, actor_b):
     # one side of the line of interest for a pair, whoever is in front: the two
     # reverse angles of a dialogue never cross the line (the 180-degree rule)
     side = 1.0 if str(actor_a) <= str(actor_b) else -1.0
+    if size is not None:
+        from director import framing as F
+
+        _choice(size, F.SIZE_ORDER, "shot size")
     return b.camera_task(ctx, "over_shoulder", cam,
-                             S.OverShoulder(fa, fb, side, axis_vel=va, head_vel=vb),
-                             args=(actor_a, actor_b))
+                             S.OverShoulder(fa, fb, side, axis_vel=va, head_vel=vb,
+                                            size=size),
+                             args=(actor_a, actor_b) + ((size,) if size else ()))
 
 
 @primitive(
@@ -912,17 +920,53 @@ def two_shot(br: Bridge, ctx: CallContext, camera, a, b, size="medium", angle="e
 
 @primitive(
     P("camera", "camera", "the camera cut to"),
+    P("force", "bool", "cut at once, even before `film.min_shot` (recorded by the report "
+                       "as a forced cut, a rule violation)"),
     group="camera",
     done="—",
     impossible="—",
     handle=(),
 )
-def cut_to(b: Bridge, ctx: CallContext, camera):
+def cut_to(b: Bridge, ctx: CallContext, camera, force=False):
     """no task (returns none): while the calling machine holds `viewpoint`, `camera` is
-    live from the next frame (a cut; as `show`)"""
-    b.camera_agent(camera)
+    live from the next frame (a cut; as `show`) -- once the current shot is
+    `film.min_shot` long, unless `force`"""
+    from director.shots.blend import Cut
+
+    cam = b.camera_agent(camera)
+    if not isinstance(force, bool):
+        raise BridgeError(f"cut_to force must be true or false, got {force!r}")
     b.shown[ctx.machine] = camera
+    b.transitions.pop(camera, None)  # a cut replaces a pending blend into the camera
+    if force:
+        req = Cut(camera)
+        b.handle(ctx, "cut_to", cam, req, args=(camera, "force"))
+        b.transitions[camera] = req
     return None
+
+
+@primitive(
+    P("camera", "camera", "the camera blended to"),
+    P("duration", "number", "s of the transition (stretched when the camera's "
+                            "`film.accel` needs longer)"),
+    group="camera",
+    done="at the end of the transition",
+    impossible="—",
+)
+def blend_to(b: Bridge, ctx: CallContext, camera, duration=1.5):
+    """an animated transition (recorded as `blend`): while the calling machine holds
+    `viewpoint`, the film moves from the live camera's pose to `camera`'s in
+    `duration` s (smoothstep of positions, slerp of orientations, both cameras still
+    on their tasks), then `camera` is live"""
+    from director.shots.blend import Blend
+
+    cam = b.camera_agent(camera)
+    d = b.number(duration, "blend_to duration")
+    b.shown[ctx.machine] = camera
+    blend = Blend(camera, d)
+    h = b.handle(ctx, "blend_to", cam, blend, args=(camera, d))
+    b.transitions[camera] = blend
+    return h
 # --------------------------------------------------------------------------- the fiction's
 # Walking through the set, staging, props, sitting, Ink dialogue, the user's face: each
 # calls the run's director.scenario_prims.ScenarioPrims (``bridge.scenario``), which

@@ -22,6 +22,8 @@ to rebuild the world for the visibility checks) and prints:
   ``jump_cuts`` -- a cut to the same subject that changes the viewing direction by
   less than 30 deg (horizontal) and keeps the size class (the 30-degree rule);
   ``short_shots`` -- shots ended by a transition before ``film.min_shot`` s;
+  ``forced_cuts`` -- cuts a behaviour forced before ``film.min_shot``
+  (``cut_to(camera, true)``: allowed, and counted as a violation);
   ``dead_air_s`` -- time during which nobody holds ``viewpoint`` or the live camera
   has no task (a frozen, unattended frame), in stretches of at least 0.5 s (a
   one-tick handover between two behaviours is not dead air);
@@ -471,10 +473,16 @@ class FilmAnalysis:
                 if ang < JUMP_DEG and s0.size == s1.size:
                     jumps.append(round(s1.start, 3))
         ended = shots[:-1]
+        starts = {round(s.start, 3) for s in shots[1:]}
+        forced = sorted({round(float(self.times[k]), 3) for k in range(self.n)
+                         for t in self.rec.meta_at(k).get("tasks", {}).values()
+                         if t.get("primitive") == "cut_to"
+                         and t.get("reason") == "forced before min_shot"
+                         and round(float(self.times[k]), 3) in starts})
         short = [round(s.start, 3) for s in ended if s.length < self.film["min_shot"] - 1e-6]
         long_ = [round(s.start, 3) for s in shots if s.length > self.film["max_shot"] + 1e-6]
         return {"line_of_action_violations": loa, "jump_cuts": jumps, "short_shots": short,
-                "long_shots": long_}
+                "long_shots": long_, "forced_cuts": forced}
 
     #: a stretch without a holder shorter than this is a handover, not dead air
     HANDOVER_S = 0.5
@@ -583,6 +591,8 @@ class FilmAnalysis:
             "short_shot_times": rules["short_shots"],
             "long_shots": len(rules["long_shots"]),
             "long_shot_times": rules["long_shots"],
+            "forced_cuts": len(rules["forced_cuts"]),
+            "forced_cut_times": rules["forced_cuts"],
             "dead_air_s": round(self.dead_air(), 4),
             "subject_visible_fraction": round(vis, 4),
             "frames_subject_off_screen": off,
@@ -632,6 +642,7 @@ def text(rep: dict) -> str:
               f"  jump cuts (30 deg rule): {rep['jump_cuts']}"
               f"  short shots (< {f['min_shot']:g} s): {rep['short_shots']}"
               f"  long shots (> {f['max_shot']:g} s): {rep['long_shots']}"
+              f"  forced cuts: {rep.get('forced_cuts', 0)}"
               f"  dead air: {rep['dead_air_s']:.2f} s",
               f"subject visible in {100 * rep['subject_visible_fraction']:.1f} % of live frames"
               f" ({rep['frames_subject_off_screen']} frames off screen)",

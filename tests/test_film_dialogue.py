@@ -41,7 +41,8 @@ def test_the_dialogue_keeps_the_editing_rules(dialogue):
     middle = shots[1:-1]
     assert [s["camera"] for s in middle] == ["cam_a", "cam_b", "cam_a", "cam_b"]
     assert [s["subject"] for s in middle] == ["sara", "jean", "sara", "jean"]
-    assert all(s["transition"] == "cut" for s in shots[1:])
+    assert all(s["transition"] == "cut" for s in shots[1:-1])
+    assert shots[-1]["transition"] == "blend"  # the scene closes on a blend
 
 
 def test_the_speaker_is_on_a_third_within_2_percent_of_the_width(dialogue):

@@ -177,6 +177,10 @@ BAD = [
     ('shot(cam, "floor", "close")', "shot subject must be an actor"),
     ('shot(cam, "ana", "close", "sideways")', "unknown shot angle 'sideways'"),
     ('two_shot(cam, "ana", "ana")', "two_shot needs two different actors"),
+    ('blend_to("cam_nope", 1.0)', "unknown camera 'cam_nope'"),
+    ('blend_to(cam, -1.0)', "blend_to duration must be a positive number"),
+    ('cut_to(cam, 3)', "cut_to force must be true or false"),
+    ('over_shoulder(cam, "ana", "ben", "huge")', "unknown shot size 'huge'"),
 ]
 
 

@@ -12,7 +12,8 @@ from servo.se3 import inv, look_at_pose
 
 
 def over_shoulder_pose(axis_a, head_b, width: int, focal_px: float, side: float = 1.0,
-                       shoulder: float = 0.45) -> np.ndarray | None:
+                       shoulder: float = 0.45, size: str | None = None,
+                       height: int | None = None) -> np.ndarray | None:
     """The external reverse-angle pose of a dialogue (thesis §5.2.2.2, Fig 5.9;
     Arijon's one-third / two-thirds split): the camera stands behind actor A, beside
     A's shoulder, at the height of B's head with a level, horizontal optical axis, so
@@ -26,7 +27,17 @@ def over_shoulder_pose(axis_a, head_b, width: int, focal_px: float, side: float 
     ``alpha = 2 atan(width / (6 focal_px))``, so s is found by bisection, and the
     optical axis bisects the directions to A and B (each at alpha / 2 from it, at
     ``x = ±width / (6 f)`` in normalised image coordinates).  None when the actors are
-    at the same place or the field of view is too wide for such a shot."""
+    at the same place or the field of view is too wide for such a shot.
+
+    With a ``size`` (:mod:`director.framing`) the shot is also that size on the
+    speaker: the frame must span the size's nominal height at B's depth
+    (``z_B = span / (2 tan(fov/2))``), so the shoulder offset is chosen (bisection,
+    the camera's distance to B grows with it at a fixed thirds angle) to put B at
+    that depth, and the camera is tilted (level roll) to put B's skull on the size's
+    top line.  None when the size is too tight for A to stay in front of the camera
+    (the camera would stand less than 0.35 m behind A's axis)."""
+    if size is not None:
+        return _sized(axis_a, head_b, width, focal_px, side, size, height)
     a = np.asarray(axis_a, dtype=float)[:2]
     hb = np.asarray(head_b, dtype=float)
     b = hb[:2]
@@ -57,6 +68,68 @@ def over_shoulder_pose(axis_a, head_b, width: int, focal_px: float, side: float 
     return pose
 
 
+def _solve_s(D: float, shoulder: float, alpha: float) -> float | None:
+    def theta(s):
+        return math.atan2(shoulder, s) - math.atan2(shoulder, s + D)
+
+    if alpha >= theta(0.0) - 1e-9:
+        return None
+    lo, hi = 0.0, 1.0
+    while theta(hi) > alpha:
+        hi *= 2.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if theta(mid) > alpha else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _sized(axis_a, head_b, width, focal_px, side, size, height):
+    from director import framing as F
+
+    sz = F.size_of(size)
+    a = np.asarray(axis_a, dtype=float)[:2]
+    hb = np.asarray(head_b, dtype=float)
+    b = hb[:2]
+    D = float(np.linalg.norm(a - b))
+    if D < 0.2:
+        return None
+    height = height or int(round(width * 9 / 16))
+    th = (height / 2) / focal_px  # tan(fov / 2), vertical
+    alpha = 2.0 * math.atan(width / (6.0 * focal_px))
+    z_want = F.SPANS[sz.name] / (2.0 * th)  # B's depth for that size
+    u = (a - b) / D
+    n = side * np.array([-u[1], u[0]])
+
+    def place(shoulder):
+        s = _solve_s(D, shoulder, alpha)
+        if s is None:
+            return None, None
+        c = a + s * u + shoulder * n
+        ea, eb = (a - c) / np.linalg.norm(a - c), (b - c) / np.linalg.norm(b - c)
+        d = (ea + eb) / np.linalg.norm(ea + eb)
+        return c, (s, d, float((b - c) @ d))  # B's depth along the axis
+
+    lo, hi = 0.05, 3.0
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        c, info = place(mid)
+        if info is None or info[2] > z_want:
+            hi = mid
+        else:
+            lo = mid
+    c, info = place(0.5 * (lo + hi))
+    if info is None or abs(info[2] - z_want) > 0.05 * z_want or info[0] < 0.35:
+        return None
+    _s, d, zb = info
+    # tilt (pitch down by phi) so that B's skull lands on the size's top line
+    skull = F.REST["skull"] - F.REST["eyes"]
+    phi = math.atan(-F.line_y(sz.top_line, th)) - math.atan(skull / zb)
+    eye = np.array([c[0], c[1], hb[2]])
+    fwd = np.array([d[0] * math.cos(phi), d[1] * math.cos(phi), -math.sin(phi)])
+    pose, _ = look_at_pose(eye, eye + fwd)
+    return pose
+
+
 class OverShoulder(FeatureServo):
     """The dialogue shot of thesis Fig 5.9 (§5.2.2.2): placed at
     :func:`over_shoulder_pose` (the coarse look-at / look-from placement of the
@@ -68,12 +141,14 @@ class OverShoulder(FeatureServo):
 
     kind = "over_shoulder"
 
-    def __init__(self, axis_fn, head_fn, side: float = 1.0, axis_vel=None, head_vel=None):
+    def __init__(self, axis_fn, head_fn, side: float = 1.0, axis_vel=None, head_vel=None,
+                 size: str | None = None):
         super().__init__(self._make, gain=2.0, precision=0.01, converge_done=True,
                          timeout=None, v_max=1.5, w_max=1.2, level_roll=True,
                          dsdt_fn=self._dsdt if axis_vel is not None else None)
         self.axis_fn, self.head_fn, self.side = axis_fn, head_fn, side
         self.axis_vel, self.head_vel = axis_vel, head_vel
+        self.size = size
         self.placement: np.ndarray | None = None
         self.s_star: np.ndarray | None = None
 
@@ -96,12 +171,15 @@ class OverShoulder(FeatureServo):
     def begin(self, cam, world, t):
         super().begin(cam, world, t)
         self.placement = over_shoulder_pose(self.axis_fn(t), self.head_fn(t), cam.width,
-                                            cam.focal_px, self.side)
+                                            cam.focal_px, self.side, size=self.size,
+                                            height=cam.height)
         self.s_star = None
         if self.placement is None:
             self.placement = cam.pose.copy()
-            self.fail("no over-the-shoulder shot: the actors are at the same place or the "
-                      "field of view is too wide")
+            why = (f"the size {self.size} is too tight for this pair and lens"
+                   if self.size else "the actors are at the same place or the field of "
+                   "view is too wide")
+            self.fail(f"no over-the-shoulder shot: {why}")
         self._placed = False
 
     def step(self, cam, world, t, dt):
