@@ -41,6 +41,17 @@ class CameraAgent:
         self.blend = None
         self.blend_from: CameraAgent | None = None
         self.task_pose: np.ndarray | None = None
+        #: when the camera's current move started (None: still), for the editing rule
+        #: "no cut in the first 0.5 s of a camera move" (director.editing)
+        self.moving_since: float | None = None
+
+    def _track_motion(self, t: float) -> None:
+        w = self.world_twist
+        moving = bool(np.linalg.norm(self.velocity) > 0.05 or np.linalg.norm(w[3:]) > 0.1)
+        if not moving:
+            self.moving_since = None
+        elif self.moving_since is None:
+            self.moving_since = t
 
     def assign(self, task: CameraTask, handle, t: float) -> None:
         if self.handle is not None and self.handle is not handle:
@@ -72,6 +83,10 @@ class CameraAgent:
         self.blend, self.blend_from, self.task_pose = None, None, None
 
     def step(self, t: float, dt: float) -> None:
+        self._step(t, dt)
+        self._track_motion(t)
+
+    def _step(self, t: float, dt: float) -> None:
         if self.blend is not None:
             if not self.live:  # cut away during the blend: the camera is its task's
                 self._end_blend()

@@ -46,6 +46,7 @@ import numpy as np
 from director.actor_body import SHIRT, ActorBody
 from director.agents import CameraAgent
 from director.bridge import Bridge
+from director.editing import Editor
 from director.errors import DirectorError
 from director.humanoid_agent import HumanoidAgent
 from director.recording import Recording, RecordingWriter, Tick
@@ -158,6 +159,7 @@ class Engine:
                                      live=event_source is not None)
         self.bridge.perception = self.perception
         self.bridge.live_camera = lambda: self.live  # light_target lights for it
+        self.editor = Editor(self.bridge, self.cameras, self.actors)
         # story parameters (declared in the story, set by `--param`): checked here
         from director.scenario_prims import ScenarioPrims, story_dialogue
         from director.story_params import ParamError, resolve, specs
@@ -198,6 +200,10 @@ class Engine:
         self._last_holder: str | None = None  # the last `viewpoint` holder's name
         film = story.film
         self.min_shot = float(film.min_shot)
+        self.max_shot = float(film.max_shot)
+        self._max_told: float | None = None  # the cut whose max_shot event was posted
+        #: (time, camera, reason) of every cut the editing rules refused or delayed
+        self.refusals: list[tuple[float, str, str]] = []
         self.interrupt_cuts = bool(film.interrupt_cuts)
         for c in self.cameras.values():
             c.accel, c.angular_accel = float(film.accel), float(film.angular_accel)
@@ -288,6 +294,11 @@ class Engine:
                 if kind is not None and r.per == kind}
 
     def _live_camera(self) -> str | None:
+        t = self.tick * self.dt
+        if (self._cut_at is not None and t - self._cut_at >= self.max_shot - 1e-9
+                and self._max_told != self._cut_at):  # the shot is too long: say so once
+            self._max_told = self._cut_at
+            self.rt.post("max_shot", [self.live or ""], at=t + self.dt)
         holder = self.rt.holders.get("viewpoint")
         # with film.interrupt_cuts, a new holder of `viewpoint` (the scheduler preempted
         # the last one: the phone rings) cuts at once; else min_shot holds for every cut
@@ -324,6 +335,21 @@ class Engine:
         if not (force or forced) and early:
             return
         old = self.live
+        if not (force or forced) and self.tick > 0:
+            verdict, why = self.editor.judge(old, cam, t)
+            if verdict in ("wait", "refuse"):
+                if not self.refusals or self.refusals[-1][1:] != (cam, why):
+                    self.refusals.append((t, cam, why))
+                    if verdict == "refuse":  # the behaviours may adapt (a neutral shot)
+                        self.rt.post("cut_refused", [cam, why], at=t + self.dt)
+                return
+            if verdict == "blend" and not isinstance(req, Blend):
+                from director.editing import JUMP_BLEND_S
+
+                req = Blend(cam, JUMP_BLEND_S)
+                self.bridge.transitions[cam] = req
+                self.bridge.handle(_Ctx(t, "director"), "blend_to", self.cameras[cam], req,
+                                   args=(cam, JUMP_BLEND_S, "30 deg rule"))
         self.live = cam
         self._cut_at = t
         self.bridge.transitions.pop(cam, None)
@@ -535,3 +561,10 @@ def run_story(story: Story, folder: str | Path | None = None, **kw) -> RunResult
 
 __all__ = ["Engine", "EngineError", "EngineWorld", "ActorBody", "RunResult", "Recording",
            "run_story", "read_user_events", "prepare_run_folder"]
+
+
+class _Ctx:
+    """The call context of a task the director itself starts (a 30-degree-rule blend)."""
+
+    def __init__(self, time: float, machine: str):
+        self.time, self.machine = time, machine

@@ -185,8 +185,18 @@ def host_signatures() -> dict[str, Any]:
             f" Impossible: {p.impossible}." if p.impossible not in ("—", "") else "")
         prims.append({"name": p.name, "doc": doc, "params": params,
                       "handle": list(p.handle)})
-    # zones and the timeline raise events the story names (no fixed event names)
-    return {"host": "director", "primitives": prims, "events": []}
+    # zones and the timeline raise events the story names; the director's own:
+    return {"host": "director", "primitives": prims, "events": [
+        {"name": n, "doc": d} for n, d in FILM_EVENTS.items()]}
+
+
+#: the events the director raises itself (director/editing.py, director/shot_quality.py)
+FILM_EVENTS = {
+    "cut_refused": "(camera, reason) a cut the editing rules refused (the line of action)",
+    "max_shot": "(camera) the live shot has lasted `film.max_shot` s",
+    "bad_shot": "(camera, reason) a camera's shot became bad: its subject mostly hidden "
+                "or out of frame",
+}
 
 
 def name_kinds() -> dict[str, list[tuple[str, str | None]]]:

@@ -65,10 +65,8 @@ import numpy as np
 
 FILM_DEFAULTS = {"min_shot": 1.5, "max_shot": 12.0, "clearance": 0.5, "accel": 2.0,
                  "angular_accel": 180.0}
-NEUTRAL_DEG = 15.0  # a camera this close to the line of interest is a neutral shot
-JUMP_DEG = 30.0  # the 30-degree rule
-
 from director.camera_motion import BODY_R, actor_capsules  # noqa: E402,F401
+from director.editing import JUMP_DEG, NEUTRAL_DEG  # noqa: E402  (the rules, written once)
 
 
 class ReportError(ValueError):
@@ -467,7 +465,8 @@ class FilmAnalysis:
             if s0.pair and s0.pair == s1.pair and s0.side_end and s1.side and \
                     s0.side_end != s1.side and s1.transition == "cut":
                 loa.append(round(s1.start, 3))
-            if s0.subject and s0.subject == s1.subject and s0.view_end and s1.view_start:
+            if s0.subject and s0.subject == s1.subject and s0.view_end and s1.view_start \
+                    and s1.transition == "cut":  # a blend is no jump cut
                 ang = math.degrees(math.acos(float(np.clip(
                     np.dot(s0.view_end, s1.view_start), -1, 1))))
                 if ang < JUMP_DEG and s0.size == s1.size:

@@ -25,7 +25,9 @@ SAMPLE_DIR = Path(__file__).parent / "data" / "stories" / "sample"
 def test_host_signatures_follow_the_contract():
     sig = host_signatures()
     assert json.loads(json.dumps(sig)) == sig  # JSON-able as is
-    assert sig["host"] == "director" and sig["events"] == []
+    assert sig["host"] == "director"
+    assert [e["name"] for e in sig["events"]] == ["cut_refused", "max_shot", "bad_shot"]
+    assert all(e["doc"] for e in sig["events"])
     by_name = {p["name"]: p for p in sig["primitives"]}
     assert len(by_name) == len(sig["primitives"]) == len(PRIMITIVES) >= 21
     for p in sig["primitives"]:
