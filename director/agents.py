@@ -7,10 +7,15 @@ A camera that is not live keeps servoing, so a cut shows a settled shot (seed
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from director.shots.base import CameraTask
 from director.world import Camera, World
+
+if TYPE_CHECKING:
+    from director.shots.blend import Blend
 
 #: the task kinds whose motion the live camera eases (director.camera_motion)
 EASED = ("servo", "shot", "two_shot")
@@ -42,7 +47,7 @@ class CameraAgent:
         self.capsules: list | None = None
         #: a blend under way into this camera (director.shots.blend): the camera shown
         #: from, and the pose its own task moves meanwhile
-        self.blend = None
+        self.blend: Blend | None = None
         self.blend_from: CameraAgent | None = None
         self.task_pose: np.ndarray | None = None
         #: when the camera's current move started (None: still), for the editing rule
