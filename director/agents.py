@@ -7,10 +7,15 @@ A camera that is not live keeps servoing, so a cut shows a settled shot (seed
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from director.shots.base import CameraTask
 from director.world import Camera, World
+
+if TYPE_CHECKING:
+    from director.shots.blend import Blend
 
 #: the task kinds whose motion the live camera eases (director.camera_motion)
 EASED = ("servo", "shot", "two_shot")
@@ -36,6 +41,26 @@ class CameraAgent:
         self.world_twist = np.zeros(6)
         #: the film keys (story ``film:``): acceleration bounds and actor clearance
         self.accel, self.angular_accel, self.clearance = 2.0, 180.0, 0.5
+        #: the engine's one-slot holder of this tick's actor capsules, shared by its
+        #: cameras (the actors do not move while the cameras step; emptied every tick);
+        #: None: computed at every step
+        self.capsules: list | None = None
+        #: a blend under way into this camera (director.shots.blend): the camera shown
+        #: from, and the pose its own task moves meanwhile
+        self.blend: Blend | None = None
+        self.blend_from: CameraAgent | None = None
+        self.task_pose: np.ndarray | None = None
+        #: when the camera's current move started (None: still), for the editing rule
+        #: "no cut in the first 0.5 s of a camera move" (director.editing)
+        self.moving_since: float | None = None
+
+    def _track_motion(self, t: float) -> None:
+        w = self.world_twist
+        moving = bool(np.linalg.norm(self.velocity) > 0.05 or np.linalg.norm(w[3:]) > 0.1)
+        if not moving:
+            self.moving_since = None
+        elif self.moving_since is None:
+            self.moving_since = t
 
     def assign(self, task: CameraTask, handle, t: float) -> None:
         if self.handle is not None and self.handle is not handle:
@@ -48,7 +73,35 @@ class CameraAgent:
             self.task, self.handle = None, None
             self.twist = np.zeros(6)
 
+    def start_blend(self, blend, source: CameraAgent, t: float) -> None:
+        """Become live through a blend from ``source`` (director.shots.blend): the
+        frame starts at the source camera's pose, this camera's task goes on, unseen,
+        on :attr:`task_pose`."""
+        self.task_pose = self.camera.pose.copy()
+        d = float(np.linalg.norm(self.task_pose[:3, 3] - source.camera.pose[:3, 3]))
+        blend.start(source.name, t, d, self.accel)
+        self.blend, self.blend_from = blend, source
+        self.camera.pose = source.camera.pose.copy()
+        self.world_twist = source.world_twist.copy()
+
+    def _end_blend(self) -> None:
+        if self.blend is not None:
+            self.blend.finish()
+        if self.task_pose is not None:
+            self.camera.pose = self.task_pose
+        self.blend, self.blend_from, self.task_pose = None, None, None
+
     def step(self, t: float, dt: float) -> None:
+        self._step(t, dt)
+        self._track_motion(t)
+
+    def _step(self, t: float, dt: float) -> None:
+        if self.blend is not None:
+            if not self.live:  # cut away during the blend: the camera is its task's
+                self._end_blend()
+            else:
+                self._blend_step(t, dt)
+                return
         if self.task is None or (self.handle is not None and self.handle.suspended):
             self.twist = np.zeros(6)
             self.velocity = np.zeros(3)
@@ -66,6 +119,40 @@ class CameraAgent:
         self.camera.pose = pose
         self.twist = self.task.twist
 
+    def _blend_step(self, t: float, dt: float) -> None:
+        """One tick of a blend: the task steps on its own pose (as an unseen camera:
+        not eased), the frame is the interpolation of the two cameras' poses."""
+        from director import camera_motion as M
+        from director.shots.blend import blend_pose
+
+        shown = self.camera.pose
+        self.camera.pose = self.task_pose
+        active = self.task is not None and not (self.handle is not None
+                                                and self.handle.suspended)
+        if active:
+            self.live = False
+            try:
+                pose = self.task.step(self.camera, self.world, t, dt)
+                if not np.all(np.isfinite(pose)):
+                    self.task.fail("non-finite camera pose")
+                    pose = self.camera.pose
+                pose = self._film_motion(pose, dt)
+            finally:
+                self.live = True
+            self.task_pose = pose
+            self.twist = self.task.twist
+        s = self.blend.fraction(t + dt)
+        out = blend_pose(self.blend_from.camera.pose, self.task_pose, s)
+        actors = getattr(self.world, "actors", {}) or {}
+        caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
+        out = M.keep_clear(out, caps, self.clearance)
+        self.velocity = (out[:3, 3] - shown[:3, 3]) / dt
+        self.world_twist = M.twist_between(shown, out, dt)
+        self.camera.pose = out
+        if self.blend.over(t + dt):
+            self.task_pose = out  # the frame is the task's from now on
+            self._end_blend()
+
     def _film_motion(self, want: np.ndarray, dt: float) -> np.ndarray:
         """Camera work an operator accepts (director.camera_motion): actors' capsules
         kept ``clearance`` m away; the live camera's velocity and angular velocity
@@ -74,8 +161,13 @@ class CameraAgent:
         may jump (a placement before a cut), and then starts from rest."""
         from director import camera_motion as M
 
-        actors = getattr(self.world, "actors", {}) or {}
-        caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
+        holder = self.capsules
+        caps = holder[0] if holder is not None else None
+        if caps is None:
+            actors = getattr(self.world, "actors", {}) or {}
+            caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
+            if holder is not None:
+                holder[0] = caps
         # the desired pose keeps a margin (the easing lags it), the reached one the
         # clearance itself (a last resort push, rarely active)
         old = self.camera.pose
