@@ -152,6 +152,12 @@ class TickPhases:
     # -- phase 4 ----------------------------------------------------------
     def _execute(self, t: int, now: float, moves: list) -> None:
         self._adapt_tick = -1  # configurations change: forget the adaptation cache
+        if len(moves) == 1:  # the common case: one transition to a state
+            mv = moves[0]
+            tr = mv.tr
+            if mv.forced is None and tr.target is not None and not tr.internal:
+                self._execute_one(t, now, mv, tr)
+                return
         # order: launch order, outer slots first; drop moves inside an exited subtree
         if len(moves) > 1:
             moves.sort(key=lambda mv: (mv.inst.order, mv.slot.region.depth))
@@ -222,6 +228,40 @@ class TickPhases:
                                            f"enter {s.parent.state.name}", s.label()))
             if slot.parent is None and slot.state.final:
                 inst.finished = True
+        if self._buf:
+            self._flush()
+
+    def _execute_one(self, t: int, now: float, mv, tr) -> None:
+        """:meth:`_execute` of one chosen transition to a state (not internal, not
+        a resume, not a preemption): the same steps without the bookkeeping of
+        several moves (the hot path of a small chart)."""
+        inst, slot = mv.inst, mv.slot
+        st = slot.state
+        cfg = tr.cfg
+        saved = slot.config() if cfg[0].adaptation and not st.adaptation else None
+        if saved is not None:
+            inst.ages[slot.region.path] = _ages(slot, t)
+        self._exit_subtree(inst, slot, t)
+        if saved is not None:
+            inst.history[slot.region.path] = saved
+        if self._buf:
+            self._flush()
+        if tr.actions is not None:
+            inst.event_args = mv.args
+            self._run(inst, tr.actions, slot.region)
+            if self._buf:
+                self._flush()
+        self._enter(inst, slot, cfg, t, None)
+        items = self._items
+        items.append((Fired, now, inst.name, st.name, cfg[0].name, tr.why,
+                      slot.label() if slot.region.path else None))
+        if slot.subs:
+            for s in slot.walk():
+                if s is not slot:
+                    items.append((Fired, now, inst.name, None, s.state.name,
+                                  f"enter {s.parent.state.name}", s.label()))
+        if slot.parent is None and slot.state.final:
+            inst.finished = True
         if self._buf:
             self._flush()
 

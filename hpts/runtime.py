@@ -291,7 +291,8 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         now = t * self.dt
         record = StepRecord(t, now, self._items)  # with what happened between ticks
         self._in_step = self._ticking = True
-        self._explain = []
+        if self._explain:
+            self._explain = []
         if self._tick_writes:
             self._tick_writes.clear()
         if self._released_since:
