@@ -4,7 +4,7 @@ The formatter works on the lines and tokens of the text (not on the model, which
 has no comments), and changes only layout:
 
 * block indentation becomes 4 spaces per level (the levels the parser reads
-  from the indentation, ``hpts.parser.HptsIndenter``);
+  from the indentation, ``hpts.lalr.HptsIndenter``);
 * inside a line, one space between tokens, none inside ``( )`` / ``[ ]``, before
   ``, ; :`` and ``)``, around ``.`` and ``..`` (``for 2s..6s``), after a unary
   ``-``, around a keyword argument's ``=`` (``follow(body, speed=1.2)``), inside
