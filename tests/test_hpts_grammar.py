@@ -511,8 +511,10 @@ def test_error_report_shows_line_and_caret() -> None:
     assert "Traceback" not in str(err)
 
 
-@pytest.mark.bench  # a speed bound: at its edge on this machine (107 ms seen), run by `make bench`
 def test_a_two_hundred_line_file_compiles_fast() -> None:
+    """CPU time (other load does not count): 200 lines compile in under 30 ms,
+    i.e. faster than 6 700 lines/s; the fast parser does it at about 20 000
+    lines/s (10 ms; 107 ms with Lark alone before it)."""
     src = OBSERVE.read_text().replace('import "common.hpts"\n', "")
     parts, n = [], 0
     while sum(p.count("\n") for p in parts) < 200:
@@ -526,4 +528,4 @@ def test_a_two_hundred_line_file_compiles_fast() -> None:
         program = compile_source(text, "big.hpts")
         best = min(best, time.process_time() - t0)
     assert len(program.machines) == n
-    assert best < 0.100, f"{best * 1000:.1f} ms for {text.count(chr(10))} lines"
+    assert best < 0.030, f"{best * 1000:.1f} ms for {text.count(chr(10))} lines"
