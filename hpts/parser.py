@@ -97,6 +97,14 @@ class Tok(str):
 
     __slots__ = ("type", "line", "column", "end_line", "end_column", "start_pos", "end_pos",
                  "value")
+    type: str
+    line: int
+    column: int
+    end_line: int | None
+    end_column: int | None
+    start_pos: int | None
+    end_pos: int | None
+    value: str
 
 
 TOKEN_TYPES: set[type] = {Tok}  # the classes the builder takes as tokens
