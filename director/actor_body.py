@@ -13,12 +13,18 @@ from typing import Any
 
 import numpy as np
 
-from director.humanoid_agent import H2W_R
-from director.world import Box, MeshShape, SceneObject, Sphere, World, homogeneous
+from director.world import (
+    ACTOR_FACES,
+    H2W_R,
+    Box,
+    MeshShape,
+    SceneObject,
+    Sphere,
+    World,
+    homogeneous,
+)
 from servo.humanoid.body import BodyPlacements
 from servo.humanoid.eyelids import Eyelids
-
-ACTOR_FACES = 350  # per body part: decimated at load (render speed, issue §7)
 
 _MESHES: dict[tuple[str, tuple], object] = {}
 

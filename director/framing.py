@@ -53,6 +53,8 @@ from pathlib import Path
 
 import numpy as np
 
+from director.world import ACTOR_FACES, H2W_R
+
 #: the order of sizes, tightest first (a "class" step is one index)
 SIZE_ORDER = ("extreme_close", "close", "medium_close", "medium", "medium_long", "full",
               "long")
@@ -128,18 +130,16 @@ class Anthropometry:
 
     Built once per humanoid model; :meth:`points` poses the parts at configuration
     ``q`` (Pinocchio geometry placements) and maps them to the world with the agent's
-    ``to_world`` (:data:`director.agents.H2W_R` and the ground offset)."""
+    ``to_world`` (:data:`director.world.H2W_R` and the ground offset)."""
 
     def __init__(self, humanoid):
-        import pinocchio
-
-        from servo.humanoid.body import VisualPart
+        from servo.humanoid.body import VisualPart, forward_kinematics, placement_of
 
         self.h = humanoid
         # its own kinematics data; the parts a point uses: mesh, scale, parent joint and
         # placement (from the disk cache of :func:`_part_table`: building the URDF's
         # visual model is ~0.6 s of a story's start-up)
-        self._fk = pinocchio.forwardKinematics
+        self._fk = forward_kinematics
         self.model = humanoid.model
         self.data = humanoid.model.createData()
         table = _part_table(humanoid, sorted({p for ps, _w in POINTS.values() for p in ps}))
@@ -152,7 +152,7 @@ class Anthropometry:
                     mesh, scale, joint, placement = table[p]
                     self.verts[p], self.normals[p] = _part_vertices(
                         VisualPart(p, mesh, scale))
-                    self._placement[p] = (joint, pinocchio.SE3(placement))
+                    self._placement[p] = (joint, placement_of(placement))
         # the neck: the collar's front point (the suprasternal notch), a vertex of the
         # thorax fixed in the body -- the front-most of its top 3 cm at rest
         self._fk(self.model, self.data, self.h.q_neutral)
@@ -256,7 +256,6 @@ def _image_x(v: np.ndarray, cMw: np.ndarray) -> np.ndarray:
 
 
 def _h2w(agent):
-    from director.humanoid_agent import H2W_R
 
     return H2W_R, np.array([0.0, 0.0, agent.ground])
 
@@ -270,7 +269,7 @@ def _part_table(humanoid, names) -> dict[str, tuple[str, tuple, int, np.ndarray]
     import json
     import os
 
-    import pinocchio
+    from servo.humanoid.body import PINOCCHIO_VERSION
 
     folder = _cache_folder()
     path = None
@@ -282,7 +281,7 @@ def _part_table(humanoid, names) -> dict[str, tuple[str, tuple, int, np.ndarray]
         if seed is not None:
             import hashlib
 
-            seed += repr((tuple(humanoid.model.names), pinocchio.__version__, tuple(names),
+            seed += repr((tuple(humanoid.model.names), PINOCCHIO_VERSION, tuple(names),
                           "parts-1")).encode()
             path = folder / f"parts-{hashlib.sha256(seed).hexdigest()[:20]}.json"
             try:
@@ -332,7 +331,7 @@ _VERTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
 def _part_vertices(part) -> tuple[np.ndarray, np.ndarray]:
     """The vertices and vertex normals of a body part's mesh, decimated as the renderer draws it
-    (:data:`director.engine.ACTOR_FACES`), in the part's frame.  Kept in memory, and on
+    (:data:`director.world.ACTOR_FACES`), in the part's frame.  Kept in memory, and on
     disk between runs (:func:`_verts_cache_file`: trimesh's import and the decimation
     are most of a story's start-up), the arrays read back bit for bit."""
     key = (part.mesh_path, tuple(np.round(part.mesh_scale, 6)))
@@ -347,7 +346,6 @@ def _part_vertices(part) -> tuple[np.ndarray, np.ndarray]:
                 pass
         import trimesh
 
-        from director.actor_body import ACTOR_FACES
 
         m = trimesh.load(part.mesh_path, force="mesh")
         m.apply_scale(np.asarray(part.mesh_scale, dtype=float))
@@ -368,8 +366,6 @@ def _verts_cache_file(mesh_path: str, scale: tuple) -> Path | None:
     (no cache) when the mesh cannot be read or no such folder can be made."""
     import hashlib
     from importlib import metadata
-
-    from director.actor_body import ACTOR_FACES
 
     try:
         seed = Path(mesh_path).read_bytes()
@@ -483,7 +479,6 @@ def rest_heights(humanoid=None) -> dict[str, float]:
         ground = 0.0
 
         def head(self):
-            from director.humanoid_agent import H2W_R
 
             return H2W_R @ h.eyes_pose(self.q)[:3, 3]
 

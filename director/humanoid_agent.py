@@ -20,6 +20,7 @@ from collections.abc import Callable
 import numpy as np
 
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, Report
+from director.world import H2W_R
 from servo.humanoid.eyelids import Eyelids
 from servo.humanoid.gaze import GazeServo, look_at_point, look_with_axis
 from servo.humanoid.locomotion import Locomotion
@@ -32,8 +33,7 @@ from servo.law import TaskStatus
 #: the neutral pose; checked in tests/test_director_engine.py (soles on z = 0)
 SOLE_BELOW_FOOT_FRAME = 0.0765
 
-# humanoid (X fwd, Y up, Z right) -> world (x, y, z up)
-H2W_R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+# humanoid (X fwd, Y up, Z right) -> world (x, y, z up): director.world.H2W_R
 
 
 class BodyRest:

@@ -50,6 +50,11 @@ from servo.se3 import look_at_pose as look_at  # noqa: F401 - re-exported (older
 from servo.se3 import transform_points
 
 WORLD_UP = np.array([0.0, 0.0, 1.0])
+#: the humanoid model's frame (X forward, Y up, Z right) -> the world's (x, y, z up):
+#: (x, y, z)_humanoid -> (x, -z, y) before the ground offset (director.humanoid_agent)
+H2W_R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+#: faces per body part of an actor's mesh, decimated at load (render speed)
+ACTOR_FACES = 350
 _EPS = 1e-12
 
 

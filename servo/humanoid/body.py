@@ -73,3 +73,17 @@ class BodyPlacements:
     def socket_pose(self) -> np.ndarray:
         """The eye socket: the eyes frame with the eye joints at 0, after :meth:`update`."""
         return self._socket_joint() @ self._socket_offset
+
+
+# -- the few Pinocchio calls the director's anthropometry needs (director.framing), so
+# that `director/` reaches Pinocchio only through servo.humanoid ---------------------
+
+#: Pinocchio's version, part of the director's disk-cache keys
+PINOCCHIO_VERSION: str = pin.__version__
+#: joint placements oMi of ``data`` at configuration q (``pinocchio.forwardKinematics``)
+forward_kinematics = pin.forwardKinematics
+
+
+def placement_of(homogeneous: np.ndarray) -> pin.SE3:
+    """A Pinocchio placement from a 4x4 homogeneous matrix (``oMi[j] * placement_of(M)``)."""
+    return pin.SE3(np.asarray(homogeneous, dtype=np.float64))
