@@ -416,6 +416,7 @@ class GazeServo:
         transition_damping: float = 0.1,
     ) -> None:
         self.humanoid = humanoid
+        self._thresholds_for: tuple | None = None
         self._transition: _Transition | None = None
         self.set_chain(chain)
         self.set_task(task)
@@ -631,11 +632,9 @@ class GazeServo:
                 (0.0, -iz, y * iz, 1.0 + y * y, -x * y, -x),
             )
         )
-        H = np.dot(L, J.take(chain.v_index, axis=1))  # eq 3.5
-        (a, b), (_, c) = np.dot(H, H.T).tolist()  # G = H Hᵀ
-        h0, h1 = H.tolist()
+        h0, h1 = np.dot(L, J.take(chain.v_index, axis=1)).tolist()  # eq 3.5
         q = [ql[i] for i in chain._q_list]
-        lean = self._lean_velocity(chain, q, h0, h1, ex, ey, err, dt, (a, b, c))
+        lean = self._lean_velocity(chain, q, h0, h1, ex, ey, err, dt)
         if lean is None:
             return None
         if progress:
@@ -807,7 +806,7 @@ class GazeServo:
         side = None
         m = 0.0
         if per_axis is not None:
-            _, _, _, lo_t, hi_t = _limits_prepared(per_axis, chain.lower, chain.upper)
+            lo_t, hi_t = self._thresholds(per_axis, chain)
             k = 0
             for u, w, v, lo_k, hi_k, iv in zip(h0, h1, q, lo_t, hi_t, inv_v, strict=True):
                 d = -lam * (u * y0 + w * y1)
@@ -871,6 +870,17 @@ class GazeServo:
                 return None  # the hard-limit guard: general path
             q_new.append(a_)
         return q_new, qd, cut
+
+    def _thresholds(self, per_axis: PerAxisLimits, chain: Chain) -> tuple[list, list]:
+        """The per-axis method's activation thresholds (eq 3.9) of ``chain`` as Python
+        floats, kept for the last (method, chain) pair: the lean tick reads them every
+        tick."""
+        hit = self._thresholds_for
+        if hit is not None and hit[0] is per_axis and hit[1] is chain:
+            return hit[2]
+        _, _, _, lo_t, hi_t = _limits_prepared(per_axis, chain.lower, chain.upper)
+        self._thresholds_for = (per_axis, chain, (lo_t, hi_t))
+        return lo_t, hi_t
 
     def _solve(self, chain, q_full, J, e1, L, ds, err, precision, t, dt, mu=0.0):
         """The chain's joint velocities for the task (e1, L): eq 3.5–3.8 with the
