@@ -220,19 +220,28 @@ _VERTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
 def _part_vertices(part) -> tuple[np.ndarray, np.ndarray]:
     """The vertices and vertex normals of a body part's mesh, decimated as the renderer draws it
-    (:data:`director.engine.ACTOR_FACES`), in the part's frame."""
-    import trimesh
-
+    (:data:`director.engine.ACTOR_FACES`), in the part's frame.  Kept on disk between runs
+    (:mod:`director.disk_cache`: a story's first tick then imports no trimesh)."""
+    from director import disk_cache
     from director.actor_body import ACTOR_FACES
 
     key = (part.mesh_path, tuple(np.round(part.mesh_scale, 6)))
     if key not in _VERTS:
-        m = trimesh.load(part.mesh_path, force="mesh")
-        m.apply_scale(np.asarray(part.mesh_scale, dtype=float))
-        if len(m.faces) > ACTOR_FACES:
-            m = m.simplify_quadric_decimation(face_count=ACTOR_FACES)
-        _VERTS[key] = (np.asarray(m.vertices, dtype=float).copy(),
-                       np.asarray(m.vertex_normals, dtype=float).copy())
+
+        def build():
+            import trimesh
+
+            m = trimesh.load(part.mesh_path, force="mesh")
+            m.apply_scale(np.asarray(part.mesh_scale, dtype=float))
+            if len(m.faces) > ACTOR_FACES:
+                m = m.simplify_quadric_decimation(face_count=ACTOR_FACES)
+            return {"vertices": np.asarray(m.vertices, dtype=float).copy(),
+                    "normals": np.asarray(m.vertex_normals, dtype=float).copy()}
+
+        disk_key = (disk_cache.file_stamp(part.mesh_path), key[1], ACTOR_FACES,
+                    disk_cache.versions("trimesh", "fast_simplification", "numpy"))
+        a = disk_cache.arrays("part-vertices", disk_key, build)
+        _VERTS[key] = (a["vertices"], a["normals"])
     return _VERTS[key]
 
 

@@ -1,0 +1,119 @@
+"""Start-up cost of the ``director`` command (issue 12 §2): what a command imports, the
+disk cache of data rebuilt at every start, and (``-m bench``) the wall-clock goals
+``director run --help`` < 0.5 s and a story's first tick < 1.5 s."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from director import disk_cache
+
+ROOT = Path(__file__).resolve().parents[1]
+MUSEUM = ROOT / "stories" / "museum"
+HEAVY = ("pyrender", "trimesh", "scipy", "pydantic", "rerun", "dask", "pinocchio", "cv2")
+
+# Runs director.cli.main in a fresh interpreter, then prints the top-level packages
+# imported, as JSON, on the last line (the command's own output goes before it).
+_PROBE = """
+import json, sys
+from director.cli import main
+try:
+    code = main(sys.argv[1:])
+except SystemExit as exc:
+    code = exc.code
+print(json.dumps({"code": code, "modules": sorted({m.split('.')[0] for m in sys.modules})}))
+"""
+
+
+def _director(args, cache: Path, timeout=600):
+    env = dict(os.environ, PYTHONPATH=str(ROOT), XDG_CACHE_HOME=str(cache))
+    env.pop("VISION_DIRECTOR_NO_CACHE", None)
+    proc = subprocess.run([sys.executable, "-c", _PROBE, *args], capture_output=True,
+                          text=True, env=env, cwd=ROOT, timeout=timeout)
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    return out["code"], set(out["modules"]), proc
+
+
+def test_run_help_imports_no_heavy_library(tmp_path):
+    code, modules, proc = _director(["run", "--help"], tmp_path)
+    assert code == 0 and "--no-render" in proc.stdout
+    assert not modules & set(HEAVY), sorted(modules & set(HEAVY))
+
+
+def test_a_second_start_reads_the_meshes_from_the_cache_and_imports_no_renderer(tmp_path):
+    """run --no-render never imports the renderer; the first start decimates the body
+    meshes (trimesh) for the anthropometry and keeps them, the second reads them back
+    and imports no trimesh at all — and both simulate the same tick bit for bit."""
+    cache = tmp_path / "cache"
+    recs = []
+    for k in range(2):
+        out = tmp_path / f"run{k}"
+        code, modules, proc = _director(
+            ["run", str(MUSEUM), "--no-render", "--duration", "0.04", "--out", str(out)], cache)
+        assert code == 0, proc.stderr[-2000:]
+        assert "pyrender" not in modules
+        assert ("trimesh" in modules) == (k == 0)  # built once, then read
+        recs.append((out / "trace.jsonl").read_bytes())
+    assert any((cache / "vision-director" / "part-vertices").glob("*.npz"))
+    assert recs[0] == recs[1]
+
+
+def test_disk_cache_builds_once_reads_the_same_bits_and_survives_a_bad_file(
+    tmp_path, monkeypatch
+):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.delenv("VISION_DIRECTOR_NO_CACHE", raising=False)
+    calls = []
+
+    def build():
+        calls.append(1)
+        return {"v": np.random.default_rng(len(calls)).normal(size=(5, 3))}
+
+    a = disk_cache.arrays("test", ("k", 1), build)
+    b = disk_cache.arrays("test", ("k", 1), build)
+    assert len(calls) == 1 and a["v"].tobytes() == b["v"].tobytes()
+    disk_cache.arrays("test", ("k", 2), build)  # another key: another file
+    assert len(calls) == 2
+    for f in (tmp_path / "vision-director" / "test").glob("*.npz"):
+        f.write_bytes(b"not an npz file")  # corrupted: rebuilt, never an error
+    c = disk_cache.arrays("test", ("k", 1), build)
+    assert len(calls) == 3 and c["v"].shape == (5, 3)
+    monkeypatch.setenv("VISION_DIRECTOR_NO_CACHE", "1")
+    disk_cache.arrays("test", ("k", 1), build)
+    assert len(calls) == 4
+
+
+def test_a_changed_source_file_is_a_new_key(tmp_path):
+    f = tmp_path / "mesh.stl"
+    f.write_bytes(b"one")
+    before = disk_cache.file_stamp(f)
+    f.write_bytes(b"three")
+    assert disk_cache.file_stamp(f) != before
+
+
+@pytest.mark.bench
+def test_start_up_wall_clock_goals(tmp_path):
+    """The issue's goals, wall clock (a quiet machine): ``run --help`` < 0.5 s, the
+    museum's first tick done < 1.5 s after the command (warm disk cache)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), XDG_CACHE_HOME=str(tmp_path / "c"))
+    cmd = [sys.executable, "-m", "director.cli"]
+    t0 = time.perf_counter()
+    subprocess.run([*cmd, "run", "--help"], env=env, cwd=ROOT, check=True, capture_output=True)
+    help_s = time.perf_counter() - t0
+    tick = [*cmd, "run", str(MUSEUM), "--no-render", "--duration", "0.04"]
+    subprocess.run([*tick, "--out", str(tmp_path / "warm")], env=env, cwd=ROOT, check=True,
+                   capture_output=True)
+    t0 = time.perf_counter()
+    subprocess.run([*tick, "--out", str(tmp_path / "run")], env=env, cwd=ROOT, check=True,
+                   capture_output=True)
+    tick_s = time.perf_counter() - t0
+    assert help_s < 0.5, help_s
+    assert tick_s < 1.5, tick_s
