@@ -46,8 +46,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dpotrf as _dpotrf
-from scipy.linalg.lapack import dpotrs as _dpotrs
+
+from servo.linalg import _lapack  # scipy's LAPACK Cholesky, imported on first use
 
 __all__ = [
     "WalkCycle",
@@ -592,6 +592,7 @@ class Locomotion:
         model, data = self.model, self.data
         damp = self._damp6
         oMf = None
+        _dpotrf, _dpotrs = _lapack()
         for it in range(iters):
             J = pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL)
             oMf = data.iMf[0]
