@@ -117,3 +117,39 @@ def test_start_up_wall_clock_goals(tmp_path):
     tick_s = time.perf_counter() - t0
     assert help_s < 0.5, help_s
     assert tick_s < 1.5, tick_s
+
+
+def test_visual_frames_pose_the_parts_as_the_visual_model_and_are_kept(tmp_path, monkeypatch):
+    """Humanoid.visual_frames (what BodyPlacements poses) places every part exactly where
+    the full visual model (meshes parsed) does; a second humanoid reads the placements
+    from the cache without parsing a mesh; a corrupted cache file is rebuilt."""
+    import pinocchio as pin
+
+    from servo.humanoid.model import load_humanoid
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.delenv("VISION_DIRECTOR_NO_CACHE", raising=False)
+    h = load_humanoid()
+    vf, vm = h.visual_frames, h.visual_model
+    q = h.q_neutral.copy()
+    q[4:20] = np.linspace(-0.4, 0.4, 16)
+    d = h.model.createData()
+    pin.forwardKinematics(h.model, d, q)
+    ga, gb = pin.GeometryData(vm), pin.GeometryData(vf)
+    pin.updateGeometryPlacements(h.model, d, vm, ga)
+    pin.updateGeometryPlacements(h.model, d, vf, gb)
+    assert vf.ngeoms == vm.ngeoms > 10
+    for a, b, oa, ob in zip(vm.geometryObjects, vf.geometryObjects, ga.oMg, gb.oMg):
+        assert (a.name, a.meshPath, a.parentFrame) == (b.name, b.meshPath, b.parentFrame)
+        np.testing.assert_array_equal(oa.homogeneous, ob.homogeneous)
+
+    def no_parse(*args, **kwargs):
+        raise AssertionError("the URDF's meshes were parsed again")
+
+    monkeypatch.setattr(pin, "buildGeomFromUrdf", no_parse)
+    assert load_humanoid().visual_frames.ngeoms == vm.ngeoms  # read from the cache
+    (f,) = (tmp_path / "vision-director" / "visual-frames").glob("*.json")
+    f.write_text('[{"name": 1}]')
+    monkeypatch.undo()
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert load_humanoid().visual_frames.ngeoms == vm.ngeoms  # rebuilt, not an error

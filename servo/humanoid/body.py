@@ -38,7 +38,7 @@ class BodyPlacements:
     def __init__(self, humanoid: Humanoid) -> None:
         self.h = humanoid
         self.model = humanoid.model
-        self.gm = humanoid.visual_model
+        self.gm = humanoid.visual_frames  # placements only: no mesh is parsed
         self.gd = pin.GeometryData(self.gm)
         self.data = self.model.createData()
         self.parts = [VisualPart(g.name, g.meshPath,

@@ -60,8 +60,11 @@ Chains as reduced models (issue 4: "chains as reduced models")
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import importlib.metadata
+import json
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -288,6 +291,7 @@ class Humanoid:
         self._chain_table = dict(chain_table)
         self._chains: dict[str, Chain] = {}
         self._visual_model = None
+        self._visual_frames = None
 
     # -- names -----------------------------------------------------------------------
     @property
@@ -414,6 +418,90 @@ class Humanoid:
                 package_dirs=[str(_share_dir())],
             )
         return self._visual_model
+
+    @property
+    def visual_frames(self) -> pin.GeometryModel:
+        """The visual geometry's *placements* without its meshes: the same geometry
+        objects as :attr:`visual_model` (names, parent joints and frames, placements,
+        mesh paths and scales) holding a 1 mm sphere instead of the mesh — what
+        :class:`servo.humanoid.body.BodyPlacements` needs to pose the parts.  Parsing the
+        URDF's meshes (:attr:`visual_model`, ≈ 0.4 s of CPU) happens once per machine:
+        the placements are kept in ``$XDG_CACHE_HOME/vision-director/visual-frames``
+        (JSON, keyed by the URDF file, the model's joints and frames and Pinocchio's
+        version; ``VISION_DIRECTOR_NO_CACHE=1`` rebuilds).  Loaded on first use."""
+        if self._visual_frames is None:
+            self._visual_frames = _frames_model(self._visual_frame_rows())
+        return self._visual_frames
+
+    def _visual_frame_rows(self) -> list[dict]:
+        model = self.model
+        key = json.dumps([
+            str(self.urdf_path), self.urdf_path.stat().st_size,
+            self.urdf_path.stat().st_mtime_ns, pin.__version__, int(model.nq),
+            list(model.names), [f.name for f in model.frames],
+        ])
+        digest = hashlib.sha256(key.encode()).hexdigest()[:32]
+        path = _cache_dir() / "visual-frames" / f"{digest}.json"
+        if not os.environ.get("VISION_DIRECTOR_NO_CACHE"):
+            try:
+                rows = json.loads(path.read_text())
+                if isinstance(rows, list) and all(_frame_row_ok(r, model) for r in rows):
+                    return rows
+            except (OSError, ValueError):
+                pass  # absent or unreadable: rebuild
+        rows = [
+            {
+                "name": g.name,
+                "joint": int(g.parentJoint),
+                "frame": int(g.parentFrame),
+                "placement": np.asarray(g.placement.homogeneous).tolist(),
+                "mesh": g.meshPath,
+                "scale": np.asarray(g.meshScale, dtype=float).tolist(),
+            }
+            for g in self.visual_model.geometryObjects
+        ]
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+            tmp.write_text(json.dumps(rows))
+            os.replace(tmp, path)
+        except OSError:
+            pass  # a read-only home: rebuilt next time
+        return rows
+
+
+def _cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "vision-director"
+
+
+def _frame_row_ok(r, model: pin.Model) -> bool:
+    """A cached row is well formed and names joints and frames the model has."""
+    try:
+        M = np.asarray(r["placement"], dtype=float)
+        return (
+            isinstance(r["name"], str) and isinstance(r["mesh"], str)
+            and 0 <= int(r["joint"]) < model.njoints and 0 <= int(r["frame"]) < model.nframes
+            and M.shape == (4, 4) and bool(np.isfinite(M).all())
+            and np.asarray(r["scale"], dtype=float).shape == (3,)
+        )
+    except (KeyError, TypeError, ValueError):
+        return False
+
+
+def _frames_model(rows: list[dict]) -> pin.GeometryModel:
+    import coal  # Pinocchio's collision library (installed with it)
+
+    gm = pin.GeometryModel()
+    dot = coal.Sphere(1e-3)
+    for r in rows:
+        M = np.asarray(r["placement"], dtype=float)
+        g = pin.GeometryObject(
+            r["name"], int(r["joint"]), int(r["frame"]), pin.SE3(M[:3, :3], M[:3, 3]), dot,
+            r["mesh"], np.asarray(r["scale"], dtype=float),
+        )
+        gm.addGeometryObject(g)
+    return gm
 
 
 def _axis(spec: str | Sequence[float]) -> np.ndarray:
