@@ -46,10 +46,12 @@ import numpy as np
 from director.actor_body import SHIRT, ActorBody
 from director.agents import CameraAgent
 from director.bridge import Bridge
+from director.editing import Editor
 from director.errors import DirectorError
 from director.humanoid_agent import HumanoidAgent
 from director.recording import Recording, RecordingWriter, Tick
 from director.scene_build import build_world
+from director.shots.blend import Blend, Cut
 from director.story import Story, StoryError
 from director.world import World
 from hpts.compiler import compile_files
@@ -63,8 +65,8 @@ from servo.scene import AABB
 #: the phases of a tick, in order (:attr:`Engine.phases`): world time and launches,
 #: the hpts runtime, the tick's snapshot + the recording writer, the camera agents,
 #: the humanoid agents, the bridge's sync (light tasks, task statuses), the world
-#: after the step (paths, zones)
-PHASES = ("world", "hpts", "recording", "cameras", "actors", "bridge")
+#: after the step (paths, zones), the characters' perception (eye renders, saliency)
+PHASES = ("world", "hpts", "recording", "cameras", "actors", "bridge", "perception")
 
 
 class EngineError(DirectorError):
@@ -156,7 +158,12 @@ class Engine:
                                      lambda n, a: self.bridge.pending.append((n, a)),
                                      live=event_source is not None)
         self.bridge.perception = self.perception
+        if self.perception.visions:
+            # the eye renderer of the story's attentive actors is made with the world
+            # (loading pyrender is loading, not simulating: ~1 s of CPU)
+            self.perception._setup_render()
         self.bridge.live_camera = lambda: self.live  # light_target lights for it
+        self.editor = Editor(self.bridge, self.cameras, self.actors)
         # story parameters (declared in the story, set by `--param`): checked here
         from director.scenario_prims import ScenarioPrims, story_dialogue
         from director.story_params import ParamError, resolve, specs
@@ -197,10 +204,16 @@ class Engine:
         self._last_holder: str | None = None  # the last `viewpoint` holder's name
         film = story.film
         self.min_shot = float(film.min_shot)
+        self.max_shot = float(film.max_shot)
+        self._max_told: float | None = None  # the cut whose max_shot event was posted
+        #: (time, camera, reason) of every cut the editing rules refused or delayed
+        self.refusals: list[tuple[float, str, str]] = []
         self.interrupt_cuts = bool(film.interrupt_cuts)
+        self._capsules: list = [None]  # this tick's actor capsules (CameraAgent.capsules)
         for c in self.cameras.values():
             c.accel, c.angular_accel = float(film.accel), float(film.angular_accel)
             c.clearance = float(film.clearance)
+            c.capsules = self._capsules
         for r in story.resources:
             if r.name == "viewpoint" and r.initial in self.cameras:
                 self.live = r.initial
@@ -287,6 +300,11 @@ class Engine:
                 if kind is not None and r.per == kind}
 
     def _live_camera(self) -> str | None:
+        t = self.tick * self.dt
+        if (self._cut_at is not None and t - self._cut_at >= self.max_shot - 1e-9
+                and self._max_told != self._cut_at):  # the shot is too long: say so once
+            self._max_told = self._cut_at
+            self.rt.post("max_shot", [self.live or ""], at=t + self.dt)
         holder = self.rt.holders.get("viewpoint")
         # with film.interrupt_cuts, a new holder of `viewpoint` (the scheduler preempted
         # the last one: the phone rings) cuts at once; else min_shot holds for every cut
@@ -310,15 +328,45 @@ class Engine:
         """Make ``cam`` live -- unless the current shot is younger than the story's
         ``film.min_shot``: then the cut waits until it is that long (the editing
         hysteresis of issue 8; the first frame is not a cut).  ``force`` (a new
-        `viewpoint` holder) cuts at once."""
+        `viewpoint` holder, or ``cut_to(cam, true)``) cuts at once.  A pending
+        ``blend_to`` of ``cam`` (:mod:`director.shots.blend`) makes the switch an
+        animated transition from the live camera."""
         if cam == self.live:
+            self.bridge.transitions.pop(cam, None)
             return
         t = self.tick * self.dt
-        if (not force and self._cut_at is not None
-                and t - self._cut_at < self.min_shot - 1e-9):
+        req = self.bridge.transitions.get(cam)
+        forced = isinstance(req, Cut)
+        early = self._cut_at is not None and t - self._cut_at < self.min_shot - 1e-9
+        if not (force or forced) and early:
             return
+        old = self.live
+        if not (force or forced) and self.tick > 0:
+            verdict, why = self.editor.judge(old, cam, t)
+            if verdict in ("wait", "refuse"):
+                if not self.refusals or self.refusals[-1][1:] != (cam, why):
+                    self.refusals.append((t, cam, why))
+                    if verdict == "refuse":  # the behaviours may adapt (a neutral shot)
+                        self.rt.post("cut_refused", [cam, why], at=t + self.dt)
+                return
+            if verdict == "blend" and not isinstance(req, Blend):
+                from director.editing import JUMP_BLEND_S
+
+                req = Blend(cam, JUMP_BLEND_S)
+                self.bridge.transitions[cam] = req
+                self.bridge.handle(_Ctx(t, "director"), "blend_to", self.cameras[cam], req,
+                                   args=(cam, JUMP_BLEND_S, "30 deg rule"))
         self.live = cam
         self._cut_at = t
+        self.bridge.transitions.pop(cam, None)
+        if forced:
+            req.start(t, early)
+        elif isinstance(req, Blend):
+            if old in self.cameras and self.tick > 0:
+                self.cameras[cam].start_blend(req, self.cameras[old], t)
+            else:  # nothing to blend from: a cut
+                req.start(old or cam, t, 0.0, 0.0)
+                req.finish()
 
     def machines(self) -> dict[str, str]:
         out = {}
@@ -330,6 +378,7 @@ class Engine:
         return out
 
     def snapshot(self, k: int, t: float) -> Tick:
+        live = self._live_camera()  # first: a blend starting now sets the frame's pose
         poses = {}
         for name, c in self.world.cameras.items():
             poses[name] = c.pose.copy()
@@ -349,8 +398,11 @@ class Engine:
             lids[name] = a.lids()
             signals[f"{name}.gaze_error"] = np.array([a.gaze_report.error])
             signals[f"{name}.speed"] = np.array([a.speed])
+            # the eye angles at sub-steps of the last tick while a saccade flew (flag
+            # first, then yaw, pitch pairs; director.humanoid_agent.HumanoidAgent.eye_fine)
+            signals[f"{name}.eye_fine"] = a.eye_fine.copy()
         return Tick(tick=k, time=t, poses=poses, joints=joints, eyelids=lids, signals=signals,
-                    live_camera=self._live_camera(), machines=self.machines(),
+                    live_camera=live, machines=self.machines(),
                     resources={r: (h.name if h else None) for r, h in
                                sorted(self.rt.holders.items())},
                     tasks=self.bridge.task_table(), events=list(self._events_now),
@@ -395,6 +447,7 @@ class Engine:
             self._cut_at = t  # the film's first frame starts the first shot
         for name, c in self.cameras.items():
             c.live = name == rec.live_camera
+        self._capsules[0] = None  # the actors are where this tick's snapshot saw them
         for c in self.cameras.values():
             c.step(t, self.dt)
         if ph is not None:
@@ -415,9 +468,13 @@ class Engine:
             t0 = t1
         self.world.set_time(t + self.dt)
         self.bridge.check_zones()
+        if ph is not None:
+            t1 = clock()
+            ph["world"] += t1 - t0
+            t0 = t1
         self.perception.step(k, t)
         if ph is not None:
-            ph["world"] += clock() - t0
+            ph["perception"] += clock() - t0
         self.tick = k + 1
         return rec
 
@@ -518,3 +575,10 @@ def run_story(story: Story, folder: str | Path | None = None, **kw) -> RunResult
 
 __all__ = ["Engine", "EngineError", "EngineWorld", "ActorBody", "RunResult", "Recording",
            "run_story", "read_user_events", "prepare_run_folder"]
+
+
+class _Ctx:
+    """The call context of a task the director itself starts (a 30-degree-rule blend)."""
+
+    def __init__(self, time: float, machine: str):
+        self.time, self.machine = time, machine

@@ -1,5 +1,6 @@
 """Start-up cost of the ``director`` command (issue 12 §2): what a command imports, the
-disk cache of data rebuilt at every start, and (``-m bench``) the wall-clock goals
+caches of data once rebuilt at every start (the anthropometry's decimated meshes, the
+humanoid's visual placements), and (``-m bench``) the wall-clock goals
 ``director run --help`` < 0.5 s and a story's first tick < 1.5 s."""
 
 from __future__ import annotations
@@ -13,8 +14,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from director import disk_cache
 
 ROOT = Path(__file__).resolve().parents[1]
 MUSEUM = ROOT / "stories" / "museum"
@@ -35,7 +34,6 @@ print(json.dumps({"code": code, "modules": sorted({m.split('.')[0] for m in sys.
 
 def _director(args, cache: Path, timeout=600):
     env = dict(os.environ, PYTHONPATH=str(ROOT), XDG_CACHE_HOME=str(cache))
-    env.pop("VISION_DIRECTOR_NO_CACHE", None)
     proc = subprocess.run([sys.executable, "-c", _PROBE, *args], capture_output=True,
                           text=True, env=env, cwd=ROOT, timeout=timeout)
     out = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -62,41 +60,8 @@ def test_a_second_start_reads_the_meshes_from_the_cache_and_imports_no_renderer(
         assert "pyrender" not in modules
         assert ("trimesh" in modules) == (k == 0)  # built once, then read
         recs.append((out / "trace.jsonl").read_bytes())
-    assert any((cache / "vision-director" / "part-vertices").glob("*.npz"))
+    assert any((cache / "director").iterdir())
     assert recs[0] == recs[1]
-
-
-def test_disk_cache_builds_once_reads_the_same_bits_and_survives_a_bad_file(
-    tmp_path, monkeypatch
-):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    monkeypatch.delenv("VISION_DIRECTOR_NO_CACHE", raising=False)
-    calls = []
-
-    def build():
-        calls.append(1)
-        return {"v": np.random.default_rng(len(calls)).normal(size=(5, 3))}
-
-    a = disk_cache.arrays("test", ("k", 1), build)
-    b = disk_cache.arrays("test", ("k", 1), build)
-    assert len(calls) == 1 and a["v"].tobytes() == b["v"].tobytes()
-    disk_cache.arrays("test", ("k", 2), build)  # another key: another file
-    assert len(calls) == 2
-    for f in (tmp_path / "vision-director" / "test").glob("*.npz"):
-        f.write_bytes(b"not an npz file")  # corrupted: rebuilt, never an error
-    c = disk_cache.arrays("test", ("k", 1), build)
-    assert len(calls) == 3 and c["v"].shape == (5, 3)
-    monkeypatch.setenv("VISION_DIRECTOR_NO_CACHE", "1")
-    disk_cache.arrays("test", ("k", 1), build)
-    assert len(calls) == 4
-
-
-def test_a_changed_source_file_is_a_new_key(tmp_path):
-    f = tmp_path / "mesh.stl"
-    f.write_bytes(b"one")
-    before = disk_cache.file_stamp(f)
-    f.write_bytes(b"three")
-    assert disk_cache.file_stamp(f) != before
 
 
 @pytest.mark.bench
@@ -128,7 +93,6 @@ def test_visual_frames_pose_the_parts_as_the_visual_model_and_are_kept(tmp_path,
     from servo.humanoid.model import load_humanoid
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    monkeypatch.delenv("VISION_DIRECTOR_NO_CACHE", raising=False)
     h = load_humanoid()
     vf, vm = h.visual_frames, h.visual_model
     q = h.q_neutral.copy()
@@ -148,7 +112,7 @@ def test_visual_frames_pose_the_parts_as_the_visual_model_and_are_kept(tmp_path,
 
     monkeypatch.setattr(pin, "buildGeomFromUrdf", no_parse)
     assert load_humanoid().visual_frames.ngeoms == vm.ngeoms  # read from the cache
-    (f,) = (tmp_path / "vision-director" / "visual-frames").glob("*.json")
+    (f,) = (tmp_path / "director" / "visual-frames").glob("*.json")
     f.write_text('[{"name": 1}]')
     monkeypatch.undo()
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))

@@ -409,14 +409,20 @@ class Humanoid:
     # -- geometry (for renderers) ----------------------------------------------------------
     @property
     def visual_model(self) -> pin.GeometryModel:
-        """Visual geometry of the URDF bound to this model (loaded on first use)."""
+        """Visual geometry of the URDF bound to this model (loaded on first use; shared,
+        read-only, by every humanoid loaded from the same URDF with the same joints: a
+        story's actors pay for it once)."""
         if self._visual_model is None:
-            self._visual_model = pin.buildGeomFromUrdf(
-                self.model,
-                str(self.urdf_path),
-                pin.GeometryType.VISUAL,
-                package_dirs=[str(_share_dir())],
-            )
+            key = (str(self.urdf_path), tuple(self.model.names))
+            gm = _VISUAL_MODELS.get(key)
+            if gm is None:
+                gm = _VISUAL_MODELS[key] = pin.buildGeomFromUrdf(
+                    self.model,
+                    str(self.urdf_path),
+                    pin.GeometryType.VISUAL,
+                    package_dirs=[str(_share_dir())],
+                )
+            self._visual_model = gm
         return self._visual_model
 
     @property
@@ -426,9 +432,10 @@ class Humanoid:
         mesh paths and scales) holding a 1 mm sphere instead of the mesh — what
         :class:`servo.humanoid.body.BodyPlacements` needs to pose the parts.  Parsing the
         URDF's meshes (:attr:`visual_model`, ≈ 0.4 s of CPU) happens once per machine:
-        the placements are kept in ``$XDG_CACHE_HOME/vision-director/visual-frames``
-        (JSON, keyed by the URDF file, the model's joints and frames and Pinocchio's
-        version; ``VISION_DIRECTOR_NO_CACHE=1`` rebuilds).  Loaded on first use."""
+        the placements are kept in ``$XDG_CACHE_HOME/director/visual-frames`` (the
+        per-user cache folder the director also keeps its decimated meshes in; JSON,
+        keyed by the URDF file, the model's joints and frames and Pinocchio's version;
+        a malformed file is rebuilt).  Loaded on first use."""
         if self._visual_frames is None:
             self._visual_frames = _frames_model(self._visual_frame_rows())
         return self._visual_frames
@@ -442,13 +449,12 @@ class Humanoid:
         ])
         digest = hashlib.sha256(key.encode()).hexdigest()[:32]
         path = _cache_dir() / "visual-frames" / f"{digest}.json"
-        if not os.environ.get("VISION_DIRECTOR_NO_CACHE"):
-            try:
-                rows = json.loads(path.read_text())
-                if isinstance(rows, list) and all(_frame_row_ok(r, model) for r in rows):
-                    return rows
-            except (OSError, ValueError):
-                pass  # absent or unreadable: rebuild
+        try:
+            rows = json.loads(path.read_text())
+            if isinstance(rows, list) and all(_frame_row_ok(r, model) for r in rows):
+                return rows
+        except (OSError, ValueError):
+            pass  # absent or unreadable: rebuild
         rows = [
             {
                 "name": g.name,
@@ -472,7 +478,7 @@ class Humanoid:
 
 def _cache_dir() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "vision-director"
+    return Path(base) / "director"
 
 
 def _frame_row_ok(r, model: pin.Model) -> bool:
@@ -502,6 +508,10 @@ def _frames_model(rows: list[dict]) -> pin.GeometryModel:
         )
         gm.addGeometryObject(g)
     return gm
+
+
+#: the visual geometry models built so far, by (URDF path, joint names)
+_VISUAL_MODELS: dict[tuple, pin.GeometryModel] = {}
 
 
 def _axis(spec: str | Sequence[float]) -> np.ndarray:
