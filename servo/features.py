@@ -332,7 +332,7 @@ class Points(Feature):
 
         ``rows`` is cMo as nested lists (``cMo.tolist()``), ``s_star`` the desired
         values (a list), ``bounds`` the image half-extent (x_max, y_max) to test.
-        Returns ``(s, e, g, b, e2, inside)``: the image points s, the error e = s − s*,
+        Returns ``(g, b, e2, inside)`` (the image points themselves: :meth:`project_rows`):
         the 21 upper entries ``g`` of ``G = LᵀL`` (row-major, i ≤ j), ``b = Lᵀe``,
         ``e2 = ‖e‖²`` and whether every point is within ``bounds`` — summed per point
         in closed form, without building L: with ``r = x² + y²`` and ι = 1/Z,
@@ -350,8 +350,6 @@ class Points(Feature):
         M33 = M34 = M35 = M44 = M45 = M55 = 0.0
         b0 = b1 = b2 = b3 = b4 = b5 = e2 = 0.0
         inside = True
-        s: list[float] = []
-        e: list[float] = []
         it = iter(s_star)
         for (X, Y, Zo), xd, yd in zip(self._xyz, it, it, strict=True):
             Z = r20 * X + r21 * Y + r22 * Zo + t2
@@ -364,8 +362,6 @@ class Points(Feature):
                 inside = False
             ex = x - xd
             ey = y - yd
-            s += (x, y)
-            e += (ex, ey)
             e2 += ex * ex + ey * ey
             xx = x * x
             yy = y * y
@@ -409,7 +405,18 @@ class Points(Feature):
             M44, M45,
             M55,
         )  # fmt: skip
-        return s, e, g, (b0, b1, b2, b3, b4, b5), e2, inside
+        return g, (b0, b1, b2, b3, b4, b5), e2, inside
+
+    def project_rows(self, rows) -> list[float]:
+        """The image points ``(x1, y1, …)`` at the pose ``rows`` (cMo as nested lists),
+        computed as :meth:`normal_equations` computes them (same floats)."""
+        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2) = rows[0], rows[1], rows[2]
+        s: list[float] = []
+        for X, Y, Zo in self._xyz:
+            iz = 1.0 / (r20 * X + r21 * Y + r22 * Zo + t2)
+            x = (r00 * X + r01 * Y + r02 * Zo + t0) * iz
+            s += (x, (r10 * X + r11 * Y + r12 * Zo + t1) * iz)
+        return s
 
     def in_front(self, cMo) -> bool:
         return bool(np.all(self.camera_points(cMo)[:, 2] > MIN_DEPTH))

@@ -293,10 +293,12 @@ class Servo:
         by the tests); None — the general path decides — when a point is behind the
         image plane, L is rank-deficient or ill-conditioned, or cMo is not finite."""
         task = self.task
-        ne = task.features.normal_equations(cMo.tolist(), task.s_star.tolist(), task._xy_max)
+        rows = cMo.tolist()
+        ne = task.features.normal_equations(rows, task.s_star.tolist(), task._xy_max)
         if ne is None:
             return None
-        s, e, g, b, e2, inside = ne
+        g, b, e2, inside = ne
+        e = (task.features, rows, task.s_star)  # s and e1 built only if asked for
         sol = cholesky_solve6(g, b)
         if sol is None:
             return None
@@ -314,10 +316,10 @@ class Servo:
         if not math.isfinite(e2 + x0 + x1 + x2 + x3 + x4 + x5):
             return None  # the general path validates cMo / reports the non-finite twist
         if e2 < task.precision * task.precision:
-            return _FusedResult(v, e, s, _CONVERGED, "", lam, e2)
+            return _FusedResult(v, e, _CONVERGED, "", lam, e2)
         if not inside and task.margin is not None:
             off = f"features outside the image beyond the margin ({task.margin})"
-            return _FusedResult(v, e, s, TaskStatus.IMPOSSIBLE, off, lam, e2)
+            return _FusedResult(v, e, TaskStatus.IMPOSSIBLE, off, lam, e2)
         if task.expected_rank is None:
             task.expected_rank = 6
         if self.stall_time is not None and self._stalled(math.sqrt(e2), float(t)):
@@ -325,8 +327,8 @@ class Servo:
                 f"no progress: ‖e‖ did not decrease by {100 * self.stall_progress:g} % "
                 f"in {self.stall_time:g} s"
             )
-            return _FusedResult(v, e, s, TaskStatus.IMPOSSIBLE, reason, lam, e2)
-        return _FusedResult(v, e, s, _RUNNING, "", lam, e2)
+            return _FusedResult(v, e, TaskStatus.IMPOSSIBLE, reason, lam, e2)
+        return _FusedResult(v, e, _RUNNING, "", lam, e2)
 
     def compute(
         self,
@@ -423,14 +425,13 @@ _RUNNING, _CONVERGED = TaskStatus.RUNNING, TaskStatus.CONVERGED
 
 class _FusedResult(ServoResult):
     """A :class:`ServoResult` of the fused step: same fields; the twist is an array at
-    once (every caller reads it), the error and value arrays are built from the step's
-    Python floats on first access — a caller reading only the twist does not pay for
-    them."""
+    once (every caller reads it), the value s and the error e1 = s − s* are recomputed
+    from the step's pose on first access (:meth:`Points.project_rows`, the same floats)
+    — a caller reading only the twist does not pay for them."""
 
-    def __init__(self, v, e, s, status, reason, lam, e2):
+    def __init__(self, v, source, status, reason, lam, e2):
         self._twist = np.array(v)
-        self._e = e
-        self._s = s
+        self._source = source  # (Points, cMo rows, s*): s and e1 are recomputed on demand
         self._error = None
         self._value = None
         self.status = status
@@ -448,7 +449,7 @@ class _FusedResult(ServoResult):
 
     def _get_error(self) -> np.ndarray:
         if self._error is None:
-            self._error = np.array(self._e)
+            self._error = self._get_value() - self._source[2]
         return self._error
 
     def _set_error(self, value) -> None:
@@ -456,7 +457,8 @@ class _FusedResult(ServoResult):
 
     def _get_value(self) -> np.ndarray:
         if self._value is None:
-            self._value = np.array(self._s)
+            feats, rows, _ = self._source
+            self._value = np.array(feats.project_rows(rows))
         return self._value
 
     def _set_value(self, value) -> None:
