@@ -18,6 +18,7 @@ MAX_VALUE_DEPTH = 64  # lists / maps nested in a stored value
 MAX_LINE = 10_000  # characters of one source line
 MAX_FILE = 1_000_000  # characters of one behaviour file (a few seconds to compile)
 MAX_STATES = 10_000  # states of one file
+MAX_TOKENS = 100_000  # words, numbers, strings, operators of a file (and of a program)
 MAX_LITERAL_ITEMS = 10_000  # items of one list or map literal
 MAX_STARTS_PER_TICK = 1_000  # machines started in one tick
 MAX_INSTANCES = 100_000  # machine instances alive at once
@@ -62,6 +63,8 @@ def check_value(v: object) -> str | None:
         else:
             if type(x) is str and len(x) > MAX_SEQUENCE:
                 return f"a string of more than {MAX_SEQUENCE} characters"
+            if type(x) is int and not -MAX_INT - 1 <= x <= MAX_INT:
+                return "an integer beyond 64 bits"
             continue
         if d >= MAX_VALUE_DEPTH:
             return f"a value nested more than {MAX_VALUE_DEPTH} levels deep"

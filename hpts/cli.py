@@ -71,6 +71,34 @@ def _guarded(writer):
     return listen
 
 
+class _StdoutFailed(Exception):
+    """Writing the timeline to stdout failed (disk full, file size limit...)."""
+
+
+def _print_out(text: str) -> None:
+    """``print`` to stdout whose write errors become :class:`_StdoutFailed`."""
+    try:
+        print(text)
+    except BrokenPipeError:
+        raise
+    except OSError as e:
+        raise _StdoutFailed(e) from None
+
+
+def _stdout_failed(e: OSError) -> UsageError:
+    """The usage error for a failed stdout; stdout is pointed at the null device so
+    the interpreter's final flush of what is left in its buffer cannot fail again."""
+    import os
+
+    try:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, sys.stdout.fileno())
+        os.close(fd)
+    except (OSError, ValueError):
+        pass
+    return UsageError(f"cannot write stdout: {e.strerror or e}")
+
+
 def ticks_for(duration: float, dt: float) -> int:
     """How many ticks ``hpts run --duration S`` runs: every tick up to the first at or
     after ``S`` -- ``S`` inclusive, so an event stamped ``@S`` (delivered at the tick
@@ -99,6 +127,12 @@ def parse_value(text: str) -> object:
         raise UsageError(f"not a finite number: {text!r}")
     if isinstance(v, dict):
         raise UsageError(f"objects are not behaviour values: {text!r}")
+    from hpts.budget import check_value
+
+    why = check_value(v)  # the same limits as a value stored by a behaviour
+    if why is not None:
+        shown = t if len(t) <= 40 else t[:37] + "..."
+        raise UsageError(f"{shown!r} is {why} (the resource budget)")
     return v
 
 
@@ -109,7 +143,10 @@ def parse_arg(text: str) -> tuple[str, object]:
     k = k.strip()
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", k):
         raise UsageError(f"bad --arg {text!r}: {k!r} is not a parameter name")
-    return k, parse_value(v)
+    try:
+        return k, parse_value(v)
+    except UsageError as e:
+        raise UsageError(f"bad --arg {k}: {e}") from None
 
 
 _EVENT = re.compile(
@@ -147,8 +184,11 @@ def parse_event(text: str) -> tuple[str, list, float]:
     except ValueError:
         raise UsageError(f"bad --event {text!r}: {when!r} is not a time in seconds") from None
     if not math.isfinite(t) or t < 0:
-        raise UsageError(f"bad --event {text!r}: the time must be >= 0")
-    values = [parse_value(a) for a in _split_args(args)] if args else []
+        raise UsageError(f"bad --event {text!r}: the time must be a finite number >= 0")
+    try:
+        values = [parse_value(a) for a in _split_args(args)] if args else []
+    except UsageError as e:
+        raise UsageError(f"bad --event {name}: {e}") from None
     return name, values, t
 
 
@@ -308,6 +348,10 @@ def cmd_run(ns) -> int:
     n_ticks = ticks_for(ns.duration, ns.dt)  # refused before anything is built
     args = dict(parse_arg(a) for a in ns.arg)
     events = [parse_event(e) for e in ns.event]
+    for (_name, _a, t), text in zip(events, ns.event, strict=True):
+        if t > ns.duration:
+            raise UsageError(f"bad --event {text if len(text) <= 60 else text[:57] + '...'}: "
+                             f"{t:g} s is after the end of the run (--duration {ns.duration:g})")
     rules = {}
     for text in ns.task:
         try:
@@ -338,6 +382,7 @@ def cmd_run(ns) -> int:
     listeners = []
     writer = None
     trace_error: OSError | None = None
+    stdout_error: OSError | None = None
     status = 0
     if ns.trace:
         try:
@@ -346,7 +391,7 @@ def cmd_run(ns) -> int:
             raise UsageError(f"cannot write the trace {ns.trace}: {e.strerror or e}") from None
         listeners.append(_guarded(writer))
     if not ns.quiet:
-        listeners.append(lambda r: print(timeline_line(r)))
+        listeners.append(lambda r: _print_out(timeline_line(r)))
     host = StubHost(task_time=ns.task_time, rules=rules, signatures=signatures)
     try:
         rt = Runtime(program, host, dt=ns.dt, seed=ns.seed, listeners=listeners,
@@ -378,10 +423,12 @@ def cmd_run(ns) -> int:
                 text = rt.explain() if rt.explanation() else ""
                 body = text.split("\n", 1)[1] if "\n" in text else ""
                 if body and body != last_explain:  # repeated decisions are printed once
-                    print(text)
+                    _print_out(text)
                 last_explain = body
     except _TraceFailed as e:
         trace_error = e.args[0]
+    except _StdoutFailed as e:
+        stdout_error = e.args[0]
     except HptsRuntimeError as e:
         print(f"hpts: runtime error at t={rt.time if 'rt' in locals() else 0:.2f}s: {e}",
               file=sys.stderr)
@@ -398,9 +445,16 @@ def cmd_run(ns) -> int:
     if trace_error is not None:
         raise UsageError(f"cannot write the trace {ns.trace}: "
                          f"{trace_error.strerror or trace_error}")
+    if stdout_error is not None:
+        raise _stdout_failed(stdout_error)
     if status == 0 and not ns.quiet:
         last = (rt.tick - 1) * ns.dt
-        print(f"{last:8.2f}s  end ({rt.tick} ticks of {ns.dt:g} s)")
+        try:
+            _print_out(f"{last:8.2f}s  end ({rt.tick} ticks of {ns.dt:g} s)")
+            sys.stdout.flush()
+        except (_StdoutFailed, OSError) as e:
+            err = e.args[0] if isinstance(e, _StdoutFailed) else e
+            raise _stdout_failed(err) from None
     return status
 
 

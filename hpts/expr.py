@@ -396,7 +396,11 @@ def _arith(op: str, loc: m.Loc, fa, fb):
         def f(c):
             a, b = fa(c), fb(c)
             if _is_num(a) and _is_num(b):
-                return _int_ok(_finite(a + b, loc, "sum"), loc)
+                try:
+                    r = a + b
+                except OverflowError:  # an int too wide for a float (int + float)
+                    raise _fail(loc, "sum is not a finite number") from None
+                return _int_ok(_finite(r, loc, "sum"), loc)
             if type(a) is type(b) and type(a) in (str, list):
                 if len(a) + len(b) > MAX_SEQUENCE:  # refused before it is built
                     raise _fail(loc, f"value too long ({len(a) + len(b)} items; the resource "
@@ -412,7 +416,11 @@ def _arith(op: str, loc: m.Loc, fa, fb):
                         abs(a).bit_length() + abs(b).bit_length() > 130):
                     raise _fail(loc, "integer overflow: the result is beyond 64 bits (the "
                                 "resource budget)")  # refused before it is computed
-                return _int_ok(_finite(a - b if op == "-" else a * b, loc, "result"), loc)
+                try:
+                    r = a - b if op == "-" else a * b
+                except OverflowError:  # an int too wide for a float (int x float)
+                    raise _fail(loc, "result is not a finite number") from None
+                return _int_ok(_finite(r, loc, "result"), loc)
             word = "subtract" if op == "-" else "multiply"
             raise _fail(loc, f"cannot {word} a {describe(a)} and a {describe(b)}")
     elif op in ("/", "%"):
@@ -423,7 +431,11 @@ def _arith(op: str, loc: m.Loc, fa, fb):
                 raise _fail(loc, f"cannot divide a {describe(a)} by a {describe(b)}")
             if b == 0:
                 raise _fail(loc, "division by zero")
-            return _int_ok(_finite(a / b if op == "/" else a % b, loc, "result"), loc)
+            try:
+                r = a / b if op == "/" else a % b
+            except OverflowError:  # an int too wide for a float
+                raise _fail(loc, "result is not a finite number") from None
+            return _int_ok(_finite(r, loc, "result"), loc)
     else:  # pragma: no cover - the grammar has no other operator
         raise _fail(loc, f"unknown operator {op!r}")
     return f

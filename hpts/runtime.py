@@ -236,9 +236,9 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         """Queue an external event for the tick at time ``at`` (default: the next tick)."""
         if not isinstance(event, str) or not event:
             raise ValueError("an event needs a name")
+        if at is not None and not (isinstance(at, (int, float)) and math.isfinite(at / self.dt)):
+            raise ValueError(f"event time must be a finite number of seconds, got {at!r}")
         tick = self.tick if at is None else max(self.tick, math.ceil(at / self.dt - 1e-9))
-        if at is not None and not math.isfinite(at):
-            raise ValueError(f"event time must be finite, got {at}")
         self._ext_seq += 1
         heapq.heappush(self._external, (tick, self._ext_seq, event, list(args)))
 
