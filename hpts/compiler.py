@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
-from hpts.budget import MAX_FILE
+from hpts.budget import MAX_FILE, MAX_STATES, MAX_TOKENS
 from hpts.diagnostics import ERROR, WARNING, CompileError, Diagnostic, format_all
 from hpts.files import file_problem
 from hpts.model import (
@@ -72,7 +72,7 @@ from hpts.model import (
     Unary,
     Var,
 )
-from hpts.parser import ParsedFile, parse_source
+from hpts.parser import ParsedFile, count_states, count_tokens, parse_source
 from hpts.signatures import check_call
 
 # name -> (min args, max args or None, result type or None); see LANGUAGE.md
@@ -145,6 +145,9 @@ class _Loader:
     parsed: list[ParsedFile] = field(default_factory=list)
     diagnostics: list[Diagnostic] = field(default_factory=list)
     seen: dict[Path, str] = field(default_factory=dict)  # resolved path -> display name
+    total_chars: int = 0  # across the program's files (the resource budget)
+    total_states: int = 0
+    total_tokens: int = 0
 
     def error(self, loc: Loc, message: str) -> None:
         self.diagnostics.append(Diagnostic(loc, message))
@@ -191,8 +194,27 @@ class _Loader:
                 return
         self._add(resolved, display, text, root, [resolved])
 
-    def _add(self, resolved: Path, display: str, text: str, root: Path, stack: list[Path]) -> None:
+    def _over_budget(self, text: str, display: str, where: Loc) -> bool:
+        """A file that would take the program (the root files and every import)
+        past :data:`MAX_FILE` characters, :data:`MAX_STATES` states or
+        :data:`MAX_TOKENS` tokens in all: an error at ``where`` naming it, found
+        before the file is parsed (so compiling a program stays a few seconds)."""
+        chars, states = self.total_chars + len(text), self.total_states + count_states(text)
+        tokens = self.total_tokens + count_tokens(text)
+        for what, n, limit in (("characters", chars, MAX_FILE), ("states", states, MAX_STATES),
+                               ("tokens", tokens, MAX_TOKENS)):
+            if self.files and n > limit:
+                self.error(where, f"'{display}' takes the program to {n} {what}, at most "
+                           f"{limit} across its files and imports (the resource budget)")
+                return True
+        self.total_chars, self.total_states, self.total_tokens = chars, states, tokens
+        return False
+
+    def _add(self, resolved: Path, display: str, text: str, root: Path, stack: list[Path],
+             where: Loc | None = None) -> None:
         if resolved in self.seen:
+            return
+        if self._over_budget(text, display, where or Loc(display, 1, 1)):
             return
         self.seen[resolved] = display
         self.files.append(display)
@@ -230,7 +252,7 @@ class _Loader:
         text = self.read(target, display, loc)
         if text is None:
             return
-        self._add(resolved, display, text, root, stack + [resolved])
+        self._add(resolved, display, text, root, stack + [resolved], loc)
 
 
 # --------------------------------------------------------------------------
@@ -322,6 +344,7 @@ class _Checker:
                             self.cross_targets.add(n)
         self.paths = {}
         _state_paths(m.body, (), self.paths)
+        self.state_index = _state_index(m.body)
         self.check_region(m.body, f"machine '{m.name}'", top=True)
 
     def check_event(self, name: str, loc: Loc, listening: bool) -> None:
@@ -488,7 +511,7 @@ class _Checker:
             pass
         elif t.target == RESUME:
             if t.history_of:
-                x = _find_state(self.m.body, t.history_of) if self.m.body else None
+                x = self.state_index.get(t.history_of)
                 if x is None:
                     self.error(target_loc, f"unknown state '{t.history_of}'"
                                + _suggest(t.history_of, self.all_states))
@@ -505,7 +528,7 @@ class _Checker:
             found = []
             for k, name in enumerate(t.targets or [t.target]):
                 where = target_locs[k] if k < len(target_locs) else target_loc
-                st = _find_state(self.m.body, name) if self.m.body else None
+                st = self.state_index.get(name)
                 if st is None:
                     self.error(where, f"unknown state '{name}'"
                                + _suggest(name, set(region.states) | self.all_states))
@@ -895,6 +918,22 @@ def _find_state(region: Region, name: str) -> State | None:
             if found is not None:
                 return found
     return None
+
+
+def _state_index(region: Region) -> dict[str, State]:
+    """``{name: state}`` of every state under ``region``, the first in the order
+    :func:`_find_state` searches (a state, then its regions, then the next state):
+    one dict lookup per transition target instead of a walk of the machine."""
+    out: dict[str, State] = {}
+    stack: list = [iter(region.states.values())]
+    while stack:
+        st = next(stack[-1], None)
+        if st is None:
+            stack.pop()
+            continue
+        out.setdefault(st.name, st)
+        stack.extend(iter(r.states.values()) for r in reversed(st.regions))
+    return out
 
 
 def _state_paths(region: Region | None, prefix: tuple, out: dict) -> None:

@@ -67,22 +67,54 @@ class Diagnostic:
         text = (sources or {}).get(self.loc.file)
         if text is None:
             return self.headline()
-        lines = text.splitlines()
-        if not 1 <= self.loc.line <= len(lines):
+        lines = _lines(text)
+        if not lines or self.loc.line < 1:
             return self.headline()
-        line = lines[self.loc.line - 1]
-        col = max(1, min(self.loc.col, len(line) + 1))
+        if self.loc.line > len(lines):  # past the end: the caret after the last line
+            line = lines[-1]
+            col = len(line) + 1
+        else:
+            line = lines[self.loc.line - 1]
+            col = max(1, min(self.loc.col, len(line) + 1))
         pad = "".join("\t" if ch == "\t" else " " for ch in line[: col - 1])
         return f"{self.headline()}\n    {line}\n    {pad}^"
+
+
+_LINES_CACHE: dict[int, tuple[str, list[str]]] = {}
+
+
+def _lines(text: str) -> list[str]:
+    """``text.splitlines()``, computed once per source text (a file with thousands
+    of diagnostics must not split itself once per diagnostic)."""
+    hit = _LINES_CACHE.get(id(text))
+    if hit is not None and hit[0] is text:
+        return hit[1]
+    lines = text.splitlines()
+    if len(_LINES_CACHE) > 16:
+        _LINES_CACHE.clear()
+    _LINES_CACHE[id(text)] = (text, lines)
+    return lines
 
 
 def sort_key(d: Diagnostic) -> tuple:
     return (d.loc.file, d.loc.line, d.loc.col, d.severity != ERROR, d.message)
 
 
+MAX_REPORTED = 100  # diagnostics printed in full; the rest are counted
+
+
 def format_all(diagnostics: Iterable[Diagnostic], sources: Mapping[str, str] | None = None) -> str:
-    """Every diagnostic, sorted by file and position, one block each."""
-    return "\n".join(d.format(sources) for d in sorted(diagnostics, key=sort_key))
+    """The diagnostics, sorted by file and position, one block each: the first
+    :data:`MAX_REPORTED` in full, then one line counting the others."""
+    ordered = sorted(diagnostics, key=sort_key)
+    text = "\n".join(d.format(sources) for d in ordered[:MAX_REPORTED])
+    if len(ordered) > MAX_REPORTED:
+        rest = ordered[MAX_REPORTED:]
+        n_err = sum(d.is_error for d in rest)
+        text += (f"\n... and {len(rest)} more ({n_err} error{'s' if n_err != 1 else ''}, "
+                 f"{len(rest) - n_err} warning{'s' if len(rest) - n_err != 1 else ''}) "
+                 "not shown")
+    return text
 
 
 class CompileError(HptsError):

@@ -45,7 +45,7 @@ from lark.indenter import Indenter
 from lark.lexer import BasicLexer, Lexer
 from lark.visitors import Transformer_NonRecursive
 
-from hpts.budget import MAX_FILE, MAX_INT, MAX_LINE, MAX_LITERAL_ITEMS, MAX_STATES
+from hpts.budget import MAX_FILE, MAX_INT, MAX_LINE, MAX_LITERAL_ITEMS, MAX_STATES, MAX_TOKENS
 from hpts.diagnostics import Diagnostic
 from hpts.model import (
     RESUME,
@@ -1094,6 +1094,23 @@ _STATE_LINE = re.compile(r"^[ ]*(?:(?:initial|final|adaptation|uninterruptible)\
                          r"\bstate[ ]+[A-Za-z_]", re.M)
 
 
+# a token as the lexer sees it, near enough to count them (a comment counts as one)
+_TOKEN = re.compile(r'"(?:[^"\\\n]|\\.)*"?|#[^\n]*|[A-Za-z_][A-Za-z0-9_]*|[0-9][0-9.eE_]*'
+                    r'|->|[<>=!]=|\S')
+
+
+def count_tokens(text: str) -> int:
+    """How many tokens ``text`` holds, counted by one regular-expression scan
+    (a tenth of the parser's time): a file is refused from this count before it is
+    parsed (the parser's time is proportional to it)."""
+    return _TOKEN.subn("", text)[1]
+
+
+def count_states(text: str) -> int:
+    """How many ``state`` lines ``text`` holds (a cheap scan before parsing)."""
+    return len(_STATE_LINE.findall(text))
+
+
 def _check_text(text: str, filename: str) -> list[Diagnostic]:
     """Problems that are clearer found before lexing: tabs in indentation,
     brackets nested too deep."""
@@ -1105,6 +1122,14 @@ def _check_text(text: str, filename: str) -> list[Diagnostic]:
     if n_states > MAX_STATES:
         return [Diagnostic(Loc(filename, 1, 1), f"too many states: {n_states}, at most "
                            f"{MAX_STATES} per file (the resource budget)")]
+    n_tokens = count_tokens(text)
+    if n_tokens > MAX_TOKENS:
+        where = next(m for k, m in enumerate(_TOKEN.finditer(text)) if k == MAX_TOKENS)
+        line = text.count("\n", 0, where.start()) + 1
+        col = where.start() - (text.rfind("\n", 0, where.start()) + 1) + 1
+        return [Diagnostic(Loc(filename, line, col), f"too many tokens: {n_tokens} words, "
+                           f"numbers and operators, at most {MAX_TOKENS} per file (the "
+                           "resource budget)")]
     for n, line in enumerate(text.split("\n"), start=1):
         if len(line) > MAX_LINE:
             out.append(Diagnostic(Loc(filename, n, MAX_LINE + 1), f"line too long: {len(line)} "
@@ -1176,6 +1201,17 @@ def parse_source(text: str, filename: str) -> ParsedFile:
     return result
 
 
+def _within_text(text: str, line: int, col: int, hist: list) -> tuple[int, int]:
+    """An error found at the end of the file (past its last line) is placed just
+    after the last real token, where the source line and caret can show it."""
+    if line <= text.count("\n", 0, len(text.rstrip("\n"))) + 1:
+        return line, col
+    for t in reversed(hist):
+        if t.type not in ("_NL", "_INDENT", "_DEDENT") and t.end_line:
+            return t.end_line, t.end_column or 1
+    return line, col
+
+
 def _syntax(text: str, filename: str):
     """Parse ``text``: ``(tree, None)``, or ``(None, the first syntax error)``."""
     lark = get_lark()
@@ -1192,6 +1228,7 @@ def _syntax(text: str, filename: str):
             before = [t for t in hist if t.type not in layout]
             prev = before[-1] if before and before[-1].type == "COLON" else prev
         line, col, msg = _describe_token_error(e, prev)
+        line, col = _within_text(text, line, col, hist)
         opened = indenter.open_brackets
         if opened and opened[-1].line < line:
             b = opened[-1]
