@@ -1111,6 +1111,19 @@ def count_states(text: str) -> int:
     return len(_STATE_LINE.findall(text))
 
 
+def _token_budget(text: str, filename: str) -> list[Diagnostic]:
+    """A file of more than :data:`MAX_TOKENS` tokens, refused at the first token
+    past the limit before the parser spends its time on them."""
+    n_tokens = count_tokens(text)
+    if n_tokens <= MAX_TOKENS:
+        return []
+    where = next(m for k, m in enumerate(_TOKEN.finditer(text)) if k == MAX_TOKENS)
+    line = text.count("\n", 0, where.start()) + 1
+    col = where.start() - (text.rfind("\n", 0, where.start()) + 1) + 1
+    return [Diagnostic(Loc(filename, line, col), f"too many tokens: {n_tokens} words, numbers "
+                       f"and operators, at most {MAX_TOKENS} per file (the resource budget)")]
+
+
 def _check_text(text: str, filename: str) -> list[Diagnostic]:
     """Problems that are clearer found before lexing: tabs in indentation,
     brackets nested too deep."""
@@ -1122,14 +1135,6 @@ def _check_text(text: str, filename: str) -> list[Diagnostic]:
     if n_states > MAX_STATES:
         return [Diagnostic(Loc(filename, 1, 1), f"too many states: {n_states}, at most "
                            f"{MAX_STATES} per file (the resource budget)")]
-    n_tokens = count_tokens(text)
-    if n_tokens > MAX_TOKENS:
-        where = next(m for k, m in enumerate(_TOKEN.finditer(text)) if k == MAX_TOKENS)
-        line = text.count("\n", 0, where.start()) + 1
-        col = where.start() - (text.rfind("\n", 0, where.start()) + 1) + 1
-        return [Diagnostic(Loc(filename, line, col), f"too many tokens: {n_tokens} words, "
-                           f"numbers and operators, at most {MAX_TOKENS} per file (the "
-                           "resource budget)")]
     for n, line in enumerate(text.split("\n"), start=1):
         if len(line) > MAX_LINE:
             out.append(Diagnostic(Loc(filename, n, MAX_LINE + 1), f"line too long: {len(line)} "
@@ -1174,7 +1179,7 @@ def _check_text(text: str, filename: str) -> list[Diagnostic]:
                 break
         elif ch in ")]":
             depth = max(0, depth - 1)
-    return out
+    return out or _token_budget(text, filename)
 
 
 # a line starting with one of these is not the continuation of an expression
