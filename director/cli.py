@@ -466,6 +466,9 @@ def cmd_replay(args) -> int:
     try:
         folder = Path(args.folder)
         rp = Replay(folder, msaa=args.msaa)
+        if not rp.rec.complete:  # a run stopped by an error: say so, replay what it has
+            print(f"director: warning: {folder}: the run did not finish; replaying its "
+                  f"{len(rp.rec)} recorded ticks", file=sys.stderr)
         size = parse_size(args.size) if args.size else (rp.story.render.width,
                                                          rp.story.render.height)
         fps = _fps(args.fps) or rp.story.render.fps

@@ -122,12 +122,35 @@ def _json_default(o):
     raise TypeError(f"cannot record a {type(o).__name__}")
 
 
-def _dumps(obj) -> str:
+def _non_finite_at(obj) -> str:
+    """Where the first NaN or infinity in ``obj`` is: ``.tasks["look#1"].error[2]``
+    (``""``: none found, e.g. only a numpy array holds it)."""
+    stack = [(obj, "")]
+    while stack:
+        x, where = stack.pop()
+        if isinstance(x, float | np.floating) and not math.isfinite(x):
+            return where or "(the value)"
+        if isinstance(x, np.ndarray) and x.dtype.kind == "f" and not np.all(np.isfinite(x)):
+            return where or "(the value)"
+        if isinstance(x, Mapping):
+            stack.extend((v, f"{where}[{json.dumps(str(k))}]") for k, v in
+                         reversed(list(x.items())))
+        elif isinstance(x, list | tuple):
+            stack.extend((v, f"{where}[{i}]") for i, v in reversed(list(enumerate(x))))
+    return ""
+
+
+def _dumps(obj, what: str = "") -> str:
+    """``obj`` as compact JSON; a NaN or infinity is a :class:`RecordingError`
+    naming ``what`` (the folder, the tick) and where in ``obj`` it is."""
     try:
         return json.dumps(obj, default=_json_default, allow_nan=False, sort_keys=True,
                           separators=(",", ":"))
     except ValueError as exc:
-        raise RecordingError(f"cannot record NaN or infinity: {exc}") from None
+        at = _non_finite_at(obj)
+        head = f"{what}: " if what else ""
+        where = f" at {at}" if at else f": {exc}"
+        raise RecordingError(f"{head}cannot record NaN or infinity{where}") from None
 
 
 def write_atomic(path: Path, write, sync: bool = True) -> None:
@@ -179,7 +202,7 @@ class RecordingWriter:
         self.chunk_ticks = int(chunk_ticks)
         self.header = {"format": FORMAT, "version": VERSION, "minor": MINOR, "dt": self.dt,
                        "chunk_ticks": self.chunk_ticks, "meta": dict(meta or {})}
-        text = _dumps(self.header)
+        text = _dumps(self.header, f"{self.folder}: header")
         write_atomic(self.folder / "header.json", lambda f: f.write(text.encode()))
         self._layout: dict[str, Any] | None = None
         self._buf: list[Tick] = []
@@ -219,7 +242,8 @@ class RecordingWriter:
             if np.shape(m) != (4, 4):
                 raise RecordingError(f"tick {t.tick}: pose of {name!r} is not 4x4")
             _vec(m, f"pose of {name!r}")
-        self._meta_json.append(_dumps(t.meta()))  # refuse unrecordable meta now, not at flush
+        # refuse unrecordable meta now, not at flush
+        self._meta_json.append(_dumps(t.meta(), f"{self.folder}: tick {t.tick} metadata"))
         self._buf.append(t)
         self._last_tick = t.tick
         if len(self._buf) >= self.chunk_ticks:

@@ -250,9 +250,13 @@ Color = Check(_color, {"type": "array", "items": {"type": "number", "minimum": 0
                        "minItems": 3, "maxItems": 4, "description": "RGB or RGBA in [0, 1]"})
 
 
+MAX_DATA_NUMBER = 1e6  # |x| of a number in info / params / args (metres, seconds...)
+
+
 def _finite_data(v: Any) -> None:
     """The free data handed to behaviours (``info``, ``params``, ``args``) holds no NaN
-    or infinity: it would fail at run time, seconds later and far from its line."""
+    or infinity, and no number beyond :data:`MAX_DATA_NUMBER` (``1e300`` squared is
+    infinity): either would fail at run time, seconds later and far from its line."""
     stack, seen = [(v, "")], set()
     while stack:
         x, where = stack.pop()
@@ -261,6 +265,10 @@ def _finite_data(v: Any) -> None:
         seen.add(id(x))
         if isinstance(x, float) and not math.isfinite(x):
             raise _bad(f"NaN or infinity ({x}) at {where} cannot be passed to a behaviour")
+        if isinstance(x, int | float) and not isinstance(x, bool) and abs(x) > MAX_DATA_NUMBER:
+            raise _bad(f"{x:g} at {where} is beyond the resource budget (numbers handed to "
+                       f"behaviours are at most {MAX_DATA_NUMBER:g} in size: arithmetic on "
+                       "them must not overflow to infinity)")
         if isinstance(x, dict):
             stack.extend((v, f"{where}.{k}") for k, v in x.items())
         elif isinstance(x, list):

@@ -19,7 +19,10 @@ output name by :meth:`FrameWriter.close` once complete (an atomic ``os.replace``
 An error (an encoder failure, a full disk, an exception in the ``with`` block) removes
 the temporary and leaves any previous output untouched; a render killed outright
 (``kill -9``) leaves at most ``*.partial.*``, never a ``film.mp4`` that looks complete.
-Write errors name the output's path (``OSError.filename``).
+Write errors name the output's path (``OSError.filename``).  imageio-ffmpeg does not
+look at ffmpeg's exit status: :meth:`FrameWriter.close` does, and checks the MP4's
+boxes (:func:`mp4_problem`), so a film a full disk cut short is an ``OSError``, never
+a ``film.mp4``.
 """
 
 from __future__ import annotations
@@ -48,6 +51,38 @@ def partial_path(path: str | Path) -> Path:
     ``film.mp4`` -> ``film.partial.mp4``, ``frames`` -> ``frames.partial``."""
     path = Path(path)
     return path.with_name(f"{path.stem}.partial{path.suffix}")
+
+
+def mp4_problem(path: str | Path) -> str | None:
+    """Why the MP4 file at ``path`` is not complete (None: it is): its top-level
+    boxes (ISO/IEC 14496-12 section 4.2: 32-bit size, 4-byte type; size 1: a
+    64-bit size follows; size 0: to the end) must tile the file exactly and hold
+    the ``moov`` box ffmpeg writes last."""
+    try:
+        with open(path, "rb") as f:
+            end = os.fstat(f.fileno()).st_size
+            pos, kinds = 0, set()
+            while pos < end:
+                f.seek(pos)
+                head = f.read(16)
+                if len(head) < 8:
+                    return f"a box header cut at byte {pos}"
+                size, kind = int.from_bytes(head[:4], "big"), head[4:8]
+                if size == 1:
+                    if len(head) < 16:
+                        return f"a box header cut at byte {pos}"
+                    size = int.from_bytes(head[8:16], "big")
+                elif size == 0:
+                    size = end - pos
+                if size < 8 or pos + size > end:
+                    return f"the '{kind.decode('latin-1')}' box at byte {pos} runs past the end"
+                kinds.add(kind)
+                pos += size
+    except OSError as e:
+        return e.strerror or str(e)
+    if b"moov" not in kinds:
+        return "no 'moov' box (the encoder did not finish)"
+    return None
 
 
 class VideoError(DirectorError, ValueError):
@@ -156,6 +191,9 @@ class FrameWriter:
     def _raise_encoder_error(self) -> None:
         if self._error is not None:
             exc, self._error = self._error, None
+            if isinstance(exc, OSError):  # a write error: an OSError naming the output
+                raise OSError(exc.errno or errno.EIO, f"the MP4 encoder failed: "
+                              f"{exc.strerror or exc}", str(self.path)) from exc
             raise VideoError(f"{self.path}: the MP4 encoder failed: {exc}") from exc
 
     def _stop_encoder(self) -> None:
@@ -166,10 +204,23 @@ class FrameWriter:
             self._queue = None
         if self._mp4 is not None:
             mp4, self._mp4 = self._mp4, None
+            # imageio-ffmpeg's generator never looks at ffmpeg's exit status: keep
+            # its process to ask (a full disk makes ffmpeg stop with an error)
+            frame = mp4.gi_frame
+            proc = frame.f_locals.get("p") if frame is not None else None
             try:
                 mp4.close()
             except Exception as exc:  # noqa: BLE001 - ffmpeg failed at the end (disk full)
                 self._error = self._error or exc
+            rc = proc.poll() if proc is not None else 0
+            if self._error is None and rc != 0:
+                how = f"exit status {rc}" if rc > 0 else f"signal {-rc}"
+                self._error = OSError(errno.EIO, f"ffmpeg stopped with {how} (a full disk or "
+                                      "a file size limit?)")
+            if self._error is None and self.count:
+                why = mp4_problem(self.tmp)
+                if why is not None:
+                    self._error = OSError(errno.EIO, f"the encoded file is incomplete: {why}")
 
     def _remove_tmp(self) -> None:
         try:

@@ -17,7 +17,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def run_cli(args: list[str], cwd: Path, *, module: str = "hpts.cli", cpu: float = 10.0,
             fsize: int | None = None, stdout=subprocess.PIPE) -> tuple[int, str, str, float]:
-    """``python -m MODULE ARGS`` -> (exit code, stdout, stderr, CPU seconds used)."""
+    """``python -m MODULE ARGS`` (``python ARGS`` when ``module`` is empty) -> (exit
+    code, stdout, stderr, CPU seconds used by the child and its children)."""
 
     def limits() -> None:
         hard = int(cpu) + 5
@@ -28,7 +29,8 @@ def run_cli(args: list[str], cwd: Path, *, module: str = "hpts.cli", cpu: float 
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     errf = cwd / ".stderr"
     with open(errf, "w") as err:
-        p = subprocess.Popen([sys.executable, "-m", module, *args], cwd=cwd, env=env,
+        cmd = [sys.executable, "-m", module, *args] if module else [sys.executable, *args]
+        p = subprocess.Popen(cmd, cwd=cwd, env=env,
                              stdout=stdout, stderr=err, preexec_fn=limits, text=True)
         out = p.stdout.read() if p.stdout is not None else ""
         _pid, status, usage = os.wait4(p.pid, 0)
@@ -229,3 +231,90 @@ def test_a_program_of_many_files_shares_one_token_budget(tmp_path: Path) -> None
     assert rc == 1
     assert out.startswith("root.hpts:3:8: 't2.hpts' takes the program to "), out
     assert "tokens, at most 100000 across its files and imports" in out.splitlines()[0]
+
+
+# F7: a film cut short by a full disk ----------------------------------------------
+
+FILM = """
+import resource, sys
+import numpy as np
+limit = int(sys.argv[2])
+if limit:
+    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))  # ffmpeg inherits it
+from director.video import FrameWriter
+rng = np.random.default_rng(0)
+try:
+    with FrameWriter(sys.argv[1], fps=25) as w:
+        for i in range(40):
+            w.append(rng.integers(0, 255, (120, 160, 3), dtype=np.uint8))
+except OSError as e:
+    print(f"OSError: {e.filename}: {e.strerror}")
+    sys.exit(2)
+print("done")
+"""
+
+
+def test_a_film_the_disk_cuts_short_is_an_error_naming_it_and_leaves_no_file(
+        tmp_path: Path) -> None:
+    (tmp_path / "film.py").write_text(FILM)
+    film = tmp_path / "film.mp4"
+    rc, out, err, _ = run_cli([str(tmp_path / "film.py"), str(film), "20000"], tmp_path,
+                              module="", cpu=30)
+    assert rc == 2, out + err
+    assert out.startswith(f"OSError: {film}: the MP4 encoder failed: ffmpeg stopped"), out
+    assert sorted(p.name for p in tmp_path.glob("film*")) == ["film.py"]  # no .mp4, no .partial
+    rc, out, err, _ = run_cli([str(tmp_path / "film.py"), str(film), "0"], tmp_path,
+                              module="", cpu=30)
+    assert rc == 0 and out.strip() == "done" and film.stat().st_size > 20000
+
+
+def test_an_mp4_without_its_trailer_is_told_apart(tmp_path: Path) -> None:
+    from director.video import mp4_problem
+
+    boxes = (b"\x00\x00\x00\x10ftypisom\x00\x00\x02\x00" + b"\x00\x00\x00\x0cmdat" + b"abcd"
+             + b"\x00\x00\x00\x10moov" + b"\x00" * 8)
+    (tmp_path / "a.mp4").write_bytes(boxes)
+    assert mp4_problem(tmp_path / "a.mp4") is None
+    (tmp_path / "b.mp4").write_bytes(boxes[:-4])
+    assert mp4_problem(tmp_path / "b.mp4") == "the 'moov' box at byte 28 runs past the end"
+    (tmp_path / "c.mp4").write_bytes(boxes[:28])
+    assert mp4_problem(tmp_path / "c.mp4") == "no 'moov' box (the encoder did not finish)"
+
+
+# F6: a huge but finite story argument ----------------------------------------------
+
+
+def test_a_huge_story_argument_is_refused_at_its_line_and_leaves_no_run(tmp_path: Path) -> None:
+    import shutil
+
+    story = tmp_path / "museum"
+    shutil.copytree(ROOT / "stories" / "museum", story)
+    text = (story / "story.yaml").read_text()
+    old = "stops: [[-1.9, 3.0],"
+    assert text.count(old) == 1
+    line = text[:text.index(old)].count("\n") + 1
+    (story / "story.yaml").write_text(text.replace(old, "stops: [[1.0e+300, 1.0e+300],"))
+    rc, _o, err, _ = run_cli(["run", str(story / "story.yaml"), "--no-render", "--out",
+                              str(tmp_path / "run")], tmp_path, module="director.cli", cpu=30)
+    assert rc == 1, err
+    assert f"story.yaml:{line}: behaviour 'visit'.args: 1e+300 at .stops[0][1] is beyond " \
+           "the resource budget" in err
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_nan_at_run_time_names_the_folder_tick_and_field_and_leaves_no_footer(
+        tmp_path: Path) -> None:
+    import numpy as np
+    import pytest
+
+    from director.recording import Recording, RecordingError, RecordingWriter, Tick
+
+    folder = tmp_path / "run" / "recording"
+    with pytest.raises(RecordingError) as e, RecordingWriter(folder, 0.04, chunk_ticks=1) as w:
+        w.append(Tick(0, 0.0, poses={"cam": np.eye(4)}, tasks={"look#1": {"error": 0.5}}))
+        w.append(Tick(1, 0.04, poses={"cam": np.eye(4)},
+                      tasks={"look#1": {"error": [0.1, float("nan")]}}))
+    assert str(e.value) == (f"{folder}: tick 1 metadata: cannot record NaN or infinity at "
+                            '["tasks"]["look#1"]["error"][1]')
+    rec = Recording.open(folder)
+    assert not rec.complete and len(rec) == 1 and not (folder / "footer.json").exists()
