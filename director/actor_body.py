@@ -13,12 +13,18 @@ from typing import Any
 
 import numpy as np
 
-from director.humanoid_agent import H2W_R
-from director.world import Box, MeshShape, SceneObject, Sphere, World, homogeneous
+from director.world import (
+    ACTOR_FACES,
+    H2W_R,
+    Box,
+    MeshShape,
+    SceneObject,
+    Sphere,
+    World,
+    homogeneous,
+)
 from servo.humanoid.body import BodyPlacements
 from servo.humanoid.eyelids import Eyelids
-
-ACTOR_FACES = 350  # per body part: decimated at load (render speed, issue §7)
 
 _MESHES: dict[tuple[str, tuple], object] = {}
 
@@ -146,7 +152,9 @@ class ActorBody:
             obj.pose = self.H2W @ M
         e = self.H2W @ bp.eyes_pose()
         socket = self.H2W @ bp.socket_pose()
-        lp = Eyelids.pose_for(float(np.clip(opening, 0.0, 1.0)))
+        # the lids follow the eye's pitch (servo.humanoid.eyelids.Eyelids.pose_for)
+        pitch = float(q[self.h.q_index("eye_pitch")])
+        lp = Eyelids.pose_for(float(np.clip(opening, 0.0, 1.0)), pitch)
         if self.hair is not None:
             self.hair.pose = socket.copy()
         for eye, lids, side in zip(self.eyes, self.lids, (-1.0, 1.0)):

@@ -177,6 +177,8 @@ def test_gaze_report_json(street):
             assert k in r
         assert r["saccades"] > 0 and set(r["main_sequence_ms"]) == {"intercept", "slope"}
         assert r["refixation_rate"] is None or 0.0 <= r["refixation_rate"] <= 1.0
+        # Donders/Listing: the head task keeps the world's vertical vertical
+        assert r["max_head_roll_deg"] <= 3.0, r["max_head_roll_deg"]
     assert any(rep["actors"][n]["refixation_rate"] is not None for n in ("ana", "ben"))
     assert "gaze shifts" in out.stdout
 

@@ -175,6 +175,7 @@ class Chain:
         object.__setattr__(self, "_inv_velocity_limit", inv)
         # the same as Python floats, for the servo's per-tick scalar tests
         object.__setattr__(self, "_lists", (self.lower.tolist(), self.upper.tolist(), inv.tolist()))
+        object.__setattr__(self, "_q_list", self.q_index.tolist())
 
     @property
     def n(self) -> int:
@@ -283,6 +284,7 @@ class Humanoid:
         self._eyes_frame = model.frames[self.eyes_frame_id]
         self._eyes_joint = self._eyes_frame.parentJoint
         self._J = np.zeros((6, model.nv))
+        self._nq = int(model.nq)
         self._chain_table = dict(chain_table)
         self._chains: dict[str, Chain] = {}
         self._visual_model = None
@@ -356,6 +358,13 @@ class Humanoid:
         J = J[:, columns] if columns is not None else np.array(J)
         return self.data.iMf[0].homogeneous, J  # .homogeneous is a fresh array (a copy)
 
+    def _eyes_rows_and_jacobian(self, q: np.ndarray) -> tuple[list, np.ndarray]:
+        """:meth:`eyes_pose_and_jacobian` for a ``q`` the caller has checked (float64,
+        shape (nq,), finite): ``(oMeyes as nested lists, J 6×nv LOCAL)`` — the gaze
+        servo's fused tick reads the pose as Python floats."""
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.eyes_frame_id, _LOCAL)
+        return self.data.iMf[0].homogeneous.tolist(), J
+
     # -- chains ------------------------------------------------------------------------
     @property
     def chain_names(self) -> tuple[str, ...]:
@@ -396,15 +405,25 @@ class Humanoid:
     # -- geometry (for renderers) ----------------------------------------------------------
     @property
     def visual_model(self) -> pin.GeometryModel:
-        """Visual geometry of the URDF bound to this model (loaded on first use)."""
+        """Visual geometry of the URDF bound to this model (loaded on first use; shared,
+        read-only, by every humanoid loaded from the same URDF with the same joints: a
+        story's actors pay for it once)."""
         if self._visual_model is None:
-            self._visual_model = pin.buildGeomFromUrdf(
-                self.model,
-                str(self.urdf_path),
-                pin.GeometryType.VISUAL,
-                package_dirs=[str(_share_dir())],
-            )
+            key = (str(self.urdf_path), tuple(self.model.names))
+            gm = _VISUAL_MODELS.get(key)
+            if gm is None:
+                gm = _VISUAL_MODELS[key] = pin.buildGeomFromUrdf(
+                    self.model,
+                    str(self.urdf_path),
+                    pin.GeometryType.VISUAL,
+                    package_dirs=[str(_share_dir())],
+                )
+            self._visual_model = gm
         return self._visual_model
+
+
+#: the visual geometry models built so far, by (URDF path, joint names)
+_VISUAL_MODELS: dict[tuple, pin.GeometryModel] = {}
 
 
 def _axis(spec: str | Sequence[float]) -> np.ndarray:
