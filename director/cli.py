@@ -291,6 +291,8 @@ def _fps(v):
 
 def _cannot_write(exc: OSError) -> UserError:
     where = f" {exc.filename}" if exc.filename else ""
+    if isinstance(exc, FileExistsError):  # mkdir of an --out that is a file or a device
+        return UserError(f"cannot create the folder{where}: it exists and is not a folder")
     return UserError(f"cannot write{where}: {exc.strerror or exc}")
 
 

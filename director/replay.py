@@ -95,8 +95,7 @@ class Replay:
             raise ReplayError(f"cannot rebuild the world of this run from {path}: "
                               f"{str(exc).splitlines()[0]}") from None
         if played != self.story.source:
-            raise ReplayError(f"{path} changed since this run (its copy is {copy}): "
-                              "replay would rebuild a different world; run the story again")
+            raise ReplayError(_which_changed(path, copy))
         try:
             self.world = build_world(self.story, EngineWorld)
         except StoryError as exc:
@@ -446,3 +445,19 @@ def render_cut(folder: str | Path, size: tuple[int, int] | None = None,
 
 
 __all__ = ["Replay", "ReplayError", "render_cut", "parse_size", "EngineError"]
+
+
+def _which_changed(path: Path, copy: Path) -> str:
+    """The refusal of a run whose copy of its story differs from the story: the
+    newer of the two was edited (the run writes its copy after the story's last
+    edit), so the message names that one."""
+    try:
+        story_newer = path.stat().st_mtime > copy.stat().st_mtime
+    except OSError:
+        story_newer = True
+    if story_newer:
+        return (f"{path} changed since this run (its copy is {copy}): replay would rebuild "
+                "a different world; run the story again")
+    return (f"{copy}, this run's copy of the story it played, was changed after the run (it "
+            f"differs from {path}): replay would rebuild a different world; run the story "
+            "again")

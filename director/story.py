@@ -923,7 +923,7 @@ class StoryFile(Spec):
             raise _bad(f"duration: {d:g} s is shorter than one tick (dt = {v:g} s): "
                        "nothing would run")
         if d is not None and d / v > MAX_TICKS:
-            raise _bad(f"duration: {d / v:.0f} ticks is too many (at most {MAX_TICKS})")
+            raise _bad(f"duration: {d / v:.3g} ticks is too many (at most {MAX_TICKS})")
         return v
 
     def model_post_init(self, _ctx: Any) -> None:

@@ -318,3 +318,45 @@ def test_a_nan_at_run_time_names_the_folder_tick_and_field_and_leaves_no_footer(
                             '["tasks"]["look#1"]["error"][1]')
     rec = Recording.open(folder)
     assert not rec.complete and len(rec) == 1 and not (folder / "footer.json").exists()
+
+
+# minor: a tiny dt, an --out that is a device ----------------------------------------
+
+
+def test_a_tiny_dt_is_refused_with_a_short_tick_count(tmp_path: Path) -> None:
+    from director.story import check_story
+
+    (tmp_path / "story.yaml").write_text(
+        "duration: 2.0\ndt: 1.0e-300\ncameras:\n  - {name: cam, position: [-3, 0, 1.5]}\n")
+    _story, problems = check_story(tmp_path / "story.yaml")
+    text = [str(p) for p in problems]
+    assert any(t.endswith("story.yaml:2: dt: duration: 2e+300 ticks is too many (at most "
+                          "10000000)") for t in text), text
+
+
+def test_an_out_that_is_a_device_is_not_a_folder(tmp_path: Path) -> None:
+    story = tmp_path / "s"
+    story.mkdir()
+    (story / "story.yaml").write_text(
+        "duration: 1.0\ndt: 0.04\ncameras:\n  - {name: cam, position: [-3, 0, 1.5]}\n")
+    rc, _o, err, _ = run_cli(["run", str(story / "story.yaml"), "--no-render", "--out",
+                              "/dev/full"], tmp_path, module="director.cli", cpu=30)
+    assert rc == 2
+    assert err.strip() == "director: cannot create the folder /dev/full: it exists and is " \
+                          "not a folder"
+
+
+def test_the_refusal_of_a_changed_story_names_the_file_that_was_edited(tmp_path: Path) -> None:
+    from director.replay import _which_changed
+
+    story, copy = tmp_path / "story.yaml", tmp_path / "run" / "story.yaml"
+    copy.parent.mkdir()
+    story.write_text("a\n")
+    copy.write_text("a\n# edited\n")
+    os.utime(story, (1000, 1000))
+    os.utime(copy, (2000, 2000))  # the copy edited after the run
+    assert _which_changed(story, copy).startswith(
+        f"{copy}, this run's copy of the story it played, was changed after the run (it "
+        f"differs from {story})")
+    os.utime(story, (3000, 3000))  # the story edited after the run
+    assert _which_changed(story, copy).startswith(f"{story} changed since this run")
