@@ -460,6 +460,7 @@ def _syntax(text: str, filename: str):
             before = [t for t in hist if t.type not in layout]
             prev = before[-1] if before and before[-1].type == "COLON" else prev
         line, col, msg = _describe_token_error(e, prev)
+        line, col = _p._within_text(text, line, col, hist)
         opened = indenter.open_brackets
         if opened and opened[-1].line < line:
             b = opened[-1]

@@ -36,7 +36,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hpts.budget import MAX_FILE, MAX_INT, MAX_LINE, MAX_LITERAL_ITEMS, MAX_STATES
+from hpts.budget import MAX_FILE, MAX_INT, MAX_LINE, MAX_LITERAL_ITEMS, MAX_STATES, MAX_TOKENS
 from hpts.diagnostics import Diagnostic
 from hpts.model import (
     RESUME,
@@ -733,6 +733,36 @@ _STATE_LINE = re.compile(r"^[ ]*(?:(?:initial|final|adaptation|uninterruptible)\
                          r"\bstate[ ]+[A-Za-z_]", re.M)
 
 
+# a token as the lexer sees it, near enough to count them (a comment counts as one)
+_TOKEN = re.compile(r'"(?:[^"\\\n]|\\.)*"?|#[^\n]*|[A-Za-z_][A-Za-z0-9_]*|[0-9][0-9.eE_]*'
+                    r'|->|[<>=!]=|\S')
+
+
+def count_tokens(text: str) -> int:
+    """How many tokens ``text`` holds, counted by one regular-expression scan
+    (a tenth of the parser's time): a file is refused from this count before it is
+    parsed (the parser's time is proportional to it)."""
+    return _TOKEN.subn("", text)[1]
+
+
+def count_states(text: str) -> int:
+    """How many ``state`` lines ``text`` holds (a cheap scan before parsing)."""
+    return len(_STATE_LINE.findall(text))
+
+
+def _token_budget(text: str, filename: str) -> list[Diagnostic]:
+    """A file of more than :data:`MAX_TOKENS` tokens, refused at the first token
+    past the limit before the parser spends its time on them."""
+    n_tokens = count_tokens(text)
+    if n_tokens <= MAX_TOKENS:
+        return []
+    where = next(m for k, m in enumerate(_TOKEN.finditer(text)) if k == MAX_TOKENS)
+    line = text.count("\n", 0, where.start()) + 1
+    col = where.start() - (text.rfind("\n", 0, where.start()) + 1) + 1
+    return [Diagnostic(Loc(filename, line, col), f"too many tokens: {n_tokens} words, numbers "
+                       f"and operators, at most {MAX_TOKENS} per file (the resource budget)")]
+
+
 def _check_text(text: str, filename: str) -> list[Diagnostic]:
     """Problems that are clearer found before lexing: tabs in indentation,
     brackets nested too deep."""
@@ -779,7 +809,7 @@ def _check_text(text: str, filename: str) -> list[Diagnostic]:
                     break
             elif ch in ")]":
                 depth = max(0, depth - 1)
-    return out
+    return out or _token_budget(text, filename)
 
 
 # a string runs to its closing quote or the end of its line; a comment to the end of its line
@@ -817,6 +847,17 @@ def parse_source(text: str, filename: str) -> ParsedFile:
             for m in _IMPORT_LINE.finditer(text)
         ]
     return result
+
+
+def _within_text(text: str, line: int, col: int, hist: list) -> tuple[int, int]:
+    """An error found at the end of the file (past its last line) is placed just
+    after the last real token, where the source line and caret can show it."""
+    if line <= text.count("\n", 0, len(text.rstrip("\n"))) + 1:
+        return line, col
+    for t in reversed(hist):
+        if t.type not in ("_NL", "_INDENT", "_DEDENT") and t.end_line:
+            return t.end_line, t.end_column or 1
+    return line, col
 
 
 def _parse(text: str, filename: str) -> ParsedFile:
