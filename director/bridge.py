@@ -185,11 +185,16 @@ class Bridge(Host):
         self.drives[ctx.machine] = cam.name
         return h
 
-    def gaze(self, ctx, prim, actor, target_fn, precision, cls=TaskHandle) -> TaskHandle:
-        """Start a gaze task of ``actor`` on ``target_fn(t)`` (its gaze slot)."""
+    def gaze(self, ctx, prim, actor, target_fn, precision, cls=TaskHandle,
+             line_fn=None) -> TaskHandle:
+        """Start a gaze task of ``actor`` on ``target_fn(t)`` (its gaze slot);
+        ``line_fn``: a horizon line through the target (HumanoidAgent.set_gaze)."""
         a = self.actor_agent(actor)
         h = self.handle(ctx, prim, a, "gaze", cls)
-        a.set_gaze(target_fn, precision, h)
+        if line_fn is None:
+            a.set_gaze(target_fn, precision, h)
+        else:
+            a.set_gaze(target_fn, precision, h, line_fn=line_fn)
         return h
 
     def sync(self) -> None:

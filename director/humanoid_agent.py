@@ -20,8 +20,9 @@ from collections.abc import Callable
 import numpy as np
 
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, Report
+from servo.features import Line, Point, Stack
 from servo.humanoid.eyelids import Eyelids
-from servo.humanoid.gaze import GazeServo, look_at_point, look_with_axis
+from servo.humanoid.gaze import GazeServo, GazeTask, look_at_point, look_with_axis
 from servo.humanoid.locomotion import Locomotion
 from servo.humanoid.model import HUMAN_CHAINS, Humanoid
 from servo.humanoid.realism import HumanSpeedLimits, RestPosture, human_paced_step
@@ -131,6 +132,8 @@ class HumanoidAgent:
         self._gaze_fn: Callable[[float], np.ndarray] | None = None
         self._precision = 1e-3
         self._eye0 = (0.0, 0.0)  # the eye angles at the saccade's onset
+        self._line_fn = None  # the head's horizon line (set_gaze's line_fn)
+        self._horizon_pending = False
         self._time = 0.0  # the time of the next step (a gaze shift set now starts then)
 
     # -- frames -----------------------------------------------------------------
@@ -169,12 +172,22 @@ class HumanoidAgent:
         return float(self.q[self.yaw_i])
 
     # -- tasks ------------------------------------------------------------------
-    def set_gaze(self, target_fn, precision: float, handle, t: float | None = None) -> None:
+    def set_gaze(self, target_fn, precision: float, handle, t: float | None = None,
+                 line_fn=None) -> None:
         """Look at a world point (a function of time): thesis eq 2.6 on the eyes.
 
         With realistic gaze (the default, thesis §3.6) a new target starts a gaze shift
         at ``t`` (default: the next step's time): a saccade from where the eyes look now
-        (:meth:`_shift`), the head following over :meth:`head_duration`."""
+        (:meth:`_shift`), the head following over :meth:`head_duration`.
+
+        ``line_fn`` (t -> a horizontal world direction): the head's task is then the
+        point and *the horizontal line through it along that direction* seen as the
+        image's horizontal through its centre -- the horizon as a line feature (thesis
+        §6.2.3, Fig 6.5's "horizon"); by default the line is the world's vertical
+        through the point, seen vertical (``look_with_axis``).  Either keeps the head's
+        roll at 0."""
+        self._line_fn = None if line_fn is None else (
+            lambda tt: H2W_R.T @ np.asarray(line_fn(tt), dtype=float))
         if self.gaze_handle is not None and self.gaze_handle is not handle:
             self.gaze_handle.cancel()
         now = self._time if t is None else float(t)
@@ -262,13 +275,30 @@ class HumanoidAgent:
         self._eye0 = (float(self.q[self._eye_i[0]]), float(self.q[self._eye_i[1]]))
         head_amp = math.degrees(math.acos(float(np.clip(h0 @ u, -1.0, 1.0))))
         self._head_shift = (float(t), self.head_duration(head_amp), h0)
+        # the head moves with the world's vertical seen vertical; a horizon line
+        # takes over once its target has arrived (_gaze_step: both agree there)
         task = look_with_axis(self._head_virtual, self.h.up, 1e-3)
+        self._horizon_pending = self._line_fn is not None
         if self.head_servo is None:
             chain = self.h.chain(self.HEAD_JOINTS)
             self.head_servo = GazeServo(self.h, chain, task, gain=self.HEAD_GAIN,
                                   secondary=[BodyRest(chain)], stall_time=None)
         else:
             self.head_servo.set_task(task)
+
+    def _horizon_task(self) -> GazeTask:
+        """The head's task for the horizon: the virtual target (a point) and the
+        horizontal line through it (``servo.features.Line``), s* = the point at the
+        centre, the line the image's horizontal through it (rank 3)."""
+        line_fn, virtual = self._line_fn, self._head_virtual
+        desired = np.concatenate([np.zeros(2), Line((0.0, 0.0, 1.0), (1.0, 0.0, 0.0))
+                                  .value(np.eye(4))])
+
+        def feature(t):
+            p = virtual(t)
+            return Stack([Point(p), Line(p, line_fn(t))])
+
+        return GazeTask("look_at_horizon", feature, desired, 1e-3, True)
 
     def _eyes_at(self, qh: np.ndarray, t: float) -> tuple[float, float, float]:
         """(eye_yaw, eye_pitch, gaze error in rad) at time t for the head
@@ -395,6 +425,9 @@ class HumanoidAgent:
         what ``director report --gaze`` reconstructs)."""
         qh0 = self._head_q(self.q)
         self._eye_pos = self.h.eyes_pose(qh0)[:3, 3]
+        if self._horizon_pending and t >= self._head_shift[0] + self._head_shift[1]:
+            self._horizon_pending = False
+            self.head_servo.set_task(self._horizon_task())
         q1, hstatus, hinfo = human_paced_step(self.head_servo, qh0, dt, t, self.speeds)
         q1 = np.asarray(q1, dtype=float)
         sac = self.saccade

@@ -570,7 +570,8 @@ def reach(b: Bridge, ctx: CallContext, actor, obj, duration=1.2):
     impossible="as `look_at_point`",
 )
 def look_at_horizon(b: Bridge, ctx: CallContext, actor):
-    """gaze 30 m ahead along the heading, at eye height"""
+    """gaze 30 m ahead along the heading, at eye height; the head sees the horizon as a
+    line feature (the horizontal line there, across the heading: level in its image)"""
     a = b.actor_agent(actor)
 
     def ahead(t):
@@ -578,7 +579,11 @@ def look_at_horizon(b: Bridge, ctx: CallContext, actor):
         hd = a.heading()
         return np.array([e[0] + 30 * math.cos(hd), e[1] + 30 * math.sin(hd), e[2]])
 
-    return b.gaze(ctx, "look_at_horizon", actor, ahead, 0.02)
+    def across(t):  # to the right (the image's +x: a line's direction is signed)
+        hd = a.heading()
+        return np.array([math.sin(hd), -math.cos(hd), 0.0])
+
+    return b.gaze(ctx, "look_at_horizon", actor, ahead, 0.02, line_fn=across)
 
 
 @primitive(

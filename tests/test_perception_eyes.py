@@ -6,6 +6,7 @@ visual memory, and clean errors for bad perception keys."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -228,3 +229,64 @@ def test_blink_rate_of_a_real_run_is_the_configured_one(tmp_path):
     r = analyse(tmp_path / "run")["actors"]["sara"]
     assert abs(r["blinks_per_min"] - 17.0) <= 1.7
     assert r["saccades"] >= 25  # a shift every 2 s, both ways
+
+
+def test_walking_surveillance_glances_at_the_ground_every_3_s_and_levels_on_the_horizon(street):
+    """Thesis Fig 6.5 at confidence 0.2 (stories/street, Ana): a ground glance about
+    every 3 s; on the ground the gaze pitches down, on the horizon the head holds the
+    horizon line level in its image (a servo.features.Line) and the gaze is level."""
+    from director.recording import Recording
+    from servo.humanoid.model import load_humanoid
+
+    folder, _, _, trace = street
+    obs = [r["t"] for r in trace if r.get("machine", "").startswith("WalkSurveillance")
+           and r.get("to") == "Observation"]
+    hor = [r["t"] for r in trace if r.get("machine", "").startswith("WalkSurveillance")
+           and r.get("to") == "Temporisation"]
+    assert len(obs) >= 3
+    gaps = np.diff(obs)[:2]  # before the ball (5 s) distracts her
+    assert np.all((gaps > 2.5) & (gaps < 3.6)), gaps
+    rec = Recording.open(folder / "recording")
+    h = load_humanoid()
+    q, t = rec.joints("ana"), np.asarray(rec.times)
+
+    def pitch(k):
+        return math.degrees(math.asin(float(h.eyes_pose(q[k])[:3, 2] @ h.up)))
+
+    for t_obs, t_hor in zip(obs, hor):
+        k = int(np.searchsorted(t, t_obs + 0.3))
+        assert pitch(k) < -15.0  # looking down at the ground
+        k = int(np.searchsorted(t, t_hor + 0.4))
+        assert abs(pitch(k)) < 3.0  # level on the horizon
+    tasks = [rec.meta_at(i)["tasks"] for i in range(len(t))]
+    assert any("look_at_horizon" in json.dumps(x) for x in tasks)
+
+
+def test_the_horizon_is_a_line_feature_of_the_head_task():
+    """look_at_horizon: once the head has turned to it, the head's servo task is the
+    point ahead and the horizon line through it (servo.features.Line), kept level:
+    its image is the horizontal through the image centre."""
+    from director.engine import Engine
+    from director.story import load_story
+    from servo.features import Line, Stack
+
+    e = Engine(load_story(STREET), duration=1.6, bodies=False)
+    a = e.actors["ana"]
+    seen = []
+    try:
+        for _k in range(40):
+            e.step()
+            task = a.head_servo.task if a.head_servo is not None else None
+            if task is not None and task.name == "look_at_horizon":
+                f = task.feature_at(e.tick * e.dt)
+                seen.append(f)
+    finally:
+        e.perception.close()
+    assert seen, "the horizon task never ran"
+    f = seen[-1]
+    assert isinstance(f, Stack) and isinstance(f.features[1], Line)
+    d = a.to_world(f.features[1].direction) - a.to_world(np.zeros(3))
+    assert abs(d[2]) < 1e-9  # a horizontal world line
+    s = f.value(np.linalg.inv(a.h.eyes_pose(a._head_q(a.q))))
+    # the head sees it level through its centre (rho ~ 0, theta ~ pi/2)
+    assert abs(s[2]) < 0.02 and abs(abs(s[3]) - np.pi / 2) < math.radians(2.0)
