@@ -184,3 +184,44 @@ def test_conversation_mutual_gaze_by_role_and_shyness(chat):
     assert 6.0 <= m["ben"] <= 11.5 and m["ben"] > 2.0 * m["ana"], m  # listening
     assert m["cleo"] < 0.7 * m["ana"] and m["dan"] < 0.7 * m["ben"], m  # shy: less
     assert away["cleo"] > 1.5 * away["ana"] and away["dan"] > 1.5 * away["ben"], away
+
+
+def _sideways_lean_deg(h, q) -> float:
+    """The thorax's up axis out of the body's sagittal plane (deg): a sideways lean."""
+    up = h.frame_pose(q, "middle_thorax")[:3, 1]
+    yaw = float(q[h.q_index("root_yaw")])
+    right = np.array([math.sin(yaw), 0.0, math.cos(yaw)])  # humanoid frame: Y up, Z right
+    return abs(math.degrees(math.asin(float(np.clip(up @ right, -1.0, 1.0)))))
+
+
+def test_heads_stay_level_and_trunks_upright_in_conversation(chat):
+    """Donders/Listing and least effort (real Pinocchio model, 60 s): the head's roll
+    stays within 3 deg (director report --gaze: max_head_roll_deg) and the thorax
+    never leans sideways more than 6 deg while the characters look at each other and
+    at the floor."""
+    from director.recording import Recording
+    from servo.humanoid.model import load_humanoid
+
+    folder, rep = chat
+    rec = Recording.open(folder / "recording")
+    h = load_humanoid()
+    for name in ("ana", "ben", "cleo", "dan"):
+        assert rep[name]["max_head_roll_deg"] <= 3.0, (name, rep[name]["max_head_roll_deg"])
+        q = rec.joints(name)
+        assert max(_sideways_lean_deg(h, x) for x in q[::5]) <= 6.0
+
+
+def test_the_museum_visitor_keeps_head_level_and_trunk_upright(tmp_path):
+    """The museum (the issue's report: head roll 22--38 deg, the torso leaning
+    sideways at a painting): over 20 s, roll <= 3 deg, sideways lean <= 5 deg."""
+    from director.gaze_report import analyse
+    from director.recording import Recording
+    from servo.humanoid.model import load_humanoid
+
+    _run(ROOT / "stories" / "museum" / "story.yaml", tmp_path / "run", "--duration", "20")
+    rep = analyse(tmp_path / "run")["actors"]
+    rec = Recording.open(tmp_path / "run" / "recording")
+    h = load_humanoid()
+    for name, r in rep.items():
+        assert r["max_head_roll_deg"] <= 3.0, (name, r["max_head_roll_deg"])
+        assert max(_sideways_lean_deg(h, x) for x in rec.joints(name)[::5]) <= 5.0
