@@ -225,3 +225,33 @@ def test_the_museum_visitor_keeps_head_level_and_trunk_upright(tmp_path):
     for name, r in rep.items():
         assert r["max_head_roll_deg"] <= 3.0, (name, r["max_head_roll_deg"])
         assert max(_sideways_lean_deg(h, x) for x in rec.joints(name)[::5]) <= 5.0
+
+
+def test_blinks_come_with_large_gaze_shifts(chat):
+    """Gaze-evoked blinks (Evinger et al. 1994): in the 60 s conversation, a large
+    share of the large saccades (>= 25 deg, measured from the recorded eye angles)
+    start with a blink -- many times what chance would give at 26 blinks/min --
+    while the rate stays the configured one (test above)."""
+    import director.gaze_report as G
+    from director.recording import Recording
+    from servo.humanoid.model import load_humanoid
+
+    folder, _ = chat
+    rec = Recording.open(folder / "recording")
+    h = load_humanoid()
+    t = np.asarray(rec.times)
+    for name in ("ana", "ben", "cleo", "dan"):
+        tf, gaze, _head, eye = G.fine_series(h, rec.joints(name), t,
+                                             rec.signal(f"{name}.eye_fine"))
+        dt = np.diff(tf)
+        sp = np.array([G._angle(a, b) for a, b in zip(gaze[:-1], gaze[1:])]) / dt
+        es = np.array([G._angle(a, b) for a, b in zip(eye[:-1], eye[1:])]) / dt
+        big = [tf[s] for s, e in G._runs((sp > 30) & (es > 30))
+               if G._angle(gaze[s], gaze[e]) >= 25.0]
+        o = rec.eyelids(name)[:, 0]
+        starts = t[1:][(o[1:] < 1 - 1e-9) & (o[:-1] >= 1 - 1e-9)]
+        with_blink = [b for b in big if np.any((starts >= b - 0.05) & (starts <= b + 0.1))]
+        chance = len(starts) / t[-1] * 0.15  # a blink start in a 0.15 s window
+        assert len(big) >= 8, (name, len(big))
+        share = len(with_blink) / len(big)
+        assert share >= 0.3 and share >= 4 * chance, (name, share, chance)
