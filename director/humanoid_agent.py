@@ -22,7 +22,7 @@ import numpy as np
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, Report
 from servo.features import Line, Point, Stack
 from servo.humanoid.eyelids import Eyelids
-from servo.humanoid.gaze import GazeServo, GazeTask, look_at_point, look_with_axis
+from servo.humanoid.gaze import GazeServo, GazeTask, look_at_point
 from servo.humanoid.locomotion import Locomotion
 from servo.humanoid.model import HUMAN_CHAINS, Humanoid
 from servo.humanoid.realism import HumanSpeedLimits, RestPosture, human_paced_step
@@ -135,6 +135,7 @@ class HumanoidAgent:
         self._eye0 = (0.0, 0.0)  # the eye angles at the saccade's onset
         self._line_fn = None  # the head's horizon line (set_gaze's line_fn)
         self._horizon_pending = False
+        self._head_rest: tuple[np.ndarray, np.ndarray] | None = None  # (q, target) at rest
         self._time = 0.0  # the time of the next step (a gaze shift set now starts then)
 
     # -- frames -----------------------------------------------------------------
@@ -282,9 +283,10 @@ class HumanoidAgent:
         self._eye0 = (float(self.q[self._eye_i[0]]), float(self.q[self._eye_i[1]]))
         head_amp = math.degrees(math.acos(float(np.clip(h0 @ u, -1.0, 1.0))))
         self._head_shift = (float(t), self.head_duration(head_amp), h0)
+        self._head_rest = None
         # the head moves with the world's vertical seen vertical; a horizon line
         # takes over once its target has arrived (_gaze_step: both agree there)
-        task = look_with_axis(self._head_virtual, self.h.up, 1e-3)
+        task = self._vertical_task()
         self._horizon_pending = self._line_fn is not None
         if self.head_servo is None:
             chain = self.h.chain(self.HEAD_JOINTS)
@@ -293,19 +295,38 @@ class HumanoidAgent:
         else:
             self.head_servo.set_task(task)
 
+    #: s* of the head's tasks: the point at the centre, the line through it seen
+    #: vertical (``look_with_axis``, thesis §3.2) or horizontal (the horizon)
+    _VERTICAL = np.concatenate([np.zeros(2), Line((0.0, 0.0, 1.0), (0.0, -1.0, 0.0))
+                                .value(np.eye(4))])
+    _HORIZONTAL = np.concatenate([np.zeros(2), Line((0.0, 0.0, 1.0), (1.0, 0.0, 0.0))
+                                  .value(np.eye(4))])
+
+    def _line_task(self, name: str, direction_fn, desired) -> GazeTask:
+        """The head's task: the virtual target (a point) and the line through it along
+        ``direction_fn(t)`` -- :func:`~servo.humanoid.gaze.look_with_axis` with the
+        feature built once per time (the servo asks for it more than once a tick)."""
+        virtual = self._head_virtual
+        memo: list = [None, None]
+
+        def feature(t):
+            if memo[0] != t:
+                p = virtual(t)
+                memo[0], memo[1] = t, Stack([Point(p), Line(p, direction_fn(t))])
+            return memo[1]
+
+        return GazeTask(name, feature, desired, 1e-3, True)
+
+    def _vertical_task(self) -> GazeTask:
+        """The world's vertical through the head's target, seen vertical: no roll."""
+        up = self.h.up
+        return self._line_task("look_with_axis", lambda t: up, self._VERTICAL)
+
     def _horizon_task(self) -> GazeTask:
         """The head's task for the horizon: the virtual target (a point) and the
         horizontal line through it (``servo.features.Line``), s* = the point at the
         centre, the line the image's horizontal through it (rank 3)."""
-        line_fn, virtual = self._line_fn, self._head_virtual
-        desired = np.concatenate([np.zeros(2), Line((0.0, 0.0, 1.0), (1.0, 0.0, 0.0))
-                                  .value(np.eye(4))])
-
-        def feature(t):
-            p = virtual(t)
-            return Stack([Point(p), Line(p, line_fn(t))])
-
-        return GazeTask("look_at_horizon", feature, desired, 1e-3, True)
+        return self._line_task("look_at_horizon", self._line_fn, self._HORIZONTAL)
 
     def _eyes_at(self, qh: np.ndarray, t: float) -> tuple[float, float, float]:
         """(eye_yaw, eye_pitch, gaze error in rad) at time t for the head
@@ -435,8 +456,21 @@ class HumanoidAgent:
         if self._horizon_pending and t >= self._head_shift[0] + self._head_shift[1]:
             self._horizon_pending = False
             self.head_servo.set_task(self._horizon_task())
-        q1, hstatus, hinfo = human_paced_step(self.head_servo, qh0, dt, t, self.speeds)
-        q1 = np.asarray(q1, dtype=float)
+        # a head at rest on a still target, the body not moved since: nothing to servo
+        # (the common case of a long fixation; the eyes still follow the target)
+        idle = (self._head_rest is not None and t >= self._head_shift[0] + self._head_shift[1]
+                and np.array_equal(qh0, self._head_rest[0])
+                and np.array_equal(np.asarray(self._gaze_fn(t), dtype=float), self._head_rest[1]))
+        if idle:
+            q1, hstatus, hreason = qh0, TaskStatus.CONVERGED, ""
+        else:
+            q1, hstatus, hinfo = human_paced_step(self.head_servo, qh0, dt, t, self.speeds)
+            q1, hreason = np.asarray(q1, dtype=float), hinfo.reason
+            # at rest when the head's image error is below 2e-3 (0.1 deg: the eyes,
+            # solved exactly, take it up) and it moved less than 1e-4 rad this tick
+            rest = hinfo.error_norm < 2e-3 and float(np.abs(q1 - qh0).max()) < 1e-4
+            self._head_rest = (q1.copy(), np.asarray(self._gaze_fn(t + dt), dtype=float)) \
+                if rest else None
         sac = self.saccade
         if sac is not None and sac.t0 < t + dt and sac.end > t:  # in flight this tick
             n = self.FINE
@@ -460,7 +494,7 @@ class HumanoidAgent:
             status = TaskStatus.IMPOSSIBLE
         else:
             status = TaskStatus.RUNNING
-        self._gaze_status(status, math.tan(min(err, 1.5)), hinfo.reason)
+        self._gaze_status(status, math.tan(min(err, 1.5)), hreason)
 
     def lids(self) -> np.ndarray:
         """(opening, upper lid angle, lower lid angle) -- :mod:`servo.humanoid.eyelids`."""

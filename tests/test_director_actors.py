@@ -90,7 +90,7 @@ def test_a_gaze_shift_eyes_lead_then_the_head_follows_and_the_eyes_recentre(shif
     # and the gaze is on the new target at the end (< 1 deg)
     e = sara.eyes_pose()
     d = np.array([4.0, 2.3, 1.6]) - e[:3, 3]
-    assert math.degrees(math.acos(float(e[:3, 2] @ d / np.linalg.norm(d)))) < 1.0
+    assert math.degrees(math.acos(min(1.0, float(e[:3, 2] @ d / np.linalg.norm(d))))) < 1.0
     # the gaze task's status went running -> done after the shift
     st = [next(iter(rec[i].tasks.values()))["status"] for i in range(len(rec))]
     assert st[SWITCH_TICK + 1] == "running" and st[-1] == "done"
