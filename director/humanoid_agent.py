@@ -21,8 +21,9 @@ import numpy as np
 
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, Report
 from director.world import H2W_R
+from servo.features import Line, Point, Stack
 from servo.humanoid.eyelids import Eyelids
-from servo.humanoid.gaze import GazeServo, look_at_point, look_with_axis
+from servo.humanoid.gaze import GazeServo, GazeTask, look_at_point
 from servo.humanoid.locomotion import Locomotion
 from servo.humanoid.model import HUMAN_CHAINS, Humanoid
 from servo.humanoid.realism import HumanSpeedLimits, RestPosture, human_paced_step
@@ -132,6 +133,9 @@ class HumanoidAgent:
         self._gaze_fn: Callable[[float], np.ndarray] | None = None
         self._precision = 1e-3
         self._eye0 = (0.0, 0.0)  # the eye angles at the saccade's onset
+        self._line_fn = None  # the head's horizon line (set_gaze's line_fn)
+        self._horizon_pending = False
+        self._head_rest: tuple[np.ndarray, np.ndarray] | None = None  # (q, target) at rest
         self._time = 0.0  # the time of the next step (a gaze shift set now starts then)
 
     # -- frames -----------------------------------------------------------------
@@ -176,12 +180,22 @@ class HumanoidAgent:
         return float(self.q[self.yaw_i])
 
     # -- tasks ------------------------------------------------------------------
-    def set_gaze(self, target_fn, precision: float, handle, t: float | None = None) -> None:
+    def set_gaze(self, target_fn, precision: float, handle, t: float | None = None,
+                 line_fn=None) -> None:
         """Look at a world point (a function of time): thesis eq 2.6 on the eyes.
 
         With realistic gaze (the default, thesis §3.6) a new target starts a gaze shift
         at ``t`` (default: the next step's time): a saccade from where the eyes look now
-        (:meth:`_shift`), the head following over :meth:`head_duration`."""
+        (:meth:`_shift`), the head following over :meth:`head_duration`.
+
+        ``line_fn`` (t -> a horizontal world direction): the head's task is then the
+        point and *the horizontal line through it along that direction* seen as the
+        image's horizontal through its centre -- the horizon as a line feature (thesis
+        §6.2.3, Fig 6.5's "horizon"); by default the line is the world's vertical
+        through the point, seen vertical (``look_with_axis``).  Either keeps the head's
+        roll at 0."""
+        self._line_fn = None if line_fn is None else (
+            lambda tt: H2W_R.T @ np.asarray(line_fn(tt), dtype=float))
         if self.gaze_handle is not None and self.gaze_handle is not handle:
             self.gaze_handle.cancel()
         now = self._time if t is None else float(t)
@@ -269,13 +283,50 @@ class HumanoidAgent:
         self._eye0 = (float(self.q[self._eye_i[0]]), float(self.q[self._eye_i[1]]))
         head_amp = math.degrees(math.acos(float(np.clip(h0 @ u, -1.0, 1.0))))
         self._head_shift = (float(t), self.head_duration(head_amp), h0)
-        task = look_with_axis(self._head_virtual, self.h.up, 1e-3)
+        self._head_rest = None
+        # the head moves with the world's vertical seen vertical; a horizon line
+        # takes over once its target has arrived (_gaze_step: both agree there)
+        task = self._vertical_task()
+        self._horizon_pending = self._line_fn is not None
         if self.head_servo is None:
             chain = self.h.chain(self.HEAD_JOINTS)
             self.head_servo = GazeServo(self.h, chain, task, gain=self.HEAD_GAIN,
                                   secondary=[BodyRest(chain)], stall_time=None)
         else:
             self.head_servo.set_task(task)
+
+    #: s* of the head's tasks: the point at the centre, the line through it seen
+    #: vertical (``look_with_axis``, thesis §3.2) or horizontal (the horizon)
+    _VERTICAL = np.concatenate([np.zeros(2), Line((0.0, 0.0, 1.0), (0.0, -1.0, 0.0))
+                                .value(np.eye(4))])
+    _HORIZONTAL = np.concatenate([np.zeros(2), Line((0.0, 0.0, 1.0), (1.0, 0.0, 0.0))
+                                  .value(np.eye(4))])
+
+    def _line_task(self, name: str, direction_fn, desired) -> GazeTask:
+        """The head's task: the virtual target (a point) and the line through it along
+        ``direction_fn(t)`` -- :func:`~servo.humanoid.gaze.look_with_axis` with the
+        feature built once per time (the servo asks for it more than once a tick)."""
+        virtual = self._head_virtual
+        memo: list = [None, None]
+
+        def feature(t):
+            if memo[0] != t:
+                p = virtual(t)
+                memo[0], memo[1] = t, Stack([Point(p), Line(p, direction_fn(t))])
+            return memo[1]
+
+        return GazeTask(name, feature, desired, 1e-3, True)
+
+    def _vertical_task(self) -> GazeTask:
+        """The world's vertical through the head's target, seen vertical: no roll."""
+        up = self.h.up
+        return self._line_task("look_with_axis", lambda t: up, self._VERTICAL)
+
+    def _horizon_task(self) -> GazeTask:
+        """The head's task for the horizon: the virtual target (a point) and the
+        horizontal line through it (``servo.features.Line``), s* = the point at the
+        centre, the line the image's horizontal through it (rank 3)."""
+        return self._line_task("look_at_horizon", self._line_fn, self._HORIZONTAL)
 
     def _eyes_at(self, qh: np.ndarray, t: float) -> tuple[float, float, float]:
         """(eye_yaw, eye_pitch, gaze error in rad) at time t for the head
@@ -402,8 +453,24 @@ class HumanoidAgent:
         what ``director report --gaze`` reconstructs)."""
         qh0 = self._head_q(self.q)
         self._eye_pos = self.h.eyes_pose(qh0)[:3, 3]
-        q1, hstatus, hinfo = human_paced_step(self.head_servo, qh0, dt, t, self.speeds)
-        q1 = np.asarray(q1, dtype=float)
+        if self._horizon_pending and t >= self._head_shift[0] + self._head_shift[1]:
+            self._horizon_pending = False
+            self.head_servo.set_task(self._horizon_task())
+        # a head at rest on a still target, the body not moved since: nothing to servo
+        # (the common case of a long fixation; the eyes still follow the target)
+        idle = (self._head_rest is not None and t >= self._head_shift[0] + self._head_shift[1]
+                and np.array_equal(qh0, self._head_rest[0])
+                and np.array_equal(np.asarray(self._gaze_fn(t), dtype=float), self._head_rest[1]))
+        if idle:
+            q1, hstatus, hreason = qh0, TaskStatus.CONVERGED, ""
+        else:
+            q1, hstatus, hinfo = human_paced_step(self.head_servo, qh0, dt, t, self.speeds)
+            q1, hreason = np.asarray(q1, dtype=float), hinfo.reason
+            # at rest when the head's image error is below 2e-3 (0.1 deg: the eyes,
+            # solved exactly, take it up) and it moved less than 1e-4 rad this tick
+            rest = hinfo.error_norm < 2e-3 and float(np.abs(q1 - qh0).max()) < 1e-4
+            self._head_rest = (q1.copy(), np.asarray(self._gaze_fn(t + dt), dtype=float)) \
+                if rest else None
         sac = self.saccade
         if sac is not None and sac.t0 < t + dt and sac.end > t:  # in flight this tick
             n = self.FINE
@@ -427,7 +494,7 @@ class HumanoidAgent:
             status = TaskStatus.IMPOSSIBLE
         else:
             status = TaskStatus.RUNNING
-        self._gaze_status(status, math.tan(min(err, 1.5)), hinfo.reason)
+        self._gaze_status(status, math.tan(min(err, 1.5)), hreason)
 
     def lids(self) -> np.ndarray:
         """(opening, upper lid angle, lower lid angle) -- :mod:`servo.humanoid.eyelids`."""
