@@ -51,6 +51,7 @@ from director.errors import DirectorError
 from director.humanoid_agent import HumanoidAgent
 from director.recording import Recording, RecordingWriter, Tick
 from director.scene_build import build_world
+from director.shot_quality import ShotQuality
 from director.shots.blend import Blend, Cut
 from director.story import Story, StoryError
 from director.world import World
@@ -160,6 +161,9 @@ class Engine:
         self.bridge.perception = self.perception
         self.bridge.live_camera = lambda: self.live  # light_target lights for it
         self.editor = Editor(self.bridge, self.cameras, self.actors)
+        # shot-quality perception of every camera, every tick (director/shot_quality.py)
+        self.quality = ShotQuality(self.world, self.cameras, self.actors, self.bridge,
+                                   lambda e, a, at: self.rt.post(e, a, at=at))
         # story parameters (declared in the story, set by `--param`): checked here
         from director.scenario_prims import ScenarioPrims, story_dialogue
         from director.story_params import ParamError, resolve, specs
@@ -175,6 +179,15 @@ class Engine:
         self.scenario = ScenarioPrims(self.world, self.bridge, self.actors, ink,
                                       folder=story.folder, given=dict(params or {}))
         files = sorted({b.file for b in story.behaviours})
+        # the default coverage (no dead air): launched last at t = 0, lowest priority
+        self.coverage = bool(story.film.coverage) and any(
+            r.name == "viewpoint" for r in story.resources)
+        if self.coverage:
+            from director.story import LIBRARY_DIR
+
+            lib = str(LIBRARY_DIR / "coverage.hpts")
+            if lib not in files:
+                files.append(lib)
         try:
             self.program = compile_files(files, primitives=set(self.bridge.primitives))
         except CompileError as exc:
@@ -267,6 +280,8 @@ class Engine:
                                   f"{b.machine} needs {', '.join(missing)} (give it in args)")
 
     def _launch_due(self, t: float) -> None:
+        if self.coverage and self.tick == 0:
+            self._launch_coverage = True
         while self.launches and self.launches[0].start <= t + 1e-9:
             b = self.launches.pop(0)
             args = self._launch_args(b)
@@ -280,6 +295,10 @@ class Engine:
             self.behaviour_of[h.name] = b.name  # recorded: the story's name of it
             if b.agent is not None:
                 self.agent_of[h.name] = b.agent
+        if getattr(self, "_launch_coverage", False):
+            self._launch_coverage = False
+            h = self.rt.launch("DirectorCoverage", {}, priority=None, resources={})
+            self.behaviour_of[h.name] = "coverage"
 
     def bindings(self, agent: str | None) -> dict[str, str]:
         """The hpts resource bindings of a machine driving ``agent``: every per-actor
@@ -386,6 +405,7 @@ class Engine:
             signals[f"{name}.twist"] = c.twist.copy()
             rep = c.task.report if c.task is not None else None
             signals[f"{name}.error"] = np.array([rep.error if rep else 0.0])
+        signals.update(self.quality.step(t, self.dt))
         joints, lids = {}, {}
         for name, a in self.actors.items():
             joints[name] = a.q.copy()

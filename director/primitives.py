@@ -956,6 +956,39 @@ def cut_to(b: Bridge, ctx: CallContext, camera, force=False):
 
 
 @primitive(
+    P("camera", "any", "a camera; default (\"\"): the live one", names=None),
+    group="camera",
+    done="at convergence",
+    impossible="as `shot`",
+)
+def master(b: Bridge, ctx: CallContext, camera=""):
+    """the master / establishing shot (the default coverage's, `@behaviours/coverage.hpts`):
+    from where the camera is, a `full` two-shot of the story's first two actors, a
+    `long` shot of a lone actor, or -- no actor -- the camera turned to the middle of
+    the scene's objects"""
+    from director.shots.shot import ShotTask, TwoShot
+
+    name = camera or b.live_camera()
+    cam = b.camera_agent(name)
+    names = sorted(b.actors)
+    live = _live_of(b, cam)
+    if len(names) >= 2:
+        lo, hi = names[0], names[1]
+        task = TwoShot(b.actors[lo], b.actors[hi], "full",
+                       side=line_of_interest_side(lo, hi), live=live)
+        return b.camera_task(ctx, "master", cam, task, args=(lo, hi, "full"))
+    if names:
+        task = ShotTask(b.actors[names[0]], "long", live=live)
+        return b.camera_task(ctx, "master", cam, task, args=(names[0], "long"))
+    solids = [o for o in b.world.objects.values()
+              if o.kind not in ("plane", "marker", "actor")]
+    centre = (np.mean([o.aabb().center for o in solids], axis=0) if solids
+              else cam.camera.pose[:3, 3] + cam.camera.pose[:3, 2])
+    eye = cam.camera.pose[:3, 3].copy()
+    return b.camera_task(ctx, "master", cam, S.Placement(lambda t: eye, lambda t: centre))
+
+
+@primitive(
     P("camera", "camera", "the camera blended to"),
     P("duration", "number", "s of the transition (stretched when the camera's "
                             "`film.accel` needs longer)"),

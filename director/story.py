@@ -851,6 +851,10 @@ class FilmSettings(Spec):
                                     "acceleration bound")
     angular_accel: Num(1.0, 10000.0) = Field(180.0, description="deg/s^2, the live "
                                              "camera's angular acceleration bound")
+    coverage: Annotated[bool, Bool] = Field(
+        True, description="the default coverage (`@behaviours/coverage.hpts`, lowest "
+                          "priority) gives the live camera a master shot whenever nobody "
+                          "holds `viewpoint` (no dead air)")
 
 
 def _rgb(v: Any) -> tuple:

@@ -64,13 +64,17 @@ def test_the_recording_holds_every_channel_of_a_tick(tmp_path):
     m = rec.meta_at(30)
     assert m["live_camera"] == "cam_room"
     assert m["resources"] == {"viewpoint": "FilmPaintings#1"}
+    # (the director's default coverage waits, launched last: the viewpoint is held)
     assert m["machines"] == {"FilmPaintings#1": "Prepare", "Visit#2": "Walk",
-                             "FollowVisitor#3": "Track"}
+                             "FollowVisitor#3": "Track", "DirectorCoverage#4": "Idle"}
     # the story's behaviour names beside the hpts instance names (format 1.1)
     assert m["behaviours"] == {"FilmPaintings#1": "observe", "Visit#2": "visit",
-                               "FollowVisitor#3": "follow"}
+                               "FollowVisitor#3": "follow", "DirectorCoverage#4": "coverage"}
     assert rec.behaviours() == {"follow": ["FollowVisitor#3"],
-                                "observe": ["FilmPaintings#1"], "visit": ["Visit#2"]}
+                                "observe": ["FilmPaintings#1"], "visit": ["Visit#2"],
+                                "coverage": ["DirectorCoverage#4"]}
+    q = rec.signal("cam_follow.quality")  # shot quality: visible, size, error, predicted
+    assert q.shape == (50, 4) and q[-1, 0] == 1.0 and 0.1 < q[-1, 1] < 1.0
     assert rec.machine_states("observe")[30] == "Prepare"
     shot = next(t for t in m["tasks"].values() if t["primitive"] == "look_at_painting"
                 and t["agent"] == "cam_room")

@@ -151,3 +151,86 @@ def test_no_cut_in_the_first_half_second_of_a_camera_move(tmp_path):
     # asked at 2.2 s, 0.2 s into the live camera's move: the cut waits until 0.5 s of it
     assert 2.45 <= shots[1]["start"] <= 2.65, shots[1]["start"]
     assert any(r[2].startswith("the live camera's move") for r in eng.refusals)
+
+
+ENDS = '''machine Edit()
+    resources viewpoint
+    var a = none
+
+    initial state One uses viewpoint
+        on enter: a = shot("cam_two", "jean", "close"); cut_to("cam_two")
+        -> End after 2.0
+
+    final state End
+'''
+
+
+def test_no_dead_air_the_default_coverage_takes_the_free_viewpoint(tmp_path):
+    path = _story(tmp_path, "stories/dialogue/story.yaml", ENDS)
+    out = tmp_path / "run"
+    Engine(load_story(path), duration=16.0, bodies=False).run(out)
+    rep = analyse(out)
+    assert rep["dead_air_s"] == 0.0
+    shots = rep["shots"]
+    # the close-up, then the master two-shot of the pair on the same camera (a move)
+    assert shots[0]["subject"] == "jean" and shots[0]["size"] in ("close", "medium_close")
+    assert shots[1]["subject"] == "jean+sara" and shots[1]["transition"] == "move"
+    assert shots[1]["size"] in ("full", "long")
+    assert 2.0 <= shots[1]["start"] <= 2.2
+    # and without the coverage the end is dead air
+    text = path.read_text().replace("version: 1\n", "version: 1\nfilm: {coverage: false}\n")
+    path.write_text(text)
+    out2 = tmp_path / "run2"
+    Engine(load_story(path), duration=16.0, bodies=False).run(out2)
+    assert analyse(out2)["dead_air_s"] >= 13.0
+
+
+BLOCK = '''machine Edit()
+    resources viewpoint
+    var a = none
+    var b = none
+
+    initial state Watch uses viewpoint
+        on enter: a = shot("cam_two", "jean", "medium"); TWO; cut_to("cam_two")
+        -> Away on bad_shot
+
+    # the shot went bad: the behaviour adapts (another camera)
+    state Away uses viewpoint
+        on enter: cut_to("cam_a")
+
+machine Walker(to: list)
+    var w = none
+
+    initial state Go
+        on enter: w = walk_to("sara", to)
+'''.replace("TWO;", 'b = two_shot("cam_a", "jean", "sara", "full");')
+
+
+def test_a_shot_that_becomes_bad_raises_bad_shot_and_the_behaviour_adapts(tmp_path):
+    import numpy as np
+
+    from director.recording import Recording
+
+    path = _story(tmp_path, "stories/dialogue/story.yaml", BLOCK)
+    probe = tmp_path / "probe"
+    Engine(load_story(path), duration=0.2, bodies=False).run(probe)
+    cam = Recording.open(probe / "recording").pose("cam_two")[-1, :3, 3]
+    jean = np.array([-0.8, 0.0])
+    stop = (0.45 * cam[:2] + 0.55 * jean).round(2).tolist()  # sara walks into the view
+    text = path.read_text().replace(
+        "machine: Edit}\n", "machine: Edit}\n  - {name: walker, file: behaviours/edit.hpts, "
+        f"machine: Walker, args: {{to: {stop}}}}}\n")
+    path.write_text(text)
+    out = tmp_path / "run"
+    Engine(load_story(path), duration=10.0, bodies=False).run(out)
+    rec = Recording.open(out / "recording")
+    q = rec.signal("cam_two.quality")
+    assert q[:10, 0].min() == 1.0  # jean fully visible at first
+    bad = [(round(float(rec.times[k]), 2), e["args"]) for k in range(len(rec))
+           for e in rec.meta_at(k).get("events", []) if e["name"] == "bad_shot"]
+    assert bad and bad[0][1][0] == "cam_two", bad
+    k_bad = int(round(bad[0][0] / rec.dt))
+    assert q[k_bad - 1, 0] < 0.5  # sara hides most of him
+    rep = analyse(out)
+    assert [s["camera"] for s in rep["shots"]][:2] == ["cam_two", "cam_a"]
+    assert abs(rep["shots"][1]["start"] - bad[0][0]) < 1.6  # the cut follows (min_shot)

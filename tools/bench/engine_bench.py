@@ -27,6 +27,12 @@ The simulation's tick is broken down by phase (``director.engine.PHASES``: world
 hpts, recording, cameras, actors, bridge), ms per tick and share, timed by the
 engine itself (``Engine(profile=True)``), and put in the JSON as ``tick_ms``.
 
+``--quality`` -- the cost of the shot-quality perception of every camera
+(``director/shot_quality.py``, issue 8): CPU seconds of the museum and the dialogue
+(``--quality-seconds`` of each, recording included) with it, peer in the same process:
+the same ticks with it switched off; the ratio must stay well above 0.5 (four cameras
+of quality perception must not halve the speed).
+
 With ``--json`` the last line printed is one JSON object.
 """
 
@@ -153,6 +159,9 @@ def main(argv=None) -> int:
                     help="the simulation and its per-phase breakdown only (no rendering)")
     ap.add_argument("--street", action="store_true",
                     help="also the street story's perception (street_perception)")
+    ap.add_argument("--quality", action="store_true",
+                    help="only the cost of the shot-quality perception (museum, dialogue)")
+    ap.add_argument("--quality-seconds", type=float, default=8.0)
     ap.add_argument("--grocery", action="store_true",
                     help="also the night grocery (issue 10): sim speed and cut fps")
     a = ap.parse_args(argv)
@@ -161,6 +170,12 @@ def main(argv=None) -> int:
     from director.story import load_story
 
     load_before = os.getloadavg()[0]
+    if a.quality:
+        res = {"quality": quality_cost(a.quality_seconds, a.repeat),
+               "load_before": load_before, "load_after": os.getloadavg()[0]}
+        if a.json:
+            print(json.dumps(res))
+        return 0
     story = load_story(MUSEUM)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -214,6 +229,35 @@ def main(argv=None) -> int:
     if a.json:
         print(json.dumps(res))
     return 0
+
+
+def quality_cost(seconds: float, repeat: int) -> dict:
+    """CPU seconds of ``seconds`` of the museum and the dialogue with and without the
+    shot-quality perception (best of ``repeat``, alternated), and their ratio."""
+    from director.engine import Engine
+    from director.story import load_story
+
+    out = {}
+    for name, path in (("museum", MUSEUM), ("dialogue", DIALOGUE)):
+        story = load_story(path)
+        best = {True: None, False: None}
+        for _ in range(repeat):
+            for on in (True, False):
+                eng = Engine(story, duration=seconds, bodies=False)
+                if not on:
+                    eng.quality.step = lambda t, dt: {}
+                c0 = time.process_time()
+                for _k in range(eng.n_ticks):
+                    eng.step()
+                cpu = time.process_time() - c0
+                best[on] = cpu if best[on] is None else min(best[on], cpu)
+        ratio = best[False] / best[True]
+        print(f"quality    {name:<9} {seconds / best[True]:6.1f}x real time per CPU s with "
+              f"shot quality on {len(story.cameras)} cameras, peer without: "
+              f"{seconds / best[False]:.1f}x  speed ratio {ratio:.3f}")
+        out[name] = {"cpu_s_with": best[True], "cpu_s_without": best[False],
+                     "speed_ratio": ratio, "cameras": len(story.cameras)}
+    return out
 
 
 def street_perception(duration: float = 12.0, repeat: int = 1) -> dict:
