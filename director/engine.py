@@ -66,8 +66,8 @@ from servo.scene import AABB
 #: the phases of a tick, in order (:attr:`Engine.phases`): world time and launches,
 #: the hpts runtime, the tick's snapshot + the recording writer, the camera agents,
 #: the humanoid agents, the bridge's sync (light tasks, task statuses), the world
-#: after the step (paths, zones)
-PHASES = ("world", "hpts", "recording", "cameras", "actors", "bridge")
+#: after the step (paths, zones), the characters' perception (eye renders, saliency)
+PHASES = ("world", "hpts", "recording", "cameras", "actors", "bridge", "perception")
 
 
 class EngineError(DirectorError):
@@ -159,6 +159,10 @@ class Engine:
                                      lambda n, a: self.bridge.pending.append((n, a)),
                                      live=event_source is not None)
         self.bridge.perception = self.perception
+        if self.perception.visions:
+            # the eye renderer of the story's attentive actors is made with the world
+            # (loading pyrender is loading, not simulating: ~1 s of CPU)
+            self.perception._setup_render()
         self.bridge.live_camera = lambda: self.live  # light_target lights for it
         self.editor = Editor(self.bridge, self.cameras, self.actors)
         # shot-quality perception of every camera, every tick (director/shot_quality.py)
@@ -218,9 +222,11 @@ class Engine:
         #: (time, camera, reason) of every cut the editing rules refused or delayed
         self.refusals: list[tuple[float, str, str]] = []
         self.interrupt_cuts = bool(film.interrupt_cuts)
+        self._capsules: list = [None]  # this tick's actor capsules (CameraAgent.capsules)
         for c in self.cameras.values():
             c.accel, c.angular_accel = float(film.accel), float(film.angular_accel)
             c.clearance = float(film.clearance)
+            c.capsules = self._capsules
         for r in story.resources:
             if r.name == "viewpoint" and r.initial in self.cameras:
                 self.live = r.initial
@@ -412,6 +418,9 @@ class Engine:
             lids[name] = a.lids()
             signals[f"{name}.gaze_error"] = np.array([a.gaze_report.error])
             signals[f"{name}.speed"] = np.array([a.speed])
+            # the eye angles at sub-steps of the last tick while a saccade flew (flag
+            # first, then yaw, pitch pairs; director.humanoid_agent.HumanoidAgent.eye_fine)
+            signals[f"{name}.eye_fine"] = a.eye_fine.copy()
         return Tick(tick=k, time=t, poses=poses, joints=joints, eyelids=lids, signals=signals,
                     live_camera=live, machines=self.machines(),
                     resources={r: (h.name if h else None) for r, h in
@@ -458,6 +467,7 @@ class Engine:
             self._cut_at = t  # the film's first frame starts the first shot
         for name, c in self.cameras.items():
             c.live = name == rec.live_camera
+        self._capsules[0] = None  # the actors are where this tick's snapshot saw them
         for c in self.cameras.values():
             c.step(t, self.dt)
         if ph is not None:
@@ -478,9 +488,13 @@ class Engine:
             t0 = t1
         self.world.set_time(t + self.dt)
         self.bridge.check_zones()
+        if ph is not None:
+            t1 = clock()
+            ph["world"] += t1 - t0
+            t0 = t1
         self.perception.step(k, t)
         if ph is not None:
-            ph["world"] += clock() - t0
+            ph["perception"] += clock() - t0
         self.tick = k + 1
         return rec
 
