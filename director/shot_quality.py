@@ -5,17 +5,18 @@ geometry only (no render, so it costs a few hundred microseconds a tick):
 
 * ``visible`` -- the fraction of the subject's sample points the shot shows (those
   in the frame, and always the eyes or an object's centre: a close-up leaves the
-  legs out by design) that are in the frame and not occluded.  An actor's points: eyes, chest, hips, knees, ankles (on the
-  vertical through its pelvis); an object's: its box centre and four points of its
-  middle cross (as the film report).  Occluders: the scene's solids (their boxes,
-  one vectorised slab test for all rays, :func:`_rays_hit_boxes`) and the other
-  actors' capsules (:func:`director.camera_motion.actor_capsules`);
+  legs out by design) that are in the frame and not occluded.  An actor's points:
+  eyes, chest, hips, knees, ankles (on the vertical through its pelvis); an
+  object's: its box centre and four points of its middle cross (as the film
+  report).  Occluders: the scene's solids (their boxes, one vectorised slab test
+  for all rays, :func:`_rays_hit_boxes`) and the other actors (as spheres along
+  their capsules, :func:`actor_spheres`);
 * ``size`` -- the subject's on-screen height, a fraction of the frame height;
 * ``error`` -- the framing error of the camera's task (its image error, as recorded);
 * ``predicted`` -- **predicted occlusion**: is the subject's first point hidden by
   another actor 0.5 s ahead, every actor and the camera moved on at their current
   velocities (the constant-velocity prediction of the servo occlusion module,
-  :mod:`servo.occlusion`, here on the actors' capsules).
+  :mod:`servo.occlusion`, here on the actors' spheres).
 
 Recorded as the signal ``CAM.quality`` = (visible, size, error, predicted) -- visible
 -1 when the camera names no subject.  A shot that **becomes bad** -- visible below
