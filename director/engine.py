@@ -192,6 +192,12 @@ class Engine:
             lib = str(LIBRARY_DIR / "coverage.hpts")
             if lib not in files:
                 files.append(lib)
+        if story.storyboard:  # the storyboard mode: @behaviours/storyboard.hpts plays it
+            from director.story import LIBRARY_DIR
+
+            lib = str(LIBRARY_DIR / "storyboard.hpts")
+            if lib not in files:
+                files.append(lib)
         try:
             self.program = compile_files(files, primitives=set(self.bridge.primitives))
         except CompileError as exc:
@@ -301,6 +307,15 @@ class Engine:
             self.behaviour_of[h.name] = b.name  # recorded: the story's name of it
             if b.agent is not None:
                 self.agent_of[h.name] = b.agent
+        if self.tick == 0 and self.story.storyboard:
+            from hpts.expr import Record
+
+            board = [Record({"at": e.at, "camera": e.camera, "subject": e.subject,
+                             "other": e.other or "", "size": e.size, "angle": e.angle,
+                             "side": e.side, "transition": e.transition,
+                             "duration": e.duration}) for e in self.story.storyboard]
+            h = self.rt.launch("Storyboard", {"board": board}, priority=None, resources={})
+            self.behaviour_of[h.name] = "storyboard"
         if getattr(self, "_launch_coverage", False):
             self._launch_coverage = False
             h = self.rt.launch("DirectorCoverage", {}, priority=None, resources={})

@@ -767,6 +767,52 @@ class ResourceSpec(Spec):
         return v
 
 
+class StoryboardEntry(Spec):
+    """One shot of the storyboard (issue 8, the director's storyboard mode): from
+    ``at`` s, ``camera`` frames ``subject`` at ``size`` (a two-shot with ``other``),
+    reached by a cut or a blend of ``duration`` s; it lasts until the next entry."""
+
+    at: Annotated[float, Num(lo=0.0)]
+    camera: Name
+    subject: Name
+    other: Annotated[str | None, Name] = Field(None, description="a second actor: a two-shot")
+    size: str = Field("medium", description="a shot size (stories/README.md, Shot grammar)")
+    angle: str = Field("eye", description="eye, high or low")
+    side: str = Field("auto", description="left, right or auto")
+    transition: str = Field("cut", description="cut or blend")
+    duration: Annotated[float, Num(positive=True)] = Field(1.5, description="s of a blend")
+
+    @field_validator("size")
+    @classmethod
+    def _size(cls, v):
+        from director.framing import SIZE_ORDER
+
+        if v not in SIZE_ORDER:
+            raise _bad(f"unknown shot size '{v}'; sizes: {', '.join(SIZE_ORDER)}")
+        return v
+
+    @field_validator("angle")
+    @classmethod
+    def _angle(cls, v):
+        if v not in ("eye", "high", "low"):
+            raise _bad(f"unknown shot angle '{v}'; angles: eye, high, low")
+        return v
+
+    @field_validator("side")
+    @classmethod
+    def _side(cls, v):
+        if v not in ("left", "right", "auto"):
+            raise _bad(f"unknown shot side '{v}'; sides: left, right, auto")
+        return v
+
+    @field_validator("transition")
+    @classmethod
+    def _transition(cls, v):
+        if v not in ("cut", "blend"):
+            raise _bad(f"unknown transition '{v}'; transitions: cut, blend")
+        return v
+
+
 class TimelineEntry(Spec):
     """An event posted at ``at`` s, or a ``move`` of an object along a path."""
 
@@ -905,6 +951,9 @@ class StoryFile(Spec):
     behaviours: list[BehaviourSpec] = Field(default_factory=list)
     resources: list[ResourceSpec] = Field(default_factory=_default_resources)
     timeline: list[TimelineEntry] = Field(default_factory=list)
+    storyboard: list[StoryboardEntry] = Field(
+        default_factory=list, description="the director's storyboard mode: a linear shot "
+        "list, played by @behaviours/director.hpts's Storyboard (holds viewpoint)")
     interactive: list[InteractiveEvent] = Field(default_factory=list)
     parameters: dict[Name, ParamDecl] = Field(
         default_factory=dict, description="the story's knobs: director run --param NAME=VALUE")
@@ -1325,7 +1374,7 @@ def _place(story: Story, root: Node, resources_given: bool) -> None:
 
     story.scene.objects[:] = place(story.scene.objects, ("scene", "objects"))
     story.scene.lights[:] = place(story.scene.lights, ("scene", "lights"))
-    for k in ("actors", "cameras", "behaviours", "timeline", "interactive"):
+    for k in ("actors", "cameras", "behaviours", "timeline", "interactive", "storyboard"):
         setattr(story, k, place(getattr(story, k), (k,)))
     if resources_given:
         story.resources = place(story.resources, ("resources",))
@@ -1396,6 +1445,28 @@ def _cross_check(rep: _Report, story: Story) -> None:
             if e.path is not None and not e.path.loop and e.path.times[-1] > story.duration:
                 rep.err(e.line, f"move of '{e.move}' ends at {e.path.times[-1]:g} s, after "
                                f"the end of the story ({story.duration:g} s)")
+    last = -1.0
+    for e in story.storyboard:
+        line = e.line
+        ref(f"storyboard shot at {e.at:g} s", e.camera, e.lines.get("camera", line),
+            "camera", cams)
+        ref(f"storyboard shot at {e.at:g} s", e.subject, e.lines.get("subject", line),
+            "actor", actors)
+        if e.other is not None:
+            ref(f"storyboard shot at {e.at:g} s", e.other, e.lines.get("other", line),
+                "actor", actors)
+            if e.other == e.subject:
+                rep.err(line, f"storyboard shot at {e.at:g} s: a two-shot needs two "
+                              f"different actors, got '{e.other}' twice")
+        if e.at <= last:
+            rep.err(line, f"storyboard shot at {e.at:g} s: the shots must be in time order "
+                          f"(the one before is at {last:g} s)")
+        if e.at > story.duration:
+            rep.err(line, f"storyboard shot at {e.at:g} s: after the end of the story "
+                          f"({story.duration:g} s)")
+        last = e.at
+    if story.storyboard and not any(r.name == "viewpoint" for r in story.resources):
+        rep.err(story.storyboard[0].line, "a storyboard needs the `viewpoint` resource")
     from director.perception.keys import check_interest  # an actor's tag exists
 
     check_interest(story.actors, story.objects, lambda a, msg: rep.err(a.line, msg))
