@@ -62,6 +62,12 @@ class CameraAgent:
             self.handle.cancel()
         self.task, self.handle = task, handle
         task.begin(self.camera, self.world, t)
+        # a placement (the task put the camera somewhere at once) keeps the clearance too
+        from director import camera_motion as M
+
+        actors = getattr(self.world, "actors", {}) or {}
+        caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
+        self.camera.pose = M.keep_clear(self.camera.pose, caps, self.clearance)
 
     def drop(self, handle) -> None:
         if self.handle is handle:
@@ -172,7 +178,9 @@ class CameraAgent:
             want = M.keep_clear(want, caps, self.clearance + 0.03)
             pose, self.world_twist = M.eased_pose(old, want, self.world_twist, dt,
                                                   self.accel, self.angular_accel)
-            return M.keep_clear(pose, caps, self.clearance + 0.03)
+            # (the reached pose: the clearance itself -- the margin is the desired
+            # pose's, reached eased; pushing the live camera by it would be a jump)
+            return M.keep_clear(pose, caps, self.clearance)
         want = M.keep_clear(want, caps, self.clearance)
         w = M.twist_between(old, want, dt)
         jump = np.linalg.norm(w[:3]) > 3.0 or np.linalg.norm(w[3:]) > 4.0

@@ -30,7 +30,9 @@ to rebuild the world for the visibility checks) and prints:
 * **camera work**: ``subject_visible_fraction`` -- the fraction of live frames whose
   subject is in frame and unoccluded (an actor: its eyes point; an object: at least
   half of its box corners and centre; occluders: the scene's solids by ray casts,
-  and the other actors as capsules), ``frames_subject_off_screen``,
+  and the other actors as capsules; during a blend, until the new subject is first
+  in view, the last shot's subject counts: the frame is on its way between them),
+  ``frames_subject_off_screen``,
   ``min_camera_actor_distance_m`` -- the least distance from any camera to any actor's
   capsules (body and head, :func:`actor_capsules`) over the run,
   ``max_camera_accel`` (m/s^2), ``max_camera_angular_accel_deg`` (deg/s^2) and
@@ -281,10 +283,17 @@ class FilmAnalysis:
 
     def camera_task(self, k: int, cam: str) -> dict | None:
         tasks = self.rec.meta_at(k).get("tasks", {})
-        best = None
+        # the camera's latest started task (on the tick of a re-tasking the table also
+        # lists the one it replaced)
+        best, when = None, -math.inf
         for key, t in sorted(tasks.items()):
             if t.get("agent") == cam and t.get("primitive") not in ("blend_to", "cut_to"):
-                best = dict(t, key=key)
+                try:
+                    started = float(key.rsplit("@", 1)[1])
+                except (IndexError, ValueError):
+                    started = -math.inf
+                if started >= when:
+                    best, when = dict(t, key=key), started
         return best
 
     def blends(self, k: int) -> dict[str, dict]:
@@ -509,17 +518,26 @@ class FilmAnalysis:
     def visibility(self, shots: list[Shot]) -> tuple[float, int]:
         lives = self.live()
         seen = off = total = 0
+        prev = ""
         for s in shots:
             k0 = int(round(s.start / self.dt))
             k1 = int(round(s.end / self.dt))
+            # a blend carries the frame from the last shot's subject to this one's: until
+            # this one is first in view, the last one's counts
+            carry = prev if s.transition == "blend" else ""
             for k in range(k0, min(k1, self.n)):
                 cam = lives[k]
                 if cam not in self.cam_pos or not s.subject:
                     continue
                 total += 1
                 inside, vis = self.subject_visible(cam, s.subject, k)
+                if vis:
+                    carry = ""
+                elif carry:
+                    inside, vis = self.subject_visible(cam, carry, k)
                 seen += int(vis)
                 off += int(not inside)
+            prev = s.subject
         return (seen / total if total else 1.0), off
 
     def distances(self) -> float:

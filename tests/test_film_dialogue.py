@@ -11,6 +11,7 @@ from helpers import ROOT
 
 from director import render as R
 from director.engine import Engine
+from director.recording import Recording
 from director.replay import Replay
 from director.report import analyse
 from director.story import load_story
@@ -35,21 +36,40 @@ def test_the_dialogue_keeps_the_editing_rules(dialogue):
     assert rep["min_camera_actor_distance_m"] >= 0.5
     assert rep["max_camera_accel"] <= 2.0 + 1e-6
     shots = rep["shots"]
-    # opened and closed by the two-shot, shot / reverse shot on the speaker between
+    # opened by the two-shot, closed by a blend back to it; each turn of speech: the
+    # external reverse on the speaker, the listener's reaction on cam_two, the
+    # internal reverse on the speaker
     assert shots[0]["camera"] == shots[-1]["camera"] == "cam_two"
-    assert shots[0]["subject"] == "jean+sara"
-    middle = shots[1:-1]
-    assert [s["camera"] for s in middle] == ["cam_a", "cam_b", "cam_a", "cam_b"]
-    assert [s["subject"] for s in middle] == ["sara", "jean", "sara", "jean"]
+    assert shots[0]["subject"] == shots[-1]["subject"] == "jean+sara"
     assert all(s["transition"] == "cut" for s in shots[1:-1])
-    assert shots[-1]["transition"] == "blend"  # the scene closes on a blend
+    assert shots[-1]["transition"] == "blend"
+    middle = [(s["camera"], s["subject"], s["primitive"]) for s in shots[1:-1]]
+    turn_b = [("cam_a", "sara", "over_shoulder"), ("cam_two", "jean", "shot"),
+              ("cam_a", "sara", "shot")]
+    turn_a = [("cam_b", "jean", "over_shoulder"), ("cam_two", "sara", "shot"),
+              ("cam_b", "jean", "shot")]
+    assert middle == (turn_b + turn_a) * 2, middle
+    # the internal reverse stands inside the pair (between the two actors along their
+    # line), the external one outside it, behind the listener
+    rec = Recording.open(_folder / "recording")
+    jean, sara = np.array([-0.8, 0.0]), np.array([0.8, 0.0])
+    u = (sara - jean) / np.linalg.norm(sara - jean)
+    for s in shots[1:-1]:
+        if s["camera"] == "cam_two":
+            continue
+        k = int(round((s["end"] - 0.1) / rec.dt))
+        along = float((rec.pose(s["camera"])[k, :2, 3] - jean) @ u) / 1.6
+        if s["primitive"] == "shot":  # internal
+            assert 0.0 < along < 1.0, (s, along)
+        else:  # external
+            assert along < 0.0 or along > 1.0, (s, along)
 
 
 def test_the_speaker_is_on_a_third_within_2_percent_of_the_width(dialogue):
     folder, rep = dialogue
     rp = Replay(folder)
     try:
-        for s in rep["shots"][1:-1]:
+        for s in rep["shots"][1:-1]:  # the reverses and the reactions
             k = rp.index_at(s["end"] - 0.1)  # settled, just before the next cut
             rp.set_tick(k)
             cam = rp.world.cameras[s["camera"]]
@@ -61,3 +81,35 @@ def test_the_speaker_is_on_a_third_within_2_percent_of_the_width(dialogue):
             assert third <= 0.02, (s, u)
     finally:
         rp.world.close()
+
+
+def test_the_dialogue_closes_on_a_continuous_blend(dialogue):
+    folder, rep = dialogue
+    last = rep["shots"][-1]
+    assert last["camera"] == "cam_two" and last["transition"] == "blend"
+    rec = Recording.open(folder / "recording")
+    live = rec.live_cameras()
+    k0 = int(round(last["start"] / rec.dt))
+    old = live[k0 - 1]
+    assert old in ("cam_a", "cam_b", "cam_two") and live[k0] == "cam_two"
+    a = rec.pose(old)[:, :3, 3]
+    two = rec.pose("cam_two")[:, :3, 3]
+    # the frame at the switch is where the old camera was: no jump in the film
+    assert np.linalg.norm(two[k0] - a[k0 - 1]) < 0.05
+    # the two-shot stands far away (a cut would have jumped there)
+    assert np.linalg.norm(two[-1] - a[k0 - 1]) > 1.0
+    # the film's velocity is continuous across the switch and the blend: its change
+    # per tick stays within the 2 m/s^2 bound (a cut would be a jump of metres)
+    film = np.array([a[k] if live[k] == old else two[k] for k in range(k0 - 5, len(live))])
+    vel = np.diff(film, axis=0) / rec.dt
+    acc = np.linalg.norm(np.diff(vel, axis=0), axis=1) / rec.dt
+    assert acc.max() <= 2.0 + 1e-6, acc.max()
+    # the blend is eased: slow at both ends, fastest in the middle
+    blend = [t for t in rec.meta_at(k0)["tasks"].values() if t["primitive"] == "blend_to"]
+    assert blend and blend[0]["args"] == ["cam_two", 2.0]
+    length = float(blend[0]["reason"].rsplit(" in ", 1)[1].split()[0])
+    assert length >= 2.0  # as asked, or longer when the accel bound needs it
+    kb = k0 + int(round(length / rec.dt))
+    v = np.linalg.norm(np.diff(two[k0:kb + 1], axis=0), axis=1) / rec.dt
+    assert v[len(v) // 2] > 4 * max(v[1], v[-2])
+    assert rep["max_camera_accel"] <= 2.0 + 1e-6

@@ -72,3 +72,44 @@ def test_bad_storyboard_entries_are_story_line_errors(tmp_path, entry, needle):
         load_story(path)
     msg = str(exc.value)
     assert needle in msg and "story.yaml:" in msg, msg
+
+
+def test_the_film_director_raises_priorities_from_story_facts(tmp_path):
+    """FilmDirector (@behaviours/director.hpts) with the stub host: the room filming,
+    then a room entrance, a dramatic event (a forced close-up above everything), a
+    dialogue, and the room behaviour resuming after it."""
+    import json
+
+    from hpts.cli import main as hpts_main
+
+    trace = tmp_path / "trace.jsonl"
+    args = ["run", str(ROOT / "stories/behaviours/director.hpts"), "--machine",
+            "FilmDirector", "--duration", "30", "--trace", str(trace)]
+    for k, v in (("cam_room", "room"), ("cam_a", "a"), ("cam_b", "b"), ("cam_two", "two"),
+                 ("actor1", "jean"), ("actor2", "sara"), ("cam_drama", "drama")):
+        args += ["--arg", f"{k}={v}"]
+    for e in ("room_enter@7", "dramatic.crash@12", "dialogue_start@18", "dialogue_end@25"):
+        args += ["--event", e]
+    assert hpts_main(args) == 0
+    recs = [json.loads(x) for x in trace.read_text().splitlines() if x.strip()]
+    vp = [(r["t"], r["holder"]) for r in recs if r.get("resource") == "viewpoint"]
+
+    def at(t):
+        cur = None
+        for when, who in vp:
+            if when <= t:
+                cur = who
+        return cur or ""
+
+    for t in (2.0, 8.0, 11.5):
+        assert "RoomFilming" in at(t), (t, vp)
+    for t in (12.5, 14.5):
+        assert "DramaticCloseUp" in at(t), (t, vp)
+    assert "RoomFilming" in at(16.0), vp  # back, resumed
+    for t in (19.0, 24.5):
+        assert "DialogueScene" in at(t), (t, vp)
+    assert "RoomFilming" in at(27.0), vp
+    states = [(r["t"], r["to"]) for r in recs if "FilmDirector" in r.get("machine", "")
+              and "to" in r]
+    assert [s for _t, s in states][:6] == ["Launch", "Calm", "Entrance", "Calm", "Drama",
+                                          "Calm"]

@@ -1,5 +1,5 @@
-"""Transitions between cameras: ``blend_to`` (an animated transition, recorded as
-``blend``), ``cut_to(camera, true)`` (a forced early cut, counted by the report), and
+"""Transitions between cameras (``blend_to`` on the dialogue: tests/test_film_dialogue.py),
+``cut_to(camera, true)`` (a forced early cut, counted by the report), and
 ``over_shoulder``'s size -- on real runs of real stories."""
 
 from __future__ import annotations
@@ -12,51 +12,9 @@ from helpers import ROOT
 
 from director import framing as F
 from director.engine import Engine
-from director.recording import Recording
 from director.report import analyse
 from director.shots.over_shoulder import over_shoulder_pose
 from director.story import load_story
-
-
-@pytest.fixture(scope="module")
-def dialogue(tmp_path_factory):
-    out = tmp_path_factory.mktemp("dialogue_blend")
-    Engine(load_story(ROOT / "stories/dialogue/story.yaml"), duration=18.0,
-           bodies=False).run(out)
-    return out, analyse(out)
-
-
-def test_the_dialogue_closes_on_a_continuous_blend(dialogue):
-    folder, rep = dialogue
-    last = rep["shots"][-1]
-    assert last["camera"] == "cam_two" and last["transition"] == "blend"
-    rec = Recording.open(folder / "recording")
-    live = rec.live_cameras()
-    k0 = int(round(last["start"] / rec.dt))
-    old = live[k0 - 1]
-    assert old in ("cam_a", "cam_b") and live[k0] == "cam_two"
-    a = rec.pose(old)[:, :3, 3]
-    two = rec.pose("cam_two")[:, :3, 3]
-    # the frame at the switch is where the old camera was: no jump in the film
-    assert np.linalg.norm(two[k0] - a[k0 - 1]) < 0.05
-    # the two-shot camera itself stood far away (a cut would have jumped there)
-    assert np.linalg.norm(two[k0 - 1] - a[k0 - 1]) > 1.0
-    # the film's velocity is continuous across the switch and the blend: its change
-    # per tick stays within the 2 m/s^2 bound (a cut would be a jump of metres)
-    film = np.array([a[k] if live[k] == old else two[k] for k in range(k0 - 5, len(live))])
-    vel = np.diff(film, axis=0) / rec.dt
-    acc = np.linalg.norm(np.diff(vel, axis=0), axis=1) / rec.dt
-    assert acc.max() <= 2.0 + 1e-6, acc.max()
-    assert np.linalg.norm(two[-1] - two[k0 - 1]) < 0.3
-    # the blend is eased: slow at both ends, fastest in the middle
-    blend = [t for t in rec.meta_at(k0)["tasks"].values() if t["primitive"] == "blend_to"]
-    assert blend and blend[0]["args"] == ["cam_two", 2.0]
-    length = float(blend[0]["reason"].rsplit(" in ", 1)[1].split()[0])
-    assert length >= 2.0  # as asked, or longer when the accel bound needs it
-    kb = k0 + int(round(length / rec.dt))
-    v = np.linalg.norm(np.diff(two[k0:kb + 1], axis=0), axis=1) / rec.dt
-    assert v[len(v) // 2] > 4 * max(v[1], v[-2])
-    assert rep["max_camera_accel"] <= 2.0 + 1e-6
 
 
 def _story(tmp_path, machine: str):

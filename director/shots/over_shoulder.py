@@ -180,7 +180,12 @@ class OverShoulder(FeatureServo):
                    if self.size else "the actors are at the same place or the field of "
                    "view is too wide")
             self.fail(f"no over-the-shoulder shot: {why}")
-        self._placed = False
+            self._placed = False
+            return
+        # placed at once (before the engine records the tick): a cut to a camera given
+        # this shot in the same tick shows it placed, never its previous framing
+        cam.pose = self.placement.copy()
+        self._placed = True
 
     def step(self, cam, world, t, dt):
         if not self._placed and self.report.status != IMPOSSIBLE:

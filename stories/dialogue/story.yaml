@@ -1,12 +1,13 @@
 # A dialogue (thesis §5.2.2.2, Fig 5.9a): Jean and Sara talk; the speaker
 # events come from the timeline; three cameras -- a two-shot and the two
-# external reverse angles -- are cut by the library's DialogueScene behaviour.
+# external reverse angles, the reaction shots and the internal reverse angles
+# between -- are cut by the library's DialogueScene behaviour.
 # Its film report (`director report runs/dialogue`) shows no line-of-action
 # violation, no jump cut, no short shot and no dead air (tests/test_film_dialogue.py).
 version: 1
 title: The dialogue
 description: two actors talking, shot / reverse shot between two two-shots
-duration: 20.0
+duration: 31.0
 dt: 0.04
 seed: 9
 render: {width: 640, height: 360, fps: 25}
@@ -53,7 +54,7 @@ resources:
 
 timeline:
   - {at: 3.0, event: speaker_b}
-  - {at: 6.2, event: speaker_a}
-  - {at: 9.0, event: speaker_b}
-  - {at: 11.6, event: speaker_a}
-  - {at: 15.0, event: dialogue_end}
+  - {at: 9.0, event: speaker_a}
+  - {at: 15.0, event: speaker_b}
+  - {at: 21.2, event: speaker_a}
+  - {at: 27.0, event: dialogue_end}
