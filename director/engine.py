@@ -165,6 +165,9 @@ class Engine:
             self.perception._setup_render()
         self.bridge.live_camera = lambda: self.live  # light_target lights for it
         self.editor = Editor(self.bridge, self.cameras, self.actors)
+        # is a machine still running (not stopped, not finished)? (the coverage's master)
+        self.bridge.machine_alive = lambda name: any(
+            i.name == name and not i.stopped and not i.finished for i in self.rt.instances)
         # shot-quality perception of every camera, every tick (director/shot_quality.py)
         self.quality = ShotQuality(self.world, self.cameras, self.actors, self.bridge,
                                    lambda e, a, at: self.rt.post(e, a, at=at))
@@ -184,7 +187,7 @@ class Engine:
                                       folder=story.folder, given=dict(params or {}))
         files = sorted({b.file for b in story.behaviours})
         # the default coverage (no dead air): launched last at t = 0, lowest priority
-        self.coverage = bool(story.film.coverage) and any(
+        self.coverage = bool(story.film.coverage) and bool(story.cameras) and any(
             r.name == "viewpoint" for r in story.resources)
         if self.coverage:
             from director.story import LIBRARY_DIR

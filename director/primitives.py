@@ -962,14 +962,26 @@ def cut_to(b: Bridge, ctx: CallContext, camera, force=False):
     impossible="as `shot`",
 )
 def master(b: Bridge, ctx: CallContext, camera=""):
-    """the master / establishing shot (the default coverage's, `@behaviours/coverage.hpts`):
-    from where the camera is, a `full` two-shot of the story's first two actors, a
-    `long` shot of a lone actor, or -- no actor -- the camera turned to the middle of
-    the scene's objects"""
+    """the master / establishing shot (the default coverage's,
+    `@behaviours/coverage.hpts`): none while the camera is on the task of a running
+    behaviour (running, or done and still servoing: it keeps it); else -- no task, an
+    impossible one, or its behaviour ended -- from where the camera is, a `full`
+    two-shot of the story's first two actors, a `long` shot of a lone actor, or -- no
+    actor -- the camera turned to the middle of the scene's objects"""
     from director.shots.shot import ShotTask, TwoShot
 
     name = camera or b.live_camera()
+    if not name and not b.cameras:
+        return None  # no camera to cover with
     cam = b.camera_agent(name)
+    owner = next((m for h, _s, _p, _a, m in b.tasks if h is cam.handle), None)
+    alive = getattr(b, "machine_alive", lambda name: True)
+    if cam.handle is not None and cam.handle.status in (RUNNING, "done") and (
+            owner is None or alive(owner)):
+        # the camera is on another behaviour's task, running or settled and still
+        # servoing (rails, a pursuit, a held shot): not dead air -- it keeps it, shown
+        b.shown[ctx.machine] = cam.name
+        return None
     names = sorted(b.actors)
     live = _live_of(b, cam)
     if len(names) >= 2:

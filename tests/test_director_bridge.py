@@ -501,7 +501,8 @@ def test_each_actor_gazes_with_its_own_vision_and_its_own_behaviours_compete(tmp
     assert "vision" not in holders
     assert sara_on_a < 3.0 and jean_on_b < 3.0
     # sara's stronger behaviour took her eyes; jean kept his
-    look, jlook, alarm = (engine.rt.instances[i].handle for i in range(3))
+    gazes = [i for i in engine.rt.instances if i.handle.name.startswith("Gaze")]
+    look, jlook, alarm = (i.handle for i in gazes)  # (not the director's coverage)
     assert rec.resources["sara.vision"] == alarm.name
     assert rec.resources["jean.vision"] == holders["jean.vision"] == jlook.name
     assert (look.state, jlook.state, alarm.state) == ("Pause", "Look", "Look")
