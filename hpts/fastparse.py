@@ -1,6 +1,6 @@
 """The fast reader of ``.hpts`` files: a hand-written scanner and
 recursive-descent parser of ``grammar.lark``, calling the same
-:class:`hpts.parser.Builder` methods, with the same children, in the same
+:class:`hpts.builder.Builder` methods, with the same children, in the same
 order, as Lark's parser followed by the builder's transformer would.
 
 It reads the files people write about 15 times faster than Lark (no parse
@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import re
 
-from hpts.parser import Builder, Tok
+from hpts.builder import Builder, Tok
 
 __all__ = ["Refused", "parse"]
 

@@ -14,7 +14,7 @@ read again here, and every syntax error's message comes from here:
   name or 'resume' after '->'``), never raw token names, and the recovery that
   reports several syntax errors per file;
 * :func:`parse_with_lark`, the tree built into :mod:`hpts.model` objects by the
-  same :class:`hpts.parser.Builder` the fast parser calls.
+  same :class:`hpts.builder.Builder` the fast parser calls.
 
 Importing this module imports Lark (~0.1 s); :mod:`hpts.parser` does it only
 for a file its fast parser refuses.
@@ -39,10 +39,10 @@ from lark.indenter import Indenter
 from lark.lexer import BasicLexer, Lexer
 from lark.visitors import Transformer_NonRecursive
 
-from hpts import parser as _p
+from hpts import builder as _p
+from hpts.builder import _NAME_RE, GRAMMAR_PATH, Builder, ParsedFile
 from hpts.diagnostics import Diagnostic
 from hpts.model import Loc
-from hpts.parser import _NAME_RE, GRAMMAR_PATH, Builder, ParsedFile
 
 _p.TOKEN_TYPES.add(Token)  # the builder accepts Lark's tokens as its own
 
@@ -510,7 +510,7 @@ def _more_syntax_errors(text: str, filename: str, first: Diagnostic) -> list[Dia
 MAX_SYNTAX_ERRORS = 20  # syntax errors reported per file (then the rest is not read)
 
 class ModelBuilder(Builder, Transformer_NonRecursive):
-    """The :class:`~hpts.parser.Builder` applied to a Lark tree, bottom-up and
+    """The :class:`~hpts.builder.Builder` applied to a Lark tree, bottom-up and
     without recursion (a long chain of operators cannot overflow Python's
     stack); each rule's method gets ``(meta, children)``."""
 

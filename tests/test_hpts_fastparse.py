@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from hpts import fastparse, parser
+from hpts import builder, fastparse, parser
 from hpts.compiler import compile_source
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,7 +23,7 @@ FILES = sorted(p for p in ROOT.glob("**/*.hpts") if ".venv" not in p.parts)
 def _norm(x: object) -> object:
     """A comparable image of a parse result: every field, private positions
     (``_uses_locs``, ``_target_loc``...) and tokens' text, type and place."""
-    if type(x) in parser.TOKEN_TYPES:
+    if type(x) in builder.TOKEN_TYPES:
         return ("tok", str(x), x.type, x.line, x.column)  # type: ignore[attr-defined]
     if x is None or isinstance(x, str | int | float | bool):
         return (type(x).__name__, x)
@@ -36,11 +36,11 @@ def _norm(x: object) -> object:
     return (type(x).__name__, [(k, _norm(v)) for k, v in sorted(vars(x).items())])
 
 
-def _refuse(text: str, builder: parser.Builder) -> list:
+def _refuse(text: str, b: builder.Builder) -> list:
     raise fastparse.Refused
 
 
-def both(text: str, monkeypatch) -> tuple[parser.ParsedFile, parser.ParsedFile]:
+def both(text: str, monkeypatch) -> tuple[builder.ParsedFile, builder.ParsedFile]:
     """(what parse_source gives, what it gives with Lark alone)."""
     fast = parser.parse_source(text, "f.hpts")
     with monkeypatch.context() as m:
@@ -52,7 +52,7 @@ def both(text: str, monkeypatch) -> tuple[parser.ParsedFile, parser.ParsedFile]:
 def taken(text: str) -> bool:
     """Does the fast parser accept ``text`` (else Lark reads it)?"""
     try:
-        fastparse.parse(text if text.endswith("\n") else text + "\n", parser.Builder("f"))
+        fastparse.parse(text if text.endswith("\n") else text + "\n", builder.Builder("f"))
     except (fastparse.Refused, RecursionError):
         return False
     return True
