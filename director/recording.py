@@ -188,6 +188,8 @@ class RecordingWriter:
         self._names: dict[str, tuple] = {}
         self._poses = np.empty((0, 0, 4, 4))
         self._channels: list = []
+        self._values = np.empty((0, 0))
+        self._keys: dict[str, tuple] = {}
         self._chunks = 0
         self._ticks = 0
         self._last_tick: int | None = None
@@ -229,18 +231,21 @@ class RecordingWriter:
         if not np.isfinite(row).all():
             for name, m in t.poses.items():
                 _vec(m, f"pose of {name!r}")
-        for key, bufs in self._channels:
+        vrow = self._values[n]
+        for key, chans in self._channels:
             values = getattr(t, key)
-            for (name, size), buf in bufs:
+            for name, size, o0, o1 in chans:
                 v = values[name]
-                if np.size(v) != size:  # pragma: no cover - _same_channels checked it
-                    raise RecordingError(f"tick {t.tick}: {key} of {name!r} changed size")
-                buf[n] = np.reshape(v, -1)
-        for key, bufs in self._channels:
-            for (name, _size), buf in bufs:
-                if not np.isfinite(buf[n]).all():
-                    raise RecordingError(f"{key} of {name!r}: NaN or infinity in a "
-                                         "recorded value")
+                if np.size(v) != size:
+                    raise RecordingError(f"tick {t.tick}: channels changed during the run "
+                                         f"({self._layout_of(t)} instead of {self._layout})")
+                vrow[o0:o1] = np.reshape(v, -1)
+        if not np.isfinite(vrow).all():  # one test for every channel; then which one
+            for key, chans in self._channels:
+                for name, _size, o0, o1 in chans:
+                    if not np.isfinite(vrow[o0:o1]).all():
+                        raise RecordingError(f"{key} of {name!r}: NaN or infinity in a "
+                                             "recorded value")
         self._meta_json.append(_dumps(t.meta()))  # refuse unrecordable meta now, not at flush
         self._buf.append(t.tick)
         self._times.append(t.time)
@@ -256,22 +261,26 @@ class RecordingWriter:
             self._names[key] = tuple((k, int(np.size(v))) for k, v in getattr(t, key).items())
         c = self.chunk_ticks
         self._poses = np.empty((c, len(lay["poses"]), 4, 4), dtype=np.float64)
-        self._channels = [(key, [((name, size), np.empty((c, size), dtype=np.float64))
-                                 for name, size in self._names[key]])
-                          for key in ("joints", "eyelids", "signals")]
+        # every joints / eyelids / signals channel side by side in one row per tick
+        self._channels, off = [], 0
+        for key in ("joints", "eyelids", "signals"):
+            chans = []
+            for name, size in self._names[key]:
+                chans.append((name, size, off, off + size))
+                off += size
+            self._channels.append((key, chans))
+        self._values = np.empty((c, off), dtype=np.float64)
+        self._keys = {key: tuple(k for k, _s in self._names[key])
+                      for key in ("joints", "eyelids", "signals")}
 
     def _same_channels(self, t: Tick) -> bool:
-        names = self._names
-        if tuple(t.poses) != names["poses"]:
+        """The first tick's channel names, in order (their sizes are checked as each
+        tick is written)."""
+        if tuple(t.poses) != self._names["poses"]:
             return False
-        for key in ("joints", "eyelids", "signals"):
-            values, want = getattr(t, key), names[key]
-            if len(values) != len(want):
-                return False
-            for (k, v), (wk, ws) in zip(values.items(), want):
-                if k != wk or np.size(v) != ws:
-                    return False
-        return True
+        keys = self._keys
+        return (tuple(t.joints) == keys["joints"] and tuple(t.eyelids) == keys["eyelids"]
+                and tuple(t.signals) == keys["signals"])
 
     def flush(self) -> None:
         """Write the buffered ticks as the next chunk (nothing if empty)."""
@@ -285,9 +294,9 @@ class RecordingWriter:
             "meta": np.array(self._meta_json),
             "layout": np.array(_dumps(lay)),
         }
-        for key, bufs in self._channels:
-            for i, (_name, buf) in enumerate(bufs):
-                arrays[f"{key}_{i}"] = buf[:n]
+        for key, chans in self._channels:
+            for i, (_name, _size, o0, o1) in enumerate(chans):
+                arrays[f"{key}_{i}"] = np.ascontiguousarray(self._values[:n, o0:o1])
         path = self.folder / f"chunk_{self._chunks:06d}.npz"
         write_atomic(path, lambda f: np.savez(f, **arrays))
         self._chunks += 1
