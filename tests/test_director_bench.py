@@ -13,10 +13,13 @@ from helpers import run_tool_json
 def test_engine_bench_prints_sim_speed_and_render_fps() -> None:
     m = run_tool_json(
         "tools/bench/engine_bench.py", "--frames", "10", "--repeat", "1", "--film-seconds", "1",
-        timeout=300,
+        "--stories", "museum", timeout=300,
     )
     for key in ("sim_speed", "render_fps"):
         assert math.isfinite(m[key]) and m[key] > 0, (key, m)
     # well beyond real time even on a loaded machine (the target, 20x, is checked by hand)
     assert m["sim_speed"] > 2.0
     assert m["size"] == [640, 360]
+    # the per-story keys (issue 12: the four stories' speeds; here the museum's)
+    assert m["museum_sim_speed"] == m["sim_speed"] and m["museum_cpu_s_per_sim_s"] > 0
+    assert set(m["museum_tick_ms"]) >= {"cameras", "actors", "recording", "perception"}
