@@ -17,8 +17,9 @@ def test_engine_bench_prints_sim_speed_and_render_fps() -> None:
     )
     for key in ("sim_speed", "render_fps"):
         assert math.isfinite(m[key]) and m[key] > 0, (key, m)
-    # well beyond real time even on a loaded machine (the target, 20x, is checked by hand)
-    assert m["sim_speed"] > 2.0
+    # well beyond real time per CPU second even on a loaded machine (the wall-clock
+    # speed falls with the load; the targets, 20x and 50x, are checked by hand)
+    assert m["museum_sim_speed_cpu"] > 2.0
     assert m["size"] == [640, 360]
     # the per-story keys (issue 12: the four stories' speeds; here the museum's)
     assert m["museum_sim_speed"] == m["sim_speed"] and m["museum_cpu_s_per_sim_s"] > 0
