@@ -80,8 +80,9 @@ def test_the_anthropometry_read_from_the_disk_cache_is_the_visual_models(tmp_pat
         pts, ref = read.points(a), built.points(a)
         assert all(np.array_equal(pts[k], ref[k]) for k in ref)
     # a damaged cache file is read as no cache
-    for f in (tmp_path / "director").iterdir():
-        f.write_bytes(b"not a cache")
+    for f in (tmp_path / "director").rglob("*"):  # (visual-frames/ is a folder of its own)
+        if f.is_file():
+            f.write_bytes(b"not a cache")
     monkeypatch.setattr(F, "_VERTS", {})
     again = F.Anthropometry(load_humanoid())
     assert again.notch == built.notch
