@@ -103,28 +103,56 @@ class Subtitles:
         return path
 
     def burn(self, rgb: np.ndarray, t: float) -> np.ndarray:
-        """The frame with the cue of time ``t`` drawn at the bottom (unchanged if none)."""
+        """The frame with the cue of time ``t`` drawn at the bottom (unchanged if none).
+
+        A cue is rasterised once per frame size (:meth:`_patch`), then blended into
+        every frame it covers: drawing the text with PIL for each frame cost ~5 ms of
+        CPU, an eighth of a 25 fps frame (tests/test_grocery_subtitles.py)."""
         cue = self.at(t)
         if cue is None:
             return rgb
+        h, w = rgb.shape[:2]
+        x, y, A, C = self._patch(cue, w, h)
+        ph, pw = A.shape[:2]
+        out = np.array(rgb, dtype=np.uint8, copy=True)
+        reg = out[y:y + ph, x:x + pw].astype(np.float32)
+        out[y:y + ph, x:x + pw] = np.clip(reg * (1.0 - A) + C + 0.5, 0, 255).astype(np.uint8)
+        return out
+
+    def _patch(self, cue, w: int, h: int):
+        """(x, y, alpha, premultiplied colour) of a cue's box and text at a frame size:
+        drawn once on black and once on white, the two give the layer's alpha and its
+        colour exactly (the drawing is ``bg (1 - A) + C`` for any background)."""
+        key = (id(cue), w, h)
+        cache = self.__dict__.setdefault("_patches", {})
+        if key in cache:
+            return cache[key]
         from PIL import Image, ImageDraw, ImageFont
 
-        h, w = rgb.shape[:2]
         size = max(10, int(round(h * 0.05)))
         if self._font is None or self._font[0] != size:
             self._font = (size, ImageFont.load_default(size=size))
         font = self._font[1]
-        img = Image.fromarray(rgb)
-        d = ImageDraw.Draw(img, "RGBA")
-        text = _wrap(d, cue.label(), font, int(w * 0.9))
-        x0, y0, x1, y1 = d.multiline_textbbox((0, 0), text, font=font, align="center")
-        tw, th = x1 - x0, y1 - y0
-        x = (w - tw) // 2
-        y = h - th - int(h * 0.06)
-        d.rectangle((x - 8, y - 5, x + tw + 8, y + th + 8), fill=(0, 0, 0, 150))
-        colour = SPEAKER_COLOURS.get(cue.speaker, (255, 255, 255))
-        d.multiline_text((x - x0, y - y0), text, font=font, align="center", fill=colour)
-        return np.asarray(img)
+        layers = []
+        box = None
+        for bg in (0, 255):
+            img = Image.new("RGB", (w, h), (bg, bg, bg))
+            d = ImageDraw.Draw(img, "RGBA")
+            text = _wrap(d, cue.label(), font, int(w * 0.9))
+            x0, y0, x1, y1 = d.multiline_textbbox((0, 0), text, font=font, align="center")
+            tw, th = x1 - x0, y1 - y0
+            x = (w - tw) // 2
+            y = h - th - int(h * 0.06)
+            d.rectangle((x - 8, y - 5, x + tw + 8, y + th + 8), fill=(0, 0, 0, 150))
+            colour = SPEAKER_COLOURS.get(cue.speaker, (255, 255, 255))
+            d.multiline_text((x - x0, y - y0), text, font=font, align="center", fill=colour)
+            layers.append(np.asarray(img, dtype=np.float32))
+            box = (max(0, x - 8), max(0, y - 5), min(w, x + tw + 9), min(h, y + th + 9))
+        bx0, by0, bx1, by1 = box
+        black, white = (a[by0:by1, bx0:bx1] for a in layers)
+        A = np.clip(1.0 - (white - black) / 255.0, 0.0, 1.0)
+        cache[key] = (bx0, by0, A, black)
+        return cache[key]
 
 
 def _wrap(draw, text: str, font, width: int) -> str:

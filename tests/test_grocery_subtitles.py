@@ -49,3 +49,37 @@ def test_burnt_subtitles_change_only_the_bottom_of_the_frame(tmp_path):
     rows = np.where(changed.any(axis=1))[0]
     assert len(rows) and rows.min() > 360 * 0.7  # the band is at the bottom
     assert np.array_equal(subs.burn(img, 5.0), img)  # no cue, no change
+
+
+def _drawn_by_pil(rgb, cue):
+    """The cue drawn straight onto the frame with PIL (what burn did per frame before
+    it rasterised a cue once)."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    from director.subtitles import SPEAKER_COLOURS, _wrap
+
+    h, w = rgb.shape[:2]
+    font = ImageFont.load_default(size=max(10, int(round(h * 0.05))))
+    img = Image.fromarray(rgb)
+    d = ImageDraw.Draw(img, "RGBA")
+    text = _wrap(d, cue.label(), font, int(w * 0.9))
+    x0, y0, x1, y1 = d.multiline_textbbox((0, 0), text, font=font, align="center")
+    x, y = (w - (x1 - x0)) // 2, h - (y1 - y0) - int(h * 0.06)
+    d.rectangle((x - 8, y - 5, x + (x1 - x0) + 8, y + (y1 - y0) + 8), fill=(0, 0, 0, 150))
+    d.multiline_text((x - x0, y - y0), text, font=font, align="center",
+                     fill=SPEAKER_COLOURS.get(cue.speaker, (255, 255, 255)))
+    return np.asarray(img)
+
+
+def test_a_cue_rasterised_once_blends_as_drawn_on_every_frame(tmp_path):
+    _trace(tmp_path, [(1.0, ["jean", "I work nights too. We keep the same hours, you and I.",
+                             "sara", "close", 4.0])])
+    subs = Subtitles.from_run(tmp_path)
+    rng = np.random.default_rng(3)
+    for _ in range(3):  # different frames, one rasterisation of the cue
+        img = (rng.random((360, 640, 3)) * 255).astype(np.uint8)
+        out = subs.burn(img, 2.0)
+        ref = _drawn_by_pil(img, subs.at(2.0))
+        assert np.abs(out.astype(int) - ref.astype(int)).max() <= 1
+        assert (np.abs(out.astype(int) - img.astype(int)) > 40).sum() > 500  # text is there
+    assert len(subs._patches) == 1
