@@ -56,8 +56,11 @@ def _hair_mesh(style: str):
     cap = cap.submesh([keep], append=True)
     parts = [cap]
     if style == "long":
-        fall = trimesh.creation.box(extents=(0.17, 0.26, 0.06))
-        fall.apply_translation((0.0, 0.07, -0.13))
+        # a rounded fall (half an ellipsoid behind the neck): a box read as a flat
+        # block filling the frame in the over-the-shoulder shots
+        fall = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+        fall.apply_scale((0.085, 0.15, 0.045))
+        fall.apply_translation((0.0, 0.05, -0.115))
         parts.append(fall)
     return trimesh.util.concatenate(parts)
 
@@ -92,6 +95,13 @@ class ActorBody:
         trousers = tuple(look.get("trousers", TROUSERS))
         self.h = humanoid
         self.ground = ground
+        # a scaled body (an actor's story `height`): the eyes, lids and hair follow
+        sc = float(getattr(humanoid, "scale", 1.0))
+        if sc != 1.0:
+            self.EYE_RADIUS = type(self).EYE_RADIUS * sc
+            self.EYE_OFFSET = tuple(v * sc for v in type(self).EYE_OFFSET)
+            self.LID_GAP = type(self).LID_GAP * sc
+            self.LID_SIZE = {k: tuple(v * sc for v in vs) for k, vs in type(self).LID_SIZE.items()}
         self.placements = BodyPlacements(humanoid)
         self.parts: list[SceneObject] = []
         self.H2W = homogeneous(H2W_R, (0.0, 0.0, ground))
@@ -111,6 +121,7 @@ class ActorBody:
         self.hair = None
         hm = _hair_mesh(str(look.get("hair_style", "short")))
         if hm is not None:
+            hm.apply_scale(sc)
             self.hair = world.add(SceneObject(
                 f"{name}/hair", MeshShape(hm), color=tuple(look.get("hair", (0.12, 0.08, 0.05, 1))),
                 kind="actor", info=info))
@@ -121,12 +132,12 @@ class ActorBody:
                                             color=SKIN, kind="actor", info=info))
                       for w in ("upper", "lower")] for s in ("l", "r")]
 
-    @classmethod
-    def lid_pose(cls, socket_eye: np.ndarray, elevation: float, which: str) -> np.ndarray:
+    def lid_pose(self, socket_eye: np.ndarray, elevation: float, which: str) -> np.ndarray:
         """World pose of a lid plate whose margin is at ``elevation`` (rad, + up) on the
         eyeball centred at ``socket_eye`` (an eye-centred socket pose, y down, z
         forward): the plate is tangent to the sphere of radius EYE_RADIUS + LID_GAP at
         the margin and extends up (upper lid) or down (lower lid) from it."""
+        cls = self  # the sizes of this body (scaled with it)
         r = cls.EYE_RADIUS + cls.LID_GAP + cls.LID_SIZE[which][2] / 2
         c, s = math.cos(elevation), math.sin(elevation)
         m = np.array([0.0, -s, c])  # margin direction (y down)

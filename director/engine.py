@@ -47,7 +47,7 @@ from director.actor_body import SHIRT, ActorBody
 from director.agents import CameraAgent
 from director.bridge import Bridge
 from director.errors import DirectorError
-from director.humanoid_agent import HumanoidAgent
+from director.humanoid_agent import HumanoidAgent, actor_humanoid
 from director.recording import Recording, RecordingWriter, Tick
 from director.scene_build import build_world
 from director.story import Story, StoryError
@@ -57,7 +57,6 @@ from hpts.diagnostics import CompileError
 from hpts.expr import HptsRuntimeError
 from hpts.runtime import Runtime
 from hpts.trace import TraceWriter, clean
-from servo.humanoid.model import load_humanoid
 from servo.scene import AABB
 
 #: the phases of a tick, in order (:attr:`Engine.phases`): world time and launches,
@@ -135,7 +134,7 @@ class Engine:
         self.actors: dict[str, HumanoidAgent] = {}
         self.bodies: dict[str, ActorBody] = {}
         for spec, ss in zip(story.actors, seeds):
-            h = load_humanoid()
+            h = actor_humanoid(spec)
             a = HumanoidAgent(spec.name, h, spec.position, spec.heading,
                                 np.random.Generator(np.random.PCG64(ss)), spec.eyelids,
                                 spec.blink_rate, spec.params)
@@ -198,6 +197,9 @@ class Engine:
         film = story.film
         self.min_shot = float(film.min_shot)
         self.interrupt_cuts = bool(film.interrupt_cuts)
+        #: film.end_on: the time the run ends (set when the behaviours emit the event)
+        self.end_on, self.end_hold = film.end_on, float(film.end_hold)
+        self.end_at: float | None = None
         for c in self.cameras.values():
             c.accel, c.angular_accel = float(film.accel), float(film.angular_accel)
             c.clearance = float(film.clearance)
@@ -386,6 +388,9 @@ class Engine:
             t1 = clock()
             ph["hpts"] += t1 - t0
             t0 = t1
+        if self.end_on is not None and self.end_at is None and any(
+                e["name"] == self.end_on for e in self._events_now):
+            self.end_at = t + self.end_hold
         rec = self.snapshot(k, t)
         if ph is not None:
             t1 = clock()
@@ -465,6 +470,8 @@ class Engine:
                     bar.update(1)
                 if pace is not None:
                     pace(rec.time + self.dt)
+                if self.end_at is not None and rec.time + self.dt > self.end_at - 1e-9:
+                    break  # film.end_on: the story is over
             finished = True
         finally:
             if bar is not None:
@@ -480,7 +487,7 @@ class Engine:
                 self._write_events()
                 self.perception.write(folder)
             self._events_path = None
-        return RunResult(folder, self.n_ticks, self.duration, time.perf_counter() - t0)
+        return RunResult(folder, self.tick, self.tick * self.dt, time.perf_counter() - t0)
 
 
 def prepare_run_folder(folder: Path) -> None:

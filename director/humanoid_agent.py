@@ -37,6 +37,25 @@ from servo.law import TaskStatus
 #: the neutral pose; checked in tests/test_director_engine.py (soles on z = 0)
 SOLE_BELOW_FOOT_FRAME = 0.0765
 
+#: stature of human.urdf at scale 1 (soles to the top of the skull, standing, m): the
+#: ``skull`` point of :data:`director.framing.REST`; an actor's story ``height`` scales
+#: the model by height / HUMAN_STATURE (checked in tests/test_grocery_sizes.py)
+HUMAN_STATURE = 1.787
+
+
+def actor_scale(spec) -> float:
+    """The body scale of a story actor (its ``height`` key, else 1)."""
+    height = getattr(spec, "height", None)
+    return 1.0 if height is None else float(height) / HUMAN_STATURE
+
+
+def actor_humanoid(spec) -> Humanoid:
+    """A Pinocchio humanoid sized for a story actor (own model and data)."""
+    from servo.humanoid.model import load_humanoid
+
+    return load_humanoid(scale=actor_scale(spec))
+
+
 # humanoid (X fwd, Y up, Z right) -> world (x, y, z up)
 H2W_R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
@@ -114,7 +133,9 @@ class HumanoidAgent:
         self.h = humanoid
         self.params = dict(params or {})
         self.loco = Locomotion(humanoid)
-        self.ground = -self.loco.ground + SOLE_BELOW_FOOT_FRAME  # soles on z = 0
+        self.scale = float(getattr(humanoid, "scale", 1.0))
+        # soles on z = 0 (the foot mesh scales with the body)
+        self.ground = -self.loco.ground + SOLE_BELOW_FOOT_FRAME * self.scale
         self.q = humanoid.q_neutral.copy()
         x, y = float(position[0]), float(position[1])
         self.q[humanoid.q_index("root_x")] = x
@@ -208,13 +229,14 @@ class HumanoidAgent:
                 oMe = self.h.eyes_pose(self.q)
                 here = oMe[:3, 3] + 3.0 * oMe[:3, 2]
                 start = look_at_point(here, precision)
-                self.lead = EyeLead(self.h.chain("10dof"))
+                chain = self.gaze_chain()
+                self.lead = EyeLead(chain)
                 sec = [self.lead, RestPosture(alpha=1.0, rest="zero")]
-                self.gaze = GazeServo(self.h, "10dof", start, gain=self.GAZE_GAIN,
+                self.gaze = GazeServo(self.h, chain, start, gain=self.GAZE_GAIN,
                                       secondary=sec)
             else:
                 # least effort (thesis eq 3.29-3.30): upright body in the null space
-                self.gaze = GazeServo(self.h, "10dof", task, gain=2.5,
+                self.gaze = GazeServo(self.h, self.gaze_chain(), task, gain=2.5,
                                       secondary=[RestPosture(alpha=1.0, rest="zero")])
         elif not self.realistic_gaze:
             self.gaze.set_task(task)
@@ -223,6 +245,25 @@ class HumanoidAgent:
         self.gaze_target = target_fn
         self.gaze_handle = handle
         self.gaze_report = Report()
+
+    #: the gaze's joint ranges (deg; human.urdf's 10dof chain, Z = flexion, negative
+    #: forward; X = lateral bend; Y = twist): looking moves the trunk a little and the
+    #: neck within its ranges of motion (flexion 50, extension 40, rotation 75, lateral
+    #: 30) -- the URDF's own allow a 45 deg forward bend of the lumbar spine alone, an
+    #: actor looking at the counter in front of her bent over it from the waist
+    GAZE_RANGES_DEG = {"middle_lumbar_Z": (-10, 6), "middle_lumbar_X": (-6, 6),
+                       "middle_thoracic_Z": (-10, 6), "middle_thoracic_X": (-6, 6),
+                       "middle_thoracic_Y": (-30, 30), "middle_cervical_Z": (-50, 40),
+                       "middle_cervical_X": (-30, 30), "middle_cervical_Y": (-75, 75)}
+
+    def gaze_chain(self):
+        """The 10dof gaze chain with :data:`GAZE_RANGES_DEG` (eyes: the model's)."""
+        c = self.h.chain("10dof")
+        lo, hi = c.lower.copy(), c.upper.copy()
+        for i, n in enumerate(c.joint_names):
+            if n in self.GAZE_RANGES_DEG:
+                lo[i], hi[i] = (math.radians(v) for v in self.GAZE_RANGES_DEG[n])
+        return c.with_limits(lo, hi)
 
     #: gain of the realistic gaze servo (1/s): lambda dt = 0.24 at 25 Hz is smooth;
     #: 10 (0.4) already overshoots in a 30 deg shift (tests/test_director_actors.py)

@@ -32,14 +32,13 @@ import numpy as np
 from director.actor_body import ActorBody
 from director.engine import EngineError, EngineWorld
 from director.errors import DirectorError
-from director.humanoid_agent import HumanoidAgent
+from director.humanoid_agent import HumanoidAgent, actor_humanoid
 from director.recording import Recording, RecordingError
 from director.render import Renderer, renderer_of, set_renderer
 from director.scene_build import build_world
 from director.story import StoryError, load_story
 from director.video import parse_size
 from director.world import Camera
-from servo.humanoid.model import load_humanoid
 
 EYES_FOV = 70.0
 LIVE = (255, 220, 40)
@@ -110,7 +109,7 @@ class Replay:
         for spec in self.story.actors:
             if spec.name not in self.rec.actors:
                 continue
-            h = load_humanoid()
+            h = actor_humanoid(spec)
             ground = HumanoidAgent(spec.name, h, spec.position, spec.heading,
                                    np.random.default_rng(0)).ground
             shirt = spec.params.get("shirt") if isinstance(spec.params.get("shirt"),

@@ -238,13 +238,14 @@ class FilmAnalysis:
                          if o in self.world.objects}
         # actors: feet, eyes, skull, chin, soles per tick (FK of the recorded q)
         self.feet, self.eyes, self.skull, self.chin = {}, {}, {}, {}
-        h = load_humanoid() if self.actors else None
         from director.framing import anthropometry
+        from director.humanoid_agent import actor_humanoid
 
-        an = anthropometry(h) if h is not None else None
         specs = {a.name: a for a in self.story.actors}
         for name in self.actors:
             spec = specs.get(name)
+            h = actor_humanoid(spec) if spec is not None else load_humanoid()
+            an = anthropometry(h)
             ground = HumanoidAgent(name, h, spec.position if spec else (0, 0),
                                    spec.heading if spec else 0.0,
                                    np.random.default_rng(0)).ground

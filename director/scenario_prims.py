@@ -236,20 +236,26 @@ class ScenarioPrims:
             h.finish(0.0)
             return h
         held = self.world.objects[st["held"]]
+        half = 0.5 * float(held.aabb().hi[2] - held.aabb().lo[2])
         if isinstance(place, str):
-            # the spot of the object's top nearest to the hand's shoulder (reachable)
+            # the spot of the object's top nearest to the hand's shoulder, 6 cm in from
+            # its edges -- or nearer the edge (down to on it) when that is out of reach
             box = self._obj(place, "place").aabb()
             s = a.to_world(st["reach"].shoulder_position(a.q))
-            m = 0.06
-            c = np.array([np.clip(s[0], box.lo[0] + m, box.hi[0] - m) if box.hi[0] - box.lo[0]
-                          > 2 * m else box.center[0],
-                          np.clip(s[1], box.lo[1] + m, box.hi[1] - m) if box.hi[1] - box.lo[1]
-                          > 2 * m else box.center[1], box.hi[2]])
+            grip = st.get("grip", np.zeros(3))
+            for m in (0.06, 0.03, 0.0):
+                c = np.array([np.clip(s[0], box.lo[0] + m, box.hi[0] - m)
+                              if box.hi[0] - box.lo[0] > 2 * m else box.center[0],
+                              np.clip(s[1], box.lo[1] + m, box.hi[1] - m)
+                              if box.hi[1] - box.lo[1] > 2 * m else box.center[1], box.hi[2]])
+                target = c + np.array([0.0, 0.0, half + 0.002]) - grip
+                if np.linalg.norm(target - s) < 0.98 * st["reach"].reach:
+                    break
         else:
             c = self.bridge.point(place, "place")
-        half = 0.5 * float(held.aabb().hi[2] - held.aabb().lo[2])
         spot = c + np.array([0.0, 0.0, half + 0.002])
-        return self._start(_PutDown(self._handle("put_down", ctx), a, st, held, spot))
+        return self._start(_PutDown(self._handle("put_down", ctx), a, st, held, spot,
+                                    self.world))
 
     def p_hold_to_ear(self, ctx, actor, hand=None):
         a = self._actor(actor)
@@ -421,7 +427,8 @@ def _carry_point(a, reach) -> np.ndarray:
     s = reach.shoulder_position(a.q)
     yaw = a.q[a.yaw_i]
     fwd = np.array([math.cos(yaw), 0.0, -math.sin(yaw)])
-    return s + 0.32 * fwd + np.array([0.0, -0.3, 0.0])
+    k = getattr(a, "scale", 1.0)  # a taller actor carries higher and farther out
+    return s + k * (0.32 * fwd + np.array([0.0, -0.3, 0.0]))
 
 
 def _ear_point(a, side: str = "right") -> np.ndarray:
@@ -429,7 +436,8 @@ def _ear_point(a, side: str = "right") -> np.ndarray:
     oMe = a.h.eyes_pose(a.q)
     e = oMe[:3, 3]
     right = oMe[:3, 0] * (1.0 if side == "right" else -1.0)
-    return e + 0.11 * right - 0.07 * a.h.up - 0.04 * oMe[:3, 2]
+    k = getattr(a, "scale", 1.0)
+    return e + k * (0.11 * right - 0.07 * a.h.up - 0.04 * oMe[:3, 2])
 
 
 class _GoTo(_Task):
@@ -514,15 +522,37 @@ class _Pick(_Task):
 
 
 class _PutDown(_Task):
-    def __init__(self, handle, a, st, obj, spot):
+    def __init__(self, handle, a, st, obj, spot, world):
         super().__init__(handle, a.name)
-        self.a, self.st, self.obj, self.spot = a, st, obj, spot
+        self.a, self.st, self.obj, self.spot, self.world = a, st, obj, spot, world
         self.phase = "reach"
         st["reach"].reset()
         handle.on_cancel = lambda h: None
 
     def step(self, t, dt):
         st, h = self.st, self.handle
+        a = self.a
+        if self.phase == "reach" and not getattr(self, "_checked", False):
+            # out of the arm's reach from where he stands (e.g. turned away while on the
+            # phone): turn to face the spot first, then reach
+            self._checked = True
+            s = a.to_world(st["reach"].shoulder_position(a.q))
+            target = self.spot - st.get("grip", np.zeros(3))
+            if np.linalg.norm(target - s) > 0.95 * st["reach"].reach:
+                # the yaw bringing the shoulder nearest the spot: the shoulder's offset
+                # from the feet (body frame, angle phi from the heading) pointing at it
+                o = s[:2] - a.feet[:2]
+                phi = math.atan2(o[1], o[0]) - a.q[a.yaw_i]
+                d = self.spot[:2] - a.feet[:2]
+                self.want = math.atan2(d[1], d[0]) - phi
+                self.phase = "turn"
+        if self.phase == "turn":
+            a.q[a.yaw_i], ok = turn_toward(a.q[a.yaw_i], self.want, TURN_RATE, dt)
+            a._pose_cache = None
+            if not ok:
+                return
+            self.phase = "reach"
+            st["reach"].reset()
         if self.phase == "reach":
             st["mode"], st["target"] = "target", self.spot - st.get("grip", np.zeros(3))
             status = st.get("status")
@@ -533,6 +563,9 @@ class _PutDown(_Task):
                 M = self.obj.pose.copy()
                 if status.name == "CONVERGED":
                     M[:3, 3] = self.spot
+                else:  # out of reach: it falls onto what is under it (never hangs in the air)
+                    M[2, 3] = _support_top(self.world, self.obj) + 0.5 * float(
+                        self.obj.aabb().hi[2] - self.obj.aabb().lo[2]) + 0.002
                 self.obj.pose = M
                 st["held"], st["mode"], st["status"], st["info"] = None, "rest", None, None
                 self.phase = "rest"
@@ -542,6 +575,18 @@ class _PutDown(_Task):
             _, at_rest = st["reach"].rest_step(self.a.q, dt)
             if at_rest:
                 h.finish(0.0)
+
+
+def _support_top(world, obj) -> float:
+    """Height of the highest top under ``obj``'s centre that is not above its bottom
+    (a table, a counter; the floor, z = 0, else)."""
+    box = obj.aabb()
+    x, y, bottom = float(box.center[0]), float(box.center[1]), float(box.lo[2])
+    top = 0.0
+    for b in world.boxes(ignore=(obj.name,)):
+        if b.lo[0] <= x <= b.hi[0] and b.lo[1] <= y <= b.hi[1] and b.hi[2] <= bottom + 0.05:
+            top = max(top, float(b.hi[2]))
+    return top
 
 
 def _sit_pose(a, seat_top: float) -> dict:
@@ -577,11 +622,11 @@ class _Sit(_Task):
             c = box.center
             d = c[:2] - feet[:2]
             n = float(np.linalg.norm(d))
-            back = min(0.42, n) if n > 1e-6 else 0.0
+            back = min(0.42 * a.scale, n) if n > 1e-6 else 0.0
             pelvis_xy = feet[:2] + (d / n * back if n > 1e-6 else 0.0)
             stand_root = a.q[a.root_i].copy()
             seat_root = stand_root.copy()
-            w = np.array([pelvis_xy[0], pelvis_xy[1], top + 0.1])
+            w = np.array([pelvis_xy[0], pelvis_xy[1], top + 0.1 * a.scale])
             h_seat = a.to_humanoid(w)
             seat_root[0], seat_root[2] = h_seat[0], h_seat[2]
             seat_root[1] = h_seat[1]

@@ -713,6 +713,10 @@ class ActorSpec(Spec):
     params: Annotated[dict[str, Any], PlainValidator(_params),
                       WithJsonSchema({"type": "object"})] = Field(default_factory=dict)
     look: LookSpec = Field(default_factory=LookSpec, description="clothes and hair")
+    height: Annotated[float | None, Num(1.3, 2.1)] = Field(
+        None, description="m, soles to the top of the skull, standing: the human model is "
+        "scaled uniformly from its own 1.787 m (joints, meshes, eyes, reach, steps); "
+        "default: that size")
 
 
 class BehaviourSpec(Spec):
@@ -851,6 +855,11 @@ class FilmSettings(Spec):
                                     "acceleration bound")
     angular_accel: Num(1.0, 10000.0) = Field(180.0, description="deg/s^2, the live "
                                              "camera's angular acceleration bound")
+    end_on: Annotated[str | None, Name] = Field(
+        None, description="an event the behaviours emit (e.g. the thanks panel's): the run "
+                          "ends `end_hold` s after it, before `duration` (a short path of a "
+                          "story does not end on a long static shot)")
+    end_hold: Num(0.0, 600.0) = Field(4.0, description="s, the run goes on after `end_on`")
 
 
 def _rgb(v: Any) -> tuple:

@@ -79,3 +79,75 @@ def test_never_nan_on_a_degenerate_target(human):
     q0 = human.q_neutral.copy()
     q, st, info = task.step(q0, np.array([np.nan, 0.0, 0.0]), 0.04)
     assert st is TaskStatus.IMPOSSIBLE and np.all(np.isfinite(q))
+
+
+PUT_DOWN_STORY = """\
+version: 1
+duration: {duration}
+dt: 0.04
+seed: 1
+scene:
+  objects:
+    - {{name: floor, type: plane, size: [10, 10]}}
+    - {{name: table, type: box, size: [0.5, 0.6, 1.05], position: [0.48, 0, 0.525]}}
+    - {{name: far_table, type: box, size: [0.5, 0.5, 0.8], position: [2.5, 2.0, 0.4]}}
+    - {{name: cup, type: cylinder, radius: 0.035, height: 0.12, position: [0.3, -0.15, 1.11],
+       info: {{graspable: true}}}}
+    - {{name: here, type: box, size: [0.1, 0.1, 0.02], position: [0, 0, 0.01], hidden: true}}
+cameras:
+  - {{name: cam, position: [-3, 0, 1.6], look_at: [0, 0, 1.0]}}
+actors:
+  - {{name: a, position: [0, 0], heading: 0}}
+behaviours:
+  - {{file: b.hpts, machine: T}}
+"""
+
+PUT_DOWN_MACHINE = """\
+machine T
+    var hand = none
+    initial state Take
+        on enter: hand = pick("a", "cup")
+        -> Away when hand.done or hand.impossible
+    state Away
+        on enter: place("a", "here", 180); hand = put_down("a", "{place}")
+        -> Done when hand.done or hand.impossible
+    final state Done
+        on enter: emit put(hand.status)
+"""
+
+
+def _put_down(tmp_path, place):
+    from director.engine import Engine
+    from director.story import load_story
+
+    (tmp_path / "story.yaml").write_text(PUT_DOWN_STORY.format(duration=8.0))
+    (tmp_path / "b.hpts").write_text(PUT_DOWN_MACHINE.format(place=place))
+    eng = Engine(load_story(tmp_path / "story.yaml"), bodies=False)
+    status = None
+    for _ in range(eng.n_ticks):
+        for e in eng.step().events:
+            if e["name"] == "put":
+                status = e["args"][0]
+    return eng, status
+
+
+def test_a_put_down_behind_him_turns_him_to_the_table_first(tmp_path):
+    # holding the cup, he is turned away from the table (heading 180): from there the
+    # table top is just beyond his arm, so he turns his side to it, then puts it down
+    eng, status = _put_down(tmp_path, "table")
+    assert status == "done"
+    cup, table = eng.world.objects["cup"].aabb(), eng.world.objects["table"].aabb()
+    assert abs(cup.lo[2] - table.hi[2]) < 0.01  # resting on the top
+    assert table.lo[0] <= cup.center[0] <= table.hi[0]
+    assert table.lo[1] <= cup.center[1] <= table.hi[1]
+    heading = eng.actors["a"].heading()
+    assert abs((heading - np.pi + np.pi) % (2 * np.pi) - np.pi) > np.radians(30)  # he turned
+
+
+def test_an_unreachable_put_down_never_leaves_the_cup_in_the_air(tmp_path):
+    eng, status = _put_down(tmp_path, "far_table")
+    assert status == "impossible"
+    cup = eng.world.objects["cup"].aabb()
+    tops = [0.0] + [float(b.hi[2]) for b in eng.world.boxes(ignore=("cup",))
+                    if b.lo[0] <= cup.center[0] <= b.hi[0] and b.lo[1] <= cup.center[1] <= b.hi[1]]
+    assert min(abs(cup.lo[2] - z) for z in tops) < 0.01  # it rests on what is under it

@@ -105,3 +105,17 @@ def test_a_parameterised_story_sweeps_its_parameters(tmp_path):
         assert params.is_file(), list((out / "runs" / row["run_id"] / "run").iterdir())
         assert str(json.loads(params.read_text()).get("mistress")).lower() == \
             row["param.mistress"]
+
+
+@pytest.mark.bench  # two whole night grocery runs (~1 CPU min each): `pytest -m bench`
+def test_a_sweep_of_the_night_grocery_gives_different_endings_by_parameter(tmp_path):
+    out = tmp_path / "sw"
+    r = _sweep(str(ROOT / "stories/night_grocery"), "--param", "mistress=true,false",
+               "--event", "phone_ring@uniform(60,70)", "--runs", "1", "--out", str(out),
+               cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    ending = {row["param.mistress"]: row["ending"] for row in rows}
+    assert ending["true"] == "doubt"  # the mistress calls at home: Sara doubts Jean
+    assert ending["false"] not in ("doubt", "", None)  # his mother calls instead
+    assert "endings by parameters" in (out / "summary.txt").read_text()

@@ -41,6 +41,7 @@ rotated by ``root_yaw``. Velocities in m/s, times in s.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -231,6 +232,13 @@ class Locomotion:
         self.h = humanoid
         self.model = humanoid.model
         self.data = self.model.createData()
+        # a scaled body (load_humanoid(scale=s)) walks with strides, lifts and stance
+        # widths in proportion to its legs: the same gait, a longer or shorter step
+        s = float(getattr(humanoid, "scale", 1.0))
+        if s != 1.0:
+            cycles = tuple(dataclasses.replace(c, stride_m=c.stride_m * s, lift_m=c.lift_m * s,
+                                               width_m=c.width_m * s) for c in cycles)
+            min_foot_gap *= s
         self.cycles = cycles
         self.duty = float(duty)
         self.v_min = float(v_min)

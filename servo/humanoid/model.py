@@ -286,6 +286,8 @@ class Humanoid:
         self._chain_table = dict(chain_table)
         self._chains: dict[str, Chain] = {}
         self._visual_model = None
+        #: uniform body scale (``load_humanoid(scale=...)``; 1 = the URDF's own size)
+        self.scale = 1.0
 
     # -- names -----------------------------------------------------------------------
     @property
@@ -396,15 +398,42 @@ class Humanoid:
     # -- geometry (for renderers) ----------------------------------------------------------
     @property
     def visual_model(self) -> pin.GeometryModel:
-        """Visual geometry of the URDF bound to this model (loaded on first use)."""
+        """Visual geometry of the URDF bound to this model (loaded on first use; shared,
+        read-only, by every humanoid loaded from the same URDF with the same joints and
+        scale: a story's actors pay for it once per size).  A scaled humanoid's meshes
+        and their placements are scaled with its joints."""
         if self._visual_model is None:
-            self._visual_model = pin.buildGeomFromUrdf(
-                self.model,
-                str(self.urdf_path),
-                pin.GeometryType.VISUAL,
-                package_dirs=[str(_share_dir())],
-            )
+            key = (str(self.urdf_path), tuple(self.model.names), self.scale)
+            gm = _VISUAL_MODELS.get(key)
+            if gm is None:
+                gm = _VISUAL_MODELS[key] = pin.buildGeomFromUrdf(
+                    self.model,
+                    str(self.urdf_path),
+                    pin.GeometryType.VISUAL,
+                    package_dirs=[str(_share_dir())],
+                )
+                if self.scale != 1.0:
+                    for g in gm.geometryObjects:
+                        g.meshScale = np.asarray(g.meshScale) * self.scale
+                        g.placement = pin.SE3(g.placement.rotation,
+                                              g.placement.translation * self.scale)
+            self._visual_model = gm
         return self._visual_model
+
+
+#: the visual geometry models built so far, by (URDF path, joint names, scale)
+_VISUAL_MODELS: dict[tuple, pin.GeometryModel] = {}
+
+
+def _scale_model(model: pin.Model, s: float) -> None:
+    """Uniform scaling of a URDF model in place (see ``load_humanoid``'s ``scale``)."""
+    for j in range(1, model.njoints):
+        M = model.jointPlacements[j]
+        model.jointPlacements[j] = pin.SE3(M.rotation, M.translation * s)
+        Y = model.inertias[j]
+        model.inertias[j] = pin.Inertia(Y.mass * s**3, Y.lever * s, Y.inertia * s**5)
+    for f in model.frames:
+        f.placement = pin.SE3(f.placement.rotation, f.placement.translation * s)
 
 
 def _axis(spec: str | Sequence[float]) -> np.ndarray:
@@ -447,6 +476,7 @@ def load_humanoid(
     up_axis: str | Sequence[float] | None = None,
     forward_axis: str | Sequence[float] = "x",
     chains: dict[str, Sequence[str]] | None = None,
+    scale: float = 1.0,
 ) -> Humanoid:
     """Load a URDF humanoid and give it root joints, eyes and gaze chains.
 
@@ -456,7 +486,17 @@ def load_humanoid(
     frame (default: measured for human.urdf, the link origin otherwise).  ``up_axis``
     defaults to ``"y"`` for human.urdf and ``"z"`` (REP 103) for others.  ``chains``
     overrides the joint lists of the named chains.
+
+    ``scale`` (in [0.5, 1.5]) sizes the whole body uniformly (a taller or smaller
+    person of the same proportions): every joint and frame placement of the URDF,
+    the eye offset, the link inertias (mass × s³, lever × s, rotational inertia × s⁵)
+    and, in :attr:`Humanoid.visual_model`, the meshes and their placements.  So the
+    kinematics follow: eye height, arm and leg lengths (reach, step length), the
+    anthropometric points of the shot sizes.  ``Humanoid.scale`` keeps it.
     """
+    scale = float(scale)
+    if not (math.isfinite(scale) and 0.5 <= scale <= 1.5):
+        raise HumanoidError(f"scale must be a number in [0.5, 1.5], got {scale!r}")
     path = (
         robots_dir() / "human_description/robots/human.urdf"
         if urdf_path is None
@@ -485,6 +525,9 @@ def load_humanoid(
         raise HumanoidError(
             f"no link named {head_link!r} in {path.name}; links: {', '.join(links)}"
         )
+
+    if scale != 1.0:
+        _scale_model(body, scale)
 
     # 1. root: three world-axis prismatic joints and a yaw about the up axis.
     a = np.array
@@ -530,6 +573,7 @@ def load_humanoid(
     )
     if offset.shape != (3,) or not np.isfinite(offset).all():
         raise HumanoidError(f"eye_offset must be a finite 3-vector, got {eye_offset!r}")
+    offset = offset * scale
     eyes = pin.Model()
     y = np.deg2rad(yaw_lim)
     p = np.deg2rad(pitch_lim)
@@ -573,6 +617,7 @@ def load_humanoid(
     if chains:
         table.update({k: tuple(v) for k, v in chains.items()})
     humanoid = Humanoid(model, path, head_link, table, up, forward)
+    humanoid.scale = scale
     for name in table:  # validate names now: a clear error at load time
         humanoid.chain(name)
     return humanoid

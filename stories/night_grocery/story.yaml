@@ -19,8 +19,9 @@ duration: 115.0
 dt: 0.04
 seed: 2003
 render: {width: 640, height: 360, fps: 25}
-# the phone interrupts whatever is on screen: its shot cuts in on the very tick it rings
-film: {interrupt_cuts: true}
+# the phone interrupts whatever is on screen: its shot cuts in on the very tick it rings;
+# the film ends 5 s into the thanks panel (the scenario emits the_end), whatever the path
+film: {interrupt_cuts: true, end_on: the_end, end_hold: 5.0}
 
 parameters:
   sara_pregnant: {type: bool, default: true, doc: Sara is expecting a child (she tells Jean over the drink; she drinks juice)}
@@ -94,10 +95,10 @@ scene:
     - {name: glass_sara, type: cylinder, radius: 0.035, height: 0.12, position: [5.3, 0.95, 0.78], color: [0.9, 0.6, 0.15],
        info: {what: Sara's glass, graspable: true}}
     - {name: bottle, type: cylinder, radius: 0.04, height: 0.3, position: [4.95, 0.75, 0.87], color: [0.15, 0.3, 0.12]}
-    - {name: phone_table, type: box, size: [0.5, 0.4, 0.95], position: [2.4, -2.5, 0.475], color: [0.3, 0.2, 0.12]}
-    - {name: phone, type: box, size: [0.24, 0.18, 0.07], position: [2.4, -2.45, 0.985], color: [0.7, 0.08, 0.08],
+    - {name: phone_table, type: box, size: [0.5, 0.4, 1.05], position: [2.4, -2.5, 0.525], color: [0.3, 0.2, 0.12]}
+    - {name: phone, type: box, size: [0.24, 0.18, 0.07], position: [2.4, -2.39, 1.085], color: [0.7, 0.08, 0.08],
        info: {what: the telephone}}
-    - {name: handset, type: box, size: [0.22, 0.06, 0.05], position: [2.4, -2.4, 1.045], color: [0.75, 0.1, 0.1],
+    - {name: handset, type: box, size: [0.22, 0.06, 0.05], position: [2.4, -2.34, 1.145], color: [0.75, 0.1, 0.1],
        info: {what: the handset, graspable: true}}
     - {name: cupboard, type: box, size: [1.6, 0.5, 2.0], position: [10, 2.75, 1.0], color: [0.7, 0.6, 0.45],
        info: {what: the kitchen cupboard}}
@@ -154,6 +155,7 @@ actors:
   - name: jean
     position: [-8.6, -0.4]
     heading: 180
+    height: 1.86  # a head taller than Sara: told apart at a glance
     eyelids: open
     blink_rate: 15
     look: {shirt: [0.16, 0.3, 0.62], trousers: [0.55, 0.5, 0.4], hair: [0.1, 0.07, 0.05], hair_style: short}
@@ -161,6 +163,7 @@ actors:
   - name: sara
     position: [-6.4, -2.55]
     heading: 90
+    height: 1.62
     eyelids: relaxed
     blink_rate: 20
     look: {shirt: [0.8, 0.16, 0.3], trousers: [0.12, 0.12, 0.16], hair: [0.55, 0.22, 0.08], hair_style: long}

@@ -276,12 +276,12 @@ def grocery(museum_speed: float, frames: int, repeat: int) -> dict:
             eng = Engine(story, bodies=False, params={"mistress": True},
                          user_events=[(58.0, "phone_ring")])
             t0 = time.perf_counter()
-            eng.run(tmp / f"g{k}")
+            simulated = eng.run(tmp / f"g{k}").duration  # film.end_on may end it early
             wall = time.perf_counter() - t0
             best = wall if best is None else min(best, wall)
-        speed = story.duration / best
+        speed = simulated / best
         fps = render_fps(tmp / "g0", frames, repeat)
-    print(f"grocery    {speed:7.1f}x real time  ({story.duration:g} s in {best:.2f} s; target "
+    print(f"grocery    {speed:7.1f}x real time  ({simulated:g} s in {best:.2f} s; target "
           f">= 5)   ratio grocery/museum {speed / museum_speed:.2f}; cut {fps:.1f} fps at "
           f"640x360 (target >= 25)")
     return {"grocery_sim_speed": speed, "grocery_sim_wall_s": best, "grocery_render_fps": fps}
