@@ -265,7 +265,7 @@ def _part_table(humanoid, names) -> dict[str, tuple[str, tuple, int, np.ndarray]
     """name -> (mesh path, mesh scale, parent joint id, placement 4x4) of the visual
     parts ``names`` of a humanoid: read from the URDF's visual model, kept on disk
     between runs (``~/.cache/director``, the file named after the URDF's bytes, the
-    model's joint names and Pinocchio's version, written atomically), the placements
+    model's joint names, its scale and Pinocchio's version, written atomically), the placements
     read back bit for bit."""
     import json
     import os
@@ -283,7 +283,7 @@ def _part_table(humanoid, names) -> dict[str, tuple[str, tuple, int, np.ndarray]
             import hashlib
 
             seed += repr((tuple(humanoid.model.names), pinocchio.__version__, tuple(names),
-                          "parts-1")).encode()
+                          "parts-1", float(getattr(humanoid, "scale", 1.0)))).encode()
             path = folder / f"parts-{hashlib.sha256(seed).hexdigest()[:20]}.json"
             try:
                 raw = json.loads(path.read_text(encoding="utf-8"))
