@@ -20,6 +20,7 @@ from collections.abc import Callable
 import numpy as np
 
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, Report
+from director.world import H2W_R
 from servo.humanoid.eyelids import Eyelids
 from servo.humanoid.gaze import GazeServo, look_at_point, look_with_axis
 from servo.humanoid.locomotion import Locomotion
@@ -51,8 +52,7 @@ def actor_humanoid(spec) -> Humanoid:
     return load_humanoid(scale=actor_scale(spec))
 
 
-# humanoid (X fwd, Y up, Z right) -> world (x, y, z up)
-H2W_R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+# humanoid (X fwd, Y up, Z right) -> world (x, y, z up): director.world.H2W_R
 
 
 class BodyRest:
