@@ -115,7 +115,8 @@ def test_a_sweep_of_the_night_grocery_gives_different_endings_by_parameter(tmp_p
                cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     rows = list(csv.DictReader((out / "results.csv").open()))
-    ending = {row["param.mistress"]: row["ending"] for row in rows}
+    ending = {row["param.mistress"].lower(): row["ending"] for row in rows}
+    assert len(ending) == 2, rows
     assert ending["true"] == "doubt"  # the mistress calls at home: Sara doubts Jean
     assert ending["false"] not in ("doubt", "", None)  # his mother calls instead
     assert "endings by parameters" in (out / "summary.txt").read_text()
