@@ -111,7 +111,7 @@ def test_a_parameterised_story_sweeps_its_parameters(tmp_path):
 def test_a_sweep_of_the_night_grocery_gives_different_endings_by_parameter(tmp_path):
     out = tmp_path / "sw"
     r = _sweep(str(ROOT / "stories/night_grocery"), "--param", "mistress=true,false",
-               "--event", "phone_ring@uniform(60,70)", "--runs", "1", "--out", str(out),
+               "--event", "phone_ring@uniform(60,70)", "--out", str(out),  # the 2-run grid
                cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     rows = list(csv.DictReader((out / "results.csv").open()))
