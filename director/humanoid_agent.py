@@ -34,6 +34,25 @@ from servo.law import TaskStatus
 #: the neutral pose; checked in tests/test_director_engine.py (soles on z = 0)
 SOLE_BELOW_FOOT_FRAME = 0.0765
 
+#: stature of human.urdf at scale 1 (soles to the top of the skull, standing, m): the
+#: ``skull`` point of :data:`director.framing.REST`; an actor's story ``height`` scales
+#: the model by height / HUMAN_STATURE (checked in tests/test_grocery_sizes.py)
+HUMAN_STATURE = 1.787
+
+
+def actor_scale(spec) -> float:
+    """The body scale of a story actor (its ``height`` key, else 1)."""
+    height = getattr(spec, "height", None)
+    return 1.0 if height is None else float(height) / HUMAN_STATURE
+
+
+def actor_humanoid(spec) -> Humanoid:
+    """A Pinocchio humanoid sized for a story actor (own model and data)."""
+    from servo.humanoid.model import load_humanoid
+
+    return load_humanoid(scale=actor_scale(spec))
+
+
 # humanoid (X fwd, Y up, Z right) -> world (x, y, z up): director.world.H2W_R
 
 
@@ -91,7 +110,9 @@ class HumanoidAgent:
         self.h = humanoid
         self.params = dict(params or {})
         self.loco = Locomotion(humanoid)
-        self.ground = -self.loco.ground + SOLE_BELOW_FOOT_FRAME  # soles on z = 0
+        self.scale = float(getattr(humanoid, "scale", 1.0))
+        # soles on z = 0 (the foot mesh scales with the body)
+        self.ground = -self.loco.ground + SOLE_BELOW_FOOT_FRAME * self.scale
         self.q = humanoid.q_neutral.copy()
         x, y = float(position[0]), float(position[1])
         self.q[humanoid.q_index("root_x")] = x
@@ -228,6 +249,25 @@ class HumanoidAgent:
     #: the main sequence of the saccades (servo.humanoid.saccade)
     SEQUENCE = MainSequence()
 
+    #: the gaze's joint ranges (deg; human.urdf's 10dof chain, Z = flexion, negative
+    #: forward; X = lateral bend; Y = twist): looking moves the trunk a little and the
+    #: neck within its ranges of motion (flexion 50, extension 40, rotation 75, lateral
+    #: 30) -- the URDF's own allow a 45 deg forward bend of the lumbar spine alone, an
+    #: actor looking at the counter in front of her bent over it from the waist
+    GAZE_RANGES_DEG = {"middle_lumbar_Z": (-10, 6), "middle_lumbar_X": (-6, 6),
+                       "middle_thoracic_Z": (-10, 6), "middle_thoracic_X": (-6, 6),
+                       "middle_thoracic_Y": (-30, 30), "middle_cervical_Z": (-50, 40),
+                       "middle_cervical_X": (-30, 30), "middle_cervical_Y": (-75, 75)}
+
+    def gaze_chain(self):
+        """The head servo's chain (:data:`HEAD_JOINTS`) within :data:`GAZE_RANGES_DEG`."""
+        c = self.h.chain(self.HEAD_JOINTS)
+        lo, hi = c.lower.copy(), c.upper.copy()
+        for i, n in enumerate(c.joint_names):
+            if n in self.GAZE_RANGES_DEG:
+                lo[i], hi[i] = (math.radians(v) for v in self.GAZE_RANGES_DEG[n])
+        return c.with_limits(lo, hi)
+
     @staticmethod
     def head_duration(amplitude_deg: float) -> float:
         """The head's part of a gaze shift (s): 0.15 s + 7 ms/deg, at least 0.25 s --
@@ -289,7 +329,7 @@ class HumanoidAgent:
         task = self._vertical_task()
         self._horizon_pending = self._line_fn is not None
         if self.head_servo is None:
-            chain = self.h.chain(self.HEAD_JOINTS)
+            chain = self.gaze_chain()
             self.head_servo = GazeServo(self.h, chain, task, gain=self.HEAD_GAIN,
                                   secondary=[BodyRest(chain)], stall_time=None)
         else:

@@ -84,13 +84,14 @@ def sim_speed(story, folder: Path, repeat: int, **engine_kw) -> tuple[float, flo
     for k in range(repeat):
         eng = Engine(story, bodies=False, profile=True, **engine_kw)  # bodies: only for films
         t0, c0 = time.perf_counter(), time.process_time()
-        eng.run(folder / f"run{k}")
+        simulated = eng.run(folder / f"run{k}").duration  # film.end_on may end it early
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         if best is None or wall < best:
             best = wall
-            phases = {p: 1000 * s / eng.n_ticks for p, s in eng.phases.items()}
+            phases = {p: 1000 * s / max(1, eng.tick) for p, s in eng.phases.items()}
             phases["cpu_s"] = cpu
-    return story.duration / best, best, phases
+            phases["simulated_s"] = simulated
+    return phases["simulated_s"] / best, best, phases
 
 
 def sim_all(names, folder: Path, repeat: int) -> dict:
@@ -106,16 +107,17 @@ def sim_all(names, folder: Path, repeat: int) -> dict:
         story = load_story(path)
         speed, wall, phases = sim_speed(story, folder / name, repeat, **kw)
         cpu = phases.pop("cpu_s")
+        simulated = phases.pop("simulated_s")
         tick_ms = sum(phases.values())
-        print(f"{name:<14} {speed:6.1f}x real time ({story.duration:g} s in {wall:.2f} s), "
-              f"{story.duration / cpu:6.1f}x per CPU s ({cpu / story.duration:.3f} CPU s per "
+        print(f"{name:<14} {speed:6.1f}x real time ({simulated:g} s in {wall:.2f} s), "
+              f"{simulated / cpu:6.1f}x per CPU s ({cpu / simulated:.3f} CPU s per "
               f"simulated s); target >= {target:g}")
         print(f"    per tick {tick_ms:.2f} ms of {1000 * story.dt:g} ms simulated "
               f"({len(story.actors)} actors, {len(story.cameras)} cameras): " + ", ".join(
                   f"{p} {ms:.2f} ({100 * ms / max(tick_ms, 1e-12):.0f} %)"
                   for p, ms in phases.items()))
-        res.update({f"{name}_sim_speed": speed, f"{name}_sim_speed_cpu": story.duration / cpu,
-                    f"{name}_cpu_s_per_sim_s": cpu / story.duration,
+        res.update({f"{name}_sim_speed": speed, f"{name}_sim_speed_cpu": simulated / cpu,
+                    f"{name}_cpu_s_per_sim_s": cpu / simulated,
                     f"{name}_sim_wall_s": wall, f"{name}_tick_ms": phases,
                     f"{name}_target": target})
     return res
@@ -371,12 +373,12 @@ def grocery(museum_speed: float, frames: int, repeat: int) -> dict:
             eng = Engine(story, bodies=False, params={"mistress": True},
                          user_events=[(58.0, "phone_ring")])
             t0 = time.perf_counter()
-            eng.run(tmp / f"g{k}")
+            simulated = eng.run(tmp / f"g{k}").duration  # film.end_on may end it early
             wall = time.perf_counter() - t0
             best = wall if best is None else min(best, wall)
-        speed = story.duration / best
+        speed = simulated / best
         fps = render_fps(tmp / "g0", frames, repeat)
-    print(f"grocery    {speed:7.1f}x real time  ({story.duration:g} s in {best:.2f} s; target "
+    print(f"grocery    {speed:7.1f}x real time  ({simulated:g} s in {best:.2f} s; target "
           f">= 5)   ratio grocery/museum {speed / museum_speed:.2f}; cut {fps:.1f} fps at "
           f"640x360 (target >= 25)")
     return {"grocery_sim_speed": speed, "grocery_sim_wall_s": best, "grocery_render_fps": fps}
