@@ -121,10 +121,64 @@ def solve_component(parts: list[Participant], idx: list[int], margin: float) -> 
     that deep could not even backtrack much, so it would be spent for nothing."""
     if len(idx) > EXACT_MAX:
         return _greedy(parts, idx, margin), False
+    choice = _one_resource(parts, idx)
+    if choice is not None:
+        return choice, True
     choice = _exact(parts, idx, margin, NODE_BUDGET)
     if choice is None:
         return _greedy(parts, idx, margin), False
     return choice, True
+
+
+def _one_resource(parts: list[Participant], idx: list[int]) -> dict[int, int] | None:
+    """The answer of :func:`_exact` for the plain crowd on one free resource, without
+    the search; None when the component is not one.
+
+    The crowd: a few participants (at most 8, at most 3 options each, and few
+    enough combinations that the exact search would stay within its budget) whose
+    options are ``go`` holding exactly one same resource ``r`` (inheriting nothing
+    else) with a positive weight, then last a ``stay`` holding nothing (the order
+    the runtime gives).  The best combination gives ``r`` to one of them, the
+    others stay; the exact search, trying participants in order and each one's
+    options in order and keeping the first of equal totals, finds first the first
+    participant whose best option has the largest weight, and that
+option (its first one of that weight)."""
+    if len(idx) > 8:
+        return None
+    combos = 1  # the exact search tries at most len(idx) x combos options: its budget
+    r = None
+    best_w, best_i, best_o = 0.0, -1, -1
+    stays: dict[int, int] = {}
+    for i in idx:
+        options = parts[i].options
+        if len(options) > 3:
+            return None
+        combos *= len(options)
+        stay = -1
+        for oi, o in enumerate(options):
+            kind = o.kind
+            if kind == "stay":
+                if o.holds or oi != len(options) - 1:
+                    return None
+                stay = oi
+                continue
+            if kind != "go" or len(o.holds) != 1 or not o.weight > 0.0:
+                return None
+            if r is None:
+                (r,) = o.holds
+            elif r not in o.holds:
+                return None
+            if o.admit and not o.admit <= o.holds:
+                return None
+            if o.weight > best_w:
+                best_w, best_i, best_o = o.weight, i, oi
+        if stay < 0:
+            return None
+        stays[i] = stay
+    if best_i < 0 or 1 + len(idx) * combos > NODE_BUDGET:
+        return None
+    stays[best_i] = best_o
+    return stays
 
 
 def _exact(parts: list[Participant], idx: list[int], margin: float,

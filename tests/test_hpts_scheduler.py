@@ -484,3 +484,25 @@ def test_the_preemption_reason_names_only_the_resources_taken(adaptation) -> Non
     keeps_a = "uses a" in adaptation
     assert holders(rt) == ({"a": {"Low#1"}, "b": {"High#2"}} if keeps_a else
                            {"b": {"High#2"}})
+
+
+def test_crowd_on_one_free_resource_same_answer_as_the_exact_search() -> None:
+    # the shortcut for a crowd on one free resource (sched._one_resource) must give
+    # what the exact search gives: the first of the strongest, its first best option
+    cases = [
+        [(1.0,), (3.0,), (3.0,), (2.0,)],        # a tie: the first of the two 3.0
+        [(2.0, 1.0), (2.0,)],                    # M0 first: its first option
+        [(1.0,), (1.0, 0.5), (4.0, 4.0)],        # M2, its first 4.0
+    ]
+    for weights in cases:
+        parts = [_p(i, 1, *[("go", w, frozenset("R")) for w in ws],
+                    ("stay", 0.0, frozenset())) for i, ws in enumerate(weights)]
+        (comp,) = sched.components(parts)
+        fast = sched._one_resource(parts, comp)
+        assert fast is not None
+        assert fast == sched._exact(parts, comp, 0.0, sched.NODE_BUDGET)
+        assert sched.solve_component(parts, comp, 0.0) == (fast, True)
+    # a holder in the crowd (it stays holding R): not the shortcut's case
+    held = [_p(0, 1, ("go", 2.0, frozenset("R")), ("stay", 0.0, frozenset())),
+            _p(1, 1, ("stay", 0.0, frozenset("R")))]
+    assert sched._one_resource(held, [0, 1]) is None
