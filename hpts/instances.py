@@ -209,6 +209,11 @@ class Instance:
         h = rt.holders.get(r)
         if h is None or h is self:
             return True
+        t = rt.tick  # Arbitration._free, its first test inlined (the common answer)
+        ph = h.prio_val if h.prio_tick >= t else rt._priority(h)
+        pi = self.prio_val if self.prio_tick >= t else rt._priority(self)
+        if ph + rt.hysteresis.margin >= pi:
+            return False
         return rt._free(self, r, h)
 
     def wanted(self, r: str) -> bool:

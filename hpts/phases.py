@@ -30,8 +30,9 @@ class TickPhases:
         self._targeted = []
         queued = self._emitted
         self._emitted = []
-        for name, args in self.host.poll(now):
-            queued.append((name, args, None))
+        if self._host_hooks or self.host.sources:  # (else poll() returns nothing)
+            for name, args in self.host.poll(now):
+                queued.append((name, args, None))
         ext = self._external
         while ext and ext[0][0] <= t:
             _, _, name, args = heapq.heappop(ext)

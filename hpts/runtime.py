@@ -66,10 +66,11 @@ Further conventions, written once here:
   machine holds waits, not yet entered (``h.state`` is none; trace record
   ``{"waiting": name, "for": [...]}``), and enters at the end of the first tick
   they are free;
-* the cyclic garbage collector is paused during a tick (``pause_gc=True``): the
-  objects a tick throws away are acyclic and freed by reference counting, and a
-  full collection over 10 000 machines in the middle of a tick would cost more
-  than the tick itself;
+* the cyclic garbage collector is paused during a tick (``pause_gc=True``) once
+  there are :data:`GC_PAUSE_MIN` machines: the objects a tick throws away are
+  acyclic and freed by reference counting, and a full collection over 10 000
+  machines in the middle of a tick would cost more than the tick itself (with a
+  few machines, switching it off and on would cost more than it saves);
 * an event reaches every machine (``emit e to h``: only ``h``) at the next tick;
   ``event`` in a transition's ``do`` is the list of its arguments;
 * **resource bindings** (``launch(..., resources={"vision": "sara.vision"})``): the
@@ -99,6 +100,7 @@ from hpts.phases import TickPhases
 from hpts.steps import StepRecord
 
 _NO_WRITES: dict = {}  # the (always empty) overlay while evaluating a priority
+GC_PAUSE_MIN = 64  # machines from which a tick pauses the cyclic garbage collector
 
 __all__ = ["Runtime", "MachineHandle", "HptsRuntimeError", "Hysteresis", "Instance", "Slot",
            "CMachine", "CRegion", "format_explain"]
@@ -297,7 +299,7 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
             self._tick_writes.clear()
         if self._released_since:
             self._released_since.clear()
-        gc_was = self.pause_gc and gc.isenabled()
+        gc_was = self.pause_gc and len(self.by_name) >= GC_PAUSE_MIN and gc.isenabled()
         if gc_was:
             gc.disable()
         try:

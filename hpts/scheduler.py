@@ -141,8 +141,8 @@ def _one_resource(parts: list[Participant], idx: list[int]) -> dict[int, int] | 
     the runtime gives).  The best combination gives ``r`` to one of them, the
     others stay; the exact search, trying participants in order and each one's
     options in order and keeping the first of equal totals, finds first the first
-    participant whose best option has the largest weight, and that
-option (its first one of that weight)."""
+    participant whose best option has the largest weight, and that option (its
+    first one of that weight)."""
     if len(idx) > 8:
         return None
     combos = 1  # the exact search tries at most len(idx) x combos options: its budget
