@@ -75,7 +75,7 @@ class Arbitration:
         moves: list = []
         bidders: list = []
         for inst, plist in props.items():
-            best = self._best_moves(plist)
+            best = plist if len(plist) == 1 else self._best_moves(plist)
             if not inst.cm.uses_any or all(p.tr.neutral for p in best):
                 for p in best:
                     moves.append(p)  # a chosen proposal is its own move

@@ -25,9 +25,10 @@ class TickPhases:
     # -- phase 1 ----------------------------------------------------------
     def _deliver(self, t: int, now: float) -> None:
         events: dict[str, list] = {}
-        for inst in self._targeted:
-            inst.targeted = None
-        self._targeted = []
+        if self._targeted:
+            for inst in self._targeted:
+                inst.targeted = None
+            self._targeted = []
         queued = self._emitted
         self._emitted = []
         if self._host_hooks or self.host.sources:  # (else poll() returns nothing)
@@ -69,7 +70,13 @@ class TickPhases:
             listen = self._listen
             patterns = self._patterns
             for name in self._events:
-                for key in (_listen_keys(name) if patterns else (name,)):
+                if not patterns:
+                    d = listen.get(name)
+                    if d:
+                        for slot in list(d):
+                            ev(slot, t, props)
+                    continue
+                for key in _listen_keys(name):
                     d = listen.get(key)
                     if d:
                         for slot in list(d):
