@@ -107,7 +107,8 @@ class ActorBody:
             self.EYE_RADIUS = type(self).EYE_RADIUS * sc
             self.EYE_OFFSET = tuple(v * sc for v in type(self).EYE_OFFSET)
             self.LID_GAP = type(self).LID_GAP * sc
-            self.LID_SIZE = {k: tuple(v * sc for v in vs) for k, vs in type(self).LID_SIZE.items()}
+            self.LID_SIZE = {k: (vs[0] * sc, vs[1] * sc, vs[2] * sc)
+                             for k, vs in type(self).LID_SIZE.items()}
         self.placements = BodyPlacements(humanoid)
         self.parts: list[SceneObject] = []
         self.H2W = homogeneous(H2W_R, (0.0, 0.0, ground))
