@@ -236,7 +236,8 @@ def test_a_light_moved_by_a_behaviour_lights_the_target_for_the_live_camera(tmp_
     statuses = []
     for _ in range(eng.n_ticks):
         rec = eng.step()
-        statuses += [t["status"] for t in rec.tasks.values()]
+        # the light's task (not the default coverage's master shot of the camera)
+        statuses += [t["status"] for t in rec.tasks.values() if t["primitive"] != "master"]
     after, _ = _mean_intensity(w, "cam", "statue")
     assert after > before + 0.08  # clearly brighter (0.34 -> ~0.5 measured)
     li = w.lights["key"].pose
@@ -296,9 +297,11 @@ def test_the_recording_names_each_launched_machine_by_its_behaviour(shifts):
     the hpts instance name (``Shift#1``) and says it is ``glance``."""
     (_, rec), _ = shifts
     assert rec.header["version"] == 1 and rec.header["minor"] == 1
-    assert rec.behaviours() == {"glance": ["Shift#1"]}
+    # (and the default coverage the engine launches in every story with cameras)
+    assert rec.behaviours() == {"glance": ["Shift#1"], "coverage": ["DirectorCoverage#2"]}
     assert rec.instance_of("glance") == "Shift#1"
-    assert "Shift#1" in rec[0].machines and rec[0].behaviours == {"Shift#1": "glance"}
+    assert "Shift#1" in rec[0].machines and rec[0].behaviours == {
+        "Shift#1": "glance", "DirectorCoverage#2": "coverage"}
     states = rec.machine_states("glance")
     assert states[0] == "Ahead" and states[-1] == "Aside"
     with pytest.raises(Exception, match="no behaviour 'observe'.*glance"):

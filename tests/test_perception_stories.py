@@ -19,7 +19,7 @@ import pytest
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 ROOT = Path(__file__).resolve().parents[1]
 SHOP = ROOT / "stories" / "shop" / "story.yaml"
-PLACE = np.array([-0.15, 0.40, 1.36])
+PLACE = np.array([0.0, 0.40, 1.36])
 
 
 def _run(story: Path, folder: Path, *extra: str):

@@ -45,7 +45,7 @@ behaviours:
     file: "@behaviours/perception.hpts"
     machine: Shopper
     agent: lea
-    args: {shelf: shelf, sought: cookies, place: [-0.15, 0.40, 1.36]}
+    args: {shelf: shelf, sought: cookies, place: [0.0, 0.40, 1.36]}
 
 timeline:
   # the balloon drifts across above the shelf at 1.5 s (during the search) and
