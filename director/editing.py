@@ -70,16 +70,7 @@ class Editor:
     def side(self, cam: str, pair: list[str]) -> float:
         """-1 / +1: the side of the pair's line the camera stands on; 0: neutral."""
         a, b = self.actors[pair[0]].feet, self.actors[pair[1]].feet
-        c = self.cameras[cam].camera.pose[:3, 3]
-        mid = 0.5 * (a + b)
-        u, w = (b - a)[:2], (c - mid)[:2]
-        nu, nw = float(np.linalg.norm(u)), float(np.linalg.norm(w))
-        if nu < 1e-6 or nw < 1e-6:
-            return 0.0
-        ang = math.degrees(math.asin(min(1.0, abs(u[0] * w[1] - u[1] * w[0]) / (nu * nw))))
-        if ang < NEUTRAL_DEG:
-            return 0.0
-        return line_side(a, b, c)
+        return side_of_line(a, b, self.cameras[cam].camera.pose[:3, 3])
 
     def _subject_point(self, subject: str):
         pts = [self.actors[n].head() for n in subject.split("+") if n in self.actors]
@@ -121,3 +112,19 @@ class Editor:
 
 
 __all__ = ["Editor", "JUMP_BLEND_S", "JUMP_DEG", "MOVE_START_S", "NEUTRAL_DEG"]
+
+
+def side_of_line(a, b, c) -> float:
+    """-1 / +1: the side of the line of action through the feet ``a`` and ``b`` that a
+    camera at ``c`` stands on; 0: neutral -- within :data:`NEUTRAL_DEG` of the line (seen
+    from the pair's middle) or a degenerate pair.  The director's rule and the film
+    report both read the side here."""
+    mid = 0.5 * (a + b)
+    u, w = (b - a)[:2], (c - mid)[:2]
+    nu, nw = float(np.linalg.norm(u)), float(np.linalg.norm(w))
+    if nu < 1e-6 or nw < 1e-6:
+        return 0.0
+    ang = math.degrees(math.asin(min(1.0, abs(u[0] * w[1] - u[1] * w[0]) / (nu * nw))))
+    if ang < NEUTRAL_DEG:
+        return 0.0
+    return line_side(a, b, c)

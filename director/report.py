@@ -68,7 +68,10 @@ import numpy as np
 FILM_DEFAULTS = {"min_shot": 1.5, "max_shot": 12.0, "clearance": 0.5, "accel": 2.0,
                  "angular_accel": 180.0}
 from director.camera_motion import BODY_R, actor_capsules  # noqa: E402,F401
-from director.editing import JUMP_DEG, NEUTRAL_DEG  # noqa: E402  (the rules, written once)
+from director.editing import (  # noqa: E402  (the rules, written once)
+    JUMP_DEG,
+    side_of_line,
+)
 
 
 class ReportError(ValueError):
@@ -421,21 +424,11 @@ class FilmAnalysis:
         return []
 
     def _side(self, cam: str, pair: list, k: int) -> float:
-        from director.framing import line_side
 
         if len(pair) != 2 or pair[0] not in self.feet or pair[1] not in self.feet:
             return 0.0
-        a, b = self.feet[pair[0]][k], self.feet[pair[1]][k]
-        c = self.cam_pos[cam][k]
-        mid = 0.5 * (a + b)
-        u, w = (b - a)[:2], (c - mid)[:2]
-        nu, nw = np.linalg.norm(u), np.linalg.norm(w)
-        if nu < 1e-6 or nw < 1e-6:
-            return 0.0
-        ang = math.degrees(math.asin(min(1.0, abs(u[0] * w[1] - u[1] * w[0]) / (nu * nw))))
-        if ang < NEUTRAL_DEG:
-            return 0.0
-        return line_side(a, b, c)
+        return side_of_line(self.feet[pair[0]][k], self.feet[pair[1]][k],
+                            self.cam_pos[cam][k])
 
     def _view(self, cam: str, subject: str, k: int) -> list:
         p = self.subject_point(subject, k) if subject else None
