@@ -286,9 +286,13 @@ def _part_table(humanoid, names) -> dict[str, tuple[str, tuple, int, np.ndarray]
             path = folder / f"parts-{hashlib.sha256(seed).hexdigest()[:20]}.json"
             try:
                 raw = json.loads(path.read_text(encoding="utf-8"))
-                return {n: (str(m), tuple(float(v) for v in sc), int(j),
-                            np.array(pl, dtype=np.float64).reshape(4, 4))
-                        for n, (m, sc, j, pl) in raw.items()}
+                table = {n: (str(m), tuple(float(v) for v in sc), int(j),
+                             np.array(pl, dtype=np.float64).reshape(4, 4))
+                         for n, (m, sc, j, pl) in raw.items()}
+                # the mesh paths are absolute: a table written from another install
+                # (another clone's .venv, since removed) is rebuilt, never trusted
+                if all(Path(m).is_file() for m, _sc, _j, _pl in table.values()):
+                    return table
             except (OSError, ValueError, TypeError, KeyError):
                 pass
     gm = humanoid.visual_model

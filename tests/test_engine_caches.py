@@ -103,3 +103,26 @@ def test_a_forgotten_task_takes_its_recorded_target_with_it(tmp_path):
         live = {id(it[0]) for it in engine.bridge.tasks}
         assert set(engine.bridge.targets) <= live
     assert len(started) == 2  # both shots were recorded (with their targets)
+
+
+def test_a_part_table_naming_meshes_that_are_gone_is_rebuilt(tmp_path, monkeypatch):
+    """The part table holds absolute mesh paths: one written by another install (a
+    removed clone's .venv) must not be trusted -- the shots still frame the actor."""
+    import json
+
+    from director import framing as F
+    from servo.humanoid.model import load_humanoid
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setattr(F, "_VERTS", {})
+    built = F.Anthropometry(load_humanoid())
+    (table,) = (tmp_path / "director").glob("parts-*.json")
+    raw = json.loads(table.read_text())
+    for row in raw.values():
+        row[0] = "/nonexistent/install" + row[0]
+    table.write_text(json.dumps(raw))
+    monkeypatch.setattr(F, "_VERTS", {})
+    again = F.Anthropometry(load_humanoid())
+    assert again.notch == built.notch
+    assert all(np.array_equal(again.verts[p], built.verts[p]) for p in built.verts)
+    assert "/nonexistent/" not in table.read_text()  # written again, from this install
