@@ -32,7 +32,8 @@ class Slot:
     """An active region of a machine instance and its current state."""
 
     __slots__ = ("inst", "region", "state", "entered", "min_t", "max_t", "after", "next_during",
-                 "every_t", "subs", "parent", "alive", "polled", "ev_tick")
+                 "every_t", "subs", "parent", "alive", "polled", "ev_tick", "park",
+                 "park_res")
 
     def __init__(self, inst: Instance, region: CRegion, parent: Slot | None):
         self.inst, self.region, self.parent = inst, region, parent
@@ -42,6 +43,10 @@ class Slot:
         self.polled = False
         self.ev_tick = -1
         self.after = None
+        # a polled region waiting on free(r) (TickPhases._park): not evaluated before
+        # tick ``park`` unless ``free`` of one of ``park_res`` can have changed
+        self.park = 0
+        self.park_res: tuple = ()
 
     def walk(self):
         """This slot and every active sub-slot, pre-order (outermost first)."""

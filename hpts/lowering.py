@@ -61,7 +61,7 @@ class CTrans:
 
     __slots__ = ("source", "target", "loc", "event", "guard", "after_c", "after_f", "timeout",
                  "index", "prefix", "up", "cfg", "enter_res", "init_uses", "init_inh",
-                 "internal", "hist", "hist_of", "keep", "done",
+                 "internal", "hist", "hist_of", "keep", "done", "free_res",
                  "pref_c", "pref_f", "actions", "order", "why", "neutral", "model")
 
 
@@ -70,7 +70,7 @@ class CState:
                  "adaptation_for", "uses", "inherited", "min_c", "min_f", "max_c", "max_f",
                  "every_c", "every_f", "entry", "during", "exit", "regions", "transitions",
                  "by_event", "polled", "sub_uses", "init_cfg", "enter_res", "init_uses",
-                 "init_inh", "static", "model", "keeps_history")
+                 "init_inh", "static", "model", "keeps_history", "parkable")
 
     def __repr__(self) -> str:
         return f"<state {self.name}>"
@@ -234,6 +234,7 @@ class CMachine:
                 # of an `on EVENT` transition, as in its `do` (LANGUAGE.md)
                 escope = self.tscope if t.event else self.scope
                 tr.guard = compile_expr(t.guard, escope) if t.guard is not None else None
+                tr.free_res = _free_prefix(t.guard)
                 tr.after_c, tr.after_f = self._duration(t.after, "after delay")
                 ok, val = constant(t.preference)
                 if t.preference is None:
@@ -255,6 +256,9 @@ class CMachine:
         for cs in cr.states.values():
             cs.init_cfg = None
             cs.keeps_history = False
+            # a polled region in this state may wait for free(r) without being evaluated
+            # every tick (hpts.phases, TickPhases._park)
+            cs.parkable = any(tr.free_res for tr in cs.transitions if tr.event is None)
         return cr
 
     def _resolve(self, tr: CTrans) -> None:
@@ -427,6 +431,28 @@ def _static_expr(e: m.Expr, assigned: set[str], inputs: set[str]) -> bool:
                                       n.name == "event"):
             return False
     return True
+
+
+def _free_prefix(g: m.Expr | None) -> tuple[str, ...] | None:
+    """The resources of the leading ``free(r)`` conjuncts of a guard (``free(a) and
+    free(b) and x > 1`` -> ``("a", "b")``; None: the guard does not start with one).
+    When one of them is false the guard is false whatever follows: a region waiting
+    on it needs no evaluation until ``free`` of one of them can change."""
+    if g is None:
+        return None
+    conj: list[m.Expr] = []
+    while isinstance(g, m.Binary) and g.op == "and":
+        conj.append(g.right)
+        g = g.left
+    conj.append(g)
+    conj.reverse()
+    out = []
+    for c in conj:
+        if not (isinstance(c, m.Call) and c.func == "free" and len(c.args) == 1 and
+                not c.kwargs and isinstance(c.args[0], m.Name)):
+            break
+        out.append(c.args[0].name)
+    return tuple(out) or None
 
 
 def _why(t: m.Transition) -> str:

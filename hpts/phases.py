@@ -19,6 +19,7 @@ from hpts.lowering import CMachine, CRegion, CState, _due
 from hpts.steps import EventDelivered, Exited, Fired, Proposal, ResourceChange, Write
 
 _NO_WRITES: dict = {}
+_FOREVER = 1 << 62  # (= hpts.arbitration._FOREVER) a priority that cannot change
 
 
 class TickPhases:
@@ -57,7 +58,13 @@ class TickPhases:
         props: dict[Instance, list] = {}
         ev = self._evaluate
         if self._polled:
+            # a parked region (waiting on free(r), see _park) is skipped until tick
+            # ``park`` or until free(r) can have changed -- unless an event it listens
+            # to may have come (evaluated here, in its place, as before)
+            has_ev = self._events or self._targeted
             for slot in list(self._polled):
+                if slot.park > t and not (has_ev and slot.state.by_event):
+                    continue
                 ev(slot, t, props)
         wake = self._wake.pop(t, None)
         if wake:
@@ -156,6 +163,95 @@ class TickPhases:
                 found.append(Proposal(target_slot, tr, pref, args))
             else:
                 found.append(Proposal(slot, tr, pref, args))
+        if found is None and slot.polled and slot.state.parkable:
+            self._park(slot, t)
+
+    def _park(self, slot: Slot, t: int) -> None:
+        """``slot`` (polled) proposed nothing at tick ``t``: when every transition
+        evaluated by polling is waiting for a later tick (``after``, minimum
+        duration, timeout) or has a guard made false by a leading ``free(r)`` that
+        is false, the region need not be evaluated again before that tick, unless
+        ``free(r)`` can change first.  ``free(r)`` (:meth:`Instance.free`) reads
+        the holder of r, its priority and this machine's, the holder's hold time
+        (``min_hold``) and the holder's configuration (its adaptation move); so the
+        region is parked only when both priorities cannot change by themselves
+        (constant, precompiled or set), and woken (:meth:`_unpark`) when r's holder
+        changes, the holder exits or enters a state, or either priority is set.
+        Parking never changes a result: a parked region, evaluated, would
+        propose nothing."""
+        inst = slot.inst
+        age = t - slot.entered
+        until = _FOREVER
+        waits = []
+        for tr in slot.state.transitions:
+            if tr.event is not None:
+                continue  # evaluated when its event comes (see _propose)
+            if tr.timeout:
+                if slot.max_t is None:
+                    continue
+                if age < slot.max_t:
+                    until = min(until, slot.entered + slot.max_t)
+                    continue
+                return
+            if tr.done is not None:
+                return
+            gate = slot.min_t
+            a = tr.after_c
+            if a is None and tr.after_f is not None:
+                a = slot.after[tr.index]
+            if a is not None and a > gate:
+                gate = a
+            if age < gate:
+                until = min(until, slot.entered + gate)
+                continue
+            if tr.free_res is None:
+                return
+            for r in tr.free_res:
+                if not inst.free(r):
+                    break
+            else:
+                return  # its free() conjuncts hold: the rest of the guard is false
+            b = inst.cm.bind.get(r, r) if inst.cm.bind else r
+            h = self.holders.get(b)
+            if h is None or h is inst or h.prio_tick != _FOREVER or inst.prio_tick != _FOREVER:
+                return  # a priority evaluated every tick: poll
+            mh = self._min_hold_ticks
+            if mh:
+                since = h.hold_since.get(b, t)
+                if t - since < mh:
+                    until = min(until, since + mh)
+            waits.append(b)
+        slot.park = until
+        slot.park_res = tuple(waits)
+        for b in waits:
+            d = self._waiters.get(b)
+            if d is None:
+                d = self._waiters[b] = {}
+            d[slot] = None
+
+    def _unpark(self, r: str) -> None:
+        """free(r) may have changed: the regions waiting on it are evaluated again."""
+        d = self._waiters.pop(r, None)
+        if d:
+            for s in d:
+                s.park = 0
+
+    def _unpark_machine(self, inst: Instance) -> None:
+        """``inst``'s priority was set: free() of what it holds and of what it waits for
+        may have changed."""
+        if self._waiters:
+            for r in inst.held:
+                if r in self._waiters:
+                    self._unpark(r)
+        if inst.top is not None:
+            for s in inst.top.walk():
+                s.park = 0
+
+    def _unpark_all(self) -> None:
+        for d in self._waiters.values():
+            for s in d:
+                s.park = 0
+        self._waiters.clear()
 
     # -- phase 4 ----------------------------------------------------------
     def _execute(self, t: int, now: float, moves: list) -> None:
@@ -291,6 +387,10 @@ class TickPhases:
             self._writer = None
 
     def _exit_subtree(self, inst: Instance, slot: Slot, t: int) -> None:
+        if inst.held and self._waiters:  # its adaptation move may change: see _park
+            for r in inst.held:
+                if r in self._waiters:
+                    self._unpark(r)
         if not slot.subs:  # atomic state: the common case
             st = slot.state
             self._items.append((Exited, t * self.dt, inst.name, st.name))
@@ -463,6 +563,13 @@ class TickPhases:
             self._polled.pop(slot, None)
             slot.polled = False
         slot.ev_tick = -1
+        if slot.park:
+            slot.park = 0
+            for r in slot.park_res:
+                d = self._waiters.get(r)
+                if d is not None:
+                    d.pop(slot, None)
+            slot.park_res = ()
 
     def _acquire(self, inst: Instance, r: str, t: int) -> None:
         c = inst.res_count.get(r, 0)
@@ -479,6 +586,8 @@ class TickPhases:
             if r not in self._res_before:
                 self._res_before[r] = self.holders.get(r)
             self.holders[r] = inst
+            if r in self._waiters:
+                self._unpark(r)
 
     def _release(self, inst: Instance, r: str) -> None:
         c = inst.res_count.get(r, 0) - 1
@@ -493,6 +602,8 @@ class TickPhases:
                 if r not in self._res_before:
                     self._res_before[r] = inst
                 del self.holders[r]
+                if r in self._waiters:
+                    self._unpark(r)
 
     def _emit_resources(self) -> None:
         if not self._res_before:
@@ -522,6 +633,7 @@ class TickPhases:
         if not self._in_step:  # outside a tick (hot reload, defaults): immediate
             if name == "@priority":
                 inst.prio_override = value
+                self._unpark_machine(inst)
             else:
                 inst.vars[name] = value
             return
@@ -569,6 +681,7 @@ class TickPhases:
             if name == "@priority":
                 inst.prio_override = value
                 inst.prio_tick = -1
+                self._unpark_machine(inst)
             else:
                 inst.vars[name] = value
             items.append((Write, now, inst.name, name if name != "@priority" else "priority",

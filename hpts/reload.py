@@ -175,6 +175,7 @@ def swap_program(self, program: Program) -> list[str]:
                 inst.history[path] = _resolve_cfg(regions[path], named, [], inst.name)
         inst.finished = inst.top.state.final
     self.machines.update(new)
+    self._unpark_all()  # new definitions, new priorities: every region evaluated again
     self._patterns = self._patterns or any(tr.prefix is not None for cm in new.values()
                                            for st in cm.states for tr in st.transitions)
     self._bound_cms = bound

@@ -162,6 +162,7 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         self.holders: dict[str, Instance] = {}
         self._count = 0
         self._polled: dict[Slot, None] = {}
+        self._waiters: dict[str, dict[Slot, None]] = {}  # resource -> parked regions
         self._wake: dict[int, list[Slot]] = {}
         self._listen: dict[str, dict[Slot, None]] = {}
         self._during: dict[Slot, None] = {}
