@@ -21,6 +21,7 @@ from hpts.steps import Move, Preemption, Proposal
 _INF = math.inf
 _FOREVER = 1 << 62  # prio_tick of a priority that cannot change until overridden
 _NO_WRITES: dict = {}  # the (always empty) overlay while evaluating a priority
+_EMPTY: frozenset = frozenset()
 
 
 class Arbitration:
@@ -269,33 +270,39 @@ class Arbitration:
         margin = self.hysteresis.margin
         parts: list[sched.Participant] = []
         index: dict[Instance, int] = {}
+        Option, Participant = sched.Option, sched.Participant
+        # who asks for each resource in a go option: a participant's index, or -1
+        # when two or more do (the holders of those resources, contested, may yield)
+        demand: dict[str, int] = {}
         for inst, plist in bidders:
             opts = self._go_options(inst, plist)
-            opts.append(sched.Option("stay", 0.0, frozenset(inst.held)))
-            index[inst] = len(parts)
-            parts.append(sched.Participant(inst, inst.name, inst.order, self._priority(inst),
-                                           opts))
+            k = len(parts)
+            for o in opts:
+                for rs in (o.holds, o.admit):
+                    for r in rs:
+                        j = demand.get(r)
+                        if j is None:
+                            demand[r] = k
+                        elif j != k:
+                            demand[r] = -1
+            opts.append(Option("stay", 0.0, frozenset(inst.held) if inst.held else _EMPTY))
+            index[inst] = k
+            parts.append(Participant(inst, inst.name, inst.order, inst.prio_val if
+                                     inst.prio_tick >= t else self._priority(inst), opts))
         # holders of the resources wanted become participants
-        wanted: set = set()
-        for p in parts:
-            for o in p.options:
-                wanted |= o.holds | o.admit
-        for r in sorted(wanted):
-            h = self.holders.get(r)
+        holders = self.holders
+        for r in sorted(demand):
+            h = holders.get(r)
             if h is not None and h not in index:
                 index[h] = len(parts)
-                parts.append(sched.Participant(h, h.name, h.order, self._priority(h), [
-                    sched.Option("stay", 0.0, frozenset(h.held))]))
+                parts.append(Participant(h, h.name, h.order, self._priority(h), [
+                    Option("stay", 0.0, frozenset(h.held))]))
         # preempt options, for the holders of resources another participant asks for
-        demand: dict[str, set] = {}
-        for k, p in enumerate(parts):
-            for o in p.options:
-                if o.kind == "go":
-                    for r in o.holds | o.admit:
-                        demand.setdefault(r, set()).add(k)
         for k, p in enumerate(parts):
             inst = p.key
-            contested = {r for r in inst.held if demand.get(r, ()) and demand[r] != {k}}
+            if not inst.held:
+                continue
+            contested = [r for r in inst.held if demand.get(r, k) != k]
             if not contested:
                 continue
             res = frozenset(contested)
@@ -305,8 +312,8 @@ class Arbitration:
             slot, target, released = mv
             released = released - _cfg_uses(target.init_cfg)  # the adaptation state keeps
             p.yieldable = released
-            p.options.append(sched.Option(
-                "preempt", -(p.priority + margin), frozenset(inst.held - released), frozenset(),
+            p.options.append(Option(
+                "preempt", -(p.priority + margin), frozenset(inst.held - released), _EMPTY,
                 [Preemption(slot, target, slot.state)]))
         parts.sort(key=lambda p: p.order)
         new_wanted: dict[str, float] = {}

@@ -62,6 +62,7 @@ class CTrans:
     __slots__ = ("source", "target", "loc", "event", "guard", "after_c", "after_f", "timeout",
                  "index", "prefix", "up", "cfg", "enter_res", "init_uses", "init_inh",
                  "internal", "hist", "hist_of", "keep", "done", "free_res",
+                 "free_only",
                  "pref_c", "pref_f", "actions", "order", "why", "neutral", "model")
 
 
@@ -235,6 +236,7 @@ class CMachine:
                 escope = self.tscope if t.event else self.scope
                 tr.guard = compile_expr(t.guard, escope) if t.guard is not None else None
                 tr.free_res = _free_prefix(t.guard)
+                tr.free_only = isinstance(t.guard, m.Call)  # the guard is free(r) alone
                 tr.after_c, tr.after_f = self._duration(t.after, "after delay")
                 ok, val = constant(t.preference)
                 if t.preference is None:

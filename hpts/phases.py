@@ -204,13 +204,17 @@ class TickPhases:
             if age < gate:
                 until = min(until, slot.entered + gate)
                 continue
-            if tr.free_res is None:
+            fr = tr.free_res
+            if fr is None:
                 return
-            for r in tr.free_res:
-                if not inst.free(r):
-                    break
+            if tr.free_only:  # the guard is free(r), and it was false
+                r = fr[0]
             else:
-                return  # its free() conjuncts hold: the rest of the guard is false
+                for r in fr:
+                    if not inst.free(r):
+                        break
+                else:
+                    return  # its free() conjuncts hold: the rest of the guard is false
             b = inst.cm.bind.get(r, r) if inst.cm.bind else r
             h = self.holders.get(b)
             if h is None or h is inst or h.prio_tick != _FOREVER or inst.prio_tick != _FOREVER:

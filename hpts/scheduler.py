@@ -80,16 +80,17 @@ def components(parts: list[Participant]) -> list[list[int]]:
     owner: dict[str, int] = {}
     for i, p in enumerate(parts):
         for o in p.options:
-            for r in o.holds | o.admit:
-                j = owner.setdefault(r, i)
-                if j != i:
-                    a, b = find(i), find(j)
-                    if a != b:
-                        parent[max(a, b)] = min(a, b)
+            for rs in (o.holds, o.admit):
+                for r in rs:
+                    j = owner.setdefault(r, i)
+                    if j != i:
+                        a, b = find(i), find(j)
+                        if a != b:
+                            parent[max(a, b)] = min(a, b)
     groups: dict[int, list[int]] = {}
-    for i in range(len(parts)):
+    for i in range(len(parts)):  # i ascending: each group sorted, keyed by its least
         groups.setdefault(find(i), []).append(i)
-    return [sorted(g) for g in sorted(groups.values(), key=min)]
+    return sorted(groups.values(), key=lambda g: g[0])
 
 
 def _admissible(parts: list[Participant], idx: list[int], choice: dict[int, int],
@@ -122,6 +123,8 @@ def solve_component(parts: list[Participant], idx: list[int], margin: float) -> 
     if len(idx) > EXACT_MAX:
         return _greedy(parts, idx, margin), False
     choice = _one_resource(parts, idx)
+    if choice is None:
+        choice = _one_holder(parts, idx, margin)
     if choice is not None:
         return choice, True
     choice = _exact(parts, idx, margin, NODE_BUDGET)
@@ -177,6 +180,69 @@ def _one_resource(parts: list[Participant], idx: list[int]) -> dict[int, int] | 
         stays[i] = stay
     if best_i < 0 or 1 + len(idx) * combos > NODE_BUDGET:
         return None
+    stays[best_i] = best_o
+    return stays
+
+
+def _one_holder(parts: list[Participant], idx: list[int], margin: float
+                ) -> dict[int, int] | None:
+    """The answer of :func:`_exact` for a crowd asking for one resource that a
+    machine holds, without the search; None when the component is not one.
+
+    The component: one holder ``H`` whose options are ``stay`` holding exactly
+    ``r`` then ``preempt`` holding nothing (weight ``-(priority + margin)`` < 0),
+    and at most 7 others, each with ``go`` options holding exactly ``r``
+    (inheriting nothing else, positive weights) then last a ``stay`` holding
+    nothing.  Either everybody stays (total 0), or H is preempted and one ``go``
+    of weight ``w`` fires (total ``w - (priority + margin)``): the best total, and
+    on a tie the first combination in the search order of :func:`_exact`
+    (participants in ``idx`` order, options in order) -- the first participant
+    offering the largest ``w``, its first option of that weight."""
+    if len(idx) > 8:
+        return None
+    holder = -1
+    r = None
+    for i in idx:
+        options = parts[i].options
+        if len(options) == 2 and options[0].kind == "stay" and options[1].kind == "preempt":
+            if holder >= 0 or len(options[0].holds) != 1 or options[1].holds:
+                return None
+            holder = i
+            (r,) = options[0].holds
+    if holder < 0 or not parts[holder].options[1].weight < 0.0:
+        return None
+    best_w, best_i, best_o = -float("inf"), -1, -1
+    stays: dict[int, int] = {holder: 0}
+    combos = 2
+    for i in idx:
+        if i == holder:
+            continue
+        options = parts[i].options
+        if len(options) > 3 or options[-1].kind != "stay" or options[-1].holds:
+            return None
+        combos *= len(options)
+        for oi in range(len(options) - 1):
+            o = options[oi]
+            if o.kind != "go" or o.holds != {r} or not o.weight > 0.0 or (
+                    o.admit and not o.admit <= o.holds):
+                return None
+            if o.weight > best_w:
+                best_w, best_i, best_o = o.weight, i, oi
+        stays[i] = len(options) - 1
+    if best_i < 0 or 1 + len(idx) * combos > NODE_BUDGET:
+        return None
+    # the total of H preempted + best_i's go, summed in search order (exactly as _exact)
+    total = 0.0
+    for i in idx:
+        if i == holder:
+            total += parts[i].options[1].weight
+        elif i == best_i:
+            total += best_w
+        else:
+            total += 0.0
+    if total < 0.0 or (total == 0.0 and holder < best_i):
+        return stays  # everybody stays (on a tie: found first)
+    stays[holder] = 1
     stays[best_i] = best_o
     return stays
 

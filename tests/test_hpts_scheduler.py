@@ -506,3 +506,39 @@ def test_crowd_on_one_free_resource_same_answer_as_the_exact_search() -> None:
     held = [_p(0, 1, ("go", 2.0, frozenset("R")), ("stay", 0.0, frozenset())),
             _p(1, 1, ("stay", 0.0, frozenset("R")))]
     assert sched._one_resource(held, [0, 1]) is None
+
+
+def test_crowd_on_a_held_resource_same_answer_as_the_exact_search() -> None:
+    # the shortcut for a crowd asking for a resource one machine holds
+    # (sched._one_holder) must give what the exact search gives, ties included:
+    # everybody stays, or the holder is preempted and the first of the strongest goes
+    import random
+
+    rng = random.Random(7)
+    weights = [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+    seen = {"stays": 0, "preempts": 0, "ties": 0}
+    for _ in range(600):
+        n = rng.randint(1, 5)
+        pos = rng.randint(0, n)  # where the holder is in launch order
+        margin = rng.choice([0.0, 0.5])
+        prio = rng.choice([0.5, 1.0, 2.0])
+        specs = []
+        for _k in range(n):
+            ws = [rng.choice(weights) for _ in range(rng.randint(1, 2))]
+            specs.append([("go", w, frozenset("R")) for w in ws] + [("stay", 0.0, frozenset())])
+        specs.insert(pos, [("stay", 0.0, frozenset("R")), ("preempt", -(prio + margin),
+                                                            frozenset())])
+        parts = [_p(i, prio if i == pos else 1, *o, yieldable="R" if i == pos else ())
+                 for i, o in enumerate(specs)]
+        (comp,) = sched.components(parts)
+        fast = sched._one_holder(parts, comp, margin)
+        assert fast is not None
+        assert fast == sched._exact(parts, comp, margin, sched.NODE_BUDGET), specs
+        best = max(w for i, o in enumerate(specs) if i != pos for _k, w, _h in o)
+        seen["ties" if best == prio + margin else
+             "preempts" if fast[pos] == 1 else "stays"] += 1
+    assert min(seen.values()) > 20  # every case met, ties too
+    # not its case: the holder's preempt keeps a resource, or two holders
+    keep = [_p(0, 1, ("stay", 0.0, frozenset("RS")), ("preempt", -1.0, frozenset("S"))),
+            _p(1, 2, ("go", 2.0, frozenset("R")), ("stay", 0.0, frozenset()))]
+    assert sched._one_holder(keep, [0, 1], 0.0) is None
