@@ -30,12 +30,21 @@ class TickPhases:
             for inst in self._targeted:
                 inst.targeted = None
             self._targeted = []
+        ext = self._external
+        if not self._emitted and not self._host_hooks:  # external events only
+            items = self._items
+            while ext and ext[0][0] <= t:
+                _, _, name, args = heapq.heappop(ext)
+                if name not in events:
+                    events[name] = args
+                items.append((EventDelivered, now, name, args, None))
+            self._events = events
+            return
         queued = self._emitted
         self._emitted = []
         if self._host_hooks or self.host.sources:  # (else poll() returns nothing)
             for name, args in self.host.poll(now):
                 queued.append((name, args, None))
-        ext = self._external
         while ext and ext[0][0] <= t:
             _, _, name, args = heapq.heappop(ext)
             queued.append((name, args, None))
@@ -395,12 +404,25 @@ class TickPhases:
             for r in inst.held:
                 if r in self._waiters:
                     self._unpark(r)
-        if not slot.subs:  # atomic state: the common case
+        if not slot.subs:  # atomic state: the common case (_unregister inlined)
             st = slot.state
             self._items.append((Exited, t * self.dt, inst.name, st.name))
             if st.exit is not None:
                 self._run(inst, st.exit, slot.region)
-            self._unregister(slot)
+            if st.by_event:
+                listen = self._listen
+                for e in st.by_event:
+                    d = listen.get(e)
+                    if d is not None:
+                        d.pop(slot, None)
+            if st.during is not None:
+                self._during.pop(slot, None)
+            if slot.polled:
+                self._polled.pop(slot, None)
+                slot.polled = False
+            slot.ev_tick = -1
+            if slot.park:
+                self._unpark_slot(slot)
             for r in st.uses:
                 self._release(inst, r)
             return
@@ -444,7 +466,26 @@ class TickPhases:
             slot.next_during = t
             for r in st.uses:
                 self._acquire(inst, r, t)
-            self._register(slot, t, due)
+            # self._register(slot, t, due), inlined
+            if st.by_event:
+                listen = self._listen
+                for e in st.by_event:
+                    d = listen.get(e)
+                    if d is None:
+                        d = listen[e] = {}
+                    d[slot] = None
+            if st.during is not None:
+                self._during[slot] = None
+            slot.polled = False
+            if due is not None:
+                wt = t + due
+                if self._ticking and wt <= self.tick:  # entered during this tick: next one
+                    wt = self.tick + 1
+                wake = self._wake.get(wt)
+                if wake is None:
+                    self._wake[wt] = [slot]
+                else:
+                    wake.append(slot)
             if st.entry is not None:
                 self._run(inst, st.entry, slot.region)
             if st.regions:
@@ -568,12 +609,16 @@ class TickPhases:
             slot.polled = False
         slot.ev_tick = -1
         if slot.park:
-            slot.park = 0
-            for r in slot.park_res:
-                d = self._waiters.get(r)
-                if d is not None:
-                    d.pop(slot, None)
-            slot.park_res = ()
+            self._unpark_slot(slot)
+
+    def _unpark_slot(self, slot: Slot) -> None:
+        """``slot`` leaves its state: it waits for nothing any more."""
+        slot.park = 0
+        for r in slot.park_res:
+            d = self._waiters.get(r)
+            if d is not None:
+                d.pop(slot, None)
+        slot.park_res = ()
 
     def _acquire(self, inst: Instance, r: str, t: int) -> None:
         c = inst.res_count.get(r, 0)

@@ -237,11 +237,14 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
 
     def post(self, event: str, args: Iterable = (), at: float | None = None) -> None:
         """Queue an external event for the tick at time ``at`` (default: the next tick)."""
-        if not isinstance(event, str) or not event:
+        if event.__class__ is not str and not isinstance(event, str) or not event:
             raise ValueError("an event needs a name")
-        if at is not None and not (isinstance(at, (int, float)) and math.isfinite(at / self.dt)):
+        if at is None:
+            tick = self.tick
+        elif not (isinstance(at, (int, float)) and math.isfinite(at / self.dt)):
             raise ValueError(f"event time must be a finite number of seconds, got {at!r}")
-        tick = self.tick if at is None else max(self.tick, math.ceil(at / self.dt - 1e-9))
+        else:
+            tick = max(self.tick, math.ceil(at / self.dt - 1e-9))
         self._ext_seq += 1
         heapq.heappush(self._external, (tick, self._ext_seq, event, list(args)))
 
@@ -319,7 +322,13 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
             moves = self._schedule(t, props) if props else None
             self._wanted = self._wanted_next
             if moves:
-                self._execute(t, now, moves)
+                mv = moves[0]
+                if len(moves) == 1 and mv.forced is None and mv.tr.target is not None and \
+                        not mv.tr.internal:  # one transition to a state: the hot path
+                    self._adapt_tick = -1
+                    self._execute_one(t, now, mv, mv.tr)
+                else:
+                    self._execute(t, now, moves)
             if self._during:
                 self._run_during(t)
             if self._controls or self._starts or self._waiting:
