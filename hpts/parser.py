@@ -48,16 +48,35 @@ _TOKEN = re.compile(r'"(?:[^"\\\n]|\\.)*"?|#[^\n]*|[A-Za-z_][A-Za-z0-9_]*|[0-9][
                     r'|->|[<>=!]=|\S')
 
 
+# the last text counted and its counts: the compiler's program budget and the
+# parser's file budget count the same text (the same object) one after the other
+_COUNTED: list = [None, None, None]  # text, tokens, states
+
+
 def count_tokens(text: str) -> int:
     """How many tokens ``text`` holds, counted by one regular-expression scan
     (a tenth of the parser's time): a file is refused from this count before it is
     parsed (the parser's time is proportional to it)."""
-    return _TOKEN.subn("", text)[1]
+    c = _COUNTED
+    if c[0] is text and c[1] is not None:
+        return c[1]
+    n = _TOKEN.subn("", text)[1]
+    if c[0] is not text:
+        c[2] = None
+    c[0], c[1] = text, n
+    return n
 
 
 def count_states(text: str) -> int:
     """How many ``state`` lines ``text`` holds (a cheap scan before parsing)."""
-    return len(_STATE_LINE.findall(text))
+    c = _COUNTED
+    if c[0] is text and c[2] is not None:
+        return c[2]
+    n = len(_STATE_LINE.findall(text))
+    if c[0] is not text:
+        c[1] = None
+    c[0], c[2] = text, n
+    return n
 
 
 def _token_budget(text: str, filename: str) -> list[Diagnostic]:
@@ -80,7 +99,7 @@ def _check_text(text: str, filename: str) -> list[Diagnostic]:
     if len(text) > MAX_FILE:
         return [Diagnostic(Loc(filename, 1, 1), f"file too large: {len(text)} characters, at "
                            f"most {MAX_FILE} (the resource budget)")]
-    n_states = len(_STATE_LINE.findall(text))
+    n_states = count_states(text)
     if n_states > MAX_STATES:
         return [Diagnostic(Loc(filename, 1, 1), f"too many states: {n_states}, at most "
                            f"{MAX_STATES} per file (the resource budget)")]
