@@ -58,6 +58,12 @@ Further conventions, written once here:
   the region's initial state;
 * the machine priority is evaluated at most once per tick, when the scheduler
   or a ``free``/``wanted`` predicate needs it;
+* a polled region waiting on a false ``free(r)`` (or a later time) is *parked*
+  (:meth:`~hpts.phases.TickPhases._park`): skipped by phase 2 until that time or
+  until ``free(r)`` can change (r's holder changes, the holder exits or enters a
+  state, a priority is set -- the runtime's ``_waiters``); evaluated, it would
+  propose nothing, so the traces are those of evaluating it every tick.  The
+  hysteresis is fixed when the runtime is made;
 * ``start``/``stop``/``suspend``/``resume`` of a child machine take effect at the
   end of the tick (a started child enters its initial states then); stopping a
   machine runs its exit actions and stops its children; a suspended machine
