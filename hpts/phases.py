@@ -19,6 +19,7 @@ from hpts.lowering import CMachine, CRegion, CState, _due
 from hpts.steps import EventDelivered, Exited, Fired, Proposal, ResourceChange, Write
 
 _NO_WRITES: dict = {}
+_new = object.__new__
 _FOREVER = 1 << 62  # (= hpts.arbitration._FOREVER) a priority that cannot change
 
 
@@ -165,13 +166,17 @@ class TickPhases:
                 found = props.get(inst)
                 if found is None:
                     found = props[inst] = []
+            # Proposal(slot, tr, pref, args) without the call of __init__ (the hot path)
+            p = _new(Proposal)
+            p.inst, p.tr, p.pref, p.args = inst, tr, pref, args
             if tr.up:  # leaves its composite: competes in the region it exits
                 target_slot = slot
                 for _ in range(tr.up):
                     target_slot = target_slot.parent
-                found.append(Proposal(target_slot, tr, pref, args))
+                p.slot = target_slot
             else:
-                found.append(Proposal(slot, tr, pref, args))
+                p.slot = slot
+            found.append(p)
         if found is None and slot.polled and slot.state.parkable:
             self._park(slot, t)
 
@@ -358,7 +363,19 @@ class TickPhases:
         saved = slot.config() if cfg[0].adaptation and not st.adaptation else None
         if saved is not None:
             inst.ages[slot.region.path] = _ages(slot, t)
-        self._exit_subtree(inst, slot, t)
+        if (not slot.subs and st.exit is None and not st.uses and st.during is None and
+                not slot.polled and not slot.park and not (inst.held and self._waiters)):
+            # _exit_subtree of an atomic state with nothing to undo but its listeners
+            self._items.append((Exited, now, inst.name, st.name))
+            if st.by_event:
+                listen = self._listen
+                for e in st.by_event:
+                    d = listen.get(e)
+                    if d is not None:
+                        d.pop(slot, None)
+            slot.ev_tick = -1
+        else:
+            self._exit_subtree(inst, slot, t)
         if saved is not None:
             inst.history[slot.region.path] = saved
         if self._buf:

@@ -106,6 +106,7 @@ from hpts.phases import TickPhases
 from hpts.steps import StepRecord
 
 _NO_WRITES: dict = {}  # the (always empty) overlay while evaluating a priority
+_new = object.__new__
 GC_PAUSE_MIN = 64  # machines from which a tick pauses the cyclic garbage collector
 
 __all__ = ["Runtime", "MachineHandle", "HptsRuntimeError", "Hysteresis", "Instance", "Slot",
@@ -301,7 +302,10 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         listeners receive the trace records written from it."""
         t = self.tick
         now = t * self.dt
-        record = StepRecord(t, now, self._items)  # with what happened between ticks
+        # StepRecord(t, now, self._items) -- with what happened between ticks -- without
+        # the call of __init__ (the hot path)
+        record = _new(StepRecord)
+        record.tick, record.time, record.raw, record._items = t, now, self._items, None
         self._in_step = self._ticking = True
         if self._explain:
             self._explain = []
@@ -325,7 +329,20 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
                 self._targeted = []
             props = self._propose(t)
             self._wanted_next = _NO_WRITES  # _resolve puts a new dict here
-            moves = self._schedule(t, props) if props else None
+            if not props:
+                moves = None
+            elif len(props) == 1 and not self.record_explain:
+                # one machine, resource-free: its best proposals are the moves
+                # (_schedule's first case, without the call)
+                for inst, plist in props.items():
+                    if inst.cm.uses_any:
+                        moves = self._schedule(t, props)
+                    elif len(plist) == 1:
+                        moves = plist
+                    else:
+                        moves = self._best_moves(plist)
+            else:
+                moves = self._schedule(t, props)
             self._wanted = self._wanted_next
             if moves:
                 mv = moves[0]
