@@ -22,6 +22,7 @@ _INF = math.inf
 _FOREVER = 1 << 62  # prio_tick of a priority that cannot change until overridden
 _NO_WRITES: dict = {}  # the (always empty) overlay while evaluating a priority
 _EMPTY: frozenset = frozenset()
+_new = object.__new__
 
 
 class Arbitration:
@@ -138,9 +139,14 @@ class Arbitration:
         p = self._priority(inst)
         if len(plist) == 1:  # the common case: one fireable transition
             holds, admit = self._after(inst, plist)
-            o = sched.Option("go", p * plist[0].pref, holds, admit - holds, plist)
+            # sched.Option("go", weight, holds, admit - holds, plist), without the call
+            o = _new(sched.Option)
+            o.kind, o.weight, o.holds, o.moves = "go", p * plist[0].pref, holds, plist
+            o.admit = admit - holds if admit else admit
             if plist[0].tr.target is None and not plist[0].tr.internal and self.record_explain:
                 o.label = self._resume_label(inst, plist[0])
+            else:
+                o.label = ""
             return [o]
         by_slot: dict[Slot, list] = {}
         for q in plist:
@@ -285,10 +291,17 @@ class Arbitration:
                             demand[r] = k
                         elif j != k:
                             demand[r] = -1
-            opts.append(Option("stay", 0.0, frozenset(inst.held) if inst.held else _EMPTY))
+            # Option("stay", 0.0, held) and the Participant, without the calls
+            o = _new(Option)
+            o.kind, o.weight, o.admit, o.moves, o.label = "stay", 0.0, _EMPTY, [], ""
+            o.holds = frozenset(inst.held) if inst.held else _EMPTY
+            opts.append(o)
             index[inst] = k
-            parts.append(Participant(inst, inst.name, inst.order, inst.prio_val if
-                                     inst.prio_tick >= t else self._priority(inst), opts))
+            p = _new(Participant)
+            p.key, p.name, p.order, p.options, p.yieldable = (inst, inst.name, inst.order,
+                                                              opts, _EMPTY)
+            p.priority = inst.prio_val if inst.prio_tick >= t else self._priority(inst)
+            parts.append(p)
         # holders of the resources wanted become participants
         holders = self.holders
         for r in sorted(demand):

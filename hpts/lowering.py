@@ -491,6 +491,8 @@ def _due(st: CState, min_t: int, max_t: int | None, after: list | None) -> int |
 
 
 def _cfg_states(cfg) -> list[CState]:
+    if not cfg[1]:
+        return [cfg[0]]
     out = [cfg[0]]
     for sub in cfg[1]:
         out.extend(_cfg_states(sub))
@@ -498,6 +500,8 @@ def _cfg_states(cfg) -> list[CState]:
 
 
 def _cfg_uses(cfg) -> frozenset:
+    if not cfg[1]:  # one atomic state: its own (frozen) set
+        return cfg[0].uses
     acc = set(cfg[0].uses)
     for sub in cfg[1]:
         acc |= _cfg_uses(sub)
@@ -505,6 +509,8 @@ def _cfg_uses(cfg) -> frozenset:
 
 
 def _cfg_inherited(cfg) -> frozenset:
+    if not cfg[1]:
+        return cfg[0].inherited
     acc = set(cfg[0].inherited)
     for sub in cfg[1]:
         acc |= _cfg_inherited(sub)
