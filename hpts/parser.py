@@ -153,14 +153,29 @@ def gc_paused() -> Iterator[None]:
     """Python's cyclic garbage collector paused (then restored as it was):
     reading a file allocates tens of thousands of objects and frees none, and
     the collector would scan them again and again (13 % of a large file's
-    compile time)."""
+    compile time).  They are long-lived (the program), so on the way out they
+    join the oldest generation at once (:func:`promote_young`) instead of being
+    scanned as young objects by the first collection after (8 % more)."""
     was = gc.isenabled()
     gc.disable()
     try:
         yield
     finally:
         if was:
+            promote_young()
             gc.enable()
+
+
+def promote_young() -> None:
+    """Move every object the collector tracks into its oldest generation and
+    reset the young generation's count: ``gc.freeze()`` then ``gc.unfreeze()``
+    (two list splices, whatever the number of objects).  Nothing is freed or
+    kept alive by it; cyclic garbage among those objects waits for the next full
+    collection.  Skipped when the process has frozen objects of its own (which
+    ``unfreeze`` would release)."""
+    if not gc.get_freeze_count():
+        gc.freeze()
+        gc.unfreeze()
 
 
 def parse_source(text: str, filename: str) -> ParsedFile:
