@@ -707,6 +707,9 @@ def test_benchmark_runs_the_same_chart_in_the_three_engines() -> None:
     assert res["one_resource"]["ms_per_tick_explain_off"]["30"] > 0
     # the same number of event steps leaves the three engines in the same state
     assert len(set(res["final_states"].values())) == 1
+    # issue 11's targets are reported with what was measured (10 000 machines: not run)
+    assert set(res["targets"]) == {"sismic_ratio"}
+    assert res["targets"]["sismic_ratio"]["measured"] == res["sismic_ratio"]
 
 
 def test_host_event_sources_are_polled_each_tick() -> None:

@@ -39,7 +39,10 @@ machine count; explanation on, wall clock), ``us_per_machine_tick``,
 ``ms_per_tick_explain_off``, ``cpu_ms_per_tick`` and ``cpu_ms_per_tick_explain_off``
 (CPU time), ``ms_per_tick_gc_running``, ``one_resource`` (the same keys, keyed by
 machine count), ``us_per_step`` (per engine; ``hpts_explain_on`` too),
-``cpu_us_per_step``, ``sismic_ratio``, ``py_trees_ratio``.
+``cpu_us_per_step``, ``sismic_ratio``, ``py_trees_ratio``, and ``targets``: the
+targets of issue 11 (``sismic_ratio`` at least :data:`TARGET_SISMIC_RATIO`;
+``ms_per_tick`` of 10 000 machines below :data:`TARGET_MS_10000`) with, for
+each, the value measured and whether it is met (printed too).
 """
 
 from __future__ import annotations
@@ -56,6 +59,9 @@ from _bench_common import parse, parser, report  # noqa: E402
 from hpts import model as m  # noqa: E402
 from hpts.compiler import compile_source  # noqa: E402
 from hpts.runtime import Runtime  # noqa: E402
+
+TARGET_SISMIC_RATIO = 10.0  # issue 11: an event step at least 10x faster than sismic's
+TARGET_MS_10000 = 50.0  # issue 11: 10 000 machines in less than 50 ms per tick
 
 WORKER = """
 machine Worker(level: number)
@@ -353,7 +359,20 @@ def run(counts=(10, 100, 1000, 10000), ticks: int = 50, steps: int = 5000,
         "py_trees_ratio": round(p_us / h_us, 2),
         "final_states": {"hpts": h_state, "sismic": s_state, "py_trees": p_state},
         "contention": stats,
+        "targets": _targets(s_us / h_us, ms.get("10000")),
     }
+
+
+def _targets(sismic_ratio: float, ms_10000: float | None) -> dict:
+    """Issue 11's targets, the values measured and whether each is met (the 10 000
+    machines one only when that count was run)."""
+    out = {"sismic_ratio": {"target": f">= {TARGET_SISMIC_RATIO:g}",
+                            "measured": round(sismic_ratio, 2),
+                            "met": sismic_ratio >= TARGET_SISMIC_RATIO}}
+    if ms_10000 is not None:
+        out["ms_per_tick_10000"] = {"target": f"< {TARGET_MS_10000:g}", "measured": ms_10000,
+                                    "met": ms_10000 < TARGET_MS_10000}
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -388,6 +407,10 @@ def main(argv: list[str] | None = None) -> int:
           f"hpts is {res['sismic_ratio']:.1f}x faster")
     print(f"  py_trees           {u['py_trees']:8.2f} / {cu['py_trees']:8.2f}   "
           f"hpts is {res['py_trees_ratio']:.1f}x faster")
+    print("targets (issue 11):")
+    for key, tgt in res["targets"].items():
+        print(f"  {key:18s} {tgt['target']:>6s}   measured {tgt['measured']:g}   "
+              f"{'met' if tgt['met'] else 'NOT met'}")
     report(res, ns.json)
     return 0
 

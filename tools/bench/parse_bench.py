@@ -17,10 +17,11 @@ one warm-up compile.
    parser refuses, and words every syntax error) reads it: the reference, and
    the whole front end before the fast parser existed.
 
-Printed: lines/s of both and their ratio.  With ``--json`` the last line is one
-JSON object: ``parse_lines_per_s`` (fast, the front end's throughput),
-``lark_lines_per_s``, ``ratio``, ``lines``, ``ms_per_compile`` and
-``lark_ms_per_compile``.
+Printed: lines/s of both and their ratio, and the target of issue 11 (the fast
+parser at :data:`TARGET_LINES_PER_S` lines/s or more).  With ``--json`` the last
+line is one JSON object: ``parse_lines_per_s`` (fast, the front end's
+throughput), ``lark_lines_per_s``, ``ratio``, ``lines``, ``ms_per_compile``,
+``lark_ms_per_compile``, ``target_lines_per_s`` and ``target_met``.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from hpts import fastparse  # noqa: E402
 from hpts.compiler import compile_source  # noqa: E402
 
 EXAMPLE = ROOT / "tests" / "data" / "hpts" / "observe_paintings.hpts"
+TARGET_LINES_PER_S = 20_000  # issue 11: parsing at 20 000 lines per second or more
 
 
 def big_file(lines: int) -> tuple[str, int]:
@@ -80,7 +82,9 @@ def run(lines: int = 8000, runs: int = 3) -> dict:
         fastparse.parse = keep
     return {"lines": n, "parse_lines_per_s": round(n / fast), "lark_lines_per_s": round(n / slow),
             "ratio": round(slow / fast, 2), "ms_per_compile": round(fast * 1e3, 2),
-            "lark_ms_per_compile": round(slow * 1e3, 2)}
+            "lark_ms_per_compile": round(slow * 1e3, 2),
+            "target_lines_per_s": TARGET_LINES_PER_S,
+            "target_met": n / fast >= TARGET_LINES_PER_S}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -90,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  fast parser  {res['ms_per_compile']:9.1f} ms  {res['parse_lines_per_s']:8d} lines/s")
     print(f"  Lark alone   {res['lark_ms_per_compile']:9.1f} ms  {res['lark_lines_per_s']:8d} "
           f"lines/s   (the fast parser is {res['ratio']:.1f}x faster)")
+    print(f"  target       >= {TARGET_LINES_PER_S} lines/s (fast parser): "
+          f"{'met' if res['target_met'] else 'NOT met'}")
     report(res, ns.json)
     return 0
 
