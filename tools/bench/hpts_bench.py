@@ -42,7 +42,10 @@ machine count), ``us_per_step`` (per engine; ``hpts_explain_on`` too),
 ``cpu_us_per_step``, ``sismic_ratio``, ``py_trees_ratio``, and ``targets``: the
 targets of issue 11 (``sismic_ratio`` at least :data:`TARGET_SISMIC_RATIO`;
 ``ms_per_tick`` of 10 000 machines below :data:`TARGET_MS_10000`) with, for
-each, the value measured and whether it is met (printed too).
+each, the value measured and whether it is met (printed too).  The tick's target
+is judged on both clocks: ``measured`` (wall, ``ms_per_tick``) and
+``cpu_measured`` (``cpu_ms_per_tick``), ``met`` / ``cpu_met``; on a shared machine
+the wall clock also counts the other processes' turns.
 """
 
 from __future__ import annotations
@@ -359,19 +362,21 @@ def run(counts=(10, 100, 1000, 10000), ticks: int = 50, steps: int = 5000,
         "py_trees_ratio": round(p_us / h_us, 2),
         "final_states": {"hpts": h_state, "sismic": s_state, "py_trees": p_state},
         "contention": stats,
-        "targets": _targets(s_us / h_us, ms.get("10000")),
+        "targets": _targets(s_us / h_us, ms.get("10000"), cpu.get("10000")),
     }
 
 
-def _targets(sismic_ratio: float, ms_10000: float | None) -> dict:
+def _targets(sismic_ratio: float, ms_10000: float | None, cpu_10000: float | None) -> dict:
     """Issue 11's targets, the values measured and whether each is met (the 10 000
     machines one only when that count was run)."""
     out = {"sismic_ratio": {"target": f">= {TARGET_SISMIC_RATIO:g}",
                             "measured": round(sismic_ratio, 2),
                             "met": sismic_ratio >= TARGET_SISMIC_RATIO}}
-    if ms_10000 is not None:
+    if ms_10000 is not None and cpu_10000 is not None:
         out["ms_per_tick_10000"] = {"target": f"< {TARGET_MS_10000:g}", "measured": ms_10000,
-                                    "met": ms_10000 < TARGET_MS_10000}
+                                    "met": ms_10000 < TARGET_MS_10000,
+                                    "cpu_measured": cpu_10000,
+                                    "cpu_met": cpu_10000 < TARGET_MS_10000}
     return out
 
 
@@ -409,8 +414,12 @@ def main(argv: list[str] | None = None) -> int:
           f"hpts is {res['py_trees_ratio']:.1f}x faster")
     print("targets (issue 11):")
     for key, tgt in res["targets"].items():
-        print(f"  {key:18s} {tgt['target']:>6s}   measured {tgt['measured']:g}   "
-              f"{'met' if tgt['met'] else 'NOT met'}")
+        line = (f"  {key:18s} {tgt['target']:>6s}   measured {tgt['measured']:g}   "
+                f"{'met' if tgt['met'] else 'NOT met'}")
+        if "cpu_measured" in tgt:
+            line += (f" (wall); CPU {tgt['cpu_measured']:g}   "
+                     f"{'met' if tgt['cpu_met'] else 'NOT met'}")
+        print(line)
     report(res, ns.json)
     return 0
 
