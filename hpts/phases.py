@@ -385,9 +385,26 @@ class TickPhases:
             self._run(inst, tr.actions, slot.region)
             if self._buf:
                 self._flush()
-        self._enter(inst, slot, cfg, t, None)
+        nst = cfg[0]
+        if (nst.static is not None and not nst.regions and not nst.uses and
+                nst.entry is None and nst.during is None and nst.static[3] is None):
+            # _enter of an atomic state that only listens to events, inlined
+            slot.state, slot.entered, slot.ev_tick = nst, t, -1
+            slot.min_t, slot.max_t, slot.every_t, _due = nst.static
+            slot.after = None
+            slot.next_during = t
+            slot.polled = False
+            slot.subs = []
+            listen = self._listen
+            for e in nst.by_event:
+                d = listen.get(e)
+                if d is None:
+                    d = listen[e] = {}
+                d[slot] = None
+        else:
+            self._enter(inst, slot, cfg, t, None)
         items = self._items
-        items.append((Fired, now, inst.name, st.name, cfg[0].name, tr.why,
+        items.append((Fired, now, inst.name, st.name, nst.name, tr.why,
                       slot.label() if slot.region.path else None))
         if slot.subs:
             for s in slot.walk():
