@@ -33,7 +33,7 @@ class Slot:
 
     __slots__ = ("inst", "region", "state", "entered", "min_t", "max_t", "after", "next_during",
                  "every_t", "subs", "parent", "alive", "polled", "ev_tick", "park",
-                 "park_res")
+                 "park_res", "recheck")
 
     def __init__(self, inst: Instance, region: CRegion, parent: Slot | None):
         self.inst, self.region, self.parent = inst, region, parent
@@ -47,6 +47,7 @@ class Slot:
         # tick ``park`` unless ``free`` of one of ``park_res`` can have changed
         self.park = 0
         self.park_res: tuple = ()
+        self.recheck: str | None = None  # woken: its one guard free(recheck) asked first
 
     def walk(self):
         """This slot and every active sub-slot, pre-order (outermost first)."""

@@ -71,7 +71,8 @@ class CState:
                  "adaptation_for", "uses", "inherited", "min_c", "min_f", "max_c", "max_f",
                  "every_c", "every_f", "entry", "during", "exit", "regions", "transitions",
                  "by_event", "polled", "sub_uses", "init_cfg", "enter_res", "init_uses",
-                 "init_inh", "static", "model", "keeps_history", "parkable")
+                 "init_inh", "static", "model", "keeps_history", "parkable",
+                 "n_polled")
 
     def __repr__(self) -> str:
         return f"<state {self.name}>"
@@ -261,6 +262,7 @@ class CMachine:
             # a polled region in this state may wait for free(r) without being evaluated
             # every tick (hpts.phases, TickPhases._park)
             cs.parkable = any(tr.free_res for tr in cs.transitions if tr.event is None)
+            cs.n_polled = sum(tr.event is None for tr in cs.transitions)
         return cr
 
     def _resolve(self, tr: CTrans) -> None:

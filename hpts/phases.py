@@ -75,6 +75,9 @@ class TickPhases:
             for slot in list(self._polled):
                 if slot.park > t and not (has_ev and slot.state.by_event):
                     continue
+                if slot.recheck is not None and not (has_ev and slot.state.by_event) and \
+                        self._recheck(slot, t):
+                    continue
                 ev(slot, t, props)
         wake = self._wake.pop(t, None)
         if wake:
@@ -239,13 +242,42 @@ class TickPhases:
                 if t - since < mh:
                     until = min(until, since + mh)
             waits.append(b)
+            wtr = tr
         slot.park = until
         slot.park_res = tuple(waits)
+        # one transition without an event, guarded by free(r) alone, no time to wait:
+        # woken, the region first asks free(r) again (_recheck)
+        slot.recheck = r if (until == _FOREVER and len(waits) == 1 and not mh and
+                             slot.state.n_polled == 1 and wtr.free_only) else None
         for b in waits:
             d = self._waiters.get(b)
             if d is None:
                 d = self._waiters[b] = {}
             d[slot] = None
+
+    def _recheck(self, slot: Slot, t: int) -> bool:
+        """A woken region whose only transition without an event is guarded by
+        ``free(r)`` alone (``slot.recheck``): when ``free(r)`` is still false,
+        parked again at once (True) -- what :meth:`_evaluate` then :meth:`_park`
+        would do, without their loops; else (False) it is evaluated."""
+        inst = slot.inst
+        if inst.suspended or inst.stopped:
+            return False
+        r = slot.recheck
+        if inst.free(r):
+            return False
+        b = inst.cm.bind.get(r, r) if inst.cm.bind else r
+        h = self.holders.get(b)
+        if h is None or h is inst or h.prio_tick != _FOREVER or inst.prio_tick != _FOREVER:
+            return False
+        slot.ev_tick = t
+        slot.park = _FOREVER
+        slot.park_res = (b,)
+        d = self._waiters.get(b)
+        if d is None:
+            d = self._waiters[b] = {}
+        d[slot] = None
+        return True
 
     def _unpark(self, r: str) -> None:
         """free(r) may have changed: the regions waiting on it are evaluated again."""
@@ -364,7 +396,8 @@ class TickPhases:
         if saved is not None:
             inst.ages[slot.region.path] = _ages(slot, t)
         if (not slot.subs and st.exit is None and not st.uses and st.during is None and
-                not slot.polled and not slot.park and not (inst.held and self._waiters)):
+                not slot.polled and not slot.park and not slot.park_res and
+                not (inst.held and self._waiters)):
             # _exit_subtree of an atomic state with nothing to undo but its listeners
             self._items.append((Exited, now, inst.name, st.name))
             if st.by_event:
@@ -455,7 +488,7 @@ class TickPhases:
                 self._polled.pop(slot, None)
                 slot.polled = False
             slot.ev_tick = -1
-            if slot.park:
+            if slot.park or slot.park_res:
                 self._unpark_slot(slot)
             for r in st.uses:
                 self._release(inst, r)
@@ -642,12 +675,13 @@ class TickPhases:
             self._polled.pop(slot, None)
             slot.polled = False
         slot.ev_tick = -1
-        if slot.park:
+        if slot.park or slot.park_res:
             self._unpark_slot(slot)
 
     def _unpark_slot(self, slot: Slot) -> None:
         """``slot`` leaves its state: it waits for nothing any more."""
         slot.park = 0
+        slot.recheck = None
         for r in slot.park_res:
             d = self._waiters.get(r)
             if d is not None:
