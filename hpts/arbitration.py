@@ -232,6 +232,22 @@ class Arbitration:
         top = inst.top
         if top is None or inst.stopped:
             return None
+        if not top.subs:  # one atomic state: the loop below for that one slot
+            st, reg = top.state, top.region
+            if not reg.adaptations or st.adaptation or st.uninterruptible:
+                return None
+            cnt = inst.res_count
+            uses = st.uses
+            released = frozenset(r for r in inst.held if cnt.get(r, 0) - (r in uses) <= 0)
+            if not res <= released:
+                return None
+            target = next((a for a in reg.adaptations if a.adaptation_for and
+                           res <= a.adaptation_for), None)
+            if target is None:
+                target = next((a for a in reg.adaptations if not a.adaptation_for), None)
+            if target is None or _cfg_uses(target.init_cfg) & res:
+                return None
+            return top, target, released
         slots = list(top.walk())
         for slot in reversed(slots):  # innermost first
             reg = slot.region
