@@ -117,3 +117,36 @@ def test_visual_frames_pose_the_parts_as_the_visual_model_and_are_kept(tmp_path,
     monkeypatch.undo()
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     assert load_humanoid().visual_frames.ngeoms == vm.ngeoms  # rebuilt, not an error
+
+
+_LAZY_SCIPY = """
+import json, sys, time
+import numpy as np
+t0 = time.process_time()
+import director.perception.saliency as S
+cpu = time.process_time() - t0
+before = sorted(m for m in ("scipy.fft", "scipy.ndimage") if m in sys.modules)
+rgb = np.zeros((64, 64, 3), np.uint8)
+rgb[20:40, 24:44] = (255, 40, 0)  # a red square: the map peaks on it
+res = S.saliency(rgb)
+after = sorted(m for m in ("scipy.fft", "scipy.ndimage") if m in sys.modules)
+peak = np.unravel_index(int(np.argmax(res.map)), res.map.shape)
+print(json.dumps({"cpu": cpu, "before": before, "after": after,
+                  "peak": [float(p) / s for p, s in zip(peak, res.map.shape)]}))
+"""
+
+
+def test_the_saliency_module_imports_scipy_fft_and_ndimage_only_for_a_map():
+    """Importing the perception's saliency module (every story run does) loads neither
+    scipy.fft nor scipy.ndimage (≈ 0.5 s of CPU); the first map loads them and is right
+    (its peak on the red square)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.run([sys.executable, "-c", _LAZY_SCIPY], capture_output=True, text=True,
+                          env=env, cwd=ROOT, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["before"] == [], out
+    assert "scipy.fft" in out["after"], out
+    y, x = out["peak"]
+    assert 20 / 64 - 0.1 <= y <= 40 / 64 + 0.1 and 24 / 64 - 0.1 <= x <= 44 / 64 + 0.1, out
+    assert out["cpu"] < 0.3, out  # CPU time of the import (numpy loaded; scipy.fft: ≈ 0.45 s)

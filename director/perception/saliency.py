@@ -73,8 +73,10 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
-import scipy.fft as sfft
-from scipy import ndimage
+
+# scipy.fft and scipy.ndimage are imported where a map is computed (gabor_energy,
+# _warp), not here: importing them costs ≈ 0.5 s of CPU, which every ``director``
+# command importing the perception package would pay before its first tick.
 
 __all__ = [
     "SaliencyParams",
@@ -269,6 +271,8 @@ def gabor_energy(level_img: np.ndarray) -> np.ndarray:
     r = _GABOR_PAD
     x = np.pad(level_img - level_img.mean(), r, mode="symmetric")  # no wrap-around edge
     N = x.shape[-1]
+    import scipy.fft as sfft  # lazily: see the imports
+
     spec = sfft.fft2(x.astype(np.float32))
     out = sfft.ifft2(spec[None] * _gabor_bank(N), overwrite_x=True)
     return np.abs(out[:, r:r + n, r:r + n])
@@ -372,6 +376,8 @@ def _warp(img: np.ndarray, H: np.ndarray) -> np.ndarray:
     p = Hi @ np.stack([uu.ravel(), vv.ravel(), np.ones(n * n)])
     w = np.where(np.abs(p[2]) > 1e-12, p[2], 1e-12)
     x, y = p[0] / w - 0.5, p[1] / w - 0.5
+    from scipy import ndimage  # lazily: see the imports
+
     out = ndimage.map_coordinates(img, [y, x], order=1, mode="nearest")
     return out.reshape(n, n)
 
