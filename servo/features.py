@@ -407,6 +407,132 @@ class Points(Feature):
         )  # fmt: skip
         return g, (b0, b1, b2, b3, b4, b5), e2, inside
 
+    def least_squares(self, rows, s_star, bounds=(math.inf, math.inf)):
+        """``x = (LᵀL)⁻¹ Lᵀ e`` for the image points at the pose ``rows`` (cMo as nested
+        lists), fused in scalar code: the projection, e = s − s*, the sums of
+        :meth:`normal_equations` (eq 2.6's ``G = LᵀL``, ``b = Lᵀe``, same formulas, same
+        floats) and the Cholesky solve of :func:`servo.linalg.cholesky_solve6` written
+        for this G, whose structure it uses: ``g01 = g25 = 0`` and ``g00 = g11``, so the
+        first two pivots are equal and a dozen products vanish (the same result bit for
+        bit, checked by the tests; the camera law's per-step cost, thesis §2.2.3).
+
+        Returns ``(x0, …, x5, min r_ii, max r_ii, e2, inside)`` — the pivots for the rank
+        test of :func:`servo.linalg.pinv_small`, ``e2 = ‖e‖²``, whether every point is
+        within ``bounds`` — or None when a point is on or behind the image plane or G is
+        not numerically positive definite."""
+        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2) = rows[0], rows[1], rows[2]
+        xm, ym = bounds
+        nxm, nym = -xm, -ym
+        A = B = C = D = E = F = Gy = H = I = J = K = 0.0
+        M33 = M34 = M35 = M44 = M45 = M55 = 0.0
+        b0 = b1 = b2 = b3 = b4 = b5 = e2 = 0.0
+        inside = True
+        it = iter(s_star)
+        for (X, Y, Zo), xd, yd in zip(self._xyz, it, it, strict=True):
+            Z = r20 * X + r21 * Y + r22 * Zo + t2
+            if Z <= MIN_DEPTH:
+                return None
+            iz = 1.0 / Z
+            x = (r00 * X + r01 * Y + r02 * Zo + t0) * iz
+            y = (r10 * X + r11 * Y + r12 * Zo + t1) * iz
+            if inside and (x > xm or x < nxm or y > ym or y < nym):
+                inside = False
+            ex = x - xd
+            ey = y - yd
+            e2 += ex * ex + ey * ey
+            xx = x * x
+            yy = y * y
+            xy = x * y
+            r = xx + yy
+            iz2 = iz * iz
+            xiz = x * iz
+            yiz = y * iz
+            ox = 1.0 + xx
+            oy = 1.0 + yy
+            opr = 1.0 + r
+            q = xy * xy
+            A += iz2
+            B += xiz * iz
+            C += yiz * iz
+            D += r * iz2
+            E += xy * iz
+            F += ox * iz
+            Gy += yiz
+            H += oy * iz
+            I += xiz
+            J += yiz * opr
+            K += xiz * opr
+            M33 += q + oy * oy
+            M34 -= xy * (2.0 + r)
+            M35 -= x
+            M44 += ox * ox + q
+            M45 -= y
+            M55 += r
+            b0 -= iz * ex
+            b1 -= iz * ey
+            b2 += xiz * ex + yiz * ey
+            b3 += xy * ex + oy * ey
+            b4 -= ox * ex + xy * ey
+            b5 += y * ex - x * ey
+        # Cholesky G = R Rᵀ (cholesky_solve6) of G = [[A, 0, −B, −E, F, −Gy], [·, A, −C, −H,
+        # E, I], [·, ·, D, J, −K, 0], [·, ·, ·, M33, M34, M35], [·, ·, ·, ·, M44, M45],
+        # [·, ·, ·, ·, ·, M55]]: l10 = 0, so l11 = l00 and the l10 terms drop.
+        if not A > 0.0:
+            return None
+        l00 = math.sqrt(A)
+        i0 = 1.0 / l00
+        l20 = -B * i0
+        l30 = -E * i0
+        l40 = F * i0
+        l50 = -Gy * i0
+        l21 = -C * i0
+        l31 = -H * i0
+        l41 = E * i0
+        l51 = I * i0
+        d = D - l20 * l20 - l21 * l21
+        if not d > 0.0:
+            return None
+        l22 = math.sqrt(d)
+        i2 = 1.0 / l22
+        l32 = (J - l30 * l20 - l31 * l21) * i2
+        l42 = (-K - l40 * l20 - l41 * l21) * i2
+        l52 = (-(l50 * l20) - l51 * l21) * i2
+        d = M33 - l30 * l30 - l31 * l31 - l32 * l32
+        if not d > 0.0:
+            return None
+        l33 = math.sqrt(d)
+        i3 = 1.0 / l33
+        l43 = (M34 - l40 * l30 - l41 * l31 - l42 * l32) * i3
+        l53 = (M35 - l50 * l30 - l51 * l31 - l52 * l32) * i3
+        d = M44 - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43
+        if not d > 0.0:
+            return None
+        l44 = math.sqrt(d)
+        i4 = 1.0 / l44
+        l54 = (M45 - l50 * l40 - l51 * l41 - l52 * l42 - l53 * l43) * i4
+        d = M55 - l50 * l50 - l51 * l51 - l52 * l52 - l53 * l53 - l54 * l54
+        if not d > 0.0:
+            return None
+        l55 = math.sqrt(d)
+        i5 = 1.0 / l55
+        z0 = b0 * i0
+        z1 = b1 * i0
+        z2 = (b2 - l20 * z0 - l21 * z1) * i2
+        z3 = (b3 - l30 * z0 - l31 * z1 - l32 * z2) * i3
+        z4 = (b4 - l40 * z0 - l41 * z1 - l42 * z2 - l43 * z3) * i4
+        z5 = (b5 - l50 * z0 - l51 * z1 - l52 * z2 - l53 * z3 - l54 * z4) * i5
+        x5 = z5 * i5
+        x4 = (z4 - l54 * x5) * i4
+        x3 = (z3 - l43 * x4 - l53 * x5) * i3
+        x2 = (z2 - l32 * x3 - l42 * x4 - l52 * x5) * i2
+        x1 = (z1 - l21 * x2 - l31 * x3 - l41 * x4 - l51 * x5) * i0
+        x0 = (z0 - l20 * x2 - l30 * x3 - l40 * x4 - l50 * x5) * i0
+        return (
+            x0, x1, x2, x3, x4, x5,
+            min(l00, l22, l33, l44, l55), max(l00, l22, l33, l44, l55),
+            e2, inside,
+        )  # fmt: skip
+
     def project_rows(self, rows) -> list[float]:
         """The image points ``(x1, y1, …)`` at the pose ``rows`` (cMo as nested lists),
         computed as :meth:`normal_equations` computes them (same floats)."""

@@ -52,7 +52,6 @@ from .gains import AdaptiveGain, ConstantGain, as_gain
 from .linalg import (
     CHOLESKY_PIVOT_RATIO,
     RCOND,
-    cholesky_solve6,
     null_projector,
     pinv,
     pinv_small,
@@ -285,26 +284,23 @@ class Servo:
 
     def _compute_fused(self, cMo: np.ndarray, t: float) -> ServoResult | None:
         """The commonest step — image points, current interaction matrix, no secondary
-        task, no tracking — in scalar code: projection, e1 and the normal equations
-        ``(LᵀL) x = Lᵀ e1`` fused (:meth:`Points.normal_equations`), one Cholesky solve
-        whose pivots are also the rank test (:func:`servo.linalg.cholesky_solve6`), so
+        task, no tracking — in scalar code: projection, e1, the normal equations
+        ``(LᵀL) x = Lᵀ e1`` and one Cholesky solve whose pivots are also the rank test,
+        fused in :meth:`Points.least_squares` (:func:`servo.linalg.cholesky_solve6`'s
+        solve written for the points' G), so
         ``x = L⁺ e1`` (full column rank) and ``T = −λ x`` (eq 2.13 without secondary
         terms); no pseudo-inverse is formed.  Same result as the general path (checked
         by the tests); None — the general path decides — when a point is behind the
         image plane, L is rank-deficient or ill-conditioned, or cMo is not finite."""
         task = self.task
         rows = cMo.tolist()
-        ne = task.features.normal_equations(rows, task.s_star.tolist(), task._xy_max)
-        if ne is None:
-            return None
-        g, b, e2, inside = ne
-        e = (task.features, rows, task.s_star)  # s and e1 built only if asked for
-        sol = cholesky_solve6(g, b)
+        sol = task.features.least_squares(rows, task.s_star.tolist(), task._xy_max)
         if sol is None:
             return None
-        x0, x1, x2, x3, x4, x5, lo, hi = sol
+        x0, x1, x2, x3, x4, x5, lo, hi, e2, inside = sol
         if not lo > CHOLESKY_PIVOT_RATIO * hi:
             return None
+        e = (task.features, rows, task.s_star)  # s and e1 built only if asked for
         gain = task.gain
         if type(gain) is ConstantGain:  # λ does not depend on ‖W⁺e1‖∞
             lam = gain.lam
@@ -429,15 +425,16 @@ class _FusedResult(ServoResult):
     from the step's pose on first access (:meth:`Points.project_rows`, the same floats)
     — a caller reading only the twist does not pay for them."""
 
+    _error = None  # class defaults: set on the instance only when computed or assigned
+    _value = None
+    rank = 6
+
     def __init__(self, v, source, status, reason, lam, e2):
         self._twist = np.array(v)
         self._source = source  # (Points, cMo rows, s*): s and e1 are recomputed on demand
-        self._error = None
-        self._value = None
         self.status = status
         self.reason = reason
         self.gain = lam
-        self.rank = 6
         self.secondary = {}
         self._e2 = e2
 

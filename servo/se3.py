@@ -114,23 +114,36 @@ def exp_se3(twist: np.ndarray, dt: float = 1.0) -> np.ndarray:
     vx, vy, vz, ux, uy, uz = tw
     vx, vy, vz, ux, uy, uz = vx * d, vy * d, vz * d, ux * d, uy * d, uz * d
     t2 = ux * ux + uy * uy + uz * uz
-    a, b, c = _rot_coeffs(math.sqrt(t2))
+    theta = math.sqrt(t2)
+    # _rot_coeffs(θ), inlined (this runs once per servo step): the same floats
+    if theta < 1e-4:
+        q2 = theta * theta
+        a, b, c = 1.0 - q2 / 6.0, 0.5 - q2 / 24.0, 1.0 / 6.0 - q2 / 120.0
+    else:
+        q2 = theta * theta
+        a = math.sin(theta) / theta
+        b = (1.0 - math.cos(theta)) / q2
+        c = (1.0 - a) / q2
     # R = (1 − b θ²) I + a [u]× + b u uᵀ ;  V = (1 − c θ²) I + b [u]× + c u uᵀ
     r0 = 1.0 - b * t2
-    bxy, bxz, byz = b * ux * uy, b * ux * uz, b * uy * uz
+    bx, by = b * ux, b * uy
+    bxy, bxz, byz = bx * uy, bx * uz, by * uz
+    ax, ay, az = a * ux, a * uy, a * uz
     v0 = 1.0 - c * t2
     uv = c * (ux * vx + uy * vy + uz * vz)
-    return np.array(
+    M = np.array(
         [
-            r0 + b * ux * ux, bxy - a * uz, bxz + a * uy,
+            r0 + bx * ux, bxy - az, bxz + ay,
             v0 * vx + b * (uy * vz - uz * vy) + uv * ux,
-            bxy + a * uz, r0 + b * uy * uy, byz - a * ux,
+            bxy + az, r0 + by * uy, byz - ax,
             v0 * vy + b * (uz * vx - ux * vz) + uv * uy,
-            bxz - a * uy, byz + a * ux, r0 + b * uz * uz,
+            bxz - ay, byz + ax, r0 + b * uz * uz,
             v0 * vz + b * (ux * vy - uy * vx) + uv * uz,
             0.0, 0.0, 0.0, 1.0,
         ]
-    ).reshape(4, 4)
+    )  # fmt: skip
+    M.shape = (4, 4)
+    return M
 
 
 def exp_se3_first_order(twist: np.ndarray, dt: float = 1.0) -> np.ndarray:
@@ -159,7 +172,7 @@ def move_camera(cMo: np.ndarray, twist: np.ndarray, dt: float, update: str = "ex
     ``vpSimulatorCamera``) or ``D = exp_se3_first_order(T, dt)`` (``"first_order"``,
     Corke's toolbox)."""
     if update == "exponential":
-        return exp_se3(twist, -dt) @ cMo
+        return exp_se3(twist, -dt).dot(cMo)  # ndarray.dot: the same product as @, cheaper
     if update == "first_order":
         return inv(exp_se3_first_order(twist, dt)) @ cMo
     raise ValueError(f"update must be 'exponential' or 'first_order', got {update!r}")

@@ -57,6 +57,35 @@ def test_cascade_step_removes_the_direction_and_ignores_inactive_terms():
     assert cascade_step(P, 1e-9 * g) is P  # a (nearly) inactive term blocks nothing
 
 
+def test_points_least_squares_is_the_normal_equations_solved_bit_for_bit():
+    """The fused kernel of the camera law (Points.least_squares: sums and a Cholesky
+    written for the points' G) gives exactly the floats of the reference route
+    normal_equations + cholesky_solve6, and x solves LᵀL x = Lᵀe (numpy)."""
+    rng = np.random.default_rng(11)
+    checked = 0
+    for n in (3, 4, 7):
+        P = Points(rng.uniform(-0.3, 0.3, (n, 3)))
+        for _ in range(150):
+            cMo = from_translation_thetau(rng.uniform(-0.3, 0.3, 3) + [0, 0, 1.0],
+                                          rng.uniform(-1, 1, 3))
+            s_star = rng.uniform(-0.3, 0.3, 2 * n).tolist()
+            rows = cMo.tolist()
+            ls = P.least_squares(rows, s_star, (0.5, 0.4))
+            g, b, e2, inside = P.normal_equations(rows, s_star, (0.5, 0.4))
+            ref = cholesky_solve6(g, b)
+            if ref is None:
+                assert ls is None
+                continue
+            assert ls == (*ref, e2, inside)
+            L = P.interaction(cMo)
+            e = P.value(cMo) - s_star
+            np.testing.assert_allclose(L.T @ L @ np.array(ls[:6]), L.T @ e, atol=1e-9)
+            checked += 1
+    assert checked > 300
+    behind = from_translation_thetau([0, 0, -1.0], [0, 0, 0]).tolist()
+    assert Points(SQUARE).least_squares(behind, [0.0] * 8) is None
+
+
 def _both(task_kwargs, cMo, **servo_kwargs):
     """(fused result, general-path result): the same task on Points and on Stack([Points]),
     which takes the general path."""

@@ -14,10 +14,11 @@ compiled on the fly (once, cached in the temp folder) when ``libvisp-dev``
 and ``visp_ratio`` is null.  On Debian: ``apt-get install libvisp-dev``.
 
 Ours solves the same problem with the public API: ``VisualTask(Points(P), s*,
-gain=0.08)`` + ``Servo.compute`` + the pose update ``cMw ← exp_se3(−T, 1)·cMw``
-(the toolbox applies ``pose ← pose·Delta(v)``, its first-order exponential), with
-the field-of-view check on (image half-extent 500/800).  The laws are the same in
-normalised vs pixel units, so the trajectories agree; the benchmark checks it.
+gain=0.08)`` + ``Servo.compute`` + the pose update ``cMw ← move_camera(cMw, T, 1)``
+(``= exp_se3(−T, 1)·cMw``, as ViSP's ``vpSimulatorCamera``; the toolbox applies
+``pose ← pose·Delta(v)``, its first-order exponential), with the field-of-view
+check on (image half-extent 500/800).  The laws are the same in normalised vs pixel
+units, so the trajectories agree; the benchmark checks it.
 All three run in the same process (ViSP: a child process timing itself), interleaved
 run by run; each step is timed in process CPU time (on a shared machine wall-clock
 time mostly measures the neighbours), the median over all steps is reported.
@@ -48,7 +49,7 @@ from _bench_common import parse, parser, report  # noqa: E402
 
 from servo.features import Points  # noqa: E402
 from servo.law import Servo, VisualTask  # noqa: E402
-from servo.se3 import exp_se3, inv  # noqa: E402
+from servo.se3 import inv, move_camera  # noqa: E402
 
 F_PX = 800.0
 PP = np.array([500.0, 500.0])
@@ -93,7 +94,7 @@ def ours_run(servo, wMc0, steps):
     for _ in range(steps):
         t0 = time.process_time_ns()
         r = servo.compute(cMw)
-        cMw = exp_se3(r.twist, -1.0) @ cMw  # exp(−T·1)
+        cMw = move_camera(cMw, r.twist, 1.0)  # exp(−T·1) · cMw
         times.append(1e-9 * (time.process_time_ns() - t0))
         pos.append(inv(cMw)[:3, 3])
         err.append(F_PX * r.error_norm)  # pixels, as the toolbox reports it
