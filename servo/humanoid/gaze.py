@@ -38,6 +38,7 @@ made no progress for ``stall_time``.  An IMPOSSIBLE step does not move.  Never N
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -632,7 +633,7 @@ class GazeServo:
                 (0.0, -iz, y * iz, 1.0 + y * y, -x * y, -x),
             )
         )
-        h0, h1 = np.dot(L, J.take(chain.v_index, axis=1)).tolist()  # eq 3.5
+        h0, h1 = L.dot(J.take(chain.v_index, axis=1)).tolist()  # eq 3.5
         q = [ql[i] for i in chain._q_list]
         lean = self._lean_velocity(chain, q, h0, h1, ex, ey, err, dt)
         if lean is None:
@@ -798,19 +799,20 @@ class GazeServo:
         i = 1.0 / det
         g00, g01, g11 = c * i, -b * i, a * i
         y0, y1 = g00 * e0 + g01 * e1_, g01 * e0 + g11 * e1_  # G⁻¹ e1
-        lam = float(self.gain(err))
+        nlam = -float(self.gain(err))  # −λ
         lo_l, hi_l, inv_v = chain._lists
         per_axis = self._per_axis
         # one pass: q̇ = −λ W⁺ e1, the axes in their critical zone (eq 3.9), max |q̇|/v_max
         qd = []
+        append = qd.append
         side = None
         m = 0.0
         if per_axis is not None:
             lo_t, hi_t = self._thresholds(per_axis, chain)
             k = 0
             for u, w, v, lo_k, hi_k, iv in zip(h0, h1, q, lo_t, hi_t, inv_v, strict=True):
-                d = -lam * (u * y0 + w * y1)
-                qd.append(d)
+                d = nlam * (u * y0 + w * y1)
+                append(d)
                 if v >= hi_k:
                     if side is None:
                         side = {}
@@ -825,8 +827,8 @@ class GazeServo:
                 k += 1
         else:
             for u, w, iv in zip(h0, h1, inv_v, strict=True):
-                d = -lam * (u * y0 + w * y1)
-                qd.append(d)
+                d = nlam * (u * y0 + w * y1)
+                append(d)
                 d = abs(d) * iv
                 if d > m:
                     m = d
@@ -838,7 +840,11 @@ class GazeServo:
                 if len(K) > 1 or chain.n - 2 < 1:
                     return None
                 k = K[0]
-                scale = max(1.0, max(abs(qd[j]) for j in side))
+                scale = 1.0  # max(1, max |q̇_j| over the zone), without a generator
+                for j in side:
+                    a_ = abs(qd[j])
+                    if a_ > scale:
+                        scale = a_
                 hk0, hk1 = h0[k], h1[k]
                 w0, w1 = g00 * hk0 + g01 * hk1, g01 * hk0 + g11 * hk1  # G⁻¹ H[:, k]
                 pkk = 1.0 - (hk0 * w0 + hk1 * w1)  # P[k, k] = 1 − (W⁺H)[k, k]
@@ -849,26 +855,29 @@ class GazeServo:
                     return None
                 # q̇ + P[:, k] f, P[:, k] = e_k − W⁺ H[:, k] (eq 3.14); axis k lands on 0
                 out = []
+                append = out.append
                 m = 0.0
                 for v, u, w, iv in zip(qd, h0, h1, inv_v, strict=True):
                     d = v - (u * w0 + w * w1) * f
-                    out.append(d)
+                    append(d)
                     d = abs(d) * iv
                     if d > m:
                         m = d
                 out[k] = 0.0
-                if any(side[j] * out[j] > ptol for j in side if j != k):
-                    return None  # cutting k drives another axis: the general loop
+                for j in side:
+                    if j != k and side[j] * out[j] > ptol:
+                        return None  # cutting k drives another axis: the general loop
                 qd = out
-                cut = np.array(K)
+                cut = _one_axis(k)
         if self.respect_velocity_limits and m > 1.0:
             qd = [v / m for v in qd]
         q_new = []
+        append = q_new.append
         for a_, v, lo, hi in zip(q, qd, lo_l, hi_l, strict=True):
             a_ += v * dt
             if a_ > hi or a_ < lo:
                 return None  # the hard-limit guard: general path
-            q_new.append(a_)
+            append(a_)
         return q_new, qd, cut
 
     def _thresholds(self, per_axis: PerAxisLimits, chain: Chain) -> tuple[list, list]:
@@ -1025,6 +1034,14 @@ class GazeServo:
             alpha,
         )
         return np.array(q_full, dtype=float, copy=True), TaskStatus.IMPOSSIBLE, info
+
+
+@functools.lru_cache(maxsize=64)
+def _one_axis(k: int) -> np.ndarray:
+    """The read-only index array ``[k]`` (the lean tick's one cut axis), made once."""
+    a = np.array([k])
+    a.setflags(write=False)
+    return a
 
 
 def _velocity_scaled(qdot: np.ndarray, inv_vmax) -> np.ndarray:

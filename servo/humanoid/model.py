@@ -288,6 +288,7 @@ class Humanoid:
         self._eyes_joint = self._eyes_frame.parentJoint
         self._J = np.zeros((6, model.nv))
         self._nq = int(model.nq)
+        self._iMf0: tuple | None = None  # (data, data.iMf[0]): see _eyes_rows_and_jacobian
         self._chain_table = dict(chain_table)
         self._chains: dict[str, Chain] = {}
         self._visual_model = None
@@ -368,8 +369,14 @@ class Humanoid:
         """:meth:`eyes_pose_and_jacobian` for a ``q`` the caller has checked (float64,
         shape (nq,), finite): ``(oMeyes as nested lists, J 6×nv LOCAL)`` — the gaze
         servo's fused tick reads the pose as Python floats."""
-        J = pin.computeFrameJacobian(self.model, self.data, q, self.eyes_frame_id, _LOCAL)
-        return self.data.iMf[0].homogeneous.tolist(), J
+        data = self.data
+        J = pin.computeFrameJacobian(self.model, data, q, self.eyes_frame_id, _LOCAL)
+        # data.iMf[0] is a reference into data (updated in place by every call): kept,
+        # since each indexing through the bindings costs more than the pose itself
+        ref = self._iMf0
+        if ref is None or ref[0] is not data:
+            ref = self._iMf0 = (data, data.iMf[0])
+        return ref[1].homogeneous.tolist(), J
 
     # -- chains ------------------------------------------------------------------------
     @property
