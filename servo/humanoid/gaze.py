@@ -627,12 +627,13 @@ class GazeServo:
         ):
             return None  # the stall rule stops the task: the general path reports it
         chain = self.chain
-        L = np.array(
+        L = np.array(  # eq 2.6's two rows, built flat (cheaper than nested)
             (
-                (-iz, 0.0, x * iz, x * y, -(1.0 + x * x), y),
-                (0.0, -iz, y * iz, 1.0 + y * y, -x * y, -x),
+                -iz, 0.0, x * iz, x * y, -(1.0 + x * x), y,
+                0.0, -iz, y * iz, 1.0 + y * y, -x * y, -x,
             )
-        )
+        )  # fmt: skip
+        L.shape = (2, 6)
         h0, h1 = L.dot(J.take(chain.v_index, axis=1)).tolist()  # eq 3.5
         q = [ql[i] for i in chain._q_list]
         lean = self._lean_velocity(chain, q, h0, h1, ex, ey, err, dt)
