@@ -533,6 +533,78 @@ class Points(Feature):
             e2, inside,
         )  # fmt: skip
 
+    def normal_equations_mean(self, rows, s_star, L_star_rows, bounds=(math.inf, math.inf)):
+        """:meth:`normal_equations` for the mean interaction matrix ``W = ½(L + L*)``
+        (ViSP's ``vpServo::MEAN``): ``L_star_rows`` is L* as nested lists (2 rows per
+        point).  The rows of L are eq 2.6 at the current pose, W's rows ``½(l + l*)`` as
+        the general path forms them; ``G = WᵀW`` (21 upper entries, row-major),
+        ``b = Wᵀe``, ``e2 = ‖e‖²`` and ``inside`` summed row by row (W has no closed-form
+        Gram matrix: L* is any matrix).  None when a point is on or behind the image
+        plane."""
+        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2) = rows[0], rows[1], rows[2]
+        xm, ym = bounds
+        nxm, nym = -xm, -ym
+        g00 = g01 = g02 = g03 = g04 = g05 = g11 = g12 = g13 = g14 = g15 = 0.0
+        g22 = g23 = g24 = g25 = g33 = g34 = g35 = g44 = g45 = g55 = 0.0
+        b0 = b1 = b2 = b3 = b4 = b5 = e2 = 0.0
+        inside = True
+        it = iter(s_star)
+        ls = iter(L_star_rows)
+        for (X, Y, Zo), xd, yd, (a0, a1, a2, a3, a4, a5), (c0, c1, c2, c3, c4, c5) in zip(
+            self._xyz, it, it, ls, ls, strict=True
+        ):
+            Z = r20 * X + r21 * Y + r22 * Zo + t2
+            if Z <= MIN_DEPTH:
+                return None
+            iz = 1.0 / Z
+            x = (r00 * X + r01 * Y + r02 * Zo + t0) * iz
+            y = (r10 * X + r11 * Y + r12 * Zo + t1) * iz
+            if inside and (x > xm or x < nxm or y > ym or y < nym):
+                inside = False
+            ex = x - xd
+            ey = y - yd
+            e2 += ex * ex + ey * ey
+            xy = x * y
+            # the two rows of W = ½(L + L*), L's rows by eq 2.6
+            for u0, u1, u2, u3, u4, u5, e in (
+                (0.5 * (a0 - iz), 0.5 * a1, 0.5 * (a2 + x * iz), 0.5 * (a3 + xy),
+                 0.5 * (a4 - (1.0 + x * x)), 0.5 * (a5 + y), ex),
+                (0.5 * c0, 0.5 * (c1 - iz), 0.5 * (c2 + y * iz), 0.5 * (c3 + (1.0 + y * y)),
+                 0.5 * (c4 - xy), 0.5 * (c5 - x), ey),
+            ):  # fmt: skip
+                g00 += u0 * u0
+                g01 += u0 * u1
+                g02 += u0 * u2
+                g03 += u0 * u3
+                g04 += u0 * u4
+                g05 += u0 * u5
+                g11 += u1 * u1
+                g12 += u1 * u2
+                g13 += u1 * u3
+                g14 += u1 * u4
+                g15 += u1 * u5
+                g22 += u2 * u2
+                g23 += u2 * u3
+                g24 += u2 * u4
+                g25 += u2 * u5
+                g33 += u3 * u3
+                g34 += u3 * u4
+                g35 += u3 * u5
+                g44 += u4 * u4
+                g45 += u4 * u5
+                g55 += u5 * u5
+                b0 += u0 * e
+                b1 += u1 * e
+                b2 += u2 * e
+                b3 += u3 * e
+                b4 += u4 * e
+                b5 += u5 * e
+        g = (
+            g00, g01, g02, g03, g04, g05, g11, g12, g13, g14, g15,
+            g22, g23, g24, g25, g33, g34, g35, g44, g45, g55,
+        )  # fmt: skip
+        return g, (b0, b1, b2, b3, b4, b5), e2, inside
+
     def project_rows(self, rows) -> list[float]:
         """The image points ``(x1, y1, …)`` at the pose ``rows`` (cMo as nested lists),
         computed as :meth:`normal_equations` computes them (same floats)."""

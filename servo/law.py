@@ -52,6 +52,7 @@ from .gains import AdaptiveGain, ConstantGain, as_gain
 from .linalg import (
     CHOLESKY_PIVOT_RATIO,
     RCOND,
+    cholesky_solve6,
     null_projector,
     pinv,
     pinv_small,
@@ -96,6 +97,7 @@ def saturate(twist: np.ndarray, v_max: float | None, w_max: float | None) -> np.
 # --------------------------------------------------------------------------- task
 _MODES = ("current", "desired", "mean")
 _FUSED = (Points, Point)  # feature types with the fused scalar step (Servo._compute_fused)
+_FUSED_MODES = ("current", "mean")  # interaction matrices it handles
 _TAN30 = math.tan(math.radians(30.0))
 
 
@@ -144,6 +146,7 @@ class VisualTask:
         self._xy_max = tuple(self._bounds.tolist())
         self.rcond = float(rcond)
         self.L_star: np.ndarray | None = None
+        self._L_star_list: tuple | None = None  # (L_star, L_star.tolist()): _L_star_rows
         self.expected_rank: int | None = None
         self.set_desired(desired, desired_interaction)
 
@@ -183,6 +186,14 @@ class VisualTask:
         self._Wpinv_const = None
         if self.mode == "desired":
             self._Wpinv_const = pinv_small(self.L_star, self.rcond)
+
+    def _L_star_rows(self) -> list:
+        """L* as nested lists (the fused mean-mode step reads it every tick), kept for
+        the current ``L_star`` array."""
+        hit = self._L_star_list
+        if hit is None or hit[0] is not self.L_star:
+            hit = self._L_star_list = (self.L_star, self.L_star.tolist())
+        return hit[1]
 
     def error(self, s) -> np.ndarray:
         """e1 = s − s* (angles wrapped)."""
@@ -289,15 +300,30 @@ class Servo:
         fused in :meth:`Points.least_squares` (:func:`servo.linalg.cholesky_solve6`'s
         solve written for the points' G), so
         ``x = L⁺ e1`` (full column rank) and ``T = −λ x`` (eq 2.13 without secondary
-        terms); no pseudo-inverse is formed.  Same result as the general path (checked
-        by the tests); None — the general path decides — when a point is behind the
-        image plane, L is rank-deficient or ill-conditioned, or cMo is not finite."""
+        terms); no pseudo-inverse is formed.  The mean interaction matrix
+        ``W = ½(L + L*)`` (the director's cameras) takes the same route through
+        :meth:`Points.normal_equations_mean` and :func:`servo.linalg.cholesky_solve6`.
+        Same result as the general path (checked by the tests); None — the general
+        path decides — when a point is behind the image plane, L is rank-deficient or
+        ill-conditioned, or cMo is not finite."""
         task = self.task
         rows = cMo.tolist()
-        sol = task.features.least_squares(rows, task.s_star.tolist(), task._xy_max)
-        if sol is None:
-            return None
-        x0, x1, x2, x3, x4, x5, lo, hi, e2, inside = sol
+        if task.mode == "current":
+            sol = task.features.least_squares(rows, task.s_star.tolist(), task._xy_max)
+            if sol is None:
+                return None
+            x0, x1, x2, x3, x4, x5, lo, hi, e2, inside = sol
+        else:  # "mean": W = ½(L + L*), its normal equations summed row by row
+            ne = task.features.normal_equations_mean(
+                rows, task.s_star.tolist(), task._L_star_rows(), task._xy_max
+            )
+            if ne is None:
+                return None
+            g, b, e2, inside = ne
+            sol = cholesky_solve6(g, b)
+            if sol is None:
+                return None
+            x0, x1, x2, x3, x4, x5, lo, hi = sol
         if not lo > CHOLESKY_PIVOT_RATIO * hi:
             return None
         e = (task.features, rows, task.s_star)  # s and e1 built only if asked for
@@ -345,7 +371,7 @@ class Servo:
         feats = task.features
         if (
             type(feats) in _FUSED
-            and task.mode == "current"
+            and task.mode in _FUSED_MODES
             and dsdt is None
             and v_obj is None
             and not self.secondary

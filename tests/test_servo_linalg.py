@@ -117,6 +117,33 @@ def test_fused_step_equals_the_general_path(gain):
     assert seen == {TaskStatus.RUNNING, TaskStatus.CONVERGED, TaskStatus.IMPOSSIBLE}
 
 
+def test_fused_mean_step_equals_the_general_path():
+    """W = ½(L + L*) (the director's cameras) takes the fused route too: same twist,
+    status, reason and rank as the general path (Stack), at random poses; a non-finite
+    or degenerate pose still goes to the general path."""
+    rng = np.random.default_rng(8)
+    desired = from_translation_thetau([0.02, -0.01, 0.5], [0.05, 0, 0.1])
+    seen = set()
+    for k in range(60):
+        cMo = from_translation_thetau(
+            rng.uniform(-0.3, 0.3, 3) + [0, 0, 0.6], rng.uniform(-0.6, 0.6, 3)
+        )
+        if k == 0:
+            cMo = desired @ exp_se3(np.full(6, 1e-4))  # converged
+        kw = dict(desired=desired, interaction="mean", gain=0.5, margin=0.05)
+        a, b = _both(kw, cMo, v_max=0.05 if k % 3 == 0 else None)
+        assert type(a).__name__ == "_FusedResult" or a.status is TaskStatus.IMPOSSIBLE
+        assert (a.status, a.reason, a.rank) == (b.status, b.reason, b.rank)
+        np.testing.assert_allclose(a.twist, b.twist, atol=1e-10)
+        np.testing.assert_allclose(a.error, b.error, atol=1e-14)
+        assert a.error_norm == pytest.approx(b.error_norm) and a.gain == pytest.approx(b.gain)
+        seen.add(a.status)
+    assert seen == {TaskStatus.RUNNING, TaskStatus.CONVERGED, TaskStatus.IMPOSSIBLE}
+    behind = from_translation_thetau([0, 0, -1.0], [0, 0, 0])
+    a, b = _both(dict(desired=desired, interaction="mean"), behind)
+    assert a.status is TaskStatus.IMPOSSIBLE and a.reason == b.reason and "behind" in a.reason
+
+
 def test_fused_step_falls_back_on_degenerate_poses():
     behind = from_translation_thetau([0, 0, -1.0], [0, 0, 0])
     a, b = _both(dict(desired=np.zeros(8)), behind)
