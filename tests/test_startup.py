@@ -22,13 +22,14 @@ HEAVY = ("pyrender", "trimesh", "scipy", "pydantic", "rerun", "dask", "pinocchio
 # Runs director.cli.main in a fresh interpreter, then prints the top-level packages
 # imported, as JSON, on the last line (the command's own output goes before it).
 _PROBE = """
-import json, sys
+import json, sys, time
 from director.cli import main
 try:
     code = main(sys.argv[1:])
 except SystemExit as exc:
     code = exc.code
-print(json.dumps({"code": code, "modules": sorted({m.split('.')[0] for m in sys.modules})}))
+print(json.dumps({"code": code, "modules": sorted({m.split('.')[0] for m in sys.modules}),
+                  "cpu": time.process_time()}))
 """
 
 
@@ -37,6 +38,7 @@ def _director(args, cache: Path, timeout=600):
     proc = subprocess.run([sys.executable, "-c", _PROBE, *args], capture_output=True,
                           text=True, env=env, cwd=ROOT, timeout=timeout)
     out = json.loads(proc.stdout.strip().splitlines()[-1])
+    _director.cpu = out["cpu"]  # CPU seconds of that process (interpreter start excluded)
     return out["code"], set(out["modules"]), proc
 
 
@@ -49,7 +51,8 @@ def test_run_help_imports_no_heavy_library(tmp_path):
 def test_a_second_start_reads_the_meshes_from_the_cache_and_imports_no_renderer(tmp_path):
     """run --no-render never imports the renderer; the first start decimates the body
     meshes (trimesh) for the anthropometry and keeps them, the second reads them back
-    and imports no trimesh at all — and both simulate the same tick bit for bit."""
+    and imports no trimesh (nor scipy) at all, within a CPU-time bound — and both
+    simulate the same tick bit for bit."""
     cache = tmp_path / "cache"
     recs = []
     for k in range(2):
@@ -59,6 +62,12 @@ def test_a_second_start_reads_the_meshes_from_the_cache_and_imports_no_renderer(
         assert code == 0, proc.stderr[-2000:]
         assert "pyrender" not in modules
         assert ("trimesh" in modules) == (k == 0)  # built once, then read
+        if k == 1:
+            # the museum's cameras take the fused servo step, its saliency no FFT yet:
+            # no scipy once trimesh (the first start's meshes) is not needed
+            assert "scipy" not in modules
+            # CPU s: ≈ 1.1 with bytecode caching, ≈ 1.5 compiling every module
+            assert _director.cpu < 3.0, _director.cpu
         recs.append((out / "trace.jsonl").read_bytes())
     assert any((cache / "director").iterdir())
     assert recs[0] == recs[1]
