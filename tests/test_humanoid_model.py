@@ -151,6 +151,22 @@ def test_fast_pose_and_jacobian_agree_with_forward_kinematics(which, request):
         np.testing.assert_array_equal(Jc, J[:, c.v_index])
 
 
+def test_fused_eyes_pose_follows_q_in_the_humanoid_and_in_a_copy(human):
+    """The gaze's fused tick reads the eyes' pose through a kept reference into the
+    Pinocchio data: it follows every q, also in a deep copy (which has its own data)."""
+    import copy
+
+    rng = np.random.default_rng(9)
+    human._eyes_rows_and_jacobian(random_q(human, rng))  # the reference is kept
+    twin = copy.deepcopy(human)
+    for h in (human, twin, human):
+        for _ in range(3):
+            q = random_q(h, rng)
+            rows, J = h._eyes_rows_and_jacobian(q)
+            np.testing.assert_allclose(np.array(rows), h.eyes_pose(q), atol=1e-12)
+            np.testing.assert_array_equal(J, h.eyes_pose_and_jacobian(q)[1])
+
+
 def test_chain_jacobian_is_the_full_columns_and_resynchronised(human):
     rng = np.random.default_rng(4)
     c = human.chain("10dof")

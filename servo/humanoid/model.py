@@ -296,6 +296,13 @@ class Humanoid:
         #: uniform body scale (``load_humanoid(scale=...)``; 1 = the URDF's own size)
         self.scale = 1.0
 
+    def __getstate__(self) -> dict:
+        # a copy or an unpickled Humanoid has its own data: the cached reference into this
+        # one's (_eyes_rows_and_jacobian) must not follow it (it would stop updating)
+        state = dict(self.__dict__)
+        state["_iMf0"] = None
+        return state
+
     # -- names -----------------------------------------------------------------------
     @property
     def joint_names(self) -> tuple[str, ...]:
