@@ -97,6 +97,7 @@ def saturate(twist: np.ndarray, v_max: float | None, w_max: float | None) -> np.
 # --------------------------------------------------------------------------- task
 _MODES = ("current", "desired", "mean")
 _FUSED = (Points, Point)  # feature types with the fused scalar step (Servo._compute_fused)
+_FUSED_MODES = ("current", "mean")  # interaction matrices it handles
 _TAN30 = math.tan(math.radians(30.0))
 
 
@@ -145,6 +146,7 @@ class VisualTask:
         self._xy_max = tuple(self._bounds.tolist())
         self.rcond = float(rcond)
         self.L_star: np.ndarray | None = None
+        self._L_star_list: tuple | None = None  # (L_star, L_star.tolist()): _L_star_rows
         self.expected_rank: int | None = None
         self.set_desired(desired, desired_interaction)
 
@@ -184,6 +186,14 @@ class VisualTask:
         self._Wpinv_const = None
         if self.mode == "desired":
             self._Wpinv_const = pinv_small(self.L_star, self.rcond)
+
+    def _L_star_rows(self) -> list:
+        """L* as nested lists (the fused mean-mode step reads it every tick), kept for
+        the current ``L_star`` array."""
+        hit = self._L_star_list
+        if hit is None or hit[0] is not self.L_star:
+            hit = self._L_star_list = (self.L_star, self.L_star.tolist())
+        return hit[1]
 
     def error(self, s) -> np.ndarray:
         """e1 = s − s* (angles wrapped)."""
@@ -285,26 +295,38 @@ class Servo:
 
     def _compute_fused(self, cMo: np.ndarray, t: float) -> ServoResult | None:
         """The commonest step — image points, current interaction matrix, no secondary
-        task, no tracking — in scalar code: projection, e1 and the normal equations
-        ``(LᵀL) x = Lᵀ e1`` fused (:meth:`Points.normal_equations`), one Cholesky solve
-        whose pivots are also the rank test (:func:`servo.linalg.cholesky_solve6`), so
+        task, no tracking — in scalar code: projection, e1, the normal equations
+        ``(LᵀL) x = Lᵀ e1`` and one Cholesky solve whose pivots are also the rank test,
+        fused in :meth:`Points.least_squares` (:func:`servo.linalg.cholesky_solve6`'s
+        solve written for the points' G), so
         ``x = L⁺ e1`` (full column rank) and ``T = −λ x`` (eq 2.13 without secondary
-        terms); no pseudo-inverse is formed.  Same result as the general path (checked
-        by the tests); None — the general path decides — when a point is behind the
-        image plane, L is rank-deficient or ill-conditioned, or cMo is not finite."""
+        terms); no pseudo-inverse is formed.  The mean interaction matrix
+        ``W = ½(L + L*)`` (the director's cameras) takes the same route through
+        :meth:`Points.normal_equations_mean` and :func:`servo.linalg.cholesky_solve6`.
+        Same result as the general path (checked by the tests); None — the general
+        path decides — when a point is behind the image plane, L is rank-deficient or
+        ill-conditioned, or cMo is not finite."""
         task = self.task
         rows = cMo.tolist()
-        ne = task.features.normal_equations(rows, task.s_star.tolist(), task._xy_max)
-        if ne is None:
-            return None
-        g, b, e2, inside = ne
-        e = (task.features, rows, task.s_star)  # s and e1 built only if asked for
-        sol = cholesky_solve6(g, b)
-        if sol is None:
-            return None
-        x0, x1, x2, x3, x4, x5, lo, hi = sol
+        if task.mode == "current":
+            sol = task.features.least_squares(rows, task.s_star.tolist(), task._xy_max)
+            if sol is None:
+                return None
+            x0, x1, x2, x3, x4, x5, lo, hi, e2, inside = sol
+        else:  # "mean": W = ½(L + L*), its normal equations summed row by row
+            ne = task.features.normal_equations_mean(
+                rows, task.s_star.tolist(), task._L_star_rows(), task._xy_max
+            )
+            if ne is None:
+                return None
+            g, b, e2, inside = ne
+            sol = cholesky_solve6(g, b)
+            if sol is None:
+                return None
+            x0, x1, x2, x3, x4, x5, lo, hi = sol
         if not lo > CHOLESKY_PIVOT_RATIO * hi:
             return None
+        e = (task.features, rows, task.s_star)  # s and e1 built only if asked for
         gain = task.gain
         if type(gain) is ConstantGain:  # λ does not depend on ‖W⁺e1‖∞
             lam = gain.lam
@@ -349,7 +371,7 @@ class Servo:
         feats = task.features
         if (
             type(feats) in _FUSED
-            and task.mode == "current"
+            and task.mode in _FUSED_MODES
             and dsdt is None
             and v_obj is None
             and not self.secondary
@@ -429,15 +451,16 @@ class _FusedResult(ServoResult):
     from the step's pose on first access (:meth:`Points.project_rows`, the same floats)
     — a caller reading only the twist does not pay for them."""
 
+    _error = None  # class defaults: set on the instance only when computed or assigned
+    _value = None
+    rank = 6
+
     def __init__(self, v, source, status, reason, lam, e2):
         self._twist = np.array(v)
         self._source = source  # (Points, cMo rows, s*): s and e1 are recomputed on demand
-        self._error = None
-        self._value = None
         self.status = status
         self.reason = reason
         self.gain = lam
-        self.rank = 6
         self.secondary = {}
         self._e2 = e2
 

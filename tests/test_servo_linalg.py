@@ -57,6 +57,35 @@ def test_cascade_step_removes_the_direction_and_ignores_inactive_terms():
     assert cascade_step(P, 1e-9 * g) is P  # a (nearly) inactive term blocks nothing
 
 
+def test_points_least_squares_is_the_normal_equations_solved_bit_for_bit():
+    """The fused kernel of the camera law (Points.least_squares: sums and a Cholesky
+    written for the points' G) gives exactly the floats of the reference route
+    normal_equations + cholesky_solve6, and x solves LᵀL x = Lᵀe (numpy)."""
+    rng = np.random.default_rng(11)
+    checked = 0
+    for n in (3, 4, 7):
+        P = Points(rng.uniform(-0.3, 0.3, (n, 3)))
+        for _ in range(150):
+            cMo = from_translation_thetau(rng.uniform(-0.3, 0.3, 3) + [0, 0, 1.0],
+                                          rng.uniform(-1, 1, 3))
+            s_star = rng.uniform(-0.3, 0.3, 2 * n).tolist()
+            rows = cMo.tolist()
+            ls = P.least_squares(rows, s_star, (0.5, 0.4))
+            g, b, e2, inside = P.normal_equations(rows, s_star, (0.5, 0.4))
+            ref = cholesky_solve6(g, b)
+            if ref is None:
+                assert ls is None
+                continue
+            assert ls == (*ref, e2, inside)
+            L = P.interaction(cMo)
+            e = P.value(cMo) - s_star
+            np.testing.assert_allclose(L.T @ L @ np.array(ls[:6]), L.T @ e, atol=1e-9)
+            checked += 1
+    assert checked > 300
+    behind = from_translation_thetau([0, 0, -1.0], [0, 0, 0]).tolist()
+    assert Points(SQUARE).least_squares(behind, [0.0] * 8) is None
+
+
 def _both(task_kwargs, cMo, **servo_kwargs):
     """(fused result, general-path result): the same task on Points and on Stack([Points]),
     which takes the general path."""
@@ -86,6 +115,33 @@ def test_fused_step_equals_the_general_path(gain):
         assert a.error_norm == pytest.approx(b.error_norm) and a.gain == pytest.approx(b.gain)
         seen.add(a.status)
     assert seen == {TaskStatus.RUNNING, TaskStatus.CONVERGED, TaskStatus.IMPOSSIBLE}
+
+
+def test_fused_mean_step_equals_the_general_path():
+    """W = ½(L + L*) (the director's cameras) takes the fused route too: same twist,
+    status, reason and rank as the general path (Stack), at random poses; a non-finite
+    or degenerate pose still goes to the general path."""
+    rng = np.random.default_rng(8)
+    desired = from_translation_thetau([0.02, -0.01, 0.5], [0.05, 0, 0.1])
+    seen = set()
+    for k in range(60):
+        cMo = from_translation_thetau(
+            rng.uniform(-0.3, 0.3, 3) + [0, 0, 0.6], rng.uniform(-0.6, 0.6, 3)
+        )
+        if k == 0:
+            cMo = desired @ exp_se3(np.full(6, 1e-4))  # converged
+        kw = dict(desired=desired, interaction="mean", gain=0.5, margin=0.05)
+        a, b = _both(kw, cMo, v_max=0.05 if k % 3 == 0 else None)
+        assert type(a).__name__ == "_FusedResult" or a.status is TaskStatus.IMPOSSIBLE
+        assert (a.status, a.reason, a.rank) == (b.status, b.reason, b.rank)
+        np.testing.assert_allclose(a.twist, b.twist, atol=1e-10)
+        np.testing.assert_allclose(a.error, b.error, atol=1e-14)
+        assert a.error_norm == pytest.approx(b.error_norm) and a.gain == pytest.approx(b.gain)
+        seen.add(a.status)
+    assert seen == {TaskStatus.RUNNING, TaskStatus.CONVERGED, TaskStatus.IMPOSSIBLE}
+    behind = from_translation_thetau([0, 0, -1.0], [0, 0, 0])
+    a, b = _both(dict(desired=desired, interaction="mean"), behind)
+    assert a.status is TaskStatus.IMPOSSIBLE and a.reason == b.reason and "behind" in a.reason
 
 
 def test_fused_step_falls_back_on_degenerate_poses():
