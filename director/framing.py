@@ -161,15 +161,51 @@ class Anthropometry:
         vh = self.verts["middle_thorax_0"] @ M[:3, :3].T + M[:3, 3]  # X fwd, Y up
         top = vh[:, 1] >= vh[:, 1].max() - 0.03
         self.notch = int(np.flatnonzero(top)[np.argmax(vh[top, 0])])
-        self._parts_cache: dict[tuple, dict] = {}
+        # every part's vertices then every part's normals, in one (2n, 3) array: one
+        # product places them all (:meth:`_placed`); a point's parts are consecutive
+        # rows (the soles: both feet), so a point's vertices are a slice
+        # (the collar's part is not: its one point, the notch, is placed alone)
+        self._notch_part = POINTS["neck"][0][0]
+        self._order = [p for p in self.verts if p != self._notch_part]
+        self._notch_local = self.verts[self._notch_part][self.notch].copy()
+        counts = [len(self.verts[p]) for p in self._order]
+        starts = np.concatenate([[0], np.cumsum(counts)]).astype(int)
+        n = int(starts[-1])
+        self._n = n
+        self._rows = {p: (int(starts[i]), int(starts[i + 1])) for i, p in enumerate(self._order)}
+        self._vn = np.concatenate([self.verts[p] for p in self._order]
+                                  + [self.normals[p] for p in self._order])
+        part = np.concatenate([np.full(c, i) for i, c in enumerate(counts)] * 2)
+        k = len(self._order)
+        # the row's own part's 3 columns of the (2n, 3k) product
+        self._take = (np.arange(2 * n)[:, None] * (3 * k) + 3 * part[:, None]
+                      + np.arange(3)[None, :]).reshape(-1)
+        self._part_of = part[:n]
+        self._slices: dict[str, tuple[int, int]] = {}
+        for name, (parts, which) in POINTS.items():
+            if parts and which != "notch":
+                r = [self._rows[p] for p in parts]
+                if any(a[1] != b[0] for a, b in zip(r, r[1:])):
+                    raise AssertionError(f"the parts of {name} are not consecutive")
+                self._slices[name] = (r[0][0], r[-1][1])
+        # the silhouette test of :meth:`points` takes the extreme of every point at once:
+        # the minimum of y for a top point, of -y for a bottom one
+        self._sign = np.ones(n)
+        for name, (a, b) in self._slices.items():
+            if POINTS[name][1] == "bottom":
+                self._sign[a:b] = -1.0
+        order = sorted(self._slices.values())
+        self._seg_starts = [a for a, _b in order]
+        self._seg_index = {ab: i for i, ab in enumerate(order)}
+        self._parts_cache: dict[tuple, tuple] = {}
 
-    def part_world(self, agent, q=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """World vertices and normals (n, 3) of every part used by a point, at
-        configuration q (:class:`servo.humanoid.body.BodyPlacements`).  The last few
-        results are kept, keyed on the configuration's and the ground's bits: the shots
-        of every camera on a subject ask for the same tick's parts (read-only arrays);
-        only the parts a point uses are placed (``oMi[parent] * placement``, Pinocchio's
-        own ``updateGeometryPlacements`` product, bit for bit)."""
+    def _placed(self, agent, q=None) -> tuple:
+        """This configuration's world vertices ``V`` (n, 3), normals ``N`` (n, 3),
+        ``n.v`` per vertex and a dict for results derived from them -- kept for the last
+        few configurations, keyed on the configuration's and the ground's bits (every
+        camera's shot on a subject asks for the same tick's); read-only arrays.  Only the
+        parts a point uses are placed (``oMi[parent] * placement``, Pinocchio's own
+        ``updateGeometryPlacements`` product), all in one matrix product."""
         q = agent.q if q is None else q
         key = (np.asarray(q, dtype=float).tobytes(), float(agent.ground))
         hit = self._parts_cache.get(key)
@@ -177,19 +213,43 @@ class Anthropometry:
             return hit
         self._fk(self.model, self.data, q)
         oMi = self.data.oMi
-        out = {}
+        M = np.array([(oMi[j] * pl).homogeneous for j, pl in
+                      (self._placement[p] for p in self._order + [self._notch_part])])
         R_h2w, off = _h2w(agent)
-        for p, v in self.verts.items():
-            joint, placement = self._placement[p]
-            M = (oMi[joint] * placement).homogeneous
-            R = R_h2w @ M[:3, :3]
-            out[p] = (v @ R.T + (R_h2w @ M[:3, 3] + off), self.normals[p] @ R.T)
-            for a in out[p]:
-                a.flags.writeable = False
+        R = R_h2w @ M[:, :3, :3]  # (k + 1, 3, 3) world rotations of the parts
+        t = M[:, :3, 3] @ R_h2w.T + off  # (k + 1, 3)
+        notch = R[-1] @ self._notch_local + t[-1]
+        R, t = R[:-1], t[:-1]
+        n = self._n
+        # row i, columns 3k..3k+2 of vn @ [R_0^T | R_1^T | ...]: R_k v_i for i in part k
+        W = (self._vn @ R.transpose(2, 0, 1).reshape(3, -1)).reshape(-1)[self._take]
+        W = W.reshape(2 * n, 3)
+        V, N = W[:n], W[n:]
+        V += t[self._part_of]
+        nv = np.einsum("ij,ij->i", N, V)
+        for a in (V, N, nv, notch):
+            a.flags.writeable = False
+        out = (V, N, nv, {"notch": notch})
         if len(self._parts_cache) >= 8:
             self._parts_cache.pop(next(iter(self._parts_cache)))
         self._parts_cache[key] = out
         return out
+
+    def part_world(self, agent, q=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """World vertices and normals (n, 3) of every part used by a point, at
+        configuration q (:class:`servo.humanoid.body.BodyPlacements`), read-only
+        (:meth:`_placed`)."""
+        V, N, _nv, _d = self._placed(agent, q)
+        out = {p: (V[a:b], N[a:b]) for p, (a, b) in self._rows.items()}
+        # the collar's part, placed whole on demand (the points use its notch alone)
+        self._fk(self.model, self.data, agent.q if q is None else q)
+        joint, placement = self._placement[self._notch_part]
+        M = (self.data.oMi[joint] * placement).homogeneous
+        R_h2w, off = _h2w(agent)
+        R = R_h2w @ M[:3, :3]
+        out[self._notch_part] = (self.verts[self._notch_part] @ R.T + (R_h2w @ M[:3, 3] + off),
+                                 self.normals[self._notch_part] @ R.T)
+        return {p: out[p] for p in self.verts}
 
     def points(self, agent, cMw: np.ndarray | None = None, q=None,
                names=None) -> dict[str, np.ndarray]:
@@ -197,57 +257,57 @@ class Anthropometry:
         all of :data:`POINTS`).  With a camera (``cMw``) the top / bottom points are the
         silhouette extremes seen by that camera among the vertices facing it (a vertex
         on the far side of a part is hidden by the part itself, or by the head for the
-        collar's back); without, the extremes along the world's up axis."""
-        parts = self.part_world(agent, q)
+        collar's back: ``n.v < n.c``, c the camera's centre); without, the extremes
+        along the world's up axis."""
+        V, N, nv, derived = self._placed(agent, q)
         out = {}
-        c = None
+        cam = None
         for name in (POINTS if names is None else names):
             pnames, which = POINTS[name]
             if which == "centre":
                 out[name] = agent.head()
                 continue
             if which == "notch":
-                notch = parts[pnames[0]][0][self.notch].copy()
-                out[name] = notch
+                out[name] = derived["notch"].copy()
                 continue
-            v, nrm = self._group(parts, pnames)
-            if cMw is None:
-                key = v[:, 2]
-                i = int(np.argmax(key)) if which == "top" else int(np.argmin(key))
-                out[name] = v[i].copy()
+            a, b = self._slices[name]
+            if cMw is None:  # the world extreme: the same for every camera this tick
+                hit = derived.get(name)
+                if hit is None:
+                    key = V[a:b, 2]
+                    i = int(np.argmax(key)) if which == "top" else int(np.argmin(key))
+                    hit = derived[name] = V[a + i]
+                out[name] = hit.copy()
                 continue
-            if c is None:
+            if cam is None:  # every vertex seen from this camera, once
                 c = -cMw[:3, :3].T @ cMw[:3, 3]
-            keep = np.einsum("ij,ij->i", nrm, v - c) < 0.0
-            if keep.any():
-                v = v[keep]
-            pc = v @ cMw[:3, :3].T + cMw[:3, 3]
-            # y = y_c / z_c where z_c > 1e-6; the extreme row among those (the first
-            # of equals, as nanargmin / nanargmax on NaN elsewhere)
-            front = pc[:, 2] > 1e-6
-            if not front.any():
-                key = v[:, 2]
-                i = int(np.argmax(key)) if which == "top" else int(np.argmin(key))
-            else:
-                y = pc[:, 1] / np.where(front, pc[:, 2], np.inf)
-                i = (int(np.argmin(np.where(front, y, np.inf))) if which == "top"
-                     else int(np.argmax(np.where(front, y, -np.inf))))
-            out[name] = v[i].copy()
+                keep = nv < N @ c  # facing the camera
+                yz = V @ cMw[1:3, :3].T + cMw[1:3, 3]  # camera y, z
+                front = yz[:, 1] > 1e-6
+                ok = keep & front
+                # y = y_c / z_c of the kept vertices in front of the camera, signed
+                score = np.where(ok, self._sign * yz[:, 0] / np.where(ok, yz[:, 1], 1.0),
+                                 np.inf)
+                kept = np.add.reduceat(keep, self._seg_starts).tolist()
+                cam = (keep, yz, front, score, kept)
+            keep, yz, front, score, kept = cam
+            if kept[self._seg_index[(a, b)]]:
+                i = int(np.argmin(score[a:b]))  # the extreme row (the first of equals)
+                found = score[a + i] != np.inf
+            else:  # no vertex faces the camera: every vertex in front of it
+                ok = front[a:b]
+                i = (int(np.argmin(np.where(ok, yz[a:b, 0] / np.where(ok, yz[a:b, 1], 1.0),
+                                            np.inf))) if which == "top"
+                     else int(np.argmax(np.where(ok, yz[a:b, 0] / np.where(
+                         ok, yz[a:b, 1], 1.0), -np.inf))))
+                found = bool(ok.any())
+            if not found:  # nothing in front of the camera: the extreme along up
+                rows = np.flatnonzero(keep[a:b]) if kept[self._seg_index[(a, b)]] else \
+                    np.arange(b - a)
+                key = V[a:b, 2][rows]
+                i = int(rows[np.argmax(key) if which == "top" else np.argmin(key)])
+            out[name] = V[a + i].copy()
         return out
-
-    def _group(self, parts: dict, pnames: tuple) -> tuple[np.ndarray, np.ndarray]:
-        """The world vertices and normals of parts ``pnames`` end to end (kept with the
-        tick's parts: every camera's shot asks for the same)."""
-        if len(pnames) == 1:
-            return parts[pnames[0]]
-        key = ("group",) + tuple(pnames)
-        g = parts.get(key)
-        if g is None:
-            g = parts[key] = (np.concatenate([parts[p][0] for p in pnames]),
-                              np.concatenate([parts[p][1] for p in pnames]))
-            for a in g:
-                a.flags.writeable = False
-        return g
 
 
 def _image_x(v: np.ndarray, cMw: np.ndarray) -> np.ndarray:

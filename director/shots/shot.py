@@ -43,9 +43,9 @@ import math
 import numpy as np
 
 from director import framing as F
-from director.shots.base import DONE, IMPOSSIBLE, CameraTask, _pixels, level
+from director import vec3 as V
+from director.shots.base import DONE, IMPOSSIBLE, CameraTask
 from director.world import inverse_pose
-from servo.features import point_interaction
 
 THIRD = 1.0 / 3.0  # the thirds verticals are at x = +-(1/3)(w/2) from the centre
 
@@ -150,98 +150,205 @@ class ShotTask(CameraTask):
         s_star = np.array([xs, F.line_y(self.lines[0], th), F.line_y(self.lines[1], th)])
         return s_star, self.placement(cam)
 
-    def step(self, cam, world, t, dt):
-        from servo.se3 import exp_se3
+    def _goal_eye(self, cam, th: float, xs: float) -> tuple:
+        """The position of :meth:`placement` (the look-from point c* of the shot), in
+        floats: :func:`director.framing.shot_placement`'s eye, without its rotation
+        (the step reads only where c* is)."""
+        top, bot = self.points(None)
+        f0, f1, _f2 = self.facing().tolist()
+        r = self.anchor(top, bot).tolist()  # (the vertical the placement stands on)
+        tz, bz = float(top[2]), float(bot[2])
+        mz = 0.5 * (tz + bz)
+        dz = 0.5 * (tz - bz)
+        top_z, bot_z = mz + dz, mz - dz
+        l0, l1 = self.lines
+        span = abs(top_z - bot_z)
+        frac = (l1 - l0) * 2 * th
+        el = math.radians(self.elevation)
+        dist = span * math.cos(el) / max(frac, 1e-6) if span > 1e-6 else 1.0
+        n = max(math.sqrt(f0 * f0 + f1 * f1), 1e-9)
+        f0, f1 = f0 / n, f1 / n
+        az = math.radians(self.azimuth)
+        c, s = math.cos(az), math.sin(az)
+        u0, u1 = c * f0 - s * f1, s * f0 + c * f1  # subject -> camera, horizontal
+        ce, se = math.cos(el), math.sin(el)
+        # the look-from point: from the points' middle (on the pelvis vertical), at the
+        # shot's distance, azimuth and elevation
+        return (r[0] + dist * (ce * u0), r[1] + dist * (ce * u1),
+                0.5 * (top_z + bot_z) + dist * se)
 
+    def step(self, cam, world, t, dt):
+        """One servo step (module docstring), in float arithmetic on the 3-vectors
+        (:mod:`director.vec3`): the image points' rows of eq 2.6, L+ of the 3 x 5
+        framing matrix as ``L^T (L L^T)^-1`` (full row rank; the SVD otherwise)."""
         if self.report.status == IMPOSSIBLE:
             self.twist = np.zeros(6)
             return cam.pose
+        R, c = V.pose_parts(cam.pose)  # wRc, camera position
         cMw = inverse_pose(cam.pose)
-        R_cw = cMw[:3, :3]
-        top, bot = self.points(cMw)
-        s_star, goal = self._targets(cam)
-        v_subj = self.subject_velocity()
+        top_a, bot_a = self.points(cMw)
+        top, bot = tuple(top_a.tolist()), tuple(bot_a.tolist())
+        th = math.tan(math.radians(cam.fov) / 2)
+        xs = self._x_star(cam)
+        s_star = (xs, F.line_y(self.lines[0], th), F.line_y(self.lines[1], th))
+        c_goal = self._goal_eye(cam, th, xs)
+        v_subj = tuple(np.asarray(self.subject_velocity(), float).tolist())
         # each point's own world velocity (the head bobs as the subject walks), from
         # its motion over the last tick; the body's for the first tick
         prev = getattr(self, "_prev", None)
         vel = [v_subj, v_subj]
         if prev is not None and dt > 0:
-            vel = [(top - prev[0]) / dt, (bot - prev[1]) / dt]
-            vel = [v if np.linalg.norm(v - v_subj) < 2.0 else v_subj for v in vel]
-        self._prev = (top.copy(), bot.copy())
+            vel = [((p[0] - p0[0]) / dt, (p[1] - p0[1]) / dt, (p[2] - p0[2]) / dt)
+                   for p, p0 in ((top, prev[0]), (bot, prev[1]))]
+            vel = [v if V.norm(V.sub(v, v_subj)) < 2.0 else v_subj for v in vel]
+        self._prev = (top, bot)
+        t_cw = V.scale(V.tmul(R, c), -1.0)  # cMw's translation, -R^T c
         rows, s, dsdt = [], [], []
         for k, p in enumerate((top, bot)):
-            v_obj = R_cw @ vel[k]
-            pc = R_cw @ p + cMw[:3, 3]
-            Z = float(pc[2])
+            vo = V.tmul(R, vel[k])
+            pc = V.add(V.tmul(R, p), t_cw)
+            Z = pc[2]
             if Z < 0.05:
                 self.fail("the subject is behind the camera")
                 self.twist = np.zeros(6)
                 return cam.pose
             x, y = pc[0] / Z, pc[1] / Z
-            Lp = point_interaction(x, y, Z)
-            rows.append(Lp)
+            iz = 1.0 / Z
+            rows.append(((-iz, 0.0, x * iz, x * y, -(1.0 + x * x)),
+                         (0.0, -iz, y * iz, 1.0 + y * y, -(x * y))))
             s.append((x, y))
-            dsdt.append(((v_obj[0] - x * v_obj[2]) / Z, (v_obj[1] - y * v_obj[2]) / Z))
+            dsdt.append(((vo[0] - x * vo[2]) / Z, (vo[1] - y * vo[2]) / Z))
         # features: the column of the top point (the head: what is centred or put on a
         # third; the lowest foot of a walker swaps sides at every step) and the rows
         # of both points (3 rows); 5 DoF: the roll stays level (Annex A)
-        L = np.vstack([rows[0][0], rows[0][1], rows[1][1]])[:, :5]
-        sv = np.array([s[0][0], s[0][1], s[1][1]])
-        ds = np.array([dsdt[0][0], dsdt[0][1], dsdt[1][1]])
-        e1 = sv - s_star
-        Lp = np.linalg.pinv(L)
-        T5 = -self.gain * Lp @ e1 - Lp @ ds
+        L = (rows[0][0], rows[0][1], rows[1][1])
+        e1 = (s[0][0] - s_star[0], s[0][1] - s_star[1], s[1][1] - s_star[2])
+        ds = (dsdt[0][0], dsdt[0][1], dsdt[1][1])
         # secondary (thesis eq 2.13): orbit toward the shot's angle and side, in the
         # null space of the framing
-        c = cam.pose[:3, 3]
-        c_goal = goal[:3, 3]
-        mid = self.anchor(top, bot)
-        dist = float(np.linalg.norm(c - mid))
-        u = c_goal - mid
-        u = u / max(np.linalg.norm(u), 1e-9)
-        c_star = mid + dist * u
-        e2 = R_cw @ (c - c_star)
-        P = np.eye(5) - Lp @ L
-        T5 = T5 - self.orbit_gain * P @ np.concatenate([e2, np.zeros(2)])
-        T_ibvs = np.concatenate([T5, [0.0]])
+        mid = tuple(self.anchor(top_a, bot_a).tolist())
+        dist = V.norm(V.sub(c, mid))
+        u = V.sub(c_goal, mid)
+        u = V.scale(u, 1.0 / max(V.norm(u), 1e-9))
+        c_star = V.add(mid, V.scale(u, dist))
+        e2 = V.tmul(R, V.sub(c, c_star))
+        T5 = _framing_twist(L, e1, ds, e2, self.gain, self.orbit_gain)
+        T_ibvs = T5 + [0.0]
         # far from the framing: move and turn together toward the look-from pose c*,
         # the subject kept framed from wherever the camera is (thesis Annex A), the
         # subject's own motion fed forward; the image servo takes over near it
-        far = float(np.linalg.norm(c - c_goal))
+        far = V.norm(V.sub(c, c_goal))
         # (the dead zone grows with the shot's distance: the look-from pose takes the
         # points as at one depth, the servo's equilibrium differs from it by ~15 % of
         # the distance for a walker's spread feet seen at 35 deg)
         near = max(0.2, 0.2 * dist)
-        w = float(np.clip((far - near) / max(0.6, 0.3 * dist), 0.0, 1.0))
+        w = (far - near) / max(0.6, 0.3 * dist)
+        w = 0.0 if w < 0.0 else 1.0 if w > 1.0 else w
         if w > 0.0:
-            here = F.framing_pose(c, mid, 0.5 * (s_star[1] + s_star[2]), s_star[0])
-            v_p = R_cw @ (1.2 * (c_goal - c) + v_subj)
-            w_p = _log_so3(R_cw @ here[:3, :3]) * 3.0
-            T_p = np.concatenate([v_p, w_p])
-            T = w * T_p + (1.0 - w) * T_ibvs
+            here = _framing_rot(c, mid, 0.5 * (s_star[1] + s_star[2]), s_star[0])
+            v_p = V.tmul(R, V.add(V.scale(V.sub(c_goal, c), 1.2), v_subj))
+            w_p = V.scale(V.log_rot(V.tmatmul(R, here)), 3.0)
+            T = [w * a + (1.0 - w) * b for a, b in zip(v_p + w_p, T_ibvs)]
         else:
             T = T_ibvs
-        v, wv = T[:3], T[3:]
-        nv, nw = np.linalg.norm(v), np.linalg.norm(wv)
+        nv, nw = math.sqrt(T[0] * T[0] + T[1] * T[1] + T[2] * T[2]), math.sqrt(
+            T[3] * T[3] + T[4] * T[4] + T[5] * T[5])
         if nv > self.v_max:
-            T[:3] *= self.v_max / nv
+            k = self.v_max / nv
+            T[0], T[1], T[2] = T[0] * k, T[1] * k, T[2] * k
         if nw > self.w_max:
-            T[3:] *= self.w_max / nw
-        if not np.all(np.isfinite(T)):
+            k = self.w_max / nw
+            T[3], T[4], T[5] = T[3] * k, T[4] * k, T[5] * k
+        if not math.isfinite(sum(T)):
             self.fail("degenerate framing")
             self.twist = np.zeros(6)
             return cam.pose
-        self.twist = T
-        pose = level(cam.pose @ exp_se3(T, dt))
-        err = float(np.linalg.norm(e1))
+        self.twist = np.array(T)
+        Rn, tn = V.exp_twist(R, c, T, dt)
+        pose = V.to_pose(V.level_rot(Rn) or Rn, tn)
+        err = math.sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2])
         self.report.error = err
-        self.report.features = _pixels(cam, np.concatenate([top_bottom_px(s)]))
-        self.report.desired = _pixels(cam, np.array([s_star[0], s_star[1], s_star[0],
-                                                     s_star[2]]))
+        f, cx, cy = cam.focal_px, cam.width / 2, cam.height / 2
+        self.report.features = [[cx + f * s[0][0], cy + f * s[0][1]],
+                                [cx + f * s[1][0], cy + f * s[1][1]]]
+        self.report.desired = [[cx + f * s_star[0], cy + f * s_star[1]],
+                               [cx + f * s_star[0], cy + f * s_star[2]]]
         if err < self.precision and w == 0.0 and self.report.status != DONE:
             self.finish(err)
         return pose
+
+
+def _framing_twist(L, e1, ds, e2, gain: float, orbit_gain: float) -> list:
+    """The 5-DoF twist of the framing servo: ``T5 = -gain L+ e1 - L+ ds - orbit_gain
+    (I - L+ L) (e2, 0, 0)`` (thesis eq 2.13), L the 3 x 5 matrix of rows ``L``.  L+ =
+    ``L^T G^-1`` with ``G = L L^T`` (the Moore-Penrose inverse of a full-row-rank
+    matrix) by a Cholesky factorisation of G; when a pivot is below 1e-6 of the
+    largest (L nearly rank-deficient) numpy's SVD pseudo-inverse decides."""
+    r0, r1, r2 = L
+    g00, g01, g02 = _dot5(r0, r0), _dot5(r0, r1), _dot5(r0, r2)
+    g11, g12, g22 = _dot5(r1, r1), _dot5(r1, r2), _dot5(r2, r2)
+    # G = C C^T, C lower triangular
+    ok = g00 > 0.0
+    if ok:
+        c00 = math.sqrt(g00)
+        c10, c20 = g01 / c00, g02 / c00
+        d1 = g11 - c10 * c10
+        ok = d1 > 1e-12 * g00
+    if ok:
+        c11 = math.sqrt(d1)
+        c21 = (g12 - c20 * c10) / c11
+        d2 = g22 - c20 * c20 - c21 * c21
+        ok = d2 > 1e-12 * max(g00, g11)
+    if not ok:
+        Lm = np.array(L)
+        Lp = np.linalg.pinv(Lm)
+        P = np.eye(5) - Lp @ Lm
+        T5 = (-gain * Lp @ np.array(e1) - Lp @ np.array(ds)
+              - orbit_gain * P @ np.concatenate([np.array(e2), np.zeros(2)]))
+        return T5.tolist()
+    c22 = math.sqrt(d2)
+
+    def solve(b0, b1, b2):  # G^-1 b: C y = b, C^T x = y
+        y0 = b0 / c00
+        y1 = (b1 - c10 * y0) / c11
+        y2 = (b2 - c20 * y0 - c21 * y1) / c22
+        x2 = y2 / c22
+        x1 = (y1 - c21 * x2) / c11
+        x0 = (y0 - c10 * x1 - c20 * x2) / c00
+        return x0, x1, x2
+
+    # L e2 (e2 padded with two zeros): the part of the orbit the framing would see
+    m0 = r0[0] * e2[0] + r0[1] * e2[1] + r0[2] * e2[2]
+    m1 = r1[0] * e2[0] + r1[1] * e2[1] + r1[2] * e2[2]
+    m2 = r2[0] * e2[0] + r2[1] * e2[1] + r2[2] * e2[2]
+    # T5 = L^T a - orbit_gain (e2, 0, 0): a = G^-1 (-gain e1 - ds + orbit_gain L e2)
+    a0, a1, a2 = solve(-gain * e1[0] - ds[0] + orbit_gain * m0,
+                       -gain * e1[1] - ds[1] + orbit_gain * m1,
+                       -gain * e1[2] - ds[2] + orbit_gain * m2)
+    out = [r0[j] * a0 + r1[j] * a1 + r2[j] * a2 for j in range(5)]
+    out[0] -= orbit_gain * e2[0]
+    out[1] -= orbit_gain * e2[1]
+    out[2] -= orbit_gain * e2[2]
+    return out
+
+
+def _dot5(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4]
+
+
+def _framing_rot(eye, mid, mid_y: float, x: float):
+    """The rotation of :func:`director.framing.framing_pose` in floats (look at ``mid``
+    from ``eye``, tilt by atan(mid_y), pan by atan(x)); its numpy form in the
+    degenerate look-at cases."""
+    R = V.look_rot(eye, mid)
+    if R is None:
+        P = F.framing_pose(np.array(eye), np.array(mid), mid_y, x)
+        return V.pose_parts(P)[0]
+    pitch, yaw = math.atan(mid_y), math.atan(x)
+    cp, sp, cy, sy = math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    # Ry(yaw) Rx(pitch) of framing_pose
+    A = ((cy, -sy * sp, -sy * cp), (0.0, cp, -sp), (sy, cy * sp, cy * cp))
+    return V.matmul(R, A)
 
 
 def top_bottom_px(s) -> np.ndarray:

@@ -1,0 +1,180 @@
+"""Plain-float 3-vector and pose arithmetic for the cameras' per-tick work.
+
+The camera tasks, their eased motion and the shot-quality perception run every tick
+for every camera on 3-vectors and 3x3 rotations; a numpy call on such a small array
+costs ~1 us of machinery for a few nanoseconds of arithmetic (issue 12: the cameras
+were most of a tick).  These helpers do the same maths on Python floats: a vector
+is a 3-tuple, a rotation a tuple of three row 3-tuples, a pose ``(R, t)``.
+
+Conventions are :mod:`servo.se3`'s (poses ``aMb``, twists ``(v, omega)`` in the
+moving frame, cameras x right, y down, z forward) and :mod:`director.world`'s (z up).
+The results equal numpy's to rounding (a numpy 3x3 product uses BLAS with fused
+multiply-adds, these do not): dot products and norms are the same bits as numpy's
+(``a0*b0 + a1*b1 + a2*b2`` in that order), matrix-vector products may differ in the
+last bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+Vec = tuple[float, float, float]
+Rot = tuple[Vec, Vec, Vec]
+
+
+def pose_parts(pose: np.ndarray) -> tuple[Rot, Vec]:
+    """(R rows, t) of a 4x4 pose as floats."""
+    r0, r1, r2, _ = pose.tolist()
+    return ((r0[0], r0[1], r0[2]), (r1[0], r1[1], r1[2]), (r2[0], r2[1], r2[2])), (
+        r0[3], r1[3], r2[3])
+
+
+def to_pose(R: Rot, t: Vec) -> np.ndarray:
+    """The 4x4 numpy pose of (R rows, t)."""
+    (a, b, c), (d, e, f), (g, h, i) = R
+    return np.array(((a, b, c, t[0]), (d, e, f, t[1]), (g, h, i, t[2]),
+                     (0.0, 0.0, 0.0, 1.0)))
+
+
+def sub(a, b) -> Vec:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def add(a, b) -> Vec:
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def scale(a, k: float) -> Vec:
+    return (a[0] * k, a[1] * k, a[2] * k)
+
+
+def dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def norm(a) -> float:
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+def cross(a, b) -> Vec:
+    """a x b (the same products and differences as ``np.cross``)."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def mul(R: Rot, v) -> Vec:
+    """R v."""
+    return (dot(R[0], v), dot(R[1], v), dot(R[2], v))
+
+
+def tmul(R: Rot, v) -> Vec:
+    """R^T v (the world-to-camera rotation of a camera's R, applied to v)."""
+    return (R[0][0] * v[0] + R[1][0] * v[1] + R[2][0] * v[2],
+            R[0][1] * v[0] + R[1][1] * v[1] + R[2][1] * v[2],
+            R[0][2] * v[0] + R[1][2] * v[1] + R[2][2] * v[2])
+
+
+def matmul(A: Rot, B: Rot) -> Rot:
+    """A B."""
+    c0, c1, c2 = (B[0][0], B[1][0], B[2][0]), (B[0][1], B[1][1], B[2][1]), (
+        B[0][2], B[1][2], B[2][2])
+    return tuple((dot(r, c0), dot(r, c1), dot(r, c2)) for r in A)  # type: ignore[return-value]
+
+
+def tmatmul(A: Rot, B: Rot) -> Rot:
+    """A^T B."""
+    c0, c1, c2 = (B[0][0], B[1][0], B[2][0]), (B[0][1], B[1][1], B[2][1]), (
+        B[0][2], B[1][2], B[2][2])
+    cols = ((A[0][0], A[1][0], A[2][0]), (A[0][1], A[1][1], A[2][1]),
+            (A[0][2], A[1][2], A[2][2]))
+    return tuple((dot(r, c0), dot(r, c1), dot(r, c2)) for r in cols)  # type: ignore[return-value]
+
+
+def columns(*cols: Vec) -> Rot:
+    """The rotation whose columns are ``cols`` (x, y, z axes)."""
+    x, y, z = cols
+    return ((x[0], y[0], z[0]), (x[1], y[1], z[1]), (x[2], y[2], z[2]))
+
+
+def log_rot(R: Rot) -> Vec:
+    """Rotation vector (axis * angle) of R (the formula of
+    ``director.shots.shot._log_so3``: small angles by the skew part, near pi by the
+    diagonal)."""
+    c = (R[0][0] + R[1][1] + R[2][2] - 1.0) / 2.0
+    c = -1.0 if c < -1.0 else 1.0 if c > 1.0 else c
+    th = math.acos(c)
+    v = (R[2][1] - R[1][2], R[0][2] - R[2][0], R[1][0] - R[0][1])
+    if th < 1e-6:
+        return (0.5 * v[0], 0.5 * v[1], 0.5 * v[2])
+    if th > math.pi - 1e-4:
+        diag = (R[0][0], R[1][1], R[2][2])
+        i = diag.index(max(diag))
+        a = [R[0][i], R[1][i], R[2][i]]
+        a[i] += 1.0
+        k = th / norm(a)
+        return (a[0] * k, a[1] * k, a[2] * k)
+    k = th / (2.0 * math.sin(th))
+    return (k * v[0], k * v[1], k * v[2])
+
+
+def exp_twist(pose_R: Rot, pose_t: Vec, twist, dt: float) -> tuple[Rot, Vec]:
+    """``pose @ exp_se3(twist, dt)`` (:func:`servo.se3.exp_se3`, ViSP's
+    ``vpExponentialMap::direct``) as (R, t)."""
+    vx, vy, vz, ux, uy, uz = twist
+    vx, vy, vz, ux, uy, uz = vx * dt, vy * dt, vz * dt, ux * dt, uy * dt, uz * dt
+    t2 = ux * ux + uy * uy + uz * uz
+    theta = math.sqrt(t2)
+    if theta < 1e-4:
+        a, b, c = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
+    else:
+        s, co = math.sin(theta), math.cos(theta)
+        a, b, c = s / theta, (1.0 - co) / t2, (1.0 - s / theta) / t2
+    r0 = 1.0 - b * t2
+    bxy, bxz, byz = b * ux * uy, b * ux * uz, b * uy * uz
+    v0 = 1.0 - c * t2
+    uv = c * (ux * vx + uy * vy + uz * vz)
+    E = ((r0 + b * ux * ux, bxy - a * uz, bxz + a * uy),
+         (bxy + a * uz, r0 + b * uy * uy, byz - a * ux),
+         (bxz - a * uy, byz + a * ux, r0 + b * uz * uz))
+    et = (v0 * vx + b * (uy * vz - uz * vy) + uv * ux,
+          v0 * vy + b * (uz * vx - ux * vz) + uv * uy,
+          v0 * vz + b * (ux * vy - uy * vx) + uv * uz)
+    return matmul(pose_R, E), add(mul(pose_R, et), pose_t)
+
+
+UP = (0.0, 0.0, 1.0)
+
+
+def level_rot(R: Rot) -> Rot | None:
+    """The re-levelled rotation of :func:`director.shots.base.level` (z kept, x = z x up
+    normalised, y = z x x); None when the optical axis is vertical (the caller keeps
+    R)."""
+    z = (R[0][2], R[1][2], R[2][2])
+    x = cross(z, UP)
+    n = norm(x)
+    if n < 1e-6:
+        return None
+    x = (x[0] / n, x[1] / n, x[2] / n)
+    return columns(x, cross(z, x), z)
+
+
+def look_rot(eye, target) -> Rot | None:
+    """The rotation of :func:`servo.se3.look_at_pose` (front z to the target, side x =
+    z x up, level); None in its degenerate cases (the caller uses it)."""
+    f = sub(target, eye)
+    n = norm(f)
+    if n < 1e-9:
+        return None
+    f = (f[0] / n, f[1] / n, f[2] / n)
+    r = cross(f, UP)
+    nr = norm(r)
+    if nr < 1e-9:
+        return None
+    r = (r[0] / nr, r[1] / nr, r[2] / nr)
+    return columns(r, cross(f, r), f)
+
+
+__all__ = ["pose_parts", "to_pose", "sub", "add", "scale", "dot", "norm", "cross", "mul",
+           "tmul", "matmul", "tmatmul", "columns", "log_rot", "exp_twist", "level_rot",
+           "look_rot"]
