@@ -7,6 +7,7 @@ A camera that is not live keeps servoing, so a cut shows a settled shot (seed
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -55,8 +56,10 @@ class CameraAgent:
         self.moving_since: float | None = None
 
     def _track_motion(self, t: float) -> None:
-        w = self.world_twist
-        moving = bool(np.linalg.norm(self.velocity) > 0.05 or np.linalg.norm(w[3:]) > 0.1)
+        v0, v1, v2 = self.velocity.tolist()
+        _a, _b, _c, w0, w1, w2 = self.world_twist.tolist()
+        moving = (math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) > 0.05
+                  or math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) > 0.1)
         if not moving:
             self.moving_since = None
         elif self.moving_since is None:
@@ -114,14 +117,16 @@ class CameraAgent:
             self.world_twist = np.zeros(6)
             return
         pose = self.task.step(self.camera, self.world, t, dt)
-        if not np.all(np.isfinite(pose)):  # never NaN: a degenerate step is a status
+        if not math.isfinite(pose.sum()):  # never NaN: a degenerate step is a status
             self.task.fail("non-finite camera pose")
             pose = self.camera.pose
         pose = self._film_motion(pose, dt)
         # the origin's real motion over the step, whatever the task (servo twists,
         # placements and rails set the pose directly): a camera used as a target
         # moves at this velocity (tracking compensation, thesis eq 2.10-2.11)
-        self.velocity = (pose[:3, 3] - self.camera.pose[:3, 3]) / dt
+        (_a, _b, _c, x1), (_d, _e, _f, y1), (_g, _h, _i, z1), _r = pose.tolist()
+        (_a, _b, _c, x0), (_d, _e, _f, y0), (_g, _h, _i, z0), _r = self.camera.pose.tolist()
+        self.velocity = np.array(((x1 - x0) / dt, (y1 - y0) / dt, (z1 - z0) / dt))
         self.camera.pose = pose
         self.twist = self.task.twist
 
@@ -171,7 +176,8 @@ class CameraAgent:
         caps = holder[0] if holder is not None else None
         if caps is None:
             actors = getattr(self.world, "actors", {}) or {}
-            caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
+            caps = M.float_capsules([c for a in actors.values()
+                                     for c in M.actor_capsules(a.feet, a.head())])
             if holder is not None:
                 holder[0] = caps
         # the desired pose keeps a margin (the easing lags it), the reached one the
@@ -180,14 +186,16 @@ class CameraAgent:
         # servoed shots are eased; rails (their own ease in / out), placements, pans and
         # the over-the-shoulder placement keep the path their task gives
         if self.live and getattr(self.task, "kind", "") in EASED:
-            want = M.keep_clear(want, caps, self.clearance + 0.03)
+            want = M.keep_clear_f(want, caps, self.clearance + 0.03)
             pose, self.world_twist = M.eased_pose(old, want, self.world_twist, dt,
                                                   self.accel, self.angular_accel)
             # (the reached pose: the clearance itself -- the margin is the desired
             # pose's, reached eased; pushing the live camera by it would be a jump)
-            return M.keep_clear(pose, caps, self.clearance)
-        want = M.keep_clear(want, caps, self.clearance)
+            return M.keep_clear_f(pose, caps, self.clearance)
+        want = M.keep_clear_f(want, caps, self.clearance)
         w = M.twist_between(old, want, dt)
-        jump = np.linalg.norm(w[:3]) > 3.0 or np.linalg.norm(w[3:]) > 4.0
+        v0, v1, v2, w0, w1, w2 = w.tolist()
+        jump = (math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) > 3.0
+                or math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) > 4.0)
         self.world_twist = np.zeros(6) if jump else w
         return want

@@ -21,6 +21,8 @@ import math
 
 import numpy as np
 
+from director import vec3 as V
+
 DEFAULT_ACCEL = 2.0  # m/s^2
 DEFAULT_ANGULAR_ACCEL = 180.0  # deg/s^2
 
@@ -48,43 +50,65 @@ def ease_twist(R_wc: np.ndarray, prev_world: np.ndarray, want_cam: np.ndarray, d
     return out_c, out_w
 
 
-__all__ = ["ease_twist", "DEFAULT_ACCEL", "DEFAULT_ANGULAR_ACCEL"]
-
-
 def twist_between(old: np.ndarray, new: np.ndarray, dt: float) -> np.ndarray:
     """World-frame (v, omega) that carries pose ``old`` to ``new`` in ``dt``."""
-    v = (new[:3, 3] - old[:3, 3]) / dt
-    R = old[:3, :3].T @ new[:3, :3]
-    c = float(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))
+    return np.array(_twist_between(*V.pose_parts(old), *V.pose_parts(new), dt))
+
+
+def _twist_between(R0, t0, R1, t1, dt: float) -> list:
+    """:func:`twist_between` in floats: poses as (R rows, t), the twist as a list."""
+    v = [(t1[0] - t0[0]) / dt, (t1[1] - t0[1]) / dt, (t1[2] - t0[2]) / dt]
+    R = V.tmatmul(R0, R1)  # old^T new, the rotation in the old frame
+    c = (R[0][0] + R[1][1] + R[2][2] - 1.0) / 2.0
+    c = -1.0 if c < -1.0 else 1.0 if c > 1.0 else c
     th = math.acos(c)
-    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    axis = (R[2][1] - R[1][2], R[0][2] - R[2][0], R[1][0] - R[0][1])
     if th < 1e-9:
-        w_c = 0.5 * axis
+        w_c = V.scale(axis, 0.5)
     elif th > math.pi - 1e-4:
-        i = int(np.argmax(np.diag(R)))
-        a = R[:, i] + np.eye(3)[i]
-        w_c = th * a / np.linalg.norm(a)
+        diag = (R[0][0], R[1][1], R[2][2])
+        i = diag.index(max(diag))
+        a = [R[0][i], R[1][i], R[2][i]]
+        a[i] += 1.0
+        w_c = V.scale(a, th / V.norm(a))
     else:
-        w_c = th / (2.0 * math.sin(th)) * axis
-    return np.concatenate([v, old[:3, :3] @ w_c / dt])
+        w_c = V.scale(axis, th / (2.0 * math.sin(th)))
+    w = V.mul(R0, w_c)
+    return v + [w[0] / dt, w[1] / dt, w[2] / dt]
 
 
 def advance(pose: np.ndarray, world_twist: np.ndarray, dt: float) -> np.ndarray:
     """``pose`` moved by a world-frame twist for ``dt`` (translation of the origin,
     rotation about it)."""
-    out = pose.copy()
-    out[:3, 3] = pose[:3, 3] + world_twist[:3] * dt
-    out[:3, :3] = _exp3(world_twist[3:] * dt) @ pose[:3, :3]
-    return out
+    R, t = _advance(*V.pose_parts(pose), np.asarray(world_twist, float).tolist(), dt)
+    return V.to_pose(R, t)
 
 
-def _exp3(w: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula: the rotation of vector w (axis * angle)."""
-    th = float(np.linalg.norm(w))
-    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+def _advance(R, t, tw, dt: float):
+    t_new = (t[0] + tw[0] * dt, t[1] + tw[1] * dt, t[2] + tw[2] * dt)
+    return V.matmul(_exp3((tw[3] * dt, tw[4] * dt, tw[5] * dt)), R), t_new
+
+
+def _exp3(w):
+    """Rodrigues' formula: the rotation of vector w (axis * angle), as rows."""
+    th = V.norm(w)
+    x, y, z = w
+    K = ((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0))
     if th < 1e-9:
-        return np.eye(3) + K
-    return np.eye(3) + math.sin(th) / th * K + (1.0 - math.cos(th)) / th ** 2 * K @ K
+        return ((1.0, -z, y), (z, 1.0, -x), (-y, x, 1.0))
+    a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th ** 2
+    K2 = V.matmul(K, K)
+    return tuple(tuple((1.0 if i == j else 0.0) + a * K[i][j] + b * K2[i][j]
+                       for j in range(3)) for i in range(3))
+
+
+def _toward_f(cur, want, step: float):
+    d = (want[0] - cur[0], want[1] - cur[1], want[2] - cur[2])
+    n = V.norm(d)
+    if n <= step or n < 1e-12:
+        return list(want)
+    k = step / n
+    return [cur[0] + d[0] * k, cur[1] + d[1] * k, cur[2] + d[2] * k]
 
 
 def eased_pose(old: np.ndarray, want: np.ndarray, prev_world: np.ndarray, dt: float,
@@ -92,11 +116,14 @@ def eased_pose(old: np.ndarray, want: np.ndarray, prev_world: np.ndarray, dt: fl
                angular_accel_deg: float = DEFAULT_ANGULAR_ACCEL):
     """The pose the camera reaches when it wants ``want``: the world twist that would
     take it there, rate-limited from ``prev_world`` (:func:`ease_twist`).  Returns
-    (pose, world twist)."""
-    w = twist_between(old, want, dt)
-    R = np.eye(3)
-    _c, world = ease_twist(R, prev_world, w, dt, accel, angular_accel_deg)
-    return advance(old, world, dt), world
+    (pose, world twist).  (In floats: :mod:`director.vec3`.)"""
+    R0, t0 = V.pose_parts(old)
+    w = _twist_between(R0, t0, *V.pose_parts(want), dt)
+    prev = np.asarray(prev_world, float).tolist()
+    world = (_toward_f(prev[:3], w[:3], accel * dt)
+             + _toward_f(prev[3:], w[3:], math.radians(angular_accel_deg) * dt))
+    R, t = _advance(R0, t0, world, dt)
+    return V.to_pose(R, t), np.array(world)
 
 
 #: actor capsules (m): the body, a vertical segment BODY_LO..BODY_HI above the feet
@@ -119,12 +146,23 @@ def keep_clear(pose: np.ndarray, capsules, clearance: float) -> np.ndarray:
     every capsule's surface: a camera never comes closer to an actor.  (Plain float
     arithmetic on the 3-vectors, in the order numpy's 3-element dot, clip and norm
     take: the same bits, without ~1 us of array machinery per operation.)"""
-    p0, p1, p2 = pose0 = pose[:3, 3].tolist()
+    return keep_clear_f(pose, float_capsules(capsules), clearance)
+
+
+def float_capsules(capsules) -> list[tuple]:
+    """Capsules ``(a, b, radius)`` as the floats :func:`keep_clear_f` takes: ``(a0, a1,
+    a2, b0 - a0, b1 - a1, b2 - a2, radius)`` (converted once a tick, for every camera)."""
     caps = []
     for a, b, r in capsules:
         a0, a1, a2 = np.asarray(a, dtype=float).tolist()
         b0, b1, b2 = np.asarray(b, dtype=float).tolist()
         caps.append((a0, a1, a2, b0 - a0, b1 - a1, b2 - a2, float(r)))
+    return caps
+
+
+def keep_clear_f(pose: np.ndarray, caps, clearance: float) -> np.ndarray:
+    """:func:`keep_clear` of capsules given by :func:`float_capsules`."""
+    p0, p1, p2 = pose0 = pose[:3, 3].tolist()
     for _ in range(3):
         moved = False
         for a0, a1, a2, e0, e1, e2, r in caps:
@@ -152,3 +190,8 @@ def keep_clear(pose: np.ndarray, capsules, clearance: float) -> np.ndarray:
     out = pose.copy()
     out[:3, 3] = (p0, p1, p2)
     return out
+
+
+__all__ = ["ease_twist", "eased_pose", "twist_between", "advance", "keep_clear",
+           "keep_clear_f", "float_capsules", "actor_capsules", "DEFAULT_ACCEL",
+           "DEFAULT_ANGULAR_ACCEL"]
