@@ -32,6 +32,8 @@ import math
 
 import numpy as np
 
+from director.camera_motion import BODY_HI, BODY_LO, BODY_R, HEAD_R
+
 BAD_VISIBLE = 0.5
 GOOD_VISIBLE = 0.8
 BAD_HOLD_S = 0.3
@@ -49,8 +51,7 @@ def _rays_hit_boxes(o: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray
     if lo.shape[0] == 0 or o.shape[0] == 0:
         return np.zeros(o.shape[0], dtype=bool)
     d = q - o
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / np.where(np.abs(d) < 1e-12, 1e-12, d)
+    inv = 1.0 / np.where(np.abs(d) < 1e-12, 1e-12, d)  # (never a division by zero)
     t1 = (lo[None, :, :] - o[:, None, :]) * inv[:, None, :]
     t2 = (hi[None, :, :] - o[:, None, :]) * inv[:, None, :]
     tmin = np.max(np.minimum(t1, t2), axis=2)
@@ -72,16 +73,54 @@ def _rays_hit_spheres(eye: np.ndarray, pts: np.ndarray, centres: np.ndarray,
     return np.einsum("ijk,ijk->ij", closest, closest) < (radii * radii)[None, :]
 
 
+def _segment_hits_box(o, d, box) -> bool:
+    """:func:`_rays_hit_boxes` for one segment o -> o + d and one box (lo, hi) given
+    as 6 floats, in plain float arithmetic (the same operations, so the same bits)."""
+    tmin, tmax = -math.inf, math.inf
+    for k in range(3):
+        dk = d[k]
+        inv = 1.0 / (1e-12 if -1e-12 < dk < 1e-12 else dk)
+        t1 = (box[k] - o[k]) * inv
+        t2 = (box[3 + k] - o[k]) * inv
+        if t1 > t2:
+            t1, t2 = t2, t1
+        if t1 > tmin:
+            tmin = t1
+        if t2 < tmax:
+            tmax = t2
+    return tmax >= (tmin if tmin > 1e-3 else 1e-3) and tmin <= 1.0 - 1e-3
+
+
+def _segment_near_spheres(eye, p, spheres) -> bool:
+    """:func:`_rays_hit_spheres` for one segment eye -> p, any of ``spheres`` (cx, cy,
+    cz, r) -- in floats."""
+    D0, D1, D2 = p[0] - eye[0], p[1] - eye[1], p[2] - eye[2]
+    dd = D0 * D0 + D1 * D1 + D2 * D2
+    dd = dd if dd > 1e-12 else 1e-12
+    for cx, cy, cz, r in spheres:
+        W0, W1, W2 = cx - eye[0], cy - eye[1], cz - eye[2]
+        t = (D0 * W0 + D1 * W1 + D2 * W2) / dd
+        t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
+        c0, c1, c2 = t * D0 - W0, t * D1 - W1, t * D2 - W2
+        if c0 * c0 + c1 * c1 + c2 * c2 < r * r:
+            return True
+    return False
+
+
 def actor_spheres(feet: np.ndarray, head: np.ndarray) -> list[tuple[np.ndarray, float]]:
     """An actor as occluding spheres (cheaper than its capsules,
     :func:`director.camera_motion.actor_capsules`, and within 2 cm of them along the
     body): the head and four along the body axis."""
-    from director.camera_motion import BODY_HI, BODY_LO, BODY_R, HEAD_R
-
-    out = [(np.asarray(head, float) + [0.0, 0.0, 0.02], HEAD_R)]
-    for z in np.linspace(BODY_LO, BODY_HI, 4):
-        out.append((np.asarray(feet, float) + [0.0, 0.0, z], BODY_R))
+    h0, h1, h2 = np.asarray(head, float).tolist()
+    f0, f1, f2 = np.asarray(feet, float).tolist()
+    out = [(np.array((h0, h1, h2 + 0.02)), HEAD_R)]
+    for z in _SPHERE_Z:
+        out.append((np.array((f0, f1, f2 + z)), BODY_R))
     return out
+
+
+_ZERO3 = np.zeros(3)
+_SPHERE_Z = np.linspace(BODY_LO, BODY_HI, 4).tolist()  # the body spheres' heights
 
 
 class ShotQuality:
@@ -110,18 +149,26 @@ class ShotQuality:
         return names[:1]
 
     def _points(self, name: str) -> np.ndarray:
-        if name in self.actors:
-            f, head = self._feet[name], self._head[name]
-            return np.array([head] + [f + [0.0, 0.0, h] for h in BODY_HEIGHTS])
-        got = self._boxes.get(name)
+        """The sample points of a subject (module docstring), once a refresh."""
+        got = self._pts.get(name)
         if got is not None:
-            lo, hi = got[1], got[2]
+            return got
+        if name in self.actors:
+            f0, f1, f2 = self._feet[name].tolist()
+            got = np.array([self._head[name].tolist()]
+                           + [(f0, f1, f2 + h) for h in BODY_HEIGHTS])
         else:
-            box = self.world.objects[name].aabb()
-            lo, hi = box.lo, box.hi
-        c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        return np.array([c] + [c + 0.8 * np.array(v) * h for v in
-                               ((1, 1, 1), (-1, -1, 1), (1, -1, -1), (-1, 1, -1))])
+            box = self._boxes.get(name)
+            if box is not None:
+                lo, hi = box[1], box[2]
+            else:
+                b = self.world.objects[name].aabb()
+                lo, hi = b.lo, b.hi
+            c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+            got = np.array([c] + [c + 0.8 * np.array(v) * h for v in
+                                  ((1, 1, 1), (-1, -1, 1), (1, -1, -1), (-1, 1, -1))])
+        self._pts[name] = got
+        return got
 
     def _key_rows(self, names: list[str]) -> list[int]:
         rows, k = [], 0
@@ -132,34 +179,77 @@ class ShotQuality:
 
     def _refresh(self) -> None:
         """Once a tick: the actors' points and capsules, the solids' boxes (a box is
-        recomputed only when its object moved)."""
+        recomputed only when its object moved, the stacked boxes only when one did)."""
         self._feet = {n: a.feet for n, a in self.actors.items()}
         self._head = {n: a.head() for n, a in self.actors.items()}
         self._caps = {n: actor_spheres(self._feet[n], self._head[n]) for n in self.actors}
+        self._pts: dict[str, np.ndarray] = {}
+        self._others: dict[tuple, tuple] = {}
         cache = getattr(self, "_boxes", {})
-        names, lo, hi = [], [], []
+        names, changed = [], False
         for o in self.world.objects.values():
             if not o.visible or o.kind in ("actor", "plane", "marker"):
                 continue
             got = cache.get(o.name)
-            if got is None or not np.array_equal(got[0], o.pose):
+            key = o.pose.tobytes()
+            if got is None or got[0] != key:
                 b = o.aabb()
-                got = (o.pose.copy(), b.lo, b.hi)
+                got = (key, b.lo, b.hi)
                 cache[o.name] = got
+                changed = True
             names.append(o.name)
-            lo.append(got[1])
-            hi.append(got[2])
         self._boxes = cache
-        self._solid_names = names
-        self._lo, self._hi = np.array(lo).reshape(-1, 3), np.array(hi).reshape(-1, 3)
+        if changed or names != getattr(self, "_solid_names", None):
+            self._solid_names = names
+            self._lo = np.array([cache[n][1] for n in names]).reshape(-1, 3)
+            self._hi = np.array([cache[n][2] for n in names]).reshape(-1, 3)
+            self._solids_without: dict[frozenset, tuple] = {}
+            self._box_floats = {n: tuple(np.asarray(cache[n][1], float).tolist()
+                                         + np.asarray(cache[n][2], float).tolist())
+                                for n in names}
 
     def _solids(self, ignore: set[str]):
-        if not ignore & set(self._solid_names):
+        drop = frozenset(ignore & set(self._solid_names))
+        if not drop:
             return self._lo, self._hi
-        keep = [i for i, n in enumerate(self._solid_names) if n not in ignore]
-        return self._lo[keep], self._hi[keep]
+        got = self._solids_without.get(drop)
+        if got is None:
+            keep = [i for i, n in enumerate(self._solid_names) if n not in drop]
+            got = self._solids_without[drop] = (self._lo[keep], self._hi[keep])
+        return got
+
+    def _solid_floats(self, ignore: tuple) -> list:
+        """The solids' boxes (6 floats each) but those of ``ignore``, once a refresh."""
+        key = ("boxes",) + ignore
+        got = self._others.get(key)
+        if got is None:
+            got = self._others[key] = [b for n, b in self._box_floats.items()
+                                       if n not in ignore]
+        return got
+
+    def _other_spheres(self, names: tuple) -> tuple | None:
+        """The spheres (cx, cy, cz, r) of every actor that is not a subject, now and
+        0.5 s ahead at constant velocity (once a refresh per subject list); None without
+        any."""
+        if names in self._others:
+            return self._others[names]
+        others = [n for n in self.actors if n not in names]
+        got = None
+        if others:
+            now, ahead = [], []
+            for n in others:
+                dv = np.asarray(self.actors[n].velocity, float) * PREDICT_S
+                for c_, r_ in self._caps[n]:
+                    r_ = float(r_)
+                    now.append(tuple(c_.tolist()) + (r_,))
+                    ahead.append(tuple((c_ + dv).tolist()) + (r_,))
+            got = (now, ahead)
+        self._others[names] = got
+        return got
 
     def measure(self, cam: str) -> np.ndarray:
+        """(visible, size, error, predicted) of a camera (module docstring), in floats:
+        a handful of points against a few boxes and spheres."""
         ag = self.cameras[cam]
         err = float(ag.task.report.error) if ag.task is not None else 0.0
         names = self.subjects(cam)
@@ -167,39 +257,63 @@ class ShotQuality:
             return np.array([-1.0, 0.0, err, 0.0])
         c = ag.camera
         pose = c.pose
-        R, eye = pose[:3, :3], pose[:3, 3]
-        pts = np.concatenate([self._points(n) for n in names])
-        pc = (pts - eye) @ R
-        z = pc[:, 2]
-        f = (c.height / 2) / math.tan(math.radians(c.fov) / 2)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = np.where(z > 1e-6, c.width / 2 + f * pc[:, 0] / np.maximum(z, 1e-6), -1.0)
-            v = np.where(z > 1e-6, c.height / 2 + f * pc[:, 1] / np.maximum(z, 1e-6), -1.0)
-        inside = (z > 1e-6) & (u >= 0) & (u <= c.width) & (v >= 0) & (v <= c.height)
-        lo, hi = self._solids(set(names))
-        hidden = _rays_hit_boxes(np.repeat(eye[None], len(pts), axis=0), pts, lo, hi)
-        others = [n for n in self.actors if n not in names]
+        eye_a = pose[:3, 3]
+        eye = eye_a.tolist()
+        pts = (self._points(names[0]) if len(names) == 1
+               else np.concatenate([self._points(n) for n in names]))
+        W, H = c.width, c.height
+        f = (H / 2) / math.tan(math.radians(c.fov) / 2)
+        inside, vs = [], []
+        for x, y, z in ((pts - eye_a) @ pose[:3, :3]).tolist():
+            if z > 1e-6:
+                u, v = W / 2 + f * x / z, H / 2 + f * y / z
+                ok = 0 <= u <= W and 0 <= v <= H
+            else:
+                ok = False
+            inside.append(ok)
+            if ok:
+                vs.append(v)
+        boxes = self._solid_floats(tuple(names))
+        others = self._other_spheres(tuple(names))
+        P = pts.tolist()
+        # only the boxes that reach the bounding box of the segments tested (1e-9 m
+        # apart: the slab test could not find a crossing of a box outside it)
+        seen = [p for p, ok in zip(P, inside) if ok] + [eye]
+        lo = [min(p[k] for p in seen) - 1e-9 for k in range(3)]
+        hi = [max(p[k] for p in seen) + 1e-9 for k in range(3)]
+        boxes = [b for b in boxes if b[3] >= lo[0] and b[0] <= hi[0] and b[4] >= lo[1]
+                 and b[1] <= hi[1] and b[5] >= lo[2] and b[2] <= hi[2]]
+        near = None
+        if others is not None:  # the same for the spheres, grown by their radius
+            near = [q for q in others[0] if lo[0] - q[3] <= q[0] <= hi[0] + q[3]
+                    and lo[1] - q[3] <= q[1] <= hi[1] + q[3]
+                    and lo[2] - q[3] <= q[2] <= hi[2] + q[3]]
+        n_vis = 0
+        for p, ok in zip(P, inside):
+            if not ok:
+                continue
+            d = (p[0] - eye[0], p[1] - eye[1], p[2] - eye[2])
+            if any(_segment_hits_box(eye, d, b) for b in boxes):
+                continue
+            if near and _segment_near_spheres(eye, p, near):
+                continue
+            n_vis += 1
         pred = 0.0
-        if others:
-            cc = np.array([c_ for n in others for c_, _r in self._caps[n]])
-            cr = np.array([r_ for n in others for _c, r_ in self._caps[n]])
-            hidden |= _rays_hit_spheres(eye, pts, cc, cr).any(axis=1)
+        if others is not None:
             # predicted occlusion: everyone 0.5 s ahead at constant velocity
-            dv = np.concatenate([np.repeat([np.asarray(self.actors[n].velocity, float)
-                                            * PREDICT_S], len(self._caps[n]), axis=0)
-                                 for n in others])
-            eye_p = eye + ag.velocity * PREDICT_S
-            p0 = pts[0] + np.asarray(getattr(self.actors.get(names[0]), "velocity",
-                                             np.zeros(3)), float) * PREDICT_S
-            pred = float(_rays_hit_spheres(eye_p, p0[None], cc + dv, cr).any())
-        vis = inside & ~hidden
+            ev = ag.velocity.tolist()
+            eye_p = [eye[k] + ev[k] * PREDICT_S for k in range(3)]
+            sv = np.asarray(getattr(self.actors.get(names[0]), "velocity", _ZERO3),
+                            float).tolist()
+            p0 = [P[0][k] + sv[k] * PREDICT_S for k in range(3)]
+            pred = float(_segment_near_spheres(eye_p, p0, others[1]))
         # the points the shot shows: those in the frame, and always each actor's eyes
         # (and an object's centre): a close-up leaves the legs out of frame by design
-        expected = inside.copy()
-        expected[self._key_rows(names)] = True
-        visible = float(vis.sum() / max(1, expected.sum()))
-        size = float((v[inside].max() - v[inside].min()) / c.height) if inside.sum() > 1 \
-            else 0.0
+        expected = list(inside)
+        for r in self._key_rows(names):
+            expected[r] = True
+        visible = float(n_vis / max(1, sum(expected)))
+        size = float((max(vs) - min(vs)) / H) if len(vs) > 1 else 0.0
         return np.array([visible, size, err, pred])
 
     def step(self, t: float, dt: float) -> dict[str, np.ndarray]:
