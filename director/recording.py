@@ -182,6 +182,51 @@ def _vec(x, what: str) -> np.ndarray:
     return a
 
 
+_META_KEYS = ("behaviours", "events", "live_camera", "machines", "resources", "tasks")
+
+
+class _MetaText:
+    """A tick's metadata as :func:`_dumps` writes it (compact, keys sorted), made of the
+    texts of its parts: compact sorted JSON of an object is its keys' and values' texts
+    side by side, so a part of strings only (``machines``, ``behaviours``, ``resources``:
+    name -> name or null) equal to the last tick's reuses its text -- the same
+    characters, without encoding them again (equal strings are the same text; numbers
+    are always encoded: 1 == 1.0 == True and 0.0 == -0.0 are different texts)."""
+
+    def __init__(self) -> None:
+        self._last: dict[str, tuple[dict, str]] = {}
+        self._enc = json.JSONEncoder(default=_json_default, allow_nan=False, sort_keys=True,
+                                     separators=(",", ":")).encode
+
+    def _names(self, key: str, value) -> str:
+        got = self._last.get(key)
+        if got is not None and got[0] is not value and got[0] == value:
+            return got[1]
+        text = self._enc(value)
+        if type(value) is dict and all(type(k) is str and (type(v) is str or v is None)
+                                       for k, v in value.items()):
+            self._last[key] = (dict(value), text)
+        else:
+            self._last.pop(key, None)
+        return text
+
+    def text(self, meta: dict, what: str) -> str:
+        if set(meta) != set(_META_KEYS):
+            return _dumps(meta, what)
+        try:
+            out = []
+            for key in _META_KEYS:
+                v = meta[key]
+                text = (self._names(key, v) if key in _NAME_PARTS else self._enc(v))
+                out.append(f'"{key}":{text}')
+        except ValueError:  # NaN or infinity: the whole object says where
+            return _dumps(meta, what)
+        return "{" + ",".join(out) + "}"
+
+
+_NAME_PARTS = ("machines", "behaviours", "resources")
+
+
 class RecordingWriter:
     """Writes ticks to a recording folder in chunks (see the module docstring).
 
@@ -208,6 +253,7 @@ class RecordingWriter:
         self._buf: list[int] = []  # the buffered ticks' numbers (their arrays: below)
         self._times: list[float] = []
         self._meta_json: list[str] = []  # the buffered ticks' meta, serialised once
+        self._meta_text = _MetaText()
         self._names: dict[str, tuple] = {}
         self._poses = np.empty((0, 0, 4, 4))
         self._channels: list = []
@@ -259,6 +305,13 @@ class RecordingWriter:
             values = getattr(t, key)
             for name, size, o0, o1 in chans:
                 v = values[name]
+                if type(v) is np.ndarray and v.ndim == 1:  # the usual channel: a vector
+                    if v.shape[0] != size:
+                        raise RecordingError(f"tick {t.tick}: channels changed during the "
+                                             f"run ({self._layout_of(t)} instead of "
+                                             f"{self._layout})")
+                    vrow[o0:o1] = v
+                    continue
                 if np.size(v) != size:
                     raise RecordingError(f"tick {t.tick}: channels changed during the run "
                                          f"({self._layout_of(t)} instead of {self._layout})")
@@ -270,7 +323,8 @@ class RecordingWriter:
                         raise RecordingError(f"{self.folder}: tick {t.tick}: {key} of "
                                              f"{name!r}: NaN or infinity in a recorded value")
         # refuse unrecordable meta now, not at flush
-        self._meta_json.append(_dumps(t.meta(), f"{self.folder}: tick {t.tick} metadata"))
+        self._meta_json.append(self._meta_text.text(t.meta(),
+                                                    f"{self.folder}: tick {t.tick} metadata"))
         self._buf.append(t.tick)
         self._times.append(t.time)
         self._last_tick = t.tick
