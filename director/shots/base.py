@@ -121,6 +121,15 @@ def _pixels(cam: Camera, s: np.ndarray) -> list:
     return [[float(cam.width / 2 + f * x), float(cam.height / 2 + f * y)] for x, y in pts]
 
 
+def _same_kinds(a, b) -> bool:
+    """Two features of the same structure (a Stack: the same feature types in order)."""
+    fa, fb = getattr(a, "features", None), getattr(b, "features", None)
+    if fa is None or fb is None:
+        return fa is None and fb is None
+    return len(fa) == len(fb) and all(type(x) is type(y) and x.size == y.size
+                                      for x, y in zip(fa, fb))
+
+
 class FeatureServo(CameraTask):
     """A visual servo of the camera on features of the world (thesis eq 2.13).
 
@@ -173,7 +182,16 @@ class FeatureServo(CameraTask):
             self.twist = np.zeros(6)
             return cam.pose
         feature, desired, v_obj = self.make(world, t)
-        if self.servo is None or self.servo.task.features is not feature:
+        old = self.servo.task.features if self.servo is not None else None
+        if old is not None and old is not feature and type(old) is type(feature) and (
+                feature.size == old.size and _same_kinds(old, feature)):
+            # the same kind of features, rebuilt at their new place this tick (the
+            # over-the-shoulder's head point and axis line): the law has no state of its
+            # own (no stall rule), so it keeps its task -- features and s* (and L*) set
+            # as a new task would set them
+            self.servo.task.features = feature
+            self.servo.task.set_desired(desired)
+        elif self.servo is None or old is not feature:
             ratio = cam.width / cam.height
             ty = math.tan(math.radians(cam.fov) / 2)
             task = VisualTask(feature, desired, interaction=self.interaction, gain=self.gain,

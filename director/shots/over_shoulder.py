@@ -153,15 +153,22 @@ class OverShoulder(FeatureServo):
         self.s_star: np.ndarray | None = None
 
     def features(self, t: float) -> Stack:
-        return Stack([Point(self.head_fn(t)), Line(self.axis_fn(t), UP)])
+        """The head point and the axis line at time t (built once per t: the step and
+        its tracking term read the same)."""
+        got = getattr(self, "_features_at", None)
+        if got is not None and got[0] == t:
+            return got[1]
+        f = Stack([Point(self.head_fn(t)), Line(self.axis_fn(t), UP)])
+        self._features_at = (t, f)
+        return f
 
     def _dsdt(self, cMw, t):
         """Tracking (thesis eq 2.10-2.11, alpha = 1): each feature moves with its own
         actor -- the head point with the speaker, the axis line with the other."""
         ph = object_twist_in_camera(cMw, self.head_vel(t))
         pa = object_twist_in_camera(cMw, self.axis_vel(t))
-        return np.concatenate([Point(self.head_fn(t)).dsdt_object(cMw, ph),
-                               Line(self.axis_fn(t), UP).dsdt_object(cMw, pa)])
+        point, line = self.features(t).features
+        return np.concatenate([point.dsdt_object(cMw, ph), line.dsdt_object(cMw, pa)])
 
     def _make(self, world, t):
         if self.s_star is None:
