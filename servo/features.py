@@ -487,6 +487,20 @@ class Line(Feature):
 
     def interaction(self, cMo) -> np.ndarray:
         _, u, n = self._plane(cMo)
+        return self._interaction_of(u, n)
+
+    def evaluate(self, cMo):
+        """Value, interaction and degeneracy from one plane (the camera servo asks for
+        all three every step): the same floats as :meth:`value`, :meth:`interaction`
+        and :meth:`degeneracy` each computing it."""
+        P, u, n = self._plane(cMo)
+        r = max(np.hypot(n[0], n[1]), _TINY)
+        s = np.array([-n[2] / r, np.arctan2(n[1], n[0])])
+        return s, self._interaction_of(u, n), self._degeneracy_of(P, u, n), \
+            self.image_points(cMo)
+
+    @staticmethod
+    def _interaction_of(u, n) -> np.ndarray:
         r2 = n[0] * n[0] + n[1] * n[1]
         if r2 < _TINY**2:
             return np.zeros((2, 6))
@@ -508,8 +522,11 @@ class Line(Feature):
         return bool(P[2] > MIN_DEPTH or abs(u[2]) > 1e-9)
 
     def degeneracy(self, cMo) -> str | None:
-        P, u, n = self._plane(cMo)
-        if not self.in_front(cMo):
+        return self._degeneracy_of(*self._plane(cMo))
+
+    @staticmethod
+    def _degeneracy_of(P, u, n) -> str | None:
+        if not bool(P[2] > MIN_DEPTH or abs(u[2]) > 1e-9):  # (in_front)
             return "line behind the image plane"
         if np.linalg.norm(n) < 1e-9:
             return "line through the optical centre (projects to a point)"
