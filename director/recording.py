@@ -293,29 +293,41 @@ class RecordingWriter:
         # tick leaves row n to the next one
         n = len(self._buf)
         row = self._poses[n]
-        for j, (name, m) in enumerate(t.poses.items()):
-            if getattr(m, "shape", None) != (4, 4) and np.shape(m) != (4, 4):
-                raise RecordingError(f"tick {t.tick}: pose of {name!r} is not 4x4")
-            row[j] = m
+        poses = list(t.poses.values())
+        if all(type(m) is np.ndarray and m.shape == (4, 4) for m in poses):
+            row[...] = poses  # the usual tick: every pose a 4x4 array, copied at once
+        else:
+            for j, (name, m) in enumerate(t.poses.items()):
+                if getattr(m, "shape", None) != (4, 4) and np.shape(m) != (4, 4):
+                    raise RecordingError(f"tick {t.tick}: pose of {name!r} is not 4x4")
+                row[j] = m
         if not np.isfinite(row).all():
             for name, m in t.poses.items():
                 _vec(m, f"pose of {name!r}")
         vrow = self._values[n]
+        parts = []
         for key, chans in self._channels:
             values = getattr(t, key)
-            for name, size, o0, o1 in chans:
+            for name, size, _o0, _o1 in chans:
                 v = values[name]
-                if type(v) is np.ndarray and v.ndim == 1:  # the usual channel: a vector
-                    if v.shape[0] != size:
+                if type(v) is not np.ndarray or v.ndim != 1 or v.shape[0] != size:
+                    parts = None
+                    break
+                parts.append(v)
+            if parts is None:
+                break
+        if parts:  # the usual tick: every channel a vector of its size, copied at once
+            np.concatenate(parts, out=vrow)
+        else:
+            for key, chans in self._channels:
+                values = getattr(t, key)
+                for name, size, o0, o1 in chans:
+                    v = values[name]
+                    if np.size(v) != size:
                         raise RecordingError(f"tick {t.tick}: channels changed during the "
                                              f"run ({self._layout_of(t)} instead of "
                                              f"{self._layout})")
-                    vrow[o0:o1] = v
-                    continue
-                if np.size(v) != size:
-                    raise RecordingError(f"tick {t.tick}: channels changed during the run "
-                                         f"({self._layout_of(t)} instead of {self._layout})")
-                vrow[o0:o1] = np.reshape(v, -1)
+                    vrow[o0:o1] = np.reshape(v, -1)
         if not np.isfinite(vrow).all():  # one test for every channel; then which one
             for key, chans in self._channels:
                 for name, _size, o0, o1 in chans:
