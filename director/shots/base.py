@@ -216,7 +216,10 @@ class FeatureServo(CameraTask):
         res = self.servo.compute(cMw, t, cMw=cMw, v_obj=v, dsdt=dsdt)
         self.report.error = res.error_norm
         self.report.features = _pixels(cam, res.value)
-        self.report.desired = _pixels(cam, self.servo.task.s_star)
+        s_star = self.servo.task.s_star  # (a new array whenever s* is set)
+        if getattr(self, "_desired_of", None) is not s_star:
+            self._desired_px, self._desired_of = _pixels(cam, s_star), s_star
+        self.report.desired = self._desired_px
         if res.status is TaskStatus.IMPOSSIBLE:
             self.fail(res.reason, res.error_norm)
             self.twist = np.zeros(6)

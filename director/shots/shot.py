@@ -150,13 +150,13 @@ class ShotTask(CameraTask):
         s_star = np.array([xs, F.line_y(self.lines[0], th), F.line_y(self.lines[1], th)])
         return s_star, self.placement(cam)
 
-    def _goal_eye(self, cam, th: float, xs: float) -> tuple:
+    def _goal_eye(self, cam, th: float, xs: float, axis: tuple) -> tuple:
         """The position of :meth:`placement` (the look-from point c* of the shot), in
         floats: :func:`director.framing.shot_placement`'s eye, without its rotation
         (the step reads only where c* is)."""
         top, bot = self.points(None)
         f0, f1, _f2 = self.facing().tolist()
-        r = self.anchor(top, bot).tolist()  # (the vertical the placement stands on)
+        r = axis  # (x, y of the vertical the placement stands on: the anchor's)
         tz, bz = float(top[2]), float(bot[2])
         mz = 0.5 * (tz + bz)
         dz = 0.5 * (tz - bz)
@@ -191,7 +191,9 @@ class ShotTask(CameraTask):
         th = math.tan(math.radians(cam.fov) / 2)
         xs = self._x_star(cam)
         s_star = (xs, F.line_y(self.lines[0], th), F.line_y(self.lines[1], th))
-        c_goal = self._goal_eye(cam, th, xs)
+        # the anchor: its vertical (x, y) is the subject's, whichever points it is given
+        mid = tuple(self.anchor(top_a, bot_a).tolist())
+        c_goal = self._goal_eye(cam, th, xs, mid)
         v_subj = tuple(np.asarray(self.subject_velocity(), float).tolist())
         # each point's own world velocity (the head bobs as the subject walks), from
         # its motion over the last tick; the body's for the first tick
@@ -226,7 +228,6 @@ class ShotTask(CameraTask):
         ds = (dsdt[0][0], dsdt[0][1], dsdt[1][1])
         # secondary (thesis eq 2.13): orbit toward the shot's angle and side, in the
         # null space of the framing
-        mid = tuple(self.anchor(top_a, bot_a).tolist())
         dist = V.norm(V.sub(c, mid))
         u = V.sub(c_goal, mid)
         u = V.scale(u, 1.0 / max(V.norm(u), 1e-9))
