@@ -1,15 +1,16 @@
 """Shot-quality perception: every camera, every tick, live or not (issue 8, §4).
 
 For each camera whose task names a subject (an actor, two actors, or an object), from
-geometry only (no render, so it costs a few hundred microseconds a tick):
+geometry only (no render: a few points against a few boxes and spheres, tens of
+microseconds a camera):
 
 * ``visible`` -- the fraction of the subject's sample points the shot shows (those
   in the frame, and always the eyes or an object's centre: a close-up leaves the
   legs out by design) that are in the frame and not occluded.  An actor's points:
   eyes, chest, hips, knees, ankles (on the vertical through its pelvis); an
   object's: its box centre and four points of its middle cross (as the film
-  report).  Occluders: the scene's solids (their boxes, one vectorised slab test
-  for all rays, :func:`_rays_hit_boxes`) and the other actors (as spheres along
+  report).  Occluders: the scene's solids (their boxes, the slab test of
+  :func:`_segment_hits_box`) and the other actors (as spheres along
   their capsules, :func:`actor_spheres`);
 * ``size`` -- the subject's on-screen height, a fraction of the frame height;
 * ``error`` -- the framing error of the camera's task (its image error, as recorded);
@@ -38,44 +39,17 @@ BAD_VISIBLE = 0.5
 GOOD_VISIBLE = 0.8
 BAD_HOLD_S = 0.3
 PREDICT_S = 0.5
-PERIOD = 4  # ticks between two measures of one camera (0.16 s at dt = 0.04)
+#: ticks between two measures of one camera: 1, every camera every tick (issue 8 §4);
+#: a larger period staggers them (camera i on the ticks k = i mod PERIOD)
+PERIOD = 1
 #: sample heights (m above the feet) of an actor's points below the eyes
 BODY_HEIGHTS = (1.25, 0.9, 0.45, 0.08)
 
 
-def _rays_hit_boxes(o: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray
-                    ) -> np.ndarray:
-    """For segments o[i] -> q[i] (n x 3) and boxes [lo[j], hi[j]] (m x 3): does
-    segment i cross box j anywhere strictly between its ends?  (slab test,
-    Kay & Kajiya; n x m at once).  Returns a boolean array of n."""
-    if lo.shape[0] == 0 or o.shape[0] == 0:
-        return np.zeros(o.shape[0], dtype=bool)
-    d = q - o
-    inv = 1.0 / np.where(np.abs(d) < 1e-12, 1e-12, d)  # (never a division by zero)
-    t1 = (lo[None, :, :] - o[:, None, :]) * inv[:, None, :]
-    t2 = (hi[None, :, :] - o[:, None, :]) * inv[:, None, :]
-    tmin = np.max(np.minimum(t1, t2), axis=2)
-    tmax = np.min(np.maximum(t1, t2), axis=2)
-    hit = (tmax >= np.maximum(tmin, 1e-3)) & (tmin <= 1.0 - 1e-3)
-    return hit.any(axis=1)
-
-
-def _rays_hit_spheres(eye: np.ndarray, pts: np.ndarray, centres: np.ndarray,
-                      radii: np.ndarray) -> np.ndarray:
-    """For segments eye -> pts[i] (n x 3) and spheres (m): does segment i pass within
-    radius j of centre j?  (closest point of a segment to a point, clamped; n x m at
-    once).  Returns an n x m boolean array."""
-    D = pts - eye
-    W = centres - eye
-    dd = np.maximum(np.einsum("ij,ij->i", D, D), 1e-12)
-    t = np.clip((D @ W.T) / dd[:, None], 0.0, 1.0)
-    closest = t[..., None] * D[:, None, :] - W[None, :, :]
-    return np.einsum("ijk,ijk->ij", closest, closest) < (radii * radii)[None, :]
-
-
 def _segment_hits_box(o, d, box) -> bool:
-    """:func:`_rays_hit_boxes` for one segment o -> o + d and one box (lo, hi) given
-    as 6 floats, in plain float arithmetic (the same operations, so the same bits)."""
+    """Does the segment o -> o + d cross the box (lo, hi) -- 6 floats -- anywhere strictly
+    between its ends?  (The slab test, Kay & Kajiya; a near-zero direction component
+    taken as 1e-12.)"""
     tmin, tmax = -math.inf, math.inf
     for k in range(3):
         dk = d[k]
@@ -92,8 +66,8 @@ def _segment_hits_box(o, d, box) -> bool:
 
 
 def _segment_near_spheres(eye, p, spheres) -> bool:
-    """:func:`_rays_hit_spheres` for one segment eye -> p, any of ``spheres`` (cx, cy,
-    cz, r) -- in floats."""
+    """Does the segment eye -> p pass within r of the centre of any of ``spheres`` (cx,
+    cy, cz, r)?  (The closest point of the segment to the centre, clamped.)"""
     D0, D1, D2 = p[0] - eye[0], p[1] - eye[1], p[2] - eye[2]
     dd = D0 * D0 + D1 * D1 + D2 * D2
     dd = dd if dd > 1e-12 else 1e-12
@@ -201,22 +175,9 @@ class ShotQuality:
         self._boxes = cache
         if changed or names != getattr(self, "_solid_names", None):
             self._solid_names = names
-            self._lo = np.array([cache[n][1] for n in names]).reshape(-1, 3)
-            self._hi = np.array([cache[n][2] for n in names]).reshape(-1, 3)
-            self._solids_without: dict[frozenset, tuple] = {}
             self._box_floats = {n: tuple(np.asarray(cache[n][1], float).tolist()
                                          + np.asarray(cache[n][2], float).tolist())
                                 for n in names}
-
-    def _solids(self, ignore: set[str]):
-        drop = frozenset(ignore & set(self._solid_names))
-        if not drop:
-            return self._lo, self._hi
-        got = self._solids_without.get(drop)
-        if got is None:
-            keep = [i for i, n in enumerate(self._solid_names) if n not in drop]
-            got = self._solids_without[drop] = (self._lo[keep], self._hi[keep])
-        return got
 
     def _solid_floats(self, ignore: tuple) -> list:
         """The solids' boxes (6 floats each) but those of ``ignore``, once a refresh."""
@@ -317,9 +278,9 @@ class ShotQuality:
         return np.array([visible, size, err, pred])
 
     def step(self, t: float, dt: float) -> dict[str, np.ndarray]:
-        """Measure the cameras due this tick -- each every :data:`PERIOD` ticks,
-        staggered (camera i on the ticks k = i mod PERIOD), so a tick measures at most
-        ceil(cameras / PERIOD) of them; raise ``bad_shot`` (module docstring).
+        """Measure the cameras due this tick -- every camera (:data:`PERIOD` 1; with a
+        larger period each every PERIOD ticks, staggered: camera i on the ticks k = i
+        mod PERIOD); raise ``bad_shot`` (module docstring).
         Returns the signals ``CAM.quality`` (the last measure of each camera)."""
         k = int(round(t / dt)) if dt > 0 else 0
         due = [cam for i, cam in enumerate(self.cameras)
