@@ -81,16 +81,20 @@ def _segment_near_spheres(eye, p, spheres) -> bool:
     return False
 
 
-def actor_spheres(feet: np.ndarray, head: np.ndarray) -> list[tuple[np.ndarray, float]]:
+def _box_points(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """An object's sample points: its box centre and four points of its middle cross."""
+    c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    return np.array([c] + [c + 0.8 * np.array(v) * h for v in
+                           ((1, 1, 1), (-1, -1, 1), (1, -1, -1), (-1, 1, -1))])
+
+
+def actor_spheres(feet: np.ndarray, head: np.ndarray) -> list[tuple[float, ...]]:
     """An actor as occluding spheres (cheaper than its capsules,
     :func:`director.camera_motion.actor_capsules`, and within 2 cm of them along the
-    body): the head and four along the body axis."""
+    body): the head and four along the body axis, each ``(cx, cy, cz, radius)``."""
     h0, h1, h2 = np.asarray(head, float).tolist()
     f0, f1, f2 = np.asarray(feet, float).tolist()
-    out = [(np.array((h0, h1, h2 + 0.02)), HEAD_R)]
-    for z in _SPHERE_Z:
-        out.append((np.array((f0, f1, f2 + z)), BODY_R))
-    return out
+    return [(h0, h1, h2 + 0.02, HEAD_R)] + [(f0, f1, f2 + z, BODY_R) for z in _SPHERE_Z]
 
 
 _ZERO3 = np.zeros(3)
@@ -133,14 +137,16 @@ class ShotQuality:
                            + [(f0, f1, f2 + h) for h in BODY_HEIGHTS])
         else:
             box = self._boxes.get(name)
-            if box is not None:
-                lo, hi = box[1], box[2]
+            if box is not None:  # kept with the box (until its object moves)
+                kept = self._obj_pts.get(name)
+                if kept is not None and kept[0] is box:
+                    got = kept[1]
+                else:
+                    got = _box_points(box[1], box[2])
+                    self._obj_pts[name] = (box, got)
             else:
                 b = self.world.objects[name].aabb()
-                lo, hi = b.lo, b.hi
-            c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
-            got = np.array([c] + [c + 0.8 * np.array(v) * h for v in
-                                  ((1, 1, 1), (-1, -1, 1), (1, -1, -1), (-1, 1, -1))])
+                got = _box_points(b.lo, b.hi)
         self._pts[name] = got
         return got
 
@@ -156,8 +162,10 @@ class ShotQuality:
         recomputed only when its object moved, the stacked boxes only when one did)."""
         self._feet = {n: a.feet for n, a in self.actors.items()}
         self._head = {n: a.head() for n, a in self.actors.items()}
-        self._caps = {n: actor_spheres(self._feet[n], self._head[n]) for n in self.actors}
+        self._spheres = {n: actor_spheres(self._feet[n], self._head[n]) for n in self.actors}
         self._pts: dict[str, np.ndarray] = {}
+        if not hasattr(self, "_obj_pts"):
+            self._obj_pts: dict[str, tuple] = {}
         self._others: dict[tuple, tuple] = {}
         cache = getattr(self, "_boxes", {})
         names, changed = [], False
@@ -199,11 +207,11 @@ class ShotQuality:
         if others:
             now, ahead = [], []
             for n in others:
-                dv = np.asarray(self.actors[n].velocity, float) * PREDICT_S
-                for c_, r_ in self._caps[n]:
-                    r_ = float(r_)
-                    now.append(tuple(c_.tolist()) + (r_,))
-                    ahead.append(tuple((c_ + dv).tolist()) + (r_,))
+                d0, d1, d2 = (np.asarray(self.actors[n].velocity, float)
+                              * PREDICT_S).tolist()
+                for c0, c1, c2, r in self._spheres[n]:
+                    now.append((c0, c1, c2, r))
+                    ahead.append((c0 + d0, c1 + d1, c2 + d2, r))
             got = (now, ahead)
         self._others[names] = got
         return got
