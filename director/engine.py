@@ -125,6 +125,9 @@ class Engine:
         #: with ``profile``: seconds spent in each phase of the ticks so far
         #: (:data:`PHASES`; ``tools/bench/engine_bench.py`` prints them)
         self.phases: dict[str, float] | None = dict.fromkeys(PHASES, 0.0) if profile else None
+        #: the clock of :attr:`phases` (``time.process_time``: CPU seconds, what a shared
+        #: machine can compare; ``tools/bench/engine_bench.py --cpu-phases``)
+        self.phase_clock: Callable[[], float] = time.perf_counter
         self.dt = float(story.dt)
         self.duration = float(duration if duration is not None else story.duration)
         self.n_ticks = int(round(self.duration / self.dt))
@@ -454,7 +457,7 @@ class Engine:
         k = self.tick
         t = k * self.dt
         ph = self.phases
-        clock = time.perf_counter
+        clock = self.phase_clock
         t0 = clock() if ph is not None else 0.0
         self.world.set_time(t)
         self._launch_due(t)
@@ -554,9 +557,9 @@ class Engine:
                 if writer is not None:
                     chunks = writer._chunks
                     if self.phases is not None:
-                        tw = time.perf_counter()
+                        tw = self.phase_clock()
                         writer.append(rec)
-                        self.phases["recording"] += time.perf_counter() - tw
+                        self.phases["recording"] += self.phase_clock() - tw
                     else:
                         writer.append(rec)
                     if writer._chunks != chunks:  # a chunk is on disk: the trace too

@@ -30,7 +30,8 @@ average before and after is printed and put in the JSON).
 
 The simulation's tick is broken down by phase (``director.engine.PHASES``: world,
 hpts, recording, cameras, actors, bridge, perception), ms per tick and share, timed by
-the engine itself (``Engine(profile=True)``), and put in the JSON as ``NAME_tick_ms``.
+the engine itself (``Engine(profile=True)``), and put in the JSON as ``NAME_tick_ms``;
+``--cpu-phases`` times them in CPU time (``Engine.phase_clock = time.process_time``).
 
 ``--quality`` -- the cost of the shot-quality perception of every camera
 (``director/shot_quality.py``, issue 8): CPU seconds of the museum and the dialogue
@@ -71,7 +72,8 @@ SIM_STORIES = {
 }
 
 
-def sim_speed(story, folder: Path, repeat: int, **engine_kw) -> tuple[float, float, dict]:
+def sim_speed(story, folder: Path, repeat: int, cpu_phases: bool = False,
+              **engine_kw) -> tuple[float, float, dict]:
     """(sim_speed, wall seconds, per-phase ms per tick) of the best run, recording
     included (actor bodies are posed only by the render pass, so the simulation does
     not build them).  The phases (``director.engine.PHASES``) are timed by the
@@ -83,6 +85,8 @@ def sim_speed(story, folder: Path, repeat: int, **engine_kw) -> tuple[float, flo
     best, phases = None, {}
     for k in range(repeat):
         eng = Engine(story, bodies=False, profile=True, **engine_kw)  # bodies: only for films
+        if cpu_phases:  # the phases in CPU seconds (a loaded machine inflates wall time)
+            eng.phase_clock = time.process_time
         t0, c0 = time.perf_counter(), time.process_time()
         simulated = eng.run(folder / f"run{k}").duration  # film.end_on may end it early
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -94,7 +98,7 @@ def sim_speed(story, folder: Path, repeat: int, **engine_kw) -> tuple[float, flo
     return phases["simulated_s"] / best, best, phases
 
 
-def sim_all(names, folder: Path, repeat: int) -> dict:
+def sim_all(names, folder: Path, repeat: int, cpu_phases: bool = False) -> dict:
     """Every story of ``names`` (keys of :data:`SIM_STORIES`): prints its speed (wall and
     per CPU second), CPU seconds per simulated second and the per-phase breakdown of a
     tick; returns the JSON keys ``NAME_sim_speed`` (simulated s per wall s, best run),
@@ -105,7 +109,7 @@ def sim_all(names, folder: Path, repeat: int) -> dict:
     for name in names:
         path, kw, target = SIM_STORIES[name]
         story = load_story(path)
-        speed, wall, phases = sim_speed(story, folder / name, repeat, **kw)
+        speed, wall, phases = sim_speed(story, folder / name, repeat, cpu_phases, **kw)
         cpu = phases.pop("cpu_s")
         simulated = phases.pop("simulated_s")
         tick_ms = sum(phases.values())
@@ -203,6 +207,8 @@ def film_fps(folder: Path, seconds: float, repeat: int, threaded: bool = True) -
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--cpu-phases", action="store_true",
+                    help="time the per-phase breakdown in CPU time (time.process_time)")
     ap.add_argument("--frames", type=int, default=200)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--film-seconds", type=float, default=8.0)
@@ -234,7 +240,7 @@ def main(argv=None) -> int:
     names = list(a.stories) if a.sim_only else list(dict.fromkeys(["museum"] + a.stories))
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        sims = sim_all(names, tmp, a.repeat)
+        sims = sim_all(names, tmp, a.repeat, a.cpu_phases)
         # the keys of the first version of this benchmark (museum, dialogue)
         legacy = {}
         if "museum" in names:
