@@ -1,15 +1,16 @@
 """Shot-quality perception: every camera, every tick, live or not (issue 8, §4).
 
 For each camera whose task names a subject (an actor, two actors, or an object), from
-geometry only (no render, so it costs a few hundred microseconds a tick):
+geometry only (no render: a few points against a few boxes and spheres, tens of
+microseconds a camera):
 
 * ``visible`` -- the fraction of the subject's sample points the shot shows (those
   in the frame, and always the eyes or an object's centre: a close-up leaves the
   legs out by design) that are in the frame and not occluded.  An actor's points:
   eyes, chest, hips, knees, ankles (on the vertical through its pelvis); an
   object's: its box centre and four points of its middle cross (as the film
-  report).  Occluders: the scene's solids (their boxes, one vectorised slab test
-  for all rays, :func:`_rays_hit_boxes`) and the other actors (as spheres along
+  report).  Occluders: the scene's solids (their boxes, the slab test of
+  :func:`_segment_hits_box`) and the other actors (as spheres along
   their capsules, :func:`actor_spheres`);
 * ``size`` -- the subject's on-screen height, a fraction of the frame height;
 * ``error`` -- the framing error of the camera's task (its image error, as recorded);
@@ -32,56 +33,72 @@ import math
 
 import numpy as np
 
+from director.camera_motion import BODY_HI, BODY_LO, BODY_R, HEAD_R
+
 BAD_VISIBLE = 0.5
 GOOD_VISIBLE = 0.8
 BAD_HOLD_S = 0.3
 PREDICT_S = 0.5
-PERIOD = 4  # ticks between two measures of one camera (0.16 s at dt = 0.04)
+#: ticks between two measures of one camera: 1, every camera every tick (issue 8 §4);
+#: a larger period staggers them (camera i on the ticks k = i mod PERIOD)
+PERIOD = 1
 #: sample heights (m above the feet) of an actor's points below the eyes
 BODY_HEIGHTS = (1.25, 0.9, 0.45, 0.08)
 
 
-def _rays_hit_boxes(o: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray
-                    ) -> np.ndarray:
-    """For segments o[i] -> q[i] (n x 3) and boxes [lo[j], hi[j]] (m x 3): does
-    segment i cross box j anywhere strictly between its ends?  (slab test,
-    Kay & Kajiya; n x m at once).  Returns a boolean array of n."""
-    if lo.shape[0] == 0 or o.shape[0] == 0:
-        return np.zeros(o.shape[0], dtype=bool)
-    d = q - o
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / np.where(np.abs(d) < 1e-12, 1e-12, d)
-    t1 = (lo[None, :, :] - o[:, None, :]) * inv[:, None, :]
-    t2 = (hi[None, :, :] - o[:, None, :]) * inv[:, None, :]
-    tmin = np.max(np.minimum(t1, t2), axis=2)
-    tmax = np.min(np.maximum(t1, t2), axis=2)
-    hit = (tmax >= np.maximum(tmin, 1e-3)) & (tmin <= 1.0 - 1e-3)
-    return hit.any(axis=1)
+def _segment_hits_box(o, d, box) -> bool:
+    """Does the segment o -> o + d cross the box (lo, hi) -- 6 floats -- anywhere strictly
+    between its ends?  (The slab test, Kay & Kajiya; a near-zero direction component
+    taken as 1e-12.)"""
+    tmin, tmax = -math.inf, math.inf
+    for k in range(3):
+        dk = d[k]
+        inv = 1.0 / (1e-12 if -1e-12 < dk < 1e-12 else dk)
+        t1 = (box[k] - o[k]) * inv
+        t2 = (box[3 + k] - o[k]) * inv
+        if t1 > t2:
+            t1, t2 = t2, t1
+        if t1 > tmin:
+            tmin = t1
+        if t2 < tmax:
+            tmax = t2
+    return tmax >= (tmin if tmin > 1e-3 else 1e-3) and tmin <= 1.0 - 1e-3
 
 
-def _rays_hit_spheres(eye: np.ndarray, pts: np.ndarray, centres: np.ndarray,
-                      radii: np.ndarray) -> np.ndarray:
-    """For segments eye -> pts[i] (n x 3) and spheres (m): does segment i pass within
-    radius j of centre j?  (closest point of a segment to a point, clamped; n x m at
-    once).  Returns an n x m boolean array."""
-    D = pts - eye
-    W = centres - eye
-    dd = np.maximum(np.einsum("ij,ij->i", D, D), 1e-12)
-    t = np.clip((D @ W.T) / dd[:, None], 0.0, 1.0)
-    closest = t[..., None] * D[:, None, :] - W[None, :, :]
-    return np.einsum("ijk,ijk->ij", closest, closest) < (radii * radii)[None, :]
+def _segment_near_spheres(eye, p, spheres) -> bool:
+    """Does the segment eye -> p pass within r of the centre of any of ``spheres`` (cx,
+    cy, cz, r)?  (The closest point of the segment to the centre, clamped.)"""
+    D0, D1, D2 = p[0] - eye[0], p[1] - eye[1], p[2] - eye[2]
+    dd = D0 * D0 + D1 * D1 + D2 * D2
+    dd = dd if dd > 1e-12 else 1e-12
+    for cx, cy, cz, r in spheres:
+        W0, W1, W2 = cx - eye[0], cy - eye[1], cz - eye[2]
+        t = (D0 * W0 + D1 * W1 + D2 * W2) / dd
+        t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
+        c0, c1, c2 = t * D0 - W0, t * D1 - W1, t * D2 - W2
+        if c0 * c0 + c1 * c1 + c2 * c2 < r * r:
+            return True
+    return False
 
 
-def actor_spheres(feet: np.ndarray, head: np.ndarray) -> list[tuple[np.ndarray, float]]:
+def _box_points(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """An object's sample points: its box centre and four points of its middle cross."""
+    c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    return np.array([c] + [c + 0.8 * np.array(v) * h for v in
+                           ((1, 1, 1), (-1, -1, 1), (1, -1, -1), (-1, 1, -1))])
+
+
+def actor_spheres(feet: np.ndarray, head: np.ndarray) -> list[tuple[float, ...]]:
     """An actor as occluding spheres (cheaper than its capsules,
     :func:`director.camera_motion.actor_capsules`, and within 2 cm of them along the
-    body): the head and four along the body axis."""
-    from director.camera_motion import BODY_HI, BODY_LO, BODY_R, HEAD_R
+    body): the head and four along the body axis, each ``(cx, cy, cz, radius)``."""
+    h0, h1, h2 = np.asarray(head, float).tolist()
+    f0, f1, f2 = np.asarray(feet, float).tolist()
+    return [(h0, h1, h2 + 0.02, HEAD_R)] + [(f0, f1, f2 + z, BODY_R) for z in _SPHERE_Z]
 
-    out = [(np.asarray(head, float) + [0.0, 0.0, 0.02], HEAD_R)]
-    for z in np.linspace(BODY_LO, BODY_HI, 4):
-        out.append((np.asarray(feet, float) + [0.0, 0.0, z], BODY_R))
-    return out
+
+_ZERO3 = np.zeros(3)
+_SPHERE_Z = np.linspace(BODY_LO, BODY_HI, 4).tolist()  # the body spheres' heights
 
 
 class ShotQuality:
@@ -110,18 +127,28 @@ class ShotQuality:
         return names[:1]
 
     def _points(self, name: str) -> np.ndarray:
-        if name in self.actors:
-            f, head = self._feet[name], self._head[name]
-            return np.array([head] + [f + [0.0, 0.0, h] for h in BODY_HEIGHTS])
-        got = self._boxes.get(name)
+        """The sample points of a subject (module docstring), once a refresh."""
+        got = self._pts.get(name)
         if got is not None:
-            lo, hi = got[1], got[2]
+            return got
+        if name in self.actors:
+            f0, f1, f2 = self._feet[name].tolist()
+            got = np.array([self._head[name].tolist()]
+                           + [(f0, f1, f2 + h) for h in BODY_HEIGHTS])
         else:
-            box = self.world.objects[name].aabb()
-            lo, hi = box.lo, box.hi
-        c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        return np.array([c] + [c + 0.8 * np.array(v) * h for v in
-                               ((1, 1, 1), (-1, -1, 1), (1, -1, -1), (-1, 1, -1))])
+            box = self._boxes.get(name)
+            if box is not None:  # kept with the box (until its object moves)
+                kept = self._obj_pts.get(name)
+                if kept is not None and kept[0] is box:
+                    got = kept[1]
+                else:
+                    got = _box_points(box[1], box[2])
+                    self._obj_pts[name] = (box, got)
+            else:
+                b = self.world.objects[name].aabb()
+                got = _box_points(b.lo, b.hi)
+        self._pts[name] = got
+        return got
 
     def _key_rows(self, names: list[str]) -> list[int]:
         rows, k = [], 0
@@ -132,34 +159,66 @@ class ShotQuality:
 
     def _refresh(self) -> None:
         """Once a tick: the actors' points and capsules, the solids' boxes (a box is
-        recomputed only when its object moved)."""
+        recomputed only when its object moved, the stacked boxes only when one did)."""
         self._feet = {n: a.feet for n, a in self.actors.items()}
         self._head = {n: a.head() for n, a in self.actors.items()}
-        self._caps = {n: actor_spheres(self._feet[n], self._head[n]) for n in self.actors}
+        self._spheres = {n: actor_spheres(self._feet[n], self._head[n]) for n in self.actors}
+        self._pts: dict[str, np.ndarray] = {}
+        if not hasattr(self, "_obj_pts"):
+            self._obj_pts: dict[str, tuple] = {}
+        self._others: dict[tuple, tuple] = {}
         cache = getattr(self, "_boxes", {})
-        names, lo, hi = [], [], []
+        names, changed = [], False
         for o in self.world.objects.values():
             if not o.visible or o.kind in ("actor", "plane", "marker"):
                 continue
             got = cache.get(o.name)
-            if got is None or not np.array_equal(got[0], o.pose):
+            key = o.pose.tobytes()
+            if got is None or got[0] != key:
                 b = o.aabb()
-                got = (o.pose.copy(), b.lo, b.hi)
+                got = (key, b.lo, b.hi)
                 cache[o.name] = got
+                changed = True
             names.append(o.name)
-            lo.append(got[1])
-            hi.append(got[2])
         self._boxes = cache
-        self._solid_names = names
-        self._lo, self._hi = np.array(lo).reshape(-1, 3), np.array(hi).reshape(-1, 3)
+        if changed or names != getattr(self, "_solid_names", None):
+            self._solid_names = names
+            self._box_floats = {n: tuple(np.asarray(cache[n][1], float).tolist()
+                                         + np.asarray(cache[n][2], float).tolist())
+                                for n in names}
 
-    def _solids(self, ignore: set[str]):
-        if not ignore & set(self._solid_names):
-            return self._lo, self._hi
-        keep = [i for i, n in enumerate(self._solid_names) if n not in ignore]
-        return self._lo[keep], self._hi[keep]
+    def _solid_floats(self, ignore: tuple) -> list:
+        """The solids' boxes (6 floats each) but those of ``ignore``, once a refresh."""
+        key = ("boxes",) + ignore
+        got = self._others.get(key)
+        if got is None:
+            got = self._others[key] = [b for n, b in self._box_floats.items()
+                                       if n not in ignore]
+        return got
+
+    def _other_spheres(self, names: tuple) -> tuple | None:
+        """The spheres (cx, cy, cz, r) of every actor that is not a subject, now and
+        0.5 s ahead at constant velocity (once a refresh per subject list); None without
+        any."""
+        if names in self._others:
+            return self._others[names]
+        others = [n for n in self.actors if n not in names]
+        got = None
+        if others:
+            now, ahead = [], []
+            for n in others:
+                d0, d1, d2 = (np.asarray(self.actors[n].velocity, float)
+                              * PREDICT_S).tolist()
+                for c0, c1, c2, r in self._spheres[n]:
+                    now.append((c0, c1, c2, r))
+                    ahead.append((c0 + d0, c1 + d1, c2 + d2, r))
+            got = (now, ahead)
+        self._others[names] = got
+        return got
 
     def measure(self, cam: str) -> np.ndarray:
+        """(visible, size, error, predicted) of a camera (module docstring), in floats:
+        a handful of points against a few boxes and spheres."""
         ag = self.cameras[cam]
         err = float(ag.task.report.error) if ag.task is not None else 0.0
         names = self.subjects(cam)
@@ -167,45 +226,69 @@ class ShotQuality:
             return np.array([-1.0, 0.0, err, 0.0])
         c = ag.camera
         pose = c.pose
-        R, eye = pose[:3, :3], pose[:3, 3]
-        pts = np.concatenate([self._points(n) for n in names])
-        pc = (pts - eye) @ R
-        z = pc[:, 2]
-        f = (c.height / 2) / math.tan(math.radians(c.fov) / 2)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = np.where(z > 1e-6, c.width / 2 + f * pc[:, 0] / np.maximum(z, 1e-6), -1.0)
-            v = np.where(z > 1e-6, c.height / 2 + f * pc[:, 1] / np.maximum(z, 1e-6), -1.0)
-        inside = (z > 1e-6) & (u >= 0) & (u <= c.width) & (v >= 0) & (v <= c.height)
-        lo, hi = self._solids(set(names))
-        hidden = _rays_hit_boxes(np.repeat(eye[None], len(pts), axis=0), pts, lo, hi)
-        others = [n for n in self.actors if n not in names]
+        eye_a = pose[:3, 3]
+        eye = eye_a.tolist()
+        pts = (self._points(names[0]) if len(names) == 1
+               else np.concatenate([self._points(n) for n in names]))
+        W, H = c.width, c.height
+        f = (H / 2) / math.tan(math.radians(c.fov) / 2)
+        inside, vs = [], []
+        for x, y, z in ((pts - eye_a) @ pose[:3, :3]).tolist():
+            if z > 1e-6:
+                u, v = W / 2 + f * x / z, H / 2 + f * y / z
+                ok = 0 <= u <= W and 0 <= v <= H
+            else:
+                ok = False
+            inside.append(ok)
+            if ok:
+                vs.append(v)
+        boxes = self._solid_floats(tuple(names))
+        others = self._other_spheres(tuple(names))
+        P = pts.tolist()
+        # only the boxes that reach the bounding box of the segments tested (1e-9 m
+        # apart: the slab test could not find a crossing of a box outside it)
+        seen = [p for p, ok in zip(P, inside) if ok] + [eye]
+        lo = [min(p[k] for p in seen) - 1e-9 for k in range(3)]
+        hi = [max(p[k] for p in seen) + 1e-9 for k in range(3)]
+        boxes = [b for b in boxes if b[3] >= lo[0] and b[0] <= hi[0] and b[4] >= lo[1]
+                 and b[1] <= hi[1] and b[5] >= lo[2] and b[2] <= hi[2]]
+        near = None
+        if others is not None:  # the same for the spheres, grown by their radius
+            near = [q for q in others[0] if lo[0] - q[3] <= q[0] <= hi[0] + q[3]
+                    and lo[1] - q[3] <= q[1] <= hi[1] + q[3]
+                    and lo[2] - q[3] <= q[2] <= hi[2] + q[3]]
+        n_vis = 0
+        for p, ok in zip(P, inside):
+            if not ok:
+                continue
+            d = (p[0] - eye[0], p[1] - eye[1], p[2] - eye[2])
+            if any(_segment_hits_box(eye, d, b) for b in boxes):
+                continue
+            if near and _segment_near_spheres(eye, p, near):
+                continue
+            n_vis += 1
         pred = 0.0
-        if others:
-            cc = np.array([c_ for n in others for c_, _r in self._caps[n]])
-            cr = np.array([r_ for n in others for _c, r_ in self._caps[n]])
-            hidden |= _rays_hit_spheres(eye, pts, cc, cr).any(axis=1)
+        if others is not None:
             # predicted occlusion: everyone 0.5 s ahead at constant velocity
-            dv = np.concatenate([np.repeat([np.asarray(self.actors[n].velocity, float)
-                                            * PREDICT_S], len(self._caps[n]), axis=0)
-                                 for n in others])
-            eye_p = eye + ag.velocity * PREDICT_S
-            p0 = pts[0] + np.asarray(getattr(self.actors.get(names[0]), "velocity",
-                                             np.zeros(3)), float) * PREDICT_S
-            pred = float(_rays_hit_spheres(eye_p, p0[None], cc + dv, cr).any())
-        vis = inside & ~hidden
+            ev = ag.velocity.tolist()
+            eye_p = [eye[k] + ev[k] * PREDICT_S for k in range(3)]
+            sv = np.asarray(getattr(self.actors.get(names[0]), "velocity", _ZERO3),
+                            float).tolist()
+            p0 = [P[0][k] + sv[k] * PREDICT_S for k in range(3)]
+            pred = float(_segment_near_spheres(eye_p, p0, others[1]))
         # the points the shot shows: those in the frame, and always each actor's eyes
         # (and an object's centre): a close-up leaves the legs out of frame by design
-        expected = inside.copy()
-        expected[self._key_rows(names)] = True
-        visible = float(vis.sum() / max(1, expected.sum()))
-        size = float((v[inside].max() - v[inside].min()) / c.height) if inside.sum() > 1 \
-            else 0.0
+        expected = list(inside)
+        for r in self._key_rows(names):
+            expected[r] = True
+        visible = float(n_vis / max(1, sum(expected)))
+        size = float((max(vs) - min(vs)) / H) if len(vs) > 1 else 0.0
         return np.array([visible, size, err, pred])
 
     def step(self, t: float, dt: float) -> dict[str, np.ndarray]:
-        """Measure the cameras due this tick -- each every :data:`PERIOD` ticks,
-        staggered (camera i on the ticks k = i mod PERIOD), so a tick measures at most
-        ceil(cameras / PERIOD) of them; raise ``bad_shot`` (module docstring).
+        """Measure the cameras due this tick -- every camera (:data:`PERIOD` 1; with a
+        larger period each every PERIOD ticks, staggered: camera i on the ticks k = i
+        mod PERIOD); raise ``bad_shot`` (module docstring).
         Returns the signals ``CAM.quality`` (the last measure of each camera)."""
         k = int(round(t / dt)) if dt > 0 else 0
         due = [cam for i, cam in enumerate(self.cameras)
