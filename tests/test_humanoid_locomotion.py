@@ -264,3 +264,91 @@ def test_locomotion_bench_same_walk_both_ways():
     assert res["us_per_tick"] > 0 and res["iterative_ratio"] > 0
     with pytest.raises(ValueError, match="leg_ik"):
         Locomotion(load_humanoid(), leg_ik="numeric")
+
+
+def test_closed_form_leg_ik_matches_pinocchio_fk_on_random_reachable_targets():
+    """Many random reachable foot poses (joints uniform within their limits, the knee
+    anywhere from straight to deeply bent, the body anywhere): the closed form puts the
+    foot frame on them to < 1e-6 m and 1e-6 of rotation, checked by Pinocchio's own
+    forward kinematics, never falling back to the iterations; targets up to 1 cm
+    beyond the straight leg are solved in closed form too (knee straight, foot
+    orientation exact, the distance to the target reported)."""
+    import pinocchio as pin
+
+    from servo.humanoid.locomotion import LEG_JOINTS, Locomotion
+
+    h = load_humanoid()
+    loco = Locomotion(h)
+    m, d = h.model, h.model.createData()
+    rng = np.random.default_rng(2026)
+    worst_p = worst_r = 0.0
+    n = 0
+    for side in ("right", "left"):
+        iq = [h.q_index(f"{side}_{j}") for j in LEG_JOINTS]
+        fid = m.getFrameId(f"{side}_foot")
+        lo, hi = m.lowerPositionLimit[iq], m.upperPositionLimit[iq]
+        for k in range(300):
+            q = h.q_neutral.copy()
+            q[[h.q_index(s) for s in ("root_x", "root_y", "root_z")]] = rng.uniform(-2, 2, 3)
+            q[h.q_index("root_yaw")] = rng.uniform(-3.1, 3.1)
+            q[iq] = rng.uniform(lo, hi)
+            if k % 5 == 0:
+                q[iq[3]] = rng.uniform(0.0, 1e-3)  # (nearly) straight knee: standing
+            pin.framesForwardKinematics(m, d, q)
+            target = d.oMf[fid].copy()
+            q2 = q.copy()
+            q2[iq] = 0.0
+            resid = loco.solve_leg(q2, side, target)
+            pin.framesForwardKinematics(m, d, q2)
+            got = d.oMf[fid]
+            worst_p = max(worst_p, float(np.linalg.norm(got.translation - target.translation)))
+            worst_r = max(worst_r, float(np.abs(got.rotation - target.rotation).max()))
+            assert resid < 1e-9
+            assert np.all(q2[iq] >= lo) and np.all(q2[iq] <= hi)
+            n += 1
+    assert n == 600 and worst_p < 1e-6 and worst_r < 1e-6
+    assert loco.ik_fallbacks == 0
+    # beyond the straight leg by up to 1 cm: along the hip-foot line, knee straight
+    hip_fid = m.getJointId("right_hip_Z")
+    for excess in (1e-12, 1e-4, 3e-3, 9e-3):
+        q = h.q_neutral.copy()
+        iq = [h.q_index(f"right_{j}") for j in LEG_JOINTS]
+        q[iq] = [0.3, 0.1, -0.2, 0.0, 0.2, 0.1]
+        pin.framesForwardKinematics(m, d, q)
+        fid = m.getFrameId("right_foot")
+        hip = d.oMi[hip_fid].translation.copy()
+        foot = d.oMf[fid].copy()
+        u = (foot.translation - hip) / np.linalg.norm(foot.translation - hip)
+        target = pin.SE3(foot.rotation, foot.translation + excess * u)
+        q2 = h.q_neutral.copy()
+        resid = loco.solve_leg(q2, "right", target)
+        pin.framesForwardKinematics(m, d, q2)
+        got = d.oMf[fid]
+        assert resid == pytest.approx(excess, abs=1e-9)
+        assert np.linalg.norm(got.translation - target.translation) == pytest.approx(
+            excess, abs=1e-9)
+        np.testing.assert_allclose(got.rotation, target.rotation, atol=1e-9)
+        assert q2[iq[3]] == pytest.approx(0.0, abs=1e-6)  # the knee straight
+    assert loco.ik_fallbacks == 0
+
+
+def test_standing_and_walking_legs_never_iterate(human):
+    """A standing body (straight legs: its feet at the very edge of their reach), then
+    walking forward, sideways and turning round, then standing again: every leg solve
+    is closed form (no fallback to the iterations), the feet on their targets."""
+    loco = Locomotion(human)
+    q = human.q_neutral.copy()
+    worst = 0.0
+    for k in range(400):
+        if k < 50 or k >= 330:
+            v = np.zeros(3)
+        elif k < 150:
+            v = np.array([0.9, 0.0, 0.0])
+        elif k < 230:
+            v = np.array([0.0, 0.0, -0.3])  # to the left (Z is right)
+        else:
+            v = np.array([-0.4, 0.0, 0.3])
+        q, info = loco.step(q, v, DT)
+        worst = max(worst, info.ik_residual_m)
+    assert loco.ik_fallbacks == 0
+    assert worst < 1e-3

@@ -26,10 +26,11 @@ windows). A foot on the ground is **anchored in the world** where it landed; a
 swinging foot travels from its lift-off point to the landing point predicted from
 the current velocity (under its hip, half a stance ahead) along a minimum-jerk
 path with a sine lift. The URDF's leg joints (hip Z/X/Y, knee Z, ankle Z/X) are
-solved every tick by damped Gauss–Newton IK on the foot frames (Pinocchio), feet
-kept flat. Because stance feet are world-anchored, feet do not slide: the skate
-(horizontal world speed of a stance foot, :func:`foot_skate`) is only the IK
-residual, and is measured, not assumed.
+solved every tick on the foot frames, feet kept flat: in closed form (Kajita's
+construction, :meth:`Locomotion._solve_leg_analytic`), by damped Gauss–Newton IK
+(Pinocchio) only where the closed form does not apply. Because stance feet are
+world-anchored, feet do not slide: the skate (horizontal world speed of a stance
+foot, :func:`foot_skate`) is only the IK residual, and is measured, not assumed.
 
 Conventions: human.urdf axes (X forward, Y up, Z right, see
 :mod:`servo.humanoid.model`); the locomotion owns ``root_x``, ``root_y``, ``root_z``
@@ -206,8 +207,10 @@ class Locomotion:
     (``root_y``) so every foot stays within ``reach`` × leg length of its hip, with
     at least ``crouch_m``; it moves at most ``crouch_rate`` m/s. A swinging foot
     lands at least ``min_foot_gap`` (m, ankle to ankle, across the body) on its own
-    side of the planted one. ``leg_ik``: ``"analytic"`` (closed form, the iterations
-    as fallback) or ``"iterative"`` (damped Gauss–Newton only, for comparison).
+    side of the planted one. ``leg_ik``: ``"analytic"`` (closed form, exact on every
+    reachable target within the joint limits and on targets just beyond the straight
+    leg; the iterations only as fallback, counted in :attr:`ik_fallbacks`) or
+    ``"iterative"`` (damped Gauss–Newton only, for comparison).
     """
 
     def __init__(
@@ -255,6 +258,9 @@ class Locomotion:
         if leg_ik not in ("analytic", "iterative"):
             raise ValueError(f"leg_ik must be 'analytic' or 'iterative', got {leg_ik!r}")
         self.leg_ik = leg_ik
+        #: leg solves that fell back to the iterations (a target out of the closed
+        #: form's reach, or its solution outside the joint limits), since construction
+        self.ik_fallbacks = 0
         try:
             self.root_q = np.array([humanoid.q_index(n) for n in ("root_x", "root_y", "root_z")])
             self.yaw_q = humanoid.q_index("root_yaw")
@@ -287,6 +293,11 @@ class Locomotion:
         self._left0 = np.cross(self.up, self.forward)
         self._right0 = -self._left0
         self._geo = {s: self._leg_geometry(s) for s in SIDES}
+        # the closed form's constants as Python floats (scalar arithmetic, no numpy)
+        self._hip_xyz = {s: tuple(self._geo[s][2].tolist()) if self._geo[s] else None
+                         for s in SIDES}
+        self._limits = {s: (self.lower[self.legs[s]].tolist(), self.upper[self.legs[s]].tolist())
+                        for s in SIDES}
         self.reset()
 
     # -- state ----------------------------------------------------------------------
@@ -465,8 +476,10 @@ class Locomotion:
         """Put the ``side`` leg's foot frame on ``target`` (a ``pin.SE3`` or a 4×4 world
         pose) by writing the leg's six joints of ``q`` in place; returns the remaining
         position error (m).  Closed form (:meth:`_solve_leg_analytic`) when the leg's
-        structure allows it and the solution is within the joint limits; otherwise the
-        damped Gauss–Newton iterations (:meth:`_solve_leg`, least squares, clipped).
+        structure allows it, the target is within reach (or at most
+        :attr:`STRAIGHT_LEG_M` beyond the straight leg) and the solution is within the
+        joint limits; otherwise the damped Gauss–Newton iterations (:meth:`_solve_leg`,
+        least squares, clipped; counted in :attr:`ik_fallbacks`).
         ``kinematics=False``: the caller has already run ``pin.forwardKinematics`` on
         ``self.data`` for this root pose."""
         if side not in SIDES:
@@ -477,6 +490,7 @@ class Locomotion:
             pin.forwardKinematics(self.model, self.data, q)
         r = self._solve_leg_analytic(q, side, target) if self.leg_ik == "analytic" else None
         if r is None:
+            self.ik_fallbacks += 1
             r = self._solve_leg(q, side, target)
         return r
 
@@ -525,6 +539,16 @@ class Locomotion:
             return None
         return tuple(signs), m.parents[m.getJointId(f"{side}_hip_Z")], t[0], -thigh[1], -shank[1]
 
+    #: a target beyond the straight leg's reach by at most this (m) is solved in closed
+    #: form with the knee straight, the leg pointing at it and the foot's orientation
+    #: exact (the nearest reachable ankle position along the hip-ankle line: the
+    #: remaining distance is reported); a standing body's legs are straight, so such
+    #: targets are the common case, not the exception (farther: the iterations)
+    STRAIGHT_LEG_M = 0.01
+    #: a closed-form joint value this close beyond its limit (rad) is clipped onto it
+    #: (rounding at a limit: a seated pose puts the ankle exactly there)
+    LIMIT_TOL = 1e-7
+
     def _solve_leg_analytic(self, q: np.ndarray, side: str, target: pin.SE3) -> float | None:
         """Closed-form IK of one leg (in place): the foot frame onto ``target``.
 
@@ -532,57 +556,156 @@ class Locomotion:
         ``p = Rz(θ1) Rx(θ2) Ry(θ3) (a + Rz(−θ4) b)`` (a, b the thigh and shank, both
         along −y; the knee turns about −z) and ``R_t = Rz(θ1) Rx(θ2) Ry(θ3) Rz(−θ4)
         Rz(θ5) Rx(θ6)`` (axis signs of the URDF folded in).  Then (Kajita's
-        construction): the knee from the hip–ankle distance,
-        ``‖p‖² = L1² + L2² + 2 L1 L2 cos θ4``; the ankle from the hip seen in the foot
-        frame, ``r = −R_tᵀ p = −Rx(θ6)ᵀ Rz(θ5)ᵀ v`` with ``v = Rz(θ4)a + b`` in the
-        shank's xy plane: θ6 = atan2(−r_z, r_y), then θ5 turns the result onto −v; the
-        hip from ``R_t Rx(θ6)ᵀ Rz(θ5)ᵀ Rz(θ4) = Rz(θ1) Rx(θ2) Ry(θ3)`` (Z-X-Y angles).
-        Returns the remaining position error (m), or None when a joint would leave
-        its limits or the target is out of reach (the caller then iterates)."""
+        construction, Kajita et al., *Introduction to Humanoid Robotics* §2.5): the knee
+        from the hip–ankle distance, ``‖p‖² = L1² + L2² + 2 L1 L2 cos θ4``; the ankle
+        from the hip seen in the foot frame, ``r = −R_tᵀ p = −Rx(θ6)ᵀ Rz(θ5)ᵀ v`` with
+        ``v = Rz(θ4)a + b`` in the shank's xy plane: θ6 = atan2(−r_z, r_y) (two
+        branches), then θ5 turns the result onto −v; the hip from ``R_t Rx(θ6)ᵀ
+        Rz(θ5)ᵀ Rz(θ4) = Rz(θ1) Rx(θ2) Ry(θ3)`` (Z-X-Y angles).  A target up to
+        :attr:`STRAIGHT_LEG_M` beyond the reach ``L1 + L2`` is moved onto it along the
+        hip–ankle line (knee straight).  Scalar arithmetic throughout (3×3 products
+        written out: a few µs, where numpy's per-call overhead costs tens).
+
+        Returns the remaining position error (m), or None when a joint would leave its
+        limits (beyond :attr:`LIMIT_TOL`) or the target is out of reach (the caller
+        then iterates)."""
         geo = self._geo[side]
         if geo is None:
             return None
         (s1, s2, s3, s4, s5, s6), parent, hip, L1, L2 = geo
         oMp = self.data.oMi[parent]
-        Rp = oMp.rotation
-        p = Rp.T @ (target.translation - oMp.translation) - hip
-        Rt = Rp.T @ target.rotation
-        d2 = float(p @ p)
+        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = oMp.rotation.tolist()
+        tx, ty, tz = (target.translation - oMp.translation).tolist()
+        hx, hy, hz = self._hip_xyz[side]
+        # p = Rpᵀ (target − origin) − hip;  Rt = Rpᵀ R_target
+        px0 = p00 * tx + p10 * ty + p20 * tz - hx
+        py0 = p01 * tx + p11 * ty + p21 * tz - hy
+        pz0 = p02 * tx + p12 * ty + p22 * tz - hz
+        (w00, w01, w02), (w10, w11, w12), (w20, w21, w22) = target.rotation.tolist()
+        r00 = p00 * w00 + p10 * w10 + p20 * w20
+        r01 = p00 * w01 + p10 * w11 + p20 * w21
+        r02 = p00 * w02 + p10 * w12 + p20 * w22
+        r10 = p01 * w00 + p11 * w10 + p21 * w20
+        r11 = p01 * w01 + p11 * w11 + p21 * w21
+        r12 = p01 * w02 + p11 * w12 + p21 * w22
+        r20 = p02 * w00 + p12 * w10 + p22 * w20
+        r21 = p02 * w01 + p12 * w11 + p22 * w21
+        r22 = p02 * w02 + p12 * w12 + p22 * w22
+        px, py, pz = px0, py0, pz0
+        d2 = px * px + py * py + pz * pz
+        reach = L1 + L2
+        if d2 > reach * reach:  # beyond the straight leg: onto its reach, if near
+            d = math.sqrt(d2)
+            if d - reach > self.STRAIGHT_LEG_M:
+                return None
+            k = reach / d
+            px, py, pz = px * k, py * k, pz * k
+            d2 = reach * reach
         c4 = (d2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
-        if not -1.0 <= c4 <= 1.0:
-            return None  # out of reach
+        if c4 < -1.0:
+            return None  # nearer than the folded knee allows
+        c4 = min(c4, 1.0)
         t4 = math.acos(c4)  # knee about −z: θ4 ≥ 0 bends it backward
-        s_4 = math.sin(t4)
-        v = np.array([L1 * s_4, -L1 * c4 - L2, 0.0])  # Rz(θ4) a + b
-        r = -(Rt.T @ p)
+        sn4 = math.sin(t4)
+        v0, v1 = L1 * sn4, -L1 * c4 - L2  # v = Rz(θ4) a + b (z = 0)
+        # r = −Rtᵀ p
+        q0 = -(r00 * px + r10 * py + r20 * pz)
+        q1 = -(r01 * px + r11 * py + r21 * pz)
+        q2 = -(r02 * px + r12 * py + r22 * pz)
+        lo, hi = self._limits[side]
+        tol = self.LIMIT_TOL
         iq = self.legs[side]
-        lo, hi = self.lower[iq], self.upper[iq]
-        shin = np.array([-L2 * s_4, -L1 - L2 * c4, 0.0])  # a + Rz(−θ4) b
-        psi0 = math.atan2(-r[2], r[1])  # Rx(ψ) r has no z component (two branches)
+        psi0 = math.atan2(-q2, q1)  # Rx(ψ) r has no z component (two branches)
+        a_v = math.atan2(-v1, -v0)
         for psi in (psi0, psi0 - math.copysign(math.pi, psi0)):
             cp, sp = math.cos(psi), math.sin(psi)
-            wy = cp * r[1] - sp * r[2]
-            t5 = math.atan2(-v[1], -v[0]) - math.atan2(wy, r[0])  # Rz(θ5) w = −v
+            t5 = a_v - math.atan2(cp * q1 - sp * q2, q0)  # Rz(θ5) w = −v
             t5 = math.atan2(math.sin(t5), math.cos(t5))
-            # hip: R123 = Rt Rx(−ψ) Rz(−θ5) Rz(θ4), Z-X-Y angles (|θ2| ≤ π/2 branch)
-            R123 = Rt @ _rx(-psi) @ _rz(t4 - t5)
-            b = math.asin(max(-1.0, min(1.0, R123[2, 1])))
-            a = math.atan2(-R123[0, 1], R123[1, 1])
-            c = math.atan2(-R123[2, 0], R123[2, 2])
+            # hip: R123 = Rt Rx(−ψ) Rz(θ4 − θ5), Z-X-Y angles (|θ2| ≤ π/2 branch);
+            # M = Rx(−ψ) Rz(g) = [[cg, −sg, 0], [cp sg, cp cg, sp], [−sp sg, −sp cg, cp]]
+            g = t4 - t5
+            cg, sg = math.cos(g), math.sin(g)
+            m10, m11, m20, m21 = cp * sg, cp * cg, -sp * sg, -sp * cg
+            a01 = -r00 * sg + r01 * m11 + r02 * m21
+            a11 = -r10 * sg + r11 * m11 + r12 * m21
+            a20 = r20 * cg + r21 * m10 + r22 * m20
+            a21 = -r20 * sg + r21 * m11 + r22 * m21
+            a22 = r21 * sp + r22 * cp
+            b = math.asin(max(-1.0, min(1.0, a21)))
+            a = math.atan2(-a01, a11)
+            c = math.atan2(-a20, a22)
             # joint values: q_i = angle / σ_i (σ = ±1); the bend θ4 is about −z
-            sol = np.array([s1 * a, s2 * b, s3 * c, -s4 * t4, s5 * t5, s6 * psi])
-            if np.any(sol < lo) or np.any(sol > hi):
+            sol = [s1 * a, s2 * b, s3 * c, -s4 * t4, s5 * t5, s6 * psi]
+            ok, clipped = True, False
+            for i in range(6):
+                x = sol[i]
+                if x < lo[i]:
+                    if x < lo[i] - tol:
+                        ok = False
+                        break
+                    sol[i], clipped = lo[i], True
+                elif x > hi[i]:
+                    if x > hi[i] + tol:
+                        ok = False
+                        break
+                    sol[i], clipped = hi[i], True
+            if not ok:
                 continue
-            # the forward chain of these angles, as a guard on the branch: the ankle
-            # position R123 (a + Rz(−θ4) b) and the foot orientation must be the target's
-            Rh = _rz(a) @ _rx(b) @ _ry(c)
-            resid = float(np.linalg.norm(Rh @ shin - p))
-            rot = Rh @ _rz(t5 - t4) @ _rx(psi) - Rt
-            if resid > 1e-9 or float(np.abs(rot).max()) > 1e-9:
-                continue
+            # both branches are exact by construction (Rz(θ5) Rx(ψ) r = −v gives
+            # p = R123 (a + Rz(−θ4) b), and Rz(a) Rx(b) Ry(c) = R123 for |b| < π/2);
+            # a value clipped onto its limit, or the hip at b = ±π/2 (the Z-X-Y angles'
+            # singularity), is checked by the forward chain of the final values: the
+            # ankle Rh (a + Rz(−θ4) b) and the foot Rh Rz(θ5 − θ4) Rx(ψ) on the target's
+            if clipped or abs(a21) > 1.0 - 1e-9:
+                err, resid = self._leg_fk_error(
+                    sol, geo, (px, py, pz), (px0, py0, pz0),
+                    (r00, r01, r02, r10, r11, r12, r20, r21, r22))
+                if err > 1e-9 + 10.0 * tol:
+                    continue
+            else:  # the distance moved onto the reach (0 when within it)
+                dx, dy, dz = px0 - px, py0 - py, pz0 - pz
+                resid = math.sqrt(dx * dx + dy * dy + dz * dz)
             q[iq] = sol
             return resid
         return None
+
+    @staticmethod
+    def _leg_fk_error(sol, geo, p, p_target, rt) -> tuple[float, float]:
+        """(largest error of the leg's forward chain at the joint values ``sol`` against
+        the solved ankle ``p`` and foot orientation ``rt``, distance of its ankle to the
+        target's ``p_target``), in the hip's frame (see :meth:`_solve_leg_analytic`)."""
+        (s1, s2, s3, s4, s5, s6), _parent, _hip, L1, L2 = geo
+        a, b, c, t4, t5, psi = (s1 * sol[0], s2 * sol[1], s3 * sol[2], -s4 * sol[3],
+                                s5 * sol[4], s6 * sol[5])
+        ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), \
+            math.cos(c), math.sin(c)
+        # Rh = Rz(a) Rx(b) Ry(c)
+        h00, h01, h02 = ca * cc - sa * sb * sc, -sa * cb, ca * sc + sa * sb * cc
+        h10, h11, h12 = sa * cc + ca * sb * sc, ca * cb, sa * sc - ca * sb * cc
+        h20, h21, h22 = -cb * sc, sb, cb * cc
+        c4, sn4 = math.cos(t4), math.sin(t4)
+        u0, u1 = -L2 * sn4, -L1 - L2 * c4  # a + Rz(−θ4) b (z = 0)
+        ax, ay, az = h00 * u0 + h01 * u1, h10 * u0 + h11 * u1, h20 * u0 + h21 * u1
+        err = max(abs(ax - p[0]), abs(ay - p[1]), abs(az - p[2]))
+        # the foot: Rh Rz(g) Rx(ψ), g = θ5 − θ4
+        g = t5 - t4
+        cg, sg, cp, sp = math.cos(g), math.sin(g), math.cos(psi), math.sin(psi)
+        # Rz(g) Rx(ψ) = [[cg, −sg cp, sg sp], [sg, cg cp, −cg sp], [0, sp, cp]]
+        n00, n01, n02 = cg, -sg * cp, sg * sp
+        n10, n11, n12 = sg, cg * cp, -cg * sp
+        n20, n21, n22 = 0.0, sp, cp
+        f = (h00 * n00 + h01 * n10 + h02 * n20, h00 * n01 + h01 * n11 + h02 * n21,
+             h00 * n02 + h01 * n12 + h02 * n22,
+             h10 * n00 + h11 * n10 + h12 * n20, h10 * n01 + h11 * n11 + h12 * n21,
+             h10 * n02 + h11 * n12 + h12 * n22,
+             h20 * n00 + h21 * n10 + h22 * n20, h20 * n01 + h21 * n11 + h22 * n21,
+             h20 * n02 + h21 * n12 + h22 * n22)
+        for x, y in zip(f, rt):
+            e = abs(x - y)
+            if e > err:
+                err = e
+        dx, dy, dz = ax - p_target[0], ay - p_target[1], az - p_target[2]
+        return err, math.sqrt(dx * dx + dy * dy + dz * dz)
 
     def _solve_leg(self, q: np.ndarray, side: str, target: pin.SE3, iters: int = 12) -> float:
         """Damped Gauss–Newton IK of one leg's foot frame onto ``target`` (in place).
@@ -620,21 +743,6 @@ class Locomotion:
             pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL)
             oMf = data.iMf[0]
         return float(np.linalg.norm(oMf.translation - target.translation))
-
-
-def _rx(t: float) -> np.ndarray:
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def _ry(t: float) -> np.ndarray:
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def _rz(t: float) -> np.ndarray:
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def foot_skate(humanoid, q_prev, q_new, dt: float, stance: dict[str, bool], data=None) -> float:
