@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -131,34 +131,46 @@ def blend_cycles(
     is the time-warp. We split K between cadence and stride (``period = Δt / √K``,
     clamped to ``period_range``) so a slow walk takes shorter, not only slower, steps.
     """
-    v = np.asarray(v_local, dtype=float).reshape(2)
-    speed_d = float(np.hypot(*v))
-    if not np.isfinite(speed_d) or speed_d <= 0.0:
+    v0, v1 = np.asarray(v_local, dtype=float).reshape(2).tolist()
+    return _blend(v0, v1, cycles, _cycle_table(cycles), period_range)
+
+
+def _cycle_table(cycles: tuple[WalkCycle, ...]) -> tuple:
+    """Per cycle: (direction angle, displacement Δp_i as two floats), for :func:`_blend`."""
+    return tuple((math.atan2(c.direction[1], c.direction[0]), c.stride_m * c.direction[0],
+                  c.stride_m * c.direction[1]) for c in cycles)
+
+
+def _blend(v0: float, v1: float, cycles, table, period_range) -> Blend:
+    """:func:`blend_cycles` on two floats, the cycles' angles and displacements given
+    (``table``, :func:`_cycle_table`): scalar arithmetic, once per walking tick."""
+    speed_d = math.hypot(v0, v1)
+    if not math.isfinite(speed_d) or speed_d <= 0.0:
         raise ValueError("blend_cycles needs a non-zero, finite requested velocity")
-    ang = np.arctan2(v[1], v[0])
-    angles = [np.arctan2(c.direction[1], c.direction[0]) for c in cycles]
+    ang = math.atan2(v1, v0)
     n = len(cycles)
+    two_pi = 2 * math.pi
     for i in range(n):
         j = (i + 1) % n
-        a0 = angles[i]
-        span = (angles[j] - a0) % (2 * np.pi)
-        rel = (ang - a0) % (2 * np.pi)
+        a0 = table[i][0]
+        span = (table[j][0] - a0) % two_pi
+        rel = (ang - a0) % two_pi
         if rel <= span + 1e-12:
             break
     else:  # pragma: no cover - cycles cover the circle
         raise ValueError("cycles do not cover all directions")
     ci, cj = cycles[i], cycles[j]
-    di, dj = ci.displacement, cj.displacement
+    _, di0, di1 = table[i]
+    _, dj0, dj1 = table[j]
     # k di + (1-k) dj parallel to v: cross((k di + (1-k) dj), v) = 0
-    ci_x = di[0] * v[1] - di[1] * v[0]
-    cj_x = dj[0] * v[1] - dj[1] * v[0]
+    ci_x = di0 * v1 - di1 * v0
+    cj_x = dj0 * v1 - dj1 * v0
     denom = ci_x - cj_x
-    k = 1.0 if abs(denom) < 1e-15 else float(np.clip(-cj_x / denom, 0.0, 1.0))
-    dp = k * di + (1 - k) * dj
+    k = 1.0 if abs(denom) < 1e-15 else min(max(-cj_x / denom, 0.0), 1.0)
     dt = k * ci.period_s + (1 - k) * cj.period_s
-    speed = float(np.hypot(*dp) / dt)  # eq 3.28
+    speed = math.hypot(k * di0 + (1 - k) * dj0, k * di1 + (1 - k) * dj1) / dt  # eq 3.28
     K = speed_d / speed
-    period = float(np.clip(dt / np.sqrt(K), *period_range))
+    period = min(max(dt / math.sqrt(K), period_range[0]), period_range[1])
     return Blend(
         i=i,
         j=j,
@@ -179,9 +191,9 @@ def _min_jerk(w: float) -> float:
 @dataclass
 class _Foot:
     side: str
-    world: np.ndarray  # current target of the foot frame origin (world)
+    world: tuple[float, float, float]  # current target of the foot frame origin (world)
     stance: bool = True
-    liftoff: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    liftoff: tuple[float, float, float] = (0.0, 0.0, 0.0)
     landing: bool = False
 
 
@@ -298,178 +310,252 @@ class Locomotion:
                          for s in SIDES}
         self._limits = {s: (self.lower[self.legs[s]].tolist(), self.upper[self.legs[s]].tolist())
                         for s in SIDES}
+        up, fwd = self.up.tolist(), self.forward.tolist()
+        self._up, self._fwd0 = tuple(up), tuple(fwd)
+        self._left0t, self._right0t = tuple(self._left0.tolist()), tuple(self._right0.tolist())
+        self._rest_t = {s: tuple(self.rest[s].tolist()) for s in SIDES}
+        self._hip_off_t = {s: tuple(self.hip_offset[s].tolist()) for s in SIDES}
+        self._foot_rot0_t = {s: tuple(self.foot_rot0[s].ravel().tolist()) for s in SIDES}
+        self._root_i = tuple(int(i) for i in self.root_q)
+        self._leg_slice = {s: slice(int(self.legs[s][0]), int(self.legs[s][0]) + 6)
+                           if np.array_equal(self.legs[s], np.arange(self.legs[s][0],
+                                                                     self.legs[s][0] + 6))
+                           else None for s in SIDES}
+        self._cycle_table = _cycle_table(self.cycles)
         self.reset()
 
     # -- state ----------------------------------------------------------------------
     def reset(self) -> None:
         self.phase = 0.0
         self.walking = False
-        self.v_filtered = np.zeros(2)
+        self._vf = (0.0, 0.0)  # the low-passed request (forward, left), m/s
         self.crouch = 0.0
         self.feet: dict[str, _Foot] | None = None
         self._blend: Blend | None = None
 
-    def _axes(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World forward, left and the yaw rotation of the body."""
-        R = pin.AngleAxis(float(q[self.yaw_q]), self.up).matrix()
-        fwd = R @ self.forward
-        return fwd, R @ self._left0, R  # up × (R f) = R (up × f): R turns about up
+    @property
+    def v_filtered(self) -> np.ndarray:
+        """The low-passed requested velocity (forward, left), m/s."""
+        return np.array(self._vf)
 
-    def _rest_world(self, q: np.ndarray, side: str, width: float, R: np.ndarray) -> np.ndarray:
-        """Where the foot stands when under its hip (world, on the ground)."""
-        p = R @ self.rest[side]
-        lateral = self._right0  # forward × up: right, body frame
-        sign = 1.0 if side == "right" else -1.0
-        p = p + sign * width * (R @ lateral)
-        p = p + q[self.root_q]
-        return p - (p @ self.up - self.ground) * self.up
+    def _yaw_rotation(self, yaw: float) -> tuple[float, ...]:
+        """The body's yaw rotation about ``up`` (Rodrigues), 9 floats row by row."""
+        ux, uy, uz = self._up
+        c, s = math.cos(yaw), math.sin(yaw)
+        C = 1.0 - c
+        return (c + ux * ux * C, ux * uy * C - uz * s, ux * uz * C + uy * s,
+                uy * ux * C + uz * s, c + uy * uy * C, uy * uz * C - ux * s,
+                uz * ux * C - uy * s, uz * uy * C + ux * s, c + uz * uz * C)
+
+    @staticmethod
+    def _rot(R, v) -> tuple[float, float, float]:
+        x, y, z = v
+        return (R[0] * x + R[1] * y + R[2] * z, R[3] * x + R[4] * y + R[5] * z,
+                R[6] * x + R[7] * y + R[8] * z)
+
+    def _rest_world(self, root, side: str, width: float, R) -> tuple[float, float, float]:
+        """Where the foot stands when under its hip (world, on the ground): its rest
+        offset turned with the body, ``width`` more to its own side, below the root."""
+        px, py, pz = self._rot(R, self._rest_t[side])
+        lx, ly, lz = self._rot(R, self._right0t)  # forward × up: right, body frame
+        w = width if side == "right" else -width
+        return self._ground((px + w * lx + root[0], py + w * ly + root[1],
+                             pz + w * lz + root[2]))
 
     def _local_u(self, side: str, phase: float) -> float:
         return (phase + PHASE_OFFSET[side]) % 1.0
 
     # -- the tick -------------------------------------------------------------------
     def step(self, q_full, v_request, dt: float) -> tuple[np.ndarray, LocomotionInfo]:
-        """Advance the walk by ``dt`` for the requested root velocity (world m/s)."""
+        """Advance the walk by ``dt`` for the requested root velocity (world m/s).
+
+        Vectors are handled as Python floats (3-vectors as tuples, the yaw rotation as
+        9 floats): the per-call overhead of numpy on 3-vectors was most of a tick."""
         q = np.array(q_full, dtype=float, copy=True)
-        if q.shape != (self.model.nq,) or not np.all(np.isfinite(q)):
+        if q.shape != (self.model.nq,) or not np.isfinite(q).all():
             raise ValueError(f"q_full must be a finite ({self.model.nq},) configuration")
         v_req = np.asarray(v_request, dtype=float).reshape(-1)
-        if v_req.shape != (3,) or not np.all(np.isfinite(v_req)):
+        vx, vy, vz = v_req.tolist() if v_req.shape == (3,) else (math.nan,) * 3
+        if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(vz)):
             raise ValueError("v_request must be a finite 3-vector (world m/s)")
         if not (np.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be a finite time > 0, got {dt!r}")
-        fwd, left, R = self._axes(q)
+        dt = float(dt)
+        R = self._yaw_rotation(float(q[self.yaw_q]))
+        fwd = self._rot(R, self._fwd0)
+        left = self._rot(R, self._left0t)  # up × (R f) = R (up × f): R turns about up
         if self.feet is None:
             pin.framesForwardKinematics(self.model, self.data, q)
             self.feet = {
-                s: _Foot(s, self._ground(self.data.oMf[self.foot_fid[s]].translation.copy()))
+                s: _Foot(s, self._ground(
+                    tuple(self.data.oMf[self.foot_fid[s]].translation.tolist())))
                 for s in SIDES
             }
+        feet = self.feet
+        duty = self.duty
         # 1. filter the request: horizontal, dead zone, low-pass, speed cap
-        v_loc = np.array([v_req @ fwd, v_req @ left])
-        sp = float(np.hypot(*v_loc))
+        l0 = vx * fwd[0] + vy * fwd[1] + vz * fwd[2]
+        l1 = vx * left[0] + vy * left[1] + vz * left[2]
+        sp = math.hypot(l0, l1)
         if sp > self.max_speed:
-            v_loc *= self.max_speed / sp
+            l0, l1 = l0 * (self.max_speed / sp), l1 * (self.max_speed / sp)
         if sp < self.v_min:
-            v_loc = np.zeros(2)
+            l0 = l1 = 0.0
         a = dt / (self.smoothing_s + dt)
-        self.v_filtered = self.v_filtered + a * (v_loc - self.v_filtered)
-        vf = self.v_filtered
-        speed = float(np.hypot(*vf))
+        f0, f1 = self._vf
+        f0, f1 = f0 + a * (l0 - f0), f1 + a * (l1 - f1)
+        self._vf = (f0, f1)
+        speed = math.hypot(f0, f1)
         # 2. start / stop
         if not self.walking and speed >= self.v_min:
             self.walking = True
             # the leading foot (toward a side-step, else the right) lifts first,
             # the other one stays planted through the first half cycle
-            lead = "left" if vf[1] > 0.3 * abs(vf[0]) else "right"
-            self.phase = (self.duty - PHASE_OFFSET[lead]) % 1.0 - 1e-9
-            for f in self.feet.values():
+            lead = "left" if f1 > 0.3 * abs(f0) else "right"
+            self.phase = (duty - PHASE_OFFSET[lead]) % 1.0 - 1e-9
+            for f in feet.values():
                 f.stance = True
         blend = self._blend
         if speed > 1e-6:
-            blend = blend_cycles(vf, self.cycles)
+            blend = _blend(f0, f1, self.cycles, self._cycle_table, (0.55, 1.6))
             self._blend = blend
-        if self.walking and speed < self.v_min and self._settled(q, R):
+        iroot = self._root_i
+        root = (float(q[iroot[0]]), float(q[iroot[1]]), float(q[iroot[2]]))
+        if self.walking and speed < self.v_min and self._settled(root, R):
             self.walking = False
         width = blend.width_m if blend is not None else 0.0
         # 3. phase, lift-off and landing events
+        period = blend.period_s if blend is not None else self.cycles[0].period_s
         if self.walking:
-            period = blend.period_s if blend is not None else self.cycles[0].period_s
             old = self.phase
             self.phase = (self.phase + dt / period) % 1.0
-            for f in self.feet.values():
+            for f in feet.values():
                 u0, u1 = self._local_u(f.side, old), self._local_u(f.side, self.phase)
-                if f.stance and u0 < self.duty <= u1:
-                    f.stance, f.liftoff = False, f.world.copy()
+                if f.stance and u0 < duty <= u1:
+                    f.stance, f.liftoff = False, f.world
                 elif not f.stance and u1 < u0:  # wrapped: landing (swing completes below)
                     f.stance, f.landing = True, True
-        v_world = (vf[0] * fwd + vf[1] * left) if self.walking else np.zeros(3)
+            vw = (f0 * fwd[0] + f1 * left[0], f0 * fwd[1] + f1 * left[1],
+                  f0 * fwd[2] + f1 * left[2])
+        else:
+            vw = (0.0, 0.0, 0.0)
         # 4. root: translation follows the (filtered) request; the pelvis height
         #    (crouch) is set after the feet, below
-        q[self.root_q] = q[self.root_q] + v_world * dt
+        root = (root[0] + vw[0] * dt, root[1] + vw[1] * dt, root[2] + vw[2] * dt)
+        ux, uy, uz = self._up
         # 5. swing feet: lift-off → predicted landing, min-jerk with a sine lift
         if self.walking:
-            period = blend.period_s if blend is not None else self.cycles[0].period_s
-            swing_T = (1.0 - self.duty) * period
-            for f in self.feet.values():
+            swing_T = (1.0 - duty) * period
+            for f in feet.values():
                 if f.stance and not f.landing:
                     continue
                 if f.landing:  # touch-down tick: end the swing exactly on its target
                     w, f.landing = 1.0, False
                 else:
-                    w = (self._local_u(f.side, self.phase) - self.duty) / (1.0 - self.duty)
-                remaining = (1.0 - w) * swing_T
-                land = self._rest_world(q, f.side, width, R) + v_world * (
-                    remaining + 0.5 * self.duty * period
-                )
-                land = self._keep_apart(land, f.side, R)
+                    w = (self._local_u(f.side, self.phase) - duty) / (1.0 - duty)
+                ahead = (1.0 - w) * swing_T + 0.5 * duty * period
+                rx, ry, rz = self._rest_world(root, f.side, width, R)
+                land = self._keep_apart((rx + vw[0] * ahead, ry + vw[1] * ahead,
+                                         rz + vw[2] * ahead), f.side, R)
                 lift = blend.lift_m if blend is not None else 0.0
-                step_len = float(np.linalg.norm(land - f.liftoff))
-                lift *= min(1.0, step_len / 0.15)
-                f.world = f.liftoff + _min_jerk(w) * (land - f.liftoff)
-                f.world = self._ground(f.world) + lift * np.sin(np.pi * w) * self.up
+                o = f.liftoff
+                d0, d1, d2 = land[0] - o[0], land[1] - o[1], land[2] - o[2]
+                lift *= min(1.0, math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) / 0.15)
+                mj = _min_jerk(w)
+                gx, gy, gz = self._ground((o[0] + mj * d0, o[1] + mj * d1, o[2] + mj * d2))
+                h = lift * math.sin(math.pi * w)
+                f.world = (gx + h * ux, gy + h * uy, gz + h * uz)
         # 6. pelvis height: as high as the feet allow (knees nearly straight at
         #    mid-stance, lower in double support — the pelvis "bob" of a human walk)
-        target_crouch = self._needed_crouch(q, R) if self.walking else 0.0
+        target_crouch = self._needed_crouch(root, R) if self.walking else 0.0
         rate = self.crouch_rate * dt
-        self.crouch += float(np.clip(target_crouch - self.crouch, -rate, rate))
-        q[self.root_q] = q[self.root_q] - (q[self.root_q] @ self.up + self.crouch) * self.up
-        # 7. legs by IK on the foot targets
+        self.crouch += min(max(target_crouch - self.crouch, -rate), rate)
+        h = root[0] * ux + root[1] * uy + root[2] * uz + self.crouch
+        q[iroot[0]], q[iroot[1]], q[iroot[2]] = root[0] - h * ux, root[1] - h * uy, \
+            root[2] - h * uz
+        # 7. legs by IK on the foot targets (feet flat: the standing foot's orientation
+        #    turned with the body)
         resid = 0.0
         pin.forwardKinematics(self.model, self.data, q)  # the hips' parent placements
-        for f in self.feet.values():
-            target = pin.SE3(R @ self.foot_rot0[f.side], f.world)
-            resid = max(resid, self.solve_leg(q, f.side, target, kinematics=False))
+        for f in feet.values():
+            Rf = self._foot_rot0_t[f.side]
+            Rw = (R[0] * Rf[0] + R[1] * Rf[3] + R[2] * Rf[6],
+                  R[0] * Rf[1] + R[1] * Rf[4] + R[2] * Rf[7],
+                  R[0] * Rf[2] + R[1] * Rf[5] + R[2] * Rf[8],
+                  R[3] * Rf[0] + R[4] * Rf[3] + R[5] * Rf[6],
+                  R[3] * Rf[1] + R[4] * Rf[4] + R[5] * Rf[7],
+                  R[3] * Rf[2] + R[4] * Rf[5] + R[5] * Rf[8],
+                  R[6] * Rf[0] + R[7] * Rf[3] + R[8] * Rf[6],
+                  R[6] * Rf[1] + R[7] * Rf[4] + R[8] * Rf[7],
+                  R[6] * Rf[2] + R[7] * Rf[5] + R[8] * Rf[8])
+            r = (self._leg_closed_form(q, f.side, Rw, f.world) if self.leg_ik == "analytic"
+                 else None)
+            if r is None:
+                self.ik_fallbacks += 1
+                r = self._solve_leg(q, f.side, pin.SE3(np.array(Rw).reshape(3, 3),
+                                                       np.array(f.world)))
+            resid = max(resid, r)
         info = LocomotionInfo(
             walking=self.walking,
             phase=self.phase,
-            stance={s: f.stance for s, f in self.feet.items()},
-            root_velocity=v_world,
+            stance={s: f.stance for s, f in feet.items()},
+            root_velocity=np.array(vw),
             blend=blend,
             ik_residual_m=resid,
         )
         return q, info
 
-    def _needed_crouch(self, q: np.ndarray, R: np.ndarray) -> float:
+    def _needed_crouch(self, root, R) -> float:
         """Pelvis lowering (m) that keeps every foot target within ``reach`` × leg
         length of its hip, and at least the nominal walking crouch."""
-        root_h = q[self.root_q] - (q[self.root_q] @ self.up) * self.up
+        ux, uy, uz = self._up
+        h = root[0] * ux + root[1] * uy + root[2] * uz
+        bx, by, bz = root[0] - h * ux, root[1] - h * uy, root[2] - h * uz
         need = self.crouch_m
+        reach = self.reach * self.leg_length
         for f in self.feet.values():
-            hip = root_h + R @ self.hip_offset[f.side]
-            d = f.world - hip
-            lift = float(f.world @ self.up) - self.ground
-            dh = d - (d @ self.up) * self.up
-            reach = self.reach * self.leg_length
-            dh2 = min(float(dh @ dh), 0.99 * reach * reach)
-            hip_height = np.sqrt(reach * reach - dh2) + lift  # above the ground level
+            ox, oy, oz = self._rot(R, self._hip_off_t[f.side])
+            wx, wy, wz = f.world
+            dx, dy, dz = wx - (bx + ox), wy - (by + oy), wz - (bz + oz)
+            lift = (wx * ux + wy * uy + wz * uz) - self.ground
+            du = dx * ux + dy * uy + dz * uz
+            dx, dy, dz = dx - du * ux, dy - du * uy, dz - du * uz
+            dh2 = min(dx * dx + dy * dy + dz * dz, 0.99 * reach * reach)
+            hip_height = math.sqrt(reach * reach - dh2) + lift  # above the ground level
             need = max(need, self.hip_height0 - hip_height)
         return float(need)
 
-    def _keep_apart(self, land: np.ndarray, side: str, R: np.ndarray) -> np.ndarray:
+    def _keep_apart(self, land, side: str, R):
         """Keep a landing point on its own side of the other (planted) foot, at least
         ``min_foot_gap`` across: feet never cross nor collide, even when the request
         turns round mid-step. The swing path (lift-off → landing) then stays on that
         side too (both ends do, and the planted foot does not move)."""
         other = self.feet["left" if side == "right" else "right"].world
-        right = R @ self._right0
+        rx, ry, rz = self._rot(R, self._right0t)
         sign = 1.0 if side == "right" else -1.0
-        gap = float((land - other) @ right) * sign
+        gap = ((land[0] - other[0]) * rx + (land[1] - other[1]) * ry
+               + (land[2] - other[2]) * rz) * sign
         if gap < self.min_foot_gap:
-            land = land + (self.min_foot_gap - gap) * sign * right
+            k = (self.min_foot_gap - gap) * sign
+            land = (land[0] + k * rx, land[1] + k * ry, land[2] + k * rz)
         return land
 
-    def _ground(self, p: np.ndarray) -> np.ndarray:
-        return p - (p @ self.up - self.ground) * self.up
+    def _ground(self, p):
+        """``p`` (3 floats) moved along ``up`` onto the feet's ground level."""
+        ux, uy, uz = self._up
+        h = p[0] * ux + p[1] * uy + p[2] * uz - self.ground
+        return (p[0] - h * ux, p[1] - h * uy, p[2] - h * uz)
 
-    def _settled(self, q: np.ndarray, R: np.ndarray) -> bool:
+    def _settled(self, root, R) -> bool:
         """Both feet down and back under their hips (within 2 cm)."""
         if not all(f.stance for f in self.feet.values()):
             return False
-        return all(
-            np.linalg.norm(f.world - self._rest_world(q, f.side, 0.0, R)) < 0.02
-            for f in self.feet.values()
-        )
+        for f in self.feet.values():
+            rx, ry, rz = self._rest_world(root, f.side, 0.0, R)
+            wx, wy, wz = f.world
+            if math.sqrt((wx - rx) ** 2 + (wy - ry) ** 2 + (wz - rz) ** 2) >= 0.02:
+                return False
+        return True
 
     # -- leg IK ---------------------------------------------------------------------------
     def solve_leg(self, q: np.ndarray, side: str, target, kinematics: bool = True) -> float:
@@ -569,19 +655,26 @@ class Locomotion:
         Returns the remaining position error (m), or None when a joint would leave its
         limits (beyond :attr:`LIMIT_TOL`) or the target is out of reach (the caller
         then iterates)."""
+        return self._leg_closed_form(q, side, tuple(target.rotation.ravel().tolist()),
+                                     tuple(target.translation.tolist()))
+
+    def _leg_closed_form(self, q: np.ndarray, side: str, Rw, T) -> float | None:
+        """:meth:`_solve_leg_analytic` on floats: the target's rotation ``Rw`` (9, row
+        by row) and translation ``T`` (3), world."""
         geo = self._geo[side]
         if geo is None:
             return None
         (s1, s2, s3, s4, s5, s6), parent, hip, L1, L2 = geo
         oMp = self.data.oMi[parent]
         (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = oMp.rotation.tolist()
-        tx, ty, tz = (target.translation - oMp.translation).tolist()
+        ox, oy, oz = oMp.translation.tolist()
+        tx, ty, tz = T[0] - ox, T[1] - oy, T[2] - oz
         hx, hy, hz = self._hip_xyz[side]
         # p = Rpᵀ (target − origin) − hip;  Rt = Rpᵀ R_target
         px0 = p00 * tx + p10 * ty + p20 * tz - hx
         py0 = p01 * tx + p11 * ty + p21 * tz - hy
         pz0 = p02 * tx + p12 * ty + p22 * tz - hz
-        (w00, w01, w02), (w10, w11, w12), (w20, w21, w22) = target.rotation.tolist()
+        w00, w01, w02, w10, w11, w12, w20, w21, w22 = Rw
         r00 = p00 * w00 + p10 * w10 + p20 * w20
         r01 = p00 * w01 + p10 * w11 + p20 * w21
         r02 = p00 * w02 + p10 * w12 + p20 * w22
@@ -665,7 +758,11 @@ class Locomotion:
             else:  # the distance moved onto the reach (0 when within it)
                 dx, dy, dz = px0 - px, py0 - py, pz0 - pz
                 resid = math.sqrt(dx * dx + dy * dy + dz * dz)
-            q[iq] = sol
+            sl = self._leg_slice[side]
+            if sl is not None:
+                q[sl] = sol
+            else:
+                q[iq] = sol
             return resid
         return None
 
