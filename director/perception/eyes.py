@@ -13,7 +13,8 @@ behaviour called ``saliency_map`` for) gets its eye view rendered at its own rat
   ``round(1 / (rate dt))`` ticks, staggered between actors);
 * **asynchronous** (thesis §6.3.2: the 2003 map took ≈ 1 s and ran in a parallel
   process): the render is taken on the simulation thread, the saliency map and its
-  fixations are computed by a worker thread; the eye pose and the object poses at
+  fixations are computed by a worker process (:func:`_saliency_pool`: on the second
+  core, while the simulation goes on); the eye pose and the object poses at
   capture are stored with the capture and each fixation is re-registered when the
   result arrives (a point on an object follows that object's motion since the
   capture).  A result is consumed :data:`DELAY_TICKS` ticks after its capture: a
@@ -38,8 +39,11 @@ double in the map).
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
+import os
 from collections import deque
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -63,6 +67,41 @@ def memory_decay_s(confidence_in_memory: float) -> float:
     up to 31 s for full confidence (a remembered static object is not looked at again
     while its remembered confidence exceeds 1/2, i.e. for ≈ 0.7 τ)."""
     return 1.0 + 30.0 * float(confidence_in_memory)
+
+
+def _saliency_job(rgb, depth, params, prev, H, weight, inhibit, pose):
+    """The asynchronous part of a capture (run by the saliency worker): the map, times
+    the memory and interest weights, and its fixations.  Returns (the image's
+    intensity for the next map's motion channel, the map's peak, the weighted
+    full-resolution map, the fixations)."""
+    res = S.saliency(rgb, depth, params, prev_intensity=prev, prev_homography=H)
+    full = res.full * weight
+    fix = S.find_fixations(full, params, depth, None, eye_pose=pose, inhibit=inhibit)
+    return res.intensity, res.peak, full, fix
+
+
+def _warm() -> int:
+    """A first job for the saliency worker: its process starts (and has the saliency
+    module, imported with this one) while the engine is still being built."""
+    return os.getpid()
+
+
+def _saliency_pool():
+    """The saliency worker (thesis §6.3.2: the map is computed in a parallel process):
+    one **process** forked from the engine (``fork``: nothing to import again, the
+    saliency module is already in memory), so that the map runs on the second core
+    while the simulation runs on the first -- a thread would share the interpreter's
+    lock with the simulation, each waiting for the other (the map is numpy on small
+    arrays: as much Python as C).  A platform without ``fork`` gets a thread.  The
+    results are the same either way (the same code on the same inputs)."""
+    if "fork" in mp.get_all_start_methods():
+        try:
+            pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("fork"))
+            pool.submit(_warm).result()
+            return pool
+        except (OSError, BrokenProcessPool):  # no processes here: a thread will do
+            pass
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="saliency")
 
 
 @dataclass
@@ -205,8 +244,9 @@ class Perception:
                 parts.append(self.world.add(o))
             self.proxies[name] = parts
 
+        # the worker first: its process is forked before the renderer's GL context exists
+        self._pool = _saliency_pool()
         self._renderer = Renderer(self.world, SIZE, SIZE)
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="saliency")
 
     def name_of(self, item: int) -> str | None:
         if item == 0:
@@ -310,13 +350,8 @@ class Perception:
         prev = v.prev_intensity
         params = v.params
 
-        def work():
-            res = S.saliency(rgb, depth, params, prev_intensity=prev, prev_homography=H)
-            full = res.full * weight
-            fix = S.find_fixations(full, params, depth, None, eye_pose=pose, inhibit=inhibit)
-            return res, full, fix
-
-        fut = self._pool.submit(work)
+        fut = self._pool.submit(_saliency_job, rgb, depth, params, prev, H, weight, inhibit,
+                                pose)
         poses = {o.id: o.pose.copy() for o in self.world.objects.values() if o.kind != "actor"}
         v.pending.append(Capture(v.actor, tick, t, pose.copy(), a.q.copy(), poses, fut,
                                  jobs=list(v.waiting)))
@@ -389,8 +424,8 @@ class Perception:
             if self.live and not cap.future.done():
                 return  # live: never wait, use it when it is ready
             v.pending.popleft()
-            res, full, fix = cap.future.result()  # non-live: wait (deterministic)
-            v.prev_intensity = res.intensity
+            intensity, peak, full, fix = cap.future.result()  # non-live: wait
+            v.prev_intensity = intensity
             v.last_map = full
             out = []
             for f in fix:
@@ -412,7 +447,7 @@ class Perception:
                 elif name in self.actors:
                     speed = float(self.actors[name].speed)
                 out.append({"point": np.asarray(point, dtype=float), "object": name,
-                            "tags": self.tags_of(name), "value": float(f.value) * res.peak,
+                            "tags": self.tags_of(name), "value": float(f.value) * peak,
                             "u": f.u, "v": f.v, "depth": f.depth, "speed": speed})
             v.fixations = out
             if out:
