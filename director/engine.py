@@ -246,6 +246,9 @@ class Engine:
         self.tick = 0
         self._events_now: list[dict] = []
         self._events_path: Path | None = None  # the run folder's events.json, while running
+        # the perception worker started with the world (above): ready before the first
+        # tick (its renderer was built while the rest of the engine was)
+        self.perception.wait_ready()
 
     def _write_events(self) -> None:
         """(Re)write ``events.json`` atomically with the user events so far: written at

@@ -105,29 +105,25 @@ def test_same_seed_same_perception(tmp_path):
 
 
 def test_own_body_and_lids_never_in_the_eye_view():
-    from director import render as R
+    """The depth buffers of the eye views the maps were computed from (rendered by the
+    perception worker, with the film's bodies in the world): nothing of the actor's own
+    eyeballs, lids or head within 30 cm of its eye."""
     from director.engine import Engine
     from director.story import load_story
 
     e = Engine(load_story(STREET), duration=1.0, bodies=True)  # the film's bodies too
     depths = []
-    orig = R.Renderer.render
-
-    def spy(self, cam, *a, **k):
-        out = orig(self, cam, *a, **k)
-        if getattr(cam, "name", "").startswith("__eyes_"):
-            depths.append(out[1].copy())
-        return out
-
-    R.Renderer.render = spy
     try:
         for _k in range(8):
             e.bodies["ana"].pose(e.actors["ana"].q, e.actors["ana"].opening)
+            before = e.perception.visions["ana"].last_depth
             e.step()
+            z = e.perception.visions["ana"].last_depth
+            if z is not None and z is not before:
+                depths.append(z.copy())
     finally:
-        R.Renderer.render = orig
         e.perception.close()
-    assert depths
+    assert len(depths) == 2  # captures at ticks 0 and 5, maps 2 ticks later
     for z in depths:  # nothing (no eyeball, lid, head) within 30 cm of the eye
         seen = z[z > 0]
         assert seen.size > 0.2 * z.size and float(seen.min()) > 0.3

@@ -77,31 +77,84 @@ def _saliency_job(rgb, depth, params, prev, H, weight, inhibit, pose):
     res = S.saliency(rgb, depth, params, prev_intensity=prev, prev_homography=H)
     full = res.full * weight
     fix = S.find_fixations(full, params, depth, None, eye_pose=pose, inhibit=inhibit)
-    return res.intensity, res.peak, full, fix
+    return res.intensity, res.peak, full, fix, depth
+
+
+#: the worker process's own state: the world as it was at the fork (kept up to date by
+#: the captures' messages) and its eye renderer (:func:`_eye_job`)
+_WORKER: dict = {}
+
+
+def _init_worker(world) -> None:
+    """In the forked worker: the engine's world, inherited with the fork (not copied
+    through a pipe)."""
+    _WORKER.clear()
+    _WORKER["world"] = world
+
+
+def _worker_renderer():
+    r = _WORKER.get("renderer")
+    if r is None:
+        from director.render import Renderer
+
+        r = _WORKER["renderer"] = Renderer(_WORKER["world"], SIZE, SIZE)
+    return r
 
 
 def _warm() -> int:
-    """A first job for the saliency worker: its process starts (and has the saliency
-    module, imported with this one) while the engine is still being built."""
+    """The worker process's first job, while the engine is still being built: its
+    renderer (pyrender, its GL context) and a first frame (the shaders compiled)."""
+    from director.world import Camera
+
+    _worker_renderer().render(Camera("__eyes_warm", np.eye(4), fov=120.0, width=SIZE,
+                                     height=SIZE), SIZE, SIZE, depth=True)
     return os.getpid()
 
 
-def _saliency_pool():
-    """The saliency worker (thesis §6.3.2: the map is computed in a parallel process):
-    one **process** forked from the engine (``fork``: nothing to import again, the
-    saliency module is already in memory), so that the map runs on the second core
-    while the simulation runs on the first -- a thread would share the interpreter's
-    lock with the simulation, each waiting for the other (the map is numpy on small
-    arrays: as much Python as C).  A platform without ``fork`` gets a thread.  The
-    results are the same either way (the same code on the same inputs)."""
+def _eye_job(view: dict, params, prev, H, weight, inhibit, pose):
+    """In the worker process: render the eye view described by ``view``
+    (:meth:`Perception._remote_view`) on its copy of the world, then
+    :func:`_saliency_job`."""
+    from director.world import Camera
+
+    world = _WORKER["world"]
+    for o in view["new"]:
+        world.objects[o.name] = o
+    for li in view["new_lights"]:
+        world.lights[li.name] = li
+    objects = view["objects"]
+    for name, o in world.objects.items():
+        st = objects.get(name)
+        if st is None:  # removed from the engine's world since
+            o.visible = False
+        else:
+            o.pose, o.visible = st
+    for name, p in view["lights"].items():
+        world.lights[name].pose = p
+    cam = Camera("__eyes__", view["pose"], fov=view["fov"], width=SIZE, height=SIZE)
+    rgb, depth = _worker_renderer().render(cam, SIZE, SIZE, depth=True)
+    return _saliency_job(rgb, depth, params, prev, H, weight, inhibit, pose)
+
+
+def _saliency_pool(world):
+    """The perception worker (thesis §6.3.2: the map is computed in a parallel
+    process): one **process** forked from the engine (``fork``: the world and the
+    modules are inherited, nothing is imported again), which renders the eye views
+    and computes their maps on the second core while the simulation runs on the
+    first -- a thread would share the interpreter's lock with the simulation, each
+    waiting for the other (the map is numpy on small arrays, the render PyOpenGL
+    calls: as much Python as C).  Its first job (:func:`_warm`) builds its renderer
+    while the engine is still being built.  Returns ``(pool, True)``; on a platform
+    without ``fork``, ``(a thread, False)``: the renders are then the simulation
+    thread's.  The results are the same either way (the same code, the same inputs)."""
     if "fork" in mp.get_all_start_methods():
         try:
-            pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("fork"))
-            pool.submit(_warm).result()
-            return pool
+            pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("fork"),
+                                       initializer=_init_worker, initargs=(world,))
+            return pool, pool.submit(_warm)
         except (OSError, BrokenProcessPool):  # no processes here: a thread will do
             pass
-    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="saliency")
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="saliency"), None
 
 
 @dataclass
@@ -164,6 +217,7 @@ class Vision:
     pending: deque = field(default_factory=deque)
     fixations: list = field(default_factory=list)  # latest: list of dict
     last_map: np.ndarray | None = None
+    last_depth: np.ndarray | None = None  # the depth buffer of the latest map's eye view
     waiting: list = field(default_factory=list)  # SaliencyJob handles to fill
     seen_handle: object = None  # the gaze report already named
     # statistics for the gaze report
@@ -187,8 +241,10 @@ class Perception:
         self.live = bool(live)
         self.memory_on = bool(memory)
         self.visions: dict[str, Vision] = {}
-        self._pool: ThreadPoolExecutor | None = None
+        self._pool: ThreadPoolExecutor | ProcessPoolExecutor | None = None
         self._renderer = None
+        self._warming: Future | None = None
+        self._closed = False
         self._names: dict[int, str] = {}
         self.captures = 0
         self.log: list[dict] = []  # one entry per consumed map (recorded in signals)
@@ -229,9 +285,8 @@ class Perception:
              ("legs", "box", (0.3, 0.2, 0.85), (0.2, 0.2, 0.25)))
 
     def _setup_render(self) -> None:
-        if self._renderer is not None:
+        if self._pool is not None or self._closed:
             return
-        from director.render import Renderer
         from director.world import Box, SceneObject, Sphere
 
         self.proxies: dict[str, list] = {}
@@ -244,9 +299,30 @@ class Perception:
                 parts.append(self.world.add(o))
             self.proxies[name] = parts
 
-        # the worker first: its process is forked before the renderer's GL context exists
-        self._pool = _saliency_pool()
+        # the worker first: its process is forked before any GL context exists here
+        self._sent = set(self.world.objects) | set(self.world.lights)
+        self._pool, self._warming = _saliency_pool(self.world)
+        if self._warming is None:  # a thread: the eye views are rendered here
+            self._local_renderer()
+
+    def _local_renderer(self) -> None:
+        from director.render import Renderer
+
         self._renderer = Renderer(self.world, SIZE, SIZE)
+
+    def wait_ready(self) -> None:
+        """Wait for the worker process's start (its renderer built, a first frame drawn:
+        loading, not simulating).  A worker that cannot render (no GL in a forked
+        process here) is replaced by a thread, the eye views then rendered here."""
+        fut, self._warming = self._warming, None
+        if fut is None:
+            return
+        try:
+            fut.result()
+        except Exception:  # noqa: BLE001 - any failure of the worker: the thread way
+            self._pool.shutdown(wait=True)
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="saliency")
+            self._local_renderer()
 
     def name_of(self, item: int) -> str | None:
         if item == 0:
@@ -282,6 +358,7 @@ class Perception:
                 self._capture(v, tick, t + self.dt)
 
     def close(self) -> None:
+        self._closed = True
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
@@ -294,15 +371,12 @@ class Perception:
 
         return Camera(f"__eyes_{v.actor}", pose, fov=v.params.fov_deg, width=SIZE, height=SIZE)
 
-    def _capture(self, v: Vision, tick: int, t: float) -> None:
-        self._setup_render()
-        a = self.actors[v.actor]
-        # the actor's own body, eyeballs and lids are not in its view; the others are
-        # seen as their stand-ins (PROXY), posed now
-        own = [o for o in self.world.objects.values() if o.kind == "actor"]
-        vis = [o.visible for o in own]
-        for o in own:
-            o.visible = False
+    def _view(self, v: Vision) -> dict[str, tuple[np.ndarray, bool]]:
+        """What the actor's eye view shows, by object: ``name -> (pose, visible)``.  The
+        actor's own body, eyeballs and lids are not in its view (every actor object is
+        hidden); the others are seen as their stand-ins (:data:`PROXY`), posed now."""
+        out = {o.name: (o.pose, o.visible and o.kind != "actor")
+               for o in self.world.objects.values()}
         for name, other in self.actors.items():
             if name == v.actor:
                 continue
@@ -313,20 +387,48 @@ class Perception:
             head, torso, legs = self.proxies[name]
             for o, c in ((head, e[:3, 3] - 0.05 * e[:3, 2] + np.array([0, 0, 0.03])),
                          (torso, f + np.array([0, 0, 1.13])), (legs, f + np.array([0, 0, 0.43]))):
-                o.pose = np.eye(4)
-                o.pose[:3, :3] = R
-                o.pose[:3, 3] = c
-                o.visible = True
-        pose = a.eyes_pose()
-        cam = self._eye_camera(v, pose)
+                M = np.eye(4)
+                M[:3, :3] = R
+                M[:3, 3] = c
+                out[o.name] = (M, True)
+        return out
+
+    def _render_here(self, view: dict, cam) -> tuple[np.ndarray, np.ndarray]:
+        """The eye view rendered on this thread (the thread worker's case): the world
+        set as ``view`` for the render, then restored."""
+        objs = list(self.world.objects.values())
+        saved = [(o.pose, o.visible) for o in objs]
         try:
-            rgb, depth = self._renderer.render(cam, SIZE, SIZE, depth=True)
+            for o in objs:
+                o.pose, o.visible = view[o.name]
+            return self._renderer.render(cam, SIZE, SIZE, depth=True)
         finally:
-            for o, was in zip(own, vis):
-                o.visible = was
-            for parts in self.proxies.values():
-                for o in parts:
-                    o.visible = False
+            for o, (p, vis) in zip(objs, saved):
+                o.pose, o.visible = p, vis
+
+    def _remote_view(self, view: dict, pose: np.ndarray, fov: float) -> dict:
+        """The message that lets the worker process render the view: every object's
+        pose (copied: the simulation goes on before it is sent) and visibility, the
+        lights' poses, objects and lights the worker has not got yet (added to the
+        world since its fork), the eye's pose and field of view."""
+        new = [o for o in self.world.objects.values() if o.name not in self._sent]
+        new_lights = [li for li in self.world.lights.values() if li.name not in self._sent]
+        self._sent.update(o.name for o in new)
+        self._sent.update(li.name for li in new_lights)
+        return {"objects": {n: (np.array(p), bool(vis)) for n, (p, vis) in view.items()},
+                "lights": {li.name: li.pose.copy() for li in self.world.lights.values()},
+                "new": new, "new_lights": new_lights, "pose": pose.copy(), "fov": float(fov)}
+
+    def _capture(self, v: Vision, tick: int, t: float) -> None:
+        self._setup_render()
+        if self._warming is not None:
+            self.wait_ready()
+        a = self.actors[v.actor]
+        view = self._view(v)
+        pose = a.eyes_pose()
+        rgb = depth = None
+        if self._renderer is not None:  # a thread worker: the render is ours
+            rgb, depth = self._render_here(view, self._eye_camera(v, pose))
         # inhibition (zones of earlier maps), memory and interest, from the world now:
         # angular discs around the objects (no item-buffer pass: one render a capture)
         rays_w = S.pixel_rays(SIZE, v.params.fov_deg) @ pose[:3, :3].T
@@ -350,8 +452,12 @@ class Perception:
         prev = v.prev_intensity
         params = v.params
 
-        fut = self._pool.submit(_saliency_job, rgb, depth, params, prev, H, weight, inhibit,
-                                pose)
+        if rgb is None:  # the worker process renders the view, then computes its map
+            fut = self._pool.submit(_eye_job, self._remote_view(view, pose, params.fov_deg),
+                                    params, prev, H, weight, inhibit, pose)
+        else:
+            fut = self._pool.submit(_saliency_job, rgb, depth, params, prev, H, weight,
+                                    inhibit, pose)
         poses = {o.id: o.pose.copy() for o in self.world.objects.values() if o.kind != "actor"}
         v.pending.append(Capture(v.actor, tick, t, pose.copy(), a.q.copy(), poses, fut,
                                  jobs=list(v.waiting)))
@@ -424,8 +530,9 @@ class Perception:
             if self.live and not cap.future.done():
                 return  # live: never wait, use it when it is ready
             v.pending.popleft()
-            intensity, peak, full, fix = cap.future.result()  # non-live: wait
+            intensity, peak, full, fix, depth = cap.future.result()  # non-live: wait
             v.prev_intensity = intensity
+            v.last_depth = depth
             v.last_map = full
             out = []
             for f in fix:
