@@ -371,12 +371,28 @@ class Perception:
 
         return Camera(f"__eyes_{v.actor}", pose, fov=v.params.fov_deg, width=SIZE, height=SIZE)
 
-    def _view(self, v: Vision) -> dict[str, tuple[np.ndarray, bool]]:
-        """What the actor's eye view shows, by object: ``name -> (pose, visible)``.  The
-        actor's own body, eyeballs and lids are not in its view (every actor object is
-        hidden); the others are seen as their stand-ins (:data:`PROXY`), posed now."""
-        out = {o.name: (o.pose, o.visible and o.kind != "actor")
-               for o in self.world.objects.values()}
+    def _view(self, v: Vision, eye: np.ndarray) -> dict[str, tuple[np.ndarray, bool]]:
+        """What the actor's eye view (eye pose ``eye``) shows, by object: ``name ->
+        (pose, visible)``.  The actor's own body, eyeballs and lids are not in its view
+        (every actor object is hidden); the others are seen as their stand-ins
+        (:data:`PROXY`), posed now.  An object whose bounding sphere lies wholly outside
+        the cone around the view's frustum is not drawn (it has no pixel in it: the
+        image is the same, the render cheaper -- behind the eyes is half the world)."""
+        o_e, axis = eye[:3, 3], eye[:3, 2]
+        # the frustum's corner rays are this far off the axis (a square image)
+        half = math.atan(math.tan(math.radians(v.params.fov_deg) / 2.0) * math.sqrt(2.0))
+        out = {}
+        for o in self.world.objects.values():
+            vis = o.visible and o.kind != "actor"
+            if vis:
+                box = o.aabb()
+                d = 0.5 * (box.lo + box.hi) - o_e
+                r = 0.5 * float(np.linalg.norm(box.hi - box.lo))
+                nd = float(np.linalg.norm(d))
+                if nd > r + 1e-6:
+                    off = math.acos(max(-1.0, min(1.0, float(d @ axis) / nd)))
+                    vis = off - math.asin(r / nd) < half + math.radians(1.0)
+            out[o.name] = (o.pose, vis)
         for name, other in self.actors.items():
             if name == v.actor:
                 continue
@@ -424,8 +440,8 @@ class Perception:
         if self._warming is not None:
             self.wait_ready()
         a = self.actors[v.actor]
-        view = self._view(v)
         pose = a.eyes_pose()
+        view = self._view(v, pose)
         rgb = depth = None
         if self._renderer is not None:  # a thread worker: the render is ours
             rgb, depth = self._render_here(view, self._eye_camera(v, pose))
