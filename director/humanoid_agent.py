@@ -56,6 +56,15 @@ def actor_humanoid(spec) -> Humanoid:
 # humanoid (X fwd, Y up, Z right) -> world (x, y, z up): director.world.H2W_R
 
 
+def _eye_angles(r00, r01, r02, r10, r11, r12, r20, r21, r22, x, y, z) -> tuple[float, float]:
+    """:func:`servo.humanoid.saccade.eye_angles` on floats: the head's rotation R (rows)
+    and a direction (x, y, z) in its parent's frame -> (eye_yaw, eye_pitch), rad."""
+    dx = r00 * x + r10 * y + r20 * z  # Rᵀ direction
+    dy = r01 * x + r11 * y + r21 * z
+    dz = r02 * x + r12 * y + r22 * z
+    return math.atan2(-dx, dz), math.asin(max(-1.0, min(1.0, -dy)))
+
+
 class BodyRest:
     """Least effort with a say per joint (thesis eq 3.29-3.30, weighted): ``e2 = w (q -
     0)`` over the head servo's chain, the weights heavy on the lumbar joints and light on
@@ -150,6 +159,13 @@ class HumanoidAgent:
         self._eye_i = (humanoid.q_index("eye_yaw"), humanoid.q_index("eye_pitch"))
         self._eye_lim = (humanoid.model.lowerPositionLimit[list(self._eye_i)].copy(),
                          humanoid.model.upperPositionLimit[list(self._eye_i)].copy())
+        self._eye_lim_f = (tuple(self._eye_lim[0].tolist()), tuple(self._eye_lim[1].tolist()))
+        # the q indices of the joints carrying the eyes frame (root, trunk, neck, eyes)
+        m = humanoid.model
+        support = m.supports[m.frames[humanoid.eyes_frame_id].parentJoint]
+        self._eye_support = np.array(sorted(
+            m.joints[j].idx_q + k for j in support if j > 0 for k in range(m.joints[j].nq)))
+        self._head_pose_cache: tuple[bytes, list] | None = None
         self.eye_fine = np.zeros(1 + 2 * self.FINE)
         self._gaze_fn: Callable[[float], np.ndarray] | None = None
         self._precision = 1e-3
@@ -368,34 +384,50 @@ class HumanoidAgent:
         centre, the line the image's horizontal through it (rank 3)."""
         return self._line_task("look_at_horizon", self._line_fn, self._HORIZONTAL)
 
+    def _head_pose(self, qh: np.ndarray) -> list:
+        """The eyes frame's pose (nested lists, rows of the 4×4) at a head configuration
+        ``qh`` (eyes at 0), remembered for the last configuration of the joints that
+        carry the eyes (root, trunk, neck: the legs and arms do not move them): a head
+        at rest costs no forward kinematics."""
+        key = qh[self._eye_support].tobytes()
+        if self._head_pose_cache is not None and self._head_pose_cache[0] == key:
+            return self._head_pose_cache[1]
+        rows = self.h.eyes_pose(qh).tolist()
+        self._head_pose_cache = (key, rows)
+        return rows
+
     def _eyes_at(self, qh: np.ndarray, t: float) -> tuple[float, float, float]:
         """(eye_yaw, eye_pitch, gaze error in rad) at time t for the head
         configuration ``qh`` (eyes at 0): the saccade's direction in the head's frame,
-        within the eyes' limits."""
-        M = self.h.eyes_pose(qh)
-        e, R = M[:3, 3], M[:3, :3]
-        d = np.asarray(self._gaze_fn(t), dtype=float) - e
-        n = float(np.linalg.norm(d))
-        u = d / n if n > 1e-9 else R[:, 2]
+        within the eyes' limits.  Scalar arithmetic (:func:`eye_angles` written out)."""
+        (r00, r01, r02, ex), (r10, r11, r12, ey), (r20, r21, r22, ez), _ = self._head_pose(qh)
+        gx, gy, gz = self._gaze_fn(t).tolist()
+        dx, dy, dz = gx - ex, gy - ey, gz - ez
+        n = math.sqrt(dx * dx + dy * dy + dz * dz)
+        ux, uy, uz = (dx / n, dy / n, dz / n) if n > 1e-9 else (r02, r12, r22)
         sac = self.saccade
-        lo, hi = self._eye_lim
+        (ylo, plo), (yhi, phi) = self._eye_lim_f
         if sac is not None and sac.share < 1.0 and t < sac.end:
             # a target beyond the eyes' range: the eyes go on the main sequence to their
             # limit toward it (in the orbit), the head carrying the gaze on from there
-            yaw, pitch = eye_angles(R, u)
-            yaw = min(max(yaw, float(lo[0])), float(hi[0]))
-            pitch = min(max(pitch, float(lo[1])), float(hi[1]))
+            yaw, pitch = _eye_angles(r00, r01, r02, r10, r11, r12, r20, r21, r22, ux, uy, uz)
+            yaw = min(max(yaw, ylo), yhi)
+            pitch = min(max(pitch, plo), phi)
             p = sac.progress(t)
             yaw = self._eye0[0] + p * (yaw - self._eye0[0])
             pitch = self._eye0[1] + p * (pitch - self._eye0[1])
         else:
-            g = sac.direction(t, u) if sac is not None else u
-            yaw, pitch = eye_angles(R, g)
-            yaw = min(max(yaw, float(lo[0])), float(hi[0]))
-            pitch = min(max(pitch, float(lo[1])), float(hi[1]))
+            gx, gy, gz = ux, uy, uz
+            if sac is not None and sac.progress(t) < 1.0:
+                gx, gy, gz = sac.direction(t, np.array((ux, uy, uz))).tolist()
+            yaw, pitch = _eye_angles(r00, r01, r02, r10, r11, r12, r20, r21, r22, gx, gy, gz)
+            yaw = min(max(yaw, ylo), yhi)
+            pitch = min(max(pitch, plo), phi)
         cp = math.cos(pitch)
-        actual = R @ np.array([-math.sin(yaw) * cp, -math.sin(pitch), math.cos(yaw) * cp])
-        err = math.acos(max(-1.0, min(1.0, float(actual @ u))))
+        ax, ay, az = -math.sin(yaw) * cp, -math.sin(pitch), math.cos(yaw) * cp
+        c = ((r00 * ax + r01 * ay + r02 * az) * ux + (r10 * ax + r11 * ay + r12 * az) * uy
+             + (r20 * ax + r21 * ay + r22 * az) * uz)
+        err = math.acos(max(-1.0, min(1.0, c)))
         return yaw, pitch, err
 
     def drop_gaze(self, handle) -> None:
@@ -492,7 +524,8 @@ class HumanoidAgent:
         linearly from ``q_start``, the configuration recorded at t, to the new one --
         what ``director report --gaze`` reconstructs)."""
         qh0 = self._head_q(self.q)
-        self._eye_pos = self.h.eyes_pose(qh0)[:3, 3]
+        rows = self._head_pose(qh0)
+        self._eye_pos = np.array((rows[0][3], rows[1][3], rows[2][3]))
         if self._horizon_pending and t >= self._head_shift[0] + self._head_shift[1]:
             self._horizon_pending = False
             self.head_servo.set_task(self._horizon_task())

@@ -286,3 +286,30 @@ def test_the_horizon_is_a_line_feature_of_the_head_task():
     s = f.value(np.linalg.inv(a.h.eyes_pose(a._head_q(a.q))))
     # the head sees it level through its centre (rho ~ 0, theta ~ pi/2)
     assert abs(s[2]) < 0.02 and abs(abs(s[3]) - np.pi / 2) < math.radians(2.0)
+
+
+def test_maps_arrive_in_a_process_that_already_rendered():
+    """A process that has made a GL context before (a film frame, another test) cannot
+    fork a rendering worker (the GL driver's threads do not survive a fork: the worker
+    would hang): the eye views are then rendered on the simulation thread and the
+    maps still arrive, 2 ticks after each capture."""
+    from director.engine import Engine
+    from director.render import Renderer
+    from director.story import load_story
+
+    story = load_story(STREET)
+    e0 = Engine(story, duration=0.2, bodies=False)
+    r = Renderer(e0.world, 64, 64)  # a GL context in this process
+    rgb, _ = r.render("cam_street", 64, 64)
+    r.close()
+    e0.perception.close()
+    assert rgb.std() > 0
+    e = Engine(story, duration=1.0, bodies=False)
+    try:
+        for _k in range(3):
+            e.step()
+        z = e.perception.visions["ana"].last_depth
+        assert z is not None and (z > 0).mean() > 0.2
+        assert len(e.perception.log) >= 1 and e.perception.log[0]["actor"] == "ana"
+    finally:
+        e.perception.close()

@@ -10,7 +10,8 @@ behaviour called ``saliency_map`` for) gets its eye view rendered at its own rat
   actor's own body, eyeballs and lids hidden for that render, the other actors'
   bodies posed as they are now;
 * **the rate**: ``eye_rate`` Hz (default 5; 5--10 is human-like, a capture every
-  ``round(1 / (rate dt))`` ticks, staggered between actors);
+  ``round(1 / (rate dt))`` ticks, staggered between actors by ``DELAY_TICKS + 1``
+  ticks, so that one worker finishes a map before the next one is due);
 * **asynchronous** (thesis §6.3.2: the 2003 map took ≈ 1 s and ran in a parallel
   process): the render is taken on the simulation thread, the saliency map and its
   fixations are computed by a worker process (:func:`_saliency_pool`: on the second
@@ -41,6 +42,7 @@ from __future__ import annotations
 import math
 import multiprocessing as mp
 import os
+import sys
 from collections import deque
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -73,11 +75,14 @@ def _saliency_job(rgb, depth, params, prev, H, weight, inhibit, pose):
     """The asynchronous part of a capture (run by the saliency worker): the map, times
     the memory and interest weights, and its fixations.  Returns (the image's
     intensity for the next map's motion channel, the map's peak, the weighted
-    full-resolution map, the fixations)."""
+    full-resolution map, the fixations, the depth buffer, the map at 32x32 as 0..255
+    for ``perception.jsonl``)."""
     res = S.saliency(rgb, depth, params, prev_intensity=prev, prev_homography=H)
     full = res.full * weight
     fix = S.find_fixations(full, params, depth, None, eye_pose=pose, inhibit=inhibit)
-    return res.intensity, res.peak, full, fix, depth
+    small = S._to_level(full.astype(np.float32), 0, 2)  # the log's 32x32 map, 0..255
+    small = np.clip(small / max(float(small.max()), 1e-9) * 255, 0, 255).astype(np.uint8)
+    return res.intensity, res.peak, full, fix, depth, small
 
 
 #: the worker process's own state: the world as it was at the fork (kept up to date by
@@ -136,6 +141,19 @@ def _eye_job(view: dict, params, prev, H, weight, inhibit, pose):
     return _saliency_job(rgb, depth, params, prev, H, weight, inhibit, pose)
 
 
+def _gl_in_process() -> bool:
+    """Has this process already made a GL context (a film frame, a render in a test)?
+    A GL driver's threads and locks do not survive a fork (Mesa's llvmpipe: the child
+    hangs in its first context), so the worker is then a thread."""
+    return any(m in sys.modules for m in ("pyrender.platforms.egl",
+                                          "pyrender.platforms.osmesa", "pyglet.gl"))
+
+
+#: how long the worker process may take to start (its renderer, a first frame) before
+#: it is given up for a thread (s): a hung worker must not hang the run
+WORKER_START_TIMEOUT_S = 60.0
+
+
 def _saliency_pool(world):
     """The perception worker (thesis §6.3.2: the map is computed in a parallel
     process): one **process** forked from the engine (``fork``: the world and the
@@ -147,7 +165,7 @@ def _saliency_pool(world):
     while the engine is still being built.  Returns ``(pool, True)``; on a platform
     without ``fork``, ``(a thread, False)``: the renders are then the simulation
     thread's.  The results are the same either way (the same code, the same inputs)."""
-    if "fork" in mp.get_all_start_methods():
+    if "fork" in mp.get_all_start_methods() and not _gl_in_process():
         try:
             pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("fork"),
                                        initializer=_init_worker, initargs=(world,))
@@ -270,7 +288,9 @@ class Perception:
         period = max(1, int(round(1.0 / (rate * self.dt))))
         cim = float(p.get("confidence_in_memory", 0.5))
         mem = VisualMemory(memory_decay_s(cim)) if self.memory_on else None
-        v = Vision(actor, sp, period, len(self.visions) % period,
+        # the actors' captures spaced DELAY_TICKS + 1 ticks apart within the period: the
+        # worker has one map done before the next capture's is due
+        v = Vision(actor, sp, period, (len(self.visions) * (DELAY_TICKS + 1)) % period,
                    S.InhibitionOfReturn(sp.ior_radius_deg, tau_s=2.0), mem,
                    interest=p.get("interest"))
         self.visions[actor] = v
@@ -318,9 +338,12 @@ class Perception:
         if fut is None:
             return
         try:
-            fut.result()
+            fut.result(timeout=WORKER_START_TIMEOUT_S)
         except Exception:  # noqa: BLE001 - any failure of the worker: the thread way
-            self._pool.shutdown(wait=True)
+            pool = self._pool
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                proc.terminate()  # a worker stuck in its start would never exit
+            pool.shutdown(wait=False, cancel_futures=True)
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="saliency")
             self._local_renderer()
 
@@ -546,7 +569,7 @@ class Perception:
             if self.live and not cap.future.done():
                 return  # live: never wait, use it when it is ready
             v.pending.popleft()
-            intensity, peak, full, fix, depth = cap.future.result()  # non-live: wait
+            intensity, peak, full, fix, depth, map32 = cap.future.result()  # non-live: wait
             v.prev_intensity = intensity
             v.last_depth = depth
             v.last_map = full
@@ -578,8 +601,6 @@ class Perception:
                 top, last = out[0]["object"], v.fixated.get(out[0]["object"])
                 if top is not None and last is not None and t - last < REFIX_WINDOW_S:
                     v.n_map_refix += 1
-            small = S._to_level(full.astype(np.float32), 0, 2)
-            small = np.clip(small / max(float(small.max()), 1e-9) * 255, 0, 255)
             self.log.append({
                 "actor": v.actor, "t": round(t, 6), "captured": round(cap.time, 6),
                 "eye_pose": np.round(cap.eye_pose, 6).tolist(), "fov": v.params.fov_deg,
@@ -588,7 +609,7 @@ class Perception:
                                "point": np.round(o["point"], 4).tolist()} for o in out],
                 "zones": [np.round(p, 4).tolist() for p, _lv in v.ior.active(t)],
                 "ior_radius_deg": v.params.ior_radius_deg,
-                "map32": small.astype(np.uint8).ravel().tolist()})
+                "map32": map32.ravel().tolist()})
             for job in cap.jobs:
                 job.points = [o["point"] for o in out]
                 job.names = [o["object"] or "" for o in out]

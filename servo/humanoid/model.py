@@ -330,8 +330,13 @@ class Humanoid:
         return q
 
     def eyes_pose(self, q: np.ndarray) -> np.ndarray:
-        """oMeyes: 4×4 pose of the eyes frame in the world (world ← eyes)."""
-        return self.frame_pose(q, EYES_FRAME)
+        """oMeyes: 4×4 pose of the eyes frame in the world (world ← eyes).  One pass
+        over the eyes' supporting joints only (Pinocchio's LOCAL frame Jacobian leaves
+        oMeyes in ``data.iMf[0]``, see :meth:`eyes_pose_and_jacobian`), not the whole
+        body's forward kinematics: a third of the time."""
+        q = self._check_q(q)
+        pin.computeFrameJacobian(self.model, self.data, q, self.eyes_frame_id, _LOCAL)
+        return self.data.iMf[0].homogeneous  # a fresh array (a copy)
 
     def frame_pose(self, q: np.ndarray, frame: str) -> np.ndarray:
         """4×4 world pose of any frame (link, joint or the ``eyes``) at configuration q."""

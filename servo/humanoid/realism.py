@@ -231,11 +231,31 @@ def human_paced_step(servo, q_full, dt: float, t: float, speeds: HumanSpeedLimit
     speed limits"). Returns ``(q_new, status, info)`` like the servo."""
     q_new, status, info = servo.step(q_full, dt, t)
     chain = servo.chain
-    caps = (speeds or HumanSpeedLimits()).for_chain(chain)
+    caps = _chain_caps(speeds or _DEFAULT_SPEEDS, chain)
     qdot = cap_speeds(info.qdot, caps)
-    q_chain = np.clip(chain.get(q_full) + qdot * dt, chain.lower, chain.upper)
-    info.qdot = (q_chain - chain.get(q_full)) / dt
+    q0 = chain.get(q_full)
+    q_chain = np.clip(q0 + qdot * dt, chain.lower, chain.upper)
+    info.qdot = (q_chain - q0) / dt
     return chain.set(q_full, q_chain), status, info
+
+
+_DEFAULT_SPEEDS = HumanSpeedLimits()
+#: (limits, id(chain)) -> (chain, its caps): a gaze servo's caps, computed once
+_CAPS: dict = {}
+
+
+def _chain_caps(speeds: HumanSpeedLimits, chain) -> np.ndarray:
+    """:meth:`HumanSpeedLimits.for_chain`, remembered per chain (the chain is kept
+    with its caps, so an id is never mistaken for another chain's)."""
+    hit = _CAPS.get((speeds, id(chain)))
+    if hit is not None and hit[0] is chain:
+        return hit[1]
+    if len(_CAPS) > 256:
+        _CAPS.clear()
+    caps = speeds.for_chain(chain)
+    caps.setflags(write=False)
+    _CAPS[(speeds, id(chain))] = (chain, caps)
+    return caps
 
 
 # ----------------------------------------------------------------- eye–head
