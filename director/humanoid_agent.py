@@ -313,7 +313,46 @@ class HumanoidAgent:
             return p
         x = min(max((t - t0) / tau, 0.0), 1.0)
         s = x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
-        return self._eye_pos + r * slerp(h0, d / r, s)
+        return self._eye_pos + r * slerp(h0, self._head_reach(d / r), s)
+
+    #: the head's reach (deg) about the body's vertical -- trunk twist 30 + neck 75
+    #: (GAZE_RANGES_DEG), less a margin: a gaze target beyond it is looked at with the
+    #: head at its edge and the eyes (+-28 deg in their orbits) taking the rest.  Aiming
+    #: the head itself out of its reach left its task unreachable: the servo then pulled
+    #: every joint to its limit, the trunk leaning sideways and the head rolling
+    #: (issue 9: Donders/Listing, the torso upright while looking)
+    HEAD_AZIMUTH_DEG = 95.0
+    #: turned far round, the neck's flexion axis is twisted with it: looking down there
+    #: would bend the trunk sideways -- the head pitches less, the eyes more.  The
+    #: head's lowest elevation (deg): free up to TURNED_FROM_DEG of azimuth, then
+    #: rising linearly to TURNED_MIN_ELEVATION_DEG at HEAD_AZIMUTH_DEG
+    TURNED_FROM_DEG = 60.0
+    TURNED_MIN_ELEVATION_DEG = -30.0
+
+    def _head_reach(self, u: np.ndarray) -> np.ndarray:
+        """A unit direction (humanoid frame) brought within the head's reach
+        (:data:`HEAD_AZIMUTH_DEG`, :data:`TURNED_MIN_ELEVATION_DEG`) about the body's
+        heading; a direction within it is returned as it is."""
+        ux, uy, uz = u.tolist()
+        yaw = float(self.q[self.yaw_i])
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        # the body's forward (cos, 0, -sin) and left (-sin, 0, -cos): X fwd, Y up, Z right
+        fw, lf = ux * cy - uz * sy, -ux * sy - uz * cy
+        az = math.atan2(lf, fw)
+        el = math.asin(max(-1.0, min(1.0, uy)))
+        amax = math.radians(self.HEAD_AZIMUTH_DEG)
+        a0 = math.radians(self.TURNED_FROM_DEG)
+        w = min(1.0, max(0.0, (abs(az) - a0) / (amax - a0)))
+        elo = -0.5 * math.pi + w * (math.radians(self.TURNED_MIN_ELEVATION_DEG) + 0.5 * math.pi)
+        if abs(az) <= amax and el >= elo:
+            return u
+        az = min(max(az, -amax), amax)
+        w = min(1.0, max(0.0, (abs(az) - a0) / (amax - a0)))
+        elo = -0.5 * math.pi + w * (math.radians(self.TURNED_MIN_ELEVATION_DEG) + 0.5 * math.pi)
+        el = max(el, elo)
+        ce = math.cos(el)
+        f, lt = ce * math.cos(az), ce * math.sin(az)
+        return np.array((f * cy - lt * sy, math.sin(el), -f * sy - lt * cy))
 
     def _shift(self, fn, t: float) -> None:
         """Start a gaze shift to the target ``fn`` (humanoid frame) at time ``t``."""

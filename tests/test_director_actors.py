@@ -306,3 +306,53 @@ def test_the_recording_names_each_launched_machine_by_its_behaviour(shifts):
     assert states[0] == "Ahead" and states[-1] == "Aside"
     with pytest.raises(Exception, match="no behaviour 'observe'.*glance"):
         rec.instance_of("observe")
+
+
+class _Handle:
+    """A behaviour's task handle as the bridge gives it (the outside world here)."""
+
+    suspended = False
+    status = "running"
+
+    def cancel(self):
+        pass
+
+
+@pytest.mark.parametrize("azimuth,elevation", [(110, -30), (110, -50), (-110, -40)])
+def test_walking_and_looking_far_behind_and_down_keeps_head_level_trunk_upright(
+        azimuth, elevation):
+    """Issue 9 (Donders/Listing, the torso upright while looking): an actor walking at
+    0.9 m/s while looking 110 deg behind and down at a point that moves with it (real
+    Pinocchio model).  The gaze lands on it (the head at the edge of its reach, the
+    eyes taking the rest); the head's roll stays within 3.5 deg and the thorax within
+    5 deg of upright sideways and 6 deg overall (before: 4.5 deg of roll, 12 deg
+    sideways, 23 deg of lean, the trunk at its limits)."""
+    from director.humanoid_agent import HumanoidAgent
+    from servo.humanoid.model import load_humanoid
+
+    h = load_humanoid()
+    a = HumanoidAgent("walker", h, (0.0, 0.0), 0.0, np.random.default_rng(1))
+    a.set_walk(lambda t: np.array([20.0, 0.0, 0.0]), 0.3, False, _Handle())
+
+    def target(t):
+        r, hd, el = a.root, a.heading() + math.radians(azimuth), math.radians(elevation)
+        return np.array([r[0] + 2.5 * math.cos(hd) * math.cos(el),
+                         r[1] + 2.5 * math.sin(hd) * math.cos(el), 1.6 + 2.5 * math.sin(el)])
+
+    a.set_gaze(target, 1e-3, _Handle(), t=0.0)
+    up = np.array([0.0, 1.0, 0.0])  # humanoid frame: X forward, Y up, Z right
+    rolls, sideways, tilts = [], [], []
+    for k in range(150):
+        a.step(k * 0.04, 0.04)
+        q0 = a.q.copy()
+        q0[h.q_index("eye_yaw")] = q0[h.q_index("eye_pitch")] = 0.0
+        rolls.append(math.degrees(math.asin(float(h.eyes_pose(q0)[:3, 0] @ up))))
+        thorax_up = h.frame_pose(a.q, "middle_thorax")[:3, 1]
+        yaw = a.heading()
+        right = np.array([math.sin(yaw), 0.0, math.cos(yaw)])
+        sideways.append(math.degrees(math.asin(float(thorax_up @ right))))
+        tilts.append(math.degrees(math.acos(float(np.clip(thorax_up @ up, -1.0, 1.0)))))
+    assert a.speed > 0.8  # walking all along
+    assert a.gaze_report.error < 1e-2  # the gaze is on the target
+    assert max(map(abs, rolls)) <= 3.5
+    assert max(map(abs, sideways)) <= 5.0 and max(tilts) <= 6.0
