@@ -174,6 +174,9 @@ class HumanoidAgent:
         self._horizon_pending = False
         self._head_rest: tuple[np.ndarray, np.ndarray] | None = None  # (q, target) at rest
         self._time = 0.0  # the time of the next step (a gaze shift set now starts then)
+        #: the legs are posed by a scripted pose (seated: director.scenario_prims), not by
+        #: the locomotion's IK on feet the pose has taken off the ground
+        self.legs_posed = False
 
     # -- frames -----------------------------------------------------------------
     def to_world(self, p_h: np.ndarray) -> np.ndarray:
@@ -530,7 +533,7 @@ class HumanoidAgent:
                 if math.acos(float(np.clip(u @ fwd, -1, 1))) > math.radians(35):
                     self._turn(u, dt, rate=1.0)
         v_h = H2W_R.T @ v_w
-        q, info = self.loco.step(self.q, v_h, dt)
+        q, info = self.loco.step(self.q, v_h, dt, legs=not self.legs_posed)
         self.velocity = H2W_R @ np.asarray(info.root_velocity, dtype=float)
         self.speed = float(np.linalg.norm(self.velocity[:2]))
         q[self.yaw_i] = self.q[self.yaw_i]

@@ -216,6 +216,7 @@ class ScenarioPrims:
         if a.walk_handle is not None:
             a.walk_handle.cancel()
         self.pose.pop(a.name, None)
+        a.loco.reset()  # the feet stand where the legs are now, not where they were
         return None
 
     def p_pick(self, ctx, actor, obj, hand="right"):
@@ -399,6 +400,8 @@ class ScenarioPrims:
         self.tasks = [k for k in self.tasks if k.handle.status == RUNNING]
         for name, ps in self.pose.items():
             _apply_sit(self.actors[name], ps)
+        for name, a in self.actors.items():  # a seated pose holds the legs: no leg IK
+            a.legs_posed = name in self.pose
         for st in self.arm.values():
             a = self.actors[st["actor"]]
             reach = st["reach"]

@@ -352,3 +352,22 @@ def test_standing_and_walking_legs_never_iterate(human):
         worst = max(worst, info.ik_residual_m)
     assert loco.ik_fallbacks == 0
     assert worst < 1e-3
+
+
+def test_legs_posed_elsewhere_are_left_alone(human):
+    """``step(..., legs=False)`` (a seated pose holds the legs): the walk's state goes
+    on (root, phase) but the legs' joints stay as given -- no IK on feet the pose has
+    taken off the ground, no fallback to the iterations."""
+    from servo.humanoid.locomotion import LEG_JOINTS
+
+    loco = Locomotion(human)
+    q = human.q_neutral.copy()
+    legs = [human.q_index(f"{s}_{j}") for s in ("right", "left") for j in LEG_JOINTS]
+    q[legs] = np.linspace(0.0, 0.5, len(legs))  # a pose the feet do not agree with
+    q[human.q_index("root_y")] = 0.4  # the pelvis lifted off its feet
+    for _ in range(10):
+        q_new, info = loco.step(q, np.array([0.5, 0.0, 0.0]), DT, legs=False)
+        np.testing.assert_array_equal(q_new[legs], q[legs])
+        q = q_new
+    assert loco.ik_fallbacks == 0 and info.ik_residual_m == 0.0
+    assert q[human.q_index("root_x")] > 0.0  # the root still follows the request

@@ -366,8 +366,11 @@ class Locomotion:
         return (phase + PHASE_OFFSET[side]) % 1.0
 
     # -- the tick -------------------------------------------------------------------
-    def step(self, q_full, v_request, dt: float) -> tuple[np.ndarray, LocomotionInfo]:
+    def step(self, q_full, v_request, dt: float,
+             legs: bool = True) -> tuple[np.ndarray, LocomotionInfo]:
         """Advance the walk by ``dt`` for the requested root velocity (world m/s).
+        ``legs=False``: the legs are posed by someone else this tick (a seated pose):
+        the feet, the root and the phase advance, the legs' joints are left as they are.
 
         Vectors are handled as Python floats (3-vectors as tuples, the yaw rotation as
         9 floats): the per-call overhead of numpy on 3-vectors was most of a tick."""
@@ -476,8 +479,9 @@ class Locomotion:
         # 7. legs by IK on the foot targets (feet flat: the standing foot's orientation
         #    turned with the body)
         resid = 0.0
-        pin.forwardKinematics(self.model, self.data, q)  # the hips' parent placements
-        for f in feet.values():
+        if legs:
+            pin.forwardKinematics(self.model, self.data, q)  # the hips' parent placements
+        for f in feet.values() if legs else ():
             Rf = self._foot_rot0_t[f.side]
             Rw = (R[0] * Rf[0] + R[1] * Rf[3] + R[2] * Rf[6],
                   R[0] * Rf[1] + R[1] * Rf[4] + R[2] * Rf[7],
