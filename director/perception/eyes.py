@@ -10,10 +10,12 @@ behaviour called ``saliency_map`` for) gets its eye view rendered at its own rat
   actor's own body, eyeballs and lids hidden for that render, the other actors'
   bodies posed as they are now;
 * **the rate**: ``eye_rate`` Hz (default 5; 5--10 is human-like, a capture every
-  ``round(1 / (rate dt))`` ticks, staggered between actors);
+  ``round(1 / (rate dt))`` ticks, staggered between actors by ``DELAY_TICKS + 1``
+  ticks, so that one worker finishes a map before the next one is due);
 * **asynchronous** (thesis §6.3.2: the 2003 map took ≈ 1 s and ran in a parallel
   process): the render is taken on the simulation thread, the saliency map and its
-  fixations are computed by a worker thread; the eye pose and the object poses at
+  fixations are computed by a worker process (:func:`_saliency_pool`: on the second
+  core, while the simulation goes on); the eye pose and the object poses at
   capture are stored with the capture and each fixation is re-registered when the
   result arrives (a point on an object follows that object's motion since the
   capture).  A result is consumed :data:`DELAY_TICKS` ticks after its capture: a
@@ -38,8 +40,12 @@ double in the map).
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
+import os
+import sys
 from collections import deque
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -63,6 +69,110 @@ def memory_decay_s(confidence_in_memory: float) -> float:
     up to 31 s for full confidence (a remembered static object is not looked at again
     while its remembered confidence exceeds 1/2, i.e. for ≈ 0.7 τ)."""
     return 1.0 + 30.0 * float(confidence_in_memory)
+
+
+def _saliency_job(rgb, depth, params, prev, H, weight, inhibit, pose):
+    """The asynchronous part of a capture (run by the saliency worker): the map, times
+    the memory and interest weights, and its fixations.  Returns (the image's
+    intensity for the next map's motion channel, the map's peak, the weighted
+    full-resolution map, the fixations, the depth buffer, the map at 32x32 as 0..255
+    for ``perception.jsonl``)."""
+    res = S.saliency(rgb, depth, params, prev_intensity=prev, prev_homography=H)
+    full = res.full * weight
+    fix = S.find_fixations(full, params, depth, None, eye_pose=pose, inhibit=inhibit)
+    small = S._to_level(full.astype(np.float32), 0, 2)  # the log's 32x32 map, 0..255
+    small = np.clip(small / max(float(small.max()), 1e-9) * 255, 0, 255).astype(np.uint8)
+    return res.intensity, res.peak, full, fix, depth, small
+
+
+#: the worker process's own state: the world as it was at the fork (kept up to date by
+#: the captures' messages) and its eye renderer (:func:`_eye_job`)
+_WORKER: dict = {}
+
+
+def _init_worker(world) -> None:
+    """In the forked worker: the engine's world, inherited with the fork (not copied
+    through a pipe)."""
+    _WORKER.clear()
+    _WORKER["world"] = world
+
+
+def _worker_renderer():
+    r = _WORKER.get("renderer")
+    if r is None:
+        from director.render import Renderer
+
+        r = _WORKER["renderer"] = Renderer(_WORKER["world"], SIZE, SIZE)
+    return r
+
+
+def _warm() -> int:
+    """The worker process's first job, while the engine is still being built: its
+    renderer (pyrender, its GL context) and a first frame (the shaders compiled)."""
+    from director.world import Camera
+
+    _worker_renderer().render(Camera("__eyes_warm", np.eye(4), fov=120.0, width=SIZE,
+                                     height=SIZE), SIZE, SIZE, depth=True)
+    return os.getpid()
+
+
+def _eye_job(view: dict, params, prev, H, weight, inhibit, pose):
+    """In the worker process: render the eye view described by ``view``
+    (:meth:`Perception._remote_view`) on its copy of the world, then
+    :func:`_saliency_job`."""
+    from director.world import Camera
+
+    world = _WORKER["world"]
+    for o in view["new"]:
+        world.objects[o.name] = o
+    for li in view["new_lights"]:
+        world.lights[li.name] = li
+    objects = view["objects"]
+    for name, o in world.objects.items():
+        st = objects.get(name)
+        if st is None:  # removed from the engine's world since
+            o.visible = False
+        else:
+            o.pose, o.visible = st
+    for name, p in view["lights"].items():
+        world.lights[name].pose = p
+    cam = Camera("__eyes__", view["pose"], fov=view["fov"], width=SIZE, height=SIZE)
+    rgb, depth = _worker_renderer().render(cam, SIZE, SIZE, depth=True)
+    return _saliency_job(rgb, depth, params, prev, H, weight, inhibit, pose)
+
+
+def _gl_in_process() -> bool:
+    """Has this process already made a GL context (a film frame, a render in a test)?
+    A GL driver's threads and locks do not survive a fork (Mesa's llvmpipe: the child
+    hangs in its first context), so the worker is then a thread."""
+    return any(m in sys.modules for m in ("pyrender.platforms.egl",
+                                          "pyrender.platforms.osmesa", "pyglet.gl"))
+
+
+#: how long the worker process may take to start (its renderer, a first frame) before
+#: it is given up for a thread (s): a hung worker must not hang the run
+WORKER_START_TIMEOUT_S = 60.0
+
+
+def _saliency_pool(world):
+    """The perception worker (thesis §6.3.2: the map is computed in a parallel
+    process): one **process** forked from the engine (``fork``: the world and the
+    modules are inherited, nothing is imported again), which renders the eye views
+    and computes their maps on the second core while the simulation runs on the
+    first -- a thread would share the interpreter's lock with the simulation, each
+    waiting for the other (the map is numpy on small arrays, the render PyOpenGL
+    calls: as much Python as C).  Its first job (:func:`_warm`) builds its renderer
+    while the engine is still being built.  Returns ``(pool, True)``; on a platform
+    without ``fork``, ``(a thread, False)``: the renders are then the simulation
+    thread's.  The results are the same either way (the same code, the same inputs)."""
+    if "fork" in mp.get_all_start_methods() and not _gl_in_process():
+        try:
+            pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("fork"),
+                                       initializer=_init_worker, initargs=(world,))
+            return pool, pool.submit(_warm)
+        except (OSError, BrokenProcessPool):  # no processes here: a thread will do
+            pass
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="saliency"), None
 
 
 @dataclass
@@ -125,6 +235,7 @@ class Vision:
     pending: deque = field(default_factory=deque)
     fixations: list = field(default_factory=list)  # latest: list of dict
     last_map: np.ndarray | None = None
+    last_depth: np.ndarray | None = None  # the depth buffer of the latest map's eye view
     waiting: list = field(default_factory=list)  # SaliencyJob handles to fill
     seen_handle: object = None  # the gaze report already named
     # statistics for the gaze report
@@ -148,8 +259,10 @@ class Perception:
         self.live = bool(live)
         self.memory_on = bool(memory)
         self.visions: dict[str, Vision] = {}
-        self._pool: ThreadPoolExecutor | None = None
+        self._pool: ThreadPoolExecutor | ProcessPoolExecutor | None = None
         self._renderer = None
+        self._warming: Future | None = None
+        self._closed = False
         self._names: dict[int, str] = {}
         self.captures = 0
         self.log: list[dict] = []  # one entry per consumed map (recorded in signals)
@@ -175,7 +288,9 @@ class Perception:
         period = max(1, int(round(1.0 / (rate * self.dt))))
         cim = float(p.get("confidence_in_memory", 0.5))
         mem = VisualMemory(memory_decay_s(cim)) if self.memory_on else None
-        v = Vision(actor, sp, period, len(self.visions) % period,
+        # the actors' captures spaced DELAY_TICKS + 1 ticks apart within the period: the
+        # worker has one map done before the next capture's is due
+        v = Vision(actor, sp, period, (len(self.visions) * (DELAY_TICKS + 1)) % period,
                    S.InhibitionOfReturn(sp.ior_radius_deg, tau_s=2.0), mem,
                    interest=p.get("interest"))
         self.visions[actor] = v
@@ -190,9 +305,8 @@ class Perception:
              ("legs", "box", (0.3, 0.2, 0.85), (0.2, 0.2, 0.25)))
 
     def _setup_render(self) -> None:
-        if self._renderer is not None:
+        if self._pool is not None or self._closed:
             return
-        from director.render import Renderer
         from director.world import Box, SceneObject, Sphere
 
         self.proxies: dict[str, list] = {}
@@ -205,8 +319,33 @@ class Perception:
                 parts.append(self.world.add(o))
             self.proxies[name] = parts
 
+        # the worker first: its process is forked before any GL context exists here
+        self._sent = set(self.world.objects) | set(self.world.lights)
+        self._pool, self._warming = _saliency_pool(self.world)
+        if self._warming is None:  # a thread: the eye views are rendered here
+            self._local_renderer()
+
+    def _local_renderer(self) -> None:
+        from director.render import Renderer
+
         self._renderer = Renderer(self.world, SIZE, SIZE)
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="saliency")
+
+    def wait_ready(self) -> None:
+        """Wait for the worker process's start (its renderer built, a first frame drawn:
+        loading, not simulating).  A worker that cannot render (no GL in a forked
+        process here) is replaced by a thread, the eye views then rendered here."""
+        fut, self._warming = self._warming, None
+        if fut is None:
+            return
+        try:
+            fut.result(timeout=WORKER_START_TIMEOUT_S)
+        except Exception:  # noqa: BLE001 - any failure of the worker: the thread way
+            pool = self._pool
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                proc.terminate()  # a worker stuck in its start would never exit
+            pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="saliency")
+            self._local_renderer()
 
     def name_of(self, item: int) -> str | None:
         if item == 0:
@@ -242,6 +381,7 @@ class Perception:
                 self._capture(v, tick, t + self.dt)
 
     def close(self) -> None:
+        self._closed = True
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
@@ -254,15 +394,28 @@ class Perception:
 
         return Camera(f"__eyes_{v.actor}", pose, fov=v.params.fov_deg, width=SIZE, height=SIZE)
 
-    def _capture(self, v: Vision, tick: int, t: float) -> None:
-        self._setup_render()
-        a = self.actors[v.actor]
-        # the actor's own body, eyeballs and lids are not in its view; the others are
-        # seen as their stand-ins (PROXY), posed now
-        own = [o for o in self.world.objects.values() if o.kind == "actor"]
-        vis = [o.visible for o in own]
-        for o in own:
-            o.visible = False
+    def _view(self, v: Vision, eye: np.ndarray) -> dict[str, tuple[np.ndarray, bool]]:
+        """What the actor's eye view (eye pose ``eye``) shows, by object: ``name ->
+        (pose, visible)``.  The actor's own body, eyeballs and lids are not in its view
+        (every actor object is hidden); the others are seen as their stand-ins
+        (:data:`PROXY`), posed now.  An object whose bounding sphere lies wholly outside
+        the cone around the view's frustum is not drawn (it has no pixel in it: the
+        image is the same, the render cheaper -- behind the eyes is half the world)."""
+        o_e, axis = eye[:3, 3], eye[:3, 2]
+        # the frustum's corner rays are this far off the axis (a square image)
+        half = math.atan(math.tan(math.radians(v.params.fov_deg) / 2.0) * math.sqrt(2.0))
+        out = {}
+        for o in self.world.objects.values():
+            vis = o.visible and o.kind != "actor"
+            if vis:
+                box = o.aabb()
+                d = 0.5 * (box.lo + box.hi) - o_e
+                r = 0.5 * float(np.linalg.norm(box.hi - box.lo))
+                nd = float(np.linalg.norm(d))
+                if nd > r + 1e-6:
+                    off = math.acos(max(-1.0, min(1.0, float(d @ axis) / nd)))
+                    vis = off - math.asin(r / nd) < half + math.radians(1.0)
+            out[o.name] = (o.pose, vis)
         for name, other in self.actors.items():
             if name == v.actor:
                 continue
@@ -273,20 +426,48 @@ class Perception:
             head, torso, legs = self.proxies[name]
             for o, c in ((head, e[:3, 3] - 0.05 * e[:3, 2] + np.array([0, 0, 0.03])),
                          (torso, f + np.array([0, 0, 1.13])), (legs, f + np.array([0, 0, 0.43]))):
-                o.pose = np.eye(4)
-                o.pose[:3, :3] = R
-                o.pose[:3, 3] = c
-                o.visible = True
-        pose = a.eyes_pose()
-        cam = self._eye_camera(v, pose)
+                M = np.eye(4)
+                M[:3, :3] = R
+                M[:3, 3] = c
+                out[o.name] = (M, True)
+        return out
+
+    def _render_here(self, view: dict, cam) -> tuple[np.ndarray, np.ndarray]:
+        """The eye view rendered on this thread (the thread worker's case): the world
+        set as ``view`` for the render, then restored."""
+        objs = list(self.world.objects.values())
+        saved = [(o.pose, o.visible) for o in objs]
         try:
-            rgb, depth = self._renderer.render(cam, SIZE, SIZE, depth=True)
+            for o in objs:
+                o.pose, o.visible = view[o.name]
+            return self._renderer.render(cam, SIZE, SIZE, depth=True)
         finally:
-            for o, was in zip(own, vis):
-                o.visible = was
-            for parts in self.proxies.values():
-                for o in parts:
-                    o.visible = False
+            for o, (p, vis) in zip(objs, saved):
+                o.pose, o.visible = p, vis
+
+    def _remote_view(self, view: dict, pose: np.ndarray, fov: float) -> dict:
+        """The message that lets the worker process render the view: every object's
+        pose (copied: the simulation goes on before it is sent) and visibility, the
+        lights' poses, objects and lights the worker has not got yet (added to the
+        world since its fork), the eye's pose and field of view."""
+        new = [o for o in self.world.objects.values() if o.name not in self._sent]
+        new_lights = [li for li in self.world.lights.values() if li.name not in self._sent]
+        self._sent.update(o.name for o in new)
+        self._sent.update(li.name for li in new_lights)
+        return {"objects": {n: (np.array(p), bool(vis)) for n, (p, vis) in view.items()},
+                "lights": {li.name: li.pose.copy() for li in self.world.lights.values()},
+                "new": new, "new_lights": new_lights, "pose": pose.copy(), "fov": float(fov)}
+
+    def _capture(self, v: Vision, tick: int, t: float) -> None:
+        self._setup_render()
+        if self._warming is not None:
+            self.wait_ready()
+        a = self.actors[v.actor]
+        pose = a.eyes_pose()
+        view = self._view(v, pose)
+        rgb = depth = None
+        if self._renderer is not None:  # a thread worker: the render is ours
+            rgb, depth = self._render_here(view, self._eye_camera(v, pose))
         # inhibition (zones of earlier maps), memory and interest, from the world now:
         # angular discs around the objects (no item-buffer pass: one render a capture)
         rays_w = S.pixel_rays(SIZE, v.params.fov_deg) @ pose[:3, :3].T
@@ -310,13 +491,12 @@ class Perception:
         prev = v.prev_intensity
         params = v.params
 
-        def work():
-            res = S.saliency(rgb, depth, params, prev_intensity=prev, prev_homography=H)
-            full = res.full * weight
-            fix = S.find_fixations(full, params, depth, None, eye_pose=pose, inhibit=inhibit)
-            return res, full, fix
-
-        fut = self._pool.submit(work)
+        if rgb is None:  # the worker process renders the view, then computes its map
+            fut = self._pool.submit(_eye_job, self._remote_view(view, pose, params.fov_deg),
+                                    params, prev, H, weight, inhibit, pose)
+        else:
+            fut = self._pool.submit(_saliency_job, rgb, depth, params, prev, H, weight,
+                                    inhibit, pose)
         poses = {o.id: o.pose.copy() for o in self.world.objects.values() if o.kind != "actor"}
         v.pending.append(Capture(v.actor, tick, t, pose.copy(), a.q.copy(), poses, fut,
                                  jobs=list(v.waiting)))
@@ -389,8 +569,9 @@ class Perception:
             if self.live and not cap.future.done():
                 return  # live: never wait, use it when it is ready
             v.pending.popleft()
-            res, full, fix = cap.future.result()  # non-live: wait (deterministic)
-            v.prev_intensity = res.intensity
+            intensity, peak, full, fix, depth, map32 = cap.future.result()  # non-live: wait
+            v.prev_intensity = intensity
+            v.last_depth = depth
             v.last_map = full
             out = []
             for f in fix:
@@ -412,7 +593,7 @@ class Perception:
                 elif name in self.actors:
                     speed = float(self.actors[name].speed)
                 out.append({"point": np.asarray(point, dtype=float), "object": name,
-                            "tags": self.tags_of(name), "value": float(f.value) * res.peak,
+                            "tags": self.tags_of(name), "value": float(f.value) * peak,
                             "u": f.u, "v": f.v, "depth": f.depth, "speed": speed})
             v.fixations = out
             if out:
@@ -420,8 +601,6 @@ class Perception:
                 top, last = out[0]["object"], v.fixated.get(out[0]["object"])
                 if top is not None and last is not None and t - last < REFIX_WINDOW_S:
                     v.n_map_refix += 1
-            small = S._to_level(full.astype(np.float32), 0, 2)
-            small = np.clip(small / max(float(small.max()), 1e-9) * 255, 0, 255)
             self.log.append({
                 "actor": v.actor, "t": round(t, 6), "captured": round(cap.time, 6),
                 "eye_pose": np.round(cap.eye_pose, 6).tolist(), "fov": v.params.fov_deg,
@@ -430,7 +609,7 @@ class Perception:
                                "point": np.round(o["point"], 4).tolist()} for o in out],
                 "zones": [np.round(p, 4).tolist() for p, _lv in v.ior.active(t)],
                 "ior_radius_deg": v.params.ior_radius_deg,
-                "map32": small.astype(np.uint8).ravel().tolist()})
+                "map32": map32.ravel().tolist()})
             for job in cap.jobs:
                 job.points = [o["point"] for o in out]
                 job.names = [o["object"] or "" for o in out]
