@@ -15,6 +15,7 @@ voice on the phone in italics-like brackets).
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -139,7 +140,10 @@ class Subtitles:
             img = Image.new("RGB", (w, h), (bg, bg, bg))
             d = ImageDraw.Draw(img, "RGBA")
             text = _wrap(d, cue.label(), font, int(w * 0.9))
-            x0, y0, x1, y1 = d.multiline_textbbox((0, 0), text, font=font, align="center")
+            # Pillow gives float boxes at some font sizes: whole pixels for the slices
+            x0, y0, x1, y1 = (int(math.floor(v)) if k < 2 else int(math.ceil(v)) for k, v in
+                              enumerate(d.multiline_textbbox((0, 0), text, font=font,
+                                                             align="center")))
             tw, th = x1 - x0, y1 - y0
             x = (w - tw) // 2
             y = h - th - int(h * 0.06)
