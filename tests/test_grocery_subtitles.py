@@ -88,10 +88,14 @@ def test_a_cue_rasterised_once_blends_as_drawn_on_every_frame(tmp_path):
 def test_subtitles_burn_at_every_film_size(tmp_path):
     # `director replay RUN --size 320x180` crashed: Pillow's text box is fractional at
     # some font sizes and the patch was sliced with floats
-    _trace(tmp_path, [(1.0, ["sara", "Cookies at this hour?", "jean", "close", 2.2])])
+    _trace(tmp_path, [(1.0, ["jean", "Good evening. Just these, please.", "sara", "close",
+                             2.2]),
+                      (4.0, ["caller", "It's your mother, darling. Are you eating properly?",
+                             "", "close", 2.2])])
     subs = Subtitles.from_run(tmp_path)
     for w, h in ((320, 180), (160, 90), (480, 270), (1280, 720), (641, 361)):
-        img = np.full((h, w, 3), 90, np.uint8)
-        out = subs.burn(img, 1.5)
-        rows = np.where(np.any(out != img, axis=2).any(axis=1))[0]
-        assert len(rows) and rows.min() > h * 0.6, (w, h)
+        for t in (1.5, 4.5):
+            img = np.full((h, w, 3), 90, np.uint8)
+            out = subs.burn(img, t)
+            rows = np.where(np.any(out != img, axis=2).any(axis=1))[0]
+            assert len(rows) and rows.min() > h * 0.3 and rows.max() > h * 0.8, (w, h, t)
