@@ -33,7 +33,16 @@ Mesa llvmpipe rasterises): the pyrender renderer inside the
   program per set of counts);
 - binds the camera and the lights **once per shader program per frame** instead of
   once per primitive, and caches uniform locations (pyrender looks every uniform
-  up by name at every draw) -- the same shaders, the same uniform values.
+  up by name at every draw) -- the same shaders, the same uniform values;
+- **culls** the nodes whose bounding sphere is outside the view frustum, draws the
+  opaque nodes **nearest first** (llvmpipe's early depth test skips the shading of
+  hidden fragments; pyrender draws them farthest first), sets a material's uniforms
+  only when it changes on a program, and calls the inner loop's GL entry points as
+  plain ctypes functions (``glGetError`` checked once per frame): the night grocery
+  draws ~60 of its ~114 nodes in a shop frame, and its Python-side cost per frame
+  halved (``/tmp``-free measure: 160x90 frames, where rasterising is negligible,
+  24 -> 50 frames per CPU second at load ~4.5, ``python tools/bench/engine_bench.py
+  --grocery``).
 
 Measured on the museum cut, 640x360, side by side in one process
 (``tools/bench/engine_bench.py``): pyrender as shipped ~57 ms of CPU per frame,
@@ -71,6 +80,8 @@ if not os.environ.get("DISPLAY") and "PYOPENGL_PLATFORM" not in os.environ:
     os.environ["PYOPENGL_PLATFORM"] = "egl"
 
 import OpenGL.contextdata  # noqa: E402
+import OpenGL.error  # noqa: E402
+import OpenGL.platform  # noqa: E402
 import pyrender  # noqa: E402
 from OpenGL import GL as gl  # noqa: E402
 from pyrender.constants import GLTF, ProgramFlags, RenderFlags, TexFlags  # noqa: E402
@@ -196,6 +207,37 @@ class _LeanProgramCache(ShaderProgramCache):
                                  else path(self.shader_dir, geometry_shader)),
                 defines=defines, light_counts=self.light_counts)
         return prog
+_RAW_GL = None
+
+
+def _raw_gl():
+    """The GL entry points of the lean pass's inner loop as plain ctypes functions
+    of the platform's GL library (fresh function objects: PyOpenGL's own, with their
+    argument conversion and per-call ``glGetError``, are untouched); the pass checks
+    ``glGetError`` once per frame instead."""
+    global _RAW_GL
+    if _RAW_GL is None:
+        import types
+        from ctypes import c_float, c_int, c_ubyte, c_uint, c_void_p
+
+        lib = OpenGL.platform.PLATFORM.GL
+
+        def fn(name, *argtypes):
+            f = lib[name]
+            f.argtypes, f.restype = list(argtypes), None
+            return f
+
+        ufv = {k: fn(f"glUniform{k}fv", c_int, c_int, c_void_p) for k in (1, 2, 3, 4)}
+        _RAW_GL = types.SimpleNamespace(
+            umat4=fn("glUniformMatrix4fv", c_int, c_int, c_ubyte, c_void_p),
+            u1f=fn("glUniform1f", c_int, c_float), ufv=ufv,
+            bind_vao=fn("glBindVertexArray", c_uint),
+            draw_elements=fn("glDrawElementsInstanced", c_uint, c_int, c_uint, c_void_p,
+                             c_int),
+            draw_arrays=fn("glDrawArraysInstanced", c_uint, c_int, c_int, c_int))
+    return _RAW_GL
+
+
 _UNIFORM_V = {1: gl.glUniform1fv, 2: gl.glUniform2fv, 3: gl.glUniform3fv, 4: gl.glUniform4fv}
 
 
@@ -211,10 +253,15 @@ class LeanPyrenderer(_PyRenderer):
         self._locs: dict[int, dict[str, int]] = {}
         self._pixels: np.ndarray | None = None
         self._program_cache = _LeanProgramCache()
+        self._prim_programs: dict[tuple, ShaderProgram] = {}  # (prim, light counts)
+        self._spheres: dict[int, tuple[float, float, float, float]] = {}
+        self._mat_uniforms: dict[int, tuple[object, int, list]] = {}
+        self.drawn: list[str] = []  # names of the nodes the last lean pass drew
 
     def delete(self):
         super().delete()
         self._locs.clear()  # program ids may be reused by a later context
+        self._prim_programs.clear()
 
     # -- framebuffers (pyrender: 4x multisampled + a resolve target, always) ----------
     def _configure_main_framebuffer(self):
@@ -382,33 +429,185 @@ class LeanPyrenderer(_PyRenderer):
         finally:
             self._program_cache.light_counts = None
 
+    def _lean_nodes(self, scene, V, P, cam_pos) -> list:
+        """(node, pose) of the visible mesh nodes inside the view frustum, in drawing
+        order: opaque nodes nearest first (llvmpipe's early depth test then skips the
+        shading of hidden fragments; pyrender draws them farthest first), then the
+        transparent ones farthest first (as pyrender, for blending).  A node is culled
+        when its bounding sphere lies wholly outside one of the six frustum planes
+        (Gribb & Hartmann's plane extraction from ``P V``); instanced meshes are
+        always drawn (their bounds ignore the instances' rotations)."""
+        nodes, poses = [], []
+        for node in scene.mesh_nodes:
+            if node.mesh.is_visible:
+                nodes.append(node)
+                poses.append(scene.get_pose(node))
+        if not nodes:
+            return []
+        Ps = np.array(poses)
+        spheres = self._spheres
+        cr = np.array([spheres.get(id(n.mesh)) or self._sphere(n.mesh) for n in nodes])
+        R = Ps[:, :3, :3]
+        centre = np.einsum("nij,nj->ni", R, cr[:, :3]) + Ps[:, :3, 3]
+        radius = cr[:, 3] * np.sqrt((R * R).sum(axis=1).max(axis=1))
+        M = P @ V
+        planes = np.vstack([M[3] + M[0], M[3] - M[0], M[3] + M[1], M[3] - M[1],
+                            M[3] + M[2], M[3] - M[2]])
+        planes /= np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
+        dist = centre @ planes[:, :3].T + planes[:, 3]
+        inside = (dist >= -radius[:, None]).all(axis=1) | np.isinf(radius)
+        d_cam = np.linalg.norm(centre - cam_pos, axis=1)
+        solid, trans = [], []
+        for k in np.flatnonzero(inside):
+            node = nodes[k]
+            (trans if node.mesh.is_transparent else solid).append((d_cam[k], k))
+        solid.sort()
+        trans.sort(reverse=True)
+        return [(nodes[k], Ps[k]) for _, k in solid + trans]
+
+    def _sphere(self, mesh) -> tuple[float, float, float, float]:
+        """The bounding sphere (centre, radius) of a mesh in its own frame, cached;
+        radius inf for instanced meshes (never culled)."""
+        # (pyrender's ``Mesh.bounds`` uses ``np.infty``, gone in numpy 2)
+        lo = np.min([p.positions.min(axis=0) for p in mesh.primitives], axis=0)
+        hi = np.max([p.positions.max(axis=0) for p in mesh.primitives], axis=0)
+        c = 0.5 * (lo + hi)
+        r = float(np.linalg.norm(hi - lo)) * 0.5
+        if any(p.poses is not None for p in mesh.primitives):
+            r = float("inf")
+        sph = (float(c[0]), float(c[1]), float(c[2]), r)
+        self._spheres[id(mesh)] = sph
+        return sph
+
     def _lean_pass(self, scene, flags, V, P, cam_pos, lights):
         ready: set[int] = set()  # programs whose camera and light uniforms are set
         program = None
         state: dict[str, object] = {}
-        for node in self._sorted_mesh_nodes(scene):
-            mesh = node.mesh
-            if not mesh.is_visible:
-                continue
-            pose = scene.get_pose(node)
-            for prim in mesh.primitives:
-                prog = self._get_primitive_program(prim, flags, ProgramFlags.USE_MATERIAL)
+        raw = _raw_gl()
+        light_counts = self._program_cache.light_counts
+        drawn = self._lean_nodes(scene, V, P, cam_pos)
+        self.drawn = [n.name for n, _ in drawn]  # the last frame's nodes, in order
+        for node, pose in drawn:
+            m32 = np.ascontiguousarray(pose, dtype=np.float32)
+            for prim in node.mesh.primitives:
+                key = (id(prim), light_counts)
+                prog = self._prim_programs.get(key)
+                if prog is None:
+                    prog = self._prim_programs[key] = self._get_primitive_program(
+                        prim, flags, ProgramFlags.USE_MATERIAL)
                 if prog is not program:
                     prog._bind()
                     program = prog
-                if prog._program_id not in ready:
-                    ready.add(prog._program_id)
+                pid = prog._program_id
+                if pid not in ready:
+                    ready.add(pid)
                     self._set(prog, "V", V)
                     self._set(prog, "P", P)
                     self._set(prog, "cam_pos", cam_pos)
                     for name, value in lights:
                         self._set(prog, name, value)
-                self._draw(prim, pose, prog, state)
-                self._reset_active_textures()
+                    state[pid] = None  # the material last set on this program
+                if self._material_uniforms(prim.material)[0]:  # textured: general path
+                    self._draw(prim, pose, prog, state)
+                    self._reset_active_textures()
+                    state[pid] = None
+                    continue
+                self._draw_plain(raw, prim, m32, prog, state)
         if program is not None:
             program._unbind()
         gl.glFlush()
+        err = gl.glGetError()  # the raw calls are checked once per frame
+        if err:
+            raise OpenGL.error.GLError(err, "lean colour pass")
         return self._read_main_framebuffer(scene, flags)
+
+    def _draw_plain(self, raw, prim, m32, program, state) -> None:
+        """``_draw`` of an untextured primitive through the GL entry points directly
+        (``_raw_gl``; PyOpenGL's wrappers cost ~20 us a call): the model matrix, the
+        material's uniforms only when they differ from the last ones set on this
+        program (uniforms persist per program), GL state on change, one draw."""
+        pid = program._program_id
+        locs = self._locs.setdefault(pid, {})
+        loc = locs.get("M")
+        if loc is None:
+            loc = locs["M"] = int(gl.glGetUniformLocation(pid, "M"))
+        if loc >= 0:
+            raw.umat4(loc, 1, 1, m32.ctypes.data)
+        mat = prim.material
+        if state.get(pid) is not mat:
+            state[pid] = mat
+            for name, value in self._material_uniforms(mat)[1]:
+                loc = locs.get(name)
+                if loc is None:
+                    loc = locs[name] = int(gl.glGetUniformLocation(pid, name))
+                if loc < 0 or value is None:
+                    continue
+                if isinstance(value, float):
+                    raw.u1f(loc, value)
+                else:
+                    raw.ufv[value.shape[0]](loc, 1, value.ctypes.data)
+        blend = mat.alphaMode == "BLEND"
+        if state.get("blend") is not blend:
+            state["blend"] = blend
+            if blend:
+                gl.glBlendFunc(gl.GL_SRC_ALPHA, gl.GL_ONE_MINUS_SRC_ALPHA)
+            else:
+                gl.glBlendFunc(gl.GL_ONE, gl.GL_ZERO)
+        wire = bool(mat.wireframe)
+        if state.get("wire", False) is not wire:
+            state["wire"] = wire
+            gl.glPolygonMode(gl.GL_FRONT_AND_BACK, gl.GL_LINE if wire else gl.GL_FILL)
+        cull = not mat.doubleSided
+        if state.get("cull") is not cull:
+            state["cull"] = cull
+            if cull:
+                gl.glEnable(gl.GL_CULL_FACE)
+                gl.glCullFace(gl.GL_BACK)
+            else:
+                gl.glDisable(gl.GL_CULL_FACE)
+        points = prim.mode == GLTF.POINTS
+        if state.get("points", False) is not points:
+            state["points"] = points
+            if points:
+                gl.glEnable(gl.GL_PROGRAM_POINT_SIZE)
+                gl.glPointSize(self.point_size)
+            else:
+                gl.glDisable(gl.GL_PROGRAM_POINT_SIZE)
+        raw.bind_vao(prim._vaid)
+        n = 1 if prim.poses is None else len(prim.poses)
+        if prim.indices is not None:
+            raw.draw_elements(prim.mode, prim.indices.size, gl.GL_UNSIGNED_INT, None, n)
+        else:
+            raw.draw_arrays(prim.mode, 0, len(prim.positions), n)
+        raw.bind_vao(0)
+
+    def _material_uniforms(self, mat) -> tuple[int, list[tuple[str, object]]]:
+        """(texture flags, uniforms) of a material as ``_draw`` sets them, converted
+        once (float32 vectors, Python floats) and cached per material object (pyrender
+        recomputes ``tex_flags`` at every access)."""
+        got = self._mat_uniforms.get(id(mat))
+        if got is not None and got[0] is mat:
+            return got[1:]
+
+        def conv(v):
+            if v is None:
+                return None
+            if isinstance(v, np.ndarray):
+                return np.ascontiguousarray(v, dtype=np.float32)
+            return float(v)
+
+        if isinstance(mat, MetallicRoughnessMaterial):
+            names = (("material.base_color_factor", mat.baseColorFactor),
+                     ("material.metallic_factor", mat.metallicFactor),
+                     ("material.roughness_factor", mat.roughnessFactor))
+        else:
+            names = (("material.diffuse_factor", mat.diffuseFactor),
+                     ("material.specular_factor", mat.specularFactor),
+                     ("material.glossiness_factor", mat.glossinessFactor))
+        out = [("material.emissive_factor", conv(mat.emissiveFactor))]
+        out += [(n, conv(v)) for n, v in names]
+        self._mat_uniforms[id(mat)] = (mat, int(mat.tex_flags), out)
+        return int(mat.tex_flags), out
 
     def _draw(self, prim, pose, program, state) -> None:
         """``_bind_and_draw_primitive`` for the colour pass, GL state set on change."""

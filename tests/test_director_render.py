@@ -311,3 +311,32 @@ def test_the_threaded_mp4_writer_writes_the_same_file(world, tmp_path):
                 fw.append(f)
     assert (tmp_path / "tTrue.mp4").read_bytes() == (tmp_path / "tFalse.mp4").read_bytes()
     assert len(read_video(tmp_path / "tTrue.mp4")) == 6
+
+
+def test_objects_outside_the_view_are_culled_and_what_is_seen_is_unchanged():
+    from director.world import Light
+
+    w = World(ambient=(0.3, 0.3, 0.3))
+    w.add(SceneObject("front", Box((0.6, 0.6, 0.6)), homogeneous(None, (0, 4, 1.5)),
+                      color=(0.9, 0.1, 0.1, 1.0)))
+    w.add(SceneObject("behind", Box((0.6, 0.6, 0.6)), homogeneous(None, (0, -4, 1.5)),
+                      color=(0.1, 0.9, 0.1, 1.0)))
+    w.add(SceneObject("aside", Box((0.4, 0.4, 0.4)), homogeneous(None, (9, 2, 1.5)),
+                      color=(0.1, 0.1, 0.9, 1.0)))
+    # a long wall whose centre is far outside the field of view, one end inside it
+    w.add(SceneObject("straddle", Box((8.0, 0.2, 0.4)), homogeneous(None, (5.2, 5, 1.0)),
+                      color=(0.9, 0.9, 0.2, 1.0)))
+    w.add_camera(Camera("cam", look_at([0, -1, 1.5], [0, 4, 1.5])[0], fov=60))
+    w.add_light(Light("sun", "directional", look_at([0, -2, 4], [0, 2, 0])[0]))
+    try:
+        (rgb, _), (rgb_ref, _) = lean_and_pyrender(w, "cam", 320, 180)
+        r = renderer_of(w)
+        drawn = r._offscreen._renderer.drawn
+        assert "front" in drawn and "straddle" in drawn
+        assert "behind" not in drawn and "aside" not in drawn
+        assert_same_image(rgb, rgb_ref)  # pyrender draws everything: same picture
+        r_, g_, b_ = (rgb[..., i].astype(int) for i in range(3))
+        yellow = (r_ > 100) & (g_ > 100) & (b_ < 0.6 * g_)
+        assert yellow[:, 240:].any()  # the straddling wall's end is on screen
+    finally:
+        w.close()
