@@ -40,7 +40,7 @@ Mesa llvmpipe rasterises): the pyrender renderer inside the
   only when it changes on a program, and calls the inner loop's GL entry points as
   plain ctypes functions (``glGetError`` checked once per frame): the night grocery
   draws ~60 of its ~114 nodes in a shop frame, and its Python-side cost per frame
-  halved (``/tmp``-free measure: 160x90 frames, where rasterising is negligible,
+  halved (measured on 160x90 frames, where rasterising is negligible:
   24 -> 50 frames per CPU second at load ~4.5, ``python tools/bench/engine_bench.py
   --grocery``).
 
