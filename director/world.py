@@ -218,7 +218,10 @@ class Sphere(Shape):
     def trimesh(self):
         import trimesh
 
-        return trimesh.creation.icosphere(subdivisions=3, radius=self.radius)
+        # an eyeball (r ~ 1.2 cm) is ~12 px wide in a 640x360 close-up: 320 faces are
+        # smooth there; 1 280 for anything larger (each face costs llvmpipe set-up)
+        return trimesh.creation.icosphere(subdivisions=2 if self.radius < 0.05 else 3,
+                                          radius=self.radius)
 
 
 @dataclass(frozen=True)
