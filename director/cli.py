@@ -39,9 +39,7 @@ Never a traceback on the terminal.
 from __future__ import annotations
 
 import argparse
-import queue
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -341,8 +339,10 @@ def cmd_run(args) -> int:
         out = Path(args.out) if args.out else Path("runs") / story.folder.name
         source = None
         pace = None
+        live = None
         if args.live:
-            source, pace = _live(story)
+            live = _live(story)
+            source, pace = live.source, live.pace
         # actor bodies are only posed by the render pass: not built for --no-render
         engine = Engine(story, duration=args.duration, user_events=events,
                         event_source=source, bodies=not args.no_render, params=params)
@@ -357,6 +357,8 @@ def cmd_run(args) -> int:
         res = engine.run(out, progress=not args.live, pace=pace)
         print(f"director: simulated {res.duration:g} s in {res.wall:.1f} s "
               f"({res.duration / max(res.wall, 1e-9):.1f}x real time)", file=sys.stderr)
+        if live is not None:
+            print(live.summary(), file=sys.stderr)
         from director.subtitles import Subtitles
 
         subs = Subtitles.from_run(out)
@@ -398,56 +400,18 @@ def _timed_event(text: str, story) -> tuple[float, str]:
 
 
 def _live(story):
-    """stdin reader thread + real-time pacing for ``--live``.
+    """stdin reader thread + real-time pacing for ``--live`` (``director.live``)."""
+    from director.live import LiveClock
 
-    The real-time clock starts at the first tick (the first call of ``source``, made
-    by the engine before it steps tick 0), not when the story is loaded: loading the
-    humanoid and compiling the behaviours take no simulated time.  ``pace(t)``, called
-    after each tick with the simulated time reached, sleeps until the wall clock has
-    caught up, and prints the simulation time every simulated second."""
     known = {e.event for e in story.interactive}
-    q: queue.Queue[str] = queue.Queue()
-
-    def reader():
-        for line in sys.stdin:
-            name = line.strip()[:1000]
-            if name:
-                q.put(name)
-
-    threading.Thread(target=reader, daemon=True).start()
+    clock = LiveClock(known, story.dt)
+    clock.read_stdin()
     if known:
         print("director: live -- type an event and Enter: " + ", ".join(sorted(known)),
               file=sys.stderr)
     else:
         print("director: live -- this story declares no interactive events", file=sys.stderr)
-    clock = {"start": None, "shown": -1}
-
-    def source():
-        if clock["start"] is None:
-            clock["start"] = time.perf_counter()
-        out = []
-        while True:
-            try:
-                name = q.get_nowait()
-            except queue.Empty:
-                return out
-            if name not in known:  # the story declares the events a user may trigger
-                print(f"director: unknown event {name!r}; the story's interactive events: "
-                      f"{', '.join(sorted(known)) or 'none'}", file=sys.stderr)
-                continue
-            out.append(name)
-
-    def pace(sim_t: float):
-        if clock["start"] is None:
-            clock["start"] = time.perf_counter()
-        lag = sim_t - (time.perf_counter() - clock["start"])
-        if lag > 0:
-            time.sleep(lag)
-        if int(sim_t + 1e-9) > clock["shown"]:
-            clock["shown"] = int(sim_t + 1e-9)
-            print(f"director: t = {sim_t:5.1f} s", file=sys.stderr, flush=True)
-
-    return source, pace
+    return clock
 
 
 def _live_printer(rec: dict) -> None:

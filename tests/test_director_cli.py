@@ -144,6 +144,7 @@ def test_live_runs_at_real_time_from_the_first_tick_and_stamps_a_typed_event(
     err = capsys.readouterr().err
     assert "t =   1.0 s" in err and "t =   2.0 s" in err
     assert "event visitor_in_zone" in err and "Observe -> Pause" in err
+    assert "director: live: 50 ticks at" in err  # the pacing's summary
     again = tmp_path / "again"
     assert main(["run", str(MUSEUM), "--out", str(again), "--duration", "2.0", "--events",
                  str(live / "events.json"), "--no-render"]) == 0

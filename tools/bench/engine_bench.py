@@ -32,6 +32,10 @@ The simulation's tick is broken down by phase (``director.engine.PHASES``: world
 hpts, recording, cameras, actors, bridge, perception), ms per tick and share, timed by
 the engine itself (``Engine(profile=True)``), and put in the JSON as ``NAME_tick_ms``.
 
+``--live`` -- the street and the night grocery played live (``--live-seconds`` each,
+real-time pacing by ``director.live.LiveClock``, the phone typed in at 20 s): ticks
+per second held, late ticks (more than one tick behind real time) and the worst lag.
+
 ``--quality`` -- the cost of the shot-quality perception of every camera
 (``director/shot_quality.py``, issue 8): CPU seconds of the museum and the dialogue
 (``--quality-seconds`` of each, recording included) with it, peer in the same process:
@@ -218,12 +222,23 @@ def main(argv=None) -> int:
     ap.add_argument("--quality-seconds", type=float, default=8.0)
     ap.add_argument("--grocery", action="store_true",
                     help="also the night grocery (issue 10): sim speed and cut fps")
+    ap.add_argument("--live", action="store_true",
+                    help="only the live runs (real-time pacing, the phone typed in): the "
+                         "street and the night grocery, late ticks and worst lag")
+    ap.add_argument("--live-seconds", type=float, default=40.0,
+                    help="seconds of each story played live (default 40)")
     a = ap.parse_args(argv)
     if a.frames < 1 or a.repeat < 1 or not a.film_seconds > 0:
         ap.error("--frames and --repeat must be >= 1, --film-seconds > 0")
     from director.story import load_story
 
     load_before = os.getloadavg()[0]
+    if a.live:
+        res = {"live": {n: live_hold(n, a.live_seconds) for n in ("street", "night_grocery")},
+               "load_before": load_before, "load_after": os.getloadavg()[0]}
+        if a.json:
+            print(json.dumps(res))
+        return 0
     if a.quality:
         res = {"quality": quality_cost(a.quality_seconds, a.repeat),
                "load_before": load_before, "load_after": os.getloadavg()[0]}
@@ -356,6 +371,45 @@ def street_perception(duration: float = 12.0, repeat: int = 1) -> dict:
             "refixation_rate_memory": refix_mem, "refixation_rate_no_memory": refix_nomem,
             "duration": duration}
 GROCERY = ROOT / "stories" / "night_grocery" / "story.yaml"
+
+
+def live_hold(name: str, seconds: float, phone_at: float = 20.0) -> dict:
+    """``director run --live`` of a story for ``seconds`` (issue 9: the street holds
+    real time; issue 10: the night grocery holds 25 ticks a second with the phone
+    typed in): the engine paced by :class:`director.live.LiveClock`, the story's first
+    interactive event (``phone_ring``) typed ``phone_at`` wall seconds after the first
+    tick by a typist thread; returns the clock's stats (late ticks: more than one tick
+    behind real time) and the simulated time the event was stamped at."""
+    import threading
+
+    from director.engine import Engine
+    from director.live import LiveClock
+    from director.story import load_story
+
+    story = load_story(ROOT / "stories" / name / "story.yaml")
+    known = [e.event for e in story.interactive]
+    clock = LiveClock(known, story.dt, say=lambda msg: None)
+    eng = Engine(story, duration=min(seconds, story.duration), bodies=False,
+                 event_source=clock.source)
+    if known:
+        def typist():
+            while clock.start is None:
+                time.sleep(0.005)
+            time.sleep(max(0.0, clock.start + phone_at - time.perf_counter()))
+            clock.type(known[0])
+
+        threading.Thread(target=typist, daemon=True).start()
+    with tempfile.TemporaryDirectory() as tmp:
+        eng.run(Path(tmp) / "live", pace=clock.pace)
+        stamped = [t for t, _n in eng.user_events]
+    st = clock.stats()
+    st["typed"] = known[0] if known else None
+    st["stamped"] = stamped
+    print(f"live       {name:<13} {st['ticks']} ticks at {st['tick_rate']:.2f}/s (story "
+          f"{st['target_rate']:g}/s), {st['late_ticks']} late by more than a tick, worst "
+          f"{st['max_behind_ms']:.0f} ms behind" + (f"; {known[0]} typed at {phone_at:g} s"
+                                                    if known else ""))
+    return st
 
 
 def grocery(museum_speed: float, frames: int, repeat: int) -> dict:
