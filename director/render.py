@@ -546,6 +546,18 @@ class LeanPyrenderer(_PyRenderer):
                     raw.u1f(loc, value)
                 else:
                     raw.ufv[value.shape[0]](loc, 1, value.ctypes.data)
+        self._gl_state(mat, prim, state)
+        raw.bind_vao(prim._vaid)
+        n = 1 if prim.poses is None else len(prim.poses)
+        if prim.indices is not None:
+            raw.draw_elements(prim.mode, prim.indices.size, gl.GL_UNSIGNED_INT, None, n)
+        else:
+            raw.draw_arrays(prim.mode, 0, len(prim.positions), n)
+        raw.bind_vao(0)
+
+    def _gl_state(self, mat, prim, state: dict) -> None:
+        """Blending, polygon mode, face culling and point size for a primitive, set
+        only when they change (``state`` holds the current ones)."""
         blend = mat.alphaMode == "BLEND"
         if state.get("blend") is not blend:
             state["blend"] = blend
@@ -573,13 +585,6 @@ class LeanPyrenderer(_PyRenderer):
                 gl.glPointSize(self.point_size)
             else:
                 gl.glDisable(gl.GL_PROGRAM_POINT_SIZE)
-        raw.bind_vao(prim._vaid)
-        n = 1 if prim.poses is None else len(prim.poses)
-        if prim.indices is not None:
-            raw.draw_elements(prim.mode, prim.indices.size, gl.GL_UNSIGNED_INT, None, n)
-        else:
-            raw.draw_arrays(prim.mode, 0, len(prim.positions), n)
-        raw.bind_vao(0)
 
     def _material_uniforms(self, mat) -> tuple[int, list[tuple[str, object]]]:
         """(texture flags, uniforms) of a material as ``_draw`` sets them, converted
@@ -636,33 +641,7 @@ class LeanPyrenderer(_PyRenderer):
             self._set(program, "material.diffuse_factor", mat.diffuseFactor)
             self._set(program, "material.specular_factor", mat.specularFactor)
             self._set(program, "material.glossiness_factor", mat.glossinessFactor)
-        blend = mat.alphaMode == "BLEND"
-        if state.get("blend") is not blend:
-            state["blend"] = blend
-            if blend:
-                gl.glBlendFunc(gl.GL_SRC_ALPHA, gl.GL_ONE_MINUS_SRC_ALPHA)
-            else:
-                gl.glBlendFunc(gl.GL_ONE, gl.GL_ZERO)
-        wire = bool(mat.wireframe)
-        if state.get("wire", False) is not wire:
-            state["wire"] = wire
-            gl.glPolygonMode(gl.GL_FRONT_AND_BACK, gl.GL_LINE if wire else gl.GL_FILL)
-        cull = not mat.doubleSided
-        if state.get("cull") is not cull:
-            state["cull"] = cull
-            if cull:
-                gl.glEnable(gl.GL_CULL_FACE)
-                gl.glCullFace(gl.GL_BACK)
-            else:
-                gl.glDisable(gl.GL_CULL_FACE)
-        points = prim.mode == GLTF.POINTS
-        if state.get("points", False) is not points:
-            state["points"] = points
-            if points:
-                gl.glEnable(gl.GL_PROGRAM_POINT_SIZE)
-                gl.glPointSize(self.point_size)
-            else:
-                gl.glDisable(gl.GL_PROGRAM_POINT_SIZE)
+        self._gl_state(mat, prim, state)
         n = 1 if prim.poses is None else len(prim.poses)
         if prim.indices is not None:
             gl.glDrawElementsInstanced(prim.mode, prim.indices.size, gl.GL_UNSIGNED_INT,
