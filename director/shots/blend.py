@@ -15,7 +15,9 @@ u = 1: at the start the film moves as the old camera did, at the end as the new 
 does -- velocity is continuous across the whole transition.  The peak acceleration
 of the smoothstep term is 6 D / duration^2 (D the distance between the two poses):
 a blend asked shorter than the camera's acceleration bound allows is stretched to
-``sqrt(6 D / accel)`` (the duration used is recorded in the task's ``reason``).
+``sqrt(6 D / (0.9 accel))`` (the duration used is recorded in the task's ``reason``):
+a tenth of the bound is left to the two cameras' own motions, which add to the
+smoothstep's (the new camera goes on moving on its task, away or toward, during it).
 
 The :class:`Blend` object is the primitive's task source (status ``running`` while
 the blend is pending -- the cut waits for ``film.min_shot`` -- or under way, ``done``
@@ -30,6 +32,9 @@ import math
 import numpy as np
 
 from director.shots.base import DONE, RUNNING, Report, level
+
+#: the share of the acceleration bound a blend's smoothstep may use (module docstring)
+BLEND_SHARE = 0.9
 
 
 def smoothstep(u: float) -> float:
@@ -83,7 +88,7 @@ class Blend:
 
     def start(self, source: str, t: float, distance: float, accel: float) -> None:
         self.source, self.t0 = source, t
-        need = math.sqrt(6.0 * distance / accel) if accel > 0 else 0.0
+        need = math.sqrt(6.0 * distance / (BLEND_SHARE * accel)) if accel > 0 else 0.0
         self.length = max(self.duration, need)
         self.report.status = RUNNING
         self.report.reason = f"from {source} in {self.length:.2f} s"
