@@ -93,6 +93,37 @@ POINTS = {"skull": (("middle_head_0",), "top"), "neck": (("middle_thorax_0",), "
 REST = {"skull": 1.787, "neck": 1.600, "eyes": 1.654, "soles": 0.0}
 
 
+#: the eyeballs' centres stand this far (m, at scale 1) in front of the eyes frame's
+#: origin, along the eye socket's forward axis (director.actor_body.ActorBody.EYE_OFFSET
+#: z; checked equal by tests/test_film_dialogue.py): the face a viewer reads
+FACE_FORWARD = 0.035
+
+
+def face_point(agent) -> np.ndarray:
+    """World position of the face: the middle of the two eyeballs (the eyes frame with
+    the eye joints at 0 -- the socket, fixed in the head -- moved :data:`FACE_FORWARD`
+    forward, scaled with the actor).  Kept for the configuration's bits (every shot on a
+    third asks for it each tick)."""
+    key = (agent.q.tobytes(), float(agent.ground))
+    hit = getattr(agent, "_face_cache", None)
+    if hit is not None and hit[0] == key:
+        return hit[1].copy()
+    from servo.humanoid.model import EYE_JOINTS, HumanoidError
+
+    h = agent.h
+    q = np.array(agent.q, dtype=float)
+    for j in EYE_JOINTS:
+        try:
+            q[h.q_index(j)] = 0.0
+        except HumanoidError:  # a model without eye joints: the eyes frame is the socket
+            pass
+    M = h.eyes_pose(q)
+    fwd = H2W_R @ M[:3, 2]
+    p = agent.to_world(M[:3, 3]) + FACE_FORWARD * float(getattr(h, "scale", 1.0)) * fwd
+    agent._face_cache = (key, p)
+    return p.copy()
+
+
 def frame_span(size: Size) -> float:
     """Height (m) the frame spans at the subject for ``size`` (standing subject)."""
     d = REST[size.bottom] - REST[size.top]

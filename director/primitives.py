@@ -876,7 +876,9 @@ def line_of_interest_side(first: str, second: str) -> float:
     P("size", "string", "extreme_close, close, medium_close, medium, medium_long, full, long"),
     P("angle", "string", "eye, high (+25 deg) or low (-20 deg)"),
     P("side", "string", "left, right (35 deg off the subject's facing) or auto"),
-    P("thirds", "string", "centre, left or right: the head's column"),
+    P("thirds", "string", "centre, left, right or auto: the head's column (on a third: "
+                          "the face's; auto: the third opposite the way the subject "
+                          "looks, leaving looking room)"),
     group="camera",
     done="at convergence (image error < 0.015); keeps servoing",
     impossible="the subject behind the camera",
@@ -897,7 +899,7 @@ def shot(b: Bridge, ctx: CallContext, camera, subject, size="medium", angle="eye
     _choice(size, F.SIZE_ORDER, "shot size")
     _choice(angle, tuple(F.ANGLES), "shot angle")
     _choice(side, F.SIDES, "shot side")
-    _choice(thirds, ("centre", "left", "right"), "thirds placement")
+    _choice(thirds, ("centre", "left", "right", "auto"), "thirds placement")
     task = ShotTask(a, size, angle=angle, side=side, thirds=thirds, live=_live_of(b, cam))
     return b.camera_task(ctx, "shot", cam, task, args=(subject, size, angle))
 

@@ -54,3 +54,34 @@ def holders(rt) -> dict[str, set]:
 def load_experiment(name: str):
     """``tools/experiments/<name>.py`` loaded by :func:`load_tool` as ``exp_<name>``."""
     return load_tool(f"tools/experiments/{name}.py", f"exp_{name}")
+
+
+def face_and_gaze(rp, actor: str, camera: str, k: int) -> tuple[float, float]:
+    """On a replayed run ``rp`` (:class:`director.replay.Replay`) at tick index ``k``:
+    the face's column in ``camera``'s render -- the middle of the actor's two eyeballs'
+    pixel columns in the item buffer (one eyeball when the other is hidden), as a
+    fraction of the width -- and the way the actor looks across that image: the image
+    x motion (fraction of the width) of a point 0.3 m along the gaze, from the recorded
+    joint configuration (Pinocchio's eyes frame), positive to the right."""
+    import numpy as np
+
+    from director import render as R
+    from director.world import inverse_pose
+
+    rp.set_tick(k)
+    cam = rp.world.cameras[camera]
+    ids = R.item_buffer(rp.world, camera, cam.width, cam.height)
+    cols = []
+    for e in ("eye_l", "eye_r"):
+        m = np.nonzero(ids == rp.world.objects[f"{actor}/{e}"].id)[1]
+        if m.size >= 5:
+            cols.append(0.5 * (m.min() + m.max() + 1) / cam.width)
+    assert cols, f"{actor}'s eyes are not seen by {camera} at tick {k}"
+    E = rp.bodies[actor].H2W @ rp.humanoids[actor].eyes_pose(rp.rec.joints(actor)[k])
+    cMw = inverse_pose(cam.pose)
+
+    def u(p):
+        pc = cMw[:3, :3] @ p + cMw[:3, 3]
+        return (cam.width / 2 + cam.focal_px * pc[0] / pc[2]) / cam.width
+
+    return float(np.mean(cols)), u(E[:3, 3] + 0.3 * E[:3, 2]) - u(E[:3, 3])

@@ -7,9 +7,8 @@ import os
 
 import numpy as np
 import pytest
-from helpers import ROOT
+from helpers import ROOT, face_and_gaze
 
-from director import render as R
 from director.engine import Engine
 from director.recording import Recording
 from director.replay import Replay
@@ -65,22 +64,30 @@ def test_the_dialogue_keeps_the_editing_rules(dialogue):
             assert along < 0.0 or along > 1.0, (s, along)
 
 
-def test_the_speaker_is_on_a_third_within_2_percent_of_the_width(dialogue):
+def test_every_face_is_on_the_third_opposite_its_gaze(dialogue):
+    """Looking room (issue 8's 2 % rule, on the face): in every over-the-shoulder shot,
+    reaction shot and internal reverse the speaker's or listener's face -- the middle of
+    the eyeballs as rendered -- is within 2 % of the width of a thirds line, the one on
+    the side opposite the way the actor looks (the left third when looking right: the
+    open two thirds in front of the face)."""
     folder, rep = dialogue
     rp = Replay(folder)
     try:
-        for s in rep["shots"][1:-1]:  # the reverses and the reactions
+        for s in rep["shots"][1:-1]:
             k = rp.index_at(s["end"] - 0.1)  # settled, just before the next cut
-            rp.set_tick(k)
-            cam = rp.world.cameras[s["camera"]]
-            ids = R.item_buffer(rp.world, s["camera"], cam.width, cam.height)
-            head = np.nonzero(ids == rp.world.objects[f"{s['subject']}/middle_head_0"].id)
-            assert head[1].size > 50
-            u = 0.5 * (head[1].min() + head[1].max() + 1) / cam.width
-            third = min(abs(u - 1 / 3), abs(u - 2 / 3))
-            assert third <= 0.02, (s, u)
+            u, look = face_and_gaze(rp, s["subject"], s["camera"], k)
+            assert abs(look) > 0.01, (s, look)  # a profile or three-quarter view
+            third = 1 / 3 if look > 0 else 2 / 3
+            assert abs(u - third) <= 0.02, (s, u, look)
     finally:
         rp.world.close()
+
+
+def test_the_face_point_is_the_rendered_eyeballs_middle():
+    from director.actor_body import ActorBody
+    from director.framing import FACE_FORWARD
+
+    assert FACE_FORWARD == ActorBody.EYE_OFFSET[2]
 
 
 def test_the_dialogue_closes_on_a_continuous_blend(dialogue):

@@ -7,7 +7,7 @@ import os
 
 import numpy as np
 import pytest
-from helpers import ROOT
+from helpers import ROOT, face_and_gaze
 
 from director import framing as F
 from director import render as R
@@ -202,3 +202,58 @@ def test_bad_shot_requests_are_file_line_errors(tmp_path, call, needle):
         eng.run()
     msg = str(exc.value)
     assert "bad.hpts:5:" in msg and needle in msg
+
+
+THIRDS_STORY = """version: 1
+title: looking room
+duration: 1.6
+dt: 0.04
+seed: 1
+render: {width: 640, height: 360, fps: 25}
+film: {coverage: false}
+scene:
+  objects:
+    - {name: floor, type: plane, size: [12, 12], color: [0.4, 0.4, 0.4]}
+  lights:
+    - {name: key, type: directional, position: [3, -3, 5], look_at: [0, 0, 1], intensity: 3.0}
+cameras:
+  - {name: cam_l, position: [3, 2, 1.6], look_at: [0, 0, 1.5], fov: 40}
+  - {name: cam_r, position: [3, -2, 1.6], look_at: [0, 0, 1.5], fov: 40}
+actors:
+  - {name: ana, position: [0, 0], heading: HEADING}
+behaviours:
+  - {name: frame, file: behaviours/thirds.hpts, machine: Thirds,
+     args: {cam_l: cam_l, cam_r: cam_r, subject: ana}}
+"""
+
+THIRDS_HPTS = ("machine Thirds(cam_l, cam_r, subject)\n    var a = none\n    var b = none\n\n"
+               "    initial state Frame\n        on enter: "
+               'a = shot(cam_l, subject, "medium_close", "eye", "left", "auto"); '
+               'b = shot(cam_r, subject, "medium_close", "eye", "right", "auto")\n')
+
+
+@pytest.mark.parametrize("heading", [0, 150])
+def test_thirds_auto_leaves_looking_room_on_either_side(tmp_path, heading):
+    """``shot(..., thirds="auto")`` seen from the subject's left and from her right: the
+    face (the rendered eyeballs) lands on the third opposite the way she looks, within
+    2 % of the width -- the right third from one side, the left from the other."""
+    folder = tmp_path / "story"
+    (folder / "behaviours").mkdir(parents=True)
+    (folder / "behaviours" / "thirds.hpts").write_text(THIRDS_HPTS, encoding="utf-8")
+    (folder / "story.yaml").write_text(THIRDS_STORY.replace("HEADING", str(heading)),
+                                       encoding="utf-8")
+    out = tmp_path / "run"
+    Engine(load_story(folder / "story.yaml"), bodies=False).run(out)
+    rp = Replay(out)
+    try:
+        k = len(rp.rec) - 1
+        sides = []
+        for cam in ("cam_l", "cam_r"):
+            u, look = face_and_gaze(rp, "ana", cam, k)
+            assert abs(look) > 0.01, (cam, look)
+            third = 1 / 3 if look > 0 else 2 / 3
+            assert abs(u - third) <= 0.02, (cam, u, look)
+            sides.append(third)
+        assert sides[0] != sides[1]  # the two sides of her face: the two thirds
+    finally:
+        rp.world.close()

@@ -57,10 +57,33 @@ def thirds_x(where: str, width: int, focal_px: float) -> float:
     return {"centre": 0.0, "left": -off, "right": off}[where]
 
 
+def looking_room_third(gaze_c: np.ndarray, facing_c: np.ndarray,
+                       min_lateral: float = 0.15) -> str:
+    """The third a face goes on so that the frame's open side is the one it looks into
+    (looking room, "nose room": the face on the left third when it looks to the right of
+    the image, on the right third when it looks left).  ``gaze_c`` / ``facing_c``: the
+    subject's gaze and body facing directions in the camera frame (x right, z forward);
+    the gaze decides when it has a lateral component (>= ``min_lateral`` of its
+    horizontal length), else the facing does, else ``centre`` (a subject looking into
+    the lens has no side)."""
+    for d in (gaze_c, facing_c):
+        d = np.asarray(d, float)
+        h = math.hypot(float(d[0]), float(d[2]))
+        if h > 1e-9 and abs(float(d[0])) >= min_lateral * h:
+            return "left" if d[0] > 0 else "right"
+    return "centre"
+
+
 class ShotTask(CameraTask):
     """The ``shot`` primitive's task (module docstring).  ``actor`` is a
     :class:`director.agents.HumanoidAgent`; ``live()`` tells whether the camera is
-    the live one; ``side`` left / right / auto; ``thirds`` centre / left / right."""
+    the live one; ``side`` left / right / auto; ``thirds`` centre / left / right /
+    auto.  ``auto`` is chosen once, when the task begins, by
+    :func:`looking_room_third` from the shot's look-from pose: the face on the third
+    opposite the way it looks.  On a third the column feature is the face (the middle
+    of the eyeballs, :func:`director.framing.face_point`), not the top of the skull: in
+    a three-quarter view the skull's top stands ~5 % of the width behind the eyes, and
+    the eyes are what the rule of thirds puts on the line."""
 
     kind = "shot"
 
@@ -72,6 +95,7 @@ class ShotTask(CameraTask):
         self.actor = actor
         self.size = F.size_of(size)
         self.angle, self.side, self.thirds = angle, side, thirds
+        self.thirds_asked = thirds
         self.elevation = F.ANGLES[angle]
         self.live = live or (lambda: False)
         self.gain, self.orbit_gain, self.precision = gain, orbit_gain, precision
@@ -127,8 +151,25 @@ class ShotTask(CameraTask):
         return F.shot_placement(top, bot, self.facing(), size, cam.fov, self.elevation,
                                 self.azimuth, self._x_star(cam))
 
+    def _auto_thirds(self, cam) -> str:
+        """``thirds="auto"`` resolved (class docstring): the subject's gaze and facing
+        seen from the shot's look-from pose with the face centred."""
+        keep = self.thirds
+        self.thirds = "centre"
+        try:
+            pose = self.placement(cam)
+        finally:
+            self.thirds = keep
+        if not np.all(np.isfinite(pose)):
+            pose = cam.pose
+        R_cw = pose[:3, :3].T
+        return looking_room_third(R_cw @ self.actor.eyes_pose()[:3, 2],
+                                  R_cw @ self.facing())
+
     def begin(self, cam, world, t):
         self.azimuth = self._choose_azimuth(cam)
+        if self.thirds_asked == "auto":
+            self.thirds = self._auto_thirds(cam)
         self.t0 = t
         if not self.live() or t <= 1e-9:  # unseen, or before the film's first frame
             pose = self.placement(cam)
@@ -169,8 +210,20 @@ class ShotTask(CameraTask):
             vel = [(top - prev[0]) / dt, (bot - prev[1]) / dt]
             vel = [v if np.linalg.norm(v - v_subj) < 2.0 else v_subj for v in vel]
         self._prev = (top.copy(), bot.copy())
+        face = self.thirds != "centre" and self.kind == "shot"
+        pts = (top, bot)
+        if face:  # the eyes' point gives the column (class docstring)
+            eye = F.face_point(self.actor)
+            prev_eye = getattr(self, "_prev_eye", None)
+            v_eye = v_subj
+            if prev_eye is not None and dt > 0:
+                v_eye = (eye - prev_eye) / dt
+                if np.linalg.norm(v_eye - v_subj) >= 2.0:
+                    v_eye = v_subj
+            self._prev_eye = eye.copy()
+            pts, vel = (top, bot, eye), [vel[0], vel[1], v_eye]
         rows, s, dsdt = [], [], []
-        for k, p in enumerate((top, bot)):
+        for k, p in enumerate(pts):
             v_obj = R_cw @ vel[k]
             pc = R_cw @ p + cMw[:3, 3]
             Z = float(pc[2])
@@ -186,9 +239,10 @@ class ShotTask(CameraTask):
         # features: the column of the top point (the head: what is centred or put on a
         # third; the lowest foot of a walker swaps sides at every step) and the rows
         # of both points (3 rows); 5 DoF: the roll stays level (Annex A)
-        L = np.vstack([rows[0][0], rows[0][1], rows[1][1]])[:, :5]
-        sv = np.array([s[0][0], s[0][1], s[1][1]])
-        ds = np.array([dsdt[0][0], dsdt[0][1], dsdt[1][1]])
+        col = 2 if face else 0
+        L = np.vstack([rows[col][0], rows[0][1], rows[1][1]])[:, :5]
+        sv = np.array([s[col][0], s[0][1], s[1][1]])
+        ds = np.array([dsdt[col][0], dsdt[0][1], dsdt[1][1]])
         e1 = sv - s_star
         Lp = np.linalg.pinv(L)
         T5 = -self.gain * Lp @ e1 - Lp @ ds
@@ -236,9 +290,15 @@ class ShotTask(CameraTask):
         pose = level(cam.pose @ exp_se3(T, dt))
         err = float(np.linalg.norm(e1))
         self.report.error = err
-        self.report.features = _pixels(cam, np.concatenate([top_bottom_px(s)]))
-        self.report.desired = _pixels(cam, np.array([s_star[0], s_star[1], s_star[0],
-                                                     s_star[2]]))
+        if face:  # the skull and the lowest point on their rows, the face on its column
+            self.report.features = _pixels(cam, np.array([s[0][0], s[0][1], s[1][0],
+                                                          s[1][1], s[2][0], s[2][1]]))
+            self.report.desired = _pixels(cam, np.array([s[0][0], s_star[1], s[1][0],
+                                                         s_star[2], s_star[0], s[2][1]]))
+        else:
+            self.report.features = _pixels(cam, np.concatenate([top_bottom_px(s)]))
+            self.report.desired = _pixels(cam, np.array([s_star[0], s_star[1], s_star[0],
+                                                         s_star[2]]))
         if err < self.precision and w == 0.0 and self.report.status != DONE:
             self.finish(err)
         return pose
