@@ -304,9 +304,13 @@ def over_shoulder(b: Bridge, ctx: CallContext, camera, actor_a, actor_b, size=No
         from director import framing as F
 
         _choice(size, F.SIZE_ORDER, "shot size")
+    # the near actor's width scales with the actor (a story's `height`)
+    near = b.actors.get(actor_a) if isinstance(actor_a, str) else None
+    scale = float(getattr(getattr(near, "h", None), "scale", 1.0) or 1.0)
     return b.camera_task(ctx, "over_shoulder", cam,
                              S.OverShoulder(fa, fb, side, axis_vel=va, head_vel=vb,
-                                            size=size),
+                                            size=size,
+                                            half_width=S.NEAR_HALF_WIDTH * scale),
                              args=(actor_a, actor_b) + ((size,) if size else ()))
 
 

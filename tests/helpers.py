@@ -85,3 +85,25 @@ def face_and_gaze(rp, actor: str, camera: str, k: int) -> tuple[float, float]:
         return (cam.width / 2 + cam.focal_px * pc[0] / pc[2]) / cam.width
 
     return float(np.mean(cols)), u(E[:3, 3] + 0.3 * E[:3, 2]) - u(E[:3, 3])
+
+
+def actor_coverage(rp, actor: str, camera: str, k: int) -> tuple[float, float]:
+    """How much of ``camera``'s render at tick index ``k`` an actor fills: the share of
+    the frame's pixels that are the actor's (item buffer: body, hair, eyes, lids) and
+    the share of the width from the nearer side edge to the actor's farthest column."""
+    import numpy as np
+
+    from director import render as R
+
+    rp.set_tick(k)
+    cam = rp.world.cameras[camera]
+    ids = R.item_buffer(rp.world, camera, cam.width, cam.height)
+    mine = [o.id for o in rp.world.objects.values() if o.kind == "actor"
+            and (o.info or {}).get("actor") == actor]
+    mask = np.isin(ids, mine)
+    if not mask.any():
+        return 0.0, 0.0
+    cols = np.nonzero(mask.any(axis=0))[0]
+    w = cam.width
+    span = (cols.max() + 1) / w if cols.min() < w - 1 - cols.max() else (w - cols.min()) / w
+    return float(mask.mean()), float(span)

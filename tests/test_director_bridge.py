@@ -614,9 +614,12 @@ def _thirds(cam, head, axis_foot):
 
 def test_over_the_shoulder_puts_the_speaker_and_the_other_axis_on_the_thirds(tmp_path):
     """Fig 5.9 (Arijon's external reverse angles): cam_a, behind jean's shoulder, shows
-    sara's head on one third and jean's body axis, vertical, on the other; cam_b the
-    reverse, from the same side of the line of interest; both keep servoing (with the
-    actors' motion compensated) while sara walks, so the framing holds."""
+    sara's head on one third and jean's body axis, vertical, just inside the other edge
+    (his shoulder a sliver in the foreground, director.shots.over_shoulder.AXIS_MARGIN);
+    cam_b the reverse, from the same side of the line of interest; both keep servoing
+    (with the actors' motion compensated) while sara walks, so the framing holds."""
+    from director.shots.over_shoulder import AXIS_MARGIN
+
     engine = stage(tmp_path, DIALOGUE, """\
   - {name: jean, position: [-0.6, 0], heading: 0}
   - {name: sara, position: [0.6, 0.1], heading: 180}
@@ -629,10 +632,11 @@ def test_over_the_shoulder_puts_the_speaker_and_the_other_axis_on_the_thirds(tmp
         rec = engine.step()
         a = _thirds(cams["cam_a"], sara.head(), jean.feet)
         b = _thirds(cams["cam_b"], jean.head(), sara.feet)
-        # cam_a: sara's head on the right third, jean's axis on the left;
-        # cam_b: jean's head on the left third, sara's axis on the right
-        off = [a[0][0] - 2 * w / 3, a[1] - w / 3, a[2] - w / 3,
-               b[0][0] - w / 3, b[1] - 2 * w / 3, b[2] - 2 * w / 3]
+        # cam_a: sara's head on the right third, jean's axis at the left edge;
+        # cam_b: jean's head on the left third, sara's axis at the right edge
+        m = AXIS_MARGIN * w
+        off = [a[0][0] - 2 * w / 3, a[1] - m, a[2] - m,
+               b[0][0] - w / 3, b[1] - (w - m), b[2] - (w - m)]
         worst = max(worst, max(abs(x) for x in off))
         if abs(rec.time - 1.0) < 1e-9:
             seen["off"] = off
@@ -645,9 +649,10 @@ def test_over_the_shoulder_puts_the_speaker_and_the_other_axis_on_the_thirds(tmp
     assert max(abs(x) for x in seen["off"]) < 1.0
     for name in ("cam_a", "cam_b"):
         assert abs(cams[name].pose[2, 0]) < 1e-9  # level: no roll
-    # sara walked 0.9 m: the framing held within a few pixels all along
+    # sara walked 0.9 m: the framing held within a few pixels all along (6 px: in
+    # cam_b her axis is the near one, ~1 m from the lens, where her walk moves fastest)
     assert np.linalg.norm(sara.feet[:2] - [1.1, 0.7]) < 0.35
-    assert worst < 5.0
+    assert worst < 6.0
 
 
 def test_an_over_the_shoulder_shot_that_cannot_be_is_none_not_nan():

@@ -11,7 +11,7 @@ from director.shots.base import (
     level,
     rotate_toward,
 )
-from director.shots.over_shoulder import OverShoulder, over_shoulder_pose
+from director.shots.over_shoulder import NEAR_HALF_WIDTH, OverShoulder, over_shoulder_pose
 from director.shots.painting import is_painting, painting_shot
 from director.shots.pan import Pan
 from director.shots.placement import Placement
@@ -19,6 +19,7 @@ from director.shots.pursuit import pursuit
 from director.shots.rails import Rails
 from director.shots.travelling import travelling
 
-__all__ = ["DONE", "IMPOSSIBLE", "RUNNING", "CameraTask", "FeatureServo", "OverShoulder",
+__all__ = ["DONE", "IMPOSSIBLE", "NEAR_HALF_WIDTH", "RUNNING", "CameraTask", "FeatureServo",
+           "OverShoulder",
            "Pan", "Placement", "Rails", "Report", "is_painting", "level", "over_shoulder_pose",
            "painting_shot", "pursuit", "rotate_toward", "travelling"]

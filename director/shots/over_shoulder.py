@@ -10,24 +10,38 @@ from director.shots.base import IMPOSSIBLE, UP, FeatureServo
 from servo.features import Line, Point, Stack, object_twist_in_camera
 from servo.se3 import inv, look_at_pose
 
+#: the near actor's half-width (m, shoulders and arms, at 1.75 m tall) seen from behind
+NEAR_HALF_WIDTH = 0.25
+#: the share of the width the near actor's shoulder covers from its frame edge (Arijon:
+#: a sliver of the shoulder in the foreground, the speaker's face the subject)
+SLIVER = 0.25
+#: the near actor's body axis stands this share of the width inside its frame edge
+AXIS_MARGIN = 0.02
+
 
 def over_shoulder_pose(axis_a, head_b, width: int, focal_px: float, side: float = 1.0,
                        shoulder: float = 0.45, size: str | None = None,
-                       height: int | None = None) -> np.ndarray | None:
-    """The external reverse-angle pose of a dialogue (thesis §5.2.2.2, Fig 5.9;
-    Arijon's one-third / two-thirds split): the camera stands behind actor A, beside
-    A's shoulder, at the height of B's head with a level, horizontal optical axis, so
-    that B's head (the speaker) and A's body axis (a vertical line through
-    ``axis_a``) are on the two thirds verticals of the image and A's axis is vertical.
+                       height: int | None = None, half_width: float = NEAR_HALF_WIDTH
+                       ) -> np.ndarray | None:
+    """The external reverse-angle pose of a dialogue (thesis §5.2.2.2, Fig 5.9; Arijon's
+    over-the-shoulder shot): the camera stands behind actor A, on the ``side`` of the
+    line B -> A, at the height of B's head with a level, horizontal optical axis, so
+    that B's head (the speaker) is on the thirds vertical of its side and A is a sliver
+    of shoulder in the foreground: A's body axis (a vertical line through ``axis_a``)
+    just inside the frame's other edge (:data:`AXIS_MARGIN`), A's inner silhouette (the
+    axis plus ``half_width``) at :data:`SLIVER` of the width from that edge.
 
-    Horizontal plane: the camera is ``c = a + s u + shoulder side`` (u from B to A,
-    ``side = ±(up x u)``); seen from c, A and B subtend the angle
-    ``theta(s) = atan(shoulder / s) - atan(shoulder / (s + D))`` (D = |AB|), which
-    decreases from ``pi/2 - atan(shoulder/D)`` at s = 0 to 0; the thirds ask for
-    ``alpha = 2 atan(width / (6 focal_px))``, so s is found by bisection, and the
-    optical axis bisects the directions to A and B (each at alpha / 2 from it, at
-    ``x = ±width / (6 f)`` in normalised image coordinates).  None when the actors are
-    at the same place or the field of view is too wide for such a shot.
+    Horizontal plane, angles from the optical axis (normalised x = tan): B at
+    ``beta = atan(w / 6f)``, A's axis at ``-alpha = -atan((1/2 - margin) w / f)``, A's
+    silhouette edge at ``-atan((1/2 - sliver) w / f)``; A's half-width subtends
+    ``delta = alpha - atan((1/2 - sliver) w / f)``, so the camera stands at
+    ``d_A = half_width / sin(delta)`` from A's axis, and the triangle A, B, c (angle
+    ``gamma = alpha + beta`` at c, side D = |AB|) gives by the law of sines the angle at
+    B, ``asin(d_A sin(gamma) / D)``, and ``d_B = D sin(angle at A) / sin(gamma)``.
+    When the pair is too close for that (``d_A sin(gamma) > D``, or the camera would
+    stand in front of A), the older split is used: A's axis and B's head on the two
+    thirds, the camera ``shoulder`` m beside A's axis (found by bisection).  None when
+    the actors are at the same place or the field of view is too wide for such a shot.
 
     With a ``size`` (:mod:`director.framing`) the shot is also that size on the
     speaker: the frame must span the size's nominal height at B's depth
@@ -46,20 +60,45 @@ def over_shoulder_pose(axis_a, head_b, width: int, focal_px: float, side: float 
         return None
     u = (a - b) / D
     n = side * np.array([-u[1], u[0]])  # up x u, on the chosen side
+    k = width / focal_px
+    beta = math.atan(k / 6.0)
+    alpha = math.atan((0.5 - AXIS_MARGIN) * k)
+    delta = alpha - math.atan((0.5 - SLIVER) * k)
+    gamma = alpha + beta
+    c = None
+    if delta > 1e-3:
+        d_a = half_width / math.sin(delta)
+        sb = d_a * math.sin(gamma) / D
+        if sb < 1.0:
+            ang_b = math.asin(sb)
+            ang_a = math.pi - gamma - ang_b
+            if ang_a > 0.5 * math.pi:  # the camera behind A (not between the two)
+                d_b = D * math.sin(ang_a) / math.sin(gamma)
+                c = b + d_b * (math.cos(ang_b) * u + math.sin(ang_b) * n)
+    if c is None:
+        return _thirds_pose(a, hb, D, u, n, width, focal_px, shoulder)
+    eb = (b - c) / np.linalg.norm(b - c)
+    # the optical axis: B's direction turned by beta toward A
+    ea = (a - c) / np.linalg.norm(a - c)
+    sgn = 1.0 if eb[0] * ea[1] - eb[1] * ea[0] > 0 else -1.0
+    cb, sbb = math.cos(sgn * beta), math.sin(sgn * beta)
+    d = np.array([cb * eb[0] - sbb * eb[1], sbb * eb[0] + cb * eb[1]])
+    eye = np.array([c[0], c[1], hb[2]])
+    pose, _ = look_at_pose(eye, eye + np.array([d[0], d[1], 0.0]))
+    return pose
+
+
+def _thirds_pose(a, hb, D, u, n, width, focal_px, shoulder):
+    """The split of A's axis and B's head on the two thirds (over_shoulder_pose's
+    fallback): the camera ``shoulder`` m beside A, s behind it, with
+    ``theta(s) = atan(shoulder / s) - atan(shoulder / (s + D))`` = the thirds' angle
+    ``2 atan(w / 6f)`` (bisection), the optical axis bisecting the two directions."""
+    b = hb[:2]
     alpha = 2.0 * math.atan(width / (6.0 * focal_px))
-
-    def theta(s):
-        return math.atan2(shoulder, s) - math.atan2(shoulder, s + D)
-
-    if alpha >= theta(0.0) - 1e-9:
+    s = _solve_s(D, shoulder, alpha)
+    if s is None:
         return None
-    lo, hi = 0.0, 1.0
-    while theta(hi) > alpha:
-        hi *= 2.0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if theta(mid) > alpha else (lo, mid)
-    c = a + 0.5 * (lo + hi) * u + shoulder * n
+    c = a + s * u + shoulder * n
     ea, eb = (a - c) / np.linalg.norm(a - c), (b - c) / np.linalg.norm(b - c)
     d = ea + eb
     d = d / np.linalg.norm(d)
@@ -142,13 +181,14 @@ class OverShoulder(FeatureServo):
     kind = "over_shoulder"
 
     def __init__(self, axis_fn, head_fn, side: float = 1.0, axis_vel=None, head_vel=None,
-                 size: str | None = None):
+                 size: str | None = None, half_width: float = NEAR_HALF_WIDTH):
         super().__init__(self._make, gain=2.0, precision=0.01, converge_done=True,
                          timeout=None, v_max=1.5, w_max=1.2, level_roll=True,
                          dsdt_fn=self._dsdt if axis_vel is not None else None)
         self.axis_fn, self.head_fn, self.side = axis_fn, head_fn, side
         self.axis_vel, self.head_vel = axis_vel, head_vel
         self.size = size
+        self.half_width = float(half_width)
         self.placement: np.ndarray | None = None
         self.s_star: np.ndarray | None = None
 
@@ -172,7 +212,7 @@ class OverShoulder(FeatureServo):
         super().begin(cam, world, t)
         self.placement = over_shoulder_pose(self.axis_fn(t), self.head_fn(t), cam.width,
                                             cam.focal_px, self.side, size=self.size,
-                                            height=cam.height)
+                                            height=cam.height, half_width=self.half_width)
         self.s_star = None
         if self.placement is None:
             self.placement = cam.pose.copy()
