@@ -47,7 +47,9 @@ def test_the_dialogue_keeps_the_editing_rules(dialogue):
               ("cam_a", "sara", "shot")]
     turn_a = [("cam_b", "jean", "over_shoulder"), ("cam_two", "sara", "shot"),
               ("cam_b", "jean", "shot")]
-    assert middle == (turn_b + turn_a) * 2, middle
+    # the story's lines: 9 s (two beats: the external reverse, the reaction), then
+    # 13.5 s twice (three: and the internal reverse)
+    assert middle == turn_b[:2] + turn_a + turn_b, middle
     # the internal reverse stands inside the pair (between the two actors along their
     # line), the external one outside it, behind the listener
     rec = Recording.open(_folder / "recording")
@@ -62,6 +64,25 @@ def test_the_dialogue_keeps_the_editing_rules(dialogue):
             assert 0.0 < along < 1.0, (s, along)
         else:  # external
             assert along < 0.0 or along > 1.0, (s, along)
+
+
+def test_a_turn_is_cut_in_beats_that_follow_its_line(dialogue):
+    """The reaction shot and the internal reverse last what the line leaves them: a
+    line of L s (the speaker event's argument) is cut into n = floor(L / 4.5) equal
+    shots (at most 3), each >= film.min_shot -- so the film cuts no more often than
+    the turns need: a mean shot length in Salt's 4-6 s of contemporary films (it was
+    2.08 s with fixed 2 s reactions)."""
+    _folder, rep = dialogue
+    story = load_story(ROOT / "stories/dialogue/story.yaml")
+    turns = [(e.at, e.args["line"]) for e in story.timeline if e.event.startswith("speaker")]
+    shots = rep["shots"][1:-1]
+    for at, line in turns:
+        mine = [s for s in shots if at - 1e-6 <= s["start"] < at + line - 1e-6]
+        n = max(1, min(3, int(line // 4.5)))
+        assert len(mine) == n, (at, mine)
+        for s in mine:
+            assert abs((s["end"] - s["start"]) - line / n) <= 0.1, (at, s)
+    assert 4.0 <= rep["shot_length_s"]["mean"] <= 6.0, rep["shot_length_s"]
 
 
 def test_every_face_is_on_the_third_opposite_its_gaze(dialogue):

@@ -43,7 +43,7 @@ import math
 import numpy as np
 
 from director import framing as F
-from director.shots.base import DONE, IMPOSSIBLE, CameraTask, _pixels, level
+from director.shots.base import DONE, IMPOSSIBLE, RUNNING, CameraTask, _pixels, level
 from director.world import inverse_pose
 from servo.features import point_interaction
 
@@ -171,10 +171,15 @@ class ShotTask(CameraTask):
         if self.thirds_asked == "auto":
             self.thirds = self._auto_thirds(cam)
         self.t0 = t
+        self._placed = False
         if not self.live() or t <= 1e-9:  # unseen, or before the film's first frame
-            pose = self.placement(cam)
-            if np.all(np.isfinite(pose)):
-                cam.pose = pose
+            self._place(cam)
+
+    def _place(self, cam) -> None:
+        pose = self.placement(cam)
+        if np.all(np.isfinite(pose)):
+            cam.pose = pose
+            self._placed = True
 
     def desired_eye(self) -> np.ndarray:
         """c*: the camera position at the shot's angle and side, at the current distance
@@ -194,6 +199,13 @@ class ShotTask(CameraTask):
     def step(self, cam, world, t, dt):
         from servo.se3 import exp_se3
 
+        if not getattr(self, "_placed", True) and not self.live():
+            # given while live, the camera was cut away from since (a behaviour re-tasks
+            # the live camera and cuts to another in one action list): unseen now, it is
+            # placed at once -- anew, if the servo gave up from the old framing
+            self._place(cam)
+            if self._placed and self.report.status == IMPOSSIBLE:
+                self.report.status, self.report.reason = RUNNING, ""
         if self.report.status == IMPOSSIBLE:
             self.twist = np.zeros(6)
             return cam.pose

@@ -1,13 +1,14 @@
 # A dialogue (thesis §5.2.2.2, Fig 5.9a): Jean and Sara talk; the speaker
-# events come from the timeline; three cameras -- a two-shot and the two
-# external reverse angles, the reaction shots and the internal reverse angles
-# between -- are cut by the library's DialogueScene behaviour.
+# events come from the timeline, with their lines' lengths; three cameras -- a
+# two-shot and the two external reverse angles, the reaction shots and the
+# internal reverse angles between -- are cut by the library's DialogueScene
+# behaviour.
 # Its film report (`director report runs/dialogue`) shows no line-of-action
 # violation, no jump cut, no short shot and no dead air (tests/test_film_dialogue.py).
 version: 1
 title: The dialogue
 description: two actors talking, shot / reverse shot between two two-shots
-duration: 31.0
+duration: 43.0
 dt: 0.04
 seed: 9
 render: {width: 640, height: 360, fps: 25}
@@ -52,9 +53,11 @@ resources:
   - {name: viewpoint, initial: cam_two}
   - {name: vision, per: actor}
 
+# each speaker event carries its line's length (s): DialogueScene cuts a line into
+# beats of >= 4.5 s -- the external reverse, then the listener's reaction, then the
+# internal reverse -- so the film cuts no more often than the turn needs
 timeline:
-  - {at: 3.0, event: speaker_b}
-  - {at: 9.0, event: speaker_a}
-  - {at: 15.0, event: speaker_b}
-  - {at: 21.2, event: speaker_a}
-  - {at: 27.0, event: dialogue_end}
+  - {at: 3.0, event: speaker_b, args: {line: 9.0}}
+  - {at: 12.0, event: speaker_a, args: {line: 13.5}}
+  - {at: 25.5, event: speaker_b, args: {line: 13.5}}
+  - {at: 39.0, event: dialogue_end}
