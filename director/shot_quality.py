@@ -159,14 +159,23 @@ class ShotQuality:
         keep = [i for i, n in enumerate(self._solid_names) if n not in ignore]
         return self._lo[keep], self._hi[keep]
 
-    def measure(self, cam: str) -> np.ndarray:
+    def refresh(self) -> None:
+        """The actors' points and the solids' boxes as they are now (the director's
+        coverage choice measures cameras outside :meth:`step`)."""
+        self._refresh()
+
+    def measure(self, cam: str, names: list[str] | None = None,
+                pose: np.ndarray | None = None) -> np.ndarray:
+        """(visible, size, error, predicted) of camera ``cam`` on its task's subjects --
+        or on ``names``, seen from ``pose`` (default the camera's): what a camera would
+        show of a subject it is not filming (the director's coverage choice)."""
         ag = self.cameras[cam]
         err = float(ag.task.report.error) if ag.task is not None else 0.0
-        names = self.subjects(cam)
+        names = self.subjects(cam) if names is None else names
         if not names:
             return np.array([-1.0, 0.0, err, 0.0])
         c = ag.camera
-        pose = c.pose
+        pose = c.pose if pose is None else pose
         R, eye = pose[:3, :3], pose[:3, 3]
         pts = np.concatenate([self._points(n) for n in names])
         pc = (pts - eye) @ R
