@@ -52,6 +52,7 @@ from director.humanoid_agent import HumanoidAgent, actor_humanoid
 from director.recording import Recording, RecordingWriter, Tick
 from director.scene_build import build_world
 from director.shot_quality import ShotQuality
+from director.shots.base import RUNNING
 from director.shots.blend import Blend, Cut
 from director.story import Story, StoryError
 from director.world import World
@@ -227,6 +228,8 @@ class Engine:
         self.min_shot = float(film.min_shot)
         self.max_shot = float(film.max_shot)
         self._max_told: float | None = None  # the cut whose max_shot event was posted
+        self._max_due: float | None = None  # when the director covers an unanswered one
+        self.coverage_cuts: list[tuple[float, str, str]] = []  # (t, from, to)
         #: (time, camera, reason) of every cut the editing rules refused or delayed
         self.refusals: list[tuple[float, str, str]] = []
         self.interrupt_cuts = bool(film.interrupt_cuts)
@@ -340,10 +343,15 @@ class Engine:
 
     def _live_camera(self) -> str | None:
         t = self.tick * self.dt
-        if (self._cut_at is not None and t - self._cut_at >= self.max_shot - 1e-9
-                and self._max_told != self._cut_at):  # the shot is too long: say so once
+        # the shot reaches film.max_shot: say so once, two ticks ahead -- the event is
+        # delivered next tick, a behaviour answering it cuts then, and when none does
+        # the director covers on the tick the shot is max_shot long
+        if (self._cut_at is not None
+                and t - self._cut_at >= self.max_shot - 2.0 * self.dt - 1e-9
+                and self._max_told != self._cut_at):
             self._max_told = self._cut_at
             self.rt.post("max_shot", [self.live or ""], at=t + self.dt)
+            self._max_due = self._cut_at + self.max_shot
         holder = self.rt.holders.get("viewpoint")
         # with film.interrupt_cuts, a new holder of `viewpoint` (the scheduler preempted
         # the last one: the phone rings) cuts at once; else min_shot holds for every cut
@@ -361,7 +369,69 @@ class Engine:
                     self._cut(cam, force=force)
                     break
                 inst = inst.parent
+        if self._max_due is not None and t >= self._max_due - 1e-9:
+            self._max_due = None
+            if self._cut_at == self._max_told:  # nobody answered max_shot: cover it
+                self._coverage_cut(t)
         return self.live
+
+    def _coverage_cut(self, t: float) -> None:
+        """The live shot passed ``film.max_shot`` and no behaviour cut on the
+        ``max_shot`` event: the director cuts to coverage -- another camera showing the
+        shot's subject (or the story's first actors), as it stands or, when no running
+        behaviour owns its task, turned to the subject from where it stands (a look-at
+        placement, placed before its first frame) -- the one that shows most of the
+        subject (at least shot_quality.GOOD_VISIBLE of its points), if the editing
+        rules allow the cut (line of action, 30 deg).  The viewpoint's holder takes its
+        camera back once the coverage shot is ``film.min_shot`` long, so no shot is
+        longer than ``max_shot`` while some camera can cover it.  Recorded in
+        :attr:`coverage_cuts`."""
+        from director.shot_quality import GOOD_VISIBLE
+        from director.shots.placement import Placement
+        from servo.se3 import look_at_pose
+
+        old = self.live
+        if old is None or old not in self.cameras:
+            return
+        q = self.quality
+        names = q.subjects(old) or sorted(self.actors)[:2]
+        if not names:
+            return
+        q.refresh()
+        alive = self.bridge.machine_alive
+        target = np.mean([self.actors[n].head() if n in self.actors
+                          else self.world.objects[n].aabb().center for n in names], axis=0)
+        options = []
+        for name, ag in self.cameras.items():
+            if name == old:
+                continue
+            owner = next((m for h, _s, _p, _a, m in self.bridge.tasks if h is ag.handle),
+                         None)
+            busy = ag.handle is not None and ag.handle.status in (RUNNING, "done") and (
+                owner is None or alive(owner))
+            if busy:  # on a behaviour's task: as it stands
+                options.append((float(q.measure(name, names)[0]), name, None))
+            else:  # free: given a look-at of the subject from where it stands
+                pose, ok = look_at_pose(ag.camera.pose[:3, 3].copy(), target,
+                                        previous_right=ag.camera.pose[:3, 0])
+                if ok:
+                    options.append((float(q.measure(name, names, pose=pose)[0]), name, pose))
+        for vis, name, pose in sorted(options, key=lambda o: -o[0]):
+            if vis < GOOD_VISIBLE:
+                break
+            ag = self.cameras[name]
+            if pose is not None:  # turned to the subject, placed before the cut
+                eye = pose[:3, 3].copy()
+                self.bridge.camera_task(_Ctx(t, "director"), "look_at", ag,
+                                        Placement(lambda _t, e=eye: e,
+                                                  lambda _t, p=target: p),
+                                        args=(names[0],))
+                ag.camera.pose = pose
+            before = self.live
+            self._cut(name)
+            if self.live != before:
+                self.coverage_cuts.append((t, old, name))
+                return
 
     def _cut(self, cam: str, force: bool = False) -> None:
         """Make ``cam`` live -- unless the current shot is younger than the story's

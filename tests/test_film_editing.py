@@ -234,3 +234,50 @@ def test_a_shot_that_becomes_bad_raises_bad_shot_and_the_behaviour_adapts(tmp_pa
     rep = analyse(out)
     assert [s["camera"] for s in rep["shots"]][:2] == ["cam_two", "cam_a"]
     assert abs(rep["shots"][1]["start"] - bad[0][0]) < 1.6  # the cut follows (min_shot)
+
+
+HOLD = '''machine Edit()
+    resources viewpoint
+    var a = none
+    var b = none
+
+    initial state Hold uses viewpoint
+        on enter: a = shot("cam_two", "jean", "medium"); cut_to("cam_two")
+        ANSWER
+'''
+ANSWERED = '''-> Away on max_shot
+
+    state Away uses viewpoint
+        on enter: b = shot("cam_b", "sara", "medium"); cut_to("cam_b")
+        -> Hold on max_shot'''
+
+
+@pytest.mark.parametrize("answered", [False, True])
+def test_a_shot_reaching_max_shot_is_cut_to_coverage_unless_a_behaviour_answers(
+        tmp_path, answered):
+    """film.max_shot (4 s here): a behaviour holding one shot for ever gets the
+    max_shot event; when it does not answer it, the director cuts to coverage -- a free
+    camera turned to the shot's subject -- on the tick the shot is max_shot long, and
+    the behaviour's camera comes back after film.min_shot: no shot of the film is
+    longer than max_shot.  A behaviour that answers (cuts on max_shot) is obeyed."""
+    machine = HOLD.replace("ANSWER", ANSWERED if answered else "")
+    path = _story(tmp_path, "stories/dialogue/story.yaml", machine)
+    text = path.read_text().replace("version: 1\n", "version: 1\nfilm: {max_shot: 4.0}\n")
+    path.write_text(text)
+    eng, rep = _run(tmp_path, path, 11.0)
+    shots = rep["shots"]
+    assert rep["long_shots"] == 0 and rep["dead_air_s"] == 0.0, shots
+    assert max(s["end"] - s["start"] for s in shots) <= 4.0 + 1e-6
+    if answered:  # on the event, delivered the tick before the shot is max_shot long
+        assert 4.0 - 2 * 0.04 - 1e-6 <= shots[1]["start"] <= 4.0 + 1e-6
+        assert eng.coverage_cuts == []
+        assert (shots[1]["camera"], shots[1]["subject"]) == ("cam_b", "sara")
+    else:
+        assert math.isclose(shots[1]["start"], 4.0, abs_tol=1e-6)
+        assert shots[1]["camera"] in ("cam_a", "cam_b") and shots[1]["subject"] == "jean"
+        assert [s["camera"] for s in shots[::2]] == ["cam_two"] * len(shots[::2])
+        back = shots[2]["start"]
+        assert 5.5 - 1e-6 <= back <= 5.5 + 0.04 + 1e-6  # after min_shot (within a tick)
+        # covered again when the shot it came back to is max_shot long
+        assert [c[0] for c in eng.coverage_cuts] == pytest.approx([4.0, back + 4.0],
+                                                                  abs=1e-6)
