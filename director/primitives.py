@@ -236,7 +236,7 @@ def look_at(b: Bridge, ctx: CallContext, camera, target, eye=None):
             return e
     else:
         ef, _ = b.target(eye, "eye")
-    return b.camera_task(ctx, "look_at", cam, S.Placement(ef, tf))
+    return b.camera_task(ctx, "look_at", cam, S.Placement(ef, tf, live=_live_of(b, cam)))
 
 
 @primitive(
@@ -275,7 +275,7 @@ def look_from(b: Bridge, ctx: CallContext, agent, target, distance=3.0, height=1
         u = u / np.linalg.norm(u)
         return np.array([c[0], c[1], hgt]) + d * u
 
-    return b.camera_task(ctx, "look_from", ag, S.Placement(eye, tf))
+    return b.camera_task(ctx, "look_from", ag, S.Placement(eye, tf, live=_live_of(b, ag)))
 
 
 @primitive(
