@@ -110,6 +110,9 @@ class ScenarioPrims:
         self.tasks: list[_Task] = []
         self.arm: dict[str, dict] = {}  # actor -> {"reach": ReachTask, "held": obj, ...}
         self.pose: dict[str, dict] = {}  # actor -> sitting blend state
+        # object -> (its resting pose, the object it rested on) when last picked: put
+        # down on that object again, it goes back to that spot (a handset on its base)
+        self.origins: dict[str, tuple[np.ndarray, str | None]] = {}
         self.time = 0.0
         self.lines: list[dict] = []  # every line said: t, speaker, text, duration
         bridge.scenario = self  # the declarations at the end of director.primitives call it
@@ -226,6 +229,8 @@ class ScenarioPrims:
         st = self._arm(a, hand)
         if st["held"] is not None and st["held"] != obj:
             raise BridgeError(f"{actor} already holds {st['held']}: put it down first")
+        if st["held"] != obj:
+            self.origins[obj] = (o.pose.copy(), _support_of(self.world, o))
         return self._start(_Pick(self._handle("pick", ctx), a, st, o))
 
     def p_put_down(self, ctx, actor, place, hand=None):
@@ -237,6 +242,13 @@ class ScenarioPrims:
             return h
         held = self.world.objects[st["held"]]
         half = 0.5 * float(held.aabb().hi[2] - held.aabb().lo[2])
+        origin = self.origins.get(held.name)
+        if isinstance(place, str) and origin is not None and origin[1] == place:
+            # back where it was taken from (the handset on its base, the packet in its
+            # slot), as it lay there
+            return self._start(_PutDown(self._handle("put_down", ctx), a, st, held,
+                                        origin[0][:3, 3].copy(), self.world,
+                                        rotation=origin[0][:3, :3].copy()))
         if isinstance(place, str):
             # the spot of the object's top nearest to the hand's shoulder, 6 cm in from
             # its edges -- or nearer the edge (down to on it) when that is out of reach
@@ -522,9 +534,10 @@ class _Pick(_Task):
 
 
 class _PutDown(_Task):
-    def __init__(self, handle, a, st, obj, spot, world):
+    def __init__(self, handle, a, st, obj, spot, world, rotation=None):
         super().__init__(handle, a.name)
         self.a, self.st, self.obj, self.spot, self.world = a, st, obj, spot, world
+        self.rotation = rotation  # laid as it was (back on its origin), else as held
         self.phase = "reach"
         st["reach"].reset()
         handle.on_cancel = lambda h: None
@@ -563,6 +576,8 @@ class _PutDown(_Task):
                 M = self.obj.pose.copy()
                 if status.name == "CONVERGED":
                     M[:3, 3] = self.spot
+                    if self.rotation is not None:
+                        M[:3, :3] = self.rotation
                 else:  # out of reach: it falls onto what is under it (never hangs in the air)
                     M[2, 3] = _support_top(self.world, self.obj) + 0.5 * float(
                         self.obj.aabb().hi[2] - self.obj.aabb().lo[2]) + 0.002
@@ -575,6 +590,19 @@ class _PutDown(_Task):
             _, at_rest = st["reach"].rest_step(self.a.q, dt)
             if at_rest:
                 h.finish(0.0)
+
+
+def _support_of(world, obj) -> str | None:
+    """The name of the object ``obj`` rests on: the highest top under its centre, within
+    5 cm of its bottom (None: the floor or nothing)."""
+    box = obj.aabb()
+    x, y, bottom = float(box.center[0]), float(box.center[1]), float(box.lo[2])
+    best, top = None, -np.inf
+    for b in world.boxes(ignore=(obj.name,)):
+        if (b.lo[0] <= x <= b.hi[0] and b.lo[1] <= y <= b.hi[1]
+                and abs(float(b.hi[2]) - bottom) <= 0.05 and b.hi[2] > top):
+            best, top = b.name, float(b.hi[2])
+    return best or None
 
 
 def _support_top(world, obj) -> float:

@@ -59,8 +59,9 @@ def load_experiment(name: str):
 def face_and_gaze(rp, actor: str, camera: str, k: int) -> tuple[float, float]:
     """On a replayed run ``rp`` (:class:`director.replay.Replay`) at tick index ``k``:
     the face's column in ``camera``'s render -- the middle of the actor's two eyeballs'
-    pixel columns in the item buffer (one eyeball when the other is hidden), as a
-    fraction of the width -- and the way the actor looks across that image: the image
+    pixel columns in the item buffer (one eyeball when the other is hidden; the head's
+    middle when the eyes are too small to count), as a fraction of the width -- and the
+    way the actor looks across that image: the image
     x motion (fraction of the width) of a point 0.3 m along the gaze, from the recorded
     joint configuration (Pinocchio's eyes frame), positive to the right."""
     import numpy as np
@@ -76,7 +77,11 @@ def face_and_gaze(rp, actor: str, camera: str, k: int) -> tuple[float, float]:
         m = np.nonzero(ids == rp.world.objects[f"{actor}/{e}"].id)[1]
         if m.size >= 5:
             cols.append(0.5 * (m.min() + m.max() + 1) / cam.width)
-    assert cols, f"{actor}'s eyes are not seen by {camera} at tick {k}"
+    if not cols:  # a far face: its eyes are a few pixels, the head stands for it
+        m = np.nonzero(ids == rp.world.objects[f"{actor}/middle_head_0"].id)[1]
+        if m.size >= 5:
+            cols.append(0.5 * (m.min() + m.max() + 1) / cam.width)
+    assert cols, f"{actor}'s face is not seen by {camera} at tick {k}"
     E = rp.bodies[actor].H2W @ rp.humanoids[actor].eyes_pose(rp.rec.joints(actor)[k])
     cMw = inverse_pose(cam.pose)
 

@@ -142,3 +142,126 @@ def test_the_film_ends_five_seconds_into_the_thanks_panel(default_run, story):
     # film.end_on: the run stops end_hold (5 s) after it, not at the story's 115 s
     assert last + story.dt == pytest.approx(ends[0] + 5.0, abs=story.dt + 1e-9)
     assert last < story.duration - 10.0
+
+
+# -------------------------------------------------------------- the film, as watched
+
+
+def _replay(folder):
+    import os
+
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+    from director.replay import Replay
+
+    return Replay(folder)
+
+
+def test_the_over_the_shoulder_shots_show_a_sliver_of_shoulder(default_run):
+    """Arijon's over-the-shoulder shot: the near actor's back is a sliver at one edge
+    (at most a quarter of the frame's pixels, within a third of its width from that
+    edge) and the far actor's face is on the other third (rendered eyeballs, 3 % of the
+    width).  Before: Jean's blue back filled 33-35 % of the frame, 63 % of its width."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from helpers import actor_coverage, face_and_gaze
+
+    from director.report import analyse
+
+    shots = [s for s in analyse(default_run)["shots"] if s.get("primitive") == "over_shoulder"]
+    # at the till and, over the drink, in the living room
+    assert {"cam_dlg_jean", "cam_dlg_sara"} <= {s["camera"] for s in shots}
+    rp = _replay(default_run)
+    try:
+        for s in shots:
+            far = s["subject"]
+            near = "jean" if far == "sara" else "sara"
+            k = rp.index_at(s["end"] - 0.1)
+            area, span = actor_coverage(rp, near, s["camera"], k)
+            assert 0.0 < area <= 0.25 and span <= 1 / 3, (s, area, span)
+            u, _look = face_and_gaze(rp, far, s["camera"], k)
+            assert min(abs(u - 1 / 3), abs(u - 2 / 3)) <= 0.03, (s, u)
+    finally:
+        rp.world.close()
+
+
+def _scene_time(folder, state):
+    import json
+
+    for line in (folder / "trace.jsonl").open():
+        r = json.loads(line)
+        if r.get("machine", "").startswith("Scenario") and r.get("to") == state:
+            return float(r["t"])
+    raise AssertionError(f"the scenario never entered {state}")
+
+
+def test_the_phone_shot_at_home_frames_jean_from_the_ring_on(mistress_run):
+    """The phone rings at 58 s during the chat: the phone camera's shot is about the one
+    who answers -- Jean is in its frame from the first tick (before: the first 2 s and
+    more showed only the telephone)."""
+    from director import render as R
+
+    rp = _replay(mistress_run)
+    try:
+        k0 = rp.index_at(58.0)
+        assert rp.rec.live_cameras()[k0] == "cam_phone"
+        for k in range(k0, k0 + int(round(3.5 / rp.rec.dt)), 5):
+            if rp.rec.live_cameras()[k] != "cam_phone":
+                continue
+            rp.set_tick(k)
+            cam = rp.world.cameras["cam_phone"]
+            ids = R.item_buffer(rp.world, "cam_phone", cam.width, cam.height)
+            head = rp.world.objects["jean/middle_head_0"].id
+            assert np.count_nonzero(ids == head) > 100, rp.rec.times[k]
+    finally:
+        rp.world.close()
+
+
+def test_the_handset_goes_back_on_its_base_after_the_call(mistress_run, story):
+    """Hung up, the handset lies on the telephone as it lay before the call (within
+    1 cm, level): not on the floor, nor askew on the base's edge (before: 13 cm off,
+    tilted, half over the edge)."""
+    from director.recording import Recording
+
+    rec = Recording.open(mistress_run / "recording")
+    P = rec.pose("handset")
+    t_back = _scene_time(mistress_run, "Back")
+    k = rec.index_at(t_back + 1.0)
+    rest = P[0]
+    assert np.linalg.norm(P[k, :3, 3] - rest[:3, 3]) < 0.01, P[k, :3, 3]
+    assert np.allclose(P[k, :3, :3], rest[:3, :3], atol=1e-6)
+    # in between, it was at Jean's ear: the call really happened
+    k_call = rec.index_at(_scene_time(mistress_run, "OnThePhone") + 2.0)
+    assert P[k_call, 2, 3] > 1.4
+
+
+def test_jean_reaches_with_his_arm_and_a_moderate_head_pitch(default_run, mistress_run, story):
+    """At the shelf, the counter and the telephone, Jean's trunk stays upright (at most
+    6 deg forward) and his head pitches at most 45 deg down (43 measured, the neck
+    flexed 30 deg and twisted) -- his eyes carry the rest of a look at his hand (they
+    still reach the handset: the gaze error falls under 2 deg).  Before: the trunk bent
+    12 deg, the head 52-55 deg down at the phone and the counter (rolled 30 deg)."""
+    from director.humanoid_agent import actor_humanoid
+    from director.recording import Recording
+    from director.world import H2W_R
+
+    h = actor_humanoid(next(a for a in story.actors if a.name == "jean"))
+    iy, ip = h.q_index("eye_yaw"), h.q_index("eye_pitch")
+    spine = [h.q_index(n) for n in ("middle_lumbar_Z", "middle_thoracic_Z")]
+    for run in (default_run, mistress_run):
+        rec = Recording.open(run / "recording")
+        Q = rec.joints("jean")
+        worst_trunk = worst_head = 0.0
+        for k in range(0, len(Q), 5):
+            q = Q[k].copy()
+            worst_trunk = max(worst_trunk, math.degrees(sum(q[i] for i in spine)))
+            q[iy] = q[ip] = 0.0
+            z = H2W_R @ h.eyes_pose(q)[:3, 2]
+            worst_head = max(worst_head, -math.degrees(math.asin(max(-1.0, min(1.0, z[2])))))
+        assert worst_trunk <= 6.0 + 1e-6, (run, worst_trunk)
+        assert worst_head <= 45.0, (run, worst_head)
+    rec = Recording.open(mistress_run / "recording")
+    err = rec.signal("jean.gaze_error")
+    t0, t1 = _scene_time(mistress_run, "TakeHandset"), _scene_time(mistress_run, "OnThePhone")
+    window = err[rec.index_at(t0):rec.index_at(t1) + 1]
+    assert np.nanmin(window) < math.tan(math.radians(2.0))
