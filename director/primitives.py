@@ -236,7 +236,7 @@ def look_at(b: Bridge, ctx: CallContext, camera, target, eye=None):
             return e
     else:
         ef, _ = b.target(eye, "eye")
-    return b.camera_task(ctx, "look_at", cam, S.Placement(ef, tf))
+    return b.camera_task(ctx, "look_at", cam, S.Placement(ef, tf, live=_live_of(b, cam)))
 
 
 @primitive(
@@ -275,7 +275,7 @@ def look_from(b: Bridge, ctx: CallContext, agent, target, distance=3.0, height=1
         u = u / np.linalg.norm(u)
         return np.array([c[0], c[1], hgt]) + d * u
 
-    return b.camera_task(ctx, "look_from", ag, S.Placement(eye, tf))
+    return b.camera_task(ctx, "look_from", ag, S.Placement(eye, tf, live=_live_of(b, ag)))
 
 
 @primitive(
@@ -304,9 +304,13 @@ def over_shoulder(b: Bridge, ctx: CallContext, camera, actor_a, actor_b, size=No
         from director import framing as F
 
         _choice(size, F.SIZE_ORDER, "shot size")
+    # the near actor's width scales with the actor (a story's `height`)
+    near = b.actors.get(actor_a) if isinstance(actor_a, str) else None
+    scale = float(getattr(getattr(near, "h", None), "scale", 1.0) or 1.0)
     return b.camera_task(ctx, "over_shoulder", cam,
                              S.OverShoulder(fa, fb, side, axis_vel=va, head_vel=vb,
-                                            size=size),
+                                            size=size,
+                                            half_width=S.NEAR_HALF_WIDTH * scale),
                              args=(actor_a, actor_b) + ((size,) if size else ()))
 
 
@@ -876,7 +880,9 @@ def line_of_interest_side(first: str, second: str) -> float:
     P("size", "string", "extreme_close, close, medium_close, medium, medium_long, full, long"),
     P("angle", "string", "eye, high (+25 deg) or low (-20 deg)"),
     P("side", "string", "left, right (35 deg off the subject's facing) or auto"),
-    P("thirds", "string", "centre, left or right: the head's column"),
+    P("thirds", "string", "centre, left, right or auto: the head's column (on a third: "
+                          "the face's; auto: the third opposite the way the subject "
+                          "looks, leaving looking room)"),
     group="camera",
     done="at convergence (image error < 0.015); keeps servoing",
     impossible="the subject behind the camera",
@@ -897,7 +903,7 @@ def shot(b: Bridge, ctx: CallContext, camera, subject, size="medium", angle="eye
     _choice(size, F.SIZE_ORDER, "shot size")
     _choice(angle, tuple(F.ANGLES), "shot angle")
     _choice(side, F.SIDES, "shot side")
-    _choice(thirds, ("centre", "left", "right"), "thirds placement")
+    _choice(thirds, ("centre", "left", "right", "auto"), "thirds placement")
     task = ShotTask(a, size, angle=angle, side=side, thirds=thirds, live=_live_of(b, cam))
     return b.camera_task(ctx, "shot", cam, task, args=(subject, size, angle))
 

@@ -216,16 +216,23 @@ class ShotQuality:
         self._others[names] = got
         return got
 
-    def measure(self, cam: str) -> np.ndarray:
-        """(visible, size, error, predicted) of a camera (module docstring), in floats:
-        a handful of points against a few boxes and spheres."""
+    def refresh(self) -> None:
+        """The actors' points and the solids' boxes as they are now (the director's
+        coverage choice measures cameras outside :meth:`step`)."""
+        self._refresh()
+
+    def measure(self, cam: str, names: list[str] | None = None,
+                pose: np.ndarray | None = None) -> np.ndarray:
+        """(visible, size, error, predicted) of camera ``cam`` on its task's subjects --
+        or on ``names``, seen from ``pose`` (default the camera's): what a camera would
+        show of a subject it is not filming (the director's coverage choice)."""
         ag = self.cameras[cam]
         err = float(ag.task.report.error) if ag.task is not None else 0.0
-        names = self.subjects(cam)
+        names = self.subjects(cam) if names is None else names
         if not names:
             return np.array([-1.0, 0.0, err, 0.0])
         c = ag.camera
-        pose = c.pose
+        pose = c.pose if pose is None else pose
         eye_a = pose[:3, 3]
         eye = eye_a.tolist()
         pts = (self._points(names[0]) if len(names) == 1

@@ -7,9 +7,8 @@ import os
 
 import numpy as np
 import pytest
-from helpers import ROOT
+from helpers import ROOT, face_and_gaze
 
-from director import render as R
 from director.engine import Engine
 from director.recording import Recording
 from director.replay import Replay
@@ -48,7 +47,9 @@ def test_the_dialogue_keeps_the_editing_rules(dialogue):
               ("cam_a", "sara", "shot")]
     turn_a = [("cam_b", "jean", "over_shoulder"), ("cam_two", "sara", "shot"),
               ("cam_b", "jean", "shot")]
-    assert middle == (turn_b + turn_a) * 2, middle
+    # the story's lines: 9 s (two beats: the external reverse, the reaction), then
+    # 13.5 s twice (three: and the internal reverse)
+    assert middle == turn_b[:2] + turn_a + turn_b, middle
     # the internal reverse stands inside the pair (between the two actors along their
     # line), the external one outside it, behind the listener
     rec = Recording.open(_folder / "recording")
@@ -65,22 +66,49 @@ def test_the_dialogue_keeps_the_editing_rules(dialogue):
             assert along < 0.0 or along > 1.0, (s, along)
 
 
-def test_the_speaker_is_on_a_third_within_2_percent_of_the_width(dialogue):
+def test_a_turn_is_cut_in_beats_that_follow_its_line(dialogue):
+    """The reaction shot and the internal reverse last what the line leaves them: a
+    line of L s (the speaker event's argument) is cut into n = floor(L / 4.5) equal
+    shots (at most 3), each >= film.min_shot -- so the film cuts no more often than
+    the turns need: a mean shot length in Salt's 4-6 s of contemporary films (it was
+    2.08 s with fixed 2 s reactions)."""
+    _folder, rep = dialogue
+    story = load_story(ROOT / "stories/dialogue/story.yaml")
+    turns = [(e.at, e.args["line"]) for e in story.timeline if e.event.startswith("speaker")]
+    shots = rep["shots"][1:-1]
+    for at, line in turns:
+        mine = [s for s in shots if at - 1e-6 <= s["start"] < at + line - 1e-6]
+        n = max(1, min(3, int(line // 4.5)))
+        assert len(mine) == n, (at, mine)
+        for s in mine:
+            assert abs((s["end"] - s["start"]) - line / n) <= 0.1, (at, s)
+    assert 4.0 <= rep["shot_length_s"]["mean"] <= 6.0, rep["shot_length_s"]
+
+
+def test_every_face_is_on_the_third_opposite_its_gaze(dialogue):
+    """Looking room (issue 8's 2 % rule, on the face): in every over-the-shoulder shot,
+    reaction shot and internal reverse the speaker's or listener's face -- the middle of
+    the eyeballs as rendered -- is within 2 % of the width of a thirds line, the one on
+    the side opposite the way the actor looks (the left third when looking right: the
+    open two thirds in front of the face)."""
     folder, rep = dialogue
     rp = Replay(folder)
     try:
-        for s in rep["shots"][1:-1]:  # the reverses and the reactions
+        for s in rep["shots"][1:-1]:
             k = rp.index_at(s["end"] - 0.1)  # settled, just before the next cut
-            rp.set_tick(k)
-            cam = rp.world.cameras[s["camera"]]
-            ids = R.item_buffer(rp.world, s["camera"], cam.width, cam.height)
-            head = np.nonzero(ids == rp.world.objects[f"{s['subject']}/middle_head_0"].id)
-            assert head[1].size > 50
-            u = 0.5 * (head[1].min() + head[1].max() + 1) / cam.width
-            third = min(abs(u - 1 / 3), abs(u - 2 / 3))
-            assert third <= 0.02, (s, u)
+            u, look = face_and_gaze(rp, s["subject"], s["camera"], k)
+            assert abs(look) > 0.01, (s, look)  # a profile or three-quarter view
+            third = 1 / 3 if look > 0 else 2 / 3
+            assert abs(u - third) <= 0.02, (s, u, look)
     finally:
         rp.world.close()
+
+
+def test_the_face_point_is_the_rendered_eyeballs_middle():
+    from director.actor_body import ActorBody
+    from director.framing import FACE_FORWARD
+
+    assert FACE_FORWARD == ActorBody.EYE_OFFSET[2]
 
 
 def test_the_dialogue_closes_on_a_continuous_blend(dialogue):

@@ -44,7 +44,7 @@ import numpy as np
 
 from director import framing as F
 from director import vec3 as V
-from director.shots.base import DONE, IMPOSSIBLE, CameraTask
+from director.shots.base import DONE, IMPOSSIBLE, RUNNING, CameraTask
 from director.world import inverse_pose
 
 THIRD = 1.0 / 3.0  # the thirds verticals are at x = +-(1/3)(w/2) from the centre
@@ -57,10 +57,33 @@ def thirds_x(where: str, width: int, focal_px: float) -> float:
     return {"centre": 0.0, "left": -off, "right": off}[where]
 
 
+def looking_room_third(gaze_c: np.ndarray, facing_c: np.ndarray,
+                       min_lateral: float = 0.15) -> str:
+    """The third a face goes on so that the frame's open side is the one it looks into
+    (looking room, "nose room": the face on the left third when it looks to the right of
+    the image, on the right third when it looks left).  ``gaze_c`` / ``facing_c``: the
+    subject's gaze and body facing directions in the camera frame (x right, z forward);
+    the gaze decides when it has a lateral component (>= ``min_lateral`` of its
+    horizontal length), else the facing does, else ``centre`` (a subject looking into
+    the lens has no side)."""
+    for d in (gaze_c, facing_c):
+        d = np.asarray(d, float)
+        h = math.hypot(float(d[0]), float(d[2]))
+        if h > 1e-9 and abs(float(d[0])) >= min_lateral * h:
+            return "left" if d[0] > 0 else "right"
+    return "centre"
+
+
 class ShotTask(CameraTask):
     """The ``shot`` primitive's task (module docstring).  ``actor`` is a
     :class:`director.agents.HumanoidAgent`; ``live()`` tells whether the camera is
-    the live one; ``side`` left / right / auto; ``thirds`` centre / left / right."""
+    the live one; ``side`` left / right / auto; ``thirds`` centre / left / right /
+    auto.  ``auto`` is chosen once, when the task begins, by
+    :func:`looking_room_third` from the shot's look-from pose: the face on the third
+    opposite the way it looks.  On a third the column feature is the face (the middle
+    of the eyeballs, :func:`director.framing.face_point`), not the top of the skull: in
+    a three-quarter view the skull's top stands ~5 % of the width behind the eyes, and
+    the eyes are what the rule of thirds puts on the line."""
 
     kind = "shot"
 
@@ -72,6 +95,7 @@ class ShotTask(CameraTask):
         self.actor = actor
         self.size = F.size_of(size)
         self.angle, self.side, self.thirds = angle, side, thirds
+        self.thirds_asked = thirds
         self.elevation = F.ANGLES[angle]
         self.live = live or (lambda: False)
         self.gain, self.orbit_gain, self.precision = gain, orbit_gain, precision
@@ -127,13 +151,35 @@ class ShotTask(CameraTask):
         return F.shot_placement(top, bot, self.facing(), size, cam.fov, self.elevation,
                                 self.azimuth, self._x_star(cam))
 
+    def _auto_thirds(self, cam) -> str:
+        """``thirds="auto"`` resolved (class docstring): the subject's gaze and facing
+        seen from the shot's look-from pose with the face centred."""
+        keep = self.thirds
+        self.thirds = "centre"
+        try:
+            pose = self.placement(cam)
+        finally:
+            self.thirds = keep
+        if not np.all(np.isfinite(pose)):
+            pose = cam.pose
+        R_cw = pose[:3, :3].T
+        return looking_room_third(R_cw @ self.actor.eyes_pose()[:3, 2],
+                                  R_cw @ self.facing())
+
     def begin(self, cam, world, t):
         self.azimuth = self._choose_azimuth(cam)
+        if self.thirds_asked == "auto":
+            self.thirds = self._auto_thirds(cam)
         self.t0 = t
+        self._placed = False
         if not self.live() or t <= 1e-9:  # unseen, or before the film's first frame
-            pose = self.placement(cam)
-            if np.all(np.isfinite(pose)):
-                cam.pose = pose
+            self._place(cam)
+
+    def _place(self, cam) -> None:
+        pose = self.placement(cam)
+        if np.all(np.isfinite(pose)):
+            cam.pose = pose
+            self._placed = True
 
     def desired_eye(self) -> np.ndarray:
         """c*: the camera position at the shot's angle and side, at the current distance
@@ -181,6 +227,13 @@ class ShotTask(CameraTask):
         """One servo step (module docstring), in float arithmetic on the 3-vectors
         (:mod:`director.vec3`): the image points' rows of eq 2.6, L+ of the 3 x 5
         framing matrix as ``L^T (L L^T)^-1`` (full row rank; the SVD otherwise)."""
+        if not getattr(self, "_placed", True) and not self.live():
+            # given while live, the camera was cut away from since (a behaviour re-tasks
+            # the live camera and cuts to another in one action list): unseen now, it is
+            # placed at once -- anew, if the servo gave up from the old framing
+            self._place(cam)
+            if self._placed and self.report.status == IMPOSSIBLE:
+                self.report.status, self.report.reason = RUNNING, ""
         if self.report.status == IMPOSSIBLE:
             self.twist = np.zeros(6)
             return cam.pose
@@ -204,9 +257,22 @@ class ShotTask(CameraTask):
                    for p, p0 in ((top, prev[0]), (bot, prev[1]))]
             vel = [v if V.norm(V.sub(v, v_subj)) < 2.0 else v_subj for v in vel]
         self._prev = (top, bot)
+        face = self.thirds != "centre" and self.kind == "shot"
+        pts = [top, bot]
+        if face:  # the eyes' point gives the column (class docstring)
+            eye = tuple(F.face_point(self.actor).tolist())
+            prev_eye = getattr(self, "_prev_eye", None)
+            v_eye = v_subj
+            if prev_eye is not None and dt > 0:
+                v_eye = ((eye[0] - prev_eye[0]) / dt, (eye[1] - prev_eye[1]) / dt,
+                         (eye[2] - prev_eye[2]) / dt)
+                if V.norm(V.sub(v_eye, v_subj)) >= 2.0:
+                    v_eye = v_subj
+            self._prev_eye = eye
+            pts, vel = [top, bot, eye], [vel[0], vel[1], v_eye]
         t_cw = V.scale(V.tmul(R, c), -1.0)  # cMw's translation, -R^T c
         rows, s, dsdt = [], [], []
-        for k, p in enumerate((top, bot)):
+        for k, p in enumerate(pts):
             vo = V.tmul(R, vel[k])
             pc = V.add(V.tmul(R, p), t_cw)
             Z = pc[2]
@@ -223,9 +289,10 @@ class ShotTask(CameraTask):
         # features: the column of the top point (the head: what is centred or put on a
         # third; the lowest foot of a walker swaps sides at every step) and the rows
         # of both points (3 rows); 5 DoF: the roll stays level (Annex A)
-        L = (rows[0][0], rows[0][1], rows[1][1])
-        e1 = (s[0][0] - s_star[0], s[0][1] - s_star[1], s[1][1] - s_star[2])
-        ds = (dsdt[0][0], dsdt[0][1], dsdt[1][1])
+        col = 2 if face else 0
+        L = (rows[col][0], rows[0][1], rows[1][1])
+        e1 = (s[col][0] - s_star[0], s[0][1] - s_star[1], s[1][1] - s_star[2])
+        ds = (dsdt[col][0], dsdt[0][1], dsdt[1][1])
         # secondary (thesis eq 2.13): orbit toward the shot's angle and side, in the
         # null space of the framing
         dist = V.norm(V.sub(c, mid))
@@ -270,10 +337,16 @@ class ShotTask(CameraTask):
         err = math.sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2])
         self.report.error = err
         f, cx, cy = cam.focal_px, cam.width / 2, cam.height / 2
-        self.report.features = [[cx + f * s[0][0], cy + f * s[0][1]],
-                                [cx + f * s[1][0], cy + f * s[1][1]]]
-        self.report.desired = [[cx + f * s_star[0], cy + f * s_star[1]],
-                               [cx + f * s_star[0], cy + f * s_star[2]]]
+        if face:  # the skull and the lowest point on their rows, the face on its column
+            self.report.features = [[cx + f * s[k][0], cy + f * s[k][1]] for k in range(3)]
+            self.report.desired = [[cx + f * s[0][0], cy + f * s_star[1]],
+                                   [cx + f * s[1][0], cy + f * s_star[2]],
+                                   [cx + f * s_star[0], cy + f * s[2][1]]]
+        else:
+            self.report.features = [[cx + f * s[0][0], cy + f * s[0][1]],
+                                    [cx + f * s[1][0], cy + f * s[1][1]]]
+            self.report.desired = [[cx + f * s_star[0], cy + f * s_star[1]],
+                                   [cx + f * s_star[0], cy + f * s_star[2]]]
         if err < self.precision and w == 0.0 and self.report.status != DONE:
             self.finish(err)
         return pose
@@ -350,10 +423,6 @@ def _framing_rot(eye, mid, mid_y: float, x: float):
     # Ry(yaw) Rx(pitch) of framing_pose
     A = ((cy, -sy * sp, -sy * cp), (0.0, cp, -sp), (sy, cy * sp, cy * cp))
     return V.matmul(R, A)
-
-
-def top_bottom_px(s) -> np.ndarray:
-    return np.array([s[0][0], s[0][1], s[1][0], s[1][1]])
 
 
 def _log_so3(R: np.ndarray) -> np.ndarray:
