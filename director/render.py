@@ -542,10 +542,10 @@ class LeanPyrenderer(_PyRenderer):
                     loc = locs[name] = int(gl.glGetUniformLocation(pid, name))
                 if loc < 0 or value is None:
                     continue
-                if isinstance(value, float):
-                    raw.u1f(loc, value)
-                else:
+                if isinstance(value, np.ndarray):
                     raw.ufv[value.shape[0]](loc, 1, value.ctypes.data)
+                else:
+                    raw.u1f(loc, value)
         self._gl_state(mat, prim, state)
         raw.bind_vao(prim._vaid)
         n = 1 if prim.poses is None else len(prim.poses)
