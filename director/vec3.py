@@ -77,18 +77,20 @@ def tmul(R: Rot, v) -> Vec:
 
 def matmul(A: Rot, B: Rot) -> Rot:
     """A B."""
-    c0, c1, c2 = (B[0][0], B[1][0], B[2][0]), (B[0][1], B[1][1], B[2][1]), (
-        B[0][2], B[1][2], B[2][2])
-    return tuple((dot(r, c0), dot(r, c1), dot(r, c2)) for r in A)  # type: ignore[return-value]
+    (a, b, c), (d, e, f), (g, h, i) = A
+    (p, q, r), (s, t, u), (v, w, x) = B
+    return ((a * p + b * s + c * v, a * q + b * t + c * w, a * r + b * u + c * x),
+            (d * p + e * s + f * v, d * q + e * t + f * w, d * r + e * u + f * x),
+            (g * p + h * s + i * v, g * q + h * t + i * w, g * r + h * u + i * x))
 
 
 def tmatmul(A: Rot, B: Rot) -> Rot:
     """A^T B."""
-    c0, c1, c2 = (B[0][0], B[1][0], B[2][0]), (B[0][1], B[1][1], B[2][1]), (
-        B[0][2], B[1][2], B[2][2])
-    cols = ((A[0][0], A[1][0], A[2][0]), (A[0][1], A[1][1], A[2][1]),
-            (A[0][2], A[1][2], A[2][2]))
-    return tuple((dot(r, c0), dot(r, c1), dot(r, c2)) for r in cols)  # type: ignore[return-value]
+    (a, d, g), (b, e, h), (c, f, i) = A  # the rows of A^T: (a, b, c), (d, e, f), ...
+    (p, q, r), (s, t, u), (v, w, x) = B
+    return ((a * p + b * s + c * v, a * q + b * t + c * w, a * r + b * u + c * x),
+            (d * p + e * s + f * v, d * q + e * t + f * w, d * r + e * u + f * x),
+            (g * p + h * s + i * v, g * q + h * t + i * w, g * r + h * u + i * x))
 
 
 def columns(*cols: Vec) -> Rot:

@@ -45,7 +45,6 @@ import numpy as np
 from director import framing as F
 from director import vec3 as V
 from director.shots.base import DONE, IMPOSSIBLE, CameraTask
-from director.world import inverse_pose
 
 THIRD = 1.0 / 3.0  # the thirds verticals are at x = +-(1/3)(w/2) from the centre
 
@@ -185,7 +184,11 @@ class ShotTask(CameraTask):
             self.twist = np.zeros(6)
             return cam.pose
         R, c = V.pose_parts(cam.pose)  # wRc, camera position
-        cMw = inverse_pose(cam.pose)
+        t_cw = V.scale(V.tmul(R, c), -1.0)  # cMw's translation, -R^T c
+        # cMw = [[R^T, -R^T c], [0, 1]] (servo.se3.inv's floats)
+        cMw = np.array(((R[0][0], R[1][0], R[2][0], t_cw[0]),
+                        (R[0][1], R[1][1], R[2][1], t_cw[1]),
+                        (R[0][2], R[1][2], R[2][2], t_cw[2]), (0.0, 0.0, 0.0, 1.0)))
         top_a, bot_a = self.points(cMw)
         top, bot = tuple(top_a.tolist()), tuple(bot_a.tolist())
         th = math.tan(math.radians(cam.fov) / 2)
@@ -204,7 +207,6 @@ class ShotTask(CameraTask):
                    for p, p0 in ((top, prev[0]), (bot, prev[1]))]
             vel = [v if V.norm(V.sub(v, v_subj)) < 2.0 else v_subj for v in vel]
         self._prev = (top, bot)
-        t_cw = V.scale(V.tmul(R, c), -1.0)  # cMw's translation, -R^T c
         rows, s, dsdt = [], [], []
         for k, p in enumerate((top, bot)):
             vo = V.tmul(R, vel[k])
