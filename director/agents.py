@@ -193,9 +193,9 @@ class CameraAgent:
             # pose's, reached eased; pushing the live camera by it would be a jump)
             return M.keep_clear_f(pose, caps, self.clearance)
         want = M.keep_clear_f(want, caps, self.clearance)
-        w = M.twist_between(old, want, dt)
-        v0, v1, v2, w0, w1, w2 = w.tolist()
+        w = M.twist_between_f(old, want, dt)
+        v0, v1, v2, w0, w1, w2 = w
         jump = (math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) > 3.0
                 or math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) > 4.0)
-        self.world_twist = np.zeros(6) if jump else w
+        self.world_twist = np.zeros(6) if jump else np.array(w)
         return want

@@ -52,7 +52,12 @@ def ease_twist(R_wc: np.ndarray, prev_world: np.ndarray, want_cam: np.ndarray, d
 
 def twist_between(old: np.ndarray, new: np.ndarray, dt: float) -> np.ndarray:
     """World-frame (v, omega) that carries pose ``old`` to ``new`` in ``dt``."""
-    return np.array(_twist_between(*V.pose_parts(old), *V.pose_parts(new), dt))
+    return np.array(twist_between_f(old, new, dt))
+
+
+def twist_between_f(old: np.ndarray, new: np.ndarray, dt: float) -> list:
+    """:func:`twist_between` as a list of floats."""
+    return _twist_between(*V.pose_parts(old), *V.pose_parts(new), dt)
 
 
 def _twist_between(R0, t0, R1, t1, dt: float) -> list:
@@ -192,6 +197,6 @@ def keep_clear_f(pose: np.ndarray, caps, clearance: float) -> np.ndarray:
     return out
 
 
-__all__ = ["ease_twist", "eased_pose", "twist_between", "advance", "keep_clear",
-           "keep_clear_f", "float_capsules", "actor_capsules", "DEFAULT_ACCEL",
+__all__ = ["ease_twist", "eased_pose", "twist_between", "twist_between_f", "advance",
+           "keep_clear", "keep_clear_f", "float_capsules", "actor_capsules", "DEFAULT_ACCEL",
            "DEFAULT_ANGULAR_ACCEL"]
