@@ -118,7 +118,8 @@ def _pixels(cam: Camera, s: np.ndarray) -> list:
     """Normalised image coordinates (x, y, x, y, ...) -> pixel [[u, v], ...]."""
     f = cam.focal_px
     pts = np.asarray(s, dtype=float).reshape(-1, 2)
-    return [[float(cam.width / 2 + f * x), float(cam.height / 2 + f * y)] for x, y in pts]
+    cx, cy = cam.width / 2, cam.height / 2
+    return [[cx + f * x, cy + f * y] for x, y in pts.tolist()]  # (Python floats)
 
 
 def _same_kinds(a, b) -> bool:
