@@ -33,7 +33,6 @@ from director.story import load_story  # noqa: E402
 def run(stories, seconds: float = 0.0) -> dict:
     out = {}
     clock = E.time
-    E.time = types.SimpleNamespace(perf_counter=time.thread_time)  # the phases' clock
     try:
         for name in stories:
             path, kw, _target = engine_bench.SIM_STORIES[name]
@@ -41,6 +40,10 @@ def run(stories, seconds: float = 0.0) -> dict:
             if seconds > 0:
                 kw["duration"] = float(seconds)
             eng = E.Engine(load_story(path), bodies=False, profile=True, **kw)
+            if hasattr(eng, "phase_clock"):  # the engine's own phase clock
+                eng.phase_clock = time.thread_time
+            else:  # an engine timing its phases with time.perf_counter
+                E.time = types.SimpleNamespace(perf_counter=time.thread_time)
             with tempfile.TemporaryDirectory() as d:
                 eng.run(Path(d) / "run")
             n = max(eng.tick, 1)
