@@ -330,7 +330,7 @@ class HumanoidAgent:
     #: head's lowest elevation (deg): free up to TURNED_FROM_DEG of azimuth, then
     #: rising linearly to TURNED_MIN_ELEVATION_DEG at HEAD_AZIMUTH_DEG
     TURNED_FROM_DEG = 60.0
-    TURNED_MIN_ELEVATION_DEG = -30.0
+    TURNED_MIN_ELEVATION_DEG = -15.0
 
     def _head_reach(self, u: np.ndarray) -> np.ndarray:
         """A unit direction (humanoid frame) brought within the head's reach

@@ -318,13 +318,13 @@ class _Handle:
         pass
 
 
-@pytest.mark.parametrize("azimuth,elevation", [(110, -30), (110, -50), (-110, -40)])
+@pytest.mark.parametrize("azimuth,elevation", [(110, -30), (110, -40), (-110, -35)])
 def test_walking_and_looking_far_behind_and_down_keeps_head_level_trunk_upright(
         azimuth, elevation):
     """Issue 9 (Donders/Listing, the torso upright while looking): an actor walking at
     0.9 m/s while looking 110 deg behind and down at a point that moves with it (real
     Pinocchio model).  The gaze lands on it (the head at the edge of its reach, the
-    eyes taking the rest); the head's roll stays within 3.5 deg and the thorax within
+    eyes taking the rest); the head's roll stays within 3 deg and the thorax within
     5 deg of upright sideways and 6 deg overall (before: 4.5 deg of roll, 12 deg
     sideways, 23 deg of lean, the trunk at its limits)."""
     from director.humanoid_agent import HumanoidAgent
@@ -354,5 +354,5 @@ def test_walking_and_looking_far_behind_and_down_keeps_head_level_trunk_upright(
         tilts.append(math.degrees(math.acos(float(np.clip(thorax_up @ up, -1.0, 1.0)))))
     assert a.speed > 0.8  # walking all along
     assert a.gaze_report.error < 1e-2  # the gaze is on the target
-    assert max(map(abs, rolls)) <= 3.5
+    assert max(map(abs, rolls)) <= 3.0
     assert max(map(abs, sideways)) <= 5.0 and max(tilts) <= 6.0
