@@ -249,20 +249,15 @@ class HumanoidAgent:
     #: the main sequence of the saccades (servo.humanoid.saccade)
     SEQUENCE = MainSequence()
 
-    #: the gaze's joint ranges (deg; human.urdf's 10dof chain, Z = flexion, positive
-    #: forward -- the head pitches down; X = lateral bend; Y = twist): looking moves the
-    #: trunk a little (3 deg forward per spine joint) and the neck within a comfortable
-    #: part of its range (flexion 30 of the anatomical 50, extension 40, rotation 75,
-    #: lateral 10 of 30: a head twisted and bent sideways at its limits pitched the gaze
-    #: 50 deg down, rolled); the eyes (+-28 deg) carry the rest of a look down, as a
-    #: person's do:
-    #: a look at a hand on a table 60 deg below is ~35 deg of head, ~25 of eyes.  The
-    #: URDF's own ranges allow a 45 deg forward bend of the lumbar spine alone (an actor
-    #: looking at the counter in front of her bent over it from the waist)
-    GAZE_RANGES_DEG = {"middle_lumbar_Z": (-6, 3), "middle_lumbar_X": (-6, 6),
-                       "middle_thoracic_Z": (-6, 3), "middle_thoracic_X": (-6, 6),
-                       "middle_thoracic_Y": (-30, 30), "middle_cervical_Z": (-40, 30),
-                       "middle_cervical_X": (-10, 10), "middle_cervical_Y": (-75, 75)}
+    #: the gaze's joint ranges (deg; human.urdf's 10dof chain, Z = flexion, negative
+    #: forward; X = lateral bend; Y = twist): looking moves the trunk a little and the
+    #: neck within its ranges of motion (flexion 50, extension 40, rotation 75, lateral
+    #: 30) -- the URDF's own allow a 45 deg forward bend of the lumbar spine alone, an
+    #: actor looking at the counter in front of her bent over it from the waist
+    GAZE_RANGES_DEG = {"middle_lumbar_Z": (-10, 6), "middle_lumbar_X": (-6, 6),
+                       "middle_thoracic_Z": (-10, 6), "middle_thoracic_X": (-6, 6),
+                       "middle_thoracic_Y": (-30, 30), "middle_cervical_Z": (-50, 40),
+                       "middle_cervical_X": (-30, 30), "middle_cervical_Y": (-75, 75)}
 
     def gaze_chain(self):
         """The head servo's chain (:data:`HEAD_JOINTS`) within :data:`GAZE_RANGES_DEG`."""
