@@ -199,13 +199,20 @@ class ShotTask(CameraTask):
     def step(self, cam, world, t, dt):
         from servo.se3 import exp_se3
 
-        if not getattr(self, "_placed", True) and not self.live():
-            # given while live, the camera was cut away from since (a behaviour re-tasks
-            # the live camera and cuts to another in one action list): unseen now, it is
-            # placed at once -- anew, if the servo gave up from the old framing
+        if (not getattr(self, "_placed", True) and not self.live()
+                and self.report.status != DONE):
+            # given while live, the camera was cut away from before the shot settled (a
+            # behaviour re-tasks the live camera and cuts to another in one action
+            # list): unseen now, it is placed at once -- anew, if the servo gave up from
+            # the old framing -- and servoes from there on the next tick (this tick's
+            # error is not one of a pose the recording holds)
             self._place(cam)
-            if self._placed and self.report.status == IMPOSSIBLE:
-                self.report.status, self.report.reason = RUNNING, ""
+            if self._placed:
+                if self.report.status == IMPOSSIBLE:
+                    self.report.status, self.report.reason = RUNNING, ""
+                self.twist = np.zeros(6)
+                self._prev = None
+                return cam.pose
         if self.report.status == IMPOSSIBLE:
             self.twist = np.zeros(6)
             return cam.pose
