@@ -72,6 +72,7 @@ from director.editing import (  # noqa: E402  (the rules, written once)
     JUMP_DEG,
     side_of_line,
 )
+from servo.se3 import log_so3  # noqa: E402
 
 
 class ReportError(ValueError):
@@ -569,7 +570,7 @@ class FilmAnalysis:
                     jerk = max(jerk, float(np.max(np.linalg.norm(np.diff(a, axis=0) / dt,
                                                                  axis=1))))
                 R = self.cam_R[cam][k:j + 1]
-                w = np.array([_log_so3(R[i].T @ R[i + 1]) for i in range(len(R) - 1)]) / dt
+                w = np.array([log_so3(R[i].T @ R[i + 1]) for i in range(len(R) - 1)]) / dt
                 w = np.einsum("nij,nj->ni", R[:-1], w)  # world frame
                 if len(w) > 1:
                     al = np.diff(w, axis=0) / dt
@@ -613,22 +614,6 @@ class FilmAnalysis:
         out.update({k: (round(v, 4) if isinstance(v, float) else
                         {c: round(x, 4) for c, x in v.items()}) for k, v in kin.items()})
         return out
-
-
-def _log_so3(R: np.ndarray) -> np.ndarray:
-    """The rotation vector of R (axis * angle), robust near 0."""
-    c = float(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))
-    th = math.acos(c)
-    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if th < 1e-6:
-        return 0.5 * v
-    return th / (2.0 * math.sin(th)) * v if th < math.pi - 1e-6 else th * _axis_pi(R)
-
-
-def _axis_pi(R):
-    i = int(np.argmax(np.diag(R)))
-    v = R[:, i] + np.eye(3)[i]
-    return v / np.linalg.norm(v)
 
 
 # --------------------------------------------------------------------------- output

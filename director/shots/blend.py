@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from director.shots.base import DONE, RUNNING, Report, level
+from servo.se3 import exp_so3, log_so3
 
 #: the share of the acceleration bound a blend's smoothstep may use (module docstring)
 BLEND_SHARE = 0.9
@@ -43,33 +44,12 @@ def smoothstep(u: float) -> float:
     return u * u * (3.0 - 2.0 * u)
 
 
-def _log3(R: np.ndarray) -> np.ndarray:
-    c = float(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))
-    th = math.acos(c)
-    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if th < 1e-9:
-        return 0.5 * v
-    if th > math.pi - 1e-4:
-        i = int(np.argmax(np.diag(R)))
-        a = R[:, i] + np.eye(3)[i]
-        return th * a / np.linalg.norm(a)
-    return th / (2.0 * math.sin(th)) * v
-
-
-def _exp3(w: np.ndarray) -> np.ndarray:
-    th = float(np.linalg.norm(w))
-    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    if th < 1e-12:
-        return np.eye(3) + K
-    return np.eye(3) + math.sin(th) / th * K + (1.0 - math.cos(th)) / th ** 2 * K @ K
-
-
 def blend_pose(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
     """The pose a fraction ``s`` of the way from ``a`` to ``b`` (module docstring):
     straight line for the position, geodesic (slerp) for the orientation, level."""
     out = np.eye(4)
     out[:3, 3] = (1.0 - s) * a[:3, 3] + s * b[:3, 3]
-    out[:3, :3] = a[:3, :3] @ _exp3(s * _log3(a[:3, :3].T @ b[:3, :3]))
+    out[:3, :3] = a[:3, :3] @ exp_so3(s * log_so3(a[:3, :3].T @ b[:3, :3]))
     return level(out)
 
 

@@ -46,6 +46,7 @@ from director import framing as F
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, CameraTask, _pixels, level
 from director.world import inverse_pose
 from servo.features import point_interaction
+from servo.se3 import log_so3
 
 THIRD = 1.0 / 3.0  # the thirds verticals are at x = +-(1/3)(w/2) from the centre
 
@@ -290,7 +291,7 @@ class ShotTask(CameraTask):
         if w > 0.0:
             here = F.framing_pose(c, mid, 0.5 * (s_star[1] + s_star[2]), s_star[0])
             v_p = R_cw @ (1.2 * (c_goal - c) + v_subj)
-            w_p = _log_so3(R_cw @ here[:3, :3]) * 3.0
+            w_p = log_so3(R_cw @ here[:3, :3]) * 3.0
             T_p = np.concatenate([v_p, w_p])
             T = w * T_p + (1.0 - w) * T_ibvs
         else:
@@ -325,20 +326,6 @@ class ShotTask(CameraTask):
 
 def top_bottom_px(s) -> np.ndarray:
     return np.array([s[0][0], s[0][1], s[1][0], s[1][1]])
-
-
-def _log_so3(R: np.ndarray) -> np.ndarray:
-    """Rotation vector of R (axis * angle)."""
-    c = float(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))
-    th = math.acos(c)
-    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if th < 1e-6:
-        return 0.5 * v
-    if th > math.pi - 1e-4:
-        i = int(np.argmax(np.diag(R)))
-        a = R[:, i] + np.eye(3)[i]
-        return th * a / np.linalg.norm(a)
-    return th / (2.0 * math.sin(th)) * v
 
 
 class TwoShot(ShotTask):
