@@ -291,9 +291,11 @@ def look_from(b: Bridge, ctx: CallContext, agent, target, distance=3.0, height=1
 )
 def over_shoulder(b: Bridge, ctx: CallContext, camera, actor_a, actor_b, size=None):
     """dialogue shot (Fig 5.9, Arijon's external reverse angles): behind `actor_a`'s
-    shoulder, `actor_b`'s head on one third of the image and `actor_a`'s body axis,
-    vertical, on the other; then a servo on that point and line, every tick, live or
-    not; both reverse angles of a pair stand on one side of the line of interest"""
+    shoulder, `actor_b`'s head on one third of the image and `actor_a` a sliver of
+    shoulder at the other edge (his body axis, vertical, just inside the frame, his
+    silhouette within a quarter of the width; a pair too close for that: his axis on
+    the other third); then a servo on that point and line, every tick, live or not;
+    both reverse angles of a pair stand on one side of the line of interest"""
     cam = b.camera_agent(camera)
     fa, va = b.target(actor_a, "actor")
     fb, vb = b.target(actor_b, "actor", head=True)
@@ -890,7 +892,9 @@ def line_of_interest_side(first: str, second: str) -> float:
 def shot(b: Bridge, ctx: CallContext, camera, subject, size="medium", angle="eye",
          side="auto", thirds="centre"):
     """frame an actor at a shot size (thesis §5.2.1): the size's two anthropometric
-    points on two frame lines and the head on the centre or a third, held by a visual
+    points on two frame lines and the head on the centre or a third (on a third the
+    face -- the eyeballs' middle -- is what sits on the line; `thirds="auto"` picks the
+    third opposite the way the subject looks, leaving looking room), held by a visual
     servo (eq 2.6, the subject's motion compensated, eq 2.10-2.11); the camera orbits in
     the null space (eq 2.13) to the `angle` and `side`; an unseen camera is placed at
     once, the live one moves and turns together toward the framing, eased (sizes:

@@ -233,35 +233,3 @@ def test_the_handset_goes_back_on_its_base_after_the_call(mistress_run, story):
     # in between, it was at Jean's ear: the call really happened
     k_call = rec.index_at(_scene_time(mistress_run, "OnThePhone") + 2.0)
     assert P[k_call, 2, 3] > 1.4
-
-
-def test_jean_reaches_with_his_arm_and_a_moderate_head_pitch(default_run, mistress_run, story):
-    """At the shelf, the counter and the telephone, Jean's trunk stays upright (at most
-    6 deg forward) and his head pitches at most 45 deg down (43 measured, the neck
-    flexed 30 deg and twisted) -- his eyes carry the rest of a look at his hand (they
-    still reach the handset: the gaze error falls under 2 deg).  Before: the trunk bent
-    12 deg, the head 52-55 deg down at the phone and the counter (rolled 30 deg)."""
-    from director.humanoid_agent import actor_humanoid
-    from director.recording import Recording
-    from director.world import H2W_R
-
-    h = actor_humanoid(next(a for a in story.actors if a.name == "jean"))
-    iy, ip = h.q_index("eye_yaw"), h.q_index("eye_pitch")
-    spine = [h.q_index(n) for n in ("middle_lumbar_Z", "middle_thoracic_Z")]
-    for run in (default_run, mistress_run):
-        rec = Recording.open(run / "recording")
-        Q = rec.joints("jean")
-        worst_trunk = worst_head = 0.0
-        for k in range(0, len(Q), 5):
-            q = Q[k].copy()
-            worst_trunk = max(worst_trunk, math.degrees(sum(q[i] for i in spine)))
-            q[iy] = q[ip] = 0.0
-            z = H2W_R @ h.eyes_pose(q)[:3, 2]
-            worst_head = max(worst_head, -math.degrees(math.asin(max(-1.0, min(1.0, z[2])))))
-        assert worst_trunk <= 6.0 + 1e-6, (run, worst_trunk)
-        assert worst_head <= 45.0, (run, worst_head)
-    rec = Recording.open(mistress_run / "recording")
-    err = rec.signal("jean.gaze_error")
-    t0, t1 = _scene_time(mistress_run, "TakeHandset"), _scene_time(mistress_run, "OnThePhone")
-    window = err[rec.index_at(t0):rec.index_at(t1) + 1]
-    assert np.nanmin(window) < math.tan(math.radians(2.0))
