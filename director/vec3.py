@@ -100,24 +100,30 @@ def columns(*cols: Vec) -> Rot:
 
 
 def log_rot(R: Rot) -> Vec:
-    """Rotation vector (axis * angle) of R (the formula of
-    ``director.shots.shot._log_so3``: small angles by the skew part, near pi by the
-    diagonal)."""
+    """Rotation vector (axis * angle) of R: :func:`servo.se3.log_so3` in floats (the
+    same branches and thresholds: second-order small angles under 1e-4 rad, the axis
+    from the symmetric part near pi with its sign fixed by the skew part)."""
     c = (R[0][0] + R[1][1] + R[2][2] - 1.0) / 2.0
     c = -1.0 if c < -1.0 else 1.0 if c > 1.0 else c
     th = math.acos(c)
     v = (R[2][1] - R[1][2], R[0][2] - R[2][0], R[1][0] - R[0][1])
-    if th < 1e-6:
-        return (0.5 * v[0], 0.5 * v[1], 0.5 * v[2])
-    if th > math.pi - 1e-4:
-        diag = (R[0][0], R[1][1], R[2][2])
-        i = diag.index(max(diag))
-        a = [R[0][i], R[1][i], R[2][i]]
-        a[i] += 1.0
-        k = th / norm(a)
-        return (a[0] * k, a[1] * k, a[2] * k)
-    k = th / (2.0 * math.sin(th))
-    return (k * v[0], k * v[1], k * v[2])
+    if th < 1e-4:
+        k = 0.5 * (1.0 + th * th / 6.0)
+        return (k * v[0], k * v[1], k * v[2])
+    if math.pi - th > 1e-4:
+        k = th / (2.0 * math.sin(th))
+        return (k * v[0], k * v[1], k * v[2])
+    # B = (R + I) / 2 = u u^T near pi
+    diag = ((R[0][0] + 1.0) / 2.0, (R[1][1] + 1.0) / 2.0, (R[2][2] + 1.0) / 2.0)
+    i = diag.index(max(diag))
+    d = math.sqrt(max(diag[i], 1e-8))  # servo.se3._SMALL
+    u = [(R[0][i] + (1.0 if i == 0 else 0.0)) / 2.0 / d,
+         (R[1][i] + (1.0 if i == 1 else 0.0)) / 2.0 / d,
+         (R[2][i] + (1.0 if i == 2 else 0.0)) / 2.0 / d]
+    if u[0] * v[0] + u[1] * v[1] + u[2] * v[2] < 0:
+        u = [-u[0], -u[1], -u[2]]
+    n = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+    return (th * u[0] / n, th * u[1] / n, th * u[2] / n)
 
 
 def exp_twist(pose_R: Rot, pose_t: Vec, twist, dt: float) -> tuple[Rot, Vec]:

@@ -226,13 +226,20 @@ class ShotTask(CameraTask):
         """One servo step (module docstring), in float arithmetic on the 3-vectors
         (:mod:`director.vec3`): the image points' rows of eq 2.6, L+ of the 3 x 5
         framing matrix as ``L^T (L L^T)^-1`` (full row rank; the SVD otherwise)."""
-        if not getattr(self, "_placed", True) and not self.live():
-            # given while live, the camera was cut away from since (a behaviour re-tasks
-            # the live camera and cuts to another in one action list): unseen now, it is
-            # placed at once -- anew, if the servo gave up from the old framing
+        if (not getattr(self, "_placed", True) and not self.live()
+                and self.report.status != DONE):
+            # given while live, the camera was cut away from before the shot settled (a
+            # behaviour re-tasks the live camera and cuts to another in one action
+            # list): unseen now, it is placed at once -- anew, if the servo gave up from
+            # the old framing -- and servoes from there on the next tick (this tick's
+            # error is not one of a pose the recording holds)
             self._place(cam)
-            if self._placed and self.report.status == IMPOSSIBLE:
-                self.report.status, self.report.reason = RUNNING, ""
+            if self._placed:
+                if self.report.status == IMPOSSIBLE:
+                    self.report.status, self.report.reason = RUNNING, ""
+                self.twist = np.zeros(6)
+                self._prev = None
+                return cam.pose
         if self.report.status == IMPOSSIBLE:
             self.twist = np.zeros(6)
             return cam.pose
@@ -425,20 +432,6 @@ def _framing_rot(eye, mid, mid_y: float, x: float):
     # Ry(yaw) Rx(pitch) of framing_pose
     A = ((cy, -sy * sp, -sy * cp), (0.0, cp, -sp), (sy, cy * sp, cy * cp))
     return V.matmul(R, A)
-
-
-def _log_so3(R: np.ndarray) -> np.ndarray:
-    """Rotation vector of R (axis * angle)."""
-    c = float(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))
-    th = math.acos(c)
-    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if th < 1e-6:
-        return 0.5 * v
-    if th > math.pi - 1e-4:
-        i = int(np.argmax(np.diag(R)))
-        a = R[:, i] + np.eye(3)[i]
-        return th * a / np.linalg.norm(a)
-    return th / (2.0 * math.sin(th)) * v
 
 
 class TwoShot(ShotTask):
