@@ -57,6 +57,11 @@ if [ -f "$stamp" ] && [ "$stamp" -nt pyproject.toml ] && [ "$stamp" -nt constrai
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -c constraints.txt -e '.[dev]'
+# our own modules' bytecode, written once: with PYTHONDONTWRITEBYTECODE set in the
+# shell (as on our CI machine) every command would otherwise compile ~120 modules
+# again (~0.3 s of a story's first tick: 1.3 -> 1.0 s measured on the museum)
+.venv/bin/python -m compileall -q -j 0 director hpts servo >/dev/null \
+  || echo "setup: compileall failed (commands will compile their modules each time)"
 # inkjs's compiler (Node), which keeps the stories' .ink dialogue and its compiled
 # JSON in sync (tests/test_grocery_ink.py); skipped with a message when npm is absent
 if command -v npm >/dev/null 2>&1; then
