@@ -256,7 +256,7 @@ class LeanPyrenderer(_PyRenderer):
         self._prim_programs: dict[tuple, ShaderProgram] = {}  # (prim, light counts)
         self._spheres: dict[int, tuple[float, float, float, float]] = {}
         self._mat_uniforms: dict[int, tuple[object, int, list]] = {}
-        self.drawn: list[str] = []  # names of the nodes the last lean pass drew
+        self._drawn: list = []  # (node, pose) the last lean pass drew, in order
 
     def delete(self):
         super().delete()
@@ -465,6 +465,11 @@ class LeanPyrenderer(_PyRenderer):
         trans.sort(reverse=True)
         return [(nodes[k], Ps[k]) for _, k in solid + trans]
 
+    @property
+    def drawn(self) -> list[str]:
+        """Names of the nodes the last lean pass drew, in drawing order."""
+        return [n.name for n, _ in self._drawn]
+
     def _sphere(self, mesh) -> tuple[float, float, float, float]:
         """The bounding sphere (centre, radius) of a mesh in its own frame, cached;
         radius inf for instanced meshes (never culled)."""
@@ -486,7 +491,7 @@ class LeanPyrenderer(_PyRenderer):
         raw = _raw_gl()
         light_counts = self._program_cache.light_counts
         drawn = self._lean_nodes(scene, V, P, cam_pos)
-        self.drawn = [n.name for n, _ in drawn]  # the last frame's nodes, in order
+        self._drawn = drawn
         for node, pose in drawn:
             m32 = np.ascontiguousarray(pose, dtype=np.float32)
             for prim in node.mesh.primitives:
