@@ -635,7 +635,7 @@ class GazeServo:
         )  # fmt: skip
         L.shape = (2, 6)
         h0, h1 = L.dot(J.take(chain.v_index, axis=1)).tolist()  # eq 3.5
-        q = [ql[i] for i in chain._q_list]
+        q = chain._q_pick(ql)
         lean = self._lean_velocity(chain, q, h0, h1, ex, ey, err, dt)
         if lean is None:
             return None
@@ -777,120 +777,146 @@ class GazeServo:
         the caller has them.  ``W⁺e1 = Hᵀ G⁻¹ e1`` (eq 3.6, the closed form of
         :func:`servo.linalg.pinv`), the null-projector column of the cut axis
         ``P[:, k] = e_k − Hᵀ G⁻¹ H[:, k]`` and eq 3.14 for it, the velocity scaling and
-        the limit test, in as few passes over the joints as possible (this is the gaze
-        servo's hot loop).  ``(q_new, q̇, cut)`` (lists, ``cut`` an index array), or
-        None when the general path must decide (rank < 2, more than one axis to cut, a
-        hard limit reached, the guard off)."""
+        the limit test.  This is the gaze servo's hot loop, written as two passes over
+        the joints: (1) G and the axes in their critical zone (eq 3.9, which depend on q
+        only); then, every velocity being ``q̇_j = c0 H[0, j] + c1 H[1, j]`` — the cut of
+        eq 3.14 only changes the two coefficients, ``c ← c − f G⁻¹ H[:, k]`` — (2) q̇,
+        max |q̇|/v_max and q + q̇ dt with the limit test (redone only when the velocity
+        limits scale q̇).  ``(q_new, q̇, cut)`` (lists, ``cut`` an index array), or None
+        when the general path must decide (rank < 2, more than one axis to cut, a hard
+        limit reached, the guard off)."""
+        if not self.hard_limits:
+            return None  # the method-alone stop rule: general path
+        per_axis, lo_t, hi_t = self._zone_lists(chain)
+        side = None
         if gram is None:
             a = b = c = 0.0
-            for u, w in zip(h0, h1, strict=True):
-                a += u * u
-                b += u * w
-                c += w * w
+            if per_axis is None:
+                for u, w in zip(h0, h1):
+                    a += u * u
+                    b += u * w
+                    c += w * w
+            else:  # pass 1: G = H Hᵀ and the critical zones (eq 3.9) together
+                k = 0
+                for u, w, v, lo_k, hi_k in zip(h0, h1, q, lo_t, hi_t):
+                    a += u * u
+                    b += u * w
+                    c += w * w
+                    if v >= hi_k:
+                        if side is None:
+                            side = {}
+                        side[k] = 1.0
+                    elif v <= lo_k:
+                        if side is None:
+                            side = {}
+                        side[k] = -1.0
+                    k += 1
         else:
             a, b, c = gram
+            if per_axis is not None:
+                for k, (v, lo_k, hi_k) in enumerate(zip(q, lo_t, hi_t)):
+                    if v >= hi_k:
+                        if side is None:
+                            side = {}
+                        side[k] = 1.0
+                    elif v <= lo_k:
+                        if side is None:
+                            side = {}
+                        side[k] = -1.0
         det = a * c - b * b
         half = 0.5 * (a + c)
         lmax = half + math.sqrt(max(0.0, half * half - det))
         tol = self.rank_tol
         if not (lmax > 0 and math.isfinite(lmax) and det > (tol * tol) * lmax * lmax):
             return None  # rank < 2: the general path (SVD) decides
-        if not self.hard_limits:
-            return None  # the method-alone stop rule: general path
         i = 1.0 / det
         g00, g01, g11 = c * i, -b * i, a * i
-        y0, y1 = g00 * e0 + g01 * e1_, g01 * e0 + g11 * e1_  # G⁻¹ e1
         nlam = -float(self.gain(err))  # −λ
-        lo_l, hi_l, inv_v = chain._lists
-        per_axis = self._per_axis
-        # one pass: q̇ = −λ W⁺ e1, the axes in their critical zone (eq 3.9), max |q̇|/v_max
-        qd = []
-        append = qd.append
-        side = None
-        m = 0.0
-        if per_axis is not None:
-            lo_t, hi_t = self._thresholds(per_axis, chain)
-            k = 0
-            for u, w, v, lo_k, hi_k, iv in zip(h0, h1, q, lo_t, hi_t, inv_v, strict=True):
-                d = nlam * (u * y0 + w * y1)
-                append(d)
-                if v >= hi_k:
-                    if side is None:
-                        side = {}
-                    side[k] = 1.0
-                elif v <= lo_k:
-                    if side is None:
-                        side = {}
-                    side[k] = -1.0
-                d = abs(d) * iv
-                if d > m:
-                    m = d
-                k += 1
-        else:
-            for u, w, iv in zip(h0, h1, inv_v, strict=True):
-                d = nlam * (u * y0 + w * y1)
-                append(d)
-                d = abs(d) * iv
-                if d > m:
-                    m = d
+        # q̇ = −λ W⁺ e1 = Hᵀ (−λ G⁻¹ e1): q̇_j = c0 H[0, j] + c1 H[1, j]
+        c0 = nlam * (g00 * e0 + g01 * e1_)
+        c1 = nlam * (g01 * e0 + g11 * e1_)
         cut = _NONE
+        k = -1
         if side:
             ptol = per_axis.tol
-            K = [j for j in side if side[j] * qd[j] > ptol]
-            if K:
-                if len(K) > 1 or chain.n - 2 < 1:
+            scale = 1.0  # max(1, max |q̇_j| over the zone)
+            qk = 0.0
+            for j, sj in side.items():
+                v = c0 * h0[j] + c1 * h1[j]
+                if sj * v > ptol:  # in difficulty: driven further toward its limit
+                    if k >= 0:
+                        return None  # two axes to cut: the general loop
+                    k, qk = j, v
+                v = abs(v)
+                if v > scale:
+                    scale = v
+            if k >= 0:
+                if chain.n - 2 < 1:
                     return None
-                k = K[0]
-                scale = 1.0  # max(1, max |q̇_j| over the zone), without a generator
-                for j in side:
-                    a_ = abs(qd[j])
-                    if a_ > scale:
-                        scale = a_
                 hk0, hk1 = h0[k], h1[k]
                 w0, w1 = g00 * hk0 + g01 * hk1, g01 * hk0 + g11 * hk1  # G⁻¹ H[:, k]
                 pkk = 1.0 - (hk0 * w0 + hk1 * w1)  # P[k, k] = 1 − (W⁺H)[k, k]
                 if not pkk > 1e-12:
                     return None
-                f = -qd[k] / pkk
-                if abs(qd[k] + pkk * f) > 1e-9 * scale:
+                f = -qk / pkk
+                if abs(qk + pkk * f) > 1e-9 * scale:
                     return None
-                # q̇ + P[:, k] f, P[:, k] = e_k − W⁺ H[:, k] (eq 3.14); axis k lands on 0
-                out = []
-                append = out.append
-                m = 0.0
-                for v, u, w, iv in zip(qd, h0, h1, inv_v, strict=True):
-                    d = v - (u * w0 + w * w1) * f
-                    append(d)
-                    d = abs(d) * iv
-                    if d > m:
-                        m = d
-                out[k] = 0.0
-                for j in side:
-                    if j != k and side[j] * out[j] > ptol:
+                # q̇ + P[:, k] f, P[:, k] = e_k − Hᵀ G⁻¹ H[:, k] (eq 3.14): the same
+                # form with c − f G⁻¹ H[:, k]; axis k lands on 0 (set below)
+                c0 -= w0 * f
+                c1 -= w1 * f
+                for j, sj in side.items():
+                    if j != k and sj * (c0 * h0[j] + c1 * h1[j]) > ptol:
                         return None  # cutting k drives another axis: the general loop
-                qd = out
                 cut = _one_axis(k)
+        lo_l, hi_l, inv_v = chain._lists
+        # pass 2: q̇, max |q̇_j| / v_max,j and q + q̇ dt inside the limits
+        qd = []
+        q_new = []
+        append, append_q = qd.append, q_new.append
+        m = 0.0
+        inside = True
+        for u, w, v, iv, lo, hi in zip(h0, h1, q, inv_v, lo_l, hi_l):
+            d = c0 * u + c1 * w
+            append(d)
+            v += d * dt
+            if v > hi or v < lo:
+                inside = False
+            append_q(v)
+            d = abs(d) * iv
+            if d > m:
+                m = d
+        if k >= 0:
+            qd[k] = 0.0
+            q_new[k] = q[k]
         if self.respect_velocity_limits and m > 1.0:
             qd = [v / m for v in qd]
-        q_new = []
-        append = q_new.append
-        for a_, v, lo, hi in zip(q, qd, lo_l, hi_l, strict=True):
-            a_ += v * dt
-            if a_ > hi or a_ < lo:
-                return None  # the hard-limit guard: general path
-            append(a_)
+            q_new = []
+            append_q = q_new.append
+            for v, d, lo, hi in zip(q, qd, lo_l, hi_l):
+                v += d * dt
+                if v > hi or v < lo:
+                    return None  # the hard-limit guard: general path
+                append_q(v)
+        elif not inside:
+            return None  # the hard-limit guard: general path
         return q_new, qd, cut
 
-    def _thresholds(self, per_axis: PerAxisLimits, chain: Chain) -> tuple[list, list]:
-        """The per-axis method's activation thresholds (eq 3.9) of ``chain`` as Python
-        floats, kept for the last (method, chain) pair: the lean tick reads them every
-        tick."""
+    def _zone_lists(self, chain: Chain) -> tuple[PerAxisLimits | None, list, list]:
+        """``(per-axis method or None, its activation thresholds q̄_min, q̄_max (eq 3.9) on
+        ``chain`` as Python floats)``, kept for the last (limits, chain) pair: the lean
+        tick reads them every tick."""
         hit = self._thresholds_for
-        if hit is not None and hit[0] is per_axis and hit[1] is chain:
+        if hit is not None and hit[0] is self.limits and hit[1] is chain:
             return hit[2]
-        _, _, _, lo_t, hi_t = _limits_prepared(per_axis, chain.lower, chain.upper)
-        self._thresholds_for = (per_axis, chain, (lo_t, hi_t))
-        return lo_t, hi_t
+        per_axis = self._per_axis
+        if per_axis is None:
+            val = (None, None, None)
+        else:
+            _, _, _, lo_t, hi_t = _limits_prepared(per_axis, chain.lower, chain.upper)
+            val = (per_axis, lo_t, hi_t)
+        self._thresholds_for = (self.limits, chain, val)
+        return val
 
     def _solve(self, chain, q_full, J, e1, L, ds, err, precision, t, dt, mu=0.0):
         """The chain's joint velocities for the task (e1, L): eq 3.5–3.8 with the

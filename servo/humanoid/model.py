@@ -64,6 +64,7 @@ import hashlib
 import importlib.metadata
 import json
 import math
+import operator
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -179,6 +180,10 @@ class Chain:
         # the same as Python floats, for the servo's per-tick scalar tests
         object.__setattr__(self, "_lists", (self.lower.tolist(), self.upper.tolist(), inv.tolist()))
         object.__setattr__(self, "_q_list", self.q_index.tolist())
+        # the chain's joint values picked out of the full q as a list, in one C call
+        ql = self.q_index.tolist()
+        pick = operator.itemgetter(*ql) if len(ql) > 1 else (lambda q, _i=ql: [q[i] for i in _i])
+        object.__setattr__(self, "_q_pick", pick)
 
     @property
     def n(self) -> int:
