@@ -21,9 +21,9 @@ import numpy as np
 
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, Report
 from director.world import H2W_R
-from servo.features import Line, Point, Stack
+from servo.features import Line
 from servo.humanoid.eyelids import Eyelids
-from servo.humanoid.gaze import GazeServo, GazeTask, look_at_point
+from servo.humanoid.gaze import GazeServo, GazeTask, PointLine, look_at_point
 from servo.humanoid.locomotion import Locomotion
 from servo.humanoid.model import HUMAN_CHAINS, Humanoid
 from servo.humanoid.realism import HumanSpeedLimits, RestPosture, human_paced_step
@@ -129,6 +129,7 @@ class HumanoidAgent:
         self.q[humanoid.q_index("root_yaw")] = math.radians(heading_deg)
         self.yaw_i = humanoid.q_index("root_yaw")
         self.root_i = np.array([humanoid.q_index(n) for n in ("root_x", "root_y", "root_z")])
+        self._root_l = tuple(self.root_i.tolist())
         self.gaze: GazeServo | None = None
         self.gaze_task = None
         self.gaze_handle = None
@@ -174,26 +175,34 @@ class HumanoidAgent:
         self._horizon_pending = False
         self._head_rest: tuple[np.ndarray, np.ndarray] | None = None  # (q, target) at rest
         self._time = 0.0  # the time of the next step (a gaze shift set now starts then)
+        self._gaze_memo: dict = {}  # set_gaze's target per time, within one gaze step
         #: the legs are posed by a scripted pose (seated: director.scenario_prims), not by
         #: the locomotion's IK on feet the pose has taken off the ground
         self.legs_posed = False
 
     # -- frames -----------------------------------------------------------------
     def to_world(self, p_h: np.ndarray) -> np.ndarray:
-        return H2W_R @ p_h + np.array([0.0, 0.0, self.ground])
+        """``H2W_R p + (0, 0, ground)``, i.e. (x, −z, y + ground), on floats."""
+        x, y, z = np.asarray(p_h, dtype=float).tolist()
+        return np.array((x, 0.0 - z, y + self.ground))
 
     def to_humanoid(self, p_w) -> np.ndarray:
-        return H2W_R.T @ (np.asarray(p_w, dtype=float) - np.array([0.0, 0.0, self.ground]))
+        """``H2W_Rᵀ (p − (0, 0, ground))``, i.e. (x, z − ground, −y), on floats."""
+        x, y, z = np.asarray(p_w, dtype=float).tolist()
+        return np.array((x, z - self.ground, 0.0 - y))
 
     @property
     def root(self) -> np.ndarray:
         """World position of the pelvis."""
-        return self.to_world(self.q[self.root_i])
+        q = self.q
+        i, j, k = self._root_l
+        return np.array((float(q[i]), 0.0 - float(q[k]), float(q[j]) + self.ground))
 
     @property
     def feet(self) -> np.ndarray:
-        r = self.root
-        return np.array([r[0], r[1], 0.0])
+        q = self.q
+        i, _, k = self._root_l
+        return np.array((float(q[i]), 0.0 - float(q[k]), 0.0))
 
     def centre(self) -> np.ndarray:
         """The body's centre for cameras (chest height)."""
@@ -240,8 +249,17 @@ class HumanoidAgent:
             self.gaze_handle.cancel()
         now = self._time if t is None else float(t)
 
+        memo = self._gaze_memo = {}
+
         def fn(tt):
-            return self.to_humanoid(target_fn(tt))
+            # the target in the humanoid frame, remembered per time within one gaze
+            # step (_gaze_step clears it: the world may move between steps); the
+            # realistic gaze asks for it up to a dozen times a tick
+            p = memo.get(tt)
+            if p is None:
+                p = memo[tt] = self.to_humanoid(target_fn(tt))
+                p.setflags(write=False)
+            return p
 
         if self.realistic_gaze:
             self._shift(fn, now)
@@ -410,7 +428,7 @@ class HumanoidAgent:
         def feature(t):
             if memo[0] != t:
                 p = virtual(t)
-                memo[0], memo[1] = t, Stack([Point(p), Line(p, direction_fn(t))])
+                memo[0], memo[1] = t, PointLine(p, direction_fn(t))
             return memo[1]
 
         return GazeTask(name, feature, desired, 1e-3, True)
@@ -539,6 +557,7 @@ class HumanoidAgent:
         q[self.yaw_i] = self.q[self.yaw_i]
         self.q = q
         self.eye_fine[0] = 0.0
+        self._gaze_memo.clear()  # the target may follow this body (glance_down): moved
         if self.gaze_target is not None and not (
                 self.gaze_handle is not None and self.gaze_handle.suspended):
             if self.realistic_gaze:
@@ -565,6 +584,7 @@ class HumanoidAgent:
         of the tick while it is in flight, :attr:`eye_fine`: the body interpolated
         linearly from ``q_start``, the configuration recorded at t, to the new one --
         what ``director report --gaze`` reconstructs)."""
+        self._gaze_memo.clear()  # the world (other actors, objects) moved since
         qh0 = self._head_q(self.q)
         rows = self._head_pose(qh0)
         self._eye_pos = np.array((rows[0][3], rows[1][3], rows[2][3]))

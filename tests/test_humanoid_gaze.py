@@ -408,3 +408,72 @@ def test_lean_look_at_path_equals_the_general_path(human, limits):
     assert (cuts > 50) == (limits is not None)  # the per-axis cut was exercised
     c = lean.chain
     assert violation(c.get(qa), c.lower, c.upper).max() == 0.0
+
+
+def test_lean_point_and_line_path_equals_the_general_path(human):
+    """The humanoid head's task (a point + the vertical through it, the trunk upright in
+    the null space: director.humanoid_agent) on its lean tick (H⁺ = B⁺A⁺, one 3×3
+    Cholesky) and on the general one (the same features as a plain Stack: SVD), tick by
+    tick, a target sweeping round and up and down the body."""
+    from director.humanoid_agent import BodyRest, HumanoidAgent
+    from servo.features import Line
+    from servo.humanoid.gaze import GazeTask, PointLine
+    from servo.humanoid.model import HUMAN_CHAINS
+
+    h = human
+    chain = h.chain(HUMAN_CHAINS["10dof"][:-2])
+    q0 = h.q_neutral.copy()
+    p0 = h.eyes_pose(q0)[:3, 3]
+
+    def target(t):
+        return p0 + np.array([1.5 * np.cos(0.8 * t), 0.3 * np.sin(t) - 0.2,
+                              -1.0 + 0.5 * np.sin(0.5 * t)])
+
+    def make(feature):
+        task = GazeTask("head", feature, HumanoidAgent._VERTICAL, 1e-3, True)
+        return GazeServo(h, chain, task, gain=6.0, secondary=[BodyRest(chain)],
+                         stall_time=None)
+
+    lean = make(lambda t: PointLine(target(t), h.up))
+    general = make(lambda t: Stack([Point(target(t)), Line(target(t), h.up)]))
+    taken = []
+    step_pl = GazeServo._step_point_line
+
+    def spy(self, *a):
+        r = step_pl(self, *a)
+        taken.append(r is not None)
+        return r
+
+    qa = qb = q0
+    try:
+        GazeServo._step_point_line = spy
+        for k in range(200):
+            qa, sa, ia = lean.step(qa, 0.04, 0.04 * k)
+            qb, sb, ib = general.step(qb, 0.04, 0.04 * k)
+            assert sa is sb and ia.rank == ib.rank == 3
+            np.testing.assert_allclose(ia.error, ib.error, rtol=0, atol=1e-11)
+            np.testing.assert_allclose(ia.qdot, ib.qdot, rtol=1e-9, atol=1e-11)
+            np.testing.assert_allclose(qa, qb, rtol=0, atol=1e-10)
+    finally:
+        GazeServo._step_point_line = step_pl
+    # both served: the lean tick mostly, the general one when a hard limit is reached
+    assert 100 < sum(taken) < len(taken)
+
+
+def test_point_line_is_the_stack_of_its_point_and_line():
+    from servo.features import Line
+    from servo.humanoid.gaze import PointLine
+
+    p, u = np.array([0.3, -0.1, 2.0]), np.array([0.2, 1.0, 0.1])
+    f, g = PointLine(p, u), Stack([Point(p), Line(p, u)])
+    M = np.eye(4)
+    M[:3, 3] = [0.1, 0.2, -0.3]
+    s1, L1 = f.value_and_interaction(M)
+    s2, L2 = g.value_and_interaction(M)
+    assert f.size == g.size == 4 and f.angular == g.angular == (3,)
+    np.testing.assert_array_equal(s1, s2)
+    np.testing.assert_array_equal(L1, L2)
+    with pytest.raises(ValueError, match="non-zero"):
+        PointLine(p, [0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="finite"):
+        PointLine([np.nan, 0.0, 1.0], u)

@@ -188,3 +188,32 @@ def test_eyeballs_stay_in_their_sockets_and_lids_follow_the_eye_pitch(human):
     # head frame y up: eyes 20 deg up -> the margin ~14 deg higher than at 0 (0.7 x pitch)
     elev = np.degrees(np.arcsin(np.clip(np.array(lids)[:, 1], -1, 1)))
     assert elev[4] - elev[2] > 10.0 and elev[2] - elev[0] > 10.0
+
+
+def test_a_target_moved_while_the_head_rests_is_followed(human):
+    """The gaze target is re-read every tick (the agent remembers it only within one
+    gaze step): once the head has come to rest on a still target, moving that target
+    (the same target function, the world changed) makes the head turn to it again."""
+    from director.humanoid_agent import HumanoidAgent
+
+    a = HumanoidAgent("ann", human, (0.0, 0.0), 0.0, np.random.default_rng(0), blink_rate=0.0)
+    e = a.eyes_pose()[:3, 3]
+    spot = [e + np.array([2.0, 0.0, 0.0])]  # 2 m ahead (the world is z up, x ahead)
+    a.set_gaze(lambda t: spot[0], 0.02, None)
+    t = 0.0
+    for _ in range(100):
+        a.step(t, 0.04)
+        t += 0.04
+    assert a._head_rest is not None  # at rest on the still target
+
+    def off_target(p):
+        M = a.eyes_pose()
+        d = (p - M[:3, 3]) / np.linalg.norm(p - M[:3, 3])
+        return math.degrees(math.acos(min(1.0, float(M[:3, 2] @ d))))
+
+    spot[0] = e + 2.0 * np.array([math.cos(math.radians(50)), math.sin(math.radians(50)), 0.0])
+    assert off_target(spot[0]) > 45
+    for _ in range(75):
+        a.step(t, 0.04)
+        t += 0.04
+    assert off_target(spot[0]) < 2.0  # beyond the eyes' 28 deg: the head turned too

@@ -52,7 +52,15 @@ from servo.humanoid.limits import _prepared as _limits_prepared
 from servo.humanoid.model import Chain, Humanoid, HumanoidError
 from servo.humanoid.transitions import BodyFrame, ChainSwitch, blend_weight, polar_interpolate
 from servo.law import TaskStatus
-from servo.linalg import RCOND, cascade_step, null_projector, pinv, pinv_damped, rank
+from servo.linalg import (
+    CHOLESKY_PIVOT_RATIO,
+    RCOND,
+    cascade_step,
+    null_projector,
+    pinv,
+    pinv_damped,
+    rank,
+)
 from servo.se3 import inv
 
 __all__ = [
@@ -63,6 +71,7 @@ __all__ = [
     "look_from_distance",
     "look_with_axis",
     "look_at_rectangle",
+    "PointLine",
     "TaskStatus",
 ]
 
@@ -79,6 +88,44 @@ def _target_fn(target: Target, what: str) -> tuple[Callable[[float], np.ndarray]
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise ValueError(f"{what} must be a finite 3-vector or a function of time, got {target!r}")
     return (lambda t: p), False
+
+
+class PointLine(Stack):
+    """``Stack([Point(point), Line(point, direction)])`` — a point and a line through it
+    (``look_with_axis``'s feature, the humanoid head's task: thesis §3.2) — built cheaply
+    (the head's task makes one per tick): the two features are made only when a generic
+    method asks for them; :meth:`GazeServo.step` reads the point and the direction
+    directly (its lean point-and-line tick, :meth:`GazeServo._step_point_line`)."""
+
+    size = 4
+    angular = (3,)
+
+    @classmethod
+    def examples(cls):
+        return {"point_line": cls([0.1, -0.2, 0.1], [1.0, 0.3, 0.2])}
+
+    def __init__(self, point, direction):
+        px, py, pz = (float(v) for v in point)
+        ux, uy, uz = (float(v) for v in direction)
+        nu = math.sqrt(ux * ux + uy * uy + uz * uz)
+        if not math.isfinite(px + py + pz + nu):
+            raise ValueError(f"PointLine needs finite 3-vectors, got {point!r}, {direction!r}")
+        if nu < 1e-12:
+            raise ValueError("Line direction must be non-zero")
+        self._p = (px, py, pz)
+        self._d = (ux, uy, uz)  # as given (Line normalises its own copy)
+        self._u = (ux / nu, uy / nu, uz / nu)
+        self._features: list | None = None
+
+    @property
+    def features(self) -> list:  # type: ignore[override]
+        if self._features is None:
+            self._features = [Point(self._p), Line(self._p, self._d)]
+        return self._features
+
+    @features.setter
+    def features(self, value) -> None:  # pragma: no cover - Stack.__init__ is not called
+        self._features = list(value)
 
 
 @dataclass
@@ -136,7 +183,7 @@ def look_with_axis(target: Target, axis: Sequence[float], precision: float = 1e-
     )
     return GazeTask(
         "look_with_axis",
-        lambda t: Stack([Point(fn(t)), Line(fn(t), a)]),
+        lambda t: PointLine(fn(t), a),
         desired,
         precision,
         moving,
@@ -595,6 +642,8 @@ class GazeServo:
         task = self.task
         feature = task.feature_at(t)
         if type(feature) is not Point or (task.moving and self.compensation > 0.0):
+            if type(feature) is PointLine:
+                return self._step_point_line(feature, q_full, dt, t)
             return None
         if self.secondary or self._limit_term is not None:
             return None
@@ -649,6 +698,141 @@ class GazeServo:
         status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
         info = StepInfo(np.array((ex, ey)), err, 2, np.array(qd), "", cut, _NONE, chain.name)
         return out, status, info
+
+    def _step_point_line(self, feature: PointLine, q_full, dt, t):
+        """The humanoid head's tick — a point and the line through it (:class:`PointLine`,
+        rank 3), at most one secondary term, no limit method, no tracking term — on
+        Python floats and a few small products.  The line passes through the point, so
+        its image passes through the point's: ``ρ ≡ x cos θ + y sin θ``, hence the ρ row
+        of L is ``L_ρ = c L_x + s L_y + k L_θ`` (c, s = cos θ, sin θ, k = y c − x s) and
+        ``H = A B`` with ``B`` the x, y, θ rows of H (3 × n, full rank) and A (4 × 3,
+        full column rank).  So ``H⁺ = B⁺ A⁺`` (eq 3.6's W⁺ without an SVD):
+        ``A⁺ e1 = v − a (a·v) / (1 + ‖a‖²)``, ``v = Aᵀ e1``, a = (c, s, k)
+        (Sherman–Morrison), ``B⁺ = Bᵀ G⁻¹``, G = B Bᵀ by one 3 × 3 Cholesky
+        factorisation, and the null projector ``P = I − B⁺B`` (eq 3.6–3.8:
+        ``q̇ = −λ (Bᵀ G⁻¹ (A⁺e1 − B e2) + e2)``).  The same tick as the general path
+        (tested tick by tick); None — nothing changed, the general path decides — in
+        every other case (a degenerate feature, G's pivots below
+        ``CHOLESKY_PIVOT_RATIO`` of the largest: the SVD decides the rank, a hard limit
+        reached, a bad secondary term, the stall rule firing)."""
+        task = self.task
+        if task.moving and self.compensation > 0.0:
+            return None
+        if self.limits is not None or len(self.secondary) > 1 or not self.hard_limits:
+            return None
+        h = self.humanoid
+        if type(q_full) is not np.ndarray or q_full.dtype != np.float64:
+            return None
+        ql = q_full.tolist()
+        if len(ql) != h._nq or q_full.ndim != 1 or not math.isfinite(sum(ql)):
+            return None
+        rows, J = h._eyes_rows_and_jacobian(q_full)
+        (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz), _ = rows
+        px, py, pz = feature._p
+        dx, dy, dz = px - ox, py - oy, pz - oz
+        # the point in the eyes, Rᵀ (p − o), and the line's direction, Rᵀ u
+        X = r00 * dx + r10 * dy + r20 * dz
+        Y = r01 * dx + r11 * dy + r21 * dz
+        Z = r02 * dx + r12 * dy + r22 * dz
+        if Z <= MIN_DEPTH:
+            return None
+        ux, uy, uz = feature._u
+        u0 = r00 * ux + r10 * uy + r20 * uz
+        u1 = r01 * ux + r11 * uy + r21 * uz
+        u2 = r02 * ux + r12 * uy + r22 * uz
+        # the plane of the line and the optical centre: n = P × u (Annex B)
+        n0, n1, n2 = Y * u2 - Z * u1, Z * u0 - X * u2, X * u1 - Y * u0
+        r2 = n0 * n0 + n1 * n1
+        r = math.sqrt(r2)
+        if math.sqrt(r2 + n2 * n2) < 1e-9 or r < 1e-9 * max(1.0, abs(n2)):
+            return None  # Line's degeneracies: the general path reports them
+        iz = 1.0 / Z
+        x, y = X * iz, Y * iz
+        rho, theta = -n2 / r, math.atan2(n1, n0)
+        d0, d1, d2, d3 = task.desired.tolist()
+        e0, e1_, e2_ = x - d0, y - d1, rho - d2
+        e3 = math.pi - (math.pi - (theta - d3)) % (2.0 * math.pi)  # wrapped (−π, π]
+        err = math.sqrt(e0 * e0 + e1_ * e1_ + e2_ * e2_ + e3 * e3)
+        precision = task.precision
+        progress = err < 0.99 * self._best_err or err < precision or task.moving
+        if (
+            not progress
+            and self.stall_time is not None
+            and self._since_best + dt > self.stall_time
+        ):
+            return None  # the stall rule stops the task: the general path reports it
+        # L's x, y (eq 2.6) and θ rows (Line: θ̇ = g·ṅ, g = (−n1, n0, 0)/r², ṅ = [u]× v
+        # + [n]× ω; a row times [a]× is the row × a)
+        g0, g1 = -n1 / r2, n0 / r2
+        L = np.array(
+            (
+                -iz, 0.0, x * iz, x * y, -(1.0 + x * x), y,
+                0.0, -iz, y * iz, 1.0 + y * y, -x * y, -x,
+                g1 * u2, -g0 * u2, g0 * u1 - g1 * u0, g1 * n2, -g0 * n2, g0 * n1 - g1 * n0,
+            )
+        )  # fmt: skip
+        L.shape = (3, 6)
+        chain = self.chain
+        B = L.dot(J.take(chain.v_index, axis=1))  # x, y, θ rows of H = L·J (eq 3.5)
+        (a00, a01, a02), (_, a11, a12), (_, _, a22) = B.dot(B.T).tolist()  # G = B Bᵀ
+        # Cholesky G = C Cᵀ; pivots compared as pinv_small does (else the SVD decides)
+        if not a00 > 0.0:
+            return None
+        c00 = math.sqrt(a00)
+        c10, c20 = a01 / c00, a02 / c00
+        t11 = a11 - c10 * c10
+        if not t11 > 0.0:
+            return None
+        c11 = math.sqrt(t11)
+        c21 = (a12 - c20 * c10) / c11
+        t22 = a22 - c20 * c20 - c21 * c21
+        if not t22 > 0.0:
+            return None
+        c22 = math.sqrt(t22)
+        if not min(c00, c11, c22) > CHOLESKY_PIVOT_RATIO * max(c00, c11, c22):
+            return None
+        # A⁺ e1 (A: rows x → (1,0,0), y → (0,1,0), ρ → (c, s, k), θ → (0,0,1))
+        cs, sn = n0 / r, n1 / r
+        k = y * cs - x * sn
+        v0, v1, v2 = e0 + cs * e2_, e1_ + sn * e2_, e3 + k * e2_
+        f = (cs * v0 + sn * v1 + k * v2) / (1.0 + cs * cs + sn * sn + k * k)
+        w0, w1, w2 = v0 - f * cs, v1 - f * sn, v2 - f * k
+        q = q_full[chain.q_index]
+        e2 = None
+        if self.secondary:
+            term = self.secondary[0]
+            e2 = np.asarray(term.gradient(q, chain, t), dtype=float)
+            if e2.shape != (chain.n,) or not math.isfinite(float(e2.sum())):
+                return None  # the general path says what is wrong with it
+            b0, b1, b2 = B.dot(e2).tolist()
+            w0, w1, w2 = w0 - b0, w1 - b1, w2 - b2
+        # G⁻¹ (A⁺e1 − B e2): forward then back substitution
+        z0 = w0 / c00
+        z1 = (w1 - c10 * z0) / c11
+        z2 = (w2 - c20 * z0 - c21 * z1) / c22
+        z2 = z2 / c22
+        z1 = (z1 - c21 * z2) / c11
+        z0 = (z0 - c10 * z1 - c20 * z2) / c00
+        lam = float(self.gain(err))
+        qdot = B.T.dot((z0, z1, z2))
+        if e2 is not None:
+            qdot += e2
+        qdot *= -lam
+        lo_l, hi_l, inv_v = chain._lists
+        if self.respect_velocity_limits:
+            qdot = _velocity_scaled(qdot, inv_v)
+        q_new = q + qdot * dt
+        if any(v > b or v < a_ for v, a_, b in zip(q_new.tolist(), lo_l, hi_l)):
+            return None  # the hard-limit guard: general path
+        if progress:
+            self._best_err, self._since_best = err, 0.0
+        else:
+            self._since_best += dt
+        out = q_full.copy()
+        out[chain.q_index] = q_new
+        status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
+        e = np.array((e0, e1_, e2_, e3))
+        return out, status, StepInfo(e, err, 3, qdot, "", _NONE, _NONE, chain.name)
 
     def _step_plain(self, q_full, dt, t):
         chain = self.chain
