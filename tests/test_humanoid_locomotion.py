@@ -371,3 +371,25 @@ def test_legs_posed_elsewhere_are_left_alone(human):
         q = q_new
     assert loco.ik_fallbacks == 0 and info.ik_residual_m == 0.0
     assert q[human.q_index("root_x")] > 0.0  # the root still follows the request
+
+
+def test_standing_still_reuses_the_last_legs_bit_for_bit(human):
+    """A tick with the same root, legs and foot targets as the last one gives the same
+    legs: the locomotion keeps them (no kinematics, no IK) -- the same q, bit for bit,
+    as solving again; walking (new targets every tick) solves."""
+    a, b = Locomotion(human), Locomotion(human)
+    qa = qb = human.q_neutral.copy()
+    v_walk, v_stop = np.array([0.8, 0.0, 0.0]), np.zeros(3)
+    hits, walking_hits = 0, 0
+    for k in range(150):
+        v = v_walk if 20 <= k < 70 else v_stop
+        b._legs_memo = None  # b solves every tick
+        before = a._legs_memo
+        qa, ia = a.step(qa, v, 0.04)
+        qb, ib = b.step(qb, v, 0.04)
+        hit = a._legs_memo is before and before is not None
+        hits += hit
+        walking_hits += hit and 20 < k < 70
+        assert qa.tobytes() == qb.tobytes() and ia.ik_residual_m == ib.ik_residual_m
+    assert a.ik_fallbacks == b.ik_fallbacks
+    assert hits > 30 and walking_hits == 0  # standing still reuses, walking solves

@@ -310,6 +310,14 @@ class Locomotion:
                          for s in SIDES}
         self._limits = {s: (self.lower[self.legs[s]].tolist(), self.upper[self.legs[s]].tolist())
                         for s in SIDES}
+        # what the legs' IK reads of q: the joints carrying the hips (root, pelvis) and
+        # the legs' own (the iterative fallback's warm start); a tick with the same
+        # values and foot targets as the last one gives the same legs (standing still)
+        hips_q = {int(self.model.joints[j].idx_q) for s in SIDES
+                  for j in self.model.supports[self.model.parents[hips[s]]] if j > 0}
+        self._legs_key_i = np.array(sorted(
+            hips_q | {int(i) for s in SIDES for i in np.atleast_1d(self.legs[s])}))
+        self._legs_memo: tuple | None = None  # (key, leg values, residual, fallbacks)
         up, fwd = self.up.tolist(), self.forward.tolist()
         self._up, self._fwd0 = tuple(up), tuple(fwd)
         self._left0t, self._right0t = tuple(self._left0.tolist()), tuple(self._right0.tolist())
@@ -479,8 +487,19 @@ class Locomotion:
         # 7. legs by IK on the foot targets (feet flat: the standing foot's orientation
         #    turned with the body)
         resid = 0.0
+        memo_key = None
         if legs:
-            pin.forwardKinematics(self.model, self.data, q)  # the hips' parent placements
+            memo_key = (q[self._legs_key_i].tobytes(), R,
+                        tuple(f.world for f in feet.values()), self.leg_ik)
+            memo = self._legs_memo
+            if memo is not None and memo[0] == memo_key:  # the same IK as last tick
+                q[self._legs_key_i] = memo[1]
+                resid = memo[2]
+                self.ik_fallbacks += memo[3]
+                legs = False
+            else:
+                pin.forwardKinematics(self.model, self.data, q)  # the hips' parents
+        fallbacks = self.ik_fallbacks
         for f in feet.values() if legs else ():
             Rf = self._foot_rot0_t[f.side]
             Rw = (R[0] * Rf[0] + R[1] * Rf[3] + R[2] * Rf[6],
@@ -499,6 +518,9 @@ class Locomotion:
                 r = self._solve_leg(q, f.side, pin.SE3(np.array(Rw).reshape(3, 3),
                                                        np.array(f.world)))
             resid = max(resid, r)
+        if legs:
+            self._legs_memo = (memo_key, q[self._legs_key_i].copy(), resid,
+                               self.ik_fallbacks - fallbacks)
         info = LocomotionInfo(
             walking=self.walking,
             phase=self.phase,
