@@ -477,3 +477,37 @@ def test_point_line_is_the_stack_of_its_point_and_line():
         PointLine(p, [0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="finite"):
         PointLine([np.nan, 0.0, 1.0], u)
+
+
+def test_lean_look_at_tick_follows_run_time_changes_and_reports_arrays(human):
+    """The look-at tick gathers its constants once (chain, limits, gain, Pinocchio data):
+    changing any of them at run time takes effect on the next tick, as on a fresh servo;
+    its info reports e1 and q̇ as arrays like every other tick, and they can be set."""
+    q = human.q_neutral.copy()
+    q[human.q_index("middle_cervical_Y")] = 0.3
+    target = ahead(human, q, 50, 10, 1.5)
+
+    def fresh(chain, gain, limits):
+        return GazeServo(human, chain, look_at_point(target), gain=gain, limits=limits,
+                         stall_time=None)  # fmt: skip
+
+    servo = fresh("10dof", 3.0, None)
+    q1, _, info = servo.step(q, DT)
+    assert type(info.error) is np.ndarray and info.error.shape == (2,)
+    assert type(info.qdot) is np.ndarray and info.qdot.shape == (10,)
+    np.testing.assert_allclose(q1[servo.chain.q_index], q[servo.chain.q_index] + info.qdot * DT)
+    info.qdot = np.zeros(10)  # what servo.humanoid.realism does
+    cuts = []
+    assert not info.qdot.any()
+    for chain, gain, limits in [("5dof", 3.0, None), ("5dof", 6.0, None),
+                                ("10dof", 6.0, PerAxisLimits(rho=0.2))]:  # fmt: skip
+        servo.set_chain(chain)
+        servo.gain = fresh(chain, gain, limits).gain
+        servo.limits = limits
+        qa, sa, ia = servo.step(q1, DT)
+        qb, sb, ib = fresh(chain, gain, limits).step(q1, DT)
+        assert sa is sb and list(ia.cut) == list(ib.cut)
+        cuts.append(len(ia.cut))
+        np.testing.assert_array_equal(qa, qb)
+        np.testing.assert_array_equal(ia.qdot, ib.qdot)
+    assert cuts == [0, 0, 1]  # wider critical zones (ρ = 0.2): the lean tick cuts one axis

@@ -45,11 +45,12 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+import pinocchio as pin
 
 from servo.features import MIN_DEPTH, Feature, Line, Point, Points, Sphere, Stack
 from servo.humanoid.limits import GradientLimits, PerAxisLimits
 from servo.humanoid.limits import _prepared as _limits_prepared
-from servo.humanoid.model import Chain, Humanoid, HumanoidError
+from servo.humanoid.model import _LOCAL, Chain, Humanoid, HumanoidError
 from servo.humanoid.transitions import BodyFrame, ChainSwitch, blend_weight, polar_interpolate
 from servo.law import TaskStatus
 from servo.linalg import (
@@ -75,6 +76,7 @@ __all__ = [
     "TaskStatus",
 ]
 
+_frame_jacobian = pin.computeFrameJacobian
 _NONE = np.zeros(0, dtype=int)
 _NONE.setflags(write=False)
 Target = np.ndarray | Sequence[float] | Callable[[float], np.ndarray]
@@ -260,6 +262,47 @@ class StepInfo:
     alpha: float | None = None  # the transition's blend weight α(v), None out of one
 
 
+class _PointInfo(StepInfo):
+    """The :class:`StepInfo` of a :meth:`GazeServo._step_point` tick: its ``error`` and
+    ``qdot`` arrays are made from the tick's floats when first read (most ticks are
+    never asked), then kept; assigning either works as on a StepInfo."""
+
+    __slots__ = ("_e", "_qd")
+
+    def __init__(self, e: tuple, err: float, qd: list, cut: np.ndarray, chain: str) -> None:
+        self._e = e
+        self._qd = qd
+        self.error_norm = err
+        self.rank = 2
+        self.reason = ""
+        self.cut = cut
+        self.clamped = _NONE
+        self.chain = chain
+        self.alpha = None
+
+    @property  # type: ignore[override]
+    def error(self) -> np.ndarray:
+        e = self._e
+        if type(e) is tuple:
+            e = self._e = np.array(e)
+        return e
+
+    @error.setter
+    def error(self, value) -> None:
+        self._e = value if type(value) is not tuple else np.array(value)
+
+    @property  # type: ignore[override]
+    def qdot(self) -> np.ndarray:
+        qd = self._qd
+        if type(qd) is list:
+            qd = self._qd = np.array(qd)
+        return qd
+
+    @qdot.setter
+    def qdot(self, value) -> None:
+        self._qd = value if type(value) is not list else np.array(value)
+
+
 @dataclass(slots=True)
 class _Solution:
     q_new: np.ndarray | list  # the chain's new joint values
@@ -431,7 +474,12 @@ def _gain_fn(gain) -> Callable[[float], float]:
     g = float(gain)
     if not (np.isfinite(g) and g >= 0):
         raise ValueError(f"gain must be a finite number >= 0, got {gain!r}")
-    return lambda x: g
+
+    def constant(x: float) -> float:
+        return g
+
+    constant._constant = g  # type: ignore[attr-defined]  # read by _point_constants
+    return constant
 
 
 class GazeServo:
@@ -465,6 +513,7 @@ class GazeServo:
     ) -> None:
         self.humanoid = humanoid
         self._thresholds_for: tuple | None = None
+        self._point_const: tuple | None = None  # see _point_constants
         self._transition: _Transition | None = None
         self.set_chain(chain)
         self.set_task(task)
@@ -631,31 +680,79 @@ class GazeServo:
         return self._step_transition(q_full, dt, t, tr, alpha)
 
     def _step_fused(self, q_full, dt, t):
-        """The commonest tick — look at one point (no tracking term), no secondary term,
-        no limits or the per-axis method, nothing unusual — in one pass on Python floats:
-        Pinocchio's eyes Jacobian and pose (one call), the point in the eyes and its
-        interaction rows (eq 2.6), ``H = L·J`` (eq 3.5, one product), then
-        :meth:`_lean_velocity` (eq 3.6, 3.14).  The same tick as :meth:`_step_plain`
-        (tested tick by tick); None — and nothing is changed, the general path decides
-        and reports — in every other case (a bad q, the target behind the eyes, rank
-        loss, two axes to cut, a hard limit reached, the stall rule firing)."""
+        """The commonest ticks on Python floats: looking at one point
+        (:meth:`_step_point`) or at a point and a line through it
+        (:meth:`_step_point_line`).  None — nothing changed, the general path decides
+        and reports — in every other case."""
         task = self.task
         feature = task.feature_at(t)
-        if type(feature) is not Point or (task.moving and self.compensation > 0.0):
-            if type(feature) is PointLine:
-                return self._step_point_line(feature, q_full, dt, t)
+        if type(feature) is Point:
+            if task.moving and self.compensation > 0.0:
+                return None
+            return self._step_point(feature, q_full, dt)
+        if type(feature) is PointLine:
+            return self._step_point_line(feature, q_full, dt, t)
+        return None
+
+    def _point_constants(self) -> tuple:
+        """What :meth:`_step_point` reads every tick, gathered once per (limits, chain,
+        gain, Pinocchio data): the chain's indices, limits and inverse velocity limits,
+        the activation thresholds q̄_min, q̄_max of eq 3.9 as Python floats, Pinocchio's
+        model, data and its ``iMf[0]`` (updated in place by every Jacobian call, see
+        :meth:`Humanoid._eyes_rows_and_jacobian`), the gain when it is a constant."""
+        chain, h = self.chain, self.humanoid
+        per_axis, lo_t, hi_t = self._zone_lists(chain)
+        data = h.data
+        h._eyes_rows_and_jacobian(h.q_neutral)  # makes h._iMf0 this data's
+        lo_l, hi_l, inv_v = chain._lists
+        gain = self.gain
+        const = getattr(gain, "_constant", None)
+        val = (
+            self.limits, chain, gain, data,  # the key
+            h.model, h._iMf0[1], h.eyes_frame_id, h._nq,
+            chain._v_pick, chain.q_index, chain._q_pick, chain.name, chain.n,
+            lo_t, hi_t, None if per_axis is None else per_axis.tol,
+            lo_l, hi_l, inv_v, const,
+        )  # fmt: skip
+        self._point_const = val
+        return val
+
+    def _step_point(self, feature: Point, q_full, dt):
+        """Look at one point — no tracking term, no secondary term, no limits or the
+        per-axis method, nothing unusual — in one method on Python floats: Pinocchio's
+        eyes Jacobian and pose (one call), the point in the eyes and its interaction rows
+        (eq 2.6), ``H = L·J`` (eq 3.5, one product), then the joint velocities as
+        :meth:`_lean_velocity` computes them (eq 3.6, 3.9, 3.14; its two passes over the
+        joints, written here inline with the constants of :meth:`_point_constants`).
+        The same tick as :meth:`_step_plain` (tested tick by tick); None — and nothing
+        is changed, the general path decides and reports — in every other case (a bad q,
+        the target behind the eyes, rank loss, two axes to cut, a hard limit reached,
+        the stall rule firing)."""
+        if self.secondary or self._limit_term is not None or not self.hard_limits:
             return None
-        if self.secondary or self._limit_term is not None:
-            return None
-        h = self.humanoid
         if type(q_full) is not np.ndarray or q_full.dtype != np.float64:
             return None
+        K = self._point_const
+        if (
+            K is None
+            or K[0] is not self.limits
+            or K[1] is not self.chain
+            or K[2] is not self.gain
+            or K[3] is not self.humanoid.data
+        ):
+            K = self._point_constants()
+        (
+            _, chain, gain, data, model, iMf, fid, nq, pick_v, qi, pick, name, n,
+            lo_t, hi_t, ptol, lo_l, hi_l, inv_v, lam,
+        ) = K  # fmt: skip
         ql = q_full.tolist()
-        if len(ql) != h._nq or q_full.ndim != 1 or not math.isfinite(sum(ql)):
+        if len(ql) != nq or q_full.ndim != 1 or not math.isfinite(sum(ql)):
             return None  # the general path validates q and says what is wrong
-        rows, J = h._eyes_rows_and_jacobian(q_full)
-        # Rᵀ (p − o): the point in the eyes (oMe = [R, o]), then x = X/Z, y = Y/Z
-        (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz), _ = rows
+        J = _frame_jacobian(model, data, q_full, fid, _LOCAL)
+        # Rᵀ (p − o): the point in the eyes (oMe = [R, o] = iMf[0]), x = X/Z, y = Y/Z
+        (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz), _ = (
+            iMf.homogeneous.tolist()
+        )
         px, py, pz = feature._xyz[0]
         dx, dy, dz = px - ox, py - oy, pz - oz
         Z = r02 * dx + r12 * dy + r22 * dz
@@ -664,9 +761,10 @@ class GazeServo:
         iz = 1.0 / Z
         x = (r00 * dx + r10 * dy + r20 * dz) * iz
         y = (r01 * dx + r11 * dy + r21 * dz) * iz
+        task = self.task
         d0, d1 = task.desired.tolist()
-        ex, ey = x - d0, y - d1
-        err = math.sqrt(ex * ex + ey * ey)
+        e0, e1_ = x - d0, y - d1
+        err = math.sqrt(e0 * e0 + e1_ * e1_)
         precision = task.precision
         progress = err < 0.99 * self._best_err or err < precision or task.moving
         if (
@@ -675,7 +773,6 @@ class GazeServo:
             and self._since_best + dt > self.stall_time
         ):
             return None  # the stall rule stops the task: the general path reports it
-        chain = self.chain
         L = np.array(  # eq 2.6's two rows, built flat (cheaper than nested)
             (
                 -iz, 0.0, x * iz, x * y, -(1.0 + x * x), y,
@@ -683,21 +780,116 @@ class GazeServo:
             )
         )  # fmt: skip
         L.shape = (2, 6)
-        h0, h1 = L.dot(J.take(chain.v_index, axis=1)).tolist()  # eq 3.5
-        q = chain._q_pick(ql)
-        lean = self._lean_velocity(chain, q, h0, h1, ex, ey, err, dt)
-        if lean is None:
-            return None
+        h0, h1 = L.dot(J).tolist()  # eq 3.5, then the chain's columns
+        h0, h1, q = pick_v(h0), pick_v(h1), pick(ql)
+        # pass 1: G = H Hᵀ and the axes in their critical zone (eq 3.9) together
+        a = b = c = 0.0
+        zone = None  # [(axis, +1 above q̄_max / −1 below q̄_min), ...]
+        if lo_t is None:
+            for u, w in zip(h0, h1):
+                a += u * u
+                b += u * w
+                c += w * w
+        else:
+            k = 0
+            for u, w, v, lo_k, hi_k in zip(h0, h1, q, lo_t, hi_t):
+                a += u * u
+                b += u * w
+                c += w * w
+                if v >= hi_k:
+                    if zone is None:
+                        zone = [(k, 1.0)]
+                    else:
+                        zone.append((k, 1.0))
+                elif v <= lo_k:
+                    if zone is None:
+                        zone = [(k, -1.0)]
+                    else:
+                        zone.append((k, -1.0))
+                k += 1
+        det = a * c - b * b
+        half = 0.5 * (a + c)
+        lmax = half + math.sqrt(max(0.0, half * half - det))
+        tol = self.rank_tol
+        if not (lmax > 0 and math.isfinite(lmax) and det > (tol * tol) * lmax * lmax):
+            return None  # rank < 2: the general path (SVD) decides
+        i = 1.0 / det
+        g00, g01, g11 = c * i, -b * i, a * i
+        nlam = -float(gain(err)) if lam is None else -lam  # −λ
+        # q̇ = −λ W⁺ e1 = Hᵀ (−λ G⁻¹ e1) (eq 3.6): q̇_j = c0 H[0, j] + c1 H[1, j]
+        c0 = nlam * (g00 * e0 + g01 * e1_)
+        c1 = nlam * (g01 * e0 + g11 * e1_)
+        cut = _NONE
+        k = -1
+        if zone is not None:
+            scale = 1.0  # max(1, max |q̇_j| over the zone)
+            qk = 0.0
+            for j, sj in zone:
+                v = c0 * h0[j] + c1 * h1[j]
+                if sj * v > ptol:  # in difficulty: driven further toward its limit
+                    if k >= 0:
+                        return None  # two axes to cut: the general loop
+                    k, qk = j, v
+                v = abs(v)
+                if v > scale:
+                    scale = v
+            if k >= 0:
+                if n - 2 < 1:
+                    return None
+                hk0, hk1 = h0[k], h1[k]
+                w0, w1 = g00 * hk0 + g01 * hk1, g01 * hk0 + g11 * hk1  # G⁻¹ H[:, k]
+                pkk = 1.0 - (hk0 * w0 + hk1 * w1)  # P[k, k] = 1 − (W⁺H)[k, k]
+                if not pkk > 1e-12:
+                    return None
+                f = -qk / pkk
+                if abs(qk + pkk * f) > 1e-9 * scale:
+                    return None
+                # q̇ + P[:, k] f, P[:, k] = e_k − Hᵀ G⁻¹ H[:, k] (eq 3.14): the same
+                # form with c − f G⁻¹ H[:, k]; axis k lands on 0 (set below)
+                c0 -= w0 * f
+                c1 -= w1 * f
+                for j, sj in zone:
+                    if j != k and sj * (c0 * h0[j] + c1 * h1[j]) > ptol:
+                        return None  # cutting k drives another axis: the general loop
+                cut = _one_axis(k)
+        # pass 2: q̇, max |q̇_j| / v_max,j and q + q̇ dt inside the limits
+        qd = []
+        q_new = []
+        append, append_q = qd.append, q_new.append
+        m = 0.0
+        inside = True
+        for u, w, v, iv, lo, hi in zip(h0, h1, q, inv_v, lo_l, hi_l):
+            d = c0 * u + c1 * w
+            append(d)
+            v += d * dt
+            if v > hi or v < lo:
+                inside = False
+            append_q(v)
+            d = abs(d) * iv
+            if d > m:
+                m = d
+        if k >= 0:
+            qd[k] = 0.0
+            q_new[k] = q[k]
+        if m > 1.0 and self.respect_velocity_limits:
+            qd = [v / m for v in qd]
+            q_new = []
+            append_q = q_new.append
+            for v, d, lo, hi in zip(q, qd, lo_l, hi_l):
+                v += d * dt
+                if v > hi or v < lo:
+                    return None  # the hard-limit guard: general path
+                append_q(v)
+        elif not inside:
+            return None  # the hard-limit guard: general path
         if progress:
             self._best_err, self._since_best = err, 0.0
         else:
             self._since_best += dt
-        q_new, qd, cut = lean
         out = q_full.copy()
-        out[chain.q_index] = q_new
+        out[qi] = q_new
         status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
-        info = StepInfo(np.array((ex, ey)), err, 2, np.array(qd), "", cut, _NONE, chain.name)
-        return out, status, info
+        return out, status, _PointInfo((e0, e1_), err, qd, cut, name)
 
     def _step_point_line(self, feature: PointLine, q_full, dt, t):
         """The humanoid head's tick — a point and the line through it (:class:`PointLine`,

@@ -184,6 +184,9 @@ class Chain:
         ql = self.q_index.tolist()
         pick = operator.itemgetter(*ql) if len(ql) > 1 else (lambda q, _i=ql: [q[i] for i in _i])
         object.__setattr__(self, "_q_pick", pick)
+        vl = self.v_index.tolist()
+        pick = operator.itemgetter(*vl) if len(vl) > 1 else (lambda v, _i=vl: [v[i] for i in _i])
+        object.__setattr__(self, "_v_pick", pick)
 
     @property
     def n(self) -> int:
