@@ -263,15 +263,18 @@ class StepInfo:
 
 
 class _PointInfo(StepInfo):
-    """The :class:`StepInfo` of a :meth:`GazeServo._step_point` tick: its ``error`` and
-    ``qdot`` arrays are made from the tick's floats when first read (most ticks are
-    never asked), then kept; assigning either works as on a StepInfo."""
+    """The :class:`StepInfo` of a :meth:`GazeServo._step_point` tick, whose ``error``
+    and ``qdot`` arrays are made from the tick's floats when first read (most ticks are
+    never asked) and then kept: ``error`` from (e0, e1), ``qdot`` from the coefficients
+    of ``q̇_j = c0 H[0, j] + c1 H[1, j]`` (axis k cut to 0) unless the tick gave the
+    list.  Assigning either works as on a StepInfo."""
 
-    __slots__ = ("_e", "_qd")
+    __slots__ = ("_e", "_raw_e", "_qd", "_raw_qd")
 
-    def __init__(self, e: tuple, err: float, qd: list, cut: np.ndarray, chain: str) -> None:
-        self._e = e
-        self._qd = qd
+    def __init__(self, e: tuple, err: float, qd, cut: np.ndarray, chain: str) -> None:
+        self._e = self._qd = None
+        self._raw_e = e
+        self._raw_qd = qd  # a list of floats or (c0, c1, H[0], H[1], k)
         self.error_norm = err
         self.rank = 2
         self.reason = ""
@@ -282,25 +285,29 @@ class _PointInfo(StepInfo):
 
     @property  # type: ignore[override]
     def error(self) -> np.ndarray:
-        e = self._e
-        if type(e) is tuple:
-            e = self._e = np.array(e)
-        return e
+        if self._e is None:
+            self._e = np.array(self._raw_e)
+        return self._e
 
     @error.setter
     def error(self, value) -> None:
-        self._e = value if type(value) is not tuple else np.array(value)
+        self._e = value
 
     @property  # type: ignore[override]
     def qdot(self) -> np.ndarray:
-        qd = self._qd
-        if type(qd) is list:
-            qd = self._qd = np.array(qd)
-        return qd
+        if self._qd is None:
+            qd = self._raw_qd
+            if type(qd) is tuple:
+                c0, c1, h0, h1, k = qd
+                qd = [c0 * u + c1 * w for u, w in zip(h0, h1)]
+                if k >= 0:
+                    qd[k] = 0.0
+            self._qd = np.array(qd)
+        return self._qd
 
     @qdot.setter
     def qdot(self, value) -> None:
-        self._qd = value if type(value) is not list else np.array(value)
+        self._qd = value
 
 
 @dataclass(slots=True)
@@ -852,15 +859,14 @@ class GazeServo:
                     if j != k and sj * (c0 * h0[j] + c1 * h1[j]) > ptol:
                         return None  # cutting k drives another axis: the general loop
                 cut = _one_axis(k)
-        # pass 2: q̇, max |q̇_j| / v_max,j and q + q̇ dt inside the limits
-        qd = []
+        # pass 2: max |q̇_j| / v_max,j and q + q̇ dt inside the limits (q̇ itself, the
+        # same floats, is made only if the info is read)
         q_new = []
-        append, append_q = qd.append, q_new.append
+        append_q = q_new.append
         m = 0.0
         inside = True
         for u, w, v, iv, lo, hi in zip(h0, h1, q, inv_v, lo_l, hi_l):
             d = c0 * u + c1 * w
-            append(d)
             v += d * dt
             if v > hi or v < lo:
                 inside = False
@@ -869,10 +875,12 @@ class GazeServo:
             if d > m:
                 m = d
         if k >= 0:
-            qd[k] = 0.0
             q_new[k] = q[k]
+        qd = (c0, c1, h0, h1, k)
         if m > 1.0 and self.respect_velocity_limits:
-            qd = [v / m for v in qd]
+            qd = [(c0 * u + c1 * w) / m for u, w in zip(h0, h1)]
+            if k >= 0:
+                qd[k] = 0.0
             q_new = []
             append_q = q_new.append
             for v, d, lo, hi in zip(q, qd, lo_l, hi_l):
