@@ -359,6 +359,9 @@ def test_gaze_bench_compares_the_same_task_with_pink():
     assert res["chains"]["8dof"]["plain_pinv_violation_rad"] > 0.02
     for key in ("us_per_step", "pink_ratio", "steps", "max_violation_rad"):
         assert key in res
+    # the fixed reference (a Pinocchio call) costs a fraction of a step
+    assert 0 < res["ref_us_per_call"] < res["us_per_step"] <= res["us_per_step_best_run"] * 2
+    assert res["ref_ratio"] == pytest.approx(res["us_per_step"] / res["ref_us_per_call"], 0.01)
     # the headline is the 10-DoF case, where the eyes share the turn: no overshoot there;
     # the overshoot the avoidance prevents is the 8-DoF case, reported beside it
     assert res["plain_pinv_violation_rad"] == res["chains"]["10dof"]["plain_pinv_violation_rad"]

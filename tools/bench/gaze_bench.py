@@ -25,7 +25,12 @@ last lines printed say so.  Time per step includes the kinematics of the step (o
 one pass over the eyes' supporting joints; pink: ``Configuration.update``).  It is the
 process CPU time (``time.process_time_ns``) of each step: on a shared machine
 wall-clock time mostly measures the neighbours.  Runs are interleaved; the median over
-all steps of all runs is reported.
+all steps of all runs is reported (``us_per_step``; ``us_per_step_best_run``: the
+lowest median of one run).  A fixed reference is timed after each run in the same
+process: Pinocchio's eyes Jacobian (``computeFrameJacobian``, LOCAL — the one kinematic
+call of our step) in a loop, ``ref_us_per_call``; ``ref_ratio`` = ``us_per_step`` /
+``ref_us_per_call``, the step as a number of those calls, which a shared machine's
+load changes much less than the step time itself.
 
     .venv/bin/python tools/bench/gaze_bench.py [--runs 5] [--steps 300] [--json]
 """
@@ -92,11 +97,25 @@ def run_ours(h, chain, q0, target, steps, limits, plain=False):
             break
     return {
         "times": times,
+        "ref": reference_times(h, q0, steps),
         "worst": worst,
         "steps": done,
         "q": q,
         "error": image_error(h, q, target),
     }
+
+
+def reference_times(h, q, n):
+    """The fixed reference: ``n`` calls of Pinocchio's eyes Jacobian (LOCAL; the one
+    kinematic call of our step), timed one by one in a loop, to read a step time as a
+    number of those calls (a ratio that a neighbour's load changes much less)."""
+    model, data, fid, local = h.model, h.data, h.eyes_frame_id, pin.LOCAL
+    clock, out = time.process_time_ns, []
+    for _ in range(n):
+        t0 = clock()
+        pin.computeFrameJacobian(model, data, q, fid, local)
+        out.append(clock() - t0)
+    return out
 
 
 class ImagePointTask:
@@ -184,18 +203,24 @@ def run(runs: int = 5, steps: int = 300) -> dict:
     }
     out: dict = {}
     for label, chain in chains.items():
-        ours_t, pink_t = [], []
+        ours_t, pink_t, ref_t, run_us = [], [], [], []
         ours = pk = None
         for _ in range(runs):  # interleaved
             ours = run_ours(h, chain, q0, target, steps, PerAxisLimits())
             pk = run_pink(h, chain, q0, target, steps)
             ours_t += ours["times"]
+            ref_t += ours["ref"]
             pink_t += pk["times"]
+            run_us.append(1e-3 * float(np.median(ours["times"])))
         plain = run_ours(h, chain, q0, target, steps, None, plain=True)
         us, pus = 1e-3 * float(np.median(ours_t)), 1e-3 * float(np.median(pink_t))
+        rus = 1e-3 * float(np.median(ref_t))
         out[label] = {
             "dof": chain.n,
             "us_per_step": round(us, 2),
+            "us_per_step_best_run": round(min(run_us), 2),
+            "ref_us_per_call": round(rus, 2),
+            "ref_ratio": round(us / rus, 2),
             "pink_us_per_step": round(pus, 2),
             "pink_ratio": round(pus / us, 2),
             "steps": ours["steps"],
@@ -236,6 +261,11 @@ def main(argv=None) -> int:
             f"worst violation {r['plain_pinv_violation_rad']:.4f} rad"
         )
         print(f"  ratio                 : {r['pink_ratio']:.1f}x faster than pink")
+        print(
+            f"  reference             : {r['ref_us_per_call']:8.2f} µs per Pinocchio eyes "
+            f"Jacobian call (a loop): a step costs {r['ref_ratio']:.1f} of them "
+            f"(best run {r['us_per_step_best_run']:.2f} µs/step)"
+        )
     case = res["overshoot_case"]
     o = res["chains"][case]
     print(
