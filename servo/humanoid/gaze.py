@@ -1161,7 +1161,8 @@ class GazeServo:
         the caller has them.  ``W⁺e1 = Hᵀ G⁻¹ e1`` (eq 3.6, the closed form of
         :func:`servo.linalg.pinv`), the null-projector column of the cut axis
         ``P[:, k] = e_k − Hᵀ G⁻¹ H[:, k]`` and eq 3.14 for it, the velocity scaling and
-        the limit test.  This is the gaze servo's hot loop, written as two passes over
+        the limit test (the general path's lean solve; :meth:`_step_point`, the look-at
+        tick, has the same two passes inline).  Written as two passes over
         the joints: (1) G and the axes in their critical zone (eq 3.9, which depend on q
         only); then, every velocity being ``q̇_j = c0 H[0, j] + c1 H[1, j]`` — the cut of
         eq 3.14 only changes the two coefficients, ``c ← c − f G⁻¹ H[:, k]`` — (2) q̇,
