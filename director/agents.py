@@ -19,7 +19,14 @@ if TYPE_CHECKING:
     from director.shots.blend import Blend
 
 #: the task kinds whose motion the live camera eases (director.camera_motion)
-EASED = ("servo", "shot", "two_shot")
+#: (a placement -- look_at / look_from -- is eased when given to the live camera: it
+#: pans to its new subject and comes to rest there, camera_motion.eased_pose(goal=True))
+EASED = ("servo", "shot", "two_shot", "placement")
+
+
+#: m beyond the clearance an idle unseen camera steps aside by: the actors move after
+#: the cameras in a tick, so this covers one tick (0.04 s) of a 1.5 m/s walk
+STEP_ASIDE_MARGIN = 0.06
 
 
 class CameraAgent:
@@ -115,6 +122,11 @@ class CameraAgent:
             self.twist = np.zeros(6)
             self.velocity = np.zeros(3)
             self.world_twist = np.zeros(6)
+            if not self.live:
+                # an unseen camera without a task is not a post an actor walks through:
+                # it steps aside (a jump is unseen), so a later cut to it never shows the
+                # inside of a head, and the clearance holds for every camera
+                self._step_aside()
             return
         pose = self.task.step(self.camera, self.world, t, dt)
         if not math.isfinite(pose.sum()):  # never NaN: a degenerate step is a status
@@ -129,6 +141,23 @@ class CameraAgent:
         self.velocity = np.array(((x1 - x0) / dt, (y1 - y0) / dt, (z1 - z0) / dt))
         self.camera.pose = pose
         self.twist = self.task.twist
+
+    def _step_aside(self) -> None:
+        from director import camera_motion as M
+
+        holder = self.capsules
+        caps = holder[0] if holder is not None else None
+        if caps is None:
+            actors = getattr(self.world, "actors", {}) or {}
+            if not actors:
+                return
+            caps = M.float_capsules([c for a in actors.values()
+                                     for c in M.actor_capsules(a.feet, a.head())])
+            if holder is not None:
+                holder[0] = caps
+        # (the actors step after the cameras: a margin of one tick of a brisk walk)
+        self.camera.pose = M.keep_clear_f(self.camera.pose, caps,
+                                          self.clearance + STEP_ASIDE_MARGIN)
 
     def _blend_step(self, t: float, dt: float) -> None:
         """One tick of a blend: the task steps on its own pose (as an unseen camera:
@@ -188,11 +217,14 @@ class CameraAgent:
         if self.live and getattr(self.task, "kind", "") in EASED:
             want = M.keep_clear_f(want, caps, self.clearance + 0.03)
             pose, self.world_twist = M.eased_pose(old, want, self.world_twist, dt,
-                                                  self.accel, self.angular_accel)
+                                                  self.accel, self.angular_accel,
+                                                  goal=self.task.kind == "placement")
             # (the reached pose: the clearance itself -- the margin is the desired
             # pose's, reached eased; pushing the live camera by it would be a jump)
             return M.keep_clear_f(pose, caps, self.clearance)
-        want = M.keep_clear_f(want, caps, self.clearance)
+        # (unseen: with the margin of one tick of the actors' motion, which comes after)
+        want = M.keep_clear_f(want, caps,
+                              self.clearance + (0.0 if self.live else STEP_ASIDE_MARGIN))
         w = M.twist_between_f(old, want, dt)
         v0, v1, v2, w0, w1, w2 = w
         jump = (math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) > 3.0

@@ -116,15 +116,37 @@ def _toward_f(cur, want, step: float):
     return [cur[0] + d[0] * k, cur[1] + d[1] * k, cur[2] + d[2] * k]
 
 
+def _braking(w3: list, prev3: list, bound: float, dt: float) -> list:
+    """``w3`` (the velocity that reaches the goal in one tick) capped at the speed from
+    which ``bound`` still stops the camera on the goal: ``sqrt(2 bound d)``, d the
+    distance left less half the last tick's travel (the discrete time-optimal ramp: no
+    overshoot, no swing back)."""
+    s = V.norm(w3)
+    if s < 1e-12:
+        return w3
+    d = s * dt - 0.5 * V.norm(prev3) * dt
+    cap = math.sqrt(2.0 * bound * d) if d > 0.0 else 0.0
+    return w3 if s <= cap else list(V.scale(w3, cap / s))
+
+
 def eased_pose(old: np.ndarray, want: np.ndarray, prev_world: np.ndarray, dt: float,
                accel: float = DEFAULT_ACCEL,
-               angular_accel_deg: float = DEFAULT_ANGULAR_ACCEL):
+               angular_accel_deg: float = DEFAULT_ANGULAR_ACCEL, goal: bool = False):
     """The pose the camera reaches when it wants ``want``: the world twist that would
     take it there, rate-limited from ``prev_world`` (:func:`ease_twist`).  Returns
-    (pose, world twist).  (In floats: :mod:`director.vec3`.)"""
+    (pose, world twist).  (In floats: :mod:`director.vec3`.)
+
+    ``goal``: ``want`` is where the camera must come to rest (a look-at placement given
+    to the live camera: a pan to a new subject), not the next step of a servo; the
+    commanded speed is then capped so that the bounds also brake it onto the goal
+    (:func:`_braking`) -- a plain rate limit toward ``error / dt`` overshoots and swings
+    back and forth around the goal."""
     R0, t0 = V.pose_parts(old)
     w = _twist_between(R0, t0, *V.pose_parts(want), dt)
     prev = np.asarray(prev_world, float).tolist()
+    if goal:
+        w = (_braking(w[:3], prev[:3], accel, dt)
+             + _braking(w[3:], prev[3:], math.radians(angular_accel_deg), dt))
     world = (_toward_f(prev[:3], w[:3], accel * dt)
              + _toward_f(prev[3:], w[3:], math.radians(angular_accel_deg) * dt))
     R, t = _advance(R0, t0, world, dt)

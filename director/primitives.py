@@ -226,9 +226,13 @@ def markdown_table(group: str) -> str:
     impossible="the eye is on the target or straight above it",
 )
 def look_at(b: Bridge, ctx: CallContext, camera, target, eye=None):
-    """placement at `eye` looking at `target`, level (Annex A); keeps looking at it"""
+    """placement at `eye` looking at `target`, level (Annex A); keeps looking at it
+    (an actor: its chest, aimed higher when it comes near enough for the top of its head
+    to leave less than 10 % of headroom)"""
     cam = b.camera_agent(camera)
     tf, _ = b.target(target)
+    if isinstance(target, str) and target in b.actors:
+        tf = _headroom_aim(cam, b.actors[target])
     if eye is None:
         e = cam.camera.pose[:3, 3].copy()
 
@@ -456,7 +460,7 @@ def rails(b: Bridge, ctx: CallContext, camera, points, duration=5.0, target=None
     pts = [b.point(p, "rails point") for p in points]
     tf = None if target is None else b.target(target)[0]
     return b.camera_task(ctx, "rails", cam, S.Rails(
-        pts, b.number(duration, "rails duration"), tf))
+        pts, b.number(duration, "rails duration"), tf, live=_live_of(b, cam)))
 
 @primitive(
     P("camera", "camera", "the camera"),
@@ -862,6 +866,38 @@ def _film_actor(b: Bridge, name, what: str):
                           + (f" ({kind})" if kind else "")
                           + f"; actors: {', '.join(b.actors) or 'none'}")
     return b.actors[name]
+
+
+#: the share of the frame's height kept above an actor's head by a look-at of it (the
+#: headroom of thesis §5.2.1, and of every camera operator)
+HEADROOM = 0.10
+#: the top of the skull above the eyes, at the model's scale 1 (m)
+SKULL_ABOVE_EYES = 0.12
+
+
+def _headroom_aim(cam, actor):
+    """The point a look-at of ``actor`` aims at: its chest (``actor.centre()``), raised
+    as far as needed for the top of its head to stay :data:`HEADROOM` of the frame's
+    height below the frame's top, seen from where the camera stands (a near subject --
+    walking up to the camera -- would have its head cut by a chest-centred framing).
+    Elevation angles: the head's top must satisfy tan(a_top - aim) <= (1 - 2 HEADROOM)
+    tan(fov / 2), fov the camera's vertical field of view."""
+    scale = float(getattr(actor, "scale", 1.0))
+
+    def tf(t):
+        c = actor.centre()
+        e0, e1, e2 = cam.camera.pose[:3, 3].tolist()
+        c0, c1, c2 = c.tolist()
+        d = math.hypot(c0 - e0, c1 - e1)
+        if d < 1e-6:
+            return c
+        top = float(actor.head()[2]) + SKULL_ABOVE_EYES * scale
+        half = math.radians(cam.camera.fov) / 2.0
+        a_top = math.atan2(top - e2, d)
+        aim = max(math.atan2(c2 - e2, d),
+                  a_top - math.atan((1.0 - 2.0 * HEADROOM) * math.tan(half)))
+        return np.array([c0, c1, e2 + d * math.tan(aim)])
+    return tf
 
 
 def _live_of(b: Bridge, cam):

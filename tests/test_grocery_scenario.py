@@ -70,8 +70,9 @@ def test_the_mistress_calling_at_home_changes_the_ending(mistress_run, default_r
 
 
 def test_jean_carries_the_cookies_to_the_counter(story, tmp_path):
-    # he walks from the shelf at 10.5 s and puts them down at the till by 17.3 s
-    eng, ticks = _play(story, duration=18.0)
+    # he comes in by the door, walks from the shelf at 14 s and puts them down at the
+    # till by 22.8 s
+    eng, ticks = _play(story, duration=23.0)
     cookies = eng.world.objects["cookies"]
     start = np.array([-10.27, 0.4])
     end = cookies.pose[:2, 3]
@@ -105,7 +106,13 @@ def test_the_phone_preempts_the_current_shot_within_one_tick(story, at):
     k = next(i for i, t in enumerate(ticks) if t.time >= at - 1e-9)
     before, now = ticks[k - 1].live_camera, ticks[k].live_camera
     assert now == PHONE_CAMERA[current], (at, current, before, now)
-    assert before != now
+    # the phone's behaviour holds the viewpoint from that tick on (the shot is its own
+    # -- a cut, or the same camera turned to Sara when the ring comes during the side
+    # two-shot of the till, which is also the shop's phone camera)
+    holder = ticks[k].resources.get("viewpoint") or ""
+    assert holder.startswith("PhoneCamera"), (at, holder)
+    assert not (ticks[k - 1].resources.get("viewpoint") or "").startswith("PhoneCamera")
+    assert before != now or before == "cam_dlg_side"
     # the scene adapts: Sara answers the shop phone, or the call is missed at home
     after = [s for t, s in scenes if t >= at - 1e-9]
     assert after and after[0] in ("shop_phone", "missed_call")

@@ -140,9 +140,9 @@ cameras:
   - {name: cam_titles, position: [-26.8, 0, 1.6], look_at: [-30, 0, 1.6], fov: 40}
   # the grocery
   - {name: cam_shop_wide, position: [-4.4, 2.6, 2.6], look_at: [-9, 0, 0.8], fov: 62}
-  - {name: cam_shop_isle, position: [-7.4, -0.6, 1.6], look_at: [-10.2, 1.6, 1.0], fov: 55}
-  - {name: cam_dlg_jean, position: [-6.0, -2.9, 1.6], look_at: [-6.4, -0.9, 1.6], fov: 40}
-  - {name: cam_dlg_sara, position: [-6.0, -0.3, 1.6], look_at: [-6.4, -2.5, 1.6], fov: 40}
+  - {name: cam_shop_isle, position: [-8.3, -2.2, 1.75], look_at: [-10.4, 0.6, 1.1], fov: 55}
+  - {name: cam_dlg_jean, position: [-5.3, -2.85, 1.6], look_at: [-6.4, -0.9, 1.6], fov: 40}
+  - {name: cam_dlg_sara, position: [-4.6, 2.4, 1.6], look_at: [-6.4, -2.5, 1.6], fov: 40}
   - {name: cam_dlg_side, position: [-4.5, -1.7, 1.5], look_at: [-6.4, -1.7, 1.3], fov: 50}
   # the house
   - {name: cam_living_wide, position: [7.6, -2.7, 2.4], look_at: [4.6, 1.0, 0.8], fov: 62}
@@ -153,7 +153,7 @@ cameras:
 
 actors:
   - name: jean
-    position: [-8.6, -0.4]
+    position: [-5.3, 0.6]
     heading: 180
     height: 1.86  # a head taller than Sara: told apart at a glance
     eyelids: open
