@@ -891,9 +891,10 @@ def _headroom_aim(cam, actor):
         d = math.hypot(c0 - e0, c1 - e1)
         if d < 1e-6:
             return c
-        top = float(actor.head()[2]) + SKULL_ABOVE_EYES * scale
+        h0, h1, h2 = actor.head().tolist()  # (the eyes stand ahead of the chest)
+        top = h2 + SKULL_ABOVE_EYES * scale
         half = math.radians(cam.camera.fov) / 2.0
-        a_top = math.atan2(top - e2, d)
+        a_top = math.atan2(top - e2, max(math.hypot(h0 - e0, h1 - e1), 1e-6))
         aim = max(math.atan2(c2 - e2, d),
                   a_top - math.atan((1.0 - 2.0 * HEADROOM) * math.tan(half)))
         return np.array([c0, c1, e2 + d * math.tan(aim)])
