@@ -418,7 +418,7 @@ class ScenarioPrims:
             a = self.actors[st["actor"]]
             reach = st["reach"]
             if st["mode"] == "carry":
-                a.q, _, _ = reach.step(a.q, _carry_point(a, reach), dt)
+                a.q, _, _ = reach.step(a.q, _carry_point(a, reach, a.name in self.pose), dt)
             elif st["mode"] == "ear":
                 a.q, _, _ = reach.step(a.q, _ear_point(a, reach.side), dt)
             elif st["mode"] == "target" and st["target"] is not None:
@@ -437,12 +437,16 @@ class ScenarioPrims:
 # ------------------------------------------------------------------------------- tasks
 
 
-def _carry_point(a, reach) -> np.ndarray:
-    """In front of the chest, on the hand's side (model frame: X fwd, Y up, Z right)."""
+def _carry_point(a, reach, seated: bool = False) -> np.ndarray:
+    """In front of the chest, on the hand's side (model frame: X fwd, Y up, Z right);
+    seated, nearer and lower: the elbow bent, the glass held close to the chest (not
+    held out toward the one he talks to, across an over-the-shoulder shot)."""
     s = reach.shoulder_position(a.q)
     yaw = a.q[a.yaw_i]
     fwd = np.array([math.cos(yaw), 0.0, -math.sin(yaw)])
     k = getattr(a, "scale", 1.0)  # a taller actor carries higher and farther out
+    if seated:
+        return s + k * (0.14 * fwd + np.array([0.0, -0.24, 0.0]))
     return s + k * (0.32 * fwd + np.array([0.0, -0.3, 0.0]))
 
 

@@ -90,7 +90,10 @@ scene:
        info: {what: the armchair, seat_height: 0.45}}
     - {name: armchair_back, type: box, size: [0.2, 0.8, 0.5], position: [7.0, 0.9, 0.7], color: [0.25, 0.3, 0.45]}
     - {name: table, type: box, size: [1.0, 0.6, 0.72], position: [4.9, 0.9, 0.36], color: [0.35, 0.22, 0.12]}
-    - {name: glass_jean, type: cylinder, radius: 0.035, height: 0.12, position: [4.55, 1.1, 0.78], color: [0.75, 0.55, 0.2],
+    # Jean's drink poured on the sideboard (a standing man's hand reaches it without
+    # bending; a 0.72 m table is below his hanging hand)
+    - {name: sideboard, type: box, size: [1.0, 0.45, 1.0], position: [6.6, 2.77, 0.5], color: [0.4, 0.26, 0.15]}
+    - {name: glass_jean, type: cylinder, radius: 0.035, height: 0.12, position: [6.75, 2.585, 1.06], color: [0.75, 0.55, 0.2],
        info: {what: Jean's glass, graspable: true}}
     - {name: glass_sara, type: cylinder, radius: 0.035, height: 0.12, position: [5.3, 0.95, 0.78], color: [0.9, 0.6, 0.15],
        info: {what: Sara's glass, graspable: true}}
@@ -108,7 +111,7 @@ scene:
     - {name: at_cookies, type: box, size: [0.2, 0.2, 0.02], position: [-10.49, 0.04, 0.01], hidden: true, info: {heading: 90}}
     - {name: at_till, type: box, size: [0.2, 0.2, 0.02], position: [-6.45, -1.1, 0.01], hidden: true, info: {heading: -90}}
     - {name: at_door, type: box, size: [0.2, 0.2, 0.02], position: [8.6, 0.2, 0.01], hidden: true, info: {heading: 180}}
-    - {name: at_table, type: box, size: [0.2, 0.2, 0.02], position: [4.55, 1.5, 0.01], hidden: true, info: {heading: -90}}
+    - {name: at_table, type: box, size: [0.2, 0.2, 0.02], position: [6.62, 2.3, 0.01], hidden: true, info: {heading: 90}}
     - {name: at_sofa, type: box, size: [0.2, 0.2, 0.02], position: [4.2, 1.65, 0.01], hidden: true, info: {heading: -90}}
     - {name: at_armchair, type: box, size: [0.2, 0.2, 0.02], position: [6.0, 0.9, 0.01], hidden: true, info: {heading: 180}}
     - {name: at_phone, type: box, size: [0.2, 0.2, 0.02], position: [2.25, -2.0, 0.01], hidden: true, info: {heading: -90}}
