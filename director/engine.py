@@ -64,10 +64,14 @@ from hpts.trace import TraceWriter, clean
 from servo.scene import AABB
 
 #: the phases of a tick, in order (:attr:`Engine.phases`): world time and launches,
-#: the hpts runtime, the tick's snapshot + the recording writer, the camera agents,
-#: the humanoid agents, the bridge's sync (light tasks, task statuses), the world
-#: after the step (paths, zones), the characters' perception (eye renders, saliency)
-PHASES = ("world", "hpts", "recording", "cameras", "actors", "bridge", "perception")
+#: the hpts runtime, the shot-quality perception of every camera
+#: (:mod:`director.shot_quality`, measured on the tick's state before it is recorded),
+#: the tick's snapshot + the recording writer (the live camera, poses, channels, task
+#: table, machines), the camera agents, the humanoid agents, the bridge's sync (light
+#: tasks, task statuses), the world after the step (paths, zones), the characters'
+#: perception (eye renders, saliency)
+PHASES = ("world", "hpts", "quality", "recording", "cameras", "actors", "bridge",
+          "perception")
 
 
 class EngineError(DirectorError):
@@ -493,7 +497,15 @@ class Engine:
         return out
 
     def snapshot(self, k: int, t: float) -> Tick:
-        live = self._live_camera()  # first: a blend starting now sets the frame's pose
+        """The state at tick ``k`` (time ``t``) as recorded: the live camera first (a
+        blend starting now sets the frame's pose), then the shot-quality step
+        (:meth:`ShotQuality.step`), then :meth:`_record`.  (:meth:`step` does the same
+        three, timing the shot quality as its own phase.)"""
+        live = self._live_camera()
+        return self._record(k, t, live, self.quality.step(t, self.dt))
+
+    def _record(self, k: int, t: float, live: str | None, quality: dict) -> Tick:
+        """The tick's :class:`Tick`: ``live`` camera, ``quality`` signals (by camera)."""
         poses = {}
         for name, c in self.world.cameras.items():
             poses[name] = c.pose.copy()
@@ -507,7 +519,7 @@ class Engine:
             signals[f"{name}.twist"] = c.twist.copy()
             rep = c.task.report if c.task is not None else None
             signals[f"{name}.error"] = np.array([rep.error if rep else 0.0])
-        signals.update(self.quality.step(t, self.dt))
+        signals.update(quality)
         joints, lids = {}, {}
         for name, a in self.actors.items():
             joints[name] = a.q.copy()
@@ -557,7 +569,17 @@ class Engine:
         if self.end_on is not None and self.end_at is None and any(
                 e["name"] == self.end_on for e in self._events_now):
             self.end_at = t + self.end_hold
-        rec = self.snapshot(k, t)
+        live = self._live_camera()  # first: a blend starting now sets the frame's pose
+        if ph is not None:
+            t1 = clock()
+            ph["recording"] += t1 - t0
+            t0 = t1
+        quality = self.quality.step(t, self.dt)
+        if ph is not None:
+            t1 = clock()
+            ph["quality"] += t1 - t0
+            t0 = t1
+        rec = self._record(k, t, live, quality)
         if ph is not None:
             t1 = clock()
             ph["recording"] += t1 - t0

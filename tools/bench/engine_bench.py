@@ -29,8 +29,10 @@ average before and after is printed and put in the JSON).
                                                  [--sim-only] [--stories museum ...]
 
 The simulation's tick is broken down by phase (``director.engine.PHASES``: world,
-hpts, recording, cameras, actors, bridge, perception), ms per tick and share, timed by
-the engine itself (``Engine(profile=True)``), and put in the JSON as ``NAME_tick_ms``;
+hpts, quality -- the shot-quality perception of every camera --, recording -- the
+tick's snapshot and the recording writer --, cameras, actors, bridge, perception), ms
+per tick and share, timed by the engine itself (``Engine(profile=True)``), and put in
+the JSON as ``NAME_tick_ms``;
 ``--cpu-phases`` times them in CPU time (``Engine.phase_clock = time.process_time``).
 
 ``--live`` -- the street and the night grocery played live (``--live-seconds`` each,
