@@ -70,6 +70,8 @@ class Bridge(Host):
         #: task handle id -> the names of what its primitive was asked to act on
         #: (its place / actor / object parameters), recorded as the task's ``target``
         self.targets: dict[int, list[str]] = {}
+        #: id(handle) -> what :meth:`task_table` keeps of it between ticks
+        self._table: dict[int, list] = {}
         for p in PRIMITIVES.values():
             self.register(p.name, self._recorded(p))
 
@@ -249,23 +251,56 @@ class Bridge(Host):
         return (a.gaze_handle if src == "gaze" else a.walk_handle) is h
 
     def task_table(self) -> dict:
-        """The current tasks for the recording: id -> status, error, reason, features."""
+        """The current tasks for the recording: id -> status, error, reason, features
+        (image points rounded to 3 decimals, pixels).
+
+        A task's record is the *same object* from tick to tick while nothing in it
+        changes (the recording writer then reuses its text,
+        :class:`director.recording.RecordingWriter`); a changed task gets a new record.
+        So the records must not be changed by their readers.  The names and arguments
+        of a task are read once, its rounded points again only when its report's points
+        change (numbers compared strictly: ``-0.0`` is not ``0.0``)."""
         out = {}
+        cache = self._table
+        seen = {}
         for h, src, prim, agent, machine in self.tasks:
+            hid = id(h)
+            e = cache.get(hid)
+            if e is None or e[0] is not h:
+                static = {"primitive": prim, "agent": agent, "machine": machine,
+                          "args": self.args.get(hid, [])}
+                target = self.targets.get(hid)
+                e = [h, f"{agent}:{prim}@{h.started:.2f}", static, None,
+                     None, None, None, None, target]
+            seen[hid] = e
             rep = self._report(src, agent)
-            rec = {"primitive": prim, "agent": agent, "machine": machine,
-                   "args": self.args.get(id(h), []), "status": h.status,
-                   "error": float(h.error)}
-            target = self.targets.get(id(h))
-            if target:
-                rec["target"] = target[0] if len(target) == 1 else target
-            if rep is not None:
-                if rep.reason:
-                    rec["reason"] = rep.reason
-                if rep.features:
-                    rec["features"] = [[round(u, 3), round(v, 3)] for u, v in rep.features]
-                    rec["desired"] = [[round(u, 3), round(v, 3)] for u, v in rep.desired]
-            out[f"{agent}:{prim}@{h.started:.2f}"] = rec
+            status, error = h.status, float(h.error)
+            reason = rep.reason if rep is not None else ""
+            feats = rep.features if rep is not None else None
+            des = rep.desired if rep is not None else None
+            if feats:
+                fr = _points_rounded(feats, e, 4)
+                dr = _points_rounded(des, e, 6)
+            else:
+                fr = dr = None
+            rec = e[3]
+            if (rec is None or rec["status"] != status or not _same_float(rec["error"], error)
+                    or rec.get("reason", "") != (reason or "")
+                    or rec.get("features") is not fr or rec.get("desired") is not dr):
+                rec = dict(e[2])
+                rec["status"] = status
+                rec["error"] = error
+                target = e[8]
+                if target:
+                    rec["target"] = target[0] if len(target) == 1 else target
+                if reason:
+                    rec["reason"] = reason
+                if fr is not None:
+                    rec["features"] = fr
+                    rec["desired"] = dr
+                e[3] = rec
+            out[e[1]] = rec
+        self._table = seen
         return out
 
     # -- events -----------------------------------------------------------------
@@ -291,6 +326,23 @@ class Bridge(Host):
 
     def begin_tick(self, time: float, dt: float) -> None:
         self.time, self.dt = time, dt
+
+
+def _same_float(a: float, b: float) -> bool:
+    """``a`` and ``b`` the same number bit for bit (NaN aside): ``0.0`` is not ``-0.0``."""
+    return a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))
+
+
+def _points_rounded(points, e: list, k: int) -> list:
+    """``points`` ([(u, v), ...] pixels) rounded to 3 decimals as lists, the list of the
+    last call for the same task entry ``e`` (``e[k]``: the points as then, ``e[k + 1]``
+    their rounded list) when the points are the same numbers (compared strictly)."""
+    snap = [tuple(p) for p in points]
+    if snap == e[k] and not any(0.0 in p for p in snap):  # equal: same bits unless zero
+        return e[k + 1]
+    out = [[round(u, 3), round(v, 3)] for u, v in snap]
+    e[k], e[k + 1] = snap, out
+    return out
 
 
 __all__ = ["Bridge", "BridgeError"]

@@ -197,6 +197,9 @@ class _MetaText:
         self._last: dict[str, tuple[dict, str]] = {}
         self._enc = json.JSONEncoder(default=_json_default, allow_nan=False, sort_keys=True,
                                      separators=(",", ":")).encode
+        self._task_keys: tuple = ()
+        self._task_order: list[str] = []
+        self._task_texts: dict[str, tuple[Any, str]] = {}  # key -> (record, its text)
 
     def _names(self, key: str, value) -> str:
         got = self._last.get(key)
@@ -210,6 +213,33 @@ class _MetaText:
             self._last.pop(key, None)
         return text
 
+    def _tasks(self, tasks) -> str:
+        """The text of the task table: its records' texts side by side in key order, a
+        record given again as the same object (the bridge's
+        :meth:`~director.bridge.Bridge.task_table` hands an unchanged task's record
+        again) reusing its text -- the same characters, without encoding its numbers
+        again (a float's text is the costly part of a tick's metadata)."""
+        if type(tasks) is not dict or not all(type(k) is str for k in tasks):
+            return self._enc(tasks)
+        keys = tuple(tasks)
+        if keys != self._task_keys:
+            self._task_keys = keys
+            self._task_order = sorted(keys)
+        last, now = self._task_texts, {}
+        enc = self._enc
+        out = []
+        for k in self._task_order:
+            rec = tasks[k]
+            got = last.get(k)
+            if got is not None and got[0] is rec:
+                text = got[1]
+            else:
+                text = enc(k) + ":" + enc(rec)
+            now[k] = (rec, text)
+            out.append(text)
+        self._task_texts = now
+        return "{" + ",".join(out) + "}"
+
     def text(self, meta: dict, what: str) -> str:
         if set(meta) != set(_META_KEYS):
             return _dumps(meta, what)
@@ -217,9 +247,11 @@ class _MetaText:
             out = []
             for key in _META_KEYS:
                 v = meta[key]
-                text = (self._names(key, v) if key in _NAME_PARTS else self._enc(v))
+                text = (self._names(key, v) if key in _NAME_PARTS else
+                        self._tasks(v) if key == "tasks" else self._enc(v))
                 out.append(f'"{key}":{text}')
         except ValueError:  # NaN or infinity: the whole object says where
+            self._task_texts = {}
             return _dumps(meta, what)
         return "{" + ",".join(out) + "}"
 

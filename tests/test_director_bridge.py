@@ -801,3 +801,31 @@ def test_a_new_shot_replaces_the_old_and_stop_holds_the_camera_still(tmp_path):
     k = int(round(2.1 / engine.dt))
     assert np.array_equal(poses[k], poses[-1])  # held still after the stop
     assert not np.allclose(poses[int(round(1.0 / engine.dt))], poses[k])  # it moved
+
+
+def test_the_task_table_keeps_an_unchanged_record_and_remakes_a_changed_one():
+    """``Bridge.task_table`` hands the same record object while a task does not change
+    (the recorder reuses its text) and a new one when its points or status change --
+    a point moving from 0.0 to -0.0 is a change (the recording is bit for bit)."""
+    engine = Engine(load_story(ROOT / "stories" / "museum" / "story.yaml"), duration=2.0,
+                    bodies=False)
+    for _ in range(10):
+        engine.step()
+    b = engine.bridge
+    h, src, prim, agent, _m = next(it for it in b.tasks if it[2] == "look_at_painting")
+    rep = src.report
+    rep.features = [(0.0, 12.34567), (1.0, 2.0)]
+    first = b.task_table()
+    key = next(k for k in first if k.startswith(f"{agent}:{prim}"))
+    assert first[key]["features"] == [[0.0, 12.346], [1.0, 2.0]]
+    again = b.task_table()
+    assert again[key] == first[key]  # a zero is never taken as unchanged: remade, equal
+    rep.features = [(-0.0, 12.34567), (1.0, 2.0)]
+    neg = b.task_table()[key]
+    assert str(neg["features"][0][0]) == "-0.0"
+    rep.features = [(5.0, 12.34567), (1.0, 2.0)]
+    moved = b.task_table()[key]
+    assert moved is not neg and moved["features"][0] == [5.0, 12.346]
+    assert b.task_table()[key] is moved  # nothing changed since
+    h.status = new = "impossible" if h.status == "done" else "done"
+    assert b.task_table()[key] is not moved and b.task_table()[key]["status"] == new

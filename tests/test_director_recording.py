@@ -206,3 +206,41 @@ def test_a_story_world_is_recorded_tick_by_tick(tmp_path):
     ball = rec.pose("ball")[:, :3, 3]
     assert np.allclose(ball[rec.index_at(2.0)], [0, 1.5, 0.2])  # the timeline move
     assert np.allclose(ball[0], [-1, 1, 0.2]) and np.allclose(ball[-1], [1, 1, 0.2])
+
+
+def _plain(meta: dict) -> str:
+    """A tick's metadata as compact sorted JSON, encoded whole (no text reused)."""
+    return json.dumps(meta, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def test_reused_texts_give_the_bytes_of_encoding_every_tick_whole(tmp_path):
+    """The writer reuses the text of a task record handed again as the same object (the
+    bridge does so for an unchanged task) and of unchanged names; the metadata it writes
+    is, tick for tick, what encoding each tick whole gives -- also for a new record with
+    the same numbers but another zero sign or another number type."""
+    from director.engine import Engine
+
+    eng = Engine(load_story(ROOT / "stories" / "museum" / "story.yaml"), duration=4.0,
+                 bodies=False)
+    texts, same_objects = [], 0
+    last: dict = {}
+    with RecordingWriter(tmp_path / "rec", dt=eng.dt, chunk_ticks=40) as w:
+        for _ in range(eng.n_ticks):
+            t = eng.step()
+            same_objects += sum(r is last.get(k) for k, r in t.tasks.items())
+            last = dict(t.tasks)
+            texts.append(_plain(t.meta()))
+            w.append(t)
+        k = eng.n_ticks
+        rec = {"status": "done", "error": 0.0, "features": [[0.0, 1]]}
+        for v in ({**rec}, {**rec, "error": -0.0}, {**rec, "features": [[-0.0, 1.0]]},
+                  {**rec, "error": 0}):
+            t = Tick(k, k * eng.dt, poses=t.poses, joints=t.joints, eyelids=t.eyelids,
+                     signals=t.signals, tasks={"shot": v, **last})
+            texts.append(_plain(t.meta()))
+            w.append(t)
+            k += 1
+    assert same_objects > 50  # the bridge handed unchanged records again
+    got = Recording.open(tmp_path / "rec").meta_text
+    assert got == texts
+    assert '"error":-0.0' in got[-3] and "[[-0.0,1.0]]" in got[-2] and '"error":0,' in got[-1]
