@@ -254,6 +254,7 @@ class Engine:
         if self.live is None and self.cameras:
             self.live = next(iter(self.cameras))
         self.tick = 0
+        self._pose_srcs: tuple | None = None  # (sizes, names, things) of the recorded poses
         self._events_now: list[dict] = []
         self._events_path: Path | None = None  # the run folder's events.json, while running
         # the perception worker started with the world (above): ready before the first
@@ -505,36 +506,60 @@ class Engine:
         return self._record(k, t, live, self.quality.step(t, self.dt))
 
     def _record(self, k: int, t: float, live: str | None, quality: dict) -> Tick:
-        """The tick's :class:`Tick`: ``live`` camera, ``quality`` signals (by camera)."""
-        poses = {}
-        for name, c in self.world.cameras.items():
-            poses[name] = c.pose.copy()
-        for name, o in self.world.objects.items():
-            if o.kind != "actor":
-                poses[name] = o.pose.copy()
-        for name, li in self.world.lights.items():
-            poses[name] = li.pose.copy()
-        signals = {}
+        """The tick's :class:`Tick`: ``live`` camera, ``quality`` signals (by camera).
+        Its poses are the rows of one array and its joints, eyelids and signals slices
+        of one vector (:attr:`Tick.packed`: the writer copies each at once)."""
+        w = self.world
+        srcs = self._pose_srcs
+        if srcs is None or srcs[0] != (len(w.cameras), len(w.objects), len(w.lights)):
+            # the things with a recorded pose (objects are only ever added to a world)
+            things = (list(w.cameras.items())
+                      + [(n, o) for n, o in w.objects.items() if o.kind != "actor"]
+                      + list(w.lights.items()))
+            self._pose_srcs = srcs = ((len(w.cameras), len(w.objects), len(w.lights)),
+                                      [n for n, _ in things], [o for _, o in things])
+        block = np.empty((len(srcs[2]), 4, 4))
+        for j, o in enumerate(srcs[2]):
+            block[j] = o.pose
+        poses = dict(zip(srcs[1], block))
+        joints: dict = {}
+        lids: dict = {}
+        signals: dict = {}
+        # every channel in the writer's order (joints, eyelids, signals): (dict, key, value)
+        chans: list = [(joints, name, a.q) for name, a in self.actors.items()]
+        chans += [(lids, name, a.lids()) for name, a in self.actors.items()]
         for name, c in self.cameras.items():
-            signals[f"{name}.twist"] = c.twist.copy()
             rep = c.task.report if c.task is not None else None
-            signals[f"{name}.error"] = np.array([rep.error if rep else 0.0])
-        signals.update(quality)
-        joints, lids = {}, {}
+            chans.append((signals, f"{name}.twist", c.twist))
+            chans.append((signals, f"{name}.error", rep.error if rep else 0.0))
+        chans += [(signals, key, v) for key, v in quality.items()]
         for name, a in self.actors.items():
-            joints[name] = a.q.copy()
-            lids[name] = a.lids()
-            signals[f"{name}.gaze_error"] = np.array([a.gaze_report.error])
-            signals[f"{name}.speed"] = np.array([a.speed])
+            chans.append((signals, f"{name}.gaze_error", a.gaze_report.error))
+            chans.append((signals, f"{name}.speed", a.speed))
             # the eye angles at sub-steps of the last tick while a saccade flew (flag
             # first, then yaw, pitch pairs; director.humanoid_agent.HumanoidAgent.eye_fine)
-            signals[f"{name}.eye_fine"] = a.eye_fine.copy()
+            chans.append((signals, f"{name}.eye_fine", a.eye_fine))
+        sizes = tuple(x.shape[0] if type(x) is np.ndarray and x.ndim == 1 else
+                      1 if type(x) is not np.ndarray else -1 for _d, _k, x in chans)
+        packed = None
+        if -1 in sizes:  # not a vector: each channel copied as it is
+            for d, key, x in chans:
+                d[key] = np.array(x, dtype=np.float64) if type(x) is np.ndarray else (
+                    np.array([x]))
+        else:
+            values = np.empty(sum(sizes))
+            o = 0
+            for (d, key, x), n in zip(chans, sizes):
+                v = d[key] = values[o:o + n]
+                v[...] = x
+                o += n
+            packed = (block, values, sizes)
         return Tick(tick=k, time=t, poses=poses, joints=joints, eyelids=lids, signals=signals,
                     live_camera=live, machines=self.machines(),
                     resources={r: (h.name if h else None) for r, h in
                                sorted(self.rt.holders.items())},
                     tasks=self.bridge.task_table(), events=list(self._events_now),
-                    behaviours=dict(self.behaviour_of))
+                    behaviours=dict(self.behaviour_of), packed=packed)
 
     # -- the loop -------------------------------------------------------------------
     def step(self) -> Tick:

@@ -97,6 +97,12 @@ class Tick:
     tasks: dict[str, Any] = field(default_factory=dict)
     events: list[Any] = field(default_factory=list)
     behaviours: dict[str, str] = field(default_factory=dict)  # instance -> behaviour
+    #: optional, the engine's: ``(pose_block, value_block, sizes)`` -- the poses as one
+    #: (P, 4, 4) array whose rows are ``poses``' values, in order, and the joints, eyelids
+    #: and signals side by side in one vector (in that order, each dict in its order)
+    #: whose slices are their values, ``sizes`` their lengths; the writer then copies
+    #: the two blocks at once (:meth:`RecordingWriter.append`)
+    packed: tuple | None = field(default=None, repr=False, compare=False)
 
     def meta(self) -> dict[str, Any]:
         return {"live_camera": self.live_camera, "machines": self.machines,
@@ -291,6 +297,7 @@ class RecordingWriter:
         self._channels: list = []
         self._values = np.empty((0, 0))
         self._keys: dict[str, tuple] = {}
+        self._sizes: tuple = ()
         self._chunks = 0
         self._ticks = 0
         self._last_tick: int | None = None
@@ -325,6 +332,35 @@ class RecordingWriter:
         # tick leaves row n to the next one
         n = len(self._buf)
         row = self._poses[n]
+        vrow = self._values[n]
+        packed = t.packed
+        if (packed is not None and packed[2] == self._sizes
+                and packed[0].shape == row.shape and packed[1].shape == vrow.shape):
+            row[...] = packed[0]  # the engine's tick: its two blocks copied at once
+            vrow[...] = packed[1]
+        else:
+            self._copy_channels(t, row, vrow)
+        if not np.isfinite(row).all():
+            for name, m in t.poses.items():
+                _vec(m, f"pose of {name!r}")
+        if not np.isfinite(vrow).all():  # one test for every channel; then which one
+            for key, chans in self._channels:
+                for name, _size, o0, o1 in chans:
+                    if not np.isfinite(vrow[o0:o1]).all():
+                        raise RecordingError(f"{self.folder}: tick {t.tick}: {key} of "
+                                             f"{name!r}: NaN or infinity in a recorded value")
+        # refuse unrecordable meta now, not at flush
+        self._meta_json.append(self._meta_text.text(t.meta(),
+                                                    f"{self.folder}: tick {t.tick} metadata"))
+        self._buf.append(t.tick)
+        self._times.append(t.time)
+        self._last_tick = t.tick
+        if len(self._buf) >= self.chunk_ticks:
+            self.flush()
+
+    def _copy_channels(self, t: Tick, row: np.ndarray, vrow: np.ndarray) -> None:
+        """Copy a tick's poses into ``row`` and its joints, eyelids, signals into
+        ``vrow`` (a refused tick leaves them to the next one)."""
         poses = list(t.poses.values())
         if all(type(m) is np.ndarray and m.shape == (4, 4) for m in poses):
             row[...] = poses  # the usual tick: every pose a 4x4 array, copied at once
@@ -333,11 +369,7 @@ class RecordingWriter:
                 if getattr(m, "shape", None) != (4, 4) and np.shape(m) != (4, 4):
                     raise RecordingError(f"tick {t.tick}: pose of {name!r} is not 4x4")
                 row[j] = m
-        if not np.isfinite(row).all():
-            for name, m in t.poses.items():
-                _vec(m, f"pose of {name!r}")
-        vrow = self._values[n]
-        parts = []
+        parts: list | None = []
         for key, chans in self._channels:
             values = getattr(t, key)
             for name, size, _o0, _o1 in chans:
@@ -360,20 +392,6 @@ class RecordingWriter:
                                              f"run ({self._layout_of(t)} instead of "
                                              f"{self._layout})")
                     vrow[o0:o1] = np.reshape(v, -1)
-        if not np.isfinite(vrow).all():  # one test for every channel; then which one
-            for key, chans in self._channels:
-                for name, _size, o0, o1 in chans:
-                    if not np.isfinite(vrow[o0:o1]).all():
-                        raise RecordingError(f"{self.folder}: tick {t.tick}: {key} of "
-                                             f"{name!r}: NaN or infinity in a recorded value")
-        # refuse unrecordable meta now, not at flush
-        self._meta_json.append(self._meta_text.text(t.meta(),
-                                                    f"{self.folder}: tick {t.tick} metadata"))
-        self._buf.append(t.tick)
-        self._times.append(t.time)
-        self._last_tick = t.tick
-        if len(self._buf) >= self.chunk_ticks:
-            self.flush()
 
     def _start_layout(self, t: Tick) -> None:
         """The channels of the first tick, and one chunk's arrays for them."""
@@ -392,6 +410,7 @@ class RecordingWriter:
                 off += size
             self._channels.append((key, chans))
         self._values = np.empty((c, off), dtype=np.float64)
+        self._sizes = tuple(size for _key, chans in self._channels for _n, size, _o0, _o1 in chans)
         self._keys = {key: tuple(k for k, _s in self._names[key])
                       for key in ("joints", "eyelids", "signals")}
 
