@@ -35,6 +35,7 @@ from director.humanoid_agent import HumanoidAgent
 from director.lights import LightTask
 from director.motion import ObjectMotion
 from director.primitives import PRIMITIVES, StubTimer
+from director.recording import pack_record, whole_record
 from director.shots import DONE, IMPOSSIBLE, CameraTask
 from director.shots.blend import Blend, Cut
 from director.world import World
@@ -72,6 +73,10 @@ class Bridge(Host):
         self.targets: dict[int, list[str]] = {}
         #: id(handle) -> what :meth:`task_table` keeps of it between ticks
         self._table: dict[int, list] = {}
+        #: the last task table as the recording stores it: (skeleton, numbers)
+        self.task_pack: tuple[dict, list] | None = None
+        self._pack_keys: tuple = ()
+        self._pack_order: list[str] = []
         for p in PRIMITIVES.values():
             self.register(p.name, self._recorded(p))
 
@@ -263,6 +268,7 @@ class Bridge(Host):
         out = {}
         cache = self._table
         seen = {}
+        ents = {}
         for h, src, prim, agent, machine in self.tasks:
             hid = id(h)
             e = cache.get(hid)
@@ -271,7 +277,7 @@ class Bridge(Host):
                           "args": self.args.get(hid, [])}
                 target = self.targets.get(hid)
                 e = [h, f"{agent}:{prim}@{h.started:.2f}", static, None,
-                     None, None, None, None, target]
+                     None, None, None, None, target, None, None, None]
             seen[hid] = e
             rep = self._report(src, agent)
             status, error = h.status, float(h.error)
@@ -300,8 +306,41 @@ class Bridge(Host):
                     rec["desired"] = dr
                 e[3] = rec
             out[e[1]] = rec
+            ents[e[1]] = e
         self._table = seen
+        self._pack(out, ents)
         return out
+
+    def _pack(self, out: dict, ents: dict) -> None:
+        """:attr:`task_pack`: the table ``out`` as the recording stores it -- the records
+        without their numbers, in key order, and their numbers side by side
+        (:func:`director.recording.pack_record`) -- split again only for the records
+        that changed; the skeleton is the same object while no task's names, status,
+        reason or number of points change."""
+        keys = tuple(out)
+        changed = keys != self._pack_keys
+        if changed:
+            self._pack_keys, self._pack_order = keys, sorted(keys)
+        nums: list = []
+        for key in self._pack_order:
+            e = ents[key]
+            rec = e[3]
+            if e[11] is not rec:  # a new record: split it again
+                mine: list = []
+                sk = pack_record(rec, mine)
+                if sk is None:
+                    sk = whole_record(rec)
+                elif e[9] is not None and type(e[9]) is dict and sk == e[9]:
+                    sk = e[9]  # names, args (the same objects), status, counts: as before
+                if sk is not e[9]:
+                    changed = True
+                e[9], e[10], e[11] = sk, mine, rec
+            nums += e[10]
+        if changed or self.task_pack is None:
+            skeleton = {key: ents[key][9] for key in self._pack_order}
+        else:
+            skeleton = self.task_pack[0]
+        self.task_pack = (skeleton, nums)
 
     # -- events -----------------------------------------------------------------
     def check_zones(self) -> None:

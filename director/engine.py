@@ -554,11 +554,14 @@ class Engine:
                 v[...] = x
                 o += n
             packed = (block, values, sizes)
+        tasks = self.bridge.task_table()
+        if packed is not None and self.bridge.task_pack is not None:
+            packed += self.bridge.task_pack  # the task table as the writer stores it
         return Tick(tick=k, time=t, poses=poses, joints=joints, eyelids=lids, signals=signals,
                     live_camera=live, machines=self.machines(),
                     resources={r: (h.name if h else None) for r, h in
                                sorted(self.rt.holders.items())},
-                    tasks=self.bridge.task_table(), events=list(self._events_now),
+                    tasks=tasks, events=list(self._events_now),
                     behaviours=dict(self.behaviour_of), packed=packed)
 
     # -- the loop -------------------------------------------------------------------

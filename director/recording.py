@@ -1,9 +1,9 @@
 """The run recording: everything that happened, tick by tick, readable back bit for bit.
 
-Format ``director-recording``, version 1.1 -- a folder::
+Format ``director-recording``, version 2.0 -- a folder::
 
     recording/
-      header.json          {"format": "director-recording", "version": 1, "minor": 1,
+      header.json          {"format": "director-recording", "version": 2, "minor": 0,
                             "dt": 0.04, "chunk_ticks": 250, "meta": {...}}
       chunk_000000.npz     ticks [0, 250)
       chunk_000001.npz     ticks [250, 500)
@@ -20,15 +20,32 @@ Each chunk is a NumPy ``.npz`` archive holding, for its n ticks:
 - ``eyelids_<i>`` (n, k_i) float64 -- actor i's lids (opening, and any angles);
 - ``signals_<i>`` (n, m_i) float64 -- named numeric series (e.g. a camera's
   twist or a task's image error) for plots;
-- ``meta`` (n,) str -- one JSON object per tick: ``live_camera``, ``machines``
-  (instance -> active state path; instances are hpts names, ``ObservePaintings#1``),
-  ``behaviours`` (since 1.1: every top-level instance launched so far -> the story's
-  behaviour name, ``{"ObservePaintings#1": "observe"}``; :meth:`Recording.behaviours`
-  and :meth:`Recording.instance_of` read it), ``resources`` (resource -> holder or
-  null), ``tasks`` (task -> {status, error, ...}), ``events`` (list of {name, args,
-  ...});
+- ``meta`` (n,) str -- per tick, a JSON object of the parts of the tick's metadata
+  (below) that **changed** since the tick before: every part on a chunk's first tick,
+  a part missing means "as on the tick before", except ``events`` (missing: none);
+  ``meta_parts`` (n,) uint8 -- the parts each tick's object holds (bit i: part i of
+  ``behaviours, events, live_camera, machines, resources, tasks``);
+- the task table's numbers: ``task_numbers`` (M,) float64 -- for every tick, for its
+  tasks in key order, a task's ``error``, then its ``features``' u v, then its
+  ``desired``'s; ``task_at`` (n,) int64 -- where each tick's numbers start.  In
+  ``meta``, such a task's record keeps ``"#": [n_features, n_desired]`` (-1: absent) in
+  place of its numbers (:func:`pack_record`: a record whose ``error`` is a float and
+  whose points are [u, v] floats; any other record is written whole, wrapped as
+  ``{"#": 0, "whole": record}`` if it has a ``"#"`` key of its own);
 - ``layout`` () str -- JSON: {"poses": [names], "joints": [[actor, nq]],
   "eyelids": [[actor, k]], "signals": [[name, m]]}; the same in every chunk.
+
+A tick's metadata, as :meth:`Recording.meta_at` gives it back whole (the parts taken
+from the last tick that wrote them, the numbers put back): ``live_camera``,
+``machines`` (instance -> active state path; instances are hpts names,
+``ObservePaintings#1``), ``behaviours`` (every top-level instance launched so far ->
+the story's behaviour name, ``{"ObservePaintings#1": "observe"}``;
+:meth:`Recording.behaviours` and :meth:`Recording.instance_of` read it), ``resources``
+(resource -> holder or null), ``tasks`` (task -> {status, error, ...}), ``events``
+(list of {name, args, ...}).  Writing a tick's metadata as its changes, with no float
+of the task table turned to text, is what makes recording a tick cheap (the museum's
+metadata text is 28 times shorter than whole; ``tools/bench/engine_bench.py
+--sim-only --cpu-phases`` times the ``recording`` phase).
 
 Ticks are consecutive from 0 and ``time == tick * dt``; the reader checks it (a
 forged time cannot make a replay last 10^9 s).  Chunks are written whole to
@@ -36,8 +53,9 @@ forged time cannot make a replay last 10^9 s).  Chunks are written whole to
 an fsync, every ``chunk_ticks`` ticks (default 250 = 10 s at 25 Hz): a run
 killed midway leaves a recording readable up to its last complete chunk
 (``footer.json`` missing -> :attr:`Recording.complete` is False); a write error (a
-full disk) removes the ``.partial`` file and names the path.  Reading checks
-everything (:meth:`Recording.open`): a damaged chunk ends the readable part, damaged
+full disk) removes the ``.partial`` file and names the path.  Each chunk reads on its
+own (its first tick holds every part).  Reading checks everything
+(:meth:`Recording.open`): a damaged chunk ends the readable part, damaged
 per-tick metadata is a :class:`RecordingError`, never a ``KeyError``.  Floats are
 stored as float64 in the arrays and as ``repr`` in JSON, so a recording reads
 back **bit-exact**; NaN and infinities are refused when writing.
@@ -45,8 +63,10 @@ JSON values come back as JSON types (lists, not tuples or arrays).
 
 Versions: ``version`` changes when a reader of the previous one could misread a
 recording (it refuses newer ones); ``minor`` counts additions an older reader
-ignores safely.  1.0: the above without ``behaviours``; 1.1 adds ``behaviours``
-(a 1.0 recording reads back with ``behaviours`` empty).
+ignores safely.  1.0: every tick's metadata whole in ``meta`` (numbers as JSON), without
+``behaviours``; 1.1 adds ``behaviours`` (a 1.0 recording reads back with
+``behaviours`` empty); 2.0: the metadata as changes and the task table's numbers in
+arrays (above).  This reader reads all three.
 """
 
 from __future__ import annotations
@@ -67,8 +87,8 @@ import numpy as np
 from director.errors import DirectorError
 
 FORMAT = "director-recording"
-VERSION = 1
-MINOR = 1  # 1.1: per-tick ``behaviours`` (instance -> story behaviour name)
+VERSION = 2  # 2.0: per-tick metadata as changes, the task table's numbers in arrays
+MINOR = 0
 
 
 def _instance_order(name: str):
@@ -97,11 +117,14 @@ class Tick:
     tasks: dict[str, Any] = field(default_factory=dict)
     events: list[Any] = field(default_factory=list)
     behaviours: dict[str, str] = field(default_factory=dict)  # instance -> behaviour
-    #: optional, the engine's: ``(pose_block, value_block, sizes)`` -- the poses as one
-    #: (P, 4, 4) array whose rows are ``poses``' values, in order, and the joints, eyelids
-    #: and signals side by side in one vector (in that order, each dict in its order)
-    #: whose slices are their values, ``sizes`` their lengths; the writer then copies
-    #: the two blocks at once (:meth:`RecordingWriter.append`)
+    #: optional, the engine's: ``(pose_block, value_block, sizes[, task_skeleton,
+    #: task_numbers])`` -- the poses as one (P, 4, 4) array whose rows are ``poses``'
+    #: values, in order, and the joints, eyelids and signals side by side in one vector
+    #: (in that order, each dict in its order) whose slices are their values, ``sizes``
+    #: their lengths; the writer then copies the two blocks at once
+    #: (:meth:`RecordingWriter.append`); and ``tasks`` already split as the writer
+    #: stores it (:func:`pack_record` of each record in key order, the same skeleton
+    #: object while it does not change)
     packed: tuple | None = field(default=None, repr=False, compare=False)
 
     def meta(self) -> dict[str, Any]:
@@ -191,21 +214,121 @@ def _vec(x, what: str) -> np.ndarray:
 _META_KEYS = ("behaviours", "events", "live_camera", "machines", "resources", "tasks")
 
 
-class _MetaText:
-    """A tick's metadata as :func:`_dumps` writes it (compact, keys sorted), made of the
-    texts of its parts: compact sorted JSON of an object is its keys' and values' texts
-    side by side, so a part of strings only (``machines``, ``behaviours``, ``resources``:
-    name -> name or null) equal to the last tick's reuses its text -- the same
-    characters, without encoding them again (equal strings are the same text; numbers
-    are always encoded: 1 == 1.0 == True and 0.0 == -0.0 are different texts)."""
+#: the parts of a tick's metadata kept from tick to tick until they change (version 2)
+_CARRIED = ("behaviours", "live_camera", "machines", "resources", "tasks")
+_BIT = {k: 1 << i for i, k in enumerate(_META_KEYS)}  # the bit of a part in meta_parts
+_ALL_CARRIED = sum(_BIT[k] for k in _CARRIED)
+_NUMBERS = ("desired", "error", "features")  # a task's numbers (version 2: task_numbers)
+_FLOATS = (float, np.float64)
+_ABSENT = object()
+
+
+def _n_points(x) -> int | None:
+    """How many [u, v] float points ``x`` holds (-1: absent); None: not such a list."""
+    if x is _ABSENT:
+        return -1
+    if type(x) is not list:
+        return None
+    for p in x:
+        if type(p) is not list or len(p) != 2 or type(p[0]) not in _FLOATS or (
+                type(p[1]) not in _FLOATS):
+            return None
+    return len(x)
+
+
+def pack_record(rec, nums: list) -> dict | None:
+    """A task record without its numbers (version 2), or None when it keeps them (it is
+    stored whole): a record whose ``error`` is a float and whose ``features`` /
+    ``desired`` (if any) are lists of [u, v] floats appends those numbers to ``nums``
+    (error, then the features' u v, then the desired's) and keeps
+    ``"#": [n_features, n_desired]`` (-1: absent) in their place."""
+    if type(rec) is not dict or "#" in rec or type(rec.get("error")) not in _FLOATS:
+        return None
+    f, d = rec.get("features", _ABSENT), rec.get("desired", _ABSENT)
+    nf, nd = _n_points(f), _n_points(d)
+    if nf is None or nd is None:
+        return None
+    s = {k: v for k, v in rec.items() if k not in _NUMBERS}
+    s["#"] = [nf, nd]
+    nums.append(rec["error"])
+    for p in f if nf > 0 else ():
+        nums += p
+    for p in d if nd > 0 else ():
+        nums += p
+    return s
+
+
+def whole_record(rec) -> Any:
+    """A task record stored whole in the table without numbers (:func:`pack_record`
+    gave None): as it is, or wrapped ``{"#": 0, "whole": rec}`` when it has a ``"#"``
+    key of its own."""
+    return {"#": 0, "whole": rec} if type(rec) is dict and "#" in rec else rec
+
+
+def _skeleton(tasks, nums: list) -> Any:
+    """The task table without its numbers (version 2): each record by
+    :func:`pack_record` (its numbers appended to ``nums`` in key order, the order of
+    the JSON object read back) or whole (:func:`whole_record`)."""
+    if type(tasks) is not dict or not all(type(k) is str for k in tasks):
+        return tasks
+    sk = {}
+    for key in sorted(tasks):
+        rec = tasks[key]
+        s = pack_record(rec, nums)
+        sk[key] = whole_record(rec) if s is None else s
+    return sk
+
+
+def _unpack(sk, nums: list, folder: Path, i: int) -> Any:
+    """The task table of :func:`_skeleton` with its numbers put back (keys sorted, as
+    the JSON of version 1 read back); damaged: a :class:`RecordingError`."""
+    if type(sk) is not dict:
+        return sk
+    out, k = {}, 0
+    try:
+        for key, s in sk.items():
+            if type(s) is dict and "#" in s and s["#"] == 0 and type(s["#"]) is int:
+                out[key] = s["whole"]
+            elif type(s) is dict and "#" in s:
+                nf, nd = s["#"]
+                if not (type(nf) is int and type(nd) is int and nf >= -1 and nd >= -1):
+                    raise ValueError
+                r = {n: v for n, v in s.items() if n != "#"}
+                r["error"] = nums[k]
+                k += 1
+                for name, n in (("features", nf), ("desired", nd)):
+                    if n >= 0:
+                        if k + 2 * n > len(nums):
+                            raise ValueError
+                        r[name] = [[nums[k + 2 * j], nums[k + 2 * j + 1]] for j in range(n)]
+                        k += 2 * n
+                out[key] = dict(sorted(r.items()))
+            else:
+                out[key] = s
+        if k != len(nums):
+            raise ValueError
+    except (ValueError, TypeError, IndexError, KeyError):
+        raise RecordingError(f"{folder}: tick {i}: damaged metadata ('tasks')") from None
+    return out
+
+
+class _MetaDelta:
+    """A tick's metadata as written since version 2: one compact JSON object (keys
+    sorted) of the parts that changed since the last tick -- every part on a chunk's
+    first tick (:attr:`fresh`), ``events`` only when there are some -- with the task
+    table's numbers taken out (:func:`_skeleton`: no float is turned to text, the costly
+    part of a tick), and the bits of the parts written.  A part of strings only
+    (``machines``, ``behaviours``, ``resources``: name -> name or null) equal to the last
+    tick's reuses its text without encoding it again; the others are compared as texts
+    (1 == 1.0 == True and 0.0 == -0.0 are different texts)."""
 
     def __init__(self) -> None:
         self._last: dict[str, tuple[dict, str]] = {}
         self._enc = json.JSONEncoder(default=_json_default, allow_nan=False, sort_keys=True,
                                      separators=(",", ":")).encode
-        self._task_keys: tuple = ()
-        self._task_order: list[str] = []
-        self._task_texts: dict[str, tuple[Any, str]] = {}  # key -> (record, its text)
+        self._texts: dict[str, str] = {}  # part -> its text as last written
+        self._sk: Any = None  # the last tick's task skeleton given by the engine
+        self.fresh = True  # the next tick writes every part (a chunk's first tick)
 
     def _names(self, key: str, value) -> str:
         got = self._last.get(key)
@@ -219,47 +342,54 @@ class _MetaText:
             self._last.pop(key, None)
         return text
 
-    def _tasks(self, tasks) -> str:
-        """The text of the task table: its records' texts side by side in key order, a
-        record given again as the same object (the bridge's
-        :meth:`~director.bridge.Bridge.task_table` hands an unchanged task's record
-        again) reusing its text -- the same characters, without encoding its numbers
-        again (a float's text is the costly part of a tick's metadata)."""
-        if type(tasks) is not dict or not all(type(k) is str for k in tasks):
-            return self._enc(tasks)
-        keys = tuple(tasks)
-        if keys != self._task_keys:
-            self._task_keys = keys
-            self._task_order = sorted(keys)
-        last, now = self._task_texts, {}
-        enc = self._enc
-        out = []
-        for k in self._task_order:
-            rec = tasks[k]
-            got = last.get(k)
-            if got is not None and got[0] is rec:
-                text = got[1]
-            else:
-                text = enc(k) + ":" + enc(rec)
-            now[k] = (rec, text)
-            out.append(text)
-        self._task_texts = now
-        return "{" + ",".join(out) + "}"
-
-    def text(self, meta: dict, what: str) -> str:
+    def encode(self, meta: dict, what: str, tasks: tuple | None = None
+               ) -> tuple[str, int, list]:
+        """(text, bits of the parts in it, the task table's numbers) of a tick's
+        ``meta`` (:meth:`Tick.meta`); NaN or infinity: a :class:`RecordingError` saying
+        where (nothing is kept of a refused tick).  ``tasks``: the task table already
+        split, ``(skeleton, numbers)`` (:attr:`Tick.packed`); a skeleton given again as
+        the same object is unchanged."""
         if set(meta) != set(_META_KEYS):
-            return _dumps(meta, what)
+            raise RecordingError(f"{what}: metadata keys {sorted(meta)}, expected "
+                                 f"{list(_META_KEYS)}")
+        nums: list = []
+        sk = None
+        if tasks is not None:
+            sk, given = tasks
+            nums = given
+        out, bits, texts = [], 0, {}
+        last = self._texts
+        fresh = self.fresh
         try:
-            out = []
             for key in _META_KEYS:
                 v = meta[key]
-                text = (self._names(key, v) if key in _NAME_PARTS else
-                        self._tasks(v) if key == "tasks" else self._enc(v))
+                if key == "events":
+                    if type(v) is list and not v:
+                        continue
+                    text = self._enc(v)
+                else:
+                    if key != "tasks":
+                        text = (self._names(key, v) if key in _NAME_PARTS else self._enc(v))
+                    elif sk is None:
+                        text = self._enc(_skeleton(v, nums))
+                    elif sk is self._sk and not fresh:  # the engine's, unchanged
+                        continue
+                    else:
+                        text = self._enc(sk)
+                    if not fresh and last.get(key) == text:
+                        continue
+                    texts[key] = text
                 out.append(f'"{key}":{text}')
+                bits |= _BIT[key]
         except ValueError:  # NaN or infinity: the whole object says where
-            self._task_texts = {}
-            return _dumps(meta, what)
-        return "{" + ",".join(out) + "}"
+            _dumps(meta, what)
+            raise
+        if nums and not math.isfinite(sum(nums)) and not all(map(math.isfinite, nums)):
+            _dumps(meta, what)  # raises, saying where
+        last.update(texts)
+        self._sk = sk
+        self.fresh = False
+        return "{" + ",".join(out) + "}", bits, nums
 
 
 _NAME_PARTS = ("machines", "behaviours", "resources")
@@ -291,7 +421,10 @@ class RecordingWriter:
         self._buf: list[int] = []  # the buffered ticks' numbers (their arrays: below)
         self._times: list[float] = []
         self._meta_json: list[str] = []  # the buffered ticks' meta, serialised once
-        self._meta_text = _MetaText()
+        self._meta_bits: list[int] = []  # ... the parts each holds
+        self._task_nums: list = []  # ... their task tables' numbers, side by side
+        self._task_at: list[int] = []  # ... where each tick's numbers start
+        self._meta = _MetaDelta()
         self._names: dict[str, tuple] = {}
         self._poses = np.empty((0, 0, 4, 4))
         self._channels: list = []
@@ -350,8 +483,13 @@ class RecordingWriter:
                         raise RecordingError(f"{self.folder}: tick {t.tick}: {key} of "
                                              f"{name!r}: NaN or infinity in a recorded value")
         # refuse unrecordable meta now, not at flush
-        self._meta_json.append(self._meta_text.text(t.meta(),
-                                                    f"{self.folder}: tick {t.tick} metadata"))
+        text, bits, nums = self._meta.encode(
+            t.meta(), f"{self.folder}: tick {t.tick} metadata",
+            packed[3:5] if packed is not None and len(packed) == 5 else None)
+        self._meta_json.append(text)
+        self._meta_bits.append(bits)
+        self._task_at.append(len(self._task_nums))
+        self._task_nums += nums
         self._buf.append(t.tick)
         self._times.append(t.time)
         self._last_tick = t.tick
@@ -433,6 +571,9 @@ class RecordingWriter:
             "time": np.array(self._times, dtype=np.float64),
             "poses": self._poses[:n],
             "meta": np.array(self._meta_json),
+            "meta_parts": np.array(self._meta_bits, dtype=np.uint8),
+            "task_numbers": np.array(self._task_nums, dtype=np.float64),
+            "task_at": np.array(self._task_at, dtype=np.int64),
             "layout": np.array(_dumps(lay)),
         }
         for key, chans in self._channels:
@@ -443,6 +584,8 @@ class RecordingWriter:
         self._chunks += 1
         self._ticks += n
         self._buf, self._times, self._meta_json = [], [], []
+        self._meta_bits, self._task_nums, self._task_at = [], [], []
+        self._meta.fresh = True  # a chunk's first tick holds every part
 
     def close(self) -> None:
         """Flush and write the footer (the mark of a complete recording)."""
@@ -502,7 +645,8 @@ def _valid_layout(lay) -> bool:
     return True
 
 
-def _read_chunk(path: Path, dt: float, first_tick: int) -> tuple[dict, dict]:
+def _read_chunk(path: Path, dt: float, first_tick: int, version: int = VERSION
+                ) -> tuple[dict, dict]:
     """One chunk's arrays and layout, every array checked (ValueError when damaged)."""
     from director import safe_io
 
@@ -532,8 +676,23 @@ def _read_chunk(path: Path, dt: float, first_tick: int) -> tuple[dict, dict]:
     for key in ("joints", "eyelids", "signals"):
         for i, (_, size) in enumerate(lay[key]):
             shapes[f"{key}_{i}"] = (n, size)
-    if set(data) != set(shapes) | {"tick", "time", "meta"}:
+    extra = {"meta_parts", "task_numbers", "task_at"} if version >= 2 else set()
+    if set(data) != set(shapes) | {"tick", "time", "meta"} | extra:
         raise ValueError("unexpected or missing arrays")
+    if extra:  # version 2: the parts of each tick's metadata, the task tables' numbers
+        bits, nums, at = data["meta_parts"], data["task_numbers"], data["task_at"]
+        if bits.shape != (n,) or bits.dtype.kind not in "iu" or not (
+                np.all(bits >= 0) and np.all(bits < 1 << len(_META_KEYS))):
+            raise ValueError("bad meta_parts")
+        if int(bits[0]) & _ALL_CARRIED != _ALL_CARRIED:
+            raise ValueError("the first tick's metadata is not whole")
+        if nums.ndim != 1 or nums.dtype.kind != "f" or not np.all(np.isfinite(nums)):
+            raise ValueError("bad task_numbers")
+        if at.shape != (n,) or at.dtype.kind not in "iu" or at[0] != 0 or np.any(
+                np.diff(at) < 0) or at[-1] > len(nums):
+            raise ValueError("bad task_at")
+        data["meta_parts"] = bits.astype(np.uint8)
+        data["task_at"] = at.astype(np.int64)
     for name, shape in shapes.items():
         a = data[name]
         if a.shape != shape or a.dtype.kind != "f":
@@ -554,6 +713,11 @@ def _checked_meta(text: str, folder: Path, i: int) -> dict[str, Any]:
         m = None
     if not isinstance(m, dict):
         raise RecordingError(f"{folder}: tick {i}: damaged metadata (not a JSON object)")
+    return _checked_types(m, folder, i)
+
+
+def _checked_types(m: dict, folder: Path, i: int) -> dict[str, Any]:
+    """``m`` with every metadata part there (a missing one: empty) and of its type."""
     for key, typ in _META_TYPES.items():
         if key not in m:
             m[key] = None if key == "live_camera" else [] if key == "events" else {}
@@ -581,6 +745,15 @@ class Recording:
         self._meta_cache: dict[int, dict] = {}
         self.complete = complete
         self.warnings = warnings
+        #: version 2: part -> for each tick, the index of the tick whose text holds it
+        self._from: dict[str, np.ndarray] = {}
+        self._parsed: dict[int, dict] = {}
+        if "meta_parts" in arrays:
+            bits = arrays["meta_parts"].astype(np.int64)
+            ticks = np.arange(len(bits))
+            for key in _CARRIED:  # a chunk's first tick holds every part: never -1
+                self._from[key] = np.maximum.accumulate(
+                    np.where(bits & _BIT[key], ticks, -1)) if len(bits) else ticks
 
     # -- opening ------------------------------------------------------------
     @classmethod
@@ -614,13 +787,13 @@ class Recording:
         meta: list[str] = []
         layout = None
         k = 0
-        n_ticks = 0
+        n_ticks = n_numbers = 0
         while True:
             path = folder / f"chunk_{k:06d}.npz"
             if not path.exists():
                 break
             try:
-                data, lay = _read_chunk(path, float(dt), n_ticks)
+                data, lay = _read_chunk(path, float(dt), n_ticks, version)
             except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError,
                     RecursionError, MemoryError, NotImplementedError) as exc:
                 # NotImplementedError: an unknown zip compression method (fuzz finding)
@@ -635,6 +808,9 @@ class Recording:
                 break
             meta.extend(str(s) for s in data.pop("meta"))
             n_ticks += len(data["tick"])
+            if "task_at" in data:  # where each tick's numbers start, in the whole run
+                data["task_at"] = data["task_at"] + n_numbers
+                n_numbers += len(data["task_numbers"])
             for n, a in data.items():
                 parts.setdefault(n, []).append(a)
             k += 1
@@ -731,8 +907,47 @@ class Recording:
         damaged entry is a :class:`RecordingError` naming the tick, never a
         ``JSONDecodeError`` or ``KeyError``."""
         if i not in self._meta_cache:
-            self._meta_cache[i] = _checked_meta(self._meta_text[i], self.folder, i)
+            self._meta_cache[i] = (self._delta_meta(i) if self._from else
+                                   _checked_meta(self._meta_text[i], self.folder, i))
         return self._meta_cache[i]
+
+    def _text_at(self, j: int, i: int) -> dict:
+        """The JSON object of tick j's text (version 2), read for tick i."""
+        m = self._parsed.get(j)
+        if m is None:
+            try:
+                m = json.loads(self._meta_text[j])
+            except (ValueError, RecursionError):
+                m = None
+            if not isinstance(m, dict):
+                raise RecordingError(f"{self.folder}: tick {i}: damaged metadata "
+                                     f"(not a JSON object)")
+            self._parsed[j] = m
+        return m
+
+    def _delta_meta(self, i: int) -> dict[str, Any]:
+        """Tick i's metadata in a version 2 recording: each part from the last tick at or
+        before i that wrote it, ``events`` from tick i (none when it wrote none), the
+        task table's numbers put back from ``task_numbers``."""
+        m: dict[str, Any] = {}
+        for key in _CARRIED:
+            src = self._text_at(int(self._from[key][i]), i)
+            if key not in src:
+                raise RecordingError(f"{self.folder}: tick {i}: damaged metadata ('{key}')")
+            v = src[key]
+            m[key] = dict(v) if type(v) is dict and key != "tasks" else v
+        own = self._text_at(i, i)
+        if int(self._a["meta_parts"][i]) & _BIT["events"]:
+            if "events" not in own:
+                raise RecordingError(f"{self.folder}: tick {i}: damaged metadata ('events')")
+            m["events"] = own["events"]
+        else:
+            m["events"] = []
+        at = self._a["task_at"]
+        end = int(at[i + 1]) if i + 1 < len(at) else len(self._a["task_numbers"])
+        nums = self._a["task_numbers"][int(at[i]):end].tolist()
+        m["tasks"] = _unpack(m["tasks"], nums, self.folder, i)
+        return _checked_types(m, self.folder, i)
 
     def live_cameras(self) -> list[str | None]:
         return [self.meta_at(i)["live_camera"] for i in range(len(self))]

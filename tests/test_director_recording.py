@@ -213,34 +213,70 @@ def _plain(meta: dict) -> str:
     return json.dumps(meta, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
-def test_reused_texts_give_the_bytes_of_encoding_every_tick_whole(tmp_path):
-    """The writer reuses the text of a task record handed again as the same object (the
-    bridge does so for an unchanged task) and of unchanged names; the metadata it writes
-    is, tick for tick, what encoding each tick whole gives -- also for a new record with
-    the same numbers but another zero sign or another number type."""
+def test_metadata_written_as_changes_reads_back_as_each_tick_whole(tmp_path):
+    """Version 2 writes a tick's metadata as the parts that changed and the task table's
+    numbers as arrays; read back, every tick is what encoding it whole gives (the same
+    JSON text once re-encoded) -- across chunks, for a run of the museum and for records
+    with the same numbers but another zero sign or another number type; and most ticks'
+    texts are much shorter than the whole."""
     from director.engine import Engine
 
     eng = Engine(load_story(ROOT / "stories" / "museum" / "story.yaml"), duration=4.0,
                  bodies=False)
-    texts, same_objects = [], 0
-    last: dict = {}
+    texts = []
     with RecordingWriter(tmp_path / "rec", dt=eng.dt, chunk_ticks=40) as w:
         for _ in range(eng.n_ticks):
             t = eng.step()
-            same_objects += sum(r is last.get(k) for k, r in t.tasks.items())
-            last = dict(t.tasks)
             texts.append(_plain(t.meta()))
             w.append(t)
         k = eng.n_ticks
-        rec = {"status": "done", "error": 0.0, "features": [[0.0, 1]]}
-        for v in ({**rec}, {**rec, "error": -0.0}, {**rec, "features": [[-0.0, 1.0]]},
-                  {**rec, "error": 0}):
+        base = dict(t.tasks)
+        rec = {"status": "done", "error": 0.0, "features": [[0.0, 1.5]], "desired": []}
+        for v in ({**rec}, {**rec, "error": -0.0}, {**rec, "features": [[-0.0, 1.5]]},
+                  {**rec, "error": 0}, {**rec, "features": [[1, 2]]}, {**rec, "desired": None},
+                  {**rec, "#": [1, 1]}, {"error": 2.5}):
             t = Tick(k, k * eng.dt, poses=t.poses, joints=t.joints, eyelids=t.eyelids,
-                     signals=t.signals, tasks={"shot": v, **last})
+                     signals=t.signals, tasks={"shot": v, **base},
+                     events=[{"name": "x", "args": [1.0]}] if k % 2 else [])
             texts.append(_plain(t.meta()))
             w.append(t)
             k += 1
-    assert same_objects > 50  # the bridge handed unchanged records again
-    got = Recording.open(tmp_path / "rec").meta_text
-    assert got == texts
-    assert '"error":-0.0' in got[-3] and "[[-0.0,1.0]]" in got[-2] and '"error":0,' in got[-1]
+    got = Recording.open(tmp_path / "rec")
+    assert len(got) == len(texts) == eng.n_ticks + 8
+    assert [_plain(got.meta_at(i)) for i in range(len(got))] == texts
+    assert _plain(got.meta_at(eng.n_ticks + 1)["tasks"]["shot"]) == (
+        '{"desired":[],"error":-0.0,"features":[[0.0,1.5]],"status":"done"}')
+    assert sum(map(len, got.meta_text)) < 0.25 * sum(map(len, texts))
+    assert got[eng.n_ticks - 1].tasks == json.loads(texts[eng.n_ticks - 1])["tasks"]
+
+
+def test_a_version_1_recording_still_reads(tmp_path):
+    """A recording of version 1.1 (every tick's metadata whole, numbers in its JSON) made
+    from a version 2 one reads back the same ticks; a version 3 header is refused."""
+    rng = np.random.default_rng(5)
+    ticks = [make_tick(k, rng) for k in range(12)]
+    with RecordingWriter(tmp_path / "v2", dt=0.04, chunk_ticks=5) as w:
+        for t in ticks:
+            w.append(t)
+    v2 = Recording.open(tmp_path / "v2")
+    old = tmp_path / "v1"
+    old.mkdir()
+    header = json.loads((tmp_path / "v2" / "header.json").read_text())
+    (old / "header.json").write_text(json.dumps(header | {"version": 1, "minor": 1}))
+    (old / "footer.json").write_text((tmp_path / "v2" / "footer.json").read_text())
+    i = 0
+    for k in range(3):
+        with np.load(tmp_path / "v2" / f"chunk_{k:06d}.npz") as z:
+            data = {n: z[n] for n in z.files if n not in ("meta_parts", "task_numbers",
+                                                            "task_at")}
+        n = len(data["tick"])
+        data["meta"] = np.array([_plain(v2.meta_at(j)) for j in range(i, i + n)])
+        i += n
+        with open(old / f"chunk_{k:06d}.npz", "wb") as f:
+            np.savez(f, **data)
+    v1 = Recording.open(old)
+    assert v1.complete and len(v1) == 12 and v1.header["version"] == 1
+    assert all(same(a, b) for a, b in zip(ticks, v1))
+    (old / "header.json").write_text(json.dumps(header | {"version": 3}))
+    with pytest.raises(RecordingError, match="newer than this reader"):
+        Recording.open(old)
