@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
+from itertools import chain
 
 import numpy as np
 
@@ -257,14 +258,16 @@ class Bridge(Host):
 
     def task_table(self) -> dict:
         """The current tasks for the recording: id -> status, error, reason, features
-        (image points rounded to 3 decimals, pixels).
+        (image points rounded to 3 decimals, pixels); and :attr:`task_pack`, the same
+        table as the recording stores it (:func:`director.recording.pack_record`: the
+        records without their numbers, in key order, and their numbers side by side).
 
         A task's record is the *same object* from tick to tick while nothing in it
-        changes (the recording writer then reuses its text,
-        :class:`director.recording.RecordingWriter`); a changed task gets a new record.
-        So the records must not be changed by their readers.  The names and arguments
-        of a task are read once, its rounded points again only when its report's points
-        change (numbers compared strictly: ``-0.0`` is not ``0.0``)."""
+        changes, and so is the packed table's skeleton while no task's names, status,
+        reason or number of points change (the recording writer then does not write
+        it again); so neither must be changed by their readers.  The names and
+        arguments of a task are read once, its rounded points again only when its
+        report's points change (numbers compared strictly: ``-0.0`` is not ``0.0``)."""
         out = {}
         cache = self._table
         seen = {}
@@ -272,31 +275,28 @@ class Bridge(Host):
         for h, src, prim, agent, machine in self.tasks:
             hid = id(h)
             e = cache.get(hid)
-            if e is None or e[0] is not h:
-                static = {"primitive": prim, "agent": agent, "machine": machine,
-                          "args": self.args.get(hid, [])}
-                target = self.targets.get(hid)
-                e = [h, f"{agent}:{prim}@{h.started:.2f}", static, None,
-                     None, None, None, None, target, None, None, None]
+            if e is None or e.h is not h:
+                e = _TaskEntry(h, f"{agent}:{prim}@{h.started:.2f}",
+                               {"primitive": prim, "agent": agent, "machine": machine,
+                                "args": self.args.get(hid, [])}, self.targets.get(hid))
             seen[hid] = e
             rep = self._report(src, agent)
             status, error = h.status, float(h.error)
             reason = rep.reason if rep is not None else ""
             feats = rep.features if rep is not None else None
-            des = rep.desired if rep is not None else None
             if feats:
-                fr = _points_rounded(feats, e, 4)
-                dr = _points_rounded(des, e, 6)
+                fr = e.points(feats, 0)
+                dr = e.points(rep.desired, 1)
             else:
                 fr = dr = None
-            rec = e[3]
+            rec = e.rec
             if (rec is None or rec["status"] != status or not _same_float(rec["error"], error)
                     or rec.get("reason", "") != (reason or "")
                     or rec.get("features") is not fr or rec.get("desired") is not dr):
-                rec = dict(e[2])
+                rec = dict(e.static)
                 rec["status"] = status
                 rec["error"] = error
-                target = e[8]
+                target = e.target
                 if target:
                     rec["target"] = target[0] if len(target) == 1 else target
                 if reason:
@@ -304,19 +304,11 @@ class Bridge(Host):
                 if fr is not None:
                     rec["features"] = fr
                     rec["desired"] = dr
-                e[3] = rec
-            out[e[1]] = rec
-            ents[e[1]] = e
+                e.rec = rec
+                e.repack(status, reason, fr is not None)
+            out[e.key] = rec
+            ents[e.key] = e
         self._table = seen
-        self._pack(out, ents)
-        return out
-
-    def _pack(self, out: dict, ents: dict) -> None:
-        """:attr:`task_pack`: the table ``out`` as the recording stores it -- the records
-        without their numbers, in key order, and their numbers side by side
-        (:func:`director.recording.pack_record`) -- split again only for the records
-        that changed; the skeleton is the same object while no task's names, status,
-        reason or number of points change."""
         keys = tuple(out)
         changed = keys != self._pack_keys
         if changed:
@@ -324,23 +316,15 @@ class Bridge(Host):
         nums: list = []
         for key in self._pack_order:
             e = ents[key]
-            rec = e[3]
-            if e[11] is not rec:  # a new record: split it again
-                mine: list = []
-                sk = pack_record(rec, mine)
-                if sk is None:
-                    sk = whole_record(rec)
-                elif e[9] is not None and type(e[9]) is dict and sk == e[9]:
-                    sk = e[9]  # names, args (the same objects), status, counts: as before
-                if sk is not e[9]:
-                    changed = True
-                e[9], e[10], e[11] = sk, mine, rec
-            nums += e[10]
+            changed = changed or e.sk_new
+            e.sk_new = False
+            nums += e.nums
         if changed or self.task_pack is None:
-            skeleton = {key: ents[key][9] for key in self._pack_order}
+            skeleton = {key: ents[key].sk for key in self._pack_order}
         else:
             skeleton = self.task_pack[0]
         self.task_pack = (skeleton, nums)
+        return out
 
     # -- events -----------------------------------------------------------------
     def check_zones(self) -> None:
@@ -372,16 +356,62 @@ def _same_float(a: float, b: float) -> bool:
     return a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))
 
 
-def _points_rounded(points, e: list, k: int) -> list:
-    """``points`` ([(u, v), ...] pixels) rounded to 3 decimals as lists, the list of the
-    last call for the same task entry ``e`` (``e[k]``: the points as then, ``e[k + 1]``
-    their rounded list) when the points are the same numbers (compared strictly)."""
-    snap = [tuple(p) for p in points]
-    if snap == e[k] and not any(0.0 in p for p in snap):  # equal: same bits unless zero
-        return e[k + 1]
-    out = [[round(u, 3), round(v, 3)] for u, v in snap]
-    e[k], e[k + 1] = snap, out
-    return out
+_FLOATS = (float, np.float64)
+
+
+class _TaskEntry:
+    """What :meth:`Bridge.task_table` keeps of a task between ticks: its names, its
+    last record, its points as last read and rounded (0: features, 1: desired), and its
+    record as the recording stores it (skeleton, numbers)."""
+
+    __slots__ = ("h", "key", "static", "target", "rec", "snap", "rounded", "flat", "sk",
+                 "sig", "nums", "sk_new")
+
+    def __init__(self, h, key: str, static: dict, target) -> None:
+        self.h, self.key, self.static, self.target = h, key, static, target
+        self.rec: dict | None = None
+        self.snap: list = [None, None]
+        self.rounded: list = [None, None]
+        self.flat: list = [None, None]  # the rounded u v side by side; None: not floats
+        self.sk = None
+        self.sig: tuple | None = None
+        self.nums: list = []
+        self.sk_new = False
+
+    def points(self, points, k: int) -> list:
+        """``points`` ([(u, v), ...] pixels) rounded to 3 decimals as lists, the list
+        of the last call when the points are the same numbers (compared strictly)."""
+        snap = [tuple(p) for p in points]
+        if snap == self.snap[k] and 0.0 not in chain.from_iterable(snap):  # bits unless 0
+            return self.rounded[k]
+        out = [[round(u, 3), round(v, 3)] for u, v in snap]
+        self.snap[k], self.rounded[k] = snap, out
+        self.flat[k] = ([x for p in out for x in p]
+                        if all(type(u) in _FLOATS and type(v) in _FLOATS for u, v in snap)
+                        else None)
+        return out
+
+    def repack(self, status: str, reason: str, points: bool) -> None:
+        """The new :attr:`rec` as the recording stores it (the same skeleton object
+        while its status, reason and numbers of points are those of the last one)."""
+        rec = self.rec
+        sig: tuple | None = None
+        if points and (self.flat[0] is None or self.flat[1] is None):
+            sk = None  # points that are not floats: the record is stored whole
+        elif points:
+            sig = (status, reason, len(self.rounded[0]), len(self.rounded[1]))
+            self.nums = [rec["error"], *self.flat[0], *self.flat[1]]
+            sk = self.sk if sig == self.sig else None
+        else:
+            sig = (status, reason, -1, -1)
+            self.nums = [rec["error"]]
+            sk = self.sk if sig == self.sig else None
+        if sk is None:
+            mine: list = []
+            sk = pack_record(rec, mine)
+            if sk is None:
+                sk, mine, sig = whole_record(rec), [], None
+            self.nums, self.sig, self.sk, self.sk_new = mine, sig, sk, True
 
 
 __all__ = ["Bridge", "BridgeError"]

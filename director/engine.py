@@ -519,8 +519,11 @@ class Engine:
             self._pose_srcs = srcs = ((len(w.cameras), len(w.objects), len(w.lights)),
                                       [n for n, _ in things], [o for _, o in things])
         block = np.empty((len(srcs[2]), 4, 4))
-        for j, o in enumerate(srcs[2]):
-            block[j] = o.pose
+        try:  # every pose a 4x4 array: copied side by side at once
+            np.concatenate([o.pose for o in srcs[2]], out=block.reshape(-1, 4))
+        except ValueError:
+            for j, o in enumerate(srcs[2]):
+                block[j] = o.pose
         poses = dict(zip(srcs[1], block))
         joints: dict = {}
         lids: dict = {}

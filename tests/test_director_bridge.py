@@ -805,8 +805,9 @@ def test_a_new_shot_replaces_the_old_and_stop_holds_the_camera_still(tmp_path):
 
 def test_the_task_table_keeps_an_unchanged_record_and_remakes_a_changed_one():
     """``Bridge.task_table`` hands the same record object while a task does not change
-    (the recorder reuses its text) and a new one when its points or status change --
-    a point moving from 0.0 to -0.0 is a change (the recording is bit for bit)."""
+    and a new one when its points or status change -- a point moving from 0.0 to -0.0
+    is a change (the recording is bit for bit); the table as the recording stores it
+    (``task_pack``) keeps its skeleton while only numbers change."""
     engine = Engine(load_story(ROOT / "stories" / "museum" / "story.yaml"), duration=2.0,
                     bodies=False)
     for _ in range(10):
@@ -823,9 +824,14 @@ def test_the_task_table_keeps_an_unchanged_record_and_remakes_a_changed_one():
     rep.features = [(-0.0, 12.34567), (1.0, 2.0)]
     neg = b.task_table()[key]
     assert str(neg["features"][0][0]) == "-0.0"
+    skeleton = b.task_pack[0]
     rep.features = [(5.0, 12.34567), (1.0, 2.0)]
     moved = b.task_table()[key]
     assert moved is not neg and moved["features"][0] == [5.0, 12.346]
+    # the table as the recording stores it: the same skeleton (only numbers moved)
+    assert b.task_pack[0] is skeleton and b.task_pack[0][key]["#"] == [2, len(moved["desired"])]
+    assert 5.0 in b.task_pack[1] and 12.346 in b.task_pack[1]
     assert b.task_table()[key] is moved  # nothing changed since
     h.status = new = "impossible" if h.status == "done" else "done"
     assert b.task_table()[key] is not moved and b.task_table()[key]["status"] == new
+    assert b.task_pack[0] is not skeleton and b.task_pack[0][key]["status"] == new
