@@ -906,6 +906,10 @@ class Recording:
         """The metadata of tick index i (:class:`Tick`'s meta fields), checked: a
         damaged entry is a :class:`RecordingError` naming the tick, never a
         ``JSONDecodeError`` or ``KeyError``."""
+        if i < 0:  # from the end, as a list
+            i += len(self)
+        if not 0 <= i < len(self):
+            raise IndexError(i)
         if i not in self._meta_cache:
             self._meta_cache[i] = (self._delta_meta(i) if self._from else
                                    _checked_meta(self._meta_text[i], self.folder, i))

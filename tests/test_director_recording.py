@@ -280,3 +280,32 @@ def test_a_version_1_recording_still_reads(tmp_path):
     (old / "header.json").write_text(json.dumps(header | {"version": 3}))
     with pytest.raises(RecordingError, match="newer than this reader"):
         Recording.open(old)
+
+
+def test_damaged_version_2_metadata_is_a_clear_error(tmp_path):
+    """A forged chunk whose task numbers do not match its task records, or whose text
+    lacks a part its bits promise, reads as damaged metadata naming the tick."""
+    rng = np.random.default_rng(9)
+    with RecordingWriter(tmp_path / "rec", dt=0.04, chunk_ticks=6) as w:
+        for k in range(6):
+            t = make_tick(k, rng)
+            t.tasks["look"] = {"status": "running", "error": 0.5, "features": [[1.0, 2.0]],
+                               "desired": [[3.0, 4.0]]}
+            w.append(t)
+    rec = Recording.open(tmp_path / "rec")
+    assert rec.meta_at(-1) == rec.meta_at(5) and rec.meta_at(5)["tasks"]["look"]["desired"] == [
+        [3.0, 4.0]]
+    with pytest.raises(IndexError):
+        rec.meta_at(6)
+    path = tmp_path / "rec" / "chunk_000000.npz"
+    with np.load(path) as z:
+        data = {n: z[n] for n in z.files}
+    for change, part in ((lambda d: d.update(task_numbers=d["task_numbers"][:-1]), "tasks"),
+                         (lambda d: d.update(meta=np.array(["{}"] * 6)), "behaviours")):
+        forged = {n: a.copy() for n, a in data.items()}
+        change(forged)
+        with open(path, "wb") as f:
+            np.savez(f, **forged)
+        rec = Recording.open(tmp_path / "rec")
+        with pytest.raises(RecordingError, match=rf"tick 5: damaged metadata \('{part}'\)"):
+            rec.meta_at(5)
