@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
+from itertools import chain
 
 import numpy as np
 
@@ -35,6 +36,7 @@ from director.humanoid_agent import HumanoidAgent
 from director.lights import LightTask
 from director.motion import ObjectMotion
 from director.primitives import PRIMITIVES, StubTimer
+from director.recording import pack_record, whole_record
 from director.shots import DONE, IMPOSSIBLE, CameraTask
 from director.shots.blend import Blend, Cut
 from director.world import World
@@ -70,6 +72,12 @@ class Bridge(Host):
         #: task handle id -> the names of what its primitive was asked to act on
         #: (its place / actor / object parameters), recorded as the task's ``target``
         self.targets: dict[int, list[str]] = {}
+        #: id(handle) -> what :meth:`task_table` keeps of it between ticks
+        self._table: dict[int, list] = {}
+        #: the last task table as the recording stores it: (skeleton, numbers)
+        self.task_pack: tuple[dict, list] | None = None
+        self._pack_keys: tuple = ()
+        self._pack_order: list[str] = []
         for p in PRIMITIVES.values():
             self.register(p.name, self._recorded(p))
 
@@ -249,23 +257,73 @@ class Bridge(Host):
         return (a.gaze_handle if src == "gaze" else a.walk_handle) is h
 
     def task_table(self) -> dict:
-        """The current tasks for the recording: id -> status, error, reason, features."""
+        """The current tasks for the recording: id -> status, error, reason, features
+        (image points rounded to 3 decimals, pixels); and :attr:`task_pack`, the same
+        table as the recording stores it (:func:`director.recording.pack_record`: the
+        records without their numbers, in key order, and their numbers side by side).
+
+        A task's record is the *same object* from tick to tick while nothing in it
+        changes, and so is the packed table's skeleton while no task's names, status,
+        reason or number of points change (the recording writer then does not write
+        it again); so neither must be changed by their readers.  The names and
+        arguments of a task are read once, its rounded points again only when its
+        report's points change (numbers compared strictly: ``-0.0`` is not ``0.0``)."""
         out = {}
+        cache = self._table
+        seen = {}
+        ents = {}
         for h, src, prim, agent, machine in self.tasks:
+            hid = id(h)
+            e = cache.get(hid)
+            if e is None or e.h is not h:
+                e = _TaskEntry(h, f"{agent}:{prim}@{h.started:.2f}",
+                               {"primitive": prim, "agent": agent, "machine": machine,
+                                "args": self.args.get(hid, [])}, self.targets.get(hid))
+            seen[hid] = e
             rep = self._report(src, agent)
-            rec = {"primitive": prim, "agent": agent, "machine": machine,
-                   "args": self.args.get(id(h), []), "status": h.status,
-                   "error": float(h.error)}
-            target = self.targets.get(id(h))
-            if target:
-                rec["target"] = target[0] if len(target) == 1 else target
-            if rep is not None:
-                if rep.reason:
-                    rec["reason"] = rep.reason
-                if rep.features:
-                    rec["features"] = [[round(u, 3), round(v, 3)] for u, v in rep.features]
-                    rec["desired"] = [[round(u, 3), round(v, 3)] for u, v in rep.desired]
-            out[f"{agent}:{prim}@{h.started:.2f}"] = rec
+            status, error = h.status, float(h.error)
+            reason = rep.reason if rep is not None else ""
+            feats = rep.features if rep is not None else None
+            if feats:
+                fr = e.points(feats, 0)
+                dr = e.points(rep.desired, 1)
+            else:
+                fr = dr = None
+            rec = e.rec
+            if (rec is None or rec["status"] != status or not _same_float(rec["error"], error)
+                    or rec.get("reason", "") != (reason or "")
+                    or rec.get("features") is not fr or rec.get("desired") is not dr):
+                rec = dict(e.static)
+                rec["status"] = status
+                rec["error"] = error
+                target = e.target
+                if target:
+                    rec["target"] = target[0] if len(target) == 1 else target
+                if reason:
+                    rec["reason"] = reason
+                if fr is not None:
+                    rec["features"] = fr
+                    rec["desired"] = dr
+                e.rec = rec
+                e.repack(status, reason, fr is not None)
+            out[e.key] = rec
+            ents[e.key] = e
+        self._table = seen
+        keys = tuple(out)
+        changed = keys != self._pack_keys
+        if changed:
+            self._pack_keys, self._pack_order = keys, sorted(keys)
+        nums: list = []
+        for key in self._pack_order:
+            e = ents[key]
+            changed = changed or e.sk_new
+            e.sk_new = False
+            nums += e.nums
+        if changed or self.task_pack is None:
+            skeleton = {key: ents[key].sk for key in self._pack_order}
+        else:
+            skeleton = self.task_pack[0]
+        self.task_pack = (skeleton, nums)
         return out
 
     # -- events -----------------------------------------------------------------
@@ -291,6 +349,69 @@ class Bridge(Host):
 
     def begin_tick(self, time: float, dt: float) -> None:
         self.time, self.dt = time, dt
+
+
+def _same_float(a: float, b: float) -> bool:
+    """``a`` and ``b`` the same number bit for bit (NaN aside): ``0.0`` is not ``-0.0``."""
+    return a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))
+
+
+_FLOATS = (float, np.float64)
+
+
+class _TaskEntry:
+    """What :meth:`Bridge.task_table` keeps of a task between ticks: its names, its
+    last record, its points as last read and rounded (0: features, 1: desired), and its
+    record as the recording stores it (skeleton, numbers)."""
+
+    __slots__ = ("h", "key", "static", "target", "rec", "snap", "rounded", "flat", "sk",
+                 "sig", "nums", "sk_new")
+
+    def __init__(self, h, key: str, static: dict, target) -> None:
+        self.h, self.key, self.static, self.target = h, key, static, target
+        self.rec: dict | None = None
+        self.snap: list = [None, None]
+        self.rounded: list = [None, None]
+        self.flat: list = [None, None]  # the rounded u v side by side; None: not floats
+        self.sk = None
+        self.sig: tuple | None = None
+        self.nums: list = []
+        self.sk_new = False
+
+    def points(self, points, k: int) -> list:
+        """``points`` ([(u, v), ...] pixels) rounded to 3 decimals as lists, the list
+        of the last call when the points are the same numbers (compared strictly)."""
+        snap = [tuple(p) for p in points]
+        if snap == self.snap[k] and 0.0 not in chain.from_iterable(snap):  # bits unless 0
+            return self.rounded[k]
+        out = [[round(u, 3), round(v, 3)] for u, v in snap]
+        self.snap[k], self.rounded[k] = snap, out
+        self.flat[k] = ([x for p in out for x in p]
+                        if all(type(u) in _FLOATS and type(v) in _FLOATS for u, v in snap)
+                        else None)
+        return out
+
+    def repack(self, status: str, reason: str, points: bool) -> None:
+        """The new :attr:`rec` as the recording stores it (the same skeleton object
+        while its status, reason and numbers of points are those of the last one)."""
+        rec = self.rec
+        sig: tuple | None = None
+        if points and (self.flat[0] is None or self.flat[1] is None):
+            sk = None  # points that are not floats: the record is stored whole
+        elif points:
+            sig = (status, reason, len(self.rounded[0]), len(self.rounded[1]))
+            self.nums = [rec["error"], *self.flat[0], *self.flat[1]]
+            sk = self.sk if sig == self.sig else None
+        else:
+            sig = (status, reason, -1, -1)
+            self.nums = [rec["error"]]
+            sk = self.sk if sig == self.sig else None
+        if sk is None:
+            mine: list = []
+            sk = pack_record(rec, mine)
+            if sk is None:
+                sk, mine, sig = whole_record(rec), [], None
+            self.nums, self.sig, self.sk, self.sk_new = mine, sig, sk, True
 
 
 __all__ = ["Bridge", "BridgeError"]

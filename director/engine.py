@@ -64,10 +64,14 @@ from hpts.trace import TraceWriter, clean
 from servo.scene import AABB
 
 #: the phases of a tick, in order (:attr:`Engine.phases`): world time and launches,
-#: the hpts runtime, the tick's snapshot + the recording writer, the camera agents,
-#: the humanoid agents, the bridge's sync (light tasks, task statuses), the world
-#: after the step (paths, zones), the characters' perception (eye renders, saliency)
-PHASES = ("world", "hpts", "recording", "cameras", "actors", "bridge", "perception")
+#: the hpts runtime, the shot-quality perception of every camera
+#: (:mod:`director.shot_quality`, measured on the tick's state before it is recorded),
+#: the tick's snapshot + the recording writer (the live camera, poses, channels, task
+#: table, machines), the camera agents, the humanoid agents, the bridge's sync (light
+#: tasks, task statuses), the world after the step (paths, zones), the characters'
+#: perception (eye renders, saliency)
+PHASES = ("world", "hpts", "quality", "recording", "cameras", "actors", "bridge",
+          "perception")
 
 
 class EngineError(DirectorError):
@@ -250,6 +254,7 @@ class Engine:
         if self.live is None and self.cameras:
             self.live = next(iter(self.cameras))
         self.tick = 0
+        self._pose_srcs: tuple | None = None  # (sizes, names, things) of the recorded poses
         self._events_now: list[dict] = []
         self._events_path: Path | None = None  # the run folder's events.json, while running
         # the perception worker started with the world (above): ready before the first
@@ -493,36 +498,74 @@ class Engine:
         return out
 
     def snapshot(self, k: int, t: float) -> Tick:
-        live = self._live_camera()  # first: a blend starting now sets the frame's pose
-        poses = {}
-        for name, c in self.world.cameras.items():
-            poses[name] = c.pose.copy()
-        for name, o in self.world.objects.items():
-            if o.kind != "actor":
-                poses[name] = o.pose.copy()
-        for name, li in self.world.lights.items():
-            poses[name] = li.pose.copy()
-        signals = {}
+        """The state at tick ``k`` (time ``t``) as recorded: the live camera first (a
+        blend starting now sets the frame's pose), then the shot-quality step
+        (:meth:`ShotQuality.step`), then :meth:`_record`.  (:meth:`step` does the same
+        three, timing the shot quality as its own phase.)"""
+        live = self._live_camera()
+        return self._record(k, t, live, self.quality.step(t, self.dt))
+
+    def _record(self, k: int, t: float, live: str | None, quality: dict) -> Tick:
+        """The tick's :class:`Tick`: ``live`` camera, ``quality`` signals (by camera).
+        Its poses are the rows of one array and its joints, eyelids and signals slices
+        of one vector (:attr:`Tick.packed`: the writer copies each at once)."""
+        w = self.world
+        srcs = self._pose_srcs
+        if srcs is None or srcs[0] != (len(w.cameras), len(w.objects), len(w.lights)):
+            # the things with a recorded pose (objects are only ever added to a world)
+            things = (list(w.cameras.items())
+                      + [(n, o) for n, o in w.objects.items() if o.kind != "actor"]
+                      + list(w.lights.items()))
+            self._pose_srcs = srcs = ((len(w.cameras), len(w.objects), len(w.lights)),
+                                      [n for n, _ in things], [o for _, o in things])
+        block = np.empty((len(srcs[2]), 4, 4))
+        try:  # every pose a 4x4 array: copied side by side at once
+            np.concatenate([o.pose for o in srcs[2]], out=block.reshape(-1, 4))
+        except ValueError:
+            for j, o in enumerate(srcs[2]):
+                block[j] = o.pose
+        poses = dict(zip(srcs[1], block))
+        joints: dict = {}
+        lids: dict = {}
+        signals: dict = {}
+        # every channel in the writer's order (joints, eyelids, signals): (dict, key, value)
+        chans: list = [(joints, name, a.q) for name, a in self.actors.items()]
+        chans += [(lids, name, a.lids()) for name, a in self.actors.items()]
         for name, c in self.cameras.items():
-            signals[f"{name}.twist"] = c.twist.copy()
             rep = c.task.report if c.task is not None else None
-            signals[f"{name}.error"] = np.array([rep.error if rep else 0.0])
-        signals.update(self.quality.step(t, self.dt))
-        joints, lids = {}, {}
+            chans.append((signals, f"{name}.twist", c.twist))
+            chans.append((signals, f"{name}.error", rep.error if rep else 0.0))
+        chans += [(signals, key, v) for key, v in quality.items()]
         for name, a in self.actors.items():
-            joints[name] = a.q.copy()
-            lids[name] = a.lids()
-            signals[f"{name}.gaze_error"] = np.array([a.gaze_report.error])
-            signals[f"{name}.speed"] = np.array([a.speed])
+            chans.append((signals, f"{name}.gaze_error", a.gaze_report.error))
+            chans.append((signals, f"{name}.speed", a.speed))
             # the eye angles at sub-steps of the last tick while a saccade flew (flag
             # first, then yaw, pitch pairs; director.humanoid_agent.HumanoidAgent.eye_fine)
-            signals[f"{name}.eye_fine"] = a.eye_fine.copy()
+            chans.append((signals, f"{name}.eye_fine", a.eye_fine))
+        sizes = tuple(x.shape[0] if type(x) is np.ndarray and x.ndim == 1 else
+                      1 if type(x) is not np.ndarray else -1 for _d, _k, x in chans)
+        packed = None
+        if -1 in sizes:  # not a vector: each channel copied as it is
+            for d, key, x in chans:
+                d[key] = np.array(x, dtype=np.float64) if type(x) is np.ndarray else (
+                    np.array([x]))
+        else:
+            values = np.empty(sum(sizes))
+            o = 0
+            for (d, key, x), n in zip(chans, sizes):
+                v = d[key] = values[o:o + n]
+                v[...] = x
+                o += n
+            packed = (block, values, sizes)
+        tasks = self.bridge.task_table()
+        if packed is not None and self.bridge.task_pack is not None:
+            packed += self.bridge.task_pack  # the task table as the writer stores it
         return Tick(tick=k, time=t, poses=poses, joints=joints, eyelids=lids, signals=signals,
                     live_camera=live, machines=self.machines(),
                     resources={r: (h.name if h else None) for r, h in
                                sorted(self.rt.holders.items())},
-                    tasks=self.bridge.task_table(), events=list(self._events_now),
-                    behaviours=dict(self.behaviour_of))
+                    tasks=tasks, events=list(self._events_now),
+                    behaviours=dict(self.behaviour_of), packed=packed)
 
     # -- the loop -------------------------------------------------------------------
     def step(self) -> Tick:
@@ -557,7 +600,17 @@ class Engine:
         if self.end_on is not None and self.end_at is None and any(
                 e["name"] == self.end_on for e in self._events_now):
             self.end_at = t + self.end_hold
-        rec = self.snapshot(k, t)
+        live = self._live_camera()  # first: a blend starting now sets the frame's pose
+        if ph is not None:
+            t1 = clock()
+            ph["recording"] += t1 - t0
+            t0 = t1
+        quality = self.quality.step(t, self.dt)
+        if ph is not None:
+            t1 = clock()
+            ph["quality"] += t1 - t0
+            t0 = t1
+        rec = self._record(k, t, live, quality)
         if ph is not None:
             t1 = clock()
             ph["recording"] += t1 - t0

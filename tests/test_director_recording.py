@@ -206,3 +206,106 @@ def test_a_story_world_is_recorded_tick_by_tick(tmp_path):
     ball = rec.pose("ball")[:, :3, 3]
     assert np.allclose(ball[rec.index_at(2.0)], [0, 1.5, 0.2])  # the timeline move
     assert np.allclose(ball[0], [-1, 1, 0.2]) and np.allclose(ball[-1], [1, 1, 0.2])
+
+
+def _plain(meta: dict) -> str:
+    """A tick's metadata as compact sorted JSON, encoded whole (no text reused)."""
+    return json.dumps(meta, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def test_metadata_written_as_changes_reads_back_as_each_tick_whole(tmp_path):
+    """Version 2 writes a tick's metadata as the parts that changed and the task table's
+    numbers as arrays; read back, every tick is what encoding it whole gives (the same
+    JSON text once re-encoded) -- across chunks, for a run of the museum and for records
+    with the same numbers but another zero sign or another number type; and most ticks'
+    texts are much shorter than the whole."""
+    from director.engine import Engine
+
+    eng = Engine(load_story(ROOT / "stories" / "museum" / "story.yaml"), duration=4.0,
+                 bodies=False)
+    texts = []
+    with RecordingWriter(tmp_path / "rec", dt=eng.dt, chunk_ticks=40) as w:
+        for _ in range(eng.n_ticks):
+            t = eng.step()
+            texts.append(_plain(t.meta()))
+            w.append(t)
+        k = eng.n_ticks
+        base = dict(t.tasks)
+        rec = {"status": "done", "error": 0.0, "features": [[0.0, 1.5]], "desired": []}
+        for v in ({**rec}, {**rec, "error": -0.0}, {**rec, "features": [[-0.0, 1.5]]},
+                  {**rec, "error": 0}, {**rec, "features": [[1, 2]]}, {**rec, "desired": None},
+                  {**rec, "#": [1, 1]}, {"error": 2.5}):
+            t = Tick(k, k * eng.dt, poses=t.poses, joints=t.joints, eyelids=t.eyelids,
+                     signals=t.signals, tasks={"shot": v, **base},
+                     events=[{"name": "x", "args": [1.0]}] if k % 2 else [])
+            texts.append(_plain(t.meta()))
+            w.append(t)
+            k += 1
+    got = Recording.open(tmp_path / "rec")
+    assert len(got) == len(texts) == eng.n_ticks + 8
+    assert [_plain(got.meta_at(i)) for i in range(len(got))] == texts
+    assert _plain(got.meta_at(eng.n_ticks + 1)["tasks"]["shot"]) == (
+        '{"desired":[],"error":-0.0,"features":[[0.0,1.5]],"status":"done"}')
+    assert sum(map(len, got.meta_text)) < 0.25 * sum(map(len, texts))
+    assert got[eng.n_ticks - 1].tasks == json.loads(texts[eng.n_ticks - 1])["tasks"]
+
+
+def test_a_version_1_recording_still_reads(tmp_path):
+    """A recording of version 1.1 (every tick's metadata whole, numbers in its JSON) made
+    from a version 2 one reads back the same ticks; a version 3 header is refused."""
+    rng = np.random.default_rng(5)
+    ticks = [make_tick(k, rng) for k in range(12)]
+    with RecordingWriter(tmp_path / "v2", dt=0.04, chunk_ticks=5) as w:
+        for t in ticks:
+            w.append(t)
+    v2 = Recording.open(tmp_path / "v2")
+    old = tmp_path / "v1"
+    old.mkdir()
+    header = json.loads((tmp_path / "v2" / "header.json").read_text())
+    (old / "header.json").write_text(json.dumps(header | {"version": 1, "minor": 1}))
+    (old / "footer.json").write_text((tmp_path / "v2" / "footer.json").read_text())
+    i = 0
+    for k in range(3):
+        with np.load(tmp_path / "v2" / f"chunk_{k:06d}.npz") as z:
+            data = {n: z[n] for n in z.files if n not in ("meta_parts", "task_numbers",
+                                                            "task_at")}
+        n = len(data["tick"])
+        data["meta"] = np.array([_plain(v2.meta_at(j)) for j in range(i, i + n)])
+        i += n
+        with open(old / f"chunk_{k:06d}.npz", "wb") as f:
+            np.savez(f, **data)
+    v1 = Recording.open(old)
+    assert v1.complete and len(v1) == 12 and v1.header["version"] == 1
+    assert all(same(a, b) for a, b in zip(ticks, v1))
+    (old / "header.json").write_text(json.dumps(header | {"version": 3}))
+    with pytest.raises(RecordingError, match="newer than this reader"):
+        Recording.open(old)
+
+
+def test_damaged_version_2_metadata_is_a_clear_error(tmp_path):
+    """A forged chunk whose task numbers do not match its task records, or whose text
+    lacks a part its bits promise, reads as damaged metadata naming the tick."""
+    rng = np.random.default_rng(9)
+    with RecordingWriter(tmp_path / "rec", dt=0.04, chunk_ticks=6) as w:
+        for k in range(6):
+            t = make_tick(k, rng)
+            t.tasks["look"] = {"status": "running", "error": 0.5, "features": [[1.0, 2.0]],
+                               "desired": [[3.0, 4.0]]}
+            w.append(t)
+    rec = Recording.open(tmp_path / "rec")
+    assert rec.meta_at(-1) == rec.meta_at(5) and rec.meta_at(5)["tasks"]["look"]["desired"] == [
+        [3.0, 4.0]]
+    with pytest.raises(IndexError):
+        rec.meta_at(6)
+    path = tmp_path / "rec" / "chunk_000000.npz"
+    with np.load(path) as z:
+        data = {n: z[n] for n in z.files}
+    for change, part in ((lambda d: d.update(task_numbers=d["task_numbers"][:-1]), "tasks"),
+                         (lambda d: d.update(meta=np.array(["{}"] * 6)), "behaviours")):
+        forged = {n: a.copy() for n, a in data.items()}
+        change(forged)
+        with open(path, "wb") as f:
+            np.savez(f, **forged)
+        rec = Recording.open(tmp_path / "rec")
+        with pytest.raises(RecordingError, match=rf"tick 5: damaged metadata \('{part}'\)"):
+            rec.meta_at(5)
