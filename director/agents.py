@@ -1,8 +1,17 @@
 """The camera agent: a camera and its active shot (one at a time).
 
 A camera that is not live keeps servoing, so a cut shows a settled shot (seed
-§5.2.2.2).  Shots are in :mod:`director.shots`, the humanoid agent in
-:mod:`director.humanoid_agent`, lights moved by behaviours in :mod:`director.lights`.
+§5.2.2.2).  A **standby camera at rest** -- not live, no blend, its shot done
+(converged: error below its task's precision), the camera still (the editor's
+threshold: < 0.05 m/s and < 0.1 rad/s) and clear of the actors -- servoes at a
+perception rate, one tick's step every :data:`STANDBY_TICKS` ticks (staggered by the
+camera's place in the story), standing in between: Cinemachine's standby update "round
+robin", for a camera that has nothing to correct (its subject still: were it to move,
+the camera's step would move it and it steps every tick again).  A camera that moves,
+is live, is blended into, gets a new task or would come closer than its clearance to
+an actor steps every tick.  Shots are in
+:mod:`director.shots`, the humanoid agent in :mod:`director.humanoid_agent`, lights
+moved by behaviours in :mod:`director.lights`.
 """
 
 from __future__ import annotations
@@ -12,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from director.shots.base import CameraTask
+from director.shots.base import DONE, CameraTask
 from director.world import Camera, World
 
 if TYPE_CHECKING:
@@ -20,6 +29,11 @@ if TYPE_CHECKING:
 
 #: the task kinds whose motion the live camera eases (director.camera_motion)
 EASED = ("servo", "shot", "two_shot")
+#: a standby camera at rest steps once every this many ticks (module docstring); 1:
+#: every camera every tick
+STANDBY_TICKS = 4
+#: the servoed task kinds a camera at rest may step at the standby rate
+RESTING = ("servo", "shot", "two_shot", "over_shoulder")
 
 
 class CameraAgent:
@@ -54,6 +68,15 @@ class CameraAgent:
         #: when the camera's current move started (None: still), for the editing rule
         #: "no cut in the first 0.5 s of a camera move" (director.editing)
         self.moving_since: float | None = None
+        #: the standby rate (module docstring): this camera's slot among the ticks (its
+        #: place in the story's cameras), the tick of its last step and whether it was
+        #: at rest after it (the task it rested on)
+        names = list(getattr(world, "cameras", {}) or {})
+        self.slot = names.index(camera.name) if camera.name in names else 0
+        self.last_step: int | None = None
+        self.rest_task: CameraTask | None = None
+        #: ticks this camera stepped (a test reads the standby rate from it)
+        self.steps = 0
 
     def _track_motion(self, t: float) -> None:
         v0, v1, v2 = self.velocity.tolist()
@@ -101,8 +124,51 @@ class CameraAgent:
         self.blend, self.blend_from, self.task_pose = None, None, None
 
     def step(self, t: float, dt: float) -> None:
+        k = int(round(t / dt)) if dt > 0 else 0
+        if self._idle(k):
+            return
+        self.last_step = k
+        self.steps += 1
         self._step(t, dt)
         self._track_motion(t)
+        task = self.task
+        self.rest_task = task if (
+            task is not None and not self.live and self.blend is None
+            and self.moving_since is None and task.report.status == DONE
+            and getattr(task, "kind", "") in RESTING
+            and task.report.error < getattr(task, "precision", 0.0)) else None
+
+    def _idle(self, k: int) -> bool:
+        """Does this tick pass without a step (module docstring: a standby camera at
+        rest, not on its slot)?  The camera stands, its twist and velocity those of its
+        last step."""
+        if (STANDBY_TICKS <= 1 or self.rest_task is None or self.live
+                or self.blend is not None or self.task is not self.rest_task
+                or self.last_step is None or (k - self.slot) % STANDBY_TICKS == 0
+                or k - self.last_step >= STANDBY_TICKS
+                or (self.handle is not None and self.handle.suspended)
+                or self.task.report.status != DONE):
+            return False
+        from director import camera_motion as M
+
+        # an actor coming within the clearance: a real step (it keeps the clearance)
+        pose = self.camera.pose
+        return M.keep_clear_f(pose, self._capsules(), self.clearance) is pose
+
+    def _capsules(self) -> list:
+        """This tick's actor capsules as floats (shared by the engine's cameras through
+        :attr:`capsules`)."""
+        from director import camera_motion as M
+
+        holder = self.capsules
+        caps = holder[0] if holder is not None else None
+        if caps is None:
+            actors = getattr(self.world, "actors", {}) or {}
+            caps = M.float_capsules([c for a in actors.values()
+                                     for c in M.actor_capsules(a.feet, a.head())])
+            if holder is not None:
+                holder[0] = caps
+        return caps
 
     def _step(self, t: float, dt: float) -> None:
         if self.blend is not None:
@@ -172,20 +238,21 @@ class CameraAgent:
         may jump (a placement before a cut), and then starts from rest."""
         from director import camera_motion as M
 
-        holder = self.capsules
-        caps = holder[0] if holder is not None else None
-        if caps is None:
-            actors = getattr(self.world, "actors", {}) or {}
-            caps = M.float_capsules([c for a in actors.values()
-                                     for c in M.actor_capsules(a.feet, a.head())])
-            if holder is not None:
-                holder[0] = caps
+        caps = self._capsules()
+        old = self.camera.pose
+        eased = self.live and getattr(self.task, "kind", "") in EASED
+        if want is old and not (eased and any(self.world_twist.tolist())):
+            # the task stood (a settled shot) and the camera is still: nothing to ease
+            # (the step below would give this pose and a zero twist, to 1e-16), unless
+            # an actor comes within the clearance
+            if M.keep_clear_f(old, caps, self.clearance + (0.03 if eased else 0.0)) is old:
+                self.world_twist = np.zeros(6)
+                return old
         # the desired pose keeps a margin (the easing lags it), the reached one the
         # clearance itself (a last resort push, rarely active)
-        old = self.camera.pose
         # servoed shots are eased; rails (their own ease in / out), placements, pans and
         # the over-the-shoulder placement keep the path their task gives
-        if self.live and getattr(self.task, "kind", "") in EASED:
+        if eased:
             want = M.keep_clear_f(want, caps, self.clearance + 0.03)
             pose, self.world_twist = M.eased_pose(old, want, self.world_twist, dt,
                                                   self.accel, self.angular_accel)

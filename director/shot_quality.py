@@ -1,4 +1,5 @@
-"""Shot-quality perception: every camera, every tick, live or not (issue 8, §4).
+"""Shot-quality perception: every camera, live or not (issue 8, §4) -- the live camera
+every tick, the standby ones at a perception rate (:data:`PERIOD`).
 
 For each camera whose task names a subject (an actor, two actors, or an object), from
 geometry only (no render: a few points against a few boxes and spheres, tens of
@@ -39,9 +40,11 @@ BAD_VISIBLE = 0.5
 GOOD_VISIBLE = 0.8
 BAD_HOLD_S = 0.3
 PREDICT_S = 0.5
-#: ticks between two measures of one camera: 1, every camera every tick (issue 8 §4);
-#: a larger period staggers them (camera i on the ticks k = i mod PERIOD)
-PERIOD = 1
+#: ticks between two measures of a **standby** camera (not live, not blended into):
+#: a perception rate, staggered (camera i on the ticks k = i mod PERIOD), as
+#: Cinemachine's standby update "round robin"; the live camera (and a camera whose task
+#: changed since its last measure) is measured every tick.  1: every camera every tick
+PERIOD = 4
 #: sample heights (m above the feet) of an actor's points below the eyes
 BODY_HEIGHTS = (1.25, 0.9, 0.45, 0.08)
 
@@ -110,6 +113,7 @@ class ShotQuality:
         self.bad_since: dict[str, float | None] = {c: None for c in cameras}
         self.told: dict[str, bool] = {c: False for c in cameras}
         self.last: dict[str, np.ndarray] = {}
+        self._task_of: dict[str, object] = {}  # the task of each camera's last measure
 
     def subjects(self, cam: str) -> list[str]:
         ag = self.cameras[cam]
@@ -292,14 +296,27 @@ class ShotQuality:
         size = float((max(vs) - min(vs)) / H) if len(vs) > 1 else 0.0
         return np.array([visible, size, err, pred])
 
+    def _due(self, k: int) -> list[str]:
+        """The cameras measured on tick ``k``: the live one (and one being blended into)
+        every tick, a camera whose task changed since its last measure (a new subject)
+        or never measured, the other standby cameras every :data:`PERIOD` ticks,
+        staggered (camera i on the ticks k = i mod PERIOD)."""
+        due = []
+        for i, (cam, ag) in enumerate(self.cameras.items()):
+            task = ag.task
+            if (ag.live or ag.blend is not None or (k - i) % PERIOD == 0
+                    or cam not in self.last or self._task_of.get(cam) is not task):
+                self._task_of[cam] = task
+                due.append(cam)
+        return due
+
     def step(self, t: float, dt: float) -> dict[str, np.ndarray]:
-        """Measure the cameras due this tick -- every camera (:data:`PERIOD` 1; with a
-        larger period each every PERIOD ticks, staggered: camera i on the ticks k = i
-        mod PERIOD); raise ``bad_shot`` (module docstring).
-        Returns the signals ``CAM.quality`` (the last measure of each camera)."""
+        """Measure the cameras due this tick (:meth:`_due`: the live one every tick, the
+        standby ones at the perception rate :data:`PERIOD`); raise ``bad_shot`` (module
+        docstring).  Returns the signals ``CAM.quality`` (the last measure of each
+        camera)."""
         k = int(round(t / dt)) if dt > 0 else 0
-        due = [cam for i, cam in enumerate(self.cameras)
-               if (k - i) % PERIOD == 0 or cam not in self.last]
+        due = self._due(k)
         if due:
             self._refresh()
         for cam in due:

@@ -31,6 +31,9 @@ from servo.law import Servo, TaskStatus, VisualTask
 from servo.se3 import cross3, exp_se3, exp_so3, inv, look_at_pose
 
 RUNNING, DONE, IMPOSSIBLE = "running", "done", "impossible"
+#: a settled servo on a still target stands below these speeds (m/s, rad/s;
+#: :class:`FeatureServo`)
+HOLD_V, HOLD_W = 1e-3, 1e-3
 UP = np.array([0.0, 0.0, 1.0])
 
 
@@ -140,6 +143,14 @@ class FeatureServo(CameraTask):
     *aim* phase pans the camera toward ``aim_fn(t)`` when it is outside the view cone.
     ``converge_done`` marks the task done at convergence; ``timeout`` (s) without
     convergence makes it impossible ("no convergence").
+
+    **Settled on a still target** (the painting shots): once the task is done, a step
+    whose twist is below :data:`HOLD_V` m/s and :data:`HOLD_W` rad/s, on a target
+    without motion (the same feature and desired objects from ``make``, no target
+    velocity, no tracking term, no secondary task), leaves the camera where it is (a
+    dead band: the image error is then ~1e-4, a tenth of a pixel); while the camera's
+    pose and the target stay the same objects and bits, the law's inputs are the same,
+    so the steps that follow stand too without being computed.
     """
 
     kind = "servo"
@@ -162,6 +173,7 @@ class FeatureServo(CameraTask):
         self.t0 = None
         self.aiming = aim_fn is not None
         self.servo: Servo | None = None
+        self._held: tuple | None = None  # (feature, s* or cdMw, pose bytes): standing
 
     def begin(self, cam, world, t):
         self.t0 = t
@@ -183,6 +195,13 @@ class FeatureServo(CameraTask):
             self.twist = np.zeros(6)
             return cam.pose
         feature, desired, v_obj = self.make(world, t)
+        held = self._held
+        if held is not None:
+            if (held[0] is feature and held[1] is desired and v_obj is None
+                    and held[2] == cam.pose.tobytes()):
+                self.twist = np.zeros(6)  # settled, nothing changed: the camera stands
+                return cam.pose
+            self._held = None
         old = self.servo.task.features if self.servo is not None else None
         if old is not None and old is not feature and type(old) is type(feature) and (
                 feature.size == old.size and _same_kinds(old, feature)):
@@ -225,6 +244,15 @@ class FeatureServo(CameraTask):
             self.fail(res.reason, res.error_norm)
             self.twist = np.zeros(6)
             return cam.pose
+        if (self._done and res.status is TaskStatus.CONVERGED and v is None
+                and dsdt is None and not self.secondary):
+            v0, v1, v2, w0, w1, w2 = res.twist.tolist()
+            if (v0 * v0 + v1 * v1 + v2 * v2 <= HOLD_V * HOLD_V
+                    and w0 * w0 + w1 * w1 + w2 * w2 <= HOLD_W * HOLD_W):
+                # settled on a still target: stand (class docstring)
+                self._held = (feature, desired, cam.pose.tobytes())
+                self.twist = np.zeros(6)
+                return cam.pose
         self.twist = res.twist
         pose = cam.pose @ exp_se3(res.twist, dt)
         if self.level:

@@ -262,8 +262,13 @@ class ShotTask(CameraTask):
         # its motion over the last tick; the body's for the first tick
         prev = getattr(self, "_prev", None)
         vel = [v_subj, v_subj]
+        # the time since the last step: dt, or a few ticks for a standby camera at rest
+        # (director.agents: it steps at the standby rate)
+        last = getattr(self, "_prev_t", None)
+        el = dt if last is None else max(1, round((t - last) / dt)) * dt if dt > 0 else dt
+        self._prev_t = t
         if prev is not None and dt > 0:
-            vel = [((p[0] - p0[0]) / dt, (p[1] - p0[1]) / dt, (p[2] - p0[2]) / dt)
+            vel = [((p[0] - p0[0]) / el, (p[1] - p0[1]) / el, (p[2] - p0[2]) / el)
                    for p, p0 in ((top, prev[0]), (bot, prev[1]))]
             vel = [v if V.norm(V.sub(v, v_subj)) < 2.0 else v_subj for v in vel]
         self._prev = (top, bot)
@@ -274,8 +279,8 @@ class ShotTask(CameraTask):
             prev_eye = getattr(self, "_prev_eye", None)
             v_eye = v_subj
             if prev_eye is not None and dt > 0:
-                v_eye = ((eye[0] - prev_eye[0]) / dt, (eye[1] - prev_eye[1]) / dt,
-                         (eye[2] - prev_eye[2]) / dt)
+                v_eye = ((eye[0] - prev_eye[0]) / el, (eye[1] - prev_eye[1]) / el,
+                         (eye[2] - prev_eye[2]) / el)
                 if V.norm(V.sub(v_eye, v_subj)) >= 2.0:
                     v_eye = v_subj
             self._prev_eye = eye
