@@ -6,8 +6,10 @@ import math
 
 import numpy as np
 
-from director.shots.base import IMPOSSIBLE, UP, FeatureServo
-from servo.features import Line, Point, Stack, object_twist_in_camera
+from director import vec3 as V
+from director.shots.base import IMPOSSIBLE, UP, FeatureServo, _pixels
+from servo.features import MIN_DEPTH, Line, Point, Stack, object_twist_in_camera
+from servo.linalg import CHOLESKY_PIVOT_RATIO
 from servo.se3 import inv, look_at_pose
 
 #: the near actor's half-width (m, shoulders and arms, at 1.75 m tall) seen from behind
@@ -238,4 +240,119 @@ class OverShoulder(FeatureServo):
         if not self._placed and self.report.status != IMPOSSIBLE:
             self._placed = True
             cam.pose = self.placement.copy()  # the placement, then the servo from there
+        if self.report.status != IMPOSSIBLE and self.axis_vel is not None:
+            pose = self._step_fused(cam, t, dt)
+            if pose is not None:
+                return pose
         return super().step(cam, world, t, dt)
+
+    def _step_fused(self, cam, t: float, dt: float):
+        """The servo step of :class:`FeatureServo` for this task -- the head point
+        (thesis eq 2.6) and the axis line (Annex B, :class:`servo.features.Line`)
+        stacked, current interaction matrix L (4 x 6), each feature's motion with its
+        actor fed forward (eq 2.10-2.11, alpha = 1): ``T = -lambda L+ e - L+ ds/dt``
+        (eq 2.13), ``L+ = L^T (L L^T)^-1`` by a Cholesky factorisation of the 4 x 4
+        ``L L^T`` whose pivots are also the rank test (:func:`servo.linalg.pinv_small`'s
+        threshold) -- in float arithmetic (:mod:`director.vec3`), the same law as the
+        general path within rounding.  None (the general path decides and reports)
+        when the head is behind the image plane, the line degenerate, L
+        ill-conditioned or the twist not finite."""
+        if self.s_star is None:
+            self.s_star = self.features(t).value(inv(self.placement))
+        R, c = V.pose_parts(cam.pose)  # wRc and the camera's position
+        h = self.head_fn(t).tolist()
+        a = self.axis_fn(t).tolist()
+        # the head point in the camera frame, P = R^T (h - c)
+        X, Y, Z = V.tmul(R, (h[0] - c[0], h[1] - c[1], h[2] - c[2]))
+        if not Z > MIN_DEPTH:
+            return None
+        iz = 1.0 / Z
+        x, y = X * iz, Y * iz
+        # the axis line: a point and the up direction in the camera frame, n = P x u
+        P = V.tmul(R, (a[0] - c[0], a[1] - c[1], a[2] - c[2]))
+        u = (R[2][0], R[2][1], R[2][2])  # R^T (0, 0, 1)
+        n = V.cross(P, u)
+        n0, n1, n2 = n
+        r2 = n0 * n0 + n1 * n1
+        if not (P[2] > MIN_DEPTH or abs(u[2]) > 1e-9) or r2 < 1e-18 * max(
+                1.0, n2 * n2) or V.norm(n) < 1e-9:
+            return None  # (Line's degeneracies: the general path names them)
+        r = math.sqrt(r2)
+        rho, theta = -n2 / r, math.atan2(n1, n0)
+        # L rows: the point's (eq 2.6), the line's (J [u]x | J [n]x), J = d(rho, theta)/dn
+        j0 = (n2 * n0 / (r2 * r), n2 * n1 / (r2 * r), -1.0 / r)
+        j1 = (-n1 / r2, n0 / r2, 0.0)
+        rows = [(-iz, 0.0, x * iz, x * y, -(1.0 + x * x), y),
+                (0.0, -iz, y * iz, 1.0 + y * y, -(x * y), -x),
+                _jskew(j0, u) + _jskew(j0, n), _jskew(j1, u) + _jskew(j1, n)]
+        ss = self.s_star.tolist()
+        dth = theta - ss[3]
+        dth = math.pi - (math.pi - dth) % (2.0 * math.pi)  # wrapped to (-pi, pi]
+        e = (x - ss[0], y - ss[1], rho - ss[2], dth)
+        # ds/dt of each feature's own actor: -L[:, :3] (R^T v)
+        vh = V.tmul(R, self.head_vel(t).tolist())
+        va = V.tmul(R, self.axis_vel(t).tolist())
+        ds = [-(rows[k][0] * v[0] + rows[k][1] * v[1] + rows[k][2] * v[2])
+              for k, v in ((0, vh), (1, vh), (2, va), (3, va))]
+        # G = L L^T = C C^T (C lower triangular), its pivots the rank test
+        G = [[_dot6(rows[i], rows[j]) for j in range(4)] for i in range(4)]
+        C = [[0.0] * 4 for _ in range(4)]
+        for i in range(4):
+            for j in range(i + 1):
+                acc = G[i][j] - sum(C[i][k] * C[j][k] for k in range(j))
+                if i == j:
+                    if not acc > 0.0:
+                        return None
+                    C[i][i] = math.sqrt(acc)
+                else:
+                    C[i][j] = acc / C[j][j]
+        d = (C[0][0], C[1][1], C[2][2], C[3][3])
+        if not min(d) > CHOLESKY_PIVOT_RATIO * max(d):
+            return None
+        lam = self.gain
+        b = [-lam * e[k] - ds[k] for k in range(4)]
+        yv = [0.0] * 4
+        for i in range(4):  # C y = b, C^T z = y
+            yv[i] = (b[i] - sum(C[i][k] * yv[k] for k in range(i))) / C[i][i]
+        z = [0.0] * 4
+        for i in range(3, -1, -1):
+            z[i] = (yv[i] - sum(C[k][i] * z[k] for k in range(i + 1, 4))) / C[i][i]
+        T = [sum(rows[k][j] * z[k] for k in range(4)) for j in range(6)]
+        # saturation (servo.law.saturate): one factor for the whole twist
+        scale = 1.0
+        mv = max(abs(T[0]), abs(T[1]), abs(T[2]))
+        mw = max(abs(T[3]), abs(T[4]), abs(T[5]))
+        if mv > self.v_max:
+            scale = max(scale, mv / self.v_max)
+        if mw > self.w_max:
+            scale = max(scale, mw / self.w_max)
+        if scale > 1.0:
+            T = [v / scale for v in T]
+        if not math.isfinite(sum(T)):
+            return None
+        e2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + e[3] * e[3]
+        err = math.sqrt(e2)
+        self.report.error = err
+        self.report.features = _pixels(cam, (x, y, rho, theta))
+        if getattr(self, "_desired_of", None) is not self.s_star:
+            self._desired_px, self._desired_of = _pixels(cam, self.s_star), self.s_star
+        self.report.desired = self._desired_px
+        self.twist = np.array(T)
+        Rn, tn = V.exp_twist(R, c, T, dt)
+        pose = V.to_pose(V.level_rot(Rn) or Rn, tn)  # level (Annex A)
+        if not self._done and e2 < self.precision * self.precision:
+            if self._converged_at is None:
+                self._converged_at = t
+            if t + dt - self._converged_at >= self.hold - 1e-9:
+                self.finish(err)
+        return pose
+
+
+def _jskew(j, a) -> tuple:
+    """The row ``j^T [a]x`` (:func:`servo.se3.skew`), 3 floats."""
+    return (j[1] * a[2] - j[2] * a[1], j[2] * a[0] - j[0] * a[2], j[0] * a[1] - j[1] * a[0])
+
+
+def _dot6(p, q) -> float:
+    return (p[0] * q[0] + p[1] * q[1] + p[2] * q[2] + p[3] * q[3] + p[4] * q[4]
+            + p[5] * q[5])
