@@ -114,6 +114,7 @@ class ShotQuality:
         self.told: dict[str, bool] = {c: False for c in cameras}
         self.last: dict[str, np.ndarray] = {}
         self._task_of: dict[str, object] = {}  # the task of each camera's last measure
+        self._focal: tuple = (None, 0.0)  # ((fov, height), focal length in pixels)
 
     def subjects(self, cam: str) -> list[str]:
         ag = self.cameras[cam]
@@ -165,6 +166,8 @@ class ShotQuality:
         """Once a tick: the actors' points and capsules, the solids' boxes (a box is
         recomputed only when its object moved, the stacked boxes only when one did)."""
         self._feet = {n: a.feet for n, a in self.actors.items()}
+        self._velocity = {n: tuple(np.asarray(a.velocity, float).tolist())
+                          for n, a in self.actors.items()}
         self._head = {n: a.head() for n, a in self.actors.items()}
         self._spheres = {n: actor_spheres(self._feet[n], self._head[n]) for n in self.actors}
         self._pts: dict[str, np.ndarray] = {}
@@ -211,8 +214,8 @@ class ShotQuality:
         if others:
             now, ahead = [], []
             for n in others:
-                d0, d1, d2 = (np.asarray(self.actors[n].velocity, float)
-                              * PREDICT_S).tolist()
+                u0, u1, u2 = self._velocity[n]
+                d0, d1, d2 = u0 * PREDICT_S, u1 * PREDICT_S, u2 * PREDICT_S
                 for c0, c1, c2, r in self._spheres[n]:
                     now.append((c0, c1, c2, r))
                     ahead.append((c0 + d0, c1 + d1, c2 + d2, r))
@@ -237,62 +240,76 @@ class ShotQuality:
             return np.array([-1.0, 0.0, err, 0.0])
         c = ag.camera
         pose = c.pose if pose is None else pose
-        eye_a = pose[:3, 3]
-        eye = eye_a.tolist()
-        pts = (self._points(names[0]) if len(names) == 1
-               else np.concatenate([self._points(n) for n in names]))
+        # (plain float arithmetic on the few points: a numpy call costs a microsecond)
+        (r00, r01, r02, e0), (r10, r11, r12, e1), (r20, r21, r22, e2), _ = pose.tolist()
+        eye = [e0, e1, e2]
+        P = (self._points(names[0]).tolist() if len(names) == 1
+             else [p for n in names for p in self._points(n).tolist()])
         W, H = c.width, c.height
-        f = (H / 2) / math.tan(math.radians(c.fov) / 2)
+        key = (c.fov, H)
+        if self._focal[0] != key:
+            self._focal = (key, (H / 2) / math.tan(math.radians(c.fov) / 2))
+        f = self._focal[1]
+        w2, h2 = W / 2, H / 2
         inside, vs = [], []
-        for x, y, z in ((pts - eye_a) @ pose[:3, :3]).tolist():
+        # the bounding box of the segments tested (the eye and the points in the frame)
+        lo0 = hi0 = e0
+        lo1 = hi1 = e1
+        lo2 = hi2 = e2
+        for p in P:
+            d0, d1, d2 = p[0] - e0, p[1] - e1, p[2] - e2
+            z = d0 * r02 + d1 * r12 + d2 * r22  # the point in the camera frame: R^T d
+            ok = False
             if z > 1e-6:
-                u, v = W / 2 + f * x / z, H / 2 + f * y / z
+                u = w2 + f * (d0 * r00 + d1 * r10 + d2 * r20) / z
+                v = h2 + f * (d0 * r01 + d1 * r11 + d2 * r21) / z
                 ok = 0 <= u <= W and 0 <= v <= H
-            else:
-                ok = False
+                if ok:
+                    vs.append(v)
+                    x, y, zz = p
+                    lo0, hi0 = (x if x < lo0 else lo0), (x if x > hi0 else hi0)
+                    lo1, hi1 = (y if y < lo1 else lo1), (y if y > hi1 else hi1)
+                    lo2, hi2 = (zz if zz < lo2 else lo2), (zz if zz > hi2 else hi2)
             inside.append(ok)
-            if ok:
-                vs.append(v)
-        boxes = self._solid_floats(tuple(names))
-        others = self._other_spheres(tuple(names))
-        P = pts.tolist()
-        # only the boxes that reach the bounding box of the segments tested (1e-9 m
-        # apart: the slab test could not find a crossing of a box outside it)
-        seen = [p for p, ok in zip(P, inside) if ok] + [eye]
-        lo = [min(p[k] for p in seen) - 1e-9 for k in range(3)]
-        hi = [max(p[k] for p in seen) + 1e-9 for k in range(3)]
-        boxes = [b for b in boxes if b[3] >= lo[0] and b[0] <= hi[0] and b[4] >= lo[1]
-                 and b[1] <= hi[1] and b[5] >= lo[2] and b[2] <= hi[2]]
+        ni = tuple(names)
+        boxes = self._solid_floats(ni)
+        others = self._other_spheres(ni)
+        # only the boxes that reach that bounding box (1e-9 m apart: the slab test could
+        # not find a crossing of a box outside it)
+        lo0, lo1, lo2 = lo0 - 1e-9, lo1 - 1e-9, lo2 - 1e-9
+        hi0, hi1, hi2 = hi0 + 1e-9, hi1 + 1e-9, hi2 + 1e-9
+        boxes = [b for b in boxes if b[3] >= lo0 and b[0] <= hi0 and b[4] >= lo1
+                 and b[1] <= hi1 and b[5] >= lo2 and b[2] <= hi2]
         near = None
         if others is not None:  # the same for the spheres, grown by their radius
-            near = [q for q in others[0] if lo[0] - q[3] <= q[0] <= hi[0] + q[3]
-                    and lo[1] - q[3] <= q[1] <= hi[1] + q[3]
-                    and lo[2] - q[3] <= q[2] <= hi[2] + q[3]]
+            near = [q for q in others[0] if lo0 - q[3] <= q[0] <= hi0 + q[3]
+                    and lo1 - q[3] <= q[1] <= hi1 + q[3]
+                    and lo2 - q[3] <= q[2] <= hi2 + q[3]]
         n_vis = 0
         for p, ok in zip(P, inside):
             if not ok:
                 continue
-            d = (p[0] - eye[0], p[1] - eye[1], p[2] - eye[2])
-            if any(_segment_hits_box(eye, d, b) for b in boxes):
-                continue
+            if boxes:
+                d = (p[0] - e0, p[1] - e1, p[2] - e2)
+                if any(_segment_hits_box(eye, d, b) for b in boxes):
+                    continue
             if near and _segment_near_spheres(eye, p, near):
                 continue
             n_vis += 1
         pred = 0.0
         if others is not None:
             # predicted occlusion: everyone 0.5 s ahead at constant velocity
-            ev = ag.velocity.tolist()
-            eye_p = [eye[k] + ev[k] * PREDICT_S for k in range(3)]
-            sv = np.asarray(getattr(self.actors.get(names[0]), "velocity", _ZERO3),
-                            float).tolist()
-            p0 = [P[0][k] + sv[k] * PREDICT_S for k in range(3)]
+            v0, v1, v2 = ag.velocity.tolist()
+            eye_p = [e0 + v0 * PREDICT_S, e1 + v1 * PREDICT_S, e2 + v2 * PREDICT_S]
+            sub = self.actors.get(names[0])
+            s0, s1, s2 = (self._velocity[names[0]] if sub is not None else (0.0, 0.0, 0.0))
+            q0 = P[0]
+            p0 = [q0[0] + s0 * PREDICT_S, q0[1] + s1 * PREDICT_S, q0[2] + s2 * PREDICT_S]
             pred = float(_segment_near_spheres(eye_p, p0, others[1]))
         # the points the shot shows: those in the frame, and always each actor's eyes
         # (and an object's centre): a close-up leaves the legs out of frame by design
-        expected = list(inside)
-        for r in self._key_rows(names):
-            expected[r] = True
-        visible = float(n_vis / max(1, sum(expected)))
+        expected = sum(inside) + sum(1 for r in self._key_rows(names) if not inside[r])
+        visible = float(n_vis / max(1, expected))
         size = float((max(vs) - min(vs)) / H) if len(vs) > 1 else 0.0
         return np.array([visible, size, err, pred])
 
