@@ -219,24 +219,28 @@ class Anthropometry:
                 if any(a[1] != b[0] for a, b in zip(r, r[1:])):
                     raise AssertionError(f"the parts of {name} are not consecutive")
                 self._slices[name] = (r[0][0], r[-1][1])
-        # the silhouette test of :meth:`points` takes the extreme of every point at once:
-        # the minimum of y for a top point, of -y for a bottom one
-        self._sign = np.ones(n)
+        # each point's own parts, for placing them alone (:meth:`_group`): its rows of
+        # vertices then normals, its parts' indices, the product's take and part rows
+        self._group_data: dict[str, tuple] = {}
         for name, (a, b) in self._slices.items():
-            if POINTS[name][1] == "bottom":
-                self._sign[a:b] = -1.0
-        order = sorted(self._slices.values())
-        self._seg_starts = [a for a, _b in order]
-        self._seg_index = {ab: i for i, ab in enumerate(order)}
-        self._parts_cache: dict[tuple, tuple] = {}
+            idx = sorted({int(i) for i in part[a:b]})
+            sub = part[a:b] - idx[0]
+            vn = np.concatenate([self._vn[a:b], self._vn[n + a:n + b]])
+            two = np.concatenate([sub, sub])
+            m, kg = b - a, len(idx)
+            take = (np.arange(2 * m)[:, None] * (3 * kg) + 3 * two[:, None]
+                    + np.arange(3)[None, :]).reshape(-1)
+            self._group_data[name] = (vn, np.array(idx), take, sub)
+        self._parts_cache: dict[tuple, dict] = {}
 
-    def _placed(self, agent, q=None) -> tuple:
-        """This configuration's world vertices ``V`` (n, 3), normals ``N`` (n, 3),
-        ``n.v`` per vertex and a dict for results derived from them -- kept for the last
-        few configurations, keyed on the configuration's and the ground's bits (every
-        camera's shot on a subject asks for the same tick's); read-only arrays.  Only the
-        parts a point uses are placed (``oMi[parent] * placement``, Pinocchio's own
-        ``updateGeometryPlacements`` product), all in one matrix product."""
+    def _frames(self, agent, q=None) -> dict:
+        """This configuration's entry (kept for the last few configurations, keyed on
+        the configuration's and the ground's bits: every camera's shot on a subject asks
+        for the same tick's): the world rotations ``R`` (k, 3, 3) and positions ``t``
+        (k, 3) of the parts a point uses (``oMi[parent] * placement``, Pinocchio's own
+        ``updateGeometryPlacements`` product), the neck's ``notch``; the vertices are
+        placed on demand, a point's parts only (:meth:`_group`) or all of them
+        (:meth:`_placed`), and kept in the entry with results derived from them."""
         q = agent.q if q is None else q
         key = (np.asarray(q, dtype=float).tobytes(), float(agent.ground))
         hit = self._parts_cache.get(key)
@@ -250,21 +254,60 @@ class Anthropometry:
         R = R_h2w @ M[:, :3, :3]  # (k + 1, 3, 3) world rotations of the parts
         t = M[:, :3, 3] @ R_h2w.T + off  # (k + 1, 3)
         notch = R[-1] @ self._notch_local + t[-1]
-        R, t = R[:-1], t[:-1]
-        n = self._n
-        # row i, columns 3k..3k+2 of vn @ [R_0^T | R_1^T | ...]: R_k v_i for i in part k
-        W = (self._vn @ R.transpose(2, 0, 1).reshape(3, -1)).reshape(-1)[self._take]
-        W = W.reshape(2 * n, 3)
-        V, N = W[:n], W[n:]
-        V += t[self._part_of]
-        nv = np.einsum("ij,ij->i", N, V)
-        for a in (V, N, nv, notch):
-            a.flags.writeable = False
-        out = (V, N, nv, {"notch": notch})
+        notch.flags.writeable = False
+        out = {"R": R[:-1], "t": t[:-1], "notch": notch}
         if len(self._parts_cache) >= 8:
             self._parts_cache.pop(next(iter(self._parts_cache)))
         self._parts_cache[key] = out
         return out
+
+    def _placed(self, agent, q=None) -> tuple:
+        """This configuration's world vertices ``V`` (n, 3), normals ``N`` (n, 3),
+        ``n.v`` per vertex of every part a point uses, and the entry of
+        :meth:`_frames` -- read-only arrays, all in one matrix product."""
+        entry = self._frames(agent, q)
+        got = entry.get("all")
+        if got is None:
+            R, t = entry["R"], entry["t"]
+            n = self._n
+            # row i, columns 3k..3k+2 of vn @ [R_0^T | R_1^T | ...]: R_k v_i for i in part k
+            W = (self._vn @ R.transpose(2, 0, 1).reshape(3, -1)).reshape(-1)[self._take]
+            W = W.reshape(2 * n, 3)
+            V, N = W[:n], W[n:]
+            V += t[self._part_of]
+            nv = np.einsum("ij,ij->i", N, V)
+            for arr in (V, N, nv):
+                arr.flags.writeable = False
+            got = entry["all"] = (V, N, nv)
+        return got + (entry,)
+
+    def _group(self, entry: dict, name: str) -> tuple:
+        """(V, N, n.v) of the vertices of point ``name``'s parts (the skull: the head;
+        the soles: both feet), placed alone unless every part already is."""
+        g = entry.get(name)
+        if g is not None:
+            return g
+        a, b = self._slices[name]
+        full = entry.get("all")
+        if full is not None:
+            g = (full[0][a:b], full[1][a:b], full[2][a:b])
+        else:
+            vn, idx, take, part_of = self._group_data[name]
+            R, t = entry["R"][idx], entry["t"][idx]
+            m = b - a
+            if len(idx) == 1:
+                W = vn @ R[0].T
+            else:
+                W = (vn @ R.transpose(2, 0, 1).reshape(3, -1)).reshape(-1)[take]
+                W = W.reshape(2 * m, 3)
+            V, N = W[:m], W[m:]
+            V += t[part_of]
+            nv = np.einsum("ij,ij->i", N, V)
+            for arr in (V, N, nv):
+                arr.flags.writeable = False
+            g = (V, N, nv)
+        entry[name] = g
+        return g
 
     def part_world(self, agent, q=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """World vertices and normals (n, 3) of every part used by a point, at
@@ -289,55 +332,55 @@ class Anthropometry:
         silhouette extremes seen by that camera among the vertices facing it (a vertex
         on the far side of a part is hidden by the part itself, or by the head for the
         collar's back: ``n.v < n.c``, c the camera's centre); without, the extremes
-        along the world's up axis."""
-        V, N, nv, derived = self._placed(agent, q)
+        along the world's up axis.  Only the parts of the points asked for are placed
+        and searched."""
+        entry = self._frames(agent, q)
         out = {}
-        cam = None
+        c = None
         for name in (POINTS if names is None else names):
             pnames, which = POINTS[name]
             if which == "centre":
                 out[name] = agent.head()
                 continue
             if which == "notch":
-                out[name] = derived["notch"].copy()
+                out[name] = entry["notch"].copy()
                 continue
-            a, b = self._slices[name]
+            V, N, nv = self._group(entry, name)
             if cMw is None:  # the world extreme: the same for every camera this tick
-                hit = derived.get(name)
+                hit = entry.get(("up", name))
                 if hit is None:
-                    key = V[a:b, 2]
+                    key = V[:, 2]
                     i = int(np.argmax(key)) if which == "top" else int(np.argmin(key))
-                    hit = derived[name] = V[a + i]
+                    hit = entry[("up", name)] = V[i]
                 out[name] = hit.copy()
                 continue
-            if cam is None:  # every vertex seen from this camera, once
+            if c is None:  # the camera's centre
                 c = -cMw[:3, :3].T @ cMw[:3, 3]
-                keep = nv < N @ c  # facing the camera
-                yz = V @ cMw[1:3, :3].T + cMw[1:3, 3]  # camera y, z
-                front = yz[:, 1] > 1e-6
+            keep = nv < N @ c  # facing the camera
+            yz = V @ cMw[1:3, :3].T + cMw[1:3, 3]  # camera y, z
+            front = yz[:, 1] > 1e-6
+            if keep.any():
                 ok = keep & front
-                # y = y_c / z_c of the kept vertices in front of the camera, signed
-                score = np.where(ok, self._sign * yz[:, 0] / np.where(ok, yz[:, 1], 1.0),
-                                 np.inf)
-                kept = np.add.reduceat(keep, self._seg_starts).tolist()
-                cam = (keep, yz, front, score, kept)
-            keep, yz, front, score, kept = cam
-            if kept[self._seg_index[(a, b)]]:
-                i = int(np.argmin(score[a:b]))  # the extreme row (the first of equals)
-                found = score[a + i] != np.inf
+                # y = y_c / z_c of the kept vertices in front of the camera, signed (the
+                # minimum of y for a top point, of -y for a bottom one)
+                r = yz[:, 0] / np.where(ok, yz[:, 1], 1.0)
+                score = np.where(ok, r if which == "top" else -r, np.inf)
+                i = int(np.argmin(score))  # the extreme row (the first of equals)
+                found = score[i] != np.inf
+                kept = True
             else:  # no vertex faces the camera: every vertex in front of it
-                ok = front[a:b]
-                i = (int(np.argmin(np.where(ok, yz[a:b, 0] / np.where(ok, yz[a:b, 1], 1.0),
+                ok = front
+                i = (int(np.argmin(np.where(ok, yz[:, 0] / np.where(ok, yz[:, 1], 1.0),
                                             np.inf))) if which == "top"
-                     else int(np.argmax(np.where(ok, yz[a:b, 0] / np.where(
-                         ok, yz[a:b, 1], 1.0), -np.inf))))
+                     else int(np.argmax(np.where(ok, yz[:, 0] / np.where(
+                         ok, yz[:, 1], 1.0), -np.inf))))
                 found = bool(ok.any())
+                kept = False
             if not found:  # nothing in front of the camera: the extreme along up
-                rows = np.flatnonzero(keep[a:b]) if kept[self._seg_index[(a, b)]] else \
-                    np.arange(b - a)
-                key = V[a:b, 2][rows]
+                rows = np.flatnonzero(keep) if kept else np.arange(len(V))
+                key = V[:, 2][rows]
                 i = int(rows[np.argmax(key) if which == "top" else np.argmin(key)])
-            out[name] = V[a + i].copy()
+            out[name] = V[i].copy()
         return out
 
 
