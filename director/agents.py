@@ -164,8 +164,7 @@ class CameraAgent:
         caps = holder[0] if holder is not None else None
         if caps is None:
             actors = getattr(self.world, "actors", {}) or {}
-            caps = M.float_capsules([c for a in actors.values()
-                                     for c in M.actor_capsules(a.feet, a.head())])
+            caps = [c for a in actors.values() for c in M.actor_capsules_f(a.feet, a.head())]
             if holder is not None:
                 holder[0] = caps
         return caps

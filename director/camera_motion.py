@@ -146,6 +146,17 @@ def actor_capsules(feet, eyes):
              BODY_R), (head, head, HEAD_R)]
 
 
+def actor_capsules_f(feet, eyes) -> list[tuple]:
+    """:func:`float_capsules` of :func:`actor_capsules` straight from the actor's feet
+    and eyes (the same floats, without the arrays)."""
+    f0, f1, f2 = np.asarray(feet, dtype=float).tolist()
+    h0, h1, h2 = np.asarray(eyes, dtype=float).tolist()
+    h2 = h2 + 0.02
+    lo, hi = f2 + BODY_LO, f2 + BODY_HI
+    return [(f0, f1, lo, f0 - f0, f1 - f1, hi - lo, float(BODY_R)),
+            (h0, h1, h2, h0 - h0, h1 - h1, h2 - h2, float(HEAD_R))]
+
+
 def keep_clear(pose: np.ndarray, capsules, clearance: float) -> np.ndarray:
     """The pose moved out (radially from the nearest axis point) to ``clearance`` from
     every capsule's surface: a camera never comes closer to an actor.  (Plain float
@@ -198,5 +209,6 @@ def keep_clear_f(pose: np.ndarray, caps, clearance: float) -> np.ndarray:
 
 
 __all__ = ["ease_twist", "eased_pose", "twist_between", "twist_between_f", "advance",
-           "keep_clear", "keep_clear_f", "float_capsules", "actor_capsules", "DEFAULT_ACCEL",
+           "keep_clear", "keep_clear_f", "float_capsules", "actor_capsules", "actor_capsules_f",
+           "DEFAULT_ACCEL",
            "DEFAULT_ANGULAR_ACCEL"]
