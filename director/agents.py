@@ -2,8 +2,9 @@
 
 A camera that is not live keeps servoing, so a cut shows a settled shot (seed
 §5.2.2.2).  A **standby camera at rest** -- not live, no blend, its shot done
-(converged: error below its task's precision), the camera still (the editor's
-threshold: < 0.05 m/s and < 0.1 rad/s) and clear of the actors -- servoes at a
+(converged: error below its task's precision; a placement or rails done), the camera
+still (the editor's threshold: < 0.05 m/s and < 0.1 rad/s) and clear of the actors --
+servoes at a
 perception rate, one tick's step every :data:`STANDBY_TICKS` ticks (staggered by the
 camera's place in the story), standing in between: Cinemachine's standby update "round
 robin", for a camera that has nothing to correct (its subject still: were it to move,
@@ -32,8 +33,9 @@ EASED = ("servo", "shot", "two_shot")
 #: a standby camera at rest steps once every this many ticks (module docstring); 1:
 #: every camera every tick
 STANDBY_TICKS = 4
-#: the servoed task kinds a camera at rest may step at the standby rate
-RESTING = ("servo", "shot", "two_shot", "over_shoulder")
+#: the task kinds a camera at rest may step at the standby rate (a placement or rails
+#: once done: the camera looks at its target from where it stands)
+RESTING = ("servo", "shot", "two_shot", "over_shoulder", "placement", "rails")
 
 
 class CameraAgent:
@@ -136,7 +138,7 @@ class CameraAgent:
             task is not None and not self.live and self.blend is None
             and self.moving_since is None and task.report.status == DONE
             and getattr(task, "kind", "") in RESTING
-            and task.report.error < getattr(task, "precision", 0.0)) else None
+            and task.report.error < getattr(task, "precision", math.inf)) else None
 
     def _idle(self, k: int) -> bool:
         """Does this tick pass without a step (module docstring: a standby camera at

@@ -176,8 +176,14 @@ class ShotQuality:
         self._others: dict[tuple, tuple] = {}
         cache = getattr(self, "_boxes", {})
         names, changed = [], False
-        for o in self.world.objects.values():
-            if not o.visible or o.kind in ("actor", "plane", "marker"):
+        objs = self.world.objects
+        src = (id(objs), len(objs), tuple(objs)[-1:] if objs else ())
+        if getattr(self, "_solid_src", None) != src:  # the objects that may occlude
+            self._solid_src = src
+            self._solid_objs = [o for o in objs.values()
+                                if o.kind not in ("actor", "plane", "marker")]
+        for o in self._solid_objs:
+            if not o.visible:
                 continue
             got = cache.get(o.name)
             key = o.pose.tobytes()
