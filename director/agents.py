@@ -29,13 +29,20 @@ if TYPE_CHECKING:
     from director.shots.blend import Blend
 
 #: the task kinds whose motion the live camera eases (director.camera_motion)
-EASED = ("servo", "shot", "two_shot")
+#: (a placement -- look_at / look_from -- is eased when given to the live camera: it
+#: pans to its new subject and comes to rest there, camera_motion.eased_pose(goal=True))
+EASED = ("servo", "shot", "two_shot", "placement")
 #: a standby camera at rest steps once every this many ticks (module docstring); 1:
 #: every camera every tick
 STANDBY_TICKS = 4
 #: the task kinds a camera at rest may step at the standby rate (a placement or rails
 #: once done: the camera looks at its target from where it stands)
 RESTING = ("servo", "shot", "two_shot", "over_shoulder", "placement", "rails")
+
+
+#: m beyond the clearance an idle unseen camera steps aside by: the actors move after
+#: the cameras in a tick, so this covers one tick (0.04 s) of a 1.5 m/s walk
+STEP_ASIDE_MARGIN = 0.06
 
 
 class CameraAgent:
@@ -155,7 +162,8 @@ class CameraAgent:
 
         # an actor coming within the clearance: a real step (it keeps the clearance)
         pose = self.camera.pose
-        return M.keep_clear_f(pose, self._capsules(), self.clearance) is pose
+        return M.keep_clear_f(pose, self._capsules(),
+                              self.clearance + STEP_ASIDE_MARGIN) is pose
 
     def _capsules(self) -> list:
         """This tick's actor capsules as floats (shared by the engine's cameras through
@@ -182,6 +190,11 @@ class CameraAgent:
             self.twist = np.zeros(6)
             self.velocity = np.zeros(3)
             self.world_twist = np.zeros(6)
+            if not self.live:
+                # an unseen camera without a task is not a post an actor walks through:
+                # it steps aside (a jump is unseen), so a later cut to it never shows the
+                # inside of a head, and the clearance holds for every camera
+                self._step_aside()
             return
         pose = self.task.step(self.camera, self.world, t, dt)
         if not math.isfinite(pose.sum()):  # never NaN: a degenerate step is a status
@@ -196,6 +209,16 @@ class CameraAgent:
         self.velocity = np.array(((x1 - x0) / dt, (y1 - y0) / dt, (z1 - z0) / dt))
         self.camera.pose = pose
         self.twist = self.task.twist
+
+    def _step_aside(self) -> None:
+        from director import camera_motion as M
+
+        if not (getattr(self.world, "actors", {}) or {}):
+            return
+        caps = self._capsules()
+        # (the actors step after the cameras: a margin of one tick of a brisk walk)
+        self.camera.pose = M.keep_clear_f(self.camera.pose, caps,
+                                          self.clearance + STEP_ASIDE_MARGIN)
 
     def _blend_step(self, t: float, dt: float) -> None:
         """One tick of a blend: the task steps on its own pose (as an unseen camera:
@@ -246,7 +269,8 @@ class CameraAgent:
             # the task stood (a settled shot) and the camera is still: nothing to ease
             # (the step below would give this pose and a zero twist, to 1e-16), unless
             # an actor comes within the clearance
-            if M.keep_clear_f(old, caps, self.clearance + (0.03 if eased else 0.0)) is old:
+            margin = 0.03 if eased else 0.0 if self.live else STEP_ASIDE_MARGIN
+            if M.keep_clear_f(old, caps, self.clearance + margin) is old:
                 self.world_twist = np.zeros(6)
                 return old
         # the desired pose keeps a margin (the easing lags it), the reached one the
@@ -256,11 +280,14 @@ class CameraAgent:
         if eased:
             want = M.keep_clear_f(want, caps, self.clearance + 0.03)
             pose, self.world_twist = M.eased_pose(old, want, self.world_twist, dt,
-                                                  self.accel, self.angular_accel)
+                                                  self.accel, self.angular_accel,
+                                                  goal=self.task.kind == "placement")
             # (the reached pose: the clearance itself -- the margin is the desired
             # pose's, reached eased; pushing the live camera by it would be a jump)
             return M.keep_clear_f(pose, caps, self.clearance)
-        want = M.keep_clear_f(want, caps, self.clearance)
+        # (unseen: with the margin of one tick of the actors' motion, which comes after)
+        want = M.keep_clear_f(want, caps,
+                              self.clearance + (0.0 if self.live else STEP_ASIDE_MARGIN))
         w = M.twist_between_f(old, want, dt)
         v0, v1, v2, w0, w1, w2 = w
         jump = (math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) > 3.0
