@@ -44,8 +44,7 @@ import multiprocessing as mp
 import os
 import sys
 from collections import deque
-from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -71,22 +70,43 @@ def memory_decay_s(confidence_in_memory: float) -> float:
     return 1.0 + 30.0 * float(confidence_in_memory)
 
 
-def _saliency_job(rgb, depth, params, prev, H, weight, inhibit, pose):
-    """The asynchronous part of a capture (run by the saliency worker): the map, times
-    the memory and interest weights, and its fixations.  Returns (the image's
-    intensity for the next map's motion channel, the map's peak, the weighted
-    full-resolution map, the fixations, the depth buffer, the map at 32x32 as 0..255
-    for ``perception.jsonl``)."""
-    res = S.saliency(rgb, depth, params, prev_intensity=prev, prev_homography=H)
+def _masks(msg: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The two multiplicative maps of a capture, from its message (:meth:`Perception.
+    _capture`): the inhibition of return (the zones of earlier maps, as ``(point,
+    level)`` at capture, :meth:`~director.perception.saliency.InhibitionOfReturn.factor`)
+    and the memory and interest weights (``(direction, cos radius, factor)``: angular
+    discs around the objects)."""
+    pose = msg["pose"]
+    rays_w = S.pixel_rays(SIZE, msg["fov"]) @ pose[:3, :3].T
+    inhibit = S.inhibition_factor(rays_w, pose[:3, 3], msg["zones"], msg["ior_cos"])
+    weight = np.ones((SIZE, SIZE))
+    for u, cos_r, conf in msg["discs"]:
+        weight[rays_w @ u >= cos_r] *= conf
+    return inhibit, weight
+
+
+def _saliency_job(state: dict, msg: dict, rgb, depth):
+    """The asynchronous part of a capture (run by the perception worker): the map of
+    the eye view (``rgb``, ``depth``), the motion channel from the actor's previous
+    view (kept in ``state``, the worker's own), times the memory and interest weights,
+    and its fixations.  Returns (the map's peak, the fixations, the weighted
+    full-resolution map, the depth buffer, the map at 32x32 as 0..255 for
+    ``perception.jsonl``)."""
+    params, actor = msg["params"], msg["actor"]
+    prev = state.get(actor)
+    res = S.saliency(rgb, depth, params, prev_intensity=prev, prev_homography=msg["H"])
+    state[actor] = res.intensity
+    inhibit, weight = _masks(msg)
     full = res.full * weight
-    fix = S.find_fixations(full, params, depth, None, eye_pose=pose, inhibit=inhibit)
+    fix = S.find_fixations(full, params, depth, None, eye_pose=msg["pose"], inhibit=inhibit)
     small = S._to_level(full.astype(np.float32), 0, 2)  # the log's 32x32 map, 0..255
     small = np.clip(small / max(float(small.max()), 1e-9) * 255, 0, 255).astype(np.uint8)
-    return res.intensity, res.peak, full, fix, depth, small
+    return res.peak, fix, full, depth, small
 
 
 #: the worker process's own state: the world as it was at the fork (kept up to date by
-#: the captures' messages) and its eye renderer (:func:`_eye_job`)
+#: the captures' messages), its eye renderer (:func:`_eye_job`), each actor's previous
+#: eye image (the motion channel)
 _WORKER: dict = {}
 
 
@@ -95,6 +115,7 @@ def _init_worker(world) -> None:
     through a pipe)."""
     _WORKER.clear()
     _WORKER["world"] = world
+    _WORKER["prev"] = {}
 
 
 def _worker_renderer():
@@ -116,29 +137,30 @@ def _warm() -> int:
     return os.getpid()
 
 
-def _eye_job(view: dict, params, prev, H, weight, inhibit, pose):
-    """In the worker process: render the eye view described by ``view``
+def _eye_job(msg: dict):
+    """In the worker process: render the eye view described by ``msg["view"]``
     (:meth:`Perception._remote_view`) on its copy of the world, then
     :func:`_saliency_job`."""
     from director.world import Camera
 
     world = _WORKER["world"]
+    view = msg["view"]
     for o in view["new"]:
         world.objects[o.name] = o
     for li in view["new_lights"]:
         world.lights[li.name] = li
-    objects = view["objects"]
+    objects = view["objects"]  # the objects drawn in this view; every other one hidden
     for name, o in world.objects.items():
-        st = objects.get(name)
-        if st is None:  # removed from the engine's world since
+        p = objects.get(name)
+        if p is None:
             o.visible = False
         else:
-            o.pose, o.visible = st
+            o.pose, o.visible = p, True
     for name, p in view["lights"].items():
         world.lights[name].pose = p
-    cam = Camera("__eyes__", view["pose"], fov=view["fov"], width=SIZE, height=SIZE)
+    cam = Camera("__eyes__", msg["pose"], fov=msg["fov"], width=SIZE, height=SIZE)
     rgb, depth = _worker_renderer().render(cam, SIZE, SIZE, depth=True)
-    return _saliency_job(rgb, depth, params, prev, H, weight, inhibit, pose)
+    return _saliency_job(_WORKER["prev"], msg, rgb, depth)
 
 
 def _gl_in_process() -> bool:
@@ -154,6 +176,146 @@ def _gl_in_process() -> bool:
 WORKER_START_TIMEOUT_S = 60.0
 
 
+def _worker_main(conn, world, shm) -> None:
+    """The perception worker process's loop: warm up (:func:`_warm`), then for each
+    ``(job id, message)`` received, :func:`_eye_job`; the two 128x128 float32 arrays
+    of the result (the map, the depth buffer) are written to the job's slot of the
+    shared memory ``shm``, the rest (small: peak, fixations, the 32x32 map) sent back
+    as ``(job id, peak, fixations, map32)``; ``None`` ends it."""
+    import signal
+    import traceback
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the simulation's to handle
+    _init_worker(world)
+    try:
+        conn.send(("ready", _warm()))
+    except Exception as e:  # noqa: BLE001 - told to the engine, which falls back
+        conn.send(("failed", repr(e)))
+        return
+    while True:
+        try:
+            item = conn.recv()
+        except (EOFError, OSError):
+            return
+        if item is None:
+            return
+        jid, msg = item
+        try:
+            peak, fix, full, depth, small = _eye_job(msg)
+            slot = _slot(shm, jid)
+            slot[0] = full
+            slot[1] = depth
+            conn.send((jid, peak, fix, small))
+        except Exception:  # noqa: BLE001 - raised in the simulation with its traceback
+            conn.send((-1 - jid, traceback.format_exc(), None, None))
+
+
+#: result slots of the worker process's shared memory (job id modulo: a slot is read by
+#: the simulation as soon as its result message arrives, and a job is sent only when
+#: the one SLOTS before it has arrived)
+SLOTS = 16
+
+
+def _slot(shm, jid: int) -> np.ndarray:
+    n = 2 * SIZE * SIZE
+    return np.frombuffer(shm, dtype=np.float32, count=n,
+                         offset=(jid % SLOTS) * n * 4).reshape(2, SIZE, SIZE)
+
+
+class _ProcessWorker:
+    """The perception worker as a forked process (see :func:`_saliency_pool`): one
+    pipe (small messages, pickled by this thread: no executor threads competing with
+    the simulation for the interpreter lock), one shared-memory block for the
+    results' arrays."""
+
+    def __init__(self, world):
+        import mmap
+
+        self.shm = mmap.mmap(-1, SLOTS * 2 * SIZE * SIZE * 4)  # anonymous, shared by fork
+        self.conn, child = mp.Pipe(duplex=True)
+        self.proc = mp.get_context("fork").Process(
+            target=_worker_main, args=(child, world, self.shm), daemon=True,
+            name="perception")
+        self.proc.start()
+        child.close()
+        self.next = 0
+        self.arrived: dict[int, tuple] = {}
+        self.received = 0  # results 0 .. received - 1 have arrived
+        self.ready = False  # its start not yet confirmed (wait_ready)
+
+    def wait_ready(self, timeout: float) -> None:
+        if not self.conn.poll(timeout):
+            raise TimeoutError(f"the perception worker did not start in {timeout:g} s")
+        kind, info = self.conn.recv()
+        if kind != "ready":
+            raise RuntimeError(f"the perception worker could not render: {info}")
+        self.ready = True
+
+    def submit(self, msg: dict) -> int:
+        jid = self.next
+        while jid - SLOTS >= self.received:
+            self._receive()  # its slot is about to be reused: read it first
+        self.conn.send((jid, msg))
+        self.next += 1
+        return jid
+
+    def _receive(self) -> None:
+        """The next result (one worker, jobs in order: job ``self.received``), its
+        arrays copied out of their slot."""
+        jid, peak, fix, small = self.conn.recv()
+        if jid < 0:
+            raise RuntimeError(f"the perception worker failed:\n{peak}")
+        slot = _slot(self.shm, jid)
+        self.arrived[jid] = (peak, fix, slot[0].copy(), slot[1].copy(), small)
+        self.received = jid + 1
+
+    def result(self, jid: int, wait: bool):
+        """The job's result, waiting for it if ``wait``; None when not ready (no wait)."""
+        while jid not in self.arrived:
+            if not wait and not self.conn.poll():
+                return None
+            self._receive()
+        return self.arrived.pop(jid)
+
+    def close(self) -> None:
+        try:
+            self.conn.send(None)
+        except (OSError, ValueError):
+            pass
+        self.proc.join(timeout=5.0)
+        if self.proc.is_alive():
+            self.proc.terminate()
+            self.proc.join(timeout=5.0)
+        self.conn.close()
+
+    def kill(self) -> None:
+        self.proc.terminate()
+        self.proc.join(timeout=5.0)
+        self.conn.close()
+
+
+class _ThreadWorker:
+    """The perception worker as a thread (no ``fork`` here, or a GL context already in
+    this process): the eye views are rendered by the simulation thread, their maps
+    computed by this thread (the same :func:`_saliency_job`)."""
+
+    def __init__(self):
+        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="saliency")
+        self.state: dict = {}
+        self.ready = True
+
+    def submit(self, msg: dict, rgb, depth) -> Future:
+        return self.pool.submit(_saliency_job, self.state, msg, rgb, depth)
+
+    def result(self, fut: Future, wait: bool):
+        if not wait and not fut.done():
+            return None
+        return fut.result()
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=True)
+
+
 def _saliency_pool(world):
     """The perception worker (thesis §6.3.2: the map is computed in a parallel
     process): one **process** forked from the engine (``fork``: the world and the
@@ -161,18 +323,17 @@ def _saliency_pool(world):
     and computes their maps on the second core while the simulation runs on the
     first -- a thread would share the interpreter's lock with the simulation, each
     waiting for the other (the map is numpy on small arrays, the render PyOpenGL
-    calls: as much Python as C).  Its first job (:func:`_warm`) builds its renderer
-    while the engine is still being built.  Returns ``(pool, True)``; on a platform
-    without ``fork``, ``(a thread, False)``: the renders are then the simulation
-    thread's.  The results are the same either way (the same code, the same inputs)."""
+    calls: as much Python as C).  It builds its renderer while the engine is still
+    being built.  Returns a :class:`_ProcessWorker`; on a platform without ``fork``
+    or in a process that already rendered, a :class:`_ThreadWorker` (the renders are
+    then the simulation thread's).  The results are the same either way (the same
+    code, the same inputs)."""
     if "fork" in mp.get_all_start_methods() and not _gl_in_process():
         try:
-            pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("fork"),
-                                       initializer=_init_worker, initargs=(world,))
-            return pool, pool.submit(_warm)
-        except (OSError, BrokenProcessPool):  # no processes here: a thread will do
+            return _ProcessWorker(world)
+        except OSError:  # no processes here: a thread will do
             pass
-    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="saliency"), None
+    return _ThreadWorker()
 
 
 @dataclass
@@ -215,7 +376,7 @@ class Capture:
     eye_pose: np.ndarray
     q: np.ndarray
     object_poses: dict[int, np.ndarray]
-    future: Future
+    job: object  # the worker's handle of its map (a job id, a future)
     jobs: list = field(default_factory=list)
 
 
@@ -230,7 +391,6 @@ class Vision:
     ior: S.InhibitionOfReturn
     memory: VisualMemory | None
     interest: str | None = None
-    prev_intensity: np.ndarray | None = None
     prev_rot: np.ndarray | None = None
     pending: deque = field(default_factory=deque)
     fixations: list = field(default_factory=list)  # latest: list of dict
@@ -259,9 +419,8 @@ class Perception:
         self.live = bool(live)
         self.memory_on = bool(memory)
         self.visions: dict[str, Vision] = {}
-        self._pool: ThreadPoolExecutor | ProcessPoolExecutor | None = None
+        self._worker: _ProcessWorker | _ThreadWorker | None = None
         self._renderer = None
-        self._warming: Future | None = None
         self._closed = False
         self._names: dict[int, str] = {}
         self.captures = 0
@@ -305,7 +464,7 @@ class Perception:
              ("legs", "box", (0.3, 0.2, 0.85), (0.2, 0.2, 0.25)))
 
     def _setup_render(self) -> None:
-        if self._pool is not None or self._closed:
+        if self._worker is not None or self._closed:
             return
         from director.world import Box, SceneObject, Sphere
 
@@ -321,8 +480,8 @@ class Perception:
 
         # the worker first: its process is forked before any GL context exists here
         self._sent = set(self.world.objects) | set(self.world.lights)
-        self._pool, self._warming = _saliency_pool(self.world)
-        if self._warming is None:  # a thread: the eye views are rendered here
+        self._worker = _saliency_pool(self.world)
+        if isinstance(self._worker, _ThreadWorker):  # the eye views are rendered here
             self._local_renderer()
 
     def _local_renderer(self) -> None:
@@ -334,17 +493,14 @@ class Perception:
         """Wait for the worker process's start (its renderer built, a first frame drawn:
         loading, not simulating).  A worker that cannot render (no GL in a forked
         process here) is replaced by a thread, the eye views then rendered here."""
-        fut, self._warming = self._warming, None
-        if fut is None:
+        w = self._worker
+        if w is None or w.ready:
             return
         try:
-            fut.result(timeout=WORKER_START_TIMEOUT_S)
+            w.wait_ready(WORKER_START_TIMEOUT_S)
         except Exception:  # noqa: BLE001 - any failure of the worker: the thread way
-            pool = self._pool
-            for proc in list(getattr(pool, "_processes", {}).values()):
-                proc.terminate()  # a worker stuck in its start would never exit
-            pool.shutdown(wait=False, cancel_futures=True)
-            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="saliency")
+            w.kill()  # a worker stuck in its start would never exit
+            self._worker = _ThreadWorker()
             self._local_renderer()
 
     def name_of(self, item: int) -> str | None:
@@ -382,9 +538,9 @@ class Perception:
 
     def close(self) -> None:
         self._closed = True
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
-            self._pool = None
+        if self._worker is not None:
+            self._worker.close()
+            self._worker = None
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
@@ -445,34 +601,30 @@ class Perception:
             for o, (p, vis) in zip(objs, saved):
                 o.pose, o.visible = p, vis
 
-    def _remote_view(self, view: dict, pose: np.ndarray, fov: float) -> dict:
-        """The message that lets the worker process render the view: every object's
-        pose (copied: the simulation goes on before it is sent) and visibility, the
-        lights' poses, objects and lights the worker has not got yet (added to the
-        world since its fork), the eye's pose and field of view."""
-        new = [o for o in self.world.objects.values() if o.name not in self._sent]
+    def _remote_view(self, view: dict) -> dict:
+        """What lets the worker process render the view: the poses of the objects drawn
+        in it (copied: the simulation goes on before the worker reads them; every other
+        object is hidden there), the lights' poses, the drawn objects and the lights
+        the worker has not got yet (added to the world since its fork)."""
+        drawn = {n: np.array(p) for n, (p, vis) in view.items() if vis}
+        new = [self.world.objects[n] for n in drawn if n not in self._sent]
         new_lights = [li for li in self.world.lights.values() if li.name not in self._sent]
         self._sent.update(o.name for o in new)
         self._sent.update(li.name for li in new_lights)
-        return {"objects": {n: (np.array(p), bool(vis)) for n, (p, vis) in view.items()},
+        return {"objects": drawn,
                 "lights": {li.name: li.pose.copy() for li in self.world.lights.values()},
-                "new": new, "new_lights": new_lights, "pose": pose.copy(), "fov": float(fov)}
+                "new": new, "new_lights": new_lights}
 
     def _capture(self, v: Vision, tick: int, t: float) -> None:
         self._setup_render()
-        if self._warming is not None:
-            self.wait_ready()
+        self.wait_ready()
         a = self.actors[v.actor]
         pose = a.eyes_pose()
         view = self._view(v, pose)
-        rgb = depth = None
-        if self._renderer is not None:  # a thread worker: the render is ours
-            rgb, depth = self._render_here(view, self._eye_camera(v, pose))
         # inhibition (zones of earlier maps), memory and interest, from the world now:
-        # angular discs around the objects (no item-buffer pass: one render a capture)
-        rays_w = S.pixel_rays(SIZE, v.params.fov_deg) @ pose[:3, :3].T
-        inhibit = v.ior.factor(rays_w, pose[:3, 3], t)
-        weight = np.ones((SIZE, SIZE))
+        # angular discs around the objects (no item-buffer pass: one render a capture),
+        # made into maps by the worker (:func:`_masks`)
+        discs = []
         for name, conf in self._weights(v, t):
             c, radius = self._extent(name)
             if radius > self.MEMORY_MAX_RADIUS:
@@ -484,21 +636,21 @@ class Perception:
             if nd < 1e-6 or float(d @ pose[:3, 2]) <= 0:
                 continue
             ang = math.atan2(radius, nd) + math.radians(2.0)
-            weight[rays_w @ (d / nd) >= math.cos(ang)] *= conf
+            discs.append((d / nd, math.cos(ang), conf))
         H = None
         if v.prev_rot is not None:
             H = S.rotation_homography(pose[:3, :3].T @ v.prev_rot, SIZE, v.params.fov_deg)
-        prev = v.prev_intensity
-        params = v.params
-
-        if rgb is None:  # the worker process renders the view, then computes its map
-            fut = self._pool.submit(_eye_job, self._remote_view(view, pose, params.fov_deg),
-                                    params, prev, H, weight, inhibit, pose)
-        else:
-            fut = self._pool.submit(_saliency_job, rgb, depth, params, prev, H, weight,
-                                    inhibit, pose)
+        msg = {"actor": v.actor, "params": v.params, "pose": pose.copy(),
+               "fov": v.params.fov_deg, "H": H, "discs": discs,
+               "zones": v.ior.active(t), "ior_cos": math.cos(v.ior.radius)}
+        if isinstance(self._worker, _ThreadWorker):  # the render is ours
+            rgb, depth = self._render_here(view, self._eye_camera(v, pose))
+            job = self._worker.submit(msg, rgb, depth)
+        else:  # the worker process renders the view, then computes its map
+            msg["view"] = self._remote_view(view)
+            job = self._worker.submit(msg)
         poses = {o.id: o.pose.copy() for o in self.world.objects.values() if o.kind != "actor"}
-        v.pending.append(Capture(v.actor, tick, t, pose.copy(), a.q.copy(), poses, fut,
+        v.pending.append(Capture(v.actor, tick, t, pose.copy(), a.q.copy(), poses, job,
                                  jobs=list(v.waiting)))
         v.waiting = []
         v.prev_rot = pose[:3, :3].copy()
@@ -566,11 +718,11 @@ class Perception:
             cap = v.pending[0]
             if tick < cap.tick + DELAY_TICKS:
                 return
-            if self.live and not cap.future.done():
+            res = self._worker.result(cap.job, wait=not self.live)  # non-live: wait
+            if res is None:
                 return  # live: never wait, use it when it is ready
             v.pending.popleft()
-            intensity, peak, full, fix, depth, map32 = cap.future.result()  # non-live: wait
-            v.prev_intensity = intensity
+            peak, fix, full, depth, map32 = res
             v.last_depth = depth
             v.last_map = full
             out = []

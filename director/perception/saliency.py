@@ -83,6 +83,7 @@ __all__ = [
     "SaliencyResult",
     "Fixation",
     "InhibitionOfReturn",
+    "inhibition_factor",
     "saliency",
     "find_fixations",
     "normalize",
@@ -549,16 +550,24 @@ class InhibitionOfReturn:
         return [(z.point, self.level(z, t)) for z in self.zones]
 
     def factor(self, rays_world: np.ndarray, origin: np.ndarray, t: float) -> np.ndarray:
-        f = np.ones(rays_world.shape[:-1])
-        cr = math.cos(self.radius)
-        for pt, lv in self.active(t):
-            d = pt - origin
-            nd = np.linalg.norm(d)
-            if nd < 1e-9:
-                continue
-            inside = rays_world @ (d / nd) >= cr
-            f[inside] *= (1.0 - lv)
-        return f
+        return inhibition_factor(rays_world, origin, self.active(t), math.cos(self.radius))
+
+
+def inhibition_factor(rays_world: np.ndarray, origin: np.ndarray, zones, cos_radius: float
+                      ) -> np.ndarray:
+    """The multiplicative map (1 − inhibition) of ``zones`` (``(world point, level)``,
+    :meth:`InhibitionOfReturn.active`) seen along ``rays_world`` from ``origin``: the
+    rays within the zone's angular radius (cosine ``cos_radius``) are multiplied by
+    (1 − level)."""
+    f = np.ones(rays_world.shape[:-1])
+    for pt, lv in zones:
+        d = pt - origin
+        nd = np.linalg.norm(d)
+        if nd < 1e-9:
+            continue
+        inside = rays_world @ (d / nd) >= cos_radius
+        f[inside] *= (1.0 - lv)
+    return f
 
 
 def find_fixations(smap: np.ndarray, params: SaliencyParams | None = None,
