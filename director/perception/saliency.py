@@ -223,12 +223,47 @@ def _up2(x: np.ndarray) -> np.ndarray:
     return ax(ax(x, True), False)
 
 
+@lru_cache(maxsize=64)
+def _level_matrix(n: int, src: int, dst: int) -> np.ndarray:
+    """The (m, n) matrix A taking the last two axes of an (n, n) map from pyramid level
+    ``src`` to level ``dst`` as A x Aᵀ: the product of the one-axis operators of
+    :func:`_down` (blur and decimate) or :func:`_up2` (bilinear), each built by applying
+    that function to a basis (both are separable and linear: one axis at a time, the
+    same sums).  One pair of matrix products instead of a step per level."""
+    def one_axis(fn, k):  # fn on images constant along their last axis: its 1-D matrix
+        basis = np.repeat(np.eye(k)[:, :, None], k, axis=2)
+        return fn(basis)[:, :, 0].T
+    A = np.eye(n)
+    k = n
+    for _ in range(abs(dst - src)):
+        step = one_axis(_down if dst > src else _up2, k)
+        A, k = step @ A, step.shape[0]
+    A = A.astype(np.float32)
+    A.setflags(write=False)
+    return A
+
+
 def _to_level(x: np.ndarray, src: int, dst: int) -> np.ndarray:
-    while src < dst:
-        x, src = _down(x), src + 1
-    while src > dst:
-        x, src = _up2(x), src - 1
-    return x
+    """``x`` (..., n, n) taken from pyramid level ``src`` to ``dst`` (blur and decimate
+    down, bilinear up: :func:`_level_matrix`)."""
+    if src == dst:
+        return x
+    A = _level_matrix(x.shape[-1], src, dst)
+    y = A @ x.astype(np.float32, copy=False)  # (..., m, n)
+    m, n = y.shape[-2:]
+    k = 1
+    while (m // k) * n * m > _GEMM_MAX and m % (2 * k) == 0:
+        k *= 2
+    if k == 1:
+        return y @ A.T
+    # in row blocks: each product small enough for one thread of the BLAS (a larger one
+    # is split over threads that, on a busy 2-core machine, spin for a core)
+    return (y.reshape(y.shape[:-2] + (k, m // k, n)) @ A.T).reshape(y.shape[:-2] + (m, m))
+
+
+#: the largest matrix product (M N K) :func:`_to_level` asks of the BLAS at once (OpenBLAS
+#: computes a product below 4 x 65536 in one thread)
+_GEMM_MAX = 1 << 17
 
 
 def pyramid(x: np.ndarray, levels: int) -> list[np.ndarray]:
@@ -266,15 +301,28 @@ def _gabor_bank(n: int) -> np.ndarray:
 _GABOR_PAD = 8
 
 
+@lru_cache(maxsize=16)
+def _mirror_index(n: int, r: int) -> np.ndarray:
+    """Indices of an axis of n samples padded by r on each side, mirrored as numpy's
+    ``pad(mode="symmetric")`` (the edge sample repeated: ... 1 0 | 0 1 ... n-1 | n-1 ...)."""
+    i = np.arange(-r, n + r)
+    i = np.where(i < 0, -1 - i, i)
+    i = np.where(i >= n, 2 * n - 1 - i, i)
+    return i
+
+
 def gabor_energy(level_img: np.ndarray) -> np.ndarray:
     """(8, n, n) Gabor energies |I * g_theta| of one square pyramid level (by FFT)."""
     n = level_img.shape[-1]
     r = _GABOR_PAD
-    x = np.pad(level_img - level_img.mean(), r, mode="symmetric")  # no wrap-around edge
+    idx = _mirror_index(n, r)
+    x = level_img.astype(np.float32, copy=False)
+    x = x[idx[:, None], idx[None, :]]  # mirror padding: no wrap-around edge
+    x -= x[r:r + n, r:r + n].mean(dtype=np.float64).astype(np.float32)
     N = x.shape[-1]
     import scipy.fft as sfft  # lazily: see the imports
 
-    spec = sfft.fft2(x.astype(np.float32))
+    spec = sfft.fft2(x)
     out = sfft.ifft2(spec[None] * _gabor_bank(N), overwrite_x=True)
     return np.abs(out[:, r:r + n, r:r + n])
 
@@ -286,26 +334,29 @@ def normalize(maps: np.ndarray) -> np.ndarray:
     maximum; mbar = 0 when it has none).  A flat map becomes 0."""
     m = np.asarray(maps, dtype=np.float32)
     shp = m.shape
-    m = m.reshape((-1,) + shp[-2:])
-    lo = m.min(axis=(1, 2), keepdims=True)
-    hi = m.max(axis=(1, 2), keepdims=True)
-    rng = hi - lo
-    flat = rng[:, 0, 0] <= 1e-12
-    m = (m - lo) / np.where(rng > 1e-12, rng, 1.0)
-    m[flat] = 0.0
-    h, w = m.shape[1:]
-    pad = np.zeros((m.shape[0], h + 2, w + 2), dtype=m.dtype)
-    pad[:, 1:-1, 1:-1] = m
-    peaks = m.copy()
-    for dy in (0, 1, 2):
-        for dx in (0, 1, 2):
-            if dy != 1 or dx != 1:
-                np.maximum(peaks, pad[:, dy:dy + h, dx:dx + w], out=peaks)
-    is_max = (m == peaks) & (m >= 0.1) & (m < 1.0)
-    cnt = is_max.sum(axis=(1, 2))
-    tot = np.where(is_max, m, 0.0).sum(axis=(1, 2))
+    h, w = shp[-2:]
+    v = m.reshape(-1, h * w)
+    lo = v.min(axis=1)
+    rng = v.max(axis=1) - lo
+    ok = rng > 1e-12
+    # scaled to [0, 1] (a flat map: 0), by a division: the maximum is exactly 1 (below,
+    # the global maximum is told from the others by m < 1)
+    m = (v - lo[:, None]) / np.where(ok, rng, 1.0)[:, None]
+    m[~ok] = 0.0
+    m = m.reshape(-1, h, w)
+    # the 3x3 maximum around each pixel, one axis then the other (beyond the border: 0,
+    # below every value of the scaled map)
+    rows = m.copy()
+    np.maximum(rows[:, :, 1:], m[:, :, :-1], out=rows[:, :, 1:])
+    np.maximum(rows[:, :, :-1], m[:, :, 1:], out=rows[:, :, :-1])
+    peaks = rows.copy()
+    np.maximum(peaks[:, 1:], rows[:, :-1], out=peaks[:, 1:])
+    np.maximum(peaks[:, :-1], rows[:, 1:], out=peaks[:, :-1])
+    is_max = ((m == peaks) & (m >= 0.1) & (m < 1.0)).reshape(-1, h * w)
+    cnt = is_max.sum(axis=1)
+    tot = (m.reshape(-1, h * w) * is_max).sum(axis=1)
     mbar = np.where(cnt > 0, tot / np.maximum(cnt, 1), 0.0)
-    m *= ((1.0 - mbar) ** 2)[:, None, None]
+    m *= ((1.0 - mbar) ** 2).astype(np.float32)[:, None, None]
     return m.reshape(shp)
 
 
@@ -368,13 +419,20 @@ def rotation_homography(R_cur_prev: np.ndarray, width: int, fov_deg: float) -> n
     return K @ np.asarray(R_cur_prev, dtype=float) @ np.linalg.inv(K)
 
 
+@lru_cache(maxsize=8)
+def _pixel_grid(n: int) -> np.ndarray:
+    """(3, n²) homogeneous pixel centres (u, v, 1) of an n x n image, row by row."""
+    c = np.arange(n) + 0.5
+    uu, vv = np.meshgrid(c, c, indexing="xy")
+    g = np.stack([uu.ravel(), vv.ravel(), np.ones(n * n)])
+    g.setflags(write=False)
+    return g
+
+
 def _warp(img: np.ndarray, H: np.ndarray) -> np.ndarray:
     """img (previous frame) resampled into the current frame through H (cur ← prev)."""
     n = img.shape[0]
-    c = np.arange(n) + 0.5
-    uu, vv = np.meshgrid(c, c, indexing="xy")
-    Hi = np.linalg.inv(H)
-    p = Hi @ np.stack([uu.ravel(), vv.ravel(), np.ones(n * n)])
+    p = np.linalg.inv(H) @ _pixel_grid(n)
     w = np.where(np.abs(p[2]) > 1e-12, p[2], 1e-12)
     x, y = p[0] / w - 0.5, p[1] / w - 0.5
     from scipy import ndimage  # lazily: see the imports
@@ -408,22 +466,16 @@ def _centre_surround(pyr: list, smax: int, signed: np.ndarray | None = None) -> 
     """Stack of centre-surround maps F(c) (-) F(s) at the output level, for c in
     CENTRES, s = c + delta <= smax: |F(c) - F(s)| (ItKo98), or the on-centre part
     (F(c) - F(s))+ for the channels flagged in ``signed`` (rectified colours).
-    ``pyr[k]`` is (C, n_k, n_k); the result is (n_pairs, C, m, m).  Each surround
-    is upsampled once, step by step, through every centre level it serves."""
-    ups: dict[tuple[int, int], np.ndarray] = {}
-    for s in sorted({c + d for c in CENTRES for d in DELTAS if c + d <= smax}):
-        x, lv = pyr[s], s
-        while lv > min(CENTRES):
-            x, lv = _up2(x), lv - 1
-            ups[(s, lv)] = x
+    ``pyr[k]`` is (C, n_k, n_k); the result is (n_pairs, C, m, m).  Each surround is
+    upsampled to its centre's level in one step (:func:`_to_level`)."""
     out = []
     for c in CENTRES:
         diffs = []
         for d in DELTAS:
             s = c + d
-            if s > smax or (s, c) not in ups:
+            if s > smax:
                 continue
-            diff = pyr[c] - ups[(s, c)]
+            diff = pyr[c] - _to_level(pyr[s], s, c)
             if signed is None:
                 diff = np.abs(diff)
             else:
@@ -449,11 +501,11 @@ def saliency(rgb: np.ndarray, depth: np.ndarray | None = None,
             img.shape[0] % 32 or img.shape[0] < 32:
         raise ValueError(f"saliency needs a square RGB image of side a multiple of 32, "
                          f"got shape {img.shape}")
-    x = img[..., :3].astype(np.float32)
+    x = np.moveaxis(img[..., :3], -1, 0).astype(np.float32)  # (3, n, n), contiguous
     if img.dtype == np.uint8:
         x *= np.float32(1.0 / 255.0)
-    n = x.shape[0]
-    base = [np.moveaxis(x, -1, 0)]
+    n = x.shape[-1]
+    base = [x]
     use_depth = depth is not None and p.depth_weight > 0
     if use_depth:  # near = clip(z_ref / Z, 0, 1), 0 where nothing is seen
         z = np.asarray(depth, dtype=np.float32)
