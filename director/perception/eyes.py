@@ -129,11 +129,16 @@ def _worker_renderer():
 
 def _warm() -> int:
     """The worker process's first job, while the engine is still being built: its
-    renderer (pyrender, its GL context) and a first frame (the shaders compiled)."""
+    renderer (pyrender, its GL context), a first frame (the shaders compiled) and two
+    maps of it (scipy's FFT and resampling imported, the filter banks built: ≈ 0.5 s
+    of CPU that would otherwise stall the simulation at its first maps)."""
     from director.world import Camera
 
-    _worker_renderer().render(Camera("__eyes_warm", np.eye(4), fov=120.0, width=SIZE,
-                                     height=SIZE), SIZE, SIZE, depth=True)
+    rgb, depth = _worker_renderer().render(Camera("__eyes_warm", np.eye(4), fov=120.0,
+                                                  width=SIZE, height=SIZE),
+                                           SIZE, SIZE, depth=True)
+    first = S.saliency(rgb, depth)
+    S.saliency(rgb, depth, prev_intensity=first.intensity, prev_homography=np.eye(3))
     return os.getpid()
 
 
@@ -176,6 +181,33 @@ def _gl_in_process() -> bool:
 WORKER_START_TIMEOUT_S = 60.0
 
 
+def _one_blas_thread() -> None:
+    """In the worker process: its BLAS (OpenBLAS, numpy's and scipy's) computes on this
+    thread only.  The worker has the second core; a product the BLAS splits over both
+    cores (OpenBLAS does for M N K >= 4 x 65536, or a matrix-vector product over the
+    16384 rays of an eye view) makes its threads spin on the simulation's core.  The
+    libraries' own ``*_set_num_threads`` entry points, found in the loaded libraries
+    (Linux's /proc/self/maps); nothing is done where there is none."""
+    import ctypes
+
+    try:
+        with open("/proc/self/maps", encoding="utf-8") as f:
+            libs = {line.split()[-1] for line in f if "blas" in line.lower()}
+    except OSError:
+        return
+    for path in sorted(libs):
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads",
+                     "openblas_set_num_threads64_", "openblas_set_num_threads"):
+            fn = getattr(lib, name, None)
+            if fn is not None:
+                fn(ctypes.c_int(1))
+                break
+
+
 def _worker_main(conn, world, shm) -> None:
     """The perception worker process's loop: warm up (:func:`_warm`), then for each
     ``(job id, message)`` received, :func:`_eye_job`; the two 128x128 float32 arrays
@@ -186,6 +218,7 @@ def _worker_main(conn, world, shm) -> None:
     import traceback
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the simulation's to handle
+    _one_blas_thread()
     _init_worker(world)
     try:
         conn.send(("ready", _warm()))
