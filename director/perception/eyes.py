@@ -127,18 +127,30 @@ def _worker_renderer():
     return r
 
 
-def _warm() -> int:
+def _warm(views=()) -> int:
     """The worker process's first job, while the engine is still being built: its
-    renderer (pyrender, its GL context), a first frame (the shaders compiled) and two
-    maps of it (scipy's FFT and resampling imported, the filter banks built: ≈ 0.5 s
-    of CPU that would otherwise stall the simulation at its first maps)."""
+    renderer (pyrender, its GL context), the actors' first eye views (``views``:
+    messages as :func:`_eye_job`'s; every object they show uploaded, the shaders
+    compiled) and two maps of each (scipy's FFT and resampling imported, the filter
+    banks built) -- ≈ 0.5 s of CPU that would otherwise stall the simulation at its
+    first maps.  The actors' previous images are then forgotten (the first map of a
+    run has no motion channel)."""
     from director.world import Camera
 
-    rgb, depth = _worker_renderer().render(Camera("__eyes_warm", np.eye(4), fov=120.0,
-                                                  width=SIZE, height=SIZE),
-                                           SIZE, SIZE, depth=True)
-    first = S.saliency(rgb, depth)
-    S.saliency(rgb, depth, prev_intensity=first.intensity, prev_homography=np.eye(3))
+    if not views:
+        views = [{"actor": "__warm", "params": S.SaliencyParams(), "pose": np.eye(4),
+                  "fov": 120.0, "H": None, "discs": [], "zones": [], "ior_cos": 1.0,
+                  "view": None}]
+    for msg in views:
+        for _ in range(2):  # the second with the first as its previous image
+            if msg["view"] is None:
+                rgb, depth = _worker_renderer().render(
+                    Camera("__eyes_warm", msg["pose"], fov=msg["fov"], width=SIZE,
+                           height=SIZE), SIZE, SIZE, depth=True)
+                _saliency_job(_WORKER["prev"], msg, rgb, depth)
+            else:
+                _eye_job(msg)
+    _WORKER["prev"].clear()
     return os.getpid()
 
 
@@ -208,7 +220,7 @@ def _one_blas_thread() -> None:
                 break
 
 
-def _worker_main(conn, world, shm) -> None:
+def _worker_main(conn, world, shm, views=()) -> None:
     """The perception worker process's loop: warm up (:func:`_warm`), then for each
     ``(job id, message)`` received, :func:`_eye_job`; the two 128x128 float32 arrays
     of the result (the map, the depth buffer) are written to the job's slot of the
@@ -221,7 +233,7 @@ def _worker_main(conn, world, shm) -> None:
     _one_blas_thread()
     _init_worker(world)
     try:
-        conn.send(("ready", _warm()))
+        conn.send(("ready", _warm(views)))
     except Exception as e:  # noqa: BLE001 - told to the engine, which falls back
         conn.send(("failed", repr(e)))
         return
@@ -261,13 +273,13 @@ class _ProcessWorker:
     the simulation for the interpreter lock), one shared-memory block for the
     results' arrays."""
 
-    def __init__(self, world):
+    def __init__(self, world, views=()):
         import mmap
 
         self.shm = mmap.mmap(-1, SLOTS * 2 * SIZE * SIZE * 4)  # anonymous, shared by fork
         self.conn, child = mp.Pipe(duplex=True)
         self.proc = mp.get_context("fork").Process(
-            target=_worker_main, args=(child, world, self.shm), daemon=True,
+            target=_worker_main, args=(child, world, self.shm, views), daemon=True,
             name="perception")
         self.proc.start()
         child.close()
@@ -349,21 +361,22 @@ class _ThreadWorker:
         self.pool.shutdown(wait=True)
 
 
-def _saliency_pool(world):
+def _saliency_pool(world, views=()):
     """The perception worker (thesis §6.3.2: the map is computed in a parallel
     process): one **process** forked from the engine (``fork``: the world and the
     modules are inherited, nothing is imported again), which renders the eye views
     and computes their maps on the second core while the simulation runs on the
     first -- a thread would share the interpreter's lock with the simulation, each
     waiting for the other (the map is numpy on small arrays, the render PyOpenGL
-    calls: as much Python as C).  It builds its renderer while the engine is still
-    being built.  Returns a :class:`_ProcessWorker`; on a platform without ``fork``
-    or in a process that already rendered, a :class:`_ThreadWorker` (the renders are
-    then the simulation thread's).  The results are the same either way (the same
+    calls: as much Python as C).  It builds its renderer and draws ``views`` (the
+    actors' first eye views, :func:`_warm`) while the engine is still being built.
+    Returns a :class:`_ProcessWorker`; on a platform without ``fork`` or in a process
+    that already rendered, a :class:`_ThreadWorker` (the renders are then the
+    simulation thread's).  The results are the same either way (the same
     code, the same inputs)."""
     if "fork" in mp.get_all_start_methods() and not _gl_in_process():
         try:
-            return _ProcessWorker(world)
+            return _ProcessWorker(world, views)
         except OSError:  # no processes here: a thread will do
             pass
     return _ThreadWorker()
@@ -513,9 +526,22 @@ class Perception:
 
         # the worker first: its process is forked before any GL context exists here
         self._sent = set(self.world.objects) | set(self.world.lights)
-        self._worker = _saliency_pool(self.world)
+        self._worker = _saliency_pool(self.world, self._first_views())
         if isinstance(self._worker, _ThreadWorker):  # the eye views are rendered here
             self._local_renderer()
+
+    def _first_views(self) -> list[dict]:
+        """Each attentive actor's eye view as it stands now, as :func:`_eye_job`'s
+        messages (the worker's warm-up, :func:`_warm`)."""
+        out = []
+        for v in self.visions.values():
+            pose = self.actors[v.actor].eyes_pose()
+            drawn = {n: np.array(p) for n, (p, vis) in self._view(v, pose).items() if vis}
+            out.append({"actor": v.actor, "params": v.params, "pose": pose.copy(),
+                        "fov": v.params.fov_deg, "H": None, "discs": [], "zones": [],
+                        "ior_cos": 1.0, "view": {"objects": drawn, "lights": {},
+                                                 "new": [], "new_lights": []}})
+        return out
 
     def _local_renderer(self) -> None:
         from director.render import Renderer
