@@ -249,21 +249,28 @@ def _to_level(x: np.ndarray, src: int, dst: int) -> np.ndarray:
     if src == dst:
         return x
     A = _level_matrix(x.shape[-1], src, dst)
-    y = A @ x.astype(np.float32, copy=False)  # (..., m, n)
-    m, n = y.shape[-2:]
-    k = 1
-    while (m // k) * n * m > _GEMM_MAX and m % (2 * k) == 0:
-        k *= 2
-    if k == 1:
-        return y @ A.T
-    # in row blocks: each product small enough for one thread of the BLAS (a larger one
-    # is split over threads that, on a busy 2-core machine, spin for a core)
-    return (y.reshape(y.shape[:-2] + (k, m // k, n)) @ A.T).reshape(y.shape[:-2] + (m, m))
+    return _matmul(A, _matmul(x.astype(np.float32, copy=False), A.T))
 
 
-#: the largest matrix product (M N K) :func:`_to_level` asks of the BLAS at once (OpenBLAS
+#: the largest matrix product (M N K) :func:`_matmul` asks of the BLAS at once (OpenBLAS
 #: computes a product below 4 x 65536 in one thread)
 _GEMM_MAX = 1 << 17
+
+
+def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` (numpy's broadcasting over the leading axes), ``a``'s rows in blocks
+    small enough for one thread of the BLAS: a larger product is split over threads
+    that, on a busy 2-core machine, spin waiting for a core (a 32x128 by 128x128
+    product took 8 ms instead of 0.05 at a load of 6)."""
+    M, K = a.shape[-2:]
+    N = b.shape[-1]
+    k = 1
+    while (M // k) * K * N > _GEMM_MAX and M % (2 * k) == 0:
+        k *= 2
+    if k == 1:
+        return a @ b
+    r = a.reshape(a.shape[:-2] + (k, M // k, K)) @ b[..., None, :, :]
+    return r.reshape(r.shape[:-3] + (M, N))
 
 
 def pyramid(x: np.ndarray, levels: int) -> list[np.ndarray]:
