@@ -307,7 +307,11 @@ class _ProcessWorker:
     def _receive(self) -> None:
         """The next result (one worker, jobs in order: job ``self.received``), its
         arrays copied out of their slot."""
-        jid, peak, fix, small = self.conn.recv()
+        try:
+            jid, peak, fix, small = self.conn.recv()
+        except (EOFError, OSError) as e:
+            raise RuntimeError(f"the perception worker (process {self.proc.pid}) died "
+                               f"(exit code {self.proc.exitcode})") from e
         if jid < 0:
             raise RuntimeError(f"the perception worker failed:\n{peak}")
         slot = _slot(self.shm, jid)
