@@ -288,6 +288,53 @@ def test_the_horizon_is_a_line_feature_of_the_head_task():
     assert abs(s[2]) < 0.02 and abs(abs(s[3]) - np.pi / 2) < math.radians(2.0)
 
 
+LATE_READS = r"""
+import math, sys, time
+import numpy as np
+from director.engine import Engine
+from director.perception import eyes as E
+from director.story import load_story
+
+e = Engine(load_story(sys.argv[1]), duration=1.0, bodies=False)
+P = e.perception
+try:
+    w = P._worker
+    assert isinstance(w, E._ProcessWorker), type(w)
+    v, eye = P.visions["ana"], e.actors["ana"].eyes_pose()
+    msgs = []
+    for k in range(E.SLOTS + 4):  # the eye turned 15 degrees more each time
+        c, s = math.cos(math.radians(15 * k)), math.sin(math.radians(15 * k))
+        pose = eye.copy()
+        pose[:3, :3] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ eye[:3, :3]
+        msgs.append({"actor": f"eye{k}", "params": v.params, "pose": pose,
+                     "fov": v.params.fov_deg, "H": None, "discs": [], "zones": [],
+                     "ior_cos": 1.0, "view": P._remote_view(P._view(v, pose))})
+    late = [w.submit(m) for m in msgs]  # all in flight before the first is read
+    time.sleep(3.0)  # ... and read late: the worker is done with them all by then
+    late = [w.result(j, wait=True) for j in late]
+    for m, r in zip(msgs, late):
+        now = w.result(w.submit(m), wait=True)  # read at once
+        assert np.array_equal(now[2], r[2]) and np.array_equal(now[3], r[3])
+        assert [(f.u, f.v) for f in now[1]] == [(f.u, f.v) for f in r[1]]
+    assert len({r[3].tobytes() for r in late}) == len(late)  # every view its own
+    print("ok")
+finally:
+    P.close()
+"""
+
+
+def test_maps_read_late_are_still_their_own_captures():
+    """A ``--live`` run whose simulation falls behind reads its maps late: more captures
+    are then in flight than the worker process has result slots in its shared memory.
+    Each map read (its depth buffer, its map, its fixations) is still its own
+    capture's, the same as when read at once (in a fresh process: the worker is a
+    process only where no GL context was made before)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYOPENGL_PLATFORM="egl")
+    out = subprocess.run([sys.executable, "-c", LATE_READS, str(STREET)], capture_output=True,
+                         text=True, env=env, timeout=600)
+    assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-2000:]
+
+
 def test_maps_arrive_in_a_process_that_already_rendered():
     """A process that has made a GL context before (a film frame, another test) cannot
     fork a rendering worker (the GL driver's threads do not survive a fork: the worker
