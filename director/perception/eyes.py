@@ -13,9 +13,12 @@ behaviour called ``saliency_map`` for) gets its eye view rendered at its own rat
   ``round(1 / (rate dt))`` ticks, staggered between actors by ``DELAY_TICKS + 1``
   ticks, so that one worker finishes a map before the next one is due);
 * **asynchronous** (thesis §6.3.2: the 2003 map took ≈ 1 s and ran in a parallel
-  process): the render is taken on the simulation thread, the saliency map and its
-  fixations are computed by a worker process (:func:`_saliency_pool`: on the second
-  core, while the simulation goes on); the eye pose and the object poses at
+  process): the simulation thread describes the view (the poses of the objects in
+  it, the inhibition zones and memory discs: a few kB), a worker process forked with
+  the world (:func:`_saliency_pool`: on the second core, while the simulation goes
+  on) renders it and computes the saliency map and its fixations, through one pipe
+  and a shared-memory block (:class:`_ProcessWorker`: no thread of the simulation's
+  process pickles or waits for it); the eye pose and the object poses at
   capture are stored with the capture and each fixation is re-registered when the
   result arrives (a point on an object follows that object's motion since the
   capture).  A result is consumed :data:`DELAY_TICKS` ticks after its capture: a
