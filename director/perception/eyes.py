@@ -389,6 +389,34 @@ def _saliency_pool(world, views=()):
     return _ThreadWorker()
 
 
+def _missed_boxes(world, origin: np.ndarray, points: list, beyond: float) -> list[set[str]]:
+    """For each segment from ``origin`` to ``beyond`` metres past one of ``points``: the
+    visible objects whose ray-cast box (:meth:`World.ray_cast`'s own) it misses -- the
+    slab test of :meth:`servo.scene.AABB.ray` on every box and segment at once, with a
+    margin of 1e-9 (a box the segment might touch is kept).  An object lies inside its
+    box: the ray cast need not try the others (the same hit, fewer tests)."""
+    if not points:
+        return []
+    objs = [o for o in world.objects.values() if o.visible]
+    if not objs:
+        return [set() for _ in points]
+    boxes = [o._boxes()[1] for o in objs]
+    lo = np.array([b.lo for b in boxes])[None]  # (1, n, 3)
+    hi = np.array([b.hi for b in boxes])[None]
+    d = np.asarray(points, dtype=float) - origin  # (m, 3)
+    length = np.linalg.norm(d, axis=1)
+    u = (d / np.maximum(length, 1e-12)[:, None])[:, None]  # (m, 1, 3)
+    par = np.abs(u) < 1e-15
+    step = np.where(par, 1.0, u)
+    t1, t2 = (lo - origin) / step, (hi - origin) / step  # (m, n, 3)
+    inside = (origin >= lo) & (origin <= hi)  # along an axis a ray is parallel to
+    near = np.where(par, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
+    far = np.where(par, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
+    miss = np.maximum(near.max(axis=2), 0.0) > \
+        np.minimum(far.min(axis=2), (length + beyond)[:, None]) + 1e-9  # (m, n)
+    return [{o.name for o, m in zip(objs, row) if m} for row in miss]
+
+
 @dataclass
 class Memory:
     name: str
@@ -750,10 +778,12 @@ class Perception:
         box = self.world.objects[name].aabb()
         return box.center, 0.5 * float(np.linalg.norm(box.hi - box.lo))
 
-    def name_at(self, eye: np.ndarray, point: np.ndarray, exclude: str = "") -> str | None:
+    def name_at(self, eye: np.ndarray, point: np.ndarray, exclude: str = "",
+                missed: set[str] | tuple = ()) -> str | None:
         """The object a fixation's 3D point lies on: a ray cast from the eye at capture
         through it (an actor's body when the point is inside its 0.35 m x 1.9 m
-        cylinder)."""
+        cylinder).  ``missed``: objects known not to be on that ray
+        (:func:`_missed_boxes`), not tested again."""
         for name, a in self.actors.items():
             if name == exclude:
                 continue
@@ -764,7 +794,7 @@ class Perception:
         nd = float(np.linalg.norm(d))
         if nd < 1e-9:
             return None
-        hit = self.world.ray_cast(eye, d, max_dist=nd + 0.3)
+        hit = self.world.ray_cast(eye, d, max_dist=nd + 0.3, ignore=missed)
         if hit is not None and hit.distance > nd - 0.3:
             return hit.name
         return None if hit is None else hit.name
@@ -792,11 +822,12 @@ class Perception:
             v.last_depth = depth
             v.last_map = full
             out = []
-            for f in fix:
+            eye = cap.eye_pose[:3, 3]
+            points = [f.point_world for f in fix if f.point_world is not None]
+            missed = _missed_boxes(self.world, eye, points, 0.3)
+            for f, miss in zip((f for f in fix if f.point_world is not None), missed):
                 point = f.point_world
-                if point is None:
-                    continue
-                name = self.name_at(cap.eye_pose[:3, 3], point, v.actor)
+                name = self.name_at(eye, point, v.actor, miss)
                 o = self.world.objects.get(name) if name else None
                 if o is not None and o.id in cap.object_poses:
                     # re-registered (thesis §6.3.2): the point rides its object since capture
