@@ -61,9 +61,13 @@ across successive maps: world points, the same angular radius, an inhibition
 decaying as exp(−Δt/τ).
 
 Speed: every filter is separable, on small pyramid levels, batched over the
-channels; the Gabor bank is 4 FFTs and 4 batched inverse FFTs; N(·) runs once per
-stack of maps.  ``tools/bench/saliency_bench.py`` measures it (target ≤ 10 ms
-per 128×128 map on this 2-core machine, the thesis took ≈ 1 s in 2003).
+channels; a change of level (a surround brought to its centre's level, the
+centre--surround maps to the output level, the fused map to full resolution) is one
+pair of matrix products with the composed one-axis operators (:func:`_level_matrix`,
+in blocks small enough for one BLAS thread: :func:`_matmul`); the Gabor bank is 4
+FFTs and 4 batched inverse FFTs; N(·) runs once per stack of maps.
+``tools/bench/saliency_bench.py`` measures it (target ≤ 10 ms per 128×128 map on this
+2-core machine, the thesis took ≈ 1 s in 2003).
 """
 
 from __future__ import annotations
