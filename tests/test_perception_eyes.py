@@ -317,18 +317,29 @@ try:
         assert np.array_equal(now[2], r[2]) and np.array_equal(now[3], r[3])
         assert [(f.u, f.v) for f in now[1]] == [(f.u, f.v) for f in r[1]]
     assert len({r[3].tobytes() for r in late}) == len(late)  # every view its own
+    # live, captures due faster than the worker maps them: skipped once it is SLOTS
+    # maps behind, never waited for
+    P.live, waited = True, []
+    receive = w._receive
+    w._receive = lambda: (waited.append(w.next - w.received >= E.SLOTS), receive())[1]
+    n0 = P.captures
+    for k in range(40):
+        P._capture(v, 100 + k, 4.0 + 0.04 * k)
+    assert P.skipped > 0 and P.captures - n0 + P.skipped == 40, (P.captures, P.skipped)
+    assert w.next - w.received <= E.SLOTS and not any(waited)
     print("ok")
 finally:
     P.close()
 """
 
 
-def test_maps_read_late_are_still_their_own_captures():
+def test_maps_read_late_are_their_own_captures_and_live_never_waits():
     """A ``--live`` run whose simulation falls behind reads its maps late: more captures
     are then in flight than the worker process has result slots in its shared memory.
     Each map read (its depth buffer, its map, its fixations) is still its own
-    capture's, the same as when read at once (in a fresh process: the worker is a
-    process only where no GL context was made before)."""
+    capture's, the same as when read at once; and a live run whose captures come
+    faster than the worker maps them skips them rather than waiting (in a fresh
+    process: the worker is a process only where no GL context was made before)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYOPENGL_PLATFORM="egl")
     out = subprocess.run([sys.executable, "-c", LATE_READS, str(STREET)], capture_output=True,
                          text=True, env=env, timeout=600)

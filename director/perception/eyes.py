@@ -23,7 +23,8 @@ behaviour called ``saliency_map`` for) gets its eye view rendered at its own rat
   result arrives (a point on an object follows that object's motion since the
   capture).  A result is consumed :data:`DELAY_TICKS` ticks after its capture: a
   non-live run waits for it then (deterministic: same seed, same recording); a
-  ``--live`` run never waits (a late result is used at the first tick it is ready);
+  ``--live`` run never waits (a late result is used at the first tick it is ready;
+  a capture due while the worker is :data:`SLOTS` maps behind is skipped);
 * **fixations** (:func:`director.perception.saliency.find_fixations`), with inhibition
   of return across maps (:class:`~director.perception.saliency.InhibitionOfReturn`,
   world zones) and **visual memory** (:class:`VisualMemory`): a remembered static
@@ -307,6 +308,13 @@ class _ProcessWorker:
         self.next += 1
         return jid
 
+    def can_submit(self) -> bool:
+        """Can a job be sent without waiting (its slot free, the results that arrived
+        read)?"""
+        while self.next - SLOTS >= self.received and self.conn.poll():
+            self._receive()
+        return self.next - SLOTS < self.received
+
     def _receive(self) -> None:
         """The next result (one worker, jobs in order: job ``self.received``), its
         arrays copied out of their slot."""
@@ -358,6 +366,9 @@ class _ThreadWorker:
 
     def submit(self, msg: dict, rgb, depth) -> Future:
         return self.pool.submit(_saliency_job, self.state, msg, rgb, depth)
+
+    def can_submit(self) -> bool:
+        return True
 
     def result(self, fut: Future, wait: bool):
         if not wait and not fut.done():
@@ -505,6 +516,7 @@ class Perception:
         self._closed = False
         self._names: dict[int, str] = {}
         self.captures = 0
+        self.skipped = 0  # live captures skipped, the worker too far behind
         self.log: list[dict] = []  # one entry per consumed map (recorded in signals)
         for name, a in actors.items():
             p = a.params
@@ -712,6 +724,11 @@ class Perception:
     def _capture(self, v: Vision, tick: int, t: float) -> None:
         self._setup_render()
         self.wait_ready()
+        if self.live and not self._worker.can_submit():
+            # live, the worker SLOTS maps behind: this capture is skipped (the eyes see
+            # less often while the machine is short of CPU) rather than waited for
+            self.skipped += 1
+            return
         a = self.actors[v.actor]
         pose = a.eyes_pose()
         view = self._view(v, pose)
