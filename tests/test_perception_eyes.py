@@ -321,7 +321,7 @@ try:
     # maps behind, never waited for
     P.live, waited = True, []
     receive = w._receive
-    w._receive = lambda: (waited.append(w.next - w.received >= E.SLOTS), receive())[1]
+    w._receive = lambda: (waited.append(not w.conn.poll()), receive())[1]  # nothing ready
     n0 = P.captures
     for k in range(40):
         P._capture(v, 100 + k, 4.0 + 0.04 * k)
