@@ -160,6 +160,23 @@ def _quad_mesh(shape: Quad, color, emissive: bool = False) -> pyrender.Mesh:
 
 _LEAN_FLAGS = RenderFlags.OFFSCREEN | RenderFlags.RGBA  # the only flags of the lean pass
 _LIGHT_LOOPS = ("n_directional_lights", "n_spot_lights", "n_point_lights")
+_LIGHT_ARRAYS = ("directional_lights", "point_lights", "spot_lights")
+_NO_ROOM = ((-1e30, -1e30, -1e30), (1e30, 1e30, 1e30))  # a light without a room: everywhere
+_ROOM_FUNCTION = """
+uniform vec3 directional_room_lo[{d}];
+uniform vec3 directional_room_hi[{d}];
+uniform vec3 point_room_lo[{p}];
+uniform vec3 point_room_hi[{p}];
+uniform vec3 spot_room_lo[{s}];
+uniform vec3 spot_room_hi[{s}];
+// 1 inside the light's room box (lo <= frag_position <= hi), else 0
+float in_room(vec3 lo, vec3 hi)
+{{
+    vec3 s = step(lo, frag_position) * step(frag_position, hi);
+    return s.x * s.y * s.z;
+}}
+
+void main()"""
 
 
 class _LightCountProgram(ShaderProgram):
@@ -168,9 +185,11 @@ class _LightCountProgram(ShaderProgram):
     them instead of running a dynamic loop over SIMD lanes -- the same arithmetic,
     the same pixels, half the fragment cost on the museum story."""
 
-    def __init__(self, *a, light_counts: tuple[int, int, int], **kw):
-        super().__init__(*a, **kw)
+    def __init__(self, *a, light_counts: tuple[int, int, int], rooms: bool = False, **kw):
         self.light_counts = light_counts
+        self.rooms = bool(rooms)
+        self.has_rooms = False  # True once mesh.frag was compiled with its rooms
+        super().__init__(*a, **kw)
 
     def _load(self, shader_filename):
         text = super()._load(shader_filename)
@@ -180,7 +199,24 @@ class _LightCountProgram(ShaderProgram):
                 if loop not in text:  # not the shader of pyrender 0.1.45: keep it dynamic
                     return super()._load(shader_filename)
                 text = text.replace(loop, f"i < {int(n)};")
+            if self.rooms:
+                text = _with_rooms(text, self.light_counts)
+                self.has_rooms = "in_room(" in text
         return text
+
+
+def _with_rooms(text: str, counts: tuple[int, int, int]) -> str:
+    """``mesh.frag`` with every light's radiance multiplied by ``in_room(lo, hi)`` of
+    its room box (uniform arrays beside the lights'); unchanged when the text is not
+    pyrender 0.1.45's (the caller then knows: no ``in_room`` in it)."""
+    lines = [f"vec3 radiance = attenuation * {a}[i].color;" for a in _LIGHT_ARRAYS]
+    if text.count("void main()") != 1 or not all(ln in text for ln in lines):
+        return text
+    for ln, a in zip(lines, _LIGHT_ARRAYS):
+        kind = a.split("_")[0]
+        text = text.replace(ln, ln[:-1] + f" * in_room({kind}_room_lo[i], {kind}_room_hi[i]);")
+    n_d, n_s, n_p = (max(1, int(n)) for n in counts)  # (directional, spot, point)
+    return text.replace("void main()", _ROOM_FUNCTION.strip("\n").format(d=n_d, p=n_p, s=n_s))
 
 
 class _LeanProgramCache(ShaderProgramCache):
@@ -188,6 +224,7 @@ class _LeanProgramCache(ShaderProgramCache):
     ``mesh.frag`` programs are specialised to those light counts."""
 
     light_counts: tuple[int, int, int] | None = None
+    rooms = False  # the lights have room boxes: mesh.frag masks each light by its box
 
     def get_program(self, vertex_shader, fragment_shader, geometry_shader=None,
                     defines=None):
@@ -196,7 +233,7 @@ class _LeanProgramCache(ShaderProgramCache):
                                        defines)
         defines = dict(defines or {})
         key = ("lean", OpenGL.contextdata.getContext(), vertex_shader, geometry_shader,
-               self.light_counts, tuple(sorted(defines.items())))
+               self.light_counts, tuple(sorted(defines.items())), self.rooms)
         prog = self._program_cache.get(key)
         if prog is None:
             path = os.path.join
@@ -205,7 +242,7 @@ class _LeanProgramCache(ShaderProgramCache):
                 fragment_shader=path(self.shader_dir, fragment_shader),
                 geometry_shader=(None if geometry_shader is None
                                  else path(self.shader_dir, geometry_shader)),
-                defines=defines, light_counts=self.light_counts)
+                defines=defines, light_counts=self.light_counts, rooms=self.rooms)
         return prog
 _RAW_GL = None
 
@@ -257,6 +294,9 @@ class LeanPyrenderer(_PyRenderer):
         self._spheres: dict[int, tuple[float, float, float, float]] = {}
         self._mat_uniforms: dict[int, tuple[object, int, list]] = {}
         self._drawn: list = []  # (node, pose) the last lean pass drew, in order
+        # light node -> (lo, hi) of the box it lights (director's Renderer fills it)
+        self.light_rooms: dict = {}
+        self._lights_used: list = []  # light nodes the last lean pass lit with
 
     def delete(self):
         super().delete()
@@ -372,20 +412,57 @@ class LeanPyrenderer(_PyRenderer):
         elif isinstance(value, int):
             gl.glUniform1i(loc, int(value))
 
-    def _light_uniforms(self, scene) -> list[tuple[str, object]] | None:
-        """The lighting uniforms of ``_bind_lighting`` (no shadows), or None when a
-        light type has more lights than the shader takes (pyrender then picks the
-        nearest per object: left to pyrender)."""
+    def _lit_by(self, scene, planes, cam_pos=None) -> list:
+        """The light nodes that may light something in view.  A light with a room box
+        lights nothing outside it (its shader term is masked to the box), so it is
+        dropped -- the same pixels, one light loop fewer per fragment -- when its box
+        lies wholly outside one of the view frustum's planes, or when the camera is
+        inside a room (the box of another light) that the light's room neither is
+        nor touches: rooms are closed, but for openings into the rooms they touch
+        (a doorway), so a room two walls away is hidden.  Lights without a room are
+        all kept."""
+        rooms = self.light_rooms
+        here = [] if cam_pos is None else [
+            (lo, hi) for lo, hi in {(tuple(lo), tuple(hi)) for lo, hi in rooms.values()}
+            if all(a <= c <= b for a, c, b in zip(lo, cam_pos, hi))]
+        kept = []
+        for node in scene.light_nodes:
+            room = rooms.get(node)
+            if room is not None:
+                lo, hi = room
+                # the box's corner farthest along each plane's normal (the p-vertex)
+                far = np.where(planes[:, :3] >= 0.0, hi, lo)
+                if ((far * planes[:, :3]).sum(axis=1) + planes[:, 3] < 0.0).any():
+                    continue
+                if here and not any((lo <= np.add(c_hi, 1e-6)).all()
+                                    and (np.subtract(c_lo, 1e-6) <= hi).all()
+                                    for c_lo, c_hi in here):
+                    continue
+            kept.append(node)
+        return kept
+
+    def _light_uniforms(self, scene, planes=None, cam_pos=None
+                        ) -> list[tuple[str, object]] | None:
+        """The lighting uniforms of ``_bind_lighting`` (no shadows) for the lights
+        that may light something in view (:meth:`_lit_by`; all without ``planes``),
+        their room boxes when the scene's lights have rooms, or None when a light
+        type has more lights than the shader takes (pyrender then picks the nearest
+        per object: left to pyrender)."""
         mx = self._compute_max_n_lights(RenderFlags.NONE)
-        n_d, n_s, n_p = (len(scene.directional_light_nodes), len(scene.spot_light_nodes),
-                         len(scene.point_light_nodes))
+        nodes = (list(scene.light_nodes) if planes is None
+                 else self._lit_by(scene, planes, cam_pos))
+        n_d = sum(isinstance(n.light, DirectionalLight) for n in nodes)
+        n_s = sum(isinstance(n.light, SpotLight) for n in nodes)
+        n_p = sum(isinstance(n.light, PointLight) for n in nodes)
         if n_d > mx[0] or n_s > mx[1] or n_p > mx[2]:
             return None
+        self._lights_used = nodes
         out: list[tuple[str, object]] = [
             ("ambient_light", scene.ambient_light), ("n_directional_lights", n_d),
             ("n_spot_lights", n_s), ("n_point_lights", n_p)]
         count = {"p": 0, "s": 0, "d": 0}
-        for node in scene.light_nodes:
+        rooms = self.light_rooms if self._program_cache.rooms else None
+        for node in nodes:
             light, pose = node.light, scene.get_pose(node)
             position, direction = pose[:3, 3], -pose[:3, 2]
             if isinstance(light, PointLight):
@@ -406,30 +483,54 @@ class LeanPyrenderer(_PyRenderer):
                 count["d"] += 1
                 out.append((b + "direction", direction))
             out += [(b + "color", light.color), (b + "intensity", float(light.intensity))]
+            if rooms is not None:
+                lo, hi = rooms.get(node, _NO_ROOM)
+                kind, k = b.split("_lights[")  # "point", "0]."
+                out += [(f"{kind}_room_lo[{k[:-1]}", np.array(lo, np.float32)),
+                        (f"{kind}_room_hi[{k[:-1]}", np.array(hi, np.float32))]
         return out
 
+    @property
+    def lights_used(self) -> list[str]:
+        """Names of the lights the last lean pass lit with (those that may light
+        something in view)."""
+        return sorted(n.name for n in self._lights_used)
+
+    @staticmethod
+    def _frustum_planes(V, P) -> np.ndarray:
+        """The six planes (n, d) of the view frustum, n pointing inward and of unit
+        length (Gribb & Hartmann's extraction from ``P V``): n.x + d >= 0 inside."""
+        M = P @ V
+        planes = np.vstack([M[3] + M[0], M[3] - M[0], M[3] + M[1], M[3] - M[1],
+                            M[3] + M[2], M[3] - M[2]])
+        return planes / np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
+
     def _forward_pass(self, scene, flags, seg_node_map=None):
-        lights = (self._light_uniforms(scene)
-                  if self.lean and not flags & ~_LEAN_FLAGS else None)
-        if lights is None:
+        if not self.lean or flags & ~_LEAN_FLAGS:
             return super()._forward_pass(scene, flags, seg_node_map)
-        self._configure_forward_pass_viewport(flags)
-        gl.glClearColor(*scene.bg_color)
-        gl.glClear(gl.GL_COLOR_BUFFER_BIT | gl.GL_DEPTH_BUFFER_BIT)
-        gl.glEnable(gl.GL_MULTISAMPLE)
-        gl.glEnable(gl.GL_BLEND)
-        gl.glDisable(gl.GL_PROGRAM_POINT_SIZE)
-        gl.glPolygonMode(gl.GL_FRONT_AND_BACK, gl.GL_FILL)
         V, P = self._get_camera_matrices(scene)
-        cam_pos = scene.get_pose(scene.main_camera_node)[:3, 3]
-        counts = {name: value for name, value in lights[1:4]}
-        self._program_cache.light_counts = tuple(counts[n] for n in _LIGHT_LOOPS)
+        planes = self._frustum_planes(V, P)
+        self._program_cache.rooms = any(n in self.light_rooms for n in scene.light_nodes)
         try:
-            return self._lean_pass(scene, flags, V, P, cam_pos, lights)
+            cam_pos = scene.get_pose(scene.main_camera_node)[:3, 3]
+            lights = self._light_uniforms(scene, planes, cam_pos)
+            if lights is None:
+                return super()._forward_pass(scene, flags, seg_node_map)
+            self._configure_forward_pass_viewport(flags)
+            gl.glClearColor(*scene.bg_color)
+            gl.glClear(gl.GL_COLOR_BUFFER_BIT | gl.GL_DEPTH_BUFFER_BIT)
+            gl.glEnable(gl.GL_MULTISAMPLE)
+            gl.glEnable(gl.GL_BLEND)
+            gl.glDisable(gl.GL_PROGRAM_POINT_SIZE)
+            gl.glPolygonMode(gl.GL_FRONT_AND_BACK, gl.GL_FILL)
+            counts = {name: value for name, value in lights[1:4]}
+            self._program_cache.light_counts = tuple(counts[n] for n in _LIGHT_LOOPS)
+            return self._lean_pass(scene, flags, V, P, planes, cam_pos, lights)
         finally:
             self._program_cache.light_counts = None
+            self._program_cache.rooms = False
 
-    def _lean_nodes(self, scene, V, P, cam_pos) -> list:
+    def _lean_nodes(self, scene, planes, cam_pos) -> list:
         """(node, pose) of the visible mesh nodes inside the view frustum, in drawing
         order: opaque nodes nearest first (llvmpipe's early depth test then skips the
         shading of hidden fragments; pyrender draws them farthest first), then the
@@ -450,10 +551,6 @@ class LeanPyrenderer(_PyRenderer):
         R = Ps[:, :3, :3]
         centre = np.einsum("nij,nj->ni", R, cr[:, :3]) + Ps[:, :3, 3]
         radius = cr[:, 3] * np.sqrt((R * R).sum(axis=1).max(axis=1))
-        M = P @ V
-        planes = np.vstack([M[3] + M[0], M[3] - M[0], M[3] + M[1], M[3] - M[1],
-                            M[3] + M[2], M[3] - M[2]])
-        planes /= np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
         dist = centre @ planes[:, :3].T + planes[:, 3]
         inside = (dist >= -radius[:, None]).all(axis=1) | np.isinf(radius)
         d_cam = np.linalg.norm(centre - cam_pos, axis=1)
@@ -484,13 +581,13 @@ class LeanPyrenderer(_PyRenderer):
         self._spheres[id(mesh)] = sph
         return sph
 
-    def _lean_pass(self, scene, flags, V, P, cam_pos, lights):
+    def _lean_pass(self, scene, flags, V, P, planes, cam_pos, lights):
         ready: set[int] = set()  # programs whose camera and light uniforms are set
         program = None
         state: dict[str, object] = {}
         raw = _raw_gl()
-        light_counts = self._program_cache.light_counts
-        drawn = self._lean_nodes(scene, V, P, cam_pos)
+        light_counts = (self._program_cache.light_counts, self._program_cache.rooms)
+        drawn = self._lean_nodes(scene, planes, cam_pos)
         self._drawn = drawn
         for node, pose in drawn:
             m32 = np.ascontiguousarray(pose, dtype=np.float32)
@@ -675,6 +772,7 @@ class Renderer:
         self.object_nodes: dict[str, pyrender.Node] = {}
         self.light_nodes: dict[str, pyrender.Node] = {}
         self._seg_map: dict[pyrender.Node, tuple[int, int, int]] = {}
+        self._light_rooms: dict[pyrender.Node, tuple[np.ndarray, np.ndarray]] = {}
         self._cam = pyrender.PerspectiveCamera(yfov=1.0, znear=0.05, zfar=200.0)
         self._cam_node = self.scene.add(self._cam, name="__camera__")
         self._top = pyrender.OrthographicCamera(xmag=1.0, ymag=1.0, znear=0.01, zfar=500.0)
@@ -686,6 +784,7 @@ class Renderer:
             off._platform.make_current()
             off._renderer.delete()
             off._renderer = LeanPyrenderer(width, height, samples=self.msaa)
+            off._renderer.light_rooms = self._light_rooms  # the same dict, kept filled
             off._platform.make_uncurrent()
 
     def _add_object(self, obj) -> None:
@@ -718,7 +817,11 @@ class Renderer:
             light = pyrender.SpotLight(color=color, intensity=li.intensity,
                                        innerConeAngle=math.radians(li.inner_cone_deg),
                                        outerConeAngle=math.radians(li.outer_cone_deg))
-        self.light_nodes[li.name] = self.scene.add(light, name=li.name, pose=li.pose @ CV_TO_GL)
+        node = self.scene.add(light, name=li.name, pose=li.pose @ CV_TO_GL)
+        self.light_nodes[li.name] = node
+        if getattr(li, "room", None) is not None:
+            self._light_rooms[node] = (np.asarray(li.room[0], float),
+                                       np.asarray(li.room[1], float))
 
     # -- per frame -------------------------------------------------------------
     def sync(self) -> None:

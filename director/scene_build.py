@@ -57,7 +57,7 @@ def build_world(story: Story, world_cls: type[World] = World) -> World:
             world.add_light(W.Light(li.name, li.type, pose, color=li.color,
                                     intensity=li.intensity, inner_cone_deg=li.inner_cone,
                                     outer_cone_deg=li.outer_cone, bound_to=li.bound_to,
-                                    offset=offset))
+                                    offset=offset, room=li.room))
         except W.WorldError as exc:
             problems.append(Problem(li.line, f"light '{li.name}': {exc}", label))
     if problems:

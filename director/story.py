@@ -232,6 +232,25 @@ def _vector(v: Any, sizes: tuple[int, ...], lo=None, hi=None, nonzero=False) -> 
     return vals
 
 
+def _room(v: Any) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """A light's room: two opposite corners of a box, read as (lo, hi)."""
+    if not isinstance(v, list) or len(v) != 2:
+        raise _bad("expected two opposite corners [[x, y, z], [x, y, z]] (metres), got "
+                   + _type_name(v) + (f" of {len(v)}" if isinstance(v, list) else ""))
+    a, b = (_vector(c, (3,)) for c in v)
+    lo = tuple(min(p, q) for p, q in zip(a, b))
+    hi = tuple(max(p, q) for p, q in zip(a, b))
+    if any(h - l <= 0.0 for l, h in zip(lo, hi)):  # noqa: E741
+        raise _bad("the room's corners must differ in x, y and z (a box with a volume)")
+    return lo, hi  # type: ignore[return-value]
+
+
+Room = Check(_room, {"type": "array", "minItems": 2, "maxItems": 2,
+                     "items": {"type": "array", "items": {"type": "number"},
+                               "minItems": 3, "maxItems": 3},
+                     "description": "two opposite corners of the box the light lights"})
+
+
 def Vec(*sizes: int, lo=None, hi=None, nonzero=False):  # noqa: N802 - a type
     """A list of ``sizes`` numbers (each in [lo, hi]), read as a tuple."""
     item = {"type": "number", **_bounds(lo, hi, False)}
@@ -574,6 +593,10 @@ class LightSpec(Spec):
     outer_cone: Annotated[float, Num(0.0, 90.0)] = 45.0
     bound_to: Annotated[str | None, Name] = Field(
         None, description="a camera: the light moves with it")
+    room: Annotated[tuple[tuple[float, float, float], tuple[float, float, float]] | None,
+                    Room] = Field(
+        None, description="[[x, y, z], [x, y, z]]: opposite corners of the box (the room) "
+                          "the light lights; nothing outside it (default: everything)")
 
     @field_validator("look_at")
     @classmethod

@@ -584,7 +584,9 @@ class SceneObject:
 @dataclass
 class Light:
     """Directional, point or spot light; z axis = the direction it shines along.
-    ``bound_to`` a camera name: its pose follows that camera times ``offset``."""
+    ``bound_to`` a camera name: its pose follows that camera times ``offset``.
+    ``room`` (lo, hi) corners of a world box: the light lights only the surfaces
+    inside it (walls stop light; :mod:`director.render`); None: everything."""
 
     name: str
     kind: str  # directional | point | spot
@@ -595,11 +597,18 @@ class Light:
     outer_cone_deg: float = 45.0
     bound_to: str | None = None
     offset: np.ndarray = field(default_factory=lambda: np.eye(4))
+    room: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
     def __post_init__(self):
         if self.kind not in ("directional", "point", "spot"):
             raise WorldError(f"light {self.name}: unknown kind {self.kind!r}")
         self.pose = np.array(self.pose, dtype=float)
+        if self.room is not None:
+            lo, hi = (tuple(float(x) for x in c) for c in self.room)
+            if len(lo) != 3 or len(hi) != 3 or not all(a < b for a, b in zip(lo, hi)):
+                raise WorldError(f"light {self.name}: room must be (lo, hi) corners with "
+                                 "lo < hi in x, y and z")
+            self.room = (lo, hi)  # type: ignore[assignment]
 
 
 @dataclass

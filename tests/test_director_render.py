@@ -340,3 +340,80 @@ def test_objects_outside_the_view_are_culled_and_what_is_seen_is_unchanged():
         assert yellow[:, 240:].any()  # the straddling wall's end is on screen
     finally:
         w.close()
+
+
+# ------------------------------------------------- lights and their rooms (issue 10)
+
+
+def two_rooms(lamp_b: bool = True, rooms: bool = True, door: bool = False):
+    """Room A (y < 0) and room B (y > 0) side by side, a wall between them at y = 0
+    (with a doorway when ``door``), a lamp in each, a camera in A looking at A's
+    floor and the wall; room C far beyond B, straight ahead of the camera (its
+    lamp's room does not touch A)."""
+    from director.world import Light
+
+    w = World(ambient=(0.15, 0.15, 0.15))
+    w.add(SceneObject("floor_a", Box((6.0, 6.0, 0.1)), homogeneous(None, (0, -3, -0.05)),
+                      color=(0.8, 0.8, 0.8, 1.0)))
+    w.add(SceneObject("floor_b", Box((6.0, 6.0, 0.1)), homogeneous(None, (0, 3, -0.05)),
+                      color=(0.8, 0.8, 0.8, 1.0)))
+    if door:  # a 1.2 m doorway in the middle of the wall
+        for x in (-1.8, 1.8):
+            w.add(SceneObject(f"wall{x}", Box((2.4, 0.2, 3.0)), homogeneous(None, (x, 0, 1.5)),
+                              color=(0.7, 0.7, 0.6, 1.0)))
+    else:
+        w.add(SceneObject("wall", Box((6.0, 0.2, 3.0)), homogeneous(None, (0, 0, 1.5)),
+                          color=(0.7, 0.7, 0.6, 1.0)))
+    w.add_camera(Camera("cam", look_at([0, -5.5, 1.6], [0, 0, 0.6])[0], fov=70))
+    room = (lambda lo, hi: (lo, hi)) if rooms else (lambda lo, hi: None)
+    w.add_light(Light("lamp_a", "point", homogeneous(None, (1.0, -3, 2.8)), intensity=6.0,
+                      room=room((-3, -6, -0.2), (3, 0, 3))))
+    if lamp_b:  # close to the wall: pyrender lets it light A's floor through it
+        w.add_light(Light("lamp_b", "point", homogeneous(None, (-1.0, 0.8, 2.0)), intensity=8.0,
+                          room=room((-3, 0, -0.2), (3, 6, 3))))
+    w.add_light(Light("lamp_c", "point", homogeneous(None, (0, 20, 2.8)), intensity=6.0,
+                      room=room((-3, 17, -0.2), (3, 23, 3))))
+    return w
+
+
+def test_a_lamp_in_another_room_does_not_light_this_one():
+    lit, alone = two_rooms(), two_rooms(lamp_b=False)
+    leaky = two_rooms(rooms=False)  # the same lamps without rooms: pyrender's lighting
+    try:
+        (rgb, _), _ = lean_and_pyrender(lit, "cam", 320, 180)
+        used = renderer_of(lit)._offscreen._renderer.lights_used
+        # C's room is in view but two walls away: dropped; B's touches A: kept, masked
+        assert used == ["lamp_a", "lamp_b"]
+        # room A as if B's lamp did not exist (pyrender's own pass, no B)...
+        _, (rgb_alone, _) = lean_and_pyrender(alone, "cam", 320, 180)
+        d = np.abs(rgb.astype(int) - rgb_alone.astype(int))
+        assert d.max() <= 1  # B's masked term adds zero: rounding (another program) only
+        # ... where pyrender, without rooms, lights A's floor with B's lamp too
+        _, (rgb_leak, _) = lean_and_pyrender(leaky, "cam", 320, 180)
+        floor = np.s_[150:, :]
+        assert rgb_leak[floor].astype(int).sum() > 1.02 * rgb[floor].astype(int).sum()
+        assert rgb[floor].mean() > 60  # room A is lit by its own lamp, not dark
+    finally:
+        for w in (lit, alone, leaky):
+            w.close()
+
+
+def test_a_room_seen_through_a_doorway_keeps_its_lamp_and_only_lights_itself():
+    lit, alone = two_rooms(door=True), two_rooms(door=True, lamp_b=False)
+    try:
+        (rgb, _), _ = lean_and_pyrender(lit, "cam", 320, 180)
+        assert renderer_of(lit)._offscreen._renderer.lights_used == ["lamp_a", "lamp_b"]
+        # the lean pass ran mesh.frag with its lights masked to their rooms
+        progs = renderer_of(lit)._offscreen._renderer._prim_programs.values()
+        assert all(p.has_rooms for p in progs)
+        _, (rgb_alone, _) = lean_and_pyrender(alone, "cam", 320, 180)
+        d = np.abs(rgb.astype(int) - rgb_alone.astype(int)).max(axis=-1)
+        ids = renderer_of(lit).item_buffer("cam", 320, 180)
+        in_b = ids == lit.objects["floor_b"].id
+        assert in_b.sum() > 200  # B's floor is seen through the doorway...
+        assert (d[in_b] > 3).mean() > 0.9  # ... lit by B's lamp
+        in_a = ids == lit.objects["floor_a"].id
+        assert in_a.sum() > 5000 and (d[in_a] > 2).mean() < 1e-3  # A's floor is not
+    finally:
+        lit.close()
+        alone.close()

@@ -260,6 +260,15 @@ def test_the_behaviour_library_prefix(tmp_path):
             "unknown camera or actor 'cam9'",
         ),
         ("duration: 5\ninteractive: [ring, ring]\n", "already declared"),
+        (
+            "duration: 5\nscene:\n  lights:\n    - {name: l, type: point, room: [[0, 0, 0]]}\n",
+            "two opposite corners",
+        ),
+        (
+            "duration: 5\nscene:\n  lights:\n    - {name: l, type: point, "
+            "room: [[0, 0, 0], [4, 4, 0]]}\n",
+            "differ in x, y and z",
+        ),
         ("duration: 5\na: &x [*x]\n", "unknown key 'a'"),
     ],
 )

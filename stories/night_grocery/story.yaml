@@ -128,12 +128,21 @@ scene:
        font_size: 56, text_color: [0.95, 0.95, 0.95], color: [0.02, 0.02, 0.05], position: [-30, 8, 2.0], facing: [1, 0, 0]}
     - {name: thanks, type: text, text: "Thank you for watching\n\nafter the thesis\nVision-referenced animation (2003)", width: 3.2, height: 1.8,
        font_size: 48, text_color: [0.9, 0.9, 0.9], color: [0.02, 0.02, 0.05], position: [-30, -8, 1.6], facing: [1, 0, 0]}
-  lights:  # at most 4 of each type: the renderer's fast path (pyrender's shader limit)
-    - {name: shop_tube_1, type: point, position: [-10, 0.5, 2.85], color: [0.92, 1.0, 0.95], intensity: 7}
-    - {name: shop_tube_2, type: point, position: [-6.5, -0.8, 2.85], color: [0.92, 1.0, 0.95], intensity: 7}
-    - {name: living_lamp, type: point, position: [4.5, -0.5, 2.6], color: [1.0, 0.85, 0.65], intensity: 7}
-    - {name: kitchen_lamp, type: point, position: [10, 0, 2.6], color: [1.0, 0.95, 0.9], intensity: 5}
-    - {name: panel_light, type: directional, position: [-25, 0, 2], look_at: [-30, 0, 1.6], intensity: 2}
+  # at most 4 of each type in view: the renderer's fast path (pyrender's shader limit).
+  # `room`: the box a light lights (walls stop light): the shop's tubes light the shop
+  # only, the house's lamps their own room (the boxes meet in the partition's middle),
+  # the panel light the title panels; a room out of the camera's view costs nothing
+  lights:
+    - {name: shop_tube_1, type: point, position: [-10, 0.5, 2.85], color: [0.92, 1.0, 0.95], intensity: 7,
+       room: [[-12.2, -3.2, -0.1], [-3.8, 3.2, 3.1]]}
+    - {name: shop_tube_2, type: point, position: [-6.5, -0.8, 2.85], color: [0.92, 1.0, 0.95], intensity: 7,
+       room: [[-12.2, -3.2, -0.1], [-3.8, 3.2, 3.1]]}
+    - {name: living_lamp, type: point, position: [4.5, -0.5, 2.6], color: [1.0, 0.85, 0.65], intensity: 7,
+       room: [[1.8, -3.2, -0.1], [8.0, 3.2, 2.9]]}
+    - {name: kitchen_lamp, type: point, position: [10, 0, 2.6], color: [1.0, 0.95, 0.9], intensity: 5,
+       room: [[8.0, -3.2, -0.1], [12.2, 3.2, 2.9]]}
+    - {name: panel_light, type: directional, position: [-25, 0, 2], look_at: [-30, 0, 1.6], intensity: 2,
+       room: [[-31, -10, -0.1], [-25, 10, 4]]}
 
 cameras:
   # title camera (credits, ellipsis, thanks)
