@@ -58,3 +58,18 @@ def test_lights_stay_within_the_renderers_fast_path():
     story = load_story(STORY)
     kinds = [li.type for li in story.lights]
     assert max(kinds.count(k) for k in set(kinds)) <= 4  # pyrender's shader: 4 per type
+
+
+def test_each_room_is_lit_by_its_own_lights_only(world):
+    # story key `room`: the shop's tubes light the shop, the house's lamps their rooms,
+    # the panel light the title panels; the others are left out of the frame
+    gl_renderer = renderer_of(world)._offscreen._renderer
+    used = {}
+    for cam in ("cam_titles", "cam_shop_wide", "cam_shop_isle", "cam_phone"):
+        lum = _render(world, cam).mean(axis=2)
+        used[cam] = gl_renderer.lights_used
+        if cam != "cam_titles":  # light text on a dark panel: test_the_title_panels...
+            assert lum.mean() > 120, cam  # the shop at night, the living room's lamp
+    assert used["cam_titles"] == ["panel_light"]
+    assert used["cam_shop_wide"] == used["cam_shop_isle"] == ["shop_tube_1", "shop_tube_2"]
+    assert used["cam_phone"] == ["living_lamp"]

@@ -31,7 +31,7 @@ parameters:
 
 scene:
   background: [0.02, 0.02, 0.04]
-  ambient: [0.3, 0.3, 0.3]
+  ambient: [0.4, 0.4, 0.4]
   objects:
     # ------------------------------------------------------------------ the grocery
     - {name: shop_floor, type: plane, size: [8, 6], position: [-8, 0, 0], color: [0.62, 0.64, 0.6]}
