@@ -232,8 +232,11 @@ def test_the_lean_pass_draws_what_pyrender_draws(world):
         assert_same_image(rgb, rgb_ref)
         assert np.array_equal(z, z_ref)
         assert rgb.std() > 10  # a real picture, not a blank frame
-    # the lean pass ran pyrender's mesh.frag with constant light-loop bounds
+    # the lean pass ran pyrender's mesh.frag with constant light-loop bounds and its
+    # BRDF evaluated without pow and with one division (render._FAST_BRDF)
     assert (1, 1, 0) in renderer_of(world).light_count_programs()
+    progs = list(renderer_of(world)._offscreen._renderer._prim_programs.values())
+    assert progs and all(p.fast_brdf for p in progs)
 
 
 def test_light_counts_changing_between_frames_keep_the_lean_pass_exact():
