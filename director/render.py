@@ -30,7 +30,19 @@ Mesa llvmpipe rasterises): the pyrender renderer inside the
   scene's light counts (constants, so llvmpipe unrolls them) instead of uniforms:
   the biggest saving -- CPU per museum frame 36 -> 17 ms (single-sample), same
   pixels (:class:`_LightCountProgram`; a scene whose light counts change gets a
-  program per set of counts);
+  program per set of counts), and with its BRDF evaluated without ``pow`` and with
+  one division instead of four (:data:`_FAST_BRDF`: the same formula, the same
+  pixels to rounding);
+- lights a frame only with the lights that may light something in it: a light
+  with a ``room`` (``director.world.Light.room``, the story key ``room``: the box
+  it lights) is masked to its box in the shader (``in_room``: walls stop light,
+  a lamp never lights the next room through the wall), so a light whose box is
+  outside the view frustum, or two walls away (the camera is inside another
+  light's room that this one's neither is nor touches), lights no visible
+  fragment and is left out -- the shader variant of the remaining light counts
+  (:meth:`LeanPyrenderer._lit_by`; ``lights_used`` names them).  The night
+  grocery's five lights (two shop tubes, two house lamps, the title panels'
+  light) are one to two per frame;
 - binds the camera and the lights **once per shader program per frame** instead of
   once per primitive, and caches uniform locations (pyrender looks every uniform
   up by name at every draw) -- the same shaders, the same uniform values;
@@ -60,8 +72,11 @@ It depends on pyrender 0.1.45 internals (pinned in ``constraints.txt``):
 ``ShaderProgram._program_id`` / ``_bind`` / ``_load``, ``ShaderProgramCache.
 _program_cache`` / ``shader_dir``, the loop text ``i < n_point_lights;`` (and
 directional, spot) of ``shaders/mesh.frag`` (if absent, the loops stay dynamic),
-``Primitive._bind`` / ``_unbind``, and ``OffscreenRenderer._renderer`` /
-``_platform``.  Shadows, SEG, depth-only and
+``Primitive._bind`` / ``_unbind``, ``Scene._path_cache`` and ``Node._matrix`` (a
+root child's pose read without ``get_pose``'s copies), the text of ``compute_brdf``
+in ``mesh.frag`` (:data:`_BRDF_LINES`, else pyrender's is kept) and its lines
+``vec3 radiance = attenuation * ..._lights[i].color;`` (the room masks), and
+``OffscreenRenderer._renderer`` / ``_platform``.  Shadows, SEG, depth-only and
 normals passes go through pyrender's own ``_forward_pass`` (only the framebuffer
 is ours).  ``tests/test_director_render.py`` checks the lean pass against
 pyrender's own pass pixel for pixel.
@@ -318,7 +333,8 @@ def _raw_gl():
         ufv = {k: fn(f"glUniform{k}fv", c_int, c_int, c_void_p) for k in (1, 2, 3, 4)}
         _RAW_GL = types.SimpleNamespace(
             umat4=fn("glUniformMatrix4fv", c_int, c_int, c_ubyte, c_void_p),
-            u1f=fn("glUniform1f", c_int, c_float), ufv=ufv,
+            u1f=fn("glUniform1f", c_int, c_float), u1i=fn("glUniform1i", c_int, c_int),
+            ufv=ufv,
             bind_vao=fn("glBindVertexArray", c_uint),
             draw_elements=fn("glDrawElementsInstanced", c_uint, c_int, c_uint, c_void_p,
                              c_int),
@@ -326,7 +342,6 @@ def _raw_gl():
     return _RAW_GL
 
 
-_UNIFORM_V = {1: gl.glUniform1fv, 2: gl.glUniform2fv, 3: gl.glUniform3fv, 4: gl.glUniform4fv}
 
 
 class LeanPyrenderer(_PyRenderer):
@@ -445,23 +460,27 @@ class LeanPyrenderer(_PyRenderer):
 
     # -- the lean colour pass ----------------------------------------------------------
     def _set(self, program, name: str, value) -> None:
-        """``ShaderProgram.set_uniform`` with the location cached (same conversions;
-        unknown uniforms and None are skipped, as pyrender does)."""
+        """``ShaderProgram.set_uniform`` with the location cached and the GL entry
+        points called directly (``_raw_gl``; same conversions: float32 vectors and
+        matrices, the latter transposed; unknown uniforms and None are skipped, as
+        pyrender does)."""
         locs = self._locs.setdefault(program._program_id, {})
         loc = locs.get(name)
         if loc is None:
             loc = locs[name] = int(gl.glGetUniformLocation(program._program_id, name))
         if loc < 0 or value is None:
             return
+        raw = _raw_gl()
         if isinstance(value, np.ndarray):
-            if value.ndim == 2:
-                gl.glUniformMatrix4fv(loc, 1, gl.GL_TRUE, value.astype(np.float32))
+            v = np.ascontiguousarray(value, dtype=np.float32)
+            if v.ndim == 2:
+                raw.umat4(loc, 1, 1, v.ctypes.data)
             else:
-                _UNIFORM_V[value.shape[0]](loc, 1, value.astype(np.float32))
+                raw.ufv[v.shape[0]](loc, 1, v.ctypes.data)
         elif isinstance(value, float):
-            gl.glUniform1f(loc, value)
+            raw.u1f(loc, value)
         elif isinstance(value, int):
-            gl.glUniform1i(loc, int(value))
+            raw.u1i(loc, int(value))
 
     def _lit_by(self, scene, planes, cam_pos=None) -> list:
         """The light nodes that may light something in view.  A light with a room box
@@ -590,10 +609,15 @@ class LeanPyrenderer(_PyRenderer):
         (Gribb & Hartmann's plane extraction from ``P V``); instanced meshes are
         always drawn (their bounds ignore the instances' rotations)."""
         nodes, poses = [], []
+        paths = scene._path_cache
         for node in scene.mesh_nodes:
             if node.mesh.is_visible:
                 nodes.append(node)
-                poses.append(scene.get_pose(node))
+                path, m = paths.get(node), node._matrix
+                if path is not None and len(path) == 2 and m is not None:
+                    poses.append(m)  # a child of the root: its pose is its matrix
+                else:
+                    poses.append(scene.get_pose(node))
         if not nodes:
             return []
         Ps = np.array(poses)
@@ -666,6 +690,7 @@ class LeanPyrenderer(_PyRenderer):
                     state[pid] = None
                     continue
                 self._draw_plain(raw, prim, m32, prog, state)
+        raw.bind_vao(0)  # the plain draws leave their vertex array bound
         if program is not None:
             program._unbind()
         gl.glFlush()
@@ -706,7 +731,6 @@ class LeanPyrenderer(_PyRenderer):
             raw.draw_elements(prim.mode, prim.indices.size, gl.GL_UNSIGNED_INT, None, n)
         else:
             raw.draw_arrays(prim.mode, 0, len(prim.positions), n)
-        raw.bind_vao(0)
 
     def _gl_state(self, mat, prim, state: dict) -> None:
         """Blending, polygon mode, face culling and point size for a primitive, set
