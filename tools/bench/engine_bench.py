@@ -22,6 +22,12 @@ uniforms looked up per draw: ``Renderer(lean=False)``), i.e. what
 it), frames per wall second, with the MP4 writer in its background thread; peer:
 the writer in the rendering thread (``FrameWriter(threaded=False)``).
 
+``night_grocery_render_fps`` (``--grocery``, or ``--grocery-render`` alone) -- the
+night grocery's cut at 640x360 (issue 10: >= 25 fps), its story's 4x MSAA, per wall
+and per CPU second (``_cpu``); peers in the same process: single-sample (``_msaa0``)
+and pyrender's own renderer (``_pyrender``); ``night_grocery_film_fps`` (``_msaa0``):
+its first ``--film-seconds`` rendered and encoded to MP4.
+
 Each measure is the best of ``--repeat`` runs (the machine is shared: the load
 average before and after is printed and put in the JSON).
 
@@ -157,10 +163,17 @@ def stub_speed(story, repeat: int) -> float:
 
 def render_fps(folder: Path, frames: int, repeat: int, hide_actors: bool = False,
                lean: bool = True) -> float:
+    return render_speed(folder, frames, repeat, hide_actors, lean)[0]
+
+
+def render_speed(folder: Path, frames: int, repeat: int, hide_actors: bool = False,
+                 lean: bool = True, msaa: int | None = None) -> tuple[float, float]:
+    """(frames per wall second, frames per CPU second) of the cut at 640x360, ``frames``
+    frames spread over the film, best of ``repeat``; ``msaa`` default the story's."""
     from director.render import Renderer, set_renderer
     from director.replay import Replay
 
-    rp = Replay(folder)
+    rp = Replay(folder, msaa=msaa)
     if not lean:  # the peer: pyrender's own renderer (set before the world's first frame)
         set_renderer(rp.world, Renderer(rp.world, lean=False))
     idx = rp.frame_indices(25.0)
@@ -171,9 +184,9 @@ def render_fps(folder: Path, frames: int, repeat: int, hide_actors: bool = False
             if o.kind == "actor":
                 o.visible = False
     rp.frame("cut", sel[0], (640, 360))
-    best = None
+    best = best_cpu = None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for i in sel:
             if hide_actors:
                 rp.set_tick(i)
@@ -181,19 +194,21 @@ def render_fps(folder: Path, frames: int, repeat: int, hide_actors: bool = False
                     if o.kind == "actor":
                         o.visible = False
             rp.frame("cut", i, (640, 360))
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         best = wall if best is None else min(best, wall)
+        best_cpu = cpu if best_cpu is None else min(best_cpu, cpu)
     rp.world.close()
-    return len(sel) / best
+    return len(sel) / best, len(sel) / best_cpu
 
 
-def film_fps(folder: Path, seconds: float, repeat: int, threaded: bool = True) -> float:
+def film_fps(folder: Path, seconds: float, repeat: int, threaded: bool = True,
+             msaa: int | None = None) -> float:
     """Frames per wall second of the cut rendered and encoded to MP4 (first
     ``seconds`` of the film), as ``Replay.render`` does."""
     from director.replay import Replay
     from director.video import FrameWriter
 
-    rp = Replay(folder)
+    rp = Replay(folder, msaa=msaa)
     idx = rp.frame_indices(25.0, end=seconds)
     rp.frame("cut", idx[0], (640, 360))
     best = None
@@ -228,6 +243,9 @@ def main(argv=None) -> int:
     ap.add_argument("--quality-seconds", type=float, default=8.0)
     ap.add_argument("--grocery", action="store_true",
                     help="also the night grocery (issue 10): sim speed and cut fps")
+    ap.add_argument("--grocery-render", action="store_true",
+                    help="only the night grocery's cut (issue 10): render fps (story msaa, "
+                         "single-sample, pyrender's own renderer) and film fps")
     ap.add_argument("--live", action="store_true",
                     help="only the live runs (real-time pacing, the phone typed in): the "
                          "street and the night grocery, late ticks and worst lag")
@@ -239,6 +257,14 @@ def main(argv=None) -> int:
     from director.story import load_story
 
     load_before = os.getloadavg()[0]
+    if a.grocery_render:
+        res = {**grocery_render(a.frames, a.repeat, a.film_seconds),
+               "load_before": load_before, "load_after": os.getloadavg()[0]}
+        print(f"load average (1 min) before {load_before:.1f}, after {res['load_after']:.1f} "
+              f"on {os.cpu_count()} cores")
+        if a.json:
+            print(json.dumps(res))
+        return 0
     if a.live:
         res = {"live": {n: live_hold(n, a.live_seconds) for n in ("street", "night_grocery")},
                "load_before": load_before, "load_after": os.getloadavg()[0]}
@@ -438,10 +464,48 @@ def grocery(museum_speed: float, frames: int, repeat: int) -> dict:
             best = wall if best is None else min(best, wall)
         speed = simulated / best
         fps = render_fps(tmp / "g0", frames, repeat)
+        cut = grocery_cut(tmp / "g0", frames, repeat, film_seconds=8.0)
     print(f"grocery    {speed:7.1f}x real time  ({simulated:g} s in {best:.2f} s; target "
           f">= 5)   ratio grocery/museum {speed / museum_speed:.2f}; cut {fps:.1f} fps at "
           f"640x360 (target >= 25)")
-    return {"grocery_sim_speed": speed, "grocery_sim_wall_s": best, "grocery_render_fps": fps}
+    return {"grocery_sim_speed": speed, "grocery_sim_wall_s": best, "grocery_render_fps": fps,
+            **cut}
+
+
+def grocery_render(frames: int, repeat: int, film_seconds: float) -> dict:
+    """``--grocery-render``: the night grocery played once (default parameters, the
+    phone ringing at 58 s), then its cut measured (:func:`grocery_cut`)."""
+    from director.engine import Engine
+    from director.story import load_story
+
+    story = load_story(GROCERY)
+    with tempfile.TemporaryDirectory() as tmp:
+        run = Path(tmp) / "g0"
+        Engine(story, bodies=False, user_events=[(58.0, "phone_ring")]).run(run)
+        return grocery_cut(run, frames, repeat, film_seconds)
+
+
+def grocery_cut(run: Path, frames: int, repeat: int, film_seconds: float) -> dict:
+    """The night grocery's director's cut at 640x360 (issue 10: >= 25 fps):
+    ``night_grocery_render_fps`` (the story's msaa, 4x), per wall and per CPU second,
+    side by side with the same frames single-sample (``_msaa0``) and through pyrender's
+    own renderer as shipped (``_pyrender``: every light everywhere, 4x MSAA); and
+    ``night_grocery_film_fps``, its first ``film_seconds`` rendered and encoded to MP4."""
+    fps, cpu = render_speed(run, frames, repeat)
+    fps0, cpu0 = render_speed(run, frames, repeat, msaa=0)
+    stock, stock_cpu = render_speed(run, frames, repeat, lean=False)
+    film = film_fps(run, film_seconds, repeat)
+    film0 = film_fps(run, film_seconds, repeat, msaa=0)
+    print(f"grocery cut {fps:6.1f} fps at 640x360, 4x MSAA ({cpu:.1f} per CPU second; "
+          f"target >= 25)   single-sample {fps0:.1f} ({cpu0:.1f} per CPU s)   pyrender's own "
+          f"{stock:.1f} ({stock_cpu:.1f} per CPU s; speed-up {fps / stock:.2f}x)")
+    print(f"grocery film {film:6.1f} fps rendered + encoded to MP4, 4x MSAA   "
+          f"single-sample {film0:.1f}")
+    return {"night_grocery_render_fps": fps, "night_grocery_render_fps_cpu": cpu,
+            "night_grocery_render_fps_msaa0": fps0, "night_grocery_render_fps_msaa0_cpu": cpu0,
+            "night_grocery_render_fps_pyrender": stock,
+            "night_grocery_render_fps_pyrender_cpu": stock_cpu,
+            "night_grocery_film_fps": film, "night_grocery_film_fps_msaa0": film0}
 
 
 if __name__ == "__main__":
