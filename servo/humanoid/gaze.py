@@ -45,14 +45,23 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+import pinocchio as pin
 
 from servo.features import MIN_DEPTH, Feature, Line, Point, Points, Sphere, Stack
 from servo.humanoid.limits import GradientLimits, PerAxisLimits
 from servo.humanoid.limits import _prepared as _limits_prepared
-from servo.humanoid.model import Chain, Humanoid, HumanoidError
+from servo.humanoid.model import _LOCAL, Chain, Humanoid, HumanoidError
 from servo.humanoid.transitions import BodyFrame, ChainSwitch, blend_weight, polar_interpolate
 from servo.law import TaskStatus
-from servo.linalg import RCOND, cascade_step, null_projector, pinv, pinv_damped, rank
+from servo.linalg import (
+    CHOLESKY_PIVOT_RATIO,
+    RCOND,
+    cascade_step,
+    null_projector,
+    pinv,
+    pinv_damped,
+    rank,
+)
 from servo.se3 import inv
 
 __all__ = [
@@ -63,9 +72,11 @@ __all__ = [
     "look_from_distance",
     "look_with_axis",
     "look_at_rectangle",
+    "PointLine",
     "TaskStatus",
 ]
 
+_frame_jacobian = pin.computeFrameJacobian
 _NONE = np.zeros(0, dtype=int)
 _NONE.setflags(write=False)
 Target = np.ndarray | Sequence[float] | Callable[[float], np.ndarray]
@@ -79,6 +90,44 @@ def _target_fn(target: Target, what: str) -> tuple[Callable[[float], np.ndarray]
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise ValueError(f"{what} must be a finite 3-vector or a function of time, got {target!r}")
     return (lambda t: p), False
+
+
+class PointLine(Stack):
+    """``Stack([Point(point), Line(point, direction)])`` — a point and a line through it
+    (``look_with_axis``'s feature, the humanoid head's task: thesis §3.2) — built cheaply
+    (the head's task makes one per tick): the two features are made only when a generic
+    method asks for them; :meth:`GazeServo.step` reads the point and the direction
+    directly (its lean point-and-line tick, :meth:`GazeServo._step_point_line`)."""
+
+    size = 4
+    angular = (3,)
+
+    @classmethod
+    def examples(cls):
+        return {"point_line": cls([0.1, -0.2, 0.1], [1.0, 0.3, 0.2])}
+
+    def __init__(self, point, direction):
+        px, py, pz = (float(v) for v in point)
+        ux, uy, uz = (float(v) for v in direction)
+        nu = math.sqrt(ux * ux + uy * uy + uz * uz)
+        if not math.isfinite(px + py + pz + nu):
+            raise ValueError(f"PointLine needs finite 3-vectors, got {point!r}, {direction!r}")
+        if nu < 1e-12:
+            raise ValueError("Line direction must be non-zero")
+        self._p = (px, py, pz)
+        self._d = (ux, uy, uz)  # as given (Line normalises its own copy)
+        self._u = (ux / nu, uy / nu, uz / nu)
+        self._features: list | None = None
+
+    @property
+    def features(self) -> list:  # type: ignore[override]
+        if self._features is None:
+            self._features = [Point(self._p), Line(self._p, self._d)]
+        return self._features
+
+    @features.setter
+    def features(self, value) -> None:  # pragma: no cover - Stack.__init__ is not called
+        self._features = list(value)
 
 
 @dataclass
@@ -136,7 +185,7 @@ def look_with_axis(target: Target, axis: Sequence[float], precision: float = 1e-
     )
     return GazeTask(
         "look_with_axis",
-        lambda t: Stack([Point(fn(t)), Line(fn(t), a)]),
+        lambda t: PointLine(fn(t), a),
         desired,
         precision,
         moving,
@@ -211,6 +260,54 @@ class StepInfo:
     clamped: np.ndarray
     chain: str
     alpha: float | None = None  # the transition's blend weight α(v), None out of one
+
+
+class _PointInfo(StepInfo):
+    """The :class:`StepInfo` of a :meth:`GazeServo._step_point` tick, whose ``error``
+    and ``qdot`` arrays are made from the tick's floats when first read (most ticks are
+    never asked) and then kept: ``error`` from (e0, e1), ``qdot`` from the coefficients
+    of ``q̇_j = c0 H[0, j] + c1 H[1, j]`` (axis k cut to 0) unless the tick gave the
+    list.  Assigning either works as on a StepInfo."""
+
+    __slots__ = ("_e", "_raw_e", "_qd", "_raw_qd")
+
+    def __init__(self, e: tuple, err: float, qd, cut: np.ndarray, chain: str) -> None:
+        self._e = self._qd = None
+        self._raw_e = e
+        self._raw_qd = qd  # a list of floats or (c0, c1, H[0], H[1], k)
+        self.error_norm = err
+        self.rank = 2
+        self.reason = ""
+        self.cut = cut
+        self.clamped = _NONE
+        self.chain = chain
+        self.alpha = None
+
+    @property  # type: ignore[override]
+    def error(self) -> np.ndarray:
+        if self._e is None:
+            self._e = np.array(self._raw_e)
+        return self._e
+
+    @error.setter
+    def error(self, value) -> None:
+        self._e = value
+
+    @property  # type: ignore[override]
+    def qdot(self) -> np.ndarray:
+        if self._qd is None:
+            qd = self._raw_qd
+            if type(qd) is tuple:
+                c0, c1, h0, h1, k = qd
+                qd = [c0 * u + c1 * w for u, w in zip(h0, h1)]
+                if k >= 0:
+                    qd[k] = 0.0
+            self._qd = np.array(qd)
+        return self._qd
+
+    @qdot.setter
+    def qdot(self, value) -> None:
+        self._qd = value
 
 
 @dataclass(slots=True)
@@ -384,7 +481,12 @@ def _gain_fn(gain) -> Callable[[float], float]:
     g = float(gain)
     if not (np.isfinite(g) and g >= 0):
         raise ValueError(f"gain must be a finite number >= 0, got {gain!r}")
-    return lambda x: g
+
+    def constant(x: float) -> float:
+        return g
+
+    constant._constant = g  # type: ignore[attr-defined]  # read by _point_constants
+    return constant
 
 
 class GazeServo:
@@ -418,6 +520,7 @@ class GazeServo:
     ) -> None:
         self.humanoid = humanoid
         self._thresholds_for: tuple | None = None
+        self._point_const: tuple | None = None  # see _point_constants
         self._transition: _Transition | None = None
         self.set_chain(chain)
         self.set_task(task)
@@ -584,29 +687,79 @@ class GazeServo:
         return self._step_transition(q_full, dt, t, tr, alpha)
 
     def _step_fused(self, q_full, dt, t):
-        """The commonest tick — look at one point (no tracking term), no secondary term,
-        no limits or the per-axis method, nothing unusual — in one pass on Python floats:
-        Pinocchio's eyes Jacobian and pose (one call), the point in the eyes and its
-        interaction rows (eq 2.6), ``H = L·J`` (eq 3.5, one product), then
-        :meth:`_lean_velocity` (eq 3.6, 3.14).  The same tick as :meth:`_step_plain`
-        (tested tick by tick); None — and nothing is changed, the general path decides
-        and reports — in every other case (a bad q, the target behind the eyes, rank
-        loss, two axes to cut, a hard limit reached, the stall rule firing)."""
+        """The commonest ticks on Python floats: looking at one point
+        (:meth:`_step_point`) or at a point and a line through it
+        (:meth:`_step_point_line`).  None — nothing changed, the general path decides
+        and reports — in every other case."""
         task = self.task
         feature = task.feature_at(t)
-        if type(feature) is not Point or (task.moving and self.compensation > 0.0):
+        if type(feature) is Point:
+            if task.moving and self.compensation > 0.0:
+                return None
+            return self._step_point(feature, q_full, dt)
+        if type(feature) is PointLine:
+            return self._step_point_line(feature, q_full, dt, t)
+        return None
+
+    def _point_constants(self) -> tuple:
+        """What :meth:`_step_point` reads every tick, gathered once per (limits, chain,
+        gain, Pinocchio data): the chain's indices, limits and inverse velocity limits,
+        the activation thresholds q̄_min, q̄_max of eq 3.9 as Python floats, Pinocchio's
+        model, data and its ``iMf[0]`` (updated in place by every Jacobian call, see
+        :meth:`Humanoid._eyes_rows_and_jacobian`), the gain when it is a constant."""
+        chain, h = self.chain, self.humanoid
+        per_axis, lo_t, hi_t = self._zone_lists(chain)
+        data = h.data
+        h._eyes_rows_and_jacobian(h.q_neutral)  # makes h._iMf0 this data's
+        lo_l, hi_l, inv_v = chain._lists
+        gain = self.gain
+        const = getattr(gain, "_constant", None)
+        val = (
+            self.limits, chain, gain, data,  # the key
+            h.model, h._iMf0[1], h.eyes_frame_id, h._nq,
+            chain._v_pick, chain.q_index, chain._q_pick, chain.name, chain.n,
+            lo_t, hi_t, None if per_axis is None else per_axis.tol,
+            lo_l, hi_l, inv_v, const,
+        )  # fmt: skip
+        self._point_const = val
+        return val
+
+    def _step_point(self, feature: Point, q_full, dt):
+        """Look at one point — no tracking term, no secondary term, no limits or the
+        per-axis method, nothing unusual — in one method on Python floats: Pinocchio's
+        eyes Jacobian and pose (one call), the point in the eyes and its interaction rows
+        (eq 2.6), ``H = L·J`` (eq 3.5, one product), then the joint velocities as
+        :meth:`_lean_velocity` computes them (eq 3.6, 3.9, 3.14; its two passes over the
+        joints, written here inline with the constants of :meth:`_point_constants`).
+        The same tick as :meth:`_step_plain` (tested tick by tick); None — and nothing
+        is changed, the general path decides and reports — in every other case (a bad q,
+        the target behind the eyes, rank loss, two axes to cut, a hard limit reached,
+        the stall rule firing)."""
+        if self.secondary or self._limit_term is not None or not self.hard_limits:
             return None
-        if self.secondary or self._limit_term is not None:
-            return None
-        h = self.humanoid
         if type(q_full) is not np.ndarray or q_full.dtype != np.float64:
             return None
+        K = self._point_const
+        if (
+            K is None
+            or K[0] is not self.limits
+            or K[1] is not self.chain
+            or K[2] is not self.gain
+            or K[3] is not self.humanoid.data
+        ):
+            K = self._point_constants()
+        (
+            _, chain, gain, data, model, iMf, fid, nq, pick_v, qi, pick, name, n,
+            lo_t, hi_t, ptol, lo_l, hi_l, inv_v, lam,
+        ) = K  # fmt: skip
         ql = q_full.tolist()
-        if len(ql) != h._nq or q_full.ndim != 1 or not math.isfinite(sum(ql)):
+        if len(ql) != nq or q_full.ndim != 1 or not math.isfinite(sum(ql)):
             return None  # the general path validates q and says what is wrong
-        rows, J = h._eyes_rows_and_jacobian(q_full)
-        # Rᵀ (p − o): the point in the eyes (oMe = [R, o]), then x = X/Z, y = Y/Z
-        (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz), _ = rows
+        J = _frame_jacobian(model, data, q_full, fid, _LOCAL)
+        # Rᵀ (p − o): the point in the eyes (oMe = [R, o] = iMf[0]), x = X/Z, y = Y/Z
+        (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz), _ = (
+            iMf.homogeneous.tolist()
+        )
         px, py, pz = feature._xyz[0]
         dx, dy, dz = px - ox, py - oy, pz - oz
         Z = r02 * dx + r12 * dy + r22 * dz
@@ -615,9 +768,10 @@ class GazeServo:
         iz = 1.0 / Z
         x = (r00 * dx + r10 * dy + r20 * dz) * iz
         y = (r01 * dx + r11 * dy + r21 * dz) * iz
+        task = self.task
         d0, d1 = task.desired.tolist()
-        ex, ey = x - d0, y - d1
-        err = math.sqrt(ex * ex + ey * ey)
+        e0, e1_ = x - d0, y - d1
+        err = math.sqrt(e0 * e0 + e1_ * e1_)
         precision = task.precision
         progress = err < 0.99 * self._best_err or err < precision or task.moving
         if (
@@ -626,7 +780,6 @@ class GazeServo:
             and self._since_best + dt > self.stall_time
         ):
             return None  # the stall rule stops the task: the general path reports it
-        chain = self.chain
         L = np.array(  # eq 2.6's two rows, built flat (cheaper than nested)
             (
                 -iz, 0.0, x * iz, x * y, -(1.0 + x * x), y,
@@ -634,21 +787,252 @@ class GazeServo:
             )
         )  # fmt: skip
         L.shape = (2, 6)
-        h0, h1 = L.dot(J.take(chain.v_index, axis=1)).tolist()  # eq 3.5
-        q = [ql[i] for i in chain._q_list]
-        lean = self._lean_velocity(chain, q, h0, h1, ex, ey, err, dt)
-        if lean is None:
-            return None
+        h0, h1 = L.dot(J).tolist()  # eq 3.5, then the chain's columns
+        h0, h1, q = pick_v(h0), pick_v(h1), pick(ql)
+        # pass 1: G = H Hᵀ and the axes in their critical zone (eq 3.9) together
+        a = b = c = 0.0
+        zone = None  # [(axis, +1 above q̄_max / −1 below q̄_min), ...]
+        if lo_t is None:
+            for u, w in zip(h0, h1):
+                a += u * u
+                b += u * w
+                c += w * w
+        else:
+            k = 0
+            for u, w, v, lo_k, hi_k in zip(h0, h1, q, lo_t, hi_t):
+                a += u * u
+                b += u * w
+                c += w * w
+                if v >= hi_k:
+                    if zone is None:
+                        zone = [(k, 1.0)]
+                    else:
+                        zone.append((k, 1.0))
+                elif v <= lo_k:
+                    if zone is None:
+                        zone = [(k, -1.0)]
+                    else:
+                        zone.append((k, -1.0))
+                k += 1
+        det = a * c - b * b
+        half = 0.5 * (a + c)
+        lmax = half + math.sqrt(max(0.0, half * half - det))
+        tol = self.rank_tol
+        if not (lmax > 0 and math.isfinite(lmax) and det > (tol * tol) * lmax * lmax):
+            return None  # rank < 2: the general path (SVD) decides
+        i = 1.0 / det
+        g00, g01, g11 = c * i, -b * i, a * i
+        nlam = -float(gain(err)) if lam is None else -lam  # −λ
+        # q̇ = −λ W⁺ e1 = Hᵀ (−λ G⁻¹ e1) (eq 3.6): q̇_j = c0 H[0, j] + c1 H[1, j]
+        c0 = nlam * (g00 * e0 + g01 * e1_)
+        c1 = nlam * (g01 * e0 + g11 * e1_)
+        cut = _NONE
+        k = -1
+        if zone is not None:
+            scale = 1.0  # max(1, max |q̇_j| over the zone)
+            qk = 0.0
+            for j, sj in zone:
+                v = c0 * h0[j] + c1 * h1[j]
+                if sj * v > ptol:  # in difficulty: driven further toward its limit
+                    if k >= 0:
+                        return None  # two axes to cut: the general loop
+                    k, qk = j, v
+                v = abs(v)
+                if v > scale:
+                    scale = v
+            if k >= 0:
+                if n - 2 < 1:
+                    return None
+                hk0, hk1 = h0[k], h1[k]
+                w0, w1 = g00 * hk0 + g01 * hk1, g01 * hk0 + g11 * hk1  # G⁻¹ H[:, k]
+                pkk = 1.0 - (hk0 * w0 + hk1 * w1)  # P[k, k] = 1 − (W⁺H)[k, k]
+                if not pkk > 1e-12:
+                    return None
+                f = -qk / pkk
+                if abs(qk + pkk * f) > 1e-9 * scale:
+                    return None
+                # q̇ + P[:, k] f, P[:, k] = e_k − Hᵀ G⁻¹ H[:, k] (eq 3.14): the same
+                # form with c − f G⁻¹ H[:, k]; axis k lands on 0 (set below)
+                c0 -= w0 * f
+                c1 -= w1 * f
+                for j, sj in zone:
+                    if j != k and sj * (c0 * h0[j] + c1 * h1[j]) > ptol:
+                        return None  # cutting k drives another axis: the general loop
+                cut = _one_axis(k)
+        # pass 2: max |q̇_j| / v_max,j and q + q̇ dt inside the limits (q̇ itself, the
+        # same floats, is made only if the info is read)
+        q_new = []
+        append_q = q_new.append
+        m = 0.0
+        inside = True
+        for u, w, v, iv, lo, hi in zip(h0, h1, q, inv_v, lo_l, hi_l):
+            d = c0 * u + c1 * w
+            v += d * dt
+            if v > hi or v < lo:
+                inside = False
+            append_q(v)
+            d = abs(d) * iv
+            if d > m:
+                m = d
+        if k >= 0:
+            q_new[k] = q[k]
+        qd = (c0, c1, h0, h1, k)
+        if m > 1.0 and self.respect_velocity_limits:
+            qd = [(c0 * u + c1 * w) / m for u, w in zip(h0, h1)]
+            if k >= 0:
+                qd[k] = 0.0
+            q_new = []
+            append_q = q_new.append
+            for v, d, lo, hi in zip(q, qd, lo_l, hi_l):
+                v += d * dt
+                if v > hi or v < lo:
+                    return None  # the hard-limit guard: general path
+                append_q(v)
+        elif not inside:
+            return None  # the hard-limit guard: general path
         if progress:
             self._best_err, self._since_best = err, 0.0
         else:
             self._since_best += dt
-        q_new, qd, cut = lean
+        out = q_full.copy()
+        out[qi] = q_new
+        status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
+        return out, status, _PointInfo((e0, e1_), err, qd, cut, name)
+
+    def _step_point_line(self, feature: PointLine, q_full, dt, t):
+        """The humanoid head's tick — a point and the line through it (:class:`PointLine`,
+        rank 3), at most one secondary term, no limit method, no tracking term — on
+        Python floats and a few small products.  The line passes through the point, so
+        its image passes through the point's: ``ρ ≡ x cos θ + y sin θ``, hence the ρ row
+        of L is ``L_ρ = c L_x + s L_y + k L_θ`` (c, s = cos θ, sin θ, k = y c − x s) and
+        ``H = A B`` with ``B`` the x, y, θ rows of H (3 × n, full rank) and A (4 × 3,
+        full column rank).  So ``H⁺ = B⁺ A⁺`` (eq 3.6's W⁺ without an SVD):
+        ``A⁺ e1 = v − a (a·v) / (1 + ‖a‖²)``, ``v = Aᵀ e1``, a = (c, s, k)
+        (Sherman–Morrison), ``B⁺ = Bᵀ G⁻¹``, G = B Bᵀ by one 3 × 3 Cholesky
+        factorisation, and the null projector ``P = I − B⁺B`` (eq 3.6–3.8:
+        ``q̇ = −λ (Bᵀ G⁻¹ (A⁺e1 − B e2) + e2)``).  The same tick as the general path
+        (tested tick by tick); None — nothing changed, the general path decides — in
+        every other case (a degenerate feature, G's pivots below
+        ``CHOLESKY_PIVOT_RATIO`` of the largest: the SVD decides the rank, a hard limit
+        reached, a bad secondary term, the stall rule firing)."""
+        task = self.task
+        if task.moving and self.compensation > 0.0:
+            return None
+        if self.limits is not None or len(self.secondary) > 1 or not self.hard_limits:
+            return None
+        h = self.humanoid
+        if type(q_full) is not np.ndarray or q_full.dtype != np.float64:
+            return None
+        ql = q_full.tolist()
+        if len(ql) != h._nq or q_full.ndim != 1 or not math.isfinite(sum(ql)):
+            return None
+        rows, J = h._eyes_rows_and_jacobian(q_full)
+        (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz), _ = rows
+        px, py, pz = feature._p
+        dx, dy, dz = px - ox, py - oy, pz - oz
+        # the point in the eyes, Rᵀ (p − o), and the line's direction, Rᵀ u
+        X = r00 * dx + r10 * dy + r20 * dz
+        Y = r01 * dx + r11 * dy + r21 * dz
+        Z = r02 * dx + r12 * dy + r22 * dz
+        if Z <= MIN_DEPTH:
+            return None
+        ux, uy, uz = feature._u
+        u0 = r00 * ux + r10 * uy + r20 * uz
+        u1 = r01 * ux + r11 * uy + r21 * uz
+        u2 = r02 * ux + r12 * uy + r22 * uz
+        # the plane of the line and the optical centre: n = P × u (Annex B)
+        n0, n1, n2 = Y * u2 - Z * u1, Z * u0 - X * u2, X * u1 - Y * u0
+        r2 = n0 * n0 + n1 * n1
+        r = math.sqrt(r2)
+        if math.sqrt(r2 + n2 * n2) < 1e-9 or r < 1e-9 * max(1.0, abs(n2)):
+            return None  # Line's degeneracies: the general path reports them
+        iz = 1.0 / Z
+        x, y = X * iz, Y * iz
+        rho, theta = -n2 / r, math.atan2(n1, n0)
+        d0, d1, d2, d3 = task.desired.tolist()
+        e0, e1_, e2_ = x - d0, y - d1, rho - d2
+        e3 = math.pi - (math.pi - (theta - d3)) % (2.0 * math.pi)  # wrapped (−π, π]
+        err = math.sqrt(e0 * e0 + e1_ * e1_ + e2_ * e2_ + e3 * e3)
+        precision = task.precision
+        progress = err < 0.99 * self._best_err or err < precision or task.moving
+        if (
+            not progress
+            and self.stall_time is not None
+            and self._since_best + dt > self.stall_time
+        ):
+            return None  # the stall rule stops the task: the general path reports it
+        # L's x, y (eq 2.6) and θ rows (Line: θ̇ = g·ṅ, g = (−n1, n0, 0)/r², ṅ = [u]× v
+        # + [n]× ω; a row times [a]× is the row × a)
+        g0, g1 = -n1 / r2, n0 / r2
+        L = np.array(
+            (
+                -iz, 0.0, x * iz, x * y, -(1.0 + x * x), y,
+                0.0, -iz, y * iz, 1.0 + y * y, -x * y, -x,
+                g1 * u2, -g0 * u2, g0 * u1 - g1 * u0, g1 * n2, -g0 * n2, g0 * n1 - g1 * n0,
+            )
+        )  # fmt: skip
+        L.shape = (3, 6)
+        chain = self.chain
+        B = L.dot(J.take(chain.v_index, axis=1))  # x, y, θ rows of H = L·J (eq 3.5)
+        (a00, a01, a02), (_, a11, a12), (_, _, a22) = B.dot(B.T).tolist()  # G = B Bᵀ
+        # Cholesky G = C Cᵀ; pivots compared as pinv_small does (else the SVD decides)
+        if not a00 > 0.0:
+            return None
+        c00 = math.sqrt(a00)
+        c10, c20 = a01 / c00, a02 / c00
+        t11 = a11 - c10 * c10
+        if not t11 > 0.0:
+            return None
+        c11 = math.sqrt(t11)
+        c21 = (a12 - c20 * c10) / c11
+        t22 = a22 - c20 * c20 - c21 * c21
+        if not t22 > 0.0:
+            return None
+        c22 = math.sqrt(t22)
+        if not min(c00, c11, c22) > CHOLESKY_PIVOT_RATIO * max(c00, c11, c22):
+            return None
+        # A⁺ e1 (A: rows x → (1,0,0), y → (0,1,0), ρ → (c, s, k), θ → (0,0,1))
+        cs, sn = n0 / r, n1 / r
+        k = y * cs - x * sn
+        v0, v1, v2 = e0 + cs * e2_, e1_ + sn * e2_, e3 + k * e2_
+        f = (cs * v0 + sn * v1 + k * v2) / (1.0 + cs * cs + sn * sn + k * k)
+        w0, w1, w2 = v0 - f * cs, v1 - f * sn, v2 - f * k
+        q = q_full[chain.q_index]
+        e2 = None
+        if self.secondary:
+            term = self.secondary[0]
+            e2 = np.asarray(term.gradient(q, chain, t), dtype=float)
+            if e2.shape != (chain.n,) or not math.isfinite(float(e2.sum())):
+                return None  # the general path says what is wrong with it
+            b0, b1, b2 = B.dot(e2).tolist()
+            w0, w1, w2 = w0 - b0, w1 - b1, w2 - b2
+        # G⁻¹ (A⁺e1 − B e2): forward then back substitution
+        z0 = w0 / c00
+        z1 = (w1 - c10 * z0) / c11
+        z2 = (w2 - c20 * z0 - c21 * z1) / c22
+        z2 = z2 / c22
+        z1 = (z1 - c21 * z2) / c11
+        z0 = (z0 - c10 * z1 - c20 * z2) / c00
+        lam = float(self.gain(err))
+        qdot = B.T.dot((z0, z1, z2))
+        if e2 is not None:
+            qdot += e2
+        qdot *= -lam
+        lo_l, hi_l, inv_v = chain._lists
+        if self.respect_velocity_limits:
+            qdot = _velocity_scaled(qdot, inv_v)
+        q_new = q + qdot * dt
+        if any(v > b or v < a_ for v, a_, b in zip(q_new.tolist(), lo_l, hi_l)):
+            return None  # the hard-limit guard: general path
+        if progress:
+            self._best_err, self._since_best = err, 0.0
+        else:
+            self._since_best += dt
         out = q_full.copy()
         out[chain.q_index] = q_new
         status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
-        info = StepInfo(np.array((ex, ey)), err, 2, np.array(qd), "", cut, _NONE, chain.name)
-        return out, status, info
+        e = np.array((e0, e1_, e2_, e3))
+        return out, status, StepInfo(e, err, 3, qdot, "", _NONE, _NONE, chain.name)
 
     def _step_plain(self, q_full, dt, t):
         chain = self.chain
@@ -777,120 +1161,147 @@ class GazeServo:
         the caller has them.  ``W⁺e1 = Hᵀ G⁻¹ e1`` (eq 3.6, the closed form of
         :func:`servo.linalg.pinv`), the null-projector column of the cut axis
         ``P[:, k] = e_k − Hᵀ G⁻¹ H[:, k]`` and eq 3.14 for it, the velocity scaling and
-        the limit test, in as few passes over the joints as possible (this is the gaze
-        servo's hot loop).  ``(q_new, q̇, cut)`` (lists, ``cut`` an index array), or
-        None when the general path must decide (rank < 2, more than one axis to cut, a
-        hard limit reached, the guard off)."""
+        the limit test (the general path's lean solve; :meth:`_step_point`, the look-at
+        tick, has the same two passes inline).  Written as two passes over
+        the joints: (1) G and the axes in their critical zone (eq 3.9, which depend on q
+        only); then, every velocity being ``q̇_j = c0 H[0, j] + c1 H[1, j]`` — the cut of
+        eq 3.14 only changes the two coefficients, ``c ← c − f G⁻¹ H[:, k]`` — (2) q̇,
+        max |q̇|/v_max and q + q̇ dt with the limit test (redone only when the velocity
+        limits scale q̇).  ``(q_new, q̇, cut)`` (lists, ``cut`` an index array), or None
+        when the general path must decide (rank < 2, more than one axis to cut, a hard
+        limit reached, the guard off)."""
+        if not self.hard_limits:
+            return None  # the method-alone stop rule: general path
+        per_axis, lo_t, hi_t = self._zone_lists(chain)
+        side = None
         if gram is None:
             a = b = c = 0.0
-            for u, w in zip(h0, h1, strict=True):
-                a += u * u
-                b += u * w
-                c += w * w
+            if per_axis is None:
+                for u, w in zip(h0, h1):
+                    a += u * u
+                    b += u * w
+                    c += w * w
+            else:  # pass 1: G = H Hᵀ and the critical zones (eq 3.9) together
+                k = 0
+                for u, w, v, lo_k, hi_k in zip(h0, h1, q, lo_t, hi_t):
+                    a += u * u
+                    b += u * w
+                    c += w * w
+                    if v >= hi_k:
+                        if side is None:
+                            side = {}
+                        side[k] = 1.0
+                    elif v <= lo_k:
+                        if side is None:
+                            side = {}
+                        side[k] = -1.0
+                    k += 1
         else:
             a, b, c = gram
+            if per_axis is not None:
+                for k, (v, lo_k, hi_k) in enumerate(zip(q, lo_t, hi_t)):
+                    if v >= hi_k:
+                        if side is None:
+                            side = {}
+                        side[k] = 1.0
+                    elif v <= lo_k:
+                        if side is None:
+                            side = {}
+                        side[k] = -1.0
         det = a * c - b * b
         half = 0.5 * (a + c)
         lmax = half + math.sqrt(max(0.0, half * half - det))
         tol = self.rank_tol
         if not (lmax > 0 and math.isfinite(lmax) and det > (tol * tol) * lmax * lmax):
             return None  # rank < 2: the general path (SVD) decides
-        if not self.hard_limits:
-            return None  # the method-alone stop rule: general path
         i = 1.0 / det
         g00, g01, g11 = c * i, -b * i, a * i
-        y0, y1 = g00 * e0 + g01 * e1_, g01 * e0 + g11 * e1_  # G⁻¹ e1
         nlam = -float(self.gain(err))  # −λ
-        lo_l, hi_l, inv_v = chain._lists
-        per_axis = self._per_axis
-        # one pass: q̇ = −λ W⁺ e1, the axes in their critical zone (eq 3.9), max |q̇|/v_max
-        qd = []
-        append = qd.append
-        side = None
-        m = 0.0
-        if per_axis is not None:
-            lo_t, hi_t = self._thresholds(per_axis, chain)
-            k = 0
-            for u, w, v, lo_k, hi_k, iv in zip(h0, h1, q, lo_t, hi_t, inv_v, strict=True):
-                d = nlam * (u * y0 + w * y1)
-                append(d)
-                if v >= hi_k:
-                    if side is None:
-                        side = {}
-                    side[k] = 1.0
-                elif v <= lo_k:
-                    if side is None:
-                        side = {}
-                    side[k] = -1.0
-                d = abs(d) * iv
-                if d > m:
-                    m = d
-                k += 1
-        else:
-            for u, w, iv in zip(h0, h1, inv_v, strict=True):
-                d = nlam * (u * y0 + w * y1)
-                append(d)
-                d = abs(d) * iv
-                if d > m:
-                    m = d
+        # q̇ = −λ W⁺ e1 = Hᵀ (−λ G⁻¹ e1): q̇_j = c0 H[0, j] + c1 H[1, j]
+        c0 = nlam * (g00 * e0 + g01 * e1_)
+        c1 = nlam * (g01 * e0 + g11 * e1_)
         cut = _NONE
+        k = -1
         if side:
             ptol = per_axis.tol
-            K = [j for j in side if side[j] * qd[j] > ptol]
-            if K:
-                if len(K) > 1 or chain.n - 2 < 1:
+            scale = 1.0  # max(1, max |q̇_j| over the zone)
+            qk = 0.0
+            for j, sj in side.items():
+                v = c0 * h0[j] + c1 * h1[j]
+                if sj * v > ptol:  # in difficulty: driven further toward its limit
+                    if k >= 0:
+                        return None  # two axes to cut: the general loop
+                    k, qk = j, v
+                v = abs(v)
+                if v > scale:
+                    scale = v
+            if k >= 0:
+                if chain.n - 2 < 1:
                     return None
-                k = K[0]
-                scale = 1.0  # max(1, max |q̇_j| over the zone), without a generator
-                for j in side:
-                    a_ = abs(qd[j])
-                    if a_ > scale:
-                        scale = a_
                 hk0, hk1 = h0[k], h1[k]
                 w0, w1 = g00 * hk0 + g01 * hk1, g01 * hk0 + g11 * hk1  # G⁻¹ H[:, k]
                 pkk = 1.0 - (hk0 * w0 + hk1 * w1)  # P[k, k] = 1 − (W⁺H)[k, k]
                 if not pkk > 1e-12:
                     return None
-                f = -qd[k] / pkk
-                if abs(qd[k] + pkk * f) > 1e-9 * scale:
+                f = -qk / pkk
+                if abs(qk + pkk * f) > 1e-9 * scale:
                     return None
-                # q̇ + P[:, k] f, P[:, k] = e_k − W⁺ H[:, k] (eq 3.14); axis k lands on 0
-                out = []
-                append = out.append
-                m = 0.0
-                for v, u, w, iv in zip(qd, h0, h1, inv_v, strict=True):
-                    d = v - (u * w0 + w * w1) * f
-                    append(d)
-                    d = abs(d) * iv
-                    if d > m:
-                        m = d
-                out[k] = 0.0
-                for j in side:
-                    if j != k and side[j] * out[j] > ptol:
+                # q̇ + P[:, k] f, P[:, k] = e_k − Hᵀ G⁻¹ H[:, k] (eq 3.14): the same
+                # form with c − f G⁻¹ H[:, k]; axis k lands on 0 (set below)
+                c0 -= w0 * f
+                c1 -= w1 * f
+                for j, sj in side.items():
+                    if j != k and sj * (c0 * h0[j] + c1 * h1[j]) > ptol:
                         return None  # cutting k drives another axis: the general loop
-                qd = out
                 cut = _one_axis(k)
+        lo_l, hi_l, inv_v = chain._lists
+        # pass 2: q̇, max |q̇_j| / v_max,j and q + q̇ dt inside the limits
+        qd = []
+        q_new = []
+        append, append_q = qd.append, q_new.append
+        m = 0.0
+        inside = True
+        for u, w, v, iv, lo, hi in zip(h0, h1, q, inv_v, lo_l, hi_l):
+            d = c0 * u + c1 * w
+            append(d)
+            v += d * dt
+            if v > hi or v < lo:
+                inside = False
+            append_q(v)
+            d = abs(d) * iv
+            if d > m:
+                m = d
+        if k >= 0:
+            qd[k] = 0.0
+            q_new[k] = q[k]
         if self.respect_velocity_limits and m > 1.0:
             qd = [v / m for v in qd]
-        q_new = []
-        append = q_new.append
-        for a_, v, lo, hi in zip(q, qd, lo_l, hi_l, strict=True):
-            a_ += v * dt
-            if a_ > hi or a_ < lo:
-                return None  # the hard-limit guard: general path
-            append(a_)
+            q_new = []
+            append_q = q_new.append
+            for v, d, lo, hi in zip(q, qd, lo_l, hi_l):
+                v += d * dt
+                if v > hi or v < lo:
+                    return None  # the hard-limit guard: general path
+                append_q(v)
+        elif not inside:
+            return None  # the hard-limit guard: general path
         return q_new, qd, cut
 
-    def _thresholds(self, per_axis: PerAxisLimits, chain: Chain) -> tuple[list, list]:
-        """The per-axis method's activation thresholds (eq 3.9) of ``chain`` as Python
-        floats, kept for the last (method, chain) pair: the lean tick reads them every
-        tick."""
+    def _zone_lists(self, chain: Chain) -> tuple[PerAxisLimits | None, list, list]:
+        """``(per-axis method or None, its activation thresholds q̄_min, q̄_max (eq 3.9) on
+        ``chain`` as Python floats)``, kept for the last (limits, chain) pair: the lean
+        tick reads them every tick."""
         hit = self._thresholds_for
-        if hit is not None and hit[0] is per_axis and hit[1] is chain:
+        if hit is not None and hit[0] is self.limits and hit[1] is chain:
             return hit[2]
-        _, _, _, lo_t, hi_t = _limits_prepared(per_axis, chain.lower, chain.upper)
-        self._thresholds_for = (per_axis, chain, (lo_t, hi_t))
-        return lo_t, hi_t
+        per_axis = self._per_axis
+        if per_axis is None:
+            val = (None, None, None)
+        else:
+            _, _, _, lo_t, hi_t = _limits_prepared(per_axis, chain.lower, chain.upper)
+            val = (per_axis, lo_t, hi_t)
+        self._thresholds_for = (self.limits, chain, val)
+        return val
 
     def _solve(self, chain, q_full, J, e1, L, ds, err, precision, t, dt, mu=0.0):
         """The chain's joint velocities for the task (e1, L): eq 3.5–3.8 with the
