@@ -30,7 +30,19 @@ Mesa llvmpipe rasterises): the pyrender renderer inside the
   scene's light counts (constants, so llvmpipe unrolls them) instead of uniforms:
   the biggest saving -- CPU per museum frame 36 -> 17 ms (single-sample), same
   pixels (:class:`_LightCountProgram`; a scene whose light counts change gets a
-  program per set of counts);
+  program per set of counts), and with its BRDF evaluated without ``pow`` and with
+  one division instead of four (:data:`_FAST_BRDF`: the same formula, the same
+  pixels to rounding);
+- lights a frame only with the lights that may light something in it: a light
+  with a ``room`` (``director.world.Light.room``, the story key ``room``: the box
+  it lights) is masked to its box in the shader (``in_room``: walls stop light,
+  a lamp never lights the next room through the wall), so a light whose box is
+  outside the view frustum, or two walls away (the camera is inside another
+  light's room that this one's neither is nor touches), lights no visible
+  fragment and is left out -- the shader variant of the remaining light counts
+  (:meth:`LeanPyrenderer._lit_by`; ``lights_used`` names them).  The night
+  grocery's five lights (two shop tubes, two house lamps, the title panels'
+  light) are one to two per frame;
 - binds the camera and the lights **once per shader program per frame** instead of
   once per primitive, and caches uniform locations (pyrender looks every uniform
   up by name at every draw) -- the same shaders, the same uniform values;
@@ -60,8 +72,11 @@ It depends on pyrender 0.1.45 internals (pinned in ``constraints.txt``):
 ``ShaderProgram._program_id`` / ``_bind`` / ``_load``, ``ShaderProgramCache.
 _program_cache`` / ``shader_dir``, the loop text ``i < n_point_lights;`` (and
 directional, spot) of ``shaders/mesh.frag`` (if absent, the loops stay dynamic),
-``Primitive._bind`` / ``_unbind``, and ``OffscreenRenderer._renderer`` /
-``_platform``.  Shadows, SEG, depth-only and
+``Primitive._bind`` / ``_unbind``, ``Scene._path_cache`` and ``Node._matrix`` (a
+root child's pose read without ``get_pose``'s copies), the text of ``compute_brdf``
+in ``mesh.frag`` (:data:`_BRDF_LINES`, else pyrender's is kept) and its lines
+``vec3 radiance = attenuation * ..._lights[i].color;`` (the room masks), and
+``OffscreenRenderer._renderer`` / ``_platform``.  Shadows, SEG, depth-only and
 normals passes go through pyrender's own ``_forward_pass`` (only the framebuffer
 is ours).  ``tests/test_director_render.py`` checks the lean pass against
 pyrender's own pass pixel for pixel.
@@ -160,6 +175,23 @@ def _quad_mesh(shape: Quad, color, emissive: bool = False) -> pyrender.Mesh:
 
 _LEAN_FLAGS = RenderFlags.OFFSCREEN | RenderFlags.RGBA  # the only flags of the lean pass
 _LIGHT_LOOPS = ("n_directional_lights", "n_spot_lights", "n_point_lights")
+_LIGHT_ARRAYS = ("directional_lights", "point_lights", "spot_lights")
+_NO_ROOM = ((-1e30, -1e30, -1e30), (1e30, 1e30, 1e30))  # a light without a room: everywhere
+_ROOM_FUNCTION = """
+uniform vec3 directional_room_lo[{d}];
+uniform vec3 directional_room_hi[{d}];
+uniform vec3 point_room_lo[{p}];
+uniform vec3 point_room_hi[{p}];
+uniform vec3 spot_room_lo[{s}];
+uniform vec3 spot_room_hi[{s}];
+// 1 inside the light's room box (lo <= frag_position <= hi), else 0
+float in_room(vec3 lo, vec3 hi)
+{{
+    vec3 s = step(lo, frag_position) * step(frag_position, hi);
+    return s.x * s.y * s.z;
+}}
+
+void main()"""
 
 
 class _LightCountProgram(ShaderProgram):
@@ -168,9 +200,12 @@ class _LightCountProgram(ShaderProgram):
     them instead of running a dynamic loop over SIMD lanes -- the same arithmetic,
     the same pixels, half the fragment cost on the museum story."""
 
-    def __init__(self, *a, light_counts: tuple[int, int, int], **kw):
-        super().__init__(*a, **kw)
+    def __init__(self, *a, light_counts: tuple[int, int, int], rooms: bool = False, **kw):
         self.light_counts = light_counts
+        self.rooms = bool(rooms)
+        self.has_rooms = False  # True once mesh.frag was compiled with its rooms
+        self.fast_brdf = False  # True once compiled with _FAST_BRDF
+        super().__init__(*a, **kw)
 
     def _load(self, shader_filename):
         text = super()._load(shader_filename)
@@ -180,7 +215,74 @@ class _LightCountProgram(ShaderProgram):
                 if loop not in text:  # not the shader of pyrender 0.1.45: keep it dynamic
                     return super()._load(shader_filename)
                 text = text.replace(loop, f"i < {int(n)};")
+            text = _with_fast_brdf(text)
+            self.fast_brdf = "one division" in text
+            if self.rooms:
+                text = _with_rooms(text, self.light_counts)
+                self.has_rooms = "in_room(" in text
         return text
+
+
+# pyrender 0.1.45's compute_brdf (mesh.frag), the lines it must hold to be replaced
+_BRDF_LINES = ("vec3 F = specular_reflection(info);", "float G = geometric_occlusion(info);",
+               "float D = microfacet_distribution(info);",
+               "vec3 diffuse_contrib = (1.0 - F) * c_diff / PI;",
+               "vec3 spec_contrib = F * G * D / (4.0 * nl * nv + 0.001);",
+               "vec3 color = nl * radiance * (diffuse_contrib + spec_contrib);")
+_FAST_BRDF = """vec3 compute_brdf(vec3 n, vec3 v, vec3 l,
+                  float roughness, float metalness,
+                  vec3 f0, vec3 c_diff, vec3 albedo,
+                  vec3 radiance)
+{
+    // pyrender's BRDF, the same terms evaluated with one division and no pow:
+    // F = f0 + (1 - f0) (1 - v.h)^5 (Schlick), G = g1 g2 (Smith, k = (r + 1)^2 / 8),
+    // D = a2 / (pi d^2) (GGX, a = r^2), spec = F G D / (4 nl nv + 0.001)
+    vec3 h = normalize(l + v);
+    float nl = clamp(dot(n, l), 0.001, 1.0);
+    float nv = clamp(abs(dot(n, v)), 0.001, 1.0);
+    float nh = clamp(dot(n, h), 0.0, 1.0);
+    float vh = clamp(dot(v, h), 0.0, 1.0);
+    float x = clamp(1.0 - vh, 0.0, 1.0);
+    float x2 = x * x;
+    vec3 F = f0 + (1.0 - f0) * (x2 * x2 * x);
+    float r = roughness + 1.0;
+    float k = r * r / 8.0;
+    float a = roughness * roughness;
+    float a2 = a * a;
+    float d = nh * nh * (a2 - 1.0) + 1.0;
+    float gd = (nv * nl * a2) / ((nv * (1.0 - k) + k) * (nl * (1.0 - k) + k)
+                                 * PI * d * d * (4.0 * nl * nv + 0.001));
+    return nl * radiance * ((1.0 - F) * c_diff / PI + F * gd);
+}
+
+"""
+
+
+def _with_fast_brdf(text: str) -> str:
+    """``mesh.frag`` with pyrender's ``compute_brdf`` (Cook-Torrance: Schlick's
+    Fresnel with ``pow(x, 5.0)``, Smith's G, GGX's D: four divisions and a pow per
+    light and fragment, llvmpipe computing pow as exp2(log2)) replaced by the same
+    formula evaluated with one division and multiplications: the same picture to
+    rounding (``tests/test_director_render.py`` compares), ~10% less CPU per grocery
+    frame.  Unchanged when the text is not pyrender 0.1.45's."""
+    start, end = text.find("vec3 compute_brdf("), text.find("float texture2DCompare(")
+    if start < 0 or end < start or not all(ln in text[start:end] for ln in _BRDF_LINES):
+        return text
+    return text[:start] + _FAST_BRDF + text[end:]
+
+
+def _with_rooms(text: str, counts: tuple[int, int, int]) -> str:
+    """``mesh.frag`` with every light's radiance multiplied by ``in_room(lo, hi)`` of
+    its room box (uniform arrays beside the lights'); unchanged when the text is not
+    pyrender 0.1.45's (the caller then knows: no ``in_room`` in it)."""
+    lines = [f"vec3 radiance = attenuation * {a}[i].color;" for a in _LIGHT_ARRAYS]
+    if text.count("void main()") != 1 or not all(ln in text for ln in lines):
+        return text
+    for ln, a in zip(lines, _LIGHT_ARRAYS):
+        kind = a.split("_")[0]
+        text = text.replace(ln, ln[:-1] + f" * in_room({kind}_room_lo[i], {kind}_room_hi[i]);")
+    n_d, n_s, n_p = (max(1, int(n)) for n in counts)  # (directional, spot, point)
+    return text.replace("void main()", _ROOM_FUNCTION.strip("\n").format(d=n_d, p=n_p, s=n_s))
 
 
 class _LeanProgramCache(ShaderProgramCache):
@@ -188,6 +290,7 @@ class _LeanProgramCache(ShaderProgramCache):
     ``mesh.frag`` programs are specialised to those light counts."""
 
     light_counts: tuple[int, int, int] | None = None
+    rooms = False  # the lights have room boxes: mesh.frag masks each light by its box
 
     def get_program(self, vertex_shader, fragment_shader, geometry_shader=None,
                     defines=None):
@@ -196,7 +299,7 @@ class _LeanProgramCache(ShaderProgramCache):
                                        defines)
         defines = dict(defines or {})
         key = ("lean", OpenGL.contextdata.getContext(), vertex_shader, geometry_shader,
-               self.light_counts, tuple(sorted(defines.items())))
+               self.light_counts, tuple(sorted(defines.items())), self.rooms)
         prog = self._program_cache.get(key)
         if prog is None:
             path = os.path.join
@@ -205,7 +308,7 @@ class _LeanProgramCache(ShaderProgramCache):
                 fragment_shader=path(self.shader_dir, fragment_shader),
                 geometry_shader=(None if geometry_shader is None
                                  else path(self.shader_dir, geometry_shader)),
-                defines=defines, light_counts=self.light_counts)
+                defines=defines, light_counts=self.light_counts, rooms=self.rooms)
         return prog
 _RAW_GL = None
 
@@ -230,7 +333,8 @@ def _raw_gl():
         ufv = {k: fn(f"glUniform{k}fv", c_int, c_int, c_void_p) for k in (1, 2, 3, 4)}
         _RAW_GL = types.SimpleNamespace(
             umat4=fn("glUniformMatrix4fv", c_int, c_int, c_ubyte, c_void_p),
-            u1f=fn("glUniform1f", c_int, c_float), ufv=ufv,
+            u1f=fn("glUniform1f", c_int, c_float), u1i=fn("glUniform1i", c_int, c_int),
+            ufv=ufv,
             bind_vao=fn("glBindVertexArray", c_uint),
             draw_elements=fn("glDrawElementsInstanced", c_uint, c_int, c_uint, c_void_p,
                              c_int),
@@ -238,7 +342,6 @@ def _raw_gl():
     return _RAW_GL
 
 
-_UNIFORM_V = {1: gl.glUniform1fv, 2: gl.glUniform2fv, 3: gl.glUniform3fv, 4: gl.glUniform4fv}
 
 
 class LeanPyrenderer(_PyRenderer):
@@ -257,6 +360,9 @@ class LeanPyrenderer(_PyRenderer):
         self._spheres: dict[int, tuple[float, float, float, float]] = {}
         self._mat_uniforms: dict[int, tuple[object, int, list]] = {}
         self._drawn: list = []  # (node, pose) the last lean pass drew, in order
+        # light node -> (lo, hi) of the box it lights (director's Renderer fills it)
+        self.light_rooms: dict = {}
+        self._lights_used: list = []  # light nodes the last lean pass lit with
 
     def delete(self):
         super().delete()
@@ -354,38 +460,79 @@ class LeanPyrenderer(_PyRenderer):
 
     # -- the lean colour pass ----------------------------------------------------------
     def _set(self, program, name: str, value) -> None:
-        """``ShaderProgram.set_uniform`` with the location cached (same conversions;
-        unknown uniforms and None are skipped, as pyrender does)."""
+        """``ShaderProgram.set_uniform`` with the location cached and the GL entry
+        points called directly (``_raw_gl``; same conversions: float32 vectors and
+        matrices, the latter transposed; unknown uniforms and None are skipped, as
+        pyrender does)."""
         locs = self._locs.setdefault(program._program_id, {})
         loc = locs.get(name)
         if loc is None:
             loc = locs[name] = int(gl.glGetUniformLocation(program._program_id, name))
         if loc < 0 or value is None:
             return
+        raw = _raw_gl()
         if isinstance(value, np.ndarray):
-            if value.ndim == 2:
-                gl.glUniformMatrix4fv(loc, 1, gl.GL_TRUE, value.astype(np.float32))
+            v = np.ascontiguousarray(value, dtype=np.float32)
+            if v.ndim == 2:
+                raw.umat4(loc, 1, 1, v.ctypes.data)
             else:
-                _UNIFORM_V[value.shape[0]](loc, 1, value.astype(np.float32))
+                raw.ufv[v.shape[0]](loc, 1, v.ctypes.data)
         elif isinstance(value, float):
-            gl.glUniform1f(loc, value)
+            raw.u1f(loc, value)
         elif isinstance(value, int):
-            gl.glUniform1i(loc, int(value))
+            raw.u1i(loc, int(value))
 
-    def _light_uniforms(self, scene) -> list[tuple[str, object]] | None:
-        """The lighting uniforms of ``_bind_lighting`` (no shadows), or None when a
-        light type has more lights than the shader takes (pyrender then picks the
-        nearest per object: left to pyrender)."""
+    def _lit_by(self, scene, planes, cam_pos=None) -> list:
+        """The light nodes that may light something in view.  A light with a room box
+        lights nothing outside it (its shader term is masked to the box), so it is
+        dropped -- the same pixels, one light loop fewer per fragment -- when its box
+        lies wholly outside one of the view frustum's planes, or when the camera is
+        inside a room (the box of another light) that the light's room neither is
+        nor touches: rooms are closed, but for openings into the rooms they touch
+        (a doorway), so a room two walls away is hidden.  Lights without a room are
+        all kept."""
+        rooms = self.light_rooms
+        here = [] if cam_pos is None else [
+            (lo, hi) for lo, hi in {(tuple(lo), tuple(hi)) for lo, hi in rooms.values()}
+            if all(a <= c <= b for a, c, b in zip(lo, cam_pos, hi))]
+        kept = []
+        for node in scene.light_nodes:
+            room = rooms.get(node)
+            if room is not None:
+                lo, hi = room
+                # the box's corner farthest along each plane's normal (the p-vertex)
+                far = np.where(planes[:, :3] >= 0.0, hi, lo)
+                if ((far * planes[:, :3]).sum(axis=1) + planes[:, 3] < 0.0).any():
+                    continue
+                if here and not any((lo <= np.add(c_hi, 1e-6)).all()
+                                    and (np.subtract(c_lo, 1e-6) <= hi).all()
+                                    for c_lo, c_hi in here):
+                    continue
+            kept.append(node)
+        return kept
+
+    def _light_uniforms(self, scene, planes=None, cam_pos=None
+                        ) -> list[tuple[str, object]] | None:
+        """The lighting uniforms of ``_bind_lighting`` (no shadows) for the lights
+        that may light something in view (:meth:`_lit_by`; all without ``planes``),
+        their room boxes when the scene's lights have rooms, or None when a light
+        type has more lights than the shader takes (pyrender then picks the nearest
+        per object: left to pyrender)."""
         mx = self._compute_max_n_lights(RenderFlags.NONE)
-        n_d, n_s, n_p = (len(scene.directional_light_nodes), len(scene.spot_light_nodes),
-                         len(scene.point_light_nodes))
+        nodes = (list(scene.light_nodes) if planes is None
+                 else self._lit_by(scene, planes, cam_pos))
+        n_d = sum(isinstance(n.light, DirectionalLight) for n in nodes)
+        n_s = sum(isinstance(n.light, SpotLight) for n in nodes)
+        n_p = sum(isinstance(n.light, PointLight) for n in nodes)
         if n_d > mx[0] or n_s > mx[1] or n_p > mx[2]:
             return None
+        self._lights_used = nodes
         out: list[tuple[str, object]] = [
             ("ambient_light", scene.ambient_light), ("n_directional_lights", n_d),
             ("n_spot_lights", n_s), ("n_point_lights", n_p)]
         count = {"p": 0, "s": 0, "d": 0}
-        for node in scene.light_nodes:
+        rooms = self.light_rooms if self._program_cache.rooms else None
+        for node in nodes:
             light, pose = node.light, scene.get_pose(node)
             position, direction = pose[:3, 3], -pose[:3, 2]
             if isinstance(light, PointLight):
@@ -406,30 +553,54 @@ class LeanPyrenderer(_PyRenderer):
                 count["d"] += 1
                 out.append((b + "direction", direction))
             out += [(b + "color", light.color), (b + "intensity", float(light.intensity))]
+            if rooms is not None:
+                lo, hi = rooms.get(node, _NO_ROOM)
+                kind, k = b.split("_lights[")  # "point", "0]."
+                out += [(f"{kind}_room_lo[{k[:-1]}", np.array(lo, np.float32)),
+                        (f"{kind}_room_hi[{k[:-1]}", np.array(hi, np.float32))]
         return out
 
+    @property
+    def lights_used(self) -> list[str]:
+        """Names of the lights the last lean pass lit with (those that may light
+        something in view)."""
+        return sorted(n.name for n in self._lights_used)
+
+    @staticmethod
+    def _frustum_planes(V, P) -> np.ndarray:
+        """The six planes (n, d) of the view frustum, n pointing inward and of unit
+        length (Gribb & Hartmann's extraction from ``P V``): n.x + d >= 0 inside."""
+        M = P @ V
+        planes = np.vstack([M[3] + M[0], M[3] - M[0], M[3] + M[1], M[3] - M[1],
+                            M[3] + M[2], M[3] - M[2]])
+        return planes / np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
+
     def _forward_pass(self, scene, flags, seg_node_map=None):
-        lights = (self._light_uniforms(scene)
-                  if self.lean and not flags & ~_LEAN_FLAGS else None)
-        if lights is None:
+        if not self.lean or flags & ~_LEAN_FLAGS:
             return super()._forward_pass(scene, flags, seg_node_map)
-        self._configure_forward_pass_viewport(flags)
-        gl.glClearColor(*scene.bg_color)
-        gl.glClear(gl.GL_COLOR_BUFFER_BIT | gl.GL_DEPTH_BUFFER_BIT)
-        gl.glEnable(gl.GL_MULTISAMPLE)
-        gl.glEnable(gl.GL_BLEND)
-        gl.glDisable(gl.GL_PROGRAM_POINT_SIZE)
-        gl.glPolygonMode(gl.GL_FRONT_AND_BACK, gl.GL_FILL)
         V, P = self._get_camera_matrices(scene)
-        cam_pos = scene.get_pose(scene.main_camera_node)[:3, 3]
-        counts = {name: value for name, value in lights[1:4]}
-        self._program_cache.light_counts = tuple(counts[n] for n in _LIGHT_LOOPS)
+        planes = self._frustum_planes(V, P)
+        self._program_cache.rooms = any(n in self.light_rooms for n in scene.light_nodes)
         try:
-            return self._lean_pass(scene, flags, V, P, cam_pos, lights)
+            cam_pos = scene.get_pose(scene.main_camera_node)[:3, 3]
+            lights = self._light_uniforms(scene, planes, cam_pos)
+            if lights is None:
+                return super()._forward_pass(scene, flags, seg_node_map)
+            self._configure_forward_pass_viewport(flags)
+            gl.glClearColor(*scene.bg_color)
+            gl.glClear(gl.GL_COLOR_BUFFER_BIT | gl.GL_DEPTH_BUFFER_BIT)
+            gl.glEnable(gl.GL_MULTISAMPLE)
+            gl.glEnable(gl.GL_BLEND)
+            gl.glDisable(gl.GL_PROGRAM_POINT_SIZE)
+            gl.glPolygonMode(gl.GL_FRONT_AND_BACK, gl.GL_FILL)
+            counts = {name: value for name, value in lights[1:4]}
+            self._program_cache.light_counts = tuple(counts[n] for n in _LIGHT_LOOPS)
+            return self._lean_pass(scene, flags, V, P, planes, cam_pos, lights)
         finally:
             self._program_cache.light_counts = None
+            self._program_cache.rooms = False
 
-    def _lean_nodes(self, scene, V, P, cam_pos) -> list:
+    def _lean_nodes(self, scene, planes, cam_pos) -> list:
         """(node, pose) of the visible mesh nodes inside the view frustum, in drawing
         order: opaque nodes nearest first (llvmpipe's early depth test then skips the
         shading of hidden fragments; pyrender draws them farthest first), then the
@@ -438,10 +609,15 @@ class LeanPyrenderer(_PyRenderer):
         (Gribb & Hartmann's plane extraction from ``P V``); instanced meshes are
         always drawn (their bounds ignore the instances' rotations)."""
         nodes, poses = [], []
+        paths = scene._path_cache
         for node in scene.mesh_nodes:
             if node.mesh.is_visible:
                 nodes.append(node)
-                poses.append(scene.get_pose(node))
+                path, m = paths.get(node), node._matrix
+                if path is not None and len(path) == 2 and m is not None:
+                    poses.append(m)  # a child of the root: its pose is its matrix
+                else:
+                    poses.append(scene.get_pose(node))
         if not nodes:
             return []
         Ps = np.array(poses)
@@ -450,10 +626,6 @@ class LeanPyrenderer(_PyRenderer):
         R = Ps[:, :3, :3]
         centre = np.einsum("nij,nj->ni", R, cr[:, :3]) + Ps[:, :3, 3]
         radius = cr[:, 3] * np.sqrt((R * R).sum(axis=1).max(axis=1))
-        M = P @ V
-        planes = np.vstack([M[3] + M[0], M[3] - M[0], M[3] + M[1], M[3] - M[1],
-                            M[3] + M[2], M[3] - M[2]])
-        planes /= np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
         dist = centre @ planes[:, :3].T + planes[:, 3]
         inside = (dist >= -radius[:, None]).all(axis=1) | np.isinf(radius)
         d_cam = np.linalg.norm(centre - cam_pos, axis=1)
@@ -484,13 +656,13 @@ class LeanPyrenderer(_PyRenderer):
         self._spheres[id(mesh)] = sph
         return sph
 
-    def _lean_pass(self, scene, flags, V, P, cam_pos, lights):
+    def _lean_pass(self, scene, flags, V, P, planes, cam_pos, lights):
         ready: set[int] = set()  # programs whose camera and light uniforms are set
         program = None
         state: dict[str, object] = {}
         raw = _raw_gl()
-        light_counts = self._program_cache.light_counts
-        drawn = self._lean_nodes(scene, V, P, cam_pos)
+        light_counts = (self._program_cache.light_counts, self._program_cache.rooms)
+        drawn = self._lean_nodes(scene, planes, cam_pos)
         self._drawn = drawn
         for node, pose in drawn:
             m32 = np.ascontiguousarray(pose, dtype=np.float32)
@@ -518,6 +690,7 @@ class LeanPyrenderer(_PyRenderer):
                     state[pid] = None
                     continue
                 self._draw_plain(raw, prim, m32, prog, state)
+        raw.bind_vao(0)  # the plain draws leave their vertex array bound
         if program is not None:
             program._unbind()
         gl.glFlush()
@@ -558,7 +731,6 @@ class LeanPyrenderer(_PyRenderer):
             raw.draw_elements(prim.mode, prim.indices.size, gl.GL_UNSIGNED_INT, None, n)
         else:
             raw.draw_arrays(prim.mode, 0, len(prim.positions), n)
-        raw.bind_vao(0)
 
     def _gl_state(self, mat, prim, state: dict) -> None:
         """Blending, polygon mode, face culling and point size for a primitive, set
@@ -675,6 +847,7 @@ class Renderer:
         self.object_nodes: dict[str, pyrender.Node] = {}
         self.light_nodes: dict[str, pyrender.Node] = {}
         self._seg_map: dict[pyrender.Node, tuple[int, int, int]] = {}
+        self._light_rooms: dict[pyrender.Node, tuple[np.ndarray, np.ndarray]] = {}
         self._cam = pyrender.PerspectiveCamera(yfov=1.0, znear=0.05, zfar=200.0)
         self._cam_node = self.scene.add(self._cam, name="__camera__")
         self._top = pyrender.OrthographicCamera(xmag=1.0, ymag=1.0, znear=0.01, zfar=500.0)
@@ -686,6 +859,7 @@ class Renderer:
             off._platform.make_current()
             off._renderer.delete()
             off._renderer = LeanPyrenderer(width, height, samples=self.msaa)
+            off._renderer.light_rooms = self._light_rooms  # the same dict, kept filled
             off._platform.make_uncurrent()
 
     def _add_object(self, obj) -> None:
@@ -718,7 +892,11 @@ class Renderer:
             light = pyrender.SpotLight(color=color, intensity=li.intensity,
                                        innerConeAngle=math.radians(li.inner_cone_deg),
                                        outerConeAngle=math.radians(li.outer_cone_deg))
-        self.light_nodes[li.name] = self.scene.add(light, name=li.name, pose=li.pose @ CV_TO_GL)
+        node = self.scene.add(light, name=li.name, pose=li.pose @ CV_TO_GL)
+        self.light_nodes[li.name] = node
+        if getattr(li, "room", None) is not None:
+            self._light_rooms[node] = (np.asarray(li.room[0], float),
+                                       np.asarray(li.room[1], float))
 
     # -- per frame -------------------------------------------------------------
     def sync(self) -> None:
