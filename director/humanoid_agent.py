@@ -25,7 +25,7 @@ from servo.features import Line
 from servo.humanoid.eyelids import Eyelids
 from servo.humanoid.gaze import GazeServo, GazeTask, PointLine, look_at_point
 from servo.humanoid.locomotion import Locomotion
-from servo.humanoid.model import HUMAN_CHAINS, Humanoid
+from servo.humanoid.model import HUMAN_CHAINS, HUMAN_GAZE_RANGES_DEG, Humanoid
 from servo.humanoid.realism import HumanSpeedLimits, RestPosture, human_paced_step
 from servo.humanoid.saccade import MainSequence, Saccade, eye_angles, slerp
 from servo.law import TaskStatus
@@ -67,14 +67,23 @@ def _eye_angles(r00, r01, r02, r10, r11, r12, r20, r21, r22, x, y, z) -> tuple[f
 
 class BodyRest:
     """Least effort with a say per joint (thesis eq 3.29-3.30, weighted): ``e2 = w (q -
-    0)`` over the head servo's chain, the weights heavy on the lumbar joints and light on
-    the neck, so that in the null space of the head task the trunk returns upright and the
-    neck carries the gaze ("the torso stays upright while looking")."""
+    0)`` over the head servo's chain, the weights heavy on the trunk and light on the
+    neck, so that in the null space of the head task the trunk returns upright and the
+    neck carries the gaze ("the torso stays upright while looking").
+
+    The null-space motion settles where the weighted efforts balance: trading trunk
+    flexion for neck flexion stops when ``w_trunk q_trunk ≈ w_neck q_neck``, so the
+    trunk keeps ``w_neck / w_trunk`` of the neck's angle -- 1/25 here (a 35 deg neck
+    flexion leaves the trunk ≈ 1.5 deg forward; the weights were 6, 2.5, 0.6 before:
+    ≈ 25 %, a trunk bent 8-10 deg at every look down).  The twist of the thorax weighs
+    less, so a look far to the side turns the shoulders a little too.  ``λ w dt`` stays
+    below 1 (λ = 6/s, dt = 0.04 s): the pull does not overshoot."""
 
     name = "body_rest"
 
-    #: weights by joint-name prefix (the rest are 1)
-    WEIGHTS = {"middle_lumbar": 6.0, "middle_thoracic": 2.5, "middle_cervical": 0.6}
+    #: weights by joint-name prefix, the first match wins (the rest are 1)
+    WEIGHTS = {"middle_lumbar": 4.0, "middle_thoracic_Y": 1.5, "middle_thoracic": 4.0,
+               "middle_cervical": 0.16}
 
     def __init__(self, chain):
         self.w = np.array([next((v for k, v in self.WEIGHTS.items() if n.startswith(k)), 1.0)
@@ -286,15 +295,11 @@ class HumanoidAgent:
     #: the main sequence of the saccades (servo.humanoid.saccade)
     SEQUENCE = MainSequence()
 
-    #: the gaze's joint ranges (deg; human.urdf's 10dof chain, Z = flexion, negative
-    #: forward; X = lateral bend; Y = twist): looking moves the trunk a little and the
-    #: neck within its ranges of motion (flexion 50, extension 40, rotation 75, lateral
-    #: 30) -- the URDF's own allow a 45 deg forward bend of the lumbar spine alone, an
-    #: actor looking at the counter in front of her bent over it from the waist
-    GAZE_RANGES_DEG = {"middle_lumbar_Z": (-10, 6), "middle_lumbar_X": (-6, 6),
-                       "middle_thoracic_Z": (-10, 6), "middle_thoracic_X": (-6, 6),
-                       "middle_thoracic_Y": (-30, 30), "middle_cervical_Z": (-50, 40),
-                       "middle_cervical_X": (-30, 30), "middle_cervical_Y": (-75, 75)}
+    #: the gaze's joint ranges (deg): a person's trunk and neck for a gaze task, in the
+    #: sign convention written in servo.humanoid.model (``*_Z`` flexion positive
+    #: forward) -- the URDF's own allow a 45 deg backward and 180 deg forward bend of
+    #: the lumbar spine alone
+    GAZE_RANGES_DEG = HUMAN_GAZE_RANGES_DEG
 
     def gaze_chain(self):
         """The head servo's chain (:data:`HEAD_JOINTS`) within :data:`GAZE_RANGES_DEG`."""
@@ -334,7 +339,11 @@ class HumanoidAgent:
             return p
         x = min(max((t - t0) / tau, 0.0), 1.0)
         s = x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
-        return self._eye_pos + r * slerp(h0, self._head_reach(d / r), s)
+        u = slerp(h0, self._head_reach(d / r), s)
+        # on its way the head stays within its reach too: the great circle between two
+        # directions far apart (a look from one side to the other, the body turning)
+        # dips below the head's lowest elevation
+        return self._eye_pos + r * (u if s >= 1.0 else self._head_reach(u))
 
     #: the head's reach (deg) about the body's vertical -- trunk twist 30 + neck 75
     #: (GAZE_RANGES_DEG), less a margin: a gaze target beyond it is looked at with the
@@ -343,10 +352,19 @@ class HumanoidAgent:
     #: every joint to its limit, the trunk leaning sideways and the head rolling
     #: (issue 9: Donders/Listing, the torso upright while looking)
     HEAD_AZIMUTH_DEG = 95.0
+    #: the head's lowest elevation (deg) facing forward: a look further down is the
+    #: eyes' (up to their -28 deg in the orbit: 68 deg below the horizon in all), as a
+    #: person looking at a shelf, a counter or a phone lowers the eyes and flexes the
+    #: neck rather than folding over.  Aiming the head itself lower put its task out of
+    #: the neck's and trunk's ranges (HUMAN_GAZE_RANGES_DEG): the trunk bent to its
+    #: limit, and the head's servo, its axes at their limits, stopped the gaze as
+    #: impossible though the eyes could have taken up the rest (issue 10: the shop's
+    #: search then never converged on a low spot of the shelf, so never saw the cookies)
+    HEAD_MIN_ELEVATION_DEG = -40.0
     #: turned far round, the neck's flexion axis is twisted with it: looking down there
     #: would bend the trunk sideways -- the head pitches less, the eyes more.  The
-    #: head's lowest elevation (deg): free up to TURNED_FROM_DEG of azimuth, then
-    #: rising linearly to TURNED_MIN_ELEVATION_DEG at HEAD_AZIMUTH_DEG
+    #: head's lowest elevation (deg): HEAD_MIN_ELEVATION_DEG up to TURNED_FROM_DEG of
+    #: azimuth, then rising linearly to TURNED_MIN_ELEVATION_DEG at HEAD_AZIMUTH_DEG
     TURNED_FROM_DEG = 60.0
     TURNED_MIN_ELEVATION_DEG = -15.0
 
@@ -363,13 +381,15 @@ class HumanoidAgent:
         el = math.asin(max(-1.0, min(1.0, uy)))
         amax = math.radians(self.HEAD_AZIMUTH_DEG)
         a0 = math.radians(self.TURNED_FROM_DEG)
+        e0 = math.radians(self.HEAD_MIN_ELEVATION_DEG)
+        e1 = math.radians(self.TURNED_MIN_ELEVATION_DEG)
         w = min(1.0, max(0.0, (abs(az) - a0) / (amax - a0)))
-        elo = -0.5 * math.pi + w * (math.radians(self.TURNED_MIN_ELEVATION_DEG) + 0.5 * math.pi)
+        elo = e0 + w * (e1 - e0)
         if abs(az) <= amax and el >= elo:
             return u
         az = min(max(az, -amax), amax)
         w = min(1.0, max(0.0, (abs(az) - a0) / (amax - a0)))
-        elo = -0.5 * math.pi + w * (math.radians(self.TURNED_MIN_ELEVATION_DEG) + 0.5 * math.pi)
+        elo = e0 + w * (e1 - e0)
         el = max(el, elo)
         ce = math.cos(el)
         f, lt = ce * math.cos(az), ce * math.sin(az)
@@ -588,6 +608,17 @@ class HumanoidAgent:
         qh0 = self._head_q(self.q)
         rows = self._head_pose(qh0)
         self._eye_pos = np.array((rows[0][3], rows[1][3], rows[2][3]))
+        t0, tau, _ = self._head_shift
+        if t < t0 + tau and self._head_behind(rows, t):
+            # the body turned faster than the head followed: its target went behind the
+            # head's image plane, where the head's servo cannot act (its task is
+            # impossible there, nothing moves) -- the shift goes on from where the head
+            # looks now
+            h_now = np.array((rows[0][2], rows[1][2], rows[2][2]))
+            d = np.asarray(self._gaze_fn(t), dtype=float) - self._eye_pos
+            u = self._head_reach(d / max(float(np.linalg.norm(d)), 1e-12))
+            amp = math.degrees(math.acos(float(np.clip(h_now @ u, -1.0, 1.0))))
+            self._head_shift = (float(t), self.head_duration(amp), h_now)
         if self._horizon_pending and t >= self._head_shift[0] + self._head_shift[1]:
             self._horizon_pending = False
             self.head_servo.set_task(self._horizon_task())
@@ -625,11 +656,29 @@ class HumanoidAgent:
         landed = sac is None or t + dt >= sac.end
         if landed and err < self._precision:
             status = TaskStatus.CONVERGED
-        elif hstatus is TaskStatus.IMPOSSIBLE and landed:
+        elif (landed and (hstatus is TaskStatus.IMPOSSIBLE or self._head_rest is not None)
+              and self._eyes_at_limit(yaw, pitch)):
+            # the gaze is impossible only when the eyes, at their limit in the orbit,
+            # cannot take up what the head (stopped, or at rest at its reach) leaves:
+            # a head stopped with the eyes still free is no reason to give up
             status = TaskStatus.IMPOSSIBLE
+            hreason = hreason or "the target is beyond the eyes' reach with the head at its own"
         else:
             status = TaskStatus.RUNNING
         self._gaze_status(status, math.tan(min(err, 1.5)), hreason)
+
+    def _head_behind(self, rows, t: float) -> bool:
+        """Whether the head's target at ``t`` is less than 0.1 of its distance in front
+        of the head's image plane (``rows``: the head's pose)."""
+        v = self._head_virtual(t) - self._eye_pos
+        depth = rows[0][2] * v[0] + rows[1][2] * v[1] + rows[2][2] * v[2]
+        return depth < 0.1 * float(np.linalg.norm(v))
+
+    def _eyes_at_limit(self, yaw: float, pitch: float) -> bool:
+        """Whether an eye angle is at its limit (within 1e-6 rad)."""
+        (ylo, plo), (yhi, phi) = self._eye_lim_f
+        return (yaw <= ylo + 1e-6 or yaw >= yhi - 1e-6
+                or pitch <= plo + 1e-6 or pitch >= phi - 1e-6)
 
     def lids(self) -> np.ndarray:
         """(opening, upper lid angle, lower lid angle) -- :mod:`servo.humanoid.eyelids`."""

@@ -233,3 +233,39 @@ def test_the_handset_goes_back_on_its_base_after_the_call(mistress_run, story):
     # in between, it was at Jean's ear: the call really happened
     k_call = rec.index_at(_scene_time(mistress_run, "OnThePhone") + 2.0)
     assert P[k_call, 2, 3] > 1.4
+
+
+def test_jean_and_sara_look_down_with_eyes_and_neck_not_folded_in_two(
+        default_run, mistress_run, story):
+    """Issue 10: at the shelf, the counter, the sofa and the telephone, the head pitches
+    at most 41 deg down and the trunk bends at most 9 deg forward (the gaze's rest
+    posture keeps it near upright: over the shop's search and the call, 5 deg at most on
+    the median); the eyes take the rest of a look down.  Before: Jean's head 52-65 deg
+    down, his trunk at its 12 deg limit.  And the gaze still reaches what the hand
+    takes: the cookies are picked (test above) and the handset (the gaze error under
+    2 deg while Jean takes it)."""
+    from director.humanoid_agent import actor_humanoid
+    from director.recording import Recording
+    from servo.humanoid.posture import posture_series
+
+    for run in (default_run, mistress_run):
+        rec = Recording.open(run / "recording")
+        t = np.asarray(rec.times)
+        for name in ("jean", "sara"):
+            h = actor_humanoid(next(a for a in story.actors if a.name == name))
+            s = posture_series(h, rec.joints(name))
+            assert s["head_pitch"].max() <= 41.0, (run, name, s["head_pitch"].max())
+            assert s["trunk_flexion"].max() <= 9.0, (run, name, s["trunk_flexion"].max())
+        h = actor_humanoid(next(a for a in story.actors if a.name == "jean"))
+        s = posture_series(h, rec.joints("jean"))
+        scenes = ["ShopWalk", "TakeCookies"] + (["TakeHandset", "OnThePhone"]
+                                                if run == mistress_run else [])
+        for scene in scenes:
+            t0 = _scene_time(run, scene)
+            w = (t >= t0) & (t < t0 + 3.0)
+            assert np.median(s["trunk_flexion"][w]) <= 5.0, (scene, s["trunk_flexion"][w])
+    rec = Recording.open(mistress_run / "recording")
+    err = rec.signal("jean.gaze_error")
+    t0, t1 = _scene_time(mistress_run, "TakeHandset"), _scene_time(mistress_run, "OnThePhone")
+    window = err[rec.index_at(t0):rec.index_at(t1) + 1]
+    assert np.nanmin(window) < math.tan(math.radians(2.0))

@@ -8,7 +8,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from servo.humanoid.model import HumanoidError, load_humanoid, robots_dir
+from servo.humanoid.model import (
+    HUMAN_CHAINS,
+    HUMAN_GAZE_RANGES_DEG,
+    HumanoidError,
+    load_humanoid,
+    robots_dir,
+)
 
 TALOS = "talos_data/robots/talos_reduced.urdf"
 
@@ -69,6 +75,47 @@ def test_eye_joint_signs(human):
     q[human.q_index("eye_pitch")] = 0.3
     z = human.eyes_pose(q)[:3, 2]
     assert z[1] > 0.25  # positive pitch looks up (+Y)
+
+
+@pytest.mark.parametrize("level", ["middle_lumbar", "middle_thoracic", "middle_cervical"])
+def test_trunk_and_neck_joint_signs_by_forward_kinematics(human, level):
+    """The convention of servo.humanoid.model, by Pinocchio FK on human.urdf: ``*_Z``
+    positive is flexion -- the gaze pitches down and the eyes go forward and down;
+    ``*_X`` positive bends to the right (+Z); ``*_Y`` positive turns the face left."""
+    q0 = human.q_neutral.copy()
+    M0 = human.eyes_pose(q0)
+    for axis in "ZXY":
+        if f"{level}_{axis}" not in human.joint_names:
+            continue  # the lumbar level has no axial rotation in human.urdf
+        q = q0.copy()
+        q[human.q_index(f"{level}_{axis}")] = np.radians(20.0)
+        M = human.eyes_pose(q)
+        z, d = M[:3, 2], M[:3, 3] - M0[:3, 3]
+        if axis == "Z":
+            assert np.degrees(np.arcsin(z[1])) == pytest.approx(-20.0, abs=1e-6)  # down
+            assert d[0] > 0.02 and d[1] < -0.02  # the eyes forward and lower
+        elif axis == "X":
+            assert d[2] > 0.02 and abs(z[1]) < 1e-9  # to the right, no pitch
+        else:
+            assert z[2] < -0.3 and abs(z[1]) < 1e-9  # face to the left (-Z), level
+
+
+def test_the_human_gaze_ranges_bend_the_trunk_little_and_the_neck_humanly(human):
+    """HUMAN_GAZE_RANGES_DEG, in the sign convention above: the trunk flexes at most
+    15 deg forward in all (the URDF allows 180 deg at the lumbar alone), the neck 45
+    forward and 60 back, so a look down is mostly the neck's and the eyes'."""
+    R = HUMAN_GAZE_RANGES_DEG
+    assert set(R) == set(HUMAN_CHAINS["10dof"][:-2])
+    trunk_fwd = R["middle_lumbar_Z"][1] + R["middle_thoracic_Z"][1]
+    assert 10.0 <= trunk_fwd <= 20.0
+    assert R["middle_cervical_Z"] == (-60.0, 45.0)  # extension 60 (negative), flexion 45
+    for name, (lo, hi) in R.items():
+        i = human.q_index(name)
+        urdf_lo, urdf_hi = np.degrees(human.model.lowerPositionLimit[i]), np.degrees(
+            human.model.upperPositionLimit[i])
+        assert urdf_lo <= lo < 0.0 < hi <= urdf_hi, name  # within the URDF, upright inside
+    # the sign matters: the lumbar URDF range is (-45, 180), forward is the big side
+    assert np.degrees(human.model.upperPositionLimit[human.q_index("middle_lumbar_Z")]) > 90
 
 
 def test_eye_limits_are_the_thesis_28_degrees_and_settable():

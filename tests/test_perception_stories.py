@@ -255,3 +255,31 @@ def test_blinks_come_with_large_gaze_shifts(chat):
         assert len(big) >= 8, (name, len(big))
         share = len(with_blink) / len(big)
         assert share >= 0.3 and share >= 4 * chance, (name, share, chance)
+
+
+def test_the_shopper_searches_the_shelf_with_her_eyes_and_neck_not_bent_over(shop):
+    """Issue 10: while the search scans the shelf from its top board to its bottom one
+    (0.6 m in front of her) Lea's head pitches at most 41 deg down and her trunk bends at
+    most 8 deg; the eyes take the rest of a look down (before: 52.7 and 12.0, the trunk
+    at its limit).  And the search still converges on the low spots it can reach and
+    finds the cookies (the test above): with the head aimed beyond its reach, the head's
+    servo stopped as impossible and the look was lost though the eyes could have
+    finished it."""
+    from director.recording import Recording
+    from servo.humanoid.model import load_humanoid
+    from servo.humanoid.posture import posture_series
+
+    folder, trace = shop
+    search, moves = _moves(trace, "Search")
+    t_found = next(r["t"] for r in moves if r["to"] == "Found")
+    rec = Recording.open(folder / "recording")
+    t = np.asarray(rec.times)
+    s = posture_series(load_humanoid(), rec.joints("lea"))
+    during = t <= t_found
+    assert s["head_pitch"][during].max() <= 41.0, s["head_pitch"][during].max()
+    assert s["trunk_flexion"].max() <= 8.0, s["trunk_flexion"].max()
+    # every spot of the shelf she looked at and could reach was a converged look: a
+    # scan left by its timeout (no `seen`) is a spot below the eyes' reach
+    scans = [r for r in moves if r.get("from") == "Scan"]
+    timed_out = [r for r in scans if r["why"].startswith("after")]
+    assert len(timed_out) <= len(scans) // 3, (len(timed_out), len(scans))

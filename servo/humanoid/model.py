@@ -28,6 +28,18 @@ Eyes (added here with ``pin.Model.addJoint`` / ``addFrame`` + ``pin.appendModel`
     ≤ 10 rad/s (≈ 570°/s, a saccade's peak speed).  The ``eyes`` optical frame sits on
     ``eye_pitch``: z forward, x right, y down — the camera convention of ``servo``.
 
+Trunk and neck joints of human.urdf (the gaze chain's; checked by Pinocchio forward
+kinematics in ``tests/test_humanoid_model.py``)
+    Each spine level (``middle_lumbar``, ``middle_thoracic``, ``middle_cervical``) has
+    revolute joints named by their axis in the body frame (X forward, Y up, Z right):
+    ``*_Z`` is **flexion, positive forward** (a positive angle pitches the head *down*
+    and carries the eyes forward; negative is extension, the head back); ``*_X`` is
+    **lateral bending, positive toward the right** (the head rolls to the right, the
+    eyes move right); ``*_Y`` is **axial rotation, positive to the left** (the face
+    turns left, like ``eye_yaw``).  The URDF's own ranges are a robot's (the lumbar
+    flexes 180 deg forward); :data:`HUMAN_GAZE_RANGES_DEG` are a person's, in this
+    convention, for a gaze task.
+
 Jacobians
     ``eyes_jacobian(q)`` is the 6×nv Jacobian of the ``eyes`` frame in its LOCAL frame,
     rows ordered (v, ω): the twist of the eyes seen as a camera, exactly the twist the
@@ -80,6 +92,7 @@ __all__ = [
     "EYE_JOINTS",
     "EYES_FRAME",
     "HUMAN_CHAINS",
+    "HUMAN_GAZE_RANGES_DEG",
     "Chain",
     "ReducedChain",
     "Humanoid",
@@ -112,6 +125,27 @@ HUMAN_CHAINS: dict[str, tuple[str, ...]] = {
     + EYE_JOINTS,
 }
 HUMAN_CHAINS["13dof"] = ROOT_JOINTS[:3] + HUMAN_CHAINS["10dof"]
+
+#: A person's trunk and neck ranges for a gaze task (deg, ``(lower, upper)`` in the sign
+#: convention of the module docstring: ``*_Z`` flexion positive forward, ``*_X`` lateral
+#: bending positive right, ``*_Y`` rotation positive left).  The neck: flexion 45,
+#: extension 60, lateral bending 30, rotation 75 (the cervical spine's active ranges of
+#: motion, e.g. flexion 45-50 / extension 60-75 / rotation 70-80 in the clinical
+#: goniometry literature); the trunk: a gaze task bends it little -- flexion 8 + 7 =
+#: 15 forward, extension 10, lateral 5 + 5, twist 30 (the thoracic spine's rotation) --
+#: so that looking down at a shelf or a phone is the eyes' and the neck's work, the
+#: trunk leaning a few degrees at most (the rest posture of the gaze, ``BodyRest`` in
+#: ``director.humanoid_agent``, pulls it upright in the task's null space).
+HUMAN_GAZE_RANGES_DEG: dict[str, tuple[float, float]] = {
+    "middle_lumbar_Z": (-5.0, 8.0),
+    "middle_lumbar_X": (-5.0, 5.0),
+    "middle_thoracic_Z": (-5.0, 7.0),
+    "middle_thoracic_X": (-5.0, 5.0),
+    "middle_thoracic_Y": (-30.0, 30.0),
+    "middle_cervical_Z": (-60.0, 45.0),
+    "middle_cervical_X": (-30.0, 30.0),
+    "middle_cervical_Y": (-75.0, 75.0),
+}
 HUMAN_EYE_OFFSET = (0.075, 0.125, 0.0)  # in middle_head, measured on head_mesh.STL
 
 _LOCAL = pin.ReferenceFrame.LOCAL
