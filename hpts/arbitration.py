@@ -341,8 +341,16 @@ class Arbitration:
             slot, target, released = mv
             released = released - _cfg_uses(target.init_cfg)  # the adaptation state keeps
             p.yieldable = released
+            # being preempted costs the holder's priority (+ margin) *over what it would
+            # do keeping the resources*: a holder about to move between two states that
+            # use them (a dialogue camera cutting on a line) is not harder to preempt
+            # than one staying -- else a request needed twice the holder's priority on
+            # such a tick (the phone's shot lost its ring when it came with a line)
+            keep = max((o.weight for o in p.options if o.kind == "go" and res <= o.holds),
+                       default=0.0)
             p.options.append(Option(
-                "preempt", -(p.priority + margin), frozenset(inst.held - released), _EMPTY,
+                "preempt", max(keep, 0.0) - (p.priority + margin),
+                frozenset(inst.held - released), _EMPTY,
                 [Preemption(slot, target, slot.state)]))
         parts.sort(key=lambda p: p.order)
         new_wanted: dict[str, float] = {}

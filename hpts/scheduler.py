@@ -9,7 +9,10 @@ in a resource decision (a *participant*) offers **options**:
   afterwards the resources of its new configuration;
 * ``stay``: weight 0, keep what it holds;
 * ``preempt``: a forced transition to its adaptation state that releases the
-  contested resources; weight ``-(priority + margin)``.  Only offered when the
+  contested resources; weight ``-(priority + margin)``, plus the weight of the
+  holder's best ``go`` keeping those resources when it has one (a holder moving
+  between two states that use them is as preemptible as one staying: the
+  arbitration adds it, ``hpts.arbitration``).  Only offered when the
   machine is interruptible, has an adaptation state for them and has held them
   for at least the hysteresis ``min_hold``.
 

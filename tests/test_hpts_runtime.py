@@ -668,6 +668,48 @@ def test_compete_fixture_trace_shows_preemption_and_resume() -> None:
     assert back[0][:3] == (15.04, "Pause", "Shoot")
 
 
+@pytest.mark.parametrize("holder_moves", [False, True])
+def test_a_stronger_request_preempts_a_holder_even_when_it_moves_that_tick(
+        holder_moves) -> None:
+    """The night grocery's phone (priority 3) ringing on the tick a dialogue camera
+    (priority 2) cuts on a new line (its own transition between two states using the
+    viewpoint): the phone takes the viewpoint, as it does on any other tick.  Before,
+    the holder's move weighed 2 against its preemption -2 - so the phone needed more
+    than twice the camera's priority and its ring was lost."""
+    rt, h, _, mem = make("""
+        machine Top
+            var c = none
+            var p = none
+            initial state S
+                on enter:
+                    c = start Cam() priority 2.0
+                    p = start Phone() priority 3.0
+
+        machine Cam
+            resources viewpoint
+            initial state A uses viewpoint
+                -> B on line
+            state B uses viewpoint
+                -> A after 0.04s
+            adaptation state Wait
+                -> resume when free(viewpoint)
+
+        machine Phone
+            resources viewpoint
+            initial state Idle
+                -> At on phone_ring
+            state At uses viewpoint
+                -> Idle after 1s
+        """, "Top")
+    if holder_moves:
+        rt.post("line", at=0.4)
+    rt.post("phone_ring", at=0.4)
+    rt.run(0.6)
+    assert (0.4, "Phone#3") in mem.holders("viewpoint")
+    cam = [(r["t"], r["to"]) for r in mem.states("Cam#2") if r["from"]]
+    assert (0.4, "Wait") in cam
+
+
 def test_targeted_events_reach_only_their_machine_and_regions_have_paths() -> None:
     rt, h, _, mem = make("""
         machine Ear
