@@ -73,7 +73,7 @@ class Bridge(Host):
         #: (its place / actor / object parameters), recorded as the task's ``target``
         self.targets: dict[int, list[str]] = {}
         #: id(handle) -> what :meth:`task_table` keeps of it between ticks
-        self._table: dict[int, list] = {}
+        self._table: dict[int, _TaskEntry] = {}
         #: the last task table as the recording stores it: (skeleton, numbers)
         self.task_pack: tuple[dict, list] | None = None
         self._pack_keys: tuple = ()

@@ -78,9 +78,10 @@ import json
 import math
 import operator
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -203,6 +204,13 @@ class Chain:
     lower: np.ndarray
     upper: np.ndarray
     velocity_limit: np.ndarray
+    # derived in __post_init__ (not arguments): the servo's per-tick scalar views
+    _inv_velocity_limit: np.ndarray = field(init=False, repr=False, compare=False)
+    _lists: tuple[list[float], list[float], list[float]] = field(init=False, repr=False,
+                                                                 compare=False)
+    _q_list: list[int] = field(init=False, repr=False, compare=False)
+    _q_pick: Callable[..., Any] = field(init=False, repr=False, compare=False)
+    _v_pick: Callable[..., Any] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for a in (self.q_index, self.v_index, self.lower, self.upper, self.velocity_limit):
