@@ -160,6 +160,7 @@ class HumanoidAgent:
         self.velocity = np.zeros(3)
         self._pose_cache: tuple[int, np.ndarray] | None = None
         self._eyes_cache: tuple[tuple, np.ndarray] | None = None
+        self._eye_pitch_i: int | None = None  # (lids(): looked up once)
         self.realistic_gaze = bool(realistic_gaze)
         self.speeds = HumanSpeedLimits()
         self.head_servo: GazeServo | None = None  # the head's servo (realistic gaze)
@@ -681,7 +682,19 @@ class HumanoidAgent:
                 or pitch <= plo + 1e-6 or pitch >= phi - 1e-6)
 
     def lids(self) -> np.ndarray:
-        """(opening, upper lid angle, lower lid angle) -- :mod:`servo.humanoid.eyelids`."""
-        pitch = float(self.q[self.h.q_index("eye_pitch")])
-        p = self.eyelids.pose_for(self.opening, pitch)
-        return np.array([self.opening, p.upper, p.lower])
+        """(opening, upper lid angle, lower lid angle) -- :mod:`servo.humanoid.eyelids`
+        (``pose_for``, in floats: recorded every tick for every actor)."""
+        i = self._eye_pitch_i
+        if i is None:
+            i = self._eye_pitch_i = self.h.q_index("eye_pitch")
+        pitch = float(self.q[i])
+        opening = self.opening
+        L = self.eyelids
+        if not (math.isfinite(opening) and 0.0 <= opening <= 1.0 and math.isfinite(pitch)):
+            p = L.pose_for(opening, pitch)  # its error message
+            return np.array([opening, p.upper, p.lower])
+        meet = math.radians(L.MEET_DEG)
+        upper = (meet + opening * (math.radians(L.UPPER_OPEN_DEG) - meet)
+                 + L.UPPER_FOLLOWS_PITCH * pitch * opening)
+        lower = meet + opening * (math.radians(L.LOWER_OPEN_DEG) - meet)
+        return np.array([opening, max(upper, lower), lower])
