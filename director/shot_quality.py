@@ -43,8 +43,11 @@ PREDICT_S = 0.5
 #: ticks between two measures of a **standby** camera (not live, not blended into):
 #: a perception rate, staggered (camera i on the ticks k = i mod PERIOD), as
 #: Cinemachine's standby update "round robin"; the live camera (and a camera whose task
-#: changed since its last measure) is measured every tick.  1: every camera every tick
-PERIOD = 4
+#: changed since its last measure) is measured every tick.  1 (the default): every camera
+#: every tick, live or not, as issue 8 §4 asks; 4 saves ~0.1 ms a tick in the museum and
+#: the dialogue (`tools/bench/engine_bench.py --sim-only`, 2026-12-18, load 1: museum
+#: 18.8x real time at 1, 20.2x at 4)
+PERIOD = 1
 #: sample heights (m above the feet) of an actor's points below the eyes
 BODY_HEIGHTS = (1.25, 0.9, 0.45, 0.08)
 

@@ -93,12 +93,14 @@ def test_live_every_tick_standby_at_the_perception_rate(museum):
     assert len(gaps) > 50
     assert all(poses[k][name] == poses[k - 1][name] for k, name in gaps)  # it stands
     assert min(near) >= 0.5 - 1e-9  # and every camera kept the clearance, resting or not
-    # the measure of a standby camera is a quarter of the ticks, or so
+    # a standby camera is measured on 1 / PERIOD of its ticks (PERIOD 1, the default:
+    # every camera every tick, issue 8 §4)
     for name in eng.cameras:
         stand = [k for k in range(n) if lives[k] != name and (k == 0 or lives[k - 1] != name)]
         if len(stand) > 40:
             share = sum(name in measured[k] for k in stand) / len(stand)
-            assert share < 0.6, (name, share)
+            assert 1 / shot_quality.PERIOD - 0.1 <= share <= 1 / shot_quality.PERIOD + 0.35, (
+                name, share)
 
 
 def test_a_settled_painting_shot_stands_still(museum):
