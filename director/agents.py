@@ -244,9 +244,7 @@ class CameraAgent:
             self.twist = self.task.twist
         s = self.blend.fraction(t + dt)
         out = blend_pose(self.blend_from.camera.pose, self.task_pose, s)
-        actors = getattr(self.world, "actors", {}) or {}
-        caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
-        out = M.keep_clear(out, caps, self.clearance)
+        out = M.keep_clear_f(out, self._capsules(), self.clearance)
         self.velocity = (out[:3, 3] - shown[:3, 3]) / dt
         self.world_twist = M.twist_between(shown, out, dt)
         self.camera.pose = out
