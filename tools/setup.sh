@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Creates .venv and installs everything the project needs, on a fresh Debian or
-# Ubuntu machine: the Mesa EGL libraries pyrender needs for headless rendering,
+# Ubuntu machine: the Mesa EGL libraries pyrender needs for headless rendering
+# and Neovim (the editor tests/test_hpts_lsp_nvim.py drives),
 # python3-venv when the interpreter cannot make a virtual environment (stock
 # Debian ships python3 without ensurepip), then the Python distribution
 # (editable) with the pinned versions of constraints.txt.
@@ -15,7 +16,8 @@ PYTHON="${PYTHON:-python3}"
 SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
 
 need_debs=()
-for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri libglu1-mesa; do
+# neovim: the editor the language server's test drives (tests/test_hpts_lsp_nvim.py)
+for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri libglu1-mesa neovim; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need_debs+=("$pkg")
 done
 # `python -m venv` needs ensurepip, which Debian splits off into python3-venv
