@@ -95,8 +95,10 @@ REST = {"skull": 1.787, "neck": 1.600, "eyes": 1.654, "soles": 0.0}
 
 #: the eyeballs' centres stand this far (m, at scale 1) in front of the eyes frame's
 #: origin, along the eye socket's forward axis (director.actor_body.ActorBody.EYE_OFFSET
-#: z; checked equal by tests/test_film_dialogue.py): the face a viewer reads
-FACE_FORWARD = 0.035
+#: z; checked equal by tests/test_film_dialogue.py): the face a viewer reads.  0: the
+#: rendered eyeballs are centred on the kinematic eyes (they stood 35 mm in front of the
+#: face mesh, floating beside the head in over-the-shoulder shots)
+FACE_FORWARD = 0.0
 
 
 def face_point(agent) -> np.ndarray:
