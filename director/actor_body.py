@@ -25,6 +25,7 @@ from director.world import (
 )
 from servo.humanoid.body import BodyPlacements
 from servo.humanoid.eyelids import Eyelids
+from servo.se3 import inv
 
 _MESHES: dict[tuple[str, tuple], object] = {}
 
@@ -45,28 +46,47 @@ def _part_color(name: str, shirt, trousers=TROUSERS) -> tuple:
     return tuple(shirt)
 
 
-def _hair_mesh(style: str):
+def _hair_mesh(style: str, head=None, sc: float = 1.0):
     """A hair piece in the eye-socket frame (x right, y down, z forward, origin at
-    the cyclopean eye): ``short`` a cap over the skull, ``long`` the cap and a fall of
-    hair down to the shoulders at the back; ``bald`` none (the story's ``look``)."""
+    the cyclopean eye): ``short`` a shell over the skull, ``long`` the shell and a fall
+    of hair down to the shoulders at the back; ``bald`` none (the story's ``look``).
+
+    ``head``: the head's mesh in the socket frame.  The shell is the head's own faces
+    above the brow (``y < -0.045`` m) and behind the ears (``z < -0.07``, above the nape
+    ``y < 0.03``; lengths at scale 1, times ``sc``), pushed out 6 % from the skull's
+    centre, so it covers the head from behind and above (an ellipsoid guessed apart
+    from the mesh stayed inside it: the actors looked bald from behind).  Without
+    ``head``: that ellipsoid."""
     import trimesh
 
     if style == "bald":
         return None
-    cap = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
-    cap.apply_scale((0.085, 0.075, 0.1))
-    cap.apply_translation((0.0, -0.045, -0.055))
-    # keep the part above the brow and behind the face
-    keep = [i for i, f in enumerate(cap.faces)
-            if cap.vertices[f][:, 1].mean() < -0.06 or cap.vertices[f][:, 2].mean() < -0.075]
-    cap = cap.submesh([keep], append=True)
+    if head is not None:
+        V = np.asarray(head.vertices, float)
+        F = np.asarray(head.faces)
+        lo, hi = V.min(0), V.max(0)
+        c = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + 0.0), 0.5 * (lo[2] + hi[2])])
+        C = V[F].mean(1)
+        keep = (C[:, 1] < -0.045 * sc) | ((C[:, 2] < -0.07 * sc) & (C[:, 1] < 0.03 * sc))
+        cap = trimesh.Trimesh(c + 1.06 * (V - c), F[keep], process=True)
+    else:
+        cap = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+        cap.apply_scale((0.085, 0.075, 0.1))
+        cap.apply_translation((0.0, -0.045, -0.055))
+        cap.apply_scale(sc)
+        # keep the part above the brow and behind the face
+        keep = [i for i, f in enumerate(cap.faces)
+                if cap.vertices[f][:, 1].mean() < -0.06 * sc
+                or cap.vertices[f][:, 2].mean() < -0.075 * sc]
+        cap = cap.submesh([keep], append=True)
     parts = [cap]
     if style == "long":
-        # a rounded fall (half an ellipsoid behind the neck): a box read as a flat
-        # block filling the frame in the over-the-shoulder shots
+        # a rounded fall (half an ellipsoid behind the neck, down to the shoulders): a
+        # box read as a flat block filling the frame in the over-the-shoulder shots
         fall = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
-        fall.apply_scale((0.085, 0.15, 0.045))
-        fall.apply_translation((0.0, 0.05, -0.115))
+        back = float(head.vertices[:, 2].min()) if head is not None else -0.16 * sc
+        fall.apply_scale((0.09 * sc, 0.16 * sc, 0.05 * sc))
+        fall.apply_translation((0.0, 0.06 * sc, back + 0.035 * sc))
         parts.append(fall)
     return trimesh.util.concatenate(parts)
 
@@ -130,9 +150,17 @@ class ActorBody:
             self.parts.append(world.add(obj))
         info = {"actor": name}
         self.hair = None
-        hm = _hair_mesh(str(look.get("hair_style", "short")))
+        # the head's mesh in the socket frame (both fixed to the head link: any q)
+        self.placements.update(humanoid.q_neutral)
+        S_inv = inv(self.placements.socket_pose())
+        head = None
+        for g, part, M in zip(self.placements.parts, self.parts,
+                              self.placements.part_poses()):
+            if g.name.startswith("middle_head") and head is None:
+                head = part.shape.mesh.copy()
+                head.apply_transform(S_inv @ M)
+        hm = _hair_mesh(str(look.get("hair_style", "short")), head, sc)
         if hm is not None:
-            hm.apply_scale(sc)
             self.hair = world.add(SceneObject(
                 f"{name}/hair", MeshShape(hm), color=tuple(look.get("hair", (0.12, 0.08, 0.05, 1))),
                 kind="actor", info=info))
