@@ -27,6 +27,15 @@ to rebuild the world for the visibility checks) and prints:
   ``dead_air_s`` -- time during which nobody holds ``viewpoint`` or the live camera
   has no task (a frozen, unattended frame), in stretches of at least 0.5 s (a
   one-tick handover between two behaviours is not dead air);
+  ``frozen_s`` -- dead air in spirit: the total length of the stretches, each longer
+  than :meth:`FilmAnalysis.frozen_limit` = ``max(film.min_shot, 8 s)``, during which
+  the picture does not move -- the live camera still (below
+  :data:`FilmAnalysis.STILL_V` m/s and :data:`FilmAnalysis.STILL_W_DEG` deg/s), no
+  actor whose eyes are in frame moving (eyes or feet below :data:`FilmAnalysis.STILL_V`)
+  and the shot's subject object still; a cut (another live camera) ends a stretch.
+  8 s: two thirds of the default ``max_shot``, longer than any still insert of the
+  shipped stories after issue 8's fixes, shorter than the museum's 11.6 s end frame
+  the issue complained of (``frozen_times`` lists the stretches' [start, end]);
 * **camera work**: ``subject_visible_fraction`` -- the fraction of live frames whose
   subject is in frame and unoccluded (an actor: its eyes point; an object: at least
   half of its box corners and centre; occluders: the scene's solids by ray casts,
@@ -510,6 +519,66 @@ class FilmAnalysis:
                 run = 0 if not dead else run
         return total * self.dt
 
+    #: below this speed (m/s) a camera, an actor's eyes or feet, an object is still
+    STILL_V = 0.02
+    #: below this angular speed (deg/s) a camera is still
+    STILL_W_DEG = 0.5
+
+    def frozen_limit(self) -> float:
+        """A still picture longer than this (s) is frozen: ``max(film.min_shot, 8)``."""
+        return max(float(self.film["min_shot"]), 8.0)
+
+    def frozen(self, shots: list[Shot]) -> tuple[float, list[list[float]]]:
+        """(seconds, [[start, end], ...]) of the stretches longer than
+        :meth:`frozen_limit` during which nothing moves in the live picture (see the
+        module docstring)."""
+        lives = self.live()
+        dt = self.dt
+        subject_at = np.full(self.n, "", dtype=object)
+        for s in shots:
+            k0, k1 = int(round(s.start / dt)), int(round(s.end / dt))
+            subject_at[k0:min(k1, self.n)] = s.subject
+        still = np.zeros(self.n, bool)
+        for k in range(1, self.n):
+            cam = lives[k]
+            if cam not in self.cam_pos or lives[k - 1] != cam:
+                continue
+            v = float(np.linalg.norm(self.cam_pos[cam][k] - self.cam_pos[cam][k - 1])) / dt
+            w = math.degrees(float(np.linalg.norm(log_so3(
+                self.cam_R[cam][k - 1].T @ self.cam_R[cam][k])))) / dt
+            if v >= self.STILL_V or w >= self.STILL_W_DEG:
+                continue
+            moving = False
+            for a in self.actors:
+                if not self._in_frame(cam, k, self.eyes[a][k]):
+                    continue
+                if max(float(np.linalg.norm(self.eyes[a][k] - self.eyes[a][k - 1])),
+                       float(np.linalg.norm(self.feet[a][k] - self.feet[a][k - 1]))) \
+                        / dt >= self.STILL_V:
+                    moving = True
+                    break
+            subj = str(subject_at[k])
+            if not moving and subj in self.obj_pose:
+                d = self.obj_pose[subj][k][:3, 3] - self.obj_pose[subj][k - 1][:3, 3]
+                moving = float(np.linalg.norm(d)) / dt >= self.STILL_V
+            still[k] = not moving
+        total, spans, k = 0.0, [], 0
+        limit = self.frozen_limit()
+        while k < self.n:
+            if not still[k]:
+                k += 1
+                continue
+            j = k
+            while j + 1 < self.n and still[j + 1] and lives[j + 1] == lives[k]:
+                j += 1
+            length = (j - k + 1) * dt
+            if length > limit + 1e-9:
+                total += length
+                spans.append([round(float(self.times[k]), 3),
+                              round(float(self.times[j] + dt), 3)])
+            k = j + 1
+        return total, spans
+
     def visibility(self, shots: list[Shot]) -> tuple[float, int]:
         lives = self.live()
         seen = off = total = 0
@@ -589,6 +658,7 @@ class FilmAnalysis:
         rules = self.rules(shots)
         vis, off = self.visibility(shots)
         kin = self.kinematics()
+        frozen_s, frozen_times = self.frozen(shots)
         out = {
             "run": str(self.folder),
             "duration_s": float(self.n * self.dt),
@@ -606,6 +676,9 @@ class FilmAnalysis:
             "forced_cuts": len(rules["forced_cuts"]),
             "forced_cut_times": rules["forced_cuts"],
             "dead_air_s": round(self.dead_air(), 4),
+            "frozen_s": round(frozen_s, 4),
+            "frozen_times": frozen_times,
+            "frozen_limit_s": self.frozen_limit(),
             "subject_visible_fraction": round(vis, 4),
             "frames_subject_off_screen": off,
             "min_camera_actor_distance_m": (round(self.distances(), 4) if self.actors
@@ -640,6 +713,9 @@ def text(rep: dict) -> str:
               f"  long shots (> {f['max_shot']:g} s): {rep['long_shots']}"
               f"  forced cuts: {rep.get('forced_cuts', 0)}"
               f"  dead air: {rep['dead_air_s']:.2f} s",
+              f"frozen (a still picture longer than {rep['frozen_limit_s']:g} s): "
+              f"{rep['frozen_s']:.2f} s"
+              + "".join(f"  [{a:.2f}, {b:.2f}]" for a, b in rep["frozen_times"]),
               f"subject visible in {100 * rep['subject_visible_fraction']:.1f} % of live frames"
               f" ({rep['frames_subject_off_screen']} frames off screen)",
               "min camera-actor distance: " + ("-" if d is None else f"{d:.3f} m")

@@ -79,7 +79,8 @@ def test_museum_fig_4_4_is_interrupted_by_the_follow_camera_and_resumes_the_same
     shots = _shots(rp)
     done = [s[1] for s in shots if s[2][-1] == "done"]
     assert [p for k, p in enumerate(done) if k == 0 or done[k - 1] != p] == PAINTINGS
-    assert rec.meta_at(len(rec) - 1)["machines"]["FilmPaintings#1"] == "Last"
+    # after the last painting (pushed in on) the film ends on the visitor
+    assert rec.meta_at(len(rec) - 1)["machines"]["FilmPaintings#1"] == "Visitor"
 
 
 def test_museum_visitor_walks_to_each_stop_and_looks_at_its_painting(museum):

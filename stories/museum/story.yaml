@@ -3,7 +3,8 @@
 # a visitor walks through and looks at the paintings; when the visitor enters
 # the east half of the room a third camera, which had been framing the visitor
 # (a full shot) all along, takes the viewpoint for 8 s; then the painting
-# cameras resume where they had left.
+# cameras resume where they had left; each painting is pushed in on slowly, and
+# the film ends on the visitor.
 #
 # The four paintings are small images generated with numpy + Pillow (seeded):
 # lilies (blue-green with pink flowers), sunflowers (yellow discs on ochre),
@@ -86,7 +87,18 @@ behaviours:
     file: behaviours/museum.hpts
     machine: FilmPaintings
     agent: cam_room
-    args: {cam_b: cam_room2, paintings: [lilies, sunflowers, dancers, pearl], distance: 2.6}
+    # each painting's push-in: from its shot's place (2.6 m in front of its centre)
+    # 0.7 m toward it (0.5 m for the small pearl)
+    args:
+      cam_b: cam_room2
+      paintings: [lilies, sunflowers, dancers, pearl]
+      distance: 2.6
+      pushes:
+        - [[-3.0, 1.39, 1.6], [-3.0, 2.09, 1.6]]
+        - [[2.5, 1.39, 1.6], [2.5, 2.09, 1.6]]
+        - [[3.39, -0.5, 1.6], [4.09, -0.5, 1.6]]
+        - [[1.5, -1.39, 1.6], [1.5, -1.89, 1.6]]
+      visitor: visitor
   - name: visit
     file: behaviours/museum.hpts
     machine: Visit
