@@ -942,6 +942,13 @@ class FilmSettings(Spec):
                           "story does not end on a long static shot)")
     end_hold: Num(0.0, 600.0) = Field(4.0, description="s, the run goes on after `end_on`")
 
+    @model_validator(mode="after")
+    def _shot_lengths(self) -> FilmSettings:
+        if self.min_shot >= self.max_shot:
+            raise _bad(f"min_shot ({self.min_shot:g} s) must be shorter than max_shot "
+                       f"({self.max_shot:g} s)")
+        return self
+
 
 def _rgb(v: Any) -> tuple:
     return _color(v)[:3]
