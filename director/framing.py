@@ -12,23 +12,25 @@ servo aligns is what the film shows:
 ==================  =====================  =====================  =================
 size                top point -> line      bottom point -> line   shows
 ==================  =====================  =====================  =================
-``extreme_close``   eyes -> 0.40           chin -> 0.80           eyes to chin
-``close``           skull -> 0.10          chin -> 0.68           head, top of chest
-``medium_close``    skull -> 0.10          chin -> 0.45           head to mid-chest
-``medium``          skull -> 0.10          chin -> 0.35           head to waist
-``medium_long``     skull -> 0.08          chin -> 0.26           head to mid-thigh
+``extreme_close``   skull -> 0.03          neck -> 0.97           the head fills it
+``close``           skull -> 0.10          neck -> 0.62           head, top of chest
+``medium_close``    skull -> 0.10          neck -> 0.45           head to mid-chest
+``medium``          skull -> 0.10          neck -> 0.32           head to waist
+``medium_long``     skull -> 0.08          neck -> 0.235          head to mid-thigh
 ``full``            skull -> 0.08          soles -> 0.92          whole body
 ``long``            skull -> 0.38          soles -> 0.70          body in its space
 ==================  =====================  =====================  =================
 
-``skull`` is the top of the head part (``middle_head_0``), ``chin`` its bottom,
-``eyes`` the centre of the eyeballs (the gaze frame's origin) and ``soles`` the bottom
-of the two feet (``*_foot_0``).  From ``close`` to ``medium_long`` the head's height
-sets the scale (the head is the part a viewer reads the framing from; its two ends are
-always visible, so the lines can be checked on a render); ``full`` and ``long`` span
-the whole body.  "Silhouette extreme" = the vertex of the part whose image is highest
-(top points) or lowest (bottom points) in the camera's image, so a high or low camera
-aligns the edge it really sees.
+(the values of :data:`SIZES`).  ``skull`` is the top of the head part
+(``middle_head_0``), ``neck`` the collar's front -- the suprasternal notch of the
+thorax part (``middle_thorax_0``) -- and ``soles`` the bottom of the two feet
+(``*_foot_0``); ``eyes`` (the centre of the eyeballs, the gaze frame's origin) is a
+point of :data:`POINTS` no size uses.  From ``extreme_close`` to ``medium_long`` the
+skull-to-neck height sets the scale (the head is the part a viewer reads the framing
+from; both ends are always visible, so the lines can be checked on a render);
+``full`` and ``long`` span the whole body.  "Silhouette extreme" = the vertex of the
+part whose image is highest (top points) or lowest (bottom points) in the camera's
+image, so a high or low camera aligns the edge it really sees.
 
 **Angles** (``eye``, ``high``, ``low``): the elevation of the camera seen from the
 subject's head, held by a vertical secondary motion while the two-point task holds
