@@ -7,10 +7,26 @@ to rebuild the world for the visibility checks) and prints:
   filming one subject -- ``start``, ``end`` (s), ``camera``, ``size`` (the size class of
   :mod:`director.framing`, from the height the frame spans at the subject),
   ``subject`` (from the live camera's task: ``shot`` / ``pursuit`` / ``look_at_painting``
-  / ``over_shoulder``'s speaker ...; "" when the task names none) and ``transition``
+  / ``over_shoulder``'s speaker ...; when the task names none -- a look-at of a point,
+  rails, a pan -- from what is in frame: over a dozen ticks of the shot, the thing
+  nearest the optical axis that is in frame and unoccluded -- an actor (its eyes point)
+  before any object; an object is a named solid whose centre is in frame and whose box
+  fits in it (a text panel, a title card, may overfill it), not a plane, a marker, a
+  hidden zone or a background that overfills the frame; the most frequent wins;
+  ``subject_from`` says ``task`` or ``frame``; "" when nothing is -- an inferred subject
+  names the shot and sets its size, the rules and the visible fraction keep judging
+  what the task asked for, as the engine's editor does), ``transition``
   into it: ``cut`` (the live camera changes), ``blend`` (a ``blend_to`` was recorded:
   a task ``CAM:blend_to@t`` in the tick's task table) or ``move`` (same camera, new
   subject: an animated transition, thesis §5.2.2);
+* **size of an object's shot** (a painting insert, a text panel): the human scale of
+  :func:`director.framing.classify` reads a frame's span against a body, so an object is
+  classed by its share of the frame height instead (its box's projected height over the
+  frame's, median over the shot; :data:`OBJECT_SIZES`): >= 0.9 ``extreme_close`` (a
+  detail: it overfills the frame), >= 0.6 ``close`` (an insert), >= 0.45
+  ``medium_close``, >= 0.3 ``medium``, >= 0.2 ``medium_long``, >= 0.1 ``full``, else
+  ``long`` (a thing in its space) -- the bounds follow the share a framed head takes
+  from ``close`` (0.52) down;
 * **statistics**: shot lengths (mean, median, min, max; a lognormal fit by maximum
   likelihood -- mu, sigma of log lengths, Salt's measure of editing pace), counted
   over the shots ended by a transition (the last one is cut short by the end of the
@@ -82,6 +98,17 @@ from director.editing import (  # noqa: E402  (the rules, written once)
     side_of_line,
 )
 from servo.se3 import log_so3  # noqa: E402
+
+#: an object's share of the frame height -> size class (lower bounds, tightest first)
+OBJECT_SIZES = ((0.9, "extreme_close"), (0.6, "close"), (0.45, "medium_close"),
+                (0.3, "medium"), (0.2, "medium_long"), (0.1, "full"), (0.0, "long"))
+
+
+def object_size_class(fraction: float) -> str:
+    """The size class of an object covering ``fraction`` of the frame height."""
+    if not math.isfinite(fraction) or fraction <= 0:
+        return "unknown"
+    return next(name for low, name in OBJECT_SIZES if fraction >= low)
 
 
 class ReportError(ValueError):
@@ -169,6 +196,8 @@ class Shot:
     @property
     def length(self) -> float:
         return self.end - self.start
+
+    subject_from: str = "task"  # task | frame (inferred from what is in frame)
 
     def public(self) -> dict:
         d = asdict(self)
@@ -448,26 +477,109 @@ class FilmAnalysis:
         n = np.linalg.norm(d)
         return [] if n < 1e-6 else list(d / n)
 
+    def _things(self) -> list[str]:
+        """The scene's named objects a shot may be of (see the module docstring)."""
+        if not hasattr(self, "_things_c"):
+            self._things_c = [n for n, o in self.world.objects.items()
+                              if o.visible and "/" not in n
+                              and o.kind not in ("plane", "marker", "actor")]
+        return self._things_c
+
+    def _object_fraction(self, cam: str, name: str, k: int) -> float:
+        """The object's box's projected height over the frame height at tick k (nan
+        when a corner is behind the camera)."""
+        self._set_objects(k)
+        box = self.world.objects[name].aabb()
+        lo, hi = box.lo, box.hi
+        vs = []
+        for x in (lo[0], hi[0]):
+            for y in (lo[1], hi[1]):
+                for z in (lo[2], hi[2]):
+                    uv = self._project(cam, k, np.array([x, y, z]))
+                    if uv is None:
+                        return math.nan
+                    vs.append(uv)
+        a = np.asarray(vs)
+        return float((a[:, 1].max() - a[:, 1].min()) / self.height)
+
+    def _object_fits(self, cam: str, name: str, k: int) -> bool:
+        self._set_objects(k)
+        box = self.world.objects[name].aabb()
+        lo, hi = box.lo, box.hi
+        pts = [self._project(cam, k, np.array([x, y, z])) for x in (lo[0], hi[0])
+               for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+        if any(p is None for p in pts):
+            return False
+        a = np.asarray(pts)
+        return bool(np.ptp(a[:, 0]) <= self.width and np.ptp(a[:, 1]) <= self.height)
+
+    def infer_subject(self, cam: str, k0: int, k1: int) -> str:
+        """The shot's subject from what is in frame (see the module docstring)."""
+        votes: dict[str, int] = {}
+        step = max(1, (k1 - k0) // 12)
+        for k in range(k0, k1 + 1, step):
+            axis = self.cam_R[cam][k][:, 2]
+            c = self.cam_pos[cam][k]
+            best, best_ang = "", math.inf
+            for group in (self.actors, self._things()):
+                for name in group:
+                    if name in self.eyes:
+                        p = self.eyes[name][k]
+                    else:
+                        self._set_objects(k)
+                        p = self.world.objects[name].aabb().center.copy()
+                    d = p - c
+                    n = float(np.linalg.norm(d))
+                    if n < 1e-6 or not self._in_frame(cam, k, p):
+                        continue
+                    if name not in self.eyes and not (
+                            self.world.objects[name].kind == "text"
+                            or self._object_fits(cam, name, k)):
+                        continue
+                    if self._occluded(cam, k, p, name):
+                        continue
+                    ang = math.acos(float(np.clip(axis @ d / n, -1, 1)))
+                    if ang < best_ang:
+                        best, best_ang = name, ang
+                if best:  # an actor in frame comes before any object
+                    break
+            if best:
+                votes[best] = votes.get(best, 0) + 1
+        return max(sorted(votes), key=lambda n: votes[n]) if votes else ""
+
     def _close(self, cur: dict, end_k: int) -> Shot:
         cam, subject = cur["camera"], cur["subject"]
         k0, k1 = cur["start"], max(cur["start"], end_k - 1)
+        origin = "task"
+        if cam in self.cam_pos and not subject:
+            subject = self.infer_subject(cam, k0, k1)
+            origin = "frame" if subject else "task"
         size = "unknown"
-        if cam in self.cam_pos and subject:
-            spans = [self.span_at(cam, subject, k) for k in range(k0, k1 + 1,
-                                                                   max(1, (k1 - k0) // 20))]
+        samples = range(k0, k1 + 1, max(1, (k1 - k0) // 20))
+        if cam in self.cam_pos and subject in self.world.objects and subject not in self.eyes:
+            fr = [self._object_fraction(cam, subject, k) for k in samples]
+            fr = [f for f in fr if math.isfinite(f)]
+            if fr:
+                size = object_size_class(float(np.median(fr)))
+        elif cam in self.cam_pos and subject:
+            spans = [self.span_at(cam, subject, k) for k in samples]
             spans = [s for s in spans if math.isfinite(s)]
             if spans:
                 from director.framing import classify
 
                 size = classify(float(np.median(spans)))
-        pair = self._pair_for(subject, cur["pair"]) if cam in self.cam_pos else []
+        # the rules (line of action, 30 deg) and the visibility judge what the task asked
+        # for, as the director's editor does: an inferred subject only names the shot
+        told = subject if origin == "task" else ""
+        pair = self._pair_for(told, cur["pair"]) if cam in self.cam_pos else []
         return Shot(start=float(self.times[k0]), end=float(self.times[end_k - 1] + self.dt)
                     if end_k > 0 else 0.0, camera=cam or "", size=size, subject=subject,
                     transition=cur["transition"], primitive=cur["primitive"], pair=pair,
+                    subject_from=origin,
                     side=self._side(cam, pair, k0) if pair else 0.0,
                     side_end=self._side(cam, pair, k1) if pair else 0.0,
-                    view_start=self._view(cam, subject, k0) if cam in self.cam_pos else [],
-                    view_end=self._view(cam, subject, k1) if cam in self.cam_pos else [])
+                    view_start=self._view(cam, told, k0) if cam in self.cam_pos else [],
+                    view_end=self._view(cam, told, k1) if cam in self.cam_pos else [])
 
     # -- rules ---------------------------------------------------------------------------
     def rules(self, shots: list[Shot]) -> dict:
@@ -479,6 +591,7 @@ class FilmAnalysis:
                     s0.side_end != s1.side and s1.transition == "cut":
                 loa.append(round(s1.start, 3))
             if s0.subject and s0.subject == s1.subject and s0.view_end and s1.view_start \
+                    and s0.subject_from == s1.subject_from == "task" \
                     and s1.transition == "cut":  # a blend is no jump cut
                 ang = math.degrees(math.acos(float(np.clip(
                     np.dot(s0.view_end, s1.view_start), -1, 1))))
@@ -591,7 +704,7 @@ class FilmAnalysis:
             carry = prev if s.transition == "blend" else ""
             for k in range(k0, min(k1, self.n)):
                 cam = lives[k]
-                if cam not in self.cam_pos or not s.subject:
+                if cam not in self.cam_pos or not s.subject or s.subject_from != "task":
                     continue
                 total += 1
                 inside, vis = self.subject_visible(cam, s.subject, k)
@@ -697,9 +810,13 @@ def text(rep: dict) -> str:
              f"{'#':>3}  {'start':>7}  {'end':>7}  {'len':>6}  {'camera':<14}{'size':<15}"
              f"{'subject':<16}transition"]
     for i, s in enumerate(rep["shots"], 1):
+        subj = (s["subject"] or "-") + ("*" if s.get("subject_from") == "frame" else "")
         lines.append(f"{i:>3}  {s['start']:7.2f}  {s['end']:7.2f}  {s['end'] - s['start']:6.2f}"
-                     f"  {s['camera']:<14}{s['size']:<15}{s['subject'] or '-':<16}"
+                     f"  {s['camera']:<14}{s['size']:<15}"
+                     f"{subj:<16}"
                      f"{s['transition']}")
+    if any(s.get("subject_from") == "frame" for s in rep["shots"]):
+        lines.append("  (* the subject seen in frame: the task names none)")
     sl = rep["shot_length_s"]
     f = rep["film"]
     d = rep["min_camera_actor_distance_m"]

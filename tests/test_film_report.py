@@ -78,3 +78,44 @@ def test_size_classes_follow_the_frame_span():
     assert spans == sorted(spans)  # tighter sizes span less
     with pytest.raises(ValueError, match="unknown shot size 'huge'"):
         F.size_of("huge")
+
+
+# ---------------------------------------------------------------- subjects and object sizes
+
+
+def test_painting_inserts_are_classed_by_their_share_of_the_frame(museum_run):
+    rep = R.analyse(museum_run)
+    paintings = [s for s in rep["shots"] if s["subject"] in ("lilies", "sunflowers",
+                                                             "dancers", "pearl")]
+    assert paintings
+    for s in paintings:
+        # a painting 2.6 m away fills about half the frame height: not a body's `full`
+        assert s["size"] in ("medium_close", "close"), s
+        assert s["subject_from"] == "task"
+    assert [R.object_size_class(f) for f in (1.2, 0.7, 0.5, 0.35, 0.25, 0.15, 0.05)] == \
+        list(F.SIZE_ORDER)
+    assert R.object_size_class(0.0) == "unknown"
+
+
+@pytest.fixture(scope="module")
+def grocery_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("grocery")
+    story = load_story(ROOT / "stories/night_grocery/story.yaml")
+    Engine(story, duration=24.0, bodies=False).run(out)
+    return out
+
+
+def test_shots_whose_task_names_no_subject_are_named_from_the_frame(grocery_run):
+    """The night grocery's credits (rails over a text panel) and its shop shots
+    (look-ats of points, rails) name no subject in their tasks: the report names what is
+    in frame -- the credits panel, then Jean, who walks into the shop."""
+    rep = R.analyse(grocery_run)
+    shots = rep["shots"]
+    assert all(s["subject"] for s in shots), shots
+    inferred = [s for s in shots if s["subject_from"] == "frame"]
+    assert inferred and shots[0]["subject"] == "credits" and shots[0]["size"] != "unknown"
+    assert {s["subject"] for s in inferred[1:]} <= {"jean", "sara"}, inferred
+    # naming them changes no rule count and no visible fraction (the task's subject is
+    # judged, as the editor does)
+    assert rep["line_of_action_violations"] == 0 and rep["jump_cuts"] == 0
+    assert rep["subject_visible_fraction"] == 1.0
