@@ -15,7 +15,17 @@
   turned into a ``blend`` (:mod:`director.shots.blend`, :data:`JUMP_BLEND_S` s);
 * **no cut in the first 0.5 s of a camera move** -- while the live camera has been
   moving for less than :data:`MOVE_START_S` (it was still before), the cut *waits*
-  (at most :data:`MOVE_START_S`: a move that lasts lets the cut through).
+  (at most :data:`MOVE_START_S`: a move that lasts lets the cut through);
+* **cuts at settled framings** (issue 8 §3) -- a cut to a camera whose shot task is
+  still running with a framing error (its image error, the shot quality's ``error``)
+  above :data:`SETTLE_ERROR` *waits* until it settles, at most :data:`SETTLE_WAIT_S`
+  from the first tick the cut was asked (a framing that does not settle in that time
+  lets the cut through: the film does not hold a shot for ever); unless it is a **cut
+  on action** -- an actor the new shot names moves faster than
+  :data:`ACTION_SPEED` (the motion carries the cut).  A task given on the tick of the
+  cut has not stepped, its error is not measured: it is not judged (a ``shot`` given to
+  an unseen camera is placed on its framing at once).  Each delayed cut is recorded in
+  :attr:`Editor.delayed` (time asked, camera, error) and the engine's ``refusals``.
 
 The pair and subject of a camera's shot come from its task's recorded arguments (the
 actors it names; a one-actor shot in a two-actor story is a shot of the pair, as the
@@ -36,6 +46,11 @@ NEUTRAL_DEG = 15.0  # a camera this close to the line of interest is neutral
 JUMP_DEG = 30.0  # the 30-degree rule
 JUMP_BLEND_S = 1.0  # a would-be jump cut becomes a blend this long
 MOVE_START_S = 0.5  # no cut in the first 0.5 s of a camera move
+#: a framing error (normalised image units, the task's recorded error) above this is
+#: not settled: 0.05 = ~2 % of the frame height at 50 deg, ~3x a shot's precision (0.015)
+SETTLE_ERROR = 0.05
+SETTLE_WAIT_S = 1.0  # a cut waits at most this long for the new framing to settle
+ACTION_SPEED = 0.3  # m/s: a subject moving faster is a cut on action (no wait)
 
 
 class Editor:
@@ -43,6 +58,35 @@ class Editor:
 
     def __init__(self, bridge, cameras: dict, actors: dict):
         self.bridge, self.cameras, self.actors = bridge, cameras, actors
+        #: camera -> (first, last) time a cut to it waited for its framing to settle
+        self._asked: dict[str, tuple[float, float]] = {}
+        #: the cuts delayed for an unsettled framing: (time asked, camera, error)
+        self.delayed: list[tuple[float, str, float]] = []
+
+    def settling(self, new: str, t: float) -> str:
+        """Why a cut to ``new`` waits for its framing (""; see the module docstring)."""
+        h = self.cameras[new].handle
+        err = float(getattr(h, "error", 0.0) or 0.0) if h is not None else 0.0
+        # a task given this very tick has not stepped yet: its error is not measured (a
+        # shot given to an unseen camera is placed on its framing at once: the cut goes)
+        fresh = h is not None and t - float(getattr(h, "started", -math.inf)) < 1e-9
+        if h is None or fresh or getattr(h, "status", "") != "running" or err <= SETTLE_ERROR:
+            self._asked.pop(new, None)
+            return ""
+        _s, acts = self.names(new)
+        if any(float(getattr(self.actors[a], "speed", 0.0)) > ACTION_SPEED for a in acts):
+            self._asked.pop(new, None)  # a cut on action
+            return ""
+        first, last = self._asked.get(new, (t, t))
+        if t - last > 0.1 + 1e-9:  # a new request (the last one was dropped)
+            first = t
+        if t - first >= SETTLE_WAIT_S - 1e-9:
+            self._asked.pop(new, None)
+            return ""
+        if first == t:
+            self.delayed.append((t, new, err))
+        self._asked[new] = (first, t)
+        return f"the framing of {new} has not settled (error {err:.3f})"
 
     # -- what a camera films ---------------------------------------------------------
     def names(self, cam: str) -> tuple[str, list[str]]:
@@ -91,6 +135,9 @@ class Editor:
         live = self.cameras[old]
         if live.moving_since is not None and t - live.moving_since < MOVE_START_S - 1e-9:
             return "wait", "the live camera's move has just started"
+        why = self.settling(new, t)
+        if why:
+            return "wait", why
         s0, a0 = self.names(old)
         s1, a1 = self.names(new)
         p0, p1 = self.pair(a0), self.pair(a1)
@@ -111,7 +158,8 @@ class Editor:
         return "cut", ""
 
 
-__all__ = ["Editor", "JUMP_BLEND_S", "JUMP_DEG", "MOVE_START_S", "NEUTRAL_DEG"]
+__all__ = ["ACTION_SPEED", "Editor", "JUMP_BLEND_S", "JUMP_DEG", "MOVE_START_S", "NEUTRAL_DEG",
+           "SETTLE_ERROR", "SETTLE_WAIT_S"]
 
 
 def side_of_line(a, b, c) -> float:
