@@ -85,3 +85,60 @@ def test_a_framing_that_does_not_settle_in_time_lets_the_cut_through(tmp_path):
     assert abs(t_cut - (2.04 + SETTLE_WAIT_S)) <= 0.041 + 1e-9, t_cut
     assert _error(rec, int(round(t_cut / rec.dt)), "cam_room2") > SETTLE_ERROR
     assert len(eng.editor.delayed) == 1
+
+
+ACTION = '''machine Edit()
+    resources viewpoint
+    var a = none
+    var b = none
+    var w = none
+
+    initial state One uses viewpoint
+        on enter: a = look_at_painting("cam_room", "lilies", 2.6, 0.0); cut_to("cam_room"); WALK
+        -> Two after 2.0
+
+    state Two uses viewpoint
+        on enter: b = pursuit("cam_room2", "visitor")
+        -> Three after 0.04
+
+    state Three uses viewpoint
+        on enter: cut_to("cam_room2")
+'''
+
+
+def _run_action(tmp_path, walking: bool):
+    import shutil
+
+    folder = tmp_path / ("walk_story" if walking else "still_story")
+    shutil.copytree(ROOT / "stories/museum", folder)
+    walk = 'w = walk_to("visitor", [3.0, -1.0])' if walking else 'w = none'
+    (folder / "behaviours" / "edit.hpts").write_text(ACTION.replace("WALK", walk),
+                                                     encoding="utf-8")
+    src = (folder / "story.yaml").read_text(encoding="utf-8")
+    head = src[:src.index("\nbehaviours:\n")]
+    (folder / "story.yaml").write_text(
+        head + "\nbehaviours:\n  - {name: edit, file: behaviours/edit.hpts, machine: Edit}\n"
+        "resources:\n  - {name: viewpoint, initial: cam_room}\n", encoding="utf-8")
+    out = tmp_path / ("walk" if walking else "still")
+    eng = Engine(load_story(folder / "story.yaml"), duration=4.0, bodies=False)
+    eng.run(out)
+    rec = Recording.open(out / "recording")
+    k = int(round(2.08 / rec.dt))
+    err = [t for key, t in rec.meta_at(k)["tasks"].items() if t["agent"] == "cam_room2"
+           and t["primitive"] == "pursuit"][0]["error"]
+    return eng, analyse(out), err, rec.signal("visitor.speed")[k, 0]
+
+
+def test_a_cut_on_action_does_not_wait_for_the_framing(tmp_path):
+    """cam_room2 turned to pursue the visitor, across the room: its framing has not
+    settled 0.04 s later -- the visitor walking (> 0.3 m/s), the cut goes at once (a
+    cut on action); standing, it waits."""
+    eng, rep, err, speed = _run_action(tmp_path, walking=True)
+    assert err > SETTLE_ERROR and speed > 0.3, (err, speed)
+    assert rep["shots"][1]["camera"] == "cam_room2"
+    assert abs(rep["shots"][1]["start"] - 2.08) < 0.041, rep["shots"][1]["start"]
+    assert eng.editor.delayed == []
+    eng2, rep2, err2, speed2 = _run_action(tmp_path, walking=False)
+    assert err2 > SETTLE_ERROR and speed2 < 0.3
+    assert rep2["shots"][1]["start"] > 2.08 + 0.041
+    assert [d[1] for d in eng2.editor.delayed] == ["cam_room2"]
