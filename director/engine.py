@@ -74,6 +74,11 @@ PHASES = ("world", "hpts", "quality", "recording", "cameras", "actors", "bridge"
           "perception")
 
 
+#: a coverage camera whose subject is smaller on screen than this fraction of the frame
+#: height (a far tiny figure) comes after the others (Engine._coverage_cut)
+COVER_MIN_SIZE = 0.15
+
+
 class EngineError(DirectorError):
     """A story that cannot be played (bad behaviour, unknown name at run time...)."""
 
@@ -390,10 +395,13 @@ class Engine:
         """The live shot passed ``film.max_shot`` and no behaviour cut on the
         ``max_shot`` event: the director cuts to coverage -- another camera showing the
         shot's subject (or the story's first actors), as it stands or, when no running
-        behaviour owns its task, turned to the subject from where it stands (a look-at
-        placement, placed before its first frame) -- the one that shows most of the
-        subject (at least shot_quality.GOOD_VISIBLE of its points), if the editing
-        rules allow the cut (line of action, 30 deg).  The viewpoint's holder takes its
+        behaviour owns its task, given a sized shot of it (a ``full`` shot of an actor,
+        a ``full`` two-shot of two, placed before its first frame; an object: a
+        look-at from where the camera stands) -- among those that show at least
+        shot_quality.GOOD_VISIBLE of the subject's points, first the ones whose subject
+        is not a far tiny figure (on-screen height at least :data:`COVER_MIN_SIZE` of the
+        frame: a free camera's sized shot always is), then the most visible -- if the
+        editing rules allow the cut (line of action, 30 deg).  The viewpoint's holder takes its
         camera back once the coverage shot is ``film.min_shot`` long, so no shot is
         longer than ``max_shot`` while some camera can cover it.  Recorded in
         :attr:`coverage_cuts`."""
@@ -413,6 +421,7 @@ class Engine:
         target = np.mean([self.actors[n].head() if n in self.actors
                           else self.world.objects[n].aabb().center for n in names], axis=0)
         options = []
+        acts = [n for n in names if n in self.actors][:2]
         for name, ag in self.cameras.items():
             if name == old:
                 continue
@@ -421,17 +430,36 @@ class Engine:
             busy = ag.handle is not None and ag.handle.status in (RUNNING, "done") and (
                 owner is None or alive(owner))
             if busy:  # on a behaviour's task: as it stands
-                options.append((float(q.measure(name, names)[0]), name, None))
-            else:  # free: given a look-at of the subject from where it stands
+                vis, size = (float(x) for x in q.measure(name, names)[:2])
+                options.append((vis, size >= COVER_MIN_SIZE, name, None))
+            else:  # free: a sized shot of the actors (or a look-at of an object)
                 pose, ok = look_at_pose(ag.camera.pose[:3, 3].copy(), target,
                                         previous_right=ag.camera.pose[:3, 0])
                 if ok:
-                    options.append((float(q.measure(name, names, pose=pose)[0]), name, pose))
-        for vis, name, pose in sorted(options, key=lambda o: -o[0]):
+                    options.append((float(q.measure(name, names, pose=pose)[0]), True,
+                                    name, pose))
+        for vis, _fits, name, pose in sorted(options, key=lambda o: (not o[1], -o[0])):
             if vis < GOOD_VISIBLE:
-                break
+                continue
             ag = self.cameras[name]
-            if pose is not None:  # turned to the subject, placed before the cut
+            if pose is not None and acts:  # a sized shot, placed before the cut
+                from director.shots.shot import ShotTask, TwoShot
+
+                def live(n: str = name) -> bool:
+                    return self.live == n
+
+                if len(acts) == 2:
+                    lo, hi = sorted(acts)
+                    task = TwoShot(self.actors[lo], self.actors[hi], "full", side=-1.0,
+                                   live=live)
+                    self.bridge.camera_task(_Ctx(t, "director"), "two_shot", ag, task,
+                                            args=(lo, hi, "full"))
+                else:
+                    self.bridge.camera_task(_Ctx(t, "director"), "shot", ag,
+                                            ShotTask(self.actors[acts[0]], "full",
+                                                     live=live),
+                                            args=(acts[0], "full", "eye"))
+            elif pose is not None:  # an object: turned to it, placed before the cut
                 eye = pose[:3, 3].copy()
                 self.bridge.camera_task(_Ctx(t, "director"), "look_at", ag,
                                         Placement(lambda _t, e=eye: e,
