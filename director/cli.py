@@ -43,10 +43,12 @@ import sys
 import time
 from pathlib import Path
 
+from director.errors import DirectorError
+
 EXIT_OK, EXIT_FILES, EXIT_USAGE, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 70, 130
 
 
-class UserError(Exception):
+class UserError(DirectorError):
     """A mistake of the user's, reported in one clean message with exit ``code``:
     1 for errors in the user's files (story, behaviours), 2 for usage or input."""
 
@@ -171,6 +173,9 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as exc:
         print(f"director: {exc}", file=sys.stderr)
         return exc.code
+    except DirectorError as exc:  # any other mistake of the user's: a usage error
+        print(f"director: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except KeyboardInterrupt:
         print("director: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -371,12 +376,14 @@ def cmd_run(args) -> int:
             film = render_cut(out, size, fps, progress=True, msaa=args.msaa)
             print(f"director: film {film} rendered in {time.perf_counter() - t0:.1f} s",
                   file=sys.stderr)
+    except UserError:
+        raise
     except (StoryError, EngineError, AgentError, BridgeError) as exc:  # the user's files
         raise UserError(str(exc), EXIT_FILES) from None
+    except OSError as exc:  # an --out that is a file, no permission, disk full...
+        raise _cannot_write(exc) from None  # (safe_io.UnsafeFileError: a DirectorError too)
     except usage as exc:
         raise UserError(str(exc)) from None
-    except OSError as exc:  # an --out that is a file, no permission, disk full...
-        raise _cannot_write(exc) from None
     return 0
 
 
@@ -459,10 +466,12 @@ def cmd_replay(args) -> int:
             n = rp.render(args.view, out, size, fps, args.overlay, progress=True)
             print(f"director: {n} frames of view {args.view} -> {out}", file=sys.stderr)
         rp.world.close()
+    except UserError:
+        raise
+    except OSError as exc:  # an --out that is a file, no permission, disk full...
+        raise _cannot_write(exc) from None  # (safe_io.UnsafeFileError: a DirectorError too)
     except usage as exc:
         raise UserError(str(exc)) from None
-    except OSError as exc:  # an --out that is a file, no permission, disk full...
-        raise _cannot_write(exc) from None
     return 0
 
 

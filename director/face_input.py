@@ -38,10 +38,12 @@ from pathlib import Path
 
 import numpy as np
 
+from director.errors import DirectorError
+
 FACE_WIDTH = 0.15  # m, the width of an adult face the Haar box spans
 
 
-class FaceInputError(ValueError):
+class FaceInputError(DirectorError, ValueError):
     """A bad face stream or source (clean message: ``file:line: message``)."""
 
 

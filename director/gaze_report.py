@@ -46,19 +46,23 @@ from pathlib import Path
 
 import numpy as np
 
+from director.errors import DirectorError
+
 THRESHOLD_DEG_S = 30.0
 MUTUAL_DEG = 5.0
 
 
-class GazeReportError(ValueError):
-    pass
+class GazeReportError(DirectorError, ValueError):
+    """A run folder whose gaze cannot be reported on (clean message)."""
 
 
-def _angle(a, b) -> float:
+def angle_deg(a, b) -> float:
+    """The angle between two 3-vectors, degrees (atan2 of |a x b| and a.b: exact near
+    0 and 180 degrees, where acos loses its digits)."""
     return math.degrees(math.atan2(float(np.linalg.norm(np.cross(a, b))), float(np.dot(a, b))))
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+def true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """(start, end) index pairs of the True runs, end exclusive."""
     out, start = [], None
     for k, m in enumerate(mask):
@@ -150,20 +154,20 @@ def analyse(folder) -> dict:
         fine = rec.signal(f"{a}.eye_fine") if f"{a}.eye_fine" in names else None
         tf, gaze, head, eye = fine_series(h, rec.joints(a), t, fine)
         step = np.diff(tf)
-        speed = np.array([_angle(g0, g1) for g0, g1 in zip(gaze[:-1], gaze[1:])]) / step
-        espeed = np.array([_angle(g0, g1) for g0, g1 in zip(eye[:-1], eye[1:])]) / step
+        speed = np.array([angle_deg(g0, g1) for g0, g1 in zip(gaze[:-1], gaze[1:])]) / step
+        espeed = np.array([angle_deg(g0, g1) for g0, g1 in zip(eye[:-1], eye[1:])]) / step
         shifts = []
         # a saccade: the gaze AND the eyes in their orbits faster than the threshold
         # (the gaze carried by the head with the eyes still, or held by the VOR while
         # the head turns, is not one)
-        for s, e in _runs((speed > THRESHOLD_DEG_S) & (espeed > THRESHOLD_DEG_S)):
-            amp = _angle(gaze[s], gaze[e])
+        for s, e in true_runs((speed > THRESHOLD_DEG_S) & (espeed > THRESHOLD_DEG_S)):
+            amp = angle_deg(gaze[s], gaze[e])
             if amp < 1.0:
                 continue
             shifts.append({"t": round(float(tf[s]), 3), "amplitude_deg": amp,
                            "duration_ms": 1000.0 * float(tf[e] - tf[s]),
                            "peak_deg_s": float(speed[s:e].max()),
-                           "head_share": min(1.5, _angle(head[s], head[e]) / amp)})
+                           "head_share": min(1.5, angle_deg(head[s], head[e]) / amp)})
         gaze = gaze_k
         amps = np.array([x["amplitude_deg"] for x in shifts])
         durs = np.array([x["duration_ms"] for x in shifts])
@@ -181,12 +185,12 @@ def analyse(folder) -> dict:
         for b, (_g, _h, pos_b, _r) in series.items():
             if b == a:
                 continue
-            look = np.array([_angle(gaze[k], pos_b[k] - pos[k]) < MUTUAL_DEG
+            look = np.array([angle_deg(gaze[k], pos_b[k] - pos[k]) < MUTUAL_DEG
                              for k in range(len(t))])
             if look.any():
-                mutual += [(e - s) * dt for s, e in _runs(look)]
-                away += [(e - s) * dt for s, e in _runs(~look)][1:-1] if len(_runs(~look)) > 2 \
-                    else []
+                mutual += [(e - s) * dt for s, e in true_runs(look)]
+                gaps = true_runs(~look)
+                away += [(e - s) * dt for s, e in gaps][1:-1] if len(gaps) > 2 else []
         st = stats.get(a, {})
         fx = st.get("maps", 0)
         out[a] = {

@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from director.errors import DirectorError, did_you_mean
+
 TAGS = ("speaker", "look", "shot", "wait", "ending")
 SHOTS = ("close", "wide")
 #: reading speed of subtitles (characters per second) and the fixed part of a line
@@ -37,7 +39,7 @@ LINE_BASE = 0.8
 LINE_MIN = 1.2
 
 
-class InkError(ValueError):
+class InkError(DirectorError, ValueError):
     """A dialogue that cannot be played (clean message)."""
 
 
@@ -153,12 +155,9 @@ class InkScript:
     def play(self, knot: str) -> Knot:
         """The lines of ``knot`` (played now: its variable changes take effect)."""
         if knot not in self.knots():
-            import difflib
-
-            m = difflib.get_close_matches(knot, self.knots(), n=1)
             raise InkError(f"{self.path.name}: no knot {knot!r}"
-                           + (f" (did you mean '{m[0]}'?)" if m else "")
-                           + f"; knots: {', '.join(self.knots())}")
+                           f"{did_you_mean(knot, self.knots())}"
+                           f"; knots: {', '.join(self.knots())}")
         self.story.choose_path_string(knot)
         out = Knot(knot, [])
         k = 0

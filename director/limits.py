@@ -32,6 +32,7 @@ import warnings
 from pathlib import Path
 
 from director import safe_io
+from director.errors import DirectorError
 
 #: pixels of a text panel's texture (16 M: 4096 x 4096)
 MAX_TEXT_PIXELS = 16_000_000
@@ -45,7 +46,7 @@ MAX_ASSET_BYTES = 200_000_000
 TEXT_MARGIN_PX = 24
 
 
-class BudgetError(ValueError):
+class BudgetError(DirectorError, ValueError):
     """Over a limit of the budget (a clean, one-line message naming the limit)."""
 
 

@@ -31,6 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from director.errors import DirectorError
+
 #: heights (m) of a walking body: objects whose box overlaps it are obstacles
 BODY_BAND = (0.05, 1.7)
 #: the walker's radius (m): obstacles are inflated by it
@@ -39,7 +41,7 @@ RADIUS = 0.3
 CELL = 0.1
 
 
-class NavigationError(ValueError):
+class NavigationError(DirectorError, ValueError):
     """No way between two places (clean message)."""
 
 

@@ -72,10 +72,11 @@ from director.editing import (  # noqa: E402  (the rules, written once)
     JUMP_DEG,
     side_of_line,
 )
+from director.errors import DirectorError  # noqa: E402
 from servo.se3 import log_so3  # noqa: E402
 
 
-class ReportError(ValueError):
+class ReportError(DirectorError, ValueError):
     """A run folder that cannot be reported on."""
 
 

@@ -33,10 +33,12 @@ from typing import Any
 
 import numpy as np
 
+from director.errors import DirectorError
+
 TIMELINE = "sim"
 
 
-class RerunExportError(Exception):
+class RerunExportError(DirectorError):
     """An export that cannot be made (clean message for the CLI)."""
 
 

@@ -27,13 +27,15 @@ import os
 import stat
 from pathlib import Path
 
+from director.errors import DirectorError
+
 #: longest path component (bytes, UTF-8), as most file systems (NAME_MAX)
 MAX_COMPONENT = 255
 #: longest path (bytes, UTF-8), as Linux (PATH_MAX)
 MAX_PATH = 4096
 
 
-class UnsafeFileError(OSError):
+class UnsafeFileError(DirectorError, OSError):
     """A path that names no regular file, or a name that cannot be a path."""
 
     def __init__(self, path, message: str, code: int = errno.EINVAL):

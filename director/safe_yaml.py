@@ -36,6 +36,8 @@ import re
 
 import yaml
 
+from director.errors import DirectorError
+
 #: scalars + collections a story may hold once every alias is expanded
 MAX_NODES = 200_000
 #: nesting depth of mappings and lists (a story needs about 8)
@@ -47,7 +49,7 @@ _NUMBERISH = re.compile(r"[-+]?[0-9.]")
 _Parser = getattr(yaml, "CSafeLoader", None) or yaml.SafeLoader
 
 
-class YamlBudgetError(Exception):
+class YamlBudgetError(DirectorError):
     """A YAML text over its budget: ``line`` (1-based) and ``message``."""
 
     def __init__(self, line: int, message: str):

@@ -21,9 +21,11 @@ import json
 import sys
 from pathlib import Path
 
+from director.errors import DirectorError
 
-class ScenarioReportError(ValueError):
-    pass
+
+class ScenarioReportError(DirectorError, ValueError):
+    """A run folder with no scenario path to report (clean message)."""
 
 
 def scenario_path(folder: str | Path) -> dict:

@@ -22,12 +22,11 @@ dialogue binds its global variables of the same name (``director.ink_dialogue``)
 
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from director.errors import DirectorError
+from director.errors import DirectorError, did_you_mean
 
 TYPES = ("bool", "number", "integer", "text", "choice")
 TRUE = ("true", "yes", "on", "1")
@@ -96,7 +95,7 @@ class ParamSpec:
             return value
         if not isinstance(value, str) or value not in self.choices:
             raise ParamError(f"{what}: expected one of {', '.join(self.choices)}, got {value!r}"
-                             + _mean(value, self.choices))
+                             + did_you_mean(value, self.choices))
         return value
 
 
@@ -106,11 +105,6 @@ def format_value(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:g}"
     return str(v)
-
-
-def _mean(word, choices) -> str:
-    m = difflib.get_close_matches(str(word), list(choices), n=1)
-    return f" (did you mean '{m[0]}'?)" if m else ""
 
 
 def specs(story) -> dict[str, ParamSpec]:
@@ -146,7 +140,7 @@ def resolve(declared: dict[str, ParamSpec], given: dict[str, Any]) -> dict[str, 
     if unknown:
         k = unknown[0]
         known = ", ".join(declared) or "none"
-        raise ParamError(f"unknown parameter {k!r}{_mean(k, declared)}; this story's "
+        raise ParamError(f"unknown parameter {k!r}{did_you_mean(k, declared)}; this story's "
                          f"parameters: {known}")
     return {name: (p.check(given[name]) if name in given else p.default)
             for name, p in declared.items()}

@@ -54,8 +54,10 @@ from typing import Any
 
 import numpy as np
 
+from director.errors import DirectorError
 
-class SweepError(Exception):
+
+class SweepError(DirectorError):
     """A sweep that cannot be planned or run (clean message for the CLI)."""
 
 

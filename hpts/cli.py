@@ -29,7 +29,7 @@ from pathlib import Path
 
 from hpts.budget import MAX_TICKS
 from hpts.diagnostics import CompileError
-from hpts.errors import HptsError
+from hpts.errors import HptsError, HptsInternalError, did_you_mean
 from hpts.expr import HptsRuntimeError
 
 EXAMPLES = """\
@@ -481,8 +481,6 @@ def listened_events(program) -> set[str]:
 
 def _warn_unheard(program, events) -> None:
     """``--event NAME@T`` of an event no machine listens to: a warning (a typo?)."""
-    import difflib
-
     from hpts.stubhost import STUB_EVENTS
 
     heard = listened_events(program)
@@ -491,9 +489,8 @@ def _warn_unheard(program, events) -> None:
                 h.endswith(".*") and (name == h[:-2] or name.startswith(h[:-1]))
                 for h in heard):
             continue
-        close = difflib.get_close_matches(name, sorted(heard), n=1)
-        hint = f" (did you mean '{close[0]}'?)" if close else ""
-        print(f"hpts: warning: --event {name}@{t:g}: no machine listens to '{name}'{hint}",
+        print(f"hpts: warning: --event {name}@{t:g}: no machine listens to '{name}'"
+              f"{did_you_mean(name, heard)}",
               file=sys.stderr)
 
 
@@ -526,6 +523,8 @@ def main(argv: list[str] | None = None) -> int:
         n = len(e.errors)
         print(f"{n} error{'s' if n != 1 else ''}", file=sys.stderr)
         return 1
+    except HptsInternalError as e:  # hpts's own check of its work failed: a bug
+        return internal_error(e)
     except HptsError as e:  # any other error about the user's files
         print(f"hpts: error: {e}", file=sys.stderr)
         return 1

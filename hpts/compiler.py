@@ -42,6 +42,7 @@ from typing import TextIO
 
 from hpts.budget import MAX_FILE, MAX_STATES, MAX_TOKENS
 from hpts.diagnostics import ERROR, WARNING, CompileError, Diagnostic, format_all
+from hpts.errors import did_you_mean
 from hpts.files import file_problem
 from hpts.model import (
     RESUME,
@@ -125,13 +126,6 @@ def _a(t: str) -> str:
         "list": "a list",
         "none": "none",
     }.get(t, t)
-
-
-def _suggest(name: str, candidates: Iterable[str]) -> str:
-    import difflib  # only for a mistake (start-up time of a clean `hpts check`)
-
-    close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)
-    return f" (did you mean '{close[0]}'?)" if close else ""
 
 
 # --------------------------------------------------------------------------
@@ -362,7 +356,7 @@ class _Checker:
             return
         what = "listened to" if listening else "emitted"
         self.error(loc, f"event '{name}' is {what} but not declared (declare it with "
-                   f"'events {name}')" + _suggest(name, known))
+                   f"'events {name}')" + did_you_mean(name, known))
 
     def check_declared_type(self, v: Var, t: str | None, loc: Loc, what: str) -> None:
         if v.type in (None, "any") or t in (None, "any", "none"):
@@ -446,7 +440,7 @@ class _Checker:
                         loc,
                         f"'{what} {r}': '{r}' is not a resource of machine "
                         f"'{self.m.name}' (its resources: {declared})"
-                        + _suggest(r, self.resources),
+                        + did_you_mean(r, self.resources),
                     )
         self.check_durations(s)
         for actions in (s.entry, s.during, s.exit):
@@ -515,7 +509,7 @@ class _Checker:
                 x = self.state_index.get(t.history_of)
                 if x is None:
                     self.error(target_loc, f"unknown state '{t.history_of}'"
-                               + _suggest(t.history_of, self.all_states))
+                               + did_you_mean(t.history_of, self.all_states))
                 elif not x.regions:
                     self.error(target_loc, f"'-> resume {t.history_of}': '{t.history_of}' is "
                                "not a composite state (only composites have a history)")
@@ -532,7 +526,7 @@ class _Checker:
                 st = self.state_index.get(name)
                 if st is None:
                     self.error(where, f"unknown state '{name}'"
-                               + _suggest(name, set(region.states) | self.all_states))
+                               + did_you_mean(name, set(region.states) | self.all_states))
                 else:
                     found.append((name, where))
             if len(found) > 1:
@@ -556,7 +550,7 @@ class _Checker:
                 self.error(t.loc, f"'on done': state '{s.name}' is not a composite state")
             elif t.done and t.done not in {r.name for r in s.regions}:
                 self.error(t.loc, f"'on done({t.done})': state '{s.name}' has no region "
-                           f"'{t.done}'" + _suggest(t.done, {r.name for r in s.regions}))
+                           f"'{t.done}'" + did_you_mean(t.done, {r.name for r in s.regions}))
         if t.event is not None:
             self.check_event(t.event, t.__dict__.get("_event_loc", t.loc), listening=True)
         if t.timeout and s.max_duration is None:
@@ -622,7 +616,7 @@ class _Checker:
                     target.loc,
                     f"machine '{child.name}' has no input '{target.name}' "
                     "(a parent may set a child's inputs and its priority)"
-                    + _suggest(target.name, inputs),
+                    + did_you_mean(target.name, inputs),
                 )
 
     def unknown_variable(self, target: Name) -> None:
@@ -632,7 +626,7 @@ class _Checker:
         self.error(
             target.loc,
             f"unknown variable '{target.name}' (declare it with "
-            f"'var {target.name}')" + _suggest(target.name, self.vars),
+            f"'var {target.name}')" + did_you_mean(target.name, self.vars),
         )
 
     def start(self, a: Start, event_ok: bool) -> None:
@@ -644,7 +638,8 @@ class _Checker:
             self.expect(a.priority, "number", "a priority", event_ok=event_ok)
         child = self.machines.get(a.machine)
         if child is None:
-            self.error(a.loc, f"unknown machine '{a.machine}'" + _suggest(a.machine, self.machines))
+            self.error(a.loc, f"unknown machine '{a.machine}'"
+                       + did_you_mean(a.machine, self.machines))
             return
         params = [p.name for p in child.params]
         if len(a.args) > len(params):
@@ -658,7 +653,7 @@ class _Checker:
             if key not in params:
                 self.error(
                     e.loc,
-                    f"machine '{child.name}' has no parameter '{key}'" + _suggest(key, params),
+                    f"machine '{child.name}' has no parameter '{key}'" + did_you_mean(key, params),
                 )
             elif key in given:
                 self.error(e.loc, f"parameter '{key}' of '{child.name}' is given twice")
@@ -720,7 +715,7 @@ class _Checker:
         if isinstance(e, InState):
             if e.state not in self.all_states:
                 self.error(e.loc, f"in({e.state}): unknown state '{e.state}'"
-                           + _suggest(e.state, self.all_states))
+                           + did_you_mean(e.state, self.all_states))
             return "bool"
         if isinstance(e, Name):
             return self.name(e, event_ok)
@@ -771,7 +766,7 @@ class _Checker:
         if e.name in self.machines:
             self.error(e.loc, f"'{e.name}' is a machine: launch it with 'h = start {e.name}(...)'")
             return None
-        self.error(e.loc, f"unknown name '{e.name}'" + _suggest(e.name, self.vars))
+        self.error(e.loc, f"unknown name '{e.name}'" + did_you_mean(e.name, self.vars))
         return None
 
     def binary(self, e: Binary, event_ok: bool) -> str | None:
@@ -834,7 +829,7 @@ class _Checker:
                     self.error(
                         e.loc,
                         f"machine '{child.name}' has no output '{e.name}'"
-                        + _suggest(e.name, known),
+                        + did_you_mean(e.name, known),
                     )
         return None
 
@@ -852,7 +847,7 @@ class _Checker:
                 self.error(
                     e.args[0].loc,
                     f"'{r}' is not a resource of machine '{self.m.name}' "
-                    f"(its resources: {declared})" + _suggest(r, self.resources),
+                    f"(its resources: {declared})" + did_you_mean(r, self.resources),
                 )
             return "bool"
         types = [self.expr(a, event_ok) for a in e.args]
@@ -882,7 +877,7 @@ class _Checker:
             return None
         if self.primitives is not None and e.func not in self.primitives:
             known = [*BUILTINS, *RESOURCE_PREDICATES, *self.primitives]
-            self.error(e.loc, f"unknown function '{e.func}'" + _suggest(e.func, known))
+            self.error(e.loc, f"unknown function '{e.func}'" + did_you_mean(e.func, known))
         elif self.signatures and e.func in self.signatures:
             kw_types = {k: self.expr_type_only(v) for k, v in e.kwargs.items()}
             for msg in check_call(self.signatures[e.func], len(e.args), list(e.kwargs), types,

@@ -32,6 +32,7 @@ import sys
 from pathlib import Path
 
 from hpts.diagnostics import Diagnostic, format_all
+from hpts.errors import HptsInternalError
 
 INDENT = "    "
 KEYWORDS = {
@@ -54,7 +55,7 @@ _TOKEN = re.compile(
 )
 
 
-class FormatError(Exception):
+class FormatError(HptsInternalError):
     """The formatter would have changed the meaning (a bug: please report it)."""
 
 

@@ -24,11 +24,12 @@ What is drawn, in both formats:
 
 from __future__ import annotations
 
+from hpts.errors import HptsError
 from hpts.model import RESUME, Machine, Program, Region, State, Transition, Var
 from hpts.pretty import format_actions, format_duration, format_expr
 
 
-class GraphError(ValueError):
+class GraphError(HptsError, ValueError):
     """A graph was asked of a machine the program does not define."""
 
 

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 
 from hpts.diagnostics import CompileError, Diagnostic
+from hpts.errors import HptsError
 from hpts.model import (
     Call,
     Emit,
@@ -68,8 +69,8 @@ _WORD = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
 # --------------------------------------------------------------------------
 
 
-class HostError(Exception):
-    pass
+class HostError(HptsError):
+    """A ``--host`` that cannot be loaded (clean message, exit 2)."""
 
 
 def load_host(spec: str | None) -> dict | None:

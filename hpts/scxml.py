@@ -26,6 +26,7 @@ import xml.parsers.expat
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hpts.errors import HptsError
 from hpts.model import Binary, Call, Expr, Field, Index, ListExpr, Literal, Loc, Name, Unary
 from hpts.pretty import format_expr, format_literal
 
@@ -52,7 +53,7 @@ _EVENT_WORDS = ("timeout", "done")
 _NAME = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
 
 
-class ScxmlError(Exception):
+class ScxmlError(HptsError):
     """The document cannot be converted: ``.problems`` lists every message."""
 
     def __init__(self, problems: list[str]) -> None:
@@ -165,8 +166,8 @@ _HPTS_OP = {"||": "or", "&&": "and", "===": "==", "!==": "!="}
 _JS_ESCAPES = {"n": "\n", "t": "\t", "\\": "\\", "'": "'", '"': '"'}
 
 
-class ExprError(Exception):
-    pass
+class ExprError(HptsError):
+    """An ECMAScript expression with no hpts equivalent (the message says why)."""
 
 
 class _ExprParser:

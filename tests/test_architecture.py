@@ -141,3 +141,58 @@ def test_the_director_calls_pinocchio_only_through_servo() -> None:
     offenders = [str(f.relative_to(ROOT)) for f in sorted((ROOT / "director").rglob("*.py"))
                  if "pinocchio" in imported_packages(f)]
     assert not offenders, offenders
+
+
+# --------------------------------------------------------------------------- errors
+
+#: the room's one error base (ARCHITECTURE.md "Errors, hints, poses: one of each")
+ERROR_BASES = {"director": "director.errors.DirectorError", "hpts": "hpts.errors.HptsError",
+               "servo": "servo.errors.ServoError"}
+#: exception classes that are not errors but control flow, caught inside their module
+#: and never seen by a caller (private ones, ``_Name``, are excepted as well)
+NOT_ERRORS = {
+    "hpts.fastparse.Refused": "the fast parser's signal to fall back to Lark (hpts.parser)",
+}
+
+
+def _room_modules(room: str):
+    import importlib
+    import os
+
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")  # director.render's import
+    for path in sorted((ROOT / room).rglob("*.py")):
+        name = _module_name(path)
+        if name.endswith("__main__"):  # runs the command line
+            continue
+        yield importlib.import_module(name)
+
+
+def _exception_classes(owner, module: str, prefix: str = ""):
+    """Every exception class defined in ``module`` (top level and inside classes)."""
+    import inspect
+
+    for attr, obj in vars(owner).items():
+        if inspect.isclass(obj) and obj.__module__ == module and \
+                obj.__qualname__ == prefix + attr:
+            if issubclass(obj, BaseException):
+                yield obj
+            yield from _exception_classes(obj, module, prefix + attr + ".")
+
+
+@pytest.mark.parametrize("room", sorted(ERROR_BASES))
+def test_every_error_of_a_room_derives_from_its_base(room: str) -> None:
+    import importlib
+
+    mod_name, _, cls_name = ERROR_BASES[room].rpartition(".")
+    base = getattr(importlib.import_module(mod_name), cls_name)
+    seen, offenders = 0, []
+    for mod in _room_modules(room):
+        for cls in _exception_classes(mod, mod.__name__):
+            full = f"{mod.__name__}.{cls.__qualname__}"
+            seen += 1
+            if cls is base or cls.__name__.startswith("_") or full in NOT_ERRORS:
+                continue
+            if not issubclass(cls, base):
+                offenders.append(f"{full}({', '.join(b.__name__ for b in cls.__bases__)})")
+    assert seen >= 3, f"{room}: found only {seen} exception classes"
+    assert not offenders, f"{room}: errors not deriving from {base.__name__}: {offenders}"

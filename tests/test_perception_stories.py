@@ -244,10 +244,10 @@ def test_blinks_come_with_large_gaze_shifts(chat):
         tf, gaze, _head, eye = G.fine_series(h, rec.joints(name), t,
                                              rec.signal(f"{name}.eye_fine"))
         dt = np.diff(tf)
-        sp = np.array([G._angle(a, b) for a, b in zip(gaze[:-1], gaze[1:])]) / dt
-        es = np.array([G._angle(a, b) for a, b in zip(eye[:-1], eye[1:])]) / dt
-        big = [tf[s] for s, e in G._runs((sp > 30) & (es > 30))
-               if G._angle(gaze[s], gaze[e]) >= 25.0]
+        sp = np.array([G.angle_deg(a, b) for a, b in zip(gaze[:-1], gaze[1:])]) / dt
+        es = np.array([G.angle_deg(a, b) for a, b in zip(eye[:-1], eye[1:])]) / dt
+        big = [tf[s] for s, e in G.true_runs((sp > 30) & (es > 30))
+               if G.angle_deg(gaze[s], gaze[e]) >= 25.0]
         o = rec.eyelids(name)[:, 0]
         starts = t[1:][(o[1:] < 1 - 1e-9) & (o[:-1] >= 1 - 1e-9)]
         with_blink = [b for b in big if np.any((starts >= b - 0.05) & (starts <= b + 0.1))]
