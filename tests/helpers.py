@@ -112,3 +112,31 @@ def actor_coverage(rp, actor: str, camera: str, k: int) -> tuple[float, float]:
     w = cam.width
     span = (cols.max() + 1) / w if cols.min() < w - 1 - cols.max() else (w - cols.min()) / w
     return float(mask.mean()), float(span)
+
+
+#: seconds a call that must not block (a FIFO refused before it is opened) gets before
+#: it counts as blocked: a hang detector, not a timing -- far above any load
+HANG_S = 120.0
+
+
+def returns_without_blocking(fn, *args, **kwargs):
+    """``fn(*args, **kwargs)``'s result (or its exception, raised again), run in a
+    daemon thread; an ``AssertionError`` if it is still running after :data:`HANG_S`
+    -- a call blocked on a FIFO never returns, so the test fails instead of hanging."""
+    import threading
+
+    out: dict = {}
+
+    def call() -> None:
+        try:
+            out["value"] = fn(*args, **kwargs)
+        except BaseException as exc:  # noqa: BLE001 - raised again in the caller
+            out["error"] = exc
+
+    t = threading.Thread(target=call, daemon=True)
+    t.start()
+    t.join(HANG_S)
+    assert not t.is_alive(), f"{getattr(fn, '__name__', fn)} blocked (> {HANG_S:g} s)"
+    if "error" in out:
+        raise out["error"]
+    return out["value"]

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import pytest
+from helpers import returns_without_blocking
 
 from hpts.cli import main
 from hpts.compiler import compile_source
@@ -132,8 +133,8 @@ def test_run_limits_are_clean_usage_errors(tmp_path, capsys, argv, message) -> N
 def test_only_regular_files_are_read(tmp_path: Path, capsys) -> None:
     fifo = tmp_path / "pipe.hpts"
     os.mkfifo(fifo)
-    t0 = time.monotonic()
-    assert main(["check", str(fifo)]) == 2
+    # nothing blocks on the FIFO (opened, it would wait for a writer forever)
+    assert returns_without_blocking(main, ["check", str(fifo)]) == 2
     assert f"{fifo}: not a regular file (a FIFO)" in capsys.readouterr().err
     assert main(["check", str(tmp_path)]) == 2
     assert "not a regular file (a folder)" in capsys.readouterr().err
@@ -145,13 +146,12 @@ def test_only_regular_files_are_read(tmp_path: Path, capsys) -> None:
     assert "longer than 255 characters" in capsys.readouterr().err
     root = tmp_path / "root.hpts"
     root.write_text('import "pipe.hpts"\nmachine M\n    initial state A\n')
-    assert main(["check", str(root)]) == 1
+    assert returns_without_blocking(main, ["check", str(root)]) == 1
     out = capsys.readouterr().out
     assert "root.hpts:1:" in out and "not a regular file (a FIFO)" in out
     nul = tmp_path / "nul.hpts"
     nul.write_text('import "a\\u0000b"\nmachine M\n    initial state A\n')
     assert main(["check", str(nul)]) == 1
-    assert time.monotonic() - t0 < 20  # nothing blocked on the FIFO
 
 
 def test_too_many_states_is_refused_before_parsing() -> None:

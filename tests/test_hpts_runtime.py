@@ -737,6 +737,19 @@ def test_targeted_events_reach_only_their_machine_and_regions_have_paths() -> No
     assert ev["to"] == "Ear#3"
 
 
+def test_the_benchmark_s_three_engines_end_in_the_same_state() -> None:
+    """The benchmark's checks without its timings (those: ``-m bench`` below): the same
+    number of event steps leaves hpts, Sismic and py_trees in the same state, and of 30
+    machines bidding for one resource one of the strongest (level 7) holds it."""
+    bench = load_tool("tools/bench/hpts_bench.py")
+    states = {bench.bench_hpts_cycle(200)[1], bench.bench_sismic_cycle(200)[1],
+              bench.bench_py_trees_cycle(200)[1]}
+    assert len(states) == 1, states
+    holder = bench.bench_one_resource(30, 5, warmup_s=0.0)["holder"]
+    assert holder.startswith("Bidder#") and 1 + (int(holder[7:]) - 1) % 7 == 7
+
+
+@pytest.mark.bench
 def test_benchmark_runs_the_same_chart_in_the_three_engines() -> None:
     bench = load_tool("tools/bench/hpts_bench.py")
     res = bench.run(counts=(8,), ticks=5, steps=200, one=(30,))

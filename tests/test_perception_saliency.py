@@ -53,6 +53,7 @@ def test_colour_singleton_is_fixated_first(singleton):
 
 
 
+@pytest.mark.bench  # a benchmark (renders, times OpenCV); the singleton test above is its check
 def test_bench_json(capsys):
     assert bench.main(["--runs", "3", "--layouts", "2", "--json"]) == 0
     import json

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from helpers import returns_without_blocking
 
 from director import limits, safe_io, safe_yaml
 
@@ -29,10 +30,10 @@ def rss_mb() -> float:
 
 def test_an_alias_bomb_is_refused_before_expansion() -> None:
     assert len(BOMB) < 700  # 9^9 = 387 M values once expanded
-    before, t0 = rss_mb(), time.perf_counter()
+    before, t0 = rss_mb(), time.process_time()  # CPU time: not inflated by the load
     with pytest.raises(safe_yaml.YamlBudgetError, match="expands to more than 200000") as e:
         safe_yaml.check_budget(BOMB)
-    assert time.perf_counter() - t0 < 1 and rss_mb() - before < 50
+    assert time.process_time() - t0 < 2 and rss_mb() - before < 50
     assert e.value.line == 6  # the line where the count went over: 9^6 > 200 000
 
 
@@ -84,10 +85,9 @@ def test_only_regular_files_are_read(tmp_path: Path, kind: str) -> None:
         p.mkdir()
     else:
         p = Path("/dev/zero")
-    t0 = time.perf_counter()
     with pytest.raises(safe_io.UnsafeFileError, match="not a regular file") as e:
-        safe_io.read_bytes(p, 1000)
-    assert e.value.filename == str(p) and time.perf_counter() - t0 < 1
+        returns_without_blocking(safe_io.read_bytes, p, 1000)  # a FIFO opened would block
+    assert e.value.filename == str(p)
     assert not safe_io.is_regular(p)
 
 
@@ -104,10 +104,10 @@ def test_names_with_nul_control_characters_or_too_long(tmp_path: Path) -> None:
 
 
 def test_a_huge_text_panel_is_measured_not_drawn() -> None:
-    before, t0 = rss_mb(), time.perf_counter()
+    before, t0 = rss_mb(), time.process_time()  # CPU time: not inflated by the load
     with pytest.raises(limits.BudgetError, match="M pixels\\); the limit is 16 M"):
         limits.text_panel_size("W" * 10_000, 512)  # would be a 6 GB texture
-    assert time.perf_counter() - t0 < 5 and rss_mb() - before < 100
+    assert time.process_time() - t0 < 5 and rss_mb() - before < 100
     with pytest.raises(limits.BudgetError, match="at most 20000"):
         limits.text_panel_size("W" * 20_001, 8)
     w, h = limits.text_panel_size("A small gallery\nby the director", 64)
@@ -132,13 +132,13 @@ def _png(path: Path, w: int, h: int, rows: int = 200) -> Path:
 def test_image_pixel_bound_reads_the_header_only(tmp_path: Path) -> None:
     bomb = _png(tmp_path / "bomb.png", 30_000, 30_000)
     assert bomb.stat().st_size < 200_000
-    before, t0 = rss_mb(), time.perf_counter()
+    before, t0 = rss_mb(), time.process_time()  # CPU time: not inflated by the load
     with pytest.raises(limits.BudgetError, match="'bomb.png' is a decompression bomb"):
         limits.image_size(bomb)
     big = _png(tmp_path / "big.png", 10_000, 6_000)  # 60 M: over ours, under Pillow's
     with pytest.raises(limits.BudgetError, match="'big.png' is 10000 x 6000 pixels"):
         limits.image_size(big)
-    assert time.perf_counter() - t0 < 2 and rss_mb() - before < 100
+    assert time.process_time() - t0 < 2 and rss_mb() - before < 100
     assert limits.image_size(_png(tmp_path / "ok.png", 64, 32, rows=32)) == (64, 32)
     (tmp_path / "junk.png").write_bytes(b"not an image")
     with pytest.raises(limits.BudgetError, match="'junk.png' is not a readable image"):

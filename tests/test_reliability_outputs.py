@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import HANG_S
 
 from director.cli import main
 from director.recording import Recording
@@ -165,11 +166,11 @@ def test_damaged_recordings_are_clean_errors(run, tmp_path: Path, capsys, damage
     else:
         data["time"][-1] = 1e9
     _save(path, data)
-    t0 = time.monotonic()
+    t0 = time.process_time()  # CPU time: not inflated by the load
     assert main(["replay", str(run2), "--view", "cut", "--size", "64x36",
                  "--out", str(tmp_path / "cut.gif")]) == 2
     err = capsys.readouterr().err
-    assert needle in err and "Traceback" not in err and time.monotonic() - t0 < 60
+    assert needle in err and "Traceback" not in err and time.process_time() - t0 < 60
     assert not (tmp_path / "cut.gif").exists()
 
 
@@ -217,7 +218,7 @@ def test_a_killed_render_leaves_no_film(run, tmp_path: Path) -> None:
                             stderr=subprocess.DEVNULL)
     t0 = time.monotonic()
     while not (run2 / "film.partial.mp4").exists() and proc.poll() is None:
-        assert time.monotonic() - t0 < 120
+        assert time.monotonic() - t0 < HANG_S, "the replay never started its film"  # hang guard
         time.sleep(0.02)
     proc.send_signal(signal.SIGKILL)
     proc.wait()

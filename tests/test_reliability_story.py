@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import returns_without_blocking
 
 from director.story import check_story
 
@@ -40,6 +41,13 @@ interactive: [ring]
 BOMB = ("[" + ", ".join(["&a0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]"]
                         + [f"&a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, 9)])
         + "]")
+
+
+def child_cpu_s() -> float:
+    """CPU seconds of the finished child processes (a subprocess's own cost, whatever
+    the machine's load)."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def rss_mb() -> float:
@@ -83,9 +91,9 @@ def test_alias_bombs_are_refused_unexpanded(folder: Path, where: str) -> None:
     else:
         text = BASE.replace("args: {who: x}", "args: {who: " + BOMB + "}")
     assert len(text) - len(BASE) < 600
-    before, t0 = rss_mb(), time.perf_counter()
+    before, t0 = rss_mb(), time.process_time()  # CPU time: not inflated by the load
     p = one_problem(folder, text, "expands to more than 200000 values")
-    assert time.perf_counter() - t0 < 2 and rss_mb() - before < 50
+    assert time.process_time() - t0 < 3 and rss_mb() - before < 50
     assert p.startswith(f"{folder / 'story.yaml'}:")
 
 
@@ -98,7 +106,7 @@ def test_a_huge_text_panel_is_refused_at_load_even_without_rendering(folder: Pat
     text = BASE.replace("cameras:", "    - {name: credits, type: text, width: 2, font_size: 512,"
                         " text: " + "W" * 10_000 + "}\ncameras:")
     (folder / "story.yaml").write_text(text)
-    t0 = time.perf_counter()
+    c0 = child_cpu_s()
     code = ("import resource, sys\n"
             "resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))\n"
             "from director.cli import main\n"
@@ -108,7 +116,7 @@ def test_a_huge_text_panel_is_refused_at_load_even_without_rendering(folder: Pat
                        text=True, timeout=300, cwd=ROOT, env=ENV)
     assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr[-2000:]
     assert "object 'credits': text:" in p.stderr and "the limit is 16 M" in p.stderr
-    assert time.perf_counter() - t0 < 120 and not (folder / "run").exists()
+    assert child_cpu_s() - c0 < 60 and not (folder / "run").exists()  # its CPU time
 
 
 def _bomb_png(path: Path) -> None:
@@ -168,9 +176,9 @@ def test_a_fifo_named_by_a_story_is_refused_at_once(folder: Path, what: str) -> 
         os.mkfifo(folder / "f.png")
         text = BASE.replace("cameras:", "    - {name: p, type: painting, image: f.png, "
                                         "width: 1}\ncameras:")
-    t0 = time.perf_counter()
-    one_problem(folder, text, "is a FIFO (named pipe), not a regular file")
-    assert time.perf_counter() - t0 < 5
+    # a FIFO opened would block: the check must refuse it from its metadata
+    returns_without_blocking(one_problem, folder, text,
+                             "is a FIFO (named pipe), not a regular file")
 
 
 def test_a_good_painting_still_loads(folder: Path) -> None:
