@@ -6,31 +6,11 @@ declared at the end of :mod:`director.primitives` (the primitive registry), and 
 engine steps it every tick after the actors (its tasks then post their handles'
 statuses, read by the next tick's guards, like the bridge's).
 
-=====================================  ==================================================
-``go_to(actor, place[, facing])``      walk to a place (object, point) along a path
-                                       planned round the furniture and through doors
-                                       (:mod:`director.navigation`), then turn to
-                                       ``facing`` (degrees, or a target to face; default
-                                       the place's ``info.heading``); done when facing it;
-                                       impossible when there is no way
-``place(actor, place[, heading])``     stage an actor there at once (between scenes)
-``pick(actor, obj[, hand])``           reach the object with the hand (a hand-frame
-                                       position task, :mod:`servo.humanoid.reach`), take
-                                       it, bring it to the carry pose; done when held;
-                                       the object then follows the hand
-``put_down(actor, place)``             reach ``place`` (an object: on top of it; a point),
-                                       let go, arm back to rest; done when at rest
-``hold_to_ear(actor)``                 the held object (the handset) to the ear
-``sit(actor, seat)`` / ``stand(actor)`` a scripted pose blend (1.2 s) onto the seat's top
-                                       (pelvis over the seat, thighs level, shins down),
-                                       and back up; done when seated / standing
-``say(knot)``                          play an Ink knot (:mod:`director.ink_dialogue`): for
-                                       each line the event ``line(speaker, text, look,
-                                       shot, duration)`` is posted as it starts; done
-                                       after the last line; ``h.ending`` is the knot's
-                                       ``#ending`` tag (else "")
-``ink_get(name)`` / ``ink_set(n, v)``  read / write an Ink variable (returns the value)
-=====================================  ==================================================
+The primitives themselves -- ``go_to``, ``place``, ``pick``, ``put_down``,
+``hold_to_ear``, ``sit`` / ``stand``, ``say``, ``ink_get`` / ``ink_set`` -- are declared
+once, with their parameters and what ends them, in :mod:`director.primitives`; their
+table is ``stories/README.md``'s, written from that registry by
+``tools/primitives_table.py`` (never by hand).
 
 ``stop h`` ends any of them where it is (a held object stays held); ``suspend h``
 pauses a dialogue between lines.  An unknown name, an object that is not
