@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from director.errors import DirectorError
+from servo.se3 import transform_points
 
 FACE_WIDTH = 0.15  # m, the width of an adult face the Haar box spans
 
@@ -67,7 +68,7 @@ def parse_box(text: str, where: str) -> FaceBox | None:
         return None
     try:
         d = json.loads(s)
-    except ValueError as exc:
+    except json.JSONDecodeError as exc:
         raise FaceInputError(f"{where}: not JSON ({exc.msg})") from None
     if not isinstance(d, dict):
         raise FaceInputError(f"{where}: expected an object {{\"t\", \"x\", \"y\", \"w\", \"h\"}}")
@@ -136,7 +137,8 @@ def detect_faces(source: str, every: int = 1, max_frames: int = 100000,
     times are the frames' times (frame index / fps)."""
     import cv2
 
-    cascade = cv2.CascadeClassifier(cv2.data.haarcascades + "haarcascade_frontalface_default.xml")
+    cascades = cv2.data.haarcascades  # type: ignore[attr-defined]  # not in cv2's stubs
+    cascade = cv2.CascadeClassifier(cascades + "haarcascade_frontalface_default.xml")
     if cascade.empty():
         raise FaceInputError("OpenCV's frontal-face cascade is missing from the cv2 wheel")
     dev = source[len("webcam:"):] if source.startswith("webcam:") else None
@@ -195,7 +197,7 @@ class FaceCamera:
         p = self.to_camera(box)
         if self.pose is None:
             return p
-        return self.pose[:3, :3] @ p + self.pose[:3, 3]
+        return transform_points(self.pose, p)
 
 
 class FaceTrack:
@@ -262,7 +264,8 @@ def write_face_video(path: str | Path, centres, size=(320, 240), fps: float = 25
 
     path = Path(path)
     w, h = size
-    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (w, h))
+    fourcc = cv2.VideoWriter_fourcc(*"MJPG")  # type: ignore[attr-defined]  # not in the stubs
+    vw = cv2.VideoWriter(str(path), fourcc, fps, (w, h))
     if not vw.isOpened():
         raise FaceInputError(f"{path}: cannot write a video")
     for cx, cy in centres:

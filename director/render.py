@@ -642,6 +642,14 @@ class LeanPyrenderer(_PyRenderer):
         """Names of the nodes the last lean pass drew, in drawing order."""
         return [n.name for n, _ in self._drawn]
 
+    @property
+    def primitive_programs(self) -> tuple[_LightCountProgram, ...]:
+        """The ``mesh.frag`` programs the lean pass has compiled (one per primitive
+        kind and set of light counts), in compile order -- a read-only view: each
+        one's ``fast_brdf`` / ``has_rooms`` say how it was built; ``len()`` is the
+        number compiled."""
+        return tuple(self._prim_programs.values())
+
     def _sphere(self, mesh) -> tuple[float, float, float, float]:
         """The bounding sphere (centre, radius) of a mesh in its own frame, cached;
         radius inf for instanced meshes (never culled)."""
@@ -959,6 +967,14 @@ class Renderer:
             return self.render(camera, width, height)
         finally:
             gl_renderer.lean = True
+
+    @property
+    def lean_pass(self) -> LeanPyrenderer | None:
+        """The lean renderer (``None`` with ``lean=False`` or once closed): what its
+        last pass drew (``drawn``), lit with (``lights_used``) and the programs it
+        compiled (``primitive_programs``) -- read-only views, for checks and tests."""
+        gl = self._offscreen._renderer if self._offscreen is not None else None
+        return gl if isinstance(gl, LeanPyrenderer) else None
 
     def light_count_programs(self) -> list[tuple[int, int, int]]:
         """The (directional, point, spot) light counts the lean pass has compiled

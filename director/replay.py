@@ -94,7 +94,7 @@ class Replay:
             raise ReplayError(f"cannot rebuild the world of this run from {path}: "
                               f"{str(exc).splitlines()[0]}") from None
         if played != self.story.source:
-            raise ReplayError(_which_changed(path, copy))
+            raise ReplayError(which_changed(path, copy))
         try:
             self.world = build_world(self.story, EngineWorld)
         except StoryError as exc:
@@ -446,7 +446,7 @@ def render_cut(folder: str | Path, size: tuple[int, int] | None = None,
 __all__ = ["Replay", "ReplayError", "render_cut", "parse_size", "EngineError"]
 
 
-def _which_changed(path: Path, copy: Path) -> str:
+def which_changed(path: Path, copy: Path) -> str:
     """The refusal of a run whose copy of its story differs from the story: the
     newer of the two was edited (the run writes its copy after the story's last
     edit), so the message names that one."""

@@ -62,6 +62,7 @@ import math
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -261,11 +262,8 @@ class FilmAnalysis:
             ri = [h.q_index(n) for n in ("root_x", "root_y", "root_z")]
             feet, eyes, skull, chin = (np.zeros((self.n, 3)) for _ in range(4))
 
-            class _P:
-                pass
-
-            ag = _P()
-            ag.ground = ground
+            # what anthropometry.points reads of an agent: ground, q, head()
+            ag = SimpleNamespace(ground=ground)
             for k in range(self.n):
                 q = q_all[k]
                 r = H2W_R @ q[ri] + off

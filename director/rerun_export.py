@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from director.errors import DirectorError
+from servo.se3 import transform_points
 
 TIMELINE = "sim"
 
@@ -144,7 +145,7 @@ def export(replay, out: str | Path, image_size: tuple[int, int] = (192, 108),
             q = rec.joints(actor)[i]
             pts = skeletons[actor](q)
             hw = body.H2W
-            wp = pts @ hw[:3, :3].T + hw[:3, 3]
+            wp = transform_points(hw, pts)
             strips = [wp[[p, c]] for p, c in _skeleton_edges(replay.humanoids[actor])]
             log(f"world/actors/{_entity(actor)}/skeleton",
                 rr.LineStrips3D(strips, colors=[255, 120, 90]))

@@ -73,6 +73,10 @@ class _Task:
         self.handle = handle
         self.actor = actor
 
+    def step(self, t: float, dt: float) -> None:
+        """One tick of the task (every task class defines it)."""
+        raise NotImplementedError
+
 
 class ScenarioPrims:
     """See the module docstring.  ``ink``: a :class:`director.ink_dialogue.InkScript`

@@ -808,8 +808,8 @@ class StoryboardEntry(Spec):
     reached by a cut or a blend of ``duration`` s; it lasts until the next entry."""
 
     at: Annotated[float, Num(lo=0.0)]
-    camera: Name
-    subject: Name
+    camera: Annotated[str, Name]
+    subject: Annotated[str, Name]
     other: Annotated[str | None, Name] = Field(None, description="a second actor: a two-shot")
     size: str = Field("medium", description="a shot size (stories/README.md, Shot grammar)")
     angle: str = Field("eye", description="eye, high or low")
@@ -919,19 +919,19 @@ class FilmSettings(Spec):
     """The film's editing and camera-work keys (issue 8; used by the engine and
     ``director report``)."""
 
-    min_shot: Num(0.0, 60.0) = Field(1.5, description="s, the shortest shot: an earlier "
-                                     "cut waits (editing hysteresis)")
+    min_shot: Annotated[float, Num(0.0, 60.0)] = Field(
+        1.5, description="s, the shortest shot: an earlier cut waits (editing hysteresis)")
     interrupt_cuts: Annotated[bool, Bool] = Field(
         False, description="a new holder of `viewpoint` (an interruption: the phone rings) "
                            "cuts at once, even before min_shot (the short shot is reported)")
-    max_shot: Num(0.5, 600.0) = Field(12.0, description="s, the longest shot the report "
-                                      "accepts")
-    clearance: Num(0.0, 5.0) = Field(0.5, description="m, no camera comes closer to an "
-                                     "actor")
-    accel: Num(0.01, 100.0) = Field(2.0, description="m/s^2, the live camera's "
-                                    "acceleration bound")
-    angular_accel: Num(1.0, 10000.0) = Field(180.0, description="deg/s^2, the live "
-                                             "camera's angular acceleration bound")
+    max_shot: Annotated[float, Num(0.5, 600.0)] = Field(
+        12.0, description="s, the longest shot the report accepts")
+    clearance: Annotated[float, Num(0.0, 5.0)] = Field(
+        0.5, description="m, no camera comes closer to an actor")
+    accel: Annotated[float, Num(0.01, 100.0)] = Field(
+        2.0, description="m/s^2, the live camera's acceleration bound")
+    angular_accel: Annotated[float, Num(1.0, 10000.0)] = Field(
+        180.0, description="deg/s^2, the live camera's angular acceleration bound")
     coverage: Annotated[bool, Bool] = Field(
         True, description="the default coverage (`@behaviours/coverage.hpts`, lowest "
                           "priority) gives the live camera a master shot whenever nobody "
@@ -940,7 +940,8 @@ class FilmSettings(Spec):
         None, description="an event the behaviours emit (e.g. the thanks panel's): the run "
                           "ends `end_hold` s after it, before `duration` (a short path of a "
                           "story does not end on a long static shot)")
-    end_hold: Num(0.0, 600.0) = Field(4.0, description="s, the run goes on after `end_on`")
+    end_hold: Annotated[float, Num(0.0, 600.0)] = Field(
+        4.0, description="s, the run goes on after `end_on`")
 
 
 def _rgb(v: Any) -> tuple:
@@ -995,7 +996,7 @@ class StoryFile(Spec):
         default_factory=list, description="the director's storyboard mode: a linear shot "
         "list, played by @behaviours/director.hpts's Storyboard (holds viewpoint)")
     interactive: list[InteractiveEvent] = Field(default_factory=list)
-    parameters: dict[Name, ParamDecl] = Field(
+    parameters: dict[Annotated[str, Name], ParamDecl] = Field(
         default_factory=dict, description="the story's knobs: director run --param NAME=VALUE")
 
     @field_validator("dt")

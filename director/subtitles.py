@@ -18,6 +18,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -50,7 +51,9 @@ class Subtitles:
         self.cues = sorted(cues, key=lambda c: c.start)
         for a, b in zip(self.cues[:-1], self.cues[1:]):
             a.end = min(a.end, b.start)
-        self._font = None
+        self._font: tuple[int, Any] | None = None  # (pixel size, Pillow font)
+        #: (x, y, alpha, colour) of a cue's band at a frame size, drawn once
+        self._patches: dict[tuple[int, int, int], tuple[int, int, np.ndarray, np.ndarray]] = {}
 
     @classmethod
     def from_events(cls, events) -> Subtitles:
@@ -125,7 +128,7 @@ class Subtitles:
         drawn once on black and once on white, the two give the layer's alpha and its
         colour exactly (the drawing is ``bg (1 - A) + C`` for any background)."""
         key = (id(cue), w, h)
-        cache = self.__dict__.setdefault("_patches", {})
+        cache = self._patches
         if key in cache:
             return cache[key]
         from PIL import Image, ImageDraw, ImageFont
@@ -135,11 +138,11 @@ class Subtitles:
             self._font = (size, ImageFont.load_default(size=size))
         font = self._font[1]
         layers = []
-        box = None
+        box: tuple[int, int, int, int] | None = None
         for bg in (0, 255):
             img = Image.new("RGB", (w, h), (bg, bg, bg))
             d = ImageDraw.Draw(img, "RGBA")
-            text = _wrap(d, cue.label(), font, int(w * 0.9))
+            text = wrap_text(d, cue.label(), font, int(w * 0.9))
             # Pillow gives float boxes at some font sizes: whole pixels for the slices
             x0, y0, x1, y1 = (int(math.floor(v)) if k < 2 else int(math.ceil(v)) for k, v in
                               enumerate(d.multiline_textbbox((0, 0), text, font=font,
@@ -152,14 +155,23 @@ class Subtitles:
             d.multiline_text((x - x0, y - y0), text, font=font, align="center", fill=colour)
             layers.append(np.asarray(img, dtype=np.float32))
             box = (max(0, x - 8), max(0, y - 5), min(w, x + tw + 9), min(h, y + th + 9))
+        assert box is not None  # two layers drawn
         bx0, by0, bx1, by1 = box
         black, white = (a[by0:by1, bx0:bx1] for a in layers)
         A = np.clip(1.0 - (white - black) / 255.0, 0.0, 1.0)
         cache[key] = (bx0, by0, A, black)
         return cache[key]
 
+    @property
+    def rasterised(self) -> int:
+        """How many cue bands have been drawn (each cue once per frame size, then
+        composited from the cache)."""
+        return len(self._patches)
 
-def _wrap(draw, text: str, font, width: int) -> str:
+
+def wrap_text(draw, text: str, font, width: int) -> str:
+    """``text`` broken into lines at spaces, each at most ``width`` pixels wide in
+    ``font`` (a longer word keeps its own line), joined by newlines."""
     words, lines, cur = text.split(), [], ""
     for wd in words:
         trial = f"{cur} {wd}".strip()

@@ -292,6 +292,11 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
             out.append({"component": rec, "exact": exact})
         return out
 
+    def parked_regions(self) -> int:
+        """How many polled regions are parked now (skipped by phase 2 until a later
+        tick: a false ``free(r)`` or a later time, see the module docstring)."""
+        return sum(s.park > self.tick for s in self._polled)
+
     def handle(self, name: str) -> MachineHandle:
         return self.by_name[name].handle
 

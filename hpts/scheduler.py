@@ -125,19 +125,19 @@ def solve_component(parts: list[Participant], idx: list[int], margin: float) -> 
     that deep could not even backtrack much, so it would be spent for nothing."""
     if len(idx) > EXACT_MAX:
         return _greedy(parts, idx, margin), False
-    choice = _one_resource(parts, idx)
+    choice = one_resource(parts, idx)
     if choice is None:
-        choice = _one_holder(parts, idx, margin)
+        choice = one_holder(parts, idx, margin)
     if choice is not None:
         return choice, True
-    choice = _exact(parts, idx, margin, NODE_BUDGET)
+    choice = exact_search(parts, idx, margin, NODE_BUDGET)
     if choice is None:
         return _greedy(parts, idx, margin), False
     return choice, True
 
 
-def _one_resource(parts: list[Participant], idx: list[int]) -> dict[int, int] | None:
-    """The answer of :func:`_exact` for the plain crowd on one free resource, without
+def one_resource(parts: list[Participant], idx: list[int]) -> dict[int, int] | None:
+    """The answer of :func:`exact_search` for the plain crowd on one free resource, without
     the search; None when the component is not one.
 
     The crowd: a few participants (at most 8, at most 3 options each, and few
@@ -187,9 +187,9 @@ def _one_resource(parts: list[Participant], idx: list[int]) -> dict[int, int] | 
     return stays
 
 
-def _one_holder(parts: list[Participant], idx: list[int], margin: float
+def one_holder(parts: list[Participant], idx: list[int], margin: float
                 ) -> dict[int, int] | None:
-    """The answer of :func:`_exact` for a crowd asking for one resource that a
+    """The answer of :func:`exact_search` for a crowd asking for one resource that a
     machine holds, without the search; None when the component is not one.
 
     The component: one holder ``H`` whose options are ``stay`` holding exactly
@@ -198,7 +198,7 @@ def _one_holder(parts: list[Participant], idx: list[int], margin: float
     (inheriting nothing else, positive weights) then last a ``stay`` holding
     nothing.  Either everybody stays (total 0), or H is preempted and one ``go``
     of weight ``w`` fires (total ``w - (priority + margin)``): the best total, and
-    on a tie the first combination in the search order of :func:`_exact`
+    on a tie the first combination in the search order of :func:`exact_search`
     (participants in ``idx`` order, options in order) -- the first participant
     offering the largest ``w``, its first option of that weight."""
     if len(idx) > 8:
@@ -234,7 +234,7 @@ def _one_holder(parts: list[Participant], idx: list[int], margin: float
         stays[i] = len(options) - 1
     if best_i < 0 or 1 + len(idx) * combos > NODE_BUDGET:
         return None
-    # the total of H preempted + best_i's go, summed in search order (exactly as _exact)
+    # the total of H preempted + best_i's go, summed in search order (exactly as exact_search)
     total = 0.0
     for i in idx:
         if i == holder:
@@ -250,7 +250,7 @@ def _one_holder(parts: list[Participant], idx: list[int], margin: float
     return stays
 
 
-def _exact(parts: list[Participant], idx: list[int], margin: float,
+def exact_search(parts: list[Participant], idx: list[int], margin: float,
            budget: int) -> dict[int, int] | None:
     """Exact branch and bound; None when more than ``budget`` nodes are needed.
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import NoReturn
 
 from hpts.errors import HptsError
 from hpts.files import file_problem
@@ -72,7 +73,7 @@ def load_host(spec: str) -> dict:
 
 def validate(data: object, where: str = "signatures") -> dict:
     """Check the shape of a signatures dict (names, kinds); return it."""
-    def bad(msg: str):
+    def bad(msg: str) -> NoReturn:
         raise SignatureError(f"--host {where}: {msg}")
 
     if not isinstance(data, dict) or not isinstance(data.get("primitives", []), list):

@@ -138,6 +138,28 @@ class AABB:
         return self.ray(a, b - a, length) is not None
 
 
+def segments_miss_boxes(origin, points, lo, hi, beyond: float = 0.0,
+                        margin: float = 1e-9) -> np.ndarray:
+    """``(m, n)`` booleans: does the segment from ``origin`` to ``beyond`` metres past
+    ``points[i]`` miss box ``j`` (corners ``lo[j]``, ``hi[j]``)?  The slab test of
+    :meth:`AABB.ray` (Kay & Kajiya 1986; Williams et al. 2005) on every segment and box
+    at once; a box the segment may touch within ``margin`` counts as met."""
+    origin = np.asarray(origin, dtype=float)
+    lo = np.asarray(lo, dtype=float)[None]  # (1, n, 3)
+    hi = np.asarray(hi, dtype=float)[None]
+    d = np.asarray(points, dtype=float) - origin  # (m, 3)
+    length = np.linalg.norm(d, axis=1)
+    u = (d / np.maximum(length, 1e-12)[:, None])[:, None]  # (m, 1, 3)
+    par = np.abs(u) < 1e-15
+    step = np.where(par, 1.0, u)
+    t1, t2 = (lo - origin) / step, (hi - origin) / step  # (m, n, 3)
+    inside = (origin >= lo) & (origin <= hi)  # along an axis a ray is parallel to
+    near = np.where(par, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
+    far = np.where(par, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
+    return np.maximum(near.max(axis=2), 0.0) > \
+        np.minimum(far.min(axis=2), (length + beyond)[:, None]) + margin
+
+
 @dataclass(frozen=True)
 class Ball:
     """A sphere obstacle (centre, radius, name)."""

@@ -235,7 +235,7 @@ def test_the_lean_pass_draws_what_pyrender_draws(world):
     # the lean pass ran pyrender's mesh.frag with constant light-loop bounds and its
     # BRDF evaluated without pow and with one division (render._FAST_BRDF)
     assert (1, 1, 0) in renderer_of(world).light_count_programs()
-    progs = list(renderer_of(world)._offscreen._renderer._prim_programs.values())
+    progs = renderer_of(world).lean_pass.primitive_programs
     assert progs and all(p.fast_brdf for p in progs)
 
 
@@ -334,7 +334,7 @@ def test_objects_outside_the_view_are_culled_and_what_is_seen_is_unchanged():
     try:
         (rgb, _), (rgb_ref, _) = lean_and_pyrender(w, "cam", 320, 180)
         r = renderer_of(w)
-        drawn = r._offscreen._renderer.drawn
+        drawn = r.lean_pass.drawn
         assert "front" in drawn and "straddle" in drawn
         assert "behind" not in drawn and "aside" not in drawn
         assert_same_image(rgb, rgb_ref)  # pyrender draws everything: same picture
@@ -384,7 +384,7 @@ def test_a_lamp_in_another_room_does_not_light_this_one():
     leaky = two_rooms(rooms=False)  # the same lamps without rooms: pyrender's lighting
     try:
         (rgb, _), _ = lean_and_pyrender(lit, "cam", 320, 180)
-        used = renderer_of(lit)._offscreen._renderer.lights_used
+        used = renderer_of(lit).lean_pass.lights_used
         # C's room is in view but two walls away: dropped; B's touches A: kept, masked
         assert used == ["lamp_a", "lamp_b"]
         # room A as if B's lamp did not exist (pyrender's own pass, no B)...
@@ -405,9 +405,9 @@ def test_a_room_seen_through_a_doorway_keeps_its_lamp_and_only_lights_itself():
     lit, alone = two_rooms(door=True), two_rooms(door=True, lamp_b=False)
     try:
         (rgb, _), _ = lean_and_pyrender(lit, "cam", 320, 180)
-        assert renderer_of(lit)._offscreen._renderer.lights_used == ["lamp_a", "lamp_b"]
+        assert renderer_of(lit).lean_pass.lights_used == ["lamp_a", "lamp_b"]
         # the lean pass ran mesh.frag with its lights masked to their rooms
-        progs = renderer_of(lit)._offscreen._renderer._prim_programs.values()
+        progs = renderer_of(lit).lean_pass.primitive_programs
         assert all(p.has_rooms for p in progs)
         _, (rgb_alone, _) = lean_and_pyrender(alone, "cam", 320, 180)
         d = np.abs(rgb.astype(int) - rgb_alone.astype(int)).max(axis=-1)

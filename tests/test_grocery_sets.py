@@ -63,7 +63,7 @@ def test_lights_stay_within_the_renderers_fast_path():
 def test_each_room_is_lit_by_its_own_lights_only(world):
     # story key `room`: the shop's tubes light the shop, the house's lamps their rooms,
     # the panel light the title panels; the others are left out of the frame
-    gl_renderer = renderer_of(world)._offscreen._renderer
+    gl_renderer = renderer_of(world).lean_pass
     used = {}
     for cam in ("cam_titles", "cam_shop_wide", "cam_shop_isle", "cam_phone"):
         lum = _render(world, cam).mean(axis=2)

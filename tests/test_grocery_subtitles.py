@@ -56,13 +56,13 @@ def _drawn_by_pil(rgb, cue):
     it rasterised a cue once)."""
     from PIL import Image, ImageDraw, ImageFont
 
-    from director.subtitles import SPEAKER_COLOURS, _wrap
+    from director.subtitles import SPEAKER_COLOURS, wrap_text
 
     h, w = rgb.shape[:2]
     font = ImageFont.load_default(size=max(10, int(round(h * 0.05))))
     img = Image.fromarray(rgb)
     d = ImageDraw.Draw(img, "RGBA")
-    text = _wrap(d, cue.label(), font, int(w * 0.9))
+    text = wrap_text(d, cue.label(), font, int(w * 0.9))
     x0, y0, x1, y1 = d.multiline_textbbox((0, 0), text, font=font, align="center")
     x, y = (w - (x1 - x0)) // 2, h - (y1 - y0) - int(h * 0.06)
     d.rectangle((x - 8, y - 5, x + (x1 - x0) + 8, y + (y1 - y0) + 8), fill=(0, 0, 0, 150))
@@ -82,7 +82,7 @@ def test_a_cue_rasterised_once_blends_as_drawn_on_every_frame(tmp_path):
         ref = _drawn_by_pil(img, subs.at(2.0))
         assert np.abs(out.astype(int) - ref.astype(int)).max() <= 1
         assert (np.abs(out.astype(int) - img.astype(int)) > 40).sum() > 500  # text is there
-    assert len(subs._patches) == 1
+    assert subs.rasterised == 1
 
 
 def test_subtitles_burn_at_every_film_size(tmp_path):

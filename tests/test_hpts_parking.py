@@ -9,6 +9,7 @@ import json
 import pytest
 
 from hpts.compiler import compile_source
+from hpts.instances import Instance
 from hpts.phases import TickPhases
 from hpts.runtime import Hysteresis, Runtime
 from hpts.trace import TraceMemory
@@ -75,7 +76,7 @@ def _run(src: str, launches, seconds: float, hysteresis=None, poke_every=0,
             rt.post("poke")
         rt.step()
         explained.append(rt.explain())
-        waited += sum(s.park > rt.tick for s in rt._polled)
+        waited += rt.parked_regions()
     if not park:
         monkeypatch.undo()
         assert waited == 0
@@ -123,15 +124,15 @@ machine Waiter(level: number)
     waiters = [rt.launch("Waiter", {"level": 1.0 + k % 3}) for k in range(200)]
     rt.run(0.2)
     calls = []
-    free = type(waiters[0]._inst).free
-    type(waiters[0]._inst).free = lambda self, r: calls.append(self) or free(self, r)
+    free = Instance.free  # every machine's free(r) (hpts.instances.Instance)
+    Instance.free = lambda self, r: calls.append(self) or free(self, r)
     try:
         rt.run(1.0)  # nothing changes: R stays held by the stronger Holder
         assert calls == []
         rt.post("finish")  # R released: every waiter asks again, one of them takes it
         rt.run(0.08)
     finally:
-        type(waiters[0]._inst).free = free
+        Instance.free = free
     assert len(set(calls)) == 200
     assert sum(h.state == "Work" for h in waiters) == 1
 

@@ -405,12 +405,13 @@ def test_fifteen_hundred_machines_bidding_for_one_resource_in_one_tick() -> None
 def test_the_exact_search_does_not_recurse_per_participant() -> None:
     # 80 machines in one component, solved exactly under a recursion limit below 80
     # frames: the search is a loop, its depth costs no Python stack
+    import inspect
     import sys
 
     parts = [_p(i, 1 + (i * 7) % 11, ("go", 1.0 + (i * 7) % 11, frozenset("R")),
                 ("stay", 0.0, frozenset())) for i in range(80)]
     (comp,) = sched.components(parts)
-    depth, f = 0, sys._getframe()
+    depth, f = 0, inspect.currentframe()
     while f is not None:
         depth, f = depth + 1, f.f_back
     old = sys.getrecursionlimit()
@@ -487,7 +488,7 @@ def test_the_preemption_reason_names_only_the_resources_taken(adaptation) -> Non
 
 
 def test_crowd_on_one_free_resource_same_answer_as_the_exact_search() -> None:
-    # the shortcut for a crowd on one free resource (sched._one_resource) must give
+    # the shortcut for a crowd on one free resource (sched.one_resource) must give
     # what the exact search gives: the first of the strongest, its first best option
     cases = [
         [(1.0,), (3.0,), (3.0,), (2.0,)],        # a tie: the first of the two 3.0
@@ -498,19 +499,19 @@ def test_crowd_on_one_free_resource_same_answer_as_the_exact_search() -> None:
         parts = [_p(i, 1, *[("go", w, frozenset("R")) for w in ws],
                     ("stay", 0.0, frozenset())) for i, ws in enumerate(weights)]
         (comp,) = sched.components(parts)
-        fast = sched._one_resource(parts, comp)
+        fast = sched.one_resource(parts, comp)
         assert fast is not None
-        assert fast == sched._exact(parts, comp, 0.0, sched.NODE_BUDGET)
+        assert fast == sched.exact_search(parts, comp, 0.0, sched.NODE_BUDGET)
         assert sched.solve_component(parts, comp, 0.0) == (fast, True)
     # a holder in the crowd (it stays holding R): not the shortcut's case
     held = [_p(0, 1, ("go", 2.0, frozenset("R")), ("stay", 0.0, frozenset())),
             _p(1, 1, ("stay", 0.0, frozenset("R")))]
-    assert sched._one_resource(held, [0, 1]) is None
+    assert sched.one_resource(held, [0, 1]) is None
 
 
 def test_crowd_on_a_held_resource_same_answer_as_the_exact_search() -> None:
     # the shortcut for a crowd asking for a resource one machine holds
-    # (sched._one_holder) must give what the exact search gives, ties included:
+    # (sched.one_holder) must give what the exact search gives, ties included:
     # everybody stays, or the holder is preempted and the first of the strongest goes
     import random
 
@@ -531,9 +532,9 @@ def test_crowd_on_a_held_resource_same_answer_as_the_exact_search() -> None:
         parts = [_p(i, prio if i == pos else 1, *o, yieldable="R" if i == pos else ())
                  for i, o in enumerate(specs)]
         (comp,) = sched.components(parts)
-        fast = sched._one_holder(parts, comp, margin)
+        fast = sched.one_holder(parts, comp, margin)
         assert fast is not None
-        assert fast == sched._exact(parts, comp, margin, sched.NODE_BUDGET), specs
+        assert fast == sched.exact_search(parts, comp, margin, sched.NODE_BUDGET), specs
         best = max(w for i, o in enumerate(specs) if i != pos for _k, w, _h in o)
         seen["ties" if best == prio + margin else
              "preempts" if fast[pos] == 1 else "stays"] += 1
@@ -541,4 +542,4 @@ def test_crowd_on_a_held_resource_same_answer_as_the_exact_search() -> None:
     # not its case: the holder's preempt keeps a resource, or two holders
     keep = [_p(0, 1, ("stay", 0.0, frozenset("RS")), ("preempt", -1.0, frozenset("S"))),
             _p(1, 2, ("go", 2.0, frozenset("R")), ("stay", 0.0, frozenset()))]
-    assert sched._one_holder(keep, [0, 1], 0.0) is None
+    assert sched.one_holder(keep, [0, 1], 0.0) is None

@@ -298,8 +298,8 @@ from director.story import load_story
 e = Engine(load_story(sys.argv[1]), duration=1.0, bodies=False)
 P = e.perception
 try:
-    w = P._worker
-    assert isinstance(w, E._ProcessWorker), type(w)
+    w = P.worker
+    assert P.worker_kind == "process", P.worker_kind
     v, eye = P.visions["ana"], e.actors["ana"].eyes_pose()
     msgs = []
     for k in range(E.SLOTS + 4):  # the eye turned 15 degrees more each time
@@ -308,7 +308,7 @@ try:
         pose[:3, :3] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ eye[:3, :3]
         msgs.append({"actor": f"eye{k}", "params": v.params, "pose": pose,
                      "fov": v.params.fov_deg, "H": None, "discs": [], "zones": [],
-                     "ior_cos": 1.0, "view": P._remote_view(P._view(v, pose))})
+                     "ior_cos": 1.0, "view": P.view_message(v, pose)})
     late = [w.submit(m) for m in msgs]  # all in flight before the first is read
     time.sleep(3.0)  # ... and read late: the worker is done with them all by then
     late = [w.result(j, wait=True) for j in late]
@@ -319,14 +319,12 @@ try:
     assert len({r[3].tobytes() for r in late}) == len(late)  # every view its own
     # live, captures due faster than the worker maps them: skipped once it is SLOTS
     # maps behind, never waited for
-    P.live, waited = True, []
-    receive = w._receive
-    w._receive = lambda: (waited.append(not w.conn.poll()), receive())[1]  # nothing ready
-    n0 = P.captures
+    P.live = True
+    n0, waits = P.captures, w.slot_waits
     for k in range(40):
-        P._capture(v, 100 + k, 4.0 + 0.04 * k)
+        P.capture(v, 100 + k, 4.0 + 0.04 * k)
     assert P.skipped > 0 and P.captures - n0 + P.skipped == 40, (P.captures, P.skipped)
-    assert w.next - w.received <= E.SLOTS and not any(waited)
+    assert w.next - w.received <= E.SLOTS and w.slot_waits == waits  # never waited
     print("ok")
 finally:
     P.close()

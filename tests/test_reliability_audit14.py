@@ -347,7 +347,7 @@ def test_an_out_that_is_a_device_is_not_a_folder(tmp_path: Path) -> None:
 
 
 def test_the_refusal_of_a_changed_story_names_the_file_that_was_edited(tmp_path: Path) -> None:
-    from director.replay import _which_changed
+    from director.replay import which_changed
 
     story, copy = tmp_path / "story.yaml", tmp_path / "run" / "story.yaml"
     copy.parent.mkdir()
@@ -355,8 +355,8 @@ def test_the_refusal_of_a_changed_story_names_the_file_that_was_edited(tmp_path:
     copy.write_text("a\n# edited\n")
     os.utime(story, (1000, 1000))
     os.utime(copy, (2000, 2000))  # the copy edited after the run
-    assert _which_changed(story, copy).startswith(
+    assert which_changed(story, copy).startswith(
         f"{copy}, this run's copy of the story it played, was changed after the run (it "
         f"differs from {story})")
     os.utime(story, (3000, 3000))  # the story edited after the run
-    assert _which_changed(story, copy).startswith(f"{story} changed since this run")
+    assert which_changed(story, copy).startswith(f"{story} changed since this run")

@@ -50,10 +50,16 @@ import sys
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from director.perception import saliency as S
+from servo.scene import segments_miss_boxes
+from servo.se3 import inv, transform_points
+
+if TYPE_CHECKING:
+    from director.render import Renderer
 
 SIZE = 128
 #: ticks between a capture and the use of its map (2 ticks = 80 ms at 25 Hz: a
@@ -291,6 +297,7 @@ class _ProcessWorker:
         self.arrived: dict[int, tuple] = {}
         self.received = 0  # results 0 .. received - 1 have arrived
         self.ready = False  # its start not yet confirmed (wait_ready)
+        self.slot_waits = 0  # submits that had to read a result first (maybe waiting)
 
     def wait_ready(self, timeout: float) -> None:
         if not self.conn.poll(timeout):
@@ -303,6 +310,7 @@ class _ProcessWorker:
     def submit(self, msg: dict) -> int:
         jid = self.next
         while jid - SLOTS >= self.received:
+            self.slot_waits += 1
             self._receive()  # its slot is about to be reused: read it first
         self.conn.send((jid, msg))
         self.next += 1
@@ -412,19 +420,8 @@ def _missed_boxes(world, origin: np.ndarray, points: list, beyond: float) -> lis
     if not objs:
         return [set() for _ in points]
     boxes = [o._boxes()[1] for o in objs]
-    lo = np.array([b.lo for b in boxes])[None]  # (1, n, 3)
-    hi = np.array([b.hi for b in boxes])[None]
-    d = np.asarray(points, dtype=float) - origin  # (m, 3)
-    length = np.linalg.norm(d, axis=1)
-    u = (d / np.maximum(length, 1e-12)[:, None])[:, None]  # (m, 1, 3)
-    par = np.abs(u) < 1e-15
-    step = np.where(par, 1.0, u)
-    t1, t2 = (lo - origin) / step, (hi - origin) / step  # (m, n, 3)
-    inside = (origin >= lo) & (origin <= hi)  # along an axis a ray is parallel to
-    near = np.where(par, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
-    far = np.where(par, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
-    miss = np.maximum(near.max(axis=2), 0.0) > \
-        np.minimum(far.min(axis=2), (length + beyond)[:, None]) + 1e-9  # (m, n)
+    miss = segments_miss_boxes(origin, points, np.array([b.lo for b in boxes]),
+                               np.array([b.hi for b in boxes]), beyond)  # (m, n)
     return [{o.name for o, m in zip(objs, row) if m} for row in miss]
 
 
@@ -512,7 +509,7 @@ class Perception:
         self.memory_on = bool(memory)
         self.visions: dict[str, Vision] = {}
         self._worker: _ProcessWorker | _ThreadWorker | None = None
-        self._renderer = None
+        self._renderer: Renderer | None = None  # the eye views' renderer, thread way
         self._closed = False
         self._names: dict[int, str] = {}
         self.captures = 0
@@ -600,7 +597,7 @@ class Perception:
         loading, not simulating).  A worker that cannot render (no GL in a forked
         process here) is replaced by a thread, the eye views then rendered here."""
         w = self._worker
-        if w is None or w.ready:
+        if not isinstance(w, _ProcessWorker) or w.ready:  # a thread is always ready
             return
         try:
             w.wait_ready(WORKER_START_TIMEOUT_S)
@@ -640,7 +637,25 @@ class Perception:
             self._consume(v, tick, t + self.dt)
         for v in self.visions.values():
             if (tick - v.phase) % v.period == 0:
-                self._capture(v, tick, t + self.dt)
+                self.capture(v, tick, t + self.dt)
+
+    @property
+    def worker(self) -> _ProcessWorker | _ThreadWorker | None:
+        """The saliency worker (``None`` before the first capture): read-only."""
+        return self._worker
+
+    @property
+    def worker_kind(self) -> str | None:
+        """``"process"`` (the forked worker rendering the eye views), ``"thread"`` (the
+        views rendered here) or ``None`` (no capture yet)."""
+        if self._worker is None:
+            return None
+        return "process" if isinstance(self._worker, _ProcessWorker) else "thread"
+
+    def view_message(self, v: Vision, eye: np.ndarray) -> dict:
+        """What a capture of ``v`` from eye pose ``eye`` sends the worker process to
+        render its view (``msg["view"]``)."""
+        return self._remote_view(self._view(v, eye))
 
     def close(self) -> None:
         self._closed = True
@@ -702,6 +717,7 @@ class Perception:
         try:
             for o in objs:
                 o.pose, o.visible = view[o.name]
+            assert self._renderer is not None  # _local_renderer made it
             return self._renderer.render(cam, SIZE, SIZE, depth=True)
         finally:
             for o, (p, vis) in zip(objs, saved):
@@ -721,7 +737,10 @@ class Perception:
                 "lights": {li.name: li.pose.copy() for li in self.world.lights.values()},
                 "new": new, "new_lights": new_lights}
 
-    def _capture(self, v: Vision, tick: int, t: float) -> None:
+    def capture(self, v: Vision, tick: int, t: float) -> None:
+        """Capture ``v``'s eye view now (what :meth:`step` does when its period comes):
+        sent to the worker, its map consumed by a later step (or skipped, live, when
+        the worker is :data:`SLOTS` maps behind)."""
         self._setup_render()
         self.wait_ready()
         if self.live and not self._worker.can_submit():
@@ -849,8 +868,7 @@ class Perception:
                 if o is not None and o.id in cap.object_poses:
                     # re-registered (thesis §6.3.2): the point rides its object since capture
                     M0 = cap.object_poses[o.id]
-                    local = np.linalg.inv(M0) @ np.r_[point, 1.0]
-                    point = (o.pose @ local)[:3]
+                    point = transform_points(o.pose, transform_points(inv(M0), point))
                 elif name in self.actors:
                     point = point + (self.actors[name].head() - self._head_at(cap, name))
                 speed = 0.0

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from servo.se3 import inv, transform_points
+
 
 def load(folder) -> dict[str, list[dict]]:
     """The maps of ``perception.jsonl`` by actor, in time order ({} without the file)."""
@@ -72,8 +74,10 @@ def draw(rgb: np.ndarray, cam, entry: dict | None, label: str) -> np.ndarray:
         f = cam.focal_px * (w / cam.width)
         rad = math.radians(entry.get("ior_radius_deg", 8.0))
 
+        cMw = inv(cam.pose)
+
         def project(p):
-            pc = np.linalg.inv(cam.pose) @ np.r_[np.asarray(p, dtype=float), 1.0]
+            pc = transform_points(cMw, p)
             if pc[2] <= 1e-6:
                 return None
             return (w / 2 + f * pc[0] / pc[2], h / 2 + f * pc[1] / pc[2], pc[2])

@@ -78,6 +78,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from servo.se3 import transform_points
+
 # scipy.fft and scipy.ndimage are imported where a map is computed (gabor_energy,
 # _warp), not here: importing them costs ≈ 0.5 s of CPU, which every ``director``
 # command importing the perception package would pay before its first tick.
@@ -550,7 +552,7 @@ def saliency(rgb: np.ndarray, depth: np.ndarray | None = None,
     if motion:
         consp["motion"] = ncs[:, 5].sum(axis=0)
     # orientation: Gabor energies at 4 scales (levels 1..4), 8 orientations
-    gab = [None] * (max(GABOR_LEVELS) + 1)
+    gab: list[np.ndarray | None] = [None] * (max(GABOR_LEVELS) + 1)
     for lv in GABOR_LEVELS:
         gab[lv] = gabor_energy(pyr[lv][0])  # (8, n_lv, n_lv)
     o = normalize(_centre_surround(gab, max(GABOR_LEVELS))).sum(axis=0)  # (8, m, m)
@@ -683,7 +685,7 @@ def find_fixations(smap: np.ndarray, params: SaliencyParams | None = None,
         pe = back_project(u, v, z, n, p.fov_deg) if z > 0 else rays[v_i, u_i] * 0.0
         pw = None
         if eye_pose is not None and z > 0:
-            pw = eye_pose[:3, :3] @ pe + eye_pose[:3, 3]
+            pw = transform_points(eye_pose, pe)
         out.append(Fixation(u, v, val, z, pe, pw, item))
         s[(rays @ rays[v_i, u_i]) >= cr] = 0.0
     return out

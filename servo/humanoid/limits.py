@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from servo.linalg import pinv
+
 __all__ = ["GradientLimits", "PerAxisLimits", "LimitResult", "thresholds", "violation"]
 
 
@@ -234,7 +236,7 @@ class PerAxisLimits:
                     motion = PK[:, 0] * (-v0[k] / pkk) if pkk > 1e-12 else None
                 else:
                     PKK = PK[K, :]
-                    motion = PK @ (np.linalg.pinv(PKK, rcond=1e-10) @ -qdot0[K])
+                    motion = PK @ (pinv(PKK, rcond=1e-10)[0] @ -qdot0[K])
             out = qdot0 + motion if motion is not None else qdot0.copy()
             ol = out.tolist()
             if max(abs(ol[k]) for k in K) > 1e-9 * scale:
