@@ -4,6 +4,7 @@ import ``director`` nor each other; only ``director`` may import both."""
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -196,3 +197,119 @@ def test_every_error_of_a_room_derives_from_its_base(room: str) -> None:
                 offenders.append(f"{full}({', '.join(b.__name__ for b in cls.__bases__)})")
     assert seen >= 3, f"{room}: found only {seen} exception classes"
     assert not offenders, f"{room}: errors not deriving from {base.__name__}: {offenders}"
+
+
+# --------------------------------------------------------------------------- tests
+
+_PRIVATE = re.compile(r"^_[^_]")  # _name, not a dunder
+#: private-looking names that are public API (collections.namedtuple's methods)
+_PUBLIC_UNDERSCORED = {"_replace", "_asdict", "_fields", "_make", "_field_defaults"}
+#: (test file, private name) still read: internals of modules whose owners were
+#: editing them in the same session (session 5: cam-speed, act-speed); each wants a
+#: small public hook at the end of its class, then its line here goes
+PENDING = {
+    ("test_camera_fused.py", "_step_fused"): "shots/over_shoulder: fused vs general law",
+    ("test_camera_standby.py", "_step"): "agents.CameraAgent: which cameras stepped",
+    ("test_engine_caches.py", "_VERTS"): "framing: the vertex cache, emptied",
+    ("test_engine_caches.py", "_visual_model"): "servo.humanoid.model: not built",
+    ("test_humanoid_gaze.py", "_VERTICAL"): "humanoid_agent: the gaze's vertical task",
+    ("test_humanoid_gaze.py", "_step_point_line"): "servo.humanoid.gaze: the lean path",
+    ("test_humanoid_transitions.py", "_embedding"): "servo.humanoid.gaze: eq 3.21-3.24",
+    ("test_humanoid_locomotion.py", "_legs_memo"): "locomotion: the legs' memo",
+    ("test_humanoid_model.py", "_eyes_rows_and_jacobian"): "model: the fused eyes rows",
+    ("test_humanoid_posture.py", "_time"): "humanoid_agent: its clock, set",
+    ("test_perception_eyes.py", "_head_q"): "humanoid_agent: q with the eyes at 0",
+    ("test_saccades.py", "_head_rest"): "humanoid_agent: the head at rest",
+}
+
+
+def private_reads(path: Path) -> list[tuple[int, str]]:
+    """(line, name) of every private attribute (``x._name``) and private import
+    (``from m import _name``) in a test file whose name the file does not define
+    itself (its functions, classes, variables, arguments and ``self._x`` fields)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    own: set[str] = set()
+    for n in ast.walk(tree):
+        if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            own.add(n.name)
+        elif isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store):
+            own.add(n.id)
+        elif isinstance(n, ast.arg):
+            own.add(n.arg)
+        elif isinstance(n, ast.Attribute) and isinstance(n.ctx, ast.Store) and \
+                isinstance(n.value, ast.Name) and n.value.id in ("self", "cls"):
+            own.add(n.attr)
+    found = []
+    for n in ast.walk(tree):
+        names = []
+        if isinstance(n, ast.Attribute):
+            names = [n.attr]
+        elif isinstance(n, ast.ImportFrom):
+            names = [a.name for a in n.names]
+        for name in names:
+            if _PRIVATE.match(name) and name not in own and name not in _PUBLIC_UNDERSCORED:
+                found.append((n.lineno, name))
+    return sorted(found)
+
+
+def test_the_private_reads_finder_finds_them(tmp_path: Path) -> None:
+    f = tmp_path / "test_x.py"
+    f.write_text("from m import _hidden, shown\n"
+                 "class Spy:\n    def __init__(self):\n        self._mine = 1\n"
+                 "def test_a(obj, _arg):\n    '''obj._in_a_docstring'''\n"
+                 "    obj._cache.clear()  # obj._in_a_comment\n"
+                 "    return Spy()._mine, obj.__dict__, _arg, obj._replace(a=1)\n")
+    assert private_reads(f) == [(1, "_hidden"), (7, "_cache")]
+
+
+def test_tests_read_public_interfaces_only() -> None:
+    """A test reads what a user of the module can read: no ``obj._private`` of the
+    code under test (a private attribute is free to change; a test pinning it would
+    block the change or pass on a lie).  ``PENDING`` lists what is left."""
+    found, pending_seen = [], set()
+    for f in sorted((ROOT / "tests").glob("*.py")):
+        for line, name in private_reads(f):
+            if (f.name, name) in PENDING:
+                pending_seen.add((f.name, name))
+            else:
+                found.append(f"tests/{f.name}:{line}: {name}")
+    assert not found, "tests reading private state:\n" + "\n".join(found)
+    assert pending_seen == set(PENDING), f"done, remove from PENDING: " \
+                                         f"{sorted(set(PENDING) - pending_seen)}"
+
+
+# --------------------------------------------------------------------------- director layers
+
+
+def director_layers() -> list[set[str]]:
+    """ARCHITECTURE.md's director layer diagram: one set of modules per line."""
+    text = (ROOT / "ARCHITECTURE.md").read_text()
+    section = text.split("## The director room: layers (no cycle)", 1)[1]
+    block = section.split("```\n", 2)[1]
+    graph = import_graph("director")
+    shots = {m for m in graph if m.startswith("director.shots.") and m != "director.shots.base"}
+    layers = []
+    for line in block.splitlines():
+        names, _, _desc = line.partition("|")
+        mods: set[str] = set()
+        for n in names.split():
+            mods |= shots if n == "shots/*" else {"director." + n.replace("/", ".")}
+        layers.append(mods)
+    return layers
+
+
+def test_the_director_layers_are_this_diagram() -> None:
+    graph = import_graph("director")
+    layers = director_layers()
+    level = {}
+    for k, mods in enumerate(layers):
+        for m in mods:
+            assert m not in level, f"{m} is on two lines of the diagram"
+            level[m] = k
+    modules = set(graph) - {"director", "director.__main__"}  # the package, its entry point
+    assert not set(level) - modules, f"not director modules: {sorted(set(level) - modules)}"
+    assert not modules - set(level), \
+        f"director modules missing from ARCHITECTURE.md's layers: {sorted(modules - set(level))}"
+    upward = sorted(f"{m} (line {level[m] + 1}) imports {d} (line {level[d] + 1})"
+                    for m in level for d in graph[m] if d in level and level[d] >= level[m])
+    assert not upward, "imports not from a line above:\n" + "\n".join(upward)
