@@ -628,3 +628,13 @@ def rest_heights(humanoid=None) -> dict[str, float]:
 __all__ = ["SIZES", "SIZE_ORDER", "ANGLES", "SIDES", "Size", "size_of", "classify",
            "frame_span", "line_y", "Anthropometry", "anthropometry", "shot_placement",
            "line_side", "rest_heights", "REST", "SPANS"]
+
+
+def cached_parts() -> int:
+    """How many body-part meshes' decimated vertices are kept in memory."""
+    return len(_VERTS)
+
+
+def clear_vertex_cache() -> None:
+    """Forget the decimated vertices kept in memory (the disk cache stays)."""
+    _VERTS.clear()

@@ -698,3 +698,16 @@ class HumanoidAgent:
                  + L.UPPER_FOLLOWS_PITCH * pitch * opening)
         lower = meet + opening * (math.radians(L.LOWER_OPEN_DEG) - meet)
         return np.array([opening, max(upper, lower), lower])
+
+    # -- read-only views (for checks and tests) ---------------------------------------
+    #: s* of the head's task seen vertical (:data:`_VERTICAL`)
+    VERTICAL = _VERTICAL
+
+    def head_q(self, q) -> np.ndarray:
+        """``q`` with both eye joints at 0: its ``eyes`` frame is the head's frame."""
+        return self._head_q(q)
+
+    @property
+    def head_rest(self):
+        """``(q, target)`` of the head at rest on a still target, else None."""
+        return self._head_rest

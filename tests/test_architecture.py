@@ -208,18 +208,11 @@ _PUBLIC_UNDERSCORED = {"_replace", "_asdict", "_fields", "_make", "_field_defaul
 #: editing them in the same session (session 5: cam-speed, act-speed); each wants a
 #: small public hook at the end of its class, then its line here goes
 PENDING = {
-    ("test_camera_fused.py", "_step_fused"): "shots/over_shoulder: fused vs general law",
     ("test_camera_standby.py", "_step"): "agents.CameraAgent: which cameras stepped",
-    ("test_engine_caches.py", "_VERTS"): "framing: the vertex cache, emptied",
-    ("test_engine_caches.py", "_visual_model"): "servo.humanoid.model: not built",
-    ("test_humanoid_gaze.py", "_VERTICAL"): "humanoid_agent: the gaze's vertical task",
     ("test_humanoid_gaze.py", "_step_point_line"): "servo.humanoid.gaze: the lean path",
     ("test_humanoid_transitions.py", "_embedding"): "servo.humanoid.gaze: eq 3.21-3.24",
     ("test_humanoid_locomotion.py", "_legs_memo"): "locomotion: the legs' memo",
-    ("test_humanoid_model.py", "_eyes_rows_and_jacobian"): "model: the fused eyes rows",
     ("test_humanoid_posture.py", "_time"): "humanoid_agent: its clock, set",
-    ("test_perception_eyes.py", "_head_q"): "humanoid_agent: q with the eyes at 0",
-    ("test_saccades.py", "_head_rest"): "humanoid_agent: the head at rest",
 }
 
 

@@ -30,10 +30,9 @@ def test_the_fused_over_shoulder_step_is_the_general_law():
                 continue
             fused, general = copy.deepcopy(task), copy.deepcopy(task)
             cam_f, cam_g = copy.deepcopy(ag.camera), copy.deepcopy(ag.camera)
-            pose_f = fused._step_fused(cam_f, t, eng.dt)
+            pose_f = fused.fused_step(cam_f, t, eng.dt)
             assert pose_f is not None  # a well-posed dialogue shot takes the fused step
-            general._step_fused = lambda cam, t, dt: None
-            pose_g = general.step(cam_g, eng.world, t, eng.dt)
+            pose_g = general.general_step(cam_g, eng.world, t, eng.dt)
             assert np.allclose(fused.twist, general.twist, rtol=1e-9, atol=1e-12)
             assert np.allclose(pose_f, pose_g, rtol=0, atol=1e-12)
             assert abs(fused.report.error - general.report.error) < 1e-12
@@ -58,7 +57,7 @@ def test_a_degenerate_over_shoulder_step_goes_to_the_general_law():
     pose = cam.pose.copy()
     pose[:3, :3] = pose[:3, :3] @ np.diag([-1.0, 1.0, -1.0])  # turned round
     cam.pose = pose
-    assert task._step_fused(cam, 6.0, eng.dt) is None
+    assert task.fused_step(cam, 6.0, eng.dt) is None
     out = task.step(cam, eng.world, 6.0, eng.dt)
     assert np.all(np.isfinite(out))
     assert task.report.status == "impossible"

@@ -40,17 +40,17 @@ def test_the_anthropometry_read_from_the_disk_cache_is_the_visual_models(tmp_pat
     from servo.humanoid.model import load_humanoid
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    monkeypatch.setattr(F, "_VERTS", {})  # nothing in memory: the disk or the meshes
+    F.clear_vertex_cache()  # nothing in memory: the disk or the meshes
     h = load_humanoid()
     built = F.Anthropometry(h)  # a cold cache: from the visual model, then written
     files = sorted(p.name for p in (tmp_path / "director").iterdir())
     assert any(n.startswith("parts-") for n in files)
     # one file per distinct mesh and scale of the head, thorax and feet
-    assert sum(n.startswith("verts-") for n in files) == len(F._VERTS) >= 3
-    monkeypatch.setattr(F, "_VERTS", {})
+    assert sum(n.startswith("verts-") for n in files) == F.cached_parts() >= 3
+    F.clear_vertex_cache()
     h2 = load_humanoid()
     read = F.Anthropometry(h2)  # a warm cache: no visual model built
-    assert h2._visual_model is None
+    assert not h2.visual_model_built
     assert read.notch == built.notch
     for p in built.verts:
         assert np.array_equal(read.verts[p], built.verts[p])
@@ -83,7 +83,7 @@ def test_the_anthropometry_read_from_the_disk_cache_is_the_visual_models(tmp_pat
     for f in (tmp_path / "director").rglob("*"):  # (visual-frames/ is a folder of its own)
         if f.is_file():
             f.write_bytes(b"not a cache")
-    monkeypatch.setattr(F, "_VERTS", {})
+    F.clear_vertex_cache()
     again = F.Anthropometry(load_humanoid())
     assert again.notch == built.notch
     assert all(np.array_equal(again.verts[p], built.verts[p]) for p in built.verts)
@@ -114,14 +114,14 @@ def test_a_part_table_naming_meshes_that_are_gone_is_rebuilt(tmp_path, monkeypat
     from servo.humanoid.model import load_humanoid
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    monkeypatch.setattr(F, "_VERTS", {})
+    F.clear_vertex_cache()
     built = F.Anthropometry(load_humanoid())
     (table,) = (tmp_path / "director").glob("parts-*.json")
     raw = json.loads(table.read_text())
     for row in raw.values():
         row[0] = "/nonexistent/install" + row[0]
     table.write_text(json.dumps(raw))
-    monkeypatch.setattr(F, "_VERTS", {})
+    F.clear_vertex_cache()
     again = F.Anthropometry(load_humanoid())
     assert again.notch == built.notch
     assert all(np.array_equal(again.verts[p], built.verts[p]) for p in built.verts)

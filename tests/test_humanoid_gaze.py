@@ -433,7 +433,7 @@ def test_lean_point_and_line_path_equals_the_general_path(human):
                               -1.0 + 0.5 * np.sin(0.5 * t)])
 
     def make(feature):
-        task = GazeTask("head", feature, HumanoidAgent._VERTICAL, 1e-3, True)
+        task = GazeTask("head", feature, HumanoidAgent.VERTICAL, 1e-3, True)
         return GazeServo(h, chain, task, gain=6.0, secondary=[BodyRest(chain)],
                          stall_time=None)
 

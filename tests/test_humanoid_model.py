@@ -204,12 +204,12 @@ def test_fused_eyes_pose_follows_q_in_the_humanoid_and_in_a_copy(human):
     import copy
 
     rng = np.random.default_rng(9)
-    human._eyes_rows_and_jacobian(random_q(human, rng))  # the reference is kept
+    human.eyes_rows_and_jacobian(random_q(human, rng))  # the reference is kept
     twin = copy.deepcopy(human)
     for h in (human, twin, human):
         for _ in range(3):
             q = random_q(h, rng)
-            rows, J = h._eyes_rows_and_jacobian(q)
+            rows, J = h.eyes_rows_and_jacobian(q)
             np.testing.assert_allclose(np.array(rows), h.eyes_pose(q), atol=1e-12)
             np.testing.assert_array_equal(J, h.eyes_pose_and_jacobian(q)[1])
 

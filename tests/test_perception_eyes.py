@@ -283,7 +283,7 @@ def test_the_horizon_is_a_line_feature_of_the_head_task():
     assert isinstance(f, Stack) and isinstance(f.features[1], Line)
     d = a.to_world(f.features[1].direction) - a.to_world(np.zeros(3))
     assert abs(d[2]) < 1e-9  # a horizontal world line
-    s = f.value(np.linalg.inv(a.h.eyes_pose(a._head_q(a.q))))
+    s = f.value(np.linalg.inv(a.h.eyes_pose(a.head_q(a.q))))
     # the head sees it level through its centre (rho ~ 0, theta ~ pi/2)
     assert abs(s[2]) < 0.02 and abs(abs(s[3]) - np.pi / 2) < math.radians(2.0)
 

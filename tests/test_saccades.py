@@ -204,7 +204,7 @@ def test_a_target_moved_while_the_head_rests_is_followed(human):
     for _ in range(100):
         a.step(t, 0.04)
         t += 0.04
-    assert a._head_rest is not None  # at rest on the still target
+    assert a.head_rest is not None  # at rest on the still target
 
     def off_target(p):
         M = a.eyes_pose()

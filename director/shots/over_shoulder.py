@@ -347,6 +347,19 @@ class OverShoulder(FeatureServo):
                 self.finish(err)
         return pose
 
+    # -- the two laws, for checks and tests ---------------------------------------------
+    def fused_step(self, cam, t: float, dt: float):
+        """The fused float step (:meth:`_step_fused`), or None where it declines."""
+        return self._step_fused(cam, t, dt)
+
+    def general_step(self, cam, world, t, dt):
+        """:meth:`step` by the general law of :class:`FeatureServo` only (the fused
+        step not tried): the reference the fused step is checked against."""
+        if not self._placed and self.report.status != IMPOSSIBLE:
+            self._placed = True
+            cam.pose = self.placement.copy()
+        return super().step(cam, world, t, dt)
+
 
 def _jskew(j, a) -> tuple:
     """The row ``j^T [a]x`` (:func:`servo.se3.skew`), 3 floats."""

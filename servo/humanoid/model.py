@@ -552,6 +552,17 @@ class Humanoid:
             pass  # a read-only home: rebuilt next time
         return rows
 
+    # -- read-only views (for checks and tests) ---------------------------------------
+    def eyes_rows_and_jacobian(self, q: np.ndarray) -> tuple[list, np.ndarray]:
+        """The gaze servo's fused read of the eyes (:meth:`_eyes_rows_and_jacobian`):
+        ``(oMeyes as nested lists, J 6 x nv LOCAL)`` for a checked float64 ``q``."""
+        return self._eyes_rows_and_jacobian(q)
+
+    @property
+    def visual_model_built(self) -> bool:
+        """Whether the visual geometry (the meshes: a start-up cost) has been built."""
+        return self._visual_model is not None
+
 
 def _cache_dir() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
