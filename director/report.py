@@ -87,6 +87,7 @@ import math
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -97,6 +98,7 @@ from director.editing import (  # noqa: E402  (the rules, written once)
     JUMP_DEG,
     side_of_line,
 )
+from director.errors import DirectorError  # noqa: E402
 from servo.se3 import log_so3  # noqa: E402
 
 #: an object's share of the frame height -> size class (lower bounds, tightest first)
@@ -111,7 +113,7 @@ def object_size_class(fraction: float) -> str:
     return next(name for low, name in OBJECT_SIZES if fraction >= low)
 
 
-class ReportError(ValueError):
+class ReportError(DirectorError, ValueError):
     """A run folder that cannot be reported on."""
 
 
@@ -298,11 +300,8 @@ class FilmAnalysis:
             ri = [h.q_index(n) for n in ("root_x", "root_y", "root_z")]
             feet, eyes, skull, chin = (np.zeros((self.n, 3)) for _ in range(4))
 
-            class _P:
-                pass
-
-            ag = _P()
-            ag.ground = ground
+            # what anthropometry.points reads of an agent: ground, q, head()
+            ag = SimpleNamespace(ground=ground)
             for k in range(self.n):
                 q = q_all[k]
                 r = H2W_R @ q[ri] + off
