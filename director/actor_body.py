@@ -157,7 +157,7 @@ class ActorBody:
         for g, part, M in zip(self.placements.parts, self.parts,
                               self.placements.part_poses()):
             if g.name.startswith("middle_head") and head is None:
-                head = part.shape.mesh.copy()
+                head = _MESHES[(g.mesh_path, tuple(np.round(g.mesh_scale, 6)))].copy()
                 head.apply_transform(S_inv @ M)
         hm = _hair_mesh(str(look.get("hair_style", "short")), head, sc)
         if hm is not None:
