@@ -27,7 +27,7 @@ from servo.humanoid.body import BodyPlacements
 from servo.humanoid.eyelids import Eyelids
 from servo.se3 import inv
 
-_MESHES: dict[tuple[str, tuple], object] = {}
+_MESHES: dict[tuple[str, tuple], Any] = {}  # trimesh.Trimesh (untyped)
 
 SKIN = (0.86, 0.68, 0.55, 1.0)
 SHIRT = (0.25, 0.4, 0.7, 1.0)
@@ -154,8 +154,7 @@ class ActorBody:
         self.placements.update(humanoid.q_neutral)
         S_inv = inv(self.placements.socket_pose())
         head = None
-        for g, part, M in zip(self.placements.parts, self.parts,
-                              self.placements.part_poses()):
+        for g, M in zip(self.placements.parts, self.placements.part_poses()):
             if g.name.startswith("middle_head") and head is None:
                 head = _MESHES[(g.mesh_path, tuple(np.round(g.mesh_scale, 6)))].copy()
                 head.apply_transform(S_inv @ M)
