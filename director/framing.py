@@ -230,7 +230,15 @@ class Anthropometry:
             m, kg = b - a, len(idx)
             take = (np.arange(2 * m)[:, None] * (3 * kg) + 3 * two[:, None]
                     + np.arange(3)[None, :]).reshape(-1)
-            self._group_data[name] = (vn, np.array(idx), take, sub)
+            # the rows of each part (consecutive): its translation is added to a slice
+            runs = tuple((int(s0), int(s0 + c), int(sub[s0]))
+                         for s0, c in zip(*np.unique(sub, return_index=True,
+                                                     return_counts=True)[1:]))
+            if list(idx) != list(range(idx[0], idx[-1] + 1)):
+                raise AssertionError(f"the parts of {name} are not consecutive")
+            self._group_data[name] = (vn, (idx[0], idx[-1] + 1), take, runs)
+        #: the (joint, placement) of every part placed by :meth:`_frames`, in order
+        self._frame_parts = [self._placement[p] for p in self._order + [self._notch_part]]
         self._parts_cache: dict[tuple, dict] = {}
 
     def _frames(self, agent, q=None) -> dict:
@@ -248,8 +256,7 @@ class Anthropometry:
             return hit
         self._fk(self.model, self.data, q)
         oMi = self.data.oMi
-        M = np.array([(oMi[j] * pl).homogeneous for j, pl in
-                      (self._placement[p] for p in self._order + [self._notch_part])])
+        M = np.array([(oMi[j] * pl).homogeneous for j, pl in self._frame_parts])
         R_h2w, off = _h2w(agent)
         R = R_h2w @ M[:, :3, :3]  # (k + 1, 3, 3) world rotations of the parts
         t = M[:, :3, 3] @ R_h2w.T + off  # (k + 1, 3)
@@ -292,16 +299,18 @@ class Anthropometry:
         if full is not None:
             g = (full[0][a:b], full[1][a:b], full[2][a:b])
         else:
-            vn, idx, take, part_of = self._group_data[name]
-            R, t = entry["R"][idx], entry["t"][idx]
+            vn, (i0, i1), take, runs = self._group_data[name]
             m = b - a
-            if len(idx) == 1:
-                W = vn @ R[0].T
+            if i1 - i0 == 1:
+                W = vn @ entry["R"][i0].T
             else:
+                R = entry["R"][i0:i1]
                 W = (vn @ R.transpose(2, 0, 1).reshape(3, -1)).reshape(-1)[take]
                 W = W.reshape(2 * m, 3)
             V, N = W[:m], W[m:]
-            V += t[part_of]
+            t = entry["t"]
+            for r0, r1, k in runs:  # each part's rows moved by its own translation
+                V[r0:r1] += t[i0 + k]
             nv = np.einsum("ij,ij->i", N, V)
             for arr in (V, N, nv):
                 arr.flags.writeable = False
@@ -336,9 +345,9 @@ class Anthropometry:
         and searched."""
         entry = self._frames(agent, q)
         out = {}
-        c = None
+        cam = None
         for name in (POINTS if names is None else names):
-            pnames, which = POINTS[name]
+            which = POINTS[name][1]
             if which == "centre":
                 out[name] = agent.head()
                 continue
@@ -354,32 +363,31 @@ class Anthropometry:
                     hit = entry[("up", name)] = V[i]
                 out[name] = hit.copy()
                 continue
-            if c is None:  # the camera's centre
-                c = -cMw[:3, :3].T @ cMw[:3, 3]
+            if cam is None:  # the camera's centre, its y and z rows
+                cam = (-cMw[:3, :3].T @ cMw[:3, 3], cMw[1:3, :3].T, cMw[1:3, 3])
+            c, A, b = cam
+            top = which == "top"
             keep = nv < N @ c  # facing the camera
-            yz = V @ cMw[1:3, :3].T + cMw[1:3, 3]  # camera y, z
-            front = yz[:, 1] > 1e-6
-            if keep.any():
-                ok = keep & front
-                # y = y_c / z_c of the kept vertices in front of the camera, signed (the
-                # minimum of y for a top point, of -y for a bottom one)
-                r = yz[:, 0] / np.where(ok, yz[:, 1], 1.0)
-                score = np.where(ok, r if which == "top" else -r, np.inf)
-                i = int(np.argmin(score))  # the extreme row (the first of equals)
-                found = score[i] != np.inf
-                kept = True
-            else:  # no vertex faces the camera: every vertex in front of it
-                ok = front
-                i = (int(np.argmin(np.where(ok, yz[:, 0] / np.where(ok, yz[:, 1], 1.0),
-                                            np.inf))) if which == "top"
-                     else int(np.argmax(np.where(ok, yz[:, 0] / np.where(
-                         ok, yz[:, 1], 1.0), -np.inf))))
-                found = bool(ok.any())
-                kept = False
-            if not found:  # nothing in front of the camera: the extreme along up
-                rows = np.flatnonzero(keep) if kept else np.arange(len(V))
-                key = V[:, 2][rows]
-                i = int(rows[np.argmax(key) if which == "top" else np.argmin(key)])
+            yz = V @ A + b  # camera y, z
+            y, z = yz[:, 0], yz[:, 1]
+            front = z > 1e-6
+            # the extreme of y = y_c / z_c (the minimum for a top point, the maximum for
+            # a bottom one; the first of equals) among the vertices facing the camera in
+            # front of it; the others' ratio stands at -+inf (never the extreme)
+            far = math.inf if top else -math.inf
+            r = np.divide(y, z, out=np.full(len(z), far), where=keep & front)
+            i = int(r.argmin()) if top else int(r.argmax())
+            if r[i] == far:  # none found there
+                if keep.any():  # none in front: the extreme along up of those facing
+                    rows = np.flatnonzero(keep)
+                    key = V[:, 2][rows]
+                    i = int(rows[np.argmax(key) if top else np.argmin(key)])
+                else:  # no vertex faces the camera: every vertex in front of it
+                    r = np.divide(y, z, out=np.full(len(z), far), where=front)
+                    i = int(r.argmin()) if top else int(r.argmax())
+                    if not front.any():  # nothing in front: the extreme along up
+                        key = V[:, 2]
+                        i = int(np.argmax(key)) if top else int(np.argmin(key))
             out[name] = V[i].copy()
         return out
 

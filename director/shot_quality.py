@@ -118,21 +118,37 @@ class ShotQuality:
         self.last: dict[str, np.ndarray] = {}
         self._task_of: dict[str, object] = {}  # the task of each camera's last measure
         self._focal: tuple = (None, 0.0)  # ((fov, height), focal length in pixels)
+        #: each camera's subjects, kept while its handle, task, the handle's arguments
+        #: and the world's objects are the same (:meth:`subjects`)
+        self._subjects: dict[str, tuple] = {}
+        #: each camera's last view of its subjects (:meth:`_view`): the projection and
+        #: the solids' occlusion of the points, kept while the camera's pose, the
+        #: points and the solids have the same bits
+        self._views: dict[str, tuple] = {}
+        self._box_version = 0  # +1 whenever a solid's box changes (:meth:`_refresh`)
 
     def subjects(self, cam: str) -> list[str]:
         ag = self.cameras[cam]
-        if ag.handle is None or ag.task is None:
+        handle, task = ag.handle, ag.task
+        if handle is None or task is None:
             return []
-        args = self.bridge.args.get(id(ag.handle), [])
+        args = self.bridge.args.get(id(handle), [])
+        objs = self.world.objects
+        got = self._subjects.get(cam)
+        if (got is not None and got[0] is handle and got[1] is task and got[2] is args
+                and got[3] is objs and got[4] == len(objs)):
+            return list(got[5])
         names = [a for a in args if isinstance(a, str) and (
-            a in self.actors or (a in self.world.objects
-                                 and self.world.objects[a].kind != "actor"))]
-        kind = getattr(ag.task, "kind", "")
+            a in self.actors or (a in objs and objs[a].kind != "actor"))]
+        kind = getattr(task, "kind", "")
         if kind == "over_shoulder" and len(names) >= 2:
-            return names[1:2]  # the speaker (the other actor is the foreground)
-        if kind == "two_shot":
-            return names[:2]
-        return names[:1]
+            names = names[1:2]  # the speaker (the other actor is the foreground)
+        elif kind == "two_shot":
+            names = names[:2]
+        else:
+            names = names[:1]
+        self._subjects[cam] = (handle, task, args, objs, len(objs), tuple(names))
+        return names
 
     def _points(self, name: str) -> np.ndarray:
         """The sample points of a subject (module docstring), once a refresh."""
@@ -158,6 +174,22 @@ class ShotQuality:
         self._pts[name] = got
         return got
 
+    def _point_list(self, name: str) -> tuple:
+        """(the sample points of :meth:`_points` as float lists, their bytes), once a
+        refresh (an object's kept with its points)."""
+        got = self._plists.get(name)
+        if got is None:
+            arr = self._points(name)
+            kept = self._obj_plists.get(name)
+            if kept is not None and kept[0] is arr:
+                got = kept[1]
+            else:
+                got = (arr.tolist(), arr.tobytes())
+                if name not in self.actors:
+                    self._obj_plists[name] = (arr, got)
+            self._plists[name] = got
+        return got
+
     def _key_rows(self, names: list[str]) -> list[int]:
         rows, k = [], 0
         for n in names:
@@ -174,8 +206,10 @@ class ShotQuality:
         self._head = {n: a.head() for n, a in self.actors.items()}
         self._spheres = {n: actor_spheres(self._feet[n], self._head[n]) for n in self.actors}
         self._pts: dict[str, np.ndarray] = {}
+        self._plists: dict[str, tuple] = {}
         if not hasattr(self, "_obj_pts"):
             self._obj_pts: dict[str, tuple] = {}
+            self._obj_plists: dict[str, tuple] = {}
         self._others: dict[tuple, tuple] = {}
         cache = getattr(self, "_boxes", {})
         names, changed = [], False
@@ -198,6 +232,7 @@ class ShotQuality:
             names.append(o.name)
         self._boxes = cache
         if changed or names != getattr(self, "_solid_names", None):
+            self._box_version += 1
             self._solid_names = names
             self._box_floats = {n: tuple(np.asarray(cache[n][1], float).tolist()
                                          + np.asarray(cache[n][2], float).tolist())
@@ -244,16 +279,66 @@ class ShotQuality:
         show of a subject it is not filming (the director's coverage choice)."""
         ag = self.cameras[cam]
         err = float(ag.task.report.error) if ag.task is not None else 0.0
+        own = names is None and pose is None  # the camera's own shot: its view is kept
         names = self.subjects(cam) if names is None else names
         if not names:
             return np.array([-1.0, 0.0, err, 0.0])
         c = ag.camera
         pose = c.pose if pose is None else pose
+        if len(names) == 1:
+            P, pkey = self._point_list(names[0])
+        else:
+            got = [self._point_list(n) for n in names]
+            P = [p for g in got for p in g[0]]
+            pkey = tuple(g[1] for g in got)
+        ni = tuple(names)
+        view = None
+        if own:
+            key = (pose.tobytes(), pkey, ni, self._box_version, c.width, c.height, c.fov)
+            kept = self._views.get(cam)
+            if kept is not None and kept[0] == key:
+                view = kept[1]
+        if view is None:
+            view = self._view(c, pose, P, ni)
+            if own:
+                self._views[cam] = (key, view)
+        eye, inside, open_, bbox, expected, size = view
+        e0, e1, e2 = eye
+        others = self._other_spheres(ni)
+        if others is None:
+            n_vis = len(open_)
+            pred = 0.0
+        else:
+            # the other actors' spheres that reach the bounding box of the segments
+            # tested (grown by their radius)
+            lo0, lo1, lo2, hi0, hi1, hi2 = bbox
+            near = [q for q in others[0] if lo0 - q[3] <= q[0] <= hi0 + q[3]
+                    and lo1 - q[3] <= q[1] <= hi1 + q[3]
+                    and lo2 - q[3] <= q[2] <= hi2 + q[3]]
+            if near:
+                n_vis = sum(1 for p in open_ if not _segment_near_spheres(eye, p, near))
+            else:
+                n_vis = len(open_)
+            # predicted occlusion: everyone 0.5 s ahead at constant velocity
+            v0, v1, v2 = ag.velocity.tolist()
+            eye_p = [e0 + v0 * PREDICT_S, e1 + v1 * PREDICT_S, e2 + v2 * PREDICT_S]
+            sub = self.actors.get(names[0])
+            s0, s1, s2 = (self._velocity[names[0]] if sub is not None else (0.0, 0.0, 0.0))
+            q0 = P[0]
+            p0 = [q0[0] + s0 * PREDICT_S, q0[1] + s1 * PREDICT_S, q0[2] + s2 * PREDICT_S]
+            pred = float(_segment_near_spheres(eye_p, p0, others[1]))
+        visible = float(n_vis / max(1, expected))
+        return np.array([visible, size, err, pred])
+
+    def _view(self, c, pose: np.ndarray, P: list, ni: tuple) -> tuple:
+        """What camera ``c`` at ``pose`` sees of the points ``P`` of the subjects ``ni``
+        but for the other actors: (eye, which points are in the frame, those in the
+        frame not hidden by a solid, the bounding box of the segments tested -- the eye
+        and the points in the frame, 1e-9 m wider --, the number of points the shot
+        shows, the on-screen size)."""
         # (plain float arithmetic on the few points: a numpy call costs a microsecond)
         (r00, r01, r02, e0), (r10, r11, r12, e1), (r20, r21, r22, e2), _ = pose.tolist()
         eye = [e0, e1, e2]
-        P = (self._points(names[0]).tolist() if len(names) == 1
-             else [p for n in names for p in self._points(n).tolist()])
         W, H = c.width, c.height
         key = (c.fov, H)
         if self._focal[0] != key:
@@ -280,21 +365,13 @@ class ShotQuality:
                     lo1, hi1 = (y if y < lo1 else lo1), (y if y > hi1 else hi1)
                     lo2, hi2 = (zz if zz < lo2 else lo2), (zz if zz > hi2 else hi2)
             inside.append(ok)
-        ni = tuple(names)
-        boxes = self._solid_floats(ni)
-        others = self._other_spheres(ni)
         # only the boxes that reach that bounding box (1e-9 m apart: the slab test could
         # not find a crossing of a box outside it)
         lo0, lo1, lo2 = lo0 - 1e-9, lo1 - 1e-9, lo2 - 1e-9
         hi0, hi1, hi2 = hi0 + 1e-9, hi1 + 1e-9, hi2 + 1e-9
-        boxes = [b for b in boxes if b[3] >= lo0 and b[0] <= hi0 and b[4] >= lo1
-                 and b[1] <= hi1 and b[5] >= lo2 and b[2] <= hi2]
-        near = None
-        if others is not None:  # the same for the spheres, grown by their radius
-            near = [q for q in others[0] if lo0 - q[3] <= q[0] <= hi0 + q[3]
-                    and lo1 - q[3] <= q[1] <= hi1 + q[3]
-                    and lo2 - q[3] <= q[2] <= hi2 + q[3]]
-        n_vis = 0
+        boxes = [b for b in self._solid_floats(ni) if b[3] >= lo0 and b[0] <= hi0
+                 and b[4] >= lo1 and b[1] <= hi1 and b[5] >= lo2 and b[2] <= hi2]
+        open_ = []  # the points in the frame that no solid hides
         for p, ok in zip(P, inside):
             if not ok:
                 continue
@@ -302,25 +379,12 @@ class ShotQuality:
                 d = (p[0] - e0, p[1] - e1, p[2] - e2)
                 if any(_segment_hits_box(eye, d, b) for b in boxes):
                     continue
-            if near and _segment_near_spheres(eye, p, near):
-                continue
-            n_vis += 1
-        pred = 0.0
-        if others is not None:
-            # predicted occlusion: everyone 0.5 s ahead at constant velocity
-            v0, v1, v2 = ag.velocity.tolist()
-            eye_p = [e0 + v0 * PREDICT_S, e1 + v1 * PREDICT_S, e2 + v2 * PREDICT_S]
-            sub = self.actors.get(names[0])
-            s0, s1, s2 = (self._velocity[names[0]] if sub is not None else (0.0, 0.0, 0.0))
-            q0 = P[0]
-            p0 = [q0[0] + s0 * PREDICT_S, q0[1] + s1 * PREDICT_S, q0[2] + s2 * PREDICT_S]
-            pred = float(_segment_near_spheres(eye_p, p0, others[1]))
+            open_.append(p)
         # the points the shot shows: those in the frame, and always each actor's eyes
         # (and an object's centre): a close-up leaves the legs out of frame by design
-        expected = sum(inside) + sum(1 for r in self._key_rows(names) if not inside[r])
-        visible = float(n_vis / max(1, expected))
+        expected = sum(inside) + sum(1 for r in self._key_rows(list(ni)) if not inside[r])
         size = float((max(vs) - min(vs)) / H) if len(vs) > 1 else 0.0
-        return np.array([visible, size, err, pred])
+        return (eye, inside, open_, (lo0, lo1, lo2, hi0, hi1, hi2), expected, size)
 
     def _due(self, k: int) -> list[str]:
         """The cameras measured on tick ``k``: the live one (and one being blended into)
