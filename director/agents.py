@@ -22,7 +22,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from director import camera_motion as M
 from director.shots.base import DONE, CameraTask
+from director.shots.blend import blend_pose
 from director.world import Camera, World
 
 if TYPE_CHECKING:
@@ -103,8 +105,6 @@ class CameraAgent:
         self.task, self.handle = task, handle
         task.begin(self.camera, self.world, t)
         # a placement (the task put the camera somewhere at once) keeps the clearance too
-        from director import camera_motion as M
-
         actors = getattr(self.world, "actors", {}) or {}
         caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
         self.camera.pose = M.keep_clear(self.camera.pose, caps, self.clearance)
@@ -158,8 +158,6 @@ class CameraAgent:
                 or (self.handle is not None and self.handle.suspended)
                 or self.task.report.status != DONE):
             return False
-        from director import camera_motion as M
-
         # an actor coming within the clearance: a real step (it keeps the clearance)
         pose = self.camera.pose
         return M.keep_clear_f(pose, self._capsules(),
@@ -168,8 +166,6 @@ class CameraAgent:
     def _capsules(self) -> list:
         """This tick's actor capsules as floats (shared by the engine's cameras through
         :attr:`capsules`)."""
-        from director import camera_motion as M
-
         holder = self.capsules
         caps = holder[0] if holder is not None else None
         if caps is None:
@@ -211,8 +207,6 @@ class CameraAgent:
         self.twist = self.task.twist
 
     def _step_aside(self) -> None:
-        from director import camera_motion as M
-
         if not (getattr(self.world, "actors", {}) or {}):
             return
         caps = self._capsules()
@@ -223,9 +217,6 @@ class CameraAgent:
     def _blend_step(self, t: float, dt: float) -> None:
         """One tick of a blend: the task steps on its own pose (as an unseen camera:
         not eased), the frame is the interpolation of the two cameras' poses."""
-        from director import camera_motion as M
-        from director.shots.blend import blend_pose
-
         shown = self.camera.pose
         self.camera.pose = self.task_pose
         active = self.task is not None and not (self.handle is not None
@@ -258,8 +249,6 @@ class CameraAgent:
         changing by at most ``accel`` and ``angular_accel`` (eased: no step at a task
         start or switch -- the old twist blends into the new one); an unseen camera
         may jump (a placement before a cut), and then starts from rest."""
-        from director import camera_motion as M
-
         caps = self._capsules()
         old = self.camera.pose
         eased = self.live and getattr(self.task, "kind", "") in EASED

@@ -126,6 +126,7 @@ class ShotQuality:
         #: points and the solids have the same bits
         self._views: dict[str, tuple] = {}
         self._box_version = 0  # +1 whenever a solid's box changes (:meth:`_refresh`)
+        self._signal_keys: dict[str, str] = {}  # camera -> its signal's name
 
     def subjects(self, cam: str) -> list[str]:
         ag = self.cameras[cam]
@@ -428,7 +429,10 @@ class ShotQuality:
                 self.bad_since[cam] = None
                 if vis >= GOOD_VISIBLE:
                     self.told[cam] = False
-        return {f"{cam}.quality": self.last[cam].copy() for cam in self.cameras}
+        keys = self._signal_keys
+        if len(keys) != len(self.cameras):
+            keys = self._signal_keys = {cam: f"{cam}.quality" for cam in self.cameras}
+        return {keys[cam]: self.last[cam].copy() for cam in self.cameras}
 
 
 __all__ = ["ShotQuality", "BAD_VISIBLE", "BAD_HOLD_S", "GOOD_VISIBLE"]

@@ -41,15 +41,16 @@ def level(wMc: np.ndarray) -> np.ndarray:
     """Re-level a camera (thesis Annex A): keep its optical axis z, make its side axis
     x = z x up parallel to the ground, y = z x x (no roll).  A vertical optical axis
     keeps its current side axis."""
-    z = wMc[:3, 2]
-    x = cross3(z, UP)
-    n = np.linalg.norm(x)
+    # (in floats: the products and differences of cross3, numpy's norm -- the sum of
+    # squares in order -- and division, so numpy's bits without its ~10 calls)
+    (_a, _b, z0, t0), (_c, _d, z1, t1), (_e, _f, z2, t2), last = wMc.tolist()
+    x0, x1, x2 = z1 * 1.0 - z2 * 0.0, z2 * 0.0 - z0 * 1.0, z0 * 0.0 - z1 * 0.0  # z x up
+    n = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
     if n < 1e-6:
         return wMc
-    x = x / n
-    out = wMc.copy()
-    out[:3, :3] = np.column_stack([x, cross3(z, x), z])
-    return out
+    x0, x1, x2 = x0 / n, x1 / n, x2 / n
+    y0, y1, y2 = z1 * x2 - z2 * x1, z2 * x0 - z0 * x2, z0 * x1 - z1 * x0  # z x x
+    return np.array(((x0, y0, z0, t0), (x1, y1, z1, t1), (x2, y2, z2, t2), last))
 
 
 def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,

@@ -102,11 +102,18 @@ class ShotTask(CameraTask):
         self.an = F.anthropometry(actor.h)
         self.azimuth: float | None = None  # from the subject's facing, deg
         self.lines = (self.size.top_line, self.size.bottom_line)
+        #: (the camera's intrinsics, the placement and the lines) -> (x*, s*, tan(fov/2))
+        self._stars: tuple | None = None
 
     # -- geometry ------------------------------------------------------------------
     def facing(self) -> np.ndarray:
         hd = self.actor.heading()
         return np.array([math.cos(hd), math.sin(hd), 0.0])
+
+    def _facing_xy(self) -> tuple[float, float]:
+        """The x, y of :meth:`facing` as floats (the same values)."""
+        hd = self.actor.heading()
+        return math.cos(hd), math.sin(hd)
 
     def points(self, cMw) -> tuple[np.ndarray, np.ndarray]:
         pts = self.an.points(self.actor, cMw, names=(self.size.top, self.size.bottom))
@@ -123,6 +130,24 @@ class ShotTask(CameraTask):
         subject's ``full`` shot from ever settling."""
         r = self.actor.feet
         return np.array([r[0], r[1], 0.5 * (top[2] + bot[2])])
+
+    def _anchor_f(self, top: tuple, bot: tuple) -> tuple:
+        """:meth:`anchor` of float points, as floats (the same values)."""
+        r0, r1, _r2 = self.actor.feet.tolist()
+        return (r0, r1, 0.5 * (top[2] + bot[2]))
+
+    def _stars_of(self, cam) -> tuple:
+        """(x*, s*, tan(fov/2)) of the step (:meth:`_x_star`, the lines' rows), kept
+        while the camera's size and field of view, the placement and the lines are the
+        same."""
+        key = (cam.width, cam.height, cam.fov, self.thirds, self.lines)
+        got = self._stars
+        if got is None or got[0] != key:
+            th = math.tan(math.radians(cam.fov) / 2)
+            xs = self._x_star(cam)
+            got = self._stars = (key, (xs, (xs, F.line_y(self.lines[0], th),
+                                             F.line_y(self.lines[1], th)), th))
+        return got[1]
 
     def _x_star(self, cam) -> float:
         return thirds_x(self.thirds, cam.width, cam.focal_px)
@@ -200,7 +225,7 @@ class ShotTask(CameraTask):
         floats: :func:`director.framing.shot_placement`'s eye, without its rotation
         (the step reads only where c* is)."""
         top, bot = self.points(None)
-        f0, f1, _f2 = self.facing().tolist()
+        f0, f1 = self._facing_xy()
         r = axis  # (x, y of the vertical the placement stands on: the anchor's)
         tz, bz = float(top[2]), float(bot[2])
         mz = 0.5 * (tz + bz)
@@ -251,11 +276,9 @@ class ShotTask(CameraTask):
                         (R[0][2], R[1][2], R[2][2], t_cw[2]), (0.0, 0.0, 0.0, 1.0)))
         top_a, bot_a = self.points(cMw)
         top, bot = tuple(top_a.tolist()), tuple(bot_a.tolist())
-        th = math.tan(math.radians(cam.fov) / 2)
-        xs = self._x_star(cam)
-        s_star = (xs, F.line_y(self.lines[0], th), F.line_y(self.lines[1], th))
+        xs, s_star, th = self._stars_of(cam)
         # the anchor: its vertical (x, y) is the subject's, whichever points it is given
-        mid = tuple(self.anchor(top_a, bot_a).tolist())
+        mid = self._anchor_f(top, bot)
         c_goal = self._goal_eye(cam, th, xs, mid)
         v_subj = tuple(np.asarray(self.subject_velocity(), float).tolist())
         # each point's own world velocity (the head bobs as the subject walks), from
@@ -480,6 +503,13 @@ class TwoShot(ShotTask):
 
     def anchor(self, top, bot):
         return 0.5 * (top + bot)  # already on the vertical through the heads' middle
+
+    def _anchor_f(self, top, bot):
+        return (0.5 * (top[0] + bot[0]), 0.5 * (top[1] + bot[1]), 0.5 * (top[2] + bot[2]))
+
+    def _facing_xy(self) -> tuple[float, float]:
+        f0, f1, _f2 = self.facing().tolist()
+        return f0, f1
 
     def subject_velocity(self):
         return 0.5 * (np.asarray(self.actor.velocity) + np.asarray(self.other.velocity))
