@@ -175,8 +175,17 @@ def actor_capsules_f(feet, eyes) -> list[tuple]:
     h0, h1, h2 = np.asarray(eyes, dtype=float).tolist()
     h2 = h2 + 0.02
     lo, hi = f2 + BODY_LO, f2 + BODY_HI
-    return [(f0, f1, lo, f0 - f0, f1 - f1, hi - lo, float(BODY_R)),
-            (h0, h1, h2, h0 - h0, h1 - h1, h2 - h2, float(HEAD_R))]
+    return [_capsule_f(f0, f1, lo, f0 - f0, f1 - f1, hi - lo, float(BODY_R)),
+            _capsule_f(h0, h1, h2, h0 - h0, h1 - h1, h2 - h2, float(HEAD_R))]
+
+
+def _capsule_f(a0: float, a1: float, a2: float, e0: float, e1: float, e2: float,
+               r: float) -> tuple:
+    """A capsule as :func:`keep_clear_f` takes it: its axis's start and vector, radius,
+    its middle and its reach from the middle (half the axis's L1 length, an upper bound
+    of its half length, + the radius)."""
+    return (a0, a1, a2, e0, e1, e2, r, a0 + 0.5 * e0, a1 + 0.5 * e1, a2 + 0.5 * e2,
+            0.5 * (abs(e0) + abs(e1) + abs(e2)) + r)
 
 
 def keep_clear(pose: np.ndarray, capsules, clearance: float) -> np.ndarray:
@@ -189,12 +198,13 @@ def keep_clear(pose: np.ndarray, capsules, clearance: float) -> np.ndarray:
 
 def float_capsules(capsules) -> list[tuple]:
     """Capsules ``(a, b, radius)`` as the floats :func:`keep_clear_f` takes: ``(a0, a1,
-    a2, b0 - a0, b1 - a1, b2 - a2, radius)`` (converted once a tick, for every camera)."""
+    a2, b0 - a0, b1 - a1, b2 - a2, radius)`` then the middle and reach of
+    :func:`_capsule_f` (converted once a tick, for every camera)."""
     caps = []
     for a, b, r in capsules:
         a0, a1, a2 = np.asarray(a, dtype=float).tolist()
         b0, b1, b2 = np.asarray(b, dtype=float).tolist()
-        caps.append((a0, a1, a2, b0 - a0, b1 - a1, b2 - a2, float(r)))
+        caps.append(_capsule_f(a0, a1, a2, b0 - a0, b1 - a1, b2 - a2, float(r)))
     return caps
 
 
@@ -203,7 +213,14 @@ def keep_clear_f(pose: np.ndarray, caps, clearance: float) -> np.ndarray:
     p0, p1, p2 = pose0 = pose[:3, 3].tolist()
     for _ in range(3):
         moved = False
-        for a0, a1, a2, e0, e1, e2, r in caps:
+        for a0, a1, a2, e0, e1, e2, r, c0, c1, c2, reach in caps:
+            # a point farther from the capsule's middle than its reach (half length +
+            # radius) + clearance + 1 um (far above the rounding) is not pushed: skipped,
+            # as the test below would leave it
+            m0, m1, m2 = p0 - c0, p1 - c1, p2 - c2
+            far = reach + clearance + 1e-6
+            if m0 * m0 + m1 * m1 + m2 * m2 > far * far:
+                continue
             n = e0 * e0 + e1 * e1 + e2 * e2
             if n < 1e-12:
                 s = 0.0
