@@ -215,7 +215,7 @@ class ShotQuality:
         cache = getattr(self, "_boxes", {})
         names, changed = [], False
         objs = self.world.objects
-        src = (id(objs), len(objs), tuple(objs)[-1:] if objs else ())
+        src = (id(objs), len(objs), next(reversed(objs)) if objs else None)
         if getattr(self, "_solid_src", None) != src:  # the objects that may occlude
             self._solid_src = src
             self._solid_objs = [o for o in objs.values()
@@ -327,7 +327,16 @@ class ShotQuality:
             s0, s1, s2 = (self._velocity[names[0]] if sub is not None else (0.0, 0.0, 0.0))
             q0 = P[0]
             p0 = [q0[0] + s0 * PREDICT_S, q0[1] + s1 * PREDICT_S, q0[2] + s2 * PREDICT_S]
-            pred = float(_segment_near_spheres(eye_p, p0, others[1]))
+            # (only the spheres reaching the segment's bounding box, grown by their
+            # radius and 1e-9 m: no other can come within its radius of the segment)
+            a0, b0 = (eye_p[0], p0[0]) if eye_p[0] < p0[0] else (p0[0], eye_p[0])
+            a1, b1 = (eye_p[1], p0[1]) if eye_p[1] < p0[1] else (p0[1], eye_p[1])
+            a2, b2 = (eye_p[2], p0[2]) if eye_p[2] < p0[2] else (p0[2], eye_p[2])
+            a0, a1, a2 = a0 - 1e-9, a1 - 1e-9, a2 - 1e-9
+            b0, b1, b2 = b0 + 1e-9, b1 + 1e-9, b2 + 1e-9
+            ahead = [q for q in others[1] if a0 - q[3] <= q[0] <= b0 + q[3]
+                     and a1 - q[3] <= q[1] <= b1 + q[3] and a2 - q[3] <= q[2] <= b2 + q[3]]
+            pred = float(bool(ahead) and _segment_near_spheres(eye_p, p0, ahead))
         visible = float(n_vis / max(1, expected))
         return np.array([visible, size, err, pred])
 
