@@ -230,9 +230,12 @@ class Bridge(Host):
                 h.fail(float(rep.error))
         self.tasks = [it for it in self.tasks if self._current(it)]
         live = {id(it[0]) for it in self.tasks}
-        self.args = {k: v for k, v in self.args.items() if k in live}
+        # (filtered only when some key is not live: the same dicts, in their order)
+        if not self.args.keys() <= live:
+            self.args = {k: v for k, v in self.args.items() if k in live}
         # keyed by id(handle) as args: a forgotten handle's id may be a new one's
-        self.targets = {k: v for k, v in self.targets.items() if k in live}
+        if not self.targets.keys() <= live:
+            self.targets = {k: v for k, v in self.targets.items() if k in live}
 
     def _report(self, src, agent):
         if isinstance(src, (CameraTask, ObjectMotion, LightTask, StubTimer, Blend, Cut)):

@@ -255,6 +255,7 @@ class Engine:
             self.live = next(iter(self.cameras))
         self.tick = 0
         self._pose_srcs: tuple | None = None  # (sizes, names, things) of the recorded poses
+        self._chan_keys: tuple | None = None  # (names key, actors, signal names): _record
         self._events_now: list[dict] = []
         self._events_path: Path | None = None  # the run folder's events.json, while running
         # the perception worker started with the world (above): ready before the first
@@ -525,38 +526,62 @@ class Engine:
             for j, o in enumerate(srcs[2]):
                 block[j] = o.pose
         poses = dict(zip(srcs[1], block))
-        joints: dict = {}
-        lids: dict = {}
-        signals: dict = {}
-        # every channel in the writer's order (joints, eyelids, signals): (dict, key, value)
-        chans: list = [(joints, name, a.q) for name, a in self.actors.items()]
-        chans += [(lids, name, a.lids()) for name, a in self.actors.items()]
-        for name, c in self.cameras.items():
+        actors, cameras = self.actors, self.cameras
+        # the channels' names, in the writer's order (joints, eyelids, signals), made
+        # again only when the actors, cameras or quality signals change
+        names_key = (tuple(actors), tuple(cameras), tuple(quality))
+        keys = self._chan_keys
+        if keys is None or keys[0] != names_key:
+            sig = [f"{c}.{s}" for c in cameras for s in ("twist", "error")]
+            sig += list(quality)
+            sig += [f"{a}.{s}" for a in actors for s in ("gaze_error", "speed", "eye_fine")]
+            self._chan_keys = keys = (names_key, tuple(actors) * 2 + tuple(sig))
+        # the channels' values in that order
+        xs: list = [a.q for a in actors.values()]
+        xs += [a.lids() for a in actors.values()]
+        for c in cameras.values():
             rep = c.task.report if c.task is not None else None
-            chans.append((signals, f"{name}.twist", c.twist))
-            chans.append((signals, f"{name}.error", rep.error if rep else 0.0))
-        chans += [(signals, key, v) for key, v in quality.items()]
-        for name, a in self.actors.items():
-            chans.append((signals, f"{name}.gaze_error", a.gaze_report.error))
-            chans.append((signals, f"{name}.speed", a.speed))
+            xs.append(c.twist)
+            xs.append(rep.error if rep else 0.0)
+        xs += quality.values()
+        for a in actors.values():
+            xs.append(a.gaze_report.error)
+            xs.append(a.speed)
             # the eye angles at sub-steps of the last tick while a saccade flew (flag
             # first, then yaw, pitch pairs; director.humanoid_agent.HumanoidAgent.eye_fine)
-            chans.append((signals, f"{name}.eye_fine", a.eye_fine))
-        sizes = tuple(x.shape[0] if type(x) is np.ndarray and x.ndim == 1 else
-                      1 if type(x) is not np.ndarray else -1 for _d, _k, x in chans)
-        packed = None
-        if -1 in sizes:  # not a vector: each channel copied as it is
-            for d, key, x in chans:
-                d[key] = np.array(x, dtype=np.float64) if type(x) is np.ndarray else (
-                    np.array([x]))
+            xs.append(a.eye_fine)
+        # side by side in one vector (Python floats: float64 to float64 is exact, and
+        # np.array converts any other number as the copy into a float64 slice did)
+        flat: list = []
+        sizes_l: list = []
+        vector = True
+        for x in xs:
+            if type(x) is np.ndarray:
+                if x.ndim != 1:
+                    vector = False
+                    break
+                flat += x.tolist()
+                sizes_l.append(x.shape[0])
+            else:
+                flat.append(x)
+                sizes_l.append(1)
+        values = np.array(flat, dtype=np.float64) if vector else None
+        na = len(actors)
+        chan_names = keys[1]
+        if values is None or values.shape != (len(flat),):  # each channel as it is
+            vals = [np.array(x, dtype=np.float64) if type(x) is np.ndarray else np.array([x])
+                    for x in xs]
+            packed = None
         else:
-            values = np.empty(sum(sizes))
-            o = 0
-            for (d, key, x), n in zip(chans, sizes):
-                v = d[key] = values[o:o + n]
-                v[...] = x
+            sizes = tuple(sizes_l)
+            vals, o = [], 0
+            for n in sizes:
+                vals.append(values[o:o + n])
                 o += n
             packed = (block, values, sizes)
+        joints = dict(zip(chan_names[:na], vals[:na]))
+        lids = dict(zip(chan_names[na:2 * na], vals[na:2 * na]))
+        signals = dict(zip(chan_names[2 * na:], vals[2 * na:]))
         tasks = self.bridge.task_table()
         if packed is not None and self.bridge.task_pack is not None:
             packed += self.bridge.task_pack  # the task table as the writer stores it

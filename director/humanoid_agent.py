@@ -183,7 +183,7 @@ class HumanoidAgent:
         self._eye0 = (0.0, 0.0)  # the eye angles at the saccade's onset
         self._line_fn = None  # the head's horizon line (set_gaze's line_fn)
         self._horizon_pending = False
-        self._head_rest: tuple[np.ndarray, np.ndarray] | None = None  # (q, target) at rest
+        self._head_rest: tuple[list, list] | None = None  # (q, target) at rest, as lists
         self._time = 0.0  # the time of the next step (a gaze shift set now starts then)
         self._gaze_memo: dict = {}  # set_gaze's target per time, within one gaze step
         #: the legs are posed by a scripted pose (seated: director.scenario_prims), not by
@@ -219,7 +219,11 @@ class HumanoidAgent:
         return self.feet + np.array([0.0, 0.0, 1.25])
 
     def head(self) -> np.ndarray:
-        return self.eyes_pose()[:3, 3]
+        """World position of the eyes' centre (a copy)."""
+        key = (self.q.tobytes(), self.ground)
+        if self._eyes_cache is None or self._eyes_cache[0] != key:
+            self.eyes_pose()
+        return self._eyes_cache[1][:3, 3].copy()
 
     def eyes_pose(self) -> np.ndarray:
         """World pose of the eyes (camera convention: x right, y down, z forward).
@@ -470,7 +474,7 @@ class HumanoidAgent:
         ``qh`` (eyes at 0), remembered for the last configuration of the joints that
         carry the eyes (root, trunk, neck: the legs and arms do not move them): a head
         at rest costs no forward kinematics."""
-        key = qh[self._eye_support].tobytes()
+        key = qh.take(self._eye_support).tobytes()
         if self._head_pose_cache is not None and self._head_pose_cache[0] == key:
             return self._head_pose_cache[1]
         rows = self.h.eyes_pose(qh).tolist()
@@ -533,48 +537,65 @@ class HumanoidAgent:
             self.walk_goal = None
 
     # -- one tick ---------------------------------------------------------------
-    def _turn(self, direction_w: np.ndarray, dt: float, rate: float = 1.6) -> None:
+    def _turn(self, direction_w, dt: float, rate: float = 1.6) -> None:
         want = math.atan2(direction_w[1], direction_w[0])
         cur = self.q[self.yaw_i]
         d = (want - cur + math.pi) % (2 * math.pi) - math.pi
-        self.q[self.yaw_i] = cur + float(np.clip(d, -rate * dt, rate * dt))
+        # min(max()) is np.clip bit for bit on floats (the bounds are not NaN)
+        self.q[self.yaw_i] = cur + float(min(max(d, -rate * dt), rate * dt))
 
     def step(self, t: float, dt: float) -> None:
+        """One tick: the walk (or the body turning toward a gaze target far to the
+        side), the locomotion, the gaze, the eyelids.  Vectors on Python floats (2- and
+        3-vectors were numpy calls of a microsecond each): a 2-norm is
+        ``sqrt(x x + y y)``, ``H2W_R v`` is ``(x + 0.0, 0.0 - z, y + 0.0)`` and
+        ``H2W_Rᵀ v`` is ``(x + 0.0, z + 0.0, 0.0 - y)`` -- numpy's results bit for bit,
+        signed zeros included (checked in tests/test_humanoid_agent_floats.py)."""
         self._time = t
         q_start = self.q.copy()  # the configuration recorded at t (_turn edits self.q)
-        v_w = np.zeros(3)
+        vx = vy = vz = 0.0  # the requested world velocity
         walking = self.walk_goal is not None and not (
             self.walk_handle is not None and self.walk_handle.suspended)
         if walking and self.walk_goal is not None:
-            goal = np.asarray(self.walk_goal(t), dtype=float)
-            d = goal[:2] - self.feet[:2]
-            dist = float(np.linalg.norm(d))
+            g0, g1 = np.asarray(self.walk_goal(t), dtype=float).tolist()[:2]
+            q = self.q
+            i, _, k = self._root_l
+            d0, d1 = g0 - float(q[i]), g1 - (0.0 - float(q[k]))  # goal - feet
+            dist = math.sqrt(d0 * d0 + d1 * d1)
             self.walk_report.error = dist
             if dist > self.walk_stop:
-                u = d / dist
-                fwd = np.array([math.cos(self.heading()), math.sin(self.heading())])
-                align = max(0.0, float(u @ fwd))
+                u0, u1 = d0 / dist, d1 / dist
+                yaw = self.heading()
+                align = max(0.0, u0 * math.cos(yaw) + u1 * math.sin(yaw))
                 ff, cap = 0.0, self.walk_speed
                 if self.walk_goal_vel is not None:  # keep pace with a moving target
-                    ff = max(0.0, float(np.asarray(self.walk_goal_vel(t))[:2] @ u))
+                    w0, w1 = np.asarray(self.walk_goal_vel(t)).tolist()[:2]
+                    ff = max(0.0, float(w0 * u0 + w1 * u1))
                     cap = max(self.walk_speed, min(1.3 * self.walk_speed, ff + 0.2))
                 speed = min(cap, 0.8 * (dist - self.walk_stop) + 0.15 + ff) * align ** 2
-                v_w = np.array([u[0], u[1], 0.0]) * speed
-                self._turn(np.array([u[0], u[1]]), dt)
+                vx, vy, vz = u0 * speed, u1 * speed, 0.0 * speed
+                self._turn((u0, u1), dt)
             elif self.walk_report.status == RUNNING and not self.walk_follow:
                 self.walk_report.status = DONE
         elif self.gaze_target is not None and (self.gaze or self.head_servo) is not None:
             # standing: turn the body toward a gaze target far to the side
-            g = np.asarray(self.gaze_target(t), dtype=float)[:2] - self.feet[:2]
-            if np.linalg.norm(g) > 0.3:
-                fwd = np.array([math.cos(self.heading()), math.sin(self.heading())])
-                u = g / np.linalg.norm(g)
-                if math.acos(float(np.clip(u @ fwd, -1, 1))) > math.radians(35):
-                    self._turn(u, dt, rate=1.0)
-        v_h = H2W_R.T @ v_w
-        q, info = self.loco.step(self.q, v_h, dt, legs=not self.legs_posed)
-        self.velocity = H2W_R @ np.asarray(info.root_velocity, dtype=float)
-        self.speed = float(np.linalg.norm(self.velocity[:2]))
+            g0, g1 = np.asarray(self.gaze_target(t), dtype=float).tolist()[:2]
+            q = self.q
+            i, _, k = self._root_l
+            d0, d1 = g0 - float(q[i]), g1 - (0.0 - float(q[k]))  # target - feet
+            n = math.sqrt(d0 * d0 + d1 * d1)
+            if n > 0.3:
+                yaw = self.heading()
+                u0, u1 = d0 / n, d1 / n
+                c = u0 * math.cos(yaw) + u1 * math.sin(yaw)
+                if math.acos(float(min(max(c, -1), 1))) > math.radians(35):
+                    self._turn((u0, u1), dt, rate=1.0)
+        q, info = self.loco.step(self.q, (vx + 0.0, vz + 0.0, 0.0 - vy), dt,
+                                 legs=not self.legs_posed)
+        w0, w1, w2 = info.root_velocity.tolist()
+        v0, v1 = w0 + 0.0, 0.0 - w2
+        self.velocity = np.array((v0, v1, w1 + 0.0))
+        self.speed = math.sqrt(v0 * v0 + v1 * v1)
         q[self.yaw_i] = self.q[self.yaw_i]
         self.q = q
         self.eye_fine[0] = 0.0
@@ -625,9 +646,10 @@ class HumanoidAgent:
             self.head_servo.set_task(self._horizon_task())
         # a head at rest on a still target, the body not moved since: nothing to servo
         # (the common case of a long fixation; the eyes still follow the target)
+        # (lists compared as np.array_equal compares: by value, NaN unequal)
         idle = (self._head_rest is not None and t >= self._head_shift[0] + self._head_shift[1]
-                and np.array_equal(qh0, self._head_rest[0])
-                and np.array_equal(np.asarray(self._gaze_fn(t), dtype=float), self._head_rest[1]))
+                and qh0.tolist() == self._head_rest[0]
+                and np.asarray(self._gaze_fn(t), dtype=float).tolist() == self._head_rest[1])
         if idle:
             q1, hstatus, hreason = qh0, TaskStatus.CONVERGED, ""
         else:
@@ -636,8 +658,8 @@ class HumanoidAgent:
             # at rest when the head's image error is below 2e-3 (0.1 deg: the eyes,
             # solved exactly, take it up) and it moved less than 1e-4 rad this tick
             rest = hinfo.error_norm < 2e-3 and float(np.abs(q1 - qh0).max()) < 1e-4
-            self._head_rest = (q1.copy(), np.asarray(self._gaze_fn(t + dt), dtype=float)) \
-                if rest else None
+            self._head_rest = (q1.tolist(), np.asarray(self._gaze_fn(t + dt), dtype=float)
+                               .tolist()) if rest else None
         sac = self.saccade
         if sac is not None and sac.t0 < t + dt and sac.end > t:  # in flight this tick
             n = self.FINE

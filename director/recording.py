@@ -393,6 +393,7 @@ class _MetaDelta:
 
 
 _NAME_PARTS = ("machines", "behaviours", "resources")
+_add = np.add.reduce
 
 
 class RecordingWriter:
@@ -473,10 +474,12 @@ class RecordingWriter:
             vrow[...] = packed[1]
         else:
             self._copy_channels(t, row, vrow)
-        if not np.isfinite(row).all():
+        # a finite sum: every value finite (one C call; a sum that overflows or is not
+        # finite: numpy's test, then which value)
+        if not math.isfinite(_add(row, None)) and not np.isfinite(row).all():
             for name, m in t.poses.items():
                 _vec(m, f"pose of {name!r}")
-        if not np.isfinite(vrow).all():  # one test for every channel; then which one
+        if not math.isfinite(_add(vrow)) and not np.isfinite(vrow).all():
             for key, chans in self._channels:
                 for name, _size, o0, o1 in chans:
                     if not np.isfinite(vrow[o0:o1]).all():

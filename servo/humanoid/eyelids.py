@@ -35,6 +35,7 @@ so a character looking down lowers its lids.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -189,11 +190,12 @@ class Eyelids:
     # -- simulation -----------------------------------------------------------------
     def step(self, dt: float) -> float:
         """Advance by ``dt`` seconds; return the opening level in [0, 1]."""
-        if not (np.isfinite(dt) and dt > 0.0):
+        if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be a finite time > 0, got {dt!r}")
         self.time += dt
         delta = self.target - self.base
-        self.base += float(np.clip(delta, -self.lid_speed * dt, self.lid_speed * dt))
+        # min(max()) on floats is np.clip bit for bit (bounds not NaN; every tick)
+        self.base += float(min(max(delta, -self.lid_speed * dt), self.lid_speed * dt))
         if self._blink_start is not None and self.time - self._blink_start >= self.shape.total_s:
             self._blink_start = None
         if self._blink_start is None and self.time >= self._next_blink:
@@ -214,7 +216,7 @@ class Eyelids:
     @property
     def opening(self) -> float:
         """Opening level in [0, 1] = guided base × (1 − blink closure)."""
-        return float(np.clip(self.base * (1.0 - self.closure), 0.0, 1.0))
+        return float(min(max(self.base * (1.0 - self.closure), 0.0), 1.0))  # np.clip
 
     def pose(self, eye_pitch: float = 0.0) -> LidPose:
         """Lid margins (rad, + up) for the current opening; ``eye_pitch`` is the

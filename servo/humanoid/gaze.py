@@ -997,12 +997,13 @@ class GazeServo:
         v0, v1, v2 = e0 + cs * e2_, e1_ + sn * e2_, e3 + k * e2_
         f = (cs * v0 + sn * v1 + k * v2) / (1.0 + cs * cs + sn * sn + k * k)
         w0, w1, w2 = v0 - f * cs, v1 - f * sn, v2 - f * k
-        q = q_full[chain.q_index]
+        q = q_full.take(chain.q_index)
         e2 = None
         if self.secondary:
             term = self.secondary[0]
             e2 = np.asarray(term.gradient(q, chain, t), dtype=float)
-            if e2.shape != (chain.n,) or not math.isfinite(float(e2.sum())):
+            # np.add.reduce: e2.sum() without its Python wrapper (the same sum)
+            if e2.shape != (chain.n,) or not math.isfinite(float(np.add.reduce(e2))):
                 return None  # the general path says what is wrong with it
             b0, b1, b2 = B.dot(e2).tolist()
             w0, w1, w2 = w0 - b0, w1 - b1, w2 - b2

@@ -383,16 +383,22 @@ class Locomotion:
         Vectors are handled as Python floats (3-vectors as tuples, the yaw rotation as
         9 floats): the per-call overhead of numpy on 3-vectors was most of a tick."""
         q = np.array(q_full, dtype=float, copy=True)
-        if q.shape != (self.model.nq,) or not np.isfinite(q).all():
+        ql = q.tolist() if q.shape == (self.model.nq,) else None
+        # a finite sum: every value finite (else numpy says, a sum may overflow)
+        if ql is None or not (math.isfinite(sum(ql)) or np.isfinite(q).all()):
             raise ValueError(f"q_full must be a finite ({self.model.nq},) configuration")
-        v_req = np.asarray(v_request, dtype=float).reshape(-1)
-        vx, vy, vz = v_req.tolist() if v_req.shape == (3,) else (math.nan,) * 3
+        if (type(v_request) is tuple and len(v_request) == 3 and type(v_request[0]) is float
+                and type(v_request[1]) is float and type(v_request[2]) is float):
+            vx, vy, vz = v_request  # three floats (the humanoid agent's)
+        else:
+            v_req = np.asarray(v_request, dtype=float).reshape(-1)
+            vx, vy, vz = v_req.tolist() if v_req.shape == (3,) else (math.nan,) * 3
         if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(vz)):
             raise ValueError("v_request must be a finite 3-vector (world m/s)")
-        if not (np.isfinite(dt) and dt > 0.0):
+        if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be a finite time > 0, got {dt!r}")
         dt = float(dt)
-        R = self._yaw_rotation(float(q[self.yaw_q]))
+        R = self._yaw_rotation(ql[self.yaw_q])
         fwd = self._rot(R, self._fwd0)
         left = self._rot(R, self._left0t)  # up × (R f) = R (up × f): R turns about up
         if self.feet is None:
@@ -431,7 +437,7 @@ class Locomotion:
             blend = _blend(f0, f1, self.cycles, self._cycle_table, (0.55, 1.6))
             self._blend = blend
         iroot = self._root_i
-        root = (float(q[iroot[0]]), float(q[iroot[1]]), float(q[iroot[2]]))
+        root = (ql[iroot[0]], ql[iroot[1]], ql[iroot[2]])
         if self.walking and speed < self.v_min and self._settled(root, R):
             self.walking = False
         width = blend.width_m if blend is not None else 0.0

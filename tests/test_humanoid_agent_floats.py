@@ -1,0 +1,52 @@
+"""The float forms the actors' and the recording's hot paths use in place of numpy calls
+give numpy's results bit for bit (signed zeros included): ``HumanoidAgent.step``,
+``Eyelids.step``, ``Engine._record`` (issue 12 §2: the museum at 50x real time)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from director.world import H2W_R
+
+VALUES = [0.0, -0.0, 1.5, -2.5, 1e-300, -3.7e10, 0.1]
+
+
+def _bits(x) -> bytes:
+    return np.asarray(x, dtype=np.float64).tobytes()
+
+
+def test_h2w_products_as_floats():
+    for w in itertools.product(VALUES, repeat=3):
+        x, y, z = w
+        assert _bits(H2W_R @ np.array(w)) == _bits((x + 0.0, 0.0 - z, y + 0.0))
+        assert _bits(H2W_R.T @ np.array(w)) == _bits((x + 0.0, z + 0.0, 0.0 - y))
+
+
+def test_norms_and_dots_as_floats():
+    rng = np.random.default_rng(12)
+    for _ in range(20000):
+        a = rng.standard_normal(2) * 10.0 ** rng.uniform(-6, 6)
+        b = rng.standard_normal(2)
+        x, y = a.tolist()
+        u, v = b.tolist()
+        assert float(np.linalg.norm(a)) == math.sqrt(x * x + y * y)
+        assert float(a @ b) == x * u + y * v
+
+
+def test_scalar_clip_as_min_max():
+    xs = [0.0, -0.0, 1.0, -1.0, 0.5, math.inf, -math.inf, 2.0]
+    for x, lo, hi in itertools.product(xs + [math.nan], xs, xs):
+        assert _bits(np.clip(x, lo, hi)) == _bits(min(max(x, lo), hi))
+
+
+def test_list_equality_is_array_equal():
+    """``_gaze_step``'s idle test compares lists where it compared arrays."""
+    a = np.array([0.0, 1.0, -2.0])
+    for b in (a.copy(), np.array([-0.0, 1.0, -2.0]), np.array([math.nan, 1.0, -2.0]),
+              np.array([0.0, 1.0, -2.5])):
+        assert (a.tolist() == b.tolist()) == np.array_equal(a, b)
+    n = np.array([math.nan])
+    assert (n.tolist() == n.tolist()) == np.array_equal(n, n)
