@@ -257,3 +257,30 @@ def test_speed_limits_must_be_finite_and_positive(bad):
     # a NaN or zero cap would silently switch the cap off (0/0, NaN comparisons)
     with pytest.raises(ValueError, match="finite number > 0"):
         HumanSpeedLimits(neck_deg_s=bad)
+
+
+def test_paced_step_on_floats_is_the_numpy_step_bit_for_bit(human):
+    """human_paced_step's float path (every head tick of an actor) gives the numpy
+    path's configuration and velocity, bit for bit, tick by tick: a large gaze shift,
+    the speed caps binding."""
+    import servo.humanoid.realism as realism
+
+    chain = human.chain("10dof")
+    slow = HumanSpeedLimits(eye_deg_s=60.0, neck_deg_s=20.0, trunk_deg_s=10.0)
+    runs = []
+    for floats in (True, False):
+        q = human.q_neutral.copy()
+        servo = GazeServo(human, chain, look_at_point(target_at(human, q, 70.0, pitch_deg=-20.0)),
+                          gain=6.0)
+        out, capped = [], 0
+        for k in range(120):
+            if not floats:
+                realism._CAPS_FLOATS.clear()  # the numpy path
+            q, status, info = human_paced_step(servo, q, 0.04, 0.04 * k, slow)
+            out.append((q.tobytes(), np.asarray(info.qdot).tobytes(), status))
+            capped += bool(np.abs(info.qdot).max() > 0.999 * np.radians(10.0))
+        runs.append(out)
+        if floats:
+            assert realism._CAPS_FLOATS, "the float path was not taken"
+            assert capped > 5  # the caps bind
+    assert runs[0] == runs[1]

@@ -1015,15 +1015,22 @@ class GazeServo:
         z1 = (z1 - c21 * z2) / c11
         z0 = (z0 - c10 * z1 - c20 * z2) / c00
         lam = float(self.gain(err))
-        qdot = B.T.dot((z0, z1, z2))
+        # q̇ = −λ (Bᵀ z + e2), capped, and q + q̇ dt: elementwise on Python floats (the
+        # same operations in the same order as numpy's ``+=``, ``*=``, ``/``)
+        nlam = -lam
+        qd = B.T.dot((z0, z1, z2)).tolist()
         if e2 is not None:
-            qdot += e2
-        qdot *= -lam
+            qd = [(v + w) * nlam for v, w in zip(qd, e2.tolist())]
+        else:
+            qd = [v * nlam for v in qd]
         lo_l, hi_l, inv_v = chain._lists
-        if self.respect_velocity_limits:
-            qdot = _velocity_scaled(qdot, inv_v)
-        q_new = q + qdot * dt
-        if any(v > b or v < a_ for v, a_, b in zip(q_new.tolist(), lo_l, hi_l)):
+        if self.respect_velocity_limits and qd:  # _velocity_scaled
+            m = max(abs(v) * w for v, w in zip(qd, inv_v))
+            if m > 1.0:
+                qd = [v / m for v in qd]
+        q_l = chain._q_pick(ql)
+        q_new = [a_ + v * dt for a_, v in zip(q_l, qd)]
+        if any(v > b or v < a_ for v, a_, b in zip(q_new, lo_l, hi_l)):
             return None  # the hard-limit guard: general path
         if progress:
             self._best_err, self._since_best = err, 0.0
@@ -1033,7 +1040,7 @@ class GazeServo:
         out[chain.q_index] = q_new
         status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
         e = np.array((e0, e1_, e2_, e3))
-        return out, status, StepInfo(e, err, 3, qdot, "", _NONE, _NONE, chain.name)
+        return out, status, StepInfo(e, err, 3, np.array(qd), "", _NONE, _NONE, chain.name)
 
     def _step_plain(self, q_full, dt, t):
         chain = self.chain

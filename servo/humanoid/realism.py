@@ -37,6 +37,7 @@ Angles: the **gaze** is the world direction of the eyes' optical axis (z of the
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -232,7 +233,29 @@ def human_paced_step(servo, q_full, dt: float, t: float, speeds: HumanSpeedLimit
     q_new, status, info = servo.step(q_full, dt, t)
     chain = servo.chain
     caps = _chain_caps(speeds or _DEFAULT_SPEEDS, chain)
-    qdot = cap_speeds(info.qdot, caps)
+    qd = info.qdot
+    floats = _CAPS_FLOATS.get(id(caps))
+    if (floats is not None and floats[0] is caps and type(qd) is np.ndarray
+            and qd.dtype == np.float64 and qd.shape == caps.shape
+            and type(q_full) is np.ndarray and q_full.dtype == np.float64
+            and q_full.ndim == 1):
+        # the same arithmetic on Python floats (every head tick; numpy's calls cost more
+        # than the numbers): the caps all > 0, the limits none ±0 (np.clip on arrays
+        # and min/max differ only on a tie of signed zeros), NaN kept as numpy keeps it
+        cl = floats[1]
+        ql = qd.tolist()
+        r = [abs(v) / c for v, c in zip(ql, cl)]
+        m = max(r) if r else 0.0
+        if m > 1.0 and not math.isnan(sum(r)):  # np.max: NaN if any is NaN
+            ql = [v / m for v in ql]
+        lo_l, hi_l, _ = chain._lists
+        q0 = chain._q_pick(q_full.tolist()) if len(ql) > 1 else chain.get(q_full).tolist()
+        qc = [min(max(a + v * dt, lo), hi) for a, v, lo, hi in zip(q0, ql, lo_l, hi_l)]
+        info.qdot = np.array([(c - a) / dt for c, a in zip(qc, q0)])
+        out = q_full.copy()
+        out[chain.q_index] = qc
+        return out, status, info
+    qdot = cap_speeds(qd, caps)
     q0 = chain.get(q_full)
     q_chain = np.clip(q0 + qdot * dt, chain.lower, chain.upper)
     info.qdot = (q_chain - q0) / dt
@@ -242,6 +265,8 @@ def human_paced_step(servo, q_full, dt: float, t: float, speeds: HumanSpeedLimit
 _DEFAULT_SPEEDS = HumanSpeedLimits()
 #: (limits, id(chain)) -> (chain, its caps): a gaze servo's caps, computed once
 _CAPS: dict = {}
+#: id(caps) -> (caps, as floats) when human_paced_step may use floats (see there)
+_CAPS_FLOATS: dict = {}
 
 
 def _chain_caps(speeds: HumanSpeedLimits, chain) -> np.ndarray:
@@ -255,6 +280,11 @@ def _chain_caps(speeds: HumanSpeedLimits, chain) -> np.ndarray:
     caps = speeds.for_chain(chain)
     caps.setflags(write=False)
     _CAPS[(speeds, id(chain))] = (chain, caps)
+    if len(_CAPS_FLOATS) > 256:
+        _CAPS_FLOATS.clear()
+    if (caps.ndim == 1 and bool(np.all(caps > 0.0))
+            and not bool(np.any(chain.lower == 0.0) or np.any(chain.upper == 0.0))):
+        _CAPS_FLOATS[id(caps)] = (caps, caps.tolist())  # human_paced_step's float path
     return caps
 
 
