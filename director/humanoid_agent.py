@@ -232,10 +232,14 @@ class HumanoidAgent:
         key = (self.q.tobytes(), self.ground)
         if self._eyes_cache is not None and self._eyes_cache[0] == key:
             return self._eyes_cache[1].copy()
-        oMe = self.h.eyes_pose(self.q)
-        out = np.eye(4)
-        out[:3, :3] = H2W_R @ oMe[:3, :3]
-        out[:3, 3] = self.to_world(oMe[:3, 3])
+        (r00, r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z), _ = (
+            self.h.eyes_pose(self.q).tolist())
+        # [H2W_R R, to_world(p)] built at once: H2W_R R is (row 0 + 0.0, 0.0 - row 2,
+        # row 1 + 0.0), numpy's product bit for bit (tests/test_humanoid_agent_floats.py)
+        out = np.array(((r00 + 0.0, r01 + 0.0, r02 + 0.0, x),
+                        (0.0 - r20, 0.0 - r21, 0.0 - r22, 0.0 - z),
+                        (r10 + 0.0, r11 + 0.0, r12 + 0.0, y + self.ground),
+                        (0.0, 0.0, 0.0, 1.0)))
         self._eyes_cache = (key, out)
         return out.copy()
 

@@ -50,3 +50,15 @@ def test_list_equality_is_array_equal():
         assert (a.tolist() == b.tolist()) == np.array_equal(a, b)
     n = np.array([math.nan])
     assert (n.tolist() == n.tolist()) == np.array_equal(n, n)
+
+
+def test_h2w_rotation_product_as_floats():
+    """``HumanoidAgent.eyes_pose``: H2W_R times the rotation block of a 4x4 pose."""
+    rng = np.random.default_rng(3)
+    for k in range(4000):
+        M = np.eye(4)
+        M[:3, :3] = (rng.choice(VALUES, size=(3, 3)) if k % 2 else rng.standard_normal((3, 3)))
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = M[:3, :3].tolist()
+        assert _bits(H2W_R @ M[:3, :3]) == _bits(((r00 + 0.0, r01 + 0.0, r02 + 0.0),
+                                                  (0.0 - r20, 0.0 - r21, 0.0 - r22),
+                                                  (r10 + 0.0, r11 + 0.0, r12 + 0.0)))
