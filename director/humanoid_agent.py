@@ -27,7 +27,7 @@ from servo.humanoid.gaze import GazeServo, GazeTask, PointLine, look_at_point
 from servo.humanoid.locomotion import Locomotion
 from servo.humanoid.model import HUMAN_CHAINS, HUMAN_GAZE_RANGES_DEG, Humanoid
 from servo.humanoid.realism import HumanSpeedLimits, RestPosture, human_paced_step
-from servo.humanoid.saccade import MainSequence, Saccade, eye_angles, slerp
+from servo.humanoid.saccade import MainSequence, Saccade, eye_angles
 from servo.law import TaskStatus
 
 #: height of human.urdf's foot frame above the sole of foot_mesh.STL (m), measured at
@@ -340,19 +340,42 @@ class HumanoidAgent:
         """The head task's target at t (humanoid frame): the gaze target seen from the
         eyes, its direction moved from the head's direction at the shift's start to the
         target's over the head's duration (minimum jerk), at the target's distance."""
+        return np.array(self._head_virtual_f(t))
+
+    def _head_virtual_f(self, t: float) -> tuple[float, float, float]:
+        """:meth:`_head_virtual` on Python floats (the head's feature, every head tick):
+        the norm, the division, :func:`~servo.humanoid.saccade.slerp` and the sums in
+        numpy's order of operations, the same bits (a 3-vector's dot product and norm
+        on floats are numpy's: tests/test_humanoid_agent_floats.py)."""
         t0, tau, h0 = self._head_shift
-        p = np.asarray(self._gaze_fn(t), dtype=float)
-        d = p - self._eye_pos
-        r = float(np.linalg.norm(d))
+        px, py, pz = np.asarray(self._gaze_fn(t), dtype=float).tolist()
+        ex, ey, ez = self._eye_pos.tolist()
+        dx, dy, dz = px - ex, py - ey, pz - ez
+        r = math.sqrt(dx * dx + dy * dy + dz * dz)
         if r < 1e-6:
-            return p
+            return px, py, pz
         x = min(max((t - t0) / tau, 0.0), 1.0)
         s = x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
-        u = slerp(h0, self._head_reach(d / r), s)
+        u1 = (dx / r, dy / r, dz / r)
+        u1 = self._reach_f(*u1) or u1
+        # slerp(h0, u1, s)
+        h0x, h0y, h0z = h0.tolist()
+        c = h0x * u1[0] + h0y * u1[1] + h0z * u1[2]
+        if c > 1.0 - 1e-12 or s >= 1.0:
+            u = u1
+        elif c < -1.0 + 1e-9:
+            u = u1 if s >= 0.5 else (h0x, h0y, h0z)
+        else:
+            th = math.acos(c)
+            sn = math.sin(th)
+            a, b = math.sin((1.0 - s) * th) / sn, math.sin(s * th) / sn
+            u = (a * h0x + b * u1[0], a * h0y + b * u1[1], a * h0z + b * u1[2])
         # on its way the head stays within its reach too: the great circle between two
         # directions far apart (a look from one side to the other, the body turning)
         # dips below the head's lowest elevation
-        return self._eye_pos + r * (u if s >= 1.0 else self._head_reach(u))
+        if s < 1.0:
+            u = self._reach_f(*u) or u
+        return ex + r * u[0], ey + r * u[1], ez + r * u[2]
 
     #: the head's reach (deg) about the body's vertical -- trunk twist 30 + neck 75
     #: (GAZE_RANGES_DEG), less a margin: a gaze target beyond it is looked at with the
@@ -381,7 +404,12 @@ class HumanoidAgent:
         """A unit direction (humanoid frame) brought within the head's reach
         (:data:`HEAD_AZIMUTH_DEG`, :data:`TURNED_MIN_ELEVATION_DEG`) about the body's
         heading; a direction within it is returned as it is."""
-        ux, uy, uz = u.tolist()
+        w = self._reach_f(*u.tolist())
+        return u if w is None else np.array(w)
+
+    def _reach_f(self, ux: float, uy: float, uz: float) -> tuple[float, float, float] | None:
+        """:meth:`_head_reach` on floats: the direction brought within reach, or None
+        when it is within it."""
         yaw = float(self.q[self.yaw_i])
         cy, sy = math.cos(yaw), math.sin(yaw)
         # the body's forward (cos, 0, -sin) and left (-sin, 0, -cos): X fwd, Y up, Z right
@@ -395,14 +423,14 @@ class HumanoidAgent:
         w = min(1.0, max(0.0, (abs(az) - a0) / (amax - a0)))
         elo = e0 + w * (e1 - e0)
         if abs(az) <= amax and el >= elo:
-            return u
+            return None
         az = min(max(az, -amax), amax)
         w = min(1.0, max(0.0, (abs(az) - a0) / (amax - a0)))
         elo = e0 + w * (e1 - e0)
         el = max(el, elo)
         ce = math.cos(el)
         f, lt = ce * math.cos(az), ce * math.sin(az)
-        return np.array((f * cy - lt * sy, math.sin(el), -f * sy - lt * cy))
+        return (f * cy - lt * sy, math.sin(el), -f * sy - lt * cy)
 
     def _shift(self, fn, t: float) -> None:
         """Start a gaze shift to the target ``fn`` (humanoid frame) at time ``t``."""
@@ -451,7 +479,7 @@ class HumanoidAgent:
         """The head's task: the virtual target (a point) and the line through it along
         ``direction_fn(t)`` -- :func:`~servo.humanoid.gaze.look_with_axis` with the
         feature built once per time (the servo asks for it more than once a tick)."""
-        virtual = self._head_virtual
+        virtual = self._head_virtual_f
         memo: list = [None, None]
 
         def feature(t):
@@ -464,7 +492,7 @@ class HumanoidAgent:
 
     def _vertical_task(self) -> GazeTask:
         """The world's vertical through the head's target, seen vertical: no roll."""
-        up = self.h.up
+        up = tuple(np.asarray(self.h.up, dtype=float).tolist())  # PointLine reads floats
         return self._line_task("look_with_axis", lambda t: up, self._VERTICAL)
 
     def _horizon_task(self) -> GazeTask:
@@ -697,9 +725,11 @@ class HumanoidAgent:
     def _head_behind(self, rows, t: float) -> bool:
         """Whether the head's target at ``t`` is less than 0.1 of its distance in front
         of the head's image plane (``rows``: the head's pose)."""
-        v = self._head_virtual(t) - self._eye_pos
-        depth = rows[0][2] * v[0] + rows[1][2] * v[1] + rows[2][2] * v[2]
-        return depth < 0.1 * float(np.linalg.norm(v))
+        hx, hy, hz = self._head_virtual_f(t)
+        ex, ey, ez = self._eye_pos.tolist()
+        v0, v1, v2 = hx - ex, hy - ey, hz - ez
+        depth = rows[0][2] * v0 + rows[1][2] * v1 + rows[2][2] * v2
+        return depth < 0.1 * math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
 
     def _eyes_at_limit(self, yaw: float, pitch: float) -> bool:
         """Whether an eye angle is at its limit (within 1e-6 rad)."""

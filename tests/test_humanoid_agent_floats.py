@@ -62,3 +62,15 @@ def test_h2w_rotation_product_as_floats():
         assert _bits(H2W_R @ M[:3, :3]) == _bits(((r00 + 0.0, r01 + 0.0, r02 + 0.0),
                                                   (0.0 - r20, 0.0 - r21, 0.0 - r22),
                                                   (r10 + 0.0, r11 + 0.0, r12 + 0.0)))
+
+
+def test_dot3_and_norm3_as_floats():
+    """``HumanoidAgent._head_virtual_f``: slerp's cosine and a 3-vector's norm."""
+    rng = np.random.default_rng(4)
+    for _ in range(20000):
+        a = rng.standard_normal(3) * 10.0 ** rng.uniform(-4, 4)
+        b = rng.standard_normal(3)
+        x, y, z = a.tolist()
+        u, v, w = b.tolist()
+        assert float(a @ b) == x * u + y * v + z * w
+        assert float(np.linalg.norm(a)) == math.sqrt(x * x + y * y + z * z)
