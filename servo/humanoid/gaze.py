@@ -997,12 +997,13 @@ class GazeServo:
         v0, v1, v2 = e0 + cs * e2_, e1_ + sn * e2_, e3 + k * e2_
         f = (cs * v0 + sn * v1 + k * v2) / (1.0 + cs * cs + sn * sn + k * k)
         w0, w1, w2 = v0 - f * cs, v1 - f * sn, v2 - f * k
-        q = q_full[chain.q_index]
+        q = q_full.take(chain.q_index)
         e2 = None
         if self.secondary:
             term = self.secondary[0]
             e2 = np.asarray(term.gradient(q, chain, t), dtype=float)
-            if e2.shape != (chain.n,) or not math.isfinite(float(e2.sum())):
+            # np.add.reduce: e2.sum() without its Python wrapper (the same sum)
+            if e2.shape != (chain.n,) or not math.isfinite(float(np.add.reduce(e2))):
                 return None  # the general path says what is wrong with it
             b0, b1, b2 = B.dot(e2).tolist()
             w0, w1, w2 = w0 - b0, w1 - b1, w2 - b2
@@ -1014,15 +1015,22 @@ class GazeServo:
         z1 = (z1 - c21 * z2) / c11
         z0 = (z0 - c10 * z1 - c20 * z2) / c00
         lam = float(self.gain(err))
-        qdot = B.T.dot((z0, z1, z2))
+        # q̇ = −λ (Bᵀ z + e2), capped, and q + q̇ dt: elementwise on Python floats (the
+        # same operations in the same order as numpy's ``+=``, ``*=``, ``/``)
+        nlam = -lam
+        qd = B.T.dot((z0, z1, z2)).tolist()
         if e2 is not None:
-            qdot += e2
-        qdot *= -lam
+            qd = [(v + w) * nlam for v, w in zip(qd, e2.tolist())]
+        else:
+            qd = [v * nlam for v in qd]
         lo_l, hi_l, inv_v = chain._lists
-        if self.respect_velocity_limits:
-            qdot = _velocity_scaled(qdot, inv_v)
-        q_new = q + qdot * dt
-        if any(v > b or v < a_ for v, a_, b in zip(q_new.tolist(), lo_l, hi_l)):
+        if self.respect_velocity_limits and qd:  # _velocity_scaled
+            m = max(abs(v) * w for v, w in zip(qd, inv_v))
+            if m > 1.0:
+                qd = [v / m for v in qd]
+        q_l = chain._q_pick(ql)
+        q_new = [a_ + v * dt for a_, v in zip(q_l, qd)]
+        if any(v > b or v < a_ for v, a_, b in zip(q_new, lo_l, hi_l)):
             return None  # the hard-limit guard: general path
         if progress:
             self._best_err, self._since_best = err, 0.0
@@ -1032,7 +1040,7 @@ class GazeServo:
         out[chain.q_index] = q_new
         status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
         e = np.array((e0, e1_, e2_, e3))
-        return out, status, StepInfo(e, err, 3, qdot, "", _NONE, _NONE, chain.name)
+        return out, status, StepInfo(e, err, 3, np.array(qd), "", _NONE, _NONE, chain.name)
 
     def _step_plain(self, q_full, dt, t):
         chain = self.chain
