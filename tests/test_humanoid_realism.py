@@ -275,12 +275,12 @@ def test_paced_step_on_floats_is_the_numpy_step_bit_for_bit(human):
         out, capped = [], 0
         for k in range(120):
             if not floats:
-                realism._CAPS_FLOATS.clear()  # the numpy path
+                realism.clear_float_caps()  # the numpy path
             q, status, info = human_paced_step(servo, q, 0.04, 0.04 * k, slow)
             out.append((q.tobytes(), np.asarray(info.qdot).tobytes(), status))
             capped += bool(np.abs(info.qdot).max() > 0.999 * np.radians(10.0))
         runs.append(out)
         if floats:
-            assert realism._CAPS_FLOATS, "the float path was not taken"
+            assert realism.float_caps_cached(), "the float path was not taken"
             assert capped > 5  # the caps bind
     assert runs[0] == runs[1]

@@ -539,3 +539,15 @@ def fit_main_sequence(amplitudes_deg, durations_s) -> tuple[float, float]:
         raise ValueError("need at least two (amplitude, duration) pairs")
     slope, intercept = np.polyfit(A, D, 1)
     return float(intercept), float(slope)
+
+
+def float_caps_cached() -> int:
+    """How many speed-cap vectors :func:`human_paced_step` holds as floats (its float
+    path; 0: the numpy path runs next)."""
+    return len(_CAPS_FLOATS)
+
+
+def clear_float_caps() -> None:
+    """Forget the float caps: the next :func:`human_paced_step` takes the numpy path
+    for those caps (the two paths give the same bits; tests compare them)."""
+    _CAPS_FLOATS.clear()
