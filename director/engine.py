@@ -46,15 +46,17 @@ import numpy as np
 from director.actor_body import SHIRT, ActorBody
 from director.agents import CameraAgent
 from director.bridge import Bridge
-from director.editing import Editor
+from director.editing import JUMP_BLEND_S, Editor
 from director.errors import DirectorError
 from director.humanoid_agent import HumanoidAgent, actor_humanoid
-from director.recording import Recording, RecordingWriter, Tick
+from director.recording import Recording, RecordingWriter, Tick, write_atomic
 from director.scene_build import build_world
-from director.shot_quality import ShotQuality
+from director.shot_quality import GOOD_VISIBLE, ShotQuality
 from director.shots.base import RUNNING
 from director.shots.blend import Blend, Cut
-from director.story import Story, StoryError
+from director.shots.placement import Placement
+from director.shots.shot import ShotTask, TwoShot
+from director.story import LIBRARY_DIR, Story, StoryError
 from director.world import World
 from hpts.compiler import compile_files
 from hpts.diagnostics import CompileError
@@ -202,13 +204,11 @@ class Engine:
         self.coverage = bool(story.film.coverage) and bool(story.cameras) and any(
             r.name == "viewpoint" for r in story.resources)
         if self.coverage:
-            from director.story import LIBRARY_DIR
 
             lib = str(LIBRARY_DIR / "coverage.hpts")
             if lib not in files:
                 files.append(lib)
         if story.storyboard:  # the storyboard mode: @behaviours/storyboard.hpts plays it
-            from director.story import LIBRARY_DIR
 
             lib = str(LIBRARY_DIR / "storyboard.hpts")
             if lib not in files:
@@ -272,7 +272,6 @@ class Engine:
         the start of a run and as each typed event arrives, so a killed run keeps them."""
         if self._events_path is None:
             return
-        from director.recording import write_atomic
 
         text = json.dumps([{"t": t, "event": n} for t, n in self.user_events], indent=1)
         # whole or not at all; on a full disk the .partial goes and the error names the path
@@ -406,8 +405,6 @@ class Engine:
         camera back once the coverage shot is ``film.min_shot`` long, so no shot is
         longer than ``max_shot`` while some camera can cover it.  Recorded in
         :attr:`coverage_cuts`."""
-        from director.shot_quality import GOOD_VISIBLE
-        from director.shots.placement import Placement
         from servo.se3 import look_at_pose
 
         old = self.live
@@ -444,7 +441,6 @@ class Engine:
                 continue
             ag = self.cameras[name]
             if pose is not None and acts:  # a sized shot, placed before the cut
-                from director.shots.shot import ShotTask, TwoShot
 
                 def live(n: str = name) -> bool:
                     return self.live == n
@@ -499,7 +495,6 @@ class Engine:
                         self.rt.post("cut_refused", [cam, why], at=t + self.dt)
                 return
             if verdict == "blend" and not isinstance(req, Blend):
-                from director.editing import JUMP_BLEND_S
 
                 req = Blend(cam, JUMP_BLEND_S)
                 self.bridge.transitions[cam] = req

@@ -55,7 +55,7 @@ from pathlib import Path
 
 import numpy as np
 
-from director.world import ACTOR_FACES, H2W_R
+from director.world import ACTOR_FACES, H2W_R, look_at
 
 #: the order of sizes, tightest first (a "class" step is one index)
 SIZE_ORDER = ("extreme_close", "close", "medium_close", "medium", "medium_long", "full",
@@ -595,8 +595,6 @@ def framing_pose(eye, mid, mid_y: float, x: float = 0.0) -> np.ndarray:
     """The level pose at ``eye`` that sees the point ``mid`` at normalised image
     coordinates (``x``, ``mid_y``): look at it (Annex A), then tilt by atan(mid_y) (a
     point to show below the centre makes the camera look up) and pan by atan(x)."""
-    from director.world import look_at
-
     pose, _ = look_at(np.asarray(eye, float), np.asarray(mid, float))
     pitch = math.atan(mid_y)
     yaw = math.atan(x)

@@ -25,7 +25,7 @@ from servo.features import Line
 from servo.humanoid.eyelids import Eyelids
 from servo.humanoid.gaze import GazeServo, GazeTask, PointLine, look_at_point
 from servo.humanoid.locomotion import Locomotion
-from servo.humanoid.model import HUMAN_CHAINS, HUMAN_GAZE_RANGES_DEG, Humanoid
+from servo.humanoid.model import HUMAN_CHAINS, HUMAN_GAZE_RANGES_DEG, Humanoid, load_humanoid
 from servo.humanoid.realism import HumanSpeedLimits, RestPosture, human_paced_step
 from servo.humanoid.saccade import MainSequence, Saccade, eye_angles
 from servo.law import TaskStatus
@@ -48,8 +48,6 @@ def actor_scale(spec) -> float:
 
 def actor_humanoid(spec) -> Humanoid:
     """A Pinocchio humanoid sized for a story actor (own model and data)."""
-    from servo.humanoid.model import load_humanoid
-
     return load_humanoid(scale=actor_scale(spec))
 
 

@@ -1083,8 +1083,6 @@ def blend_to(b: Bridge, ctx: CallContext, camera, duration=1.5):
 def _s(b: Bridge):
     sc = getattr(b, "scenario", None)
     if sc is None:
-        from director.errors import BridgeError
-
         raise BridgeError("this host runs no scenario primitives (engine only)")
     return sc
 

@@ -37,7 +37,7 @@ from director.recording import Recording, RecordingError
 from director.render import Renderer, renderer_of, set_renderer
 from director.scene_build import build_world
 from director.story import StoryError, load_story
-from director.video import parse_size
+from director.video import FrameWriter, VideoError, parse_size
 from director.world import Camera
 
 EYES_FOV = 70.0
@@ -352,8 +352,6 @@ class Replay:
                overlay: bool = False, progress: bool = False, end: float | None = None) -> int:
         """Write the view (up to ``end`` seconds) to ``out`` (.mp4, .gif or a folder
         of PNG frames); returns the number of frames."""
-        from director.video import FrameWriter, VideoError
-
         self.check_view(view)
         idx = self.frame_indices(fps, end)
         bar = None
