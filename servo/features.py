@@ -61,6 +61,7 @@ __all__ = [
     "wrap_angle",
 ]
 
+_sqrt = math.sqrt
 MIN_DEPTH = 1e-6  # m: below this a point is "on or behind the image plane"
 _TINY = 1e-12
 
@@ -476,62 +477,80 @@ class Points(Feature):
             b5 += y * ex - x * ey
         # Cholesky G = R Rᵀ (cholesky_solve6) of G = [[A, 0, −B, −E, F, −Gy], [·, A, −C, −H,
         # E, I], [·, ·, D, J, −K, 0], [·, ·, ·, M33, M34, M35], [·, ·, ·, ·, M44, M45],
-        # [·, ·, ·, ·, ·, M55]]: l10 = 0, so l11 = l00 and the l10 terms drop.
+        # [·, ·, ·, ·, ·, M55]]: l10 = 0, so l11 = l00 and the l10 terms drop.  The factors
+        # that cholesky_solve6 gets negative are kept as their opposites m_ij = −l_ij
+        # (``l20 = −B·i0`` → ``m20 = B·i0``) and each use flips its operator:
+        # (−a)·b = −(a·b), (−a)·(−b) = a·b and c − (−p) = c + p hold exactly in IEEE 754
+        # (signed zeros included), so the floats are cholesky_solve6's bit for bit with
+        # two negations instead of nine; l41 and −l30 are the same product E·i0, taken once.
         if not A > 0.0:
             return None
-        l00 = math.sqrt(A)
+        l00 = _sqrt(A)
         i0 = 1.0 / l00
-        l20 = -B * i0
-        l30 = -E * i0
+        m20 = B * i0
+        m30 = l41 = E * i0
         l40 = F * i0
-        l50 = -Gy * i0
-        l21 = -C * i0
-        l31 = -H * i0
-        l41 = E * i0
+        m50 = Gy * i0
+        m21 = C * i0
+        m31 = H * i0
         l51 = I * i0
-        d = D - l20 * l20 - l21 * l21
+        d = D - m20 * m20 - m21 * m21
         if not d > 0.0:
             return None
-        l22 = math.sqrt(d)
+        l22 = _sqrt(d)
         i2 = 1.0 / l22
-        l32 = (J - l30 * l20 - l31 * l21) * i2
-        l42 = (-K - l40 * l20 - l41 * l21) * i2
-        l52 = (-(l50 * l20) - l51 * l21) * i2
-        d = M33 - l30 * l30 - l31 * l31 - l32 * l32
+        l32 = (J - m30 * m20 - m31 * m21) * i2
+        l42 = (-K + l40 * m20 + l41 * m21) * i2
+        l52 = (-(m50 * m20) + l51 * m21) * i2
+        d = M33 - m30 * m30 - m31 * m31 - l32 * l32
         if not d > 0.0:
             return None
-        l33 = math.sqrt(d)
+        l33 = _sqrt(d)
         i3 = 1.0 / l33
-        l43 = (M34 - l40 * l30 - l41 * l31 - l42 * l32) * i3
-        l53 = (M35 - l50 * l30 - l51 * l31 - l52 * l32) * i3
+        l43 = (M34 + l40 * m30 + l41 * m31 - l42 * l32) * i3
+        l53 = (M35 - m50 * m30 + l51 * m31 - l52 * l32) * i3
         d = M44 - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43
         if not d > 0.0:
             return None
-        l44 = math.sqrt(d)
+        l44 = _sqrt(d)
         i4 = 1.0 / l44
-        l54 = (M45 - l50 * l40 - l51 * l41 - l52 * l42 - l53 * l43) * i4
-        d = M55 - l50 * l50 - l51 * l51 - l52 * l52 - l53 * l53 - l54 * l54
+        l54 = (M45 + m50 * l40 - l51 * l41 - l52 * l42 - l53 * l43) * i4
+        d = M55 - m50 * m50 - l51 * l51 - l52 * l52 - l53 * l53 - l54 * l54
         if not d > 0.0:
             return None
-        l55 = math.sqrt(d)
+        l55 = _sqrt(d)
         i5 = 1.0 / l55
         z0 = b0 * i0
         z1 = b1 * i0
-        z2 = (b2 - l20 * z0 - l21 * z1) * i2
-        z3 = (b3 - l30 * z0 - l31 * z1 - l32 * z2) * i3
+        z2 = (b2 + m20 * z0 + m21 * z1) * i2
+        z3 = (b3 + m30 * z0 + m31 * z1 - l32 * z2) * i3
         z4 = (b4 - l40 * z0 - l41 * z1 - l42 * z2 - l43 * z3) * i4
-        z5 = (b5 - l50 * z0 - l51 * z1 - l52 * z2 - l53 * z3 - l54 * z4) * i5
+        z5 = (b5 + m50 * z0 - l51 * z1 - l52 * z2 - l53 * z3 - l54 * z4) * i5
         x5 = z5 * i5
         x4 = (z4 - l54 * x5) * i4
         x3 = (z3 - l43 * x4 - l53 * x5) * i3
         x2 = (z2 - l32 * x3 - l42 * x4 - l52 * x5) * i2
-        x1 = (z1 - l21 * x2 - l31 * x3 - l41 * x4 - l51 * x5) * i0
-        x0 = (z0 - l20 * x2 - l30 * x3 - l40 * x4 - l50 * x5) * i0
-        return (
-            x0, x1, x2, x3, x4, x5,
-            min(l00, l22, l33, l44, l55), max(l00, l22, l33, l44, l55),
-            e2, inside,
-        )  # fmt: skip
+        x1 = (z1 + m21 * x2 + m31 * x3 - l41 * x4 - l51 * x5) * i0
+        x0 = (z0 + m20 * x2 + m30 * x3 - l40 * x4 + m50 * x5) * i0
+        # min and max of the pivots (the first one met on ties, as min()/max())
+        lo = hi = l00
+        if l22 < lo:
+            lo = l22
+        elif l22 > hi:
+            hi = l22
+        if l33 < lo:
+            lo = l33
+        elif l33 > hi:
+            hi = l33
+        if l44 < lo:
+            lo = l44
+        elif l44 > hi:
+            hi = l44
+        if l55 < lo:
+            lo = l55
+        elif l55 > hi:
+            hi = l55
+        return x0, x1, x2, x3, x4, x5, lo, hi, e2, inside
 
     def normal_equations_mean(self, rows, s_star, L_star_rows, bounds=(math.inf, math.inf)):
         """:meth:`normal_equations` for the mean interaction matrix ``W = ½(L + L*)``

@@ -96,8 +96,12 @@ def saturate(twist: np.ndarray, v_max: float | None, w_max: float | None) -> np.
 
 # --------------------------------------------------------------------------- task
 _MODES = ("current", "desired", "mean")
-_FUSED = (Points, Point)  # feature types with the fused scalar step (Servo._compute_fused)
-_FUSED_MODES = ("current", "mean")  # interaction matrices it handles
+_FUSED = (Points, Point)  # feature types with the fused scalar step (Servo.compute)
+_RUNNING, _CONVERGED, _IMPOSSIBLE = TaskStatus.RUNNING, TaskStatus.CONVERGED, TaskStatus.IMPOSSIBLE
+# bound once: the fused step reads them every call
+_ndarray, _array, _isfinite, _sqrt = np.ndarray, np.array, math.isfinite, math.sqrt
+_SHAPE44 = (4, 4)
+_new_result = object.__new__
 _TAN30 = math.tan(math.radians(30.0))
 
 
@@ -293,65 +297,6 @@ class Servo:
             return False
         return t - self._stall_t >= self.stall_time
 
-    def _compute_fused(self, cMo: np.ndarray, t: float) -> ServoResult | None:
-        """The commonest step — image points, current interaction matrix, no secondary
-        task, no tracking — in scalar code: projection, e1, the normal equations
-        ``(LᵀL) x = Lᵀ e1`` and one Cholesky solve whose pivots are also the rank test,
-        fused in :meth:`Points.least_squares` (:func:`servo.linalg.cholesky_solve6`'s
-        solve written for the points' G), so
-        ``x = L⁺ e1`` (full column rank) and ``T = −λ x`` (eq 2.13 without secondary
-        terms); no pseudo-inverse is formed.  The mean interaction matrix
-        ``W = ½(L + L*)`` (the director's cameras) takes the same route through
-        :meth:`Points.normal_equations_mean` and :func:`servo.linalg.cholesky_solve6`.
-        Same result as the general path (checked by the tests); None — the general
-        path decides — when a point is behind the image plane, L is rank-deficient or
-        ill-conditioned, or cMo is not finite."""
-        task = self.task
-        rows = cMo.tolist()
-        if task.mode == "current":
-            sol = task.features.least_squares(rows, task.s_star.tolist(), task._xy_max)
-            if sol is None:
-                return None
-            x0, x1, x2, x3, x4, x5, lo, hi, e2, inside = sol
-        else:  # "mean": W = ½(L + L*), its normal equations summed row by row
-            ne = task.features.normal_equations_mean(
-                rows, task.s_star.tolist(), task._L_star_rows(), task._xy_max
-            )
-            if ne is None:
-                return None
-            g, b, e2, inside = ne
-            sol = cholesky_solve6(g, b)
-            if sol is None:
-                return None
-            x0, x1, x2, x3, x4, x5, lo, hi = sol
-        if not lo > CHOLESKY_PIVOT_RATIO * hi:
-            return None
-        e = (task.features, rows, task.s_star)  # s and e1 built only if asked for
-        gain = task.gain
-        if type(gain) is ConstantGain:  # λ does not depend on ‖W⁺e1‖∞
-            lam = gain.lam
-        else:
-            lam = float(gain(max(abs(x0), abs(x1), abs(x2), abs(x3), abs(x4), abs(x5))))
-        v = [-lam * x0, -lam * x1, -lam * x2, -lam * x3, -lam * x4, -lam * x5]
-        if self.v_max is not None or self.w_max is not None:
-            v = saturate(np.array(v), self.v_max, self.w_max).tolist()
-        if not math.isfinite(e2 + x0 + x1 + x2 + x3 + x4 + x5):
-            return None  # the general path validates cMo / reports the non-finite twist
-        if e2 < task.precision * task.precision:
-            return _FusedResult(v, e, _CONVERGED, "", lam, e2)
-        if not inside and task.margin is not None:
-            off = f"features outside the image beyond the margin ({task.margin})"
-            return _FusedResult(v, e, TaskStatus.IMPOSSIBLE, off, lam, e2)
-        if task.expected_rank is None:
-            task.expected_rank = 6
-        if self.stall_time is not None and self._stalled(math.sqrt(e2), float(t)):
-            reason = (
-                f"no progress: ‖e‖ did not decrease by {100 * self.stall_progress:g} % "
-                f"in {self.stall_time:g} s"
-            )
-            return _FusedResult(v, e, TaskStatus.IMPOSSIBLE, reason, lam, e2)
-        return _FusedResult(v, e, _RUNNING, "", lam, e2)
-
     def compute(
         self,
         cMo: np.ndarray,
@@ -366,21 +311,85 @@ class Servo:
         ``cMo``); ``v_obj`` is the target's twist in the camera frame (tracking,
         see :func:`servo.features.object_twist_in_camera`) or ``dsdt`` directly the
         feature motion it causes.
+
+        **The fused step.**  The commonest step — image points (:class:`Points`,
+        :class:`Point`), the current or mean interaction matrix, no secondary task, no
+        tracking — runs in scalar code, written inline here (it is the camera law's
+        per-step cost, thesis §2.2.3): projection, e1, the normal equations
+        ``(WᵀW) x = Wᵀ e1`` and one Cholesky solve whose pivots are also the rank test
+        (:func:`servo.linalg.pinv_small`'s: ``min r_ii > CHOLESKY_PIVOT_RATIO · max
+        r_ii``), fused in :meth:`Points.least_squares` (current ``W = L``: the sums and
+        :func:`servo.linalg.cholesky_solve6`'s solve written for the points' G) or
+        :meth:`Points.normal_equations_mean` + :func:`~servo.linalg.cholesky_solve6`
+        (mean ``W = ½(L + L*)``, the director's cameras); then ``x = W⁺ e1`` (full
+        column rank) and ``T = −λ x`` (eq 2.13 without secondary terms).  No matrix
+        and no pseudo-inverse is formed: the result's s and e1 are built on first
+        access.  Same result as the general path below (checked by the tests), which
+        decides when a point is behind the image plane, W is rank-deficient or
+        ill-conditioned, or cMo is not finite.
         """
         task = self.task
         feats = task.features
         if (
-            type(feats) in _FUSED
-            and task.mode in _FUSED_MODES
-            and dsdt is None
+            dsdt is None
             and v_obj is None
+            and type(cMo) is _ndarray
+            and type(feats) in _FUSED
             and not self.secondary
-            and type(cMo) is np.ndarray
-            and cMo.shape == (4, 4)
+            and cMo.shape == _SHAPE44
         ):
-            res = self._compute_fused(cMo, t)
-            if res is not None:
-                return res
+            rows = cMo.tolist()
+            mode = task.mode
+            sol = None
+            if mode == "current":
+                sol = feats.least_squares(rows, task.s_star.tolist(), task._xy_max)
+            elif mode == "mean":  # W = ½(L + L*): its normal equations summed row by row
+                ne = feats.normal_equations_mean(
+                    rows, task.s_star.tolist(), task._L_star_rows(), task._xy_max
+                )
+                if ne is not None:
+                    x = cholesky_solve6(ne[0], ne[1])
+                    if x is not None:
+                        sol = (*x, ne[2], ne[3])
+            if sol is not None:
+                x0, x1, x2, x3, x4, x5, lo, hi, e2, inside = sol
+                # else the general path decides on the rank loss, validates cMo or reports
+                # the non-finite twist
+                if lo > CHOLESKY_PIVOT_RATIO * hi and _isfinite(e2 + x0 + x1 + x2 + x3 + x4 + x5):
+                    gain = task.gain
+                    if type(gain) is ConstantGain:  # λ does not depend on ‖W⁺e1‖∞
+                        lam = gain.lam
+                    else:
+                        x_inf = max(abs(x0), abs(x1), abs(x2), abs(x3), abs(x4), abs(x5))
+                        lam = float(gain(x_inf))
+                    nl = -lam  # (−λ)·x_i: the floats of −λ x_i
+                    v = [nl * x0, nl * x1, nl * x2, nl * x3, nl * x4, nl * x5]
+                    if self.v_max is not None or self.w_max is not None:
+                        v = saturate(np.array(v), self.v_max, self.w_max).tolist()
+                    status, reason = _RUNNING, ""
+                    if e2 < task.precision * task.precision:
+                        status = _CONVERGED
+                    elif not inside and task.margin is not None:
+                        status = _IMPOSSIBLE
+                        reason = f"features outside the image beyond the margin ({task.margin})"
+                    else:
+                        if task.expected_rank is None:
+                            task.expected_rank = 6
+                        if self.stall_time is not None and self._stalled(_sqrt(e2), float(t)):
+                            status = _IMPOSSIBLE
+                            reason = (
+                                f"no progress: ‖e‖ did not decrease by "
+                                f"{100 * self.stall_progress:g} % in {self.stall_time:g} s"
+                            )
+                    r = _new_result(_FusedResult)  # no __init__: the fields set here
+                    r.twist = _array(v)
+                    r._source = (feats, rows, task.s_star)  # s and e1 built only if asked for
+                    r.status = status
+                    r.reason = reason
+                    r.gain = lam
+                    r.secondary = {}
+                    r._e2 = e2
+                    return r
         cMo = np.asarray(cMo, dtype=float)
         if cMo.shape != (4, 4) or not math.isfinite(cMo.sum()):
             raise ValueError("cMo must be a finite 4x4 homogeneous matrix")
@@ -442,33 +451,21 @@ class Servo:
         return ServoResult(T, e, s, TaskStatus.RUNNING, "", lam, rank, contrib)
 
 
-_RUNNING, _CONVERGED = TaskStatus.RUNNING, TaskStatus.CONVERGED
 
 
 class _FusedResult(ServoResult):
-    """A :class:`ServoResult` of the fused step: same fields; the twist is an array at
-    once (every caller reads it), the value s and the error e1 = s − s* are recomputed
-    from the step's pose on first access (:meth:`Points.project_rows`, the same floats)
-    — a caller reading only the twist does not pay for them."""
+    """A :class:`ServoResult` of the fused step (:meth:`Servo.compute` sets its fields:
+    ``twist``, ``status``, ``reason``, ``gain``, ``secondary``, and ``_source``, ``_e2``):
+    same fields; the twist is an array at once (every caller reads it), the value s and
+    the error e1 = s − s* are recomputed from the step's pose on first access
+    (:meth:`Points.project_rows`, the same floats) — a caller reading only the twist does
+    not pay for them."""
 
     _error = None  # class defaults: set on the instance only when computed or assigned
     _value = None
+    _source: tuple  # (Points, cMo rows, s*): s and e1 are recomputed on demand
+    _e2: float  # ‖e1‖²
     rank = 6
-
-    def __init__(self, v, source, status, reason, lam, e2):
-        self._twist = np.array(v)
-        self._source = source  # (Points, cMo rows, s*): s and e1 are recomputed on demand
-        self.status = status
-        self.reason = reason
-        self.gain = lam
-        self.secondary = {}
-        self._e2 = e2
-
-    def _get_twist(self) -> np.ndarray:
-        return self._twist
-
-    def _set_twist(self, value) -> None:
-        self._twist = value
 
     def _get_error(self) -> np.ndarray:
         if self._error is None:
@@ -487,7 +484,6 @@ class _FusedResult(ServoResult):
     def _set_value(self, value) -> None:
         self._value = value
 
-    twist = property(_get_twist, _set_twist)
     error = property(_get_error, _set_error)
     value = property(_get_value, _set_value)
 
