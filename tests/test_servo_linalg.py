@@ -77,11 +77,21 @@ def test_points_least_squares_is_the_normal_equations_solved_bit_for_bit():
                 assert ls is None
                 continue
             assert ls == (*ref, e2, inside)
+            assert np.array(ls[:8]).tobytes() == np.array(ref).tobytes()  # signed zeros too
             L = P.interaction(cMo)
             e = P.value(cMo) - s_star
             np.testing.assert_allclose(L.T @ L @ np.array(ls[:6]), L.T @ e, atol=1e-9)
             checked += 1
     assert checked > 300
+    # a centred square facing the camera: G's cross terms are exact zeros (signed zeros
+    # are where a rewrite of the solve could differ)
+    sq = Points(SQUARE)
+    for z, s_star in ((0.5, [0.0] * 8), (1.0, [0.1, -0.1, 0.1, 0.1, -0.1, 0.1, -0.1, -0.1])):
+        rows = from_translation_thetau([0, 0, z], [0, 0, 0]).tolist()
+        ls = sq.least_squares(rows, s_star)
+        g, b, e2, inside = sq.normal_equations(rows, s_star)
+        ref = cholesky_solve6(g, b)
+        assert np.array(ls[:8]).tobytes() == np.array(ref).tobytes()
     behind = from_translation_thetau([0, 0, -1.0], [0, 0, 0]).tolist()
     assert Points(SQUARE).least_squares(behind, [0.0] * 8) is None
 
