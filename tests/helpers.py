@@ -92,10 +92,12 @@ def face_and_gaze(rp, actor: str, camera: str, k: int) -> tuple[float, float]:
     return float(np.mean(cols)), u(E[:3, 3] + 0.3 * E[:3, 2]) - u(E[:3, 3])
 
 
-def actor_coverage(rp, actor: str, camera: str, k: int) -> tuple[float, float]:
+def actor_coverage(rp, actor: str, camera: str, k: int,
+                   above: float = 1.0) -> tuple[float, float]:
     """How much of ``camera``'s render at tick index ``k`` an actor fills: the share of
     the frame's pixels that are the actor's (item buffer: body, hair, eyes, lids) and
-    the share of the width from the nearer side edge to the actor's farthest column."""
+    the share of the width from the nearer side edge to the actor's farthest column
+    (among the rows above ``above``, a fraction of the height from the top)."""
     import numpy as np
 
     from director import render as R
@@ -108,7 +110,7 @@ def actor_coverage(rp, actor: str, camera: str, k: int) -> tuple[float, float]:
     mask = np.isin(ids, mine)
     if not mask.any():
         return 0.0, 0.0
-    cols = np.nonzero(mask.any(axis=0))[0]
+    cols = np.nonzero(mask[: int(round(above * cam.height))].any(axis=0))[0]
     w = cam.width
     span = (cols.max() + 1) / w if cols.min() < w - 1 - cols.max() else (w - cols.min()) / w
     return float(mask.mean()), float(span)

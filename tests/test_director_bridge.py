@@ -287,13 +287,14 @@ def test_fig_5_11_director_in_the_engine_travelling_pursuit_dialogue_and_resume(
     assert lives[-1] == "cam_room"
     seen = set().union(*prims)
     assert {"travelling", "pursuit", "look_from"} <= seen
-    # the over-the-shoulder camera looks at sara past jean: her head on a third, level
+    # the over-the-shoulder camera looks at sara past jean: her eyes on a third and on
+    # the upper third line (90 px high: row 30), no roll
     pose = engine.world.cameras["cam_a"].pose
     assert abs(pose[2, 0]) < 1e-6
     head = engine.actors["sara"].head()
     uv, z = engine.world.cameras["cam_a"].project(head[None])
     assert z[0] > 0 and min(abs(uv[0, 0] - 160 / 3), abs(uv[0, 0] - 320 / 3)) < 2.0
-    assert abs(uv[0, 1] - 45) < 3
+    assert abs(uv[0, 1] - 30) < 3
     assert t[-1] > 19
 
 
@@ -606,19 +607,25 @@ machine Shots
 
 
 def _thirds(cam, head, axis_foot):
-    """(u of the head, u of the body axis at 0.6 m and 1.4 m) in pixels."""
-    uv, z = cam.project(np.array([head, axis_foot + [0, 0, 0.6], axis_foot + [0, 0, 1.4]]))
+    """(uv of the head, u of the body axis at the camera's height, and the body axis' lean
+    in the image: du/dv between 0.6 m and 1.4 m) in pixels."""
+    top = axis_foot + [0, 0, cam.pose[2, 3] - axis_foot[2]]
+    uv, z = cam.project(np.array([head, top, axis_foot + [0, 0, 0.6],
+                                  axis_foot + [0, 0, 1.4]]))
     assert np.all(z > 0)
-    return uv[0], uv[1, 0], uv[2, 0]
+    return uv[0], uv[1, 0], (uv[2, 0] - uv[3, 0]) / (uv[2, 1] - uv[3, 1])
 
 
 def test_over_the_shoulder_puts_the_speaker_and_the_other_axis_on_the_thirds(tmp_path):
     """Fig 5.9 (Arijon's external reverse angles): cam_a, behind jean's shoulder, shows
-    sara's head on one third and jean's body axis, vertical, just inside the other edge
-    (his shoulder a sliver in the foreground, director.shots.over_shoulder.AXIS_MARGIN);
-    cam_b the reverse, from the same side of the line of interest; both keep servoing
-    (with the actors' motion compensated) while sara walks, so the framing holds."""
-    from director.shots.over_shoulder import AXIS_MARGIN
+    sara's head on one third and on the upper third line, jean's body axis just inside
+    the other edge at the camera's height (his shoulder a sliver in the foreground,
+    director.shots.over_shoulder.AXIS_MARGIN) and leaning toward the centre below it as
+    a vertical does in a camera tilted down (toward the nadir's vanishing point, image
+    (0, f cot(phi)) from the centre); cam_b the reverse, from the same side of the line
+    of interest; both keep servoing (with the actors' motion compensated) while sara
+    walks, so the framing holds."""
+    from director.shots.over_shoulder import AXIS_MARGIN, eyes_on_third_tilt
 
     engine = stage(tmp_path, DIALOGUE, """\
   - {name: jean, position: [-0.6, 0], heading: 0}
@@ -626,17 +633,22 @@ def test_over_the_shoulder_puts_the_speaker_and_the_other_axis_on_the_thirds(tmp
 """, "  - {name: shots, file: b.hpts, machine: Shots}\n", duration=7.0)
     jean, sara = engine.actors["jean"], engine.actors["sara"]
     cams = engine.world.cameras
-    w = cams["cam_a"].width
+    w, h, f = cams["cam_a"].width, cams["cam_a"].height, cams["cam_a"].focal_px
+    cot = 1.0 / math.tan(eyes_on_third_tilt(h, f))
     seen, worst = {}, 0.0
     for _ in range(engine.n_ticks):
         rec = engine.step()
         a = _thirds(cams["cam_a"], sara.head(), jean.feet)
         b = _thirds(cams["cam_b"], jean.head(), sara.feet)
         # cam_a: sara's head on the right third, jean's axis at the left edge;
-        # cam_b: jean's head on the left third, sara's axis at the right edge
+        # cam_b: jean's head on the left third, sara's axis at the right edge; both
+        # heads on the upper third line; each axis leaning toward the nadir's
+        # vanishing point (du/dv = (u_c - u) / (v_nadir - v), v_nadir = h/2 + f cot)
         m = AXIS_MARGIN * w
-        off = [a[0][0] - 2 * w / 3, a[1] - m, a[2] - m,
-               b[0][0] - w / 3, b[1] - (w - m), b[2] - (w - m)]
+        lean_a = (w / 2 - m) / (h / 2 + f * cot - h / 3)
+        lean_b = (w / 2 - (w - m)) / (h / 2 + f * cot - h / 3)
+        off = [a[0][0] - 2 * w / 3, a[1] - m, a[0][1] - h / 3, 100 * (a[2] - lean_a),
+               b[0][0] - w / 3, b[1] - (w - m), b[0][1] - h / 3, 100 * (b[2] - lean_b)]
         worst = max(worst, max(abs(x) for x in off))
         if abs(rec.time - 1.0) < 1e-9:
             seen["off"] = off
@@ -657,13 +669,18 @@ def test_over_the_shoulder_puts_the_speaker_and_the_other_axis_on_the_thirds(tmp
 
 def test_an_over_the_shoulder_shot_that_cannot_be_is_none_not_nan():
     from director.shots import over_shoulder_pose
+    from director.shots.over_shoulder import eyes_on_third_tilt
 
     head = np.array([1.0, 0.0, 1.6])
     assert over_shoulder_pose([1.05, 0.0], head, 320, 250.0) is None  # same place
     assert over_shoulder_pose([-1.0, 0.0], head, 320, 20.0) is None  # fov ~166 degrees
     pose = over_shoulder_pose([-1.0, 0.0], head, 320, 250.0)
     assert pose is not None and np.all(np.isfinite(pose))
-    assert abs(pose[2, 3] - 1.6) < 1e-12 and abs(pose[2, 2]) < 1e-12  # level, horizontal
+    # at the speaker's eye height, no roll, pitched down to put the eyes on the upper
+    # third line (the default 16:9 frame: 180 px high)
+    phi = eyes_on_third_tilt(180, 250.0)
+    assert abs(pose[2, 3] - 1.6) < 1e-12 and abs(pose[2, 0]) < 1e-12
+    assert abs(pose[2, 2] + math.sin(phi)) < 1e-12
 
 
 MOVER = """\

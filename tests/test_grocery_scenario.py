@@ -167,7 +167,11 @@ def test_the_over_the_shoulder_shots_show_a_sliver_of_shoulder(default_run):
     """Arijon's over-the-shoulder shot: the near actor's back is a sliver at one edge
     (at most a quarter of the frame's pixels, within a third of its width from that
     edge) and the far actor's face is on the other third (rendered eyeballs, 3 % of the
-    width).  Before: Jean's blue back filled 33-35 % of the frame, 63 % of its width."""
+    width).  Before: Jean's blue back filled 33-35 % of the frame, 63 % of its width.
+    The width is measured above the bottom fifth of the frame: since the camera tilts to
+    put the speaker's eyes on the upper third (tests/test_film_headroom.py), a seated
+    near actor's knees enter the bottom corner (jean's thigh, rows 0.84-1.00, to 0.375
+    of the width in the living room), the foreground a film keeps."""
     import sys
 
     sys.path.insert(0, str(ROOT / "tests"))
@@ -184,7 +188,7 @@ def test_the_over_the_shoulder_shots_show_a_sliver_of_shoulder(default_run):
             far = s["subject"]
             near = "jean" if far == "sara" else "sara"
             k = rp.index_at(s["end"] - 0.1)
-            area, span = actor_coverage(rp, near, s["camera"], k)
+            area, span = actor_coverage(rp, near, s["camera"], k, above=0.8)
             assert 0.0 < area <= 0.25 and span <= 1 / 3, (s, area, span)
             u, _look = face_and_gaze(rp, far, s["camera"], k)
             assert min(abs(u - 1 / 3), abs(u - 2 / 3)) <= 0.03, (s, u)

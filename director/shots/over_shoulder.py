@@ -27,13 +27,16 @@ def over_shoulder_pose(axis_a, head_b, width: int, focal_px: float, side: float 
                        ) -> np.ndarray | None:
     """The external reverse-angle pose of a dialogue (thesis §5.2.2.2, Fig 5.9; Arijon's
     over-the-shoulder shot): the camera stands behind actor A, on the ``side`` of the
-    line B -> A, at the height of B's head with a level, horizontal optical axis, so
-    that B's head (the speaker) is on the thirds vertical of its side and A is a sliver
+    line B -> A, at the height of B's eyes, its optical axis pitched down (no roll) by
+    :func:`eyes_on_third_tilt` so that B's eyes are on the upper third line (normal
+    headroom; a level axis put them on the centre line, 40 % headroom), B's head (the
+    speaker) on the thirds vertical of its side and A a sliver
     of shoulder in the foreground: A's body axis (a vertical line through ``axis_a``)
     just inside the frame's other edge (:data:`AXIS_MARGIN`), A's inner silhouette (the
     axis plus ``half_width``) at :data:`SLIVER` of the width from that edge.
 
-    Horizontal plane, angles from the optical axis (normalised x = tan): B at
+    Horizontal plane, angles from the optical axis (normalised x = tan; w here is
+    cos(phi) times the width, the level camera with the same bearings): B at
     ``beta = atan(w / 6f)``, A's axis at ``-alpha = -atan((1/2 - margin) w / f)``, A's
     silhouette edge at ``-atan((1/2 - sliver) w / f)``; A's half-width subtends
     ``delta = alpha - atan((1/2 - sliver) w / f)``, so the camera stands at
@@ -54,6 +57,8 @@ def over_shoulder_pose(axis_a, head_b, width: int, focal_px: float, side: float 
     (the camera would stand less than 0.35 m behind A's axis)."""
     if size is not None:
         return _sized(axis_a, head_b, width, focal_px, side, size, height)
+    # the tilt that puts B's eyes (the camera's height) on the upper third line
+    phi = eyes_on_third_tilt(height or int(round(width * 9 / 16)), focal_px)
     a = np.asarray(axis_a, dtype=float)[:2]
     hb = np.asarray(head_b, dtype=float)
     b = hb[:2]
@@ -62,7 +67,10 @@ def over_shoulder_pose(axis_a, head_b, width: int, focal_px: float, side: float 
         return None
     u = (a - b) / D
     n = side * np.array([-u[1], u[0]])  # up x u, on the chosen side
-    k = width / focal_px
+    # a point at the camera's height, at bearing beta from the axis' horizontal
+    # projection, is imaged at x = tan(beta) / cos(phi): the bearings are those of a
+    # level camera whose half-width is cos(phi) times narrower
+    k = width * math.cos(phi) / focal_px
     beta = math.atan(k / 6.0)
     alpha = math.atan((0.5 - AXIS_MARGIN) * k)
     delta = alpha - math.atan((0.5 - SLIVER) * k)
@@ -78,23 +86,40 @@ def over_shoulder_pose(axis_a, head_b, width: int, focal_px: float, side: float 
                 d_b = D * math.sin(ang_a) / math.sin(gamma)
                 c = b + d_b * (math.cos(ang_b) * u + math.sin(ang_b) * n)
     if c is None:
-        return _thirds_pose(a, hb, D, u, n, width, focal_px, shoulder)
+        return _thirds_pose(a, hb, D, u, n, width * math.cos(phi), focal_px, shoulder, phi)
     eb = (b - c) / np.linalg.norm(b - c)
     # the optical axis: B's direction turned by beta toward A
     ea = (a - c) / np.linalg.norm(a - c)
     sgn = 1.0 if eb[0] * ea[1] - eb[1] * ea[0] > 0 else -1.0
     cb, sbb = math.cos(sgn * beta), math.sin(sgn * beta)
     d = np.array([cb * eb[0] - sbb * eb[1], sbb * eb[0] + cb * eb[1]])
-    eye = np.array([c[0], c[1], hb[2]])
-    pose, _ = look_at_pose(eye, eye + np.array([d[0], d[1], 0.0]))
+    return _tilted_pose(np.array([c[0], c[1], hb[2]]), d, phi)
+
+
+def eyes_on_third_tilt(height: int, focal_px: float) -> float:
+    """The pitch (rad, down) of a camera at the speaker's eye height that images those
+    eyes on the upper third line: a horizontal ray is imaged at ``y = -tan(phi)``
+    (pinhole, y down), the line a third of the height from the top at
+    ``y = -(1/3) (h/2) / f`` (:func:`director.framing.line_y`), so
+    ``phi = atan(h / (6 f))`` -- the headroom of a medium shot (Arijon, Mascelli: the
+    eyes on the upper third), where a level axis put them on the centre line."""
+    return math.atan(height / (6.0 * focal_px))
+
+
+def _tilted_pose(eye, d, phi: float) -> np.ndarray:
+    """The pose at ``eye`` looking along the horizontal direction ``d`` pitched down by
+    ``phi`` (no roll: the image's x axis stays horizontal)."""
+    fwd = np.array([d[0] * math.cos(phi), d[1] * math.cos(phi), -math.sin(phi)])
+    pose, _ = look_at_pose(eye, eye + fwd)
     return pose
 
 
-def _thirds_pose(a, hb, D, u, n, width, focal_px, shoulder):
+def _thirds_pose(a, hb, D, u, n, width, focal_px, shoulder, phi=0.0):
     """The split of A's axis and B's head on the two thirds (over_shoulder_pose's
     fallback): the camera ``shoulder`` m beside A, s behind it, with
     ``theta(s) = atan(shoulder / s) - atan(shoulder / (s + D))`` = the thirds' angle
-    ``2 atan(w / 6f)`` (bisection), the optical axis bisecting the two directions."""
+    ``2 atan(w / 6f)`` (bisection), the optical axis bisecting the two directions,
+    pitched down by ``phi`` (``width`` is then the level-equivalent one, cos(phi) w)."""
     b = hb[:2]
     alpha = 2.0 * math.atan(width / (6.0 * focal_px))
     s = _solve_s(D, shoulder, alpha)
@@ -104,9 +129,7 @@ def _thirds_pose(a, hb, D, u, n, width, focal_px, shoulder):
     ea, eb = (a - c) / np.linalg.norm(a - c), (b - c) / np.linalg.norm(b - c)
     d = ea + eb
     d = d / np.linalg.norm(d)
-    eye = np.array([c[0], c[1], hb[2]])
-    pose, _ = look_at_pose(eye, eye + np.array([d[0], d[1], 0.0]))
-    return pose
+    return _tilted_pose(np.array([c[0], c[1], hb[2]]), d, phi)
 
 
 def _solve_s(D: float, shoulder: float, alpha: float) -> float | None:
