@@ -295,7 +295,8 @@ def look_from(b: Bridge, ctx: CallContext, agent, target, distance=3.0, height=1
 )
 def over_shoulder(b: Bridge, ctx: CallContext, camera, actor_a, actor_b, size=None):
     """dialogue shot (Fig 5.9, Arijon's external reverse angles): behind `actor_a`'s
-    shoulder, `actor_b`'s head on one third of the image and `actor_a` a sliver of
+    shoulder, `actor_b`'s head on one third of the image (at his eye height, tilted down
+    to put his eyes on the upper third line; no roll) and `actor_a` a sliver of
     shoulder at the other edge (his body axis, vertical, just inside the frame, his
     silhouette within a quarter of the width; a pair too close for that: his axis on
     the other third); then a servo on that point and line, every tick, live or not;
