@@ -87,6 +87,17 @@ class CameraAgent:
         #: ticks this camera stepped (a test reads the standby rate from it)
         self.steps = 0
 
+    def own_bounds(self, spec) -> None:
+        """This camera's own acceleration bounds where its story entry gives them
+        (``cameras[].accel``, m/s^2, and ``angular_accel``, deg/s^2: issue 8 §2, "an
+        acceleration bound per camera"); else the film's (``film.accel``,
+        ``film.angular_accel``).  :meth:`_film_motion` eases this camera by them and a
+        blend into it (:meth:`start_blend`) is stretched to its ``accel``."""
+        if getattr(spec, "accel", None) is not None:
+            self.accel = float(spec.accel)
+        if getattr(spec, "angular_accel", None) is not None:
+            self.angular_accel = float(spec.angular_accel)
+
     def _track_motion(self, t: float) -> None:
         v0, v1, v2 = self.velocity.tolist()
         _a, _b, _c, w0, w1, w2 = self.world_twist.tolist()

@@ -248,6 +248,9 @@ class Engine:
             c.accel, c.angular_accel = float(film.accel), float(film.angular_accel)
             c.clearance = float(film.clearance)
             c.capsules = self._capsules
+        for cs in story.cameras:  # a camera's own bounds (cameras[].accel, angular_accel)
+            if cs.name in self.cameras:
+                self.cameras[cs.name].own_bounds(cs)
         for r in story.resources:
             if r.name == "viewpoint" and r.initial in self.cameras:
                 self.live = r.initial

@@ -632,6 +632,11 @@ class CameraSpec(Spec):
     size: Annotated[tuple[int, int], PlainValidator(_pixels), WithJsonSchema(
         {"type": "array", "items": {"type": "integer", "minimum": 8, "maximum": 8192},
          "minItems": 2, "maxItems": 2})] | None = Field(None, description="[width, height]")
+    accel: Annotated[float | None, Num(0.01, 100.0)] = Field(
+        None, description="m/s^2, this camera's acceleration bound (default: film.accel)")
+    angular_accel: Annotated[float | None, Num(1.0, 10000.0)] = Field(
+        None, description="deg/s^2, this camera's angular acceleration bound (default: "
+                          "film.angular_accel)")
 
     @field_validator("look_at")
     @classmethod
