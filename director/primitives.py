@@ -982,6 +982,49 @@ def two_shot(br: Bridge, ctx: CallContext, camera, a, b, size="medium", angle="e
 
 
 @primitive(
+    P("camera", "camera", "the camera"),
+    P("actors", "list", "2 to 4 different actors", names="actor"),
+    P("size", "string", "the size of the group (widened until every head fits)"),
+    P("angle", "string", "eye, high or low"),
+    group="camera",
+    done="at convergence",
+    impossible="as `shot`",
+)
+def group_shot(br: Bridge, ctx: CallContext, camera, actors, size="medium", angle="eye"):
+    """a group framing (issue 8: 2 to 4 actors): as `two_shot` for the group's outermost
+    pair -- the two heads farthest apart, whose line is the group's line of interest,
+    seen square to it from the side every shot of the pair keeps -- with the highest
+    skull and the lowest bottom point of all on the size's lines and the middle of the
+    heads' extent centred; the frame widens until every head is within 38 % of the width
+    from the centre (recorded as a two-shot of the outermost pair, for the editing
+    rules)"""
+    from director import framing as F
+    from director.shots.shot import GroupShot, outermost_pair
+
+    cam = br.camera_agent(camera)
+    if not isinstance(actors, list):
+        raise BridgeError(f"group_shot needs a list of 2 to 4 actors, got {actors!r}")
+    if not 2 <= len(actors) <= 4:
+        raise BridgeError(f"group_shot frames 2 to 4 actors, got {len(actors)}"
+                          + (" (use shot for one)" if len(actors) == 1 else ""))
+    for a in actors:
+        _film_actor(br, a, "group_shot actor")
+    dup = sorted({a for a in actors if actors.count(a) > 1})
+    if dup:
+        raise BridgeError(f"group_shot needs different actors, got {', '.join(map(repr, dup))}"
+                          " more than once")
+    _choice(size, F.SIZE_ORDER, "shot size")
+    _choice(angle, tuple(F.ANGLES), "shot angle")
+    i, j = outermost_pair([br.actors[a] for a in actors])
+    lo, hi = sorted((actors[i], actors[j]))
+    rest = [a for a in actors if a not in (lo, hi)]
+    group = [lo, hi] + rest  # the outermost pair first: the line of interest
+    task = GroupShot([br.actors[a] for a in group], size,
+                     side=line_of_interest_side(lo, hi), angle=angle, live=_live_of(br, cam))
+    return br.camera_task(ctx, "group_shot", cam, task, args=tuple(group) + (size,))
+
+
+@primitive(
     P("camera", "camera", "the camera cut to"),
     P("force", "bool", "cut at once, even before `film.min_shot` (recorded by the report "
                        "as a forced cut, a rule violation)"),

@@ -180,6 +180,8 @@ def _subject_of(task: dict | None) -> tuple[str, list]:
                                               if isinstance(a, str)]
     if prim == "over_shoulder" and len(args) >= 2:
         return args[1], [args[0], args[1]]
+    if prim == "group_shot" and len(args) >= 3:  # (outermost pair, the others, size)
+        return "+".join(sorted(args[:-1])), list(args[:2])
     if (prim == "two_shot" and len(args) >= 2) or (prim == "master" and len(args) >= 3):
         return "+".join(args[:2]), list(args[:2])
     if args:

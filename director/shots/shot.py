@@ -510,4 +510,88 @@ class TwoShot(ShotTask):
         return super().step(cam, world, t, dt)
 
 
-__all__ = ["ShotTask", "TwoShot", "thirds_x"]
+def outermost_pair(actors) -> tuple[int, int]:
+    """The indices (i < j) of the two actors whose heads are farthest apart
+    horizontally: the line of interest of a group (every other head's projection on
+    their line falls between them -- a point beyond one end would be farther still
+    from the other).  Ties: the first pair found."""
+    heads = [np.asarray(a.head(), float)[:2] for a in actors]
+    best, pair = -1.0, (0, 1)
+    for i in range(len(heads)):
+        for j in range(i + 1, len(heads)):
+            d = float(np.linalg.norm(heads[i] - heads[j]))
+            if d > best + 1e-12:
+                best, pair = d, (i, j)
+    return pair
+
+
+class GroupShot(TwoShot):
+    """The ``group_shot`` primitive's task: 2 to 4 actors in one frame, a
+    :class:`TwoShot` whose pair ``actor``, ``other`` is the group's outermost pair
+    (:func:`outermost_pair`, fixed when the primitive is called): the line of interest
+    is theirs (seen square to it, from ``side``), the highest top point and the lowest
+    bottom point of all the group's on the size's lines, the middle of the heads'
+    extent (along the line and across it) on the centre column, and the frame widened
+    until every head fits the frame box (|x| <= :attr:`BOX` of the width from the
+    centre).  Its kind is ``two_shot``: the editing rules (the line of action of the
+    outermost pair), the shot quality and the standby rate read it as one."""
+
+    def __init__(self, actors, size: str = "medium", side: float = 1.0, angle="eye",
+                 live=None, **kw):
+        self.group = list(actors)
+        i, j = outermost_pair(self.group)
+        super().__init__(self.group[i], self.group[j], size, side=side, angle=angle,
+                         live=live, **kw)
+        self.ans = [F.anthropometry(a.h) for a in self.group]
+
+    def _extent(self) -> tuple[np.ndarray, float, float]:
+        """(the heads' centre -- mid-extent along the pair's line and across it --, the
+        extent along the line, across it) in the horizontal plane (m)."""
+        a = np.asarray(self.actor.head(), float)
+        d = np.asarray(self.other.head(), float)[:2] - a[:2]
+        n = float(np.linalg.norm(d))
+        u = d / n if n > 1e-6 else np.array([1.0, 0.0])
+        v = np.array([-u[1], u[0]])
+        hs = [np.asarray(m.head(), float) for m in self.group]
+        su = [float((h[:2] - a[:2]) @ u) for h in hs]
+        sv = [float((h[:2] - a[:2]) @ v) for h in hs]
+        cu, cv = 0.5 * (min(su) + max(su)), 0.5 * (min(sv) + max(sv))
+        c = a[:2] + cu * u + cv * v
+        z = float(np.mean([h[2] for h in hs]))
+        return np.array([c[0], c[1], z]), max(su) - min(su), max(sv) - min(sv)
+
+    def points(self, cMw):
+        names = (self.size.top, self.size.bottom)
+        tops, bots = [], []
+        for m, an in zip(self.group, self.ans):
+            p = an.points(m, cMw, names=names)
+            tops.append(p[self.size.top])
+            bots.append(p[self.size.bottom])
+        top = max(tops, key=lambda q: q[2])
+        bot = min(bots, key=lambda q: q[2])
+        mid, _along, _across = self._extent()
+        # the virtual subject on the vertical through the middle of the heads' extent
+        return np.array([mid[0], mid[1], top[2]]), np.array([mid[0], mid[1], bot[2]])
+
+    def subject_velocity(self):
+        return np.mean([np.asarray(m.velocity, float) for m in self.group], axis=0)
+
+    def _fit_lines(self, cam) -> None:
+        """As :meth:`TwoShot._fit_lines`, for the heads' extent along the line; the
+        depth across it (a head nearer the camera is seen wider) adds to the width."""
+        aspect = cam.width / cam.height
+        _mid, along, across = self._extent()
+        top, bot = self.points(None)
+        span = abs(top[2] - bot[2])
+        t0, b0 = self.size.top_line, self.size.bottom_line
+        need = (along + 0.5 * across + 0.3) / (2 * self.BOX * aspect)
+        have = span / (b0 - t0)
+        if need > have:
+            k = have / need
+            mid = 0.5 * (t0 + b0)
+            self.lines = (mid - 0.5 * (b0 - t0) * k, mid + 0.5 * (b0 - t0) * k)
+        else:
+            self.lines = (t0, b0)
+
+
+__all__ = ["GroupShot", "ShotTask", "TwoShot", "outermost_pair", "thirds_x"]
