@@ -45,6 +45,87 @@ RESTING = ("servo", "shot", "two_shot", "over_shoulder", "placement", "rails")
 STEP_ASIDE_MARGIN = 0.06
 
 
+#: m, every camera (live or not) keeps this far from the world's solids (walls,
+#: ceilings, furniture: :func:`solid_boxes`), as it keeps ``film.clearance`` from the
+#: actors: a cut to an unseen camera, or the grid view, never shows the inside of a wall
+SOLID_CLEARANCE = 0.2
+#: m, a step longer than this is a jump (a placement): a camera it takes into a solid's
+#: margin is pushed out across the nearest face, not stopped on the face it crossed
+SOLID_JUMP = 0.5
+
+
+def solid_boxes(world) -> list[tuple]:
+    """The world's solids as float boxes ``(lo0, lo1, lo2, hi0, hi1, hi2)`` (their
+    world AABBs): the visible objects that are not actors, not flat quads (floors,
+    panels, text) and not graspable props (carried by the actors).  Built once a
+    tick (kept on the world with its time: the objects move between ticks)."""
+    t = getattr(world, "time", None)
+    got = getattr(world, "_camera_solids", None)
+    if got is not None and got[0] == t:
+        return got[1]
+    from director.world import Quad
+
+    out = []
+    for o in (getattr(world, "objects", {}) or {}).values():
+        if (not o.visible or o.kind == "actor" or isinstance(o.shape, Quad)
+                or (o.info or {}).get("graspable")):
+            continue
+        b = o.aabb()
+        lo, hi = b.lo.tolist(), b.hi.tolist()
+        out.append((lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]))
+    world._camera_solids = (t, out)
+    return out
+
+
+def keep_off_solids(old: np.ndarray, pose: np.ndarray, boxes, clearance: float
+                    ) -> np.ndarray:
+    """``pose`` with its position kept ``clearance`` m outside every box (Minkowski
+    sum: the box grown by the clearance, Ericson, *Real-Time Collision Detection*
+    §5.3.3 -- a point outside the grown AABB is that far from the box).  A step from
+    ``old`` that enters a grown box stops on the face it crossed (the axis whose slab
+    it entered last, the slab test's entry time) and slides along it; a jump
+    (:data:`SOLID_JUMP`) or a camera already inside leaves across the nearest face of
+    those the lens looks through (its subject is on that side of a wall), the nearest
+    of all when none.  The pose itself when nothing is in the way."""
+    p = pose[:3, 3].tolist()
+    p0 = old[:3, 3].tolist()
+    fwd = pose[:3, 2].tolist()  # the optical axis (z forward)
+    jump = math.dist(p, p0) > SOLID_JUMP
+    moved = False
+    for _ in range(3):
+        again = False
+        for b in boxes:
+            lo = (b[0] - clearance, b[1] - clearance, b[2] - clearance)
+            hi = (b[3] + clearance, b[4] + clearance, b[5] + clearance)
+            if not (lo[0] < p[0] < hi[0] and lo[1] < p[1] < hi[1] and lo[2] < p[2] < hi[2]):
+                continue
+            axis, to, best = -1, 0.0, -1.0
+            if not jump:  # the face crossed: the last slab entered on the way
+                for k in range(3):
+                    for face in (lo[k], hi[k]):
+                        out0 = p0[k] <= lo[k] if face == lo[k] else p0[k] >= hi[k]
+                        step = p[k] - p0[k]
+                        if out0 and abs(step) > 1e-12:
+                            f = (face - p0[k]) / step
+                            if f > best:
+                                axis, to, best = k, face, f
+            if axis < 0:  # inside already, or a jump: out across the nearest face of
+                # those in front of the lens (the subject's side of a wall), if any
+                gaps = [(p[k] - lo[k], k, lo[k], -fwd[k]) for k in range(3)] + [
+                    (hi[k] - p[k], k, hi[k], fwd[k]) for k in range(3)]
+                ahead = [g for g in gaps if g[3] > 1e-6] or gaps
+                _gap, axis, to, _n = min(ahead)
+            p[axis] = to
+            moved = again = True
+        if not again:
+            break
+    if not moved:
+        return pose
+    out = pose.copy()
+    out[:3, 3] = p
+    return out
+
+
 class CameraAgent:
     """A camera and its active task (one at a time: a new shot replaces the old)."""
 
@@ -112,6 +193,7 @@ class CameraAgent:
         if self.handle is not None and self.handle is not handle:
             self.handle.cancel()
         self.task, self.handle = task, handle
+        before = self.camera.pose
         task.begin(self.camera, self.world, t)
         # a placement (the task put the camera somewhere at once) keeps the clearance too
         from director import camera_motion as M
@@ -119,6 +201,9 @@ class CameraAgent:
         actors = getattr(self.world, "actors", {}) or {}
         caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
         self.camera.pose = M.keep_clear(self.camera.pose, caps, self.clearance)
+        # (and the solids': a placement is recorded before the camera's next step)
+        self.camera.pose = keep_off_solids(before, self.camera.pose,
+                                           solid_boxes(self.world), SOLID_CLEARANCE)
 
     def drop(self, handle) -> None:
         if self.handle is handle:
@@ -212,6 +297,8 @@ class CameraAgent:
             self.task.fail("non-finite camera pose")
             pose = self.camera.pose
         pose = self._film_motion(pose, dt)
+        pose = keep_off_solids(self.camera.pose, pose, solid_boxes(self.world),
+                               SOLID_CLEARANCE)
         # the origin's real motion over the step, whatever the task (servo twists,
         # placements and rails set the pose directly): a camera used as a target
         # moves at this velocity (tracking compensation, thesis eq 2.10-2.11)
@@ -228,8 +315,9 @@ class CameraAgent:
             return
         caps = self._capsules()
         # (the actors step after the cameras: a margin of one tick of a brisk walk)
-        self.camera.pose = M.keep_clear_f(self.camera.pose, caps,
-                                          self.clearance + STEP_ASIDE_MARGIN)
+        pose = M.keep_clear_f(self.camera.pose, caps, self.clearance + STEP_ASIDE_MARGIN)
+        self.camera.pose = keep_off_solids(self.camera.pose, pose, solid_boxes(self.world),
+                                           SOLID_CLEARANCE)
 
     def _blend_step(self, t: float, dt: float) -> None:
         """One tick of a blend: the task steps on its own pose (as an unseen camera:
@@ -256,6 +344,7 @@ class CameraAgent:
         s = self.blend.fraction(t + dt)
         out = blend_pose(self.blend_from.camera.pose, self.task_pose, s)
         out = M.keep_clear_f(out, self._capsules(), self.clearance)
+        out = keep_off_solids(shown, out, solid_boxes(self.world), SOLID_CLEARANCE)
         self.velocity = (out[:3, 3] - shown[:3, 3]) / dt
         self.world_twist = M.twist_between(shown, out, dt)
         self.camera.pose = out
