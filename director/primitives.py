@@ -195,7 +195,8 @@ FILM_EVENTS = {
     "cut_refused": "(camera, reason) a cut the editing rules refused (the line of action)",
     "max_shot": "(camera) the live shot has lasted `film.max_shot` s",
     "bad_shot": "(camera, reason) a camera's shot became bad: its subject mostly hidden "
-                "or out of frame",
+                "or out of frame, or an occlusion of it is predicted (raised ahead of "
+                "it, reason `occlusion predicted in S s`)",
 }
 
 

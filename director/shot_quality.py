@@ -15,17 +15,24 @@ microseconds a camera):
   their capsules, :func:`actor_spheres`);
 * ``size`` -- the subject's on-screen height, a fraction of the frame height;
 * ``error`` -- the framing error of the camera's task (its image error, as recorded);
-* ``predicted`` -- **predicted occlusion**: is the subject's first point hidden by
-  another actor 0.5 s ahead, every actor and the camera moved on at their current
-  velocities (the constant-velocity prediction of the servo occlusion module,
-  :mod:`servo.occlusion`, here on the actors' spheres).
+* ``predicted`` -- **predicted occlusion**, the risk ``1 - k / n`` (servo's
+  :func:`servo.secondary.occlusion.risk_from_ticks`; 0: none) of the first tick k of
+  the next n = :data:`PREDICT_S` / dt at which the subject's first point (an actor's
+  eyes, an object's centre), visible now, is hidden: servo's occlusion prediction by
+  ray casting the predicted line of sight
+  (:func:`servo.secondary.occlusion.ticks_to_occlusion_few`, thesis §2.5.2.3), the
+  camera, the subject and the other actors' spheres moved on at their current
+  velocities (prediction (a): moving occluders; (b), (c): the subject's and the
+  camera's motions against the solids' boxes).
 
 Recorded as the signal ``CAM.quality`` = (visible, size, error, predicted) -- visible
 -1 when the camera names no subject.  A shot that **becomes bad** -- visible below
 :data:`BAD_VISIBLE` for :data:`BAD_HOLD_S` s -- raises the event
-``bad_shot(camera, reason)`` once; it is re-armed when visible is back above
-:data:`GOOD_VISIBLE` (hysteresis).  A behaviour adapts on it (``-> Other on
-bad_shot``), as it does on a task's ``impossible``.
+``bad_shot(camera, reason)`` once; so does, **ahead of the occlusion**, a predicted
+occlusion of a subject visible now (reason ``occlusion predicted in S s``: up to
+:data:`PREDICT_S` before it); it is re-armed when visible is back above
+:data:`GOOD_VISIBLE` with no occlusion predicted (hysteresis).  A behaviour adapts on
+it (``-> Other on bad_shot``), as it does on a task's ``impossible``.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ import math
 import numpy as np
 
 from director.camera_motion import BODY_HI, BODY_LO, BODY_R, HEAD_R
+from servo.secondary import occlusion as OCC
 
 BAD_VISIBLE = 0.5
 GOOD_VISIBLE = 0.8
@@ -52,39 +60,9 @@ PERIOD = 1
 BODY_HEIGHTS = (1.25, 0.9, 0.45, 0.08)
 
 
-def _segment_hits_box(o, d, box) -> bool:
-    """Does the segment o -> o + d cross the box (lo, hi) -- 6 floats -- anywhere strictly
-    between its ends?  (The slab test, Kay & Kajiya; a near-zero direction component
-    taken as 1e-12.)"""
-    tmin, tmax = -math.inf, math.inf
-    for k in range(3):
-        dk = d[k]
-        inv = 1.0 / (1e-12 if -1e-12 < dk < 1e-12 else dk)
-        t1 = (box[k] - o[k]) * inv
-        t2 = (box[3 + k] - o[k]) * inv
-        if t1 > t2:
-            t1, t2 = t2, t1
-        if t1 > tmin:
-            tmin = t1
-        if t2 < tmax:
-            tmax = t2
-    return tmax >= (tmin if tmin > 1e-3 else 1e-3) and tmin <= 1.0 - 1e-3
-
-
-def _segment_near_spheres(eye, p, spheres) -> bool:
-    """Does the segment eye -> p pass within r of the centre of any of ``spheres`` (cx,
-    cy, cz, r)?  (The closest point of the segment to the centre, clamped.)"""
-    D0, D1, D2 = p[0] - eye[0], p[1] - eye[1], p[2] - eye[2]
-    dd = D0 * D0 + D1 * D1 + D2 * D2
-    dd = dd if dd > 1e-12 else 1e-12
-    for cx, cy, cz, r in spheres:
-        W0, W1, W2 = cx - eye[0], cy - eye[1], cz - eye[2]
-        t = (D0 * W0 + D1 * W1 + D2 * W2) / dd
-        t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
-        c0, c1, c2 = t * D0 - W0, t * D1 - W1, t * D2 - W2
-        if c0 * c0 + c1 * c1 + c2 * c2 < r * r:
-            return True
-    return False
+# the line-of-sight tests are servo's occlusion module's (shared with its predictor)
+_segment_hits_box = OCC.segment_crosses_box
+_segment_near_spheres = OCC.segment_near_spheres
 
 
 def _box_points(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -113,6 +91,8 @@ class ShotQuality:
     def __init__(self, world, cameras: dict, actors: dict, bridge, post):
         self.world, self.cameras, self.actors, self.bridge = world, cameras, actors, bridge
         self.post = post  # post(event, args, at)
+        self.dt = float(getattr(bridge, "dt", 0.0) or 0.0)  # s per tick (the prediction's)
+        self.ahead: float | None = None  # s to the last measure's predicted occlusion
         self.bad_since: dict[str, float | None] = {c: None for c in cameras}
         self.told: dict[str, bool] = {c: False for c in cameras}
         self.last: dict[str, np.ndarray] = {}
@@ -131,7 +111,7 @@ class ShotQuality:
         if kind == "over_shoulder" and len(names) >= 2:
             return names[1:2]  # the speaker (the other actor is the foreground)
         if kind == "two_shot":
-            return names[:2]
+            return names  # (a group_shot's: every actor of the group)
         return names[:1]
 
     def _points(self, name: str) -> np.ndarray:
@@ -213,22 +193,21 @@ class ShotQuality:
         return got
 
     def _other_spheres(self, names: tuple) -> tuple | None:
-        """The spheres (cx, cy, cz, r) of every actor that is not a subject, now and
-        0.5 s ahead at constant velocity (once a refresh per subject list); None without
-        any."""
+        """The spheres of every actor that is not a subject: (cx, cy, cz, r) now, and
+        (cx, cy, cz, r, vx, vy, vz) with the actor's velocity for the prediction (once a
+        refresh per subject list); None without any."""
         if names in self._others:
             return self._others[names]
         others = [n for n in self.actors if n not in names]
         got = None
         if others:
-            now, ahead = [], []
+            now, moving = [], []
             for n in others:
                 u0, u1, u2 = self._velocity[n]
-                d0, d1, d2 = u0 * PREDICT_S, u1 * PREDICT_S, u2 * PREDICT_S
                 for c0, c1, c2, r in self._spheres[n]:
                     now.append((c0, c1, c2, r))
-                    ahead.append((c0 + d0, c1 + d1, c2 + d2, r))
-            got = (now, ahead)
+                    moving.append((c0, c1, c2, r, u0, u1, u2))
+            got = (now, moving)
         self._others[names] = got
         return got
 
@@ -305,22 +284,37 @@ class ShotQuality:
             if near and _segment_near_spheres(eye, p, near):
                 continue
             n_vis += 1
-        pred = 0.0
-        if others is not None:
-            # predicted occlusion: everyone 0.5 s ahead at constant velocity
-            v0, v1, v2 = ag.velocity.tolist()
-            eye_p = [e0 + v0 * PREDICT_S, e1 + v1 * PREDICT_S, e2 + v2 * PREDICT_S]
-            sub = self.actors.get(names[0])
-            s0, s1, s2 = (self._velocity[names[0]] if sub is not None else (0.0, 0.0, 0.0))
-            q0 = P[0]
-            p0 = [q0[0] + s0 * PREDICT_S, q0[1] + s1 * PREDICT_S, q0[2] + s2 * PREDICT_S]
-            pred = float(_segment_near_spheres(eye_p, p0, others[1]))
+        pred = self._predicted(ag, names[0], P[0], eye, others, ni) if inside[0] else 0.0
         # the points the shot shows: those in the frame, and always each actor's eyes
         # (and an object's centre): a close-up leaves the legs out of frame by design
         expected = sum(inside) + sum(1 for r in self._key_rows(names) if not inside[r])
         visible = float(n_vis / max(1, expected))
         size = float((max(vs) - min(vs)) / H) if len(vs) > 1 else 0.0
         return np.array([visible, size, err, pred])
+
+    def _predicted(self, ag, subject: str, key, eye, others, ignore: tuple) -> float:
+        """The predicted occlusion risk of the subject's first point ``key`` (module
+        docstring): 0 when it is hidden now (the visible fraction tells) or nothing is
+        predicted to hide it within :data:`PREDICT_S`; the ticks ahead are kept in
+        :attr:`ahead` for the event's reason."""
+        self.ahead = None
+        if others is None:
+            spheres = []
+        else:
+            if _segment_near_spheres(eye, key, others[0]):
+                return 0.0  # hidden now
+            spheres = others[1]
+        boxes = self._solid_floats(ignore)
+        d = (key[0] - eye[0], key[1] - eye[1], key[2] - eye[2])
+        if any(_segment_hits_box(eye, d, b) for b in boxes):
+            return 0.0
+        dt = self.dt if self.dt > 0 else 0.04
+        n = max(1, int(round(PREDICT_S / dt)))
+        sv = self._velocity.get(subject, (0.0, 0.0, 0.0))
+        k = OCC.ticks_to_occlusion_few(eye, ag.velocity.tolist(), key, sv, dt, n,
+                                       spheres=spheres, boxes=boxes)
+        self.ahead = None if k is None else k * dt
+        return OCC.risk_from_ticks(k, n) if k is not None else 0.0
 
     def _due(self, k: int) -> list[str]:
         """The cameras measured on tick ``k``: the live one (and one being blended into)
@@ -342,6 +336,7 @@ class ShotQuality:
         docstring).  Returns the signals ``CAM.quality`` (the last measure of each
         camera)."""
         k = int(round(t / dt)) if dt > 0 else 0
+        self.dt = dt
         due = self._due(k)
         if due:
             self._refresh()
@@ -352,6 +347,11 @@ class ShotQuality:
             if vis < 0.0:
                 self.bad_since[cam], self.told[cam] = None, False
                 continue
+            if q[3] > 0.0 and vis >= BAD_VISIBLE and not self.told[cam]:
+                # a predicted occlusion: the event ahead of it (module docstring)
+                self.told[cam] = True
+                self.post("bad_shot", [cam, f"occlusion predicted in {self.ahead:.2f} s"],
+                          t + dt)
             if vis < BAD_VISIBLE:
                 if self.bad_since[cam] is None:
                     self.bad_since[cam] = t
@@ -362,7 +362,7 @@ class ShotQuality:
                     self.post("bad_shot", [cam, why], t + dt)
             else:
                 self.bad_since[cam] = None
-                if vis >= GOOD_VISIBLE:
+                if vis >= GOOD_VISIBLE and q[3] == 0.0:
                     self.told[cam] = False
         return {f"{cam}.quality": self.last[cam].copy() for cam in self.cameras}
 

@@ -230,7 +230,13 @@ def test_a_shot_that_becomes_bad_raises_bad_shot_and_the_behaviour_adapts(tmp_pa
            for e in rec.meta_at(k).get("events", []) if e["name"] == "bad_shot"]
     assert bad and bad[0][1][0] == "cam_two", bad
     k_bad = int(round(bad[0][0] / rec.dt))
-    assert q[k_bad - 1, 0] < 0.5  # sara hides most of him
+    # raised ahead of the occlusion (director.shot_quality's predicted occlusion): jean
+    # still fully visible, sara hiding his eyes within the prediction's 0.5 s and most
+    # of him a little later (here 1.80 s, then 2.48 s)
+    assert bad[0][1][1].startswith("occlusion predicted in "), bad
+    assert q[k_bad - 1, 0] == 1.0 and q[k_bad - 1, 3] > 0.0
+    k_hidden = int(np.nonzero(q[:, 0] < 0.5)[0][0])
+    assert 0.2 <= (k_hidden - k_bad) * rec.dt <= 1.0, (k_bad, k_hidden)
     rep = analyse(out)
     assert [s["camera"] for s in rep["shots"]][:2] == ["cam_two", "cam_a"]
     assert abs(rep["shots"][1]["start"] - bad[0][0]) < 1.6  # the cut follows (min_shot)

@@ -36,6 +36,7 @@ Fusion of distance + obstacle + occlusion (§2.5.3.4): :func:`corridor_fusion`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
@@ -572,3 +573,94 @@ def corridor_fusion(target, scene: SceneQuery, nominal: float, minimum: float,
          ImageOcclusion(target, scene, alpha_occlusion, beta_occlusion,
                         ignore=ignore + tuple(occlusion_ignore), reach=reach)],
         weights, name="corridor_fusion")
+
+
+# ------------------------------------------------------- a few occluders, in floats
+def segment_crosses_box(o, d, box) -> bool:
+    """Does the segment o -> o + d cross the box ``(lo0, lo1, lo2, hi0, hi1, hi2)``
+    anywhere strictly between its ends (1e-3 of its length from each)?  The slab test
+    (Kay & Kajiya 1986) in float arithmetic; a near-zero direction component is taken
+    as 1e-12.  (The line-of-sight test of :meth:`OcclusionPredictor._raycast`, for a
+    few boxes a tick.)"""
+    tmin, tmax = -math.inf, math.inf
+    for k in range(3):
+        dk = d[k]
+        inv = 1.0 / (1e-12 if -1e-12 < dk < 1e-12 else dk)
+        t1 = (box[k] - o[k]) * inv
+        t2 = (box[3 + k] - o[k]) * inv
+        if t1 > t2:
+            t1, t2 = t2, t1
+        if t1 > tmin:
+            tmin = t1
+        if t2 < tmax:
+            tmax = t2
+    return tmax >= (tmin if tmin > 1e-3 else 1e-3) and tmin <= 1.0 - 1e-3
+
+
+def segment_near_spheres(a, b, spheres) -> bool:
+    """Does the segment a -> b pass within r of the centre of any of ``spheres``
+    ``(cx, cy, cz, r, ...)``?  (The closest point of the segment to the centre,
+    clamped to the segment.)"""
+    D0, D1, D2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    dd = D0 * D0 + D1 * D1 + D2 * D2
+    dd = dd if dd > 1e-12 else 1e-12
+    for s in spheres:
+        cx, cy, cz, r = s[0], s[1], s[2], s[3]
+        W0, W1, W2 = cx - a[0], cy - a[1], cz - a[2]
+        t = (D0 * W0 + D1 * W1 + D2 * W2) / dd
+        t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
+        c0, c1, c2 = t * D0 - W0, t * D1 - W1, t * D2 - W2
+        if c0 * c0 + c1 * c1 + c2 * c2 < r * r:
+            return True
+    return False
+
+
+def ticks_to_occlusion_few(camera, camera_velocity, target, target_velocity, dt: float,
+                           horizon: int, spheres=(), boxes=(), step: int = 1
+                           ) -> int | None:
+    """Prediction by ray casting the predicted line of sight (thesis §2.5.2.3, as
+    :meth:`OcclusionPredictor.ticks_to_occlusion_raycast`) for a few occluders, in
+    float arithmetic: for k = step, 2 step, ..., horizon the camera ``camera + k dt
+    camera_velocity``, the target ``target + k dt target_velocity`` and every moving
+    sphere ``(cx, cy, cz, r, vx, vy, vz)`` at ``c + k dt v`` (prediction (a): moving
+    occluders; (b) and (c): the target's and the camera's motions against the static
+    ``boxes`` ``(lo0, lo1, lo2, hi0, hi1, hi2)``).  The first k whose segment camera ->
+    target passes within a sphere (:func:`segment_near_spheres`) or crosses a box
+    (:func:`segment_crosses_box`); None when none does.  Only the occluders that reach
+    the box swept by the line of sight over the horizon are tested."""
+    c0, c1, c2 = camera
+    u0, u1, u2 = camera_velocity
+    p0, p1, p2 = target
+    w0, w1, w2 = target_velocity
+    T = horizon * dt
+    # the swept box of the line of sight (the four ends, now and at the horizon)
+    xs = (c0, c0 + T * u0, p0, p0 + T * w0)
+    ys = (c1, c1 + T * u1, p1, p1 + T * w1)
+    zs = (c2, c2 + T * u2, p2, p2 + T * w2)
+    lo = (min(xs), min(ys), min(zs))
+    hi = (max(xs), max(ys), max(zs))
+    near = []
+    for s in spheres:
+        r, (v0, v1, v2) = s[3], s[4:7]
+        if (min(s[0], s[0] + T * v0) - r <= hi[0] and max(s[0], s[0] + T * v0) + r >= lo[0]
+                and min(s[1], s[1] + T * v1) - r <= hi[1]
+                and max(s[1], s[1] + T * v1) + r >= lo[1]
+                and min(s[2], s[2] + T * v2) - r <= hi[2]
+                and max(s[2], s[2] + T * v2) + r >= lo[2]):
+            near.append(s)
+    bx = [b for b in boxes if b[3] >= lo[0] and b[0] <= hi[0] and b[4] >= lo[1]
+          and b[1] <= hi[1] and b[5] >= lo[2] and b[2] <= hi[2]]
+    if not near and not bx:
+        return None
+    for k in range(max(1, int(step)), int(horizon) + 1, max(1, int(step))):
+        s = k * dt
+        a = (c0 + s * u0, c1 + s * u1, c2 + s * u2)
+        b = (p0 + s * w0, p1 + s * w1, p2 + s * w2)
+        if near and segment_near_spheres(a, b, [(q[0] + s * q[4], q[1] + s * q[5],
+                                                 q[2] + s * q[6], q[3]) for q in near]):
+            return k
+        if bx:
+            d = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
+            if any(segment_crosses_box(a, d, box) for box in bx):
+                return k
+    return None
