@@ -15,6 +15,10 @@ import difflib
 class DirectorError(Exception):
     """A user-facing mistake met by the director (story, behaviour call, run folder)."""
 
+    #: a behaviour's call failing with it reads ``file:line:col: primitive x() failed:
+    #: MESSAGE``, without the class name (:mod:`hpts.phases`' host-call convention)
+    user_facing = True
+
 
 class AgentError(DirectorError, ValueError):
     """A behaviour asked an agent for something that cannot be (bad name, bad point)."""

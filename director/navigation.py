@@ -42,6 +42,8 @@ CELL = 0.1
 class NavigationError(ValueError):
     """No way between two places (clean message)."""
 
+    user_facing = True  # (a behaviour's call: its message alone, hpts.phases)
+
 
 @dataclass
 class Footprint:

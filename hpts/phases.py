@@ -815,8 +815,12 @@ class TickPhases:
         except HptsRuntimeError:
             raise
         except Exception as exc:  # the host's failure, reported at the call site
-            raise HptsRuntimeError(f"primitive {name}() failed: {type(exc).__name__}: {exc}",
-                                   loc) from None
+            # a host's user-facing error (its class says ``user_facing = True``: a bad
+            # argument, an unknown name) reads as its message alone; any other exception
+            # keeps its class name (a host bug is told apart)
+            what = (f"{exc}" if getattr(exc, "user_facing", False) and str(exc)
+                    else f"{type(exc).__name__}: {exc}")
+            raise HptsRuntimeError(f"primitive {name}() failed: {what}", loc) from None
         return _behaviour_value(out, name, loc)
 
     # -- lifecycle ----------------------------------------------------------

@@ -146,3 +146,5 @@ def test_bad_group_requests_are_file_line_col_errors(tmp_path, call, needle):
         eng.run()
     msg = str(exc.value)
     assert "groups.hpts:6:" in msg and needle in msg, msg
+    # the user's message names the call and the mistake, not the class raising it
+    assert f"primitive group_shot() failed: {needle}" in msg and "Error" not in msg, msg
