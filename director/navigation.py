@@ -44,6 +44,8 @@ CELL = 0.1
 class NavigationError(DirectorError, ValueError):
     """No way between two places (clean message)."""
 
+    user_facing = True  # (a behaviour's call: its message alone, hpts.phases)
+
 
 @dataclass
 class Footprint:

@@ -195,7 +195,8 @@ FILM_EVENTS = {
     "cut_refused": "(camera, reason) a cut the editing rules refused (the line of action)",
     "max_shot": "(camera) the live shot has lasted `film.max_shot` s",
     "bad_shot": "(camera, reason) a camera's shot became bad: its subject mostly hidden "
-                "or out of frame",
+                "or out of frame, or an occlusion of it is predicted (raised ahead of "
+                "it, reason `occlusion predicted in S s`)",
 }
 
 
@@ -295,7 +296,8 @@ def look_from(b: Bridge, ctx: CallContext, agent, target, distance=3.0, height=1
 )
 def over_shoulder(b: Bridge, ctx: CallContext, camera, actor_a, actor_b, size=None):
     """dialogue shot (Fig 5.9, Arijon's external reverse angles): behind `actor_a`'s
-    shoulder, `actor_b`'s head on one third of the image and `actor_a` a sliver of
+    shoulder, `actor_b`'s head on one third of the image (at his eye height, tilted down
+    to put his eyes on the upper third line; no roll) and `actor_a` a sliver of
     shoulder at the other edge (his body axis, vertical, just inside the frame, his
     silhouette within a quarter of the width; a pair too close for that: his axis on
     the other third); then a servo on that point and line, every tick, live or not;
@@ -978,6 +980,49 @@ def two_shot(br: Bridge, ctx: CallContext, camera, a, b, size="medium", angle="e
     task = TwoShot(br.actors[lo], br.actors[hi], size, side=line_of_interest_side(lo, hi),
                    angle=angle, live=_live_of(br, cam))
     return br.camera_task(ctx, "two_shot", cam, task, args=(lo, hi, size))
+
+
+@primitive(
+    P("camera", "camera", "the camera"),
+    P("actors", "list", "2 to 4 different actors", names="actor"),
+    P("size", "string", "the size of the group (widened until every head fits)"),
+    P("angle", "string", "eye, high or low"),
+    group="camera",
+    done="at convergence",
+    impossible="as `shot`",
+)
+def group_shot(br: Bridge, ctx: CallContext, camera, actors, size="medium", angle="eye"):
+    """a group framing (issue 8: 2 to 4 actors): as `two_shot` for the group's outermost
+    pair -- the two heads farthest apart, whose line is the group's line of interest,
+    seen square to it from the side every shot of the pair keeps -- with the highest
+    skull and the lowest bottom point of all on the size's lines and the middle of the
+    heads' extent centred; the frame widens until every head is within 38 % of the width
+    from the centre (recorded as a two-shot of the outermost pair, for the editing
+    rules)"""
+    from director import framing as F
+    from director.shots.shot import GroupShot, outermost_pair
+
+    cam = br.camera_agent(camera)
+    if not isinstance(actors, list):
+        raise BridgeError(f"group_shot needs a list of 2 to 4 actors, got {actors!r}")
+    if not 2 <= len(actors) <= 4:
+        raise BridgeError(f"group_shot frames 2 to 4 actors, got {len(actors)}"
+                          + (" (use shot for one)" if len(actors) == 1 else ""))
+    for a in actors:
+        _film_actor(br, a, "group_shot actor")
+    dup = sorted({a for a in actors if actors.count(a) > 1})
+    if dup:
+        raise BridgeError(f"group_shot needs different actors, got {', '.join(map(repr, dup))}"
+                          " more than once")
+    _choice(size, F.SIZE_ORDER, "shot size")
+    _choice(angle, tuple(F.ANGLES), "shot angle")
+    i, j = outermost_pair([br.actors[a] for a in actors])
+    lo, hi = sorted((actors[i], actors[j]))
+    rest = [a for a in actors if a not in (lo, hi)]
+    group = [lo, hi] + rest  # the outermost pair first: the line of interest
+    task = GroupShot([br.actors[a] for a in group], size,
+                     side=line_of_interest_side(lo, hi), angle=angle, live=_live_of(br, cam))
+    return br.camera_task(ctx, "group_shot", cam, task, args=tuple(group) + (size,))
 
 
 @primitive(
