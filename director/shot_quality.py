@@ -11,7 +11,7 @@ microseconds a camera):
   eyes, chest, hips, knees, ankles (on the vertical through its pelvis); an
   object's: its box centre and four points of its middle cross (as the film
   report).  Occluders: the scene's solids (their boxes, the slab test of
-  :func:`_segment_hits_box`) and the other actors (as spheres along
+  :func:`segment_hits_box`) and the other actors (as spheres along
   their capsules, :func:`actor_spheres`);
 * ``size`` -- the subject's on-screen height, a fraction of the frame height;
 * ``error`` -- the framing error of the camera's task (its image error, as recorded);
@@ -61,8 +61,8 @@ BODY_HEIGHTS = (1.25, 0.9, 0.45, 0.08)
 
 
 # the line-of-sight tests are servo's occlusion module's (shared with its predictor)
-_segment_hits_box = OCC.segment_crosses_box
-_segment_near_spheres = OCC.segment_near_spheres
+segment_hits_box = OCC.segment_crosses_box
+segment_near_spheres = OCC.segment_near_spheres
 
 
 def _box_points(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -292,7 +292,7 @@ class ShotQuality:
                     and lo1 - q[3] <= q[1] <= hi1 + q[3]
                     and lo2 - q[3] <= q[2] <= hi2 + q[3]]
             if near:
-                n_vis = sum(1 for p in open_ if not _segment_near_spheres(eye, p, near))
+                n_vis = sum(1 for p in open_ if not segment_near_spheres(eye, p, near))
             else:
                 n_vis = len(open_)
         pred = self._predicted(ag, names[0], P[0], eye, others, ni) if inside[0] else 0.0
@@ -346,7 +346,7 @@ class ShotQuality:
                 continue
             if boxes:
                 d = (p[0] - e0, p[1] - e1, p[2] - e2)
-                if any(_segment_hits_box(eye, d, b) for b in boxes):
+                if any(segment_hits_box(eye, d, b) for b in boxes):
                     continue
             open_.append(p)
         # the points the shot shows: those in the frame, and always each actor's eyes
@@ -364,12 +364,12 @@ class ShotQuality:
         if others is None:
             spheres = []
         else:
-            if _segment_near_spheres(eye, key, others[0]):
+            if segment_near_spheres(eye, key, others[0]):
                 return 0.0  # hidden now
             spheres = others[1]
         boxes = self._solid_floats(ignore)
         d = (key[0] - eye[0], key[1] - eye[1], key[2] - eye[2])
-        if any(_segment_hits_box(eye, d, b) for b in boxes):
+        if any(segment_hits_box(eye, d, b) for b in boxes):
             return 0.0
         dt = self.dt if self.dt > 0 else 0.04
         n = max(1, int(round(PREDICT_S / dt)))

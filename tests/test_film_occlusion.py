@@ -60,8 +60,8 @@ machine Walker()
 
 
 def test_the_shot_quality_uses_servos_occlusion_maths():
-    assert Q._segment_near_spheres is OCC.segment_near_spheres
-    assert Q._segment_hits_box is OCC.segment_crosses_box
+    assert Q.segment_near_spheres is OCC.segment_near_spheres
+    assert Q.segment_hits_box is OCC.segment_crosses_box
 
 
 def test_a_sphere_crossing_the_line_of_sight_is_predicted_at_its_tick():
