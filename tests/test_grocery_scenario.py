@@ -281,3 +281,36 @@ def test_jean_and_sara_look_down_with_eyes_and_neck_not_folded_in_two(
     t0, t1 = _scene_time(mistress_run, "TakeHandset"), _scene_time(mistress_run, "OnThePhone")
     window = err[rec.index_at(t0):rec.index_at(t1) + 1]
     assert np.nanmin(window) < math.tan(math.radians(2.0))
+
+
+
+def test_jean_takes_his_glass_off_the_sideboard_and_holds_it_at_the_toast(default_run, story):
+    """Issue 10 (audit, session 5): the glass on the sideboard was at the edge of the
+    stretched arm once the trunk kept upright (the posture merge): the reach stalled
+    8 cm short, gave up, and "To us." was said empty-handed.  Now Jean takes it: it
+    leaves the sideboard and is in his right hand (within 12 cm of the hand frame) on
+    the toast, he seated on the sofa."""
+    import pinocchio as pin
+
+    from director.humanoid_agent import SOLE_BELOW_FOOT_FRAME, actor_humanoid
+    from director.recording import Recording
+    from director.world import H2W_R
+    from servo.humanoid.locomotion import Locomotion
+
+    rec = Recording.open(default_run / "recording")
+    P = rec.pose("glass_jean")
+    start = P[0, :3, 3]
+    side = next(o for o in story.scene.objects if o.name == "sideboard")
+    assert abs(start[2] - 0.06 - (side.position[2] + side.size[2] / 2)) < 1e-6
+    k = rec.index_at(_scene_time(default_run, "Toast") + 1.0)
+    glass = P[k, :3, 3]
+    assert np.linalg.norm(glass - start) > 0.5, glass  # off the sideboard
+    h = actor_humanoid(next(a for a in story.actors if a.name == "jean"))
+    q = np.asarray(rec.joints("jean")[k], dtype=float)
+    data = h.model.createData()
+    pin.forwardKinematics(h.model, data, q)
+    pin.updateFramePlacements(h.model, data)
+    # model frame -> world: HumanoidAgent.to_world (soles on z = 0)
+    ground = -Locomotion(h).ground + SOLE_BELOW_FOOT_FRAME * h.scale
+    hand = H2W_R @ data.oMf[h.model.getFrameId("right_hand")].translation + [0, 0, ground]
+    assert np.linalg.norm(glass - hand) < 0.12, (glass, hand)

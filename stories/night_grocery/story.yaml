@@ -90,10 +90,15 @@ scene:
        info: {what: the armchair, seat_height: 0.45}}
     - {name: armchair_back, type: box, size: [0.2, 0.8, 0.5], position: [7.0, 0.9, 0.7], color: [0.25, 0.3, 0.45]}
     - {name: table, type: box, size: [1.0, 0.6, 0.72], position: [4.9, 0.9, 0.36], color: [0.35, 0.22, 0.12]}
-    # Jean's drink poured on the sideboard (a standing man's hand reaches it without
-    # bending; a 0.72 m table is below his hanging hand)
-    - {name: sideboard, type: box, size: [1.0, 0.45, 1.0], position: [6.6, 2.77, 0.5], color: [0.4, 0.26, 0.15]}
-    - {name: glass_jean, type: cylinder, radius: 0.035, height: 0.12, position: [6.75, 2.585, 1.06], color: [0.75, 0.55, 0.2],
+    # Jean's drink poured on a tall sideboard (a bar cabinet, 1.2 m): a standing man's
+    # hand reaches it without bending (a 0.72 m table is below his hanging hand), 0.34 m
+    # ahead of his right shoulder and 0.28 m below it (75 % of his arm), and he looks at
+    # it with his eyes more than his neck (head pitch 43 deg for 0.24 s at most: the
+    # posture test's bound).  Before (a 1.0 m top, the glass at its front edge, 0.58 m
+    # from the shoulder: the stretched arm's end) the reach stalled 8 cm short once the
+    # trunk stayed upright, and "To us." was said empty-handed
+    - {name: sideboard, type: box, size: [1.0, 0.45, 1.2], position: [6.6, 2.77, 0.6], color: [0.4, 0.26, 0.15]}
+    - {name: glass_jean, type: cylinder, radius: 0.035, height: 0.12, position: [6.85, 2.70, 1.26], color: [0.75, 0.55, 0.2],
        info: {what: Jean's glass, graspable: true}}
     - {name: glass_sara, type: cylinder, radius: 0.035, height: 0.12, position: [5.3, 0.95, 0.78], color: [0.9, 0.6, 0.15],
        info: {what: Sara's glass, graspable: true}}
