@@ -8,9 +8,11 @@ export PYOPENGL_PLATFORM ?= egl
 $(VENV)/.installed: pyproject.toml constraints.txt tools/setup.sh
 	./tools/setup.sh
 
-# the flagship: the night grocery, default parameters, the phone ringing at 58 s
+# the flagship: the night grocery, default parameters, the phone ringing at 73 s -- at
+# home, just after Sara has told Jean she is expecting (tests/test_grocery_scenario.py
+# reads the time here: the chat, the ring, the call to his mother, ending good_news)
 demo: $(VENV)/.installed
-	$(VENV)/bin/director run stories/night_grocery --event phone_ring@58 --out runs/night_grocery
+	$(VENV)/bin/director run stories/night_grocery --event phone_ring@73 --out runs/night_grocery
 
 museum-demo: $(VENV)/.installed
 	$(VENV)/bin/director run stories/museum --out runs/museum

@@ -357,6 +357,10 @@ def cmd_run(args) -> int:
         res = engine.run(out, progress=not args.live, pace=pace)
         print(f"director: simulated {res.duration:g} s in {res.wall:.1f} s "
               f"({res.duration / max(res.wall, 1e-9):.1f}x real time)", file=sys.stderr)
+        late = [f"{n}@{t:g}" for t, n in engine.user_events if t > res.duration + 1e-9]
+        if late and live is None:  # never delivered: the story ended before them
+            print(f"director: warning: {', '.join(late)} after the run ended at "
+                  f"{res.duration:g} s: ignored", file=sys.stderr)
         if live is not None:
             print(live.summary(), file=sys.stderr)
         from director.subtitles import Subtitles
@@ -423,6 +427,7 @@ def _live_printer(rec: dict) -> None:
               f"{rec['to']}{why}", file=sys.stderr, flush=True)
     elif "event" in rec:
         print(f"director: {t:5.1f} s  event {rec['event']}", file=sys.stderr, flush=True)
+
 
 
 def cmd_replay(args) -> int:

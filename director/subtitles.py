@@ -9,7 +9,10 @@ stopped (the event ``line_end``, e.g. the phone interrupting it).  ``director ru
 ``film.srt`` beside the film (SubRip: index, ``HH:MM:SS,mmm --> HH:MM:SS,mmm``,
 text, blank line) and the director's cut draws the current cue at the bottom of
 the image (white text on a translucent dark band, the speaker's name first; a
-voice on the phone in italics-like brackets).
+voice on the phone in italics-like brackets).  A sound the story wants seen (the
+event ``sound(text[, duration])``, e.g. the night grocery's ``sound("the phone
+rings")``) is a cue of its own, in brackets: ``[the phone rings]`` (``SOUND_SECONDS``
+unless the event gives its duration).
 """
 
 from __future__ import annotations
@@ -21,7 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-SPEAKER_COLOURS = {"jean": (150, 190, 255), "sara": (255, 160, 180), "caller": (230, 230, 150)}
+SPEAKER_COLOURS = {"jean": (150, 190, 255), "sara": (255, 160, 180), "caller": (230, 230, 150),
+                   "sound": (235, 235, 235)}
+#: how long a ``sound`` cue stays on screen when its event gives no duration (s)
+SOUND_SECONDS = 2.5
 
 
 @dataclass
@@ -34,6 +40,8 @@ class Cue:
     def label(self) -> str:
         if self.speaker == "caller":
             return f"[on the phone] {self.text}"
+        if self.speaker == "sound":
+            return f"[{self.text}]"
         return f"{self.speaker.capitalize()}: {self.text}"
 
 
@@ -48,18 +56,31 @@ def _srt_time(t: float) -> str:
 class Subtitles:
     def __init__(self, cues: list[Cue]):
         self.cues = sorted(cues, key=lambda c: c.start)
-        for a, b in zip(self.cues[:-1], self.cues[1:]):
-            a.end = min(a.end, b.start)
+        # a line ends when the next line starts; a sound cue is its own track (a line
+        # said over the ring does not cut it from the .srt: the burnt-in cut shows the
+        # line, the latest cue, while both run)
+        for track in ([c for c in self.cues if c.speaker != "sound"],
+                      [c for c in self.cues if c.speaker == "sound"]):
+            for a, b in zip(track[:-1], track[1:]):
+                a.end = min(a.end, b.start)
         self._font = None
 
     @classmethod
     def from_events(cls, events) -> Subtitles:
-        """From ``(t, name, args)`` triples (``line`` and ``line_end`` events)."""
+        """From ``(t, name, args)`` triples (``line``, ``line_end`` and ``sound`` events)."""
         cues: list[Cue] = []
         for t, name, args in events:
+            if name == "sound" and isinstance(args, list) and args:
+                try:
+                    dur = float(args[1]) if len(args) > 1 else SOUND_SECONDS
+                except (TypeError, ValueError):
+                    dur = SOUND_SECONDS
+                cues.append(Cue(float(t), float(t) + dur, "sound", str(args[0])))
+                continue
             if name == "line_end":  # the dialogue was stopped: its current line ends
-                if cues and cues[-1].end > float(t):
-                    cues[-1].end = float(t)
+                said = [c for c in cues if c.speaker != "sound"]
+                if said and said[-1].end > float(t):
+                    said[-1].end = float(t)
                 continue
             if name != "line" or not isinstance(args, list) or len(args) < 5:
                 continue
@@ -82,15 +103,13 @@ class Subtitles:
                         rec = json.loads(raw)
                     except ValueError:
                         continue  # a truncated last line of a killed run
-                    if isinstance(rec, dict) and rec.get("event") in ("line", "line_end"):
+                    if isinstance(rec, dict) and rec.get("event") in ("line", "line_end", "sound"):
                         events.append((rec.get("t", 0.0), rec["event"], rec.get("args")))
         return cls.from_events(events)
 
     def at(self, t: float) -> Cue | None:
-        for c in self.cues:
-            if c.start <= t + 1e-9 < c.end:
-                return c
-        return None
+        now = [c for c in self.cues if c.start <= t + 1e-9 < c.end]
+        return max(now, key=lambda c: (c.start, c.speaker != "sound")) if now else None
 
     def srt(self) -> str:
         out = []

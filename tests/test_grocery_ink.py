@@ -91,3 +91,26 @@ def test_bad_tags_and_knots_are_clean_errors():
         _script().play("shop_tak")
     with pytest.raises(InkError, match="no Ink variable"):
         _script().set("nope", 1)
+
+
+def test_the_confrontation_ending_says_why_and_the_shop_never_closes():
+    """Audit (session 5): the `confrontation` ending (the mistress asked for Jean at the
+    shop, nobody called at home) had no line: Sara now says why she leaves.  And the
+    shop's wrong number no longer says "we close at six" under the "OPEN 24/7" sign."""
+    s = _script(mistress=True, sara_pregnant=False)
+    s.play("shop_phone")
+    s.play("home_chat")
+    end = s.play("ending")
+    assert end.ending == "confrontation"
+    assert [ln.speaker for ln in end.lines] == ["sara"] and "she" in end.lines[0].text
+    calm = _script(mistress=False).play("shop_phone")
+    assert not any("close" in ln.text for ln in calm.lines)
+    # the other endings stay tags only (the scenario's closing beats say the rest)
+    quiet = _script(sara_pregnant=False)
+    quiet.play("home_chat")
+    assert quiet.play("ending").lines == []
+
+
+def test_a_ring_once_the_ending_is_decided_is_let_ring():
+    kn = _script().play("let_it_ring")
+    assert [ln.speaker for ln in kn.lines] == ["jean"]

@@ -41,11 +41,32 @@ def default_run(story, tmp_path_factory):
     return folder
 
 
+#: the mistress's ring: on the chat's last line ("A baby!"), the latest ring that still
+#: calls Jean to the phone -- the story's longest path (before: 115 s cut it in Searches)
+MISTRESS_RING = 74.0
+
+
+def _demo_ring() -> float:
+    """The ring time of `make demo` (the README's main command), read off the Makefile."""
+    import re
+
+    m = re.search(r"night_grocery --event phone_ring@([0-9.]+)", (ROOT / "Makefile").read_text())
+    assert m, "make demo rings the phone at a fixed time"
+    return float(m.group(1))
+
+
 @pytest.fixture(scope="module")
 def mistress_run(story, tmp_path_factory):
     folder = tmp_path_factory.mktemp("mistress")
     _play(story, folder, params={"mistress": True, "sara_pregnant": True},
-          user_events=[(58.0, "phone_ring")])
+          user_events=[(MISTRESS_RING, "phone_ring")])
+    return folder
+
+
+@pytest.fixture(scope="module")
+def demo_run(story, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("demo")
+    _play(story, folder, user_events=[(_demo_ring(), "phone_ring")])
     return folder
 
 
@@ -203,14 +224,14 @@ def _scene_time(folder, state):
 
 
 def test_the_phone_shot_at_home_frames_jean_from_the_ring_on(mistress_run):
-    """The phone rings at 58 s during the chat: the phone camera's shot is about the one
+    """The phone rings at 74 s during the chat: the phone camera's shot is about the one
     who answers -- Jean is in its frame from the first tick (before: the first 2 s and
     more showed only the telephone)."""
     from director import render as R
 
     rp = _replay(mistress_run)
     try:
-        k0 = rp.index_at(58.0)
+        k0 = rp.index_at(MISTRESS_RING)
         assert rp.rec.live_cameras()[k0] == "cam_phone"
         for k in range(k0, k0 + int(round(3.5 / rp.rec.dt)), 5):
             if rp.rec.live_cameras()[k] != "cam_phone":
@@ -283,7 +304,6 @@ def test_jean_and_sara_look_down_with_eyes_and_neck_not_folded_in_two(
     assert np.nanmin(window) < math.tan(math.radians(2.0))
 
 
-
 def test_jean_takes_his_glass_off_the_sideboard_and_holds_it_at_the_toast(default_run, story):
     """Issue 10 (audit, session 5): the glass on the sideboard was at the edge of the
     stretched arm once the trunk kept upright (the posture merge): the reach stalled
@@ -314,3 +334,113 @@ def test_jean_takes_his_glass_off_the_sideboard_and_holds_it_at_the_toast(defaul
     ground = -Locomotion(h).ground + SOLE_BELOW_FOOT_FRAME * h.scale
     hand = H2W_R @ data.oMf[h.model.getFrameId("right_hand")].translation + [0, 0, ground]
     assert np.linalg.norm(glass - hand) < 0.12, (glass, hand)
+
+
+def test_make_demo_tells_the_readme_story_and_the_ring_is_seen_and_subtitled(demo_run, story):
+    """Audit (session 5): `make demo` rang at 58 s, while Jean was still walking to the
+    sofa: no chat, no news, ending quiet_evening, and the ring invisible (the hall camera
+    on Jean before and after, no subtitle).  The demo's ring now comes after Sara's news:
+    the chat, the phone rings (a cut, "[the phone rings]" in film.srt at its time), Jean
+    answers his mother and tells her; ending good_news."""
+    from director.recording import Recording
+    from director.subtitles import Subtitles
+
+    ring = _demo_ring()
+    p = scenario_path(demo_run)
+    assert p["scenes"] == ["credits", "shop_walk", "shop_talk", "ellipsis", "home_chat",
+                           "home_phone", "after_call", "thanks"]
+    assert p["ending"] == "good_news"
+    subs = Subtitles.from_run(demo_run)
+    said = [(c.start, c.text) for c in subs.cues if c.speaker != "sound"]
+    news = next(t for t, text in said if "expecting a baby" in text)
+    assert news < ring  # Sara told him before the phone rang
+    assert any("grandmother" in text for t, text in said if t > ring)
+    rings = [c for c in subs.cues if c.speaker == "sound"]
+    assert len(rings) == 1 and abs(rings[0].start - ring) <= story.dt + 1e-9
+    assert rings[0].label() == "[the phone rings]" and rings[0].end - rings[0].start >= 2.0
+    assert "[the phone rings]" in subs.srt()
+    # and seen: the film cuts to the hall camera on the ring's tick
+    rec = Recording.open(demo_run / "recording")
+    cams = rec.live_cameras()
+    k = rec.index_at(ring)
+    assert cams[k] == "cam_phone" != cams[k - 1]
+
+
+def test_a_late_ring_with_the_mistress_still_reaches_the_thanks_and_the_end(mistress_run,
+                                                                            story):
+    """Audit (session 5): the mistress ringing on the chat's last line (73.5 s) ran the
+    story past its 115 s: the film stopped in Searches, no thanks panel, no the_end."""
+    import json
+
+    from director.recording import Recording
+
+    p = scenario_path(mistress_run)
+    assert p["scenes"][-1] == "thanks" and p["ending"] == "doubt"
+    ends = [json.loads(line)["t"] for line in (mistress_run / "trace.jsonl").open()
+            if '"the_end"' in line]
+    assert ends
+    last = Recording.open(mistress_run / "recording").times[-1]
+    assert last + story.dt == pytest.approx(ends[0] + 5.0, abs=story.dt + 1e-9)
+    assert last < story.duration - 5.0  # room to spare
+
+
+def test_sara_listening_to_the_call_is_seen(mistress_run):
+    """Audit (session 5): the "Sara listens" shot of the home call was cam_living_a,
+    low behind the sofa: 3 s of table top and red sofa, Sara a few pixels tall.  Now a
+    medium shot of her (the framing servo places the camera): her head is a face on
+    screen (item buffer of the live camera, from the recording) every 0.2 s of the shot."""
+    import json
+
+    from director import render as R
+
+    spans, t0 = [], None
+    for line in (mistress_run / "trace.jsonl").open():
+        r = json.loads(line)
+        if r.get("machine", "").startswith("PhoneCamera") and "to" in r:
+            if r["to"] == "SaraListens":
+                t0 = r["t"]
+            elif t0 is not None:
+                spans.append((t0, r["t"]))
+                t0 = None
+    assert spans, "the call lasts long enough for a shot of Sara listening"
+    rp = _replay(mistress_run)
+    try:
+        head = rp.world.objects["sara/middle_head_0"].id
+        n = 0
+        for a, b in spans:
+            for k in range(rp.index_at(a) + 1, rp.index_at(b), 5):
+                cam = rp.rec.live_cameras()[k]
+                assert cam == "cam_living_a", (rp.rec.times[k], cam)
+                rp.set_tick(k)
+                c = rp.world.cameras[cam]
+                ids = R.item_buffer(rp.world, cam, c.width, c.height)
+                px = np.count_nonzero(ids == head)
+                assert px > 0.002 * ids.size, (rp.rec.times[k], px)
+                n += 1
+        assert n >= 5
+    finally:
+        rp.world.close()
+
+
+def test_a_ring_once_the_ending_is_decided_is_heard_not_answered(story, default_run):
+    """Audit (session 5): a ring after the chat cut to the phone for 3 s while nobody
+    reacted, and on the thanks panel to the phone in the empty house.  Now: during the
+    toast Jean lets it ring (a line), the camera stays; on the thanks panel (80 s) the
+    film does not cut away from the panel."""
+    toast = _scene_time(default_run, "Toast") + 1.0
+    thanks = _scene_time(default_run, "Thanks")
+    assert thanks < 80.0
+    # (stepped to the film's end: thanks + end_hold; the run itself stops there)
+    eng = Engine(story, bodies=False, duration=thanks + story.film.end_hold,
+                 user_events=[(toast, "phone_ring"), (80.0, "phone_ring")])
+    ticks = [eng.step() for _ in range(eng.n_ticks)]
+    assert ticks[-1].time >= 82.0
+    scenes = [a[0] for _, a in _events(ticks, "scene")]
+    assert scenes[-1] == "thanks" and "home_phone" not in scenes
+    cams = [(t.time, t.live_camera) for t in ticks]
+    assert all(c != "cam_phone" for t, c in cams if t >= toast - 1e-9), cams
+    assert all(c == "cam_titles" for t, c in cams if t >= thanks + 0.2)
+    lines = [a[1] for t, a in _events(ticks, "line") if t > toast]
+    assert any("Let it ring" in text for text in lines), lines
+    rings = [t for t, a in _events(ticks, "sound")]
+    assert len(rings) == 1 and rings[0] == pytest.approx(toast, abs=2 * story.dt)

@@ -99,3 +99,22 @@ def test_subtitles_burn_at_every_film_size(tmp_path):
             out = subs.burn(img, t)
             rows = np.where(np.any(out != img, axis=2).any(axis=1))[0]
             assert len(rows) and rows.min() > h * 0.3 and rows.max() > h * 0.8, (w, h, t)
+
+
+def test_a_sound_is_a_bracketed_cue_of_its_own():
+    """The night grocery's ring (event sound): "[the phone rings]" in the .srt at its
+    time, 2.5 s, not cut by the dialogue's line_end nor by a line said over it (the cut
+    shows that line while both run)."""
+    from director.subtitles import SOUND_SECONDS
+
+    subs = Subtitles.from_events([
+        (10.0, "line", ["sara", "Jean... I'm expecting a baby.", "jean", "close", 2.7]),
+        (11.0, "sound", ["the phone rings"]),
+        (11.04, "line_end", []),
+        (12.0, "line", ["jean", "Let it ring.", "sara", "close", 1.5]),
+    ])
+    ring = next(c for c in subs.cues if c.speaker == "sound")
+    assert (ring.start, ring.end) == (11.0, 11.0 + SOUND_SECONDS)
+    assert subs.cues[0].end == 11.04  # the stopped line
+    assert "00:00:11,000 --> 00:00:13,500\n[the phone rings]" in subs.srt()
+    assert subs.at(11.5) is ring and subs.at(12.5).text == "Let it ring."

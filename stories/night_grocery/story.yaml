@@ -15,7 +15,7 @@
 version: 1
 title: A slice of life at the night grocery
 description: Jean, Sara, a packet of cookies, a drink at home and a phone that may ring.
-duration: 115.0
+duration: 135.0
 dt: 0.04
 seed: 2003
 render: {width: 640, height: 360, fps: 25}
@@ -119,7 +119,9 @@ scene:
     - {name: at_table, type: box, size: [0.2, 0.2, 0.02], position: [6.62, 2.3, 0.01], hidden: true, info: {heading: 90}}
     - {name: at_sofa, type: box, size: [0.2, 0.2, 0.02], position: [4.2, 1.65, 0.01], hidden: true, info: {heading: -90}}
     - {name: at_armchair, type: box, size: [0.2, 0.2, 0.02], position: [6.0, 0.9, 0.01], hidden: true, info: {heading: 180}}
-    - {name: at_phone, type: box, size: [0.2, 0.2, 0.02], position: [2.25, -2.0, 0.01], hidden: true, info: {heading: -90}}
+    # (at_phone 5 cm nearer the phone table than 2.0: from there, his right hand holding
+    # his glass, Jean's left shoulder was 0.6 m off the handset, past his arm's reach)
+    - {name: at_phone, type: box, size: [0.2, 0.2, 0.02], position: [2.25, -2.05, 0.01], hidden: true, info: {heading: -90}}
     - {name: at_after, type: box, size: [0.2, 0.2, 0.02], position: [4.6, -0.2, 0.01], hidden: true}
     - {name: at_cupboard, type: box, size: [0.2, 0.2, 0.02], position: [10.0, 2.1, 0.01], hidden: true, info: {heading: 90}}
     # zones: the cameras switch on them

@@ -72,14 +72,15 @@ DIALOGUE = ROOT / "stories" / "dialogue" / "story.yaml"  # issue 8: three camera
 
 #: the stories the simulation is measured on: JSON key prefix -> (story file, Engine
 #: keywords, target in x real time from the issues).  The night grocery plays its longest
-#: path (the phone ringing at 58 s with the mistress calling); the street runs its two
-#: attentive characters' eye renders and saliency maps at 5 Hz each (issue 9).
+#: path (the phone ringing at 74 s, the chat's last line, with the mistress calling); the
+#: street runs its two attentive characters' eye renders and saliency maps at 5 Hz each
+#: (issue 9).
 SIM_STORIES = {
     "museum": (MUSEUM, {}, 50.0),  # issue 12 (issue 8: >= 20)
     "dialogue": (DIALOGUE, {}, 20.0),  # issue 8
     "street": (ROOT / "stories" / "street" / "story.yaml", {}, 5.0),  # issue 9
     "night_grocery": (ROOT / "stories" / "night_grocery" / "story.yaml",
-                      {"params": {"mistress": True}, "user_events": [(58.0, "phone_ring")]},
+                      {"params": {"mistress": True}, "user_events": [(74.0, "phone_ring")]},
                       5.0),  # issue 10
 }
 
@@ -448,7 +449,7 @@ def live_hold(name: str, seconds: float, phone_at: float = 20.0) -> dict:
 
 def grocery(museum_speed: float, frames: int, repeat: int) -> dict:
     """The night grocery (issue 10: >= 5x real time without rendering, the cut at
-    >= 25 fps at 640x360), the phone ringing at 58 s with the mistress calling (its
+    >= 25 fps at 640x360), the phone ringing at 74 s with the mistress calling (its
     longest path), side by side with the museum's speed measured above."""
     from director.engine import Engine
     from director.story import load_story
@@ -459,7 +460,7 @@ def grocery(museum_speed: float, frames: int, repeat: int) -> dict:
         best = None
         for k in range(repeat):
             eng = Engine(story, bodies=False, params={"mistress": True},
-                         user_events=[(58.0, "phone_ring")])
+                         user_events=[(74.0, "phone_ring")])
             t0 = time.perf_counter()
             simulated = eng.run(tmp / f"g{k}").duration  # film.end_on may end it early
             wall = time.perf_counter() - t0
@@ -476,14 +477,14 @@ def grocery(museum_speed: float, frames: int, repeat: int) -> dict:
 
 def grocery_render(frames: int, repeat: int, film_seconds: float) -> dict:
     """``--grocery-render``: the night grocery played once (default parameters, the
-    phone ringing at 58 s), then its cut measured (:func:`grocery_cut`)."""
+    phone ringing at 73 s, as ``make demo``), then its cut measured (:func:`grocery_cut`)."""
     from director.engine import Engine
     from director.story import load_story
 
     story = load_story(GROCERY)
     with tempfile.TemporaryDirectory() as tmp:
         run = Path(tmp) / "g0"
-        Engine(story, bodies=False, user_events=[(58.0, "phone_ring")]).run(run)
+        Engine(story, bodies=False, user_events=[(73.0, "phone_ring")]).run(run)
         return grocery_cut(run, frames, repeat, film_seconds)
 
 

@@ -47,7 +47,7 @@ Keep the change. Are you free when your shift ends? #speaker: jean #look: sara #
     ~ phone_at_shop = true
     She hangs up... Someone was asking for you. #speaker: sara #look: jean #wait: 1.0
 - else:
-    Night grocery, good evening... No, we close at six. Goodnight. #speaker: sara #look: till
+    Night grocery, good evening... No, sir, wrong number. Goodnight. #speaker: sara #look: till
     ~ phone_at_shop = true
 }
 -> END
@@ -110,12 +110,17 @@ Hello? #speaker: jean #look: handset
 }
 -> END
 
+=== let_it_ring ===
+// the phone rings once the ending is decided: nobody gets up
+Let it ring. Not tonight. #speaker: jean #look: sara
+-> END
+
 === ending ===
 {
 - sara_doubts && call_at_home:
     #ending: doubt
 - sara_doubts:
-    #ending: confrontation
+    Whoever she is, Jean, I won't share you. #speaker: sara #look: jean #shot: wide #ending: confrontation
 - told_baby && call_at_home:
     #ending: good_news
 - told_baby:
