@@ -426,8 +426,18 @@ def _live_printer(rec: dict) -> None:
         print(f"director: {t:5.1f} s  {rec.get('path', rec['machine'])}: {rec.get('from')} -> "
               f"{rec['to']}{why}", file=sys.stderr, flush=True)
     elif "event" in rec:
-        print(f"director: {t:5.1f} s  event {rec['event']}", file=sys.stderr, flush=True)
+        print(f"director: {t:5.1f} s  event {_event_text(rec['event'], rec.get('args'))}",
+              file=sys.stderr, flush=True)
 
+
+def _event_text(name: str, args) -> str:
+    """``scene(shop_walk)``, ``line(jean, Good evening. Just these, please., ...)``: an
+    event with its arguments, each cut at 40 characters (the live printer's line)."""
+    if not args:
+        return str(name)
+    items = args if isinstance(args, list) else [args]
+    parts = [str(a) if len(str(a)) <= 40 else str(a)[:39] + "…" for a in items]
+    return f"{name}({', '.join(parts)})"
 
 
 def cmd_replay(args) -> int:

@@ -620,13 +620,18 @@ class FilmAnalysis:
 
 
 def text(rep: dict) -> str:
+    # each column as wide as its longest entry, two spaces apart (a 15-letter camera
+    # name ran into the size: "cam_living_wideunknown")
+    cw = max([len("camera")] + [len(str(s["camera"])) for s in rep["shots"]]) + 2
+    zw = max([len("size")] + [len(str(s["size"])) for s in rep["shots"]]) + 2
+    uw = max([len("subject")] + [len(str(s["subject"] or "-")) for s in rep["shots"]]) + 2
     lines = [f"film report: {rep['run']} ({rep['duration_s']:g} s)", "",
-             f"{'#':>3}  {'start':>7}  {'end':>7}  {'len':>6}  {'camera':<14}{'size':<15}"
-             f"{'subject':<16}transition"]
+             f"{'#':>3}  {'start':>7}  {'end':>7}  {'len':>6}  {'camera':<{cw}}{'size':<{zw}}"
+             f"{'subject':<{uw}}transition"]
     for i, s in enumerate(rep["shots"], 1):
         lines.append(f"{i:>3}  {s['start']:7.2f}  {s['end']:7.2f}  {s['end'] - s['start']:6.2f}"
-                     f"  {s['camera']:<14}{s['size']:<15}{s['subject'] or '-':<16}"
-                     f"{s['transition']}")
+                     f"  {str(s['camera']):<{cw}}{str(s['size']):<{zw}}"
+                     f"{str(s['subject'] or '-'):<{uw}}{s['transition']}")
     sl = rep["shot_length_s"]
     f = rep["film"]
     d = rep["min_camera_actor_distance_m"]

@@ -444,3 +444,17 @@ def test_a_ring_once_the_ending_is_decided_is_heard_not_answered(story, default_
     assert any("Let it ring" in text for text in lines), lines
     rings = [t for t, a in _events(ticks, "sound")]
     assert len(rings) == 1 and rings[0] == pytest.approx(toast, abs=2 * story.dt)
+
+
+def test_an_early_shop_call_is_not_talked_over(story):
+    """Audit (session 5): a ring at 20 s (Jean still on his way to the till): Sara's
+    phone line was cut after 2.8 s by Jean's "Good evening".  Jean now waits for her to
+    hang up."""
+    eng = Engine(story, bodies=False, duration=34.0, user_events=[(20.0, "phone_ring")])
+    ticks = [eng.step() for _ in range(eng.n_ticks)]
+    lines = _events(ticks, "line")
+    phone = next((t, a) for t, a in lines if "Night grocery" in a[1])
+    greet = next(t for t, a in lines if a[1].startswith("Good evening"))
+    assert greet >= phone[0] + phone[1][4] - 1e-9, (phone, greet)
+    assert not any(n == "line_end" for t in ticks for n in [e["name"] for e in t.events]
+                   if phone[0] < t.time < greet)
