@@ -356,7 +356,7 @@ def cmd_run(args) -> int:
         except EngineError as exc:
             raise UserError(str(exc)) from None
         if args.live:
-            engine.listeners.append(_live_printer)
+            engine.listeners.append(live_printer)
         print(f"director: playing {story.file.name} ({engine.duration:g} s, "
               f"{engine.n_ticks} ticks) into {out}/", file=sys.stderr)
         res = engine.run(out, progress=not args.live, pace=pace)
@@ -425,7 +425,7 @@ def _live(story):
     return clock
 
 
-def _live_printer(rec: dict) -> None:
+def live_printer(rec: dict) -> None:
     """Print the hpts trace's state changes and events as they happen (live runs)."""
     t = rec.get("t", 0.0)
     if "machine" in rec and "to" in rec:

@@ -57,12 +57,12 @@ def test_typed_events_outside_the_story_are_refused_with_a_message():
 
 def test_the_live_printer_names_an_events_arguments(capsys):
     """Audit (session 5): `--live` printed "event scene" without the scene's name."""
-    from director.cli import _live_printer
+    from director.cli import live_printer
 
-    _live_printer({"t": 4.52, "event": "scene", "args": ["shop_walk"]})
-    _live_printer({"t": 22.84, "event": "line",
+    live_printer({"t": 4.52, "event": "scene", "args": ["shop_walk"]})
+    live_printer({"t": 22.84, "event": "line",
                    "args": ["jean", "Good evening. Just these, please. " * 3, "sara"]})
-    _live_printer({"t": 58.0, "event": "phone_ring", "args": []})
+    live_printer({"t": 58.0, "event": "phone_ring", "args": []})
     err = capsys.readouterr().err.splitlines()
     assert err[0].endswith("event scene(shop_walk)")
     assert "event line(jean, Good evening." in err[1] and "…, sara)" in err[1]
