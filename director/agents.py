@@ -202,8 +202,7 @@ class CameraAgent:
         caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
         self.camera.pose = M.keep_clear(self.camera.pose, caps, self.clearance)
         # (and the solids': a placement is recorded before the camera's next step)
-        self.camera.pose = keep_off_solids(before, self.camera.pose,
-                                           solid_boxes(self.world), SOLID_CLEARANCE)
+        self.camera.pose = self._off_solids(self.camera.pose, before, fresh=True)
 
     def drop(self, handle) -> None:
         if self.handle is handle:
@@ -293,8 +292,7 @@ class CameraAgent:
             self.task.fail("non-finite camera pose")
             pose = self.camera.pose
         pose = self._film_motion(pose, dt)
-        pose = keep_off_solids(self.camera.pose, pose, solid_boxes(self.world),
-                               SOLID_CLEARANCE)
+        pose = self._off_solids(pose)
         # the origin's real motion over the step, whatever the task (servo twists,
         # placements and rails set the pose directly): a camera used as a target
         # moves at this velocity (tracking compensation, thesis eq 2.10-2.11)
@@ -303,6 +301,37 @@ class CameraAgent:
         self.velocity = np.array(((x1 - x0) / dt, (y1 - y0) / dt, (z1 - z0) / dt))
         self.camera.pose = pose
         self.twist = self.task.twist
+
+    def _off_solids(self, pose: np.ndarray, old: np.ndarray | None = None,
+                    fresh: bool = False) -> np.ndarray:
+        """``pose`` kept :data:`SOLID_CLEARANCE` off the solids and, still, the
+        clearance off the actors: a wall's push must not put the camera into an actor
+        standing by it (an unseen camera framing Sara over Jean's shoulder by the hall
+        wall was pushed into him).  Alternate projections on the two constraints (a
+        few rounds); with no room between the two, the actors' clearance and the solids
+        themselves (no margin); failing that too, the camera stays where it was
+        (``old``, default its pose).  ``fresh``: the actors' capsules built now (a task
+        assigned between two ticks: the tick's shared ones may be gone)."""
+        old = self.camera.pose if old is None else old
+        boxes = solid_boxes(self.world)
+        pose = keep_off_solids(old, pose, boxes, SOLID_CLEARANCE)
+        if fresh:
+            actors = getattr(self.world, "actors", {}) or {}
+            caps = [c for a in actors.values() for c in M.actor_capsules_f(a.feet, a.head())]
+        else:
+            caps = self._capsules()
+        if M.keep_clear_f(pose, caps, self.clearance) is pose:
+            return pose
+        for _ in range(4):
+            pose = keep_off_solids(old, M.keep_clear_f(pose, caps, self.clearance), boxes,
+                                   SOLID_CLEARANCE)
+            if M.keep_clear_f(pose, caps, self.clearance) is pose:
+                return pose
+        # no room for both (an actor standing up from a sofa into a camera behind it):
+        # the actor's clearance first, out of the solids themselves (not their margin)
+        clear = M.keep_clear_f(pose, caps, self.clearance)
+        pose = keep_off_solids(old, clear, boxes, 0.0)
+        return pose if M.keep_clear_f(pose, caps, self.clearance) is pose else old
 
     def _step_aside(self) -> None:
         if not (getattr(self.world, "actors", {}) or {}):

@@ -98,7 +98,9 @@ def measure(rp: Replay, k: int, cam: str, subject: str, size: str) -> tuple[floa
     c = rp.world.cameras[cam]
     ids = R.item_buffer(rp.world, cam, c.width, c.height)
     H = ids.shape[0]
-    head = part_rows(ids, rp.world, [f"{subject}/middle_head_0"])
+    # the top of the head a viewer sees: the skull or the hair over it
+    head = part_rows(ids, rp.world, [f"{subject}/middle_head_0"]
+                     + ([f"{subject}/hair"] if f"{subject}/hair" in rp.world.objects else []))
     feet = part_rows(ids, rp.world, [f"{subject}/left_foot_0", f"{subject}/right_foot_0"])
     eyes = [eye_centre_row(ids, rp.world.objects[f"{subject}/eye_{s}"].id) for s in "lr"]
     eyes = [e for e in eyes if e is not None]
