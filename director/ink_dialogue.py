@@ -19,8 +19,10 @@ tags carry:
 A line lasts :func:`speaking_time` of its text (reading speed of subtitles:
 0.8 s + 1/15 s per character, at least 1.2 s), then its pause.  Unknown tags, a
 line without a speaker or a malformed value are :class:`InkError` naming the knot
-and the line.  Ink variables changed by a knot (``~ sara_doubts = true``) stay
-changed for the next knots: one script is one run's state.
+and the line.  Ink variables changed by a knot (``~ sara_doubts = true``) change
+when the line after the assignment is said (or the knot ends) and stay changed for
+the next knots: one script is one run's state; a knot cut short (the phone rings)
+leaves unsaid what it did not say.
 """
 
 from __future__ import annotations
@@ -57,6 +59,9 @@ class Line:
     shot: str = "close"
     wait: float = 0.0
     tags: list[str] = field(default_factory=list)
+    #: the Ink variables set once this line has been said (the knot's ``~ x = ...``
+    #: between this line and the next): applied when it is said, not before
+    then: dict[str, Any] = field(default_factory=dict)
 
     @property
     def duration(self) -> float:
@@ -68,6 +73,8 @@ class Knot:
     name: str
     lines: list[Line]
     ending: str | None = None
+    #: the variables set before the first line: applied when the knot starts
+    first: dict[str, Any] = field(default_factory=dict)
 
     @property
     def duration(self) -> float:
@@ -145,6 +152,20 @@ class InkScript:
             value = float(value)
         self.story.set_variable(name, value)
 
+    def variables(self) -> list[str]:
+        """The Ink globals (``VAR x = ...``), from the compiled JSON's declarations."""
+        import json
+
+        root = json.loads(self.path.read_text(encoding="utf-8-sig"))["root"]
+        named = root[-1] if isinstance(root[-1], dict) else {}
+        decl = named.get("global decl") or []
+        return [d["VAR="] for d in decl if isinstance(d, dict) and "VAR=" in d]
+
+    def apply(self, changes: dict[str, Any]) -> None:
+        """Set the variables a said line (or a said knot) changes."""
+        for k, v in changes.items():
+            self.story.set_variable(k, v)
+
     def knots(self) -> list[str]:
         import json
 
@@ -152,17 +173,30 @@ class InkScript:
         named = root[-1] if isinstance(root[-1], dict) else {}
         return sorted(k for k in named if not k.startswith("#") and k != "global decl")
 
-    def play(self, knot: str) -> Knot:
-        """The lines of ``knot`` (played now: its variable changes take effect)."""
+    def play(self, knot: str, deferred: bool = False) -> Knot:
+        """The lines of ``knot``.  Its variable changes take effect as its lines are
+        said: each line carries the changes made after it (:attr:`Line.then`, applied
+        once it has been said), the knot those before its first line
+        (:attr:`Knot.first`), and the script's variables are as before the knot until
+        they are applied (:meth:`apply`) -- when ``deferred``, as the engine's ``say``
+        plays it; otherwise the knot counts as said at once (its changes applied now)."""
         if knot not in self.knots():
             raise InkError(f"{self.path.name}: no knot {knot!r}"
                            f"{did_you_mean(knot, self.knots())}"
                            f"; knots: {', '.join(self.knots())}")
         self.story.choose_path_string(knot)
         out = Knot(knot, [])
+        names = self._names = getattr(self, "_names", None) or self.variables()
+        before = {n: self.story.get_variable(n) for n in names}
+        prev = dict(before)
+        pending: dict[str, Any] = {}
         k = 0
         while self.story.can_continue():
             text = self.story.cont().strip()
+            now = {n: self.story.get_variable(n) for n in names}
+            pending.update({n: v for n, v in now.items() if prev[n] != v
+                            or type(prev[n]) is not type(v)})
+            prev = now
             k += 1
             where = f"{self.path.name}: knot {knot}, line {k} ({text[:30]!r})"
             tags = parse_tags(list(self.story.get_current_tags()), where)
@@ -179,4 +213,16 @@ class InkScript:
             out.lines.append(Line(text, sp, tags.get("look"), tags.get("shot", "close"),
                                   float(tags.get("wait", 0.0)),
                                   [f"{a}: {b}" for a, b in tags.items()]))
+            # what was set before this line: once the previous one is said
+            (out.lines[-2].then if len(out.lines) > 1 else out.first).update(pending)
+            pending = {}
+        (out.lines[-1].then if out.lines else out.first).update(pending)
+        if not deferred:
+            return out
+        # the knot's variable changes wait for its lines to be said (a knot cut short
+        # by the phone must not have told what it did not say): back to before, the
+        # player (director.scenario_prims' say) applies each line's once it is said
+        for n, v in before.items():
+            if self.story.get_variable(n) != v or type(self.story.get_variable(n)) is not type(v):
+                self.story.set_variable(n, v)
         return out

@@ -356,7 +356,7 @@ class ScenarioPrims:
         if self.ink is None:
             raise BridgeError("this story has no Ink dialogue (parameters: dialogue file)")
         try:
-            kn = self.ink.play(str(knot))
+            kn = self.ink.play(str(knot), deferred=True)
         except InkError as exc:
             raise BridgeError(str(exc)) from None
         h = SayHandle("say", ctx.time)
@@ -679,12 +679,18 @@ class _Say(_Task):
         self.prims, self.knot = prims, knot
         self.k = -1
         self.next_at = None
+        self.said: tuple | None = None  # (time the current line is said, its changes)
         # stopped mid-line (the phone): the subtitle ends now (event line_end)
         handle.on_cancel = lambda h: prims.bridge.pending.append(("line_end", []))
 
     def step(self, t, dt):
+        ink = self.prims.ink
         if self.next_at is None:
             self.next_at = t
+            ink.apply(self.knot.first)  # what the knot sets before its first line
+        if self.said is not None and t + 1e-9 >= self.said[0]:
+            ink.apply(self.said[1])  # the line has been said: what the knot sets after it
+            self.said = None
         if t + 1e-9 < self.next_at:
             return
         self.k += 1
@@ -698,6 +704,11 @@ class _Say(_Task):
         self.prims.lines.append({"t": t + dt, "speaker": ln.speaker, "text": ln.text,
                                  "duration": dur})
         self.next_at = t + dur + ln.wait
+        # (said at the end of its time; a line cut short by the phone is not)
+        self.said = (t + dur, ln.then) if ln.then else None
+        if self.said is not None and dur + ln.wait <= 1e-9:
+            ink.apply(ln.then)
+            self.said = None
 
 
 def story_dialogue(story, values: dict):

@@ -40,11 +40,13 @@ def _head_views(human, style: str, height_scale: float = 1.0):
         "back_three_quarter": eye - 0.45 * fwd + 0.35 * right + 0.05 * up,
     }
     out = {}
-    for k, p in views.items():
-        cam = Camera(k, inv(look_at(p, eye - 0.03 * up)), fov=35, width=200, height=200)
-        ids = item_buffer(w, cam)
-        count = {n: int((ids == o.id).sum()) for n, o in w.objects.items()}
-        out[k] = count
+    try:
+        for k, p in views.items():
+            cam = Camera(k, inv(look_at(p, eye - 0.03 * up)), fov=35, width=200, height=200)
+            ids = item_buffer(w, cam)
+            out[k] = {n: int((ids == o.id).sum()) for n, o in w.objects.items()}
+    finally:
+        w.close()  # one renderer (GL context) per scene, released
     return out
 
 

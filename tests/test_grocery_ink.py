@@ -114,3 +114,20 @@ def test_the_confrontation_ending_says_why_and_the_shop_never_closes():
 def test_a_ring_once_the_ending_is_decided_is_let_ring():
     kn = _script().play("let_it_ring")
     assert [ln.speaker for ln in kn.lines] == ["jean"]
+
+
+def test_a_deferred_knot_changes_its_variables_as_its_lines_are_said():
+    """The engine's ``say`` plays a knot deferred: its ``~ x = ...`` take effect once
+    the line before them has been said (a knot cut short leaves the rest unsaid)."""
+    s = _script(sara_pregnant=True)
+    kn = s.play("home_chat", deferred=True)
+    assert s.get("told_baby") is False  # nothing said yet
+    baby = next(i for i, ln in enumerate(kn.lines) if "expecting a baby" in ln.text)
+    assert kn.lines[baby].then == {"told_baby": True}
+    assert all(not ln.then for i, ln in enumerate(kn.lines) if i != baby)
+    s.apply(kn.lines[baby].then)
+    assert s.get("told_baby") is True
+    # played at once (not deferred): the knot counts as said
+    t = _script(sara_pregnant=True)
+    t.play("home_chat")
+    assert t.get("told_baby") is True

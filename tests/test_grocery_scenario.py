@@ -462,3 +462,23 @@ def test_an_early_shop_call_is_not_talked_over(story):
     assert greet >= phone[0] + phone[1][4] - 1e-9, (phone, greet)
     assert not any(n == "line_end" for t in ticks for n in [e["name"] for e in t.events]
                    if phone[0] < t.time < greet)
+
+
+def test_a_ring_that_cuts_the_chat_short_leaves_unsaid_what_was_not_said(story, tmp_path):
+    """Audit (session 5): the Ink player ran a knot's ``~ told_baby = true`` as the knot
+    started, so a ring at 66 s, before Sara had said it, had Jean tell his mother "you're
+    going to be a grandmother" of a baby he had not heard of (ending good_news).  A
+    knot's variables now change as its lines are said: the call comes before the news,
+    Jean says nothing of a baby on the phone, Sara tells him after the call (family)."""
+    from director.subtitles import Subtitles
+
+    folder = tmp_path / "r66"
+    _play(story, folder, user_events=[(66.0, "phone_ring")])
+    p = scenario_path(folder)
+    assert p["scenes"][-3:] == ["home_phone", "after_call", "thanks"]
+    said = [(c.start, c.text) for c in Subtitles.from_run(folder).cues
+            if c.speaker != "sound"]
+    assert not any("grandmother" in text for _t, text in said)
+    news = [t for t, text in said if "expecting a baby" in text]
+    assert len(news) == 1 and news[0] > 66.0 + 10.0  # told after the call
+    assert p["ending"] == "family"

@@ -20,6 +20,7 @@ VAR missed_call = false
 VAR call_at_home = false
 VAR sara_doubts = false
 VAR told_baby = false
+VAR told_mum = false
 
 === shop_talk ===
 Good evening. Just these, please. #speaker: jean #look: sara #shot: wide
@@ -90,6 +91,7 @@ Hello? #speaker: jean #look: handset
     Yes, mum. Sara is here. #speaker: jean #look: sara
     {told_baby:
         Mum... you're going to be a grandmother. #speaker: jean #look: sara #wait: 1.0
+        ~ told_mum = true
     }
 }
 -> END
@@ -107,6 +109,12 @@ Hello? #speaker: jean #look: handset
 - else:
     Your mother? #speaker: sara #look: jean #shot: wide
     Who else would call at this hour? #speaker: jean #look: sara #shot: wide
+    // the call cut her short before she told him: she tells him now
+    {sara_pregnant && not told_baby:
+        Jean... what I wanted to tell you. I'm expecting a baby. #speaker: sara #look: jean #wait: 1.5
+        ~ told_baby = true
+        A baby! #speaker: jean #look: sara #shot: wide
+    }
 }
 -> END
 
@@ -121,7 +129,7 @@ Let it ring. Not tonight. #speaker: jean #look: sara
     #ending: doubt
 - sara_doubts:
     Whoever she is, Jean, I won't share you. #speaker: sara #look: jean #shot: wide #ending: confrontation
-- told_baby && call_at_home:
+- told_mum:
     #ending: good_news
 - told_baby:
     #ending: family
