@@ -516,13 +516,18 @@ class TwoShot(ShotTask):
 
     def _fit_lines(self, cam) -> None:
         """Draw the lines closer (a wider frame) until both heads fit the frame box."""
-        aspect = cam.width / cam.height
         sep = float(np.linalg.norm((self.actor.head() - self.other.head())[:2]))
+        self._fit_width(cam, sep + 0.3)
+
+    def _fit_width(self, cam, width: float) -> None:
+        """The size's lines, drawn closer (a wider frame) until ``width`` m across the
+        subjects fits in 2 * :attr:`BOX` of the frame's width."""
+        aspect = cam.width / cam.height
         top, bot = self.points(None)
         span = abs(top[2] - bot[2])
         t0, b0 = self.size.top_line, self.size.bottom_line
-        # frame height needed so that sep fits in 2 * BOX of the width
-        need = (sep + 0.3) / (2 * self.BOX * aspect)
+        # frame height needed so that the width fits in 2 * BOX of the frame's width
+        need = width / (2 * self.BOX * aspect)
         have = span / (b0 - t0)
         if need > have:
             k = have / need
@@ -609,19 +614,8 @@ class GroupShot(TwoShot):
     def _fit_lines(self, cam) -> None:
         """As :meth:`TwoShot._fit_lines`, for the heads' extent along the line; the
         depth across it (a head nearer the camera is seen wider) adds to the width."""
-        aspect = cam.width / cam.height
         _mid, along, across = self._extent()
-        top, bot = self.points(None)
-        span = abs(top[2] - bot[2])
-        t0, b0 = self.size.top_line, self.size.bottom_line
-        need = (along + 0.5 * across + 0.3) / (2 * self.BOX * aspect)
-        have = span / (b0 - t0)
-        if need > have:
-            k = have / need
-            mid = 0.5 * (t0 + b0)
-            self.lines = (mid - 0.5 * (b0 - t0) * k, mid + 0.5 * (b0 - t0) * k)
-        else:
-            self.lines = (t0, b0)
+        self._fit_width(cam, along + 0.5 * across + 0.3)
 
 
 __all__ = ["GroupShot", "ShotTask", "TwoShot", "outermost_pair", "thirds_x"]
