@@ -303,7 +303,10 @@ def main(argv=None) -> int:
             print(f"load average (1 min) before {load_before:.1f}, after {load_after:.1f} "
                   f"on {os.cpu_count()} cores")
             res = {**sims, **legacy, "load_before": load_before, "load_after": load_after,
-                   "story": "stories/museum/story.yaml"}
+                   # the legacy key names the museum only when it was measured
+                   "story": ("stories/museum/story.yaml" if "museum" in names
+                             else str(SIM_STORIES[names[0]][0].relative_to(ROOT))),
+                   "stories": [str(SIM_STORIES[n][0].relative_to(ROOT)) for n in names]}
             if a.json:
                 print(json.dumps(res))
             return 0
