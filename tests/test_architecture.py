@@ -204,16 +204,10 @@ def test_every_error_of_a_room_derives_from_its_base(room: str) -> None:
 _PRIVATE = re.compile(r"^_[^_]")  # _name, not a dunder
 #: private-looking names that are public API (collections.namedtuple's methods)
 _PUBLIC_UNDERSCORED = {"_replace", "_asdict", "_fields", "_make", "_field_defaults"}
-#: (test file, private name) still read: internals of modules whose owners were
-#: editing them in the same session (session 5: cam-speed, act-speed); each wants a
-#: small public hook at the end of its class, then its line here goes
-PENDING = {
-    ("test_camera_standby.py", "_step"): "agents.CameraAgent: which cameras stepped",
-    ("test_humanoid_gaze.py", "_step_point_line"): "servo.humanoid.gaze: the lean path",
-    ("test_humanoid_transitions.py", "_embedding"): "servo.humanoid.gaze: eq 3.21-3.24",
-    ("test_humanoid_locomotion.py", "_legs_memo"): "locomotion: the legs' memo",
-    ("test_humanoid_posture.py", "_time"): "humanoid_agent: its clock, set",
-}
+#: (test file, private name) still read, each with the public hook it waits for (none
+#: left: session 5 gave the last five theirs -- CameraAgent.steps, GazeServo.lean_ticks,
+#: gaze.embedding, Locomotion.reused_legs / forget_legs, set_gaze's time)
+PENDING: dict[tuple[str, str], str] = {}
 
 
 def private_reads(path: Path) -> list[tuple[int, str]]:

@@ -24,13 +24,6 @@ DIALOGUE = ROOT / "stories" / "dialogue" / "story.yaml"
 def _watch(eng):
     """Per tick: the cameras that stepped, the cameras measured, and the live one."""
     stepped, measured = [], []
-    for name, ag in eng.cameras.items():
-        inner = ag._step
-
-        def wrapped(t, dt, inner=inner, name=name):
-            stepped[-1].add(name)
-            inner(t, dt)
-        ag._step = wrapped
     q = eng.quality
     measure = q.measure
 
@@ -41,9 +34,10 @@ def _watch(eng):
     q.measure = measuring
     lives, poses, near, errs = [], [], [], []
     for _k in range(eng.n_ticks):
-        stepped.append(set())
+        before = {n: ag.steps for n, ag in eng.cameras.items()}  # a camera's steps
         measured.append(set())
         rec = eng.step()
+        stepped.append({n for n, ag in eng.cameras.items() if ag.steps != before[n]})
         lives.append(rec.live_camera)
         poses.append({n: ag.camera.pose.tobytes() for n, ag in eng.cameras.items()})
         errs.append({n: (ag.task.report.status, ag.task.report.error) if ag.task else

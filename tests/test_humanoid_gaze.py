@@ -439,28 +439,16 @@ def test_lean_point_and_line_path_equals_the_general_path(human):
 
     lean = make(lambda t: PointLine(target(t), h.up))
     general = make(lambda t: Stack([Point(target(t)), Line(target(t), h.up)]))
-    taken = []
-    step_pl = GazeServo._step_point_line
-
-    def spy(self, *a):
-        r = step_pl(self, *a)
-        taken.append(r is not None)
-        return r
-
     qa = qb = q0
-    try:
-        GazeServo._step_point_line = spy
-        for k in range(200):
-            qa, sa, ia = lean.step(qa, 0.04, 0.04 * k)
-            qb, sb, ib = general.step(qb, 0.04, 0.04 * k)
-            assert sa is sb and ia.rank == ib.rank == 3
-            np.testing.assert_allclose(ia.error, ib.error, rtol=0, atol=1e-11)
-            np.testing.assert_allclose(ia.qdot, ib.qdot, rtol=1e-9, atol=1e-11)
-            np.testing.assert_allclose(qa, qb, rtol=0, atol=1e-10)
-    finally:
-        GazeServo._step_point_line = step_pl
+    for k in range(200):
+        qa, sa, ia = lean.step(qa, 0.04, 0.04 * k)
+        qb, sb, ib = general.step(qb, 0.04, 0.04 * k)
+        assert sa is sb and ia.rank == ib.rank == 3
+        np.testing.assert_allclose(ia.error, ib.error, rtol=0, atol=1e-11)
+        np.testing.assert_allclose(ia.qdot, ib.qdot, rtol=1e-9, atol=1e-11)
+        np.testing.assert_allclose(qa, qb, rtol=0, atol=1e-10)
     # both served: the lean tick mostly, the general one when a hard limit is reached
-    assert 100 < sum(taken) < len(taken)
+    assert 100 < lean.lean_ticks < 200 and general.lean_ticks == 0
 
 
 def test_point_line_is_the_stack_of_its_point_and_line():

@@ -383,11 +383,11 @@ def test_standing_still_reuses_the_last_legs_bit_for_bit(human):
     hits, walking_hits = 0, 0
     for k in range(150):
         v = v_walk if 20 <= k < 70 else v_stop
-        b._legs_memo = None  # b solves every tick
-        before = a._legs_memo
+        b.forget_legs()  # b solves every tick
         qa, ia = a.step(qa, v, 0.04)
         qb, ib = b.step(qb, v, 0.04)
-        hit = a._legs_memo is before and before is not None
+        hit = a.reused_legs
+        assert not b.reused_legs
         hits += hit
         walking_hits += hit and 20 < k < 70
         assert qa.tobytes() == qb.tobytes() and ia.ik_residual_m == ib.ik_residual_m

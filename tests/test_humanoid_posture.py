@@ -44,7 +44,6 @@ def _run(h, target, secs, *, walk=None, first=None, t_switch=0.0):
     """Look at ``target`` (a function (agent, t) -> world point) for ``secs``, after
     ``first`` until ``t_switch`` if given; walking to ``walk`` from the switch."""
     a = HumanoidAgent("jean", h, (0.0, 0.0), 0.0, np.random.default_rng(0))
-    a._time = 0.0
     if first is not None:
         a.set_gaze(lambda t: np.asarray(first(a, t), float), 0.02, _Handle(), 0.0)
     rows, t, switched = [], 0.0, first is None
@@ -52,7 +51,6 @@ def _run(h, target, secs, *, walk=None, first=None, t_switch=0.0):
         a.set_gaze(lambda t: np.asarray(target(a, t), float), 0.02, _Handle(), 0.0)
     while t < secs - 1e-9:
         if not switched and t >= t_switch - 1e-9:
-            a._time = t
             a.set_gaze(lambda tt: np.asarray(target(a, tt), float), 0.02, _Handle(), t)
             if walk is not None:
                 a.set_walk(lambda tt: np.asarray(walk, float), 0.25, False, _Handle())

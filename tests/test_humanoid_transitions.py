@@ -416,17 +416,17 @@ def test_transition_to_bad_input_is_a_clear_error(human):
 
 
 def test_servo_embedding_is_point_as_points_and_point_as_sphere(human):
-    """The servo's embedding maps (``gaze._embedding``) are eq 3.21–3.24 as built by
+    """The servo's embedding maps (``gaze.embedding``) are eq 3.21–3.24 as built by
     point_as_points / point_as_sphere: same s and same L."""
-    from servo.humanoid.gaze import _embedding
+    from servo.humanoid.gaze import embedding
 
     cMw = cMw_of(human.eyes_pose(human.q_neutral))
     p = human.eyes_pose(human.q_neutral)[:3, 3] + np.array([2.0, 0.3, -0.4])
     s, L = Point(p).value_and_interaction(cMw)
     z = float((cMw[:3, :3] @ p + cMw[:3, 3])[2])
     for size, (s_ref, L_ref) in ((8, point_as_points(s, z, 4)[:2]), (5, point_as_sphere(s, z, 5))):
-        E_point, E_other = _embedding(2, size)
+        E_point, E_other = embedding(2, size)
         assert E_other.shape == (size, size) and np.array_equal(E_other, np.eye(size))
         np.testing.assert_allclose(E_point @ s, s_ref, atol=1e-15)
         np.testing.assert_allclose(E_point @ L, L_ref, atol=1e-12)
-        assert np.array_equal(_embedding(size, 2)[1], E_point)  # either way round
+        assert np.array_equal(embedding(size, 2)[1], E_point)  # either way round

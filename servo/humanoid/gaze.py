@@ -396,7 +396,7 @@ def _inverse_pose(oMe: np.ndarray) -> np.ndarray:
     return inv(oMe)
 
 
-def _embedding(k1: int, k2: int) -> tuple[np.ndarray, np.ndarray]:
+def embedding(k1: int, k2: int) -> tuple[np.ndarray, np.ndarray]:
     """Linear maps ``(E1, E2)`` taking features of sizes k1 and k2 into a common one
     (thesis §3.4.2.2): the identity for the same size; a point (2) into 4 coincident
     points (8: ``s`` tiled, the 2×6 L stacked 4 times — eq 3.21–3.22, what
@@ -469,7 +469,7 @@ def _virtual_target(old: GazeTask, new: GazeTask, t: float, alpha: float, path: 
     d1, d2 = np.asarray(old.desired, float), np.asarray(new.desired, float)
     if d1.size == 2 and d2.size == 2:
         return Point(c), alpha * d1 + (1.0 - alpha) * d2
-    E1, E2 = _embedding(d1.size, d2.size)
+    E1, E2 = embedding(d1.size, d2.size)
     return Sphere(c, alpha * r1 + (1.0 - alpha) * r2), alpha * (E1 @ d1) + (1.0 - alpha) * (
         E2 @ d2
     )
@@ -542,6 +542,9 @@ class GazeServo:
         if stall_time is not None and not stall_time > 0:
             raise ValueError(f"stall_time must be > 0 or None, got {stall_time}")
         self.stall_time = stall_time
+        #: ticks served by the lean point-and-line path (:meth:`_step_point_line`);
+        #: the others took the general one (a test compares the two)
+        self.lean_ticks = 0
 
     # -- run-time switches --------------------------------------------------------------
     def set_chain(self, chain: Chain | str) -> None:
@@ -698,7 +701,10 @@ class GazeServo:
                 return None
             return self._step_point(feature, q_full, dt)
         if type(feature) is PointLine:
-            return self._step_point_line(feature, q_full, dt, t)
+            r = self._step_point_line(feature, q_full, dt, t)
+            if r is not None:
+                self.lean_ticks += 1
+            return r
         return None
 
     def _point_constants(self) -> tuple:
@@ -1101,7 +1107,7 @@ class GazeServo:
                 e3, L3, ds3 = e2, L2, ds2
             else:
                 e1, L1, ds1 = ev1
-                E1, E2 = _embedding(e1.size, e2.size)
+                E1, E2 = embedding(e1.size, e2.size)
                 e3 = alpha * (E1 @ e1) + (1.0 - alpha) * (E2 @ e2)  # P3 − P3* (eq 3.17–3.18)
                 L3 = alpha * (E1 @ L1) + (1.0 - alpha) * (E2 @ L2)  # eq 3.19
                 ds3 = None

@@ -206,7 +206,6 @@ class LocomotionInfo:
     blend: Blend | None
     ik_residual_m: float
 
-
 class Locomotion:
     """Turns a requested root velocity into walking legs (thesis §3.5.2).
 
@@ -318,6 +317,9 @@ class Locomotion:
         self._legs_key_i = np.array(sorted(
             hips_q | {int(i) for s in SIDES for i in np.atleast_1d(self.legs[s])}))
         self._legs_memo: tuple | None = None  # (key, leg values, residual, fallbacks)
+        #: the last step kept the legs of the step before (same root, legs and foot
+        #: targets: no kinematics, no IK)
+        self.reused_legs = False
         up, fwd = self.up.tolist(), self.forward.tolist()
         self._up, self._fwd0 = tuple(up), tuple(fwd)
         self._left0t, self._right0t = tuple(self._left0.tolist()), tuple(self._right0.tolist())
@@ -494,6 +496,7 @@ class Locomotion:
         #    turned with the body)
         resid = 0.0
         memo_key = None
+        self.reused_legs = False
         if legs:
             memo_key = (q[self._legs_key_i].tobytes(), R,
                         tuple(f.world for f in feet.values()), self.leg_ik)
@@ -503,6 +506,7 @@ class Locomotion:
                 resid = memo[2]
                 self.ik_fallbacks += memo[3]
                 legs = False
+                self.reused_legs = True
             else:
                 pin.forwardKinematics(self.model, self.data, q)  # the hips' parents
         fallbacks = self.ik_fallbacks
@@ -872,6 +876,10 @@ class Locomotion:
             pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL)
             oMf = data.iMf[0]
         return float(np.linalg.norm(oMf.translation - target.translation))
+
+    def forget_legs(self) -> None:
+        """Drop the kept legs: the next step solves them (kinematics and IK) again."""
+        self._legs_memo = None
 
 
 def foot_skate(humanoid, q_prev, q_new, dt: float, stance: dict[str, bool], data=None) -> float:
