@@ -197,12 +197,12 @@ class CameraAgent:
         self.task, self.handle = task, handle
         before = self.camera.pose
         task.begin(self.camera, self.world, t)
-        # a placement (the task put the camera somewhere at once) keeps the clearance too
+        # a placement (the task put the camera somewhere at once) keeps the clearance
+        # too, and the solids' (a placement is recorded before the camera's next step)
         actors = getattr(self.world, "actors", {}) or {}
-        caps = [c for a in actors.values() for c in M.actor_capsules(a.feet, a.head())]
-        self.camera.pose = M.keep_clear(self.camera.pose, caps, self.clearance)
-        # (and the solids': a placement is recorded before the camera's next step)
-        self.camera.pose = self._off_solids(self.camera.pose, before, fresh=True)
+        caps = [c for a in actors.values() for c in M.actor_capsules_f(a.feet, a.head())]
+        self.camera.pose = self._off_solids(M.keep_clear_f(self.camera.pose, caps,
+                                                           self.clearance), before, caps)
 
     def drop(self, handle) -> None:
         if self.handle is handle:
@@ -303,22 +303,19 @@ class CameraAgent:
         self.twist = self.task.twist
 
     def _off_solids(self, pose: np.ndarray, old: np.ndarray | None = None,
-                    fresh: bool = False) -> np.ndarray:
+                    caps: list | None = None) -> np.ndarray:
         """``pose`` kept :data:`SOLID_CLEARANCE` off the solids and, still, the
         clearance off the actors: a wall's push must not put the camera into an actor
         standing by it (an unseen camera framing Sara over Jean's shoulder by the hall
         wall was pushed into him).  Alternate projections on the two constraints (a
         few rounds); with no room between the two, the actors' clearance and the solids
         themselves (no margin); failing that too, the camera stays where it was
-        (``old``, default its pose).  ``fresh``: the actors' capsules built now (a task
-        assigned between two ticks: the tick's shared ones may be gone)."""
+        (``old``, default its pose).  ``caps``: the actors' float capsules (default the
+        tick's shared ones; a task assigned between two ticks passes its own)."""
         old = self.camera.pose if old is None else old
         boxes = solid_boxes(self.world)
         pose = keep_off_solids(old, pose, boxes, SOLID_CLEARANCE)
-        if fresh:
-            actors = getattr(self.world, "actors", {}) or {}
-            caps = [c for a in actors.values() for c in M.actor_capsules_f(a.feet, a.head())]
-        else:
+        if caps is None:
             caps = self._capsules()
         if M.keep_clear_f(pose, caps, self.clearance) is pose:
             return pose

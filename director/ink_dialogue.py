@@ -125,6 +125,7 @@ class InkScript:
         except Exception as exc:  # bink raises its own error type for a bad JSON
             raise InkError(f"{self.path}: not a compiled Ink story ({exc})") from None
         self.speakers = tuple(speakers)
+        self.names = self.variables()  # the Ink globals (a knot's changes are read on them)
         self.bound: dict[str, Any] = {}
         for k, v in (variables or {}).items():
             if self.has_variable(k):
@@ -186,7 +187,7 @@ class InkScript:
                            f"; knots: {', '.join(self.knots())}")
         self.story.choose_path_string(knot)
         out = Knot(knot, [])
-        names = self._names = getattr(self, "_names", None) or self.variables()
+        names = self.names
         before = {n: self.story.get_variable(n) for n in names}
         prev = dict(before)
         pending: dict[str, Any] = {}

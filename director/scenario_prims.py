@@ -706,9 +706,6 @@ class _Say(_Task):
         self.next_at = t + dur + ln.wait
         # (said at the end of its time; a line cut short by the phone is not)
         self.said = (t + dur, ln.then) if ln.then else None
-        if self.said is not None and dur + ln.wait <= 1e-9:
-            ink.apply(ln.then)
-            self.said = None
 
 
 def story_dialogue(story, values: dict):
