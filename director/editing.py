@@ -101,7 +101,10 @@ class Editor:
         if kind == "over_shoulder" and len(acts) >= 2:
             return acts[1], acts[:2]
         if kind == "two_shot" and len(acts) >= 2:
-            return "+".join(sorted(acts[:2])), acts[:2]
+            # a group shot (args: its outermost pair first, then the rest) is a two-shot
+            # of that pair for the line of action, but its subject is the whole group:
+            # a cut from three actors to four is a new subject, not a jump cut
+            return "+".join(sorted(acts)), acts[:2]
         return (acts[0] if acts else ""), acts[:1]
 
     def pair(self, acts: list[str]) -> list[str]:

@@ -95,10 +95,10 @@ def test_a_group_of_three_and_of_four_fits_the_frame_box(groups):
     rep = analyse(groups)
     shots = [(s["camera"], s["subject"], s["primitive"], s["transition"])
              for s in rep["shots"]]
-    # (the cut to cam4 is turned into a blend by the 30-degree rule: both framings
-    # stand square to the same line of interest, on its same side)
+    # (both framings stand square to the same line of interest, on its same side, but
+    # a group of four is a new subject for the 30-degree rule: a cut, not a blend)
     assert shots == [("cam3", "ana+ben+cy", "group_shot", "cut"),
-                     ("cam4", "ana+ben+cy+dan", "group_shot", "blend")], shots
+                     ("cam4", "ana+ben+cy+dan", "group_shot", "cut")], shots
     assert rep["line_of_action_violations"] == 0 and rep["subject_visible_fraction"] >= 0.98
     rp = Replay(groups)
     try:
