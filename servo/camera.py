@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -78,7 +79,10 @@ class CameraParameters:
         Corke's ``CentralCamera(f=…, rho=…, imagesize=…, pp=…)``; the principal point
         defaults to the image centre."""
         f = _positive("f", f)
-        ru, rv = (pixel_size, pixel_size) if np.ndim(pixel_size) == 0 else pixel_size
+        if np.ndim(pixel_size) == 0:
+            ru = rv = cast(float, pixel_size)
+        else:
+            ru, rv = cast("tuple[float, float]", pixel_size)
         u0, v0 = (0.5 * width, 0.5 * height) if principal_point is None else principal_point
         return cls(f / _positive("pixel size", ru), f / _positive("pixel size", rv), u0, v0,
                    width, height)  # fmt: skip

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -338,6 +339,8 @@ class Servo:
             and not self.secondary
             and cMo.shape == _SHAPE44
         ):
+            if TYPE_CHECKING:  # type(feats) in _FUSED: Points or its subclass Point
+                assert isinstance(feats, Points)
             rows = cMo.tolist()
             mode = task.mode
             sol = None
