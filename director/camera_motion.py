@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from director import vec3 as V
+from servo import se3_float as V
 
 DEFAULT_ACCEL = 2.0  # m/s^2
 DEFAULT_ANGULAR_ACCEL = 180.0  # deg/s^2

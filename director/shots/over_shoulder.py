@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from director import vec3 as V
 from director.shots.base import IMPOSSIBLE, UP, FeatureServo, _pixels
+from servo import se3_float as V
 from servo.features import MIN_DEPTH, Line, Point, Stack, object_twist_in_camera
 from servo.linalg import CHOLESKY_PIVOT_RATIO
 from servo.se3 import inv, look_at_pose

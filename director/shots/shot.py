@@ -43,8 +43,8 @@ import math
 import numpy as np
 
 from director import framing as F
-from director import vec3 as V
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, CameraTask
+from servo import se3_float as V
 
 THIRD = 1.0 / 3.0  # the thirds verticals are at x = +-(1/3)(w/2) from the centre
 

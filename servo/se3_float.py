@@ -1,17 +1,22 @@
-"""Plain-float 3-vector and pose arithmetic for the cameras' per-tick work.
+"""The float twin of :mod:`servo.se3`: the same rigid-motion maths on Python floats.
 
-The camera tasks, their eased motion and the shot-quality perception run every tick
-for every camera on 3-vectors and 3x3 rotations; a numpy call on such a small array
-costs ~1 us of machinery for a few nanoseconds of arithmetic (issue 12: the cameras
-were most of a tick).  These helpers do the same maths on Python floats: a vector
-is a 3-tuple, a rotation a tuple of three row 3-tuples, a pose ``(R, t)``.
+Per-tick work on single 3-vectors and 3x3 rotations (the director's cameras: their
+shots, eased motion and shot-quality perception, every tick for every camera) pays
+~1 us of numpy machinery per call for a few nanoseconds of arithmetic (issue 12: the
+cameras were most of a tick).  These functions do :mod:`servo.se3`'s maths on floats:
+a vector is a 3-tuple, a rotation a tuple of three row 3-tuples, a pose ``(R, t)``
+(``R``, ``t`` of ``aMb``; :func:`pose_parts` / :func:`to_pose` convert).
 
-Conventions are :mod:`servo.se3`'s (poses ``aMb``, twists ``(v, omega)`` in the
-moving frame, cameras x right, y down, z forward) and :mod:`director.world`'s (z up).
-The results equal numpy's to rounding (a numpy 3x3 product uses BLAS with fused
-multiply-adds, these do not): dot products and norms are the same bits as numpy's
-(``a0*b0 + a1*b1 + a2*b2`` in that order), matrix-vector products may differ in the
-last bit.
+The conventions are :mod:`servo.se3`'s, written there once (poses ``aMb``, twists
+``(v, omega)`` in the moving frame, cameras x right, y down, z forward, world up +z);
+so are the degenerate-case rules: :func:`look_rot` is :func:`servo.se3.look_at_pose`'s
+rotation, :func:`log_rot` :func:`servo.se3.log_so3`, :func:`exp_twist`
+``pose @ servo.se3.exp_se3(T, dt)``.  ``tests/test_servo_se3_float.py`` checks every
+function against its numpy counterpart.  The results equal numpy's to rounding (a
+numpy 3x3 product uses BLAS with fused multiply-adds, these do not): dot products
+and norms (``a0*b0 + a1*b1 + a2*b2`` in that order), cross products,
+:func:`log_rot` and :func:`columns` are the same bits, matrix-vector products may differ
+in the last bit.
 """
 
 from __future__ import annotations
@@ -155,9 +160,9 @@ UP = (0.0, 0.0, 1.0)
 
 
 def level_rot(R: Rot) -> Rot | None:
-    """The re-levelled rotation of :func:`director.shots.base.level` (z kept, x = z x up
-    normalised, y = z x x); None when the optical axis is vertical (the caller keeps
-    R)."""
+    """R re-levelled (no roll, thesis Annex A): its optical axis z kept, x = z x up
+    normalised, y = z x x -- :func:`servo.se3.look_at_pose`'s axes for the front z;
+    None when z is vertical (``|z x up| < 1e-6``: the caller keeps R)."""
     z = (R[0][2], R[1][2], R[2][2])
     x = cross(z, UP)
     n = norm(x)
@@ -169,7 +174,8 @@ def level_rot(R: Rot) -> Rot | None:
 
 def look_rot(eye, target) -> Rot | None:
     """The rotation of :func:`servo.se3.look_at_pose` (front z to the target, side x =
-    z x up, level); None in its degenerate cases (the caller uses it)."""
+    z x up, level); None in its degenerate cases (eye == target, a vertical view: the
+    caller falls back on it)."""
     f = sub(target, eye)
     n = norm(f)
     if n < 1e-9:
