@@ -55,7 +55,8 @@ from pathlib import Path
 
 import numpy as np
 
-from director.world import ACTOR_FACES, H2W_R, look_at
+from director.world import ACTOR_FACES, H2W_R
+from servo.se3 import look_at_pose as look_at
 
 #: the order of sizes, tightest first (a "class" step is one index)
 SIZE_ORDER = ("extreme_close", "close", "medium_close", "medium", "medium_long", "full",

@@ -10,9 +10,8 @@ depends on the world, never the reverse).  It implements ``servo.scene.SceneQuer
 
 Conventions (owned here, checked numerically in ``tests/test_director_world.py``):
 
-- Poses, point transforms and ``look_at`` are :mod:`servo.se3`'s (``inverse_pose`` is
-  ``se3.inv``, ``look_at`` is ``se3.look_at_pose``); ray/box slab tests are
-  ``servo.scene.AABB.ray``.
+- Poses, point transforms and the look-at are :mod:`servo.se3`'s (``inverse_pose`` is
+  ``se3.inv``; ``se3.look_at_pose``); ray/box slab tests are ``servo.scene.slab``.
 - World frame: right-handed, **z up**, metres, the ground is the plane z = 0.
 - Every pose is a 4x4 homogeneous matrix ``wMo``: the frame of the thing
   expressed in the world frame (columns = its axes, last column = its origin).
@@ -46,7 +45,6 @@ import numpy as np
 from director.errors import DirectorError, did_you_mean
 from servo.scene import AABB, ClosestPoint, Hit
 from servo.se3 import inv as inverse_pose
-from servo.se3 import look_at_pose as look_at  # noqa: F401 - re-exported (older callers)
 from servo.se3 import transform_points
 
 WORLD_UP = np.array([0.0, 0.0, 1.0])

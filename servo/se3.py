@@ -34,7 +34,10 @@ __all__ = [
     "inv",
     "adjoint",
     "look_at",
+    "look_at_pose",
     "transform_points",
+    "cross3",
+    "UP",
 ]
 
 _SMALL = 1e-8
@@ -230,8 +233,12 @@ def transform_points(aMb: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return pts @ aMb[:3, :3].T + aMb[:3, 3]
 
 
-def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
-    """Pose ``cMw`` of the world in a camera at ``eye`` looking at ``target`` (Annex A).
+UP = (0.0, 0.0, 1.0)  #: the world's up axis (+z) of :func:`look_at_pose`'s default
+
+
+def look_at_pose(eye, target, previous_right=None, up=UP) -> tuple[np.ndarray, bool]:
+    """Camera pose ``wMc`` at ``eye`` looking at ``target`` (thesis Annex A), and
+    whether the view is well defined: ``(wMc, ok)``.  Never raises, never NaN.
 
     The camera axes, expressed in the world frame:
 
@@ -240,48 +247,16 @@ def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
       ground, i.e. orthogonal to ``up`` (no roll);
     * ``y`` (down) = front × side, so (x, y, z) is direct and y·up ≤ 0.
 
-    ``up`` is the world's up axis (+z by default).  If the camera looks straight
-    along ``up`` the side vector is undefined: the world x axis (or y if ``up`` is
-    x) is used as the side vector's reference so the result stays finite.
-    Raises ``ValueError`` when ``eye == target``.
-    """
-    eye = np.asarray(eye, dtype=float).reshape(3)
-    target = np.asarray(target, dtype=float).reshape(3)
-    up = np.asarray(up, dtype=float).reshape(3)
-    front = target - eye
-    n = np.linalg.norm(front)
-    if n < 1e-12:
-        raise ValueError("look_at: eye and target coincide, the viewing direction is undefined")
-    front = front / n
-    side = np.cross(front, up)
-    ns = np.linalg.norm(side)
-    if ns < 1e-9:
-        ref = np.array([1.0, 0.0, 0.0]) if abs(up[0]) < 0.9 * np.linalg.norm(up) else np.array(
-            [0.0, 1.0, 0.0]
-        )
-        side = ref - (ref @ front) * front
-        ns = np.linalg.norm(side)
-    side = side / ns
-    down = np.cross(front, side)
-    cMw = np.eye(4)
-    cMw[:3, :3] = np.vstack([side, down, front])
-    cMw[:3, 3] = -cMw[:3, :3] @ eye
-    return cMw
+    **The degenerate cases** (Annex A's; ``ok`` is False, the pose stays a rotation):
 
+    * ``eye == target`` (‖target − eye‖ < 1e-9): the front is world +x;
+    * the front along ``up`` (looking straight up or down, ‖front × up‖ < 1e-9): the
+      side is ``previous_right`` (the camera's x axis before: the view does not spin)
+      made orthogonal to the front; without it (or if it is along the front too),
+      world −y made orthogonal to the front -- the side of a camera facing world +x,
+      so the two cases agree --, else front × world x.
 
-# ----------------------------------------------------------------------------------------
-# Added for the director (issue 12 §1: one pose core, used by director/ too).
-
-
-def look_at_pose(eye, target, previous_right=None, up=(0.0, 0.0, 1.0)):
-    """Camera pose ``wMc`` at ``eye`` looking at ``target`` (thesis Annex A), and
-    whether it is well defined: ``(wMc, ok)``.  Never raises, never NaN.
-
-    The same axes as :func:`look_at` (which returns ``cMw`` and raises on a degenerate
-    view): front z = normalised(target − eye); side x = front × up, parallel to the
-    ground (no roll); down y = z × x.  When the view direction is along ``up`` or eye
-    == target (Annex A's degenerate case) the side axis is taken from
-    ``previous_right`` (or world −y, then x) and ``ok`` is False.
+    :func:`look_at` is the same pose as ``cMw`` (what the features read).
     """
     eye = np.asarray(eye, dtype=float).reshape(3)
     up = np.asarray(up, dtype=float).reshape(3)
@@ -306,3 +281,20 @@ def look_at_pose(eye, target, previous_right=None, up=(0.0, 0.0, 1.0)):
     wMc[:3, :3] = np.column_stack([right, down, front])
     wMc[:3, 3] = eye
     return wMc, ok
+
+
+def look_at(eye, target, up=UP) -> np.ndarray:
+    """Pose ``cMw`` of the world in a camera at ``eye`` looking at ``target``: the
+    inverse of :func:`look_at_pose`'s ``wMc`` (the same axes, the same degenerate-case
+    rule), for servo's callers, which read features in the camera frame.  Raises
+    ``ValueError`` when ``eye == target`` (‖target − eye‖ < 1e-9): a camera placed
+    explicitly on its target is a caller's mistake; :func:`look_at_pose` reports it as
+    ``ok = False`` instead."""
+    wMc, ok = look_at_pose(eye, target, up=up)
+    eye = wMc[:3, 3]
+    if not ok and float(np.linalg.norm(np.asarray(target, dtype=float).reshape(3) - eye)) < 1e-9:
+        raise ValueError("look_at: eye and target coincide, the viewing direction is undefined")
+    cMw = np.eye(4)
+    cMw[:3, :3] = wMc[:3, :3].T
+    cMw[:3, 3] = -cMw[:3, :3] @ eye
+    return cMw

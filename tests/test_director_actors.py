@@ -141,8 +141,9 @@ def test_eyelids_close_over_the_eyes_in_a_real_render():
     from director.engine import EngineWorld
     from director.humanoid_agent import HumanoidAgent
     from director.render import Renderer
-    from director.world import Camera, Light, look_at
+    from director.world import Camera, Light
     from servo.humanoid.model import load_humanoid
+    from servo.se3 import look_at_pose
 
     h = load_humanoid()
     a = HumanoidAgent("ann", h, (0.0, 0.0), 0.0, np.random.default_rng(0), blink_rate=0.0)
@@ -150,8 +151,8 @@ def test_eyelids_close_over_the_eyes_in_a_real_render():
     body = ActorBody(w, "ann", h, a.ground)
     e = a.eyes_pose()[:3, 3]
     eye = e + np.array([0.35, 0.0, 0.0])  # 35 cm in front of the face
-    w.add_camera(Camera("close", look_at(eye, e)[0], fov=30, width=320, height=240))
-    w.add_light(Light("key", "directional", look_at(eye + [0, 0, 0.3], e)[0], intensity=3.0))
+    w.add_camera(Camera("close", look_at_pose(eye, e)[0], fov=30, width=320, height=240))
+    w.add_light(Light("key", "directional", look_at_pose(eye + [0, 0, 0.3], e)[0], intensity=3.0))
     r = Renderer(w, 320, 240)
     try:
         def dark_pixels(level):

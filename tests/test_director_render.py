@@ -28,8 +28,8 @@ from director.world import (
     facing_rotation,
     homogeneous,
     inverse_pose,
-    look_at,
 )
+from servo.se3 import look_at_pose
 
 SAMPLE = Path(__file__).parent / "data" / "stories" / "sample" / "story.yaml"
 
@@ -92,7 +92,8 @@ def test_a_picture_is_upright_and_not_mirrored():
             "pic", Quad(1.0, 1.0, img), homogeneous(facing_rotation([0, -1, 0]), (0, 2, 1.5))
         )
     )
-    w.add_camera(Camera("cam", look_at([0, 0, 1.5], [0, 2, 1.5])[0], fov=60, width=200, height=200))
+    w.add_camera(Camera("cam", look_at_pose([0, 0, 1.5], [0, 2, 1.5])[0], fov=60, width=200,
+                        height=200))
     rgb, _ = render(w, "cam")
     red = red_mask(rgb)
     ys, xs = np.nonzero(red)
@@ -133,7 +134,8 @@ def test_item_buffer_visibility_agrees_with_rays():
             "picture", Quad(1.0, 1.0), homogeneous(facing_rotation([0, -1, 0]), (0, 4, 1.5))
         )
     )
-    w.add_camera(Camera("cam", look_at([0, 0, 1.5], [0, 4, 1.5])[0], fov=60, width=160, height=90))
+    w.add_camera(Camera("cam", look_at_pose([0, 0, 1.5], [0, 4, 1.5])[0], fov=60, width=160,
+                        height=90))
     try:
         assert item_visibility_of(w, "cam", "picture").status == "visible"
         # a wall at y = 2 spanning x in [-3, 0] hides the left half of the picture
@@ -156,7 +158,8 @@ def test_item_buffer_visibility_agrees_with_rays():
 def test_poses_are_updated_per_frame(world):
     ball = world.objects["ball"]
     # a camera looking at where the timeline move puts the ball at t = 2 s
-    probe = Camera("probe", look_at([0, -1.5, 2.0], [0, 1.5, 0.2])[0], fov=60, width=160, height=90)
+    probe = Camera("probe", look_at_pose([0, -1.5, 2.0], [0, 1.5, 0.2])[0], fov=60, width=160,
+                   height=90)
     world.set_time(0.0)  # the ball rests at (-1, 1, 0.2): left of the image centre
     before = item_buffer(world, probe) == ball.id
     world.set_time(2.0)
@@ -247,8 +250,8 @@ def test_light_counts_changing_between_frames_keep_the_lean_pass_exact():
                       color=(0.8, 0.8, 0.8, 1.0)))
     w.add(SceneObject("block", Box((0.5, 0.5, 0.5)), homogeneous(None, (0.5, 2, 1.2)),
                       color=(0.2, 0.4, 0.9, 1.0)))
-    w.add_camera(Camera("cam", look_at([0, -1, 1.5], [0, 3, 1.5])[0], fov=60))
-    w.add_light(Light("sun", "directional", look_at([0, -2, 4], [0, 2, 0])[0]))
+    w.add_camera(Camera("cam", look_at_pose([0, -1, 1.5], [0, 3, 1.5])[0], fov=60))
+    w.add_light(Light("sun", "directional", look_at_pose([0, -2, 4], [0, 2, 0])[0]))
     try:
         frames = []
         for extra in (0, 2, 5):  # 5 point lights: more than pyrender's shader takes (4)
@@ -329,8 +332,8 @@ def test_objects_outside_the_view_are_culled_and_what_is_seen_is_unchanged():
     # a long wall whose centre is far outside the field of view, one end inside it
     w.add(SceneObject("straddle", Box((8.0, 0.2, 0.4)), homogeneous(None, (5.2, 5, 1.0)),
                       color=(0.9, 0.9, 0.2, 1.0)))
-    w.add_camera(Camera("cam", look_at([0, -1, 1.5], [0, 4, 1.5])[0], fov=60))
-    w.add_light(Light("sun", "directional", look_at([0, -2, 4], [0, 2, 0])[0]))
+    w.add_camera(Camera("cam", look_at_pose([0, -1, 1.5], [0, 4, 1.5])[0], fov=60))
+    w.add_light(Light("sun", "directional", look_at_pose([0, -2, 4], [0, 2, 0])[0]))
     try:
         (rgb, _), (rgb_ref, _) = lean_and_pyrender(w, "cam", 320, 180)
         r = renderer_of(w)
@@ -367,7 +370,7 @@ def two_rooms(lamp_b: bool = True, rooms: bool = True, door: bool = False):
     else:
         w.add(SceneObject("wall", Box((6.0, 0.2, 3.0)), homogeneous(None, (0, 0, 1.5)),
                           color=(0.7, 0.7, 0.6, 1.0)))
-    w.add_camera(Camera("cam", look_at([0, -5.5, 1.6], [0, 0, 0.6])[0], fov=70))
+    w.add_camera(Camera("cam", look_at_pose([0, -5.5, 1.6], [0, 0, 0.6])[0], fov=70))
     room = (lambda lo, hi: (lo, hi)) if rooms else (lambda lo, hi: None)
     w.add_light(Light("lamp_a", "point", homogeneous(None, (1.0, -3, 2.8)), intensity=6.0,
                       room=room((-3, -6, -0.2), (3, 0, 3))))

@@ -202,7 +202,8 @@ def test_pillar_pursuit_avoids_the_occlusions_the_plain_pursuit_suffers():
 
 
 def test_the_eyelids_are_seen_closing_in_a_blink(museum):
-    from director.world import Camera, look_at
+    from director.world import Camera
+    from servo.se3 import look_at_pose
 
     _, rp = museum
     lids = rp.rec.eyelids("visitor")[:, 0]
@@ -213,7 +214,7 @@ def test_the_eyelids_are_seen_closing_in_a_blink(museum):
     for i in (opened, shut):
         rp.set_tick(i)
         e = rp.eyes_camera("visitor", i, 160, 120).pose
-        pose, _ = look_at(e[:3, 3] + 0.6 * e[:3, 2], e[:3, 3])  # in front of the face
+        pose, _ = look_at_pose(e[:3, 3] + 0.6 * e[:3, 2], e[:3, 3])  # in front of the face
         buf = item_buffer(rp.world, Camera("close", pose, fov=30, width=160, height=120))
         seen.append(int(np.isin(buf, list(ids)).sum()))
     assert lids[shut] < 0.1

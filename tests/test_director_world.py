@@ -24,11 +24,11 @@ from director.world import (
     facing_rotation,
     homogeneous,
     load_mesh,
-    look_at,
     rotation_rpy,
     text_image,
 )
 from servo.scene import SceneQuery
+from servo.se3 import look_at_pose
 
 
 def at(x, y, z, rot=None):
@@ -40,7 +40,7 @@ def at(x, y, z, rot=None):
 
 def test_look_at_puts_the_target_at_the_image_centre_with_no_roll():
     eye, target = np.array([1.0, -2.0, 1.6]), np.array([3.0, 2.0, 1.0])
-    pose, ok = look_at(eye, target)
+    pose, ok = look_at_pose(eye, target)
     assert ok
     r = pose[:3, :3]
     assert np.allclose(r.T @ r, np.eye(3)) and math.isclose(np.linalg.det(r), 1.0)
@@ -58,10 +58,10 @@ def test_look_at_puts_the_target_at_the_image_centre_with_no_roll():
 
 
 def test_look_at_straight_down_is_a_status_not_a_nan():
-    pose, ok = look_at([0, 0, 5], [0, 0, 0])
+    pose, ok = look_at_pose([0, 0, 5], [0, 0, 0])
     assert not ok and np.all(np.isfinite(pose))
     assert np.allclose(pose[:3, 2], [0, 0, -1])
-    pose, ok = look_at([1, 1, 1], [1, 1, 1])
+    pose, ok = look_at_pose([1, 1, 1], [1, 1, 1])
     assert not ok and np.all(np.isfinite(pose))
 
 
@@ -216,9 +216,9 @@ def test_objects_follow_their_motion_and_report_it():
 
 def test_a_light_bound_to_a_camera_follows_it():
     w = World()
-    cam = w.add_camera(Camera("cam", look_at([0, 0, 1], [1, 0, 1])[0]))
+    cam = w.add_camera(Camera("cam", look_at_pose([0, 0, 1], [1, 0, 1])[0]))
     w.add_light(Light("lamp", "spot", bound_to="cam", offset=at(0, -0.2, 0)))
-    cam.pose = look_at([3, 3, 2], [0, 0, 0])[0]
+    cam.pose = look_at_pose([3, 3, 2], [0, 0, 0])[0]
     w.set_time(0.04)
     lamp = w.lights["lamp"].pose
     assert np.allclose(lamp[:3, 2], cam.pose[:3, 2])  # shines along the optical axis
@@ -237,7 +237,7 @@ def test_a_light_bound_to_a_camera_follows_it():
 def scene_with_camera():
     w = World()
     w.add(SceneObject("picture", Quad(1.0, 1.0), at(0, 4, 1.5, facing_rotation([0, -1, 0]))))
-    w.add_camera(Camera("cam", look_at([0, 0, 1.5], [0, 4, 1.5])[0], fov=60))
+    w.add_camera(Camera("cam", look_at_pose([0, 0, 1.5], [0, 4, 1.5])[0], fov=60))
     return w
 
 
@@ -251,14 +251,14 @@ def test_geometric_visibility_sees_occluders():
     blocker.pose = at(-1.5, 2, 1.5)  # now spans x in [-3, 0]: hides the left half
     v = w.visibility("cam", "picture")
     assert v.status == "partly_occluded" and 0.25 < v.fraction < 0.75
-    w.cameras["cam"].pose = look_at([0, 0, 1.5], [0, -4, 1.5])[0]  # turn away
+    w.cameras["cam"].pose = look_at_pose([0, 0, 1.5], [0, -4, 1.5])[0]  # turn away
     assert w.visibility("cam", "picture").status == "out_of_view"
 
 
 def test_a_sphere_does_not_hide_itself():
     w = World()
     w.add(SceneObject("ball", Sphere(0.5), at(0, 3, 1)))
-    w.add_camera(Camera("cam", look_at([0, 0, 1], [0, 3, 1])[0]))
+    w.add_camera(Camera("cam", look_at_pose([0, 0, 1], [0, 3, 1])[0]))
     v = w.visibility("cam", "ball", samples=200)
     assert v.status == "visible" and v.fraction == 1.0
     assert 0.2 * v.samples < v.in_view < 0.6 * v.samples  # only the front half counts

@@ -196,9 +196,10 @@ def test_gaze_evoked_blinks_keep_the_rate():
 
 def test_overlay_draws_the_map_and_the_fixations_where_they_are():
     from director.perception import overlay as O
-    from director.world import Camera, look_at
+    from director.world import Camera
+    from servo.se3 import look_at_pose
 
-    pose, _ = look_at((0.0, 0.0, 1.6), (3.0, 0.0, 1.6))
+    pose, _ = look_at_pose((0.0, 0.0, 1.6), (3.0, 0.0, 1.6))
     cam = Camera("eyes", pose, fov=70, width=320, height=180)
     small = np.zeros((32, 32))
     small[12:20, 12:20] = 255  # salient in the middle of the capture's view

@@ -30,6 +30,7 @@ from servo.se3 import (
     inv,
     log_se3,
     look_at,
+    look_at_pose,
     skew,
     transform_points,
 )
@@ -341,11 +342,46 @@ def test_look_at_centres_the_target_with_no_roll():
     assert abs(R[0] @ [0, 0, 1]) < 1e-14  # x (right) parallel to the ground
     assert R[1] @ [0, 0, 1] < 0  # y points down
     np.testing.assert_allclose(transform_points(cMw, eye), 0, atol=1e-14)
-    # straight down: still a valid rotation
+    # straight down: still a valid rotation (the degenerate rule: see the next test)
     R2 = look_at([0, 0, 5], [0, 0, 0])[:3, :3]
     np.testing.assert_allclose(R2 @ R2.T, np.eye(3), atol=1e-14)
     with pytest.raises(ValueError, match="coincide"):
         look_at([1, 1, 1], [1, 1, 1])
+
+
+def test_look_at_is_look_at_pose_inverted_with_one_degenerate_rule():
+    rng = np.random.default_rng(RNG_SEED)
+    for _ in range(200):
+        eye, target = rng.normal(size=3) * 3, rng.normal(size=3) * 3
+        wMc, ok = look_at_pose(eye, target)
+        cMw = look_at(eye, target)
+        assert ok and np.array_equal(cMw[:3, :3], wMc[:3, :3].T)
+        np.testing.assert_allclose(cMw, inv(wMc), rtol=0, atol=1e-14)
+    # looking straight down or up: the side is previous_right when given (made
+    # orthogonal to the front), else world -y: a camera facing +x tilted onto the vertical
+    for target_z in (-2.0, 2.0):
+        eye = np.array([0.5, 0.2, 1.0])
+        target = eye + [0.0, 0.0, target_z]
+        wMc, ok = look_at_pose(eye, target)
+        assert not ok
+        np.testing.assert_allclose(wMc[:3, 0], [0, -1, 0], atol=1e-15)
+        np.testing.assert_allclose(wMc[:3, 2], [0, 0, np.sign(target_z)], atol=1e-15)
+        np.testing.assert_allclose(look_at(eye, target), inv(wMc), atol=1e-14)  # same rule
+        tilted, ok_tilted = look_at_pose(eye, eye + [1e-6, 0.0, target_z])  # facing +x
+        assert ok_tilted
+        np.testing.assert_allclose(tilted[:3, :3], wMc[:3, :3], atol=1e-6)
+        previous = np.array([1.0, 1.0, 0.3])
+        wMc_p, ok_p = look_at_pose(eye, target, previous_right=previous)
+        assert not ok_p
+        np.testing.assert_allclose(wMc_p[:3, 0], [2 ** -0.5, 2 ** -0.5, 0], atol=1e-15)
+        R = wMc_p[:3, :3]
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-15)
+        assert np.linalg.det(R) > 0
+    # eye == target: the front is world +x (so the side is -y, as above), ok False
+    wMc, ok = look_at_pose([1, 2, 3], [1, 2, 3])
+    assert not ok
+    np.testing.assert_allclose(wMc[:3, :3], [[0, 0, 1], [-1, 0, 0], [0, -1, 0]], atol=1e-15)
+    np.testing.assert_array_equal(wMc[:3, 3], [1, 2, 3])
 
 
 def _visp_sphere_projection(x0, y0, z0, r):

@@ -38,6 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _bench_common import parse, parser, report  # noqa: E402
 
 from director.perception import saliency as S  # noqa: E402
+from servo.se3 import look_at_pose  # noqa: E402
 
 SIZE = 128
 FOV = 120.0
@@ -61,8 +62,8 @@ def singleton_world(red_at: int = 2, spacing: float = 0.45, radius: float = 0.15
         if k == red_at:
             red_id = o.id
     w.add_light(W.Light("sun", "directional",
-                        W.look_at((0.0, 0.0, 3.0), (2.0, 0.0, 1.6))[0], intensity=3.0))
-    pose, _ = W.look_at((0.0, 0.0, 1.6), (2.0, 0.0, 1.6))
+                        look_at_pose((0.0, 0.0, 3.0), (2.0, 0.0, 1.6))[0], intensity=3.0))
+    pose, _ = look_at_pose((0.0, 0.0, 1.6), (2.0, 0.0, 1.6))
     w.add_camera(W.Camera("eye", pose, fov=FOV, width=SIZE, height=SIZE))
     return w, "eye", red_id
 
