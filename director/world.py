@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from director.errors import DirectorError, did_you_mean
-from servo.scene import AABB, ClosestPoint, Hit
+from servo.scene import AABB, ClosestPoint, Hit, slab
 from servo.se3 import inv as inverse_pose
 from servo.se3 import transform_points
 
@@ -152,22 +152,11 @@ class Box(Shape):
         h = np.asarray(self.size, dtype=float) / 2
         if np.all(np.abs(o) <= h):
             return LocalHit(0.0, -d)
-        t_in, t_out, n_in, n_out = -math.inf, math.inf, None, None
-        for a in range(3):
-            if abs(d[a]) < _EPS:
-                if abs(o[a]) > h[a]:
-                    return None
-                continue
-            t1, t2 = (-h[a] - o[a]) / d[a], (h[a] - o[a]) / d[a]
-            s1, s2 = -1.0, 1.0
-            if t1 > t2:
-                t1, t2, s1, s2 = t2, t1, s2, s1
-            if t1 > t_in:
-                t_in, n_in = t1, (a, s1)
-            if t2 < t_out:
-                t_out, n_out = t2, (a, s2)
-            if t_in > t_out:
-                return None
+        hx, hy, hz = h.tolist()
+        hit = slab(o.tolist(), d.tolist(), (-hx, -hy, -hz), (hx, hy, hz))
+        if hit is None:
+            return None
+        t_in, n_in, t_out, n_out = hit
         for t, n in ((t_in, n_in), (t_out, n_out)):
             if t > 1e-9 and n is not None:
                 normal = np.zeros(3)
@@ -324,16 +313,16 @@ class MeshShape(Shape):
         self._normals = np.asarray(mesh.face_normals, dtype=float)
         self._lo = np.asarray(mesh.bounds[0], dtype=float)
         self._hi = np.asarray(mesh.bounds[1], dtype=float)
+        self._lo_f, self._hi_f = tuple(self._lo.tolist()), tuple(self._hi.tolist())
 
     def local_bounds(self):
         return self._lo.copy(), self._hi.copy()
 
     def ray_local(self, o, d):
-        # slab test on the bounds first, then Moller-Trumbore on every triangle
-        if Box(tuple(self._hi - self._lo)).ray_local(o - (self._lo + self._hi) / 2, d) is None:
-            inside = np.all(o >= self._lo) and np.all(o <= self._hi)
-            if not inside:
-                return None
+        # slab test on the bounds first (from t = 0: a ray from inside meets them), then
+        # Moller-Trumbore on every triangle
+        if slab(o.tolist(), d.tolist(), self._lo_f, self._hi_f, 0.0) is None:
+            return None
         v0, v1, v2 = self._tri[:, 0], self._tri[:, 1], self._tri[:, 2]
         e1, e2 = v1 - v0, v2 - v0
         pv = np.cross(d, e2)

@@ -14,6 +14,7 @@ not be normalised; distances returned are in metres along the normalised directi
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
@@ -26,6 +27,50 @@ def _vec3(x, name: str) -> np.ndarray:
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise ValueError(f"{name} must be a finite 3-vector, got {x!r}")
     return a
+
+
+#: a ray whose direction component is below this (in absolute value) runs parallel to
+#: that axis's slab (:func:`slab`, :func:`segments_miss_boxes`)
+PARALLEL = 1e-15
+
+Face = tuple[int, float]
+"""A box face: (axis, +1.0 for the ``hi`` plane / -1.0 for the ``lo`` plane)."""
+
+
+def slab(o, d, lo, hi, t_near: float = -math.inf, t_far: float = math.inf):
+    """The ray ``o + t d`` against the axis-aligned box ``[lo, hi]`` by slabs (Kay &
+    Kajiya 1986; thesis §2.5.2.3): the interval of t inside the box, clipped to
+    ``[t_near, t_far]``, and the faces it enters and leaves by.
+
+    Returns ``(t_in, face_in, t_out, face_out)`` -- a face is ``(axis, ±1.0)``, the
+    outward normal of the plane crossed, or None where ``t_near`` / ``t_far`` bound the
+    interval -- or None when the interval is empty.  Per axis k, the ray is inside its
+    slab for t between ``(lo_k − o_k)/d_k`` and ``(hi_k − o_k)/d_k``; with
+    ``|d_k| < PARALLEL`` it is parallel to the slab: it never is when ``o_k`` lies outside
+    ``[lo_k, hi_k]``.  ``o``, ``d``, ``lo``, ``hi`` are 3-sequences of floats (t is in
+    units of ``|d|``).  The one slab test of the code base: :meth:`AABB.ray` (t from 0,
+    within the ray's length), the director's box shapes (the face hit) and mesh bounds;
+    :func:`segments_miss_boxes` is the same test on many segments and boxes at once.
+    """
+    face_near = face_far = None
+    for k in range(3):
+        dk = d[k]
+        if -PARALLEL < dk < PARALLEL:
+            if o[k] < lo[k] or o[k] > hi[k]:
+                return None
+            continue
+        t1 = (lo[k] - o[k]) / dk
+        t2 = (hi[k] - o[k]) / dk
+        s1 = -1.0
+        if t1 > t2:
+            t1, t2, s1 = t2, t1, 1.0
+        if t1 > t_near:
+            t_near, face_near = t1, (k, s1)
+        if t2 < t_far:
+            t_far, face_far = t2, (k, -s1)
+        if t_near > t_far:
+            return None
+    return t_near, face_near, t_far, face_far
 
 
 _CORNER_BITS = np.array([[i >> 2 & 1, i >> 1 & 1, i & 1] for i in range(8)], dtype=bool)
@@ -102,7 +147,7 @@ class AABB:
         return float(np.linalg.norm(np.asarray(p, dtype=float) - self.closest_point(p)))
 
     def ray(self, origin, direction, max_dist: float = np.inf) -> float | None:
-        """Distance along the normalised ``direction`` to the box (slab method), or None.
+        """Distance along the normalised ``direction`` to the box (:func:`slab`), or None.
 
         A ray starting inside the box hits it at distance 0.
         """
@@ -112,22 +157,8 @@ class AABB:
         if n < 1e-15:
             return 0.0 if self.contains(o) else None
         d = [v / n for v in d]
-        lo, hi = self._lo, self._hi
-        t_near, t_far = 0.0, float(max_dist)
-        for k in range(3):
-            if abs(d[k]) < 1e-15:
-                if o[k] < lo[k] or o[k] > hi[k]:
-                    return None
-                continue
-            t1 = (lo[k] - o[k]) / d[k]
-            t2 = (hi[k] - o[k]) / d[k]
-            if t1 > t2:
-                t1, t2 = t2, t1
-            t_near = max(t_near, t1)
-            t_far = min(t_far, t2)
-            if t_near > t_far:
-                return None
-        return t_near
+        hit = slab(o, d, self._lo, self._hi, 0.0, float(max_dist))
+        return None if hit is None else hit[0]
 
     def segment_intersects(self, a, b) -> bool:
         """True when the segment [a, b] meets the box."""
@@ -142,15 +173,15 @@ def segments_miss_boxes(origin, points, lo, hi, beyond: float = 0.0,
                         margin: float = 1e-9) -> np.ndarray:
     """``(m, n)`` booleans: does the segment from ``origin`` to ``beyond`` metres past
     ``points[i]`` miss box ``j`` (corners ``lo[j]``, ``hi[j]``)?  The slab test of
-    :meth:`AABB.ray` (Kay & Kajiya 1986; Williams et al. 2005) on every segment and box
-    at once; a box the segment may touch within ``margin`` counts as met."""
+    :func:`slab` (Kay & Kajiya 1986; Williams et al. 2005) on every segment and box at
+    once; a box the segment may touch within ``margin`` counts as met."""
     origin = np.asarray(origin, dtype=float)
     lo = np.asarray(lo, dtype=float)[None]  # (1, n, 3)
     hi = np.asarray(hi, dtype=float)[None]
     d = np.asarray(points, dtype=float) - origin  # (m, 3)
     length = np.linalg.norm(d, axis=1)
     u = (d / np.maximum(length, 1e-12)[:, None])[:, None]  # (m, 1, 3)
-    par = np.abs(u) < 1e-15
+    par = np.abs(u) < PARALLEL
     step = np.where(par, 1.0, u)
     t1, t2 = (lo - origin) / step, (hi - origin) / step  # (m, n, 3)
     inside = (origin >= lo) & (origin <= hi)  # along an axis a ray is parallel to
