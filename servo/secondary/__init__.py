@@ -25,7 +25,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from servo.se3 import exp_se3, inv
+from servo.se3 import exp_se3, inv, transform_points
 
 __all__ = [
     "SecondaryTask",
@@ -54,10 +54,10 @@ def camera_position(cMw: np.ndarray) -> np.ndarray:
     return inv(cMw)[:3, 3]
 
 
-def to_camera(cMw: np.ndarray, p_w) -> np.ndarray:
-    """Camera-frame coordinates of world point(s) ``p_w`` ((3,) or (n, 3))."""
-    p = np.asarray(p_w, dtype=float)
-    return p @ cMw[:3, :3].T + cMw[:3, 3]
+#: camera-frame coordinates of world point(s) ``p_w`` ((3,) or (n, 3)): ``to_camera(cMw,
+#: p_w)`` is :func:`servo.se3.transform_points` (the one point transform) under the
+#: secondary tasks' name
+to_camera = transform_points
 
 
 def moved(cMw: np.ndarray, twist, dt: float = 1.0) -> np.ndarray:
