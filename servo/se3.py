@@ -11,8 +11,12 @@ Conventions (owned here, checked numerically in ``tests/test_servo_features.py``
   twist ``T`` constant during ``dt`` (ViSP's ``vpExponentialMap::direct``).  A
   camera driven by ``T`` therefore updates ``wMc ← wMc · exp_se3(T, dt)``, i.e.
   ``cMo ← inv(exp_se3(T, dt)) · cMo = exp_se3(−T, dt) · cMo``.
-* Camera frame: x right, y down, z forward (optical axis).  ``look_at`` uses a
-  world "up" axis, +z by default.
+* Camera frame: x right, y down, z forward (optical axis).  The look-at
+  (:func:`look_at_pose`, its degenerate-case rule in its docstring; :func:`look_at` the
+  same pose inverted) uses a world "up" axis, +z by default.
+* :mod:`servo.se3_float` is this module's float twin (3-tuples, row-tuple rotations) for
+  per-tick work on single vectors: the same conventions, checked against the functions
+  here by ``tests/test_servo_se3_float.py``.
 """
 
 from __future__ import annotations

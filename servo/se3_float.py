@@ -9,14 +9,15 @@ a vector is a 3-tuple, a rotation a tuple of three row 3-tuples, a pose ``(R, t)
 
 The conventions are :mod:`servo.se3`'s, written there once (poses ``aMb``, twists
 ``(v, omega)`` in the moving frame, cameras x right, y down, z forward, world up +z);
-so are the degenerate-case rules: :func:`look_rot` is :func:`servo.se3.look_at_pose`'s
-rotation, :func:`log_rot` :func:`servo.se3.log_so3`, :func:`exp_twist`
-``pose @ servo.se3.exp_se3(T, dt)``.  ``tests/test_servo_se3_float.py`` checks every
-function against its numpy counterpart.  The results equal numpy's to rounding (a
-numpy 3x3 product uses BLAS with fused multiply-adds, these do not): dot products
-and norms (``a0*b0 + a1*b1 + a2*b2`` in that order), cross products,
-:func:`log_rot` and :func:`columns` are the same bits, matrix-vector products may differ
-in the last bit.
+:func:`look_rot` is :func:`servo.se3.look_at_pose`'s rotation where its ``ok`` is True
+(None where it is False: the caller falls back on ``look_at_pose`` and its one degenerate
+rule), :func:`log_rot` :func:`servo.se3.log_so3` (the same branches and thresholds),
+:func:`exp_twist` ``pose @ servo.se3.exp_se3(T, dt)``.
+``tests/test_servo_se3_float.py`` checks every function against its numpy counterpart.
+The results equal numpy's to rounding (a numpy 3x3 product uses BLAS with fused
+multiply-adds, these do not): dot products and norms (``a0*b0 + a1*b1 + a2*b2`` in that
+order), cross products, :func:`log_rot` and :func:`columns` are the same bits;
+matrix-vector and matrix products may differ in the last bit.
 """
 
 from __future__ import annotations
