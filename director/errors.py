@@ -9,7 +9,7 @@ live here.
 
 from __future__ import annotations
 
-import difflib
+from hpts.errors import did_you_mean as _did_you_mean
 
 
 class DirectorError(Exception):
@@ -30,6 +30,6 @@ class BridgeError(DirectorError, ValueError):
 
 def did_you_mean(word: object, choices) -> str:
     """`` (did you mean 'x'?)`` for the closest of ``choices`` to ``word`` (difflib,
-    ratio >= 0.6), or ``""``: the one hint of every director message."""
-    m = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
-    return f" (did you mean '{m[0]}'?)" if m else ""
+    ratio >= 0.6), or ``""``: the hint of every director message -- the one hint of the
+    code base, :func:`hpts.errors.did_you_mean`, on the words' ``str``."""
+    return _did_you_mean(str(word), [str(c) for c in choices])
