@@ -1,9 +1,12 @@
 """The director's max_shot coverage (Engine._coverage_cut) gives a free camera a sized
 shot of the subject, not a bare look-at from wherever it stands: in the shot gallery
-(whose Show machine holds a camera 14 s > max_shot 12 s) the coverage shots are `full`
+as it was (tests/data/gallery_show.yaml: its Show machine holds a camera 14 s > max_shot
+12 s) the coverage shots are `full`
 shots of Ana, not far tiny figures, and the subject stays in view."""
 
 from __future__ import annotations
+
+import shutil
 
 import pytest
 from helpers import ROOT
@@ -16,7 +19,11 @@ from director.story import load_story
 @pytest.fixture(scope="module")
 def gallery(tmp_path_factory):
     out = tmp_path_factory.mktemp("gallery_cover")
-    eng = Engine(load_story(ROOT / "stories/shots/story.yaml"), bodies=False)
+    folder = tmp_path_factory.mktemp("gallery_show")
+    (folder / "behaviours").mkdir()
+    shutil.copy(ROOT / "stories/shots/behaviours/gallery.hpts", folder / "behaviours")
+    shutil.copy(ROOT / "tests/data/gallery_show.yaml", folder / "story.yaml")
+    eng = Engine(load_story(folder / "story.yaml"), bodies=False)
     eng.run(out)
     return eng, analyse(out)
 

@@ -16,10 +16,24 @@ toward the point of the sphere round the subject at the **angle** (elevation: ey
 high, low) and the **side** (azimuth from the subject's facing: left, right, or auto =
 where the camera is) of the shot:
 
-    e2 = cRw (c - c*),   T = T1 - lambda2 (I - L+ L) (e2, 0)
+    e2 = cRw (c - c*),   T = T1 - (I - L+ L) (lambda2 e2 - cRw v_subj, 0)
 
-so the angle is kept while the primary task holds the framing (thesis Fig 5.6).  The
-camera stays level (Annex A).
+so the angle is kept while the primary task holds the framing (thesis Fig 5.6).  c*
+moves with the subject (v_subj, its body's velocity): the secondary task's own motion
+is fed forward as the primary's is (eq 2.13 with de2/dt; the tracking term of eq 2.11
+for the null space).  Without it the orbit was a P law on a moving goal, 0.4 m
+behind a 0.7 m/s walker: the framing lagged (the column 4 % of the width off) and a
+live shot of a walker never converged.  The camera stays level (Annex A).
+
+**A walker** (body faster than :data:`WALKING`): its head bobs -- 28 mm peak to peak
+at 0.7 m/s, 49 mm at 1.2 m/s, a 26 mm drop in 80 ms at each heel strike -- and the
+lowest sole in the image swaps feet at each step.  No camera within the film's
+acceleration bounds follows that, and chasing it (each point's velocity over the last
+tick fed forward) made the eased live camera hunt: 5-10 % off the lines.  So the
+servo frames the stride (:meth:`ShotTask._gait_mid`): each point at the mid-range of
+the image positions it took over the last :data:`GAIT_WINDOW` s, fed forward with the
+body's level velocity; the bob swings half its peak to peak about the lines, and the
+shot is done closer to its lines (:data:`WALKER_PRECISION`).
 
 Placement: when the task begins on a camera that is not live (nobody sees it), the
 camera is placed at once at :func:`director.framing.shot_placement` -- the look-from
@@ -47,6 +61,15 @@ from director import vec3 as V
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, CameraTask
 
 THIRD = 1.0 / 3.0  # the thirds verticals are at x = +-(1/3)(w/2) from the centre
+#: m/s, a subject whose body moves faster (horizontally) is a walker: its points' heights
+#: are framed at their mid-range over the last GAIT_WINDOW s (ShotTask._gait_mid)
+WALKING = 0.2
+#: s, over two strides' bob (0.5 s at 0.7 m/s, 0.39 s at 1.2 m/s: the period of the
+#: locomotion's skull height, tests/test_camera_motion_walker.py): the mid-range of its
+#: extremes is steady from one step to the next
+GAIT_WINDOW = 1.2
+#: a walker's shot is done below this fraction of the task's precision
+WALKER_PRECISION = 1.0 / 3.0
 
 
 def thirds_x(where: str, width: int, focal_px: float) -> float:
@@ -104,6 +127,8 @@ class ShotTask(CameraTask):
         self.lines = (self.size.top_line, self.size.bottom_line)
         #: (the camera's intrinsics, the placement and the lines) -> (x*, s*, tan(fov/2))
         self._stars: tuple | None = None
+        #: (t, top - feet, bottom - feet) of the last GAIT_WINDOW s (:meth:`_gait_mid`)
+        self._offsets: list[tuple] = []
 
     # -- geometry ------------------------------------------------------------------
     def facing(self) -> np.ndarray:
@@ -212,6 +237,46 @@ class ShotTask(CameraTask):
         mid = 0.5 * (top + bot)
         return mid, self.azimuth, self.elevation
 
+    def _gait_mid(self, t: float, top: tuple, bot: tuple, walking: bool, R, t_cw
+                  ) -> tuple[tuple, tuple]:
+        """The two points of a walker moved to the mid-range of their image positions
+        over the last :data:`GAIT_WINDOW` s, in the camera's current view: each point's
+        offsets from the body's feet over the window, put back on the feet where they
+        are now and projected (``R`` = wRc, ``t_cw`` = cMw's translation), give the
+        columns and rows the point took over the strides; the point is moved, at its
+        depth, to the middle of their extremes (the column too: the head sways
+        forward and back over each step, seen 35 deg off its path).  So the
+        servo frames the stride's head -- its bob (26 mm drops at each heel strike at
+        0.7 m/s, no eased camera follows them) swings equally above and below the line
+        -- and the soles' row whichever foot is lowest in the image.  The offsets are
+        kept every step; a standing subject's points are its own."""
+        f0, f1, f2 = self.actor.feet.tolist()
+        hist = self._offsets
+        hist.append((t, V.sub(top, (f0, f1, f2)), V.sub(bot, (f0, f1, f2))))
+        while hist[0][0] < t - GAIT_WINDOW:
+            hist.pop(0)
+        if not walking or len(hist) < 2:
+            return top, bot
+        out = []
+        for k, p in ((1, top), (2, bot)):
+            xs, ys = [], []
+            for h in hist:
+                o = h[k]
+                q = V.add(V.tmul(R, (f0 + o[0], f1 + o[1], f2 + o[2])), t_cw)
+                if q[2] < 0.05:
+                    return top, bot
+                xs.append(q[0] / q[2])
+                ys.append(q[1] / q[2])
+            pc = V.add(V.tmul(R, p), t_cw)
+            if pc[2] < 0.05:
+                return top, bot
+            # (camera frame: the same depth, the mid-range column and row)
+            dx = 0.5 * (min(xs) + max(xs)) * pc[2] - pc[0]
+            dy = 0.5 * (min(ys) + max(ys)) * pc[2] - pc[1]
+            out.append((p[0] + R[0][0] * dx + R[0][1] * dy, p[1] + R[1][0] * dx + R[1][1] * dy,
+                        p[2] + R[2][0] * dx + R[2][1] * dy))
+        return out[0], out[1]
+
     # -- control -------------------------------------------------------------------
     def _targets(self, cam):
         """s* = (x*, y_top*, y_bottom*) and the look-from pose c*, R* of the shot."""
@@ -277,10 +342,15 @@ class ShotTask(CameraTask):
         top_a, bot_a = self.points(cMw)
         top, bot = tuple(top_a.tolist()), tuple(bot_a.tolist())
         xs, s_star, th = self._stars_of(cam)
+        v_subj = tuple(np.asarray(self.subject_velocity(), float).tolist())
+        # a walker: the points' heights over the last stride, their mid-range framed
+        # (the head's bob, symmetrical about the lines; module docstring)
+        raw = (top, bot)
+        walking = v_subj[0] * v_subj[0] + v_subj[1] * v_subj[1] > WALKING * WALKING
+        top, bot = self._gait_mid(t, top, bot, walking, R, t_cw)
         # the anchor: its vertical (x, y) is the subject's, whichever points it is given
         mid = self._anchor_f(top, bot)
         c_goal = self._goal_eye(cam, th, xs, mid)
-        v_subj = tuple(np.asarray(self.subject_velocity(), float).tolist())
         # each point's own world velocity (the head bobs as the subject walks), from
         # its motion over the last tick; the body's for the first tick
         prev = getattr(self, "_prev", None)
@@ -292,9 +362,15 @@ class ShotTask(CameraTask):
         self._prev_t = t
         if prev is not None and dt > 0:
             vel = [((p[0] - p0[0]) / el, (p[1] - p0[1]) / el, (p[2] - p0[2]) / el)
-                   for p, p0 in ((top, prev[0]), (bot, prev[1]))]
+                   for p, p0 in ((raw[0], prev[0]), (raw[1], prev[1]))]
             vel = [v if V.norm(V.sub(v, v_subj)) < 2.0 else v_subj for v in vel]
-        self._prev = (top, bot)
+        self._prev = raw
+        # a walker's framed points move with its body, level (their mid-range heights
+        # are the stride's): the body's horizontal velocity is fed forward, not the
+        # points' bob (an eased camera cannot follow a 26 mm drop at each heel strike)
+        v_walk = (v_subj[0], v_subj[1], 0.0)
+        if walking:
+            vel = [v_walk, v_walk]
         face = self.thirds != "centre" and self.kind == "shot"
         pts = [top, bot]
         if face:  # the eyes' point gives the column (class docstring)
@@ -307,6 +383,8 @@ class ShotTask(CameraTask):
                 if V.norm(V.sub(v_eye, v_subj)) >= 2.0:
                     v_eye = v_subj
             self._prev_eye = eye
+            if walking:
+                v_eye = v_walk
             pts, vel = [top, bot, eye], [vel[0], vel[1], v_eye]
         rows, s, dsdt = [], [], []
         for k, p in enumerate(pts):
@@ -337,6 +415,15 @@ class ShotTask(CameraTask):
         u = V.scale(u, 1.0 / max(V.norm(u), 1e-9))
         c_star = V.add(mid, V.scale(u, dist))
         e2 = V.tmul(R, V.sub(c, c_star))
+        # c* moves with the subject: its velocity fed forward in the null space too
+        # (thesis eq 2.13 with the secondary error's own motion, de2/dt = -cRw v_subj:
+        # T2 = -orbit_gain (e2 - cRw v_subj / orbit_gain)); without it the orbit is a
+        # P law on a moving goal and lags by |v| / orbit_gain -- 0.4 m behind a 0.7 m/s
+        # walker, the framing then biased by the far-law blend and never done
+        if v_subj[0] or v_subj[1] or v_subj[2]:
+            vo = V.tmul(R, v_subj)
+            k2 = self.orbit_gain
+            e2 = (e2[0] - vo[0] / k2, e2[1] - vo[1] / k2, e2[2] - vo[2] / k2)
         T5 = _framing_twist(L, e1, ds, e2, self.gain, self.orbit_gain)
         T_ibvs = T5 + [0.0]
         # far from the framing: move and turn together toward the look-from pose c*,
@@ -384,7 +471,10 @@ class ShotTask(CameraTask):
                                     [cx + f * s[1][0], cy + f * s[1][1]]]
             self.report.desired = [[cx + f * s_star[0], cy + f * s_star[1]],
                                    [cx + f * s_star[0], cy + f * s_star[2]]]
-        if err < self.precision and w == 0.0 and self.report.status != DONE:
+        # (a walker's framing is done closer to its lines: its bob swings about them
+        # by up to half its peak to peak on top of this error -- the 3 % rule)
+        precision = self.precision * (WALKER_PRECISION if walking else 1.0)
+        if err < precision and w == 0.0 and self.report.status != DONE:
             self.finish(err)
         return pose
 
