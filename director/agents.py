@@ -45,6 +45,8 @@ RESTING = ("servo", "shot", "two_shot", "over_shoulder", "placement", "rails")
 #: m beyond the clearance an idle unseen camera steps aside by: the actors move after
 #: the cameras in a tick, so this covers one tick (0.04 s) of a 1.5 m/s walk
 STEP_ASIDE_MARGIN = 0.06
+#: m, the least margin an unseen camera keeps beyond the clearance (CameraAgent._unseen_caps)
+UNSEEN_MARGIN_MIN = 0.035
 
 
 #: m, every camera (live or not) keeps this far from the world's solids (walls,
@@ -382,8 +384,11 @@ class CameraAgent:
             # the task stood (a settled shot) and the camera is still: nothing to ease
             # (the step below would give this pose and a zero twist, to 1e-16), unless
             # an actor comes within the clearance
-            margin = 0.03 if eased else 0.0 if self.live else STEP_ASIDE_MARGIN
-            if M.keep_clear_f(old, caps, self.clearance + margin) is old:
+            if self.live:
+                near = M.keep_clear_f(old, caps, self.clearance + (0.03 if eased else 0.0))
+            else:
+                near = M.keep_clear_f(old, self._unseen_caps(dt), self.clearance)
+            if near is old:
                 self.world_twist = np.zeros(6)
                 return old
         # the desired pose keeps a margin (the easing lags it), the reached one the
@@ -399,11 +404,28 @@ class CameraAgent:
             # pose's, reached eased; pushing the live camera by it would be a jump)
             return M.keep_clear_f(pose, caps, self.clearance)
         # (unseen: with the margin of one tick of the actors' motion, which comes after)
-        want = M.keep_clear_f(want, caps,
-                              self.clearance + (0.0 if self.live else STEP_ASIDE_MARGIN))
+        want = (M.keep_clear_f(want, caps, self.clearance) if self.live
+                else M.keep_clear_f(want, self._unseen_caps(dt), self.clearance))
         w = M.twist_between_f(old, want, dt)
         v0, v1, v2, w0, w1, w2 = w
         jump = (math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) > 3.0
                 or math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) > 4.0)
         self.world_twist = np.zeros(6) if jump else np.array(w)
         return want
+
+    def _unseen_caps(self, dt: float) -> list:
+        """The actors' capsules an unseen camera keeps its clearance from: each grown by
+        one tick of its own actor's motion (the actors step after the cameras), |v| dt
+        + :data:`UNSEEN_MARGIN_MIN` (a standing actor's head turns), at most
+        :data:`STEP_ASIDE_MARGIN`.  (It was STEP_ASIDE_MARGIN round every actor: an
+        unseen extreme close-up 0.2 m from a standing face, film.clearance 0, was
+        pushed 6 % of the frame off its lines and never settled.)"""
+        out = []
+        for a in (getattr(self.world, "actors", {}) or {}).values():
+            v0, v1, v2 = np.asarray(getattr(a, "velocity", (0.0, 0.0, 0.0)),
+                                    dtype=float).tolist()
+            m = min(STEP_ASIDE_MARGIN,
+                    math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) * dt + UNSEEN_MARGIN_MIN)
+            for c in M.actor_capsules_f(a.feet, a.head()):
+                out.append(c[:6] + (c[6] + m,) + c[7:10] + (c[10] + m,))
+        return out

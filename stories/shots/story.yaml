@@ -34,21 +34,22 @@ actors:
   - {name: ana, position: [0, 0], heading: 0}
   - {name: ben, position: [-8, 4], heading: 0, params: {speed: 0.7}}
 
-# the film: the standing actor's sizes, each on the wide then the tele camera (cuts
-# between the two distances), the angles, then the walker (entries 20..: the
-# shots on the camera already live are servoed there, eased, while he walks)
+# the film: an establishing long shot, the standing actor's sizes, each on the wide
+# then the tele camera (cuts between the two distances), the angles, then the walker
+# (entries 21..: the shots on the camera already live are servoed there, eased, while
+# he walks)
 behaviours:
   - name: wide
     file: behaviours/gallery.hpts
     machine: Film
     args:
-      cams: [cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_walk, cam_walk, cam_walk_tele, cam_walk_tele, cam_walk, cam_walk]
-      subjects: [ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ben, ben, ben, ben, ben, ben]
-      sizes: [extreme_close, extreme_close, close, close, medium_close, medium_close, medium, medium, medium_long, medium_long, full, full, long, long, medium, medium, medium, medium, full, full, close, medium_close, medium, medium_long, full, long]
-      angles: [eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, high, high, low, low, high, low, eye, eye, eye, eye, eye, eye]
-      sides: [auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, left, left, left, left, left, left]
+      cams: [cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_walk, cam_walk, cam_walk_tele, cam_walk_tele, cam_walk, cam_walk]
+      subjects: [ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ben, ben, ben, ben, ben, ben]
+      sizes: [long, extreme_close, extreme_close, close, close, medium_close, medium_close, medium, medium, medium_long, medium_long, full, full, long, long, medium, medium, medium, medium, full, full, close, medium_close, medium, medium_long, full, long]
+      angles: [eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, high, high, low, low, low, high, eye, eye, eye, eye, eye, eye]
+      sides: [auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, left, left, left, left, left, left]
       hold: 2.0
-      walk_from: 20
+      walk_from: 21
   - name: stroll
     file: behaviours/gallery.hpts
     machine: StrollOnCue
@@ -56,5 +57,5 @@ behaviours:
     args: {a: [-8, 4], b: [20, 4]}
 
 resources:
-  - {name: viewpoint, initial: cam_wide}
+  - {name: viewpoint, initial: cam_tele}
   - {name: vision, per: actor}
