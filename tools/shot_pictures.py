@@ -4,12 +4,13 @@ renderer (``PYOPENGL_PLATFORM=egl`` on a machine without a display).
 
     PYOPENGL_PLATFORM=egl .venv/bin/python tools/shot_pictures.py [--out DIR]
 
-* ``shot()`` sizes and angles: the gallery story (``stories/shots/``) is run; each
+* ``shot()`` sizes and angles: the gallery film (``stories/shots/``) is run; each
   picture is its camera's view at the last tick its shot task was settled (done, image
-  error below 0.015 -- the frames ``tests/test_film_shots.py`` measures): the seven
-  sizes from ``cam_wide`` (``SIZE.png``), ``medium`` and ``full`` high and low
-  (``medium_high.png`` ...), and the walking actor in ``medium`` and ``full`` from
-  ``cam_walk`` (``walking_medium.png``, ``walking_full.png``);
+  error below 0.015) while the film showed it (the frames ``tests/test_film_shots.py``
+  measures): the seven sizes from ``cam_wide`` (``SIZE.png``), ``medium`` high and low
+  and ``full`` low from ``cam_wide``, ``full`` high from ``cam_tele``
+  (``medium_high.png`` ...), and the walking actor in ``medium`` from ``cam_walk_tele``
+  and ``full`` from ``cam_walk`` (``walking_medium.png``, ``walking_full.png``);
 * the dialogue story (``stories/dialogue/``): ``two_shot.png`` (``cam_two``'s opening
   two-shot, 2.5 s), ``over_shoulder.png`` (``cam_a``'s external reverse angle,
   ``over_shoulder(cam_a, jean, sara)``, 6 s), ``cut_to.png`` (a 3-frame strip of the
@@ -56,10 +57,11 @@ o = over_shoulder("cam_a", "jean", "sara", "full")
 
 def settled(rec, precision: float = 0.015) -> dict[tuple, int]:
     """(camera, size, angle) -> the last tick its shot was done with an image error
-    below ``precision`` (the state of the tick before: the recorded error is the
-    last step's)."""
+    below ``precision`` while its camera was the live one (what the film shows; the
+    state of the tick before: the recorded error is the last step's)."""
     best: dict[tuple, int] = {}
     for k in range(len(rec)):
+        live = rec.meta_at(k)["live_camera"]
         now: dict[str, tuple] = {}
         for key, t in rec.meta_at(k)["tasks"].items():
             if t["primitive"] == "shot" and t["status"] in ("running", "done"):
@@ -67,7 +69,7 @@ def settled(rec, precision: float = 0.015) -> dict[tuple, int]:
                 if t["agent"] not in now or started > now[t["agent"]][0]:
                     now[t["agent"]] = (started, t)
         for cam, (_s, t) in now.items():
-            if t["status"] == "done" and t["error"] < precision:
+            if cam == live and t["status"] == "done" and t["error"] < precision:
                 best[(cam, t["args"][1], t["args"][2])] = k - 1
     return best
 
@@ -115,10 +117,11 @@ def main(argv: list[str] | None = None) -> int:
         rp = Replay(g)
         wanted = {f"{s}.png": ("cam_wide", s, "eye") for s in (
             "extreme_close", "close", "medium_close", "medium", "medium_long", "full", "long")}
-        for size in ("medium", "full"):
-            for angle in ("high", "low"):
-                wanted[f"{size}_{angle}.png"] = ("cam_wide", size, angle)
-            wanted[f"walking_{size}.png"] = ("cam_walk", size, "eye")
+        for size, angle, cam in (("medium", "high", "cam_wide"), ("medium", "low", "cam_wide"),
+                                 ("full", "high", "cam_tele"), ("full", "low", "cam_wide")):
+            wanted[f"{size}_{angle}.png"] = (cam, size, angle)
+        wanted["walking_medium.png"] = ("cam_walk_tele", "medium", "eye")
+        wanted["walking_full.png"] = ("cam_walk", "full", "eye")
         for name, key in wanted.items():
             if key not in best:
                 print(f"shot_pictures: no settled frame of {key}", file=sys.stderr)
