@@ -150,6 +150,9 @@ class CameraAgent:
         self.world_twist = np.zeros(6)
         #: the film keys (story ``film:``): acceleration bounds and actor clearance
         self.accel, self.angular_accel, self.clearance = 2.0, 180.0, 0.5
+        #: the clearance this step keeps (:meth:`_film_motion`: less while a live camera
+        #: already inside it leaves it eased)
+        self.clear_now = 0.5
         #: the engine's one-slot holder of this tick's actor capsules, shared by its
         #: cameras (the actors do not move while the cameras step; emptied every tick);
         #: None: computed at every step
@@ -199,6 +202,9 @@ class CameraAgent:
         self.task, self.handle = task, handle
         before = self.camera.pose
         task.begin(self.camera, self.world, t)
+        if (self.live and t > 0 and self.camera.pose is before
+                and getattr(task, "kind", "") in EASED):
+            return  # the live camera, not placed: its eased steps keep the clearance
         # a placement (the task put the camera somewhere at once) keeps the clearance
         # too, and the solids' (a placement is recorded before the camera's next step)
         actors = getattr(self.world, "actors", {}) or {}
@@ -317,20 +323,23 @@ class CameraAgent:
         old = self.camera.pose if old is None else old
         boxes = solid_boxes(self.world)
         pose = keep_off_solids(old, pose, boxes, SOLID_CLEARANCE)
+        clearance = self.clearance
         if caps is None:
             caps = self._capsules()
-        if M.keep_clear_f(pose, caps, self.clearance) is pose:
+            # (this step's clearance: less for a live camera leaving it, _film_motion)
+            clearance = self.clear_now
+        if M.keep_clear_f(pose, caps, clearance) is pose:
             return pose
         for _ in range(4):
-            pose = keep_off_solids(old, M.keep_clear_f(pose, caps, self.clearance), boxes,
+            pose = keep_off_solids(old, M.keep_clear_f(pose, caps, clearance), boxes,
                                    SOLID_CLEARANCE)
-            if M.keep_clear_f(pose, caps, self.clearance) is pose:
+            if M.keep_clear_f(pose, caps, clearance) is pose:
                 return pose
         # no room for both (an actor standing up from a sofa into a camera behind it):
         # the actor's clearance first, out of the solids themselves (not their margin)
-        clear = M.keep_clear_f(pose, caps, self.clearance)
+        clear = M.keep_clear_f(pose, caps, clearance)
         pose = keep_off_solids(old, clear, boxes, 0.0)
-        return pose if M.keep_clear_f(pose, caps, self.clearance) is pose else old
+        return pose if M.keep_clear_f(pose, caps, clearance) is pose else old
 
     def _step_aside(self) -> None:
         if not (getattr(self.world, "actors", {}) or {}):
@@ -380,6 +389,7 @@ class CameraAgent:
         caps = self._capsules()
         old = self.camera.pose
         eased = self.live and getattr(self.task, "kind", "") in EASED
+        self.clear_now = self.clearance
         if want is old and not (eased and any(self.world_twist.tolist())):
             # the task stood (a settled shot) and the camera is still: nothing to ease
             # (the step below would give this pose and a zero twist, to 1e-16), unless
@@ -402,6 +412,14 @@ class CameraAgent:
                                                   goal=self.task.kind == "placement")
             # (the reached pose: the clearance itself -- the margin is the desired
             # pose's, reached eased; pushing the live camera by it would be a jump)
+            inside = M.clearance_of(old, caps)
+            if inside < self.clearance:
+                # a live camera already inside the clearance (placed there by the story,
+                # or given its task there) leaves it eased, toward the desired pose that
+                # keeps it, never coming closer than it was: a push to the clearance in
+                # one tick was a jump (67 m/s^2 for 10 cm)
+                self.clear_now = max(inside, 0.0)
+                return M.keep_clear_f(pose, caps, self.clear_now)
             return M.keep_clear_f(pose, caps, self.clearance)
         # (unseen: with the margin of one tick of the actors' motion, which comes after)
         want = (M.keep_clear_f(want, caps, self.clearance) if self.live

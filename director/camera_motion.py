@@ -188,6 +188,21 @@ def _capsule_f(a0: float, a1: float, a2: float, e0: float, e1: float, e2: float,
             0.5 * (abs(e0) + abs(e1) + abs(e2)) + r)
 
 
+def clearance_of(pose: np.ndarray, caps) -> float:
+    """The distance (m) from the pose's position to the nearest surface of capsules
+    given by :func:`float_capsules` (negative inside one): what :func:`keep_clear_f`
+    measures (the point's distance to the capsule's axis segment, less its radius)."""
+    p0, p1, p2 = pose[:3, 3].tolist()
+    best = math.inf
+    for a0, a1, a2, e0, e1, e2, r, *_rest in caps:
+        n = e0 * e0 + e1 * e1 + e2 * e2
+        s = 0.0 if n < 1e-12 else ((p0 - a0) * e0 + (p1 - a1) * e1 + (p2 - a2) * e2) / n
+        s = 0.0 if s < 0.0 else 1.0 if s > 1.0 else s
+        d0, d1, d2 = p0 - a0 - s * e0, p1 - a1 - s * e1, p2 - a2 - s * e2
+        best = min(best, math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - r)
+    return best
+
+
 def keep_clear(pose: np.ndarray, capsules, clearance: float) -> np.ndarray:
     """The pose moved out (radially from the nearest axis point) to ``clearance`` from
     every capsule's surface: a camera never comes closer to an actor.  (Plain float
@@ -248,6 +263,7 @@ def keep_clear_f(pose: np.ndarray, caps, clearance: float) -> np.ndarray:
 
 
 __all__ = ["ease_twist", "eased_pose", "twist_between", "twist_between_f", "advance",
-           "keep_clear", "keep_clear_f", "float_capsules", "actor_capsules", "actor_capsules_f",
+           "keep_clear", "keep_clear_f", "clearance_of", "float_capsules", "actor_capsules",
+           "actor_capsules_f",
            "DEFAULT_ACCEL",
            "DEFAULT_ANGULAR_ACCEL"]
