@@ -50,12 +50,29 @@ normalised image coordinates x = X/Z, y = Y/Z; the frame spans y in
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from director.world import ACTOR_FACES, H2W_R, look_at
+
+if TYPE_CHECKING:
+    from servo.humanoid.body import VisualPart
+    from servo.humanoid.model import Humanoid
+
+
+class Posed(Protocol):
+    """What the anthropometry reads of an actor: its configuration ``q``, the height
+    of its ground (m) and its eyes' world position (:class:`director.humanoid_agent.
+    HumanoidAgent` is one)."""
+
+    q: np.ndarray
+    ground: float
+
+    def head(self) -> np.ndarray: ...
 
 #: the order of sizes, tightest first (a "class" step is one index)
 SIZE_ORDER = ("extreme_close", "close", "medium_close", "medium", "medium_long", "full",
@@ -103,7 +120,7 @@ REST = {"skull": 1.787, "neck": 1.600, "eyes": 1.654, "soles": 0.0}
 FACE_FORWARD = 0.0
 
 
-def face_point(agent) -> np.ndarray:
+def face_point(agent: Any) -> np.ndarray:
     """World position of the face: the middle of the two eyeballs (the eyes frame with
     the eye joints at 0 -- the socket, fixed in the head -- moved :data:`FACE_FORWARD`
     forward, scaled with the actor).  Kept for the configuration's bits (every shot on a
@@ -137,7 +154,7 @@ def frame_span(size: Size) -> float:
 SPANS = {n: frame_span(s) for n, s in SIZES.items()}
 
 
-def size_of(name) -> Size:
+def size_of(name: object) -> Size:
     """The size called ``name`` (ValueError with the list otherwise)."""
     if not isinstance(name, str) or name not in SIZES:
         raise ValueError(f"unknown shot size {name!r}; sizes: {', '.join(SIZE_ORDER)}")
@@ -167,7 +184,7 @@ class Anthropometry:
     ``q`` (Pinocchio geometry placements) and maps them to the world with the agent's
     ``to_world`` (:data:`director.world.H2W_R` and the ground offset)."""
 
-    def __init__(self, humanoid):
+    def __init__(self, humanoid: Humanoid) -> None:
         from servo.humanoid.body import VisualPart, forward_kinematics, placement_of
 
         self.h = humanoid
@@ -245,7 +262,7 @@ class Anthropometry:
         self._frame_parts = [self._placement[p] for p in self._order + [self._notch_part]]
         self._parts_cache: dict[tuple, dict] = {}
 
-    def _frames(self, agent, q=None) -> dict:
+    def _frames(self, agent: Posed, q: np.ndarray | None = None) -> dict:
         """This configuration's entry (kept for the last few configurations, keyed on
         the configuration's and the ground's bits: every camera's shot on a subject asks
         for the same tick's): the world rotations ``R`` (k, 3, 3) and positions ``t``
@@ -272,7 +289,7 @@ class Anthropometry:
         self._parts_cache[key] = out
         return out
 
-    def _placed(self, agent, q=None) -> tuple:
+    def _placed(self, agent: Posed, q: np.ndarray | None = None) -> tuple:
         """This configuration's world vertices ``V`` (n, 3), normals ``N`` (n, 3),
         ``n.v`` per vertex of every part a point uses, and the entry of
         :meth:`_frames` -- read-only arrays, all in one matrix product."""
@@ -322,7 +339,8 @@ class Anthropometry:
         entry[name] = g
         return g
 
-    def part_world(self, agent, q=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    def part_world(self, agent: Posed, q: np.ndarray | None = None
+                   ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """World vertices and normals (n, 3) of every part used by a point, at
         configuration q (:class:`servo.humanoid.body.BodyPlacements`), read-only
         (:meth:`_placed`)."""
@@ -338,8 +356,9 @@ class Anthropometry:
                                  self.normals[self._notch_part] @ R.T)
         return {p: out[p] for p in self.verts}
 
-    def points(self, agent, cMw: np.ndarray | None = None, q=None,
-               names=None) -> dict[str, np.ndarray]:
+    def points(self, agent: Posed, cMw: np.ndarray | None = None,
+               q: np.ndarray | None = None,
+               names: Iterable[str] | None = None) -> dict[str, np.ndarray]:
         """World positions of the anthropometric points (``names``: only those; default
         all of :data:`POINTS`).  With a camera (``cMw``) the top / bottom points are the
         silhouette extremes seen by that camera among the vertices facing it (a vertex
@@ -401,12 +420,13 @@ def _image_x(v: np.ndarray, cMw: np.ndarray) -> np.ndarray:
     return pc[:, 0] / np.maximum(pc[:, 2], 1e-6)
 
 
-def _h2w(agent):
+def _h2w(agent: Posed) -> tuple[np.ndarray, np.ndarray]:
 
     return H2W_R, np.array([0.0, 0.0, agent.ground])
 
 
-def _part_table(humanoid, names) -> dict[str, tuple[str, tuple, int, np.ndarray]]:
+def _part_table(humanoid: Humanoid, names: Sequence[str]
+                ) -> dict[str, tuple[str, tuple, int, np.ndarray]]:
     """name -> (mesh path, mesh scale, parent joint id, placement 4x4) of the visual
     parts ``names`` of a humanoid: read from the URDF's visual model, kept on disk
     between runs (``~/.cache/director``, the file named after the URDF's bytes, the
@@ -479,7 +499,7 @@ def _cache_folder() -> Path | None:
 _VERTS: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
 
-def _part_vertices(part) -> tuple[np.ndarray, np.ndarray]:
+def _part_vertices(part: VisualPart) -> tuple[np.ndarray, np.ndarray]:
     """The vertices and vertex normals of a body part's mesh, decimated as the renderer draws it
     (:data:`director.world.ACTOR_FACES`), in the part's frame.  Kept in memory, and on
     disk between runs (:func:`_verts_cache_file`: trimesh's import and the decimation
@@ -497,12 +517,12 @@ def _part_vertices(part) -> tuple[np.ndarray, np.ndarray]:
         import trimesh
 
 
-        m = trimesh.load(part.mesh_path, force="mesh")
+        m: Any = trimesh.load(part.mesh_path, force="mesh")  # a Trimesh (force="mesh")
         m.apply_scale(np.asarray(part.mesh_scale, dtype=float))
         if len(m.faces) > ACTOR_FACES:
             m = m.simplify_quadric_decimation(face_count=ACTOR_FACES)
-        _VERTS[key] = (np.asarray(m.vertices, dtype=float).copy(),
-                       np.asarray(m.vertex_normals, dtype=float).copy())
+        _VERTS[key] = (np.asarray(m.vertices, dtype=np.float64).copy(),
+                       np.asarray(m.vertex_normals, dtype=np.float64).copy())
         if path is not None:
             _write_verts(path, *_VERTS[key])
     return _VERTS[key]
@@ -549,7 +569,7 @@ def _write_verts(path: Path, vertices: np.ndarray, normals: np.ndarray) -> None:
 _ANTHRO: dict[int, Anthropometry] = {}
 
 
-def anthropometry(humanoid) -> Anthropometry:
+def anthropometry(humanoid: Humanoid) -> Anthropometry:
     """The (cached) :class:`Anthropometry` of a humanoid model."""
     a = _ANTHRO.get(id(humanoid))
     if a is None or a.h is not humanoid:
@@ -591,7 +611,8 @@ def shot_placement(top_w: np.ndarray, bottom_w: np.ndarray, facing: np.ndarray,
     return framing_pose(eye, mid, mid_line, x_line)
 
 
-def framing_pose(eye, mid, mid_y: float, x: float = 0.0) -> np.ndarray:
+def framing_pose(eye: Sequence[float] | np.ndarray, mid: Sequence[float] | np.ndarray,
+                 mid_y: float, x: float = 0.0) -> np.ndarray:
     """The level pose at ``eye`` that sees the point ``mid`` at normalised image
     coordinates (``x``, ``mid_y``): look at it (Annex A), then tilt by atan(mid_y) (a
     point to show below the centre makes the camera look up) and pan by atan(x)."""
@@ -607,7 +628,8 @@ def framing_pose(eye, mid, mid_y: float, x: float = 0.0) -> np.ndarray:
     return out
 
 
-def line_side(a_xy, b_xy, c_xy) -> float:
+def line_side(a_xy: Sequence[float] | np.ndarray, b_xy: Sequence[float] | np.ndarray,
+              c_xy: Sequence[float] | np.ndarray) -> float:
     """Side of point c with respect to the oriented line a -> b (the line of interest
     / action, 180-degree rule): +1 left, -1 right, 0 on it (within 1e-9)."""
     a, b, c = (np.asarray(v, float)[:2] for v in (a_xy, b_xy, c_xy))
@@ -615,7 +637,7 @@ def line_side(a_xy, b_xy, c_xy) -> float:
     return 0.0 if abs(cr) < 1e-9 else math.copysign(1.0, cr)
 
 
-def rest_heights(humanoid=None) -> dict[str, float]:
+def rest_heights(humanoid: Humanoid | None = None) -> dict[str, float]:
     """Measure :data:`REST`: the points' heights above the soles, standing at rest."""
     from servo.humanoid.model import load_humanoid
 
@@ -626,7 +648,7 @@ def rest_heights(humanoid=None) -> dict[str, float]:
         q = h.q_neutral.copy()
         ground = 0.0
 
-        def head(self):
+        def head(self) -> np.ndarray:
 
             return H2W_R @ h.eyes_pose(self.q)[:3, 3]
 
