@@ -38,6 +38,8 @@ Units: keys in metres (any dimension ≥ 1), time in seconds.
 
 from __future__ import annotations
 
+import math
+from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -49,6 +51,15 @@ HERMITE = np.array(
 """Hermite basis matrix of thesis eq C.1 (rows: u³, u², u, 1)."""
 
 _ARC_SAMPLES = 256
+
+
+def _clip01(x: float) -> float:
+    """``float(np.clip(x, 0.0, 1.0))`` of a float in plain float arithmetic: the same
+    value (-0.0 and NaN kept, as numpy keeps them), without its ~5 us of call machinery."""
+    if x != x:
+        return x
+    x = 0.0 if x < 0.0 else x
+    return 1.0 if x > 1.0 else x
 
 
 def _per_key(value, n_keys: int, name: str) -> np.ndarray:
@@ -136,6 +147,10 @@ class TCBSpline:
             [pts[:n_seg], seg_end, self._dd[:n_seg], np.roll(self._ds, -1, axis=0)[:n_seg]], axis=1
         )
         self._coef = np.einsum("ij,sjd->sid", HERMITE, geo)
+        #: the coefficients and knots as float lists (:meth:`point`) of a curve in 3-D
+        #: (einsum sums the four terms of a 1-D curve in another order: numpy decides)
+        self._coef_f = self._coef.tolist() if pts.shape[1] == 3 else None
+        self._knots_f = self._knots.tolist()
         self._build_arclength()
 
     # --------------------------------------------------------------- construction
@@ -173,6 +188,10 @@ class TCBSpline:
         steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
         self._arc_s = s
         self._arc_len = np.concatenate([[0.0], np.cumsum(steps)])
+        # the table as float lists for :meth:`_parameter_at_length_f` (numpy's interp
+        # of one value), when its lengths strictly increase (else np.interp decides)
+        self._arc_f = (self._arc_len.tolist(), s.tolist()) if bool(
+            np.all(steps > 0.0)) else None
 
     # ----------------------------------------------------------------- queries
     @property
@@ -204,8 +223,34 @@ class TCBSpline:
         u = (s - self._knots[seg]) / width
         return seg, u
 
+    def point(self, s: float) -> list[float]:
+        """The point at one global parameter ``s`` (clamped to [0, 1]) as floats: what
+        :meth:`evaluate` gives, in plain float arithmetic -- the same operations in the
+        same order (the segment by bisection as ``searchsorted(side="right") - 1``,
+        ``u = (s - knot) / width``, ``u**3``, ``u*u`` as numpy's square, and
+        einsum's sum ``0 + b0 c0 + b1 c1 + b2 c2 + b3 c3``), so the same bits
+        (tests/test_servo_spline.py compares them); a curve in 3-D (numpy's path
+        otherwise)."""
+        if self._coef_f is None:
+            return self.evaluate(np.float64(s)).tolist()
+        s = float(s)
+        if not math.isfinite(s):
+            raise ValueError("spline parameter must be finite")
+        s = _clip01(s)
+        k = self._knots_f
+        seg = bisect_right(k, s) - 1
+        last = len(self._coef_f) - 1
+        seg = 0 if seg < 0 else last if seg > last else seg
+        u = (s - k[seg]) / (k[seg + 1] - k[seg])
+        b0, b1 = u**3, u * u
+        c0, c1, c2, c3 = self._coef_f[seg]
+        return [0.0 + b0 * c0[d] + b1 * c1[d] + u * c2[d] + 1.0 * c3[d]
+                for d in range(len(c0))]
+
     def evaluate(self, s) -> np.ndarray:
         """Point(s) at global parameter s ∈ [0, 1] (clamped); eq C.1 on the right segment."""
+        if type(s) is float and self._coef_f is not None:  # one parameter: the same bits
+            return np.array(self.point(s))
         s_arr = np.asarray(s, dtype=float)
         if not np.all(np.isfinite(s_arr)):
             raise ValueError("spline parameter must be finite")
@@ -230,8 +275,34 @@ class TCBSpline:
 
     def parameter_at_length(self, length) -> np.ndarray | float:
         """Inverse of :meth:`arclength`: the parameter s where the arc length equals ``length``."""
+        if type(length) is float and self._arc_f is not None:
+            return self._parameter_at_length_f(length)
         out = np.interp(np.asarray(length, dtype=float), self._arc_len, self._arc_s)
         return float(out) if np.ndim(out) == 0 else out
+
+    def _parameter_at_length_f(self, x: float) -> float:
+        """``np.interp(x, arc_len, arc_s)`` of one float on strictly increasing lengths,
+        as numpy computes it (``arr_interp``: the left / right values outside, the
+        table's value on a sample or the last one, else ``slope * (x - x_j) + y_j``
+        with ``slope = (y_j+1 - y_j) / (x_j+1 - x_j)``, the other end when that is NaN)."""
+        xs, ys = self._arc_f
+        if x != x:
+            return x
+        n = len(xs)
+        j = bisect_right(xs, x) - 1
+        if j < 0:
+            return ys[0]
+        if j >= n - 1:
+            return ys[-1]
+        if xs[j] == x:
+            return ys[j]
+        slope = (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j])
+        out = slope * (x - xs[j]) + ys[j]
+        if out != out:
+            out = slope * (x - xs[j + 1]) + ys[j + 1]
+            if out != out and ys[j] == ys[j + 1]:
+                out = ys[j]
+        return out
 
 
 # ------------------------------------------------------------------- timing
@@ -240,7 +311,7 @@ class Linear:
     """Linear reparametrisation u = τ (Annex C: t = n / N)."""
 
     def __call__(self, tau: float) -> float:
-        return float(np.clip(tau, 0.0, 1.0))
+        return _clip01(float(tau))
 
     def rate(self, tau: float) -> float:
         return 1.0 if 0.0 <= tau <= 1.0 else 0.0
@@ -269,7 +340,7 @@ class EaseInOut:
 
     def __call__(self, tau: float) -> float:
         a, b, v = self.ease_in, self.ease_out, self._vmax
-        tau = float(np.clip(tau, 0.0, 1.0))
+        tau = _clip01(float(tau))
         if tau < a:
             return 0.5 * v * tau * tau / a
         if tau <= 1.0 - b:
@@ -325,7 +396,7 @@ class SplineTravel:
 
     def progress(self, t: float) -> float:
         """τ(t) ∈ [0, 1]."""
-        return float(np.clip(self._tau0 + (t - self._t0) * self._rate, 0.0, 1.0))
+        return _clip01(float(self._tau0 + (t - self._t0) * self._rate))
 
     def set_duration(self, duration: float, t_now: float) -> None:
         """Make the whole travel last ``duration`` s (counted from its start) from ``t_now`` on.
@@ -351,7 +422,11 @@ class SplineTravel:
 
     def position(self, t: float) -> np.ndarray:
         """Point on the curve at time t (m)."""
-        return self.spline.evaluate(self._s_of_u(self.timing(self.progress(t))))
+        return np.array(self.position_f(t))
+
+    def position_f(self, t: float) -> list[float]:
+        """:meth:`position` as floats (the same bits: :meth:`TCBSpline.point`)."""
+        return self.spline.point(self._s_of_u(self.timing(self.progress(t))))
 
     def velocity(self, t: float) -> np.ndarray:
         """d position / dt at time t (m/s); zero before the start and after the end."""

@@ -127,3 +127,32 @@ def test_bad_travel_times_are_refused():
         SplineTravel(TCBSpline(KEYS), 0.0)
     with pytest.raises(ValueError):
         EaseInOut(0.7, 0.6)
+
+
+def test_one_parameter_float_path_has_numpys_bits():
+    """evaluate / point of one float, parameter_at_length of one float and the timings
+    run in plain float arithmetic: the same bits as numpy's array path (einsum,
+    np.interp, np.clip) on random 3-D curves, at the knots, the ends and outside."""
+    rng = np.random.default_rng(7)
+    for trial in range(40):
+        keys = rng.normal(size=(int(rng.integers(2, 7)), 3)) * rng.choice([0.01, 1.0, 50.0])
+        kw = ({"tension": float(rng.uniform(-1, 1)), "continuity": float(rng.uniform(-1, 1)),
+               "bias": float(rng.uniform(-1, 1))} if trial % 2 else {})
+        sp = TCBSpline(keys, **kw)
+        ss = np.concatenate([rng.random(60), sp.knots, [0.0, -0.0, 1.0, -0.3, 1.7]])
+        ref = sp.evaluate(ss)  # the array path
+        for s, want in zip(ss.tolist(), ref):
+            assert sp.evaluate(s).tobytes() == want.tobytes()
+            assert np.array(sp.point(s)).tobytes() == want.tobytes()
+        lengths = np.concatenate([rng.uniform(-0.1, 1.1 * sp.length, 60), [0.0, sp.length]])
+        ref = sp.parameter_at_length(lengths)
+        for x, want in zip(lengths.tolist(), ref):
+            assert np.float64(sp.parameter_at_length(x)).tobytes() == want.tobytes()
+    for timing in (Linear(), EaseInOut()):
+        for tau in (-0.0, 0.0, -1e-300, 1e-300, 0.3, 0.7, 1.0, 1.0 + 1e-16, 2.0, float("nan")):
+            clipped = np.clip(np.float64(tau), 0.0, 1.0)
+            assert np.float64(Linear()(tau)).tobytes() == clipped.tobytes()
+            assert np.isnan(timing(tau)) == np.isnan(tau)
+    travel = SplineTravel(TCBSpline(KEYS), 2.0, EaseInOut(), start_time=1.0)
+    for t in np.arange(0.0, 3.2, 0.04).tolist():
+        assert travel.position(t).tolist() == travel.position_f(t)
