@@ -280,7 +280,7 @@ class ShotQuality:
             view = self._view(c, pose, P, ni)
             if own:
                 self._views[cam] = (key, view)
-        eye, inside, open_, bbox, expected, size = view
+        eye, inside, open_, bbox, expected, size, first_open = view
         others = self._other_spheres(ni)
         if others is None:
             n_vis = len(open_)
@@ -295,7 +295,8 @@ class ShotQuality:
                 n_vis = sum(1 for p in open_ if not segment_near_spheres(eye, p, near))
             else:
                 n_vis = len(open_)
-        pred = self._predicted(ag, names[0], P[0], eye, others, ni) if inside[0] else 0.0
+        pred = (self._predicted(ag, names[0], P[0], eye, others, ni, first_open)
+                if inside[0] else 0.0)
         visible = float(n_vis / max(1, expected))
         return np.array([visible, size, err, pred])
 
@@ -304,7 +305,8 @@ class ShotQuality:
         but for the other actors: (eye, which points are in the frame, those in the
         frame not hidden by a solid, the bounding box of the segments tested -- the eye
         and the points in the frame, 1e-9 m wider --, the number of points the shot
-        shows, the on-screen size)."""
+        shows, the on-screen size, whether the first point is in the frame and not
+        hidden by a solid)."""
         # (plain float arithmetic on the few points: a numpy call costs a microsecond)
         (r00, r01, r02, e0), (r10, r11, r12, e1), (r20, r21, r22, e2), _ = pose.tolist()
         eye = [e0, e1, e2]
@@ -341,7 +343,8 @@ class ShotQuality:
         boxes = [b for b in self._solid_floats(ni) if b[3] >= lo0 and b[0] <= hi0
                  and b[4] >= lo1 and b[1] <= hi1 and b[5] >= lo2 and b[2] <= hi2]
         open_ = []  # the points in the frame that no solid hides
-        for p, ok in zip(P, inside):
+        first_open = False
+        for i, (p, ok) in enumerate(zip(P, inside)):
             if not ok:
                 continue
             if boxes:
@@ -349,17 +352,23 @@ class ShotQuality:
                 if any(segment_hits_box(eye, d, b) for b in boxes):
                     continue
             open_.append(p)
+            first_open = first_open or i == 0
         # the points the shot shows: those in the frame, and always each actor's eyes
         # (and an object's centre): a close-up leaves the legs out of frame by design
         expected = sum(inside) + sum(1 for r in self._key_rows(list(ni)) if not inside[r])
         size = float((max(vs) - min(vs)) / H) if len(vs) > 1 else 0.0
-        return (eye, inside, open_, (lo0, lo1, lo2, hi0, hi1, hi2), expected, size)
+        return (eye, inside, open_, (lo0, lo1, lo2, hi0, hi1, hi2), expected, size,
+                first_open)
 
-    def _predicted(self, ag, subject: str, key, eye, others, ignore: tuple) -> float:
+    def _predicted(self, ag, subject: str, key, eye, others, ignore: tuple,
+                   open_now: bool) -> float:
         """The predicted occlusion risk of the subject's first point ``key`` (module
         docstring): 0 when it is hidden now (the visible fraction tells) or nothing is
         predicted to hide it within :data:`PREDICT_S`; the ticks ahead are kept in
-        :attr:`ahead` for the event's reason."""
+        :attr:`ahead` for the event's reason.  ``open_now``: no solid hides it now
+        (:meth:`_view`'s test of the same segment against every box that can cross it:
+        a box apart from the segment's bounding box by more than 1e-9 m on an axis
+        gives the slab test an empty or out-of-segment interval on that axis)."""
         self.ahead = None
         if others is None:
             spheres = []
@@ -367,10 +376,9 @@ class ShotQuality:
             if segment_near_spheres(eye, key, others[0]):
                 return 0.0  # hidden now
             spheres = others[1]
+        if not open_now:
+            return 0.0  # hidden by a solid now
         boxes = self._solid_floats(ignore)
-        d = (key[0] - eye[0], key[1] - eye[1], key[2] - eye[2])
-        if any(segment_hits_box(eye, d, b) for b in boxes):
-            return 0.0
         dt = self.dt if self.dt > 0 else 0.04
         n = max(1, int(round(PREDICT_S / dt)))
         sv = self._velocity.get(subject, (0.0, 0.0, 0.0))
