@@ -56,27 +56,60 @@ SOLID_CLEARANCE = 0.2
 SOLID_JUMP = 0.5
 
 
-def solid_boxes(world) -> list[tuple]:
+def solid_boxes(world) -> tuple[tuple[float, ...], ...]:
     """The world's solids as float boxes ``(lo0, lo1, lo2, hi0, hi1, hi2)`` (their
     world AABBs): the visible objects that are not actors, not flat quads (floors,
-    panels, text) and not graspable props (carried by the actors).  Built once a
-    tick (kept on the world with its time: the objects move between ticks)."""
+    panels, text) and not graspable props (carried by the actors).  Looked up once a
+    tick (kept on the world with its time: the objects move between ticks); the floats
+    are rebuilt only when an object's box changed (a :class:`director.world.SceneObject`
+    keeps its AABB object while it does not move), so a tick with the solids where they
+    were returns the same tuple (and :func:`keep_off_solids` its grown boxes)."""
     t = getattr(world, "time", None)
     got = getattr(world, "_camera_solids", None)
     if got is not None and got[0] == t:
         return got[1]
     from director.world import Quad
 
-    out = []
+    now = []
     for o in (getattr(world, "objects", {}) or {}).values():
         if (not o.visible or o.kind == "actor" or isinstance(o.shape, Quad)
                 or (o.info or {}).get("graspable")):
             continue
-        b = o.aabb()
-        lo, hi = b.lo.tolist(), b.hi.tolist()
-        out.append((lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]))
-    world._camera_solids = (t, out)
+        now.append(o.aabb())
+    if got is not None and len(got[2]) == len(now) and all(
+            a is b for a, b in zip(got[2], now)):
+        out = got[1]
+    else:
+        rows = []
+        for b in now:
+            lo, hi = b.lo.tolist(), b.hi.tolist()
+            rows.append((lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]))
+        out = tuple(rows)
+    world._camera_solids = (t, out, now)
     return out
+
+
+#: the boxes of the last few (solid_boxes tuple, clearance) grown by the clearance
+_GROWN: dict[tuple[int, float], tuple] = {}
+
+
+def _grown(boxes, clearance: float) -> list | tuple:
+    """``boxes`` grown by ``clearance`` on every side (the same subtractions and
+    additions as the test itself), kept for a :func:`solid_boxes` tuple (immutable: the
+    same object is the same boxes)."""
+    if type(boxes) is not tuple:
+        return [(b[0] - clearance, b[1] - clearance, b[2] - clearance,
+                 b[3] + clearance, b[4] + clearance, b[5] + clearance) for b in boxes]
+    key = (id(boxes), clearance)
+    got = _GROWN.get(key)
+    if got is not None and got[0] is boxes:
+        return got[1]
+    grown = tuple((b[0] - clearance, b[1] - clearance, b[2] - clearance,
+                   b[3] + clearance, b[4] + clearance, b[5] + clearance) for b in boxes)
+    if len(_GROWN) >= 8:
+        _GROWN.pop(next(iter(_GROWN)))
+    _GROWN[key] = (boxes, grown)
+    return grown
 
 
 def keep_off_solids(old: np.ndarray, pose: np.ndarray, boxes, clearance: float
@@ -94,13 +127,14 @@ def keep_off_solids(old: np.ndarray, pose: np.ndarray, boxes, clearance: float
     fwd = pose[:3, 2].tolist()  # the optical axis (z forward)
     jump = math.dist(p, p0) > SOLID_JUMP
     moved = False
+    grown = _grown(boxes, clearance)
     for _ in range(3):
         again = False
-        for b in boxes:
-            lo = (b[0] - clearance, b[1] - clearance, b[2] - clearance)
-            hi = (b[3] + clearance, b[4] + clearance, b[5] + clearance)
-            if not (lo[0] < p[0] < hi[0] and lo[1] < p[1] < hi[1] and lo[2] < p[2] < hi[2]):
+        for box in grown:
+            if not (box[0] < p[0] < box[3] and box[1] < p[1] < box[4]
+                    and box[2] < p[2] < box[5]):
                 continue
+            lo, hi = box[:3], box[3:]
             axis, to, best = -1, 0.0, -1.0
             if not jump:  # the face crossed: the last slab entered on the way
                 for k in range(3):

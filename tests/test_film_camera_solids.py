@@ -107,5 +107,24 @@ def test_the_solids_are_the_visible_non_actor_volumes():
         # zones or the glasses the actors carry
         assert len(boxes) == 43, (len(boxes), names)
         assert solid_boxes(w) is boxes  # once a tick
+        # the next tick, nothing moved: the same boxes (and their grown ones kept)
+        w.time += 0.04
+        assert solid_boxes(w) is boxes
+        # a solid moved: new boxes, that one's shifted, and the push sees it
+        name = next(n for n, o in w.objects.items() if o.visible and o.kind == "box")
+        i = list(boxes).index(tuple(w.objects[name].aabb().lo.tolist()
+                                           + w.objects[name].aabb().hi.tolist()))
+        w.objects[name].pose[0, 3] += 1.0
+        w.time += 0.04
+        moved = solid_boxes(w)
+        assert moved is not boxes and len(moved) == len(boxes)
+        assert moved[i][0] == pytest.approx(boxes[i][0] + 1.0)
+        assert moved[i][3] == pytest.approx(boxes[i][3] + 1.0)
+        assert [b for k, b in enumerate(moved) if k != i] == [
+            b for k, b in enumerate(boxes) if k != i]
+        lo0, lo1, lo2, hi0, hi1, hi2 = moved[i]
+        inside = np.eye(4)
+        inside[:3, 3] = (0.5 * (lo0 + hi0), 0.5 * (lo1 + hi1), 0.5 * (lo2 + hi2))
+        assert keep_off_solids(inside, inside, moved, SOLID_CLEARANCE) is not inside
     finally:
         w.close()
