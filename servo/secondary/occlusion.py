@@ -615,6 +615,25 @@ def segment_near_spheres(a, b, spheres) -> bool:
     return False
 
 
+def _min4(a: float, b: float, c: float, d: float) -> float:
+    """``min((a, b, c, d))`` of floats without the tuple: a later value replaces the
+    kept one only when strictly smaller (builtin min's rule)."""
+    if b < a:
+        a = b
+    if c < a:
+        a = c
+    return d if d < a else a
+
+
+def _max4(a: float, b: float, c: float, d: float) -> float:
+    """``max((a, b, c, d))`` of floats (builtin max's rule: strictly greater replaces)."""
+    if b > a:
+        a = b
+    if c > a:
+        a = c
+    return d if d > a else a
+
+
 def ticks_to_occlusion_few(camera, camera_velocity, target, target_velocity, dt: float,
                            horizon: int, spheres=(), boxes=(), step: int = 1
                            ) -> int | None:
@@ -633,23 +652,24 @@ def ticks_to_occlusion_few(camera, camera_velocity, target, target_velocity, dt:
     p0, p1, p2 = target
     w0, w1, w2 = target_velocity
     T = horizon * dt
-    # the swept box of the line of sight (the four ends, now and at the horizon)
-    xs = (c0, c0 + T * u0, p0, p0 + T * w0)
-    ys = (c1, c1 + T * u1, p1, p1 + T * w1)
-    zs = (c2, c2 + T * u2, p2, p2 + T * w2)
-    lo = (min(xs), min(ys), min(zs))
-    hi = (max(xs), max(ys), max(zs))
+    # the swept box of the line of sight (the four ends, now and at the horizon): the
+    # min / max of each axis's four values as builtin min / max take them (the first
+    # of equals kept)
+    lo0, lo1, lo2 = _min4(c0, c0 + T * u0, p0, p0 + T * w0), _min4(
+        c1, c1 + T * u1, p1, p1 + T * w1), _min4(c2, c2 + T * u2, p2, p2 + T * w2)
+    hi0, hi1, hi2 = _max4(c0, c0 + T * u0, p0, p0 + T * w0), _max4(
+        c1, c1 + T * u1, p1, p1 + T * w1), _max4(c2, c2 + T * u2, p2, p2 + T * w2)
     near = []
     for s in spheres:
         r, (v0, v1, v2) = s[3], s[4:7]
-        if (min(s[0], s[0] + T * v0) - r <= hi[0] and max(s[0], s[0] + T * v0) + r >= lo[0]
-                and min(s[1], s[1] + T * v1) - r <= hi[1]
-                and max(s[1], s[1] + T * v1) + r >= lo[1]
-                and min(s[2], s[2] + T * v2) - r <= hi[2]
-                and max(s[2], s[2] + T * v2) + r >= lo[2]):
+        if (min(s[0], s[0] + T * v0) - r <= hi0 and max(s[0], s[0] + T * v0) + r >= lo0
+                and min(s[1], s[1] + T * v1) - r <= hi1
+                and max(s[1], s[1] + T * v1) + r >= lo1
+                and min(s[2], s[2] + T * v2) - r <= hi2
+                and max(s[2], s[2] + T * v2) + r >= lo2):
             near.append(s)
-    bx = [b for b in boxes if b[3] >= lo[0] and b[0] <= hi[0] and b[4] >= lo[1]
-          and b[1] <= hi[1] and b[5] >= lo[2] and b[2] <= hi[2]]
+    bx = [b for b in boxes if b[3] >= lo0 and b[0] <= hi0 and b[4] >= lo1
+          and b[1] <= hi1 and b[5] >= lo2 and b[2] <= hi2]
     if not near and not bx:
         return None
     for k in range(max(1, int(step)), int(horizon) + 1, max(1, int(step))):
