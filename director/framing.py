@@ -311,31 +311,31 @@ class Anthropometry:
 
     def _group(self, entry: dict, name: str) -> tuple:
         """(V, N, n.v) of the vertices of point ``name``'s parts (the skull: the head;
-        the soles: both feet), placed alone unless every part already is."""
+        the soles: both feet), placed alone -- always by this product, even when
+        :meth:`_placed` placed every part: OpenBLAS's kernels give a row of a product
+        other bits for some row counts (3 of 300 random (n, 3) @ (3, 3) products here
+        differ from the same rows multiplied alone), so a slice of the whole would make
+        the points depend on whether :meth:`part_world` ran first."""
         g = entry.get(name)
         if g is not None:
             return g
         a, b = self._slices[name]
-        full = entry.get("all")
-        if full is not None:
-            g = (full[0][a:b], full[1][a:b], full[2][a:b])
+        vn, (i0, i1), take, runs = self._group_data[name]
+        m = b - a
+        if i1 - i0 == 1:
+            W = vn @ entry["R"][i0].T
         else:
-            vn, (i0, i1), take, runs = self._group_data[name]
-            m = b - a
-            if i1 - i0 == 1:
-                W = vn @ entry["R"][i0].T
-            else:
-                R = entry["R"][i0:i1]
-                W = (vn @ R.transpose(2, 0, 1).reshape(3, -1)).reshape(-1)[take]
-                W = W.reshape(2 * m, 3)
-            V, N = W[:m], W[m:]
-            t = entry["t"]
-            for r0, r1, k in runs:  # each part's rows moved by its own translation
-                V[r0:r1] += t[i0 + k]
-            nv = np.einsum("ij,ij->i", N, V)
-            for arr in (V, N, nv):
-                arr.flags.writeable = False
-            g = (V, N, nv)
+            R = entry["R"][i0:i1]
+            W = (vn @ R.transpose(2, 0, 1).reshape(3, -1)).reshape(-1)[take]
+            W = W.reshape(2 * m, 3)
+        V, N = W[:m], W[m:]
+        t = entry["t"]
+        for r0, r1, k in runs:  # each part's rows moved by its own translation
+            V[r0:r1] += t[i0 + k]
+        nv = np.einsum("ij,ij->i", N, V)
+        for arr in (V, N, nv):
+            arr.flags.writeable = False
+        g = (V, N, nv)
         entry[name] = g
         return g
 
