@@ -25,7 +25,7 @@ import numpy as np
 from director import camera_motion as M
 from director.shots.base import DONE, CameraTask
 from director.shots.blend import blend_pose
-from director.world import Camera, World
+from director.world import Camera, Quad, World
 
 if TYPE_CHECKING:
     from director.shots.blend import Blend
@@ -68,8 +68,6 @@ def solid_boxes(world) -> tuple[tuple[float, ...], ...]:
     got = getattr(world, "_camera_solids", None)
     if got is not None and got[0] == t:
         return got[1]
-    from director.world import Quad
-
     now = []
     for o in (getattr(world, "objects", {}) or {}).values():
         if (not o.visible or o.kind == "actor" or isinstance(o.shape, Quad)

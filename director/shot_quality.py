@@ -107,18 +107,26 @@ class ShotQuality:
         self._views: dict[str, tuple] = {}
         self._box_version = 0  # +1 whenever a solid's box changes (:meth:`_refresh`)
         self._signal_keys: dict[str, str] = {}  # camera -> its signal's name
+        self._rows_of: dict[tuple, list[int]] = {}  # subjects -> their first points' rows
 
     def subjects(self, cam: str) -> list[str]:
+        """The subjects of camera ``cam``'s task (actors, or an object): those its shot
+        measures."""
+        return list(self._subject_names(cam))
+
+    def _subject_names(self, cam: str) -> tuple:
+        """:meth:`subjects` as a tuple, kept while the camera's handle, task, the
+        handle's arguments and the world's objects are the same."""
         ag = self.cameras[cam]
         handle, task = ag.handle, ag.task
         if handle is None or task is None:
-            return []
+            return ()
         args = self.bridge.args.get(id(handle), [])
         objs = self.world.objects
         got = self._subjects.get(cam)
         if (got is not None and got[0] is handle and got[1] is task and got[2] is args
                 and got[3] is objs and got[4] == len(objs)):
-            return list(got[5])
+            return got[5]
         names = [a for a in args if isinstance(a, str) and (
             a in self.actors or (a in objs and objs[a].kind != "actor"))]
         kind = getattr(task, "kind", "")
@@ -127,7 +135,7 @@ class ShotQuality:
         elif kind != "two_shot":  # (a two_shot's or group_shot's: every actor of it)
             names = names[:1]
         self._subjects[cam] = (handle, task, args, objs, len(objs), tuple(names))
-        return names
+        return tuple(names)
 
     def _points(self, name: str) -> np.ndarray:
         """The sample points of a subject (module docstring), once a refresh."""
@@ -157,6 +165,12 @@ class ShotQuality:
         """(the sample points of :meth:`_points` as float lists, their bytes), once a
         refresh (an object's kept with its points)."""
         got = self._plists.get(name)
+        if got is None and name in self.actors and name not in self._pts:
+            # an actor's: the float lists first (what tolist() gives of its array)
+            f0, f1, f2 = self._feet[name].tolist()
+            P = [self._head[name].tolist()] + [[f0, f1, f2 + h] for h in BODY_HEIGHTS]
+            arr = self._pts[name] = np.array(P)
+            got = self._plists[name] = (P, arr.tobytes())
         if got is None:
             arr = self._points(name)
             kept = self._obj_plists.get(name)
@@ -169,11 +183,18 @@ class ShotQuality:
             self._plists[name] = got
         return got
 
-    def _key_rows(self, names: list[str]) -> list[int]:
+    def _key_rows(self, names: tuple) -> list[int]:
+        """The row of each subject's first point (its eyes, an object's centre) among
+        the subjects' points (kept per subject list: an actor's and an object's counts
+        do not change)."""
+        got = self._rows_of.get(names)
+        if got is not None:
+            return got
         rows, k = [], 0
         for n in names:
             rows.append(k)
             k += 1 + (len(BODY_HEIGHTS) if n in self.actors else 4)
+        self._rows_of[names] = rows
         return rows
 
     def _refresh(self) -> None:
@@ -258,7 +279,7 @@ class ShotQuality:
         ag = self.cameras[cam]
         err = float(ag.task.report.error) if ag.task is not None else 0.0
         own = names is None and pose is None  # the camera's own shot: its view is kept
-        names = self.subjects(cam) if names is None else names
+        names = self._subject_names(cam) if names is None else names
         if not names:
             return np.array([-1.0, 0.0, err, 0.0])
         c = ag.camera
@@ -355,7 +376,7 @@ class ShotQuality:
             first_open = first_open or i == 0
         # the points the shot shows: those in the frame, and always each actor's eyes
         # (and an object's centre): a close-up leaves the legs out of frame by design
-        expected = sum(inside) + sum(1 for r in self._key_rows(list(ni)) if not inside[r])
+        expected = sum(inside) + sum(1 for r in self._key_rows(ni) if not inside[r])
         size = float((max(vs) - min(vs)) / H) if len(vs) > 1 else 0.0
         return (eye, inside, open_, (lo0, lo1, lo2, hi0, hi1, hi2), expected, size,
                 first_open)
