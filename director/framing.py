@@ -267,7 +267,8 @@ class Anthropometry:
         the configuration's and the ground's bits: every camera's shot on a subject asks
         for the same tick's): the world rotations ``R`` (k, 3, 3) and positions ``t``
         (k, 3) of the parts a point uses (``oMi[parent] * placement``, Pinocchio's own
-        ``updateGeometryPlacements`` product), the neck's ``notch``; the vertices are
+        ``updateGeometryPlacements`` product), the collar's (the neck's notch placed
+        from it on demand, :meth:`_notch`); the vertices are
         placed on demand, a point's parts only (:meth:`_group`) or all of them
         (:meth:`_placed`), and kept in the entry with results derived from them."""
         q = agent.q if q is None else q
@@ -281,13 +282,22 @@ class Anthropometry:
         R_h2w, off = _h2w(agent)
         R = R_h2w @ M[:, :3, :3]  # (k + 1, 3, 3) world rotations of the parts
         t = M[:, :3, 3] @ R_h2w.T + off  # (k + 1, 3)
-        notch = R[-1] @ self._notch_local + t[-1]
-        notch.flags.writeable = False
-        out = {"R": R[:-1], "t": t[:-1], "notch": notch}
+        # (the neck's notch is placed when a point asks for it: :meth:`_notch`)
+        out = {"R": R[:-1], "t": t[:-1], "collar": (R[-1], t[-1])}
         if len(self._parts_cache) >= 8:
             self._parts_cache.pop(next(iter(self._parts_cache)))
         self._parts_cache[key] = out
         return out
+
+    def _notch(self, entry: dict) -> np.ndarray:
+        """The world position of the neck's notch in a configuration's entry of
+        :meth:`_frames` (read-only; placed once, on the first point that asks)."""
+        notch = entry.get("notch")
+        if notch is None:
+            R, t = entry["collar"]
+            notch = entry["notch"] = R @ self._notch_local + t
+            notch.flags.writeable = False
+        return notch
 
     def _placed(self, agent: Posed, q: np.ndarray | None = None) -> tuple:
         """This configuration's world vertices ``V`` (n, 3), normals ``N`` (n, 3),
@@ -375,7 +385,7 @@ class Anthropometry:
                 out[name] = agent.head()
                 continue
             if which == "notch":
-                out[name] = entry["notch"].copy()
+                out[name] = self._notch(entry).copy()
                 continue
             V, N, nv = self._group(entry, name)
             if cMw is None:  # the world extreme: the same for every camera this tick
