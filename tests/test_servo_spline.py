@@ -138,6 +138,9 @@ def test_one_parameter_float_path_has_numpys_bits():
         keys = rng.normal(size=(int(rng.integers(2, 7)), 3)) * rng.choice([0.01, 1.0, 50.0])
         kw = ({"tension": float(rng.uniform(-1, 1)), "continuity": float(rng.uniform(-1, 1)),
                "bias": float(rng.uniform(-1, 1))} if trial % 2 else {})
+        if trial % 3 == 0:  # a loop (an object's looping path), uniform or timed segments
+            kw["closed"] = True
+            kw["durations"] = "uniform" if trial % 2 else list(rng.uniform(0.5, 3.0, len(keys)))
         sp = TCBSpline(keys, **kw)
         ss = np.concatenate([rng.random(60), sp.knots, [0.0, -0.0, 1.0, -0.3, 1.7]])
         ref = sp.evaluate(ss)  # the array path
