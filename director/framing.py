@@ -185,7 +185,12 @@ class Anthropometry:
     ``to_world`` (:data:`director.world.H2W_R` and the ground offset)."""
 
     def __init__(self, humanoid: Humanoid) -> None:
-        from servo.humanoid.body import VisualPart, forward_kinematics, placement_of
+        from servo.humanoid.body import (
+            PartPlacements,
+            VisualPart,
+            forward_kinematics,
+            placement_of,
+        )
 
         self.h = humanoid
         # its own kinematics data; the parts a point uses: mesh, scale, parent joint and
@@ -260,6 +265,7 @@ class Anthropometry:
             self._group_data[name] = (vn, (idx[0], idx[-1] + 1), take, runs)
         #: the (joint, placement) of every part placed by :meth:`_frames`, in order
         self._frame_parts = [self._placement[p] for p in self._order + [self._notch_part]]
+        self._part_poses = PartPlacements(self.model, self._frame_parts)
         self._parts_cache: dict[tuple, dict] = {}
 
     def _frames(self, agent: Posed, q: np.ndarray | None = None) -> dict:
@@ -276,9 +282,7 @@ class Anthropometry:
         hit = self._parts_cache.get(key)
         if hit is not None:
             return hit
-        self._fk(self.model, self.data, q)
-        oMi = self.data.oMi
-        M = np.array([(oMi[j] * pl).homogeneous for j, pl in self._frame_parts])
+        M = self._part_poses.homogeneous(q)  # oMi[joint] * placement of each part
         R_h2w, off = _h2w(agent)
         R = R_h2w @ M[:, :3, :3]  # (k + 1, 3, 3) world rotations of the parts
         t = M[:, :3, 3] @ R_h2w.T + off  # (k + 1, 3)

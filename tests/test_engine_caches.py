@@ -126,3 +126,32 @@ def test_a_part_table_naming_meshes_that_are_gone_is_rebuilt(tmp_path, monkeypat
     assert again.notch == built.notch
     assert all(np.array_equal(again.verts[p], built.verts[p]) for p in built.verts)
     assert "/nonexistent/" not in table.read_text()  # written again, from this install
+
+
+def test_the_parts_placed_in_one_pinocchio_pass_have_the_python_products_bits():
+    """servo.humanoid.body.PartPlacements (the anthropometry's parts, frames of a copy of
+    the model) gives ``oMi[joint] * placement`` as Python takes it, bit for bit, and
+    leaves the humanoid's own model alone."""
+    import pinocchio as pin
+
+    from servo.humanoid.body import PartPlacements, placement_of
+    from servo.humanoid.model import load_humanoid
+
+    h = load_humanoid()
+    nframes = h.model.nframes
+    rng = np.random.default_rng(3)
+    parts = [(int(j), placement_of(np.vstack([np.hstack([pin.utils.rotate("z", a)
+                                                          @ pin.utils.rotate("x", b),
+                                                          rng.normal(size=(3, 1))]),
+                                               [0.0, 0.0, 0.0, 1.0]])))
+             for j, a, b in zip(rng.integers(1, h.model.njoints, 5),
+                                rng.uniform(-3, 3, 5), rng.uniform(-3, 3, 5))]
+    parts.append((1, placement_of(np.eye(4))))  # an axis-aligned one: exact zeros
+    placed = PartPlacements(h.model, parts)
+    assert h.model.nframes == nframes
+    data = h.model.createData()
+    for k in range(60):
+        q = h.q_neutral if k == 0 else h.q_neutral + rng.normal(0.0, 0.4, h.q_neutral.shape)
+        pin.forwardKinematics(h.model, data, q)
+        want = np.array([(data.oMi[j] * pl).homogeneous for j, pl in parts])
+        assert placed.homogeneous(q).tobytes() == want.tobytes()

@@ -87,3 +87,27 @@ forward_kinematics = pin.forwardKinematics
 def placement_of(homogeneous: np.ndarray) -> pin.SE3:
     """A Pinocchio placement from a 4x4 homogeneous matrix (``oMi[j] * placement_of(M)``)."""
     return pin.SE3(np.asarray(homogeneous, dtype=np.float64))
+
+
+class PartPlacements:
+    """World placements ``oMi[joint] * placement`` of a few parts at a configuration, in
+    one pass of Pinocchio's C++ (frames added to a copy of ``model``:
+    ``forwardKinematics`` then ``updateFramePlacement`` of each): the products
+    ``data.oMi[j] * placement`` taken one by one from Python give the same bits (2 100
+    configurations of the humanoid compared), without a Python SE3 per part
+    (director.framing's anthropometry: 29 -> 15 us for its 5 parts, load ~3)."""
+
+    def __init__(self, model: pin.Model, parts: list[tuple[int, pin.SE3]]) -> None:
+        self.model = pin.Model(model)
+        self.frames = [self.model.addFrame(pin.Frame(f"_part_{k}", int(j), 0, placement,
+                                                     pin.FrameType.OP_FRAME))
+                       for k, (j, placement) in enumerate(parts)]
+        self.data = self.model.createData()
+
+    def homogeneous(self, q: np.ndarray) -> np.ndarray:
+        """(k, 4, 4): the parts' placements at ``q``, in the order given."""
+        pin.forwardKinematics(self.model, self.data, q)
+        for f in self.frames:
+            pin.updateFramePlacement(self.model, self.data, f)
+        oMf = self.data.oMf
+        return np.array([oMf[f].homogeneous for f in self.frames])
