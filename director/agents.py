@@ -68,12 +68,16 @@ def solid_boxes(world) -> tuple[tuple[float, ...], ...]:
     got = getattr(world, "_camera_solids", None)
     if got is not None and got[0] == t:
         return got[1]
-    now = []
-    for o in (getattr(world, "objects", {}) or {}).values():
-        if (not o.visible or o.kind == "actor" or isinstance(o.shape, Quad)
-                or (o.info or {}).get("graspable")):
-            continue
-        now.append(o.aabb())
+    objs = getattr(world, "objects", {}) or {}
+    # the objects that may be solids (not actors, quads or graspable props), kept while
+    # the world's objects and their shapes are the same; their visibility read each tick
+    src = (id(objs), len(objs), next(reversed(objs)) if objs else None)
+    cand = getattr(world, "_camera_solid_objs", None)
+    if cand is None or cand[0] != src or any(o.shape is not sh for o, sh in cand[1]):
+        cand = world._camera_solid_objs = (src, [(o, o.shape) for o in objs.values()], [
+            o for o in objs.values() if not (o.kind == "actor" or isinstance(o.shape, Quad)
+                                             or (o.info or {}).get("graspable"))])
+    now = [o.aabb() for o in cand[2] if o.visible]
     if got is not None and len(got[2]) == len(now) and all(
             a is b for a, b in zip(got[2], now)):
         out = got[1]
@@ -120,17 +124,17 @@ def keep_off_solids(old: np.ndarray, pose: np.ndarray, boxes, clearance: float
     (:data:`SOLID_JUMP`) or a camera already inside leaves across the nearest face of
     those the lens looks through (its subject is on that side of a wall), the nearest
     of all when none.  The pose itself when nothing is in the way."""
-    p = pose[:3, 3].tolist()
+    (_a, _b, f0, x), (_c, _d, f1, y), (_e, _f, f2, z), _r = pose.tolist()
+    p = [x, y, z]
     p0 = old[:3, 3].tolist()
-    fwd = pose[:3, 2].tolist()  # the optical axis (z forward)
+    fwd = (f0, f1, f2)  # the optical axis (z forward)
     jump = math.dist(p, p0) > SOLID_JUMP
     moved = False
     grown = _grown(boxes, clearance)
     for _ in range(3):
         again = False
         for box in grown:
-            if not (box[0] < p[0] < box[3] and box[1] < p[1] < box[4]
-                    and box[2] < p[2] < box[5]):
+            if not (box[0] < x < box[3] and box[1] < y < box[4] and box[2] < z < box[5]):
                 continue
             lo, hi = box[:3], box[3:]
             axis, to, best = -1, 0.0, -1.0
@@ -150,6 +154,7 @@ def keep_off_solids(old: np.ndarray, pose: np.ndarray, boxes, clearance: float
                 ahead = [g for g in gaps if g[3] > 1e-6] or gaps
                 _gap, axis, to, _n = min(ahead)
             p[axis] = to
+            x, y, z = p
             moved = again = True
         if not again:
             break

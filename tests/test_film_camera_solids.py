@@ -15,6 +15,7 @@ from helpers import ROOT
 from director.agents import SOLID_CLEARANCE, keep_off_solids, solid_boxes
 from director.engine import Engine
 from director.story import load_story
+from director.world import Quad
 
 STORY = ROOT / "stories/night_grocery/story.yaml"
 #: the issue's bound (m): no camera nearer a solid at any tick
@@ -126,5 +127,17 @@ def test_the_solids_are_the_visible_non_actor_volumes():
         inside = np.eye(4)
         inside[:3, 3] = (0.5 * (lo0 + hi0), 0.5 * (lo1 + hi1), 0.5 * (lo2 + hi2))
         assert keep_off_solids(inside, inside, moved, SOLID_CLEARANCE) is not inside
+        # hidden, it is no solid; given a flat shape, neither; shown again, it is back
+        w.objects[name].visible = False
+        w.time += 0.04
+        assert len(solid_boxes(w)) == len(boxes) - 1
+        w.objects[name].visible = True
+        shape = w.objects[name].shape
+        w.objects[name].shape = Quad(1.0, 1.0)
+        w.time += 0.04
+        assert len(solid_boxes(w)) == len(boxes) - 1
+        w.objects[name].shape = shape
+        w.time += 0.04
+        assert solid_boxes(w) == moved
     finally:
         w.close()
