@@ -435,11 +435,11 @@ class ShotQuality:
         for cam in due:
             q = self.measure(cam)
             self.last[cam] = q
-            vis = q[0]
+            vis, size, _err, pred = q.tolist()  # (floats: the same comparisons)
             if vis < 0.0:
                 self.bad_since[cam], self.told[cam] = None, False
                 continue
-            if q[3] > 0.0 and vis >= BAD_VISIBLE and not self.told[cam]:
+            if pred > 0.0 and vis >= BAD_VISIBLE and not self.told[cam]:
                 # a predicted occlusion: the event ahead of it (module docstring)
                 self.told[cam] = True
                 self.post("bad_shot", [cam, f"occlusion predicted in {self.ahead:.2f} s"],
@@ -449,12 +449,12 @@ class ShotQuality:
                     self.bad_since[cam] = t
                 if not self.told[cam] and t - self.bad_since[cam] >= BAD_HOLD_S - 1e-9:
                     self.told[cam] = True
-                    why = ("subject out of frame" if q[1] == 0.0
+                    why = ("subject out of frame" if size == 0.0
                            else f"subject {100 * vis:.0f} % visible")
                     self.post("bad_shot", [cam, why], t + dt)
             else:
                 self.bad_since[cam] = None
-                if vis >= GOOD_VISIBLE and q[3] == 0.0:
+                if vis >= GOOD_VISIBLE and pred == 0.0:
                     self.told[cam] = False
         keys = self._signal_keys
         if len(keys) != len(self.cameras):
