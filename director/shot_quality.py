@@ -342,8 +342,8 @@ class ShotQuality:
         lo0 = hi0 = e0
         lo1 = hi1 = e1
         lo2 = hi2 = e2
-        for p in P:
-            d0, d1, d2 = p[0] - e0, p[1] - e1, p[2] - e2
+        for x, y, zz in P:
+            d0, d1, d2 = x - e0, y - e1, zz - e2
             z = d0 * r02 + d1 * r12 + d2 * r22  # the point in the camera frame: R^T d
             ok = False
             if z > 1e-6:
@@ -352,7 +352,6 @@ class ShotQuality:
                 ok = 0 <= u <= W and 0 <= v <= H
                 if ok:
                     vs.append(v)
-                    x, y, zz = p
                     lo0, hi0 = (x if x < lo0 else lo0), (x if x > hi0 else hi0)
                     lo1, hi1 = (y if y < lo1 else lo1), (y if y > hi1 else hi1)
                     lo2, hi2 = (zz if zz < lo2 else lo2), (zz if zz > hi2 else hi2)
@@ -363,17 +362,20 @@ class ShotQuality:
         hi0, hi1, hi2 = hi0 + 1e-9, hi1 + 1e-9, hi2 + 1e-9
         boxes = [b for b in self._solid_floats(ni) if b[3] >= lo0 and b[0] <= hi0
                  and b[4] >= lo1 and b[1] <= hi1 and b[5] >= lo2 and b[2] <= hi2]
-        open_ = []  # the points in the frame that no solid hides
-        first_open = False
-        for i, (p, ok) in enumerate(zip(P, inside)):
-            if not ok:
-                continue
-            if boxes:
+        if not boxes:  # the points in the frame that no solid hides: all of them
+            open_ = [p for p, ok in zip(P, inside) if ok]
+            first_open = inside[0]
+        else:
+            open_ = []
+            first_open = False
+            for i, (p, ok) in enumerate(zip(P, inside)):
+                if not ok:
+                    continue
                 d = (p[0] - e0, p[1] - e1, p[2] - e2)
                 if any(segment_hits_box(eye, d, b) for b in boxes):
                     continue
-            open_.append(p)
-            first_open = first_open or i == 0
+                open_.append(p)
+                first_open = first_open or i == 0
         # the points the shot shows: those in the frame, and always each actor's eyes
         # (and an object's centre): a close-up leaves the legs out of frame by design
         expected = sum(inside) + sum(1 for r in self._key_rows(ni) if not inside[r])
