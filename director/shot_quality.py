@@ -200,11 +200,12 @@ class ShotQuality:
     def _refresh(self) -> None:
         """Once a tick: the actors' points and capsules, the solids' boxes (a box is
         recomputed only when its object moved, the stacked boxes only when one did)."""
-        self._feet = {n: a.feet for n, a in self.actors.items()}
-        self._velocity = {n: tuple(np.asarray(a.velocity, float).tolist())
-                          for n, a in self.actors.items()}
-        self._head = {n: a.head() for n, a in self.actors.items()}
-        self._spheres = {n: actor_spheres(self._feet[n], self._head[n]) for n in self.actors}
+        feet, vel, head, spheres = {}, {}, {}, {}
+        for n, a in self.actors.items():
+            f, h = feet[n], head[n] = a.feet, a.head()
+            vel[n] = tuple(np.asarray(a.velocity, float).tolist())
+            spheres[n] = actor_spheres(f, h)
+        self._feet, self._velocity, self._head, self._spheres = feet, vel, head, spheres
         self._pts: dict[str, np.ndarray] = {}
         self._plists: dict[str, tuple] = {}
         if not hasattr(self, "_obj_pts"):
