@@ -267,6 +267,7 @@ class Anthropometry:
         self._frame_parts = [self._placement[p] for p in self._order + [self._notch_part]]
         self._part_poses = PartPlacements(self.model, self._frame_parts)
         self._parts_cache: dict[tuple, dict] = {}
+        self._ratio: dict[int, np.ndarray] = {}  # scratch rows of points()' y / z
 
     def _frames(self, agent: Posed, q: np.ndarray | None = None) -> dict:
         """This configuration's entry (kept for the last few configurations, keyed on
@@ -396,7 +397,7 @@ class Anthropometry:
                 hit = entry.get(("up", name))
                 if hit is None:
                     key = V[:, 2]
-                    i = int(np.argmax(key)) if which == "top" else int(np.argmin(key))
+                    i = int(key.argmax()) if which == "top" else int(key.argmin())
                     hit = entry[("up", name)] = V[i]
                 out[name] = hit.copy()
                 continue
@@ -412,7 +413,11 @@ class Anthropometry:
             # a bottom one; the first of equals) among the vertices facing the camera in
             # front of it; the others' ratio stands at -+inf (never the extreme)
             far = math.inf if top else -math.inf
-            r = np.divide(y, z, out=np.full(len(z), far), where=keep & front)
+            r = self._ratio.get(len(z))  # (a scratch row, filled anew: never returned)
+            if r is None:
+                r = self._ratio[len(z)] = np.empty(len(z))
+            r.fill(far)
+            np.divide(y, z, out=r, where=keep & front)
             i = int(r.argmin()) if top else int(r.argmax())
             if r[i] == far:  # none found there
                 if keep.any():  # none in front: the extreme along up of those facing
