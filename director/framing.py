@@ -328,9 +328,10 @@ class Anthropometry:
         """(V, N, n.v) of the vertices of point ``name``'s parts (the skull: the head;
         the soles: both feet), placed alone -- always by this product, even when
         :meth:`_placed` placed every part: OpenBLAS's kernels give a row of a product
-        other bits for some row counts (3 of 300 random (n, 3) @ (3, 3) products here
-        differ from the same rows multiplied alone), so a slice of the whole would make
-        the points depend on whether :meth:`part_world` ran first."""
+        other bits for some row counts (random (n, 3) @ (3, 3) products, n up to 1 200,
+        numpy 2 on scipy-openblas 0.3.31: 3 of 300 differed from the same rows
+        multiplied alone), so a slice of the whole would make the points depend on
+        whether :meth:`part_world` ran first."""
         g = entry.get(name)
         if g is not None:
             return g

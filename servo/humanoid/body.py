@@ -94,8 +94,8 @@ class PartPlacements:
     one pass of Pinocchio's C++ (frames added to a copy of ``model``:
     ``forwardKinematics`` then ``updateFramePlacement`` of each): the products
     ``data.oMi[j] * placement`` taken one by one from Python give the same bits (2 100
-    configurations of the humanoid compared), without a Python SE3 per part
-    (director.framing's anthropometry: 29 -> 15 us for its 5 parts, load ~3)."""
+    configurations of the humanoid compared), without a Python SE3 per part (the
+    anthropometry of director.framing places its 5 parts so)."""
 
     def __init__(self, model: pin.Model, parts: list[tuple[int, pin.SE3]]) -> None:
         self.model = pin.Model(model)
