@@ -107,18 +107,26 @@ class ShotQuality:
         self._views: dict[str, tuple] = {}
         self._box_version = 0  # +1 whenever a solid's box changes (:meth:`_refresh`)
         self._signal_keys: dict[str, str] = {}  # camera -> its signal's name
+        self._rows_of: dict[tuple, list[int]] = {}  # subjects -> their first points' rows
 
     def subjects(self, cam: str) -> list[str]:
+        """The subjects of camera ``cam``'s task (actors, or an object): those its shot
+        measures."""
+        return list(self._subject_names(cam))
+
+    def _subject_names(self, cam: str) -> tuple:
+        """:meth:`subjects` as a tuple, kept while the camera's handle, task, the
+        handle's arguments and the world's objects are the same."""
         ag = self.cameras[cam]
         handle, task = ag.handle, ag.task
         if handle is None or task is None:
-            return []
+            return ()
         args = self.bridge.args.get(id(handle), [])
         objs = self.world.objects
         got = self._subjects.get(cam)
         if (got is not None and got[0] is handle and got[1] is task and got[2] is args
                 and got[3] is objs and got[4] == len(objs)):
-            return list(got[5])
+            return got[5]
         names = [a for a in args if isinstance(a, str) and (
             a in self.actors or (a in objs and objs[a].kind != "actor"))]
         kind = getattr(task, "kind", "")
@@ -127,7 +135,7 @@ class ShotQuality:
         elif kind != "two_shot":  # (a two_shot's or group_shot's: every actor of it)
             names = names[:1]
         self._subjects[cam] = (handle, task, args, objs, len(objs), tuple(names))
-        return names
+        return tuple(names)
 
     def _points(self, name: str) -> np.ndarray:
         """The sample points of a subject (module docstring), once a refresh."""
@@ -157,6 +165,12 @@ class ShotQuality:
         """(the sample points of :meth:`_points` as float lists, their bytes), once a
         refresh (an object's kept with its points)."""
         got = self._plists.get(name)
+        if got is None and name in self.actors and name not in self._pts:
+            # an actor's: the float lists first (what tolist() gives of its array)
+            f0, f1, f2 = self._feet[name].tolist()
+            P = [self._head[name].tolist()] + [[f0, f1, f2 + h] for h in BODY_HEIGHTS]
+            arr = self._pts[name] = np.array(P)
+            got = self._plists[name] = (P, arr.tobytes())
         if got is None:
             arr = self._points(name)
             kept = self._obj_plists.get(name)
@@ -169,21 +183,29 @@ class ShotQuality:
             self._plists[name] = got
         return got
 
-    def _key_rows(self, names: list[str]) -> list[int]:
+    def _key_rows(self, names: tuple) -> list[int]:
+        """The row of each subject's first point (its eyes, an object's centre) among
+        the subjects' points (kept per subject list: an actor's and an object's counts
+        do not change)."""
+        got = self._rows_of.get(names)
+        if got is not None:
+            return got
         rows, k = [], 0
         for n in names:
             rows.append(k)
             k += 1 + (len(BODY_HEIGHTS) if n in self.actors else 4)
+        self._rows_of[names] = rows
         return rows
 
     def _refresh(self) -> None:
         """Once a tick: the actors' points and capsules, the solids' boxes (a box is
         recomputed only when its object moved, the stacked boxes only when one did)."""
-        self._feet = {n: a.feet for n, a in self.actors.items()}
-        self._velocity = {n: tuple(np.asarray(a.velocity, float).tolist())
-                          for n, a in self.actors.items()}
-        self._head = {n: a.head() for n, a in self.actors.items()}
-        self._spheres = {n: actor_spheres(self._feet[n], self._head[n]) for n in self.actors}
+        feet, vel, head, spheres = {}, {}, {}, {}
+        for n, a in self.actors.items():
+            f, h = feet[n], head[n] = a.feet, a.head()
+            vel[n] = tuple(np.asarray(a.velocity, float).tolist())
+            spheres[n] = actor_spheres(f, h)
+        self._feet, self._velocity, self._head, self._spheres = feet, vel, head, spheres
         self._pts: dict[str, np.ndarray] = {}
         self._plists: dict[str, tuple] = {}
         if not hasattr(self, "_obj_pts"):
@@ -258,7 +280,7 @@ class ShotQuality:
         ag = self.cameras[cam]
         err = float(ag.task.report.error) if ag.task is not None else 0.0
         own = names is None and pose is None  # the camera's own shot: its view is kept
-        names = self.subjects(cam) if names is None else names
+        names = self._subject_names(cam) if names is None else names
         if not names:
             return np.array([-1.0, 0.0, err, 0.0])
         c = ag.camera
@@ -280,7 +302,7 @@ class ShotQuality:
             view = self._view(c, pose, P, ni)
             if own:
                 self._views[cam] = (key, view)
-        eye, inside, open_, bbox, expected, size = view
+        eye, inside, open_, bbox, expected, size, first_open = view
         others = self._other_spheres(ni)
         if others is None:
             n_vis = len(open_)
@@ -295,7 +317,8 @@ class ShotQuality:
                 n_vis = sum(1 for p in open_ if not segment_near_spheres(eye, p, near))
             else:
                 n_vis = len(open_)
-        pred = self._predicted(ag, names[0], P[0], eye, others, ni) if inside[0] else 0.0
+        pred = (self._predicted(ag, names[0], P[0], eye, others, ni, first_open)
+                if inside[0] else 0.0)
         visible = float(n_vis / max(1, expected))
         return np.array([visible, size, err, pred])
 
@@ -304,7 +327,8 @@ class ShotQuality:
         but for the other actors: (eye, which points are in the frame, those in the
         frame not hidden by a solid, the bounding box of the segments tested -- the eye
         and the points in the frame, 1e-9 m wider --, the number of points the shot
-        shows, the on-screen size)."""
+        shows, the on-screen size, whether the first point is in the frame and not
+        hidden by a solid)."""
         # (plain float arithmetic on the few points: a numpy call costs a microsecond)
         (r00, r01, r02, e0), (r10, r11, r12, e1), (r20, r21, r22, e2), _ = pose.tolist()
         eye = [e0, e1, e2]
@@ -319,8 +343,8 @@ class ShotQuality:
         lo0 = hi0 = e0
         lo1 = hi1 = e1
         lo2 = hi2 = e2
-        for p in P:
-            d0, d1, d2 = p[0] - e0, p[1] - e1, p[2] - e2
+        for x, y, zz in P:
+            d0, d1, d2 = x - e0, y - e1, zz - e2
             z = d0 * r02 + d1 * r12 + d2 * r22  # the point in the camera frame: R^T d
             ok = False
             if z > 1e-6:
@@ -329,7 +353,6 @@ class ShotQuality:
                 ok = 0 <= u <= W and 0 <= v <= H
                 if ok:
                     vs.append(v)
-                    x, y, zz = p
                     lo0, hi0 = (x if x < lo0 else lo0), (x if x > hi0 else hi0)
                     lo1, hi1 = (y if y < lo1 else lo1), (y if y > hi1 else hi1)
                     lo2, hi2 = (zz if zz < lo2 else lo2), (zz if zz > hi2 else hi2)
@@ -340,26 +363,36 @@ class ShotQuality:
         hi0, hi1, hi2 = hi0 + 1e-9, hi1 + 1e-9, hi2 + 1e-9
         boxes = [b for b in self._solid_floats(ni) if b[3] >= lo0 and b[0] <= hi0
                  and b[4] >= lo1 and b[1] <= hi1 and b[5] >= lo2 and b[2] <= hi2]
-        open_ = []  # the points in the frame that no solid hides
-        for p, ok in zip(P, inside):
-            if not ok:
-                continue
-            if boxes:
+        if not boxes:  # the points in the frame that no solid hides: all of them
+            open_ = [p for p, ok in zip(P, inside) if ok]
+            first_open = inside[0]
+        else:
+            open_ = []
+            first_open = False
+            for i, (p, ok) in enumerate(zip(P, inside)):
+                if not ok:
+                    continue
                 d = (p[0] - e0, p[1] - e1, p[2] - e2)
                 if any(segment_hits_box(eye, d, b) for b in boxes):
                     continue
-            open_.append(p)
+                open_.append(p)
+                first_open = first_open or i == 0
         # the points the shot shows: those in the frame, and always each actor's eyes
         # (and an object's centre): a close-up leaves the legs out of frame by design
-        expected = sum(inside) + sum(1 for r in self._key_rows(list(ni)) if not inside[r])
+        expected = sum(inside) + sum(1 for r in self._key_rows(ni) if not inside[r])
         size = float((max(vs) - min(vs)) / H) if len(vs) > 1 else 0.0
-        return (eye, inside, open_, (lo0, lo1, lo2, hi0, hi1, hi2), expected, size)
+        return (eye, inside, open_, (lo0, lo1, lo2, hi0, hi1, hi2), expected, size,
+                first_open)
 
-    def _predicted(self, ag, subject: str, key, eye, others, ignore: tuple) -> float:
+    def _predicted(self, ag, subject: str, key, eye, others, ignore: tuple,
+                   open_now: bool) -> float:
         """The predicted occlusion risk of the subject's first point ``key`` (module
         docstring): 0 when it is hidden now (the visible fraction tells) or nothing is
         predicted to hide it within :data:`PREDICT_S`; the ticks ahead are kept in
-        :attr:`ahead` for the event's reason."""
+        :attr:`ahead` for the event's reason.  ``open_now``: no solid hides it now
+        (:meth:`_view`'s test of the same segment against every box that can cross it:
+        a box apart from the segment's bounding box by more than 1e-9 m on an axis
+        gives the slab test an empty or out-of-segment interval on that axis)."""
         self.ahead = None
         if others is None:
             spheres = []
@@ -367,10 +400,9 @@ class ShotQuality:
             if segment_near_spheres(eye, key, others[0]):
                 return 0.0  # hidden now
             spheres = others[1]
+        if not open_now:
+            return 0.0  # hidden by a solid now
         boxes = self._solid_floats(ignore)
-        d = (key[0] - eye[0], key[1] - eye[1], key[2] - eye[2])
-        if any(segment_hits_box(eye, d, b) for b in boxes):
-            return 0.0
         dt = self.dt if self.dt > 0 else 0.04
         n = max(1, int(round(PREDICT_S / dt)))
         sv = self._velocity.get(subject, (0.0, 0.0, 0.0))
@@ -406,11 +438,11 @@ class ShotQuality:
         for cam in due:
             q = self.measure(cam)
             self.last[cam] = q
-            vis = q[0]
+            vis, size, _err, pred = q.tolist()  # (floats: the same comparisons)
             if vis < 0.0:
                 self.bad_since[cam], self.told[cam] = None, False
                 continue
-            if q[3] > 0.0 and vis >= BAD_VISIBLE and not self.told[cam]:
+            if pred > 0.0 and vis >= BAD_VISIBLE and not self.told[cam]:
                 # a predicted occlusion: the event ahead of it (module docstring)
                 self.told[cam] = True
                 self.post("bad_shot", [cam, f"occlusion predicted in {self.ahead:.2f} s"],
@@ -420,12 +452,12 @@ class ShotQuality:
                     self.bad_since[cam] = t
                 if not self.told[cam] and t - self.bad_since[cam] >= BAD_HOLD_S - 1e-9:
                     self.told[cam] = True
-                    why = ("subject out of frame" if q[1] == 0.0
+                    why = ("subject out of frame" if size == 0.0
                            else f"subject {100 * vis:.0f} % visible")
                     self.post("bad_shot", [cam, why], t + dt)
             else:
                 self.bad_since[cam] = None
-                if vis >= GOOD_VISIBLE and q[3] == 0.0:
+                if vis >= GOOD_VISIBLE and pred == 0.0:
                     self.told[cam] = False
         keys = self._signal_keys
         if len(keys) != len(self.cameras):
