@@ -276,7 +276,7 @@ class OverShoulder(FeatureServo):
         actor fed forward (eq 2.10-2.11, alpha = 1): ``T = -lambda L+ e - L+ ds/dt``
         (eq 2.13), ``L+ = L^T (L L^T)^-1`` by a Cholesky factorisation of the 4 x 4
         ``L L^T`` whose pivots are also the rank test (:func:`servo.linalg.pinv_small`'s
-        threshold) -- in float arithmetic (:mod:`director.vec3`), the same law as the
+        threshold) -- in float arithmetic (:mod:`servo.se3_float`), the same law as the
         general path within rounding.  None (the general path decides and reports)
         when the head is behind the image plane, the line degenerate, L
         ill-conditioned or the twist not finite."""
