@@ -507,7 +507,10 @@ class HumanoidAgent:
         key = qh.take(self._eye_support).tobytes()
         if self._head_pose_cache is not None and self._head_pose_cache[0] == key:
             return self._head_pose_cache[1]
-        rows = self.h.eyes_pose(qh).tolist()
+        # the pose with its Jacobian (the same pass over the joints): the head servo's
+        # step at this qh then reads both again (Humanoid._eyes_rows_and_jacobian keeps
+        # them for qh's bits)
+        rows = self.h._eyes_rows_and_jacobian(self.h._check_q(qh))[0]
         self._head_pose_cache = (key, rows)
         return rows
 

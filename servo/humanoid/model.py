@@ -150,6 +150,8 @@ HUMAN_GAZE_RANGES_DEG: dict[str, tuple[float, float]] = {
 HUMAN_EYE_OFFSET = (0.075, 0.125, 0.0)  # in middle_head, measured on head_mesh.STL
 
 _LOCAL = pin.ReferenceFrame.LOCAL
+_F64 = np.dtype(np.float64)
+_add = np.add.reduce  # np.sum without its Python wrapper (the same sum)
 _AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
 
@@ -339,6 +341,7 @@ class Humanoid:
         self._J = np.zeros((6, model.nv))
         self._nq = int(model.nq)
         self._iMf0: tuple | None = None  # (data, data.iMf[0]): see _eyes_rows_and_jacobian
+        self._rows_memo: tuple | None = None  # (q bytes, data, rows, J): the last of them
         self._chain_table = dict(chain_table)
         self._chains: dict[str, Chain] = {}
         self._visual_model = None
@@ -351,6 +354,7 @@ class Humanoid:
         # one's (_eyes_rows_and_jacobian) must not follow it (it would stop updating)
         state = dict(self.__dict__)
         state["_iMf0"] = None
+        state["_rows_memo"] = None
         return state
 
     # -- names -----------------------------------------------------------------------
@@ -379,11 +383,13 @@ class Humanoid:
 
     # -- kinematics --------------------------------------------------------------------
     def _check_q(self, q: np.ndarray) -> np.ndarray:
-        if type(q) is not np.ndarray or q.dtype != np.float64:
+        # (every eyes pose checks its q: the dtype compared by identity first, the sum
+        # without np.sum's Python wrapper, the shape against the nq kept as an int)
+        if type(q) is not np.ndarray or (q.dtype is not _F64 and q.dtype != _F64):
             q = np.asarray(q, dtype=float)
-        if q.shape != (self.model.nq,):
+        if q.shape != (self._nq,):
             raise HumanoidError(f"q must have shape ({self.model.nq},), got {q.shape}")
-        if not math.isfinite(float(q.sum())) and not np.isfinite(q).all():
+        if not math.isfinite(_add(q)) and not np.isfinite(q).all():
             raise HumanoidError("q contains NaN or infinity")
         return q
 
@@ -393,8 +399,12 @@ class Humanoid:
         oMeyes in ``data.iMf[0]``, see :meth:`eyes_pose_and_jacobian`), not the whole
         body's forward kinematics: a third of the time."""
         q = self._check_q(q)
-        pin.computeFrameJacobian(self.model, self.data, q, self.eyes_frame_id, _LOCAL)
-        return self.data.iMf[0].homogeneous  # a fresh array (a copy)
+        data = self.data
+        pin.computeFrameJacobian(self.model, data, q, self.eyes_frame_id, _LOCAL)
+        ref = self._iMf0  # data.iMf[0] kept (see _eyes_rows_and_jacobian)
+        if ref is None or ref[0] is not data:
+            ref = self._iMf0 = (data, data.iMf[0])
+        return ref[1].homogeneous  # a fresh array (a copy)
 
     def frame_pose(self, q: np.ndarray, frame: str) -> np.ndarray:
         """4×4 world pose of any frame (link, joint or the ``eyes``) at configuration q."""
@@ -430,15 +440,27 @@ class Humanoid:
     def _eyes_rows_and_jacobian(self, q: np.ndarray) -> tuple[list, np.ndarray]:
         """:meth:`eyes_pose_and_jacobian` for a ``q`` the caller has checked (float64,
         shape (nq,), finite): ``(oMeyes as nested lists, J 6×nv LOCAL)`` — the gaze
-        servo's fused tick reads the pose as Python floats."""
+        servo's fused tick reads the pose as Python floats.
+
+        The last answer is kept for its q's bits (the humanoid agent's head pose at the
+        start of a tick and its head servo's step ask at the same q): the same list and
+        the same read-only J are returned again, neither to be changed; ``self.data``
+        is then not updated."""
         data = self.data
+        key = q.tobytes()
+        memo = self._rows_memo
+        if memo is not None and memo[0] == key and memo[1] is data:
+            return memo[2], memo[3]
         J = pin.computeFrameJacobian(self.model, data, q, self.eyes_frame_id, _LOCAL)
         # data.iMf[0] is a reference into data (updated in place by every call): kept,
         # since each indexing through the bindings costs more than the pose itself
         ref = self._iMf0
         if ref is None or ref[0] is not data:
             ref = self._iMf0 = (data, data.iMf[0])
-        return ref[1].homogeneous.tolist(), J
+        rows = ref[1].homogeneous.tolist()
+        J.setflags(write=False)
+        self._rows_memo = (key, data, rows, J)
+        return rows, J
 
     # -- chains ------------------------------------------------------------------------
     @property
