@@ -49,7 +49,7 @@ from director.bridge import Bridge
 from director.editing import JUMP_BLEND_S, Editor
 from director.errors import DirectorError
 from director.humanoid_agent import HumanoidAgent, actor_humanoid
-from director.recording import Recording, RecordingWriter, Tick, write_atomic
+from director.recording import PackedTick, Recording, RecordingWriter, Tick, write_atomic
 from director.scene_build import build_world
 from director.shot_quality import GOOD_VISIBLE, ShotQuality
 from director.shots.base import RUNNING
@@ -264,6 +264,7 @@ class Engine:
         self.tick = 0
         self._pose_srcs: tuple | None = None  # (sizes, names, things) of the recorded poses
         self._chan_keys: tuple | None = None  # (names key, actors, signal names): _record
+        self._tick_names: tuple | None = None  # PackedTick.names, the same while unchanged
         self._events_now: list[dict] = []
         self._events_path: Path | None = None  # the run folder's events.json, while running
         # the perception worker started with the world (above): ready before the first
@@ -535,7 +536,8 @@ class Engine:
     def _record(self, k: int, t: float, live: str | None, quality: dict) -> Tick:
         """The tick's :class:`Tick`: ``live`` camera, ``quality`` signals (by camera).
         Its poses are the rows of one array and its joints, eyelids and signals slices
-        of one vector (:attr:`Tick.packed`: the writer copies each at once)."""
+        of one vector (:attr:`Tick.packed`: the writer copies each at once), their
+        dicts made when read (:class:`~director.recording.PackedTick`)."""
         w = self.world
         srcs = self._pose_srcs
         if srcs is None or srcs[0] != (len(w.cameras), len(w.objects), len(w.lights)):
@@ -551,7 +553,6 @@ class Engine:
         except ValueError:
             for j, o in enumerate(srcs[2]):
                 block[j] = o.pose
-        poses = dict(zip(srcs[1], block))
         actors, cameras = self.actors, self.cameras
         # the channels' names, in the writer's order (joints, eyelids, signals), made
         # again only when the actors, cameras or quality signals change
@@ -594,29 +595,29 @@ class Engine:
         values = np.array(flat, dtype=np.float64) if vector else None
         na = len(actors)
         chan_names = keys[1]
-        if values is None or values.shape != (len(flat),):  # each channel as it is
-            vals = [np.array(x, dtype=np.float64) if type(x) is np.ndarray else np.array([x])
-                    for x in xs]
-            packed = None
-        else:
-            sizes = tuple(sizes_l)
-            vals, o = [], 0
-            for n in sizes:
-                vals.append(values[o:o + n])
-                o += n
-            packed = (block, values, sizes)
-        joints = dict(zip(chan_names[:na], vals[:na]))
-        lids = dict(zip(chan_names[na:2 * na], vals[na:2 * na]))
-        signals = dict(zip(chan_names[2 * na:], vals[2 * na:]))
         tasks = self.bridge.task_table()
-        if packed is not None and self.bridge.task_pack is not None:
-            packed += self.bridge.task_pack  # the task table as the writer stores it
-        return Tick(tick=k, time=t, poses=poses, joints=joints, eyelids=lids, signals=signals,
-                    live_camera=live, machines=self.machines(),
-                    resources={r: (h.name if h else None) for r, h in
-                               sorted(self.rt.holders.items())},
-                    tasks=tasks, events=list(self._events_now),
-                    behaviours=dict(self.behaviour_of), packed=packed)
+        meta = {"live_camera": live, "machines": self.machines(),
+                "resources": {r: (h.name if h else None) for r, h in
+                              sorted(self.rt.holders.items())},
+                "tasks": tasks, "events": list(self._events_now),
+                "behaviours": dict(self.behaviour_of)}
+        if values is not None and values.shape == (len(flat),):
+            # the usual tick: the dicts of poses and channels made only if read
+            # (PackedTick; the writer copies the two blocks)
+            packed: tuple = (block, values, tuple(sizes_l))
+            if self.bridge.task_pack is not None:
+                packed += self.bridge.task_pack  # the task table as the writer stores it
+            names = self._tick_names
+            if names is None or names[0] is not srcs[1] or names[1] is not chan_names:
+                names = self._tick_names = (srcs[1], chan_names, na)
+            return PackedTick.of_blocks(k, t, names, packed, **meta)
+        # each channel as it is
+        vals = [np.array(x, dtype=np.float64) if type(x) is np.ndarray else np.array([x])
+                for x in xs]
+        return Tick(tick=k, time=t, poses=dict(zip(srcs[1], block)),
+                    joints=dict(zip(chan_names[:na], vals[:na])),
+                    eyelids=dict(zip(chan_names[na:2 * na], vals[na:2 * na])),
+                    signals=dict(zip(chan_names[2 * na:], vals[2 * na:])), **meta)
 
     # -- the loop -------------------------------------------------------------------
     def step(self) -> Tick:

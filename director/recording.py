@@ -133,6 +133,70 @@ class Tick:
                 "tasks": self.tasks, "events": self.events}
 
 
+class PackedTick(Tick):
+    """A :class:`Tick` made of its blocks (:attr:`Tick.packed`, the engine's every tick):
+    its ``poses``, ``joints``, ``eyelids`` and ``signals`` dicts -- views of the blocks,
+    the values of a plain :class:`Tick` -- are made when first read (during a run the
+    writer copies the two blocks and nothing else reads them: the dicts' views were a
+    tenth of the recording phase).  :attr:`names` is the layout, ``(pose names, channel
+    names, number of actors)`` -- channel names in the writer's order (the actors'
+    joints, their eyelids, then the signals); the same object while the layout is the
+    same (the writer then does not compare the names again).  Built by
+    :meth:`of_blocks`; ``PackedTick(...)`` takes :class:`Tick`'s arguments (e.g. from
+    ``dataclasses.replace``)."""
+
+    names: tuple | None = None
+
+    @classmethod
+    def of_blocks(cls, tick: int, time: float, names: tuple, packed: tuple,
+                  **meta: Any) -> PackedTick:
+        """The tick ``tick`` at ``time``: ``packed`` = ``(pose_block, value_block,
+        sizes, ...)`` as :attr:`Tick.packed`, ``names`` as :attr:`names`, ``meta``
+        the other fields (``live_camera``, ``machines``, ...; defaults as in
+        :class:`Tick`)."""
+        t = cls.__new__(cls)
+        d = t.__dict__
+        d.update(tick=tick, time=time, live_camera=None, packed=packed, names=names)
+        for key in ("machines", "resources", "tasks", "behaviours"):
+            d[key] = {}
+        d["events"] = []
+        d.update(meta)
+        return t
+
+    def _part(self, key: str) -> dict:
+        d = self.__dict__
+        v = d.get(key)
+        if v is None:  # made from the blocks
+            pose_names, chan_names, na = d["names"]
+            block, values, sizes = d["packed"][:3]
+            if key == "_poses":
+                v = d[key] = dict(zip(pose_names, block))
+            else:
+                vals, o = [], 0
+                for n in sizes:
+                    vals.append(values[o:o + n])
+                    o += n
+                d["_joints"] = dict(zip(chan_names[:na], vals[:na]))
+                d["_eyelids"] = dict(zip(chan_names[na:2 * na], vals[na:2 * na]))
+                d["_signals"] = dict(zip(chan_names[2 * na:], vals[2 * na:]))
+                v = d[key]
+        return v
+
+
+def _lazy_part(key: str) -> property:
+    def get(self: PackedTick) -> dict:
+        return self._part(key)
+
+    def put(self: PackedTick, value: dict) -> None:
+        self.__dict__[key] = value
+
+    return property(get, put)
+
+
+for _key in ("poses", "joints", "eyelids", "signals"):
+    setattr(PackedTick, _key, _lazy_part("_" + _key))
+
+
 def world_poses(world) -> dict[str, np.ndarray]:
     """Copies of the poses of every camera, object and light of a
     :class:`director.world.World` (names are unique across the three)."""
@@ -431,6 +495,7 @@ class RecordingWriter:
         self._channels: list = []
         self._values = np.empty((0, 0))
         self._keys: dict[str, tuple] = {}
+        self._names_seen: tuple | None = None  # a PackedTick's names found the layout's
         self._sizes: tuple = ()
         self._chunks = 0
         self._ticks = 0
@@ -457,11 +522,15 @@ class RecordingWriter:
             raise RecordingError(f"tick {t.tick}: time is not finite")
         if not math.isclose(t.time, t.tick * self.dt, rel_tol=1e-9, abs_tol=1e-9):
             raise RecordingError(f"tick {t.tick}: time {t.time!r} is not tick * dt")
+        names = t.names if type(t) is PackedTick else None
         if self._layout is None:
             self._start_layout(t)
-        elif not self._same_channels(t):
-            raise RecordingError(f"tick {t.tick}: channels changed during the run "
-                                 f"({self._layout_of(t)} instead of {self._layout})")
+            self._names_seen = names
+        elif names is None or names is not self._names_seen:
+            if not self._same_channels(t):
+                raise RecordingError(f"tick {t.tick}: channels changed during the run "
+                                     f"({self._layout_of(t)} instead of {self._layout})")
+            self._names_seen = names  # the same names: not compared again
         # the tick goes straight into the chunk's preallocated arrays (row n); a refused
         # tick leaves row n to the next one
         n = len(self._buf)
