@@ -215,12 +215,13 @@ class Bridge(Host):
         (``light_target``) step here, after the cameras and actors (they light what
         the live camera sees now)."""
         for h, _src, _p, _a, _m in self.tasks:
-            if isinstance(_src, LightTask) and h.status == RUNNING and not h.suspended:
+            if _kind(_src) == _LIGHT and h.status == RUNNING and not h.suspended:
                 _src.step(self.time, self.dt)
         for h, src, _prim, agent, _m in self.tasks:
             if h.status != RUNNING:
                 continue
-            if isinstance(src, (ObjectMotion, StubTimer)):
+            kind = _kind(src)
+            if kind == _MOTION or kind == _TIMER:
                 src.update(self.world.time, self.dt)
             rep = self._report(src, agent)
             h.error = float(rep.error)
@@ -238,23 +239,24 @@ class Bridge(Host):
             self.targets = {k: v for k, v in self.targets.items() if k in live}
 
     def _report(self, src, agent):
-        if isinstance(src, (CameraTask, ObjectMotion, LightTask, StubTimer, Blend, Cut)):
+        if _kind(src) != _ACTOR:
             return src.report
         a = self.actors[agent]
         return a.gaze_report if src == "gaze" else a.walk_report
 
     def _current(self, item) -> bool:
         h, src, _p, agent, _m = item
-        if isinstance(src, StubTimer):
+        kind = _kind(src)
+        if kind == _TIMER:
             return h.status == RUNNING
-        if isinstance(src, ObjectMotion):
+        if kind == _MOTION:
             return src.current()
-        if isinstance(src, LightTask):
+        if kind == _LIGHT:
             return self.lights.get(src.light) is src
-        if isinstance(src, (Blend, Cut)):  # until done, and the tick after (recorded)
+        if kind == _BLEND:  # until done, and the tick after (recorded)
             return h.status == RUNNING or (src.t0 is not None
                                            and self.time - src.t0 <= self.dt + 1e-9)
-        if isinstance(src, CameraTask):
+        if kind == _CAMERA:
             return self.cameras[agent].handle is h
         a = self.actors[agent]
         return (a.gaze_handle if src == "gaze" else a.walk_handle) is h
@@ -352,6 +354,26 @@ class Bridge(Host):
 
     def begin_tick(self, time: float, dt: float) -> None:
         self.time, self.dt = time, dt
+
+
+#: the kinds of a task's source (:meth:`Bridge._current`'s order of isinstance tests):
+#: an actor's slot name ("gaze", "walk"), a timer, an object motion, a light, a blend
+#: or a cut, a camera task
+_ACTOR, _TIMER, _MOTION, _LIGHT, _BLEND, _CAMERA = range(6)
+_KINDS: dict[type, int] = {}
+
+
+def _kind(src) -> int:
+    """The kind of a task's source, tested by isinstance once per type (every task is
+    looked at several times a tick)."""
+    tp = type(src)
+    k = _KINDS.get(tp)
+    if k is None:
+        k = _KINDS[tp] = (
+            _TIMER if isinstance(src, StubTimer) else _MOTION if isinstance(src, ObjectMotion)
+            else _LIGHT if isinstance(src, LightTask) else _BLEND if isinstance(src, (Blend, Cut))
+            else _CAMERA if isinstance(src, CameraTask) else _ACTOR)
+    return k
 
 
 def _same_float(a: float, b: float) -> bool:
