@@ -26,7 +26,9 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from itertools import chain
+from typing import Any, cast
 
 import numpy as np
 
@@ -69,6 +71,10 @@ class Bridge(Host):
         self.lights: dict[str, LightTask] = {}  # light -> its running task
         #: the live camera's name (the engine sets it: the ``viewpoint`` holder's)
         self.live_camera = lambda: next(iter(self.cameras), None)
+        #: is a machine still running? (the engine sets it; without one: yes)
+        self.machine_alive: Callable[[str], bool] = lambda name: True
+        #: the characters' perception (director.perception.eyes.Perception; the engine's)
+        self.perception: Any = None
         #: task handle id -> the names of what its primitive was asked to act on
         #: (its place / actor / object parameters), recorded as the task's ``target``
         self.targets: dict[int, list[str]] = {}
@@ -216,13 +222,13 @@ class Bridge(Host):
         the live camera sees now)."""
         for h, _src, _p, _a, _m in self.tasks:
             if _kind(_src) == _LIGHT and h.status == RUNNING and not h.suspended:
-                _src.step(self.time, self.dt)
+                cast(LightTask, _src).step(self.time, self.dt)
         for h, src, _prim, agent, _m in self.tasks:
             if h.status != RUNNING:
                 continue
             kind = _kind(src)
             if kind == _MOTION or kind == _TIMER:
-                src.update(self.world.time, self.dt)
+                cast("ObjectMotion | StubTimer", src).update(self.world.time, self.dt)
             rep = self._report(src, agent)
             h.error = float(rep.error)
             if rep.status == DONE:

@@ -40,6 +40,7 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -57,7 +58,7 @@ from director.shots.blend import Blend, Cut
 from director.shots.placement import Placement
 from director.shots.shot import ShotTask, TwoShot
 from director.story import LIBRARY_DIR, Story, StoryError
-from director.world import World
+from director.world import SceneObject, World
 from hpts.compiler import compile_files
 from hpts.diagnostics import CompileError
 from hpts.expr import HptsRuntimeError
@@ -92,16 +93,16 @@ class EngineWorld(World):
 
     ACTOR_HALF_WIDTH = 0.3  # m, half the side of an actor's box (height 1.8 m)
 
-    def __init__(self, *a, **kw):
+    def __init__(self, *a: Any, **kw: Any) -> None:
         super().__init__(*a, **kw)
-        self.actors: dict = {}
+        self.actors: dict[str, HumanoidAgent] = {}
 
-    def _candidates(self, ignore):
+    def _candidates(self, ignore: Iterable[str]) -> list[SceneObject]:
         ex = set(ignore)
         return [o for o in self.objects.values()
                 if o.visible and o.name not in ex and o.kind != "actor"]
 
-    def boxes(self, ignore=()):
+    def boxes(self, ignore: Iterable[str] = ()) -> list[AABB]:
         out = super().boxes(ignore)
         ex = set(ignore)
         r = self.ACTOR_HALF_WIDTH
@@ -129,10 +130,13 @@ class Engine:
     run); ``event_source`` (live runs) is called before every tick and returns the
     event names typed since the last call."""
 
+    rt: Runtime  # the behaviours' runtime (made in __init__, after the bridge)
+
     def __init__(self, story: Story, *, duration: float | None = None,
                  user_events: Iterable[tuple[float, str]] = (),
                  event_source: Callable[[], list[str]] | None = None,
-                 bodies: bool = True, profile: bool = False, params: dict | None = None):
+                 bodies: bool = True, profile: bool = False,
+                 params: dict | None = None) -> None:
         self.story = story
         #: with ``profile``: seconds spent in each phase of the ticks so far
         #: (:data:`PHASES`; ``tools/bench/engine_bench.py`` prints them)
@@ -507,7 +511,7 @@ class Engine:
         self.live = cam
         self._cut_at = t
         self.bridge.transitions.pop(cam, None)
-        if forced:
+        if forced and isinstance(req, Cut):  # (req is the Cut that forced it)
             req.start(t, early)
         elif isinstance(req, Blend):
             if old in self.cameras and self.tick > 0:
@@ -806,5 +810,5 @@ __all__ = ["Engine", "EngineError", "EngineWorld", "ActorBody", "RunResult", "Re
 class _Ctx:
     """The call context of a task the director itself starts (a 30-degree-rule blend)."""
 
-    def __init__(self, time: float, machine: str):
+    def __init__(self, time: float, machine: str) -> None:
         self.time, self.machine = time, machine
