@@ -276,6 +276,7 @@ def _vec(x, what: str) -> np.ndarray:
 
 
 _META_KEYS = ("behaviours", "events", "live_camera", "machines", "resources", "tasks")
+_META_KEY_SET = frozenset(_META_KEYS)
 
 
 #: the parts of a tick's metadata kept from tick to tick until they change (version 2)
@@ -392,6 +393,7 @@ class _MetaDelta:
                                      separators=(",", ":")).encode
         self._texts: dict[str, str] = {}  # part -> its text as last written
         self._sk: Any = None  # the last tick's task skeleton given by the engine
+        self._live: tuple[str | None, str] = (None, "")  # a live camera's name, its text
         self.fresh = True  # the next tick writes every part (a chunk's first tick)
 
     def _names(self, key: str, value) -> str:
@@ -413,7 +415,7 @@ class _MetaDelta:
         where (nothing is kept of a refused tick).  ``tasks``: the task table already
         split, ``(skeleton, numbers)`` (:attr:`Tick.packed`); a skeleton given again as
         the same object is unchanged."""
-        if set(meta) != set(_META_KEYS):
+        if meta.keys() != _META_KEY_SET:
             raise RecordingError(f"{what}: metadata keys {sorted(meta)}, expected "
                                  f"{list(_META_KEYS)}")
         nums: list = []
@@ -432,8 +434,12 @@ class _MetaDelta:
                         continue
                     text = self._enc(v)
                 else:
-                    if key != "tasks":
+                    if key == "live_camera" and type(v) is str and v == self._live[0]:
+                        text = self._live[1]  # the same camera: its text again
+                    elif key != "tasks":
                         text = (self._names(key, v) if key in _NAME_PARTS else self._enc(v))
+                        if key == "live_camera" and type(v) is str:
+                            self._live = (v, text)
                     elif sk is None:
                         text = self._enc(_skeleton(v, nums))
                     elif sk is self._sk and not fresh:  # the engine's, unchanged
@@ -457,7 +463,6 @@ class _MetaDelta:
 
 
 _NAME_PARTS = ("machines", "behaviours", "resources")
-_add = np.add.reduce
 
 
 class RecordingWriter:
@@ -492,6 +497,7 @@ class RecordingWriter:
         self._meta = _MetaDelta()
         self._names: dict[str, tuple] = {}
         self._poses = np.empty((0, 0, 4, 4))
+        self._poses_flat = self._poses.reshape(0, 0)
         self._channels: list = []
         self._values = np.empty((0, 0))
         self._keys: dict[str, tuple] = {}
@@ -543,12 +549,13 @@ class RecordingWriter:
             vrow[...] = packed[1]
         else:
             self._copy_channels(t, row, vrow)
-        # a finite sum: every value finite (one C call; a sum that overflows or is not
-        # finite: numpy's test, then which value)
-        if not math.isfinite(_add(row, None)) and not np.isfinite(row).all():
+        # a finite sum of squares: every value finite (one C call; a sum that overflows
+        # or is not finite: numpy's test, then which value)
+        flat = self._poses_flat[n]
+        if not math.isfinite(flat.dot(flat)) and not np.isfinite(row).all():
             for name, m in t.poses.items():
                 _vec(m, f"pose of {name!r}")
-        if not math.isfinite(_add(vrow)) and not np.isfinite(vrow).all():
+        if not math.isfinite(vrow.dot(vrow)) and not np.isfinite(vrow).all():
             for key, chans in self._channels:
                 for name, _size, o0, o1 in chans:
                     if not np.isfinite(vrow[o0:o1]).all():
@@ -611,6 +618,7 @@ class RecordingWriter:
             self._names[key] = tuple((k, int(np.size(v))) for k, v in getattr(t, key).items())
         c = self.chunk_ticks
         self._poses = np.empty((c, len(lay["poses"]), 4, 4), dtype=np.float64)
+        self._poses_flat = self._poses.reshape(c, len(lay["poses"]) * 16)  # a view: rows flat
         # every joints / eyelids / signals channel side by side in one row per tick
         self._channels, off = [], 0
         for key in ("joints", "eyelids", "signals"):

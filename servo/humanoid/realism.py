@@ -267,11 +267,23 @@ _DEFAULT_SPEEDS = HumanSpeedLimits()
 _CAPS: dict = {}
 #: id(caps) -> (caps, as floats) when human_paced_step may use floats (see there)
 _CAPS_FLOATS: dict = {}
+#: [(speeds, chain, caps)] of the last _chain_caps call
+_LAST_CAPS: list = [None]
 
 
 def _chain_caps(speeds: HumanSpeedLimits, chain) -> np.ndarray:
     """:meth:`HumanSpeedLimits.for_chain`, remembered per chain (the chain is kept
-    with its caps, so an id is never mistaken for another chain's)."""
+    with its caps, so an id is never mistaken for another chain's); the last answer
+    first, by identity (hashing the frozen limits costs more than the rest)."""
+    last = _LAST_CAPS[0]
+    if last is not None and last[0] is speeds and last[1] is chain:
+        return last[2]
+    caps = _chain_caps_kept(speeds, chain)
+    _LAST_CAPS[0] = (speeds, chain, caps)
+    return caps
+
+
+def _chain_caps_kept(speeds: HumanSpeedLimits, chain) -> np.ndarray:
     hit = _CAPS.get((speeds, id(chain)))
     if hit is not None and hit[0] is chain:
         return hit[1]
