@@ -395,13 +395,15 @@ class _TaskEntry:
     last record, its points as last read and rounded (0: features, 1: desired), and its
     record as the recording stores it (skeleton, numbers)."""
 
-    __slots__ = ("h", "key", "static", "target", "rec", "snap", "rounded", "flat", "sk",
-                 "sig", "nums", "sk_new")
+    __slots__ = ("h", "key", "static", "target", "rec", "snap", "raw", "zero", "rounded",
+                 "flat", "sk", "sig", "nums", "sk_new")
 
     def __init__(self, h, key: str, static: dict, target) -> None:
         self.h, self.key, self.static, self.target = h, key, static, target
         self.rec: dict | None = None
         self.snap: list = [None, None]
+        self.raw: list = [None, None]  # the last points as [u, v] lists, if they were
+        self.zero: list = [False, False]  # whether the last points held a 0
         self.rounded: list = [None, None]
         self.flat: list = [None, None]  # the rounded u v side by side; None: not floats
         self.sk = None
@@ -411,12 +413,26 @@ class _TaskEntry:
 
     def points(self, points, k: int) -> list:
         """``points`` ([(u, v), ...] pixels) rounded to 3 decimals as lists, the list
-        of the last call when the points are the same numbers (compared strictly)."""
+        of the last call when the points are the same numbers (compared strictly).
+        A list of [u, v] lists (the shots' reports) is compared as it is with a copy of
+        the last one (one C comparison; the tuples of any other points otherwise)."""
+        raw = self.raw[k]
+        if raw is not None and type(points) is list:
+            try:
+                same = points == raw
+            except (ValueError, TypeError):  # e.g. numpy points: compared below
+                same = False
+            if same and not self.zero[k]:  # the same numbers, and none 0 (-0.0 is 0.0)
+                return self.rounded[k]
         snap = [tuple(p) for p in points]
-        if snap == self.snap[k] and 0.0 not in chain.from_iterable(snap):  # bits unless 0
+        zero = 0.0 in chain.from_iterable(snap)
+        if snap == self.snap[k] and not zero:  # the same bits unless 0
             return self.rounded[k]
         out = [[round(u, 3), round(v, 3)] for u, v in snap]
-        self.snap[k], self.rounded[k] = snap, out
+        self.snap[k], self.rounded[k], self.zero[k] = snap, out, zero
+        self.raw[k] = ([list(p) for p in points]
+                       if type(points) is list and all(type(p) is list for p in points)
+                       else None)
         self.flat[k] = ([x for p in out for x in p]
                         if all(type(u) in _FLOATS and type(v) in _FLOATS for u, v in snap)
                         else None)

@@ -525,8 +525,19 @@ class Engine:
         for inst in self.rt.instances:
             if inst.stopped:
                 continue
+            top = inst.top
+            # one active region (the commonest): its state, what "/".join of the
+            # configuration (MachineHandle.configuration) gives; (hpts's compiled
+            # states declare their attributes as __slots__ only, unseen by mypy)
+            name = top.state.name if top is not None and not top.subs else None  # type: ignore[attr-defined]
+            if type(name) is str:
+                out[inst.name] = name
+                continue
             cfg = inst.handle.configuration()
-            out[inst.name] = "/".join(cfg[k] for k in sorted(cfg))
+            if len(cfg) == 1 and type(v := next(iter(cfg.values()))) is str:
+                out[inst.name] = v  # "/".join of one name is the name
+            else:
+                out[inst.name] = "/".join([cfg[k] for k in sorted(cfg)])
         return out
 
     def snapshot(self, k: int, t: float) -> Tick:
