@@ -175,6 +175,20 @@ class HumanoidAgent:
         self._eye_support = np.array(sorted(
             m.joints[j].idx_q + k for j in support if j > 0 for k in range(m.joints[j].nq)))
         self._head_pose_cache: tuple[bytes, list] | None = None
+        # the eyes' centre does not move with the eye joints: the eyes frame on the eye
+        # pitch joint's origin, that one on the eye yaw joint's (translations +0.0, and
+        # no -0.0 in the yaw joint's: a rotation times +0 is ±0, plus it the same bits),
+        # both revolute (head())
+        frame = m.frames[humanoid.eyes_frame_id]
+        pitch = frame.parentJoint
+        yaw = m.parents[pitch]
+        zero = [frame.placement.translation, m.jointPlacements[pitch].translation]
+        self._centre_fixed = bool(
+            m.names[pitch] == "eye_pitch" and m.names[yaw] == "eye_yaw"
+            and not any(np.any(t) or np.any(np.signbit(t)) for t in zero)
+            and not np.any(np.signbit(m.jointPlacements[yaw].translation))
+            and all(m.joints[j].shortname().startswith("JointModelRevolute")
+                    for j in (pitch, yaw)))
         self.eye_fine = np.zeros(1 + 2 * self.FINE)
         self._gaze_fn: Callable[[float], np.ndarray] | None = None
         self._precision = 1e-3
@@ -217,10 +231,22 @@ class HumanoidAgent:
         return self.feet + np.array([0.0, 0.0, 1.25])
 
     def head(self) -> np.ndarray:
-        """World position of the eyes' centre (a copy)."""
+        """World position of the eyes' centre (a copy).  The eyes turn about it (the
+        eyes frame and the eye pitch joint sit on the eye yaw joint's origin: checked
+        when the agent is made, :attr:`_centre_fixed`), so it is the head pose's origin
+        at q with the eyes at 0 (:meth:`_head_pose`, kept for the head's joints: the
+        gaze step's target 30 m ahead of the eyes then costs no forward kinematics).
+        The same bits as the eyes' own pose: the eye joints multiply a zero translation
+        (exact zeros, whatever their rotation), tested on 60 000 random configurations
+        in tests/test_humanoid_agent_floats.py."""
         key = (self.q.tobytes(), self.ground)
-        if self._eyes_cache is None or self._eyes_cache[0] != key:
-            self.eyes_pose()
+        c = self._eyes_cache
+        if c is not None and c[0] == key:
+            return c[1][:3, 3].copy()
+        if self._centre_fixed:
+            rows = self._head_pose(self._head_q(self.q))
+            return np.array((rows[0][3], 0.0 - rows[2][3], rows[1][3] + self.ground))
+        self.eyes_pose()
         return self._eyes_cache[1][:3, 3].copy()
 
     def eyes_pose(self) -> np.ndarray:

@@ -74,3 +74,39 @@ def test_dot3_and_norm3_as_floats():
         u, v, w = b.tolist()
         assert float(a @ b) == x * u + y * v + z * w
         assert float(np.linalg.norm(a)) == math.sqrt(x * x + y * y + z * z)
+
+
+def test_eyes_centre_does_not_move_with_the_eye_joints():
+    """HumanoidAgent.head reads the eyes' centre from the head pose (the eyes at 0): the
+    same bits as the eyes' own pose at any eye angles, at every body scale."""
+    from servo.humanoid.model import load_humanoid
+
+    rng = np.random.default_rng(5)
+    for scale in (1.0, 0.93, 1.1):
+        h = load_humanoid(scale=scale)
+        iy, ip = h.q_index("eye_yaw"), h.q_index("eye_pitch")
+        for _ in range(20000):
+            q = h.q_neutral + rng.normal(0.0, 0.5, h.model.nq) * (rng.random() < 0.5)
+            q[h.q_index("root_x")], q[h.q_index("root_z")] = rng.normal(0.0, 5.0, 2)
+            qh = q.copy()
+            qh[iy] = qh[ip] = 0.0
+            assert _bits(h.eyes_pose(q)[:3, 3]) == _bits(h.eyes_pose(qh)[:3, 3])
+
+
+def test_agent_head_is_its_eyes_pose_origin():
+    """HumanoidAgent.head (from the head pose) and eyes_pose (the full forward
+    kinematics) give the same bits, on the configurations of a walk and a gaze."""
+    from director.humanoid_agent import HumanoidAgent, actor_humanoid
+
+    class Spec:
+        height = 1.70
+
+    a = HumanoidAgent("a", actor_humanoid(Spec()), (0.5, -1.0), 30.0, np.random.default_rng(1))
+    a.set_gaze(lambda t: np.array([2.0, 1.0 + 0.3 * t, 1.2]), 1e-3, None)
+    a.set_walk(lambda t: np.array([3.0, 2.0, 0.0]), 0.25, False, None)
+    for k in range(120):
+        a.step(k * 0.04, 0.04)
+        head = a.head()  # first, at a new q: from the head pose
+        x, y, z = a.h.eyes_pose(a.q)[:3, 3].tolist()  # the full forward kinematics
+        assert _bits(head) == _bits((x, 0.0 - z, y + a.ground))
+        assert _bits(head) == _bits(a.eyes_pose()[:3, 3])
