@@ -175,6 +175,8 @@ class HumanoidAgent:
         self._eye_support = np.array(sorted(
             m.joints[j].idx_q + k for j in support if j > 0 for k in range(m.joints[j].nq)))
         self._head_pose_cache: tuple[bytes, list] | None = None
+        self._centre_cache: tuple[tuple, np.ndarray] | None = None  # head()'s, for q
+        self._feet_cache: tuple[bytes, np.ndarray] | None = None  # feet's, for q
         # the eyes' centre does not move with the eye joints: the eyes frame on the eye
         # pitch joint's origin, that one on the eye yaw joint's (translations +0.0, and
         # no -0.0 in the yaw joint's: a rotation times +0 is ±0, plus it the same bits),
@@ -222,9 +224,15 @@ class HumanoidAgent:
 
     @property
     def feet(self) -> np.ndarray:
+        """World position of the feet's centre on the ground (a copy; kept for q's bits:
+        the cameras, the zones and the boxes ask for it several times a tick)."""
         q = self.q
-        i, _, k = self._root_l
-        return np.array((float(q[i]), 0.0 - float(q[k]), 0.0))
+        key = q.tobytes()
+        c = self._feet_cache
+        if c is None or c[0] != key:
+            i, _, k = self._root_l
+            c = self._feet_cache = (key, np.array((float(q[i]), 0.0 - float(q[k]), 0.0)))
+        return c[1].copy()
 
     def centre(self) -> np.ndarray:
         """The body's centre for cameras (chest height)."""
@@ -244,8 +252,12 @@ class HumanoidAgent:
         if c is not None and c[0] == key:
             return c[1][:3, 3].copy()
         if self._centre_fixed:
-            rows = self._head_pose(self._head_q(self.q))
-            return np.array((rows[0][3], 0.0 - rows[2][3], rows[1][3] + self.ground))
+            c = self._centre_cache  # (asked several times a tick: kept for q's bits)
+            if c is None or c[0] != key:
+                rows = self._head_pose(self._head_q(self.q))
+                c = self._centre_cache = (key, np.array(
+                    (rows[0][3], 0.0 - rows[2][3], rows[1][3] + self.ground)))
+            return c[1].copy()
         self.eyes_pose()
         return self._eyes_cache[1][:3, 3].copy()
 
