@@ -20,7 +20,7 @@ from collections.abc import Callable
 import numpy as np
 
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, Report
-from director.world import H2W_R
+from director.world import H2W_R  # noqa: F401 - the convention, read from here (report, tests)
 from servo.features import Line
 from servo.humanoid.eyelids import Eyelids
 from servo.humanoid.gaze import GazeServo, GazeTask, PointLine, look_at_point
@@ -61,6 +61,18 @@ def _eye_angles(r00, r01, r02, r10, r11, r12, r20, r21, r22, x, y, z) -> tuple[f
     dy = r01 * x + r11 * y + r21 * z
     dz = r02 * x + r12 * y + r22 * z
     return math.atan2(-dx, dz), math.asin(max(-1.0, min(1.0, -dy)))
+
+
+def _to_humanoid_direction(line_fn: Callable) -> Callable[[float], tuple]:
+    """t -> ``H2W_Rᵀ line_fn(t)`` (a world direction in the humanoid frame) on floats:
+    ``(x + 0.0, z + 0.0, 0.0 - y)``, the matrix product's bits (a 3 x 3 product cost
+    ~8 us in a museum tick; tests/test_humanoid_agent_floats.py)."""
+
+    def direction(tt: float) -> tuple:
+        x, y, z = np.asarray(line_fn(tt), dtype=float).tolist()
+        return (x + 0.0, z + 0.0, 0.0 - y)
+
+    return direction
 
 
 class BodyRest:
@@ -297,8 +309,7 @@ class HumanoidAgent:
         §6.2.3, Fig 6.5's "horizon"); by default the line is the world's vertical
         through the point, seen vertical (``look_with_axis``).  Either keeps the head's
         roll at 0."""
-        self._line_fn = None if line_fn is None else (
-            lambda tt: H2W_R.T @ np.asarray(line_fn(tt), dtype=float))
+        self._line_fn = None if line_fn is None else _to_humanoid_direction(line_fn)
         if self.gaze_handle is not None and self.gaze_handle is not handle:
             self.gaze_handle.cancel()
         now = self._time if t is None else float(t)
