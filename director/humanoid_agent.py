@@ -176,7 +176,8 @@ class HumanoidAgent:
         self.head_servo: GazeServo | None = None  # the head's servo (realistic gaze)
         self.saccade: Saccade | None = None
         self._head_shift = (0.0, 1.0, np.zeros(3))  # (t0, tau, head direction at t0)
-        self._eye_pos = np.zeros(3)  # the eyes' centre (humanoid frame) at the last step
+        # the eyes' centre (humanoid frame, three floats) at the last step
+        self._eye_pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._eye_i = (humanoid.q_index("eye_yaw"), humanoid.q_index("eye_pitch"))
         self._eye_lim = (humanoid.model.lowerPositionLimit[list(self._eye_i)].copy(),
                          humanoid.model.upperPositionLimit[list(self._eye_i)].copy())
@@ -205,6 +206,7 @@ class HumanoidAgent:
                     for j in (pitch, yaw)))
         self.eye_fine = np.zeros(1 + 2 * self.FINE)
         self._gaze_fn: Callable[[float], np.ndarray] | None = None
+        self._gaze_f: Callable[[float], tuple] | None = None  # the same, as floats
         self._precision = 1e-3
         self._eye0 = (0.0, 0.0)  # the eye angles at the saccade's onset
         self._line_fn = None  # the head's horizon line (set_gaze's line_fn)
@@ -316,15 +318,22 @@ class HumanoidAgent:
 
         memo = self._gaze_memo = {}
 
-        def fn(tt):
-            # the target in the humanoid frame, remembered per time within one gaze
-            # step (_gaze_step clears it: the world may move between steps); the
-            # realistic gaze asks for it up to a dozen times a tick
+        def fn_f(tt):
+            # the target in the humanoid frame (to_humanoid, as floats), remembered per
+            # time within one gaze step (_gaze_step clears it: the world may move
+            # between steps); the realistic gaze asks for it up to a dozen times a tick
             p = memo.get(tt)
             if p is None:
-                p = memo[tt] = self.to_humanoid(target_fn(tt))
-                p.setflags(write=False)
+                x, y, z = np.asarray(target_fn(tt), dtype=float).tolist()
+                p = memo[tt] = (x, z - self.ground, 0.0 - y)
             return p
+
+        def fn(tt):  # the same, a (read-only) array
+            p = np.array(fn_f(tt))
+            p.setflags(write=False)
+            return p
+
+        self._gaze_f = fn_f
 
         if self.realistic_gaze:
             self._shift(fn, now)
@@ -395,8 +404,8 @@ class HumanoidAgent:
         numpy's order of operations, the same bits (a 3-vector's dot product and norm
         on floats are numpy's: tests/test_humanoid_agent_floats.py)."""
         t0, tau, h0 = self._head_shift
-        px, py, pz = np.asarray(self._gaze_fn(t), dtype=float).tolist()
-        ex, ey, ez = self._eye_pos.tolist()
+        px, py, pz = self._gaze_f(t)
+        ex, ey, ez = self._eye_pos
         dx, dy, dz = px - ex, py - ey, pz - ez
         r = math.sqrt(dx * dx + dy * dy + dz * dz)
         if r < 1e-6:
@@ -484,7 +493,7 @@ class HumanoidAgent:
         self._gaze_fn = fn
         oMe = self.h.eyes_pose(self.q)
         e, g0 = oMe[:3, 3], oMe[:3, 2].copy()
-        self._eye_pos = e.copy()
+        self._eye_pos = tuple(e.tolist())
         d = np.asarray(fn(t), dtype=float) - e
         u = d / max(float(np.linalg.norm(d)), 1e-12)
         amp = math.degrees(math.acos(float(np.clip(g0 @ u, -1.0, 1.0))))
@@ -568,7 +577,7 @@ class HumanoidAgent:
         configuration ``qh`` (eyes at 0): the saccade's direction in the head's frame,
         within the eyes' limits.  Scalar arithmetic (:func:`eye_angles` written out)."""
         (r00, r01, r02, ex), (r10, r11, r12, ey), (r20, r21, r22, ez), _ = self._head_pose(qh)
-        gx, gy, gz = self._gaze_fn(t).tolist()
+        gx, gy, gz = self._gaze_f(t)
         dx, dy, dz = gx - ex, gy - ey, gz - ez
         n = math.sqrt(dx * dx + dy * dy + dz * dz)
         ux, uy, uz = (dx / n, dy / n, dz / n) if n > 1e-9 else (r02, r12, r22)
@@ -711,7 +720,7 @@ class HumanoidAgent:
         self._gaze_memo.clear()  # the world (other actors, objects) moved since
         qh0 = self._head_q(self.q)
         rows = self._head_pose(qh0)
-        self._eye_pos = np.array((rows[0][3], rows[1][3], rows[2][3]))
+        self._eye_pos = (rows[0][3], rows[1][3], rows[2][3])
         t0, tau, _ = self._head_shift
         if t < t0 + tau and self._head_behind(rows, t):
             # the body turned faster than the head followed: its target went behind the
@@ -719,7 +728,7 @@ class HumanoidAgent:
             # impossible there, nothing moves) -- the shift goes on from where the head
             # looks now
             h_now = np.array((rows[0][2], rows[1][2], rows[2][2]))
-            d = np.asarray(self._gaze_fn(t), dtype=float) - self._eye_pos
+            d = np.asarray(self._gaze_fn(t), dtype=float) - np.array(self._eye_pos)
             u = self._head_reach(d / max(float(np.linalg.norm(d)), 1e-12))
             amp = math.degrees(math.acos(float(np.clip(h_now @ u, -1.0, 1.0))))
             self._head_shift = (float(t), self.head_duration(amp), h_now)
@@ -731,7 +740,7 @@ class HumanoidAgent:
         # (lists compared as np.array_equal compares: by value, NaN unequal)
         idle = (self._head_rest is not None and t >= self._head_shift[0] + self._head_shift[1]
                 and qh0.tolist() == self._head_rest[0]
-                and np.asarray(self._gaze_fn(t), dtype=float).tolist() == self._head_rest[1])
+                and list(self._gaze_f(t)) == self._head_rest[1])
         if idle:
             q1, hstatus, hreason = qh0, TaskStatus.CONVERGED, ""
         else:
@@ -740,8 +749,7 @@ class HumanoidAgent:
             # at rest when the head's image error is below 2e-3 (0.1 deg: the eyes,
             # solved exactly, take it up) and it moved less than 1e-4 rad this tick
             rest = hinfo.error_norm < 2e-3 and float(np.abs(q1 - qh0).max()) < 1e-4
-            self._head_rest = (q1.tolist(), np.asarray(self._gaze_fn(t + dt), dtype=float)
-                               .tolist()) if rest else None
+            self._head_rest = (q1.tolist(), list(self._gaze_f(t + dt))) if rest else None
         sac = self.saccade
         if sac is not None and sac.t0 < t + dt and sac.end > t:  # in flight this tick
             n = self.FINE
@@ -776,7 +784,7 @@ class HumanoidAgent:
         """Whether the head's target at ``t`` is less than 0.1 of its distance in front
         of the head's image plane (``rows``: the head's pose)."""
         hx, hy, hz = self._head_virtual_f(t)
-        ex, ey, ez = self._eye_pos.tolist()
+        ex, ey, ez = self._eye_pos
         v0, v1, v2 = hx - ex, hy - ey, hz - ez
         depth = rows[0][2] * v0 + rows[1][2] * v1 + rows[2][2] * v2
         return depth < 0.1 * math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
