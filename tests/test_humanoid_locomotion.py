@@ -393,3 +393,26 @@ def test_standing_still_reuses_the_last_legs_bit_for_bit(human):
         assert qa.tobytes() == qb.tobytes() and ia.ik_residual_m == ib.ik_residual_m
     assert a.ik_fallbacks == b.ik_fallbacks
     assert hits > 30 and walking_hits == 0  # standing still reuses, walking solves
+
+
+def test_root_model_poses_the_hips_parent_as_the_whole_body():
+    """The locomotion poses the hips' parent (the root) by the forward kinematics of a
+    model of its supporting joints only (pin.buildReducedModel, every other joint
+    locked): the same placement, bit for bit, as the whole body's forward kinematics."""
+    rng = np.random.default_rng(4)
+    for scale in (1.0, 0.93):
+        h = load_humanoid(scale=scale)
+        m = h.model
+        parent = m.parents[m.getJointId("right_hip_Z")]
+        assert parent == m.parents[m.getJointId("left_hip_Z")]
+        keep = [j for j in m.supports[parent] if j > 0]
+        reduced = pin.buildReducedModel(m, [j for j in range(1, m.njoints) if j not in keep],
+                                        pin.neutral(m))
+        d, rd = m.createData(), reduced.createData()
+        nq = reduced.nq
+        for _ in range(5000):
+            q = h.q_neutral + rng.normal(0.0, 1.0, m.nq)
+            pin.forwardKinematics(m, d, q)
+            pin.forwardKinematics(reduced, rd, q[:nq])
+            assert (d.oMi[parent].homogeneous.tobytes()
+                    == rd.oMi[len(keep)].homogeneous.tobytes())

@@ -304,6 +304,8 @@ class Locomotion:
         self._left0 = np.cross(self.up, self.forward)
         self._right0 = -self._left0
         self._geo = {s: self._leg_geometry(s) for s in SIDES}
+        # the hips' parent (the root) posed by a model of its supporting joints only
+        self._parent_fk = self._parent_model()
         # the closed form's constants as Python floats (scalar arithmetic, no numpy)
         self._hip_xyz = {s: tuple(self._geo[s][2].tolist()) if self._geo[s] else None
                          for s in SIDES}
@@ -496,6 +498,7 @@ class Locomotion:
         #    turned with the body)
         resid = 0.0
         memo_key = None
+        oMp = None  # the hips' parent pose (None: in self.data)
         self.reused_legs = False
         if legs:
             memo_key = (q[self._legs_key_i].tobytes(), R,
@@ -507,8 +510,13 @@ class Locomotion:
                 self.ik_fallbacks += memo[3]
                 legs = False
                 self.reused_legs = True
-            else:
-                pin.forwardKinematics(self.model, self.data, q)  # the hips' parents
+            else:  # the hips' parents
+                pk = self._parent_fk
+                if pk is None:
+                    pin.forwardKinematics(self.model, self.data, q)
+                else:
+                    pin.forwardKinematics(pk[0], pk[1], q[pk[2]])
+                    oMp = pk[1].oMi[pk[3]]
         fallbacks = self.ik_fallbacks
         for f in feet.values() if legs else ():
             Rf = self._foot_rot0_t[f.side]
@@ -521,8 +529,8 @@ class Locomotion:
                   R[6] * Rf[0] + R[7] * Rf[3] + R[8] * Rf[6],
                   R[6] * Rf[1] + R[7] * Rf[4] + R[8] * Rf[7],
                   R[6] * Rf[2] + R[7] * Rf[5] + R[8] * Rf[8])
-            r = (self._leg_closed_form(q, f.side, Rw, f.world) if self.leg_ik == "analytic"
-                 else None)
+            r = (self._leg_closed_form(q, f.side, Rw, f.world, oMp)
+                 if self.leg_ik == "analytic" else None)
             if r is None:
                 self.ik_fallbacks += 1
                 r = self._solve_leg(q, f.side, pin.SE3(np.array(Rw).reshape(3, 3),
@@ -617,6 +625,30 @@ class Locomotion:
         return r
 
     # -- analytic leg IK ------------------------------------------------------------------
+    def _parent_model(self):
+        """``(model, data, q slice, joint)`` of the joints carrying both hips' parent
+        (the root: x, y, z, yaw) -- ``pin.buildReducedModel`` with every other joint
+        locked -- or None (the legs' parents differ, no closed form, the joints' q not
+        side by side).  Its forward kinematics pose the parent by the same products as
+        the whole body's (the same placements and joints in the same order: the same
+        bits, tests/test_humanoid_locomotion.py), at a quarter of the cost (4 joints,
+        not 43): a walking tick needs no other joint's placement before its legs'
+        closed forms."""
+        parents = {g[1] for g in self._geo.values() if g is not None}
+        if len(parents) != 1 or None in self._geo.values():
+            return None
+        (p,) = parents
+        m = self.model
+        keep = [j for j in m.supports[p] if j > 0]
+        idx = [m.joints[j].idx_q + k for j in keep for k in range(m.joints[j].nq)]
+        if not idx or idx != list(range(idx[0], idx[0] + len(idx))):
+            return None
+        lock = [j for j in range(1, m.njoints) if j not in keep]
+        reduced = pin.buildReducedModel(m, lock, pin.neutral(m))
+        if reduced.njoints != len(keep) + 1 or reduced.names[len(keep)] != m.names[p]:
+            return None
+        return reduced, reduced.createData(), slice(idx[0], idx[0] + len(idx)), len(keep)
+
     def _leg_geometry(self, side: str):
         """The leg's closed-form parameters when its structure allows it, else None.
 
@@ -694,14 +726,16 @@ class Locomotion:
         return self._leg_closed_form(q, side, tuple(target.rotation.ravel().tolist()),
                                      tuple(target.translation.tolist()))
 
-    def _leg_closed_form(self, q: np.ndarray, side: str, Rw, T) -> float | None:
+    def _leg_closed_form(self, q: np.ndarray, side: str, Rw, T, oMp=None) -> float | None:
         """:meth:`_solve_leg_analytic` on floats: the target's rotation ``Rw`` (9, row
-        by row) and translation ``T`` (3), world."""
+        by row) and translation ``T`` (3), world; ``oMp`` the hip's parent's pose
+        (default: ``self.data``'s, after forward kinematics)."""
         geo = self._geo[side]
         if geo is None:
             return None
         (s1, s2, s3, s4, s5, s6), parent, hip, L1, L2 = geo
-        oMp = self.data.oMi[parent]
+        if oMp is None:
+            oMp = self.data.oMi[parent]
         (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = oMp.rotation.tolist()
         ox, oy, oz = oMp.translation.tolist()
         tx, ty, tz = T[0] - ox, T[1] - oy, T[2] - oz
