@@ -1008,8 +1008,10 @@ class GazeServo:
         if self.secondary:
             term = self.secondary[0]
             e2 = np.asarray(term.gradient(q, chain, t), dtype=float)
-            # np.add.reduce: e2.sum() without its Python wrapper (the same sum)
-            if e2.shape != (chain.n,) or not math.isfinite(float(np.add.reduce(e2))):
+            # a finite sum (np.add.reduce: e2.sum() without its wrapper), tested after a
+            # finite sum of squares, which implies it (np.dot costs half as much)
+            if e2.shape != (chain.n,) or (not math.isfinite(e2.dot(e2))
+                                          and not math.isfinite(float(np.add.reduce(e2)))):
                 return None  # the general path says what is wrong with it
             b0, b1, b2 = B.dot(e2).tolist()
             w0, w1, w2 = w0 - b0, w1 - b1, w2 - b2

@@ -539,7 +539,10 @@ class Locomotion:
         if legs:
             self._legs_memo = (memo_key, q[self._legs_key_i].copy(), resid,
                                self.ik_fallbacks - fallbacks)
-        info = LocomotionInfo(
+        # the frozen dataclass filled at once (its __init__ sets each field through
+        # object.__setattr__: half the cost of a tick's info; it has no __post_init__)
+        info = object.__new__(LocomotionInfo)
+        info.__dict__.update(
             walking=self.walking,
             phase=self.phase,
             stance={s: f.stance for s, f in feet.items()},
