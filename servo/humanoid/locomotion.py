@@ -171,7 +171,9 @@ def _blend(v0: float, v1: float, cycles, table, period_range) -> Blend:
     speed = math.hypot(k * di0 + (1 - k) * dj0, k * di1 + (1 - k) * dj1) / dt  # eq 3.28
     K = speed_d / speed
     period = min(max(dt / math.sqrt(K), period_range[0]), period_range[1])
-    return Blend(
+    # the frozen dataclass filled at once (once per walking tick; no __post_init__)
+    b = object.__new__(Blend)
+    b.__dict__.update(
         i=i,
         j=j,
         k=k,
@@ -181,6 +183,7 @@ def _blend(v0: float, v1: float, cycles, table, period_range) -> Blend:
         lift_m=k * ci.lift_m + (1 - k) * cj.lift_m,
         width_m=k * ci.width_m + (1 - k) * cj.width_m,
     )
+    return b
 
 
 def _min_jerk(w: float) -> float:
