@@ -137,13 +137,12 @@ class PackedTick(Tick):
     """A :class:`Tick` made of its blocks (:attr:`Tick.packed`, the engine's every tick):
     its ``poses``, ``joints``, ``eyelids`` and ``signals`` dicts -- views of the blocks,
     the values of a plain :class:`Tick` -- are made when first read (during a run the
-    writer copies the two blocks and nothing else reads them: the dicts' views were a
-    tenth of the recording phase).  :attr:`names` is the layout, ``(pose names, channel
-    names, number of actors)`` -- channel names in the writer's order (the actors'
-    joints, their eyelids, then the signals); the same object while the layout is the
-    same (the writer then does not compare the names again).  Built by
-    :meth:`of_blocks`; ``PackedTick(...)`` takes :class:`Tick`'s arguments (e.g. from
-    ``dataclasses.replace``)."""
+    writer copies the two blocks and nothing else reads them).  :attr:`names` is the
+    layout, ``(pose names, channel names, number of actors)`` -- channel names in the
+    writer's order (the actors' joints, their eyelids, then the signals); the same
+    object while the layout is the same (the writer then does not compare the names
+    again).  Built by :meth:`of_blocks`; ``PackedTick(...)`` takes :class:`Tick`'s
+    arguments (e.g. from ``dataclasses.replace``)."""
 
     names: tuple | None = None
 

@@ -1009,7 +1009,7 @@ class GazeServo:
             term = self.secondary[0]
             e2 = np.asarray(term.gradient(q, chain, t), dtype=float)
             # a finite sum (np.add.reduce: e2.sum() without its wrapper), tested after a
-            # finite sum of squares, which implies it (np.dot costs half as much)
+            # finite sum of squares, which implies it (np.dot is the cheaper call)
             if e2.shape != (chain.n,) or (not math.isfinite(e2.dot(e2))
                                           and not math.isfinite(float(np.add.reduce(e2)))):
                 return None  # the general path says what is wrong with it

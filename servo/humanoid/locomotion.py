@@ -543,7 +543,7 @@ class Locomotion:
             self._legs_memo = (memo_key, q[self._legs_key_i].copy(), resid,
                                self.ik_fallbacks - fallbacks)
         # the frozen dataclass filled at once (its __init__ sets each field through
-        # object.__setattr__: half the cost of a tick's info; it has no __post_init__)
+        # object.__setattr__, the larger part of its cost; it has no __post_init__)
         info = object.__new__(LocomotionInfo)
         info.__dict__.update(
             walking=self.walking,
@@ -637,9 +637,8 @@ class Locomotion:
         locked -- or None (the legs' parents differ, no closed form, the joints' q not
         side by side).  Its forward kinematics pose the parent by the same products as
         the whole body's (the same placements and joints in the same order: the same
-        bits, tests/test_humanoid_locomotion.py), at a quarter of the cost (4 joints,
-        not 43): a walking tick needs no other joint's placement before its legs'
-        closed forms."""
+        bits, tests/test_humanoid_locomotion.py) over 4 joints, not 43: a walking tick
+        needs no other joint's placement before its legs' closed forms."""
         parents = {g[1] for g in self._geo.values() if g is not None}
         if len(parents) != 1 or None in self._geo.values():
             return None
