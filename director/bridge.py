@@ -26,7 +26,9 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from itertools import chain
+from typing import Any, cast
 
 import numpy as np
 
@@ -69,6 +71,10 @@ class Bridge(Host):
         self.lights: dict[str, LightTask] = {}  # light -> its running task
         #: the live camera's name (the engine sets it: the ``viewpoint`` holder's)
         self.live_camera = lambda: next(iter(self.cameras), None)
+        #: is a machine still running? (the engine sets it; without one: yes)
+        self.machine_alive: Callable[[str], bool] = lambda name: True
+        #: the characters' perception (director.perception.eyes.Perception; the engine's)
+        self.perception: Any = None
         #: task handle id -> the names of what its primitive was asked to act on
         #: (its place / actor / object parameters), recorded as the task's ``target``
         self.targets: dict[int, list[str]] = {}
@@ -215,13 +221,14 @@ class Bridge(Host):
         (``light_target``) step here, after the cameras and actors (they light what
         the live camera sees now)."""
         for h, _src, _p, _a, _m in self.tasks:
-            if isinstance(_src, LightTask) and h.status == RUNNING and not h.suspended:
-                _src.step(self.time, self.dt)
+            if _kind(_src) == _LIGHT and h.status == RUNNING and not h.suspended:
+                cast(LightTask, _src).step(self.time, self.dt)
         for h, src, _prim, agent, _m in self.tasks:
             if h.status != RUNNING:
                 continue
-            if isinstance(src, (ObjectMotion, StubTimer)):
-                src.update(self.world.time, self.dt)
+            kind = _kind(src)
+            if kind == _MOTION or kind == _TIMER:
+                cast("ObjectMotion | StubTimer", src).update(self.world.time, self.dt)
             rep = self._report(src, agent)
             h.error = float(rep.error)
             if rep.status == DONE:
@@ -238,23 +245,24 @@ class Bridge(Host):
             self.targets = {k: v for k, v in self.targets.items() if k in live}
 
     def _report(self, src, agent):
-        if isinstance(src, (CameraTask, ObjectMotion, LightTask, StubTimer, Blend, Cut)):
+        if _kind(src) != _ACTOR:
             return src.report
         a = self.actors[agent]
         return a.gaze_report if src == "gaze" else a.walk_report
 
     def _current(self, item) -> bool:
         h, src, _p, agent, _m = item
-        if isinstance(src, StubTimer):
+        kind = _kind(src)
+        if kind == _TIMER:
             return h.status == RUNNING
-        if isinstance(src, ObjectMotion):
+        if kind == _MOTION:
             return src.current()
-        if isinstance(src, LightTask):
+        if kind == _LIGHT:
             return self.lights.get(src.light) is src
-        if isinstance(src, (Blend, Cut)):  # until done, and the tick after (recorded)
+        if kind == _BLEND:  # until done, and the tick after (recorded)
             return h.status == RUNNING or (src.t0 is not None
                                            and self.time - src.t0 <= self.dt + 1e-9)
-        if isinstance(src, CameraTask):
+        if kind == _CAMERA:
             return self.cameras[agent].handle is h
         a = self.actors[agent]
         return (a.gaze_handle if src == "gaze" else a.walk_handle) is h
@@ -354,6 +362,26 @@ class Bridge(Host):
         self.time, self.dt = time, dt
 
 
+#: the kinds of a task's source (:meth:`Bridge._current`'s order of isinstance tests):
+#: an actor's slot name ("gaze", "walk"), a timer, an object motion, a light, a blend
+#: or a cut, a camera task
+_ACTOR, _TIMER, _MOTION, _LIGHT, _BLEND, _CAMERA = range(6)
+_KINDS: dict[type, int] = {}
+
+
+def _kind(src) -> int:
+    """The kind of a task's source, tested by isinstance once per type (every task is
+    looked at several times a tick)."""
+    tp = type(src)
+    k = _KINDS.get(tp)
+    if k is None:
+        k = _KINDS[tp] = (
+            _TIMER if isinstance(src, StubTimer) else _MOTION if isinstance(src, ObjectMotion)
+            else _LIGHT if isinstance(src, LightTask) else _BLEND if isinstance(src, (Blend, Cut))
+            else _CAMERA if isinstance(src, CameraTask) else _ACTOR)
+    return k
+
+
 def _same_float(a: float, b: float) -> bool:
     """``a`` and ``b`` the same number bit for bit (NaN aside): ``0.0`` is not ``-0.0``."""
     return a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))
@@ -367,13 +395,15 @@ class _TaskEntry:
     last record, its points as last read and rounded (0: features, 1: desired), and its
     record as the recording stores it (skeleton, numbers)."""
 
-    __slots__ = ("h", "key", "static", "target", "rec", "snap", "rounded", "flat", "sk",
-                 "sig", "nums", "sk_new")
+    __slots__ = ("h", "key", "static", "target", "rec", "snap", "raw", "zero", "rounded",
+                 "flat", "sk", "sig", "nums", "sk_new")
 
     def __init__(self, h, key: str, static: dict, target) -> None:
         self.h, self.key, self.static, self.target = h, key, static, target
         self.rec: dict | None = None
         self.snap: list = [None, None]
+        self.raw: list = [None, None]  # the last points as [u, v] lists, if they were
+        self.zero: list = [False, False]  # whether the last points held a 0
         self.rounded: list = [None, None]
         self.flat: list = [None, None]  # the rounded u v side by side; None: not floats
         self.sk = None
@@ -383,12 +413,26 @@ class _TaskEntry:
 
     def points(self, points, k: int) -> list:
         """``points`` ([(u, v), ...] pixels) rounded to 3 decimals as lists, the list
-        of the last call when the points are the same numbers (compared strictly)."""
+        of the last call when the points are the same numbers (compared strictly).
+        A list of [u, v] lists (the shots' reports) is compared as it is with a copy of
+        the last one (one C comparison; the tuples of any other points otherwise)."""
+        raw = self.raw[k]
+        if raw is not None and type(points) is list:
+            try:
+                same = points == raw
+            except (ValueError, TypeError):  # e.g. numpy points: compared below
+                same = False
+            if same and not self.zero[k]:  # the same numbers, and none 0 (-0.0 is 0.0)
+                return self.rounded[k]
         snap = [tuple(p) for p in points]
-        if snap == self.snap[k] and 0.0 not in chain.from_iterable(snap):  # bits unless 0
+        zero = 0.0 in chain.from_iterable(snap)
+        if snap == self.snap[k] and not zero:  # the same bits unless 0
             return self.rounded[k]
         out = [[round(u, 3), round(v, 3)] for u, v in snap]
-        self.snap[k], self.rounded[k] = snap, out
+        self.snap[k], self.rounded[k], self.zero[k] = snap, out, zero
+        self.raw[k] = ([list(p) for p in points]
+                       if type(points) is list and all(type(p) is list for p in points)
+                       else None)
         self.flat[k] = ([x for p in out for x in p]
                         if all(type(u) in _FLOATS and type(v) in _FLOATS for u, v in snap)
                         else None)

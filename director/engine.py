@@ -40,6 +40,7 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -49,7 +50,7 @@ from director.bridge import Bridge
 from director.editing import JUMP_BLEND_S, Editor
 from director.errors import DirectorError
 from director.humanoid_agent import HumanoidAgent, actor_humanoid
-from director.recording import Recording, RecordingWriter, Tick, write_atomic
+from director.recording import PackedTick, Recording, RecordingWriter, Tick, write_atomic
 from director.scene_build import build_world
 from director.shot_quality import GOOD_VISIBLE, ShotQuality
 from director.shots.base import RUNNING
@@ -57,7 +58,7 @@ from director.shots.blend import Blend, Cut
 from director.shots.placement import Placement
 from director.shots.shot import ShotTask, TwoShot
 from director.story import LIBRARY_DIR, Story, StoryError
-from director.world import World
+from director.world import SceneObject, World
 from hpts.compiler import compile_files
 from hpts.diagnostics import CompileError
 from hpts.expr import HptsRuntimeError
@@ -92,16 +93,16 @@ class EngineWorld(World):
 
     ACTOR_HALF_WIDTH = 0.3  # m, half the side of an actor's box (height 1.8 m)
 
-    def __init__(self, *a, **kw):
+    def __init__(self, *a: Any, **kw: Any) -> None:
         super().__init__(*a, **kw)
-        self.actors: dict = {}
+        self.actors: dict[str, HumanoidAgent] = {}
 
-    def _candidates(self, ignore):
+    def _candidates(self, ignore: Iterable[str]) -> list[SceneObject]:
         ex = set(ignore)
         return [o for o in self.objects.values()
                 if o.visible and o.name not in ex and o.kind != "actor"]
 
-    def boxes(self, ignore=()):
+    def boxes(self, ignore: Iterable[str] = ()) -> list[AABB]:
         out = super().boxes(ignore)
         ex = set(ignore)
         r = self.ACTOR_HALF_WIDTH
@@ -129,10 +130,13 @@ class Engine:
     run); ``event_source`` (live runs) is called before every tick and returns the
     event names typed since the last call."""
 
+    rt: Runtime  # the behaviours' runtime (made in __init__, after the bridge)
+
     def __init__(self, story: Story, *, duration: float | None = None,
                  user_events: Iterable[tuple[float, str]] = (),
                  event_source: Callable[[], list[str]] | None = None,
-                 bodies: bool = True, profile: bool = False, params: dict | None = None):
+                 bodies: bool = True, profile: bool = False,
+                 params: dict | None = None) -> None:
         self.story = story
         #: with ``profile``: seconds spent in each phase of the ticks so far
         #: (:data:`PHASES`; ``tools/bench/engine_bench.py`` prints them)
@@ -264,6 +268,7 @@ class Engine:
         self.tick = 0
         self._pose_srcs: tuple | None = None  # (sizes, names, things) of the recorded poses
         self._chan_keys: tuple | None = None  # (names key, actors, signal names): _record
+        self._tick_names: tuple | None = None  # PackedTick.names, the same while unchanged
         self._events_now: list[dict] = []
         self._events_path: Path | None = None  # the run folder's events.json, while running
         # the perception worker started with the world (above): ready before the first
@@ -506,7 +511,7 @@ class Engine:
         self.live = cam
         self._cut_at = t
         self.bridge.transitions.pop(cam, None)
-        if forced:
+        if forced and isinstance(req, Cut):  # (req is the Cut that forced it)
             req.start(t, early)
         elif isinstance(req, Blend):
             if old in self.cameras and self.tick > 0:
@@ -520,8 +525,19 @@ class Engine:
         for inst in self.rt.instances:
             if inst.stopped:
                 continue
+            top = inst.top
+            # one active region (the commonest): its state, what "/".join of the
+            # configuration (MachineHandle.configuration) gives; (hpts's compiled
+            # states declare their attributes as __slots__ only, unseen by mypy)
+            name = top.state.name if top is not None and not top.subs else None  # type: ignore[attr-defined]
+            if type(name) is str:
+                out[inst.name] = name
+                continue
             cfg = inst.handle.configuration()
-            out[inst.name] = "/".join(cfg[k] for k in sorted(cfg))
+            if len(cfg) == 1 and type(v := next(iter(cfg.values()))) is str:
+                out[inst.name] = v  # "/".join of one name is the name
+            else:
+                out[inst.name] = "/".join([cfg[k] for k in sorted(cfg)])
         return out
 
     def snapshot(self, k: int, t: float) -> Tick:
@@ -535,7 +551,8 @@ class Engine:
     def _record(self, k: int, t: float, live: str | None, quality: dict) -> Tick:
         """The tick's :class:`Tick`: ``live`` camera, ``quality`` signals (by camera).
         Its poses are the rows of one array and its joints, eyelids and signals slices
-        of one vector (:attr:`Tick.packed`: the writer copies each at once)."""
+        of one vector (:attr:`Tick.packed`: the writer copies each at once), their
+        dicts made when read (:class:`~director.recording.PackedTick`)."""
         w = self.world
         srcs = self._pose_srcs
         if srcs is None or srcs[0] != (len(w.cameras), len(w.objects), len(w.lights)):
@@ -551,7 +568,6 @@ class Engine:
         except ValueError:
             for j, o in enumerate(srcs[2]):
                 block[j] = o.pose
-        poses = dict(zip(srcs[1], block))
         actors, cameras = self.actors, self.cameras
         # the channels' names, in the writer's order (joints, eyelids, signals), made
         # again only when the actors, cameras or quality signals change
@@ -594,29 +610,29 @@ class Engine:
         values = np.array(flat, dtype=np.float64) if vector else None
         na = len(actors)
         chan_names = keys[1]
-        if values is None or values.shape != (len(flat),):  # each channel as it is
-            vals = [np.array(x, dtype=np.float64) if type(x) is np.ndarray else np.array([x])
-                    for x in xs]
-            packed = None
-        else:
-            sizes = tuple(sizes_l)
-            vals, o = [], 0
-            for n in sizes:
-                vals.append(values[o:o + n])
-                o += n
-            packed = (block, values, sizes)
-        joints = dict(zip(chan_names[:na], vals[:na]))
-        lids = dict(zip(chan_names[na:2 * na], vals[na:2 * na]))
-        signals = dict(zip(chan_names[2 * na:], vals[2 * na:]))
         tasks = self.bridge.task_table()
-        if packed is not None and self.bridge.task_pack is not None:
-            packed += self.bridge.task_pack  # the task table as the writer stores it
-        return Tick(tick=k, time=t, poses=poses, joints=joints, eyelids=lids, signals=signals,
-                    live_camera=live, machines=self.machines(),
-                    resources={r: (h.name if h else None) for r, h in
-                               sorted(self.rt.holders.items())},
-                    tasks=tasks, events=list(self._events_now),
-                    behaviours=dict(self.behaviour_of), packed=packed)
+        meta = {"live_camera": live, "machines": self.machines(),
+                "resources": {r: (h.name if h else None) for r, h in
+                              sorted(self.rt.holders.items())},
+                "tasks": tasks, "events": list(self._events_now),
+                "behaviours": dict(self.behaviour_of)}
+        if values is not None and values.shape == (len(flat),):
+            # the usual tick: the dicts of poses and channels made only if read
+            # (PackedTick; the writer copies the two blocks)
+            packed: tuple = (block, values, tuple(sizes_l))
+            if self.bridge.task_pack is not None:
+                packed += self.bridge.task_pack  # the task table as the writer stores it
+            names = self._tick_names
+            if names is None or names[0] is not srcs[1] or names[1] is not chan_names:
+                names = self._tick_names = (srcs[1], chan_names, na)
+            return PackedTick.of_blocks(k, t, names, packed, **meta)
+        # each channel as it is
+        vals = [np.array(x, dtype=np.float64) if type(x) is np.ndarray else np.array([x])
+                for x in xs]
+        return Tick(tick=k, time=t, poses=dict(zip(srcs[1], block)),
+                    joints=dict(zip(chan_names[:na], vals[:na])),
+                    eyelids=dict(zip(chan_names[na:2 * na], vals[na:2 * na])),
+                    signals=dict(zip(chan_names[2 * na:], vals[2 * na:])), **meta)
 
     # -- the loop -------------------------------------------------------------------
     def step(self) -> Tick:
@@ -805,5 +821,5 @@ __all__ = ["Engine", "EngineError", "EngineWorld", "ActorBody", "RunResult", "Re
 class _Ctx:
     """The call context of a task the director itself starts (a 30-degree-rule blend)."""
 
-    def __init__(self, time: float, machine: str):
+    def __init__(self, time: float, machine: str) -> None:
         self.time, self.machine = time, machine

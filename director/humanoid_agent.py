@@ -20,7 +20,7 @@ from collections.abc import Callable
 import numpy as np
 
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, Report
-from director.world import H2W_R
+from director.world import H2W_R  # noqa: F401 - the convention, read from here (report, tests)
 from servo.features import Line
 from servo.humanoid.eyelids import Eyelids
 from servo.humanoid.gaze import GazeServo, GazeTask, PointLine, look_at_point
@@ -61,6 +61,20 @@ def _eye_angles(r00, r01, r02, r10, r11, r12, r20, r21, r22, x, y, z) -> tuple[f
     dy = r01 * x + r11 * y + r21 * z
     dz = r02 * x + r12 * y + r22 * z
     return math.atan2(-dx, dz), math.asin(max(-1.0, min(1.0, -dy)))
+
+
+def _to_humanoid_direction(line_fn: Callable) -> Callable[[float], tuple]:
+    """t -> ``H2W_Rᵀ line_fn(t)`` (a world direction in the humanoid frame) on floats:
+    ``(x + 0.0, z + 0.0, 0.0 - y)``, the matrix product's bits
+    (tests/test_humanoid_agent_floats.py) without numpy's per-call cost (the product
+    cost 11.6 µs a call in the running museum against 2.9 µs for ``line_fn`` itself:
+    ``time.thread_time_ns`` around each call, 451 calls, load 3.6)."""
+
+    def direction(tt: float) -> tuple:
+        x, y, z = np.asarray(line_fn(tt), dtype=float).tolist()
+        return (x + 0.0, z + 0.0, 0.0 - y)
+
+    return direction
 
 
 class BodyRest:
@@ -164,7 +178,8 @@ class HumanoidAgent:
         self.head_servo: GazeServo | None = None  # the head's servo (realistic gaze)
         self.saccade: Saccade | None = None
         self._head_shift = (0.0, 1.0, np.zeros(3))  # (t0, tau, head direction at t0)
-        self._eye_pos = np.zeros(3)  # the eyes' centre (humanoid frame) at the last step
+        # the eyes' centre (humanoid frame, three floats) at the last step
+        self._eye_pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._eye_i = (humanoid.q_index("eye_yaw"), humanoid.q_index("eye_pitch"))
         self._eye_lim = (humanoid.model.lowerPositionLimit[list(self._eye_i)].copy(),
                          humanoid.model.upperPositionLimit[list(self._eye_i)].copy())
@@ -175,8 +190,25 @@ class HumanoidAgent:
         self._eye_support = np.array(sorted(
             m.joints[j].idx_q + k for j in support if j > 0 for k in range(m.joints[j].nq)))
         self._head_pose_cache: tuple[bytes, list] | None = None
+        self._centre_cache: tuple[tuple, np.ndarray] | None = None  # head()'s, for q
+        self._feet_cache: tuple[bytes, np.ndarray] | None = None  # feet's, for q
+        # the eyes' centre does not move with the eye joints: the eyes frame on the eye
+        # pitch joint's origin, that one on the eye yaw joint's (translations +0.0, and
+        # no -0.0 in the yaw joint's: a rotation times +0 is ±0, plus it the same bits),
+        # both revolute (head())
+        frame = m.frames[humanoid.eyes_frame_id]
+        pitch = frame.parentJoint
+        yaw = m.parents[pitch]
+        zero = [frame.placement.translation, m.jointPlacements[pitch].translation]
+        self._centre_fixed = bool(
+            m.names[pitch] == "eye_pitch" and m.names[yaw] == "eye_yaw"
+            and not any(np.any(t) or np.any(np.signbit(t)) for t in zero)
+            and not np.any(np.signbit(m.jointPlacements[yaw].translation))
+            and all(m.joints[j].shortname().startswith("JointModelRevolute")
+                    for j in (pitch, yaw)))
         self.eye_fine = np.zeros(1 + 2 * self.FINE)
         self._gaze_fn: Callable[[float], np.ndarray] | None = None
+        self._gaze_f: Callable[[float], tuple] | None = None  # the same, as floats
         self._precision = 1e-3
         self._eye0 = (0.0, 0.0)  # the eye angles at the saccade's onset
         self._line_fn = None  # the head's horizon line (set_gaze's line_fn)
@@ -208,19 +240,41 @@ class HumanoidAgent:
 
     @property
     def feet(self) -> np.ndarray:
+        """World position of the feet's centre on the ground (a copy; kept for q's bits:
+        the cameras, the zones and the boxes ask for it several times a tick)."""
         q = self.q
-        i, _, k = self._root_l
-        return np.array((float(q[i]), 0.0 - float(q[k]), 0.0))
+        key = q.tobytes()
+        c = self._feet_cache
+        if c is None or c[0] != key:
+            i, _, k = self._root_l
+            c = self._feet_cache = (key, np.array((float(q[i]), 0.0 - float(q[k]), 0.0)))
+        return c[1].copy()
 
     def centre(self) -> np.ndarray:
         """The body's centre for cameras (chest height)."""
         return self.feet + np.array([0.0, 0.0, 1.25])
 
     def head(self) -> np.ndarray:
-        """World position of the eyes' centre (a copy)."""
+        """World position of the eyes' centre (a copy).  The eyes turn about it (the
+        eyes frame and the eye pitch joint sit on the eye yaw joint's origin: checked
+        when the agent is made, :attr:`_centre_fixed`), so it is the head pose's origin
+        at q with the eyes at 0 (:meth:`_head_pose`, kept for the head's joints: the
+        gaze step's target 30 m ahead of the eyes then costs no forward kinematics).
+        The same bits as the eyes' own pose: the eye joints multiply a zero translation
+        (exact zeros, whatever their rotation), tested on 60 000 random configurations
+        in tests/test_humanoid_agent_floats.py."""
         key = (self.q.tobytes(), self.ground)
-        if self._eyes_cache is None or self._eyes_cache[0] != key:
-            self.eyes_pose()
+        c = self._eyes_cache
+        if c is not None and c[0] == key:
+            return c[1][:3, 3].copy()
+        if self._centre_fixed:
+            c = self._centre_cache  # (asked several times a tick: kept for q's bits)
+            if c is None or c[0] != key:
+                rows = self._head_pose(self._head_q(self.q))
+                c = self._centre_cache = (key, np.array(
+                    (rows[0][3], 0.0 - rows[2][3], rows[1][3] + self.ground)))
+            return c[1].copy()
+        self.eyes_pose()
         return self._eyes_cache[1][:3, 3].copy()
 
     def eyes_pose(self) -> np.ndarray:
@@ -259,23 +313,29 @@ class HumanoidAgent:
         §6.2.3, Fig 6.5's "horizon"); by default the line is the world's vertical
         through the point, seen vertical (``look_with_axis``).  Either keeps the head's
         roll at 0."""
-        self._line_fn = None if line_fn is None else (
-            lambda tt: H2W_R.T @ np.asarray(line_fn(tt), dtype=float))
+        self._line_fn = None if line_fn is None else _to_humanoid_direction(line_fn)
         if self.gaze_handle is not None and self.gaze_handle is not handle:
             self.gaze_handle.cancel()
         now = self._time if t is None else float(t)
 
         memo = self._gaze_memo = {}
 
-        def fn(tt):
-            # the target in the humanoid frame, remembered per time within one gaze
-            # step (_gaze_step clears it: the world may move between steps); the
-            # realistic gaze asks for it up to a dozen times a tick
+        def fn_f(tt):
+            # the target in the humanoid frame (to_humanoid, as floats), remembered per
+            # time within one gaze step (_gaze_step clears it: the world may move
+            # between steps); the realistic gaze asks for it up to a dozen times a tick
             p = memo.get(tt)
             if p is None:
-                p = memo[tt] = self.to_humanoid(target_fn(tt))
-                p.setflags(write=False)
+                x, y, z = np.asarray(target_fn(tt), dtype=float).tolist()
+                p = memo[tt] = (x, z - self.ground, 0.0 - y)
             return p
+
+        def fn(tt):  # the same, a (read-only) array
+            p = np.array(fn_f(tt))
+            p.setflags(write=False)
+            return p
+
+        self._gaze_f = fn_f
 
         if self.realistic_gaze:
             self._shift(fn, now)
@@ -346,8 +406,8 @@ class HumanoidAgent:
         numpy's order of operations, the same bits (a 3-vector's dot product and norm
         on floats are numpy's: tests/test_humanoid_agent_floats.py)."""
         t0, tau, h0 = self._head_shift
-        px, py, pz = np.asarray(self._gaze_fn(t), dtype=float).tolist()
-        ex, ey, ez = self._eye_pos.tolist()
+        px, py, pz = self._gaze_f(t)
+        ex, ey, ez = self._eye_pos
         dx, dy, dz = px - ex, py - ey, pz - ez
         r = math.sqrt(dx * dx + dy * dy + dz * dz)
         if r < 1e-6:
@@ -435,7 +495,7 @@ class HumanoidAgent:
         self._gaze_fn = fn
         oMe = self.h.eyes_pose(self.q)
         e, g0 = oMe[:3, 3], oMe[:3, 2].copy()
-        self._eye_pos = e.copy()
+        self._eye_pos = tuple(e.tolist())
         d = np.asarray(fn(t), dtype=float) - e
         u = d / max(float(np.linalg.norm(d)), 1e-12)
         amp = math.degrees(math.acos(float(np.clip(g0 @ u, -1.0, 1.0))))
@@ -507,7 +567,10 @@ class HumanoidAgent:
         key = qh.take(self._eye_support).tobytes()
         if self._head_pose_cache is not None and self._head_pose_cache[0] == key:
             return self._head_pose_cache[1]
-        rows = self.h.eyes_pose(qh).tolist()
+        # the pose with its Jacobian (the same pass over the joints): the head servo's
+        # step at this qh then reads both again (Humanoid._eyes_rows_and_jacobian keeps
+        # them for qh's bits)
+        rows = self.h._eyes_rows_and_jacobian(self.h._check_q(qh))[0]
         self._head_pose_cache = (key, rows)
         return rows
 
@@ -516,7 +579,7 @@ class HumanoidAgent:
         configuration ``qh`` (eyes at 0): the saccade's direction in the head's frame,
         within the eyes' limits.  Scalar arithmetic (:func:`eye_angles` written out)."""
         (r00, r01, r02, ex), (r10, r11, r12, ey), (r20, r21, r22, ez), _ = self._head_pose(qh)
-        gx, gy, gz = self._gaze_fn(t).tolist()
+        gx, gy, gz = self._gaze_f(t)
         dx, dy, dz = gx - ex, gy - ey, gz - ez
         n = math.sqrt(dx * dx + dy * dy + dz * dz)
         ux, uy, uz = (dx / n, dy / n, dz / n) if n > 1e-9 else (r02, r12, r22)
@@ -659,7 +722,7 @@ class HumanoidAgent:
         self._gaze_memo.clear()  # the world (other actors, objects) moved since
         qh0 = self._head_q(self.q)
         rows = self._head_pose(qh0)
-        self._eye_pos = np.array((rows[0][3], rows[1][3], rows[2][3]))
+        self._eye_pos = (rows[0][3], rows[1][3], rows[2][3])
         t0, tau, _ = self._head_shift
         if t < t0 + tau and self._head_behind(rows, t):
             # the body turned faster than the head followed: its target went behind the
@@ -667,7 +730,7 @@ class HumanoidAgent:
             # impossible there, nothing moves) -- the shift goes on from where the head
             # looks now
             h_now = np.array((rows[0][2], rows[1][2], rows[2][2]))
-            d = np.asarray(self._gaze_fn(t), dtype=float) - self._eye_pos
+            d = np.asarray(self._gaze_fn(t), dtype=float) - np.array(self._eye_pos)
             u = self._head_reach(d / max(float(np.linalg.norm(d)), 1e-12))
             amp = math.degrees(math.acos(float(np.clip(h_now @ u, -1.0, 1.0))))
             self._head_shift = (float(t), self.head_duration(amp), h_now)
@@ -679,7 +742,7 @@ class HumanoidAgent:
         # (lists compared as np.array_equal compares: by value, NaN unequal)
         idle = (self._head_rest is not None and t >= self._head_shift[0] + self._head_shift[1]
                 and qh0.tolist() == self._head_rest[0]
-                and np.asarray(self._gaze_fn(t), dtype=float).tolist() == self._head_rest[1])
+                and list(self._gaze_f(t)) == self._head_rest[1])
         if idle:
             q1, hstatus, hreason = qh0, TaskStatus.CONVERGED, ""
         else:
@@ -688,8 +751,7 @@ class HumanoidAgent:
             # at rest when the head's image error is below 2e-3 (0.1 deg: the eyes,
             # solved exactly, take it up) and it moved less than 1e-4 rad this tick
             rest = hinfo.error_norm < 2e-3 and float(np.abs(q1 - qh0).max()) < 1e-4
-            self._head_rest = (q1.tolist(), np.asarray(self._gaze_fn(t + dt), dtype=float)
-                               .tolist()) if rest else None
+            self._head_rest = (q1.tolist(), list(self._gaze_f(t + dt))) if rest else None
         sac = self.saccade
         if sac is not None and sac.t0 < t + dt and sac.end > t:  # in flight this tick
             n = self.FINE
@@ -724,7 +786,7 @@ class HumanoidAgent:
         """Whether the head's target at ``t`` is less than 0.1 of its distance in front
         of the head's image plane (``rows``: the head's pose)."""
         hx, hy, hz = self._head_virtual_f(t)
-        ex, ey, ez = self._eye_pos.tolist()
+        ex, ey, ez = self._eye_pos
         v0, v1, v2 = hx - ex, hy - ey, hz - ez
         depth = rows[0][2] * v0 + rows[1][2] * v1 + rows[2][2] * v2
         return depth < 0.1 * math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)

@@ -133,6 +133,69 @@ class Tick:
                 "tasks": self.tasks, "events": self.events}
 
 
+class PackedTick(Tick):
+    """A :class:`Tick` made of its blocks (:attr:`Tick.packed`, the engine's every tick):
+    its ``poses``, ``joints``, ``eyelids`` and ``signals`` dicts -- views of the blocks,
+    the values of a plain :class:`Tick` -- are made when first read (during a run the
+    writer copies the two blocks and nothing else reads them).  :attr:`names` is the
+    layout, ``(pose names, channel names, number of actors)`` -- channel names in the
+    writer's order (the actors' joints, their eyelids, then the signals); the same
+    object while the layout is the same (the writer then does not compare the names
+    again).  Built by :meth:`of_blocks`; ``PackedTick(...)`` takes :class:`Tick`'s
+    arguments (e.g. from ``dataclasses.replace``)."""
+
+    names: tuple | None = None
+
+    @classmethod
+    def of_blocks(cls, tick: int, time: float, names: tuple, packed: tuple,
+                  **meta: Any) -> PackedTick:
+        """The tick ``tick`` at ``time``: ``packed`` = ``(pose_block, value_block,
+        sizes, ...)`` as :attr:`Tick.packed`, ``names`` as :attr:`names`, ``meta``
+        the other fields (``live_camera``, ``machines``, ...; defaults as in
+        :class:`Tick`)."""
+        t = cls.__new__(cls)
+        d = t.__dict__
+        d.update(tick=tick, time=time, live_camera=None, packed=packed, names=names)
+        for key in ("machines", "resources", "tasks", "behaviours"):
+            d[key] = {}
+        d["events"] = []
+        d.update(meta)
+        return t
+
+    def _part(self, key: str) -> dict:
+        d = self.__dict__
+        v = d.get(key)
+        if v is None:  # made from the blocks
+            pose_names, chan_names, na = d["names"]
+            block, values, sizes = d["packed"][:3]
+            if key == "_poses":
+                v = d[key] = dict(zip(pose_names, block))
+            else:
+                vals, o = [], 0
+                for n in sizes:
+                    vals.append(values[o:o + n])
+                    o += n
+                d["_joints"] = dict(zip(chan_names[:na], vals[:na]))
+                d["_eyelids"] = dict(zip(chan_names[na:2 * na], vals[na:2 * na]))
+                d["_signals"] = dict(zip(chan_names[2 * na:], vals[2 * na:]))
+                v = d[key]
+        return v
+
+
+def _lazy_part(key: str) -> property:
+    def get(self: PackedTick) -> dict:
+        return self._part(key)
+
+    def put(self: PackedTick, value: dict) -> None:
+        self.__dict__[key] = value
+
+    return property(get, put)
+
+
+for _key in ("poses", "joints", "eyelids", "signals"):
+    setattr(PackedTick, _key, _lazy_part("_" + _key))
+
+
 def world_poses(world) -> dict[str, np.ndarray]:
     """Copies of the poses of every camera, object and light of a
     :class:`director.world.World` (names are unique across the three)."""
@@ -212,6 +275,7 @@ def _vec(x, what: str) -> np.ndarray:
 
 
 _META_KEYS = ("behaviours", "events", "live_camera", "machines", "resources", "tasks")
+_META_KEY_SET = frozenset(_META_KEYS)
 
 
 #: the parts of a tick's metadata kept from tick to tick until they change (version 2)
@@ -328,6 +392,7 @@ class _MetaDelta:
                                      separators=(",", ":")).encode
         self._texts: dict[str, str] = {}  # part -> its text as last written
         self._sk: Any = None  # the last tick's task skeleton given by the engine
+        self._live: tuple[str | None, str] = (None, "")  # a live camera's name, its text
         self.fresh = True  # the next tick writes every part (a chunk's first tick)
 
     def _names(self, key: str, value) -> str:
@@ -349,7 +414,7 @@ class _MetaDelta:
         where (nothing is kept of a refused tick).  ``tasks``: the task table already
         split, ``(skeleton, numbers)`` (:attr:`Tick.packed`); a skeleton given again as
         the same object is unchanged."""
-        if set(meta) != set(_META_KEYS):
+        if meta.keys() != _META_KEY_SET:
             raise RecordingError(f"{what}: metadata keys {sorted(meta)}, expected "
                                  f"{list(_META_KEYS)}")
         nums: list = []
@@ -368,8 +433,12 @@ class _MetaDelta:
                         continue
                     text = self._enc(v)
                 else:
-                    if key != "tasks":
+                    if key == "live_camera" and type(v) is str and v == self._live[0]:
+                        text = self._live[1]  # the same camera: its text again
+                    elif key != "tasks":
                         text = (self._names(key, v) if key in _NAME_PARTS else self._enc(v))
+                        if key == "live_camera" and type(v) is str:
+                            self._live = (v, text)
                     elif sk is None:
                         text = self._enc(_skeleton(v, nums))
                     elif sk is self._sk and not fresh:  # the engine's, unchanged
@@ -393,7 +462,6 @@ class _MetaDelta:
 
 
 _NAME_PARTS = ("machines", "behaviours", "resources")
-_add = np.add.reduce
 
 
 class RecordingWriter:
@@ -428,9 +496,11 @@ class RecordingWriter:
         self._meta = _MetaDelta()
         self._names: dict[str, tuple] = {}
         self._poses = np.empty((0, 0, 4, 4))
+        self._poses_flat = self._poses.reshape(0, 0)
         self._channels: list = []
         self._values = np.empty((0, 0))
         self._keys: dict[str, tuple] = {}
+        self._names_seen: tuple | None = None  # a PackedTick's names found the layout's
         self._sizes: tuple = ()
         self._chunks = 0
         self._ticks = 0
@@ -457,11 +527,15 @@ class RecordingWriter:
             raise RecordingError(f"tick {t.tick}: time is not finite")
         if not math.isclose(t.time, t.tick * self.dt, rel_tol=1e-9, abs_tol=1e-9):
             raise RecordingError(f"tick {t.tick}: time {t.time!r} is not tick * dt")
+        names = t.names if type(t) is PackedTick else None
         if self._layout is None:
             self._start_layout(t)
-        elif not self._same_channels(t):
-            raise RecordingError(f"tick {t.tick}: channels changed during the run "
-                                 f"({self._layout_of(t)} instead of {self._layout})")
+            self._names_seen = names
+        elif names is None or names is not self._names_seen:
+            if not self._same_channels(t):
+                raise RecordingError(f"tick {t.tick}: channels changed during the run "
+                                     f"({self._layout_of(t)} instead of {self._layout})")
+            self._names_seen = names  # the same names: not compared again
         # the tick goes straight into the chunk's preallocated arrays (row n); a refused
         # tick leaves row n to the next one
         n = len(self._buf)
@@ -474,12 +548,13 @@ class RecordingWriter:
             vrow[...] = packed[1]
         else:
             self._copy_channels(t, row, vrow)
-        # a finite sum: every value finite (one C call; a sum that overflows or is not
-        # finite: numpy's test, then which value)
-        if not math.isfinite(_add(row, None)) and not np.isfinite(row).all():
+        # a finite sum of squares: every value finite (one C call; a sum that overflows
+        # or is not finite: numpy's test, then which value)
+        flat = self._poses_flat[n]
+        if not math.isfinite(flat.dot(flat)) and not np.isfinite(row).all():
             for name, m in t.poses.items():
                 _vec(m, f"pose of {name!r}")
-        if not math.isfinite(_add(vrow)) and not np.isfinite(vrow).all():
+        if not math.isfinite(vrow.dot(vrow)) and not np.isfinite(vrow).all():
             for key, chans in self._channels:
                 for name, _size, o0, o1 in chans:
                     if not np.isfinite(vrow[o0:o1]).all():
@@ -542,6 +617,7 @@ class RecordingWriter:
             self._names[key] = tuple((k, int(np.size(v))) for k, v in getattr(t, key).items())
         c = self.chunk_ticks
         self._poses = np.empty((c, len(lay["poses"]), 4, 4), dtype=np.float64)
+        self._poses_flat = self._poses.reshape(c, len(lay["poses"]) * 16)  # a view: rows flat
         # every joints / eyelids / signals channel side by side in one row per tick
         self._channels, off = [], 0
         for key in ("joints", "eyelids", "signals"):
