@@ -103,3 +103,24 @@ def test_segments_miss_boxes_is_slab_on_many_segments():
         for j in range(2):
             hit = slab(origin.tolist(), (d / n).tolist(), lo[j].tolist(), hi[j].tolist(), 0.0, n)
             assert miss[i, j] == (hit is None)
+
+
+def test_segment_crosses_box_is_where_samples_of_the_open_segment_fall_inside():
+    """The occlusion predictor's line-of-sight test (servo.secondary.occlusion) is the
+    slab on t in [1e-3, 1 - 1e-3]: a segment crossing the box has a sample inside it
+    there, a segment missing it has none (segments parallel to a slab included)."""
+    from servo.secondary.occlusion import segment_crosses_box
+
+    box = tuple(LO.tolist() + HI.tolist())
+    t = np.linspace(1e-3, 1.0 - 1e-3, 4001)
+    hits = 0
+    for i, (o, d) in enumerate(_rays(600, 5)):
+        seg = d * (0.5 + 3.0 * (i % 7) / 6)  # lengths 0.5 .. 3.5 m
+        crosses = segment_crosses_box(o.tolist(), seg.tolist(), box)
+        inside = [_inside(o + s * seg, tol=-1e-9) for s in t]
+        if any(inside):  # clearly inside somewhere: the test must say so
+            assert crosses, (o, seg)
+        if crosses:
+            hits += 1
+            assert any(_inside(o + s * seg, tol=1e-3) for s in t), (o, seg)
+    assert 30 < hits < 570  # both answers were exercised

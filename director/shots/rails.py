@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from director.shots.base import CameraTask
+from servo import se3_float as V
 from servo.se3 import look_at_pose
 from servo.spline import EaseInOut, SplineTravel, TCBSpline
 
@@ -43,9 +42,11 @@ class Rails(CameraTask):
         if self.target_fn is not None:
             p = self.travel.position_f(t)
             target = self.target_fn(t)
-            pose = _look_at_f(p, np.asarray(target, dtype=float).tolist())
-            if pose is not None:
-                return pose
+            # servo.se3_float's look-at: look_at_pose's operations in floats (the same
+            # bits), None in its degenerate cases
+            R = V.look_rot(p, np.asarray(target, dtype=float).tolist())
+            if R is not None:
+                return V.to_pose(R, p)
             p = np.array(p)  # a degenerate view: servo's look_at_pose decides
         else:
             p = self.travel.position(t)
@@ -61,28 +62,3 @@ class Rails(CameraTask):
         if t + dt >= self.travel.end_time - 1e-9 and not self._done:
             self.finish()
         return pose
-
-
-def _look_at_f(eye: list, target: list) -> np.ndarray | None:
-    """:func:`servo.se3.look_at_pose` ``(eye, target)`` (up = world z) in plain float
-    arithmetic on the 3-vectors -- the same operations in the same order: front =
-    (target - eye) / |target - eye|, right = front x up / its norm, down = front x right,
-    the norms as numpy's ``sqrt(x.x)`` of a 3-vector --, so the same bits; None when
-    the view is degenerate (eye on the target, or looking along up), which the caller
-    leaves to look_at_pose (it takes the side from the previous pose)."""
-    e0, e1, e2 = eye
-    f0, f1, f2 = target[0] - e0, target[1] - e1, target[2] - e2
-    n = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
-    if n < 1e-9:
-        return None
-    f0, f1, f2 = f0 / n, f1 / n, f2 / n
-    # front x (0, 0, 1), as cross3 computes it
-    u0, u1, u2 = 0.0, 0.0, 1.0
-    r0, r1, r2 = f1 * u2 - f2 * u1, f2 * u0 - f0 * u2, f0 * u1 - f1 * u0
-    n = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-    if n < 1e-9:
-        return None
-    r0, r1, r2 = r0 / n, r1 / n, r2 / n
-    d0, d1, d2 = f1 * r2 - f2 * r1, f2 * r0 - f0 * r2, f0 * r1 - f1 * r0
-    return np.array(((r0, d0, f0, e0), (r1, d1, f1, e1), (r2, d2, f2, e2),
-                     (0.0, 0.0, 0.0, 1.0)))
