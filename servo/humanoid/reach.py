@@ -35,6 +35,7 @@ import numpy as np
 
 from servo.humanoid.limits import GradientLimits
 from servo.law import TaskStatus
+from servo.linalg import null_projector
 
 ARM = ("clavicle_joint_X", "shoulder_Z", "shoulder_X", "shoulder_Y", "elbow_Z", "elbow_Y",
        "wrist_Z", "wrist_X")
@@ -125,7 +126,7 @@ class ReachTask:
         JJt = J @ J.T + self.damping ** 2 * np.eye(3)
         Jp = J.T @ np.linalg.solve(JJt, np.eye(3))
         qa = q[self.qi]
-        P = np.eye(len(qa)) - Jp @ J
+        P = null_projector(Jp, J)  # eq 2.12
         # secondary terms: joint limits (eq 3.12) and a weak pull to the rest pose
         e2 = self.limits.gradient(qa, self.lo, self.hi) + self.rest_weight * (qa - self.rest)
         dq = -self.gain * (Jp @ e) - P @ e2

@@ -46,6 +46,7 @@ import numpy as np
 from servo.features import Point
 from servo.humanoid.model import EYE_JOINTS, ROOT_JOINTS
 from servo.law import TaskStatus
+from servo.linalg import null_projector
 
 __all__ = [
     "RestPosture",
@@ -486,7 +487,7 @@ class EyeHeadCoordinator:
         if not in_saccade:
             q = chain.get(q_full)
             e2 = np.where(self.is_eye, q, 0.0)
-            P = np.eye(chain.n) - Hwp @ H
+            P = null_projector(Hwp, H)  # eq 2.12
             qdot = qdot - self.vor_gain * (P @ e2)
             phase = "vor" if float(np.max(np.abs(q[self.is_eye]))) > np.radians(1.0) else "fixation"
         qdot = cap_speeds(qdot, self.caps)
