@@ -95,6 +95,27 @@ def saturate(twist: np.ndarray, v_max: float | None, w_max: float | None) -> np.
     return twist / scale if scale > 1.0 else twist
 
 
+def _saturate_list(v: list, v_max: float | None, w_max: float | None) -> list:
+    """:func:`saturate` of a twist as a list of 6 floats, in floats (the fused step's:
+    the same bits -- the maxima of absolute values are exact, ``m / v_max`` and each
+    ``v_i / scale`` one IEEE division as numpy's --, without its ~10 numpy calls); a
+    twist with a NaN or an infinity goes through :func:`saturate` itself (Python's
+    ``max`` and numpy's differ on NaN)."""
+    v0, v1, v2, w0, w1, w2 = v
+    mv = max(abs(v0), abs(v1), abs(v2))
+    mw = max(abs(w0), abs(w1), abs(w2))
+    if not _isfinite(mv + mw):
+        return saturate(np.array(v), v_max, w_max).tolist()
+    scale = 1.0
+    if v_max is not None and mv > v_max:
+        scale = max(scale, mv / v_max)
+    if w_max is not None and mw > w_max:
+        scale = max(scale, mw / w_max)
+    if scale > 1.0:
+        return [v0 / scale, v1 / scale, v2 / scale, w0 / scale, w1 / scale, w2 / scale]
+    return v
+
+
 # --------------------------------------------------------------------------- task
 _MODES = ("current", "desired", "mean")
 _FUSED = (Points, Point)  # feature types with the fused scalar step (Servo.compute)
@@ -368,7 +389,7 @@ class Servo:
                     nl = -lam  # (−λ)·x_i: the floats of −λ x_i
                     v = [nl * x0, nl * x1, nl * x2, nl * x3, nl * x4, nl * x5]
                     if self.v_max is not None or self.w_max is not None:
-                        v = saturate(np.array(v), self.v_max, self.w_max).tolist()
+                        v = _saturate_list(v, self.v_max, self.w_max)
                     status, reason = _RUNNING, ""
                     if e2 < task.precision * task.precision:
                         status = _CONVERGED

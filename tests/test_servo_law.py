@@ -81,6 +81,21 @@ def test_saturation_scales_the_whole_twist():
     np.testing.assert_array_equal(saturate(T * 0.01, 0.2, 0.7), T * 0.01)
 
 
+def test_the_fused_steps_float_saturation_is_saturate_bit_for_bit():
+    from servo.law import _saturate_list
+
+    rng = np.random.default_rng(12)
+    limits = [(0.2, 0.7), (None, 0.7), (0.2, None), (1.6, 1.0)]
+    twists = [rng.standard_normal(6) * rng.uniform(0.01, 5.0) for _ in range(400)]
+    twists += [np.array([0.0, -0.0, 0.0, 0.0, 0.0, 0.0]), np.array([0.2, 0, 0, 0.7, 0, 0]),
+               np.array([np.inf, 0, 0, 0, 0, 0]), np.array([np.nan, 1.0, 0, 0, 0, 0])]
+    for T in twists:
+        for vm, wm in limits:
+            ref = saturate(T.copy(), vm, wm)
+            got = np.array(_saturate_list(T.tolist(), vm, wm))
+            assert got.tobytes() == np.asarray(ref, dtype=float).tobytes(), (T, vm, wm)
+
+
 def test_pinv_matches_numpy_and_reports_rank():
     rng = np.random.default_rng(0)
     A = rng.normal(size=(8, 6))

@@ -28,7 +28,8 @@ import numpy as np
 from director.world import Camera, World
 from servo.features import object_twist_in_camera
 from servo.law import Servo, TaskStatus, VisualTask
-from servo.se3 import cross3, exp_se3, exp_so3, inv, look_at_pose
+from servo.se3 import exp_se3, exp_so3, inv, look_at_pose
+from servo.se3_float import look_rot, to_pose
 
 RUNNING, DONE, IMPOSSIBLE = "running", "done", "impossible"
 #: a settled servo on a still target stands below these speeds (m/s, rad/s;
@@ -56,25 +57,42 @@ def level(wMc: np.ndarray) -> np.ndarray:
 def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,
                   gain: float = 2.0) -> tuple[np.ndarray, float]:
     """Turn a level camera toward ``target`` (pan and tilt only, no translation):
-    angular speed ``gain * angle`` capped at ``w_max``.  Returns (pose, remaining angle)."""
-    eye = wMc[:3, 3]
-    d = np.asarray(target, dtype=float) - eye
-    n = np.linalg.norm(d)
+    angular speed ``gain * angle`` capped at ``w_max``.  Returns (pose, remaining angle).
+
+    The rotation is Rodrigues' (:func:`servo.se3.exp_so3`) about ``z x d`` and the new
+    pose :func:`servo.se3.look_at_pose`'s at the eye.  The 3-vector work is written in
+    floats (:mod:`servo.se3_float`: the differences, dot products, norms -- sums of
+    squares in order --, cross products and divisions numpy does, so numpy's bits
+    without its ~30 calls); the rotation of z stays a numpy product (a 3x3 matrix-vector
+    product is a BLAS call with fused multiply-adds: other bits than float code)."""
+    (_a, x0, z0, e0), (_b, x1, z1, e1), (_c, x2, z2, e2), _ = wMc.tolist()
+    t0, t1, t2 = (target.tolist() if type(target) is np.ndarray
+                  else (float(v) for v in target))
+    d0, d1, d2 = t0 - e0, t1 - e1, t2 - e2
+    n = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
     if n < 1e-9:
         return wMc, 0.0
-    d = d / n
-    z = wMc[:3, 2]
-    angle = math.acos(float(np.clip(z @ d, -1.0, 1.0)))
+    d0, d1, d2 = d0 / n, d1 / n, d2 / n
+    c = z0 * d0 + z1 * d1 + z2 * d2
+    angle = math.acos(-1.0 if c < -1.0 else 1.0 if c > 1.0 else c)  # (np.clip's; NaN kept)
     if angle < 1e-9:
         return level(wMc), 0.0
     step = min(angle, gain * angle * dt, w_max * dt)
-    axis = cross3(z, d)
-    if np.linalg.norm(axis) < 1e-9:
-        axis = wMc[:3, 1]
-    axis = axis / np.linalg.norm(axis)
-    z_new = exp_so3(step * axis) @ z
-    pose, _ = look_at_pose(eye, eye + z_new, previous_right=wMc[:3, 0])
-    return pose, angle - step
+    a0, a1, a2 = z1 * d2 - z2 * d1, z2 * d0 - z0 * d2, z0 * d1 - z1 * d0  # z x d
+    na = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    if na < 1e-9:
+        a0, a1, a2 = wMc[0, 1], wMc[1, 1], wMc[2, 1]
+        na = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    a0, a1, a2 = a0 / na, a1 / na, a2 / na
+    z_new = (exp_so3(np.array([step * a0, step * a1, step * a2]))
+             @ wMc[:3, 2]).tolist()
+    eye = (e0, e1, e2)
+    R = look_rot(eye, (e0 + z_new[0], e1 + z_new[1], e2 + z_new[2]))
+    if R is None:  # a degenerate view: look_at_pose's own rule (the previous right axis)
+        pose, _ = look_at_pose(wMc[:3, 3], wMc[:3, 3] + np.array(z_new),
+                               previous_right=wMc[:3, 0])
+        return pose, angle - step
+    return to_pose(R, eye), angle - step
 
 
 
@@ -182,9 +200,14 @@ class FeatureServo(CameraTask):
     def _aim(self, cam, t, dt):
         target = self.aim_fn(t)
         half = math.radians(cam.fov) / 2 * 0.7
-        d = target - cam.pose[:3, 3]
-        ang = math.acos(float(np.clip(cam.pose[:3, 2] @ d / max(np.linalg.norm(d), 1e-9),
-                                      -1, 1)))
+        # the angle of the target off the optical axis, in floats (numpy's bits: the
+        # difference, dot product and norm in order, np.clip's bounds)
+        (_a, _b, z0, e0), (_c, _d, z1, e1), (_e, _f, z2, e2), _ = cam.pose.tolist()
+        t0, t1, t2 = np.asarray(target, dtype=float).tolist()
+        d0, d1, d2 = t0 - e0, t1 - e1, t2 - e2
+        c = (z0 * d0 + z1 * d1 + z2 * d2) / max(math.sqrt(d0 * d0 + d1 * d1 + d2 * d2),
+                                                1e-9)
+        ang = math.acos(-1.0 if c < -1.0 else 1.0 if c > 1.0 else c)
         if ang < half:
             self.aiming = False
             return None

@@ -105,9 +105,9 @@ class PartPlacements:
         self.data = self.model.createData()
 
     def homogeneous(self, q: np.ndarray) -> np.ndarray:
-        """(k, 4, 4): the parts' placements at ``q``, in the order given."""
-        pin.forwardKinematics(self.model, self.data, q)
-        for f in self.frames:
-            pin.updateFramePlacement(self.model, self.data, f)
-        oMf = self.data.oMf
-        return np.array([oMf[f].homogeneous for f in self.frames])
+        """(k, 4, 4): the parts' placements at ``q``, in the order given
+        (``updateFramePlacement`` returns the frame's placement it wrote in ``data.oMf``:
+        read there, not looked up again)."""
+        model, data, upd = self.model, self.data, pin.updateFramePlacement
+        pin.forwardKinematics(model, data, q)
+        return np.array([upd(model, data, f).homogeneous for f in self.frames])
