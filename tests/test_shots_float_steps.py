@@ -1,0 +1,49 @@
+"""The shots' float rewrites give numpy's bits: ``rotate_toward`` (director.shots.base)
+against its numpy form (the one it replaced), on random cameras and targets."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from director.shots.base import level, rotate_toward
+from servo.se3 import cross3, exp_se3, exp_so3, look_at_pose
+
+
+def _rotate_toward_numpy(wMc, target, w_max, dt, gain=2.0):
+    eye = wMc[:3, 3]
+    d = np.asarray(target, dtype=float) - eye
+    n = np.linalg.norm(d)
+    if n < 1e-9:
+        return wMc, 0.0
+    d = d / n
+    z = wMc[:3, 2]
+    angle = math.acos(float(np.clip(z @ d, -1.0, 1.0)))
+    if angle < 1e-9:
+        return level(wMc), 0.0
+    step = min(angle, gain * angle * dt, w_max * dt)
+    axis = cross3(z, d)
+    if np.linalg.norm(axis) < 1e-9:
+        axis = wMc[:3, 1]
+    axis = axis / np.linalg.norm(axis)
+    z_new = exp_so3(step * axis) @ z
+    pose, _ = look_at_pose(eye, eye + z_new, previous_right=wMc[:3, 0])
+    return pose, angle - step
+
+
+def test_rotate_toward_is_its_numpy_form_bit_for_bit():
+    rng = np.random.default_rng(12)
+    for k in range(3000):
+        wMc, _ = look_at_pose(rng.uniform(-5, 5, 3), rng.uniform(-5, 5, 3))
+        if k % 3 == 0:
+            wMc = level(wMc @ exp_se3(rng.standard_normal(6) * 0.3))
+        target = rng.uniform(-5, 5, 3)
+        if k % 5 == 0:  # on the axis: no turn
+            target = wMc[:3, 3] + 2.0 * wMc[:3, 2]
+        if k % 7 == 0:  # straight up: a degenerate view
+            target = wMc[:3, 3] + np.array([0.0, 0.0, 1.0])
+        w_max = float(rng.uniform(0.2, 2.0))
+        a = _rotate_toward_numpy(wMc, target, w_max, 0.04)
+        b = rotate_toward(wMc, target, w_max, 0.04)
+        assert a[0].tobytes() == b[0].tobytes() and a[1] == b[1], k
