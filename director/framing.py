@@ -310,6 +310,11 @@ class Anthropometry:
         ``n.v`` per vertex of every part a point uses, and the entry of
         :meth:`_frames` -- read-only arrays, all in one matrix product."""
         entry = self._frames(agent, q)
+        return self._all(entry) + (entry,)
+
+    def _all(self, entry: dict) -> tuple:
+        """(V, N, n.v) of every part a point uses in a configuration's entry of
+        :meth:`_frames` (placed once, in one product, and kept in the entry)."""
         got = entry.get("all")
         if got is None:
             R, t = entry["R"], entry["t"]
@@ -323,20 +328,26 @@ class Anthropometry:
             for arr in (V, N, nv):
                 arr.flags.writeable = False
             got = entry["all"] = (V, N, nv)
-        return got + (entry,)
+        return got
 
     def _group(self, entry: dict, name: str) -> tuple:
         """(V, N, n.v) of the vertices of point ``name``'s parts (the skull: the head;
-        the soles: both feet), placed alone -- always by this product, even when
-        :meth:`_placed` placed every part: OpenBLAS's kernels give a row of a product
-        other bits for some row counts (random (n, 3) @ (3, 3) products, n up to 1 200,
-        numpy 2 on scipy-openblas 0.3.31: 3 of 300 differed from the same rows
-        multiplied alone), so a slice of the whole would make the points depend on
-        whether :meth:`part_world` ran first."""
+        the soles: both feet), placed alone, or its rows of :meth:`_all` when every part
+        is placed already (:meth:`_search_all`, :meth:`part_world`): the same bits, as a
+        row of these products (3 columns of vertices times 3 or 3k of rotations) does
+        not depend on how many rows the product has -- 2 or more; a single row is
+        numpy's matrix-vector path, other bits (random products, numpy 2 on
+        scipy-openblas 0.3.31 Haswell: 0 of 1 400 differed for 2 to 1 070 rows, 202 of
+        300 single rows did; ``tests/test_framing_rows.py`` checks it, and that the
+        points of a configuration do not depend on which placement ran first)."""
         g = entry.get(name)
         if g is not None:
             return g
         a, b = self._slices[name]
+        every = entry.get("all")
+        if every is not None:  # every part placed already: this point's rows of it
+            g = entry[name] = (every[0][a:b], every[1][a:b], every[2][a:b])
+            return g
         vn, (i0, i1), take, runs = self._group_data[name]
         m = b - a
         if i1 - i0 == 1:
@@ -386,8 +397,17 @@ class Anthropometry:
         entry = self._frames(agent, q)
         out = {}
         cam = None
-        for name in (POINTS if names is None else names):
+        names = POINTS if names is None else names
+        found = None
+        if cMw is not None:
+            searched = [nm for nm in names if nm in self._slices]
+            if len(searched) > 1:  # the parts of several points: one search of them all
+                found = self._search_all(entry, cMw, searched)
+        for name in names:
             which = POINTS[name][1]
+            if found is not None and name in found:
+                out[name] = found[name]
+                continue
             if which == "centre":
                 out[name] = agent.head()
                 continue
@@ -433,6 +453,51 @@ class Anthropometry:
                         key = V[:, 2]
                         i = int(np.argmax(key)) if top else int(np.argmin(key))
             out[name] = V[i].copy()
+        return out
+
+    def _search_all(self, entry: dict, cMw: np.ndarray, names: list) -> dict:
+        """:meth:`points`' silhouette extremes seen by the camera ``cMw`` of the points
+        ``names`` (two or more of :attr:`_slices`: the skull and the soles), searched in
+        one pass over every part's vertices (:meth:`_all`: one product, one
+        facing test, one division; each point's extreme then taken in its rows) -- the
+        same vertices as each point's own search (:meth:`points`), since a row of these
+        products has the same bits whatever the product's row count (see
+        :meth:`_group`)."""
+        V, N, nv = self._all(entry)
+        c = -cMw[:3, :3].T @ cMw[:3, 3]  # the camera's centre
+        keep = nv < N @ c  # facing the camera
+        yz = V @ cMw[1:3, :3].T + cMw[1:3, 3]  # camera y, z
+        y, z = yz[:, 0], yz[:, 1]
+        front = z > 1e-6
+        n = len(z)
+        r = self._ratio.get(n)  # (a scratch row, filled anew: never returned)
+        if r is None:
+            r = self._ratio[n] = np.empty(n)
+        fars = {}
+        for name in names:
+            a, b = self._slices[name]
+            far = fars[name] = math.inf if POINTS[name][1] == "top" else -math.inf
+            r[a:b].fill(far)
+        np.divide(y, z, out=r, where=keep & front)
+        out = {}
+        for name in names:
+            a, b = self._slices[name]
+            far, rs = fars[name], r[a:b]
+            top = far > 0.0
+            i = int(rs.argmin()) if top else int(rs.argmax())
+            if rs[i] == far:  # none found there: the fallbacks of points()
+                kg, fg, Vg = keep[a:b], front[a:b], V[a:b]
+                if kg.any():  # none in front: the extreme along up of those facing
+                    rows = np.flatnonzero(kg)
+                    key = Vg[:, 2][rows]
+                    i = int(rows[np.argmax(key) if top else np.argmin(key)])
+                else:  # no vertex faces the camera: every vertex in front of it
+                    rr = np.divide(y[a:b], z[a:b], out=np.full(b - a, far), where=fg)
+                    i = int(rr.argmin()) if top else int(rr.argmax())
+                    if not fg.any():  # nothing in front: the extreme along up
+                        key = Vg[:, 2]
+                        i = int(np.argmax(key)) if top else int(np.argmin(key))
+            out[name] = V[a + i].copy()
         return out
 
 
