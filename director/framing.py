@@ -269,6 +269,7 @@ class Anthropometry:
         self._part_poses = PartPlacements(self.model, self._frame_parts)
         self._parts_cache: dict[tuple, dict] = {}
         self._ratio: dict[int, np.ndarray] = {}  # scratch rows of points()' y / z
+        self._fars: dict[tuple, np.ndarray] = {}  # the rows :meth:`_search_all` starts from
 
     def _frames(self, agent: Posed, q: np.ndarray | None = None) -> dict:
         """This configuration's entry (kept for the last few configurations, keyed on
@@ -335,11 +336,12 @@ class Anthropometry:
         the soles: both feet), placed alone, or its rows of :meth:`_all` when every part
         is placed already (:meth:`_search_all`, :meth:`part_world`): the same bits, as a
         row of these products (3 columns of vertices times 3 or 3k of rotations) does
-        not depend on how many rows the product has -- 2 or more; a single row is
-        numpy's matrix-vector path, other bits (random products, numpy 2 on
-        scipy-openblas 0.3.31 Haswell: 0 of 1 400 differed for 2 to 1 070 rows, 202 of
-        300 single rows did; ``tests/test_framing_rows.py`` checks it, and that the
-        points of a configuration do not depend on which placement ran first)."""
+        not depend on how many rows the product has, nor on where the row stands in it
+        -- 2 rows or more (numpy 2 on scipy-openblas 0.3.31, Haswell kernels; a single
+        row is numpy's matrix-vector path and gets other bits).
+        ``tests/test_framing_rows.py`` checks it on random products of these shapes
+        (2 to 1 070 rows), and that a configuration's points do not depend on which
+        placement ran first."""
         g = entry.get(name)
         if g is not None:
             return g
@@ -464,25 +466,31 @@ class Anthropometry:
         products has the same bits whatever the product's row count (see
         :meth:`_group`)."""
         V, N, nv = self._all(entry)
-        c = -cMw[:3, :3].T @ cMw[:3, 3]  # the camera's centre
+        # the camera's centre -R^T t, in floats (numpy's bits: a 3-vector times a
+        # transposed 3x3 is its sums of products in order, tests/test_framing_rows.py)
+        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2), _ = cMw.tolist()
+        c = np.array((-(r00 * t0 + r10 * t1 + r20 * t2), -(r01 * t0 + r11 * t1 + r21 * t2),
+                      -(r02 * t0 + r12 * t1 + r22 * t2)))
         keep = nv < N @ c  # facing the camera
         yz = V @ cMw[1:3, :3].T + cMw[1:3, 3]  # camera y, z
         y, z = yz[:, 0], yz[:, 1]
         front = z > 1e-6
-        n = len(z)
-        r = self._ratio.get(n)  # (a scratch row, filled anew: never returned)
-        if r is None:
-            r = self._ratio[n] = np.empty(n)
-        fars = {}
-        for name in names:
-            a, b = self._slices[name]
-            far = fars[name] = math.inf if POINTS[name][1] == "top" else -math.inf
-            r[a:b].fill(far)
+        key = tuple(names)
+        fars = self._fars.get(key)
+        if fars is None:  # each point's ratio where none is found: +inf top, -inf bottom
+            fars = np.full(self._n, math.nan)
+            for name in names:
+                a, b = self._slices[name]
+                fars[a:b] = math.inf if POINTS[name][1] == "top" else -math.inf
+            fars.flags.writeable = False
+            self._fars[key] = fars
+        r = fars.copy()
         np.divide(y, z, out=r, where=keep & front)
         out = {}
         for name in names:
             a, b = self._slices[name]
-            far, rs = fars[name], r[a:b]
+            rs = r[a:b]
+            far = float(fars[a])
             top = far > 0.0
             i = int(rs.argmin()) if top else int(rs.argmax())
             if rs[i] == far:  # none found there: the fallbacks of points()

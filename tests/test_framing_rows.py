@@ -31,6 +31,16 @@ def test_a_row_of_a_product_has_the_same_bits_whatever_the_row_count():
             assert np.einsum("ij,ij->i", N[7:7 + n], A[7:7 + n]).tobytes() == e[7:7 + n].tobytes()
 
 
+def test_a_cameras_centre_in_floats_is_numpys():
+    rng = np.random.default_rng(5)
+    for _ in range(3000):
+        M = rng.standard_normal((4, 4))
+        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2), _ = M.tolist()
+        c = (-(r00 * t0 + r10 * t1 + r20 * t2), -(r01 * t0 + r11 * t1 + r21 * t2),
+             -(r02 * t0 + r12 * t1 + r22 * t2))
+        assert np.array(c).tobytes() == (-M[:3, :3].T @ M[:3, 3]).tobytes()
+
+
 def test_the_points_do_not_depend_on_which_placement_ran_first():
     from servo.humanoid.model import load_humanoid
 
