@@ -73,6 +73,7 @@ __all__ = [
     "pinv",
     "pinv_small",
     "saturate",
+    "saturate_list",
 ]
 
 
@@ -95,7 +96,7 @@ def saturate(twist: np.ndarray, v_max: float | None, w_max: float | None) -> np.
     return twist / scale if scale > 1.0 else twist
 
 
-def _saturate_list(v: list, v_max: float | None, w_max: float | None) -> list:
+def saturate_list(v: list, v_max: float | None, w_max: float | None) -> list:
     """:func:`saturate` of a twist as a list of 6 floats, in floats (the fused step's:
     the same bits -- the maxima of absolute values are exact, ``m / v_max`` and each
     ``v_i / scale`` one IEEE division as numpy's --, without its ~10 numpy calls); a
@@ -389,7 +390,7 @@ class Servo:
                     nl = -lam  # (−λ)·x_i: the floats of −λ x_i
                     v = [nl * x0, nl * x1, nl * x2, nl * x3, nl * x4, nl * x5]
                     if self.v_max is not None or self.w_max is not None:
-                        v = _saturate_list(v, self.v_max, self.w_max)
+                        v = saturate_list(v, self.v_max, self.w_max)
                     status, reason = _RUNNING, ""
                     if e2 < task.precision * task.precision:
                         status = _CONVERGED

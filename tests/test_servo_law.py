@@ -82,7 +82,7 @@ def test_saturation_scales_the_whole_twist():
 
 
 def test_the_fused_steps_float_saturation_is_saturate_bit_for_bit():
-    from servo.law import _saturate_list
+    from servo.law import saturate_list
 
     rng = np.random.default_rng(12)
     limits = [(0.2, 0.7), (None, 0.7), (0.2, None), (1.6, 1.0)]
@@ -91,8 +91,9 @@ def test_the_fused_steps_float_saturation_is_saturate_bit_for_bit():
                np.array([np.inf, 0, 0, 0, 0, 0]), np.array([np.nan, 1.0, 0, 0, 0, 0])]
     for T in twists:
         for vm, wm in limits:
-            ref = saturate(T.copy(), vm, wm)
-            got = np.array(_saturate_list(T.tolist(), vm, wm))
+            with np.errstate(invalid="ignore"):  # (inf / inf: the NaN twist's case)
+                ref = saturate(T.copy(), vm, wm)
+                got = np.array(saturate_list(T.tolist(), vm, wm))
             assert got.tobytes() == np.asarray(ref, dtype=float).tobytes(), (T, vm, wm)
 
 
