@@ -395,7 +395,8 @@ class Anthropometry:
         on the far side of a part is hidden by the part itself, or by the head for the
         collar's back: ``n.v < n.c``, c the camera's centre); without, the extremes
         along the world's up axis.  Only the parts of the points asked for are placed
-        and searched."""
+        and searched -- with a camera and two or more such points (the skull and the
+        soles), every part, in one product and one pass (:meth:`_search_all`)."""
         entry = self._frames(agent, q)
         out = {}
         cam = None
