@@ -49,6 +49,7 @@ normalised image coordinates x = X/Z, y = Y/Z; the frame spans y in
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -630,23 +631,33 @@ def _verts_cache_file(mesh_path: str, scale: tuple) -> Path | None:
     fast-simplification (a changed mesh or library never reads stale vertices).  None
     (no cache) when the mesh cannot be read or no such folder can be made."""
     import hashlib
-    from importlib import metadata
 
     try:
         seed = Path(mesh_path).read_bytes()
-        versions = []
-        for dist in ("trimesh", "fast-simplification"):
-            try:
-                versions.append(metadata.version(dist))
-            except metadata.PackageNotFoundError:
-                versions.append("-")
     except OSError:
         return None
-    seed += repr((scale, ACTOR_FACES, versions, "verts-1")).encode()
+    seed += repr((scale, ACTOR_FACES, _mesh_library_versions(), "verts-1")).encode()
     folder = _cache_folder()
     if folder is None:
         return None
     return folder / f"verts-{hashlib.sha256(seed).hexdigest()[:20]}.npz"
+
+
+@functools.cache
+def _mesh_library_versions() -> list[str]:
+    """The installed versions of trimesh and fast-simplification ("-": absent), read once
+    a process (``importlib.metadata`` parses a package's metadata file at each call,
+    which every part's cache file name paid twice); a list, as the file names' seed
+    always had it (the same names: the files written before are read)."""
+    from importlib import metadata
+
+    versions = []
+    for dist in ("trimesh", "fast-simplification"):
+        try:
+            versions.append(metadata.version(dist))
+        except metadata.PackageNotFoundError:
+            versions.append("-")
+    return versions
 
 
 def _write_verts(path: Path, vertices: np.ndarray, normals: np.ndarray) -> None:
