@@ -49,6 +49,7 @@ normalised image coordinates x = X/Z, y = Y/Z; the frame spans y in
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -269,6 +270,7 @@ class Anthropometry:
         self._part_poses = PartPlacements(self.model, self._frame_parts)
         self._parts_cache: dict[tuple, dict] = {}
         self._ratio: dict[int, np.ndarray] = {}  # scratch rows of points()' y / z
+        self._fars: dict[tuple, np.ndarray] = {}  # the rows :meth:`_search_all` starts from
 
     def _frames(self, agent: Posed, q: np.ndarray | None = None) -> dict:
         """This configuration's entry (kept for the last few configurations, keyed on
@@ -310,6 +312,11 @@ class Anthropometry:
         ``n.v`` per vertex of every part a point uses, and the entry of
         :meth:`_frames` -- read-only arrays, all in one matrix product."""
         entry = self._frames(agent, q)
+        return self._all(entry) + (entry,)
+
+    def _all(self, entry: dict) -> tuple:
+        """(V, N, n.v) of every part a point uses in a configuration's entry of
+        :meth:`_frames` (placed once, in one product, and kept in the entry)."""
         got = entry.get("all")
         if got is None:
             R, t = entry["R"], entry["t"]
@@ -323,20 +330,27 @@ class Anthropometry:
             for arr in (V, N, nv):
                 arr.flags.writeable = False
             got = entry["all"] = (V, N, nv)
-        return got + (entry,)
+        return got
 
     def _group(self, entry: dict, name: str) -> tuple:
         """(V, N, n.v) of the vertices of point ``name``'s parts (the skull: the head;
-        the soles: both feet), placed alone -- always by this product, even when
-        :meth:`_placed` placed every part: OpenBLAS's kernels give a row of a product
-        other bits for some row counts (random (n, 3) @ (3, 3) products, n up to 1 200,
-        numpy 2 on scipy-openblas 0.3.31: 3 of 300 differed from the same rows
-        multiplied alone), so a slice of the whole would make the points depend on
-        whether :meth:`part_world` ran first."""
+        the soles: both feet), placed alone, or its rows of :meth:`_all` when every part
+        is placed already (:meth:`_search_all`, :meth:`part_world`): the same bits, as a
+        row of these products (3 columns of vertices times 3 or 3k of rotations) does
+        not depend on how many rows the product has, nor on where the row stands in it
+        -- 2 rows or more (numpy 2 on scipy-openblas 0.3.31, Haswell kernels; a single
+        row is numpy's matrix-vector path and gets other bits).
+        ``tests/test_framing_rows.py`` checks it on random products of these shapes
+        (2 to 1 070 rows), and that a configuration's points do not depend on which
+        placement ran first."""
         g = entry.get(name)
         if g is not None:
             return g
         a, b = self._slices[name]
+        every = entry.get("all")
+        if every is not None:  # every part placed already: this point's rows of it
+            g = entry[name] = (every[0][a:b], every[1][a:b], every[2][a:b])
+            return g
         vn, (i0, i1), take, runs = self._group_data[name]
         m = b - a
         if i1 - i0 == 1:
@@ -382,12 +396,22 @@ class Anthropometry:
         on the far side of a part is hidden by the part itself, or by the head for the
         collar's back: ``n.v < n.c``, c the camera's centre); without, the extremes
         along the world's up axis.  Only the parts of the points asked for are placed
-        and searched."""
+        and searched -- with a camera and two or more such points (the skull and the
+        soles), every part, in one product and one pass (:meth:`_search_all`)."""
         entry = self._frames(agent, q)
         out = {}
         cam = None
-        for name in (POINTS if names is None else names):
+        names = POINTS if names is None else names
+        found = None
+        if cMw is not None:
+            searched = [nm for nm in names if nm in self._slices]
+            if len(searched) > 1:  # the parts of several points: one search of them all
+                found = self._search_all(entry, cMw, searched)
+        for name in names:
             which = POINTS[name][1]
+            if found is not None and name in found:
+                out[name] = found[name]
+                continue
             if which == "centre":
                 out[name] = agent.head()
                 continue
@@ -433,6 +457,57 @@ class Anthropometry:
                         key = V[:, 2]
                         i = int(np.argmax(key)) if top else int(np.argmin(key))
             out[name] = V[i].copy()
+        return out
+
+    def _search_all(self, entry: dict, cMw: np.ndarray, names: list) -> dict:
+        """:meth:`points`' silhouette extremes seen by the camera ``cMw`` of the points
+        ``names`` (two or more of :attr:`_slices`: the skull and the soles), searched in
+        one pass over every part's vertices (:meth:`_all`: one product, one
+        facing test, one division; each point's extreme then taken in its rows) -- the
+        same vertices as each point's own search (:meth:`points`), since a row of these
+        products has the same bits whatever the product's row count (see
+        :meth:`_group`)."""
+        V, N, nv = self._all(entry)
+        # the camera's centre -R^T t, in floats (numpy's bits: a 3-vector times a
+        # transposed 3x3 is its sums of products in order, tests/test_framing_rows.py)
+        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2), _ = cMw.tolist()
+        c = np.array((-(r00 * t0 + r10 * t1 + r20 * t2), -(r01 * t0 + r11 * t1 + r21 * t2),
+                      -(r02 * t0 + r12 * t1 + r22 * t2)))
+        keep = nv < N @ c  # facing the camera
+        yz = V @ cMw[1:3, :3].T + cMw[1:3, 3]  # camera y, z
+        y, z = yz[:, 0], yz[:, 1]
+        front = z > 1e-6
+        key = tuple(names)
+        fars = self._fars.get(key)
+        if fars is None:  # each point's ratio where none is found: +inf top, -inf bottom
+            fars = np.full(self._n, math.nan)
+            for name in names:
+                a, b = self._slices[name]
+                fars[a:b] = math.inf if POINTS[name][1] == "top" else -math.inf
+            fars.flags.writeable = False
+            self._fars[key] = fars
+        r = fars.copy()
+        np.divide(y, z, out=r, where=keep & front)
+        out = {}
+        for name in names:
+            a, b = self._slices[name]
+            rs = r[a:b]
+            far = float(fars[a])
+            top = far > 0.0
+            i = int(rs.argmin()) if top else int(rs.argmax())
+            if rs[i] == far:  # none found there: the fallbacks of points()
+                kg, fg, Vg = keep[a:b], front[a:b], V[a:b]
+                if kg.any():  # none in front: the extreme along up of those facing
+                    rows = np.flatnonzero(kg)
+                    key = Vg[:, 2][rows]
+                    i = int(rows[np.argmax(key) if top else np.argmin(key)])
+                else:  # no vertex faces the camera: every vertex in front of it
+                    rr = np.divide(y[a:b], z[a:b], out=np.full(b - a, far), where=fg)
+                    i = int(rr.argmin()) if top else int(rr.argmax())
+                    if not fg.any():  # nothing in front: the extreme along up
+                        key = Vg[:, 2]
+                        i = int(np.argmax(key)) if top else int(np.argmin(key))
+            out[name] = V[a + i].copy()
         return out
 
 
@@ -556,23 +631,33 @@ def _verts_cache_file(mesh_path: str, scale: tuple) -> Path | None:
     fast-simplification (a changed mesh or library never reads stale vertices).  None
     (no cache) when the mesh cannot be read or no such folder can be made."""
     import hashlib
-    from importlib import metadata
 
     try:
         seed = Path(mesh_path).read_bytes()
-        versions = []
-        for dist in ("trimesh", "fast-simplification"):
-            try:
-                versions.append(metadata.version(dist))
-            except metadata.PackageNotFoundError:
-                versions.append("-")
     except OSError:
         return None
-    seed += repr((scale, ACTOR_FACES, versions, "verts-1")).encode()
+    seed += repr((scale, ACTOR_FACES, _mesh_library_versions(), "verts-1")).encode()
     folder = _cache_folder()
     if folder is None:
         return None
     return folder / f"verts-{hashlib.sha256(seed).hexdigest()[:20]}.npz"
+
+
+@functools.cache
+def _mesh_library_versions() -> list[str]:
+    """The installed versions of trimesh and fast-simplification ("-": absent), read once
+    a process (``importlib.metadata`` parses a package's metadata file at each call,
+    which every part's cache file name paid twice); a list, as the file names' seed
+    always had it (the same names: the files written before are read)."""
+    from importlib import metadata
+
+    versions = []
+    for dist in ("trimesh", "fast-simplification"):
+        try:
+            versions.append(metadata.version(dist))
+        except metadata.PackageNotFoundError:
+            versions.append("-")
+    return versions
 
 
 def _write_verts(path: Path, vertices: np.ndarray, normals: np.ndarray) -> None:
