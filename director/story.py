@@ -53,8 +53,14 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError, core_schema
 
+from director import safe_io
 from director.errors import DirectorError, did_you_mean
+from director.framing import SIZE_ORDER
+from director.limits import BudgetError, control_character, image_size, text_panel_size
+from director.perception.keys import check_actor_params, check_info, check_interest
 from director.primitives import name_kinds
+from director.safe_yaml import YamlBudgetError, check_budget
+from director.story_params import ParamError, ParamSpec
 from hpts.analysis import machine_name_params, machine_resources
 from hpts.compiler import compile_files
 from hpts.diagnostics import CompileError, Diagnostic
@@ -195,8 +201,6 @@ Text = Check(_text, {"type": "string", "minLength": 1})
 
 
 def _name(v: Any) -> str:
-    from director.limits import control_character
-
     s = _text(v)
     bad = control_character(s)
     if bad is not None:
@@ -332,7 +336,6 @@ def _file(v: Any, info: ValidationInfo, suffixes, library_ok: bool) -> Path:
         if not library_ok:
             raise _bad(f"'{LIBRARY_PREFIX}' names behaviour files only")
         base, rel = library, s[len(LIBRARY_PREFIX):]
-    from director import safe_io
 
     why = safe_io.name_problem(rel)
     if why is not None:
@@ -364,8 +367,6 @@ def File(suffixes=None, library_ok: bool = False, image: bool = False):  # noqa:
     def check(v, info):
         path = _file(v, info, suffixes, library_ok)
         if image:  # read from its header only: a decompression bomb is refused unread
-            from director.limits import BudgetError, image_size
-
             try:
                 image_size(path)
             except (BudgetError, OSError) as exc:
@@ -555,8 +556,6 @@ class ObjectSpec(Spec):
         """A text panel's texture size, measured with the font before it is ever drawn
         (director.limits): a huge text at a huge font is refused, even --no-render."""
         if self.type == "text" and self.text:
-            from director.limits import BudgetError, text_panel_size
-
             try:
                 text_panel_size(self.text, self.font_size or 64)
             except BudgetError as exc:
@@ -668,7 +667,6 @@ def _params(v: Any) -> dict:
     for k, x in v.items():
         if isinstance(x, (dict, list)) or x is None:
             raise _bad(f"{k}: expected a number, text or boolean")
-    from director.perception.keys import check_actor_params  # cognitive keys
 
     check_actor_params(v, _raise)
     return v
@@ -681,8 +679,6 @@ def _raise(_key: str, message: str) -> None:
 def _info(v: Any) -> Any:
     """Informed objects' tags and "how to look at me" hints (director.perception.keys)."""
     if isinstance(v, dict):
-        from director.perception.keys import check_info
-
         check_info(v, _raise)
     return v
 
@@ -719,8 +715,6 @@ class ParamDecl(Spec):
 
     @model_validator(mode="after")
     def _default_fits(self) -> ParamDecl:
-        from director.story_params import ParamError, ParamSpec
-
         if (self.min is not None or self.max is not None) and self.type not in (
                 "number", "integer"):
             raise _bad("only numbers have a range (min, max)")
@@ -825,8 +819,6 @@ class StoryboardEntry(Spec):
     @field_validator("size")
     @classmethod
     def _size(cls, v):
-        from director.framing import SIZE_ORDER
-
         if v not in SIZE_ORDER:
             raise _bad(f"unknown shot size '{v}'; sizes: {', '.join(SIZE_ORDER)}")
         return v
@@ -1123,8 +1115,6 @@ class Node:
 
 def compose(text: str, problems: list[Problem], file: str) -> Node | None:
     """Parse YAML text into a :class:`Node` tree with SafeLoader (safe tags only)."""
-    from director.safe_yaml import YamlBudgetError, check_budget
-
     loader = None
     try:
         # the budget first (director.safe_yaml): nodes after alias expansion, depth,
@@ -1332,7 +1322,6 @@ def check_story(path: str | Path, library: Path | None = None) -> tuple[Story | 
     """Read and validate a story; returns ``(story, [])`` or ``(None, problems)``."""
     path = Path(path)
     label = str(path)
-    from director import safe_io
 
     try:  # a regular file only: a FIFO or a device is refused at once
         raw = safe_io.read_bytes(path, MAX_BYTES + 1)
@@ -1520,7 +1509,6 @@ def _cross_check(rep: _Report, story: Story) -> None:
         last = e.at
     if story.storyboard and not any(r.name == "viewpoint" for r in story.resources):
         rep.err(story.storyboard[0].line, "a storyboard needs the `viewpoint` resource")
-    from director.perception.keys import check_interest  # an actor's tag exists
 
     check_interest(story.actors, story.objects, lambda a, msg: rep.err(a.line, msg))
     seen_i: dict[str, int] = {}
