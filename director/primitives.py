@@ -35,11 +35,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from director import framing as F
 from director import shots as S
 from director.errors import AgentError, BridgeError, did_you_mean
 from director.humanoid_agent import HumanoidAgent
 from director.lights import LightTask
 from director.motion import ObjectMotion, Travel
+from director.perception.keys import look_point
+from director.shots.blend import Blend, Cut
+from director.shots.shot import GroupShot, ShotTask, TwoShot, outermost_pair
 from hpts.host import RUNNING, STOPPED, CallContext, TaskHandle
 
 if TYPE_CHECKING:  # type hints only: the bridge imports this module
@@ -309,8 +313,6 @@ def over_shoulder(b: Bridge, ctx: CallContext, camera, actor_a, actor_b, size=No
     # reverse angles of a dialogue never cross the line (the 180-degree rule)
     side = 1.0 if str(actor_a) <= str(actor_b) else -1.0
     if size is not None:
-        from director import framing as F
-
         _choice(size, F.SIZE_ORDER, "shot size")
     # the near actor's width scales with the actor (a story's `height`)
     near = b.actors.get(actor_a) if isinstance(actor_a, str) else None
@@ -511,8 +513,6 @@ def look_at_object(b: Bridge, ctx: CallContext, agent, target):
     if isinstance(agent, str) and agent in b.cameras:
         return frame(b, ctx, agent, target)
     if isinstance(target, str) and target in b.world.objects:
-        from director.perception.keys import look_point
-
         o = b.world.objects[target]
         local = look_point(o.info)
         if local is not None:
@@ -938,9 +938,6 @@ def shot(b: Bridge, ctx: CallContext, camera, subject, size="medium", angle="eye
     the null space (eq 2.13) to the `angle` and `side`; an unseen camera is placed at
     once, the live one moves and turns together toward the framing, eased (sizes:
     "Shot grammar" below)"""
-    from director import framing as F
-    from director.shots.shot import ShotTask
-
     cam = b.camera_agent(camera)
     a = _film_actor(b, subject, "shot subject")
     _choice(size, F.SIZE_ORDER, "shot size")
@@ -966,9 +963,6 @@ def two_shot(br: Bridge, ctx: CallContext, camera, a, b, size="medium", angle="e
     on its lines, the middle of the two heads centred, seen square to their line of
     interest from the side every shot of the pair keeps (the rule of `over_shoulder`);
     the frame widens until both heads are within 38 % of the width from the centre"""
-    from director import framing as F
-    from director.shots.shot import TwoShot
-
     cam = br.camera_agent(camera)
     _film_actor(br, a, "two_shot actor")
     _film_actor(br, b, "two_shot actor")
@@ -999,9 +993,6 @@ def group_shot(br: Bridge, ctx: CallContext, camera, actors, size="medium", angl
     heads' extent centred; the frame widens until every head is within 38 % of the width
     from the centre (recorded as a two-shot of the outermost pair, for the editing
     rules)"""
-    from director import framing as F
-    from director.shots.shot import GroupShot, outermost_pair
-
     cam = br.camera_agent(camera)
     if not isinstance(actors, list):
         raise BridgeError(f"group_shot needs a list of 2 to 4 actors, got {actors!r}")
@@ -1038,8 +1029,6 @@ def cut_to(b: Bridge, ctx: CallContext, camera, force=False):
     """no task (returns none): while the calling machine holds `viewpoint`, `camera` is
     live from the next frame (a cut; as `show`) -- once the current shot is
     `film.min_shot` long, unless `force`"""
-    from director.shots.blend import Cut
-
     cam = b.camera_agent(camera)
     if not isinstance(force, bool):
         raise BridgeError(f"cut_to force must be true or false, got {force!r}")
@@ -1065,8 +1054,6 @@ def master(b: Bridge, ctx: CallContext, camera=""):
     impossible one, or its behaviour ended -- from where the camera is, a `full`
     two-shot of the story's first two actors, a `long` shot of a lone actor, or -- no
     actor -- the camera turned to the middle of the scene's objects"""
-    from director.shots.shot import ShotTask, TwoShot
-
     name = camera or b.live_camera()
     if not name and not b.cameras:
         return None  # no camera to cover with
@@ -1110,8 +1097,6 @@ def blend_to(b: Bridge, ctx: CallContext, camera, duration=1.5):
     `viewpoint`, the film moves from the live camera's pose to `camera`'s in
     `duration` s (smoothstep of positions, slerp of orientations, both cameras still
     on their tasks), then `camera` is live"""
-    from director.shots.blend import Blend
-
     cam = b.camera_agent(camera)
     d = b.number(duration, "blend_to duration")
     b.shown[ctx.machine] = camera
