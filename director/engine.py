@@ -49,6 +49,7 @@ from director.agents import CameraAgent
 from director.bridge import Bridge
 from director.editing import JUMP_BLEND_S, Editor
 from director.errors import DirectorError
+from director.events_file import EventsFileError, read_events
 from director.humanoid_agent import HumanoidAgent, actor_humanoid
 from director.recording import PackedTick, Recording, RecordingWriter, Tick, write_atomic
 from director.scene_build import build_world
@@ -61,10 +62,11 @@ from director.story import LIBRARY_DIR, Story, StoryError
 from director.world import SceneObject, World
 from hpts.compiler import compile_files
 from hpts.diagnostics import CompileError
-from hpts.expr import HptsRuntimeError
+from hpts.expr import HptsRuntimeError, Record
 from hpts.runtime import Runtime
 from hpts.trace import TraceWriter, clean
 from servo.scene import AABB
+from servo.se3 import look_at_pose
 
 #: the phases of a tick, in order (:attr:`Engine.phases`): world time and launches,
 #: the hpts runtime, the shot-quality perception of every camera
@@ -340,8 +342,6 @@ class Engine:
             if b.agent is not None:
                 self.agent_of[h.name] = b.agent
         if self.tick == 0 and self.story.storyboard:
-            from hpts.expr import Record
-
             board = [Record({"at": e.at, "camera": e.camera, "subject": e.subject,
                              "other": e.other or "", "size": e.size, "angle": e.angle,
                              "side": e.side, "transition": e.transition,
@@ -413,8 +413,6 @@ class Engine:
         camera back once the coverage shot is ``film.min_shot`` long, so no shot is
         longer than ``max_shot`` while some camera can cover it.  Recorded in
         :attr:`coverage_cuts`."""
-        from servo.se3 import look_at_pose
-
         old = self.live
         if old is None or old not in self.cameras:
             return
@@ -801,8 +799,6 @@ def read_user_events(path: str | Path, declared=None) -> list[tuple[float, str]]
     """The user events of a run (``events.json``: ``[{"t": 3.2, "event": "x"}, ...]``),
     every edge checked by :func:`director.events_file.read_events` (regular file, size,
     nesting, names, times; with ``declared``, the story's interactive events only)."""
-    from director.events_file import EventsFileError, read_events
-
     try:
         return read_events(path, declared)
     except EventsFileError as exc:

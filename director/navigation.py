@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from director.errors import DirectorError
+from director.world import Quad
 
 #: heights (m) of a walking body: objects whose box overlaps it are obstacles
 BODY_BAND = (0.05, 1.7)
@@ -56,8 +57,6 @@ class Footprint:
 
 def floors_and_obstacles(world, ignore=()) -> tuple[list[Footprint], list[Footprint]]:
     """The floors (flat visible planes) and obstacle footprints of a world."""
-    from director.world import Quad
-
     floors, obstacles = [], []
     skip = set(ignore)
     for o in world.objects.values():

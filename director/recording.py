@@ -84,6 +84,7 @@ from typing import Any
 
 import numpy as np
 
+from director import safe_io
 from director.errors import DirectorError
 
 FORMAT = "director-recording"
@@ -699,8 +700,6 @@ def _short(exc: BaseException) -> str:
 
 
 def _read_json(path: Path):
-    from director import safe_io
-
     try:
         return json.loads(safe_io.read_text(path, MAX_JSON_BYTES))
     except OSError as exc:
@@ -727,8 +726,6 @@ def _valid_layout(lay) -> bool:
 def _read_chunk(path: Path, dt: float, first_tick: int, version: int = VERSION
                 ) -> tuple[dict, dict]:
     """One chunk's arrays and layout, every array checked (ValueError when damaged)."""
-    from director import safe_io
-
     why = safe_io.regular_problem(path)
     if why is not None:
         raise ValueError(why)

@@ -46,6 +46,7 @@ from director.errors import DirectorError, did_you_mean
 from servo.scene import AABB, ClosestPoint, Hit, slab
 from servo.se3 import inv as inverse_pose
 from servo.se3 import transform_points
+from servo.spline import TCBSpline
 
 WORLD_UP = np.array([0.0, 0.0, 1.0])
 #: the humanoid model's frame (X forward, Y up, Z right) -> the world's (x, y, z up):
@@ -431,8 +432,6 @@ class KochanekPath:
         bias: float = 0.0,
         loop: bool = False,
     ):
-        from servo.spline import TCBSpline
-
         p = np.asarray(points, dtype=float)
         tt = np.asarray(times, dtype=float)
         if p.ndim != 2 or len(p) < 2 or len(tt) != len(p) or np.any(np.diff(tt) <= 0):

@@ -55,6 +55,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from director.perception import saliency as S
+from director.world import Box, Camera, SceneObject, Sphere
 from servo.scene import segments_miss_boxes
 from servo.se3 import inv, transform_points
 
@@ -145,8 +146,6 @@ def _warm(views=()) -> int:
     banks built) -- ≈ 0.5 s of CPU that would otherwise stall the simulation at its
     first maps.  The actors' previous images are then forgotten (the first map of a
     run has no motion channel)."""
-    from director.world import Camera
-
     if not views:
         views = [{"actor": "__warm", "params": S.SaliencyParams(), "pose": np.eye(4),
                   "fov": 120.0, "H": None, "discs": [], "zones": [], "ior_cos": 1.0,
@@ -168,8 +167,6 @@ def _eye_job(msg: dict):
     """In the worker process: render the eye view described by ``msg["view"]``
     (:meth:`Perception._remote_view`) on its copy of the world, then
     :func:`_saliency_job`."""
-    from director.world import Camera
-
     world = _WORKER["world"]
     view = msg["view"]
     for o in view["new"]:
@@ -556,7 +553,6 @@ class Perception:
     def _setup_render(self) -> None:
         if self._worker is not None or self._closed:
             return
-        from director.world import Box, SceneObject, Sphere
 
         self.proxies: dict[str, list] = {}
         for name in self.actors:
@@ -667,8 +663,6 @@ class Perception:
             self._renderer = None
 
     def _eye_camera(self, v: Vision, pose: np.ndarray):
-        from director.world import Camera
-
         return Camera(f"__eyes_{v.actor}", pose, fov=v.params.fov_deg, width=SIZE, height=SIZE)
 
     def _view(self, v: Vision, eye: np.ndarray) -> dict[str, tuple[np.ndarray, bool]]:

@@ -35,6 +35,8 @@ import math
 
 import numpy as np
 
+from director.errors import did_you_mean as _did_you_mean
+
 UNIT = ("distractibility", "anticipation", "self_confidence", "confidence_in_memory",
         "confidence", "shyness", "depth_weight")
 
@@ -113,8 +115,6 @@ def check_info(info: dict, err) -> None:
 
 def check_interest(actors, objects, err) -> None:
     """An actor's ``interest`` tag must be carried by some object: ``err(actor, msg)``."""
-    from director.errors import did_you_mean as _did_you_mean
-
     tags = sorted({t for o in objects if isinstance(o.info, dict)
                    for t in (o.info.get("tags") or []) if isinstance(t, str)})
     for a in actors:
