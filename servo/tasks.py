@@ -41,6 +41,7 @@ from .features import (
     _as_pose,
     wrap_angle,
 )
+from .law import VisualTask
 from .se3 import from_translation_thetau
 
 __all__ = [
@@ -190,8 +191,6 @@ class OntoTask(Feature, abstract=True):
 
     def visual_task(self, **kwargs):
         """A :class:`~servo.law.VisualTask` driving this error to 0 (current L)."""
-        from .law import VisualTask  # law imports features only; no cycle at import
-
         return VisualTask(self, np.zeros(self.size), **kwargs)
 
 
