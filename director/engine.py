@@ -51,7 +51,9 @@ from director.editing import JUMP_BLEND_S, Editor
 from director.errors import DirectorError
 from director.events_file import EventsFileError, read_events
 from director.humanoid_agent import HumanoidAgent, actor_humanoid
+from director.perception.eyes import Perception
 from director.recording import PackedTick, Recording, RecordingWriter, Tick, write_atomic
+from director.scenario_prims import ScenarioPrims, story_dialogue
 from director.scene_build import build_world
 from director.shot_quality import GOOD_VISIBLE, ShotQuality
 from director.shots.base import RUNNING
@@ -59,6 +61,7 @@ from director.shots.blend import Blend, Cut
 from director.shots.placement import Placement
 from director.shots.shot import ShotTask, TwoShot
 from director.story import LIBRARY_DIR, Story, StoryError
+from director.story_params import ParamError, resolve, specs
 from director.world import SceneObject, World
 from hpts.compiler import compile_files
 from hpts.diagnostics import CompileError
@@ -173,8 +176,6 @@ class Engine:
         self.bridge = Bridge(self.world, self.cameras, self.actors)
         # the characters' perception (thesis ch 6): eye renders whether or not the film
         # is rendered (director/perception/eyes.py)
-        from director.perception.eyes import Perception
-
         self.perception = Perception(self.world, self.actors, self.dt,
                                      lambda n, a: self.bridge.pending.append((n, a)),
                                      live=event_source is not None)
@@ -192,9 +193,6 @@ class Engine:
         self.quality = ShotQuality(self.world, self.cameras, self.actors, self.bridge,
                                    lambda e, a, at: self.rt.post(e, a, at=at))
         # story parameters (declared in the story, set by `--param`): checked here
-        from director.scenario_prims import ScenarioPrims, story_dialogue
-        from director.story_params import ParamError, resolve, specs
-
         try:
             self.params = resolve(specs(story), dict(params or {}))
         except ParamError as exc:
