@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from director import framing as F
 from director.shots.base import IMPOSSIBLE, UP, FeatureServo, _pixels
 from servo import se3_float as V
 from servo.features import MIN_DEPTH, Line, Point, Stack, object_twist_in_camera
@@ -148,8 +149,6 @@ def _solve_s(D: float, shoulder: float, alpha: float) -> float | None:
 
 
 def _sized(axis_a, head_b, width, focal_px, side, size, height):
-    from director import framing as F
-
     sz = F.size_of(size)
     a = np.asarray(axis_a, dtype=float)[:2]
     hb = np.asarray(head_b, dtype=float)
