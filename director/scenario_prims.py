@@ -29,6 +29,7 @@ from director.humanoid_agent import HumanoidAgent
 from director.navigation import NavGrid, NavigationError, PathFollower, turn_toward
 from director.shots.base import DONE
 from hpts.host import RUNNING, TaskHandle
+from servo.humanoid.reach import ReachTask
 
 SIT_TIME = 1.2  # s, the pose blend
 TURN_RATE = 1.8  # rad/s, turning on the spot at the end of a walk
@@ -146,8 +147,6 @@ class ScenarioPrims:
         key = f"{a.name}/{side}"
         st = self.arm.get(key)
         if st is None:
-            from servo.humanoid.reach import ReachTask
-
             st = {"reach": ReachTask(a.h, side), "held": None, "mode": "rest", "target": None,
                   "actor": a.name}
             self.arm[key] = st
