@@ -47,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from director.errors import DirectorError
+from director.recording import Recording, RecordingError
 
 THRESHOLD_DEG_S = 30.0
 MUTUAL_DEG = 5.0
@@ -127,8 +128,7 @@ def _eye_dirs(yaw: np.ndarray, pitch: np.ndarray) -> np.ndarray:
 
 
 def analyse(folder) -> dict:
-    from director.recording import Recording, RecordingError
-    from servo.humanoid.model import load_humanoid
+    from servo.humanoid.model import load_humanoid  # Pinocchio (heavy): the analysis only
 
     folder = Path(folder)
     try:
