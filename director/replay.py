@@ -29,14 +29,17 @@ from pathlib import Path
 
 import numpy as np
 
+from director import safe_io
 from director.actor_body import ActorBody
 from director.engine import EngineError, EngineWorld
 from director.errors import DirectorError
 from director.humanoid_agent import HumanoidAgent, actor_humanoid
+from director.perception import overlay as O
 from director.recording import Recording, RecordingError
 from director.render import Renderer, renderer_of, set_renderer
 from director.scene_build import build_world
 from director.story import StoryError, load_story
+from director.subtitles import Subtitles
 from director.video import FrameWriter, VideoError, parse_size
 from director.world import Camera
 
@@ -73,7 +76,6 @@ class Replay:
         story_name = meta.get("story") if isinstance(meta, dict) else None
         if not isinstance(story_name, str) or not story_name:
             raise ReplayError(f"{rec_dir}: the recording does not name its story")
-        from director import safe_io
 
         if safe_io.name_problem(story_name) is not None:
             raise ReplayError(f"{rec_dir}: the recording names no valid story file")
@@ -119,7 +121,6 @@ class Replay:
             self.humanoids[spec.name] = h
         self.dt = self.rec.dt
         self.duration = float(self.rec.times[-1] + self.dt)
-        from director.subtitles import Subtitles
 
         self.subtitles = Subtitles.from_run(self.folder)
         self._top_bounds = None
@@ -201,8 +202,6 @@ class Replay:
                 for o in own:
                     o.visible = True
             if overlay:  # saliency map, fixations, inhibition zones (perception.jsonl)
-                from director.perception import overlay as O
-
                 if not hasattr(self, "_perception"):
                     self._perception = O.load(self.folder)
                 t = float(self.rec.times[i])
