@@ -99,6 +99,9 @@ from director.editing import (  # noqa: E402  (the rules, written once)
     side_of_line,
 )
 from director.errors import DirectorError  # noqa: E402
+from director.framing import anthropometry, classify  # noqa: E402
+from director.recording import Recording, RecordingError  # noqa: E402
+from director.scenario_report import ScenarioReportError, report_fields  # noqa: E402
 from servo.se3 import log_so3  # noqa: E402
 
 #: an object's share of the frame height -> size class (lower bounds, tightest first)
@@ -233,8 +236,6 @@ class FilmAnalysis:
     """The measurements of a run folder (see the module docstring)."""
 
     def __init__(self, folder: str | Path):
-        from director.recording import Recording, RecordingError
-
         self.folder = Path(folder)
         rec_dir = self.folder / "recording"
         if not rec_dir.is_dir():
@@ -257,6 +258,8 @@ class FilmAnalysis:
 
     # -- the world ------------------------------------------------------------------
     def _world(self) -> None:
+        # the story and humanoid stack (pydantic, Pinocchio, the engine): loaded by a run's
+        # analysis only, so the geometry helpers (capsule_distance, ...) import light
         from director.engine import EngineWorld
         from director.humanoid_agent import H2W_R, HumanoidAgent
         from director.scene_build import build_world
@@ -286,8 +289,7 @@ class FilmAnalysis:
                          if o in self.world.objects}
         # actors: feet, eyes, skull, chin, soles per tick (FK of the recorded q)
         self.feet, self.eyes, self.skull, self.chin = {}, {}, {}, {}
-        from director.framing import anthropometry
-        from director.humanoid_agent import actor_humanoid
+        from director.humanoid_agent import actor_humanoid  # as _world's imports
 
         specs = {a.name: a for a in self.story.actors}
         for name in self.actors:
@@ -566,8 +568,6 @@ class FilmAnalysis:
             spans = [self.span_at(cam, subject, k) for k in samples]
             spans = [s for s in spans if math.isfinite(s)]
             if spans:
-                from director.framing import classify
-
                 size = classify(float(np.median(spans)))
         # the rules (line of action, 30 deg) and the visibility judge what the task asked
         # for, as the director's editor does: an inferred subject only names the shot
@@ -856,6 +856,7 @@ def timeline_png(folder: str | Path, rep: dict, out: Path | None = None,
                  thumb=(160, 90)) -> Path:
     """The timeline strip: one thumbnail per shot (its middle frame), placed at its
     start time, framed in its camera's colour, with a coloured bar per shot."""
+    # render-only (PIL, the replay's renderer): loaded by the timeline picture only
     from PIL import Image, ImageDraw
 
     from director.replay import Replay
@@ -913,8 +914,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run(args) -> int:
-    from director.scenario_report import ScenarioReportError, report_fields
-
     try:
         rep = analyse(args.folder)
         # the scenario's path (issue 10): the scenes visited and the ending, from the
