@@ -25,7 +25,16 @@ from pathlib import Path
 import numpy as np
 
 from director.errors import BridgeError, did_you_mean
+from director.face_input import (
+    FaceCamera,
+    FaceInputError,
+    FaceTrack,
+    StdinBoxes,
+    detect_faces,
+    read_boxes,
+)
 from director.humanoid_agent import HumanoidAgent
+from director.ink_dialogue import InkError, InkScript
 from director.navigation import NavGrid, NavigationError, PathFollower, turn_toward
 from director.shots.base import DONE
 from hpts.host import RUNNING, TaskHandle
@@ -290,8 +299,6 @@ class ScenarioPrims:
         return self.bridge.gaze(ctx, "look_at_random", actor, lambda t: p, 0.05)
 
     def _face_source(self, source: str):
-        from director.face_input import FaceInputError, StdinBoxes, detect_faces, read_boxes
-
         if source == "-":
             return None, StdinBoxes()
         if source.startswith("webcam:"):
@@ -317,8 +324,6 @@ class ScenarioPrims:
         file of face boxes, ``-`` (standard input), a video file or ``webcam:N``;
         ``camera`` the story camera standing for the user camera (its pose, size and
         field of view).  ``h.lost``: no box for a second."""
-        from director.face_input import FaceCamera, FaceTrack
-
         self._actor(actor)  # checked: an unknown actor is an error at the call
         cam = self.bridge.camera_agent(camera).camera
         key = (str(source), str(camera))
@@ -350,8 +355,6 @@ class ScenarioPrims:
         return self._start(_Sit(self._handle("stand", ctx), a, self, None))
 
     def p_say(self, ctx, knot):
-        from director.ink_dialogue import InkError
-
         if self.ink is None:
             raise BridgeError("this story has no Ink dialogue (parameters: dialogue file)")
         try:
@@ -364,8 +367,6 @@ class ScenarioPrims:
         return self._start(_Say(h, self, kn))
 
     def p_ink_get(self, ctx, name):
-        from director.ink_dialogue import InkError
-
         if self.ink is None:
             raise BridgeError("this story has no Ink dialogue")
         try:
@@ -374,8 +375,6 @@ class ScenarioPrims:
             raise BridgeError(str(exc)) from None
 
     def p_ink_set(self, ctx, name, value):
-        from director.ink_dialogue import InkError
-
         if self.ink is None:
             raise BridgeError("this story has no Ink dialogue")
         try:
@@ -709,8 +708,6 @@ class _Say(_Task):
 
 def story_dialogue(story, values: dict):
     """The story's Ink script, when its folder has ``dialogue/*.json`` (one file)."""
-    from director.ink_dialogue import InkScript
-
     folder = Path(story.folder) / "dialogue"
     files = sorted(folder.glob("*.json")) if folder.is_dir() else []
     if not files:
