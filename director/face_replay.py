@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from director.face_input import FaceCamera, FaceInputError, detect_faces, input_panel, read_boxes
+from director.video import FrameWriter
 
 
 def side_by_side(folder: str | Path, out: str | Path | None = None, fps: float | None = None,
@@ -24,8 +25,7 @@ def side_by_side(folder: str | Path, out: str | Path | None = None, fps: float |
     the input (the user camera's image or video, the face box drawn) side by side,
     one frame per output frame (``DIR/side_by_side.mp4``).  The face source is the
     run's ``faces`` parameter (``params.json``), read again from the story folder."""
-    from director.replay import Replay
-    from director.video import FrameWriter
+    from director.replay import Replay  # render-only: the renderer (pyrender) loaded here
 
     folder = Path(folder)
     rp = Replay(folder)
