@@ -98,7 +98,7 @@ class LightTask:
             li.pose = saved_pose
             for o in hidden:
                 o.visible = True
-        from servo.secondary.lighting import View
+        from servo.secondary.lighting import View  # lazy: see LightTask.__init__
 
         f = cam.focal_px
         return View(rgb.astype(float).mean(axis=2) / 255.0, np.asarray(depth),
@@ -107,7 +107,7 @@ class LightTask:
     def measure(self) -> float:
         """The criterion seen by the camera now (mean intensity of the target, or its
         mean squared image gradient)."""
-        from servo.secondary.lighting import criterion_cost
+        from servo.secondary.lighting import criterion_cost  # lazy: see LightTask.__init__
 
         li = self.world.lights[self.light]
         return -criterion_cost(self.render(self._cMw(0.0), inv(li.pose)),

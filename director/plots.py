@@ -126,7 +126,7 @@ def write_plots(rec: Recording, out: str | Path) -> list[Path]:
     paths.append(_save(fig, out / "velocities.png"))
 
     if actors:
-        from servo.humanoid.model import load_humanoid
+        from servo.humanoid.model import load_humanoid  # Pinocchio (heavy): actors only
 
         h = load_humanoid()
         cols = [(h.q_index(j), j) for j in h.joint_names]

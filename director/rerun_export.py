@@ -81,7 +81,7 @@ def export(replay, out: str | Path, image_size: tuple[int, int] = (192, 108),
            ) -> dict[str, Any]:
     """Write the run opened in ``replay`` (a :class:`director.replay.Replay`) to
     ``out``; returns a summary (entities, ticks, time range)."""
-    from director.render import renderer_of
+    from director.render import renderer_of  # render-only: pyrender, for the export only
 
     rr = _rr()
     out = Path(out)

@@ -132,7 +132,7 @@ def _init_worker(world) -> None:
 def _worker_renderer():
     r = _WORKER.get("renderer")
     if r is None:
-        from director.render import Renderer
+        from director.render import Renderer  # render-only: pyrender, on the first eye view
 
         r = _WORKER["renderer"] = Renderer(_WORKER["world"], SIZE, SIZE)
     return r
@@ -584,7 +584,7 @@ class Perception:
         return out
 
     def _local_renderer(self) -> None:
-        from director.render import Renderer
+        from director.render import Renderer  # render-only: pyrender, on the first eye view
 
         self._renderer = Renderer(self.world, SIZE, SIZE)
 
