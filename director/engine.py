@@ -49,8 +49,11 @@ from director.agents import CameraAgent
 from director.bridge import Bridge
 from director.editing import JUMP_BLEND_S, Editor
 from director.errors import DirectorError
+from director.events_file import EventsFileError, read_events
 from director.humanoid_agent import HumanoidAgent, actor_humanoid
+from director.perception.eyes import Perception
 from director.recording import PackedTick, Recording, RecordingWriter, Tick, write_atomic
+from director.scenario_prims import ScenarioPrims, story_dialogue
 from director.scene_build import build_world
 from director.shot_quality import GOOD_VISIBLE, ShotQuality
 from director.shots.base import RUNNING
@@ -58,13 +61,15 @@ from director.shots.blend import Blend, Cut
 from director.shots.placement import Placement
 from director.shots.shot import ShotTask, TwoShot
 from director.story import LIBRARY_DIR, Story, StoryError
+from director.story_params import ParamError, resolve, specs
 from director.world import SceneObject, World
 from hpts.compiler import compile_files
 from hpts.diagnostics import CompileError
-from hpts.expr import HptsRuntimeError
+from hpts.expr import HptsRuntimeError, Record
 from hpts.runtime import Runtime
 from hpts.trace import TraceWriter, clean
 from servo.scene import AABB
+from servo.se3 import look_at_pose
 
 #: the phases of a tick, in order (:attr:`Engine.phases`): world time and launches,
 #: the hpts runtime, the shot-quality perception of every camera
@@ -171,8 +176,6 @@ class Engine:
         self.bridge = Bridge(self.world, self.cameras, self.actors)
         # the characters' perception (thesis ch 6): eye renders whether or not the film
         # is rendered (director/perception/eyes.py)
-        from director.perception.eyes import Perception
-
         self.perception = Perception(self.world, self.actors, self.dt,
                                      lambda n, a: self.bridge.pending.append((n, a)),
                                      live=event_source is not None)
@@ -190,9 +193,6 @@ class Engine:
         self.quality = ShotQuality(self.world, self.cameras, self.actors, self.bridge,
                                    lambda e, a, at: self.rt.post(e, a, at=at))
         # story parameters (declared in the story, set by `--param`): checked here
-        from director.scenario_prims import ScenarioPrims, story_dialogue
-        from director.story_params import ParamError, resolve, specs
-
         try:
             self.params = resolve(specs(story), dict(params or {}))
         except ParamError as exc:
@@ -340,8 +340,6 @@ class Engine:
             if b.agent is not None:
                 self.agent_of[h.name] = b.agent
         if self.tick == 0 and self.story.storyboard:
-            from hpts.expr import Record
-
             board = [Record({"at": e.at, "camera": e.camera, "subject": e.subject,
                              "other": e.other or "", "size": e.size, "angle": e.angle,
                              "side": e.side, "transition": e.transition,
@@ -413,8 +411,6 @@ class Engine:
         camera back once the coverage shot is ``film.min_shot`` long, so no shot is
         longer than ``max_shot`` while some camera can cover it.  Recorded in
         :attr:`coverage_cuts`."""
-        from servo.se3 import look_at_pose
-
         old = self.live
         if old is None or old not in self.cameras:
             return
@@ -801,8 +797,6 @@ def read_user_events(path: str | Path, declared=None) -> list[tuple[float, str]]
     """The user events of a run (``events.json``: ``[{"t": 3.2, "event": "x"}, ...]``),
     every edge checked by :func:`director.events_file.read_events` (regular file, size,
     nesting, names, times; with ``declared``, the story's interactive events only)."""
-    from director.events_file import EventsFileError, read_events
-
     try:
         return read_events(path, declared)
     except EventsFileError as exc:
