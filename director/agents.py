@@ -443,6 +443,9 @@ class CameraAgent:
         # servoed shots are eased; rails (their own ease in / out), placements, pans and
         # the over-the-shoulder placement keep the path their task gives
         if eased:
+            # (the bounds the task's next steps may ask of: a walker's bob, shot.py)
+            if hasattr(self.task, "ease_bounds"):
+                self.task.ease_bounds = (self.accel, self.angular_accel)
             want = M.keep_clear_f(want, caps, self.clearance + 0.03)
             pose, self.world_twist = M.eased_pose(old, want, self.world_twist, dt,
                                                   self.accel, self.angular_accel,

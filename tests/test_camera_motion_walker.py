@@ -76,11 +76,6 @@ def test_the_walkers_head_bobs_more_than_an_eased_camera_follows(tmp_path, speed
     assert 4 * drop / (2 * eng.dt) ** 2 > 10.0
 
 
-#: the brisk walker's bounds (fraction of the frame height): 3 % from medium_long; the
-#: head's 49 mm bob is 2.9 % of a medium shot's 0.85 m frame on its own, the soles' row
-#: swings 5.8 % peak to peak in a full shot seen 35 deg off his path (the nearer foot is
-#: lower in the image); measured on renders: medium 3.6 %, full 3.3 %
-BRISK_BOUND = {"medium": 0.04, "full": 0.04}
 
 
 def test_a_brisk_walker_is_held_live_and_eased(tmp_path):
@@ -88,7 +83,8 @@ def test_a_brisk_walker_is_held_live_and_eased(tmp_path):
     pace; the director's coverage holds the camera until then) medium, medium_long,
     full and long, each servoed on the live camera (eased) from the one before while
     he walks; once done, every third live frame has both
-    points within 3 % of their lines from medium_long (BRISK_BOUND otherwise), every
+    points within 3 % of their lines (the camera follows the bob's predicted
+    fundamental, director.shots.shot.ShotTask._bob_row), every
     size is done while he walks, the camera's acceleration stays within film.accel and
     film.angular_accel."""
     sizes = ["medium", "medium_long", "full", "long"]
@@ -111,7 +107,7 @@ def test_a_brisk_walker_is_held_live_and_eased(tmp_path):
             top, bot = measure(rp, k, cam, "ben", size)
             s = F.SIZES[size]
             err = max(abs(top - s.top_line), abs(bot - s.bottom_line))
-            assert err <= BRISK_BOUND.get(size, 0.03), (size, round(rec.times[k], 2), top,
+            assert err <= 0.03, (size, round(rec.times[k], 2), top,
                                                        bot)
             worst[size] = max(worst.get(size, 0.0), err)
     finally:
@@ -129,14 +125,14 @@ def test_a_brisk_walker_is_held_live_and_eased(tmp_path):
           f"{rep['max_camera_angular_accel_deg']:.0f} deg/s^2")
 
 
-def test_the_tight_bounds_are_the_bobs():
-    """WALK_BOUND / BRISK_BOUND are no looser than the bob they stand for allows: half
-    the head's peak to peak as a share of the size's frame height (skull to neck at
-    rest over the lines' span), plus 2 % of residual servo error and pixels."""
+def test_the_tight_bound_is_the_bobs_rest():
+    """WALK_BOUND is no looser than what the bob leaves once its fundamental is
+    followed (8.8 mm off the least-squares fit on the gait's phase at 0.7 m/s,
+    /tmp/walk-bob/fit.py) as a share of the close shot's frame height (skull to neck at
+    rest over the lines' span), plus the 1.1 % of the rendered skull over the
+    anthropometric one and 0.5 % of servo error and pixels."""
     span = F.REST["skull"] - F.REST["neck"]
     for size, bound in WALK_BOUND.items():
         s = F.SIZES[size]
         frame = span / (s.bottom_line - s.top_line)
-        assert bound <= 0.5 * 0.0284 / frame + 0.02, (size, bound)
-    s = F.SIZES["medium"]
-    assert BRISK_BOUND["medium"] <= 0.5 * 0.0494 / (span / (s.bottom_line - s.top_line)) + 0.02
+        assert bound <= 0.0088 / frame + 0.011 + 0.005, (size, bound)

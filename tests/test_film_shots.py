@@ -185,13 +185,12 @@ def live_walking_frames(rec: Recording, subject: str, every: int = 3):
 
 #: the line error a live eased camera holds on a walker, by size (fraction of the frame
 #: height): 3 % where the walk allows it.  The walker's head bobs 28 mm peak to peak at
-#: 0.7 m/s (49 mm at 1.2 m/s), with a 26 mm drop in 80 ms at each heel strike that no
-#: camera under film.accel (2 m/s^2) and film.angular_accel (180 deg/s^2) follows: the
-#: shot frames the stride's mid-range (director.shots.shot.ShotTask._gait_mid) and the
-#: bob swings half its peak to peak about the lines -- 3.9 % of a close shot's 0.36 m
-#: frame, 2.7 % of a medium close's 0.53 m, at 0.7 m/s.  Measured (renders, every
-#: frame): close 5.3 %, medium_close 3.6 % at 0.7 m/s.
-WALK_BOUND = {"close": 0.058, "medium_close": 0.045}
+#: 0.7 m/s, a square wave (26 mm drops in 80 ms at each heel strike); the camera follows
+#: its predicted fundamental on the gait's phase (director.shots.shot.ShotTask._bob_row)
+#: and the rest -- up to 8.8 mm off the fit, 2.4 % of a close shot's 0.36 m frame -- stays,
+#: on top of the 1.1 % the rendered skull stands above the anthropometric one (the
+#: standing close-up's top error).  Measured (renders, every third frame): close 3.6 %.
+WALK_BOUND = {"close": 0.04}
 
 
 def test_a_live_eased_shot_holds_a_walker_on_its_lines(gallery):

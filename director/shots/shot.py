@@ -53,6 +53,7 @@ frame is widened (the lines drawn closer) until both heads fit within the frame 
 from __future__ import annotations
 
 import math
+import weakref
 
 import numpy as np
 
@@ -60,6 +61,8 @@ from director import framing as F
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, CameraTask
 from servo import se3_float as V
 
+#: actor -> {(task class, top point, bottom point): the offsets ShotTask._gait_mid keeps}
+_GAIT_HISTORY: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 THIRD = 1.0 / 3.0  # the thirds verticals are at x = +-(1/3)(w/2) from the centre
 #: m/s, a subject whose body moves faster (horizontally) is a walker: its points' heights
 #: are framed at their mid-range over the last GAIT_WINDOW s (ShotTask._gait_mid)
@@ -70,6 +73,16 @@ WALKING = 0.2
 GAIT_WINDOW = 1.2
 #: a walker's shot is done below this fraction of the task's precision
 WALKER_PRECISION = 1.0 / 3.0
+#: the share of the camera's acceleration bounds a walker's predicted bob may ask
+#: (ShotTask._bob_row): its amplitude is scaled down beyond (the eased limiter clips the
+#: rest; at 1.2 m/s a close shot's worst error: share 0.3: 7.5 %, 0.6: 6.7 %, 1: 5.6 %,
+#: 2: 8.3 % and the full shot never done)
+BOB_SHARE = 1.0
+#: ticks ahead the predicted bob is framed: the camera's step ends a tick later, the
+#: eased twist reaching it over the tick; half a tick measured best on renders (0.7 m/s,
+#: every live frame, worst close / extreme_close: lead 0: 4.2 / 4.8 %, 0.5: 3.6 / 3.9 %,
+#: 1: 4.4 / 5.3 %; /tmp/walk-bob/measure.py)
+BOB_LEAD = 0.5
 
 
 def thirds_x(where: str, width: int, focal_px: float) -> float:
@@ -127,8 +140,15 @@ class ShotTask(CameraTask):
         self.lines = (self.size.top_line, self.size.bottom_line)
         #: (the camera's intrinsics, the placement and the lines) -> (x*, s*, tan(fov/2))
         self._stars: tuple | None = None
-        #: (t, top - feet, bottom - feet) of the last GAIT_WINDOW s (:meth:`_gait_mid`)
-        self._offsets: list[tuple] = []
+        #: (t, top - feet, bottom - feet, gait phase) of the last GAIT_WINDOW s
+        #: (:meth:`_gait_mid`): the actor's, shared by its shots on the same two points
+        #: (a shot that follows another on the same walker starts with its strides)
+        self._offsets: list[tuple] | None = None
+        #: the world velocities of the two framed points' predicted bob (_gait_mid)
+        self.bob_v: tuple = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        #: the camera's (accel m/s^2, angular_accel deg/s^2), set by the camera agent
+        #: that eases it (director.agents.CameraAgent._film_motion)
+        self.ease_bounds: tuple[float, float] = (2.0, 180.0)
 
     # -- geometry ------------------------------------------------------------------
     def facing(self) -> np.ndarray:
@@ -237,27 +257,52 @@ class ShotTask(CameraTask):
         mid = 0.5 * (top + bot)
         return mid, self.azimuth, self.elevation
 
-    def _gait_mid(self, t: float, top: tuple, bot: tuple, walking: bool, R, t_cw
-                  ) -> tuple[tuple, tuple]:
-        """The two points of a walker moved to the mid-range of their image positions
-        over the last :data:`GAIT_WINDOW` s, in the camera's current view: each point's
-        offsets from the body's feet over the window, put back on the feet where they
-        are now and projected (``R`` = wRc, ``t_cw`` = cMw's translation), give the
-        columns and rows the point took over the strides; the point is moved, at its
-        depth, to the middle of their extremes (the column too: the head sways
-        forward and back over each step, seen 35 deg off its path).  So the
-        servo frames the stride's head -- its bob (26 mm drops at each heel strike at
-        0.7 m/s, no eased camera follows them) swings equally above and below the line
-        -- and the soles' row whichever foot is lowest in the image.  The offsets are
-        kept every step; a standing subject's points are its own."""
+    def _gait_mid(self, t: float, top: tuple, bot: tuple, walking: bool, R, t_cw,
+                  dt: float = 0.0) -> tuple[tuple, tuple]:
+        """The two points of a walker as the servo frames them, in the camera's current
+        view: each point's offsets from the body's feet over the last
+        :data:`GAIT_WINDOW` s, put back on the feet where they are now and projected
+        (``R`` = wRc, ``t_cw`` = cMw's translation), give the columns and rows the point
+        took over the strides.  Its column is the middle of their extremes (the head
+        sways forward and back over each step, seen 35 deg off its path).  Its row is
+        the bob's **predicted fundamental** (:meth:`_bob_row`): the rows fitted by
+        least squares on the gait's phase, ``y = m + a cos(theta) + b sin(theta)``,
+        theta = 4 pi (locomotion phase) (two steps a cycle), evaluated one tick
+        ahead -- a periodic reference known from the gait, which the eased camera
+        tracks without the lag of a feedback on the raw bob, its velocity fed forward
+        (``self.bob_v``, world, per point).  The bob's amplitude is scaled down when
+        following it would need more than :data:`BOB_SHARE` of the camera's
+        acceleration bounds.  Without a phase (no locomotion) or over less than one
+        step, the row is the middle of its extremes (the bob swings about the line).
+        The offsets are kept every step; a standing subject's points are its own."""
         f0, f1, f2 = self.actor.feet.tolist()
         hist = self._offsets
-        hist.append((t, V.sub(top, (f0, f1, f2)), V.sub(bot, (f0, f1, f2))))
+        if hist is None:  # (the actor's, for these points: shared by its shots)
+            store = _GAIT_HISTORY.setdefault(self.actor, {})
+            hist = self._offsets = store.setdefault(
+                (type(self).__name__, self.size.top, self.size.bottom), [])
+        loco = getattr(self.actor, "loco", None)
+        ph = float(loco.phase) if loco is not None and getattr(loco, "walking", False) \
+            else None
+        if hist and hist[-1][0] >= t:  # another camera's shot stepped this tick
+            hist.pop()
+        hist.append((t, V.sub(top, (f0, f1, f2)), V.sub(bot, (f0, f1, f2)), ph))
         while hist[0][0] < t - GAIT_WINDOW:
             hist.pop(0)
+        self.bob_v = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
         if not walking or len(hist) < 2:
             return top, bot
-        out = []
+        # the gait's phase over the window, unwrapped, in bob radians (two a cycle)
+        thetas: list[float] | None = []
+        turn = 0.0
+        for i, h in enumerate(hist):
+            if h[3] is None:
+                thetas = None
+                break
+            if i and h[3] < hist[i - 1][3] - 0.5:  # type: ignore[operator]
+                turn += 1.0
+            thetas.append(4.0 * math.pi * (h[3] + turn))  # type: ignore[union-attr]
+        out, vel = [], []
         for k, p in ((1, top), (2, bot)):
             xs, ys = [], []
             for h in hist:
@@ -270,12 +315,67 @@ class ShotTask(CameraTask):
             pc = V.add(V.tmul(R, p), t_cw)
             if pc[2] < 0.05:
                 return top, bot
-            # (camera frame: the same depth, the mid-range column and row)
+            fit = self._bob_row(thetas, hist, ys, pc[2], dt)
+            y, ydot = fit if fit is not None else (0.5 * (min(ys) + max(ys)), 0.0)
+            # (camera frame: the same depth, the framed column and row)
             dx = 0.5 * (min(xs) + max(xs)) * pc[2] - pc[0]
-            dy = 0.5 * (min(ys) + max(ys)) * pc[2] - pc[1]
+            dy = y * pc[2] - pc[1]
             out.append((p[0] + R[0][0] * dx + R[0][1] * dy, p[1] + R[1][0] * dx + R[1][1] * dy,
                         p[2] + R[2][0] * dx + R[2][1] * dy))
+            # the row's velocity as a world velocity along the camera's y axis at the
+            # point's depth (its image velocity is then ydot: thesis eq 2.6)
+            vy = ydot * pc[2]
+            vel.append((R[0][1] * vy, R[1][1] * vy, R[2][1] * vy))
+        self.bob_v = (vel[0], vel[1])
         return out[0], out[1]
+
+    def _bob_row(self, thetas, hist, ys, depth: float, dt: float):
+        """(row, row velocity) of a walker's point: the least-squares fundamental of its
+        rows ``ys`` on the bob phases ``thetas`` (:meth:`_gait_mid`), one tick ahead;
+        None without phases or over less than one step.  The normal equations of
+        (1, cos, sin) are solved by Cramer's rule."""
+        if thetas is None or thetas[-1] - thetas[0] < 2.0 * math.pi:
+            return None
+        n = float(len(ys))
+        sc = ss = scc = sss = scs = sy = syc = sys_ = 0.0
+        for th, y in zip(thetas, ys):
+            c, s = math.cos(th), math.sin(th)
+            sc += c
+            ss += s
+            scc += c * c
+            sss += s * s
+            scs += c * s
+            sy += y
+            syc += y * c
+            sys_ += y * s
+        det = (n * (scc * sss - scs * scs) - sc * (sc * sss - scs * ss)
+               + ss * (sc * scs - scc * ss))
+        if abs(det) < 1e-12:
+            return None
+        m = (sy * (scc * sss - scs * scs) - sc * (syc * sss - scs * sys_)
+             + ss * (syc * scs - scc * sys_)) / det
+        a = (n * (syc * sss - sys_ * scs) - sy * (sc * sss - scs * ss)
+             + ss * (sc * sys_ - syc * ss)) / det
+        b = (n * (scc * sys_ - scs * syc) - sc * (sc * sys_ - syc * ss)
+             + sy * (sc * scs - scc * ss)) / det
+        w = (thetas[-1] - thetas[0]) / max(hist[-1][0] - hist[0][0], 1e-9)
+        # the image acceleration the fundamental asks (A w^2) against what the bounds
+        # give a point at this depth: accel / Z by translation + angular_accel by a tilt
+        acc, ang = self.ease_bounds
+        need = math.sqrt(a * a + b * b) * w * w
+        cap = BOB_SHARE * (acc / max(depth, 0.05) + math.radians(ang))
+        g = 1.0 if need <= cap else cap / need
+        # the residual's extremes centred on the line (its mean is not its mid-range:
+        # the bob dwells longer up, in single support, than down)
+        lo = hi = 0.0
+        for th, y in zip(thetas, ys):
+            r = y - m - g * (a * math.cos(th) + b * math.sin(th))
+            lo = r if r < lo else lo
+            hi = r if r > hi else hi
+        m += 0.5 * (lo + hi)
+        th = thetas[-1] + w * dt * BOB_LEAD
+        c, s = math.cos(th), math.sin(th)
+        return m + g * (a * c + b * s), g * w * (b * c - a * s)
 
     # -- control -------------------------------------------------------------------
     def _targets(self, cam):
@@ -347,7 +447,7 @@ class ShotTask(CameraTask):
         # (the head's bob, symmetrical about the lines; module docstring)
         raw = (top, bot)
         walking = v_subj[0] * v_subj[0] + v_subj[1] * v_subj[1] > WALKING * WALKING
-        top, bot = self._gait_mid(t, top, bot, walking, R, t_cw)
+        top, bot = self._gait_mid(t, top, bot, walking, R, t_cw, dt)
         # the anchor: its vertical (x, y) is the subject's, whichever points it is given
         mid = self._anchor_f(top, bot)
         c_goal = self._goal_eye(cam, th, xs, mid)
@@ -369,8 +469,9 @@ class ShotTask(CameraTask):
         # are the stride's): the body's horizontal velocity is fed forward, not the
         # points' bob (an eased camera cannot follow a 26 mm drop at each heel strike)
         v_walk = (v_subj[0], v_subj[1], 0.0)
-        if walking:
-            vel = [v_walk, v_walk]
+        if walking:  # (+ the predicted bob's own velocity, _gait_mid)
+            bv = self.bob_v
+            vel = [V.add(v_walk, bv[0]), V.add(v_walk, bv[1])]
         face = self.thirds != "centre" and self.kind == "shot"
         pts = [top, bot]
         if face:  # the eyes' point gives the column (class docstring)
