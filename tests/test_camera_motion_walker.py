@@ -1,7 +1,8 @@
 """Eased live shots of a walker (issue 8: "within 3 % ... for a moving subject"; camera
 motion eased by film.accel / film.angular_accel): the walker's gait measured (the head's
-bob that bounds what an eased camera can hold), and a brisk walker (1.2 m/s) filmed live
-on real item-buffer renders, each size servoed on the live camera from the one before."""
+bob, which the camera follows by its predicted fundamental), and a brisk walker
+(1.2 m/s) filmed live on real item-buffer renders, each size servoed on the live camera
+from the one before."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import shutil
 import numpy as np
 import pytest
 from helpers import ROOT
-from test_film_shots import WALK_BOUND, live_walking_frames, measure
+from test_film_shots import live_walking_frames, measure
 
 from director import framing as F
 from director.engine import Engine
@@ -50,32 +51,37 @@ STROLL = ("  - {name: stroll, file: behaviours/gallery.hpts, machine: Stroll, ag
           " args: {a: [-8, 4], b: [40, 4]}}\n")
 
 
-@pytest.mark.parametrize("speed,p2p,period", [(0.7, 0.0284, 0.5), (1.2, 0.0494, 0.39)])
-def test_the_walkers_head_bobs_more_than_an_eased_camera_follows(tmp_path, speed, p2p,
-                                                                 period):
+@pytest.mark.parametrize("speed,p2p,period,peak", [(0.7, 0.0282, 0.5, 5.0),
+                                                    (1.2, 0.0477, 0.39, 12.5)])
+def test_the_walkers_head_bobs_smoothly_at_the_step_frequency(tmp_path, speed, p2p,
+                                                              period, peak):
     """The figures the walker's shots are built on (director.shots.shot, module
     docstring): the skull's height over steady walking (ticks 100-300) bobs ``p2p`` m
-    peak to peak with a period of ``period`` s, and falls most of it within two ticks
-    at each heel strike -- a drop no camera under 2 m/s^2 follows (it would need
-    > 10 m/s^2)."""
+    peak to peak with a period of ``period`` s (the step's), close to a sinusoid
+    (servo.humanoid.locomotion.Locomotion._smooth_crouch: the pelvis curve of a human
+    walk): its fundamental leaves at most 4 mm at 0.7 m/s (8.5 mm at 1.2 m/s), its
+    vertical acceleration stays below ``peak`` m/s^2 (measured 4.6 at 0.7 m/s; 12.2 at
+    1.2 m/s, where the legs' reach still bends the curve at the bottom; the
+    reach-driven crouch alone dropped 26 mm in two ticks at each heel strike at 0.7
+    m/s, 16 m/s^2 down, more than gravity gives)."""
     eng = Engine(_story(tmp_path, speed, "behaviours:\n" + STROLL, 12.0), bodies=False)
     ben = eng.actors["ben"]
     an = F.anthropometry(ben.h)
-    z = []
+    z, ph = [], []
     for _ in range(300):
         eng.step()
         z.append(float(an.points(ben, None, names=("skull",))["skull"][2]))
+        ph.append(ben.loco.phase)
     z = np.array(z[100:])
     assert abs((z.max() - z.min()) - p2p) < 0.002, z.max() - z.min()
     f = np.fft.rfftfreq(len(z), eng.dt)[1:]
     spectrum = np.abs(np.fft.rfft(z - z.mean()))[1:]
     assert abs(1.0 / f[spectrum.argmax()] - period) < 0.05
-    drop = float(-(z[2:] - z[:-2]).min())  # the largest fall over two ticks
-    assert drop > 0.6 * p2p
-    # (the acceleration of a fall of `drop` in two ticks, from rest to rest)
-    assert 4 * drop / (2 * eng.dt) ** 2 > 10.0
-
-
+    th = 4.0 * np.pi * np.array(ph[100:])  # two steps a cycle
+    A = np.stack([np.ones_like(th), np.cos(th), np.sin(th)], axis=1)
+    rest = z - A @ np.linalg.lstsq(A, z, rcond=None)[0]
+    assert np.abs(rest).max() < (0.004 if speed < 1.0 else 0.0085), np.abs(rest).max()
+    assert np.abs(np.diff(z, 2)).max() / eng.dt ** 2 < peak
 
 
 def test_a_brisk_walker_is_held_live_and_eased(tmp_path):
@@ -123,16 +129,3 @@ def test_a_brisk_walker_is_held_live_and_eased(tmp_path):
           + ", ".join(f"{k} {100 * v:.1f}" for k, v in worst.items())
           + f"; peak accel {rep['max_camera_accel']:.2f} m/s^2, "
           f"{rep['max_camera_angular_accel_deg']:.0f} deg/s^2")
-
-
-def test_the_tight_bound_is_the_bobs_rest():
-    """WALK_BOUND is no looser than what the bob leaves once its fundamental is
-    followed (8.8 mm off the least-squares fit on the gait's phase at 0.7 m/s,
-    /tmp/walk-bob/fit.py) as a share of the close shot's frame height (skull to neck at
-    rest over the lines' span), plus the 1.1 % of the rendered skull over the
-    anthropometric one and 0.5 % of servo error and pixels."""
-    span = F.REST["skull"] - F.REST["neck"]
-    for size, bound in WALK_BOUND.items():
-        s = F.SIZES[size]
-        frame = span / (s.bottom_line - s.top_line)
-        assert bound <= 0.0088 / frame + 0.011 + 0.005, (size, bound)

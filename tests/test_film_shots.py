@@ -183,22 +183,15 @@ def live_walking_frames(rec: Recording, subject: str, every: int = 3):
     return out, done_at
 
 
-#: the line error a live eased camera holds on a walker, by size (fraction of the frame
-#: height): 3 % where the walk allows it.  The walker's head bobs 28 mm peak to peak at
-#: 0.7 m/s, a square wave (26 mm drops in 80 ms at each heel strike); the camera follows
-#: its predicted fundamental on the gait's phase (director.shots.shot.ShotTask._bob_row)
-#: and the rest -- up to 8.8 mm off the fit, 2.4 % of a close shot's 0.36 m frame -- stays,
-#: on top of the 1.1 % the rendered skull stands above the anthropometric one (the
-#: standing close-up's top error).  Measured (renders, every third frame): close 3.6 %.
-WALK_BOUND = {"close": 0.04}
 
 
 def test_a_live_eased_shot_holds_a_walker_on_its_lines(gallery):
     """The walker of the gallery film, 0.7 m/s, filmed live (the viewer sees it) by
     eased cameras -- each size servoed on the live camera from the one before, or
     placed unseen and cut to: once done (settled) while he walks, every third frame
-    has both points within 3 % of the frame height of their lines (medium to long;
-    the tight sizes within the head's bob, WALK_BOUND), from two distances."""
+    has both points within 3 % of the frame height of their lines, from two distances
+    (the camera follows the head's bob by its predicted fundamental on the gait's
+    phase, director.shots.shot.ShotTask._bob_row)."""
     rec = Recording.open(gallery / "recording")
     frames, done_at = live_walking_frames(rec, "ben")
     rp = Replay(gallery)
@@ -208,8 +201,7 @@ def test_a_live_eased_shot_holds_a_walker_on_its_lines(gallery):
             top, bot = measure(rp, k, cam, "ben", size)
             s = F.SIZES[size]
             err = max(abs(top - s.top_line), abs(bot - s.bottom_line))
-            assert err <= WALK_BOUND.get(size, 0.03), (cam, size, round(rec.times[k], 2),
-                                                      top, bot)
+            assert err <= 0.03, (cam, size, round(rec.times[k], 2), top, bot)
             worst[size] = max(worst.get(size, 0.0), err)
     finally:
         rp.world.close()

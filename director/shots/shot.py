@@ -25,15 +25,19 @@ for the null space).  Without it the orbit was a P law on a moving goal, 0.4 m
 behind a 0.7 m/s walker: the framing lagged (the column 4 % of the width off) and a
 live shot of a walker never converged.  The camera stays level (Annex A).
 
-**A walker** (body faster than :data:`WALKING`): its head bobs -- 28 mm peak to peak
-at 0.7 m/s, 49 mm at 1.2 m/s, a 26 mm drop in 80 ms at each heel strike -- and the
-lowest sole in the image swaps feet at each step.  No camera within the film's
-acceleration bounds follows that, and chasing it (each point's velocity over the last
-tick fed forward) made the eased live camera hunt: 5-10 % off the lines.  So the
-servo frames the stride (:meth:`ShotTask._gait_mid`): each point at the mid-range of
-the image positions it took over the last :data:`GAIT_WINDOW` s, fed forward with the
-body's level velocity; the bob swings half its peak to peak about the lines, and the
-shot is done closer to its lines (:data:`WALKER_PRECISION`).
+**A walker** (body faster than :data:`WALKING`): its head bobs at the step frequency,
+close to a sinusoid (servo.humanoid.locomotion.Locomotion._smooth_crouch) -- 28 mm peak
+to peak at 0.7 m/s (0.5 s period), 48 mm at 1.2 m/s (0.39 s) -- and the lowest sole in
+the image swaps feet at each step.  Chasing each point's velocity over the last tick
+made the eased live camera hunt (5-10 % off the lines): a feedback on a periodic signal
+through an acceleration limiter lags it.  So the servo frames the stride
+(:meth:`ShotTask._gait_mid`): each point's column at the middle of the columns it took
+over the last :data:`GAIT_WINDOW` s, its row at the bob's **predicted fundamental** --
+a least-squares fit of its rows on the gait's phase, one known periodic reference,
+evaluated half a tick ahead and its velocity fed forward with the body's level one
+(eq 2.10-2.11's ds/dt_obj) -- so the eased camera tracks the bob without lag, by as much
+of it as the acceleration bounds allow (:meth:`ShotTask._bob_row`); the shot is done
+closer to its lines (:data:`WALKER_PRECISION`).
 
 Placement: when the task begins on a camera that is not live (nobody sees it), the
 camera is placed at once at :func:`director.framing.shot_placement` -- the look-from

@@ -66,6 +66,10 @@ LEG_JOINTS = ("hip_Z", "hip_X", "hip_Y", "knee_Z", "ankle_Z", "ankle_X")
 SIDES = ("right", "left")
 #: phase offset of each foot in the cycle (right swings first in [β, 1))
 PHASE_OFFSET = {"right": 0.0, "left": 0.5}
+#: m, how far the smooth pelvis curve may stay above the reach-driven crouch
+#: (Locomotion._smooth_crouch): the legs reach 0.985 of their length at the need, about
+#: 13 mm short of straight
+CROUCH_SLACK = 0.008
 
 
 @dataclass(frozen=True)
@@ -340,6 +344,9 @@ class Locomotion:
         self.walking = False
         self._vf = (0.0, 0.0)  # the low-passed request (forward, left), m/s
         self.crouch = 0.0
+        #: (step phase, its greatest need, where, its least need, the last step's
+        #: (greatest, where, least)) of _smooth_crouch; None: not walking
+        self._crouch_steps: tuple | None = None
         self.feet: dict[str, _Foot] | None = None
         self._blend: Blend | None = None
 
@@ -487,6 +494,10 @@ class Locomotion:
         # 6. pelvis height: as high as the feet allow (knees nearly straight at
         #    mid-stance, lower in double support — the pelvis "bob" of a human walk)
         target_crouch = self._needed_crouch(root, R) if self.walking else 0.0
+        if self.walking:  # (smooth: a human's pelvis curve, not a drop per heel strike)
+            target_crouch = self._smooth_crouch(target_crouch)
+        else:
+            self._crouch_steps = None
         rate = self.crouch_rate * dt
         self.crouch += min(max(target_crouch - self.crouch, -rate), rate)
         h = root[0] * ux + root[1] * uy + root[2] * uz + self.crouch
@@ -540,6 +551,33 @@ class Locomotion:
             ik_residual_m=resid,
         )
         return q, info
+
+    def _smooth_crouch(self, need: float) -> float:
+        """The pelvis lowering of a walk as the smooth curve of a human's: the body's
+        vertical excursion in walking is close to a sinusoid at the step frequency,
+        lowest in double support, highest at mid-stance (Saunders, Inman & Eberhart
+        1953, "The major determinants in normal and pathological gait", J Bone Joint
+        Surg 35-A: 543-558; Gard, Miff & Kuo 2004, Hum Mov Sci 22: 597-610).  The
+        reach-driven ``need`` alone jumped 26 mm in two ticks at each heel strike
+        (16 m/s^2 down, more than gravity gives a falling body).  So each step's
+        extremes of ``need`` (its least, and its greatest with the step phase where it
+        came) give the next step's curve ``lo + (hi - lo)(1 + cos 2 pi (psi - psi_hi)) / 2``,
+        psi = the step's phase (two steps a cycle); never less than ``need`` minus
+        :data:`CROUCH_SLACK` (the legs then reach their targets within their length:
+        ``reach`` < 1 keeps that margin).  The first step of a walk is ``need``."""
+        psi = (2.0 * self.phase) % 1.0
+        st = self._crouch_steps
+        if st is None or psi < st[0]:  # a new step: the one that ended is the model
+            st = (psi, need, psi, need, None if st is None else st[1:4])
+        _, hi, psi_hi, lo, model = st
+        if need > hi:
+            hi, psi_hi = need, psi
+        self._crouch_steps = (psi, hi, psi_hi, min(lo, need), model)
+        if model is None:
+            return need
+        hi, psi_hi, lo = model
+        smooth = lo + (hi - lo) * 0.5 * (1.0 + math.cos(2.0 * math.pi * (psi - psi_hi)))
+        return max(smooth, need - CROUCH_SLACK)
 
     def _needed_crouch(self, root, R) -> float:
         """Pelvis lowering (m) that keeps every foot target within ``reach`` × leg
