@@ -205,8 +205,9 @@ def test_a_live_eased_shot_holds_a_walker_on_its_lines(gallery):
             worst[size] = max(worst.get(size, 0.0), err)
     finally:
         rp.world.close()
-    # every size from close to long, live while he walks, done while he walks
-    assert set(worst) == set(F.SIZE_ORDER[1:]), worst
+    # every size, live while he walks, done while he walks (the extreme close-up's top
+    # point, as the standing one's, is read at the frame's top row: the hair reaches it)
+    assert set(worst) == set(F.SIZE_ORDER), worst
     assert {c for c, *_ in done_at.values()} == {"cam_walk", "cam_walk_tele"}
     assert all(v > 0.3 for *_, v in done_at.values()), done_at
     print("worst line error on the walker (% of the frame height): "

@@ -6,7 +6,7 @@
 version: 1
 title: The shot gallery
 description: every shot size and angle on a standing and a walking actor
-duration: 86.0
+duration: 92.0
 dt: 0.04
 seed: 3
 render: {width: 640, height: 360, fps: 25}
@@ -36,25 +36,25 @@ actors:
 
 # the film: an establishing long shot, the standing actor's sizes, each on the wide
 # then the tele camera (cuts between the two distances), the angles, then the walker
-# (entries 21..: the shots on the camera already live are servoed there, eased, while
-# he walks)
+# (entries 21..: every size, the shots on the camera already live are servoed there,
+# eased, while he walks)
 behaviours:
   - name: wide
     file: behaviours/gallery.hpts
     machine: Film
     args:
-      cams: [cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_walk, cam_walk, cam_walk_tele, cam_walk_tele, cam_walk, cam_walk]
-      subjects: [ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ben, ben, ben, ben, ben, ben]
-      sizes: [long, extreme_close, extreme_close, close, close, medium_close, medium_close, medium, medium, medium_long, medium_long, full, full, long, long, medium, medium, medium, medium, full, full, close, medium_close, medium, medium_long, full, long]
-      angles: [eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, high, high, low, low, low, high, eye, eye, eye, eye, eye, eye]
-      sides: [auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, left, left, left, left, left, left]
+      cams: [cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_wide, cam_tele, cam_walk, cam_walk, cam_walk, cam_walk_tele, cam_walk_tele, cam_walk, cam_walk]
+      subjects: [ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ana, ben, ben, ben, ben, ben, ben, ben]
+      sizes: [long, extreme_close, extreme_close, close, close, medium_close, medium_close, medium, medium, medium_long, medium_long, full, full, long, long, medium, medium, medium, medium, full, full, extreme_close, close, medium_close, medium, medium_long, full, long]
+      angles: [eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, eye, high, high, low, low, low, high, eye, eye, eye, eye, eye, eye, eye]
+      sides: [auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, auto, left, left, left, left, left, left, left]
       hold: 2.0
       walk_from: 21
   - name: stroll
     file: behaviours/gallery.hpts
     machine: StrollOnCue
     agent: ben
-    args: {a: [-8, 4], b: [20, 4]}
+    args: {a: [-8, 4], b: [24, 4]}
 
 resources:
   - {name: viewpoint, initial: cam_tele}
