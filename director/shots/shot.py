@@ -68,24 +68,24 @@ from servo import se3_float as V
 #: actor -> {(task class, top point, bottom point): the offsets ShotTask._gait_mid keeps}
 _GAIT_HISTORY: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 THIRD = 1.0 / 3.0  # the thirds verticals are at x = +-(1/3)(w/2) from the centre
-#: m/s, a subject whose body moves faster (horizontally) is a walker: its points' heights
-#: are framed at their mid-range over the last GAIT_WINDOW s (ShotTask._gait_mid)
+#: m/s, a subject whose body moves faster (horizontally) is a walker: its points are
+#: framed over the last GAIT_WINDOW s of its strides (ShotTask._gait_mid)
 WALKING = 0.2
 #: s, over two strides' bob (0.5 s at 0.7 m/s, 0.39 s at 1.2 m/s: the period of the
-#: locomotion's skull height, tests/test_camera_motion_walker.py): the mid-range of its
-#: extremes is steady from one step to the next
+#: locomotion's skull height, tests/test_camera_motion_walker.py): the fit of its bob
+#: (ShotTask._bob_row) is steady from one step to the next
 GAIT_WINDOW = 1.2
 #: a walker's shot is done below this fraction of the task's precision
 WALKER_PRECISION = 1.0 / 3.0
 #: the share of the camera's acceleration bounds a walker's predicted bob may ask
 #: (ShotTask._bob_row): its amplitude is scaled down beyond (the eased limiter clips the
-#: rest; at 1.2 m/s a close shot's worst error: share 0.3: 7.5 %, 0.6: 6.7 %, 1: 5.6 %,
-#: 2: 8.3 % and the full shot never done)
+#: rest; at 1.2 m/s, every live frame, a close shot's worst error: share 0.8: 5.6 %,
+#: 1: 5.6 %, 1.3: 5.8 %, 1.6: 7.8 %; /tmp/walk-bob/measure.py, load ~3)
 BOB_SHARE = 1.0
 #: ticks ahead the predicted bob is framed: the camera's step ends a tick later, the
 #: eased twist reaching it over the tick; half a tick measured best on renders (0.7 m/s,
-#: every live frame, worst close / extreme_close: lead 0: 4.2 / 4.8 %, 0.5: 3.6 / 3.9 %,
-#: 1: 4.4 / 5.3 %; /tmp/walk-bob/measure.py)
+#: every live frame, worst close / extreme_close: lead 0: 3.1 / 3.9 %, 0.5: 2.2 / 3.0 %,
+#: 1: 3.1 / 3.3 %, 1.5: 4.2 / 5.1 %; /tmp/walk-bob/measure.py)
 BOB_LEAD = 0.5
 
 
@@ -447,8 +447,8 @@ class ShotTask(CameraTask):
         top, bot = tuple(top_a.tolist()), tuple(bot_a.tolist())
         xs, s_star, th = self._stars_of(cam)
         v_subj = tuple(np.asarray(self.subject_velocity(), float).tolist())
-        # a walker: the points' heights over the last stride, their mid-range framed
-        # (the head's bob, symmetrical about the lines; module docstring)
+        # a walker: the points over the last strides, their bob's fundamental framed
+        # (the head's bob predicted on the gait's phase; module docstring)
         raw = (top, bot)
         walking = v_subj[0] * v_subj[0] + v_subj[1] * v_subj[1] > WALKING * WALKING
         top, bot = self._gait_mid(t, top, bot, walking, R, t_cw, dt)
@@ -469,9 +469,9 @@ class ShotTask(CameraTask):
                    for p, p0 in ((raw[0], prev[0]), (raw[1], prev[1]))]
             vel = [v if V.norm(V.sub(v, v_subj)) < 2.0 else v_subj for v in vel]
         self._prev = raw
-        # a walker's framed points move with its body, level (their mid-range heights
-        # are the stride's): the body's horizontal velocity is fed forward, not the
-        # points' bob (an eased camera cannot follow a 26 mm drop at each heel strike)
+        # a walker's framed points move with its body, level, plus their predicted bob:
+        # the body's horizontal velocity and the fit's own are fed forward, not the
+        # points' motion over the last tick (a feedback on the raw bob lags it)
         v_walk = (v_subj[0], v_subj[1], 0.0)
         if walking:  # (+ the predicted bob's own velocity, _gait_mid)
             bv = self.bob_v
