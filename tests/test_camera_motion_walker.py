@@ -90,7 +90,7 @@ def test_a_brisk_walker_is_held_live_and_eased(tmp_path):
     full and long, each servoed on the live camera (eased) from the one before while
     he walks; once done, every third live frame has both
     points within 3 % of their lines (the camera follows the bob's predicted
-    fundamental, director.shots.shot.ShotTask._bob_row), every
+    fundamental, director.shots.shot.ShotTask.bob_row), every
     size is done while he walks, the camera's acceleration stays within film.accel and
     film.angular_accel."""
     sizes = ["medium", "medium_long", "full", "long"]

@@ -191,7 +191,7 @@ def test_a_live_eased_shot_holds_a_walker_on_its_lines(gallery):
     placed unseen and cut to: once done (settled) while he walks, every third frame
     has both points within 3 % of the frame height of their lines, from two distances
     (the camera follows the head's bob by its predicted fundamental on the gait's
-    phase, director.shots.shot.ShotTask._bob_row)."""
+    phase, director.shots.shot.ShotTask.bob_row)."""
     rec = Recording.open(gallery / "recording")
     frames, done_at = live_walking_frames(rec, "ben")
     rp = Replay(gallery)

@@ -1,4 +1,4 @@
-"""A walker's predicted bob (director.shots.shot.ShotTask._bob_row): the least-squares
+"""A walker's predicted bob (director.shots.shot.ShotTask.bob_row): the least-squares
 fundamental of a point's rows on the gait's phase, framed half a tick ahead, its
 velocity fed forward, its amplitude kept within the camera's acceleration bounds."""
 
@@ -31,7 +31,7 @@ def _walk(amp: float, cycle: float = 1.0, dt: float = 0.04, span: float = 1.2):
 def test_a_bob_within_the_bounds_is_framed_whole_half_a_tick_ahead():
     hist, thetas, ys = _walk(0.01)
     dt = 0.04
-    y, ydot = _task((1e3, 1e5))._bob_row(thetas, hist, ys, 0.4, dt)
+    y, ydot = _task((1e3, 1e5)).bob_row(thetas, hist, ys, 0.4, dt)
     w = 4.0 * math.pi / 1.0
     th = thetas[-1] + w * dt * S.BOB_LEAD
     assert y == pytest.approx(0.1 + 0.01 * math.cos(th + 0.4), abs=1e-12)
@@ -41,7 +41,7 @@ def test_a_bob_within_the_bounds_is_framed_whole_half_a_tick_ahead():
 def test_a_bob_beyond_the_bounds_is_followed_as_far_as_they_allow():
     hist, thetas, ys = _walk(0.06)
     depth, dt = 0.4, 0.04
-    y, ydot = _task((2.0, 180.0))._bob_row(thetas, hist, ys, depth, dt)
+    y, ydot = _task((2.0, 180.0)).bob_row(thetas, hist, ys, depth, dt)
     w = 4.0 * math.pi
     cap = S.BOB_SHARE * (2.0 / depth + math.radians(180.0))
     assert 0.06 * w * w > cap  # (this bob asks more than the bounds give)
@@ -54,5 +54,5 @@ def test_a_bob_beyond_the_bounds_is_followed_as_far_as_they_allow():
 
 def test_no_fit_over_less_than_one_step_or_without_a_phase():
     hist, thetas, ys = _walk(0.01, span=0.4)  # 0.8 of a step
-    assert _task((2.0, 180.0))._bob_row(thetas, hist, ys, 0.4, 0.04) is None
-    assert _task((2.0, 180.0))._bob_row(None, hist, ys, 0.4, 0.04) is None
+    assert _task((2.0, 180.0)).bob_row(thetas, hist, ys, 0.4, 0.04) is None
+    assert _task((2.0, 180.0)).bob_row(None, hist, ys, 0.4, 0.04) is None

@@ -36,7 +36,7 @@ over the last :data:`GAIT_WINDOW` s, its row at the bob's **predicted fundamenta
 a least-squares fit of its rows on the gait's phase, one known periodic reference,
 evaluated half a tick ahead and its velocity fed forward with the body's level one
 (eq 2.10-2.11's ds/dt_obj) -- so the eased camera tracks the bob without lag, by as much
-of it as the acceleration bounds allow (:meth:`ShotTask._bob_row`); the shot is done
+of it as the acceleration bounds allow (:meth:`ShotTask.bob_row`); the shot is done
 closer to its lines (:data:`WALKER_PRECISION`).
 
 Placement: when the task begins on a camera that is not live (nobody sees it), the
@@ -73,12 +73,12 @@ THIRD = 1.0 / 3.0  # the thirds verticals are at x = +-(1/3)(w/2) from the centr
 WALKING = 0.2
 #: s, over two strides' bob (0.5 s at 0.7 m/s, 0.39 s at 1.2 m/s: the period of the
 #: locomotion's skull height, tests/test_camera_motion_walker.py): the fit of its bob
-#: (ShotTask._bob_row) is steady from one step to the next
+#: (ShotTask.bob_row) is steady from one step to the next
 GAIT_WINDOW = 1.2
 #: a walker's shot is done below this fraction of the task's precision
 WALKER_PRECISION = 1.0 / 3.0
 #: the share of the camera's acceleration bounds a walker's predicted bob may ask
-#: (ShotTask._bob_row): its amplitude is scaled down beyond (the eased limiter clips the
+#: (ShotTask.bob_row): its amplitude is scaled down beyond (the eased limiter clips the
 #: rest; at 1.2 m/s, every live frame, a close shot's worst error: share 0.8: 5.6 %,
 #: 1: 5.6 %, 1.3: 5.8 %, 1.6: 7.8 %; /tmp/walk-bob/measure.py, load ~3)
 BOB_SHARE = 1.0
@@ -269,7 +269,7 @@ class ShotTask(CameraTask):
         (``R`` = wRc, ``t_cw`` = cMw's translation), give the columns and rows the point
         took over the strides.  Its column is the middle of their extremes (the head
         sways forward and back over each step, seen 35 deg off its path).  Its row is
-        the bob's **predicted fundamental** (:meth:`_bob_row`): the rows fitted by
+        the bob's **predicted fundamental** (:meth:`bob_row`): the rows fitted by
         least squares on the gait's phase, ``y = m + a cos(theta) + b sin(theta)``,
         theta = 4 pi (locomotion phase) (two steps a cycle), evaluated one tick
         ahead -- a periodic reference known from the gait, which the eased camera
@@ -319,7 +319,7 @@ class ShotTask(CameraTask):
             pc = V.add(V.tmul(R, p), t_cw)
             if pc[2] < 0.05:
                 return top, bot
-            fit = self._bob_row(thetas, hist, ys, pc[2], dt)
+            fit = self.bob_row(thetas, hist, ys, pc[2], dt)
             y, ydot = fit if fit is not None else (0.5 * (min(ys) + max(ys)), 0.0)
             # (camera frame: the same depth, the framed column and row)
             dx = 0.5 * (min(xs) + max(xs)) * pc[2] - pc[0]
@@ -333,7 +333,7 @@ class ShotTask(CameraTask):
         self.bob_v = (vel[0], vel[1])
         return out[0], out[1]
 
-    def _bob_row(self, thetas, hist, ys, depth: float, dt: float):
+    def bob_row(self, thetas, hist, ys, depth: float, dt: float):
         """(row, row velocity) of a walker's point: the least-squares fundamental of its
         rows ``ys`` on the bob phases ``thetas`` (:meth:`_gait_mid`), one tick ahead;
         None without phases or over less than one step.  The normal equations of
