@@ -183,23 +183,15 @@ def live_walking_frames(rec: Recording, subject: str, every: int = 3):
     return out, done_at
 
 
-#: the line error a live eased camera holds on a walker, by size (fraction of the frame
-#: height): 3 % where the walk allows it.  The walker's head bobs 28 mm peak to peak at
-#: 0.7 m/s (49 mm at 1.2 m/s), with a 26 mm drop in 80 ms at each heel strike that no
-#: camera under film.accel (2 m/s^2) and film.angular_accel (180 deg/s^2) follows: the
-#: shot frames the stride's mid-range (director.shots.shot.ShotTask._gait_mid) and the
-#: bob swings half its peak to peak about the lines -- 3.9 % of a close shot's 0.36 m
-#: frame, 2.7 % of a medium close's 0.53 m, at 0.7 m/s.  Measured (renders, every
-#: frame): close 5.3 %, medium_close 3.6 % at 0.7 m/s.
-WALK_BOUND = {"close": 0.058, "medium_close": 0.045}
 
 
 def test_a_live_eased_shot_holds_a_walker_on_its_lines(gallery):
     """The walker of the gallery film, 0.7 m/s, filmed live (the viewer sees it) by
     eased cameras -- each size servoed on the live camera from the one before, or
     placed unseen and cut to: once done (settled) while he walks, every third frame
-    has both points within 3 % of the frame height of their lines (medium to long;
-    the tight sizes within the head's bob, WALK_BOUND), from two distances."""
+    has both points within 3 % of the frame height of their lines, from two distances
+    (the camera follows the head's bob by its predicted fundamental on the gait's
+    phase, director.shots.shot.ShotTask.bob_row)."""
     rec = Recording.open(gallery / "recording")
     frames, done_at = live_walking_frames(rec, "ben")
     rp = Replay(gallery)
@@ -209,13 +201,13 @@ def test_a_live_eased_shot_holds_a_walker_on_its_lines(gallery):
             top, bot = measure(rp, k, cam, "ben", size)
             s = F.SIZES[size]
             err = max(abs(top - s.top_line), abs(bot - s.bottom_line))
-            assert err <= WALK_BOUND.get(size, 0.03), (cam, size, round(rec.times[k], 2),
-                                                      top, bot)
+            assert err <= 0.03, (cam, size, round(rec.times[k], 2), top, bot)
             worst[size] = max(worst.get(size, 0.0), err)
     finally:
         rp.world.close()
-    # every size from close to long, live while he walks, done while he walks
-    assert set(worst) == set(F.SIZE_ORDER[1:]), worst
+    # every size, live while he walks, done while he walks (the extreme close-up's top
+    # point, as the standing one's, is read at the frame's top row: the hair reaches it)
+    assert set(worst) == set(F.SIZE_ORDER), worst
     assert {c for c, *_ in done_at.values()} == {"cam_walk", "cam_walk_tele"}
     assert all(v > 0.3 for *_, v in done_at.values()), done_at
     print("worst line error on the walker (% of the frame height): "
