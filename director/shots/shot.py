@@ -125,6 +125,8 @@ class ShotTask(CameraTask):
     the eyes are what the rule of thirds puts on the line."""
 
     kind = "shot"
+    #: (the phases, their cosines and sines, their sums) of this tick's :meth:`bob_row`
+    _bob_trig: tuple | None = None
 
     def __init__(self, actor, size: str, angle: str = "eye", side: str = "auto",
                  thirds: str = "centre", live=None, gain: float = 2.0,
@@ -307,15 +309,19 @@ class ShotTask(CameraTask):
                 turn += 1.0
             thetas.append(4.0 * math.pi * (h[3] + turn))  # type: ignore[union-attr]
         out, vel = [], []
+        # (V.add(V.tmul(R, v), t_cw) written out, the same operations in the same order)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+        tx, ty, tz = t_cw
         for k, p in ((1, top), (2, bot)):
             xs, ys = [], []
             for h in hist:
                 o = h[k]
-                q = V.add(V.tmul(R, (f0 + o[0], f1 + o[1], f2 + o[2])), t_cw)
-                if q[2] < 0.05:
+                v0, v1, v2 = f0 + o[0], f1 + o[1], f2 + o[2]
+                qz = (r02 * v0 + r12 * v1 + r22 * v2) + tz
+                if qz < 0.05:
                     return top, bot
-                xs.append(q[0] / q[2])
-                ys.append(q[1] / q[2])
+                xs.append(((r00 * v0 + r10 * v1 + r20 * v2) + tx) / qz)
+                ys.append(((r01 * v0 + r11 * v1 + r21 * v2) + ty) / qz)
             pc = V.add(V.tmul(R, p), t_cw)
             if pc[2] < 0.05:
                 return top, bot
@@ -341,14 +347,23 @@ class ShotTask(CameraTask):
         if thetas is None or thetas[-1] - thetas[0] < 2.0 * math.pi:
             return None
         n = float(len(ys))
-        sc = ss = scc = sss = scs = sy = syc = sys_ = 0.0
-        for th, y in zip(thetas, ys):
-            c, s = math.cos(th), math.sin(th)
-            sc += c
-            ss += s
-            scc += c * c
-            sss += s * s
-            scs += c * s
+        # the phases' cosines and sines and their sums, once a tick for both points (the
+        # same list of phases: the same floats, each sum in the same order)
+        kept = self._bob_trig
+        if kept is None or kept[0] is not thetas:
+            trig = [(math.cos(th), math.sin(th)) for th in thetas]
+            sc = ss = scc = sss = scs = 0.0
+            for c, s in trig:
+                sc += c
+                ss += s
+                scc += c * c
+                sss += s * s
+                scs += c * s
+            kept = self._bob_trig = (thetas, trig, (sc, ss, scc, sss, scs))
+        trig = kept[1]
+        sc, ss, scc, sss, scs = kept[2]
+        sy = syc = sys_ = 0.0
+        for (c, s), y in zip(trig, ys):
             sy += y
             syc += y * c
             sys_ += y * s
@@ -372,8 +387,8 @@ class ShotTask(CameraTask):
         # the residual's extremes centred on the line (its mean is not its mid-range:
         # the bob dwells longer up, in single support, than down)
         lo = hi = 0.0
-        for th, y in zip(thetas, ys):
-            r = y - m - g * (a * math.cos(th) + b * math.sin(th))
+        for (c, s), y in zip(trig, ys):
+            r = y - m - g * (a * c + b * s)
             lo = r if r < lo else lo
             hi = r if r > hi else hi
         m += 0.5 * (lo + hi)
