@@ -111,7 +111,7 @@ class ActorBody:
     # (servo.humanoid.model.HUMAN_EYE_OFFSET, measured on the head mesh), so the eyeball
     # sits in the face, its front 11 mm out of the mesh (at z 0.035 it floated 20 mm in
     # front of the face and showed beside the head from behind)
-    EYE_OFFSET = (0.032, 0.0, 0.0)
+    EYE_OFFSET: tuple[float, ...] = (0.032, 0.0, 0.0)
     LID_GAP = 0.0015  # m, between the eyeball and its lids
     LID_SIZE = {"upper": (0.034, 0.032, 0.002), "lower": (0.034, 0.022, 0.002)}
     EYE_COLOR = (0.05, 0.05, 0.07, 1.0)

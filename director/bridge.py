@@ -406,7 +406,7 @@ class _TaskEntry:
         self.zero: list = [False, False]  # whether the last points held a 0
         self.rounded: list = [None, None]
         self.flat: list = [None, None]  # the rounded u v side by side; None: not floats
-        self.sk = None
+        self.sk: Any = None  # the last record, packed (pack_record) or whole
         self.sig: tuple | None = None
         self.nums: list = []
         self.sk_new = False

@@ -203,7 +203,7 @@ class Engine:
             raise EngineError(str(exc)) from None
         self.scenario = ScenarioPrims(self.world, self.bridge, self.actors, ink,
                                       folder=story.folder, given=dict(params or {}))
-        files = sorted({b.file for b in story.behaviours})
+        files: list[Path | str] = sorted({b.file for b in story.behaviours})
         # the default coverage (no dead air): launched last at t = 0, lowest priority
         self.coverage = bool(story.film.coverage) and bool(story.cameras) and any(
             r.name == "viewpoint" for r in story.resources)
@@ -269,7 +269,7 @@ class Engine:
         self._pose_srcs: tuple | None = None  # (sizes, names, things) of the recorded poses
         self._chan_keys: tuple | None = None  # (names key, actors, signal names): _record
         self._tick_names: tuple | None = None  # PackedTick.names, the same while unchanged
-        self._events_now: list[dict] = []
+        self._events_now: list[Any] = []  # the events of this tick (clean()ed dicts)
         self._events_path: Path | None = None  # the run folder's events.json, while running
         # the perception worker started with the world (above): ready before the first
         # tick (its renderer was built while the rest of the engine was)
@@ -426,7 +426,8 @@ class Engine:
         alive = self.bridge.machine_alive
         target = np.mean([self.actors[n].head() if n in self.actors
                           else self.world.objects[n].aabb().center for n in names], axis=0)
-        options = []
+        # (visibility, big enough, camera, the pose to cut to or None: as it stands)
+        options: list[tuple[float, bool, str, np.ndarray | None]] = []
         acts = [n for n in names if n in self.actors][:2]
         for name, ag in self.cameras.items():
             if name == old:
@@ -611,7 +612,7 @@ class Engine:
         na = len(actors)
         chan_names = keys[1]
         tasks = self.bridge.task_table()
-        meta = {"live_camera": live, "machines": self.machines(),
+        meta: dict[str, Any] = {"live_camera": live, "machines": self.machines(),
                 "resources": {r: (h.name if h else None) for r, h in
                               sorted(self.rt.holders.items())},
                 "tasks": tasks, "events": list(self._events_now),

@@ -211,7 +211,8 @@ class HumanoidAgent:
         self._gaze_f: Callable[[float], tuple] | None = None  # the same, as floats
         self._precision = 1e-3
         self._eye0 = (0.0, 0.0)  # the eye angles at the saccade's onset
-        self._line_fn = None  # the head's horizon line (set_gaze's line_fn)
+        # the head's horizon line (set_gaze's line_fn)
+        self._line_fn: Callable[[float], tuple] | None = None
         self._horizon_pending = False
         self._head_rest: tuple[list, list] | None = None  # (q, target) at rest, as lists
         self._time = 0.0  # the time of the next step (a gaze shift set now starts then)

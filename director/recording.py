@@ -645,7 +645,7 @@ class RecordingWriter:
         if not self._buf:
             return
         n, lay = len(self._buf), self._layout
-        arrays: dict[str, np.ndarray] = {
+        arrays: dict[str, Any] = {  # arrays (Any: np.savez types **kwds as its options)
             "tick": np.array(self._buf, dtype=np.int64),
             "time": np.array(self._times, dtype=np.float64),
             "poses": self._poses[:n],
@@ -689,8 +689,9 @@ class RecordingWriter:
 MAX_CHUNK_BYTES = 1 << 30
 #: bytes of header.json / footer.json
 MAX_JSON_BYTES = 10_000_000
-_META_TYPES = {"live_camera": (str, type(None)), "machines": dict, "behaviours": dict,
-               "resources": dict, "tasks": dict, "events": list}
+_META_TYPES: dict[str, type | tuple[type, ...]] = {
+    "live_camera": (str, type(None)), "machines": dict, "behaviours": dict,
+    "resources": dict, "tasks": dict, "events": list}
 
 
 def _short(exc: BaseException) -> str:
@@ -751,7 +752,7 @@ def _read_chunk(path: Path, dt: float, first_tick: int, version: int = VERSION
     meta = data["meta"]
     if meta.shape != (n,) or meta.dtype.kind != "U":
         raise ValueError("bad meta array")
-    shapes = {"poses": (n, len(lay["poses"]), 4, 4)}
+    shapes: dict[str, tuple[int, ...]] = {"poses": (n, len(lay["poses"]), 4, 4)}
     for key in ("joints", "eyelids", "signals"):
         for i, (_, size) in enumerate(lay[key]):
             shapes[f"{key}_{i}"] = (n, size)
@@ -925,8 +926,8 @@ class Recording:
         return out
 
     @property
-    def meta_text(self) -> str:
-        """The per-tick metadata as written (JSON text)."""
+    def meta_text(self) -> list[str]:
+        """The per-tick metadata as written (one JSON text a tick)."""
         return self._meta_text
 
     def poses_at(self, i: int) -> np.ndarray:

@@ -122,7 +122,7 @@ class Replay:
         from director.subtitles import Subtitles
 
         self.subtitles = Subtitles.from_run(self.folder)
-        self._top_bounds = None
+        self._top_bounds: tuple[np.ndarray, np.ndarray] | None = None
         self._names = set(self.rec.pose_names)
 
     # -- state --------------------------------------------------------------------

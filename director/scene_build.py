@@ -7,6 +7,8 @@ turns one into the other.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from director import world as W
@@ -74,7 +76,7 @@ def _build_object(o: ObjectSpec, moves: list[PathSpec]) -> W.SceneObject:
     else:
         rot = np.eye(3)
     if o.type == "box":
-        shape = W.Box(tuple(o.size))
+        shape = W.Box(cast("tuple[float, float, float]", tuple(o.size)))  # 3 numbers
     elif o.type == "sphere":
         shape = W.Sphere(o.radius)
     elif o.type == "cylinder":

@@ -38,6 +38,7 @@ it (``-> Other on bad_shot``), as it does on a task's ``impossible``.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -211,7 +212,8 @@ class ShotQuality:
         if not hasattr(self, "_obj_pts"):
             self._obj_pts: dict[str, tuple] = {}
             self._obj_plists: dict[str, tuple] = {}
-        self._others: dict[tuple, tuple] = {}
+        # a key ("boxes", *ignored): a list of boxes; a subject tuple: spheres or None
+        self._others: dict[tuple, Any] = {}
         cache = getattr(self, "_boxes", {})
         names, changed = [], False
         objs = self.world.objects

@@ -487,10 +487,10 @@ class PathSpec(Spec):
                            f"(one per point), got a list of {len(self.times)}")
             if any(b <= a for a, b in zip(self.times, self.times[1:])):
                 raise _bad("times: must be strictly increasing")
-            self.times = list(self.times)
+            self.times = typing.cast(Any, list(self.times))  # a list once validated
         elif self.duration is not None:
             step = self.duration / (len(self.points) if self.loop else len(self.points) - 1)
-            self.times = [i * step for i in range(len(self.points))]
+            self.times = typing.cast(Any, [i * step for i in range(len(self.points))])
             self.duration = None
         else:
             raise _bad("missing 'times' (one per point) or 'duration'")
@@ -498,7 +498,7 @@ class PathSpec(Spec):
         return self
 
     def shifted(self, t0: float) -> PathSpec:
-        self.times = [t0 + t for t in self.times]
+        self.times = typing.cast(Any, [t0 + t for t in self.times])
         return self
 
 
@@ -1045,11 +1045,11 @@ class Story(StoryFile):
         return self.scene.lights
 
     @property
-    def background(self) -> tuple[float, float, float]:
+    def background(self) -> tuple[float, ...]:
         return self.scene.background
 
     @property
-    def ambient(self) -> tuple[float, float, float]:
+    def ambient(self) -> tuple[float, ...]:
         return self.scene.ambient
 
     @property
@@ -1284,7 +1284,7 @@ def _model_at(loc: tuple) -> type[BaseModel] | None:
     return cls
 
 
-def _problem(err: dict, root: Node, data: Any, file: str) -> Problem:
+def _problem(err: typing.Mapping[str, Any], root: Node, data: Any, file: str) -> Problem:
     """One pydantic error as ``story.yaml:LINE: message`` (the line of the YAML
     node it is about; of the key for an unknown key)."""
     loc = tuple(err["loc"])
@@ -1396,9 +1396,9 @@ def _partial(data: Any, ctx: dict) -> Story:
     d = data if isinstance(data, dict) else {}
     sc = d.get("scene") if isinstance(d.get("scene"), dict) else {}
     num = ctx["duration"] if ctx["duration"] is not None and ctx["duration"] > 0 else 10.0
-    sections = {"actors": ActorSpec, "cameras": CameraSpec, "behaviours": BehaviourSpec,
-                "resources": ResourceSpec, "timeline": TimelineEntry,
-                "interactive": InteractiveEvent}
+    sections: dict[str, type[Spec]] = {
+        "actors": ActorSpec, "cameras": CameraSpec, "behaviours": BehaviourSpec,
+        "resources": ResourceSpec, "timeline": TimelineEntry, "interactive": InteractiveEvent}
     kw: dict[str, Any] = {k: _valid_items(c, d.get(k), ctx) for k, c in sections.items()}
     if "resources" not in d:
         kw["resources"] = _default_resources()
@@ -1533,7 +1533,7 @@ def _cross_check(rep: _Report, story: Story) -> None:
 
 
 def _check_behaviour_files(rep: _Report, behaviours: list[BehaviourSpec],
-                           resources: list[ResourceSpec] = (), cams=(), actors=(),
+                           resources: list[ResourceSpec] | tuple[()] = (), cams=(), actors=(),
                            story: Story | None = None) -> None:
     """Compile each behaviour file with hpts (any host primitive accepted here: the
     engine checks its own); the machine must exist and take the arguments given; a

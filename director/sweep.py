@@ -147,7 +147,7 @@ def plan(story: Path, params: list[tuple[str, list[str]]], events: list[EventSpe
         return grid_t if grid_t is not None else e.times[int(rng.integers(len(e.times)))]
 
     if runs is None:
-        grid_axes = [vals for _, vals in params] + [
+        grid_axes: list[list[Any]] = [vals for _, vals in params] + [
             list(e.times) if e.uniform is None else [None] for e in events]
         total = math.prod(len(a) for a in grid_axes) if grid_axes else 1
         if total > MAX_RUNS:

@@ -478,7 +478,9 @@ class MotionSequence:
     story's timeline moves): at time t the latest path started (first key time
     <= t) places the object; before any, it rests at ``rest``."""
 
-    def __init__(self, paths: Sequence[KochanekPath], rest: Sequence[float]):
+    def __init__(self, paths: Sequence[Any], rest: np.ndarray | Sequence[float]):
+        # paths: a KochanekPath or anything with its start, position(t), velocity(t)
+        # (director.motion's Hold, Travel)
         self.paths = sorted(paths, key=lambda p: p.start)
         self.rest = np.asarray(rest, dtype=float)
 
@@ -515,7 +517,7 @@ class SceneObject:
     name: str
     shape: Shape
     pose: np.ndarray = field(default_factory=lambda: np.eye(4))
-    color: tuple[float, float, float, float] = (0.8, 0.8, 0.8, 1.0)
+    color: tuple[float, ...] = (0.8, 0.8, 0.8, 1.0)  # RGB or RGBA given; RGBA after init
     kind: str = ""
     info: dict[str, Any] = field(default_factory=dict)
     path: KochanekPath | MotionSequence | None = None
@@ -793,8 +795,8 @@ class World:
 
     def ray_cast(
         self,
-        origin: Sequence[float],
-        direction: Sequence[float],
+        origin: np.ndarray | Sequence[float],
+        direction: np.ndarray | Sequence[float],
         max_dist: float = math.inf,
         ignore: Iterable[str] = (),
     ) -> RayHit | None:
@@ -820,7 +822,7 @@ class World:
                 best = RayHit(hit.t, o_w + hit.t * d_w, obj.name, r @ hit.normal)
         return best
 
-    def line_of_sight(self, a: Sequence[float], b: Sequence[float],
+    def line_of_sight(self, a: np.ndarray | Sequence[float], b: np.ndarray | Sequence[float],
                       ignore: Iterable[str] = ()) -> bool:
         """True when no object (but those in ``ignore``) cuts the segment [a, b]."""
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)

@@ -42,7 +42,7 @@ class Slot:
         self.alive = True
         self.polled = False
         self.ev_tick = -1
-        self.after = None
+        self.after: list[int] | None = None
         # a polled region waiting on free(r) (TickPhases._park): not evaluated before
         # tick ``park`` unless ``free`` of one of ``park_res`` can have changed
         self.park = 0
@@ -144,7 +144,7 @@ class Instance:
         self.children: list[Instance] = []
         self.handle = MachineHandle(self)
         self.suspended = self.stopped = self.finished = False
-        self.prio_override = None
+        self.prio_override: object = None  # a number once set (checked where written)
         self.prio_val, self.prio_tick = 1.0, -1
         self.res_count: dict[str, int] = {}
         self.held: set[str] = set()

@@ -26,6 +26,7 @@ import re
 from collections import deque
 from functools import lru_cache
 from pathlib import Path
+from typing import cast
 
 from lark import Lark, Token
 from lark.exceptions import (
@@ -447,7 +448,7 @@ _STRUCTURE_WORDS = (
 def _syntax(text: str, filename: str):
     """Parse ``text``: ``(tree, None)``, or ``(None, the first syntax error)``."""
     lark = get_lark()
-    indenter: HptsIndenter = lark.options.postlex
+    indenter = cast(HptsIndenter, lark.options.postlex)
     try:
         tree = lark.parse(text)
     except _IndentProblem as p:

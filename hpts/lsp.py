@@ -35,6 +35,7 @@ import json
 import re
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
+from typing import cast
 
 from hpts.diagnostics import CompileError, Diagnostic
 from hpts.errors import HptsError
@@ -604,7 +605,7 @@ def diagnostic_spans(a: Analysis) -> list[tuple[Span, Diagnostic, str]]:
         else:
             where = imports[0].span if imports else Span(a.file, 0, 0, 1)
             for o in imports:
-                if Path(o.target) == Path(d.loc.file).resolve():
+                if Path(cast(str, o.target)) == Path(d.loc.file).resolve():
                     where = o.span
             out.append((where, d, f"in {d.loc}: {d.message}"))
     return out
@@ -717,7 +718,8 @@ def build_server(host: dict | None = None):
         if o is None:
             return None
         if o.kind == "import":
-            uri = from_fs_path(o.target) or o.target
+            path = cast(str, o.target)  # an import's target: the resolved file path
+            uri = from_fs_path(path) or path
             return [T.Location(uri, T.Range(T.Position(0, 0), T.Position(0, 0)))]
         d = definition_of(a, o)
         return [loc(d.span)] if d is not None else None

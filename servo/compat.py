@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -108,7 +109,7 @@ def visual_task(
     """A :class:`VisualTask` with the convention's precision, margin and gain (``gain``
     overrides it); ``camera`` sets the image bounds and converts a pixel precision; other
     ``VisualTask`` options (``desired_interaction``, ``rcond``) pass through."""
-    image = {} if camera is None else {"image": camera.image_half_extent()}
+    image: dict[str, Any] = {} if camera is None else {"image": camera.image_half_extent()}
     return VisualTask(
         features,
         desired,

@@ -80,7 +80,8 @@ class GridMap:
 
     def cell(self, p) -> tuple[int, int, int]:
         idx = np.round((np.asarray(p, dtype=float) - self.bounds.lo) / self.res).astype(int)
-        return tuple(int(np.clip(idx[k], 0, self.shape[k] - 1)) for k in range(3))
+        i, j, k = (int(np.clip(idx[a], 0, self.shape[a] - 1)) for a in range(3))
+        return i, j, k
 
     def inside(self, c) -> bool:
         return all(0 <= c[k] < self.shape[k] for k in range(3))

@@ -128,7 +128,7 @@ class OntoTask(Feature, abstract=True):
         if not isinstance(x, Feature) or not isinstance(y, Feature):
             raise ValueError(f"{type(self).__name__} needs two Feature objects")
         self.x, self.y = x, y
-        self.pose_y = None
+        self.pose_y: np.ndarray | None = None
         if pose_y is not None:
             self.set_pose_y(pose_y)
 

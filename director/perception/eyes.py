@@ -561,8 +561,8 @@ class Perception:
         self.proxies: dict[str, list] = {}
         for name in self.actors:
             parts = []
-            for part, kind, size, color in self.PROXY:
-                shape = Sphere(size) if kind == "sphere" else Box(size)
+            for part, _kind, size, color in self.PROXY:
+                shape = Sphere(size) if isinstance(size, float) else Box(size)
                 o = SceneObject(f"{name}/__eyes_{part}", shape, color=color, kind="actor",
                                 info={"actor": name, "proxy": True}, visible=False)
                 parts.append(self.world.add(o))

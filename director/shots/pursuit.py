@@ -6,6 +6,7 @@ import numpy as np
 
 from director.shots.base import FeatureServo
 from servo.features import Point
+from servo.redundancy import SecondaryTask
 from servo.secondary import Trajectory
 from servo.secondary.distance import DistanceTask
 from servo.secondary.occlusion import ImageOcclusion
@@ -16,7 +17,7 @@ def pursuit(target_fn, velocity_fn, distance: float | None, scene=None,
     """Pursuit: keep a moving target centred (point feature, thesis eq 2.6) with the
     target's motion compensated (§2.2.4.2), at ``distance`` metres (eq 2.14 as a
     secondary task) and, optionally, avoiding occlusions (eq 2.21-2.23)."""
-    sec = []
+    sec: list[tuple[SecondaryTask, float]] = []
     if distance is not None:
         sec.append((DistanceTask(Trajectory(target_fn, velocity_fn), distance), 1.0))
     if avoid_occlusion and scene is not None:

@@ -272,7 +272,8 @@ class _PointInfo(StepInfo):
     __slots__ = ("_e", "_raw_e", "_qd", "_raw_qd")
 
     def __init__(self, e: tuple, err: float, qd, cut: np.ndarray, chain: str) -> None:
-        self._e = self._qd = None
+        self._e: np.ndarray | None = None
+        self._qd: np.ndarray | None = None
         self._raw_e = e
         self._raw_qd = qd  # a list of floats or (c0, c1, H[0], H[1], k)
         self.error_norm = err
