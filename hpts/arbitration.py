@@ -26,6 +26,8 @@ _new = object.__new__
 
 
 class Arbitration:
+    _adapt_tick: int  # set by Runtime.__init__ (declared for the type checker)
+
     # -- phase 3 ----------------------------------------------------------
     def _priority(self, inst: Instance) -> float:
         t = self.tick

@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
+from typing import TypeGuard
 
 from hpts import model as m
 from hpts.budget import MAX_INT, MAX_SEQUENCE
@@ -139,7 +140,7 @@ def truthy(value: object) -> bool:
     return bool(value)
 
 
-def _is_num(v: object) -> bool:
+def _is_num(v: object) -> TypeGuard[int | float]:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 

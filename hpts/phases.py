@@ -24,6 +24,10 @@ _FOREVER = 1 << 62  # (= hpts.arbitration._FOREVER) a priority that cannot chang
 
 
 class TickPhases:
+    # set by Runtime.__init__ (declared for the type checker)
+    _waiters: dict[str, dict[Slot, None]]
+    _listen: dict[str, dict[Slot, None]]
+
     # -- phase 1 ----------------------------------------------------------
     def _deliver(self, t: int, now: float) -> None:
         events: dict[str, list] = {}

@@ -31,7 +31,7 @@ import json
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import IO
+from typing import IO, Any, cast
 
 DIGITS = 6
 
@@ -58,7 +58,8 @@ def clean(value: object, _depth: int = 0) -> object:
     if isinstance(value, dict):
         return {str(k): clean(v, _depth + 1) for k, v in value.items()}
     try:
-        return {str(k): clean(v, _depth + 1) for k, v in dict(value).items()}  # Record
+        return {str(k): clean(v, _depth + 1)
+                for k, v in dict(cast(Any, value)).items()}  # a Record, or TypeError
     except (TypeError, ValueError):
         return repr(value)
 
