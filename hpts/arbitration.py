@@ -10,6 +10,7 @@ its adaptation state (a :class:`~hpts.steps.Preemption`).  The predicates
 from __future__ import annotations
 
 import math
+from typing import cast
 
 from hpts import scheduler as sched
 from hpts.explain import _num
@@ -330,7 +331,7 @@ class Arbitration:
                     Option("stay", 0.0, frozenset(h.held))]))
         # preempt options, for the holders of resources another participant asks for
         for k, p in enumerate(parts):
-            inst = p.key
+            inst = cast(Instance, p.key)
             if not inst.held:
                 continue
             contested = [r for r in inst.held if demand.get(r, k) != k]

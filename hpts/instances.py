@@ -6,7 +6,7 @@ instances."""
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 from hpts import model as m
 from hpts.budget import MAX_EVENTS_PER_TICK, MAX_INSTANCES, MAX_STARTS_PER_TICK, check_value
@@ -144,7 +144,7 @@ class Instance:
         self.children: list[Instance] = []
         self.handle = MachineHandle(self)
         self.suspended = self.stopped = self.finished = False
-        self.prio_override: object = None  # a number once set (checked where written)
+        self.prio_override: float | None = None  # a finite float once set (checked)
         self.prio_val, self.prio_tick = 1.0, -1
         self.res_count: dict[str, int] = {}
         self.held: set[str] = set()
@@ -177,10 +177,10 @@ class Instance:
                                    "not a child machine", loc)
         child = target._inst
         if name == "priority":
-            if not TYPES["number"](value) or not math.isfinite(value):
+            if not TYPES["number"](value) or not math.isfinite(cast(float, value)):
                 raise HptsRuntimeError(f"priority must be a number, got a {describe(value)}",
                                        loc)
-            self.rt._write(child, "@priority", float(value), loc)
+            self.rt._write(child, "@priority", float(cast(float, value)), loc)
         elif name in child.cm.inputs:
             child.write_checked(name, value, loc)
         else:
@@ -277,7 +277,7 @@ class Lifecycle:
         if bind:
             cm = self._bound_machine(cm.model, self.program, bind, self._bound_cms, loc)
         self._count += 1
-        inst = Instance(self, cm, self._count, parent)
+        inst = Instance(cast("Runtime", self), cm, self._count, parent)  # a Runtime mixin
         params = cm.params
         if len(args) > len(params):
             raise HptsRuntimeError(f"{machine} takes {len(params)} parameters, "

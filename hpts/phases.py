@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from typing import cast
 
 import numpy as np
 
@@ -753,7 +754,7 @@ class TickPhases:
     def _write(self, inst: Instance, name: str, value: object, loc: m.Loc) -> None:
         if not self._in_step:  # outside a tick (hot reload, defaults): immediate
             if name == "@priority":
-                inst.prio_override = value
+                inst.prio_override = cast(float, value)  # write_field checked it
                 self._unpark_machine(inst)
             else:
                 inst.vars[name] = value
@@ -800,7 +801,7 @@ class TickPhases:
             if inst.pending:
                 inst.pending.clear()
             if name == "@priority":
-                inst.prio_override = value
+                inst.prio_override = cast(float, value)  # write_field checked it
                 inst.prio_tick = -1
                 self._unpark_machine(inst)
             else:

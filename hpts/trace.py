@@ -153,7 +153,7 @@ class TraceMemory:
         self.records: list[dict] = []
 
     def __call__(self, record: dict) -> None:
-        self.records.append(clean(record))
+        self.records.append(cast(dict, clean(record)))
 
     def states(self, machine: str | None = None) -> list[dict]:
         return [r for r in self.records if "to" in r and (machine is None or
