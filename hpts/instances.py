@@ -266,6 +266,11 @@ class Lifecycle:
     """Creating, entering, starting and stopping instances (a part of
     :class:`hpts.runtime.Runtime`)."""
 
+    # set by Runtime.__init__ (declared for the type checker)
+    _started_tick: int
+    _controls: list[tuple[str, Instance]]
+    _starts: list[Instance]
+
     def _create(self, machine: str, args: list, kwargs: dict, priority, loc, parent,
                 bind: dict[str, str] | None = None):
         cm = self.machines.get(machine)

@@ -28,6 +28,9 @@ class TickPhases:
     # set by Runtime.__init__ (declared for the type checker)
     _waiters: dict[str, dict[Slot, None]]
     _listen: dict[str, dict[Slot, None]]
+    _targeted: list[Instance]
+    _emitted: list[tuple[str, list, Instance | None]]
+    _res_before: dict[str, Instance | None]
 
     # -- phase 1 ----------------------------------------------------------
     def _deliver(self, t: int, now: float) -> None:
