@@ -123,7 +123,7 @@ class Replay:
         self.duration = float(self.rec.times[-1] + self.dt)
 
         self.subtitles = Subtitles.from_run(self.folder)
-        self._top_bounds = None
+        self._top_bounds: tuple[np.ndarray, np.ndarray] | None = None
         self._names = set(self.rec.pose_names)
 
     # -- state --------------------------------------------------------------------

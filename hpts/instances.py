@@ -6,7 +6,7 @@ instances."""
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 from hpts import model as m
 from hpts.budget import MAX_EVENTS_PER_TICK, MAX_INSTANCES, MAX_STARTS_PER_TICK, check_value
@@ -42,7 +42,7 @@ class Slot:
         self.alive = True
         self.polled = False
         self.ev_tick = -1
-        self.after = None
+        self.after: list[int] | None = None
         # a polled region waiting on free(r) (TickPhases._park): not evaluated before
         # tick ``park`` unless ``free`` of one of ``park_res`` can have changed
         self.park = 0
@@ -144,7 +144,7 @@ class Instance:
         self.children: list[Instance] = []
         self.handle = MachineHandle(self)
         self.suspended = self.stopped = self.finished = False
-        self.prio_override = None
+        self.prio_override: float | None = None  # a finite float once set (checked)
         self.prio_val, self.prio_tick = 1.0, -1
         self.res_count: dict[str, int] = {}
         self.held: set[str] = set()
@@ -177,10 +177,10 @@ class Instance:
                                    "not a child machine", loc)
         child = target._inst
         if name == "priority":
-            if not TYPES["number"](value) or not math.isfinite(value):
+            if not TYPES["number"](value) or not math.isfinite(cast(float, value)):
                 raise HptsRuntimeError(f"priority must be a number, got a {describe(value)}",
                                        loc)
-            self.rt._write(child, "@priority", float(value), loc)
+            self.rt._write(child, "@priority", float(cast(float, value)), loc)
         elif name in child.cm.inputs:
             child.write_checked(name, value, loc)
         else:
@@ -266,6 +266,11 @@ class Lifecycle:
     """Creating, entering, starting and stopping instances (a part of
     :class:`hpts.runtime.Runtime`)."""
 
+    # set by Runtime.__init__ (declared for the type checker)
+    _started_tick: int
+    _controls: list[tuple[str, Instance]]
+    _starts: list[Instance]
+
     def _create(self, machine: str, args: list, kwargs: dict, priority, loc, parent,
                 bind: dict[str, str] | None = None):
         cm = self.machines.get(machine)
@@ -277,7 +282,7 @@ class Lifecycle:
         if bind:
             cm = self._bound_machine(cm.model, self.program, bind, self._bound_cms, loc)
         self._count += 1
-        inst = Instance(self, cm, self._count, parent)
+        inst = Instance(cast("Runtime", self), cm, self._count, parent)  # a Runtime mixin
         params = cm.params
         if len(args) > len(params):
             raise HptsRuntimeError(f"{machine} takes {len(params)} parameters, "

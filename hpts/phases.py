@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from typing import cast
 
 import numpy as np
 
@@ -24,6 +25,13 @@ _FOREVER = 1 << 62  # (= hpts.arbitration._FOREVER) a priority that cannot chang
 
 
 class TickPhases:
+    # set by Runtime.__init__ (declared for the type checker)
+    _waiters: dict[str, dict[Slot, None]]
+    _listen: dict[str, dict[Slot, None]]
+    _targeted: list[Instance]
+    _emitted: list[tuple[str, list, Instance | None]]
+    _res_before: dict[str, Instance | None]
+
     # -- phase 1 ----------------------------------------------------------
     def _deliver(self, t: int, now: float) -> None:
         events: dict[str, list] = {}
@@ -749,7 +757,7 @@ class TickPhases:
     def _write(self, inst: Instance, name: str, value: object, loc: m.Loc) -> None:
         if not self._in_step:  # outside a tick (hot reload, defaults): immediate
             if name == "@priority":
-                inst.prio_override = value
+                inst.prio_override = cast(float, value)  # write_field checked it
                 self._unpark_machine(inst)
             else:
                 inst.vars[name] = value
@@ -796,7 +804,7 @@ class TickPhases:
             if inst.pending:
                 inst.pending.clear()
             if name == "@priority":
-                inst.prio_override = value
+                inst.prio_override = cast(float, value)  # write_field checked it
                 inst.prio_tick = -1
                 self._unpark_machine(inst)
             else:
