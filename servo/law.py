@@ -305,7 +305,7 @@ class Servo:
         """Forget the progress history of the stall rule."""
         self._stall_ref: float | None = None  # ‖e‖ at the last 1 % progress
         self._stall_t = 0.0  # when it was
-        self._stall_s_star = None  # s* it was measured for
+        self._stall_s_star: np.ndarray | None = None  # s* it was measured for
 
     def _stalled(self, norm: float, t: float) -> bool:
         """Stall rule (see the class docstring): True when no progress for stall_time."""
@@ -487,7 +487,7 @@ class _FusedResult(ServoResult):
     not pay for them."""
 
     _error = None  # class defaults: set on the instance only when computed or assigned
-    _value = None
+    _value: np.ndarray | None = None
     _source: tuple  # (Points, cMo rows, s*): s and e1 are recomputed on demand
     _e2: float  # ‖e1‖²
     rank = 6

@@ -21,6 +21,7 @@ target moves).  One module per shot in this package; a new shot subclasses
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -136,7 +137,7 @@ class CameraTask:
         self.report.error = error
 
 
-def _pixels(cam: Camera, s: np.ndarray) -> list:
+def _pixels(cam: Camera, s: np.ndarray | Sequence[float]) -> list:
     """Normalised image coordinates (x, y, x, y, ...) -> pixel [[u, v], ...]."""
     f = cam.focal_px
     pts = np.asarray(s, dtype=float).reshape(-1, 2)
@@ -188,7 +189,7 @@ class FeatureServo(CameraTask):
         self.duration = duration
         self.margin = margin
         self.hold = float(hold)
-        self._converged_at = None
+        self._converged_at: float | None = None
         self.t0 = None
         self.aiming = aim_fn is not None
         self.servo: Servo | None = None

@@ -256,13 +256,6 @@ class ShotTask(CameraTask):
             cam.pose = pose
             self._placed = True
 
-    def desired_eye(self) -> np.ndarray:
-        """c*: the camera position at the shot's angle and side, at the current distance
-        (the primary task sets the distance)."""
-        top, bot = self.points(None)
-        mid = 0.5 * (top + bot)
-        return mid, self.azimuth, self.elevation
-
     def _gait_mid(self, t: float, top: tuple, bot: tuple, walking: bool, R, t_cw,
                   dt: float = 0.0) -> tuple[tuple, tuple]:
         """The two points of a walker as the servo frames them, in the camera's current

@@ -26,7 +26,7 @@ class VisualPart:
 
     name: str
     mesh_path: str
-    mesh_scale: tuple[float, float, float]
+    mesh_scale: tuple[float, ...]
 
 
 class BodyPlacements:
