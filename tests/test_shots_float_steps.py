@@ -47,3 +47,19 @@ def test_rotate_toward_is_its_numpy_form_bit_for_bit():
         a = _rotate_toward_numpy(wMc, target, w_max, 0.04)
         b = rotate_toward(wMc, target, w_max, 0.04)
         assert a[0].tobytes() == b[0].tobytes() and a[1] == b[1], k
+
+
+def test_framing_twist_of_a_rank_deficient_matrix_is_finite_and_solves_the_task():
+    """Two equal rows (the two framed points at one row: L of rank 2): the framing
+    servo's twist comes from servo.linalg's pseudo-inverse -- finite, and it drives the
+    error of the rows L can move (L T = -gain e1 on the range of L), no NaN."""
+    import numpy as np
+
+    from director.shots.shot import _framing_twist
+
+    r = (0.0, -1.2, 0.3, 0.1, 0.0)
+    L = ((-1.5, 0.0, 0.2, 0.0, 0.4), r, r)
+    e1 = (0.02, 0.05, 0.05)
+    T = np.array(_framing_twist(L, e1, (0.0, 0.0, 0.0), (0.1, 0.0, 0.0), 0.8, 0.5))
+    assert np.all(np.isfinite(T))
+    np.testing.assert_allclose(np.array(L) @ T, -0.8 * np.array(e1), atol=1e-12)

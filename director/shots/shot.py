@@ -64,6 +64,7 @@ import numpy as np
 from director import framing as F
 from director.shots.base import DONE, IMPOSSIBLE, RUNNING, CameraTask
 from servo import se3_float as V
+from servo.linalg import null_projector, pinv
 
 #: actor -> {(task class, top point, bottom point): the offsets ShotTask._gait_mid keeps}
 _GAIT_HISTORY: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -597,7 +598,7 @@ def _framing_twist(L, e1, ds, e2, gain: float, orbit_gain: float) -> list:
     (I - L+ L) (e2, 0, 0)`` (thesis eq 2.13), L the 3 x 5 matrix of rows ``L``.  L+ =
     ``L^T G^-1`` with ``G = L L^T`` (the Moore-Penrose inverse of a full-row-rank
     matrix) by a Cholesky factorisation of G; when a pivot is below 1e-6 of the
-    largest (L nearly rank-deficient) numpy's SVD pseudo-inverse decides."""
+    largest (L nearly rank-deficient) :func:`servo.linalg.pinv` (its rank threshold) decides."""
     r0, r1, r2 = L
     g00, g01, g02 = _dot5(r0, r0), _dot5(r0, r1), _dot5(r0, r2)
     g11, g12, g22 = _dot5(r1, r1), _dot5(r1, r2), _dot5(r2, r2)
@@ -614,9 +615,11 @@ def _framing_twist(L, e1, ds, e2, gain: float, orbit_gain: float) -> list:
         d2 = g22 - c20 * c20 - c21 * c21
         ok = d2 > 1e-12 * max(g00, g11)
     if not ok:
+        # (a degenerate view: servo.linalg's pseudo-inverse, its one rank threshold, and
+        # the null-space projector of eq 2.12)
         Lm = np.array(L)
-        Lp = np.linalg.pinv(Lm)
-        P = np.eye(5) - Lp @ Lm
+        Lp, _rank = pinv(Lm)
+        P = null_projector(Lp, Lm)
         T5 = (-gain * Lp @ np.array(e1) - Lp @ np.array(ds)
               - orbit_gain * P @ np.concatenate([np.array(e2), np.zeros(2)]))
         return T5.tolist()
