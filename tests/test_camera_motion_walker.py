@@ -13,12 +13,11 @@ import shutil
 import numpy as np
 import pytest
 from helpers import ROOT
-from test_film_shots import live_walking_frames, measure
+from test_film_shots import live_walking_frames, worst_line_errors
 
 from director import framing as F
 from director.engine import Engine
 from director.recording import Recording
-from director.replay import Replay
 from director.report import analyse
 from director.story import load_story
 
@@ -106,18 +105,7 @@ def test_a_brisk_walker_is_held_live_and_eased(tmp_path):
     Engine(_story(tmp_path, 1.2, film + STROLL, 40.0), bodies=False).run(out)
     rec = Recording.open(out / "recording")
     frames, done_at = live_walking_frames(rec, "ben")
-    rp = Replay(out)
-    worst: dict[str, float] = {}
-    try:
-        for k, cam, size in frames:
-            top, bot = measure(rp, k, cam, "ben", size)
-            s = F.SIZES[size]
-            err = max(abs(top - s.top_line), abs(bot - s.bottom_line))
-            assert err <= 0.03, (size, round(rec.times[k], 2), top,
-                                                       bot)
-            worst[size] = max(worst.get(size, 0.0), err)
-    finally:
-        rp.world.close()
+    worst = worst_line_errors(out, rec, frames, "ben")
     assert set(worst) == set(sizes), worst
     assert [size for _c, size, *_ in done_at.values()] == sizes
     assert all(v > 1.0 for *_, v in done_at.values())

@@ -185,6 +185,24 @@ def live_walking_frames(rec: Recording, subject: str, every: int = 3):
 
 
 
+def worst_line_errors(run, rec, frames, subject: str) -> dict[str, float]:
+    """Per size, the worst line error (fraction of the frame height) of ``frames``
+    ((tick, camera, size) of the run ``run``), measured on real item-buffer renders;
+    every frame's within 3 %, or the assertion names it."""
+    rp = Replay(run)
+    worst: dict[str, float] = {}
+    try:
+        for k, cam, size in frames:
+            top, bot = measure(rp, k, cam, subject, size)
+            s = F.SIZES[size]
+            err = max(abs(top - s.top_line), abs(bot - s.bottom_line))
+            assert err <= 0.03, (cam, size, round(rec.times[k], 2), top, bot)
+            worst[size] = max(worst.get(size, 0.0), err)
+    finally:
+        rp.world.close()
+    return worst
+
+
 def test_a_live_eased_shot_holds_a_walker_on_its_lines(gallery):
     """The walker of the gallery film, 0.7 m/s, filmed live (the viewer sees it) by
     eased cameras -- each size servoed on the live camera from the one before, or
@@ -194,17 +212,7 @@ def test_a_live_eased_shot_holds_a_walker_on_its_lines(gallery):
     phase, director.shots.shot.ShotTask.bob_row)."""
     rec = Recording.open(gallery / "recording")
     frames, done_at = live_walking_frames(rec, "ben")
-    rp = Replay(gallery)
-    worst: dict[str, float] = {}
-    try:
-        for k, cam, size in frames:
-            top, bot = measure(rp, k, cam, "ben", size)
-            s = F.SIZES[size]
-            err = max(abs(top - s.top_line), abs(bot - s.bottom_line))
-            assert err <= 0.03, (cam, size, round(rec.times[k], 2), top, bot)
-            worst[size] = max(worst.get(size, 0.0), err)
-    finally:
-        rp.world.close()
+    worst = worst_line_errors(gallery, rec, frames, "ben")
     # every size, live while he walks, done while he walks (the extreme close-up's top
     # point, as the standing one's, is read at the frame's top row: the hair reaches it)
     assert set(worst) == set(F.SIZE_ORDER), worst
