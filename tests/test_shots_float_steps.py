@@ -55,11 +55,11 @@ def test_framing_twist_of_a_rank_deficient_matrix_is_finite_and_solves_the_task(
     error of the rows L can move (L T = -gain e1 on the range of L), no NaN."""
     import numpy as np
 
-    from director.shots.shot import _framing_twist
+    from director.shots.shot import framing_twist
 
     r = (0.0, -1.2, 0.3, 0.1, 0.0)
     L = ((-1.5, 0.0, 0.2, 0.0, 0.4), r, r)
     e1 = (0.02, 0.05, 0.05)
-    T = np.array(_framing_twist(L, e1, (0.0, 0.0, 0.0), (0.1, 0.0, 0.0), 0.8, 0.5))
+    T = np.array(framing_twist(L, e1, (0.0, 0.0, 0.0), (0.1, 0.0, 0.0), 0.8, 0.5))
     assert np.all(np.isfinite(T))
     np.testing.assert_allclose(np.array(L) @ T, -0.8 * np.array(e1), atol=1e-12)

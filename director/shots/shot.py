@@ -538,7 +538,7 @@ class ShotTask(CameraTask):
             vo = V.tmul(R, v_subj)
             k2 = self.orbit_gain
             e2 = (e2[0] - vo[0] / k2, e2[1] - vo[1] / k2, e2[2] - vo[2] / k2)
-        T5 = _framing_twist(L, e1, ds, e2, self.gain, self.orbit_gain)
+        T5 = framing_twist(L, e1, ds, e2, self.gain, self.orbit_gain)
         T_ibvs = T5 + [0.0]
         # far from the framing: move and turn together toward the look-from pose c*,
         # the subject kept framed from wherever the camera is (thesis Annex A), the
@@ -593,7 +593,7 @@ class ShotTask(CameraTask):
         return pose
 
 
-def _framing_twist(L, e1, ds, e2, gain: float, orbit_gain: float) -> list:
+def framing_twist(L, e1, ds, e2, gain: float, orbit_gain: float) -> list:
     """The 5-DoF twist of the framing servo: ``T5 = -gain L+ e1 - L+ ds - orbit_gain
     (I - L+ L) (e2, 0, 0)`` (thesis eq 2.13), L the 3 x 5 matrix of rows ``L``.  L+ =
     ``L^T G^-1`` with ``G = L L^T`` (the Moore-Penrose inverse of a full-row-rank
@@ -824,4 +824,4 @@ class GroupShot(TwoShot):
         self._fit_width(cam, along + 0.5 * across + 0.3)
 
 
-__all__ = ["GroupShot", "ShotTask", "TwoShot", "outermost_pair", "thirds_x"]
+__all__ = ["GroupShot", "ShotTask", "TwoShot", "framing_twist", "outermost_pair", "thirds_x"]
