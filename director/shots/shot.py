@@ -307,14 +307,19 @@ class ShotTask(CameraTask):
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
         tx, ty, tz = t_cw
         for k, p in ((1, top), (2, bot)):
-            xs, ys = [], []
+            ys = []
+            x_lo, x_hi = math.inf, -math.inf  # (the columns' extremes: all they give)
             for h in hist:
                 o = h[k]
                 v0, v1, v2 = f0 + o[0], f1 + o[1], f2 + o[2]
                 qz = (r02 * v0 + r12 * v1 + r22 * v2) + tz
                 if qz < 0.05:
                     return top, bot
-                xs.append(((r00 * v0 + r10 * v1 + r20 * v2) + tx) / qz)
+                x = ((r00 * v0 + r10 * v1 + r20 * v2) + tx) / qz
+                if x < x_lo:
+                    x_lo = x
+                if x > x_hi:
+                    x_hi = x
                 ys.append(((r01 * v0 + r11 * v1 + r21 * v2) + ty) / qz)
             pc = V.add(V.tmul(R, p), t_cw)
             if pc[2] < 0.05:
@@ -322,7 +327,7 @@ class ShotTask(CameraTask):
             fit = self.bob_row(thetas, hist, ys, pc[2], dt)
             y, ydot = fit if fit is not None else (0.5 * (min(ys) + max(ys)), 0.0)
             # (camera frame: the same depth, the framed column and row)
-            dx = 0.5 * (min(xs) + max(xs)) * pc[2] - pc[0]
+            dx = 0.5 * (x_lo + x_hi) * pc[2] - pc[0]
             dy = y * pc[2] - pc[1]
             out.append((p[0] + R[0][0] * dx + R[0][1] * dy, p[1] + R[1][0] * dx + R[1][1] * dy,
                         p[2] + R[2][0] * dx + R[2][1] * dy))
