@@ -134,7 +134,7 @@ def eased_pose(old: np.ndarray, want: np.ndarray, prev_world: np.ndarray, dt: fl
                angular_accel_deg: float = DEFAULT_ANGULAR_ACCEL, goal: bool = False):
     """The pose the camera reaches when it wants ``want``: the world twist that would
     take it there, rate-limited from ``prev_world`` (:func:`ease_twist`).  Returns
-    (pose, world twist).  (In floats: :mod:`director.vec3`.)
+    (pose, world twist).  (In floats: :mod:`servo.se3_float`.)
 
     ``goal``: ``want`` is where the camera must come to rest (a look-at placement given
     to the live camera: a pan to a new subject), not the next step of a servo; the

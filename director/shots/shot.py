@@ -432,7 +432,7 @@ class ShotTask(CameraTask):
 
     def step(self, cam, world, t, dt):
         """One servo step (module docstring), in float arithmetic on the 3-vectors
-        (:mod:`director.vec3`): the image points' rows of eq 2.6, L+ of the 3 x 5
+        (:mod:`servo.se3_float`): the image points' rows of eq 2.6, L+ of the 3 x 5
         framing matrix as ``L^T (L L^T)^-1`` (full row rank; the SVD otherwise)."""
         if (not getattr(self, "_placed", True) and not self.live()
                 and self.report.status != DONE):
