@@ -59,7 +59,8 @@ from director.shot_quality import GOOD_VISIBLE, ShotQuality
 from director.shots.base import RUNNING
 from director.shots.blend import Blend, Cut
 from director.shots.placement import Placement
-from director.shots.shot import ShotTask, TwoShot
+from director.shots.shot import ShotTask
+from director.shots.two_shot import TwoShot
 from director.story import LIBRARY_DIR, Story, StoryError
 from director.story_params import ParamError, resolve, specs
 from director.world import SceneObject, World

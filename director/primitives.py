@@ -43,7 +43,8 @@ from director.lights import LightTask
 from director.motion import ObjectMotion, Travel
 from director.perception.keys import look_point
 from director.shots.blend import Blend, Cut
-from director.shots.shot import GroupShot, ShotTask, TwoShot, outermost_pair
+from director.shots.shot import ShotTask
+from director.shots.two_shot import GroupShot, TwoShot, outermost_pair
 from hpts.host import RUNNING, STOPPED, CallContext, TaskHandle
 
 if TYPE_CHECKING:  # type hints only: the bridge imports this module
@@ -851,7 +852,7 @@ def light_target(b: Bridge, ctx: CallContext, light, target, criterion="intensit
 
 
 # --------------------------------------------------------------------------- film grammar
-# (thesis §5.2.1; sizes in director/framing.py, tasks in director/shots/shot.py)
+# (thesis §5.2.1; sizes in director/framing.py, tasks in director/shots/shot.py and two_shot.py)
 
 
 def _choice(value, choices, what: str):

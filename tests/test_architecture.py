@@ -274,7 +274,10 @@ def director_layers() -> list[set[str]]:
     section = text.split("## The director room: layers (no cycle)", 1)[1]
     block = section.split("```\n", 2)[1]
     graph = import_graph("director")
-    shots = {m for m in graph if m.startswith("director.shots.") and m != "director.shots.base"}
+    named = {"director." + n.replace("/", ".") for line in block.splitlines()
+             for n in line.partition("|")[0].split() if n != "shots/*"}
+    # `shots/*`: every shot module not named on a line of its own
+    shots = {m for m in graph if m.startswith("director.shots.") and m not in named}
     layers = []
     for line in block.splitlines():
         names, _, _desc = line.partition("|")
