@@ -383,6 +383,20 @@ class Arbitration:
                 self._explain.append((parts, comp, choice, exact))
         self._wanted_next = new_wanted
 
+    def _waiting_wants(self, wanted) -> dict[str, float]:
+        """``wanted`` with the resources a waiting launch needs (its initial
+        configuration uses them, another machine holds them) at the launch's priority:
+        the holder's ``wanted(r)`` is true for it as for a go option refused (a default
+        coverage holding the viewpoint gives it to a behaviour launched later)."""
+        out = dict(wanted)
+        holders = self.holders
+        for inst in self._waiting:
+            p = self._priority(inst)
+            for r in _cfg_uses(inst.cm.top.initial.init_cfg):
+                if holders.get(r) not in (None, inst):
+                    out[r] = max(out.get(r, -math.inf), p)
+        return out
+
     def _takers(self, parts, comp, choice, i, released) -> list[tuple[str, float, frozenset]]:
         """Who takes what of ``released``: (machine, its weight, the resources it takes)."""
         out = []

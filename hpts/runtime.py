@@ -70,8 +70,9 @@ Further conventions, written once here:
   keeps its state and resources but neither proposes nor runs during actions;
 * a machine launched into an initial configuration whose resources another
   machine holds waits, not yet entered (``h.state`` is none; trace record
-  ``{"waiting": name, "for": [...]}``), and enters at the end of the first tick
-  they are free;
+  ``{"waiting": name, "for": [...]}``), makes them wanted by their holder
+  (``wanted(r)``, at the launch's priority, as a refused transition does), and
+  enters at the end of the first tick they are free;
 * the cyclic garbage collector is paused during a tick (``pause_gc=True``) once
   there are :data:`GC_PAUSE_MIN` machines: the objects a tick throws away are
   acyclic and freed by reference counting, and a full collection over 10 000
@@ -349,6 +350,8 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
             else:
                 moves = self._schedule(t, props)
             self._wanted = self._wanted_next
+            if self._waiting:  # a launch waiting for a held resource wants it too
+                self._wanted = self._waiting_wants(self._wanted)
             if moves:
                 mv = moves[0]
                 if len(moves) == 1 and mv.forced is None and mv.tr.target is not None and \

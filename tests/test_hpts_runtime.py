@@ -806,6 +806,45 @@ def test_a_launch_waits_for_the_resources_of_its_initial_state() -> None:
     assert w == {"t": 0.0, "waiting": "Later#2", "for": ["R"]}
 
 
+
+WAIT_FOR_COVER = """
+machine Cover
+    resources R
+    priority 0.5
+    initial state Idle
+        -> Hold when free(R)
+    state Hold uses R
+        -> Idle when wanted(R)
+
+machine Later(p: number)
+    resources R
+    priority p
+    initial state Use uses R
+"""
+
+
+def test_a_waiting_launch_makes_its_resources_wanted_by_their_holder() -> None:
+    """A launch waiting for a held resource wants it: the holder's ``wanted(R)`` turns
+    true (as for a refused transition), so a low-priority default (the director's
+    coverage holding the viewpoint) gives it up and the later machine enters -- at its
+    priority only: a weaker launch does not make it wanted."""
+    rt, h, _, _mem = make(WAIT_FOR_COVER, "Cover")
+    rt.run(0.2)
+    assert h.state == "Hold"
+    strong = rt.launch("Later", {"p": 2.0})
+    rt.run(0.3)
+    assert strong.state == "Use" and rt.holders["R"].name == strong.name
+    assert h.state == "Idle"
+
+
+def test_a_weaker_waiting_launch_does_not_make_the_resource_wanted() -> None:
+    rt, h, _, _mem = make(WAIT_FOR_COVER, "Cover")
+    rt.run(0.2)
+    weak = rt.launch("Later", {"p": 0.1})
+    rt.run(0.5)
+    assert weak.state is None and h.state == "Hold"  # 0.1 < 0.5: not wanted
+
+
 EVENT_GUARD = """
 events call
 machine Callee
