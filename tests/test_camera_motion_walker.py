@@ -32,7 +32,7 @@ def _story(tmp_path, speed: float, behaviours: str, duration: float):
     shutil.copy(ROOT / "stories/shots/behaviours/gallery.hpts", folder / "behaviours")
     src = (ROOT / "stories/shots/story.yaml").read_text(encoding="utf-8")
     head = src[:src.index("cameras:\n")].replace(
-        "end_on: fin", "end_on: fin, max_shot: 60, coverage: false")
+        "end_on: fin", "end_on: fin, max_shot: 60")
     head = head.replace("size: [50, 50]", "size: [90, 90]")
     head = head.replace("duration: 86.0", f"duration: {duration}")
     (folder / "story.yaml").write_text(
