@@ -746,14 +746,14 @@ class Engine:
             for _ in range(self.n_ticks):
                 rec = self.step()
                 if writer is not None:
-                    chunks = writer._chunks
+                    chunks = writer.chunks
                     if self.phases is not None:
                         tw = self.phase_clock()
                         writer.append(rec)
                         self.phases["recording"] += self.phase_clock() - tw
                     else:
                         writer.append(rec)
-                    if writer._chunks != chunks:  # a chunk is on disk: the trace too
+                    if writer.chunks != chunks:  # a chunk is written: the trace too
                         trace.flush()
                 if bar is not None:
                     bar.update(1)

@@ -53,7 +53,13 @@ forged time cannot make a replay last 10^9 s).  Chunks are written whole to
 an fsync, every ``chunk_ticks`` ticks (default 250 = 10 s at 25 Hz): a run
 killed midway leaves a recording readable up to its last complete chunk
 (``footer.json`` missing -> :attr:`Recording.complete` is False); a write error (a
-full disk) removes the ``.partial`` file and names the path.  Each chunk reads on its
+full disk) removes the ``.partial`` file and names the path.  A chunk is written in a
+background thread while the next one fills (``RecordingWriter(background=True)``, the
+default: the fsync waits on the disk, not on the simulation), one chunk at a time and
+in order; :meth:`RecordingWriter.flush` and :meth:`~RecordingWriter.close` return when
+every chunk is on disk, and a write error of the background chunk is raised by the
+next ``append`` that ends a chunk, ``flush`` or ``close`` (the same error, naming the
+path).  Each chunk reads on its
 own (its first tick holds every part).  Reading checks everything
 (:meth:`Recording.open`): a damaged chunk ends the readable part, damaged
 per-tick metadata is a :class:`RecordingError`, never a ``KeyError``.  Floats are
@@ -76,6 +82,7 @@ import json
 import math
 import os
 import re
+import threading
 import zipfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -465,6 +472,27 @@ class _MetaDelta:
 _NAME_PARTS = ("machines", "behaviours", "resources")
 
 
+def _write_chunk(path: Path, n: int, lay, ticks: list, times: list, poses: np.ndarray,
+                 meta_json: list, meta_bits: list, task_nums: list, task_at: list,
+                 values: np.ndarray, channels: list) -> None:
+    """Write one chunk (``n`` ticks of :class:`RecordingWriter`'s buffers) to ``path``
+    (:func:`write_atomic`)."""
+    arrays: dict[str, Any] = {  # arrays (Any: np.savez types **kwds as its options)
+        "tick": np.array(ticks, dtype=np.int64),
+        "time": np.array(times, dtype=np.float64),
+        "poses": poses[:n],
+        "meta": np.array(meta_json),
+        "meta_parts": np.array(meta_bits, dtype=np.uint8),
+        "task_numbers": np.array(task_nums, dtype=np.float64),
+        "task_at": np.array(task_at, dtype=np.int64),
+        "layout": np.array(_dumps(lay)),
+    }
+    for key, chans in channels:
+        for i, (_name, _size, o0, o1) in enumerate(chans):
+            arrays[f"{key}_{i}"] = np.ascontiguousarray(values[:n, o0:o1])
+    write_atomic(path, lambda f: np.savez(f, **arrays))
+
+
 class RecordingWriter:
     """Writes ticks to a recording folder in chunks (see the module docstring).
 
@@ -472,7 +500,7 @@ class RecordingWriter:
     """
 
     def __init__(self, folder: str | Path, dt: float, meta: Mapping[str, Any] | None = None,
-                 chunk_ticks: int = 250):
+                 chunk_ticks: int = 250, background: bool = True):
         if not (math.isfinite(dt) and dt > 0):
             raise RecordingError(f"dt must be a positive number of seconds, got {dt}")
         if chunk_ticks < 1:
@@ -507,6 +535,10 @@ class RecordingWriter:
         self._ticks = 0
         self._last_tick: int | None = None
         self.closed = False
+        #: write each chunk in a background thread (module docstring)
+        self.background = bool(background)
+        self._writing: threading.Thread | None = None  # the chunk being written
+        self._write_error: BaseException | None = None  # ... the error it raised
 
     def _layout_of(self, t: Tick) -> dict[str, Any]:
         return {"poses": list(t.poses),
@@ -573,7 +605,7 @@ class RecordingWriter:
         self._times.append(t.time)
         self._last_tick = t.tick
         if len(self._buf) >= self.chunk_ticks:
-            self.flush()
+            self._end_chunk()
 
     def _copy_channels(self, t: Tick, row: np.ndarray, vrow: np.ndarray) -> None:
         """Copy a tick's poses into ``row`` and its joints, eyelids, signals into
@@ -641,31 +673,57 @@ class RecordingWriter:
         return (tuple(t.joints) == keys["joints"] and tuple(t.eyelids) == keys["eyelids"]
                 and tuple(t.signals) == keys["signals"])
 
+    @property
+    def chunks(self) -> int:
+        """The number of chunks written or being written."""
+        return self._chunks
+
     def flush(self) -> None:
-        """Write the buffered ticks as the next chunk (nothing if empty)."""
+        """Write the buffered ticks as the next chunk (nothing if empty); return when
+        every chunk is on disk (a background chunk's write error is raised here)."""
+        self._end_chunk()
+        self._wait()
+
+    def _end_chunk(self) -> None:
+        """Hand the buffered ticks to the chunk writer (the background thread, or this
+        one) and start the next chunk in fresh arrays (the thread owns the old ones)."""
         if not self._buf:
             return
+        self._wait()  # the previous chunk first: in order, one chunk in flight (its error
+        # raised here keeps these ticks buffered)
         n, lay = len(self._buf), self._layout
-        arrays: dict[str, Any] = {  # arrays (Any: np.savez types **kwds as its options)
-            "tick": np.array(self._buf, dtype=np.int64),
-            "time": np.array(self._times, dtype=np.float64),
-            "poses": self._poses[:n],
-            "meta": np.array(self._meta_json),
-            "meta_parts": np.array(self._meta_bits, dtype=np.uint8),
-            "task_numbers": np.array(self._task_nums, dtype=np.float64),
-            "task_at": np.array(self._task_at, dtype=np.int64),
-            "layout": np.array(_dumps(lay)),
-        }
-        for key, chans in self._channels:
-            for i, (_name, _size, o0, o1) in enumerate(chans):
-                arrays[f"{key}_{i}"] = np.ascontiguousarray(self._values[:n, o0:o1])
-        path = self.folder / f"chunk_{self._chunks:06d}.npz"
-        write_atomic(path, lambda f: np.savez(f, **arrays))
+        job = (self.folder / f"chunk_{self._chunks:06d}.npz", n, lay, self._buf, self._times,
+               self._poses, self._meta_json, self._meta_bits, self._task_nums, self._task_at,
+               self._values, self._channels)
         self._chunks += 1
         self._ticks += n
         self._buf, self._times, self._meta_json = [], [], []
         self._meta_bits, self._task_nums, self._task_at = [], [], []
         self._meta.fresh = True  # a chunk's first tick holds every part
+        self._poses = np.empty_like(self._poses)
+        self._poses_flat = self._poses.reshape(self._poses.shape[0], -1)
+        self._values = np.empty_like(self._values)
+        if self.background:
+            self._writing = threading.Thread(target=self._write_in_background, args=(job,),
+                                             name="recording-writer")
+            self._writing.start()
+        else:
+            _write_chunk(*job)
+
+    def _write_in_background(self, job: tuple) -> None:
+        try:
+            _write_chunk(*job)
+        except BaseException as exc:  # raised again by the main thread (_wait)
+            self._write_error = exc
+
+    def _wait(self) -> None:
+        """Wait for the chunk being written; raise its write error, once."""
+        if self._writing is not None:
+            self._writing.join()
+            self._writing = None
+        exc, self._write_error = self._write_error, None
+        if exc is not None:
+            raise exc
 
     def close(self) -> None:
         """Flush and write the footer (the mark of a complete recording)."""

@@ -309,3 +309,49 @@ def test_damaged_version_2_metadata_is_a_clear_error(tmp_path):
         rec = Recording.open(tmp_path / "rec")
         with pytest.raises(RecordingError, match=rf"tick 5: damaged metadata \('{part}'\)"):
             rec.meta_at(5)
+
+
+def test_chunks_written_in_the_background_are_the_same_bytes_and_in_order(tmp_path):
+    """A chunk is written by a background thread while the next fills: the files are
+    those the writing thread itself writes, and flush() returns with every chunk on
+    disk."""
+    folders = {}
+    for background in (True, False):
+        folder = folders[background] = tmp_path / f"rec_{background}"
+        rng = np.random.default_rng(4)
+        w = RecordingWriter(folder, dt=0.04, chunk_ticks=3, background=background)
+        for k in range(10):
+            w.append(make_tick(k, rng))
+        w.flush()  # 4 chunks (3 + 3 + 3 + 1), all on disk now, no footer yet
+        assert sorted(p.name for p in folder.glob("chunk_*.npz")) == [
+            f"chunk_{i:06d}.npz" for i in range(4)]
+        assert not list(folder.glob("*.partial")) and not (folder / "footer.json").exists()
+        w.close()
+    for a in sorted(folders[True].iterdir()):
+        if a.name != "header.json":
+            assert a.read_bytes() == (folders[False] / a.name).read_bytes(), a.name
+    rng = np.random.default_rng(4)
+    assert all(same(make_tick(k, rng), t) for k, t in enumerate(Recording.open(folders[True])))
+
+
+def test_a_background_chunks_write_error_is_raised_by_the_next_chunk(tmp_path, monkeypatch):
+    import director.recording as R
+
+    folder = tmp_path / "rec"
+    rng = np.random.default_rng(5)
+    w = RecordingWriter(folder, dt=0.04, chunk_ticks=2)
+    real = R.write_atomic
+
+    def full_disk(path, write, sync=True):
+        if path.name == "chunk_000000.npz":
+            raise OSError(28, "No space left on device", str(path))
+        real(path, write, sync)
+
+    monkeypatch.setattr(R, "write_atomic", full_disk)
+    w.append(make_tick(0, rng))
+    w.append(make_tick(1, rng))  # chunk 0 handed to the thread: it fails there
+    w.append(make_tick(2, rng))
+    with pytest.raises(OSError, match="No space left") as e:
+        w.append(make_tick(3, rng))  # the next chunk waits for chunk 0: its error
+    assert "chunk_000000.npz" in str(e.value)
+    assert not (folder / "footer.json").exists()
