@@ -247,30 +247,41 @@ class Anthropometry:
                 if any(a[1] != b[0] for a, b in zip(r, r[1:])):
                     raise AssertionError(f"the parts of {name} are not consecutive")
                 self._slices[name] = (r[0][0], r[-1][1])
-        # each point's own parts, for placing them alone (:meth:`_group`): its rows of
-        # vertices then normals, its parts' indices, the product's take and part rows
-        self._group_data: dict[str, tuple] = {}
-        for name, (a, b) in self._slices.items():
-            idx = sorted({int(i) for i in part[a:b]})
-            sub = part[a:b] - idx[0]
-            vn = np.concatenate([self._vn[a:b], self._vn[n + a:n + b]])
-            two = np.concatenate([sub, sub])
-            m, kg = b - a, len(idx)
-            take = (np.arange(2 * m)[:, None] * (3 * kg) + 3 * two[:, None]
-                    + np.arange(3)[None, :]).reshape(-1)
-            # the rows of each part (consecutive): its translation is added to a slice
-            runs = tuple((int(s0), int(s0 + c), int(sub[s0]))
-                         for s0, c in zip(*np.unique(sub, return_index=True,
-                                                     return_counts=True)[1:]))
-            if list(idx) != list(range(idx[0], idx[-1] + 1)):
-                raise AssertionError(f"the parts of {name} are not consecutive")
-            self._group_data[name] = (vn, (idx[0], idx[-1] + 1), take, runs)
+        # the search in the parts' own frames (:meth:`_search`): each part's vertices
+        # (v, 1) then its normals (n, -n.v) -- n.v in the part's frame --, homogeneous,
+        # a (k, 2m, 4) stack (m the largest part's count; a smaller part padded with
+        # copies of its first vertex, which come after it: never the first of equals),
+        # multiplied by each part's four columns at once (camera y, z of a vertex; the
+        # facing of its normal; a vertex's world height)
+        counts = [len(self.verts[p]) for p in self._order]
+        m = max(counts)
+        X = np.empty((k, 2 * m, 4))
+        pad_to_v = np.empty(k * m, dtype=np.intp)
+        for j, p in enumerate(self._order):
+            r0, r1 = self._rows[p]
+            rows = np.concatenate([np.arange(r0, r1), np.full(m - (r1 - r0), r0)])
+            v, nrm = self._vn[:n][rows], self._vn[n:][rows]
+            X[j, :m, :3], X[j, :m, 3] = v, 1.0
+            X[j, m:, :3], X[j, m:, 3] = nrm, -np.einsum("ij,ij->i", nrm, v)
+            pad_to_v[j * m:(j + 1) * m] = rows
+        X.flags.writeable = False
+        self._vh, self._m, self._pad_to_v = X, m, pad_to_v
+        self._v0 = self._vn[:n]
+        #: each top / bottom point's parts in the stack: (first, last + 1, top?)
+        self._spans: dict[str, tuple[int, int, bool]] = {}
+        for name, (parts, which) in POINTS.items():
+            if parts and which != "notch":
+                js = [self._order.index(p) for p in parts]
+                self._spans[name] = (js[0], js[-1] + 1, which == "top")
+        # each point's ratio where none is found: +inf for a top point, -inf for a bottom
+        self._fars = np.full((k, m), math.nan)
+        for a, b, top in self._spans.values():
+            self._fars[a:b] = math.inf if top else -math.inf
+        self._fars.flags.writeable = False
         #: the (joint, placement) of every part placed by :meth:`_frames`, in order
         self._frame_parts = [self._placement[p] for p in self._order + [self._notch_part]]
         self._part_poses = PartPlacements(self.model, self._frame_parts)
         self._parts_cache: dict[tuple, dict] = {}
-        self._ratio: dict[int, np.ndarray] = {}  # scratch rows of points()' y / z
-        self._fars: dict[tuple, np.ndarray] = {}  # the rows :meth:`_search_all` starts from
 
     def _frames(self, agent: Posed, q: np.ndarray | None = None) -> dict:
         """This configuration's entry (kept for the last few configurations, keyed on
@@ -278,9 +289,9 @@ class Anthropometry:
         for the same tick's): the world rotations ``R`` (k, 3, 3) and positions ``t``
         (k, 3) of the parts a point uses (``oMi[parent] * placement``, Pinocchio's own
         ``updateGeometryPlacements`` product), the collar's (the neck's notch placed
-        from it on demand, :meth:`_notch`); the vertices are
-        placed on demand, a point's parts only (:meth:`_group`) or all of them
-        (:meth:`_placed`), and kept in the entry with results derived from them."""
+        from it on demand, :meth:`_notch`); results derived from them are kept in the
+        entry (the points' search never places a vertex in the world: :meth:`_search`;
+        the parts' world vertices are placed on demand, :meth:`_placed`)."""
         q = agent.q if q is None else q
         key = (np.asarray(q, dtype=float).tobytes(), float(agent.ground))
         hit = self._parts_cache.get(key)
@@ -332,44 +343,6 @@ class Anthropometry:
             got = entry["all"] = (V, N, nv)
         return got
 
-    def _group(self, entry: dict, name: str) -> tuple:
-        """(V, N, n.v) of the vertices of point ``name``'s parts (the skull: the head;
-        the soles: both feet), placed alone, or its rows of :meth:`_all` when every part
-        is placed already (:meth:`_search_all`, :meth:`part_world`): the same bits, as a
-        row of these products (3 columns of vertices times 3 or 3k of rotations) does
-        not depend on how many rows the product has, nor on where the row stands in it
-        -- 2 rows or more (numpy 2 on scipy-openblas 0.3.31, Haswell kernels; a single
-        row is numpy's matrix-vector path and gets other bits).
-        ``tests/test_framing_rows.py`` checks it on random products of these shapes
-        (2 to 1 070 rows), and that a configuration's points do not depend on which
-        placement ran first."""
-        g = entry.get(name)
-        if g is not None:
-            return g
-        a, b = self._slices[name]
-        every = entry.get("all")
-        if every is not None:  # every part placed already: this point's rows of it
-            g = entry[name] = (every[0][a:b], every[1][a:b], every[2][a:b])
-            return g
-        vn, (i0, i1), take, runs = self._group_data[name]
-        m = b - a
-        if i1 - i0 == 1:
-            W = vn @ entry["R"][i0].T
-        else:
-            R = entry["R"][i0:i1]
-            W = (vn @ R.transpose(2, 0, 1).reshape(3, -1)).reshape(-1)[take]
-            W = W.reshape(2 * m, 3)
-        V, N = W[:m], W[m:]
-        t = entry["t"]
-        for r0, r1, k in runs:  # each part's rows moved by its own translation
-            V[r0:r1] += t[i0 + k]
-        nv = np.einsum("ij,ij->i", N, V)
-        for arr in (V, N, nv):
-            arr.flags.writeable = False
-        g = (V, N, nv)
-        entry[name] = g
-        return g
-
     def part_world(self, agent: Posed, q: np.ndarray | None = None
                    ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """World vertices and normals (n, 3) of every part used by a point, at
@@ -395,119 +368,103 @@ class Anthropometry:
         silhouette extremes seen by that camera among the vertices facing it (a vertex
         on the far side of a part is hidden by the part itself, or by the head for the
         collar's back: ``n.v < n.c``, c the camera's centre); without, the extremes
-        along the world's up axis.  Only the parts of the points asked for are placed
-        and searched -- with a camera and two or more such points (the skull and the
-        soles), every part, in one product and one pass (:meth:`_search_all`)."""
+        along the world's up axis.  Every top / bottom point is searched at once, in
+        the parts' own frames (:meth:`_search`); a point's position does not depend on
+        which other points are asked with it."""
         entry = self._frames(agent, q)
         out = {}
-        cam = None
         names = POINTS if names is None else names
         found = None
-        if cMw is not None:
-            searched = [nm for nm in names if nm in self._slices]
-            if len(searched) > 1:  # the parts of several points: one search of them all
-                found = self._search_all(entry, cMw, searched)
         for name in names:
             which = POINTS[name][1]
-            if found is not None and name in found:
-                out[name] = found[name]
-                continue
             if which == "centre":
                 out[name] = agent.head()
-                continue
-            if which == "notch":
+            elif which == "notch":
                 out[name] = self._notch(entry).copy()
-                continue
-            V, N, nv = self._group(entry, name)
-            if cMw is None:  # the world extreme: the same for every camera this tick
-                hit = entry.get(("up", name))
-                if hit is None:
-                    key = V[:, 2]
-                    i = int(key.argmax()) if which == "top" else int(key.argmin())
-                    hit = entry[("up", name)] = V[i]
-                out[name] = hit.copy()
-                continue
-            if cam is None:  # the camera's centre, its y and z rows
-                cam = (-cMw[:3, :3].T @ cMw[:3, 3], cMw[1:3, :3].T, cMw[1:3, 3])
-            c, A, b = cam
-            top = which == "top"
-            keep = nv < N @ c  # facing the camera
-            yz = V @ A + b  # camera y, z
-            y, z = yz[:, 0], yz[:, 1]
-            front = z > 1e-6
-            # the extreme of y = y_c / z_c (the minimum for a top point, the maximum for
-            # a bottom one; the first of equals) among the vertices facing the camera in
-            # front of it; the others' ratio stands at -+inf (never the extreme)
-            far = math.inf if top else -math.inf
-            r = self._ratio.get(len(z))  # (a scratch row, filled anew: never returned)
-            if r is None:
-                r = self._ratio[len(z)] = np.empty(len(z))
-            r.fill(far)
-            np.divide(y, z, out=r, where=keep & front)
-            i = int(r.argmin()) if top else int(r.argmax())
-            if r[i] == far:  # none found there
-                if keep.any():  # none in front: the extreme along up of those facing
-                    rows = np.flatnonzero(keep)
-                    key = V[:, 2][rows]
-                    i = int(rows[np.argmax(key) if top else np.argmin(key)])
-                else:  # no vertex faces the camera: every vertex in front of it
-                    r = np.divide(y, z, out=np.full(len(z), far), where=front)
-                    i = int(r.argmin()) if top else int(r.argmax())
-                    if not front.any():  # nothing in front: the extreme along up
-                        key = V[:, 2]
-                        i = int(np.argmax(key)) if top else int(np.argmin(key))
-            out[name] = V[i].copy()
+            else:
+                if found is None:
+                    found = (self._search(entry, cMw) if cMw is not None
+                             else self._up_extremes(entry))
+                out[name] = self._world_vertex(entry, found[name])
         return out
 
-    def _search_all(self, entry: dict, cMw: np.ndarray, names: list) -> dict:
-        """:meth:`points`' silhouette extremes seen by the camera ``cMw`` of the points
-        ``names`` (two or more of :attr:`_slices`: the skull and the soles), searched in
-        one pass over every part's vertices (:meth:`_all`: one product, one
-        facing test, one division; each point's extreme then taken in its rows) -- the
-        same vertices as each point's own search (:meth:`points`), since a row of these
-        products has the same bits whatever the product's row count (see
-        :meth:`_group`)."""
-        V, N, nv = self._all(entry)
-        # the camera's centre -R^T t, in floats (numpy's bits: a 3-vector times a
-        # transposed 3x3 is its sums of products in order, tests/test_framing_rows.py)
-        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2), _ = cMw.tolist()
-        c = np.array((-(r00 * t0 + r10 * t1 + r20 * t2), -(r01 * t0 + r11 * t1 + r21 * t2),
-                      -(r02 * t0 + r12 * t1 + r22 * t2)))
-        keep = nv < N @ c  # facing the camera
-        yz = V @ cMw[1:3, :3].T + cMw[1:3, 3]  # camera y, z
-        y, z = yz[:, 0], yz[:, 1]
+    def _world_vertex(self, entry: dict, i: int) -> np.ndarray:
+        """The world position of the stack's vertex ``i`` (:attr:`_vh`'s row i % m of
+        part i // m): its part's ``R v + t`` (a new array)."""
+        k = i // self._m
+        return entry["R"][k] @ self._v0[self._pad_to_v[i]] + entry["t"][k]
+
+    def _product(self, entry: dict, cMw: np.ndarray | None) -> np.ndarray:
+        """(k, 2m, 4): the stack :attr:`_vh` times each part's columns -- a vertex's
+        camera y, z and ``n . v - n . c_k`` of its normal (seen by ``cMw``; zeros
+        without a camera), and a vertex's world height ``R[2] . v + t[2]``.  With the
+        part's world pose (R, t) and the camera's (cRw, ctw): ``y, z`` = rows 1, 2 of
+        ``(cRw R) v + (cRw t + ctw)``; the camera's centre in the part's frame is
+        ``c_k = -(cRw R)^T (cRw t + ctw)`` (``n_w . v_w < n_w . c`` with ``n_w = R n,
+        v_w = R v + t`` is ``n . v < n . c_k``)."""
+        R, t = entry["R"], entry["t"]
+        k = R.shape[0]
+        Q = np.zeros((k, 4, 4))
+        Q[:, :3, 3] = R[:, 2, :]
+        Q[:, 3, 3] = t[:, 2]
+        if cMw is not None:
+            cR, ct = cMw[:3, :3], cMw[:3, 3]
+            CR = cR @ R  # (k, 3, 3): each part's rotation in the camera frame
+            Ct = t @ cR.T + ct  # (k, 3): its origin in the camera frame
+            Q[:, :3, :2] = CR[:, 1:3, :].transpose(0, 2, 1)
+            Q[:, 3, :2] = Ct[:, 1:3]
+            Q[:, :3, 2] = (CR * Ct[:, :, None]).sum(axis=1)  # -c_k = (cRw R)^T Ct
+            Q[:, 3, 2] = -1.0
+        return self._vh @ Q
+
+    def _up_extremes(self, entry: dict, P: np.ndarray | None = None) -> dict[str, int]:
+        """The stack's vertex of every top / bottom point highest / lowest in the world
+        (the first of equals), kept in the configuration's entry (``P``: a
+        :meth:`_product` of this configuration, if made already)."""
+        got = entry.get("up")
+        if got is None:
+            z = (self._product(entry, None) if P is None else P)[:, :self._m, 3]
+            m = self._m
+            got = entry["up"] = {
+                name: a * m + int(z[a:b].argmax() if top else z[a:b].argmin())
+                for name, (a, b, top) in self._spans.items()}
+        return got
+
+    def _search(self, entry: dict, cMw: np.ndarray) -> dict[str, int]:
+        """The stack's vertex of every top / bottom point seen by the camera ``cMw``
+        (:meth:`points`), searched in the parts' own frames (:meth:`_product`: one
+        batched product, no vertex placed in the world but the extremes found, the
+        world heights got on the way).  The extreme of ``y / z`` (the minimum for a
+        top point, the maximum for a bottom one; the first of equals) among the
+        vertices facing the camera in front of it; none there: the extreme along up of
+        those facing, or of every vertex in front, or of every vertex."""
+        P = self._product(entry, cMw)
+        m = self._m
+        y, z, behind = P[:, :m, 0], P[:, :m, 1], P[:, m:, 2]
+        keep = behind < 0.0  # facing the camera
         front = z > 1e-6
-        key = tuple(names)
-        fars = self._fars.get(key)
-        if fars is None:  # each point's ratio where none is found: +inf top, -inf bottom
-            fars = np.full(self._n, math.nan)
-            for name in names:
-                a, b = self._slices[name]
-                fars[a:b] = math.inf if POINTS[name][1] == "top" else -math.inf
-            fars.flags.writeable = False
-            self._fars[key] = fars
+        fars = self._fars
         r = fars.copy()
         np.divide(y, z, out=r, where=keep & front)
         out = {}
-        for name in names:
-            a, b = self._slices[name]
+        for name, (a, b, top) in self._spans.items():
             rs = r[a:b]
-            far = float(fars[a])
-            top = far > 0.0
             i = int(rs.argmin()) if top else int(rs.argmax())
-            if rs[i] == far:  # none found there: the fallbacks of points()
-                kg, fg, Vg = keep[a:b], front[a:b], V[a:b]
+            if rs.flat[i] == fars[a, 0]:  # none found there
+                kg, fg = keep[a:b].ravel(), front[a:b].ravel()
+                zw = P[a:b, :m, 3].ravel()
                 if kg.any():  # none in front: the extreme along up of those facing
                     rows = np.flatnonzero(kg)
-                    key = Vg[:, 2][rows]
-                    i = int(rows[np.argmax(key) if top else np.argmin(key)])
-                else:  # no vertex faces the camera: every vertex in front of it
-                    rr = np.divide(y[a:b], z[a:b], out=np.full(b - a, far), where=fg)
+                    i = int(rows[np.argmax(zw[rows]) if top else np.argmin(zw[rows])])
+                elif fg.any():  # no vertex faces the camera: every vertex in front of it
+                    rr = np.divide(y[a:b].ravel(), z[a:b].ravel(),
+                                   out=np.full(fg.shape, float(fars[a, 0])), where=fg)
                     i = int(rr.argmin()) if top else int(rr.argmax())
-                    if not fg.any():  # nothing in front: the extreme along up
-                        key = Vg[:, 2]
-                        i = int(np.argmax(key)) if top else int(np.argmin(key))
-            out[name] = V[a + i].copy()
+                else:  # nothing in front: the extreme along up
+                    i = int(np.argmax(zw)) if top else int(np.argmin(zw))
+            out[name] = a * m + i
+        if "up" not in entry:
+            self._up_extremes(entry, P)
         return out
 
 
