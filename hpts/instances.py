@@ -286,13 +286,14 @@ class Lifecycle:
         params = cm.params
         if len(args) > len(params):
             raise HptsRuntimeError(f"{machine} takes {len(params)} parameters, "
-                                   f"{len(args)} given", loc or cm.loc)
+                                   f"{len(args)} given", loc or cm.model.loc)
         given = dict(zip((p.name for p in params), args))
         for k, v in kwargs.items():
             if k in given:
-                raise HptsRuntimeError(f"{machine}: parameter {k!r} given twice", loc or cm.loc)
+                raise HptsRuntimeError(f"{machine}: parameter {k!r} given twice",
+                                       loc or cm.model.loc)
             if k not in {p.name for p in params} and k not in cm.inputs:
-                raise HptsRuntimeError(f"{machine} has no parameter {k!r}", loc or cm.loc)
+                raise HptsRuntimeError(f"{machine} has no parameter {k!r}", loc or cm.model.loc)
             given[k] = v
         for spec, f in cm.defaults:
             if spec.name in given:
@@ -313,7 +314,7 @@ class Lifecycle:
         if priority is not None:
             if not TYPES["number"](priority) or not math.isfinite(priority):
                 raise HptsRuntimeError(f"priority must be a number, got a {describe(priority)}",
-                                       loc or cm.loc)
+                                       loc or cm.model.loc)
             inst.prio_override = float(priority)
         self.instances.append(inst)
         self.by_name[inst.name] = inst

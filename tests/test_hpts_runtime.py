@@ -612,6 +612,11 @@ def test_launch_errors_are_clean() -> None:
         rt.launch("M", {"a": "x"})
     with pytest.raises(HptsRuntimeError, match="unknown machine 'Nope'"):
         rt.launch("Nope", {})
+    # launched by the host (no source location): the error points at the machine
+    with pytest.raises(HptsRuntimeError, match=r"^t\.hpts:2:\d+: M has no parameter 'zzz'"):
+        rt.launch("M", {"a": 1, "zzz": 2})
+    with pytest.raises(HptsRuntimeError, match=r"^t\.hpts:2:\d+: priority must be a number"):
+        rt.launch("M", {"a": 1}, priority="high")
 
 
 def test_host_without_a_primitive_is_refused_at_start() -> None:
