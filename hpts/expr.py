@@ -78,6 +78,7 @@ class Record(RuntimeValue, Mapping):
     """A read-only mapping a host primitive may return; ``r.key`` and ``r["key"]``."""
 
     __slots__ = ("_data",)
+    _data: dict  # set once by __init__ (object.__setattr__: the record is read-only)
     kind = "record"
 
     def __init__(self, data: Mapping | None = None, **kwargs: object):

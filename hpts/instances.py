@@ -34,6 +34,12 @@ class Slot:
     __slots__ = ("inst", "region", "state", "entered", "min_t", "max_t", "after", "next_during",
                  "every_t", "subs", "parent", "alive", "polled", "ev_tick", "park",
                  "park_res", "recheck")
+    # set on entering a state (TickPhases._enter; declared for the type checker)
+    entered: int  # the tick the state was entered (its timers count from it)
+    min_t: int
+    max_t: int | None
+    every_t: int
+    next_during: int
 
     def __init__(self, inst: Instance, region: CRegion, parent: Slot | None):
         self.inst, self.region, self.parent = inst, region, parent

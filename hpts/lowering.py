@@ -13,6 +13,8 @@ time).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import TypeAlias
 
 from hpts import model as m
 from hpts.expr import (
@@ -26,6 +28,9 @@ from hpts.expr import (
     expr_text,
     primitive_names,
 )
+
+# a configuration: ``(state, (the configuration of each of its regions, ...))``
+Cfg: TypeAlias = "tuple[CState, tuple[Cfg, ...]]"
 
 TYPES = {
     "number": lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
@@ -64,6 +69,36 @@ class CTrans:
                  "internal", "hist", "hist_of", "keep", "done", "free_res",
                  "free_only",
                  "pref_c", "pref_f", "actions", "order", "why", "neutral", "model")
+    # set by CMachine (slots: declared for the type checker, no class values)
+    source: CState
+    target: CState | None
+    loc: m.Loc
+    event: str | None
+    guard: Callable | None
+    after_c: int | None  # a constant delay in ticks, or after_f evaluated at entry
+    after_f: Callable | None
+    timeout: bool
+    index: int
+    prefix: str | None  # ``on call.*``: "call"
+    up: int
+    cfg: Cfg | None
+    enter_res: frozenset[str]
+    init_uses: tuple[str, ...]
+    init_inh: frozenset[str]
+    internal: bool
+    hist: str | None
+    hist_of: CState | None
+    keep: bool
+    done: str | None
+    free_res: tuple[str, ...] | None
+    free_only: bool
+    pref_c: float | None
+    pref_f: Callable | None
+    actions: Callable | None
+    order: int
+    why: str
+    neutral: bool
+    model: m.Transition
 
 
 class CState:
@@ -73,6 +108,41 @@ class CState:
                  "by_event", "polled", "sub_uses", "init_cfg", "enter_res", "init_uses",
                  "init_inh", "static", "model", "keeps_history", "parkable",
                  "n_polled")
+    # set by CMachine (slots: declared for the type checker, no class values)
+    name: str
+    loc: m.Loc
+    region: CRegion
+    depth: int
+    final: bool
+    uninterruptible: bool
+    adaptation: bool
+    adaptation_for: frozenset[str]
+    uses: frozenset[str]
+    inherited: frozenset[str]
+    min_c: int | None  # durations: a constant in ticks (_c) or an expression (_f)
+    min_f: Callable | None
+    max_c: int | None
+    max_f: Callable | None
+    every_c: int | None
+    every_f: Callable | None
+    entry: Callable | None
+    during: Callable | None
+    exit: Callable | None
+    regions: list[CRegion]
+    transitions: list[CTrans]
+    by_event: dict[str, list[CTrans]]
+    polled: bool
+    sub_uses: frozenset[str]
+    init_cfg: Cfg | None
+    enter_res: frozenset[str]
+    init_uses: tuple[str, ...]
+    init_inh: frozenset[str]
+    # constant timers: (min ticks, max ticks, every ticks, due ticks); None: evaluated
+    static: tuple[int, int | None, int, int | None] | None
+    model: m.State
+    keeps_history: bool
+    parkable: bool
+    n_polled: int
 
     def __repr__(self) -> str:
         return f"<state {self.name}>"
@@ -80,6 +150,14 @@ class CState:
 
 class CRegion:
     __slots__ = ("name", "states", "initial", "parent", "path", "adaptations", "depth")
+    # set by CMachine (slots: declared for the type checker, no class values)
+    name: str | None
+    states: dict[str, CState]
+    initial: CState
+    parent: CState | None
+    path: str
+    adaptations: list[CState]
+    depth: int
 
 
 class CMachine:
@@ -335,7 +413,7 @@ class CMachine:
         """inherited(S) = uses(S) + inherited of its resource-using successors and of the
         initial states of its regions (fixed point), unless the compiler gave it."""
 
-        def init_cfg(s: CState):
+        def init_cfg(s: CState) -> Cfg:
             if s.init_cfg is None:
                 s.init_cfg = (s, tuple(init_cfg(r.initial) for r in s.regions))
             return s.init_cfg
@@ -361,7 +439,7 @@ class CMachine:
                     changed = True
 
 
-def _init_cfg(s: CState):
+def _init_cfg(s: CState) -> Cfg:
     """The configuration entering ``s`` enters: ``(s, (sub-configs...))``, every
     region's initial state, recursively (computed once per state)."""
     if s.init_cfg is None:
@@ -385,7 +463,7 @@ def _ancestor(s: CState, up: int) -> CState:
     return s
 
 
-def _build_cfg(root: CState, below: list, loc) -> tuple:
+def _build_cfg(root: CState, below: list, loc: m.Loc) -> Cfg:
     """The configuration entering ``root`` with the states of ``below`` (chains
     under ``root``) active: a region with no target enters its initial state."""
     if not below:
@@ -492,7 +570,7 @@ def _due(st: CState, min_t: int, max_t: int | None, after: list | None) -> int |
     return due
 
 
-def _cfg_states(cfg) -> list[CState]:
+def _cfg_states(cfg: Cfg) -> list[CState]:
     if not cfg[1]:
         return [cfg[0]]
     out = [cfg[0]]
@@ -501,7 +579,7 @@ def _cfg_states(cfg) -> list[CState]:
     return out
 
 
-def _cfg_uses(cfg) -> frozenset:
+def _cfg_uses(cfg: Cfg) -> frozenset[str]:
     if not cfg[1]:  # one atomic state: its own (frozen) set
         return cfg[0].uses
     acc = set(cfg[0].uses)
@@ -510,7 +588,7 @@ def _cfg_uses(cfg) -> frozenset:
     return frozenset(acc)
 
 
-def _cfg_inherited(cfg) -> frozenset:
+def _cfg_inherited(cfg: Cfg) -> frozenset[str]:
     if not cfg[1]:
         return cfg[0].inherited
     acc = set(cfg[0].inherited)
