@@ -10,14 +10,18 @@ its adaptation state (a :class:`~hpts.steps.Preemption`).  The predicates
 from __future__ import annotations
 
 import math
-from typing import cast
+from collections.abc import Callable
+from typing import TYPE_CHECKING, cast
 
 from hpts import scheduler as sched
 from hpts.explain import _num
 from hpts.expr import HptsRuntimeError, describe
 from hpts.instances import Instance, Slot, _inside
-from hpts.lowering import CTrans, _cfg_inherited, _cfg_states, _cfg_uses
+from hpts.lowering import Cfg, CTrans, _cfg_inherited, _cfg_states, _cfg_uses
 from hpts.steps import Move, Preemption, Proposal
+
+if TYPE_CHECKING:
+    from hpts.runtime import Hysteresis
 
 _INF = math.inf
 _FOREVER = 1 << 62  # prio_tick of a priority that cannot change until overridden
@@ -27,7 +31,21 @@ _new = object.__new__
 
 
 class Arbitration:
-    _adapt_tick: int  # set by Runtime.__init__ (declared for the type checker)
+    # set by Runtime.__init__ (declared for the type checker: annotations, no values)
+    tick: int
+    hysteresis: Hysteresis
+    holders: dict[str, Instance]
+    record_explain: bool
+    _min_hold_ticks: int
+    _wanted: dict[str, float]
+    _waiting: list[Instance]
+    # per tick: (instance, best proposals, priority) or (participants, component,
+    # choice, exact), formatted by Runtime.explanation
+    _explain: list[tuple]
+    _adapt_cache: dict
+    _adapt_tick: int
+    # a method of TickPhases (hpts.phases): (configuration, ages or None)
+    _history_cfg: Callable[[Instance, Slot, CTrans], tuple[Cfg, dict | None]]
 
     # -- phase 3 ----------------------------------------------------------
     def _priority(self, inst: Instance) -> float:

@@ -6,13 +6,14 @@ instances."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING, cast
 
 from hpts import model as m
 from hpts.budget import MAX_EVENTS_PER_TICK, MAX_INSTANCES, MAX_STARTS_PER_TICK, check_value
 from hpts.expr import HptsRuntimeError, RuntimeValue, describe
 from hpts.host import TaskHandle
-from hpts.lowering import TYPES, CMachine, CRegion, CState, _cfg_uses
+from hpts.lowering import TYPES, Cfg, CMachine, CRegion, CState, _cfg_uses
 from hpts.steps import Fired, Launched, Stopped, Waiting
 
 if TYPE_CHECKING:
@@ -272,10 +273,29 @@ class Lifecycle:
     """Creating, entering, starting and stopping instances (a part of
     :class:`hpts.runtime.Runtime`)."""
 
-    # set by Runtime.__init__ (declared for the type checker)
+    # set by Runtime.__init__ (declared for the type checker: annotations, no values)
+    program: m.Program
+    tick: int
+    dt: float
+    machines: dict[str, CMachine]
+    instances: list[Instance]
+    by_name: dict[str, Instance]
+    holders: dict[str, Instance]
+    _items: list
+    _count: int
+    _stopped_count: int
     _started_tick: int
     _controls: list[tuple[str, Instance]]
     _starts: list[Instance]
+    _waiting: list[Instance]
+    _bound_cms: dict[tuple, CMachine]
+    _in_step: bool
+    # methods of TickPhases (hpts.phases) and Runtime (hpts.runtime)
+    _enter: Callable[[Instance, Slot, Cfg, int], None]
+    _exit_subtree: Callable[[Instance, Slot, int], None]
+    _flush: Callable[[], None]
+    _emit_resources: Callable[[], None]
+    _hand_over: Callable[[], None]
 
     def _create(self, machine: str, args: list, kwargs: dict, priority, loc, parent,
                 bind: dict[str, str] | None = None):

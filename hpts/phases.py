@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import heapq
 import math
+from collections.abc import Callable
 from typing import cast
 
 import numpy as np
 
 from hpts import model as m
 from hpts.expr import HptsRuntimeError, Record, RuntimeValue, describe
-from hpts.host import CallContext
+from hpts.host import CallContext, Host
 from hpts.instances import Instance, Slot, _inside, _nested, _region_label
 from hpts.lowering import CMachine, CRegion, CState, _due
 from hpts.steps import EventDelivered, Exited, Fired, Proposal, ResourceChange, Write
@@ -25,12 +26,33 @@ _FOREVER = 1 << 62  # (= hpts.arbitration._FOREVER) a priority that cannot chang
 
 
 class TickPhases:
-    # set by Runtime.__init__ (declared for the type checker)
+    # set by Runtime.__init__ (declared for the type checker: annotations, no values)
+    tick: int
+    dt: float
+    host: Host
+    rng: np.random.Generator
+    holders: dict[str, Instance]
+    _items: list
     _waiters: dict[str, dict[Slot, None]]
     _listen: dict[str, dict[Slot, None]]
+    _polled: dict[Slot, None]
+    _wake: dict[int, list[Slot]]
+    _during: dict[Slot, None]
     _targeted: list[Instance]
     _emitted: list[tuple[str, list, Instance | None]]
+    _external: list[tuple[int, int, str, list]]
     _res_before: dict[str, Instance | None]
+    _buf: dict[tuple[Instance, str], tuple[object, m.Loc, int]]
+    _seq: int
+    _tick_writes: dict[tuple[Instance, str], tuple[Instance, CRegion, m.Loc]]
+    _released_since: dict[tuple[Instance, str], int]
+    _patterns: bool
+    _host_hooks: bool
+    _in_step: bool
+    _ticking: bool
+    _min_hold_ticks: int
+    # a method of Runtime (hpts.runtime)
+    _note_rounded: Callable[[CMachine], None]
 
     # -- phase 1 ----------------------------------------------------------
     def _deliver(self, t: int, now: float) -> None:

@@ -189,7 +189,7 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         self._starts: list[Instance] = []
         self._wanted: dict[str, float] = {}
         self._res_before: dict[str, Instance | None] = {}
-        self._explain: list[dict] = []
+        self._explain: list[tuple] = []  # (see Arbitration._explain)
         self._in_step = False
         self._targeted: list[Instance] = []
         self._waiting: list[Instance] = []

@@ -45,6 +45,7 @@ preempt) -- the first best combination found wins.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 NODE_BUDGET = 5_000  # search nodes per component before falling back to greedy
 EXACT_MAX = 100  # participants in a component above which it is solved greedily at once
@@ -62,7 +63,7 @@ class Option:
 
 @dataclass(slots=True)
 class Participant:
-    key: object  # runtime payload (the machine instance)
+    key: Any  # runtime payload (the machine instance; opaque to the scheduler)
     name: str
     order: int  # launch order (tie-break)
     priority: float
