@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -83,6 +83,9 @@ class AABB:
     lo: np.ndarray
     hi: np.ndarray
     name: str = ""
+    if TYPE_CHECKING:  # set by __post_init__ (for the type checker: not fields at run time)
+        _lo: tuple[float, ...] = field(init=False, repr=False, compare=False)
+        _hi: tuple[float, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         lo, hi = _vec3(self.lo, "AABB.lo"), _vec3(self.hi, "AABB.hi")
