@@ -6,13 +6,14 @@ instances."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING, cast
 
 from hpts import model as m
 from hpts.budget import MAX_EVENTS_PER_TICK, MAX_INSTANCES, MAX_STARTS_PER_TICK, check_value
 from hpts.expr import HptsRuntimeError, RuntimeValue, describe
 from hpts.host import TaskHandle
-from hpts.lowering import TYPES, CMachine, CRegion, CState, _cfg_uses
+from hpts.lowering import TYPES, Cfg, CMachine, CRegion, CState, _cfg_uses
 from hpts.steps import Fired, Launched, Stopped, Waiting
 
 if TYPE_CHECKING:
@@ -34,6 +35,12 @@ class Slot:
     __slots__ = ("inst", "region", "state", "entered", "min_t", "max_t", "after", "next_during",
                  "every_t", "subs", "parent", "alive", "polled", "ev_tick", "park",
                  "park_res", "recheck")
+    # set on entering a state (TickPhases._enter; declared for the type checker)
+    entered: int  # the tick the state was entered (its timers count from it)
+    min_t: int
+    max_t: int | None
+    every_t: int
+    next_during: int
 
     def __init__(self, inst: Instance, region: CRegion, parent: Slot | None):
         self.inst, self.region, self.parent = inst, region, parent
@@ -266,10 +273,29 @@ class Lifecycle:
     """Creating, entering, starting and stopping instances (a part of
     :class:`hpts.runtime.Runtime`)."""
 
-    # set by Runtime.__init__ (declared for the type checker)
+    # set by Runtime.__init__ (declared for the type checker: annotations, no values)
+    program: m.Program
+    tick: int
+    dt: float
+    machines: dict[str, CMachine]
+    instances: list[Instance]
+    by_name: dict[str, Instance]
+    holders: dict[str, Instance]
+    _items: list
+    _count: int
+    _stopped_count: int
     _started_tick: int
     _controls: list[tuple[str, Instance]]
     _starts: list[Instance]
+    _waiting: list[Instance]
+    _bound_cms: dict[tuple, CMachine]
+    _in_step: bool
+    # methods of TickPhases (hpts.phases) and Runtime (hpts.runtime)
+    _enter: Callable[[Instance, Slot, Cfg, int], None]
+    _exit_subtree: Callable[[Instance, Slot, int], None]
+    _flush: Callable[[], None]
+    _emit_resources: Callable[[], None]
+    _hand_over: Callable[[], None]
 
     def _create(self, machine: str, args: list, kwargs: dict, priority, loc, parent,
                 bind: dict[str, str] | None = None):
@@ -286,13 +312,14 @@ class Lifecycle:
         params = cm.params
         if len(args) > len(params):
             raise HptsRuntimeError(f"{machine} takes {len(params)} parameters, "
-                                   f"{len(args)} given", loc or cm.loc)
+                                   f"{len(args)} given", loc or cm.model.loc)
         given = dict(zip((p.name for p in params), args))
         for k, v in kwargs.items():
             if k in given:
-                raise HptsRuntimeError(f"{machine}: parameter {k!r} given twice", loc or cm.loc)
+                raise HptsRuntimeError(f"{machine}: parameter {k!r} given twice",
+                                       loc or cm.model.loc)
             if k not in {p.name for p in params} and k not in cm.inputs:
-                raise HptsRuntimeError(f"{machine} has no parameter {k!r}", loc or cm.loc)
+                raise HptsRuntimeError(f"{machine} has no parameter {k!r}", loc or cm.model.loc)
             given[k] = v
         for spec, f in cm.defaults:
             if spec.name in given:
@@ -313,7 +340,7 @@ class Lifecycle:
         if priority is not None:
             if not TYPES["number"](priority) or not math.isfinite(priority):
                 raise HptsRuntimeError(f"priority must be a number, got a {describe(priority)}",
-                                       loc or cm.loc)
+                                       loc or cm.model.loc)
             inst.prio_override = float(priority)
         self.instances.append(inst)
         self.by_name[inst.name] = inst
