@@ -525,9 +525,8 @@ class Engine:
                 continue
             top = inst.top
             # one active region (the commonest): its state, what "/".join of the
-            # configuration (MachineHandle.configuration) gives; (hpts's compiled
-            # states declare their attributes as __slots__ only, unseen by mypy)
-            name = top.state.name if top is not None and not top.subs else None  # type: ignore[attr-defined]
+            # configuration (MachineHandle.configuration) gives
+            name = top.state.name if top is not None and not top.subs else None
             if type(name) is str:
                 out[inst.name] = name
                 continue
