@@ -248,11 +248,10 @@ class Anthropometry:
                     raise AssertionError(f"the parts of {name} are not consecutive")
                 self._slices[name] = (r[0][0], r[-1][1])
         # the search in the parts' own frames (:meth:`_search`): each part's vertices
-        # (v, 1) then its normals (n, -n.v) -- n.v in the part's frame --, homogeneous,
-        # a (k, 2m, 4) stack (m the largest part's count; a smaller part padded with
-        # copies of its first vertex, which come after it: never the first of equals),
-        # multiplied by each part's four columns at once (camera y, z of a vertex; the
-        # facing of its normal; a vertex's world height)
+        # (v, 1) then its normals (n, -n.v), homogeneous, a (k, 2m, 4) stack (m the
+        # largest part's count; a smaller part padded with copies of its first vertex,
+        # which come after it: never the first of equals), multiplied by each part's
+        # camera-frame pose and world height row at once
         counts = [len(self.verts[p]) for p in self._order]
         m = max(counts)
         X = np.empty((k, 2 * m, 4))
@@ -282,6 +281,10 @@ class Anthropometry:
         self._frame_parts = [self._placement[p] for p in self._order + [self._notch_part]]
         self._part_poses = PartPlacements(self.model, self._frame_parts)
         self._parts_cache: dict[tuple, dict] = {}
+        self._h2w4 = np.eye(4)  # the humanoid frame to the world's (the ground's height set)
+        self._h2w4[:3, :3] = H2W_R
+        self._rows4 = np.zeros((4, 4))  # a camera's cMw rows 0-2 and the world's z row
+        self._rows4[3, 2] = 1.0
 
     def _frames(self, agent: Posed, q: np.ndarray | None = None) -> dict:
         """This configuration's entry (kept for the last few configurations, keyed on
@@ -298,11 +301,15 @@ class Anthropometry:
         if hit is not None:
             return hit
         M = self._part_poses.homogeneous(q)  # oMi[joint] * placement of each part
-        R_h2w, off = _h2w(agent)
-        R = R_h2w @ M[:, :3, :3]  # (k + 1, 3, 3) world rotations of the parts
-        t = M[:, :3, 3] @ R_h2w.T + off  # (k + 1, 3)
+        # (k + 1, 4, 4) the parts' world poses: the humanoid frame's axes to the world's
+        # (H2W_R: a signed permutation, exact) and the ground's height -- R_h2w R and
+        # R_h2w t + ground, bit for bit
+        H = self._h2w4
+        H[2, 3] = float(agent.ground)
+        W = H @ M
         # (the neck's notch is placed when a point asks for it: :meth:`_notch`)
-        out = {"R": R[:-1], "t": t[:-1], "collar": (R[-1], t[-1])}
+        out = {"W": W[:-1], "R": W[:-1, :3, :3], "t": W[:-1, :3, 3],
+               "collar": (W[-1, :3, :3], W[-1, :3, 3])}
         if len(self._parts_cache) >= 8:
             self._parts_cache.pop(next(iter(self._parts_cache)))
         self._parts_cache[key] = out
@@ -394,37 +401,14 @@ class Anthropometry:
         k = i // self._m
         return entry["R"][k] @ self._v0[self._pad_to_v[i]] + entry["t"][k]
 
-    def _product(self, entry: dict, cMw: np.ndarray | None) -> np.ndarray:
-        """(k, 2m, 4): the stack :attr:`_vh` times each part's columns -- a vertex's
-        camera y, z and ``n . v - n . c_k`` of its normal (seen by ``cMw``; zeros
-        without a camera), and a vertex's world height ``R[2] . v + t[2]``.  With the
-        part's world pose (R, t) and the camera's (cRw, ctw): ``y, z`` = rows 1, 2 of
-        ``(cRw R) v + (cRw t + ctw)``; the camera's centre in the part's frame is
-        ``c_k = -(cRw R)^T (cRw t + ctw)`` (``n_w . v_w < n_w . c`` with ``n_w = R n,
-        v_w = R v + t`` is ``n . v < n . c_k``)."""
-        R, t = entry["R"], entry["t"]
-        k = R.shape[0]
-        Q = np.zeros((k, 4, 4))
-        Q[:, :3, 3] = R[:, 2, :]
-        Q[:, 3, 3] = t[:, 2]
-        if cMw is not None:
-            cR, ct = cMw[:3, :3], cMw[:3, 3]
-            CR = cR @ R  # (k, 3, 3): each part's rotation in the camera frame
-            Ct = t @ cR.T + ct  # (k, 3): its origin in the camera frame
-            Q[:, :3, :2] = CR[:, 1:3, :].transpose(0, 2, 1)
-            Q[:, 3, :2] = Ct[:, 1:3]
-            Q[:, :3, 2] = (CR * Ct[:, :, None]).sum(axis=1)  # -c_k = (cRw R)^T Ct
-            Q[:, 3, 2] = -1.0
-        return self._vh @ Q
-
-    def _up_extremes(self, entry: dict, P: np.ndarray | None = None) -> dict[str, int]:
+    def _up_extremes(self, entry: dict) -> dict[str, int]:
         """The stack's vertex of every top / bottom point highest / lowest in the world
-        (the first of equals), kept in the configuration's entry (``P``: a
-        :meth:`_product` of this configuration, if made already)."""
+        (the first of equals), kept in the configuration's entry: the world heights
+        ``W[2] . (v, 1)`` of each part's vertices, one batched product."""
         got = entry.get("up")
         if got is None:
-            z = (self._product(entry, None) if P is None else P)[:, :self._m, 3]
             m = self._m
+            z = (self._vh[:, :m] @ entry["W"][:, 2, :, None])[:, :, 0]
             got = entry["up"] = {
                 name: a * m + int(z[a:b].argmax() if top else z[a:b].argmin())
                 for name, (a, b, top) in self._spans.items()}
@@ -432,16 +416,33 @@ class Anthropometry:
 
     def _search(self, entry: dict, cMw: np.ndarray) -> dict[str, int]:
         """The stack's vertex of every top / bottom point seen by the camera ``cMw``
-        (:meth:`points`), searched in the parts' own frames (:meth:`_product`: one
-        batched product, no vertex placed in the world but the extremes found, the
-        world heights got on the way).  The extreme of ``y / z`` (the minimum for a
-        top point, the maximum for a bottom one; the first of equals) among the
-        vertices facing the camera in front of it; none there: the extreme along up of
-        those facing, or of every vertex in front, or of every vertex."""
-        P = self._product(entry, cMw)
+        (:meth:`points`), searched in the parts' own frames: one batched product of the
+        stack (:attr:`_vh`) with each part's pose in the camera frame, ``cMw W`` (a
+        vertex's camera y, z), its world height row, and the facing column: a vertex
+        faces the camera when ``n . v < n . c_k``, ``c_k = R^T (c - t)`` the camera's
+        centre c in the part's frame (``n_w . v_w < n_w . c`` with ``n_w = R n, v_w =
+        R v + t``) -- no vertex placed in the world but the extremes found.  The
+        extreme of ``y / z`` (the minimum for a top point, the maximum for a bottom one;
+        the first of equals) among the vertices facing the camera in front of it; none
+        there: the extreme along up of those facing, or of every vertex in front, or of
+        every vertex."""
+        R, t = entry["R"], entry["t"]
+        L = self._rows4
+        L[:3] = cMw[:3]
+        # each part's columns: its pose's rows in the camera frame (cMw W: x, y, z) and
+        # its world height row, the x column (unused) taken by the facing column
+        # (-c_k, -1), c_k = R^T (c - t) the camera's centre in the part's frame
+        Q = (L @ entry["W"]).transpose(0, 2, 1).copy()
+        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2) = cMw[:3].tolist()
+        c = (-(r00 * t0 + r10 * t1 + r20 * t2), -(r01 * t0 + r11 * t1 + r21 * t2),
+             -(r02 * t0 + r12 * t1 + r22 * t2))
+        Q[:, :3, 0] = ((t - c)[:, None, :] @ R)[:, 0, :]
+        Q[:, 3, 0] = -1.0
+        P = self._vh @ Q  # (k, 2m, 4)
         m = self._m
-        y, z, behind = P[:, :m, 0], P[:, :m, 1], P[:, m:, 2]
-        keep = behind < 0.0  # facing the camera
+        vc = P[:, :m]
+        y, z = vc[:, :, 1], vc[:, :, 2]
+        keep = P[:, m:, 0] < 0.0  # n . v - n . c_k < 0: facing the camera
         front = z > 1e-6
         fars = self._fars
         r = fars.copy()
@@ -452,7 +453,7 @@ class Anthropometry:
             i = int(rs.argmin()) if top else int(rs.argmax())
             if rs.flat[i] == fars[a, 0]:  # none found there
                 kg, fg = keep[a:b].ravel(), front[a:b].ravel()
-                zw = P[a:b, :m, 3].ravel()
+                zw = vc[a:b, :, 3].ravel()
                 if kg.any():  # none in front: the extreme along up of those facing
                     rows = np.flatnonzero(kg)
                     i = int(rows[np.argmax(zw[rows]) if top else np.argmin(zw[rows])])
@@ -463,8 +464,6 @@ class Anthropometry:
                 else:  # nothing in front: the extreme along up
                     i = int(np.argmax(zw)) if top else int(np.argmin(zw))
             out[name] = a * m + i
-        if "up" not in entry:
-            self._up_extremes(entry, P)
         return out
 
 
