@@ -160,34 +160,34 @@ def exp_twist(pose_R: Rot, pose_t: Vec, twist, dt: float) -> tuple[Rot, Vec]:
 UP = (0.0, 0.0, 1.0)
 
 
-def level_rot(R: Rot) -> Rot | None:
-    """R re-levelled (no roll, thesis Annex A): its optical axis z kept, x = z x up
-    normalised, y = z x x -- :func:`servo.se3.look_at_pose`'s axes for the front z;
-    None when z is vertical (``|z x up| < 1e-6``: the caller keeps R)."""
-    z = (R[0][2], R[1][2], R[2][2])
+def _level_columns(z: Vec, tol: float) -> Rot | None:
+    """The level frame of a unit front z (thesis Annex A, :func:`servo.se3.look_at_pose`'s
+    axes): columns ``(x, y, z)`` with x = z x up normalised, y = z x x; None when
+    ``|z x up| < tol`` (z vertical)."""
     x = cross(z, UP)
     n = norm(x)
-    if n < 1e-6:
+    if n < tol:
         return None
     x = (x[0] / n, x[1] / n, x[2] / n)
     return columns(x, cross(z, x), z)
 
 
+def level_rot(R: Rot) -> Rot | None:
+    """R re-levelled (no roll, thesis Annex A): its optical axis z kept, x = z x up
+    normalised, y = z x x -- :func:`servo.se3.look_at_pose`'s axes for the front z;
+    None when z is vertical (``|z x up| < 1e-6``: the caller keeps R)."""
+    return _level_columns((R[0][2], R[1][2], R[2][2]), 1e-6)
+
+
 def look_rot(eye, target) -> Rot | None:
     """The rotation of :func:`servo.se3.look_at_pose` (front z to the target, side x =
-    z x up, level); None in its degenerate cases (eye == target, a vertical view: the
-    caller falls back on it)."""
+    z x up, level); None in its degenerate cases (eye == target, a vertical view
+    ``|z x up| < 1e-9``: the caller falls back on it)."""
     f = sub(target, eye)
     n = norm(f)
     if n < 1e-9:
         return None
-    f = (f[0] / n, f[1] / n, f[2] / n)
-    r = cross(f, UP)
-    nr = norm(r)
-    if nr < 1e-9:
-        return None
-    r = (r[0] / nr, r[1] / nr, r[2] / nr)
-    return columns(r, cross(f, r), f)
+    return _level_columns((f[0] / n, f[1] / n, f[2] / n), 1e-9)
 
 
 __all__ = ["pose_parts", "to_pose", "sub", "add", "scale", "dot", "norm", "cross", "mul",
