@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from servo.humanoid.model import Humanoid
+from servo.se3 import inv
 
 
 @dataclass(frozen=True)
@@ -50,7 +51,8 @@ class BodyPlacements:
         for j in ("eye_yaw", "eye_pitch"):
             q0[humanoid.q_index(j)] = 0.0
         pin.forwardKinematics(self.model, self.data, q0)
-        self._socket_offset = np.linalg.inv(self._socket_joint()) @ humanoid.eyes_pose(q0)
+        # socket joint⁻¹ · eyes: a rigid pose's inverse [Rᵀ, −Rᵀt] (servo.se3.inv)
+        self._socket_offset = inv(self._socket_joint()) @ humanoid.eyes_pose(q0)
 
     def _socket_joint(self) -> np.ndarray:
         M = self.data.oMi[self._yaw_parent] * self.model.jointPlacements[self._yaw_j]
