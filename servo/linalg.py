@@ -73,7 +73,13 @@ def pinv(A: np.ndarray, rcond: float = RCOND) -> tuple[np.ndarray, int]:
 
     A full-rank matrix with 2 rows (the look-at task: one image point) takes the closed
     form ``Aᵀ (A Aᵀ)⁻¹`` — the same matrix, no LAPACK call; its rank test is exact
-    (``λ_min(AAᵀ) = det/λ_max > rcond² λ_max`` ⇔ ``σ_min > rcond σ_max``).
+    (``λ_min(AAᵀ) = det/λ_max > rcond² λ_max`` ⇔ ``σ_min > rcond σ_max``) in exact
+    arithmetic.  In floats ``det = ac − b²`` carries a rounding error of a few
+    ``eps·λ_max²`` (eps = 2.2e-16), so the closed form is trusted only for
+    ``σ_min > max(rcond, RCOND)·σ_max`` (``det > 1e-12 λ_max²`` at least, far above that
+    error); a smaller ``rcond`` (a Gram matrix's, e.g. the gaze limit clamp's 1e-10)
+    lets the SVD decide the matrices in between — the closed form would take rounding
+    noise for a second direction there.
     """
     A = np.asarray(A, dtype=float)
     if A.ndim != 2 or A.size == 0:
@@ -85,7 +91,8 @@ def pinv(A: np.ndarray, rcond: float = RCOND) -> tuple[np.ndarray, int]:
         det = a * c - b * b
         half = 0.5 * (a + c)
         lmax = half + math.sqrt(max(0.0, half * half - det))
-        if lmax > 0 and math.isfinite(lmax) and det > (rcond * rcond) * lmax * lmax:
+        c_r = rcond if rcond > RCOND else RCOND  # the closed form's floor: see above
+        if lmax > 0 and math.isfinite(lmax) and det > (c_r * c_r) * lmax * lmax:
             i = 1.0 / det
             return A.T @ np.array(((c * i, -b * i), (-b * i, a * i))), 2
     if not np.isfinite(A).all():

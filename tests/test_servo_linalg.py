@@ -45,6 +45,23 @@ def test_pinv_is_moore_penrose_with_one_threshold():
     assert pinv(np.full((2, 3), np.nan))[1] == 0 and np.all(pinv(np.zeros((2, 3)))[0] == 0)
 
 
+def test_pinv_closed_form_leaves_a_small_rcond_to_the_svd():
+    """A 2-row matrix of rank 1 (σ ratio 1e-12) with rcond = 1e-10: rank 1, as numpy's
+    SVD says.  The closed form's det = ac − b² is rounding noise there (a few eps·λ²):
+    it used to take it for a second direction (a pseudo-inverse of ~1e5 entries)."""
+    for k in range(200):
+        th = 0.1 + 0.0137 * k
+        c, s = np.cos(th), np.sin(th)
+        R = np.array([[c, -s], [s, c]])
+        A = R @ np.diag([1.0, 1e-12]) @ R.T  # symmetric PSD, as a clamp's P[K, K]
+        Ap, r = pinv(A, 1e-10)
+        assert r == 1
+        np.testing.assert_allclose(Ap, np.linalg.pinv(A, rcond=1e-10), atol=1e-12)
+    A = np.array([[1.0, 2.0, 0.5], [0.3, -1.0, 2.0]])  # well conditioned: the closed form
+    np.testing.assert_allclose(pinv(A, 1e-10)[0], np.linalg.pinv(A), atol=1e-13)
+    assert pinv(A, 1e-10)[0].tobytes() == pinv(A)[0].tobytes()
+
+
 def test_cascade_step_removes_the_direction_and_ignores_inactive_terms():
     rng = np.random.default_rng(5)
     W = rng.normal(size=(2, 6))
