@@ -1486,7 +1486,13 @@ def _hard_limit_guard(q, qdot, P, n_r, lower, upper, dt):
     """``(q̇', axes landed on a limit, ok)``: axes that would cross a limit during dt move
     exactly onto it, the difference being made up by null-space motion
     ``P[:, K] P[K, K]⁺ S`` (the form of eq 3.14 with the limit as target); not ok when
-    p > n_r or the null space cannot do it (the task needs those axes)."""
+    p > n_r or the null space cannot do it (the task needs those axes).
+
+    ``P[K, K]⁺`` by :func:`servo.linalg.pinv` with ``rcond = 1e-10``: P is a symmetric
+    projector, so ``P[K, K] = P[:, K]ᵀ P[:, K]`` is a Gram matrix whose singular values
+    are those of ``P[:, K]`` squared — 1e-10 drops the null-space directions below
+    1e-5 σ_max of ``P[:, K]`` (RCOND's order; RCOND itself would be 1e-12 here), the
+    threshold of :class:`servo.humanoid.limits.PerAxisLimits`' solve of the same form."""
     q_next = q + qdot * dt
     mask = (q_next > upper) | (q_next < lower)
     if not mask.any():
@@ -1501,7 +1507,7 @@ def _hard_limit_guard(q, qdot, P, n_r, lower, upper, dt):
         v_K = (np.clip(q_next[K], lower[K], upper[K]) - q[K]) / dt
         S = v_K - qdot[K]
         PKK = P[np.ix_(K, K)]
-        out = qdot + P[:, K] @ (np.linalg.pinv(PKK, rcond=1e-10) @ S)
+        out = qdot + P[:, K] @ (pinv(PKK, 1e-10)[0] @ S)  # rcond: see above
         if np.abs(out[K] - v_K).max() > 1e-9 * scale:
             return qdot, K, False
         out[K] = v_K
