@@ -46,7 +46,16 @@ import numpy as np
 from servo.features import Point
 from servo.humanoid.model import EYE_JOINTS, ROOT_JOINTS
 from servo.law import TaskStatus
-from servo.linalg import null_projector
+from servo.linalg import null_projector, pinv
+from servo.se3 import inv
+
+#: rank threshold of the saccade split's ``(H Wm^½)⁺``: √1e-9 ≈ 3.2e-5, the decision the
+#: split has made since its first version on the Gram matrix ``G = H Wm Hᵀ`` with
+#: ``rcond = 1e-9`` (σ(G) = σ(H Wm^½)²; no reason was recorded for 1e-9), kept.  It only
+#: matters for a degenerate view: over the shifts of ``tools/experiments/eye_head.py``
+#: (``shift`` at 5, 20, 40, 60 and 90°, 1 s at dt = 1 ms) σ_min/σ_max of ``H Wm^½``
+#: stays ≥ 0.97, and this form's ``H⁺_w`` equals the Gram form's within 7e-16 (relative).
+_SPLIT_RCOND = math.sqrt(1e-9)
 
 __all__ = [
     "RestPosture",
@@ -356,7 +365,11 @@ class EyeHeadCoordinator:
 
     Law (thesis eq 3.4–3.8 with a weighted pseudo-inverse): with H = L·J(q) of a
     point feature on a *virtual target* and ``Wm = diag(w)`` joint weights,
-    ``H⁺_w = Wm Hᵀ (H Wm Hᵀ)⁺`` and
+    ``H⁺_w = Wm Hᵀ (H Wm Hᵀ)⁺`` — computed as ``Wm^½ (H Wm^½)⁺`` (the same matrix:
+    ``A⁺ = Aᵀ (A Aᵀ)⁺`` for any A, Penrose 1955, with ``A = H Wm^½``) by
+    :func:`servo.linalg.pinv` (threshold :data:`_SPLIT_RCOND`), whose 2-row closed form
+    builds ``A Aᵀ = H Wm Hᵀ`` itself (handed G, it would build ``G Gᵀ``: the condition
+    number squared) — and
 
         q̇ = −H⁺_w (λ e1 + ∂s/∂t) − λ_v (I − H⁺_w H) e2_vor
 
@@ -444,9 +457,8 @@ class EyeHeadCoordinator:
         chain = self.chain
         t0, u0, u1, dist, D, share = self._plan
         oMe, J = chain.pose_and_jacobian(q_full)
-        R, c = oMe[:3, :3], oMe[:3, 3]
-        cMw = np.eye(4)
-        cMw[:3, :3], cMw[:3, 3] = R.T, -R.T @ c
+        c = oMe[:3, 3]
+        cMw = inv(oMe)  # [Rᵀ, −Rᵀ c]
         in_saccade = t < t0 + D
         if in_saccade:
             p_now = self._virtual(t, c)
@@ -478,10 +490,8 @@ class EyeHeadCoordinator:
             w = np.where(self.is_eye, 1.0, np.where(self.is_neck, r / (1.0 - r), 0.0))
         else:
             w = np.ones(chain.n)
-        Hw = H * w  # H Wm
-        G = Hw @ H.T
-        Gp = np.linalg.pinv(G, rcond=1e-9)
-        Hwp = Hw.T @ Gp  # Wm Hᵀ (H Wm Hᵀ)⁺
+        sw = np.sqrt(w)  # Wm^½
+        Hwp = sw[:, None] * pinv(H * sw, _SPLIT_RCOND)[0]  # Wm^½ (H Wm^½)⁺ = Wm Hᵀ (H Wm Hᵀ)⁺
         qdot = -Hwp @ (self.gain * s + dsdt)
         phase = "saccade"
         if not in_saccade:
