@@ -177,3 +177,33 @@ def test_joint_limits_body_experiment_small_run(tmp_path):
         assert "impossible" in out["stop_reason"][m]
         assert out["final_deg"][m]["pelvis"][0] < -30  # the body leans back
     assert (tmp_path / "joint_limits_body.png").stat().st_size > 10_000
+
+
+def test_per_axis_basis_and_projector_forms_take_one_rank_decision():
+    """``E F⁺ S`` (rcond 1e-5 on F) and ``P[:, K] P[K, K]⁺ S`` (1e-10 on the Gram P[K, K]):
+    the same cut on two axes; and the same verdict when the task nearly needs axis 0
+    (E[0, :] ~ 1e-6, F's σ ratio ~ 1.6e-6): a cut there would be a motion ~1e6× the
+    velocity, both refuse it (the least-squares solve this replaced,
+    ``lstsq(rcond=None)``, took it: q̇ ~ 1.6e6 against the projector form's refusal)."""
+    rng = np.random.default_rng(7)
+    n = 6
+    for W in (rng.normal(size=(2, n)), np.vstack([np.eye(n)[0] + 1e-6 * rng.normal(size=n),
+                                                  rng.normal(size=n)])):
+        U, S, Vt = np.linalg.svd(W)
+        E = Vt[2:].T
+        qdot = np.linalg.pinv(W) @ rng.normal(size=2)
+        q = np.zeros(n)
+        K = np.argsort(-np.abs(qdot))[:2]
+        if 0 not in K:
+            K[1] = 0
+        q[K] = 0.95 * np.sign(qdot[K])
+        m = PerAxisLimits()
+        res = m.apply(q, qdot, E, -np.ones(n), np.ones(n))
+        res2 = m.apply(q, qdot, None, -np.ones(n), np.ones(n), null_projector=E @ E.T, n_r=4)
+        assert res.impossible == res2.impossible
+        assert sorted(res.in_difficulty) == sorted(res2.in_difficulty)
+        np.testing.assert_allclose(res2.qdot, res.qdot, atol=1e-10)
+        if not res.impossible:
+            np.testing.assert_allclose(res.qdot[K], 0.0, atol=1e-12)
+            np.testing.assert_allclose(W @ res.qdot, W @ qdot, atol=1e-10)
+    assert res.impossible  # the second task: axis 0 cannot be cut

@@ -19,6 +19,7 @@ critical zone and the commanded velocity pushes it further toward the limit.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +28,16 @@ from servo.linalg import pinv
 
 __all__ = ["GradientLimits", "PerAxisLimits", "LimitResult", "thresholds", "violation"]
 
+
+#: rank thresholds of the cut's two equivalent forms, one decision: ``P[K, K]⁺`` with
+#: 1e-10 (P[K, K] = F Fᵀ is a Gram matrix, P = E Eᵀ with E orthonormal) and ``F⁺`` with
+#: √1e-10 = 1e-5 (σ(P[K, K]) = σ(F)²).  F = E[K, :] has rows of an orthonormal basis
+#: (σ ≤ 1): a direction of F under 1e-5 σ_max is one the redundancy barely has, whose
+#: exact cut would be a motion ≥ 1e5× the velocity it cuts.  (The minimum-norm
+#: least-squares solve this replaces, ``np.linalg.lstsq`` with ``rcond=None``, dropped
+#: only σ ≤ eps·max(p, n_r)·σ_max.)
+_PKK_RCOND = 1e-10
+_F_RCOND = math.sqrt(_PKK_RCOND)
 
 _EMPTY = np.zeros(0, dtype=int)
 _EMPTY.setflags(write=False)
@@ -227,7 +238,7 @@ class PerAxisLimits:
                     f"{len(K)} axes at their limits but only {n_r} redundant: task impossible",
                 )
             if E is not None:
-                motion = E @ np.linalg.lstsq(E[K, :], -qdot0[K], rcond=None)[0]  # E F⁺ S
+                motion = E @ (pinv(E[K, :], _F_RCOND)[0] @ -qdot0[K])  # E F⁺ S
             else:
                 PK = null_projector(K) if callable(null_projector) else null_projector[:, K]
                 if len(K) == 1:
@@ -236,7 +247,7 @@ class PerAxisLimits:
                     motion = PK[:, 0] * (-v0[k] / pkk) if pkk > 1e-12 else None
                 else:
                     PKK = PK[K, :]
-                    motion = PK @ (pinv(PKK, rcond=1e-10)[0] @ -qdot0[K])
+                    motion = PK @ (pinv(PKK, _PKK_RCOND)[0] @ -qdot0[K])
             out = qdot0 + motion if motion is not None else qdot0.copy()
             ol = out.tolist()
             if max(abs(ol[k]) for k in K) > 1e-9 * scale:
