@@ -25,7 +25,9 @@ Conventions (owned here, checked numerically in ``tests/test_director_world.py``
 - Flat objects (paintings, text panels, planes) lie in their local xy plane:
   x to the right of the picture, y **up** the picture, +z the normal of the face
   a viewer sees.  ``facing`` orients that normal; the picture's up axis is then
-  kept as close to world +z as possible.
+  kept as close to world +z as possible (world +y facing straight up or down):
+  ``se3.look_at_pose``'s level frame along the normal, turned by π about it
+  (:func:`facing_rotation`).
 - Rotations given as ``[roll, pitch, yaw]`` are degrees, R = Rz(yaw) Ry(pitch) Rx(roll).
 - Twists of moving objects are (v, omega) in the world frame, m/s and rad/s.
 - Object ids (item buffer) are 1, 2, ... in the order objects were added; 0 is
@@ -44,8 +46,8 @@ import numpy as np
 
 from director.errors import DirectorError, did_you_mean
 from servo.scene import AABB, ClosestPoint, Hit, slab
+from servo.se3 import cross3, look_at_pose, transform_points
 from servo.se3 import inv as inverse_pose
-from servo.se3 import transform_points
 from servo.spline import TCBSpline
 
 WORLD_UP = np.array([0.0, 0.0, 1.0])
@@ -83,20 +85,30 @@ def homogeneous(rotation: np.ndarray | None = None, position: Sequence[float] = 
     return m
 
 
+#: a camera's axes -> a flat object's, both looking along the same z: x and y turned by π
+#: about z (a picture's y is up, a camera's y down)
+_CAMERA_TO_FLAT = np.array([-1.0, -1.0, 1.0])
+_WORLD_Y = (0.0, 1.0, 0.0)
+
+
 def facing_rotation(normal: Sequence[float]) -> np.ndarray:
     """Rotation of a flat object whose face normal (local +z) points along ``normal``,
-    its up axis (local +y) as close to world +z as possible."""
+    its up axis (local +y) as close to world +z as possible.
+
+    The one level frame of :func:`servo.se3.look_at_pose` (thesis Annex A: side
+    ``x_c = z × up`` normalised, ``y_c = z × x_c``, no roll) looking along the normal,
+    turned by π about it — ``x = −x_c``, ``y = −y_c = up`` made ⊥ z: a picture's y is
+    up where a camera's is down.  Facing straight up or down (``look_at_pose``'s
+    degenerate view), the picture's up is world +y: the camera's previous side passed
+    is ``z × (+y)``.  A zero normal is a :class:`WorldError`.
+    """
     z = np.asarray(normal, dtype=float)
-    n = np.linalg.norm(z)
+    n = float(np.linalg.norm(z))
     if n < 1e-12:
         raise WorldError("facing direction is zero")
     z = z / n
-    up = WORLD_UP - z * float(WORLD_UP @ z)
-    if np.linalg.norm(up) < 1e-9:  # facing straight up/down: picture up = world +y
-        up = np.array([0.0, 1.0, 0.0]) - z * z[1]
-    y = up / np.linalg.norm(up)
-    x = np.cross(y, z)
-    return np.column_stack([x, y, z])
+    wMc, _ = look_at_pose((0.0, 0.0, 0.0), z, previous_right=cross3(z, _WORLD_Y))
+    return wMc[:3, :3] * _CAMERA_TO_FLAT
 
 
 # --------------------------------------------------------------------------- shapes

@@ -85,6 +85,25 @@ def test_rotations_and_facing():
     assert np.allclose(r[:, 0], [1, 0, 0])
     with pytest.raises(WorldError):
         facing_rotation([0, 0, 0])
+    # any normal: a rotation, z the normal, y = world up made ⊥ z (no roll) -- the level
+    # frame of se3.look_at_pose along the normal turned by π about it
+    rng = np.random.default_rng(8)
+    for nrm in rng.normal(size=(50, 3)):
+        r = facing_rotation(nrm)
+        z = nrm / np.linalg.norm(nrm)
+        up = np.array([0.0, 0.0, 1.0]) - z * z[2]
+        np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-14)
+        assert math.isclose(np.linalg.det(r), 1.0)
+        np.testing.assert_allclose(r[:, 2], z, atol=1e-15)
+        np.testing.assert_allclose(r[:, 1], up / np.linalg.norm(up), atol=1e-14)
+        cam = look_at_pose(np.zeros(3), nrm)[0][:3, :3]
+        np.testing.assert_allclose(r, cam @ np.diag([-1.0, -1.0, 1.0]), atol=1e-14)
+    # facing straight up or down (look_at_pose's degenerate view): the picture's up is +y
+    for zz in (1.0, -1.0, 3.0):
+        r = facing_rotation([0, 0, zz])
+        np.testing.assert_array_equal(r[:, 1], [0.0, 1.0, 0.0])
+        np.testing.assert_array_equal(r[:, 2], [0.0, 0.0, np.sign(zz)])
+        assert math.isclose(np.linalg.det(r), 1.0)
 
 
 # ----------------------------------------------------------------- queries
