@@ -144,6 +144,22 @@ def test_the_director_calls_pinocchio_only_through_servo() -> None:
     assert not offenders, offenders
 
 
+def test_pseudo_inverses_come_from_servo_linalg() -> None:
+    """One linear-algebra core (ARCHITECTURE.md): no ``np.linalg.pinv`` / ``lstsq`` in
+    servo/ or director/ outside ``servo/linalg.py`` (its thresholds are named there or
+    where a caller passes a smaller one)."""
+    offenders = []
+    for room in ("servo", "director"):
+        for f in sorted((ROOT / room).rglob("*.py")):
+            if f == ROOT / "servo" / "linalg.py":
+                continue
+            for node in ast.walk(ast.parse(f.read_text(), filename=str(f))):
+                if isinstance(node, ast.Attribute) and node.attr in ("pinv", "lstsq") and \
+                        isinstance(node.value, ast.Attribute) and node.value.attr == "linalg":
+                    offenders.append(f"{f.relative_to(ROOT)}:{node.lineno}: linalg.{node.attr}")
+    assert not offenders, offenders
+
+
 # --------------------------------------------------------------------------- errors
 
 #: the room's one error base (ARCHITECTURE.md "Errors, hints, poses: one of each")

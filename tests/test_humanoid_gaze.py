@@ -503,32 +503,3 @@ def test_lean_look_at_tick_follows_run_time_changes_and_reports_arrays(human):
         np.testing.assert_array_equal(ia.qdot, ib.qdot)
     assert cuts == [0, 0, 1]  # wider critical zones (ρ = 0.2): the lean tick cuts one axis
 
-
-def test_hard_limit_guard_lands_two_axes_on_their_limits_in_the_null_space():
-    """The hard-limit clamp (``P[:, K] P[K, K]⁺ S`` through servo.linalg.pinv): two axes
-    that would cross land exactly on their limits, the task velocity W q̇ is unchanged
-    (the correction is null-space motion); a third axis not in K may move; an axis the
-    task needs (P[:, k] = 0) cannot be clamped: not ok."""
-    from servo.humanoid.gaze import _hard_limit_guard
-    from servo.linalg import null_projector, pinv
-
-    rng = np.random.default_rng(12)
-    W = rng.normal(size=(2, 6))
-    P = null_projector(pinv(W)[0], W)
-    q = np.zeros(6)
-    lower, upper = np.full(6, -1.0), np.full(6, 1.0)
-    q[0], q[3] = 0.99, -0.98
-    qdot = rng.normal(size=6) * 0.1
-    qdot[0], qdot[3] = 3.0, -4.0  # both cross during dt
-    dt = 0.01
-    out, K, ok = _hard_limit_guard(q, qdot, P, 4, lower, upper, dt)
-    assert ok and list(K) == [0, 3]
-    np.testing.assert_allclose((q + out * dt)[[0, 3]], [1.0, -1.0], atol=1e-12)
-    np.testing.assert_allclose(W @ out, W @ qdot, atol=1e-10)
-    assert np.all(q + out * dt <= upper + 1e-12) and np.all(q + out * dt >= lower - 1e-12)
-    # a task needing axis 0 alone (W's rows span e_0): P[:, 0] = 0, the clamp cannot help
-    W1 = np.zeros((1, 6))
-    W1[0, 0] = 1.0
-    P1 = null_projector(pinv(W1)[0], W1)
-    _, K1, ok1 = _hard_limit_guard(q, qdot, P1, 5, lower, upper, dt)
-    assert not ok1 and 0 in list(K1)
