@@ -48,7 +48,7 @@ import numpy as np
 import pinocchio as pin
 
 from servo.features import MIN_DEPTH, Feature, Line, Point, Points, Sphere, Stack
-from servo.humanoid.limits import GradientLimits, PerAxisLimits
+from servo.humanoid.limits import _PKK_RCOND, GradientLimits, PerAxisLimits
 from servo.humanoid.limits import _prepared as _limits_prepared
 from servo.humanoid.model import _LOCAL, Chain, Humanoid, HumanoidError
 from servo.humanoid.transitions import BodyFrame, ChainSwitch, blend_weight, polar_interpolate
@@ -1491,8 +1491,9 @@ def _hard_limit_guard(q, qdot, P, n_r, lower, upper, dt):
     ``P[K, K]⁺`` by :func:`servo.linalg.pinv` with ``rcond = 1e-10``: P is a symmetric
     projector, so ``P[K, K] = P[:, K]ᵀ P[:, K]`` is a Gram matrix whose singular values
     are those of ``P[:, K]`` squared — 1e-10 drops the null-space directions below
-    1e-5 σ_max of ``P[:, K]`` (RCOND's order; RCOND itself would be 1e-12 here), the
-    threshold of :class:`servo.humanoid.limits.PerAxisLimits`' solve of the same form."""
+    1e-5 σ_max of ``P[:, K]`` (RCOND's order; RCOND itself would be 1e-12 here): the
+    threshold of :class:`servo.humanoid.limits.PerAxisLimits`' solve of the same form
+    (``limits._PKK_RCOND``)."""
     q_next = q + qdot * dt
     mask = (q_next > upper) | (q_next < lower)
     if not mask.any():
@@ -1507,7 +1508,7 @@ def _hard_limit_guard(q, qdot, P, n_r, lower, upper, dt):
         v_K = (np.clip(q_next[K], lower[K], upper[K]) - q[K]) / dt
         S = v_K - qdot[K]
         PKK = P[np.ix_(K, K)]
-        out = qdot + P[:, K] @ (pinv(PKK, 1e-10)[0] @ S)  # rcond: see above
+        out = qdot + P[:, K] @ (pinv(PKK, _PKK_RCOND)[0] @ S)  # 1e-10: see above
         if np.abs(out[K] - v_K).max() > 1e-9 * scale:
             return qdot, K, False
         out[K] = v_K
