@@ -502,4 +502,3 @@ def test_lean_look_at_tick_follows_run_time_changes_and_reports_arrays(human):
         np.testing.assert_array_equal(qa, qb)
         np.testing.assert_array_equal(ia.qdot, ib.qdot)
     assert cuts == [0, 0, 1]  # wider critical zones (ρ = 0.2): the lean tick cuts one axis
-
