@@ -12,6 +12,7 @@ host chooses (None: a parameter whose value is not checked).
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from hpts import model as hm
@@ -40,55 +41,235 @@ def _kinds(k) -> set:
     return set(k) if isinstance(k, (set, frozenset)) else {k}
 
 
-def machine_name_params(program: hm.Program, machine: str, prims: ParamKinds,
-                        _seen: set[str] | None = None) -> dict[str, set]:
-    """The parameters of ``machine`` whose value reaches a primitive parameter of a
-    (non-None) kind, with those kinds: those the machine passes (itself, or an
-    element of it: ``paintings[i]``) to such a parameter, directly or through the
-    machines it starts (a parameter passed to several places gets every kind)."""
-    seen = set() if _seen is None else _seen
-    if machine in seen or machine not in program.machines:
-        return {}
-    seen.add(machine)
-    mach = program.machines[machine]
-    own = {p.name for p in mach.params}
-    out: dict[str, set] = {}
+@dataclass(frozen=True)
+class NameLiteral:
+    """A string literal of a behaviour file that reaches a primitive parameter of a
+    kind: written as the primitive's argument (``look_at(cam, "jean")``), as the
+    argument of a ``start`` whose parameter reaches one, as a child's input
+    (``h.who = "jean"``), or as a parameter's default (``param`` is then that
+    parameter: the default only counts when no value is given for it)."""
 
-    def param_of(e):
-        if isinstance(e, hm.Name) and e.name in own:
-            return e.name
-        if isinstance(e, hm.Index) and isinstance(e.target, hm.Name) and e.target.name in own:
-            return e.target.name
-        return None
+    machine: str
+    loc: hm.Loc
+    value: str
+    kinds: frozenset
+    param: str | None = None
 
-    def bind(params: Sequence[tuple[str, Any]], args, kwargs):
-        names = [n for n, _ in params]
+
+@dataclass
+class _Facts:
+    """What one machine does with values, gathered once from its model."""
+
+    own: set[str]  # parameters and inputs: the values a launcher gives
+    inputs: set[str]
+    assigns: list[tuple[str, hm.Expr]]  # v = e (a declaration's default or an action)
+    calls: list[tuple[hm.Expr, set]]  # an argument of a primitive parameter of kinds
+    starts: list[tuple[str, str, hm.Expr]]  # (child, child's parameter, argument)
+    feeds: list[tuple[str, str, hm.Expr]]  # h.input = e: (handle, input, e)
+    handles: dict[str, set[str]]  # h -> the machines `h = start M(..)` launches
+    bound: list[tuple[str, set[str]]]  # each start: (child, the parameters it gives)
+
+
+def _values(e, prims: ParamKinds, names: set[str], lits: list[hm.Literal]) -> None:
+    """The names (and the string literals) whose value the value of ``e`` may be, or
+    hold as an element: ``x``, ``x[i]``, ``a if c else b``, ``[a, b]``, ``l + [x]``,
+    ``choice(l)``.  Anything computed (``"cam_" + x``, ``str(x)``, a field) is a new
+    value: not followed (a check must not blame a parameter for what it is made into)."""
+    if isinstance(e, hm.Name):
+        names.add(e.name)
+    elif isinstance(e, hm.Literal):
+        if isinstance(e.value, str):
+            lits.append(e)
+    elif isinstance(e, hm.Index):
+        if not isinstance(e.target, hm.Literal):  # "abc"[0]: a character, not a name
+            _values(e.target, prims, names, lits)
+    elif isinstance(e, hm.Cond):
+        _values(e.then, prims, names, lits)
+        _values(e.otherwise, prims, names, lits)
+    elif isinstance(e, hm.ListExpr):
+        for x in e.items:
+            _values(x, prims, names, lits)
+    elif isinstance(e, hm.Binary) and e.op == "+" and (
+            isinstance(e.left, hm.ListExpr) or isinstance(e.right, hm.ListExpr)):
+        _values(e.left, prims, names, lits)  # a list concatenation: every element kept
+        _values(e.right, prims, names, lits)
+    elif isinstance(e, hm.Call) and e.func == "choice" and e.func not in prims and e.args:
+        _values(e.args[0], prims, names, lits)
+
+
+def _facts(program: hm.Program, mach: hm.Machine, prims: ParamKinds) -> _Facts:
+    f = _Facts(own={p.name for p in [*mach.params, *mach.inputs]},
+               inputs={p.name for p in mach.inputs}, assigns=[], calls=[], starts=[],
+               feeds=[], handles={}, bound=[])
+    for v in [*mach.params, *mach.inputs, *mach.outputs, *mach.vars]:
+        if v.default is not None:
+            f.assigns.append((v.name, v.default))
+
+    def bind(params: Sequence[str], args, kwargs, each) -> set[str]:
+        given = set()
         for i, a in enumerate(args):
-            p = param_of(a)
-            if p is not None and i < len(params) and params[i][1]:
-                out.setdefault(p, set()).update(_kinds(params[i][1]))
+            if i < len(params):
+                each(params[i], a)
+                given.add(params[i])
         for k, a in kwargs.items():
-            p = param_of(a)
-            if p is not None and k in names and params[names.index(k)][1]:
-                out.setdefault(p, set()).update(_kinds(params[names.index(k)][1]))
+            if k in params:
+                each(k, a)
+                given.add(k)
+        return given
 
-    stack: list[Any] = [mach.body, [p.default for p in mach.params if p.default is not None]]
-    stack += [getattr(mach, f) for f in mach.__dataclass_fields__ if f not in ("body",
-                                                                                "params")]
+    stack: list[Any] = [getattr(mach, fld) for fld in mach.__dataclass_fields__
+                        if fld not in ("params", "inputs", "outputs", "vars")]
+    stack += [v.default for v in [*mach.params, *mach.inputs, *mach.outputs, *mach.vars]]
     while stack:
         n = stack.pop()
         if isinstance(n, hm.Call) and n.func in prims:
-            bind(prims[n.func], n.args, n.kwargs)
+            ps = prims[n.func]
+            bind([p for p, _ in ps], n.args, n.kwargs,
+                 lambda p, a, ps=ps: f.calls.append((a, _kinds(dict(ps)[p]) - {None})))
         elif isinstance(n, hm.Start) and n.machine in program.machines:
             child = program.machines[n.machine]
-            sub = machine_name_params(program, n.machine, prims, seen)
-            bind([(c.name, sub.get(c.name)) for c in child.params], n.args, n.kwargs)
+            given = bind([c.name for c in child.params], n.args, n.kwargs,
+                         lambda p, a, m=n.machine: f.starts.append((m, p, a)))
+            f.bound.append((n.machine, given))
+            if n.var is not None:
+                f.handles.setdefault(n.var, set()).add(n.machine)
+        elif isinstance(n, hm.Assign):
+            t = n.target
+            if isinstance(t, hm.Name):
+                f.assigns.append((t.name, n.value))
+            elif isinstance(t, hm.Field) and isinstance(t.target, hm.Name):
+                f.feeds.append((t.target.name, t.name, n.value))
         if isinstance(n, (list, tuple)):
             stack.extend(n)
         elif isinstance(n, dict):
             stack.extend(n.values())
         elif hasattr(n, "__dataclass_fields__") and not isinstance(n, hm.Loc):
-            stack.extend(getattr(n, f) for f in n.__dataclass_fields__)
+            stack.extend(getattr(n, fld) for fld in n.__dataclass_fields__)
+    return f
+
+
+class NameFlow:
+    """Which values of a program's machines reach a primitive parameter of a kind.
+
+    A flow-insensitive backward dataflow over every machine at once: a name used
+    (itself, as an element, as a branch of ``a if c else b``: :func:`_values`) as the
+    argument of a primitive parameter of kind K needs K; a name assigned to a
+    variable needing K -- by its declaration (``var t = paintings[i]``) or by any
+    action anywhere in the machine (``t = subject``) -- needs K too, transitively
+    (chains of aliases); an argument of ``start M(..)`` needs what M's parameter
+    needs, a value written to a child's input (``h.who = x``, h assigned ``start
+    M``) what that input needs.  Conservative: a variable assigned from several
+    names passes its kinds to each of them.  Iterated to the fixpoint (machines
+    starting each other, recursively included)."""
+
+    def __init__(self, program: hm.Program, prims: ParamKinds):
+        self.program = program
+        self.prims = prims
+        self.facts = {name: _facts(program, m, prims) for name, m in program.machines.items()}
+        self.need: dict[str, dict[str, set]] = {name: {} for name in program.machines}
+        changed = True
+        while changed:
+            changed = False
+            for name, f in self.facts.items():
+                changed |= self._pass(name, f)
+
+    def _child_need(self, f: _Facts, handle: str, inp: str) -> set:
+        out: set = set()
+        for m in f.handles.get(handle, ()):
+            if inp in self.facts[m].inputs:
+                out |= self.need[m].get(inp, set())
+        return out
+
+    def _pass(self, name: str, f: _Facts) -> bool:
+        need = self.need[name]
+        changed = False
+
+        def add(e, kinds: set) -> None:
+            nonlocal changed
+            if not kinds:
+                return
+            names: set[str] = set()
+            _values(e, self.prims, names, [])
+            for n in names:
+                have = need.setdefault(n, set())
+                if not kinds <= have:
+                    have |= kinds
+                    changed = True
+
+        for e, kinds in f.calls:
+            add(e, kinds)
+        for m, p, e in f.starts:
+            add(e, self.need[m].get(p, set()))
+        for h, inp, e in f.feeds:
+            add(e, self._child_need(f, h, inp))
+        for v, e in f.assigns:
+            add(e, need.get(v, set()))
+        return changed
+
+    def params(self, machine: str) -> dict[str, set]:
+        """The parameters of ``machine`` whose value reaches a primitive parameter
+        of a kind, with those kinds."""
+        if machine not in self.program.machines:
+            return {}
+        need = self.need[machine]
+        return {p.name: set(need[p.name]) for p in self.program.machines[machine].params
+                if need.get(p.name)}
+
+    def literals(self, machine: str) -> list[NameLiteral]:
+        """The string literals that reach a primitive parameter of a kind in
+        ``machine`` and the machines it may start (transitively), in source order;
+        a child's parameter default only when some ``start`` of it leaves that
+        parameter out."""
+        reach = _reachable(self.program, machine)
+        omitted: dict[str, set[str]] = {}
+        for m in reach:
+            for child, given in self.facts[m].bound:
+                params = {c.name for c in self.program.machines[child].params}
+                omitted.setdefault(child, set()).update(params - given)
+        out: list[NameLiteral] = []
+
+        def lits(m: str, e, kinds: set, param: str | None = None) -> None:
+            if kinds:
+                found: list[hm.Literal] = []
+                _values(e, self.prims, set(), found)
+                out.extend(NameLiteral(m, x.loc, str(x.value), frozenset(kinds), param)
+                           for x in found)
+
+        for m in reach:
+            f, need = self.facts[m], self.need[m]
+            for e, kinds in f.calls:
+                lits(m, e, kinds)
+            for child, p, e in f.starts:
+                lits(m, e, self.need[child].get(p, set()))
+            for h, inp, e in f.feeds:
+                lits(m, e, self._child_need(f, h, inp))
+            for v in self.program.machines[m].params:
+                if v.default is not None and (m == machine or v.name in omitted.get(m, ())):
+                    lits(m, v.default, need.get(v.name, set()), v.name)
+        uniq = {(x.loc.file, x.loc.line, x.loc.col, x.value): x for x in out}
+        return [uniq[k] for k in sorted(uniq)]
+
+
+def machine_name_params(program: hm.Program, machine: str,
+                        prims: ParamKinds) -> dict[str, set]:
+    """The parameters of ``machine`` whose value reaches a primitive parameter of a
+    (non-None) kind, with those kinds: directly or as an element
+    (``paintings[i]``), through the machine's variables (:class:`NameFlow`) and
+    through the machines it starts (a parameter passed to several places gets
+    every kind)."""
+    return NameFlow(program, prims).params(machine)
+
+
+def _reachable(program: hm.Program, machine: str) -> list[str]:
+    out: list[str] = []
+    todo, seen = [machine], set()
+    while todo:
+        name = todo.pop(0)
+        if name in seen or name not in program.machines:
+            continue
+        seen.add(name)
+        out.append(name)
+        todo.extend(started_machines(program.machines[name]))
     return out
 
 
