@@ -61,7 +61,7 @@ from director.perception.keys import check_actor_params, check_info, check_inter
 from director.primitives import name_kinds
 from director.safe_yaml import YamlBudgetError, check_budget
 from director.story_params import ParamError, ParamSpec
-from hpts.analysis import machine_name_params, machine_resources
+from hpts.analysis import NameFlow, machine_resources
 from hpts.compiler import compile_files
 from hpts.diagnostics import CompileError, Diagnostic
 from hpts.model import Loc
@@ -1530,6 +1530,7 @@ def _check_behaviour_files(rep: _Report, behaviours: list[BehaviourSpec],
     ``AGENT.vision`` for it (``director.engine``)."""
     per = {r.name: r.per for r in resources if r.per is not None}
     programs: dict[Path, Any] = {}
+    flows: dict[int, Any] = {}
     for b in behaviours:
         if b.file not in programs:
             try:
@@ -1554,7 +1555,7 @@ def _check_behaviour_files(rep: _Report, behaviours: list[BehaviourSpec],
                 rep.err(b.line, f"behaviour '{b.name}'.args: machine {b.machine} has no "
                                f"parameter '{k}'{_did_you_mean(k, params)}")
         if story is not None:
-            _check_arg_names(rep, b, prog, story, cams, actors)
+            _check_arg_names(rep, b, prog, story, cams, actors, flows)
         kind = "actor" if b.agent in actors else "camera" if b.agent in cams else None
         for r, owner in sorted(machine_resources(prog, b.machine).items()):
             want = per.get(r)
@@ -1570,12 +1571,22 @@ def _check_behaviour_files(rep: _Report, behaviours: list[BehaviourSpec],
                                f"one per {want}, but its agent '{b.agent}' is a {kind}")
 
 
-def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, actors):
+def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, actors,
+                     flows: dict[int, Any] | None = None):
     """At load time, the string arguments (and lists of strings) of a behaviour that
     name scene things must be declared names of the right kind (a run would fail
-    at the call, seconds later, pointing at the behaviour file)."""
+    at the call, seconds later, pointing at the behaviour file); so must the string
+    literals of the behaviour file that reach a primitive's name parameter from the
+    launched machine (``look_at(cam, "jean")``, a parameter's default the story does
+    not override), reported at the behaviour's line as ``FILE:LINE:COL: ...``.
+    ``flows`` caches one :class:`~hpts.analysis.NameFlow` per program."""
     try:
-        kinds = machine_name_params(prog, b.machine, name_kinds())
+        cache = {} if flows is None else flows
+        flow = cache.get(id(prog))
+        if flow is None:
+            flow = cache[id(prog)] = NameFlow(prog, name_kinds())
+        kinds = flow.params(b.machine)
+        literals = flow.literals(b.machine)
     except Exception:  # pragma: no cover - an unexpected model shape: checked at run time
         return
     objects = [o.name for o in story.objects]
@@ -1585,24 +1596,39 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
         "painting": [o.name for o in story.objects if o.type == "painting"],
         "object": objects, "target": objects + list(actors) + list(cams),
     }
+
+    def unknown(x: str, ks) -> str | None:
+        """The message for a name ``x`` given where ``ks`` are wanted, or None."""
+        # the narrowest of the kinds this value is used as decides first
+        order = sorted((kd for kd in ks if kd in pools), key=lambda kd: (len(pools[kd]), kd))
+        kind = next((kd for kd in order if x not in pools[kd]), None)
+        if kind is None:
+            return None
+        pool = pools[kind]
+        listing = f"; {kind}s: {', '.join(pool)}" if kind == "painting" and pool else ""
+        typ = next((f"a {o.type}" for o in story.objects if o.name == x), None)
+        typ = typ or ("an actor" if x in actors else "a camera" if x in cams else None)
+        if typ is not None:  # a declared thing of another kind (the floor, a walker)
+            listing = f" ('{x}' is {typ}){listing}"
+        return f"unknown {kind} '{x}'{_did_you_mean(x, pool)}{listing}"
+
     for k, v in b.args.items():
         if k not in kinds:
             continue
-        # the narrowest of the kinds this parameter is used as decides first
-        order = sorted(kinds[k], key=lambda kd: (len(pools[kd]), kd))
         here = b.lines.get(f"args.{k}", b.line)
         items = [(v, here)] if isinstance(v, str) else (
             [(x, b.lines.get(f"args.{k}[{j}]", here)) for j, x in enumerate(v)]
             if isinstance(v, list) else [])
         for x, n in items:
-            kind = next((kd for kd in order if x not in pools[kd]), None)
-            if isinstance(x, str) and kind is not None:
-                pool = pools[kind]
-                listing = (f"; {kind}s: {', '.join(pool)}" if kind == "painting" and pool
-                           else "")
-                typ = next((o.type for o in story.objects if o.name == x), None)
-                if typ is not None:  # a declared object of another kind (the floor)
-                    listing = f" ('{x}' is a {typ}){listing}"
-                rep.err(n,
-                       f"behaviour '{b.name}'.args.{k}: unknown {kind} '{x}'"
-                       f"{_did_you_mean(x, pool)}{listing}")
+            msg = unknown(x, kinds[k]) if isinstance(x, str) else None
+            if msg is not None:
+                rep.err(n, f"behaviour '{b.name}'.args.{k}: {msg}")
+    for lit in literals:
+        # a default the story gives a value for is not used; "" is the files' "none"
+        if (lit.param is not None and lit.machine == b.machine and lit.param in b.args) \
+                or lit.value == "":
+            continue
+        msg = unknown(lit.value, lit.kinds)
+        if msg is not None:
+            via = "" if lit.machine == b.machine else f" (machine {lit.machine})"
+            rep.err(b.line, f"behaviour '{b.name}': {lit.loc}: {msg}{via}")

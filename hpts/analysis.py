@@ -1,5 +1,7 @@
-"""Static analysis of compiled programs for a host: which machine parameters reach
-which primitive parameters, which resources a machine may hold.
+"""Static analysis of compiled programs for a host: which machine parameters (and
+which string literals) reach which primitive parameters -- traced through the
+machines' variables, their children's inputs and the machines they start
+(:class:`NameFlow`) -- and which resources a machine may hold.
 
 A host (the director) uses it to check, when a story is loaded, the arguments its
 behaviours are launched with -- long before a run would fail at the call.  hpts

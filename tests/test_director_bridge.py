@@ -129,10 +129,22 @@ def test_a_blocked_shot_is_impossible_at_once_and_fig_4_4_skips_it(tmp_path):
 
 
 def test_an_unknown_name_in_a_behaviour_is_a_clean_error_at_its_location(tmp_path):
-    """A name written in the behaviour file itself (the story's args are checked at
-    load time: tests/test_director_story.py) fails at its call, listing the real
-    paintings -- not the floor, a plane."""
+    """A name written in the behaviour file itself is found when the story loads, at
+    its place in the behaviour file (the story's args are checked at load time too:
+    tests/test_director_story.py); a name computed at run time fails at its call;
+    both list the real paintings -- not the floor, a plane."""
+    from director.story import StoryError
+
     path = gallery(tmp_path, OBSERVE.replace("paintings[i]", '"redd"'), """\
+  - {name: o, file: b.hpts, machine: Observe, agent: cam, args: {paintings: [red]}}
+""")
+    with pytest.raises(StoryError) as bad:
+        load_story(path)
+    msg = str(bad.value)
+    assert "b.hpts:11:" in msg and "unknown painting 'redd'" in msg
+    assert "did you mean 'red'" in msg and "paintings: red, blue" in msg
+    (tmp_path / "run").mkdir()
+    path = gallery(tmp_path / "run", OBSERVE.replace("paintings[i]", '"re" + "dd"'), """\
   - {name: o, file: b.hpts, machine: Observe, agent: cam, args: {paintings: [red]}}
 """)
     engine = Engine(load_story(path), bodies=False)
@@ -364,8 +376,8 @@ machine Late(camera)
     initial state Wait
         -> Shoot after 1s
     state Shoot
-        on enter: shot = look_at_painting(camera, "nowhere", 2.0)
-"""
+        on enter: shot = look_at_painting(camera, "now" + "here", 2.0)
+"""  # a name computed at run time (a literal one is refused when the story loads)
 
 
 def test_a_run_stopped_by_a_behaviour_error_keeps_its_recording_unfinished(tmp_path):
@@ -739,7 +751,7 @@ def test_move_object_refuses_an_actor_or_an_unknown_object(tmp_path):
 machine Mover(camera)
     var m = none
     initial state Move
-        on enter: m = move_object("{who}", [1, 1, 1], 1.0)
+        on enter: m = move_object("{who[:2]}" + "{who[2:]}", [1, 1, 1], 1.0)
 """
         path = gallery(tmp_path, hpts, """\
   - {name: m, file: b.hpts, machine: Mover, agent: cam}

@@ -478,3 +478,78 @@ def test_story_problems_are_the_hpts_diagnostic_type(tmp_path):
     assert isinstance(p, Diagnostic) and p.is_error and (p.line, p.col) == (2, 0)
     assert str(p) == p.headline() == f"{p.file}:2: story: unknown key 'titel' " \
         "(did you mean 'title'?)"
+
+
+TOUR = """\
+machine Tour(cam, paintings: list, guide, start_cam = "cam_side")
+    var target = paintings[0]
+    var who = none
+    var shot = none
+    initial state Look
+        on enter: who = guide; shot = look_at_painting(cam, target)
+        -> Follow after 1s
+    state Follow
+        on enter: shot = look_at(cam, who)
+        -> Side after 1s
+    state Side
+        on enter: shot = look_at(start_cam, "credits")
+"""
+
+
+def tour_story(tmp_path: Path, args: str, hpts: str = TOUR) -> tuple[str, Path]:
+    """The sample with a second behaviour, Tour, launched with ``args``."""
+    text = SAMPLE.read_text().replace(
+        "resources:\n", "  - name: tour\n    file: behaviours/tour.hpts\n"
+        f"    machine: Tour\n    args: {args}\n\nresources:\n", 1)
+    path = story_copy(tmp_path, text)
+    (path.parent / "behaviours" / "tour.hpts").write_text(hpts)
+    return text, path
+
+
+def test_names_passed_through_machine_variables_are_checked_at_load_time(tmp_path):
+    """Issue 12: a parameter that reaches a primitive through a variable (``var
+    target = paintings[0]``, ``who = guide`` in an action) is checked as well: a
+    misspelt painting and a misspelt actor are reported at the args' lines."""
+    text, path = tour_story(
+        tmp_path, "\n      cam: cam_front\n      paintings: [red_painting, blue_paintng]"
+        "\n      guide: visitr")
+    _, problems = check_story(path)
+    msgs = sorted(str(p) for p in problems)
+    assert len(msgs) == 2, msgs
+    assert f"story.yaml:{line_of(text, 'blue_paintng')}: behaviour 'tour'.args.paintings: " \
+        "unknown painting 'blue_paintng' (did you mean 'blue_painting'?)" in msgs[0] + msgs[1]
+    guide = next(m for m in msgs if "visitr" in m)
+    assert f"story.yaml:{line_of(text, 'guide: visitr')}: " in guide
+    assert "behaviour 'tour'.args.guide: unknown target 'visitr'" in guide
+    assert "did you mean 'visitor'" in guide
+    # the right names load
+    _, path = tour_story(tmp_path / "ok", "{cam: cam_front, paintings: [red_painting, "
+                                          "blue_painting], guide: visitor}")
+    assert load_story(path).behaviours[1].machine == "Tour"
+
+
+def test_literal_names_in_behaviour_files_are_checked_at_load_time(tmp_path):
+    """A name written in the behaviour file as a primitive's argument (or as a
+    parameter's default the story does not override) must be declared too; it is
+    reported at the behaviour's line of the story, with the file:line:col of the
+    literal in the behaviour file."""
+    ok = "{cam: cam_front, paintings: [red_painting], guide: visitor}"
+    text, path = tour_story(tmp_path, ok, TOUR.replace('"credits"', '"credit"'))
+    _, problems = check_story(path)
+    (p,) = problems
+    col = TOUR.splitlines()[11].index('"credits"') + 1
+    assert str(p).startswith(f"{path}:{line_of(text, 'name: tour')}: behaviour 'tour': ")
+    assert str(p).endswith(f"tour.hpts:12:{col}: unknown target 'credit' "
+                           "(did you mean 'credits'?)")
+    # a default the story does not give is used: checked; one it gives is not
+    bad_default = TOUR.replace('"cam_side"', '"cam_sid"')
+    _, path = tour_story(tmp_path / "b", ok, bad_default)
+    (p,) = check_story(path)[1]
+    assert "tour.hpts:1:" in str(p) and "unknown camera 'cam_sid'" in str(p)
+    assert "did you mean 'cam_side'" in str(p)
+    _, path = tour_story(tmp_path / "c", ok[:-1] + ", start_cam: cam_front}", bad_default)
+    assert check_story(path)[1] == []
+    # a declared name of another kind says what it is
+    _, path = tour_story(tmp_path / "d", ok, TOUR.replace('"cam_side"', '"visitor"'))
+    (p,) = check_story(path)[1]
+    assert "unknown camera 'visitor' ('visitor' is an actor)" in str(p)

@@ -130,7 +130,8 @@ BAD = [
     ('group_shot(cam, ["ana", "ben", "cy", "dan", "ana"])', "group_shot frames 2 to 4 actors, "
                                                            "got 5"),
     ('group_shot(cam, ["ana", "ben", "ana"])', "group_shot needs different actors, got 'ana'"),
-    ('group_shot(cam, ["ana", "floor"])', "group_shot actor must be an actor, got 'floor'"),
+    # computed: a literal 'floor' is refused when the story loads (tests/test_director_story.py)
+    ('group_shot(cam, ["ana", "flo" + "or"])', "group_shot actor must be an actor, got 'floor'"),
     ('group_shot(cam, "ana")', "group_shot needs a list of 2 to 4 actors"),
     ('group_shot(cam, ["ana", "ben"], "huge")', "unknown shot size 'huge'"),
 ]
