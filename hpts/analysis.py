@@ -64,6 +64,7 @@ class _Facts:
 
     own: set[str]  # parameters and inputs: the values a launcher gives
     inputs: set[str]
+    outputs: set[str]
     assigns: list[tuple[str, hm.Expr]]  # v = e (a declaration's default or an action)
     calls: list[tuple[hm.Expr, set]]  # an argument of a primitive parameter of kinds
     starts: list[tuple[str, str, hm.Expr]]  # (child, child's parameter, argument)
@@ -72,36 +73,42 @@ class _Facts:
     bound: list[tuple[str, set[str]]]  # each start: (child, the parameters it gives)
 
 
-def _values(e, prims: ParamKinds, names: set[str], lits: list[hm.Literal]) -> None:
-    """The names (and the string literals) whose value the value of ``e`` may be, or
-    hold as an element: ``x``, ``x[i]``, ``a if c else b``, ``[a, b]``, ``l + [x]``,
-    ``choice(l)``.  Anything computed (``"cam_" + x``, ``str(x)``, a field) is a new
-    value: not followed (a check must not blame a parameter for what it is made into)."""
+def _values(e, prims: ParamKinds, names: set[str], lits: list[hm.Literal],
+            fields: set[tuple[str, str]] | None = None) -> None:
+    """The names (and the string literals, and the ``h.field`` read: into ``fields``)
+    whose value the value of ``e`` may be, or hold as an element: ``x``, ``x[i]``,
+    ``a if c else b``, ``[a, b]``, ``l + [x]``, ``choice(l)``, ``h.out``.  Anything
+    computed (``"cam_" + x``, ``str(x)``) is a new value: not followed (a check must
+    not blame a parameter for what it is made into)."""
     if isinstance(e, hm.Name):
         names.add(e.name)
+    elif isinstance(e, hm.Field):
+        if fields is not None and isinstance(e.target, hm.Name):
+            fields.add((e.target.name, e.name))
     elif isinstance(e, hm.Literal):
         if isinstance(e.value, str):
             lits.append(e)
     elif isinstance(e, hm.Index):
         if not isinstance(e.target, hm.Literal):  # "abc"[0]: a character, not a name
-            _values(e.target, prims, names, lits)
+            _values(e.target, prims, names, lits, fields)
     elif isinstance(e, hm.Cond):
-        _values(e.then, prims, names, lits)
-        _values(e.otherwise, prims, names, lits)
+        _values(e.then, prims, names, lits, fields)
+        _values(e.otherwise, prims, names, lits, fields)
     elif isinstance(e, hm.ListExpr):
         for x in e.items:
-            _values(x, prims, names, lits)
+            _values(x, prims, names, lits, fields)
     elif isinstance(e, hm.Binary) and e.op == "+" and (
             isinstance(e.left, hm.ListExpr) or isinstance(e.right, hm.ListExpr)):
-        _values(e.left, prims, names, lits)  # a list concatenation: every element kept
-        _values(e.right, prims, names, lits)
+        _values(e.left, prims, names, lits, fields)  # a list concatenation: every element
+        _values(e.right, prims, names, lits, fields)
     elif isinstance(e, hm.Call) and e.func == "choice" and e.func not in prims and e.args:
-        _values(e.args[0], prims, names, lits)
+        _values(e.args[0], prims, names, lits, fields)
 
 
 def _facts(program: hm.Program, mach: hm.Machine, prims: ParamKinds) -> _Facts:
     f = _Facts(own={p.name for p in [*mach.params, *mach.inputs]},
-               inputs={p.name for p in mach.inputs}, assigns=[], calls=[], starts=[],
+               inputs={p.name for p in mach.inputs},
+               outputs={p.name for p in mach.outputs}, assigns=[], calls=[], starts=[],
                feeds=[], handles={}, bound=[])
     for v in [*mach.params, *mach.inputs, *mach.outputs, *mach.vars]:
         if v.default is not None:
@@ -160,9 +167,12 @@ class NameFlow:
     action anywhere in the machine (``t = subject``) -- needs K too, transitively
     (chains of aliases); an argument of ``start M(..)`` needs what M's parameter
     needs, a value written to a child's input (``h.who = x``, h assigned ``start
-    M``) what that input needs.  Conservative: a variable assigned from several
-    names passes its kinds to each of them.  Iterated to the fixpoint (machines
-    starting each other, recursively included)."""
+    M``) what that input needs, and a child's output read (``t = h.current``) what
+    its reader needs (so the child's values written to it do).  Conservative: a
+    variable assigned from several names passes its kinds to each of them, a
+    machine's parameter needs what any of its launchers' uses need (not one
+    context per launch).  Iterated to the fixpoint (machines starting each other,
+    recursively included)."""
 
     def __init__(self, program: hm.Program, prims: ParamKinds):
         self.program = program
@@ -191,9 +201,13 @@ class NameFlow:
             if not kinds:
                 return
             names: set[str] = set()
-            _values(e, self.prims, names, [])
-            for n in names:
-                have = need.setdefault(n, set())
+            fields: set[tuple[str, str]] = set()
+            _values(e, self.prims, names, [], fields)
+            wants = [(need, n) for n in names] + [
+                (self.need[m], out) for h, out in fields for m in f.handles.get(h, ())
+                if out in self.facts[m].outputs]  # a child's output: what it is given
+            for where, n in wants:
+                have = where.setdefault(n, set())
                 if not kinds <= have:
                     have |= kinds
                     changed = True

@@ -81,7 +81,9 @@ machine M(x, y)
 def test_through_started_machines_their_inputs_and_recursion(tmp_path):
     """A child started twice (or by two machines) gives its kinds to each start; a
     value written to a child's input (``h.fill = x``) reaches what the input does;
-    machines starting each other reach the fixpoint."""
+    a child's output read by the parent needs what the parent does with it
+    (``k.state`` is no output: nothing); machines starting each other reach the
+    fixpoint."""
     prog = program(tmp_path, """\
 machine Child(p, q = "none")
     input fill: string = ""
@@ -94,11 +96,18 @@ machine Other(r)
     initial state A
         on enter: h = start Child(r)
 
-machine Top(a, b, c, f)
+machine Echo(e)
+    output current = e
+    initial state A
+
+machine Top(a, b, c, f, g2)
     var h = none
     var g = none
+    var k = none
+    var seen = none
     initial state A
-        on enter: h = start Child(a); g = start Other(b); h.fill = f
+        on enter: h = start Child(a); g = start Other(b); h.fill = f; k = start Echo(g2)
+        during: seen = k.current; draw(seen); paint(k.state)
         -> B
     state B
         on enter: h = start Child(c, q=c)
@@ -117,7 +126,8 @@ machine Pong(y)
     assert flow.params("Child") == {"p": {"shape"}, "q": {"colour"}}
     assert flow.params("Other") == {"r": {"shape"}}
     assert flow.params("Top") == {"a": {"shape"}, "b": {"shape"}, "c": {"shape", "colour"},
-                                  "f": {"colour"}}
+                                  "f": {"colour"}, "g2": {"shape"}}
+    assert flow.params("Echo") == {"e": {"shape"}}  # read back through its output
     assert flow.params("Ping") == {"x": {"colour"}} == {"x": flow.params("Pong")["y"]}
 
 
