@@ -1585,7 +1585,7 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
         flow = cache.get(id(prog))
         if flow is None:
             flow = cache[id(prog)] = NameFlow(prog, name_kinds())
-        kinds = flow.params(b.machine)
+        kinds, must = flow.params(b.machine), flow.must(b.machine)
         literals = flow.literals(b.machine)
     except Exception:  # pragma: no cover - an unexpected model shape: checked at run time
         return
@@ -1597,14 +1597,21 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
         "object": objects, "target": objects + list(actors) + list(cams),
     }
 
-    def unknown(x: str, ks) -> str | None:
-        """The message for a name ``x`` given where ``ks`` are wanted, or None."""
-        # the narrowest of the kinds this value is used as decides first
-        order = sorted((kd for kd in ks if kd in pools), key=lambda kd: (len(pools[kd]), kd))
-        kind = next((kd for kd in order if x not in pools[kd]), None)
+    def unknown(x: str, ks, must) -> str | None:
+        """The message for a name ``x`` that may be used as the kinds ``ks``, and
+        certainly as ``must`` (see hpts.analysis.NameFlow), or None: it must name
+        every kind of ``must`` and one of ``ks`` at least (a variable holding
+        several values may lead each to another use)."""
+        def order(kinds):  # the narrowest first
+            return sorted((kd for kd in kinds if kd in pools), key=lambda kd: (len(pools[kd]), kd))
+        kind = next((kd for kd in order(must) if x not in pools[kd]), None)
+        may = order(ks)
+        if kind is None and may and not any(x in pools[kd] for kd in may):
+            kind = may[-1]  # named as none of them: said as the widest
         if kind is None:
             return None
-        pool = pools[kind]
+        pool = pools[kind] if kind in must else list(dict.fromkeys(
+            n for kd in may for n in pools[kd]))
         listing = f"; {kind}s: {', '.join(pool)}" if kind == "painting" and pool else ""
         typ = next((f"a {o.type}" for o in story.objects if o.name == x), None)
         typ = typ or ("an actor" if x in actors else "a camera" if x in cams else None)
@@ -1620,7 +1627,7 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
             [(x, b.lines.get(f"args.{k}[{j}]", here)) for j, x in enumerate(v)]
             if isinstance(v, list) else [])
         for x, n in items:
-            msg = unknown(x, kinds[k]) if isinstance(x, str) else None
+            msg = unknown(x, kinds[k], must.get(k, ())) if isinstance(x, str) else None
             if msg is not None:
                 rep.err(n, f"behaviour '{b.name}'.args.{k}: {msg}")
     for lit in literals:
@@ -1628,7 +1635,7 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
         if (lit.param is not None and lit.machine == b.machine and lit.param in b.args) \
                 or lit.value == "":
             continue
-        msg = unknown(lit.value, lit.kinds)
+        msg = unknown(lit.value, lit.kinds, lit.must)
         if msg is not None:
             via = "" if lit.machine == b.machine else f" (machine {lit.machine})"
             rep.err(b.line, f"behaviour '{b.name}': {lit.loc}: {msg}{via}")

@@ -553,3 +553,36 @@ def test_literal_names_in_behaviour_files_are_checked_at_load_time(tmp_path):
     _, path = tour_story(tmp_path / "d", ok, TOUR.replace('"cam_side"', '"visitor"'))
     (p,) = check_story(path)[1]
     assert "unknown camera 'visitor' ('visitor' is an actor)" in str(p)
+
+
+CUES = """\
+machine Cues(cam)
+    initial state A
+        on enter: emit attend("visitor"); emit attend("bal")
+
+machine Gaze(cam)
+    var arg = none
+    var cue = ""
+    var shot = none
+    initial state A
+        -> B on attend do arg = event[0]; cue = "look"
+        -> B on study do arg = event[0]; cue = "study"
+    state B
+        on enter: shot = look_at(cam, arg) if cue == "look" else look_at_painting(cam, arg)
+"""
+
+
+def test_names_sent_with_an_event_are_checked_as_any_receiver_uses_them(tmp_path):
+    """``emit attend("bal")``: the receiver's ``arg = event[0]`` is looked at (a
+    target) or studied (a painting) -- the variable holds the values of two events,
+    so a name is wanted as one of the kinds at least: the actor 'visitor' passes (a
+    target), the misspelt ball is reported, at the emit."""
+    text = SAMPLE.read_text().replace(
+        "resources:\n", "  - {name: cues, file: behaviours/cues.hpts, machine: Cues, "
+        "args: {cam: cam_front}}\n\nresources:\n", 1)
+    path = story_copy(tmp_path, text)
+    (path.parent / "behaviours" / "cues.hpts").write_text(CUES)
+    (p,) = check_story(path)[1]
+    col = CUES.splitlines()[2].index('"bal"') + 1
+    assert f"story.yaml:{line_of(text, 'name: cues')}: behaviour 'cues': " in str(p)
+    assert str(p).endswith(f"cues.hpts:3:{col}: unknown target 'bal' (did you mean 'ball'?)")

@@ -180,3 +180,38 @@ machine Top
         on enter: h = start Child("circle", "red")
 """)
     assert [x.value for x in NameFlow(prog, PRIMS).literals("Top")] == ["circle", "red"]
+
+
+def test_event_arguments_and_direct_uses(tmp_path):
+    """An event's argument (``emit mark(x, "c")``) needs what its receivers (``on
+    mark``, ``on mark.*``) do with ``event[i]``; ``must`` keeps only the kinds of the
+    names written at the call (a variable holding several values may lead each to
+    another use: ``arg`` below is a colour for one event, a shape for the other)."""
+    prog = program(tmp_path, """\
+machine Sender(a, b, c)
+    initial state A
+        on enter: emit mark(a, "teal"); emit mark.big(b); emit other(c); paint(c)
+
+machine Receiver(r)
+    var arg = none
+    var cue = ""
+    initial state A
+        -> B on mark do arg = event[1]; cue = "paint"
+        -> B on shape do arg = event[0]; cue = "draw"
+        -> A on mark.* do r = event[0]
+    state B
+        -> C when cue == "paint"
+        -> D when cue == "draw"
+    state C
+        on enter: paint(arg); draw(r)
+    state D
+        on enter: draw(arg, r)
+""")
+    flow = NameFlow(prog, PRIMS)
+    assert flow.params("Sender") == {"a": {"shape", "colour"}, "b": {"shape", "colour"},
+                                     "c": {"colour"}}
+    assert flow.must("Sender") == {"c": {"colour"}} and flow.must("Nope") == {}
+    assert flow.must("Receiver") == {"r": {"shape", "colour"}} == flow.params("Receiver")
+    (teal,) = flow.literals("Sender")
+    assert (teal.value, set(teal.kinds), set(teal.must)) == ("teal", {"colour", "shape"},
+                                                               set())
