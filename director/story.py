@@ -1630,9 +1630,14 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
             msg = unknown(x, kinds[k], must.get(k, ())) if isinstance(x, str) else None
             if msg is not None:
                 rep.err(n, f"behaviour '{b.name}'.args.{k}: {msg}")
+    # the launched machine's parameters the story gives (director.engine._launch_args:
+    # args, the agent as the first one, the agent actor's params, story parameters)
+    params = [p.name for p in prog.machines[b.machine].params]
+    given = set(b.args) | set(story.parameters) | set(params[:1] if b.agent else ())
+    given |= {k for a in story.actors if a.name == b.agent for k in a.params}
     for lit in literals:
         # a default the story gives a value for is not used; "" is the files' "none"
-        if (lit.param is not None and lit.machine == b.machine and lit.param in b.args) \
+        if (lit.param is not None and lit.machine == b.machine and lit.param in given) \
                 or lit.value == "":
             continue
         msg = unknown(lit.value, lit.kinds, lit.must)

@@ -586,3 +586,20 @@ def test_names_sent_with_an_event_are_checked_as_any_receiver_uses_them(tmp_path
     col = CUES.splitlines()[2].index('"bal"') + 1
     assert f"story.yaml:{line_of(text, 'name: cues')}: behaviour 'cues': " in str(p)
     assert str(p).endswith(f"cues.hpts:3:{col}: unknown target 'bal' (did you mean 'ball'?)")
+
+
+def test_a_default_the_engine_fills_is_not_checked(tmp_path):
+    """The agent is the machine's first parameter when ``args`` do not give it (an
+    actor's ``params`` and the story's ``parameters`` fill theirs too): its default
+    is not used, not checked; without an agent it is."""
+    look = 'machine Look(cam = "cam_nope")\n    var s = none\n' \
+           '    initial state A\n        on enter: s = look_at(cam, "ball")\n'
+    for agent, problems in (("agent: cam_side, ", 0), ("", 1)):
+        text = SAMPLE.read_text().replace(
+            "resources:\n", f"  - {{name: look, file: behaviours/look.hpts, machine: Look, "
+            f"{agent}args: {{}}}}\n\nresources:\n", 1)
+        path = story_copy(tmp_path / str(problems), text)
+        (path.parent / "behaviours" / "look.hpts").write_text(look)
+        got = [str(p) for p in check_story(path)[1]]
+        assert len(got) == problems, got
+        assert all("look.hpts:1:" in m and "unknown camera 'cam_nope'" in m for m in got)
