@@ -103,3 +103,22 @@ def test_level_rot_removes_the_roll_keeping_the_optical_axis(tilt):
         np.testing.assert_allclose(R, wMc[:3, :3], rtol=0, atol=1e-14)
         assert np.array(R)[2, 0] == pytest.approx(0.0, abs=1e-15)  # x parallel to the ground
     assert V.level_rot(_rot(look_at_pose((0, 0, 5.0), (0, 0, 0))[0][:3, :3])) is None
+
+
+def test_the_inverse_pose_in_floats_has_the_numpy_forms_bits():
+    """servo.se3.inv works in floats: the bits of [[R^T, -(t R)], [0, 1]] in numpy."""
+    from servo.se3 import inv
+
+    rng = np.random.default_rng(8)
+    for _ in range(20000):
+        M = np.eye(4)
+        M[:3] = rng.standard_normal((3, 4)) * 10.0 ** rng.uniform(-3, 3)
+        R = M[:3, :3]
+        want = np.eye(4)
+        want[:3, :3] = R.T
+        want[:3, 3] = -(M[:3, 3] @ R)
+        assert inv(M).tobytes() == want.tobytes()
+    M = np.eye(4)
+    M[:3, :3] = exp_so3(np.array([0.3, -1.2, 0.5]))
+    M[:3, 3] = (1.0, -2.0, 3.0)
+    assert np.allclose(inv(M) @ M, np.eye(4), atol=1e-15)
