@@ -189,8 +189,8 @@ class Anthropometry:
     def __init__(self, humanoid: Humanoid) -> None:
         from servo.humanoid.body import (
             PartPlacements,
+            PartPose,
             VisualPart,
-            forward_kinematics,
             placement_of,
         )
 
@@ -198,9 +198,7 @@ class Anthropometry:
         # its own kinematics data; the parts a point uses: mesh, scale, parent joint and
         # placement (from the disk cache of :func:`_part_table`: building the URDF's
         # visual model is ~0.6 s of a story's start-up)
-        self._fk = forward_kinematics
-        self.model = humanoid.model
-        self.data = humanoid.model.createData()
+        self._pose = PartPose(humanoid)
         table = _part_table(humanoid, sorted({p for ps, _w in POINTS.values() for p in ps}))
         self.verts: dict[str, np.ndarray] = {}
         self.normals: dict[str, np.ndarray] = {}
@@ -214,9 +212,7 @@ class Anthropometry:
                     self._placement[p] = (joint, placement_of(placement))
         # the neck: the collar's front point (the suprasternal notch), a vertex of the
         # thorax fixed in the body -- the front-most of its top 3 cm at rest
-        self._fk(self.model, self.data, self.h.q_neutral)
-        joint, placement = self._placement["middle_thorax_0"]
-        M = (self.data.oMi[joint] * placement).homogeneous
+        M = self._pose.homogeneous(self.h.q_neutral, *self._placement["middle_thorax_0"])
         vh = self.verts["middle_thorax_0"] @ M[:3, :3].T + M[:3, 3]  # X fwd, Y up
         top = vh[:, 1] >= vh[:, 1].max() - 0.03
         self.notch = int(np.flatnonzero(top)[np.argmax(vh[top, 0])])
@@ -279,7 +275,7 @@ class Anthropometry:
         self._fars.flags.writeable = False
         #: the (joint, placement) of every part placed by :meth:`_frames`, in order
         self._frame_parts = [self._placement[p] for p in self._order + [self._notch_part]]
-        self._part_poses = PartPlacements(self.model, self._frame_parts)
+        self._part_poses = PartPlacements(humanoid, self._frame_parts)
         self._parts_cache: dict[tuple, dict] = {}
         self._h2w4 = np.eye(4)  # the humanoid frame to the world's (the ground's height set)
         self._h2w4[:3, :3] = H2W_R
@@ -358,9 +354,7 @@ class Anthropometry:
         V, N, _nv, _d = self._placed(agent, q)
         out = {p: (V[a:b], N[a:b]) for p, (a, b) in self._rows.items()}
         # the collar's part, placed whole on demand (the points use its notch alone)
-        self._fk(self.model, self.data, agent.q if q is None else q)
-        joint, placement = self._placement[self._notch_part]
-        M = (self.data.oMi[joint] * placement).homogeneous
+        M = self._pose.homogeneous(agent.q if q is None else q, *self._placement[self._notch_part])
         R_h2w, off = _h2w(agent)
         R = R_h2w @ M[:3, :3]
         out[self._notch_part] = (self.verts[self._notch_part] @ R.T + (R_h2w @ M[:3, 3] + off),
@@ -487,7 +481,7 @@ def _part_table(humanoid: Humanoid, names: Sequence[str]
     import json
     import os
 
-    from servo.humanoid.body import PINOCCHIO_VERSION
+    from servo.humanoid.body import PINOCCHIO_VERSION, visual_part_table
 
     folder = _cache_folder()
     path = None
@@ -499,7 +493,7 @@ def _part_table(humanoid: Humanoid, names: Sequence[str]
         if seed is not None:
             import hashlib
 
-            seed += repr((tuple(humanoid.model.names), PINOCCHIO_VERSION, tuple(names),
+            seed += repr((humanoid.joint_names, PINOCCHIO_VERSION, tuple(names),
                           "parts-1", float(getattr(humanoid, "scale", 1.0)))).encode()
             path = folder / f"parts-{hashlib.sha256(seed).hexdigest()[:20]}.json"
             try:
@@ -513,12 +507,7 @@ def _part_table(humanoid: Humanoid, names: Sequence[str]
                     return table
             except (OSError, ValueError, TypeError, KeyError):
                 pass
-    gm = humanoid.visual_model
-    out = {}
-    for g in gm.geometryObjects:
-        if g.name in names:
-            out[g.name] = (str(g.meshPath), tuple(float(v) for v in np.asarray(g.meshScale)),
-                           int(g.parentJoint), np.array(g.placement.homogeneous))
+    out = visual_part_table(humanoid, names)
     if path is not None:
         # repr of a float reads back the same float: json keeps the bits
         text = json.dumps({n: [m, list(sc), j, pl.reshape(-1).tolist()]

@@ -25,7 +25,13 @@ from servo.features import Line
 from servo.humanoid.eyelids import Eyelids
 from servo.humanoid.gaze import GazeServo, GazeTask, PointLine, look_at_point
 from servo.humanoid.locomotion import Locomotion
-from servo.humanoid.model import HUMAN_CHAINS, HUMAN_GAZE_RANGES_DEG, Humanoid, load_humanoid
+from servo.humanoid.model import (
+    EYES_FRAME,
+    HUMAN_CHAINS,
+    HUMAN_GAZE_RANGES_DEG,
+    Humanoid,
+    load_humanoid,
+)
 from servo.humanoid.realism import HumanSpeedLimits, RestPosture, human_paced_step
 from servo.humanoid.saccade import MainSequence, Saccade, eye_angles
 from servo.law import TaskStatus
@@ -181,31 +187,15 @@ class HumanoidAgent:
         # the eyes' centre (humanoid frame, three floats) at the last step
         self._eye_pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._eye_i = (humanoid.q_index("eye_yaw"), humanoid.q_index("eye_pitch"))
-        self._eye_lim = (humanoid.model.lowerPositionLimit[list(self._eye_i)].copy(),
-                         humanoid.model.upperPositionLimit[list(self._eye_i)].copy())
+        self._eye_lim = humanoid.q_limits(("eye_yaw", "eye_pitch"))
         self._eye_lim_f = (tuple(self._eye_lim[0].tolist()), tuple(self._eye_lim[1].tolist()))
         # the q indices of the joints carrying the eyes frame (root, trunk, neck, eyes)
-        m = humanoid.model
-        support = m.supports[m.frames[humanoid.eyes_frame_id].parentJoint]
-        self._eye_support = np.array(sorted(
-            m.joints[j].idx_q + k for j in support if j > 0 for k in range(m.joints[j].nq)))
+        self._eye_support = humanoid.support_q_indices(EYES_FRAME)
         self._head_pose_cache: tuple[bytes, list] | None = None
         self._centre_cache: tuple[tuple, np.ndarray] | None = None  # head()'s, for q
         self._feet_cache: tuple[bytes, np.ndarray] | None = None  # feet's, for q
-        # the eyes' centre does not move with the eye joints: the eyes frame on the eye
-        # pitch joint's origin, that one on the eye yaw joint's (translations +0.0, and
-        # no -0.0 in the yaw joint's: a rotation times +0 is ±0, plus it the same bits),
-        # both revolute (head())
-        frame = m.frames[humanoid.eyes_frame_id]
-        pitch = frame.parentJoint
-        yaw = m.parents[pitch]
-        zero = [frame.placement.translation, m.jointPlacements[pitch].translation]
-        self._centre_fixed = bool(
-            m.names[pitch] == "eye_pitch" and m.names[yaw] == "eye_yaw"
-            and not any(np.any(t) or np.any(np.signbit(t)) for t in zero)
-            and not np.any(np.signbit(m.jointPlacements[yaw].translation))
-            and all(m.joints[j].shortname().startswith("JointModelRevolute")
-                    for j in (pitch, yaw)))
+        # the eyes' centre does not move with the eye joints (head())
+        self._centre_fixed = humanoid.eyes_centre_ignores_eye_joints()
         self.eye_fine = np.zeros(1 + 2 * self.FINE)
         self._gaze_fn: Callable[[float], np.ndarray] | None = None
         self._gaze_f: Callable[[float], tuple] | None = None  # the same, as floats

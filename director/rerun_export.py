@@ -216,12 +216,12 @@ def _features(meta: dict, camera: str, scale: float) -> tuple[list, list]:
 
 def _skeleton_edges(humanoid) -> list[tuple[int, int]]:
     """(parent, child) index pairs over the humanoid's joints (universe excluded)."""
-    parents = list(humanoid.model.parents)
+    parents = list(humanoid.joint_parents)
     return [(parents[j] - 1, j - 1) for j in range(2, len(parents)) if parents[j] >= 1]
 
 
 def _skeleton_of(humanoid) -> Callable[[np.ndarray], np.ndarray]:
-    names = list(humanoid.model.names)[1:]
+    names = list(humanoid.joint_names)
 
     def joints(q: np.ndarray) -> np.ndarray:
         return np.array([humanoid.frame_pose(q, nm)[:3, 3] for nm in names])

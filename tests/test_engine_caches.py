@@ -147,7 +147,7 @@ def test_the_parts_placed_in_one_pinocchio_pass_have_the_python_products_bits():
              for j, a, b in zip(rng.integers(1, h.model.njoints, 5),
                                 rng.uniform(-3, 3, 5), rng.uniform(-3, 3, 5))]
     parts.append((1, placement_of(np.eye(4))))  # an axis-aligned one: exact zeros
-    placed = PartPlacements(h.model, parts)
+    placed = PartPlacements(h, parts)
     assert h.model.nframes == nframes
     data = h.model.createData()
     for k in range(60):

@@ -313,3 +313,47 @@ def test_visual_geometry_binds_to_the_model(human):
     assert vm.ngeoms > 10
     names = {human.model.frames[g.parentFrame].name for g in vm.geometryObjects}
     assert "middle_head" in names
+
+
+# -- the model's facts the director asks for (it never reads Pinocchio's objects:
+# tests/test_architecture.py::test_the_director_never_reaches_into_pinocchio_objects)
+
+
+@pytest.mark.parametrize("which", ["human", "talos"])
+def test_support_q_indices_are_exactly_the_entries_that_move_the_eyes(which, request):
+    h = request.getfixturevalue(which)
+    idx = h.support_q_indices("eyes")
+    assert list(idx) == sorted(set(idx.tolist()))
+    assert {h.q_index(n) for n in ("eye_yaw", "eye_pitch")} <= set(idx.tolist())
+    rng = np.random.default_rng(5)
+    q = random_q(h, rng)
+    base = h.eyes_pose(q)
+    for i in range(h.model.nq):  # each entry moved alone: the eyes move iff it supports them
+        q2 = q.copy()
+        q2[i] += 0.3
+        moved = not np.allclose(h.eyes_pose(q2), base, atol=1e-12)
+        assert moved == (i in set(idx.tolist())), (i, h.model.names[i + 1])
+    with pytest.raises(HumanoidError, match="no frame named"):
+        h.support_q_indices("no_such_frame")
+
+
+def test_q_limits_by_name_and_the_joint_parents(human):
+    lo, hi = human.q_limits(("eye_pitch", "eye_yaw"))
+    assert np.allclose(lo, np.radians([-28.0, -28.0])) and np.allclose(hi, np.radians([28, 28]))
+    lo[0] = 5.0  # a copy: the model's limits stay
+    assert human.q_limits(("eye_pitch",))[0][0] == pytest.approx(np.radians(-28.0))
+    with pytest.raises(HumanoidError, match="no joint named"):
+        human.q_limits(("no_such_joint",))
+    parents = human.joint_parents
+    assert len(parents) == len(human.joint_names) + 1 and parents[0] == 0
+    assert all(0 <= p < j for j, p in enumerate(parents) if j > 0)  # depth-first
+    assert human.joint_names[parents[human.joint_id("eye_pitch")] - 1] == "eye_yaw"
+
+
+def test_the_eyes_centre_ignores_the_eye_joints_on_the_human_and_on_talos(human, talos):
+    for h in (human, talos):
+        assert h.eyes_centre_ignores_eye_joints()
+        q = h.q_neutral.copy()
+        centre = h.eyes_pose(q)[:3, 3]
+        q[h.q_index("eye_yaw")], q[h.q_index("eye_pitch")] = 0.4, -0.3
+        assert h.eyes_pose(q)[:3, 3].tobytes() == centre.tobytes()

@@ -12,6 +12,7 @@ eyes whatever the gaze.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,12 +79,21 @@ class BodyPlacements:
 
 
 # -- the few Pinocchio calls the director's anthropometry needs (director.framing), so
-# that `director/` reaches Pinocchio only through servo.humanoid ---------------------
+# that `director/` never reaches into Pinocchio's objects (tests/test_architecture.py) --
 
 #: Pinocchio's version, part of the director's disk-cache keys
 PINOCCHIO_VERSION: str = pin.__version__
-#: joint placements oMi of ``data`` at configuration q (``pinocchio.forwardKinematics``)
-forward_kinematics = pin.forwardKinematics
+
+
+def visual_part_table(humanoid: Humanoid, names: Iterable[str]
+                      ) -> dict[str, tuple[str, tuple[float, ...], int, np.ndarray]]:
+    """name -> (mesh path, mesh scale, parent joint id, placement 4x4 in that joint) of
+    the visual parts ``names`` of a humanoid, read from its URDF's visual model
+    (:attr:`Humanoid.visual_model`: builds it on first use)."""
+    wanted = set(names)
+    return {g.name: (str(g.meshPath), tuple(float(v) for v in np.asarray(g.meshScale)),
+                     int(g.parentJoint), np.array(g.placement.homogeneous))
+            for g in humanoid.visual_model.geometryObjects if g.name in wanted}
 
 
 def placement_of(homogeneous: np.ndarray) -> pin.SE3:
@@ -91,16 +101,32 @@ def placement_of(homogeneous: np.ndarray) -> pin.SE3:
     return pin.SE3(np.asarray(homogeneous, dtype=np.float64))
 
 
+class PartPose:
+    """The placement of one part fixed on a joint, at a configuration: ``oMi[joint] *
+    placement`` (Pinocchio's ``forwardKinematics`` on its own data, then the SE3
+    product taken from Python), as a 4x4 (the anthropometry of director.framing places
+    the collar so, alone; its other parts: :class:`PartPlacements`)."""
+
+    def __init__(self, humanoid: Humanoid) -> None:
+        self.model = humanoid.model
+        self.data = self.model.createData()
+
+    def homogeneous(self, q: np.ndarray, joint: int, placement: pin.SE3) -> np.ndarray:
+        """``(oMi[joint] * placement).homogeneous`` at ``q`` (a fresh 4x4 array)."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return (self.data.oMi[joint] * placement).homogeneous
+
+
 class PartPlacements:
     """World placements ``oMi[joint] * placement`` of a few parts at a configuration, in
-    one pass of Pinocchio's C++ (frames added to a copy of ``model``:
+    one pass of Pinocchio's C++ (frames added to a copy of the humanoid's model:
     ``forwardKinematics`` then ``updateFramePlacement`` of each): the products
     ``data.oMi[j] * placement`` taken one by one from Python give the same bits (2 100
     configurations of the humanoid compared), without a Python SE3 per part (the
     anthropometry of director.framing places its 5 parts so)."""
 
-    def __init__(self, model: pin.Model, parts: list[tuple[int, pin.SE3]]) -> None:
-        self.model = pin.Model(model)
+    def __init__(self, humanoid: Humanoid, parts: list[tuple[int, pin.SE3]]) -> None:
+        self.model = pin.Model(humanoid.model)
         self.frames = [self.model.addFrame(pin.Frame(f"_part_{k}", int(j), 0, placement,
                                                      pin.FrameType.OP_FRAME))
                        for k, (j, placement) in enumerate(parts)]

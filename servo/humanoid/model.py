@@ -381,6 +381,49 @@ class Humanoid:
     def v_index(self, name: str) -> int:
         return int(self.model.joints[self.joint_id(name)].idx_v)
 
+    @property
+    def joint_parents(self) -> tuple[int, ...]:
+        """The parent joint id of every joint id (Pinocchio's ``model.parents``): the
+        universe (id 0, its own parent) first, then the joints in configuration order
+        (:attr:`joint_names` is ids 1..)."""
+        return tuple(int(p) for p in self.model.parents)
+
+    def q_limits(self, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)`` position limits of the 1-DoF joints ``names``, in that
+        order (copies of the model's ``lowerPositionLimit`` / ``upperPositionLimit``)."""
+        idx = [self.q_index(n) for n in names]
+        return (self.model.lowerPositionLimit[idx].copy(),
+                self.model.upperPositionLimit[idx].copy())
+
+    def support_q_indices(self, frame: str) -> np.ndarray:
+        """Sorted configuration indices of the joints carrying ``frame`` (its parent
+        joint and every joint above it, universe excluded: Pinocchio's
+        ``model.supports``): the entries of q that move the frame."""
+        m = self.model
+        if not m.existFrame(frame):
+            raise HumanoidError(f"no frame named {frame!r}")
+        support = m.supports[m.frames[m.getFrameId(frame)].parentJoint]
+        return np.array(sorted(
+            m.joints[j].idx_q + k for j in support if j > 0 for k in range(m.joints[j].nq)))
+
+    def eyes_centre_ignores_eye_joints(self) -> bool:
+        """Whether the eyes' centre does not move with the eye joints: the eyes frame on
+        the eye pitch joint's origin, that one on the eye yaw joint's (translations
+        +0.0, and no -0.0 in the yaw joint's: a rotation times +0 is ±0, plus it the
+        same bits), both revolute -- then the eyes' centre is the head pose's origin at
+        q with the eyes at 0, bit for bit (``director.humanoid_agent``'s ``head()``)."""
+        m = self.model
+        frame = m.frames[self.eyes_frame_id]
+        pitch = frame.parentJoint
+        yaw = m.parents[pitch]
+        zero = [frame.placement.translation, m.jointPlacements[pitch].translation]
+        return bool(
+            m.names[pitch] == "eye_pitch" and m.names[yaw] == "eye_yaw"
+            and not any(np.any(t) or np.any(np.signbit(t)) for t in zero)
+            and not np.any(np.signbit(m.jointPlacements[yaw].translation))
+            and all(m.joints[j].shortname().startswith("JointModelRevolute")
+                    for j in (pitch, yaw)))
+
     # -- kinematics --------------------------------------------------------------------
     def _check_q(self, q: np.ndarray) -> np.ndarray:
         # (every eyes pose checks its q: the dtype compared by identity first, the sum
