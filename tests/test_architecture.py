@@ -144,6 +144,77 @@ def test_the_director_calls_pinocchio_only_through_servo() -> None:
     assert not offenders, offenders
 
 
+#: Pinocchio's objects the director never reads (issue 12): a humanoid's Pinocchio models
+#: (``Humanoid.model``, its visual models), the members of Pinocchio's Model, Data,
+#: Frame, JointModel and GeometryObject, and its algorithms -- servo.humanoid answers
+#: instead (``Humanoid.q_limits``, ``support_q_indices``, ``joint_parents``,
+#: ``servo.humanoid.body.PartPose``, ``PartPlacements``, ``visual_part_table``...)
+PINOCCHIO_ATTRS = frozenset({
+    "model", "visual_model", "visual_frames",
+    "oMi", "oMf", "oMg", "iMf", "liMi", "createData", "idx_q", "idx_v", "nq", "nv",
+    "njoints", "nframes", "names", "parents", "frames", "joints", "supports",
+    "parentJoint", "parentFrame", "jointPlacements", "lowerPositionLimit",
+    "upperPositionLimit", "velocityLimit", "effortLimit", "geometryObjects", "meshPath",
+    "meshScale", "shortname", "getFrameId", "getJointId", "existFrame", "existJointName",
+    "forwardKinematics", "framesForwardKinematics", "updateFramePlacement",
+    "updateFramePlacements", "updateGeometryPlacements", "computeFrameJacobian",
+    "computeJointJacobians", "getFrameJacobian",
+})
+#: attributes of PINOCCHIO_ATTRS that are the director's own elsewhere (a recording's
+#: ``names``, a path's ``parents``...): forbidden only on a Pinocchio object reached
+#: through another forbidden attribute (``humanoid.model.names``)
+PINOCCHIO_ATTRS_CHAINED = frozenset({"names", "parents", "frames", "joints"})
+
+
+def pinocchio_reads(path: Path) -> list[str]:
+    """``file:line: expression`` of every read of Pinocchio's objects in ``path``
+    (:data:`PINOCCHIO_ATTRS`, and any name imported under one of those names)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    found = []
+
+    def reaches_pinocchio(node: ast.expr) -> bool:
+        while True:
+            if isinstance(node, ast.Attribute) and node.attr in PINOCCHIO_ATTRS and \
+                    node.attr not in PINOCCHIO_ATTRS_CHAINED:
+                return True
+            if isinstance(node, ast.Call):
+                node = node.func
+            elif isinstance(node, (ast.Attribute, ast.Subscript)):
+                node = node.value
+            else:
+                return False
+
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and node.attr in PINOCCHIO_ATTRS:
+            if node.attr not in PINOCCHIO_ATTRS_CHAINED or reaches_pinocchio(node.value):
+                found.append(f"{path.name}:{node.lineno}: {ast.unparse(node)}")
+        elif isinstance(node, ast.ImportFrom):
+            found += [f"{path.name}:{node.lineno}: import {a.name}" for a in node.names
+                      if a.name in PINOCCHIO_ATTRS]
+    return sorted(found)
+
+
+def test_the_pinocchio_reads_finder_finds_them(tmp_path: Path) -> None:
+    f = tmp_path / "m.py"
+    f.write_text("def f(h, q, rec, p):\n"
+                 "    d = h.model.createData()\n"
+                 "    M = d.oMi[3].homogeneous\n"
+                 "    n = h.model.names[1:]\n"
+                 "    lo = h.model.lowerPositionLimit[[0, 1]]\n"
+                 "    return rec.names, p.parents, h.q_limits(('eye_yaw',)), h.joint_names\n")
+    got = sorted(pinocchio_reads(f))
+    assert [g.split(":")[1] for g in got] == ["2", "2", "3", "4", "4", "5", "5"], got
+    assert "m.py:4: h.model.names" in got
+
+
+def test_the_director_never_reaches_into_pinocchio_objects() -> None:
+    """The director asks servo.humanoid (issue 12): no Pinocchio model, data, frame,
+    joint or algorithm is read in director/ -- it holds a ``Humanoid`` and asks it."""
+    offenders = [r for f in sorted((ROOT / "director").rglob("*.py"))
+                 for r in pinocchio_reads(f)]
+    assert not offenders, offenders
+
+
 def test_pseudo_inverses_come_from_servo_linalg() -> None:
     """One linear-algebra core (ARCHITECTURE.md): no ``np.linalg.pinv`` / ``lstsq`` in
     servo/ or director/ outside ``servo/linalg.py`` (its thresholds are named there or
