@@ -215,6 +215,27 @@ def test_the_director_never_reaches_into_pinocchio_objects() -> None:
     assert not offenders, offenders
 
 
+def test_director_world_re_exports_only_inverse_pose() -> None:
+    """No module takes a servo name from ``director.world`` but ``inverse_pose``
+    (``se3.inv``, ARCHITECTURE.md): the poses' and the slabs' functions are imported
+    from servo itself."""
+    world = ast.parse((ROOT / "director" / "world.py").read_text())
+    from_servo = {a.asname or a.name for n in world.body if isinstance(n, ast.ImportFrom)
+                  and (n.module or "").split(".")[0] == "servo" for a in n.names}
+    assert "inverse_pose" in from_servo
+    offenders = []
+    for room in ("director", "tests", "tools"):
+        for f in sorted((ROOT / room).rglob("*.py")):
+            if "node_modules" in f.parts:
+                continue
+            for node in ast.walk(ast.parse(f.read_text(), filename=str(f))):
+                if isinstance(node, ast.ImportFrom) and node.module == "director.world":
+                    offenders += [f"{f.relative_to(ROOT)}:{node.lineno}: {a.name}"
+                                  for a in node.names
+                                  if a.name in from_servo - {"inverse_pose"}]
+    assert not offenders, offenders
+
+
 def test_pseudo_inverses_come_from_servo_linalg() -> None:
     """One linear-algebra core (ARCHITECTURE.md): no ``np.linalg.pinv`` / ``lstsq`` in
     servo/ or director/ outside ``servo/linalg.py`` (its thresholds are named there or

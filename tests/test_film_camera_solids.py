@@ -29,7 +29,8 @@ def _nearest_solids(folder):
     box is nearer than BOUND."""
     from director.recording import Recording
     from director.scene_build import build_world
-    from director.world import Quad, inverse_pose, transform_points
+    from director.world import Quad, inverse_pose
+    from servo.se3 import transform_points
 
     rec = Recording.open(folder / "recording")
     world = build_world(load_story(STORY))
