@@ -279,8 +279,6 @@ class Anthropometry:
         self._parts_cache: dict[tuple, dict] = {}
         self._h2w4 = np.eye(4)  # the humanoid frame to the world's (the ground's height set)
         self._h2w4[:3, :3] = H2W_R
-        self._rows4 = np.zeros((4, 4))  # a camera's cMw rows 0-2 and the world's z row
-        self._rows4[3, 2] = 1.0
 
     def _frames(self, agent: Posed, q: np.ndarray | None = None) -> dict:
         """This configuration's entry (kept for the last few configurations, keyed on
@@ -420,19 +418,27 @@ class Anthropometry:
         the first of equals) among the vertices facing the camera in front of it; none
         there: the extreme along up of those facing, or of every vertex in front, or of
         every vertex."""
-        R, t = entry["R"], entry["t"]
-        L = self._rows4
-        L[:3] = cMw[:3]
-        # each part's columns: its pose's rows in the camera frame (cMw W: x, y, z) and
-        # its world height row, the x column (unused) taken by the facing column
-        # (-c_k, -1), c_k = R^T (c - t) the camera's centre in the part's frame
-        Q = (L @ entry["W"]).transpose(0, 2, 1).copy()
-        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2) = cMw[:3].tolist()
-        c = (-(r00 * t0 + r10 * t1 + r20 * t2), -(r01 * t0 + r11 * t1 + r21 * t2),
-             -(r02 * t0 + r12 * t1 + r22 * t2))
-        Q[:, :3, 0] = ((t - c)[:, None, :] @ R)[:, 0, :]
-        Q[:, 3, 0] = -1.0
-        P = self._vh @ Q  # (k, 2m, 4)
+        # each part's four columns, in floats (a dozen small numpy calls cost more): its
+        # facing column (-c_k, -1), -c_k = R^T (t - c), and rows 1, 2 of its pose in the
+        # camera frame, cMw W (a vertex's camera y, z), and its world height row
+        rows = entry.get("W_list")
+        if rows is None:
+            rows = entry["W_list"] = entry["W"].tolist()
+        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2), _ = cMw.tolist()
+        c0, c1, c2 = (-(r00 * t0 + r10 * t1 + r20 * t2), -(r01 * t0 + r11 * t1 + r21 * t2),
+                      -(r02 * t0 + r12 * t1 + r22 * t2))
+        cols = []
+        for (a0, a1, a2, a3), (b0, b1, b2, b3), (g0, g1, g2, g3), _ in rows:
+            d0, d1, d2 = a3 - c0, b3 - c1, g3 - c2
+            cols.append(((a0 * d0 + b0 * d1 + g0 * d2, r10 * a0 + r11 * b0 + r12 * g0,
+                          r20 * a0 + r21 * b0 + r22 * g0, g0),
+                         (a1 * d0 + b1 * d1 + g1 * d2, r10 * a1 + r11 * b1 + r12 * g1,
+                          r20 * a1 + r21 * b1 + r22 * g1, g1),
+                         (a2 * d0 + b2 * d1 + g2 * d2, r10 * a2 + r11 * b2 + r12 * g2,
+                          r20 * a2 + r21 * b2 + r22 * g2, g2),
+                         (-1.0, r10 * a3 + r11 * b3 + r12 * g3 + t1,
+                          r20 * a3 + r21 * b3 + r22 * g3 + t2, g3)))
+        P = self._vh @ np.array(cols)  # (k, 2m, 4)
         m = self._m
         vc = P[:, :m]
         y, z = vc[:, :, 1], vc[:, :, 2]
@@ -442,10 +448,11 @@ class Anthropometry:
         r = fars.copy()
         np.divide(y, z, out=r, where=keep & front)
         out = {}
+        flat = r.reshape(-1)
         for name, (a, b, top) in self._spans.items():
             rs = r[a:b]
             i = int(rs.argmin()) if top else int(rs.argmax())
-            if rs.flat[i] == fars[a, 0]:  # none found there
+            if flat[a * m + i] == (math.inf if top else -math.inf):  # none found there
                 kg, fg = keep[a:b].ravel(), front[a:b].ravel()
                 zw = vc[a:b, :, 3].ravel()
                 if kg.any():  # none in front: the extreme along up of those facing
