@@ -333,7 +333,9 @@ class CameraAgent:
                 self._step_aside()
             return
         pose = self.task.step(self.camera, self.world, t, dt)
-        if not math.isfinite(pose.sum()):  # never NaN: a degenerate step is a status
+        r0, r1, r2, r3 = pose.tolist()
+        if not math.isfinite(sum(r0) + sum(r1) + sum(r2) + sum(r3)):
+            # never NaN: a degenerate step is a status
             self.task.fail("non-finite camera pose")
             pose = self.camera.pose
         pose = self._film_motion(pose, dt)

@@ -262,6 +262,8 @@ class Anthropometry:
         X.flags.writeable = False
         self._vh, self._m, self._pad_to_v = X, m, pad_to_v
         self._v0 = self._vn[:n]
+        self._v0_list = [tuple(v) for v in self._v0.tolist()]  # (_world_vertex's floats)
+        self._pad_to_v_list = pad_to_v.tolist()
         #: each top / bottom point's parts in the stack: (first, last + 1, top?)
         self._spans: dict[str, tuple[int, int, bool]] = {}
         for name, (parts, which) in POINTS.items():
@@ -389,9 +391,15 @@ class Anthropometry:
 
     def _world_vertex(self, entry: dict, i: int) -> np.ndarray:
         """The world position of the stack's vertex ``i`` (:attr:`_vh`'s row i % m of
-        part i // m): its part's ``R v + t`` (a new array)."""
-        k = i // self._m
-        return entry["R"][k] @ self._v0[self._pad_to_v[i]] + entry["t"][k]
+        part i // m): its part's ``R v + t``, in floats (the parts' poses as lists, kept
+        in the configuration's entry: one numpy call, the new array)."""
+        rows = entry.get("W_list")
+        if rows is None:
+            rows = entry["W_list"] = entry["W"].tolist()
+        (a0, a1, a2, a3), (b0, b1, b2, b3), (g0, g1, g2, g3), _ = rows[i // self._m]
+        v0, v1, v2 = self._v0_list[self._pad_to_v_list[i]]
+        return np.array((a0 * v0 + a1 * v1 + a2 * v2 + a3, b0 * v0 + b1 * v1 + b2 * v2 + b3,
+                         g0 * v0 + g1 * v1 + g2 * v2 + g3))
 
     def _up_extremes(self, entry: dict) -> dict[str, int]:
         """The stack's vertex of every top / bottom point highest / lowest in the world

@@ -112,7 +112,10 @@ class AABB:
 
     @property
     def center(self) -> np.ndarray:
-        return 0.5 * (self.lo + self.hi)
+        """``0.5 (lo + hi)`` (a new array; from the plain floats: the same bits, one
+        numpy call -- a target's centre is read every tick)."""
+        (l0, l1, l2), (h0, h1, h2) = self._lo, self._hi
+        return np.array((0.5 * (l0 + h0), 0.5 * (l1 + h1), 0.5 * (l2 + h2)))
 
     @property
     def half_size(self) -> np.ndarray:
