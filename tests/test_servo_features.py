@@ -3,11 +3,15 @@ the twist convention, degenerate poses (never NaN) and SE(3) helpers."""
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 
+import servo
 import servo.tasks  # noqa: F401  (registers the "X onto Y" tasks for the check below)
 from servo.features import (
     Circle,
@@ -81,7 +85,11 @@ def finite_difference_interaction(f, cMo, h=1e-6):
 
 def registered_examples():
     """Every example of every feature type of servo that registered itself (features and
-    "X onto Y" tasks): no hand-kept list, a new feature is checked once defined."""
+    "X onto Y" tasks): no hand-kept list, a new feature is checked once defined -- every
+    servo module imported first (a feature defined in servo.humanoid registers too,
+    whichever tests ran before)."""
+    for mod in pkgutil.walk_packages(servo.__path__, "servo."):
+        importlib.import_module(mod.name)
     out = {}
     for key, cls in registered_features().items():
         if key.startswith("servo."):
