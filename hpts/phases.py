@@ -29,6 +29,7 @@ class TickPhases:
     # set by Runtime.__init__ (declared for the type checker: annotations, no values)
     tick: int
     dt: float
+    parking: bool
     host: Host
     rng: np.random.Generator
     holders: dict[str, Instance]
@@ -210,7 +211,7 @@ class TickPhases:
             else:
                 p.slot = slot
             found.append(p)
-        if found is None and slot.polled and slot.state.parkable:
+        if found is None and slot.polled and slot.state.parkable and self.parking:
             self._park(slot, t)
 
     def _park(self, slot: Slot, t: int) -> None:

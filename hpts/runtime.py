@@ -132,7 +132,7 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
     def __init__(self, program: m.Program, host: Host | None = None, dt: float = 0.04,
                  seed: int = 0, hysteresis: Hysteresis | None = None,
                  listeners: Iterable[Callable[[dict], None]] = (), keep_explain: bool = False,
-                 pause_gc: bool = True, trace_vars: bool = False):
+                 pause_gc: bool = True, trace_vars: bool = False, parking: bool = True):
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
         self.program = program
@@ -145,6 +145,10 @@ class Runtime(TickPhases, Arbitration, Lifecycle):
         self.listeners: list[Callable[[dict], None]] = list(listeners)
         self.keep_explain = keep_explain
         self.pause_gc = pause_gc
+        #: park a polled region that proposes nothing until its next possible tick
+        #: (:meth:`TickPhases._park`); False: every polled region is evaluated every
+        #: tick (the same behaviour, slower: tests compare the two)
+        self.parking = bool(parking)
         self.trace_vars = trace_vars  # variable writes in the listeners' records too
         self._items: list = []  # what happened since the last hand-over (hpts.steps)
         self.last_step: StepRecord | None = None

@@ -341,6 +341,11 @@ def private_reads(path: Path) -> list[tuple[int, str]]:
             names = [n.attr]
         elif isinstance(n, ast.ImportFrom):
             names = [a.name for a in n.names]
+        elif (isinstance(n, ast.Call) and len(n.args) >= 2
+              and isinstance(n.args[1], ast.Constant) and isinstance(n.args[1].value, str)
+              and (isinstance(n.func, ast.Name) and n.func.id in ("getattr", "setattr")
+                   or isinstance(n.func, ast.Attribute) and n.func.attr == "setattr")):
+            names = [n.args[1].value]  # getattr(x, "_a"), monkeypatch.setattr(X, "_a", ...)
         for name in names:
             if _PRIVATE.match(name) and name not in own and name not in _PUBLIC_UNDERSCORED:
                 found.append((n.lineno, name))
@@ -353,8 +358,11 @@ def test_the_private_reads_finder_finds_them(tmp_path: Path) -> None:
                  "class Spy:\n    def __init__(self):\n        self._mine = 1\n"
                  "def test_a(obj, _arg):\n    '''obj._in_a_docstring'''\n"
                  "    obj._cache.clear()  # obj._in_a_comment\n"
-                 "    return Spy()._mine, obj.__dict__, _arg, obj._replace(a=1)\n")
-    assert private_reads(f) == [(1, "_hidden"), (7, "_cache")]
+                 "    return Spy()._mine, obj.__dict__, _arg, obj._replace(a=1)\n"
+                 "def test_b(monkeypatch, obj):\n"
+                 "    monkeypatch.setattr(obj, '_park', None)\n"
+                 "    return getattr(obj, '_slot'), getattr(obj, 'shown')\n")
+    assert private_reads(f) == [(1, "_hidden"), (7, "_cache"), (10, "_park"), (11, "_slot")]
 
 
 def test_tests_read_public_interfaces_only() -> None:

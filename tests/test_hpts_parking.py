@@ -10,7 +10,6 @@ import pytest
 
 from hpts.compiler import compile_source
 from hpts.instances import Instance
-from hpts.phases import TickPhases
 from hpts.runtime import Hysteresis, Runtime
 from hpts.trace import TraceMemory
 
@@ -61,12 +60,10 @@ machine Boss
 
 
 def _run(src: str, launches, seconds: float, hysteresis=None, poke_every=0,
-         park: bool = True, monkeypatch=None) -> str:
-    if not park:
-        monkeypatch.setattr(TickPhases, "_park", lambda self, slot, t: None)
+         park: bool = True) -> str:
     mem = TraceMemory()
     rt = Runtime(compile_source(src, "w.hpts"), None, dt=0.04, listeners=[mem],
-                 hysteresis=hysteresis)
+                 hysteresis=hysteresis, parking=park)
     for name, args in launches:
         rt.launch(name, args)
     explained = []
@@ -78,7 +75,6 @@ def _run(src: str, launches, seconds: float, hysteresis=None, poke_every=0,
         explained.append(rt.explain())
         waited += rt.parked_regions()
     if not park:
-        monkeypatch.undo()
         assert waited == 0
     else:
         assert waited > 20  # the scenario does wait on free(r)
@@ -87,16 +83,15 @@ def _run(src: str, launches, seconds: float, hysteresis=None, poke_every=0,
 
 @pytest.mark.parametrize("hysteresis", [None, Hysteresis(0.2, 0.5)])
 def test_parked_regions_give_the_traces_of_regions_evaluated_every_tick(
-        hysteresis, monkeypatch) -> None:
+        hysteresis) -> None:
     workers = [("W", {"level": 1.0 + k % 5}) for k in range(23)]
     kw = dict(hysteresis=hysteresis, poke_every=7)
     parked = _run(WORKERS, workers, 8.0, **kw)
-    polled = _run(WORKERS, workers, 8.0, park=False, monkeypatch=monkeypatch, **kw)
+    polled = _run(WORKERS, workers, 8.0, park=False, **kw)
     assert parked == polled
     boss = [("Boss", {}), ("Child", {"level": 3})]
     parked = _run(BOSS, boss, 6.0, hysteresis=hysteresis)
-    polled = _run(BOSS, boss, 6.0, hysteresis=hysteresis, park=False,
-                  monkeypatch=monkeypatch)
+    polled = _run(BOSS, boss, 6.0, hysteresis=hysteresis, park=False)
     assert parked == polled
     assert "preempted" in parked  # the priorities set did change who holds R
 
@@ -137,8 +132,7 @@ machine Waiter(level: number)
     assert sum(h.state == "Work" for h in waiters) == 1
 
 
-def test_a_waiter_wakes_when_the_holder_leaves_an_uninterruptible_inner_state(
-        monkeypatch) -> None:
+def test_a_waiter_wakes_when_the_holder_leaves_an_uninterruptible_inner_state() -> None:
     # the holder keeps R throughout; free(R) turns true for the stronger machine
     # when the holder's inner region leaves its uninterruptible state (no release)
     src = """
@@ -163,5 +157,5 @@ machine Strong
 """
     runs = [("Holder", {}), ("Strong", {})]
     parked = _run(src, runs, 4.0)
-    assert parked == _run(src, runs, 4.0, park=False, monkeypatch=monkeypatch)
+    assert parked == _run(src, runs, 4.0, park=False)
     assert "preempted" in parked
