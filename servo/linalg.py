@@ -17,7 +17,10 @@ is already spent by the terms above, does not block the ones below.
 * :func:`pinv_small` — the same result by one Cholesky factorisation of the Gram
   matrix when it is well conditioned (the camera law's fast path), else :func:`pinv`.
 * :func:`pinv_damped` — ``σ / (σ² + μ²)`` (a task morph, thesis eq 3.20 made
-  continuous).
+  continuous), the damping relative to σ_max.
+* :func:`dls_solve` / :func:`pinv_dls` — damped least squares with an absolute damping
+  λ, ``Jᵀ (J Jᵀ + λ² I)⁻¹`` (Nakamura & Hanafusa 1986, Wampler 1986; Buss 2004 §5),
+  by one Cholesky factorisation (the reach servo, the legs' inverse kinematics).
 * :func:`rank`.
 * :func:`cholesky_solve6` — ``(WᵀW) x = Wᵀe`` for a 6-column W in scalar code, its
   pivots giving the same rank test as :func:`pinv_small` (the camera law's fused path).
@@ -40,6 +43,8 @@ __all__ = [
     "pinv",
     "pinv_small",
     "pinv_damped",
+    "dls_solve",
+    "pinv_dls",
     "rank",
     "cholesky_solve6",
     "null_projector",
@@ -145,6 +150,44 @@ def pinv_damped(A: np.ndarray, mu_rel: float, rcond: float = RCOND) -> tuple[np.
     g = np.where(keep, S / (S * S + mu * mu), 0.0)
     return (Vt.T * g) @ U.T, r
 
+
+def dls_solve(J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
+    """Damped least squares: ``Jᵀ (J Jᵀ + λ² I)⁻¹ e`` for a k×n ``J``, λ = ``damping``
+    (absolute, in J's units), ``e`` a k-vector or a k×m matrix.
+
+    The minimiser of ``‖J x − e‖² + λ² ‖x‖²`` (Nakamura & Hanafusa 1986, "Inverse
+    kinematic solutions with singularity robustness for robot manipulator control";
+    Wampler 1986; Buss 2004, "Introduction to inverse kinematics with Jacobian
+    transpose, pseudoinverse and damped least squares methods", §5): near a singularity
+    the step stays bounded (``σ / (σ² + λ²) ≤ 1 / 2λ``) where :func:`pinv`'s would blow
+    up.  For λ > 0, ``J Jᵀ + λ² I`` is symmetric positive definite: one LAPACK Cholesky
+    factorisation (``dpotrf``) and its solve (``dpotrs``), no SVD.  Unlike
+    :func:`pinv_damped` (damping relative to σ_max, a rank), λ is a fixed number and
+    every direction is kept.  A non-finite ``J`` gives a non-finite result (the callers
+    test their step)."""
+    J = np.asarray(J, dtype=float)
+    k = J.shape[0]
+    G = J @ J.T
+    G.flat[:: k + 1] += damping * damping
+    _dpotrf, _dpotrs = _LAPACK or _lapack()
+    c, _info = _dpotrf(G)
+    return J.T @ _dpotrs(c, e)[0]
+
+
+def pinv_dls(J: np.ndarray, damping: float) -> np.ndarray:
+    """The damped pseudo-inverse ``J^λ = Jᵀ (J Jᵀ + λ² I)⁻¹`` (n×k) of :func:`dls_solve`
+    (absolute damping λ), for callers that also need the null-space projector
+    ``I − J^λ J`` (:func:`null_projector`: the reach servo).
+
+    The inverse is numpy's LU solve (``np.linalg.solve(G, I)``), not the Cholesky of
+    :func:`dls_solve`: the same matrix to rounding, but the reach servo's recordings
+    (night_grocery) were made with these bits, and its stall test and joint clip carry a
+    last-bit change up to 7e-3 in the recorded joints (the film report unchanged)."""
+    J = np.asarray(J, dtype=float)
+    k = J.shape[0]
+    G = J @ J.T
+    G.flat[:: k + 1] += damping * damping
+    return J.T @ np.linalg.solve(G, np.eye(k))
 
 def rank(A: np.ndarray, rcond: float = RCOND) -> int:
     """Numerical rank: singular values above ``rcond · σ_max`` (0 for an empty matrix)."""

@@ -144,20 +144,79 @@ def test_the_director_calls_pinocchio_only_through_servo() -> None:
     assert not offenders, offenders
 
 
+def _eye_call(node: ast.AST) -> bool:
+    """``np.eye(…)`` / ``np.identity(…)`` (or the bare names)."""
+    if not isinstance(node, ast.Call):
+        return False
+    f = node.func
+    name = f.attr if isinstance(f, ast.Attribute) else f.id if isinstance(f, ast.Name) else ""
+    return name in ("eye", "identity")
+
+
+def linalg_offenders(tree: ast.AST) -> list[tuple[int, str]]:
+    """What only ``servo/linalg.py`` may do: ``np.linalg.pinv`` / ``lstsq``, an inverse
+    written as ``np.linalg.solve(A, np.eye(…))``, and scipy's LAPACK (``scipy.linalg``,
+    its ``lapack`` / ``blas`` modules: ``dpotrf``, ``dpotrs``…, or servo.linalg's private
+    ``_lapack``)."""
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and node.attr in ("pinv", "lstsq") and \
+                isinstance(node.value, ast.Attribute) and node.value.attr == "linalg":
+            out.append((node.lineno, f"linalg.{node.attr}"))
+        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and \
+                node.func.attr == "solve" and any(_eye_call(a) for a in node.args[1:]):
+            out.append((node.lineno, "solve(A, eye): an inverse"))
+        elif isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names
+                    if a.name == "scipy.linalg" or a.name.startswith("scipy.linalg.")]
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            m = node.module
+            if m == "scipy.linalg" or m.startswith("scipy.linalg."):
+                out.append((node.lineno, f"from {m}"))
+            elif m == "scipy" and any(a.name == "linalg" for a in node.names):
+                out.append((node.lineno, "from scipy import linalg"))
+            elif m == "servo.linalg" and any(a.name.startswith("_") for a in node.names):
+                out.append((node.lineno, "servo.linalg's private names"))
+        elif isinstance(node, ast.Attribute) and node.attr in ("get_lapack_funcs", "lapack") \
+                and isinstance(node.value, ast.Attribute) and node.value.attr == "linalg":
+            out.append((node.lineno, f"linalg.{node.attr}"))
+    return out
+
+
 def test_pseudo_inverses_come_from_servo_linalg() -> None:
-    """One linear-algebra core (ARCHITECTURE.md): no ``np.linalg.pinv`` / ``lstsq`` in
+    """One linear-algebra core (ARCHITECTURE.md): no ``np.linalg.pinv`` / ``lstsq``, no
+    ``np.linalg.solve(A, np.eye(…))`` inverse and no scipy LAPACK (``dpotrf``…) in
     servo/ or director/ outside ``servo/linalg.py`` (its thresholds are named there or
-    where a caller passes a smaller one)."""
+    where a caller passes a smaller one; damped least squares is ``dls_solve``)."""
     offenders = []
     for room in ("servo", "director"):
         for f in sorted((ROOT / room).rglob("*.py")):
             if f == ROOT / "servo" / "linalg.py":
                 continue
-            for node in ast.walk(ast.parse(f.read_text(), filename=str(f))):
-                if isinstance(node, ast.Attribute) and node.attr in ("pinv", "lstsq") and \
-                        isinstance(node.value, ast.Attribute) and node.value.attr == "linalg":
-                    offenders.append(f"{f.relative_to(ROOT)}:{node.lineno}: linalg.{node.attr}")
+            for line, what in linalg_offenders(ast.parse(f.read_text(), filename=str(f))):
+                offenders.append(f"{f.relative_to(ROOT)}:{line}: {what}")
     assert not offenders, offenders
+
+
+@pytest.mark.parametrize("src", [
+    "import numpy as np\nx = np.linalg.pinv(A)",
+    "import numpy as np\nx = np.linalg.lstsq(A, b)",
+    "import numpy as np\nx = np.linalg.solve(A, np.eye(3))",
+    "import numpy as np\nx = J.T @ np.linalg.solve(J @ J.T + d * np.eye(3), np.identity(3))",
+    "from scipy.linalg.lapack import dpotrf, dpotrs",
+    "from scipy.linalg import cho_factor",
+    "import scipy.linalg",
+    "from scipy import linalg",
+    "import scipy\nf = scipy.linalg.get_lapack_funcs('potrf')",
+    "from servo.linalg import _lapack",
+])
+def test_the_linalg_rule_catches(src: str) -> None:
+    assert linalg_offenders(ast.parse(src)), src
+
+
+def test_the_linalg_rule_lets_a_linear_solve_pass() -> None:
+    src = "import numpy as np\nv = np.linalg.solve(V, M[:3, 3])\nn = np.linalg.norm(v)"
+    assert not linalg_offenders(ast.parse(src))
 
 
 # --------------------------------------------------------------------------- errors

@@ -9,7 +9,16 @@ import pytest
 
 from servo.features import Points, Stack
 from servo.law import AdaptiveGain, Servo, TaskStatus, VisualTask
-from servo.linalg import RCOND, cascade_step, cholesky_solve6, null_projector, pinv, pinv_small
+from servo.linalg import (
+    RCOND,
+    cascade_step,
+    cholesky_solve6,
+    dls_solve,
+    null_projector,
+    pinv,
+    pinv_dls,
+    pinv_small,
+)
 from servo.se3 import exp_se3, from_translation_thetau
 
 SQUARE = np.array([[-0.1, -0.1, 0], [0.1, -0.1, 0], [0.1, 0.1, 0], [-0.1, 0.1, 0]])
@@ -60,6 +69,32 @@ def test_pinv_closed_form_leaves_a_small_rcond_to_the_svd():
     A = np.array([[1.0, 2.0, 0.5], [0.3, -1.0, 2.0]])  # well conditioned: the closed form
     np.testing.assert_allclose(pinv(A, 1e-10)[0], np.linalg.pinv(A), atol=1e-13)
     assert pinv(A, 1e-10)[0].tobytes() == pinv(A)[0].tobytes()
+
+
+def test_damped_least_squares_is_the_formula_and_stays_bounded():
+    """dls_solve / pinv_dls: Jᵀ (J Jᵀ + λ² I)⁻¹ (Nakamura & Hanafusa 1986) on random
+    matrices, the minimiser of ‖Jx − e‖² + λ²‖x‖², and bounded (‖J^λ‖ ≤ 1/2λ) on a
+    singular J where the pseudo-inverse is not."""
+    rng = np.random.default_rng(7)
+    for k, n in ((3, 7), (6, 6), (2, 5)):
+        for lam in (1e-4, 0.04, 1.0):
+            J = rng.normal(size=(k, n))
+            e = rng.normal(size=k)
+            ref = J.T @ np.linalg.inv(J @ J.T + lam * lam * np.eye(k))
+            Jp = pinv_dls(J, lam)
+            assert Jp.shape == (n, k)
+            np.testing.assert_allclose(Jp, ref, rtol=1e-9, atol=1e-12)
+            x = dls_solve(J, e, lam)
+            np.testing.assert_allclose(x, ref @ e, rtol=1e-9, atol=1e-12)
+            # the normal equations of the damped problem: (JᵀJ + λ²I) x = Jᵀ e
+            np.testing.assert_allclose((J.T @ J + lam * lam * np.eye(n)) @ x, J.T @ e,
+                                       rtol=1e-8, atol=1e-10)
+            E = rng.normal(size=(k, 2))  # a matrix right-hand side
+            np.testing.assert_allclose(dls_solve(J, E, lam), ref @ E, rtol=1e-9, atol=1e-12)
+    J = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 1e-9]])  # nearly singular
+    lam = 0.04
+    assert np.linalg.norm(pinv_dls(J, lam), 2) <= 1.0 / (2 * lam) + 1e-9
+    assert np.linalg.norm(pinv(J, rcond=1e-12)[0], 2) > 1e6
 
 
 def test_cascade_step_removes_the_direction_and_ignores_inactive_terms():

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from servo.linalg import _lapack  # scipy's LAPACK Cholesky, imported on first use
+from servo.linalg import dls_solve
 
 __all__ = [
     "WalkCycle",
@@ -307,7 +307,6 @@ class Locomotion:
         self.hip_offset = {s: self.data.oMi[hips[s]].translation.copy() for s in SIDES}
         self.leg_length = float(np.linalg.norm(self.hip_offset["right"] - self.rest["right"]))
         self.hip_height0 = float((self.hip_offset["right"] - self.rest["right"]) @ self.up)
-        self._damp6 = 1e-8 * np.eye(6)
         self._left0 = np.cross(self.up, self.forward)
         self._right0 = -self._left0
         self._geo = {s: self._leg_geometry(s) for s in SIDES}
@@ -923,7 +922,8 @@ class Locomotion:
         Each iteration is one compiled Pinocchio pass over the foot's supporting joints
         only (``computeFrameJacobian``, LOCAL: the Jacobian and, in ``data.iMf[0]``, the
         foot's world placement — not the whole body's joints and frames), then the 6×6
-        step ``dq = −Jᵀ (J Jᵀ + 10⁻⁸ I)⁻¹ log6(target⁻¹ · oMf)`` on the leg's six joints,
+        step ``dq = −Jᵀ (J Jᵀ + 10⁻⁸ I)⁻¹ log6(target⁻¹ · oMf)`` on the leg's six joints
+        (:func:`servo.linalg.dls_solve`, λ = 10⁻⁴),
         clipped to their limits; warm-started from the previous tick, it converges in a
         few iterations.  Returns the remaining position error (m)."""
         fid = self.foot_fid[side]
@@ -931,9 +931,7 @@ class Locomotion:
         knee = iq[3]
         lo, hi = self.lower[iq], self.upper[iq]
         model, data = self.model, self.data
-        damp = self._damp6
         oMf = None
-        _dpotrf, _dpotrs = _lapack()
         for it in range(iters):
             J = pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL)
             oMf = data.iMf[0]
@@ -945,8 +943,7 @@ class Locomotion:
                 oMf = None
                 continue
             Jl = J[:, iv]
-            c, _ = _dpotrf(Jl @ Jl.T + damp)  # SPD: one Cholesky (LAPACK, no wrapper)
-            dq = Jl.T @ _dpotrs(c, err)[0]
+            dq = dls_solve(Jl, err, 1e-4)  # λ² = 1e-8: one Cholesky (servo.linalg)
             q[iq] = np.minimum(np.maximum(q[iq] - dq, lo), hi)
             oMf = None
         if oMf is None:  # the last iteration moved the leg: its foot placement

@@ -35,7 +35,7 @@ import numpy as np
 
 from servo.humanoid.limits import GradientLimits
 from servo.law import TaskStatus
-from servo.linalg import null_projector
+from servo.linalg import null_projector, pinv_dls
 
 ARM = ("clavicle_joint_X", "shoulder_Z", "shoulder_X", "shoulder_Y", "elbow_Z", "elbow_Y",
        "wrist_Z", "wrist_X")
@@ -123,8 +123,7 @@ class ReachTask:
             return q, TaskStatus.CONVERGED, ReachInfo(err)
         J = pin.getFrameJacobian(self.model, self.data, self.frame,
                                  pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3, self.vi]
-        JJt = J @ J.T + self.damping ** 2 * np.eye(3)
-        Jp = J.T @ np.linalg.solve(JJt, np.eye(3))
+        Jp = pinv_dls(J, self.damping)  # Jᵀ (J Jᵀ + λ² I)⁻¹ (damped least squares)
         qa = q[self.qi]
         P = null_projector(Jp, J)  # eq 2.12
         # secondary terms: joint limits (eq 3.12) and a weak pull to the rest pose
