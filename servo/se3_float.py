@@ -179,6 +179,18 @@ def level_rot(R: Rot) -> Rot | None:
     return _level_columns((R[0][2], R[1][2], R[2][2]), 1e-6)
 
 
+def level_pose(pose: np.ndarray) -> np.ndarray:
+    """A 4x4 camera pose re-levelled (thesis Annex A): its rotation :func:`level_rot`'s
+    (optical axis z kept, x = z x up, y = z x x), its translation and last row kept;
+    ``pose`` itself when z is vertical (``|z x up| < 1e-6``: the side axis stays)."""
+    r0, r1, r2, last = pose.tolist()
+    L = _level_columns((r0[2], r1[2], r2[2]), 1e-6)
+    if L is None:
+        return pose
+    (a, b, c), (d, e, f), (g, h, i) = L
+    return np.array(((a, b, c, r0[3]), (d, e, f, r1[3]), (g, h, i, r2[3]), last))
+
+
 def look_rot(eye, target) -> Rot | None:
     """The rotation of :func:`servo.se3.look_at_pose` (front z to the target, side x =
     z x up, level); None in its degenerate cases (eye == target, a vertical view
@@ -192,4 +204,4 @@ def look_rot(eye, target) -> Rot | None:
 
 __all__ = ["pose_parts", "to_pose", "sub", "add", "scale", "dot", "norm", "cross", "mul",
            "tmul", "matmul", "tmatmul", "columns", "log_rot", "exp_twist", "level_rot",
-           "look_rot"]
+           "level_pose", "look_rot"]

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from director.engine import Engine, EngineError
-from director.shots import level
 from director.story import load_story
 from hpts.compiler import compile_files
+from servo.se3_float import level_pose as level
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "tests" / "data" / "stories" / "sample"

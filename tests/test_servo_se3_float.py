@@ -103,3 +103,33 @@ def test_level_rot_removes_the_roll_keeping_the_optical_axis(tilt):
         np.testing.assert_allclose(R, wMc[:3, :3], rtol=0, atol=1e-14)
         assert np.array(R)[2, 0] == pytest.approx(0.0, abs=1e-15)  # x parallel to the ground
     assert V.level_rot(_rot(look_at_pose((0, 0, 5.0), (0, 0, 0))[0][:3, :3])) is None
+
+
+def _level_numpy(wMc):
+    """The director's former ``shots.base.level`` in numpy (Annex A): x = z x up, y = z x x."""
+    z = wMc[:3, 2]
+    x = np.cross(z, (0.0, 0.0, 1.0))
+    n = np.linalg.norm(x)
+    if n < 1e-6:
+        return wMc
+    x = x / n
+    out = wMc.copy()
+    out[:3, 0], out[:3, 1] = x, np.cross(z, x)
+    return out
+
+
+def test_level_pose_is_level_rot_on_a_pose_bit_for_bit():
+    rng = np.random.default_rng(5)
+    for k in range(2000):
+        M = np.eye(4)
+        M[:3, :3] = exp_so3(rng.normal(size=3))
+        M[:3, 3] = rng.normal(size=3)
+        if k % 10 == 0:  # a vertical optical axis: the pose itself
+            M[:3, :3] = look_at_pose((0, 0, 5.0), (0, 0, 0))[0][:3, :3]
+        out = V.level_pose(M)
+        assert out.tobytes() == _level_numpy(M).tobytes()
+        R = V.level_rot(V.pose_parts(M)[0])
+        if R is None:
+            assert out is M
+        else:
+            assert out.tobytes() == V.to_pose(R, V.pose_parts(M)[1]).tobytes()

@@ -7,8 +7,9 @@ import math
 
 import numpy as np
 
-from director.shots.base import level, rotate_toward
+from director.shots.base import rotate_toward
 from servo.se3 import cross3, exp_se3, exp_so3, look_at_pose
+from servo.se3_float import level_pose as level
 
 
 def _rotate_toward_numpy(wMc, target, w_max, dt, gain=2.0):

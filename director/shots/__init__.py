@@ -1,5 +1,6 @@
 """Camera shots, one module per shot (as pink keeps one task per file); the shared
-machinery (task base, report, statuses, level) is in :mod:`director.shots.base`."""
+machinery (task base, report, statuses) is in :mod:`director.shots.base` (the re-levelling:
+:func:`servo.se3_float.level_pose`)."""
 
 from director.shots.base import (
     DONE,
@@ -8,7 +9,6 @@ from director.shots.base import (
     CameraTask,
     FeatureServo,
     Report,
-    level,
     rotate_toward,
 )
 from director.shots.over_shoulder import NEAR_HALF_WIDTH, OverShoulder, over_shoulder_pose
@@ -21,5 +21,5 @@ from director.shots.travelling import travelling
 
 __all__ = ["DONE", "IMPOSSIBLE", "NEAR_HALF_WIDTH", "RUNNING", "CameraTask", "FeatureServo",
            "OverShoulder",
-           "Pan", "Placement", "Rails", "Report", "is_painting", "level", "over_shoulder_pose",
+           "Pan", "Placement", "Rails", "Report", "is_painting", "over_shoulder_pose",
            "painting_shot", "pursuit", "rotate_toward", "travelling"]

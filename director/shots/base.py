@@ -1,4 +1,4 @@
-"""The shared machinery of camera shots: task base class, report, statuses, level.
+"""The shared machinery of camera shots: task base class, report, statuses.
 
 Conventions, written once here (the world's are in :mod:`director.world`):
 
@@ -7,7 +7,8 @@ Conventions, written once here (the world's are in :mod:`director.world`):
   (:mod:`servo.se3`, :mod:`servo.features`);
 * **level cameras** (thesis Annex A): after every step of a task that does not
   constrain the roll (point features: pursuit, pan, look-at), the camera is
-  re-levelled: its side axis x is kept parallel to the ground, x = z x up.
+  re-levelled: its side axis x is kept parallel to the ground, x = z x up
+  (:func:`servo.se3_float.level_pose`).
 
 Every task reports, after each step, a status (``running`` / ``done`` /
 ``impossible``), an error (the norm of its image error e1 = s - s*) and a reason;
@@ -30,29 +31,13 @@ from director.world import Camera, World
 from servo.features import object_twist_in_camera
 from servo.law import Servo, TaskStatus, VisualTask
 from servo.se3 import exp_se3, exp_so3, inv, look_at_pose
-from servo.se3_float import look_rot, to_pose
+from servo.se3_float import level_pose, look_rot, to_pose
 
 RUNNING, DONE, IMPOSSIBLE = "running", "done", "impossible"
 #: a settled servo on a still target stands below these speeds (m/s, rad/s;
 #: :class:`FeatureServo`)
 HOLD_V, HOLD_W = 1e-3, 1e-3
 UP = np.array([0.0, 0.0, 1.0])
-
-
-def level(wMc: np.ndarray) -> np.ndarray:
-    """Re-level a camera (thesis Annex A): keep its optical axis z, make its side axis
-    x = z x up parallel to the ground, y = z x x (no roll).  A vertical optical axis
-    keeps its current side axis."""
-    # (in floats: the products and differences of cross3, numpy's norm -- the sum of
-    # squares in order -- and division, so numpy's bits without its ~10 calls)
-    (_a, _b, z0, t0), (_c, _d, z1, t1), (_e, _f, z2, t2), last = wMc.tolist()
-    x0, x1, x2 = z1 * 1.0 - z2 * 0.0, z2 * 0.0 - z0 * 1.0, z0 * 0.0 - z1 * 0.0  # z x up
-    n = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
-    if n < 1e-6:
-        return wMc
-    x0, x1, x2 = x0 / n, x1 / n, x2 / n
-    y0, y1, y2 = z1 * x2 - z2 * x1, z2 * x0 - z0 * x2, z0 * x1 - z1 * x0  # z x x
-    return np.array(((x0, y0, z0, t0), (x1, y1, z1, t1), (x2, y2, z2, t2), last))
 
 
 def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,
@@ -77,7 +62,7 @@ def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,
     c = z0 * d0 + z1 * d1 + z2 * d2
     angle = math.acos(-1.0 if c < -1.0 else 1.0 if c > 1.0 else c)  # (np.clip's; NaN kept)
     if angle < 1e-9:
-        return level(wMc), 0.0
+        return level_pose(wMc), 0.0
     step = min(angle, gain * angle * dt, w_max * dt)
     a0, a1, a2 = z1 * d2 - z2 * d1, z2 * d0 - z0 * d2, z0 * d1 - z1 * d0  # z x d
     na = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
@@ -281,7 +266,7 @@ class FeatureServo(CameraTask):
         self.twist = res.twist
         pose = cam.pose @ exp_se3(res.twist, dt)
         if self.level:
-            pose = level(pose)
+            pose = level_pose(pose)
         if not self._done:
             elapsed = t - self.t0
             if self.duration is not None:

@@ -31,8 +31,9 @@ import math
 
 import numpy as np
 
-from director.shots.base import DONE, RUNNING, Report, level
+from director.shots.base import DONE, RUNNING, Report
 from servo.se3 import exp_so3, log_so3
+from servo.se3_float import level_pose
 
 #: the share of the acceleration bound a blend's smoothstep may use (module docstring)
 BLEND_SHARE = 0.9
@@ -50,7 +51,7 @@ def blend_pose(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
     out = np.eye(4)
     out[:3, 3] = (1.0 - s) * a[:3, 3] + s * b[:3, 3]
     out[:3, :3] = a[:3, :3] @ exp_so3(s * log_so3(a[:3, :3].T @ b[:3, :3]))
-    return level(out)
+    return level_pose(out)
 
 
 class Blend:
