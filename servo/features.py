@@ -43,7 +43,7 @@ import math
 
 import numpy as np
 
-from .se3 import cross3, skew
+from .se3 import cross3, inverse_transform_points, skew, transform_points
 
 __all__ = [
     "Feature",
@@ -296,12 +296,11 @@ class Points(Feature):
         Pc = np.column_stack([xy * Z[:, None], Z])
         if cMo is not None:
             M = _as_pose(cMo)
-            Pc = (Pc - M[:3, 3]) @ M[:3, :3]  # Rᵀ (P_c − t)
+            Pc = inverse_transform_points(M, Pc)  # Rᵀ (P_c − t)
         return Points(Pc)
 
     def camera_points(self, cMo) -> np.ndarray:
-        M = _as_pose(cMo)
-        return self.points @ M[:3, :3].T + M[:3, 3]
+        return transform_points(_as_pose(cMo), self.points)
 
     def value(self, cMo) -> np.ndarray:
         P = self.camera_points(cMo)

@@ -40,6 +40,7 @@ __all__ = [
     "look_at",
     "look_at_pose",
     "transform_points",
+    "inverse_transform_points",
     "cross3",
     "UP",
 ]
@@ -235,6 +236,16 @@ def transform_points(aMb: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """Coordinates in frame *a* of points given in frame *b*, shape (n, 3) or (3,)."""
     pts = np.asarray(pts, dtype=float)
     return pts @ aMb[:3, :3].T + aMb[:3, 3]
+
+
+def inverse_transform_points(aMb: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Coordinates in frame *b* of points given in frame *a*, shape (n, 3) or (3,):
+    ``Rᵀ (p − t)`` (``aMb = (R, t)``), without forming ``inv(aMb)`` — the same as
+    ``transform_points(inv(aMb), pts)`` to rounding (that form rounds ``−Rᵀt`` apart).
+    On one point (3,) it is ``R.T @ (p - t)`` bit for bit (numpy's 3-vector product
+    either way round)."""
+    pts = np.asarray(pts, dtype=float)
+    return (pts - aMb[:3, 3]) @ aMb[:3, :3]
 
 
 UP = (0.0, 0.0, 1.0)  #: the world's up axis (+z) of :func:`look_at_pose`'s default

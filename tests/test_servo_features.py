@@ -28,6 +28,7 @@ from servo.se3 import (
     exp_se3,
     from_translation_thetau,
     inv,
+    inverse_transform_points,
     log_se3,
     look_at,
     look_at_pose,
@@ -317,6 +318,22 @@ def test_exp_se3_is_the_matrix_exponential_and_log_inverts_it():
         np.testing.assert_allclose(exp_se3(T, 0.3), expm(0.3 * hat), atol=1e-12)
         np.testing.assert_allclose(log_se3(exp_se3(T, 0.3)), 0.3 * T, atol=1e-9)
     np.testing.assert_allclose(exp_se3(np.r_[1, 2, 3, 0, 0, 0], 0.5)[:3, 3], [0.5, 1, 1.5])
+
+
+def test_inverse_transform_points_undoes_transform_points():
+    """Rᵀ (p − t): transform_points(inv(M), ·) to rounding, R.T @ (p - t) bit for bit on
+    one point (the inline forms it replaced), and the inverse of transform_points."""
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        M = exp_se3(rng.normal(size=6) * 2.0)
+        P = rng.normal(size=(7, 3)) * 4.0
+        Q = inverse_transform_points(M, P)
+        np.testing.assert_allclose(Q, transform_points(inv(M), P), atol=1e-12)
+        np.testing.assert_allclose(transform_points(M, Q), P, atol=1e-12)
+        p = P[0]
+        q = inverse_transform_points(M, p)
+        assert q.shape == (3,)
+        assert q.tobytes() == (M[:3, :3].T @ (p - M[:3, 3])).tobytes()
 
 
 def test_from_translation_thetau_inv_adjoint():

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from servo.linalg import pinv
+from servo.se3 import inverse_transform_points
 
 __all__ = [
     "blend_weight",
@@ -334,7 +335,7 @@ def in_front_of_image_plane(oMeyes, p, radius: float = 0.0, min_depth: float = 1
     M = _finite(oMeyes, "oMeyes")
     if M.shape != (4, 4):
         raise ValueError("oMeyes must be a 4x4 pose")
-    pc = M[:3, :3].T @ (_finite(p, "p").reshape(3) - M[:3, 3])
+    pc = inverse_transform_points(M, _finite(p, "p").reshape(3))
     return bool(pc[2] - float(radius) > float(min_depth))
 
 
