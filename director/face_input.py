@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from director.errors import DirectorError
+from servo.camera import CameraParameters
 from servo.se3 import transform_points
 
 FACE_WIDTH = 0.15  # m, the width of an adult face the Haar box spans
@@ -183,15 +184,22 @@ class FaceCamera:
     face_width: float = FACE_WIDTH
 
     @property
+    def params(self) -> CameraParameters:
+        """The intrinsics (:meth:`servo.camera.CameraParameters.from_vfov`, as
+        :attr:`director.world.Camera.params`)."""
+        return CameraParameters.from_vfov(self.width, self.height, self.fov)
+
+    @property
     def focal(self) -> float:
-        return 0.5 * self.height / math.tan(math.radians(self.fov) / 2.0)
+        """``(height/2) / tan(fov/2)`` (pixels): :attr:`params`' py."""
+        return self.params.py
 
     def to_camera(self, box: FaceBox) -> np.ndarray:
         """The face centre in the camera frame (pinhole; distance from the width)."""
-        f = self.focal
-        z = f * self.face_width / box.w
+        K = self.params
+        z = K.py * self.face_width / box.w
         u, v = box.centre
-        return np.array([(u - self.width / 2.0) * z / f, (v - self.height / 2.0) * z / f, z])
+        return K.back_project(u, v, z)
 
     def to_world(self, box: FaceBox) -> np.ndarray:
         p = self.to_camera(box)

@@ -102,7 +102,8 @@ from director.errors import DirectorError  # noqa: E402
 from director.framing import anthropometry, classify  # noqa: E402
 from director.recording import Recording, RecordingError  # noqa: E402
 from director.scenario_report import ScenarioReportError, report_fields  # noqa: E402
-from servo.se3 import log_so3  # noqa: E402
+from servo.camera import CameraParameters  # noqa: E402
+from servo.se3 import inverse_transform_points, log_so3  # noqa: E402
 
 #: an object's share of the frame height -> size class (lower bounds, tightest first)
 OBJECT_SIZES = ((0.9, "extreme_close"), (0.6, "close"), (0.45, "medium_close"),
@@ -285,6 +286,11 @@ class FilmAnalysis:
                         for c in self.fov if c in self.pose_index}
         self.cam_R = {c: poses[:, self.pose_index[c], :3, :3].copy()
                       for c in self.fov if c in self.pose_index}
+        self.cam_pose = {c: poses[:, self.pose_index[c]].copy()
+                         for c in self.fov if c in self.pose_index}
+        # the cameras' intrinsics at the recorded image size (as director.world.Camera's)
+        self.cam_params = {c: CameraParameters.from_vfov(self.width, self.height, f)
+                           for c, f in self.fov.items()}
         self.obj_pose = {o: poses[:, i] for o, i in self.pose_index.items()
                          if o in self.world.objects}
         # actors: feet, eyes, skull, chin, soles per tick (FK of the recorded q)
@@ -374,12 +380,11 @@ class FilmAnalysis:
         return 2.0 * z * math.tan(math.radians(self.fov[cam]) / 2)
 
     def _project(self, cam: str, k: int, p: np.ndarray):
-        R, c = self.cam_R[cam][k], self.cam_pos[cam][k]
-        pc = R.T @ (np.asarray(p, float) - c)
+        pc = inverse_transform_points(self.cam_pose[cam][k], p)
         if pc[2] <= 1e-6:
             return None
-        f = (self.height / 2) / math.tan(math.radians(self.fov[cam]) / 2)
-        return self.width / 2 + f * pc[0] / pc[2], self.height / 2 + f * pc[1] / pc[2]
+        uv, _ = self.cam_params[cam].project(pc)
+        return uv[0], uv[1]
 
     def _in_frame(self, cam, k, p) -> bool:
         uv = self._project(cam, k, p)

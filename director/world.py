@@ -45,8 +45,9 @@ from typing import Any
 import numpy as np
 
 from director.errors import DirectorError, did_you_mean
+from servo.camera import CameraParameters
 from servo.scene import AABB, ClosestPoint, Hit, slab
-from servo.se3 import cross3, look_at_pose, transform_points
+from servo.se3 import cross3, inverse_transform_points, look_at_pose, transform_points
 from servo.se3 import inv as inverse_pose
 from servo.spline import TCBSpline
 
@@ -614,26 +615,46 @@ class Light:
 @dataclass
 class Camera:
     """A free 6-DoF pinhole camera: pose ``wMc`` (x right, y down, z forward),
-    vertical field of view ``fov`` (degrees), image ``width`` x ``height`` pixels."""
+    vertical field of view ``fov`` (degrees), image ``width`` x ``height`` pixels.
+    Its intrinsics are :attr:`params`, a :class:`servo.camera.CameraParameters`
+    (ViSP's px = py, u0 = width/2, v0 = height/2): the focal length, the projection and
+    the pixel rays below come from it."""
 
     name: str
     pose: np.ndarray = field(default_factory=lambda: np.eye(4))
     fov: float = 60.0
     width: int = 640
     height: int = 360
+    #: ((fov, width, height), CameraParameters) of the last :attr:`params`
+    _params: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         self.pose = np.array(self.pose, dtype=float)
         if not 0 < self.fov < 180:
             raise WorldError(f"camera {self.name}: fov must be in (0, 180) degrees")
+        try:
+            self.params  # noqa: B018  (the image size checked now)
+        except ValueError as e:
+            raise WorldError(f"camera {self.name}: {e}") from None
+
+    @property
+    def params(self) -> CameraParameters:
+        """The intrinsics (:meth:`servo.camera.CameraParameters.from_vfov`), rebuilt when
+        ``fov``, ``width`` or ``height`` changed."""
+        key = (self.fov, self.width, self.height)
+        p = self._params
+        if p is None or p[0] != key:
+            p = self._params = (key, CameraParameters.from_vfov(self.width, self.height,
+                                                                self.fov))
+        return p[1]
 
     @property
     def focal_px(self) -> float:
-        return (self.height / 2) / math.tan(math.radians(self.fov) / 2)
+        """``(height/2) / tan(fov/2)``: :attr:`params`' px (= py)."""
+        return self.params.py
 
     def intrinsics(self) -> np.ndarray:
-        f = self.focal_px
-        return np.array([[f, 0, self.width / 2], [0, f, self.height / 2], [0, 0, 1.0]])
+        return self.params.K()
 
     def to_camera(self, pts_world: np.ndarray) -> np.ndarray:
         return transform_points(inverse_pose(self.pose), np.atleast_2d(pts_world))
@@ -641,15 +662,7 @@ class Camera:
     def project(self, pts_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixel coordinates (n, 2) and depths Z (n,) of world points.  Points
         with Z <= 0 (behind the camera) get pixel coordinates of NaN-free inf."""
-        pc = self.to_camera(pts_world)
-        z = pc[:, 2]
-        front = z > 1e-9
-        safe = np.where(front, z, 1.0)
-        f = self.focal_px
-        uv = np.column_stack([self.width / 2 + f * pc[:, 0] / safe,
-                              self.height / 2 + f * pc[:, 1] / safe])
-        uv[~front] = np.inf
-        return uv, z
+        return self.params.project(self.to_camera(pts_world))
 
     def in_view(self, pts_world: np.ndarray) -> np.ndarray:
         uv, z = self.project(pts_world)
@@ -658,9 +671,7 @@ class Camera:
 
     def pixel_ray(self, u: float, v: float) -> tuple[np.ndarray, np.ndarray]:
         """World origin and unit direction of the ray through pixel coordinates (u, v)."""
-        f = self.focal_px
-        d_c = np.array([(u - self.width / 2) / f, (v - self.height / 2) / f, 1.0])
-        d = self.pose[:3, :3] @ d_c
+        d = self.pose[:3, :3] @ self.params.back_project(u, v, 1.0)
         return self.pose[:3, 3].copy(), d / np.linalg.norm(d)
 
 
@@ -825,8 +836,8 @@ class World:
             if obj._boxes()[1].ray(o_w, d_w) is None:
                 continue
             r = obj.pose[:3, :3]
-            o_l = r.T @ (o_w - obj.pose[:3, 3])
-            hit = obj.shape.ray_local(o_l, r.T @ d_w)
+            o_l = inverse_transform_points(obj.pose, o_w)
+            hit = obj.shape.ray_local(o_l, r.T @ d_w)  # (a direction: rotated only)
             if hit is None or hit.t > max_dist:
                 continue
             if best is None or hit.t < best.distance:
@@ -867,7 +878,7 @@ class World:
         pts = self.surface_samples(name, samples)
         c = cam.pose[:3, 3]
         r = obj.pose[:3, :3]
-        c_local = r.T @ (c - obj.pose[:3, 3])
+        c_local = inverse_transform_points(obj.pose, c)
         n_in, vis, occl = 0, 0, set()
         for p in pts[cam.in_view(pts)]:
             d = p - c

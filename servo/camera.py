@@ -71,6 +71,17 @@ class CameraParameters:
         return cls(p, p, 0.5 * width, 0.5 * height, width, height)
 
     @classmethod
+    def from_vfov(cls, width: int, height: int, vfov_deg: float) -> CameraParameters:
+        """Square pixels, principal point at the image centre, *vertical* field of view
+        ``vfov_deg`` (the director's cameras, :class:`director.world.Camera`):
+        ``px = py = (height/2) / tan(vfov/2)``."""
+        v = float(vfov_deg)
+        if not (0.0 < v < 180.0):
+            raise ValueError(f"vfov_deg must be in (0, 180), got {vfov_deg!r}")
+        p = 0.5 * height / math.tan(math.radians(v) / 2.0)
+        return cls(p, p, 0.5 * width, 0.5 * height, width, height)
+
+    @classmethod
     def from_focal(
         cls, f: float, pixel_size: float | tuple[float, float], width: int, height: int,
         principal_point: tuple[float, float] | None = None,
@@ -99,6 +110,28 @@ class CameraParameters:
         ``v = v0 + py·y`` (ViSP ``vpMeterPixelConversion``)."""
         a = self._pairs(xy, "normalised coordinates")
         return a * (self.px, self.py) + (self.u0, self.v0)
+
+    def project(self, P, min_depth: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+        """Camera-frame points ``P`` (n, 3) or (3,) → pixels (n, 2) or (2,) and depths Z:
+        ``u = u0 + px·X / Z``, ``v = v0 + py·Y / Z`` (the perspective projection, in that
+        order of operations: the director's recordings hold these bits).  Points with
+        ``Z ≤ min_depth`` (behind the camera) get pixels ``inf``."""
+        P = np.asarray(P, dtype=float)
+        X, Y, Z = P[..., 0], P[..., 1], P[..., 2]
+        front = Z > min_depth
+        s = np.where(front, Z, 1.0)
+        uv = np.stack([self.u0 + self.px * X / s, self.v0 + self.py * Y / s], axis=-1)
+        uv[~front] = np.inf
+        return uv, Z
+
+    def back_project(self, u: float, v: float, Z: float) -> np.ndarray:
+        """The camera-frame point of pixel ``(u, v)`` at depth ``Z`` (inverse of
+        :meth:`project`): ``X = (u − u0)·Z / px``, ``Y = (v − v0)·Z / py``."""
+        return np.array([(u - self.u0) * Z / self.px, (v - self.v0) * Z / self.py, Z])
+
+    def K(self) -> np.ndarray:
+        """The 3×3 intrinsic matrix ``[[px, 0, u0], [0, py, v0], [0, 0, 1]]``."""
+        return np.array([[self.px, 0.0, self.u0], [0.0, self.py, self.v0], [0.0, 0.0, 1.0]])
 
     def features(self, uv) -> np.ndarray:
         """Desired (or measured) image points given in pixels, (n, 2) or (2n,), as the

@@ -53,6 +53,9 @@ def test_distance_from_the_box_size_and_direction_from_its_centre():
     assert near[0] == pytest.approx(-48 * near[2] / f)  # centre at u = 272: left of centre
     left = cam.to_camera(FaceBox(0, 10, 200, 80, 80))
     assert left[0] < 0 and abs(left[1]) < 0.1
+    # the intrinsics are a servo.camera.CameraParameters, the former focal to the bit
+    assert cam.focal == 0.5 * 480 / math.tan(math.radians(60.0) / 2.0) == cam.params.py
+    assert (cam.params.u0, cam.params.v0) == (320, 240)
 
 
 def test_the_track_reacts_on_the_first_tick_and_stays_smooth_at_25fps_from_10hz():

@@ -75,6 +75,36 @@ def test_pinhole_projection_matches_the_documented_formula():
     assert np.allclose(d, np.array([1.0, -0.5, 2.0]) / np.linalg.norm([1.0, -0.5, 2.0]))
 
 
+def test_camera_params_are_the_former_pinhole_bit_for_bit():
+    """director.world.Camera's intrinsics are a servo.camera.CameraParameters: the focal
+    length, projection and pixel rays its former formulas gave, to the bit."""
+    rng = np.random.default_rng(4)
+    for fov, w, h in ((60.0, 640, 360), (47.3, 641, 359), (1.5, 128, 128), (170.0, 320, 240)):
+        cam = Camera("c", look_at_pose(rng.normal(size=3), rng.normal(size=3))[0], fov=fov,
+                     width=w, height=h)
+        f = (h / 2) / math.tan(math.radians(fov) / 2)  # the former focal_px
+        p = cam.params
+        assert (p.px, p.py, p.u0, p.v0, p.width, p.height) == (f, f, w / 2, h / 2, w, h)
+        assert cam.focal_px == f
+        assert np.array_equal(cam.intrinsics(), [[f, 0, w / 2], [0, f, h / 2], [0, 0, 1]])
+        pts = rng.normal(size=(50, 3)) * 3
+        pc = cam.to_camera(pts)
+        z = pc[:, 2]
+        s = np.where(z > 1e-9, z, 1.0)
+        old = np.column_stack([w / 2 + f * pc[:, 0] / s, h / 2 + f * pc[:, 1] / s])
+        old[~(z > 1e-9)] = np.inf
+        uv, zz = cam.project(pts)
+        assert uv.tobytes() == old.tobytes() and zz.tobytes() == z.tobytes()
+        u, v = rng.uniform(0, w), rng.uniform(0, h)
+        d_c = np.array([(u - w / 2) / f, (v - h / 2) / f, 1.0])
+        d = cam.pose[:3, :3] @ d_c
+        assert cam.pixel_ray(u, v)[1].tobytes() == (d / np.linalg.norm(d)).tobytes()
+    cam.fov = 30.0  # changed: the intrinsics follow
+    assert cam.focal_px == (cam.height / 2) / math.tan(math.radians(15.0))
+    with pytest.raises(WorldError, match="camera c: CameraParameters: width"):
+        Camera("c", width=0)
+
+
 def test_rotations_and_facing():
     assert np.allclose(rotation_rpy(0, 0, 90) @ [1, 0, 0], [0, 1, 0])
     assert np.allclose(rotation_rpy(90, 0, 0) @ [0, 1, 0], [0, 0, 1])

@@ -166,6 +166,31 @@ def test_back_projection_inverts_projection():
     assert np.allclose(S.back_project(uv[0, 0], uv[0, 1], z[0], 128, 120.0), pt)
 
 
+def test_eye_intrinsics_are_a_camera_parameters_with_the_former_formulas():
+    """The eye image's focal length, projection, back-projection and K are
+    servo.camera.CameraParameters' (eye_params), with the bits of the formulas they
+    replaced (f = (W/2) / tan(fov/2), u = W/2 + f X / Z, X = (u − W/2) Z / f)."""
+    rng = np.random.default_rng(9)
+    for n, fov in ((128, 120.0), (32, 90.0), (257, 33.3)):
+        f = (n / 2.0) / math.tan(math.radians(fov) / 2.0)
+        p = S.eye_params(n, fov)
+        assert (p.px, p.py, p.u0, p.v0, p.width, p.height) == (f, f, n / 2, n / 2, n, n)
+        assert S.focal_px(n, fov) == f
+        P = rng.normal(size=(40, 3)) * 2
+        z = P[:, 2]
+        s = np.where(z > 1e-9, z, 1.0)
+        old = np.column_stack([n / 2.0 + f * P[:, 0] / s, n / 2.0 + f * P[:, 1] / s])
+        old[~(z > 1e-9)] = np.inf
+        uv, zz = S.project(P, n, fov)
+        assert uv.tobytes() == old.tobytes() and zz.tobytes() == z.tobytes()
+        u, v, d = 10.25, 20.5, 3.0
+        assert S.back_project(u, v, d, n, fov).tobytes() == np.array(
+            [(u - n / 2.0) * d / f, (v - n / 2.0) * d / f, d]).tobytes()
+        K = np.array([[f, 0, n / 2.0], [0, f, n / 2.0], [0, 0, 1.0]])
+        R = np.eye(3)
+        assert S.rotation_homography(R, n, fov).tobytes() == (K @ R @ np.linalg.inv(K)).tobytes()
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("rate", [17.0, 26.0])
 def test_blinks_per_minute_within_ten_percent_of_the_configured_rate(seed, rate):

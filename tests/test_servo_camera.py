@@ -45,6 +45,24 @@ def test_camera_constructors_and_bad_values():
         CAM.normalized([1.0, 2.0, 3.0])
 
 
+def test_vertical_fov_projection_and_back_projection():
+    c = CameraParameters.from_vfov(640, 360, 60.0)
+    assert c.px == c.py == 180 / np.tan(np.radians(30))
+    assert (c.u0, c.v0, c.width, c.height) == (320, 180, 640, 360)
+    with pytest.raises(ValueError, match="vfov"):
+        CameraParameters.from_vfov(640, 360, 180.0)
+    P = np.array([[0.3, -0.2, 2.0], [1.0, 1.0, -1.0], [0.0, 0.0, 1e-12]])
+    uv, z = c.project(P)
+    assert np.array_equal(z, P[:, 2])
+    np.testing.assert_allclose(uv[0], [320 + c.px * 0.15, 180 - c.py * 0.1])
+    assert np.all(np.isinf(uv[1:]))  # behind, or on the optical centre: inf, no NaN
+    assert c.project(P[0])[0].shape == (2,)
+    np.testing.assert_allclose(c.back_project(*uv[0], 2.0), P[0], atol=1e-12)
+    # the same pixels as normalising first (ViSP's pixels of x = X/Z), to rounding
+    np.testing.assert_allclose(uv[0], c.pixels(P[0, :2] / P[0, 2]), rtol=1e-15)
+    np.testing.assert_allclose(c.K() @ P[0] / P[0, 2], [*uv[0], 1.0], rtol=1e-15)
+
+
 def test_points_from_pixels_back_project_to_the_same_pixels():
     uv = np.array([[100.0, 80.0], [500.0, 120.0], [320.0, 400.0]])
     cMo = from_translation_thetau([0.1, -0.2, 1.5], [0.2, -0.1, 0.3])

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from director.perception.saliency import eye_params
+from servo.camera import CameraParameters
 from servo.se3 import inv, transform_points
 
 
@@ -50,19 +52,21 @@ def draw(rgb: np.ndarray, cam, entry: dict | None, label: str) -> np.ndarray:
 
     h, w = rgb.shape[:2]
     out = rgb.astype(np.float32)
+    # the eye camera's intrinsics (director.world.Camera.params) at the drawn image's size
+    f = cam.params.px * (w / cam.width)
+    K = CameraParameters(f, f, w / 2, h / 2, w, h)
     if entry is not None:
         M0 = np.asarray(entry["eye_pose"], dtype=float)
         small = np.asarray(entry["map32"], dtype=np.float32).reshape(32, 32) / 255.0
-        f = cam.focal_px * (w / cam.width)
         uu, vv = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
-        rays = np.stack([(uu - w / 2) / f, (vv - h / 2) / f, np.ones_like(uu)], axis=-1)
+        xy = K.normalized(np.stack([uu, vv], axis=-1))
+        rays = np.concatenate([xy, np.ones_like(uu)[..., None]], axis=-1)
         R = M0[:3, :3].T @ cam.pose[:3, :3]  # current eye frame -> capture eye frame
         r0 = rays @ R.T
         front = r0[..., 2] > 1e-6
-        f0 = 16.0 / math.tan(math.radians(entry["fov"]) / 2)
-        z = np.where(front, r0[..., 2], 1.0)
-        mu = 16 + f0 * r0[..., 0] / z
-        mv = 16 + f0 * r0[..., 1] / z
+        # the 32x32 map's pixels (the capture's eye image: saliency.eye_params)
+        muv, _ = eye_params(32, float(entry["fov"])).project(r0, min_depth=1e-6)
+        mu, mv = muv[..., 0], muv[..., 1]
         ok = front & (mu >= 0) & (mu < 32) & (mv >= 0) & (mv < 32)
         val = np.zeros((h, w), dtype=np.float32)
         val[ok] = small[mv[ok].astype(int), mu[ok].astype(int)]
@@ -71,7 +75,6 @@ def draw(rgb: np.ndarray, cam, entry: dict | None, label: str) -> np.ndarray:
     img = Image.fromarray(np.clip(out, 0, 255).astype(np.uint8))
     d = ImageDraw.Draw(img)
     if entry is not None:
-        f = cam.focal_px * (w / cam.width)
         rad = math.radians(entry.get("ior_radius_deg", 8.0))
 
         cMw = inv(cam.pose)
@@ -80,7 +83,8 @@ def draw(rgb: np.ndarray, cam, entry: dict | None, label: str) -> np.ndarray:
             pc = transform_points(cMw, p)
             if pc[2] <= 1e-6:
                 return None
-            return (w / 2 + f * pc[0] / pc[2], h / 2 + f * pc[1] / pc[2], pc[2])
+            uv, _ = K.project(pc)
+            return (uv[0], uv[1], pc[2])
 
         for p in entry.get("zones", []):
             q = project(p)

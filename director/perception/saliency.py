@@ -78,6 +78,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from servo.camera import CameraParameters
 from servo.se3 import transform_points
 
 # scipy.fft and scipy.ndimage are imported where a map is computed (gabor_energy,
@@ -95,6 +96,7 @@ __all__ = [
     "normalize",
     "pyramid",
     "gabor_energy",
+    "eye_params",
     "focal_px",
     "back_project",
     "project",
@@ -374,10 +376,18 @@ def normalize(maps: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------- geometry
+@lru_cache(maxsize=32)
+def eye_params(width: int, fov_deg: float) -> CameraParameters:
+    """The intrinsics of a square eye image of ``width`` px and field of view
+    ``fov_deg`` (:class:`servo.camera.CameraParameters`; as :class:`director.world.Camera`
+    with width = height)."""
+    return CameraParameters.from_fov(width, width, fov_deg)
+
+
 def focal_px(width: int, fov_deg: float) -> float:
     """Pinhole focal length (pixels) of a square image of ``width`` px and field of
-    view ``fov_deg`` (as :class:`director.world.Camera` with width = height)."""
-    return (width / 2.0) / math.tan(math.radians(fov_deg) / 2.0)
+    view ``fov_deg``: ``(width/2) / tan(fov/2)``, :func:`eye_params`' px."""
+    return eye_params(width, fov_deg).px
 
 
 @lru_cache(maxsize=32)
@@ -408,27 +418,18 @@ def _centre_gauss(n: int, fov_deg: float, sigma_deg: float) -> np.ndarray:
 def back_project(u: float, v: float, z: float, width: int, fov_deg: float) -> np.ndarray:
     """The eye-frame 3D point of pixel (u, v) at depth Z (inverse of
     :meth:`director.world.Camera.project`: X = (u − W/2) Z / f, Y = (v − H/2) Z / f)."""
-    f = focal_px(width, fov_deg)
-    return np.array([(u - width / 2.0) * z / f, (v - width / 2.0) * z / f, z])
+    return eye_params(width, fov_deg).back_project(u, v, z)
 
 
 def project(points_eye: np.ndarray, width: int, fov_deg: float) -> tuple[np.ndarray, np.ndarray]:
     """Pixels (n, 2) and depths (n,) of eye-frame points (Z ≤ 0: pixel inf)."""
-    p = np.atleast_2d(np.asarray(points_eye, dtype=float))
-    z = p[:, 2]
-    front = z > 1e-9
-    s = np.where(front, z, 1.0)
-    f = focal_px(width, fov_deg)
-    uv = np.column_stack([width / 2.0 + f * p[:, 0] / s, width / 2.0 + f * p[:, 1] / s])
-    uv[~front] = np.inf
-    return uv, z
+    return eye_params(width, fov_deg).project(np.atleast_2d(points_eye))
 
 
 def rotation_homography(R_cur_prev: np.ndarray, width: int, fov_deg: float) -> np.ndarray:
     """H = K R K⁻¹ mapping a pixel of the previous image to the current one when the
     eye only rotated by R (current ← previous, eye frames); parallax is neglected."""
-    f = focal_px(width, fov_deg)
-    K = np.array([[f, 0, width / 2.0], [0, f, width / 2.0], [0, 0, 1.0]])
+    K = eye_params(width, fov_deg).K()
     return K @ np.asarray(R_cur_prev, dtype=float) @ np.linalg.inv(K)
 
 
