@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-from director.perception.saliency import eye_params
 from servo.camera import CameraParameters
 from servo.se3 import inv, transform_points
 
@@ -64,8 +63,9 @@ def draw(rgb: np.ndarray, cam, entry: dict | None, label: str) -> np.ndarray:
         R = M0[:3, :3].T @ cam.pose[:3, :3]  # current eye frame -> capture eye frame
         r0 = rays @ R.T
         front = r0[..., 2] > 1e-6
-        # the 32x32 map's pixels (the capture's eye image: saliency.eye_params)
-        muv, _ = eye_params(32, float(entry["fov"])).project(r0, min_depth=1e-6)
+        # the 32x32 map's pixels (the capture's eye image, as saliency.eye_params)
+        eye = CameraParameters.from_fov(32, 32, float(entry["fov"]))
+        muv, _ = eye.project(r0, min_depth=1e-6)
         mu, mv = muv[..., 0], muv[..., 1]
         ok = front & (mu >= 0) & (mu < 32) & (mv >= 0) & (mv < 32)
         val = np.zeros((h, w), dtype=np.float32)
