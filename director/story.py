@@ -57,7 +57,12 @@ from director import safe_io
 from director.errors import DirectorError, did_you_mean
 from director.framing import SIZE_ORDER
 from director.limits import BudgetError, control_character, image_size, text_panel_size
-from director.perception.keys import check_actor_params, check_info, check_interest
+from director.perception.keys import (
+    ACTOR_KEYS,
+    check_actor_params,
+    check_info,
+    check_interest,
+)
 from director.primitives import name_kinds
 from director.safe_yaml import YamlBudgetError, check_budget
 from director.story_params import ParamError, ParamSpec
@@ -77,6 +82,9 @@ MESH_SUFFIXES = {".gltf", ".glb", ".obj", ".stl", ".ply", ".off"}
 OBJECT_TYPES = ("box", "sphere", "cylinder", "plane", "painting", "text", "mesh")
 LIGHT_TYPES = ("directional", "point", "spot")
 ACTOR_MODELS = ("human",)
+#: the keys of an actor's ``params`` the director reads itself: the perception keys
+#: (director.perception.keys) and the walking speed (director.humanoid_agent)
+ENGINE_ACTOR_KEYS = (*ACTOR_KEYS, "speed")
 _did_you_mean = did_you_mean  # the one hint (director.errors)
 
 
@@ -1471,7 +1479,9 @@ def _cross_check(rep: _Report, story: Story) -> None:
                 "camera or actor", cams + actors)
         if b.start > story.duration:
             rep.err(b.line, f"behaviour '{b.name}': starts after the end of the story")
-    _check_behaviour_files(rep, story.behaviours, story.resources, cams, actors, story)
+    launched = _check_behaviour_files(rep, story.behaviours, story.resources, cams, actors,
+                                      story)
+    _check_actor_params(rep, story.actors, launched)
     seen_r: dict[str, int] = {}
     for r in story.resources:
         if r.name in seen_r:
@@ -1522,15 +1532,18 @@ def _cross_check(rep: _Report, story: Story) -> None:
 
 def _check_behaviour_files(rep: _Report, behaviours: list[BehaviourSpec],
                            resources: list[ResourceSpec] | tuple[()] = (), cams=(), actors=(),
-                           story: Story | None = None) -> None:
+                           story: Story | None = None) -> dict[str, set[str] | None]:
     """Compile each behaviour file with hpts (any host primitive accepted here: the
     engine checks its own); the machine must exist and take the arguments given; a
     machine using a per-actor (per-camera) resource, itself or through the machines
     it starts, must drive an actor (a camera): the engine binds ``vision`` to
-    ``AGENT.vision`` for it (``director.engine``)."""
+    ``AGENT.vision`` for it (``director.engine``).  Returns, per agent, the
+    parameters of the machines launched on it (None: one of them could not be
+    read -- its file does not compile, no such machine)."""
     per = {r.name: r.per for r in resources if r.per is not None}
     programs: dict[Path, Any] = {}
     flows: dict[int, Any] = {}
+    launched: dict[str, set[str] | None] = {}
     for b in behaviours:
         if b.file not in programs:
             try:
@@ -1543,13 +1556,16 @@ def _check_behaviour_files(rep: _Report, behaviours: list[BehaviourSpec],
                                f"{first}{more}")
                 programs[b.file] = None
         prog = programs[b.file]
-        if prog is None:
-            continue
-        if b.machine not in prog.machines:
-            rep.err(b.line, f"behaviour '{b.name}': no machine '{b.machine}' in {b.file.name}"
-                           f"{_did_you_mean(b.machine, prog.machines)}")
+        if prog is None or b.machine not in prog.machines:
+            if b.agent is not None:
+                launched[b.agent] = None
+            if prog is not None:
+                rep.err(b.line, f"behaviour '{b.name}': no machine '{b.machine}' in "
+                               f"{b.file.name}{_did_you_mean(b.machine, prog.machines)}")
             continue
         params = [p.name for p in prog.machines[b.machine].params]
+        if b.agent is not None and launched.get(b.agent, set()) is not None:
+            launched.setdefault(b.agent, set()).update(params)
         for k in b.args:
             if k not in params:
                 rep.err(b.line, f"behaviour '{b.name}'.args: machine {b.machine} has no "
@@ -1569,6 +1585,27 @@ def _check_behaviour_files(rep: _Report, behaviours: list[BehaviourSpec],
             else:
                 rep.err(b.line, f"behaviour '{b.name}': machine {b.machine} uses '{r}'{via}, "
                                f"one per {want}, but its agent '{b.agent}' is a {kind}")
+    return launched
+
+
+def _check_actor_params(rep: _Report, actors: list[ActorSpec],
+                        launched: dict[str, set[str] | None]) -> None:
+    """Every key of an actor's ``params`` is read by someone: the director
+    (:data:`ENGINE_ACTOR_KEYS`) or a machine launched on the actor, which gets the
+    params of its parameters' names (``director.engine`` ``_launch_args``) -- else
+    it is a misspelling (``atentive``), silently ignored by a run.  Not checked
+    for an actor one of whose behaviours could not be read (reported already)."""
+    for a in actors:
+        machine = launched.get(a.name, set())
+        if machine is None:
+            continue
+        known = sorted(set(ENGINE_ACTOR_KEYS) | machine)
+        for k in a.params:
+            if k not in known:
+                rep.err(a.lines.get(f"params.{k}", a.lines.get("params", a.line)),
+                        f"actor '{a.name}'.params: unknown key '{k}'"
+                        f"{_did_you_mean(k, known)}: neither a perception key nor `speed` "
+                        f"nor a parameter of a machine launched on it")
 
 
 def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, actors,

@@ -603,3 +603,43 @@ def test_a_default_the_engine_fills_is_not_checked(tmp_path):
         got = [str(p) for p in check_story(path)[1]]
         assert len(got) == problems, got
         assert all("look.hpts:1:" in m and "unknown camera 'cam_nope'" in m for m in got)
+
+
+STORIES = Path(__file__).resolve().parents[1] / "stories"
+
+
+def shipped_copy(tmp_path: Path, name: str, old: str, new: str) -> tuple[str, Path]:
+    """A copy of ``stories/NAME`` with one replacement in its story.yaml."""
+    folder = tmp_path / name
+    shutil.copytree(STORIES / name, folder)
+    path = folder / "story.yaml"
+    text = path.read_text()
+    assert old in text, old
+    text = text.replace(old, new, 1)
+    path.write_text(text)
+    return text, path
+
+
+def test_a_misspelt_actor_param_is_an_error(tmp_path):
+    """An actor's ``params`` key read by nobody -- neither a perception key, nor
+    ``speed``, nor a parameter of a machine launched on the actor (the engine
+    fills those from the params) -- is a misspelling a run would ignore."""
+    text, path = shipped_copy(tmp_path, "street", "eye_rate: 5, attentive: true}",
+                              "eye_rate: 5, atentive: true, distractability: 0.9}")
+    _, problems = check_story(path)
+    msgs = sorted(str(p) for p in problems)
+    line = line_of(text, "atentive")
+    assert len(msgs) == 2, msgs
+    assert f"story.yaml:{line}: actor 'ben'.params: unknown key 'atentive' (did you mean " \
+        "'attentive'?)" in msgs[0]
+    assert "unknown key 'distractability' (did you mean 'distractibility'?)" in msgs[1]
+    # a key a machine launched on the actor takes is read: Distraction(actor,
+    # distractibility, period) gets `period` from ben's params
+    _, path = shipped_copy(tmp_path / "b", "street", "attentive: true}",
+                           "attentive: true, period: 0.8}")
+    assert check_story(path)[1] == []
+    # but not a parameter of a machine launched on another actor
+    _, path = shipped_copy(tmp_path / "c", "street", "attentive: true}",
+                           "attentive: true, goal: 1}")
+    (p,) = check_story(path)[1]
+    assert "actor 'ben'.params: unknown key 'goal'" in str(p)

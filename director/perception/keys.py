@@ -39,6 +39,10 @@ from director.errors import did_you_mean as _did_you_mean
 
 UNIT = ("distractibility", "anticipation", "self_confidence", "confidence_in_memory",
         "confidence", "shyness", "depth_weight")
+#: every perception key of an actor's params (the table above)
+ACTOR_KEYS = ("attentive", "fov", "eye_rate", "depth_weight", "centre_sigma",
+              "distractibility", "anticipation", "self_confidence", "confidence_in_memory",
+              "confidence", "shyness", "interest")
 
 
 def _num(v) -> float | None:
