@@ -14,13 +14,18 @@ declaration feeds
 * the primitive tables of ``stories/README.md`` (:func:`markdown_table`; written
   by ``tools/primitives_table.py``, checked by ``tests/test_director_primitives.py``).
 
-Parameter kinds (the host-signatures contract): ``camera actor object place number
-string bool list map any``; a *place* is an object, actor or camera name or a point
-``[x, y, z]`` (``[x, y]`` on the ground).  Defaults are read from the function's
-signature (a parameter with a default is optional).  ``names`` refines what a
-string must name at load time (``camera``, ``actor``, ``camera or actor``,
-``painting``, ``object``, ``target`` = an object, actor or camera): it defaults to
-the kind for camera / actor / object and to ``target`` for a place.
+Parameter kinds (the host-signatures contract): ``camera actor object light place
+number string bool list map any``; a *place* is an object, actor or camera name or a
+point ``[x, y, z]`` (``[x, y]`` on the ground).  Defaults are read from the
+function's signature (a parameter with a default is optional).  ``names`` refines
+what a string must name at load time (``camera``, ``actor``, ``camera or actor``,
+``painting``, ``object``, ``light``, ``target`` = an object, actor or camera): it
+defaults to the kind for camera / actor / object / light and to ``target`` for a
+place.  An enumerated string parameter (a shot size, a hand) declares its
+``choices`` (:class:`Choices`): the function validates its value with them at run
+time (:func:`_choice`), the story's load checks the story's arguments and the
+behaviour files' literals reaching it against them (``names`` is then the choices'
+``what``), and the host signatures and the primitive tables list them.
 
 Adding a primitive is one function here (ARCHITECTURE.md, "Adding a primitive").
 """
@@ -46,12 +51,15 @@ from director.shots.blend import Blend, Cut
 from director.shots.shot import ShotTask
 from director.shots.two_shot import GroupShot, TwoShot, outermost_pair
 from hpts.host import RUNNING, STOPPED, CallContext, TaskHandle
+from servo.humanoid.eyelids import PRESETS
 
 if TYPE_CHECKING:  # type hints only: the bridge imports this module
     from director.bridge import Bridge
 
-KINDS = ("camera", "actor", "object", "place", "number", "string", "bool", "list", "map",
-         "any")
+KINDS = ("camera", "actor", "object", "light", "place", "number", "string", "bool", "list",
+         "map", "any")
+#: what a string may be checked to name at load time (``P.names``; director.story)
+NAMES = ("camera", "actor", "object", "light", "camera or actor", "painting", "target")
 #: the fields every task handle exposes (hpts.host.TaskHandle.hpts_field)
 TASK = ("status", "error", "done", "impossible", "running", "name")
 GROUPS = ("camera", "actor", "object", "light")
@@ -59,20 +67,57 @@ _NO_DEFAULT = inspect.Parameter.empty
 
 
 @dataclass(frozen=True)
+class Choices:
+    """The values an enumerated string parameter takes: ``what`` names one in the
+    messages (``unknown shot size 'fulll'``), ``plural`` lists them (``shot sizes:
+    ...``; default ``what`` + s)."""
+
+    what: str
+    values: tuple[str, ...]
+    plural: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.plural:
+            object.__setattr__(self, "plural", self.what + "s")
+        if self.what in NAMES:
+            raise ValueError(f"choices {self.what!r}: the name of a name kind")
+
+
+SHOT_SIZES = Choices("shot size", tuple(F.SIZE_ORDER))
+SHOT_ANGLES = Choices("shot angle", tuple(F.ANGLES))
+SHOT_SIDES = Choices("shot side", tuple(F.SIDES))
+THIRDS = Choices("thirds placement", ("centre", "left", "right", "auto"))
+HANDS = Choices("hand", ("right", "left"))
+EYELID_PRESETS = Choices("eyelid preset", tuple(PRESETS))
+#: light_target criteria -> servo.secondary.lighting criteria
+CRITERIA = {"intensity": "luminance", "luminance": "luminance", "contrast": "contrast"}
+LIGHT_CRITERIA = Choices("lighting criterion", tuple(CRITERIA), "lighting criteria")
+
+
+@dataclass(frozen=True)
 class P:
-    """One parameter of a primitive: name, kind, documentation, and what a string
-    given to it must name at load time (``names``; see the module docstring)."""
+    """One parameter of a primitive: name, kind, documentation, what a string
+    given to it must name at load time (``names``) and, for an enumerated string,
+    its ``choices`` (see the module docstring)."""
 
     name: str
     kind: str
     doc: str = ""
     names: str | None = None
+    choices: Choices | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"parameter {self.name}: unknown kind {self.kind!r}")
-        if self.names is None and self.kind in ("camera", "actor", "object", "place"):
+        if self.choices is not None:
+            if self.names is not None:
+                raise ValueError(f"parameter {self.name}: names and choices both given")
+            object.__setattr__(self, "names", self.choices.what)
+        elif self.names is None and self.kind in ("camera", "actor", "object", "light",
+                                                  "place"):
             object.__setattr__(self, "names", "target" if self.kind == "place" else self.kind)
+        elif self.names is not None and self.names not in NAMES:
+            raise ValueError(f"parameter {self.name}: unknown names {self.names!r}")
 
 
 @dataclass(frozen=True)
@@ -183,6 +228,8 @@ def host_signatures() -> dict[str, Any]:
             item: dict[str, Any] = {"name": q.name, "kind": q.kind}
             if q.doc:
                 item["doc"] = q.doc
+            if q.choices is not None:
+                item["choices"] = list(q.choices.values)
             if d is not _NO_DEFAULT:
                 item["default"] = d
             params.append(item)
@@ -207,16 +254,28 @@ FILM_EVENTS = {
 
 def name_kinds() -> dict[str, list[tuple[str, str | None]]]:
     """For :mod:`hpts.analysis`: every primitive's parameters, each with what a
-    string given to it must name (``P.names``), or None."""
+    string given to it must name (``P.names``: a name kind of :data:`NAMES` or the
+    ``what`` of its choices), or None."""
     return {p.name: [(q.name, q.names) for q in p.params] for p in PRIMITIVES.values()}
 
 
+def choice_kinds() -> dict[str, Choices]:
+    """Every enumerated parameter's choices, by their ``what`` (a kind of
+    :func:`name_kinds`)."""
+    return {q.choices.what: q.choices for p in PRIMITIVES.values() for q in p.params
+            if q.choices is not None}
+
+
 def markdown_table(group: str) -> str:
-    """The ``stories/README.md`` table of one group of primitives."""
+    """The ``stories/README.md`` table of one group of primitives (an enumerated
+    parameter's values follow the task)."""
     rows = ["| primitive | task | done | impossible |", "|---|---|---|---|"]
     for p in PRIMITIVES.values():
         if p.group == group:
-            rows.append(f"| `{p.signature()}` | {p.doc} | {p.done} | {p.impossible} |")
+            enum = "; ".join(f"`{q.name}`: " + ", ".join(f"`{v}`" for v in q.choices.values)
+                             for q in p.params if q.choices is not None)
+            doc = f"{p.doc} ({enum})" if enum else p.doc
+            rows.append(f"| `{p.signature()}` | {doc} | {p.done} | {p.impossible} |")
     return "\n".join(rows)
 
 
@@ -293,7 +352,7 @@ def look_from(b: Bridge, ctx: CallContext, agent, target, distance=3.0, height=1
     P("actor_a", "actor", "the actor whose shoulder is in the foreground"),
     P("actor_b", "actor", "the speaker, on the other third"),
     P("size", "string", "a shot size of `actor_b` (as `shot`); default: the one the "
-                        "lens gives at a 0.45 m shoulder offset"),
+                        "lens gives at a 0.45 m shoulder offset", choices=SHOT_SIZES),
     group="camera",
     done="at convergence",
     impossible="the two are at the same place, the field of view is too wide, or the "
@@ -314,7 +373,7 @@ def over_shoulder(b: Bridge, ctx: CallContext, camera, actor_a, actor_b, size=No
     # reverse angles of a dialogue never cross the line (the 180-degree rule)
     side = 1.0 if str(actor_a) <= str(actor_b) else -1.0
     if size is not None:
-        _choice(size, F.SIZE_ORDER, "shot size")
+        _choice(size, SHOT_SIZES)
     # the near actor's width scales with the actor (a story's `height`)
     near = b.actors.get(actor_a) if isinstance(actor_a, str) else None
     scale = float(getattr(getattr(near, "h", None), "scale", 1.0) or 1.0)
@@ -660,7 +719,7 @@ def follow(b: Bridge, ctx: CallContext, actor, target, distance=1.5):
 
 @primitive(
     P("actor", "actor", "the actor"),
-    P("level", "any", "0 (closed) .. 1 (open) or a preset name"),
+    P("level", "any", "0 (closed) .. 1 (open) or a preset name", choices=EYELID_PRESETS),
     group="actor",
     done="—",
     impossible="—",
@@ -780,14 +839,11 @@ def move_object(b: Bridge, ctx: CallContext, obj, to, duration=2.0):
 
 # --------------------------------------------------------------------------- light
 
-#: light_target criteria -> servo.secondary.lighting criteria
-CRITERIA = {"intensity": "luminance", "luminance": "luminance", "contrast": "contrast"}
-
 
 @primitive(
-    P("light", "string", "a free light (not bound to a camera)"),
+    P("light", "light", "a free light (not bound to a camera)"),
     P("target", "object", "the scene object to light"),
-    P("criterion", "string", "`intensity` or `contrast`"),
+    P("criterion", "string", "`intensity` or `contrast`", choices=LIGHT_CRITERIA),
     P("camera", "camera", "the camera it lights for (default: the live one)"),
     group="light",
     done="never",
@@ -816,9 +872,7 @@ def light_target(b: Bridge, ctx: CallContext, light, target, criterion="intensit
         pool = [n for n, o in b.world.objects.items() if o.kind not in ("actor", "plane")]
         raise BridgeError(f"unknown object {target!r}{did_you_mean(target, pool)}; light_target "
                           "lights a scene object")
-    if criterion not in CRITERIA:
-        raise BridgeError(f"light_target criterion must be 'intensity' or 'contrast', "
-                          f"got {criterion!r}")
+    _choice(criterion, LIGHT_CRITERIA)
     if camera is not None:
         b.camera_agent(camera)
 
@@ -855,9 +909,11 @@ def light_target(b: Bridge, ctx: CallContext, light, target, criterion="intensit
 # (thesis §5.2.1; sizes in director/framing.py, tasks in director/shots/shot.py and two_shot.py)
 
 
-def _choice(value, choices, what: str):
-    if not isinstance(value, str) or value not in choices:
-        raise BridgeError(f"unknown {what} {value!r}; {what}s: {', '.join(choices)}")
+def _choice(value, choices: Choices):
+    if not isinstance(value, str) or value not in choices.values:
+        hint = did_you_mean(value, choices.values) if isinstance(value, str) else ""
+        raise BridgeError(f"unknown {choices.what} {value!r}{hint}; {choices.plural}: "
+                          f"{', '.join(choices.values)}")
     return value
 
 
@@ -919,12 +975,14 @@ def line_of_interest_side(first: str, second: str) -> float:
 @primitive(
     P("camera", "camera", "the camera"),
     P("subject", "actor", "the actor framed"),
-    P("size", "string", "extreme_close, close, medium_close, medium, medium_long, full, long"),
-    P("angle", "string", "eye, high (+25 deg) or low (-20 deg)"),
-    P("side", "string", "left, right (35 deg off the subject's facing) or auto"),
+    P("size", "string", "extreme_close, close, medium_close, medium, medium_long, full, long",
+      choices=SHOT_SIZES),
+    P("angle", "string", "eye, high (+25 deg) or low (-20 deg)", choices=SHOT_ANGLES),
+    P("side", "string", "left, right (35 deg off the subject's facing) or auto",
+      choices=SHOT_SIDES),
     P("thirds", "string", "centre, left, right or auto: the head's column (on a third: "
                           "the face's; auto: the third opposite the way the subject "
-                          "looks, leaving looking room)"),
+                          "looks, leaving looking room)", choices=THIRDS),
     group="camera",
     done="at convergence (image error < 0.015); keeps servoing",
     impossible="the subject behind the camera",
@@ -941,10 +999,10 @@ def shot(b: Bridge, ctx: CallContext, camera, subject, size="medium", angle="eye
     "Shot grammar" below)"""
     cam = b.camera_agent(camera)
     a = _film_actor(b, subject, "shot subject")
-    _choice(size, F.SIZE_ORDER, "shot size")
-    _choice(angle, tuple(F.ANGLES), "shot angle")
-    _choice(side, F.SIDES, "shot side")
-    _choice(thirds, ("centre", "left", "right", "auto"), "thirds placement")
+    _choice(size, SHOT_SIZES)
+    _choice(angle, SHOT_ANGLES)
+    _choice(side, SHOT_SIDES)
+    _choice(thirds, THIRDS)
     task = ShotTask(a, size, angle=angle, side=side, thirds=thirds, live=_live_of(b, cam))
     return b.camera_task(ctx, "shot", cam, task, args=(subject, size, angle))
 
@@ -953,8 +1011,9 @@ def shot(b: Bridge, ctx: CallContext, camera, subject, size="medium", angle="eye
     P("camera", "camera", "the camera"),
     P("a", "actor", "one actor"),
     P("b", "actor", "the other actor"),
-    P("size", "string", "the size of the pair (widened until both heads fit)"),
-    P("angle", "string", "eye, high or low"),
+    P("size", "string", "the size of the pair (widened until both heads fit)",
+      choices=SHOT_SIZES),
+    P("angle", "string", "eye, high or low", choices=SHOT_ANGLES),
     group="camera",
     done="at convergence",
     impossible="as `shot`",
@@ -969,8 +1028,8 @@ def two_shot(br: Bridge, ctx: CallContext, camera, a, b, size="medium", angle="e
     _film_actor(br, b, "two_shot actor")
     if a == b:
         raise BridgeError(f"two_shot needs two different actors, got {a!r} twice")
-    _choice(size, F.SIZE_ORDER, "shot size")
-    _choice(angle, tuple(F.ANGLES), "shot angle")
+    _choice(size, SHOT_SIZES)
+    _choice(angle, SHOT_ANGLES)
     lo, hi = (a, b) if a <= b else (b, a)
     task = TwoShot(br.actors[lo], br.actors[hi], size, side=line_of_interest_side(lo, hi),
                    angle=angle, live=_live_of(br, cam))
@@ -980,8 +1039,9 @@ def two_shot(br: Bridge, ctx: CallContext, camera, a, b, size="medium", angle="e
 @primitive(
     P("camera", "camera", "the camera"),
     P("actors", "list", "2 to 4 different actors", names="actor"),
-    P("size", "string", "the size of the group (widened until every head fits)"),
-    P("angle", "string", "eye, high or low"),
+    P("size", "string", "the size of the group (widened until every head fits)",
+      choices=SHOT_SIZES),
+    P("angle", "string", "eye, high or low", choices=SHOT_ANGLES),
     group="camera",
     done="at convergence",
     impossible="as `shot`",
@@ -1006,8 +1066,8 @@ def group_shot(br: Bridge, ctx: CallContext, camera, actors, size="medium", angl
     if dup:
         raise BridgeError(f"group_shot needs different actors, got {', '.join(map(repr, dup))}"
                           " more than once")
-    _choice(size, F.SIZE_ORDER, "shot size")
-    _choice(angle, tuple(F.ANGLES), "shot angle")
+    _choice(size, SHOT_SIZES)
+    _choice(angle, SHOT_ANGLES)
     i, j = outermost_pair([br.actors[a] for a in actors])
     lo, hi = sorted((actors[i], actors[j]))
     rest = [a for a in actors if a not in (lo, hi)]
@@ -1043,7 +1103,7 @@ def cut_to(b: Bridge, ctx: CallContext, camera, force=False):
 
 
 @primitive(
-    P("camera", "any", "a camera; default (\"\"): the live one", names=None),
+    P("camera", "camera", "a camera; default (\"\"): the live one"),
     group="camera",
     done="at convergence",
     impossible="as `shot`",
@@ -1149,7 +1209,7 @@ def place(b: Bridge, ctx: CallContext, actor, place, heading=None):
 @primitive(
     P("actor", "actor", "who"),
     P("obj", "object", "a `graspable` object"),
-    P("hand", "string", "`right` or `left`"),
+    P("hand", "string", "`right` or `left`", choices=HANDS),
     group="actor",
     done="held, in the carry pose",
     impossible="out of the arm's reach, or blocked by the joint limits",
@@ -1163,7 +1223,8 @@ def pick(b: Bridge, ctx: CallContext, actor, obj, hand="right"):
 @primitive(
     P("actor", "actor", "who"),
     P("place", "place", "an object (on its top, the spot nearest the shoulder) or a point"),
-    P("hand", "string", "`right` / `left`; default the hand holding something"),
+    P("hand", "string", "`right` / `left`; default the hand holding something",
+      choices=HANDS),
     group="actor",
     done="let go, the arm back at rest (at once when the hand is empty)",
     impossible="the spot out of reach (the object is left on it anyway)",
@@ -1175,7 +1236,7 @@ def put_down(b: Bridge, ctx: CallContext, actor, place, hand=None):
 
 @primitive(
     P("actor", "actor", "who"),
-    P("hand", "string", "the hand holding the handset"),
+    P("hand", "string", "the hand holding the handset", choices=HANDS),
     group="actor",
     done="at once",
     impossible="the hand holds nothing",

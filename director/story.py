@@ -63,7 +63,7 @@ from director.perception.keys import (
     check_info,
     check_interest,
 )
-from director.primitives import name_kinds
+from director.primitives import choice_kinds, name_kinds
 from director.safe_yaml import YamlBudgetError, check_budget
 from director.story_params import ParamError, ParamSpec
 from hpts.analysis import NameFlow, machine_resources
@@ -1627,11 +1627,15 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
     except Exception:  # pragma: no cover - an unexpected model shape: checked at run time
         return
     objects = [o.name for o in story.objects]
+    choices = choice_kinds()
     pools = {
         "camera": list(cams), "actor": list(actors),
         "camera or actor": list(cams) + list(actors),
         "painting": [o.name for o in story.objects if o.type == "painting"],
         "object": objects, "target": objects + list(actors) + list(cams),
+        "light": [n for k, n, _ in rep.declared if k == "light"],
+        # an enumerated string parameter's values (director.primitives.Choices)
+        **{what: list(c.values) for what, c in choices.items()},
     }
 
     def unknown(x: str, ks, must) -> str | None:
@@ -1650,6 +1654,8 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
         pool = pools[kind] if kind in must else list(dict.fromkeys(
             n for kd in may for n in pools[kd]))
         listing = f"; {kind}s: {', '.join(pool)}" if kind == "painting" and pool else ""
+        if kind in choices:
+            listing = f"; {choices[kind].plural}: {', '.join(pools[kind])}"
         typ = next((f"a {o.type}" for o in story.objects if o.name == x), None)
         typ = typ or ("an actor" if x in actors else "a camera" if x in cams else None)
         if typ is not None:  # a declared thing of another kind (the floor, a walker)

@@ -5,11 +5,15 @@ fields of the handle they return) and the events it raises::
     {"host": "director",
      "primitives": [{"name": "look_at", "doc": "...",
                      "params": [{"name": "actor", "kind": "actor"},
-                                {"name": "gain", "kind": "number", "default": 1.0}],
+                                {"name": "gain", "kind": "number", "default": 1.0},
+                                {"name": "size", "kind": "string",
+                                 "choices": ["close", "full"]}],
                      "handle": ["status", "error"]}],
      "events": [{"name": "zone_enter", "doc": "..."}]}
 
-``hpts check --host NAME|FILE.json`` reads them: NAME through the ``hpts.hosts``
+A parameter's ``choices`` (optional) are the values an enumerated string takes
+(the host checks them; hpts only carries them).  ``hpts check --host NAME|FILE.json``
+reads them: NAME through the ``hpts.hosts``
 entry-point group (hpts never imports the host), FILE.json as the same dict in
 JSON.  The compiler then checks every primitive call's name, arity and the
 kinds of its arguments whose type is known; the stub host (``hpts run --host``)
@@ -25,14 +29,14 @@ from typing import NoReturn
 from hpts.errors import HptsError
 from hpts.files import file_problem
 
-KINDS = ("camera", "actor", "object", "place", "number", "string", "bool", "list", "map",
-         "any")
+KINDS = ("camera", "actor", "object", "light", "place", "number", "string", "bool", "list",
+         "map", "any")
 # which kinds a value of a known type may be given to (a name of a camera, an
 # actor, an object or a place is written as a string, or a parameter holding one;
 # a place may also be a point, a list [x, y, z])
 ACCEPTS = {
     "number": {"number", "any"},
-    "string": {"string", "camera", "actor", "object", "place", "any"},
+    "string": {"string", "camera", "actor", "object", "light", "place", "any"},
     "bool": {"bool", "any"},
     "list": {"list", "place", "any"},
     "map": {"map", "any"},

@@ -278,16 +278,28 @@ def test_the_contrast_criterion_brings_out_the_shading_for_the_live_camera(tmp_p
 
 def test_light_target_mistakes_are_clear_errors(tmp_path):
     from director.engine import EngineError
+    from director.story import StoryError
 
-    for call, msg in ((' h = light_target("keys", "statue")', "unknown light 'keys'"),
-                      (' h = light_target("key", "floor")', "unknown object 'floor'"),
-                      (' h = light_target("key", "statue", "glow")', "'intensity' or")):
+    # at run time: a plane (an object, not a lit one), a computed criterion
+    for call, msg in ((' h = light_target("key", "floor")', "unknown object 'floor'"),
+                      (' h = light_target("key", "statue", "gl" + "ow")',
+                       "unknown lighting criterion 'glow'; lighting criteria: intensity")):
         (tmp_path / "b.hpts").write_text(LIT.replace(
             ' h = light_target("key", "statue", "{criterion}")', call))
         (tmp_path / "story.yaml").write_text(LIGHT_STORY.format(duration=0.2))
         eng = Engine(load_story(tmp_path / "story.yaml"), bodies=False)
         with pytest.raises(EngineError, match=msg):
             eng.step()
+    # when the story loads: a literal light name, a literal criterion
+    for call, msg in ((' h = light_target("keys", "statue")',
+                       r"b.hpts:4:\d+: unknown light 'keys' \(did you mean 'key'\?\)"),
+                      (' h = light_target("key", "statue", "glow")',
+                       "b.hpts:4:[0-9]+: unknown lighting criterion 'glow'; lighting "
+                       "criteria: intensity, luminance, contrast")):
+        (tmp_path / "b.hpts").write_text(LIT.replace(
+            ' h = light_target("key", "statue", "{criterion}")', call))
+        with pytest.raises(StoryError, match=msg):
+            load_story(tmp_path / "story.yaml")
 
 
 # ------------------------------------------------------------------ recorded names

@@ -34,7 +34,9 @@ def test_host_signatures_follow_the_contract():
         assert set(p) == {"name", "doc", "params", "handle"}
         assert p["doc"] and p["handle"] is not None
         for q in p["params"]:
-            assert q["kind"] in KINDS and set(q) <= {"name", "kind", "doc", "default"}
+            assert q["kind"] in KINDS and set(q) <= {"name", "kind", "doc", "default",
+                                                     "choices"}
+            assert all(isinstance(c, str) for c in q.get("choices", []))
     look_at = by_name["look_at"]
     assert [(q["name"], q["kind"], "default" in q) for q in look_at["params"]] == [
         ("camera", "camera", False), ("target", "place", False), ("eye", "place", True)]
@@ -46,6 +48,12 @@ def test_host_signatures_follow_the_contract():
     assert by_name["show"]["handle"] == []  # returns none
     assert "fixations" in by_name["saliency_map"]["handle"]
     assert "Done: at once." in look_at["doc"]
+    # an enumerated parameter lists its values; a light is a kind of its own
+    size = next(q for q in by_name["shot"]["params"] if q["name"] == "size")
+    assert size["choices"] == ["extreme_close", "close", "medium_close", "medium",
+                               "medium_long", "full", "long"] and size["kind"] == "string"
+    assert [q["kind"] for q in by_name["light_target"]["params"]][:1] == ["light"]
+    assert by_name["master"]["params"][0]["kind"] == "camera"
 
 
 def test_hpts_finds_the_signatures_through_the_entry_point():
@@ -66,6 +74,31 @@ def test_a_declaration_that_does_not_match_its_function_fails_at_import():
     assert "wrong" not in PRIMITIVES
     with pytest.raises(ValueError, match="unknown kind"):
         P("x", "colour")
+    with pytest.raises(ValueError, match="unknown names"):
+        P("x", "string", names="colour")
+    with pytest.raises(ValueError, match="names and choices"):
+        P("x", "string", names="camera", choices=prims.HANDS)
+
+
+def test_every_enumerated_parameter_declares_its_choices():
+    """Each choice the functions validate at run time is the declared one: a value
+    out of it fails at the call with the same words as the load check."""
+    from director.errors import BridgeError
+
+    ch = prims.choice_kinds()
+    assert set(ch) == {"shot size", "shot angle", "shot side", "thirds placement", "hand",
+                       "eyelid preset", "lighting criterion"}
+    with pytest.raises(BridgeError, match=r"unknown shot size 'fulll' \(did you mean "
+                                          r"'full'\?\); shot sizes: extreme_close"):
+        prims._choice("fulll", prims.SHOT_SIZES)
+    kinds = prims.name_kinds()
+    assert dict(kinds["shot"])["thirds"] == "thirds placement"
+    assert dict(kinds["pick"])["hand"] == "hand"
+    assert dict(kinds["light_target"]) == {"light": "light", "target": "object",
+                                           "criterion": "lighting criterion",
+                                           "camera": "camera"}
+    table = prims.markdown_table("camera")
+    assert "(`size`: `extreme_close`, `close`," in table
 
 
 def test_adding_a_primitive_is_one_declaration(tmp_path):

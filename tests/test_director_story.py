@@ -643,3 +643,72 @@ def test_a_misspelt_actor_param_is_an_error(tmp_path):
                            "attentive: true, goal: 1}")
     (p,) = check_story(path)[1]
     assert "actor 'ben'.params: unknown key 'goal'" in str(p)
+
+
+def test_an_enumerated_argument_is_checked_at_load_time(tmp_path):
+    """A shot size is one of the declared choices (director.primitives.Choices):
+    ``shot(camera, visitor, "fulll")`` in the museum's behaviour file, or a size
+    list in stories/shots' args, fails at load -- not after the simulation."""
+    folder = tmp_path / "museum"
+    shutil.copytree(STORIES / "museum", folder)
+    hpts = folder / "behaviours" / "museum.hpts"
+    src = hpts.read_text()
+    hpts.write_text(src.replace('shot(camera, visitor, "full")', 'shot(camera, visitor, "fulll")'))
+    text = (folder / "story.yaml").read_text()
+    (p,) = check_story(folder / "story.yaml")[1]
+    row = next(i for i, s in enumerate(src.splitlines()) if 'visitor, "full")' in s)
+    col = src.splitlines()[row].index('"full"') + 1
+    assert str(p).startswith(f"{folder / 'story.yaml'}:{line_of(text, 'name: follow')}: "
+                             "behaviour 'follow': ")
+    assert str(p).endswith(f"museum.hpts:{row + 1}:{col}: unknown shot size 'fulll' (did you "
+                           "mean 'full'?); shot sizes: extreme_close, close, medium_close, "
+                           "medium, medium_long, full, long")
+    # a story argument reaching a size (gallery.hpts: shot(.., sizes[i], angles[i], side))
+    text, path = shipped_copy(tmp_path / "b", "shots", "sizes: [long, extreme_close,",
+                              "sizes: [long, extrme_close,")
+    (p,) = check_story(path)[1]
+    assert f"story.yaml:{line_of(text, 'extrme_close')}: behaviour 'wide'.args.sizes: " \
+        "unknown shot size 'extrme_close' (did you mean 'extreme_close'?); shot sizes: " in str(p)
+    _, path = shipped_copy(tmp_path / "c", "shots", "angles: [eye, eye,", "angles: [eye, top,")
+    (p,) = check_story(path)[1]
+    assert "unknown shot angle 'top'; shot angles: eye, high, low" in str(p)
+    # a hand: pick("jean", "handset", "left") in night_grocery's scenario
+    folder = tmp_path / "ng"
+    shutil.copytree(STORIES / "night_grocery", folder)
+    hpts = folder / "behaviours" / "scenario.hpts"
+    hpts.write_text(hpts.read_text().replace('"handset", "left")', '"handset", "lfet")'))
+    (p,) = check_story(folder / "story.yaml")[1]
+    assert "unknown hand 'lfet' (did you mean 'left'?); hands: right, left" in str(p)
+
+
+LIGHTS = """\
+machine Lamp(lamp, what = "ball", how = "contrast")
+    var h = none
+    initial state A
+        on enter: h = light_target(lamp, what, how)
+"""
+
+
+def test_light_names_and_criteria_are_checked_at_load_time(tmp_path):
+    """``light_target``'s light is a light of the story and its criterion one of
+    the criteria; ``master``'s camera a camera, its "" (the live one) allowed."""
+    def story(args: str, hpts: str = LIGHTS) -> Path:
+        text = SAMPLE.read_text().replace(
+            "resources:\n", "  - {name: lamp, file: behaviours/lamp.hpts, machine: Lamp, "
+            f"args: {args}}}\n\nresources:\n", 1)
+        path = story_copy(tmp_path / str(len(list(tmp_path.iterdir()))), text)
+        (path.parent / "behaviours" / "lamp.hpts").write_text(hpts)
+        return path
+
+    assert check_story(story("{lamp: lamp}"))[1] == []
+    (p,) = check_story(story("{lamp: lmap}"))[1]
+    assert "behaviour 'lamp'.args.lamp: unknown light 'lmap' (did you mean 'lamp'?)" in str(p)
+    (p,) = check_story(story("{lamp: cam_front}"))[1]
+    assert "unknown light 'cam_front' ('cam_front' is a camera)" in str(p)
+    (p,) = check_story(story("{lamp: lamp, how: brightness}"))[1]
+    assert "args.how: unknown lighting criterion 'brightness'; lighting criteria: " \
+        "intensity, luminance, contrast" in str(p)
+    master = 'machine Lamp(lamp)\n    var h = none\n    initial state A\n' \
+             '        on enter: h = master(""); h = master("cam_frnt")\n'
+    (p,) = check_story(story("{lamp: lamp}", master))[1]
+    assert "lamp.hpts:4:" in str(p) and "unknown camera 'cam_frnt'" in str(p)

@@ -133,7 +133,8 @@ BAD = [
     # computed: a literal 'floor' is refused when the story loads (tests/test_director_story.py)
     ('group_shot(cam, ["ana", "flo" + "or"])', "group_shot actor must be an actor, got 'floor'"),
     ('group_shot(cam, "ana")', "group_shot needs a list of 2 to 4 actors"),
-    ('group_shot(cam, ["ana", "ben"], "huge")', "unknown shot size 'huge'"),
+    # computed: a literal "huge" is refused when the story loads (as below)
+    ('group_shot(cam, ["ana", "ben"], "hu" + "ge")', "unknown shot size 'huge'"),
 ]
 
 
@@ -149,3 +150,18 @@ def test_bad_group_requests_are_file_line_col_errors(tmp_path, call, needle):
     assert "groups.hpts:6:" in msg and needle in msg, msg
     # the user's message names the call and the mistake, not the class raising it
     assert f"primitive group_shot() failed: {needle}" in msg and "Error" not in msg, msg
+
+
+def test_a_literal_bad_group_size_fails_when_the_story_loads(tmp_path):
+    """``group_shot(cam, [..], "huge")``: the size is one of the declared choices,
+    checked at load, FILE:LINE:COL of the literal in the behaviour file."""
+    from director.story import StoryError
+
+    hpts = ("machine Groups()\n    var s = none\n    var cam = \"cam3\"\n\n"
+            '    initial state A\n        on enter: s = group_shot(cam, ["ana", "ben"], '
+            '"huge", "hihg")\n')
+    with pytest.raises(StoryError) as exc:
+        load_story(_story(tmp_path, hpts))
+    msg = str(exc.value)
+    assert "groups.hpts:6:" in msg and "unknown shot size 'huge'; shot sizes: " in msg, msg
+    assert "unknown shot angle 'hihg' (did you mean 'high'?)" in msg, msg

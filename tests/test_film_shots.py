@@ -260,16 +260,18 @@ def test_angles_put_the_camera_above_or_below_the_eyes(gallery):
 
 
 BAD = [
-    ('shot(cam, "ana", "huge")', "unknown shot size 'huge'"),
+    # computed values: a literal size or angle is refused when the story loads
+    # (tests/test_director_story.py); a computed one at the call
+    ('shot(cam, "ana", "hu" + "ge")', "unknown shot size 'huge'"),
     # names computed at run time (a literal name is checked when the story loads:
     # tests/test_director_story.py, test_literal_names_in_behaviour_files_...)
     ('shot(cam, "flo" + "or", "close")', "shot subject must be an actor"),
-    ('shot(cam, "ana", "close", "sideways")', "unknown shot angle 'sideways'"),
+    ('shot(cam, "ana", "close", "side" + "ways")', "unknown shot angle 'sideways'"),
     ('two_shot(cam, "ana", "ana")', "two_shot needs two different actors"),
     ('blend_to("cam_" + "nope", 1.0)', "unknown camera 'cam_nope'"),
     ('blend_to(cam, -1.0)', "blend_to duration must be a positive number"),
     ('cut_to(cam, 3)', "cut_to force must be true or false"),
-    ('over_shoulder(cam, "ana", "ben", "huge")', "unknown shot size 'huge'"),
+    ('over_shoulder(cam, "ana", "ben", "hu" + "ge")', "unknown shot size 'huge'"),
 ]
 
 
