@@ -56,8 +56,10 @@ from pydantic_core import PydanticCustomError, core_schema
 from director import safe_io
 from director.errors import DirectorError, did_you_mean
 from director.framing import SIZE_ORDER
+from director.humanoid_agent import HUMAN_STATURE
 from director.limits import BudgetError, control_character, image_size, text_panel_size
 from director.perception.keys import (
+    ACTOR_KEY_SCHEMA,
     ACTOR_KEYS,
     check_actor_params,
     check_info,
@@ -85,6 +87,23 @@ ACTOR_MODELS = ("human",)
 #: the keys of an actor's ``params`` the director reads itself: the perception keys
 #: (director.perception.keys) and the walking speed (director.humanoid_agent)
 ENGINE_ACTOR_KEYS = (*ACTOR_KEYS, "speed")
+#: the defaults of object type keys not given (ObjectSpec.model_post_init)
+TEXT_COLOR = (1.0, 1.0, 1.0, 1.0)
+FONT_SIZE = 64
+MESH_SCALE = 1.0
+MESH_FACES = 5000
+
+
+def _shown_default(value: Any) -> Callable[[dict[str, Any]], None]:
+    """``json_schema_extra`` of a key whose None in the model means "not given": the
+    schema shows the default it then takes (None: no one default -- none shown,
+    rather than a ``null`` the key's type refuses)."""
+    def extra(schema: dict[str, Any]) -> None:
+        if value is None:
+            schema.pop("default", None)
+        else:
+            schema["default"] = list(value) if isinstance(value, tuple) else value
+    return extra
 _did_you_mean = did_you_mean  # the one hint (director.errors)
 
 
@@ -542,15 +561,19 @@ class ObjectSpec(Spec):
                      ForTypes("painting", required=True)] = _TYPE_KEY
     text: Annotated[str | None, Text, ForTypes("text", required=True)] = _TYPE_KEY
     text_color: Annotated[tuple[float, ...] | None, Color, ForTypes("text")] = Field(
-        None, validate_default=True, description="default white")
+        None, validate_default=True, description="default white",
+        json_schema_extra=_shown_default(TEXT_COLOR))
     font_size: Annotated[int | None, Int(6, 512), ForTypes("text")] = Field(
-        None, validate_default=True, description="default 64")
+        None, validate_default=True, description=f"default {FONT_SIZE}",
+        json_schema_extra=_shown_default(FONT_SIZE))
     file: Annotated[Path | None, File(MESH_SUFFIXES), ForTypes("mesh", required=True)] = \
         _TYPE_KEY
     scale: Annotated[float | None, Num(positive=True), ForTypes("mesh")] = Field(
-        None, validate_default=True, description="default 1")
+        None, validate_default=True, description=f"default {MESH_SCALE:g}",
+        json_schema_extra=_shown_default(MESH_SCALE))
     faces: Annotated[int | None, Int(4, 2_000_000), ForTypes("mesh")] = Field(
-        None, validate_default=True, description="face budget, default 5000")
+        None, validate_default=True, description=f"face budget, default {MESH_FACES}",
+        json_schema_extra=_shown_default(MESH_FACES))
 
     @field_validator("facing")
     @classmethod
@@ -565,7 +588,7 @@ class ObjectSpec(Spec):
         (director.limits): a huge text at a huge font is refused, even --no-render."""
         if self.type == "text" and self.text:
             try:
-                text_panel_size(self.text, self.font_size or 64)
+                text_panel_size(self.text, self.font_size or FONT_SIZE)
             except BudgetError as exc:
                 raise _bad(f"text: {exc}") from None
         return self
@@ -573,13 +596,13 @@ class ObjectSpec(Spec):
     def model_post_init(self, _ctx: Any) -> None:
         # defaults of the type keys (None in the file: the key was not given)
         if self.text_color is None:
-            self.text_color = (1.0, 1.0, 1.0, 1.0)
+            self.text_color = TEXT_COLOR
         if self.font_size is None:
-            self.font_size = 64
+            self.font_size = FONT_SIZE
         if self.scale is None:
-            self.scale = 1.0
+            self.scale = MESH_SCALE
         if self.faces is None:
-            self.faces = 5000
+            self.faces = MESH_FACES
 
 
 class LightSpec(Spec):
@@ -677,6 +700,11 @@ def _params(v: Any) -> dict:
             raise _bad(f"{k}: expected a number, text or boolean")
 
     check_actor_params(v, _raise)
+    if "speed" in v:
+        x = v["speed"]
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not \
+                math.isfinite(x) or x <= 0:
+            raise _bad(f"speed: the walking speed must be a positive number (m/s), got {x!r}")
     return v
 
 
@@ -748,13 +776,19 @@ class ActorSpec(Spec):
         {"oneOf": [{"type": "number", "minimum": 0, "maximum": 1},
                    {"type": "string", "enum": list(PRESETS)}]})] = "open"
     blink_rate: Annotated[float, Num(0.0, 120.0)] = Field(17.0, description="blinks per minute")
-    params: Annotated[dict[str, Any], PlainValidator(_params),
-                      WithJsonSchema({"type": "object"})] = Field(default_factory=dict)
+    params: Annotated[dict[str, Any], PlainValidator(_params), WithJsonSchema({
+        "type": "object",
+        "description": "the perception keys and `speed` (m/s), read by the director, and "
+                       "any parameter of a machine launched on the actor",
+        "properties": {**ACTOR_KEY_SCHEMA, "speed": {
+            "type": "number", "exclusiveMinimum": 0, "description": "walking speed, m/s"}},
+        "additionalProperties": {"type": ["number", "string", "boolean"]}})] = Field(
+        default_factory=dict)
     look: LookSpec = Field(default_factory=LookSpec, description="clothes and hair")
     height: Annotated[float | None, Num(1.3, 2.1)] = Field(
         None, description="m, soles to the top of the skull, standing: the human model is "
-        "scaled uniformly from its own 1.787 m (joints, meshes, eyes, reach, steps); "
-        "default: that size")
+        f"scaled uniformly from its own {HUMAN_STATURE} m (joints, meshes, eyes, reach, "
+        "steps); default: that size", json_schema_extra=_shown_default(HUMAN_STATURE))
 
 
 class BehaviourSpec(Spec):
@@ -994,7 +1028,8 @@ class StoryFile(Spec):
     title: Annotated[str | None, Text] = None
     description: Annotated[str | None, Text] = None
     duration: Annotated[float, Num(positive=True)] = Field(description="seconds of story")
-    dt: Annotated[float, Num(positive=True)] = Field(0.04, description="s per tick (at most 1)")
+    dt: Annotated[float, Num(positive=True)] = Field(
+        0.04, description="s per tick (at most 1)", json_schema_extra={"maximum": 1})
     seed: Annotated[int, Int(0, 2**63 - 1)] = 0
     render: RenderSettings = Field(default_factory=RenderSettings)
     film: FilmSettings = Field(default_factory=FilmSettings)
@@ -1074,6 +1109,14 @@ def json_schema() -> dict[str, Any]:
     """The JSON Schema of story files (``stories/story.schema.json``)."""
     schema = StoryFile.model_json_schema()
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    # a key whose None in the model means "not given" (its own check refuses a null):
+    # no `default: null` the schema's own type would refuse
+    for d in schema.get("$defs", {}).values():
+        for prop in d.get("properties", {}).values():
+            typ = prop.get("type")
+            if "default" in prop and prop["default"] is None and typ is not None and \
+                    typ != "null" and not (isinstance(typ, list) and "null" in typ):
+                del prop["default"]
     return schema
 # --------------------------------------------------------------------------- YAML nodes
 

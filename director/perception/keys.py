@@ -45,6 +45,24 @@ ACTOR_KEYS = ("attentive", "fov", "eye_rate", "depth_weight", "centre_sigma",
               "confidence", "shyness", "interest")
 
 
+#: the JSON Schema of the perception keys (stories/story.schema.json; the same ranges
+#: as :func:`check_actor_params`)
+ACTOR_KEY_SCHEMA: dict = {
+    **{k: {"type": "number", "minimum": 0, "maximum": 1} for k in UNIT},
+    "attentive": {"type": "boolean", "description": "render the eye view even before a "
+                  "behaviour asks for a saliency map"},
+    "fov": {"type": "number", "exclusiveMinimum": 0, "exclusiveMaximum": 180,
+            "default": 120, "description": "the eye view's field of view, deg"},
+    "eye_rate": {"type": "number", "exclusiveMinimum": 0, "maximum": 30, "default": 5,
+                 "description": "eye renders per second"},
+    "centre_sigma": {"type": "number", "exclusiveMinimum": 0, "default": 40,
+                     "description": "centre Gaussian width, deg"},
+    "interest": {"type": "string", "description": "a tag: objects carrying it weigh "
+                 "double in the saliency map"},
+}
+assert set(ACTOR_KEY_SCHEMA) == set(ACTOR_KEYS)
+
+
 def _num(v) -> float | None:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         return None
