@@ -883,7 +883,22 @@ class _Checker:
             for msg in check_call(self.signatures[e.func], len(e.args), list(e.kwargs), types,
                                   kw_types):
                 self.error(e.loc, msg)
+            self.check_choices(self.signatures[e.func], e)
         return None
+
+    def check_choices(self, sig: dict, e: Call) -> None:
+        """A string literal given to a parameter with ``choices`` (an enumerated
+        string of the host's) must be one of them: reported at the literal."""
+        params = sig.get("params", [])
+        given = list(zip(params, e.args)) + [
+            (q, e.kwargs[q["name"]]) for q in params if q["name"] in e.kwargs]
+        for q, a in given:
+            choices = q.get("choices")
+            if choices and isinstance(a, Literal) and isinstance(a.value, str) \
+                    and a.value not in choices:
+                self.error(a.loc, f"{e.func}(): unknown {q['name']} '{a.value}'"
+                           + did_you_mean(a.value, choices)
+                           + f"; one of {', '.join(map(str, choices))}")
 
     def builtin_types(self, e: Call, types: list[str | None]) -> None:
         def bad(i: int, want: str) -> None:

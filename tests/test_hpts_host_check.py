@@ -88,3 +88,22 @@ def test_bad_host_specs_are_usage_errors(tmp_path: Path, capsys) -> None:
 def test_the_library_checks_against_the_director_host(capsys) -> None:
     assert main(["check", "--host", "director", *LIBRARY]) == 0
     assert "ok:" in capsys.readouterr().out
+
+
+def test_a_literal_out_of_a_parameters_choices_is_an_error(tmp_path: Path, capsys) -> None:
+    """The director declares enumerated parameters' ``choices`` (a shot size);
+    ``hpts check --host director`` reports a literal out of them at the literal."""
+    f = tmp_path / "film.hpts"
+    f.write_text('machine Film(cam, who)\n    var s = none\n    initial state A\n'
+                 '        on enter: s = shot(cam, who, "fulll", angle="eye")\n'
+                 '        -> B after 1s\n    state B\n'
+                 '        on enter: s = shot(cam, who, "full", angle="hihg")\n')
+    assert main(["check", str(f), "--host", "director"]) == 1
+    out = capsys.readouterr().out
+    lines = f.read_text().splitlines()
+    c4, c7 = lines[3].index('"fulll"') + 1, lines[6].index('"hihg"') + 1
+    assert f"{f}:4:{c4}: shot(): unknown size 'fulll' (did you mean 'full'?); one of " \
+        "extreme_close, close," in out, out
+    assert f"{f}:7:{c7}: shot(): unknown angle 'hihg' (did you mean 'high'?)" in out, out
+    f.write_text(f.read_text().replace("fulll", "full").replace("hihg", "high"))
+    assert main(["check", str(f), "--host", "director"]) == 0
