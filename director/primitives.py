@@ -23,7 +23,7 @@ what a string must name at load time (``camera``, ``actor``, ``camera or actor``
 defaults to the kind for camera / actor / object / light and to ``target`` for a
 place.  An enumerated string parameter (a shot size, a hand) declares its
 ``choices`` (:class:`Choices`): the function validates its value with them at run
-time (:func:`_choice`), the story's load checks the story's arguments and the
+time (:func:`check_choice`), the story's load checks the story's arguments and the
 behaviour files' literals reaching it against them (``names`` is then the choices'
 ``what``), and the host signatures and the primitive tables list them.
 
@@ -373,7 +373,7 @@ def over_shoulder(b: Bridge, ctx: CallContext, camera, actor_a, actor_b, size=No
     # reverse angles of a dialogue never cross the line (the 180-degree rule)
     side = 1.0 if str(actor_a) <= str(actor_b) else -1.0
     if size is not None:
-        _choice(size, SHOT_SIZES)
+        check_choice(size, SHOT_SIZES)
     # the near actor's width scales with the actor (a story's `height`)
     near = b.actors.get(actor_a) if isinstance(actor_a, str) else None
     scale = float(getattr(getattr(near, "h", None), "scale", 1.0) or 1.0)
@@ -872,7 +872,7 @@ def light_target(b: Bridge, ctx: CallContext, light, target, criterion="intensit
         pool = [n for n, o in b.world.objects.items() if o.kind not in ("actor", "plane")]
         raise BridgeError(f"unknown object {target!r}{did_you_mean(target, pool)}; light_target "
                           "lights a scene object")
-    _choice(criterion, LIGHT_CRITERIA)
+    check_choice(criterion, LIGHT_CRITERIA)
     if camera is not None:
         b.camera_agent(camera)
 
@@ -909,7 +909,9 @@ def light_target(b: Bridge, ctx: CallContext, light, target, criterion="intensit
 # (thesis §5.2.1; sizes in director/framing.py, tasks in director/shots/shot.py and two_shot.py)
 
 
-def _choice(value, choices: Choices):
+def check_choice(value, choices: Choices):
+    """``value`` if it is one of ``choices``, else the call fails (with a did-you-mean
+    and the list): the run-time check of an enumerated parameter."""
     if not isinstance(value, str) or value not in choices.values:
         hint = did_you_mean(value, choices.values) if isinstance(value, str) else ""
         raise BridgeError(f"unknown {choices.what} {value!r}{hint}; {choices.plural}: "
@@ -999,10 +1001,10 @@ def shot(b: Bridge, ctx: CallContext, camera, subject, size="medium", angle="eye
     "Shot grammar" below)"""
     cam = b.camera_agent(camera)
     a = _film_actor(b, subject, "shot subject")
-    _choice(size, SHOT_SIZES)
-    _choice(angle, SHOT_ANGLES)
-    _choice(side, SHOT_SIDES)
-    _choice(thirds, THIRDS)
+    check_choice(size, SHOT_SIZES)
+    check_choice(angle, SHOT_ANGLES)
+    check_choice(side, SHOT_SIDES)
+    check_choice(thirds, THIRDS)
     task = ShotTask(a, size, angle=angle, side=side, thirds=thirds, live=_live_of(b, cam))
     return b.camera_task(ctx, "shot", cam, task, args=(subject, size, angle))
 
@@ -1028,8 +1030,8 @@ def two_shot(br: Bridge, ctx: CallContext, camera, a, b, size="medium", angle="e
     _film_actor(br, b, "two_shot actor")
     if a == b:
         raise BridgeError(f"two_shot needs two different actors, got {a!r} twice")
-    _choice(size, SHOT_SIZES)
-    _choice(angle, SHOT_ANGLES)
+    check_choice(size, SHOT_SIZES)
+    check_choice(angle, SHOT_ANGLES)
     lo, hi = (a, b) if a <= b else (b, a)
     task = TwoShot(br.actors[lo], br.actors[hi], size, side=line_of_interest_side(lo, hi),
                    angle=angle, live=_live_of(br, cam))
@@ -1066,8 +1068,8 @@ def group_shot(br: Bridge, ctx: CallContext, camera, actors, size="medium", angl
     if dup:
         raise BridgeError(f"group_shot needs different actors, got {', '.join(map(repr, dup))}"
                           " more than once")
-    _choice(size, SHOT_SIZES)
-    _choice(angle, SHOT_ANGLES)
+    check_choice(size, SHOT_SIZES)
+    check_choice(angle, SHOT_ANGLES)
     i, j = outermost_pair([br.actors[a] for a in actors])
     lo, hi = sorted((actors[i], actors[j]))
     rest = [a for a in actors if a not in (lo, hi)]

@@ -90,7 +90,7 @@ def test_every_enumerated_parameter_declares_its_choices():
                        "eyelid preset", "lighting criterion"}
     with pytest.raises(BridgeError, match=r"unknown shot size 'fulll' \(did you mean "
                                           r"'full'\?\); shot sizes: extreme_close"):
-        prims._choice("fulll", prims.SHOT_SIZES)
+        prims.check_choice("fulll", prims.SHOT_SIZES)
     kinds = prims.name_kinds()
     assert dict(kinds["shot"])["thirds"] == "thirds placement"
     assert dict(kinds["pick"])["hand"] == "hand"
