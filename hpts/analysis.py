@@ -371,16 +371,10 @@ def machine_resources(program: hm.Program, machine: str) -> dict[str, str]:
     """Every resource a machine may hold -- its own and those of the machines it may
     start, transitively -- mapped to the first machine using it."""
     out: dict[str, str] = {}
-    todo, seen = [machine], set()
-    while todo:
-        name = todo.pop(0)
-        if name in seen or name not in program.machines:
-            continue
-        seen.add(name)
+    for name in _reachable(program, machine):
         mach = program.machines[name]
         for r in list(mach.resources) + _uses(mach.body):
             out.setdefault(r, name)
-        todo.extend(started_machines(mach))
     return out
 
 
