@@ -1110,8 +1110,12 @@ def json_schema() -> dict[str, Any]:
     schema = StoryFile.model_json_schema()
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     # a key whose None in the model means "not given" (its own check refuses a null):
-    # no `default: null` the schema's own type would refuse
-    for d in schema.get("$defs", {}).values():
+    # no `default: null` the schema's own type would refuse -- in the top level's
+    # properties and every definition's, their `anyOf` branches included
+    objects = [schema, *schema.get("$defs", {}).values()]
+    while objects:
+        d = objects.pop()
+        objects.extend(b for b in d.get("anyOf", []) if isinstance(b, dict))
         for prop in d.get("properties", {}).values():
             typ = prop.get("type")
             if "default" in prop and prop["default"] is None and typ is not None and \

@@ -398,11 +398,20 @@ def private_reads(path: Path) -> list[tuple[int, str]]:
             names = [n.attr]
         elif isinstance(n, ast.ImportFrom):
             names = [a.name for a in n.names]
-        elif (isinstance(n, ast.Call) and len(n.args) >= 2
-              and isinstance(n.args[1], ast.Constant) and isinstance(n.args[1].value, str)
-              and (isinstance(n.func, ast.Name) and n.func.id in ("getattr", "setattr")
-                   or isinstance(n.func, ast.Attribute) and n.func.attr == "setattr")):
-            names = [n.args[1].value]  # getattr(x, "_a"), monkeypatch.setattr(X, "_a", ...)
+        elif isinstance(n, ast.Call):
+            # a private name as a string: getattr / setattr / hasattr / delattr (x, "_a"),
+            # monkeypatch.setattr / delattr (X, "_a"), mock.patch.object (X, "_a"), and a
+            # dotted target ending in one: monkeypatch.setattr("m._a", v), mock.patch("m._a")
+            fn = n.func.id if isinstance(n.func, ast.Name) else (
+                n.func.attr if isinstance(n.func, ast.Attribute) else "")
+            second = n.args[1] if len(n.args) >= 2 else None
+            if fn in ("getattr", "setattr", "hasattr", "delattr", "object") and \
+                    isinstance(second, ast.Constant) and isinstance(second.value, str):
+                names = [second.value]
+            elif fn in ("setattr", "delattr", "patch") and n.args and \
+                    isinstance(n.args[0], ast.Constant) and isinstance(n.args[0].value, str) \
+                    and "." in n.args[0].value:
+                names = [n.args[0].value.rsplit(".", 1)[1]]
         for name in names:
             if _PRIVATE.match(name) and name not in own and name not in _PUBLIC_UNDERSCORED:
                 found.append((n.lineno, name))
@@ -416,10 +425,19 @@ def test_the_private_reads_finder_finds_them(tmp_path: Path) -> None:
                  "def test_a(obj, _arg):\n    '''obj._in_a_docstring'''\n"
                  "    obj._cache.clear()  # obj._in_a_comment\n"
                  "    return Spy()._mine, obj.__dict__, _arg, obj._replace(a=1)\n"
-                 "def test_b(monkeypatch, obj):\n"
+                 "def test_b(monkeypatch, obj, mock):\n"
                  "    monkeypatch.setattr(obj, '_park', None)\n"
-                 "    return getattr(obj, '_slot'), getattr(obj, 'shown')\n")
-    assert private_reads(f) == [(1, "_hidden"), (7, "_cache"), (10, "_park"), (11, "_slot")]
+                 "    return getattr(obj, '_slot'), getattr(obj, 'shown')\n"
+                 "def test_c(monkeypatch, obj, mock):\n"
+                 "    monkeypatch.setattr('director.engine._helper', None)\n"
+                 "    monkeypatch.delattr(obj, '_gone')\n"
+                 "    mock.patch.object(obj, '_obj')\n"
+                 "    mock.patch('m._dotted')\n"
+                 "    monkeypatch.setattr('m.public', None)\n"
+                 "    return hasattr(obj, '_has'), setattr(obj, 'ok', 1)\n")
+    assert private_reads(f) == [(1, "_hidden"), (7, "_cache"), (10, "_park"), (11, "_slot"),
+                                (13, "_helper"), (14, "_gone"), (15, "_obj"), (16, "_dotted"),
+                                (18, "_has")]
 
 
 def test_tests_read_public_interfaces_only() -> None:

@@ -112,8 +112,20 @@ def test_the_schema_shows_the_defaults_the_loader_fills(tmp_path):
     assert (obj["scale"]["default"], obj["faces"]["default"]) == (1.0, 5000)
     assert schema["$defs"]["ActorSpec"]["properties"]["height"]["default"] == HUMAN_STATURE
     assert "default" not in obj["radius"] and "default" not in obj["height"]  # no one value
-    assert all(p.get("default", 0) is not None or p.get("type") in (None, "null")
-               for d in schema["$defs"].values() for p in d.get("properties", {}).values())
+    # no `default: null` on a type refusing null, anywhere (the top level's properties
+    # and the anyOf branches included: title, a resource's initial holder)
+    nulls, todo = [], [("", schema)]
+    while todo:
+        path, o = todo.pop()
+        if isinstance(o, dict):
+            typ = o.get("type")
+            if "default" in o and o["default"] is None and typ not in (None, "null") \
+                    and not (isinstance(typ, list) and "null" in typ):
+                nulls.append(path)
+            todo += [(f"{path}/{k}", v) for k, v in o.items()]
+        elif isinstance(o, list):
+            todo += [(f"{path}[{i}]", v) for i, v in enumerate(o)]
+    assert not nulls, nulls
     assert schema["properties"]["dt"]["maximum"] == 1
     assert schema["$defs"]["RenderSettings"]["properties"]["msaa"]["enum"] == [0, 2, 4, 8]
     params = schema["$defs"]["ActorSpec"]["properties"]["params"]
