@@ -214,6 +214,8 @@ class FaceTrack:
     def __init__(self, camera: FaceCamera, boxes=None, live: StdinBoxes | None = None,
                  lost_after: float = 1.0, default=None):
         self.camera = camera
+        #: the point its user looks at while no face is seen (None: none)
+        self.fallback: np.ndarray | None = None
         self.boxes = list(boxes or [])
         self.live = live
         self.lost_after = float(lost_after)

@@ -88,6 +88,7 @@ import ctypes
 import math
 import os
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 
@@ -200,7 +201,7 @@ class _LightCountProgram(ShaderProgram):
     them instead of running a dynamic loop over SIMD lanes -- the same arithmetic,
     the same pixels, half the fragment cost on the museum story."""
 
-    def __init__(self, *a, light_counts: tuple[int, int, int], rooms: bool = False, **kw):
+    def __init__(self, *a, light_counts: tuple[int, ...], rooms: bool = False, **kw):
         self.light_counts = light_counts
         self.rooms = bool(rooms)
         self.has_rooms = False  # True once mesh.frag was compiled with its rooms
@@ -271,7 +272,7 @@ def _with_fast_brdf(text: str) -> str:
     return text[:start] + _FAST_BRDF + text[end:]
 
 
-def _with_rooms(text: str, counts: tuple[int, int, int]) -> str:
+def _with_rooms(text: str, counts: tuple[int, ...]) -> str:
     """``mesh.frag`` with every light's radiance multiplied by ``in_room(lo, hi)`` of
     its room box (uniform arrays beside the lights'); unchanged when the text is not
     pyrender 0.1.45's (the caller then knows: no ``in_room`` in it)."""
@@ -289,7 +290,7 @@ class _LeanProgramCache(ShaderProgramCache):
     """pyrender's program cache; while ``light_counts`` is set (the lean pass),
     ``mesh.frag`` programs are specialised to those light counts."""
 
-    light_counts: tuple[int, int, int] | None = None
+    light_counts: tuple[int, ...] | None = None
     rooms = False  # the lights have room boxes: mesh.frag masks each light by its box
 
     def get_program(self, vertex_shader, fragment_shader, geometry_shader=None,
@@ -347,6 +348,10 @@ def _raw_gl():
 class LeanPyrenderer(_PyRenderer):
     """pyrender 0.1.45's renderer with a single-sample (or ``samples``-sample)
     framebuffer, colour-only readback and a lean colour pass (module docstring)."""
+
+    # pyrender's framebuffer handles, set by its __init__ and by the methods below
+    _main_fb: Any
+    _main_fb_dims: Any
 
     def __init__(self, width: int, height: int, samples: int = 0):
         super().__init__(width, height)
@@ -594,7 +599,7 @@ class LeanPyrenderer(_PyRenderer):
             gl.glDisable(gl.GL_PROGRAM_POINT_SIZE)
             gl.glPolygonMode(gl.GL_FRONT_AND_BACK, gl.GL_FILL)
             counts = {name: value for name, value in lights[1:4]}
-            self._program_cache.light_counts = tuple(counts[n] for n in _LIGHT_LOOPS)
+            self._program_cache.light_counts = tuple(cast(int, counts[n]) for n in _LIGHT_LOOPS)
             return self._lean_pass(scene, flags, V, P, planes, cam_pos, lights)
         finally:
             self._program_cache.light_counts = None

@@ -42,7 +42,7 @@ import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -1370,6 +1370,8 @@ class GazeServo:
 
         cut = _NONE
         if self._limit_term is not None:
+            if TYPE_CHECKING:  # a limit term is made for GradientLimits only (__init__)
+                assert isinstance(self.limits, GradientLimits)
             # the gradient method's stop rule (thesis §3.3.3): axes in their critical zone
             # still driven toward their limit that the redundancy cannot stop
             res = self.limits.stop_rule(

@@ -20,6 +20,7 @@ critical zone and the commanded velocity pushes it further toward the limit.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -187,7 +188,7 @@ class PerAxisLimits:
         lower,
         upper,
         *,
-        null_projector: np.ndarray | None = None,
+        null_projector: np.ndarray | Callable[[list[int]], np.ndarray] | None = None,
         n_r: int | None = None,
     ) -> LimitResult:
         """q̇ + E b with ``F b = S`` solved ``b = F⁺S`` (eq 3.14–3.15); p > n_r → impossible.
