@@ -1674,6 +1674,8 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
     except Exception:  # pragma: no cover - an unexpected model shape: checked at run time
         return
     objects = [o.name for o in story.objects]
+    # the objects declared with a mistake of their own (refused, reported once)
+    refused = {n for k, n, _ in rep.declared if k == "object"} - set(objects)
     choices = choice_kinds()
     pools = {
         "camera": list(cams), "actor": list(actors),
@@ -1689,7 +1691,11 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
         """The message for a name ``x`` that may be used as the kinds ``ks``, and
         certainly as ``must`` (see hpts.analysis.NameFlow), or None: it must name
         every kind of ``must`` and one of ``ks`` at least (a variable holding
-        several values may lead each to another use)."""
+        several values may lead each to another use).  A declared object refused for
+        a mistake of its own (reported there) is not reported again."""
+        if x in refused:
+            return None
+
         def order(kinds):  # the narrowest first
             return sorted((kd for kd in kinds if kd in pools), key=lambda kd: (len(pools[kd]), kd))
         kind = next((kd for kd in order(must) if x not in pools[kd]), None)

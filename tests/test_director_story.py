@@ -712,3 +712,19 @@ def test_light_names_and_criteria_are_checked_at_load_time(tmp_path):
              '        on enter: h = master(""); h = master("cam_frnt")\n'
     (p,) = check_story(story("{lamp: lamp}", master))[1]
     assert "lamp.hpts:4:" in str(p) and "unknown camera 'cam_frnt'" in str(p)
+
+
+def test_a_declared_object_refused_for_its_own_mistake_is_reported_once(tmp_path):
+    """A painting whose image is missing is refused at its own line; the behaviour that
+    names it among its paintings is not told that the painting is unknown (it is
+    declared: one mistake, one message)."""
+    text, path = shipped_copy(tmp_path, "museum", "image: assets/pearl.png",
+                              "image: assets/pearll.png")
+    (p,) = check_story(path)[1]
+    assert f"story.yaml:{line_of(text, 'assets/pearll.png')}: object 'pearl'.image: file " \
+        "'assets/pearll.png' not found (did you mean 'pearl.png'?)" in str(p)
+    # an undeclared painting still is unknown
+    text, path = shipped_copy(tmp_path / "b", "museum", "paintings: [lilies, sunflowers,",
+                              "paintings: [lillies, sunflowers,")
+    (p,) = check_story(path)[1]
+    assert "unknown painting 'lillies' (did you mean 'lilies'?)" in str(p)
