@@ -236,13 +236,11 @@ class Anthropometry:
         self._take = (np.arange(2 * n)[:, None] * (3 * k) + 3 * part[:, None]
                       + np.arange(3)[None, :]).reshape(-1)
         self._part_of = part[:n]
-        self._slices: dict[str, tuple[int, int]] = {}
-        for name, (parts, which) in POINTS.items():
+        for name, (parts, which) in POINTS.items():  # (the search's spans need it)
             if parts and which != "notch":
                 r = [self._rows[p] for p in parts]
                 if any(a[1] != b[0] for a, b in zip(r, r[1:])):
                     raise AssertionError(f"the parts of {name} are not consecutive")
-                self._slices[name] = (r[0][0], r[-1][1])
         # the search in the parts' own frames (:meth:`_search`): each part's vertices
         # (v, 1) then its normals (n, -n.v), homogeneous, a (k, 2m, 4) stack (m the
         # largest part's count; a smaller part padded with copies of its first vertex,
@@ -260,9 +258,9 @@ class Anthropometry:
             X[j, m:, :3], X[j, m:, 3] = nrm, -np.einsum("ij,ij->i", nrm, v)
             pad_to_v[j * m:(j + 1) * m] = rows
         X.flags.writeable = False
-        self._vh, self._m, self._pad_to_v = X, m, pad_to_v
-        self._v0 = self._vn[:n]
-        self._v0_list = [tuple(v) for v in self._v0.tolist()]  # (_world_vertex's floats)
+        self._vh, self._m = X, m
+        # (_world_vertex's floats: each part's local vertices, the stack's rows' vertex)
+        self._v0_list = [tuple(v) for v in self._vn[:n].tolist()]
         self._pad_to_v_list = pad_to_v.tolist()
         #: each top / bottom point's parts in the stack: (first, last + 1, top?)
         self._spans: dict[str, tuple[int, int, bool]] = {}
@@ -393,13 +391,20 @@ class Anthropometry:
         """The world position of the stack's vertex ``i`` (:attr:`_vh`'s row i % m of
         part i // m): its part's ``R v + t``, in floats (the parts' poses as lists, kept
         in the configuration's entry: one numpy call, the new array)."""
-        rows = entry.get("W_list")
-        if rows is None:
-            rows = entry["W_list"] = entry["W"].tolist()
-        (a0, a1, a2, a3), (b0, b1, b2, b3), (g0, g1, g2, g3), _ = rows[i // self._m]
+        (a0, a1, a2, a3), (b0, b1, b2, b3), (g0, g1, g2, g3), _ = \
+            self._pose_rows(entry)[i // self._m]
         v0, v1, v2 = self._v0_list[self._pad_to_v_list[i]]
         return np.array((a0 * v0 + a1 * v1 + a2 * v2 + a3, b0 * v0 + b1 * v1 + b2 * v2 + b3,
                          g0 * v0 + g1 * v1 + g2 * v2 + g3))
+
+    @staticmethod
+    def _pose_rows(entry: dict) -> list:
+        """The parts' world poses of a configuration's entry as nested lists of floats
+        (made once, kept in the entry)."""
+        rows = entry.get("W_list")
+        if rows is None:
+            rows = entry["W_list"] = entry["W"].tolist()
+        return rows
 
     def _up_extremes(self, entry: dict) -> dict[str, int]:
         """The stack's vertex of every top / bottom point highest / lowest in the world
@@ -429,9 +434,7 @@ class Anthropometry:
         # each part's four columns, in floats (a dozen small numpy calls cost more): its
         # facing column (-c_k, -1), -c_k = R^T (t - c), and rows 1, 2 of its pose in the
         # camera frame, cMw W (a vertex's camera y, z), and its world height row
-        rows = entry.get("W_list")
-        if rows is None:
-            rows = entry["W_list"] = entry["W"].tolist()
+        rows = self._pose_rows(entry)
         (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2), _ = cMw.tolist()
         c0, c1, c2 = (-(r00 * t0 + r10 * t1 + r20 * t2), -(r01 * t0 + r11 * t1 + r21 * t2),
                       -(r02 * t0 + r12 * t1 + r22 * t2))
