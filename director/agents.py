@@ -479,13 +479,25 @@ class CameraAgent:
         + :data:`UNSEEN_MARGIN_MIN` (a standing actor's head turns), at most
         :data:`STEP_ASIDE_MARGIN`.  (It was STEP_ASIDE_MARGIN round every actor: an
         unseen extreme close-up 0.2 m from a standing face, film.clearance 0, was
-        pushed 6 % of the frame off its lines and never settled.)"""
+        pushed 6 % of the frame off its lines and never settled.)  Grown from the
+        tick's capsules (:meth:`_capsules`: two per actor, in the actors' order) and
+        kept beside them in the engine's holder for the tick's other unseen cameras."""
+        caps = self._capsules()
+        holder = self.capsules
+        if holder is not None and len(holder) > 1:
+            got = holder[1]
+            if got[0] is caps and got[1] == dt:
+                return got[2]
         out = []
-        for a in (getattr(self.world, "actors", {}) or {}).values():
+        actors = (getattr(self.world, "actors", {}) or {}).values()
+        for j, a in enumerate(actors):
             v0, v1, v2 = np.asarray(getattr(a, "velocity", (0.0, 0.0, 0.0)),
                                     dtype=float).tolist()
             m = min(STEP_ASIDE_MARGIN,
                     math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) * dt + UNSEEN_MARGIN_MIN)
-            for c in M.actor_capsules_f(a.feet, a.head()):
+            for c in caps[2 * j:2 * j + 2]:
                 out.append(c[:6] + (c[6] + m,) + c[7:10] + (c[10] + m,))
+        if holder is not None:
+            del holder[1:]
+            holder.append((caps, dt, out))
         return out

@@ -259,6 +259,9 @@ class Anthropometry:
             pad_to_v[j * m:(j + 1) * m] = rows
         X.flags.writeable = False
         self._vh, self._m = X, m
+        #: the stack transposed, (k, 4, 2m): the search's right-hand side (:meth:`_search`)
+        self._vhT = np.ascontiguousarray(X.transpose(0, 2, 1))
+        self._vhT.flags.writeable = False
         # (_world_vertex's floats: each part's local vertices, the stack's rows' vertex)
         self._v0_list = [tuple(v) for v in self._vn[:n].tolist()]
         self._pad_to_v_list = pad_to_v.tolist()
@@ -290,7 +293,8 @@ class Anthropometry:
         entry (the points' search never places a vertex in the world: :meth:`_search`;
         the parts' world vertices are placed on demand, :meth:`_placed`)."""
         q = agent.q if q is None else q
-        key = (np.asarray(q, dtype=float).tobytes(), float(agent.ground))
+        key = ((q if type(q) is np.ndarray and q.dtype == np.float64
+                else np.asarray(q, dtype=float)).tobytes(), float(agent.ground))
         hit = self._parts_cache.get(key)
         if hit is not None:
             return hit
@@ -382,20 +386,42 @@ class Anthropometry:
                 out[name] = self._notch(entry).copy()
             else:
                 if found is None:
-                    found = (self._search(entry, cMw) if cMw is not None
+                    found = (self._search(entry, cMw.tolist()) if cMw is not None
                              else self._up_extremes(entry))
-                out[name] = self._world_vertex(entry, found[name])
+                out[name] = np.array(self._world_vertex(entry, found[name]))
         return out
 
-    def _world_vertex(self, entry: dict, i: int) -> np.ndarray:
+    def points_f(self, agent: Posed, cMw_rows: list | tuple | None,
+                 names: Iterable[str]) -> list[tuple[float, ...]]:
+        """The points ``names`` of :meth:`points` as float triples, in the order asked
+        (the same values): ``cMw_rows`` the camera's pose rows as floats (its first three
+        rows are read; None: the extremes along up).  The hot path of the shots, without
+        an array made or read per top / bottom point."""
+        entry = self._frames(agent)
+        found = None
+        out = []
+        for name in names:
+            which = POINTS[name][1]
+            if which == "centre":
+                out.append(tuple(np.asarray(agent.head(), dtype=float).tolist()))
+            elif which == "notch":
+                out.append(tuple(self._notch(entry).tolist()))
+            else:
+                if found is None:
+                    found = (self._search(entry, cMw_rows) if cMw_rows is not None
+                             else self._up_extremes(entry))
+                out.append(self._world_vertex(entry, found[name]))
+        return out
+
+    def _world_vertex(self, entry: dict, i: int) -> tuple[float, float, float]:
         """The world position of the stack's vertex ``i`` (:attr:`_vh`'s row i % m of
         part i // m): its part's ``R v + t``, in floats (the parts' poses as lists, kept
-        in the configuration's entry: one numpy call, the new array)."""
+        in the configuration's entry)."""
         (a0, a1, a2, a3), (b0, b1, b2, b3), (g0, g1, g2, g3), _ = \
             self._pose_rows(entry)[i // self._m]
         v0, v1, v2 = self._v0_list[self._pad_to_v_list[i]]
-        return np.array((a0 * v0 + a1 * v1 + a2 * v2 + a3, b0 * v0 + b1 * v1 + b2 * v2 + b3,
-                         g0 * v0 + g1 * v1 + g2 * v2 + g3))
+        return (a0 * v0 + a1 * v1 + a2 * v2 + a3, b0 * v0 + b1 * v1 + b2 * v2 + b3,
+                g0 * v0 + g1 * v1 + g2 * v2 + g3)
 
     @staticmethod
     def _pose_rows(entry: dict) -> list:
@@ -419,56 +445,58 @@ class Anthropometry:
                 for name, (a, b, top) in self._spans.items()}
         return got
 
-    def _search(self, entry: dict, cMw: np.ndarray) -> dict[str, int]:
-        """The stack's vertex of every top / bottom point seen by the camera ``cMw``
-        (:meth:`points`), searched in the parts' own frames: one batched product of the
-        stack (:attr:`_vh`) with each part's pose in the camera frame, ``cMw W`` (a
-        vertex's camera y, z), its world height row, and the facing column: a vertex
-        faces the camera when ``n . v < n . c_k``, ``c_k = R^T (c - t)`` the camera's
-        centre c in the part's frame (``n_w . v_w < n_w . c`` with ``n_w = R n, v_w =
-        R v + t``) -- no vertex placed in the world but the extremes found.  The
-        extreme of ``y / z`` (the minimum for a top point, the maximum for a bottom one;
-        the first of equals) among the vertices facing the camera in front of it; none
-        there: the extreme along up of those facing, or of every vertex in front, or of
-        every vertex."""
-        # each part's four columns, in floats (a dozen small numpy calls cost more): its
-        # facing column (-c_k, -1), -c_k = R^T (t - c), and rows 1, 2 of its pose in the
-        # camera frame, cMw W (a vertex's camera y, z), and its world height row
+    def _search(self, entry: dict, cMw: list | tuple) -> dict[str, int]:
+        """The stack's vertex of every top / bottom point seen by the camera of pose rows
+        ``cMw`` (floats, its first three rows read; :meth:`points`), searched in the
+        parts' own frames: one batched product of each part's facing row and its pose's
+        rows 1, 2 in the camera frame, ``cMw W`` (a vertex's camera y, z), with the
+        transposed stack (:attr:`_vhT`): a vertex faces the camera when ``n . v < n .
+        c_k``, ``c_k = R^T (c - t)`` the camera's centre c in the part's frame (``n_w .
+        v_w < n_w . c`` with ``n_w = R n, v_w = R v + t``) -- no vertex placed in the
+        world but the extremes found.  The extreme of ``y / z`` (the minimum for a top
+        point, the maximum for a bottom one; the first of equals) among the vertices
+        facing the camera in front of it; none there (the product again with the world
+        height row): the extreme along up of those facing, or of every vertex in front,
+        or of every vertex."""
+        # each part's three rows, in floats (a dozen small numpy calls cost more): its
+        # facing row (-c_k, -1), -c_k = R^T (t - c), and rows 1, 2 of its pose in the
+        # camera frame, cMw W (a vertex's camera y, z)
         rows = self._pose_rows(entry)
-        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2), _ = cMw.tolist()
+        (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2) = cMw[:3]
         c0, c1, c2 = (-(r00 * t0 + r10 * t1 + r20 * t2), -(r01 * t0 + r11 * t1 + r21 * t2),
                       -(r02 * t0 + r12 * t1 + r22 * t2))
-        cols = []
+        flat: list[float] = []
         for (a0, a1, a2, a3), (b0, b1, b2, b3), (g0, g1, g2, g3), _ in rows:
             d0, d1, d2 = a3 - c0, b3 - c1, g3 - c2
-            cols.append(((a0 * d0 + b0 * d1 + g0 * d2, r10 * a0 + r11 * b0 + r12 * g0,
-                          r20 * a0 + r21 * b0 + r22 * g0, g0),
-                         (a1 * d0 + b1 * d1 + g1 * d2, r10 * a1 + r11 * b1 + r12 * g1,
-                          r20 * a1 + r21 * b1 + r22 * g1, g1),
-                         (a2 * d0 + b2 * d1 + g2 * d2, r10 * a2 + r11 * b2 + r12 * g2,
-                          r20 * a2 + r21 * b2 + r22 * g2, g2),
-                         (-1.0, r10 * a3 + r11 * b3 + r12 * g3 + t1,
-                          r20 * a3 + r21 * b3 + r22 * g3 + t2, g3)))
-        P = self._vh @ np.array(cols)  # (k, 2m, 4)
+            flat += (a0 * d0 + b0 * d1 + g0 * d2, a1 * d0 + b1 * d1 + g1 * d2,
+                     a2 * d0 + b2 * d1 + g2 * d2, -1.0,
+                     r10 * a0 + r11 * b0 + r12 * g0, r10 * a1 + r11 * b1 + r12 * g1,
+                     r10 * a2 + r11 * b2 + r12 * g2, r10 * a3 + r11 * b3 + r12 * g3 + t1,
+                     r20 * a0 + r21 * b0 + r22 * g0, r20 * a1 + r21 * b1 + r22 * g1,
+                     r20 * a2 + r21 * b2 + r22 * g2, r20 * a3 + r21 * b3 + r22 * g3 + t2)
+        vT = self._vhT
+        k = len(rows)
         m = self._m
-        vc = P[:, :m]
-        y, z = vc[:, :, 1], vc[:, :, 2]
-        keep = P[:, m:, 0] < 0.0  # n . v - n . c_k < 0: facing the camera
+        P = np.array(flat).reshape(k, 3, 4) @ vT  # (k, 3, 2m)
+        y, z = P[:, 1, :m], P[:, 2, :m]
+        keep = P[:, 0, m:] < 0.0  # n . v - n . c_k < 0: facing the camera
         front = z > 1e-6
         fars = self._fars
         r = fars.copy()
         np.divide(y, z, out=r, where=keep & front)
         out = {}
-        flat = r.reshape(-1)
+        fr = r.reshape(-1)
         for name, (a, b, top) in self._spans.items():
             rs = r[a:b]
             i = int(rs.argmin()) if top else int(rs.argmax())
-            if flat[a * m + i] == (math.inf if top else -math.inf):  # none found there
+            if fr[a * m + i] == (math.inf if top else -math.inf):  # none found there
                 kg, fg = keep[a:b].ravel(), front[a:b].ravel()
-                zw = vc[a:b, :, 3].ravel()
+                # the vertices' world heights: the parts' height rows with the stack
+                hz = np.array([row[2] for row in rows[a:b]])[:, None, :]
+                zw = (hz @ vT[a:b, :, :m])[:, 0].ravel()
                 if kg.any():  # none in front: the extreme along up of those facing
-                    rows = np.flatnonzero(kg)
-                    i = int(rows[np.argmax(zw[rows]) if top else np.argmin(zw[rows])])
+                    sel = np.flatnonzero(kg)
+                    i = int(sel[np.argmax(zw[sel]) if top else np.argmin(zw[sel])])
                 elif fg.any():  # no vertex faces the camera: every vertex in front of it
                     rr = np.divide(y[a:b].ravel(), z[a:b].ravel(),
                                    out=np.full(fg.shape, float(fars[a, 0])), where=fg)

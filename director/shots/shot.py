@@ -171,6 +171,18 @@ class ShotTask(CameraTask):
         pts = self.an.points(self.actor, cMw, names=(self.size.top, self.size.bottom))
         return pts[self.size.top], pts[self.size.bottom]
 
+    def _points_f(self, cMw_rows) -> list[tuple[float, ...]]:
+        """:meth:`points` as two float triples (``cMw_rows``: the camera's pose rows as
+        floats, or None), the same values; a shot of its own :meth:`points` (a two
+        shot's virtual subject) is asked through them."""
+        if type(self).points is not ShotTask.points:
+            cMw = None if cMw_rows is None else np.array(
+                tuple(cMw_rows[:3]) + ((0.0, 0.0, 0.0, 1.0),))
+            top, bot = self.points(cMw)
+            return [tuple(np.asarray(top, dtype=float).tolist()),
+                    tuple(np.asarray(bot, dtype=float).tolist())]
+        return self.an.points_f(self.actor, cMw_rows, (self.size.top, self.size.bottom))
+
     def subject_velocity(self) -> np.ndarray:
         return np.asarray(self.actor.velocity, float)
 
@@ -407,10 +419,10 @@ class ShotTask(CameraTask):
         """The position of :meth:`placement` (the look-from point c* of the shot), in
         floats: :func:`director.framing.shot_placement`'s eye, without its rotation
         (the step reads only where c* is)."""
-        top, bot = self.points(None)
+        top, bot = self._points_f(None)
         f0, f1 = self._facing_xy()
         r = axis  # (x, y of the vertical the placement stands on: the anchor's)
-        tz, bz = float(top[2]), float(bot[2])
+        tz, bz = top[2], bot[2]
         mz = 0.5 * (tz + bz)
         dz = 0.5 * (tz - bz)
         top_z, bot_z = mz + dz, mz - dz
@@ -453,12 +465,10 @@ class ShotTask(CameraTask):
             return cam.pose
         R, c = V.pose_parts(cam.pose)  # wRc, camera position
         t_cw = V.scale(V.tmul(R, c), -1.0)  # cMw's translation, -R^T c
-        # cMw = [[R^T, -R^T c], [0, 1]] (servo.se3.inv's floats)
-        cMw = np.array(((R[0][0], R[1][0], R[2][0], t_cw[0]),
-                        (R[0][1], R[1][1], R[2][1], t_cw[1]),
-                        (R[0][2], R[1][2], R[2][2], t_cw[2]), (0.0, 0.0, 0.0, 1.0)))
-        top_a, bot_a = self.points(cMw)
-        top, bot = tuple(top_a.tolist()), tuple(bot_a.tolist())
+        # cMw's rows = [R^T | -R^T c] (servo.se3.inv's floats)
+        top, bot = self._points_f(((R[0][0], R[1][0], R[2][0], t_cw[0]),
+                                   (R[0][1], R[1][1], R[2][1], t_cw[1]),
+                                   (R[0][2], R[1][2], R[2][2], t_cw[2])))
         xs, s_star, th = self._stars_of(cam)
         v_subj = tuple(np.asarray(self.subject_velocity(), float).tolist())
         # a walker: the points over the last strides, their bob's fundamental framed
