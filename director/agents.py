@@ -332,18 +332,21 @@ class CameraAgent:
                 # inside of a head, and the clearance holds for every camera
                 self._step_aside()
             return
-        pose = self.task.step(self.camera, self.world, t, dt)
-        r0, r1, r2, r3 = pose.tolist()
+        pose = stepped = self.task.step(self.camera, self.world, t, dt)
+        rows = pose.tolist()
+        r0, r1, r2, r3 = rows
         if not math.isfinite(sum(r0) + sum(r1) + sum(r2) + sum(r3)):
             # never NaN: a degenerate step is a status
             self.task.fail("non-finite camera pose")
-            pose = self.camera.pose
+            pose = stepped = self.camera.pose
+            rows = pose.tolist()
         pose = self._film_motion(pose, dt)
         pose = self._off_solids(pose)
         # the origin's real motion over the step, whatever the task (servo twists,
         # placements and rails set the pose directly): a camera used as a target
         # moves at this velocity (tracking compensation, thesis eq 2.10-2.11)
-        (_a, _b, _c, x1), (_d, _e, _f, y1), (_g, _h, _i, z1), _r = pose.tolist()
+        (_a, _b, _c, x1), (_d, _e, _f, y1), (_g, _h, _i, z1), _r = (
+            rows if pose is stepped else pose.tolist())
         (_a, _b, _c, x0), (_d, _e, _f, y0), (_g, _h, _i, z0), _r = self.camera.pose.tolist()
         self.velocity = np.array(((x1 - x0) / dt, (y1 - y0) / dt, (z1 - z0) / dt))
         self.camera.pose = pose
