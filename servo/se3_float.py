@@ -38,10 +38,14 @@ def pose_parts(pose: np.ndarray) -> tuple[Rot, Vec]:
 
 
 def to_pose(R: Rot, t: Vec) -> np.ndarray:
-    """The 4x4 numpy pose of (R rows, t)."""
+    """The 4x4 numpy pose of (R rows, t) (its 16 floats read as a flat sequence: a third
+    cheaper than a nested one)."""
     (a, b, c), (d, e, f), (g, h, i) = R
-    return np.array(((a, b, c, t[0]), (d, e, f, t[1]), (g, h, i, t[2]),
-                     (0.0, 0.0, 0.0, 1.0)))
+    return _fromiter((a, b, c, t[0], d, e, f, t[1], g, h, i, t[2], 0.0, 0.0, 0.0, 1.0),
+                     float, 16).reshape(4, 4)
+
+
+_fromiter = np.fromiter
 
 
 def sub(a, b) -> Vec:
