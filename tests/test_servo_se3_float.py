@@ -150,3 +150,22 @@ def test_level_pose_is_level_rot_on_a_pose_bit_for_bit():
             assert out is M
         else:
             assert out.tobytes() == V.to_pose(R, V.pose_parts(M)[1]).tobytes()
+
+
+def test_exp_twist_level_is_exp_twist_then_level_rot_bit_for_bit():
+    """The shots' step (director.shots.shot) moves and re-levels the camera in one call:
+    the same floats as the full product re-levelled, a vertical optical axis included
+    (where the product is kept as it is)."""
+    rng = np.random.default_rng(3)
+    poses = [exp_se3(rng.normal(size=6), 1.0) for _ in range(300)]
+    poses += [np.eye(4), look_at_pose([0, 0, 2], [0, 0.0, 0], up=[0, 1, 0])[0]]
+    vertical = 0
+    for P in poses:
+        R, t = V.pose_parts(P)
+        for k in (1e-6, 1e-2, 1.0):
+            tw = (rng.normal(size=6) * k).tolist()
+            Rn, tn = V.exp_twist(R, t, tw, 0.04)
+            want = (V.level_rot(Rn) or Rn, tn)
+            vertical += V.level_rot(Rn) is None
+            assert V.exp_twist_level(R, t, tw, 0.04) == want
+    assert vertical >= 2  # the fallback was exercised

@@ -360,8 +360,7 @@ class OverShoulder(FeatureServo):
             self._desired_px, self._desired_of = _pixels(cam, self.s_star), self.s_star
         self.report.desired = self._desired_px
         self.twist = np.array(T)
-        Rn, tn = V.exp_twist(R, c, T, dt)
-        pose = V.to_pose(V.level_rot(Rn) or Rn, tn)  # level (Annex A)
+        pose = V.to_pose(*V.exp_twist_level(R, c, T, dt))  # level (Annex A)
         if not self._done and e2 < self.precision * self.precision:
             if self._converged_at is None:
                 self._converged_at = t

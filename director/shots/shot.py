@@ -585,8 +585,7 @@ class ShotTask(CameraTask):
             self.twist = np.zeros(6)
             return cam.pose
         self.twist = np.array(T)
-        Rn, tn = V.exp_twist(R, c, T, dt)
-        pose = V.to_pose(V.level_rot(Rn) or Rn, tn)
+        pose = V.to_pose(*V.exp_twist_level(R, c, T, dt))
         err = math.sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2])
         self.report.error = err
         f, cx, cy = cam.focal_px, cam.width / 2, cam.height / 2
