@@ -50,6 +50,7 @@ from director.bridge import Bridge
 from director.editing import JUMP_BLEND_S, Editor
 from director.errors import DirectorError
 from director.events_file import EventsFileError, read_events
+from director.framing import anthropometry
 from director.humanoid_agent import HumanoidAgent, actor_humanoid
 from director.perception.eyes import Perception
 from director.recording import PackedTick, Recording, RecordingWriter, Tick, write_atomic
@@ -167,6 +168,9 @@ class Engine:
                                 np.random.Generator(np.random.PCG64(ss)), spec.eyelids,
                                 spec.blink_rate, spec.params)
             self.actors[spec.name] = a
+            # the actor's silhouette model for the shots framing it, built with the
+            # engine (loading, not the first tick's launches: 7-12 ms an actor)
+            anthropometry(h)
             if bodies:
                 shirt = spec.params.get("shirt") if isinstance(spec.params.get("shirt"),
                                                                list) else SHIRT
