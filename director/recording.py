@@ -1,9 +1,9 @@
 """The run recording: everything that happened, tick by tick, readable back bit for bit.
 
-Format ``director-recording``, version 2.0 -- a folder::
+Format ``director-recording``, version 3.0 -- a folder::
 
     recording/
-      header.json          {"format": "director-recording", "version": 2, "minor": 0,
+      header.json          {"format": "director-recording", "version": 3, "minor": 0,
                             "dt": 0.04, "chunk_ticks": 250, "meta": {...}}
       chunk_000000.npz     ticks [0, 250)
       chunk_000001.npz     ticks [250, 500)
@@ -20,8 +20,9 @@ Each chunk is a NumPy ``.npz`` archive holding, for its n ticks:
 - ``eyelids_<i>`` (n, k_i) float64 -- actor i's lids (opening, and any angles);
 - ``signals_<i>`` (n, m_i) float64 -- named numeric series (e.g. a camera's
   twist or a task's image error) for plots;
-- ``meta`` (n,) str -- per tick, a JSON object of the parts of the tick's metadata
-  (below) that **changed** since the tick before: every part on a chunk's first tick,
+- ``meta`` (B,) uint8 and ``meta_at`` (n,) int64 -- per tick, a JSON object of the
+  parts of the tick's metadata (below) that **changed** since the tick before, as
+  UTF-8, the ticks' texts one after another, ``meta_at`` where each starts: every part on a chunk's first tick,
   a part missing means "as on the tick before", except ``events`` (missing: none);
   ``meta_parts`` (n,) uint8 -- the parts each tick's object holds (bit i: part i of
   ``behaviours, events, live_camera, machines, resources, tasks``);
@@ -72,7 +73,10 @@ recording (it refuses newer ones); ``minor`` counts additions an older reader
 ignores safely.  1.0: every tick's metadata whole in ``meta`` (numbers as JSON), without
 ``behaviours``; 1.1 adds ``behaviours`` (a 1.0 recording reads back with
 ``behaviours`` empty); 2.0: the metadata as changes and the task table's numbers in
-arrays (above).  This reader reads all three.
+arrays (above), ``meta`` an (n,) str array; 3.0: ``meta`` as UTF-8 bytes and
+``meta_at`` (a str array is as wide as its longest text, 4 bytes a character: the
+museum's chunks were 1.9 MB, 1.1 MB of it padding; 0.8 MB now).  This reader reads
+all four.
 """
 
 from __future__ import annotations
@@ -95,7 +99,8 @@ from director import safe_io
 from director.errors import DirectorError
 
 FORMAT = "director-recording"
-VERSION = 2  # 2.0: per-tick metadata as changes, the task table's numbers in arrays
+VERSION = 3  # 3.0: the per-tick metadata texts as UTF-8 bytes (2.0: as changes, the
+# task table's numbers in arrays)
 MINOR = 0
 
 
@@ -477,11 +482,20 @@ def _write_chunk(path: Path, n: int, lay, ticks: list, times: list, poses: np.nd
                  values: np.ndarray, channels: list) -> None:
     """Write one chunk (``n`` ticks of :class:`RecordingWriter`'s buffers) to ``path``
     (:func:`write_atomic`)."""
+    texts = [m.encode("utf-8") for m in meta_json]
+    starts, at = [], 0
+    for b in texts:
+        starts.append(at)
+        at += len(b)
     arrays: dict[str, Any] = {  # arrays (Any: np.savez types **kwds as its options)
         "tick": np.array(ticks, dtype=np.int64),
         "time": np.array(times, dtype=np.float64),
         "poses": poses[:n],
-        "meta": np.array(meta_json),
+        # (the texts' UTF-8 one after another: a str array is as wide as its longest
+        # text, 4 bytes a character -- the chunk's first, whole, text made the museum's
+        # chunks 1.1 MB of mostly padding)
+        "meta": np.frombuffer(b"".join(texts), dtype=np.uint8),
+        "meta_at": np.array(starts, dtype=np.int64),
         "meta_parts": np.array(meta_bits, dtype=np.uint8),
         "task_numbers": np.array(task_nums, dtype=np.float64),
         "task_at": np.array(task_at, dtype=np.int64),
@@ -805,7 +819,16 @@ def _read_chunk(path: Path, dt: float, first_tick: int, version: int = VERSION
     if n < 1 or tick.dtype.kind not in "iu" or time.shape != (n,) or time.dtype.kind != "f":
         raise ValueError("bad tick or time array")
     meta = data["meta"]
-    if meta.shape != (n,) or meta.dtype.kind != "U":
+    if version >= 3:  # the texts' UTF-8 one after another, where each starts
+        at = data.pop("meta_at", None)
+        if (at is None or at.shape != (n,) or at.dtype.kind not in "iu" or meta.ndim != 1
+                or meta.dtype != np.uint8 or at[0] != 0 or np.any(np.diff(at) < 0)
+                or at[-1] > len(meta)):
+            raise ValueError("bad meta array")
+        raw = meta.tobytes()
+        ends = at.tolist()[1:] + [len(raw)]
+        data["meta"] = [raw[a:b].decode("utf-8") for a, b in zip(at.tolist(), ends)]
+    elif meta.shape != (n,) or meta.dtype.kind != "U":
         raise ValueError("bad meta array")
     shapes: dict[str, tuple[int, ...]] = {"poses": (n, len(lay["poses"]), 4, 4)}
     for key in ("joints", "eyelids", "signals"):

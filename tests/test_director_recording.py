@@ -252,7 +252,7 @@ def test_metadata_written_as_changes_reads_back_as_each_tick_whole(tmp_path):
 
 def test_a_version_1_recording_still_reads(tmp_path):
     """A recording of version 1.1 (every tick's metadata whole, numbers in its JSON) made
-    from a version 2 one reads back the same ticks; a version 3 header is refused."""
+    from a version 3 one reads back the same ticks; a version 4 header is refused."""
     rng = np.random.default_rng(5)
     ticks = [make_tick(k, rng) for k in range(12)]
     with RecordingWriter(tmp_path / "v2", dt=0.04, chunk_ticks=5) as w:
@@ -268,7 +268,7 @@ def test_a_version_1_recording_still_reads(tmp_path):
     for k in range(3):
         with np.load(tmp_path / "v2" / f"chunk_{k:06d}.npz") as z:
             data = {n: z[n] for n in z.files if n not in ("meta_parts", "task_numbers",
-                                                            "task_at")}
+                                                            "task_at", "meta_at")}
         n = len(data["tick"])
         data["meta"] = np.array([_plain(v2.meta_at(j)) for j in range(i, i + n)])
         i += n
@@ -277,9 +277,48 @@ def test_a_version_1_recording_still_reads(tmp_path):
     v1 = Recording.open(old)
     assert v1.complete and len(v1) == 12 and v1.header["version"] == 1
     assert all(same(a, b) for a, b in zip(ticks, v1))
-    (old / "header.json").write_text(json.dumps(header | {"version": 3}))
+    (old / "header.json").write_text(json.dumps(header | {"version": 4}))
     with pytest.raises(RecordingError, match="newer than this reader"):
         Recording.open(old)
+
+
+def test_a_version_2_recording_still_reads(tmp_path):
+    """A recording of version 2.0 (the metadata texts as an (n,) str array) made from a
+    version 3 one (their UTF-8 bytes one after another) reads back the same ticks and
+    the same texts; version 3's chunk is smaller (11 kB against 18 kB here)."""
+    rng = np.random.default_rng(6)
+    ticks = [make_tick(k, rng) for k in range(12)]
+    with RecordingWriter(tmp_path / "v3", dt=0.04, chunk_ticks=5) as w:
+        for t in ticks:
+            w.append(t)
+    v3 = Recording.open(tmp_path / "v3")
+    old = tmp_path / "v2"
+    old.mkdir()
+    header = json.loads((tmp_path / "v3" / "header.json").read_text())
+    (old / "header.json").write_text(json.dumps(header | {"version": 2, "minor": 0}))
+    (old / "footer.json").write_text((tmp_path / "v3" / "footer.json").read_text())
+    i = 0
+    for k in range(3):
+        with np.load(tmp_path / "v3" / f"chunk_{k:06d}.npz") as z:
+            data = {n: z[n] for n in z.files if n != "meta_at"}
+        n = len(data["tick"])
+        data["meta"] = np.array(v3.meta_text[i:i + n])
+        i += n
+        with open(old / f"chunk_{k:06d}.npz", "wb") as f:
+            np.savez(f, **data)
+    v2 = Recording.open(old)
+    assert v2.complete and len(v2) == 12 and v2.header["version"] == 2
+    assert v2.meta_text == v3.meta_text
+    assert all(same(a, b) for a, b in zip(ticks, v2))
+    assert [v2.meta_at(j) for j in range(12)] == [v3.meta_at(j) for j in range(12)]
+    # the version 2 array is as wide as the longest text (the first, whole), 4 bytes a
+    # character; version 3 keeps the texts' own bytes
+    size = [(d / "chunk_000000.npz").stat().st_size for d in (tmp_path / "v3", old)]
+    assert size[0] < 0.7 * size[1], size
+    # a version 3 chunk's texts given as a str array are damaged: read up to before it
+    (tmp_path / "v3" / "chunk_000001.npz").write_bytes((old / "chunk_000001.npz").read_bytes())
+    cut = Recording.open(tmp_path / "v3")
+    assert len(cut) == 5 and any("damaged" in w for w in cut.warnings)
 
 
 def test_damaged_version_2_metadata_is_a_clear_error(tmp_path):
@@ -301,7 +340,8 @@ def test_damaged_version_2_metadata_is_a_clear_error(tmp_path):
     with np.load(path) as z:
         data = {n: z[n] for n in z.files}
     for change, part in ((lambda d: d.update(task_numbers=d["task_numbers"][:-1]), "tasks"),
-                         (lambda d: d.update(meta=np.array(["{}"] * 6)), "behaviours")):
+                         (lambda d: d.update(meta=np.frombuffer(b"{}" * 6, dtype=np.uint8),
+                                             meta_at=np.arange(0, 12, 2)), "behaviours")):
         forged = {n: a.copy() for n, a in data.items()}
         change(forged)
         with open(path, "wb") as f:

@@ -139,6 +139,18 @@ def _chunk(rec: Path) -> tuple[Path, dict]:
         return path, {n: z[n] for n in z.files}
 
 
+def _texts(data: dict) -> list[str]:
+    """A chunk's per-tick metadata texts (format 3: UTF-8 bytes, where each starts)."""
+    raw, at = data["meta"].tobytes(), data["meta_at"].tolist()
+    return [raw[a:b].decode() for a, b in zip(at, at[1:] + [len(raw)])]
+
+
+def _set_texts(data: dict, texts: list[str]) -> None:
+    enc = [t.encode() for t in texts]
+    data["meta"] = np.frombuffer(b"".join(enc), dtype=np.uint8)
+    data["meta_at"] = np.cumsum([0] + [len(b) for b in enc[:-1]]).astype(np.int64)
+
+
 def _save(path: Path, data: dict) -> None:
     with open(path, "wb") as f:
         np.savez(f, **data)
@@ -156,11 +168,12 @@ def test_damaged_recordings_are_clean_errors(run, tmp_path: Path, capsys, damage
     run2 = tmp_path / "run"
     shutil.copytree(out, run2)
     path, data = _chunk(run2 / "recording")
+    n = len(data["tick"])
     if damage == "meta_json":
-        data["meta"] = np.array(["{not json"] * len(data["meta"]))
+        _set_texts(data, ["{not json"] * n)
     elif damage == "meta_type":
-        m = json.loads(str(data["meta"][0]))
-        data["meta"] = np.array([json.dumps(m | {"tasks": {"x": 3}})] * len(data["meta"]))
+        m = json.loads(_texts(data)[0])
+        _set_texts(data, [json.dumps(m | {"tasks": {"x": 3}})] * n)
     elif damage == "nan_pose":
         data["poses"][-1, 0, 0, 3] = np.nan
     else:

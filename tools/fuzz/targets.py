@@ -581,11 +581,22 @@ def _damage(folder: Path, op) -> None:
         elif kind == "layout":
             data["layout"] = np.array(json.dumps(op[2], allow_nan=True))
         elif kind in ("meta", "meta_text") and "meta" in data and data["meta"].ndim == 1:
-            meta = [str(s) for s in data["meta"]]
+            v3 = data["meta"].dtype == np.uint8 and "meta_at" in data  # format 3: UTF-8
+            if v3:
+                raw, at = data["meta"].tobytes(), [int(a) for a in data["meta_at"]]
+                meta = [raw[a:b].decode("utf-8", "replace")
+                        for a, b in zip(at, at[1:] + [len(raw)])]
+            else:
+                meta = [str(s) for s in data["meta"]]
             if meta:
                 i = op[2] % len(meta)
                 meta[i] = json.dumps(op[3], allow_nan=True) if kind == "meta" else op[3]
-                data["meta"] = np.array(meta)
+                if v3:
+                    enc = [m.encode("utf-8", "surrogatepass") for m in meta]
+                    data["meta"] = np.frombuffer(b"".join(enc), dtype=np.uint8)
+                    data["meta_at"] = np.cumsum([0] + [len(b) for b in enc[:-1]])
+                else:
+                    data["meta"] = np.array(meta)
         elif kind == "time" and "time" in data and data["time"].ndim == 1 and len(data["time"]):
             data["time"] = data["time"].astype(float)
             data["time"][op[2] % len(data["time"])] = op[3]
