@@ -309,7 +309,7 @@ def test_the_recording_names_each_launched_machine_by_its_behaviour(shifts):
     """The story launched behaviour ``glance`` (machine Shift): the recording keeps
     the hpts instance name (``Shift#1``) and says it is ``glance``."""
     (_, rec), _ = shifts
-    assert rec.header["version"] == 2 and rec.header["minor"] == 0  # behaviours: since 1.1
+    assert rec.header["version"] == 3 and rec.header["minor"] == 0  # behaviours: since 1.1
     # (and the default coverage the engine launches in every story with cameras)
     assert rec.behaviours() == {"glance": ["Shift#1"], "coverage": ["DirectorCoverage#2"]}
     assert rec.instance_of("glance") == "Shift#1"
