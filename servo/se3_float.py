@@ -136,9 +136,9 @@ def log_rot(R: Rot) -> Vec:
     return (th * u[0] / n, th * u[1] / n, th * u[2] / n)
 
 
-def exp_twist(pose_R: Rot, pose_t: Vec, twist, dt: float) -> tuple[Rot, Vec]:
-    """``pose @ exp_se3(twist, dt)`` (:func:`servo.se3.exp_se3`, ViSP's
-    ``vpExponentialMap::direct``) as (R, t)."""
+def _exp_se3_rows(twist, dt: float) -> tuple[Rot, Vec]:
+    """``exp_se3(twist, dt)`` (:func:`servo.se3.exp_se3`, ViSP's
+    ``vpExponentialMap::direct``) as (rotation rows, translation) in floats."""
     vx, vy, vz, ux, uy, uz = twist
     vx, vy, vz, ux, uy, uz = vx * dt, vy * dt, vz * dt, ux * dt, uy * dt, uz * dt
     t2 = ux * ux + uy * uy + uz * uz
@@ -158,6 +158,13 @@ def exp_twist(pose_R: Rot, pose_t: Vec, twist, dt: float) -> tuple[Rot, Vec]:
     et = (v0 * vx + b * (uy * vz - uz * vy) + uv * ux,
           v0 * vy + b * (uz * vx - ux * vz) + uv * uy,
           v0 * vz + b * (ux * vy - uy * vx) + uv * uz)
+    return E, et
+
+
+def exp_twist(pose_R: Rot, pose_t: Vec, twist, dt: float) -> tuple[Rot, Vec]:
+    """``pose @ exp_se3(twist, dt)`` (:func:`servo.se3.exp_se3`, ViSP's
+    ``vpExponentialMap::direct``) as (R, t)."""
+    E, et = _exp_se3_rows(twist, dt)
     return matmul(pose_R, E), add(mul(pose_R, et), pose_t)
 
 
@@ -165,30 +172,12 @@ def exp_twist_level(pose_R: Rot, pose_t: Vec, twist, dt: float) -> tuple[Rot, Ve
     """:func:`exp_twist` re-levelled (:func:`level_rot`, thesis Annex A): the new optical
     axis -- the third column of ``pose_R E``, the same products -- levelled; the whole
     product only when that axis is vertical (the caller's ``level_rot(R) or R``)."""
-    vx, vy, vz, ux, uy, uz = twist
-    vx, vy, vz, ux, uy, uz = vx * dt, vy * dt, vz * dt, ux * dt, uy * dt, uz * dt
-    t2 = ux * ux + uy * uy + uz * uz
-    theta = math.sqrt(t2)
-    if theta < 1e-4:
-        a, b, c = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
-    else:
-        s, co = math.sin(theta), math.cos(theta)
-        a, b, c = s / theta, (1.0 - co) / t2, (1.0 - s / theta) / t2
-    r0 = 1.0 - b * t2
-    bxy, bxz, byz = b * ux * uy, b * ux * uz, b * uy * uz
-    v0 = 1.0 - c * t2
-    uv = c * (ux * vx + uy * vy + uz * vz)
-    e02, e12, e22 = bxz + a * uy, byz - a * ux, r0 + b * uz * uz
-    et = (v0 * vx + b * (uy * vz - uz * vy) + uv * ux,
-          v0 * vy + b * (uz * vx - ux * vz) + uv * uy,
-          v0 * vz + b * (ux * vy - uy * vx) + uv * uz)
+    E, et = _exp_se3_rows(twist, dt)
+    e02, e12, e22 = E[0][2], E[1][2], E[2][2]
     (p0, p1, p2), (q0, q1, q2), (w0, w1, w2) = pose_R
-    z = (p0 * e02 + p1 * e12 + p2 * e22, q0 * e02 + q1 * e12 + q2 * e22,
-         w0 * e02 + w1 * e12 + w2 * e22)
-    R = _level_columns(z, 1e-6)
+    R = _level_columns((p0 * e02 + p1 * e12 + p2 * e22, q0 * e02 + q1 * e12 + q2 * e22,
+                        w0 * e02 + w1 * e12 + w2 * e22), 1e-6)
     if R is None:
-        E = ((r0 + b * ux * ux, bxy - a * uz, e02), (bxy + a * uz, r0 + b * uy * uy, e12),
-             (bxz - a * uy, byz + a * ux, e22))
         R = matmul(pose_R, E)
     return R, add(mul(pose_R, et), pose_t)
 
