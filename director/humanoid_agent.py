@@ -26,7 +26,6 @@ from servo.humanoid.eyelids import Eyelids
 from servo.humanoid.gaze import GazeServo, GazeTask, PointLine, look_at_point
 from servo.humanoid.locomotion import Locomotion
 from servo.humanoid.model import (
-    EYES_FRAME,
     HUMAN_CHAINS,
     HUMAN_GAZE_RANGES_DEG,
     Humanoid,
@@ -189,8 +188,6 @@ class HumanoidAgent:
         self._eye_i = (humanoid.q_index("eye_yaw"), humanoid.q_index("eye_pitch"))
         self._eye_lim = humanoid.q_limits(("eye_yaw", "eye_pitch"))
         self._eye_lim_f = (tuple(self._eye_lim[0].tolist()), tuple(self._eye_lim[1].tolist()))
-        # the q indices of the joints carrying the eyes frame (root, trunk, neck, eyes)
-        self._eye_support = humanoid.support_q_indices(EYES_FRAME)
         self._head_pose_cache: tuple[bytes, list] | None = None
         self._centre_cache: tuple[tuple, np.ndarray] | None = None  # head()'s, for q
         self._feet_cache: tuple[bytes, np.ndarray] | None = None  # feet's, for q
@@ -552,16 +549,20 @@ class HumanoidAgent:
 
     def _head_pose(self, qh: np.ndarray) -> list:
         """The eyes frame's pose (nested lists, rows of the 4×4) at a head configuration
-        ``qh`` (eyes at 0), remembered for the last configuration of the joints that
-        carry the eyes (root, trunk, neck: the legs and arms do not move them): a head
-        at rest costs no forward kinematics."""
-        key = qh.take(self._eye_support).tobytes()
+        ``qh`` (eyes at 0), remembered for the last ``qh`` (its bits): a head at rest
+        costs no forward kinematics.  (Keyed by the whole of ``qh``, one call, not by the
+        joints carrying the eyes alone: picking them out cost a second numpy call at
+        each of the three or four asks a tick, and a tick that moves the legs or the
+        arms mostly moves the root too -- the museum's 1000 ticks make 1351 eyes
+        Jacobians against 1346, the night grocery's 3172 ticks 16674 against 16135.)"""
+        key = qh.tobytes()
         if self._head_pose_cache is not None and self._head_pose_cache[0] == key:
             return self._head_pose_cache[1]
         # the pose with its Jacobian (the same pass over the joints): the head servo's
         # step at this qh then reads both again (Humanoid._eyes_rows_and_jacobian keeps
         # them for qh's bits)
-        rows = self.h._eyes_rows_and_jacobian(self.h._check_q(qh))[0]
+        q = self.h._check_q(qh)
+        rows = self.h._eyes_rows_and_jacobian(q, key if q is qh else None)[0]
         self._head_pose_cache = (key, rows)
         return rows
 

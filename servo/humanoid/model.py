@@ -151,7 +151,6 @@ HUMAN_EYE_OFFSET = (0.075, 0.125, 0.0)  # in middle_head, measured on head_mesh.
 
 _LOCAL = pin.ReferenceFrame.LOCAL
 _F64 = np.dtype(np.float64)
-_add = np.add.reduce  # np.sum without its Python wrapper (the same sum)
 _AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
 
@@ -426,13 +425,15 @@ class Humanoid:
 
     # -- kinematics --------------------------------------------------------------------
     def _check_q(self, q: np.ndarray) -> np.ndarray:
-        # (every eyes pose checks its q: the dtype compared by identity first, the sum
-        # without np.sum's Python wrapper, the shape against the nq kept as an int)
+        # (every eyes pose checks its q: the dtype compared by identity first, the shape
+        # against the nq kept as an int; a finite sum of squares implies every value
+        # finite -- np.dot is a cheaper call than a sum's reduction -- and an overflow
+        # of it is told apart by the full test)
         if type(q) is not np.ndarray or (q.dtype is not _F64 and q.dtype != _F64):
             q = np.asarray(q, dtype=float)
         if q.shape != (self._nq,):
             raise HumanoidError(f"q must have shape ({self.model.nq},), got {q.shape}")
-        if not math.isfinite(_add(q)) and not np.isfinite(q).all():
+        if not math.isfinite(q.dot(q)) and not np.isfinite(q).all():
             raise HumanoidError("q contains NaN or infinity")
         return q
 
@@ -480,7 +481,8 @@ class Humanoid:
         J = J[:, columns] if columns is not None else np.array(J)
         return self.data.iMf[0].homogeneous, J  # .homogeneous is a fresh array (a copy)
 
-    def _eyes_rows_and_jacobian(self, q: np.ndarray) -> tuple[list, np.ndarray]:
+    def _eyes_rows_and_jacobian(self, q: np.ndarray,
+                                key: bytes | None = None) -> tuple[list, np.ndarray]:
         """:meth:`eyes_pose_and_jacobian` for a ``q`` the caller has checked (float64,
         shape (nq,), finite): ``(oMeyes as nested lists, J 6×nv LOCAL)`` — the gaze
         servo's fused tick reads the pose as Python floats.
@@ -488,9 +490,10 @@ class Humanoid:
         The last answer is kept for its q's bits (the humanoid agent's head pose at the
         start of a tick and its head servo's step ask at the same q): the same list and
         the same read-only J are returned again, neither to be changed; ``self.data``
-        is then not updated."""
+        is then not updated.  ``key``: ``q.tobytes()`` when the caller has it."""
         data = self.data
-        key = q.tobytes()
+        if key is None:
+            key = q.tobytes()
         memo = self._rows_memo
         if memo is not None and memo[0] == key and memo[1] is data:
             return memo[2], memo[3]
