@@ -107,8 +107,17 @@ class PointLine(Stack):
         return {"point_line": cls([0.1, -0.2, 0.1], [1.0, 0.3, 0.2])}
 
     def __init__(self, point, direction):
-        px, py, pz = (float(v) for v in point)
-        ux, uy, uz = (float(v) for v in direction)
+        if (type(point) is tuple and type(direction) is tuple and len(point) == 3
+                and len(direction) == 3):  # (the head's feature, every tick: floats)
+            px, py, pz = point
+            ux, uy, uz = direction
+            if not (type(px) is float and type(py) is float and type(pz) is float
+                    and type(ux) is float and type(uy) is float and type(uz) is float):
+                px, py, pz = float(px), float(py), float(pz)
+                ux, uy, uz = float(ux), float(uy), float(uz)
+        else:
+            px, py, pz = (float(v) for v in point)
+            ux, uy, uz = (float(v) for v in direction)
         nu = math.sqrt(ux * ux + uy * uy + uz * uz)
         if not math.isfinite(px + py + pz + nu):
             raise ValueError(f"PointLine needs finite 3-vectors, got {point!r}, {direction!r}")
@@ -263,21 +272,26 @@ class StepInfo:
 
 
 class _PointInfo(StepInfo):
-    """The :class:`StepInfo` of a :meth:`GazeServo._step_point` tick, whose ``error``
-    and ``qdot`` arrays are made from the tick's floats when first read (most ticks are
-    never asked) and then kept: ``error`` from (e0, e1), ``qdot`` from the coefficients
-    of ``q̇_j = c0 H[0, j] + c1 H[1, j]`` (axis k cut to 0) unless the tick gave the
-    list.  Assigning either works as on a StepInfo."""
+    """The :class:`StepInfo` of a :meth:`GazeServo._step_point` or
+    :meth:`GazeServo._step_point_line` tick, whose ``error`` and ``qdot`` arrays are
+    made from the tick's floats when first read (most ticks are never asked) and then
+    kept: ``error`` from (e0, e1[, e2, e3]), ``qdot`` from the coefficients of
+    ``q̇_j = c0 H[0, j] + c1 H[1, j]`` (axis k cut to 0) unless the tick gave the list.
+    Assigning either works as on a StepInfo.  ``_q0``: the chain's joint values the
+    tick started from (a list), when the tick was asked without its configuration
+    (:func:`servo.humanoid.realism.human_paced_step` makes its own)."""
 
-    __slots__ = ("_e", "_raw_e", "_qd", "_raw_qd")
+    __slots__ = ("_e", "_raw_e", "_qd", "_raw_qd", "_q0")
 
-    def __init__(self, e: tuple, err: float, qd, cut: np.ndarray, chain: str) -> None:
+    def __init__(self, e: tuple, err: float, qd, cut: np.ndarray, chain: str,
+                 rank: int = 2) -> None:
         self._e: np.ndarray | None = None
         self._qd: np.ndarray | None = None
         self._raw_e = e
         self._raw_qd = qd  # a list of floats or (c0, c1, H[0], H[1], k)
+        self._q0: list | None = None
         self.error_norm = err
-        self.rank = 2
+        self.rank = rank
         self.reason = ""
         self.cut = cut
         self.clamped = _NONE
@@ -309,6 +323,16 @@ class _PointInfo(StepInfo):
     @qdot.setter
     def qdot(self, value) -> None:
         self._qd = value
+
+    def qdot_list(self) -> list | None:
+        """The tick's joint velocities as the list of floats it made, if it made one
+        and ``qdot`` was not assigned (else None: read ``qdot``)."""
+        qd = self._raw_qd
+        return qd if self._qd is None and type(qd) is list else None
+
+    def set_qdot_list(self, qd: list) -> None:
+        """``qdot`` set to ``np.array(qd)``, made when first read."""
+        self._qd, self._raw_qd = None, qd
 
 
 @dataclass(slots=True)
@@ -673,6 +697,13 @@ class GazeServo:
         self, q_full: np.ndarray, dt: float, t: float = 0.0
     ) -> tuple[np.ndarray, TaskStatus, StepInfo]:
         """One control tick: read the body's q, return (new q, status, info)."""
+        return self._step(q_full, dt, t, True)
+
+    def _step(self, q_full, dt: float, t: float, build: bool):
+        """:meth:`step`; ``build`` False: a lean point-and-line tick returns no new
+        configuration (None) but its :class:`_PointInfo` with ``_q0`` and the joint
+        velocities as a list (:func:`~servo.humanoid.realism.human_paced_step`, which
+        makes its own configuration from them); every other tick is :meth:`step`'s."""
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be > 0, got {dt}")
         tr = self._transition
@@ -684,13 +715,13 @@ class GazeServo:
                 self._transition = tr = None
                 self._reset_progress()
         if tr is None:
-            res = self._step_fused(q_full, dt, t)
+            res = self._step_fused(q_full, dt, t, build)
             if res is not None:
                 return res
             return self._step_plain(q_full, dt, t)
         return self._step_transition(q_full, dt, t, tr, alpha)
 
-    def _step_fused(self, q_full, dt, t):
+    def _step_fused(self, q_full, dt, t, build=True):
         """The commonest ticks on Python floats: looking at one point
         (:meth:`_step_point`) or at a point and a line through it
         (:meth:`_step_point_line`).  None — nothing changed, the general path decides
@@ -702,7 +733,7 @@ class GazeServo:
                 return None
             return self._step_point(feature, q_full, dt)
         if type(feature) is PointLine:
-            r = self._step_point_line(feature, q_full, dt, t)
+            r = self._step_point_line(feature, q_full, dt, t, build)
             if r is not None:
                 self.lean_ticks += 1
             return r
@@ -906,7 +937,7 @@ class GazeServo:
         status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
         return out, status, _PointInfo((e0, e1_), err, qd, cut, name)
 
-    def _step_point_line(self, feature: PointLine, q_full, dt, t):
+    def _step_point_line(self, feature: PointLine, q_full, dt, t, build=True):
         """The humanoid head's tick — a point and the line through it (:class:`PointLine`,
         rank 3), at most one secondary term, no limit method, no tracking term — on
         Python floats and a few small products.  The line passes through the point, so
@@ -1004,11 +1035,12 @@ class GazeServo:
         v0, v1, v2 = e0 + cs * e2_, e1_ + sn * e2_, e3 + k * e2_
         f = (cs * v0 + sn * v1 + k * v2) / (1.0 + cs * cs + sn * sn + k * k)
         w0, w1, w2 = v0 - f * cs, v1 - f * sn, v2 - f * k
-        q = q_full.take(chain.q_index)
         e2 = None
         if self.secondary:
             term = self.secondary[0]
-            e2 = np.asarray(term.gradient(q, chain, t), dtype=float)
+            e2 = term.gradient(q_full.take(chain.q_index), chain, t)
+            if type(e2) is not np.ndarray or e2.dtype != np.float64:
+                e2 = np.asarray(e2, dtype=float)
             # a finite sum (np.add.reduce: e2.sum() without its wrapper), tested after a
             # finite sum of squares, which implies it (np.dot is the cheaper call)
             if e2.shape != (chain.n,) or (not math.isfinite(e2.dot(e2))
@@ -1045,11 +1077,14 @@ class GazeServo:
             self._best_err, self._since_best = err, 0.0
         else:
             self._since_best += dt
+        status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
+        info = _PointInfo((e0, e1_, e2_, e3), err, qd, _NONE, chain.name, 3)
+        if not build:
+            info._q0 = q_l
+            return None, status, info
         out = q_full.copy()
         out[chain.q_index] = q_new
-        status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
-        e = np.array((e0, e1_, e2_, e3))
-        return out, status, StepInfo(e, err, 3, np.array(qd), "", _NONE, _NONE, chain.name)
+        return out, status, info
 
     def _step_plain(self, q_full, dt, t):
         chain = self.chain

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from servo.features import Point
+from servo.humanoid.gaze import GazeServo, _PointInfo
 from servo.humanoid.model import EYE_JOINTS, ROOT_JOINTS
 from servo.law import TaskStatus
 from servo.linalg import null_projector, pinv
@@ -240,28 +241,49 @@ def human_paced_step(servo, q_full, dt: float, t: float, speeds: HumanSpeedLimit
     its velocity ``info.qdot`` scaled by :func:`cap_speeds` (one factor for the whole
     chain: a lower gain, same direction, thesis §3.6 "gains capped to human angular
     speed limits"). Returns ``(q_new, status, info)`` like the servo."""
-    q_new, status, info = servo.step(q_full, dt, t)
-    chain = servo.chain
+    chain = servo.chain  # (a tick does not change it: a transition's is set when made)
     caps = _chain_caps(speeds or _DEFAULT_SPEEDS, chain)
-    qd = info.qdot
     floats = _CAPS_FLOATS.get(id(caps))
-    if (floats is not None and floats[0] is caps and type(qd) is np.ndarray
+    if floats is not None and floats[0] is not caps:
+        floats = None
+    lean = None
+    if floats is not None and type(servo) is GazeServo:
+        # a lean tick (the head's point and line) then makes no configuration and
+        # gives its velocities and starting joint values as lists (made here, below)
+        q_new, status, info = servo._step(q_full, dt, t, False)
+        if q_new is None:
+            lean = info
+    else:
+        q_new, status, info = servo.step(q_full, dt, t)
+    q0 = ql = None
+    if lean is not None:  # (both lists always made by such a tick)
+        ql, q0 = lean.qdot_list(), lean._q0
+    else:
+        qd = info.qdot
+    if lean is not None or (
+            floats is not None and type(qd) is np.ndarray
             and qd.dtype == np.float64 and qd.shape == caps.shape
             and type(q_full) is np.ndarray and q_full.dtype == np.float64
             and q_full.ndim == 1):
         # the same arithmetic on Python floats (every head tick; numpy's calls cost more
         # than the numbers): the caps all > 0, the limits none ±0 (np.clip on arrays
         # and min/max differ only on a tie of signed zeros), NaN kept as numpy keeps it
-        cl = floats[1]
-        ql = qd.tolist()
+        cl = floats[1]  # type: ignore[index]
+        if ql is None:
+            ql = qd.tolist()
         r = [abs(v) / c for v, c in zip(ql, cl)]
         m = max(r) if r else 0.0
         if m > 1.0 and not math.isnan(sum(r)):  # np.max: NaN if any is NaN
             ql = [v / m for v in ql]
         lo_l, hi_l, _ = chain._lists
-        q0 = chain._q_pick(q_full.tolist()) if len(ql) > 1 else chain.get(q_full).tolist()
+        if q0 is None:
+            q0 = chain._q_pick(q_full.tolist()) if len(ql) > 1 else chain.get(q_full).tolist()
         qc = [min(max(a + v * dt, lo), hi) for a, v, lo, hi in zip(q0, ql, lo_l, hi_l)]
-        info.qdot = np.array([(c - a) / dt for c, a in zip(qc, q0)])
+        qdot_l = [(c - a) / dt for c, a in zip(qc, q0)]
+        if type(info) is _PointInfo:
+            info.set_qdot_list(qdot_l)  # made into an array when read
+        else:
+            info.qdot = np.array(qdot_l)
         out = q_full.copy()
         out[chain.q_index] = qc
         return out, status, info
