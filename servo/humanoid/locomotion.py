@@ -511,7 +511,7 @@ class Locomotion:
         #    turned with the body)
         resid = 0.0
         memo_key = None
-        oMp = None  # the hips' parent pose (None: in self.data)
+        oMp = None  # the hips' parent pose, rows of its 4×4 (None: in self.data)
         self.reused_legs = False
         if legs:
             memo_key = (q[self._legs_key_i].tobytes(), R,
@@ -529,7 +529,9 @@ class Locomotion:
                     pin.forwardKinematics(self.model, self.data, q)
                 else:
                     pin.forwardKinematics(pk[0], pk[1], q[pk[2]])
-                    oMp = pk[1].oMi[pk[3]]
+                    # one conversion for both legs (their rotation and translation
+                    # each were two per leg): the same floats
+                    oMp = pk[1].oMi[pk[3]].homogeneous.tolist()
         fallbacks = self.ik_fallbacks
         for f in feet.values() if legs else ():
             Rf = self._foot_rot0_t[f.side]
@@ -550,7 +552,7 @@ class Locomotion:
                                                        np.array(f.world)))
             resid = max(resid, r)
         if legs:
-            self._legs_memo = (memo_key, q[self._legs_key_i].copy(), resid,
+            self._legs_memo = (memo_key, q[self._legs_key_i], resid,  # (a copy)
                                self.ik_fallbacks - fallbacks)
         # the frozen dataclass filled at once (its __init__ sets each field through
         # object.__setattr__, the larger part of its cost; it has no __post_init__)
@@ -768,18 +770,19 @@ class Locomotion:
         return self._leg_closed_form(q, side, tuple(target.rotation.ravel().tolist()),
                                      tuple(target.translation.tolist()))
 
-    def _leg_closed_form(self, q: np.ndarray, side: str, Rw, T, oMp=None) -> float | None:
+    def _leg_closed_form(self, q: np.ndarray, side: str, Rw, T,
+                         oMp: list | None = None) -> float | None:
         """:meth:`_solve_leg_analytic` on floats: the target's rotation ``Rw`` (9, row
-        by row) and translation ``T`` (3), world; ``oMp`` the hip's parent's pose
-        (default: ``self.data``'s, after forward kinematics)."""
+        by row) and translation ``T`` (3), world; ``oMp`` the hip's parent's pose, the
+        rows of its 4×4 as nested lists (default: ``self.data``'s, after forward
+        kinematics)."""
         geo = self._geo[side]
         if geo is None:
             return None
         (s1, s2, s3, s4, s5, s6), parent, hip, L1, L2 = geo
         if oMp is None:
-            oMp = self.data.oMi[parent]
-        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = oMp.rotation.tolist()
-        ox, oy, oz = oMp.translation.tolist()
+            oMp = self.data.oMi[parent].homogeneous.tolist()
+        (p00, p01, p02, ox), (p10, p11, p12, oy), (p20, p21, p22, oz), _ = oMp
         tx, ty, tz = T[0] - ox, T[1] - oy, T[2] - oz
         hx, hy, hz = self._hip_xyz[side]
         # p = Rpᵀ (target − origin) − hip;  Rt = Rpᵀ R_target
