@@ -68,6 +68,14 @@ def _eye_angles(r00, r01, r02, r10, r11, r12, r20, r21, r22, x, y, z) -> tuple[f
     return math.atan2(-dx, dz), math.asin(max(-1.0, min(1.0, -dy)))
 
 
+def _float_list(v) -> list:
+    """``np.asarray(v, dtype=float).tolist()``, without the call for a float64 array
+    (the target functions' answer every tick)."""
+    if type(v) is not np.ndarray or v.dtype != np.float64:
+        v = np.asarray(v, dtype=float)
+    return v.tolist()
+
+
 def _to_humanoid_direction(line_fn: Callable) -> Callable[[float], tuple]:
     """t -> ``H2W_Rᵀ line_fn(t)`` (a world direction in the humanoid frame) on floats:
     ``(x + 0.0, z + 0.0, 0.0 - y)``, the matrix product's bits
@@ -76,7 +84,7 @@ def _to_humanoid_direction(line_fn: Callable) -> Callable[[float], tuple]:
     ``time.thread_time_ns`` around each call, 451 calls, load 3.6)."""
 
     def direction(tt: float) -> tuple:
-        x, y, z = np.asarray(line_fn(tt), dtype=float).tolist()
+        x, y, z = _float_list(line_fn(tt))
         return (x + 0.0, z + 0.0, 0.0 - y)
 
     return direction
@@ -107,7 +115,9 @@ class BodyRest:
                            for n in chain.joint_names])
 
     def gradient(self, q, chain, t: float) -> np.ndarray:
-        return self.w * np.asarray(q, dtype=float)
+        if type(q) is not np.ndarray:  # (an array: w q as it is, the same product)
+            q = np.asarray(q, dtype=float)
+        return self.w * q
 
 
 class HumanoidAgent:
@@ -182,7 +192,8 @@ class HumanoidAgent:
         self.speeds = HumanSpeedLimits()
         self.head_servo: GazeServo | None = None  # the head's servo (realistic gaze)
         self.saccade: Saccade | None = None
-        self._head_shift = (0.0, 1.0, np.zeros(3))  # (t0, tau, head direction at t0)
+        # (t0, tau, head direction at t0 as three floats)
+        self._head_shift: tuple[float, float, tuple] = (0.0, 1.0, (0.0, 0.0, 0.0))
         # the eyes' centre (humanoid frame, three floats) at the last step
         self._eye_pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._eye_i = (humanoid.q_index("eye_yaw"), humanoid.q_index("eye_pitch"))
@@ -211,12 +222,12 @@ class HumanoidAgent:
     # -- frames -----------------------------------------------------------------
     def to_world(self, p_h: np.ndarray) -> np.ndarray:
         """``H2W_R p + (0, 0, ground)``, i.e. (x, −z, y + ground), on floats."""
-        x, y, z = np.asarray(p_h, dtype=float).tolist()
+        x, y, z = _float_list(p_h)
         return np.array((x, 0.0 - z, y + self.ground))
 
     def to_humanoid(self, p_w) -> np.ndarray:
         """``H2W_Rᵀ (p − (0, 0, ground))``, i.e. (x, z − ground, −y), on floats."""
-        x, y, z = np.asarray(p_w, dtype=float).tolist()
+        x, y, z = _float_list(p_w)
         return np.array((x, z - self.ground, 0.0 - y))
 
     @property
@@ -314,7 +325,7 @@ class HumanoidAgent:
             # between steps); the realistic gaze asks for it up to a dozen times a tick
             p = memo.get(tt)
             if p is None:
-                x, y, z = np.asarray(target_fn(tt), dtype=float).tolist()
+                x, y, z = _float_list(target_fn(tt))
                 p = memo[tt] = (x, z - self.ground, 0.0 - y)
             return p
 
@@ -405,7 +416,7 @@ class HumanoidAgent:
         u1 = (dx / r, dy / r, dz / r)
         u1 = self._reach_f(*u1) or u1
         # slerp(h0, u1, s)
-        h0x, h0y, h0z = h0.tolist()
+        h0x, h0y, h0z = h0
         c = h0x * u1[0] + h0y * u1[1] + h0z * u1[2]
         if c > 1.0 - 1e-12 or s >= 1.0:
             u = u1
@@ -501,7 +512,7 @@ class HumanoidAgent:
         self.saccade = Saccade(t, g0, amp, self.SEQUENCE, reach_deg=reach)
         self._eye0 = (float(self.q[self._eye_i[0]]), float(self.q[self._eye_i[1]]))
         head_amp = math.degrees(math.acos(float(np.clip(h0 @ u, -1.0, 1.0))))
-        self._head_shift = (float(t), self.head_duration(head_amp), h0)
+        self._head_shift = (float(t), self.head_duration(head_amp), tuple(h0.tolist()))
         self._head_rest = None
         # the head moves with the world's vertical seen vertical; a horizon line
         # takes over once its target has arrived (_gaze_step: both agree there)
@@ -624,7 +635,7 @@ class HumanoidAgent:
     # -- one tick ---------------------------------------------------------------
     def _turn(self, direction_w, dt: float, rate: float = 1.6) -> None:
         want = math.atan2(direction_w[1], direction_w[0])
-        cur = self.q[self.yaw_i]
+        cur = self.q.item(self.yaw_i)  # (a float: numpy's scalar, the same arithmetic)
         d = (want - cur + math.pi) % (2 * math.pi) - math.pi
         # min(max()) is np.clip bit for bit on floats (the bounds are not NaN)
         self.q[self.yaw_i] = cur + float(min(max(d, -rate * dt), rate * dt))
@@ -637,12 +648,16 @@ class HumanoidAgent:
         ``H2W_Rᵀ v`` is ``(x + 0.0, z + 0.0, 0.0 - y)`` -- numpy's results bit for bit,
         signed zeros included (checked in tests/test_humanoid_agent_floats.py)."""
         self._time = t
-        q_start = self.q.copy()  # the configuration recorded at t (_turn edits self.q)
+        # the configuration recorded at t (_turn edits self.q), kept for the eyes' fine
+        # sub-steps of a saccade in flight during this tick (_gaze_step), else None
+        sac = self.saccade
+        q_start = (self.q.copy() if sac is not None and sac.t0 < t + dt and sac.end > t
+                   else None)
         vx = vy = vz = 0.0  # the requested world velocity
         walking = self.walk_goal is not None and not (
             self.walk_handle is not None and self.walk_handle.suspended)
         if walking and self.walk_goal is not None:
-            g0, g1 = np.asarray(self.walk_goal(t), dtype=float).tolist()[:2]
+            g0, g1 = _float_list(self.walk_goal(t))[:2]
             q = self.q
             i, _, k = self._root_l
             d0, d1 = g0 - float(q[i]), g1 - (0.0 - float(q[k]))  # goal - feet
@@ -664,7 +679,7 @@ class HumanoidAgent:
                 self.walk_report.status = DONE
         elif self.gaze_target is not None and (self.gaze or self.head_servo) is not None:
             # standing: turn the body toward a gaze target far to the side
-            g0, g1 = np.asarray(self.gaze_target(t), dtype=float).tolist()[:2]
+            g0, g1 = _float_list(self.gaze_target(t))[:2]
             q = self.q
             i, _, k = self._root_l
             d0, d1 = g0 - float(q[i]), g1 - (0.0 - float(q[k]))  # target - feet
@@ -705,13 +720,14 @@ class HumanoidAgent:
         elif status is TaskStatus.CONVERGED and self.gaze_report.status == RUNNING:
             self.gaze_report.status = DONE
 
-    def _gaze_step(self, t: float, dt: float, q_start: np.ndarray) -> None:
+    def _gaze_step(self, t: float, dt: float, q_start: np.ndarray | None) -> None:
         """One tick of the realistic gaze (class docstring): the head's servo on q with
         the eyes at 0, then the eyes from the saccade at t + dt (and at the sub-steps
         of the tick while it is in flight, :attr:`eye_fine`: the body interpolated
         linearly from ``q_start``, the configuration recorded at t, to the new one --
-        what ``director report --gaze`` reconstructs)."""
-        self._gaze_memo.clear()  # the world (other actors, objects) moved since
+        what ``director report --gaze`` reconstructs; ``q_start`` None: no saccade in
+        flight this tick).  (``step`` has cleared the
+        targets remembered: the world, other actors and objects, moved since.)"""
         qh0 = self._head_q(self.q)
         rows = self._head_pose(qh0)
         self._eye_pos = (rows[0][3], rows[1][3], rows[2][3])
@@ -725,7 +741,8 @@ class HumanoidAgent:
             d = np.asarray(self._gaze_fn(t), dtype=float) - np.array(self._eye_pos)
             u = self._head_reach(d / max(float(np.linalg.norm(d)), 1e-12))
             amp = math.degrees(math.acos(float(np.clip(h_now @ u, -1.0, 1.0))))
-            self._head_shift = (float(t), self.head_duration(amp), h_now)
+            self._head_shift = (float(t), self.head_duration(amp),
+                                (rows[0][2], rows[1][2], rows[2][2]))
         if self._horizon_pending and t >= self._head_shift[0] + self._head_shift[1]:
             self._horizon_pending = False
             self.head_servo.set_task(self._horizon_task())
@@ -739,13 +756,22 @@ class HumanoidAgent:
             q1, hstatus, hreason = qh0, TaskStatus.CONVERGED, ""
         else:
             q1, hstatus, hinfo = human_paced_step(self.head_servo, qh0, dt, t, self.speeds)
-            q1, hreason = np.asarray(q1, dtype=float), hinfo.reason
+            hreason = hinfo.reason  # (q1: a float array, human_paced_step's copy)
             # at rest when the head's image error is below 2e-3 (0.1 deg: the eyes,
             # solved exactly, take it up) and it moved less than 1e-4 rad this tick
-            rest = hinfo.error_norm < 2e-3 and float(np.abs(q1 - qh0).max()) < 1e-4
+            rest = False
+            if hinfo.error_norm < 2e-3:
+                moved = getattr(hinfo, "joint_values", None)
+                moved = moved() if moved is not None else None
+                if moved is not None:  # the chain's values before and after, floats
+                    # (the other joints unchanged: np.abs(q1 - qh0).max() < 1e-4 on
+                    # floats; NaN not at rest, as numpy's max makes it NaN)
+                    rest = all(abs(b - a) < 1e-4 for a, b in zip(*moved))
+                else:
+                    rest = float(np.abs(q1 - qh0).max()) < 1e-4
             self._head_rest = (q1.tolist(), list(self._gaze_f(t + dt))) if rest else None
         sac = self.saccade
-        if sac is not None and sac.t0 < t + dt and sac.end > t:  # in flight this tick
+        if q_start is not None:  # a saccade in flight this tick (step)
             n = self.FINE
             fine = self.eye_fine
             qs = self._head_q(q_start)

@@ -279,9 +279,10 @@ class _PointInfo(StepInfo):
     ``q̇_j = c0 H[0, j] + c1 H[1, j]`` (axis k cut to 0) unless the tick gave the list.
     Assigning either works as on a StepInfo.  ``_q0``: the chain's joint values the
     tick started from (a list), when the tick was asked without its configuration
-    (:func:`servo.humanoid.realism.human_paced_step` makes its own)."""
+    (:func:`servo.humanoid.realism.human_paced_step` makes its own), ``_q1`` the
+    values it then gave them (see :meth:`joint_values`)."""
 
-    __slots__ = ("_e", "_raw_e", "_qd", "_raw_qd", "_q0")
+    __slots__ = ("_e", "_raw_e", "_qd", "_raw_qd", "_q0", "_q1")
 
     def __init__(self, e: tuple, err: float, qd, cut: np.ndarray, chain: str,
                  rank: int = 2) -> None:
@@ -290,6 +291,7 @@ class _PointInfo(StepInfo):
         self._raw_e = e
         self._raw_qd = qd  # a list of floats or (c0, c1, H[0], H[1], k)
         self._q0: list | None = None
+        self._q1: list | None = None
         self.error_norm = err
         self.rank = rank
         self.reason = ""
@@ -330,9 +332,19 @@ class _PointInfo(StepInfo):
         qd = self._raw_qd
         return qd if self._qd is None and type(qd) is list else None
 
-    def set_qdot_list(self, qd: list) -> None:
-        """``qdot`` set to ``np.array(qd)``, made when first read."""
+    def set_qdot_list(self, qd: list, q0=None, q1=None) -> None:
+        """``qdot`` set to ``np.array(qd)``, made when first read; ``q0``, ``q1``: the
+        chain's joint values before and after the tick (:meth:`joint_values`)."""
         self._qd, self._raw_qd = None, qd
+        self._q0, self._q1 = q0, q1
+
+    def joint_values(self) -> tuple | None:
+        """``(before, after)``: the chain's joint values (Python floats, in the chain's
+        order) the tick started from and gave them -- every other joint of the
+        configuration unchanged --, when known (else None)."""
+        if self._q0 is None or self._q1 is None:
+            return None
+        return self._q0, self._q1
 
 
 @dataclass(slots=True)

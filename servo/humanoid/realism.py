@@ -281,7 +281,7 @@ def human_paced_step(servo, q_full, dt: float, t: float, speeds: HumanSpeedLimit
         qc = [min(max(a + v * dt, lo), hi) for a, v, lo, hi in zip(q0, ql, lo_l, hi_l)]
         qdot_l = [(c - a) / dt for c, a in zip(qc, q0)]
         if type(info) is _PointInfo:
-            info.set_qdot_list(qdot_l)  # made into an array when read
+            info.set_qdot_list(qdot_l, q0, qc)  # made into an array when read
         else:
             info.qdot = np.array(qdot_l)
         out = q_full.copy()
