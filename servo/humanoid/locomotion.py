@@ -312,6 +312,7 @@ class Locomotion:
         self._geo = {s: self._leg_geometry(s) for s in SIDES}
         # the hips' parent (the root) posed by a model of its supporting joints only
         self._parent_fk = self._parent_model()
+        self._nq = int(self.model.nq)
         # the closed form's constants as Python floats (scalar arithmetic, no numpy)
         self._hip_xyz = {s: tuple(self._geo[s][2].tolist()) if self._geo[s] else None
                          for s in SIDES}
@@ -395,8 +396,11 @@ class Locomotion:
 
         Vectors are handled as Python floats (3-vectors as tuples, the yaw rotation as
         9 floats): the per-call overhead of numpy on 3-vectors was most of a tick."""
-        q = np.array(q_full, dtype=float, copy=True)
-        ql = q.tolist() if q.shape == (self.model.nq,) else None
+        if type(q_full) is np.ndarray and q_full.dtype == np.float64:
+            q = q_full.copy()  # (np.array(q_full, dtype=float, copy=True), a cheaper call)
+        else:
+            q = np.array(q_full, dtype=float, copy=True)
+        ql = q.tolist() if q.shape == (self._nq,) else None
         # a finite sum: every value finite (else numpy says, a sum may overflow)
         if ql is None or not (math.isfinite(sum(ql)) or np.isfinite(q).all()):
             raise ValueError(f"q_full must be a finite ({self.model.nq},) configuration")
@@ -515,7 +519,7 @@ class Locomotion:
         self.reused_legs = False
         if legs:
             memo_key = (q[self._legs_key_i].tobytes(), R,
-                        tuple(f.world for f in feet.values()), self.leg_ik)
+                        tuple([f.world for f in feet.values()]), self.leg_ik)
             memo = self._legs_memo
             if memo is not None and memo[0] == memo_key:  # the same IK as last tick
                 q[self._legs_key_i] = memo[1]
@@ -531,7 +535,7 @@ class Locomotion:
                     pin.forwardKinematics(pk[0], pk[1], q[pk[2]])
                     # one conversion for both legs (their rotation and translation
                     # each were two per leg): the same floats
-                    oMp = pk[1].oMi[pk[3]].homogeneous.tolist()
+                    oMp = pk[4].homogeneous.tolist()
         fallbacks = self.ik_fallbacks
         for f in feet.values() if legs else ():
             Rf = self._foot_rot0_t[f.side]
@@ -671,9 +675,9 @@ class Locomotion:
 
     # -- analytic leg IK ------------------------------------------------------------------
     def _parent_model(self):
-        """``(model, data, q slice, joint)`` of the joints carrying both hips' parent
-        (the root: x, y, z, yaw) -- ``pin.buildReducedModel`` with every other joint
-        locked -- or None (the legs' parents differ, no closed form, the joints' q not
+        """``(model, data, q slice, joint, data.oMi[joint])`` of the joints carrying both
+        hips' parent (the root: x, y, z, yaw) -- ``pin.buildReducedModel`` with every
+        other joint locked -- or None (the legs' parents differ, no closed form, the joints' q not
         side by side).  Its forward kinematics pose the parent by the same products as
         the whole body's (the same placements and joints in the same order: the same
         bits, tests/test_humanoid_locomotion.py) over 4 joints, not 43: a walking tick
@@ -691,7 +695,10 @@ class Locomotion:
         reduced = pin.buildReducedModel(m, lock, pin.neutral(m))
         if reduced.njoints != len(keep) + 1 or reduced.names[len(keep)] != m.names[p]:
             return None
-        return reduced, reduced.createData(), slice(idx[0], idx[0] + len(idx)), len(keep)
+        data = reduced.createData()
+        # data.oMi[joint] is a reference into data, updated in place by every forward
+        # kinematics: kept (each indexing through the bindings costs about a µs)
+        return reduced, data, slice(idx[0], idx[0] + len(idx)), len(keep), data.oMi[len(keep)]
 
     def _leg_geometry(self, side: str):
         """The leg's closed-form parameters when its structure allows it, else None.
