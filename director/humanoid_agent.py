@@ -692,7 +692,7 @@ class HumanoidAgent:
                     self._turn((u0, u1), dt, rate=1.0)
         q, info = self.loco.step(self.q, (vx + 0.0, vz + 0.0, 0.0 - vy), dt,
                                  legs=not self.legs_posed)
-        w0, w1, w2 = info.root_velocity.tolist()
+        w0, w1, w2 = self.loco.root_velocity_xyz  # info.root_velocity's floats
         v0, v1 = w0 + 0.0, 0.0 - w2
         self.velocity = np.array((v0, v1, w1 + 0.0))
         self.speed = math.sqrt(v0 * v0 + v1 * v1)

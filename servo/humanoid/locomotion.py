@@ -329,6 +329,9 @@ class Locomotion:
         #: the last step kept the legs of the step before (same root, legs and foot
         #: targets: no kinematics, no IK)
         self.reused_legs = False
+        #: the last step's root velocity (world, m/s) as three floats: its info's
+        #: ``root_velocity`` before it is an array
+        self.root_velocity_xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
         up, fwd = self.up.tolist(), self.forward.tolist()
         self._up, self._fwd0 = tuple(up), tuple(fwd)
         self._left0t, self._right0t = tuple(self._left0.tolist()), tuple(self._right0.tolist())
@@ -558,6 +561,7 @@ class Locomotion:
         if legs:
             self._legs_memo = (memo_key, q[self._legs_key_i], resid,  # (a copy)
                                self.ik_fallbacks - fallbacks)
+        self.root_velocity_xyz = vw
         # the frozen dataclass filled at once (its __init__ sets each field through
         # object.__setattr__, the larger part of its cost; it has no __post_init__)
         info = object.__new__(LocomotionInfo)
