@@ -284,3 +284,40 @@ def test_paced_step_on_floats_is_the_numpy_step_bit_for_bit(human):
             assert realism.float_caps_cached(), "the float path was not taken"
             assert capped > 5  # the caps bind
     assert runs[0] == runs[1]
+
+
+def test_paced_point_and_line_tick_is_the_numpy_step_bit_for_bit(human):
+    """The head's tick (a point and the vertical through it, a rest term in the null
+    space: the servo's lean point-and-line path, asked by human_paced_step without its
+    configuration) gives the numpy path's configuration and velocity bit for bit, tick
+    by tick, and reports the chain's joint values before and after it."""
+    import servo.humanoid.realism as realism
+    from servo.humanoid.gaze import look_with_axis
+
+    chain = human.chain("10dof").with_limits()  # a chain of its own: its caps fresh
+    slow = HumanSpeedLimits(eye_deg_s=60.0, neck_deg_s=20.0, trunk_deg_s=10.0)
+    idx = chain.q_index.tolist()
+    runs = []
+    for floats in (True, False):
+        q = human.q_neutral.copy()
+        task = look_with_axis(target_at(human, q, 50.0, pitch_deg=-15.0), (0.0, 1.0, 0.0))
+        servo = GazeServo(human, chain, task, gain=6.0,
+                          secondary=[RestPosture(alpha=1.0, rest="zero")])
+        out, known = [], 0
+        for k in range(100):
+            if not floats:
+                realism.clear_float_caps()  # the numpy path
+            q0 = q
+            q, status, info = human_paced_step(servo, q, 0.04, 0.04 * k, slow)
+            out.append((q.tobytes(), np.asarray(info.qdot).tobytes(), status))
+            moved = getattr(info, "joint_values", lambda: None)()
+            if moved is not None:
+                known += 1
+                assert list(moved[0]) == q0[idx].tolist() and list(moved[1]) == q[idx].tolist()
+        runs.append(out)
+        if floats:
+            assert realism.float_caps_cached(), "the float path was not taken"
+            assert servo.lean_ticks > 50 and known == servo.lean_ticks
+        else:
+            assert known == 0
+    assert runs[0] == runs[1]
