@@ -312,6 +312,7 @@ class Locomotion:
         self._geo = {s: self._leg_geometry(s) for s in SIDES}
         # the hips' parent (the root) posed by a model of its supporting joints only
         self._parent_fk = self._parent_model()
+        self._nq = int(self.model.nq)
         # the closed form's constants as Python floats (scalar arithmetic, no numpy)
         self._hip_xyz = {s: tuple(self._geo[s][2].tolist()) if self._geo[s] else None
                          for s in SIDES}
@@ -328,6 +329,9 @@ class Locomotion:
         #: the last step kept the legs of the step before (same root, legs and foot
         #: targets: no kinematics, no IK)
         self.reused_legs = False
+        #: the last step's root velocity (world, m/s) as three floats: its info's
+        #: ``root_velocity`` before it is an array
+        self.root_velocity_xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
         up, fwd = self.up.tolist(), self.forward.tolist()
         self._up, self._fwd0 = tuple(up), tuple(fwd)
         self._left0t, self._right0t = tuple(self._left0.tolist()), tuple(self._right0.tolist())
@@ -395,8 +399,11 @@ class Locomotion:
 
         Vectors are handled as Python floats (3-vectors as tuples, the yaw rotation as
         9 floats): the per-call overhead of numpy on 3-vectors was most of a tick."""
-        q = np.array(q_full, dtype=float, copy=True)
-        ql = q.tolist() if q.shape == (self.model.nq,) else None
+        if type(q_full) is np.ndarray and q_full.dtype == np.float64:
+            q = q_full.copy()  # (np.array(q_full, dtype=float, copy=True), a cheaper call)
+        else:
+            q = np.array(q_full, dtype=float, copy=True)
+        ql = q.tolist() if q.shape == (self._nq,) else None
         # a finite sum: every value finite (else numpy says, a sum may overflow)
         if ql is None or not (math.isfinite(sum(ql)) or np.isfinite(q).all()):
             raise ValueError(f"q_full must be a finite ({self.model.nq},) configuration")
@@ -511,11 +518,11 @@ class Locomotion:
         #    turned with the body)
         resid = 0.0
         memo_key = None
-        oMp = None  # the hips' parent pose (None: in self.data)
+        oMp = None  # the hips' parent pose, rows of its 4×4 (None: in self.data)
         self.reused_legs = False
         if legs:
             memo_key = (q[self._legs_key_i].tobytes(), R,
-                        tuple(f.world for f in feet.values()), self.leg_ik)
+                        tuple([f.world for f in feet.values()]), self.leg_ik)
             memo = self._legs_memo
             if memo is not None and memo[0] == memo_key:  # the same IK as last tick
                 q[self._legs_key_i] = memo[1]
@@ -529,7 +536,9 @@ class Locomotion:
                     pin.forwardKinematics(self.model, self.data, q)
                 else:
                     pin.forwardKinematics(pk[0], pk[1], q[pk[2]])
-                    oMp = pk[1].oMi[pk[3]]
+                    # one conversion for both legs (their rotation and translation
+                    # each were two per leg): the same floats
+                    oMp = pk[4].homogeneous.tolist()
         fallbacks = self.ik_fallbacks
         for f in feet.values() if legs else ():
             Rf = self._foot_rot0_t[f.side]
@@ -550,8 +559,9 @@ class Locomotion:
                                                        np.array(f.world)))
             resid = max(resid, r)
         if legs:
-            self._legs_memo = (memo_key, q[self._legs_key_i].copy(), resid,
+            self._legs_memo = (memo_key, q[self._legs_key_i], resid,  # (a copy)
                                self.ik_fallbacks - fallbacks)
+        self.root_velocity_xyz = vw
         # the frozen dataclass filled at once (its __init__ sets each field through
         # object.__setattr__, the larger part of its cost; it has no __post_init__)
         info = object.__new__(LocomotionInfo)
@@ -669,9 +679,9 @@ class Locomotion:
 
     # -- analytic leg IK ------------------------------------------------------------------
     def _parent_model(self):
-        """``(model, data, q slice, joint)`` of the joints carrying both hips' parent
-        (the root: x, y, z, yaw) -- ``pin.buildReducedModel`` with every other joint
-        locked -- or None (the legs' parents differ, no closed form, the joints' q not
+        """``(model, data, q slice, joint, data.oMi[joint])`` of the joints carrying both
+        hips' parent (the root: x, y, z, yaw) -- ``pin.buildReducedModel`` with every
+        other joint locked -- or None (the legs' parents differ, no closed form, the joints' q not
         side by side).  Its forward kinematics pose the parent by the same products as
         the whole body's (the same placements and joints in the same order: the same
         bits, tests/test_humanoid_locomotion.py) over 4 joints, not 43: a walking tick
@@ -689,7 +699,10 @@ class Locomotion:
         reduced = pin.buildReducedModel(m, lock, pin.neutral(m))
         if reduced.njoints != len(keep) + 1 or reduced.names[len(keep)] != m.names[p]:
             return None
-        return reduced, reduced.createData(), slice(idx[0], idx[0] + len(idx)), len(keep)
+        data = reduced.createData()
+        # data.oMi[joint] is a reference into data, updated in place by every forward
+        # kinematics: kept (each indexing through the bindings costs about a µs)
+        return reduced, data, slice(idx[0], idx[0] + len(idx)), len(keep), data.oMi[len(keep)]
 
     def _leg_geometry(self, side: str):
         """The leg's closed-form parameters when its structure allows it, else None.
@@ -768,18 +781,19 @@ class Locomotion:
         return self._leg_closed_form(q, side, tuple(target.rotation.ravel().tolist()),
                                      tuple(target.translation.tolist()))
 
-    def _leg_closed_form(self, q: np.ndarray, side: str, Rw, T, oMp=None) -> float | None:
+    def _leg_closed_form(self, q: np.ndarray, side: str, Rw, T,
+                         oMp: list | None = None) -> float | None:
         """:meth:`_solve_leg_analytic` on floats: the target's rotation ``Rw`` (9, row
-        by row) and translation ``T`` (3), world; ``oMp`` the hip's parent's pose
-        (default: ``self.data``'s, after forward kinematics)."""
+        by row) and translation ``T`` (3), world; ``oMp`` the hip's parent's pose, the
+        rows of its 4×4 as nested lists (default: ``self.data``'s, after forward
+        kinematics)."""
         geo = self._geo[side]
         if geo is None:
             return None
         (s1, s2, s3, s4, s5, s6), parent, hip, L1, L2 = geo
         if oMp is None:
-            oMp = self.data.oMi[parent]
-        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = oMp.rotation.tolist()
-        ox, oy, oz = oMp.translation.tolist()
+            oMp = self.data.oMi[parent].homogeneous.tolist()
+        (p00, p01, p02, ox), (p10, p11, p12, oy), (p20, p21, p22, oz), _ = oMp
         tx, ty, tz = T[0] - ox, T[1] - oy, T[2] - oz
         hx, hy, hz = self._hip_xyz[side]
         # p = Rpᵀ (target − origin) − hip;  Rt = Rpᵀ R_target
