@@ -664,10 +664,10 @@ def look_at_horizon(b: Bridge, ctx: CallContext, actor):
     line feature (the horizontal line there, across the heading: level in its image)"""
     a = b.actor_agent(actor)
 
-    def ahead(t):
-        e = a.head()
+    def ahead(t):  # (in floats: the same sums, without numpy's scalars)
+        e0, e1, e2 = a.head().tolist()
         hd = a.heading()
-        return np.array([e[0] + 30 * math.cos(hd), e[1] + 30 * math.sin(hd), e[2]])
+        return np.array((e0 + 30 * math.cos(hd), e1 + 30 * math.sin(hd), e2))
 
     def across(t):  # to the right (the image's +x: a line's direction is signed)
         hd = a.heading()
