@@ -250,33 +250,43 @@ def test_metadata_written_as_changes_reads_back_as_each_tick_whole(tmp_path):
     assert got[eng.n_ticks - 1].tasks == json.loads(texts[eng.n_ticks - 1])["tasks"]
 
 
-def test_a_version_1_recording_still_reads(tmp_path):
-    """A recording of version 1.1 (every tick's metadata whole, numbers in its JSON) made
-    from a version 3 one reads back the same ticks; a version 4 header is refused."""
-    rng = np.random.default_rng(5)
+def _older_copy(tmp_path, seed: int, version: int, minor: int, drop: tuple, texts):
+    """(the ticks, the recording written now, an older-format copy of it): 12 ticks in
+    chunks of 5, each chunk's arrays less ``drop``, its ``meta`` the str array of
+    ``texts(recording, first, n)``, the header saying ``version.minor``."""
+    rng = np.random.default_rng(seed)
     ticks = [make_tick(k, rng) for k in range(12)]
-    with RecordingWriter(tmp_path / "v2", dt=0.04, chunk_ticks=5) as w:
+    with RecordingWriter(tmp_path / "new", dt=0.04, chunk_ticks=5) as w:
         for t in ticks:
             w.append(t)
-    v2 = Recording.open(tmp_path / "v2")
-    old = tmp_path / "v1"
+    new = Recording.open(tmp_path / "new")
+    old = tmp_path / "old"
     old.mkdir()
-    header = json.loads((tmp_path / "v2" / "header.json").read_text())
-    (old / "header.json").write_text(json.dumps(header | {"version": 1, "minor": 1}))
-    (old / "footer.json").write_text((tmp_path / "v2" / "footer.json").read_text())
+    header = json.loads((tmp_path / "new" / "header.json").read_text())
+    (old / "header.json").write_text(json.dumps(header | {"version": version, "minor": minor}))
+    (old / "footer.json").write_text((tmp_path / "new" / "footer.json").read_text())
     i = 0
     for k in range(3):
-        with np.load(tmp_path / "v2" / f"chunk_{k:06d}.npz") as z:
-            data = {n: z[n] for n in z.files if n not in ("meta_parts", "task_numbers",
-                                                            "task_at", "meta_at")}
+        with np.load(tmp_path / "new" / f"chunk_{k:06d}.npz") as z:
+            data = {n: z[n] for n in z.files if n not in drop}
         n = len(data["tick"])
-        data["meta"] = np.array([_plain(v2.meta_at(j)) for j in range(i, i + n)])
+        data["meta"] = np.array(texts(new, i, n))
         i += n
         with open(old / f"chunk_{k:06d}.npz", "wb") as f:
             np.savez(f, **data)
+    return ticks, new, old
+
+
+def test_a_version_1_recording_still_reads(tmp_path):
+    """A recording of version 1.1 (every tick's metadata whole, numbers in its JSON) made
+    from a version 3 one reads back the same ticks; a version 4 header is refused."""
+    ticks, _new, old = _older_copy(
+        tmp_path, 5, 1, 1, ("meta_parts", "task_numbers", "task_at", "meta_at"),
+        lambda rec, i, n: [_plain(rec.meta_at(j)) for j in range(i, i + n)])
     v1 = Recording.open(old)
     assert v1.complete and len(v1) == 12 and v1.header["version"] == 1
     assert all(same(a, b) for a, b in zip(ticks, v1))
+    header = json.loads((old / "header.json").read_text())
     (old / "header.json").write_text(json.dumps(header | {"version": 4}))
     with pytest.raises(RecordingError, match="newer than this reader"):
         Recording.open(old)
@@ -286,26 +296,8 @@ def test_a_version_2_recording_still_reads(tmp_path):
     """A recording of version 2.0 (the metadata texts as an (n,) str array) made from a
     version 3 one (their UTF-8 bytes one after another) reads back the same ticks and
     the same texts; version 3's chunk is smaller (11 kB against 18 kB here)."""
-    rng = np.random.default_rng(6)
-    ticks = [make_tick(k, rng) for k in range(12)]
-    with RecordingWriter(tmp_path / "v3", dt=0.04, chunk_ticks=5) as w:
-        for t in ticks:
-            w.append(t)
-    v3 = Recording.open(tmp_path / "v3")
-    old = tmp_path / "v2"
-    old.mkdir()
-    header = json.loads((tmp_path / "v3" / "header.json").read_text())
-    (old / "header.json").write_text(json.dumps(header | {"version": 2, "minor": 0}))
-    (old / "footer.json").write_text((tmp_path / "v3" / "footer.json").read_text())
-    i = 0
-    for k in range(3):
-        with np.load(tmp_path / "v3" / f"chunk_{k:06d}.npz") as z:
-            data = {n: z[n] for n in z.files if n != "meta_at"}
-        n = len(data["tick"])
-        data["meta"] = np.array(v3.meta_text[i:i + n])
-        i += n
-        with open(old / f"chunk_{k:06d}.npz", "wb") as f:
-            np.savez(f, **data)
+    ticks, v3, old = _older_copy(tmp_path, 6, 2, 0, ("meta_at",),
+                                 lambda rec, i, n: rec.meta_text[i:i + n])
     v2 = Recording.open(old)
     assert v2.complete and len(v2) == 12 and v2.header["version"] == 2
     assert v2.meta_text == v3.meta_text
@@ -313,11 +305,12 @@ def test_a_version_2_recording_still_reads(tmp_path):
     assert [v2.meta_at(j) for j in range(12)] == [v3.meta_at(j) for j in range(12)]
     # the version 2 array is as wide as the longest text (the first, whole), 4 bytes a
     # character; version 3 keeps the texts' own bytes
-    size = [(d / "chunk_000000.npz").stat().st_size for d in (tmp_path / "v3", old)]
+    size = [(d / "chunk_000000.npz").stat().st_size for d in (tmp_path / "new", old)]
     assert size[0] < 0.7 * size[1], size
     # a version 3 chunk's texts given as a str array are damaged: read up to before it
-    (tmp_path / "v3" / "chunk_000001.npz").write_bytes((old / "chunk_000001.npz").read_bytes())
-    cut = Recording.open(tmp_path / "v3")
+    (tmp_path / "new" / "chunk_000001.npz").write_bytes(
+        (old / "chunk_000001.npz").read_bytes())
+    cut = Recording.open(tmp_path / "new")
     assert len(cut) == 5 and any("damaged" in w for w in cut.warnings)
 
 
