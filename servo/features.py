@@ -583,40 +583,66 @@ class Points(Feature):
             ey = y - yd
             e2 += ex * ex + ey * ey
             xy = x * y
-            # the two rows of W = ½(L + L*), L's rows by eq 2.6
-            for u0, u1, u2, u3, u4, u5, e in (
-                (0.5 * (a0 - iz), 0.5 * a1, 0.5 * (a2 + x * iz), 0.5 * (a3 + xy),
-                 0.5 * (a4 - (1.0 + x * x)), 0.5 * (a5 + y), ex),
-                (0.5 * c0, 0.5 * (c1 - iz), 0.5 * (c2 + y * iz), 0.5 * (c3 + (1.0 + y * y)),
-                 0.5 * (c4 - xy), 0.5 * (c5 - x), ey),
-            ):  # fmt: skip
-                g00 += u0 * u0
-                g01 += u0 * u1
-                g02 += u0 * u2
-                g03 += u0 * u3
-                g04 += u0 * u4
-                g05 += u0 * u5
-                g11 += u1 * u1
-                g12 += u1 * u2
-                g13 += u1 * u3
-                g14 += u1 * u4
-                g15 += u1 * u5
-                g22 += u2 * u2
-                g23 += u2 * u3
-                g24 += u2 * u4
-                g25 += u2 * u5
-                g33 += u3 * u3
-                g34 += u3 * u4
-                g35 += u3 * u5
-                g44 += u4 * u4
-                g45 += u4 * u5
-                g55 += u5 * u5
-                b0 += u0 * e
-                b1 += u1 * e
-                b2 += u2 * e
-                b3 += u3 * e
-                b4 += u4 * e
-                b5 += u5 * e
+            # the two rows of W = ½(L + L*), L's rows by eq 2.6, one after the other
+            # (written out: no tuple of the row built and unpacked per row)
+            u0, u1, u2 = 0.5 * (a0 - iz), 0.5 * a1, 0.5 * (a2 + x * iz)
+            u3, u4, u5 = 0.5 * (a3 + xy), 0.5 * (a4 - (1.0 + x * x)), 0.5 * (a5 + y)
+            g00 += u0 * u0
+            g01 += u0 * u1
+            g02 += u0 * u2
+            g03 += u0 * u3
+            g04 += u0 * u4
+            g05 += u0 * u5
+            g11 += u1 * u1
+            g12 += u1 * u2
+            g13 += u1 * u3
+            g14 += u1 * u4
+            g15 += u1 * u5
+            g22 += u2 * u2
+            g23 += u2 * u3
+            g24 += u2 * u4
+            g25 += u2 * u5
+            g33 += u3 * u3
+            g34 += u3 * u4
+            g35 += u3 * u5
+            g44 += u4 * u4
+            g45 += u4 * u5
+            g55 += u5 * u5
+            b0 += u0 * ex
+            b1 += u1 * ex
+            b2 += u2 * ex
+            b3 += u3 * ex
+            b4 += u4 * ex
+            b5 += u5 * ex
+            u0, u1, u2 = 0.5 * c0, 0.5 * (c1 - iz), 0.5 * (c2 + y * iz)
+            u3, u4, u5 = 0.5 * (c3 + (1.0 + y * y)), 0.5 * (c4 - xy), 0.5 * (c5 - x)
+            g00 += u0 * u0
+            g01 += u0 * u1
+            g02 += u0 * u2
+            g03 += u0 * u3
+            g04 += u0 * u4
+            g05 += u0 * u5
+            g11 += u1 * u1
+            g12 += u1 * u2
+            g13 += u1 * u3
+            g14 += u1 * u4
+            g15 += u1 * u5
+            g22 += u2 * u2
+            g23 += u2 * u3
+            g24 += u2 * u4
+            g25 += u2 * u5
+            g33 += u3 * u3
+            g34 += u3 * u4
+            g35 += u3 * u5
+            g44 += u4 * u4
+            g45 += u4 * u5
+            g55 += u5 * u5
+            b0 += u0 * ey
+            b1 += u1 * ey
+            b2 += u2 * ey
+            b3 += u3 * ey
+            b4 += u4 * ey
+            b5 += u5 * ey
         g = (
             g00, g01, g02, g03, g04, g05, g11, g12, g13, g14, g15,
             g22, g23, g24, g25, g33, g34, g35, g44, g45, g55,

@@ -408,6 +408,7 @@ class Servo:
                             )
                     r = _new_result(_FusedResult)  # no __init__: the fields set here
                     r.twist = _array(v)
+                    r.twist_list = v  # (the same floats: a caller moving by them)
                     r._source = (feats, rows, task.s_star)  # s and e1 built only if asked for
                     r.status = status
                     r.reason = reason
@@ -490,6 +491,7 @@ class _FusedResult(ServoResult):
     _value: np.ndarray | None = None
     _source: tuple  # (Points, cMo rows, s*): s and e1 are recomputed on demand
     _e2: float  # ‖e1‖²
+    twist_list: list  # the twist's 6 floats
     rank = 6
 
     def _get_error(self) -> np.ndarray:
@@ -499,6 +501,14 @@ class _FusedResult(ServoResult):
 
     def _set_error(self, value) -> None:
         self._error = value
+
+    def value_list(self) -> list[float]:
+        """s as a list of floats (``value.tolist()``: the same floats, without making
+        the array when it was not asked for)."""
+        if self._value is not None:
+            return self._value.tolist()
+        feats, rows, _ = self._source
+        return feats.project_rows(rows)
 
     def _get_value(self) -> np.ndarray:
         if self._value is None:

@@ -130,6 +130,14 @@ def _pixels(cam: Camera, s: np.ndarray | Sequence[float]) -> list:
     return [[cx + f * x, cy + f * y] for x, y in pts.tolist()]  # (Python floats)
 
 
+def _pixels_f(cam: Camera, s: list) -> list:
+    """:func:`_pixels` of a flat list of floats (the same floats, no array made)."""
+    f = cam.focal_px
+    cx, cy = cam.width / 2, cam.height / 2
+    it = iter(s)
+    return [[cx + f * x, cy + f * y] for x, y in zip(it, it)]
+
+
 def _same_kinds(a, b) -> bool:
     """Two features of the same structure (a Stack: the same feature types in order)."""
     fa, fb = getattr(a, "features", None), getattr(b, "features", None)
@@ -245,7 +253,13 @@ class FeatureServo(CameraTask):
         dsdt = self.dsdt_fn(cMw, t) if self.dsdt_fn is not None else None
         res = self.servo.compute(cMw, t, cMw=cMw, v_obj=v, dsdt=dsdt)
         self.report.error = res.error_norm
-        self.report.features = _pixels(cam, res.value)
+        # the fused step's s and twist as floats (the same floats as its arrays')
+        value_list = getattr(res, "value_list", None)
+        self.report.features = (_pixels_f(cam, value_list()) if value_list is not None
+                                else _pixels(cam, res.value))
+        twist = getattr(res, "twist_list", None)
+        if twist is None:
+            twist = res.twist.tolist()
         s_star = self.servo.task.s_star  # (a new array whenever s* is set)
         if getattr(self, "_desired_of", None) is not s_star:
             self._desired_px, self._desired_of = _pixels(cam, s_star), s_star
@@ -256,7 +270,7 @@ class FeatureServo(CameraTask):
             return cam.pose
         if (self._done and res.status is TaskStatus.CONVERGED and v is None
                 and dsdt is None and not self.secondary):
-            v0, v1, v2, w0, w1, w2 = res.twist.tolist()
+            v0, v1, v2, w0, w1, w2 = twist
             if (v0 * v0 + v1 * v1 + v2 * v2 <= HOLD_V * HOLD_V
                     and w0 * w0 + w1 * w1 + w2 * w2 <= HOLD_W * HOLD_W):
                 # settled on a still target: stand (class docstring)
@@ -264,7 +278,8 @@ class FeatureServo(CameraTask):
                 self.twist = np.zeros(6)
                 return cam.pose
         self.twist = res.twist
-        pose = cam.pose @ exp_se3(res.twist, dt)
+        # (ndarray.dot: the same product as @ -- one BLAS dgemm --, with less machinery)
+        pose = cam.pose.dot(exp_se3(twist, dt))
         if self.level:
             pose = level_pose(pose)
         if not self._done:
