@@ -202,6 +202,29 @@ def look_rot(eye, target) -> Rot | None:
     return _level_columns((f[0] / n, f[1] / n, f[2] / n), 1e-9)
 
 
+
+def look_pose(eye, target) -> np.ndarray | None:
+    """``to_pose(look_rot(eye, target), eye)`` in one function: the same operations in
+    the same order (the difference, its norm, the unit front z, x = z x up normalised,
+    y = z x x, the pose's rows), without the eight calls between them (a camera on rails
+    looks at its target every tick); None where :func:`look_rot` is None."""
+    e0, e1, e2 = eye[0], eye[1], eye[2]
+    f0, f1, f2 = target[0] - e0, target[1] - e1, target[2] - e2
+    n = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    if n < 1e-9:
+        return None
+    z0, z1, z2 = f0 / n, f1 / n, f2 / n
+    # x = z x up, up = (0, 0, 1): cross's products and differences, up's zeros included
+    x0, x1, x2 = z1 * 1.0 - z2 * 0.0, z2 * 0.0 - z0 * 1.0, z0 * 0.0 - z1 * 0.0
+    m = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    if m < 1e-9:
+        return None
+    x0, x1, x2 = x0 / m, x1 / m, x2 / m
+    return np.array(((x0, z1 * x2 - z2 * x1, z0, e0),
+                     (x1, z2 * x0 - z0 * x2, z1, e1),
+                     (x2, z0 * x1 - z1 * x0, z2, e2),
+                     (0.0, 0.0, 0.0, 1.0)))
+
 __all__ = ["pose_parts", "to_pose", "sub", "add", "scale", "dot", "norm", "cross", "mul",
            "tmul", "matmul", "tmatmul", "columns", "log_rot", "exp_twist", "level_rot",
-           "level_pose", "look_rot"]
+           "level_pose", "look_rot", "look_pose"]

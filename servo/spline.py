@@ -188,6 +188,7 @@ class TCBSpline:
         steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
         self._arc_s = s
         self._arc_len = np.concatenate([[0.0], np.cumsum(steps)])
+        self._length = float(self._arc_len[-1])  # (:attr:`length`, read every step)
         # the table as float lists for :meth:`_parameter_at_length_f` (numpy's interp
         # of one value), when its lengths strictly increase (else np.interp decides)
         self._arc_f = (self._arc_len.tolist(), s.tolist()) if bool(
@@ -210,7 +211,7 @@ class TCBSpline:
     @property
     def length(self) -> float:
         """Arc length of the curve (m), from a dense polyline (256 chords per segment)."""
-        return float(self._arc_len[-1])
+        return self._length
 
     def tangents(self) -> tuple[np.ndarray, np.ndarray]:
         """(DS, DD): incoming and outgoing tangents per key, after speed correction."""
@@ -243,9 +244,10 @@ class TCBSpline:
         seg = 0 if seg < 0 else last if seg > last else seg
         u = (s - k[seg]) / (k[seg + 1] - k[seg])
         b0, b1 = u**3, u * u
-        c0, c1, c2, c3 = self._coef_f[seg]
-        return [0.0 + b0 * c0[d] + b1 * c1[d] + u * c2[d] + 1.0 * c3[d]
-                for d in range(len(c0))]
+        (a0, a1, a2), (c0, c1, c2), (d0, d1, d2), (f0, f1, f2) = self._coef_f[seg]
+        return [0.0 + b0 * a0 + b1 * c0 + u * d0 + 1.0 * f0,
+                0.0 + b0 * a1 + b1 * c1 + u * d1 + 1.0 * f1,
+                0.0 + b0 * a2 + b1 * c2 + u * d2 + 1.0 * f2]
 
     def evaluate(self, s) -> np.ndarray:
         """Point(s) at global parameter s ∈ [0, 1] (clamped); eq C.1 on the right segment."""

@@ -150,3 +150,19 @@ def test_level_pose_is_level_rot_on_a_pose_bit_for_bit():
             assert out is M
         else:
             assert out.tobytes() == V.to_pose(R, V.pose_parts(M)[1]).tobytes()
+
+
+def test_look_pose_is_to_pose_of_look_rot_bit_for_bit():
+    rng = np.random.default_rng(RNG_SEED + 7)
+    for k in range(3000):
+        eye, target = (rng.normal(size=3) * 3).tolist(), (rng.normal(size=3) * 3).tolist()
+        if k % 50 == 0:  # vertical views and an eye on its target: None, as look_rot
+            target = [eye[0], eye[1], eye[2] + (1.0 if k % 100 else 0.0)]
+        R = V.look_rot(eye, target)
+        out = V.look_pose(eye, target)
+        if R is None:
+            assert out is None
+        else:
+            assert out.tobytes() == V.to_pose(R, eye).tobytes()
+            wMc, ok = look_at_pose(eye, target)
+            assert ok and out.tobytes() == wMc.tobytes()

@@ -44,9 +44,9 @@ class Rails(CameraTask):
             target = self.target_fn(t)
             # servo.se3_float's look-at: look_at_pose's operations in floats (the same
             # bits), None in its degenerate cases
-            R = V.look_rot(p, np.asarray(target, dtype=float).tolist())
-            if R is not None:
-                return V.to_pose(R, p)
+            pose = V.look_pose(p, np.asarray(target, dtype=float).tolist())
+            if pose is not None:
+                return pose
             p = np.array(p)  # a degenerate view: servo's look_at_pose decides
         else:
             p = self.travel.position(t)
