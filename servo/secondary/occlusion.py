@@ -603,25 +603,6 @@ def segment_near_spheres(a, b, spheres) -> bool:
     return False
 
 
-def _min4(a: float, b: float, c: float, d: float) -> float:
-    """``min((a, b, c, d))`` of floats without the tuple: a later value replaces the
-    kept one only when strictly smaller (builtin min's rule)."""
-    if b < a:
-        a = b
-    if c < a:
-        a = c
-    return d if d < a else a
-
-
-def _max4(a: float, b: float, c: float, d: float) -> float:
-    """``max((a, b, c, d))`` of floats (builtin max's rule: strictly greater replaces)."""
-    if b > a:
-        a = b
-    if c > a:
-        a = c
-    return d if d > a else a
-
-
 def ticks_to_occlusion_few(camera, camera_velocity, target, target_velocity, dt: float,
                            horizon: int, spheres=(), boxes=(), step: int = 1
                            ) -> int | None:
@@ -642,20 +623,45 @@ def ticks_to_occlusion_few(camera, camera_velocity, target, target_velocity, dt:
     T = horizon * dt
     # the swept box of the line of sight (the four ends, now and at the horizon): the
     # min / max of each axis's four values as builtin min / max take them (the first
-    # of equals kept)
-    lo0, lo1, lo2 = _min4(c0, c0 + T * u0, p0, p0 + T * w0), _min4(
-        c1, c1 + T * u1, p1, p1 + T * w1), _min4(c2, c2 + T * u2, p2, p2 + T * w2)
-    hi0, hi1, hi2 = _max4(c0, c0 + T * u0, p0, p0 + T * w0), _max4(
-        c1, c1 + T * u1, p1, p1 + T * w1), _max4(c2, c2 + T * u2, p2, p2 + T * w2)
+    # of equals kept: a later value replaces the kept one only when strictly smaller /
+    # greater), written out without calls; each end at the horizon computed once
+    q0, q1, q2 = c0 + T * u0, c1 + T * u1, c2 + T * u2
+    r0, r1, r2 = p0 + T * w0, p1 + T * w1, p2 + T * w2
+    lo0 = q0 if q0 < c0 else c0
+    lo0 = p0 if p0 < lo0 else lo0
+    lo0 = r0 if r0 < lo0 else lo0
+    hi0 = q0 if q0 > c0 else c0
+    hi0 = p0 if p0 > hi0 else hi0
+    hi0 = r0 if r0 > hi0 else hi0
+    lo1 = q1 if q1 < c1 else c1
+    lo1 = p1 if p1 < lo1 else lo1
+    lo1 = r1 if r1 < lo1 else lo1
+    hi1 = q1 if q1 > c1 else c1
+    hi1 = p1 if p1 > hi1 else hi1
+    hi1 = r1 if r1 > hi1 else hi1
+    lo2 = q2 if q2 < c2 else c2
+    lo2 = p2 if p2 < lo2 else lo2
+    lo2 = r2 if r2 < lo2 else lo2
+    hi2 = q2 if q2 > c2 else c2
+    hi2 = p2 if p2 > hi2 else hi2
+    hi2 = r2 if r2 > hi2 else hi2
     near = []
     for s in spheres:
-        r, (v0, v1, v2) = s[3], s[4:7]
-        if (min(s[0], s[0] + T * v0) - r <= hi0 and max(s[0], s[0] + T * v0) + r >= lo0
-                and min(s[1], s[1] + T * v1) - r <= hi1
-                and max(s[1], s[1] + T * v1) + r >= lo1
-                and min(s[2], s[2] + T * v2) - r <= hi2
-                and max(s[2], s[2] + T * v2) + r >= lo2):
-            near.append(s)
+        # the sphere's swept box against the line of sight's: builtin min(x, y) is y
+        # only when y < x, max(x, y) y only when y > x (written as such: no call)
+        x, r = s[0], s[3]
+        y = x + T * s[4]
+        if not ((y if y < x else x) - r <= hi0 and (y if y > x else x) + r >= lo0):
+            continue
+        x = s[1]
+        y = x + T * s[5]
+        if not ((y if y < x else x) - r <= hi1 and (y if y > x else x) + r >= lo1):
+            continue
+        x = s[2]
+        y = x + T * s[6]
+        if not ((y if y < x else x) - r <= hi2 and (y if y > x else x) + r >= lo2):
+            continue
+        near.append(s)
     bx = [b for b in boxes if b[3] >= lo0 and b[0] <= hi0 and b[4] >= lo1
           and b[1] <= hi1 and b[5] >= lo2 and b[2] <= hi2]
     if not near and not bx:
