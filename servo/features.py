@@ -660,6 +660,31 @@ class Points(Feature):
             s += (x, (r10 * X + r11 * Y + r12 * Zo + t1) * iz)
         return s
 
+    def error_norm(self, cMo, s_star: np.ndarray) -> float:
+        """``‖e‖`` of ``e = self.value(cMo) − s*`` as ``float(np.sqrt(e @ e))`` computes
+        it: the points' rotation numpy's product (as :meth:`value`'s), then in floats
+        the translation, :func:`_safe_depth`'s rule (``max(Z, MIN_DEPTH)`` for Z ≥ 0,
+        ``min(Z, −MIN_DEPTH)`` below, NaN kept), the divisions, the differences and
+        the sum of squares in order (numpy's dot of 8 or fewer terms: checked equal) --
+        the same bits without the ~12 numpy calls (a camera aiming before its servo
+        reports its error every step)."""
+        M = _as_pose(cMo)
+        t0, t1, t2 = M[:3, 3].tolist()
+        acc = 0.0
+        it = iter(s_star.tolist())
+        for (X, Y, Z), xd, yd in zip((self.points @ M[:3, :3].T).tolist(), it, it,
+                                     strict=True):
+            X, Y, Z = X + t0, Y + t1, Z + t2
+            if Z >= 0.0:
+                Z = Z if Z > MIN_DEPTH else MIN_DEPTH
+            elif Z >= -MIN_DEPTH:
+                Z = -MIN_DEPTH
+            ex = X / Z - xd
+            ey = Y / Z - yd
+            acc += ex * ex
+            acc += ey * ey
+        return math.sqrt(acc)
+
     def in_front(self, cMo) -> bool:
         return bool(np.all(self.camera_points(cMo)[:, 2] > MIN_DEPTH))
 

@@ -28,6 +28,7 @@ import numpy as np
 __all__ = [
     "skew",
     "exp_so3",
+    "exp_so3_apply",
     "log_so3",
     "exp_se3",
     "exp_se3_first_order",
@@ -80,6 +81,26 @@ def exp_so3(w: np.ndarray) -> np.ndarray:
     a, b, _ = _rot_coeffs(theta)
     W = skew(w)
     return np.eye(3) + a * W + b * (W @ W)
+
+
+def exp_so3_apply(w0: float, w1: float, w2: float, v: np.ndarray) -> list[float]:
+    """``(exp_so3(np.array([w0, w1, w2])) @ v).tolist()``: the same operations --
+    ``θ = √(w·w)`` (numpy's 3-term dot is the sum of the products in order), the
+    coefficients, ``[w]×`` and its square as numpy's product, ``(I + a [w]×) + b [w]×²``
+    entry by entry as numpy's elementwise sum, the product with ``v`` numpy's -- so the
+    same bits (tests/test_servo_se3_float.py), in 4 numpy calls instead of 17 (a level
+    camera's pan turns by it every step)."""
+    theta = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    a, b, _ = _rot_coeffs(theta)
+    W = np.array(((0.0, -w2, w1), (w2, 0.0, -w0), (-w1, w0, 0.0)))
+    (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = (W @ W).tolist()
+    R = np.array((((1.0 + a * 0.0) + b * p00, (0.0 + a * -w2) + b * p01,
+                   (0.0 + a * w1) + b * p02),
+                  ((0.0 + a * w2) + b * p10, (1.0 + a * 0.0) + b * p11,
+                   (0.0 + a * -w0) + b * p12),
+                  ((0.0 + a * -w1) + b * p20, (0.0 + a * w0) + b * p21,
+                   (1.0 + a * 0.0) + b * p22)))
+    return (R @ v).tolist()
 
 
 def log_so3(R: np.ndarray) -> np.ndarray:

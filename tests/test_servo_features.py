@@ -437,3 +437,19 @@ def test_sphere_matches_visp_projection():
         np.testing.assert_allclose(
             Sphere(C, 0.3).value(np.eye(4)), _visp_sphere_projection(*C, 0.3), atol=1e-15
         )
+
+
+def test_points_error_norm_is_the_numpy_forms_bit_for_bit():
+    from servo.se3 import exp_se3
+
+    rng = np.random.default_rng(17)
+    for k in range(3000):
+        P = Points(rng.normal(size=(4, 3)) * 0.5)
+        cMo = exp_se3(rng.normal(size=6), 1.0)
+        if k % 3 == 0:  # points in front; else some behind or near the image plane
+            cMo[2, 3] += 3.0
+        if k % 100 == 0:
+            cMo[2, 3] = -(cMo[2, :3] @ P.points[0])  # a point on the image plane: Z = 0
+        s_star = rng.normal(size=8) * 0.3
+        e = P.value(cMo) - s_star
+        assert P.error_norm(cMo, s_star) == float(np.sqrt(e @ e))

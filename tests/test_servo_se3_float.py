@@ -166,3 +166,16 @@ def test_look_pose_is_to_pose_of_look_rot_bit_for_bit():
             assert out.tobytes() == V.to_pose(R, eye).tobytes()
             wMc, ok = look_at_pose(eye, target)
             assert ok and out.tobytes() == wMc.tobytes()
+
+
+def test_exp_so3_apply_is_exp_so3_times_the_vector_bit_for_bit():
+    from servo.se3 import exp_so3_apply
+
+    rng = np.random.default_rng(RNG_SEED + 8)
+    for k in range(3000):
+        w = (rng.normal(size=3) * (1e-6, 1e-3, 0.05, 1.0, 3.0)[k % 5]).tolist()
+        if k % 300 == 0:
+            w = [0.0, -0.0, 0.0]
+        v = rng.normal(size=(4, 4))[:3, 2]  # a pose's column: a strided view
+        want = (exp_so3(np.array(w)) @ v).tolist()
+        assert np.array(exp_so3_apply(*w, v)).tobytes() == np.array(want).tobytes()

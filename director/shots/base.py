@@ -28,16 +28,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from director.world import Camera, World
-from servo.features import object_twist_in_camera
+from servo.features import Point, Points, object_twist_in_camera
 from servo.law import Servo, TaskStatus, VisualTask
-from servo.se3 import exp_se3, exp_so3, inv, look_at_pose
-from servo.se3_float import level_pose, look_rot, to_pose
+from servo.se3 import exp_se3, exp_so3_apply, inv, look_at_pose
+from servo.se3_float import level_pose, look_pose
 
 RUNNING, DONE, IMPOSSIBLE = "running", "done", "impossible"
 #: a settled servo on a still target stands below these speeds (m/s, rad/s;
 #: :class:`FeatureServo`)
 HOLD_V, HOLD_W = 1e-3, 1e-3
 UP = np.array([0.0, 0.0, 1.0])
+_POINTS = (Points, Point)  # features with Points.error_norm
 
 
 def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,
@@ -45,7 +46,8 @@ def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,
     """Turn a level camera toward ``target`` (pan and tilt only, no translation):
     angular speed ``gain * angle`` capped at ``w_max``.  Returns (pose, remaining angle).
 
-    The rotation is Rodrigues' (:func:`servo.se3.exp_so3`) about ``z x d`` and the new
+    The rotation is Rodrigues' (:func:`servo.se3.exp_so3`, applied to z by
+    :func:`servo.se3.exp_so3_apply`) about ``z x d`` and the new
     pose :func:`servo.se3.look_at_pose`'s at the eye.  The 3-vector work is written in
     floats (:mod:`servo.se3_float`: the differences, dot products, norms -- sums of
     squares in order --, cross products and divisions numpy does, so numpy's bits
@@ -70,15 +72,14 @@ def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,
         a0, a1, a2 = wMc[0, 1], wMc[1, 1], wMc[2, 1]
         na = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     a0, a1, a2 = a0 / na, a1 / na, a2 / na
-    z_new = (exp_so3(np.array([step * a0, step * a1, step * a2]))
-             @ wMc[:3, 2]).tolist()
+    # exp_so3(step a) @ z (servo.se3.exp_so3_apply: the same bits, fewer numpy calls)
+    z_new = exp_so3_apply(step * a0, step * a1, step * a2, wMc[:3, 2])
     eye = (e0, e1, e2)
-    R = look_rot(eye, (e0 + z_new[0], e1 + z_new[1], e2 + z_new[2]))
-    if R is None:  # a degenerate view: look_at_pose's own rule (the previous right axis)
+    pose = look_pose(eye, (e0 + z_new[0], e1 + z_new[1], e2 + z_new[2]))
+    if pose is None:  # a degenerate view: look_at_pose's own rule (the previous right axis)
         pose, _ = look_at_pose(wMc[:3, 3], wMc[:3, 3] + np.array(z_new),
                                previous_right=wMc[:3, 0])
-        return pose, angle - step
-    return to_pose(R, eye), angle - step
+    return pose, angle - step
 
 
 
@@ -243,8 +244,12 @@ class FeatureServo(CameraTask):
             pose = self._aim(cam, t, dt)
             if pose is not None:  # panning toward the target: the error is only read
                 self.twist = np.zeros(6)
-                e = self.servo.task.error(feature.value(inv(cam.pose)))
-                self.report.error = float(np.sqrt(e @ e))
+                task = self.servo.task
+                if type(feature) in _POINTS:  # ‖s - s*‖ in floats (the same bits)
+                    self.report.error = feature.error_norm(inv(cam.pose), task.s_star)
+                else:
+                    e = task.error(feature.value(inv(cam.pose)))
+                    self.report.error = float(np.sqrt(e @ e))
                 return pose
         cMw = inv(cam.pose)
         v = None
