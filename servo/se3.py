@@ -231,15 +231,17 @@ def from_translation_thetau(t, tu) -> np.ndarray:
 
 def inv(M: np.ndarray) -> np.ndarray:
     """Inverse of a homogeneous matrix: ``[[Rᵀ, −Rᵀ t], [0, 1]]``.  In floats (one
-    ``tolist`` and one array: a third of the numpy form's time); ``−Rᵀ t`` as
+    ``tolist`` and one flat array, shaped: a third of the numpy form's time); ``−Rᵀ t`` as
     ``−(t R)``'s sums of products in order, the numpy form's bits (tested on random
     poses, tests/test_servo_se3_float.py)."""
     (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2), _ = \
         np.asarray(M, dtype=float).tolist()
-    return np.array(((r00, r10, r20, -(t0 * r00 + t1 * r10 + t2 * r20)),
-                     (r01, r11, r21, -(t0 * r01 + t1 * r11 + t2 * r21)),
-                     (r02, r12, r22, -(t0 * r02 + t1 * r12 + t2 * r22)),
-                     (0.0, 0.0, 0.0, 1.0)))
+    out = np.array((r00, r10, r20, -(t0 * r00 + t1 * r10 + t2 * r20),
+                    r01, r11, r21, -(t0 * r01 + t1 * r11 + t2 * r21),
+                    r02, r12, r22, -(t0 * r02 + t1 * r12 + t2 * r22),
+                    0.0, 0.0, 0.0, 1.0))
+    out.shape = (4, 4)  # (a flat tuple made into an array, then shaped: cheaper than rows)
+    return out
 
 
 def adjoint(aMb: np.ndarray) -> np.ndarray:

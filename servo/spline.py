@@ -41,7 +41,7 @@ from __future__ import annotations
 import math
 from bisect import bisect_right
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -330,18 +330,21 @@ class EaseInOut:
 
     ease_in: float = 0.3
     ease_out: float = 0.3
+    #: the cruise speed, set once by ``__post_init__`` (not compared, hashed or shown)
+    _v: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         a, b = self.ease_in, self.ease_out
         if not (0 <= a <= 1 and 0 <= b <= 1 and a + b <= 1):
             raise ValueError("ease_in and ease_out must be in [0, 1] with ease_in + ease_out ≤ 1")
+        object.__setattr__(self, "_v", 1.0 / (1.0 - 0.5 * (a + b)))
 
     @property
     def _vmax(self) -> float:
-        return 1.0 / (1.0 - 0.5 * (self.ease_in + self.ease_out))
+        return self._v
 
     def __call__(self, tau: float) -> float:
-        a, b, v = self.ease_in, self.ease_out, self._vmax
+        a, b, v = self.ease_in, self.ease_out, self._v
         tau = _clip01(float(tau))
         if tau < a:
             return 0.5 * v * tau * tau / a
@@ -427,8 +430,17 @@ class SplineTravel:
         return np.array(self.position_f(t))
 
     def position_f(self, t: float) -> list[float]:
-        """:meth:`position` as floats (the same bits: :meth:`TCBSpline.point`)."""
-        return self.spline.point(self._s_of_u(self.timing(self.progress(t))))
+        """:meth:`position` as floats (the same bits: :meth:`TCBSpline.point`).
+        :meth:`progress`, :meth:`_s_of_u` and :meth:`TCBSpline.parameter_at_length`'s
+        float path written in (a camera on rails asks every step)."""
+        u = self.timing(_clip01(float(self._tau0 + (t - self._t0) * self._rate)))
+        sp = self.spline
+        if not self.by_arclength:
+            return sp.point(u)
+        x = u * sp._length
+        if type(x) is float and sp._arc_f is not None:
+            return sp.point(sp._parameter_at_length_f(x))
+        return sp.point(float(sp.parameter_at_length(x)))
 
     def velocity(self, t: float) -> np.ndarray:
         """d position / dt at time t (m/s); zero before the start and after the end."""

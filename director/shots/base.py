@@ -238,7 +238,7 @@ class FeatureServo(CameraTask):
                               image=(ty * ratio, ty))
             self.servo = Servo(task, self.secondary, alpha=1.0, v_max=self.v_max,
                                w_max=self.w_max)
-        elif np.shape(desired) != (4, 4):
+        elif (desired.shape if type(desired) is np.ndarray else np.shape(desired)) != (4, 4):
             self.servo.task.set_desired(desired)
         if self.aiming:
             pose = self._aim(cam, t, dt)
