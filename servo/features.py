@@ -551,14 +551,24 @@ class Points(Feature):
             hi = l55
         return x0, x1, x2, x3, x4, x5, lo, hi, e2, inside
 
-    def normal_equations_mean(self, rows, s_star, L_star_rows, bounds=(math.inf, math.inf)):
+    def normal_equations_mean(self, rows, s_star, L_star_rows, bounds=(math.inf, math.inf),
+                              values: list | None = None, point_rows: bool = False):
         """:meth:`normal_equations` for the mean interaction matrix ``W = ½(L + L*)``
         (ViSP's ``vpServo::MEAN``): ``L_star_rows`` is L* as nested lists (2 rows per
         point).  The rows of L are eq 2.6 at the current pose, W's rows ``½(l + l*)`` as
         the general path forms them; ``G = WᵀW`` (21 upper entries, row-major),
         ``b = Wᵀe``, ``e2 = ‖e‖²`` and ``inside`` summed row by row (W has no closed-form
         Gram matrix: L* is any matrix).  None when a point is on or behind the image
-        plane."""
+        plane.
+
+        ``values``: a list the image points ``(x1, y1, …)`` are appended to (the floats of
+        :meth:`project_rows`).  ``point_rows``: L* is finite and has the zeros of eq
+        2.6's point rows (``l*_x[1] = l*_y[0] = 0``, :func:`point_rows_of`); W's x row
+        then has ``u1 = ½·0`` and its y row ``u0 = ½·0``, and the sums leave out their
+        products -- each a signed zero (the other factor is finite wherever the sums are
+        read: a non-finite x or y makes ``e2`` non-finite and the law falls back), added
+        to a sum that starts at +0.0 and so is never −0.0: the same floats, a quarter of
+        the products fewer."""
         (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2) = rows[0], rows[1], rows[2]
         xm, ym = bounds
         nxm, nym = -xm, -ym
@@ -585,6 +595,56 @@ class Points(Feature):
             xy = x * y
             # the two rows of W = ½(L + L*), L's rows by eq 2.6, one after the other
             # (written out: no tuple of the row built and unpacked per row)
+            if values is not None:
+                values += (x, y)
+            if point_rows:
+                # L*'s point rows: u1 of the x row and u0 of the y row are zeros, so their
+                # products (zeros, added to sums that are never -0.0) are left out
+                u0, u2 = 0.5 * (a0 - iz), 0.5 * (a2 + x * iz)
+                u3, u4, u5 = 0.5 * (a3 + xy), 0.5 * (a4 - (1.0 + x * x)), 0.5 * (a5 + y)
+                g00 += u0 * u0
+                g02 += u0 * u2
+                g03 += u0 * u3
+                g04 += u0 * u4
+                g05 += u0 * u5
+                g22 += u2 * u2
+                g23 += u2 * u3
+                g24 += u2 * u4
+                g25 += u2 * u5
+                g33 += u3 * u3
+                g34 += u3 * u4
+                g35 += u3 * u5
+                g44 += u4 * u4
+                g45 += u4 * u5
+                g55 += u5 * u5
+                b0 += u0 * ex
+                b2 += u2 * ex
+                b3 += u3 * ex
+                b4 += u4 * ex
+                b5 += u5 * ex
+                u1, u2 = 0.5 * (c1 - iz), 0.5 * (c2 + y * iz)
+                u3, u4, u5 = 0.5 * (c3 + (1.0 + y * y)), 0.5 * (c4 - xy), 0.5 * (c5 - x)
+                g11 += u1 * u1
+                g12 += u1 * u2
+                g13 += u1 * u3
+                g14 += u1 * u4
+                g15 += u1 * u5
+                g22 += u2 * u2
+                g23 += u2 * u3
+                g24 += u2 * u4
+                g25 += u2 * u5
+                g33 += u3 * u3
+                g34 += u3 * u4
+                g35 += u3 * u5
+                g44 += u4 * u4
+                g45 += u4 * u5
+                g55 += u5 * u5
+                b1 += u1 * ey
+                b2 += u2 * ey
+                b3 += u3 * ey
+                b4 += u4 * ey
+                b5 += u5 * ey
+                continue
             u0, u1, u2 = 0.5 * (a0 - iz), 0.5 * a1, 0.5 * (a2 + x * iz)
             u3, u4, u5 = 0.5 * (a3 + xy), 0.5 * (a4 - (1.0 + x * x)), 0.5 * (a5 + y)
             g00 += u0 * u0
@@ -648,6 +708,15 @@ class Points(Feature):
             g22, g23, g24, g25, g33, g34, g35, g44, g45, g55,
         )  # fmt: skip
         return g, (b0, b1, b2, b3, b4, b5), e2, inside
+
+    @staticmethod
+    def point_rows_of(L_star_rows) -> bool:
+        """Is L* (nested lists, 2 rows per point) finite with eq 2.6's zeros of a
+        point's rows (``l*_x[1] == 0``, ``l*_y[0] == 0``)?  (:meth:`normal_equations_mean`'s
+        ``point_rows``.)"""
+        return all(math.isfinite(v) for row in L_star_rows for v in row) and all(
+            L_star_rows[k][1] == 0.0 and L_star_rows[k + 1][0] == 0.0
+            for k in range(0, len(L_star_rows) - 1, 2)) and len(L_star_rows) % 2 == 0
 
     def project_rows(self, rows) -> list[float]:
         """The image points ``(x1, y1, …)`` at the pose ``rows`` (cMo as nested lists),

@@ -173,7 +173,7 @@ class VisualTask:
         self._xy_max = tuple(self._bounds.tolist())
         self.rcond = float(rcond)
         self.L_star: np.ndarray | None = None
-        self._L_star_list: tuple | None = None  # (L_star, L_star.tolist()): _L_star_rows
+        self._L_star_list: tuple | None = None  # (L_star, rows, point_rows): _L_star_cache
         self.expected_rank: int | None = None
         self.set_desired(desired, desired_interaction)
 
@@ -214,13 +214,14 @@ class VisualTask:
         if self.mode == "desired":
             self._Wpinv_const = pinv_small(self.L_star, self.rcond)
 
-    def _L_star_rows(self) -> list:
-        """L* as nested lists (the fused mean-mode step reads it every tick), kept for
-        the current ``L_star`` array."""
+    def _L_star_cache(self) -> tuple:
+        """``(L*, L* as nested lists, point_rows)`` for the current ``L_star`` array
+        (``point_rows``: :meth:`Points.point_rows_of` of it, for the fused mean step)."""
         hit = self._L_star_list
         if hit is None or hit[0] is not self.L_star:
-            hit = self._L_star_list = (self.L_star, self.L_star.tolist())
-        return hit[1]
+            rows = self.L_star.tolist()
+            hit = self._L_star_list = (self.L_star, rows, Points.point_rows_of(rows))
+        return hit
 
     def error(self, s) -> np.ndarray:
         """e1 = s − s* (angles wrapped)."""
@@ -369,8 +370,10 @@ class Servo:
             if mode == "current":
                 sol = feats.least_squares(rows, task.s_star.tolist(), task._xy_max)
             elif mode == "mean":  # W = ½(L + L*): its normal equations summed row by row
+                _, L_rows, point_rows = task._L_star_cache()
+                values = []  # the image points, as the sums compute them (the result's s)
                 ne = feats.normal_equations_mean(
-                    rows, task.s_star.tolist(), task._L_star_rows(), task._xy_max
+                    rows, task.s_star.tolist(), L_rows, task._xy_max, values, point_rows
                 )
                 if ne is not None:
                     x = cholesky_solve6(ne[0], ne[1])
@@ -410,6 +413,8 @@ class Servo:
                     r.twist = _array(v)
                     r.twist_list = v  # (the same floats: a caller moving by them)
                     r._source = (feats, rows, task.s_star)  # s and e1 built only if asked for
+                    if mode == "mean":
+                        r._values = values  # (project_rows' floats: not computed again)
                     r.status = status
                     r.reason = reason
                     r.gain = lam
@@ -489,6 +494,7 @@ class _FusedResult(ServoResult):
 
     _error = None  # class defaults: set on the instance only when computed or assigned
     _value: np.ndarray | None = None
+    _values: list | None = None  # s as the mean step's sums computed it, when they did
     _source: tuple  # (Points, cMo rows, s*): s and e1 are recomputed on demand
     _e2: float  # ‖e1‖²
     twist_list: list  # the twist's 6 floats
@@ -504,16 +510,21 @@ class _FusedResult(ServoResult):
 
     def value_list(self) -> list[float]:
         """s as a list of floats (``value.tolist()``: the same floats, without making
-        the array when it was not asked for)."""
+        the array when it was not asked for; a new list)."""
         if self._value is not None:
             return self._value.tolist()
+        if self._values is not None:
+            return list(self._values)
         feats, rows, _ = self._source
         return feats.project_rows(rows)
 
     def _get_value(self) -> np.ndarray:
         if self._value is None:
-            feats, rows, _ = self._source
-            self._value = np.array(feats.project_rows(rows))
+            if self._values is not None:
+                self._value = np.array(self._values)
+            else:
+                feats, rows, _ = self._source
+                self._value = np.array(feats.project_rows(rows))
         return self._value
 
     def _set_value(self, value) -> None:

@@ -453,3 +453,38 @@ def test_points_error_norm_is_the_numpy_forms_bit_for_bit():
         s_star = rng.normal(size=8) * 0.3
         e = P.value(cMo) - s_star
         assert P.error_norm(cMo, s_star) == float(np.sqrt(e @ e))
+
+
+def test_mean_normal_equations_of_point_rows_are_the_full_sums_bit_for_bit():
+    """normal_equations_mean(point_rows=True) leaves out the products of L*'s zeros: the
+    same floats wherever e2 is finite (else the law falls back and reads none of them);
+    ``values`` are project_rows' floats."""
+    import pickle
+
+    from servo.se3 import exp_se3, inv, look_at_pose
+
+    rng = np.random.default_rng(23)
+    for k in range(2000):
+        P = Points(rng.normal(size=(4, 3)) * 0.3)
+        wMc, _ = look_at_pose(rng.normal(size=3) * 0.5 + [0, 0, -2.5], rng.normal(size=3) * 0.05)
+        cMo = inv(wMc) if k % 10 else exp_se3(rng.normal(size=6), 1.0)
+        if k % 97 == 0:
+            cMo = cMo.copy()
+            cMo[0, 3] = 1e200  # a non-finite e2
+        wMd, _ = look_at_pose(rng.normal(size=3) * 0.3 + [0, 0, -2.0], [0, 0, 0])
+        s_star, L_star = P.value_and_interaction(inv(wMd))
+        L_rows = L_star.tolist()
+        assert Points.point_rows_of(L_rows)
+        args = (cMo.tolist(), s_star.tolist(), L_rows, (0.8, 0.6))
+        full = P.normal_equations_mean(*args)
+        values: list = []
+        short = P.normal_equations_mean(*args, values=values, point_rows=True)
+        if full is None:
+            assert short is None
+        elif not np.isfinite(full[2]):
+            assert not np.isfinite(short[2])
+        else:
+            assert pickle.dumps(full) == pickle.dumps(short)
+            assert pickle.dumps(values) == pickle.dumps(P.project_rows(args[0]))
+    L = np.ones((8, 6))
+    assert not Points.point_rows_of(L.tolist())  # a given L* without the zeros: all sums
