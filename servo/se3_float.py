@@ -220,10 +220,12 @@ def look_pose(eye, target) -> np.ndarray | None:
     if m < 1e-9:
         return None
     x0, x1, x2 = x0 / m, x1 / m, x2 / m
-    return np.array(((x0, z1 * x2 - z2 * x1, z0, e0),
-                     (x1, z2 * x0 - z0 * x2, z1, e1),
-                     (x2, z0 * x1 - z1 * x0, z2, e2),
-                     (0.0, 0.0, 0.0, 1.0)))
+    pose = np.array((x0, z1 * x2 - z2 * x1, z0, e0,
+                     x1, z2 * x0 - z0 * x2, z1, e1,
+                     x2, z0 * x1 - z1 * x0, z2, e2,
+                     0.0, 0.0, 0.0, 1.0))
+    pose.shape = (4, 4)  # (a flat array shaped: cheaper than one made of rows)
+    return pose
 
 __all__ = ["pose_parts", "to_pose", "sub", "add", "scale", "dot", "norm", "cross", "mul",
            "tmul", "matmul", "tmatmul", "columns", "log_rot", "exp_twist", "level_rot",

@@ -431,9 +431,22 @@ class SplineTravel:
 
     def position_f(self, t: float) -> list[float]:
         """:meth:`position` as floats (the same bits: :meth:`TCBSpline.point`).
-        :meth:`progress`, :meth:`_s_of_u` and :meth:`TCBSpline.parameter_at_length`'s
-        float path written in (a camera on rails asks every step)."""
-        u = self.timing(_clip01(float(self._tau0 + (t - self._t0) * self._rate)))
+        :meth:`progress`, :meth:`EaseInOut.__call__`, :meth:`_s_of_u` and
+        :meth:`TCBSpline.parameter_at_length`'s float path written in (a camera on rails
+        asks every step)."""
+        tau = _clip01(float(self._tau0 + (t - self._t0) * self._rate))
+        tm = self.timing
+        if type(tm) is EaseInOut:  # EaseInOut.__call__ written in (tau is clipped)
+            a, v = tm.ease_in, tm._v
+            if tau < a:
+                u = 0.5 * v * tau * tau / a
+            elif tau <= 1.0 - tm.ease_out:
+                u = v * (tau - 0.5 * a)
+            else:
+                r = 1.0 - tau
+                u = 1.0 - 0.5 * v * r * r / tm.ease_out
+        else:
+            u = tm(tau)
         sp = self.spline
         if not self.by_arclength:
             return sp.point(u)

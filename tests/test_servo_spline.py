@@ -159,3 +159,12 @@ def test_one_parameter_float_path_has_numpys_bits():
     travel = SplineTravel(TCBSpline(KEYS), 2.0, EaseInOut(), start_time=1.0)
     for t in np.arange(0.0, 3.2, 0.04).tolist():
         assert travel.position(t).tolist() == travel.position_f(t)
+
+
+@pytest.mark.parametrize("timing", [EaseInOut(0.25, 0.3), EaseInOut(0.0, 0.0), Linear()])
+@pytest.mark.parametrize("by_arclength", [True, False])
+def test_position_f_is_the_chain_of_its_steps_bit_for_bit(timing, by_arclength):
+    tr = SplineTravel(TCBSpline(KEYS), 7.0, timing, start_time=0.5, by_arclength=by_arclength)
+    for t in np.linspace(-1.0, 9.0, 801).tolist():
+        chain = tr.spline.point(tr._s_of_u(tr.timing(tr.progress(t))))
+        assert np.array(tr.position_f(t)).tobytes() == np.array(chain).tobytes()

@@ -135,8 +135,10 @@ def _pixels_f(cam: Camera, s: list) -> list:
     """:func:`_pixels` of a flat list of floats (the same floats, no array made)."""
     f = cam.focal_px
     cx, cy = cam.width / 2, cam.height / 2
-    it = iter(s)
-    return [[cx + f * x, cy + f * y] for x, y in zip(it, it)]
+    out = []  # (a loop, not a comprehension: no function made and called for it)
+    for i in range(0, len(s) - 1, 2):
+        out.append([cx + f * s[i], cy + f * s[i + 1]])
+    return out
 
 
 def _same_kinds(a, b) -> bool:

@@ -662,8 +662,11 @@ def ticks_to_occlusion_few(camera, camera_velocity, target, target_velocity, dt:
         if not ((y if y < x else x) - r <= hi2 and (y if y > x else x) + r >= lo2):
             continue
         near.append(s)
-    bx = [b for b in boxes if b[3] >= lo0 and b[0] <= hi0 and b[4] >= lo1
-          and b[1] <= hi1 and b[5] >= lo2 and b[2] <= hi2]
+    bx = []  # (a loop, not a comprehension: no function made and called for it)
+    for b in boxes:
+        if (b[3] >= lo0 and b[0] <= hi0 and b[4] >= lo1 and b[1] <= hi1 and b[5] >= lo2
+                and b[2] <= hi2):
+            bx.append(b)
     if not near and not bx:
         return None
     for k in range(max(1, int(step)), int(horizon) + 1, max(1, int(step))):
