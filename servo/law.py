@@ -323,13 +323,15 @@ class Servo:
 
     def compute(
         self,
-        cMo: np.ndarray,
+        cMo: np.ndarray | list,
         t: float = 0.0,
         cMw: np.ndarray | None = None,
         v_obj: np.ndarray | None = None,
         dsdt: np.ndarray | None = None,
     ) -> ServoResult:
-        """Twist for the camera at pose ``cMo`` (object/target in camera frame).
+        """Twist for the camera at pose ``cMo`` (object/target in camera frame): a 4×4
+        array, or its rows as lists of floats (``cMo.tolist()``, e.g.
+        :func:`servo.se3.inv_rows`: the same result, no array made for the fused step).
 
         ``cMw`` (world in camera frame) is passed to the secondary tasks (default
         ``cMo``); ``v_obj`` is the target's twist in the camera frame (tracking,
@@ -357,14 +359,14 @@ class Servo:
         if (
             dsdt is None
             and v_obj is None
-            and type(cMo) is _ndarray
             and type(feats) in _FUSED
             and not self.secondary
-            and cMo.shape == _SHAPE44
+            and ((type(cMo) is _ndarray and cMo.shape == _SHAPE44)
+                 or (type(cMo) is list and len(cMo) == 4))
         ):
             if TYPE_CHECKING:  # type(feats) in _FUSED: Points or its subclass Point
                 assert isinstance(feats, Points)
-            rows = cMo.tolist()
+            rows = cMo.tolist() if type(cMo) is _ndarray else cMo
             mode = task.mode
             sol = None
             if mode == "current":

@@ -29,6 +29,7 @@ __all__ = [
     "skew",
     "exp_so3",
     "exp_so3_apply",
+    "inv_rows",
     "log_so3",
     "exp_se3",
     "exp_se3_first_order",
@@ -242,6 +243,18 @@ def inv(M: np.ndarray) -> np.ndarray:
                     0.0, 0.0, 0.0, 1.0))
     out.shape = (4, 4)  # (a flat tuple made into an array, then shaped: cheaper than rows)
     return out
+
+
+def inv_rows(M: np.ndarray) -> list[list[float]]:
+    """``inv(M).tolist()`` without the array: the same floats (:func:`inv`'s sums in
+    order), as nested lists (a camera's servo step reads its pose's inverse as floats:
+    :meth:`servo.law.Servo.compute` takes them)."""
+    (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2), _ = \
+        np.asarray(M, dtype=float).tolist()
+    return [[r00, r10, r20, -(t0 * r00 + t1 * r10 + t2 * r20)],
+            [r01, r11, r21, -(t0 * r01 + t1 * r11 + t2 * r21)],
+            [r02, r12, r22, -(t0 * r02 + t1 * r12 + t2 * r22)],
+            [0.0, 0.0, 0.0, 1.0]]
 
 
 def adjoint(aMb: np.ndarray) -> np.ndarray:

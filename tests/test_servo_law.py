@@ -310,3 +310,29 @@ def test_sphere_pursuit_keeps_distance_and_size_when_compensated():
     assert none["max_distance_deviation_m"] > 0.1  # the lag also lets the distance drift
     assert full["impossible_ticks"] == none["impossible_ticks"] == 0
 
+
+
+
+@pytest.mark.parametrize("mode", ["current", "mean", "desired"])
+def test_compute_on_the_poses_rows_is_compute_on_its_array(mode):
+    """Servo.compute(cMo.tolist()) gives compute(cMo)'s result bit for bit (the fused
+    step on the rows, the general path on their array), points behind the camera too."""
+    from servo.se3 import inv_rows
+
+    rng = np.random.default_rng(31)
+    pts = Points([[-0.2, -0.15, 0.0], [0.2, -0.15, 0.05], [0.2, 0.15, 0.0], [-0.2, 0.15, 0.0]])
+    cdMo = look_at((0.1, -0.2, -2.0), (0.0, 0.0, 0.0))
+    for k in range(300):
+        cMo = look_at(rng.normal(size=3) * 0.4 + (0.0, 0.0, -2.5), rng.normal(size=3) * 0.05)
+        if k % 25 == 0:
+            cMo = look_at((0.0, 0.0, -2.5), (0.0, 0.0, -5.0))  # the points behind the camera
+        wMc = inv(cMo)
+        cMo = inv(wMc)  # (the camera's pose and the inverse the step reads)
+        servo = Servo(VisualTask(pts, cdMo, interaction=mode, gain=1.5), v_max=1.0, w_max=0.8)
+        rows = servo.compute(inv_rows(wMc), 0.0)
+        full = servo.compute(cMo, 0.0)
+        assert type(rows) is type(full)
+        assert rows.twist.tobytes() == full.twist.tobytes()
+        assert rows.status is full.status and rows.reason == full.reason
+        assert rows.value.tobytes() == full.value.tobytes()
+        assert rows.error.tobytes() == full.error.tobytes()

@@ -30,7 +30,7 @@ import numpy as np
 from director.world import Camera, World
 from servo.features import Point, Points, object_twist_in_camera
 from servo.law import Servo, TaskStatus, VisualTask
-from servo.se3 import exp_se3, exp_so3_apply, inv, look_at_pose
+from servo.se3 import exp_se3, exp_so3_apply, inv, inv_rows, look_at_pose
 from servo.se3_float import level_pose, look_pose
 
 RUNNING, DONE, IMPOSSIBLE = "running", "done", "impossible"
@@ -253,12 +253,17 @@ class FeatureServo(CameraTask):
                     e = task.error(feature.value(inv(cam.pose)))
                     self.report.error = float(np.sqrt(e @ e))
                 return pose
-        cMw = inv(cam.pose)
-        v = None
-        if v_obj is not None:
-            v = object_twist_in_camera(cMw, v_obj)
-        dsdt = self.dsdt_fn(cMw, t) if self.dsdt_fn is not None else None
-        res = self.servo.compute(cMw, t, cMw=cMw, v_obj=v, dsdt=dsdt)
+        v = dsdt = None
+        if v_obj is None and self.dsdt_fn is None:
+            # no tracking term: the law reads the pose's inverse as floats (inv_rows:
+            # inv's floats; no array made unless the law's general path needs one)
+            res = self.servo.compute(inv_rows(cam.pose), t)
+        else:
+            cMw = inv(cam.pose)
+            if v_obj is not None:
+                v = object_twist_in_camera(cMw, v_obj)
+            dsdt = self.dsdt_fn(cMw, t) if self.dsdt_fn is not None else None
+            res = self.servo.compute(cMw, t, cMw=cMw, v_obj=v, dsdt=dsdt)
         self.report.error = res.error_norm
         # the fused step's s and twist as floats (the same floats as its arrays')
         value_list = getattr(res, "value_list", None)
