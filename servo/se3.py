@@ -28,6 +28,8 @@ import numpy as np
 __all__ = [
     "skew",
     "exp_so3",
+    "exp_so3_apply",
+    "inv_rows",
     "log_so3",
     "exp_se3",
     "exp_se3_first_order",
@@ -80,6 +82,26 @@ def exp_so3(w: np.ndarray) -> np.ndarray:
     a, b, _ = _rot_coeffs(theta)
     W = skew(w)
     return np.eye(3) + a * W + b * (W @ W)
+
+
+def exp_so3_apply(w0: float, w1: float, w2: float, v: np.ndarray) -> list[float]:
+    """``(exp_so3(np.array([w0, w1, w2])) @ v).tolist()``: the same operations --
+    ``θ = √(w·w)`` (numpy's 3-term dot is the sum of the products in order), the
+    coefficients, ``[w]×`` and its square as numpy's product, ``(I + a [w]×) + b [w]×²``
+    entry by entry as numpy's elementwise sum, the product with ``v`` numpy's -- so the
+    same bits (tests/test_servo_se3_float.py), in 4 numpy calls instead of 17 (a level
+    camera's pan turns by it every step)."""
+    theta = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    a, b, _ = _rot_coeffs(theta)
+    W = np.array(((0.0, -w2, w1), (w2, 0.0, -w0), (-w1, w0, 0.0)))
+    (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = (W @ W).tolist()
+    R = np.array((((1.0 + a * 0.0) + b * p00, (0.0 + a * -w2) + b * p01,
+                   (0.0 + a * w1) + b * p02),
+                  ((0.0 + a * w2) + b * p10, (1.0 + a * 0.0) + b * p11,
+                   (0.0 + a * -w0) + b * p12),
+                  ((0.0 + a * -w1) + b * p20, (0.0 + a * w0) + b * p21,
+                   (1.0 + a * 0.0) + b * p22)))
+    return (R @ v).tolist()
 
 
 def log_so3(R: np.ndarray) -> np.ndarray:
@@ -210,15 +232,29 @@ def from_translation_thetau(t, tu) -> np.ndarray:
 
 def inv(M: np.ndarray) -> np.ndarray:
     """Inverse of a homogeneous matrix: ``[[Rᵀ, −Rᵀ t], [0, 1]]``.  In floats (one
-    ``tolist`` and one array: a third of the numpy form's time); ``−Rᵀ t`` as
+    ``tolist`` and one flat array, shaped: a third of the numpy form's time); ``−Rᵀ t`` as
     ``−(t R)``'s sums of products in order, the numpy form's bits (tested on random
     poses, tests/test_servo_se3_float.py)."""
     (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2), _ = \
         np.asarray(M, dtype=float).tolist()
-    return np.array(((r00, r10, r20, -(t0 * r00 + t1 * r10 + t2 * r20)),
-                     (r01, r11, r21, -(t0 * r01 + t1 * r11 + t2 * r21)),
-                     (r02, r12, r22, -(t0 * r02 + t1 * r12 + t2 * r22)),
-                     (0.0, 0.0, 0.0, 1.0)))
+    out = np.array((r00, r10, r20, -(t0 * r00 + t1 * r10 + t2 * r20),
+                    r01, r11, r21, -(t0 * r01 + t1 * r11 + t2 * r21),
+                    r02, r12, r22, -(t0 * r02 + t1 * r12 + t2 * r22),
+                    0.0, 0.0, 0.0, 1.0))
+    out.shape = (4, 4)  # (a flat tuple made into an array, then shaped: cheaper than rows)
+    return out
+
+
+def inv_rows(M: np.ndarray) -> list[list[float]]:
+    """``inv(M).tolist()`` without the array: the same floats (:func:`inv`'s sums in
+    order), as nested lists (a camera's servo step reads its pose's inverse as floats:
+    :meth:`servo.law.Servo.compute` takes them)."""
+    (r00, r01, r02, t0), (r10, r11, r12, t1), (r20, r21, r22, t2), _ = \
+        np.asarray(M, dtype=float).tolist()
+    return [[r00, r10, r20, -(t0 * r00 + t1 * r10 + t2 * r20)],
+            [r01, r11, r21, -(t0 * r01 + t1 * r11 + t2 * r21)],
+            [r02, r12, r22, -(t0 * r02 + t1 * r12 + t2 * r22)],
+            [0.0, 0.0, 0.0, 1.0]]
 
 
 def adjoint(aMb: np.ndarray) -> np.ndarray:

@@ -41,7 +41,7 @@ from __future__ import annotations
 import math
 from bisect import bisect_right
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -188,6 +188,7 @@ class TCBSpline:
         steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
         self._arc_s = s
         self._arc_len = np.concatenate([[0.0], np.cumsum(steps)])
+        self._length = float(self._arc_len[-1])  # (:attr:`length`, read every step)
         # the table as float lists for :meth:`_parameter_at_length_f` (numpy's interp
         # of one value), when its lengths strictly increase (else np.interp decides)
         self._arc_f = (self._arc_len.tolist(), s.tolist()) if bool(
@@ -210,7 +211,7 @@ class TCBSpline:
     @property
     def length(self) -> float:
         """Arc length of the curve (m), from a dense polyline (256 chords per segment)."""
-        return float(self._arc_len[-1])
+        return self._length
 
     def tangents(self) -> tuple[np.ndarray, np.ndarray]:
         """(DS, DD): incoming and outgoing tangents per key, after speed correction."""
@@ -243,9 +244,10 @@ class TCBSpline:
         seg = 0 if seg < 0 else last if seg > last else seg
         u = (s - k[seg]) / (k[seg + 1] - k[seg])
         b0, b1 = u**3, u * u
-        c0, c1, c2, c3 = self._coef_f[seg]
-        return [0.0 + b0 * c0[d] + b1 * c1[d] + u * c2[d] + 1.0 * c3[d]
-                for d in range(len(c0))]
+        (a0, a1, a2), (c0, c1, c2), (d0, d1, d2), (f0, f1, f2) = self._coef_f[seg]
+        return [0.0 + b0 * a0 + b1 * c0 + u * d0 + 1.0 * f0,
+                0.0 + b0 * a1 + b1 * c1 + u * d1 + 1.0 * f1,
+                0.0 + b0 * a2 + b1 * c2 + u * d2 + 1.0 * f2]
 
     def evaluate(self, s) -> np.ndarray:
         """Point(s) at global parameter s ∈ [0, 1] (clamped); eq C.1 on the right segment."""
@@ -328,18 +330,21 @@ class EaseInOut:
 
     ease_in: float = 0.3
     ease_out: float = 0.3
+    #: the cruise speed, set once by ``__post_init__`` (not compared, hashed or shown)
+    _v: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         a, b = self.ease_in, self.ease_out
         if not (0 <= a <= 1 and 0 <= b <= 1 and a + b <= 1):
             raise ValueError("ease_in and ease_out must be in [0, 1] with ease_in + ease_out ≤ 1")
+        object.__setattr__(self, "_v", 1.0 / (1.0 - 0.5 * (a + b)))
 
     @property
     def _vmax(self) -> float:
-        return 1.0 / (1.0 - 0.5 * (self.ease_in + self.ease_out))
+        return self._v
 
     def __call__(self, tau: float) -> float:
-        a, b, v = self.ease_in, self.ease_out, self._vmax
+        a, b, v = self.ease_in, self.ease_out, self._v
         tau = _clip01(float(tau))
         if tau < a:
             return 0.5 * v * tau * tau / a
@@ -425,8 +430,30 @@ class SplineTravel:
         return np.array(self.position_f(t))
 
     def position_f(self, t: float) -> list[float]:
-        """:meth:`position` as floats (the same bits: :meth:`TCBSpline.point`)."""
-        return self.spline.point(self._s_of_u(self.timing(self.progress(t))))
+        """:meth:`position` as floats (the same bits: :meth:`TCBSpline.point`).
+        :meth:`progress`, :meth:`EaseInOut.__call__`, :meth:`_s_of_u` and
+        :meth:`TCBSpline.parameter_at_length`'s float path written in (a camera on rails
+        asks every step)."""
+        tau = _clip01(float(self._tau0 + (t - self._t0) * self._rate))
+        tm = self.timing
+        if type(tm) is EaseInOut:  # EaseInOut.__call__ written in (tau is clipped)
+            a, v = tm.ease_in, tm._v
+            if tau < a:
+                u = 0.5 * v * tau * tau / a
+            elif tau <= 1.0 - tm.ease_out:
+                u = v * (tau - 0.5 * a)
+            else:
+                r = 1.0 - tau
+                u = 1.0 - 0.5 * v * r * r / tm.ease_out
+        else:
+            u = tm(tau)
+        sp = self.spline
+        if not self.by_arclength:
+            return sp.point(u)
+        x = u * sp._length
+        if type(x) is float and sp._arc_f is not None:
+            return sp.point(sp._parameter_at_length_f(x))
+        return sp.point(float(sp.parameter_at_length(x)))
 
     def velocity(self, t: float) -> np.ndarray:
         """d position / dt at time t (m/s); zero before the start and after the end."""

@@ -169,3 +169,30 @@ def test_exp_twist_level_is_exp_twist_then_level_rot_bit_for_bit():
             vertical += V.level_rot(Rn) is None
             assert V.exp_twist_level(R, t, tw, 0.04) == want
     assert vertical >= 2  # the fallback was exercised
+def test_look_pose_is_to_pose_of_look_rot_bit_for_bit():
+    rng = np.random.default_rng(RNG_SEED + 7)
+    for k in range(3000):
+        eye, target = (rng.normal(size=3) * 3).tolist(), (rng.normal(size=3) * 3).tolist()
+        if k % 50 == 0:  # vertical views and an eye on its target: None, as look_rot
+            target = [eye[0], eye[1], eye[2] + (1.0 if k % 100 else 0.0)]
+        R = V.look_rot(eye, target)
+        out = V.look_pose(eye, target)
+        if R is None:
+            assert out is None
+        else:
+            assert out.tobytes() == V.to_pose(R, eye).tobytes()
+            wMc, ok = look_at_pose(eye, target)
+            assert ok and out.tobytes() == wMc.tobytes()
+
+
+def test_exp_so3_apply_is_exp_so3_times_the_vector_bit_for_bit():
+    from servo.se3 import exp_so3_apply
+
+    rng = np.random.default_rng(RNG_SEED + 8)
+    for k in range(3000):
+        w = (rng.normal(size=3) * (1e-6, 1e-3, 0.05, 1.0, 3.0)[k % 5]).tolist()
+        if k % 300 == 0:
+            w = [0.0, -0.0, 0.0]
+        v = rng.normal(size=(4, 4))[:3, 2]  # a pose's column: a strided view
+        want = (exp_so3(np.array(w)) @ v).tolist()
+        assert np.array(exp_so3_apply(*w, v)).tobytes() == np.array(want).tobytes()

@@ -28,16 +28,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from director.world import Camera, World
-from servo.features import object_twist_in_camera
+from servo.features import Point, Points, object_twist_in_camera
 from servo.law import Servo, TaskStatus, VisualTask
-from servo.se3 import exp_se3, exp_so3, inv, look_at_pose
-from servo.se3_float import level_pose, look_rot, to_pose
+from servo.se3 import exp_se3, exp_so3_apply, inv, inv_rows, look_at_pose
+from servo.se3_float import level_pose, look_pose
 
 RUNNING, DONE, IMPOSSIBLE = "running", "done", "impossible"
 #: a settled servo on a still target stands below these speeds (m/s, rad/s;
 #: :class:`FeatureServo`)
 HOLD_V, HOLD_W = 1e-3, 1e-3
 UP = np.array([0.0, 0.0, 1.0])
+_POINTS = (Points, Point)  # features with Points.error_norm
 
 
 def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,
@@ -45,7 +46,8 @@ def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,
     """Turn a level camera toward ``target`` (pan and tilt only, no translation):
     angular speed ``gain * angle`` capped at ``w_max``.  Returns (pose, remaining angle).
 
-    The rotation is Rodrigues' (:func:`servo.se3.exp_so3`) about ``z x d`` and the new
+    The rotation is Rodrigues' (:func:`servo.se3.exp_so3`, applied to z by
+    :func:`servo.se3.exp_so3_apply`) about ``z x d`` and the new
     pose :func:`servo.se3.look_at_pose`'s at the eye.  The 3-vector work is written in
     floats (:mod:`servo.se3_float`: the differences, dot products, norms -- sums of
     squares in order --, cross products and divisions numpy does, so numpy's bits
@@ -70,15 +72,14 @@ def rotate_toward(wMc: np.ndarray, target: np.ndarray, w_max: float, dt: float,
         a0, a1, a2 = wMc[0, 1], wMc[1, 1], wMc[2, 1]
         na = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     a0, a1, a2 = a0 / na, a1 / na, a2 / na
-    z_new = (exp_so3(np.array([step * a0, step * a1, step * a2]))
-             @ wMc[:3, 2]).tolist()
+    # exp_so3(step a) @ z (servo.se3.exp_so3_apply: the same bits, fewer numpy calls)
+    z_new = exp_so3_apply(step * a0, step * a1, step * a2, wMc[:3, 2])
     eye = (e0, e1, e2)
-    R = look_rot(eye, (e0 + z_new[0], e1 + z_new[1], e2 + z_new[2]))
-    if R is None:  # a degenerate view: look_at_pose's own rule (the previous right axis)
+    pose = look_pose(eye, (e0 + z_new[0], e1 + z_new[1], e2 + z_new[2]))
+    if pose is None:  # a degenerate view: look_at_pose's own rule (the previous right axis)
         pose, _ = look_at_pose(wMc[:3, 3], wMc[:3, 3] + np.array(z_new),
                                previous_right=wMc[:3, 0])
-        return pose, angle - step
-    return to_pose(R, eye), angle - step
+    return pose, angle - step
 
 
 
@@ -128,6 +129,16 @@ def _pixels(cam: Camera, s: np.ndarray | Sequence[float]) -> list:
     pts = np.asarray(s, dtype=float).reshape(-1, 2)
     cx, cy = cam.width / 2, cam.height / 2
     return [[cx + f * x, cy + f * y] for x, y in pts.tolist()]  # (Python floats)
+
+
+def _pixels_f(cam: Camera, s: list) -> list:
+    """:func:`_pixels` of a flat list of floats (the same floats, no array made)."""
+    f = cam.focal_px
+    cx, cy = cam.width / 2, cam.height / 2
+    out = []  # (a loop, not a comprehension: no function made and called for it)
+    for i in range(0, len(s) - 1, 2):
+        out.append([cx + f * s[i], cy + f * s[i + 1]])
+    return out
 
 
 def _same_kinds(a, b) -> bool:
@@ -229,23 +240,38 @@ class FeatureServo(CameraTask):
                               image=(ty * ratio, ty))
             self.servo = Servo(task, self.secondary, alpha=1.0, v_max=self.v_max,
                                w_max=self.w_max)
-        elif np.shape(desired) != (4, 4):
+        elif (desired.shape if type(desired) is np.ndarray else np.shape(desired)) != (4, 4):
             self.servo.task.set_desired(desired)
         if self.aiming:
             pose = self._aim(cam, t, dt)
             if pose is not None:  # panning toward the target: the error is only read
                 self.twist = np.zeros(6)
-                e = self.servo.task.error(feature.value(inv(cam.pose)))
-                self.report.error = float(np.sqrt(e @ e))
+                task = self.servo.task
+                if type(feature) in _POINTS:  # ‖s - s*‖ in floats (the same bits)
+                    self.report.error = feature.error_norm(inv(cam.pose), task.s_star)
+                else:
+                    e = task.error(feature.value(inv(cam.pose)))
+                    self.report.error = float(np.sqrt(e @ e))
                 return pose
-        cMw = inv(cam.pose)
-        v = None
-        if v_obj is not None:
-            v = object_twist_in_camera(cMw, v_obj)
-        dsdt = self.dsdt_fn(cMw, t) if self.dsdt_fn is not None else None
-        res = self.servo.compute(cMw, t, cMw=cMw, v_obj=v, dsdt=dsdt)
+        v = dsdt = None
+        if v_obj is None and self.dsdt_fn is None:
+            # no tracking term: the law reads the pose's inverse as floats (inv_rows:
+            # inv's floats; no array made unless the law's general path needs one)
+            res = self.servo.compute(inv_rows(cam.pose), t)
+        else:
+            cMw = inv(cam.pose)
+            if v_obj is not None:
+                v = object_twist_in_camera(cMw, v_obj)
+            dsdt = self.dsdt_fn(cMw, t) if self.dsdt_fn is not None else None
+            res = self.servo.compute(cMw, t, cMw=cMw, v_obj=v, dsdt=dsdt)
         self.report.error = res.error_norm
-        self.report.features = _pixels(cam, res.value)
+        # the fused step's s and twist as floats (the same floats as its arrays')
+        value_list = getattr(res, "value_list", None)
+        self.report.features = (_pixels_f(cam, value_list()) if value_list is not None
+                                else _pixels(cam, res.value))
+        twist = getattr(res, "twist_list", None)
+        if twist is None:
+            twist = res.twist.tolist()
         s_star = self.servo.task.s_star  # (a new array whenever s* is set)
         if getattr(self, "_desired_of", None) is not s_star:
             self._desired_px, self._desired_of = _pixels(cam, s_star), s_star
@@ -256,7 +282,7 @@ class FeatureServo(CameraTask):
             return cam.pose
         if (self._done and res.status is TaskStatus.CONVERGED and v is None
                 and dsdt is None and not self.secondary):
-            v0, v1, v2, w0, w1, w2 = res.twist.tolist()
+            v0, v1, v2, w0, w1, w2 = twist
             if (v0 * v0 + v1 * v1 + v2 * v2 <= HOLD_V * HOLD_V
                     and w0 * w0 + w1 * w1 + w2 * w2 <= HOLD_W * HOLD_W):
                 # settled on a still target: stand (class docstring)
@@ -264,7 +290,8 @@ class FeatureServo(CameraTask):
                 self.twist = np.zeros(6)
                 return cam.pose
         self.twist = res.twist
-        pose = cam.pose @ exp_se3(res.twist, dt)
+        # (ndarray.dot: the same product as @ -- one BLAS dgemm --, with less machinery)
+        pose = cam.pose.dot(exp_se3(twist, dt))
         if self.level:
             pose = level_pose(pose)
         if not self._done:
