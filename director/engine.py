@@ -595,12 +595,16 @@ class Engine:
         sizes_l: list = []
         vector = True
         for x in xs:
-            if type(x) is np.ndarray:
+            tx = type(x)
+            if tx is np.ndarray:
                 if x.ndim != 1:
                     vector = False
                     break
                 flat += x.tolist()
                 sizes_l.append(x.shape[0])
+            elif tx is tuple:  # floats (the shot quality's: ShotQuality.measure)
+                flat += x
+                sizes_l.append(len(x))
             else:
                 flat.append(x)
                 sizes_l.append(1)
@@ -624,8 +628,8 @@ class Engine:
                 names = self._tick_names = (srcs[1], chan_names, na)
             return PackedTick.of_blocks(k, t, names, packed, **meta)
         # each channel as it is
-        vals = [np.array(x, dtype=np.float64) if type(x) is np.ndarray else np.array([x])
-                for x in xs]
+        vals = [np.array(x, dtype=np.float64) if type(x) in (np.ndarray, tuple)
+                else np.array([x]) for x in xs]
         return Tick(tick=k, time=t, poses=dict(zip(srcs[1], block)),
                     joints=dict(zip(chan_names[:na], vals[:na])),
                     eyelids=dict(zip(chan_names[na:2 * na], vals[na:2 * na])),

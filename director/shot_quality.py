@@ -96,7 +96,7 @@ class ShotQuality:
         self.ahead: float | None = None  # s to the last measure's predicted occlusion
         self.bad_since: dict[str, float | None] = {c: None for c in cameras}
         self.told: dict[str, bool] = {c: False for c in cameras}
-        self.last: dict[str, np.ndarray] = {}
+        self.last: dict[str, tuple[float, float, float, float]] = {}
         self._task_of: dict[str, object] = {}  # the task of each camera's last measure
         self._focal: tuple = (None, 0.0)  # ((fov, height), focal length in pixels)
         #: each camera's subjects, kept while its handle, task, the handle's arguments
@@ -275,16 +275,18 @@ class ShotQuality:
         self._refresh()
 
     def measure(self, cam: str, names: list[str] | None = None,
-                pose: np.ndarray | None = None) -> np.ndarray:
+                pose: np.ndarray | None = None) -> tuple[float, float, float, float]:
         """(visible, size, error, predicted) of camera ``cam`` on its task's subjects --
         or on ``names``, seen from ``pose`` (default the camera's): what a camera would
-        show of a subject it is not filming (the director's coverage choice)."""
+        show of a subject it is not filming (the director's coverage choice).  A tuple
+        of floats (the recorded signal's values: the engine puts them side by side with
+        the tick's other channels, no array made for four numbers)."""
         ag = self.cameras[cam]
         err = float(ag.task.report.error) if ag.task is not None else 0.0
         own = names is None and pose is None  # the camera's own shot: its view is kept
         names = self._subject_names(cam) if names is None else names
         if not names:
-            return np.array([-1.0, 0.0, err, 0.0])
+            return (-1.0, 0.0, err, 0.0)
         c = ag.camera
         pose = c.pose if pose is None else pose
         if len(names) == 1:
@@ -322,7 +324,7 @@ class ShotQuality:
         pred = (self._predicted(ag, names[0], P[0], eye, others, ni, first_open)
                 if inside[0] else 0.0)
         visible = float(n_vis / max(1, expected))
-        return np.array([visible, size, err, pred])
+        return (visible, size, err, pred)
 
     def _view(self, c, pose: np.ndarray, P: list, ni: tuple) -> tuple:
         """What camera ``c`` at ``pose`` sees of the points ``P`` of the subjects ``ni``
@@ -427,11 +429,11 @@ class ShotQuality:
                 due.append(cam)
         return due
 
-    def step(self, t: float, dt: float) -> dict[str, np.ndarray]:
+    def step(self, t: float, dt: float) -> dict[str, tuple[float, float, float, float]]:
         """Measure the cameras due this tick (:meth:`_due`: the live one every tick, the
         standby ones at the perception rate :data:`PERIOD`); raise ``bad_shot`` (module
         docstring).  Returns the signals ``CAM.quality`` (the last measure of each
-        camera)."""
+        camera, :meth:`measure`'s tuple)."""
         k = int(round(t / dt)) if dt > 0 else 0
         self.dt = dt
         due = self._due(k)
@@ -440,7 +442,7 @@ class ShotQuality:
         for cam in due:
             q = self.measure(cam)
             self.last[cam] = q
-            vis, size, _err, pred = q.tolist()  # (floats: the same comparisons)
+            vis, size, _err, pred = q
             if vis < 0.0:
                 self.bad_since[cam], self.told[cam] = None, False
                 continue
@@ -464,7 +466,8 @@ class ShotQuality:
         keys = self._signal_keys
         if len(keys) != len(self.cameras):
             keys = self._signal_keys = {cam: f"{cam}.quality" for cam in self.cameras}
-        return {keys[cam]: self.last[cam].copy() for cam in self.cameras}
+        last = self.last  # (tuples: nothing to copy)
+        return {keys[cam]: last[cam] for cam in self.cameras}
 
 
 __all__ = ["ShotQuality", "BAD_VISIBLE", "BAD_HOLD_S", "GOOD_VISIBLE"]
