@@ -77,8 +77,13 @@ def actor_spheres(feet: np.ndarray, head: np.ndarray) -> list[tuple[float, ...]]
     """An actor as occluding spheres (cheaper than its capsules,
     :func:`director.camera_motion.actor_capsules`, and within 2 cm of them along the
     body): the head and four along the body axis, each ``(cx, cy, cz, radius)``."""
-    h0, h1, h2 = np.asarray(head, float).tolist()
-    f0, f1, f2 = np.asarray(feet, float).tolist()
+    return _spheres(np.asarray(feet, float).tolist(), np.asarray(head, float).tolist())
+
+
+def _spheres(feet: list, head: list) -> list[tuple[float, ...]]:
+    """:func:`actor_spheres` of the feet and head as float lists."""
+    h0, h1, h2 = head
+    f0, f1, f2 = feet
     return [(h0, h1, h2 + 0.02, HEAD_R)] + [(f0, f1, f2 + z, BODY_R) for z in _SPHERE_Z]
 
 
@@ -109,6 +114,14 @@ class ShotQuality:
         self._box_version = 0  # +1 whenever a solid's box changes (:meth:`_refresh`)
         self._signal_keys: dict[str, str] = {}  # camera -> its signal's name
         self._rows_of: dict[tuple, list[int]] = {}  # subjects -> their first points' rows
+        #: each actor's floats of the last refresh, kept while its configuration and
+        #: ground have the same bits (its feet and eyes are functions of them):
+        #: ((q bytes, ground), feet, head, spheres, sample points)
+        self._actor_floats: dict[str, tuple] = {}
+        #: the solids' boxes but those of a subject list (:meth:`_solid_floats`), kept
+        #: while the boxes are the same (:attr:`_box_version`)
+        self._solid_lists: dict[tuple, list] = {}
+        self._solid_lists_version = -1
 
     def subjects(self, cam: str) -> list[str]:
         """The subjects of camera ``cam``'s task (actors, or an object): those its shot
@@ -144,9 +157,7 @@ class ShotQuality:
         if got is not None:
             return got
         if name in self.actors:
-            f0, f1, f2 = self._feet[name].tolist()
-            got = np.array([self._head[name].tolist()]
-                           + [(f0, f1, f2 + h) for h in BODY_HEIGHTS])
+            got = np.array(self._actor_floats[name][4])
         else:
             box = self._boxes.get(name)
             if box is not None:  # kept with the box (until its object moves)
@@ -163,15 +174,14 @@ class ShotQuality:
         return got
 
     def _point_list(self, name: str) -> tuple:
-        """(the sample points of :meth:`_points` as float lists, their bytes), once a
-        refresh (an object's kept with its points)."""
+        """(the sample points of :meth:`_points` as float lists, a key of their bits),
+        once a refresh (an object's kept with its points: their bytes; an actor's with
+        its configuration: the key of :attr:`_actor_floats`, whose bits give the
+        points' bits)."""
+        act = self._actor_floats.get(name)
+        if act is not None and name in self.actors:
+            return act[4], act[0]
         got = self._plists.get(name)
-        if got is None and name in self.actors and name not in self._pts:
-            # an actor's: the float lists first (what tolist() gives of its array)
-            f0, f1, f2 = self._feet[name].tolist()
-            P = [self._head[name].tolist()] + [[f0, f1, f2 + h] for h in BODY_HEIGHTS]
-            arr = self._pts[name] = np.array(P)
-            got = self._plists[name] = (P, arr.tobytes())
         if got is None:
             arr = self._points(name)
             kept = self._obj_plists.get(name)
@@ -201,18 +211,25 @@ class ShotQuality:
     def _refresh(self) -> None:
         """Once a tick: the actors' points and capsules, the solids' boxes (a box is
         recomputed only when its object moved, the stacked boxes only when one did)."""
-        feet, vel, head, spheres = {}, {}, {}, {}
+        vel, spheres = {}, {}
+        kept = self._actor_floats
         for n, a in self.actors.items():
-            f, h = feet[n], head[n] = a.feet, a.head()
+            key = (a.q.tobytes(), a.ground)
+            got = kept.get(n)
+            if got is None or got[0] != key:
+                f, h = a.feet.tolist(), a.head().tolist()
+                f0, f1, f2 = f
+                got = kept[n] = (key, f, h, _spheres(f, h),
+                                 [h] + [[f0, f1, f2 + z] for z in BODY_HEIGHTS])
             vel[n] = tuple(np.asarray(a.velocity, float).tolist())
-            spheres[n] = actor_spheres(f, h)
-        self._feet, self._velocity, self._head, self._spheres = feet, vel, head, spheres
+            spheres[n] = got[3]
+        self._velocity, self._spheres = vel, spheres
         self._pts: dict[str, np.ndarray] = {}
         self._plists: dict[str, tuple] = {}
         if not hasattr(self, "_obj_pts"):
             self._obj_pts: dict[str, tuple] = {}
             self._obj_plists: dict[str, tuple] = {}
-        # a key ("boxes", *ignored): a list of boxes; a subject tuple: spheres or None
+        # a subject tuple: the other actors' spheres or None (:meth:`_other_spheres`)
         self._others: dict[tuple, Any] = {}
         cache = getattr(self, "_boxes", {})
         names, changed = [], False
@@ -242,12 +259,15 @@ class ShotQuality:
                                 for n in names}
 
     def _solid_floats(self, ignore: tuple) -> list:
-        """The solids' boxes (6 floats each) but those of ``ignore``, once a refresh."""
-        key = ("boxes",) + ignore
-        got = self._others.get(key)
+        """The solids' boxes (6 floats each) but those of ``ignore`` (kept while the
+        boxes are the same)."""
+        if self._solid_lists_version != self._box_version:
+            self._solid_lists_version = self._box_version
+            self._solid_lists = {}
+        got = self._solid_lists.get(ignore)
         if got is None:
-            got = self._others[key] = [b for n, b in self._box_floats.items()
-                                       if n not in ignore]
+            got = self._solid_lists[ignore] = [b for n, b in self._box_floats.items()
+                                               if n not in ignore]
         return got
 
     def _other_spheres(self, names: tuple) -> tuple | None:
@@ -261,10 +281,10 @@ class ShotQuality:
         if others:
             now, moving = [], []
             for n in others:
-                u0, u1, u2 = self._velocity[n]
-                for c0, c1, c2, r in self._spheres[n]:
-                    now.append((c0, c1, c2, r))
-                    moving.append((c0, c1, c2, r, u0, u1, u2))
+                u = self._velocity[n]
+                sph = self._spheres[n]
+                now += sph  # (cx, cy, cz, r) tuples
+                moving += [s + u for s in sph]
             got = (now, moving)
         self._others[names] = got
         return got
