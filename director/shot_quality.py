@@ -109,7 +109,9 @@ class ShotQuality:
         self._subjects: dict[str, tuple] = {}
         #: each camera's last view of its subjects (:meth:`_view`): the projection and
         #: the solids' occlusion of the points, kept while the camera's pose, the
-        #: points and the solids have the same bits
+        #: points and the solids have the same bits; and its last measure (but the
+        #: error), kept while the camera's velocity and every actor's configuration
+        #: and velocity have the same bits too
         self._views: dict[str, tuple] = {}
         self._box_version = 0  # +1 whenever a solid's box changes (:meth:`_refresh`)
         self._signal_keys: dict[str, str] = {}  # camera -> its signal's name
@@ -122,6 +124,9 @@ class ShotQuality:
         #: while the boxes are the same (:attr:`_box_version`)
         self._solid_lists: dict[tuple, list] = {}
         self._solid_lists_version = -1
+        self._actor_velocity: dict[str, tuple] = {}  # actor -> (velocity bytes, floats)
+        #: the bits of every actor's configuration, ground and velocity this refresh
+        self._actors_key: tuple = ()
 
     def subjects(self, cam: str) -> list[str]:
         """The subjects of camera ``cam``'s task (actors, or an object): those its shot
@@ -211,8 +216,9 @@ class ShotQuality:
     def _refresh(self) -> None:
         """Once a tick: the actors' points and capsules, the solids' boxes (a box is
         recomputed only when its object moved, the stacked boxes only when one did)."""
-        vel, spheres = {}, {}
+        vel, spheres, state = {}, {}, []
         kept = self._actor_floats
+        kept_v = self._actor_velocity
         for n, a in self.actors.items():
             key = (a.q.tobytes(), a.ground)
             got = kept.get(n)
@@ -221,9 +227,16 @@ class ShotQuality:
                 f0, f1, f2 = f
                 got = kept[n] = (key, f, h, _spheres(f, h),
                                  [h] + [[f0, f1, f2 + z] for z in BODY_HEIGHTS])
-            vel[n] = tuple(np.asarray(a.velocity, float).tolist())
+            v = np.asarray(a.velocity, float)
+            vb = v.tobytes()
+            gv = kept_v.get(n)
+            if gv is None or gv[0] != vb:
+                gv = kept_v[n] = (vb, tuple(v.tolist()))
+            vel[n] = gv[1]
             spheres[n] = got[3]
+            state.append((key, vb))
         self._velocity, self._spheres = vel, spheres
+        self._actors_key = tuple(state)
         self._pts: dict[str, np.ndarray] = {}
         self._plists: dict[str, tuple] = {}
         if not hasattr(self, "_obj_pts"):
@@ -319,13 +332,23 @@ class ShotQuality:
         view = None
         if own:
             key = (pose.tobytes(), pkey, ni, self._box_version, c.width, c.height, c.fov)
+            # the rest of what the measure reads: the camera's velocity, the tick, every
+            # actor's configuration and velocity (the other actors' spheres, the
+            # subject's velocity)
+            mkey = (ag.velocity.tobytes(), self.dt, self._actors_key)
             kept = self._views.get(cam)
             if kept is not None and kept[0] == key:
                 view = kept[1]
+                got_m = kept[2]
+                if got_m is not None and got_m[0] == mkey:
+                    # the same bits in: the same measure (but the task's error, as
+                    # it is now), and the same prediction's ticks ahead
+                    visible, size, pred, ahead, predicted = got_m[1]
+                    if predicted:
+                        self.ahead = ahead
+                    return (visible, size, err, pred)
         if view is None:
             view = self._view(c, pose, P, ni)
-            if own:
-                self._views[cam] = (key, view)
         eye, inside, open_, bbox, expected, size, first_open = view
         others = self._other_spheres(ni)
         if others is None:
@@ -344,6 +367,9 @@ class ShotQuality:
         pred = (self._predicted(ag, names[0], P[0], eye, others, ni, first_open)
                 if inside[0] else 0.0)
         visible = float(n_vis / max(1, expected))
+        if own:
+            self._views[cam] = (key, view, (mkey, (visible, size, pred, self.ahead,
+                                                   inside[0])))
         return (visible, size, err, pred)
 
     def _view(self, c, pose: np.ndarray, P: list, ni: tuple) -> tuple:
