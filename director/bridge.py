@@ -417,13 +417,17 @@ class _TaskEntry:
         A list of [u, v] lists (the shots' reports) is compared as it is with a copy of
         the last one (one C comparison; the tuples of any other points otherwise)."""
         raw = self.raw[k]
-        if raw is not None and type(points) is list:
-            try:
-                same = points == raw
-            except (ValueError, TypeError):  # e.g. numpy points: compared below
-                same = False
-            if same and not self.zero[k]:  # the same numbers, and none 0 (-0.0 is 0.0)
-                return self.rounded[k]
+        if type(points) is list:
+            if raw is not None:
+                try:
+                    same = points == raw
+                except (ValueError, TypeError):  # e.g. numpy points: compared below
+                    same = False
+                if same and not self.zero[k]:  # the same numbers, none 0 (-0.0 is 0.0)
+                    return self.rounded[k]
+            got = self._float_points(points, k)
+            if got is not None:
+                return got
         snap = [tuple(p) for p in points]
         zero = 0.0 in chain.from_iterable(snap)
         if snap == self.snap[k] and not zero:  # the same bits unless 0
@@ -436,6 +440,34 @@ class _TaskEntry:
         self.flat[k] = ([x for p in out for x in p]
                         if all(type(u) in _FLOATS and type(v) in _FLOATS for u, v in snap)
                         else None)
+        return out
+
+    def _float_points(self, points: list, k: int) -> list | None:
+        """:meth:`points` of a list of [u, v] float lists (the shots' reports) in one
+        pass, the same lists and flags as the general case; None for any other list."""
+        snap: list = []
+        out: list = []
+        raw: list = []
+        flat: list = []
+        zero = False
+        for p in points:
+            if type(p) is not list or len(p) != 2:
+                return None
+            u, v = p
+            if type(u) not in _FLOATS or type(v) not in _FLOATS:
+                return None
+            if u == 0.0 or v == 0.0:
+                zero = True
+            snap.append((u, v))
+            raw.append([u, v])
+            ru, rv = round(u, 3), round(v, 3)
+            out.append([ru, rv])
+            flat.append(ru)
+            flat.append(rv)
+        if snap == self.snap[k] and not zero:  # the same bits unless 0
+            return self.rounded[k]
+        self.snap[k], self.rounded[k], self.zero[k] = snap, out, zero
+        self.raw[k], self.flat[k] = raw, flat
         return out
 
     def repack(self, status: str, reason: str, points: bool) -> None:
