@@ -388,6 +388,32 @@ def _same_float(a: float, b: float) -> bool:
 
 
 _FLOATS = (float, np.float64)
+_floor = math.floor
+
+
+def _round3(x):
+    """``round(x, 3)``, the same number bit for bit, without its decimal conversion when
+    it is not needed: for a float whose ``t = x * 1000`` is below 1e9 in magnitude and
+    not within 1e-4 of a half-integer, the nearest integer N to the exact x * 1000 is
+    that of t (t is within half an ulp of it, < 6e-8 there), and ``N / 1000.0``, an
+    IEEE division of exact numbers, is the float nearest to N / 1000 -- what ``round``
+    gives (the decimal rounding of x's exact value to 3 places, read back); N = 0 keeps
+    x's sign (``round(-0.0004, 3)`` is ``-0.0``).  Anything else (a half, a huge or
+    non-finite number, a numpy float: numpy's own rounding) is ``round``'s.  Checked
+    against ``round`` on 3.7 million floats (uniform in [-2000, 2000], log-uniform in
+    1e-8..1e8, the thousandths, their halves and the floats beside the halves):
+    tests/test_director_bridge.py tests a sample of them."""
+    if type(x) is float:
+        t = x * 1000.0
+        if -1e9 < t < 1e9:
+            f = _floor(t)
+            d = t - f  # exact
+            if d < 0.4999:
+                return f / 1000.0 if f else math.copysign(0.0, x)
+            if d > 0.5001:
+                f += 1
+                return f / 1000.0 if f else math.copysign(0.0, x)
+    return round(x, 3)
 
 
 class _TaskEntry:
@@ -460,7 +486,7 @@ class _TaskEntry:
                 zero = True
             snap.append((u, v))
             raw.append([u, v])
-            ru, rv = round(u, 3), round(v, 3)
+            ru, rv = _round3(u), _round3(v)
             out.append([ru, rv])
             flat.append(ru)
             flat.append(rv)

@@ -864,3 +864,35 @@ def test_the_task_table_keeps_an_unchanged_record_and_remakes_a_changed_one():
     h.status = new = "impossible" if h.status == "done" else "done"
     assert b.task_table()[key] is not moved and b.task_table()[key]["status"] == new
     assert b.task_pack[0] is not skeleton and b.task_pack[0][key]["status"] == new
+
+
+def test_the_task_tables_rounded_points_are_rounds_bit_for_bit():
+    """A task's image points in the table are ``round(x, 3)`` of each coordinate, the
+    same floats bit for bit (sign of zero included) on the halves of thousandths, the
+    floats beside them, tiny, large and negative numbers -- the points of a shot's
+    report ([u, v] float lists) are rounded without ``round``'s decimal conversion when
+    it cannot change the result."""
+    import random
+
+    engine = Engine(load_story(ROOT / "stories" / "museum" / "story.yaml"), duration=1.0,
+                    bodies=False)
+    for _ in range(3):
+        engine.step()
+    b = engine.bridge
+    _h, src, prim, agent, _m = next(it for it in b.tasks if it[2] == "look_at_painting")
+    rnd = random.Random(12)
+    xs = [0.0, -0.0, 0.0004, -0.0004, 0.0005, -0.0005, 0.0015, 2.5e-4, -2.5e-4, 1e-300,
+          999999.9995, 1e6 + 0.0005, 1e12, -1e12, 123.4565, -123.4565]
+    for _ in range(3000):
+        k = rnd.randint(-2_000_000, 2_000_000)
+        half = (k + 0.5) / 1000
+        xs += [k / 1000, half, math.nextafter(half, -math.inf),
+               math.nextafter(half, math.inf), rnd.uniform(-2000.0, 2000.0),
+               rnd.uniform(-1.0, 1.0) * 10 ** rnd.uniform(-8, 8)]
+    for i in range(0, len(xs) - 1, 2):
+        src.report.features = [[xs[i], xs[i + 1]]]
+        table = b.task_table()
+        got = next(r for k, r in table.items() if k.startswith(f"{agent}:{prim}"))
+        want = [[round(xs[i], 3), round(xs[i + 1], 3)]]
+        assert [[x.hex() for x in p] for p in got["features"]] == [
+            [x.hex() for x in p] for p in want], (xs[i], xs[i + 1])
