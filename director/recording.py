@@ -433,31 +433,45 @@ class _MetaDelta:
         out, bits, texts = [], 0, {}
         last = self._texts
         fresh = self.fresh
+        names = self._names
+        # the parts in _META_KEYS order, each written when it changed (or fresh)
         try:
-            for key in _META_KEYS:
-                v = meta[key]
-                if key == "events":
-                    if type(v) is list and not v:
-                        continue
-                    text = self._enc(v)
-                else:
-                    if key == "live_camera" and type(v) is str and v == self._live[0]:
-                        text = self._live[1]  # the same camera: its text again
-                    elif key != "tasks":
-                        text = (self._names(key, v) if key in _NAME_PARTS else self._enc(v))
-                        if key == "live_camera" and type(v) is str:
-                            self._live = (v, text)
-                    elif sk is None:
-                        text = self._enc(_skeleton(v, nums))
-                    elif sk is self._sk and not fresh:  # the engine's, unchanged
-                        continue
-                    else:
-                        text = self._enc(sk)
-                    if not fresh and last.get(key) == text:
-                        continue
-                    texts[key] = text
-                out.append(f'"{key}":{text}')
-                bits |= _BIT[key]
+            text = names("behaviours", meta["behaviours"])
+            if fresh or last.get("behaviours") != text:
+                texts["behaviours"] = text
+                out.append('"behaviours":' + text)
+                bits |= _B_BEHAVIOURS
+            v = meta["events"]
+            if not (type(v) is list and not v):  # (none: not written)
+                out.append('"events":' + self._enc(v))
+                bits |= _B_EVENTS
+            v = meta["live_camera"]
+            if type(v) is str and v == self._live[0]:
+                text = self._live[1]  # the same camera: its text again
+            else:
+                text = self._enc(v)
+                if type(v) is str:
+                    self._live = (v, text)
+            if fresh or last.get("live_camera") != text:
+                texts["live_camera"] = text
+                out.append('"live_camera":' + text)
+                bits |= _B_LIVE
+            text = names("machines", meta["machines"])
+            if fresh or last.get("machines") != text:
+                texts["machines"] = text
+                out.append('"machines":' + text)
+                bits |= _B_MACHINES
+            text = names("resources", meta["resources"])
+            if fresh or last.get("resources") != text:
+                texts["resources"] = text
+                out.append('"resources":' + text)
+                bits |= _B_RESOURCES
+            if sk is None or sk is not self._sk or fresh:  # (the engine's, unchanged: no)
+                text = self._enc(_skeleton(meta["tasks"], nums) if sk is None else sk)
+                if fresh or last.get("tasks") != text:
+                    texts["tasks"] = text
+                    out.append('"tasks":' + text)
+                    bits |= _B_TASKS
         except ValueError:  # NaN or infinity: the whole object says where
             _dumps(meta, what)
             raise
@@ -469,7 +483,8 @@ class _MetaDelta:
         return "{" + ",".join(out) + "}", bits, nums
 
 
-_NAME_PARTS = ("machines", "behaviours", "resources")
+_B_BEHAVIOURS, _B_EVENTS, _B_LIVE, _B_MACHINES, _B_RESOURCES, _B_TASKS = (
+    _BIT[k] for k in _META_KEYS)
 
 
 def _write_chunk(path: Path, n: int, lay, ticks: list, times: list, poses: np.ndarray,
