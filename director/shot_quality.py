@@ -127,6 +127,8 @@ class ShotQuality:
         self._actor_velocity: dict[str, tuple] = {}  # actor -> (velocity bytes, floats)
         #: the bits of every actor's configuration, ground and velocity this refresh
         self._actors_key: tuple = ()
+        #: ((dt, PREDICT_S), the prediction's ticks: PREDICT_S / dt)
+        self._horizon: tuple = (None, 1)
 
     def subjects(self, cam: str) -> list[str]:
         """The subjects of camera ``cam``'s task (actors, or an object): those its shot
@@ -388,12 +390,16 @@ class ShotQuality:
             self._focal = (key, (H / 2) / math.tan(math.radians(c.fov) / 2))
         f = self._focal[1]
         w2, h2 = W / 2, H / 2
-        inside, vs = [], []
+        inside: list[bool] = []
+        open_: list = []  # the points in the frame (then those no solid hides)
+        n_in = 0
+        vlo = vhi = 0.0  # the lowest and highest v in the frame (as min / max take them)
         # the bounding box of the segments tested (the eye and the points in the frame)
         lo0 = hi0 = e0
         lo1 = hi1 = e1
         lo2 = hi2 = e2
-        for x, y, zz in P:
+        for p in P:
+            x, y, zz = p
             d0, d1, d2 = x - e0, y - e1, zz - e2
             z = d0 * r02 + d1 * r12 + d2 * r22  # the point in the camera frame: R^T d
             ok = False
@@ -402,7 +408,14 @@ class ShotQuality:
                 v = h2 + f * (d0 * r01 + d1 * r11 + d2 * r21) / z
                 ok = 0 <= u <= W and 0 <= v <= H
                 if ok:
-                    vs.append(v)
+                    if n_in == 0:
+                        vlo = vhi = v
+                    elif v < vlo:
+                        vlo = v
+                    elif v > vhi:
+                        vhi = v
+                    n_in += 1
+                    open_.append(p)
                     lo0, hi0 = (x if x < lo0 else lo0), (x if x > hi0 else hi0)
                     lo1, hi1 = (y if y < lo1 else lo1), (y if y > hi1 else hi1)
                     lo2, hi2 = (zz if zz < lo2 else lo2), (zz if zz > hi2 else hi2)
@@ -413,24 +426,25 @@ class ShotQuality:
         hi0, hi1, hi2 = hi0 + 1e-9, hi1 + 1e-9, hi2 + 1e-9
         boxes = [b for b in self._solid_floats(ni) if b[3] >= lo0 and b[0] <= hi0
                  and b[4] >= lo1 and b[1] <= hi1 and b[5] >= lo2 and b[2] <= hi2]
-        if not boxes:  # the points in the frame that no solid hides: all of them
-            open_ = [p for p, ok in zip(P, inside) if ok]
-            first_open = inside[0]
-        else:
-            open_ = []
+        first_open = inside[0]  # (no box: every point in the frame is open)
+        if boxes:  # the points in the frame that no solid hides
+            kept = []
             first_open = False
-            for i, (p, ok) in enumerate(zip(P, inside)):
-                if not ok:
-                    continue
+            for j, p in enumerate(open_):
                 d = (p[0] - e0, p[1] - e1, p[2] - e2)
                 if any(segment_hits_box(eye, d, b) for b in boxes):
                     continue
-                open_.append(p)
-                first_open = first_open or i == 0
+                kept.append(p)
+                if j == 0 and inside[0]:  # (P's first point is the first in the frame)
+                    first_open = True
+            open_ = kept
         # the points the shot shows: those in the frame, and always each actor's eyes
         # (and an object's centre): a close-up leaves the legs out of frame by design
-        expected = sum(inside) + sum(1 for r in self._key_rows(ni) if not inside[r])
-        size = float((max(vs) - min(vs)) / H) if len(vs) > 1 else 0.0
+        expected = n_in
+        for r in self._key_rows(ni):
+            if not inside[r]:
+                expected += 1
+        size = float((vhi - vlo) / H) if n_in > 1 else 0.0
         return (eye, inside, open_, (lo0, lo1, lo2, hi0, hi1, hi2), expected, size,
                 first_open)
 
@@ -444,17 +458,19 @@ class ShotQuality:
         a box apart from the segment's bounding box by more than 1e-9 m on an axis
         gives the slab test an empty or out-of-segment interval on that axis)."""
         self.ahead = None
+        if not open_now:
+            return 0.0  # hidden by a solid now
         if others is None:
             spheres = []
         else:
             if segment_near_spheres(eye, key, others[0]):
                 return 0.0  # hidden now
             spheres = others[1]
-        if not open_now:
-            return 0.0  # hidden by a solid now
         boxes = self._solid_floats(ignore)
         dt = self.dt if self.dt > 0 else 0.04
-        n = max(1, int(round(PREDICT_S / dt)))
+        if self._horizon[0] != (dt, PREDICT_S):
+            self._horizon = ((dt, PREDICT_S), max(1, int(round(PREDICT_S / dt))))
+        n = self._horizon[1]
         sv = self._velocity.get(subject, (0.0, 0.0, 0.0))
         k = OCC.ticks_to_occlusion_few(eye, ag.velocity.tolist(), key, sv, dt, n,
                                        spheres=spheres, boxes=boxes)
