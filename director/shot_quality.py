@@ -188,16 +188,20 @@ class ShotQuality:
         act = self._actor_floats.get(name)
         if act is not None and name in self.actors:
             return act[4], act[0]
+        kept = self._obj_plists.get(name)
+        if kept is not None and kept[2] is not None and kept[2] is self._boxes.get(name):
+            return kept[1]  # an object's, its box the same (so are its points: _points)
         got = self._plists.get(name)
         if got is None:
             arr = self._points(name)
-            kept = self._obj_plists.get(name)
             if kept is not None and kept[0] is arr:
                 got = kept[1]
             else:
                 got = (arr.tolist(), arr.tobytes())
                 if name not in self.actors:
-                    self._obj_plists[name] = (arr, got)
+                    box = self._boxes.get(name)
+                    self._obj_plists[name] = (arr, got, box if self._obj_pts.get(
+                        name, (None,))[0] is box else None)
             self._plists[name] = got
         return got
 
