@@ -291,7 +291,13 @@ class Bridge(Host):
                                {"primitive": prim, "agent": agent, "machine": machine,
                                 "args": self.args.get(hid, [])}, self.targets.get(hid))
             seen[hid] = e
-            rep = self._report(src, agent)
+            if e.src is not src:
+                e.src, e.kind = src, _kind(src)
+            if e.kind != _ACTOR:  # (_report, its source's kind kept)
+                rep = src.report
+            else:
+                a = self.actors[agent]
+                rep = a.gaze_report if src == "gaze" else a.walk_report
             status, error = h.status, float(h.error)
             reason = rep.reason if rep is not None else ""
             feats = rep.features if rep is not None else None
@@ -422,7 +428,7 @@ class _TaskEntry:
     record as the recording stores it (skeleton, numbers)."""
 
     __slots__ = ("h", "key", "static", "target", "rec", "snap", "raw", "zero", "rounded",
-                 "flat", "sk", "sig", "nums", "sk_new")
+                 "flat", "sk", "sig", "nums", "sk_new", "src", "kind")
 
     def __init__(self, h, key: str, static: dict, target) -> None:
         self.h, self.key, self.static, self.target = h, key, static, target
@@ -436,6 +442,8 @@ class _TaskEntry:
         self.sig: tuple | None = None
         self.nums: list = []
         self.sk_new = False
+        self.src: Any = None  # the task's source as last seen, and its kind (_kind)
+        self.kind = -1
 
     def points(self, points, k: int) -> list:
         """``points`` ([(u, v), ...] pixels) rounded to 3 decimals as lists, the list

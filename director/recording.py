@@ -164,9 +164,10 @@ class PackedTick(Tick):
         t = cls.__new__(cls)
         d = t.__dict__
         d.update(tick=tick, time=time, live_camera=None, packed=packed, names=names)
-        for key in ("machines", "resources", "tasks", "behaviours"):
-            d[key] = {}
-        d["events"] = []
+        if len(meta) != len(_META_KEYS) or meta.keys() != _META_KEY_SET:
+            for key in ("machines", "resources", "tasks", "behaviours"):
+                d[key] = {}
+            d["events"] = []
         d.update(meta)
         return t
 
