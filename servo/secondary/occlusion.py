@@ -649,12 +649,21 @@ def ticks_to_occlusion_few(camera, camera_velocity, target, target_velocity, dt:
         c1, c1 + T * u1, p1, p1 + T * w1), _max4(c2, c2 + T * u2, p2, p2 + T * w2)
     near = []
     for s in spheres:
-        r, (v0, v1, v2) = s[3], s[4:7]
-        if (min(s[0], s[0] + T * v0) - r <= hi0 and max(s[0], s[0] + T * v0) + r >= lo0
-                and min(s[1], s[1] + T * v1) - r <= hi1
-                and max(s[1], s[1] + T * v1) + r >= lo1
-                and min(s[2], s[2] + T * v2) - r <= hi2
-                and max(s[2], s[2] + T * v2) + r >= lo2):
+        # each axis's span of the centre over the horizon, a = s + T v: min(s, a) and
+        # max(s, a) as builtin min / max take them (a replaces s only when strictly
+        # smaller / greater), axis after axis
+        r = s[3]
+        c = s[0]
+        a = c + T * s[4]
+        if not ((a if a < c else c) - r <= hi0 and (a if a > c else c) + r >= lo0):
+            continue
+        c = s[1]
+        a = c + T * s[5]
+        if not ((a if a < c else c) - r <= hi1 and (a if a > c else c) + r >= lo1):
+            continue
+        c = s[2]
+        a = c + T * s[6]
+        if (a if a < c else c) - r <= hi2 and (a if a > c else c) + r >= lo2:
             near.append(s)
     bx = [b for b in boxes if b[3] >= lo0 and b[0] <= hi0 and b[4] >= lo1
           and b[1] <= hi1 and b[5] >= lo2 and b[2] <= hi2]
