@@ -129,6 +129,18 @@ class ShotQuality:
         self._actors_key: tuple = ()
         #: ((dt, PREDICT_S), the prediction's ticks: PREDICT_S / dt)
         self._horizon: tuple = (None, 1)
+        # (made by _refresh, once a tick)
+        self._pts: dict[str, np.ndarray] = {}  # a subject's points as an array
+        self._plists: dict[str, tuple] = {}  # ... as float lists, and their key
+        self._others: dict[tuple, Any] = {}  # ... the other actors' spheres
+        # kept from refresh to refresh: an object's points with its box, their lists
+        self._obj_pts: dict[str, tuple] = {}
+        self._obj_plists: dict[str, tuple] = {}
+        self._boxes: dict[str, tuple] = {}  # a solid's (pose bytes, lo, hi)
+        self._solid_src: tuple | None = None  # the world's objects the solids are of
+        self._solid_objs: list = []
+        self._solid_names: list | None = None
+        self._box_floats: dict[str, tuple] = {}
 
     def subjects(self, cam: str) -> list[str]:
         """The subjects of camera ``cam``'s task (actors, or an object): those its shot
@@ -243,18 +255,15 @@ class ShotQuality:
             state.append((key, vb))
         self._velocity, self._spheres = vel, spheres
         self._actors_key = tuple(state)
-        self._pts: dict[str, np.ndarray] = {}
-        self._plists: dict[str, tuple] = {}
-        if not hasattr(self, "_obj_pts"):
-            self._obj_pts: dict[str, tuple] = {}
-            self._obj_plists: dict[str, tuple] = {}
+        self._pts = {}
+        self._plists = {}
         # a subject tuple: the other actors' spheres or None (:meth:`_other_spheres`)
-        self._others: dict[tuple, Any] = {}
-        cache = getattr(self, "_boxes", {})
+        self._others = {}
+        cache = self._boxes
         names, changed = [], False
         objs = self.world.objects
         src = (id(objs), len(objs), next(reversed(objs)) if objs else None)
-        if getattr(self, "_solid_src", None) != src:  # the objects that may occlude
+        if self._solid_src != src:  # the objects that may occlude
             self._solid_src = src
             self._solid_objs = [o for o in objs.values()
                                 if o.kind not in ("actor", "plane", "marker")]
@@ -269,8 +278,7 @@ class ShotQuality:
                 cache[o.name] = got
                 changed = True
             names.append(o.name)
-        self._boxes = cache
-        if changed or names != getattr(self, "_solid_names", None):
+        if changed or names != self._solid_names:
             self._box_version += 1
             self._solid_names = names
             self._box_floats = {n: tuple(np.asarray(cache[n][1], float).tolist()
