@@ -270,6 +270,8 @@ class Engine:
         self._pose_srcs: tuple | None = None  # (sizes, names, things) of the recorded poses
         self._chan_keys: tuple | None = None  # (names key, actors, signal names): _record
         self._tick_names: tuple | None = None  # PackedTick.names, the same while unchanged
+        self._res_items: list | None = None  # the resources' holders last recorded
+        self._res_names: dict[str, str | None] = {}  # ... by name (_record)
         self._events_now: list[Any] = []  # the events of this tick (clean()ed dicts)
         self._events_path: Path | None = None  # the run folder's events.json, while running
         # the perception worker started with the world (above): ready before the first
@@ -612,9 +614,15 @@ class Engine:
         na = len(actors)
         chan_names = keys[1]
         tasks = self.bridge.task_table()
+        # the resources' holders by name, made again when a holder changes (an instance's
+        # name is set when it is made; instances compare by identity): the same dict
+        # while unchanged, as the task records, so not to be changed by its readers
+        items = list(self.rt.holders.items())
+        if items != self._res_items:
+            self._res_items = items
+            self._res_names = {r: (h.name if h else None) for r, h in sorted(items)}
         meta: dict[str, Any] = {"live_camera": live, "machines": self.machines(),
-                "resources": {r: (h.name if h else None) for r, h in
-                              sorted(self.rt.holders.items())},
+                "resources": self._res_names,
                 "tasks": tasks, "events": list(self._events_now),
                 "behaviours": dict(self.behaviour_of)}
         if values is not None and values.shape == (len(flat),):
