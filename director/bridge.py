@@ -294,7 +294,7 @@ class Bridge(Host):
             if e.src is not src:
                 e.src, e.kind = src, _kind(src)
             if e.kind != _ACTOR:  # (_report, its source's kind kept)
-                rep = src.report
+                rep = cast(Any, src).report
             else:
                 a = self.actors[agent]
                 rep = a.gaze_report if src == "gaze" else a.walk_report
