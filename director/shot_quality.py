@@ -77,8 +77,13 @@ def actor_spheres(feet: np.ndarray, head: np.ndarray) -> list[tuple[float, ...]]
     """An actor as occluding spheres (cheaper than its capsules,
     :func:`director.camera_motion.actor_capsules`, and within 2 cm of them along the
     body): the head and four along the body axis, each ``(cx, cy, cz, radius)``."""
-    h0, h1, h2 = np.asarray(head, float).tolist()
-    f0, f1, f2 = np.asarray(feet, float).tolist()
+    return _spheres(np.asarray(feet, float).tolist(), np.asarray(head, float).tolist())
+
+
+def _spheres(feet: list, head: list) -> list[tuple[float, ...]]:
+    """:func:`actor_spheres` of the feet and head as float lists."""
+    h0, h1, h2 = head
+    f0, f1, f2 = feet
     return [(h0, h1, h2 + 0.02, HEAD_R)] + [(f0, f1, f2 + z, BODY_R) for z in _SPHERE_Z]
 
 
@@ -96,7 +101,7 @@ class ShotQuality:
         self.ahead: float | None = None  # s to the last measure's predicted occlusion
         self.bad_since: dict[str, float | None] = {c: None for c in cameras}
         self.told: dict[str, bool] = {c: False for c in cameras}
-        self.last: dict[str, np.ndarray] = {}
+        self.last: dict[str, tuple[float, float, float, float]] = {}
         self._task_of: dict[str, object] = {}  # the task of each camera's last measure
         self._focal: tuple = (None, 0.0)  # ((fov, height), focal length in pixels)
         #: each camera's subjects, kept while its handle, task, the handle's arguments
@@ -104,11 +109,38 @@ class ShotQuality:
         self._subjects: dict[str, tuple] = {}
         #: each camera's last view of its subjects (:meth:`_view`): the projection and
         #: the solids' occlusion of the points, kept while the camera's pose, the
-        #: points and the solids have the same bits
+        #: points and the solids have the same bits; and its last measure (but the
+        #: error), kept while the camera's velocity and every actor's configuration
+        #: and velocity have the same bits too
         self._views: dict[str, tuple] = {}
         self._box_version = 0  # +1 whenever a solid's box changes (:meth:`_refresh`)
         self._signal_keys: dict[str, str] = {}  # camera -> its signal's name
         self._rows_of: dict[tuple, list[int]] = {}  # subjects -> their first points' rows
+        #: each actor's floats of the last refresh, kept while its configuration and
+        #: ground have the same bits (its feet and eyes are functions of them):
+        #: ((q bytes, ground), feet, head, spheres, sample points)
+        self._actor_floats: dict[str, tuple] = {}
+        #: the solids' boxes but those of a subject list (:meth:`_solid_floats`), kept
+        #: while the boxes are the same (:attr:`_box_version`)
+        self._solid_lists: dict[tuple, list] = {}
+        self._solid_lists_version = -1
+        self._actor_velocity: dict[str, tuple] = {}  # actor -> (velocity bytes, floats)
+        #: the bits of every actor's configuration, ground and velocity this refresh
+        self._actors_key: tuple = ()
+        #: ((dt, PREDICT_S), the prediction's ticks: PREDICT_S / dt)
+        self._horizon: tuple = (None, 1)
+        # (made by _refresh, once a tick)
+        self._pts: dict[str, np.ndarray] = {}  # a subject's points as an array
+        self._plists: dict[str, tuple] = {}  # ... as float lists, and their key
+        self._others: dict[tuple, Any] = {}  # ... the other actors' spheres
+        # kept from refresh to refresh: an object's points with its box, their lists
+        self._obj_pts: dict[str, tuple] = {}
+        self._obj_plists: dict[str, tuple] = {}
+        self._boxes: dict[str, tuple] = {}  # a solid's (pose bytes, lo, hi)
+        self._solid_src: tuple | None = None  # the world's objects the solids are of
+        self._solid_objs: list = []
+        self._solid_names: list | None = None
+        self._box_floats: dict[str, tuple] = {}
 
     def subjects(self, cam: str) -> list[str]:
         """The subjects of camera ``cam``'s task (actors, or an object): those its shot
@@ -144,9 +176,7 @@ class ShotQuality:
         if got is not None:
             return got
         if name in self.actors:
-            f0, f1, f2 = self._feet[name].tolist()
-            got = np.array([self._head[name].tolist()]
-                           + [(f0, f1, f2 + h) for h in BODY_HEIGHTS])
+            got = np.array(self._actor_floats[name][4])
         else:
             box = self._boxes.get(name)
             if box is not None:  # kept with the box (until its object moves)
@@ -163,24 +193,27 @@ class ShotQuality:
         return got
 
     def _point_list(self, name: str) -> tuple:
-        """(the sample points of :meth:`_points` as float lists, their bytes), once a
-        refresh (an object's kept with its points)."""
+        """(the sample points of :meth:`_points` as float lists, a key of their bits),
+        once a refresh (an object's kept with its points: their bytes; an actor's with
+        its configuration: the key of :attr:`_actor_floats`, whose bits give the
+        points' bits)."""
+        act = self._actor_floats.get(name)
+        if act is not None and name in self.actors:
+            return act[4], act[0]
+        kept = self._obj_plists.get(name)
+        if kept is not None and kept[2] is not None and kept[2] is self._boxes.get(name):
+            return kept[1]  # an object's, its box the same (so are its points: _points)
         got = self._plists.get(name)
-        if got is None and name in self.actors and name not in self._pts:
-            # an actor's: the float lists first (what tolist() gives of its array)
-            f0, f1, f2 = self._feet[name].tolist()
-            P = [self._head[name].tolist()] + [[f0, f1, f2 + h] for h in BODY_HEIGHTS]
-            arr = self._pts[name] = np.array(P)
-            got = self._plists[name] = (P, arr.tobytes())
         if got is None:
             arr = self._points(name)
-            kept = self._obj_plists.get(name)
             if kept is not None and kept[0] is arr:
                 got = kept[1]
             else:
                 got = (arr.tolist(), arr.tobytes())
                 if name not in self.actors:
-                    self._obj_plists[name] = (arr, got)
+                    box = self._boxes.get(name)
+                    self._obj_plists[name] = (arr, got, box if self._obj_pts.get(
+                        name, (None,))[0] is box else None)
             self._plists[name] = got
         return got
 
@@ -201,24 +234,36 @@ class ShotQuality:
     def _refresh(self) -> None:
         """Once a tick: the actors' points and capsules, the solids' boxes (a box is
         recomputed only when its object moved, the stacked boxes only when one did)."""
-        feet, vel, head, spheres = {}, {}, {}, {}
+        vel, spheres, state = {}, {}, []
+        kept = self._actor_floats
+        kept_v = self._actor_velocity
         for n, a in self.actors.items():
-            f, h = feet[n], head[n] = a.feet, a.head()
-            vel[n] = tuple(np.asarray(a.velocity, float).tolist())
-            spheres[n] = actor_spheres(f, h)
-        self._feet, self._velocity, self._head, self._spheres = feet, vel, head, spheres
-        self._pts: dict[str, np.ndarray] = {}
-        self._plists: dict[str, tuple] = {}
-        if not hasattr(self, "_obj_pts"):
-            self._obj_pts: dict[str, tuple] = {}
-            self._obj_plists: dict[str, tuple] = {}
-        # a key ("boxes", *ignored): a list of boxes; a subject tuple: spheres or None
-        self._others: dict[tuple, Any] = {}
-        cache = getattr(self, "_boxes", {})
+            key = (a.q.tobytes(), a.ground)
+            got = kept.get(n)
+            if got is None or got[0] != key:
+                f, h = a.feet.tolist(), a.head().tolist()
+                f0, f1, f2 = f
+                got = kept[n] = (key, f, h, _spheres(f, h),
+                                 [h] + [[f0, f1, f2 + z] for z in BODY_HEIGHTS])
+            v = np.asarray(a.velocity, float)
+            vb = v.tobytes()
+            gv = kept_v.get(n)
+            if gv is None or gv[0] != vb:
+                gv = kept_v[n] = (vb, tuple(v.tolist()))
+            vel[n] = gv[1]
+            spheres[n] = got[3]
+            state.append((key, vb))
+        self._velocity, self._spheres = vel, spheres
+        self._actors_key = tuple(state)
+        self._pts = {}
+        self._plists = {}
+        # a subject tuple: the other actors' spheres or None (:meth:`_other_spheres`)
+        self._others = {}
+        cache = self._boxes
         names, changed = [], False
         objs = self.world.objects
         src = (id(objs), len(objs), next(reversed(objs)) if objs else None)
-        if getattr(self, "_solid_src", None) != src:  # the objects that may occlude
+        if self._solid_src != src:  # the objects that may occlude
             self._solid_src = src
             self._solid_objs = [o for o in objs.values()
                                 if o.kind not in ("actor", "plane", "marker")]
@@ -233,8 +278,7 @@ class ShotQuality:
                 cache[o.name] = got
                 changed = True
             names.append(o.name)
-        self._boxes = cache
-        if changed or names != getattr(self, "_solid_names", None):
+        if changed or names != self._solid_names:
             self._box_version += 1
             self._solid_names = names
             self._box_floats = {n: tuple(np.asarray(cache[n][1], float).tolist()
@@ -242,12 +286,15 @@ class ShotQuality:
                                 for n in names}
 
     def _solid_floats(self, ignore: tuple) -> list:
-        """The solids' boxes (6 floats each) but those of ``ignore``, once a refresh."""
-        key = ("boxes",) + ignore
-        got = self._others.get(key)
+        """The solids' boxes (6 floats each) but those of ``ignore`` (kept while the
+        boxes are the same)."""
+        if self._solid_lists_version != self._box_version:
+            self._solid_lists_version = self._box_version
+            self._solid_lists = {}
+        got = self._solid_lists.get(ignore)
         if got is None:
-            got = self._others[key] = [b for n, b in self._box_floats.items()
-                                       if n not in ignore]
+            got = self._solid_lists[ignore] = [b for n, b in self._box_floats.items()
+                                               if n not in ignore]
         return got
 
     def _other_spheres(self, names: tuple) -> tuple | None:
@@ -261,10 +308,10 @@ class ShotQuality:
         if others:
             now, moving = [], []
             for n in others:
-                u0, u1, u2 = self._velocity[n]
-                for c0, c1, c2, r in self._spheres[n]:
-                    now.append((c0, c1, c2, r))
-                    moving.append((c0, c1, c2, r, u0, u1, u2))
+                u = self._velocity[n]
+                sph = self._spheres[n]
+                now += sph  # (cx, cy, cz, r) tuples
+                moving += [s + u for s in sph]
             got = (now, moving)
         self._others[names] = got
         return got
@@ -275,16 +322,18 @@ class ShotQuality:
         self._refresh()
 
     def measure(self, cam: str, names: list[str] | None = None,
-                pose: np.ndarray | None = None) -> np.ndarray:
+                pose: np.ndarray | None = None) -> tuple[float, float, float, float]:
         """(visible, size, error, predicted) of camera ``cam`` on its task's subjects --
         or on ``names``, seen from ``pose`` (default the camera's): what a camera would
-        show of a subject it is not filming (the director's coverage choice)."""
+        show of a subject it is not filming (the director's coverage choice).  A tuple
+        of floats (the recorded signal's values: the engine puts them side by side with
+        the tick's other channels, no array made for four numbers)."""
         ag = self.cameras[cam]
         err = float(ag.task.report.error) if ag.task is not None else 0.0
         own = names is None and pose is None  # the camera's own shot: its view is kept
         names = self._subject_names(cam) if names is None else names
         if not names:
-            return np.array([-1.0, 0.0, err, 0.0])
+            return (-1.0, 0.0, err, 0.0)
         c = ag.camera
         pose = c.pose if pose is None else pose
         if len(names) == 1:
@@ -297,13 +346,23 @@ class ShotQuality:
         view = None
         if own:
             key = (pose.tobytes(), pkey, ni, self._box_version, c.width, c.height, c.fov)
+            # the rest of what the measure reads: the camera's velocity, the tick, every
+            # actor's configuration and velocity (the other actors' spheres, the
+            # subject's velocity)
+            mkey = (ag.velocity.tobytes(), self.dt, self._actors_key)
             kept = self._views.get(cam)
             if kept is not None and kept[0] == key:
                 view = kept[1]
+                got_m = kept[2]
+                if got_m is not None and got_m[0] == mkey:
+                    # the same bits in: the same measure (but the task's error, as
+                    # it is now), and the same prediction's ticks ahead
+                    visible, size, pred, ahead, predicted = got_m[1]
+                    if predicted:
+                        self.ahead = ahead
+                    return (visible, size, err, pred)
         if view is None:
             view = self._view(c, pose, P, ni)
-            if own:
-                self._views[cam] = (key, view)
         eye, inside, open_, bbox, expected, size, first_open = view
         others = self._other_spheres(ni)
         if others is None:
@@ -322,7 +381,10 @@ class ShotQuality:
         pred = (self._predicted(ag, names[0], P[0], eye, others, ni, first_open)
                 if inside[0] else 0.0)
         visible = float(n_vis / max(1, expected))
-        return np.array([visible, size, err, pred])
+        if own:
+            self._views[cam] = (key, view, (mkey, (visible, size, pred, self.ahead,
+                                                   inside[0])))
+        return (visible, size, err, pred)
 
     def _view(self, c, pose: np.ndarray, P: list, ni: tuple) -> tuple:
         """What camera ``c`` at ``pose`` sees of the points ``P`` of the subjects ``ni``
@@ -340,12 +402,16 @@ class ShotQuality:
             self._focal = (key, (H / 2) / math.tan(math.radians(c.fov) / 2))
         f = self._focal[1]
         w2, h2 = W / 2, H / 2
-        inside, vs = [], []
+        inside: list[bool] = []
+        open_: list = []  # the points in the frame (then those no solid hides)
+        n_in = 0
+        vlo = vhi = 0.0  # the lowest and highest v in the frame (as min / max take them)
         # the bounding box of the segments tested (the eye and the points in the frame)
         lo0 = hi0 = e0
         lo1 = hi1 = e1
         lo2 = hi2 = e2
-        for x, y, zz in P:
+        for p in P:
+            x, y, zz = p
             d0, d1, d2 = x - e0, y - e1, zz - e2
             z = d0 * r02 + d1 * r12 + d2 * r22  # the point in the camera frame: R^T d
             ok = False
@@ -354,7 +420,14 @@ class ShotQuality:
                 v = h2 + f * (d0 * r01 + d1 * r11 + d2 * r21) / z
                 ok = 0 <= u <= W and 0 <= v <= H
                 if ok:
-                    vs.append(v)
+                    if n_in == 0:
+                        vlo = vhi = v
+                    elif v < vlo:
+                        vlo = v
+                    elif v > vhi:
+                        vhi = v
+                    n_in += 1
+                    open_.append(p)
                     lo0, hi0 = (x if x < lo0 else lo0), (x if x > hi0 else hi0)
                     lo1, hi1 = (y if y < lo1 else lo1), (y if y > hi1 else hi1)
                     lo2, hi2 = (zz if zz < lo2 else lo2), (zz if zz > hi2 else hi2)
@@ -365,24 +438,25 @@ class ShotQuality:
         hi0, hi1, hi2 = hi0 + 1e-9, hi1 + 1e-9, hi2 + 1e-9
         boxes = [b for b in self._solid_floats(ni) if b[3] >= lo0 and b[0] <= hi0
                  and b[4] >= lo1 and b[1] <= hi1 and b[5] >= lo2 and b[2] <= hi2]
-        if not boxes:  # the points in the frame that no solid hides: all of them
-            open_ = [p for p, ok in zip(P, inside) if ok]
-            first_open = inside[0]
-        else:
-            open_ = []
+        first_open = inside[0]  # (no box: every point in the frame is open)
+        if boxes:  # the points in the frame that no solid hides
+            kept = []
             first_open = False
-            for i, (p, ok) in enumerate(zip(P, inside)):
-                if not ok:
-                    continue
+            for j, p in enumerate(open_):
                 d = (p[0] - e0, p[1] - e1, p[2] - e2)
                 if any(segment_hits_box(eye, d, b) for b in boxes):
                     continue
-                open_.append(p)
-                first_open = first_open or i == 0
+                kept.append(p)
+                if j == 0 and inside[0]:  # (P's first point is the first in the frame)
+                    first_open = True
+            open_ = kept
         # the points the shot shows: those in the frame, and always each actor's eyes
         # (and an object's centre): a close-up leaves the legs out of frame by design
-        expected = sum(inside) + sum(1 for r in self._key_rows(ni) if not inside[r])
-        size = float((max(vs) - min(vs)) / H) if len(vs) > 1 else 0.0
+        expected = n_in
+        for r in self._key_rows(ni):
+            if not inside[r]:
+                expected += 1
+        size = float((vhi - vlo) / H) if n_in > 1 else 0.0
         return (eye, inside, open_, (lo0, lo1, lo2, hi0, hi1, hi2), expected, size,
                 first_open)
 
@@ -396,17 +470,19 @@ class ShotQuality:
         a box apart from the segment's bounding box by more than 1e-9 m on an axis
         gives the slab test an empty or out-of-segment interval on that axis)."""
         self.ahead = None
+        if not open_now:
+            return 0.0  # hidden by a solid now
         if others is None:
             spheres = []
         else:
             if segment_near_spheres(eye, key, others[0]):
                 return 0.0  # hidden now
             spheres = others[1]
-        if not open_now:
-            return 0.0  # hidden by a solid now
         boxes = self._solid_floats(ignore)
         dt = self.dt if self.dt > 0 else 0.04
-        n = max(1, int(round(PREDICT_S / dt)))
+        if self._horizon[0] != (dt, PREDICT_S):
+            self._horizon = ((dt, PREDICT_S), max(1, int(round(PREDICT_S / dt))))
+        n = self._horizon[1]
         sv = self._velocity.get(subject, (0.0, 0.0, 0.0))
         k = OCC.ticks_to_occlusion_few(eye, ag.velocity.tolist(), key, sv, dt, n,
                                        spheres=spheres, boxes=boxes)
@@ -427,11 +503,11 @@ class ShotQuality:
                 due.append(cam)
         return due
 
-    def step(self, t: float, dt: float) -> dict[str, np.ndarray]:
+    def step(self, t: float, dt: float) -> dict[str, tuple[float, float, float, float]]:
         """Measure the cameras due this tick (:meth:`_due`: the live one every tick, the
         standby ones at the perception rate :data:`PERIOD`); raise ``bad_shot`` (module
         docstring).  Returns the signals ``CAM.quality`` (the last measure of each
-        camera)."""
+        camera, :meth:`measure`'s tuple)."""
         k = int(round(t / dt)) if dt > 0 else 0
         self.dt = dt
         due = self._due(k)
@@ -440,7 +516,7 @@ class ShotQuality:
         for cam in due:
             q = self.measure(cam)
             self.last[cam] = q
-            vis, size, _err, pred = q.tolist()  # (floats: the same comparisons)
+            vis, size, _err, pred = q
             if vis < 0.0:
                 self.bad_since[cam], self.told[cam] = None, False
                 continue
@@ -464,7 +540,8 @@ class ShotQuality:
         keys = self._signal_keys
         if len(keys) != len(self.cameras):
             keys = self._signal_keys = {cam: f"{cam}.quality" for cam in self.cameras}
-        return {keys[cam]: self.last[cam].copy() for cam in self.cameras}
+        last = self.last  # (tuples: nothing to copy)
+        return {keys[cam]: last[cam] for cam in self.cameras}
 
 
 __all__ = ["ShotQuality", "BAD_VISIBLE", "BAD_HOLD_S", "GOOD_VISIBLE"]
