@@ -22,8 +22,9 @@ Each chunk is a NumPy ``.npz`` archive holding, for its n ticks:
   twist or a task's image error) for plots;
 - ``meta`` (B,) uint8 and ``meta_at`` (n,) int64 -- per tick, a JSON object of the
   parts of the tick's metadata (below) that **changed** since the tick before, as
-  UTF-8, the ticks' texts one after another, ``meta_at`` where each starts: every part on a chunk's first tick,
-  a part missing means "as on the tick before", except ``events`` (missing: none);
+  UTF-8, the ticks' texts one after another, ``meta_at`` where each starts: every
+  part on a chunk's first tick, a part missing means "as on the tick before", except
+  ``events`` (missing: none);
   ``meta_parts`` (n,) uint8 -- the parts each tick's object holds (bit i: part i of
   ``behaviours, events, live_camera, machines, resources, tasks``);
 - the task table's numbers: ``task_numbers`` (M,) float64 -- for every tick, for its
