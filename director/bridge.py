@@ -151,7 +151,7 @@ class Bridge(Host):
                     return w.twist(name)[0]
 
                 # read at every call: a still object may be moved later (move_object)
-                return (lambda t: o.aabb().center.copy()), vel
+                return (lambda t: o.aabb().center), vel  # (center: a new array)
             if ref in self.cameras:
                 ag = self.cameras[ref]
                 c = ag.camera
