@@ -166,5 +166,7 @@ def test_one_parameter_float_path_has_numpys_bits():
 def test_position_f_is_the_chain_of_its_steps_bit_for_bit(timing, by_arclength):
     tr = SplineTravel(TCBSpline(KEYS), 7.0, timing, start_time=0.5, by_arclength=by_arclength)
     for t in np.linspace(-1.0, 9.0, 801).tolist():
-        chain = tr.spline.point(tr._s_of_u(tr.timing(tr.progress(t))))
+        u = tr.timing(tr.progress(t))  # the arclength parameter of eased progress u
+        s = float(tr.spline.parameter_at_length(u * tr.spline.length)) if by_arclength else u
+        chain = tr.spline.point(s)
         assert np.array(tr.position_f(t)).tobytes() == np.array(chain).tobytes()
