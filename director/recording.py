@@ -839,7 +839,7 @@ def _read_chunk(path: Path, dt: float, first_tick: int, version: int = VERSION
     if version >= 3:  # the texts' UTF-8 one after another, where each starts
         at = data.pop("meta_at", None)
         if (at is None or at.shape != (n,) or at.dtype.kind not in "iu" or meta.ndim != 1
-                or meta.dtype != np.uint8 or at[0] != 0 or np.any(np.diff(at) < 0)
+                or meta.dtype != np.uint8 or at[0] != 0 or np.any(at[1:] < at[:-1])
                 or at[-1] > len(meta)):
             raise ValueError("bad meta array")
         raw = meta.tobytes()
@@ -864,7 +864,7 @@ def _read_chunk(path: Path, dt: float, first_tick: int, version: int = VERSION
         if nums.ndim != 1 or nums.dtype.kind != "f" or not np.all(np.isfinite(nums)):
             raise ValueError("bad task_numbers")
         if at.shape != (n,) or at.dtype.kind not in "iu" or at[0] != 0 or np.any(
-                np.diff(at) < 0) or at[-1] > len(nums):
+                at[1:] < at[:-1]) or at[-1] > len(nums):
             raise ValueError("bad task_at")
         data["meta_parts"] = bits.astype(np.uint8)
         data["task_at"] = at.astype(np.int64)

@@ -227,7 +227,6 @@ def look_rot(eye, target) -> Rot | None:
     return _level_columns((f[0] / n, f[1] / n, f[2] / n), 1e-9)
 
 
-
 def look_pose(eye, target) -> np.ndarray | None:
     """``to_pose(look_rot(eye, target), eye)`` in one function: the same operations in
     the same order (the difference, its norm, the unit front z, x = z x up normalised,
@@ -252,6 +251,7 @@ def look_pose(eye, target) -> np.ndarray | None:
     pose.shape = (4, 4)  # (a flat array shaped: cheaper than one made of rows)
     return pose
 
+
 __all__ = ["pose_parts", "to_pose", "sub", "add", "scale", "dot", "norm", "cross", "mul",
            "tmul", "matmul", "tmatmul", "columns", "log_rot", "exp_twist", "level_rot",
-           "level_pose", "look_rot", "look_pose"]
+           "level_pose", "look_rot", "look_pose", "exp_twist_level"]

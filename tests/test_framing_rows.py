@@ -119,3 +119,26 @@ def test_the_points_do_not_depend_on_which_placement_ran_first():
         for n in names:
             assert alone[n].tobytes() == both[n].tobytes(), (k, n)
             assert up_alone[n].tobytes() == up_both[n].tobytes(), (k, n)
+
+
+def test_the_shots_float_points_are_the_points_bit_for_bit():
+    """``points_f`` (the shots' hot path: float triples, the camera as its pose's rows)
+    gives :meth:`points`'s values for every point, with a camera and without, including
+    the neck's notch and the eyes' centre."""
+    from servo.humanoid.model import load_humanoid
+
+    h = load_humanoid()
+    an = F.Anthropometry(h)
+    rng = np.random.default_rng(21)
+    names = tuple(F.POINTS)
+    for k in range(30):
+        agent = _random_pose(h, rng)
+        eye_w = rng.normal(size=3)
+        agent.head = lambda e=eye_w: e.copy()
+        eye = np.array([rng.uniform(-4, 4), rng.uniform(-4, 4), rng.uniform(0.2, 2.5)])
+        cMw = look_at(eye, np.array([0.0, 0.0, rng.uniform(0.3, 1.6)]))
+        for cam in (cMw, None):
+            want = an.points(agent, cam, names=names)
+            got = an.points_f(agent, None if cam is None else cam.tolist(), names)
+            assert [np.array(p).tobytes() for p in got] == [
+                want[n].tobytes() for n in names], (k, cam is None)

@@ -311,8 +311,6 @@ def test_sphere_pursuit_keeps_distance_and_size_when_compensated():
     assert full["impossible_ticks"] == none["impossible_ticks"] == 0
 
 
-
-
 @pytest.mark.parametrize("mode", ["current", "mean", "desired"])
 def test_compute_on_the_poses_rows_is_compute_on_its_array(mode):
     """Servo.compute(cMo.tolist()) gives compute(cMo)'s result bit for bit (the fused

@@ -169,6 +169,8 @@ def test_exp_twist_level_is_exp_twist_then_level_rot_bit_for_bit():
             vertical += V.level_rot(Rn) is None
             assert V.exp_twist_level(R, t, tw, 0.04) == want
     assert vertical >= 2  # the fallback was exercised
+
+
 def test_look_pose_is_to_pose_of_look_rot_bit_for_bit():
     rng = np.random.default_rng(RNG_SEED + 7)
     for k in range(3000):

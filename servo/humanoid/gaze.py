@@ -271,14 +271,14 @@ class StepInfo:
     alpha: float | None = None  # the transition's blend weight α(v), None out of one
 
 
-class _PointInfo(StepInfo):
+class PointInfo(StepInfo):
     """The :class:`StepInfo` of a :meth:`GazeServo._step_point` or
     :meth:`GazeServo._step_point_line` tick, whose ``error`` and ``qdot`` arrays are
     made from the tick's floats when first read (most ticks are never asked) and then
     kept: ``error`` from (e0, e1[, e2, e3]), ``qdot`` from the coefficients of
     ``q̇_j = c0 H[0, j] + c1 H[1, j]`` (axis k cut to 0) unless the tick gave the list.
-    Assigning either works as on a StepInfo.  ``_q0``: the chain's joint values the
-    tick started from (a list), when the tick was asked without its configuration
+    Assigning either works as on a StepInfo.  :attr:`q_start`: the chain's joint values
+    the tick started from (a list), when the tick was asked without its configuration
     (:func:`servo.humanoid.realism.human_paced_step` makes its own), ``_q1`` the
     values it then gave them (see :meth:`joint_values`)."""
 
@@ -337,6 +337,12 @@ class _PointInfo(StepInfo):
         chain's joint values before and after the tick (:meth:`joint_values`)."""
         self._qd, self._raw_qd = None, qd
         self._q0, self._q1 = q0, q1
+
+    @property
+    def q_start(self) -> list | None:
+        """The chain's joint values the tick started from (a list), when it was asked
+        without its configuration (``GazeServo.step(..., build=False)``); else None."""
+        return self._q0
 
     def joint_values(self) -> tuple | None:
         """``(before, after)``: the chain's joint values (Python floats, in the chain's
@@ -706,16 +712,17 @@ class GazeServo:
 
     # -- one tick -----------------------------------------------------------------------
     def step(
-        self, q_full: np.ndarray, dt: float, t: float = 0.0
+        self, q_full: np.ndarray, dt: float, t: float = 0.0, build: bool = True
     ) -> tuple[np.ndarray, TaskStatus, StepInfo]:
-        """One control tick: read the body's q, return (new q, status, info)."""
-        return self._step(q_full, dt, t, True)
+        """One control tick: read the body's q, return (new q, status, info).
+        ``build`` False: a lean point-and-line tick returns no new configuration (None)
+        but its :class:`PointInfo` with :attr:`PointInfo.q_start` and the joint
+        velocities as a list (:func:`~servo.humanoid.realism.human_paced_step`, which
+        makes its own configuration from them); every other tick is as with True."""
+        return self._step(q_full, dt, t, build)
 
     def _step(self, q_full, dt: float, t: float, build: bool):
-        """:meth:`step`; ``build`` False: a lean point-and-line tick returns no new
-        configuration (None) but its :class:`_PointInfo` with ``_q0`` and the joint
-        velocities as a list (:func:`~servo.humanoid.realism.human_paced_step`, which
-        makes its own configuration from them); every other tick is :meth:`step`'s."""
+        """:meth:`step`."""
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be > 0, got {dt}")
         tr = self._transition
@@ -947,7 +954,7 @@ class GazeServo:
         out = q_full.copy()
         out[qi] = q_new
         status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
-        return out, status, _PointInfo((e0, e1_), err, qd, cut, name)
+        return out, status, PointInfo((e0, e1_), err, qd, cut, name)
 
     def _step_point_line(self, feature: PointLine, q_full, dt, t, build=True):
         """The humanoid head's tick — a point and the line through it (:class:`PointLine`,
@@ -1090,7 +1097,7 @@ class GazeServo:
         else:
             self._since_best += dt
         status = TaskStatus.CONVERGED if err < precision else TaskStatus.RUNNING
-        info = _PointInfo((e0, e1_, e2_, e3), err, qd, _NONE, chain.name, 3)
+        info = PointInfo((e0, e1_, e2_, e3), err, qd, _NONE, chain.name, 3)
         if not build:
             info._q0 = q_l
             return None, status, info

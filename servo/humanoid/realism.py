@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from servo.features import Point
-from servo.humanoid.gaze import GazeServo, _PointInfo
+from servo.humanoid.gaze import GazeServo, PointInfo
 from servo.humanoid.model import EYE_JOINTS, ROOT_JOINTS
 from servo.law import TaskStatus
 from servo.linalg import null_projector, pinv
@@ -246,18 +246,18 @@ def human_paced_step(servo, q_full, dt: float, t: float, speeds: HumanSpeedLimit
     floats = _CAPS_FLOATS.get(id(caps))
     if floats is not None and floats[0] is not caps:
         floats = None
-    lean = None
+    lean: PointInfo | None = None
     if floats is not None and type(servo) is GazeServo:
         # a lean tick (the head's point and line) then makes no configuration and
         # gives its velocities and starting joint values as lists (made here, below)
-        q_new, status, info = servo._step(q_full, dt, t, False)
-        if q_new is None:
+        q_new, status, info = servo.step(q_full, dt, t, build=False)
+        if q_new is None and isinstance(info, PointInfo):
             lean = info
     else:
         q_new, status, info = servo.step(q_full, dt, t)
     q0 = ql = None
     if lean is not None:  # (both lists always made by such a tick)
-        ql, q0 = lean.qdot_list(), lean._q0
+        ql, q0 = lean.qdot_list(), lean.q_start
     else:
         qd = info.qdot
     if lean is not None or (
@@ -280,7 +280,7 @@ def human_paced_step(servo, q_full, dt: float, t: float, speeds: HumanSpeedLimit
             q0 = chain._q_pick(q_full.tolist()) if len(ql) > 1 else chain.get(q_full).tolist()
         qc = [min(max(a + v * dt, lo), hi) for a, v, lo, hi in zip(q0, ql, lo_l, hi_l)]
         qdot_l = [(c - a) / dt for c, a in zip(qc, q0)]
-        if type(info) is _PointInfo:
+        if type(info) is PointInfo:
             info.set_qdot_list(qdot_l, q0, qc)  # made into an array when read
         else:
             info.qdot = np.array(qdot_l)
