@@ -169,7 +169,9 @@ class Engine:
                                 spec.blink_rate, spec.params)
             self.actors[spec.name] = a
             # the actor's silhouette model for the shots framing it, built with the
-            # engine (loading, not the first tick's launches: 7-12 ms an actor)
+            # engine (loading), not by the first tick's launches: the museum's world
+            # phase (where the launches are timed) went 0.029 -> 0.016 ms a tick
+            # (`tools/bench/phase_cpu.py museum`, min of 3 alternated, load 1.4)
             anthropometry(h)
             if bodies:
                 shirt = spec.params.get("shirt") if isinstance(spec.params.get("shirt"),
