@@ -108,6 +108,14 @@ def parse_tags(tags, where: str) -> dict[str, Any]:
     return out
 
 
+def knots_of(compiled: Any) -> list[str]:
+    """The knots of a compiled Ink story (its JSON, as read), sorted: the named content
+    of its root container but the declarations; [] for JSON of another shape."""
+    root = compiled.get("root") if isinstance(compiled, dict) else None
+    named = root[-1] if isinstance(root, list) and root and isinstance(root[-1], dict) else {}
+    return sorted(k for k in named if not k.startswith("#") and k != "global decl")
+
+
 class InkScript:
     """One run's Ink dialogue (see the module docstring)."""
 
@@ -170,9 +178,7 @@ class InkScript:
     def knots(self) -> list[str]:
         import json
 
-        root = json.loads(self.path.read_text(encoding="utf-8-sig"))["root"]
-        named = root[-1] if isinstance(root[-1], dict) else {}
-        return sorted(k for k in named if not k.startswith("#") and k != "global decl")
+        return knots_of(json.loads(self.path.read_text(encoding="utf-8-sig")))
 
     def play(self, knot: str, deferred: bool = False) -> Knot:
         """The lines of ``knot``.  Its variable changes take effect as its lines are

@@ -19,7 +19,8 @@ number string bool list map any``; a *place* is an object, actor or camera name 
 point ``[x, y, z]`` (``[x, y]`` on the ground).  Defaults are read from the
 function's signature (a parameter with a default is optional).  ``names`` refines
 what a string must name at load time (``camera``, ``actor``, ``camera or actor``,
-``painting``, ``object``, ``light``, ``target`` = an object, actor or camera): it
+``painting``, ``object``, ``light``, ``target`` = an object, actor or camera, ``knot``
+= a knot of the story's Ink dialogue, ``dialogue/*.json``): it
 defaults to the kind for camera / actor / object / light and to ``target`` for a
 place.  An enumerated string parameter (a shot size, a hand) declares its
 ``choices`` (:class:`Choices`): the function validates its value with them at run
@@ -59,7 +60,8 @@ if TYPE_CHECKING:  # type hints only: the bridge imports this module
 KINDS = ("camera", "actor", "object", "light", "place", "number", "string", "bool", "list",
          "map", "any")
 #: what a string may be checked to name at load time (``P.names``; director.story)
-NAMES = ("camera", "actor", "object", "light", "camera or actor", "painting", "target")
+NAMES = ("camera", "actor", "object", "light", "camera or actor", "painting", "target",
+         "knot")
 #: the fields every task handle exposes (hpts.host.TaskHandle.hpts_field)
 TASK = ("status", "error", "done", "impossible", "running", "name")
 GROUPS = ("camera", "actor", "object", "light")
@@ -1312,7 +1314,7 @@ def look_at_face(b: Bridge, ctx: CallContext, actor, source, camera):
 
 
 @primitive(
-    P("knot", "string", "a knot of the story's Ink dialogue"),
+    P("knot", "string", "a knot of the story's Ink dialogue", names="knot"),
     group="object",
     done="after the last line",
     impossible="—",

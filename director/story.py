@@ -1655,6 +1655,25 @@ def _check_actor_params(rep: _Report, actors: list[ActorSpec],
                         f"nor a parameter of a machine launched on it")
 
 
+def _story_knots(story: Story) -> list[str] | None:
+    """The knots of the story's Ink dialogue (``dialogue/*.json`` in its folder, the first
+    file, as :func:`director.scenario_prims.story_dialogue` reads it); [] with no such
+    file; None when the file cannot be read as a compiled story (the run says why)."""
+    import json
+
+    from director.ink_dialogue import knots_of
+
+    folder = Path(story.folder) / "dialogue" if story.folder is not None else None
+    files = sorted(folder.glob("*.json")) if folder is not None and folder.is_dir() else []
+    if not files:
+        return []
+    try:
+        data = json.loads(safe_io.read_bytes(files[0], MAX_BYTES * 10).decode("utf-8-sig"))
+    except (OSError, ValueError, RecursionError, DirectorError):
+        return None
+    return knots_of(data) or None
+
+
 def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, actors,
                      flows: dict[int, Any] | None = None):
     """At load time, the string arguments (and lists of strings) of a behaviour that
@@ -1676,6 +1695,7 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
     objects = [o.name for o in story.objects]
     # the objects declared with a mistake of their own (refused, reported once)
     refused = {n for k, n, _ in rep.declared if k == "object"} - set(objects)
+    knots = _story_knots(story)
     choices = choice_kinds()
     pools = {
         "camera": list(cams), "actor": list(actors),
@@ -1683,6 +1703,7 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
         "painting": [o.name for o in story.objects if o.type == "painting"],
         "object": objects, "target": objects + list(actors) + list(cams),
         "light": [n for k, n, _ in rep.declared if k == "light"],
+        "knot": knots or [],
         # an enumerated string parameter's values (director.primitives.Choices)
         **{what: list(c.values) for what, c in choices.items()},
     }
@@ -1693,8 +1714,8 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
         every kind of ``must`` and one of ``ks`` at least (a variable holding
         several values may lead each to another use).  A declared object refused for
         a mistake of its own (reported there) is not reported again."""
-        if x in refused:
-            return None
+        if x in refused or (knots is None and ("knot" in must or "knot" in ks)):
+            return None  # (no readable dialogue: `say` tells at run time)
 
         def order(kinds):  # the narrowest first
             return sorted((kd for kd in kinds if kd in pools), key=lambda kd: (len(pools[kd]), kd))
@@ -1706,9 +1727,11 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
             return None
         pool = pools[kind] if kind in must else list(dict.fromkeys(
             n for kd in may for n in pools[kd]))
-        listing = f"; {kind}s: {', '.join(pool)}" if kind == "painting" and pool else ""
+        listing = f"; {kind}s: {', '.join(pool)}" if kind in ("painting", "knot") and pool else ""
         if kind in choices:
             listing = f"; {choices[kind].plural}: {', '.join(pools[kind])}"
+        if kind == "knot" and not pools["knot"]:
+            listing = ": this story has no Ink dialogue (no dialogue/*.json in its folder)"
         typ = next((f"a {o.type}" for o in story.objects if o.name == x), None)
         typ = typ or ("an actor" if x in actors else "a camera" if x in cams else None)
         if typ is not None:  # a declared thing of another kind (the floor, a walker)

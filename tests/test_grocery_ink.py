@@ -131,3 +131,29 @@ def test_a_deferred_knot_changes_its_variables_as_its_lines_are_said():
     t = _script(sara_pregnant=True)
     t.play("home_chat")
     assert t.get("told_baby") is True
+
+
+def test_a_misspelt_knot_is_refused_when_the_story_loads(tmp_path):
+    """``say("shop_tlak")`` in a behaviour file is a load error at the literal's
+    FILE:LINE:COL with the knots listed (the run used to fail at the call, minutes into
+    the story); a story without a dialogue saying a knot is told so; the shipped story
+    loads."""
+    from director.story import StoryError, load_story
+
+    load_story(ROOT / "stories" / "night_grocery" / "story.yaml")
+    story = tmp_path / "ng"
+    shutil.copytree(ROOT / "stories" / "night_grocery", story)
+    scenario = story / "behaviours" / "scenario.hpts"
+    text = scenario.read_text()
+    line = next(i for i, s in enumerate(text.splitlines(), 1) if 'say("shop_talk")' in s)
+    col = text.splitlines()[line - 1].index('"shop_talk"') + 1
+    scenario.write_text(text.replace('say("shop_talk")', 'say("shop_tlak")', 1))
+    with pytest.raises(StoryError) as exc:
+        load_story(story / "story.yaml")
+    msg = str(exc.value)
+    assert f"scenario.hpts:{line}:{col}: unknown knot 'shop_tlak' (did you mean " \
+           "'shop_talk'?); knots: after_call, answering_machine, ending" in msg
+    shutil.rmtree(story / "dialogue")
+    with pytest.raises(StoryError, match="unknown knot 'shop_tlak': this story has no "
+                                         r"Ink dialogue \(no dialogue/\*\.json"):
+        load_story(story / "story.yaml")
