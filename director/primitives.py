@@ -1221,7 +1221,7 @@ def place(b: Bridge, ctx: CallContext, actor, place, heading=None):
 def pick(b: Bridge, ctx: CallContext, actor, obj, hand="right"):
     """reach the object with a hand-frame position task (`servo.humanoid.reach`), take
     it, bring it to the carry pose; it then follows the hand"""
-    return _s(b).p_pick(ctx, actor, obj, hand)
+    return _s(b).p_pick(ctx, actor, obj, check_choice(hand, HANDS))
 
 
 @primitive(
@@ -1235,7 +1235,8 @@ def pick(b: Bridge, ctx: CallContext, actor, obj, hand="right"):
 )
 def put_down(b: Bridge, ctx: CallContext, actor, place, hand=None):
     """reach the spot with the held object, let go, arm back to rest"""
-    return _s(b).p_put_down(ctx, actor, place, hand)
+    return _s(b).p_put_down(ctx, actor, place,
+                            None if hand is None else check_choice(hand, HANDS))
 
 
 @primitive(
@@ -1247,7 +1248,7 @@ def put_down(b: Bridge, ctx: CallContext, actor, place, hand=None):
 )
 def hold_to_ear(b: Bridge, ctx: CallContext, actor, hand=None):
     """the held object (a handset) to the ear of the hand's side"""
-    return _s(b).p_hold_to_ear(ctx, actor, hand)
+    return _s(b).p_hold_to_ear(ctx, actor, None if hand is None else check_choice(hand, HANDS))
 
 
 @primitive(

@@ -151,8 +151,7 @@ class ScenarioPrims:
         return task.handle
 
     def _arm(self, a: HumanoidAgent, side: str = "right") -> dict:
-        if side not in ("left", "right"):
-            raise BridgeError(f"hand must be 'left' or 'right', got {side!r}")
+        """The arm of ``side`` (a hand the primitives checked: ``director.primitives.HANDS``)."""
         key = f"{a.name}/{side}"
         st = self.arm.get(key)
         if st is None:

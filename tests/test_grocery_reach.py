@@ -151,3 +151,20 @@ def test_an_unreachable_put_down_never_leaves_the_cup_in_the_air(tmp_path):
     tops = [0.0] + [float(b.hi[2]) for b in eng.world.boxes(ignore=("cup",))
                     if b.lo[0] <= cup.center[0] <= b.hi[0] and b.lo[1] <= cup.center[1] <= b.hi[1]]
     assert min(abs(cup.lo[2] - z) for z in tops) < 0.01  # it rests on what is under it
+
+
+def test_a_hand_computed_at_run_time_is_checked_at_the_call(tmp_path):
+    """A hand the story's load cannot see (made at run time) is checked by the primitive
+    against its declared choices (director.primitives.HANDS): the call fails with the
+    hands listed, at the behaviour file's line, not deep in the arm's code."""
+    from director.engine import Engine, EngineError
+    from director.story import load_story
+
+    (tmp_path / "story.yaml").write_text(PUT_DOWN_STORY.format(duration=1.0))
+    (tmp_path / "b.hpts").write_text(PUT_DOWN_MACHINE.format(place="table").replace(
+        'hand = pick("a", "cup")', 'hand = pick("a", "cup", "le" + "fx")'))
+    eng = Engine(load_story(tmp_path / "story.yaml"), bodies=False)
+    with pytest.raises(EngineError, match=r"b\.hpts:4:\d+: .*unknown hand 'lefx' \(did you "
+                                          r"mean 'left'\?\); hands: right, left"):
+        for _ in range(eng.n_ticks):
+            eng.step()
