@@ -1591,6 +1591,8 @@ def _check_behaviour_files(rep: _Report, behaviours: list[BehaviourSpec],
     programs: dict[Path, Any] = {}
     flows: dict[int, Any] = {}
     launched: dict[str, set[str] | None] = {}
+    # the Ink dialogue's knots (`say`), read once for every behaviour
+    knots = _story_knots(story) if story is not None and behaviours else []
     for b in behaviours:
         if b.file not in programs:
             try:
@@ -1618,7 +1620,7 @@ def _check_behaviour_files(rep: _Report, behaviours: list[BehaviourSpec],
                 rep.err(b.line, f"behaviour '{b.name}'.args: machine {b.machine} has no "
                                f"parameter '{k}'{_did_you_mean(k, params)}")
         if story is not None:
-            _check_arg_names(rep, b, prog, story, cams, actors, flows)
+            _check_arg_names(rep, b, prog, story, cams, actors, flows, knots)
         kind = "actor" if b.agent in actors else "camera" if b.agent in cams else None
         for r, owner in sorted(machine_resources(prog, b.machine).items()):
             want = per.get(r)
@@ -1675,14 +1677,15 @@ def _story_knots(story: Story) -> list[str] | None:
 
 
 def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, actors,
-                     flows: dict[int, Any] | None = None):
+                     flows: dict[int, Any] | None = None, knots: list[str] | None = None):
     """At load time, the string arguments (and lists of strings) of a behaviour that
     name scene things must be declared names of the right kind (a run would fail
     at the call, seconds later, pointing at the behaviour file); so must the string
     literals of the behaviour file that reach a primitive's name parameter from the
     launched machine (``look_at(cam, "jean")``, a parameter's default the story does
     not override), reported at the behaviour's line as ``FILE:LINE:COL: ...``.
-    ``flows`` caches one :class:`~hpts.analysis.NameFlow` per program."""
+    ``flows`` caches one :class:`~hpts.analysis.NameFlow` per program; ``knots``: the
+    story's Ink knots (:func:`_story_knots`, read once by the caller)."""
     try:
         cache = {} if flows is None else flows
         flow = cache.get(id(prog))
@@ -1695,7 +1698,6 @@ def _check_arg_names(rep: _Report, b: BehaviourSpec, prog, story: Story, cams, a
     objects = [o.name for o in story.objects]
     # the objects declared with a mistake of their own (refused, reported once)
     refused = {n for k, n, _ in rep.declared if k == "object"} - set(objects)
-    knots = _story_knots(story)
     choices = choice_kinds()
     pools = {
         "camera": list(cams), "actor": list(actors),
