@@ -374,30 +374,18 @@ class Anthropometry:
         along the world's up axis.  Every top / bottom point is searched at once, in
         the parts' own frames (:meth:`_search`); a point's position does not depend on
         which other points are asked with it."""
-        entry = self._frames(agent, q)
-        out = {}
-        names = POINTS if names is None else names
-        found = None
-        for name in names:
-            which = POINTS[name][1]
-            if which == "centre":
-                out[name] = agent.head()
-            elif which == "notch":
-                out[name] = self._notch(entry).copy()
-            else:
-                if found is None:
-                    found = (self._search(entry, cMw.tolist()) if cMw is not None
-                             else self._up_extremes(entry))
-                out[name] = np.array(self._world_vertex(entry, found[name]))
-        return out
+        names = tuple(POINTS if names is None else names)
+        got = self.points_f(agent, None if cMw is None else cMw.tolist(), names, q)
+        return {name: np.array(p) for name, p in zip(names, got)}
 
     def points_f(self, agent: Posed, cMw_rows: list | tuple | None,
-                 names: Iterable[str]) -> list[tuple[float, ...]]:
+                 names: Iterable[str], q: np.ndarray | None = None
+                 ) -> list[tuple[float, ...]]:
         """The points ``names`` of :meth:`points` as float triples, in the order asked
         (the same values): ``cMw_rows`` the camera's pose rows as floats (its first three
         rows are read; None: the extremes along up).  The hot path of the shots, without
         an array made or read per top / bottom point."""
-        entry = self._frames(agent)
+        entry = self._frames(agent, q)
         found = None
         out = []
         for name in names:

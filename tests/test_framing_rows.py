@@ -121,24 +121,28 @@ def test_the_points_do_not_depend_on_which_placement_ran_first():
             assert up_alone[n].tobytes() == up_both[n].tobytes(), (k, n)
 
 
-def test_the_shots_float_points_are_the_points_bit_for_bit():
-    """``points_f`` (the shots' hot path: float triples, the camera as its pose's rows)
-    gives :meth:`points`'s values for every point, with a camera and without, including
-    the neck's notch and the eyes' centre."""
+def test_the_shots_float_points_are_the_anthropometric_points():
+    """``points_f`` (the shots' hot path, which :meth:`points` wraps: float triples, the
+    camera as its pose's rows) against what each point is, computed apart: the eyes'
+    centre is the agent's ``head()`` bit for bit, the neck the collar's notch vertex
+    placed with its whole part (``part_world``), the skull and soles the world search."""
     from servo.humanoid.model import load_humanoid
 
     h = load_humanoid()
     an = F.Anthropometry(h)
     rng = np.random.default_rng(21)
-    names = tuple(F.POINTS)
-    for k in range(30):
+    names = ("eyes", "neck", "skull", "soles")
+    for k in range(20):
         agent = _random_pose(h, rng)
         eye_w = rng.normal(size=3)
         agent.head = lambda e=eye_w: e.copy()
         eye = np.array([rng.uniform(-4, 4), rng.uniform(-4, 4), rng.uniform(0.2, 2.5)])
         cMw = look_at(eye, np.array([0.0, 0.0, rng.uniform(0.3, 1.6)]))
-        for cam in (cMw, None):
-            want = an.points(agent, cam, names=names)
-            got = an.points_f(agent, None if cam is None else cam.tolist(), names)
-            assert [np.array(p).tobytes() for p in got] == [
-                want[n].tobytes() for n in names], (k, cam is None)
+        eyes, neck, skull, soles = an.points_f(agent, cMw.tolist(), names)
+        assert np.array(eyes).tobytes() == eye_w.tobytes(), k
+        notch = an.part_world(agent)[F.POINTS["neck"][0][0]][0][an.notch]
+        assert np.allclose(neck, notch, atol=1e-12), k
+        for name, p in (("skull", skull), ("soles", soles)):
+            ratio, _v = _world_search(an, agent, cMw, name)
+            pc = cMw[:3, :3] @ np.array(p) + cMw[:3, 3]
+            assert math.isclose(pc[1] / pc[2], ratio, rel_tol=1e-12, abs_tol=1e-12), (k, name)
