@@ -125,10 +125,7 @@ class CameraTask:
 
 def _pixels(cam: Camera, s: np.ndarray | Sequence[float]) -> list:
     """Normalised image coordinates (x, y, x, y, ...) -> pixel [[u, v], ...]."""
-    f = cam.focal_px
-    pts = np.asarray(s, dtype=float).reshape(-1, 2)
-    cx, cy = cam.width / 2, cam.height / 2
-    return [[cx + f * x, cy + f * y] for x, y in pts.tolist()]  # (Python floats)
+    return _pixels_f(cam, np.asarray(s, dtype=float).reshape(-1, 2).ravel().tolist())
 
 
 def _pixels_f(cam: Camera, s: list) -> list:
